@@ -1,0 +1,407 @@
+//! The syntax tree, as the parser builds it.
+//!
+//! Every node carries its [`Span`]. Semantic analysis annotates expressions
+//! in place (their type and what a call resolves to) through `Cell`s, so the
+//! tree is the single record of a checked program for the code generator.
+
+use crate::span::Span;
+use rpl_bytecode::Type;
+use rpl_stdlib::NativeId;
+use std::cell::Cell;
+
+/// A name as written, with its place.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ident {
+    pub name: String,
+    pub span: Span,
+}
+
+/// A whole source file.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Program {
+    pub items: Vec<Item>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Item {
+    Sensor(SensorDecl),
+    Extern(ExternDecl),
+    Resource(ResourceDecl),
+    Global(GlobalDecl),
+    Fn(FnDecl),
+    Event(EventDecl),
+    Behaviour(BehaviourDecl),
+    Rule(RuleDecl),
+    /// Text the parser skipped after a syntax error.
+    Error(Span),
+}
+
+/// `name: type`. The type is optional only on event input parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    pub name: Ident,
+    pub ty: Option<Ident>,
+    pub span: Span,
+}
+
+/// `sensor battery: float, obstacle: bool;`
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensorDecl {
+    pub sensors: Vec<Param>,
+    pub span: Span,
+}
+
+/// `extern [async] fn name(params) [-> type];`
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExternDecl {
+    pub is_async: bool,
+    pub name: Ident,
+    pub params: Vec<Param>,
+    pub ret: Option<Ident>,
+    pub span: Span,
+}
+
+/// `resource legs, arms;`
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResourceDecl {
+    pub names: Vec<Ident>,
+    pub span: Span,
+}
+
+/// `var name [: type] = constant;`
+#[derive(Clone, Debug, PartialEq)]
+pub struct GlobalDecl {
+    pub name: Ident,
+    pub ty: Option<Ident>,
+    pub init: Expr,
+    pub span: Span,
+}
+
+/// `fn name(params) [-> type] { body }`
+#[derive(Clone, Debug, PartialEq)]
+pub struct FnDecl {
+    pub name: Ident,
+    pub params: Vec<Param>,
+    pub ret: Option<Ident>,
+    pub body: Block,
+    pub span: Span,
+}
+
+/// A SensorEvent: `@Name [inputs] (outputs) <source>`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EventDecl {
+    pub name: Ident,
+    pub inputs: Vec<Param>,
+    pub outputs: Vec<Param>,
+    pub source: EventSource,
+    pub span: Span,
+}
+
+/// What makes an event occur, besides `emit` and the host.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EventSource {
+    /// A detector body, run when an input changed.
+    Detector(Block),
+    /// `every 1h;`: a period in microseconds.
+    Every(i64, Span),
+    /// `at 09:00;`: a time of day in microseconds since midnight.
+    At(i64, Span),
+    /// `;`: raised only by `emit`, by the host or by a test.
+    None,
+}
+
+/// A ScenarioBehaviour: `$Name(params) uses r { body } on suspend { … }`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BehaviourDecl {
+    pub name: Ident,
+    pub params: Vec<Param>,
+    pub uses: Vec<Ident>,
+    pub body: Block,
+    pub hooks: Vec<Hook>,
+    pub span: Span,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum HookKind {
+    Suspend,
+    Resume,
+    Quit,
+}
+
+impl HookKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            HookKind::Suspend => "suspend",
+            HookKind::Resume => "resume",
+            HookKind::Quit => "quit",
+        }
+    }
+}
+
+/// `on suspend { … }`
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hook {
+    pub kind: HookKind,
+    pub body: Block,
+    pub span: Span,
+}
+
+/// An EventRule: `#(relations) @Event(bindings) when guard { body }`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RuleDecl {
+    pub relations: Vec<Relation>,
+    pub handler: Handler,
+    pub span: Span,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum RelationKind {
+    /// `<(E…)`: this rule is below the rules on E.
+    Lower,
+    /// `>(E…)`: this rule is above the rules on E.
+    Higher,
+    /// `>>(E…)`: above, and preempting their behaviours while live.
+    Preempts,
+}
+
+impl RelationKind {
+    pub fn symbol(self) -> &'static str {
+        match self {
+            RelationKind::Lower => "<",
+            RelationKind::Higher => ">",
+            RelationKind::Preempts => ">>",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Relation {
+    pub kind: RelationKind,
+    pub events: Vec<Ident>,
+    pub span: Span,
+}
+
+/// `@Event(bindings) [when guard] { body }`: a rule's top handler or a nested
+/// one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Handler {
+    pub event: Ident,
+    pub bindings: Vec<Ident>,
+    pub guard: Option<Expr>,
+    pub body: Block,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Block {
+    pub stmts: Vec<Stmt>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stmt {
+    pub kind: StmtKind,
+    pub span: Span,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AssignOp {
+    Set,
+    Add,
+    Sub,
+    Mul,
+    Div,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BehaviourOp {
+    Join,
+    Suspend,
+    Resume,
+    Quit,
+}
+
+impl BehaviourOp {
+    pub fn name(self) -> &'static str {
+        match self {
+            BehaviourOp::Join => "join",
+            BehaviourOp::Suspend => "suspend",
+            BehaviourOp::Resume => "resume",
+            BehaviourOp::Quit => "quit",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum StmtKind {
+    Let {
+        name: Ident,
+        ty: Option<Ident>,
+        init: Expr,
+        /// The local's number in its body, once checked.
+        local: Cell<u32>,
+    },
+    Assign {
+        target: Ident,
+        op: AssignOp,
+        value: Expr,
+        /// What the target is, once checked.
+        target_ref: Cell<NameRef>,
+    },
+    Expr(Expr),
+    /// `if c1 { } else if c2 { } … else { }`: the arms in order.
+    If {
+        arms: Vec<(Expr, Block)>,
+        els: Option<Block>,
+    },
+    While {
+        cond: Expr,
+        body: Block,
+    },
+    Loop(Block),
+    /// `for i in start..end`: `i` takes start, start+1, …, end-1.
+    For {
+        var: Ident,
+        start: Expr,
+        end: Expr,
+        body: Block,
+        /// The loop variable's local number, once checked.
+        local: Cell<u32>,
+    },
+    Break,
+    Continue,
+    Return(Option<Expr>),
+    Wait(Expr),
+    WaitUntil(Expr),
+    Emit {
+        event: Ident,
+        args: Vec<Expr>,
+    },
+    Fire(Vec<Expr>),
+    When {
+        cond: Expr,
+        body: Block,
+    },
+    Op {
+        op: BehaviourOp,
+        behaviour: Ident,
+        args: Vec<Expr>,
+    },
+    Handler(Handler),
+    /// Text the parser skipped after a syntax error.
+    Error,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UnaryOp {
+    Neg,
+    Not,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BinaryOp {
+    Or,
+    And,
+    Eq,
+    Ne,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Rem,
+}
+
+impl BinaryOp {
+    pub fn symbol(self) -> &'static str {
+        use BinaryOp::*;
+        match self {
+            Or => "||",
+            And => "&&",
+            Eq => "==",
+            Ne => "!=",
+            Lt => "<",
+            Le => "<=",
+            Gt => ">",
+            Ge => ">=",
+            Add => "+",
+            Sub => "-",
+            Mul => "*",
+            Div => "/",
+            Rem => "%",
+        }
+    }
+
+    pub fn is_comparison(self) -> bool {
+        use BinaryOp::*;
+        matches!(self, Eq | Ne | Lt | Le | Gt | Ge)
+    }
+}
+
+/// What a name in an expression refers to, filled in by name resolution.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NameRef {
+    #[default]
+    Unresolved,
+    /// A `let`, parameter, loop variable or binding, numbered per body.
+    Local(u32),
+    /// A `var`, by declaration index.
+    Global(u32),
+    /// A sensor channel, by index.
+    Sensor(u32),
+}
+
+/// What a call resolves to, filled in by name resolution.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CallTarget {
+    #[default]
+    Unresolved,
+    /// A script `fn`, by index.
+    Fn(u32),
+    /// A host `extern fn`, by index.
+    Extern(u32),
+    /// A standard-library native.
+    Native(NativeId),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Expr {
+    pub kind: ExprKind,
+    pub span: Span,
+    /// The type, once checked.
+    pub ty: Cell<Type>,
+    /// Height of this expression tree (a leaf is 1), bounded by the parser.
+    pub depth: u32,
+}
+
+impl Expr {
+    pub fn new(kind: ExprKind, span: Span) -> Expr {
+        Expr {
+            kind,
+            span,
+            ty: Cell::new(Type::Unit),
+            depth: 1,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExprKind {
+    Int(i64),
+    Float(f64),
+    Bool(bool),
+    Str(String),
+    /// Microseconds.
+    Duration(i64),
+    /// Microseconds since midnight; has type `duration`.
+    TimeOfDay(i64),
+    Name(Ident, Cell<NameRef>),
+    Call(Ident, Vec<Expr>, Cell<CallTarget>),
+    Unary(UnaryOp, Box<Expr>),
+    Binary(BinaryOp, Box<Expr>, Box<Expr>),
+    /// Text the parser could not read as an expression.
+    Error,
+}

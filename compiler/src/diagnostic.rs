@@ -1,0 +1,269 @@
+//! Diagnostics: every error and warning the front end reports, each with a
+//! stable code, a span, a message and usually a help line.
+//!
+//! `spec/diagnostics.md` documents every code with a failing example; a test
+//! checks that each code listed in [`Code::ALL`] appears there and that every
+//! example there produces its code.
+
+use crate::span::Span;
+use codespan_reporting::diagnostic as cs;
+use codespan_reporting::files::SimpleFile;
+use codespan_reporting::term::{self, termcolor::WriteColor};
+use std::fmt;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Severity {
+    Warning,
+    Error,
+}
+
+macro_rules! codes {
+    ($( $variant:ident = $code:literal, $sev:ident, $title:literal; )*) => {
+        /// A diagnostic's code. Codes are stable: tools and tests match on
+        /// them, so a code is never reused for another meaning.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum Code { $( $variant, )* }
+
+        impl Code {
+            /// Every code, in numeric order.
+            pub const ALL: &'static [Code] = &[ $( Code::$variant, )* ];
+
+            /// The code as printed: `E0200`, `W0501`.
+            pub fn as_str(self) -> &'static str {
+                match self { $( Code::$variant => $code, )* }
+            }
+
+            /// Whether this code is an error or a warning.
+            pub fn severity(self) -> Severity {
+                match self { $( Code::$variant => Severity::$sev, )* }
+            }
+
+            /// A short title, as in `spec/diagnostics.md`.
+            pub fn title(self) -> &'static str {
+                match self { $( Code::$variant => $title, )* }
+            }
+
+            /// The code for `text` (`"E0200"`), if there is one.
+            pub fn parse(text: &str) -> Option<Code> {
+                match text { $( $code => Some(Code::$variant), )* _ => None }
+            }
+        }
+    };
+}
+
+codes! {
+    // Lexical and syntax errors.
+    UnexpectedChar = "E0001", Error, "unexpected character";
+    UnterminatedString = "E0002", Error, "unterminated string";
+    BadEscape = "E0003", Error, "unknown string escape";
+    UnterminatedComment = "E0004", Error, "unterminated block comment";
+    BadLiteral = "E0005", Error, "literal out of range";
+    UnexpectedToken = "E0010", Error, "unexpected token";
+    UnexpectedEof = "E0011", Error, "unexpected end of file";
+    NestingTooDeep = "E0012", Error, "nesting too deep";
+    SourceTooLarge = "E0013", Error, "source file too large";
+    // Names.
+    UnknownEvent = "E0100", Error, "unknown event";
+    UnknownBehaviour = "E0101", Error, "unknown behaviour";
+    UnknownName = "E0102", Error, "unknown name";
+    UnknownFunction = "E0103", Error, "unknown function";
+    UnknownResource = "E0104", Error, "unknown resource";
+    UnknownType = "E0105", Error, "unknown type";
+    Duplicate = "E0106", Error, "duplicate definition";
+    SensorTypeConflict = "E0107", Error, "sensor declared with different types";
+    NotAssignable = "E0108", Error, "cannot assign to this name";
+    UntypedSensor = "E0109", Error, "sensor without a type";
+    // Types.
+    TypeMismatch = "E0200", Error, "mismatched types";
+    BadOperands = "E0201", Error, "operator not defined on these types";
+    MissingReturn = "E0202", Error, "function may end without returning a value";
+    UnitValue = "E0203", Error, "a call that returns nothing used as a value";
+    NotConstant = "E0204", Error, "global initializer is not a constant";
+    NoOverload = "E0205", Error, "no overload of a native takes these arguments";
+    // Arity.
+    CallArity = "E0300", Error, "wrong number of arguments to a function";
+    EventArity = "E0301", Error, "wrong number of event values";
+    BehaviourArity = "E0302", Error, "wrong number of behaviour arguments";
+    // Where a construct may appear, and real-time bounds.
+    LoopInBounded = "E0400", Error, "loop in a detector, hook or rule";
+    RecursionInBounded = "E0401", Error, "recursion reachable from a detector, hook or rule";
+    FireOutsideDetector = "E0402", Error, "`fire` outside a detector";
+    WaitOutsideBehaviour = "E0403", Error, "`wait` outside a behaviour";
+    OpOutsideRule = "E0404", Error, "behaviour operation outside a rule";
+    HandlerOutsideRule = "E0405", Error, "event handler outside a rule";
+    AsyncOutsideBehaviour = "E0406", Error, "async extern called outside a behaviour body";
+    WhenOutsideDetector = "E0407", Error, "`when` outside a detector";
+    BreakOutsideLoop = "E0408", Error, "`break` or `continue` outside a loop";
+    EmitInDetector = "E0409", Error, "`emit` in a detector or function";
+    ReturnOutsideFn = "E0410", Error, "`return` with a value outside a function";
+    // Priorities.
+    PriorityCycle = "E0500", Error, "cycle in rule priorities";
+    SelfRelation = "W0501", Warning, "rule names its own event in a relation";
+    RelationWithoutRules = "W0502", Warning, "relation names an event no rule handles";
+    // Other warnings.
+    UnusedBinding = "W0600", Warning, "more bindings than the event has values";
+    HandlerNeverArmed = "W0601", Warning, "nested handler on an event that can never occur";
+}
+
+impl fmt::Display for Code {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One finding, with where it is and what to do about it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Diagnostic {
+    pub code: Code,
+    pub span: Span,
+    pub message: String,
+    /// Secondary places, each with a note ("first defined here").
+    pub labels: Vec<(Span, String)>,
+    pub help: Option<String>,
+    pub notes: Vec<String>,
+}
+
+impl Diagnostic {
+    pub fn error(code: Code, span: Span, message: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            code,
+            span,
+            message: message.into(),
+            labels: Vec::new(),
+            help: None,
+            notes: Vec::new(),
+        }
+    }
+
+    pub fn with_label(mut self, span: Span, text: impl Into<String>) -> Diagnostic {
+        self.labels.push((span, text.into()));
+        self
+    }
+
+    pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
+        self.help = Some(help.into());
+        self
+    }
+
+    pub fn with_note(mut self, note: impl Into<String>) -> Diagnostic {
+        self.notes.push(note.into());
+        self
+    }
+
+    pub fn severity(&self) -> Severity {
+        self.code.severity()
+    }
+
+    pub fn is_error(&self) -> bool {
+        self.severity() == Severity::Error
+    }
+
+    fn to_codespan(&self) -> cs::Diagnostic<()> {
+        let d = match self.severity() {
+            Severity::Error => cs::Diagnostic::error(),
+            Severity::Warning => cs::Diagnostic::warning(),
+        };
+        let mut labels = vec![cs::Label::primary((), self.span.range())];
+        labels.extend(
+            self.labels
+                .iter()
+                .map(|(s, t)| cs::Label::secondary((), s.range()).with_message(t)),
+        );
+        let mut notes = Vec::new();
+        if let Some(h) = &self.help {
+            notes.push(format!("help: {h}"));
+        }
+        notes.extend(self.notes.iter().map(|n| format!("note: {n}")));
+        d.with_code(self.code.as_str())
+            .with_message(&self.message)
+            .with_labels(labels)
+            .with_notes(notes)
+    }
+
+    /// Writes the diagnostic as rustc does: header, `file:line:col`, the
+    /// source excerpt with a caret, then help and notes. Colour follows the
+    /// writer.
+    pub fn render(
+        &self,
+        file: &str,
+        source: &str,
+        out: &mut dyn WriteColor,
+    ) -> std::io::Result<()> {
+        let files = SimpleFile::new(file, source);
+        let config = term::Config::default();
+        term::emit_to_write_style(out, &config, &files, &self.to_codespan())
+            .map_err(std::io::Error::other)
+    }
+
+    /// The rendered text without colour.
+    pub fn render_plain(&self, file: &str, source: &str) -> String {
+        let files = SimpleFile::new(file, source);
+        let config = term::Config::default();
+        term::emit_into_string(&config, &files, &self.to_codespan()).unwrap_or_else(|e| {
+            format!(
+                "{}[{}]: {} ({e})\n",
+                self.severity_word(),
+                self.code,
+                self.message
+            )
+        })
+    }
+
+    fn severity_word(&self) -> &'static str {
+        match self.severity() {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        }
+    }
+}
+
+/// 1-based line and column (in characters) of byte `offset` in `source`.
+pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(source.len());
+    let before = source.get(..offset).unwrap_or(source);
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_are_unique_and_parse_back() {
+        for (i, c) in Code::ALL.iter().enumerate() {
+            assert_eq!(Code::parse(c.as_str()), Some(*c));
+            for d in &Code::ALL[i + 1..] {
+                assert_ne!(c.as_str(), d.as_str());
+            }
+            let first = c.as_str().as_bytes()[0];
+            assert_eq!(first == b'W', c.severity() == Severity::Warning, "{c}");
+        }
+    }
+
+    #[test]
+    fn renders_like_rustc() {
+        let src = "var x: int = true;\n";
+        let d = Diagnostic::error(
+            Code::TypeMismatch,
+            Span::new(13, 17),
+            "expected `int`, found `bool`",
+        )
+        .with_help("write an integer");
+        let text = d.render_plain("demo.rpl", src);
+        assert!(
+            text.starts_with("error[E0200]: expected `int`, found `bool`"),
+            "{text}"
+        );
+        assert!(text.contains("demo.rpl:1:14"), "{text}");
+        assert!(text.contains("^^^^"), "{text}");
+        assert!(text.contains("help: write an integer"), "{text}");
+    }
+
+    #[test]
+    fn line_col_counts_characters() {
+        assert_eq!(line_col("ab\ncé d", 7), (2, 4));
+        assert_eq!(line_col("x", 99), (1, 2));
+    }
+}

@@ -1,0 +1,375 @@
+//! The parser: tokens to [`Program`], with syntax errors translated into
+//! diagnostics in one place ([`syntax_error`]).
+
+use crate::ast::Program;
+use crate::ast::{BinaryOp, Expr, ExprKind, Ident, UnaryOp};
+use crate::diagnostic::{Code, Diagnostic};
+use crate::lexer::{LexError, LexErrorKind, Lexer, Token};
+use crate::span::Span;
+use lalrpop_util::{lalrpop_mod, ErrorRecovery, ParseError};
+
+lalrpop_mod!(
+    #[allow(clippy::all, clippy::pedantic, unused_parens, unused_imports)]
+    grammar
+);
+
+/// The largest source the front end accepts, so that every span fits u32.
+pub const MAX_SOURCE_BYTES: usize = 64 << 20;
+
+/// The deepest nesting of blocks and parentheses accepted. The generated
+/// LR parser keeps its own stack, but later passes recurse on the tree.
+pub const MAX_NESTING: usize = 256;
+
+/// The deepest expression tree accepted (`a + a + … + a` nests on the left
+/// without any brackets, so the bracket check alone does not bound it).
+pub const MAX_EXPR_DEPTH: u32 = 512;
+
+/// What the grammar's actions write to besides the tree.
+#[derive(Default)]
+pub(crate) struct ParseState {
+    pub recovered: Vec<ErrorRecovery<usize, Token, LexError>>,
+    pub diags: Vec<Diagnostic>,
+}
+
+impl ParseState {
+    /// `kind` as an expression over `children`, or an error expression if
+    /// that would nest deeper than [`MAX_EXPR_DEPTH`].
+    fn node(&mut self, kind: ExprKind, children_depth: u32, l: usize, r: usize) -> Expr {
+        let span = Span::new(l, r);
+        let depth = children_depth + 1;
+        if depth > MAX_EXPR_DEPTH {
+            // Report once per too-deep tree: its children are error nodes.
+            if children_depth <= MAX_EXPR_DEPTH {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::NestingTooDeep,
+                        span,
+                        format!("expression nests deeper than {MAX_EXPR_DEPTH} levels"),
+                    )
+                    .with_help("split it with `let`"),
+                );
+            }
+            let mut e = Expr::new(ExprKind::Error, span);
+            e.depth = depth;
+            return e;
+        }
+        let mut e = Expr::new(kind, span);
+        e.depth = depth;
+        e
+    }
+
+    pub fn binary(&mut self, op: BinaryOp, a: Expr, b: Expr, l: usize, r: usize) -> Expr {
+        let d = a.depth.max(b.depth);
+        self.node(ExprKind::Binary(op, Box::new(a), Box::new(b)), d, l, r)
+    }
+
+    pub fn unary(&mut self, op: UnaryOp, a: Expr, l: usize, r: usize) -> Expr {
+        let d = a.depth;
+        self.node(ExprKind::Unary(op, Box::new(a)), d, l, r)
+    }
+
+    pub fn call(&mut self, callee: Ident, args: Vec<Expr>, l: usize, r: usize) -> Expr {
+        let d = args.iter().map(|a| a.depth).max().unwrap_or(0);
+        self.node(ExprKind::Call(callee, args, Default::default()), d, l, r)
+    }
+}
+
+/// Parses `source`, recovering from syntax errors. The program holds what
+/// could be read; the diagnostics say what could not.
+pub fn parse(source: &str) -> (Program, Vec<Diagnostic>) {
+    let mut diags = Vec::new();
+    if source.len() > MAX_SOURCE_BYTES {
+        diags.push(Diagnostic::error(
+            Code::SourceTooLarge,
+            Span::new(0, 0),
+            format!(
+                "source file is {} bytes; the limit is {MAX_SOURCE_BYTES}",
+                source.len()
+            ),
+        ));
+        return (Program::default(), diags);
+    }
+    if let Some(span) = too_deep(source) {
+        diags.push(
+            Diagnostic::error(
+                Code::NestingTooDeep,
+                span,
+                format!("nesting deeper than {MAX_NESTING} levels"),
+            )
+            .with_help("split the code into functions"),
+        );
+        return (Program::default(), diags);
+    }
+    let mut lexer = Lexer::new(source);
+    let mut state = ParseState::default();
+    let result = grammar::ProgramParser::new().parse(&mut state, lexer.by_ref());
+    for e in &lexer.errors {
+        diags.push(lex_error(e));
+    }
+    let program = match result {
+        Ok(p) => p,
+        Err(e) => {
+            diags.push(syntax_error(e, source.len()));
+            Program::default()
+        }
+    };
+    for ErrorRecovery { error, .. } in state.recovered {
+        diags.push(syntax_error(error, source.len()));
+    }
+    diags.extend(state.diags);
+    diags.sort_by_key(|d| d.span.start);
+    (program, diags)
+}
+
+/// The first bracket that opens a level deeper than [`MAX_NESTING`].
+fn too_deep(source: &str) -> Option<Span> {
+    let (tokens, _) = crate::lexer::tokenize(source);
+    let mut depth = 0usize;
+    for (l, tok, r) in tokens {
+        match tok {
+            Token::LParen | Token::LBrace | Token::LBracket => {
+                depth += 1;
+                if depth > MAX_NESTING {
+                    return Some(Span::new(l, r));
+                }
+            }
+            Token::RParen | Token::RBrace | Token::RBracket => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    None
+}
+
+fn lex_error(e: &LexError) -> Diagnostic {
+    let (code, msg, help) = match e.kind {
+        LexErrorKind::UnexpectedChar => (Code::UnexpectedChar, "unexpected character", None),
+        LexErrorKind::UnterminatedString => (
+            Code::UnterminatedString,
+            "unterminated string literal",
+            Some("close the string with `\"` on the same line"),
+        ),
+        LexErrorKind::BadEscape => (
+            Code::BadEscape,
+            "unknown escape in string literal",
+            Some("the escapes are \\n \\t \\r \\0 \\\\ \\\" and \\u{hex}"),
+        ),
+        LexErrorKind::UnterminatedComment => (
+            Code::UnterminatedComment,
+            "unterminated block comment",
+            Some("close the comment with `*/`"),
+        ),
+        LexErrorKind::IntOutOfRange => (
+            Code::BadLiteral,
+            "integer literal does not fit in 64 bits",
+            None,
+        ),
+        LexErrorKind::BadDuration => (
+            Code::BadLiteral,
+            "invalid duration literal",
+            Some("durations are whole microseconds up to about 292,000 years: `10ms`, `1.5s`, `5min`, `1h`"),
+        ),
+        LexErrorKind::BadTimeOfDay => (
+            Code::BadLiteral,
+            "invalid time of day",
+            Some("write a time of day as HH:MM or HH:MM:SS, from 00:00 to 23:59:59"),
+        ),
+    };
+    let d = Diagnostic::error(code, e.span, msg);
+    match help {
+        Some(h) => d.with_help(h),
+        None => d,
+    }
+}
+
+/// Turns one lalrpop error into a diagnostic.
+fn syntax_error(e: ParseError<usize, Token, LexError>, len: usize) -> Diagnostic {
+    match e {
+        ParseError::InvalidToken { location } => Diagnostic::error(
+            Code::UnexpectedChar,
+            Span::new(location, location + 1),
+            "invalid token",
+        ),
+        ParseError::UnrecognizedEof { location, expected } => {
+            let at = location.min(len);
+            Diagnostic::error(
+                Code::UnexpectedEof,
+                Span::new(at, at),
+                "unexpected end of file",
+            )
+            .with_help(expected_help(&expected))
+        }
+        ParseError::UnrecognizedToken {
+            token: (l, tok, r),
+            expected,
+        } => Diagnostic::error(
+            Code::UnexpectedToken,
+            Span::new(l, r),
+            format!("unexpected {tok}"),
+        )
+        .with_help(expected_help(&expected)),
+        ParseError::ExtraToken { token: (l, tok, r) } => Diagnostic::error(
+            Code::UnexpectedToken,
+            Span::new(l, r),
+            format!("unexpected {tok}"),
+        ),
+        ParseError::User { error } => lex_error(&error),
+    }
+}
+
+/// "expected one of `;`, `}`": lalrpop names terminals as quoted strings.
+fn expected_help(expected: &[String]) -> String {
+    let mut names: Vec<String> = expected
+        .iter()
+        .map(|t| {
+            let bare = t.trim_matches('"');
+            match bare {
+                "ident" => "a name".to_owned(),
+                "int" | "float" => "a number".to_owned(),
+                "duration" => "a duration".to_owned(),
+                "time" => "a time of day".to_owned(),
+                "string" => "a string".to_owned(),
+                other => format!("`{other}`"),
+            }
+        })
+        .collect();
+    names.dedup();
+    match names.len() {
+        0 => "nothing can follow here".to_owned(),
+        1 => format!("expected {}", names[0]),
+        n if n <= 8 => format!("expected one of {}", names.join(", ")),
+        _ => format!("expected one of {}, …", names[..8].join(", ")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ast::*;
+
+    fn ok(src: &str) -> Program {
+        let (p, d) = parse(src);
+        assert!(d.is_empty(), "unexpected diagnostics: {d:?}");
+        p
+    }
+
+    #[test]
+    fn parses_every_kind_of_item() {
+        let p = ok(r#"
+            sensor battery: float, obstacle: bool;
+            extern fn say(text: string);
+            extern async fn walk_to(x: float, y: float) -> bool;
+            resource legs, arms, voice;
+            var trash_seen: int = 0;
+            fn dist(a: float, b: float) -> float { return abs(a - b); }
+            @BatteryLow [battery: float] (level: float) { when battery < 0.2 { fire(battery); } }
+            @EveryHour every 1h;
+            @Every9AM at 09:00;
+            @TrashFinished;
+            $CheckTrash uses legs { loop { wait 500ms; } } on suspend { say("stop"); } on quit { }
+            #(<(BatteryLow, HelpVoice)) @EveryHour { join $CheckTrash; }
+        "#);
+        assert_eq!(p.items.len(), 12);
+        assert!(
+            matches!(&p.items[6], Item::Event(e) if e.inputs.len() == 1 && e.outputs.len() == 1)
+        );
+        assert!(matches!(
+            &p.items[7],
+            Item::Event(EventDecl {
+                source: EventSource::Every(3_600_000_000, _),
+                ..
+            })
+        ));
+        assert!(
+            matches!(&p.items[10], Item::Behaviour(b) if b.hooks.len() == 2 && b.uses.len() == 1)
+        );
+    }
+
+    #[test]
+    fn precedence_is_the_usual_one() {
+        let p = ok("var x: bool = 1 + 2 * 3 == 7 && !false || 1 < 2;");
+        let Item::Global(g) = &p.items[0] else {
+            panic!()
+        };
+        let ExprKind::Binary(BinaryOp::Or, lhs, _) = &g.init.kind else {
+            panic!("{:?}", g.init.kind)
+        };
+        let ExprKind::Binary(BinaryOp::And, eq, _) = &lhs.kind else {
+            panic!()
+        };
+        let ExprKind::Binary(BinaryOp::Eq, sum, _) = &eq.kind else {
+            panic!()
+        };
+        let ExprKind::Binary(BinaryOp::Add, _, prod) = &sum.kind else {
+            panic!()
+        };
+        assert!(matches!(prod.kind, ExprKind::Binary(BinaryOp::Mul, _, _)));
+    }
+
+    #[test]
+    fn comparisons_do_not_chain() {
+        let (_, d) = parse("var x: bool = 1 < 2 < 3;");
+        assert_eq!(d[0].code, Code::UnexpectedToken);
+    }
+
+    #[test]
+    fn relations_with_and_without_commas() {
+        let p =
+            ok("#(<(HelpVoice) >(Every9AM, EveryHour)) @BatteryLow { }\n#(>>(@A), <(B)) @C { }");
+        let Item::Rule(r) = &p.items[0] else { panic!() };
+        assert_eq!(r.relations.len(), 2);
+        assert_eq!(r.relations[1].events.len(), 2);
+        let Item::Rule(r) = &p.items[1] else { panic!() };
+        assert_eq!(r.relations[0].kind, RelationKind::Preempts);
+    }
+
+    #[test]
+    fn nested_handlers_and_guards() {
+        let p = ok("#@Call(who) when who != \"\" { join $Help(who); @Done { quit $Help; } }");
+        let Item::Rule(r) = &p.items[0] else { panic!() };
+        assert!(r.handler.guard.is_some());
+        assert_eq!(r.handler.bindings.len(), 1);
+        assert!(matches!(r.handler.body.stmts[1].kind, StmtKind::Handler(_)));
+    }
+
+    #[test]
+    fn else_if_chains() {
+        let p = ok("fn f(x: int) -> int { if x < 0 { return 0; } else if x < 10 { return 1; } else { return 2; } }");
+        let Item::Fn(f) = &p.items[0] else { panic!() };
+        let StmtKind::If { arms, els: Some(_) } = &f.body.stmts[0].kind else {
+            panic!()
+        };
+        assert_eq!(arms.len(), 2);
+    }
+
+    #[test]
+    fn recovers_and_reports_several_errors() {
+        let (p, d) = parse("fn f() { let = 1; }\nfn g() { x + ; }\nvar ok: int = 1;");
+        assert!(d.len() >= 2, "{d:?}");
+        assert!(p.items.iter().any(|i| matches!(i, Item::Global(_))));
+    }
+
+    #[test]
+    fn eof_error_points_at_the_end() {
+        let src = "fn f() {";
+        let (_, d) = parse(src);
+        assert_eq!(d[0].code, Code::UnexpectedEof);
+        assert_eq!(d[0].span.start as usize, src.len());
+    }
+
+    #[test]
+    fn long_flat_expressions_are_bounded() {
+        let src = format!("var x: int = 1{};", " + 1".repeat(100_000));
+        let (_, d) = parse(&src);
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert_eq!(d[0].code, Code::NestingTooDeep);
+        let src = format!("var x: int = {}1;", "-".repeat(100_000));
+        assert_eq!(parse(&src).1[0].code, Code::NestingTooDeep);
+    }
+
+    #[test]
+    fn deep_nesting_is_an_error_not_a_crash() {
+        let src = format!("var x: int = {}1{};", "(".repeat(5000), ")".repeat(5000));
+        let (_, d) = parse(&src);
+        assert_eq!(d[0].code, Code::NestingTooDeep);
+    }
+}

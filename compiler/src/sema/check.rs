@@ -1,0 +1,872 @@
+//! The body checker: name resolution inside bodies, static types with local
+//! inference, arity, and where each construct may appear.
+//!
+//! Integer literals adapt to a `float` context (`battery < 0`, `x * 2`), so
+//! a robot engineer need not write `0.0`; no other conversion is implicit.
+
+use super::symbols::Symbols;
+use crate::ast::*;
+use crate::diagnostic::{Code, Diagnostic};
+use crate::span::Span;
+use crate::suggest::did_you_mean;
+use rpl_bytecode::Type;
+use rpl_stdlib::{overloads, Params};
+
+/// The kind of body being checked; it decides which statements may appear.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BodyKind {
+    /// A script function returning the given type.
+    Function(Type),
+    /// A behaviour's main body: the only place that may `wait` or call
+    /// async externs.
+    Behaviour,
+    /// An `on suspend/resume/quit` hook.
+    Hook,
+    /// A SensorEvent detector of the given event.
+    Detector(u32),
+    /// A rule's body or a nested handler's body.
+    Rule,
+    /// A global initializer.
+    GlobalInit,
+}
+
+impl BodyKind {
+    fn name(self) -> &'static str {
+        match self {
+            BodyKind::Function(_) => "a function",
+            BodyKind::Behaviour => "a behaviour",
+            BodyKind::Hook => "a hook",
+            BodyKind::Detector(_) => "a detector",
+            BodyKind::Rule => "a rule",
+            BodyKind::GlobalInit => "a global initializer",
+        }
+    }
+}
+
+struct Local {
+    name: String,
+    id: u32,
+    ty: Type,
+    assignable: bool,
+}
+
+/// Checks one body. Locals are numbered from 0 in order of appearance;
+/// parameters (or bindings) come first.
+pub struct BodyChecker<'a> {
+    syms: &'a Symbols,
+    globals: &'a [Type],
+    diags: &'a mut Vec<Diagnostic>,
+    kind: BodyKind,
+    scopes: Vec<Vec<Local>>,
+    next_local: u32,
+    loop_depth: u32,
+}
+
+impl<'a> BodyChecker<'a> {
+    pub fn new(
+        syms: &'a Symbols,
+        globals: &'a [Type],
+        diags: &'a mut Vec<Diagnostic>,
+        kind: BodyKind,
+    ) -> Self {
+        BodyChecker {
+            syms,
+            globals,
+            diags,
+            kind,
+            scopes: vec![Vec::new()],
+            next_local: 0,
+            loop_depth: 0,
+        }
+    }
+
+    /// Declares a parameter or binding; `_` takes a slot but no name.
+    pub fn param(&mut self, name: &str, ty: Type) -> u32 {
+        self.declare(name, ty, false)
+    }
+
+    /// The number of local slots the body needs.
+    pub fn locals(&self) -> u32 {
+        self.next_local
+    }
+
+    fn declare(&mut self, name: &str, ty: Type, assignable: bool) -> u32 {
+        let id = self.next_local;
+        self.next_local += 1;
+        if name != "_" {
+            self.scopes.last_mut().expect("scope").push(Local {
+                name: name.to_owned(),
+                id,
+                ty,
+                assignable,
+            });
+        }
+        id
+    }
+
+    fn err(&mut self, d: Diagnostic) {
+        self.diags.push(d);
+    }
+
+    fn lookup_local(&self, name: &str) -> Option<&Local> {
+        self.scopes
+            .iter()
+            .rev()
+            .flat_map(|s| s.iter().rev())
+            .find(|l| l.name == name)
+    }
+
+    // ------------------------------------------------------------ statements
+
+    pub fn block(&mut self, b: &Block) {
+        self.scopes.push(Vec::new());
+        for s in &b.stmts {
+            self.stmt(s);
+        }
+        self.scopes.pop();
+    }
+
+    fn stmt(&mut self, s: &Stmt) {
+        match &s.kind {
+            StmtKind::Let {
+                name,
+                ty,
+                init,
+                local,
+            } => {
+                let want = ty
+                    .as_ref()
+                    .and_then(|t| super::symbols::resolve_type(t, self.diags));
+                let got = match want {
+                    Some(w) => self.expect(init, w),
+                    None => self.value(init, None),
+                };
+                let t = want.or(got).unwrap_or(Type::Int);
+                local.set(self.declare(&name.name, t, true));
+            }
+            StmtKind::Assign {
+                target,
+                op,
+                value,
+                target_ref,
+            } => self.assign(target, *op, value, target_ref),
+            StmtKind::Expr(e) => {
+                self.expr(e, None);
+            }
+            StmtKind::If { arms, els } => {
+                for (cond, body) in arms {
+                    self.cond(cond);
+                    self.block(body);
+                }
+                if let Some(b) = els {
+                    self.block(b);
+                }
+            }
+            StmtKind::While { cond, body } => {
+                self.cond(cond);
+                self.loop_body(body);
+            }
+            StmtKind::Loop(body) => self.loop_body(body),
+            StmtKind::For {
+                var,
+                start,
+                end,
+                body,
+                local,
+            } => {
+                self.expect(start, Type::Int);
+                self.expect(end, Type::Int);
+                self.scopes.push(Vec::new());
+                local.set(self.declare(&var.name, Type::Int, false));
+                self.loop_body(body);
+                self.scopes.pop();
+            }
+            StmtKind::Break | StmtKind::Continue => {
+                if self.loop_depth == 0 {
+                    self.err(Diagnostic::error(
+                        Code::BreakOutsideLoop,
+                        s.span,
+                        "`break` and `continue` belong inside a loop",
+                    ));
+                }
+            }
+            StmtKind::Return(value) => self.ret(s.span, value.as_ref()),
+            StmtKind::Wait(d) => {
+                self.only_in_behaviour(s.span, "wait");
+                self.expect(d, Type::Duration);
+            }
+            StmtKind::WaitUntil(c) => {
+                self.only_in_behaviour(s.span, "wait until");
+                self.cond(c);
+            }
+            StmtKind::Emit { event, args } => {
+                if matches!(self.kind, BodyKind::Detector(_) | BodyKind::Function(_)) {
+                    let help = if matches!(self.kind, BodyKind::Detector(_)) {
+                        "a detector makes its own event occur with `fire(...)`"
+                    } else {
+                        "emit from the behaviour, hook or rule that calls this function"
+                    };
+                    self.err(
+                        Diagnostic::error(
+                            Code::EmitInDetector,
+                            s.span,
+                            format!("`emit` is not allowed in {}", self.kind.name()),
+                        )
+                        .with_help(help),
+                    );
+                }
+                match self.syms.expect_event(event, self.diags) {
+                    Some(ev) => self.event_values(ev, args, s.span, "emit"),
+                    None => self.args_unchecked(args),
+                }
+            }
+            StmtKind::Fire(args) => match self.kind {
+                BodyKind::Detector(ev) => self.event_values(ev, args, s.span, "fire"),
+                _ => {
+                    self.err(
+                        Diagnostic::error(
+                            Code::FireOutsideDetector,
+                            s.span,
+                            format!("`fire` is not allowed in {}", self.kind.name()),
+                        )
+                        .with_help("only a SensorEvent's detector fires its event; use `emit Event(...)` here"),
+                    );
+                    self.args_unchecked(args);
+                }
+            },
+            StmtKind::When { cond, body } => {
+                if !matches!(self.kind, BodyKind::Detector(_)) {
+                    self.err(
+                        Diagnostic::error(
+                            Code::WhenOutsideDetector,
+                            s.span,
+                            format!("`when` is not allowed in {}", self.kind.name()),
+                        )
+                        .with_help("`when` is edge-triggered detector code; use `if` here"),
+                    );
+                }
+                self.cond(cond);
+                self.block(body);
+            }
+            StmtKind::Op {
+                op,
+                behaviour,
+                args,
+            } => {
+                if self.kind != BodyKind::Rule {
+                    self.err(
+                        Diagnostic::error(
+                            Code::OpOutsideRule,
+                            s.span,
+                            format!("`{}` is not allowed in {}", op.name(), self.kind.name()),
+                        )
+                        .with_help("behaviour operations belong in an EventRule; emit an event and handle it in a rule"),
+                    );
+                }
+                let Some(b) = self.syms.expect_behaviour(behaviour, self.diags) else {
+                    self.args_unchecked(args);
+                    return;
+                };
+                let params = &self.syms.behaviours[b as usize].params;
+                if *op == BehaviourOp::Join {
+                    if args.len() != params.len() {
+                        self.err(Diagnostic::error(
+                            Code::BehaviourArity,
+                            s.span,
+                            format!(
+                                "`${}` takes {} argument{}, but {} {} given",
+                                behaviour.name,
+                                params.len(),
+                                plural(params.len()),
+                                args.len(),
+                                was_were(args.len())
+                            ),
+                        ));
+                    }
+                    for (a, p) in args.iter().zip(params.iter()) {
+                        self.expect(a, p.1);
+                    }
+                    self.args_unchecked(args.get(params.len()..).unwrap_or(&[]));
+                } else if !args.is_empty() {
+                    self.err(Diagnostic::error(
+                        Code::BehaviourArity,
+                        s.span,
+                        format!("`{}` takes no arguments", op.name()),
+                    ));
+                    self.args_unchecked(args);
+                }
+            }
+            StmtKind::Handler(h) => {
+                if self.kind != BodyKind::Rule {
+                    self.err(Diagnostic::error(
+                        Code::HandlerOutsideRule,
+                        h.event.span,
+                        format!("an event handler is not allowed in {}", self.kind.name()),
+                    ));
+                }
+                // Nested handler bodies are separate bodies, checked by the
+                // rule pass (`super::check_handler`).
+            }
+            StmtKind::Error => {}
+        }
+    }
+
+    fn loop_body(&mut self, body: &Block) {
+        self.loop_depth += 1;
+        self.block(body);
+        self.loop_depth -= 1;
+    }
+
+    fn only_in_behaviour(&mut self, span: Span, what: &str) {
+        if self.kind != BodyKind::Behaviour {
+            self.err(
+                Diagnostic::error(
+                    Code::WaitOutsideBehaviour,
+                    span,
+                    format!("`{what}` is not allowed in {}", self.kind.name()),
+                )
+                .with_help("only a behaviour's body may wait; detectors, hooks, rules and functions run to completion"),
+            );
+        }
+    }
+
+    fn ret(&mut self, span: Span, value: Option<&Expr>) {
+        match (self.kind, value) {
+            (BodyKind::Function(want), Some(v)) => {
+                if want == Type::Unit {
+                    self.err(
+                        Diagnostic::error(
+                            Code::TypeMismatch,
+                            v.span,
+                            "this function returns nothing, but `return` has a value",
+                        )
+                        .with_help("declare the result type: `fn name(...) -> type`"),
+                    );
+                    self.expr(v, None);
+                } else {
+                    self.expect(v, want);
+                }
+            }
+            (BodyKind::Function(want), None) if want != Type::Unit => {
+                self.err(Diagnostic::error(
+                    Code::TypeMismatch,
+                    span,
+                    format!("`return` needs a value of type `{want}`"),
+                ));
+            }
+            (_, Some(v)) if !matches!(self.kind, BodyKind::Function(_)) => {
+                self.err(
+                    Diagnostic::error(
+                        Code::ReturnOutsideFn,
+                        v.span,
+                        format!("`return` with a value in {}", self.kind.name()),
+                    )
+                    .with_help("`return;` ends the body; only functions return values"),
+                );
+                self.expr(v, None);
+            }
+            _ => {}
+        }
+    }
+
+    fn assign(
+        &mut self,
+        target: &Ident,
+        op: AssignOp,
+        value: &Expr,
+        target_ref: &std::cell::Cell<NameRef>,
+    ) {
+        let (r, ty) = if let Some(l) = self.lookup_local(&target.name) {
+            if !l.assignable {
+                let (id, ty) = (l.id, l.ty);
+                self.err(Diagnostic::error(
+                    Code::NotAssignable,
+                    target.span,
+                    format!("cannot assign to `{}`: parameters, bindings and loop variables are read-only", target.name),
+                ).with_help(format!("copy it first: `let {0}2 = {0};`", target.name)));
+                (NameRef::Local(id), Some(ty))
+            } else {
+                (NameRef::Local(l.id), Some(l.ty))
+            }
+        } else if let Some(g) = self.syms.global(&target.name) {
+            (NameRef::Global(g), Some(self.globals[g as usize]))
+        } else if let Some(sn) = self.syms.sensor(&target.name) {
+            self.err(
+                Diagnostic::error(
+                    Code::NotAssignable,
+                    target.span,
+                    format!(
+                        "cannot assign to sensor `{}`: sensors are inputs, latched by the host",
+                        target.name
+                    ),
+                )
+                .with_help("keep derived state in a `var`"),
+            );
+            (NameRef::Sensor(sn), None)
+        } else {
+            self.unknown_name(target);
+            (NameRef::Unresolved, None)
+        };
+        target_ref.set(r);
+        let Some(ty) = ty else {
+            self.value(value, None);
+            return;
+        };
+        let bop = match op {
+            AssignOp::Set => {
+                self.expect(value, ty);
+                return;
+            }
+            AssignOp::Add => BinaryOp::Add,
+            AssignOp::Sub => BinaryOp::Sub,
+            AssignOp::Mul => BinaryOp::Mul,
+            AssignOp::Div => BinaryOp::Div,
+        };
+        let Some(vt) = self.value(value, Some(ty)) else {
+            return;
+        };
+        match binary_type(bop, ty, vt) {
+            Some(t) if t == ty => {}
+            _ => self.err(Diagnostic::error(
+                Code::BadOperands,
+                value.span,
+                format!(
+                    "`{}=` cannot combine `{ty}` with `{vt}` into `{ty}`",
+                    bop.symbol()
+                ),
+            )),
+        }
+    }
+
+    /// The values of `fire(...)` or `emit E(...)` against the event's outputs.
+    fn event_values(&mut self, ev: u32, args: &[Expr], span: Span, what: &str) {
+        let info = &self.syms.events[ev as usize];
+        let outs: Vec<Type> = info.outputs.iter().map(|o| o.1).collect();
+        if args.len() != outs.len() {
+            self.err(Diagnostic::error(
+                Code::EventArity,
+                span,
+                format!(
+                    "`@{}` carries {} value{}, but `{what}` gives {}",
+                    info.name,
+                    outs.len(),
+                    plural(outs.len()),
+                    args.len()
+                ),
+            ));
+        }
+        for (a, t) in args.iter().zip(outs.iter()) {
+            self.expect(a, *t);
+        }
+        self.args_unchecked(args.get(outs.len()..).unwrap_or(&[]));
+    }
+
+    fn args_unchecked(&mut self, args: &[Expr]) {
+        for a in args {
+            self.value(a, None);
+        }
+    }
+
+    // ----------------------------------------------------------- expressions
+
+    /// A condition: a `bool`.
+    pub fn cond(&mut self, e: &Expr) {
+        self.expect(e, Type::Bool);
+    }
+
+    /// Checks `e` against `want`, reporting a mismatch.
+    pub fn expect(&mut self, e: &Expr, want: Type) -> Option<Type> {
+        let got = self.value(e, Some(want))?;
+        if got != want {
+            self.err(
+                Diagnostic::error(
+                    Code::TypeMismatch,
+                    e.span,
+                    format!("expected `{want}`, found `{got}`"),
+                )
+                .with_help(conversion_help(got, want)),
+            );
+        }
+        Some(got)
+    }
+
+    /// An expression that must have a value (not a call returning nothing).
+    pub fn value(&mut self, e: &Expr, hint: Option<Type>) -> Option<Type> {
+        let t = self.expr(e, hint)?;
+        if t == Type::Unit {
+            self.err(Diagnostic::error(
+                Code::UnitValue,
+                e.span,
+                "this call returns nothing, so it has no value to use",
+            ));
+            return None;
+        }
+        Some(t)
+    }
+
+    /// The type of `e`, or `None` after an error was reported. `hint` is
+    /// the type the context wants, used only to type integer literals.
+    pub fn expr(&mut self, e: &Expr, hint: Option<Type>) -> Option<Type> {
+        let t = match &e.kind {
+            ExprKind::Int(_) if hint == Some(Type::Float) => Type::Float,
+            ExprKind::Int(_) => Type::Int,
+            ExprKind::Float(_) => Type::Float,
+            ExprKind::Bool(_) => Type::Bool,
+            ExprKind::Str(_) => Type::String,
+            ExprKind::Duration(_) | ExprKind::TimeOfDay(_) => Type::Duration,
+            ExprKind::Name(id, r) => {
+                let (resolved, t) = self.name(id)?;
+                r.set(resolved);
+                t
+            }
+            ExprKind::Call(callee, args, target) => self.call(e.span, callee, args, target)?,
+            ExprKind::Unary(UnaryOp::Neg, a) => {
+                let t = self.value(a, hint)?;
+                if !matches!(t, Type::Int | Type::Float | Type::Duration) {
+                    self.err(Diagnostic::error(
+                        Code::BadOperands,
+                        e.span,
+                        format!("`-` is not defined on `{t}`"),
+                    ));
+                    return None;
+                }
+                t
+            }
+            ExprKind::Unary(UnaryOp::Not, a) => {
+                self.expect(a, Type::Bool)?;
+                Type::Bool
+            }
+            ExprKind::Binary(op, a, b) => self.binary(e.span, *op, a, b, hint)?,
+            ExprKind::Error => return None,
+        };
+        e.ty.set(t);
+        Some(t)
+    }
+
+    fn name(&mut self, id: &Ident) -> Option<(NameRef, Type)> {
+        if let Some(l) = self.lookup_local(&id.name) {
+            return Some((NameRef::Local(l.id), l.ty));
+        }
+        if let Some(g) = self.syms.global(&id.name) {
+            if self.kind == BodyKind::GlobalInit {
+                self.err(
+                    Diagnostic::error(
+                        Code::NotConstant,
+                        id.span,
+                        "a global's initial value must be a constant",
+                    )
+                    .with_help("use literals and operators only"),
+                );
+                return None;
+            }
+            return Some((NameRef::Global(g), self.globals[g as usize]));
+        }
+        if let Some(s) = self.syms.sensor(&id.name) {
+            if self.kind == BodyKind::GlobalInit {
+                self.err(Diagnostic::error(
+                    Code::NotConstant,
+                    id.span,
+                    "a global's initial value must be a constant",
+                ));
+                return None;
+            }
+            return Some((NameRef::Sensor(s), self.syms.sensors[s as usize].ty));
+        }
+        self.unknown_name(id);
+        None
+    }
+
+    fn unknown_name(&mut self, id: &Ident) {
+        let locals: Vec<&str> = self
+            .scopes
+            .iter()
+            .flat_map(|s| s.iter().map(|l| l.name.as_str()))
+            .collect();
+        let mut d = Diagnostic::error(
+            Code::UnknownName,
+            id.span,
+            format!("no variable, parameter or sensor named `{}`", id.name),
+        );
+        if let Some(c) = did_you_mean(
+            &id.name,
+            locals.iter().copied().chain(self.syms.value_names()),
+        ) {
+            d = d.with_help(format!("did you mean `{c}`?"));
+        } else if self.syms.event(&id.name).is_some() {
+            d = d.with_help(format!(
+                "`{0}` is an event; write `@{0}` in a rule",
+                id.name
+            ));
+        } else if self.syms.behaviour(&id.name).is_some() {
+            d = d.with_help(format!(
+                "`{0}` is a behaviour; write `${0}` in a rule",
+                id.name
+            ));
+        }
+        self.err(d);
+    }
+
+    fn call(
+        &mut self,
+        span: Span,
+        callee: &Ident,
+        args: &[Expr],
+        target: &std::cell::Cell<CallTarget>,
+    ) -> Option<Type> {
+        if self.kind == BodyKind::GlobalInit {
+            self.err(
+                Diagnostic::error(
+                    Code::NotConstant,
+                    span,
+                    "a global's initial value must be a constant",
+                )
+                .with_help(
+                    "use literals and operators only; compute it in a rule or behaviour instead",
+                ),
+            );
+            return None;
+        }
+        let syms = self.syms;
+        if let Some(f) = syms.function(&callee.name) {
+            target.set(CallTarget::Fn(f));
+            let info = &syms.fns[f as usize];
+            self.fixed_args(span, &callee.name, &info.params, args);
+            return Some(info.ret);
+        }
+        if let Some(x) = syms.extern_fn(&callee.name) {
+            target.set(CallTarget::Extern(x));
+            let info = &syms.externs[x as usize];
+            if info.is_async && self.kind != BodyKind::Behaviour {
+                self.err(
+                    Diagnostic::error(
+                        Code::AsyncOutsideBehaviour,
+                        span,
+                        format!("`{}` is async: it blocks until the host completes it, which {} cannot do", callee.name, self.kind.name()),
+                    )
+                    .with_help("call it from a behaviour's body, which can wait"),
+                );
+            }
+            self.fixed_args(span, &callee.name, &info.params, args);
+            return Some(info.ret);
+        }
+        let candidates: Vec<_> = overloads(&callee.name).collect();
+        if candidates.is_empty() {
+            let mut d = Diagnostic::error(
+                Code::UnknownFunction,
+                callee.span,
+                format!("no function named `{}`", callee.name),
+            );
+            if let Some(c) = did_you_mean(&callee.name, syms.function_names()) {
+                d = d.with_help(format!("did you mean `{c}`?"));
+            } else {
+                d = d.with_help(format!(
+                    "declare it with `fn {0}(...)` or `extern fn {0}(...);`",
+                    callee.name
+                ));
+            }
+            self.err(d);
+            self.args_unchecked(args);
+            return None;
+        }
+        // Overloaded natives: type the arguments on their own, then let
+        // integer literals become floats if that is what makes one match.
+        let mut types = Vec::with_capacity(args.len());
+        for a in args {
+            types.push(self.value(a, None));
+        }
+        let types: Vec<Type> = types.into_iter().collect::<Option<_>>()?;
+        let mut chosen = None;
+        for (id, sig) in &candidates {
+            match sig.params {
+                Params::Variadic => chosen = Some((*id, sig.ret)),
+                Params::Fixed(p) if p == types.as_slice() => chosen = Some((*id, sig.ret)),
+                Params::Fixed(_) => continue,
+            }
+            break;
+        }
+        if chosen.is_none() {
+            for (id, sig) in &candidates {
+                let Params::Fixed(p) = sig.params else {
+                    continue;
+                };
+                let fits = p.len() == args.len()
+                    && p.iter()
+                        .zip(args.iter().zip(&types))
+                        .all(|(want, (a, got))| {
+                            want == got
+                                || (*want == Type::Float && *got == Type::Int && is_flexible(a))
+                        });
+                if fits {
+                    for (want, a) in p.iter().zip(args) {
+                        if *want == Type::Float {
+                            self.expr(a, Some(Type::Float));
+                        }
+                    }
+                    chosen = Some((*id, sig.ret));
+                    break;
+                }
+            }
+        }
+        match chosen {
+            Some((id, ret)) => {
+                target.set(CallTarget::Native(id));
+                Some(ret)
+            }
+            None => {
+                let shown: Vec<String> = types.iter().map(|t| t.to_string()).collect();
+                let mut d = Diagnostic::error(
+                    Code::NoOverload,
+                    span,
+                    format!("`{}` does not take ({})", callee.name, shown.join(", ")),
+                );
+                for (_, sig) in &candidates {
+                    if let Params::Fixed(p) = sig.params {
+                        let ps: Vec<&str> = p.iter().map(|t| t.name()).collect();
+                        d = d.with_note(format!(
+                            "`{}({}) -> {}`",
+                            callee.name,
+                            ps.join(", "),
+                            sig.ret
+                        ));
+                    }
+                }
+                self.err(d);
+                None
+            }
+        }
+    }
+
+    fn fixed_args(&mut self, span: Span, name: &str, params: &[Type], args: &[Expr]) {
+        if params.len() != args.len() {
+            self.err(Diagnostic::error(
+                Code::CallArity,
+                span,
+                format!(
+                    "`{name}` takes {} argument{}, but {} {} given",
+                    params.len(),
+                    plural(params.len()),
+                    args.len(),
+                    was_were(args.len())
+                ),
+            ));
+        }
+        for (a, p) in args.iter().zip(params) {
+            self.expect(a, *p);
+        }
+        self.args_unchecked(args.get(params.len()..).unwrap_or(&[]));
+    }
+
+    fn binary(
+        &mut self,
+        span: Span,
+        op: BinaryOp,
+        a: &Expr,
+        b: &Expr,
+        hint: Option<Type>,
+    ) -> Option<Type> {
+        if matches!(op, BinaryOp::And | BinaryOp::Or) {
+            let x = self.expect(a, Type::Bool);
+            let y = self.expect(b, Type::Bool);
+            x?;
+            y?;
+            return Some(Type::Bool);
+        }
+        let hint = if op.is_comparison() { None } else { hint };
+        // Type the side that is not a bare literal first, so that the
+        // literal can follow it (`2 * x` with `x: float`).
+        let (ta, tb) = if is_flexible(a) && !is_flexible(b) {
+            let tb = self.value(b, hint);
+            let ta = self.value(a, tb.or(hint));
+            (ta?, tb?)
+        } else {
+            let ta = self.value(a, hint);
+            let tb = self.value(b, ta.or(hint));
+            (ta?, tb?)
+        };
+        match binary_type(op, ta, tb) {
+            Some(t) => Some(t),
+            None => {
+                let mut d = Diagnostic::error(
+                    Code::BadOperands,
+                    span,
+                    format!("`{}` is not defined on `{ta}` and `{tb}`", op.symbol()),
+                );
+                if (ta, tb) == (Type::Int, Type::Float) || (ta, tb) == (Type::Float, Type::Int) {
+                    d = d.with_help("convert one side: `float(n)` or `int(x)`");
+                }
+                self.err(d);
+                None
+            }
+        }
+    }
+}
+
+/// An expression made only of integer literals and arithmetic, whose type
+/// follows its context.
+fn is_flexible(e: &Expr) -> bool {
+    match &e.kind {
+        ExprKind::Int(_) => true,
+        ExprKind::Unary(UnaryOp::Neg, a) => is_flexible(a),
+        ExprKind::Binary(op, a, b) => {
+            matches!(
+                op,
+                BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul | BinaryOp::Div | BinaryOp::Rem
+            ) && is_flexible(a)
+                && is_flexible(b)
+        }
+        _ => false,
+    }
+}
+
+/// The result type of `a op b`, if the operator is defined on those types.
+/// This table is the one `spec/semantics.md` gives.
+pub fn binary_type(op: BinaryOp, a: Type, b: Type) -> Option<Type> {
+    use BinaryOp::*;
+    use Type::*;
+    match (op, a, b) {
+        (And | Or, Bool, Bool) => Some(Bool),
+        (Eq | Ne, x, y) if x == y && x != Unit => Some(Bool),
+        (Lt | Le | Gt | Ge, x, y) if x == y && x.is_ordered() => Some(Bool),
+        (Add, Int, Int) | (Sub, Int, Int) | (Mul, Int, Int) | (Div, Int, Int) | (Rem, Int, Int) => {
+            Some(Int)
+        }
+        (Add | Sub | Mul | Div | Rem, Float, Float) => Some(Float),
+        (Add | Sub | Rem, Duration, Duration) => Some(Duration),
+        (Mul, Duration, Int | Float) | (Mul, Int | Float, Duration) => Some(Duration),
+        (Div, Duration, Int | Float) => Some(Duration),
+        (Div, Duration, Duration) => Some(Float),
+        (Add, String, String) => Some(String),
+        _ => None,
+    }
+}
+
+fn conversion_help(got: Type, want: Type) -> String {
+    match (got, want) {
+        (Type::Int, Type::Float) => "convert with `float(n)`".to_owned(),
+        (Type::Float, Type::Int) => "convert with `int(x)` (truncates toward zero)".to_owned(),
+        (_, Type::String) => format!("convert with `string(x)`"),
+        (Type::Float, Type::Duration) => "make a duration with `seconds(x)`".to_owned(),
+        (Type::Int, Type::Duration) => {
+            "make a duration with a unit: `500ms`, or `millis_to_duration(n)`".to_owned()
+        }
+        (Type::Duration, Type::Float) => "convert with `secs(d)`".to_owned(),
+        (Type::Duration, Type::Int) => "convert with `millis(d)`".to_owned(),
+        _ => format!("a `{want}` is needed here"),
+    }
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 {
+        ""
+    } else {
+        "s"
+    }
+}
+
+fn was_were(n: usize) -> &'static str {
+    if n == 1 {
+        "was"
+    } else {
+        "were"
+    }
+}

@@ -1,0 +1,322 @@
+//! Semantic analysis: everything between the tree and the code generator.
+//!
+//! The passes, in order:
+//! 1. [`symbols`]: collect declarations (duplicates, sensors, resources);
+//! 2. [`check`]: check every body (names, types, arity, placement);
+//! 3. [`realtime`]: detectors, hooks and rule bodies must be loop-free and
+//!    non-recursive; compute their static instruction bounds;
+//! 4. [`priority`]: the rule priority graph, its cycles and numeric levels.
+
+pub mod check;
+pub mod priority;
+pub mod realtime;
+pub mod symbols;
+
+use crate::ast::*;
+use crate::diagnostic::{Code, Diagnostic};
+use crate::span::Span;
+use check::{BodyChecker, BodyKind};
+use rpl_bytecode::Type;
+pub use symbols::{EventKind, Symbols};
+
+/// One handler of a rule: the top handler first, then nested ones in
+/// preorder.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandlerInfo {
+    /// The event it handles, by index.
+    pub event: u32,
+    /// The enclosing handler, by index in the same rule; `None` for the top.
+    pub parent: Option<u32>,
+    /// Nesting depth: 0 for the top handler.
+    pub depth: u32,
+    /// Static bound on the operations its guard and body execute.
+    pub bound: u64,
+    pub span: Span,
+}
+
+/// A top-level EventRule, analysed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RuleInfo {
+    /// The event of its top handler.
+    pub event: u32,
+    /// Numeric priority: higher runs first and wins resources.
+    pub level: u32,
+    /// The rules it preempts with `>>`, by index.
+    pub preempts: Vec<u32>,
+    pub handlers: Vec<HandlerInfo>,
+    pub span: Span,
+}
+
+/// Static bounds of the code that must run to completion inside a tick.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Bounds {
+    /// Per event with a detector: (event index, bound).
+    pub detectors: Vec<(u32, u64)>,
+    /// Per hook: (behaviour index, hook, bound).
+    pub hooks: Vec<(u32, HookKind, u64)>,
+}
+
+/// What the checks learned about a program, for the code generator.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Analysis {
+    pub symbols: Symbols,
+    /// The type of every global, by index.
+    pub global_types: Vec<Type>,
+    pub rules: Vec<RuleInfo>,
+    pub bounds: Bounds,
+}
+
+/// Runs every check on `program`; returns the analysis and the findings.
+pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
+    let mut diags = Vec::new();
+    let syms = symbols::collect(program, &mut diags);
+
+    let mut global_types: Vec<Type> = syms.globals.iter().map(|g| g.ty).collect();
+    for item in &program.items {
+        let Item::Global(g) = item else { continue };
+        let Some(i) = syms.global(&g.name.name) else {
+            continue;
+        };
+        if syms.globals[i as usize].span != g.name.span {
+            continue; // a duplicate, already reported
+        }
+        let declared = global_types[i as usize];
+        let mut c = BodyChecker::new(&syms, &global_types, &mut diags, BodyKind::GlobalInit);
+        let got = if declared == Type::Unit {
+            c.value(&g.init, None)
+        } else {
+            c.expect(&g.init, declared)
+        };
+        if declared == Type::Unit {
+            global_types[i as usize] = got.unwrap_or(Type::Int);
+        }
+    }
+
+    let mut rules = Vec::new();
+    for item in &program.items {
+        match item {
+            Item::Fn(f) => check_fn(&syms, &global_types, f, &mut diags),
+            Item::Event(e) => {
+                if let EventSource::Detector(body) = &e.source {
+                    if let Some(ev) = syms.event(&e.name.name) {
+                        if syms.events[ev as usize].span == e.name.span {
+                            let mut c = BodyChecker::new(
+                                &syms,
+                                &global_types,
+                                &mut diags,
+                                BodyKind::Detector(ev),
+                            );
+                            c.block(body);
+                        }
+                    }
+                }
+            }
+            Item::Behaviour(b) => {
+                let params: Vec<(String, Type)> = match syms.behaviour(&b.name.name) {
+                    Some(i) => syms.behaviours[i as usize].params.clone(),
+                    None => Vec::new(),
+                };
+                let mut c = BodyChecker::new(&syms, &global_types, &mut diags, BodyKind::Behaviour);
+                for (n, t) in &params {
+                    c.param(n, *t);
+                }
+                c.block(&b.body);
+                let mut seen: Vec<HookKind> = Vec::new();
+                for h in &b.hooks {
+                    if seen.contains(&h.kind) {
+                        diags.push(Diagnostic::error(
+                            Code::Duplicate,
+                            h.span,
+                            format!("`on {}` is given twice", h.kind.name()),
+                        ));
+                    }
+                    seen.push(h.kind);
+                    let mut c = BodyChecker::new(&syms, &global_types, &mut diags, BodyKind::Hook);
+                    for (n, t) in &params {
+                        c.param(n, *t);
+                    }
+                    c.block(&h.body);
+                }
+            }
+            Item::Rule(r) => {
+                let mut handlers = Vec::new();
+                check_handler(
+                    &syms,
+                    &global_types,
+                    &r.handler,
+                    None,
+                    0,
+                    &mut handlers,
+                    &mut diags,
+                );
+                let event = handlers.first().map_or(u32::MAX, |h: &HandlerInfo| h.event);
+                rules.push(RuleInfo {
+                    event,
+                    level: 0,
+                    preempts: Vec::new(),
+                    handlers,
+                    span: r.span,
+                });
+            }
+            Item::Sensor(_)
+            | Item::Extern(_)
+            | Item::Resource(_)
+            | Item::Global(_)
+            | Item::Error(_) => {}
+        }
+    }
+
+    let bounds = realtime::check(program, &syms, &mut rules, &mut diags);
+    priority::assign_levels(program, &syms, &mut rules, &mut diags);
+
+    let analysis = Analysis {
+        symbols: syms,
+        global_types,
+        rules,
+        bounds,
+    };
+    (analysis, diags)
+}
+
+fn check_fn(syms: &Symbols, globals: &[Type], f: &FnDecl, diags: &mut Vec<Diagnostic>) {
+    let Some(i) = syms.function(&f.name.name) else {
+        return;
+    };
+    let info = &syms.fns[i as usize];
+    if info.span != f.name.span {
+        return;
+    }
+    let mut c = BodyChecker::new(syms, globals, diags, BodyKind::Function(info.ret));
+    for (p, t) in f.params.iter().zip(&info.params) {
+        c.param(&p.name.name, *t);
+    }
+    c.block(&f.body);
+    if info.ret != Type::Unit && !always_returns(&f.body) {
+        let end = Span::new(f.body.span.end as usize - 1, f.body.span.end as usize);
+        diags.push(
+            Diagnostic::error(
+                Code::MissingReturn,
+                end,
+                format!(
+                    "`{}` may reach its end without returning a `{}`",
+                    f.name.name, info.ret
+                ),
+            )
+            .with_label(f.name.span, "declared here")
+            .with_help("add a `return` on every path"),
+        );
+    }
+}
+
+/// Checks a handler (a rule's top handler or a nested one) and, through its
+/// body, the handlers nested in it. Each handler body is a body of its own:
+/// it runs when its event occurs, so it sees its own bindings, globals and
+/// sensors, not the locals of the body around it.
+fn check_handler(
+    syms: &Symbols,
+    globals: &[Type],
+    h: &Handler,
+    parent: Option<u32>,
+    depth: u32,
+    out: &mut Vec<HandlerInfo>,
+    diags: &mut Vec<Diagnostic>,
+) {
+    let ev = syms.expect_event(&h.event, diags);
+    let outputs: Vec<(String, Type)> =
+        ev.map_or(Vec::new(), |e| syms.events[e as usize].outputs.clone());
+    if ev.is_some() && h.bindings.len() > outputs.len() {
+        let extra = &h.bindings[outputs.len()..];
+        diags.push(Diagnostic::error(
+            Code::EventArity,
+            extra[0].span.to(extra[extra.len() - 1].span),
+            format!(
+                "`@{}` carries {} value{}, but {} bindings are given",
+                h.event.name,
+                outputs.len(),
+                if outputs.len() == 1 { "" } else { "s" },
+                h.bindings.len()
+            ),
+        ));
+    }
+    let mut c = BodyChecker::new(syms, globals, diags, BodyKind::Rule);
+    for (i, b) in h.bindings.iter().enumerate() {
+        let ty = outputs.get(i).map_or(Type::Int, |o| o.1);
+        c.param(&b.name, ty);
+    }
+    if let Some(g) = &h.guard {
+        c.cond(g);
+    }
+    c.block(&h.body);
+    let me = out.len() as u32;
+    out.push(HandlerInfo {
+        event: ev.unwrap_or(u32::MAX),
+        parent,
+        depth,
+        bound: 0,
+        span: h.span,
+    });
+    for s in &h.body.stmts {
+        if let StmtKind::Handler(inner) = &s.kind {
+            check_handler(syms, globals, inner, Some(me), depth + 1, out, diags);
+        }
+    }
+    for s in &h.body.stmts {
+        misplaced_handlers(s, diags);
+    }
+}
+
+/// Handlers inside `if` or other blocks of a rule body are not allowed:
+/// arming is static, decided by the rule's shape alone.
+fn misplaced_handlers(s: &Stmt, diags: &mut Vec<Diagnostic>) {
+    let mut blocks: Vec<&Block> = Vec::new();
+    match &s.kind {
+        StmtKind::If { arms, els } => {
+            blocks.extend(arms.iter().map(|a| &a.1));
+            blocks.extend(els.iter());
+        }
+        StmtKind::While { body, .. }
+        | StmtKind::Loop(body)
+        | StmtKind::For { body, .. }
+        | StmtKind::When { body, .. } => blocks.push(body),
+        _ => {}
+    }
+    for b in blocks {
+        for inner in &b.stmts {
+            if let StmtKind::Handler(h) = &inner.kind {
+                diags.push(
+                    Diagnostic::error(
+                        Code::HandlerOutsideRule,
+                        h.event.span,
+                        "a nested handler must be directly in a rule or handler body",
+                    )
+                    .with_help("handlers are armed when their rule activates; use a `when` guard for conditions"),
+                );
+            }
+            misplaced_handlers(inner, diags);
+        }
+    }
+}
+
+/// Whether every path through `b` ends in `return` (or never ends).
+pub fn always_returns(b: &Block) -> bool {
+    b.stmts.iter().any(|s| match &s.kind {
+        StmtKind::Return(_) => true,
+        StmtKind::If { arms, els: Some(e) } => {
+            arms.iter().all(|a| always_returns(&a.1)) && always_returns(e)
+        }
+        StmtKind::Loop(body) => !breaks(body),
+        _ => false,
+    })
+}
+
+/// Whether `b` contains a `break` for the loop around it.
+fn breaks(b: &Block) -> bool {
+    b.stmts.iter().any(|s| match &s.kind {
+        StmtKind::Break => true,
+        StmtKind::If { arms, els } => {
+            arms.iter().any(|a| breaks(&a.1)) || els.as_ref().is_some_and(breaks)
+        }
+        StmtKind::When { body, .. } => breaks(body),
+        _ => false,
+    })
+}

@@ -1,0 +1,10 @@
+//! The RPL standard library.
+//!
+//! Natives are registered in one table of (name, signature) rows
+//! ([`NATIVES`]); the compiler resolves and type-checks calls against it and
+//! the VM (a later crate) dispatches on the row's index. Names may be
+//! overloaded on their parameter types (`abs(int)`, `abs(float)`).
+
+mod registry;
+
+pub use registry::{lookup, overloads, NativeId, NativeSig, Params, NATIVES};

@@ -100,9 +100,6 @@ codes! {
     PriorityCycle = "E0500", Error, "cycle in rule priorities";
     SelfRelation = "W0501", Warning, "rule names its own event in a relation";
     RelationWithoutRules = "W0502", Warning, "relation names an event no rule handles";
-    // Other warnings.
-    UnusedBinding = "W0600", Warning, "more bindings than the event has values";
-    HandlerNeverArmed = "W0601", Warning, "nested handler on an event that can never occur";
 }
 
 impl fmt::Display for Code {

@@ -352,10 +352,24 @@ impl Iterator for Lexer<'_> {
             let range = self.inner.span();
             match tok {
                 Ok(tok) => return Some(Ok((range.start, tok, range.end))),
-                Err(kind) => self.errors.push(LexError {
-                    kind,
-                    span: Span::new(range.start, range.end),
-                }),
+                Err(kind) => {
+                    // A bad literal still stands for a literal, so the
+                    // parser goes on without a second, confusing error.
+                    let stand_in = match kind {
+                        LexErrorKind::UnterminatedString | LexErrorKind::BadEscape => Some(Token::Str(String::new())),
+                        LexErrorKind::IntOutOfRange => Some(Token::Int(0)),
+                        LexErrorKind::BadDuration => Some(Token::Duration(0)),
+                        LexErrorKind::BadTimeOfDay => Some(Token::TimeOfDay(0)),
+                        LexErrorKind::UnexpectedChar | LexErrorKind::UnterminatedComment => None,
+                    };
+                    self.errors.push(LexError {
+                        kind,
+                        span: Span::new(range.start, range.end),
+                    });
+                    if let Some(tok) = stand_in {
+                        return Some(Ok((range.start, tok, range.end)));
+                    }
+                }
             }
         }
     }

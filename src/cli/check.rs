@@ -1,0 +1,91 @@
+//! `rpl check FILE...`
+
+use super::{Color, Format, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use codespan_reporting::term::termcolor::{ColorChoice, StandardStream, WriteColor};
+use rpl_compiler::diagnostic::line_col;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool) -> i32 {
+    let choice = match color {
+        Color::Always => ColorChoice::Always,
+        Color::Never => ColorChoice::Never,
+        Color::Auto if std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none() => {
+            ColorChoice::Auto
+        }
+        Color::Auto => ColorChoice::Never,
+    };
+    let mut err = StandardStream::stderr(choice);
+    let (mut errors, mut warnings, mut unreadable) = (0usize, 0usize, false);
+    for path in files {
+        let name = path.display().to_string();
+        let source = match read_source(path) {
+            Ok(s) => s,
+            Err(ReadError::Io(e)) => {
+                let _ = writeln!(err, "error: cannot read `{name}`: {e}");
+                unreadable = true;
+                continue;
+            }
+            Err(ReadError::NotUtf8(offset)) => {
+                let _ = writeln!(
+                    err,
+                    "error[E0001]: `{name}` is not UTF-8 text (invalid byte at offset {offset})"
+                );
+                errors += 1;
+                continue;
+            }
+        };
+        let checked = rpl_compiler::check(&source);
+        for d in &checked.diagnostics {
+            if d.is_error() {
+                errors += 1;
+            } else {
+                warnings += 1;
+            }
+            let _ = match format {
+                Format::Human => d.render(&name, &source, &mut err as &mut dyn WriteColor),
+                Format::Short => {
+                    let (line, col) = line_col(&source, d.span.start as usize);
+                    let sev = if d.is_error() { "error" } else { "warning" };
+                    writeln!(err, "{name}:{line}:{col}: {sev}[{}]: {}", d.code, d.message)
+                }
+            };
+        }
+    }
+    let failed = errors > 0 || (deny_warnings && warnings > 0);
+    let summary = format!(
+        "{} file{} checked: {errors} error{}, {warnings} warning{}",
+        files.len(),
+        s(files.len()),
+        s(errors),
+        s(warnings)
+    );
+    let _ = writeln!(err, "{summary}");
+    if unreadable {
+        EXIT_USAGE
+    } else if failed {
+        EXIT_ERRORS
+    } else {
+        EXIT_OK
+    }
+}
+
+fn s(n: usize) -> &'static str {
+    if n == 1 {
+        ""
+    } else {
+        "s"
+    }
+}
+
+pub enum ReadError {
+    Io(std::io::Error),
+    /// Offset of the first byte that is not UTF-8.
+    NotUtf8(usize),
+}
+
+/// Reads a source file as UTF-8 text.
+pub fn read_source(path: &Path) -> Result<String, ReadError> {
+    let bytes = std::fs::read(path).map_err(ReadError::Io)?;
+    String::from_utf8(bytes).map_err(|e| ReadError::NotUtf8(e.utf8_error().valid_up_to()))
+}

@@ -1,0 +1,77 @@
+//! Command-line parsing and dispatch. Every command returns its exit code;
+//! nothing here panics on user input.
+//!
+//! Exit codes: 0 success, 1 the input has errors, 2 usage error (bad flags,
+//! a file that cannot be read).
+
+mod check;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// Exit code: the command succeeded.
+pub const EXIT_OK: i32 = 0;
+/// Exit code: the input has errors.
+pub const EXIT_ERRORS: i32 = 1;
+/// Exit code: the command line was wrong, or a file could not be read.
+pub const EXIT_USAGE: i32 = 2;
+
+#[derive(Parser)]
+#[command(name = "rpl", version, about = "RPL: a robot programming language based on reactive agents")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Color {
+    Auto,
+    Always,
+    Never,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// rustc-style: header, file:line:col, source excerpt, help.
+    Human,
+    /// One line per diagnostic: `file:line:col: error[E0200]: message`.
+    Short,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check source files and print their diagnostics.
+    Check {
+        /// The `.rpl` files to check.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// How to print diagnostics.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+        /// When to use colour.
+        #[arg(long, value_enum, default_value = "auto")]
+        color: Color,
+        /// Treat warnings as errors.
+        #[arg(long)]
+        deny_warnings: bool,
+    },
+}
+
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_USAGE } else { EXIT_OK };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match cli.command {
+        Command::Check {
+            files,
+            format,
+            color,
+            deny_warnings,
+        } => check::run(&files, format, color, deny_warnings),
+    }
+}

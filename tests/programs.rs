@@ -50,7 +50,12 @@ fn run(path: &Path, must_fail: bool) -> Option<String> {
     let mut actual: Vec<(usize, String)> = checked
         .diagnostics
         .iter()
-        .map(|d| (line_col(&source, d.span.start as usize).0, d.code.to_string()))
+        .map(|d| {
+            (
+                line_col(&source, d.span.start as usize).0,
+                d.code.to_string(),
+            )
+        })
         .collect();
     actual.sort();
     let want = expected(&source);
@@ -68,7 +73,10 @@ fn run(path: &Path, must_fail: bool) -> Option<String> {
             .diagnostics
             .iter()
             .filter(|d| {
-                let key = (line_col(&source, d.span.start as usize).0, d.code.to_string());
+                let key = (
+                    line_col(&source, d.span.start as usize).0,
+                    d.code.to_string(),
+                );
                 !want.contains(&key)
             })
             .map(|d| d.render_plain(&name, &source))
@@ -87,7 +95,10 @@ fn run(path: &Path, must_fail: bool) -> Option<String> {
 }
 
 fn run_dir(dir: &str, must_fail: bool) {
-    let failures: Vec<String> = rpl_files(dir).iter().filter_map(|p| run(p, must_fail)).collect();
+    let failures: Vec<String> = rpl_files(dir)
+        .iter()
+        .filter_map(|p| run(p, must_fail))
+        .collect();
     assert!(failures.is_empty(), "\n{}", failures.join("\n\n"));
 }
 

@@ -356,7 +356,9 @@ impl Iterator for Lexer<'_> {
                     // A bad literal still stands for a literal, so the
                     // parser goes on without a second, confusing error.
                     let stand_in = match kind {
-                        LexErrorKind::UnterminatedString | LexErrorKind::BadEscape => Some(Token::Str(String::new())),
+                        LexErrorKind::UnterminatedString | LexErrorKind::BadEscape => {
+                            Some(Token::Str(String::new()))
+                        }
                         LexErrorKind::IntOutOfRange => Some(Token::Int(0)),
                         LexErrorKind::BadDuration => Some(Token::Duration(0)),
                         LexErrorKind::BadTimeOfDay => Some(Token::TimeOfDay(0)),

@@ -10,7 +10,9 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
     let choice = match color {
         Color::Always => ColorChoice::Always,
         Color::Never => ColorChoice::Never,
-        Color::Auto if std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none() => {
+        Color::Auto
+            if std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none() =>
+        {
             ColorChoice::Auto
         }
         Color::Auto => ColorChoice::Never,

@@ -17,7 +17,11 @@ pub const EXIT_ERRORS: i32 = 1;
 pub const EXIT_USAGE: i32 = 2;
 
 #[derive(Parser)]
-#[command(name = "rpl", version, about = "RPL: a robot programming language based on reactive agents")]
+#[command(
+    name = "rpl",
+    version,
+    about = "RPL: a robot programming language based on reactive agents"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

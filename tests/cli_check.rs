@@ -1,0 +1,136 @@
+//! `rpl check` end to end: the binary, its exit codes and its output.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn rpl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run rpl")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn temp_file(name: &str, bytes: &[u8]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rpl-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).expect("write temp file");
+    p
+}
+
+#[test]
+fn clean_case_study_exits_zero_with_its_warning() {
+    let o = rpl(&["check", "examples/elder_assistant.rpl"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    assert!(e.contains("warning[W0501]"), "{e}");
+    assert!(e.contains("1 file checked: 0 errors, 1 warning"), "{e}");
+}
+
+#[test]
+fn errors_exit_one_with_rustc_style_output() {
+    let o = rpl(&["check", "tests/programs/err/types.rpl"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("error[E0200]: expected `bool`, found `int`"),
+        "{e}"
+    );
+    assert!(e.contains("tests/programs/err/types.rpl:3:18"), "{e}");
+    assert!(e.contains("^"), "caret excerpt: {e}");
+    assert!(e.contains("10 errors"), "{e}");
+}
+
+#[test]
+fn several_files_are_all_reported() {
+    let o = rpl(&[
+        "check",
+        "--format",
+        "short",
+        "tests/programs/ok/rules.rpl",
+        "tests/programs/err/arity.rpl",
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("tests/programs/err/arity.rpl:12:13: error[E0300]")),
+        "{e}"
+    );
+    assert!(e.contains("2 files checked"), "{e}");
+}
+
+#[test]
+fn deny_warnings_turns_warnings_into_failure() {
+    let o = rpl(&[
+        "check",
+        "--deny-warnings",
+        "tests/programs/ok/case_study.rpl",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+}
+
+#[test]
+fn usage_errors_exit_two() {
+    assert_eq!(rpl(&["check"]).status.code(), Some(2));
+    assert_eq!(rpl(&["check", "--bogus", "x.rpl"]).status.code(), Some(2));
+    assert_eq!(rpl(&["frobnicate"]).status.code(), Some(2));
+    let o = rpl(&["check", "does/not/exist.rpl"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("cannot read `does/not/exist.rpl`"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn help_and_version_exit_zero() {
+    assert_eq!(rpl(&["--help"]).status.code(), Some(0));
+    assert_eq!(rpl(&["--version"]).status.code(), Some(0));
+}
+
+#[test]
+fn binary_garbage_is_an_error_not_a_panic() {
+    let bytes: Vec<u8> = (0..=255u8).cycle().take(4096).collect();
+    let p = temp_file("garbage.rpl", &bytes);
+    let o = rpl(&["check", p.to_str().expect("utf-8 path")]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("not UTF-8"), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+#[test]
+fn hostile_text_never_panics() {
+    for (i, text) in [
+        "@".repeat(10_000),
+        "{".repeat(100_000),
+        format!("var x: int = 1{};", " + 1".repeat(50_000)),
+        "\"".repeat(1001),
+        "#(>>(".repeat(3000),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let p = temp_file(&format!("hostile{i}.rpl"), text.as_bytes());
+        let o = rpl(&[
+            "check",
+            "--format",
+            "short",
+            p.to_str().expect("utf-8 path"),
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "case {i}: {e}");
+        assert!(!e.contains("panicked"), "case {i}: {e}");
+    }
+    let _ = std::fs::remove_dir_all(
+        Path::new(&std::env::temp_dir()).join(format!("rpl-cli-{}", std::process::id())),
+    );
+}

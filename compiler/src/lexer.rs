@@ -329,16 +329,31 @@ fn unescape(body: &str) -> Result<String, LexErrorKind> {
 }
 
 /// The token stream the parser consumes, with lexical errors set aside.
+///
+/// It also bounds bracket nesting: past `max_depth` open brackets it
+/// records where and ends the stream, so that no later pass recurses
+/// deeper than that.
 pub struct Lexer<'src> {
     inner: logos::Lexer<'src, Token>,
     pub errors: Vec<LexError>,
+    depth: usize,
+    max_depth: usize,
+    /// The bracket that went past `max_depth`, if one did.
+    pub too_deep: Option<Span>,
 }
 
 impl<'src> Lexer<'src> {
     pub fn new(source: &'src str) -> Self {
+        Lexer::with_max_depth(source, usize::MAX)
+    }
+
+    pub fn with_max_depth(source: &'src str, max_depth: usize) -> Self {
         Lexer {
             inner: Token::lexer(source),
             errors: Vec::new(),
+            depth: 0,
+            max_depth,
+            too_deep: None,
         }
     }
 }
@@ -347,11 +362,29 @@ impl Iterator for Lexer<'_> {
     type Item = Result<(usize, Token, usize), LexError>;
 
     fn next(&mut self) -> Option<Self::Item> {
+        if self.too_deep.is_some() {
+            return None;
+        }
         loop {
             let tok = self.inner.next()?;
             let range = self.inner.span();
             match tok {
-                Ok(tok) => return Some(Ok((range.start, tok, range.end))),
+                Ok(tok) => {
+                    match tok {
+                        Token::LParen | Token::LBrace | Token::LBracket => {
+                            self.depth += 1;
+                            if self.depth > self.max_depth {
+                                self.too_deep = Some(Span::new(range.start, range.end));
+                                return None;
+                            }
+                        }
+                        Token::RParen | Token::RBrace | Token::RBracket => {
+                            self.depth = self.depth.saturating_sub(1)
+                        }
+                        _ => {}
+                    }
+                    return Some(Ok((range.start, tok, range.end)));
+                }
                 Err(kind) => {
                     // A bad literal still stands for a literal, so the
                     // parser goes on without a second, confusing error.

@@ -89,7 +89,11 @@ pub fn parse(source: &str) -> (Program, Vec<Diagnostic>) {
         ));
         return (Program::default(), diags);
     }
-    if let Some(span) = too_deep(source) {
+    let mut lexer = Lexer::with_max_depth(source, MAX_NESTING);
+    let mut state = ParseState::default();
+    let result = grammar::ProgramParser::new().parse(&mut state, lexer.by_ref());
+    if let Some(span) = lexer.too_deep {
+        // The stream was cut short: report only why.
         diags.push(
             Diagnostic::error(
                 Code::NestingTooDeep,
@@ -100,9 +104,6 @@ pub fn parse(source: &str) -> (Program, Vec<Diagnostic>) {
         );
         return (Program::default(), diags);
     }
-    let mut lexer = Lexer::new(source);
-    let mut state = ParseState::default();
-    let result = grammar::ProgramParser::new().parse(&mut state, lexer.by_ref());
     for e in &lexer.errors {
         diags.push(lex_error(e));
     }
@@ -119,25 +120,6 @@ pub fn parse(source: &str) -> (Program, Vec<Diagnostic>) {
     diags.extend(state.diags);
     diags.sort_by_key(|d| d.span.start);
     (program, diags)
-}
-
-/// The first bracket that opens a level deeper than [`MAX_NESTING`].
-fn too_deep(source: &str) -> Option<Span> {
-    let (tokens, _) = crate::lexer::tokenize(source);
-    let mut depth = 0usize;
-    for (l, tok, r) in tokens {
-        match tok {
-            Token::LParen | Token::LBrace | Token::LBracket => {
-                depth += 1;
-                if depth > MAX_NESTING {
-                    return Some(Span::new(l, r));
-                }
-            }
-            Token::RParen | Token::RBrace | Token::RBracket => depth = depth.saturating_sub(1),
-            _ => {}
-        }
-    }
-    None
 }
 
 fn lex_error(e: &LexError) -> Diagnostic {

@@ -10,7 +10,9 @@ fn blocks<'a>(doc: &'a str, lang: &str) -> Vec<(&'a str, String, usize)> {
     let mut out = Vec::new();
     let mut lines = doc.lines().enumerate();
     while let Some((i, line)) = lines.next() {
-        let Some(info) = line.strip_prefix("```") else { continue };
+        let Some(info) = line.strip_prefix("```") else {
+            continue;
+        };
         let mut body = String::new();
         for (_, l) in lines.by_ref() {
             if l.starts_with("```") {
@@ -32,7 +34,10 @@ fn spec_grammar_examples_parse() {
     assert!(examples.len() >= 7, "grammar.md lost its examples");
     for (_, body, line) in examples {
         let (_, diags) = parser::parse(&body);
-        assert!(diags.is_empty(), "grammar.md example at line {line} does not parse: {diags:?}\n{body}");
+        assert!(
+            diags.is_empty(),
+            "grammar.md example at line {line} does not parse: {diags:?}\n{body}"
+        );
     }
 }
 
@@ -45,9 +50,15 @@ fn spec_grammar_names_every_keyword_and_operator() {
     for word in keywords.split_whitespace().chain(ops.split_whitespace()) {
         // Each must be a terminal of the lexer...
         let (toks, errs) = rpl_compiler::lexer::tokenize(word);
-        assert!(errs.is_empty() && toks.len() == 1, "`{word}` is not one token");
+        assert!(
+            errs.is_empty() && toks.len() == 1,
+            "`{word}` is not one token"
+        );
         // ...and appear quoted in the EBNF.
-        assert!(ebnf.contains(&format!("\"{word}\"")), "grammar.md EBNF never mentions \"{word}\"");
+        assert!(
+            ebnf.contains(&format!("\"{word}\"")),
+            "grammar.md EBNF never mentions \"{word}\""
+        );
     }
 }
 
@@ -62,18 +73,25 @@ fn spec_diagnostics_document_every_code_with_an_example_that_produces_it() {
     let mut exemplified = std::collections::BTreeSet::new();
     for (info, body, line) in blocks(DIAGNOSTICS, "rpl") {
         let want = info.split(',').nth(1).map(str::trim).expect("rpl,CODE");
-        let code = Code::parse(want).unwrap_or_else(|| panic!("line {line}: `{want}` is not a code"));
+        let code =
+            Code::parse(want).unwrap_or_else(|| panic!("line {line}: `{want}` is not a code"));
         let c = check(&body);
         assert!(
             c.diagnostics.iter().any(|d| d.code == code),
             "diagnostics.md example at line {line} should give {want} but gives {:?}\n{body}",
-            c.diagnostics.iter().map(|d| d.code.as_str()).collect::<Vec<_>>()
+            c.diagnostics
+                .iter()
+                .map(|d| d.code.as_str())
+                .collect::<Vec<_>>()
         );
         exemplified.insert(code);
     }
     for code in Code::ALL {
         if *code != Code::SourceTooLarge {
-            assert!(exemplified.contains(code), "diagnostics.md has no example for {code}");
+            assert!(
+                exemplified.contains(code),
+                "diagnostics.md has no example for {code}"
+            );
         }
     }
 }

@@ -844,7 +844,7 @@ fn conversion_help(got: Type, want: Type) -> String {
     match (got, want) {
         (Type::Int, Type::Float) => "convert with `float(n)`".to_owned(),
         (Type::Float, Type::Int) => "convert with `int(x)` (truncates toward zero)".to_owned(),
-        (_, Type::String) => format!("convert with `string(x)`"),
+        (_, Type::String) => "convert with `string(x)`".to_owned(),
         (Type::Float, Type::Duration) => "make a duration with `seconds(x)`".to_owned(),
         (Type::Int, Type::Duration) => {
             "make a duration with a unit: `500ms`, or `millis_to_duration(n)`".to_owned()

@@ -1,9 +1,23 @@
 //! The RPL bytecode format, shared by the compiler and the VM.
 //!
-//! The format belongs to the VM; the compiler depends on it and never on the
-//! interpreter. For now this crate holds the value types that signatures in
-//! the format (externs, natives, events) are written in.
+//! The format belongs to the VM; the compiler depends on this crate and
+//! never on the interpreter. It holds the value types, the instruction table
+//! ([`for_each_op!`]), the module tables, the binary encoding with its
+//! header and checksum, and the disassembler. `spec/bytecode.md` is its
+//! written form.
 
+mod crc;
+pub mod decode;
+pub mod disasm;
+pub mod encode;
+pub mod instr;
+pub mod module;
 mod types;
+pub mod value;
 
+pub use decode::{decode, DecodeError, DecodeErrorKind};
+pub use encode::encode;
+pub use instr::Instr;
+pub use module::Module;
 pub use types::Type;
+pub use value::Value;

@@ -1,0 +1,505 @@
+//! Reads the binary format back, defensively: every read is bounds-checked,
+//! every count is checked against what is left of the input and against a
+//! limit, and every error names the byte offset and the broken rule. A
+//! decoded module still has to pass the verifier before it runs.
+
+use crate::crc::crc32;
+use crate::encode::{HEADER_LEN, MAGIC, VERSION};
+use crate::instr::Instr;
+use crate::module::*;
+use crate::Type;
+use std::fmt;
+
+/// Largest number of entries any one table may have (indices are 16-bit).
+pub const MAX_TABLE: usize = u16::MAX as usize;
+/// Largest number of instructions in one function.
+pub const MAX_CODE: usize = 1 << 20;
+/// Largest string (a name or a constant) in bytes.
+pub const MAX_STRING: usize = 1 << 20;
+/// Largest module file.
+pub const MAX_MODULE_BYTES: usize = 64 << 20;
+
+/// Why a module file was rejected.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DecodeErrorKind {
+    BadMagic,
+    UnsupportedVersion(u16),
+    UnknownFlags(u16),
+    /// The input ends before `needed` more bytes.
+    Truncated { needed: usize },
+    LengthMismatch { header: usize, actual: usize },
+    ChecksumMismatch { header: u32, actual: u32 },
+    TooLarge { size: usize },
+    BadVarint,
+    BadUtf8,
+    /// An unknown tag byte for `what`.
+    BadTag { what: &'static str, tag: u8 },
+    /// A count over the limit for `what`.
+    TooMany { what: &'static str, count: u64, limit: usize },
+    /// A word that is no instruction.
+    BadInstruction { func: usize, pc: usize, word: u32 },
+    /// Bytes left after the last section.
+    TrailingBytes { count: usize },
+}
+
+/// A rejected module: where and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DecodeError {
+    pub offset: usize,
+    pub kind: DecodeErrorKind,
+}
+
+impl fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use DecodeErrorKind::*;
+        write!(f, "offset {}: ", self.offset)?;
+        match &self.kind {
+            BadMagic => write!(f, "not an RPL module (the file must start with `RPLC`)"),
+            UnsupportedVersion(v) => write!(f, "format version {v} is not supported (this build reads version {VERSION})"),
+            UnknownFlags(x) => write!(f, "unknown header flags {x:#06x}"),
+            Truncated { needed } => write!(f, "truncated: {needed} more byte(s) expected"),
+            LengthMismatch { header, actual } => {
+                write!(f, "the header says {header} payload bytes but the file has {actual}")
+            }
+            ChecksumMismatch { header, actual } => {
+                write!(f, "checksum mismatch: header {header:#010x}, payload {actual:#010x} (the file is corrupt)")
+            }
+            TooLarge { size } => write!(f, "module of {size} bytes is over the {MAX_MODULE_BYTES}-byte limit"),
+            BadVarint => write!(f, "malformed variable-length integer"),
+            BadUtf8 => write!(f, "a string is not UTF-8"),
+            BadTag { what, tag } => write!(f, "unknown {what} tag {tag}"),
+            TooMany { what, count, limit } => write!(f, "{count} {what} is over the limit of {limit}"),
+            BadInstruction { func, pc, word } => {
+                write!(f, "function {func}, pc {pc}: {word:#010x} is not a valid instruction")
+            }
+            TrailingBytes { count } => write!(f, "{count} unexpected byte(s) after the last section"),
+        }
+    }
+}
+
+impl std::error::Error for DecodeError {}
+
+/// Decodes a module file.
+///
+/// # Errors
+/// Any deviation from the format, with its offset.
+pub fn decode(bytes: &[u8]) -> Result<Module, DecodeError> {
+    let err = |offset, kind| Err(DecodeError { offset, kind });
+    if bytes.len() > MAX_MODULE_BYTES {
+        return err(0, DecodeErrorKind::TooLarge { size: bytes.len() });
+    }
+    if bytes.len() < HEADER_LEN {
+        if !bytes.is_empty() && !MAGIC.starts_with(&bytes[..bytes.len().min(4)]) {
+            return err(0, DecodeErrorKind::BadMagic);
+        }
+        return err(bytes.len(), DecodeErrorKind::Truncated { needed: HEADER_LEN - bytes.len() });
+    }
+    if bytes[..4] != MAGIC {
+        return err(0, DecodeErrorKind::BadMagic);
+    }
+    let u16_at = |i: usize| u16::from_le_bytes([bytes[i], bytes[i + 1]]);
+    let u32_at = |i: usize| u32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    let version = u16_at(4);
+    if version != VERSION {
+        return err(4, DecodeErrorKind::UnsupportedVersion(version));
+    }
+    let flags = u16_at(6);
+    if flags != 0 {
+        return err(6, DecodeErrorKind::UnknownFlags(flags));
+    }
+    let len = u32_at(8) as usize;
+    let payload = &bytes[HEADER_LEN..];
+    if payload.len() != len {
+        return err(8, DecodeErrorKind::LengthMismatch { header: len, actual: payload.len() });
+    }
+    let sum = crc32(payload);
+    if sum != u32_at(12) {
+        return err(12, DecodeErrorKind::ChecksumMismatch { header: u32_at(12), actual: sum });
+    }
+    let mut r = Reader { bytes: payload, pos: 0, base: HEADER_LEN };
+    let m = r.module()?;
+    if r.pos != payload.len() {
+        return Err(r.error(DecodeErrorKind::TrailingBytes { count: payload.len() - r.pos }));
+    }
+    Ok(m)
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    /// Offset of `bytes` in the file, for messages.
+    base: usize,
+}
+
+type R<T> = Result<T, DecodeError>;
+
+impl Reader<'_> {
+    fn error(&self, kind: DecodeErrorKind) -> DecodeError {
+        DecodeError { offset: self.base + self.pos, kind }
+    }
+
+    fn take(&mut self, n: usize) -> R<&[u8]> {
+        if self.bytes.len() - self.pos < n {
+            return Err(self.error(DecodeErrorKind::Truncated { needed: n - (self.bytes.len() - self.pos) }));
+        }
+        let s = &self.bytes[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+
+    fn u8(&mut self) -> R<u8> {
+        Ok(self.take(1)?[0])
+    }
+
+    fn uvar(&mut self) -> R<u64> {
+        let start = self.pos;
+        let mut v = 0u64;
+        for i in 0..10 {
+            let b = self.u8()?;
+            if i == 9 && b > 1 {
+                self.pos = start;
+                return Err(self.error(DecodeErrorKind::BadVarint));
+            }
+            v |= ((b & 0x7F) as u64) << (7 * i);
+            if b & 0x80 == 0 {
+                if i > 0 && b == 0 {
+                    // Over-long encodings would give one value two spellings.
+                    self.pos = start;
+                    return Err(self.error(DecodeErrorKind::BadVarint));
+                }
+                return Ok(v);
+            }
+        }
+        self.pos = start;
+        Err(self.error(DecodeErrorKind::BadVarint))
+    }
+
+    fn svar(&mut self) -> R<i64> {
+        let u = self.uvar()?;
+        Ok(((u >> 1) as i64) ^ -((u & 1) as i64))
+    }
+
+    /// A u32 that must fit `limit`.
+    fn index(&mut self, what: &'static str, limit: usize) -> R<u32> {
+        let start = self.pos;
+        let v = self.uvar()?;
+        if v > limit as u64 {
+            self.pos = start;
+            return Err(self.error(DecodeErrorKind::TooMany { what, count: v, limit }));
+        }
+        Ok(v as u32)
+    }
+
+    /// A count of items, each at least `min_item` bytes, bounded by `limit`
+    /// and by what is left of the input (so a lying count cannot make the
+    /// reader allocate much).
+    fn count(&mut self, what: &'static str, limit: usize, min_item: usize) -> R<usize> {
+        let start = self.pos;
+        let n = self.uvar()?;
+        let left = (self.bytes.len() - self.pos) / min_item.max(1);
+        if n > limit as u64 {
+            self.pos = start;
+            return Err(self.error(DecodeErrorKind::TooMany { what, count: n, limit }));
+        }
+        if n as usize > left {
+            return Err(self.error(DecodeErrorKind::Truncated { needed: n as usize * min_item.max(1) - (self.bytes.len() - self.pos) }));
+        }
+        Ok(n as usize)
+    }
+
+    fn str(&mut self) -> R<String> {
+        let n = self.count("string bytes", MAX_STRING, 1)?;
+        let start = self.pos;
+        let raw = self.take(n)?;
+        match std::str::from_utf8(raw) {
+            Ok(s) => Ok(s.to_owned()),
+            Err(_) => {
+                self.pos = start;
+                Err(self.error(DecodeErrorKind::BadUtf8))
+            }
+        }
+    }
+
+    fn bool(&mut self, what: &'static str) -> R<bool> {
+        match self.u8()? {
+            0 => Ok(false),
+            1 => Ok(true),
+            tag => {
+                self.pos -= 1;
+                Err(self.error(DecodeErrorKind::BadTag { what, tag }))
+            }
+        }
+    }
+
+    fn ty(&mut self) -> R<Type> {
+        Ok(match self.u8()? {
+            0 => Type::Unit,
+            1 => Type::Int,
+            2 => Type::Float,
+            3 => Type::Bool,
+            4 => Type::String,
+            5 => Type::Duration,
+            tag => {
+                self.pos -= 1;
+                return Err(self.error(DecodeErrorKind::BadTag { what: "type", tag }));
+            }
+        })
+    }
+
+    fn types(&mut self) -> R<Vec<Type>> {
+        let n = self.count("types", 255, 1)?;
+        (0..n).map(|_| self.ty()).collect()
+    }
+
+    fn named_types(&mut self) -> R<Vec<(String, Type)>> {
+        let n = self.count("named values", 255, 2)?;
+        (0..n).map(|_| Ok((self.str()?, self.ty()?))).collect()
+    }
+
+    fn indices(&mut self, what: &'static str) -> R<Vec<u32>> {
+        let n = self.count(what, MAX_TABLE, 1)?;
+        (0..n).map(|_| self.index(what, u32::MAX as usize)).collect()
+    }
+
+    fn opt(&mut self, what: &'static str) -> R<Option<u32>> {
+        let v = self.index(what, u32::MAX as usize + 1)?;
+        Ok(v.checked_sub(1))
+    }
+
+    fn konst(&mut self) -> R<Const> {
+        Ok(match self.u8()? {
+            0 => Const::Int(self.svar()?),
+            1 => {
+                let b = self.take(8)?;
+                Const::Float(f64::from_bits(u64::from_le_bytes(b.try_into().unwrap_or([0; 8]))))
+            }
+            2 => Const::Str(self.str()?),
+            tag => {
+                self.pos -= 1;
+                return Err(self.error(DecodeErrorKind::BadTag { what: "constant", tag }));
+            }
+        })
+    }
+
+    fn func_kind(&mut self) -> R<FuncKind> {
+        Ok(match self.u8()? {
+            0 => FuncKind::Plain { bounded: false },
+            1 => FuncKind::Plain { bounded: true },
+            2 => FuncKind::Behaviour,
+            3 => FuncKind::Hook,
+            4 => FuncKind::Detector,
+            5 => FuncKind::Handler,
+            tag => {
+                self.pos -= 1;
+                return Err(self.error(DecodeErrorKind::BadTag { what: "function kind", tag }));
+            }
+        })
+    }
+
+    fn func(&mut self, index: usize) -> R<Func> {
+        let name = self.str()?;
+        let kind = self.func_kind()?;
+        let params = self.types()?;
+        let ret = self.ty()?;
+        let regs = self.index("registers", 256)? as u16;
+        let bound = self.index("bound", u32::MAX as usize)?;
+        let n = self.count("instructions", MAX_CODE, 4)?;
+        let mut code = Vec::with_capacity(n);
+        for pc in 0..n {
+            let start = self.pos;
+            let b = self.take(4)?;
+            let word = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            match Instr::decode(word) {
+                Some(i) => code.push(i),
+                None => {
+                    self.pos = start;
+                    return Err(self.error(DecodeErrorKind::BadInstruction { func: index, pc, word }));
+                }
+            }
+        }
+        let nl = self.count("line entries", MAX_CODE, 2)?;
+        let mut lines = Vec::with_capacity(nl);
+        let mut pc = 0u32;
+        for _ in 0..nl {
+            pc = pc.saturating_add(self.index("pc", MAX_CODE)?);
+            let line = self.index("line", u32::MAX as usize)?;
+            lines.push((pc, line));
+        }
+        Ok(Func { name, kind, params, ret, regs, bound, code, lines })
+    }
+
+    fn module(&mut self) -> R<Module> {
+        let source_name = self.str()?;
+        let n = self.count("constants", MAX_TABLE, 2)?;
+        let consts = (0..n).map(|_| self.konst()).collect::<R<_>>()?;
+        let n = self.count("natives", MAX_TABLE, 4)?;
+        let natives = (0..n)
+            .map(|_| {
+                let name = self.str()?;
+                let variadic = self.bool("variadic flag")?;
+                Ok(NativeImport { name, variadic, params: self.types()?, ret: self.ty()? })
+            })
+            .collect::<R<_>>()?;
+        let n = self.count("externs", MAX_TABLE, 4)?;
+        let externs = (0..n)
+            .map(|_| {
+                let name = self.str()?;
+                let is_async = self.bool("async flag")?;
+                Ok(ExternDef { name, is_async, params: self.types()?, ret: self.ty()? })
+            })
+            .collect::<R<_>>()?;
+        let n = self.count("sensors", MAX_TABLE, 2)?;
+        let sensors = (0..n).map(|_| Ok(SensorDef { name: self.str()?, ty: self.ty()? })).collect::<R<_>>()?;
+        let n = self.count("resources", MAX_TABLE, 1)?;
+        let resources = (0..n).map(|_| self.str()).collect::<R<_>>()?;
+        let n = self.count("globals", MAX_TABLE, 4)?;
+        let globals = (0..n)
+            .map(|_| Ok(GlobalDef { name: self.str()?, ty: self.ty()?, init: self.konst()? }))
+            .collect::<R<_>>()?;
+        let n = self.count("functions", MAX_TABLE, 8)?;
+        let funcs = (0..n).map(|i| self.func(i)).collect::<R<_>>()?;
+        let n = self.count("events", MAX_TABLE, 3)?;
+        let events = (0..n)
+            .map(|_| {
+                let name = self.str()?;
+                let outputs = self.named_types()?;
+                let source = match self.u8()? {
+                    0 => EventSource::Detector { func: self.index("function", MAX_TABLE)?, inputs: self.indices("inputs")? },
+                    1 => EventSource::Every { period_us: self.svar()? },
+                    2 => EventSource::At { time_us: self.svar()? },
+                    3 => EventSource::None,
+                    tag => {
+                        self.pos -= 1;
+                        return Err(self.error(DecodeErrorKind::BadTag { what: "event source", tag }));
+                    }
+                };
+                Ok(EventDef { name, outputs, source })
+            })
+            .collect::<R<_>>()?;
+        let n = self.count("behaviours", MAX_TABLE, 7)?;
+        let behaviours = (0..n)
+            .map(|_| {
+                Ok(BehaviourDef {
+                    name: self.str()?,
+                    params: self.named_types()?,
+                    uses: self.indices("uses")?,
+                    body: self.index("function", MAX_TABLE)?,
+                    hooks: Hooks {
+                        on_suspend: self.opt("hook")?,
+                        on_resume: self.opt("hook")?,
+                        on_quit: self.opt("hook")?,
+                    },
+                })
+            })
+            .collect::<R<_>>()?;
+        let n = self.count("rules", MAX_TABLE, 3)?;
+        let rules = (0..n)
+            .map(|_| {
+                let level = self.index("level", u32::MAX as usize)?;
+                let preempts = self.indices("preempts")?;
+                let nh = self.count("handlers", MAX_TABLE, 3)?;
+                let handlers = (0..nh)
+                    .map(|_| {
+                        Ok(HandlerDef {
+                            event: self.index("event", MAX_TABLE)?,
+                            parent: self.opt("parent")?,
+                            func: self.index("function", MAX_TABLE)?,
+                        })
+                    })
+                    .collect::<R<_>>()?;
+                Ok(RuleDef { level, preempts, handlers })
+            })
+            .collect::<R<_>>()?;
+        let sites = self.index("sites", MAX_TABLE)?;
+        Ok(Module { source_name, consts, funcs, natives, externs, sensors, resources, globals, events, behaviours, rules, sites })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::encode::encode;
+    use crate::instr::*;
+
+    fn sample() -> Module {
+        Module {
+            source_name: "t.rpl".into(),
+            consts: vec![Const::Int(-5), Const::Float(1.5), Const::Str("hé".into())],
+            funcs: vec![Func {
+                name: "f".into(),
+                kind: FuncKind::Plain { bounded: true },
+                params: vec![Type::Int],
+                ret: Type::Int,
+                regs: 3,
+                bound: 4,
+                code: vec![
+                    Instr::LoadK { dst: Reg(1), k: ConstIdx(0) },
+                    Instr::AddI { dst: Reg(0), a: Reg(0), b: Reg(1) },
+                    Instr::Ret { src: Reg(0) },
+                ],
+                lines: vec![(0, 3), (2, 4)],
+            }],
+            events: vec![EventDef {
+                name: "Fault".into(),
+                outputs: vec![("behaviour".into(), Type::String), ("message".into(), Type::String)],
+                source: EventSource::None,
+            }],
+            sites: 2,
+            ..Module::default()
+        }
+    }
+
+    #[test]
+    fn round_trips() {
+        let m = sample();
+        assert_eq!(decode(&encode(&m)), Ok(m));
+    }
+
+    #[test]
+    fn every_truncation_is_an_error_with_an_offset() {
+        let bytes = encode(&sample());
+        for n in 0..bytes.len() {
+            let e = decode(&bytes[..n]).expect_err("truncated");
+            assert!(e.offset <= n.max(16), "{n}: {e}");
+        }
+    }
+
+    #[test]
+    fn header_errors_name_their_rule() {
+        let mut bytes = encode(&sample());
+        bytes[4] = 9;
+        assert!(matches!(decode(&bytes).unwrap_err().kind, DecodeErrorKind::UnsupportedVersion(9)));
+        let mut bytes = encode(&sample());
+        let last = bytes.len() - 1;
+        bytes[last] ^= 1;
+        let e = decode(&bytes).unwrap_err();
+        assert!(matches!(e.kind, DecodeErrorKind::ChecksumMismatch { .. }), "{e}");
+        assert_eq!(e.offset, 12);
+        assert_eq!(decode(b"ELF\x7f and more bytes").unwrap_err().kind, DecodeErrorKind::BadMagic);
+    }
+
+    #[test]
+    fn varints_reject_overlong_forms() {
+        let mut r = Reader { bytes: &[0x80, 0x00], pos: 0, base: 0 };
+        assert_eq!(r.uvar().unwrap_err().kind, DecodeErrorKind::BadVarint);
+        let mut r = Reader { bytes: &[0xFF; 11], pos: 0, base: 0 };
+        assert_eq!(r.uvar().unwrap_err().kind, DecodeErrorKind::BadVarint);
+        let mut r = Reader { bytes: &[0xAC, 0x02], pos: 0, base: 0 };
+        assert_eq!(r.uvar(), Ok(300));
+    }
+
+    #[test]
+    fn a_lying_count_cannot_allocate() {
+        // A payload claiming 2^40 constants.
+        let mut payload = vec![0u8]; // empty source name
+        payload.extend_from_slice(&[0x80, 0x80, 0x80, 0x80, 0x80, 0x20]);
+        let mut bytes = b"RPLC".to_vec();
+        bytes.extend_from_slice(&1u16.to_le_bytes());
+        bytes.extend_from_slice(&0u16.to_le_bytes());
+        bytes.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+        bytes.extend_from_slice(&crate::crc::crc32(&payload).to_le_bytes());
+        bytes.extend_from_slice(&payload);
+        let e = decode(&bytes).unwrap_err();
+        assert!(matches!(e.kind, DecodeErrorKind::TooMany { what: "constants", .. }), "{e}");
+    }
+}

@@ -1,0 +1,171 @@
+//! A readable listing of a module, with source names and lines.
+
+use crate::instr::{Instr, Operand};
+use crate::module::*;
+use std::fmt::Write;
+
+/// The listing of `m`: tables, then every function's code with the source
+/// line of each instruction and operands annotated by name.
+pub fn disassemble(m: &Module) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "; RPL module `{}`, format version {}", m.source_name, crate::encode::VERSION);
+    section(&mut o, "constants", m.consts.iter().enumerate().map(|(i, c)| format!("k{i:<4} {}", konst(c))));
+    section(
+        &mut o,
+        "sensors",
+        m.sensors.iter().enumerate().map(|(i, s)| format!("s{i:<4} {}: {}", s.name, s.ty)),
+    );
+    section(
+        &mut o,
+        "externs",
+        m.externs.iter().enumerate().map(|(i, x)| {
+            let ps: Vec<&str> = x.params.iter().map(|t| t.name()).collect();
+            format!("x{i:<4} {}fn {}({}) -> {}", if x.is_async { "async " } else { "" }, x.name, ps.join(", "), x.ret)
+        }),
+    );
+    section(
+        &mut o,
+        "natives",
+        m.natives.iter().enumerate().map(|(i, n)| {
+            let ps: Vec<&str> = n.params.iter().map(|t| t.name()).collect();
+            let ps = if n.variadic { "...".to_owned() } else { ps.join(", ") };
+            format!("n{i:<4} {}({ps}) -> {}", n.name, n.ret)
+        }),
+    );
+    section(&mut o, "resources", m.resources.iter().enumerate().map(|(i, r)| format!("r{i:<4} {r}")));
+    section(
+        &mut o,
+        "globals",
+        m.globals.iter().enumerate().map(|(i, g)| format!("g{i:<4} {}: {} = {}", g.name, g.ty, konst(&g.init))),
+    );
+    section(
+        &mut o,
+        "events",
+        m.events.iter().enumerate().map(|(i, e)| {
+            let outs: Vec<String> = e.outputs.iter().map(|(n, t)| format!("{n}: {t}")).collect();
+            let src = match &e.source {
+                EventSource::Detector { func, inputs } => {
+                    let ins: Vec<&str> = inputs.iter().map(|&s| name(&m.sensors, s, |x| &x.name)).collect();
+                    format!("detector fn{func} on [{}]", ins.join(", "))
+                }
+                EventSource::Every { period_us } => format!("every {}", crate::Value::Int(*period_us).display(crate::Type::Duration)),
+                EventSource::At { time_us } => format!("at {:02}:{:02}", time_us / 3_600_000_000, time_us / 60_000_000 % 60),
+                EventSource::None => "raised".to_owned(),
+            };
+            format!("@{i:<4} {}({}) {src}", e.name, outs.join(", "))
+        }),
+    );
+    section(
+        &mut o,
+        "behaviours",
+        m.behaviours.iter().enumerate().map(|(i, b)| {
+            let uses: Vec<&str> = b.uses.iter().map(|&r| name(&m.resources, r, |x| x)).collect();
+            let hooks = [("suspend", b.hooks.on_suspend), ("resume", b.hooks.on_resume), ("quit", b.hooks.on_quit)]
+                .iter()
+                .filter_map(|(n, f)| f.map(|f| format!(" on {n} fn{f}")))
+                .collect::<String>();
+            format!("${i:<4} {} uses [{}] body fn{}{hooks}", b.name, uses.join(", "), b.body)
+        }),
+    );
+    section(
+        &mut o,
+        "rules",
+        m.rules.iter().enumerate().map(|(i, r)| {
+            let mut s = format!("#{i:<4} level {}", r.level);
+            if !r.preempts.is_empty() {
+                let _ = write!(s, " preempts {:?}", r.preempts);
+            }
+            for (j, h) in r.handlers.iter().enumerate() {
+                let depth = ancestors(r, j);
+                let _ = write!(
+                    s,
+                    "\n        {}[{j}] @{} fn{}",
+                    "  ".repeat(depth),
+                    name(&m.events, h.event, |e| &e.name),
+                    h.func
+                );
+            }
+            s
+        }),
+    );
+    for (i, f) in m.funcs.iter().enumerate() {
+        let ps: Vec<&str> = f.params.iter().map(|t| t.name()).collect();
+        let bound = if f.kind.is_bounded() { format!(", bound {}", f.bound) } else { String::new() };
+        let _ = writeln!(
+            o,
+            "\nfn{i} `{}` ({:?}) ({}) -> {}, {} registers{bound}",
+            f.name,
+            f.kind,
+            ps.join(", "),
+            f.ret,
+            f.regs
+        );
+        let mut last_line = None;
+        for (pc, ins) in f.code.iter().enumerate() {
+            let line = f.line_at(pc);
+            let shown = if line != last_line { line.map_or(String::new(), |l| format!("L{l}")) } else { String::new() };
+            last_line = line;
+            let _ = writeln!(o, "  {pc:04}  {shown:<6} {:<11} {}", ins.name(), operands(m, ins, pc));
+        }
+    }
+    o
+}
+
+fn ancestors(r: &RuleDef, mut j: usize) -> usize {
+    let mut d = 0;
+    while let Some(p) = r.handlers.get(j).and_then(|h| h.parent) {
+        d += 1;
+        j = p as usize;
+        if d > r.handlers.len() {
+            break;
+        }
+    }
+    d
+}
+
+fn section(o: &mut String, title: &str, rows: impl Iterator<Item = String>) {
+    let rows: Vec<String> = rows.collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(o, "\n; {title}");
+    for r in rows {
+        let _ = writeln!(o, "  {r}");
+    }
+}
+
+fn konst(c: &Const) -> String {
+    match c {
+        Const::Int(i) => format!("int {i}"),
+        Const::Float(x) => format!("float {x:?}"),
+        Const::Str(s) => format!("string {s:?}"),
+    }
+}
+
+fn name<'a, T>(table: &'a [T], i: u32, f: impl Fn(&'a T) -> &'a str) -> &'a str {
+    table.get(i as usize).map_or("?", f)
+}
+
+fn operands(m: &Module, ins: &Instr, pc: usize) -> String {
+    let parts: Vec<String> = ins
+        .operands()
+        .into_iter()
+        .map(|(_, op)| match op {
+            Operand::Const(k) => match m.consts.get(k as usize) {
+                Some(c) => format!("k{k} ({})", konst(c)),
+                None => format!("k{k}"),
+            },
+            Operand::Func(f) => format!("fn{f} <{}>", name(&m.funcs, f as u32, |x| &x.name)),
+            Operand::Native(n) => format!("<{}>", name(&m.natives, n as u32, |x| &x.name)),
+            Operand::Extern(x) => format!("<{}>", name(&m.externs, x as u32, |e| &e.name)),
+            Operand::Event(e) => format!("@{}", name(&m.events, e as u32, |x| &x.name)),
+            Operand::Behaviour(b) => format!("${}", name(&m.behaviours, b as u32, |x| &x.name)),
+            Operand::Global(g) => format!("g{g} <{}>", name(&m.globals, g as u32, |x| &x.name)),
+            Operand::Sensor(s) => format!("s{s} <{}>", name(&m.sensors, s as u32, |x| &x.name)),
+            Operand::Jump(off) => format!("{off:+} -> {:04}", pc as i64 + 1 + off as i64),
+            Operand::Imm8(off) if ins.jump_offset().is_some() => format!("{off:+} -> {:04}", pc as i64 + 1 + off as i64),
+            other => other.to_string(),
+        })
+        .collect();
+    parts.join(", ")
+}

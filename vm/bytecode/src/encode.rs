@@ -1,0 +1,233 @@
+//! Writes a [`Module`] in the binary format that `spec/bytecode.md`
+//! describes: a 16-byte header, then the sections in a fixed order.
+
+use crate::crc::crc32;
+use crate::module::*;
+use crate::Type;
+
+/// The first four bytes of every module file.
+pub const MAGIC: [u8; 4] = *b"RPLC";
+/// The format version this crate writes and reads.
+pub const VERSION: u16 = 1;
+/// Header size in bytes: magic, version, flags, payload length, checksum.
+pub const HEADER_LEN: usize = 16;
+
+/// The bytes of `module`.
+pub fn encode(module: &Module) -> Vec<u8> {
+    let mut w = Writer::default();
+    w.payload(module);
+    let payload = w.out;
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&VERSION.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    out.extend_from_slice(&crc32(&payload).to_le_bytes());
+    out.extend_from_slice(&payload);
+    out
+}
+
+pub(crate) fn type_tag(t: Type) -> u8 {
+    match t {
+        Type::Unit => 0,
+        Type::Int => 1,
+        Type::Float => 2,
+        Type::Bool => 3,
+        Type::String => 4,
+        Type::Duration => 5,
+    }
+}
+
+pub(crate) fn func_kind_tag(k: FuncKind) -> u8 {
+    match k {
+        FuncKind::Plain { bounded: false } => 0,
+        FuncKind::Plain { bounded: true } => 1,
+        FuncKind::Behaviour => 2,
+        FuncKind::Hook => 3,
+        FuncKind::Detector => 4,
+        FuncKind::Handler => 5,
+    }
+}
+
+#[derive(Default)]
+struct Writer {
+    out: Vec<u8>,
+}
+
+impl Writer {
+    fn u8(&mut self, b: u8) {
+        self.out.push(b);
+    }
+
+    fn uvar(&mut self, mut v: u64) {
+        loop {
+            let byte = (v & 0x7F) as u8;
+            v >>= 7;
+            if v == 0 {
+                self.out.push(byte);
+                return;
+            }
+            self.out.push(byte | 0x80);
+        }
+    }
+
+    fn svar(&mut self, v: i64) {
+        self.uvar(((v << 1) ^ (v >> 63)) as u64);
+    }
+
+    fn len(&mut self, n: usize) {
+        self.uvar(n as u64);
+    }
+
+    fn str(&mut self, s: &str) {
+        self.len(s.len());
+        self.out.extend_from_slice(s.as_bytes());
+    }
+
+    fn ty(&mut self, t: Type) {
+        self.u8(type_tag(t));
+    }
+
+    fn types(&mut self, ts: &[Type]) {
+        self.len(ts.len());
+        for t in ts {
+            self.ty(*t);
+        }
+    }
+
+    fn opt(&mut self, v: Option<u32>) {
+        self.uvar(v.map_or(0, |x| x as u64 + 1));
+    }
+
+    fn konst(&mut self, c: &Const) {
+        match c {
+            Const::Int(i) => {
+                self.u8(0);
+                self.svar(*i);
+            }
+            Const::Float(x) => {
+                self.u8(1);
+                self.out.extend_from_slice(&x.to_bits().to_le_bytes());
+            }
+            Const::Str(s) => {
+                self.u8(2);
+                self.str(s);
+            }
+        }
+    }
+
+    fn indices(&mut self, v: &[u32]) {
+        self.len(v.len());
+        for x in v {
+            self.uvar(*x as u64);
+        }
+    }
+
+    fn payload(&mut self, m: &Module) {
+        self.str(&m.source_name);
+        self.len(m.consts.len());
+        for c in &m.consts {
+            self.konst(c);
+        }
+        self.len(m.natives.len());
+        for n in &m.natives {
+            self.str(&n.name);
+            self.u8(n.variadic as u8);
+            self.types(&n.params);
+            self.ty(n.ret);
+        }
+        self.len(m.externs.len());
+        for x in &m.externs {
+            self.str(&x.name);
+            self.u8(x.is_async as u8);
+            self.types(&x.params);
+            self.ty(x.ret);
+        }
+        self.len(m.sensors.len());
+        for s in &m.sensors {
+            self.str(&s.name);
+            self.ty(s.ty);
+        }
+        self.len(m.resources.len());
+        for r in &m.resources {
+            self.str(r);
+        }
+        self.len(m.globals.len());
+        for g in &m.globals {
+            self.str(&g.name);
+            self.ty(g.ty);
+            self.konst(&g.init);
+        }
+        self.len(m.funcs.len());
+        for f in &m.funcs {
+            self.str(&f.name);
+            self.u8(func_kind_tag(f.kind));
+            self.types(&f.params);
+            self.ty(f.ret);
+            self.uvar(f.regs as u64);
+            self.uvar(f.bound as u64);
+            self.len(f.code.len());
+            for i in &f.code {
+                self.out.extend_from_slice(&i.encode().to_le_bytes());
+            }
+            self.len(f.lines.len());
+            let mut prev = 0u32;
+            for &(pc, line) in &f.lines {
+                self.uvar(pc.wrapping_sub(prev) as u64);
+                self.uvar(line as u64);
+                prev = pc;
+            }
+        }
+        self.len(m.events.len());
+        for e in &m.events {
+            self.str(&e.name);
+            self.len(e.outputs.len());
+            for (n, t) in &e.outputs {
+                self.str(n);
+                self.ty(*t);
+            }
+            match &e.source {
+                EventSource::Detector { func, inputs } => {
+                    self.u8(0);
+                    self.uvar(*func as u64);
+                    self.indices(inputs);
+                }
+                EventSource::Every { period_us } => {
+                    self.u8(1);
+                    self.svar(*period_us);
+                }
+                EventSource::At { time_us } => {
+                    self.u8(2);
+                    self.svar(*time_us);
+                }
+                EventSource::None => self.u8(3),
+            }
+        }
+        self.len(m.behaviours.len());
+        for b in &m.behaviours {
+            self.str(&b.name);
+            self.len(b.params.len());
+            for (n, t) in &b.params {
+                self.str(n);
+                self.ty(*t);
+            }
+            self.indices(&b.uses);
+            self.uvar(b.body as u64);
+            self.opt(b.hooks.on_suspend);
+            self.opt(b.hooks.on_resume);
+            self.opt(b.hooks.on_quit);
+        }
+        self.len(m.rules.len());
+        for r in &m.rules {
+            self.uvar(r.level as u64);
+            self.indices(&r.preempts);
+            self.len(r.handlers.len());
+            for h in &r.handlers {
+                self.uvar(h.event as u64);
+                self.opt(h.parent);
+                self.uvar(h.func as u64);
+            }
+        }
+        self.uvar(m.sites as u64);
+    }
+}

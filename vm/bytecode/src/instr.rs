@@ -1,0 +1,371 @@
+//! The instruction set, defined once.
+//!
+//! [`for_each_op!`] is the single table of every instruction: its opcode,
+//! name, operands and effect. The enum [`Instr`], the 32-bit encoding, the
+//! decoder, the operand walk the verifier uses and the disassembler's names
+//! are all generated from it, so they cannot disagree. `spec/bytecode.md`
+//! prints the same table (a test keeps them equal).
+//!
+//! Every instruction is one 32-bit word: the opcode in the low 8 bits, then
+//! the operands packed upward in the order written, 24 bits at most. Every
+//! instruction costs one unit of fuel.
+//!
+//! Notation: `R[x]` a register of the current frame, `K[x]` the constant
+//! pool, `G[x]` a global, `S[x]` a latched sensor, `pc` the index of the
+//! next instruction. Booleans are integers 0 and 1; durations are integer
+//! microseconds.
+
+use std::fmt;
+
+/// Defines a `u8` or `u16` operand newtype with its bit width.
+macro_rules! operand_types {
+    ($( $(#[$doc:meta])* $name:ident($inner:ty, $bits:literal, $kind:ident); )*) => {
+        $(
+            $(#[$doc])*
+            #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+            pub struct $name(pub $inner);
+
+            impl $name {
+                pub const BITS: u32 = $bits;
+                #[inline]
+                fn to_bits(self) -> u32 {
+                    (self.0 as u32) & ((1u32 << $bits) - 1)
+                }
+                #[inline]
+                fn from_bits(bits: u32) -> Self {
+                    $name(bits as $inner)
+                }
+                #[inline]
+                pub const fn operand(self) -> Operand {
+                    Operand::$kind(self.0 as _)
+                }
+            }
+        )*
+
+        /// An operand with the table it refers to, for the verifier and the
+        /// disassembler.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum Operand { $( $kind(<$name as OperandRepr>::Wide), )* }
+
+        /// The kinds of operand, as named in the instruction table.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum OperandKind { $( $kind, )* }
+
+        impl Operand {
+            pub const fn kind(self) -> OperandKind {
+                match self { $( Operand::$kind(_) => OperandKind::$kind, )* }
+            }
+        }
+    };
+}
+
+/// Maps an operand newtype to the integer type [`Operand`] carries.
+pub trait OperandRepr {
+    type Wide;
+}
+
+operand_types! {
+    /// A register of the current frame.
+    Reg(u8, 8, Reg);
+    /// An index into the constant pool.
+    ConstIdx(u16, 16, Const);
+    /// A function, by index.
+    FuncIdx(u16, 16, Func);
+    /// A native the module imports, by index in the module's native table.
+    NativeIdx(u16, 16, Native);
+    /// An extern the module imports, by index.
+    ExternIdx(u16, 16, Extern);
+    /// An event, by index.
+    EventIdx(u16, 16, Event);
+    /// A behaviour, by index.
+    BehaviourIdx(u16, 16, Behaviour);
+    /// A global, by index.
+    GlobalIdx(u16, 16, Global);
+    /// A sensor channel, by index.
+    SensorIdx(u16, 16, Sensor);
+    /// A `when` site: a slot of edge state.
+    SiteIdx(u16, 16, Site);
+    /// A jump offset, relative to the next instruction.
+    Jump(i16, 16, Jump);
+    /// A small signed immediate.
+    Imm8(i8, 8, Imm8);
+    /// A small signed immediate.
+    Imm16(i16, 16, Imm16);
+    /// A count of registers.
+    Count(u8, 8, Count);
+}
+
+macro_rules! wide {
+    ($($t:ident => $w:ty),*) => { $( impl OperandRepr for $t { type Wide = $w; } )* };
+}
+wide!(Reg => u8, ConstIdx => u16, FuncIdx => u16, NativeIdx => u16, ExternIdx => u16, EventIdx => u16,
+      BehaviourIdx => u16, GlobalIdx => u16, SensorIdx => u16, SiteIdx => u16, Jump => i16, Imm8 => i8,
+      Imm16 => i16, Count => u8);
+
+/// Calls `$m!` with the whole instruction table.
+#[macro_export]
+macro_rules! for_each_op {
+    ($m:ident) => {
+        $m! {
+            // ---- moves and loads
+            0x00 Move { dst: Reg, src: Reg } "R[dst] := R[src]";
+            0x01 LoadK { dst: Reg, k: ConstIdx } "R[dst] := K[k]";
+            0x02 LoadI { dst: Reg, imm: Imm16 } "R[dst] := imm (an int)";
+            0x03 GetGlobal { dst: Reg, g: GlobalIdx } "R[dst] := G[g]";
+            0x04 SetGlobal { src: Reg, g: GlobalIdx } "G[g] := R[src]";
+            0x05 GetSensor { dst: Reg, s: SensorIdx } "R[dst] := S[s], the value latched this tick";
+            // ---- integer (and duration, bool) arithmetic: overflow faults
+            0x10 AddI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] + R[b]; fault on overflow";
+            0x11 SubI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] - R[b]; fault on overflow";
+            0x12 MulI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] * R[b]; fault on overflow";
+            0x13 DivI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] / R[b], truncated; fault on zero or overflow";
+            0x14 RemI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] % R[b], sign of R[a]; fault on zero";
+            0x15 NegI { dst: Reg, a: Reg } "R[dst] := -R[a]; fault on overflow";
+            0x16 AddImm { dst: Reg, a: Reg, imm: Imm8 } "R[dst] := R[a] + imm; fault on overflow";
+            // ---- float arithmetic: IEEE-754 binary64
+            0x20 AddF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] + R[b]";
+            0x21 SubF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] - R[b]";
+            0x22 MulF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] * R[b]";
+            0x23 DivF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] / R[b]";
+            0x24 RemF { dst: Reg, a: Reg, b: Reg } "R[dst] := fmod(R[a], R[b])";
+            0x25 NegF { dst: Reg, a: Reg } "R[dst] := -R[a]";
+            // ---- durations with floats
+            0x28 MulDF { dst: Reg, a: Reg, b: Reg } "R[dst] := round(R[a] * R[b]) µs (duration × float); fault if not finite or out of range";
+            0x29 DivDF { dst: Reg, a: Reg, b: Reg } "R[dst] := round(R[a] / R[b]) µs (duration / float); fault if not finite or out of range";
+            0x2A DivDD { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] / R[b] as a float (duration / duration)";
+            // ---- strings
+            0x30 Concat { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] ++ R[b]; fault past the string memory limit";
+            // ---- comparisons: the result is 0 or 1
+            0x40 EqI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] == R[b] (ints)";
+            0x41 NeI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] != R[b] (ints)";
+            0x42 LtI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] < R[b] (ints)";
+            0x43 LeI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] <= R[b] (ints)";
+            0x44 EqF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] == R[b] (floats, IEEE)";
+            0x45 NeF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] != R[b] (floats, IEEE)";
+            0x46 LtF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] < R[b] (floats, IEEE)";
+            0x47 LeF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] <= R[b] (floats, IEEE)";
+            0x48 EqS { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] == R[b] (strings)";
+            0x49 NeS { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] != R[b] (strings)";
+            0x4A LtS { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] < R[b] (strings, bytewise)";
+            0x4B LeS { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] <= R[b] (strings, bytewise)";
+            0x4C Not { dst: Reg, a: Reg } "R[dst] := 1 - R[a] (bools)";
+            // ---- control
+            0x50 Jmp { off: Jump } "pc += off";
+            0x51 JmpIf { cond: Reg, off: Jump } "if R[cond] != 0 then pc += off";
+            0x52 JmpIfNot { cond: Reg, off: Jump } "if R[cond] == 0 then pc += off";
+            0x53 JmpLtI { a: Reg, b: Reg, off: Imm8 } "if R[a] < R[b] (ints) then pc += off";
+            0x54 Ret { src: Reg } "return R[src] to the caller's R[base]";
+            0x55 RetNone {} "return nothing";
+            // ---- calls: arguments in R[base..], the result in R[base]
+            0x60 Call { f: FuncIdx, base: Reg } "call function f with its arguments in R[base..]; its result goes to R[base]";
+            0x61 CallNative { n: NativeIdx, base: Reg } "call native n on R[base..]; result in R[base]";
+            0x62 CallExtern { x: ExternIdx, base: Reg } "call host extern x on R[base..]; result in R[base]";
+            0x63 CallAsync { x: ExternIdx, base: Reg } "start async extern x on R[base..] and block until the host completes it; result in R[base]";
+            0x64 Log { base: Reg, count: Count } "write R[base..base+count] to the trace as text; the native table gives each register's type";
+            // ---- time
+            0x70 Wait { d: Reg } "block for the duration R[d]";
+            0x71 WaitTick {} "block until the next tick";
+            // ---- events and behaviours
+            0x80 Emit { e: EventIdx, base: Reg } "queue event e with values R[base..] for the next tick";
+            0x81 Fire { e: EventIdx, base: Reg } "make event e (this detector's) occur this tick with R[base..]; once per tick";
+            0x82 Edge { r: Reg, site: SiteIdx } "R[r] := R[r] && !W[site]; W[site] := old R[r] (the `when` edge)";
+            0x83 Join { b: BehaviourIdx, base: Reg } "join behaviour b with arguments R[base..]";
+            0x84 Suspend { b: BehaviourIdx } "suspend behaviour b";
+            0x85 Resume { b: BehaviourIdx } "resume behaviour b";
+            0x86 Quit { b: BehaviourIdx } "quit behaviour b";
+        }
+    };
+}
+
+macro_rules! define_instr {
+    ($( $code:literal $name:ident { $($field:ident : $ty:ident),* } $effect:literal; )*) => {
+        /// One instruction. Its encoding is [`Instr::encode`].
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum Instr {
+            $( #[doc = $effect] $name { $($field: $ty),* }, )*
+        }
+
+        /// A row of the instruction table.
+        #[derive(Clone, Copy, Debug)]
+        pub struct OpInfo {
+            pub code: u8,
+            pub name: &'static str,
+            pub operands: &'static [(&'static str, OperandKind)],
+            pub effect: &'static str,
+        }
+
+        /// The instruction table, in opcode order.
+        pub const OPS: &[OpInfo] = &[
+            $( OpInfo {
+                code: $code,
+                name: stringify!($name),
+                operands: &[ $( (stringify!($field), $ty(0).operand().kind()) ),* ],
+                effect: $effect,
+            }, )*
+        ];
+
+        impl Instr {
+            /// The opcode byte.
+            pub fn opcode(&self) -> u8 {
+                match self { $( Instr::$name { .. } => $code, )* }
+            }
+
+            /// The mnemonic.
+            pub fn name(&self) -> &'static str {
+                match self { $( Instr::$name { .. } => stringify!($name), )* }
+            }
+
+            /// The 32-bit word: opcode in bits 0..8, operands upward.
+            #[allow(unused_mut, unused_assignments)]
+            pub fn encode(&self) -> u32 {
+                match *self {
+                    $( Instr::$name { $($field),* } => {
+                        let mut word = $code as u32;
+                        let mut shift = 8u32;
+                        $( word |= $field.to_bits() << shift; shift += $ty::BITS; )*
+                        word
+                    } )*
+                }
+            }
+
+            /// Decodes a word; `None` for an unknown opcode or stray bits
+            /// above the operands.
+            #[allow(unused_mut, unused_assignments)]
+            pub fn decode(word: u32) -> Option<Instr> {
+                let op = (word & 0xFF) as u8;
+                match op {
+                    $( $code => {
+                        let mut shift = 8u32;
+                        $( let $field = $ty::from_bits((word >> shift) & ((1u32 << $ty::BITS) - 1)); shift += $ty::BITS; )*
+                        if shift < 32 && (word >> shift) != 0 {
+                            return None;
+                        }
+                        Some(Instr::$name { $($field),* })
+                    } )*
+                    _ => None,
+                }
+            }
+
+            /// Every operand with its name, in table order.
+            pub fn operands(&self) -> Vec<(&'static str, Operand)> {
+                match *self {
+                    $( Instr::$name { $($field),* } => vec![ $( (stringify!($field), $field.operand()) ),* ], )*
+                }
+            }
+        }
+    };
+}
+
+for_each_op!(define_instr);
+
+impl Instr {
+    /// Whether control never falls through to the next instruction.
+    pub fn is_terminator(&self) -> bool {
+        matches!(self, Instr::Jmp { .. } | Instr::Ret { .. } | Instr::RetNone {})
+    }
+
+    /// The relative jump offset, if this is a jump.
+    pub fn jump_offset(&self) -> Option<i32> {
+        match *self {
+            Instr::Jmp { off } | Instr::JmpIf { off, .. } | Instr::JmpIfNot { off, .. } => Some(off.0 as i32),
+            Instr::JmpLtI { off, .. } => Some(off.0 as i32),
+            _ => None,
+        }
+    }
+
+    /// Whether the instruction may block the thread (not allowed in bounded
+    /// bodies).
+    pub fn may_block(&self) -> bool {
+        matches!(self, Instr::Wait { .. } | Instr::WaitTick {} | Instr::CallAsync { .. })
+    }
+}
+
+impl fmt::Display for Operand {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Operand::Reg(r) => write!(f, "r{r}"),
+            Operand::Const(k) => write!(f, "k{k}"),
+            Operand::Func(x) => write!(f, "fn{x}"),
+            Operand::Native(x) => write!(f, "native{x}"),
+            Operand::Extern(x) => write!(f, "extern{x}"),
+            Operand::Event(x) => write!(f, "@{x}"),
+            Operand::Behaviour(x) => write!(f, "${x}"),
+            Operand::Global(x) => write!(f, "g{x}"),
+            Operand::Sensor(x) => write!(f, "s{x}"),
+            Operand::Site(x) => write!(f, "w{x}"),
+            Operand::Jump(x) => write!(f, "{x:+}"),
+            Operand::Imm8(x) => write!(f, "{x}"),
+            Operand::Imm16(x) => write!(f, "{x}"),
+            Operand::Count(x) => write!(f, "{x}"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_instruction_is_four_bytes_in_memory_and_on_disk() {
+        assert_eq!(std::mem::size_of::<Instr>(), 4);
+    }
+
+    #[test]
+    fn opcodes_are_unique_and_sorted() {
+        for w in OPS.windows(2) {
+            assert!(w[0].code < w[1].code, "{} and {}", w[0].name, w[1].name);
+        }
+    }
+
+    #[test]
+    fn operands_fit_in_24_bits() {
+        for op in OPS {
+            let bits: u32 = op
+                .operands
+                .iter()
+                .map(|(_, k)| match k {
+                    OperandKind::Reg | OperandKind::Imm8 | OperandKind::Count => 8,
+                    _ => 16,
+                })
+                .sum();
+            assert!(bits <= 24, "{} needs {bits} bits", op.name);
+        }
+    }
+
+    #[test]
+    fn encode_decode_round_trips() {
+        let samples = [
+            Instr::Move { dst: Reg(1), src: Reg(255) },
+            Instr::LoadI { dst: Reg(7), imm: Imm16(-32768) },
+            Instr::JmpLtI { a: Reg(1), b: Reg(2), off: Imm8(-128) },
+            Instr::Jmp { off: Jump(-1) },
+            Instr::Call { f: FuncIdx(65535), base: Reg(9) },
+            Instr::RetNone {},
+            Instr::Edge { r: Reg(3), site: SiteIdx(12) },
+        ];
+        for i in samples {
+            assert_eq!(Instr::decode(i.encode()), Some(i), "{i:?}");
+        }
+    }
+
+    #[test]
+    fn unknown_opcodes_and_stray_bits_are_rejected() {
+        assert_eq!(Instr::decode(0xFF), None);
+        // RetNone has no operands: any bit above the opcode is stray.
+        let ret_none = Instr::RetNone {}.encode();
+        assert_eq!(Instr::decode(ret_none | 0x100), None);
+        // Move uses 16 operand bits; bits 24..32 must be zero.
+        let mv = Instr::Move { dst: Reg(1), src: Reg(2) }.encode();
+        assert_eq!(Instr::decode(mv | 1 << 24), None);
+    }
+
+    #[test]
+    fn every_opcode_decodes_from_some_word() {
+        for op in OPS {
+            let i = Instr::decode(op.code as u32).expect("zero operands decode");
+            assert_eq!(i.opcode(), op.code);
+            assert_eq!(i.name(), op.name);
+            assert_eq!(i.operands().len(), op.operands.len());
+        }
+    }
+}

@@ -62,6 +62,7 @@ codes! {
     UnexpectedEof = "E0011", Error, "unexpected end of file";
     NestingTooDeep = "E0012", Error, "nesting too deep";
     SourceTooLarge = "E0013", Error, "source file too large";
+    TooLarge = "E0014", Error, "body too large for the bytecode format";
     // Names.
     UnknownEvent = "E0100", Error, "unknown event";
     UnknownBehaviour = "E0101", Error, "unknown behaviour";
@@ -80,6 +81,7 @@ codes! {
     UnitValue = "E0203", Error, "a call that returns nothing used as a value";
     NotConstant = "E0204", Error, "global initializer is not a constant";
     NoOverload = "E0205", Error, "no overload of a native takes these arguments";
+    ConstFault = "E0206", Error, "constant initializer faults";
     // Arity.
     CallArity = "E0300", Error, "wrong number of arguments to a function";
     EventArity = "E0301", Error, "wrong number of event values";

@@ -6,6 +6,7 @@
 //! span.
 
 pub mod ast;
+pub mod codegen;
 pub mod diagnostic;
 pub mod lexer;
 pub mod parser;
@@ -54,5 +55,35 @@ pub fn check(source: &str) -> Checked {
         program,
         analysis,
         diagnostics,
+    }
+}
+
+/// A compiled module with the warnings its source produced.
+#[derive(Debug)]
+pub struct Compiled {
+    pub module: rpl_bytecode::Module,
+    pub warnings: Vec<Diagnostic>,
+}
+
+/// Checks and compiles `source`; `source_name` is recorded in the module
+/// for messages.
+///
+/// # Errors
+/// Every diagnostic (errors and warnings) when there is at least one error.
+pub fn compile(source: &str, source_name: &str) -> Result<Compiled, Vec<Diagnostic>> {
+    let checked = check(source);
+    if checked.has_errors() {
+        return Err(checked.diagnostics);
+    }
+    match codegen::generate(&checked.program, &checked.analysis, source, source_name) {
+        Ok(module) => Ok(Compiled {
+            module,
+            warnings: checked.diagnostics,
+        }),
+        Err(mut errors) => {
+            errors.extend(checked.diagnostics);
+            errors.sort_by_key(|d| (d.span.start, d.span.end));
+            Err(errors)
+        }
     }
 }

@@ -5,6 +5,8 @@
 //! the VM (a later crate) dispatches on the row's index. Names may be
 //! overloaded on their parameter types (`abs(int)`, `abs(float)`).
 
+pub mod natives;
 mod registry;
 
+pub use natives::{NativeCx, NativeFault, NativeFn};
 pub use registry::{lookup, overloads, NativeId, NativeSig, Params, NATIVES};

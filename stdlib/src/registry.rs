@@ -1,5 +1,6 @@
 //! The native table: one row per (name, parameter types) overload.
 
+use crate::natives::{self as n, NativeFn};
 use rpl_bytecode::Type::{self, Bool, Duration, Float, Int, String as Str, Unit};
 
 /// The index of a native in [`NATIVES`]; stable within a format version.
@@ -16,7 +17,7 @@ pub enum Params {
 }
 
 /// One overload of a native.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug)]
 pub struct NativeSig {
     /// The name used in source.
     pub name: &'static str,
@@ -26,69 +27,77 @@ pub struct NativeSig {
     pub ret: Type,
     /// One line for `rpl` docs and hover text.
     pub doc: &'static str,
+    /// The implementation.
+    pub func: NativeFn,
+}
+
+impl std::fmt::Debug for NativeFn {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("NativeFn")
+    }
 }
 
 macro_rules! natives {
-    ($( $name:literal ( $($p:expr),* $(,)? ) -> $ret:expr, $doc:literal; )*) => {
+    ($( $name:literal ( $($p:expr),* $(,)? ) -> $ret:expr, $f:path, $doc:literal; )*) => {
         /// Every native, in dispatch order.
         pub static NATIVES: &[NativeSig] = &[
-            $( NativeSig { name: $name, params: Params::Fixed(&[$($p),*]), ret: $ret, doc: $doc }, )*
-            NativeSig { name: "log", params: Params::Variadic, ret: Unit,
+            $( NativeSig { name: $name, params: Params::Fixed(&[$($p),*]), ret: $ret, doc: $doc, func: NativeFn($f) }, )*
+            NativeSig { name: "log", params: Params::Variadic, ret: Unit, func: NativeFn(n::log),
                 doc: "Writes its arguments, separated by spaces, to the trace as a `log` record." },
         ];
     };
 }
 
 natives! {
-    "abs"(Int) -> Int, "Absolute value; faults on i64::MIN.";
-    "abs"(Float) -> Float, "Absolute value.";
-    "abs"(Duration) -> Duration, "Absolute value of a duration.";
-    "min"(Int, Int) -> Int, "The smaller of two values.";
-    "min"(Float, Float) -> Float, "The smaller of two values (IEEE minNum: a NaN loses).";
-    "min"(Duration, Duration) -> Duration, "The shorter of two durations.";
-    "max"(Int, Int) -> Int, "The larger of two values.";
-    "max"(Float, Float) -> Float, "The larger of two values (IEEE maxNum: a NaN loses).";
-    "max"(Duration, Duration) -> Duration, "The longer of two durations.";
-    "clamp"(Int, Int, Int) -> Int, "clamp(x, lo, hi): x limited to [lo, hi]; faults if lo > hi.";
-    "clamp"(Float, Float, Float) -> Float, "clamp(x, lo, hi): x limited to [lo, hi]; faults if lo > hi.";
-    "clamp"(Duration, Duration, Duration) -> Duration, "clamp(x, lo, hi) on durations.";
-    "sqrt"(Float) -> Float, "Square root (libm).";
-    "sin"(Float) -> Float, "Sine of radians (libm).";
-    "cos"(Float) -> Float, "Cosine of radians (libm).";
-    "tan"(Float) -> Float, "Tangent of radians (libm).";
-    "atan2"(Float, Float) -> Float, "atan2(y, x) in radians (libm).";
-    "floor"(Float) -> Float, "Largest integer value not above x.";
-    "ceil"(Float) -> Float, "Smallest integer value not below x.";
-    "round"(Float) -> Float, "Nearest integer value, halves away from zero.";
-    "exp"(Float) -> Float, "e to the power x (libm).";
-    "ln"(Float) -> Float, "Natural logarithm (libm).";
-    "pow"(Float, Float) -> Float, "x to the power y (libm).";
-    "hypot"(Float, Float) -> Float, "sqrt(x*x + y*y) without undue overflow (libm).";
-    "int"(Float) -> Int, "Truncates toward zero; faults on NaN or out of range.";
-    "int"(Str) -> Int, "Parses a decimal integer; faults if the text is not one.";
-    "int"(Bool) -> Int, "1 for true, 0 for false.";
-    "float"(Int) -> Float, "The nearest float.";
-    "float"(Str) -> Float, "Parses a decimal number; faults if the text is not one.";
-    "string"(Int) -> Str, "Decimal text.";
-    "string"(Float) -> Str, "Shortest text that reads back as the same float.";
-    "string"(Bool) -> Str, "`true` or `false`.";
-    "string"(Duration) -> Str, "Text such as `1.5s` or `2min`.";
-    "secs"(Duration) -> Float, "The duration in seconds.";
-    "millis"(Duration) -> Int, "The duration in whole milliseconds, truncated.";
-    "seconds"(Float) -> Duration, "A duration of x seconds, rounded to the microsecond; faults on NaN or out of range.";
-    "millis_to_duration"(Int) -> Duration, "A duration of n milliseconds; faults on overflow.";
-    "len"(Str) -> Int, "Length in Unicode scalar values.";
-    "contains"(Str, Str) -> Bool, "Whether the first text contains the second.";
-    "starts_with"(Str, Str) -> Bool, "Whether the first text starts with the second.";
-    "ends_with"(Str, Str) -> Bool, "Whether the first text ends with the second.";
-    "upper"(Str) -> Str, "Upper case (Unicode).";
-    "lower"(Str) -> Str, "Lower case (Unicode).";
-    "trim"(Str) -> Str, "Without leading and trailing white space.";
-    "substr"(Str, Int, Int) -> Str, "substr(s, start, count) in Unicode scalar values, clamped to the text.";
-    "now"() -> Duration, "Virtual time since tick 0.";
-    "clock"() -> Duration, "Virtual time of day since midnight (start time plus now()), modulo 24h.";
-    "tick"() -> Int, "The number of the current tick.";
-    "assert"(Bool, Str) -> Unit, "Faults the running behaviour with the message when the condition is false.";
+    "abs"(Int) -> Int, n::abs_i, "Absolute value; faults on i64::MIN.";
+    "abs"(Float) -> Float, n::abs_f, "Absolute value.";
+    "abs"(Duration) -> Duration, n::abs_i, "Absolute value of a duration.";
+    "min"(Int, Int) -> Int, n::min_i, "The smaller of two values.";
+    "min"(Float, Float) -> Float, n::min_f, "The smaller of two values (IEEE minNum: a NaN loses).";
+    "min"(Duration, Duration) -> Duration, n::min_i, "The shorter of two durations.";
+    "max"(Int, Int) -> Int, n::max_i, "The larger of two values.";
+    "max"(Float, Float) -> Float, n::max_f, "The larger of two values (IEEE maxNum: a NaN loses).";
+    "max"(Duration, Duration) -> Duration, n::max_i, "The longer of two durations.";
+    "clamp"(Int, Int, Int) -> Int, n::clamp_i, "clamp(x, lo, hi): x limited to [lo, hi]; faults if lo > hi.";
+    "clamp"(Float, Float, Float) -> Float, n::clamp_f, "clamp(x, lo, hi): x limited to [lo, hi]; faults if lo > hi.";
+    "clamp"(Duration, Duration, Duration) -> Duration, n::clamp_i, "clamp(x, lo, hi) on durations.";
+    "sqrt"(Float) -> Float, n::sqrt, "Square root (libm).";
+    "sin"(Float) -> Float, n::sin, "Sine of radians (libm).";
+    "cos"(Float) -> Float, n::cos, "Cosine of radians (libm).";
+    "tan"(Float) -> Float, n::tan, "Tangent of radians (libm).";
+    "atan2"(Float, Float) -> Float, n::atan2, "atan2(y, x) in radians (libm).";
+    "floor"(Float) -> Float, n::floor, "Largest integer value not above x.";
+    "ceil"(Float) -> Float, n::ceil, "Smallest integer value not below x.";
+    "round"(Float) -> Float, n::round, "Nearest integer value, halves away from zero.";
+    "exp"(Float) -> Float, n::exp, "e to the power x (libm).";
+    "ln"(Float) -> Float, n::ln, "Natural logarithm (libm).";
+    "pow"(Float, Float) -> Float, n::pow, "x to the power y (libm).";
+    "hypot"(Float, Float) -> Float, n::hypot, "sqrt(x*x + y*y) without undue overflow (libm).";
+    "int"(Float) -> Int, n::int_of_float, "Truncates toward zero; faults on NaN or out of range.";
+    "int"(Str) -> Int, n::int_of_string, "Parses a decimal integer; faults if the text is not one.";
+    "int"(Bool) -> Int, n::identity, "1 for true, 0 for false.";
+    "float"(Int) -> Float, n::float_of_int, "The nearest float.";
+    "float"(Str) -> Float, n::float_of_string, "Parses a decimal number; faults if the text is not one.";
+    "string"(Int) -> Str, n::string_of_int, "Decimal text.";
+    "string"(Float) -> Str, n::string_of_float, "Shortest text that reads back as the same float.";
+    "string"(Bool) -> Str, n::string_of_bool, "`true` or `false`.";
+    "string"(Duration) -> Str, n::string_of_duration, "Text such as `1.5s` or `2min`.";
+    "secs"(Duration) -> Float, n::secs, "The duration in seconds.";
+    "millis"(Duration) -> Int, n::millis, "The duration in whole milliseconds, truncated.";
+    "seconds"(Float) -> Duration, n::seconds, "A duration of x seconds, rounded to the microsecond; faults on NaN or out of range.";
+    "millis_to_duration"(Int) -> Duration, n::millis_to_duration, "A duration of n milliseconds; faults on overflow.";
+    "len"(Str) -> Int, n::len, "Length in Unicode scalar values.";
+    "contains"(Str, Str) -> Bool, n::contains, "Whether the first text contains the second.";
+    "starts_with"(Str, Str) -> Bool, n::starts_with, "Whether the first text starts with the second.";
+    "ends_with"(Str, Str) -> Bool, n::ends_with, "Whether the first text ends with the second.";
+    "upper"(Str) -> Str, n::upper, "Upper case (Unicode).";
+    "lower"(Str) -> Str, n::lower, "Lower case (Unicode).";
+    "trim"(Str) -> Str, n::trim, "Without leading and trailing white space.";
+    "substr"(Str, Int, Int) -> Str, n::substr, "substr(s, start, count) in Unicode scalar values, clamped to the text.";
+    "now"() -> Duration, n::now, "Virtual time since tick 0.";
+    "clock"() -> Duration, n::clock, "Virtual time of day since midnight (start time plus now()), modulo 24h.";
+    "tick"() -> Int, n::tick, "The number of the current tick.";
+    "assert"(Bool, Str) -> Unit, n::assert, "Faults the running behaviour with the message when the condition is false.";
 }
 
 /// Every overload of `name`, with its id.

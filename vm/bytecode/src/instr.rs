@@ -223,6 +223,7 @@ macro_rules! define_instr {
                         let mut word = $code as u32;
                         let mut shift = 8u32;
                         $( word |= $field.to_bits() << shift; shift += $ty::BITS; )*
+                        let _ = shift;
                         word
                     } )*
                 }
@@ -237,6 +238,7 @@ macro_rules! define_instr {
                     $( $code => {
                         let mut shift = 8u32;
                         $( let $field = $ty::from_bits((word >> shift) & ((1u32 << $ty::BITS) - 1)); shift += $ty::BITS; )*
+                        let _ = shift;
                         if shift < 32 && (word >> shift) != 0 {
                             return None;
                         }

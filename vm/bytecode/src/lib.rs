@@ -6,6 +6,7 @@
 //! header and checksum, and the disassembler. `spec/bytecode.md` is its
 //! written form.
 
+pub mod bound;
 mod crc;
 pub mod decode;
 pub mod disasm;
@@ -20,4 +21,4 @@ pub use encode::encode;
 pub use instr::Instr;
 pub use module::Module;
 pub use types::Type;
-pub use value::Value;
+pub use value::{Str, StrMeter, Value};

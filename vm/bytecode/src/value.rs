@@ -6,7 +6,8 @@
 //! integers 0 and 1; durations are integer microseconds.
 
 use std::fmt;
-use std::rc::Rc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 
 /// A value in a register, a global, a constant or an event argument.
 #[derive(Clone, Debug, PartialEq)]
@@ -14,7 +15,90 @@ pub enum Value {
     /// `int`, `bool` (0 or 1) and `duration` (microseconds).
     Int(i64),
     Float(f64),
-    Str(Rc<str>),
+    Str(Str),
+}
+
+/// An immutable string, shared by reference count. Strings made while a
+/// program runs are charged to a [`StrMeter`] for as long as they live, so
+/// a VM's string memory has a hard limit.
+#[derive(Clone)]
+pub struct Str(Arc<StrObj>);
+
+struct StrObj {
+    text: Box<str>,
+    meter: Option<Arc<AtomicUsize>>,
+}
+
+impl Drop for StrObj {
+    fn drop(&mut self) {
+        if let Some(m) = &self.meter {
+            m.fetch_sub(self.text.len(), Ordering::Relaxed);
+        }
+    }
+}
+
+/// Counts the bytes of live strings a VM made, against a limit.
+#[derive(Clone, Debug)]
+pub struct StrMeter {
+    used: Arc<AtomicUsize>,
+    limit: usize,
+}
+
+impl StrMeter {
+    pub fn new(limit: usize) -> StrMeter {
+        StrMeter { used: Arc::new(AtomicUsize::new(0)), limit }
+    }
+
+    /// Bytes of live strings.
+    pub fn used(&self) -> usize {
+        self.used.load(Ordering::Relaxed)
+    }
+
+    pub fn limit(&self) -> usize {
+        self.limit
+    }
+
+    /// A new string charged to this meter, or `None` if it would pass the
+    /// limit.
+    pub fn make(&self, text: impl Into<Box<str>>) -> Option<Str> {
+        let text = text.into();
+        let used = self.used.load(Ordering::Relaxed);
+        if used.checked_add(text.len())? > self.limit {
+            return None;
+        }
+        self.used.fetch_add(text.len(), Ordering::Relaxed);
+        Some(Str(Arc::new(StrObj { text, meter: Some(self.used.clone()) })))
+    }
+}
+
+impl Str {
+    /// A string not charged to any meter: constants and host inputs,
+    /// whose size the loader or the host bounds.
+    pub fn unmetered(text: impl Into<Box<str>>) -> Str {
+        Str(Arc::new(StrObj { text: text.into(), meter: None }))
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0.text
+    }
+}
+
+impl PartialEq for Str {
+    fn eq(&self, other: &Str) -> bool {
+        self.as_str() == other.as_str()
+    }
+}
+
+impl fmt::Debug for Str {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self.as_str(), f)
+    }
+}
+
+impl From<&str> for Value {
+    fn from(s: &str) -> Value {
+        Value::Str(Str::unmetered(s))
+    }
 }
 
 impl Value {
@@ -22,7 +106,7 @@ impl Value {
     pub fn zero(ty: crate::Type) -> Value {
         match ty {
             crate::Type::Float => Value::Float(0.0),
-            crate::Type::String => Value::Str(Rc::from("")),
+            crate::Type::String => Value::Str(Str::unmetered("")),
             _ => Value::Int(0),
         }
     }
@@ -47,6 +131,15 @@ impl Value {
     }
 }
 
+/// A float number of microseconds as a duration: rounded half away from
+/// zero, `None` if it is not finite or out of i64 range. `duration × float`
+/// and `duration / float` use it, in the VM and in constant folding alike.
+pub fn dur_from_f64(us: f64) -> Option<i64> {
+    let r = us.round();
+    // 2^63 is exactly representable; anything at or past it is out of range.
+    (r.is_finite() && r >= -9_223_372_036_854_775_808.0 && r < 9_223_372_036_854_775_808.0).then_some(r as i64)
+}
+
 impl Default for Value {
     fn default() -> Self {
         Value::Int(0)
@@ -67,7 +160,7 @@ impl fmt::Display for Display<'_> {
             (Value::Int(us), Type::Duration) => fmt_duration(*us, f),
             (Value::Int(i), _) => write!(f, "{i}"),
             (Value::Float(x), _) => fmt_float(*x, f),
-            (Value::Str(s), _) => f.write_str(s),
+            (Value::Str(s), _) => f.write_str(s.as_str()),
         }
     }
 }
@@ -112,9 +205,23 @@ mod tests {
     use crate::Type;
 
     #[test]
-    fn a_value_is_three_words() {
-        // A tag and an `Rc<str>` (pointer and length).
-        assert_eq!(std::mem::size_of::<Value>(), 24);
+    fn a_value_is_two_words() {
+        // A tag and a payload: an i64, an f64 or one pointer.
+        assert_eq!(std::mem::size_of::<Value>(), 16);
+    }
+
+    #[test]
+    fn the_meter_counts_live_strings_only() {
+        let m = StrMeter::new(10);
+        let a = m.make("hello").unwrap();
+        assert_eq!(m.used(), 5);
+        assert!(m.make("worlds").is_none(), "5 + 6 > 10");
+        let b = a.clone();
+        drop(a);
+        assert_eq!(m.used(), 5, "a clone keeps it alive");
+        drop(b);
+        assert_eq!(m.used(), 0);
+        assert!(m.make("0123456789").is_some());
     }
 
     #[test]

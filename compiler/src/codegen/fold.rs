@@ -1,0 +1,77 @@
+//! Constant folding: the value of an expression made only of literals and
+//! operators, computed exactly as the VM would (checked integers, IEEE
+//! floats). An operation that would fault at run time is not folded.
+
+use crate::ast::*;
+use rpl_bytecode::module::Const;
+use rpl_bytecode::Type;
+
+/// The constant value of `e`, if it has one. `e` must be type-checked.
+pub fn fold(e: &Expr) -> Option<Const> {
+    let ty = e.ty.get();
+    Some(match &e.kind {
+        ExprKind::Int(i) if ty == Type::Float => Const::Float(*i as f64),
+        ExprKind::Int(i) => Const::Int(*i),
+        ExprKind::Float(x) => Const::Float(*x),
+        ExprKind::Bool(b) => Const::Int(*b as i64),
+        ExprKind::Str(s) => Const::Str(s.clone()),
+        ExprKind::Duration(us) | ExprKind::TimeOfDay(us) => Const::Int(*us),
+        ExprKind::Unary(UnaryOp::Neg, a) => match fold(a)? {
+            Const::Int(i) => Const::Int(i.checked_neg()?),
+            Const::Float(x) => Const::Float(-x),
+            Const::Str(_) => return None,
+        },
+        ExprKind::Unary(UnaryOp::Not, a) => match fold(a)? {
+            Const::Int(i) => Const::Int(1 - i),
+            _ => return None,
+        },
+        ExprKind::Binary(op, a, b) => binary(*op, a.ty.get(), b.ty.get(), fold(a)?, fold(b)?)?,
+        ExprKind::Name(..) | ExprKind::Call(..) | ExprKind::Error => return None,
+    })
+}
+
+fn binary(op: BinaryOp, ta: Type, tb: Type, a: Const, b: Const) -> Option<Const> {
+    use BinaryOp::*;
+    use Const::*;
+    Some(match (op, a, b) {
+        (And, Int(x), Int(y)) => Int((x != 0 && y != 0) as i64),
+        (Or, Int(x), Int(y)) => Int((x != 0 || y != 0) as i64),
+        (Div, Int(x), Int(y)) if ta == Type::Duration && tb == Type::Duration => Float(x as f64 / y as f64),
+        (Add, Int(x), Int(y)) => Int(x.checked_add(y)?),
+        (Sub, Int(x), Int(y)) => Int(x.checked_sub(y)?),
+        (Mul, Int(x), Int(y)) => Int(x.checked_mul(y)?),
+        (Div, Int(x), Int(y)) => Int(x.checked_div(y)?),
+        (Rem, Int(x), Int(y)) => Int(x.checked_rem(y)?),
+        (Add, Float(x), Float(y)) => Float(x + y),
+        (Sub, Float(x), Float(y)) => Float(x - y),
+        (Mul, Float(x), Float(y)) => Float(x * y),
+        (Div, Float(x), Float(y)) => Float(x / y),
+        (Rem, Float(x), Float(y)) => Float(libm::fmod(x, y)),
+        // duration × float and duration / float: rounded microseconds.
+        (Mul, Int(d), Float(f)) if ta == Type::Duration => Int(dur_of(d as f64 * f)?),
+        (Mul, Float(f), Int(d)) if tb == Type::Duration => Int(dur_of(d as f64 * f)?),
+        (Div, Int(d), Float(f)) if ta == Type::Duration => Int(dur_of(d as f64 / f)?),
+        (Add, Str(x), Str(y)) => Str(x + &y),
+        (Eq, Int(x), Int(y)) => Int((x == y) as i64),
+        (Ne, Int(x), Int(y)) => Int((x != y) as i64),
+        (Lt, Int(x), Int(y)) => Int((x < y) as i64),
+        (Le, Int(x), Int(y)) => Int((x <= y) as i64),
+        (Gt, Int(x), Int(y)) => Int((x > y) as i64),
+        (Ge, Int(x), Int(y)) => Int((x >= y) as i64),
+        (Eq, Float(x), Float(y)) => Int((x == y) as i64),
+        (Ne, Float(x), Float(y)) => Int((x != y) as i64),
+        (Lt, Float(x), Float(y)) => Int((x < y) as i64),
+        (Le, Float(x), Float(y)) => Int((x <= y) as i64),
+        (Gt, Float(x), Float(y)) => Int((x > y) as i64),
+        (Ge, Float(x), Float(y)) => Int((x >= y) as i64),
+        (Eq, Str(x), Str(y)) => Int((x == y) as i64),
+        (Ne, Str(x), Str(y)) => Int((x != y) as i64),
+        (Lt, Str(x), Str(y)) => Int((x < y) as i64),
+        (Le, Str(x), Str(y)) => Int((x <= y) as i64),
+        (Gt, Str(x), Str(y)) => Int((x > y) as i64),
+        (Ge, Str(x), Str(y)) => Int((x >= y) as i64),
+        _ => return None,
+    })
+}
+
+use rpl_bytecode::value::dur_from_f64 as dur_of;

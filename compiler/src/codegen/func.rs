@@ -1,0 +1,713 @@
+//! Lowering one body to register code.
+//!
+//! Registers: parameters first, then each `let` gets a register for the
+//! life of its block; temporaries stack above the locals and are released
+//! after each statement. Expressions compile *into* a destination register
+//! (`expr_into`), and a local used as an operand is read in place
+//! (`expr_reg`), so there are no redundant moves. Calls follow Lua: the
+//! arguments go to consecutive registers at the top, the callee's frame
+//! starts there, and the result comes back in the first of them.
+
+use super::fold::fold;
+use super::ModuleGen;
+use crate::ast::*;
+use crate::diagnostic::{Code, Diagnostic};
+use crate::span::Span;
+use rpl_bytecode::instr::*;
+use rpl_bytecode::module::{Const, Func, FuncKind};
+use rpl_bytecode::Type;
+
+/// The most registers a frame may use (operands are 8-bit).
+const MAX_REGS: usize = 256;
+
+struct Loop {
+    breaks: Vec<usize>,
+    continues: Vec<usize>,
+}
+
+pub(super) struct FnGen<'m, 'a> {
+    pub m: &'m mut ModuleGen<'a>,
+    name: String,
+    kind: FuncKind,
+    params: Vec<Type>,
+    ret: Type,
+    code: Vec<Instr>,
+    lines: Vec<(u32, u32)>,
+    line: u32,
+    /// Register of each local, by sema's local number.
+    local_regs: Vec<Option<u8>>,
+    /// Which registers hold locals (not temporaries).
+    is_local: [bool; MAX_REGS],
+    /// The static type of each local's register.
+    reg_ty: [Type; MAX_REGS],
+    /// The first free register.
+    top: usize,
+    max_top: usize,
+    loops: Vec<Loop>,
+    /// For detectors: the event `fire` makes occur.
+    pub fire_event: u16,
+    /// The first error, if the body does not fit the format.
+    pub error: Option<Diagnostic>,
+}
+
+impl<'m, 'a> FnGen<'m, 'a> {
+    pub fn new(m: &'m mut ModuleGen<'a>, name: String, kind: FuncKind, params: &[Type], ret: Type) -> Self {
+        let mut g = FnGen {
+            m,
+            name,
+            kind,
+            params: params.to_vec(),
+            ret,
+            code: Vec::new(),
+            lines: Vec::new(),
+            line: 0,
+            local_regs: Vec::new(),
+            is_local: [false; MAX_REGS],
+            reg_ty: [Type::Unit; MAX_REGS],
+            top: 0,
+            max_top: 0,
+            loops: Vec::new(),
+            fire_event: 0,
+            error: None,
+        };
+        for (i, t) in params.iter().enumerate() {
+            g.bind_local(i as u32, i as u8, *t);
+            g.top = i + 1;
+        }
+        g.max_top = g.top;
+        g
+    }
+
+    fn fail(&mut self, span: Span, msg: String) {
+        if self.error.is_none() {
+            self.error = Some(
+                Diagnostic::error(Code::TooLarge, span, msg).with_help("split the body into smaller functions"),
+            );
+        }
+    }
+
+    fn bind_local(&mut self, id: u32, reg: u8, ty: Type) {
+        self.reg_ty[reg as usize] = ty;
+        let i = id as usize;
+        if self.local_regs.len() <= i {
+            self.local_regs.resize(i + 1, None);
+        }
+        self.local_regs[i] = Some(reg);
+        self.is_local[reg as usize] = true;
+    }
+
+    fn alloc(&mut self, span: Span) -> u8 {
+        if self.top >= MAX_REGS {
+            self.fail(span, format!("`{}` needs more than {MAX_REGS} registers", self.name));
+            return (MAX_REGS - 1) as u8;
+        }
+        let r = self.top as u8;
+        self.top += 1;
+        self.max_top = self.max_top.max(self.top);
+        r
+    }
+
+    fn release_to(&mut self, top: usize) {
+        for r in top..self.top.min(MAX_REGS) {
+            self.is_local[r] = false;
+        }
+        self.top = top;
+    }
+
+    fn set_line(&mut self, span: Span) {
+        self.line = self.m.line_of(span);
+    }
+
+    fn emit(&mut self, i: Instr) -> usize {
+        let pc = self.code.len();
+        if self.lines.last().is_none_or(|&(_, l)| l != self.line) {
+            self.lines.push((pc as u32, self.line));
+        }
+        self.code.push(i);
+        pc
+    }
+
+    /// A forward jump to patch later.
+    fn emit_jump(&mut self, make: fn(Jump) -> Instr) -> usize {
+        self.emit(make(Jump(0)))
+    }
+
+    fn offset(&mut self, from: usize, to: usize) -> Jump {
+        let off = to as i64 - (from as i64 + 1);
+        match i16::try_from(off) {
+            Ok(o) => Jump(o),
+            Err(_) => {
+                self.fail(Span::default(), format!("a jump in `{}` is longer than 32767 instructions", self.name));
+                Jump(0)
+            }
+        }
+    }
+
+    /// Points the jump at `at` to the next instruction.
+    fn patch_here(&mut self, at: usize) {
+        let here = self.code.len();
+        self.patch(at, here);
+    }
+
+    fn patch(&mut self, at: usize, to: usize) {
+        let off = self.offset(at, to);
+        self.code[at] = match self.code[at] {
+            Instr::Jmp { .. } => Instr::Jmp { off },
+            Instr::JmpIf { cond, .. } => Instr::JmpIf { cond, off },
+            Instr::JmpIfNot { cond, .. } => Instr::JmpIfNot { cond, off },
+            other => other,
+        };
+    }
+
+    pub fn finish(mut self) -> (Func, Option<Diagnostic>, u16) {
+        // Whatever falls off the end returns.
+        if self.code.last().is_none_or(|i| !i.is_terminator()) {
+            self.ret_default();
+        }
+        let f = Func {
+            name: self.name,
+            kind: self.kind,
+            params: self.params,
+            ret: self.ret,
+            regs: self.max_top.max(1) as u16,
+            bound: 0,
+            code: self.code,
+            lines: self.lines,
+        };
+        (f, self.error, self.fire_event)
+    }
+
+    /// The return at the end of a body: a handler reports that its guard
+    /// passed; everything else returns nothing.
+    fn ret_default(&mut self) {
+        if self.kind == FuncKind::Handler {
+            let t = self.alloc(Span::default());
+            self.emit(Instr::LoadI { dst: Reg(t), imm: Imm16(1) });
+            self.emit(Instr::Ret { src: Reg(t) });
+            self.release_to(t as usize);
+        } else {
+            self.emit(Instr::RetNone {});
+        }
+    }
+
+    // ---------------------------------------------------------------- bodies
+
+    /// A handler: parameters are the bindings; a failed guard returns 0.
+    pub fn handler(&mut self, h: &Handler) {
+        if let Some(g) = &h.guard {
+            self.set_line(g.span);
+            let mark = self.top;
+            let r = self.expr_reg(g);
+            let pass = self.emit(Instr::JmpIf { cond: Reg(r), off: Jump(0) });
+            self.release_to(mark);
+            let t = self.alloc(g.span);
+            self.emit(Instr::LoadI { dst: Reg(t), imm: Imm16(0) });
+            self.emit(Instr::Ret { src: Reg(t) });
+            self.release_to(mark);
+            self.patch_here(pass);
+        }
+        self.block(&h.body);
+    }
+
+    pub fn block(&mut self, b: &Block) {
+        let mark = self.top;
+        for s in &b.stmts {
+            self.stmt(s);
+        }
+        self.release_to(mark);
+    }
+
+    fn stmt(&mut self, s: &Stmt) {
+        self.set_line(s.span);
+        let mark = self.top;
+        match &s.kind {
+            StmtKind::Let { init, local, .. } => {
+                let r = self.alloc(s.span);
+                self.expr_into(init, r);
+                self.bind_local(local.get(), r, init.ty.get());
+                // The local's register stays allocated until its block ends.
+                return;
+            }
+            StmtKind::Assign { op, value, target_ref, .. } => self.assign(*op, value, target_ref.get(), s.span),
+            StmtKind::Expr(e) => {
+                let t = self.alloc(e.span);
+                self.expr_into(e, t);
+            }
+            StmtKind::If { arms, els } => {
+                let mut ends = Vec::new();
+                for (i, (cond, body)) in arms.iter().enumerate() {
+                    self.set_line(cond.span);
+                    let skip = self.cond_jump_false(cond);
+                    self.block(body);
+                    let last = i + 1 == arms.len() && els.is_none();
+                    if !last && self.code.last().is_none_or(|i| !i.is_terminator()) {
+                        ends.push(self.emit_jump(|off| Instr::Jmp { off }));
+                    }
+                    if let Some(skip) = skip {
+                        self.patch_here(skip);
+                    }
+                }
+                if let Some(b) = els {
+                    self.block(b);
+                }
+                for e in ends {
+                    self.patch_here(e);
+                }
+            }
+            StmtKind::While { cond, body } => {
+                // Inverted: test at the bottom, one jump per iteration.
+                let enter = self.emit_jump(|off| Instr::Jmp { off });
+                let top = self.code.len();
+                self.loops.push(Loop { breaks: Vec::new(), continues: Vec::new() });
+                self.block(body);
+                let test = self.code.len();
+                self.patch_here(enter);
+                self.set_line(cond.span);
+                self.cond_jump_true(cond, top);
+                self.close_loop(test);
+            }
+            StmtKind::Loop(body) => {
+                let top = self.code.len();
+                self.loops.push(Loop { breaks: Vec::new(), continues: Vec::new() });
+                self.block(body);
+                let back = self.emit_jump(|off| Instr::Jmp { off });
+                self.patch(back, top);
+                self.close_loop(top);
+            }
+            StmtKind::For { start, end, body, local, .. } => {
+                let i = self.alloc(s.span);
+                self.expr_into(start, i);
+                let n = self.alloc(s.span);
+                self.expr_into(end, n);
+                self.bind_local(local.get(), i, Type::Int);
+                self.is_local[n as usize] = true;
+                let enter = self.emit_jump(|off| Instr::Jmp { off });
+                let top = self.code.len();
+                self.loops.push(Loop { breaks: Vec::new(), continues: Vec::new() });
+                self.block(body);
+                let step = self.code.len();
+                self.set_line(s.span);
+                self.emit(Instr::AddImm { dst: Reg(i), a: Reg(i), imm: Imm8(1) });
+                self.patch_here(enter);
+                self.jump_lt(i, n, top);
+                self.close_loop(step);
+            }
+            StmtKind::Break => {
+                let j = self.emit_jump(|off| Instr::Jmp { off });
+                if let Some(l) = self.loops.last_mut() {
+                    l.breaks.push(j);
+                }
+            }
+            StmtKind::Continue => {
+                let j = self.emit_jump(|off| Instr::Jmp { off });
+                if let Some(l) = self.loops.last_mut() {
+                    l.continues.push(j);
+                }
+            }
+            StmtKind::Return(value) => match value {
+                Some(v) => {
+                    let r = self.expr_reg(v);
+                    self.emit(Instr::Ret { src: Reg(r) });
+                }
+                None => self.ret_default(),
+            },
+            StmtKind::Wait(d) => {
+                let r = self.expr_reg(d);
+                self.emit(Instr::Wait { d: Reg(r) });
+            }
+            StmtKind::WaitUntil(c) => {
+                // top: if c goto done; wait a tick; goto top; done:
+                let top = self.code.len();
+                let done = self.cond_jump_true_forward(c);
+                self.emit(Instr::WaitTick {});
+                let back = self.emit_jump(|off| Instr::Jmp { off });
+                self.patch(back, top);
+                self.patch_here(done);
+            }
+            StmtKind::Emit { event, args } => {
+                let e = self.m.event_index(&event.name);
+                let base = self.args(args, s.span);
+                self.emit(Instr::Emit { e: EventIdx(e), base: Reg(base) });
+            }
+            StmtKind::Fire(args) => {
+                let base = self.args(args, s.span);
+                let e = self.fire_event;
+                self.emit(Instr::Fire { e: EventIdx(e), base: Reg(base) });
+            }
+            StmtKind::When { cond, body } => {
+                let r = self.alloc(cond.span);
+                self.expr_into(cond, r);
+                let site = self.m.new_site();
+                self.emit(Instr::Edge { r: Reg(r), site: SiteIdx(site) });
+                let skip = self.emit(Instr::JmpIfNot { cond: Reg(r), off: Jump(0) });
+                self.block(body);
+                self.patch_here(skip);
+            }
+            StmtKind::Op { op, behaviour, args } => {
+                let b = BehaviourIdx(self.m.behaviour_index(&behaviour.name));
+                match op {
+                    BehaviourOp::Join => {
+                        let base = self.args(args, s.span);
+                        self.emit(Instr::Join { b, base: Reg(base) });
+                    }
+                    BehaviourOp::Suspend => {
+                        self.emit(Instr::Suspend { b });
+                    }
+                    BehaviourOp::Resume => {
+                        self.emit(Instr::Resume { b });
+                    }
+                    BehaviourOp::Quit => {
+                        self.emit(Instr::Quit { b });
+                    }
+                }
+            }
+            StmtKind::Handler(_) | StmtKind::Error => {}
+        }
+        self.release_to(mark);
+    }
+
+    fn close_loop(&mut self, continue_to: usize) {
+        let Some(l) = self.loops.pop() else { return };
+        for c in l.continues {
+            self.patch(c, continue_to);
+        }
+        for b in l.breaks {
+            self.patch_here(b);
+        }
+    }
+
+    fn assign(&mut self, op: AssignOp, value: &Expr, target: NameRef, span: Span) {
+        let bin = match op {
+            AssignOp::Set => None,
+            AssignOp::Add => Some(BinaryOp::Add),
+            AssignOp::Sub => Some(BinaryOp::Sub),
+            AssignOp::Mul => Some(BinaryOp::Mul),
+            AssignOp::Div => Some(BinaryOp::Div),
+        };
+        match target {
+            NameRef::Local(id) => {
+                let Some(x) = self.local_regs.get(id as usize).copied().flatten() else { return };
+                let xt = self.reg_ty[x as usize];
+                match bin {
+                    None => self.expr_into(value, x),
+                    Some(op) => self.compound(op, x, xt, value),
+                }
+            }
+            NameRef::Global(g) => {
+                let gt = self.m.global_type(g);
+                let g = GlobalIdx(g as u16);
+                let t = self.alloc(span);
+                match bin {
+                    None => self.expr_into(value, t),
+                    Some(op) => {
+                        self.emit(Instr::GetGlobal { dst: Reg(t), g });
+                        self.compound(op, t, gt, value);
+                    }
+                }
+                self.emit(Instr::SetGlobal { src: Reg(t), g });
+            }
+            NameRef::Sensor(_) | NameRef::Unresolved => {}
+        }
+    }
+
+    /// `x op= value` on register `x` of type `xt`.
+    fn compound(&mut self, op: BinaryOp, x: u8, xt: Type, value: &Expr) {
+        if op == BinaryOp::Add && matches!(xt, Type::Int | Type::Duration) {
+            if let Some(Const::Int(k)) = fold(value) {
+                if let Ok(k) = i8::try_from(k) {
+                    self.emit(Instr::AddImm { dst: Reg(x), a: Reg(x), imm: Imm8(k) });
+                    return;
+                }
+            }
+        }
+        let v = self.expr_reg(value);
+        self.binary_op(op, xt, value.ty.get(), x, x, v);
+    }
+
+    // ----------------------------------------------------------- expressions
+
+    /// The register holding `e`: a local's own register, or a new temporary.
+    fn expr_reg(&mut self, e: &Expr) -> u8 {
+        if let ExprKind::Name(_, r) = &e.kind {
+            if let NameRef::Local(id) = r.get() {
+                if let Some(reg) = self.local_regs.get(id as usize).copied().flatten() {
+                    return reg;
+                }
+            }
+        }
+        let t = self.alloc(e.span);
+        self.expr_into(e, t);
+        t
+    }
+
+    fn load_const(&mut self, c: Const, dst: u8) {
+        match c {
+            Const::Int(i) if i16::try_from(i).is_ok() => {
+                self.emit(Instr::LoadI { dst: Reg(dst), imm: Imm16(i as i16) });
+            }
+            c => {
+                let k = self.m.konst(c);
+                self.emit(Instr::LoadK { dst: Reg(dst), k: ConstIdx(k) });
+            }
+        }
+    }
+
+    /// Compiles `e` so that its value ends in `dst`.
+    pub fn expr_into(&mut self, e: &Expr, dst: u8) {
+        if let Some(c) = fold(e) {
+            self.load_const(c, dst);
+            return;
+        }
+        let mark = self.top;
+        match &e.kind {
+            ExprKind::Name(_, r) => match r.get() {
+                NameRef::Local(id) => {
+                    if let Some(src) = self.local_regs.get(id as usize).copied().flatten() {
+                        if src != dst {
+                            self.emit(Instr::Move { dst: Reg(dst), src: Reg(src) });
+                        }
+                    }
+                }
+                NameRef::Global(g) => {
+                    self.emit(Instr::GetGlobal { dst: Reg(dst), g: GlobalIdx(g as u16) });
+                }
+                NameRef::Sensor(s) => {
+                    self.emit(Instr::GetSensor { dst: Reg(dst), s: SensorIdx(s as u16) });
+                }
+                NameRef::Unresolved => {}
+            },
+            ExprKind::Call(_, args, target) => self.call(e, args, target.get(), dst),
+            ExprKind::Unary(op, a) => {
+                let ra = self.expr_reg(a);
+                let i = match (op, a.ty.get()) {
+                    (UnaryOp::Not, _) => Instr::Not { dst: Reg(dst), a: Reg(ra) },
+                    (UnaryOp::Neg, Type::Float) => Instr::NegF { dst: Reg(dst), a: Reg(ra) },
+                    (UnaryOp::Neg, _) => Instr::NegI { dst: Reg(dst), a: Reg(ra) },
+                };
+                self.emit(i);
+            }
+            ExprKind::Binary(op @ (BinaryOp::And | BinaryOp::Or), a, b) => {
+                // Short-circuit. `dst` is written before `b` runs, so a local
+                // that `b` may read cannot be the destination.
+                let out = if self.is_local[dst as usize] { self.alloc(e.span) } else { dst };
+                self.expr_into(a, out);
+                let skip = if *op == BinaryOp::And {
+                    self.emit(Instr::JmpIfNot { cond: Reg(out), off: Jump(0) })
+                } else {
+                    self.emit(Instr::JmpIf { cond: Reg(out), off: Jump(0) })
+                };
+                self.expr_into(b, out);
+                self.patch_here(skip);
+                if out != dst {
+                    self.emit(Instr::Move { dst: Reg(dst), src: Reg(out) });
+                }
+            }
+            ExprKind::Binary(op @ (BinaryOp::Add | BinaryOp::Sub), a, b)
+                if matches!(a.ty.get(), Type::Int | Type::Duration) && small_int(b, *op).is_some() =>
+            {
+                let k = small_int(b, *op).unwrap_or(0);
+                let ra = self.expr_reg(a);
+                self.emit(Instr::AddImm { dst: Reg(dst), a: Reg(ra), imm: Imm8(k) });
+            }
+            ExprKind::Binary(op, a, b) => {
+                let ra = self.expr_reg(a);
+                let rb = self.expr_reg(b);
+                self.binary_op(*op, a.ty.get(), b.ty.get(), dst, ra, rb);
+            }
+            ExprKind::Int(_)
+            | ExprKind::Float(_)
+            | ExprKind::Bool(_)
+            | ExprKind::Str(_)
+            | ExprKind::Duration(_)
+            | ExprKind::TimeOfDay(_)
+            | ExprKind::Error => {}
+        }
+        self.release_to(mark);
+    }
+
+    /// `dst := a op b` for operands of types `ta`, `tb`.
+    fn binary_op(&mut self, op: BinaryOp, ta: Type, tb: Type, dst: u8, a: u8, b: u8) {
+        use BinaryOp::*;
+        use Type::*;
+        let (d, a, b) = (Reg(dst), Reg(a), Reg(b));
+        let i = match (op, ta, tb) {
+            (Add, String, _) => Instr::Concat { dst: d, a, b },
+            (Add, Float, _) => Instr::AddF { dst: d, a, b },
+            (Add, _, _) => Instr::AddI { dst: d, a, b },
+            (Sub, Float, _) => Instr::SubF { dst: d, a, b },
+            (Sub, _, _) => Instr::SubI { dst: d, a, b },
+            (Mul, Duration, Float) => Instr::MulDF { dst: d, a, b },
+            (Mul, Float, Duration) => Instr::MulDF { dst: d, a: b, b: a },
+            (Mul, Float, _) => Instr::MulF { dst: d, a, b },
+            (Mul, _, _) => Instr::MulI { dst: d, a, b },
+            (Div, Duration, Float) => Instr::DivDF { dst: d, a, b },
+            (Div, Duration, Duration) => Instr::DivDD { dst: d, a, b },
+            (Div, Float, _) => Instr::DivF { dst: d, a, b },
+            (Div, _, _) => Instr::DivI { dst: d, a, b },
+            (Rem, Float, _) => Instr::RemF { dst: d, a, b },
+            (Rem, _, _) => Instr::RemI { dst: d, a, b },
+            (Eq, Float, _) => Instr::EqF { dst: d, a, b },
+            (Eq, String, _) => Instr::EqS { dst: d, a, b },
+            (Eq, _, _) => Instr::EqI { dst: d, a, b },
+            (Ne, Float, _) => Instr::NeF { dst: d, a, b },
+            (Ne, String, _) => Instr::NeS { dst: d, a, b },
+            (Ne, _, _) => Instr::NeI { dst: d, a, b },
+            (Lt, Float, _) => Instr::LtF { dst: d, a, b },
+            (Lt, String, _) => Instr::LtS { dst: d, a, b },
+            (Lt, _, _) => Instr::LtI { dst: d, a, b },
+            (Le, Float, _) => Instr::LeF { dst: d, a, b },
+            (Le, String, _) => Instr::LeS { dst: d, a, b },
+            (Le, _, _) => Instr::LeI { dst: d, a, b },
+            // a > b is b < a; a >= b is b <= a.
+            (Gt, Float, _) => Instr::LtF { dst: d, a: b, b: a },
+            (Gt, String, _) => Instr::LtS { dst: d, a: b, b: a },
+            (Gt, _, _) => Instr::LtI { dst: d, a: b, b: a },
+            (Ge, Float, _) => Instr::LeF { dst: d, a: b, b: a },
+            (Ge, String, _) => Instr::LeS { dst: d, a: b, b: a },
+            (Ge, _, _) => Instr::LeI { dst: d, a: b, b: a },
+            (And | Or, _, _) => return,
+        };
+        self.emit(i);
+    }
+
+    /// Puts `args` in consecutive fresh registers; returns the first.
+    fn args(&mut self, args: &[Expr], span: Span) -> u8 {
+        let base = self.top as u8;
+        if args.is_empty() {
+            self.alloc(span);
+        }
+        // One at a time, so that each argument is the newest register while
+        // it is computed and a call there needs no move.
+        for a in args {
+            let r = self.alloc(a.span);
+            self.expr_into(a, r);
+        }
+        base
+    }
+
+    fn call(&mut self, e: &Expr, args: &[Expr], target: CallTarget, dst: u8) {
+        // The result lands in the first argument register; when `dst` is
+        // the newest temporary it can be that register, saving a move.
+        let reuse = dst as usize + 1 == self.top && !self.is_local[dst as usize];
+        let base = if reuse {
+            if let Some((first, rest)) = args.split_first() {
+                self.expr_into(first, dst);
+                for a in rest {
+                    let r = self.alloc(a.span);
+                    self.expr_into(a, r);
+                }
+            }
+            dst
+        } else {
+            self.args(args, e.span)
+        };
+        match target {
+            CallTarget::Fn(f) => {
+                self.emit(Instr::Call { f: FuncIdx(f as u16), base: Reg(base) });
+            }
+            CallTarget::Extern(x) => {
+                let info = &self.m.analysis.symbols.externs[x as usize];
+                let i = if info.is_async {
+                    Instr::CallAsync { x: ExternIdx(x as u16), base: Reg(base) }
+                } else {
+                    Instr::CallExtern { x: ExternIdx(x as u16), base: Reg(base) }
+                };
+                self.emit(i);
+            }
+            CallTarget::Native(id) => {
+                let sig = &rpl_stdlib::NATIVES[id.0 as usize];
+                if matches!(sig.params, rpl_stdlib::Params::Variadic) {
+                    // `log`: every value becomes text first.
+                    for (i, a) in args.iter().enumerate() {
+                        let t = a.ty.get();
+                        if t != Type::String {
+                            let (conv, _) = rpl_stdlib::lookup("string", &[t]).unwrap_or((id, sig));
+                            let n = self.m.native(conv);
+                            self.emit(Instr::CallNative { n: NativeIdx(n), base: Reg(base + i as u8) });
+                        }
+                    }
+                    self.emit(Instr::Log { base: Reg(base), count: Count(args.len() as u8) });
+                } else {
+                    let n = self.m.native(id);
+                    self.emit(Instr::CallNative { n: NativeIdx(n), base: Reg(base) });
+                }
+            }
+            CallTarget::Unresolved => {}
+        }
+        if base != dst {
+            self.emit(Instr::Move { dst: Reg(dst), src: Reg(base) });
+        }
+    }
+
+    /// Tests `cond`; returns a jump, to patch, taken when it is false.
+    /// `None` when the condition is constant true (nothing to skip).
+    fn cond_jump_false(&mut self, cond: &Expr) -> Option<usize> {
+        if let Some(Const::Int(v)) = fold(cond) {
+            if v != 0 {
+                return None;
+            }
+            return Some(self.emit(Instr::Jmp { off: Jump(0) }));
+        }
+        let mark = self.top;
+        let r = self.expr_reg(cond);
+        self.release_to(mark);
+        Some(self.emit(Instr::JmpIfNot { cond: Reg(r), off: Jump(0) }))
+    }
+
+    /// Tests `cond` and jumps to the next instruction after a patch when
+    /// true: returns the jump to patch.
+    fn cond_jump_true_forward(&mut self, cond: &Expr) -> usize {
+        let mark = self.top;
+        let r = self.expr_reg(cond);
+        self.release_to(mark);
+        self.emit(Instr::JmpIf { cond: Reg(r), off: Jump(0) })
+    }
+
+    /// Jumps back to `target` when `cond` holds; uses the fused `JmpLtI`
+    /// for an integer `<` when the loop is short enough.
+    fn cond_jump_true(&mut self, cond: &Expr, target: usize) {
+        if let ExprKind::Binary(op @ (BinaryOp::Lt | BinaryOp::Gt), a, b) = &cond.kind {
+            if matches!(a.ty.get(), Type::Int | Type::Duration) {
+                let mark = self.top;
+                let (ra, rb) = (self.expr_reg(a), self.expr_reg(b));
+                let (x, y) = if *op == BinaryOp::Lt { (ra, rb) } else { (rb, ra) };
+                self.jump_lt(x, y, target);
+                self.release_to(mark);
+                return;
+            }
+        }
+        if let Some(Const::Int(v)) = fold(cond) {
+            if v != 0 {
+                let j = self.emit(Instr::Jmp { off: Jump(0) });
+                self.patch(j, target);
+            }
+            return;
+        }
+        let mark = self.top;
+        let r = self.expr_reg(cond);
+        self.release_to(mark);
+        let j = self.emit(Instr::JmpIf { cond: Reg(r), off: Jump(0) });
+        self.patch(j, target);
+    }
+
+    /// `if R[a] < R[b] goto target`, fused when the offset fits 8 bits.
+    fn jump_lt(&mut self, a: u8, b: u8, target: usize) {
+        let off = target as i64 - (self.code.len() as i64 + 1);
+        if let Ok(o) = i8::try_from(off) {
+            self.emit(Instr::JmpLtI { a: Reg(a), b: Reg(b), off: Imm8(o) });
+        } else {
+            let t = self.alloc(Span::default());
+            self.emit(Instr::LtI { dst: Reg(t), a: Reg(a), b: Reg(b) });
+            let j = self.emit(Instr::JmpIf { cond: Reg(t), off: Jump(0) });
+            self.patch(j, target);
+            self.release_to(t as usize);
+        }
+    }
+}
+
+/// `b` as the immediate of `a + imm` (or `a - b` as `a + -b`), if it fits.
+fn small_int(b: &Expr, op: BinaryOp) -> Option<i8> {
+    let Some(Const::Int(k)) = fold(b) else { return None };
+    let k = if op == BinaryOp::Sub { k.checked_neg()? } else { k };
+    i8::try_from(k).ok()
+}

@@ -1,0 +1,318 @@
+//! Code generation: a checked program to a [`Module`].
+//!
+//! Script functions keep their checker index as their function index, so a
+//! call needs no lookup; detectors, behaviour bodies, hooks and handlers
+//! follow. Functions reachable from bounded bodies are marked bounded, and
+//! every bounded function's instruction bound is computed on the emitted
+//! code (`rpl_bytecode::bound`), the same way the verifier checks it.
+
+mod fold;
+mod func;
+
+use crate::ast::{self, FnDecl, Handler, HookKind, Item, Program, StmtKind};
+use crate::diagnostic::{Code, Diagnostic};
+use crate::sema::Analysis;
+use crate::span::Span;
+use func::FnGen;
+use rpl_bytecode::instr::Instr;
+use rpl_bytecode::module::*;
+use rpl_bytecode::Type;
+use rpl_stdlib::{NativeId, Params};
+use std::collections::BTreeMap;
+
+pub use fold::fold;
+
+/// Builds the module of a program that checked without errors.
+///
+/// # Errors
+/// A body too large for the format (`E0014`), or a global whose constant
+/// initializer faults (`E0206`).
+pub fn generate(program: &Program, analysis: &Analysis, source: &str, source_name: &str) -> Result<Module, Vec<Diagnostic>> {
+    let mut g = ModuleGen {
+        analysis,
+        line_starts: std::iter::once(0).chain(source.match_indices('\n').map(|(i, _)| i + 1)).collect(),
+        consts: Vec::new(),
+        const_ix: BTreeMap::new(),
+        natives: Vec::new(),
+        native_ix: BTreeMap::new(),
+        sites: 0,
+        funcs: Vec::new(),
+        errors: Vec::new(),
+    };
+    let syms = &analysis.symbols;
+
+    // Script functions first, at their checker index.
+    let mut fn_decls: Vec<Option<&FnDecl>> = vec![None; syms.fns.len()];
+    for item in &program.items {
+        if let Item::Fn(f) = item {
+            if let Some(i) = syms.function(&f.name.name) {
+                if syms.fns[i as usize].span == f.name.span {
+                    fn_decls[i as usize] = Some(f);
+                }
+            }
+        }
+    }
+    for (i, decl) in fn_decls.iter().enumerate() {
+        let info = &syms.fns[i];
+        let mut fg = FnGen::new(&mut g, info.name.clone(), FuncKind::Plain { bounded: false }, &info.params, info.ret);
+        if let Some(d) = decl {
+            fg.block(&d.body);
+        }
+        let (f, err, _) = fg.finish();
+        g.push_func(f, err);
+    }
+
+    // Events, with their detectors.
+    let mut events: Vec<EventDef> = syms
+        .events
+        .iter()
+        .map(|e| EventDef {
+            name: e.name.clone(),
+            outputs: e.outputs.clone(),
+            source: match e.kind {
+                crate::sema::EventKind::Every(p) => EventSource::Every { period_us: p },
+                crate::sema::EventKind::At(t) => EventSource::At { time_us: t },
+                _ => EventSource::None,
+            },
+        })
+        .collect();
+    for item in &program.items {
+        let Item::Event(e) = item else { continue };
+        let ast::EventSource::Detector(body) = &e.source else { continue };
+        let Some(ev) = syms.event(&e.name.name) else { continue };
+        let mut fg = FnGen::new(&mut g, format!("@{}.detector", e.name.name), FuncKind::Detector, &[], Type::Unit);
+        fg.fire_event = ev as u16;
+        fg.block(body);
+        let (f, err, _) = fg.finish();
+        let func = g.push_func(f, err);
+        events[ev as usize].source = EventSource::Detector { func, inputs: syms.events[ev as usize].inputs.clone() };
+    }
+
+    // Behaviours and their hooks.
+    let mut behaviours = Vec::new();
+    for item in &program.items {
+        let Item::Behaviour(b) = item else { continue };
+        let Some(bi) = syms.behaviour(&b.name.name) else { continue };
+        let info = &syms.behaviours[bi as usize];
+        let params: Vec<Type> = info.params.iter().map(|p| p.1).collect();
+        let mut fg = FnGen::new(&mut g, format!("${}", b.name.name), FuncKind::Behaviour, &params, Type::Unit);
+        fg.block(&b.body);
+        let (f, err, _) = fg.finish();
+        let body = g.push_func(f, err);
+        let mut hooks = Hooks::default();
+        for h in &b.hooks {
+            let mut fg = FnGen::new(&mut g, format!("${}.on_{}", b.name.name, h.kind.name()), FuncKind::Hook, &params, Type::Unit);
+            fg.block(&h.body);
+            let (f, err, _) = fg.finish();
+            let fi = g.push_func(f, err);
+            match h.kind {
+                HookKind::Suspend => hooks.on_suspend = Some(fi),
+                HookKind::Resume => hooks.on_resume = Some(fi),
+                HookKind::Quit => hooks.on_quit = Some(fi),
+            }
+        }
+        behaviours.push(BehaviourDef { name: info.name.clone(), params: info.params.clone(), uses: info.uses.clone(), body, hooks });
+    }
+
+    // Rules: handlers in the checker's preorder.
+    let mut rules = Vec::new();
+    let decls = program.items.iter().filter_map(|i| match i {
+        Item::Rule(r) => Some(r),
+        _ => None,
+    });
+    for (ri, decl) in decls.enumerate() {
+        let info = &analysis.rules[ri];
+        let mut funcs = Vec::new();
+        handler_funcs(&mut g, ri, &decl.handler, &mut funcs);
+        let handlers = info
+            .handlers
+            .iter()
+            .zip(funcs)
+            .map(|(h, func)| HandlerDef { event: h.event, parent: h.parent, func })
+            .collect();
+        rules.push(RuleDef { level: info.level, preempts: info.preempts.clone(), handlers });
+    }
+
+    // Globals: constant initial values.
+    let mut globals = Vec::new();
+    for item in &program.items {
+        let Item::Global(d) = item else { continue };
+        let Some(i) = syms.global(&d.name.name) else { continue };
+        if syms.globals[i as usize].span != d.name.span {
+            continue;
+        }
+        match fold(&d.init) {
+            Some(init) => globals.push(GlobalDef { name: d.name.name.clone(), ty: analysis.global_types[i as usize], init }),
+            None => g.errors.push(
+                Diagnostic::error(Code::ConstFault, d.init.span, "this constant cannot be computed: it overflows or divides by zero")
+                    .with_help("integers are 64-bit and checked; a division by zero is a fault"),
+            ),
+        }
+    }
+
+    mark_bounded(&mut g.funcs);
+    let mut module = Module {
+        source_name: source_name.to_owned(),
+        consts: g.consts,
+        funcs: g.funcs,
+        natives: g.natives,
+        externs: syms
+            .externs
+            .iter()
+            .map(|x| ExternDef { name: x.name.clone(), params: x.params.clone(), ret: x.ret, is_async: x.is_async })
+            .collect(),
+        sensors: syms.sensors.iter().map(|s| SensorDef { name: s.name.clone(), ty: s.ty }).collect(),
+        resources: syms.resources.iter().map(|r| r.0.clone()).collect(),
+        globals,
+        events,
+        behaviours,
+        rules,
+        sites: g.sites as u32,
+    };
+    match rpl_bytecode::bound::compute_all(&module) {
+        Ok(bounds) => {
+            for (f, b) in module.funcs.iter_mut().zip(bounds) {
+                f.bound = b;
+            }
+        }
+        Err(e) => g.errors.push(Diagnostic::error(
+            Code::TooLarge,
+            Span::default(),
+            format!("internal error: a bounded body has no static bound ({e:?}); please report it"),
+        )),
+    }
+    if g.errors.is_empty() {
+        Ok(module)
+    } else {
+        Err(g.errors)
+    }
+}
+
+fn handler_funcs(g: &mut ModuleGen, rule: usize, h: &Handler, out: &mut Vec<u32>) {
+    let outputs: Vec<Type> = g
+        .analysis
+        .symbols
+        .event(&h.event.name)
+        .map(|e| g.analysis.symbols.events[e as usize].outputs.iter().map(|o| o.1).collect())
+        .unwrap_or_default();
+    let params: Vec<Type> = outputs.into_iter().take(h.bindings.len()).collect();
+    let name = format!("#{rule}.{}@{}", out.len(), h.event.name);
+    let mut fg = FnGen::new(g, name, FuncKind::Handler, &params, Type::Bool);
+    fg.handler(h);
+    let (f, err, _) = fg.finish();
+    out.push(g.push_func(f, err));
+    for s in &h.body.stmts {
+        if let StmtKind::Handler(inner) = &s.kind {
+            handler_funcs(g, rule, inner, out);
+        }
+    }
+}
+
+/// Marks every plain function that a bounded function calls as bounded.
+fn mark_bounded(funcs: &mut [Func]) {
+    let mut work: Vec<usize> = (0..funcs.len()).filter(|&i| funcs[i].kind.is_bounded()).collect();
+    while let Some(f) = work.pop() {
+        let callees: Vec<usize> = funcs[f]
+            .code
+            .iter()
+            .filter_map(|i| match i {
+                Instr::Call { f, .. } => Some(f.0 as usize),
+                _ => None,
+            })
+            .collect();
+        for c in callees {
+            if let Some(FuncKind::Plain { bounded: false }) = funcs.get(c).map(|x| x.kind) {
+                funcs[c].kind = FuncKind::Plain { bounded: true };
+                work.push(c);
+            }
+        }
+    }
+}
+
+/// Module-wide state while generating.
+pub(crate) struct ModuleGen<'a> {
+    analysis: &'a Analysis,
+    line_starts: Vec<usize>,
+    consts: Vec<Const>,
+    const_ix: BTreeMap<ConstKey, u16>,
+    natives: Vec<NativeImport>,
+    native_ix: BTreeMap<NativeId, u16>,
+    sites: u16,
+    funcs: Vec<Func>,
+    errors: Vec<Diagnostic>,
+}
+
+/// Constants are shared by value; floats by their bits, so `0.0` and
+/// `-0.0` stay apart.
+#[derive(Clone, PartialEq, Eq, PartialOrd, Ord)]
+enum ConstKey {
+    Int(i64),
+    Float(u64),
+    Str(String),
+}
+
+impl ModuleGen<'_> {
+    fn push_func(&mut self, f: Func, err: Option<Diagnostic>) -> u32 {
+        if let Some(e) = err {
+            self.errors.push(e);
+        }
+        self.funcs.push(f);
+        (self.funcs.len() - 1) as u32
+    }
+
+    /// 1-based line of a span's start.
+    pub(crate) fn line_of(&self, span: Span) -> u32 {
+        self.line_starts.partition_point(|&s| s <= span.start as usize) as u32
+    }
+
+    pub(crate) fn konst(&mut self, c: Const) -> u16 {
+        let key = match &c {
+            Const::Int(i) => ConstKey::Int(*i),
+            Const::Float(x) => ConstKey::Float(x.to_bits()),
+            Const::Str(s) => ConstKey::Str(s.clone()),
+        };
+        if let Some(&k) = self.const_ix.get(&key) {
+            return k;
+        }
+        if self.consts.len() >= u16::MAX as usize {
+            self.errors.push(Diagnostic::error(Code::TooLarge, Span::default(), "more than 65535 distinct constants"));
+            return 0;
+        }
+        let k = self.consts.len() as u16;
+        self.consts.push(c);
+        self.const_ix.insert(key, k);
+        k
+    }
+
+    pub(crate) fn native(&mut self, id: NativeId) -> u16 {
+        if let Some(&n) = self.native_ix.get(&id) {
+            return n;
+        }
+        let sig = &rpl_stdlib::NATIVES[id.0 as usize];
+        let (params, variadic) = match sig.params {
+            Params::Fixed(p) => (p.to_vec(), false),
+            Params::Variadic => (Vec::new(), true),
+        };
+        let n = self.natives.len() as u16;
+        self.natives.push(NativeImport { name: sig.name.to_owned(), params, ret: sig.ret, variadic });
+        self.native_ix.insert(id, n);
+        n
+    }
+
+    pub(crate) fn new_site(&mut self) -> u16 {
+        self.sites += 1;
+        self.sites - 1
+    }
+
+    pub(crate) fn event_index(&self, name: &str) -> u16 {
+        self.analysis.symbols.event(name).unwrap_or(0) as u16
+    }
+
+    pub(crate) fn behaviour_index(&self, name: &str) -> u16 {
+        self.analysis.symbols.behaviour(name).unwrap_or(0) as u16
+    }
+
+    pub(crate) fn global_type(&self, g: u32) -> Type {
+        self.analysis.global_types.get(g as usize).copied().unwrap_or(Type::Int)
+    }
+}

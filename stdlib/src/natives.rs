@@ -65,7 +65,10 @@ fn text<'a>(args: &'a [Value], i: usize) -> Result<&'a str, NativeFault> {
 }
 
 fn string(cx: &NativeCx, s: impl Into<Box<str>>) -> R {
-    cx.meter.make(s).map(Value::Str).ok_or(NativeFault::StringLimit)
+    cx.meter
+        .make(s)
+        .map(Value::Str)
+        .ok_or(NativeFault::StringLimit)
 }
 
 fn f1(args: &[Value], f: fn(f64) -> f64) -> R {
@@ -77,7 +80,10 @@ fn f2(args: &[Value], f: fn(f64, f64) -> f64) -> R {
 }
 
 pub fn abs_i(a: &[Value], _: &NativeCx) -> R {
-    int(a, 0)?.checked_abs().map(Value::Int).ok_or(NativeFault::Overflow)
+    int(a, 0)?
+        .checked_abs()
+        .map(Value::Int)
+        .ok_or(NativeFault::Overflow)
 }
 pub fn abs_f(a: &[Value], _: &NativeCx) -> R {
     f1(a, libm::fabs)
@@ -97,17 +103,27 @@ pub fn max_f(a: &[Value], _: &NativeCx) -> R {
 pub fn clamp_i(a: &[Value], _: &NativeCx) -> R {
     let (x, lo, hi) = (int(a, 0)?, int(a, 1)?, int(a, 2)?);
     if lo > hi {
-        return Err(NativeFault::Domain("clamp: the lower bound is above the upper bound"));
+        return Err(NativeFault::Domain(
+            "clamp: the lower bound is above the upper bound",
+        ));
     }
     Ok(Value::Int(x.clamp(lo, hi)))
 }
 pub fn clamp_f(a: &[Value], _: &NativeCx) -> R {
     let (x, lo, hi) = (float(a, 0)?, float(a, 1)?, float(a, 2)?);
     if lo.is_nan() || hi.is_nan() || lo > hi {
-        return Err(NativeFault::Domain("clamp: the bounds are NaN or the lower is above the upper"));
+        return Err(NativeFault::Domain(
+            "clamp: the bounds are NaN or the lower is above the upper",
+        ));
     }
     // A NaN x stays NaN, as IEEE comparisons leave it.
-    Ok(Value::Float(if x < lo { lo } else if x > hi { hi } else { x }))
+    Ok(Value::Float(if x < lo {
+        lo
+    } else if x > hi {
+        hi
+    } else {
+        x
+    }))
 }
 pub fn sqrt(a: &[Value], _: &NativeCx) -> R {
     f1(a, libm::sqrt)
@@ -177,13 +193,19 @@ pub fn string_of_int(a: &[Value], cx: &NativeCx) -> R {
     string(cx, int(a, 0)?.to_string())
 }
 pub fn string_of_float(a: &[Value], cx: &NativeCx) -> R {
-    string(cx, Value::Float(float(a, 0)?).display(Type::Float).to_string())
+    string(
+        cx,
+        Value::Float(float(a, 0)?).display(Type::Float).to_string(),
+    )
 }
 pub fn string_of_bool(a: &[Value], cx: &NativeCx) -> R {
     string(cx, if int(a, 0)? != 0 { "true" } else { "false" })
 }
 pub fn string_of_duration(a: &[Value], cx: &NativeCx) -> R {
-    string(cx, Value::Int(int(a, 0)?).display(Type::Duration).to_string())
+    string(
+        cx,
+        Value::Int(int(a, 0)?).display(Type::Duration).to_string(),
+    )
 }
 pub fn secs(a: &[Value], _: &NativeCx) -> R {
     Ok(Value::Float(int(a, 0)? as f64 / 1e6))
@@ -198,7 +220,10 @@ pub fn seconds(a: &[Value], _: &NativeCx) -> R {
         .ok_or_else(|| NativeFault::Conversion(format!("seconds({x}) is out of range")))
 }
 pub fn millis_to_duration(a: &[Value], _: &NativeCx) -> R {
-    int(a, 0)?.checked_mul(1000).map(Value::Int).ok_or(NativeFault::Overflow)
+    int(a, 0)?
+        .checked_mul(1000)
+        .map(Value::Int)
+        .ok_or(NativeFault::Overflow)
 }
 pub fn len(a: &[Value], _: &NativeCx) -> R {
     Ok(Value::Int(text(a, 0)?.chars().count() as i64))
@@ -271,7 +296,12 @@ mod tests {
 
     fn call(name: &str, types: &[Type], args: &[Value]) -> R {
         let meter = StrMeter::new(64);
-        let cx = NativeCx { tick: 7, now_us: 1_500_000, clock_us: 9 * 3_600_000_000, meter: &meter };
+        let cx = NativeCx {
+            tick: 7,
+            now_us: 1_500_000,
+            clock_us: 9 * 3_600_000_000,
+            meter: &meter,
+        };
         let (_, sig) = lookup(name, types).unwrap_or_else(|| panic!("no {name}{types:?}"));
         (sig.func.0)(args, &cx)
     }
@@ -283,16 +313,45 @@ mod tests {
     #[test]
     fn math() {
         assert_eq!(call("abs", &[I], &[Value::Int(-3)]), Ok(Value::Int(3)));
-        assert_eq!(call("abs", &[I], &[Value::Int(i64::MIN)]), Err(NativeFault::Overflow));
+        assert_eq!(
+            call("abs", &[I], &[Value::Int(i64::MIN)]),
+            Err(NativeFault::Overflow)
+        );
         assert_eq!(call("abs", &[F], &[fl(-2.5)]), Ok(fl(2.5)));
-        assert_eq!(call("abs", &[D], &[Value::Int(-1_000_000)]), Ok(Value::Int(1_000_000)));
-        assert_eq!(call("min", &[I, I], &[Value::Int(2), Value::Int(-1)]), Ok(Value::Int(-1)));
+        assert_eq!(
+            call("abs", &[D], &[Value::Int(-1_000_000)]),
+            Ok(Value::Int(1_000_000))
+        );
+        assert_eq!(
+            call("min", &[I, I], &[Value::Int(2), Value::Int(-1)]),
+            Ok(Value::Int(-1))
+        );
         assert_eq!(call("max", &[F, F], &[fl(f64::NAN), fl(1.0)]), Ok(fl(1.0)));
         assert_eq!(call("min", &[F, F], &[fl(3.0), fl(f64::NAN)]), Ok(fl(3.0)));
-        assert_eq!(call("clamp", &[I, I, I], &[Value::Int(12), Value::Int(0), Value::Int(10)]), Ok(Value::Int(10)));
-        assert!(matches!(call("clamp", &[I, I, I], &[Value::Int(1), Value::Int(5), Value::Int(0)]), Err(NativeFault::Domain(_))));
-        assert_eq!(call("clamp", &[F, F, F], &[fl(-1.0), fl(0.0), fl(1.0)]), Ok(fl(0.0)));
-        assert_eq!(call("sqrt", &[F], &[fl(2.0)]), Ok(fl(std::f64::consts::SQRT_2)));
+        assert_eq!(
+            call(
+                "clamp",
+                &[I, I, I],
+                &[Value::Int(12), Value::Int(0), Value::Int(10)]
+            ),
+            Ok(Value::Int(10))
+        );
+        assert!(matches!(
+            call(
+                "clamp",
+                &[I, I, I],
+                &[Value::Int(1), Value::Int(5), Value::Int(0)]
+            ),
+            Err(NativeFault::Domain(_))
+        ));
+        assert_eq!(
+            call("clamp", &[F, F, F], &[fl(-1.0), fl(0.0), fl(1.0)]),
+            Ok(fl(0.0))
+        );
+        assert_eq!(
+            call("sqrt", &[F], &[fl(2.0)]),
+            Ok(fl(std::f64::consts::SQRT_2))
+        );
         assert_eq!(call("floor", &[F], &[fl(-1.5)]), Ok(fl(-2.0)));
         assert_eq!(call("ceil", &[F], &[fl(-1.5)]), Ok(fl(-1.0)));
         assert_eq!(call("round", &[F], &[fl(2.5)]), Ok(fl(3.0)));
@@ -301,7 +360,10 @@ mod tests {
         assert_eq!(call("pow", &[F, F], &[fl(2.0), fl(10.0)]), Ok(fl(1024.0)));
         assert_eq!(call("exp", &[F], &[fl(0.0)]), Ok(fl(1.0)));
         assert_eq!(call("ln", &[F], &[fl(1.0)]), Ok(fl(0.0)));
-        assert_eq!(call("atan2", &[F, F], &[fl(1.0), fl(1.0)]), Ok(fl(std::f64::consts::FRAC_PI_4)));
+        assert_eq!(
+            call("atan2", &[F, F], &[fl(1.0), fl(1.0)]),
+            Ok(fl(std::f64::consts::FRAC_PI_4))
+        );
         assert_eq!(call("tan", &[F], &[fl(0.0)]), Ok(fl(0.0)));
     }
 
@@ -324,38 +386,116 @@ mod tests {
     #[test]
     fn conversions() {
         assert_eq!(call("int", &[F], &[fl(-2.9)]), Ok(Value::Int(-2)));
-        assert!(matches!(call("int", &[F], &[fl(f64::NAN)]), Err(NativeFault::Conversion(_))));
-        assert!(matches!(call("int", &[F], &[fl(1e19)]), Err(NativeFault::Conversion(_))));
+        assert!(matches!(
+            call("int", &[F], &[fl(f64::NAN)]),
+            Err(NativeFault::Conversion(_))
+        ));
+        assert!(matches!(
+            call("int", &[F], &[fl(1e19)]),
+            Err(NativeFault::Conversion(_))
+        ));
         assert_eq!(call("int", &[S], &[text_value(" 42 ")]), Ok(Value::Int(42)));
-        assert!(matches!(call("int", &[S], &[text_value("4x")]), Err(NativeFault::Conversion(_))));
+        assert!(matches!(
+            call("int", &[S], &[text_value("4x")]),
+            Err(NativeFault::Conversion(_))
+        ));
         assert_eq!(call("int", &[Bool], &[Value::Int(1)]), Ok(Value::Int(1)));
         assert_eq!(call("float", &[I], &[Value::Int(3)]), Ok(fl(3.0)));
         assert_eq!(call("float", &[S], &[text_value("2.5")]), Ok(fl(2.5)));
-        assert_eq!(call("string", &[I], &[Value::Int(-7)]), Ok(text_value("-7")));
+        assert_eq!(
+            call("string", &[I], &[Value::Int(-7)]),
+            Ok(text_value("-7"))
+        );
         assert_eq!(call("string", &[F], &[fl(0.5)]), Ok(text_value("0.5")));
-        assert_eq!(call("string", &[Bool], &[Value::Int(0)]), Ok(text_value("false")));
-        assert_eq!(call("string", &[D], &[Value::Int(1_500_000)]), Ok(text_value("1.5s")));
+        assert_eq!(
+            call("string", &[Bool], &[Value::Int(0)]),
+            Ok(text_value("false"))
+        );
+        assert_eq!(
+            call("string", &[D], &[Value::Int(1_500_000)]),
+            Ok(text_value("1.5s"))
+        );
         assert_eq!(call("secs", &[D], &[Value::Int(1_500_000)]), Ok(fl(1.5)));
-        assert_eq!(call("millis", &[D], &[Value::Int(1_999)]), Ok(Value::Int(1)));
+        assert_eq!(
+            call("millis", &[D], &[Value::Int(1_999)]),
+            Ok(Value::Int(1))
+        );
         assert_eq!(call("seconds", &[F], &[fl(0.25)]), Ok(Value::Int(250_000)));
-        assert!(matches!(call("seconds", &[F], &[fl(f64::INFINITY)]), Err(NativeFault::Conversion(_))));
-        assert_eq!(call("millis_to_duration", &[I], &[Value::Int(5)]), Ok(Value::Int(5_000)));
-        assert_eq!(call("millis_to_duration", &[I], &[Value::Int(i64::MAX)]), Err(NativeFault::Overflow));
+        assert!(matches!(
+            call("seconds", &[F], &[fl(f64::INFINITY)]),
+            Err(NativeFault::Conversion(_))
+        ));
+        assert_eq!(
+            call("millis_to_duration", &[I], &[Value::Int(5)]),
+            Ok(Value::Int(5_000))
+        );
+        assert_eq!(
+            call("millis_to_duration", &[I], &[Value::Int(i64::MAX)]),
+            Err(NativeFault::Overflow)
+        );
     }
 
     #[test]
     fn strings() {
         assert_eq!(call("len", &[S], &[text_value("héllo")]), Ok(Value::Int(5)));
-        assert_eq!(call("contains", &[S, S], &[text_value("robot"), text_value("bo")]), Ok(Value::Int(1)));
-        assert_eq!(call("starts_with", &[S, S], &[text_value("robot"), text_value("ro")]), Ok(Value::Int(1)));
-        assert_eq!(call("ends_with", &[S, S], &[text_value("robot"), text_value("x")]), Ok(Value::Int(0)));
-        assert_eq!(call("upper", &[S], &[text_value("straße")]), Ok(text_value("STRASSE")));
-        assert_eq!(call("lower", &[S], &[text_value("ÀB")]), Ok(text_value("àb")));
-        assert_eq!(call("trim", &[S], &[text_value("  a b ")]), Ok(text_value("a b")));
-        assert_eq!(call("substr", &[S, I, I], &[text_value("héllo"), Value::Int(1), Value::Int(3)]), Ok(text_value("éll")));
-        assert_eq!(call("substr", &[S, I, I], &[text_value("ab"), Value::Int(-4), Value::Int(99)]), Ok(text_value("ab")));
+        assert_eq!(
+            call(
+                "contains",
+                &[S, S],
+                &[text_value("robot"), text_value("bo")]
+            ),
+            Ok(Value::Int(1))
+        );
+        assert_eq!(
+            call(
+                "starts_with",
+                &[S, S],
+                &[text_value("robot"), text_value("ro")]
+            ),
+            Ok(Value::Int(1))
+        );
+        assert_eq!(
+            call(
+                "ends_with",
+                &[S, S],
+                &[text_value("robot"), text_value("x")]
+            ),
+            Ok(Value::Int(0))
+        );
+        assert_eq!(
+            call("upper", &[S], &[text_value("straße")]),
+            Ok(text_value("STRASSE"))
+        );
+        assert_eq!(
+            call("lower", &[S], &[text_value("ÀB")]),
+            Ok(text_value("àb"))
+        );
+        assert_eq!(
+            call("trim", &[S], &[text_value("  a b ")]),
+            Ok(text_value("a b"))
+        );
+        assert_eq!(
+            call(
+                "substr",
+                &[S, I, I],
+                &[text_value("héllo"), Value::Int(1), Value::Int(3)]
+            ),
+            Ok(text_value("éll"))
+        );
+        assert_eq!(
+            call(
+                "substr",
+                &[S, I, I],
+                &[text_value("ab"), Value::Int(-4), Value::Int(99)]
+            ),
+            Ok(text_value("ab"))
+        );
         let long = "x".repeat(100);
-        assert_eq!(call("trim", &[S], &[text_value(&long)]), Err(NativeFault::StringLimit), "meter limit is 64");
+        assert_eq!(
+            call("trim", &[S], &[text_value(&long)]),
+            Err(NativeFault::StringLimit),
+            "meter limit is 64"
+        );
     }
 
     #[test]
@@ -363,13 +503,22 @@ mod tests {
         assert_eq!(call("now", &[], &[]), Ok(Value::Int(1_500_000)));
         assert_eq!(call("clock", &[], &[]), Ok(Value::Int(9 * 3_600_000_000)));
         assert_eq!(call("tick", &[], &[]), Ok(Value::Int(7)));
-        assert_eq!(call("assert", &[Bool, S], &[Value::Int(1), text_value("ok")]), Ok(Value::Int(0)));
-        assert_eq!(call("assert", &[Bool, S], &[Value::Int(0), text_value("bad")]), Err(NativeFault::Assert("bad".into())));
+        assert_eq!(
+            call("assert", &[Bool, S], &[Value::Int(1), text_value("ok")]),
+            Ok(Value::Int(0))
+        );
+        assert_eq!(
+            call("assert", &[Bool, S], &[Value::Int(0), text_value("bad")]),
+            Err(NativeFault::Assert("bad".into()))
+        );
     }
 
     #[test]
     fn wrong_kinds_fault_instead_of_panicking() {
-        assert_eq!(call("sqrt", &[F], &[Value::Int(1)]), Err(NativeFault::BadArgument));
+        assert_eq!(
+            call("sqrt", &[F], &[Value::Int(1)]),
+            Err(NativeFault::BadArgument)
+        );
         assert_eq!(call("len", &[S], &[]), Err(NativeFault::BadArgument));
     }
 }

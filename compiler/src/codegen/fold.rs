@@ -36,7 +36,9 @@ fn binary(op: BinaryOp, ta: Type, tb: Type, a: Const, b: Const) -> Option<Const>
     Some(match (op, a, b) {
         (And, Int(x), Int(y)) => Int((x != 0 && y != 0) as i64),
         (Or, Int(x), Int(y)) => Int((x != 0 || y != 0) as i64),
-        (Div, Int(x), Int(y)) if ta == Type::Duration && tb == Type::Duration => Float(x as f64 / y as f64),
+        (Div, Int(x), Int(y)) if ta == Type::Duration && tb == Type::Duration => {
+            Float(x as f64 / y as f64)
+        }
         (Add, Int(x), Int(y)) => Int(x.checked_add(y)?),
         (Sub, Int(x), Int(y)) => Int(x.checked_sub(y)?),
         (Mul, Int(x), Int(y)) => Int(x.checked_mul(y)?),

@@ -51,7 +51,13 @@ pub(super) struct FnGen<'m, 'a> {
 }
 
 impl<'m, 'a> FnGen<'m, 'a> {
-    pub fn new(m: &'m mut ModuleGen<'a>, name: String, kind: FuncKind, params: &[Type], ret: Type) -> Self {
+    pub fn new(
+        m: &'m mut ModuleGen<'a>,
+        name: String,
+        kind: FuncKind,
+        params: &[Type],
+        ret: Type,
+    ) -> Self {
         let mut g = FnGen {
             m,
             name,
@@ -81,7 +87,8 @@ impl<'m, 'a> FnGen<'m, 'a> {
     fn fail(&mut self, span: Span, msg: String) {
         if self.error.is_none() {
             self.error = Some(
-                Diagnostic::error(Code::TooLarge, span, msg).with_help("split the body into smaller functions"),
+                Diagnostic::error(Code::TooLarge, span, msg)
+                    .with_help("split the body into smaller functions"),
             );
         }
     }
@@ -98,7 +105,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
 
     fn alloc(&mut self, span: Span) -> u8 {
         if self.top >= MAX_REGS {
-            self.fail(span, format!("`{}` needs more than {MAX_REGS} registers", self.name));
+            self.fail(
+                span,
+                format!("`{}` needs more than {MAX_REGS} registers", self.name),
+            );
             return (MAX_REGS - 1) as u8;
         }
         let r = self.top as u8;
@@ -137,7 +147,13 @@ impl<'m, 'a> FnGen<'m, 'a> {
         match i16::try_from(off) {
             Ok(o) => Jump(o),
             Err(_) => {
-                self.fail(Span::default(), format!("a jump in `{}` is longer than 32767 instructions", self.name));
+                self.fail(
+                    Span::default(),
+                    format!(
+                        "a jump in `{}` is longer than 32767 instructions",
+                        self.name
+                    ),
+                );
                 Jump(0)
             }
         }
@@ -182,7 +198,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
     fn ret_default(&mut self) {
         if self.kind == FuncKind::Handler {
             let t = self.alloc(Span::default());
-            self.emit(Instr::LoadI { dst: Reg(t), imm: Imm16(1) });
+            self.emit(Instr::LoadI {
+                dst: Reg(t),
+                imm: Imm16(1),
+            });
             self.emit(Instr::Ret { src: Reg(t) });
             self.release_to(t as usize);
         } else {
@@ -198,10 +217,16 @@ impl<'m, 'a> FnGen<'m, 'a> {
             self.set_line(g.span);
             let mark = self.top;
             let r = self.expr_reg(g);
-            let pass = self.emit(Instr::JmpIf { cond: Reg(r), off: Jump(0) });
+            let pass = self.emit(Instr::JmpIf {
+                cond: Reg(r),
+                off: Jump(0),
+            });
             self.release_to(mark);
             let t = self.alloc(g.span);
-            self.emit(Instr::LoadI { dst: Reg(t), imm: Imm16(0) });
+            self.emit(Instr::LoadI {
+                dst: Reg(t),
+                imm: Imm16(0),
+            });
             self.emit(Instr::Ret { src: Reg(t) });
             self.release_to(mark);
             self.patch_here(pass);
@@ -228,7 +253,12 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 // The local's register stays allocated until its block ends.
                 return;
             }
-            StmtKind::Assign { op, value, target_ref, .. } => self.assign(*op, value, target_ref.get(), s.span),
+            StmtKind::Assign {
+                op,
+                value,
+                target_ref,
+                ..
+            } => self.assign(*op, value, target_ref.get(), s.span),
             StmtKind::Expr(e) => {
                 let t = self.alloc(e.span);
                 self.expr_into(e, t);
@@ -258,7 +288,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 // Inverted: test at the bottom, one jump per iteration.
                 let enter = self.emit_jump(|off| Instr::Jmp { off });
                 let top = self.code.len();
-                self.loops.push(Loop { breaks: Vec::new(), continues: Vec::new() });
+                self.loops.push(Loop {
+                    breaks: Vec::new(),
+                    continues: Vec::new(),
+                });
                 self.block(body);
                 let test = self.code.len();
                 self.patch_here(enter);
@@ -268,13 +301,22 @@ impl<'m, 'a> FnGen<'m, 'a> {
             }
             StmtKind::Loop(body) => {
                 let top = self.code.len();
-                self.loops.push(Loop { breaks: Vec::new(), continues: Vec::new() });
+                self.loops.push(Loop {
+                    breaks: Vec::new(),
+                    continues: Vec::new(),
+                });
                 self.block(body);
                 let back = self.emit_jump(|off| Instr::Jmp { off });
                 self.patch(back, top);
                 self.close_loop(top);
             }
-            StmtKind::For { start, end, body, local, .. } => {
+            StmtKind::For {
+                start,
+                end,
+                body,
+                local,
+                ..
+            } => {
                 let i = self.alloc(s.span);
                 self.expr_into(start, i);
                 let n = self.alloc(s.span);
@@ -283,11 +325,18 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 self.is_local[n as usize] = true;
                 let enter = self.emit_jump(|off| Instr::Jmp { off });
                 let top = self.code.len();
-                self.loops.push(Loop { breaks: Vec::new(), continues: Vec::new() });
+                self.loops.push(Loop {
+                    breaks: Vec::new(),
+                    continues: Vec::new(),
+                });
                 self.block(body);
                 let step = self.code.len();
                 self.set_line(s.span);
-                self.emit(Instr::AddImm { dst: Reg(i), a: Reg(i), imm: Imm8(1) });
+                self.emit(Instr::AddImm {
+                    dst: Reg(i),
+                    a: Reg(i),
+                    imm: Imm8(1),
+                });
                 self.patch_here(enter);
                 self.jump_lt(i, n, top);
                 self.close_loop(step);
@@ -327,23 +376,39 @@ impl<'m, 'a> FnGen<'m, 'a> {
             StmtKind::Emit { event, args } => {
                 let e = self.m.event_index(&event.name);
                 let base = self.args(args, s.span);
-                self.emit(Instr::Emit { e: EventIdx(e), base: Reg(base) });
+                self.emit(Instr::Emit {
+                    e: EventIdx(e),
+                    base: Reg(base),
+                });
             }
             StmtKind::Fire(args) => {
                 let base = self.args(args, s.span);
                 let e = self.fire_event;
-                self.emit(Instr::Fire { e: EventIdx(e), base: Reg(base) });
+                self.emit(Instr::Fire {
+                    e: EventIdx(e),
+                    base: Reg(base),
+                });
             }
             StmtKind::When { cond, body } => {
                 let r = self.alloc(cond.span);
                 self.expr_into(cond, r);
                 let site = self.m.new_site();
-                self.emit(Instr::Edge { r: Reg(r), site: SiteIdx(site) });
-                let skip = self.emit(Instr::JmpIfNot { cond: Reg(r), off: Jump(0) });
+                self.emit(Instr::Edge {
+                    r: Reg(r),
+                    site: SiteIdx(site),
+                });
+                let skip = self.emit(Instr::JmpIfNot {
+                    cond: Reg(r),
+                    off: Jump(0),
+                });
                 self.block(body);
                 self.patch_here(skip);
             }
-            StmtKind::Op { op, behaviour, args } => {
+            StmtKind::Op {
+                op,
+                behaviour,
+                args,
+            } => {
                 let b = BehaviourIdx(self.m.behaviour_index(&behaviour.name));
                 match op {
                     BehaviourOp::Join => {
@@ -386,7 +451,9 @@ impl<'m, 'a> FnGen<'m, 'a> {
         };
         match target {
             NameRef::Local(id) => {
-                let Some(x) = self.local_regs.get(id as usize).copied().flatten() else { return };
+                let Some(x) = self.local_regs.get(id as usize).copied().flatten() else {
+                    return;
+                };
                 let xt = self.reg_ty[x as usize];
                 match bin {
                     None => self.expr_into(value, x),
@@ -415,7 +482,11 @@ impl<'m, 'a> FnGen<'m, 'a> {
         if op == BinaryOp::Add && matches!(xt, Type::Int | Type::Duration) {
             if let Some(Const::Int(k)) = fold(value) {
                 if let Ok(k) = i8::try_from(k) {
-                    self.emit(Instr::AddImm { dst: Reg(x), a: Reg(x), imm: Imm8(k) });
+                    self.emit(Instr::AddImm {
+                        dst: Reg(x),
+                        a: Reg(x),
+                        imm: Imm8(k),
+                    });
                     return;
                 }
             }
@@ -443,11 +514,17 @@ impl<'m, 'a> FnGen<'m, 'a> {
     fn load_const(&mut self, c: Const, dst: u8) {
         match c {
             Const::Int(i) if i16::try_from(i).is_ok() => {
-                self.emit(Instr::LoadI { dst: Reg(dst), imm: Imm16(i as i16) });
+                self.emit(Instr::LoadI {
+                    dst: Reg(dst),
+                    imm: Imm16(i as i16),
+                });
             }
             c => {
                 let k = self.m.konst(c);
-                self.emit(Instr::LoadK { dst: Reg(dst), k: ConstIdx(k) });
+                self.emit(Instr::LoadK {
+                    dst: Reg(dst),
+                    k: ConstIdx(k),
+                });
             }
         }
     }
@@ -464,15 +541,24 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 NameRef::Local(id) => {
                     if let Some(src) = self.local_regs.get(id as usize).copied().flatten() {
                         if src != dst {
-                            self.emit(Instr::Move { dst: Reg(dst), src: Reg(src) });
+                            self.emit(Instr::Move {
+                                dst: Reg(dst),
+                                src: Reg(src),
+                            });
                         }
                     }
                 }
                 NameRef::Global(g) => {
-                    self.emit(Instr::GetGlobal { dst: Reg(dst), g: GlobalIdx(g as u16) });
+                    self.emit(Instr::GetGlobal {
+                        dst: Reg(dst),
+                        g: GlobalIdx(g as u16),
+                    });
                 }
                 NameRef::Sensor(s) => {
-                    self.emit(Instr::GetSensor { dst: Reg(dst), s: SensorIdx(s as u16) });
+                    self.emit(Instr::GetSensor {
+                        dst: Reg(dst),
+                        s: SensorIdx(s as u16),
+                    });
                 }
                 NameRef::Unresolved => {}
             },
@@ -480,34 +566,61 @@ impl<'m, 'a> FnGen<'m, 'a> {
             ExprKind::Unary(op, a) => {
                 let ra = self.expr_reg(a);
                 let i = match (op, a.ty.get()) {
-                    (UnaryOp::Not, _) => Instr::Not { dst: Reg(dst), a: Reg(ra) },
-                    (UnaryOp::Neg, Type::Float) => Instr::NegF { dst: Reg(dst), a: Reg(ra) },
-                    (UnaryOp::Neg, _) => Instr::NegI { dst: Reg(dst), a: Reg(ra) },
+                    (UnaryOp::Not, _) => Instr::Not {
+                        dst: Reg(dst),
+                        a: Reg(ra),
+                    },
+                    (UnaryOp::Neg, Type::Float) => Instr::NegF {
+                        dst: Reg(dst),
+                        a: Reg(ra),
+                    },
+                    (UnaryOp::Neg, _) => Instr::NegI {
+                        dst: Reg(dst),
+                        a: Reg(ra),
+                    },
                 };
                 self.emit(i);
             }
             ExprKind::Binary(op @ (BinaryOp::And | BinaryOp::Or), a, b) => {
                 // Short-circuit. `dst` is written before `b` runs, so a local
                 // that `b` may read cannot be the destination.
-                let out = if self.is_local[dst as usize] { self.alloc(e.span) } else { dst };
+                let out = if self.is_local[dst as usize] {
+                    self.alloc(e.span)
+                } else {
+                    dst
+                };
                 self.expr_into(a, out);
                 let skip = if *op == BinaryOp::And {
-                    self.emit(Instr::JmpIfNot { cond: Reg(out), off: Jump(0) })
+                    self.emit(Instr::JmpIfNot {
+                        cond: Reg(out),
+                        off: Jump(0),
+                    })
                 } else {
-                    self.emit(Instr::JmpIf { cond: Reg(out), off: Jump(0) })
+                    self.emit(Instr::JmpIf {
+                        cond: Reg(out),
+                        off: Jump(0),
+                    })
                 };
                 self.expr_into(b, out);
                 self.patch_here(skip);
                 if out != dst {
-                    self.emit(Instr::Move { dst: Reg(dst), src: Reg(out) });
+                    self.emit(Instr::Move {
+                        dst: Reg(dst),
+                        src: Reg(out),
+                    });
                 }
             }
             ExprKind::Binary(op @ (BinaryOp::Add | BinaryOp::Sub), a, b)
-                if matches!(a.ty.get(), Type::Int | Type::Duration) && small_int(b, *op).is_some() =>
+                if matches!(a.ty.get(), Type::Int | Type::Duration)
+                    && small_int(b, *op).is_some() =>
             {
                 let k = small_int(b, *op).unwrap_or(0);
                 let ra = self.expr_reg(a);
-                self.emit(Instr::AddImm { dst: Reg(dst), a: Reg(ra), imm: Imm8(k) });
+                self.emit(Instr::AddImm {
+                    dst: Reg(dst),
+                    a: Reg(ra),
+                    imm: Imm8(k),
+                });
             }
             ExprKind::Binary(op, a, b) => {
                 let ra = self.expr_reg(a);
@@ -603,14 +716,23 @@ impl<'m, 'a> FnGen<'m, 'a> {
         };
         match target {
             CallTarget::Fn(f) => {
-                self.emit(Instr::Call { f: FuncIdx(f as u16), base: Reg(base) });
+                self.emit(Instr::Call {
+                    f: FuncIdx(f as u16),
+                    base: Reg(base),
+                });
             }
             CallTarget::Extern(x) => {
                 let info = &self.m.analysis.symbols.externs[x as usize];
                 let i = if info.is_async {
-                    Instr::CallAsync { x: ExternIdx(x as u16), base: Reg(base) }
+                    Instr::CallAsync {
+                        x: ExternIdx(x as u16),
+                        base: Reg(base),
+                    }
                 } else {
-                    Instr::CallExtern { x: ExternIdx(x as u16), base: Reg(base) }
+                    Instr::CallExtern {
+                        x: ExternIdx(x as u16),
+                        base: Reg(base),
+                    }
                 };
                 self.emit(i);
             }
@@ -623,19 +745,31 @@ impl<'m, 'a> FnGen<'m, 'a> {
                         if t != Type::String {
                             let (conv, _) = rpl_stdlib::lookup("string", &[t]).unwrap_or((id, sig));
                             let n = self.m.native(conv);
-                            self.emit(Instr::CallNative { n: NativeIdx(n), base: Reg(base + i as u8) });
+                            self.emit(Instr::CallNative {
+                                n: NativeIdx(n),
+                                base: Reg(base + i as u8),
+                            });
                         }
                     }
-                    self.emit(Instr::Log { base: Reg(base), count: Count(args.len() as u8) });
+                    self.emit(Instr::Log {
+                        base: Reg(base),
+                        count: Count(args.len() as u8),
+                    });
                 } else {
                     let n = self.m.native(id);
-                    self.emit(Instr::CallNative { n: NativeIdx(n), base: Reg(base) });
+                    self.emit(Instr::CallNative {
+                        n: NativeIdx(n),
+                        base: Reg(base),
+                    });
                 }
             }
             CallTarget::Unresolved => {}
         }
         if base != dst {
-            self.emit(Instr::Move { dst: Reg(dst), src: Reg(base) });
+            self.emit(Instr::Move {
+                dst: Reg(dst),
+                src: Reg(base),
+            });
         }
     }
 
@@ -651,7 +785,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
         let mark = self.top;
         let r = self.expr_reg(cond);
         self.release_to(mark);
-        Some(self.emit(Instr::JmpIfNot { cond: Reg(r), off: Jump(0) }))
+        Some(self.emit(Instr::JmpIfNot {
+            cond: Reg(r),
+            off: Jump(0),
+        }))
     }
 
     /// Tests `cond` and jumps to the next instruction after a patch when
@@ -660,7 +797,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
         let mark = self.top;
         let r = self.expr_reg(cond);
         self.release_to(mark);
-        self.emit(Instr::JmpIf { cond: Reg(r), off: Jump(0) })
+        self.emit(Instr::JmpIf {
+            cond: Reg(r),
+            off: Jump(0),
+        })
     }
 
     /// Jumps back to `target` when `cond` holds; uses the fused `JmpLtI`
@@ -670,7 +810,11 @@ impl<'m, 'a> FnGen<'m, 'a> {
             if matches!(a.ty.get(), Type::Int | Type::Duration) {
                 let mark = self.top;
                 let (ra, rb) = (self.expr_reg(a), self.expr_reg(b));
-                let (x, y) = if *op == BinaryOp::Lt { (ra, rb) } else { (rb, ra) };
+                let (x, y) = if *op == BinaryOp::Lt {
+                    (ra, rb)
+                } else {
+                    (rb, ra)
+                };
                 self.jump_lt(x, y, target);
                 self.release_to(mark);
                 return;
@@ -686,7 +830,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
         let mark = self.top;
         let r = self.expr_reg(cond);
         self.release_to(mark);
-        let j = self.emit(Instr::JmpIf { cond: Reg(r), off: Jump(0) });
+        let j = self.emit(Instr::JmpIf {
+            cond: Reg(r),
+            off: Jump(0),
+        });
         self.patch(j, target);
     }
 
@@ -694,11 +841,22 @@ impl<'m, 'a> FnGen<'m, 'a> {
     fn jump_lt(&mut self, a: u8, b: u8, target: usize) {
         let off = target as i64 - (self.code.len() as i64 + 1);
         if let Ok(o) = i8::try_from(off) {
-            self.emit(Instr::JmpLtI { a: Reg(a), b: Reg(b), off: Imm8(o) });
+            self.emit(Instr::JmpLtI {
+                a: Reg(a),
+                b: Reg(b),
+                off: Imm8(o),
+            });
         } else {
             let t = self.alloc(Span::default());
-            self.emit(Instr::LtI { dst: Reg(t), a: Reg(a), b: Reg(b) });
-            let j = self.emit(Instr::JmpIf { cond: Reg(t), off: Jump(0) });
+            self.emit(Instr::LtI {
+                dst: Reg(t),
+                a: Reg(a),
+                b: Reg(b),
+            });
+            let j = self.emit(Instr::JmpIf {
+                cond: Reg(t),
+                off: Jump(0),
+            });
             self.patch(j, target);
             self.release_to(t as usize);
         }
@@ -707,7 +865,13 @@ impl<'m, 'a> FnGen<'m, 'a> {
 
 /// `b` as the immediate of `a + imm` (or `a - b` as `a + -b`), if it fits.
 fn small_int(b: &Expr, op: BinaryOp) -> Option<i8> {
-    let Some(Const::Int(k)) = fold(b) else { return None };
-    let k = if op == BinaryOp::Sub { k.checked_neg()? } else { k };
+    let Some(Const::Int(k)) = fold(b) else {
+        return None;
+    };
+    let k = if op == BinaryOp::Sub {
+        k.checked_neg()?
+    } else {
+        k
+    };
     i8::try_from(k).ok()
 }

@@ -27,10 +27,17 @@ pub use fold::fold;
 /// # Errors
 /// A body too large for the format (`E0014`), or a global whose constant
 /// initializer faults (`E0206`).
-pub fn generate(program: &Program, analysis: &Analysis, source: &str, source_name: &str) -> Result<Module, Vec<Diagnostic>> {
+pub fn generate(
+    program: &Program,
+    analysis: &Analysis,
+    source: &str,
+    source_name: &str,
+) -> Result<Module, Vec<Diagnostic>> {
     let mut g = ModuleGen {
         analysis,
-        line_starts: std::iter::once(0).chain(source.match_indices('\n').map(|(i, _)| i + 1)).collect(),
+        line_starts: std::iter::once(0)
+            .chain(source.match_indices('\n').map(|(i, _)| i + 1))
+            .collect(),
         consts: Vec::new(),
         const_ix: BTreeMap::new(),
         natives: Vec::new(),
@@ -54,7 +61,13 @@ pub fn generate(program: &Program, analysis: &Analysis, source: &str, source_nam
     }
     for (i, decl) in fn_decls.iter().enumerate() {
         let info = &syms.fns[i];
-        let mut fg = FnGen::new(&mut g, info.name.clone(), FuncKind::Plain { bounded: false }, &info.params, info.ret);
+        let mut fg = FnGen::new(
+            &mut g,
+            info.name.clone(),
+            FuncKind::Plain { bounded: false },
+            &info.params,
+            info.ret,
+        );
         if let Some(d) = decl {
             fg.block(&d.body);
         }
@@ -78,30 +91,57 @@ pub fn generate(program: &Program, analysis: &Analysis, source: &str, source_nam
         .collect();
     for item in &program.items {
         let Item::Event(e) = item else { continue };
-        let ast::EventSource::Detector(body) = &e.source else { continue };
-        let Some(ev) = syms.event(&e.name.name) else { continue };
-        let mut fg = FnGen::new(&mut g, format!("@{}.detector", e.name.name), FuncKind::Detector, &[], Type::Unit);
+        let ast::EventSource::Detector(body) = &e.source else {
+            continue;
+        };
+        let Some(ev) = syms.event(&e.name.name) else {
+            continue;
+        };
+        let mut fg = FnGen::new(
+            &mut g,
+            format!("@{}.detector", e.name.name),
+            FuncKind::Detector,
+            &[],
+            Type::Unit,
+        );
         fg.fire_event = ev as u16;
         fg.block(body);
         let (f, err, _) = fg.finish();
         let func = g.push_func(f, err);
-        events[ev as usize].source = EventSource::Detector { func, inputs: syms.events[ev as usize].inputs.clone() };
+        events[ev as usize].source = EventSource::Detector {
+            func,
+            inputs: syms.events[ev as usize].inputs.clone(),
+        };
     }
 
     // Behaviours and their hooks.
     let mut behaviours = Vec::new();
     for item in &program.items {
         let Item::Behaviour(b) = item else { continue };
-        let Some(bi) = syms.behaviour(&b.name.name) else { continue };
+        let Some(bi) = syms.behaviour(&b.name.name) else {
+            continue;
+        };
         let info = &syms.behaviours[bi as usize];
         let params: Vec<Type> = info.params.iter().map(|p| p.1).collect();
-        let mut fg = FnGen::new(&mut g, format!("${}", b.name.name), FuncKind::Behaviour, &params, Type::Unit);
+        let mut fg = FnGen::new(
+            &mut g,
+            format!("${}", b.name.name),
+            FuncKind::Behaviour,
+            &params,
+            Type::Unit,
+        );
         fg.block(&b.body);
         let (f, err, _) = fg.finish();
         let body = g.push_func(f, err);
         let mut hooks = Hooks::default();
         for h in &b.hooks {
-            let mut fg = FnGen::new(&mut g, format!("${}.on_{}", b.name.name, h.kind.name()), FuncKind::Hook, &params, Type::Unit);
+            let mut fg = FnGen::new(
+                &mut g,
+                format!("${}.on_{}", b.name.name, h.kind.name()),
+                FuncKind::Hook,
+                &params,
+                Type::Unit,
+            );
             fg.block(&h.body);
             let (f, err, _) = fg.finish();
             let fi = g.push_func(f, err);
@@ -111,7 +151,13 @@ pub fn generate(program: &Program, analysis: &Analysis, source: &str, source_nam
                 HookKind::Quit => hooks.on_quit = Some(fi),
             }
         }
-        behaviours.push(BehaviourDef { name: info.name.clone(), params: info.params.clone(), uses: info.uses.clone(), body, hooks });
+        behaviours.push(BehaviourDef {
+            name: info.name.clone(),
+            params: info.params.clone(),
+            uses: info.uses.clone(),
+            body,
+            hooks,
+        });
     }
 
     // Rules: handlers in the checker's preorder.
@@ -128,24 +174,42 @@ pub fn generate(program: &Program, analysis: &Analysis, source: &str, source_nam
             .handlers
             .iter()
             .zip(funcs)
-            .map(|(h, func)| HandlerDef { event: h.event, parent: h.parent, func })
+            .map(|(h, func)| HandlerDef {
+                event: h.event,
+                parent: h.parent,
+                func,
+            })
             .collect();
-        rules.push(RuleDef { level: info.level, preempts: info.preempts.clone(), handlers });
+        rules.push(RuleDef {
+            level: info.level,
+            preempts: info.preempts.clone(),
+            handlers,
+        });
     }
 
     // Globals: constant initial values.
     let mut globals = Vec::new();
     for item in &program.items {
         let Item::Global(d) = item else { continue };
-        let Some(i) = syms.global(&d.name.name) else { continue };
+        let Some(i) = syms.global(&d.name.name) else {
+            continue;
+        };
         if syms.globals[i as usize].span != d.name.span {
             continue;
         }
         match fold(&d.init) {
-            Some(init) => globals.push(GlobalDef { name: d.name.name.clone(), ty: analysis.global_types[i as usize], init }),
+            Some(init) => globals.push(GlobalDef {
+                name: d.name.name.clone(),
+                ty: analysis.global_types[i as usize],
+                init,
+            }),
             None => g.errors.push(
-                Diagnostic::error(Code::ConstFault, d.init.span, "this constant cannot be computed: it overflows or divides by zero")
-                    .with_help("integers are 64-bit and checked; a division by zero is a fault"),
+                Diagnostic::error(
+                    Code::ConstFault,
+                    d.init.span,
+                    "this constant cannot be computed: it overflows or divides by zero",
+                )
+                .with_help("integers are 64-bit and checked; a division by zero is a fault"),
             ),
         }
     }
@@ -159,9 +223,21 @@ pub fn generate(program: &Program, analysis: &Analysis, source: &str, source_nam
         externs: syms
             .externs
             .iter()
-            .map(|x| ExternDef { name: x.name.clone(), params: x.params.clone(), ret: x.ret, is_async: x.is_async })
+            .map(|x| ExternDef {
+                name: x.name.clone(),
+                params: x.params.clone(),
+                ret: x.ret,
+                is_async: x.is_async,
+            })
             .collect(),
-        sensors: syms.sensors.iter().map(|s| SensorDef { name: s.name.clone(), ty: s.ty }).collect(),
+        sensors: syms
+            .sensors
+            .iter()
+            .map(|s| SensorDef {
+                name: s.name.clone(),
+                ty: s.ty,
+            })
+            .collect(),
         resources: syms.resources.iter().map(|r| r.0.clone()).collect(),
         globals,
         events,
@@ -193,7 +269,13 @@ fn handler_funcs(g: &mut ModuleGen, rule: usize, h: &Handler, out: &mut Vec<u32>
         .analysis
         .symbols
         .event(&h.event.name)
-        .map(|e| g.analysis.symbols.events[e as usize].outputs.iter().map(|o| o.1).collect())
+        .map(|e| {
+            g.analysis.symbols.events[e as usize]
+                .outputs
+                .iter()
+                .map(|o| o.1)
+                .collect()
+        })
         .unwrap_or_default();
     let params: Vec<Type> = outputs.into_iter().take(h.bindings.len()).collect();
     let name = format!("#{rule}.{}@{}", out.len(), h.event.name);
@@ -210,7 +292,9 @@ fn handler_funcs(g: &mut ModuleGen, rule: usize, h: &Handler, out: &mut Vec<u32>
 
 /// Marks every plain function that a bounded function calls as bounded.
 fn mark_bounded(funcs: &mut [Func]) {
-    let mut work: Vec<usize> = (0..funcs.len()).filter(|&i| funcs[i].kind.is_bounded()).collect();
+    let mut work: Vec<usize> = (0..funcs.len())
+        .filter(|&i| funcs[i].kind.is_bounded())
+        .collect();
     while let Some(f) = work.pop() {
         let callees: Vec<usize> = funcs[f]
             .code
@@ -262,7 +346,8 @@ impl ModuleGen<'_> {
 
     /// 1-based line of a span's start.
     pub(crate) fn line_of(&self, span: Span) -> u32 {
-        self.line_starts.partition_point(|&s| s <= span.start as usize) as u32
+        self.line_starts
+            .partition_point(|&s| s <= span.start as usize) as u32
     }
 
     pub(crate) fn konst(&mut self, c: Const) -> u16 {
@@ -275,7 +360,11 @@ impl ModuleGen<'_> {
             return k;
         }
         if self.consts.len() >= u16::MAX as usize {
-            self.errors.push(Diagnostic::error(Code::TooLarge, Span::default(), "more than 65535 distinct constants"));
+            self.errors.push(Diagnostic::error(
+                Code::TooLarge,
+                Span::default(),
+                "more than 65535 distinct constants",
+            ));
             return 0;
         }
         let k = self.consts.len() as u16;
@@ -294,7 +383,12 @@ impl ModuleGen<'_> {
             Params::Variadic => (Vec::new(), true),
         };
         let n = self.natives.len() as u16;
-        self.natives.push(NativeImport { name: sig.name.to_owned(), params, ret: sig.ret, variadic });
+        self.natives.push(NativeImport {
+            name: sig.name.to_owned(),
+            params,
+            ret: sig.ret,
+            variadic,
+        });
         self.native_ix.insert(id, n);
         n
     }
@@ -313,6 +407,10 @@ impl ModuleGen<'_> {
     }
 
     pub(crate) fn global_type(&self, g: u32) -> Type {
-        self.analysis.global_types.get(g as usize).copied().unwrap_or(Type::Int)
+        self.analysis
+            .global_types
+            .get(g as usize)
+            .copied()
+            .unwrap_or(Type::Int)
     }
 }

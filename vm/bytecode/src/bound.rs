@@ -52,7 +52,11 @@ pub fn compute_all(m: &Module) -> Result<Vec<u32>, BoundError> {
                 if let Instr::Call { f: callee, .. } = code[pc] {
                     let c = callee.0 as usize;
                     if c >= n || !m.funcs[c].kind.is_bounded() {
-                        return Err(BoundError::CallsUnbounded { func: f, pc: pc as u32, callee: callee.0 as u32 });
+                        return Err(BoundError::CallsUnbounded {
+                            func: f,
+                            pc: pc as u32,
+                            callee: callee.0 as u32,
+                        });
                     }
                     match state[c] {
                         0 => {
@@ -85,26 +89,40 @@ fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
     for pc in (0..len).rev() {
         let ins = code[pc];
         if ins.may_block() {
-            return Err(BoundError::Blocks { func: f, pc: pc as u32 });
+            return Err(BoundError::Blocks {
+                func: f,
+                pc: pc as u32,
+            });
         }
         let own = 1 + match ins {
-            Instr::Call { f: callee, .. } => bounds.get(callee.0 as usize).copied().unwrap_or(0) as u64,
+            Instr::Call { f: callee, .. } => {
+                bounds.get(callee.0 as usize).copied().unwrap_or(0) as u64
+            }
             _ => 0,
         };
         let mut next = 0u64;
         if !ins.is_terminator() {
             if pc + 1 >= len {
-                return Err(BoundError::BadControl { func: f, pc: pc as u32 });
+                return Err(BoundError::BadControl {
+                    func: f,
+                    pc: pc as u32,
+                });
             }
             next = cost[pc + 1];
         }
         if let Some(off) = ins.jump_offset() {
             if off < 0 {
-                return Err(BoundError::BackwardJump { func: f, pc: pc as u32 });
+                return Err(BoundError::BackwardJump {
+                    func: f,
+                    pc: pc as u32,
+                });
             }
             let target = pc + 1 + off as usize;
             if target >= len {
-                return Err(BoundError::BadControl { func: f, pc: pc as u32 });
+                return Err(BoundError::BadControl {
+                    func: f,
+                    pc: pc as u32,
+                });
             }
             next = next.max(cost[target]);
         }
@@ -124,7 +142,16 @@ mod tests {
     use crate::Type;
 
     fn func(kind: FuncKind, code: Vec<Instr>) -> Func {
-        Func { name: "f".into(), kind, params: vec![], ret: Type::Unit, regs: 4, bound: 0, code, lines: vec![] }
+        Func {
+            name: "f".into(),
+            kind,
+            params: vec![],
+            ret: Type::Unit,
+            regs: 4,
+            bound: 0,
+            code,
+            lines: vec![],
+        }
     }
 
     const B: FuncKind = FuncKind::Plain { bounded: true };
@@ -136,9 +163,18 @@ mod tests {
             funcs: vec![func(
                 B,
                 vec![
-                    Instr::JmpIfNot { cond: Reg(0), off: Jump(2) },
-                    Instr::LoadI { dst: Reg(1), imm: Imm16(1) },
-                    Instr::LoadI { dst: Reg(1), imm: Imm16(2) },
+                    Instr::JmpIfNot {
+                        cond: Reg(0),
+                        off: Jump(2),
+                    },
+                    Instr::LoadI {
+                        dst: Reg(1),
+                        imm: Imm16(1),
+                    },
+                    Instr::LoadI {
+                        dst: Reg(1),
+                        imm: Imm16(2),
+                    },
                     Instr::RetNone {},
                 ],
             )],
@@ -151,8 +187,26 @@ mod tests {
     fn calls_add_the_callee_bound() {
         let m = Module {
             funcs: vec![
-                func(B, vec![Instr::Call { f: FuncIdx(1), base: Reg(0) }, Instr::RetNone {}]),
-                func(B, vec![Instr::LoadI { dst: Reg(0), imm: Imm16(1) }, Instr::Ret { src: Reg(0) }]),
+                func(
+                    B,
+                    vec![
+                        Instr::Call {
+                            f: FuncIdx(1),
+                            base: Reg(0),
+                        },
+                        Instr::RetNone {},
+                    ],
+                ),
+                func(
+                    B,
+                    vec![
+                        Instr::LoadI {
+                            dst: Reg(0),
+                            imm: Imm16(1),
+                        },
+                        Instr::Ret { src: Reg(0) },
+                    ],
+                ),
             ],
             ..Module::default()
         };
@@ -161,24 +215,69 @@ mod tests {
 
     #[test]
     fn loops_blocking_and_recursion_have_no_bound() {
-        let back = Module { funcs: vec![func(B, vec![Instr::Jmp { off: Jump(-1) }])], ..Module::default() };
-        assert_eq!(compute_all(&back), Err(BoundError::BackwardJump { func: 0, pc: 0 }));
-        let wait = Module { funcs: vec![func(B, vec![Instr::WaitTick {}, Instr::RetNone {}])], ..Module::default() };
-        assert_eq!(compute_all(&wait), Err(BoundError::Blocks { func: 0, pc: 0 }));
+        let back = Module {
+            funcs: vec![func(B, vec![Instr::Jmp { off: Jump(-1) }])],
+            ..Module::default()
+        };
+        assert_eq!(
+            compute_all(&back),
+            Err(BoundError::BackwardJump { func: 0, pc: 0 })
+        );
+        let wait = Module {
+            funcs: vec![func(B, vec![Instr::WaitTick {}, Instr::RetNone {}])],
+            ..Module::default()
+        };
+        assert_eq!(
+            compute_all(&wait),
+            Err(BoundError::Blocks { func: 0, pc: 0 })
+        );
         let rec = Module {
-            funcs: vec![func(B, vec![Instr::Call { f: FuncIdx(0), base: Reg(0) }, Instr::RetNone {}])],
+            funcs: vec![func(
+                B,
+                vec![
+                    Instr::Call {
+                        f: FuncIdx(0),
+                        base: Reg(0),
+                    },
+                    Instr::RetNone {},
+                ],
+            )],
             ..Module::default()
         };
         assert_eq!(compute_all(&rec), Err(BoundError::Recursive { func: 0 }));
         let unb = Module {
             funcs: vec![
-                func(B, vec![Instr::Call { f: FuncIdx(1), base: Reg(0) }, Instr::RetNone {}]),
+                func(
+                    B,
+                    vec![
+                        Instr::Call {
+                            f: FuncIdx(1),
+                            base: Reg(0),
+                        },
+                        Instr::RetNone {},
+                    ],
+                ),
                 func(FuncKind::Behaviour, vec![Instr::RetNone {}]),
             ],
             ..Module::default()
         };
-        assert!(matches!(compute_all(&unb), Err(BoundError::CallsUnbounded { .. })));
-        let fall = Module { funcs: vec![func(B, vec![Instr::LoadI { dst: Reg(0), imm: Imm16(0) }])], ..Module::default() };
-        assert_eq!(compute_all(&fall), Err(BoundError::BadControl { func: 0, pc: 0 }));
+        assert!(matches!(
+            compute_all(&unb),
+            Err(BoundError::CallsUnbounded { .. })
+        ));
+        let fall = Module {
+            funcs: vec![func(
+                B,
+                vec![Instr::LoadI {
+                    dst: Reg(0),
+                    imm: Imm16(0),
+                }],
+            )],
+            ..Module::default()
+        };
+        assert_eq!(
+            compute_all(&fall),
+            Err(BoundError::BadControl { func: 0, pc: 0 })
+        );
     }
 }

@@ -26,20 +26,43 @@ pub enum DecodeErrorKind {
     UnsupportedVersion(u16),
     UnknownFlags(u16),
     /// The input ends before `needed` more bytes.
-    Truncated { needed: usize },
-    LengthMismatch { header: usize, actual: usize },
-    ChecksumMismatch { header: u32, actual: u32 },
-    TooLarge { size: usize },
+    Truncated {
+        needed: usize,
+    },
+    LengthMismatch {
+        header: usize,
+        actual: usize,
+    },
+    ChecksumMismatch {
+        header: u32,
+        actual: u32,
+    },
+    TooLarge {
+        size: usize,
+    },
     BadVarint,
     BadUtf8,
     /// An unknown tag byte for `what`.
-    BadTag { what: &'static str, tag: u8 },
+    BadTag {
+        what: &'static str,
+        tag: u8,
+    },
     /// A count over the limit for `what`.
-    TooMany { what: &'static str, count: u64, limit: usize },
+    TooMany {
+        what: &'static str,
+        count: u64,
+        limit: usize,
+    },
     /// A word that is no instruction.
-    BadInstruction { func: usize, pc: usize, word: u32 },
+    BadInstruction {
+        func: usize,
+        pc: usize,
+        word: u32,
+    },
     /// Bytes left after the last section.
-    TrailingBytes { count: usize },
+    TrailingBytes {
+        count: usize,
+    },
 }
 
 /// A rejected module: where and why.
@@ -55,24 +78,40 @@ impl fmt::Display for DecodeError {
         write!(f, "offset {}: ", self.offset)?;
         match &self.kind {
             BadMagic => write!(f, "not an RPL module (the file must start with `RPLC`)"),
-            UnsupportedVersion(v) => write!(f, "format version {v} is not supported (this build reads version {VERSION})"),
+            UnsupportedVersion(v) => write!(
+                f,
+                "format version {v} is not supported (this build reads version {VERSION})"
+            ),
             UnknownFlags(x) => write!(f, "unknown header flags {x:#06x}"),
             Truncated { needed } => write!(f, "truncated: {needed} more byte(s) expected"),
             LengthMismatch { header, actual } => {
-                write!(f, "the header says {header} payload bytes but the file has {actual}")
+                write!(
+                    f,
+                    "the header says {header} payload bytes but the file has {actual}"
+                )
             }
             ChecksumMismatch { header, actual } => {
                 write!(f, "checksum mismatch: header {header:#010x}, payload {actual:#010x} (the file is corrupt)")
             }
-            TooLarge { size } => write!(f, "module of {size} bytes is over the {MAX_MODULE_BYTES}-byte limit"),
+            TooLarge { size } => write!(
+                f,
+                "module of {size} bytes is over the {MAX_MODULE_BYTES}-byte limit"
+            ),
             BadVarint => write!(f, "malformed variable-length integer"),
             BadUtf8 => write!(f, "a string is not UTF-8"),
             BadTag { what, tag } => write!(f, "unknown {what} tag {tag}"),
-            TooMany { what, count, limit } => write!(f, "{count} {what} is over the limit of {limit}"),
-            BadInstruction { func, pc, word } => {
-                write!(f, "function {func}, pc {pc}: {word:#010x} is not a valid instruction")
+            TooMany { what, count, limit } => {
+                write!(f, "{count} {what} is over the limit of {limit}")
             }
-            TrailingBytes { count } => write!(f, "{count} unexpected byte(s) after the last section"),
+            BadInstruction { func, pc, word } => {
+                write!(
+                    f,
+                    "function {func}, pc {pc}: {word:#010x} is not a valid instruction"
+                )
+            }
+            TrailingBytes { count } => {
+                write!(f, "{count} unexpected byte(s) after the last section")
+            }
         }
     }
 }
@@ -92,13 +131,19 @@ pub fn decode(bytes: &[u8]) -> Result<Module, DecodeError> {
         if !bytes.is_empty() && !MAGIC.starts_with(&bytes[..bytes.len().min(4)]) {
             return err(0, DecodeErrorKind::BadMagic);
         }
-        return err(bytes.len(), DecodeErrorKind::Truncated { needed: HEADER_LEN - bytes.len() });
+        return err(
+            bytes.len(),
+            DecodeErrorKind::Truncated {
+                needed: HEADER_LEN - bytes.len(),
+            },
+        );
     }
     if bytes[..4] != MAGIC {
         return err(0, DecodeErrorKind::BadMagic);
     }
     let u16_at = |i: usize| u16::from_le_bytes([bytes[i], bytes[i + 1]]);
-    let u32_at = |i: usize| u32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    let u32_at =
+        |i: usize| u32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
     let version = u16_at(4);
     if version != VERSION {
         return err(4, DecodeErrorKind::UnsupportedVersion(version));
@@ -110,16 +155,34 @@ pub fn decode(bytes: &[u8]) -> Result<Module, DecodeError> {
     let len = u32_at(8) as usize;
     let payload = &bytes[HEADER_LEN..];
     if payload.len() != len {
-        return err(8, DecodeErrorKind::LengthMismatch { header: len, actual: payload.len() });
+        return err(
+            8,
+            DecodeErrorKind::LengthMismatch {
+                header: len,
+                actual: payload.len(),
+            },
+        );
     }
     let sum = crc32(payload);
     if sum != u32_at(12) {
-        return err(12, DecodeErrorKind::ChecksumMismatch { header: u32_at(12), actual: sum });
+        return err(
+            12,
+            DecodeErrorKind::ChecksumMismatch {
+                header: u32_at(12),
+                actual: sum,
+            },
+        );
     }
-    let mut r = Reader { bytes: payload, pos: 0, base: HEADER_LEN };
+    let mut r = Reader {
+        bytes: payload,
+        pos: 0,
+        base: HEADER_LEN,
+    };
     let m = r.module()?;
     if r.pos != payload.len() {
-        return Err(r.error(DecodeErrorKind::TrailingBytes { count: payload.len() - r.pos }));
+        return Err(r.error(DecodeErrorKind::TrailingBytes {
+            count: payload.len() - r.pos,
+        }));
     }
     Ok(m)
 }
@@ -135,12 +198,17 @@ type R<T> = Result<T, DecodeError>;
 
 impl Reader<'_> {
     fn error(&self, kind: DecodeErrorKind) -> DecodeError {
-        DecodeError { offset: self.base + self.pos, kind }
+        DecodeError {
+            offset: self.base + self.pos,
+            kind,
+        }
     }
 
     fn take(&mut self, n: usize) -> R<&[u8]> {
         if self.bytes.len() - self.pos < n {
-            return Err(self.error(DecodeErrorKind::Truncated { needed: n - (self.bytes.len() - self.pos) }));
+            return Err(self.error(DecodeErrorKind::Truncated {
+                needed: n - (self.bytes.len() - self.pos),
+            }));
         }
         let s = &self.bytes[self.pos..self.pos + n];
         self.pos += n;
@@ -185,7 +253,11 @@ impl Reader<'_> {
         let v = self.uvar()?;
         if v > limit as u64 {
             self.pos = start;
-            return Err(self.error(DecodeErrorKind::TooMany { what, count: v, limit }));
+            return Err(self.error(DecodeErrorKind::TooMany {
+                what,
+                count: v,
+                limit,
+            }));
         }
         Ok(v as u32)
     }
@@ -199,10 +271,16 @@ impl Reader<'_> {
         let left = (self.bytes.len() - self.pos) / min_item.max(1);
         if n > limit as u64 {
             self.pos = start;
-            return Err(self.error(DecodeErrorKind::TooMany { what, count: n, limit }));
+            return Err(self.error(DecodeErrorKind::TooMany {
+                what,
+                count: n,
+                limit,
+            }));
         }
         if n as usize > left {
-            return Err(self.error(DecodeErrorKind::Truncated { needed: n as usize * min_item.max(1) - (self.bytes.len() - self.pos) }));
+            return Err(self.error(DecodeErrorKind::Truncated {
+                needed: n as usize * min_item.max(1) - (self.bytes.len() - self.pos),
+            }));
         }
         Ok(n as usize)
     }
@@ -258,7 +336,9 @@ impl Reader<'_> {
 
     fn indices(&mut self, what: &'static str) -> R<Vec<u32>> {
         let n = self.count(what, MAX_TABLE, 1)?;
-        (0..n).map(|_| self.index(what, u32::MAX as usize)).collect()
+        (0..n)
+            .map(|_| self.index(what, u32::MAX as usize))
+            .collect()
     }
 
     fn opt(&mut self, what: &'static str) -> R<Option<u32>> {
@@ -271,12 +351,17 @@ impl Reader<'_> {
             0 => Const::Int(self.svar()?),
             1 => {
                 let b = self.take(8)?;
-                Const::Float(f64::from_bits(u64::from_le_bytes(b.try_into().unwrap_or([0; 8]))))
+                Const::Float(f64::from_bits(u64::from_le_bytes(
+                    b.try_into().unwrap_or([0; 8]),
+                )))
             }
             2 => Const::Str(self.str()?),
             tag => {
                 self.pos -= 1;
-                return Err(self.error(DecodeErrorKind::BadTag { what: "constant", tag }));
+                return Err(self.error(DecodeErrorKind::BadTag {
+                    what: "constant",
+                    tag,
+                }));
             }
         })
     }
@@ -291,7 +376,10 @@ impl Reader<'_> {
             5 => FuncKind::Handler,
             tag => {
                 self.pos -= 1;
-                return Err(self.error(DecodeErrorKind::BadTag { what: "function kind", tag }));
+                return Err(self.error(DecodeErrorKind::BadTag {
+                    what: "function kind",
+                    tag,
+                }));
             }
         })
     }
@@ -313,7 +401,11 @@ impl Reader<'_> {
                 Some(i) => code.push(i),
                 None => {
                     self.pos = start;
-                    return Err(self.error(DecodeErrorKind::BadInstruction { func: index, pc, word }));
+                    return Err(self.error(DecodeErrorKind::BadInstruction {
+                        func: index,
+                        pc,
+                        word,
+                    }));
                 }
             }
         }
@@ -325,7 +417,16 @@ impl Reader<'_> {
             let line = self.index("line", u32::MAX as usize)?;
             lines.push((pc, line));
         }
-        Ok(Func { name, kind, params, ret, regs, bound, code, lines })
+        Ok(Func {
+            name,
+            kind,
+            params,
+            ret,
+            regs,
+            bound,
+            code,
+            lines,
+        })
     }
 
     fn module(&mut self) -> R<Module> {
@@ -337,7 +438,12 @@ impl Reader<'_> {
             .map(|_| {
                 let name = self.str()?;
                 let variadic = self.bool("variadic flag")?;
-                Ok(NativeImport { name, variadic, params: self.types()?, ret: self.ty()? })
+                Ok(NativeImport {
+                    name,
+                    variadic,
+                    params: self.types()?,
+                    ret: self.ty()?,
+                })
             })
             .collect::<R<_>>()?;
         let n = self.count("externs", MAX_TABLE, 4)?;
@@ -345,16 +451,34 @@ impl Reader<'_> {
             .map(|_| {
                 let name = self.str()?;
                 let is_async = self.bool("async flag")?;
-                Ok(ExternDef { name, is_async, params: self.types()?, ret: self.ty()? })
+                Ok(ExternDef {
+                    name,
+                    is_async,
+                    params: self.types()?,
+                    ret: self.ty()?,
+                })
             })
             .collect::<R<_>>()?;
         let n = self.count("sensors", MAX_TABLE, 2)?;
-        let sensors = (0..n).map(|_| Ok(SensorDef { name: self.str()?, ty: self.ty()? })).collect::<R<_>>()?;
+        let sensors = (0..n)
+            .map(|_| {
+                Ok(SensorDef {
+                    name: self.str()?,
+                    ty: self.ty()?,
+                })
+            })
+            .collect::<R<_>>()?;
         let n = self.count("resources", MAX_TABLE, 1)?;
         let resources = (0..n).map(|_| self.str()).collect::<R<_>>()?;
         let n = self.count("globals", MAX_TABLE, 4)?;
         let globals = (0..n)
-            .map(|_| Ok(GlobalDef { name: self.str()?, ty: self.ty()?, init: self.konst()? }))
+            .map(|_| {
+                Ok(GlobalDef {
+                    name: self.str()?,
+                    ty: self.ty()?,
+                    init: self.konst()?,
+                })
+            })
             .collect::<R<_>>()?;
         let n = self.count("functions", MAX_TABLE, 8)?;
         let funcs = (0..n).map(|i| self.func(i)).collect::<R<_>>()?;
@@ -364,16 +488,30 @@ impl Reader<'_> {
                 let name = self.str()?;
                 let outputs = self.named_types()?;
                 let source = match self.u8()? {
-                    0 => EventSource::Detector { func: self.index("function", MAX_TABLE)?, inputs: self.indices("inputs")? },
-                    1 => EventSource::Every { period_us: self.svar()? },
-                    2 => EventSource::At { time_us: self.svar()? },
+                    0 => EventSource::Detector {
+                        func: self.index("function", MAX_TABLE)?,
+                        inputs: self.indices("inputs")?,
+                    },
+                    1 => EventSource::Every {
+                        period_us: self.svar()?,
+                    },
+                    2 => EventSource::At {
+                        time_us: self.svar()?,
+                    },
                     3 => EventSource::None,
                     tag => {
                         self.pos -= 1;
-                        return Err(self.error(DecodeErrorKind::BadTag { what: "event source", tag }));
+                        return Err(self.error(DecodeErrorKind::BadTag {
+                            what: "event source",
+                            tag,
+                        }));
                     }
                 };
-                Ok(EventDef { name, outputs, source })
+                Ok(EventDef {
+                    name,
+                    outputs,
+                    source,
+                })
             })
             .collect::<R<_>>()?;
         let n = self.count("behaviours", MAX_TABLE, 7)?;
@@ -407,11 +545,28 @@ impl Reader<'_> {
                         })
                     })
                     .collect::<R<_>>()?;
-                Ok(RuleDef { level, preempts, handlers })
+                Ok(RuleDef {
+                    level,
+                    preempts,
+                    handlers,
+                })
             })
             .collect::<R<_>>()?;
         let sites = self.index("sites", MAX_TABLE)?;
-        Ok(Module { source_name, consts, funcs, natives, externs, sensors, resources, globals, events, behaviours, rules, sites })
+        Ok(Module {
+            source_name,
+            consts,
+            funcs,
+            natives,
+            externs,
+            sensors,
+            resources,
+            globals,
+            events,
+            behaviours,
+            rules,
+            sites,
+        })
     }
 }
 
@@ -433,15 +588,25 @@ mod tests {
                 regs: 3,
                 bound: 4,
                 code: vec![
-                    Instr::LoadK { dst: Reg(1), k: ConstIdx(0) },
-                    Instr::AddI { dst: Reg(0), a: Reg(0), b: Reg(1) },
+                    Instr::LoadK {
+                        dst: Reg(1),
+                        k: ConstIdx(0),
+                    },
+                    Instr::AddI {
+                        dst: Reg(0),
+                        a: Reg(0),
+                        b: Reg(1),
+                    },
                     Instr::Ret { src: Reg(0) },
                 ],
                 lines: vec![(0, 3), (2, 4)],
             }],
             events: vec![EventDef {
                 name: "Fault".into(),
-                outputs: vec![("behaviour".into(), Type::String), ("message".into(), Type::String)],
+                outputs: vec![
+                    ("behaviour".into(), Type::String),
+                    ("message".into(), Type::String),
+                ],
                 source: EventSource::None,
             }],
             sites: 2,
@@ -468,23 +633,44 @@ mod tests {
     fn header_errors_name_their_rule() {
         let mut bytes = encode(&sample());
         bytes[4] = 9;
-        assert!(matches!(decode(&bytes).unwrap_err().kind, DecodeErrorKind::UnsupportedVersion(9)));
+        assert!(matches!(
+            decode(&bytes).unwrap_err().kind,
+            DecodeErrorKind::UnsupportedVersion(9)
+        ));
         let mut bytes = encode(&sample());
         let last = bytes.len() - 1;
         bytes[last] ^= 1;
         let e = decode(&bytes).unwrap_err();
-        assert!(matches!(e.kind, DecodeErrorKind::ChecksumMismatch { .. }), "{e}");
+        assert!(
+            matches!(e.kind, DecodeErrorKind::ChecksumMismatch { .. }),
+            "{e}"
+        );
         assert_eq!(e.offset, 12);
-        assert_eq!(decode(b"ELF\x7f and more bytes").unwrap_err().kind, DecodeErrorKind::BadMagic);
+        assert_eq!(
+            decode(b"ELF\x7f and more bytes").unwrap_err().kind,
+            DecodeErrorKind::BadMagic
+        );
     }
 
     #[test]
     fn varints_reject_overlong_forms() {
-        let mut r = Reader { bytes: &[0x80, 0x00], pos: 0, base: 0 };
+        let mut r = Reader {
+            bytes: &[0x80, 0x00],
+            pos: 0,
+            base: 0,
+        };
         assert_eq!(r.uvar().unwrap_err().kind, DecodeErrorKind::BadVarint);
-        let mut r = Reader { bytes: &[0xFF; 11], pos: 0, base: 0 };
+        let mut r = Reader {
+            bytes: &[0xFF; 11],
+            pos: 0,
+            base: 0,
+        };
         assert_eq!(r.uvar().unwrap_err().kind, DecodeErrorKind::BadVarint);
-        let mut r = Reader { bytes: &[0xAC, 0x02], pos: 0, base: 0 };
+        let mut r = Reader {
+            bytes: &[0xAC, 0x02],
+            pos: 0,
+            base: 0,
+        };
         assert_eq!(r.uvar(), Ok(300));
     }
 
@@ -500,6 +686,15 @@ mod tests {
         bytes.extend_from_slice(&crate::crc::crc32(&payload).to_le_bytes());
         bytes.extend_from_slice(&payload);
         let e = decode(&bytes).unwrap_err();
-        assert!(matches!(e.kind, DecodeErrorKind::TooMany { what: "constants", .. }), "{e}");
+        assert!(
+            matches!(
+                e.kind,
+                DecodeErrorKind::TooMany {
+                    what: "constants",
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 }

@@ -8,19 +8,40 @@ use std::fmt::Write;
 /// line of each instruction and operands annotated by name.
 pub fn disassemble(m: &Module) -> String {
     let mut o = String::new();
-    let _ = writeln!(o, "; RPL module `{}`, format version {}", m.source_name, crate::encode::VERSION);
-    section(&mut o, "constants", m.consts.iter().enumerate().map(|(i, c)| format!("k{i:<4} {}", konst(c))));
+    let _ = writeln!(
+        o,
+        "; RPL module `{}`, format version {}",
+        m.source_name,
+        crate::encode::VERSION
+    );
+    section(
+        &mut o,
+        "constants",
+        m.consts
+            .iter()
+            .enumerate()
+            .map(|(i, c)| format!("k{i:<4} {}", konst(c))),
+    );
     section(
         &mut o,
         "sensors",
-        m.sensors.iter().enumerate().map(|(i, s)| format!("s{i:<4} {}: {}", s.name, s.ty)),
+        m.sensors
+            .iter()
+            .enumerate()
+            .map(|(i, s)| format!("s{i:<4} {}: {}", s.name, s.ty)),
     );
     section(
         &mut o,
         "externs",
         m.externs.iter().enumerate().map(|(i, x)| {
             let ps: Vec<&str> = x.params.iter().map(|t| t.name()).collect();
-            format!("x{i:<4} {}fn {}({}) -> {}", if x.is_async { "async " } else { "" }, x.name, ps.join(", "), x.ret)
+            format!(
+                "x{i:<4} {}fn {}({}) -> {}",
+                if x.is_async { "async " } else { "" },
+                x.name,
+                ps.join(", "),
+                x.ret
+            )
         }),
     );
     section(
@@ -28,15 +49,29 @@ pub fn disassemble(m: &Module) -> String {
         "natives",
         m.natives.iter().enumerate().map(|(i, n)| {
             let ps: Vec<&str> = n.params.iter().map(|t| t.name()).collect();
-            let ps = if n.variadic { "...".to_owned() } else { ps.join(", ") };
+            let ps = if n.variadic {
+                "...".to_owned()
+            } else {
+                ps.join(", ")
+            };
             format!("n{i:<4} {}({ps}) -> {}", n.name, n.ret)
         }),
     );
-    section(&mut o, "resources", m.resources.iter().enumerate().map(|(i, r)| format!("r{i:<4} {r}")));
+    section(
+        &mut o,
+        "resources",
+        m.resources
+            .iter()
+            .enumerate()
+            .map(|(i, r)| format!("r{i:<4} {r}")),
+    );
     section(
         &mut o,
         "globals",
-        m.globals.iter().enumerate().map(|(i, g)| format!("g{i:<4} {}: {} = {}", g.name, g.ty, konst(&g.init))),
+        m.globals
+            .iter()
+            .enumerate()
+            .map(|(i, g)| format!("g{i:<4} {}: {} = {}", g.name, g.ty, konst(&g.init))),
     );
     section(
         &mut o,
@@ -45,11 +80,21 @@ pub fn disassemble(m: &Module) -> String {
             let outs: Vec<String> = e.outputs.iter().map(|(n, t)| format!("{n}: {t}")).collect();
             let src = match &e.source {
                 EventSource::Detector { func, inputs } => {
-                    let ins: Vec<&str> = inputs.iter().map(|&s| name(&m.sensors, s, |x| &x.name)).collect();
+                    let ins: Vec<&str> = inputs
+                        .iter()
+                        .map(|&s| name(&m.sensors, s, |x| &x.name))
+                        .collect();
                     format!("detector fn{func} on [{}]", ins.join(", "))
                 }
-                EventSource::Every { period_us } => format!("every {}", crate::Value::Int(*period_us).display(crate::Type::Duration)),
-                EventSource::At { time_us } => format!("at {:02}:{:02}", time_us / 3_600_000_000, time_us / 60_000_000 % 60),
+                EventSource::Every { period_us } => format!(
+                    "every {}",
+                    crate::Value::Int(*period_us).display(crate::Type::Duration)
+                ),
+                EventSource::At { time_us } => format!(
+                    "at {:02}:{:02}",
+                    time_us / 3_600_000_000,
+                    time_us / 60_000_000 % 60
+                ),
                 EventSource::None => "raised".to_owned(),
             };
             format!("@{i:<4} {}({}) {src}", e.name, outs.join(", "))
@@ -59,12 +104,25 @@ pub fn disassemble(m: &Module) -> String {
         &mut o,
         "behaviours",
         m.behaviours.iter().enumerate().map(|(i, b)| {
-            let uses: Vec<&str> = b.uses.iter().map(|&r| name(&m.resources, r, |x| x)).collect();
-            let hooks = [("suspend", b.hooks.on_suspend), ("resume", b.hooks.on_resume), ("quit", b.hooks.on_quit)]
+            let uses: Vec<&str> = b
+                .uses
                 .iter()
-                .filter_map(|(n, f)| f.map(|f| format!(" on {n} fn{f}")))
-                .collect::<String>();
-            format!("${i:<4} {} uses [{}] body fn{}{hooks}", b.name, uses.join(", "), b.body)
+                .map(|&r| name(&m.resources, r, |x| x))
+                .collect();
+            let hooks = [
+                ("suspend", b.hooks.on_suspend),
+                ("resume", b.hooks.on_resume),
+                ("quit", b.hooks.on_quit),
+            ]
+            .iter()
+            .filter_map(|(n, f)| f.map(|f| format!(" on {n} fn{f}")))
+            .collect::<String>();
+            format!(
+                "${i:<4} {} uses [{}] body fn{}{hooks}",
+                b.name,
+                uses.join(", "),
+                b.body
+            )
         }),
     );
     section(
@@ -90,7 +148,11 @@ pub fn disassemble(m: &Module) -> String {
     );
     for (i, f) in m.funcs.iter().enumerate() {
         let ps: Vec<&str> = f.params.iter().map(|t| t.name()).collect();
-        let bound = if f.kind.is_bounded() { format!(", bound {}", f.bound) } else { String::new() };
+        let bound = if f.kind.is_bounded() {
+            format!(", bound {}", f.bound)
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             o,
             "\nfn{i} `{}` ({:?}) ({}) -> {}, {} registers{bound}",
@@ -103,9 +165,18 @@ pub fn disassemble(m: &Module) -> String {
         let mut last_line = None;
         for (pc, ins) in f.code.iter().enumerate() {
             let line = f.line_at(pc);
-            let shown = if line != last_line { line.map_or(String::new(), |l| format!("L{l}")) } else { String::new() };
+            let shown = if line != last_line {
+                line.map_or(String::new(), |l| format!("L{l}"))
+            } else {
+                String::new()
+            };
             last_line = line;
-            let _ = writeln!(o, "  {pc:04}  {shown:<6} {:<11} {}", ins.name(), operands(m, ins, pc));
+            let _ = writeln!(
+                o,
+                "  {pc:04}  {shown:<6} {:<11} {}",
+                ins.name(),
+                operands(m, ins, pc)
+            );
         }
     }
     o
@@ -163,7 +234,9 @@ fn operands(m: &Module, ins: &Instr, pc: usize) -> String {
             Operand::Global(g) => format!("g{g} <{}>", name(&m.globals, g as u32, |x| &x.name)),
             Operand::Sensor(s) => format!("s{s} <{}>", name(&m.sensors, s as u32, |x| &x.name)),
             Operand::Jump(off) => format!("{off:+} -> {:04}", pc as i64 + 1 + off as i64),
-            Operand::Imm8(off) if ins.jump_offset().is_some() => format!("{off:+} -> {:04}", pc as i64 + 1 + off as i64),
+            Operand::Imm8(off) if ins.jump_offset().is_some() => {
+                format!("{off:+} -> {:04}", pc as i64 + 1 + off as i64)
+            }
             other => other.to_string(),
         })
         .collect();

@@ -263,13 +263,18 @@ for_each_op!(define_instr);
 impl Instr {
     /// Whether control never falls through to the next instruction.
     pub fn is_terminator(&self) -> bool {
-        matches!(self, Instr::Jmp { .. } | Instr::Ret { .. } | Instr::RetNone {})
+        matches!(
+            self,
+            Instr::Jmp { .. } | Instr::Ret { .. } | Instr::RetNone {}
+        )
     }
 
     /// The relative jump offset, if this is a jump.
     pub fn jump_offset(&self) -> Option<i32> {
         match *self {
-            Instr::Jmp { off } | Instr::JmpIf { off, .. } | Instr::JmpIfNot { off, .. } => Some(off.0 as i32),
+            Instr::Jmp { off } | Instr::JmpIf { off, .. } | Instr::JmpIfNot { off, .. } => {
+                Some(off.0 as i32)
+            }
             Instr::JmpLtI { off, .. } => Some(off.0 as i32),
             _ => None,
         }
@@ -278,7 +283,10 @@ impl Instr {
     /// Whether the instruction may block the thread (not allowed in bounded
     /// bodies).
     pub fn may_block(&self) -> bool {
-        matches!(self, Instr::Wait { .. } | Instr::WaitTick {} | Instr::CallAsync { .. })
+        matches!(
+            self,
+            Instr::Wait { .. } | Instr::WaitTick {} | Instr::CallAsync { .. }
+        )
     }
 }
 
@@ -337,13 +345,29 @@ mod tests {
     #[test]
     fn encode_decode_round_trips() {
         let samples = [
-            Instr::Move { dst: Reg(1), src: Reg(255) },
-            Instr::LoadI { dst: Reg(7), imm: Imm16(-32768) },
-            Instr::JmpLtI { a: Reg(1), b: Reg(2), off: Imm8(-128) },
+            Instr::Move {
+                dst: Reg(1),
+                src: Reg(255),
+            },
+            Instr::LoadI {
+                dst: Reg(7),
+                imm: Imm16(-32768),
+            },
+            Instr::JmpLtI {
+                a: Reg(1),
+                b: Reg(2),
+                off: Imm8(-128),
+            },
             Instr::Jmp { off: Jump(-1) },
-            Instr::Call { f: FuncIdx(65535), base: Reg(9) },
+            Instr::Call {
+                f: FuncIdx(65535),
+                base: Reg(9),
+            },
             Instr::RetNone {},
-            Instr::Edge { r: Reg(3), site: SiteIdx(12) },
+            Instr::Edge {
+                r: Reg(3),
+                site: SiteIdx(12),
+            },
         ];
         for i in samples {
             assert_eq!(Instr::decode(i.encode()), Some(i), "{i:?}");
@@ -357,7 +381,11 @@ mod tests {
         let ret_none = Instr::RetNone {}.encode();
         assert_eq!(Instr::decode(ret_none | 0x100), None);
         // Move uses 16 operand bits; bits 24..32 must be zero.
-        let mv = Instr::Move { dst: Reg(1), src: Reg(2) }.encode();
+        let mv = Instr::Move {
+            dst: Reg(1),
+            src: Reg(2),
+        }
+        .encode();
         assert_eq!(Instr::decode(mv | 1 << 24), None);
     }
 

@@ -67,7 +67,9 @@ pub struct Func {
 impl Func {
     /// The source line of the instruction at `pc`, if known.
     pub fn line_at(&self, pc: usize) -> Option<u32> {
-        let i = self.lines.partition_point(|&(start, _)| start as usize <= pc);
+        let i = self
+            .lines
+            .partition_point(|&(start, _)| start as usize <= pc);
         i.checked_sub(1).map(|i| self.lines[i].1)
     }
 }
@@ -193,16 +195,25 @@ pub struct Module {
 impl Module {
     /// The index of the event named `name`.
     pub fn event(&self, name: &str) -> Option<u32> {
-        self.events.iter().position(|e| e.name == name).map(|i| i as u32)
+        self.events
+            .iter()
+            .position(|e| e.name == name)
+            .map(|i| i as u32)
     }
 
     /// The index of the behaviour named `name`.
     pub fn behaviour(&self, name: &str) -> Option<u32> {
-        self.behaviours.iter().position(|b| b.name == name).map(|i| i as u32)
+        self.behaviours
+            .iter()
+            .position(|b| b.name == name)
+            .map(|i| i as u32)
     }
 
     /// The index of the function named `name`.
     pub fn func(&self, name: &str) -> Option<u32> {
-        self.funcs.iter().position(|f| f.name == name).map(|i| i as u32)
+        self.funcs
+            .iter()
+            .position(|f| f.name == name)
+            .map(|i| i as u32)
     }
 }

@@ -46,7 +46,10 @@ pub struct StrMeter {
 
 impl StrMeter {
     pub fn new(limit: usize) -> StrMeter {
-        StrMeter { used: Arc::new(AtomicUsize::new(0)), limit }
+        StrMeter {
+            used: Arc::new(AtomicUsize::new(0)),
+            limit,
+        }
     }
 
     /// Bytes of live strings.
@@ -67,7 +70,10 @@ impl StrMeter {
             return None;
         }
         self.used.fetch_add(text.len(), Ordering::Relaxed);
-        Some(Str(Arc::new(StrObj { text, meter: Some(self.used.clone()) })))
+        Some(Str(Arc::new(StrObj {
+            text,
+            meter: Some(self.used.clone()),
+        })))
     }
 }
 
@@ -75,7 +81,10 @@ impl Str {
     /// A string not charged to any meter: constants and host inputs,
     /// whose size the loader or the host bounds.
     pub fn unmetered(text: impl Into<Box<str>>) -> Str {
-        Str(Arc::new(StrObj { text: text.into(), meter: None }))
+        Str(Arc::new(StrObj {
+            text: text.into(),
+            meter: None,
+        }))
     }
 
     pub fn as_str(&self) -> &str {
@@ -137,7 +146,8 @@ impl Value {
 pub fn dur_from_f64(us: f64) -> Option<i64> {
     let r = us.round();
     // 2^63 is exactly representable; anything at or past it is out of range.
-    (r.is_finite() && r >= -9_223_372_036_854_775_808.0 && r < 9_223_372_036_854_775_808.0).then_some(r as i64)
+    (r.is_finite() && r >= -9_223_372_036_854_775_808.0 && r < 9_223_372_036_854_775_808.0)
+        .then_some(r as i64)
 }
 
 impl Default for Value {
@@ -227,21 +237,50 @@ mod tests {
     #[test]
     fn display_follows_the_static_type() {
         assert_eq!(Value::Int(1).display(Type::Bool).to_string(), "true");
-        assert_eq!(Value::Int(1_500_000).display(Type::Duration).to_string(), "1.5s");
-        assert_eq!(Value::Int(120_000_000).display(Type::Duration).to_string(), "2min");
-        assert_eq!(Value::Int(250_000).display(Type::Duration).to_string(), "250ms");
+        assert_eq!(
+            Value::Int(1_500_000).display(Type::Duration).to_string(),
+            "1.5s"
+        );
+        assert_eq!(
+            Value::Int(120_000_000).display(Type::Duration).to_string(),
+            "2min"
+        );
+        assert_eq!(
+            Value::Int(250_000).display(Type::Duration).to_string(),
+            "250ms"
+        );
         assert_eq!(Value::Int(7).display(Type::Duration).to_string(), "7us");
-        assert_eq!(Value::Int(-1_000_001).display(Type::Duration).to_string(), "-1.000001s");
-        assert_eq!(Value::Int(90_000_000).display(Type::Duration).to_string(), "90s");
-        assert_eq!(Value::Int(7_200_000_000).display(Type::Duration).to_string(), "2h");
+        assert_eq!(
+            Value::Int(-1_000_001).display(Type::Duration).to_string(),
+            "-1.000001s"
+        );
+        assert_eq!(
+            Value::Int(90_000_000).display(Type::Duration).to_string(),
+            "90s"
+        );
+        assert_eq!(
+            Value::Int(7_200_000_000)
+                .display(Type::Duration)
+                .to_string(),
+            "2h"
+        );
         assert_eq!(Value::Float(2.0).display(Type::Float).to_string(), "2.0");
         assert_eq!(Value::Float(0.1).display(Type::Float).to_string(), "0.1");
-        assert_eq!(Value::Float(f64::NAN).display(Type::Float).to_string(), "NaN");
+        assert_eq!(
+            Value::Float(f64::NAN).display(Type::Float).to_string(),
+            "NaN"
+        );
     }
 
     #[test]
     fn zero_values_fit_their_types() {
-        for t in [Type::Int, Type::Float, Type::Bool, Type::String, Type::Duration] {
+        for t in [
+            Type::Int,
+            Type::Float,
+            Type::Bool,
+            Type::String,
+            Type::Duration,
+        ] {
             assert!(Value::zero(t).fits(t));
         }
         assert!(!Value::Int(2).fits(Type::Bool));

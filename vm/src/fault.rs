@@ -1,0 +1,92 @@
+//! Faults: runtime errors of one thread. A fault is a value, never a panic;
+//! it ends the thread that raised it and nothing else.
+
+use rpl_stdlib::NativeFault;
+use std::fmt;
+
+/// What went wrong.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FaultKind {
+    /// Integer division or remainder by zero.
+    DivisionByZero,
+    /// An integer or duration result out of range.
+    Overflow,
+    /// More nested calls than the VM's call-depth limit.
+    CallDepth,
+    /// A new string would pass the VM's string memory limit.
+    StringLimit,
+    /// Too many events queued in one tick.
+    EventQueueFull,
+    /// A conversion with no answer (`int("x")`, `int(NaN)`).
+    Conversion(String),
+    /// An argument outside a native's domain.
+    Domain(&'static str),
+    /// `assert(false, message)`.
+    Assert(String),
+    /// The host's extern reported a failure.
+    Extern { name: String, message: String },
+    /// The host's extern returned a value of the wrong type.
+    ExternResult { name: String },
+    /// A function with a result type ended without `return`.
+    MissingReturn,
+    /// A register held a value of the wrong kind. Verified modules never
+    /// get here; the check keeps the VM memory-safe regardless.
+    TypeConfusion,
+}
+
+impl FaultKind {
+    pub(crate) fn from_native(f: NativeFault) -> FaultKind {
+        match f {
+            NativeFault::Overflow => FaultKind::Overflow,
+            NativeFault::Conversion(m) => FaultKind::Conversion(m),
+            NativeFault::Domain(m) => FaultKind::Domain(m),
+            NativeFault::StringLimit => FaultKind::StringLimit,
+            NativeFault::Assert(m) => FaultKind::Assert(m),
+            NativeFault::BadArgument => FaultKind::TypeConfusion,
+        }
+    }
+}
+
+impl fmt::Display for FaultKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FaultKind::DivisionByZero => f.write_str("division by zero"),
+            FaultKind::Overflow => f.write_str("integer overflow"),
+            FaultKind::CallDepth => f.write_str("call depth limit exceeded"),
+            FaultKind::StringLimit => f.write_str("string memory limit exceeded"),
+            FaultKind::EventQueueFull => f.write_str("too many events emitted in one tick"),
+            FaultKind::Conversion(m) => write!(f, "failed conversion: {m}"),
+            FaultKind::Domain(m) => f.write_str(m),
+            FaultKind::Assert(m) => write!(f, "assertion failed: {m}"),
+            FaultKind::Extern { name, message } => write!(f, "extern `{name}` failed: {message}"),
+            FaultKind::ExternResult { name } => {
+                write!(f, "extern `{name}` returned a value of the wrong type")
+            }
+            FaultKind::MissingReturn => f.write_str("function ended without returning a value"),
+            FaultKind::TypeConfusion => f.write_str("register holds a value of the wrong kind"),
+        }
+    }
+}
+
+/// A fault and where it happened.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Fault {
+    pub kind: FaultKind,
+    /// The function, by index, and the instruction.
+    pub func: u32,
+    pub pc: u32,
+    /// The source line, when the module has a line table.
+    pub line: Option<u32>,
+    /// The function's name, for messages.
+    pub func_name: String,
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} in `{}`", self.kind, self.func_name)?;
+        match self.line {
+            Some(l) => write!(f, " at line {l}"),
+            None => write!(f, " at pc {}", self.pc),
+        }
+    }
+}

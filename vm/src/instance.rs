@@ -1,0 +1,123 @@
+//! An instance: a verified, linked module with its globals, sensors and
+//! string memory, able to run threads. The scheduler drives one; tests and
+//! benchmarks call functions on one directly.
+
+use crate::interp::{run, Clock, Effects, Env};
+use crate::link::{LinkError, Linked, Linker};
+use crate::thread::{Outcome, Thread};
+use crate::verify::Verified;
+use crate::{Fault, HostError, Limits};
+use rpl_bytecode::module::Const;
+use rpl_bytecode::value::StrMeter;
+use rpl_bytecode::{Str, Value};
+
+/// A running module's state outside its threads.
+pub struct Instance {
+    program: Verified,
+    natives: Vec<rpl_stdlib::NativeFn>,
+    pub host: Linked,
+    pub globals: Vec<Value>,
+    pub sensors: Vec<Value>,
+    pub sites: Vec<bool>,
+    pub effects: Effects,
+    pub clock: Clock,
+    pub limits: Limits,
+    meter: StrMeter,
+}
+
+/// Why a direct call did not return a value.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CallError {
+    Host(HostError),
+    Fault(Fault),
+    /// The function tried to wait or call an async extern, which a direct
+    /// call cannot do.
+    Blocked,
+}
+
+impl Instance {
+    /// Links `program` against `linker` and sets globals to their initial
+    /// values and sensors to their type's zero.
+    ///
+    /// # Errors
+    /// An extern the linker lacks or has with another signature.
+    pub fn new(program: Verified, linker: Linker, limits: Limits) -> Result<Instance, LinkError> {
+        let host = linker.link(&program)?;
+        let m = program.module();
+        let globals = m
+            .globals
+            .iter()
+            .map(|g| match &g.init {
+                Const::Int(i) => Value::Int(*i),
+                Const::Float(x) => Value::Float(*x),
+                Const::Str(s) => Value::Str(Str::unmetered(s.as_str())),
+            })
+            .collect();
+        let sensors = m.sensors.iter().map(|s| Value::zero(s.ty)).collect();
+        let sites = vec![false; m.sites as usize];
+        let meter = StrMeter::new(limits.string_bytes);
+        let natives = program
+            .native_ids()
+            .iter()
+            .map(|id| rpl_stdlib::NATIVES[id.0 as usize].func)
+            .collect();
+        Ok(Instance {
+            program,
+            natives,
+            host,
+            globals,
+            sensors,
+            sites,
+            effects: Effects::default(),
+            clock: Clock::default(),
+            limits,
+            meter,
+        })
+    }
+
+    pub fn program(&self) -> &Verified {
+        &self.program
+    }
+
+    /// Bytes of strings the program has alive.
+    pub fn string_bytes(&self) -> usize {
+        self.meter.used()
+    }
+
+    /// Runs `thread` for at most `fuel` instructions.
+    pub fn run(&mut self, thread: &mut Thread, fuel: &mut u64) -> Outcome {
+        let mut env = Env {
+            program: &self.program,
+            natives: &self.natives,
+            globals: &mut self.globals,
+            sensors: &self.sensors,
+            sites: &mut self.sites,
+            host: &mut self.host,
+            effects: &mut self.effects,
+            clock: self.clock,
+            limits: &self.limits,
+            meter: &self.meter,
+        };
+        run(&mut env, thread, fuel)
+    }
+
+    /// Calls function `name` to completion and returns its result.
+    ///
+    /// # Errors
+    /// No such function or wrong arguments, a fault, or a function that
+    /// blocks.
+    pub fn call(&mut self, name: &str, args: &[Value]) -> Result<Option<Value>, CallError> {
+        let f = self
+            .program
+            .module()
+            .func(name)
+            .ok_or(CallError::Host(HostError::NoSuchName(name.to_owned())))?;
+        let mut t = Thread::new(&self.program, f, args).map_err(CallError::Host)?;
+        let mut fuel = u64::MAX;
+        match self.run(&mut t, &mut fuel) {
+            Outcome::Finished(v) => Ok(v),
+            Outcome::Faulted(f) => Err(CallError::Fault(f)),
+            _ => Err(CallError::Blocked),
+        }
+    }
+}

@@ -1,0 +1,432 @@
+//! The interpreter loop.
+//!
+//! [`run`] executes one thread for at most `fuel` instructions. The hot
+//! state (pc, frame base, code) lives in locals and is written back only
+//! when the thread leaves the loop or changes frame, as `luaV_execute`
+//! does. Handlers are grouped by kind in one `match`.
+
+use crate::fault::{Fault, FaultKind};
+use crate::thread::{Frame, Outcome, Thread};
+use crate::verify::Verified;
+use crate::Limits;
+use rpl_bytecode::instr::Instr;
+use rpl_bytecode::value::{dur_from_f64, StrMeter};
+use rpl_bytecode::{Type, Value};
+use rpl_stdlib::{NativeCx, NativeFn};
+
+/// What a running thread can reach outside itself: the host's sync
+/// externs and the log.
+pub trait Host {
+    /// Calls sync extern `ext` (an index into the module's externs).
+    ///
+    /// # Errors
+    /// A message; the calling thread faults with it.
+    fn call_extern(&mut self, ext: u32, args: &[Value]) -> Result<Value, String>;
+    /// A `log(...)` line from the program.
+    fn log(&mut self, text: String);
+}
+
+/// A behaviour operation a rule asked for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Op {
+    Join(u32, Vec<Value>),
+    Suspend(u32),
+    Resume(u32),
+    Quit(u32),
+}
+
+/// What a thread did that the scheduler acts on after it stops.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Effects {
+    /// `emit E(...)`, in order.
+    pub emitted: Vec<(u32, Vec<Value>)>,
+    /// The first `fire(...)` of a detector run.
+    pub fired: Option<(u32, Vec<Value>)>,
+    /// Behaviour operations, in order.
+    pub ops: Vec<Op>,
+}
+
+impl Effects {
+    pub fn clear(&mut self) {
+        self.emitted.clear();
+        self.fired = None;
+        self.ops.clear();
+    }
+}
+
+/// Virtual time as the program sees it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Clock {
+    pub tick: u64,
+    /// Microseconds since tick 0.
+    pub now_us: i64,
+    /// Microseconds since midnight.
+    pub clock_us: i64,
+}
+
+/// Everything outside the thread that instructions touch.
+pub struct Env<'a> {
+    pub program: &'a Verified,
+    /// The module's natives, resolved by the linker.
+    pub natives: &'a [NativeFn],
+    pub globals: &'a mut [Value],
+    pub sensors: &'a [Value],
+    pub sites: &'a mut [bool],
+    pub host: &'a mut dyn Host,
+    pub effects: &'a mut Effects,
+    pub clock: Clock,
+    pub limits: &'a Limits,
+    pub meter: &'a StrMeter,
+}
+
+/// Runs `thread` until it finishes, blocks, faults or has used `fuel`
+/// instructions; `fuel` is decreased by what it used.
+pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
+    let module = env.program.module();
+    let Thread {
+        regs,
+        frames,
+        async_dst,
+    } = thread;
+    'frames: loop {
+        let Some(&Frame {
+            func: fi,
+            pc: start,
+            base,
+        }) = frames.last()
+        else {
+            return Outcome::Finished(None);
+        };
+        let func = &module.funcs[fi as usize];
+        let code = &func.code[..];
+        let base = base as usize;
+        let mut pc = start as usize;
+
+        macro_rules! save {
+            () => {
+                if let Some(f) = frames.last_mut() {
+                    f.pc = pc as u32;
+                }
+            };
+        }
+        macro_rules! fault {
+            ($kind:expr) => {{
+                let at = pc.saturating_sub(1);
+                frames.clear();
+                return Outcome::Faulted(Fault {
+                    kind: $kind,
+                    func: fi,
+                    pc: at as u32,
+                    line: func.line_at(at),
+                    func_name: func.name.clone(),
+                });
+            }};
+        }
+        macro_rules! r {
+            ($r:expr) => {
+                regs[base + $r.0 as usize]
+            };
+        }
+        macro_rules! int {
+            ($r:expr) => {
+                match r!($r) {
+                    Value::Int(x) => x,
+                    _ => fault!(FaultKind::TypeConfusion),
+                }
+            };
+        }
+        macro_rules! float {
+            ($r:expr) => {
+                match r!($r) {
+                    Value::Float(x) => x,
+                    _ => fault!(FaultKind::TypeConfusion),
+                }
+            };
+        }
+        macro_rules! text {
+            ($r:expr) => {
+                match &r!($r) {
+                    Value::Str(s) => s.as_str(),
+                    _ => fault!(FaultKind::TypeConfusion),
+                }
+            };
+        }
+        macro_rules! checked {
+            ($dst:expr, $e:expr) => {
+                match $e {
+                    Some(v) => r!($dst) = Value::Int(v),
+                    None => fault!(FaultKind::Overflow),
+                }
+            };
+        }
+        macro_rules! cmp {
+            ($dst:expr, $v:expr) => {
+                r!($dst) = Value::Int($v as i64)
+            };
+        }
+        macro_rules! jump {
+            ($off:expr) => {
+                pc = (pc as isize + $off as isize) as usize
+            };
+        }
+        macro_rules! args {
+            ($b:expr, $n:expr) => {{
+                let s = base + $b.0 as usize;
+                regs[s..s + $n].to_vec()
+            }};
+        }
+
+        loop {
+            if *fuel == 0 {
+                save!();
+                return Outcome::OutOfFuel;
+            }
+            *fuel -= 1;
+            let ins = code[pc];
+            pc += 1;
+            match ins {
+                // ---- moves and loads
+                Instr::Move { dst, src } => {
+                    let v = r!(src).clone();
+                    r!(dst) = v;
+                }
+                Instr::LoadK { dst, k } => {
+                    r!(dst) = env.program.constant(k.0).clone();
+                }
+                Instr::LoadI { dst, imm } => r!(dst) = Value::Int(imm.0 as i64),
+                Instr::GetGlobal { dst, g } => r!(dst) = env.globals[g.0 as usize].clone(),
+                Instr::SetGlobal { src, g } => env.globals[g.0 as usize] = r!(src).clone(),
+                Instr::GetSensor { dst, s } => r!(dst) = env.sensors[s.0 as usize].clone(),
+
+                // ---- integer arithmetic
+                Instr::AddI { dst, a, b } => checked!(dst, int!(a).checked_add(int!(b))),
+                Instr::SubI { dst, a, b } => checked!(dst, int!(a).checked_sub(int!(b))),
+                Instr::MulI { dst, a, b } => checked!(dst, int!(a).checked_mul(int!(b))),
+                Instr::DivI { dst, a, b } => {
+                    let y = int!(b);
+                    if y == 0 {
+                        fault!(FaultKind::DivisionByZero);
+                    }
+                    checked!(dst, int!(a).checked_div(y));
+                }
+                Instr::RemI { dst, a, b } => {
+                    let y = int!(b);
+                    if y == 0 {
+                        fault!(FaultKind::DivisionByZero);
+                    }
+                    // i64::MIN % -1 is 0, not an overflow.
+                    r!(dst) = Value::Int(int!(a).wrapping_rem(y));
+                }
+                Instr::NegI { dst, a } => checked!(dst, int!(a).checked_neg()),
+                Instr::AddImm { dst, a, imm } => checked!(dst, int!(a).checked_add(imm.0 as i64)),
+
+                // ---- float arithmetic
+                Instr::AddF { dst, a, b } => r!(dst) = Value::Float(float!(a) + float!(b)),
+                Instr::SubF { dst, a, b } => r!(dst) = Value::Float(float!(a) - float!(b)),
+                Instr::MulF { dst, a, b } => r!(dst) = Value::Float(float!(a) * float!(b)),
+                Instr::DivF { dst, a, b } => r!(dst) = Value::Float(float!(a) / float!(b)),
+                Instr::RemF { dst, a, b } => {
+                    r!(dst) = Value::Float(libm::fmod(float!(a), float!(b)))
+                }
+                Instr::NegF { dst, a } => r!(dst) = Value::Float(-float!(a)),
+                Instr::MulDF { dst, a, b } => {
+                    checked!(dst, dur_from_f64(int!(a) as f64 * float!(b)))
+                }
+                Instr::DivDF { dst, a, b } => {
+                    checked!(dst, dur_from_f64(int!(a) as f64 / float!(b)))
+                }
+                Instr::DivDD { dst, a, b } => {
+                    r!(dst) = Value::Float(int!(a) as f64 / int!(b) as f64)
+                }
+
+                // ---- strings
+                Instr::Concat { dst, a, b } => {
+                    let s = {
+                        let (x, y) = (text!(a), text!(b));
+                        let mut s = String::with_capacity(x.len() + y.len());
+                        s.push_str(x);
+                        s.push_str(y);
+                        s
+                    };
+                    match env.meter.make(s) {
+                        Some(s) => r!(dst) = Value::Str(s),
+                        None => fault!(FaultKind::StringLimit),
+                    }
+                }
+
+                // ---- comparisons
+                Instr::EqI { dst, a, b } => cmp!(dst, int!(a) == int!(b)),
+                Instr::NeI { dst, a, b } => cmp!(dst, int!(a) != int!(b)),
+                Instr::LtI { dst, a, b } => cmp!(dst, int!(a) < int!(b)),
+                Instr::LeI { dst, a, b } => cmp!(dst, int!(a) <= int!(b)),
+                Instr::EqF { dst, a, b } => cmp!(dst, float!(a) == float!(b)),
+                Instr::NeF { dst, a, b } => cmp!(dst, float!(a) != float!(b)),
+                Instr::LtF { dst, a, b } => cmp!(dst, float!(a) < float!(b)),
+                Instr::LeF { dst, a, b } => cmp!(dst, float!(a) <= float!(b)),
+                Instr::EqS { dst, a, b } => cmp!(dst, text!(a) == text!(b)),
+                Instr::NeS { dst, a, b } => cmp!(dst, text!(a) != text!(b)),
+                Instr::LtS { dst, a, b } => cmp!(dst, text!(a) < text!(b)),
+                Instr::LeS { dst, a, b } => cmp!(dst, text!(a) <= text!(b)),
+                Instr::Not { dst, a } => cmp!(dst, int!(a) == 0),
+
+                // ---- control
+                Instr::Jmp { off } => jump!(off.0),
+                Instr::JmpIf { cond, off } => {
+                    if int!(cond) != 0 {
+                        jump!(off.0)
+                    }
+                }
+                Instr::JmpIfNot { cond, off } => {
+                    if int!(cond) == 0 {
+                        jump!(off.0)
+                    }
+                }
+                Instr::JmpLtI { a, b, off } => {
+                    if int!(a) < int!(b) {
+                        jump!(off.0)
+                    }
+                }
+                Instr::Ret { src } => {
+                    let v = std::mem::take(&mut r!(src));
+                    frames.pop();
+                    if frames.is_empty() {
+                        return Outcome::Finished(Some(v));
+                    }
+                    // The callee's register 0 is the caller's call base.
+                    regs[base] = v;
+                    continue 'frames;
+                }
+                Instr::RetNone {} => {
+                    if func.ret != Type::Unit {
+                        fault!(FaultKind::MissingReturn);
+                    }
+                    frames.pop();
+                    if frames.is_empty() {
+                        return Outcome::Finished(None);
+                    }
+                    continue 'frames;
+                }
+
+                // ---- calls
+                Instr::Call { f, base: b } => {
+                    if frames.len() >= env.limits.call_depth as usize {
+                        fault!(FaultKind::CallDepth);
+                    }
+                    save!();
+                    let callee = &module.funcs[f.0 as usize];
+                    let nb = base + b.0 as usize;
+                    let need = nb + callee.regs as usize;
+                    if regs.len() < need {
+                        regs.resize(need, Value::Int(0));
+                    }
+                    frames.push(Frame {
+                        func: f.0 as u32,
+                        pc: 0,
+                        base: nb as u32,
+                    });
+                    continue 'frames;
+                }
+                Instr::CallNative { n, base: b } => {
+                    let imp = &module.natives[n.0 as usize];
+                    let s = base + b.0 as usize;
+                    let cx = NativeCx {
+                        tick: env.clock.tick,
+                        now_us: env.clock.now_us,
+                        clock_us: env.clock.clock_us,
+                        meter: env.meter,
+                    };
+                    match (env.natives[n.0 as usize].0)(&regs[s..s + imp.params.len()], &cx) {
+                        Ok(v) => {
+                            if imp.ret != Type::Unit {
+                                regs[s] = v;
+                            }
+                        }
+                        Err(e) => fault!(FaultKind::from_native(e)),
+                    }
+                }
+                Instr::CallExtern { x, base: b } => {
+                    let def = &module.externs[x.0 as usize];
+                    let s = base + b.0 as usize;
+                    match env
+                        .host
+                        .call_extern(x.0 as u32, &regs[s..s + def.params.len()])
+                    {
+                        Ok(v) if def.ret == Type::Unit => drop(v),
+                        Ok(v) if v.fits(def.ret) => regs[s] = v,
+                        Ok(_) => fault!(FaultKind::ExternResult {
+                            name: def.name.clone()
+                        }),
+                        Err(message) => fault!(FaultKind::Extern {
+                            name: def.name.clone(),
+                            message
+                        }),
+                    }
+                }
+                Instr::CallAsync { x, base: b } => {
+                    let def = &module.externs[x.0 as usize];
+                    let args = args!(b, def.params.len());
+                    *async_dst = Some((base + b.0 as usize) as u32);
+                    save!();
+                    return Outcome::Async {
+                        ext: x.0 as u32,
+                        args,
+                    };
+                }
+                Instr::Log { base: b, count } => {
+                    let s = base + b.0 as usize;
+                    let mut line = String::new();
+                    for (i, v) in regs[s..s + count.0 as usize].iter().enumerate() {
+                        if i > 0 {
+                            line.push(' ');
+                        }
+                        match v {
+                            Value::Str(t) => line.push_str(t.as_str()),
+                            other => line.push_str(&other.display(Type::Int).to_string()),
+                        }
+                    }
+                    env.host.log(line);
+                }
+
+                // ---- time
+                Instr::Wait { d } => {
+                    let us = int!(d);
+                    save!();
+                    return Outcome::Wait(us);
+                }
+                Instr::WaitTick {} => {
+                    save!();
+                    return Outcome::WaitTick;
+                }
+
+                // ---- events and behaviours
+                Instr::Emit { e, base: b } => {
+                    if env.effects.emitted.len() >= env.limits.queued_events {
+                        fault!(FaultKind::EventQueueFull);
+                    }
+                    let n = module.events[e.0 as usize].outputs.len();
+                    let args = args!(b, n);
+                    env.effects.emitted.push((e.0 as u32, args));
+                }
+                Instr::Fire { e, base: b } => {
+                    if env.effects.fired.is_none() {
+                        let n = module.events[e.0 as usize].outputs.len();
+                        env.effects.fired = Some((e.0 as u32, args!(b, n)));
+                    }
+                }
+                Instr::Edge { r, site } => {
+                    let now = int!(r) != 0;
+                    let was = std::mem::replace(&mut env.sites[site.0 as usize], now);
+                    r!(r) = Value::Int((now && !was) as i64);
+                }
+                Instr::Join { b, base: ab } => {
+                    let n = module.behaviours[b.0 as usize].params.len();
+                    let args = args!(ab, n);
+                    env.effects.ops.push(crate::Op::Join(b.0 as u32, args));
+                }
+                Instr::Suspend { b } => env.effects.ops.push(crate::Op::Suspend(b.0 as u32)),
+                Instr::Resume { b } => env.effects.ops.push(crate::Op::Resume(b.0 as u32)),
+                Instr::Quit { b } => env.effects.ops.push(crate::Op::Quit(b.0 as u32)),
+            }
+        }
+    }
+}

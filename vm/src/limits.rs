@@ -1,0 +1,24 @@
+//! Per-VM limits. Every one is enforced, and reaching one is a contained
+//! fault of the thread that reached it, never a crash of the host.
+
+/// What a VM may use.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Nested calls per thread, counted in frames (so the limit is the same
+    /// on every platform).
+    pub call_depth: u32,
+    /// Bytes of strings a program may have alive at once.
+    pub string_bytes: usize,
+    /// Events a tick may queue with `emit`.
+    pub queued_events: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            call_depth: 200,
+            string_bytes: 1 << 20,
+            queued_events: 4096,
+        }
+    }
+}

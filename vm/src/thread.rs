@@ -1,0 +1,101 @@
+//! Green threads: each behaviour instance (and each detector, hook or
+//! handler run) is a [`Thread`] with its own frames and registers. Frames
+//! are plain data, not Rust recursion, so a thread can stop after any
+//! instruction and continue exactly there.
+
+use crate::verify::Verified;
+use rpl_bytecode::Value;
+
+/// One activation record.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Frame {
+    pub func: u32,
+    /// The next instruction to execute.
+    pub pc: u32,
+    /// The frame's register 0, as an index into the thread's registers.
+    pub base: u32,
+}
+
+/// A thread of RPL code.
+#[derive(Clone, Debug)]
+pub struct Thread {
+    pub(crate) regs: Vec<Value>,
+    pub(crate) frames: Vec<Frame>,
+    /// Where the result of the async call in flight goes.
+    pub(crate) async_dst: Option<u32>,
+}
+
+/// Why [`crate::run`] returned.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    /// The outermost function returned (with its value, if it has one).
+    Finished(Option<Value>),
+    /// `wait d`: block for this many microseconds of virtual time.
+    Wait(i64),
+    /// `wait until`: block until the next tick, then re-check.
+    WaitTick,
+    /// An async extern call: the host gets `args` and later completes the
+    /// call with [`Thread::complete_async`].
+    Async { ext: u32, args: Vec<Value> },
+    /// The fuel ran out; the thread continues where it stopped.
+    OutOfFuel,
+    /// The thread faulted and cannot continue.
+    Faulted(crate::Fault),
+}
+
+impl Thread {
+    /// A thread that will run function `func` of `program` on `args`.
+    ///
+    /// # Errors
+    /// `args` do not match the function's parameters (host API misuse).
+    pub fn new(program: &Verified, func: u32, args: &[Value]) -> Result<Thread, crate::HostError> {
+        let f = program
+            .module()
+            .funcs
+            .get(func as usize)
+            .ok_or(crate::HostError::NoSuchFunction(func))?;
+        if args.len() != f.params.len() || !args.iter().zip(&f.params).all(|(a, t)| a.fits(*t)) {
+            return Err(crate::HostError::BadArguments {
+                func: f.name.clone(),
+            });
+        }
+        let mut regs = vec![Value::Int(0); f.regs.max(1) as usize];
+        for (r, a) in regs.iter_mut().zip(args) {
+            *r = a.clone();
+        }
+        Ok(Thread {
+            regs,
+            frames: vec![Frame {
+                func,
+                pc: 0,
+                base: 0,
+            }],
+            async_dst: None,
+        })
+    }
+
+    /// Whether the thread has no code left to run.
+    pub fn is_done(&self) -> bool {
+        self.frames.is_empty()
+    }
+
+    /// Whether an async call is waiting for its result.
+    pub fn awaiting_async(&self) -> bool {
+        self.async_dst.is_some()
+    }
+
+    /// Completes the async call in flight with `value`. The value's type is
+    /// the caller's to check against the extern's signature.
+    pub fn complete_async(&mut self, value: Value) {
+        if let Some(d) = self.async_dst.take() {
+            if let Some(r) = self.regs.get_mut(d as usize) {
+                *r = value;
+            }
+        }
+    }
+
+    /// The depth of calls.
+    pub fn depth(&self) -> usize {
+        self.frames.len()
+    }
+}

@@ -1,0 +1,268 @@
+//! Compiled programs verify and compute what the language says.
+
+use rpl_bytecode::{Type, Value};
+use rpl_vm::{verify, CallError, FaultKind, Instance, Limits, Linker};
+
+fn instance(src: &str) -> Instance {
+    let c = rpl_compiler::compile(src, "test.rpl").unwrap_or_else(|d| panic!("{d:?}"));
+    let v = verify(c.module).unwrap_or_else(|e| panic!("{e}"));
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    Instance::new(v, l, Limits::default()).expect("links")
+}
+
+fn call(src: &str, f: &str, args: &[Value]) -> Result<Option<Value>, CallError> {
+    instance(src).call(f, args)
+}
+
+fn int(v: i64) -> Value {
+    Value::Int(v)
+}
+
+#[test]
+fn every_corpus_program_and_example_verifies() {
+    for dir in ["../tests/programs/ok", "../examples"] {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
+        for e in std::fs::read_dir(&root).expect("dir") {
+            let p = e.expect("entry").path();
+            if p.extension().is_none_or(|x| x != "rpl") {
+                continue;
+            }
+            let src = std::fs::read_to_string(&p).expect("read");
+            let c = rpl_compiler::compile(&src, "x")
+                .unwrap_or_else(|d| panic!("{}: {d:?}", p.display()));
+            if let Err(e) = verify(c.module) {
+                panic!("{}: {e}", p.display());
+            }
+        }
+    }
+}
+
+#[test]
+fn fib() {
+    let src = "fn fib(n: int) -> int { if n < 2 { return n; } return fib(n - 1) + fib(n - 2); }";
+    assert_eq!(call(src, "fib", &[int(20)]), Ok(Some(int(6765))));
+}
+
+#[test]
+fn loops_break_continue() {
+    let src = "fn f(n: int) -> int {
+        let total = 0;
+        for i in 0..n { if i % 3 == 0 { continue; } total += i; if total > 1000 { break; } }
+        let j = 0;
+        while j < 10 { j += 3; }
+        loop { j += 1; if j > 20 { break; } }
+        return total * 100 + j;
+    }";
+    // 0..10 without multiples of 3: 1+2+4+5+7+8 = 27; j: 12 -> 21.
+    assert_eq!(call(src, "f", &[int(10)]), Ok(Some(int(2721))));
+}
+
+#[test]
+fn floats_durations_strings() {
+    let src = r#"
+        fn f(x: float) -> float { return x * 2 + 0.5; }
+        fn d(a: duration) -> duration { return a * 1.5 + 10ms - a / 2; }
+        fn r(a: duration, b: duration) -> float { return a / b; }
+        fn s(n: int) -> string { return "n=" + string(n) + " " + string(1.5s); }
+        fn cmp(a: string, b: string) -> bool { return a < b && a != b && !(a == b); }
+        fn t() -> bool { return 2 > 1 && 1 >= 1 && 1.5 >= 1.5 && !(1 > 2); }
+    "#;
+    assert_eq!(
+        call(src, "f", &[Value::Float(1.25)]),
+        Ok(Some(Value::Float(3.0)))
+    );
+    assert_eq!(call(src, "d", &[int(1_000_000)]), Ok(Some(int(1_010_000))));
+    assert_eq!(
+        call(src, "r", &[int(3_000_000), int(2_000_000)]),
+        Ok(Some(Value::Float(1.5)))
+    );
+    assert_eq!(call(src, "s", &[int(7)]), Ok(Some(Value::from("n=7 1.5s"))));
+    assert_eq!(
+        call(src, "cmp", &[Value::from("a"), Value::from("b")]),
+        Ok(Some(int(1)))
+    );
+    assert_eq!(call(src, "t", &[]), Ok(Some(int(1))));
+}
+
+#[test]
+fn globals_persist_between_calls() {
+    let src = "var count: int = 40; fn bump() -> int { count += 1; return count; }";
+    let mut vm = instance(src);
+    assert_eq!(vm.call("bump", &[]), Ok(Some(int(41))));
+    assert_eq!(vm.call("bump", &[]), Ok(Some(int(42))));
+}
+
+#[test]
+fn short_circuit_does_not_evaluate_the_right_side() {
+    let src = "var hits: int = 0;
+        fn side() -> bool { hits += 1; return true; }
+        fn f(a: bool) -> int { let x = a && side(); let y = a || side(); return hits; }";
+    assert_eq!(call(src, "f", &[int(0)]), Ok(Some(int(1))));
+    assert_eq!(call(src, "f", &[int(1)]), Ok(Some(int(1))));
+}
+
+#[test]
+fn assigning_a_short_circuit_to_a_local_it_reads() {
+    let src = "fn f(a: bool, b: bool) -> bool { let x = b; x = a && x; return x; }";
+    assert_eq!(call(src, "f", &[int(1), int(1)]), Ok(Some(int(1))));
+    assert_eq!(call(src, "f", &[int(1), int(0)]), Ok(Some(int(0))));
+}
+
+fn fault(src: &str, f: &str, args: &[Value]) -> FaultKind {
+    match call(src, f, args) {
+        Err(CallError::Fault(x)) => x.kind,
+        other => panic!("expected a fault, got {other:?}"),
+    }
+}
+
+#[test]
+fn faults_are_values() {
+    assert_eq!(
+        fault("fn f(a: int) -> int { return 10 / a; }", "f", &[int(0)]),
+        FaultKind::DivisionByZero
+    );
+    assert_eq!(
+        fault("fn f(a: int) -> int { return 10 % a; }", "f", &[int(0)]),
+        FaultKind::DivisionByZero
+    );
+    assert_eq!(
+        fault(
+            "fn f(a: int) -> int { return a + 1; }",
+            "f",
+            &[int(i64::MAX)]
+        ),
+        FaultKind::Overflow
+    );
+    assert_eq!(
+        fault(
+            "fn f(a: int) -> int { return a * a; }",
+            "f",
+            &[int(1 << 40)]
+        ),
+        FaultKind::Overflow
+    );
+    assert_eq!(
+        fault("fn f(a: int) -> int { return -a; }", "f", &[int(i64::MIN)]),
+        FaultKind::Overflow
+    );
+    assert_eq!(
+        fault(
+            "fn f(a: int) -> int { return a / -1; }",
+            "f",
+            &[int(i64::MIN)]
+        ),
+        FaultKind::Overflow
+    );
+    assert_eq!(
+        call(
+            "fn f(a: int) -> int { return a % -1; }",
+            "f",
+            &[int(i64::MIN)]
+        ),
+        Ok(Some(int(0)))
+    );
+    assert_eq!(
+        fault("fn f(n: int) -> int { return f(n + 1); }", "f", &[int(0)]),
+        FaultKind::CallDepth
+    );
+    assert!(matches!(
+        fault(
+            "fn f(x: float) -> int { return int(x); }",
+            "f",
+            &[Value::Float(f64::NAN)]
+        ),
+        FaultKind::Conversion(_)
+    ));
+    assert!(matches!(
+        fault(
+            "fn f(d: duration) -> duration { return d * 1e300; }",
+            "f",
+            &[int(1)]
+        ),
+        FaultKind::Overflow
+    ));
+    assert_eq!(
+        fault("fn f() { assert(false, \"boom\"); }", "f", &[]),
+        FaultKind::Assert("boom".into())
+    );
+}
+
+#[test]
+fn a_fault_names_its_line() {
+    match call(
+        "fn f(a: int) -> int {\n  let x = 1;\n  return x / a;\n}",
+        "f",
+        &[int(0)],
+    ) {
+        Err(CallError::Fault(f)) => {
+            assert_eq!(f.line, Some(3));
+            assert_eq!(f.to_string(), "division by zero in `f` at line 3");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn string_memory_is_limited() {
+    let src = r#"fn grow(n: int) -> int { let s = "xxxxxxxxxx"; for i in 0..n { s = s + s; } return len(s); }"#;
+    let c = rpl_compiler::compile(src, "t").expect("compiles");
+    let mut vm = Instance::new(
+        verify(c.module).expect("verifies"),
+        Linker::new(),
+        Limits {
+            string_bytes: 10_000,
+            ..Limits::default()
+        },
+    )
+    .expect("links");
+    assert_eq!(vm.call("grow", &[int(5)]), Ok(Some(int(320))));
+    match vm.call("grow", &[int(30)]) {
+        Err(CallError::Fault(f)) => assert_eq!(f.kind, FaultKind::StringLimit),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(
+        vm.string_bytes(),
+        0,
+        "every string was freed with its thread"
+    );
+}
+
+#[test]
+fn externs_link_by_name_and_signature() {
+    let src = "extern fn double(x: int) -> int; fn f(a: int) -> int { return double(a) + 1; }";
+    let c = rpl_compiler::compile(src, "t").expect("compiles");
+    let v = verify(c.module).expect("verifies");
+    let mut l = Linker::new();
+    l.func("double", &[Type::Int], Type::Int, |a| match a {
+        [Value::Int(x)] => Ok(Value::Int(x * 2)),
+        _ => Err("bad".into()),
+    });
+    let mut vm = Instance::new(v.clone(), l, Limits::default()).expect("links");
+    assert_eq!(vm.call("f", &[int(20)]), Ok(Some(int(41))));
+
+    let missing = Instance::new(v.clone(), Linker::new(), Limits::default())
+        .err()
+        .expect("missing");
+    assert_eq!(
+        missing.to_string(),
+        "the program needs extern `double` (fn(int) -> int), which the host does not provide"
+    );
+    let mut wrong = Linker::new();
+    wrong.func("double", &[Type::Float], Type::Int, |_| Ok(Value::Int(0)));
+    let e = Instance::new(v.clone(), wrong, Limits::default())
+        .err()
+        .expect("mismatch");
+    assert!(
+        e.to_string()
+            .contains("declares fn(int) -> int but the host provides fn(float) -> int"),
+        "{e}"
+    );
+
+    let mut liar = Linker::new();
+    liar.func("double", &[Type::Int], Type::Int, |_| Ok(Value::Float(1.0)));
+    let mut vm = Instance::new(v, liar, Limits::default()).expect("links");
+    assert!(
+        matches!(vm.call("f", &[int(1)]), Err(CallError::Fault(f)) if matches!(f.kind, FaultKind::ExternResult { .. }))
+    );
+}

@@ -1,0 +1,307 @@
+//! The verifier on hand-broken modules: one test per rule, and a proptest
+//! that random and mutated bytes never make the loader or verifier panic.
+
+use proptest::prelude::*;
+use rpl_bytecode::instr::*;
+use rpl_bytecode::module::*;
+use rpl_bytecode::Type;
+use rpl_vm::{verify, Instance, Limits, Linker, Outcome, Rule, Thread};
+
+mod common;
+use common::{module, r};
+
+fn plain(code: Vec<Instr>) -> Module {
+    module(FuncKind::Plain { bounded: false }, &[Type::Int], Type::Int, code)
+}
+
+fn ok_code() -> Vec<Instr> {
+    vec![Instr::AddImm { dst: r(1), a: r(0), imm: Imm8(1) }, Instr::Ret { src: r(1) }]
+}
+
+fn rule_of(m: Module) -> Rule {
+    match verify(m) {
+        Err(e) => {
+            assert!(!e.to_string().is_empty());
+            e.rule
+        }
+        Ok(_) => panic!("a broken module verified"),
+    }
+}
+
+#[test]
+fn the_base_module_is_valid() {
+    assert!(verify(plain(ok_code())).is_ok());
+}
+
+#[test]
+fn fault_event() {
+    let mut m = plain(ok_code());
+    m.events[0].name = "Oops".into();
+    assert_eq!(rule_of(m), Rule::FaultEvent);
+    let mut m = plain(ok_code());
+    m.events[0].outputs.pop();
+    assert_eq!(rule_of(m), Rule::FaultEvent);
+}
+
+#[test]
+fn index() {
+    let mut m = plain(ok_code());
+    m.behaviours[0].body = 99;
+    assert_eq!(rule_of(m), Rule::Index);
+    let m = plain(vec![Instr::GetGlobal { dst: r(1), g: GlobalIdx(3) }, Instr::Ret { src: r(1) }]);
+    assert_eq!(rule_of(m), Rule::Index);
+    let m = plain(vec![Instr::LoadK { dst: r(1), k: ConstIdx(40) }, Instr::Ret { src: r(1) }]);
+    assert_eq!(rule_of(m), Rule::Index);
+    let m = plain(vec![Instr::Call { f: FuncIdx(9), base: r(1) }, Instr::Ret { src: r(1) }]);
+    assert_eq!(rule_of(m), Rule::Index);
+}
+
+#[test]
+fn register() {
+    let m = plain(vec![Instr::Move { dst: r(200), src: r(0) }, Instr::Ret { src: r(0) }]);
+    assert_eq!(rule_of(m), Rule::Register);
+}
+
+#[test]
+fn jump() {
+    let m = plain(vec![Instr::Jmp { off: Jump(100) }, Instr::Ret { src: r(0) }]);
+    assert_eq!(rule_of(m), Rule::Jump);
+    let m = plain(vec![Instr::Jmp { off: Jump(-5) }, Instr::Ret { src: r(0) }]);
+    assert_eq!(rule_of(m), Rule::Jump);
+}
+
+#[test]
+fn falls_off_end() {
+    let m = plain(vec![Instr::AddImm { dst: r(1), a: r(0), imm: Imm8(1) }]);
+    assert_eq!(rule_of(m), Rule::FallsOffEnd);
+    let m = plain(vec![]);
+    assert_eq!(rule_of(m), Rule::FallsOffEnd);
+}
+
+#[test]
+fn frame_size() {
+    let mut m = plain(ok_code());
+    m.funcs[0].regs = 0;
+    assert_eq!(rule_of(m), Rule::FrameSize);
+    let m = module(FuncKind::Plain { bounded: false }, &[Type::String, Type::String], Type::Unit, vec![
+        Instr::Log { base: r(6), count: Count(5) },
+        Instr::RetNone {},
+    ]);
+    assert_eq!(rule_of(m), Rule::FrameSize);
+}
+
+#[test]
+fn placement() {
+    let m = plain(vec![Instr::Fire { e: EventIdx(1), base: r(0) }, Instr::Ret { src: r(0) }]);
+    assert_eq!(rule_of(m), Rule::Placement);
+    let m = plain(vec![Instr::Wait { d: r(0) }, Instr::Ret { src: r(0) }]);
+    assert_eq!(rule_of(m), Rule::Placement);
+    let m = plain(vec![Instr::Quit { b: BehaviourIdx(0) }, Instr::Ret { src: r(0) }]);
+    assert_eq!(rule_of(m), Rule::Placement);
+    let m = plain(vec![Instr::CallExtern { x: ExternIdx(1), base: r(0) }, Instr::Ret { src: r(0) }]);
+    assert_eq!(rule_of(m), Rule::Placement, "an async extern through the sync call");
+    let m = plain(vec![Instr::Call { f: FuncIdx(2), base: r(0) }, Instr::Ret { src: r(0) }]);
+    assert_eq!(rule_of(m), Rule::Placement, "calling a behaviour body");
+}
+
+#[test]
+fn operand_type() {
+    let m = module(FuncKind::Plain { bounded: false }, &[Type::Float], Type::Int, vec![
+        Instr::AddImm { dst: r(1), a: r(0), imm: Imm8(1) },
+        Instr::Ret { src: r(1) },
+    ]);
+    assert_eq!(rule_of(m), Rule::OperandType);
+    // r1 is written on one path only.
+    let m = plain(vec![
+        Instr::JmpIf { cond: r(0), off: Jump(1) },
+        Instr::LoadI { dst: r(1), imm: Imm16(1) },
+        Instr::Ret { src: r(1) },
+    ]);
+    assert_eq!(rule_of(m), Rule::OperandType);
+    // A call clobbers the registers from its base up.
+    let m = plain(vec![
+        Instr::LoadI { dst: r(2), imm: Imm16(1) },
+        Instr::Move { dst: r(1), src: r(0) },
+        Instr::Call { f: FuncIdx(1), base: r(1) },
+        Instr::AddI { dst: r(1), a: r(1), b: r(2) },
+        Instr::Ret { src: r(1) },
+    ]);
+    assert_eq!(rule_of(m), Rule::OperandType);
+    let m = plain(vec![Instr::LoadK { dst: r(1), k: ConstIdx(2) }, Instr::Ret { src: r(1) }]);
+    assert_eq!(rule_of(m), Rule::OperandType, "returns a string from an int function");
+}
+
+#[test]
+fn signature() {
+    let mut m = plain(ok_code());
+    m.behaviours[0].body = 0;
+    assert_eq!(rule_of(m), Rule::Signature);
+    let mut m = plain(ok_code());
+    m.behaviours[0].hooks.on_quit = Some(1);
+    assert_eq!(rule_of(m), Rule::Signature);
+}
+
+fn with_rule(handlers: Vec<HandlerDef>) -> Module {
+    let mut m = module(FuncKind::Handler, &[Type::Int], Type::Bool, vec![Instr::Ret { src: r(0) }]);
+    m.rules.push(RuleDef { level: 0, preempts: vec![], handlers });
+    m
+}
+
+#[test]
+fn handler_tree() {
+    let h = |parent| HandlerDef { event: 1, parent, func: 0 };
+    assert!(verify(with_rule(vec![h(None), h(Some(0))])).is_ok());
+    assert_eq!(rule_of(with_rule(vec![])), Rule::HandlerTree);
+    assert_eq!(rule_of(with_rule(vec![h(Some(0))])), Rule::HandlerTree);
+    assert_eq!(rule_of(with_rule(vec![h(None), h(Some(1))])), Rule::HandlerTree);
+    let mut m = with_rule(vec![h(None)]);
+    m.rules[0].preempts.push(4);
+    assert_eq!(rule_of(m), Rule::Index);
+    let mut m = with_rule(vec![h(None)]);
+    m.rules[0].handlers[0].event = 0;
+    assert_eq!(rule_of(m), Rule::Signature, "binds an int to Fault's string");
+}
+
+#[test]
+fn bound() {
+    let mut m = module(FuncKind::Detector, &[], Type::Unit, vec![Instr::RetNone {}]);
+    m.funcs[0].bound += 1;
+    assert_eq!(rule_of(m), Rule::Bound);
+    let m = module(FuncKind::Detector, &[], Type::Unit, vec![
+        Instr::LoadI { dst: r(0), imm: Imm16(0) },
+        Instr::JmpIfNot { cond: r(0), off: Jump(-2) },
+        Instr::RetNone {},
+    ]);
+    assert_eq!(rule_of(m), Rule::Bound, "a loop in a detector");
+}
+
+#[test]
+fn timer() {
+    let mut m = plain(ok_code());
+    m.events[1].source = EventSource::Every { period_us: 0 };
+    assert_eq!(rule_of(m), Rule::Timer);
+    let mut m = plain(ok_code());
+    m.events[1].source = EventSource::At { time_us: 86_400_000_000 };
+    assert_eq!(rule_of(m), Rule::Timer);
+}
+
+#[test]
+fn global_init() {
+    let mut m = plain(ok_code());
+    m.globals[0].init = Const::Float(1.0);
+    assert_eq!(rule_of(m), Rule::GlobalInit);
+}
+
+#[test]
+fn duplicate_name() {
+    let mut m = plain(ok_code());
+    m.events[1].name = "Fault".into();
+    assert_eq!(rule_of(m), Rule::DuplicateName);
+}
+
+#[test]
+fn unknown_native() {
+    let mut m = plain(ok_code());
+    m.natives[0].name = "frobnicate".into();
+    assert_eq!(rule_of(m), Rule::UnknownNative);
+    let mut m = plain(ok_code());
+    m.natives[0].ret = Type::Float;
+    assert_eq!(rule_of(m), Rule::UnknownNative, "abs(int) returns int");
+}
+
+#[test]
+fn too_large() {
+    let mut code = vec![Instr::LoadI { dst: r(1), imm: Imm16(0) }; 70_000];
+    code.push(Instr::Ret { src: r(1) });
+    let mut m = plain(code);
+    m.funcs[0].regs = 256;
+    assert_eq!(rule_of(m), Rule::TooLarge);
+}
+
+fn valid_bytes() -> Vec<Vec<u8>> {
+    let mut out = vec![rpl_bytecode::encode(&plain(ok_code()))];
+    for src in [
+        include_str!("../../examples/elder_assistant.rpl"),
+        include_str!("../../tests/programs/ok/control_flow.rpl"),
+        include_str!("../../tests/programs/ok/expressions.rpl"),
+    ] {
+        let m = rpl_compiler::compile(src, "x").expect("compiles").module;
+        out.push(rpl_bytecode::encode(&m));
+    }
+    out
+}
+
+/// Loads `bytes`; if they verify, runs every function that takes no
+/// arguments under a small fuel budget. Must never panic.
+fn load_and_run(bytes: &[u8]) {
+    let Ok(m) = rpl_bytecode::decode(bytes) else { return };
+    let Ok(v) = verify(m) else { return };
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    let Ok(mut vm) = Instance::new(v, l, Limits::default()) else { return };
+    for f in 0..vm.program().module().funcs.len() as u32 {
+        if let Ok(mut t) = Thread::new(vm.program(), f, &[]) {
+            let mut fuel = 5_000;
+            while fuel > 0 {
+                match vm.run(&mut t, &mut fuel) {
+                    Outcome::Wait(_) | Outcome::WaitTick => continue,
+                    Outcome::Async { .. } => t.complete_async(rpl_bytecode::Value::Int(0)),
+                    _ => break,
+                }
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..600)) {
+        load_and_run(&bytes);
+        let mut with_magic = b"RPLC\x01\x00\x00\x00".to_vec();
+        with_magic.extend_from_slice(&bytes);
+        load_and_run(&with_magic);
+    }
+
+    #[test]
+    fn mutated_modules_never_panic(pick in 0usize..4, flips in prop::collection::vec((any::<usize>(), any::<u8>()), 1..6), fix_crc in any::<bool>()) {
+        let mut bytes = valid_bytes()[pick].clone();
+        for (at, x) in flips {
+            let i = 16 + at % (bytes.len() - 16).max(1);
+            if i < bytes.len() {
+                bytes[i] ^= x | 1;
+            }
+        }
+        if fix_crc && bytes.len() >= 16 {
+            // Recompute the checksum so the mutation reaches the decoder
+            // and verifier proper.
+            let sum = rpl_bytecode_crc(&bytes[16..]);
+            bytes[12..16].copy_from_slice(&sum.to_le_bytes());
+        }
+        load_and_run(&bytes);
+    }
+}
+
+/// CRC-32 as the format computes it (duplicated here on purpose: the test
+/// must not trust the code under test to forge checksums).
+fn rpl_bytecode_crc(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
+
+#[test]
+fn truncated_modules_are_rejected_with_an_offset() {
+    for bytes in valid_bytes() {
+        for n in [0, 3, 15, 16, bytes.len() / 2, bytes.len() - 1] {
+            let e = rpl_bytecode::decode(&bytes[..n]).expect_err("truncated");
+            assert!(e.to_string().starts_with("offset "), "{e}");
+        }
+    }
+}

@@ -1,8 +1,9 @@
 //! RPL: a robot programming language based on reactive agents.
 //!
-//! This facade crate is the embedding API. For now it exposes the front end:
-//! [`check`] a source file and read its [`Diagnostic`]s and priority
-//! levels. The bytecode, VM and runtime come with their own issues.
+//! This facade crate is the embedding API: [`check`] or [`compile`] a
+//! source file, [`load`] a bytecode file, [`verify`] a module, link it
+//! with a [`Linker`] and run it on an [`Instance`]. The scheduler and the
+//! real-time runtime come with their own issues.
 //!
 //! ```
 //! let checked = rpl::check("@Ping; $Pong { } #@Ping { join $Pong; }");
@@ -10,7 +11,13 @@
 //! assert_eq!(checked.analysis.rules[0].level, 0);
 //! ```
 
-pub use rpl_compiler::{check, Analysis, Checked, Code, Diagnostic, Severity, Span};
+pub use rpl_bytecode::{decode as load, encode, Module, Type, Value};
+pub use rpl_compiler::{
+    check, compile, Analysis, Checked, Code, Compiled, Diagnostic, Severity, Span,
+};
+pub use rpl_vm::{
+    verify, CallError, Fault, FaultKind, Instance, Limits, LinkError, Linker, Verified, VerifyError,
+};
 
 /// The compiler crate, for tools that need the tree or the lexer.
 pub use rpl_compiler as compiler;

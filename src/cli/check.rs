@@ -6,8 +6,10 @@ use rpl_compiler::diagnostic::line_col;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
-pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool) -> i32 {
-    let choice = match color {
+/// Colour for diagnostics on stderr: `auto` means a terminal without
+/// `NO_COLOR`.
+pub fn stderr_color(color: Color) -> ColorChoice {
+    match color {
         Color::Always => ColorChoice::Always,
         Color::Never => ColorChoice::Never,
         Color::Auto
@@ -16,8 +18,11 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
             ColorChoice::Auto
         }
         Color::Auto => ColorChoice::Never,
-    };
-    let mut err = StandardStream::stderr(choice);
+    }
+}
+
+pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool) -> i32 {
+    let mut err = StandardStream::stderr(stderr_color(color));
     let (mut errors, mut warnings, mut unreadable) = (0usize, 0usize, false);
     for path in files {
         let name = path.display().to_string();

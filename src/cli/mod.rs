@@ -4,6 +4,7 @@
 //! Exit codes: 0 success, 1 the input has errors, 2 usage error (bad flags,
 //! a file that cannot be read).
 
+mod build;
 mod check;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -59,6 +60,22 @@ enum Command {
         #[arg(long)]
         deny_warnings: bool,
     },
+    /// Compile a program to bytecode.
+    Build {
+        /// The `.rpl` source.
+        file: PathBuf,
+        /// Where to write the module (default: the source with `.rplc`).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// When to use colour in diagnostics.
+        #[arg(long, value_enum, default_value = "auto")]
+        color: Color,
+    },
+    /// Print a module's tables and code, with source names and lines.
+    Disasm {
+        /// A `.rplc` module, or a `.rpl` source to compile first.
+        file: PathBuf,
+    },
 }
 
 pub fn main() -> i32 {
@@ -77,5 +94,11 @@ pub fn main() -> i32 {
             color,
             deny_warnings,
         } => check::run(&files, format, color, deny_warnings),
+        Command::Build {
+            file,
+            output,
+            color,
+        } => build::build(&file, output, color),
+        Command::Disasm { file } => build::disasm(&file),
     }
 }

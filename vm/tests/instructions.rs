@@ -30,12 +30,23 @@ fn run_kind(kind: FuncKind, params: &[Type], ret: Type, args: &[Value], code: Ve
     let mut thread = Thread::new(vm.program(), 0, args).expect("thread");
     let mut fuel = 1000;
     let outcome = vm.run(&mut thread, &mut fuel);
-    Run { outcome, vm, thread }
+    Run {
+        outcome,
+        vm,
+        thread,
+    }
 }
 
 /// Runs a plain function `(int, int) -> ret` on `a`, `b`.
 fn run2(ret: Type, a: Value, b: Value, ta: Type, code: Vec<Instr>) -> Outcome {
-    run_kind(FuncKind::Plain { bounded: false }, &[ta, ta], ret, &[a, b], code).outcome
+    run_kind(
+        FuncKind::Plain { bounded: false },
+        &[ta, ta],
+        ret,
+        &[a, b],
+        code,
+    )
+    .outcome
 }
 
 fn ret(v: Value) -> Outcome {
@@ -59,15 +70,33 @@ fn faulted(o: &Outcome) -> FaultKind {
 
 /// `dst := a OP b; return dst` on two ints.
 fn binop_i(make: fn(Reg, Reg, Reg) -> Instr, a: i64, b: i64) -> Outcome {
-    run2(Type::Int, int(a), int(b), Type::Int, vec![make(r(2), r(0), r(1)), Instr::Ret { src: r(2) }])
+    run2(
+        Type::Int,
+        int(a),
+        int(b),
+        Type::Int,
+        vec![make(r(2), r(0), r(1)), Instr::Ret { src: r(2) }],
+    )
 }
 
 fn binop_f(make: fn(Reg, Reg, Reg) -> Instr, a: f64, b: f64, out: Type) -> Outcome {
-    run2(out, fl(a), fl(b), Type::Float, vec![make(r(2), r(0), r(1)), Instr::Ret { src: r(2) }])
+    run2(
+        out,
+        fl(a),
+        fl(b),
+        Type::Float,
+        vec![make(r(2), r(0), r(1)), Instr::Ret { src: r(2) }],
+    )
 }
 
 fn binop_s(make: fn(Reg, Reg, Reg) -> Instr, a: &str, b: &str, out: Type) -> Outcome {
-    run2(out, Value::from(a), Value::from(b), Type::String, vec![make(r(2), r(0), r(1)), Instr::Ret { src: r(2) }])
+    run2(
+        out,
+        Value::from(a),
+        Value::from(b),
+        Type::String,
+        vec![make(r(2), r(0), r(1)), Instr::Ret { src: r(2) }],
+    )
 }
 
 macro_rules! bin {
@@ -79,46 +108,165 @@ macro_rules! bin {
 #[test]
 fn moves_and_loads() {
     let plain = FuncKind::Plain { bounded: false };
-    let o = run_kind(plain, &[Type::Int], Type::Int, &[int(5)], vec![Instr::Move { dst: r(1), src: r(0) }, Instr::Ret { src: r(1) }]);
+    let o = run_kind(
+        plain,
+        &[Type::Int],
+        Type::Int,
+        &[int(5)],
+        vec![
+            Instr::Move {
+                dst: r(1),
+                src: r(0),
+            },
+            Instr::Ret { src: r(1) },
+        ],
+    );
     assert_eq!(o.outcome, ret(int(5)));
-    let o = run_kind(plain, &[], Type::Int, &[], vec![Instr::LoadK { dst: r(0), k: ConstIdx(0) }, Instr::Ret { src: r(0) }]);
+    let o = run_kind(
+        plain,
+        &[],
+        Type::Int,
+        &[],
+        vec![
+            Instr::LoadK {
+                dst: r(0),
+                k: ConstIdx(0),
+            },
+            Instr::Ret { src: r(0) },
+        ],
+    );
     assert_eq!(o.outcome, ret(int(1 << 40)));
-    let o = run_kind(plain, &[], Type::String, &[], vec![Instr::LoadK { dst: r(0), k: ConstIdx(2) }, Instr::Ret { src: r(0) }]);
+    let o = run_kind(
+        plain,
+        &[],
+        Type::String,
+        &[],
+        vec![
+            Instr::LoadK {
+                dst: r(0),
+                k: ConstIdx(2),
+            },
+            Instr::Ret { src: r(0) },
+        ],
+    );
     assert_eq!(o.outcome, ret(Value::from("ab")));
-    let o = run_kind(plain, &[], Type::Int, &[], vec![Instr::LoadI { dst: r(0), imm: Imm16(-300) }, Instr::Ret { src: r(0) }]);
+    let o = run_kind(
+        plain,
+        &[],
+        Type::Int,
+        &[],
+        vec![
+            Instr::LoadI {
+                dst: r(0),
+                imm: Imm16(-300),
+            },
+            Instr::Ret { src: r(0) },
+        ],
+    );
     assert_eq!(o.outcome, ret(int(-300)));
-    let o = run_kind(plain, &[], Type::Int, &[], vec![Instr::GetGlobal { dst: r(0), g: GlobalIdx(0) }, Instr::Ret { src: r(0) }]);
+    let o = run_kind(
+        plain,
+        &[],
+        Type::Int,
+        &[],
+        vec![
+            Instr::GetGlobal {
+                dst: r(0),
+                g: GlobalIdx(0),
+            },
+            Instr::Ret { src: r(0) },
+        ],
+    );
     assert_eq!(o.outcome, ret(int(7)));
     let o = run_kind(
         plain,
         &[Type::Int],
         Type::Unit,
         &[int(9)],
-        vec![Instr::SetGlobal { src: r(0), g: GlobalIdx(0) }, Instr::RetNone {}],
+        vec![
+            Instr::SetGlobal {
+                src: r(0),
+                g: GlobalIdx(0),
+            },
+            Instr::RetNone {},
+        ],
     );
     assert_eq!(o.vm.globals[0], int(9));
-    let o = run_kind(plain, &[], Type::Float, &[], vec![Instr::GetSensor { dst: r(0), s: SensorIdx(0) }, Instr::Ret { src: r(0) }]);
+    let o = run_kind(
+        plain,
+        &[],
+        Type::Float,
+        &[],
+        vec![
+            Instr::GetSensor {
+                dst: r(0),
+                s: SensorIdx(0),
+            },
+            Instr::Ret { src: r(0) },
+        ],
+    );
     assert_eq!(o.outcome, ret(fl(0.75)));
 }
 
 #[test]
 fn integer_arithmetic() {
     assert_eq!(binop_i(bin!(AddI), 2, 3), ret(int(5)));
-    assert_eq!(faulted(&binop_i(bin!(AddI), i64::MAX, 1)), FaultKind::Overflow);
+    assert_eq!(
+        faulted(&binop_i(bin!(AddI), i64::MAX, 1)),
+        FaultKind::Overflow
+    );
     assert_eq!(binop_i(bin!(SubI), 2, 3), ret(int(-1)));
-    assert_eq!(faulted(&binop_i(bin!(SubI), i64::MIN, 1)), FaultKind::Overflow);
+    assert_eq!(
+        faulted(&binop_i(bin!(SubI), i64::MIN, 1)),
+        FaultKind::Overflow
+    );
     assert_eq!(binop_i(bin!(MulI), -4, 3), ret(int(-12)));
-    assert_eq!(faulted(&binop_i(bin!(MulI), i64::MAX, 2)), FaultKind::Overflow);
+    assert_eq!(
+        faulted(&binop_i(bin!(MulI), i64::MAX, 2)),
+        FaultKind::Overflow
+    );
     assert_eq!(binop_i(bin!(DivI), -7, 2), ret(int(-3)));
-    assert_eq!(faulted(&binop_i(bin!(DivI), 1, 0)), FaultKind::DivisionByZero);
-    assert_eq!(faulted(&binop_i(bin!(DivI), i64::MIN, -1)), FaultKind::Overflow);
+    assert_eq!(
+        faulted(&binop_i(bin!(DivI), 1, 0)),
+        FaultKind::DivisionByZero
+    );
+    assert_eq!(
+        faulted(&binop_i(bin!(DivI), i64::MIN, -1)),
+        FaultKind::Overflow
+    );
     assert_eq!(binop_i(bin!(RemI), -7, 2), ret(int(-1)));
     assert_eq!(binop_i(bin!(RemI), i64::MIN, -1), ret(int(0)));
-    assert_eq!(faulted(&binop_i(bin!(RemI), 1, 0)), FaultKind::DivisionByZero);
-    let neg = |x| run2(Type::Int, int(x), int(0), Type::Int, vec![Instr::NegI { dst: r(2), a: r(0) }, Instr::Ret { src: r(2) }]);
+    assert_eq!(
+        faulted(&binop_i(bin!(RemI), 1, 0)),
+        FaultKind::DivisionByZero
+    );
+    let neg = |x| {
+        run2(
+            Type::Int,
+            int(x),
+            int(0),
+            Type::Int,
+            vec![Instr::NegI { dst: r(2), a: r(0) }, Instr::Ret { src: r(2) }],
+        )
+    };
     assert_eq!(neg(5), ret(int(-5)));
     assert_eq!(faulted(&neg(i64::MIN)), FaultKind::Overflow);
-    let addimm = |x| run2(Type::Int, int(x), int(0), Type::Int, vec![Instr::AddImm { dst: r(2), a: r(0), imm: Imm8(-128) }, Instr::Ret { src: r(2) }]);
+    let addimm = |x| {
+        run2(
+            Type::Int,
+            int(x),
+            int(0),
+            Type::Int,
+            vec![
+                Instr::AddImm {
+                    dst: r(2),
+                    a: r(0),
+                    imm: Imm8(-128),
+                },
+                Instr::Ret { src: r(2) },
+            ],
+        )
+    };
     assert_eq!(addimm(100), ret(int(-28)));
     assert_eq!(faulted(&addimm(i64::MIN)), FaultKind::Overflow);
 }
@@ -129,9 +277,19 @@ fn float_arithmetic() {
     assert_eq!(binop_f(bin!(AddF), 0.1, 0.2, f), ret(fl(0.1 + 0.2)));
     assert_eq!(binop_f(bin!(SubF), 1.0, 0.25, f), ret(fl(0.75)));
     assert_eq!(binop_f(bin!(MulF), 1.5, -2.0, f), ret(fl(-3.0)));
-    assert_eq!(binop_f(bin!(DivF), 1.0, 0.0, f), ret(fl(f64::INFINITY)), "IEEE, no fault");
+    assert_eq!(
+        binop_f(bin!(DivF), 1.0, 0.0, f),
+        ret(fl(f64::INFINITY)),
+        "IEEE, no fault"
+    );
     assert_eq!(binop_f(bin!(RemF), 7.5, 2.0, f), ret(fl(1.5)));
-    let neg = run2(f, fl(2.0), fl(0.0), f, vec![Instr::NegF { dst: r(2), a: r(0) }, Instr::Ret { src: r(2) }]);
+    let neg = run2(
+        f,
+        fl(2.0),
+        fl(0.0),
+        f,
+        vec![Instr::NegF { dst: r(2), a: r(0) }, Instr::Ret { src: r(2) }],
+    );
     assert_eq!(neg, ret(fl(-2.0)));
 }
 
@@ -148,17 +306,37 @@ fn durations_with_floats() {
         .outcome
     };
     assert_eq!(run(bin!(MulDF), 1_000_000, 1.5), ret(int(1_500_000)));
-    assert_eq!(run(bin!(MulDF), 3, 0.5), ret(int(2)), "1.5 µs rounds away from zero");
+    assert_eq!(
+        run(bin!(MulDF), 3, 0.5),
+        ret(int(2)),
+        "1.5 µs rounds away from zero"
+    );
     assert_eq!(faulted(&run(bin!(MulDF), 1, f64::NAN)), FaultKind::Overflow);
     assert_eq!(run(bin!(DivDF), 1_000_000, 4.0), ret(int(250_000)));
     assert_eq!(faulted(&run(bin!(DivDF), 1, 0.0)), FaultKind::Overflow);
-    let dd = run2(Type::Float, int(3), int(2), Type::Duration, vec![Instr::DivDD { dst: r(2), a: r(0), b: r(1) }, Instr::Ret { src: r(2) }]);
+    let dd = run2(
+        Type::Float,
+        int(3),
+        int(2),
+        Type::Duration,
+        vec![
+            Instr::DivDD {
+                dst: r(2),
+                a: r(0),
+                b: r(1),
+            },
+            Instr::Ret { src: r(2) },
+        ],
+    );
     assert_eq!(dd, ret(fl(1.5)));
 }
 
 #[test]
 fn strings_and_comparisons() {
-    assert_eq!(binop_s(bin!(Concat), "ro", "bot", Type::String), ret(Value::from("robot")));
+    assert_eq!(
+        binop_s(bin!(Concat), "ro", "bot", Type::String),
+        ret(Value::from("robot"))
+    );
     let b = Type::Bool;
     assert_eq!(binop_i(bin!(EqI), 2, 2), ret(int(1)));
     assert_eq!(binop_i(bin!(NeI), 2, 2), ret(int(0)));
@@ -172,7 +350,13 @@ fn strings_and_comparisons() {
     assert_eq!(binop_s(bin!(NeS), "a", "b", b), ret(int(1)));
     assert_eq!(binop_s(bin!(LtS), "B", "a", b), ret(int(1)), "bytewise");
     assert_eq!(binop_s(bin!(LeS), "b", "a", b), ret(int(0)));
-    let not = run2(b, int(0), int(0), b, vec![Instr::Not { dst: r(2), a: r(0) }, Instr::Ret { src: r(2) }]);
+    let not = run2(
+        b,
+        int(0),
+        int(0),
+        b,
+        vec![Instr::Not { dst: r(2), a: r(0) }, Instr::Ret { src: r(2) }],
+    );
     assert_eq!(not, ret(int(1)));
 }
 
@@ -186,64 +370,211 @@ fn control_flow() {
             int(b),
             Type::Int,
             vec![
-                Instr::LtI { dst: r(2), a: r(0), b: r(1) },
+                Instr::LtI {
+                    dst: r(2),
+                    a: r(0),
+                    b: r(1),
+                },
                 jump,
-                Instr::LoadI { dst: r(3), imm: Imm16(20) },
+                Instr::LoadI {
+                    dst: r(3),
+                    imm: Imm16(20),
+                },
                 Instr::Ret { src: r(3) },
-                Instr::LoadI { dst: r(3), imm: Imm16(10) },
+                Instr::LoadI {
+                    dst: r(3),
+                    imm: Imm16(10),
+                },
                 Instr::Ret { src: r(3) },
             ],
         )
     };
-    assert_eq!(pick(Instr::JmpIf { cond: r(2), off: Jump(2) }, 1, 2), ret(int(10)));
-    assert_eq!(pick(Instr::JmpIf { cond: r(2), off: Jump(2) }, 2, 1), ret(int(20)));
-    assert_eq!(pick(Instr::JmpIfNot { cond: r(2), off: Jump(2) }, 1, 2), ret(int(20)));
-    assert_eq!(pick(Instr::JmpLtI { a: r(0), b: r(1), off: Imm8(2) }, 1, 2), ret(int(10)));
-    assert_eq!(pick(Instr::JmpLtI { a: r(0), b: r(1), off: Imm8(2) }, 3, 2), ret(int(20)));
+    assert_eq!(
+        pick(
+            Instr::JmpIf {
+                cond: r(2),
+                off: Jump(2)
+            },
+            1,
+            2
+        ),
+        ret(int(10))
+    );
+    assert_eq!(
+        pick(
+            Instr::JmpIf {
+                cond: r(2),
+                off: Jump(2)
+            },
+            2,
+            1
+        ),
+        ret(int(20))
+    );
+    assert_eq!(
+        pick(
+            Instr::JmpIfNot {
+                cond: r(2),
+                off: Jump(2)
+            },
+            1,
+            2
+        ),
+        ret(int(20))
+    );
+    assert_eq!(
+        pick(
+            Instr::JmpLtI {
+                a: r(0),
+                b: r(1),
+                off: Imm8(2)
+            },
+            1,
+            2
+        ),
+        ret(int(10))
+    );
+    assert_eq!(
+        pick(
+            Instr::JmpLtI {
+                a: r(0),
+                b: r(1),
+                off: Imm8(2)
+            },
+            3,
+            2
+        ),
+        ret(int(20))
+    );
     assert_eq!(pick(Instr::Jmp { off: Jump(2) }, 9, 9), ret(int(10)));
-    let none = run_kind(FuncKind::Plain { bounded: false }, &[], Type::Unit, &[], vec![Instr::RetNone {}]);
+    let none = run_kind(
+        FuncKind::Plain { bounded: false },
+        &[],
+        Type::Unit,
+        &[],
+        vec![Instr::RetNone {}],
+    );
     assert_eq!(none.outcome, Outcome::Finished(None));
-    let missing = run_kind(FuncKind::Plain { bounded: false }, &[], Type::Int, &[], vec![Instr::RetNone {}]);
+    let missing = run_kind(
+        FuncKind::Plain { bounded: false },
+        &[],
+        Type::Int,
+        &[],
+        vec![Instr::RetNone {}],
+    );
     assert_eq!(faulted(&missing.outcome), FaultKind::MissingReturn);
 }
 
 #[test]
 fn calls() {
     let plain = FuncKind::Plain { bounded: false };
-    let o = run_kind(plain, &[Type::Int], Type::Int, &[int(4)], vec![Instr::Call { f: FuncIdx(1), base: r(0) }, Instr::Ret { src: r(0) }]);
+    let o = run_kind(
+        plain,
+        &[Type::Int],
+        Type::Int,
+        &[int(4)],
+        vec![
+            Instr::Call {
+                f: FuncIdx(1),
+                base: r(0),
+            },
+            Instr::Ret { src: r(0) },
+        ],
+    );
     assert_eq!(o.outcome, ret(int(5)));
-    let o = run_kind(plain, &[Type::Int], Type::Int, &[int(-4)], vec![Instr::CallNative { n: NativeIdx(0), base: r(0) }, Instr::Ret { src: r(0) }]);
+    let o = run_kind(
+        plain,
+        &[Type::Int],
+        Type::Int,
+        &[int(-4)],
+        vec![
+            Instr::CallNative {
+                n: NativeIdx(0),
+                base: r(0),
+            },
+            Instr::Ret { src: r(0) },
+        ],
+    );
     assert_eq!(o.outcome, ret(int(4)));
-    let ext = |x| run_kind(plain, &[Type::Int], Type::Int, &[int(x)], vec![Instr::CallExtern { x: ExternIdx(0), base: r(0) }, Instr::Ret { src: r(0) }]);
+    let ext = |x| {
+        run_kind(
+            plain,
+            &[Type::Int],
+            Type::Int,
+            &[int(x)],
+            vec![
+                Instr::CallExtern {
+                    x: ExternIdx(0),
+                    base: r(0),
+                },
+                Instr::Ret { src: r(0) },
+            ],
+        )
+    };
     assert_eq!(ext(4).outcome, ret(int(40)));
-    assert!(matches!(faulted(&ext(-1).outcome), FaultKind::Extern { message, .. } if message == "negative"));
+    assert!(
+        matches!(faulted(&ext(-1).outcome), FaultKind::Extern { message, .. } if message == "negative")
+    );
     let beh = FuncKind::Behaviour;
-    let mut o = run_kind(beh, &[Type::Int], Type::Unit, &[int(3)], vec![
-        Instr::CallAsync { x: ExternIdx(1), base: r(0) },
-        Instr::SetGlobal { src: r(0), g: GlobalIdx(0) },
-        Instr::RetNone {},
-    ]);
-    assert_eq!(o.outcome, Outcome::Async { ext: 1, args: vec![int(3)] });
+    let mut o = run_kind(
+        beh,
+        &[Type::Int],
+        Type::Unit,
+        &[int(3)],
+        vec![
+            Instr::CallAsync {
+                x: ExternIdx(1),
+                base: r(0),
+            },
+            Instr::SetGlobal {
+                src: r(0),
+                g: GlobalIdx(0),
+            },
+            Instr::RetNone {},
+        ],
+    );
+    assert_eq!(
+        o.outcome,
+        Outcome::Async {
+            ext: 1,
+            args: vec![int(3)]
+        }
+    );
     assert!(o.thread.awaiting_async());
     o.thread.complete_async(int(99));
     let mut fuel = 10;
     assert_eq!(o.vm.run(&mut o.thread, &mut fuel), Outcome::Finished(None));
     assert_eq!(o.vm.globals[0], int(99));
-    let o = run_kind(plain, &[Type::String, Type::String], Type::Unit, &[Value::from("a"), Value::from("b")], vec![
-        Instr::Log { base: r(0), count: Count(2) },
-        Instr::RetNone {},
-    ]);
+    let o = run_kind(
+        plain,
+        &[Type::String, Type::String],
+        Type::Unit,
+        &[Value::from("a"), Value::from("b")],
+        vec![
+            Instr::Log {
+                base: r(0),
+                count: Count(2),
+            },
+            Instr::RetNone {},
+        ],
+    );
     assert_eq!(o.vm.host.logs, vec!["a b".to_owned()]);
 }
 
 #[test]
 fn time() {
     let beh = FuncKind::Behaviour;
-    let mut o = run_kind(beh, &[Type::Duration], Type::Unit, &[int(500_000)], vec![
-        Instr::Wait { d: r(0) },
-        Instr::WaitTick {},
-        Instr::RetNone {},
-    ]);
+    let mut o = run_kind(
+        beh,
+        &[Type::Duration],
+        Type::Unit,
+        &[int(500_000)],
+        vec![
+            Instr::Wait { d: r(0) },
+            Instr::WaitTick {},
+            Instr::RetNone {},
+        ],
+    );
     assert_eq!(o.outcome, Outcome::Wait(500_000));
     let mut fuel = 10;
     assert_eq!(o.vm.run(&mut o.thread, &mut fuel), Outcome::WaitTick);
@@ -254,30 +585,75 @@ fn time() {
 #[test]
 fn events_and_behaviours() {
     let h = FuncKind::Handler;
-    let o = run_kind(h, &[], Type::Bool, &[], vec![
-        Instr::LoadI { dst: r(0), imm: Imm16(2) },
-        Instr::Emit { e: EventIdx(1), base: r(0) },
-        Instr::Join { b: BehaviourIdx(0), base: r(0) },
-        Instr::Suspend { b: BehaviourIdx(0) },
-        Instr::Resume { b: BehaviourIdx(0) },
-        Instr::Quit { b: BehaviourIdx(0) },
-        Instr::Ret { src: r(0) },
-    ]);
+    let o = run_kind(
+        h,
+        &[],
+        Type::Bool,
+        &[],
+        vec![
+            Instr::LoadI {
+                dst: r(0),
+                imm: Imm16(2),
+            },
+            Instr::Emit {
+                e: EventIdx(1),
+                base: r(0),
+            },
+            Instr::Join {
+                b: BehaviourIdx(0),
+                base: r(0),
+            },
+            Instr::Suspend { b: BehaviourIdx(0) },
+            Instr::Resume { b: BehaviourIdx(0) },
+            Instr::Quit { b: BehaviourIdx(0) },
+            Instr::Ret { src: r(0) },
+        ],
+    );
     assert_eq!(o.vm.effects.emitted, vec![(1, vec![int(2)])]);
-    assert_eq!(o.vm.effects.ops, vec![Op::Join(0, vec![int(2)]), Op::Suspend(0), Op::Resume(0), Op::Quit(0)]);
+    assert_eq!(
+        o.vm.effects.ops,
+        vec![
+            Op::Join(0, vec![int(2)]),
+            Op::Suspend(0),
+            Op::Resume(0),
+            Op::Quit(0)
+        ]
+    );
     let d = FuncKind::Detector;
     // Edge: the first call sees false -> true and fires once.
     let code = vec![
-        Instr::LoadI { dst: r(0), imm: Imm16(1) },
-        Instr::Edge { r: r(0), site: SiteIdx(0) },
-        Instr::JmpIfNot { cond: r(0), off: Jump(3) },
-        Instr::LoadI { dst: r(1), imm: Imm16(5) },
-        Instr::Fire { e: EventIdx(1), base: r(1) },
-        Instr::Fire { e: EventIdx(1), base: r(0) },
+        Instr::LoadI {
+            dst: r(0),
+            imm: Imm16(1),
+        },
+        Instr::Edge {
+            r: r(0),
+            site: SiteIdx(0),
+        },
+        Instr::JmpIfNot {
+            cond: r(0),
+            off: Jump(3),
+        },
+        Instr::LoadI {
+            dst: r(1),
+            imm: Imm16(5),
+        },
+        Instr::Fire {
+            e: EventIdx(1),
+            base: r(1),
+        },
+        Instr::Fire {
+            e: EventIdx(1),
+            base: r(0),
+        },
         Instr::RetNone {},
     ];
     let mut o = run_kind(d, &[], Type::Unit, &[], code);
-    assert_eq!(o.vm.effects.fired, Some((1, vec![int(5)])), "the second fire is ignored");
+    assert_eq!(
+        o.vm.effects.fired,
+        Some((1, vec![int(5)])),
+        "the second fire is ignored"
+    );
     assert_eq!(o.vm.sites, vec![true]);
     o.vm.effects.clear();
     let mut t = Thread::new(o.vm.program(), 0, &[]).expect("thread");
@@ -289,7 +665,15 @@ fn events_and_behaviours() {
 #[test]
 fn every_opcode_is_tested_here() {
     let src = include_str!("instructions.rs");
-    let tested: BTreeSet<&str> = OPS.iter().map(|o| o.name).filter(|n| src.contains(&format!("Instr::{n} ")) || src.contains(&format!("bin!({n})"))).collect();
-    let missing: Vec<&str> = OPS.iter().map(|o| o.name).filter(|n| !tested.contains(n)).collect();
+    let tested: BTreeSet<&str> = OPS
+        .iter()
+        .map(|o| o.name)
+        .filter(|n| src.contains(&format!("Instr::{n} ")) || src.contains(&format!("bin!({n})")))
+        .collect();
+    let missing: Vec<&str> = OPS
+        .iter()
+        .map(|o| o.name)
+        .filter(|n| !tested.contains(n))
+        .collect();
     assert!(missing.is_empty(), "untested instructions: {missing:?}");
 }

@@ -11,11 +11,23 @@ mod common;
 use common::{module, r};
 
 fn plain(code: Vec<Instr>) -> Module {
-    module(FuncKind::Plain { bounded: false }, &[Type::Int], Type::Int, code)
+    module(
+        FuncKind::Plain { bounded: false },
+        &[Type::Int],
+        Type::Int,
+        code,
+    )
 }
 
 fn ok_code() -> Vec<Instr> {
-    vec![Instr::AddImm { dst: r(1), a: r(0), imm: Imm8(1) }, Instr::Ret { src: r(1) }]
+    vec![
+        Instr::AddImm {
+            dst: r(1),
+            a: r(0),
+            imm: Imm8(1),
+        },
+        Instr::Ret { src: r(1) },
+    ]
 }
 
 fn rule_of(m: Module) -> Rule {
@@ -48,23 +60,50 @@ fn index() {
     let mut m = plain(ok_code());
     m.behaviours[0].body = 99;
     assert_eq!(rule_of(m), Rule::Index);
-    let m = plain(vec![Instr::GetGlobal { dst: r(1), g: GlobalIdx(3) }, Instr::Ret { src: r(1) }]);
+    let m = plain(vec![
+        Instr::GetGlobal {
+            dst: r(1),
+            g: GlobalIdx(3),
+        },
+        Instr::Ret { src: r(1) },
+    ]);
     assert_eq!(rule_of(m), Rule::Index);
-    let m = plain(vec![Instr::LoadK { dst: r(1), k: ConstIdx(40) }, Instr::Ret { src: r(1) }]);
+    let m = plain(vec![
+        Instr::LoadK {
+            dst: r(1),
+            k: ConstIdx(40),
+        },
+        Instr::Ret { src: r(1) },
+    ]);
     assert_eq!(rule_of(m), Rule::Index);
-    let m = plain(vec![Instr::Call { f: FuncIdx(9), base: r(1) }, Instr::Ret { src: r(1) }]);
+    let m = plain(vec![
+        Instr::Call {
+            f: FuncIdx(9),
+            base: r(1),
+        },
+        Instr::Ret { src: r(1) },
+    ]);
     assert_eq!(rule_of(m), Rule::Index);
 }
 
 #[test]
 fn register() {
-    let m = plain(vec![Instr::Move { dst: r(200), src: r(0) }, Instr::Ret { src: r(0) }]);
+    let m = plain(vec![
+        Instr::Move {
+            dst: r(200),
+            src: r(0),
+        },
+        Instr::Ret { src: r(0) },
+    ]);
     assert_eq!(rule_of(m), Rule::Register);
 }
 
 #[test]
 fn jump() {
-    let m = plain(vec![Instr::Jmp { off: Jump(100) }, Instr::Ret { src: r(0) }]);
+    let m = plain(vec![
+        Instr::Jmp { off: Jump(100) },
+        Instr::Ret { src: r(0) },
+    ]);
     assert_eq!(rule_of(m), Rule::Jump);
     let m = plain(vec![Instr::Jmp { off: Jump(-5) }, Instr::Ret { src: r(0) }]);
     assert_eq!(rule_of(m), Rule::Jump);
@@ -72,7 +111,11 @@ fn jump() {
 
 #[test]
 fn falls_off_end() {
-    let m = plain(vec![Instr::AddImm { dst: r(1), a: r(0), imm: Imm8(1) }]);
+    let m = plain(vec![Instr::AddImm {
+        dst: r(1),
+        a: r(0),
+        imm: Imm8(1),
+    }]);
     assert_eq!(rule_of(m), Rule::FallsOffEnd);
     let m = plain(vec![]);
     assert_eq!(rule_of(m), Rule::FallsOffEnd);
@@ -83,52 +126,123 @@ fn frame_size() {
     let mut m = plain(ok_code());
     m.funcs[0].regs = 0;
     assert_eq!(rule_of(m), Rule::FrameSize);
-    let m = module(FuncKind::Plain { bounded: false }, &[Type::String, Type::String], Type::Unit, vec![
-        Instr::Log { base: r(6), count: Count(5) },
-        Instr::RetNone {},
-    ]);
+    let m = module(
+        FuncKind::Plain { bounded: false },
+        &[Type::String, Type::String],
+        Type::Unit,
+        vec![
+            Instr::Log {
+                base: r(6),
+                count: Count(5),
+            },
+            Instr::RetNone {},
+        ],
+    );
     assert_eq!(rule_of(m), Rule::FrameSize);
 }
 
 #[test]
 fn placement() {
-    let m = plain(vec![Instr::Fire { e: EventIdx(1), base: r(0) }, Instr::Ret { src: r(0) }]);
+    let m = plain(vec![
+        Instr::Fire {
+            e: EventIdx(1),
+            base: r(0),
+        },
+        Instr::Ret { src: r(0) },
+    ]);
     assert_eq!(rule_of(m), Rule::Placement);
     let m = plain(vec![Instr::Wait { d: r(0) }, Instr::Ret { src: r(0) }]);
     assert_eq!(rule_of(m), Rule::Placement);
-    let m = plain(vec![Instr::Quit { b: BehaviourIdx(0) }, Instr::Ret { src: r(0) }]);
+    let m = plain(vec![
+        Instr::Quit { b: BehaviourIdx(0) },
+        Instr::Ret { src: r(0) },
+    ]);
     assert_eq!(rule_of(m), Rule::Placement);
-    let m = plain(vec![Instr::CallExtern { x: ExternIdx(1), base: r(0) }, Instr::Ret { src: r(0) }]);
-    assert_eq!(rule_of(m), Rule::Placement, "an async extern through the sync call");
-    let m = plain(vec![Instr::Call { f: FuncIdx(2), base: r(0) }, Instr::Ret { src: r(0) }]);
+    let m = plain(vec![
+        Instr::CallExtern {
+            x: ExternIdx(1),
+            base: r(0),
+        },
+        Instr::Ret { src: r(0) },
+    ]);
+    assert_eq!(
+        rule_of(m),
+        Rule::Placement,
+        "an async extern through the sync call"
+    );
+    let m = plain(vec![
+        Instr::Call {
+            f: FuncIdx(2),
+            base: r(0),
+        },
+        Instr::Ret { src: r(0) },
+    ]);
     assert_eq!(rule_of(m), Rule::Placement, "calling a behaviour body");
 }
 
 #[test]
 fn operand_type() {
-    let m = module(FuncKind::Plain { bounded: false }, &[Type::Float], Type::Int, vec![
-        Instr::AddImm { dst: r(1), a: r(0), imm: Imm8(1) },
-        Instr::Ret { src: r(1) },
-    ]);
+    let m = module(
+        FuncKind::Plain { bounded: false },
+        &[Type::Float],
+        Type::Int,
+        vec![
+            Instr::AddImm {
+                dst: r(1),
+                a: r(0),
+                imm: Imm8(1),
+            },
+            Instr::Ret { src: r(1) },
+        ],
+    );
     assert_eq!(rule_of(m), Rule::OperandType);
     // r1 is written on one path only.
     let m = plain(vec![
-        Instr::JmpIf { cond: r(0), off: Jump(1) },
-        Instr::LoadI { dst: r(1), imm: Imm16(1) },
+        Instr::JmpIf {
+            cond: r(0),
+            off: Jump(1),
+        },
+        Instr::LoadI {
+            dst: r(1),
+            imm: Imm16(1),
+        },
         Instr::Ret { src: r(1) },
     ]);
     assert_eq!(rule_of(m), Rule::OperandType);
     // A call clobbers the registers from its base up.
     let m = plain(vec![
-        Instr::LoadI { dst: r(2), imm: Imm16(1) },
-        Instr::Move { dst: r(1), src: r(0) },
-        Instr::Call { f: FuncIdx(1), base: r(1) },
-        Instr::AddI { dst: r(1), a: r(1), b: r(2) },
+        Instr::LoadI {
+            dst: r(2),
+            imm: Imm16(1),
+        },
+        Instr::Move {
+            dst: r(1),
+            src: r(0),
+        },
+        Instr::Call {
+            f: FuncIdx(1),
+            base: r(1),
+        },
+        Instr::AddI {
+            dst: r(1),
+            a: r(1),
+            b: r(2),
+        },
         Instr::Ret { src: r(1) },
     ]);
     assert_eq!(rule_of(m), Rule::OperandType);
-    let m = plain(vec![Instr::LoadK { dst: r(1), k: ConstIdx(2) }, Instr::Ret { src: r(1) }]);
-    assert_eq!(rule_of(m), Rule::OperandType, "returns a string from an int function");
+    let m = plain(vec![
+        Instr::LoadK {
+            dst: r(1),
+            k: ConstIdx(2),
+        },
+        Instr::Ret { src: r(1) },
+    ]);
+    assert_eq!(
+        rule_of(m),
+        Rule::OperandType,
+        "returns a string from an int function"
+    );
 }
 
 #[test]
@@ -142,24 +256,44 @@ fn signature() {
 }
 
 fn with_rule(handlers: Vec<HandlerDef>) -> Module {
-    let mut m = module(FuncKind::Handler, &[Type::Int], Type::Bool, vec![Instr::Ret { src: r(0) }]);
-    m.rules.push(RuleDef { level: 0, preempts: vec![], handlers });
+    let mut m = module(
+        FuncKind::Handler,
+        &[Type::Int],
+        Type::Bool,
+        vec![Instr::Ret { src: r(0) }],
+    );
+    m.rules.push(RuleDef {
+        level: 0,
+        preempts: vec![],
+        handlers,
+    });
     m
 }
 
 #[test]
 fn handler_tree() {
-    let h = |parent| HandlerDef { event: 1, parent, func: 0 };
+    let h = |parent| HandlerDef {
+        event: 1,
+        parent,
+        func: 0,
+    };
     assert!(verify(with_rule(vec![h(None), h(Some(0))])).is_ok());
     assert_eq!(rule_of(with_rule(vec![])), Rule::HandlerTree);
     assert_eq!(rule_of(with_rule(vec![h(Some(0))])), Rule::HandlerTree);
-    assert_eq!(rule_of(with_rule(vec![h(None), h(Some(1))])), Rule::HandlerTree);
+    assert_eq!(
+        rule_of(with_rule(vec![h(None), h(Some(1))])),
+        Rule::HandlerTree
+    );
     let mut m = with_rule(vec![h(None)]);
     m.rules[0].preempts.push(4);
     assert_eq!(rule_of(m), Rule::Index);
     let mut m = with_rule(vec![h(None)]);
     m.rules[0].handlers[0].event = 0;
-    assert_eq!(rule_of(m), Rule::Signature, "binds an int to Fault's string");
+    assert_eq!(
+        rule_of(m),
+        Rule::Signature,
+        "binds an int to Fault's string"
+    );
 }
 
 #[test]
@@ -167,11 +301,22 @@ fn bound() {
     let mut m = module(FuncKind::Detector, &[], Type::Unit, vec![Instr::RetNone {}]);
     m.funcs[0].bound += 1;
     assert_eq!(rule_of(m), Rule::Bound);
-    let m = module(FuncKind::Detector, &[], Type::Unit, vec![
-        Instr::LoadI { dst: r(0), imm: Imm16(0) },
-        Instr::JmpIfNot { cond: r(0), off: Jump(-2) },
-        Instr::RetNone {},
-    ]);
+    let m = module(
+        FuncKind::Detector,
+        &[],
+        Type::Unit,
+        vec![
+            Instr::LoadI {
+                dst: r(0),
+                imm: Imm16(0),
+            },
+            Instr::JmpIfNot {
+                cond: r(0),
+                off: Jump(-2),
+            },
+            Instr::RetNone {},
+        ],
+    );
     assert_eq!(rule_of(m), Rule::Bound, "a loop in a detector");
 }
 
@@ -181,7 +326,9 @@ fn timer() {
     m.events[1].source = EventSource::Every { period_us: 0 };
     assert_eq!(rule_of(m), Rule::Timer);
     let mut m = plain(ok_code());
-    m.events[1].source = EventSource::At { time_us: 86_400_000_000 };
+    m.events[1].source = EventSource::At {
+        time_us: 86_400_000_000,
+    };
     assert_eq!(rule_of(m), Rule::Timer);
 }
 
@@ -211,7 +358,13 @@ fn unknown_native() {
 
 #[test]
 fn too_large() {
-    let mut code = vec![Instr::LoadI { dst: r(1), imm: Imm16(0) }; 70_000];
+    let mut code = vec![
+        Instr::LoadI {
+            dst: r(1),
+            imm: Imm16(0)
+        };
+        70_000
+    ];
     code.push(Instr::Ret { src: r(1) });
     let mut m = plain(code);
     m.funcs[0].regs = 256;
@@ -234,11 +387,15 @@ fn valid_bytes() -> Vec<Vec<u8>> {
 /// Loads `bytes`; if they verify, runs every function that takes no
 /// arguments under a small fuel budget. Must never panic.
 fn load_and_run(bytes: &[u8]) {
-    let Ok(m) = rpl_bytecode::decode(bytes) else { return };
+    let Ok(m) = rpl_bytecode::decode(bytes) else {
+        return;
+    };
     let Ok(v) = verify(m) else { return };
     let mut l = Linker::new();
     l.allow_missing = true;
-    let Ok(mut vm) = Instance::new(v, l, Limits::default()) else { return };
+    let Ok(mut vm) = Instance::new(v, l, Limits::default()) else {
+        return;
+    };
     for f in 0..vm.program().module().funcs.len() as u32 {
         if let Ok(mut t) = Thread::new(vm.program(), f, &[]) {
             let mut fuel = 5_000;
@@ -290,7 +447,11 @@ fn rpl_bytecode_crc(bytes: &[u8]) -> u32 {
     for &b in bytes {
         c ^= b as u32;
         for _ in 0..8 {
-            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
         }
     }
     !c

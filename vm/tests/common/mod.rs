@@ -27,7 +27,11 @@ pub fn module(kind: FuncKind, params: &[Type], ret: Type, code: Vec<Instr>) -> M
     };
     let mut m = Module {
         source_name: "hand.rpl".into(),
-        consts: vec![Const::Int(1 << 40), Const::Float(2.5), Const::Str("ab".into())],
+        consts: vec![
+            Const::Int(1 << 40),
+            Const::Float(2.5),
+            Const::Str("ab".into()),
+        ],
         funcs: vec![
             f("test", kind, params, ret, 8, code),
             f(
@@ -36,35 +40,83 @@ pub fn module(kind: FuncKind, params: &[Type], ret: Type, code: Vec<Instr>) -> M
                 &[Type::Int],
                 Type::Int,
                 1,
-                vec![Instr::AddImm { dst: r(0), a: r(0), imm: Imm8(1) }, Instr::Ret { src: r(0) }],
+                vec![
+                    Instr::AddImm {
+                        dst: r(0),
+                        a: r(0),
+                        imm: Imm8(1),
+                    },
+                    Instr::Ret { src: r(0) },
+                ],
             ),
-            f("$B", FuncKind::Behaviour, &[Type::Int], Type::Unit, 1, vec![Instr::RetNone {}]),
+            f(
+                "$B",
+                FuncKind::Behaviour,
+                &[Type::Int],
+                Type::Unit,
+                1,
+                vec![Instr::RetNone {}],
+            ),
         ],
-        natives: vec![NativeImport { name: "abs".into(), params: vec![Type::Int], ret: Type::Int, variadic: false }],
+        natives: vec![NativeImport {
+            name: "abs".into(),
+            params: vec![Type::Int],
+            ret: Type::Int,
+            variadic: false,
+        }],
         externs: vec![
-            ExternDef { name: "ext".into(), params: vec![Type::Int], ret: Type::Int, is_async: false },
-            ExternDef { name: "aext".into(), params: vec![Type::Int], ret: Type::Int, is_async: true },
+            ExternDef {
+                name: "ext".into(),
+                params: vec![Type::Int],
+                ret: Type::Int,
+                is_async: false,
+            },
+            ExternDef {
+                name: "aext".into(),
+                params: vec![Type::Int],
+                ret: Type::Int,
+                is_async: true,
+            },
         ],
-        sensors: vec![SensorDef { name: "s".into(), ty: Type::Float }],
+        sensors: vec![SensorDef {
+            name: "s".into(),
+            ty: Type::Float,
+        }],
         resources: vec![],
-        globals: vec![GlobalDef { name: "g".into(), ty: Type::Int, init: Const::Int(7) }],
+        globals: vec![GlobalDef {
+            name: "g".into(),
+            ty: Type::Int,
+            init: Const::Int(7),
+        }],
         events: vec![
             EventDef {
                 name: "Fault".into(),
-                outputs: vec![("behaviour".into(), Type::String), ("message".into(), Type::String)],
+                outputs: vec![
+                    ("behaviour".into(), Type::String),
+                    ("message".into(), Type::String),
+                ],
                 source: EventSource::None,
             },
             EventDef {
                 name: "E".into(),
                 outputs: vec![("v".into(), Type::Int)],
                 source: if kind == FuncKind::Detector {
-                    EventSource::Detector { func: 0, inputs: vec![0] }
+                    EventSource::Detector {
+                        func: 0,
+                        inputs: vec![0],
+                    }
                 } else {
                     EventSource::None
                 },
             },
         ],
-        behaviours: vec![BehaviourDef { name: "B".into(), params: vec![("n".into(), Type::Int)], uses: vec![], body: 2, hooks: Hooks::default() }],
+        behaviours: vec![BehaviourDef {
+            name: "B".into(),
+            params: vec![("n".into(), Type::Int)],
+            uses: vec![],
+            body: 2,
+            hooks: Hooks::default(),
+        }],
         rules: vec![],
         sites: 1,
     };
@@ -76,4 +128,3 @@ pub fn module(kind: FuncKind, params: &[Type], ret: Type, code: Vec<Instr>) -> M
     }
     m
 }
-

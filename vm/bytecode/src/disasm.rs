@@ -242,3 +242,13 @@ fn operands(m: &Module, ins: &Instr, pc: usize) -> String {
         .collect();
     parts.join(", ")
 }
+
+/// The instruction table as Markdown rows, as `spec/bytecode.md` prints it.
+pub fn opcode_table_markdown() -> String {
+    let mut o = String::from("| op | name | operands | effect |\n|---|---|---|---|\n");
+    for op in crate::instr::OPS {
+        let operands: Vec<String> = op.operands.iter().map(|(n, k)| format!("{n}:{k:?}")).collect();
+        let _ = writeln!(o, "| `{:#04x}` | `{}` | {} | {} |", op.code, op.name, operands.join(" "), op.effect.replace('|', "\\|"));
+    }
+    o
+}

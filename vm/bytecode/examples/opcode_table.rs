@@ -1,0 +1,1 @@
+fn main() { print!("{}", rpl_bytecode::disasm::opcode_table_markdown()); }

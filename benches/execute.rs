@@ -1,0 +1,72 @@
+//! Execution speed against Lua 5.4 (mlua, vendored) and Rhai, in the same
+//! run so that the results are ratios. `cargo bench --bench execute`.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use std::hint::black_box;
+
+#[path = "workloads/mod.rs"]
+mod workloads;
+use workloads::*;
+
+fn fib(c: &mut Criterion) {
+    let mut g = c.benchmark_group("fib25");
+    // fib(25) makes 242,785 calls.
+    g.throughput(Throughput::Elements(242_785));
+    let mut vm = rpl_instance();
+    assert_eq!(rpl_call(&mut vm, "fib", 25), 75_025);
+    g.bench_function(BenchmarkId::new("rpl", 25), |b| b.iter(|| rpl_call(&mut vm, "fib", black_box(25))));
+    let lua = lua();
+    assert_eq!(lua_call(&lua, "fib", 25), 75_025);
+    g.bench_function(BenchmarkId::new("lua54", 25), |b| b.iter(|| lua_call(&lua, "fib", black_box(25))));
+    let rh = rhai();
+    assert_eq!(rhai_call(&rh, "fib", 25), 75_025);
+    g.sample_size(10);
+    g.bench_function(BenchmarkId::new("rhai", 25), |b| b.iter(|| rhai_call(&rh, "fib", black_box(25))));
+    g.finish();
+}
+
+fn sum_loop(c: &mut Criterion) {
+    let n = 1_000_000;
+    let mut g = c.benchmark_group("loop_1m");
+    g.throughput(Throughput::Elements(n as u64));
+    let mut vm = rpl_instance();
+    assert_eq!(rpl_call(&mut vm, "sum_loop", n), n * (n - 1) / 2);
+    g.bench_function("rpl", |b| b.iter(|| rpl_call(&mut vm, "sum_loop", black_box(n))));
+    let lua = lua();
+    assert_eq!(lua_call(&lua, "sum_loop", n), n * (n - 1) / 2);
+    g.bench_function("lua54", |b| b.iter(|| lua_call(&lua, "sum_loop", black_box(n))));
+    let rh = rhai();
+    g.sample_size(10);
+    g.bench_function("rhai", |b| b.iter(|| rhai_call(&rh, "sum_loop", black_box(n))));
+    g.finish();
+}
+
+fn host_calls(c: &mut Criterion) {
+    let n = 100_000;
+    let mut g = c.benchmark_group("host_calls_100k");
+    g.throughput(Throughput::Elements(n as u64));
+    let mut vm = rpl_instance();
+    assert_eq!(rpl_call(&mut vm, "host_calls", n), n);
+    g.bench_function("rpl", |b| b.iter(|| rpl_call(&mut vm, "host_calls", black_box(n))));
+    let lua = lua();
+    g.bench_function("lua54", |b| b.iter(|| lua_call(&lua, "host_calls", black_box(n))));
+    let rh = rhai();
+    g.sample_size(10);
+    g.bench_function("rhai", |b| b.iter(|| rhai_call(&rh, "host_calls", black_box(n))));
+    g.finish();
+}
+
+fn switches(c: &mut Criterion) {
+    let rounds = 10_000u64;
+    let mut g = c.benchmark_group("thread_switch_20k");
+    // Each round resumes two threads: 2 switches.
+    g.throughput(Throughput::Elements(2 * rounds));
+    let mut s = RplSwitch::new();
+    g.bench_function("rpl", |b| b.iter(|| s.rounds(black_box(rounds))));
+    let lua = lua();
+    g.bench_function("lua54", |b| b.iter(|| lua_switches(&lua, black_box(rounds as i64))));
+    g.finish();
+}
+
+criterion_group!(benches, fib, sum_loop, host_calls, switches);
+criterion_main!(benches);

@@ -14,14 +14,20 @@ fn fib(c: &mut Criterion) {
     g.throughput(Throughput::Elements(242_785));
     let mut vm = rpl_instance();
     assert_eq!(rpl_call(&mut vm, "fib", 25), 75_025);
-    g.bench_function(BenchmarkId::new("rpl", 25), |b| b.iter(|| rpl_call(&mut vm, "fib", black_box(25))));
+    g.bench_function(BenchmarkId::new("rpl", 25), |b| {
+        b.iter(|| rpl_call(&mut vm, "fib", black_box(25)))
+    });
     let lua = lua();
     assert_eq!(lua_call(&lua, "fib", 25), 75_025);
-    g.bench_function(BenchmarkId::new("lua54", 25), |b| b.iter(|| lua_call(&lua, "fib", black_box(25))));
+    g.bench_function(BenchmarkId::new("lua54", 25), |b| {
+        b.iter(|| lua_call(&lua, "fib", black_box(25)))
+    });
     let rh = rhai();
     assert_eq!(rhai_call(&rh, "fib", 25), 75_025);
     g.sample_size(10);
-    g.bench_function(BenchmarkId::new("rhai", 25), |b| b.iter(|| rhai_call(&rh, "fib", black_box(25))));
+    g.bench_function(BenchmarkId::new("rhai", 25), |b| {
+        b.iter(|| rhai_call(&rh, "fib", black_box(25)))
+    });
     g.finish();
 }
 
@@ -31,13 +37,19 @@ fn sum_loop(c: &mut Criterion) {
     g.throughput(Throughput::Elements(n as u64));
     let mut vm = rpl_instance();
     assert_eq!(rpl_call(&mut vm, "sum_loop", n), n * (n - 1) / 2);
-    g.bench_function("rpl", |b| b.iter(|| rpl_call(&mut vm, "sum_loop", black_box(n))));
+    g.bench_function("rpl", |b| {
+        b.iter(|| rpl_call(&mut vm, "sum_loop", black_box(n)))
+    });
     let lua = lua();
     assert_eq!(lua_call(&lua, "sum_loop", n), n * (n - 1) / 2);
-    g.bench_function("lua54", |b| b.iter(|| lua_call(&lua, "sum_loop", black_box(n))));
+    g.bench_function("lua54", |b| {
+        b.iter(|| lua_call(&lua, "sum_loop", black_box(n)))
+    });
     let rh = rhai();
     g.sample_size(10);
-    g.bench_function("rhai", |b| b.iter(|| rhai_call(&rh, "sum_loop", black_box(n))));
+    g.bench_function("rhai", |b| {
+        b.iter(|| rhai_call(&rh, "sum_loop", black_box(n)))
+    });
     g.finish();
 }
 
@@ -47,12 +59,18 @@ fn host_calls(c: &mut Criterion) {
     g.throughput(Throughput::Elements(n as u64));
     let mut vm = rpl_instance();
     assert_eq!(rpl_call(&mut vm, "host_calls", n), n);
-    g.bench_function("rpl", |b| b.iter(|| rpl_call(&mut vm, "host_calls", black_box(n))));
+    g.bench_function("rpl", |b| {
+        b.iter(|| rpl_call(&mut vm, "host_calls", black_box(n)))
+    });
     let lua = lua();
-    g.bench_function("lua54", |b| b.iter(|| lua_call(&lua, "host_calls", black_box(n))));
+    g.bench_function("lua54", |b| {
+        b.iter(|| lua_call(&lua, "host_calls", black_box(n)))
+    });
     let rh = rhai();
     g.sample_size(10);
-    g.bench_function("rhai", |b| b.iter(|| rhai_call(&rh, "host_calls", black_box(n))));
+    g.bench_function("rhai", |b| {
+        b.iter(|| rhai_call(&rh, "host_calls", black_box(n)))
+    });
     g.finish();
 }
 
@@ -64,7 +82,9 @@ fn switches(c: &mut Criterion) {
     let mut s = RplSwitch::new();
     g.bench_function("rpl", |b| b.iter(|| s.rounds(black_box(rounds))));
     let lua = lua();
-    g.bench_function("lua54", |b| b.iter(|| lua_switches(&lua, black_box(rounds as i64))));
+    g.bench_function("lua54", |b| {
+        b.iter(|| lua_switches(&lua, black_box(rounds as i64)))
+    });
     g.finish();
 }
 

@@ -34,7 +34,9 @@ fn host_calls(n) { let s = 0; for i in 0..n { s = inc(s); } s }
 "#;
 
 pub fn rpl_instance() -> Instance {
-    let module = rpl::compile(RPL_SRC, "bench.rpl").expect("bench program compiles").module;
+    let module = rpl::compile(RPL_SRC, "bench.rpl")
+        .expect("bench program compiles")
+        .module;
     let program = rpl::verify(module).expect("verifies");
     let mut l = Linker::new();
     l.func("inc", &[Type::Int], Type::Int, |a| match a {
@@ -113,5 +115,6 @@ pub fn rhai() -> (rhai::Engine, rhai::AST) {
 
 pub fn rhai_call(e: &(rhai::Engine, rhai::AST), f: &str, n: i64) -> i64 {
     let mut scope = rhai::Scope::new();
-    e.0.call_fn::<i64>(&mut scope, &e.1, f, (n,)).expect("rhai call")
+    e.0.call_fn::<i64>(&mut scope, &e.1, f, (n,))
+        .expect("rhai call")
 }

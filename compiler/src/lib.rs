@@ -25,6 +25,8 @@ pub struct Checked {
     pub analysis: Analysis,
     /// Errors and warnings, in source order.
     pub diagnostics: Vec<Diagnostic>,
+    /// The compiled module, when there were no errors.
+    pub module: Option<rpl_bytecode::Module>,
 }
 
 impl Checked {
@@ -42,19 +44,33 @@ impl Checked {
     }
 }
 
-/// Lexes, parses and checks `source`.
+/// Lexes, parses and checks `source`, then generates its code if it is
+/// clean, so that `rpl check` reports everything a build would.
 ///
 /// Semantic checks run even after syntax errors, on what the parser
 /// recovered, so one run reports as much as it can.
 pub fn check(source: &str) -> Checked {
+    check_named(source, "<source>")
+}
+
+/// [`check`], recording `source_name` in the module.
+pub fn check_named(source: &str, source_name: &str) -> Checked {
     let (program, mut diagnostics) = parser::parse(source);
     let (analysis, sema_diags) = sema::analyse(&program);
     diagnostics.extend(sema_diags);
+    let mut module = None;
+    if !diagnostics.iter().any(Diagnostic::is_error) {
+        match codegen::generate(&program, &analysis, source, source_name) {
+            Ok(m) => module = Some(m),
+            Err(errors) => diagnostics.extend(errors),
+        }
+    }
     diagnostics.sort_by_key(|d| (d.span.start, d.span.end));
     Checked {
         program,
         analysis,
         diagnostics,
+        module,
     }
 }
 
@@ -71,19 +87,12 @@ pub struct Compiled {
 /// # Errors
 /// Every diagnostic (errors and warnings) when there is at least one error.
 pub fn compile(source: &str, source_name: &str) -> Result<Compiled, Vec<Diagnostic>> {
-    let checked = check(source);
-    if checked.has_errors() {
-        return Err(checked.diagnostics);
-    }
-    match codegen::generate(&checked.program, &checked.analysis, source, source_name) {
-        Ok(module) => Ok(Compiled {
+    let checked = check_named(source, source_name);
+    match checked.module {
+        Some(module) => Ok(Compiled {
             module,
             warnings: checked.diagnostics,
         }),
-        Err(mut errors) => {
-            errors.extend(checked.diagnostics);
-            errors.sort_by_key(|d| (d.span.start, d.span.end));
-            Err(errors)
-        }
+        None => Err(checked.diagnostics),
     }
 }

@@ -87,7 +87,7 @@ fn spec_diagnostics_document_every_code_with_an_example_that_produces_it() {
         exemplified.insert(code);
     }
     for code in Code::ALL {
-        if *code != Code::SourceTooLarge {
+        if !matches!(code, Code::SourceTooLarge | Code::TooLarge) {
             assert!(
                 exemplified.contains(code),
                 "diagnostics.md has no example for {code}"

@@ -57,7 +57,7 @@ fn float(args: &[Value], i: usize) -> Result<f64, NativeFault> {
     }
 }
 
-fn text<'a>(args: &'a [Value], i: usize) -> Result<&'a str, NativeFault> {
+fn text(args: &[Value], i: usize) -> Result<&str, NativeFault> {
     match args.get(i) {
         Some(Value::Str(s)) => Ok(s.as_str()),
         _ => Err(NativeFault::BadArgument),
@@ -167,7 +167,7 @@ pub fn identity(a: &[Value], _: &NativeCx) -> R {
 pub fn int_of_float(a: &[Value], _: &NativeCx) -> R {
     let x = float(a, 0)?;
     // -2^63 is exact; 2^63 is the first value past i64::MAX.
-    if x.is_nan() || x < -9_223_372_036_854_775_808.0 || x >= 9_223_372_036_854_775_808.0 {
+    if !(-9_223_372_036_854_775_808.0..9_223_372_036_854_775_808.0).contains(&x) {
         return Err(NativeFault::Conversion(format!("int({x}) is out of range")));
     }
     Ok(Value::Int(x as i64))

@@ -101,9 +101,16 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         let code = &func.code[..];
         let base = base as usize;
         let mut pc = start as usize;
+        // Fuel in a local, written back whenever the loop is left.
+        let mut left = *fuel;
+        // The frame's registers as a slice: its pointer and length stay in
+        // machine registers, where a `Vec` would be reloaded after every
+        // write.
+        let fr: &mut [Value] = &mut regs[base..];
 
         macro_rules! save {
             () => {
+                *fuel = left;
                 if let Some(f) = frames.last_mut() {
                     f.pc = pc as u32;
                 }
@@ -111,20 +118,13 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         }
         macro_rules! fault {
             ($kind:expr) => {{
-                let at = pc.saturating_sub(1);
-                frames.clear();
-                return Outcome::Faulted(Fault {
-                    kind: $kind,
-                    func: fi,
-                    pc: at as u32,
-                    line: func.line_at(at),
-                    func_name: func.name.clone(),
-                });
+                *fuel = left;
+                return faulted(frames, $kind, fi, func, pc);
             }};
         }
         macro_rules! r {
             ($r:expr) => {
-                regs[base + $r.0 as usize]
+                fr[$r.0 as usize]
             };
         }
         macro_rules! int {
@@ -139,14 +139,6 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
             ($r:expr) => {
                 match r!($r) {
                     Value::Float(x) => x,
-                    _ => fault!(FaultKind::TypeConfusion),
-                }
-            };
-        }
-        macro_rules! text {
-            ($r:expr) => {
-                match &r!($r) {
-                    Value::Str(s) => s.as_str(),
                     _ => fault!(FaultKind::TypeConfusion),
                 }
             };
@@ -171,17 +163,17 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         }
         macro_rules! args {
             ($b:expr, $n:expr) => {{
-                let s = base + $b.0 as usize;
-                regs[s..s + $n].to_vec()
+                let s = $b.0 as usize;
+                fr[s..s + $n].to_vec()
             }};
         }
 
-        loop {
-            if *fuel == 0 {
+        let (callee_index, call_base): (usize, usize) = loop {
+            if left == 0 {
                 save!();
                 return Outcome::OutOfFuel;
             }
-            *fuel -= 1;
+            left -= 1;
             let ins = code[pc];
             pc += 1;
             match ins {
@@ -229,31 +221,6 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     r!(dst) = Value::Float(libm::fmod(float!(a), float!(b)))
                 }
                 Instr::NegF { dst, a } => r!(dst) = Value::Float(-float!(a)),
-                Instr::MulDF { dst, a, b } => {
-                    checked!(dst, dur_from_f64(int!(a) as f64 * float!(b)))
-                }
-                Instr::DivDF { dst, a, b } => {
-                    checked!(dst, dur_from_f64(int!(a) as f64 / float!(b)))
-                }
-                Instr::DivDD { dst, a, b } => {
-                    r!(dst) = Value::Float(int!(a) as f64 / int!(b) as f64)
-                }
-
-                // ---- strings
-                Instr::Concat { dst, a, b } => {
-                    let s = {
-                        let (x, y) = (text!(a), text!(b));
-                        let mut s = String::with_capacity(x.len() + y.len());
-                        s.push_str(x);
-                        s.push_str(y);
-                        s
-                    };
-                    match env.meter.make(s) {
-                        Some(s) => r!(dst) = Value::Str(s),
-                        None => fault!(FaultKind::StringLimit),
-                    }
-                }
-
                 // ---- comparisons
                 Instr::EqI { dst, a, b } => cmp!(dst, int!(a) == int!(b)),
                 Instr::NeI { dst, a, b } => cmp!(dst, int!(a) != int!(b)),
@@ -263,10 +230,6 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::NeF { dst, a, b } => cmp!(dst, float!(a) != float!(b)),
                 Instr::LtF { dst, a, b } => cmp!(dst, float!(a) < float!(b)),
                 Instr::LeF { dst, a, b } => cmp!(dst, float!(a) <= float!(b)),
-                Instr::EqS { dst, a, b } => cmp!(dst, text!(a) == text!(b)),
-                Instr::NeS { dst, a, b } => cmp!(dst, text!(a) != text!(b)),
-                Instr::LtS { dst, a, b } => cmp!(dst, text!(a) < text!(b)),
-                Instr::LeS { dst, a, b } => cmp!(dst, text!(a) <= text!(b)),
                 Instr::Not { dst, a } => cmp!(dst, int!(a) == 0),
 
                 // ---- control
@@ -281,6 +244,15 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                         jump!(off.0)
                     }
                 }
+                Instr::ForLoop { i, n, off } => {
+                    let Some(next) = int!(i).checked_add(1) else {
+                        fault!(FaultKind::Overflow)
+                    };
+                    r!(i) = Value::Int(next);
+                    if next < int!(n) {
+                        jump!(off.0)
+                    }
+                }
                 Instr::JmpLtI { a, b, off } => {
                     if int!(a) < int!(b) {
                         jump!(off.0)
@@ -288,18 +260,20 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 }
                 Instr::Ret { src } => {
                     let v = std::mem::take(&mut r!(src));
+                    *fuel = left;
                     frames.pop();
                     if frames.is_empty() {
                         return Outcome::Finished(Some(v));
                     }
                     // The callee's register 0 is the caller's call base.
-                    regs[base] = v;
+                    fr[0] = v;
                     continue 'frames;
                 }
                 Instr::RetNone {} => {
                     if func.ret != Type::Unit {
                         fault!(FaultKind::MissingReturn);
                     }
+                    *fuel = left;
                     frames.pop();
                     if frames.is_empty() {
                         return Outcome::Finished(None);
@@ -313,54 +287,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                         fault!(FaultKind::CallDepth);
                     }
                     save!();
-                    let callee = &module.funcs[f.0 as usize];
-                    let nb = base + b.0 as usize;
-                    let need = nb + callee.regs as usize;
-                    if regs.len() < need {
-                        regs.resize(need, Value::Int(0));
-                    }
-                    frames.push(Frame {
-                        func: f.0 as u32,
-                        pc: 0,
-                        base: nb as u32,
-                    });
-                    continue 'frames;
-                }
-                Instr::CallNative { n, base: b } => {
-                    let imp = &module.natives[n.0 as usize];
-                    let s = base + b.0 as usize;
-                    let cx = NativeCx {
-                        tick: env.clock.tick,
-                        now_us: env.clock.now_us,
-                        clock_us: env.clock.clock_us,
-                        meter: env.meter,
-                    };
-                    match (env.natives[n.0 as usize].0)(&regs[s..s + imp.params.len()], &cx) {
-                        Ok(v) => {
-                            if imp.ret != Type::Unit {
-                                regs[s] = v;
-                            }
-                        }
-                        Err(e) => fault!(FaultKind::from_native(e)),
-                    }
-                }
-                Instr::CallExtern { x, base: b } => {
-                    let def = &module.externs[x.0 as usize];
-                    let s = base + b.0 as usize;
-                    match env
-                        .host
-                        .call_extern(x.0 as u32, &regs[s..s + def.params.len()])
-                    {
-                        Ok(v) if def.ret == Type::Unit => drop(v),
-                        Ok(v) if v.fits(def.ret) => regs[s] = v,
-                        Ok(_) => fault!(FaultKind::ExternResult {
-                            name: def.name.clone()
-                        }),
-                        Err(message) => fault!(FaultKind::Extern {
-                            name: def.name.clone(),
-                            message
-                        }),
-                    }
+                    break (f.0 as usize, b.0 as usize);
                 }
                 Instr::CallAsync { x, base: b } => {
                     let def = &module.externs[x.0 as usize];
@@ -372,19 +299,29 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                         args,
                     };
                 }
-                Instr::Log { base: b, count } => {
-                    let s = base + b.0 as usize;
-                    let mut line = String::new();
-                    for (i, v) in regs[s..s + count.0 as usize].iter().enumerate() {
-                        if i > 0 {
-                            line.push(' ');
-                        }
-                        match v {
-                            Value::Str(t) => line.push_str(t.as_str()),
-                            other => line.push_str(&other.display(Type::Int).to_string()),
-                        }
+                // ---- everything rarer, out of line so that the hot loop
+                // keeps its state in machine registers
+                Instr::MulDF { .. }
+                | Instr::DivDF { .. }
+                | Instr::DivDD { .. }
+                | Instr::Concat { .. }
+                | Instr::EqS { .. }
+                | Instr::NeS { .. }
+                | Instr::LtS { .. }
+                | Instr::LeS { .. }
+                | Instr::CallNative { .. }
+                | Instr::CallExtern { .. }
+                | Instr::Log { .. }
+                | Instr::Emit { .. }
+                | Instr::Fire { .. }
+                | Instr::Edge { .. }
+                | Instr::Join { .. }
+                | Instr::Suspend { .. }
+                | Instr::Resume { .. }
+                | Instr::Quit { .. } => {
+                    if let Err(kind) = cold(env, fr, ins) {
+                        fault!(kind);
                     }
-                    env.host.log(line);
                 }
 
                 // ---- time
@@ -397,36 +334,181 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     save!();
                     return Outcome::WaitTick;
                 }
-
-                // ---- events and behaviours
-                Instr::Emit { e, base: b } => {
-                    if env.effects.emitted.len() >= env.limits.queued_events {
-                        fault!(FaultKind::EventQueueFull);
-                    }
-                    let n = module.events[e.0 as usize].outputs.len();
-                    let args = args!(b, n);
-                    env.effects.emitted.push((e.0 as u32, args));
-                }
-                Instr::Fire { e, base: b } => {
-                    if env.effects.fired.is_none() {
-                        let n = module.events[e.0 as usize].outputs.len();
-                        env.effects.fired = Some((e.0 as u32, args!(b, n)));
-                    }
-                }
-                Instr::Edge { r, site } => {
-                    let now = int!(r) != 0;
-                    let was = std::mem::replace(&mut env.sites[site.0 as usize], now);
-                    r!(r) = Value::Int((now && !was) as i64);
-                }
-                Instr::Join { b, base: ab } => {
-                    let n = module.behaviours[b.0 as usize].params.len();
-                    let args = args!(ab, n);
-                    env.effects.ops.push(crate::Op::Join(b.0 as u32, args));
-                }
-                Instr::Suspend { b } => env.effects.ops.push(crate::Op::Suspend(b.0 as u32)),
-                Instr::Resume { b } => env.effects.ops.push(crate::Op::Resume(b.0 as u32)),
-                Instr::Quit { b } => env.effects.ops.push(crate::Op::Quit(b.0 as u32)),
             }
+        };
+        // A call: the callee's frame starts at the call's base register.
+        let callee = &module.funcs[callee_index];
+        let nb = base + call_base;
+        let need = nb + callee.regs as usize;
+        if regs.len() < need {
+            regs.resize(need, Value::Int(0));
+        }
+        frames.push(Frame {
+            func: callee_index as u32,
+            pc: 0,
+            base: nb as u32,
+        });
+    }
+}
+
+/// The instructions that are not worth a place in the hot loop.
+#[inline(never)]
+fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
+    let module = env.program.module();
+    fn int(v: &Value) -> Result<i64, FaultKind> {
+        match v {
+            Value::Int(x) => Ok(*x),
+            _ => Err(FaultKind::TypeConfusion),
         }
     }
+    fn float(v: &Value) -> Result<f64, FaultKind> {
+        match v {
+            Value::Float(x) => Ok(*x),
+            _ => Err(FaultKind::TypeConfusion),
+        }
+    }
+    fn text(v: &Value) -> Result<&str, FaultKind> {
+        match v {
+            Value::Str(s) => Ok(s.as_str()),
+            _ => Err(FaultKind::TypeConfusion),
+        }
+    }
+    let reg = |r: rpl_bytecode::instr::Reg| r.0 as usize;
+    let window = |fr: &[Value], b: rpl_bytecode::instr::Reg, n: usize| {
+        fr[b.0 as usize..b.0 as usize + n].to_vec()
+    };
+    match ins {
+        Instr::MulDF { dst, a, b } => {
+            let v = dur_from_f64(int(&fr[reg(a)])? as f64 * float(&fr[reg(b)])?)
+                .ok_or(FaultKind::Overflow)?;
+            fr[reg(dst)] = Value::Int(v);
+        }
+        Instr::DivDF { dst, a, b } => {
+            let v = dur_from_f64(int(&fr[reg(a)])? as f64 / float(&fr[reg(b)])?)
+                .ok_or(FaultKind::Overflow)?;
+            fr[reg(dst)] = Value::Int(v);
+        }
+        Instr::DivDD { dst, a, b } => {
+            fr[reg(dst)] = Value::Float(int(&fr[reg(a)])? as f64 / int(&fr[reg(b)])? as f64);
+        }
+        Instr::Concat { dst, a, b } => {
+            let (x, y) = (text(&fr[reg(a)])?, text(&fr[reg(b)])?);
+            let mut s = String::with_capacity(x.len() + y.len());
+            s.push_str(x);
+            s.push_str(y);
+            fr[reg(dst)] = Value::Str(env.meter.make(s).ok_or(FaultKind::StringLimit)?);
+        }
+        Instr::EqS { dst, a, b }
+        | Instr::NeS { dst, a, b }
+        | Instr::LtS { dst, a, b }
+        | Instr::LeS { dst, a, b } => {
+            let (x, y) = (text(&fr[reg(a)])?, text(&fr[reg(b)])?);
+            let v = match ins {
+                Instr::EqS { .. } => x == y,
+                Instr::NeS { .. } => x != y,
+                Instr::LtS { .. } => x < y,
+                _ => x <= y,
+            };
+            fr[reg(dst)] = Value::Int(v as i64);
+        }
+        Instr::CallNative { n, base: b } => {
+            let imp = &module.natives[n.0 as usize];
+            let s = reg(b);
+            let cx = NativeCx {
+                tick: env.clock.tick,
+                now_us: env.clock.now_us,
+                clock_us: env.clock.clock_us,
+                meter: env.meter,
+            };
+            let v = (env.natives[n.0 as usize].0)(&fr[s..s + imp.params.len()], &cx)
+                .map_err(FaultKind::from_native)?;
+            if imp.ret != Type::Unit {
+                fr[s] = v;
+            }
+        }
+        Instr::CallExtern { x, base: b } => {
+            let def = &module.externs[x.0 as usize];
+            let s = reg(b);
+            match env
+                .host
+                .call_extern(x.0 as u32, &fr[s..s + def.params.len()])
+            {
+                Ok(_) if def.ret == Type::Unit => {}
+                Ok(v) if v.fits(def.ret) => fr[s] = v,
+                Ok(_) => {
+                    return Err(FaultKind::ExternResult {
+                        name: def.name.clone(),
+                    })
+                }
+                Err(message) => {
+                    return Err(FaultKind::Extern {
+                        name: def.name.clone(),
+                        message,
+                    })
+                }
+            }
+        }
+        Instr::Log { base: b, count } => {
+            let mut line = String::new();
+            for (i, v) in fr[reg(b)..reg(b) + count.0 as usize].iter().enumerate() {
+                if i > 0 {
+                    line.push(' ');
+                }
+                match v {
+                    Value::Str(t) => line.push_str(t.as_str()),
+                    other => line.push_str(&other.display(Type::Int).to_string()),
+                }
+            }
+            env.host.log(line);
+        }
+        Instr::Emit { e, base: b } => {
+            if env.effects.emitted.len() >= env.limits.queued_events {
+                return Err(FaultKind::EventQueueFull);
+            }
+            let n = module.events[e.0 as usize].outputs.len();
+            env.effects.emitted.push((e.0 as u32, window(fr, b, n)));
+        }
+        Instr::Fire { e, base: b } if env.effects.fired.is_none() => {
+            let n = module.events[e.0 as usize].outputs.len();
+            env.effects.fired = Some((e.0 as u32, window(fr, b, n)));
+        }
+        Instr::Edge { r, site } => {
+            let now = int(&fr[reg(r)])? != 0;
+            let was = std::mem::replace(&mut env.sites[site.0 as usize], now);
+            fr[reg(r)] = Value::Int((now && !was) as i64);
+        }
+        Instr::Join { b, base: ab } => {
+            let n = module.behaviours[b.0 as usize].params.len();
+            env.effects
+                .ops
+                .push(crate::Op::Join(b.0 as u32, window(fr, ab, n)));
+        }
+        Instr::Suspend { b } => env.effects.ops.push(crate::Op::Suspend(b.0 as u32)),
+        Instr::Resume { b } => env.effects.ops.push(crate::Op::Resume(b.0 as u32)),
+        Instr::Quit { b } => env.effects.ops.push(crate::Op::Quit(b.0 as u32)),
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Ends a thread with a fault. Out of line and cold, so that the hot loop
+/// stays small.
+#[cold]
+#[inline(never)]
+fn faulted(
+    frames: &mut Vec<Frame>,
+    kind: FaultKind,
+    fi: u32,
+    func: &rpl_bytecode::module::Func,
+    pc: usize,
+) -> Outcome {
+    let at = pc.saturating_sub(1);
+    frames.clear();
+    Outcome::Faulted(Fault {
+        kind,
+        func: fi,
+        pc: at as u32,
+        line: func.line_at(at),
+        func_name: func.name.clone(),
+    })
 }

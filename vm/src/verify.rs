@@ -680,6 +680,10 @@ fn check_types(m: &Module, fi: u32, f: &Func) -> Result<(), VerifyError> {
                 need(&s, a.0, K::Int)?;
                 need(&s, b.0, K::Int)?;
             }
+            ForLoop { i, n, .. } => {
+                need(&s, i.0, K::Int)?;
+                need(&s, n.0, K::Int)?;
+            }
             Ret { src } => {
                 if f.ret == Type::Unit {
                     return Err(at(

@@ -447,6 +447,39 @@ fn control_flow() {
         ret(int(20))
     );
     assert_eq!(pick(Instr::Jmp { off: Jump(2) }, 9, 9), ret(int(10)));
+    // ForLoop: count r0 up to r1, adding one to r2 each time round.
+    let count = |from: i64, to: i64| {
+        run2(
+            Type::Int,
+            int(from),
+            int(to),
+            Type::Int,
+            vec![
+                Instr::LoadI {
+                    dst: r(2),
+                    imm: Imm16(0),
+                },
+                Instr::AddImm {
+                    dst: r(2),
+                    a: r(2),
+                    imm: Imm8(1),
+                },
+                Instr::ForLoop {
+                    i: r(0),
+                    n: r(1),
+                    off: Imm8(-2),
+                },
+                Instr::Ret { src: r(2) },
+            ],
+        )
+    };
+    assert_eq!(count(0, 5), ret(int(5)));
+    assert_eq!(
+        count(7, 3),
+        ret(int(1)),
+        "the body runs once, then the test fails"
+    );
+    assert_eq!(faulted(&count(i64::MAX, i64::MAX)), FaultKind::Overflow);
     let none = run_kind(
         FuncKind::Plain { bounded: false },
         &[],

@@ -330,15 +330,31 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     continues: Vec::new(),
                 });
                 self.block(body);
+                // `continue` comes to the step; the step and the backward
+                // jump are one `ForLoop` when the loop is short enough.
                 let step = self.code.len();
                 self.set_line(s.span);
-                self.emit(Instr::AddImm {
-                    dst: Reg(i),
-                    a: Reg(i),
-                    imm: Imm8(1),
-                });
-                self.patch_here(enter);
-                self.jump_lt(i, n, top);
+                let back = top as i64 - (self.code.len() as i64 + 1);
+                if let Ok(off) = i8::try_from(back) {
+                    self.emit(Instr::ForLoop {
+                        i: Reg(i),
+                        n: Reg(n),
+                        off: Imm8(off),
+                    });
+                    // The first test, reached from the entry jump.
+                    let after = self.emit_jump(|off| Instr::Jmp { off });
+                    self.patch_here(enter);
+                    self.jump_lt(i, n, top);
+                    self.patch_here(after);
+                } else {
+                    self.emit(Instr::AddImm {
+                        dst: Reg(i),
+                        a: Reg(i),
+                        imm: Imm8(1),
+                    });
+                    self.patch_here(enter);
+                    self.jump_lt(i, n, top);
+                }
                 self.close_loop(step);
             }
             StmtKind::Break => {

@@ -1,1 +1,3 @@
-fn main() { print!("{}", rpl_bytecode::disasm::opcode_table_markdown()); }
+fn main() {
+    print!("{}", rpl_bytecode::disasm::opcode_table_markdown());
+}

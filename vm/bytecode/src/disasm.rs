@@ -247,8 +247,19 @@ fn operands(m: &Module, ins: &Instr, pc: usize) -> String {
 pub fn opcode_table_markdown() -> String {
     let mut o = String::from("| op | name | operands | effect |\n|---|---|---|---|\n");
     for op in crate::instr::OPS {
-        let operands: Vec<String> = op.operands.iter().map(|(n, k)| format!("{n}:{k:?}")).collect();
-        let _ = writeln!(o, "| `{:#04x}` | `{}` | {} | {} |", op.code, op.name, operands.join(" "), op.effect.replace('|', "\\|"));
+        let operands: Vec<String> = op
+            .operands
+            .iter()
+            .map(|(n, k)| format!("{n}:{k:?}"))
+            .collect();
+        let _ = writeln!(
+            o,
+            "| `{:#04x}` | `{}` | {} | {} |",
+            op.code,
+            op.name,
+            operands.join(" "),
+            op.effect.replace('|', "\\|")
+        );
     }
     o
 }

@@ -154,8 +154,9 @@ macro_rules! for_each_op {
             0x51 JmpIf { cond: Reg, off: Jump } "if R[cond] != 0 then pc += off";
             0x52 JmpIfNot { cond: Reg, off: Jump } "if R[cond] == 0 then pc += off";
             0x53 JmpLtI { a: Reg, b: Reg, off: Imm8 } "if R[a] < R[b] (ints) then pc += off";
-            0x54 Ret { src: Reg } "return R[src] to the caller's R[base]";
-            0x55 RetNone {} "return nothing";
+            0x54 ForLoop { i: Reg, n: Reg, off: Imm8 } "R[i] += 1 (fault on overflow); if R[i] < R[n] (ints) then pc += off";
+            0x55 Ret { src: Reg } "return R[src] to the caller's R[base]";
+            0x56 RetNone {} "return nothing";
             // ---- calls: arguments in R[base..], the result in R[base]
             0x60 Call { f: FuncIdx, base: Reg } "call function f with its arguments in R[base..]; its result goes to R[base]";
             0x61 CallNative { n: NativeIdx, base: Reg } "call native n on R[base..]; result in R[base]";
@@ -275,7 +276,7 @@ impl Instr {
             Instr::Jmp { off } | Instr::JmpIf { off, .. } | Instr::JmpIfNot { off, .. } => {
                 Some(off.0 as i32)
             }
-            Instr::JmpLtI { off, .. } => Some(off.0 as i32),
+            Instr::JmpLtI { off, .. } | Instr::ForLoop { off, .. } => Some(off.0 as i32),
             _ => None,
         }
     }

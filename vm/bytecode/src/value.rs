@@ -146,7 +146,8 @@ impl Value {
 pub fn dur_from_f64(us: f64) -> Option<i64> {
     let r = us.round();
     // 2^63 is exactly representable; anything at or past it is out of range.
-    (r.is_finite() && r >= -9_223_372_036_854_775_808.0 && r < 9_223_372_036_854_775_808.0)
+    (-9_223_372_036_854_775_808.0..9_223_372_036_854_775_808.0)
+        .contains(&r)
         .then_some(r as i64)
 }
 

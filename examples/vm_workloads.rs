@@ -1,0 +1,59 @@
+//! Runs one execution workload once, for instruction counting with
+//! callgrind (see BENCHMARKS.md):
+//!
+//! ```sh
+//! cargo build --release --example vm_workloads
+//! valgrind --tool=callgrind target/release/examples/vm_workloads rpl loop 1000000
+//! ```
+//!
+//! Counting at two sizes and subtracting gives the instructions per
+//! operation without the start-up cost.
+
+#[path = "../benches/workloads/mod.rs"]
+mod workloads;
+use workloads::*;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let usage = "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch) N";
+    let (Some(who), Some(what), Some(n)) = (
+        args.get(1),
+        args.get(2),
+        args.get(3).and_then(|n| n.parse::<i64>().ok()),
+    ) else {
+        eprintln!("{usage}");
+        std::process::exit(2);
+    };
+    let f = match what.as_str() {
+        "fib" => "fib",
+        "loop" => "sum_loop",
+        "calls" => "host_calls",
+        "switch" => "switch",
+        _ => {
+            eprintln!("{usage}");
+            std::process::exit(2);
+        }
+    };
+    let result = match (who.as_str(), f) {
+        ("rpl", "switch") => {
+            RplSwitch::new().rounds(n as u64);
+            0
+        }
+        ("rpl", f) => rpl_call(&mut rpl_instance(), f, n),
+        ("lua", "switch") => {
+            lua_switches(&lua(), n);
+            0
+        }
+        ("lua", f) => lua_call(&lua(), f, n),
+        ("rhai", "switch") => {
+            eprintln!("Rhai has no coroutines");
+            std::process::exit(2);
+        }
+        ("rhai", f) => rhai_call(&rhai(), f, n),
+        _ => {
+            eprintln!("{usage}");
+            std::process::exit(2);
+        }
+    };
+    println!("{result}");
+}

@@ -143,17 +143,37 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 }
             };
         }
+        // Writing an int over an int stores only the payload: no tag store
+        // and no drop of the old value.
+        macro_rules! set_int {
+            ($dst:expr, $v:expr) => {{
+                let v: i64 = $v;
+                match &mut r!($dst) {
+                    Value::Int(slot) => *slot = v,
+                    other => *other = Value::Int(v),
+                }
+            }};
+        }
+        macro_rules! set_float {
+            ($dst:expr, $v:expr) => {{
+                let v: f64 = $v;
+                match &mut r!($dst) {
+                    Value::Float(slot) => *slot = v,
+                    other => *other = Value::Float(v),
+                }
+            }};
+        }
         macro_rules! checked {
             ($dst:expr, $e:expr) => {
                 match $e {
-                    Some(v) => r!($dst) = Value::Int(v),
+                    Some(v) => set_int!($dst, v),
                     None => fault!(FaultKind::Overflow),
                 }
             };
         }
         macro_rules! cmp {
             ($dst:expr, $v:expr) => {
-                r!($dst) = Value::Int($v as i64)
+                set_int!($dst, $v as i64)
             };
         }
         macro_rules! jump {
@@ -185,7 +205,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::LoadK { dst, k } => {
                     r!(dst) = env.program.constant(k.0).clone();
                 }
-                Instr::LoadI { dst, imm } => r!(dst) = Value::Int(imm.0 as i64),
+                Instr::LoadI { dst, imm } => set_int!(dst, imm.0 as i64),
                 Instr::GetGlobal { dst, g } => r!(dst) = env.globals[g.0 as usize].clone(),
                 Instr::SetGlobal { src, g } => env.globals[g.0 as usize] = r!(src).clone(),
                 Instr::GetSensor { dst, s } => r!(dst) = env.sensors[s.0 as usize].clone(),
@@ -213,7 +233,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::AddImm { dst, a, imm } => checked!(dst, int!(a).checked_add(imm.0 as i64)),
 
                 // ---- float arithmetic
-                Instr::AddF { dst, a, b } => r!(dst) = Value::Float(float!(a) + float!(b)),
+                Instr::AddF { dst, a, b } => set_float!(dst, float!(a) + float!(b)),
                 Instr::SubF { dst, a, b } => r!(dst) = Value::Float(float!(a) - float!(b)),
                 Instr::MulF { dst, a, b } => r!(dst) = Value::Float(float!(a) * float!(b)),
                 Instr::DivF { dst, a, b } => r!(dst) = Value::Float(float!(a) / float!(b)),
@@ -248,7 +268,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     let Some(next) = int!(i).checked_add(1) else {
                         fault!(FaultKind::Overflow)
                     };
-                    r!(i) = Value::Int(next);
+                    set_int!(i, next);
                     if next < int!(n) {
                         jump!(off.0)
                     }

@@ -115,6 +115,7 @@ impl Linker {
     pub fn link(mut self, program: &Verified) -> Result<Linked, LinkError> {
         let m = program.module();
         let mut externs = Vec::with_capacity(m.externs.len());
+        let mut host_async = Vec::with_capacity(m.externs.len());
         for x in &m.externs {
             let want = signature(&x.params, x.ret, x.is_async);
             match self.defs.remove(&x.name) {
@@ -128,8 +129,12 @@ impl Linker {
                         });
                     }
                     externs.push(d.func);
+                    host_async.push(d.is_async);
                 }
-                None if self.allow_missing => externs.push(None),
+                None if self.allow_missing => {
+                    externs.push(None);
+                    host_async.push(false);
+                }
                 None => {
                     return Err(LinkError::Missing {
                         name: x.name.clone(),
@@ -139,11 +144,7 @@ impl Linker {
             }
         }
         let rets = m.externs.iter().map(|x| x.ret).collect();
-        Ok(Linked {
-            externs,
-            rets,
-            logs: Vec::new(),
-        })
+        Ok(Linked { externs, rets, host_async, logs: Vec::new(), calls: Vec::new(), record_calls: false })
     }
 }
 
@@ -152,8 +153,14 @@ impl Linker {
 pub struct Linked {
     externs: Vec<Option<ExternFn>>,
     rets: Vec<Type>,
+    host_async: Vec<bool>,
     /// `log(...)` lines, oldest first, until the host takes them.
     pub logs: Vec<String>,
+    /// Sync extern calls made, `(extern, arguments)`, oldest first, until
+    /// the scheduler traces them.
+    pub calls: Vec<(u32, Vec<Value>)>,
+    /// Whether to record `calls` (the scheduler does, to trace them).
+    pub record_calls: bool,
 }
 
 impl Linked {
@@ -162,10 +169,19 @@ impl Linked {
     pub fn provides(&self, ext: u32) -> bool {
         self.externs.get(ext as usize).is_some_and(Option::is_some)
     }
+
+    /// Whether the host completes async extern `ext` itself; if not, the
+    /// VM completes it in the next tick with its type's zero value.
+    pub fn provides_async(&self, ext: u32) -> bool {
+        self.host_async.get(ext as usize).copied().unwrap_or(false)
+    }
 }
 
 impl Host for Linked {
     fn call_extern(&mut self, ext: u32, args: &[Value]) -> Result<Value, String> {
+        if self.record_calls {
+            self.calls.push((ext, args.to_vec()));
+        }
         match self.externs.get_mut(ext as usize) {
             Some(Some(f)) => f(args),
             _ => Ok(Value::zero(

@@ -1,0 +1,320 @@
+//! Trace records and their JSON Lines form (design brief §5).
+//!
+//! Every record has `tick`, `t_ms` and `kind`. Records hold indices, not
+//! names, so that recording one allocates nothing but its argument values;
+//! [`Record::to_json`] names them from the module. Only `tick_stats` may
+//! carry host timings; every other record is deterministic.
+
+use rpl_bytecode::{Module, Type, Value};
+use std::fmt::Write;
+
+/// A behaviour's state, as the trace names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum State {
+    Inactive,
+    Running,
+    Waiting,
+    Suspended,
+    Preempted,
+    Finished,
+    Quit,
+    Faulted,
+}
+
+impl State {
+    pub fn name(self) -> &'static str {
+        match self {
+            State::Inactive => "inactive",
+            State::Running => "running",
+            State::Waiting => "waiting",
+            State::Suspended => "suspended",
+            State::Preempted => "preempted",
+            State::Finished => "finished",
+            State::Quit => "quit",
+            State::Faulted => "faulted",
+        }
+    }
+
+    /// Whether the behaviour exists (it has been joined and not ended).
+    pub fn is_live(self) -> bool {
+        matches!(self, State::Running | State::Waiting | State::Suspended | State::Preempted)
+    }
+}
+
+/// Where an event occurrence came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// `emit` by a behaviour (or a hook or rule), last tick.
+    Emit,
+    /// Injected by the host.
+    Host,
+    /// An `every` or `at` timer.
+    Timer,
+    /// Its detector fired on this tick's inputs.
+    Detector,
+    /// The runtime (`@Fault`).
+    Runtime,
+}
+
+impl Source {
+    fn name(self) -> &'static str {
+        match self {
+            Source::Emit => "emit",
+            Source::Host => "host",
+            Source::Timer => "timer",
+            Source::Detector => "detector",
+            Source::Runtime => "runtime",
+        }
+    }
+}
+
+/// What a rule did with an occurrence.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RuleAction {
+    /// The top handler ran: the rule is live.
+    Activated,
+    /// A nested handler ran and became the current path.
+    Entered,
+    /// The rule's own event occurred while it was live.
+    IgnoredLive,
+    /// A `when` guard was false.
+    GuardFailed,
+    /// The handler faulted.
+    Faulted,
+    /// Nothing the activation joined is live: its handlers are disarmed.
+    Ended,
+}
+
+impl RuleAction {
+    fn name(self) -> &'static str {
+        match self {
+            RuleAction::Activated => "activated",
+            RuleAction::Entered => "entered",
+            RuleAction::IgnoredLive => "ignored_live",
+            RuleAction::GuardFailed => "guard_failed",
+            RuleAction::Faulted => "faulted",
+            RuleAction::Ended => "ended",
+        }
+    }
+}
+
+/// Why a behaviour changed state.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Reason {
+    Join { rule: u32 },
+    Suspend { rule: u32 },
+    Resume { rule: u32 },
+    Quit { rule: u32 },
+    /// Lost a resource to a higher-level behaviour.
+    Resource { resource: u32 },
+    /// A resource it was waiting for came back.
+    ResourceBack,
+    /// Preempted by a live `>>` rule.
+    PreemptedBy { rule: u32 },
+    /// The preempting rule's activation ended.
+    PreemptionEnded,
+    Wait,
+    WaitUntil,
+    Async,
+    Woke,
+    Completed,
+    Finished,
+    Fault,
+}
+
+/// What happened, besides when.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Body {
+    Event { event: u32, args: Vec<Value>, source: Source },
+    Rule { rule: u32, handler: u32, event: u32, action: RuleAction },
+    Op { op: &'static str, behaviour: u32, rule: u32, applied: bool },
+    State { behaviour: u32, from: State, to: State, reason: Reason },
+    Call { behaviour: u32, ext: u32, args: Vec<Value>, ticket: Option<u64> },
+    Log { behaviour: Option<u32>, text: String },
+    Fault { who: String, message: String },
+    TickStats { instructions: u64, bounded_instructions: u64, budget_left: u64, threads_run: u32 },
+}
+
+/// One trace record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Record {
+    pub tick: u64,
+    /// Virtual time since tick 0, in microseconds.
+    pub t_us: i64,
+    pub body: Body,
+}
+
+impl Record {
+    /// The `kind` field.
+    pub fn kind(&self) -> &'static str {
+        match self.body {
+            Body::Event { .. } => "event",
+            Body::Rule { .. } => "rule",
+            Body::Op { .. } => "op",
+            Body::State { .. } => "state",
+            Body::Call { .. } | Body::Log { .. } => "call",
+            Body::Fault { .. } => "fault",
+            Body::TickStats { .. } => "tick_stats",
+        }
+    }
+
+    /// The record as one line of JSON (no newline).
+    pub fn to_json(&self, m: &Module) -> String {
+        let mut o = String::with_capacity(96);
+        o.push_str("{\"tick\":");
+        let _ = write!(o, "{}", self.tick);
+        o.push_str(",\"t_ms\":");
+        write_ms(&mut o, self.t_us);
+        let _ = write!(o, ",\"kind\":\"{}\"", self.kind());
+        let beh = |b: u32| m.behaviours.get(b as usize).map_or("?", |x| x.name.as_str());
+        let ev = |e: u32| m.events.get(e as usize).map_or("?", |x| x.name.as_str());
+        match &self.body {
+            Body::Event { event, args, source } => {
+                field(&mut o, "event", ev(*event));
+                o.push_str(",\"args\":");
+                let types: Vec<Type> = m.events.get(*event as usize).map_or(Vec::new(), |e| e.outputs.iter().map(|x| x.1).collect());
+                write_values(&mut o, args, &types);
+                field(&mut o, "source", source.name());
+            }
+            Body::Rule { rule, handler, event, action } => {
+                let _ = write!(o, ",\"rule\":{rule},\"handler\":{handler}");
+                field(&mut o, "event", ev(*event));
+                field(&mut o, "action", action.name());
+            }
+            Body::Op { op, behaviour, rule, applied } => {
+                field(&mut o, "op", op);
+                field(&mut o, "behaviour", beh(*behaviour));
+                let _ = write!(o, ",\"rule\":{rule},\"applied\":{applied}");
+            }
+            Body::State { behaviour, from, to, reason } => {
+                field(&mut o, "behaviour", beh(*behaviour));
+                field(&mut o, "from", from.name());
+                field(&mut o, "to", to.name());
+                field(&mut o, "reason", &reason_text(m, reason));
+            }
+            Body::Call { behaviour, ext, args, ticket } => {
+                field(&mut o, "behaviour", beh(*behaviour));
+                let x = m.externs.get(*ext as usize);
+                field(&mut o, "fn", x.map_or("?", |x| x.name.as_str()));
+                o.push_str(",\"args\":");
+                write_values(&mut o, args, x.map_or(&[][..], |x| &x.params));
+                if let Some(t) = ticket {
+                    let _ = write!(o, ",\"ticket\":{t}");
+                }
+            }
+            Body::Log { behaviour, text } => {
+                match behaviour {
+                    Some(b) => field(&mut o, "behaviour", beh(*b)),
+                    None => o.push_str(",\"behaviour\":null"),
+                }
+                field(&mut o, "fn", "log");
+                o.push_str(",\"args\":[");
+                write_str(&mut o, text);
+                o.push(']');
+            }
+            Body::Fault { who, message } => {
+                field(&mut o, "behaviour", who);
+                field(&mut o, "message", message);
+            }
+            Body::TickStats { instructions, bounded_instructions, budget_left, threads_run } => {
+                let _ = write!(
+                    o,
+                    ",\"instructions\":{instructions},\"bounded_instructions\":{bounded_instructions},\"budget_left\":{budget_left},\"threads_run\":{threads_run}"
+                );
+            }
+        }
+        o.push('}');
+        o
+    }
+}
+
+/// The reason as the trace writes it: `join`, `resource legs`,
+/// `preempted by HelpVoice`, …
+pub fn reason_text(m: &Module, r: &Reason) -> String {
+    let rule_event = |rule: u32| {
+        m.rules
+            .get(rule as usize)
+            .and_then(|r| r.handlers.first())
+            .and_then(|h| m.events.get(h.event as usize))
+            .map_or("?".to_owned(), |e| e.name.clone())
+    };
+    match r {
+        Reason::Join { rule } => format!("join by {}", rule_event(*rule)),
+        Reason::Suspend { rule } => format!("suspend by {}", rule_event(*rule)),
+        Reason::Resume { rule } => format!("resume by {}", rule_event(*rule)),
+        Reason::Quit { rule } => format!("quit by {}", rule_event(*rule)),
+        Reason::Resource { resource } => format!("resource {}", m.resources.get(*resource as usize).map_or("?", |s| s.as_str())),
+        Reason::ResourceBack => "resources back".to_owned(),
+        Reason::PreemptedBy { rule } => format!("preempted by {}", rule_event(*rule)),
+        Reason::PreemptionEnded => "preemption ended".to_owned(),
+        Reason::Wait => "wait".to_owned(),
+        Reason::WaitUntil => "wait until".to_owned(),
+        Reason::Async => "async call".to_owned(),
+        Reason::Woke => "woke".to_owned(),
+        Reason::Completed => "async call completed".to_owned(),
+        Reason::Finished => "finished".to_owned(),
+        Reason::Fault => "fault".to_owned(),
+    }
+}
+
+fn field(o: &mut String, name: &str, value: &str) {
+    let _ = write!(o, ",\"{name}\":");
+    write_str(o, value);
+}
+
+fn write_ms(o: &mut String, us: i64) {
+    if us % 1000 == 0 {
+        let _ = write!(o, "{}", us / 1000);
+    } else {
+        let _ = write!(o, "{}.{:03}", us / 1000, (us % 1000).abs());
+    }
+}
+
+/// JSON string with escapes.
+pub fn write_str(o: &mut String, s: &str) {
+    o.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => o.push_str("\\\""),
+            '\\' => o.push_str("\\\\"),
+            '\n' => o.push_str("\\n"),
+            '\r' => o.push_str("\\r"),
+            '\t' => o.push_str("\\t"),
+            c if (c as u32) < 0x20 => {
+                let _ = write!(o, "\\u{:04x}", c as u32);
+            }
+            c => o.push(c),
+        }
+    }
+    o.push('"');
+}
+
+/// Values by their static types: ints and floats as numbers, bools as
+/// booleans, strings as strings, durations as text (`"1.5s"`), and
+/// non-finite floats as the strings `"NaN"`, `"inf"`, `"-inf"`.
+pub fn write_values(o: &mut String, vs: &[Value], types: &[Type]) {
+    o.push('[');
+    for (i, v) in vs.iter().enumerate() {
+        if i > 0 {
+            o.push(',');
+        }
+        write_value(o, v, types.get(i).copied().unwrap_or(Type::Int));
+    }
+    o.push(']');
+}
+
+fn write_value(o: &mut String, v: &Value, ty: Type) {
+    match (v, ty) {
+        (Value::Int(i), Type::Bool) => o.push_str(if *i != 0 { "true" } else { "false" }),
+        (Value::Int(_), Type::Duration) => write_str(o, &v.display(Type::Duration).to_string()),
+        (Value::Int(i), _) => {
+            let _ = write!(o, "{i}");
+        }
+        (Value::Float(x), _) if x.is_finite() => {
+            let _ = write!(o, "{}", v.display(Type::Float));
+            let _ = x;
+        }
+        (Value::Float(x), _) => write_str(o, &format!("{x}")),
+        (Value::Str(s), _) => write_str(o, s.as_str()),
+    }
+}

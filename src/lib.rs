@@ -11,6 +11,9 @@
 //! assert_eq!(checked.analysis.rules[0].level, 0);
 //! ```
 
+pub mod runner;
+pub mod scenario;
+
 pub use rpl_bytecode::{decode as load, encode, Module, Type, Value};
 pub use rpl_compiler::{
     check, compile, Analysis, Checked, Code, Compiled, Diagnostic, Severity, Span,
@@ -18,6 +21,9 @@ pub use rpl_compiler::{
 pub use rpl_vm::{
     verify, CallError, Fault, FaultKind, Instance, Limits, LinkError, Linker, Verified, VerifyError,
 };
+
+pub use rpl_vm::sched::trace;
+pub use rpl_vm::{Config, TickInputs, TickReport, Vm};
 
 /// The compiler crate, for tools that need the tree or the lexer.
 pub use rpl_compiler as compiler;

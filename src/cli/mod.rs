@@ -6,6 +6,7 @@
 
 mod build;
 mod check;
+mod run;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -71,6 +72,34 @@ enum Command {
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
     },
+    /// Run a program on a scenario and print what its behaviours do.
+    Run {
+        /// A `.rpl` source or a `.rplc` module.
+        file: PathBuf,
+        /// The scenario (default: FILE.toml beside the program, if there
+        /// is one; otherwise 10 ms ticks from 00:00 for one hour).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Run this many ticks (overrides the scenario).
+        #[arg(long, conflicts_with = "for_")]
+        ticks: Option<u64>,
+        /// Run this long in virtual time, e.g. `2h` or `90s` (overrides the
+        /// scenario).
+        #[arg(long = "for", id = "for_")]
+        for_: Option<String>,
+        /// Write the trace as JSON Lines here.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        /// Print no readable trace, only the summary.
+        #[arg(long)]
+        quiet: bool,
+        /// Add a `tick_stats` record per tick to the JSONL trace.
+        #[arg(long)]
+        tick_stats: bool,
+        /// When to use colour.
+        #[arg(long, value_enum, default_value = "auto")]
+        color: Color,
+    },
     /// Print a module's tables and code, with source names and lines.
     Disasm {
         /// A `.rplc` module, or a `.rpl` source to compile first.
@@ -100,5 +129,24 @@ pub fn main() -> i32 {
             color,
         } => build::build(&file, output, color),
         Command::Disasm { file } => build::disasm(&file),
+        Command::Run {
+            file,
+            scenario,
+            ticks,
+            for_,
+            trace,
+            quiet,
+            tick_stats,
+            color,
+        } => run::run(run::Args {
+            file,
+            scenario,
+            ticks,
+            for_,
+            trace,
+            quiet,
+            tick_stats,
+            color,
+        }),
     }
 }

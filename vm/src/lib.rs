@@ -26,9 +26,9 @@ pub use instance::{CallError, Instance};
 pub use interp::{run, Clock, Effects, Env, Host, Op};
 pub use limits::Limits;
 pub use link::{ExternFn, LinkError, Linked, Linker};
-pub use thread::{Outcome, Thread};
 pub use sched::trace::{Record, State};
-pub use sched::{AsyncCall, Config, Ticket, TickInputs, TickReport, TickStats, Vm};
+pub use sched::{AsyncCall, Config, TickInputs, TickReport, TickStats, Ticket, Vm};
+pub use thread::{Outcome, Thread};
 pub use verify::{verify, Rule, Verified, VerifyError};
 
 /// A misuse of the host API: reported to the host, never a panic.
@@ -36,13 +36,23 @@ pub use verify::{verify, Rule, Verified, VerifyError};
 pub enum HostError {
     NoSuchFunction(u32),
     NoSuchName(String),
-    BadArguments { func: String },
+    BadArguments {
+        func: String,
+    },
     NoSuchSensor(u32),
-    SensorType { sensor: String, ty: rpl_bytecode::Type },
+    SensorType {
+        sensor: String,
+        ty: rpl_bytecode::Type,
+    },
     NoSuchEvent(u32),
-    EventArguments { event: String },
+    EventArguments {
+        event: String,
+    },
     NoSuchTicket(u64),
-    CompletionType { ticket: u64, ty: rpl_bytecode::Type },
+    CompletionType {
+        ticket: u64,
+        ty: rpl_bytecode::Type,
+    },
 }
 
 impl std::fmt::Display for HostError {
@@ -56,9 +66,13 @@ impl std::fmt::Display for HostError {
             HostError::NoSuchSensor(s) => write!(f, "no sensor {s}"),
             HostError::SensorType { sensor, ty } => write!(f, "sensor `{sensor}` takes a {ty}"),
             HostError::NoSuchEvent(e) => write!(f, "no event {e}"),
-            HostError::EventArguments { event } => write!(f, "arguments do not match the values of `@{event}`"),
+            HostError::EventArguments { event } => {
+                write!(f, "arguments do not match the values of `@{event}`")
+            }
             HostError::NoSuchTicket(t) => write!(f, "no async call in flight with ticket {t}"),
-            HostError::CompletionType { ticket, ty } => write!(f, "async call {ticket} must complete with a {ty}"),
+            HostError::CompletionType { ticket, ty } => {
+                write!(f, "async call {ticket} must complete with a {ty}")
+            }
         }
     }
 }

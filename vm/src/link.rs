@@ -144,7 +144,14 @@ impl Linker {
             }
         }
         let rets = m.externs.iter().map(|x| x.ret).collect();
-        Ok(Linked { externs, rets, host_async, logs: Vec::new(), calls: Vec::new(), record_calls: false })
+        Ok(Linked {
+            externs,
+            rets,
+            host_async,
+            logs: Vec::new(),
+            calls: Vec::new(),
+            record_calls: false,
+        })
     }
 }
 

@@ -23,7 +23,7 @@ pub mod trace;
 use crate::interp::{Clock, Op};
 use crate::thread::{Outcome, Thread};
 use crate::verify::Verified;
-use crate::{HostError, Instance, LinkError, Limits, Linker};
+use crate::{HostError, Instance, Limits, LinkError, Linker};
 use rpl_bytecode::module::EventSource;
 use rpl_bytecode::{Module, Str, Type, Value};
 use std::cmp::Reverse;
@@ -51,7 +51,14 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        Config { period_us: 10_000, start_us: 0, slice: 10_000, budget: 100_000, limits: Limits::default(), tick_stats: false }
+        Config {
+            period_us: 10_000,
+            start_us: 0,
+            slice: 10_000,
+            budget: 100_000,
+            limits: Limits::default(),
+            tick_stats: false,
+        }
     }
 }
 
@@ -143,6 +150,8 @@ struct Beh {
     queued: bool,
     /// Holds its resources.
     holds: bool,
+    /// Preempted by a `>>` rule (rather than for a resource).
+    by_rule: bool,
 }
 
 impl Beh {
@@ -213,6 +222,8 @@ pub struct Vm {
     scratch_rules: Vec<(Reverse<u32>, usize, u32)>,
     scratch_ready: Vec<(Reverse<u32>, u64, u32)>,
     stats: TickStats,
+    /// A hook is running: its calls are traced as the hook's.
+    in_hook: bool,
 }
 
 impl Vm {
@@ -243,6 +254,7 @@ impl Vm {
                 parked: None,
                 queued: false,
                 holds: false,
+                by_rule: false,
             })
             .collect();
         let mut rules_by_event = vec![Vec::new(); m.events.len()];
@@ -296,6 +308,7 @@ impl Vm {
             scratch_rules: Vec::new(),
             scratch_ready: Vec::new(),
             stats: TickStats::default(),
+            in_hook: false,
             inst,
         };
         vm.config.period_us = vm.config.period_us.max(1);
@@ -332,7 +345,9 @@ impl Vm {
 
     /// The state of behaviour `b`.
     pub fn state(&self, b: u32) -> State {
-        self.behs.get(b as usize).map_or(State::Inactive, Beh::state)
+        self.behs
+            .get(b as usize)
+            .map_or(State::Inactive, Beh::state)
     }
 
     /// The current value of global `g`.
@@ -367,7 +382,11 @@ impl Vm {
 
     fn record(&mut self, body: Body) {
         let t_us = self.now_us();
-        self.records.push(Record { tick: self.tick, t_us, body });
+        self.records.push(Record {
+            tick: self.tick,
+            t_us,
+            body,
+        });
     }
 
     /// Checks the host's inputs before anything of them is applied, so
@@ -375,23 +394,39 @@ impl Vm {
     fn check_inputs(&self, inputs: &TickInputs) -> Result<(), HostError> {
         let m = self.module();
         for (s, v) in &inputs.sensors {
-            let Some(def) = m.sensors.get(*s as usize) else { return Err(HostError::NoSuchSensor(*s)) };
+            let Some(def) = m.sensors.get(*s as usize) else {
+                return Err(HostError::NoSuchSensor(*s));
+            };
             if !v.fits(def.ty) {
-                return Err(HostError::SensorType { sensor: def.name.clone(), ty: def.ty });
+                return Err(HostError::SensorType {
+                    sensor: def.name.clone(),
+                    ty: def.ty,
+                });
             }
         }
         for (e, args) in &inputs.events {
-            let Some(def) = m.events.get(*e as usize) else { return Err(HostError::NoSuchEvent(*e)) };
-            if args.len() != def.outputs.len() || !args.iter().zip(&def.outputs).all(|(a, o)| a.fits(o.1)) {
-                return Err(HostError::EventArguments { event: def.name.clone() });
+            let Some(def) = m.events.get(*e as usize) else {
+                return Err(HostError::NoSuchEvent(*e));
+            };
+            if args.len() != def.outputs.len()
+                || !args.iter().zip(&def.outputs).all(|(a, o)| a.fits(o.1))
+            {
+                return Err(HostError::EventArguments {
+                    event: def.name.clone(),
+                });
             }
         }
         for (t, r) in &inputs.completions {
-            let Some(&(_, ext)) = self.pending.get(t) else { return Err(HostError::NoSuchTicket(*t)) };
+            let Some(&(_, ext)) = self.pending.get(t) else {
+                return Err(HostError::NoSuchTicket(*t));
+            };
             if let Ok(v) = r {
                 let ret = m.externs[ext as usize].ret;
                 if ret != Type::Unit && !v.fits(ret) {
-                    return Err(HostError::CompletionType { ticket: *t, ty: ret });
+                    return Err(HostError::CompletionType {
+                        ticket: *t,
+                        ty: ret,
+                    });
                 }
             }
         }
@@ -408,10 +443,17 @@ impl Vm {
         self.records.clear();
         self.async_calls.clear();
         self.cancelled.clear();
-        self.stats = TickStats { budget_left: self.config.budget, ..TickStats::default() };
+        self.stats = TickStats {
+            budget_left: self.config.budget,
+            ..TickStats::default()
+        };
         let now = self.now_us();
         let start = self.config.start_us;
-        self.inst.clock = Clock { tick: self.tick, now_us: now, clock_us: (start + now).rem_euclid(DAY_US) };
+        self.inst.clock = Clock {
+            tick: self.tick,
+            now_us: now,
+            clock_us: (start + now).rem_euclid(DAY_US),
+        };
 
         // 1. Latch sensors; note which detectors must run.
         let first = self.tick == 0;
@@ -434,7 +476,9 @@ impl Vm {
         }
         if first {
             let m = self.inst.program().module();
-            run_detectors = (0..m.events.len() as u32).filter(|&e| matches!(m.events[e as usize].source, EventSource::Detector { .. })).collect();
+            run_detectors = (0..m.events.len() as u32)
+                .filter(|&e| matches!(m.events[e as usize].source, EventSource::Detector { .. }))
+                .collect();
         }
         run_detectors.sort_unstable();
 
@@ -490,7 +534,12 @@ impl Vm {
             if self.acts[r as usize].as_ref().is_some_and(|a| a.live == 0) {
                 self.acts[r as usize] = None;
                 let event = self.module().rules[r as usize].handlers[0].event;
-                self.record(Body::Rule { rule: r, handler: 0, event, action: RuleAction::Ended });
+                self.record(Body::Rule {
+                    rule: r,
+                    handler: 0,
+                    event,
+                    action: RuleAction::Ended,
+                });
                 if !self.module().rules[r as usize].preempts.is_empty() {
                     self.dirty = true;
                 }
@@ -505,13 +554,27 @@ impl Vm {
                 threads_run: s.threads_run,
             });
         }
-        let tick = self.tick;
         self.tick += 1;
-        Ok(TickReport { tick, records: &self.records, async_calls: &self.async_calls, cancelled: &self.cancelled, stats: self.stats })
+        Ok(self.last_report())
+    }
+
+    /// The report of the last tick run.
+    pub fn last_report(&self) -> TickReport<'_> {
+        TickReport {
+            tick: self.tick.saturating_sub(1),
+            records: &self.records,
+            async_calls: &self.async_calls,
+            cancelled: &self.cancelled,
+            stats: self.stats,
+        }
     }
 
     fn occur(&mut self, event: u32, args: Vec<Value>, source: Source) {
-        self.record(Body::Event { event, args: args.clone(), source });
+        self.record(Body::Event {
+            event,
+            args: args.clone(),
+            source,
+        });
         self.occs.push(Occ { event, args });
     }
 
@@ -519,7 +582,13 @@ impl Vm {
 
     /// Runs a bounded function to completion; returns its result, or
     /// `None` after a fault (traced, with `@Fault` raised).
-    fn run_bounded(&mut self, func: u32, args: &[Value], who: &dyn Fn(&Module) -> String, behaviour: Option<u32>) -> Option<Option<Value>> {
+    fn run_bounded(
+        &mut self,
+        func: u32,
+        args: &[Value],
+        who: &dyn Fn(&Module) -> String,
+        behaviour: Option<u32>,
+    ) -> Option<Option<Value>> {
         let mut t = Thread::new(self.inst.program(), func, args).ok()?;
         self.inst.effects.clear();
         let mut fuel = u64::MAX;
@@ -542,8 +611,18 @@ impl Vm {
     }
 
     fn fault(&mut self, who: String, message: String) {
-        self.record(Body::Fault { who: who.clone(), message: message.clone() });
-        self.emitted.push((0, vec![Value::Str(Str::unmetered(who)), Value::Str(Str::unmetered(message))], Source::Runtime));
+        self.record(Body::Fault {
+            who: who.clone(),
+            message: message.clone(),
+        });
+        self.emitted.push((
+            0,
+            vec![
+                Value::Str(Str::unmetered(who)),
+                Value::Str(Str::unmetered(message)),
+            ],
+            Source::Runtime,
+        ));
     }
 
     /// Traces the extern calls and log lines of the code that just ran.
@@ -551,7 +630,14 @@ impl Vm {
         if !self.inst.host.calls.is_empty() {
             let calls: Vec<(u32, Vec<Value>)> = self.inst.host.calls.drain(..).collect();
             for (ext, args) in calls {
-                self.record(Body::Call { behaviour: behaviour.unwrap_or(u32::MAX), ext, args, ticket: None });
+                let hook = self.in_hook;
+                self.record(Body::Call {
+                    behaviour: behaviour.unwrap_or(u32::MAX),
+                    ext,
+                    args,
+                    ticket: None,
+                    hook,
+                });
             }
         }
         if !self.inst.host.logs.is_empty() {
@@ -563,7 +649,9 @@ impl Vm {
     }
 
     fn run_detector(&mut self, e: u32) {
-        let EventSource::Detector { func, .. } = self.module().events[e as usize].source else { return };
+        let EventSource::Detector { func, .. } = self.module().events[e as usize].source else {
+            return;
+        };
         let who = move |m: &Module| format!("@{}", m.events[e as usize].name);
         if self.run_bounded(func, &[], &who, None).is_some() {
             if let Some((ev, args)) = self.inst.effects.fired.take() {
@@ -576,7 +664,9 @@ impl Vm {
         let Some(func) = hook else { return };
         let args = self.behs[b as usize].args.clone();
         let who = move |m: &Module| m.behaviours[b as usize].name.clone();
+        self.in_hook = true;
         self.run_bounded(func, &args, &who, Some(b));
+        self.in_hook = false;
     }
 
     // ---------------------------------------------------------------- dispatch
@@ -607,15 +697,29 @@ impl Vm {
                 if self.run_handler(r, 0, args) == Some(true) {
                     let id = self.next_activation;
                     self.next_activation += 1;
-                    self.acts[r as usize] = Some(Activation { id, path: vec![0], live: 0 });
-                    self.record(Body::Rule { rule: r, handler: 0, event, action: RuleAction::Activated });
+                    self.acts[r as usize] = Some(Activation {
+                        id,
+                        path: vec![0],
+                        live: 0,
+                    });
+                    self.record(Body::Rule {
+                        rule: r,
+                        handler: 0,
+                        event,
+                        action: RuleAction::Activated,
+                    });
                     self.check_end.push(r);
                     self.apply_ops(r);
                 }
             }
             None => {}
             Some(_) if event == top_event => {
-                self.record(Body::Rule { rule: r, handler: 0, event, action: RuleAction::IgnoredLive });
+                self.record(Body::Rule {
+                    rule: r,
+                    handler: 0,
+                    event,
+                    action: RuleAction::IgnoredLive,
+                });
             }
             Some(act) => {
                 // The deepest armed handler for the event wins: children of
@@ -632,7 +736,12 @@ impl Vm {
                                 a.path.truncate(depth + 1);
                                 a.path.push(h);
                             }
-                            self.record(Body::Rule { rule: r, handler: h, event, action: RuleAction::Entered });
+                            self.record(Body::Rule {
+                                rule: r,
+                                handler: h,
+                                event,
+                                action: RuleAction::Entered,
+                            });
                             self.apply_ops(r);
                             return;
                         }
@@ -652,12 +761,22 @@ impl Vm {
         match self.run_bounded(func, &args[..n.min(args.len())], &who, None) {
             Some(Some(Value::Int(1))) => Some(true),
             Some(_) => {
-                self.record(Body::Rule { rule: r, handler: h, event, action: RuleAction::GuardFailed });
+                self.record(Body::Rule {
+                    rule: r,
+                    handler: h,
+                    event,
+                    action: RuleAction::GuardFailed,
+                });
                 Some(false)
             }
             None => {
                 self.inst.effects.ops.clear();
-                self.record(Body::Rule { rule: r, handler: h, event, action: RuleAction::Faulted });
+                self.record(Body::Rule {
+                    rule: r,
+                    handler: h,
+                    event,
+                    action: RuleAction::Faulted,
+                });
                 None
             }
         }
@@ -672,7 +791,12 @@ impl Vm {
                 Op::Resume(b) => self.resume(r, b),
                 Op::Quit(b) => {
                     let applied = self.behs[b as usize].live;
-                    self.record(Body::Op { op: "quit", behaviour: b, rule: r, applied });
+                    self.record(Body::Op {
+                        op: "quit",
+                        behaviour: b,
+                        rule: r,
+                        applied,
+                    });
                     if applied {
                         let hook = self.module().behaviours[b as usize].hooks.on_quit;
                         self.run_hook(b, hook);
@@ -685,14 +809,26 @@ impl Vm {
 
     fn join(&mut self, r: u32, b: u32, args: Vec<Value>) {
         if self.behs[b as usize].live {
-            self.record(Body::Op { op: "join", behaviour: b, rule: r, applied: false });
+            self.record(Body::Op {
+                op: "join",
+                behaviour: b,
+                rule: r,
+                applied: false,
+            });
             return;
         }
-        self.record(Body::Op { op: "join", behaviour: b, rule: r, applied: true });
+        self.record(Body::Op {
+            op: "join",
+            behaviour: b,
+            rule: r,
+            applied: true,
+        });
         let m = self.inst.program().module();
         let body = m.behaviours[b as usize].body;
         let level = m.rules[r as usize].level;
-        let Ok(thread) = Thread::new(self.inst.program(), body, &args) else { return };
+        let Ok(thread) = Thread::new(self.inst.program(), body, &args) else {
+            return;
+        };
         let act = self.acts[r as usize].as_mut().map_or(0, |a| {
             a.live += 1;
             a.id
@@ -717,6 +853,7 @@ impl Vm {
             parked: None,
             queued: false,
             holds: false,
+            by_rule: false,
         };
         self.requeue(b);
         self.dirty = true;
@@ -727,7 +864,12 @@ impl Vm {
         let beh = &self.behs[b as usize];
         let applied = beh.live && !beh.suspended;
         let was_active = !beh.preempted;
-        self.record(Body::Op { op: "suspend", behaviour: b, rule: r, applied });
+        self.record(Body::Op {
+            op: "suspend",
+            behaviour: b,
+            rule: r,
+            applied,
+        });
         if !applied {
             return;
         }
@@ -745,16 +887,41 @@ impl Vm {
     fn resume(&mut self, r: u32, b: u32) {
         let beh = &self.behs[b as usize];
         let applied = beh.live && beh.suspended;
-        self.record(Body::Op { op: "resume", behaviour: b, rule: r, applied });
+        self.record(Body::Op {
+            op: "resume",
+            behaviour: b,
+            rule: r,
+            applied,
+        });
         if !applied {
             return;
         }
         self.behs[b as usize].suspended = false;
-        // It continues once arbitration grants its resources; until then
-        // it counts as preempted, and `on resume` runs when it continues.
-        self.behs[b as usize].preempted = true;
         self.dirty = true;
-        self.show(b, Reason::Resume { rule: r });
+        // If nothing stands in its way it continues at once; otherwise it
+        // is preempted until arbitration grants what it needs, and `on
+        // resume` runs when it continues.
+        let rule = self.behs[b as usize].rule;
+        let m = self.inst.program().module();
+        let blocked_by_rule = self
+            .acts
+            .iter()
+            .enumerate()
+            .any(|(ri, a)| a.is_some() && m.rules[ri].preempts.contains(&rule));
+        let free = m.behaviours[b as usize]
+            .uses
+            .iter()
+            .all(|&x| self.holder[x as usize].is_none());
+        if !blocked_by_rule && free {
+            let hook = m.behaviours[b as usize].hooks.on_resume;
+            self.unpause(b);
+            self.requeue(b);
+            self.show(b, Reason::Resume { rule: r });
+            self.run_hook(b, hook);
+        } else {
+            self.behs[b as usize].preempted = true;
+            self.show(b, Reason::Resume { rule: r });
+        }
     }
 
     /// Ends a live behaviour.
@@ -799,14 +966,22 @@ impl Vm {
         if now != beh.shown {
             let from = beh.shown;
             beh.shown = now;
-            self.record(Body::State { behaviour: b, from, to: now, reason });
+            self.record(Body::State {
+                behaviour: b,
+                from,
+                to: now,
+                reason,
+            });
         }
     }
 
     /// Puts a behaviour in or out of the ready set, by its state.
     fn requeue(&mut self, b: u32) {
         let beh = &mut self.behs[b as usize];
-        let want = beh.live && !beh.suspended && !beh.preempted && matches!(beh.block, Block::Ready | Block::Until);
+        let want = beh.live
+            && !beh.suspended
+            && !beh.preempted
+            && matches!(beh.block, Block::Ready | Block::Until);
         let key = beh.key(b);
         if want && !beh.queued {
             beh.queued = true;
@@ -859,7 +1034,9 @@ impl Vm {
     }
 
     fn complete(&mut self, ticket: Ticket, result: Result<Value, String>) {
-        let Some((b, _)) = self.pending.remove(&ticket) else { return };
+        let Some((b, _)) = self.pending.remove(&ticket) else {
+            return;
+        };
         match result {
             Ok(v) => {
                 let beh = &mut self.behs[b as usize];
@@ -937,16 +1114,21 @@ impl Vm {
                     self.run_hook(b, m.behaviours[b as usize].hooks.on_suspend);
                     self.pause(b);
                     self.behs[b as usize].preempted = true;
+                    self.behs[b as usize].by_rule = matches!(reason, Reason::PreemptedBy { .. });
                     self.requeue(b);
                     self.show(b, reason);
                 }
                 None if was_preempted => {
                     self.behs[b as usize].preempted = false;
-                    self.run_hook(b, m.behaviours[b as usize].hooks.on_resume);
                     self.unpause(b);
                     self.requeue(b);
-                    let reason = if m.behaviours[b as usize].uses.is_empty() { Reason::PreemptionEnded } else { Reason::ResourceBack };
+                    let reason = if std::mem::take(&mut self.behs[b as usize].by_rule) {
+                        Reason::PreemptionEnded
+                    } else {
+                        Reason::ResourceBack
+                    };
                     self.show(b, reason);
+                    self.run_hook(b, m.behaviours[b as usize].hooks.on_resume);
                 }
                 _ => {}
             }
@@ -979,7 +1161,9 @@ impl Vm {
             }
             let fuel0 = self.config.slice.min(left);
             let mut fuel = fuel0;
-            let Some(mut thread) = self.behs[b as usize].thread.take() else { continue };
+            let Some(mut thread) = self.behs[b as usize].thread.take() else {
+                continue;
+            };
             let was_until = self.behs[b as usize].block == Block::Until;
             if was_until {
                 self.behs[b as usize].block = Block::Ready;
@@ -999,7 +1183,11 @@ impl Vm {
             match out {
                 Outcome::Finished(_) => self.end(b, State::Finished, Reason::Finished),
                 Outcome::Wait(us) => {
-                    let ticks = if us <= 0 { 1 } else { (us as u64).div_ceil(self.config.period_us as u64).max(1) };
+                    let ticks = if us <= 0 {
+                        1
+                    } else {
+                        (us as u64).div_ceil(self.config.period_us as u64).max(1)
+                    };
                     let t = self.tick + ticks;
                     self.behs[b as usize].block = Block::Sleep(t);
                     self.sleepers.insert((t, b), ());
@@ -1013,12 +1201,23 @@ impl Vm {
                 Outcome::Async { ext, args } => {
                     let ticket = self.next_ticket;
                     self.next_ticket += 1;
-                    self.record(Body::Call { behaviour: b, ext, args: args.clone(), ticket: Some(ticket) });
+                    self.record(Body::Call {
+                        behaviour: b,
+                        ext,
+                        args: args.clone(),
+                        ticket: Some(ticket),
+                        hook: false,
+                    });
                     self.pending.insert(ticket, (b, ext));
                     self.behs[b as usize].block = Block::Async(ticket);
                     self.requeue(b);
                     if self.inst.host.provides_async(ext) {
-                        self.async_calls.push(AsyncCall { ticket, ext, args, behaviour: b });
+                        self.async_calls.push(AsyncCall {
+                            ticket,
+                            ext,
+                            args,
+                            behaviour: b,
+                        });
                     } else {
                         let ret = self.module().externs[ext as usize].ret;
                         self.auto_complete.push((ticket, Value::zero(ret)));

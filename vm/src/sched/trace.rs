@@ -37,7 +37,10 @@ impl State {
 
     /// Whether the behaviour exists (it has been joined and not ended).
     pub fn is_live(self) -> bool {
-        matches!(self, State::Running | State::Waiting | State::Suspended | State::Preempted)
+        matches!(
+            self,
+            State::Running | State::Waiting | State::Suspended | State::Preempted
+        )
     }
 }
 
@@ -101,16 +104,28 @@ impl RuleAction {
 /// Why a behaviour changed state.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Reason {
-    Join { rule: u32 },
-    Suspend { rule: u32 },
-    Resume { rule: u32 },
-    Quit { rule: u32 },
+    Join {
+        rule: u32,
+    },
+    Suspend {
+        rule: u32,
+    },
+    Resume {
+        rule: u32,
+    },
+    Quit {
+        rule: u32,
+    },
     /// Lost a resource to a higher-level behaviour.
-    Resource { resource: u32 },
+    Resource {
+        resource: u32,
+    },
     /// A resource it was waiting for came back.
     ResourceBack,
     /// Preempted by a live `>>` rule.
-    PreemptedBy { rule: u32 },
+    PreemptedBy {
+        rule: u32,
+    },
     /// The preempting rule's activation ended.
     PreemptionEnded,
     Wait,
@@ -125,14 +140,51 @@ pub enum Reason {
 /// What happened, besides when.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Body {
-    Event { event: u32, args: Vec<Value>, source: Source },
-    Rule { rule: u32, handler: u32, event: u32, action: RuleAction },
-    Op { op: &'static str, behaviour: u32, rule: u32, applied: bool },
-    State { behaviour: u32, from: State, to: State, reason: Reason },
-    Call { behaviour: u32, ext: u32, args: Vec<Value>, ticket: Option<u64> },
-    Log { behaviour: Option<u32>, text: String },
-    Fault { who: String, message: String },
-    TickStats { instructions: u64, bounded_instructions: u64, budget_left: u64, threads_run: u32 },
+    Event {
+        event: u32,
+        args: Vec<Value>,
+        source: Source,
+    },
+    Rule {
+        rule: u32,
+        handler: u32,
+        event: u32,
+        action: RuleAction,
+    },
+    Op {
+        op: &'static str,
+        behaviour: u32,
+        rule: u32,
+        applied: bool,
+    },
+    State {
+        behaviour: u32,
+        from: State,
+        to: State,
+        reason: Reason,
+    },
+    /// An extern call; `hook` when a hook made it.
+    Call {
+        behaviour: u32,
+        ext: u32,
+        args: Vec<Value>,
+        ticket: Option<u64>,
+        hook: bool,
+    },
+    Log {
+        behaviour: Option<u32>,
+        text: String,
+    },
+    Fault {
+        who: String,
+        message: String,
+    },
+    TickStats {
+        instructions: u64,
+        bounded_instructions: u64,
+        budget_left: u64,
+        threads_run: u32,
+    },
 }
 
 /// One trace record.
@@ -166,33 +218,65 @@ impl Record {
         o.push_str(",\"t_ms\":");
         write_ms(&mut o, self.t_us);
         let _ = write!(o, ",\"kind\":\"{}\"", self.kind());
-        let beh = |b: u32| m.behaviours.get(b as usize).map_or("?", |x| x.name.as_str());
+        let beh = |b: u32| {
+            m.behaviours
+                .get(b as usize)
+                .map_or("?", |x| x.name.as_str())
+        };
         let ev = |e: u32| m.events.get(e as usize).map_or("?", |x| x.name.as_str());
         match &self.body {
-            Body::Event { event, args, source } => {
+            Body::Event {
+                event,
+                args,
+                source,
+            } => {
                 field(&mut o, "event", ev(*event));
                 o.push_str(",\"args\":");
-                let types: Vec<Type> = m.events.get(*event as usize).map_or(Vec::new(), |e| e.outputs.iter().map(|x| x.1).collect());
+                let types: Vec<Type> = m
+                    .events
+                    .get(*event as usize)
+                    .map_or(Vec::new(), |e| e.outputs.iter().map(|x| x.1).collect());
                 write_values(&mut o, args, &types);
                 field(&mut o, "source", source.name());
             }
-            Body::Rule { rule, handler, event, action } => {
+            Body::Rule {
+                rule,
+                handler,
+                event,
+                action,
+            } => {
                 let _ = write!(o, ",\"rule\":{rule},\"handler\":{handler}");
                 field(&mut o, "event", ev(*event));
                 field(&mut o, "action", action.name());
             }
-            Body::Op { op, behaviour, rule, applied } => {
+            Body::Op {
+                op,
+                behaviour,
+                rule,
+                applied,
+            } => {
                 field(&mut o, "op", op);
                 field(&mut o, "behaviour", beh(*behaviour));
                 let _ = write!(o, ",\"rule\":{rule},\"applied\":{applied}");
             }
-            Body::State { behaviour, from, to, reason } => {
+            Body::State {
+                behaviour,
+                from,
+                to,
+                reason,
+            } => {
                 field(&mut o, "behaviour", beh(*behaviour));
                 field(&mut o, "from", from.name());
                 field(&mut o, "to", to.name());
                 field(&mut o, "reason", &reason_text(m, reason));
             }
-            Body::Call { behaviour, ext, args, ticket } => {
+            Body::Call {
+                behaviour,
+                ext,
+                args,
+                ticket,
+                hook,
+            } => {
                 field(&mut o, "behaviour", beh(*behaviour));
                 let x = m.externs.get(*ext as usize);
                 field(&mut o, "fn", x.map_or("?", |x| x.name.as_str()));
@@ -200,6 +284,9 @@ impl Record {
                 write_values(&mut o, args, x.map_or(&[][..], |x| &x.params));
                 if let Some(t) = ticket {
                     let _ = write!(o, ",\"ticket\":{t}");
+                }
+                if *hook {
+                    o.push_str(",\"hook\":true");
                 }
             }
             Body::Log { behaviour, text } => {
@@ -216,7 +303,12 @@ impl Record {
                 field(&mut o, "behaviour", who);
                 field(&mut o, "message", message);
             }
-            Body::TickStats { instructions, bounded_instructions, budget_left, threads_run } => {
+            Body::TickStats {
+                instructions,
+                bounded_instructions,
+                budget_left,
+                threads_run,
+            } => {
                 let _ = write!(
                     o,
                     ",\"instructions\":{instructions},\"bounded_instructions\":{bounded_instructions},\"budget_left\":{budget_left},\"threads_run\":{threads_run}"
@@ -243,7 +335,12 @@ pub fn reason_text(m: &Module, r: &Reason) -> String {
         Reason::Suspend { rule } => format!("suspend by {}", rule_event(*rule)),
         Reason::Resume { rule } => format!("resume by {}", rule_event(*rule)),
         Reason::Quit { rule } => format!("quit by {}", rule_event(*rule)),
-        Reason::Resource { resource } => format!("resource {}", m.resources.get(*resource as usize).map_or("?", |s| s.as_str())),
+        Reason::Resource { resource } => format!(
+            "resource {}",
+            m.resources
+                .get(*resource as usize)
+                .map_or("?", |s| s.as_str())
+        ),
         Reason::ResourceBack => "resources back".to_owned(),
         Reason::PreemptedBy { rule } => format!("preempted by {}", rule_event(*rule)),
         Reason::PreemptionEnded => "preemption ended".to_owned(),

@@ -1,0 +1,337 @@
+//! `rpl run`: a program on a scenario, with a readable trace, an optional
+//! JSONL trace, progress and a summary.
+
+use super::build::{compile_file, load_module};
+use super::{Color, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use rpl::runner::Runner;
+use rpl::scenario::{parse_duration, Scenario};
+use rpl::trace::{Body, Record, State};
+use rpl_bytecode::Module;
+use std::collections::BTreeMap;
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub struct Args {
+    pub file: PathBuf,
+    pub scenario: Option<PathBuf>,
+    pub ticks: Option<u64>,
+    pub for_: Option<String>,
+    pub trace: Option<PathBuf>,
+    pub quiet: bool,
+    pub tick_stats: bool,
+    pub color: Color,
+}
+
+/// Loads the program: a module file, or a source to compile.
+pub fn load_program(file: &Path, color: Color) -> Result<rpl_vm::Verified, i32> {
+    if file.extension().is_some_and(|x| x == "rplc") {
+        return load_module(file);
+    }
+    let module = compile_file(file, color)?;
+    rpl_vm::verify(module).map_err(|e| {
+        eprintln!("error: the compiled program fails verification (a compiler bug, please report it): {e}");
+        EXIT_ERRORS
+    })
+}
+
+/// The scenario: the one named, else FILE.toml beside the program, else
+/// the defaults.
+pub fn load_scenario(
+    file: &Path,
+    named: Option<&Path>,
+    module: &Module,
+) -> Result<(Scenario, Option<PathBuf>), i32> {
+    let path = match named {
+        Some(p) => Some(p.to_path_buf()),
+        None => Some(file.with_extension("toml")).filter(|p| p.is_file()),
+    };
+    let Some(path) = path else {
+        return Ok((Scenario::defaults(), None));
+    };
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: cannot read scenario `{}`: {e}", path.display());
+            return Err(EXIT_USAGE);
+        }
+    };
+    match Scenario::parse(&text, &path.display().to_string(), module) {
+        Ok(s) => Ok((s, Some(path))),
+        Err(e) => {
+            eprintln!("error: {e}");
+            Err(EXIT_ERRORS)
+        }
+    }
+}
+
+struct Style {
+    on: bool,
+}
+
+impl Style {
+    fn paint(&self, code: &str, text: &str) -> String {
+        if self.on {
+            format!("\x1b[{code}m{text}\x1b[0m")
+        } else {
+            text.to_owned()
+        }
+    }
+}
+
+/// `09:59:10.000`: the virtual clock.
+fn clock(start_us: i64, t_us: i64) -> String {
+    let c = (start_us + t_us).rem_euclid(86_400_000_000);
+    let ms = c / 1000;
+    format!(
+        "{:02}:{:02}:{:02}.{:03}",
+        ms / 3_600_000,
+        ms / 60_000 % 60,
+        ms / 1000 % 60,
+        ms % 1000
+    )
+}
+
+/// One readable line for a record, or `None` for records the readable
+/// trace leaves out.
+fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<String> {
+    let beh = |b: u32| {
+        m.behaviours
+            .get(b as usize)
+            .map_or("?".to_owned(), |x| format!("${}", x.name))
+    };
+    let ev = |e: u32| {
+        m.events
+            .get(e as usize)
+            .map_or("?".to_owned(), |x| format!("@{}", x.name))
+    };
+    let json: serde_json::Value = serde_json::from_str(&r.to_json(m)).ok()?;
+    let text = match &r.body {
+        Body::Event { event, source, .. } => {
+            let args = json.get("args").map(|a| a.to_string()).unwrap_or_default();
+            let args = if args == "[]" {
+                String::new()
+            } else {
+                format!("({})", args.trim_matches(|c| c == '[' || c == ']'))
+            };
+            let _ = source;
+            style.paint("1;36", &format!("{}{args}", ev(*event)))
+                + &style.paint("2", &format!("  {}", json["source"].as_str().unwrap_or("")))
+        }
+        Body::Rule {
+            rule,
+            handler,
+            event,
+            action,
+        } => {
+            let a = json["action"].as_str().unwrap_or("");
+            let what = if *handler == 0 {
+                format!("rule #{rule} {}", ev(*event))
+            } else {
+                format!("rule #{rule} handler {} {}", handler, ev(*event))
+            };
+            let _ = action;
+            style.paint("35", &format!("{what}: {}", a.replace('_', " ")))
+        }
+        Body::Op {
+            op,
+            behaviour,
+            applied,
+            ..
+        } => {
+            let note = if *applied { "" } else { " (no effect)" };
+            style.paint("33", &format!("{op} {}{note}", beh(*behaviour)))
+        }
+        Body::State {
+            behaviour,
+            from,
+            to,
+            ..
+        } => {
+            let colour = match to {
+                State::Running => "32",
+                State::Waiting => "2",
+                State::Suspended | State::Preempted => "33",
+                State::Faulted => "31",
+                _ => "34",
+            };
+            format!(
+                "{} {} -> {}  {}",
+                beh(*behaviour),
+                from.name(),
+                style.paint(colour, to.name()),
+                style.paint("2", &format!("({})", json["reason"].as_str().unwrap_or("")))
+            )
+        }
+        Body::Call { behaviour, .. } => {
+            let args = json["args"].to_string();
+            let ticket = if json.get("ticket").is_some() {
+                " …"
+            } else {
+                ""
+            };
+            style.paint(
+                "2",
+                &format!(
+                    "{} {}({}){ticket}",
+                    beh(*behaviour),
+                    json["fn"].as_str().unwrap_or("?"),
+                    args.trim_matches(|c| c == '[' || c == ']')
+                ),
+            )
+        }
+        Body::Log { text, .. } => format!("log: {text}"),
+        Body::Fault { who, message } => style.paint("1;31", &format!("FAULT in {who}: {message}")),
+        Body::TickStats { .. } => return None,
+    };
+    Some(format!(
+        "{}  {text}",
+        style.paint("2", &clock(start_us, r.t_us))
+    ))
+}
+
+pub fn run(args: Args) -> i32 {
+    let program = match load_program(&args.file, args.color) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let module = program.module().clone();
+    let (scenario, scenario_path) =
+        match load_scenario(&args.file, args.scenario.as_deref(), &module) {
+            Ok(s) => s,
+            Err(code) => return code,
+        };
+    let start_us = scenario.start_us;
+    let period_us = scenario.period_us;
+    let config = rpl_vm::Config {
+        tick_stats: args.tick_stats,
+        ..rpl_vm::Config::default()
+    };
+    let mut runner = match Runner::new(program, scenario, config) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_ERRORS;
+        }
+    };
+    if let Some(n) = args.ticks {
+        runner.set_ticks(n);
+    }
+    if let Some(d) = &args.for_ {
+        match parse_duration(d) {
+            Some(us) => runner.set_ticks((us.max(0) as u64).div_ceil(period_us as u64)),
+            None => {
+                eprintln!("error: --for `{d}` is not a duration (write number-unit pairs: 90s, 2h, 1h30min)");
+                return EXIT_USAGE;
+            }
+        }
+    }
+    let mut trace = match &args.trace {
+        Some(p) => match std::fs::File::create(p) {
+            Ok(f) => Some(BufWriter::new(f)),
+            Err(e) => {
+                eprintln!("error: cannot write `{}`: {e}", p.display());
+                return EXIT_USAGE;
+            }
+        },
+        None => None,
+    };
+    let style = Style {
+        on: match args.color {
+            Color::Always => true,
+            Color::Never => false,
+            Color::Auto => {
+                std::io::stdout().is_terminal() && std::env::var_os("NO_COLOR").is_none()
+            }
+        },
+    };
+    let total = runner.ticks();
+    if let Some(p) = &scenario_path {
+        eprintln!(
+            "running `{}` on `{}`: {total} ticks of {} ms",
+            args.file.display(),
+            p.display(),
+            period_us as f64 / 1000.0
+        );
+    } else {
+        eprintln!(
+            "running `{}` with no scenario: {total} ticks of {} ms",
+            args.file.display(),
+            period_us as f64 / 1000.0
+        );
+    }
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    let wall = Instant::now();
+    let mut last_progress = Instant::now();
+    let (mut events, mut instructions, mut faults) = (0u64, 0u64, 0u64);
+    let mut worst = (0u64, 0u64);
+    let mut worst_wall = (0u64, 0u128);
+    for _ in 0..total {
+        let t0 = Instant::now();
+        let report = runner.step();
+        let dt = t0.elapsed().as_nanos();
+        let spent = report.stats.instructions + report.stats.bounded_instructions;
+        instructions += spent;
+        if spent > worst.1 {
+            worst = (report.tick, spent);
+        }
+        if dt > worst_wall.1 {
+            worst_wall = (report.tick, dt);
+        }
+        for r in report.records {
+            match r.body {
+                Body::Event { .. } => events += 1,
+                Body::Fault { .. } => faults += 1,
+                _ => {}
+            }
+            if let Some(t) = trace.as_mut() {
+                if writeln!(t, "{}", r.to_json(&module)).is_err() {
+                    eprintln!("error: cannot write the trace");
+                    return EXIT_USAGE;
+                }
+            }
+            if !args.quiet {
+                if let Some(line) = readable(r, &module, &style, start_us) {
+                    let _ = writeln!(out, "{line}");
+                }
+            }
+        }
+        if last_progress.elapsed().as_secs() >= 2 {
+            last_progress = Instant::now();
+            let _ = out.flush();
+            eprintln!(
+                "… {}% ({} of {total} ticks)",
+                report.tick * 100 / total.max(1),
+                report.tick + 1
+            );
+        }
+    }
+    let _ = out.flush();
+    if let Some(mut t) = trace {
+        if t.flush().is_err() {
+            eprintln!("error: cannot write the trace");
+            return EXIT_USAGE;
+        }
+    }
+    for e in &runner.errors {
+        eprintln!("warning: {e}");
+    }
+    let secs = wall.elapsed().as_secs_f64();
+    let virtual_s = total as f64 * period_us as f64 / 1e6;
+    let mut states: BTreeMap<&str, usize> = BTreeMap::new();
+    for b in 0..module.behaviours.len() as u32 {
+        *states.entry(runner.vm.state(b).name()).or_insert(0) += 1;
+    }
+    let states: Vec<String> = states.iter().map(|(s, n)| format!("{n} {s}")).collect();
+    eprintln!(
+        "summary: {total} ticks ({}), {events} events, {faults} faults, {instructions} instructions; behaviours: {}; worst tick: {} ({} instructions), slowest tick: {} ({} µs); {:.0}x real time",
+        clock(0, (virtual_s * 1e6) as i64),
+        states.join(", "),
+        worst.0,
+        worst.1,
+        worst_wall.0,
+        worst_wall.1 / 1000,
+        if secs > 0.0 { virtual_s / secs } else { 0.0 }
+    );
+    EXIT_OK
+}

@@ -1,0 +1,156 @@
+//! Runs a program on a scenario: the scenario stands in for the robot,
+//! giving sensor values, injected events, and what externs return and how
+//! long async ones take.
+
+use crate::scenario::{Action, Scenario};
+use rpl_bytecode::{Type, Value};
+use rpl_vm::{Config, LinkError, Linker, TickInputs, TickReport, Verified, Vm};
+use std::collections::BTreeMap;
+
+/// A VM driven by a scenario.
+pub struct Runner {
+    pub vm: Vm,
+    scenario: Scenario,
+    inputs: TickInputs,
+    next_at: usize,
+    /// Async completions due, by tick.
+    due: BTreeMap<u64, Vec<(u64, Value)>>,
+    /// Calls made so far to each scripted async extern.
+    async_calls: BTreeMap<u32, usize>,
+    ticks: u64,
+    /// Inputs the VM refused (never expected: see [`Runner::step`]).
+    pub errors: Vec<String>,
+}
+
+/// The `n`-th scripted result (the last repeats), or the zero value.
+fn nth(returns: &[Value], n: usize, ty: Type) -> Value {
+    returns
+        .get(n)
+        .or(returns.last())
+        .cloned()
+        .unwrap_or_else(|| Value::zero(ty))
+}
+
+impl Runner {
+    /// Links `program` with the scenario's externs (externs it does not
+    /// script return their type's zero value) and prepares tick 0.
+    ///
+    /// # Errors
+    /// Linking failed (it cannot, with every missing extern allowed, unless
+    /// the scenario disagrees with the program).
+    pub fn new(
+        program: Verified,
+        scenario: Scenario,
+        mut config: Config,
+    ) -> Result<Runner, LinkError> {
+        let module = program.module().clone();
+        let mut linker = Linker::new();
+        linker.allow_missing = true;
+        for (&x, script) in &scenario.externs {
+            let def = &module.externs[x as usize];
+            if def.is_async {
+                linker.async_func(&def.name, &def.params, def.ret);
+            } else {
+                let returns = script.returns.clone();
+                let ret = def.ret;
+                let mut n = 0usize;
+                linker.func(&def.name, &def.params, def.ret, move |_| {
+                    let v = nth(&returns, n, ret);
+                    n += 1;
+                    Ok(v)
+                });
+            }
+        }
+        config.period_us = scenario.period_us;
+        config.start_us = scenario.start_us;
+        let vm = Vm::new(program, linker, config)?;
+        let mut inputs = TickInputs::default();
+        inputs.sensors.extend(scenario.sensors.iter().cloned());
+        let ticks = scenario.ticks();
+        Ok(Runner {
+            vm,
+            scenario,
+            inputs,
+            next_at: 0,
+            due: BTreeMap::new(),
+            async_calls: BTreeMap::new(),
+            ticks,
+            errors: Vec::new(),
+        })
+    }
+
+    /// The ticks the scenario asks for.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    pub fn set_ticks(&mut self, n: u64) {
+        self.ticks = n;
+    }
+
+    /// Runs one tick with the scenario's inputs for it.
+    pub fn step(&mut self) -> TickReport<'_> {
+        let tick = self.vm.tick_number();
+        let period = self.scenario.period_us;
+        let t = tick as i64 * period;
+        // Timed changes apply before the first tick at or after their time.
+        while let Some((at, action)) = self.scenario.at.get(self.next_at) {
+            if *at > t {
+                break;
+            }
+            match action {
+                Action::Set(values) => self.inputs.sensors.extend(values.iter().cloned()),
+                Action::Emit(e, args) => self.inputs.events.push((*e, args.clone())),
+            }
+            self.next_at += 1;
+        }
+        for r in &self.scenario.ramps {
+            if t >= r.start_us && (t <= r.end_us || tick == 0 || t - period <= r.end_us) {
+                let span = (r.end_us - r.start_us).max(1) as f64;
+                let f = ((t - r.start_us) as f64 / span).clamp(0.0, 1.0);
+                self.inputs
+                    .sensors
+                    .push((r.sensor, Value::Float(r.from + (r.to - r.from) * f)));
+            }
+        }
+        if let Some(done) = self.due.remove(&tick) {
+            self.inputs
+                .completions
+                .extend(done.into_iter().map(|(ticket, v)| (ticket, Ok(v))));
+        }
+        let inputs = std::mem::take(&mut self.inputs);
+        // The scenario's inputs were checked against the program when it
+        // was parsed, so the VM accepts them; if it ever did not, the tick
+        // is reported as an error rather than a crash.
+        let (calls, cancelled): (Vec<rpl_vm::AsyncCall>, Vec<u64>) = match self.vm.tick(&inputs) {
+            Ok(report) => (report.async_calls.to_vec(), report.cancelled.to_vec()),
+            Err(e) => {
+                self.errors.push(format!("tick {tick}: {e}"));
+                (Vec::new(), Vec::new())
+            }
+        };
+        self.inputs = inputs;
+        self.inputs.clear();
+        for call in &calls {
+            let script = &self.scenario.externs[&call.ext];
+            let n = self.async_calls.entry(call.ext).or_insert(0);
+            let ret = self.vm.module().externs[call.ext as usize].ret;
+            let v = nth(&script.returns, *n, ret);
+            *n += 1;
+            let ticks = (script.takes_us.unwrap_or(0).max(0) as u64)
+                .div_ceil(period as u64)
+                .max(1);
+            self.due
+                .entry(tick + ticks)
+                .or_default()
+                .push((call.ticket, v));
+        }
+        for t in &cancelled {
+            for list in self.due.values_mut() {
+                list.retain(|(ticket, _)| ticket != t);
+            }
+        }
+        // Borrow again for the caller (the report above borrowed the VM).
+        self.vm.last_report()
+    }
+}

@@ -1,0 +1,628 @@
+//! Scenario files (design brief §5.1): the simulated robot that drives
+//! `rpl run` and the tests. Every error names the file, the key and the
+//! line, and is found before anything runs.
+
+use rpl_bytecode::{Module, Type, Value};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// A scenario error: where and what.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ScenarioError {
+    pub file: String,
+    pub line: usize,
+    pub key: String,
+    pub message: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "{}:{}: {}", self.file, self.line, self.message)
+        } else {
+            write!(
+                f,
+                "{}:{}: `{}`: {}",
+                self.file, self.line, self.key, self.message
+            )
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// How long a run lasts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Length {
+    Ticks(u64),
+    /// Microseconds of virtual time.
+    For(i64),
+}
+
+/// A timed change, applied before the first tick at or after its time.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    Set(Vec<(u32, Value)>),
+    Emit(u32, Vec<Value>),
+}
+
+/// A linear change of a float sensor, sampled each tick.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ramp {
+    pub sensor: u32,
+    pub from: f64,
+    pub to: f64,
+    pub start_us: i64,
+    pub end_us: i64,
+}
+
+/// What an extern does when no host provides it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExternScript {
+    /// For async externs: how long a call takes.
+    pub takes_us: Option<i64>,
+    /// Successive results; the last one repeats. Empty: the zero value.
+    pub returns: Vec<Value>,
+}
+
+/// A parsed, checked scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    pub period_us: i64,
+    pub start_us: i64,
+    pub length: Length,
+    /// Values at tick 0.
+    pub sensors: Vec<(u32, Value)>,
+    /// Sorted by time, then file order.
+    pub at: Vec<(i64, Action)>,
+    pub ramps: Vec<Ramp>,
+    /// By extern index.
+    pub externs: BTreeMap<u32, ExternScript>,
+}
+
+impl Scenario {
+    /// The defaults of brief §5.1 when there is no scenario file: 10 ms
+    /// ticks from 00:00, for one hour of virtual time.
+    pub fn defaults() -> Scenario {
+        Scenario {
+            period_us: 10_000,
+            start_us: 0,
+            length: Length::For(3_600_000_000),
+            sensors: Vec::new(),
+            at: Vec::new(),
+            ramps: Vec::new(),
+            externs: BTreeMap::new(),
+        }
+    }
+
+    /// The number of ticks the run lasts.
+    pub fn ticks(&self) -> u64 {
+        match self.length {
+            Length::Ticks(n) => n,
+            Length::For(us) => (us.max(0) as u64).div_ceil(self.period_us as u64),
+        }
+    }
+
+    /// Parses `text` (from `file`) against `module`'s sensors, events and
+    /// externs.
+    ///
+    /// # Errors
+    /// The first problem, with its line and key.
+    pub fn parse(text: &str, file: &str, module: &Module) -> Result<Scenario, ScenarioError> {
+        Parser { text, file, module }.parse()
+    }
+}
+
+/// Parses `500ms`, `90s`, `1h10s`, `1h2min`, `1.5s` into microseconds.
+pub fn parse_duration(s: &str) -> Option<i64> {
+    let s = s.trim();
+    if s.is_empty() {
+        return None;
+    }
+    let mut total: i64 = 0;
+    let mut rest = s;
+    while !rest.is_empty() {
+        let num_len = rest
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(rest.len());
+        let (num, after) = rest.split_at(num_len);
+        let unit_len = after
+            .find(|c: char| !c.is_ascii_alphabetic())
+            .unwrap_or(after.len());
+        let (unit, next) = after.split_at(unit_len);
+        let scale: i64 = match unit {
+            "ms" => 1_000,
+            "s" => 1_000_000,
+            "min" => 60_000_000,
+            "h" => 3_600_000_000,
+            _ => return None,
+        };
+        if num.is_empty() || num.matches('.').count() > 1 {
+            return None;
+        }
+        let (whole, frac) = num.split_once('.').unwrap_or((num, ""));
+        let mut v = whole.parse::<i64>().ok()?.checked_mul(scale)?;
+        let mut unit_us = scale;
+        for d in frac.bytes() {
+            unit_us /= 10;
+            if unit_us == 0 && d != b'0' {
+                return None;
+            }
+            v = v.checked_add(i64::from(d - b'0') * unit_us)?;
+        }
+        total = total.checked_add(v)?;
+        rest = next;
+    }
+    Some(total)
+}
+
+/// Parses `HH:MM` or `HH:MM:SS` into microseconds since midnight.
+pub fn parse_time_of_day(s: &str) -> Option<i64> {
+    let parts: Vec<&str> = s.split(':').collect();
+    if !(2..=3).contains(&parts.len())
+        || parts
+            .iter()
+            .any(|p| p.len() != 2 || !p.bytes().all(|b| b.is_ascii_digit()))
+    {
+        return None;
+    }
+    let n: Vec<i64> = parts.iter().map(|p| p.parse().unwrap_or(99)).collect();
+    let (h, m, sec) = (n[0], n[1], n.get(2).copied().unwrap_or(0));
+    (h < 24 && m < 60 && sec < 60).then_some(((h * 60 + m) * 60 + sec) * 1_000_000)
+}
+
+struct Parser<'a> {
+    text: &'a str,
+    file: &'a str,
+    module: &'a Module,
+}
+
+type Table = toml::Table;
+
+impl Parser<'_> {
+    fn line(&self, offset: usize) -> usize {
+        self.text[..offset.min(self.text.len())]
+            .matches('\n')
+            .count()
+            + 1
+    }
+
+    fn err(&self, offset: usize, key: &str, message: impl Into<String>) -> ScenarioError {
+        ScenarioError {
+            file: self.file.to_owned(),
+            line: self.line(offset),
+            key: key.to_owned(),
+            message: message.into(),
+        }
+    }
+
+    /// The byte offset of `key` inside section `section` (best effort, for
+    /// keys whose value carries no span of its own).
+    fn key_offset(&self, section: &str, key: &str) -> usize {
+        let start = if section.is_empty() {
+            Some(0)
+        } else {
+            self.text.find(&format!("[{section}]"))
+        };
+        let from = start.unwrap_or(0);
+        self.text[from..]
+            .lines()
+            .scan(from, |pos, l| {
+                let here = *pos;
+                *pos += l.len() + 1;
+                Some((here, l))
+            })
+            .find(|(_, l)| {
+                l.trim_start().starts_with(key)
+                    && l[l.find(key).unwrap_or(0) + key.len()..]
+                        .trim_start()
+                        .starts_with('=')
+            })
+            .map_or(from, |(p, _)| p)
+    }
+
+    fn parse(&self) -> Result<Scenario, ScenarioError> {
+        let table: Table = toml::from_str(self.text).map_err(|e: toml::de::Error| {
+            let at = e.span().map_or(0, |s| s.start);
+            self.err(at, "", format!("not valid TOML: {}", e.message().trim()))
+        })?;
+        let mut sc = Scenario::defaults();
+        for (key, value) in &table {
+            let at = self.key_offset("", key);
+            match key.as_str() {
+                "run" | "sensors" | "externs" => {
+                    if !value.is_table() {
+                        return Err(self.err(at, key, "must be a table"));
+                    }
+                }
+                "at" | "ramp" => {
+                    if !value.is_array() {
+                        return Err(self.err(at, key, format!("must be an array of tables: write [[{key}]]")));
+                    }
+                }
+                _ => return Err(self.err(at, key, "unknown key (the sections are [run], [sensors], [[at]], [[ramp]] and [externs.NAME])")),
+            }
+        }
+        if let Some(run) = table.get("run").and_then(|v| v.as_table()) {
+            self.run(run, &mut sc)?;
+        }
+        if let Some(sensors) = table.get("sensors").and_then(|v| v.as_table()) {
+            for (name, v) in sensors {
+                let at = self.key_offset("sensors", name);
+                let (s, value) = self.sensor_value(name, v, at, &format!("sensors.{name}"))?;
+                sc.sensors.push((s, value));
+            }
+        }
+        if let Some(list) = table.get("at").and_then(|v| v.as_array()) {
+            self.timed(list, &mut sc)?;
+        }
+        if let Some(list) = table.get("ramp").and_then(|v| v.as_array()) {
+            self.ramps(list, &mut sc)?;
+        }
+        if let Some(externs) = table.get("externs").and_then(|v| v.as_table()) {
+            self.externs(externs, &mut sc)?;
+        }
+        Ok(sc)
+    }
+
+    fn string<'v>(
+        &self,
+        v: &'v toml::Value,
+        at: usize,
+        key: &str,
+    ) -> Result<&'v str, ScenarioError> {
+        v.as_str()
+            .ok_or_else(|| self.err(at, key, format!("must be a string, not {}", v.type_str())))
+    }
+
+    fn duration(&self, v: &toml::Value, at: usize, key: &str) -> Result<i64, ScenarioError> {
+        let s = self.string(v, at, key)?;
+        parse_duration(s).ok_or_else(|| self.err(at, key, format!("`{s}` is not a duration (write number-unit pairs, units ms s min h: \"500ms\", \"1h10s\")")))
+    }
+
+    fn run(&self, run: &Table, sc: &mut Scenario) -> Result<(), ScenarioError> {
+        for (key, v) in run {
+            let at = self.key_offset("run", key);
+            let full = format!("run.{key}");
+            match key.as_str() {
+                "period" => {
+                    let p = self.duration(v, at, &full)?;
+                    if p <= 0 {
+                        return Err(self.err(at, &full, "the period must be longer than zero"));
+                    }
+                    sc.period_us = p;
+                }
+                "start" => {
+                    let s = self.string(v, at, &full)?;
+                    sc.start_us = parse_time_of_day(s).ok_or_else(|| {
+                        self.err(
+                            at,
+                            &full,
+                            format!("`{s}` is not a time of day (HH:MM or HH:MM:SS)"),
+                        )
+                    })?;
+                }
+                "for" => sc.length = Length::For(self.duration(v, at, &full)?),
+                "ticks" => {
+                    let n = v
+                        .as_integer()
+                        .filter(|n| *n >= 0)
+                        .ok_or_else(|| self.err(at, &full, "must be a non-negative integer"))?;
+                    sc.length = Length::Ticks(n as u64);
+                }
+                _ => {
+                    return Err(self.err(
+                        at,
+                        &full,
+                        "unknown key (run takes period, start, and for or ticks)",
+                    ))
+                }
+            }
+        }
+        if run.contains_key("for") && run.contains_key("ticks") {
+            return Err(self.err(
+                self.key_offset("run", "ticks"),
+                "run.ticks",
+                "give `for` or `ticks`, not both",
+            ));
+        }
+        Ok(())
+    }
+
+    fn sensor_value(
+        &self,
+        name: &str,
+        v: &toml::Value,
+        at: usize,
+        key: &str,
+    ) -> Result<(u32, Value), ScenarioError> {
+        let Some(s) = self.module.sensors.iter().position(|x| x.name == name) else {
+            let names: Vec<&str> = self
+                .module
+                .sensors
+                .iter()
+                .map(|x| x.name.as_str())
+                .collect();
+            return Err(self.err(
+                at,
+                key,
+                format!(
+                    "the program has no sensor `{name}` (it has: {})",
+                    names.join(", ")
+                ),
+            ));
+        };
+        let ty = self.module.sensors[s].ty;
+        Ok((s as u32, self.value(v, ty, at, key)?))
+    }
+
+    /// A TOML value as an RPL value of type `ty`.
+    fn value(
+        &self,
+        v: &toml::Value,
+        ty: Type,
+        at: usize,
+        key: &str,
+    ) -> Result<Value, ScenarioError> {
+        let bad = || self.err(at, key, format!("expected a {ty}, found {}", v.type_str()));
+        Ok(match (ty, v) {
+            (Type::Int, toml::Value::Integer(i)) => Value::Int(*i),
+            (Type::Float, toml::Value::Float(x)) => Value::Float(*x),
+            (Type::Float, toml::Value::Integer(i)) => Value::Float(*i as f64),
+            (Type::Bool, toml::Value::Boolean(b)) => Value::Int(*b as i64),
+            (Type::String, toml::Value::String(s)) => Value::from(s.as_str()),
+            (Type::Duration, toml::Value::String(_)) => Value::Int(self.duration(v, at, key)?),
+            _ => return Err(bad()),
+        })
+    }
+
+    fn timed(&self, list: &[toml::Value], sc: &mut Scenario) -> Result<(), ScenarioError> {
+        let mut search_from = 0usize;
+        for (i, entry) in list.iter().enumerate() {
+            let at = self.text[search_from..]
+                .find("[[at]]")
+                .map_or(0, |p| p + search_from);
+            search_from = at + 1;
+            let key = format!("at[{i}]");
+            let Some(t) = entry.as_table() else {
+                return Err(self.err(at, &key, "must be a table"));
+            };
+            for k in t.keys() {
+                if !["t", "set", "emit", "args"].contains(&k.as_str()) {
+                    return Err(self.err(
+                        at,
+                        &format!("{key}.{k}"),
+                        "unknown key ([[at]] takes t, and set or emit with args)",
+                    ));
+                }
+            }
+            let time = self.duration(
+                t.get("t").ok_or_else(|| self.err(at, &key, "needs `t`"))?,
+                at,
+                &format!("{key}.t"),
+            )?;
+            match (t.get("set"), t.get("emit")) {
+                (Some(set), None) => {
+                    if t.contains_key("args") {
+                        return Err(self.err(
+                            at,
+                            &format!("{key}.args"),
+                            "`args` goes with `emit`",
+                        ));
+                    }
+                    let table = set.as_table().ok_or_else(|| {
+                        self.err(
+                            at,
+                            &format!("{key}.set"),
+                            "must be an inline table: set = { name = value }",
+                        )
+                    })?;
+                    let mut values = Vec::new();
+                    for (name, v) in table {
+                        values.push(self.sensor_value(
+                            name,
+                            v,
+                            at,
+                            &format!("{key}.set.{name}"),
+                        )?);
+                    }
+                    sc.at.push((time, Action::Set(values)));
+                }
+                (None, Some(emit)) => {
+                    let ek = format!("{key}.emit");
+                    let name = self.string(emit, at, &ek)?;
+                    let name = name.strip_prefix('@').unwrap_or(name);
+                    let Some(e) = self.module.events.iter().position(|x| x.name == name) else {
+                        return Err(self.err(
+                            at,
+                            &ek,
+                            format!("the program has no event `@{name}`"),
+                        ));
+                    };
+                    let outputs = &self.module.events[e].outputs;
+                    let args = match t.get("args") {
+                        Some(a) => a
+                            .as_array()
+                            .ok_or_else(|| {
+                                self.err(at, &format!("{key}.args"), "must be an array")
+                            })?
+                            .clone(),
+                        None => Vec::new(),
+                    };
+                    if args.len() != outputs.len() {
+                        return Err(self.err(
+                            at,
+                            &format!("{key}.args"),
+                            format!(
+                                "`@{name}` carries {} value(s), {} given",
+                                outputs.len(),
+                                args.len()
+                            ),
+                        ));
+                    }
+                    let mut values = Vec::new();
+                    for (j, (a, o)) in args.iter().zip(outputs).enumerate() {
+                        values.push(self.value(a, o.1, at, &format!("{key}.args[{j}]"))?);
+                    }
+                    sc.at.push((time, Action::Emit(e as u32, values)));
+                }
+                _ => return Err(self.err(at, &key, "needs either `set` or `emit`")),
+            }
+        }
+        sc.at.sort_by_key(|(t, _)| *t);
+        Ok(())
+    }
+
+    fn ramps(&self, list: &[toml::Value], sc: &mut Scenario) -> Result<(), ScenarioError> {
+        let mut search_from = 0usize;
+        for (i, entry) in list.iter().enumerate() {
+            let at = self.text[search_from..]
+                .find("[[ramp]]")
+                .map_or(0, |p| p + search_from);
+            search_from = at + 1;
+            let key = format!("ramp[{i}]");
+            let Some(t) = entry.as_table() else {
+                return Err(self.err(at, &key, "must be a table"));
+            };
+            for k in t.keys() {
+                if !["sensor", "from", "to", "start", "end"].contains(&k.as_str()) {
+                    return Err(self.err(
+                        at,
+                        &format!("{key}.{k}"),
+                        "unknown key ([[ramp]] takes sensor, from, to, start, end)",
+                    ));
+                }
+            }
+            let need = |k: &str| {
+                t.get(k)
+                    .ok_or_else(|| self.err(at, &key, format!("needs `{k}`")))
+            };
+            let name = self.string(need("sensor")?, at, &format!("{key}.sensor"))?;
+            let Some(s) = self.module.sensors.iter().position(|x| x.name == name) else {
+                return Err(self.err(
+                    at,
+                    &format!("{key}.sensor"),
+                    format!("the program has no sensor `{name}`"),
+                ));
+            };
+            if self.module.sensors[s].ty != Type::Float {
+                return Err(self.err(
+                    at,
+                    &format!("{key}.sensor"),
+                    format!(
+                        "`{name}` is a {}; only float sensors ramp",
+                        self.module.sensors[s].ty
+                    ),
+                ));
+            }
+            let num = |k: &str| -> Result<f64, ScenarioError> {
+                match need(k)? {
+                    toml::Value::Float(x) => Ok(*x),
+                    toml::Value::Integer(i) => Ok(*i as f64),
+                    v => Err(self.err(
+                        at,
+                        &format!("{key}.{k}"),
+                        format!("must be a number, not {}", v.type_str()),
+                    )),
+                }
+            };
+            let (from, to) = (num("from")?, num("to")?);
+            let start_us = self.duration(need("start")?, at, &format!("{key}.start"))?;
+            let end_us = self.duration(need("end")?, at, &format!("{key}.end"))?;
+            if end_us < start_us {
+                return Err(self.err(at, &format!("{key}.end"), "ends before it starts"));
+            }
+            sc.ramps.push(Ramp {
+                sensor: s as u32,
+                from,
+                to,
+                start_us,
+                end_us,
+            });
+        }
+        Ok(())
+    }
+
+    fn externs(&self, externs: &Table, sc: &mut Scenario) -> Result<(), ScenarioError> {
+        for (name, v) in externs {
+            let section = format!("externs.{name}");
+            let at = self.text.find(&format!("[{section}]")).unwrap_or(0);
+            let Some(x) = self.module.externs.iter().position(|e| e.name == *name) else {
+                return Err(self.err(at, &section, format!("the program has no extern `{name}`")));
+            };
+            let def = &self.module.externs[x];
+            let Some(t) = v.as_table() else {
+                return Err(self.err(at, &section, "must be a table"));
+            };
+            let mut script = ExternScript {
+                takes_us: None,
+                returns: Vec::new(),
+            };
+            for (k, v) in t {
+                let key = format!("{section}.{k}");
+                match k.as_str() {
+                    "takes" if def.is_async => script.takes_us = Some(self.duration(v, at, &key)?),
+                    "takes" => {
+                        return Err(self.err(
+                            at,
+                            &key,
+                            format!("`{name}` is not async; only async externs take time"),
+                        ))
+                    }
+                    "returns" if def.ret == Type::Unit => {
+                        return Err(self.err(at, &key, format!("`{name}` returns nothing")));
+                    }
+                    "returns" => {
+                        let items: Vec<toml::Value> = match v {
+                            toml::Value::Array(a) => a.clone(),
+                            other => vec![other.clone()],
+                        };
+                        for (j, item) in items.iter().enumerate() {
+                            script.returns.push(self.value(
+                                item,
+                                def.ret,
+                                at,
+                                &format!("{key}[{j}]"),
+                            )?);
+                        }
+                    }
+                    _ => {
+                        return Err(self.err(
+                            at,
+                            &key,
+                            "unknown key (externs take `takes` and `returns`)",
+                        ))
+                    }
+                }
+            }
+            sc.externs.insert(x as u32, script);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations() {
+        assert_eq!(parse_duration("500ms"), Some(500_000));
+        assert_eq!(parse_duration("90s"), Some(90_000_000));
+        assert_eq!(parse_duration("1h10s"), Some(3_610_000_000));
+        assert_eq!(parse_duration("1h2min"), Some(3_720_000_000));
+        assert_eq!(parse_duration("1.5s"), Some(1_500_000));
+        for bad in ["", "5", "5m", "1.2.3s", "s", "1h 2min", "-1s"] {
+            assert_eq!(parse_duration(bad), None, "{bad}");
+        }
+    }
+
+    #[test]
+    fn times_of_day() {
+        assert_eq!(parse_time_of_day("08:59"), Some((8 * 60 + 59) * 60_000_000));
+        assert_eq!(parse_time_of_day("23:59:59"), Some(86_399_000_000));
+        for bad in ["24:00", "8:59", "12:60", "12", "aa:bb"] {
+            assert_eq!(parse_time_of_day(bad), None, "{bad}");
+        }
+    }
+}

@@ -266,3 +266,14 @@ fn externs_link_by_name_and_signature() {
         matches!(vm.call("f", &[int(1)]), Err(CallError::Fault(f)) if matches!(f.kind, FaultKind::ExternResult { .. }))
     );
 }
+
+/// Found by the scheduling proptest: a body ending in `wait until` jumped
+/// past its last instruction (the verifier caught it).
+#[test]
+fn a_body_ending_in_wait_until_verifies() {
+    let src = "sensor flag: bool; @Go; $B { wait until flag; } #@Go { join $B; }";
+    let c = rpl_compiler::compile(src, "t").expect("compiles");
+    verify(c.module).expect("verifies");
+    let src = "fn f(x: int) -> int { while x > 0 { return 1; } return 0; } $B { loop { if true { break; } } }";
+    verify(rpl_compiler::compile(src, "t").expect("compiles").module).expect("verifies");
+}

@@ -176,8 +176,13 @@ impl<'m, 'a> FnGen<'m, 'a> {
     }
 
     pub fn finish(mut self) -> (Func, Option<Diagnostic>, u16) {
-        // Whatever falls off the end returns.
-        if self.code.last().is_none_or(|i| !i.is_terminator()) {
+        // Whatever falls off the end returns, and so does a jump to the end.
+        let len = self.code.len() as i64;
+        let jumps_to_end = self.code.iter().enumerate().any(|(pc, i)| {
+            i.jump_offset()
+                .is_some_and(|off| pc as i64 + 1 + off as i64 == len)
+        });
+        if jumps_to_end || self.code.last().is_none_or(|i| !i.is_terminator()) {
             self.ret_default();
         }
         let f = Func {

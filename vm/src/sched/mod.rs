@@ -103,6 +103,8 @@ pub struct TickStats {
     pub bounded_instructions: u64,
     pub budget_left: u64,
     pub threads_run: u32,
+    /// Runnable behaviours that did not run because the budget ran out.
+    pub skipped: u32,
 }
 
 /// What one tick did.
@@ -348,6 +350,16 @@ impl Vm {
         self.behs
             .get(b as usize)
             .map_or(State::Inactive, Beh::state)
+    }
+
+    /// The level behaviour `b` runs at (its joining rule's).
+    pub fn level(&self, b: u32) -> u32 {
+        self.behs.get(b as usize).map_or(0, |x| x.level)
+    }
+
+    /// The rule that joined behaviour `b`, while it is live.
+    pub fn joined_by(&self, b: u32) -> Option<u32> {
+        self.behs.get(b as usize).filter(|x| x.live).map(|x| x.rule)
     }
 
     /// The current value of global `g`.
@@ -1157,7 +1169,8 @@ impl Vm {
             }
             let left = self.stats.budget_left;
             if left == 0 {
-                break;
+                self.stats.skipped += 1;
+                continue;
             }
             let fuel0 = self.config.slice.min(left);
             let mut fuel = fuel0;
@@ -1175,6 +1188,10 @@ impl Vm {
             self.stats.instructions += used;
             self.stats.budget_left -= used;
             self.stats.threads_run += 1;
+            if was_until && out != Outcome::WaitTick {
+                // The condition held: it was running when it made its calls.
+                self.show(b, Reason::Woke);
+            }
             self.drain_host(Some(b));
             let emitted: Vec<(u32, Vec<Value>)> = self.inst.effects.emitted.drain(..).collect();
             for (e, a) in emitted {
@@ -1224,11 +1241,7 @@ impl Vm {
                     }
                     self.show(b, Reason::Async);
                 }
-                Outcome::OutOfFuel => {
-                    if was_until {
-                        self.show(b, Reason::Woke);
-                    }
-                }
+                Outcome::OutOfFuel => {}
                 Outcome::Faulted(f) => {
                     let name = self.module().behaviours[b as usize].name.clone();
                     self.end(b, State::Faulted, Reason::Fault);

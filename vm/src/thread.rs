@@ -44,6 +44,15 @@ pub enum Outcome {
 }
 
 impl Thread {
+    /// A thread with nothing to run (see [`Thread::reset`]).
+    pub fn empty() -> Thread {
+        Thread {
+            regs: Vec::new(),
+            frames: Vec::new(),
+            async_dst: None,
+        }
+    }
+
     /// A thread that will run function `func` of `program` on `args`.
     ///
     /// # Errors
@@ -72,6 +81,41 @@ impl Thread {
             }],
             async_dst: None,
         })
+    }
+
+    /// Turns this thread into a fresh one for `func` on `args`, keeping its
+    /// buffers, so that running bounded code allocates nothing.
+    ///
+    /// # Errors
+    /// As [`Thread::new`].
+    pub fn reset(
+        &mut self,
+        program: &Verified,
+        func: u32,
+        args: &[Value],
+    ) -> Result<(), crate::HostError> {
+        let f = program
+            .module()
+            .funcs
+            .get(func as usize)
+            .ok_or(crate::HostError::NoSuchFunction(func))?;
+        if args.len() != f.params.len() || !args.iter().zip(&f.params).all(|(a, t)| a.fits(*t)) {
+            return Err(crate::HostError::BadArguments {
+                func: f.name.clone(),
+            });
+        }
+        self.regs.clear();
+        self.regs.extend(args.iter().cloned());
+        self.regs
+            .resize((f.regs.max(1) as usize).max(args.len()), Value::Int(0));
+        self.frames.clear();
+        self.frames.push(Frame {
+            func,
+            pc: 0,
+            base: 0,
+        });
+        self.async_dst = None;
+        Ok(())
     }
 
     /// Whether the thread has no code left to run.

@@ -226,6 +226,22 @@ pub struct Vm {
     stats: TickStats,
     /// A hook is running: its calls are traced as the hook's.
     in_hook: bool,
+    /// Live behaviours, so that arbitration never scans the dead ones.
+    live_behs: BTreeSet<u32>,
+    /// Live activations of rules that preempt others (`>>`).
+    live_preemptors: BTreeSet<u32>,
+    /// The thread detectors, handlers and hooks run on, reused.
+    scratch_thread: Thread,
+    /// Path buffers of ended activations, reused.
+    spare_paths: Vec<Vec<u32>>,
+    /// Buffers swapped in and out each tick, so that steady-state ticks
+    /// allocate nothing.
+    scratch_emitted: Vec<(u32, Vec<Value>, Source)>,
+    scratch_effects: Vec<(u32, Vec<Value>)>,
+    scratch_ops: Vec<Op>,
+    scratch_detectors: Vec<u32>,
+    scratch_checks: Vec<u32>,
+    scratch_auto: Vec<(Ticket, Value)>,
 }
 
 impl Vm {
@@ -311,6 +327,16 @@ impl Vm {
             scratch_ready: Vec::new(),
             stats: TickStats::default(),
             in_hook: false,
+            live_behs: BTreeSet::new(),
+            live_preemptors: BTreeSet::new(),
+            scratch_thread: Thread::empty(),
+            spare_paths: Vec::new(),
+            scratch_emitted: Vec::new(),
+            scratch_effects: Vec::new(),
+            scratch_ops: Vec::new(),
+            scratch_detectors: Vec::new(),
+            scratch_checks: Vec::new(),
+            scratch_auto: Vec::new(),
             inst,
         };
         vm.config.period_us = vm.config.period_us.max(1);
@@ -469,7 +495,8 @@ impl Vm {
 
         // 1. Latch sensors; note which detectors must run.
         let first = self.tick == 0;
-        let mut run_detectors: Vec<u32> = Vec::new();
+        let mut run_detectors = std::mem::take(&mut self.scratch_detectors);
+        run_detectors.clear();
         for (s, v) in &inputs.sensors {
             let slot = &mut self.inst.sensors[*s as usize];
             let changed = match (&*slot, v) {
@@ -488,9 +515,12 @@ impl Vm {
         }
         if first {
             let m = self.inst.program().module();
-            run_detectors = (0..m.events.len() as u32)
-                .filter(|&e| matches!(m.events[e as usize].source, EventSource::Detector { .. }))
-                .collect();
+            run_detectors.clear();
+            run_detectors.extend(
+                (0..m.events.len() as u32).filter(|&e| {
+                    matches!(m.events[e as usize].source, EventSource::Detector { .. })
+                }),
+            );
         }
         run_detectors.sort_unstable();
 
@@ -498,15 +528,21 @@ impl Vm {
         for (t, r) in &inputs.completions {
             self.complete(*t, r.clone());
         }
-        for (t, v) in std::mem::take(&mut self.auto_complete) {
+        let mut auto = std::mem::take(&mut self.scratch_auto);
+        std::mem::swap(&mut auto, &mut self.auto_complete);
+        for (t, v) in auto.drain(..) {
             self.complete(t, Ok(v));
         }
+        self.scratch_auto = auto;
 
         // 2. Collect occurrences.
         self.occs.clear();
-        for (e, args, source) in std::mem::take(&mut self.emitted) {
+        let mut last = std::mem::take(&mut self.scratch_emitted);
+        std::mem::swap(&mut last, &mut self.emitted);
+        for (e, args, source) in last.drain(..) {
             self.occur(e, args, source);
         }
+        self.scratch_emitted = last;
         for (e, args) in &inputs.events {
             self.occur(*e, args.clone(), Source::Host);
         }
@@ -525,9 +561,10 @@ impl Vm {
             self.timers.insert((nt, e), next);
             self.occur(e, Vec::new(), Source::Timer);
         }
-        for e in run_detectors {
+        for &e in &run_detectors {
             self.run_detector(e);
         }
+        self.scratch_detectors = run_detectors;
 
         // 3. Dispatch.
         self.dispatch();
@@ -541,10 +578,14 @@ impl Vm {
         self.execute();
 
         // End of tick: activations with nothing live end.
-        let checks = std::mem::take(&mut self.check_end);
-        for r in checks {
+        let mut checks = std::mem::take(&mut self.scratch_checks);
+        std::mem::swap(&mut checks, &mut self.check_end);
+        for r in checks.drain(..) {
             if self.acts[r as usize].as_ref().is_some_and(|a| a.live == 0) {
-                self.acts[r as usize] = None;
+                if let Some(a) = self.acts[r as usize].take() {
+                    self.spare_paths.push(a.path);
+                }
+                self.live_preemptors.remove(&r);
                 let event = self.module().rules[r as usize].handlers[0].event;
                 self.record(Body::Rule {
                     rule: r,
@@ -557,6 +598,7 @@ impl Vm {
                 }
             }
         }
+        self.scratch_checks = checks;
         if self.config.tick_stats {
             let s = self.stats;
             self.record(Body::TickStats {
@@ -601,16 +643,18 @@ impl Vm {
         who: &dyn Fn(&Module) -> String,
         behaviour: Option<u32>,
     ) -> Option<Option<Value>> {
-        let mut t = Thread::new(self.inst.program(), func, args).ok()?;
+        let mut t = std::mem::replace(&mut self.scratch_thread, Thread::empty());
+        if t.reset(self.inst.program(), func, args).is_err() {
+            self.scratch_thread = t;
+            return None;
+        }
         self.inst.effects.clear();
         let mut fuel = u64::MAX;
         let out = self.inst.run(&mut t, &mut fuel);
+        self.scratch_thread = t;
         self.stats.bounded_instructions += u64::MAX - fuel;
         self.drain_host(behaviour);
-        let emitted: Vec<(u32, Vec<Value>)> = self.inst.effects.emitted.drain(..).collect();
-        for (e, a) in emitted {
-            self.emitted.push((e, a, Source::Emit));
-        }
+        self.take_emitted();
         match out {
             Outcome::Finished(v) => Some(v),
             Outcome::Faulted(f) => {
@@ -620,6 +664,16 @@ impl Vm {
             }
             _ => None,
         }
+    }
+
+    /// Moves what the code that just ran emitted to the next tick's queue.
+    fn take_emitted(&mut self) {
+        let mut buf = std::mem::take(&mut self.scratch_effects);
+        std::mem::swap(&mut buf, &mut self.inst.effects.emitted);
+        for (e, a) in buf.drain(..) {
+            self.emitted.push((e, a, Source::Emit));
+        }
+        self.scratch_effects = buf;
     }
 
     fn fault(&mut self, who: String, message: String) {
@@ -702,6 +756,8 @@ impl Vm {
     }
 
     /// Offers an occurrence of `event` to rule `r`.
+    // Running a handler in a match guard would hide a side effect.
+    #[allow(clippy::collapsible_match)]
     fn offer(&mut self, r: u32, event: u32, args: &[Value]) {
         let top_event = self.module().rules[r as usize].handlers[0].event;
         match &self.acts[r as usize] {
@@ -709,11 +765,14 @@ impl Vm {
                 if self.run_handler(r, 0, args) == Some(true) {
                     let id = self.next_activation;
                     self.next_activation += 1;
-                    self.acts[r as usize] = Some(Activation {
-                        id,
-                        path: vec![0],
-                        live: 0,
-                    });
+                    let mut path = self.spare_paths.pop().unwrap_or_default();
+                    path.clear();
+                    path.push(0);
+                    self.acts[r as usize] = Some(Activation { id, path, live: 0 });
+                    if !self.module().rules[r as usize].preempts.is_empty() {
+                        self.live_preemptors.insert(r);
+                        self.dirty = true;
+                    }
                     self.record(Body::Rule {
                         rule: r,
                         handler: 0,
@@ -736,10 +795,16 @@ impl Vm {
             Some(act) => {
                 // The deepest armed handler for the event wins: children of
                 // the entered handlers, from the bottom of the path up.
-                let path = act.path.clone();
-                for depth in (0..path.len()).rev() {
-                    let kids = self.children[r as usize][path[depth] as usize].clone();
-                    for h in kids {
+                let depths = act.path.len();
+                for depth in (0..depths).rev() {
+                    let Some(node) = self.acts[r as usize]
+                        .as_ref()
+                        .and_then(|a| a.path.get(depth).copied())
+                    else {
+                        break;
+                    };
+                    for ki in 0..self.children[r as usize][node as usize].len() {
+                        let h = self.children[r as usize][node as usize][ki];
                         if self.module().rules[r as usize].handlers[h as usize].event != event {
                             continue;
                         }
@@ -795,8 +860,9 @@ impl Vm {
     }
 
     fn apply_ops(&mut self, r: u32) {
-        let ops: Vec<Op> = self.inst.effects.ops.drain(..).collect();
-        for op in ops {
+        let mut ops = std::mem::take(&mut self.scratch_ops);
+        std::mem::swap(&mut ops, &mut self.inst.effects.ops);
+        for op in ops.drain(..) {
             match op {
                 Op::Join(b, args) => self.join(r, b, args),
                 Op::Suspend(b) => self.suspend(r, b),
@@ -817,6 +883,7 @@ impl Vm {
                 }
             }
         }
+        self.scratch_ops = ops;
     }
 
     fn join(&mut self, r: u32, b: u32, args: Vec<Value>) {
@@ -867,6 +934,7 @@ impl Vm {
             holds: false,
             by_rule: false,
         };
+        self.live_behs.insert(b);
         self.requeue(b);
         self.dirty = true;
         self.show(b, Reason::Join { rule: r });
@@ -916,10 +984,9 @@ impl Vm {
         let rule = self.behs[b as usize].rule;
         let m = self.inst.program().module();
         let blocked_by_rule = self
-            .acts
+            .live_preemptors
             .iter()
-            .enumerate()
-            .any(|(ri, a)| a.is_some() && m.rules[ri].preempts.contains(&rule));
+            .any(|&p| m.rules[p as usize].preempts.contains(&rule));
         let free = m.behaviours[b as usize]
             .uses
             .iter()
@@ -944,6 +1011,8 @@ impl Vm {
         }
         beh.live = false;
         beh.ended = state;
+        self.live_behs.remove(&b);
+        let beh = &mut self.behs[b as usize];
         beh.thread = None;
         beh.parked = None;
         beh.frozen = None;
@@ -1080,21 +1149,20 @@ impl Vm {
     /// preempted.
     fn arbitrate(&mut self) {
         self.dirty = false;
-        let m = self.inst.program().module().clone();
+        let program = self.inst.program().clone();
+        let m = program.module();
         let mut preempted_by: BTreeMap<u32, u32> = BTreeMap::new();
-        for (r, act) in self.acts.iter().enumerate() {
-            if act.is_some() {
-                for &p in &m.rules[r].preempts {
-                    preempted_by.entry(p).or_insert(r as u32);
-                }
+        for &r in &self.live_preemptors {
+            for &p in &m.rules[r as usize].preempts {
+                preempted_by.entry(p).or_insert(r);
             }
         }
         let mut order: Vec<(Reverse<u32>, bool, u64, u32)> = self
-            .behs
+            .live_behs
             .iter()
-            .enumerate()
-            .filter(|(_, b)| b.live && !b.suspended)
-            .map(|(i, b)| (Reverse(b.level), !b.holds, b.join_seq, i as u32))
+            .map(|&i| (i, &self.behs[i as usize]))
+            .filter(|(_, b)| !b.suspended)
+            .map(|(i, b)| (Reverse(b.level), !b.holds, b.join_seq, i))
             .collect();
         order.sort_unstable();
         let mut taken = vec![None; self.holder.len()];
@@ -1193,10 +1261,7 @@ impl Vm {
                 self.show(b, Reason::Woke);
             }
             self.drain_host(Some(b));
-            let emitted: Vec<(u32, Vec<Value>)> = self.inst.effects.emitted.drain(..).collect();
-            for (e, a) in emitted {
-                self.emitted.push((e, a, Source::Emit));
-            }
+            self.take_emitted();
             match out {
                 Outcome::Finished(_) => self.end(b, State::Finished, Reason::Finished),
                 Outcome::Wait(us) => {

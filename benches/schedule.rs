@@ -1,0 +1,135 @@
+//! Scheduler costs: event dispatch latency against the number of rules,
+//! and the idle tick against the number of waiting behaviours.
+//! `cargo bench --bench schedule`.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use rpl::{Config, Linker, TickInputs, Value, Vm};
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+fn vm(src: &str) -> Vm {
+    let module = rpl::compile(src, "bench.rpl")
+        .expect("bench program compiles")
+        .module;
+    let program = rpl::verify(module).expect("verifies");
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    Vm::new(program, l, Config::default()).expect("links")
+}
+
+/// `n` rules: `n - 1` on events that never occur, one on the detected
+/// event, joining a behaviour whose first instruction is the measured end.
+fn dispatch_program(n: usize) -> String {
+    let mut s = String::from(
+        "sensor button: bool;\n@Press [button] { when button { fire(); } }\n$React { }\n",
+    );
+    for i in 1..n {
+        s.push_str(&format!(
+            "@Idle{i}; $Idle{i} {{ }} #@Idle{i} {{ join $Idle{i}; }}\n"
+        ));
+    }
+    s.push_str("#@Press { join $React; }\n");
+    s
+}
+
+fn dispatch(c: &mut Criterion) {
+    let mut g = c.benchmark_group("dispatch_latency");
+    for n in [1usize, 100, 10_000] {
+        let mut vm = vm(&dispatch_program(n));
+        let up = TickInputs {
+            sensors: vec![(0, Value::Int(1))],
+            ..TickInputs::default()
+        };
+        let down = TickInputs {
+            sensors: vec![(0, Value::Int(0))],
+            ..TickInputs::default()
+        };
+        vm.tick(&down).expect("tick");
+        // Timed: the tick whose sensor change detects @Press, dispatches the
+        // rule and runs $React to its end.
+        g.bench_function(BenchmarkId::new("rules", n), |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    vm.tick(&down).expect("tick");
+                    let t = Instant::now();
+                    black_box(vm.tick(&up).expect("tick").records.len());
+                    total += t.elapsed();
+                }
+                total
+            })
+        });
+    }
+    g.finish();
+}
+
+fn idle(c: &mut Criterion) {
+    let mut g = c.benchmark_group("idle_tick");
+    for n in [10usize, 1_000, 100_000] {
+        let mut s = String::from("@Go;\n");
+        for i in 0..n {
+            s.push_str(&format!("$W{i} {{ wait 24h; }}\n"));
+        }
+        s.push_str("#@Go {\n");
+        for i in 0..n {
+            s.push_str(&format!("join $W{i};\n"));
+        }
+        s.push_str("}\n");
+        let mut vm = vm(&s);
+        let go = vm.module().event("Go").expect("Go");
+        vm.tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+        let empty = TickInputs::default();
+        g.bench_function(BenchmarkId::new("waiting_behaviours", n), |b| {
+            b.iter(|| black_box(vm.tick(&empty).expect("tick").records.len()))
+        });
+    }
+    g.finish();
+}
+
+fn host_tick(c: &mut Criterion) {
+    let src = include_str!("../examples/elder_assistant.rpl");
+    let mut g = c.benchmark_group("host_tick");
+    let mut vm = vm(src);
+    let empty = TickInputs::default();
+    vm.tick(&TickInputs {
+        sensors: vec![(0, Value::Float(1.0))],
+        ..TickInputs::default()
+    })
+    .expect("tick");
+    g.bench_function("case_study_no_events", |b| {
+        b.iter(|| black_box(vm.tick(&empty).expect("tick").records.len()))
+    });
+    let mut vm = vm_button();
+    let up = TickInputs {
+        sensors: vec![(0, Value::Int(1))],
+        ..TickInputs::default()
+    };
+    let down = TickInputs {
+        sensors: vec![(0, Value::Int(0))],
+        ..TickInputs::default()
+    };
+    g.bench_function("sensor_change_joins_a_behaviour", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                vm.tick(&down).expect("tick");
+                let t = Instant::now();
+                black_box(vm.tick(&up).expect("tick").records.len());
+                total += t.elapsed();
+            }
+            total
+        })
+    });
+    g.finish();
+}
+
+fn vm_button() -> Vm {
+    vm(&dispatch_program(1))
+}
+
+criterion_group!(benches, dispatch, idle, host_tick);
+criterion_main!(benches);

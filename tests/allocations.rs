@@ -1,0 +1,122 @@
+//! Steady-state heap allocations per tick, counted with a counting
+//! allocator. The target: none, for programs that build no strings.
+
+use rpl::{Config, Linker, TickInputs, Value, Vm};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+static TRAP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+thread_local! {
+    /// Only the measuring thread counts: the test harness runs other tests
+    /// on other threads at the same time.
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn counting() -> bool {
+    COUNTING.try_with(|c| c.get()).unwrap_or(false)
+}
+
+// SAFETY: every method forwards to the system allocator with the same
+// arguments, so the `GlobalAlloc` contract holds exactly as it does for
+// `System`; the counter is a relaxed atomic with no other effect.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if counting() {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        if counting() && TRAP.swap(false, Ordering::Relaxed) {
+            eprintln!("{}", std::backtrace::Backtrace::force_capture());
+        }
+        // SAFETY: forwarded unchanged; the caller upholds `alloc`'s contract.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from `alloc` above, i.e. from `System`.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if counting() {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: forwarded unchanged; `ptr` came from `System`.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn vm(src: &str) -> Vm {
+    let module = rpl::compile(src, "alloc.rpl").expect("compiles").module;
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    Vm::new(rpl::verify(module).expect("verifies"), l, Config::default()).expect("links")
+}
+
+/// Allocations over `ticks` ticks after a warm-up.
+fn steady_state(vm: &mut Vm, inputs: impl Fn(u64) -> TickInputs, ticks: u64) -> usize {
+    for t in 0..200 {
+        vm.tick(&inputs(t)).expect("tick");
+    }
+    let all: Vec<TickInputs> = (200..200 + ticks).map(&inputs).collect();
+    if std::env::var_os("RPL_TRAP_ALLOC").is_some() {
+        TRAP.store(true, Ordering::Relaxed);
+    }
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    for i in &all {
+        let _ = vm.tick(i);
+    }
+    COUNTING.with(|c| c.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed) - before
+}
+
+#[test]
+fn the_tick_allocates_nothing_in_steady_state() {
+    // Behaviours that wait, compute and take turns at a resource; a timer;
+    // no strings and no events with values.
+    let src = "var n: int = 0;
+        resource arm;
+        @Go; @Beat every 20ms;
+        $Counter { loop { n += 1; wait 10ms; } }
+        $Worker uses arm { loop { for i in 0..50 { n += i; } wait 30ms; } }
+        #@Go { join $Counter; join $Worker; }
+        #@Beat { }";
+    let mut v = vm(src);
+    let go = v.module().event("Go").expect("Go");
+    let allocs = steady_state(
+        &mut v,
+        |t| TickInputs {
+            events: if t == 0 { vec![(go, vec![])] } else { vec![] },
+            ..TickInputs::default()
+        },
+        1000,
+    );
+    println!("allocations over 1000 ticks: {allocs}");
+    assert_eq!(
+        allocs, 0,
+        "steady-state ticks allocated {allocs} times in 1000 ticks"
+    );
+}
+
+#[test]
+fn idle_ticks_allocate_nothing() {
+    let mut v = vm(include_str!("../examples/elder_assistant.rpl"));
+    let allocs = steady_state(
+        &mut v,
+        |t| TickInputs {
+            sensors: if t == 0 {
+                vec![(0, Value::Float(1.0))]
+            } else {
+                vec![]
+            },
+            ..TickInputs::default()
+        },
+        1000,
+    );
+    assert_eq!(allocs, 0);
+}

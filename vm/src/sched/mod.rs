@@ -599,6 +599,12 @@ impl Vm {
             }
         }
         self.scratch_checks = checks;
+        // A preempting activation that just ended, or a resource freed this
+        // tick, is settled now: at the end of a tick no resource is held
+        // while a higher-level behaviour waits for it.
+        if self.dirty {
+            self.arbitrate();
+        }
         if self.config.tick_stats {
             let s = self.stats;
             self.record(Body::TickStats {

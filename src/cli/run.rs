@@ -264,19 +264,16 @@ pub fn run(args: Args) -> i32 {
     let wall = Instant::now();
     let mut last_progress = Instant::now();
     let (mut events, mut instructions, mut faults) = (0u64, 0u64, 0u64);
+    // The worst tick is the one that ran the most instructions: a
+    // deterministic measure (wall time per tick would cost more to take
+    // than an idle tick does to run).
     let mut worst = (0u64, 0u64);
-    let mut worst_wall = (0u64, 0u128);
     for _ in 0..total {
-        let t0 = Instant::now();
         let report = runner.step();
-        let dt = t0.elapsed().as_nanos();
         let spent = report.stats.instructions + report.stats.bounded_instructions;
         instructions += spent;
         if spent > worst.1 {
             worst = (report.tick, spent);
-        }
-        if dt > worst_wall.1 {
-            worst_wall = (report.tick, dt);
         }
         for r in report.records {
             match r.body {
@@ -324,13 +321,13 @@ pub fn run(args: Args) -> i32 {
     }
     let states: Vec<String> = states.iter().map(|(s, n)| format!("{n} {s}")).collect();
     eprintln!(
-        "summary: {total} ticks ({}), {events} events, {faults} faults, {instructions} instructions; behaviours: {}; worst tick: {} ({} instructions), slowest tick: {} ({} µs); {:.0}x real time",
-        clock(0, (virtual_s * 1e6) as i64),
+        "summary: {total} ticks ({} of virtual time in {:.2} s), {events} events, {faults} faults, {instructions} instructions; behaviours: {}; worst tick: {} at {} ({} instructions); {:.0}x real time",
+        rpl::Value::Int((virtual_s * 1e6) as i64).display(rpl::Type::Duration),
+        secs,
         states.join(", "),
         worst.0,
+        clock(start_us, worst.0 as i64 * period_us),
         worst.1,
-        worst_wall.0,
-        worst_wall.1 / 1000,
         if secs > 0.0 { virtual_s / secs } else { 0.0 }
     );
     EXIT_OK

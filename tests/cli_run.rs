@@ -1,0 +1,210 @@
+//! `rpl run` end to end, and scenario errors.
+
+use std::process::{Command, Output};
+
+fn rpl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run rpl")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("rpl-run-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d.join(name)
+}
+
+#[test]
+fn the_case_study_runs_on_its_scenario() {
+    let trace = tmp("ea.jsonl");
+    let o = rpl(&[
+        "run",
+        "examples/elder_assistant.rpl",
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    // The readable trace: clock, then what happened, in order.
+    let wanted = [
+        "09:00:00.000  @Every9AM  timer",
+        "09:00:00.000  $RemindTakeDrug inactive -> running  (join by Every9AM)",
+        "09:59:10.000  @TrashChecked  detector",
+        "09:59:10.000  $CheckTrash running -> suspended  (suspend by EveryHour)",
+        "09:59:12.000  rule #1 handler 2 @ObstacleDetected: entered",
+        "09:59:15.010  $CheckTrash suspended -> running  (resume by EveryHour)",
+        "$CheckTrash waiting -> preempted  (resource legs)",
+        "13:59:05.000  $CheckTrash waiting -> preempted  (preempted by HelpVoice)",
+    ];
+    let mut rest = &out[..];
+    for w in wanted {
+        let at = rest
+            .find(w)
+            .unwrap_or_else(|| panic!("missing or out of order: {w}\n{out}"));
+        rest = &rest[at + w.len()..];
+    }
+    assert!(err.contains("summary: 2160000 ticks"), "{err}");
+    let jsonl = std::fs::read_to_string(&trace).expect("trace written");
+    for line in jsonl.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).expect("every line is JSON");
+        for k in ["tick", "t_ms", "kind"] {
+            assert!(v.get(k).is_some(), "{line} lacks {k}");
+        }
+    }
+    assert!(jsonl.lines().count() > 100);
+}
+
+#[test]
+fn runs_are_deterministic_and_rplc_runs_like_rpl() {
+    let a = tmp("a.jsonl");
+    let b = tmp("b.jsonl");
+    let module = tmp("ea.rplc");
+    assert_eq!(
+        rpl(&[
+            "build",
+            "examples/elder_assistant.rpl",
+            "-o",
+            module.to_str().expect("utf-8")
+        ])
+        .status
+        .code(),
+        Some(0)
+    );
+    assert_eq!(
+        rpl(&[
+            "run",
+            "examples/elder_assistant.rpl",
+            "--quiet",
+            "--trace",
+            a.to_str().expect("utf-8")
+        ])
+        .status
+        .code(),
+        Some(0)
+    );
+    let o = rpl(&[
+        "run",
+        module.to_str().expect("utf-8"),
+        "--scenario",
+        "examples/elder_assistant.toml",
+        "--quiet",
+        "--trace",
+        b.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(
+        std::fs::read(&a).expect("a"),
+        std::fs::read(&b).expect("b"),
+        "same program, same inputs, same trace"
+    );
+}
+
+#[test]
+fn scenario_errors_name_file_key_and_line() {
+    let cases = [
+        (
+            "[run]\nperiod = \"10ms\"\nspeed = 2\n",
+            "3: `run.speed`: unknown key",
+        ),
+        (
+            "[sensors]\nbatery = 1.0\n",
+            "2: `sensors.batery`: the program has no sensor `batery`",
+        ),
+        (
+            "[sensors]\nbattery = \"full\"\n",
+            "2: `sensors.battery`: expected a float, found string",
+        ),
+        (
+            "[run]\nfor = \"2 hours\"\n",
+            "2: `run.for`: `2 hours` is not a duration",
+        ),
+        (
+            "[run]\nstart = \"25:00\"\n",
+            "2: `run.start`: `25:00` is not a time of day",
+        ),
+        (
+            "\n[[at]]\nt = \"1s\"\nemit = \"Nope\"\n",
+            "2: `at[0].emit`: the program has no event `@Nope`",
+        ),
+        (
+            "[[at]]\nt = \"1s\"\nemit = \"HelpVoice\"\n",
+            "`at[0].args`: `@HelpVoice` carries 1 value(s), 0 given",
+        ),
+        (
+            "[[ramp]]\nsensor = \"obstacle\"\nfrom = 0\nto = 1\nstart = \"0s\"\nend = \"1s\"\n",
+            "only float sensors ramp",
+        ),
+        (
+            "[externs.say]\ntakes = \"1s\"\n",
+            "`externs.say.takes`: `say` is not async",
+        ),
+        (
+            "[externs.fly]\nreturns = true\n",
+            "the program has no extern `fly`",
+        ),
+        ("[run\nperiod = 1\n", "1: not valid TOML"),
+        ("[weather]\nrain = true\n", "`weather`: unknown key"),
+    ];
+    for (i, (text, want)) in cases.iter().enumerate() {
+        let p = tmp(&format!("bad{i}.toml"));
+        std::fs::write(&p, text).expect("write");
+        let o = rpl(&[
+            "run",
+            "examples/elder_assistant.rpl",
+            "--scenario",
+            p.to_str().expect("utf-8"),
+            "--quiet",
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "case {i}: {err}");
+        assert!(
+            err.contains(&format!("bad{i}.toml:")),
+            "case {i} names no file: {err}"
+        );
+        assert!(err.contains(want), "case {i}: expected {want:?} in:\n{err}");
+        assert!(!err.contains("panicked"));
+    }
+}
+
+#[test]
+fn user_errors_exit_with_one_clear_line() {
+    let o = rpl(&["run", "missing.rpl"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = rpl(&["run", "examples/elder_assistant.rpl", "--for", "soon"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--for `soon` is not a duration"));
+    let o = rpl(&[
+        "run",
+        "examples/elder_assistant.rpl",
+        "--ticks",
+        "5",
+        "--for",
+        "1s",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = rpl(&["run", "tests/programs/err/types.rpl"]);
+    assert_eq!(o.status.code(), Some(1));
+}
+
+#[test]
+fn no_scenario_uses_the_defaults() {
+    let o = rpl(&[
+        "run",
+        "tests/programs/ok/rules.rpl",
+        "--ticks",
+        "20",
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("with no scenario: 20 ticks of 10 ms"), "{err}");
+}

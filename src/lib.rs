@@ -13,6 +13,7 @@
 
 pub mod runner;
 pub mod scenario;
+pub mod timeline;
 
 pub use rpl_bytecode::{decode as load, encode, Module, Type, Value};
 pub use rpl_compiler::{

@@ -100,6 +100,17 @@ enum Command {
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
     },
+    /// Draw a JSONL trace as a timeline: one lane per behaviour.
+    Timeline {
+        /// The trace, from `rpl run --trace`.
+        trace: PathBuf,
+        /// Where to write the SVG.
+        #[arg(short, long, default_value = "timeline.svg")]
+        output: PathBuf,
+        /// The clock at tick 0 (HH:MM or HH:MM:SS), for the axis labels.
+        #[arg(long)]
+        start: Option<String>,
+    },
     /// Print a module's tables and code, with source names and lines.
     Disasm {
         /// A `.rplc` module, or a `.rpl` source to compile first.
@@ -129,6 +140,7 @@ pub fn main() -> i32 {
             color,
         } => build::build(&file, output, color),
         Command::Disasm { file } => build::disasm(&file),
+        Command::Timeline { trace, output, start } => timeline(&trace, &output, start.as_deref()),
         Command::Run {
             file,
             scenario,
@@ -149,4 +161,37 @@ pub fn main() -> i32 {
             color,
         }),
     }
+}
+
+fn timeline(trace: &std::path::Path, output: &std::path::Path, start: Option<&str>) -> i32 {
+    let start_ms = match start {
+        Some(s) => match rpl::scenario::parse_time_of_day(s) {
+            Some(us) => Some(us as f64 / 1000.0),
+            None => {
+                eprintln!("error: --start `{s}` is not a time of day (HH:MM or HH:MM:SS)");
+                return EXIT_USAGE;
+            }
+        },
+        None => None,
+    };
+    let text = match std::fs::read_to_string(trace) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: cannot read `{}`: {e}", trace.display());
+            return EXIT_USAGE;
+        }
+    };
+    let svg = match rpl::timeline::render(&text, start_ms) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: `{}` {e}", trace.display());
+            return EXIT_ERRORS;
+        }
+    };
+    if let Err(e) = std::fs::write(output, svg) {
+        eprintln!("error: cannot write `{}`: {e}", output.display());
+        return EXIT_USAGE;
+    }
+    eprintln!("wrote `{}`", output.display());
+    EXIT_OK
 }

@@ -89,7 +89,10 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
                     lanes.push(b.clone());
                 }
                 if let Some((since, state)) = current.remove(&b) {
-                    if t > since {
+                    // Only live states are drawn: a lane is empty while its
+                    // behaviour is inactive, finished, quit or faulted.
+                    let live = matches!(state.as_str(), "running" | "waiting" | "suspended" | "preempted");
+                    if t > since && live {
                         intervals.entry(b.clone()).or_default().push(Interval { from_ms: since, to_ms: t, state });
                     }
                 }
@@ -205,12 +208,12 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
             let _ = writeln!(o, r##"<text x="{:.1}" y="{:.1}" text-anchor="middle" fill="#888888" font-size="10">{}</text>"##, bx + brk / 2.0, axis_y + 28.0, esc(&format!("… {} …", span_text(skipped))));
         }
     }
-    // Events, staggered over three rows so that labels do not collide.
+    // Events, staggered over four rows so that labels collide less.
     for (i, (t, e)) in events.iter().enumerate() {
         let Some(xe) = to_x(*t) else { continue };
         let xe = left + xe;
-        let row = (i % 3) as f64;
-        let ly = 40.0 + row * 14.0;
+        let row = (i % 4) as f64;
+        let ly = 36.0 + row * 12.0;
         let _ = writeln!(o, r##"<line x1="{xe:.1}" y1="{ly}" x2="{xe:.1}" y2="{:.1}" stroke="#3366cc" stroke-width="1" stroke-dasharray="2,2"/>"##, top + lane_h * lanes.len() as f64);
         let _ = writeln!(o, r##"<text x="{:.1}" y="{ly}" fill="#3366cc" font-size="11">@{}<title>@{} at {}</title></text>"##, xe + 2.0, esc(e), esc(e), label(*t));
     }

@@ -11,6 +11,7 @@
 //! assert_eq!(checked.analysis.rules[0].level, 0);
 //! ```
 
+pub mod record;
 pub mod runner;
 pub mod scenario;
 pub mod timeline;

@@ -20,6 +20,12 @@ pub struct Runner {
     ticks: u64,
     /// Inputs the VM refused (never expected: see [`Runner::step`]).
     pub errors: Vec<String>,
+    /// Results of scripted sync externs this tick, in call order.
+    sync_results: std::sync::Arc<std::sync::Mutex<Vec<(u32, Value)>>>,
+    /// The inputs of the last tick, as given to the VM (for recording).
+    pub last_inputs: TickInputs,
+    /// Which externs the scenario scripts: (sync, async) indices.
+    pub scripted: (Vec<u32>, Vec<u32>),
 }
 
 /// The `n`-th scripted result (the last repeats), or the zero value.
@@ -46,19 +52,27 @@ impl Runner {
         let module = program.module().clone();
         let mut linker = Linker::new();
         linker.allow_missing = true;
+        let sync_results = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let mut scripted = (Vec::new(), Vec::new());
         for (&x, script) in &scenario.externs {
             let def = &module.externs[x as usize];
             if def.is_async {
                 linker.async_func(&def.name, &def.params, def.ret);
+                scripted.1.push(x);
             } else {
                 let returns = script.returns.clone();
                 let ret = def.ret;
                 let mut n = 0usize;
+                let log = sync_results.clone();
                 linker.func(&def.name, &def.params, def.ret, move |_| {
                     let v = nth(&returns, n, ret);
                     n += 1;
+                    if let Ok(mut l) = log.lock() {
+                        l.push((x, v.clone()));
+                    }
                     Ok(v)
                 });
+                scripted.0.push(x);
             }
         }
         config.period_us = scenario.period_us;
@@ -76,7 +90,19 @@ impl Runner {
             async_calls: BTreeMap::new(),
             ticks,
             errors: Vec::new(),
+            sync_results,
+            last_inputs: TickInputs::default(),
+            scripted,
         })
+    }
+
+    /// The results scripted sync externs returned in the last tick, in
+    /// call order.
+    pub fn sync_results(&self) -> Vec<(u32, Value)> {
+        self.sync_results
+            .lock()
+            .map(|l| l.clone())
+            .unwrap_or_default()
     }
 
     /// The ticks the scenario asks for.
@@ -119,6 +145,9 @@ impl Runner {
                 .extend(done.into_iter().map(|(ticket, v)| (ticket, Ok(v))));
         }
         let inputs = std::mem::take(&mut self.inputs);
+        if let Ok(mut l) = self.sync_results.lock() {
+            l.clear();
+        }
         // The scenario's inputs were checked against the program when it
         // was parsed, so the VM accepts them; if it ever did not, the tick
         // is reported as an error rather than a crash.
@@ -129,6 +158,7 @@ impl Runner {
                 (Vec::new(), Vec::new())
             }
         };
+        self.last_inputs.clone_from(&inputs);
         self.inputs = inputs;
         self.inputs.clear();
         for call in &calls {

@@ -45,7 +45,10 @@ fn colour(state: &str) -> &'static str {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// `1h02m05s`, `3.5s`.
@@ -76,24 +79,48 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
         if line.trim().is_empty() {
             continue;
         }
-        let bad = |m: &str| TimelineError { line: i + 1, message: m.to_owned() };
+        let bad = |m: &str| TimelineError {
+            line: i + 1,
+            message: m.to_owned(),
+        };
         let r: Json = serde_json::from_str(line).map_err(|e| bad(&format!("not JSON: {e}")))?;
-        let t = r.get("t_ms").and_then(Json::as_f64).ok_or_else(|| bad("no `t_ms`"))?;
-        let kind = r.get("kind").and_then(Json::as_str).ok_or_else(|| bad("no `kind`"))?;
+        let t = r
+            .get("t_ms")
+            .and_then(Json::as_f64)
+            .ok_or_else(|| bad("no `t_ms`"))?;
+        let kind = r
+            .get("kind")
+            .and_then(Json::as_str)
+            .ok_or_else(|| bad("no `kind`"))?;
         end = end.max(t);
         match kind {
             "state" => {
-                let b = r.get("behaviour").and_then(Json::as_str).ok_or_else(|| bad("a state record without `behaviour`"))?.to_owned();
-                let to = r.get("to").and_then(Json::as_str).ok_or_else(|| bad("a state record without `to`"))?.to_owned();
+                let b = r
+                    .get("behaviour")
+                    .and_then(Json::as_str)
+                    .ok_or_else(|| bad("a state record without `behaviour`"))?
+                    .to_owned();
+                let to = r
+                    .get("to")
+                    .and_then(Json::as_str)
+                    .ok_or_else(|| bad("a state record without `to`"))?
+                    .to_owned();
                 if !lanes.contains(&b) {
                     lanes.push(b.clone());
                 }
                 if let Some((since, state)) = current.remove(&b) {
                     // Only live states are drawn: a lane is empty while its
                     // behaviour is inactive, finished, quit or faulted.
-                    let live = matches!(state.as_str(), "running" | "waiting" | "suspended" | "preempted");
+                    let live = matches!(
+                        state.as_str(),
+                        "running" | "waiting" | "suspended" | "preempted"
+                    );
                     if t > since && live {
-                        intervals.entry(b.clone()).or_default().push(Interval { from_ms: since, to_ms: t, state });
+                        intervals.entry(b.clone()).or_default().push(Interval {
+                            from_ms: since,
+                            to_ms: t,
+                            state,
+                        });
                     }
                 }
                 current.insert(b, (t, to));
@@ -108,10 +135,17 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
         }
     }
     for (b, (since, state)) in current {
-        let live = matches!(state.as_str(), "running" | "waiting" | "suspended" | "preempted");
+        let live = matches!(
+            state.as_str(),
+            "running" | "waiting" | "suspended" | "preempted"
+        );
         let to = if live { end.max(since + 1.0) } else { since };
         if to > since {
-            intervals.entry(b).or_default().push(Interval { from_ms: since, to_ms: to, state });
+            intervals.entry(b).or_default().push(Interval {
+                from_ms: since,
+                to_ms: to,
+                state,
+            });
         }
     }
     times.sort_by(f64::total_cmp);
@@ -145,7 +179,11 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
     }
     let plot_w = x - brk;
     let to_x = |t: f64| -> Option<f64> {
-        windows.iter().zip(&xs).find(|(w, _)| t >= w.0 && t <= w.1).map(|(_, (x0, s, w0))| x0 + (t - w0) * s)
+        windows
+            .iter()
+            .zip(&xs)
+            .find(|(w, _)| t >= w.0 && t <= w.1)
+            .map(|(_, (x0, s, w0))| x0 + (t - w0) * s)
     };
     let left = 170.0;
     let lane_h = 26.0;
@@ -153,19 +191,45 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
     let height = top + lane_h * lanes.len() as f64 + 70.0;
     let width = left + plot_w + 30.0;
     let mut o = String::new();
-    let _ = writeln!(o, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="Helvetica, Arial, sans-serif" font-size="12">"#);
+    let _ = writeln!(
+        o,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="Helvetica, Arial, sans-serif" font-size="12">"#
+    );
     let _ = writeln!(o, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(o, r#"<text x="10" y="20" font-size="15" font-weight="bold">RPL timeline</text>"#);
+    let _ = writeln!(
+        o,
+        r#"<text x="10" y="20" font-size="15" font-weight="bold">RPL timeline</text>"#
+    );
     // Legend.
-    for (i, s) in ["running", "waiting", "suspended", "preempted", "faulted"].iter().enumerate() {
+    for (i, s) in ["running", "waiting", "suspended", "preempted", "faulted"]
+        .iter()
+        .enumerate()
+    {
         let lx = 170.0 + i as f64 * 110.0;
-        let _ = writeln!(o, r#"<rect x="{lx}" y="10" width="14" height="12" fill="{}"/><text x="{}" y="21">{s}</text>"#, colour(s), lx + 18.0);
+        let _ = writeln!(
+            o,
+            r#"<rect x="{lx}" y="10" width="14" height="12" fill="{}"/><text x="{}" y="21">{s}</text>"#,
+            colour(s),
+            lx + 18.0
+        );
     }
     // Lanes.
     for (i, b) in lanes.iter().enumerate() {
         let y = top + i as f64 * lane_h;
-        let _ = writeln!(o, r##"<text x="{}" y="{}" text-anchor="end">${}</text>"##, left - 8.0, y + 16.0, esc(b));
-        let _ = writeln!(o, r##"<line x1="{left}" y1="{}" x2="{}" y2="{}" stroke="#eeeeee"/>"##, y + lane_h, left + plot_w, y + lane_h);
+        let _ = writeln!(
+            o,
+            r##"<text x="{}" y="{}" text-anchor="end">${}</text>"##,
+            left - 8.0,
+            y + 16.0,
+            esc(b)
+        );
+        let _ = writeln!(
+            o,
+            r##"<line x1="{left}" y1="{}" x2="{}" y2="{}" stroke="#eeeeee"/>"##,
+            y + lane_h,
+            left + plot_w,
+            y + lane_h
+        );
         for iv in intervals.get(b).map(Vec::as_slice).unwrap_or(&[]) {
             // Clip each interval to the windows it crosses.
             for (w, (x0, s, w0)) in windows.iter().zip(&xs) {
@@ -200,12 +264,29 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
     };
     for (k, (w, (x0, _, _))) in windows.iter().zip(&xs).enumerate() {
         let xa = left + x0;
-        let _ = writeln!(o, r##"<text x="{xa:.1}" y="{:.1}" fill="#555555">{}</text>"##, axis_y + 14.0, label(w.0));
+        let _ = writeln!(
+            o,
+            r##"<text x="{xa:.1}" y="{:.1}" fill="#555555">{}</text>"##,
+            axis_y + 14.0,
+            label(w.0)
+        );
         if k + 1 < windows.len() {
             let bx = xa + (w.1 - w.0) * xs[k].1;
             let skipped = windows[k + 1].0 - w.1;
-            let _ = writeln!(o, r##"<rect x="{:.1}" y="{}" width="{brk}" height="{:.1}" fill="#f6f6f6"/>"##, bx, top - 10.0, lane_h * lanes.len() as f64 + 10.0);
-            let _ = writeln!(o, r##"<text x="{:.1}" y="{:.1}" text-anchor="middle" fill="#888888" font-size="10">{}</text>"##, bx + brk / 2.0, axis_y + 28.0, esc(&format!("… {} …", span_text(skipped))));
+            let _ = writeln!(
+                o,
+                r##"<rect x="{:.1}" y="{}" width="{brk}" height="{:.1}" fill="#f6f6f6"/>"##,
+                bx,
+                top - 10.0,
+                lane_h * lanes.len() as f64 + 10.0
+            );
+            let _ = writeln!(
+                o,
+                r##"<text x="{:.1}" y="{:.1}" text-anchor="middle" fill="#888888" font-size="10">{}</text>"##,
+                bx + brk / 2.0,
+                axis_y + 28.0,
+                esc(&format!("… {} …", span_text(skipped)))
+            );
         }
     }
     // Events, staggered over four rows so that labels collide less.
@@ -214,8 +295,19 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
         let xe = left + xe;
         let row = (i % 4) as f64;
         let ly = 36.0 + row * 12.0;
-        let _ = writeln!(o, r##"<line x1="{xe:.1}" y1="{ly}" x2="{xe:.1}" y2="{:.1}" stroke="#3366cc" stroke-width="1" stroke-dasharray="2,2"/>"##, top + lane_h * lanes.len() as f64);
-        let _ = writeln!(o, r##"<text x="{:.1}" y="{ly}" fill="#3366cc" font-size="11">@{}<title>@{} at {}</title></text>"##, xe + 2.0, esc(e), esc(e), label(*t));
+        let _ = writeln!(
+            o,
+            r##"<line x1="{xe:.1}" y1="{ly}" x2="{xe:.1}" y2="{:.1}" stroke="#3366cc" stroke-width="1" stroke-dasharray="2,2"/>"##,
+            top + lane_h * lanes.len() as f64
+        );
+        let _ = writeln!(
+            o,
+            r##"<text x="{:.1}" y="{ly}" fill="#3366cc" font-size="11">@{}<title>@{} at {}</title></text>"##,
+            xe + 2.0,
+            esc(e),
+            esc(e),
+            label(*t)
+        );
     }
     o.push_str("</svg>\n");
     Ok(o)

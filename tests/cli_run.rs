@@ -208,3 +208,48 @@ fn no_scenario_uses_the_defaults() {
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(err.contains("with no scenario: 20 ticks of 10 ms"), "{err}");
 }
+
+#[test]
+fn a_record_replays_identically_and_a_tampered_one_diverges() {
+    let rec = tmp("ea.rec");
+    let o = rpl(&[
+        "run",
+        "examples/elder_assistant.rpl",
+        "--quiet",
+        "--for",
+        "70min",
+        "--record",
+        rec.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("replay identical: 420000 ticks"), "{err}");
+    // The trash the camera saw at 09:59:10 is gone from the recorded inputs.
+    let text = std::fs::read_to_string(&rec).expect("read");
+    let tampered = text.replacen(
+        r#""sensors":[[2,{"i":1}]]"#,
+        r#""sensors":[[2,{"i":0}]]"#,
+        1,
+    );
+    assert_ne!(text, tampered, "the record holds the trash sensor change");
+    let bad = tmp("tampered.rec");
+    std::fs::write(&bad, tampered).expect("write");
+    let o = rpl(&["replay", bad.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("the replay diverges at tick 361000"), "{err}");
+    assert!(
+        err.contains("TrashChecked"),
+        "the first divergence is the missing event: {err}"
+    );
+    let o = rpl(&["replay", "examples/elder_assistant.toml"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("line 1: not JSON"));
+}

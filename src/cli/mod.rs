@@ -96,9 +96,21 @@ enum Command {
         /// Add a `tick_stats` record per tick to the JSONL trace.
         #[arg(long)]
         tick_stats: bool,
+        /// Record every tick's inputs and the trace here, for `rpl replay`.
+        #[arg(long)]
+        record: Option<PathBuf>,
         /// When to use colour.
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
+    },
+    /// Re-run a record made with `rpl run --record` and check that the
+    /// trace is identical.
+    Replay {
+        /// The record file.
+        record: PathBuf,
+        /// The program (default: the one the record names).
+        #[arg(long)]
+        program: Option<PathBuf>,
     },
     /// Draw a JSONL trace as a timeline: one lane per behaviour.
     Timeline {
@@ -140,7 +152,11 @@ pub fn main() -> i32 {
             color,
         } => build::build(&file, output, color),
         Command::Disasm { file } => build::disasm(&file),
-        Command::Timeline { trace, output, start } => timeline(&trace, &output, start.as_deref()),
+        Command::Timeline {
+            trace,
+            output,
+            start,
+        } => timeline(&trace, &output, start.as_deref()),
         Command::Run {
             file,
             scenario,
@@ -149,6 +165,7 @@ pub fn main() -> i32 {
             trace,
             quiet,
             tick_stats,
+            record,
             color,
         } => run::run(run::Args {
             file,
@@ -158,8 +175,10 @@ pub fn main() -> i32 {
             trace,
             quiet,
             tick_stats,
+            record,
             color,
         }),
+        Command::Replay { record, program } => run::replay(&record, program.as_deref()),
     }
 }
 

@@ -20,6 +20,7 @@ pub struct Args {
     pub trace: Option<PathBuf>,
     pub quiet: bool,
     pub tick_stats: bool,
+    pub record: Option<PathBuf>,
     pub color: Color,
 }
 
@@ -236,6 +237,29 @@ pub fn run(args: Args) -> i32 {
         },
         None => None,
     };
+    let mut record = match &args.record {
+        Some(p) => match std::fs::File::create(p) {
+            Ok(f) => {
+                let mut w = BufWriter::new(f);
+                let h = rpl::record::header(
+                    &args.file.display().to_string(),
+                    runner.vm.config(),
+                    runner.ticks(),
+                    &runner.scripted,
+                );
+                if writeln!(w, "{h}").is_err() {
+                    eprintln!("error: cannot write `{}`", p.display());
+                    return EXIT_USAGE;
+                }
+                Some(w)
+            }
+            Err(e) => {
+                eprintln!("error: cannot write `{}`: {e}", p.display());
+                return EXIT_USAGE;
+            }
+        },
+        None => None,
+    };
     let style = Style {
         on: match args.color {
             Color::Always => true,
@@ -275,6 +299,23 @@ pub fn run(args: Args) -> i32 {
         if spent > worst.1 {
             worst = (report.tick, spent);
         }
+        let tick = report.tick;
+        if let Some(w) = record.as_mut() {
+            let mut ok = true;
+            if let Some(line) =
+                rpl::record::inputs_line(tick, &runner.last_inputs, &runner.sync_results())
+            {
+                ok &= writeln!(w, "{line}").is_ok();
+            }
+            for r in runner.vm.last_report().records {
+                ok &= writeln!(w, "{}", rpl::record::out_line(tick, &r.to_json(&module))).is_ok();
+            }
+            if !ok {
+                eprintln!("error: cannot write the record");
+                return EXIT_USAGE;
+            }
+        }
+        let report = runner.vm.last_report();
         for r in report.records {
             match r.body {
                 Body::Event { .. } => events += 1,
@@ -304,6 +345,12 @@ pub fn run(args: Args) -> i32 {
         }
     }
     let _ = out.flush();
+    if let Some(mut w) = record {
+        if w.flush().is_err() {
+            eprintln!("error: cannot write the record");
+            return EXIT_USAGE;
+        }
+    }
     if let Some(mut t) = trace {
         if t.flush().is_err() {
             eprintln!("error: cannot write the trace");
@@ -331,4 +378,38 @@ pub fn run(args: Args) -> i32 {
         if secs > 0.0 { virtual_s / secs } else { 0.0 }
     );
     EXIT_OK
+}
+
+pub fn replay(path: &Path, program: Option<&Path>) -> i32 {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: cannot read `{}`: {e}", path.display());
+            return EXIT_USAGE;
+        }
+    };
+    let rec = match rpl::record::Record::parse(&text) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: `{}` {e}", path.display());
+            return EXIT_ERRORS;
+        }
+    };
+    let file = program
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from(&rec.program));
+    let verified = match load_program(&file, Color::Auto) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    match rec.replay(verified) {
+        Ok((ticks, records)) => {
+            eprintln!("replay identical: {ticks} ticks, {records} trace records");
+            EXIT_OK
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            EXIT_ERRORS
+        }
+    }
 }

@@ -1,0 +1,336 @@
+//! Record and replay.
+//!
+//! A record is a JSON Lines file: a header naming the program and the run's
+//! configuration; for every tick with inputs, what the host gave the VM
+//! (sensor values, injected events, async completions) and what scripted
+//! sync externs returned; and every trace record the run produced. Replay
+//! feeds the same inputs to a fresh VM and checks that the trace is the
+//! same, record for record, reporting the first divergence.
+
+use rpl_bytecode::Value;
+use rpl_vm::{Config, LinkError, Linker, TickInputs, Verified, Vm};
+use serde_json::{json, Value as Json};
+use std::collections::{BTreeMap, VecDeque};
+use std::fmt;
+use std::sync::{Arc, Mutex};
+
+/// The record format version.
+pub const FORMAT: u64 = 1;
+
+/// A value with its kind, exactly (floats by their bits).
+pub fn value_json(v: &Value) -> Json {
+    match v {
+        Value::Int(i) => json!({ "i": i }),
+        Value::Float(x) => json!({ "f": x.to_bits() }),
+        Value::Str(s) => json!({ "s": s.as_str() }),
+    }
+}
+
+fn json_value(j: &Json) -> Option<Value> {
+    if let Some(i) = j.get("i").and_then(Json::as_i64) {
+        return Some(Value::Int(i));
+    }
+    if let Some(b) = j.get("f").and_then(Json::as_u64) {
+        return Some(Value::Float(f64::from_bits(b)));
+    }
+    j.get("s").and_then(Json::as_str).map(Value::from)
+}
+
+/// The header line.
+pub fn header(
+    program: &str,
+    config: &Config,
+    ticks: u64,
+    scripted: &(Vec<u32>, Vec<u32>),
+) -> String {
+    json!({
+        "kind": "rpl-record",
+        "format": FORMAT,
+        "program": program,
+        "period_us": config.period_us,
+        "start_us": config.start_us,
+        "slice": config.slice,
+        "budget": config.budget,
+        "ticks": ticks,
+        "sync_externs": scripted.0,
+        "async_externs": scripted.1,
+    })
+    .to_string()
+}
+
+/// The inputs line of one tick, or `None` if it had none.
+pub fn inputs_line(tick: u64, inputs: &TickInputs, sync: &[(u32, Value)]) -> Option<String> {
+    if inputs.sensors.is_empty()
+        && inputs.events.is_empty()
+        && inputs.completions.is_empty()
+        && sync.is_empty()
+    {
+        return None;
+    }
+    let completions: Vec<Json> = inputs
+        .completions
+        .iter()
+        .map(|(t, r)| match r {
+            Ok(v) => json!([t, value_json(v)]),
+            Err(e) => json!([t, { "error": e }]),
+        })
+        .collect();
+    Some(
+        json!({
+            "kind": "inputs",
+            "tick": tick,
+            "sensors": inputs.sensors.iter().map(|(s, v)| json!([s, value_json(v)])).collect::<Vec<_>>(),
+            "events": inputs.events.iter().map(|(e, a)| json!([e, a.iter().map(value_json).collect::<Vec<_>>()])).collect::<Vec<_>>(),
+            "completions": completions,
+            "sync": sync.iter().map(|(x, v)| json!([x, value_json(v)])).collect::<Vec<_>>(),
+        })
+        .to_string(),
+    )
+}
+
+/// One trace record of the recorded run.
+pub fn out_line(tick: u64, record_json: &str) -> String {
+    json!({ "kind": "out", "tick": tick, "record": record_json }).to_string()
+}
+
+/// A record read back.
+pub struct Record {
+    pub program: String,
+    pub config: Config,
+    pub ticks: u64,
+    sync_externs: Vec<u32>,
+    async_externs: Vec<u32>,
+    inputs: BTreeMap<u64, (TickInputs, Vec<(u32, Value)>)>,
+    outs: Vec<(u64, String)>,
+}
+
+/// A problem with a record file, or a replay that diverged.
+#[derive(Debug, PartialEq, Eq)]
+pub enum ReplayError {
+    /// The file is not a record: line and message.
+    Format(usize, String),
+    /// The program does not link as it did.
+    Link(String),
+    /// The replayed trace differs.
+    Diverged {
+        tick: u64,
+        index: usize,
+        recorded: Option<String>,
+        replayed: Option<String>,
+    },
+}
+
+impl fmt::Display for ReplayError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ReplayError::Format(line, m) => write!(f, "line {line}: {m}"),
+            ReplayError::Link(m) => write!(f, "{m}"),
+            ReplayError::Diverged {
+                tick,
+                index,
+                recorded,
+                replayed,
+            } => {
+                write!(f, "the replay diverges at tick {tick} (trace record {index}):\n  recorded: {}\n  replayed: {}", recorded.as_deref().unwrap_or("(nothing)"), replayed.as_deref().unwrap_or("(nothing)"))
+            }
+        }
+    }
+}
+
+impl Record {
+    /// Parses a record file.
+    ///
+    /// # Errors
+    /// The first line that is not what the format says.
+    pub fn parse(text: &str) -> Result<Record, ReplayError> {
+        let mut lines = text.lines().enumerate();
+        let bad = |n: usize, m: &str| ReplayError::Format(n + 1, m.to_owned());
+        let (_, first) = lines.next().ok_or_else(|| bad(0, "empty file"))?;
+        let h: Json = serde_json::from_str(first).map_err(|e| bad(0, &format!("not JSON: {e}")))?;
+        if h.get("kind").and_then(Json::as_str) != Some("rpl-record") {
+            return Err(bad(
+                0,
+                "not an RPL record (the first line must be its header)",
+            ));
+        }
+        if h.get("format").and_then(Json::as_u64) != Some(FORMAT) {
+            return Err(bad(
+                0,
+                &format!("unsupported record format (this build reads format {FORMAT})"),
+            ));
+        }
+        let num = |k: &str| {
+            h.get(k)
+                .and_then(Json::as_i64)
+                .ok_or_else(|| bad(0, &format!("header lacks `{k}`")))
+        };
+        let ids = |k: &str| -> Result<Vec<u32>, ReplayError> {
+            h.get(k)
+                .and_then(Json::as_array)
+                .ok_or_else(|| bad(0, &format!("header lacks `{k}`")))?
+                .iter()
+                .map(|x| x.as_u64().map(|x| x as u32).ok_or_else(|| bad(0, k)))
+                .collect()
+        };
+        let config = Config {
+            period_us: num("period_us")?,
+            start_us: num("start_us")?,
+            slice: num("slice")? as u64,
+            budget: num("budget")? as u64,
+            ..Config::default()
+        };
+        let mut rec = Record {
+            program: h
+                .get("program")
+                .and_then(Json::as_str)
+                .unwrap_or("")
+                .to_owned(),
+            ticks: num("ticks")? as u64,
+            sync_externs: ids("sync_externs")?,
+            async_externs: ids("async_externs")?,
+            config,
+            inputs: BTreeMap::new(),
+            outs: Vec::new(),
+        };
+        for (n, line) in lines {
+            if line.trim().is_empty() {
+                continue;
+            }
+            let j: Json =
+                serde_json::from_str(line).map_err(|e| bad(n, &format!("not JSON: {e}")))?;
+            let tick = j
+                .get("tick")
+                .and_then(Json::as_u64)
+                .ok_or_else(|| bad(n, "no `tick`"))?;
+            match j.get("kind").and_then(Json::as_str) {
+                Some("out") => rec.outs.push((
+                    tick,
+                    j.get("record")
+                        .and_then(Json::as_str)
+                        .ok_or_else(|| bad(n, "no `record`"))?
+                        .to_owned(),
+                )),
+                Some("inputs") => {
+                    let arr = |k: &str| {
+                        j.get(k)
+                            .and_then(Json::as_array)
+                            .cloned()
+                            .unwrap_or_default()
+                    };
+                    let pair = |p: &Json| -> Option<(u64, Json)> {
+                        Some((p.get(0)?.as_u64()?, p.get(1)?.clone()))
+                    };
+                    let mut inputs = TickInputs::default();
+                    for p in arr("sensors") {
+                        let (s, v) = pair(&p).ok_or_else(|| bad(n, "bad sensor entry"))?;
+                        inputs
+                            .sensors
+                            .push((s as u32, json_value(&v).ok_or_else(|| bad(n, "bad value"))?));
+                    }
+                    for p in arr("events") {
+                        let (e, args) = pair(&p).ok_or_else(|| bad(n, "bad event entry"))?;
+                        let args = args
+                            .as_array()
+                            .ok_or_else(|| bad(n, "bad event arguments"))?
+                            .iter()
+                            .map(json_value)
+                            .collect::<Option<Vec<_>>>()
+                            .ok_or_else(|| bad(n, "bad value"))?;
+                        inputs.events.push((e as u32, args));
+                    }
+                    for p in arr("completions") {
+                        let (t, v) = pair(&p).ok_or_else(|| bad(n, "bad completion entry"))?;
+                        let r = match v.get("error").and_then(Json::as_str) {
+                            Some(e) => Err(e.to_owned()),
+                            None => Ok(json_value(&v).ok_or_else(|| bad(n, "bad value"))?),
+                        };
+                        inputs.completions.push((t, r));
+                    }
+                    let mut sync = Vec::new();
+                    for p in arr("sync") {
+                        let (x, v) = pair(&p).ok_or_else(|| bad(n, "bad extern result"))?;
+                        sync.push((x as u32, json_value(&v).ok_or_else(|| bad(n, "bad value"))?));
+                    }
+                    rec.inputs.insert(tick, (inputs, sync));
+                }
+                _ => return Err(bad(n, "unknown line kind")),
+            }
+        }
+        Ok(rec)
+    }
+
+    /// Re-runs the record on `program` and compares the traces.
+    ///
+    /// # Errors
+    /// The first divergence, or a program that does not link as it did.
+    pub fn replay(&self, program: Verified) -> Result<(u64, usize), ReplayError> {
+        let module = program.module().clone();
+        let queue: Arc<Mutex<VecDeque<(u32, Value)>>> = Arc::new(Mutex::new(VecDeque::new()));
+        let mut linker = Linker::new();
+        linker.allow_missing = true;
+        for &x in &self.async_externs {
+            let d = module
+                .externs
+                .get(x as usize)
+                .ok_or_else(|| ReplayError::Link(format!("the program has no extern {x}")))?;
+            linker.async_func(&d.name, &d.params, d.ret);
+        }
+        for &x in &self.sync_externs {
+            let d = module
+                .externs
+                .get(x as usize)
+                .ok_or_else(|| ReplayError::Link(format!("the program has no extern {x}")))?;
+            let q = queue.clone();
+            let ret = d.ret;
+            linker.func(&d.name, &d.params, d.ret, move |_| {
+                let next = q.lock().ok().and_then(|mut q| q.pop_front());
+                Ok(match next {
+                    Some((ext, v)) if ext == x => v,
+                    _ => Value::zero(ret),
+                })
+            });
+        }
+        let mut vm = Vm::new(program, linker, self.config.clone())
+            .map_err(|e: LinkError| ReplayError::Link(e.to_string()))?;
+        let empty = (TickInputs::default(), Vec::new());
+        let mut index = 0usize;
+        for tick in 0..self.ticks {
+            let (inputs, sync) = self.inputs.get(&tick).unwrap_or(&empty);
+            if let Ok(mut q) = queue.lock() {
+                q.clear();
+                q.extend(sync.iter().cloned());
+            }
+            let report = vm.tick(inputs).map_err(|e| ReplayError::Diverged {
+                tick,
+                index,
+                recorded: None,
+                replayed: Some(format!("the VM refused the recorded inputs: {e}")),
+            })?;
+            for r in report.records {
+                let line = r.to_json(&module);
+                match self.outs.get(index) {
+                    Some((t, rec)) if *t == tick && *rec == line => {}
+                    other => {
+                        return Err(ReplayError::Diverged {
+                            tick,
+                            index,
+                            recorded: other.map(|o| o.1.clone()),
+                            replayed: Some(line),
+                        });
+                    }
+                }
+                index += 1;
+            }
+        }
+        if index != self.outs.len() {
+            let (tick, rec) = &self.outs[index];
+            return Err(ReplayError::Diverged {
+                tick: *tick,
+                index,
+                recorded: Some(rec.clone()),
+                replayed: None,
+            });
+        }
+        Ok((self.ticks, index))
+    }
+}

@@ -13,6 +13,7 @@
 
 pub mod record;
 pub mod runner;
+pub mod runtime;
 pub mod scenario;
 pub mod timeline;
 

@@ -427,9 +427,18 @@ impl Vm {
         });
     }
 
+    /// The current value of sensor `s`.
+    pub fn sensor(&self, s: u32) -> Option<&Value> {
+        self.inst.sensors.get(s as usize)
+    }
+
     /// Checks the host's inputs before anything of them is applied, so
-    /// that a bad tick changes nothing and loses nothing.
-    fn check_inputs(&self, inputs: &TickInputs) -> Result<(), HostError> {
+    /// that a bad tick changes nothing and loses nothing. `tick` runs this
+    /// first; hosts may call it to sort good inputs from bad ones.
+    ///
+    /// # Errors
+    /// The first input that does not fit the program.
+    pub fn check_inputs(&self, inputs: &TickInputs) -> Result<(), HostError> {
         let m = self.module();
         for (s, v) in &inputs.sensors {
             let Some(def) = m.sensors.get(*s as usize) else {

@@ -1,0 +1,113 @@
+//! The real-time runtime: inputs from another thread, clean shutdown.
+
+use rpl::runtime::{Input, Runtime};
+use rpl::{Config, Linker, Value, Vm};
+use std::time::Duration;
+
+const SRC: &str = "sensor button: bool;
+    @Press [button] { when button { fire(); } }
+    @Ping (n: int);
+    $React { }
+    #@Press { join $React; }";
+
+fn vm() -> Vm {
+    let module = rpl::compile(SRC, "rt.rpl").expect("compiles").module;
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    Vm::new(
+        rpl::verify(module).expect("verifies"),
+        l,
+        Config {
+            period_us: 2_000,
+            ..Config::default()
+        },
+    )
+    .expect("links")
+}
+
+#[test]
+fn an_input_from_another_thread_takes_effect_on_the_next_tick() {
+    let rt = Runtime::spawn(vm(), Duration::from_millis(20));
+    let m = rpl::compile(SRC, "rt.rpl").expect("compiles").module;
+    // Wait for a few ticks, take the latest, then press from another thread.
+    let mut last = 0;
+    for _ in 0..3 {
+        last = rt
+            .outputs()
+            .recv_timeout(Duration::from_secs(5))
+            .expect("ticking")
+            .tick;
+    }
+    while let Ok(out) = rt.outputs().try_recv() {
+        last = out.tick;
+    }
+    let inputs = rt.inputs();
+    std::thread::spawn(move || assert!(inputs.send(Input::Sensor(0, Value::Int(1)))))
+        .join()
+        .expect("sender");
+    let mut seen = None;
+    for _ in 0..50 {
+        let out = rt
+            .outputs()
+            .recv_timeout(Duration::from_secs(5))
+            .expect("ticking");
+        if out
+            .records
+            .iter()
+            .any(|r| r.to_json(&m).contains("\"event\":\"Press\""))
+        {
+            seen = Some(out.tick);
+            break;
+        }
+    }
+    let seen = seen.expect("the press was detected");
+    // Tick `last + 1` takes it unless it had already begun (it drains the
+    // channel when it starts); then `last + 2` does.
+    assert!(
+        seen == last + 1 || seen == last + 2,
+        "sent after tick {last}, seen at {seen}"
+    );
+    let stats = rt.stats();
+    assert!(stats.ticks >= 4);
+    assert!(stats.lateness_p50 <= stats.lateness_p99 && stats.lateness_p99 <= stats.lateness_max);
+    let (vm, _) = rt.shutdown();
+    assert_eq!(
+        vm.expect("the VM comes back").sensor(0),
+        Some(&Value::Int(1))
+    );
+}
+
+#[test]
+fn shutdown_loses_nothing_the_host_sent() {
+    let rt = Runtime::spawn(vm(), Duration::from_millis(5));
+    let m = rpl::compile(SRC, "rt.rpl").expect("compiles").module;
+    let ping = m.event("Ping").expect("Ping");
+    let inputs = rt.inputs();
+    for n in 0..200 {
+        assert!(inputs.send(Input::Event(ping, vec![Value::Int(n)])));
+    }
+    // Host misuse is reported, not fatal, and does not take the rest down.
+    assert!(inputs.send(Input::Event(ping, vec![Value::from("not an int")])));
+    assert!(inputs.send(Input::Sensor(99, Value::Int(1))));
+    let outputs = rt.outputs().clone();
+    let (vm, stats) = rt.shutdown();
+    assert!(vm.is_some());
+    let mut pings = Vec::new();
+    let mut refused = 0;
+    while let Ok(out) = outputs.try_recv() {
+        refused += out.refused.len();
+        for r in &out.records {
+            let j = r.to_json(&m);
+            if j.contains("\"event\":\"Ping\"") {
+                pings.push(j);
+            }
+        }
+    }
+    assert_eq!(pings.len(), 200, "every injected event was dispatched");
+    assert_eq!(refused, 2);
+    assert!(stats.ticks >= 1);
+    assert!(
+        pings[0].contains("\"args\":[0]") && pings[199].contains("\"args\":[199]"),
+        "in arrival order"
+    );
+}

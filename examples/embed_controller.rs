@@ -68,9 +68,7 @@ fn main() {
         Ok(Value::Int(0))
     });
     linker.func("dispense_pill", &[], Type::Unit, |_| Ok(Value::Int(0)));
-    for name in ["walk_to"] {
-        linker.async_func(name, &[Type::Float, Type::Float], Type::Bool);
-    }
+    linker.async_func("walk_to", &[Type::Float, Type::Float], Type::Bool);
     for name in ["pick_up", "sidestep", "dock", "call_family"] {
         linker.async_func(name, &[], Type::Bool);
     }

@@ -151,3 +151,125 @@ proptest! {
         prop_assert_eq!(whole, sliced);
     }
 }
+
+// ---------------------------------------------------------------- differential
+
+/// What the reference evaluator says a program does.
+#[derive(Debug, PartialEq)]
+enum RefResult {
+    Value(i64),
+    Fault(&'static str),
+}
+
+type Ev<T> = Result<T, &'static str>;
+
+/// A reference evaluator for the generated language, written from
+/// `spec/semantics.md` (checked 64-bit integers, left-to-right evaluation,
+/// `i64::MIN % -1 == 0`), independent of the compiler and the VM.
+struct Reference {
+    a: i64,
+    b: i64,
+    v: [i64; 3],
+}
+
+impl Reference {
+    fn helper(x: i64) -> Ev<i64> {
+        if x > 1000 {
+            Ok(x / 7)
+        } else {
+            x.checked_mul(3)
+                .and_then(|y| y.checked_sub(1))
+                .ok_or("overflow")
+        }
+    }
+
+    fn eval(&self, e: &E) -> Ev<i64> {
+        Ok(match e {
+            E::A => self.a,
+            E::B => self.b,
+            E::Var(i) => self.v[*i as usize],
+            E::Lit(n) => *n as i64,
+            E::Call(x) => Self::helper(self.eval(x)?)?,
+            E::Bin(op, x, y) => {
+                let (l, r) = (self.eval(x)?, self.eval(y)?);
+                match *op {
+                    "+" => l.checked_add(r).ok_or("overflow")?,
+                    "-" => l.checked_sub(r).ok_or("overflow")?,
+                    "*" => l.checked_mul(r).ok_or("overflow")?,
+                    "/" if r == 0 => return Err("division by zero"),
+                    "/" => l.checked_div(r).ok_or("overflow")?,
+                    "%" if r == 0 => return Err("division by zero"),
+                    _ => l.wrapping_rem(r),
+                }
+            }
+        })
+    }
+
+    fn run(&mut self, body: &[S], ret: &E) -> RefResult {
+        let r: Ev<i64> = (|| {
+            for st in body {
+                match st {
+                    S::Set(v, e) => self.v[*v as usize] = self.eval(e)?,
+                    S::If(a, b, v, e) => {
+                        if self.eval(a)? < self.eval(b)? {
+                            self.v[*v as usize] = self.eval(e)?;
+                        } else {
+                            self.v[*v as usize] =
+                                self.v[*v as usize].checked_add(1).ok_or("overflow")?;
+                        }
+                    }
+                    S::Loop(v, n, e) => {
+                        for i in 0..*n as i64 {
+                            self.v[*v as usize] = self.eval(e)?.checked_add(i).ok_or("overflow")?;
+                            if self.v[*v as usize] > 100_000 {
+                                break;
+                            }
+                        }
+                    }
+                    S::Float(v, e) => {
+                        let f = self.eval(e)? as f64 * 0.5 + 0.25;
+                        let fl = f.floor();
+                        if fl.is_nan()
+                            || !(-9_223_372_036_854_775_808.0..9_223_372_036_854_775_808.0)
+                                .contains(&fl)
+                        {
+                            return Err("conversion");
+                        }
+                        self.v[*v as usize] = fl as i64;
+                    }
+                }
+            }
+            self.eval(ret)
+        })();
+        match r {
+            Ok(x) => RefResult::Value(x),
+            Err(f) => RefResult::Fault(f),
+        }
+    }
+}
+
+fn vm_result(r: &Result_) -> RefResult {
+    match r {
+        Result_::Value(Some(Value::Int(x))) => RefResult::Value(*x),
+        Result_::Fault(FaultKind::Overflow, ..) => RefResult::Fault("overflow"),
+        Result_::Fault(FaultKind::DivisionByZero, ..) => RefResult::Fault("division by zero"),
+        Result_::Fault(FaultKind::Conversion(_), ..) => RefResult::Fault("conversion"),
+        other => panic!("unexpected VM result {other:?}"),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1000, ..ProptestConfig::default() })]
+
+    /// The compiled program and the reference evaluator agree on every
+    /// value and every fault.
+    #[test]
+    fn compiled_code_agrees_with_the_reference_evaluator(body in prop::collection::vec(stmt(), 0..8), ret in expr(), a in any::<i64>(), b in prop_oneof![any::<i64>(), -3i64..3]) {
+        let src = program(&body, &ret);
+        let module = rpl_compiler::compile(&src, "diff.rpl").unwrap_or_else(|d| panic!("{src}\n{d:?}")).module;
+        let p = verify(module).expect("verifies");
+        let got = vm_result(&run(&p, &[Value::Int(a), Value::Int(b)], u64::MAX).0);
+        let want = Reference { a, b, v: [1, a, b] }.run(&body, &ret);
+        prop_assert_eq!(got, want, "{}", src);
+    }
+}

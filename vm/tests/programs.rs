@@ -277,3 +277,49 @@ fn a_body_ending_in_wait_until_verifies() {
     let src = "fn f(x: int) -> int { while x > 0 { return 1; } return 0; } $B { loop { if true { break; } } }";
     verify(rpl_compiler::compile(src, "t").expect("compiles").module).expect("verifies");
 }
+
+#[test]
+fn emitting_past_the_queue_limit_faults() {
+    use rpl_vm::{Config, TickInputs, Vm};
+    let src = "@E; @Go; $Flood { loop { emit E; } } #@Go { join $Flood; }";
+    let module = rpl_compiler::compile(src, "t").expect("compiles").module;
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    let limits = Limits {
+        queued_events: 100,
+        ..Limits::default()
+    };
+    let mut vm = Vm::new(
+        verify(module).expect("verifies"),
+        l,
+        Config {
+            limits,
+            ..Config::default()
+        },
+    )
+    .expect("links");
+    let go = vm.module().event("Go").expect("Go");
+    let m = vm.module().clone();
+    let r = vm
+        .tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&m)).collect();
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains(r#""kind":"fault""#) && l.contains("too many events")),
+        "{lines:?}"
+    );
+    assert_eq!(vm.state(0), rpl_vm::State::Faulted);
+    // The hundred events it did queue are dispatched next tick; the VM runs on.
+    let r = vm.tick(&TickInputs::default()).expect("tick");
+    let events = r
+        .records
+        .iter()
+        .filter(|x| x.to_json(&m).contains(r#""event":"E""#))
+        .count();
+    assert_eq!(events, 100);
+}

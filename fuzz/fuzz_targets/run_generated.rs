@@ -1,0 +1,86 @@
+//! Structured input that always builds a valid program: behaviours that
+//! wait, emit, loop and share resources; rules with priorities, `>>` and
+//! nested handlers; a random input scenario. It is compiled, verified and
+//! run; nothing may panic and no tick may pass its budget.
+#![no_main]
+
+use arbitrary::{Arbitrary, Unstructured};
+use libfuzzer_sys::fuzz_target;
+use rpl_bytecode::Value;
+use rpl_vm::{Config, Linker, TickInputs, Vm};
+
+fn pick<'a>(u: &mut Unstructured, items: &[&'a str]) -> arbitrary::Result<&'a str> {
+    Ok(items[u.choose_index(items.len())?])
+}
+
+fn program(u: &mut Unstructured) -> arbitrary::Result<String> {
+    let nb = u.int_in_range(1..=5)?;
+    let ne = 4;
+    let mut s = String::from("sensor s: int;\nvar g: int = 0;\nresource r0, r1;\n");
+    for e in 0..ne {
+        s += &format!("@E{e} (n: int);\n");
+    }
+    s += "@D [s] { when s > 3 { fire(); } }\n";
+    for b in 0..nb {
+        let uses = pick(u, &["", "uses r0", "uses r1", "uses r0, r1"])?;
+        let mut body = String::new();
+        for _ in 0..u.int_in_range(1..=5)? {
+            body += &match u.int_in_range(0..=5)? {
+                0 => format!("wait {}ms; ", u.int_in_range(1..=50)?),
+                1 => format!("emit E{}(g); ", u.int_in_range(0..=ne - 1)?),
+                2 => format!("for i in 0..{} {{ g += i; }} ", u.int_in_range(0..=300)?),
+                3 => "wait until s > 1; ".to_owned(),
+                4 => format!("g = g / {}; ", u.int_in_range(0..=3)?),
+                _ => "g += 1; ".to_owned(),
+            };
+        }
+        if bool::arbitrary(u)? {
+            body = format!("loop {{ {body} wait 10ms; }}");
+        }
+        s += &format!("$B{b} {uses} {{ {body} }} on suspend {{ g += 1; }}\n");
+    }
+    let nr = u.int_in_range(1..=ne)?;
+    for r in 0..nr {
+        let mut rel = String::new();
+        if r > 0 && bool::arbitrary(u)? {
+            rel = format!("({}(E{}))", pick(u, &[">", ">>"])?, u.int_in_range(0..=r - 1)?);
+        }
+        let mut body = String::new();
+        for _ in 0..u.int_in_range(1..=3)? {
+            let op = pick(u, &["join", "suspend", "resume", "quit"])?;
+            body += &format!("{op} $B{}; ", u.int_in_range(0..=nb - 1)?);
+        }
+        if bool::arbitrary(u)? {
+            body += &format!("@E{} {{ quit $B{}; }} ", u.int_in_range(0..=ne - 1)?, u.int_in_range(0..=nb - 1)?);
+        }
+        s += &format!("#{rel} @E{r} {{ {body}}}\n");
+    }
+    s += "#@D { join $B0; }\n#@Fault(who, what) { }\n";
+    Ok(s)
+}
+
+fuzz_target!(|data: &[u8]| {
+    let mut u = Unstructured::new(data);
+    let Ok(src) = program(&mut u) else { return };
+    let module = match rpl_compiler::compile(&src, "gen.rpl") {
+        Ok(c) => c.module,
+        Err(d) => panic!("the generator made an invalid program:\n{src}\n{d:?}"),
+    };
+    let program = rpl_vm::verify(module).unwrap_or_else(|e| panic!("compiled code failed verification: {e}\n{src}"));
+    let mut linker = Linker::new();
+    linker.allow_missing = true;
+    let budget = 5_000;
+    let mut vm = Vm::new(program, linker, Config { budget, slice: 700, ..Config::default() }).expect("links");
+    for _ in 0..60 {
+        let mut inputs = TickInputs::default();
+        if let Ok(true) = bool::arbitrary(&mut u) {
+            let e = u.int_in_range(1..=4u32).unwrap_or(1);
+            inputs.events.push((e, vec![Value::Int(0)]));
+        }
+        if let Ok(v) = u.int_in_range(0..=6i64) {
+            inputs.sensors.push((0, Value::Int(v)));
+        }
+        let report = vm.tick(&inputs).expect("inputs fit the program");
+        assert!(report.stats.instructions <= budget);
+    }
+});

@@ -32,6 +32,19 @@ fn dispatch_program(n: usize) -> String {
     s
 }
 
+/// Times `iters` ticks whose sensor change dispatches the press (each after
+/// an untimed tick that releases it).
+fn press_ticks(vm: &mut Vm, up: &TickInputs, down: &TickInputs, iters: u64) -> Duration {
+    let mut total = Duration::ZERO;
+    for _ in 0..iters {
+        vm.tick(down).expect("tick");
+        let t = Instant::now();
+        black_box(vm.tick(up).expect("tick").records.len());
+        total += t.elapsed();
+    }
+    total
+}
+
 fn dispatch(c: &mut Criterion) {
     let mut g = c.benchmark_group("dispatch_latency");
     for n in [1usize, 100, 10_000] {
@@ -48,16 +61,7 @@ fn dispatch(c: &mut Criterion) {
         // Timed: the tick whose sensor change detects @Press, dispatches the
         // rule and runs $React to its end.
         g.bench_function(BenchmarkId::new("rules", n), |b| {
-            b.iter_custom(|iters| {
-                let mut total = Duration::ZERO;
-                for _ in 0..iters {
-                    vm.tick(&down).expect("tick");
-                    let t = Instant::now();
-                    black_box(vm.tick(&up).expect("tick").records.len());
-                    total += t.elapsed();
-                }
-                total
-            })
+            b.iter_custom(|iters| press_ticks(&mut vm, &up, &down, iters))
         });
     }
     g.finish();
@@ -113,16 +117,7 @@ fn host_tick(c: &mut Criterion) {
         ..TickInputs::default()
     };
     g.bench_function("sensor_change_joins_a_behaviour", |b| {
-        b.iter_custom(|iters| {
-            let mut total = Duration::ZERO;
-            for _ in 0..iters {
-                vm.tick(&down).expect("tick");
-                let t = Instant::now();
-                black_box(vm.tick(&up).expect("tick").records.len());
-                total += t.elapsed();
-            }
-            total
-        })
+        b.iter_custom(|iters| press_ticks(&mut vm, &up, &down, iters))
     });
     g.finish();
 }

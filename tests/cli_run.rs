@@ -1,21 +1,7 @@
 //! `rpl run` end to end, and scenario errors.
 
-use std::process::{Command, Output};
-
-fn rpl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run rpl")
-}
-
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("rpl-run-{}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d.join(name)
-}
+mod common;
+use common::{rpl, tmp};
 
 #[test]
 fn the_case_study_runs_on_its_scenario() {

@@ -11,6 +11,9 @@ pub struct Limits {
     pub string_bytes: usize,
     /// Events a tick may queue with `emit`.
     pub queued_events: usize,
+    /// Green threads (behaviours, one instance each) a program may have;
+    /// checked when the VM is built.
+    pub threads: usize,
 }
 
 impl Default for Limits {
@@ -19,6 +22,7 @@ impl Default for Limits {
             call_depth: 200,
             string_bytes: 1 << 20,
             queued_events: 4096,
+            threads: 4096,
         }
     }
 }

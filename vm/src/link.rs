@@ -30,6 +30,12 @@ pub enum LinkError {
         module: String,
         host: String,
     },
+    /// The program needs more of something than the VM's limits allow.
+    Limit {
+        what: &'static str,
+        count: usize,
+        limit: usize,
+    },
 }
 
 impl fmt::Display for LinkError {
@@ -37,6 +43,12 @@ impl fmt::Display for LinkError {
         match self {
             LinkError::Missing { name, signature } => {
                 write!(f, "the program needs extern `{name}` ({signature}), which the host does not provide")
+            }
+            LinkError::Limit { what, count, limit } => {
+                write!(
+                    f,
+                    "the program has {count} {what}, over this VM's limit of {limit}"
+                )
             }
             LinkError::Signature { name, module, host } => {
                 write!(

@@ -323,3 +323,26 @@ fn emitting_past_the_queue_limit_faults() {
         .count();
     assert_eq!(events, 100);
 }
+
+#[test]
+fn the_thread_limit_is_checked_when_the_vm_is_built() {
+    use rpl_vm::{Config, LinkError, Vm};
+    let src = "$A { } $B { } $C { }";
+    let module = rpl_compiler::compile(src, "t").expect("compiles").module;
+    let v = verify(module).expect("verifies");
+    let config = Config {
+        limits: Limits {
+            threads: 2,
+            ..Limits::default()
+        },
+        ..Config::default()
+    };
+    match Vm::new(v.clone(), Linker::new(), config) {
+        Err(LinkError::Limit {
+            count: 3, limit: 2, ..
+        }) => {}
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("three behaviours passed a limit of two"),
+    }
+    assert!(Vm::new(v, Linker::new(), Config::default()).is_ok());
+}

@@ -250,6 +250,14 @@ impl Vm {
     /// # Errors
     /// An extern the linker lacks or has with another signature.
     pub fn new(program: Verified, linker: Linker, config: Config) -> Result<Vm, LinkError> {
+        let threads = program.module().behaviours.len();
+        if threads > config.limits.threads {
+            return Err(LinkError::Limit {
+                what: "behaviours (green threads)",
+                count: threads,
+                limit: config.limits.threads,
+            });
+        }
         let mut inst = Instance::new(program, linker, config.limits.clone())?;
         inst.host.record_calls = true;
         let m = inst.program().module().clone();

@@ -346,3 +346,43 @@ fn the_thread_limit_is_checked_when_the_vm_is_built() {
     }
     assert!(Vm::new(v, Linker::new(), Config::default()).is_ok());
 }
+
+#[test]
+fn late_completions_are_ignored_and_unknown_tickets_refused() {
+    use rpl_bytecode::Type;
+    use rpl_vm::{Config, HostError, TickInputs, Vm};
+    let src = "extern async fn walk() -> bool; @Go; @Stop; $W { walk(); } #@Go { join $W; @Stop { quit $W; } }";
+    let module = rpl_compiler::compile(src, "t").expect("compiles").module;
+    let mut l = Linker::new();
+    l.async_func("walk", &[], Type::Bool);
+    let mut vm = Vm::new(verify(module).expect("verifies"), l, Config::default()).expect("links");
+    let (go, stop) = (
+        vm.module().event("Go").expect("Go"),
+        vm.module().event("Stop").expect("Stop"),
+    );
+    let r = vm
+        .tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    let ticket = r.async_calls[0].ticket;
+    let r = vm
+        .tick(&TickInputs {
+            events: vec![(stop, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    assert_eq!(r.cancelled, [ticket]);
+    // The host did not see the cancellation in time: its completion is late, not wrong.
+    let late = TickInputs {
+        completions: vec![(ticket, Ok(Value::Int(1)))],
+        ..TickInputs::default()
+    };
+    assert!(vm.tick(&late).is_ok());
+    let bogus = TickInputs {
+        completions: vec![(999, Ok(Value::Int(1)))],
+        ..TickInputs::default()
+    };
+    assert_eq!(vm.tick(&bogus).err(), Some(HostError::NoSuchTicket(999)));
+}

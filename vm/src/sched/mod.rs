@@ -473,7 +473,14 @@ impl Vm {
         }
         for (t, r) in &inputs.completions {
             let Some(&(_, ext)) = self.pending.get(t) else {
-                return Err(HostError::NoSuchTicket(*t));
+                // A ticket issued earlier but no longer pending (its
+                // behaviour quit, or it was completed already) is late, not
+                // wrong: its completion is ignored. A ticket never issued is
+                // host misuse.
+                if *t == 0 || *t >= self.next_ticket {
+                    return Err(HostError::NoSuchTicket(*t));
+                }
+                continue;
             };
             if let Ok(v) = r {
                 let ret = m.externs[ext as usize].ret;

@@ -181,6 +181,67 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 pc = (pc as isize + $off as isize) as usize
             };
         }
+        // After a taken backward jump (a loop's back edge) the next
+        // instruction is the loop head. Running it here, from a dispatch
+        // of its own, gives the branch predictor a separate history for
+        // loop heads; a single shared dispatch mispredicts every iteration
+        // of a short loop (BENCHMARKS.md). Only simple instructions that
+        // cannot leave the frame are handled; anything else goes round.
+        macro_rules! loop_head {
+            () => {
+                if left > 0 {
+                    let head = code[pc];
+                    // Past the head while it runs, so that a fault in it
+                    // names the head.
+                    pc += 1;
+                    let done = match head {
+                        Instr::AddI { dst, a, b } => {
+                            checked!(dst, int!(a).checked_add(int!(b)));
+                            true
+                        }
+                        Instr::SubI { dst, a, b } => {
+                            checked!(dst, int!(a).checked_sub(int!(b)));
+                            true
+                        }
+                        Instr::MulI { dst, a, b } => {
+                            checked!(dst, int!(a).checked_mul(int!(b)));
+                            true
+                        }
+                        Instr::AddImm { dst, a, imm } => {
+                            checked!(dst, int!(a).checked_add(imm.0 as i64));
+                            true
+                        }
+                        Instr::AddF { dst, a, b } => {
+                            set_float!(dst, float!(a) + float!(b));
+                            true
+                        }
+                        Instr::MulF { dst, a, b } => {
+                            set_float!(dst, float!(a) * float!(b));
+                            true
+                        }
+                        Instr::LoadI { dst, imm } => {
+                            set_int!(dst, imm.0 as i64);
+                            true
+                        }
+                        Instr::GetGlobal { dst, g } => {
+                            r!(dst) = env.globals[g.0 as usize].clone();
+                            true
+                        }
+                        Instr::Move { dst, src } => {
+                            let v = r!(src).clone();
+                            r!(dst) = v;
+                            true
+                        }
+                        _ => false,
+                    };
+                    if done {
+                        left -= 1;
+                    } else {
+                        pc -= 1;
+                    }
+                }
+            };
+        }
         macro_rules! args {
             ($b:expr, $n:expr) => {{
                 let s = $b.0 as usize;
@@ -253,7 +314,12 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::Not { dst, a } => cmp!(dst, int!(a) == 0),
 
                 // ---- control
-                Instr::Jmp { off } => jump!(off.0),
+                Instr::Jmp { off } => {
+                    jump!(off.0);
+                    if off.0 < 0 {
+                        loop_head!();
+                    }
+                }
                 Instr::JmpIf { cond, off } => {
                     if int!(cond) != 0 {
                         jump!(off.0)
@@ -270,12 +336,16 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     };
                     set_int!(i, next);
                     if next < int!(n) {
-                        jump!(off.0)
+                        jump!(off.0);
+                        loop_head!();
                     }
                 }
                 Instr::JmpLtI { a, b, off } => {
                     if int!(a) < int!(b) {
-                        jump!(off.0)
+                        jump!(off.0);
+                        if off.0 < 0 {
+                            loop_head!();
+                        }
                     }
                 }
                 Instr::Ret { src } => {

@@ -118,13 +118,54 @@ impl fmt::Display for DecodeError {
 
 impl std::error::Error for DecodeError {}
 
-/// Decodes a module file.
+/// What the loader accepts, so that an embedder can load bytecode it did
+/// not compile under limits of its own. The defaults are the format's
+/// maxima.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DecodeLimits {
+    pub module_bytes: usize,
+    /// Entries per table (constants, functions, events, …), at most 65 535.
+    pub table: usize,
+    /// Instructions per function.
+    pub code: usize,
+    /// Bytes per string.
+    pub string: usize,
+}
+
+impl Default for DecodeLimits {
+    fn default() -> Self {
+        DecodeLimits {
+            module_bytes: MAX_MODULE_BYTES,
+            table: MAX_TABLE,
+            code: MAX_CODE,
+            string: MAX_STRING,
+        }
+    }
+}
+
+/// Decodes a module file under the format's own limits.
 ///
 /// # Errors
 /// Any deviation from the format, with its offset.
 pub fn decode(bytes: &[u8]) -> Result<Module, DecodeError> {
+    decode_with(bytes, &DecodeLimits::default())
+}
+
+/// Decodes a module file under `limits` (each capped at the format's
+/// maximum).
+///
+/// # Errors
+/// Any deviation from the format, or a table, function, string or file over
+/// a limit, with its offset.
+pub fn decode_with(bytes: &[u8], limits: &DecodeLimits) -> Result<Module, DecodeError> {
+    let limits = DecodeLimits {
+        module_bytes: limits.module_bytes.min(MAX_MODULE_BYTES),
+        table: limits.table.min(MAX_TABLE),
+        code: limits.code.min(MAX_CODE),
+        string: limits.string.min(MAX_STRING),
+    };
     let err = |offset, kind| Err(DecodeError { offset, kind });
-    if bytes.len() > MAX_MODULE_BYTES {
+    if bytes.len() > limits.module_bytes {
         return err(0, DecodeErrorKind::TooLarge { size: bytes.len() });
     }
     if bytes.len() < HEADER_LEN {
@@ -177,6 +218,7 @@ pub fn decode(bytes: &[u8]) -> Result<Module, DecodeError> {
         bytes: payload,
         pos: 0,
         base: HEADER_LEN,
+        limits,
     };
     let m = r.module()?;
     if r.pos != payload.len() {
@@ -192,6 +234,7 @@ struct Reader<'a> {
     pos: usize,
     /// Offset of `bytes` in the file, for messages.
     base: usize,
+    limits: DecodeLimits,
 }
 
 type R<T> = Result<T, DecodeError>;
@@ -286,7 +329,7 @@ impl Reader<'_> {
     }
 
     fn str(&mut self) -> R<String> {
-        let n = self.count("string bytes", MAX_STRING, 1)?;
+        let n = self.count("string bytes", self.limits.string, 1)?;
         let start = self.pos;
         let raw = self.take(n)?;
         match std::str::from_utf8(raw) {
@@ -335,7 +378,7 @@ impl Reader<'_> {
     }
 
     fn indices(&mut self, what: &'static str) -> R<Vec<u32>> {
-        let n = self.count(what, MAX_TABLE, 1)?;
+        let n = self.count(what, self.limits.table, 1)?;
         (0..n)
             .map(|_| self.index(what, u32::MAX as usize))
             .collect()
@@ -391,7 +434,7 @@ impl Reader<'_> {
         let ret = self.ty()?;
         let regs = self.index("registers", 256)? as u16;
         let bound = self.index("bound", u32::MAX as usize)?;
-        let n = self.count("instructions", MAX_CODE, 4)?;
+        let n = self.count("instructions", self.limits.code, 4)?;
         let mut code = Vec::with_capacity(n);
         for pc in 0..n {
             let start = self.pos;
@@ -431,9 +474,9 @@ impl Reader<'_> {
 
     fn module(&mut self) -> R<Module> {
         let source_name = self.str()?;
-        let n = self.count("constants", MAX_TABLE, 2)?;
+        let n = self.count("constants", self.limits.table, 2)?;
         let consts = (0..n).map(|_| self.konst()).collect::<R<_>>()?;
-        let n = self.count("natives", MAX_TABLE, 4)?;
+        let n = self.count("natives", self.limits.table, 4)?;
         let natives = (0..n)
             .map(|_| {
                 let name = self.str()?;
@@ -446,7 +489,7 @@ impl Reader<'_> {
                 })
             })
             .collect::<R<_>>()?;
-        let n = self.count("externs", MAX_TABLE, 4)?;
+        let n = self.count("externs", self.limits.table, 4)?;
         let externs = (0..n)
             .map(|_| {
                 let name = self.str()?;
@@ -459,7 +502,7 @@ impl Reader<'_> {
                 })
             })
             .collect::<R<_>>()?;
-        let n = self.count("sensors", MAX_TABLE, 2)?;
+        let n = self.count("sensors", self.limits.table, 2)?;
         let sensors = (0..n)
             .map(|_| {
                 Ok(SensorDef {
@@ -468,9 +511,9 @@ impl Reader<'_> {
                 })
             })
             .collect::<R<_>>()?;
-        let n = self.count("resources", MAX_TABLE, 1)?;
+        let n = self.count("resources", self.limits.table, 1)?;
         let resources = (0..n).map(|_| self.str()).collect::<R<_>>()?;
-        let n = self.count("globals", MAX_TABLE, 4)?;
+        let n = self.count("globals", self.limits.table, 4)?;
         let globals = (0..n)
             .map(|_| {
                 Ok(GlobalDef {
@@ -480,16 +523,16 @@ impl Reader<'_> {
                 })
             })
             .collect::<R<_>>()?;
-        let n = self.count("functions", MAX_TABLE, 8)?;
+        let n = self.count("functions", self.limits.table, 8)?;
         let funcs = (0..n).map(|i| self.func(i)).collect::<R<_>>()?;
-        let n = self.count("events", MAX_TABLE, 3)?;
+        let n = self.count("events", self.limits.table, 3)?;
         let events = (0..n)
             .map(|_| {
                 let name = self.str()?;
                 let outputs = self.named_types()?;
                 let source = match self.u8()? {
                     0 => EventSource::Detector {
-                        func: self.index("function", MAX_TABLE)?,
+                        func: self.index("function", self.limits.table)?,
                         inputs: self.indices("inputs")?,
                     },
                     1 => EventSource::Every {
@@ -514,14 +557,14 @@ impl Reader<'_> {
                 })
             })
             .collect::<R<_>>()?;
-        let n = self.count("behaviours", MAX_TABLE, 7)?;
+        let n = self.count("behaviours", self.limits.table, 7)?;
         let behaviours = (0..n)
             .map(|_| {
                 Ok(BehaviourDef {
                     name: self.str()?,
                     params: self.named_types()?,
                     uses: self.indices("uses")?,
-                    body: self.index("function", MAX_TABLE)?,
+                    body: self.index("function", self.limits.table)?,
                     hooks: Hooks {
                         on_suspend: self.opt("hook")?,
                         on_resume: self.opt("hook")?,
@@ -530,18 +573,18 @@ impl Reader<'_> {
                 })
             })
             .collect::<R<_>>()?;
-        let n = self.count("rules", MAX_TABLE, 3)?;
+        let n = self.count("rules", self.limits.table, 3)?;
         let rules = (0..n)
             .map(|_| {
                 let level = self.index("level", u32::MAX as usize)?;
                 let preempts = self.indices("preempts")?;
-                let nh = self.count("handlers", MAX_TABLE, 3)?;
+                let nh = self.count("handlers", self.limits.table, 3)?;
                 let handlers = (0..nh)
                     .map(|_| {
                         Ok(HandlerDef {
-                            event: self.index("event", MAX_TABLE)?,
+                            event: self.index("event", self.limits.table)?,
                             parent: self.opt("parent")?,
-                            func: self.index("function", MAX_TABLE)?,
+                            func: self.index("function", self.limits.table)?,
                         })
                     })
                     .collect::<R<_>>()?;
@@ -552,7 +595,7 @@ impl Reader<'_> {
                 })
             })
             .collect::<R<_>>()?;
-        let sites = self.index("sites", MAX_TABLE)?;
+        let sites = self.index("sites", self.limits.table)?;
         Ok(Module {
             source_name,
             consts,
@@ -658,20 +701,64 @@ mod tests {
             bytes: &[0x80, 0x00],
             pos: 0,
             base: 0,
+            limits: DecodeLimits::default(),
         };
         assert_eq!(r.uvar().unwrap_err().kind, DecodeErrorKind::BadVarint);
         let mut r = Reader {
             bytes: &[0xFF; 11],
             pos: 0,
             base: 0,
+            limits: DecodeLimits::default(),
         };
         assert_eq!(r.uvar().unwrap_err().kind, DecodeErrorKind::BadVarint);
         let mut r = Reader {
             bytes: &[0xAC, 0x02],
             pos: 0,
             base: 0,
+            limits: DecodeLimits::default(),
         };
         assert_eq!(r.uvar(), Ok(300));
+    }
+
+    #[test]
+    fn embedder_limits_are_enforced() {
+        let bytes = encode(&sample());
+        let small = DecodeLimits {
+            code: 2,
+            ..DecodeLimits::default()
+        };
+        let e = decode_with(&bytes, &small).unwrap_err();
+        assert!(
+            matches!(
+                e.kind,
+                DecodeErrorKind::TooMany {
+                    what: "instructions",
+                    count: 3,
+                    limit: 2
+                }
+            ),
+            "{e}"
+        );
+        let tiny = DecodeLimits {
+            module_bytes: 10,
+            ..DecodeLimits::default()
+        };
+        assert!(matches!(
+            decode_with(&bytes, &tiny).unwrap_err().kind,
+            DecodeErrorKind::TooLarge { .. }
+        ));
+        let few = DecodeLimits {
+            table: 2,
+            ..DecodeLimits::default()
+        };
+        assert!(matches!(
+            decode_with(&bytes, &few).unwrap_err().kind,
+            DecodeErrorKind::TooMany {
+                what: "constants",
+                ..
+            }
+        ));
+        assert!(decode_with(&bytes, &DecodeLimits::default()).is_ok());
     }
 
     #[test]

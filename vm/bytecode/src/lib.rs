@@ -16,7 +16,7 @@ pub mod module;
 mod types;
 pub mod value;
 
-pub use decode::{decode, DecodeError, DecodeErrorKind};
+pub use decode::{decode, decode_with, DecodeError, DecodeErrorKind, DecodeLimits};
 pub use encode::encode;
 pub use instr::Instr;
 pub use module::Module;

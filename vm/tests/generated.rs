@@ -40,6 +40,7 @@ fn stmt() -> impl Strategy<Value = S> {
     ]
 }
 
+/// What a run computed: the value or the fault, and the instructions used.
 #[derive(Debug, PartialEq)]
 enum Result_ {
     Value(Option<Value>),

@@ -67,8 +67,6 @@ pub fn program(body: &[S], ret: &E) -> String {
     s
 }
 
-/// What a run computed: the value or the fault, and the instructions used.
-
 /// What the reference evaluator says a program does.
 #[derive(Debug, PartialEq)]
 pub enum RefResult {

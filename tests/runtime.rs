@@ -111,3 +111,41 @@ fn shutdown_loses_nothing_the_host_sent() {
         "in arrival order"
     );
 }
+
+#[test]
+fn slow_externs_are_measured_and_reported_as_overruns() {
+    use rpl::runtime::ExternTimer;
+    use rpl::{TickInputs, Type};
+    let src =
+        "extern fn fast(); extern fn slow(); @Go; $B { fast(); slow(); slow(); } #@Go { join $B; }";
+    let module = rpl::compile(src, "t.rpl").expect("compiles").module;
+    let timer = ExternTimer::new(Duration::from_millis(5));
+    let mut l = Linker::new();
+    l.func(
+        "fast",
+        &[],
+        Type::Unit,
+        timer.wrap("fast", |_| Ok(Value::Int(0))),
+    );
+    l.func(
+        "slow",
+        &[],
+        Type::Unit,
+        timer.wrap("slow", |_| {
+            std::thread::sleep(Duration::from_millis(12));
+            Ok(Value::Int(0))
+        }),
+    );
+    let mut vm =
+        Vm::new(rpl::verify(module).expect("verifies"), l, Config::default()).expect("links");
+    let go = vm.module().event("Go").expect("Go");
+    vm.tick(&TickInputs {
+        events: vec![(go, vec![])],
+        ..TickInputs::default()
+    })
+    .expect("tick");
+    let s = timer.stats();
+    assert_eq!((s["fast"].calls, s["fast"].overruns), (1, 0));
+    assert_eq!((s["slow"].calls, s["slow"].overruns), (2, 2));
+    assert!(s["slow"].worst >= Duration::from_millis(12));
+}

@@ -157,6 +157,29 @@ struct Beh {
 }
 
 impl Beh {
+    /// A behaviour that has never been joined.
+    fn inactive() -> Beh {
+        Beh {
+            live: false,
+            ended: State::Inactive,
+            shown: State::Inactive,
+            thread: None,
+            level: 0,
+            rule: 0,
+            activation: 0,
+            join_seq: 0,
+            args: Vec::new(),
+            suspended: false,
+            preempted: false,
+            block: Block::Ready,
+            frozen: None,
+            parked: None,
+            queued: false,
+            holds: false,
+            by_rule: false,
+        }
+    }
+
     fn state(&self) -> State {
         if !self.live {
             self.ended
@@ -262,27 +285,7 @@ impl Vm {
         inst.host.record_calls = true;
         let m = inst.program().module().clone();
         let nb = m.behaviours.len();
-        let behs = (0..nb)
-            .map(|_| Beh {
-                live: false,
-                ended: State::Inactive,
-                shown: State::Inactive,
-                thread: None,
-                level: 0,
-                rule: 0,
-                activation: 0,
-                join_seq: 0,
-                args: Vec::new(),
-                suspended: false,
-                preempted: false,
-                block: Block::Ready,
-                frozen: None,
-                parked: None,
-                queued: false,
-                holds: false,
-                by_rule: false,
-            })
-            .collect();
+        let behs = (0..nb).map(|_| Beh::inactive()).collect();
         let mut rules_by_event = vec![Vec::new(); m.events.len()];
         let mut children = Vec::with_capacity(m.rules.len());
         for (ri, r) in m.rules.iter().enumerate() {
@@ -636,6 +639,7 @@ impl Vm {
                 bounded_instructions: s.bounded_instructions,
                 budget_left: s.budget_left,
                 threads_run: s.threads_run,
+                skipped: s.skipped,
             });
         }
         self.tick += 1;
@@ -947,7 +951,6 @@ impl Vm {
         let beh = &mut self.behs[b as usize];
         *beh = Beh {
             live: true,
-            ended: State::Inactive,
             shown: beh.shown,
             thread: Some(thread),
             level,
@@ -955,14 +958,7 @@ impl Vm {
             activation: act,
             join_seq: seq,
             args,
-            suspended: false,
-            preempted: false,
-            block: Block::Ready,
-            frozen: None,
-            parked: None,
-            queued: false,
-            holds: false,
-            by_rule: false,
+            ..Beh::inactive()
         };
         self.live_behs.insert(b);
         self.requeue(b);

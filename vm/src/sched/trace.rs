@@ -184,6 +184,7 @@ pub enum Body {
         bounded_instructions: u64,
         budget_left: u64,
         threads_run: u32,
+        skipped: u32,
     },
 }
 
@@ -308,10 +309,11 @@ impl Record {
                 bounded_instructions,
                 budget_left,
                 threads_run,
+                skipped,
             } => {
                 let _ = write!(
                     o,
-                    ",\"instructions\":{instructions},\"bounded_instructions\":{bounded_instructions},\"budget_left\":{budget_left},\"threads_run\":{threads_run}"
+                    ",\"instructions\":{instructions},\"bounded_instructions\":{bounded_instructions},\"budget_left\":{budget_left},\"threads_run\":{threads_run},\"skipped\":{skipped}"
                 );
             }
         }

@@ -239,3 +239,33 @@ fn a_record_replays_identically_and_a_tampered_one_diverges() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("line 1: not JSON"));
 }
+
+#[test]
+fn tick_stats_records_count_instructions_within_the_budget() {
+    let trace = tmp("stats.jsonl");
+    let o = rpl(&[
+        "run",
+        "examples/priorities.rpl",
+        "--quiet",
+        "--tick-stats",
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = std::fs::read_to_string(&trace).expect("trace");
+    let stats: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).expect("json"))
+        .filter(|v| v["kind"] == "tick_stats")
+        .collect();
+    assert_eq!(stats.len(), 1000, "one per tick");
+    for s in &stats {
+        let used = s["instructions"].as_u64().expect("instructions");
+        assert_eq!(
+            used + s["budget_left"].as_u64().expect("budget_left"),
+            100_000
+        );
+        assert_eq!(s["skipped"], 0);
+    }
+    assert!(stats.iter().any(|s| s["threads_run"].as_u64() > Some(0)));
+}

@@ -33,7 +33,7 @@ fn the_case_study_runs_on_its_scenario() {
             .unwrap_or_else(|| panic!("missing or out of order: {w}\n{out}"));
         rest = &rest[at + w.len()..];
     }
-    assert!(err.contains("summary: 2160000 ticks"), "{err}");
+    assert!(err.contains("summary: 8640000 ticks"), "{err}");
     let jsonl = std::fs::read_to_string(&trace).expect("trace written");
     for line in jsonl.lines() {
         let v: serde_json::Value = serde_json::from_str(line).expect("every line is JSON");

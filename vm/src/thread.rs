@@ -58,29 +58,9 @@ impl Thread {
     /// # Errors
     /// `args` do not match the function's parameters (host API misuse).
     pub fn new(program: &Verified, func: u32, args: &[Value]) -> Result<Thread, crate::HostError> {
-        let f = program
-            .module()
-            .funcs
-            .get(func as usize)
-            .ok_or(crate::HostError::NoSuchFunction(func))?;
-        if args.len() != f.params.len() || !args.iter().zip(&f.params).all(|(a, t)| a.fits(*t)) {
-            return Err(crate::HostError::BadArguments {
-                func: f.name.clone(),
-            });
-        }
-        let mut regs = vec![Value::Int(0); f.regs.max(1) as usize];
-        for (r, a) in regs.iter_mut().zip(args) {
-            *r = a.clone();
-        }
-        Ok(Thread {
-            regs,
-            frames: vec![Frame {
-                func,
-                pc: 0,
-                base: 0,
-            }],
-            async_dst: None,
-        })
+        let mut t = Thread::empty();
+        t.reset(program, func, args)?;
+        Ok(t)
     }
 
     /// Turns this thread into a fresh one for `func` on `args`, keeping its

@@ -293,11 +293,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 // Inverted: test at the bottom, one jump per iteration.
                 let enter = self.emit_jump(|off| Instr::Jmp { off });
                 let top = self.code.len();
-                self.loops.push(Loop {
-                    breaks: Vec::new(),
-                    continues: Vec::new(),
-                });
-                self.block(body);
+                self.loop_body(body);
                 let test = self.code.len();
                 self.patch_here(enter);
                 self.set_line(cond.span);
@@ -306,11 +302,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             }
             StmtKind::Loop(body) => {
                 let top = self.code.len();
-                self.loops.push(Loop {
-                    breaks: Vec::new(),
-                    continues: Vec::new(),
-                });
-                self.block(body);
+                self.loop_body(body);
                 let back = self.emit_jump(|off| Instr::Jmp { off });
                 self.patch(back, top);
                 self.close_loop(top);
@@ -330,11 +322,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 self.is_local[n as usize] = true;
                 let enter = self.emit_jump(|off| Instr::Jmp { off });
                 let top = self.code.len();
-                self.loops.push(Loop {
-                    breaks: Vec::new(),
-                    continues: Vec::new(),
-                });
-                self.block(body);
+                self.loop_body(body);
                 // `continue` comes to the step; the step and the backward
                 // jump are one `ForLoop` when the loop is short enough.
                 let step = self.code.len();
@@ -450,6 +438,16 @@ impl<'m, 'a> FnGen<'m, 'a> {
             StmtKind::Handler(_) | StmtKind::Error => {}
         }
         self.release_to(mark);
+    }
+
+    /// Compiles a loop's body with its `break`s and `continue`s recorded;
+    /// [`FnGen::close_loop`] patches them.
+    fn loop_body(&mut self, body: &Block) {
+        self.loops.push(Loop {
+            breaks: Vec::new(),
+            continues: Vec::new(),
+        });
+        self.block(body);
     }
 
     fn close_loop(&mut self, continue_to: usize) {

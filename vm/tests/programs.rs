@@ -386,3 +386,102 @@ fn late_completions_are_ignored_and_unknown_tickets_refused() {
     };
     assert_eq!(vm.tick(&bogus).err(), Some(HostError::NoSuchTicket(999)));
 }
+
+/// A completion of the wrong type is refused before anything of the tick
+/// is applied; the same ticket then completes with the right type.
+#[test]
+fn a_completion_of_the_wrong_type_is_refused() {
+    use rpl_bytecode::Type;
+    use rpl_vm::{Config, HostError, State, TickInputs, Vm};
+    let src = "extern async fn walk() -> bool; var got: bool = false; @Go; $W { got = walk(); } #@Go { join $W; }";
+    let module = rpl_compiler::compile(src, "t").expect("compiles").module;
+    let mut l = Linker::new();
+    l.async_func("walk", &[], Type::Bool);
+    let mut vm = Vm::new(verify(module).expect("verifies"), l, Config::default()).expect("links");
+    let go = vm.module().event("Go").expect("Go");
+    let r = vm
+        .tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    let ticket = r.async_calls[0].ticket;
+    for wrong in [
+        Value::Int(2),
+        Value::Float(1.0),
+        Value::Str(rpl_bytecode::Str::unmetered("yes")),
+    ] {
+        let bad = TickInputs {
+            completions: vec![(ticket, Ok(wrong))],
+            ..TickInputs::default()
+        };
+        assert_eq!(
+            vm.tick(&bad).err(),
+            Some(HostError::CompletionType {
+                ticket,
+                ty: Type::Bool
+            })
+        );
+    }
+    assert_eq!(
+        vm.state(0),
+        State::Waiting,
+        "nothing of a refused tick applied"
+    );
+    let good = TickInputs {
+        completions: vec![(ticket, Ok(Value::Int(1)))],
+        ..TickInputs::default()
+    };
+    vm.tick(&good).expect("the right type is accepted");
+    assert_eq!(vm.state(0), State::Finished);
+    assert_eq!(vm.global(0), Some(&Value::Int(1)));
+}
+
+/// Runnable behaviours the tick budget does not reach are counted in
+/// `tick_stats.skipped`, and they are the lowest in order.
+#[test]
+fn behaviours_the_budget_misses_are_counted_as_skipped() {
+    use rpl_vm::{Config, TickInputs, Vm};
+    let src = "var n: int = 0; @Go;
+        $A { loop { n += 1; } } $B { loop { n += 1; } } $C { loop { n += 1; } }
+        #@Go { join $A; join $B; join $C; }";
+    let module = rpl_compiler::compile(src, "t").expect("compiles").module;
+    let config = Config {
+        slice: 1_000,
+        budget: 1_500,
+        tick_stats: true,
+        ..Config::default()
+    };
+    let mut vm = Vm::new(verify(module).expect("verifies"), Linker::new(), config).expect("links");
+    let m = vm.module().clone();
+    let go = m.event("Go").expect("Go");
+    let r = vm
+        .tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    // A spends its slice (1000), B the 500 left; C is skipped.
+    assert_eq!(r.stats.instructions, 1_500);
+    assert_eq!(r.stats.budget_left, 0);
+    assert_eq!(r.stats.threads_run, 2);
+    assert_eq!(r.stats.skipped, 1);
+    let last = r.records.last().expect("tick_stats").to_json(&m);
+    assert!(last.contains("\"kind\":\"tick_stats\""), "{last}");
+    assert!(last.contains("\"skipped\":1"), "{last}");
+    // With a budget of one slice, two of the three are skipped.
+    let module = rpl_compiler::compile(src, "t").expect("compiles").module;
+    let config = Config {
+        slice: 1_000,
+        budget: 1_000,
+        ..Config::default()
+    };
+    let mut vm = Vm::new(verify(module).expect("verifies"), Linker::new(), config).expect("links");
+    let r = vm
+        .tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    assert_eq!((r.stats.threads_run, r.stats.skipped), (1, 2));
+}

@@ -180,6 +180,146 @@ fn placement() {
     assert_eq!(rule_of(m), Rule::Placement, "calling a behaviour body");
 }
 
+/// `Edge` (a `when`) belongs to detectors only, and `Emit` to behaviours,
+/// hooks and handlers: bytecode.md's placement table, both ways.
+#[test]
+fn placement_of_edge_and_emit() {
+    let edge = |kind| {
+        module(
+            kind,
+            &[],
+            Type::Unit,
+            vec![
+                Instr::LoadI {
+                    dst: r(0),
+                    imm: Imm16(1),
+                },
+                Instr::Edge {
+                    r: r(0),
+                    site: SiteIdx(0),
+                },
+                Instr::RetNone {},
+            ],
+        )
+    };
+    assert!(verify(edge(FuncKind::Detector)).is_ok());
+    for kind in [
+        FuncKind::Handler,
+        FuncKind::Hook,
+        FuncKind::Behaviour,
+        FuncKind::Plain { bounded: true },
+    ] {
+        assert_eq!(rule_of(edge(kind)), Rule::Placement, "Edge in {kind:?}");
+    }
+    let emit = |kind| {
+        module(
+            kind,
+            &[],
+            Type::Unit,
+            vec![
+                Instr::LoadI {
+                    dst: r(0),
+                    imm: Imm16(1),
+                },
+                Instr::Emit {
+                    e: EventIdx(1),
+                    base: r(0),
+                },
+                Instr::RetNone {},
+            ],
+        )
+    };
+    for kind in [FuncKind::Handler, FuncKind::Hook, FuncKind::Behaviour] {
+        assert!(verify(emit(kind)).is_ok(), "Emit in {kind:?}");
+    }
+    for kind in [
+        FuncKind::Detector,
+        FuncKind::Plain { bounded: true },
+        FuncKind::Plain { bounded: false },
+    ] {
+        assert_eq!(rule_of(emit(kind)), Rule::Placement, "Emit in {kind:?}");
+    }
+}
+
+/// A jump target must be an instruction: one past the last is not.
+#[test]
+fn jump_one_past_the_end() {
+    // Jmp at 0 with offset 1 lands on 2 = len.
+    let m = plain(vec![Instr::Jmp { off: Jump(1) }, Instr::Ret { src: r(0) }]);
+    assert_eq!(rule_of(m), Rule::Jump);
+    // Its last in-range neighbour is fine.
+    let m = plain(vec![Instr::Jmp { off: Jump(0) }, Instr::Ret { src: r(0) }]);
+    assert!(verify(m).is_ok());
+    let m = plain(vec![
+        Instr::JmpIf {
+            cond: r(0),
+            off: Jump(1),
+        },
+        Instr::Ret { src: r(0) },
+    ]);
+    assert_eq!(rule_of(m), Rule::Jump);
+}
+
+/// `join` passes the behaviour's parameters from R[base..]: the window
+/// must fit the frame.
+#[test]
+fn join_argument_window() {
+    let join = |base: u8| {
+        let mut m = module(
+            FuncKind::Handler,
+            &[],
+            Type::Unit,
+            vec![
+                Instr::LoadI {
+                    dst: r(base),
+                    imm: Imm16(1),
+                },
+                Instr::LoadI {
+                    dst: r(7),
+                    imm: Imm16(2),
+                },
+                Instr::Join {
+                    b: BehaviourIdx(0),
+                    base: r(base),
+                },
+                Instr::RetNone {},
+            ],
+        );
+        // $B(n: int, k: int): two arguments.
+        m.behaviours[0].params.push(("k".into(), Type::Int));
+        m.funcs[2].params.push(Type::Int);
+        m.funcs[2].regs = 2;
+        m
+    };
+    assert!(verify(join(6)).is_ok(), "R[6..8] fits 8 registers");
+    assert_eq!(rule_of(join(7)), Rule::FrameSize, "R[7..9] does not");
+}
+
+/// A hook takes exactly its behaviour's parameters.
+#[test]
+fn hook_parameters() {
+    let hook = |params: Vec<Type>| {
+        let mut m = plain(ok_code());
+        let n = params.len() as u16;
+        m.funcs.push(Func {
+            name: "$B.on_quit".into(),
+            kind: FuncKind::Hook,
+            params,
+            ret: Type::Unit,
+            regs: n.max(1),
+            bound: 1,
+            code: vec![Instr::RetNone {}],
+            lines: vec![(0, 1)],
+        });
+        m.behaviours[0].hooks.on_quit = Some(3);
+        m
+    };
+    assert!(verify(hook(vec![Type::Int])).is_ok());
+    assert_eq!(rule_of(hook(vec![])), Rule::Signature);
+    assert_eq!(rule_of(hook(vec![Type::Float])), Rule::Signature);
+    assert_eq!(rule_of(hook(vec![Type::Int, Type::Int])), Rule::Signature);
+}
+
 #[test]
 fn operand_type() {
     let m = module(
@@ -455,6 +595,30 @@ fn rpl_bytecode_crc(bytes: &[u8]) -> u32 {
         }
     }
     !c
+}
+
+/// Bytes after the last table are refused, even under a repaired header:
+/// a module file holds one module and nothing else.
+#[test]
+fn trailing_bytes_are_refused() {
+    for bytes in valid_bytes() {
+        assert!(rpl_bytecode::decode(&bytes).is_ok());
+        for extra in [&[0u8][..], &[1, 2, 3], &[0; 64]] {
+            let mut b = bytes.clone();
+            b.extend_from_slice(extra);
+            let len = (b.len() - 16) as u32;
+            b[8..12].copy_from_slice(&len.to_le_bytes());
+            let sum = rpl_bytecode_crc(&b[16..]);
+            b[12..16].copy_from_slice(&sum.to_le_bytes());
+            let e = rpl_bytecode::decode(&b).expect_err("trailing bytes");
+            assert_eq!(
+                e.kind,
+                rpl_bytecode::DecodeErrorKind::TrailingBytes { count: extra.len() },
+                "{e}"
+            );
+            assert_eq!(e.offset, bytes.len(), "{e}");
+        }
+    }
 }
 
 #[test]

@@ -1024,7 +1024,10 @@ impl Vm {
             self.show(b, Reason::Resume { rule: r });
             self.run_hook(b, hook);
         } else {
+            // Its end is reported as the cause's: `preemption ended` for a
+            // `>>` rule, `resources back` for a resource.
             self.behs[b as usize].preempted = true;
+            self.behs[b as usize].by_rule = blocked_by_rule;
             self.show(b, Reason::Resume { rule: r });
         }
     }

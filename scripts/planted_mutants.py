@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""Plants each of the mutants the test audit of issue 9 found surviving, runs
+the test that is meant to kill it, and checks that the test fails. Restores
+the file after each one. Run from the repository root, on a clean tree:
+
+    python3 scripts/planted_mutants.py            # all of them
+    python3 scripts/planted_mutants.py 3 7        # some, by number
+
+Exit status 0 when every planted mutant was killed. TESTING.md lists them
+with the test that kills each.
+"""
+
+import subprocess
+import sys
+import time
+
+SCHED = "vm/src/sched/mod.rs"
+VERIFY = "vm/src/verify.rs"
+DECODE = "vm/bytecode/src/decode.rs"
+FOLD = "compiler/src/codegen/fold.rs"
+
+CONFORMANCE = ["cargo", "test", "-q", "--test", "conformance", "conformance"]
+
+
+def vm_test(target, name):
+    return ["cargo", "test", "-q", "-p", "rpl-vm", "--test", target, name]
+
+
+# (what, file, original text, mutated text, test command)
+MUTANTS = [
+    ("dispatch ignores rule level", SCHED,
+     "order.push((Reverse(level), oi, r));", "order.push((Reverse(0 * level), oi, r));",
+     CONFORMANCE),
+    ("resume ignores held resources", SCHED,
+     "if !blocked_by_rule && free {", "if !blocked_by_rule {", CONFORMANCE),
+    ("resume ignores a live >> rule", SCHED,
+     "if !blocked_by_rule && free {", "if free {", CONFORMANCE),
+    ("detectors run on unchanged inputs", SCHED,
+     "            if changed {\n                *slot = v.clone();",
+     "            if changed || true {\n                *slot = v.clone();", CONFORMANCE),
+    ("tick_stats.skipped never counted", SCHED,
+     "self.stats.skipped += 1;", "",
+     vm_test("programs", "behaviours_the_budget_misses_are_counted_as_skipped")),
+    ("async completion type unchecked", SCHED,
+     "if ret != Type::Unit && !v.fits(ret) {", "if ret != Type::Unit && !v.fits(ret) && false {",
+     vm_test("programs", "a_completion_of_the_wrong_type_is_refused")),
+    ("wrong @Fault name for a faulting handler", SCHED,
+     'format!("#{r} @{}", m.events[event as usize].name)',
+     'format!("@{}", m.events[event as usize].name)', CONFORMANCE),
+    ("a faulting detector still fires", SCHED,
+     "if self.run_bounded(func, &[], &who, None).is_some() {",
+     "if self.run_bounded(func, &[], &who, None).is_some() || true {", CONFORMANCE),
+    ("a short every fires repeatedly in one tick", SCHED,
+     "let nt = self.tick_at(next).max(self.tick + 1);", "let nt = self.tick_at(next);",
+     CONFORMANCE),
+    ("Edge allowed outside detectors", VERIFY,
+     "Instr::Edge { .. } => f.kind == FuncKind::Detector,", "Instr::Edge { .. } => true,",
+     vm_test("verifier", "placement_of_edge_and_emit")),
+    ("Emit allowed in detectors and plain functions", VERIFY,
+     "Instr::Emit { .. } => !matches!(f.kind, FuncKind::Detector | FuncKind::Plain { .. }),",
+     "Instr::Emit { .. } => true,", vm_test("verifier", "placement_of_edge_and_emit")),
+    ("a jump to one past the end accepted", VERIFY,
+     "if target < 0 || target >= f.code.len() as i64 {",
+     "if target < 0 || target > f.code.len() as i64 {",
+     vm_test("verifier", "jump_one_past_the_end")),
+    ("Join argument window unchecked", VERIFY,
+     "Instr::Join { b, base } => window(base.0, m.behaviours[b.0 as usize].params.len()),",
+     "Instr::Join { .. } => true,", vm_test("verifier", "join_argument_window")),
+    ("hook parameters unchecked", VERIFY,
+     "if f.kind != FuncKind::Hook || f.params != params {", "if f.kind != FuncKind::Hook {",
+     vm_test("verifier", "hook_parameters")),
+    ("trailing bytes accepted", DECODE,
+     "if r.pos != payload.len() {", "if r.pos > payload.len() {",
+     vm_test("verifier", "trailing_bytes_are_refused")),
+    ("constant % folds with the wrong sign", FOLD,
+     "(Rem, Int(x), Int(y)) => Int(x.checked_rem(y)?),",
+     "(Rem, Int(x), Int(y)) => Int(x.checked_rem_euclid(y)?),",
+     vm_test("folding", "folded")),
+    ("constant a-b folds as b-a", FOLD,
+     "(Sub, Int(x), Int(y)) => Int(x.checked_sub(y)?),",
+     "(Sub, Int(x), Int(y)) => Int(y.checked_sub(x)?),",
+     vm_test("folding", "folded")),
+]
+
+
+def main():
+    picks = [int(a) for a in sys.argv[1:]] or range(1, len(MUTANTS) + 1)
+    survivors = []
+    for n in picks:
+        what, path, old, new, test = MUTANTS[n - 1]
+        with open(path) as f:
+            text = f.read()
+        if text.count(old) != 1:
+            print(f"{n:2} {what}: the original text is not in {path} exactly once")
+            survivors.append(n)
+            continue
+        start = time.time()
+        try:
+            with open(path, "w") as f:
+                f.write(text.replace(old, new))
+            r = subprocess.run(test, capture_output=True, text=True)
+        finally:
+            with open(path, "w") as f:
+                f.write(text)
+        built = "error[" not in r.stderr
+        killed = r.returncode != 0 and built
+        verdict = "killed" if killed else ("DOES NOT BUILD" if not built else "SURVIVED")
+        print(f"{n:2} {what}: {verdict} by `{' '.join(test[2:])}` ({time.time() - start:.0f} s)",
+              flush=True)
+        if not killed:
+            survivors.append(n)
+    if survivors:
+        print(f"not killed: {survivors}")
+        sys.exit(1)
+    print(f"all {len(list(picks))} killed")
+
+
+if __name__ == "__main__":
+    main()

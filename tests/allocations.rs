@@ -57,8 +57,19 @@ fn vm(src: &str) -> Vm {
     Vm::new(rpl::verify(module).expect("verifies"), l, Config::default()).expect("links")
 }
 
-/// Allocations over `ticks` ticks after a warm-up.
-fn steady_state(vm: &mut Vm, inputs: impl Fn(u64) -> TickInputs, ticks: u64) -> usize {
+/// What the counted ticks did: allocations, and the work that ran.
+struct Counted {
+    allocations: usize,
+    ticks: u64,
+    instructions: u64,
+    threads_run: u64,
+    records: usize,
+}
+
+/// Allocations over `ticks` ticks after a warm-up. A tick that fails fails
+/// the test (after counting stops, so the message allocates nothing that
+/// is counted).
+fn steady_state(vm: &mut Vm, inputs: impl Fn(u64) -> TickInputs, ticks: u64) -> Counted {
     for t in 0..200 {
         vm.tick(&inputs(t)).expect("tick");
     }
@@ -66,13 +77,36 @@ fn steady_state(vm: &mut Vm, inputs: impl Fn(u64) -> TickInputs, ticks: u64) -> 
     if std::env::var_os("RPL_TRAP_ALLOC").is_some() {
         TRAP.store(true, Ordering::Relaxed);
     }
+    let first = vm.tick_number();
+    let (mut instructions, mut threads_run, mut records, mut failed) = (0u64, 0u64, 0usize, None);
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     COUNTING.with(|c| c.set(true));
-    for i in &all {
-        let _ = vm.tick(i);
+    for (i, inp) in all.iter().enumerate() {
+        match vm.tick(inp) {
+            Ok(r) => {
+                instructions += r.stats.instructions + r.stats.bounded_instructions;
+                threads_run += r.stats.threads_run as u64;
+                records += r.records.len();
+            }
+            Err(e) => {
+                failed = Some((i, e));
+                break;
+            }
+        }
     }
     COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    TRAP.store(false, Ordering::Relaxed);
+    if let Some((i, e)) = failed {
+        panic!("counted tick {i} failed: {e}");
+    }
+    Counted {
+        allocations,
+        ticks: vm.tick_number() - first,
+        instructions,
+        threads_run,
+        records,
+    }
 }
 
 #[test]
@@ -96,10 +130,19 @@ fn the_tick_allocates_nothing_in_steady_state() {
         },
         1000,
     );
-    println!("allocations over 1000 ticks: {allocs}");
+    assert_eq!(allocs.ticks, 1000);
+    // Counter runs every tick, Worker every third; both compute.
+    assert!(allocs.threads_run >= 1300, "{} runs", allocs.threads_run);
+    assert!(
+        allocs.instructions >= 20_000,
+        "{} instructions",
+        allocs.instructions
+    );
+    assert!(allocs.records >= 2000, "{} records", allocs.records);
     assert_eq!(
-        allocs, 0,
-        "steady-state ticks allocated {allocs} times in 1000 ticks"
+        allocs.allocations, 0,
+        "steady-state ticks allocated {} times in 1000 ticks",
+        allocs.allocations
     );
 }
 
@@ -118,5 +161,6 @@ fn idle_ticks_allocate_nothing() {
         },
         1000,
     );
-    assert_eq!(allocs, 0);
+    assert_eq!(allocs.ticks, 1000, "every counted tick ran");
+    assert_eq!(allocs.allocations, 0);
 }

@@ -67,9 +67,14 @@ fn an_input_from_another_thread_takes_effect_on_the_next_tick() {
         seen == last + 1 || seen == last + 2,
         "sent after tick {last}, seen at {seen}"
     );
+    // The stats count every tick that ran, and at least those we saw.
     let stats = rt.stats();
-    assert!(stats.ticks >= 4);
-    assert!(stats.lateness_p50 <= stats.lateness_p99 && stats.lateness_p99 <= stats.lateness_max);
+    assert!(
+        stats.ticks > seen,
+        "{} ticks counted, tick {seen} seen",
+        stats.ticks
+    );
+    assert!(stats.overruns <= stats.ticks);
     let (vm, _) = rt.shutdown();
     assert_eq!(
         vm.expect("the VM comes back").sensor(0),

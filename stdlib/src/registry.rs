@@ -151,8 +151,65 @@ mod tests {
         }
     }
 
+    /// Each implementation returns what its row declares: called on sample
+    /// values of its parameter types, every fixed-arity native gives a
+    /// value of its return type or a fault, never a value of another type.
     #[test]
-    fn table_fits_the_id_width() {
-        assert!(NATIVES.len() < u16::MAX as usize);
+    fn implementations_return_their_declared_type() {
+        use crate::natives::{text_value, NativeCx};
+        use rpl_bytecode::{StrMeter, Value};
+        let samples = |t: Type| -> Vec<Value> {
+            match t {
+                Int | Duration => vec![Value::Int(0), Value::Int(3), Value::Int(-7)],
+                Bool => vec![Value::Int(0), Value::Int(1)],
+                Float => vec![
+                    Value::Float(0.5),
+                    Value::Float(-2.0),
+                    Value::Float(f64::NAN),
+                ],
+                Str => vec![text_value(""), text_value("12"), text_value("Ab c")],
+                Unit => vec![],
+            }
+        };
+        let meter = StrMeter::new(1 << 16);
+        let cx = NativeCx {
+            tick: 3,
+            now_us: 30_000,
+            clock_us: 30_000,
+            meter: &meter,
+        };
+        let mut calls = 0;
+        for sig in NATIVES {
+            let Params::Fixed(params) = sig.params else {
+                continue;
+            };
+            // Every combination of the samples, first argument fastest.
+            let lists: Vec<Vec<Value>> = params.iter().map(|&t| samples(t)).collect();
+            let total: usize = lists.iter().map(Vec::len).product();
+            for mut k in 0..total {
+                let args: Vec<Value> = lists
+                    .iter()
+                    .map(|l| {
+                        let v = l[k % l.len()].clone();
+                        k /= l.len();
+                        v
+                    })
+                    .collect();
+                calls += 1;
+                if let Ok(v) = (sig.func.0)(&args, &cx) {
+                    let ok = if sig.ret == Unit {
+                        true
+                    } else {
+                        v.fits(sig.ret)
+                    };
+                    assert!(
+                        ok,
+                        "{}{params:?} returned {v:?}, not {:?}",
+                        sig.name, sig.ret
+                    );
+                }
+            }
+        }
+        assert!(calls > 150, "{calls} calls");
     }
 }

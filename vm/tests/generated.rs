@@ -36,7 +36,7 @@ fn stmt() -> impl Strategy<Value = S> {
         (0u8..3, expr()).prop_map(|(v, e)| S::Set(v, e)),
         (expr(), expr(), 0u8..3, expr()).prop_map(|(a, b, v, e)| S::If(a, b, v, e)),
         (0u8..3, 0u8..12, expr()).prop_map(|(v, n, e)| S::Loop(v, n, e)),
-        (0u8..3, expr()).prop_map(|(v, e)| S::Float(v, e)),
+        (0u8..3, 0u8..3, expr()).prop_map(|(v, k, e)| S::Float(v, k, e)),
     ]
 }
 
@@ -44,7 +44,8 @@ fn stmt() -> impl Strategy<Value = S> {
 #[derive(Debug, PartialEq)]
 enum Result_ {
     Value(Option<Value>),
-    Fault(FaultKind, u32, u32),
+    /// The kind, where (function, pc), and the message.
+    Fault(FaultKind, u32, u32, String),
 }
 
 fn run(program: &rpl_vm::Verified, args: &[Value], slice: u64) -> (Result_, u64) {
@@ -59,7 +60,10 @@ fn run(program: &rpl_vm::Verified, args: &[Value], slice: u64) -> (Result_, u64)
         match out {
             Outcome::OutOfFuel => continue,
             Outcome::Finished(v) => return (Result_::Value(v), used),
-            Outcome::Faulted(f) => return (Result_::Fault(f.kind, f.func, f.pc), used),
+            Outcome::Faulted(f) => {
+                let message = f.to_string();
+                return (Result_::Fault(f.kind, f.func, f.pc, message), used);
+            }
             other => panic!("main cannot block: {other:?}"),
         }
     }
@@ -98,25 +102,104 @@ proptest! {
 fn vm_result(r: &Result_) -> RefResult {
     match r {
         Result_::Value(Some(Value::Int(x))) => RefResult::Value(*x),
-        Result_::Fault(FaultKind::Overflow, ..) => RefResult::Fault("overflow"),
-        Result_::Fault(FaultKind::DivisionByZero, ..) => RefResult::Fault("division by zero"),
-        Result_::Fault(FaultKind::Conversion(_), ..) => RefResult::Fault("conversion"),
+        Result_::Fault(
+            FaultKind::Overflow | FaultKind::DivisionByZero | FaultKind::Conversion(_),
+            ..,
+            message,
+        ) => RefResult::Fault(message.clone()),
         other => panic!("unexpected VM result {other:?}"),
     }
+}
+
+/// Arguments, mostly small so that most programs return a value, with
+/// the extremes of i64 now and then so that every fault stays reachable.
+fn arg() -> impl Strategy<Value = i64> {
+    prop_oneof![
+        6 => -2000i64..2000,
+        1 => -3i64..3,
+        1 => any::<i64>(),
+        1 => prop::sample::select(vec![i64::MIN, i64::MAX, i64::MIN + 1, 1 << 40]),
+    ]
+}
+
+/// The program run three ways: compiled with `a` and `b` as parameters,
+/// compiled with them as constants (so that the folder computes what it
+/// can), and by the reference evaluator. Returns the three results.
+fn three_ways(body: &[S], ret: &E, a: i64, b: i64) -> (RefResult, RefResult, RefResult, String) {
+    let args = [Value::Int(a), Value::Int(b)];
+    let src = program(body, ret);
+    let module = rpl_compiler::compile(&src, "diff.rpl")
+        .unwrap_or_else(|d| panic!("{src}\n{d:?}"))
+        .module;
+    let p = verify(module).expect("verifies");
+    let runtime = vm_result(&run(&p, &args, u64::MAX).0);
+    let folded_src = program_with(body, ret, Args::Consts(a, b));
+    let module = rpl_compiler::compile(&folded_src, "diff.rpl")
+        .unwrap_or_else(|d| panic!("{folded_src}\n{d:?}"))
+        .module;
+    let p = verify(module).expect("verifies");
+    let folded = vm_result(&run(&p, &args, u64::MAX).0);
+    let want = Reference { a, b, v: [1, a, b] }.run(body, ret);
+    (runtime, folded, want, src)
 }
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 1000, ..ProptestConfig::default() })]
 
-    /// The compiled program and the reference evaluator agree on every
-    /// value and every fault.
+    /// The compiled program, the same program with its arguments folded
+    /// in as constants, and the reference evaluator agree on every value
+    /// and every fault message (kind, function and line).
     #[test]
-    fn compiled_code_agrees_with_the_reference_evaluator(body in prop::collection::vec(stmt(), 0..8), ret in expr(), a in any::<i64>(), b in prop_oneof![any::<i64>(), -3i64..3]) {
-        let src = program(&body, &ret);
-        let module = rpl_compiler::compile(&src, "diff.rpl").unwrap_or_else(|d| panic!("{src}\n{d:?}")).module;
-        let p = verify(module).expect("verifies");
-        let got = vm_result(&run(&p, &[Value::Int(a), Value::Int(b)], u64::MAX).0);
-        let want = Reference { a, b, v: [1, a, b] }.run(&body, &ret);
-        prop_assert_eq!(got, want, "{}", src);
+    fn compiled_code_agrees_with_the_reference_evaluator(body in prop::collection::vec(stmt(), 0..8), ret in expr(), a in arg(), b in arg()) {
+        let (runtime, folded, want, src) = three_ways(&body, &ret, a, b);
+        prop_assert_eq!(&runtime, &want, "{}\na = {}, b = {}", src, a, b);
+        prop_assert_eq!(&folded, &want, "folded:\n{}\na = {}, b = {}", program_with(&body, &ret, Args::Consts(a, b)), a, b);
+    }
+}
+
+/// The differential generator reaches what it claims to test: most cases
+/// return a value, and each fault (overflow, division by zero, a failed
+/// conversion, a fault inside the helper) occurs.
+#[test]
+fn the_differential_generator_reaches_values_and_every_fault() {
+    use proptest::test_runner::{Config, TestRunner};
+    let mut runner = TestRunner::new(Config {
+        cases: 600,
+        ..Config::default()
+    });
+    let tally = std::cell::RefCell::new(std::collections::BTreeMap::<String, u32>::new());
+    let strategy = (prop::collection::vec(stmt(), 0..8), expr(), arg(), arg());
+    runner
+        .run(&strategy, |(body, ret, a, b)| {
+            let (runtime, _, want, _) = three_ways(&body, &ret, a, b);
+            prop_assert_eq!(&runtime, &want);
+            let key = match &want {
+                RefResult::Value(_) => "value".to_owned(),
+                RefResult::Fault(m) if m.contains("`helper`") => "fault in helper".to_owned(),
+                RefResult::Fault(m) => m
+                    .split(" in `")
+                    .next()
+                    .unwrap_or("")
+                    .split(':')
+                    .next()
+                    .unwrap_or("")
+                    .to_owned(),
+            };
+            *tally.borrow_mut().entry(key).or_default() += 1;
+            Ok(())
+        })
+        .expect("agrees");
+    let t = tally.into_inner();
+    let n: u32 = t.values().sum();
+    let share = |k: &str| t.get(k).copied().unwrap_or(0) as f64 / n as f64;
+    println!("{n} cases: {t:?}");
+    assert!(share("value") >= 0.5, "{t:?}");
+    for fault in [
+        "integer overflow",
+        "division by zero",
+        "failed conversion",
+        "fault in helper",
+    ] {
+        assert!(share(fault) >= 0.005, "{fault} is not reached: {t:?}");
     }
 }

@@ -695,13 +695,57 @@ fn events_and_behaviours() {
     assert_eq!(o.vm.effects.fired, None, "still true: no new edge");
 }
 
+/// The bodies of this file's `#[test]` functions, without comments.
+fn test_bodies(src: &str) -> Vec<(&str, String)> {
+    let mut out = Vec::new();
+    let mut rest = src;
+    while let Some(at) = rest.find("#[test]\nfn ") {
+        let after = &rest[at + "#[test]\nfn ".len()..];
+        let name = &after[..after.find('(').unwrap_or(0)];
+        let open = after.find('{').expect("a body");
+        let mut depth = 0usize;
+        let mut end = open;
+        for (i, c) in after[open..].char_indices() {
+            match c {
+                '{' => depth += 1,
+                '}' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        end = open + i;
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        let body: String = after[open..end]
+            .lines()
+            .map(|l| l.split("//").next().unwrap_or(""))
+            .collect::<Vec<_>>()
+            .join("\n");
+        out.push((name, body));
+        rest = &after[end..];
+    }
+    out
+}
+
+/// Every opcode is built by a test here that asserts something about it
+/// (not merely named somewhere in the file, or in a helper or comment).
 #[test]
 fn every_opcode_is_tested_here() {
     let src = include_str!("instructions.rs");
+    let bodies = test_bodies(src);
+    assert!(bodies.len() >= 10, "{} test bodies found", bodies.len());
     let tested: BTreeSet<&str> = OPS
         .iter()
         .map(|o| o.name)
-        .filter(|n| src.contains(&format!("Instr::{n} ")) || src.contains(&format!("bin!({n})")))
+        .filter(|n| {
+            bodies.iter().any(|(name, b)| {
+                *name != "every_opcode_is_tested_here"
+                    && b.contains("assert")
+                    && (b.contains(&format!("Instr::{n} ")) || b.contains(&format!("bin!({n})")))
+            })
+        })
         .collect();
     let missing: Vec<&str> = OPS
         .iter()

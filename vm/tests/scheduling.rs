@@ -254,42 +254,41 @@ fn run(g: &Gen) -> Run {
             ));
         }
         for r in &records {
-            let kind = r["kind"].as_str().unwrap_or("");
-            match kind {
+            match text(r, "kind") {
                 "state" => {
-                    shown.insert(
-                        r["behaviour"].as_str().unwrap_or("").to_owned(),
-                        r["to"].as_str().unwrap_or("").to_owned(),
-                    );
+                    shown.insert(text(r, "behaviour").to_owned(), text(r, "to").to_owned());
                 }
                 "call" if r.get("hook").is_none() => {
-                    let b = r["behaviour"].as_str().unwrap_or("").to_owned();
+                    let b = text(r, "behaviour").to_owned();
                     let st = shown.get(&b).cloned().unwrap_or_default();
                     if st != "running" {
                         out.violations
                             .push(format!("tick {tick}: {b} executed while {st}: {r}"));
                     }
-                    if let Some(n) = r["args"].get(1).and_then(Json::as_i64) {
+                    if text(r, "fn") == "mark" {
+                        let n = args(r)[1].as_i64().expect("mark's second argument");
                         if n < 0 {
                             marks.insert(-n, tick);
                         }
                     }
                 }
-                "event" if r["source"] == "emit" => {
-                    if let Some(n) = r["args"].get(0).and_then(Json::as_i64) {
-                        if let Some(&at) = marks.get(&n) {
-                            // The emit follows its mark in the same slice
-                            // unless a small slice or budget split them.
-                            let exact = g.slice >= 10_000 && g.budget >= 100_000;
-                            if (exact && at + 1 != tick) || tick <= at {
-                                out.violations.push(format!(
-                                    "event {n} emitted in tick {at} dispatched in tick {tick}"
-                                ));
-                            }
+                "event" if text(r, "source") == "emit" => {
+                    let n = args(r)[0].as_i64().expect("E's argument");
+                    if let Some(&at) = marks.get(&n) {
+                        // The emit follows its mark in the same slice
+                        // unless a small slice or budget split them.
+                        let exact = g.slice >= 10_000 && g.budget >= 100_000;
+                        if (exact && at + 1 != tick) || tick <= at {
+                            out.violations.push(format!(
+                                "event {n} emitted in tick {at} dispatched in tick {tick}"
+                            ));
                         }
+                    } else {
+                        out.violations
+                            .push(format!("tick {tick}: event {n} emitted by no mark: {r}"));
                     }
                 }
-                "event" if r["source"] == "detector" && set_flag_at != Some(tick) => {
+                "event" if text(r, "source") == "detector" && set_flag_at != Some(tick) => {
                     out.violations.push(format!(
                         "tick {tick}: @Flag detected without its input changing this tick"
                     ));
@@ -333,6 +332,21 @@ fn run(g: &Gen) -> Run {
         }
     }
     out
+}
+
+/// A string field of a trace record; a field that is missing or not a
+/// string fails the test, so a renamed field cannot weaken a check.
+fn text<'a>(r: &'a Json, key: &str) -> &'a str {
+    r.get(key)
+        .and_then(Json::as_str)
+        .unwrap_or_else(|| panic!("record without a string `{key}`: {r}"))
+}
+
+/// The arguments of a record, which must have them.
+fn args(r: &Json) -> &[Json] {
+    r.get("args")
+        .and_then(Json::as_array)
+        .unwrap_or_else(|| panic!("record without `args`: {r}"))
 }
 
 fn preempted_by_rule(vm: &Vm, m: &rpl_bytecode::Module, b: u32) -> bool {

@@ -524,23 +524,51 @@ fn valid_bytes() -> Vec<Vec<u8>> {
     out
 }
 
-/// Loads `bytes`; if they verify, runs every function that takes no
-/// arguments under a small fuel budget. Must never panic.
-fn load_and_run(bytes: &[u8]) {
-    let Ok(m) = rpl_bytecode::decode(bytes) else {
-        return;
+/// How far a byte string got.
+#[derive(Debug, Default)]
+struct Reach {
+    cases: u32,
+    /// Past the header checks, into the decoder proper.
+    payload: u32,
+    decoded: u32,
+    verified: u32,
+    ran: u32,
+}
+
+/// Loads `bytes`; if they verify, runs every function with zero arguments
+/// under a small fuel budget. Must never panic.
+fn load_and_run(bytes: &[u8], reach: &mut Reach) {
+    reach.cases += 1;
+    let m = match rpl_bytecode::decode(bytes) {
+        Ok(m) => m,
+        Err(e) => {
+            reach.payload += (e.offset >= 16) as u32;
+            return;
+        }
     };
+    reach.payload += 1;
+    reach.decoded += 1;
     let Ok(v) = verify(m) else { return };
+    reach.verified += 1;
     let mut l = Linker::new();
     l.allow_missing = true;
     let Ok(mut vm) = Instance::new(v, l, Limits::default()) else {
         return;
     };
-    for f in 0..vm.program().module().funcs.len() as u32 {
-        if let Ok(mut t) = Thread::new(vm.program(), f, &[]) {
+    let mut ran = false;
+    for f in 0..vm.program().module().funcs.len() {
+        let args: Vec<rpl_bytecode::Value> = vm.program().module().funcs[f]
+            .params
+            .iter()
+            .map(|&t| rpl_bytecode::Value::zero(t))
+            .collect();
+        if let Ok(mut t) = Thread::new(vm.program(), f as u32, &args) {
             let mut fuel = 5_000;
             while fuel > 0 {
-                match vm.run(&mut t, &mut fuel) {
+                let before = fuel;
+                let out = vm.run(&mut t, &mut fuel);
+                ran |= fuel < before;
+                match out {
                     Outcome::Wait(_) | Outcome::WaitTick => continue,
                     Outcome::Async { .. } => t.complete_async(rpl_bytecode::Value::Int(0)),
                     _ => break,
@@ -548,36 +576,89 @@ fn load_and_run(bytes: &[u8]) {
             }
         }
     }
+    reach.ran += ran as u32;
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+/// A valid header (magic, version, flags, length and checksum) on `payload`.
+fn with_header(payload: &[u8]) -> Vec<u8> {
+    let mut b = b"RPLC\x01\x00\x00\x00".to_vec();
+    b.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    b.extend_from_slice(&rpl_bytecode_crc(payload).to_le_bytes());
+    b.extend_from_slice(payload);
+    b
+}
 
-    #[test]
-    fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..600)) {
-        load_and_run(&bytes);
-        let mut with_magic = b"RPLC\x01\x00\x00\x00".to_vec();
-        with_magic.extend_from_slice(&bytes);
-        load_and_run(&with_magic);
-    }
+fn runner(cases: u32) -> proptest::test_runner::TestRunner {
+    proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
+        cases,
+        failure_persistence: None,
+        ..proptest::test_runner::Config::default()
+    })
+}
 
-    #[test]
-    fn mutated_modules_never_panic(pick in 0usize..4, flips in prop::collection::vec((any::<usize>(), any::<u8>()), 1..6), fix_crc in any::<bool>()) {
-        let mut bytes = valid_bytes()[pick].clone();
-        for (at, x) in flips {
-            let i = 16 + at % (bytes.len() - 16).max(1);
-            if i < bytes.len() {
-                bytes[i] ^= x | 1;
+/// Random bytes, bare, after the magic, and under a valid header. Bare
+/// and magic-only ones stop at the header (the test only shows they do
+/// not panic); under a valid header they all reach the decoder proper.
+#[test]
+fn random_bytes_never_panic() {
+    let (bare, magic, headed) = (
+        std::cell::RefCell::new(Reach::default()),
+        std::cell::RefCell::new(Reach::default()),
+        std::cell::RefCell::new(Reach::default()),
+    );
+    runner(2000)
+        .run(&prop::collection::vec(any::<u8>(), 0..600), |bytes| {
+            load_and_run(&bytes, &mut bare.borrow_mut());
+            let mut with_magic = b"RPLC\x01\x00\x00\x00".to_vec();
+            with_magic.extend_from_slice(&bytes);
+            load_and_run(&with_magic, &mut magic.borrow_mut());
+            load_and_run(&with_header(&bytes), &mut headed.borrow_mut());
+            Ok(())
+        })
+        .expect("no panic");
+    let headed = headed.into_inner();
+    println!(
+        "bare {:?}\nmagic {:?}\nheaded {headed:?}",
+        bare.borrow(),
+        magic.borrow()
+    );
+    assert_eq!(headed.payload, headed.cases, "{headed:?}");
+}
+
+/// Valid modules with a few bytes changed, half of them with the checksum
+/// repaired so the change reaches the decoder. `tests/mutated.rs` mutates
+/// the structure instead and gets far more cases past the verifier.
+#[test]
+fn mutated_modules_never_panic() {
+    let valid = valid_bytes();
+    let reach = std::cell::RefCell::new(Reach::default());
+    let strategy = (
+        0usize..valid.len(),
+        prop::collection::vec((any::<usize>(), any::<u8>()), 1..6),
+        any::<bool>(),
+    );
+    runner(2000)
+        .run(&strategy, |(pick, flips, fix_crc)| {
+            let mut bytes = valid[pick].clone();
+            for (at, x) in flips {
+                let i = 16 + at % (bytes.len() - 16).max(1);
+                if i < bytes.len() {
+                    bytes[i] ^= x | 1;
+                }
             }
-        }
-        if fix_crc && bytes.len() >= 16 {
-            // Recompute the checksum so the mutation reaches the decoder
-            // and verifier proper.
-            let sum = rpl_bytecode_crc(&bytes[16..]);
-            bytes[12..16].copy_from_slice(&sum.to_le_bytes());
-        }
-        load_and_run(&bytes);
-    }
+            if fix_crc && bytes.len() >= 16 {
+                let sum = rpl_bytecode_crc(&bytes[16..]);
+                bytes[12..16].copy_from_slice(&sum.to_le_bytes());
+            }
+            load_and_run(&bytes, &mut reach.borrow_mut());
+            Ok(())
+        })
+        .expect("no panic");
+    let r = reach.into_inner();
+    println!("{r:?}");
+    // About half have a repaired checksum and reach the decoder proper.
+    assert!(r.payload * 3 >= r.cases, "{r:?}");
+    assert!(r.decoded > 0 && r.verified > 0, "{r:?}");
 }
 
 /// CRC-32 as the format computes it (duplicated here on purpose: the test

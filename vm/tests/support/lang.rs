@@ -2,6 +2,10 @@
 //! (`vm/tests/generated.rs`) and the `differential` fuzz target: its tree,
 //! its RPL source, and a reference evaluator written from
 //! `spec/semantics.md`, independent of the compiler and the VM.
+//!
+//! The reference gives the value, or the whole fault message the VM must
+//! give (`integer overflow in `main` at line 7`): the kind, the function
+//! and the source line, since every statement is one line of the program.
 #![allow(dead_code)]
 
 #[derive(Debug, Clone)]
@@ -14,30 +18,71 @@ pub enum E {
     Call(Box<E>),
 }
 
-pub fn show(e: &E) -> String {
-    match e {
-        E::A => "a".into(),
-        E::B => "b".into(),
-        E::Var(i) => format!("v{i}"),
-        E::Lit(n) => format!("({n})"),
-        E::Bin(op, a, b) => format!("({} {op} {})", show(a), show(b)),
-        E::Call(a) => format!("helper({})", show(a)),
-    }
-}
+/// The factors a `S::Float` statement may scale by: the last two take
+/// large values past the range of `int`, so `int(...)` can fault.
+pub const SCALES: [&str; 3] = ["0.5", "4.0", "1e15"];
 
 #[derive(Debug, Clone)]
 pub enum S {
     Set(u8, E),
     If(E, E, u8, E),
     Loop(u8, u8, E),
-    Float(u8, E),
+    /// `v = int(floor(float(e) * SCALES[k] + 0.25))`.
+    Float(u8, u8, E),
 }
 
+/// How `a` and `b` are written: as the parameters (computed at run time)
+/// or as these constants (so the compiler folds what it can).
+#[derive(Debug, Clone, Copy)]
+pub enum Args {
+    Params,
+    Consts(i64, i64),
+}
+
+fn int_lit(x: i64) -> String {
+    if x == i64::MIN {
+        "(-9223372036854775807 - 1)".into()
+    } else if x < 0 {
+        format!("(-{})", x.unsigned_abs())
+    } else {
+        format!("{x}")
+    }
+}
+
+pub fn show_with(e: &E, args: Args) -> String {
+    match (e, args) {
+        (E::A, Args::Params) => "a".into(),
+        (E::B, Args::Params) => "b".into(),
+        (E::A, Args::Consts(a, _)) => int_lit(a),
+        (E::B, Args::Consts(_, b)) => int_lit(b),
+        (E::Var(i), _) => format!("v{i}"),
+        (E::Lit(n), _) => format!("({n})"),
+        (E::Bin(op, a, b), _) => format!("({} {op} {})", show_with(a, args), show_with(b, args)),
+        (E::Call(a), _) => format!("helper({})", show_with(a, args)),
+    }
+}
+
+pub fn show(e: &E) -> String {
+    show_with(e, Args::Params)
+}
+
+/// The line of the first body statement: helper, `fn main`, three `let`s.
+pub const FIRST_LINE: u32 = 6;
+
 pub fn program(body: &[S], ret: &E) -> String {
-    let mut s = String::from(
-        "fn helper(x: int) -> int { if x > 1000 { return x / 7; } return x * 3 - 1; }\n\
-         fn main(a: int, b: int) -> int {\n  let v0 = 1;\n  let v1 = a;\n  let v2 = b;\n",
+    program_with(body, ret, Args::Params)
+}
+
+pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
+    let (a, b) = match args {
+        Args::Params => ("a".to_owned(), "b".to_owned()),
+        Args::Consts(a, b) => (int_lit(a), int_lit(b)),
+    };
+    let mut s = format!(
+        "fn helper(x: int) -> int {{ if x > 1000 {{ return x / 7; }} return x * 3 - 1; }}\n\
+         fn main(a: int, b: int) -> int {{\n  let v0 = 1;\n  let v1 = {a};\n  let v2 = {b};\n"
     );
+    let show = |e: &E| show_with(e, args);
     for st in body {
         match st {
             S::Set(v, e) => s += &format!("  v{v} = {};\n", show(e)),
@@ -55,10 +100,11 @@ pub fn program(body: &[S], ret: &E) -> String {
                     show(e)
                 )
             }
-            S::Float(v, e) => {
+            S::Float(v, k, e) => {
                 s += &format!(
-                    "  let f{v} = float({}) * 0.5 + 0.25; v{v} = int(floor(f{v}));\n",
-                    show(e)
+                    "  let f{v} = float({}) * {} + 0.25; v{v} = int(floor(f{v}));\n",
+                    show(e),
+                    SCALES[*k as usize % SCALES.len()]
                 )
             }
         }
@@ -71,10 +117,32 @@ pub fn program(body: &[S], ret: &E) -> String {
 #[derive(Debug, PartialEq)]
 pub enum RefResult {
     Value(i64),
-    Fault(&'static str),
+    /// The fault's message, as `Fault`'s `Display` writes it.
+    Fault(String),
 }
 
-pub type Ev<T> = Result<T, &'static str>;
+/// A fault's kind, as `FaultKind`'s `Display` writes it, and where.
+#[derive(Debug)]
+pub struct RefFault {
+    pub kind: String,
+    pub in_helper: bool,
+}
+
+pub type Ev<T> = Result<T, RefFault>;
+
+fn overflow() -> RefFault {
+    RefFault {
+        kind: "integer overflow".into(),
+        in_helper: false,
+    }
+}
+
+fn div0() -> RefFault {
+    RefFault {
+        kind: "division by zero".into(),
+        in_helper: false,
+    }
+}
 
 /// A reference evaluator for the generated language, written from
 /// `spec/semantics.md` (checked 64-bit integers, left-to-right evaluation,
@@ -92,7 +160,10 @@ impl Reference {
         } else {
             x.checked_mul(3)
                 .and_then(|y| y.checked_sub(1))
-                .ok_or("overflow")
+                .ok_or(RefFault {
+                    kind: "integer overflow".into(),
+                    in_helper: true,
+                })
         }
     }
 
@@ -106,57 +177,72 @@ impl Reference {
             E::Bin(op, x, y) => {
                 let (l, r) = (self.eval(x)?, self.eval(y)?);
                 match *op {
-                    "+" => l.checked_add(r).ok_or("overflow")?,
-                    "-" => l.checked_sub(r).ok_or("overflow")?,
-                    "*" => l.checked_mul(r).ok_or("overflow")?,
-                    "/" if r == 0 => return Err("division by zero"),
-                    "/" => l.checked_div(r).ok_or("overflow")?,
-                    "%" if r == 0 => return Err("division by zero"),
+                    "+" => l.checked_add(r).ok_or_else(overflow)?,
+                    "-" => l.checked_sub(r).ok_or_else(overflow)?,
+                    "*" => l.checked_mul(r).ok_or_else(overflow)?,
+                    "/" if r == 0 => return Err(div0()),
+                    "/" => l.checked_div(r).ok_or_else(overflow)?,
+                    "%" if r == 0 => return Err(div0()),
                     _ => l.wrapping_rem(r),
                 }
             }
         })
     }
 
-    pub fn run(&mut self, body: &[S], ret: &E) -> RefResult {
-        let r: Ev<i64> = (|| {
-            for st in body {
-                match st {
-                    S::Set(v, e) => self.v[*v as usize] = self.eval(e)?,
-                    S::If(a, b, v, e) => {
-                        if self.eval(a)? < self.eval(b)? {
-                            self.v[*v as usize] = self.eval(e)?;
-                        } else {
-                            self.v[*v as usize] =
-                                self.v[*v as usize].checked_add(1).ok_or("overflow")?;
-                        }
-                    }
-                    S::Loop(v, n, e) => {
-                        for i in 0..*n as i64 {
-                            self.v[*v as usize] = self.eval(e)?.checked_add(i).ok_or("overflow")?;
-                            if self.v[*v as usize] > 100_000 {
-                                break;
-                            }
-                        }
-                    }
-                    S::Float(v, e) => {
-                        let f = self.eval(e)? as f64 * 0.5 + 0.25;
-                        let fl = f.floor();
-                        if fl.is_nan()
-                            || !(-9_223_372_036_854_775_808.0..9_223_372_036_854_775_808.0)
-                                .contains(&fl)
-                        {
-                            return Err("conversion");
-                        }
-                        self.v[*v as usize] = fl as i64;
+    fn stmt(&mut self, st: &S) -> Ev<()> {
+        match st {
+            S::Set(v, e) => self.v[*v as usize] = self.eval(e)?,
+            S::If(a, b, v, e) => {
+                if self.eval(a)? < self.eval(b)? {
+                    self.v[*v as usize] = self.eval(e)?;
+                } else {
+                    self.v[*v as usize] =
+                        self.v[*v as usize].checked_add(1).ok_or_else(overflow)?;
+                }
+            }
+            S::Loop(v, n, e) => {
+                for i in 0..*n as i64 {
+                    self.v[*v as usize] = self.eval(e)?.checked_add(i).ok_or_else(overflow)?;
+                    if self.v[*v as usize] > 100_000 {
+                        break;
                     }
                 }
             }
-            self.eval(ret)
-        })();
+            S::Float(v, k, e) => {
+                let scale: f64 = SCALES[*k as usize % SCALES.len()].parse().expect("scale");
+                let f = self.eval(e)? as f64 * scale + 0.25;
+                let fl = f.floor();
+                if fl.is_nan()
+                    || !(-9_223_372_036_854_775_808.0..9_223_372_036_854_775_808.0).contains(&fl)
+                {
+                    return Err(RefFault {
+                        kind: format!("failed conversion: int({fl}) is out of range"),
+                        in_helper: false,
+                    });
+                }
+                self.v[*v as usize] = fl as i64;
+            }
+        }
+        Ok(())
+    }
+
+    pub fn run(&mut self, body: &[S], ret: &E) -> RefResult {
+        let mut line = FIRST_LINE;
+        let mut r: Ev<i64> = Ok(0);
+        for st in body {
+            if let Err(f) = self.stmt(st) {
+                r = Err(f);
+                break;
+            }
+            line += 1;
+        }
+        if r.is_ok() {
+            r = self.eval(ret);
+        }
         match r {
             Ok(x) => RefResult::Value(x),
-            Err(f) => RefResult::Fault(f),
+            Err(f) if f.in_helper => RefResult::Fault(format!("{} in `helper` at line 1", f.kind)),
+            Err(f) => RefResult::Fault(format!("{} in `main` at line {line}", f.kind)),
         }
     }
 }

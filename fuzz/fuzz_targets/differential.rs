@@ -1,14 +1,15 @@
 //! Differential testing for long runs: structured input builds a program
 //! of the generated language (`vm/tests/support/lang.rs`); the compiled
 //! code and the reference evaluator must agree on every value and every
-//! fault.
+//! fault (the whole message: kind, function, line), both as written and
+//! with its arguments folded in as constants.
 #![no_main]
 
 #[path = "../../vm/tests/support/lang.rs"]
 mod lang;
 
 use arbitrary::{Result, Unstructured};
-use lang::{program, RefResult, Reference, E, S};
+use lang::{program_with, Args, RefResult, Reference, E, S};
 use libfuzzer_sys::fuzz_target;
 use rpl_bytecode::Value;
 use rpl_vm::{CallError, FaultKind, Instance, Limits, Linker};
@@ -37,7 +38,7 @@ fn stmt(u: &mut Unstructured) -> Result<S> {
         0 => S::Set(u.int_in_range(0..=2)?, expr(u, 3)?),
         1 => S::If(expr(u, 2)?, expr(u, 2)?, u.int_in_range(0..=2)?, expr(u, 3)?),
         2 => S::Loop(u.int_in_range(0..=2)?, u.int_in_range(0..=11)?, expr(u, 3)?),
-        _ => S::Float(u.int_in_range(0..=2)?, expr(u, 3)?),
+        _ => S::Float(u.int_in_range(0..=2)?, u.int_in_range(0..=2)?, expr(u, 3)?),
     })
 }
 
@@ -47,20 +48,22 @@ fuzz_target!(|data: &[u8]| {
     let Ok(body) = (0..n).map(|_| stmt(&mut u)).collect::<Result<Vec<S>>>() else { return };
     let Ok(ret) = expr(&mut u, 4) else { return };
     let (Ok(a), Ok(b)) = (u.arbitrary::<i64>(), u.arbitrary::<i64>()) else { return };
-    let src = program(&body, &ret);
-    let module = rpl_compiler::compile(&src, "diff.rpl").unwrap_or_else(|d| panic!("{src}\n{d:?}")).module;
-    let p = rpl_vm::verify(module).expect("compiled code verifies");
-    let mut vm = Instance::new(p, Linker::new(), Limits::default()).expect("links");
-    let got = match vm.call("main", &[Value::Int(a), Value::Int(b)]) {
-        Ok(Some(Value::Int(x))) => RefResult::Value(x),
-        Err(CallError::Fault(f)) => match f.kind {
-            FaultKind::Overflow => RefResult::Fault("overflow"),
-            FaultKind::DivisionByZero => RefResult::Fault("division by zero"),
-            FaultKind::Conversion(_) => RefResult::Fault("conversion"),
-            other => panic!("unexpected fault {other:?}\n{src}"),
-        },
-        other => panic!("unexpected result {other:?}\n{src}"),
-    };
     let want = Reference { a, b, v: [1, a, b] }.run(&body, &ret);
-    assert_eq!(got, want, "{src}\na = {a}, b = {b}");
+    for args in [Args::Params, Args::Consts(a, b)] {
+        let src = program_with(&body, &ret, args);
+        let module = rpl_compiler::compile(&src, "diff.rpl").unwrap_or_else(|d| panic!("{src}\n{d:?}")).module;
+        let p = rpl_vm::verify(module).expect("compiled code verifies");
+        let mut vm = Instance::new(p, Linker::new(), Limits::default()).expect("links");
+        let got = match vm.call("main", &[Value::Int(a), Value::Int(b)]) {
+            Ok(Some(Value::Int(x))) => RefResult::Value(x),
+            Err(CallError::Fault(f)) => match f.kind {
+                FaultKind::Overflow | FaultKind::DivisionByZero | FaultKind::Conversion(_) => {
+                    RefResult::Fault(f.to_string())
+                }
+                other => panic!("unexpected fault {other:?}\n{src}"),
+            },
+            other => panic!("unexpected result {other:?}\n{src}"),
+        };
+        assert_eq!(got, want, "{src}\na = {a}, b = {b}");
+    }
 });

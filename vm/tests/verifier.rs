@@ -711,3 +711,406 @@ fn truncated_modules_are_rejected_with_an_offset() {
         }
     }
 }
+
+// ------------------------------------------------- found by cargo-mutants
+
+/// Errors say which rule, where (function and pc, or function) and what.
+#[test]
+fn errors_name_their_rule_and_place() {
+    let e = verify(plain(vec![
+        Instr::Jmp { off: Jump(1) },
+        Instr::Ret { src: r(0) },
+    ]))
+    .expect_err("jump");
+    assert_eq!(
+        e.to_string(),
+        "jump target outside the function (function 0, pc 0): to 2"
+    );
+    let mut m = plain(ok_code());
+    m.funcs[0].regs = 0;
+    let e = verify(m).expect_err("frame");
+    assert_eq!(
+        e.to_string(),
+        "frame size or argument window out of range (function 0): 0 registers for 1 parameters"
+    );
+    let mut m = plain(ok_code());
+    m.funcs[0].code.pop();
+    let e = verify(m).expect_err("falls off");
+    assert_eq!(
+        e.to_string(),
+        "code is empty or runs off its end (function 0)"
+    );
+    let mut m = plain(ok_code());
+    m.globals[0].init = Const::Float(1.0);
+    let e = verify(m).expect_err("global");
+    assert_eq!(
+        e.to_string(),
+        "global initial value does not fit its type: global `g`"
+    );
+    let rules = [
+        Rule::FaultEvent,
+        Rule::Index,
+        Rule::Register,
+        Rule::Jump,
+        Rule::FallsOffEnd,
+        Rule::FrameSize,
+        Rule::Placement,
+        Rule::OperandType,
+        Rule::Signature,
+        Rule::HandlerTree,
+        Rule::Bound,
+        Rule::Timer,
+        Rule::GlobalInit,
+        Rule::DuplicateName,
+        Rule::UnknownNative,
+        Rule::TooLarge,
+    ];
+    let texts: std::collections::BTreeSet<&str> = rules.iter().map(|r| r.describe()).collect();
+    assert_eq!(texts.len(), rules.len(), "each rule has its own text");
+}
+
+/// Every index operand is checked against its table's length exactly:
+/// the length itself is out of range.
+#[test]
+fn every_index_operand_stops_at_its_table_length() {
+    let m0 = plain(ok_code());
+    let one = |ins: Instr| plain(vec![ins, Instr::Ret { src: r(0) }]);
+    let cases = [
+        (
+            "register",
+            one(Instr::Move {
+                dst: r(8),
+                src: r(0),
+            }),
+            Rule::Register,
+        ),
+        (
+            "constant",
+            one(Instr::LoadK {
+                dst: r(1),
+                k: ConstIdx(m0.consts.len() as u16),
+            }),
+            Rule::Index,
+        ),
+        (
+            "function",
+            one(Instr::Call {
+                f: FuncIdx(m0.funcs.len() as u16),
+                base: r(1),
+            }),
+            Rule::Index,
+        ),
+        (
+            "native",
+            one(Instr::CallNative {
+                n: NativeIdx(m0.natives.len() as u16),
+                base: r(1),
+            }),
+            Rule::Index,
+        ),
+        (
+            "extern",
+            one(Instr::CallExtern {
+                x: ExternIdx(m0.externs.len() as u16),
+                base: r(1),
+            }),
+            Rule::Index,
+        ),
+        (
+            "event",
+            one(Instr::Emit {
+                e: EventIdx(m0.events.len() as u16),
+                base: r(1),
+            }),
+            Rule::Index,
+        ),
+        (
+            "behaviour",
+            one(Instr::Quit {
+                b: BehaviourIdx(m0.behaviours.len() as u16),
+            }),
+            Rule::Index,
+        ),
+        (
+            "global",
+            one(Instr::GetGlobal {
+                dst: r(1),
+                g: GlobalIdx(m0.globals.len() as u16),
+            }),
+            Rule::Index,
+        ),
+        (
+            "sensor",
+            one(Instr::GetSensor {
+                dst: r(1),
+                s: SensorIdx(m0.sensors.len() as u16),
+            }),
+            Rule::Index,
+        ),
+        (
+            "site",
+            one(Instr::Edge {
+                r: r(0),
+                site: SiteIdx(m0.sites as u16),
+            }),
+            Rule::Index,
+        ),
+    ];
+    for (what, m, rule) in cases {
+        assert_eq!(rule_of(m), rule, "{what} index equal to the table length");
+    }
+}
+
+/// Argument windows of calls, emits and fires must fit the frame: two
+/// arguments from R[6] fit 8 registers, from R[7] they do not.
+#[test]
+fn argument_windows_fit_the_frame() {
+    let two = |kind: FuncKind, ins: fn(u8) -> Instr, base: u8| {
+        let mut m = module(
+            kind,
+            &[],
+            Type::Unit,
+            vec![
+                Instr::LoadI {
+                    dst: r(6),
+                    imm: Imm16(1),
+                },
+                Instr::LoadI {
+                    dst: r(7),
+                    imm: Imm16(2),
+                },
+                ins(base),
+                Instr::RetNone {},
+            ],
+        );
+        // Everything callable takes two ints.
+        m.funcs[1].params.push(Type::Int);
+        m.funcs[1].regs = 2;
+        m.natives[0] = NativeImport {
+            name: "min".into(),
+            params: vec![Type::Int, Type::Int],
+            ret: Type::Int,
+            variadic: false,
+        };
+        for x in &mut m.externs {
+            x.params.push(Type::Int);
+        }
+        m.events[1].outputs.push(("w".into(), Type::Int));
+        if let Ok(bounds) = rpl_bytecode::bound::compute_all(&m) {
+            for (f, b) in m.funcs.iter_mut().zip(bounds) {
+                f.bound = b;
+            }
+        }
+        m
+    };
+    let cases: [(&str, FuncKind, fn(u8) -> Instr); 6] = [
+        ("Call", FuncKind::Plain { bounded: false }, |b| {
+            Instr::Call {
+                f: FuncIdx(1),
+                base: r(b),
+            }
+        }),
+        ("CallNative", FuncKind::Plain { bounded: false }, |b| {
+            Instr::CallNative {
+                n: NativeIdx(0),
+                base: r(b),
+            }
+        }),
+        ("CallExtern", FuncKind::Plain { bounded: false }, |b| {
+            Instr::CallExtern {
+                x: ExternIdx(0),
+                base: r(b),
+            }
+        }),
+        ("CallAsync", FuncKind::Behaviour, |b| Instr::CallAsync {
+            x: ExternIdx(1),
+            base: r(b),
+        }),
+        ("Emit", FuncKind::Handler, |b| Instr::Emit {
+            e: EventIdx(1),
+            base: r(b),
+        }),
+        ("Fire", FuncKind::Detector, |b| Instr::Fire {
+            e: EventIdx(1),
+            base: r(b),
+        }),
+    ];
+    for (what, kind, ins) in cases {
+        let ret = if kind == FuncKind::Handler {
+            Type::Bool
+        } else {
+            Type::Unit
+        };
+        let mut ok = two(kind, ins, 6);
+        let mut bad = two(kind, ins, 7);
+        if ret == Type::Bool {
+            for m in [&mut ok, &mut bad] {
+                m.funcs[0].ret = Type::Bool;
+                let n = m.funcs[0].code.len();
+                m.funcs[0].code[n - 1] = Instr::Ret { src: r(6) };
+            }
+        }
+        if let Err(e) = verify(ok) {
+            panic!("{what} from R[6]: {e}");
+        }
+        assert_eq!(rule_of(bad), Rule::FrameSize, "{what} from R[7]");
+    }
+}
+
+/// `fire` only in the detector of its own event; a variadic native only
+/// through `Log`.
+#[test]
+fn fire_belongs_to_its_own_detector_and_log_to_its_instruction() {
+    let mut m = module(
+        FuncKind::Detector,
+        &[],
+        Type::Unit,
+        vec![
+            Instr::LoadI {
+                dst: r(0),
+                imm: Imm16(1),
+            },
+            Instr::Fire {
+                e: EventIdx(2),
+                base: r(0),
+            },
+            Instr::RetNone {},
+        ],
+    );
+    m.events.push(EventDef {
+        name: "Other".into(),
+        outputs: vec![("v".into(), Type::Int)],
+        source: EventSource::None,
+    });
+    assert_eq!(rule_of(m), Rule::Placement, "fire of another event");
+    let mut m = plain(vec![
+        Instr::CallNative {
+            n: NativeIdx(1),
+            base: r(0),
+        },
+        Instr::Ret { src: r(0) },
+    ]);
+    m.natives.push(NativeImport {
+        name: "log".into(),
+        params: vec![],
+        ret: Type::Unit,
+        variadic: true,
+    });
+    assert_eq!(rule_of(m), Rule::Placement, "log through CallNative");
+}
+
+/// A register written with different kinds on two paths holds neither,
+/// whichever path the verifier walks first.
+#[test]
+fn a_merge_of_two_kinds_is_no_kind() {
+    let int = Instr::LoadI {
+        dst: r(1),
+        imm: Imm16(1),
+    };
+    let float = Instr::LoadK {
+        dst: r(1),
+        k: ConstIdx(1),
+    };
+    for (fall, jump) in [(int, float), (float, int)] {
+        let m = plain(vec![
+            Instr::JmpIf {
+                cond: r(0),
+                off: Jump(2),
+            },
+            fall,
+            Instr::Jmp { off: Jump(1) },
+            jump,
+            Instr::AddImm {
+                dst: r(2),
+                a: r(1),
+                imm: Imm8(1),
+            },
+            Instr::Ret { src: r(2) },
+        ]);
+        assert_eq!(rule_of(m), Rule::OperandType, "{fall:?} / {jump:?}");
+    }
+}
+
+/// Table rules: event outputs (at most 255, never unit), detectors (a
+/// detector function without parameters, inputs in range), handlers
+/// (return a bool, bind at most the event's values), frames (at least the
+/// parameters, at most 256 registers).
+#[test]
+fn table_rules_on_events_detectors_handlers_and_frames() {
+    let mut m = plain(ok_code());
+    m.events[1].outputs = vec![("v".into(), Type::Int); 255];
+    assert!(verify(m).is_ok(), "255 outputs");
+    let mut m = plain(ok_code());
+    m.events[1].outputs = vec![("v".into(), Type::Int); 256];
+    assert_eq!(rule_of(m), Rule::Signature, "256 outputs");
+    let mut m = plain(ok_code());
+    m.events[1].outputs.push(("u".into(), Type::Unit));
+    assert_eq!(rule_of(m), Rule::Signature, "a unit output");
+
+    let detector = || module(FuncKind::Detector, &[], Type::Unit, vec![Instr::RetNone {}]);
+    assert!(verify(detector()).is_ok());
+    let mut m = detector();
+    m.events[1].source = EventSource::Detector {
+        func: 1,
+        inputs: vec![0],
+    };
+    assert_eq!(rule_of(m), Rule::Signature, "a plain function as detector");
+    let m = module(
+        FuncKind::Detector,
+        &[Type::Int],
+        Type::Unit,
+        vec![Instr::RetNone {}],
+    );
+    assert_eq!(rule_of(m), Rule::Signature, "a detector with a parameter");
+    let mut m = detector();
+    m.events[1].source = EventSource::Detector {
+        func: 0,
+        inputs: vec![1],
+    };
+    assert_eq!(rule_of(m), Rule::Index, "an input past the sensors");
+
+    let h = HandlerDef {
+        event: 1,
+        parent: None,
+        func: 0,
+    };
+    let mut m = with_rule(vec![h.clone()]);
+    m.funcs[0].ret = Type::Int;
+    assert_eq!(rule_of(m), Rule::Signature, "a handler returning int");
+    let mut m = with_rule(vec![h]);
+    m.funcs[0].params = vec![Type::Int, Type::Int];
+    m.funcs[0].regs = 2;
+    assert_eq!(rule_of(m), Rule::Signature, "binds two values of E(int)");
+
+    let mut m = plain(ok_code());
+    m.funcs[1].params.push(Type::Int);
+    m.funcs[1].regs = 1;
+    assert_eq!(
+        rule_of(m),
+        Rule::FrameSize,
+        "fewer registers than parameters"
+    );
+    let mut m = plain(ok_code());
+    m.funcs[0].regs = 257;
+    assert_eq!(rule_of(m), Rule::FrameSize, "257 registers");
+}
+
+/// The verifier's work limit is a bound: exactly at it is accepted.
+#[test]
+fn the_work_limit_is_inclusive() {
+    let cells = rpl_vm::verify::MAX_VERIFY_CELLS;
+    let mut code = vec![Instr::LoadI {
+        dst: r(1),
+        imm: Imm16(0),
+    }];
+    let n = cells / 256;
+    code.resize(n - 1, code[0]);
+    code.push(Instr::Ret { src: r(1) });
+    let mut m = plain(code);
+    m.funcs[0].regs = 256;
+    assert_eq!(m.funcs[0].code.len() * 256, cells);
+    assert!(verify(m.clone()).is_ok());
+    let first = m.funcs[0].code[0];
+    m.funcs[0].code.insert(0, first);
+    assert_eq!(rule_of(m), Rule::TooLarge);
+}

@@ -485,3 +485,62 @@ fn behaviours_the_budget_misses_are_counted_as_skipped() {
         .expect("tick");
     assert_eq!((r.stats.threads_run, r.stats.skipped), (1, 2));
 }
+
+/// The host's view of the scheduler: state, level, joining rule, resource
+/// holder and live rules, as a program moves through them.
+#[test]
+fn the_vm_reports_states_levels_holders_and_live_rules() {
+    use rpl_vm::{Config, State, TickInputs, Vm};
+    let src = "resource arm; @Go; @Low; @Stop;
+        $Lift uses arm { wait 50ms; }
+        $Hold uses arm { wait 50ms; }
+        #(>(Low)) @Go { join $Lift; @Stop { quit $Lift; } }
+        #@Low { join $Hold; }";
+    let module = rpl_compiler::compile(src, "t").expect("compiles").module;
+    let config = Config {
+        period_us: 2_500,
+        budget: 7_777,
+        ..Config::default()
+    };
+    let mut vm = Vm::new(
+        verify(module).expect("verifies"),
+        Linker::new(),
+        config.clone(),
+    )
+    .expect("links");
+    assert_eq!(vm.config(), &config);
+    let m = vm.module().clone();
+    let ev = |n: &str| m.event(n).expect("event");
+    let (lift, hold) = (
+        m.behaviour("Lift").expect("Lift"),
+        m.behaviour("Hold").expect("Hold"),
+    );
+    assert_eq!(vm.state(lift), State::Inactive);
+    assert_eq!(vm.joined_by(lift), None);
+    assert!(!vm.rule_live(0) && !vm.rule_live(1));
+    vm.tick(&TickInputs {
+        events: vec![(ev("Low"), vec![]), (ev("Go"), vec![])],
+        ..TickInputs::default()
+    })
+    .expect("tick");
+    // Go's rule (level 1) is above Low's: Lift holds the arm, Hold waits.
+    assert!(vm.rule_live(0) && vm.rule_live(1));
+    assert_eq!((vm.level(lift), vm.level(hold)), (1, 0));
+    assert_eq!((vm.joined_by(lift), vm.joined_by(hold)), (Some(0), Some(1)));
+    assert_eq!(vm.holder(0), Some(lift));
+    assert_eq!(vm.state(lift), State::Waiting);
+    assert_eq!(vm.state(hold), State::Preempted);
+    assert_eq!(vm.holder(1), None, "no such resource");
+    assert_eq!(vm.state(99), State::Inactive, "no such behaviour");
+    vm.tick(&TickInputs {
+        events: vec![(ev("Stop"), vec![])],
+        ..TickInputs::default()
+    })
+    .expect("tick");
+    // Lift quit: its rule ends, the arm goes to Hold.
+    assert_eq!(vm.state(lift), State::Quit);
+    assert_eq!(vm.joined_by(lift), None);
+    assert!(!vm.rule_live(0) && vm.rule_live(1));
+    assert_eq!(vm.holder(0), Some(hold));
+    assert_eq!(vm.tick_number(), 2);
+}

@@ -14,7 +14,10 @@ fn vm(src: &str) -> Vm {
     let program = rpl::verify(module).expect("verifies");
     let mut l = Linker::new();
     l.allow_missing = true;
-    Vm::new(program, l, Config::default()).expect("links")
+    // The scaling benches go past the default thread limit on purpose.
+    let mut config = Config::default();
+    config.limits.threads = config.limits.threads.max(program.module().behaviours.len());
+    Vm::new(program, l, config).expect("links")
 }
 
 /// `n` rules: `n - 1` on events that never occur, one on the detected

@@ -51,6 +51,13 @@ pub fn header(
         "start_us": config.start_us,
         "slice": config.slice,
         "budget": config.budget,
+        "tick_stats": config.tick_stats,
+        "limits": {
+            "threads": config.limits.threads,
+            "string_bytes": config.limits.string_bytes,
+            "queued_events": config.limits.queued_events,
+            "call_depth": config.limits.call_depth,
+        },
         "ticks": ticks,
         "sync_externs": scripted.0,
         "async_externs": scripted.1,
@@ -172,13 +179,33 @@ impl Record {
                 .map(|x| x.as_u64().map(|x| x as u32).ok_or_else(|| bad(0, k)))
                 .collect()
         };
-        let config = Config {
+        // Everything the trace depends on is in the header: the trace
+        // settings (`tick_stats`) and the limits. Records written before
+        // these keys existed ran with the defaults.
+        let mut config = Config {
             period_us: num("period_us")?,
             start_us: num("start_us")?,
             slice: num("slice")? as u64,
             budget: num("budget")? as u64,
             ..Config::default()
         };
+        match h.get("tick_stats") {
+            None => {}
+            Some(Json::Bool(b)) => config.tick_stats = *b,
+            Some(_) => return Err(bad(0, "`tick_stats` must be true or false")),
+        }
+        if let Some(l) = h.get("limits") {
+            let lim = |k: &str| {
+                l.get(k)
+                    .and_then(Json::as_u64)
+                    .ok_or_else(|| bad(0, &format!("header `limits` lacks `{k}`")))
+            };
+            config.limits.threads = lim("threads")? as usize;
+            config.limits.string_bytes = lim("string_bytes")? as usize;
+            config.limits.queued_events = lim("queued_events")? as usize;
+            config.limits.call_depth = u32::try_from(lim("call_depth")?)
+                .map_err(|_| bad(0, "`limits.call_depth` is out of range"))?;
+        }
         let mut rec = Record {
             program: h
                 .get("program")

@@ -269,3 +269,113 @@ fn tick_stats_records_count_instructions_within_the_budget() {
     }
     assert!(stats.iter().any(|s| s["threads_run"].as_u64() > Some(0)));
 }
+
+/// A record keeps the trace settings: a run with `--tick-stats` replays
+/// identically (it diverged at tick 0 when the header did not say so).
+#[test]
+fn a_record_made_with_tick_stats_replays_identically() {
+    let rec = tmp("stats.rec");
+    let o = rpl(&[
+        "run",
+        "examples/timers.rpl",
+        "--quiet",
+        "--tick-stats",
+        "--record",
+        rec.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(&rec).expect("read");
+    assert!(
+        text.contains("tick_stats"),
+        "the record holds tick_stats records"
+    );
+    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("replay identical"), "{err}");
+}
+
+/// `t_ms` has one format for a whole run: three decimals on every record
+/// when the period is not a whole number of milliseconds. Floats read back
+/// as floats, bit for bit, however large.
+#[test]
+fn jsonl_numbers_have_one_format_and_floats_read_back_exactly() {
+    let dir = tmp("numbers");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let prog = dir.join("n.rpl");
+    std::fs::write(
+        &prog,
+        "extern fn show(x: float); @T every 1ms; #@T { show(1e301); show(0.1 + 0.2); show(-2.5e-7); }",
+    )
+    .expect("write");
+    let sc = dir.join("n.toml");
+    std::fs::write(&sc, "[run]\nperiod = \"1.5ms\"\nticks = 4\n").expect("write");
+    let trace = dir.join("n.jsonl");
+    let o = rpl(&[
+        "run",
+        prog.to_str().expect("utf-8"),
+        "--scenario",
+        sc.to_str().expect("utf-8"),
+        "--quiet",
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(&trace).expect("trace");
+    assert!(text.contains("\"t_ms\":3.000,"), "{text}");
+    assert!(text.contains("\"t_ms\":4.500,"), "{text}");
+    assert!(!text.contains("\"t_ms\":3,"), "{text}");
+    let mut floats = Vec::new();
+    for line in text.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).expect("JSON");
+        if v["kind"] == "call" {
+            let x = &v["args"][0];
+            assert!(x.is_f64(), "{line}: a float must read as a float");
+            floats.push(x.as_f64().expect("f64").to_bits());
+        }
+    }
+    let want = [1e301f64, 0.1 + 0.2, -2.5e-7].map(f64::to_bits);
+    assert_eq!(&floats[..3], &want, "{text}");
+}
+
+/// The readable trace prints float arguments exactly (the shortest text
+/// that reads back to the same bits), never rounded.
+#[test]
+fn the_readable_trace_prints_floats_exactly() {
+    let dir = tmp("readable");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let prog = dir.join("v.rpl");
+    std::fs::write(&prog, "sensor v: float; @V [v] (x: float) { fire(v); }").expect("write");
+    let sc = dir.join("v.toml");
+    std::fs::write(
+        &sc,
+        "[run]\nticks = 2\n[sensors]\nv = 0.22999999999999998\n",
+    )
+    .expect("write");
+    let o = rpl(&[
+        "run",
+        prog.to_str().expect("utf-8"),
+        "--scenario",
+        sc.to_str().expect("utf-8"),
+        "--color",
+        "never",
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("@V(0.22999999999999998)"), "{out}");
+}

@@ -544,3 +544,17 @@ fn the_vm_reports_states_levels_holders_and_live_rules() {
     assert_eq!(vm.holder(0), Some(hold));
     assert_eq!(vm.tick_number(), 2);
 }
+
+/// `TickInputs::clear` empties every list, so a host that reuses one
+/// buffer does not feed a tick's inputs to the next.
+#[test]
+fn clearing_tick_inputs_empties_them() {
+    use rpl_vm::TickInputs;
+    let mut i = TickInputs {
+        sensors: vec![(0, Value::Int(1))],
+        events: vec![(1, vec![])],
+        completions: vec![(1, Ok(Value::Int(0)))],
+    };
+    i.clear();
+    assert_eq!(i, TickInputs::default());
+}

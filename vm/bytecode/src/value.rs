@@ -177,9 +177,17 @@ impl fmt::Display for Display<'_> {
 }
 
 /// Floats print as the shortest text that reads back as the same number,
-/// always with a `.` or exponent so that they read as floats.
+/// always with a `.` or an exponent so that every reader (JSON included)
+/// takes them for floats: `2.0`, `0.25`, `1e301`, `1.5e-7`. Very large and
+/// very small magnitudes use the exponent, so no float prints as hundreds
+/// of digits.
 pub fn fmt_float(x: f64, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-    if x.is_finite() && x == x.trunc() && x.abs() < 1e16 {
+    let a = x.abs();
+    if !x.is_finite() {
+        write!(f, "{x}")
+    } else if a != 0.0 && !(1e-5..1e16).contains(&a) {
+        write!(f, "{x:e}")
+    } else if x == x.trunc() {
         write!(f, "{x:.1}")
     } else {
         write!(f, "{x}")
@@ -271,6 +279,35 @@ mod tests {
             Value::Float(f64::NAN).display(Type::Float).to_string(),
             "NaN"
         );
+        let text = |x: f64| Value::Float(x).display(Type::Float).to_string();
+        assert_eq!(text(1e301), "1e301");
+        assert_eq!(text(-2.5e20), "-2.5e20");
+        assert_eq!(text(1.5e-7), "1.5e-7");
+        assert_eq!(text(123456.0), "123456.0");
+        assert_eq!(text(-0.0), "-0.0");
+        assert_eq!(text(0.22999999999999998), "0.22999999999999998");
+    }
+
+    /// Every finite float, by its bits, prints as text that reads back to
+    /// the same bits and reads as a float (a `.` or an exponent), in at
+    /// most 24 characters.
+    #[test]
+    fn floats_print_shortest_exact_and_as_floats() {
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..200_000 {
+            // xorshift: a spread over every exponent and sign.
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            if !v.is_finite() {
+                continue;
+            }
+            let t = Value::Float(v).display(Type::Float).to_string();
+            assert_eq!(t.parse::<f64>().map(f64::to_bits), Ok(x), "{t}");
+            assert!(t.contains('.') || t.contains('e'), "{t}");
+            assert!(t.len() <= 24, "{t}");
+        }
     }
 
     #[test]

@@ -434,6 +434,7 @@ impl Vm {
         self.records.push(Record {
             tick: self.tick,
             t_us,
+            ms_decimals: self.config.period_us % 1000 != 0,
             body,
         });
     }

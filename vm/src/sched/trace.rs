@@ -194,6 +194,10 @@ pub struct Record {
     pub tick: u64,
     /// Virtual time since tick 0, in microseconds.
     pub t_us: i64,
+    /// The run's period is not a whole number of milliseconds: `t_ms` is
+    /// written with three decimals on every record, so that a reader sees
+    /// one number format for the whole run.
+    pub ms_decimals: bool,
     pub body: Body,
 }
 
@@ -217,7 +221,7 @@ impl Record {
         o.push_str("{\"tick\":");
         let _ = write!(o, "{}", self.tick);
         o.push_str(",\"t_ms\":");
-        write_ms(&mut o, self.t_us);
+        write_ms(&mut o, self.t_us, self.ms_decimals);
         let _ = write!(o, ",\"kind\":\"{}\"", self.kind());
         let beh = |b: u32| {
             m.behaviours
@@ -361,8 +365,8 @@ fn field(o: &mut String, name: &str, value: &str) {
     write_str(o, value);
 }
 
-fn write_ms(o: &mut String, us: i64) {
-    if us % 1000 == 0 {
+fn write_ms(o: &mut String, us: i64, decimals: bool) {
+    if !decimals && us % 1000 == 0 {
         let _ = write!(o, "{}", us / 1000);
     } else {
         let _ = write!(o, "{}.{:03}", us / 1000, (us % 1000).abs());

@@ -77,6 +77,7 @@ impl Runner {
         }
         config.period_us = scenario.period_us;
         config.start_us = scenario.start_us;
+        scenario.limits.apply(&mut config);
         let vm = Vm::new(program, linker, config)?;
         let mut inputs = TickInputs::default();
         inputs.sensors.extend(scenario.sensors.iter().cloned());

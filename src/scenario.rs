@@ -65,6 +65,66 @@ pub struct ExternScript {
     pub returns: Vec<Value>,
 }
 
+/// `[limits]`: what the run may use. A key not given keeps the VM's
+/// default (`rpl_vm::Config`, `rpl_vm::Limits`); `rpl run` flags of the
+/// same names override the file.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RunLimits {
+    /// Behaviours (green threads) the program may have.
+    pub threads: Option<usize>,
+    /// Behaviour instructions per tick, all behaviours together.
+    pub budget: Option<u64>,
+    /// Behaviour instructions per tick, one behaviour.
+    pub slice: Option<u64>,
+    /// Bytes of live strings.
+    pub string_bytes: Option<usize>,
+    /// Events `emit` may queue in one tick.
+    pub queued_events: Option<usize>,
+}
+
+impl RunLimits {
+    /// The keys of `[limits]`, in the order the docs list them.
+    pub const KEYS: [&'static str; 5] = [
+        "threads",
+        "budget",
+        "slice",
+        "string_bytes",
+        "queued_events",
+    ];
+
+    /// Sets `key` (one of [`RunLimits::KEYS`]) to `n`.
+    fn set(&mut self, key: &str, n: u64) -> bool {
+        match key {
+            "threads" => self.threads = Some(n as usize),
+            "budget" => self.budget = Some(n),
+            "slice" => self.slice = Some(n),
+            "string_bytes" => self.string_bytes = Some(n as usize),
+            "queued_events" => self.queued_events = Some(n as usize),
+            _ => return false,
+        }
+        true
+    }
+
+    /// Writes the limits given into `config`.
+    pub fn apply(&self, config: &mut rpl_vm::Config) {
+        if let Some(n) = self.threads {
+            config.limits.threads = n;
+        }
+        if let Some(n) = self.budget {
+            config.budget = n;
+        }
+        if let Some(n) = self.slice {
+            config.slice = n;
+        }
+        if let Some(n) = self.string_bytes {
+            config.limits.string_bytes = n;
+        }
+        if let Some(n) = self.queued_events {
+            config.limits.queued_events = n;
+        }
+    }
+}
+
 /// A parsed, checked scenario.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -78,6 +138,7 @@ pub struct Scenario {
     pub ramps: Vec<Ramp>,
     /// By extern index.
     pub externs: BTreeMap<u32, ExternScript>,
+    pub limits: RunLimits,
 }
 
 impl Scenario {
@@ -92,6 +153,7 @@ impl Scenario {
             at: Vec::new(),
             ramps: Vec::new(),
             externs: BTreeMap::new(),
+            limits: RunLimits::default(),
         }
     }
 
@@ -230,7 +292,7 @@ impl Parser<'_> {
         for (key, value) in &table {
             let at = self.key_offset("", key);
             match key.as_str() {
-                "run" | "sensors" | "externs" => {
+                "run" | "sensors" | "externs" | "limits" => {
                     if !value.is_table() {
                         return Err(self.err(at, key, "must be a table"));
                     }
@@ -240,11 +302,28 @@ impl Parser<'_> {
                         return Err(self.err(at, key, format!("must be an array of tables: write [[{key}]]")));
                     }
                 }
-                _ => return Err(self.err(at, key, "unknown key (the sections are [run], [sensors], [[at]], [[ramp]] and [externs.NAME])")),
+                _ => return Err(self.err(at, key, "unknown key (the sections are [run], [limits], [sensors], [[at]], [[ramp]] and [externs.NAME])")),
             }
         }
         if let Some(run) = table.get("run").and_then(|v| v.as_table()) {
             self.run(run, &mut sc)?;
+        }
+        if let Some(limits) = table.get("limits").and_then(|v| v.as_table()) {
+            for (key, v) in limits {
+                let at = self.key_offset("limits", key);
+                let full = format!("limits.{key}");
+                let n = v
+                    .as_integer()
+                    .filter(|n| *n > 0)
+                    .ok_or_else(|| self.err(at, &full, "must be a positive integer"))?;
+                if !sc.limits.set(key, n as u64) {
+                    return Err(self.err(
+                        at,
+                        &full,
+                        format!("unknown key (limits takes {})", RunLimits::KEYS.join(", ")),
+                    ));
+                }
+            }
         }
         if let Some(sensors) = table.get("sensors").and_then(|v| v.as_table()) {
             for (name, v) in sensors {

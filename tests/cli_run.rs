@@ -379,3 +379,117 @@ fn the_readable_trace_prints_floats_exactly() {
     );
     assert!(out.contains("@V(0.22999999999999998)"), "{out}");
 }
+
+/// `[limits]` in the scenario and the flags of the same names raise or
+/// lower the VM's limits; a flag overrides the file; the record keeps them,
+/// so the run replays.
+#[test]
+fn limits_come_from_the_scenario_and_the_flags() {
+    let dir = tmp("limits");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let prog = dir.join("l.rpl");
+    std::fs::write(
+        &prog,
+        "var n: int = 0; @Go; $A { loop { n += 1; } } $B { loop { n += 1; } } $C { loop { n += 1; } }\n\
+         #@Go { join $A; join $B; join $C; }",
+    )
+    .expect("write");
+    let sc = dir.join("l.toml");
+    let scenario = |limits: &str| {
+        std::fs::write(
+            &sc,
+            format!("[run]\nticks = 3\n{limits}\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n"),
+        )
+        .expect("write");
+    };
+    let run = |extra: &[&str]| {
+        let trace = dir.join("l.jsonl");
+        let mut a = vec![
+            "run",
+            prog.to_str().expect("utf-8"),
+            "--scenario",
+            sc.to_str().expect("utf-8"),
+            "--quiet",
+            "--tick-stats",
+            "--trace",
+            trace.to_str().expect("utf-8"),
+        ];
+        a.extend_from_slice(extra);
+        let o = rpl(&a);
+        let stats: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
+            .unwrap_or_default()
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).expect("JSON"))
+            .filter(|v| v["kind"] == "tick_stats")
+            .collect();
+        let _ = std::fs::remove_file(&trace);
+        (o, stats)
+    };
+    // Two threads for three behaviours: refused, with the limit named.
+    scenario("[limits]\nthreads = 2");
+    let (o, _) = run(&[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("behaviours") && err.contains('2'), "{err}");
+    // The flag overrides the file.
+    let (o, stats) = run(&["--threads", "3"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // Default slice and budget: each spins a 10 000-instruction slice.
+    assert_eq!(stats[0]["instructions"], 30_000);
+    assert_eq!(stats[0]["skipped"], 0);
+    // Budget and slice: 3 behaviours spinning, 2 run, 1 skipped.
+    scenario("[limits]\nbudget = 600\nslice = 300");
+    let (o, stats) = run(&[]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(stats[1]["instructions"], 600);
+    assert_eq!(stats[1]["threads_run"], 2);
+    assert_eq!(stats[1]["skipped"], 1);
+    let (_, stats) = run(&["--budget", "900"]);
+    assert_eq!(stats[1]["threads_run"], 3);
+    // Bad keys and values name the key and its line.
+    scenario("[limits]\nthreads = 0");
+    let (o, _) = run(&[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(":4: `limits.threads`: must be a positive integer"),
+        "{err}"
+    );
+    scenario("[limits]\nthread = 5");
+    let (o, _) = run(&[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("`limits.thread`: unknown key (limits takes threads, budget"),
+        "{err}"
+    );
+    let (o, _) = run(&["--budget", "0"]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "a zero budget is refused by the flag parser"
+    );
+    // The record keeps the limits: it replays.
+    scenario("[limits]\nbudget = 600\nslice = 300\nthreads = 3");
+    let rec = dir.join("l.rec");
+    let (o, _) = run(&["--record", rec.to_str().expect("utf-8")]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("replay identical"), "{err}");
+}

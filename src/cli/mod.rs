@@ -102,6 +102,22 @@ enum Command {
         /// When to use colour.
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
+        /// Most behaviours (green threads) the program may have (overrides
+        /// the scenario's `[limits]`; default 4096).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        threads: Option<u64>,
+        /// Behaviour instructions per tick, all together (default 100000).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        budget: Option<u64>,
+        /// Behaviour instructions per tick, each (default 10000).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        slice: Option<u64>,
+        /// Bytes of live strings (default 1048576).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        string_bytes: Option<u64>,
+        /// Events `emit` may queue in one tick (default 4096).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        queued_events: Option<u64>,
     },
     /// Re-run a record made with `rpl run --record` and check that the
     /// trace is identical.
@@ -167,6 +183,11 @@ pub fn main() -> i32 {
             tick_stats,
             record,
             color,
+            threads,
+            budget,
+            slice,
+            string_bytes,
+            queued_events,
         } => run::run(run::Args {
             file,
             scenario,
@@ -177,6 +198,13 @@ pub fn main() -> i32 {
             tick_stats,
             record,
             color,
+            limits: rpl::scenario::RunLimits {
+                threads: threads.map(|n| n as usize),
+                budget,
+                slice,
+                string_bytes: string_bytes.map(|n| n as usize),
+                queued_events: queued_events.map(|n| n as usize),
+            },
         }),
         Command::Replay { record, program } => run::replay(&record, program.as_deref()),
     }

@@ -22,6 +22,8 @@ pub struct Args {
     pub tick_stats: bool,
     pub record: Option<PathBuf>,
     pub color: Color,
+    /// Limits from the flags; they override the scenario's `[limits]`.
+    pub limits: rpl::scenario::RunLimits,
 }
 
 /// Loads the program: a module file, or a source to compile.
@@ -197,11 +199,18 @@ pub fn run(args: Args) -> i32 {
         Err(code) => return code,
     };
     let module = program.module().clone();
-    let (scenario, scenario_path) =
+    let (mut scenario, scenario_path) =
         match load_scenario(&args.file, args.scenario.as_deref(), &module) {
             Ok(s) => s,
             Err(code) => return code,
         };
+    let flags = &args.limits;
+    let given = &mut scenario.limits;
+    given.threads = flags.threads.or(given.threads);
+    given.budget = flags.budget.or(given.budget);
+    given.slice = flags.slice.or(given.slice);
+    given.string_bytes = flags.string_bytes.or(given.string_bytes);
+    given.queued_events = flags.queued_events.or(given.queued_events);
     let start_us = scenario.start_us;
     let period_us = scenario.period_us;
     let config = rpl_vm::Config {

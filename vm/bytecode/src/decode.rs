@@ -784,4 +784,131 @@ mod tests {
             "{e}"
         );
     }
+
+    /// A reader over `bytes`, as if they started at file offset 100.
+    fn reader(bytes: &[u8]) -> Reader<'_> {
+        Reader {
+            bytes,
+            pos: 0,
+            base: 100,
+            limits: DecodeLimits::default(),
+        }
+    }
+
+    fn kind_at<T: std::fmt::Debug>(r: R<T>) -> (usize, DecodeErrorKind) {
+        let e = r.expect_err("an error");
+        (e.offset, e.kind)
+    }
+
+    /// Every reader error names the offset of the field that is wrong (not
+    /// of the byte after it) and exactly what was expected.
+    #[test]
+    fn reader_errors_point_at_the_field() {
+        use DecodeErrorKind::*;
+        // take: how many bytes are missing.
+        let mut r = reader(&[1, 2, 3]);
+        assert_eq!(r.take(2).map(<[u8]>::to_vec), Ok(vec![1, 2]));
+        assert_eq!(kind_at(r.take(4)), (102, Truncated { needed: 3 }));
+        // uvar: ten bytes at most, the tenth 0 or 1, no over-long forms.
+        let max = [0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0x01];
+        assert_eq!(reader(&max).uvar(), Ok(u64::MAX));
+        let mut two = max;
+        two[9] = 0x02;
+        assert_eq!(kind_at(reader(&two).uvar()), (100, BadVarint));
+        assert_eq!(kind_at(reader(&[0x80, 0x00]).uvar()), (100, BadVarint));
+        assert_eq!(kind_at(reader(&[0x80; 11]).uvar()), (100, BadVarint));
+        assert_eq!(reader(&[0x7F]).uvar(), Ok(127));
+        assert_eq!(reader(&[0x80, 0x01]).uvar(), Ok(128));
+        // index: up to the limit, inclusive; past it, the offset of the index.
+        let mut r = reader(&[7, 5, 6]);
+        assert_eq!(r.u8(), Ok(7));
+        assert_eq!(r.index("thing", 5), Ok(5));
+        assert_eq!(
+            kind_at(r.index("thing", 5)),
+            (102, TooMany { what: "thing", count: 6, limit: 5 })
+        );
+        // count: bounded by the limit, and by the bytes left for its items.
+        let mut r = reader(&[3, 0, 0, 0, 0, 0, 0]);
+        assert_eq!(r.count("items", 3, 2), Ok(3));
+        let mut r = reader(&[4, 0, 0, 0, 0, 0, 0]);
+        assert_eq!(kind_at(r.count("items", 4, 2)), (101, Truncated { needed: 2 }));
+        let mut r = reader(&[9, 0]);
+        assert_eq!(
+            kind_at(r.count("items", 8, 1)),
+            (100, TooMany { what: "items", count: 9, limit: 8 })
+        );
+        // Tags: the offset of the tag byte itself.
+        let mut r = reader(&[1, 2]);
+        assert_eq!(r.bool("flag"), Ok(true));
+        assert_eq!(kind_at(r.bool("flag")), (101, BadTag { what: "flag", tag: 2 }));
+        let mut r = reader(&[5, 6]);
+        assert_eq!(r.ty(), Ok(Type::Duration));
+        assert_eq!(kind_at(r.ty()), (101, BadTag { what: "type", tag: 6 }));
+        let mut r = reader(&[5, 6]);
+        assert_eq!(r.func_kind(), Ok(FuncKind::Handler));
+        assert_eq!(
+            kind_at(r.func_kind()),
+            (101, BadTag { what: "function kind", tag: 6 })
+        );
+        let mut r = reader(&[0, 3, 3]);
+        assert_eq!(r.konst(), Ok(Const::Int(-2)));
+        assert_eq!(kind_at(r.konst()), (102, BadTag { what: "constant", tag: 3 }));
+        // opt: 0 is none, n + 1 is Some(n), up to u32::MAX.
+        let mut r = reader(&[0, 1, 0xFF, 0xFF, 0xFF, 0xFF, 0x0F]);
+        assert_eq!(r.opt("x"), Ok(None));
+        assert_eq!(r.opt("x"), Ok(Some(0)));
+        assert_eq!(r.opt("x"), Ok(Some(u32::MAX - 1)));
+        let mut r = reader(&[0x80, 0x80, 0x80, 0x80, 0x20]);
+        assert_eq!(
+            kind_at(r.opt("x")),
+            (
+                100,
+                TooMany { what: "x", count: 1 << 33, limit: u32::MAX as usize + 1 }
+            )
+        );
+        // str: UTF-8 errors point at the string's bytes.
+        let mut r = reader(&[2, 0xC3, 0x28]);
+        assert_eq!(kind_at(r.str()), (101, BadUtf8));
+    }
+
+    /// The header checks, on the edges: the size limit is inclusive, a
+    /// prefix of the magic is a truncation, anything else is not RPL.
+    #[test]
+    fn header_errors_on_the_edges() {
+        use DecodeErrorKind::*;
+        let bytes = encode(&sample());
+        let at = |b: &[u8]| {
+            let e = decode(b).expect_err("an error");
+            (e.offset, e.kind)
+        };
+        assert_eq!(at(b""), (0, Truncated { needed: 16 }));
+        assert_eq!(at(b"R"), (1, Truncated { needed: 15 }));
+        assert_eq!(at(b"RPL"), (3, Truncated { needed: 13 }));
+        assert_eq!(at(b"X"), (0, BadMagic));
+        assert_eq!(at(b"RPX"), (0, BadMagic));
+        assert_eq!(at(&bytes[..15]), (15, Truncated { needed: 1 }));
+        // Sixteen bytes: a whole header with an empty payload, which the
+        // length field then contradicts.
+        assert!(matches!(at(&bytes[..16]), (8, LengthMismatch { .. })));
+        let exact = DecodeLimits {
+            module_bytes: bytes.len(),
+            ..DecodeLimits::default()
+        };
+        assert!(decode_with(&bytes, &exact).is_ok());
+        let under = DecodeLimits {
+            module_bytes: bytes.len() - 1,
+            ..DecodeLimits::default()
+        };
+        assert_eq!(
+            decode_with(&bytes, &under).map_err(|e| e.kind),
+            Err(TooLarge { size: bytes.len() })
+        );
+        let e = decode(b"RPX").expect_err("bad magic");
+        assert_eq!(
+            e.to_string(),
+            "offset 0: not an RPL module (the file must start with `RPLC`)"
+        );
+        let e = decode(&bytes[..15]).expect_err("short");
+        assert_eq!(e.to_string(), "offset 15: truncated: 1 more byte(s) expected");
+    }
 }

@@ -903,7 +903,8 @@ fn argument_windows_fit_the_frame() {
         }
         m
     };
-    let cases: [(&str, FuncKind, fn(u8) -> Instr); 6] = [
+    type Case = (&'static str, FuncKind, fn(u8) -> Instr);
+    let cases: [Case; 6] = [
         ("Call", FuncKind::Plain { bounded: false }, |b| {
             Instr::Call {
                 f: FuncIdx(1),

@@ -825,34 +825,84 @@ mod tests {
         assert_eq!(r.index("thing", 5), Ok(5));
         assert_eq!(
             kind_at(r.index("thing", 5)),
-            (102, TooMany { what: "thing", count: 6, limit: 5 })
+            (
+                102,
+                TooMany {
+                    what: "thing",
+                    count: 6,
+                    limit: 5
+                }
+            )
         );
         // count: bounded by the limit, and by the bytes left for its items.
         let mut r = reader(&[3, 0, 0, 0, 0, 0, 0]);
         assert_eq!(r.count("items", 3, 2), Ok(3));
         let mut r = reader(&[4, 0, 0, 0, 0, 0, 0]);
-        assert_eq!(kind_at(r.count("items", 4, 2)), (101, Truncated { needed: 2 }));
+        assert_eq!(
+            kind_at(r.count("items", 4, 2)),
+            (101, Truncated { needed: 2 })
+        );
         let mut r = reader(&[9, 0]);
         assert_eq!(
             kind_at(r.count("items", 8, 1)),
-            (100, TooMany { what: "items", count: 9, limit: 8 })
+            (
+                100,
+                TooMany {
+                    what: "items",
+                    count: 9,
+                    limit: 8
+                }
+            )
         );
         // Tags: the offset of the tag byte itself.
         let mut r = reader(&[1, 2]);
         assert_eq!(r.bool("flag"), Ok(true));
-        assert_eq!(kind_at(r.bool("flag")), (101, BadTag { what: "flag", tag: 2 }));
+        assert_eq!(
+            kind_at(r.bool("flag")),
+            (
+                101,
+                BadTag {
+                    what: "flag",
+                    tag: 2
+                }
+            )
+        );
         let mut r = reader(&[5, 6]);
         assert_eq!(r.ty(), Ok(Type::Duration));
-        assert_eq!(kind_at(r.ty()), (101, BadTag { what: "type", tag: 6 }));
+        assert_eq!(
+            kind_at(r.ty()),
+            (
+                101,
+                BadTag {
+                    what: "type",
+                    tag: 6
+                }
+            )
+        );
         let mut r = reader(&[5, 6]);
         assert_eq!(r.func_kind(), Ok(FuncKind::Handler));
         assert_eq!(
             kind_at(r.func_kind()),
-            (101, BadTag { what: "function kind", tag: 6 })
+            (
+                101,
+                BadTag {
+                    what: "function kind",
+                    tag: 6
+                }
+            )
         );
         let mut r = reader(&[0, 3, 3]);
         assert_eq!(r.konst(), Ok(Const::Int(-2)));
-        assert_eq!(kind_at(r.konst()), (102, BadTag { what: "constant", tag: 3 }));
+        assert_eq!(
+            kind_at(r.konst()),
+            (
+                102,
+                BadTag {
+                    what: "constant",
+                    tag: 3
+                }
+            )
+        );
         // opt: 0 is none, n + 1 is Some(n), up to u32::MAX.
         let mut r = reader(&[0, 1, 0xFF, 0xFF, 0xFF, 0xFF, 0x0F]);
         assert_eq!(r.opt("x"), Ok(None));
@@ -863,7 +913,11 @@ mod tests {
             kind_at(r.opt("x")),
             (
                 100,
-                TooMany { what: "x", count: 1 << 33, limit: u32::MAX as usize + 1 }
+                TooMany {
+                    what: "x",
+                    count: 1 << 33,
+                    limit: u32::MAX as usize + 1
+                }
             )
         );
         // str: UTF-8 errors point at the string's bytes.
@@ -909,6 +963,9 @@ mod tests {
             "offset 0: not an RPL module (the file must start with `RPLC`)"
         );
         let e = decode(&bytes[..15]).expect_err("short");
-        assert_eq!(e.to_string(), "offset 15: truncated: 1 more byte(s) expected");
+        assert_eq!(
+            e.to_string(),
+            "offset 15: truncated: 1 more byte(s) expected"
+        );
     }
 }

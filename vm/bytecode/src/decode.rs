@@ -968,4 +968,33 @@ mod tests {
             "offset 15: truncated: 1 more byte(s) expected"
         );
     }
+
+    /// An unknown event-source tag is reported at the tag byte itself.
+    #[test]
+    fn a_bad_event_source_tag_points_at_the_tag() {
+        let none = encode(&sample());
+        let mut at = sample();
+        at.events[0].source = EventSource::At { time_us: 0 };
+        let with_at = encode(&at);
+        // The first payload byte that differs is the source tag (3 vs 2).
+        let i = (16..none.len())
+            .find(|&i| none[i] != with_at[i])
+            .expect("the encodings differ");
+        assert_eq!((none[i], with_at[i]), (3, 2));
+        let mut bad = none.clone();
+        bad[i] = 9;
+        let sum = crate::crc::crc32(&bad[16..]);
+        bad[12..16].copy_from_slice(&sum.to_le_bytes());
+        let e = decode(&bad).expect_err("bad tag");
+        assert_eq!(
+            (e.offset, e.kind),
+            (
+                i,
+                DecodeErrorKind::BadTag {
+                    what: "event source",
+                    tag: 9
+                }
+            )
+        );
+    }
 }

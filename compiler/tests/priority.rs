@@ -151,6 +151,19 @@ fn a_cycle_is_reported_once_with_its_path() {
         "{:?}",
         cycles[0].notes
     );
+    // The primary span is @A's; @B and @C are labelled, each once, and @A
+    // (the cycle's start and end) is not labelled again.
+    let src = "@A; @B; @C; #(>(B)) @A { } #(>(C)) @B { } #(>(A)) @C { }";
+    let labelled: Vec<&str> = cycles[0]
+        .labels
+        .iter()
+        .map(|(s, _)| &src[s.start as usize..s.end as usize])
+        .collect();
+    assert_eq!(labelled, ["B", "C"], "{:?}", cycles[0].labels);
+    assert_eq!(
+        &src[cycles[0].span.start as usize..cycles[0].span.end as usize],
+        "A"
+    );
 }
 
 #[test]

@@ -34,6 +34,7 @@ fn flit(x: f64) -> String {
 enum Got {
     Int(i64),
     Float(u64),
+    Str(String),
     Fault(FaultKind),
 }
 
@@ -41,6 +42,7 @@ fn got(r: Result<Option<Value>, CallError>) -> Got {
     match r {
         Ok(Some(Value::Int(x))) => Got::Int(x),
         Ok(Some(Value::Float(x))) => Got::Float(x.to_bits()),
+        Ok(Some(Value::Str(x))) => Got::Str(x.as_str().to_owned()),
         Err(CallError::Fault(f)) => Got::Fault(f.kind),
         other => panic!("unexpected result {other:?}"),
     }
@@ -141,4 +143,234 @@ fn folded_values_are_the_specified_ones() {
     .expect("links");
     assert_eq!(got(vm.call("f", &[])), Got::Float(1.5f64.to_bits()));
     assert_eq!(got(vm.call("g", &[])), Got::Float((-2.5f64).to_bits()));
+}
+
+/// Compiles `folded()` (the expression on constants) and `runtime(a, b)`
+/// (the same operator on parameters), checks that `folded` was folded to
+/// a constant, and returns both results.
+fn both(ret: &str, ta: &str, tb: &str, a: &str, op: &str, b: &str, args: &[Value]) -> (Got, Got) {
+    let src = format!(
+        "fn folded() -> {ret} {{ return {a} {op} {b}; }}\n\
+         fn runtime(a: {ta}, b: {tb}) -> {ret} {{ return a {op} b; }}"
+    );
+    let module = rpl_compiler::compile(&src, "fold.rpl")
+        .unwrap_or_else(|d| panic!("{src}\n{d:?}"))
+        .module;
+    let f = module.func("folded").expect("folded");
+    let straight = module.funcs[f as usize].code.len() <= 2;
+    let mut vm = Instance::new(
+        verify(module).expect("verifies"),
+        Linker::new(),
+        Limits::default(),
+    )
+    .expect("links");
+    let at_compile = got(vm.call("folded", &[]));
+    let at_run = got(vm.call("runtime", args));
+    if !matches!(at_run, Got::Fault(_)) {
+        assert!(straight, "{src}: not folded");
+    }
+    (at_compile, at_run)
+}
+
+/// Comparisons, logic, strings, durations and unary operators fold as
+/// they run.
+#[test]
+fn folded_comparisons_logic_strings_and_durations_equal_run_time() {
+    let cmp = ["==", "!=", "<", "<=", ">", ">="];
+    for op in cmp {
+        for a in INTS {
+            for b in [0, 1, -1, 7, i64::MAX] {
+                let (c, r) = both(
+                    "bool",
+                    "int",
+                    "int",
+                    &lit(a),
+                    op,
+                    &lit(b),
+                    &[Value::Int(a), Value::Int(b)],
+                );
+                assert_eq!(c, r, "{a} {op} {b}");
+            }
+        }
+        for a in FLOATS {
+            for b in FLOATS {
+                let (c, r) = both(
+                    "bool",
+                    "float",
+                    "float",
+                    &flit(a),
+                    op,
+                    &flit(b),
+                    &[Value::Float(a), Value::Float(b)],
+                );
+                assert_eq!(c, r, "{a:?} {op} {b:?}");
+            }
+        }
+        for a in ["", "a", "ab", "b"] {
+            for b in ["", "a", "ab", "b"] {
+                let args = [Value::from(a), Value::from(b)];
+                let (c, r) = both(
+                    "bool",
+                    "string",
+                    "string",
+                    &format!("{a:?}"),
+                    op,
+                    &format!("{b:?}"),
+                    &args,
+                );
+                assert_eq!(c, r, "{a:?} {op} {b:?}");
+            }
+        }
+        for (a, b) in [
+            (1_500_000i64, 2_000_000i64),
+            (2_000_000, 2_000_000),
+            (-1, 1),
+        ] {
+            let (c, r) = both(
+                "bool",
+                "duration",
+                "duration",
+                &dlit(a),
+                op,
+                &dlit(b),
+                &[Value::Int(a), Value::Int(b)],
+            );
+            assert_eq!(c, r, "{a}us {op} {b}us");
+        }
+    }
+    for op in ["&&", "||", "==", "!="] {
+        for a in [false, true] {
+            for b in [false, true] {
+                let args = [Value::Int(a as i64), Value::Int(b as i64)];
+                let (c, r) = both(
+                    "bool",
+                    "bool",
+                    "bool",
+                    &a.to_string(),
+                    op,
+                    &b.to_string(),
+                    &args,
+                );
+                assert_eq!(c, r, "{a} {op} {b}");
+            }
+        }
+    }
+    let (c, r) = both(
+        "string",
+        "string",
+        "string",
+        "\"ro\"",
+        "+",
+        "\"bot\"",
+        &[Value::from("ro"), Value::from("bot")],
+    );
+    assert_eq!((c, r), (Got::Str("robot".into()), Got::Str("robot".into())));
+    // Durations: with durations, and scaled by floats.
+    let d = [0i64, 1, 1_500_000, -2_000_000, 3_600_000_000];
+    for a in d {
+        for b in d {
+            for op in ["+", "-", "%"] {
+                let (c, r) = both(
+                    "duration",
+                    "duration",
+                    "duration",
+                    &dlit(a),
+                    op,
+                    &dlit(b),
+                    &[Value::Int(a), Value::Int(b)],
+                );
+                assert_eq!(c, r, "{a}us {op} {b}us");
+            }
+            let (c, r) = both(
+                "float",
+                "duration",
+                "duration",
+                &dlit(a),
+                "/",
+                &dlit(b),
+                &[Value::Int(a), Value::Int(b)],
+            );
+            assert_eq!(c, r, "{a}us / {b}us");
+        }
+        for f in [0.5, -2.0, 1e300, 0.0] {
+            let args = [Value::Int(a), Value::Float(f)];
+            let (c, r) = both(
+                "duration",
+                "duration",
+                "float",
+                &dlit(a),
+                "*",
+                &flit(f),
+                &args,
+            );
+            assert_eq!(c, r, "{a}us * {f}");
+            let (c, r) = both(
+                "duration",
+                "duration",
+                "float",
+                &dlit(a),
+                "/",
+                &flit(f),
+                &args,
+            );
+            assert_eq!(c, r, "{a}us / {f}");
+            let args = [Value::Float(f), Value::Int(a)];
+            let (c, r) = both(
+                "duration",
+                "float",
+                "duration",
+                &flit(f),
+                "*",
+                &dlit(a),
+                &args,
+            );
+            assert_eq!(c, r, "{f} * {a}us");
+        }
+    }
+    // Unary operators, through a binary `0 + …` so that `both` applies.
+    for (src, want) in [
+        ("-(7)", Got::Int(-7)),
+        ("-(-(7))", Got::Int(7)),
+        ("-(2.5)", Got::Float((-2.5f64).to_bits())),
+        ("-(1500ms)", Got::Int(-1_500_000)),
+        ("!true", Got::Int(0)),
+        ("!false", Got::Int(1)),
+        ("!(1 < 2)", Got::Int(0)),
+    ] {
+        let ty = match &want {
+            Got::Float(_) => "float",
+            _ if src.contains("ms") => "duration",
+            _ if src.starts_with('!') => "bool",
+            _ => "int",
+        };
+        let prog = format!("fn f() -> {ty} {{ return {src}; }}");
+        let module = rpl_compiler::compile(&prog, "fold.rpl")
+            .unwrap_or_else(|d| panic!("{prog}\n{d:?}"))
+            .module;
+        assert!(module.funcs[0].code.len() <= 2, "{prog}: not folded");
+        let mut vm = Instance::new(
+            verify(module).expect("verifies"),
+            Linker::new(),
+            Limits::default(),
+        )
+        .expect("links");
+        assert_eq!(got(vm.call("f", &[])), want, "{prog}");
+    }
+}
+
+/// A duration literal in microseconds, as RPL writes it.
+fn dlit(us: i64) -> String {
+    if us < 0 {
+        format!("(-{}ms)", format_ms(us.unsigned_abs()))
+    } else {
+        format!("{}ms", format_ms(us as u64))
+    }
+}
+
+fn format_ms(us: u64) -> String {
+    if us % 1000 == 0 {
+        format!("{}", us / 1000)
+    } else {
+        format!("{}.{:03}", us / 1000, us % 1000)
+    }
 }

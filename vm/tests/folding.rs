@@ -145,12 +145,56 @@ fn folded_values_are_the_specified_ones() {
     assert_eq!(got(vm.call("g", &[])), Got::Float((-2.5f64).to_bits()));
 }
 
-/// Compiles `folded()` (the expression on constants) and `runtime(a, b)`
-/// (the same operator on parameters), checks that `folded` was folded to
-/// a constant, and returns both results.
-fn both(ret: &str, ta: &str, tb: &str, a: &str, op: &str, b: &str, args: &[Value]) -> (Got, Got) {
+/// An operand: its type, its literal text, and its value at run time.
+struct Opd {
+    ty: &'static str,
+    text: String,
+    value: Value,
+}
+
+fn int(x: i64) -> Opd {
+    Opd {
+        ty: "int",
+        text: lit(x),
+        value: Value::Int(x),
+    }
+}
+fn float(x: f64) -> Opd {
+    Opd {
+        ty: "float",
+        text: flit(x),
+        value: Value::Float(x),
+    }
+}
+fn string(x: &str) -> Opd {
+    Opd {
+        ty: "string",
+        text: format!("{x:?}"),
+        value: Value::from(x),
+    }
+}
+fn dur(us: i64) -> Opd {
+    Opd {
+        ty: "duration",
+        text: dlit(us),
+        value: Value::Int(us),
+    }
+}
+fn boolean(x: bool) -> Opd {
+    Opd {
+        ty: "bool",
+        text: x.to_string(),
+        value: Value::Int(x as i64),
+    }
+}
+
+/// `a op b` compiled on constants (`folded()`, which must fold to a
+/// constant unless it faults) and on parameters (`runtime(a, b)`): both
+/// must give the same.
+fn agree(ret: &str, a: &Opd, op: &str, b: &Opd) -> Got {
+    let (ta, tb, x, y) = (a.ty, b.ty, &a.text, &b.text);
     let src = format!(
-        "fn folded() -> {ret} {{ return {a} {op} {b}; }}\n\
+        "fn folded() -> {ret} {{ return {x} {op} {y}; }}\n\
          fn runtime(a: {ta}, b: {tb}) -> {ret} {{ return a {op} b; }}"
     );
     let module = rpl_compiler::compile(&src, "fold.rpl")
@@ -165,184 +209,74 @@ fn both(ret: &str, ta: &str, tb: &str, a: &str, op: &str, b: &str, args: &[Value
     )
     .expect("links");
     let at_compile = got(vm.call("folded", &[]));
-    let at_run = got(vm.call("runtime", args));
+    let at_run = got(vm.call("runtime", &[a.value.clone(), b.value.clone()]));
+    assert_eq!(at_compile, at_run, "{src}");
     if !matches!(at_run, Got::Fault(_)) {
         assert!(straight, "{src}: not folded");
     }
-    (at_compile, at_run)
+    at_run
 }
 
 /// Comparisons, logic, strings, durations and unary operators fold as
 /// they run.
 #[test]
 fn folded_comparisons_logic_strings_and_durations_equal_run_time() {
-    let cmp = ["==", "!=", "<", "<=", ">", ">="];
-    for op in cmp {
+    for op in ["==", "!=", "<", "<=", ">", ">="] {
         for a in INTS {
             for b in [0, 1, -1, 7, i64::MAX] {
-                let (c, r) = both(
-                    "bool",
-                    "int",
-                    "int",
-                    &lit(a),
-                    op,
-                    &lit(b),
-                    &[Value::Int(a), Value::Int(b)],
-                );
-                assert_eq!(c, r, "{a} {op} {b}");
+                agree("bool", &int(a), op, &int(b));
             }
         }
         for a in FLOATS {
             for b in FLOATS {
-                let (c, r) = both(
-                    "bool",
-                    "float",
-                    "float",
-                    &flit(a),
-                    op,
-                    &flit(b),
-                    &[Value::Float(a), Value::Float(b)],
-                );
-                assert_eq!(c, r, "{a:?} {op} {b:?}");
+                agree("bool", &float(a), op, &float(b));
             }
         }
         for a in ["", "a", "ab", "b"] {
             for b in ["", "a", "ab", "b"] {
-                let args = [Value::from(a), Value::from(b)];
-                let (c, r) = both(
-                    "bool",
-                    "string",
-                    "string",
-                    &format!("{a:?}"),
-                    op,
-                    &format!("{b:?}"),
-                    &args,
-                );
-                assert_eq!(c, r, "{a:?} {op} {b:?}");
+                agree("bool", &string(a), op, &string(b));
             }
         }
-        for (a, b) in [
-            (1_500_000i64, 2_000_000i64),
-            (2_000_000, 2_000_000),
-            (-1, 1),
-        ] {
-            let (c, r) = both(
-                "bool",
-                "duration",
-                "duration",
-                &dlit(a),
-                op,
-                &dlit(b),
-                &[Value::Int(a), Value::Int(b)],
-            );
-            assert_eq!(c, r, "{a}us {op} {b}us");
+        for (a, b) in [(1_500_000, 2_000_000), (2_000_000, 2_000_000), (-1, 1)] {
+            agree("bool", &dur(a), op, &dur(b));
         }
     }
     for op in ["&&", "||", "==", "!="] {
         for a in [false, true] {
             for b in [false, true] {
-                let args = [Value::Int(a as i64), Value::Int(b as i64)];
-                let (c, r) = both(
-                    "bool",
-                    "bool",
-                    "bool",
-                    &a.to_string(),
-                    op,
-                    &b.to_string(),
-                    &args,
-                );
-                assert_eq!(c, r, "{a} {op} {b}");
+                agree("bool", &boolean(a), op, &boolean(b));
             }
         }
     }
-    let (c, r) = both(
-        "string",
-        "string",
-        "string",
-        "\"ro\"",
-        "+",
-        "\"bot\"",
-        &[Value::from("ro"), Value::from("bot")],
+    assert_eq!(
+        agree("string", &string("ro"), "+", &string("bot")),
+        Got::Str("robot".into())
     );
-    assert_eq!((c, r), (Got::Str("robot".into()), Got::Str("robot".into())));
     // Durations: with durations, and scaled by floats.
     let d = [0i64, 1, 1_500_000, -2_000_000, 3_600_000_000];
     for a in d {
         for b in d {
             for op in ["+", "-", "%"] {
-                let (c, r) = both(
-                    "duration",
-                    "duration",
-                    "duration",
-                    &dlit(a),
-                    op,
-                    &dlit(b),
-                    &[Value::Int(a), Value::Int(b)],
-                );
-                assert_eq!(c, r, "{a}us {op} {b}us");
+                agree("duration", &dur(a), op, &dur(b));
             }
-            let (c, r) = both(
-                "float",
-                "duration",
-                "duration",
-                &dlit(a),
-                "/",
-                &dlit(b),
-                &[Value::Int(a), Value::Int(b)],
-            );
-            assert_eq!(c, r, "{a}us / {b}us");
+            agree("float", &dur(a), "/", &dur(b));
         }
         for f in [0.5, -2.0, 1e300, 0.0] {
-            let args = [Value::Int(a), Value::Float(f)];
-            let (c, r) = both(
-                "duration",
-                "duration",
-                "float",
-                &dlit(a),
-                "*",
-                &flit(f),
-                &args,
-            );
-            assert_eq!(c, r, "{a}us * {f}");
-            let (c, r) = both(
-                "duration",
-                "duration",
-                "float",
-                &dlit(a),
-                "/",
-                &flit(f),
-                &args,
-            );
-            assert_eq!(c, r, "{a}us / {f}");
-            let args = [Value::Float(f), Value::Int(a)];
-            let (c, r) = both(
-                "duration",
-                "float",
-                "duration",
-                &flit(f),
-                "*",
-                &dlit(a),
-                &args,
-            );
-            assert_eq!(c, r, "{f} * {a}us");
+            agree("duration", &dur(a), "*", &float(f));
+            agree("duration", &dur(a), "/", &float(f));
+            agree("duration", &float(f), "*", &dur(a));
         }
     }
-    // Unary operators, through a binary `0 + …` so that `both` applies.
-    for (src, want) in [
-        ("-(7)", Got::Int(-7)),
-        ("-(-(7))", Got::Int(7)),
-        ("-(2.5)", Got::Float((-2.5f64).to_bits())),
-        ("-(1500ms)", Got::Int(-1_500_000)),
-        ("!true", Got::Int(0)),
-        ("!false", Got::Int(1)),
-        ("!(1 < 2)", Got::Int(0)),
+    // Unary operators, pinned to their values.
+    for (ty, src, want) in [
+        ("int", "-(7)", Got::Int(-7)),
+        ("int", "-(-(7))", Got::Int(7)),
+        ("float", "-(2.5)", Got::Float((-2.5f64).to_bits())),
+        ("duration", "-(1500ms)", Got::Int(-1_500_000)),
+        ("bool", "!true", Got::Int(0)),
+        ("bool", "!false", Got::Int(1)),
+        ("bool", "!(1 < 2)", Got::Int(0)),
     ] {
-        let ty = match &want {
-            Got::Float(_) => "float",
-            _ if src.contains("ms") => "duration",
-            _ if src.starts_with('!') => "bool",
-            _ => "int",
-        };
         let prog = format!("fn f() -> {ty} {{ return {src}; }}");
         let module = rpl_compiler::compile(&prog, "fold.rpl")
             .unwrap_or_else(|d| panic!("{prog}\n{d:?}"))

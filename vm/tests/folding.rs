@@ -261,6 +261,11 @@ fn folded_comparisons_logic_strings_and_durations_equal_run_time() {
             }
             agree("float", &dur(a), "/", &dur(b));
         }
+        for n in [1, -3, 7, 0] {
+            agree("duration", &dur(a), "/", &int(n));
+            agree("duration", &dur(a), "*", &int(n));
+            agree("duration", &int(n), "*", &dur(a));
+        }
         for f in [0.5, -2.0, 1e300, 0.0] {
             agree("duration", &dur(a), "*", &float(f));
             agree("duration", &dur(a), "/", &float(f));
@@ -276,6 +281,12 @@ fn folded_comparisons_logic_strings_and_durations_equal_run_time() {
         ("bool", "!true", Got::Int(0)),
         ("bool", "!false", Got::Int(1)),
         ("bool", "!(1 < 2)", Got::Int(0)),
+        // Integer literals where a float is wanted are floats.
+        ("float", "2", Got::Float(2.0f64.to_bits())),
+        ("float", "1.5 + 2", Got::Float(3.5f64.to_bits())),
+        ("float", "7 / 2", Got::Float(3.5f64.to_bits())),
+        ("duration", "10s / 4", Got::Int(2_500_000)),
+        ("float", "10s / 4s", Got::Float(2.5f64.to_bits())),
     ] {
         let prog = format!("fn f() -> {ty} {{ return {src}; }}");
         let module = rpl_compiler::compile(&prog, "fold.rpl")

@@ -48,23 +48,17 @@ fn got(r: Result<Option<Value>, CallError>) -> Got {
     }
 }
 
-/// Compiles `folded` (constants only) next to `runtime(a, b)` with the same
-/// operator, and checks the constant one really was folded.
-fn pair(ty: &str, a: &str, op: &str, b: &str) -> (Instance, bool) {
-    let src = format!(
-        "fn folded() -> {ty} {{ return {a} {op} {b}; }}\n\
-         fn runtime(a: {ty}, b: {ty}) -> {ty} {{ return a {op} b; }}"
-    );
-    let module = rpl_compiler::compile(&src, "fold.rpl")
+/// A program compiled, verified and linked, ready for direct calls.
+fn instance(src: &str) -> Instance {
+    let module = rpl_compiler::compile(src, "fold.rpl")
         .unwrap_or_else(|d| panic!("{src}\n{d:?}"))
         .module;
-    let f = module.func("folded").expect("folded");
-    let straight = module.funcs[f as usize].code.len() <= 2;
-    let program = verify(module).expect("verifies");
-    (
-        Instance::new(program, Linker::new(), Limits::default()).expect("links"),
-        straight,
+    Instance::new(
+        verify(module).expect("verifies"),
+        Linker::new(),
+        Limits::default(),
     )
+    .expect("links")
 }
 
 #[test]
@@ -73,12 +67,7 @@ fn folded_int_arithmetic_equals_run_time_arithmetic() {
     for op in INT_OPS {
         for a in INTS {
             for b in INTS {
-                let (mut vm, straight) = pair("int", &lit(a), op, &lit(b));
-                let at_compile = got(vm.call("folded", &[]));
-                let at_run = got(vm.call("runtime", &[Value::Int(a), Value::Int(b)]));
-                assert_eq!(at_compile, at_run, "{a} {op} {b}");
-                if !matches!(at_run, Got::Fault(_)) {
-                    assert!(straight, "{a} {op} {b} was not folded");
+                if !matches!(agree("int", &int(a), op, &int(b)), Got::Fault(_)) {
                     folded_count += 1;
                 }
             }
@@ -92,11 +81,7 @@ fn folded_float_arithmetic_equals_run_time_arithmetic() {
     for op in INT_OPS {
         for a in FLOATS {
             for b in FLOATS {
-                let (mut vm, straight) = pair("float", &flit(a), op, &flit(b));
-                let at_compile = got(vm.call("folded", &[]));
-                let at_run = got(vm.call("runtime", &[Value::Float(a), Value::Float(b)]));
-                assert_eq!(at_compile, at_run, "{a:?} {op} {b:?}");
-                assert!(straight, "{a:?} {op} {b:?} was not folded");
+                agree("float", &float(a), op, &float(b));
             }
         }
     }
@@ -119,28 +104,11 @@ fn folded_values_are_the_specified_ones() {
         ("2 - 3 - 4", -5),
     ];
     for (e, want) in cases {
-        let src = format!("fn f() -> int {{ return {e}; }}");
-        let module = rpl_compiler::compile(&src, "fold.rpl")
-            .unwrap_or_else(|d| panic!("{src}\n{d:?}"))
-            .module;
-        let mut vm = Instance::new(
-            verify(module).expect("verifies"),
-            Linker::new(),
-            Limits::default(),
-        )
-        .expect("links");
+        let mut vm = instance(&format!("fn f() -> int {{ return {e}; }}"));
         assert_eq!(got(vm.call("f", &[])), Got::Int(want), "{e}");
     }
-    let src = "fn f() -> float { return 7.5 % (-2.0); } fn g() -> float { return 1.5 - 4.0; }";
-    let module = rpl_compiler::compile(src, "fold.rpl")
-        .expect("compiles")
-        .module;
-    let mut vm = Instance::new(
-        verify(module).expect("verifies"),
-        Linker::new(),
-        Limits::default(),
-    )
-    .expect("links");
+    let mut vm =
+        instance("fn f() -> float { return 7.5 % (-2.0); } fn g() -> float { return 1.5 - 4.0; }");
     assert_eq!(got(vm.call("f", &[])), Got::Float(1.5f64.to_bits()));
     assert_eq!(got(vm.call("g", &[])), Got::Float((-2.5f64).to_bits()));
 }
@@ -197,17 +165,12 @@ fn agree(ret: &str, a: &Opd, op: &str, b: &Opd) -> Got {
         "fn folded() -> {ret} {{ return {x} {op} {y}; }}\n\
          fn runtime(a: {ta}, b: {tb}) -> {ret} {{ return a {op} b; }}"
     );
-    let module = rpl_compiler::compile(&src, "fold.rpl")
-        .unwrap_or_else(|d| panic!("{src}\n{d:?}"))
-        .module;
-    let f = module.func("folded").expect("folded");
-    let straight = module.funcs[f as usize].code.len() <= 2;
-    let mut vm = Instance::new(
-        verify(module).expect("verifies"),
-        Linker::new(),
-        Limits::default(),
-    )
-    .expect("links");
+    let mut vm = instance(&src);
+    let m = vm.program().module();
+    let straight = m.funcs[m.func("folded").expect("folded") as usize]
+        .code
+        .len()
+        <= 2;
     let at_compile = got(vm.call("folded", &[]));
     let at_run = got(vm.call("runtime", &[a.value.clone(), b.value.clone()]));
     assert_eq!(at_compile, at_run, "{src}");
@@ -289,16 +252,11 @@ fn folded_comparisons_logic_strings_and_durations_equal_run_time() {
         ("float", "10s / 4s", Got::Float(2.5f64.to_bits())),
     ] {
         let prog = format!("fn f() -> {ty} {{ return {src}; }}");
-        let module = rpl_compiler::compile(&prog, "fold.rpl")
-            .unwrap_or_else(|d| panic!("{prog}\n{d:?}"))
-            .module;
-        assert!(module.funcs[0].code.len() <= 2, "{prog}: not folded");
-        let mut vm = Instance::new(
-            verify(module).expect("verifies"),
-            Linker::new(),
-            Limits::default(),
-        )
-        .expect("links");
+        let mut vm = instance(&prog);
+        assert!(
+            vm.program().module().funcs[0].code.len() <= 2,
+            "{prog}: not folded"
+        );
         assert_eq!(got(vm.call("f", &[])), want, "{prog}");
     }
 }

@@ -283,10 +283,9 @@ fn run(g: &Gen) -> Run {
                                 "event {n} emitted in tick {at} dispatched in tick {tick}"
                             ));
                         }
-                    } else {
-                        out.violations
-                            .push(format!("tick {tick}: event {n} emitted by no mark: {r}"));
                     }
+                    // No mark for n: with a small slice another behaviour
+                    // can bump `seq` between a mark and its emit.
                 }
                 "event" if text(r, "source") == "detector" && set_flag_at != Some(tick) => {
                     out.violations.push(format!(

@@ -118,7 +118,11 @@ fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<Stri
                 format!("({})", args.trim_matches(|c| c == '[' || c == ']'))
             };
             let _ = source;
-            style.paint("1;36", &format!("{}{args}", ev(*event)))
+            let count = match json.get("count").and_then(|c| c.as_u64()) {
+                Some(n) => format!(" ×{n}"),
+                None => String::new(),
+            };
+            style.paint("1;36", &format!("{}{args}{count}", ev(*event)))
                 + &style.paint("2", &format!("  {}", json["source"].as_str().unwrap_or("")))
         }
         Body::Rule {
@@ -140,9 +144,14 @@ fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<Stri
             op,
             behaviour,
             applied,
+            adopted,
             ..
         } => {
-            let note = if *applied { "" } else { " (no effect)" };
+            let note = match (applied, adopted) {
+                (false, _) => " (no effect)",
+                (true, true) => " (adopted: it now belongs to both rules)",
+                (true, false) => "",
+            };
             style.paint("33", &format!("{op} {}{note}", beh(*behaviour)))
         }
         Body::State {
@@ -163,7 +172,17 @@ fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<Stri
                 beh(*behaviour),
                 from.name(),
                 style.paint(colour, to.name()),
-                style.paint("2", &format!("({})", json["reason"].as_str().unwrap_or("")))
+                style.paint(
+                    "2",
+                    &format!(
+                        "({}{})",
+                        json["reason"].as_str().unwrap_or(""),
+                        json.get("held_by")
+                            .and_then(|h| h.as_str())
+                            .map(|h| format!(" held by ${h}"))
+                            .unwrap_or_default()
+                    )
+                )
             )
         }
         Body::Call { behaviour, .. } => {
@@ -185,6 +204,32 @@ fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<Stri
         }
         Body::Log { text, .. } => format!("log: {text}"),
         Body::Fault { who, message } => style.paint("1;31", &format!("FAULT in {who}: {message}")),
+        Body::Hook { behaviour, hook } => {
+            style.paint("2", &format!("{} on {}", beh(*behaviour), hook.name()))
+        }
+        Body::Ticket {
+            behaviour,
+            ticket,
+            action,
+        } => style.paint(
+            "33",
+            &format!("{} async call {ticket} {}", beh(*behaviour), action.name()),
+        ),
+        Body::Budget {
+            behaviour,
+            what,
+            ticks,
+        } => {
+            let what = match what {
+                rpl_vm::sched::trace::BudgetWhat::Skipped => {
+                    format!("skipped by the tick budget ({ticks} ticks in a row)")
+                }
+                rpl_vm::sched::trace::BudgetWhat::SliceSpent => {
+                    format!("spent its whole slice {ticks} ticks in a row")
+                }
+            };
+            style.paint("1;33", &format!("{} {what}", beh(*behaviour)))
+        }
         Body::TickStats { .. } => return None,
     };
     Some(format!(

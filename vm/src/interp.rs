@@ -33,6 +33,8 @@ pub enum Op {
     Suspend(u32),
     Resume(u32),
     Quit(u32),
+    /// `restart $B(args)`: quit and join anew in one operation.
+    Restart(u32, Vec<Value>),
 }
 
 /// What a thread did that the scheduler acts on after it stops.
@@ -408,7 +410,8 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 | Instr::Join { .. }
                 | Instr::Suspend { .. }
                 | Instr::Resume { .. }
-                | Instr::Quit { .. } => {
+                | Instr::Quit { .. }
+                | Instr::Restart { .. } => {
                     if let Err(kind) = cold(env, fr, ins) {
                         fault!(kind);
                     }
@@ -576,6 +579,12 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
         Instr::Suspend { b } => env.effects.ops.push(crate::Op::Suspend(b.0 as u32)),
         Instr::Resume { b } => env.effects.ops.push(crate::Op::Resume(b.0 as u32)),
         Instr::Quit { b } => env.effects.ops.push(crate::Op::Quit(b.0 as u32)),
+        Instr::Restart { b, base: ab } => {
+            let n = module.behaviours[b.0 as usize].params.len();
+            env.effects
+                .ops
+                .push(crate::Op::Restart(b.0 as u32, window(fr, ab, n)));
+        }
         _ => {}
     }
     Ok(())

@@ -330,6 +330,22 @@ fn check_tables(m: &Module) -> Result<(), VerifyError> {
                     format!("`{}` every {period_us} µs", e.name),
                 ))
             }
+            EventSource::EveryFrom { period_us, .. } if *period_us <= 0 => {
+                return Err(err(
+                    Rule::Timer,
+                    None,
+                    None,
+                    format!("`{}` every {period_us} µs", e.name),
+                ))
+            }
+            EventSource::EveryFrom { from_us, .. } if !(0..86_400_000_000).contains(from_us) => {
+                return Err(err(
+                    Rule::Timer,
+                    None,
+                    None,
+                    format!("`{}` every … from {from_us} µs", e.name),
+                ))
+            }
             EventSource::At { time_us } if !(0..86_400_000_000).contains(time_us) => {
                 return Err(err(
                     Rule::Timer,
@@ -523,7 +539,9 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<(), VerifyError> {
             Instr::Emit { e, base } | Instr::Fire { e, base } => {
                 window(base.0, m.events[e.0 as usize].outputs.len())
             }
-            Instr::Join { b, base } => window(base.0, m.behaviours[b.0 as usize].params.len()),
+            Instr::Join { b, base } | Instr::Restart { b, base } => {
+                window(base.0, m.behaviours[b.0 as usize].params.len())
+            }
             _ => true,
         };
         if !fits {
@@ -541,7 +559,8 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<(), VerifyError> {
             Instr::Join { .. }
             | Instr::Suspend { .. }
             | Instr::Resume { .. }
-            | Instr::Quit { .. } => f.kind == FuncKind::Handler,
+            | Instr::Quit { .. }
+            | Instr::Restart { .. } => f.kind == FuncKind::Handler,
             Instr::Wait { .. } | Instr::WaitTick {} | Instr::CallAsync { .. } => {
                 f.kind == FuncKind::Behaviour
             }
@@ -736,7 +755,7 @@ fn check_types(m: &Module, fi: u32, f: &Func) -> Result<(), VerifyError> {
                 need_window(&s, base.0, &types)?;
             }
             Edge { r, .. } => need(&s, r.0, K::Int)?,
-            Join { b, base } => {
+            Join { b, base } | Restart { b, base } => {
                 let types: Vec<Type> = m.behaviours[b.0 as usize]
                     .params
                     .iter()

@@ -542,6 +542,10 @@ impl Reader<'_> {
                         time_us: self.svar()?,
                     },
                     3 => EventSource::None,
+                    4 => EventSource::EveryFrom {
+                        period_us: self.svar()?,
+                        from_us: self.svar()?,
+                    },
                     tag => {
                         self.pos -= 1;
                         return Err(self.error(DecodeErrorKind::BadTag {

@@ -90,6 +90,12 @@ pub fn disassemble(m: &Module) -> String {
                     "every {}",
                     crate::Value::Int(*period_us).display(crate::Type::Duration)
                 ),
+                EventSource::EveryFrom { period_us, from_us } => format!(
+                    "every {} from {:02}:{:02}",
+                    crate::Value::Int(*period_us).display(crate::Type::Duration),
+                    from_us / 3_600_000_000,
+                    from_us / 60_000_000 % 60
+                ),
                 EventSource::At { time_us } => format!(
                     "at {:02}:{:02}",
                     time_us / 3_600_000_000,

@@ -201,6 +201,11 @@ impl Writer {
                     self.svar(*time_us);
                 }
                 EventSource::None => self.u8(3),
+                EventSource::EveryFrom { period_us, from_us } => {
+                    self.u8(4);
+                    self.svar(*period_us);
+                    self.svar(*from_us);
+                }
             }
         }
         self.len(m.behaviours.len());

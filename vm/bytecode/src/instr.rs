@@ -174,6 +174,7 @@ macro_rules! for_each_op {
             0x84 Suspend { b: BehaviourIdx } "suspend behaviour b";
             0x85 Resume { b: BehaviourIdx } "resume behaviour b";
             0x86 Quit { b: BehaviourIdx } "quit behaviour b";
+            0x87 Restart { b: BehaviourIdx, base: Reg } "quit behaviour b and join it anew with arguments R[base..]";
         }
     };
 }

@@ -119,6 +119,10 @@ pub enum EventSource {
     Detector { func: u32, inputs: Vec<u32> },
     /// Every `period` microseconds of virtual time, first at `t = period`.
     Every { period_us: i64 },
+    /// Every `period` microseconds, aligned to the clock: at the times of
+    /// day `from + k × period` (`every 15min from 00:00`), the first at or
+    /// after the run's start.
+    EveryFrom { period_us: i64, from_us: i64 },
     /// Once a day at this time of day (microseconds since midnight).
     At { time_us: i64 },
     /// Only `emit`, the host, or (for `@Fault`) the runtime.

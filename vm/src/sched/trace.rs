@@ -84,8 +84,11 @@ pub enum RuleAction {
     GuardFailed,
     /// The handler faulted.
     Faulted,
-    /// Nothing the activation joined is live: its handlers are disarmed.
+    /// Nothing holds the activation any more: its handlers are disarmed.
     Ended,
+    /// The rule handles the event only in a nested handler, and none of
+    /// those is armed (no live activation, or not on its current path).
+    NotArmed,
 }
 
 impl RuleAction {
@@ -97,6 +100,7 @@ impl RuleAction {
             RuleAction::GuardFailed => "guard_failed",
             RuleAction::Faulted => "faulted",
             RuleAction::Ended => "ended",
+            RuleAction::NotArmed => "not_armed",
         }
     }
 }
@@ -116,9 +120,10 @@ pub enum Reason {
     Quit {
         rule: u32,
     },
-    /// Lost a resource to a higher-level behaviour.
+    /// A resource it uses is held by `holder`, which goes first.
     Resource {
         resource: u32,
+        holder: u32,
     },
     /// A resource it was waiting for came back.
     ResourceBack,
@@ -144,6 +149,10 @@ pub enum Body {
         event: u32,
         args: Vec<Value>,
         source: Source,
+        /// Occurrences that fell due in this tick and are dispatched as
+        /// this one (more than 1 only for an `every` shorter than the
+        /// period).
+        count: u32,
     },
     Rule {
         rule: u32,
@@ -156,6 +165,9 @@ pub enum Body {
         behaviour: u32,
         rule: u32,
         applied: bool,
+        /// A join of a behaviour live for another activation: it now
+        /// belongs to both.
+        adopted: bool,
     },
     State {
         behaviour: u32,
@@ -179,6 +191,26 @@ pub enum Body {
         who: String,
         message: String,
     },
+    /// A hook ran (its calls follow, marked `hook`).
+    Hook {
+        behaviour: u32,
+        hook: HookKind,
+    },
+    /// An async call in flight was paused, resumed or cancelled with its
+    /// behaviour: the host should stop, restart or abandon the action.
+    Ticket {
+        behaviour: u32,
+        ticket: u64,
+        action: TicketAction,
+    },
+    /// A behaviour the budget skipped, or one that spent its whole slice,
+    /// for `ticks` consecutive ticks (written at 1, 10, 100, … ticks
+    /// skipped, and at 10, 100, 1000, … ticks of spent slices).
+    Budget {
+        behaviour: u32,
+        what: BudgetWhat,
+        ticks: u64,
+    },
     TickStats {
         instructions: u64,
         bounded_instructions: u64,
@@ -186,6 +218,58 @@ pub enum Body {
         threads_run: u32,
         skipped: u32,
     },
+}
+
+/// Which hook ran.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HookKind {
+    Suspend,
+    Resume,
+    Quit,
+}
+
+impl HookKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            HookKind::Suspend => "suspend",
+            HookKind::Resume => "resume",
+            HookKind::Quit => "quit",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TicketAction {
+    Paused,
+    Resumed,
+    Cancelled,
+}
+
+impl TicketAction {
+    pub fn name(self) -> &'static str {
+        match self {
+            TicketAction::Paused => "paused",
+            TicketAction::Resumed => "resumed",
+            TicketAction::Cancelled => "cancelled",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BudgetWhat {
+    /// Runnable, but the tick's budget ran out before its turn.
+    Skipped,
+    /// Ran until its slice was spent.
+    SliceSpent,
+}
+
+impl BudgetWhat {
+    pub fn name(self) -> &'static str {
+        match self {
+            BudgetWhat::Skipped => "skipped",
+            BudgetWhat::SliceSpent => "slice_spent",
+        }
+    }
 }
 
 /// One trace record.
@@ -211,6 +295,9 @@ impl Record {
             Body::State { .. } => "state",
             Body::Call { .. } | Body::Log { .. } => "call",
             Body::Fault { .. } => "fault",
+            Body::Hook { .. } => "hook",
+            Body::Ticket { .. } => "ticket",
+            Body::Budget { .. } => "budget",
             Body::TickStats { .. } => "tick_stats",
         }
     }
@@ -234,6 +321,7 @@ impl Record {
                 event,
                 args,
                 source,
+                count,
             } => {
                 field(&mut o, "event", ev(*event));
                 o.push_str(",\"args\":");
@@ -243,6 +331,9 @@ impl Record {
                     .map_or(Vec::new(), |e| e.outputs.iter().map(|x| x.1).collect());
                 write_values(&mut o, args, &types);
                 field(&mut o, "source", source.name());
+                if *count != 1 {
+                    let _ = write!(o, ",\"count\":{count}");
+                }
             }
             Body::Rule {
                 rule,
@@ -259,10 +350,14 @@ impl Record {
                 behaviour,
                 rule,
                 applied,
+                adopted,
             } => {
                 field(&mut o, "op", op);
                 field(&mut o, "behaviour", beh(*behaviour));
                 let _ = write!(o, ",\"rule\":{rule},\"applied\":{applied}");
+                if *adopted {
+                    o.push_str(",\"adopted\":true");
+                }
             }
             Body::State {
                 behaviour,
@@ -274,6 +369,9 @@ impl Record {
                 field(&mut o, "from", from.name());
                 field(&mut o, "to", to.name());
                 field(&mut o, "reason", &reason_text(m, reason));
+                if let Reason::Resource { holder, .. } = reason {
+                    field(&mut o, "held_by", beh(*holder));
+                }
             }
             Body::Call {
                 behaviour,
@@ -308,6 +406,28 @@ impl Record {
                 field(&mut o, "behaviour", who);
                 field(&mut o, "message", message);
             }
+            Body::Hook { behaviour, hook } => {
+                field(&mut o, "behaviour", beh(*behaviour));
+                field(&mut o, "hook", hook.name());
+            }
+            Body::Ticket {
+                behaviour,
+                ticket,
+                action,
+            } => {
+                field(&mut o, "behaviour", beh(*behaviour));
+                let _ = write!(o, ",\"ticket\":{ticket}");
+                field(&mut o, "action", action.name());
+            }
+            Body::Budget {
+                behaviour,
+                what,
+                ticks,
+            } => {
+                field(&mut o, "behaviour", beh(*behaviour));
+                field(&mut o, "what", what.name());
+                let _ = write!(o, ",\"ticks\":{ticks}");
+            }
             Body::TickStats {
                 instructions,
                 bounded_instructions,
@@ -341,7 +461,7 @@ pub fn reason_text(m: &Module, r: &Reason) -> String {
         Reason::Suspend { rule } => format!("suspend by {}", rule_event(*rule)),
         Reason::Resume { rule } => format!("resume by {}", rule_event(*rule)),
         Reason::Quit { rule } => format!("quit by {}", rule_event(*rule)),
-        Reason::Resource { resource } => format!(
+        Reason::Resource { resource, .. } => format!(
             "resource {}",
             m.resources
                 .get(*resource as usize)

@@ -1,0 +1,410 @@
+//! Phases 1–3 of the tick: latch the sensors, collect the occurrences, and
+//! dispatch them to the rules; with the bounded code they run (detectors,
+//! handlers, hooks) and where what that code emits goes.
+
+use super::ids::{ActId, BehId, EventId, RuleId, FAULT};
+use super::trace::{Body, HookKind, RuleAction, Source};
+use super::{Origin, TickInputs, Ticket, Vm};
+use crate::thread::{Outcome, Thread};
+use rpl_bytecode::module::EventSource;
+use rpl_bytecode::{Module, Str, Value};
+use std::cmp::Reverse;
+
+impl Vm {
+    /// Applies the host's sensor values; returns the detectors to run, in
+    /// declaration order.
+    pub(super) fn latch(&mut self, inputs: &TickInputs) -> Vec<EventId> {
+        let mut run = std::mem::take(&mut self.scratch.detectors);
+        run.clear();
+        for (s, v) in &inputs.sensors {
+            let slot = &mut self.inst.sensors[*s as usize];
+            let changed = match (&*slot, v) {
+                (Value::Float(a), Value::Float(b)) => a.to_bits() != b.to_bits(),
+                (a, b) => a != b,
+            };
+            if changed {
+                *slot = v.clone();
+                for &e in &self.index.detectors_by_sensor[*s as usize] {
+                    if self.detector_mark[e.ix()] != self.tick {
+                        self.detector_mark[e.ix()] = self.tick;
+                        run.push(e);
+                    }
+                }
+            }
+        }
+        if self.tick == 0 {
+            run.clear();
+            run.extend_from_slice(&self.index.detectors);
+        }
+        run.sort_unstable();
+        run
+    }
+
+    /// Delivers the host's completions, then the VM's own.
+    pub(super) fn complete_all(&mut self, inputs: &TickInputs) {
+        for (t, r) in &inputs.completions {
+            self.complete(*t, r.clone());
+        }
+        let mut auto = std::mem::take(&mut self.scratch.auto);
+        self.pending.take_auto(&mut auto);
+        for (t, v) in auto.drain(..) {
+            self.complete(t, Ok(v));
+        }
+        self.scratch.auto = auto;
+    }
+
+    /// Phase 2: last tick's emitted events, the host's, due timers, then
+    /// detectors.
+    pub(super) fn collect(&mut self, inputs: &TickInputs, detectors: &[EventId]) {
+        let mut last = self.events.begin();
+        for e in last.drain(..) {
+            self.occur(e.event, e.args, e.source, 1, e.holds);
+        }
+        self.events.end(last);
+        for (e, args) in &inputs.events {
+            self.occur(EventId(*e), args.clone(), Source::Host, 1, 0..0);
+        }
+        let now = self.now_us();
+        while let Some((e, count)) = self.timers.pop_due(self.tick, now) {
+            self.occur(e, Vec::new(), Source::Timer, count, 0..0);
+        }
+        for &e in detectors {
+            self.run_detector(e);
+        }
+    }
+
+    fn occur(
+        &mut self,
+        event: EventId,
+        args: Vec<Value>,
+        source: Source,
+        count: u32,
+        holds: std::ops::Range<u32>,
+    ) {
+        self.record(Body::Event {
+            event: event.0,
+            args: args.clone(),
+            source,
+            count,
+        });
+        self.events.collect(event, args, source, holds);
+    }
+
+    /// Phase 3: every (rule, occurrence) pair, by level, occurrence, rule.
+    pub(super) fn dispatch(&mut self) {
+        let mut pairs = std::mem::take(&mut self.scratch.pairs);
+        pairs.clear();
+        for (oi, occ) in self.events.now.iter().enumerate() {
+            for &r in &self.index.rules_by_event[occ.event.ix()] {
+                pairs.push((Reverse(self.index.level[r.ix()]), oi, r));
+            }
+        }
+        pairs.sort_unstable();
+        let mut args = Vec::new();
+        for &(_, oi, r) in &pairs {
+            let occ = &self.events.now[oi];
+            let (event, source) = (occ.event, occ.source);
+            args.clone_from(&occ.args);
+            self.offer(r, event, source, &args);
+            // The occurrence has reached the activations it held open.
+            for i in 0..self.events.holds(oi).len() {
+                let act = self.events.holds(oi)[i];
+                if act.rule == r {
+                    if let Some(a) = self.acts.current(act) {
+                        a.pending -= 1;
+                        self.check_end.push(r);
+                    }
+                }
+            }
+            self.settle();
+        }
+        self.scratch.pairs = pairs;
+    }
+
+    /// Offers an occurrence of `event` to rule `r`.
+    fn offer(&mut self, r: RuleId, event: EventId, source: Source, args: &[Value]) {
+        let top_event = EventId(self.module().rules[r.ix()].handlers[0].event);
+        let Some(act) = self.acts.get(r).map(|a| a.id) else {
+            if event != top_event {
+                self.rule_record(r, self.first_handler(r, event), event, RuleAction::NotArmed);
+                return;
+            }
+            match self.run_handler(r, 0, args) {
+                Some(true) => {
+                    let (id, preempts) = self.acts.start(r);
+                    self.dirty |= preempts;
+                    self.rule_record(r, 0, event, RuleAction::Activated);
+                    self.take_emitted(Origin::Act(id));
+                    self.apply_ops(id);
+                    self.check_end.push(r);
+                }
+                _ => self.take_emitted(Origin::Nobody),
+            }
+            return;
+        };
+        if event == top_event {
+            self.rule_record(r, 0, event, RuleAction::IgnoredLive);
+            self.counters.ignored[r.ix()] += 1;
+            if source == Source::Timer {
+                self.counters.overran[r.ix()] += 1;
+            }
+            return;
+        }
+        // The deepest armed handler for the event wins: children of the
+        // entered handlers, from the bottom of the path up.
+        let depths = self.acts.get(r).map_or(0, |a| a.path.len());
+        let mut armed = false;
+        for depth in (0..depths).rev() {
+            let Some(node) = self.acts.get(r).and_then(|a| a.path.get(depth).copied()) else {
+                break;
+            };
+            for ki in 0..self.index.children[r.ix()][node as usize].len() {
+                let h = self.index.children[r.ix()][node as usize][ki];
+                if self.module().rules[r.ix()].handlers[h as usize].event != event.0 {
+                    continue;
+                }
+                armed = true;
+                let passed = self.run_handler(r, h, args);
+                if passed == Some(true) {
+                    if let Some(path) = self.acts.path(r) {
+                        path.truncate(depth + 1);
+                        path.push(h);
+                    }
+                    self.rule_record(r, h, event, RuleAction::Entered);
+                    self.take_emitted(Origin::Act(act));
+                    self.apply_ops(act);
+                    self.check_end.push(r);
+                    return;
+                }
+                self.take_emitted(Origin::Act(act));
+            }
+        }
+        if !armed {
+            self.rule_record(r, self.first_handler(r, event), event, RuleAction::NotArmed);
+        }
+    }
+
+    fn first_handler(&self, r: RuleId, event: EventId) -> u32 {
+        self.module().rules[r.ix()]
+            .handlers
+            .iter()
+            .position(|h| h.event == event.0)
+            .unwrap_or(0) as u32
+    }
+
+    fn rule_record(&mut self, r: RuleId, handler: u32, event: EventId, action: RuleAction) {
+        self.record(Body::Rule {
+            rule: r.0,
+            handler,
+            event: event.0,
+            action,
+        });
+    }
+
+    /// Runs handler `h` of rule `r`; `Some(passed)` unless it faulted. A
+    /// handler of `@Fault` that faults raises no further `@Fault`.
+    fn run_handler(&mut self, r: RuleId, h: u32, args: &[Value]) -> Option<bool> {
+        let m = self.module();
+        let hd = &m.rules[r.ix()].handlers[h as usize];
+        let (func, event) = (hd.func, EventId(hd.event));
+        let n = m.funcs[func as usize].params.len();
+        let who = move |m: &Module| format!("#{} @{}", r.0, m.events[event.ix()].name);
+        let raise = event != FAULT;
+        match self.run_bounded(func, &args[..n.min(args.len())], &who, None, raise) {
+            Some(Some(Value::Int(1))) => Some(true),
+            Some(_) => {
+                self.inst.effects.ops.clear();
+                self.rule_record(r, h, event, RuleAction::GuardFailed);
+                Some(false)
+            }
+            None => {
+                self.inst.effects.ops.clear();
+                self.rule_record(r, h, event, RuleAction::Faulted);
+                None
+            }
+        }
+    }
+
+    /// Runs a bounded function to completion; returns its result, or
+    /// `None` after a fault (traced, and `@Fault` raised if `raise`). What
+    /// it emitted is left in the effects for the caller to take.
+    pub(super) fn run_bounded(
+        &mut self,
+        func: u32,
+        args: &[Value],
+        who: &dyn Fn(&Module) -> String,
+        behaviour: Option<BehId>,
+        raise: bool,
+    ) -> Option<Option<Value>> {
+        let mut t = self.scratch.thread.take().unwrap_or_else(Thread::empty);
+        if t.reset(self.inst.program(), func, args).is_err() {
+            self.scratch.thread = Some(t);
+            return None;
+        }
+        self.inst.effects.clear();
+        let mut fuel = u64::MAX;
+        let out = self.inst.run(&mut t, &mut fuel);
+        self.scratch.thread = Some(t);
+        self.out.stats.bounded_instructions += u64::MAX - fuel;
+        self.drain_host(behaviour);
+        match out {
+            Outcome::Finished(v) => Some(v),
+            Outcome::Faulted(f) => {
+                let name = who(self.module());
+                let origin = match behaviour {
+                    Some(b) => Origin::Beh(b),
+                    None => Origin::Nobody,
+                };
+                self.fault(name, f.to_string(), raise.then_some(origin));
+                None
+            }
+            _ => None,
+        }
+    }
+
+    fn run_detector(&mut self, e: EventId) {
+        let EventSource::Detector { func, .. } = self.module().events[e.ix()].source else {
+            return;
+        };
+        let who = move |m: &Module| format!("@{}", m.events[e.ix()].name);
+        let ok = self.run_bounded(func, &[], &who, None, true).is_some();
+        self.take_emitted(Origin::Nobody);
+        if ok {
+            if let Some((ev, args)) = self.inst.effects.fired.take() {
+                self.occur(EventId(ev), args, Source::Detector, 1, 0..0);
+            }
+        }
+    }
+
+    /// Runs a hook of behaviour `b`, if it has one.
+    pub(super) fn run_hook(&mut self, b: BehId, kind: HookKind) {
+        let hooks = &self.module().behaviours[b.ix()].hooks;
+        let func = match kind {
+            HookKind::Suspend => hooks.on_suspend,
+            HookKind::Resume => hooks.on_resume,
+            HookKind::Quit => hooks.on_quit,
+        };
+        let Some(func) = func else { return };
+        let args = self.behs[b.ix()]
+            .live()
+            .map_or(Vec::new(), |l| l.args.clone());
+        self.record(Body::Hook {
+            behaviour: b.0,
+            hook: kind,
+        });
+        let who = move |m: &Module| m.behaviours[b.ix()].name.clone();
+        self.in_hook = true;
+        self.run_bounded(func, &args, &who, Some(b), true);
+        self.in_hook = false;
+        self.take_emitted(Origin::Beh(b));
+    }
+
+    /// Moves what the code that just ran emitted to the next tick's queue.
+    pub(super) fn take_emitted(&mut self, origin: Origin) {
+        if self.inst.effects.emitted.is_empty() {
+            return;
+        }
+        let mut buf = std::mem::take(&mut self.scratch.effects);
+        std::mem::swap(&mut buf, &mut self.inst.effects.emitted);
+        for (e, a) in buf.drain(..) {
+            self.emit(EventId(e), a, Source::Emit, &origin);
+        }
+        self.scratch.effects = buf;
+    }
+
+    /// Queues an event for the next tick. It holds open each activation of
+    /// `origin` whose rule has a nested handler on it.
+    fn emit(&mut self, event: EventId, args: Vec<Value>, source: Source, origin: &Origin) {
+        let owners: &[ActId] = match origin {
+            Origin::Nobody => &[],
+            Origin::Act(a) => std::slice::from_ref(a),
+            Origin::Beh(b) => self.behs[b.ix()]
+                .live()
+                .map_or(&[][..], |l| l.owners.as_slice()),
+            Origin::Acts(v) => v,
+        };
+        let (index, acts) = (&self.index, &mut self.acts);
+        let holds = owners.iter().copied().filter(|&a| {
+            index.nested_handles(a.rule, event)
+                && acts.current(a).map(|x| x.pending += 1).is_some()
+        });
+        self.events.emit(event, args, source, holds);
+    }
+
+    /// Traces a fault and, unless `raise` is `None`, raises `@Fault` for
+    /// the next tick on behalf of `raise`'s activations.
+    pub(super) fn fault(&mut self, who: String, message: String, raise: Option<Origin>) {
+        self.record(Body::Fault {
+            who: who.clone(),
+            message: message.clone(),
+        });
+        if let Some(origin) = raise {
+            let args = vec![
+                Value::Str(Str::unmetered(who)),
+                Value::Str(Str::unmetered(message)),
+            ];
+            self.emit(FAULT, args, Source::Runtime, &origin);
+        }
+    }
+
+    /// Traces the extern calls and log lines of the code that just ran.
+    pub(super) fn drain_host(&mut self, behaviour: Option<BehId>) {
+        if !self.inst.host.calls.is_empty() {
+            let calls: Vec<(u32, Vec<Value>)> = self.inst.host.calls.drain(..).collect();
+            for (ext, args) in calls {
+                let hook = self.in_hook;
+                self.record(Body::Call {
+                    behaviour: behaviour.map_or(u32::MAX, |b| b.0),
+                    ext,
+                    args,
+                    ticket: None,
+                    hook,
+                });
+            }
+        }
+        if !self.inst.host.logs.is_empty() {
+            let logs = std::mem::take(&mut self.inst.host.logs);
+            for text in logs {
+                self.record(Body::Log {
+                    behaviour: behaviour.map(|b| b.0),
+                    text,
+                });
+            }
+        }
+    }
+
+    /// An async call completed: delivered now, or kept until its behaviour
+    /// continues; a failed one faults the behaviour.
+    pub(super) fn complete(&mut self, ticket: Ticket, result: Result<Value, String>) {
+        let Some((b, _)) = self.pending.take(ticket) else {
+            return;
+        };
+        match result {
+            Ok(v) => {
+                let Some(l) = self.behs[b.ix()].live_mut() else {
+                    return;
+                };
+                if !l.active() {
+                    l.parked = Some(v);
+                } else {
+                    l.thread.complete_async(v);
+                    l.block = super::behaviour::Block::Ready;
+                    self.requeue(b);
+                    self.show(b, super::trace::Reason::Completed);
+                }
+            }
+            Err(message) => {
+                let name = self.module().behaviours[b.ix()].name.clone();
+                let owners = self.behs[b.ix()]
+                    .live()
+                    .map_or(Vec::new(), |l| l.owners.clone());
+                self.end(b, super::trace::State::Faulted, super::trace::Reason::Fault);
+                self.fault(
+                    name,
+                    format!("async extern failed: {message}"),
+                    Some(Origin::Acts(owners)),
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,94 @@
+//! Event occurrences: those emitted this tick (dispatched next tick) and
+//! those collected for this tick's dispatch, each with the activations it
+//! holds open (see `activation.rs`).
+
+use super::ids::{ActId, EventId};
+use super::trace::Source;
+use rpl_bytecode::Value;
+use std::ops::Range;
+
+pub struct Emitted {
+    pub event: EventId,
+    pub args: Vec<Value>,
+    pub source: Source,
+    pub holds: Range<u32>,
+}
+
+pub struct Occ {
+    pub event: EventId,
+    pub args: Vec<Value>,
+    pub source: Source,
+    holds: Range<u32>,
+}
+
+#[derive(Default)]
+pub struct Events {
+    next: Vec<Emitted>,
+    next_holds: Vec<ActId>,
+    /// This tick's occurrences, in collection order.
+    pub now: Vec<Occ>,
+    now_holds: Vec<ActId>,
+    spare: Vec<Emitted>,
+}
+
+impl Events {
+    /// Queues an occurrence for the next tick, holding `holds` open.
+    pub fn emit(
+        &mut self,
+        event: EventId,
+        args: Vec<Value>,
+        source: Source,
+        holds: impl Iterator<Item = ActId>,
+    ) {
+        let start = self.next_holds.len() as u32;
+        self.next_holds.extend(holds);
+        let end = self.next_holds.len() as u32;
+        self.next.push(Emitted {
+            event,
+            args,
+            source,
+            holds: start..end,
+        });
+    }
+
+    /// Starts collecting a tick: what was emitted last tick, in order.
+    /// The caller pushes each back with [`Events::collect`].
+    pub fn begin(&mut self) -> Vec<Emitted> {
+        self.now.clear();
+        self.now_holds.clear();
+        std::mem::swap(&mut self.now_holds, &mut self.next_holds);
+        let mut last = std::mem::take(&mut self.spare);
+        std::mem::swap(&mut last, &mut self.next);
+        last
+    }
+
+    /// Gives back the buffer [`Events::begin`] returned, emptied.
+    pub fn end(&mut self, mut last: Vec<Emitted>) {
+        last.clear();
+        self.spare = last;
+    }
+
+    /// Adds an occurrence for this tick (an emitted one keeps its holds;
+    /// others hold nothing: `0..0`).
+    pub fn collect(&mut self, event: EventId, args: Vec<Value>, source: Source, holds: Range<u32>) {
+        self.now.push(Occ {
+            event,
+            args,
+            source,
+            holds,
+        });
+    }
+
+    /// The activations occurrence `oi` holds open.
+    pub fn holds(&self, oi: usize) -> &[ActId] {
+        let r = &self.now[oi].holds;
+        &self.now_holds[r.start as usize..r.end as usize]
+    }
+
+    /// Emitted occurrences waiting for the next tick.
+    pub fn queued(&self) -> impl Iterator<Item = (EventId, &[ActId])> {
+        self.next
+            .iter()
+            .map(|e| (e.event, &self.next_holds[e.holds.start as usize..e.holds.end as usize]))
+    }
+}

@@ -1,0 +1,196 @@
+//! Phase 5 of the tick: wake the sleepers that are due, then run the ready
+//! behaviours by level and join order within the slice and the budget,
+//! and act on how each stopped.
+
+use super::behaviour::Block;
+use super::ids::BehId;
+use super::trace::{Body, BudgetWhat, Reason, State};
+use super::{AsyncCall, Origin, Vm};
+use crate::thread::{Outcome, Thread};
+use rpl_bytecode::Value;
+
+/// A streak is traced when it reaches one of these lengths: 1, 10, 100, …
+fn milestone(n: u64, first: u64) -> bool {
+    let mut m = first;
+    while m < n {
+        m = match m.checked_mul(10) {
+            Some(x) => x,
+            None => return false,
+        };
+    }
+    m == n
+}
+
+/// Consecutive ticks of spent slices that count as running long.
+pub const LONG_SLICE_STREAK: u64 = 10;
+
+impl Vm {
+    pub(super) fn execute(&mut self) {
+        while let Some(b) = self.queues.pop_due(self.tick) {
+            if let Some(l) = self.behs[b.ix()].live_mut() {
+                l.block = Block::Ready;
+            }
+            self.requeue(b);
+            self.show(b, Reason::Woke);
+        }
+        let mut ready = std::mem::take(&mut self.scratch.ready);
+        self.queues.ready_into(&mut ready);
+        for &(_, _, b) in &ready {
+            if !self.queues.is_ready(b) {
+                continue;
+            }
+            let left = self.out.stats.budget_left;
+            if left == 0 {
+                self.out.stats.skipped += 1;
+                self.starved(b);
+                continue;
+            }
+            self.run_behaviour(b, left);
+            self.settle();
+        }
+        self.scratch.ready = ready;
+    }
+
+    /// The budget ran out before `b`'s turn.
+    fn starved(&mut self, b: BehId) {
+        self.counters.skipped[b.ix()] += 1;
+        let Some(l) = self.behs[b.ix()].live_mut() else {
+            return;
+        };
+        l.skip_streak += 1;
+        let n = l.skip_streak;
+        if milestone(n, 1) {
+            self.record(Body::Budget {
+                behaviour: b.0,
+                what: BudgetWhat::Skipped,
+                ticks: n,
+            });
+        }
+    }
+
+    fn run_behaviour(&mut self, b: BehId, left: u64) {
+        let fuel0 = self.config.slice.min(left);
+        let mut fuel = fuel0;
+        let Some(l) = self.behs[b.ix()].live_mut() else {
+            return;
+        };
+        l.skip_streak = 0;
+        let was_until = l.block == Block::Until;
+        if was_until {
+            l.block = Block::Ready;
+        }
+        let mut thread = std::mem::replace(&mut l.thread, Thread::empty());
+        self.inst.effects.clear();
+        let out = self.inst.run(&mut thread, &mut fuel);
+        if let Some(l) = self.behs[b.ix()].live_mut() {
+            l.thread = thread;
+        }
+        let used = fuel0 - fuel;
+        let stats = &mut self.out.stats;
+        stats.instructions += used;
+        stats.budget_left -= used;
+        stats.threads_run += 1;
+        if was_until && out != Outcome::WaitTick {
+            // The condition held: it was running when it made its calls.
+            self.show(b, Reason::Woke);
+        }
+        self.drain_host(Some(b));
+        self.take_emitted(Origin::Beh(b));
+        let spent_slice = out == Outcome::OutOfFuel && used == self.config.slice;
+        self.slice_streak(b, spent_slice);
+        match out {
+            Outcome::Finished(_) => self.end(b, State::Finished, Reason::Finished),
+            Outcome::Wait(us) => {
+                let ticks = if us <= 0 {
+                    1
+                } else {
+                    (us as u64)
+                        .div_ceil(self.config.period_us as u64)
+                        .max(1)
+                };
+                let t = self.tick + ticks;
+                self.set_block(b, Block::Sleep(t));
+                self.queues.sleep(b, t);
+                self.show(b, Reason::Wait);
+            }
+            Outcome::WaitTick => {
+                self.set_block(b, Block::Until);
+                self.show(b, Reason::WaitUntil);
+            }
+            Outcome::Async { ext, args } => {
+                let ticket = self.pending.start(b, ext);
+                self.record(Body::Call {
+                    behaviour: b.0,
+                    ext,
+                    args: args.clone(),
+                    ticket: Some(ticket),
+                    hook: false,
+                });
+                self.set_block(b, Block::Async(ticket));
+                if self.inst.host.provides_async(ext) {
+                    self.out.async_calls.push(AsyncCall {
+                        ticket,
+                        ext,
+                        args,
+                        behaviour: b.0,
+                    });
+                } else {
+                    let ret = self.module().externs[ext as usize].ret;
+                    self.pending.complete_later(ticket, Value::zero(ret));
+                }
+                self.show(b, Reason::Async);
+            }
+            Outcome::OutOfFuel => {}
+            Outcome::Faulted(f) => {
+                let name = self.module().behaviours[b.ix()].name.clone();
+                let owners = self.behs[b.ix()]
+                    .live()
+                    .map_or(Vec::new(), |l| l.owners.clone());
+                self.end(b, State::Faulted, Reason::Fault);
+                self.fault(name, f.to_string(), Some(Origin::Acts(owners)));
+            }
+        }
+    }
+
+    fn set_block(&mut self, b: BehId, block: Block) {
+        if let Some(l) = self.behs[b.ix()].live_mut() {
+            l.block = block;
+        }
+        self.requeue(b);
+    }
+
+    /// Counts consecutive ticks of spent slices, tracing 10, 100, … of
+    /// them.
+    fn slice_streak(&mut self, b: BehId, spent: bool) {
+        let Some(l) = self.behs[b.ix()].live_mut() else {
+            return;
+        };
+        if !spent {
+            l.slice_streak = 0;
+            return;
+        }
+        l.slice_streak += 1;
+        let n = l.slice_streak;
+        let longest = &mut self.counters.longest_slice_streak[b.ix()];
+        *longest = (*longest).max(n);
+        if milestone(n, LONG_SLICE_STREAK) {
+            self.record(Body::Budget {
+                behaviour: b.0,
+                what: BudgetWhat::SliceSpent,
+                ticks: n,
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn milestones_are_powers_of_ten_from_the_first() {
+        let hits: Vec<u64> = (1..=1000).filter(|&n| super::milestone(n, 1)).collect();
+        assert_eq!(hits, vec![1, 10, 100, 1000]);
+        let hits: Vec<u64> = (1..=1000).filter(|&n| super::milestone(n, 10)).collect();
+        assert_eq!(hits, vec![10, 100, 1000]);
+        assert!(!super::milestone(u64::MAX, 1));
+    }
+}

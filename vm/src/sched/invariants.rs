@@ -1,0 +1,188 @@
+//! What must hold between ticks. [`check`] is cheap enough to run after
+//! every tick in the tests (the `invariants` feature does so in
+//! [`super::Vm::tick`]), and says which invariant broke.
+
+use super::behaviour::{Block, Life};
+use super::ids::BehId;
+use super::Vm;
+use std::cmp::Reverse;
+
+macro_rules! ensure {
+    ($c:expr, $($msg:tt)*) => {
+        if !$c {
+            return Err(format!($($msg)*));
+        }
+    };
+}
+
+pub fn check(vm: &Vm) -> Result<(), String> {
+    let m = vm.module();
+    let mut live_count = 0;
+    let mut owned = vec![0u32; m.rules.len()];
+    for (i, beh) in vm.behs.iter().enumerate() {
+        let b = BehId(i as u32);
+        let name = &m.behaviours[i].name;
+        ensure!(
+            beh.shown == beh.seen(),
+            "${name}: the trace last showed {:?}, it is {:?}",
+            beh.shown,
+            beh.seen()
+        );
+        let Life::Live(l) = &beh.life else {
+            ensure!(!vm.live_behs.contains(&b), "${name} is idle but in the live set");
+            ensure!(!vm.queues.is_ready(b), "${name} is idle but ready");
+            ensure!(
+                !vm.holder.contains(&Some(b)),
+                "${name} is idle but holds a resource"
+            );
+            continue;
+        };
+        live_count += 1;
+        ensure!(vm.live_behs.contains(&b), "${name} is live but not in the live set");
+        // Ready queue: exactly the runnable ones, under their key.
+        let key = l.runnable().then_some((Reverse(l.level), l.join_seq, b));
+        ensure!(
+            vm.queues.ready_key(b) == key,
+            "${name}: queued under {:?}, should be {:?}",
+            vm.queues.ready_key(b),
+            key
+        );
+        // Sleep clocks run only while active.
+        match l.block {
+            Block::Sleep(t) => {
+                ensure!(l.active(), "${name} sleeps while held");
+                ensure!(vm.queues.is_sleeping(b, t), "${name} sleeps but is not queued");
+                // A wait resumed at the end of a tick with nothing left
+                // wakes in the next tick's execute phase.
+                ensure!(t + 1 >= vm.tick, "${name} sleeps until tick {t}, which has passed");
+            }
+            Block::Frozen(_) => ensure!(!l.active(), "${name} has a frozen wait while active"),
+            Block::Async(t) => ensure!(
+                l.parked.is_some() || vm.pending.get(t).map(|x| x.0) == Some(b),
+                "${name} waits on ticket {t}, which is not in flight for it"
+            ),
+            Block::Ready | Block::Until => {}
+        }
+        ensure!(
+            l.parked.is_none() || !l.active(),
+            "${name} is active with a completion parked"
+        );
+        // Owners: current activations, counted, and the level is theirs.
+        ensure!(!l.owners.is_empty(), "${name} is live with no owner");
+        let mut level = 0;
+        for a in &l.owners {
+            let cur = vm.acts.get(a.rule).map(|x| x.id);
+            ensure!(
+                cur == Some(*a),
+                "${name} is owned by an activation of rule #{} that has ended",
+                a.rule.0
+            );
+            owned[a.rule.ix()] += 1;
+            level = level.max(vm.index.level[a.rule.ix()]);
+        }
+        ensure!(l.level == level, "${name} runs at level {}, its owners at {level}", l.level);
+        // Resources: an active behaviour holds all it uses; a held one none.
+        let uses = &m.behaviours[i].uses;
+        for &r in uses {
+            let holds = vm.holder[r as usize] == Some(b);
+            ensure!(
+                holds == l.active(),
+                "${name} is {} but {} resource {}",
+                if l.active() { "active" } else { "held" },
+                if holds { "holds" } else { "does not hold" },
+                m.resources[r as usize]
+            );
+        }
+        // No inversion: a preempted behaviour waits only for one that goes
+        // before it.
+        if let Some(super::behaviour::Preempt::Resource { resource, holder }) = l.preempted {
+            ensure!(
+                vm.holder[resource as usize] == Some(holder),
+                "${name} waits for {} held by {:?}, but it is held by {:?}",
+                m.resources[resource as usize],
+                holder,
+                vm.holder[resource as usize]
+            );
+            let h = vm.behs[holder.ix()].live().map_or(0, |h| h.level);
+            ensure!(
+                h >= l.level,
+                "${name} (level {}) waits for a resource held at level {h}",
+                l.level
+            );
+        }
+    }
+    ensure!(
+        vm.live_behs.len() == live_count,
+        "the live set has {} behaviours, {live_count} are live",
+        vm.live_behs.len()
+    );
+    ensure!(
+        vm.queues.sleepers_len()
+            == vm
+                .behs
+                .iter()
+                .filter(|x| x.live().is_some_and(|l| matches!(l.block, Block::Sleep(_))))
+                .count(),
+        "the sleeper queue holds a behaviour that does not sleep"
+    );
+    for (r, h) in vm.holder.iter().enumerate() {
+        if let Some(b) = h {
+            ensure!(
+                m.behaviours[b.ix()].uses.contains(&(r as u32)),
+                "${} holds {}, which it does not use",
+                m.behaviours[b.ix()].name,
+                m.resources[r]
+            );
+        }
+    }
+    // Activations: counted exactly, and none survives with nothing
+    // holding it.
+    let mut pending = vec![0u32; m.rules.len()];
+    for (_, holds) in vm.events.queued() {
+        for a in holds {
+            ensure!(
+                vm.acts.get(a.rule).map(|x| x.id) == Some(*a),
+                "an emitted event holds an ended activation of rule #{}",
+                a.rule.0
+            );
+            pending[a.rule.ix()] += 1;
+        }
+    }
+    for a in vm.acts.iter() {
+        let r = a.id.rule;
+        ensure!(
+            a.live == owned[r.ix()],
+            "rule #{} counts {} live behaviours, it owns {}",
+            r.0,
+            a.live,
+            owned[r.ix()]
+        );
+        ensure!(
+            a.pending == pending[r.ix()],
+            "rule #{} counts {} held events, {} are queued",
+            r.0,
+            a.pending,
+            pending[r.ix()]
+        );
+        ensure!(!a.idle(), "rule #{} is live with nothing holding it", r.0);
+        ensure!(
+            vm.acts.preempts(r) == vm.acts.live_preemptors().contains(&r),
+            "rule #{}: the live preemptor set disagrees",
+            r.0
+        );
+    }
+    for &p in vm.acts.live_preemptors() {
+        ensure!(
+            vm.acts.get(p).is_some(),
+            "rule #{} is a live preemptor without an activation",
+            p.0
+        );
+    }
+    for (t, b) in vm.pending.iter() {
+        let ok = vm.behs[b.ix()]
+            .live()
+            .is_some_and(|l| l.block == Block::Async(t) && l.parked.is_none());
+        ensure!(ok, "ticket {t} is in flight for ${}, which does not wait on it", m.behaviours[b.ix()].name);
+    }
+    Ok(())
+}

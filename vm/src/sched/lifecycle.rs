@@ -1,0 +1,397 @@
+//! Behaviour operations (`join`, `suspend`, `resume`, `quit`, `restart`),
+//! holds (suspension and preemption) with their hooks, the end of a
+//! behaviour, and the end of activations nothing holds any more.
+//!
+//! Every change of hold goes through [`Vm::set_hold`], which runs `on
+//! suspend` when a behaviour stops being active and `on resume` when it
+//! becomes active again, and nowhere else: the hooks alternate however
+//! suspension and preemption interleave.
+
+use super::arbitrate::{self, Claim, Preemptor};
+use super::behaviour::{Block, Hold, Life, Live, Preempt};
+use super::ids::{ActId, BehId, RuleId};
+use super::trace::{Body, HookKind, Reason, RuleAction, State, TicketAction};
+use super::Vm;
+use crate::interp::Op;
+use crate::thread::Thread;
+use rpl_bytecode::Value;
+use std::cmp::Reverse;
+
+impl Vm {
+    /// Applies the operations of the handler that just ran for `act`.
+    pub(super) fn apply_ops(&mut self, act: ActId) {
+        let mut ops = std::mem::take(&mut self.scratch.ops);
+        std::mem::swap(&mut ops, &mut self.inst.effects.ops);
+        for op in ops.drain(..) {
+            match op {
+                Op::Join(b, args) => self.join(act, BehId(b), args),
+                Op::Suspend(b) => self.suspend(act.rule, BehId(b)),
+                Op::Resume(b) => self.resume(act.rule, BehId(b)),
+                Op::Quit(b) => self.quit(act.rule, BehId(b)),
+                Op::Restart(b, args) => self.restart(act, BehId(b), args),
+            }
+        }
+        self.scratch.ops = ops;
+    }
+
+    fn op_record(&mut self, op: &'static str, b: BehId, r: RuleId, applied: bool, adopted: bool) {
+        self.record(Body::Op {
+            op,
+            behaviour: b.0,
+            rule: r.0,
+            applied,
+            adopted,
+        });
+    }
+
+    /// `join`: starts `b`; a `b` live for another activation is adopted
+    /// (it now belongs to both, at the higher level); one this activation
+    /// owns already is left alone.
+    fn join(&mut self, act: ActId, b: BehId, args: Vec<Value>) {
+        let r = act.rule;
+        let level = self.index.level[r.ix()];
+        let Some(l) = self.behs[b.ix()].live_mut() else {
+            self.op_record("join", b, r, true, false);
+            self.start(act, b, args);
+            return;
+        };
+        if l.owned_by(act) {
+            self.op_record("join", b, r, false, false);
+            return;
+        }
+        l.owners.push(act);
+        l.level = l.level.max(level);
+        if let Some(a) = self.acts.current(act) {
+            a.live += 1;
+        }
+        self.requeue(b);
+        self.dirty = true;
+        self.op_record("join", b, r, true, true);
+    }
+
+    /// A new life of `b`, owned by `act`.
+    fn start(&mut self, act: ActId, b: BehId, args: Vec<Value>) {
+        let body = self.module().behaviours[b.ix()].body;
+        // The verifier checked the argument window, so this cannot fail.
+        let Ok(thread) = Thread::new(self.inst.program(), body, &args) else {
+            return;
+        };
+        let join_seq = self.next_join;
+        self.next_join += 1;
+        self.behs[b.ix()].life = Life::Live(Live {
+            thread,
+            owners: vec![act],
+            level: self.index.level[act.rule.ix()],
+            join_seq,
+            args,
+            suspended: None,
+            preempted: None,
+            block: Block::Ready,
+            parked: None,
+            slice_streak: 0,
+            skip_streak: 0,
+        });
+        if let Some(a) = self.acts.current(act) {
+            a.live += 1;
+        }
+        self.live_behs.insert(b);
+        self.requeue(b);
+        self.dirty = true;
+        self.show(b, Reason::Join { rule: act.rule.0 });
+    }
+
+    fn suspend(&mut self, r: RuleId, b: BehId) {
+        let held = self.behs[b.ix()]
+            .live()
+            .filter(|l| l.suspended.is_none())
+            .map(|l| l.preempted);
+        self.op_record("suspend", b, r, held.is_some(), false);
+        if let Some(preempted) = held {
+            self.set_hold(b, Some(r), preempted, Reason::Suspend { rule: r.0 });
+        }
+    }
+
+    /// `resume` lifts the suspension. It continues at once if nothing
+    /// stands in its way; otherwise it is preempted, by what stands in its
+    /// way, until arbitration gives it what it needs.
+    fn resume(&mut self, r: RuleId, b: BehId) {
+        let applied = self.behs[b.ix()]
+            .live()
+            .is_some_and(|l| l.suspended.is_some());
+        self.op_record("resume", b, r, applied, false);
+        if applied {
+            let blocker = self.blocker(b);
+            self.set_hold(b, None, blocker, Reason::Resume { rule: r.0 });
+            self.dirty = true;
+        }
+    }
+
+    /// What arbitration would preempt `b` for now: a live `>>` rule, or a
+    /// resource another behaviour holds.
+    fn blocker(&self, b: BehId) -> Option<Preempt> {
+        let l = self.behs[b.ix()].live()?;
+        let owners: Vec<RuleId> = l.owners.iter().map(|a| a.rule).collect();
+        let m = self.module();
+        let preemptors: Vec<Preemptor<'_>> = self
+            .acts
+            .live_preemptors()
+            .iter()
+            .map(|&p| Preemptor {
+                rule: p,
+                preempts: &m.rules[p.ix()].preempts,
+            })
+            .collect();
+        if let Some(rule) = arbitrate::preempted_by(&owners, &preemptors) {
+            return Some(Preempt::Rule(rule));
+        }
+        m.behaviours[b.ix()].uses.iter().find_map(|&r| {
+            self.holder[r as usize]
+                .filter(|&h| h != b)
+                .map(|holder| Preempt::Resource {
+                    resource: r,
+                    holder,
+                })
+        })
+    }
+
+    fn quit(&mut self, r: RuleId, b: BehId) {
+        let applied = self.behs[b.ix()].live().is_some();
+        self.op_record("quit", b, r, applied, false);
+        if applied {
+            self.run_hook(b, HookKind::Quit);
+            self.end(b, State::Quit, Reason::Quit { rule: r.0 });
+        }
+    }
+
+    /// `restart`: quit (with `on quit` and the async call cancelled) and
+    /// join anew with `args`, owned by this activation only.
+    fn restart(&mut self, act: ActId, b: BehId, args: Vec<Value>) {
+        let r = act.rule;
+        self.op_record("restart", b, r, true, false);
+        if self.behs[b.ix()].live().is_some() {
+            self.run_hook(b, HookKind::Quit);
+            self.end(b, State::Quit, Reason::Quit { rule: r.0 });
+        }
+        self.start(act, b, args);
+    }
+
+    /// Sets what holds `b`. Leaving "active" runs `on suspend`, stops the
+    /// `wait` clock, pauses the async call and releases the resources;
+    /// becoming active again restarts them and runs `on resume`. A change
+    /// of cause alone is traced.
+    pub(super) fn set_hold(
+        &mut self,
+        b: BehId,
+        suspended: Option<RuleId>,
+        preempted: Option<Preempt>,
+        trigger: Reason,
+    ) {
+        let Some(l) = self.behs[b.ix()].live() else {
+            return;
+        };
+        let was = l.active();
+        let now = suspended.is_none() && preempted.is_none();
+        if was && !now {
+            // The hook sees the behaviour as it was, still running.
+            self.run_hook(b, HookKind::Suspend);
+        }
+        let tick = self.tick;
+        let Some(l) = self.behs[b.ix()].live_mut() else {
+            return;
+        };
+        l.suspended = suspended;
+        l.preempted = preempted;
+        let block = l.block;
+        let parked = l.parked.is_some();
+        if was && !now {
+            if let Block::Sleep(t) = block {
+                l.block = Block::Frozen(t.saturating_sub(tick));
+                self.queues.unsleep(b, t);
+            }
+            self.release(b);
+            self.requeue(b);
+            self.show(b, trigger);
+            if let Block::Async(t) = block {
+                if !parked && self.pending.get(t).is_some() {
+                    self.ticket(b, t, TicketAction::Paused);
+                }
+            }
+        } else if !was && now {
+            match block {
+                Block::Frozen(left) => {
+                    l.block = Block::Sleep(tick + left);
+                    self.queues.sleep(b, tick + left);
+                }
+                Block::Async(t) => {
+                    if let Some(v) = l.parked.take() {
+                        l.thread.complete_async(v);
+                        l.block = Block::Ready;
+                    } else if self.pending.get(t).is_some() {
+                        self.ticket(b, t, TicketAction::Resumed);
+                    }
+                }
+                _ => {}
+            }
+            self.requeue(b);
+            self.show(b, trigger);
+            self.run_hook(b, HookKind::Resume);
+        } else {
+            self.show(b, trigger);
+        }
+    }
+
+    fn ticket(&mut self, b: BehId, ticket: u64, action: TicketAction) {
+        match action {
+            TicketAction::Paused => self.out.paused.push(ticket),
+            TicketAction::Resumed => self.out.resumed.push(ticket),
+            TicketAction::Cancelled => self.out.cancelled.push(ticket),
+        }
+        self.record(Body::Ticket {
+            behaviour: b.0,
+            ticket,
+            action,
+        });
+    }
+
+    /// Ends a live behaviour.
+    pub(super) fn end(&mut self, b: BehId, state: State, reason: Reason) {
+        let life = std::mem::replace(&mut self.behs[b.ix()].life, Life::Idle(state));
+        let Life::Live(l) = life else {
+            self.behs[b.ix()].life = life;
+            return;
+        };
+        self.live_behs.remove(&b);
+        match l.block {
+            Block::Sleep(t) => self.queues.unsleep(b, t),
+            Block::Async(t) if self.pending.take(t).is_some() => {
+                self.ticket(b, t, TicketAction::Cancelled);
+            }
+            _ => {}
+        }
+        self.queues.set_ready(b, None);
+        self.release(b);
+        for &owner in &l.owners {
+            if let Some(a) = self.acts.current(owner) {
+                a.live -= 1;
+                self.check_end.push(owner.rule);
+            }
+        }
+        self.show(b, reason);
+    }
+
+    /// Traces a change of state or hold, if there is one. A record into a
+    /// held state names the hold; others name `trigger`.
+    pub(super) fn show(&mut self, b: BehId, trigger: Reason) {
+        let beh = &mut self.behs[b.ix()];
+        let seen = beh.seen();
+        if seen != beh.shown {
+            let from = beh.shown.0;
+            beh.shown = seen;
+            let reason = seen.1.map_or(trigger, Hold::reason);
+            self.record(Body::State {
+                behaviour: b.0,
+                from,
+                to: seen.0,
+                reason,
+            });
+        }
+    }
+
+    /// Puts a behaviour in or out of the ready queue, by its state.
+    pub(super) fn requeue(&mut self, b: BehId) {
+        let key = self.behs[b.ix()]
+            .live()
+            .filter(|l| l.runnable())
+            .map(|l| (Reverse(l.level), l.join_seq, b));
+        self.queues.set_ready(b, key);
+    }
+
+    fn release(&mut self, b: BehId) {
+        for h in self.holder.iter_mut() {
+            if *h == Some(b) {
+                *h = None;
+                self.dirty = true;
+            }
+        }
+    }
+
+    /// Ends the activations that nothing holds any more.
+    pub(super) fn settle(&mut self) {
+        if self.check_end.is_empty() {
+            return;
+        }
+        let mut checks = std::mem::take(&mut self.scratch.checks);
+        std::mem::swap(&mut checks, &mut self.check_end);
+        for r in checks.drain(..) {
+            if let Some(preempts) = self.acts.end_if_idle(r) {
+                let event = self.module().rules[r.ix()].handlers[0].event;
+                self.record(Body::Rule {
+                    rule: r.0,
+                    handler: 0,
+                    event,
+                    action: RuleAction::Ended,
+                });
+                self.dirty |= preempts;
+            }
+        }
+        self.scratch.checks = checks;
+    }
+
+    /// Phase 4: grants resources and applies `>>` preemption to every live,
+    /// not suspended behaviour (see `arbitrate.rs`), then applies each
+    /// decision through [`Vm::set_hold`].
+    pub(super) fn arbitrate(&mut self) {
+        self.dirty = false;
+        let program = self.inst.program().clone();
+        let m = program.module();
+        let preemptors: Vec<Preemptor<'_>> = self
+            .acts
+            .live_preemptors()
+            .iter()
+            .map(|&p| Preemptor {
+                rule: p,
+                preempts: &m.rules[p.ix()].preempts,
+            })
+            .collect();
+        let owner_rules: Vec<(BehId, Vec<RuleId>)> = self
+            .live_behs
+            .iter()
+            .filter_map(|&b| {
+                let l = self.behs[b.ix()].live()?;
+                (l.suspended.is_none()).then(|| (b, l.owners.iter().map(|a| a.rule).collect()))
+            })
+            .collect();
+        let mut claims: Vec<Claim<'_>> = owner_rules
+            .iter()
+            .filter_map(|(b, owners)| {
+                let l = self.behs[b.ix()].live()?;
+                let uses = &m.behaviours[b.ix()].uses;
+                Some(Claim {
+                    beh: *b,
+                    level: l.level,
+                    holding: l.preempted.is_none()
+                        && uses.first().is_some_and(|&r| self.holder[r as usize] == Some(*b)),
+                    join_seq: l.join_seq,
+                    uses,
+                    owners,
+                })
+            })
+            .collect();
+        let mut decisions = Vec::with_capacity(claims.len());
+        arbitrate::arbitrate(&mut claims, &preemptors, &mut self.holder, &mut decisions);
+        drop(claims);
+        for (b, preempted) in decisions {
+            let Some(l) = self.behs[b.ix()].live() else {
+                continue;
+            };
+            if l.preempted == preempted {
+                continue;
+            }
+            let trigger = match l.preempted {
+                Some(Preempt::Rule(_)) => Reason::PreemptionEnded,
+                _ => Reason::ResourceBack,
+            };
+            self.set_hold(b, None, preempted, trigger);
+        }
+    }
+}

@@ -1,0 +1,83 @@
+//! Which behaviours execute this tick: the ready queue, ordered as the
+//! execute phase takes it (level high first, then join order), and the
+//! sleepers, ordered by the tick their `wait` is due. Each knows whether a
+//! behaviour is in it, so adding and removing are exact.
+
+use super::ids::BehId;
+use std::cmp::Reverse;
+use std::collections::BTreeSet;
+
+/// The ready queue's order: level (high first), then join order.
+pub type ReadyKey = (Reverse<u32>, u64, BehId);
+
+pub struct Queues {
+    ready: BTreeSet<ReadyKey>,
+    /// The key each behaviour is queued under.
+    queued: Vec<Option<ReadyKey>>,
+    sleepers: BTreeSet<(u64, BehId)>,
+}
+
+impl Queues {
+    pub fn new(behaviours: usize) -> Queues {
+        Queues {
+            ready: BTreeSet::new(),
+            queued: vec![None; behaviours],
+            sleepers: BTreeSet::new(),
+        }
+    }
+
+    /// Puts `b` in the ready queue under `key`, or takes it out (`None`).
+    pub fn set_ready(&mut self, b: BehId, key: Option<ReadyKey>) {
+        let slot = &mut self.queued[b.ix()];
+        if *slot == key {
+            return;
+        }
+        if let Some(old) = slot.take() {
+            self.ready.remove(&old);
+        }
+        if let Some(k) = key {
+            self.ready.insert(k);
+        }
+        *slot = key;
+    }
+
+    pub fn is_ready(&self, b: BehId) -> bool {
+        self.queued[b.ix()].is_some()
+    }
+
+    pub fn ready_key(&self, b: BehId) -> Option<ReadyKey> {
+        self.queued[b.ix()]
+    }
+
+    /// The ready queue in order, copied into `out`.
+    pub fn ready_into(&self, out: &mut Vec<ReadyKey>) {
+        out.clear();
+        out.extend(self.ready.iter().copied());
+    }
+
+    pub fn sleep(&mut self, b: BehId, until: u64) {
+        self.sleepers.insert((until, b));
+    }
+
+    pub fn unsleep(&mut self, b: BehId, until: u64) {
+        self.sleepers.remove(&(until, b));
+    }
+
+    pub fn is_sleeping(&self, b: BehId, until: u64) -> bool {
+        self.sleepers.contains(&(until, b))
+    }
+
+    pub fn sleepers_len(&self) -> usize {
+        self.sleepers.len()
+    }
+
+    /// Takes the next sleeper due at or before `tick`.
+    pub fn pop_due(&mut self, tick: u64) -> Option<BehId> {
+        let &(t, b) = self.sleepers.first()?;
+        if t > tick {
+            return None;
+        }
+        self.sleepers.remove(&(t, b));
+        Some(b)
+    }
+}

@@ -15,6 +15,9 @@ pub struct Runner {
     next_at: usize,
     /// Async completions due, by tick.
     due: BTreeMap<u64, Vec<(u64, Value)>>,
+    /// Calls whose behaviour is held: ticks they still take, and result.
+    /// Their `takes` clock stops, as a `wait` does.
+    paused: BTreeMap<u64, (u64, Value)>,
     /// Calls made so far to each scripted async extern.
     async_calls: BTreeMap<u32, usize>,
     ticks: u64,
@@ -88,6 +91,7 @@ impl Runner {
             inputs,
             next_at: 0,
             due: BTreeMap::new(),
+            paused: BTreeMap::new(),
             async_calls: BTreeMap::new(),
             ticks,
             errors: Vec::new(),
@@ -113,6 +117,21 @@ impl Runner {
 
     pub fn set_ticks(&mut self, n: u64) {
         self.ticks = n;
+    }
+
+    /// Takes ticket `t`'s completion out of the schedule: its tick and
+    /// value.
+    fn take_due(&mut self, t: u64) -> Option<(u64, Value)> {
+        let (&at, list) = self
+            .due
+            .iter_mut()
+            .find(|(_, l)| l.iter().any(|x| x.0 == t))?;
+        let i = list.iter().position(|x| x.0 == t)?;
+        let (_, v) = list.remove(i);
+        if list.is_empty() {
+            self.due.remove(&at);
+        }
+        Some((at, v))
     }
 
     /// Runs one tick with the scenario's inputs for it.
@@ -152,11 +171,16 @@ impl Runner {
         // The scenario's inputs were checked against the program when it
         // was parsed, so the VM accepts them; if it ever did not, the tick
         // is reported as an error rather than a crash.
-        let (calls, cancelled): (Vec<rpl_vm::AsyncCall>, Vec<u64>) = match self.vm.tick(&inputs) {
-            Ok(report) => (report.async_calls.to_vec(), report.cancelled.to_vec()),
+        let (calls, cancelled, paused, resumed) = match self.vm.tick(&inputs) {
+            Ok(report) => (
+                report.async_calls.to_vec(),
+                report.cancelled.to_vec(),
+                report.paused.to_vec(),
+                report.resumed.to_vec(),
+            ),
             Err(e) => {
                 self.errors.push(format!("tick {tick}: {e}"));
-                (Vec::new(), Vec::new())
+                Default::default()
             }
         };
         self.last_inputs.clone_from(&inputs);
@@ -179,6 +203,20 @@ impl Runner {
         for t in &cancelled {
             for list in self.due.values_mut() {
                 list.retain(|(ticket, _)| ticket != t);
+            }
+            self.paused.remove(t);
+        }
+        for &t in &paused {
+            if let Some((at, v)) = self.take_due(t) {
+                self.paused.insert(t, (at.saturating_sub(tick), v));
+            }
+        }
+        for t in &resumed {
+            if let Some((left, v)) = self.paused.remove(t) {
+                self.due
+                    .entry(tick + left.max(1))
+                    .or_default()
+                    .push((*t, v));
             }
         }
         // Borrow again for the caller (the report above borrowed the VM).

@@ -54,7 +54,11 @@ fn vm(src: &str) -> Vm {
     let module = rpl::compile(src, "alloc.rpl").expect("compiles").module;
     let mut l = Linker::new();
     l.allow_missing = true;
-    Vm::new(rpl::verify(module).expect("verifies"), l, Config::default()).expect("links")
+    let mut vm =
+        Vm::new(rpl::verify(module).expect("verifies"), l, Config::default()).expect("links");
+    // The invariant checker allocates; what is counted is the tick.
+    vm.set_invariant_checks(false);
+    vm
 }
 
 /// What the counted ticks did: allocations, and the work that ran.

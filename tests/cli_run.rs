@@ -22,8 +22,8 @@ fn the_case_study_runs_on_its_scenario() {
         "09:59:10.000  @TrashChecked  detector",
         "09:59:10.000  $CheckTrash running -> suspended  (suspend by EveryHour)",
         "09:59:12.000  rule #1 handler 2 @ObstacleDetected: entered",
-        "09:59:15.010  $CheckTrash suspended -> running  (resume by EveryHour)",
-        "$CheckTrash waiting -> preempted  (resource legs)",
+        "09:59:17.020  $CheckTrash suspended -> running  (resume by EveryHour)",
+        "$CheckTrash waiting -> preempted  (resource legs held by $BatteryCharging)",
         "13:59:05.000  $CheckTrash waiting -> preempted  (preempted by HelpVoice)",
     ];
     let mut rest = &out[..];

@@ -102,8 +102,9 @@ pub struct EventDecl {
 pub enum EventSource {
     /// A detector body, run when an input changed.
     Detector(Block),
-    /// `every 1h;`: a period in microseconds.
-    Every(i64, Span),
+    /// `every 1h;`: a period in microseconds; `every 15min from 00:00;`
+    /// aligns it to a time of day (microseconds since midnight).
+    Every(i64, Option<i64>, Span),
     /// `at 09:00;`: a time of day in microseconds since midnight.
     At(i64, Span),
     /// `;`: raised only by `emit`, by the host or by a test.
@@ -219,6 +220,8 @@ pub enum BehaviourOp {
     Suspend,
     Resume,
     Quit,
+    /// Quit and join anew, in one operation.
+    Restart,
 }
 
 impl BehaviourOp {
@@ -228,6 +231,7 @@ impl BehaviourOp {
             BehaviourOp::Suspend => "suspend",
             BehaviourOp::Resume => "resume",
             BehaviourOp::Quit => "quit",
+            BehaviourOp::Restart => "restart",
         }
     }
 }

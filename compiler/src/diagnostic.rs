@@ -98,6 +98,9 @@ codes! {
     BreakOutsideLoop = "E0408", Error, "`break` or `continue` outside a loop";
     EmitInDetector = "E0409", Error, "`emit` in a detector or function";
     ReturnOutsideFn = "E0410", Error, "`return` with a value outside a function";
+    EmitFault = "E0411", Error, "`emit` of the runtime's `@Fault`";
+    DetectorWithoutInputs = "W0420", Warning, "detector with no input sensors";
+    FireTwice = "W0421", Warning, "a detector run can reach a second `fire`";
     // Priorities.
     PriorityCycle = "E0500", Error, "cycle in rule priorities";
     SelfRelation = "W0501", Warning, "rule names its own event in a relation";

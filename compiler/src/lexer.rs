@@ -184,6 +184,10 @@ pub enum Token {
     Resume,
     #[token("quit")]
     Quit,
+    #[token("restart")]
+    Restart,
+    #[token("from")]
+    From,
     #[token("true")]
     True,
     #[token("false")]
@@ -499,6 +503,8 @@ pub fn token_text(tok: &Token) -> &'static str {
         Suspend => "suspend",
         Resume => "resume",
         Quit => "quit",
+        Restart => "restart",
+        From => "from",
         True => "true",
         False => "false",
         Ident(_) | Int(_) | Float(_) | Duration(_) | TimeOfDay(_) | Str(_) => "",

@@ -257,7 +257,7 @@ mod tests {
         assert!(matches!(
             &p.items[7],
             Item::Event(EventDecl {
-                source: EventSource::Every(3_600_000_000, _),
+                source: EventSource::Every(3_600_000_000, None, _),
                 ..
             })
         ));

@@ -272,6 +272,9 @@ pub fn run(args: Args) -> i32 {
     if let Some(n) = args.ticks {
         runner.set_ticks(n);
     }
+    for w in runner.vm.warnings() {
+        eprintln!("warning: {w}");
+    }
     if let Some(d) = &args.for_ {
         match parse_duration(d) {
             Some(us) => runner.set_ticks((us.max(0) as u64).div_ceil(period_us as u64)),
@@ -431,7 +434,62 @@ pub fn run(args: Args) -> i32 {
         worst.1,
         if secs > 0.0 { virtual_s / secs } else { 0.0 }
     );
+    for line in accounting(&module, runner.vm.counters()) {
+        eprintln!("  {line}");
+    }
     EXIT_OK
+}
+
+/// The summary's account of what was ignored, starved or ran long, one
+/// line per kind (none when nothing was).
+fn accounting(m: &Module, c: &rpl_vm::Counters) -> Vec<String> {
+    let rule = |r: usize| {
+        let e = m.rules[r].handlers[0].event as usize;
+        format!("#{r} @{}", m.events[e].name)
+    };
+    let list = |v: &[u64], name: &dyn Fn(usize) -> String, unit: &str| -> Vec<String> {
+        v.iter()
+            .enumerate()
+            .filter(|(_, &n)| n > 0)
+            .map(|(i, &n)| format!("{} ({n} {unit})", name(i)))
+            .collect()
+    };
+    let beh = |b: usize| format!("${}", m.behaviours[b].name);
+    let mut out = Vec::new();
+    let ignored = list(&c.ignored, &rule, "ignored");
+    if !ignored.is_empty() {
+        out.push(format!(
+            "occurrences ignored while the rule was live: {}",
+            ignored.join(", ")
+        ));
+    }
+    let overran = list(&c.overran, &rule, "times");
+    if !overran.is_empty() {
+        out.push(format!(
+            "periodic rules whose activation outlived their period: {}",
+            overran.join(", ")
+        ));
+    }
+    let skipped = list(&c.skipped, &beh, "ticks");
+    if !skipped.is_empty() {
+        out.push(format!(
+            "behaviours the tick budget skipped: {}",
+            skipped.join(", ")
+        ));
+    }
+    let long: Vec<u64> = c
+        .longest_slice_streak
+        .iter()
+        .map(|&n| if n >= rpl_vm::LONG_SLICE_STREAK { n } else { 0 })
+        .collect();
+    let long = list(&long, &beh, "consecutive ticks");
+    if !long.is_empty() {
+        out.push(format!(
+            "behaviours that spent their whole slice tick after tick: {}",
+            long.join(", ")
+        ));
+    }
+    out
 }
 
 pub fn replay(path: &Path, program: Option<&Path>) -> i32 {

@@ -27,7 +27,9 @@ pub use interp::{run, Clock, Effects, Env, Host, Op};
 pub use limits::Limits;
 pub use link::{ExternFn, LinkError, Linked, Linker};
 pub use sched::trace::{Record, State};
-pub use sched::{AsyncCall, Config, TickInputs, TickReport, TickStats, Ticket, Vm};
+pub use sched::{
+    AsyncCall, Config, Counters, TickInputs, TickReport, TickStats, Ticket, Vm, LONG_SLICE_STREAK,
+};
 pub use thread::{Outcome, Thread};
 pub use verify::{verify, Rule, Verified, VerifyError};
 

@@ -639,6 +639,10 @@ fn events_and_behaviours() {
             Instr::Suspend { b: BehaviourIdx(0) },
             Instr::Resume { b: BehaviourIdx(0) },
             Instr::Quit { b: BehaviourIdx(0) },
+            Instr::Restart {
+                b: BehaviourIdx(0),
+                base: r(0),
+            },
             Instr::Ret { src: r(0) },
         ],
     );
@@ -649,7 +653,8 @@ fn events_and_behaviours() {
             Op::Join(0, vec![int(2)]),
             Op::Suspend(0),
             Op::Resume(0),
-            Op::Quit(0)
+            Op::Quit(0),
+            Op::Restart(0, vec![int(2)])
         ]
     );
     let d = FuncKind::Detector;

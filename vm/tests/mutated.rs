@@ -194,6 +194,13 @@ fn apply(m: &mut Module, mu: &Mutation) {
                             }
                             EventSource::Every { period_us } => *period_us = x as i64 % 3 - 1,
                             EventSource::At { time_us } => *time_us = x as i64,
+                            EventSource::EveryFrom { period_us, from_us } => {
+                                if x % 2 == 0 {
+                                    *period_us = x as i64 % 3 - 1;
+                                } else {
+                                    *from_us = x as i64;
+                                }
+                            }
                             EventSource::None => {}
                         }
                     }

@@ -313,20 +313,17 @@ fn run(g: &Gen) -> Run {
                 }
             }
         }
-        // >>: while a preempting rule is live, its victims do not run.
-        for (ri, r) in m.rules.iter().enumerate() {
-            if !vm.rule_live(ri as u32) {
-                continue;
-            }
-            for b in 0..m.behaviours.len() as u32 {
-                if vm.joined_by(b).is_some_and(|j| r.preempts.contains(&j))
-                    && matches!(vm.state(b), State::Running | State::Waiting)
-                {
-                    out.violations.push(format!(
-                        "tick {tick}: $B{b} is {:?} while rule {ri} preempts its rule",
-                        vm.state(b)
-                    ));
-                }
+        // >>: while every rule owning a behaviour is preempted by a live
+        // rule that does not own it, it does not run.
+        for b in 0..m.behaviours.len() as u32 {
+            if preempted_by_rule(&vm, &m, b)
+                && matches!(vm.state(b), State::Running | State::Waiting)
+            {
+                out.violations.push(format!(
+                    "tick {tick}: $B{b} is {:?} while live >> rules preempt all its owners {:?}",
+                    vm.state(b),
+                    vm.owners(b)
+                ));
             }
         }
     }
@@ -348,10 +345,16 @@ fn args(r: &Json) -> &[Json] {
         .unwrap_or_else(|| panic!("record without `args`: {r}"))
 }
 
+/// Whether live `>>` rules freeze `b`: every rule owning it is preempted by
+/// a live rule that does not own it itself (semantics §2.6).
 fn preempted_by_rule(vm: &Vm, m: &rpl_bytecode::Module, b: u32) -> bool {
-    m.rules.iter().enumerate().any(|(ri, r)| {
-        vm.rule_live(ri as u32) && vm.joined_by(b).is_some_and(|j| r.preempts.contains(&j))
-    })
+    let owners = vm.owners(b);
+    !owners.is_empty()
+        && owners.iter().all(|o| {
+            m.rules.iter().enumerate().any(|(ri, r)| {
+                vm.rule_live(ri as u32) && !owners.contains(&(ri as u32)) && r.preempts.contains(o)
+            })
+        })
 }
 
 proptest! {

@@ -433,6 +433,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     BehaviourOp::Quit => {
                         self.emit(Instr::Quit { b });
                     }
+                    BehaviourOp::Restart => {
+                        let base = self.args(args, s.span);
+                        self.emit(Instr::Restart { b, base: Reg(base) });
+                    }
                 }
             }
             StmtKind::Handler(_) | StmtKind::Error => {}

@@ -83,7 +83,11 @@ pub fn generate(
             name: e.name.clone(),
             outputs: e.outputs.clone(),
             source: match e.kind {
-                crate::sema::EventKind::Every(p) => EventSource::Every { period_us: p },
+                crate::sema::EventKind::Every(p, None) => EventSource::Every { period_us: p },
+                crate::sema::EventKind::Every(p, Some(from)) => EventSource::EveryFrom {
+                    period_us: p,
+                    from_us: from,
+                },
                 crate::sema::EventKind::At(t) => EventSource::At { time_us: t },
                 _ => EventSource::None,
             },

@@ -215,6 +215,16 @@ impl<'a> BodyChecker<'a> {
                         .with_help(help),
                     );
                 }
+                if event.name == crate::sema::symbols::FAULT_EVENT {
+                    self.err(
+                        Diagnostic::error(
+                            Code::EmitFault,
+                            s.span,
+                            "`@Fault` is raised only by the runtime, when something faults",
+                        )
+                        .with_help("declare an event of your own for the condition, and emit that"),
+                    );
+                }
                 match self.syms.expect_event(event, self.diags) {
                     Some(ev) => self.event_values(ev, args, s.span, "emit"),
                     None => self.args_unchecked(args),
@@ -268,7 +278,7 @@ impl<'a> BodyChecker<'a> {
                     return;
                 };
                 let params = &self.syms.behaviours[b as usize].params;
-                if *op == BehaviourOp::Join {
+                if matches!(op, BehaviourOp::Join | BehaviourOp::Restart) {
                     if args.len() != params.len() {
                         self.err(Diagnostic::error(
                             Code::BehaviourArity,

@@ -8,6 +8,7 @@
 //! 4. [`priority`]: the rule priority graph, its cycles and numeric levels.
 
 pub mod check;
+mod fires;
 pub mod priority;
 pub mod realtime;
 pub mod symbols;
@@ -107,6 +108,32 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                                 BodyKind::Detector(ev),
                             );
                             c.block(body);
+                            if e.inputs.is_empty() {
+                                diags.push(
+                                    Diagnostic::error(
+                                        Code::DetectorWithoutInputs,
+                                        e.name.span,
+                                        format!(
+                                            "`@{}` reads no sensor, so its detector runs once, on tick 0",
+                                            e.name.name
+                                        ),
+                                    )
+                                    .with_help(format!(
+                                        "list the sensors it reads: `@{} [sensor] {{ … }}`",
+                                        e.name.name
+                                    )),
+                                );
+                            }
+                            if let Some(span) = fires::second_fire(body) {
+                                diags.push(
+                                    Diagnostic::error(
+                                        Code::FireTwice,
+                                        span,
+                                        "this `fire` can run after another in the same detector run, where it is ignored",
+                                    )
+                                    .with_help("a run fires its event once: make the branches exclusive (`if … else`), or `return` after the first `fire`"),
+                                );
+                            }
                         }
                     }
                 }

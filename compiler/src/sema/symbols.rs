@@ -48,8 +48,8 @@ pub struct FnInfo {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EventKind {
     Detector,
-    /// Period in microseconds.
-    Every(i64),
+    /// Period in microseconds, and the time of day it is aligned to.
+    Every(i64, Option<i64>),
     /// Time of day in microseconds since midnight.
     At(i64),
     /// Raised only by `emit`, the host, or (for `@Fault`) the runtime.
@@ -433,7 +433,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     .collect();
                 let kind = match &d.source {
                     EventSource::Detector(_) => EventKind::Detector,
-                    EventSource::Every(us, span) => {
+                    EventSource::Every(us, from, span) => {
                         if *us <= 0 {
                             diags.push(Diagnostic::error(
                                 Code::BadLiteral,
@@ -441,12 +441,13 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                                 "an `every` period must be longer than zero",
                             ));
                         }
-                        EventKind::Every(*us)
+                        EventKind::Every(*us, *from)
                     }
                     EventSource::At(us, _) => EventKind::At(*us),
                     EventSource::None => EventKind::Plain,
                 };
-                if matches!(kind, EventKind::Every(_) | EventKind::At(_)) && !d.outputs.is_empty() {
+                if matches!(kind, EventKind::Every(..) | EventKind::At(_)) && !d.outputs.is_empty()
+                {
                     diags.push(Diagnostic::error(
                         Code::EventArity,
                         d.outputs[0].span.to(d.outputs[d.outputs.len() - 1].span),

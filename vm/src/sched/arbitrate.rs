@@ -75,7 +75,10 @@ pub fn preempted_by(owners: &[RuleId], preemptors: &[Preemptor<'_>]) -> Option<R
             .map(|p| p.rule)
     };
     let first = over(*owners.first()?)?;
-    owners[1..].iter().all(|&o| over(o).is_some()).then_some(first)
+    owners[1..]
+        .iter()
+        .all(|&o| over(o).is_some())
+        .then_some(first)
 }
 
 #[cfg(test)]

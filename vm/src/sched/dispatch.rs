@@ -325,8 +325,7 @@ impl Vm {
         };
         let (index, acts) = (&self.index, &mut self.acts);
         let holds = owners.iter().copied().filter(|&a| {
-            index.nested_handles(a.rule, event)
-                && acts.current(a).map(|x| x.pending += 1).is_some()
+            index.nested_handles(a.rule, event) && acts.current(a).map(|x| x.pending += 1).is_some()
         });
         self.events.emit(event, args, source, holds);
     }

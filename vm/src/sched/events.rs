@@ -87,8 +87,11 @@ impl Events {
 
     /// Emitted occurrences waiting for the next tick.
     pub fn queued(&self) -> impl Iterator<Item = (EventId, &[ActId])> {
-        self.next
-            .iter()
-            .map(|e| (e.event, &self.next_holds[e.holds.start as usize..e.holds.end as usize]))
+        self.next.iter().map(|e| {
+            (
+                e.event,
+                &self.next_holds[e.holds.start as usize..e.holds.end as usize],
+            )
+        })
     }
 }

@@ -104,9 +104,7 @@ impl Vm {
                 let ticks = if us <= 0 {
                     1
                 } else {
-                    (us as u64)
-                        .div_ceil(self.config.period_us as u64)
-                        .max(1)
+                    (us as u64).div_ceil(self.config.period_us as u64).max(1)
                 };
                 let t = self.tick + ticks;
                 self.set_block(b, Block::Sleep(t));

@@ -29,7 +29,10 @@ pub fn check(vm: &Vm) -> Result<(), String> {
             beh.seen()
         );
         let Life::Live(l) = &beh.life else {
-            ensure!(!vm.live_behs.contains(&b), "${name} is idle but in the live set");
+            ensure!(
+                !vm.live_behs.contains(&b),
+                "${name} is idle but in the live set"
+            );
             ensure!(!vm.queues.is_ready(b), "${name} is idle but ready");
             ensure!(
                 !vm.holder.contains(&Some(b)),
@@ -38,7 +41,10 @@ pub fn check(vm: &Vm) -> Result<(), String> {
             continue;
         };
         live_count += 1;
-        ensure!(vm.live_behs.contains(&b), "${name} is live but not in the live set");
+        ensure!(
+            vm.live_behs.contains(&b),
+            "${name} is live but not in the live set"
+        );
         // Ready queue: exactly the runnable ones, under their key.
         let key = l.runnable().then_some((Reverse(l.level), l.join_seq, b));
         ensure!(
@@ -51,10 +57,16 @@ pub fn check(vm: &Vm) -> Result<(), String> {
         match l.block {
             Block::Sleep(t) => {
                 ensure!(l.active(), "${name} sleeps while held");
-                ensure!(vm.queues.is_sleeping(b, t), "${name} sleeps but is not queued");
+                ensure!(
+                    vm.queues.is_sleeping(b, t),
+                    "${name} sleeps but is not queued"
+                );
                 // A wait resumed at the end of a tick with nothing left
                 // wakes in the next tick's execute phase.
-                ensure!(t + 1 >= vm.tick, "${name} sleeps until tick {t}, which has passed");
+                ensure!(
+                    t + 1 >= vm.tick,
+                    "${name} sleeps until tick {t}, which has passed"
+                );
             }
             Block::Frozen(_) => ensure!(!l.active(), "${name} has a frozen wait while active"),
             Block::Async(t) => ensure!(
@@ -80,7 +92,11 @@ pub fn check(vm: &Vm) -> Result<(), String> {
             owned[a.rule.ix()] += 1;
             level = level.max(vm.index.level[a.rule.ix()]);
         }
-        ensure!(l.level == level, "${name} runs at level {}, its owners at {level}", l.level);
+        ensure!(
+            l.level == level,
+            "${name} runs at level {}, its owners at {level}",
+            l.level
+        );
         // Resources: an active behaviour holds all it uses; a held one none.
         let uses = &m.behaviours[i].uses;
         for &r in uses {
@@ -182,7 +198,11 @@ pub fn check(vm: &Vm) -> Result<(), String> {
         let ok = vm.behs[b.ix()]
             .live()
             .is_some_and(|l| l.block == Block::Async(t) && l.parked.is_none());
-        ensure!(ok, "ticket {t} is in flight for ${}, which does not wait on it", m.behaviours[b.ix()].name);
+        ensure!(
+            ok,
+            "ticket {t} is in flight for ${}, which does not wait on it",
+            m.behaviours[b.ix()].name
+        );
     }
     Ok(())
 }

@@ -100,14 +100,15 @@ impl Vm {
         self.show(b, Reason::Join { rule: act.rule.0 });
     }
 
+    /// `suspend`: the suspension replaces any preemption, which `resume`
+    /// works out afresh.
     fn suspend(&mut self, r: RuleId, b: BehId) {
-        let held = self.behs[b.ix()]
+        let applied = self.behs[b.ix()]
             .live()
-            .filter(|l| l.suspended.is_none())
-            .map(|l| l.preempted);
-        self.op_record("suspend", b, r, held.is_some(), false);
-        if let Some(preempted) = held {
-            self.set_hold(b, Some(r), preempted, Reason::Suspend { rule: r.0 });
+            .is_some_and(|l| l.suspended.is_none());
+        self.op_record("suspend", b, r, applied, false);
+        if applied {
+            self.set_hold(b, Some(r), None, Reason::Suspend { rule: r.0 });
         }
     }
 
@@ -217,6 +218,7 @@ impl Vm {
                 }
             }
         } else if !was && now {
+            let mut resumed = None;
             match block {
                 Block::Frozen(left) => {
                     l.block = Block::Sleep(tick + left);
@@ -227,13 +229,16 @@ impl Vm {
                         l.thread.complete_async(v);
                         l.block = Block::Ready;
                     } else if self.pending.get(t).is_some() {
-                        self.ticket(b, t, TicketAction::Resumed);
+                        resumed = Some(t);
                     }
                 }
                 _ => {}
             }
             self.requeue(b);
             self.show(b, trigger);
+            if let Some(t) = resumed {
+                self.ticket(b, t, TicketAction::Resumed);
+            }
             self.run_hook(b, HookKind::Resume);
         } else {
             self.show(b, trigger);
@@ -261,11 +266,10 @@ impl Vm {
             return;
         };
         self.live_behs.remove(&b);
+        let mut cancelled = None;
         match l.block {
             Block::Sleep(t) => self.queues.unsleep(b, t),
-            Block::Async(t) if self.pending.take(t).is_some() => {
-                self.ticket(b, t, TicketAction::Cancelled);
-            }
+            Block::Async(t) if self.pending.take(t).is_some() => cancelled = Some(t),
             _ => {}
         }
         self.queues.set_ready(b, None);
@@ -277,6 +281,9 @@ impl Vm {
             }
         }
         self.show(b, reason);
+        if let Some(t) = cancelled {
+            self.ticket(b, t, TicketAction::Cancelled);
+        }
     }
 
     /// Traces a change of state or hold, if there is one. A record into a
@@ -370,7 +377,9 @@ impl Vm {
                     beh: *b,
                     level: l.level,
                     holding: l.preempted.is_none()
-                        && uses.first().is_some_and(|&r| self.holder[r as usize] == Some(*b)),
+                        && uses
+                            .first()
+                            .is_some_and(|&r| self.holder[r as usize] == Some(*b)),
                     join_seq: l.join_seq,
                     uses,
                     owners,

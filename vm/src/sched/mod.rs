@@ -36,6 +36,8 @@ mod queues;
 mod timers;
 pub mod trace;
 
+pub use execute::LONG_SLICE_STREAK;
+
 use crate::interp::Clock;
 use crate::verify::Verified;
 use crate::{HostError, Instance, Limits, LinkError, Linker};
@@ -511,7 +513,10 @@ impl Vm {
         // only those ticks are checked, and one in 4096 besides.
         if self.checking && (!self.out.records.is_empty() || self.tick % 4096 == 0) {
             if let Err(e) = self.check_invariants() {
-                panic!("scheduler invariant broken after tick {}: {e}", self.tick - 1);
+                panic!(
+                    "scheduler invariant broken after tick {}: {e}",
+                    self.tick - 1
+                );
             }
         }
         Ok(self.last_report())

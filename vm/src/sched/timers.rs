@@ -49,7 +49,10 @@ impl Timers {
                     }
                     (p, p)
                 }
-                EventSource::EveryFrom { period_us: p, from_us } => {
+                EventSource::EveryFrom {
+                    period_us: p,
+                    from_us,
+                } => {
                     if p < period_us {
                         warnings.push(format!(
                             "`@{}` every {} µs is shorter than the tick period ({} µs): several occurrences fall in one tick, and are dispatched as one occurrence whose event record counts them",
@@ -62,7 +65,8 @@ impl Timers {
                 _ => continue,
             };
             t.step[ei] = step;
-            t.queue.insert((tick_at(first, period_us), EventId(ei as u32)), first);
+            t.queue
+                .insert((tick_at(first, period_us), EventId(ei as u32)), first);
         }
         (t, warnings)
     }

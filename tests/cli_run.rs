@@ -493,3 +493,51 @@ fn limits_come_from_the_scenario_and_the_flags() {
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(err.contains("replay identical"), "{err}");
 }
+
+/// What the run lost or delayed is in the summary: a timer shorter than the
+/// tick is warned about before the run, and the summary names the rule
+/// that ignored occurrences, the periodic rule that overran, the
+/// behaviour the budget skipped and the one that spent its slice.
+#[test]
+fn the_summary_accounts_for_ignored_starved_and_long_running() {
+    let dir = tmp("accounting");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let prog = dir.join("a.rpl");
+    std::fs::write(
+        &prog,
+        "var n: int = 0; @Go; @Fast every 3ms; @Slow every 20ms;\n\
+         $Spin { loop { n += 1; } } $Share { loop { n += 1; } } $Starved { loop { n += 1; } }\n\
+         $Nap { wait 50ms; }\n\
+         #@Go { join $Spin; join $Share; join $Starved; }\n\
+         #@Slow { join $Nap; }\n\
+         #@Fast { }",
+    )
+    .expect("write");
+    let sc = dir.join("a.toml");
+    std::fs::write(
+        &sc,
+        "[run]\nticks = 30\n[limits]\nbudget = 100\nslice = 60\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n",
+    )
+    .expect("write");
+    let o = rpl(&[
+        "run",
+        prog.to_str().expect("utf-8"),
+        "--scenario",
+        sc.to_str().expect("utf-8"),
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let warning = err.find("warning: `@Fast` every 3ms is shorter than the tick period (10ms)");
+    let summary = err.find("summary:");
+    assert!(warning.is_some() && warning < summary, "{err}");
+    for line in [
+        "occurrences ignored while the rule was live: #1 @Slow (",
+        "periodic rules whose activation outlived their period: #1 @Slow (",
+        "behaviours the tick budget skipped: $Starved (30 ticks)",
+        "behaviours that spent their whole slice tick after tick: $Spin (30 consecutive ticks)",
+    ] {
+        assert!(err.contains(line), "missing `{line}` in:\n{err}");
+    }
+    assert!(!err.contains("$Share ("), "{err}");
+}

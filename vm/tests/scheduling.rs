@@ -29,6 +29,7 @@ enum OpG {
     Suspend(u8),
     Resume(u8),
     Quit(u8),
+    Restart(u8),
 }
 
 #[derive(Debug, Clone)]
@@ -66,6 +67,7 @@ fn op(nb: u8) -> impl Strategy<Value = OpG> {
         (0..nb).prop_map(OpG::Suspend),
         (0..nb).prop_map(OpG::Resume),
         (0..nb).prop_map(OpG::Quit),
+        (0..nb).prop_map(OpG::Restart),
     ]
 }
 
@@ -149,7 +151,9 @@ fn source(g: &Gen) -> String {
         if b.looping {
             body = format!("loop {{ {body} wait 10ms; }}");
         }
-        s += &format!("$B{i} {uses} {{ {body} }} on suspend {{ mark({i}, 1000000); }}\n");
+        s += &format!(
+            "$B{i} {uses} {{ {body} }} on suspend {{ mark({i}, 1000000); }} on resume {{ mark({i}, 2000000); }} on quit {{ mark({i}, 3000000); }}\n"
+        );
     }
     let ops = |ops: &[OpG]| -> String {
         ops.iter()
@@ -158,6 +162,7 @@ fn source(g: &Gen) -> String {
                 OpG::Suspend(b) => format!("suspend $B{b}; "),
                 OpG::Resume(b) => format!("resume $B{b}; "),
                 OpG::Quit(b) => format!("quit $B{b}; "),
+                OpG::Restart(b) => format!("restart $B{b}; "),
             })
             .collect()
     };
@@ -210,6 +215,18 @@ fn run(g: &Gen) -> Run {
         violations: Vec::new(),
     };
     let mut shown: BTreeMap<String, String> = BTreeMap::new();
+    let mut hooks = Hooks::default();
+    // Rules with a handler on each event, from the module itself.
+    let mut handling: BTreeMap<String, Vec<u64>> = BTreeMap::new();
+    for (ri, r) in m.rules.iter().enumerate() {
+        for h in &r.handlers {
+            let e = m.events[h.event as usize].name.clone();
+            let list = handling.entry(e).or_default();
+            if !list.contains(&(ri as u64)) {
+                list.push(ri as u64);
+            }
+        }
+    }
     let mut marks: BTreeMap<i64, u64> = BTreeMap::new();
     let mut set_flag_at = None;
     for tick in 0..80u64 {
@@ -253,6 +270,11 @@ fn run(g: &Gen) -> Run {
                 stats.skipped
             ));
         }
+        nothing_lost(tick, &records, &handling, &mut out.violations);
+        for r in &records {
+            hooks.see(tick, r, &mut out.violations);
+        }
+        hooks.agree(tick, &shown_after(&shown, &records), &mut out.violations);
         for r in &records {
             match text(r, "kind") {
                 "state" => {
@@ -328,6 +350,127 @@ fn run(g: &Gen) -> Run {
         }
     }
     out
+}
+
+/// "Nothing lost": every (occurrence, rule that handles its event) pair of
+/// a tick ends in exactly one rule record saying what became of it. (The
+/// generated handlers have no guards and cannot fault, so each offer ends
+/// in `activated`, `entered`, `ignored_live` or `not_armed`.)
+fn nothing_lost(
+    tick: u64,
+    records: &[Json],
+    handling: &BTreeMap<String, Vec<u64>>,
+    violations: &mut Vec<String>,
+) {
+    let mut offered: BTreeMap<(u64, String), i64> = BTreeMap::new();
+    for r in records {
+        match text(r, "kind") {
+            "event" => {
+                for &rule in handling.get(text(r, "event")).into_iter().flatten() {
+                    *offered
+                        .entry((rule, text(r, "event").to_owned()))
+                        .or_default() += 1;
+                }
+            }
+            "rule" => {
+                let action = text(r, "action");
+                if matches!(
+                    action,
+                    "activated" | "entered" | "ignored_live" | "not_armed"
+                ) {
+                    let rule = r["rule"].as_u64().expect("rule index");
+                    *offered
+                        .entry((rule, text(r, "event").to_owned()))
+                        .or_default() -= 1;
+                } else if action != "ended" {
+                    violations.push(format!("tick {tick}: unexpected rule action: {r}"));
+                }
+            }
+            _ => {}
+        }
+    }
+    for ((rule, event), n) in offered {
+        if n != 0 {
+            violations.push(format!(
+                "tick {tick}: {} occurrence(s) of @{event} offered to rule {rule} {}",
+                n.abs(),
+                if n > 0 {
+                    "without a record of what became of them"
+                } else {
+                    "recorded but never offered"
+                }
+            ));
+        }
+    }
+}
+
+/// "Balanced hooks": per behaviour and life, `on suspend` and `on resume`
+/// alternate, starting with `on suspend`; `on quit` runs at most once; and
+/// at the end of every tick a behaviour is between an `on suspend` and its
+/// `on resume` exactly when it is suspended or preempted.
+#[derive(Default)]
+struct Hooks {
+    /// Per behaviour: held (an `on suspend` without its `on resume`), and
+    /// whether `on quit` ran in this life.
+    state: BTreeMap<String, (bool, bool)>,
+}
+
+impl Hooks {
+    fn see(&mut self, tick: u64, r: &Json, violations: &mut Vec<String>) {
+        match text(r, "kind") {
+            "state" => {
+                let live = |s: &str| matches!(s, "running" | "waiting" | "suspended" | "preempted");
+                if !live(text(r, "from")) && live(text(r, "to")) {
+                    self.state
+                        .insert(text(r, "behaviour").to_owned(), (false, false));
+                }
+            }
+            "hook" => {
+                let b = text(r, "behaviour").to_owned();
+                let (held, quit) = self.state.entry(b.clone()).or_default();
+                match text(r, "hook") {
+                    "suspend" if *held => violations.push(format!(
+                        "tick {tick}: ${b}: on suspend twice without on resume"
+                    )),
+                    "resume" if !*held => {
+                        violations.push(format!("tick {tick}: ${b}: on resume without on suspend"))
+                    }
+                    "quit" if *quit => {
+                        violations.push(format!("tick {tick}: ${b}: on quit twice in one life"))
+                    }
+                    "suspend" => *held = true,
+                    "resume" => *held = false,
+                    _ => *quit = true,
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn agree(&self, tick: u64, shown: &BTreeMap<String, String>, violations: &mut Vec<String>) {
+        for (b, (held, _)) in &self.state {
+            let st = shown.get(b).map_or("inactive", String::as_str);
+            let paused = matches!(st, "suspended" | "preempted");
+            let live = paused || matches!(st, "running" | "waiting");
+            if live && paused != *held {
+                violations.push(format!(
+                    "tick {tick}: ${b} is {st} but its hooks say it is {}",
+                    if *held { "held" } else { "active" }
+                ));
+            }
+        }
+    }
+}
+
+/// The states shown after a tick's records.
+fn shown_after(before: &BTreeMap<String, String>, records: &[Json]) -> BTreeMap<String, String> {
+    let mut s = before.clone();
+    for r in records {
+        if text(r, "kind") == "state" {
+            s.insert(text(r, "behaviour").to_owned(), text(r, "to").to_owned());
+        }
+    }
+    s
 }
 
 /// A string field of a trace record; a field that is missing or not a

@@ -22,7 +22,7 @@ impl Walk {
     /// reached); returns the most fires behind on paths that fall through.
     fn block(&mut self, b: &Block, mut cur: Option<u8>) -> Option<u8> {
         for s in &b.stmts {
-            let Some(c) = cur else { return None };
+            let c = cur?;
             cur = match &s.kind {
                 StmtKind::Fire(_) => {
                     if c >= 1 && self.second.is_none() {

@@ -7,7 +7,7 @@
 
 use super::ids::EventId;
 use rpl_bytecode::module::EventSource;
-use rpl_bytecode::Module;
+use rpl_bytecode::{Module, Type, Value};
 use std::collections::BTreeMap;
 
 /// Microseconds in a day.
@@ -19,6 +19,15 @@ pub struct Timers {
     /// Each timer's step, by event (0 for events that are not timers).
     step: Vec<i64>,
     period_us: i64,
+}
+
+fn too_short(event: &str, every_us: i64, period_us: i64) -> String {
+    let d = |us: i64| Value::Int(us).display(Type::Duration).to_string();
+    format!(
+        "`@{event}` every {} is shorter than the tick period ({}): several occurrences fall in one tick, and are dispatched as one whose event record counts them",
+        d(every_us),
+        d(period_us)
+    )
 }
 
 /// The first tick at or after virtual time `us`.
@@ -42,10 +51,7 @@ impl Timers {
             let (first, step) = match e.source {
                 EventSource::Every { period_us: p } => {
                     if p < period_us {
-                        warnings.push(format!(
-                            "`@{}` every {} µs is shorter than the tick period ({} µs): several occurrences fall in one tick, and are dispatched as one occurrence whose event record counts them",
-                            e.name, p, period_us
-                        ));
+                        warnings.push(too_short(&e.name, p, period_us));
                     }
                     (p, p)
                 }
@@ -54,10 +60,7 @@ impl Timers {
                     from_us,
                 } => {
                     if p < period_us {
-                        warnings.push(format!(
-                            "`@{}` every {} µs is shorter than the tick period ({} µs): several occurrences fall in one tick, and are dispatched as one occurrence whose event record counts them",
-                            e.name, p, period_us
-                        ));
+                        warnings.push(too_short(&e.name, p, period_us));
                     }
                     ((from_us - start).rem_euclid(p), p)
                 }

@@ -15,6 +15,10 @@ import sys
 import time
 
 SCHED = "vm/src/sched/mod.rs"
+DISPATCH = "vm/src/sched/dispatch.rs"
+LIFECYCLE = "vm/src/sched/lifecycle.rs"
+EXECUTE = "vm/src/sched/execute.rs"
+TIMERS = "vm/src/sched/timers.rs"
 VERIFY = "vm/src/verify.rs"
 DECODE = "vm/bytecode/src/decode.rs"
 FOLD = "compiler/src/codegen/fold.rs"
@@ -28,30 +32,36 @@ def vm_test(target, name):
 
 # (what, file, original text, mutated text, test command)
 MUTANTS = [
-    ("dispatch ignores rule level", SCHED,
-     "order.push((Reverse(level), oi, r));", "order.push((Reverse(0 * level), oi, r));",
+    ("dispatch ignores rule level", DISPATCH,
+     "pairs.push((Reverse(self.index.level[r.ix()]), oi, r));",
+     "pairs.push((Reverse(0 * self.index.level[r.ix()]), oi, r));",
      CONFORMANCE),
-    ("resume ignores held resources", SCHED,
-     "if !blocked_by_rule && free {", "if !blocked_by_rule {", CONFORMANCE),
-    ("resume ignores a live >> rule", SCHED,
-     "if !blocked_by_rule && free {", "if free {", CONFORMANCE),
-    ("detectors run on unchanged inputs", SCHED,
+    ("resume ignores held resources", LIFECYCLE,
+     "m.behaviours[b.ix()].uses.iter().find_map(|&r| {",
+     "m.behaviours[b.ix()].uses.iter().take(0).find_map(|&r| {", CONFORMANCE),
+    ("resume ignores a live >> rule", LIFECYCLE,
+     "if let Some(rule) = arbitrate::preempted_by(&owners, &preemptors) {",
+     "if let Some(rule) = arbitrate::preempted_by(&owners, &preemptors).filter(|_| false) {",
+     CONFORMANCE),
+    ("detectors run on unchanged inputs", DISPATCH,
      "            if changed {\n                *slot = v.clone();",
      "            if changed || true {\n                *slot = v.clone();", CONFORMANCE),
-    ("tick_stats.skipped never counted", SCHED,
-     "self.stats.skipped += 1;", "",
+    ("tick_stats.skipped never counted", EXECUTE,
+     "self.out.stats.skipped += 1;", "",
      vm_test("programs", "behaviours_the_budget_misses_are_counted_as_skipped")),
     ("async completion type unchecked", SCHED,
      "if ret != Type::Unit && !v.fits(ret) {", "if ret != Type::Unit && !v.fits(ret) && false {",
      vm_test("programs", "a_completion_of_the_wrong_type_is_refused")),
-    ("wrong @Fault name for a faulting handler", SCHED,
-     'format!("#{r} @{}", m.events[event as usize].name)',
-     'format!("@{}", m.events[event as usize].name)', CONFORMANCE),
-    ("a faulting detector still fires", SCHED,
-     "if self.run_bounded(func, &[], &who, None).is_some() {",
-     "if self.run_bounded(func, &[], &who, None).is_some() || true {", CONFORMANCE),
-    ("a short every fires repeatedly in one tick", SCHED,
-     "let nt = self.tick_at(next).max(self.tick + 1);", "let nt = self.tick_at(next);",
+    ("wrong @Fault name for a faulting handler", DISPATCH,
+     'format!("#{} @{}", r.0, m.events[event.ix()].name)',
+     'format!("@{}", m.events[event.ix()].name)', CONFORMANCE),
+    ("a faulting detector still fires", DISPATCH,
+     "let ok = self.run_bounded(func, &[], &who, None, true).is_some();",
+     "let ok = self.run_bounded(func, &[], &who, None, true).is_some() || true;", CONFORMANCE),
+    # Since the timers keep their due time, `.max(tick + 1)` no longer
+    # matters; what a short `every` can get wrong now is its count.
+    ("a short every drops the occurrences it counts", TIMERS,
+     "let count = ((now_us - due).max(0) / step).saturating_add(1);", "let count = 1;",
      CONFORMANCE),
     ("Edge allowed outside detectors", VERIFY,
      "Instr::Edge { .. } => f.kind == FuncKind::Detector,", "Instr::Edge { .. } => true,",

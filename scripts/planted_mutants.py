@@ -61,7 +61,7 @@ MUTANTS = [
     # Since the timers keep their due time, `.max(tick + 1)` no longer
     # matters; what a short `every` can get wrong now is its count.
     ("a short every drops the occurrences it counts", TIMERS,
-     "let count = ((now_us - due).max(0) / step).saturating_add(1);", "let count = 1;",
+     "let count = ((now_us - due).max(0) / step).saturating_add(1);", "let count: i64 = 1;",
      CONFORMANCE),
     ("Edge allowed outside detectors", VERIFY,
      "Instr::Edge { .. } => f.kind == FuncKind::Detector,", "Instr::Edge { .. } => true,",

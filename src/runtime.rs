@@ -31,6 +31,11 @@ pub struct TickOutput {
     pub records: Vec<Record>,
     pub async_calls: Vec<AsyncCall>,
     pub cancelled: Vec<Ticket>,
+    /// Async calls whose behaviour was suspended or preempted: pause the
+    /// action (semantics §2.5).
+    pub paused: Vec<Ticket>,
+    /// Paused async calls whose behaviour continues: carry on.
+    pub resumed: Vec<Ticket>,
     /// Inputs the VM refused (host misuse), with why; the others applied.
     pub refused: Vec<(Input, String)>,
 }
@@ -149,6 +154,8 @@ fn tick(vm: &mut Vm, pending: Vec<Input>, out: &Sender<TickOutput>) {
             records: r.records.to_vec(),
             async_calls: r.async_calls.to_vec(),
             cancelled: r.cancelled.to_vec(),
+            paused: r.paused.to_vec(),
+            resumed: r.resumed.to_vec(),
             refused,
         });
     }

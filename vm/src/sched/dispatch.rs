@@ -45,6 +45,9 @@ impl Vm {
         for (t, r) in &inputs.completions {
             self.complete(*t, r.clone());
         }
+        if !self.pending.has_auto() {
+            return;
+        }
         let mut auto = std::mem::take(&mut self.scratch.auto);
         self.pending.take_auto(&mut auto);
         for (t, v) in auto.drain(..) {
@@ -56,11 +59,13 @@ impl Vm {
     /// Phase 2: last tick's emitted events, the host's, due timers, then
     /// detectors.
     pub(super) fn collect(&mut self, inputs: &TickInputs, detectors: &[EventId]) {
-        let mut last = self.events.begin();
-        for e in last.drain(..) {
-            self.occur(e.event, e.args, e.source, 1, e.holds);
+        if !self.events.quiet() {
+            let mut last = self.events.begin();
+            for e in last.drain(..) {
+                self.occur(e.event, e.args, e.source, 1, e.holds);
+            }
+            self.events.end(last);
         }
-        self.events.end(last);
         for (e, args) in &inputs.events {
             self.occur(EventId(*e), args.clone(), Source::Host, 1, 0..0);
         }
@@ -92,6 +97,9 @@ impl Vm {
 
     /// Phase 3: every (rule, occurrence) pair, by level, occurrence, rule.
     pub(super) fn dispatch(&mut self) {
+        if self.events.now.is_empty() {
+            return;
+        }
         let mut pairs = std::mem::take(&mut self.scratch.pairs);
         pairs.clear();
         for (oi, occ) in self.events.now.iter().enumerate() {

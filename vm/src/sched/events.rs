@@ -51,6 +51,13 @@ impl Events {
         });
     }
 
+    /// Whether nothing was emitted for the next tick and nothing is left of
+    /// this one (an idle tick skips the buffer swaps).
+    #[inline]
+    pub fn quiet(&self) -> bool {
+        self.next.is_empty() && self.now.is_empty()
+    }
+
     /// Starts collecting a tick: what was emitted last tick, in order.
     /// The caller pushes each back with [`Events::collect`].
     pub fn begin(&mut self) -> Vec<Emitted> {

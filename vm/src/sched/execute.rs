@@ -33,6 +33,9 @@ impl Vm {
             self.requeue(b);
             self.show(b, Reason::Woke);
         }
+        if self.queues.is_empty_ready() {
+            return;
+        }
         let mut ready = std::mem::take(&mut self.scratch.ready);
         self.queues.ready_into(&mut ready);
         for &(_, _, b) in &ready {

@@ -323,10 +323,15 @@ impl Vm {
     }
 
     /// Ends the activations that nothing holds any more.
+    #[inline]
     pub(super) fn settle(&mut self) {
-        if self.check_end.is_empty() {
-            return;
+        if !self.check_end.is_empty() {
+            self.settle_now();
         }
+    }
+
+    #[inline(never)]
+    fn settle_now(&mut self) {
         let mut checks = std::mem::take(&mut self.scratch.checks);
         std::mem::swap(&mut checks, &mut self.check_end);
         for r in checks.drain(..) {

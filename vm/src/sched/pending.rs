@@ -50,6 +50,11 @@ impl Pending {
         self.calls.remove(&t)
     }
 
+    #[inline]
+    pub fn has_auto(&self) -> bool {
+        !self.auto.is_empty()
+    }
+
     /// The VM's own completions due this tick, swapped into `out`.
     pub fn take_auto(&mut self, out: &mut Vec<(Ticket, Value)>) {
         out.clear();

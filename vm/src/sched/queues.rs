@@ -15,6 +15,8 @@ pub struct Queues {
     /// The key each behaviour is queued under.
     queued: Vec<Option<ReadyKey>>,
     sleepers: BTreeSet<(u64, BehId)>,
+    /// The first sleeper's tick (`u64::MAX` when none sleeps).
+    next_wake: u64,
 }
 
 impl Queues {
@@ -23,6 +25,7 @@ impl Queues {
             ready: BTreeSet::new(),
             queued: vec![None; behaviours],
             sleepers: BTreeSet::new(),
+            next_wake: u64::MAX,
         }
     }
 
@@ -57,10 +60,14 @@ impl Queues {
 
     pub fn sleep(&mut self, b: BehId, until: u64) {
         self.sleepers.insert((until, b));
+        self.next_wake = self.next_wake.min(until);
     }
 
     pub fn unsleep(&mut self, b: BehId, until: u64) {
         self.sleepers.remove(&(until, b));
+        if until == self.next_wake {
+            self.next_wake = self.sleepers.first().map_or(u64::MAX, |s| s.0);
+        }
     }
 
     pub fn is_sleeping(&self, b: BehId, until: u64) -> bool {
@@ -72,12 +79,17 @@ impl Queues {
     }
 
     /// Takes the next sleeper due at or before `tick`.
+    #[inline]
     pub fn pop_due(&mut self, tick: u64) -> Option<BehId> {
-        let &(t, b) = self.sleepers.first()?;
-        if t > tick {
+        if tick < self.next_wake {
             return None;
         }
-        self.sleepers.remove(&(t, b));
+        let &(t, b) = self.sleepers.first()?;
+        self.unsleep(b, t);
         Some(b)
+    }
+
+    pub fn is_empty_ready(&self) -> bool {
+        self.ready.is_empty()
     }
 }

@@ -19,6 +19,9 @@ pub struct Timers {
     /// Each timer's step, by event (0 for events that are not timers).
     step: Vec<i64>,
     period_us: i64,
+    /// The first key's tick (`u64::MAX` when there are no timers), so an
+    /// idle tick costs one comparison.
+    next_tick: u64,
 }
 
 fn too_short(event: &str, every_us: i64, period_us: i64) -> String {
@@ -44,6 +47,7 @@ impl Timers {
             queue: BTreeMap::new(),
             step: vec![0; m.events.len()],
             period_us,
+            next_tick: u64::MAX,
         };
         let mut warnings = Vec::new();
         let start = start_us.rem_euclid(DAY_US);
@@ -71,12 +75,26 @@ impl Timers {
             t.queue
                 .insert((tick_at(first, period_us), EventId(ei as u32)), first);
         }
+        t.next_tick = t.first_tick();
         (t, warnings)
     }
 
     /// The next timer due at or before `tick` (whose time is `now_us`), with
     /// the number of its occurrences that fell due; it is rescheduled.
+    #[inline]
     pub fn pop_due(&mut self, tick: u64, now_us: i64) -> Option<(EventId, u32)> {
+        if tick < self.next_tick {
+            return None;
+        }
+        self.pop_due_now(tick, now_us)
+    }
+
+    fn first_tick(&self) -> u64 {
+        self.queue.first_key_value().map_or(u64::MAX, |(k, _)| k.0)
+    }
+
+    #[inline(never)]
+    fn pop_due_now(&mut self, tick: u64, now_us: i64) -> Option<(EventId, u32)> {
         let (&(t, e), &due) = self.queue.first_key_value()?;
         if t > tick {
             return None;
@@ -87,6 +105,7 @@ impl Timers {
         let next = due.saturating_add(count.saturating_mul(step));
         let nt = tick_at(next, self.period_us).max(tick + 1);
         self.queue.insert((nt, e), next);
+        self.next_tick = self.first_tick();
         Some((e, u32::try_from(count).unwrap_or(u32::MAX)))
     }
 }

@@ -7,7 +7,7 @@
 //! becomes active again, and nowhere else: the hooks alternate however
 //! suspension and preemption interleave.
 
-use super::arbitrate::{self, Claim, Preemptor};
+use super::arbitrate::{self, Claim};
 use super::behaviour::{Block, Hold, Life, Live, Preempt};
 use super::ids::{ActId, BehId, RuleId};
 use super::trace::{Body, HookKind, Reason, RuleAction, State, TicketAction};
@@ -72,15 +72,27 @@ impl Vm {
     /// A new life of `b`, owned by `act`.
     fn start(&mut self, act: ActId, b: BehId, args: Vec<Value>) {
         let body = self.module().behaviours[b.ix()].body;
-        // The verifier checked the argument window, so this cannot fail.
-        let Ok(thread) = Thread::new(self.inst.program(), body, &args) else {
+        let mut thread = self.scratch.threads.pop().unwrap_or_else(Thread::empty);
+        if let Err(e) = thread.reset(self.inst.program(), body, &args) {
+            // The verifier checks the argument window's types, so verified
+            // code cannot get here; if it ever did, it is a fault, not a
+            // silent drop.
+            self.scratch.threads.push(thread);
+            let name = self.module().behaviours[b.ix()].name.clone();
+            self.fault(
+                name,
+                format!("join refused: {e}"),
+                Some(super::Origin::Act(act)),
+            );
             return;
-        };
+        }
+        let mut owners = self.scratch.owners.pop().unwrap_or_default();
+        owners.push(act);
         let join_seq = self.next_join;
         self.next_join += 1;
         self.behs[b.ix()].life = Life::Live(Live {
             thread,
-            owners: vec![act],
+            owners,
             level: self.index.level[act.rule.ix()],
             join_seq,
             args,
@@ -131,18 +143,13 @@ impl Vm {
     /// resource another behaviour holds.
     fn blocker(&self, b: BehId) -> Option<Preempt> {
         let l = self.behs[b.ix()].live()?;
-        let owners: Vec<RuleId> = l.owners.iter().map(|a| a.rule).collect();
         let m = self.module();
-        let preemptors: Vec<Preemptor<'_>> = self
-            .acts
-            .live_preemptors()
-            .iter()
-            .map(|&p| Preemptor {
-                rule: p,
-                preempts: &m.rules[p.ix()].preempts,
-            })
-            .collect();
-        if let Some(rule) = arbitrate::preempted_by(&owners, &preemptors) {
+        let preemptors: Vec<RuleId> = self.acts.live_preemptors().iter().copied().collect();
+        let view = View {
+            m,
+            behs: &self.behs,
+        };
+        if let Some(rule) = arbitrate::preempted_by(&l.owners, &preemptors, &view) {
             return Some(Preempt::Rule(rule));
         }
         m.behaviours[b.ix()].uses.iter().find_map(|&r| {
@@ -284,6 +291,13 @@ impl Vm {
         if let Some(t) = cancelled {
             self.ticket(b, t, TicketAction::Cancelled);
         }
+        // The next life reuses the buffers.
+        let Live {
+            thread, mut owners, ..
+        } = l;
+        owners.clear();
+        self.scratch.owners.push(owners);
+        self.scratch.threads.push(thread);
     }
 
     /// Traces a change of state or hold, if there is one. A record into a
@@ -354,47 +368,44 @@ impl Vm {
     /// decision through [`Vm::set_hold`].
     pub(super) fn arbitrate(&mut self) {
         self.dirty = false;
-        let program = self.inst.program().clone();
-        let m = program.module();
-        let preemptors: Vec<Preemptor<'_>> = self
-            .acts
-            .live_preemptors()
-            .iter()
-            .map(|&p| Preemptor {
-                rule: p,
-                preempts: &m.rules[p.ix()].preempts,
-            })
-            .collect();
-        let owner_rules: Vec<(BehId, Vec<RuleId>)> = self
-            .live_behs
-            .iter()
-            .filter_map(|&b| {
-                let l = self.behs[b.ix()].live()?;
-                (l.suspended.is_none()).then(|| (b, l.owners.iter().map(|a| a.rule).collect()))
-            })
-            .collect();
-        let mut claims: Vec<Claim<'_>> = owner_rules
-            .iter()
-            .filter_map(|(b, owners)| {
-                let l = self.behs[b.ix()].live()?;
-                let uses = &m.behaviours[b.ix()].uses;
-                Some(Claim {
-                    beh: *b,
-                    level: l.level,
-                    holding: l.preempted.is_none()
-                        && uses
-                            .first()
-                            .is_some_and(|&r| self.holder[r as usize] == Some(*b)),
-                    join_seq: l.join_seq,
-                    uses,
-                    owners,
-                })
-            })
-            .collect();
-        let mut decisions = Vec::with_capacity(claims.len());
-        arbitrate::arbitrate(&mut claims, &preemptors, &mut self.holder, &mut decisions);
-        drop(claims);
-        for (b, preempted) in decisions {
+        let mut claims = std::mem::take(&mut self.scratch.claims);
+        let mut preemptors = std::mem::take(&mut self.scratch.preemptors);
+        let mut decisions = std::mem::take(&mut self.scratch.decisions);
+        claims.clear();
+        preemptors.clear();
+        preemptors.extend(self.acts.live_preemptors().iter().copied());
+        let m = self.inst.program().module();
+        for &b in &self.live_behs {
+            let Some(l) = self.behs[b.ix()].live() else {
+                continue;
+            };
+            if l.suspended.is_some() {
+                continue;
+            }
+            let uses = &m.behaviours[b.ix()].uses;
+            claims.push(Claim {
+                beh: b,
+                level: l.level,
+                holding: l.preempted.is_none()
+                    && uses
+                        .first()
+                        .is_some_and(|&r| self.holder[r as usize] == Some(b)),
+                join_seq: l.join_seq,
+            });
+        }
+        let view = View {
+            m,
+            behs: &self.behs,
+        };
+        arbitrate::arbitrate(
+            &mut claims,
+            &preemptors,
+            &view,
+            &mut self.holder,
+            &mut decisions,
+        );
+        for i in 0..decisions.len() {
+            let (b, preempted) = decisions[i];
             let Some(l) = self.behs[b.ix()].live() else {
                 continue;
             };
@@ -407,5 +418,30 @@ impl Vm {
             };
             self.set_hold(b, None, preempted, trigger);
         }
+        self.scratch.claims = claims;
+        self.scratch.preemptors = preemptors;
+        self.scratch.decisions = decisions;
+    }
+}
+
+/// What arbitration reads, borrowed from the VM.
+struct View<'a> {
+    m: &'a rpl_bytecode::Module,
+    behs: &'a [super::behaviour::Beh],
+}
+
+impl arbitrate::Facts for View<'_> {
+    fn uses(&self, b: BehId) -> &[u32] {
+        &self.m.behaviours[b.ix()].uses
+    }
+
+    fn owners(&self, b: BehId) -> &[ActId] {
+        self.behs[b.ix()]
+            .live()
+            .map_or(&[], |l| l.owners.as_slice())
+    }
+
+    fn preempts(&self, r: RuleId) -> &[u32] {
+        &self.m.rules[r.ix()].preempts
     }
 }

@@ -404,8 +404,7 @@ impl Vm {
             &mut self.holder,
             &mut decisions,
         );
-        for i in 0..decisions.len() {
-            let (b, preempted) = decisions[i];
+        for &(b, preempted) in &decisions {
             let Some(l) = self.behs[b.ix()].live() else {
                 continue;
             };

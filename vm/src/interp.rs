@@ -194,8 +194,11 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 if left > 0 {
                     let head = code[pc];
                     // Past the head while it runs, so that a fault in it
-                    // names the head.
+                    // names the head, and charged for it first, as the
+                    // main dispatch does, so that a head that faults costs
+                    // the same on either path.
                     pc += 1;
+                    left -= 1;
                     let done = match head {
                         Instr::AddI { dst, a, b } => {
                             checked!(dst, int!(a).checked_add(int!(b)));
@@ -236,10 +239,9 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                         }
                         _ => false,
                     };
-                    if done {
-                        left -= 1;
-                    } else {
+                    if !done {
                         pc -= 1;
+                        left += 1;
                     }
                 }
             };

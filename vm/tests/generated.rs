@@ -203,3 +203,25 @@ fn the_differential_generator_reaches_values_and_every_fault() {
         assert!(share(fault) >= 0.005, "{fault} is not reached: {t:?}");
     }
 }
+
+/// A loop head that faults is charged one instruction, as it is when the
+/// main dispatch runs it (after a slice ended on the back edge). The
+/// preemption proptest found the two paths one instruction apart.
+#[test]
+fn a_faulting_loop_head_costs_the_same_on_either_path() {
+    let src =
+        "fn main(a: int, b: int) -> int { let x = 1; for i in 0..5 { x = x * a; } return x + b; }";
+    let module = rpl_compiler::compile(src, "head.rpl")
+        .expect("compiles")
+        .module;
+    let program = verify(module).expect("verifies");
+    let args = [Value::Int(1 << 40), Value::Int(0)];
+    let whole = run(&program, &args, u64::MAX);
+    assert!(
+        matches!(whole.0, Result_::Fault(FaultKind::Overflow, ..)),
+        "{whole:?}"
+    );
+    for n in 1..40 {
+        assert_eq!(run(&program, &args, n), whole, "slices of {n}");
+    }
+}

@@ -317,16 +317,23 @@ fn run(g: &Gen) -> Run {
                 _ => {}
             }
         }
-        // Resources: no holder below a higher-level behaviour waiting for it.
+        // Resources: no holder below a higher-level behaviour waiting for
+        // it, unless that behaviour also waits for a resource held at its
+        // own level or above (all or nothing: then it takes none).
         for (ri, _) in m.resources.iter().enumerate() {
             let Some(h) = vm.holder(ri as u32) else {
                 continue;
             };
             for (bi, bd) in m.behaviours.iter().enumerate() {
                 let b = bi as u32;
+                let blocked_at_its_level = bd.uses.iter().any(|&u| {
+                    vm.holder(u)
+                        .is_some_and(|o| o != b && vm.level(o) >= vm.level(b))
+                });
                 if vm.state(b) == State::Preempted
                     && bd.uses.contains(&(ri as u32))
                     && vm.level(b) > vm.level(h)
+                    && !blocked_at_its_level
                     && !preempted_by_rule(&vm, &m, b)
                 {
                     out.violations.push(format!(

@@ -56,8 +56,10 @@ pub fn header(
             "threads": config.limits.threads,
             "string_bytes": config.limits.string_bytes,
             "queued_events": config.limits.queued_events,
+            "log_bytes": config.limits.log_bytes,
             "call_depth": config.limits.call_depth,
         },
+        "bounded_budget": config.bounded_budget,
         "ticks": ticks,
         "sync_externs": scripted.0,
         "async_externs": scripted.1,
@@ -205,6 +207,19 @@ impl Record {
             config.limits.queued_events = lim("queued_events")? as usize;
             config.limits.call_depth = u32::try_from(lim("call_depth")?)
                 .map_err(|_| bad(0, "`limits.call_depth` is out of range"))?;
+            // Records made before these limits existed ran with the
+            // defaults.
+            if l.get("log_bytes").is_some() {
+                config.limits.log_bytes = lim("log_bytes")? as usize;
+            }
+        }
+        match h.get("bounded_budget") {
+            None => {}
+            Some(v) => {
+                config.bounded_budget = v
+                    .as_u64()
+                    .ok_or_else(|| bad(0, "`bounded_budget` must be a whole number"))?;
+            }
         }
         let mut rec = Record {
             program: h

@@ -80,16 +80,22 @@ pub struct RunLimits {
     pub string_bytes: Option<usize>,
     /// Events `emit` may queue in one tick.
     pub queued_events: Option<usize>,
+    /// Detector, handler and hook instructions per tick, all together.
+    pub bounded_budget: Option<u64>,
+    /// Bytes `log(...)` may write in one tick.
+    pub log_bytes: Option<usize>,
 }
 
 impl RunLimits {
     /// The keys of `[limits]`, in the order the docs list them.
-    pub const KEYS: [&'static str; 5] = [
+    pub const KEYS: [&'static str; 7] = [
         "threads",
         "budget",
         "slice",
         "string_bytes",
         "queued_events",
+        "bounded_budget",
+        "log_bytes",
     ];
 
     /// Sets `key` (one of [`RunLimits::KEYS`]) to `n`.
@@ -100,6 +106,8 @@ impl RunLimits {
             "slice" => self.slice = Some(n),
             "string_bytes" => self.string_bytes = Some(n as usize),
             "queued_events" => self.queued_events = Some(n as usize),
+            "bounded_budget" => self.bounded_budget = Some(n),
+            "log_bytes" => self.log_bytes = Some(n as usize),
             _ => return false,
         }
         true
@@ -121,6 +129,26 @@ impl RunLimits {
         }
         if let Some(n) = self.queued_events {
             config.limits.queued_events = n;
+        }
+        if let Some(n) = self.bounded_budget {
+            config.bounded_budget = n;
+        }
+        if let Some(n) = self.log_bytes {
+            config.limits.log_bytes = n;
+        }
+    }
+
+    /// The limits of `over` where it gives one, else these (flags over the
+    /// file).
+    pub fn overridden_by(&self, over: &RunLimits) -> RunLimits {
+        RunLimits {
+            threads: over.threads.or(self.threads),
+            budget: over.budget.or(self.budget),
+            slice: over.slice.or(self.slice),
+            string_bytes: over.string_bytes.or(self.string_bytes),
+            queued_events: over.queued_events.or(self.queued_events),
+            bounded_budget: over.bounded_budget.or(self.bounded_budget),
+            log_bytes: over.log_bytes.or(self.log_bytes),
         }
     }
 }

@@ -118,6 +118,13 @@ enum Command {
         /// Events `emit` may queue in one tick (default 4096).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         queued_events: Option<u64>,
+        /// Detector, handler and hook instructions per tick, all together
+        /// (default 1000000).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        bounded_budget: Option<u64>,
+        /// Bytes `log(...)` may write in one tick (default 65536).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        log_bytes: Option<u64>,
     },
     /// Re-run a record made with `rpl run --record` and check that the
     /// trace is identical.
@@ -188,6 +195,8 @@ pub fn main() -> i32 {
             slice,
             string_bytes,
             queued_events,
+            bounded_budget,
+            log_bytes,
         } => run::run(run::Args {
             file,
             scenario,
@@ -204,6 +213,8 @@ pub fn main() -> i32 {
                 slice,
                 string_bytes: string_bytes.map(|n| n as usize),
                 queued_events: queued_events.map(|n| n as usize),
+                bounded_budget,
+                log_bytes: log_bytes.map(|n| n as usize),
             },
         }),
         Command::Replay { record, program } => run::replay(&record, program.as_deref()),

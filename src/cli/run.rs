@@ -249,13 +249,7 @@ pub fn run(args: Args) -> i32 {
             Ok(s) => s,
             Err(code) => return code,
         };
-    let flags = &args.limits;
-    let given = &mut scenario.limits;
-    given.threads = flags.threads.or(given.threads);
-    given.budget = flags.budget.or(given.budget);
-    given.slice = flags.slice.or(given.slice);
-    given.string_bytes = flags.string_bytes.or(given.string_bytes);
-    given.queued_events = flags.queued_events.or(given.queued_events);
+    scenario.limits = scenario.limits.overridden_by(&args.limits);
     let start_us = scenario.start_us;
     let period_us = scenario.period_us;
     let config = rpl_vm::Config {

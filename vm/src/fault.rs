@@ -17,6 +17,11 @@ pub enum FaultKind {
     StringLimit,
     /// Too many events queued in one tick.
     EventQueueFull,
+    /// Too many bytes logged in one tick.
+    LogLimit,
+    /// Detectors, handlers and hooks ran past the tick's bounded-code
+    /// budget.
+    BoundedBudget,
     /// A conversion with no answer (`int("x")`, `int(NaN)`).
     Conversion(String),
     /// An argument outside a native's domain.
@@ -55,6 +60,10 @@ impl fmt::Display for FaultKind {
             FaultKind::CallDepth => f.write_str("call depth limit exceeded"),
             FaultKind::StringLimit => f.write_str("string memory limit exceeded"),
             FaultKind::EventQueueFull => f.write_str("too many events emitted in one tick"),
+            FaultKind::LogLimit => f.write_str("log output limit for one tick exceeded"),
+            FaultKind::BoundedBudget => f.write_str(
+                "bounded-code budget for one tick exhausted (detectors, handlers and hooks)",
+            ),
             FaultKind::Conversion(m) => write!(f, "failed conversion: {m}"),
             FaultKind::Domain(m) => f.write_str(m),
             FaultKind::Assert(m) => write!(f, "assertion failed: {m}"),

@@ -113,6 +113,8 @@ impl Instance {
             .func(name)
             .ok_or(CallError::Host(HostError::NoSuchName(name.to_owned())))?;
         let mut t = Thread::new(&self.program, f, args).map_err(CallError::Host)?;
+        // A direct call is metered like one tick.
+        self.effects.new_tick();
         let mut fuel = u64::MAX;
         match self.run(&mut t, &mut fuel) {
             Outcome::Finished(v) => Ok(v),

@@ -46,9 +46,21 @@ pub struct Effects {
     pub fired: Option<(u32, Vec<Value>)>,
     /// Behaviour operations, in order.
     pub ops: Vec<Op>,
+    /// Events queued with `emit` this tick, by every thread (the limit is
+    /// per tick, so that no chain of runs can amplify past it).
+    pub queued_in_tick: usize,
+    /// Bytes logged this tick, by every thread.
+    pub logged_in_tick: usize,
 }
 
 impl Effects {
+    /// Starts a tick's meters again.
+    pub fn new_tick(&mut self) {
+        self.queued_in_tick = 0;
+        self.logged_in_tick = 0;
+    }
+
+    /// Forgets what the last run did (the tick's meters stay).
     pub fn clear(&mut self) {
         self.emitted.clear();
         self.fired = None;
@@ -544,22 +556,35 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
             }
         }
         Instr::Log { base: b, count } => {
+            // Metered before anything is built, so that a huge line never
+            // exists: the limit is per tick, over every thread's log.
+            let room = env
+                .limits
+                .log_bytes
+                .saturating_sub(env.effects.logged_in_tick);
             let mut line = String::new();
             for (i, v) in fr[reg(b)..reg(b) + count.0 as usize].iter().enumerate() {
-                if i > 0 {
+                let sep = usize::from(i > 0);
+                let piece = match v {
+                    Value::Str(t) => std::borrow::Cow::Borrowed(t.as_str()),
+                    other => std::borrow::Cow::Owned(other.display(Type::Int).to_string()),
+                };
+                if line.len() + sep + piece.len() > room {
+                    return Err(FaultKind::LogLimit);
+                }
+                if sep == 1 {
                     line.push(' ');
                 }
-                match v {
-                    Value::Str(t) => line.push_str(t.as_str()),
-                    other => line.push_str(&other.display(Type::Int).to_string()),
-                }
+                line.push_str(&piece);
             }
+            env.effects.logged_in_tick += line.len();
             env.host.log(line);
         }
         Instr::Emit { e, base: b } => {
-            if env.effects.emitted.len() >= env.limits.queued_events {
+            if env.effects.queued_in_tick >= env.limits.queued_events {
                 return Err(FaultKind::EventQueueFull);
             }
+            env.effects.queued_in_tick += 1;
             let n = module.events[e.0 as usize].outputs.len();
             env.effects.emitted.push((e.0 as u32, window(fr, b, n)));
         }

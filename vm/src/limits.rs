@@ -9,8 +9,10 @@ pub struct Limits {
     pub call_depth: u32,
     /// Bytes of strings a program may have alive at once.
     pub string_bytes: usize,
-    /// Events a tick may queue with `emit`.
+    /// Events a tick may queue with `emit`, all threads together.
     pub queued_events: usize,
+    /// Bytes a tick may log with `log(...)`, all threads together.
+    pub log_bytes: usize,
     /// Green threads (behaviours, one instance each) a program may have;
     /// checked when the VM is built.
     pub threads: usize,
@@ -22,6 +24,7 @@ impl Default for Limits {
             call_depth: 200,
             string_bytes: 1 << 20,
             queued_events: 4096,
+            log_bytes: 1 << 16,
             threads: 4096,
         }
     }

@@ -558,3 +558,201 @@ fn clearing_tick_inputs_empties_them() {
     i.clear();
     assert_eq!(i, TickInputs::default());
 }
+
+/// A VM for `src` with `config`, every extern allowed to be missing.
+fn sched_vm(src: &str, config: rpl_vm::Config) -> rpl_vm::Vm {
+    let module = rpl_compiler::compile(src, "t").expect("compiles").module;
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    rpl_vm::Vm::new(verify(module).expect("verifies"), l, config).expect("links")
+}
+
+/// Hostile-input finding 1: handlers that emit their own event twice
+/// doubled the queue every tick (2.1 M events and 299 MB by tick 22, then
+/// an out-of-memory abort), because the queue limit counted per run. It is
+/// per tick now: the tick's queue never passes the limit, the handler that
+/// crosses it faults, and the run goes on.
+#[test]
+fn event_amplification_is_capped_per_tick() {
+    use rpl_vm::{Config, TickInputs};
+    let src = "@Start; @F; $Keep { loop { wait 1s; } }
+        #@Start { join $Keep; emit F; @F { emit F; emit F; } }";
+    let limits = Limits {
+        queued_events: 64,
+        ..Limits::default()
+    };
+    let mut vm = sched_vm(
+        src,
+        Config {
+            limits,
+            ..Config::default()
+        },
+    );
+    let m = vm.module().clone();
+    let start = m.event("Start").expect("Start");
+    let f = m.event("F").expect("F");
+    let mut faulted = false;
+    for tick in 0..40u64 {
+        let inputs = TickInputs {
+            events: if tick == 0 {
+                vec![(start, vec![])]
+            } else {
+                vec![]
+            },
+            ..TickInputs::default()
+        };
+        let r = vm.tick(&inputs).expect("tick");
+        let occurrences = r
+            .records
+            .iter()
+            .filter(|x| matches!(&x.body, rpl_vm::sched::trace::Body::Event { event, .. } if *event == f))
+            .count();
+        assert!(
+            occurrences <= 64,
+            "tick {tick}: {occurrences} occurrences of @F"
+        );
+        faulted |= r.records.iter().any(|x| {
+            x.to_json(&m)
+                .contains("too many events emitted in one tick")
+        });
+    }
+    assert!(faulted, "the handler that crossed the limit faults, traced");
+}
+
+/// Finding 2: bounded code had no cap per tick (1.7·10⁹ instructions in
+/// one 10 ms tick from 4 detectors calling a tower of functions). The
+/// bounded-code budget caps the tick; the run that crosses it faults, the
+/// others and the behaviours go on, and the VM warns when a static bound
+/// is over the budget.
+#[test]
+fn bounded_code_has_a_budget_per_tick() {
+    use rpl_vm::{Config, TickInputs};
+    let mut src = String::from(
+        "sensor s: int; extern fn mark(n: int);\nfn f0(x: int) -> int { return x + 1; }\n",
+    );
+    for i in 1..5 {
+        src += &format!(
+            "fn f{i}(x: int) -> int {{ let y = x; {} return y; }}\n",
+            (0..10)
+                .map(|_| format!("y = f{}(y);", i - 1))
+                .collect::<String>()
+        );
+    }
+    for d in 0..4 {
+        src += &format!("@D{d} [s] {{ if f4(s) > 0 {{ fire(); }} }}\n#@D{d} {{ mark({d}); }}\n");
+    }
+    // One detector run's cost, measured under the default budget.
+    let mut probe = sched_vm(&src, Config::default());
+    let all = probe
+        .tick(&TickInputs {
+            sensors: vec![(0, Value::Int(1))],
+            ..TickInputs::default()
+        })
+        .expect("tick")
+        .stats
+        .bounded_instructions;
+    let per_run = all / 4;
+    let config = Config {
+        bounded_budget: per_run * 7 / 2,
+        ..Config::default()
+    };
+    let mut vm = sched_vm(&src, config.clone());
+    assert!(vm.warnings().is_empty(), "{:?}", vm.warnings());
+    let m = vm.module().clone();
+    let r = vm
+        .tick(&TickInputs {
+            sensors: vec![(0, Value::Int(1))],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    assert!(
+        r.stats.bounded_instructions <= config.bounded_budget,
+        "{:?}",
+        r.stats
+    );
+    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&m)).collect();
+    let faults = lines
+        .iter()
+        .filter(|l| l.contains("bounded-code budget for one tick exhausted"))
+        .count();
+    // Three detector runs fit and fire; the fourth crosses the budget and
+    // faults; the three handlers dispatched after it find nothing left and
+    // fault too, each traced, none of them run away.
+    assert!(lines[3].contains(r#""behaviour":"@D3""#), "{lines:#?}");
+    assert_eq!(faults, 4, "{lines:#?}");
+    let fired = lines
+        .iter()
+        .filter(|l| l.contains(r#""source":"detector""#))
+        .count();
+    assert_eq!(fired, 3, "{lines:#?}");
+    // The next tick has a fresh budget.
+    let r = vm.tick(&TickInputs::default()).expect("tick");
+    assert_eq!(r.stats.bounded_instructions, 0);
+    // A static bound over the budget is warned about when the VM is built.
+    let small = Config {
+        bounded_budget: per_run / 2,
+        ..Config::default()
+    };
+    let vm = sched_vm(&src, small);
+    assert!(
+        vm.warnings()
+            .iter()
+            .any(|w| w.contains("over the bounded-code budget")),
+        "{:?}",
+        vm.warnings()
+    );
+}
+
+/// Finding 3: `log` was unmetered (a 512 KiB line in a loop aborted the
+/// process). Log output is metered per tick, over every thread, and the
+/// line that would cross the limit is never built: its thread faults.
+#[test]
+fn log_output_is_metered_per_tick() {
+    use rpl_vm::{Config, TickInputs};
+    let src = r#"@Go; var s: string = "0123456789";
+        $Big { let t = s; for i in 0..10 { t = t + t; } loop { log(t, t); } }
+        $Small { loop { log("ok"); wait 10ms; } }
+        #@Go { join $Small; join $Big; }"#;
+    let limits = Limits {
+        log_bytes: 50_000,
+        ..Limits::default()
+    };
+    let mut vm = sched_vm(
+        src,
+        Config {
+            limits,
+            ..Config::default()
+        },
+    );
+    let m = vm.module().clone();
+    let go = m.event("Go").expect("Go");
+    let r = vm
+        .tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&m)).collect();
+    let logged: usize = r
+        .records
+        .iter()
+        .filter_map(|x| match &x.body {
+            rpl_vm::sched::trace::Body::Log { text, .. } => Some(text.len()),
+            _ => None,
+        })
+        .sum();
+    assert!(logged <= 50_000, "{logged} bytes logged in one tick");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("log output limit for one tick exceeded")),
+        "{lines:?}"
+    );
+    assert_eq!(vm.state(0), rpl_vm::State::Faulted, "$Big");
+    // $Small logs on, tick after tick.
+    let r = vm.tick(&TickInputs::default()).expect("tick");
+    assert!(r
+        .records
+        .iter()
+        .any(|x| matches!(&x.body, rpl_vm::sched::trace::Body::Log { text, .. } if text == "ok")));
+}

@@ -250,24 +250,36 @@ impl Vm {
             return None;
         }
         self.inst.effects.clear();
-        let mut fuel = u64::MAX;
+        let left = self
+            .config
+            .bounded_budget
+            .saturating_sub(self.out.stats.bounded_instructions);
+        let mut fuel = left;
         let out = self.inst.run(&mut t, &mut fuel);
         self.scratch.thread = Some(t);
-        self.out.stats.bounded_instructions += u64::MAX - fuel;
+        self.out.stats.bounded_instructions += left - fuel;
         self.drain_host(behaviour);
-        match out {
-            Outcome::Finished(v) => Some(v),
-            Outcome::Faulted(f) => {
-                let name = who(self.module());
-                let origin = match behaviour {
-                    Some(b) => Origin::Beh(b),
-                    None => Origin::Nobody,
-                };
-                self.fault(name, f.to_string(), raise.then_some(origin));
-                None
-            }
-            _ => None,
-        }
+        let message = match out {
+            Outcome::Finished(v) => return Some(v),
+            Outcome::Faulted(f) => f.to_string(),
+            // The tick's bounded code has run out: this run is the one
+            // that crossed the budget, and it alone faults.
+            Outcome::OutOfFuel => format!(
+                "{} ({} instructions) in `{}`",
+                crate::FaultKind::BoundedBudget,
+                self.config.bounded_budget,
+                who(self.module())
+            ),
+            // The verifier keeps waits and async calls out of bounded code.
+            other => format!("bounded code cannot block ({other:?})"),
+        };
+        let name = who(self.module());
+        let origin = match behaviour {
+            Some(b) => Origin::Beh(b),
+            None => Origin::Nobody,
+        };
+        self.fault(name, message, raise.then_some(origin));
+        None
     }
 
     fn run_detector(&mut self, e: EventId) {

@@ -64,6 +64,10 @@ pub struct Config {
     pub slice: u64,
     /// Most behaviour instructions per tick, all behaviours together.
     pub budget: u64,
+    /// Most detector, handler and hook instructions per tick, all together.
+    /// Their static bounds make each run finite; this makes the tick's
+    /// total finite too. Code that runs past it faults.
+    pub bounded_budget: u64,
     pub limits: Limits,
     /// Emit a `tick_stats` record at the end of every tick.
     pub tick_stats: bool,
@@ -76,6 +80,7 @@ impl Default for Config {
             start_us: 0,
             slice: 10_000,
             budget: 100_000,
+            bounded_budget: 1_000_000,
             limits: Limits::default(),
             tick_stats: false,
         }
@@ -255,7 +260,15 @@ impl Vm {
         let mut inst = Instance::new(program, linker, config.limits.clone())?;
         inst.host.record_calls = true;
         let m = inst.program().module().clone();
-        let (timers, warnings) = Timers::new(&m, config.period_us, config.start_us);
+        let (timers, mut warnings) = Timers::new(&m, config.period_us, config.start_us);
+        for f in &m.funcs {
+            if f.kind.is_bounded() && u64::from(f.bound) > config.bounded_budget {
+                warnings.push(format!(
+                    "`{}` may run {} instructions, over the bounded-code budget of {} per tick: if it does, it faults",
+                    f.name, f.bound, config.bounded_budget
+                ));
+            }
+        }
         let nb = m.behaviours.len();
         let nr = m.rules.len();
         Ok(Vm {
@@ -475,6 +488,7 @@ impl Vm {
             budget_left: self.config.budget,
             ..TickStats::default()
         };
+        self.inst.effects.new_tick();
         let now = self.now_us();
         self.inst.clock = Clock {
             tick: self.tick,

@@ -398,7 +398,10 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::CallAsync { x, base: b } => {
                     let def = &module.externs[x.0 as usize];
                     let args = args!(b, def.params.len());
-                    *async_dst = Some((base + b.0 as usize) as u32);
+                    // A unit extern's completion carries no value, so it
+                    // writes no register: the verifier keeps the base
+                    // register's kind across the call, and that must hold.
+                    *async_dst = (def.ret != Type::Unit).then_some((base + b.0 as usize) as u32);
                     save!();
                     return Outcome::Async {
                         ext: x.0 as u32,

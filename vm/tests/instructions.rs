@@ -759,3 +759,118 @@ fn every_opcode_is_tested_here() {
         .collect();
     assert!(missing.is_empty(), "untested instructions: {missing:?}");
 }
+
+/// Hostile-input finding 5: the verifier keeps the base register's kind
+/// across a call of a unit async extern, but the completion used to write
+/// the host's value into that register (any value is accepted for a unit
+/// extern). A unit call's completion now writes nothing, so what the
+/// verifier assumed holds.
+#[test]
+fn a_unit_async_completion_writes_no_register() {
+    let mut m = module(
+        FuncKind::Behaviour,
+        &[Type::Int],
+        Type::Unit,
+        vec![
+            Instr::CallAsync {
+                x: ExternIdx(2),
+                base: r(0),
+            },
+            // r0 is still the int argument, as the verifier assumed.
+            Instr::AddImm {
+                dst: r(1),
+                a: r(0),
+                imm: Imm8(1),
+            },
+            Instr::SetGlobal {
+                src: r(1),
+                g: GlobalIdx(0),
+            },
+            Instr::RetNone {},
+        ],
+    );
+    m.externs.push(rpl_bytecode::module::ExternDef {
+        name: "uext".into(),
+        params: vec![],
+        ret: Type::Unit,
+        is_async: true,
+    });
+    let v = verify(m).unwrap_or_else(|e| panic!("verify: {e}"));
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    let mut vm = Instance::new(v, l, Limits::default()).expect("links");
+    let mut thread = Thread::new(vm.program(), 0, &[int(41)]).expect("thread");
+    let mut fuel = 100;
+    assert!(matches!(
+        vm.run(&mut thread, &mut fuel),
+        Outcome::Async { ext: 2, .. }
+    ));
+    assert!(!thread.awaiting_async(), "a unit call awaits no value");
+    thread.complete_async(Value::from("not an int"));
+    assert_eq!(vm.run(&mut thread, &mut fuel), Outcome::Finished(None));
+    assert_eq!(vm.globals[0], int(42));
+}
+
+/// A join whose arguments do not fit the behaviour (crafted bytecode: an
+/// int 5 for a bool parameter, which register kinds cannot tell apart) was
+/// traced `applied: true` and then dropped. It is a traced fault now.
+#[test]
+fn a_join_that_does_not_fit_is_a_fault_not_a_silent_drop() {
+    use rpl_bytecode::module::{EventDef, HandlerDef, RuleDef};
+    let mut m = module(
+        FuncKind::Handler,
+        &[],
+        Type::Bool,
+        vec![
+            Instr::LoadI {
+                dst: r(0),
+                imm: Imm16(5),
+            },
+            Instr::Join {
+                b: BehaviourIdx(0),
+                base: r(0),
+            },
+            Instr::LoadI {
+                dst: r(0),
+                imm: Imm16(1),
+            },
+            Instr::Ret { src: r(0) },
+        ],
+    );
+    m.behaviours[0].params[0].1 = Type::Bool;
+    m.funcs[2].params[0] = Type::Bool;
+    m.events.push(EventDef {
+        name: "Go".into(),
+        outputs: vec![],
+        source: rpl_bytecode::module::EventSource::None,
+    });
+    let go = (m.events.len() - 1) as u32;
+    m.rules.push(RuleDef {
+        level: 0,
+        preempts: vec![],
+        handlers: vec![HandlerDef {
+            event: go,
+            parent: None,
+            func: 0,
+        }],
+    });
+    let v = verify(m).unwrap_or_else(|e| panic!("verify: {e}"));
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    let mut vm = rpl_vm::Vm::new(v, l, rpl_vm::Config::default()).expect("links");
+    let module = vm.module().clone();
+    let r = vm
+        .tick(&rpl_vm::TickInputs {
+            events: vec![(go, vec![])],
+            ..rpl_vm::TickInputs::default()
+        })
+        .expect("tick");
+    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&module)).collect();
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains(r#""kind":"fault""#) && l.contains("join refused")),
+        "{lines:#?}"
+    );
+    assert_eq!(vm.state(0), rpl_vm::State::Inactive);
+}

@@ -61,7 +61,13 @@ pub fn check_named(source: &str, source_name: &str) -> Checked {
     let mut module = None;
     if !diagnostics.iter().any(Diagnostic::is_error) {
         match codegen::generate(&program, &analysis, source, source_name) {
-            Ok(m) => module = Some(m),
+            // Past the format's limits an index would not fit its operand:
+            // the program is refused here, so `rpl check`, `rpl build` and
+            // the loader agree (a module that passes would load).
+            Ok(m) => match format_limits(&m, &analysis) {
+                Ok(()) => module = Some(m),
+                Err(d) => diagnostics.push(d),
+            },
             Err(errors) => diagnostics.extend(errors),
         }
     }
@@ -72,6 +78,47 @@ pub fn check_named(source: &str, source_name: &str) -> Checked {
         diagnostics,
         module,
     }
+}
+
+/// Checks `m` against the bytecode format's limits, as an `E0014` at the
+/// declaration that goes past them.
+fn format_limits(m: &rpl_bytecode::Module, analysis: &sema::Analysis) -> Result<(), Diagnostic> {
+    use rpl_bytecode::limits::{Place, Table};
+    if let Err(e) = rpl_bytecode::limits::check(m) {
+        let s = &analysis.symbols;
+        let span = match e.at {
+            Place::Table(Table::Events, i) | Place::Event(i) => s.events.get(i).map(|x| x.span),
+            Place::Table(Table::Behaviours, i) | Place::Behaviour(i) => {
+                s.behaviours.get(i).map(|x| x.span)
+            }
+            Place::Table(Table::Sensors, i) | Place::Sensor(i) => s.sensors.get(i).map(|x| x.span),
+            Place::Table(Table::Globals, i) | Place::Global(i) => s.globals.get(i).map(|x| x.span),
+            Place::Table(Table::Externs, i) | Place::Extern(i) => s.externs.get(i).map(|x| x.span),
+            Place::Func(i) => s
+                .fns
+                .iter()
+                .find(|f| m.funcs.get(i).is_some_and(|g| g.name == f.name))
+                .map(|f| f.span),
+            _ => None,
+        };
+        return Err(Diagnostic::error(
+            crate::diagnostic::Code::TooLarge,
+            span.unwrap_or_default(),
+            e.to_string(),
+        ));
+    }
+    let bytes = rpl_bytecode::encode(m).len();
+    if bytes > rpl_bytecode::limits::MAX_MODULE_BYTES {
+        return Err(Diagnostic::error(
+            crate::diagnostic::Code::TooLarge,
+            crate::span::Span::default(),
+            format!(
+                "the module would be {bytes} bytes, over the bytecode format's limit of {}",
+                rpl_bytecode::limits::MAX_MODULE_BYTES
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// A compiled module with the warnings its source produced.

@@ -190,7 +190,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             kind: self.kind,
             params: self.params,
             ret: self.ret,
-            regs: self.max_top.max(1) as u16,
+            regs: super::ix16(self.max_top.max(1)),
             bound: 0,
             code: self.code,
             lines: self.lines,
@@ -485,7 +485,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             }
             NameRef::Global(g) => {
                 let gt = self.m.global_type(g);
-                let g = GlobalIdx(g as u16);
+                let g = GlobalIdx(super::ix16(g));
                 let t = self.alloc(span);
                 match bin {
                     None => self.expr_into(value, t),
@@ -574,13 +574,13 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 NameRef::Global(g) => {
                     self.emit(Instr::GetGlobal {
                         dst: Reg(dst),
-                        g: GlobalIdx(g as u16),
+                        g: GlobalIdx(super::ix16(g)),
                     });
                 }
                 NameRef::Sensor(s) => {
                     self.emit(Instr::GetSensor {
                         dst: Reg(dst),
-                        s: SensorIdx(s as u16),
+                        s: SensorIdx(super::ix16(s)),
                     });
                 }
                 NameRef::Unresolved => {}
@@ -740,7 +740,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
         match target {
             CallTarget::Fn(f) => {
                 self.emit(Instr::Call {
-                    f: FuncIdx(f as u16),
+                    f: FuncIdx(super::ix16(f)),
                     base: Reg(base),
                 });
             }
@@ -748,12 +748,12 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 let info = &self.m.analysis.symbols.externs[x as usize];
                 let i = if info.is_async {
                     Instr::CallAsync {
-                        x: ExternIdx(x as u16),
+                        x: ExternIdx(super::ix16(x)),
                         base: Reg(base),
                     }
                 } else {
                     Instr::CallExtern {
-                        x: ExternIdx(x as u16),
+                        x: ExternIdx(super::ix16(x)),
                         base: Reg(base),
                     }
                 };

@@ -108,7 +108,7 @@ pub fn generate(
             &[],
             Type::Unit,
         );
-        fg.fire_event = ev as u16;
+        fg.fire_event = ix16(ev);
         fg.block(body);
         let (f, err, _) = fg.finish();
         let func = g.push_func(f, err);
@@ -371,7 +371,7 @@ impl ModuleGen<'_> {
             ));
             return 0;
         }
-        let k = self.consts.len() as u16;
+        let k = ix16(self.consts.len());
         self.consts.push(c);
         self.const_ix.insert(key, k);
         k
@@ -386,7 +386,7 @@ impl ModuleGen<'_> {
             Params::Fixed(p) => (p.to_vec(), false),
             Params::Variadic => (Vec::new(), true),
         };
-        let n = self.natives.len() as u16;
+        let n = ix16(self.natives.len());
         self.natives.push(NativeImport {
             name: sig.name.to_owned(),
             params,
@@ -403,11 +403,11 @@ impl ModuleGen<'_> {
     }
 
     pub(crate) fn event_index(&self, name: &str) -> u16 {
-        self.analysis.symbols.event(name).unwrap_or(0) as u16
+        ix16(self.analysis.symbols.event(name).unwrap_or(0))
     }
 
     pub(crate) fn behaviour_index(&self, name: &str) -> u16 {
-        self.analysis.symbols.behaviour(name).unwrap_or(0) as u16
+        ix16(self.analysis.symbols.behaviour(name).unwrap_or(0))
     }
 
     pub(crate) fn global_type(&self, g: u32) -> Type {
@@ -417,4 +417,12 @@ impl ModuleGen<'_> {
             .copied()
             .unwrap_or(Type::Int)
     }
+}
+
+/// A table index as an instruction operand. A table past the format's
+/// 16-bit limit makes the whole program an error (`format_limits` in
+/// lib.rs checks the finished module), so an index that does not fit
+/// saturates here and is never run, instead of wrapping onto another entry.
+pub(crate) fn ix16(n: impl TryInto<u16>) -> u16 {
+    n.try_into().unwrap_or(u16::MAX)
 }

@@ -10,14 +10,7 @@ use crate::module::*;
 use crate::Type;
 use std::fmt;
 
-/// Largest number of entries any one table may have (indices are 16-bit).
-pub const MAX_TABLE: usize = u16::MAX as usize;
-/// Largest number of instructions in one function.
-pub const MAX_CODE: usize = 1 << 20;
-/// Largest string (a name or a constant) in bytes.
-pub const MAX_STRING: usize = 1 << 20;
-/// Largest module file.
-pub const MAX_MODULE_BYTES: usize = 64 << 20;
+pub use crate::limits::{MAX_CODE, MAX_LIST, MAX_MODULE_BYTES, MAX_STRING, MAX_TABLE};
 
 /// Why a module file was rejected.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -368,12 +361,12 @@ impl Reader<'_> {
     }
 
     fn types(&mut self) -> R<Vec<Type>> {
-        let n = self.count("types", 255, 1)?;
+        let n = self.count("types", MAX_LIST, 1)?;
         (0..n).map(|_| self.ty()).collect()
     }
 
     fn named_types(&mut self) -> R<Vec<(String, Type)>> {
-        let n = self.count("named values", 255, 2)?;
+        let n = self.count("named values", MAX_LIST, 2)?;
         (0..n).map(|_| Ok((self.str()?, self.ty()?))).collect()
     }
 

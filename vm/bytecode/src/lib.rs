@@ -12,6 +12,7 @@ pub mod decode;
 pub mod disasm;
 pub mod encode;
 pub mod instr;
+pub mod limits;
 pub mod module;
 mod types;
 pub mod value;

@@ -541,3 +541,53 @@ fn the_summary_accounts_for_ignored_starved_and_long_running() {
     }
     assert!(!err.contains("$Share ("), "{err}");
 }
+
+/// Hostile-input finding 8: the CLI never overwrites its inputs, never
+/// panics when stderr or stdout is a closed pipe, reports a stdout it could
+/// not write, and shows a program's control characters escaped.
+#[test]
+fn the_cli_protects_its_inputs_and_its_terminal() {
+    use std::process::{Command, Stdio};
+    let dir = tmp("cli-hostile");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let prog = dir.join("p.rpl");
+    let src = "@Go; $B { log(\"\\u{1b}[2J red \\r\"); loop { wait 10ms; log(\"tick\"); } } #@Go { join $B; }";
+    std::fs::write(&prog, src).expect("write");
+    let sc = dir.join("p.toml");
+    std::fs::write(
+        &sc,
+        "[run]\nticks = 300\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n",
+    )
+    .expect("write");
+    let p = prog.to_str().expect("utf-8");
+    let s = sc.to_str().expect("utf-8");
+    // --trace, --record or -o naming an input: refused, the input intact.
+    for args in [
+        vec!["run", p, "--scenario", s, "--trace", p],
+        vec!["run", p, "--scenario", s, "--record", s],
+        vec!["build", p, "-o", p],
+    ] {
+        let o = rpl(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("choose another output"));
+        assert_eq!(std::fs::read_to_string(&prog).expect("read"), src);
+    }
+    // The log line's escape sequence is shown escaped.
+    let o = rpl(&["run", p, "--scenario", s]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains(r"log: \u{1b}[2J red \u{d}"), "{out}");
+    assert!(!out.contains('\u{1b}'), "a raw escape reached the terminal");
+    // stdout and stderr closed by the reader: no panic (exit 101), and the
+    // lost stdout is an error exit.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .args(["run", p, "--scenario", s])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    let status = child.wait().expect("wait");
+    assert_eq!(status.code(), Some(2), "{status:?}");
+}

@@ -79,6 +79,13 @@ pub fn build(file: &Path, output: Option<PathBuf>, color: Color) -> i32 {
         Err(code) => return code,
     };
     let out = output.unwrap_or_else(|| file.with_extension("rplc"));
+    if super::is_an_input(&out, &[file]) {
+        eprintln!(
+            "error: `{}` is the program; choose another output",
+            out.display()
+        );
+        return EXIT_USAGE;
+    }
     let bytes = rpl_bytecode::encode(&module);
     match std::fs::write(&out, &bytes) {
         Ok(()) => {
@@ -105,6 +112,14 @@ pub fn disasm(file: &Path) -> i32 {
         }
     };
     let mut out = std::io::stdout().lock();
-    let _ = out.write_all(rpl_bytecode::disasm::disassemble(&module).as_bytes());
-    EXIT_OK
+    match out
+        .write_all(rpl_bytecode::disasm::disassemble(&module).as_bytes())
+        .and_then(|()| out.flush())
+    {
+        Ok(()) => EXIT_OK,
+        Err(e) => {
+            eprintln!("error: cannot write the listing: {e}");
+            EXIT_USAGE
+        }
+    }
 }

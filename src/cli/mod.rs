@@ -4,6 +4,16 @@
 //! Exit codes: 0 success, 1 the input has errors, 2 usage error (bad flags,
 //! a file that cannot be read).
 
+/// `eprintln!` that cannot panic: when stderr is full or a closed pipe,
+/// the message is lost, not the run. (Textual scope: every command module
+/// below uses this one.)
+macro_rules! eprintln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 mod build;
 mod check;
 mod run;
@@ -17,6 +27,33 @@ pub const EXIT_OK: i32 = 0;
 pub const EXIT_ERRORS: i32 = 1;
 /// Exit code: the command line was wrong, or a file could not be read.
 pub const EXIT_USAGE: i32 = 2;
+
+/// The largest scenario, record or trace file the CLI reads: parsing costs
+/// a multiple of the file in memory, so a bigger one is refused up front.
+pub const MAX_INPUT_BYTES: u64 = 256 << 20;
+
+/// Reads a text input (scenario, record, trace) of at most
+/// [`MAX_INPUT_BYTES`].
+pub fn read_input(path: &std::path::Path) -> Result<String, String> {
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(format!(
+            "it is {} bytes, over the limit of {MAX_INPUT_BYTES}",
+            meta.len()
+        ));
+    }
+    std::fs::read_to_string(path).map_err(|e| e.to_string())
+}
+
+/// Whether writing `output` would overwrite one of `inputs`.
+pub fn is_an_input(output: &std::path::Path, inputs: &[&std::path::Path]) -> bool {
+    let Ok(out) = std::fs::canonicalize(output) else {
+        return false;
+    };
+    inputs
+        .iter()
+        .any(|i| std::fs::canonicalize(i).is_ok_and(|p| p == out))
+}
 
 #[derive(Parser)]
 #[command(
@@ -232,7 +269,14 @@ fn timeline(trace: &std::path::Path, output: &std::path::Path, start: Option<&st
         },
         None => None,
     };
-    let text = match std::fs::read_to_string(trace) {
+    if is_an_input(output, &[trace]) {
+        eprintln!(
+            "error: `{}` is the input; choose another output",
+            output.display()
+        );
+        return EXIT_USAGE;
+    }
+    let text = match read_input(trace) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("error: cannot read `{}`: {e}", trace.display());

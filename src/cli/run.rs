@@ -52,7 +52,7 @@ pub fn load_scenario(
     let Some(path) = path else {
         return Ok((Scenario::defaults(), None));
     };
-    let text = match std::fs::read_to_string(&path) {
+    let text = match super::read_input(&path) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("error: cannot read scenario `{}`: {e}", path.display());
@@ -202,7 +202,9 @@ fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<Stri
                 ),
             )
         }
-        Body::Log { text, .. } => format!("log: {text}"),
+        // The program's own text: control characters are shown escaped,
+        // so that a program cannot drive the terminal.
+        Body::Log { text, .. } => format!("log: {}", escape_controls(text)),
         Body::Fault { who, message } => style.paint("1;31", &format!("FAULT in {who}: {message}")),
         Body::Hook { behaviour, hook } => {
             style.paint("2", &format!("{} on {}", beh(*behaviour), hook.name()))
@@ -236,6 +238,20 @@ fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<Stri
         "{}  {text}",
         style.paint("2", &clock(start_us, r.t_us))
     ))
+}
+
+/// `text` with control characters (escape sequences, carriage returns,
+/// …) written as `\u{1b}`, the rest as is.
+fn escape_controls(text: &str) -> String {
+    let mut o = String::with_capacity(text.len());
+    for c in text.chars() {
+        if c.is_control() {
+            o.extend(c.escape_unicode());
+        } else {
+            o.push(c);
+        }
+    }
+    o
 }
 
 pub fn run(args: Args) -> i32 {
@@ -276,6 +292,27 @@ pub fn run(args: Args) -> i32 {
                 eprintln!("error: --for `{d}` is not a duration (write number-unit pairs: 90s, 2h, 1h30min)");
                 return EXIT_USAGE;
             }
+        }
+    }
+    // Inputs are never overwritten: a trace or record named like the
+    // program or the scenario is refused before anything is written.
+    let mut inputs: Vec<&Path> = vec![args.file.as_path()];
+    if let Some(p) = &scenario_path {
+        inputs.push(p);
+    }
+    for out in args.trace.iter().chain(&args.record) {
+        if super::is_an_input(out, &inputs) {
+            eprintln!(
+                "error: `{}` is an input of this run; choose another output",
+                out.display()
+            );
+            return EXIT_USAGE;
+        }
+    }
+    if let (Some(t), Some(r)) = (&args.trace, &args.record) {
+        if t == r || super::is_an_input(t, &[r.as_path()]) {
+            eprintln!("error: --trace and --record name the same file");
+            return EXIT_USAGE;
         }
     }
     let mut trace = match &args.trace {
@@ -342,6 +379,7 @@ pub fn run(args: Args) -> i32 {
     // The worst tick is the one that ran the most instructions: a
     // deterministic measure (wall time per tick would cost more to take
     // than an idle tick does to run).
+    let mut stdout_failed: Option<(u64, std::io::Error)> = None;
     let mut worst = (0u64, 0u64);
     for _ in 0..total {
         let report = runner.step();
@@ -379,15 +417,23 @@ pub fn run(args: Args) -> i32 {
                     return EXIT_USAGE;
                 }
             }
-            if !args.quiet {
+            if !args.quiet && stdout_failed.is_none() {
                 if let Some(line) = readable(r, &module, &style, start_us) {
-                    let _ = writeln!(out, "{line}");
+                    if let Err(e) = writeln!(out, "{line}") {
+                        // The run goes on (its trace and record stay whole);
+                        // the failure is reported when it ends.
+                        stdout_failed = Some((tick, e));
+                    }
                 }
             }
         }
         if last_progress.elapsed().as_secs() >= 2 {
             last_progress = Instant::now();
-            let _ = out.flush();
+            if stdout_failed.is_none() {
+                if let Err(e) = out.flush() {
+                    stdout_failed = Some((report.tick, e));
+                }
+            }
             eprintln!(
                 "… {}% ({} of {total} ticks)",
                 report.tick * 100 / total.max(1),
@@ -395,7 +441,11 @@ pub fn run(args: Args) -> i32 {
             );
         }
     }
-    let _ = out.flush();
+    if stdout_failed.is_none() {
+        if let Err(e) = out.flush() {
+            stdout_failed = Some((total, e));
+        }
+    }
     if let Some(mut w) = record {
         if w.flush().is_err() {
             eprintln!("error: cannot write the record");
@@ -430,6 +480,12 @@ pub fn run(args: Args) -> i32 {
     );
     for line in accounting(&module, runner.vm.counters()) {
         eprintln!("  {line}");
+    }
+    if let Some((tick, e)) = stdout_failed {
+        eprintln!(
+            "error: the readable trace could not be written to stdout from tick {tick} on: {e}"
+        );
+        return EXIT_USAGE;
     }
     EXIT_OK
 }
@@ -487,7 +543,7 @@ fn accounting(m: &Module, c: &rpl_vm::Counters) -> Vec<String> {
 }
 
 pub fn replay(path: &Path, program: Option<&Path>) -> i32 {
-    let text = match std::fs::read_to_string(path) {
+    let text = match super::read_input(path) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("error: cannot read `{}`: {e}", path.display());

@@ -206,3 +206,71 @@ pub fn check(vm: &Vm) -> Result<(), String> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    //! The checker must be able to fail: each test breaks one invariant by
+    //! hand and expects the checker to name it.
+
+    use super::super::ids::{BehId, RuleId};
+    use super::super::{Config, TickInputs, Vm};
+    use crate::{verify, Linker};
+
+    /// A VM after one tick of `@Go`: `$W` waits holding `arm`, `$R` is
+    /// runnable forever, rule 0 is live.
+    fn vm() -> Vm {
+        let src = "resource arm; @Go; var n: int = 0;
+            $W uses arm { wait 1h; } $R { loop { n += 1; } }
+            #@Go { join $W; join $R; }";
+        let module = rpl_compiler::compile(src, "inv.rpl")
+            .expect("compiles")
+            .module;
+        let mut l = Linker::new();
+        l.allow_missing = true;
+        let mut vm =
+            Vm::new(verify(module).expect("verifies"), l, Config::default()).expect("links");
+        vm.set_invariant_checks(false);
+        let go = vm.module().event("Go").expect("Go");
+        vm.tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+        assert_eq!(super::check(&vm), Ok(()));
+        vm
+    }
+
+    fn broken(vm: &Vm, what: &str) {
+        let e = super::check(vm).expect_err("the checker must see it");
+        assert!(e.contains(what), "{e}");
+    }
+
+    #[test]
+    fn a_miscounted_activation_is_seen() {
+        let mut vm = vm();
+        let id = vm.acts.get(RuleId(0)).expect("live").id;
+        vm.acts.current(id).expect("current").live += 1;
+        broken(&vm, "counts 3 live behaviours");
+    }
+
+    #[test]
+    fn a_runnable_behaviour_out_of_the_ready_queue_is_seen() {
+        let mut vm = vm();
+        vm.queues.set_ready(BehId(1), None);
+        broken(&vm, "$R: queued under None");
+    }
+
+    #[test]
+    fn a_resource_held_by_the_wrong_behaviour_is_seen() {
+        let mut vm = vm();
+        vm.holder[0] = Some(BehId(1));
+        broken(&vm, "$W is active but does not hold resource arm");
+    }
+
+    #[test]
+    fn a_trace_that_fell_behind_is_seen() {
+        let mut vm = vm();
+        vm.behs[1].shown.0 = crate::State::Waiting;
+        broken(&vm, "$R: the trace last showed");
+    }
+}

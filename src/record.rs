@@ -14,8 +14,27 @@ use std::collections::{BTreeMap, VecDeque};
 use std::fmt;
 use std::sync::{Arc, Mutex};
 
-/// The record format version.
-pub const FORMAT: u64 = 1;
+/// The record format version. Format 2 added the `mark` and `end` lines,
+/// so that a record cut short, or whose header lies about its length, is
+/// refused rather than replayed for ever.
+pub const FORMAT: u64 = 2;
+
+/// A `mark` line every this many ticks: a record then holds at least one
+/// line per `MARK_EVERY` ticks it claims, so replay's work is bounded by
+/// the file's size.
+pub const MARK_EVERY: u64 = 1 << 20;
+
+/// The line written every [`MARK_EVERY`] ticks (at ticks `MARK_EVERY`,
+/// `2 × MARK_EVERY`, …).
+pub fn mark_line(tick: u64) -> String {
+    json!({ "kind": "mark", "tick": tick }).to_string()
+}
+
+/// The last line of a record: how many ticks ran and trace records were
+/// written.
+pub fn end_line(ticks: u64, records: u64) -> String {
+    json!({ "kind": "end", "tick": ticks, "ticks": ticks, "records": records }).to_string()
+}
 
 /// A value with its kind, exactly (floats by their bits).
 pub fn value_json(v: &Value) -> Json {
@@ -221,22 +240,46 @@ impl Record {
                     .ok_or_else(|| bad(0, "`bounded_budget` must be a whole number"))?;
             }
         }
+        // Every field the run depends on is checked here, so that a lying
+        // header gives an error, not a run that never ends.
+        let positive = |k: &str, v: i64| {
+            if v < 1 {
+                Err(bad(0, &format!("`{k}` must be at least 1, not {v}")))
+            } else {
+                Ok(v)
+            }
+        };
+        positive("period_us", config.period_us)?;
+        positive("slice", num("slice")?)?;
+        positive("budget", num("budget")?)?;
+        if !(0..86_400_000_000).contains(&config.start_us) {
+            return Err(bad(0, "`start_us` must be a time of day (0 to 24 h)"));
+        }
+        let ticks = u64::try_from(num("ticks")?).map_err(|_| bad(0, "`ticks` is negative"))?;
+        if (ticks as i128) * (config.period_us as i128) > i64::MAX as i128 {
+            return Err(bad(0, "`ticks` × `period_us` does not fit in virtual time"));
+        }
         let mut rec = Record {
             program: h
                 .get("program")
                 .and_then(Json::as_str)
                 .unwrap_or("")
                 .to_owned(),
-            ticks: num("ticks")? as u64,
+            ticks,
             sync_externs: ids("sync_externs")?,
             async_externs: ids("async_externs")?,
             config,
             inputs: BTreeMap::new(),
             outs: Vec::new(),
         };
+        let mut marks = 0u64;
+        let mut end: Option<(usize, u64, u64)> = None;
         for (n, line) in lines {
             if line.trim().is_empty() {
                 continue;
+            }
+            if end.is_some() {
+                return Err(bad(n, "a line after the `end` line"));
             }
             let j: Json =
                 serde_json::from_str(line).map_err(|e| bad(n, &format!("not JSON: {e}")))?;
@@ -295,8 +338,53 @@ impl Record {
                     }
                     rec.inputs.insert(tick, (inputs, sync));
                 }
+                Some("mark") => {
+                    marks += 1;
+                    if tick != marks * MARK_EVERY {
+                        return Err(bad(n, "a `mark` line out of place"));
+                    }
+                }
+                Some("end") => {
+                    let ticks = j.get("ticks").and_then(Json::as_u64);
+                    let records = j.get("records").and_then(Json::as_u64);
+                    let (Some(t), Some(r)) = (ticks, records) else {
+                        return Err(bad(n, "an `end` line without `ticks` and `records`"));
+                    };
+                    end = Some((n, t, r));
+                }
                 _ => return Err(bad(n, "unknown line kind")),
             }
+        }
+        let Some((n, ticks, records)) = end else {
+            return Err(bad(
+                text.lines().count().saturating_sub(1),
+                "the record has no `end` line: it was cut short",
+            ));
+        };
+        if ticks != rec.ticks {
+            return Err(bad(
+                n,
+                &format!("the header says {} ticks, the end line {ticks}", rec.ticks),
+            ));
+        }
+        if records != rec.outs.len() as u64 {
+            return Err(bad(
+                n,
+                &format!(
+                    "the end line says {records} trace records, the file holds {}",
+                    rec.outs.len()
+                ),
+            ));
+        }
+        if rec.ticks / MARK_EVERY != marks {
+            return Err(bad(
+                n,
+                &format!(
+                    "{} ticks need {} `mark` lines, the file holds {marks}",
+                    rec.ticks,
+                    rec.ticks / MARK_EVERY
+                ),
+            ));
         }
         Ok(rec)
     }

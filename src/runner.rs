@@ -138,7 +138,9 @@ impl Runner {
     pub fn step(&mut self) -> TickReport<'_> {
         let tick = self.vm.tick_number();
         let period = self.scenario.period_us;
-        let t = tick as i64 * period;
+        // The scenario's length was checked to fit; past it, time saturates
+        // instead of wrapping (the VM refuses such a tick).
+        let t = (tick as i64).saturating_mul(period);
         // Timed changes apply before the first tick at or after their time.
         while let Some((at, action)) = self.scenario.at.get(self.next_at) {
             if *at > t {

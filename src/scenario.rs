@@ -433,6 +433,17 @@ impl Parser<'_> {
                 "give `for` or `ticks`, not both",
             ));
         }
+        // Virtual time is microseconds in an i64: a run it cannot hold is
+        // refused here, with the key, rather than overflowing later.
+        if let Length::Ticks(n) = sc.length {
+            if (n as i128) * (sc.period_us as i128) > i64::MAX as i128 {
+                return Err(self.err(
+                    self.key_offset("run", "ticks"),
+                    "run.ticks",
+                    "ticks × period does not fit in virtual time (about 292,000 years)",
+                ));
+            }
+        }
         Ok(())
     }
 

@@ -591,3 +591,105 @@ fn the_cli_protects_its_inputs_and_its_terminal() {
     let status = child.wait().expect("wait");
     assert_eq!(status.code(), Some(2), "{status:?}");
 }
+
+/// Hostile-input finding 7: a record whose header lies (`budget -1`, ticks
+/// 1e18) made `rpl replay` run for ever, and a record cut short replayed
+/// as "identical". Every header field is checked, a record ends with an
+/// `end` line that must agree with it, and `mark` lines every 2^20 ticks
+/// bound the work by what the file holds.
+#[test]
+fn lying_or_cut_records_are_refused_with_their_line() {
+    let dir = tmp("lying-records");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let rec = dir.join("r.jsonl");
+    let o = rpl(&[
+        "run",
+        "examples/priorities.rpl",
+        "--ticks",
+        "300",
+        "--quiet",
+        "--record",
+        rec.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let good = std::fs::read_to_string(&rec).expect("record");
+    assert!(good.trim_end().ends_with(r#""ticks":300}"#) || good.contains(r#""kind":"end""#));
+    let replay = |text: &str| {
+        let p = dir.join("x.jsonl");
+        std::fs::write(&p, text).expect("write");
+        let o = rpl(&["replay", p.to_str().expect("utf-8")]);
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    assert_eq!(replay(&good).0, Some(0));
+    let mut lines: Vec<&str> = good.lines().collect();
+    let last = lines.pop().expect("end line");
+    assert!(last.contains(r#""kind":"end""#), "{last}");
+    // Cut short: no end line.
+    let (code, err) = replay(&(lines.join("\n") + "\n"));
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("cut short"), "{err}");
+    // A header that lies.
+    let header = lines[0];
+    for (from, to, why) in [
+        (
+            r#""budget":100000"#,
+            r#""budget":-1"#,
+            "`budget` must be at least 1",
+        ),
+        (
+            r#""ticks":300"#,
+            r#""ticks":1000000000000000000"#,
+            "does not fit in virtual time",
+        ),
+        (r#""ticks":300"#, r#""ticks":3000000"#, "the end line 300"),
+    ] {
+        assert!(header.contains(from), "{header}");
+        let text = good.replacen(from, to, 1);
+        let (code, err) = replay(&text);
+        assert_eq!(code, Some(1), "{why}: {err}");
+        assert!(err.contains(why), "{why}: {err}");
+    }
+    // Header and end line agree on many ticks, but the marks are missing.
+    let text = good
+        .replacen(r#""ticks":300"#, r#""ticks":3000000"#, 1)
+        .replace(
+            r#""tick":300,"ticks":300"#,
+            r#""tick":3000000,"ticks":3000000"#,
+        );
+    let (code, err) = replay(&text);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("`mark` lines"), "{err}");
+}
+
+/// Virtual time that overflows (a huge `ticks` in a scenario) is an error
+/// naming the key, not a debug-build panic or a clock that freezes.
+#[test]
+fn a_run_longer_than_virtual_time_is_refused_at_its_key() {
+    let dir = tmp("huge-run");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let sc = dir.join("h.toml");
+    std::fs::write(
+        &sc,
+        "[run]\nperiod = \"10ms\"\nticks = 9223372036854775807\n",
+    )
+    .expect("write");
+    let o = rpl(&[
+        "run",
+        "examples/priorities.rpl",
+        "--scenario",
+        sc.to_str().expect("utf-8"),
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("does not fit in virtual time"), "{err}");
+    assert!(err.contains(":3"), "the line of `ticks`: {err}");
+}

@@ -379,6 +379,7 @@ pub fn run(args: Args) -> i32 {
     // The worst tick is the one that ran the most instructions: a
     // deterministic measure (wall time per tick would cost more to take
     // than an idle tick does to run).
+    let mut recorded = 0u64;
     let mut stdout_failed: Option<(u64, std::io::Error)> = None;
     let mut worst = (0u64, 0u64);
     for _ in 0..total {
@@ -398,6 +399,11 @@ pub fn run(args: Args) -> i32 {
             }
             for r in runner.vm.last_report().records {
                 ok &= writeln!(w, "{}", rpl::record::out_line(tick, &r.to_json(&module))).is_ok();
+                recorded += 1;
+            }
+            let next = tick + 1;
+            if next % rpl::record::MARK_EVERY == 0 {
+                ok &= writeln!(w, "{}", rpl::record::mark_line(next)).is_ok();
             }
             if !ok {
                 eprintln!("error: cannot write the record");
@@ -447,7 +453,8 @@ pub fn run(args: Args) -> i32 {
         }
     }
     if let Some(mut w) = record {
-        if w.flush().is_err() {
+        if writeln!(w, "{}", rpl::record::end_line(total, recorded)).is_err() || w.flush().is_err()
+        {
             eprintln!("error: cannot write the record");
             return EXIT_USAGE;
         }

@@ -55,6 +55,10 @@ pub enum HostError {
         ticket: u64,
         ty: rpl_bytecode::Type,
     },
+    /// Tick × period no longer fits in virtual time (i64 microseconds).
+    TimeOverflow {
+        tick: u64,
+    },
 }
 
 impl std::fmt::Display for HostError {
@@ -75,6 +79,10 @@ impl std::fmt::Display for HostError {
             HostError::CompletionType { ticket, ty } => {
                 write!(f, "async call {ticket} must complete with a {ty}")
             }
+            HostError::TimeOverflow { tick } => write!(
+                f,
+                "tick {tick}: virtual time no longer fits in 64-bit microseconds"
+            ),
         }
     }
 }

@@ -479,6 +479,12 @@ impl Vm {
     /// the wrong type, …). Nothing of a rejected tick is applied.
     pub fn tick(&mut self, inputs: &TickInputs) -> Result<TickReport<'_>, HostError> {
         self.check_inputs(inputs)?;
+        if (self.tick as i64)
+            .checked_mul(self.config.period_us)
+            .is_none()
+        {
+            return Err(HostError::TimeOverflow { tick: self.tick });
+        }
         self.out.records.clear();
         self.out.async_calls.clear();
         self.out.cancelled.clear();

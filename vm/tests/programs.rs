@@ -385,6 +385,62 @@ fn late_completions_are_ignored_and_unknown_tickets_refused() {
         ..TickInputs::default()
     };
     assert_eq!(vm.tick(&bogus).err(), Some(HostError::NoSuchTicket(999)));
+    // The next ticket has not been issued yet either.
+    let next = TickInputs {
+        completions: vec![(ticket + 1, Ok(Value::Int(1)))],
+        ..TickInputs::default()
+    };
+    assert_eq!(
+        vm.tick(&next).err(),
+        Some(HostError::NoSuchTicket(ticket + 1))
+    );
+}
+
+/// An async extern the host does not provide completes by itself in the
+/// next tick, with its type's zero (semantics §2.3). A behaviour quit in
+/// that tick never runs again; the other runs on.
+#[test]
+fn unprovided_async_externs_complete_next_tick_and_cancel_alone() {
+    use rpl_vm::{Config, State, TickInputs};
+    let src = "extern async fn go() -> int; extern fn mark(n: int); @Start; @Stop;
+        $A { let x = go(); mark(x + 1); }
+        $B { let y = go(); mark(y + 2); }
+        #@Start { join $A; join $B; }
+        #@Stop { quit $A; }";
+    let mut vm = sched_vm(src, Config::default());
+    let m = vm.module().clone();
+    let (start, stop) = (
+        m.event("Start").expect("Start"),
+        m.event("Stop").expect("Stop"),
+    );
+    let r = vm
+        .tick(&TickInputs {
+            events: vec![(start, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    assert!(r.async_calls.is_empty(), "the host provides neither");
+    // Both completions arrive before dispatch; $A is quit there, before it
+    // runs, and $B goes on with its zero.
+    let r = vm
+        .tick(&TickInputs {
+            events: vec![(stop, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&m)).collect();
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains(r#""fn":"mark","args":[2]"#)),
+        "{lines:#?}"
+    );
+    assert!(
+        !lines.iter().any(|l| l.contains(r#""args":[1]"#)),
+        "{lines:#?}"
+    );
+    assert_eq!(vm.state(0), State::Quit);
+    assert_eq!(vm.state(1), State::Finished);
 }
 
 /// A completion of the wrong type is refused before anything of the tick

@@ -268,6 +268,13 @@ mod tests {
     }
 
     #[test]
+    fn a_ticket_for_a_behaviour_that_does_not_wait_is_seen() {
+        let mut vm = vm();
+        let t = vm.pending.start(BehId(1), 0);
+        broken(&vm, &format!("ticket {t} is in flight for $R"));
+    }
+
+    #[test]
     fn a_trace_that_fell_behind_is_seen() {
         let mut vm = vm();
         vm.behs[1].shown.0 = crate::State::Waiting;

@@ -134,3 +134,36 @@ fn hostile_text_never_panics() {
         Path::new(&std::env::temp_dir()).join(format!("rpl-cli-{}", std::process::id())),
     );
 }
+
+/// Hostile-input finding 6: 2,000 errors on one line (a 43 KB file) took
+/// 70 s and 128 MB of stderr, each diagnostic rescanning the file and
+/// printing the whole line. At most 100 are shown, the rest counted, and
+/// the file's line index is built once; the short format still lists all.
+#[test]
+fn thousands_of_errors_are_capped_and_counted() {
+    let body: String = (0..2000).map(|i| format!("x{i} = 1; ")).collect();
+    let prog = temp_file("many.rpl", format!("$B {{ {body}}}\n").as_bytes());
+    let p = prog.to_str().expect("utf-8");
+    let o = rpl(&["check", p]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(err.matches("error[E0102]").count(), 100, "shown");
+    assert!(
+        err.contains("… and 1900 more (1900 errors, 0 warnings) not shown"),
+        "{}",
+        &err[err.len().saturating_sub(300)..]
+    );
+    assert!(err.contains("2000 errors"), "the summary counts them all");
+    assert!(
+        err.len() < 8 << 20,
+        "stderr stays small: {} bytes",
+        err.len()
+    );
+    let o = rpl(&["check", "--format", "short", p]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.matches(": error[E0102]").count(), 2000);
+    assert!(
+        err.contains("many.rpl:1:1999"),
+        "columns from the line index"
+    );
+}

@@ -219,6 +219,65 @@ impl Diagnostic {
     }
 }
 
+/// The most diagnostics [`render_all`] shows for one file; the rest are
+/// counted in a last line. Thousands of errors help nobody, and each one
+/// prints its source line.
+pub const MAX_SHOWN: usize = 100;
+
+/// Writes `diags` for one file, at most [`MAX_SHOWN`] of them, then a line
+/// saying how many more there were. The file's line index is built once,
+/// so the cost is linear in the diagnostics shown.
+pub fn render_all(
+    diags: &[Diagnostic],
+    file: &str,
+    source: &str,
+    out: &mut dyn WriteColor,
+) -> std::io::Result<()> {
+    let files = SimpleFile::new(file, source);
+    let config = term::Config::default();
+    for d in diags.iter().take(MAX_SHOWN) {
+        term::emit_to_write_style(out, &config, &files, &d.to_codespan())
+            .map_err(std::io::Error::other)?;
+    }
+    if let Some(rest) = diags.get(MAX_SHOWN..).filter(|r| !r.is_empty()) {
+        let errors = rest.iter().filter(|d| d.is_error()).count();
+        writeln!(
+            out,
+            "… and {} more ({errors} errors, {} warnings) not shown",
+            rest.len(),
+            rest.len() - errors
+        )?;
+    }
+    Ok(())
+}
+
+/// Byte offsets to line and column, with the line starts found once.
+pub struct LineIndex<'a> {
+    source: &'a str,
+    starts: Vec<usize>,
+}
+
+impl<'a> LineIndex<'a> {
+    pub fn new(source: &'a str) -> LineIndex<'a> {
+        let mut starts = vec![0];
+        starts.extend(source.match_indices('\n').map(|(i, _)| i + 1));
+        LineIndex { source, starts }
+    }
+
+    /// 1-based line and column (in characters) of byte `offset`.
+    pub fn line_col(&self, offset: usize) -> (usize, usize) {
+        let offset = offset.min(self.source.len());
+        let line = self.starts.partition_point(|&s| s <= offset);
+        let start = self.starts[line - 1];
+        let col = self
+            .source
+            .get(start..offset)
+            .map_or(0, |t| t.chars().count())
+            + 1;
+        (line, col)
+    }
+}
+
 /// 1-based line and column (in characters) of byte `offset` in `source`.
 pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(source.len());
@@ -261,6 +320,17 @@ mod tests {
         assert!(text.contains("demo.rpl:1:14"), "{text}");
         assert!(text.contains("^^^^"), "{text}");
         assert!(text.contains("help: write an integer"), "{text}");
+    }
+
+    #[test]
+    fn the_line_index_agrees_with_line_col() {
+        let src = "ab\ncé d\n\nxyz";
+        let ix = LineIndex::new(src);
+        for off in 0..=src.len() + 2 {
+            if src.is_char_boundary(off.min(src.len())) {
+                assert_eq!(ix.line_col(off), line_col(src, off), "offset {off}");
+            }
+        }
     }
 
     #[test]

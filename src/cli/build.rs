@@ -26,16 +26,22 @@ pub fn compile_file(file: &Path, color: Color) -> Result<rpl_bytecode::Module, i
     };
     match rpl_compiler::compile(&source, &name) {
         Ok(c) => {
-            for d in &c.warnings {
-                let _ = d.render(&name, &source, &mut err as &mut dyn WriteColor);
-            }
+            let _ = rpl_compiler::diagnostic::render_all(
+                &c.warnings,
+                &name,
+                &source,
+                &mut err as &mut dyn WriteColor,
+            );
             Ok(c.module)
         }
         Err(diags) => {
             let errors = diags.iter().filter(|d| d.is_error()).count();
-            for d in &diags {
-                let _ = d.render(&name, &source, &mut err as &mut dyn WriteColor);
-            }
+            let _ = rpl_compiler::diagnostic::render_all(
+                &diags,
+                &name,
+                &source,
+                &mut err as &mut dyn WriteColor,
+            );
             let _ = writeln!(
                 err,
                 "error: `{name}` has {errors} error{}",

@@ -2,7 +2,7 @@
 
 use super::{Color, Format, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use codespan_reporting::term::termcolor::{ColorChoice, StandardStream, WriteColor};
-use rpl_compiler::diagnostic::line_col;
+use rpl_compiler::diagnostic::{render_all, LineIndex};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
@@ -43,21 +43,22 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
             }
         };
         let checked = rpl_compiler::check(&source);
-        for d in &checked.diagnostics {
-            if d.is_error() {
-                errors += 1;
-            } else {
-                warnings += 1;
-            }
-            let _ = match format {
-                Format::Human => d.render(&name, &source, &mut err as &mut dyn WriteColor),
-                Format::Short => {
-                    let (line, col) = line_col(&source, d.span.start as usize);
+        let diags = &checked.diagnostics;
+        let e = diags.iter().filter(|d| d.is_error()).count();
+        errors += e;
+        warnings += diags.len() - e;
+        let _ = match format {
+            Format::Human => render_all(diags, &name, &source, &mut err as &mut dyn WriteColor),
+            Format::Short => {
+                // One line each, every one of them: tools read this format.
+                let index = LineIndex::new(&source);
+                diags.iter().try_for_each(|d| {
+                    let (line, col) = index.line_col(d.span.start as usize);
                     let sev = if d.is_error() { "error" } else { "warning" };
                     writeln!(err, "{name}:{line}:{col}: {sev}[{}]: {}", d.code, d.message)
-                }
-            };
-        }
+                })
+            }
+        };
     }
     let failed = errors > 0 || (deny_warnings && warnings > 0);
     let summary = format!(

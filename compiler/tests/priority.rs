@@ -181,3 +181,37 @@ fn deep_chains_do_not_recurse() {
     assert!(!c.has_errors());
     assert_eq!(c.analysis.rules.last().map(|r| r.level), Some(4999));
 }
+
+/// Hostile-input finding 6: 10,000 rules on one event and 10,000 rules
+/// `>(S)` took 60 s and 456 MB, 20,000 of each over 300 s (an edge per
+/// pair of rules, and a duplicate check per edge). The graph now goes
+/// through one helper node per event and relation kind, so it is linear;
+/// at this size a quadratic graph would make 4·10^8 edges.
+#[test]
+fn a_wide_priority_graph_is_linear() {
+    let n = 20_000;
+    let mut src = String::from("@S;\n");
+    for i in 0..n {
+        src += &format!("@T{i};\n#@S {{ }}\n#(>(S)) @T{i} {{ }}\n");
+    }
+    src += "#(>(T0, T1)) @Top { }\n@Top;\n";
+    let started = std::time::Instant::now();
+    let checked = rpl_compiler::check(&src);
+    assert!(
+        !checked.diagnostics.iter().any(|d| d.is_error()),
+        "{:?}",
+        checked.diagnostics.first()
+    );
+    let rules = &checked.analysis.rules;
+    assert_eq!(rules.len(), 2 * n + 1);
+    assert!(rules.iter().step_by(2).take(n).all(|r| r.level == 0));
+    assert!(rules
+        .iter()
+        .skip(1)
+        .step_by(2)
+        .take(n)
+        .all(|r| r.level == 1));
+    assert_eq!(rules[2 * n].level, 2);
+    // Not a timing assertion: a report for whoever sees it fail above.
+    eprintln!("{} rules checked in {:?}", 2 * n + 1, started.elapsed());
+}

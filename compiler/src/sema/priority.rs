@@ -35,8 +35,17 @@ pub fn assign_levels(
             v.push(i as u32);
         }
     }
-    // below[r]: the rules r is directly above.
-    let mut below: Vec<Vec<u32>> = vec![Vec::new(); rules.len()];
+    // The graph, with two helper nodes per event so that its size is
+    // linear in the program: `R >(E)` is R -> down(E) -> every rule on E,
+    // and `R <(E)` is every rule on E -> up(E) -> R. (Edges to each rule
+    // would be quadratic: 10,000 rules `>(S)` over 10,000 rules on S make
+    // 10^8 edges.) Nodes `0..n` are rules; helper nodes carry no level.
+    let n = rules.len();
+    let ne = syms.events.len();
+    let down = |e: u32| n + 2 * e as usize;
+    let up = |e: u32| n + 2 * e as usize + 1;
+    let mut below: Vec<Vec<u32>> = vec![Vec::new(); n + 2 * ne];
+    let mut used = vec![false; 2 * ne];
     for (ri, decl) in decls.iter().enumerate() {
         let own = rules[ri].event;
         for rel in &decl.relations {
@@ -44,6 +53,7 @@ pub fn assign_levels(
                 let Some(ev) = syms.expect_event(name, diags) else {
                     continue;
                 };
+                let on = &on_event[ev as usize];
                 if ev == own {
                     diags.push(
                         Diagnostic::error(
@@ -53,13 +63,7 @@ pub fn assign_levels(
                         )
                         .with_help("a rule is neither above nor below itself; remove the name, unless you mean other rules on the same event"),
                     );
-                }
-                let others: Vec<u32> = on_event[ev as usize]
-                    .iter()
-                    .copied()
-                    .filter(|&o| o != ri as u32)
-                    .collect();
-                if others.is_empty() && ev != own {
+                } else if on.is_empty() {
                     diags.push(Diagnostic::error(
                         Code::RelationWithoutRules,
                         name.span,
@@ -69,25 +73,63 @@ pub fn assign_levels(
                         ),
                     ));
                 }
-                for o in others {
-                    match rel.kind {
-                        RelationKind::Lower => push_unique(&mut below[o as usize], ri as u32),
-                        RelationKind::Higher => push_unique(&mut below[ri], o),
-                        RelationKind::Preempts => {
-                            push_unique(&mut below[ri], o);
-                            push_unique(&mut rules[ri].preempts, o);
+                if rel.kind == RelationKind::Preempts {
+                    rules[ri]
+                        .preempts
+                        .extend(on.iter().copied().filter(|&o| o != ri as u32));
+                }
+                if ev == own {
+                    // Its siblings only, one by one (the shared helper node
+                    // would put the rule below itself).
+                    for &o in on.iter().filter(|&&o| o != ri as u32) {
+                        match rel.kind {
+                            RelationKind::Lower => below[o as usize].push(ri as u32),
+                            RelationKind::Higher | RelationKind::Preempts => below[ri].push(o),
                         }
+                    }
+                    continue;
+                }
+                match rel.kind {
+                    RelationKind::Lower => {
+                        below[up(ev)].push(ri as u32);
+                        used[2 * ev as usize + 1] = true;
+                    }
+                    RelationKind::Higher | RelationKind::Preempts => {
+                        below[ri].push(down(ev) as u32);
+                        used[2 * ev as usize] = true;
                     }
                 }
             }
         }
+    }
+    for (e, on) in on_event.iter().enumerate() {
+        let e = e as u32;
+        if used[2 * e as usize] {
+            below[down(e)].extend(on.iter().copied());
+        }
+        if used[2 * e as usize + 1] {
+            for &o in on {
+                below[o as usize].push(up(e) as u32);
+            }
+        }
+    }
+    for list in below
+        .iter_mut()
+        .chain(rules.iter_mut().map(|r| &mut r.preempts))
+    {
+        list.sort_unstable();
+        list.dedup();
     }
 
     let sccs = strongly_connected(&below);
     let mut cyclic = false;
     for scc in sccs.iter().filter(|c| c.len() > 1) {
         cyclic = true;
-        let cycle = find_cycle(&below, scc);
+        // The cycle as rules: helper nodes are left out of the message.
+        let cycle: Vec<u32> = find_cycle(&below, scc)
+            .into_iter()
+            .filter(|&v| (v as usize) < n)
+            .collect();
         let text: Vec<String> = cycle
             .iter()
             .map(|&r| format!("@{}", event_name(syms, rules[r as usize].event)))
@@ -100,7 +142,7 @@ pub fn assign_levels(
         )
         .with_note(format!("cycle (each above the next): {}", text.join(" > ")))
         .with_help("remove one of the relations so that the rules can be ordered");
-        for &r in &cycle[1..cycle.len() - 1] {
+        for &r in &cycle[1..cycle.len().saturating_sub(1)] {
             d = d.with_label(decls[r as usize].handler.event.span, "part of the cycle");
         }
         diags.push(d);
@@ -108,16 +150,24 @@ pub fn assign_levels(
     if cyclic {
         return;
     }
-    // Longest path to a sink, iteratively in reverse topological order:
-    // Tarjan emits SCCs sinks first.
-    let mut level = vec![0u32; rules.len()];
+    // Longest path to a sink, in reverse topological order (Tarjan emits
+    // SCCs sinks first): a rule is one above the highest rule below it;
+    // a helper node passes the highest rule below it on.
+    let mut reach = vec![0u32; below.len()];
+    let mut level = vec![0u32; n];
     for scc in &sccs {
-        let r = scc[0] as usize;
-        level[r] = below[r]
+        let v = scc[0] as usize;
+        let l = below[v]
             .iter()
-            .map(|&b| level[b as usize] + 1)
+            .map(|&b| reach[b as usize])
             .max()
             .unwrap_or(0);
+        if v < n {
+            level[v] = l;
+            reach[v] = l + 1;
+        } else {
+            reach[v] = l;
+        }
     }
     for (r, l) in rules.iter_mut().zip(level) {
         r.level = l;
@@ -128,12 +178,6 @@ fn event_name(syms: &Symbols, ev: u32) -> &str {
     syms.events
         .get(ev as usize)
         .map_or("?", |e| e.name.as_str())
-}
-
-fn push_unique(v: &mut Vec<u32>, x: u32) {
-    if !v.contains(&x) {
-        v.push(x);
-    }
 }
 
 /// Tarjan's algorithm, iterative (no recursion depth to exhaust). SCCs come
@@ -193,12 +237,16 @@ fn strongly_connected(edges: &[Vec<u32>]) -> Vec<Vec<u32>> {
 /// A cycle inside one SCC, from its smallest rule back to it.
 fn find_cycle(edges: &[Vec<u32>], scc: &[u32]) -> Vec<u32> {
     let start = scc[0];
+    let mut inside = vec![false; edges.len()];
+    for &v in scc {
+        inside[v as usize] = true;
+    }
     // Breadth-first search inside the SCC for the shortest way back.
     let mut prev = vec![u32::MAX; edges.len()];
     let mut queue = std::collections::VecDeque::from([start]);
     while let Some(v) = queue.pop_front() {
         for &w in &edges[v as usize] {
-            if !scc.contains(&w) {
+            if !inside[w as usize] {
                 continue;
             }
             if w == start {

@@ -30,6 +30,9 @@ enum OpG {
     Resume(u8),
     Quit(u8),
     Restart(u8),
+    /// `emit E(n)` from a handler: handlers that emit their own event
+    /// amplify, which the per-tick queue limit must cap.
+    Emit(u8),
 }
 
 #[derive(Debug, Clone)]
@@ -68,6 +71,7 @@ fn op(nb: u8) -> impl Strategy<Value = OpG> {
         (0..nb).prop_map(OpG::Resume),
         (0..nb).prop_map(OpG::Quit),
         (0..nb).prop_map(OpG::Restart),
+        (0u8..6).prop_map(OpG::Emit),
     ]
 }
 
@@ -163,6 +167,7 @@ fn source(g: &Gen) -> String {
                 OpG::Resume(b) => format!("resume $B{b}; "),
                 OpG::Quit(b) => format!("quit $B{b}; "),
                 OpG::Restart(b) => format!("restart $B{b}; "),
+                OpG::Emit(e) => format!("emit E{e}(0); "),
             })
             .collect()
     };
@@ -188,6 +193,9 @@ fn source(g: &Gen) -> String {
     s
 }
 
+/// A small queue limit, so that amplifying handlers reach it in a few ticks.
+const QUEUE_LIMIT: usize = 256;
+
 struct Run {
     jsonl: Vec<String>,
     violations: Vec<String>,
@@ -204,11 +212,12 @@ fn run(g: &Gen) -> Run {
     l.func("mark", &[Type::Int, Type::Int], Type::Unit, |_| {
         Ok(Value::Int(0))
     });
-    let config = Config {
+    let mut config = Config {
         budget: g.budget,
         slice: g.slice,
         ..Config::default()
     };
+    config.limits.queued_events = QUEUE_LIMIT;
     let mut vm = Vm::new(program, l, config).expect("links");
     let mut out = Run {
         jsonl: Vec::new(),
@@ -258,6 +267,14 @@ fn run(g: &Gen) -> Run {
                 serde_json::from_str(&line).expect("json")
             })
             .collect();
+        let occurrences = records.iter().filter(|r| text(r, "kind") == "event").count();
+        // Emitted occurrences are capped per tick; the rest come from the
+        // host (at most 14), timers and detectors (a handful).
+        if occurrences > QUEUE_LIMIT + 64 {
+            out.violations.push(format!(
+                "tick {tick}: {occurrences} occurrences, past the queue limit of {QUEUE_LIMIT}"
+            ));
+        }
         if stats.instructions > g.budget {
             out.violations.push(format!(
                 "tick {tick}: {} instructions over a budget of {}",

@@ -3,9 +3,13 @@
 //! A record is a JSON Lines file: a header naming the program and the run's
 //! configuration; for every tick with inputs, what the host gave the VM
 //! (sensor values, injected events, async completions) and what scripted
-//! sync externs returned; and every trace record the run produced. Replay
-//! feeds the same inputs to a fresh VM and checks that the trace is the
-//! same, record for record, reporting the first divergence.
+//! sync externs returned; every trace record the run produced; a `mark`
+//! line every 2^20 ticks; and an `end` line with the ticks run and the
+//! trace records written. Replay checks the header and the end line agree
+//! and the marks are all there (so a record cut short, or one whose header
+//! lies about its length, is refused and replay's work is bounded by the
+//! file), then feeds the same inputs to a fresh VM and checks that the
+//! trace is the same, record for record, reporting the first divergence.
 
 use rpl_bytecode::Value;
 use rpl_vm::{Config, LinkError, Linker, TickInputs, Verified, Vm};

@@ -275,6 +275,19 @@ mod tests {
     }
 
     #[test]
+    fn a_sleeper_missing_from_its_queue_is_seen() {
+        let mut vm = vm();
+        let Some(l) = vm.behs[0].live_mut() else {
+            panic!("$W is live");
+        };
+        let super::Block::Sleep(t) = l.block else {
+            panic!("$W sleeps");
+        };
+        l.block = super::Block::Sleep(t + 1);
+        broken(&vm, "$W sleeps but is not queued");
+    }
+
+    #[test]
     fn a_trace_that_fell_behind_is_seen() {
         let mut vm = vm();
         vm.behs[1].shown.0 = crate::State::Waiting;

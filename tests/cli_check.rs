@@ -142,7 +142,11 @@ fn hostile_text_never_panics() {
 #[test]
 fn thousands_of_errors_are_capped_and_counted() {
     let body: String = (0..2000).map(|i| format!("x{i} = 1; ")).collect();
-    let prog = temp_file("many.rpl", format!("$B {{ {body}}}\n").as_bytes());
+    // A directory of its own: other tests here clean theirs up.
+    let dir = std::env::temp_dir().join(format!("rpl-many-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let prog = dir.join("many.rpl");
+    std::fs::write(&prog, format!("$B {{ {body}}}\n")).expect("write");
     let p = prog.to_str().expect("utf-8");
     let o = rpl(&["check", p]);
     let err = String::from_utf8_lossy(&o.stderr);

@@ -194,7 +194,7 @@ fn source(g: &Gen) -> String {
 }
 
 /// A small queue limit, so that amplifying handlers reach it in a few ticks.
-const QUEUE_LIMIT: usize = 256;
+const QUEUE_LIMIT: usize = 32;
 
 struct Run {
     jsonl: Vec<String>,
@@ -267,7 +267,10 @@ fn run(g: &Gen) -> Run {
                 serde_json::from_str(&line).expect("json")
             })
             .collect();
-        let occurrences = records.iter().filter(|r| text(r, "kind") == "event").count();
+        let occurrences = records
+            .iter()
+            .filter(|r| text(r, "kind") == "event")
+            .count();
         // Emitted occurrences are capped per tick; the rest come from the
         // host (at most 14), timers and detectors (a handful).
         if occurrences > QUEUE_LIMIT + 64 {
@@ -378,8 +381,9 @@ fn run(g: &Gen) -> Run {
 
 /// "Nothing lost": every (occurrence, rule that handles its event) pair of
 /// a tick ends in exactly one rule record saying what became of it. (The
-/// generated handlers have no guards and cannot fault, so each offer ends
-/// in `activated`, `entered`, `ignored_live` or `not_armed`.)
+/// generated handlers have no guards, so each offer ends in `activated`,
+/// `entered`, `ignored_live`, `not_armed`, or `faulted` when an emit found
+/// the tick's queue full.)
 fn nothing_lost(
     tick: u64,
     records: &[Json],
@@ -400,7 +404,7 @@ fn nothing_lost(
                 let action = text(r, "action");
                 if matches!(
                     action,
-                    "activated" | "entered" | "ignored_live" | "not_armed"
+                    "activated" | "entered" | "ignored_live" | "not_armed" | "faulted"
                 ) {
                     let rule = r["rule"].as_u64().expect("rule index");
                     *offered

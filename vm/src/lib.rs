@@ -28,7 +28,8 @@ pub use limits::Limits;
 pub use link::{ExternFn, LinkError, Linked, Linker};
 pub use sched::trace::{Record, State};
 pub use sched::{
-    AsyncCall, Config, Counters, TickInputs, TickReport, TickStats, Ticket, Vm, LONG_SLICE_STREAK,
+    AsyncCall, Config, Counters, Memory, TickInputs, TickReport, TickStats, Ticket, Vm,
+    LONG_SLICE_STREAK,
 };
 pub use thread::{Outcome, Thread};
 pub use verify::{verify, Rule, Verified, VerifyError};

@@ -98,6 +98,37 @@ impl Thread {
         Ok(())
     }
 
+    /// Drops the registers above the current frame, which a deep call left
+    /// behind (they keep their values, strings included, alive), and gives
+    /// back their memory when it is much more than the frame needs. The
+    /// scheduler calls it when a behaviour blocks.
+    pub fn trim(&mut self, program: &Verified) {
+        let need = self.frames.last().map_or(0, |f| {
+            let regs = program
+                .module()
+                .funcs
+                .get(f.func as usize)
+                .map_or(0, |x| x.regs as usize);
+            f.base as usize + regs
+        });
+        // The register an async result goes to must stay.
+        let need = need.max(self.async_dst.map_or(0, |d| d as usize + 1));
+        if self.regs.len() > need {
+            self.regs.truncate(need);
+        }
+        if self.regs.capacity() > 2 * need + 1024 {
+            self.regs.shrink_to(need);
+        }
+        if self.frames.capacity() > 2 * self.frames.len() + 64 {
+            self.frames.shrink_to(self.frames.len());
+        }
+    }
+
+    /// Registers the thread holds.
+    pub fn registers(&self) -> usize {
+        self.regs.len()
+    }
+
     /// Whether the thread has no code left to run.
     pub fn is_done(&self) -> bool {
         self.frames.is_empty()

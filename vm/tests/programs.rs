@@ -812,3 +812,31 @@ fn log_output_is_metered_per_tick() {
         .iter()
         .any(|x| matches!(&x.body, rpl_vm::sched::trace::Body::Log { text, .. } if text == "ok")));
 }
+
+/// Hostile-input finding 10 (in part): registers a deep call left behind
+/// were kept for the thread's life (431 MB over many behaviours), strings
+/// in them included. A behaviour that blocks gives them back, and
+/// `Vm::memory` reports strings and registers.
+#[test]
+fn a_deep_call_gives_its_registers_back_when_the_behaviour_blocks() {
+    use rpl_vm::{Config, TickInputs};
+    let src = r#"@Go;
+        fn deep(n: int, s: string) -> int {
+            if n == 0 { return 0; }
+            let t = s + "0123456789";
+            return deep(n - 1, t) + 1;
+        }
+        $B { let d = deep(150, "x"); loop { wait 1h; } }
+        #@Go { join $B; }"#;
+    let mut vm = sched_vm(src, Config::default());
+    let go = vm.module().event("Go").expect("Go");
+    vm.tick(&TickInputs {
+        events: vec![(go, vec![])],
+        ..TickInputs::default()
+    })
+    .expect("tick");
+    let m = vm.memory();
+    assert!(m.registers < 64, "{m:?}");
+    // 150 frames held strings of up to 1.5 KB each: all gone.
+    assert!(m.string_bytes < 1024, "{m:?}");
+}

@@ -167,6 +167,13 @@ pub struct Counters {
     pub longest_slice_streak: Vec<u64>,
 }
 
+/// What [`Vm::memory`] reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Memory {
+    pub string_bytes: usize,
+    pub registers: usize,
+}
+
 /// What a tick writes for the host: records and the calls to act on.
 #[derive(Default)]
 struct Output {
@@ -362,6 +369,20 @@ impl Vm {
     /// Whether rule `r` has a live activation.
     pub fn rule_live(&self, r: u32) -> bool {
         self.acts.get(RuleId(r)).is_some()
+    }
+
+    /// Memory the program holds now: bytes of live strings, and registers
+    /// over all live behaviours' threads.
+    pub fn memory(&self) -> Memory {
+        Memory {
+            string_bytes: self.inst.string_bytes(),
+            registers: self
+                .behs
+                .iter()
+                .filter_map(Beh::live)
+                .map(|l| l.thread.registers())
+                .sum(),
+        }
     }
 
     /// What the run has counted so far.

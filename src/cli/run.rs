@@ -205,7 +205,18 @@ fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<Stri
         // The program's own text: control characters are shown escaped,
         // so that a program cannot drive the terminal.
         Body::Log { text, .. } => format!("log: {}", escape_controls(text)),
-        Body::Fault { who, message } => style.paint("1;31", &format!("FAULT in {who}: {message}")),
+        Body::Fault {
+            who,
+            message,
+            dropped,
+        } => {
+            let note = if *dropped {
+                " (no @Fault raised: the tick's event queue is full)"
+            } else {
+                ""
+            };
+            style.paint("1;31", &format!("FAULT in {who}: {message}{note}"))
+        }
         Body::Hook { behaviour, hook } => {
             style.paint("2", &format!("{} on {}", beh(*behaviour), hook.name()))
         }

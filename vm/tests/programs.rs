@@ -648,6 +648,7 @@ fn event_amplification_is_capped_per_tick() {
     let start = m.event("Start").expect("Start");
     let f = m.event("F").expect("F");
     let mut faulted = false;
+    let mut dropped = false;
     for tick in 0..40u64 {
         let inputs = TickInputs {
             events: if tick == 0 {
@@ -667,12 +668,29 @@ fn event_amplification_is_capped_per_tick() {
             occurrences <= 64,
             "tick {tick}: {occurrences} occurrences of @F"
         );
+        // The @Fault of each handler that found the queue full counts
+        // against the same limit: occurrences of every kind stay within it
+        // (plus the host's @Start).
+        let all = r
+            .records
+            .iter()
+            .filter(|x| matches!(&x.body, rpl_vm::sched::trace::Body::Event { .. }))
+            .count();
+        assert!(all <= 64 + 1, "tick {tick}: {all} occurrences");
+        dropped |= r
+            .records
+            .iter()
+            .any(|x| x.to_json(&m).contains(r#""raised":false"#));
         faulted |= r.records.iter().any(|x| {
             x.to_json(&m)
                 .contains("too many events emitted in one tick")
         });
     }
     assert!(faulted, "the handler that crossed the limit faults, traced");
+    assert!(
+        dropped,
+        "faults past the full queue are traced with raised: false"
+    );
 }
 
 /// Finding 2: bounded code had no cap per tick (1.7·10⁹ instructions in

@@ -352,12 +352,19 @@ impl Vm {
 
     /// Traces a fault and, unless `raise` is `None`, raises `@Fault` for
     /// the next tick on behalf of `raise`'s activations.
+    /// Its `@Fault` counts against the tick's event queue like an `emit`:
+    /// when the queue is full, the fault is traced with `raised: false`
+    /// and no `@Fault` follows, so faults cannot amplify past the limit.
     pub(super) fn fault(&mut self, who: String, message: String, raise: Option<Origin>) {
+        let room = self.inst.effects.queued_in_tick < self.config.limits.queued_events;
+        let raise = raise.filter(|_| room);
         self.record(Body::Fault {
             who: who.clone(),
             message: message.clone(),
+            dropped: !room,
         });
         if let Some(origin) = raise {
+            self.inst.effects.queued_in_tick += 1;
             let args = vec![
                 Value::Str(Str::unmetered(who)),
                 Value::Str(Str::unmetered(message)),

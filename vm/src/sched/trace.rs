@@ -190,12 +190,13 @@ pub enum Body {
     Fault {
         who: String,
         message: String,
+        /// `@Fault` was not raised for it: the tick's event queue was full
+        /// (a fault in a `@Fault` handler is never raised, and says so by
+        /// its handler's name, not here).
+        dropped: bool,
     },
     /// A hook ran (its calls follow, marked `hook`).
-    Hook {
-        behaviour: u32,
-        hook: HookKind,
-    },
+    Hook { behaviour: u32, hook: HookKind },
     /// An async call in flight was paused, resumed or cancelled with its
     /// behaviour: the host should stop, restart or abandon the action.
     Ticket {
@@ -402,9 +403,16 @@ impl Record {
                 write_str(&mut o, text);
                 o.push(']');
             }
-            Body::Fault { who, message } => {
+            Body::Fault {
+                who,
+                message,
+                dropped,
+            } => {
                 field(&mut o, "behaviour", who);
                 field(&mut o, "message", message);
+                if *dropped {
+                    o.push_str(",\"raised\":false");
+                }
             }
             Body::Hook { behaviour, hook } => {
                 field(&mut o, "behaviour", beh(*behaviour));

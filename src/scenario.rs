@@ -495,12 +495,9 @@ impl Parser<'_> {
     }
 
     fn timed(&self, list: &[toml::Value], sc: &mut Scenario) -> Result<(), ScenarioError> {
-        let mut search_from = 0usize;
+        let mut headers = Headers::new(self.text, "[[at]]");
         for (i, entry) in list.iter().enumerate() {
-            let at = self.text[search_from..]
-                .find("[[at]]")
-                .map_or(0, |p| p + search_from);
-            search_from = at + 1;
+            let at = headers.next();
             let key = format!("at[{i}]");
             let Some(t) = entry.as_table() else {
                 return Err(self.err(at, &key, "must be a table"));
@@ -592,12 +589,9 @@ impl Parser<'_> {
     }
 
     fn ramps(&self, list: &[toml::Value], sc: &mut Scenario) -> Result<(), ScenarioError> {
-        let mut search_from = 0usize;
+        let mut headers = Headers::new(self.text, "[[ramp]]");
         for (i, entry) in list.iter().enumerate() {
-            let at = self.text[search_from..]
-                .find("[[ramp]]")
-                .map_or(0, |p| p + search_from);
-            search_from = at + 1;
+            let at = headers.next();
             let key = format!("ramp[{i}]");
             let Some(t) = entry.as_table() else {
                 return Err(self.err(at, &key, "must be a table"));
@@ -719,6 +713,45 @@ impl Parser<'_> {
     }
 }
 
+/// The offsets of successive `[[at]]` (or `[[ramp]]`) headers, for error
+/// lines. Each search starts where the last one ended and stops for good
+/// once there are no more (entries written inline, `at = [{…}, …]`), so
+/// the whole walk is linear in the file: searching from the start for
+/// every inline entry was quadratic.
+struct Headers<'t> {
+    text: &'t str,
+    header: &'static str,
+    from: usize,
+    last: usize,
+    done: bool,
+}
+
+impl<'t> Headers<'t> {
+    fn new(text: &'t str, header: &'static str) -> Headers<'t> {
+        Headers {
+            text,
+            header,
+            from: 0,
+            last: 0,
+            done: false,
+        }
+    }
+
+    /// The next header's offset, or the last one found (0 if none).
+    fn next(&mut self) -> usize {
+        if !self.done {
+            match self.text[self.from..].find(self.header) {
+                Some(p) => {
+                    self.last = self.from + p;
+                    self.from = self.last + self.header.len();
+                }
+                None => self.done = true,
+            }
+        }
+        self.last
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -733,6 +766,15 @@ mod tests {
         for bad in ["", "5", "5m", "1.2.3s", "s", "1h 2min", "-1s"] {
             assert_eq!(parse_duration(bad), None, "{bad}");
         }
+    }
+
+    #[test]
+    fn header_offsets_walk_forward_and_stop_for_good() {
+        let text = "[[at]]\nt = 1\n[[at]]\nt = 2\n";
+        let mut h = Headers::new(text, "[[at]]");
+        assert_eq!((h.next(), h.next(), h.next(), h.next()), (0, 13, 13, 13));
+        let mut none = Headers::new("at = []", "[[at]]");
+        assert_eq!((none.next(), none.next()), (0, 0));
     }
 
     #[test]

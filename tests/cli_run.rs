@@ -693,3 +693,33 @@ fn a_run_longer_than_virtual_time_is_refused_at_its_key() {
     assert!(err.contains("does not fit in virtual time"), "{err}");
     assert!(err.contains(":3"), "the line of `ticks`: {err}");
 }
+
+/// Hostile-input finding 6 (scenarios): inline `at = [{…}, …]` arrays were
+/// parsed quadratically (each entry searched the file for its header from
+/// the start). 20,000 inline entries now parse and run.
+#[test]
+fn a_long_inline_at_array_parses() {
+    let dir = tmp("inline-at");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let prog = dir.join("a.rpl");
+    std::fs::write(&prog, "@Go; #@Go { }").expect("write");
+    let sc = dir.join("a.toml");
+    let entries: Vec<String> = (0..20_000)
+        .map(|i| format!("{{ t = \"{}ms\", emit = \"Go\" }}", i * 10))
+        .collect();
+    std::fs::write(
+        &sc,
+        format!("at = [\n{}\n]\n[run]\nticks = 20000\n", entries.join(",\n")),
+    )
+    .expect("write");
+    let o = rpl(&[
+        "run",
+        prog.to_str().expect("utf-8"),
+        "--scenario",
+        sc.to_str().expect("utf-8"),
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("20000 events"), "{err}");
+}

@@ -32,6 +32,10 @@ struct Interval {
 const FOLD_MS: f64 = 60_000.0;
 /// Time shown around each episode.
 const PAD_MS: f64 = 2_000.0;
+/// Most windows drawn. Every lane draws its intervals in every window they
+/// cross, so windows must be few for the picture to stay proportional to
+/// the trace: past this, the shortest gaps are folded in as well.
+const MAX_WINDOWS: usize = 48;
 
 fn colour(state: &str) -> &'static str {
     match state {
@@ -156,6 +160,21 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
             Some(w) if t - w.1 <= FOLD_MS => w.1 = t,
             _ => windows.push((t, t)),
         }
+    }
+    if windows.len() > MAX_WINDOWS {
+        // Keep the MAX_WINDOWS - 1 widest gaps as breaks; close the others.
+        let mut gaps: Vec<f64> = windows.windows(2).map(|w| w[1].0 - w[0].1).collect();
+        gaps.sort_by(|a, b| b.total_cmp(a));
+        let keep = gaps[MAX_WINDOWS - 2];
+        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(MAX_WINDOWS);
+        for w in windows {
+            let full = merged.len() >= MAX_WINDOWS;
+            match merged.last_mut() {
+                Some(m) if w.0 - m.1 < keep || full => m.1 = w.1,
+                _ => merged.push(w),
+            }
+        }
+        windows = merged;
     }
     if windows.is_empty() {
         windows.push((0.0, end.max(1.0)));

@@ -87,3 +87,38 @@ fn a_broken_trace_is_an_error_with_its_line() {
     );
     assert!(rpl::timeline::render("", None).is_ok());
 }
+
+/// Hostile-input finding 8 (timeline): every lane drew its intervals in
+/// every window they crossed, so a small trace with many quiet gaps and
+/// long-lived behaviours made a picture far bigger than itself. At most
+/// 48 windows are drawn (the case study's day has 26), the shortest gaps
+/// folded in, so a state record costs at most 48 rectangles.
+#[test]
+fn the_timeline_stays_proportional_to_its_trace() {
+    let mut t = String::new();
+    for b in 0..200 {
+        t += &format!(
+            "{{\"tick\":0,\"t_ms\":0,\"kind\":\"state\",\"behaviour\":\"B{b}\",\"from\":\"inactive\",\"to\":\"waiting\",\"reason\":\"wait\"}}\n"
+        );
+    }
+    // 2,000 events, each after a gap long enough to be folded.
+    for i in 1..=2000u64 {
+        let ms = i * 120_000 + i * i;
+        t += &format!(
+            "{{\"tick\":{i},\"t_ms\":{ms},\"kind\":\"event\",\"event\":\"E\",\"args\":[],\"source\":\"host\"}}\n"
+        );
+    }
+    let svg = rpl::timeline::render(&t, None).expect("renders");
+    let rects = svg.matches("<rect").count();
+    assert!(
+        rects <= 200 * 48 + 200,
+        "{rects} rectangles for a {} byte trace",
+        t.len()
+    );
+    assert!(
+        svg.len() < 64 * t.len(),
+        "{} bytes of SVG for {} of trace",
+        svg.len(),
+        t.len()
+    );
+}

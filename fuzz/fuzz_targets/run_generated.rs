@@ -1,7 +1,11 @@
 //! Structured input that always builds a valid program: behaviours that
-//! wait, emit, loop and share resources; rules with priorities, `>>` and
-//! nested handlers; a random input scenario. It is compiled, verified and
-//! run; nothing may panic and no tick may pass its budget.
+//! wait, emit, loop and share resources; rules with priorities, `>>`,
+//! nested handlers, `restart`, and handlers that emit (their own event
+//! too, which amplifies); detectors that call a tower of functions (deep
+//! bounded calls); a random input scenario. It is compiled, verified and
+//! run with the scheduler's invariants checked after every tick (fuzz
+//! builds keep debug assertions); nothing may panic and no tick may pass
+//! any of its per-tick limits.
 #![no_main]
 
 use arbitrary::{Arbitrary, Unstructured};
@@ -20,7 +24,16 @@ fn program(u: &mut Unstructured) -> arbitrary::Result<String> {
     for e in 0..ne {
         s += &format!("@E{e} (n: int);\n");
     }
-    s += "@D [s] { when s > 3 { fire(); } }\n";
+    // A tower of functions: each calls the one below `k` times, so the
+    // detector's bound grows as k^depth (the bounded-code budget caps it).
+    let depth = u.int_in_range(0..=5)?;
+    let k = u.int_in_range(1..=9)?;
+    s += "fn f0(x: int) -> int { return x + 1; }\n";
+    for d in 1..=depth {
+        let calls: String = (0..k).map(|_| format!("y = f{}(y); ", d - 1)).collect();
+        s += &format!("fn f{d}(x: int) -> int {{ let y = x; {calls}return y; }}\n");
+    }
+    s += &format!("@D [s] {{ when f{depth}(s) > 3 {{ fire(); }} }}\n");
     for b in 0..nb {
         let uses = pick(u, &["", "uses r0", "uses r1", "uses r0, r1"])?;
         let mut body = String::new();
@@ -43,15 +56,32 @@ fn program(u: &mut Unstructured) -> arbitrary::Result<String> {
     for r in 0..nr {
         let mut rel = String::new();
         if r > 0 && bool::arbitrary(u)? {
-            rel = format!("({}(E{}))", pick(u, &[">", ">>"])?, u.int_in_range(0..=r - 1)?);
+            rel = format!(
+                "({}(E{}))",
+                pick(u, &[">", ">>"])?,
+                u.int_in_range(0..=r - 1)?
+            );
         }
         let mut body = String::new();
         for _ in 0..u.int_in_range(1..=3)? {
-            let op = pick(u, &["join", "suspend", "resume", "quit"])?;
-            body += &format!("{op} $B{}; ", u.int_in_range(0..=nb - 1)?);
+            let op = pick(u, &["join", "suspend", "resume", "quit", "restart", "emit"])?;
+            if op == "emit" {
+                body += &format!("emit E{}(g); ", u.int_in_range(0..=ne - 1)?);
+            } else {
+                body += &format!("{op} $B{}; ", u.int_in_range(0..=nb - 1)?);
+            }
         }
-        if bool::arbitrary(u)? {
-            body += &format!("@E{} {{ quit $B{}; }} ", u.int_in_range(0..=ne - 1)?, u.int_in_range(0..=nb - 1)?);
+        for _ in 0..u.int_in_range(0..=2)? {
+            let inner = pick(u, &["quit", "restart", "join"])?;
+            body += &format!(
+                "@E{} {{ {inner} $B{}; emit E{}(g); @E{} {{ emit E{}(g); emit E{}(g); }} }} ",
+                u.int_in_range(0..=ne - 1)?,
+                u.int_in_range(0..=nb - 1)?,
+                u.int_in_range(0..=ne - 1)?,
+                u.int_in_range(0..=ne - 1)?,
+                u.int_in_range(0..=ne - 1)?,
+                u.int_in_range(0..=ne - 1)?
+            );
         }
         s += &format!("#{rel} @E{r} {{ {body}}}\n");
     }
@@ -66,11 +96,19 @@ fuzz_target!(|data: &[u8]| {
         Ok(c) => c.module,
         Err(d) => panic!("the generator made an invalid program:\n{src}\n{d:?}"),
     };
-    let program = rpl_vm::verify(module).unwrap_or_else(|e| panic!("compiled code failed verification: {e}\n{src}"));
+    let program = rpl_vm::verify(module)
+        .unwrap_or_else(|e| panic!("compiled code failed verification: {e}\n{src}"));
     let mut linker = Linker::new();
     linker.allow_missing = true;
     let budget = 5_000;
-    let mut vm = Vm::new(program, linker, Config { budget, slice: 700, ..Config::default() }).expect("links");
+    let mut config = Config {
+        budget,
+        slice: 700,
+        bounded_budget: 200_000,
+        ..Config::default()
+    };
+    config.limits.queued_events = 64;
+    let mut vm = Vm::new(program, linker, config.clone()).expect("links");
     for _ in 0..60 {
         let mut inputs = TickInputs::default();
         if let Ok(true) = bool::arbitrary(&mut u) {
@@ -82,5 +120,17 @@ fuzz_target!(|data: &[u8]| {
         }
         let report = vm.tick(&inputs).expect("inputs fit the program");
         assert!(report.stats.instructions <= budget);
+        assert!(report.stats.bounded_instructions <= config.bounded_budget);
+        let occurrences = report
+            .records
+            .iter()
+            .filter(|r| matches!(r.body, rpl_vm::sched::trace::Body::Event { .. }))
+            .count();
+        // Emitted and raised: at most the queue limit; plus one host event,
+        // the detector and no timers.
+        assert!(
+            occurrences <= config.limits.queued_events + 2,
+            "{occurrences} occurrences"
+        );
     }
 });

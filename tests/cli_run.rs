@@ -1,7 +1,7 @@
 //! `rpl run` end to end, and scenario errors.
 
 mod common;
-use common::{rpl, tmp};
+use common::{program_files, rpl, tmp};
 
 #[test]
 fn the_case_study_runs_on_its_scenario() {
@@ -500,25 +500,16 @@ fn limits_come_from_the_scenario_and_the_flags() {
 /// behaviour the budget skipped and the one that spent its slice.
 #[test]
 fn the_summary_accounts_for_ignored_starved_and_long_running() {
-    let dir = tmp("accounting");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let prog = dir.join("a.rpl");
-    std::fs::write(
-        &prog,
+    let (prog, sc) = program_files(
+        "accounting",
         "var n: int = 0; @Go; @Fast every 3ms; @Slow every 20ms;\n\
          $Spin { loop { n += 1; } } $Share { loop { n += 1; } } $Starved { loop { n += 1; } }\n\
          $Nap { wait 50ms; }\n\
          #@Go { join $Spin; join $Share; join $Starved; }\n\
          #@Slow { join $Nap; }\n\
          #@Fast { }",
-    )
-    .expect("write");
-    let sc = dir.join("a.toml");
-    std::fs::write(
-        &sc,
         "[run]\nticks = 30\n[limits]\nbudget = 100\nslice = 60\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n",
-    )
-    .expect("write");
+    );
     let o = rpl(&[
         "run",
         prog.to_str().expect("utf-8"),
@@ -548,17 +539,12 @@ fn the_summary_accounts_for_ignored_starved_and_long_running() {
 #[test]
 fn the_cli_protects_its_inputs_and_its_terminal() {
     use std::process::{Command, Stdio};
-    let dir = tmp("cli-hostile");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let prog = dir.join("p.rpl");
     let src = "@Go; $B { log(\"\\u{1b}[2J red \\r\"); loop { wait 10ms; log(\"tick\"); } } #@Go { join $B; }";
-    std::fs::write(&prog, src).expect("write");
-    let sc = dir.join("p.toml");
-    std::fs::write(
-        &sc,
+    let (prog, sc) = program_files(
+        "cli-hostile",
+        src,
         "[run]\nticks = 300\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n",
-    )
-    .expect("write");
+    );
     let p = prog.to_str().expect("utf-8");
     let s = sc.to_str().expect("utf-8");
     // --trace, --record or -o naming an input: refused, the input intact.
@@ -699,19 +685,14 @@ fn a_run_longer_than_virtual_time_is_refused_at_its_key() {
 /// the start). 20,000 inline entries now parse and run.
 #[test]
 fn a_long_inline_at_array_parses() {
-    let dir = tmp("inline-at");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let prog = dir.join("a.rpl");
-    std::fs::write(&prog, "@Go; #@Go { }").expect("write");
-    let sc = dir.join("a.toml");
     let entries: Vec<String> = (0..20_000)
         .map(|i| format!("{{ t = \"{}ms\", emit = \"Go\" }}", i * 10))
         .collect();
-    std::fs::write(
-        &sc,
-        format!("at = [\n{}\n]\n[run]\nticks = 20000\n", entries.join(",\n")),
-    )
-    .expect("write");
+    let (prog, sc) = program_files(
+        "inline-at",
+        "@Go; #@Go { }",
+        &format!("at = [\n{}\n]\n[run]\nticks = 20000\n", entries.join(",\n")),
+    );
     let o = rpl(&[
         "run",
         prog.to_str().expect("utf-8"),

@@ -191,10 +191,7 @@ impl Diagnostic {
         source: &str,
         out: &mut dyn WriteColor,
     ) -> std::io::Result<()> {
-        let files = SimpleFile::new(file, source);
-        let config = term::Config::default();
-        term::emit_to_write_style(out, &config, &files, &self.to_codespan())
-            .map_err(std::io::Error::other)
+        render_all(std::slice::from_ref(self), file, source, out)
     }
 
     /// The rendered text without colour.

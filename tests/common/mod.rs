@@ -20,3 +20,17 @@ pub fn tmp(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).expect("temp dir");
     d.join(name)
 }
+
+/// Writes `program` and `scenario` as `NAME.rpl` and `NAME.toml` in a
+/// directory of their own under [`tmp`]; returns their paths.
+pub fn program_files(name: &str, program: &str, scenario: &str) -> (PathBuf, PathBuf) {
+    let dir = tmp(name);
+    std::fs::create_dir_all(&dir).expect("dir");
+    let (prog, sc) = (
+        dir.join(format!("{name}.rpl")),
+        dir.join(format!("{name}.toml")),
+    );
+    std::fs::write(&prog, program).expect("write the program");
+    std::fs::write(&sc, scenario).expect("write the scenario");
+    (prog, sc)
+}

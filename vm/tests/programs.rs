@@ -300,12 +300,7 @@ fn emitting_past_the_queue_limit_faults() {
     .expect("links");
     let go = vm.module().event("Go").expect("Go");
     let m = vm.module().clone();
-    let r = vm
-        .tick(&TickInputs {
-            events: vec![(go, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+    let r = vm.tick(&host_event(go)).expect("tick");
     let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&m)).collect();
     assert!(
         lines
@@ -360,19 +355,9 @@ fn late_completions_are_ignored_and_unknown_tickets_refused() {
         vm.module().event("Go").expect("Go"),
         vm.module().event("Stop").expect("Stop"),
     );
-    let r = vm
-        .tick(&TickInputs {
-            events: vec![(go, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+    let r = vm.tick(&host_event(go)).expect("tick");
     let ticket = r.async_calls[0].ticket;
-    let r = vm
-        .tick(&TickInputs {
-            events: vec![(stop, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+    let r = vm.tick(&host_event(stop)).expect("tick");
     assert_eq!(r.cancelled, [ticket]);
     // The host did not see the cancellation in time: its completion is late, not wrong.
     let late = TickInputs {
@@ -401,7 +386,7 @@ fn late_completions_are_ignored_and_unknown_tickets_refused() {
 /// that tick never runs again; the other runs on.
 #[test]
 fn unprovided_async_externs_complete_next_tick_and_cancel_alone() {
-    use rpl_vm::{Config, State, TickInputs};
+    use rpl_vm::{Config, State};
     let src = "extern async fn go() -> int; extern fn mark(n: int); @Start; @Stop;
         $A { let x = go(); mark(x + 1); }
         $B { let y = go(); mark(y + 2); }
@@ -413,21 +398,11 @@ fn unprovided_async_externs_complete_next_tick_and_cancel_alone() {
         m.event("Start").expect("Start"),
         m.event("Stop").expect("Stop"),
     );
-    let r = vm
-        .tick(&TickInputs {
-            events: vec![(start, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+    let r = vm.tick(&host_event(start)).expect("tick");
     assert!(r.async_calls.is_empty(), "the host provides neither");
     // Both completions arrive before dispatch; $A is quit there, before it
     // runs, and $B goes on with its zero.
-    let r = vm
-        .tick(&TickInputs {
-            events: vec![(stop, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+    let r = vm.tick(&host_event(stop)).expect("tick");
     let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&m)).collect();
     assert!(
         lines
@@ -455,12 +430,7 @@ fn a_completion_of_the_wrong_type_is_refused() {
     l.async_func("walk", &[], Type::Bool);
     let mut vm = Vm::new(verify(module).expect("verifies"), l, Config::default()).expect("links");
     let go = vm.module().event("Go").expect("Go");
-    let r = vm
-        .tick(&TickInputs {
-            events: vec![(go, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+    let r = vm.tick(&host_event(go)).expect("tick");
     let ticket = r.async_calls[0].ticket;
     for wrong in [
         Value::Int(2),
@@ -497,7 +467,7 @@ fn a_completion_of_the_wrong_type_is_refused() {
 /// `tick_stats.skipped`, and they are the lowest in order.
 #[test]
 fn behaviours_the_budget_misses_are_counted_as_skipped() {
-    use rpl_vm::{Config, TickInputs, Vm};
+    use rpl_vm::{Config, Vm};
     let src = "var n: int = 0; @Go;
         $A { loop { n += 1; } } $B { loop { n += 1; } } $C { loop { n += 1; } }
         #@Go { join $A; join $B; join $C; }";
@@ -511,12 +481,7 @@ fn behaviours_the_budget_misses_are_counted_as_skipped() {
     let mut vm = Vm::new(verify(module).expect("verifies"), Linker::new(), config).expect("links");
     let m = vm.module().clone();
     let go = m.event("Go").expect("Go");
-    let r = vm
-        .tick(&TickInputs {
-            events: vec![(go, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+    let r = vm.tick(&host_event(go)).expect("tick");
     // A spends its slice (1000), B the 500 left; C is skipped.
     assert_eq!(r.stats.instructions, 1_500);
     assert_eq!(r.stats.budget_left, 0);
@@ -533,12 +498,7 @@ fn behaviours_the_budget_misses_are_counted_as_skipped() {
         ..Config::default()
     };
     let mut vm = Vm::new(verify(module).expect("verifies"), Linker::new(), config).expect("links");
-    let r = vm
-        .tick(&TickInputs {
-            events: vec![(go, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+    let r = vm.tick(&host_event(go)).expect("tick");
     assert_eq!((r.stats.threads_run, r.stats.skipped), (1, 2));
 }
 
@@ -613,6 +573,14 @@ fn clearing_tick_inputs_empties_them() {
     };
     i.clear();
     assert_eq!(i, TickInputs::default());
+}
+
+/// Inputs that inject event `e`, with no values, and nothing else.
+fn host_event(e: u32) -> rpl_vm::TickInputs {
+    rpl_vm::TickInputs {
+        events: vec![(e, vec![])],
+        ..rpl_vm::TickInputs::default()
+    }
 }
 
 /// A VM for `src` with `config`, every extern allowed to be missing.
@@ -800,12 +768,7 @@ fn log_output_is_metered_per_tick() {
     );
     let m = vm.module().clone();
     let go = m.event("Go").expect("Go");
-    let r = vm
-        .tick(&TickInputs {
-            events: vec![(go, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+    let r = vm.tick(&host_event(go)).expect("tick");
     let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&m)).collect();
     let logged: usize = r
         .records
@@ -837,7 +800,7 @@ fn log_output_is_metered_per_tick() {
 /// `Vm::memory` reports strings and registers.
 #[test]
 fn a_deep_call_gives_its_registers_back_when_the_behaviour_blocks() {
-    use rpl_vm::{Config, TickInputs};
+    use rpl_vm::Config;
     let src = r#"@Go;
         fn deep(n: int, s: string) -> int {
             if n == 0 { return 0; }
@@ -848,11 +811,7 @@ fn a_deep_call_gives_its_registers_back_when_the_behaviour_blocks() {
         #@Go { join $B; }"#;
     let mut vm = sched_vm(src, Config::default());
     let go = vm.module().event("Go").expect("Go");
-    vm.tick(&TickInputs {
-        events: vec![(go, vec![])],
-        ..TickInputs::default()
-    })
-    .expect("tick");
+    vm.tick(&host_event(go)).expect("tick");
     let m = vm.memory();
     assert!(m.registers < 64, "{m:?}");
     // 150 frames held strings of up to 1.5 KB each: all gone.

@@ -92,191 +92,77 @@ fn at_most(
 /// # Errors
 /// The table, list or string that is too big.
 pub fn check(m: &Module) -> Result<(), LimitError> {
-    at_most(
-        "constants",
-        m.consts.len(),
-        MAX_TABLE,
-        Place::Table(Table::Consts, MAX_TABLE),
-    )?;
-    at_most(
-        "functions",
-        m.funcs.len(),
-        MAX_TABLE,
-        Place::Table(Table::Funcs, MAX_TABLE),
-    )?;
-    at_most(
-        "natives",
-        m.natives.len(),
-        MAX_TABLE,
-        Place::Table(Table::Natives, MAX_TABLE),
-    )?;
-    at_most(
-        "externs",
-        m.externs.len(),
-        MAX_TABLE,
-        Place::Table(Table::Externs, MAX_TABLE),
-    )?;
-    at_most(
-        "sensors",
-        m.sensors.len(),
-        MAX_TABLE,
-        Place::Table(Table::Sensors, MAX_TABLE),
-    )?;
-    at_most(
-        "resources",
-        m.resources.len(),
-        MAX_TABLE,
-        Place::Table(Table::Resources, MAX_TABLE),
-    )?;
-    at_most(
-        "globals",
-        m.globals.len(),
-        MAX_TABLE,
-        Place::Table(Table::Globals, MAX_TABLE),
-    )?;
-    at_most(
-        "events",
-        m.events.len(),
-        MAX_TABLE,
-        Place::Table(Table::Events, MAX_TABLE),
-    )?;
-    at_most(
-        "behaviours",
-        m.behaviours.len(),
-        MAX_TABLE,
-        Place::Table(Table::Behaviours, MAX_TABLE),
-    )?;
-    at_most(
-        "rules",
-        m.rules.len(),
-        MAX_TABLE,
-        Place::Table(Table::Rules, MAX_TABLE),
-    )?;
-    at_most(
-        "`when` sites",
-        m.sites as usize,
-        MAX_TABLE,
-        Place::Table(Table::Sites, MAX_TABLE),
-    )?;
+    use Table as T;
+    let tables = [
+        ("constants", m.consts.len(), T::Consts),
+        ("functions", m.funcs.len(), T::Funcs),
+        ("natives", m.natives.len(), T::Natives),
+        ("externs", m.externs.len(), T::Externs),
+        ("sensors", m.sensors.len(), T::Sensors),
+        ("resources", m.resources.len(), T::Resources),
+        ("globals", m.globals.len(), T::Globals),
+        ("events", m.events.len(), T::Events),
+        ("behaviours", m.behaviours.len(), T::Behaviours),
+        ("rules", m.rules.len(), T::Rules),
+        ("`when` sites", m.sites as usize, T::Sites),
+    ];
+    for (what, n, t) in tables {
+        at_most(what, n, MAX_TABLE, Place::Table(t, MAX_TABLE))?;
+    }
+    let name = |n: &str, at| {
+        at_most(
+            format!("bytes in the name `{}`", short(n)),
+            n.len(),
+            MAX_STRING,
+            at,
+        )
+    };
+    let list = |what: String, n, at| at_most(what, n, MAX_LIST, at);
     for (i, c) in m.consts.iter().enumerate() {
         if let Const::Str(s) = c {
-            at_most(
-                format!("bytes in string constant {i}"),
-                s.len(),
-                MAX_STRING,
-                Place::Const(i),
-            )?;
+            let what = format!("bytes in string constant {i}");
+            at_most(what, s.len(), MAX_STRING, Place::Const(i))?;
         }
     }
     for (i, g) in m.globals.iter().enumerate() {
         let at = Place::Global(i);
-        at_most(
-            format!("bytes in the name `{}`", short(&g.name)),
-            g.name.len(),
-            MAX_STRING,
-            at,
-        )?;
+        name(&g.name, at)?;
         if let Const::Str(s) = &g.init {
-            at_most(
-                format!("bytes in the initial value of `{}`", g.name),
-                s.len(),
-                MAX_STRING,
-                at,
-            )?;
+            let what = format!("bytes in the initial value of `{}`", g.name);
+            at_most(what, s.len(), MAX_STRING, at)?;
         }
     }
     for (i, s) in m.sensors.iter().enumerate() {
-        let at = Place::Sensor(i);
-        at_most(
-            format!("bytes in the name `{}`", short(&s.name)),
-            s.name.len(),
-            MAX_STRING,
-            at,
-        )?;
+        name(&s.name, Place::Sensor(i))?;
     }
     for r in &m.resources {
-        let at = Place::Table(Table::Resources, 0);
-        at_most(
-            format!("bytes in the name `{}`", short(r)),
-            r.len(),
-            MAX_STRING,
-            at,
-        )?;
+        name(r, Place::Table(Table::Resources, 0))?;
     }
     for (i, f) in m.funcs.iter().enumerate() {
         let at = Place::Func(i);
-        at_most(
-            format!("bytes in the name `{}`", short(&f.name)),
-            f.name.len(),
-            MAX_STRING,
-            at,
-        )?;
-        let at = Place::Func(i);
-        at_most(
-            format!("parameters of `{}`", f.name),
-            f.params.len(),
-            MAX_LIST,
-            at,
-        )?;
-        at_most(
-            format!("instructions in `{}`", f.name),
-            f.code.len(),
-            MAX_CODE,
-            at,
-        )?;
+        name(&f.name, at)?;
+        list(format!("parameters of `{}`", f.name), f.params.len(), at)?;
+        let what = format!("instructions in `{}`", f.name);
+        at_most(what, f.code.len(), MAX_CODE, at)?;
     }
     for (i, x) in m.externs.iter().enumerate() {
         let at = Place::Extern(i);
-        at_most(
-            format!("bytes in the name `{}`", short(&x.name)),
-            x.name.len(),
-            MAX_STRING,
-            at,
-        )?;
-        at_most(
-            format!("parameters of `{}`", x.name),
-            x.params.len(),
-            MAX_LIST,
-            at,
-        )?;
+        name(&x.name, at)?;
+        list(format!("parameters of `{}`", x.name), x.params.len(), at)?;
     }
     for (i, e) in m.events.iter().enumerate() {
         let at = Place::Event(i);
-        at_most(
-            format!("bytes in the name `{}`", short(&e.name)),
-            e.name.len(),
-            MAX_STRING,
-            at,
-        )?;
-        at_most(
-            format!("values of `@{}`", e.name),
-            e.outputs.len(),
-            MAX_LIST,
-            at,
-        )?;
+        name(&e.name, at)?;
+        list(format!("values of `@{}`", e.name), e.outputs.len(), at)?;
     }
     for (i, b) in m.behaviours.iter().enumerate() {
         let at = Place::Behaviour(i);
-        at_most(
-            format!("bytes in the name `{}`", short(&b.name)),
-            b.name.len(),
-            MAX_STRING,
-            at,
-        )?;
-        at_most(
-            format!("parameters of `${}`", b.name),
-            b.params.len(),
-            MAX_LIST,
-            at,
-        )?;
+        name(&b.name, at)?;
+        list(format!("parameters of `${}`", b.name), b.params.len(), at)?;
     }
     for (i, r) in m.rules.iter().enumerate() {
-        at_most(
-            "handlers in one rule",
-            r.handlers.len(),
-            MAX_TABLE,
-            Place::Rule(i),
-        )?;
+        let at = Place::Rule(i);
+        at_most("handlers in one rule", r.handlers.len(), MAX_TABLE, at)?;
     }
     Ok(())
 }

@@ -8,7 +8,6 @@
 //! starts a new activation.
 
 use super::ids::{ActId, RuleId};
-use std::collections::BTreeSet;
 
 pub struct Activation {
     pub id: ActId,
@@ -33,7 +32,8 @@ pub struct Activations {
     preempting: Vec<bool>,
     /// Live activations of preempting rules, so arbitration never scans the
     /// others.
-    live_preemptors: BTreeSet<RuleId>,
+    /// Sorted by rule.
+    live_preemptors: Vec<RuleId>,
     /// Path buffers of ended activations, reused.
     spare: Vec<Vec<u32>>,
 }
@@ -44,7 +44,7 @@ impl Activations {
             acts: (0..preempting.len()).map(|_| None).collect(),
             next_serial: 1,
             preempting,
-            live_preemptors: BTreeSet::new(),
+            live_preemptors: Vec::new(),
             spare: Vec::new(),
         }
     }
@@ -87,7 +87,9 @@ impl Activations {
         });
         let preempts = self.preempting[r.ix()];
         if preempts {
-            self.live_preemptors.insert(r);
+            if let Err(at) = self.live_preemptors.binary_search(&r) {
+                self.live_preemptors.insert(at, r);
+            }
         }
         (id, preempts)
     }
@@ -101,11 +103,13 @@ impl Activations {
         }
         let a = slot.take()?;
         self.spare.push(a.path);
-        self.live_preemptors.remove(&r);
+        if let Ok(at) = self.live_preemptors.binary_search(&r) {
+            self.live_preemptors.remove(at);
+        }
         Some(self.preempting[r.ix()])
     }
 
-    pub fn live_preemptors(&self) -> &BTreeSet<RuleId> {
+    pub fn live_preemptors(&self) -> &[RuleId] {
         &self.live_preemptors
     }
 

@@ -144,12 +144,11 @@ impl Vm {
     fn blocker(&self, b: BehId) -> Option<Preempt> {
         let l = self.behs[b.ix()].live()?;
         let m = self.module();
-        let preemptors: Vec<RuleId> = self.acts.live_preemptors().iter().copied().collect();
         let view = View {
             m,
             behs: &self.behs,
         };
-        if let Some(rule) = arbitrate::preempted_by(&l.owners, &preemptors, &view) {
+        if let Some(rule) = arbitrate::preempted_by(&l.owners, self.acts.live_preemptors(), &view) {
             return Some(Preempt::Rule(rule));
         }
         m.behaviours[b.ix()].uses.iter().find_map(|&r| {
@@ -369,11 +368,8 @@ impl Vm {
     pub(super) fn arbitrate(&mut self) {
         self.dirty = false;
         let mut claims = std::mem::take(&mut self.scratch.claims);
-        let mut preemptors = std::mem::take(&mut self.scratch.preemptors);
         let mut decisions = std::mem::take(&mut self.scratch.decisions);
         claims.clear();
-        preemptors.clear();
-        preemptors.extend(self.acts.live_preemptors().iter().copied());
         let m = self.inst.program().module();
         for &b in &self.live_behs {
             let Some(l) = self.behs[b.ix()].live() else {
@@ -399,7 +395,7 @@ impl Vm {
         };
         arbitrate::arbitrate(
             &mut claims,
-            &preemptors,
+            self.acts.live_preemptors(),
             &view,
             &mut self.holder,
             &mut decisions,
@@ -418,7 +414,6 @@ impl Vm {
             self.set_hold(b, None, preempted, trigger);
         }
         self.scratch.claims = claims;
-        self.scratch.preemptors = preemptors;
         self.scratch.decisions = decisions;
     }
 }

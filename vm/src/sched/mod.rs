@@ -209,7 +209,6 @@ struct Scratch {
     /// The thread detectors, handlers and hooks run on, reused.
     thread: Option<crate::Thread>,
     claims: Vec<arbitrate::Claim>,
-    preemptors: Vec<RuleId>,
     decisions: Vec<(BehId, Option<behaviour::Preempt>)>,
     /// Threads and owner lists of ended behaviours, for the next join (at
     /// most one per behaviour).

@@ -80,6 +80,7 @@ pub fn header(
             "string_bytes": config.limits.string_bytes,
             "queued_events": config.limits.queued_events,
             "log_bytes": config.limits.log_bytes,
+            "memory_bytes": config.limits.memory_bytes,
             "call_depth": config.limits.call_depth,
         },
         "bounded_budget": config.bounded_budget,
@@ -234,6 +235,9 @@ impl Record {
             // defaults.
             if l.get("log_bytes").is_some() {
                 config.limits.log_bytes = lim("log_bytes")? as usize;
+            }
+            if l.get("memory_bytes").is_some() {
+                config.limits.memory_bytes = lim("memory_bytes")? as usize;
             }
         }
         match h.get("bounded_budget") {

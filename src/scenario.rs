@@ -84,11 +84,13 @@ pub struct RunLimits {
     pub bounded_budget: Option<u64>,
     /// Bytes `log(...)` may write in one tick.
     pub log_bytes: Option<usize>,
+    /// Bytes of strings and registers together.
+    pub memory_bytes: Option<usize>,
 }
 
 impl RunLimits {
     /// The keys of `[limits]`, in the order the docs list them.
-    pub const KEYS: [&'static str; 7] = [
+    pub const KEYS: [&'static str; 8] = [
         "threads",
         "budget",
         "slice",
@@ -96,6 +98,7 @@ impl RunLimits {
         "queued_events",
         "bounded_budget",
         "log_bytes",
+        "memory_bytes",
     ];
 
     /// Sets `key` (one of [`RunLimits::KEYS`]) to `n`.
@@ -108,6 +111,7 @@ impl RunLimits {
             "queued_events" => self.queued_events = Some(n as usize),
             "bounded_budget" => self.bounded_budget = Some(n),
             "log_bytes" => self.log_bytes = Some(n as usize),
+            "memory_bytes" => self.memory_bytes = Some(n as usize),
             _ => return false,
         }
         true
@@ -136,6 +140,9 @@ impl RunLimits {
         if let Some(n) = self.log_bytes {
             config.limits.log_bytes = n;
         }
+        if let Some(n) = self.memory_bytes {
+            config.limits.memory_bytes = n;
+        }
     }
 
     /// The limits of `over` where it gives one, else these (flags over the
@@ -149,6 +156,7 @@ impl RunLimits {
             queued_events: over.queued_events.or(self.queued_events),
             bounded_budget: over.bounded_budget.or(self.bounded_budget),
             log_bytes: over.log_bytes.or(self.log_bytes),
+            memory_bytes: over.memory_bytes.or(self.memory_bytes),
         }
     }
 }

@@ -162,6 +162,9 @@ enum Command {
         /// Bytes `log(...)` may write in one tick (default 65536).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         log_bytes: Option<u64>,
+        /// Bytes of strings and registers together (default 67108864).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        memory_bytes: Option<u64>,
     },
     /// Re-run a record made with `rpl run --record` and check that the
     /// trace is identical.
@@ -234,6 +237,7 @@ pub fn main() -> i32 {
             queued_events,
             bounded_budget,
             log_bytes,
+            memory_bytes,
         } => run::run(run::Args {
             file,
             scenario,
@@ -252,6 +256,7 @@ pub fn main() -> i32 {
                 queued_events: queued_events.map(|n| n as usize),
                 bounded_budget,
                 log_bytes: log_bytes.map(|n| n as usize),
+                memory_bytes: memory_bytes.map(|n| n as usize),
             },
         }),
         Command::Replay { record, program } => run::replay(&record, program.as_deref()),

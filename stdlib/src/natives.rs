@@ -240,14 +240,14 @@ pub fn ends_with(a: &[Value], _: &NativeCx) -> R {
 pub fn upper(a: &[Value], cx: &NativeCx) -> R {
     let s = text(a, 0)?;
     // Upper-casing can grow a string (ß -> SS); check before building it.
-    if cx.meter.used().saturating_add(s.len().saturating_mul(3)) > cx.meter.limit() {
+    if s.len().saturating_mul(3) > cx.meter.room() {
         return Err(NativeFault::StringLimit);
     }
     string(cx, s.to_uppercase())
 }
 pub fn lower(a: &[Value], cx: &NativeCx) -> R {
     let s = text(a, 0)?;
-    if cx.meter.used().saturating_add(s.len().saturating_mul(3)) > cx.meter.limit() {
+    if s.len().saturating_mul(3) > cx.meter.room() {
         return Err(NativeFault::StringLimit);
     }
     string(cx, s.to_lowercase())

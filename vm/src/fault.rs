@@ -13,8 +13,11 @@ pub enum FaultKind {
     Overflow,
     /// More nested calls than the VM's call-depth limit.
     CallDepth,
-    /// A new string would pass the VM's string memory limit.
+    /// A new string would pass the VM's string memory limit, or its
+    /// memory limit.
     StringLimit,
+    /// A call's registers would pass the VM's memory limit.
+    MemoryLimit,
     /// Too many events queued in one tick.
     EventQueueFull,
     /// Too many bytes logged in one tick.
@@ -59,6 +62,9 @@ impl fmt::Display for FaultKind {
             FaultKind::Overflow => f.write_str("integer overflow"),
             FaultKind::CallDepth => f.write_str("call depth limit exceeded"),
             FaultKind::StringLimit => f.write_str("string memory limit exceeded"),
+            FaultKind::MemoryLimit => {
+                f.write_str("memory limit exceeded (registers and strings)")
+            }
             FaultKind::EventQueueFull => f.write_str("too many events emitted in one tick"),
             FaultKind::LogLimit => f.write_str("log output limit for one tick exceeded"),
             FaultKind::BoundedBudget => f.write_str(

@@ -55,7 +55,7 @@ impl Instance {
             .collect();
         let sensors = m.sensors.iter().map(|s| Value::zero(s.ty)).collect();
         let sites = vec![false; m.sites as usize];
-        let meter = StrMeter::new(limits.string_bytes);
+        let meter = StrMeter::with_memory(limits.string_bytes, limits.memory_bytes);
         let natives = program
             .native_ids()
             .iter()
@@ -82,6 +82,11 @@ impl Instance {
     /// Bytes of strings the program has alive.
     pub fn string_bytes(&self) -> usize {
         self.meter.used()
+    }
+
+    /// The VM's memory meter: strings and registers.
+    pub(crate) fn meter(&self) -> &StrMeter {
+        &self.meter
     }
 
     /// Runs `thread` for at most `fuel` instructions.

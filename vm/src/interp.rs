@@ -101,7 +101,19 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         regs,
         frames,
         async_dst,
+        charge,
     } = thread;
+    // A thread made or reset since it last ran brings its registers under
+    // the meter before it runs an instruction.
+    if !charge.set(env.meter, regs.len()) {
+        return match frames.last() {
+            Some(f) => {
+                let func = &module.funcs[f.func as usize];
+                faulted(frames, FaultKind::MemoryLimit, f.func, func, f.pc as usize)
+            }
+            None => Outcome::Finished(None),
+        };
+    }
     'frames: loop {
         let Some(&Frame {
             func: fi,
@@ -451,6 +463,12 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         let nb = base + call_base;
         let need = nb + callee.regs as usize;
         if regs.len() < need {
+            if !charge.set(env.meter, need) {
+                // The call's own instruction is the one that faults (the
+                // saved pc is the one after it).
+                let func = &module.funcs[fi as usize];
+                return faulted(frames, FaultKind::MemoryLimit, fi, func, pc);
+            }
             regs.resize(need, Value::Int(0));
         }
         frames.push(Frame {

@@ -9,6 +9,11 @@ pub struct Limits {
     pub call_depth: u32,
     /// Bytes of strings a program may have alive at once.
     pub string_bytes: usize,
+    /// Bytes the VM's meter may have charged at once: live strings, and
+    /// every thread's registers at 16 bytes a slot (see
+    /// `rpl_bytecode::REGISTER_BYTES`). A call or a string that would pass
+    /// it faults.
+    pub memory_bytes: usize,
     /// Events a tick may queue with `emit`, all threads together.
     pub queued_events: usize,
     /// Bytes a tick may log with `log(...)`, all threads together.
@@ -23,6 +28,7 @@ impl Default for Limits {
         Limits {
             call_depth: 200,
             string_bytes: 1 << 20,
+            memory_bytes: 64 << 20,
             queued_events: 4096,
             log_bytes: 1 << 16,
             threads: 4096,

@@ -4,7 +4,7 @@
 //! instruction and continue exactly there.
 
 use crate::verify::Verified;
-use rpl_bytecode::Value;
+use rpl_bytecode::{StrMeter, Value, REGISTER_BYTES};
 
 /// One activation record.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,6 +23,56 @@ pub struct Thread {
     pub(crate) frames: Vec<Frame>,
     /// Where the result of the async call in flight goes.
     pub(crate) async_dst: Option<u32>,
+    /// The register slots charged to a VM's memory meter.
+    pub(crate) charge: Charge,
+}
+
+/// Register slots a thread has charged to a meter; given back when the
+/// thread shrinks, moves to another meter or is dropped.
+#[derive(Debug, Default)]
+pub(crate) struct Charge {
+    meter: Option<StrMeter>,
+    slots: usize,
+}
+
+impl Charge {
+    /// Brings the charge to `slots` register slots on `meter`, or says
+    /// no (and keeps the old charge) if the meter's limit would be passed.
+    pub(crate) fn set(&mut self, meter: &StrMeter, slots: usize) -> bool {
+        if !self.meter.as_ref().is_some_and(|m| m.same(meter)) {
+            self.release();
+            self.meter = Some(meter.clone());
+        }
+        if slots > self.slots {
+            if !meter.charge((slots - self.slots) * REGISTER_BYTES) {
+                return false;
+            }
+        } else {
+            meter.release((self.slots - slots) * REGISTER_BYTES);
+        }
+        self.slots = slots;
+        true
+    }
+
+    fn release(&mut self) {
+        if let Some(m) = &self.meter {
+            m.release(self.slots * REGISTER_BYTES);
+        }
+        self.slots = 0;
+    }
+}
+
+impl Drop for Charge {
+    fn drop(&mut self) {
+        self.release();
+    }
+}
+
+/// A clone charges nothing until it runs.
+impl Clone for Charge {
+    fn clone(&self) -> Charge {
+        Charge::default()
+    }
 }
 
 /// Why [`crate::run`] returned.
@@ -50,6 +100,7 @@ impl Thread {
             regs: Vec::new(),
             frames: Vec::new(),
             async_dst: None,
+            charge: Charge::default(),
         }
     }
 
@@ -102,7 +153,7 @@ impl Thread {
     /// behind (they keep their values, strings included, alive), and gives
     /// back their memory when it is much more than the frame needs. The
     /// scheduler calls it when a behaviour blocks.
-    pub fn trim(&mut self, program: &Verified) {
+    pub fn trim(&mut self, program: &Verified, meter: &StrMeter) {
         let need = self.frames.last().map_or(0, |f| {
             let regs = program
                 .module()
@@ -122,6 +173,8 @@ impl Thread {
         if self.frames.capacity() > 2 * self.frames.len() + 64 {
             self.frames.shrink_to(self.frames.len());
         }
+        // Shrinking always fits.
+        self.charge.set(meter, self.regs.len());
     }
 
     /// Registers the thread holds.

@@ -817,3 +817,79 @@ fn a_deep_call_gives_its_registers_back_when_the_behaviour_blocks() {
     // 150 frames held strings of up to 1.5 KB each: all gone.
     assert!(m.string_bytes < 1024, "{m:?}");
 }
+
+/// Hostile-input finding 10: one meter holds strings and every thread's
+/// registers, the embedder sets it, and a call past it faults its own
+/// behaviour only. Many behaviours deep in recursion at once (each
+/// preempted mid-call by its slice) used to hold their registers with no
+/// limit.
+#[test]
+fn one_memory_meter_covers_registers_and_strings() {
+    use rpl_vm::{Config, TickInputs};
+    let src = r#"@Go;
+        fn deep(n: int) -> int {
+            if n == 0 { return 0; }
+            let a = n * 2; let b = a + n; let c = b * a;
+            return deep(n - 1) + a + b + c;
+        }
+        $A { let d = deep(190); log("A done"); }
+        $B { let d = deep(190); log("B done"); }
+        $C { let d = deep(190); log("C done"); }
+        $Small { loop { log("ok"); wait 10ms; } }
+        #@Go { join $Small; join $A; join $B; join $C; }"#;
+    let run = |memory_bytes: usize| {
+        let limits = Limits {
+            memory_bytes,
+            ..Limits::default()
+        };
+        let mut vm = sched_vm(
+            src,
+            Config {
+                limits,
+                slice: 50,
+                ..Config::default()
+            },
+        );
+        let m = vm.module().clone();
+        let go = m.event("Go").expect("Go");
+        let mut lines = Vec::new();
+        let mut peak = 0;
+        for t in 0..200 {
+            let r = if t == 0 {
+                vm.tick(&host_event(go))
+            } else {
+                vm.tick(&TickInputs::default())
+            }
+            .expect("tick");
+            lines.extend(r.records.iter().map(|x| x.to_json(&m)));
+            let mem = vm.memory();
+            assert!(mem.charged_bytes <= mem.limit_bytes, "tick {t}: {mem:?}");
+            peak = peak.max(mem.charged_bytes);
+        }
+        (vm, lines, peak)
+    };
+    // Under the default limit all three finish; their peak together is
+    // over 32 KiB of registers.
+    let (vm, lines, peak) = run(Limits::default().memory_bytes);
+    for b in ["A done", "B done", "C done"] {
+        assert!(lines.iter().any(|l| l.contains(b)), "{b} missing");
+    }
+    assert!(peak > 32 << 10, "peak {peak}");
+    assert!(vm.memory().charged_bytes < 4 << 10, "{:?}", vm.memory());
+    // Under 32 KiB, some call faults with the memory limit; $Small logs on.
+    let (vm, lines, peak) = run(32 << 10);
+    assert!(peak <= 32 << 10);
+    let faults: Vec<&String> = lines
+        .iter()
+        .filter(|l| l.contains("memory limit exceeded (registers and strings) in `deep`"))
+        .collect();
+    assert!(!faults.is_empty(), "no memory fault in {} lines", lines.len());
+    let oks = lines.iter().filter(|l| l.contains("\"ok\"")).count();
+    assert!(oks >= 199, "$Small ran on: {oks}");
+    assert!(
+        (0..3).any(|b| vm.state(b) == rpl_vm::State::Faulted),
+        "a deep caller faulted"
+    );
+    // A faulted behaviour gives its registers back.
+    assert!(vm.memory().charged_bytes < 4 << 10, "{:?}", vm.memory());
+}

@@ -26,54 +26,116 @@ pub struct Str(Arc<StrObj>);
 
 struct StrObj {
     text: Box<str>,
-    meter: Option<Arc<AtomicUsize>>,
+    meter: Option<Arc<Counts>>,
 }
 
 impl Drop for StrObj {
     fn drop(&mut self) {
         if let Some(m) = &self.meter {
-            m.fetch_sub(self.text.len(), Ordering::Relaxed);
+            m.strings.fetch_sub(self.text.len(), Ordering::Relaxed);
+            m.total.fetch_sub(self.text.len(), Ordering::Relaxed);
         }
     }
 }
 
-/// Counts the bytes of live strings a VM made, against a limit.
-#[derive(Clone, Debug)]
-pub struct StrMeter {
-    used: Arc<AtomicUsize>,
-    limit: usize,
+/// What a meter has counted: live string bytes, and all charged bytes
+/// (strings and registers).
+#[derive(Debug, Default)]
+struct Counts {
+    strings: AtomicUsize,
+    total: AtomicUsize,
 }
 
+/// The one meter of a VM's memory: the bytes of live strings it made and
+/// the register slots its threads hold (charged at [`REGISTER_BYTES`] each,
+/// on every platform, so that a limit trips at the same point everywhere).
+/// Strings have their own limit inside the whole.
+#[derive(Clone, Debug)]
+pub struct StrMeter {
+    counts: Arc<Counts>,
+    limit: usize,
+    memory_limit: usize,
+}
+
+/// What one register slot is charged, whatever `size_of::<Value>()` is on
+/// the platform.
+pub const REGISTER_BYTES: usize = 16;
+
 impl StrMeter {
+    /// A meter whose strings stay within `limit` bytes and whose whole
+    /// charge stays within the same.
     pub fn new(limit: usize) -> StrMeter {
+        StrMeter::with_memory(limit, limit)
+    }
+
+    /// A meter with a string limit and a limit on everything it charges.
+    pub fn with_memory(string_limit: usize, memory_limit: usize) -> StrMeter {
         StrMeter {
-            used: Arc::new(AtomicUsize::new(0)),
-            limit,
+            counts: Arc::default(),
+            limit: string_limit,
+            memory_limit,
         }
     }
 
     /// Bytes of live strings.
     pub fn used(&self) -> usize {
-        self.used.load(Ordering::Relaxed)
+        self.counts.strings.load(Ordering::Relaxed)
+    }
+
+    /// Bytes charged in all: strings and registers.
+    pub fn total(&self) -> usize {
+        self.counts.total.load(Ordering::Relaxed)
     }
 
     pub fn limit(&self) -> usize {
         self.limit
     }
 
-    /// A new string charged to this meter, or `None` if it would pass the
+    pub fn memory_limit(&self) -> usize {
+        self.memory_limit
+    }
+
+    /// Bytes a new string may still take under both limits.
+    pub fn room(&self) -> usize {
+        let strings = self.limit.saturating_sub(self.used());
+        strings.min(self.memory_limit.saturating_sub(self.total()))
+    }
+
+    /// A new string charged to this meter, or `None` if it would pass a
     /// limit.
     pub fn make(&self, text: impl Into<Box<str>>) -> Option<Str> {
         let text = text.into();
-        let used = self.used.load(Ordering::Relaxed);
-        if used.checked_add(text.len())? > self.limit {
+        if text.len() > self.room() {
             return None;
         }
-        self.used.fetch_add(text.len(), Ordering::Relaxed);
+        self.counts.strings.fetch_add(text.len(), Ordering::Relaxed);
+        self.counts.total.fetch_add(text.len(), Ordering::Relaxed);
         Some(Str(Arc::new(StrObj {
             text,
-            meter: Some(self.used.clone()),
+            meter: Some(self.counts.clone()),
         })))
+    }
+
+    /// Charges `bytes` that are not strings (registers), or refuses if the
+    /// memory limit would be passed.
+    pub fn charge(&self, bytes: usize) -> bool {
+        match self.total().checked_add(bytes) {
+            Some(t) if t <= self.memory_limit => {
+                self.counts.total.fetch_add(bytes, Ordering::Relaxed);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Gives back bytes taken with [`StrMeter::charge`].
+    pub fn release(&self, bytes: usize) {
+        self.counts.total.fetch_sub(bytes, Ordering::Relaxed);
+    }
+
+    /// Whether `other` counts into the same totals.
+    pub fn same(&self, other: &StrMeter) -> bool {
+        Arc::ptr_eq(&self.counts, &other.counts)
     }
 }
 
@@ -241,6 +303,21 @@ mod tests {
         drop(b);
         assert_eq!(m.used(), 0);
         assert!(m.make("0123456789").is_some());
+    }
+
+    #[test]
+    fn registers_and_strings_share_the_memory_limit() {
+        let m = StrMeter::with_memory(100, 40);
+        assert!(m.charge(32));
+        assert_eq!((m.used(), m.total()), (0, 32));
+        assert!(m.make("123456789").is_none(), "32 + 9 > 40");
+        let s = m.make("12345678").unwrap();
+        assert_eq!((m.used(), m.total(), m.room()), (8, 40, 0));
+        assert!(!m.charge(1));
+        m.release(32);
+        drop(s);
+        assert_eq!((m.used(), m.total()), (0, 0));
+        assert!(!m.charge(usize::MAX), "no overflow");
     }
 
     #[test]

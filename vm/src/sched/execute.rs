@@ -85,11 +85,8 @@ impl Vm {
         let mut thread = std::mem::replace(&mut l.thread, Thread::empty());
         self.inst.effects.clear();
         let out = self.inst.run(&mut thread, &mut fuel);
-        if matches!(
-            out,
-            Outcome::Wait(_) | Outcome::WaitTick | Outcome::Async { .. }
-        ) {
-            thread.trim(self.inst.program());
+        if !matches!(out, Outcome::OutOfFuel) {
+            thread.trim(self.inst.program(), self.inst.meter());
         }
         if let Some(l) = self.behs[b.ix()].live_mut() {
             l.thread = thread;

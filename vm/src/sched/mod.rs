@@ -170,8 +170,15 @@ pub struct Counters {
 /// What [`Vm::memory`] reports.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Memory {
+    /// Bytes of live strings the program made.
     pub string_bytes: usize,
+    /// Register slots over all live behaviours' threads.
     pub registers: usize,
+    /// What the meter holds: strings, and every thread's registers
+    /// (handlers' and detectors' too) at `REGISTER_BYTES` a slot.
+    pub charged_bytes: usize,
+    /// The limit on `charged_bytes` (`Limits::memory_bytes`).
+    pub limit_bytes: usize,
 }
 
 /// What a tick writes for the host: records and the calls to act on.
@@ -381,6 +388,8 @@ impl Vm {
                 .filter_map(Beh::live)
                 .map(|l| l.thread.registers())
                 .sum(),
+            charged_bytes: self.inst.meter().total(),
+            limit_bytes: self.inst.meter().memory_limit(),
         }
     }
 

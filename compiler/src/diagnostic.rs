@@ -101,6 +101,7 @@ codes! {
     EmitFault = "E0411", Error, "`emit` of the runtime's `@Fault`";
     DetectorWithoutInputs = "W0420", Warning, "detector with no input sensors";
     FireTwice = "W0421", Warning, "a detector run can reach a second `fire`";
+    OverBoundedBudget = "W0422", Warning, "bounded code may pass the default budget per tick";
     // Priorities.
     PriorityCycle = "E0500", Error, "cycle in rule priorities";
     SelfRelation = "W0501", Warning, "rule names its own event in a relation";
@@ -272,6 +273,21 @@ impl<'a> LineIndex<'a> {
             .map_or(0, |t| t.chars().count())
             + 1;
         (line, col)
+    }
+
+    /// The span of 1-based `line`, without its line break (empty past the
+    /// end).
+    pub fn line_span(&self, line: usize) -> Span {
+        let n = self.source.len();
+        let start = line
+            .checked_sub(1)
+            .and_then(|i| self.starts.get(i))
+            .copied()
+            .unwrap_or(n);
+        let end = self.starts.get(line).map_or(n, |&e| e - 1).max(start);
+        let text = &self.source[start..end];
+        let indent = text.len() - text.trim_start().len();
+        Span::new(start + indent, start + text.trim_end().len().max(indent))
     }
 }
 

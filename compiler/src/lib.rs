@@ -65,7 +65,10 @@ pub fn check_named(source: &str, source_name: &str) -> Checked {
             // the program is refused here, so `rpl check`, `rpl build` and
             // the loader agree (a module that passes would load).
             Ok(m) => match format_limits(&m, &analysis) {
-                Ok(()) => module = Some(m),
+                Ok(()) => {
+                    diagnostics.extend(over_budget(&m, source));
+                    module = Some(m);
+                }
                 Err(d) => diagnostics.push(d),
             },
             Err(errors) => diagnostics.extend(errors),
@@ -119,6 +122,35 @@ fn format_limits(m: &rpl_bytecode::Module, analysis: &sema::Analysis) -> Result<
         ));
     }
     Ok(())
+}
+
+/// `W0422` for each detector, handler or hook whose static bound passes
+/// the default bounded-code budget per tick: if it runs that far, it
+/// faults. Shown at the first line of its code.
+fn over_budget(m: &rpl_bytecode::Module, source: &str) -> Vec<Diagnostic> {
+    use rpl_bytecode::bound::DEFAULT_BOUNDED_BUDGET;
+    use rpl_bytecode::module::FuncKind;
+    let index = diagnostic::LineIndex::new(source);
+    m.funcs
+        .iter()
+        .filter(|f| matches!(f.kind, FuncKind::Detector | FuncKind::Handler | FuncKind::Hook))
+        .filter(|f| u64::from(f.bound) > DEFAULT_BOUNDED_BUDGET)
+        .map(|f| {
+            let span = f
+                .line_at(0)
+                .map(|l| index.line_span(l as usize))
+                .unwrap_or_default();
+            Diagnostic::error(
+                diagnostic::Code::OverBoundedBudget,
+                span,
+                format!(
+                    "`{}` may run {} instructions in one tick, over the default bounded-code budget of {DEFAULT_BOUNDED_BUDGET}: if it does, it faults",
+                    f.name, f.bound
+                ),
+            )
+            .with_help("shorten the work done per event, or raise `bounded_budget` where the tick allows it")
+        })
+        .collect()
 }
 
 /// A compiled module with the warnings its source produced.

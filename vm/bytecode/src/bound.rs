@@ -10,6 +10,11 @@
 use crate::instr::Instr;
 use crate::module::Module;
 
+/// Instructions all bounded code may run in one tick unless the embedder
+/// sets another budget (`Config::bounded_budget`). The compiler warns
+/// (`W0422`) about a detector, handler or hook whose bound passes it.
+pub const DEFAULT_BOUNDED_BUDGET: u64 = 1_000_000;
+
 /// Why a function has no static bound.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum BoundError {

@@ -80,7 +80,7 @@ impl Default for Config {
             start_us: 0,
             slice: 10_000,
             budget: 100_000,
-            bounded_budget: 1_000_000,
+            bounded_budget: rpl_bytecode::bound::DEFAULT_BOUNDED_BUDGET,
             limits: Limits::default(),
             tick_stats: false,
         }

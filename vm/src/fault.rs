@@ -62,9 +62,7 @@ impl fmt::Display for FaultKind {
             FaultKind::Overflow => f.write_str("integer overflow"),
             FaultKind::CallDepth => f.write_str("call depth limit exceeded"),
             FaultKind::StringLimit => f.write_str("string memory limit exceeded"),
-            FaultKind::MemoryLimit => {
-                f.write_str("memory limit exceeded (registers and strings)")
-            }
+            FaultKind::MemoryLimit => f.write_str("memory limit exceeded (registers and strings)"),
             FaultKind::EventQueueFull => f.write_str("too many events emitted in one tick"),
             FaultKind::LogLimit => f.write_str("log output limit for one tick exceeded"),
             FaultKind::BoundedBudget => f.write_str(

@@ -11,6 +11,7 @@ use crate::verify::Verified;
 use crate::Limits;
 use rpl_bytecode::instr::Instr;
 use rpl_bytecode::value::{dur_from_f64, StrMeter};
+use rpl_bytecode::REGISTER_BYTES;
 use rpl_bytecode::{Type, Value};
 use rpl_stdlib::{NativeCx, NativeFn};
 
@@ -105,7 +106,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
     } = thread;
     // A thread made or reset since it last ran brings its registers under
     // the meter before it runs an instruction.
-    if !charge.set(env.meter, regs.len()) {
+    if !charge.set(env.meter, regs.len() * REGISTER_BYTES) {
         return match frames.last() {
             Some(f) => {
                 let func = &module.funcs[f.func as usize];
@@ -463,7 +464,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         let nb = base + call_base;
         let need = nb + callee.regs as usize;
         if regs.len() < need {
-            if !charge.set(env.meter, need) {
+            if !charge.set(env.meter, need * REGISTER_BYTES) {
                 // The call's own instruction is the one that faults (the
                 // saved pc is the one after it).
                 let func = &module.funcs[fi as usize];

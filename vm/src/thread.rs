@@ -4,7 +4,7 @@
 //! instruction and continue exactly there.
 
 use crate::verify::Verified;
-use rpl_bytecode::{StrMeter, Value, REGISTER_BYTES};
+use rpl_bytecode::{Charge, StrMeter, Value, REGISTER_BYTES};
 
 /// One activation record.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,56 +23,8 @@ pub struct Thread {
     pub(crate) frames: Vec<Frame>,
     /// Where the result of the async call in flight goes.
     pub(crate) async_dst: Option<u32>,
-    /// The register slots charged to a VM's memory meter.
+    /// The registers' bytes charged to a VM's memory meter.
     pub(crate) charge: Charge,
-}
-
-/// Register slots a thread has charged to a meter; given back when the
-/// thread shrinks, moves to another meter or is dropped.
-#[derive(Debug, Default)]
-pub(crate) struct Charge {
-    meter: Option<StrMeter>,
-    slots: usize,
-}
-
-impl Charge {
-    /// Brings the charge to `slots` register slots on `meter`, or says
-    /// no (and keeps the old charge) if the meter's limit would be passed.
-    pub(crate) fn set(&mut self, meter: &StrMeter, slots: usize) -> bool {
-        if !self.meter.as_ref().is_some_and(|m| m.same(meter)) {
-            self.release();
-            self.meter = Some(meter.clone());
-        }
-        if slots > self.slots {
-            if !meter.charge((slots - self.slots) * REGISTER_BYTES) {
-                return false;
-            }
-        } else {
-            meter.release((self.slots - slots) * REGISTER_BYTES);
-        }
-        self.slots = slots;
-        true
-    }
-
-    fn release(&mut self) {
-        if let Some(m) = &self.meter {
-            m.release(self.slots * REGISTER_BYTES);
-        }
-        self.slots = 0;
-    }
-}
-
-impl Drop for Charge {
-    fn drop(&mut self) {
-        self.release();
-    }
-}
-
-/// A clone charges nothing until it runs.
-impl Clone for Charge {
-    fn clone(&self) -> Charge {
-        Charge::default()
-    }
 }
 
 /// Why [`crate::run`] returned.
@@ -174,7 +126,7 @@ impl Thread {
             self.frames.shrink_to(self.frames.len());
         }
         // Shrinking always fits.
-        self.charge.set(meter, self.regs.len());
+        self.charge.set(meter, self.regs.len() * REGISTER_BYTES);
     }
 
     /// Registers the thread holds.

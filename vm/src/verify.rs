@@ -151,11 +151,24 @@ fn err(rule: Rule, func: Option<u32>, pc: Option<u32>, detail: impl Into<String>
 /// # Errors
 /// The first broken rule found.
 pub fn verify(module: Module) -> Result<Verified, VerifyError> {
+    verify_counting(module).0
+}
+
+/// [`verify`], and the instructions its type check walked (each
+/// reachable instruction once, plus loop bodies again when their entry
+/// changes): the figure the verifier's near-linear time is tested on.
+pub fn verify_counting(module: Module) -> (Result<Verified, VerifyError>, u64) {
+    let mut steps = 0;
+    let r = verify_inner(module, &mut steps);
+    (r, steps)
+}
+
+fn verify_inner(module: Module, steps: &mut u64) -> Result<Verified, VerifyError> {
     let m = &module;
     check_tables(m)?;
     let natives = resolve_natives(m)?;
     for (i, f) in m.funcs.iter().enumerate() {
-        check_func(m, i as u32, f)?;
+        *steps += check_func(m, i as u32, f)?;
     }
     let bounds = compute_all(m).map_err(|e| match e {
         BoundError::BackwardJump { func, pc }
@@ -472,7 +485,8 @@ fn kind(t: Type) -> K {
     }
 }
 
-fn check_func(m: &Module, fi: u32, f: &Func) -> Result<(), VerifyError> {
+/// Checks one function; returns the instructions its type check walked.
+fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
     let regs = f.regs as usize;
     if regs > 256 || regs < f.params.len() || regs == 0 {
         return Err(err(
@@ -581,216 +595,369 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<(), VerifyError> {
 
 /// Dataflow over the control-flow graph: every register read holds the
 /// kind the instruction needs, on every path.
-fn check_types(m: &Module, fi: u32, f: &Func) -> Result<(), VerifyError> {
-    let regs = f.regs as usize;
-    let n = f.code.len();
-    let mut states: Vec<Option<Vec<K>>> = vec![None; n];
-    let mut entry = vec![K::Bad; regs];
-    for (i, t) in f.params.iter().enumerate() {
-        entry[i] = kind(*t);
+/// What a frame's registers hold, as three one-hot bitsets (a register is
+/// `Int`, `Float` or `Str` if its bit is set in that set, `Bad` if in none).
+/// Meeting two paths is a bitwise AND, so a merge costs 12 words, not one
+/// comparison per register.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Kinds {
+    int: [u64; 4],
+    float: [u64; 4],
+    str: [u64; 4],
+}
+
+impl Kinds {
+    const BAD: Kinds = Kinds {
+        int: [0; 4],
+        float: [0; 4],
+        str: [0; 4],
+    };
+
+    fn get(&self, r: u8) -> K {
+        let (w, b) = ((r / 64) as usize, 1u64 << (r % 64));
+        if self.int[w] & b != 0 {
+            K::Int
+        } else if self.float[w] & b != 0 {
+            K::Float
+        } else if self.str[w] & b != 0 {
+            K::Str
+        } else {
+            K::Bad
+        }
     }
+
+    fn set(&mut self, r: u8, k: K) {
+        let (w, b) = ((r / 64) as usize, 1u64 << (r % 64));
+        self.int[w] &= !b;
+        self.float[w] &= !b;
+        self.str[w] &= !b;
+        match k {
+            K::Int => self.int[w] |= b,
+            K::Float => self.float[w] |= b,
+            K::Str => self.str[w] |= b,
+            K::Bad => {}
+        }
+    }
+
+    /// Every register from `base` up becomes `Bad`.
+    fn clobber_from(&mut self, base: u8) {
+        for w in 0..4 {
+            let lo = w as u32 * 64;
+            let keep = match u32::from(base).checked_sub(lo) {
+                None => 0,
+                Some(n) if n >= 64 => u64::MAX,
+                Some(n) => (1u64 << n) - 1,
+            };
+            self.int[w] &= keep;
+            self.float[w] &= keep;
+            self.str[w] &= keep;
+        }
+    }
+
+    /// Meets `other` into `self`; whether anything changed.
+    fn meet(&mut self, other: &Kinds) -> bool {
+        let old = *self;
+        for w in 0..4 {
+            self.int[w] &= other.int[w];
+            self.float[w] &= other.float[w];
+            self.str[w] &= other.str[w];
+        }
+        *self != old
+    }
+}
+
+/// The operand-type dataflow (rule `OperandType`) over the function's basic
+/// blocks, taken in reverse postorder so that straight-line code and
+/// diamonds are walked once; only a loop's blocks are walked again, when
+/// its back edge changes what their entry holds. Returns the instructions
+/// walked.
+fn check_types(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let code = &f.code[..];
+    let n = code.len();
+    let target = |pc: usize, off: i32| (pc as i64 + 1 + i64::from(off)) as usize;
+    // Blocks start at 0, at every jump target, and after every jump or
+    // terminator (the ranges and targets were checked before).
+    let mut leader = vec![false; n];
+    leader[0] = true;
+    for (pc, ins) in code.iter().enumerate() {
+        if let Some(off) = ins.jump_offset() {
+            leader[target(pc, off)] = true;
+        }
+        if (ins.jump_offset().is_some() || ins.is_terminator()) && pc + 1 < n {
+            leader[pc + 1] = true;
+        }
+    }
+    let starts: Vec<usize> = (0..n).filter(|&pc| leader[pc]).collect();
+    drop(leader);
+    let block_at = |pc: usize| starts.partition_point(|&s| s <= pc) - 1;
+    let end_of = |b: usize| starts.get(b + 1).copied().unwrap_or(n);
+    let succs = |b: usize| {
+        let last = end_of(b) - 1;
+        let ins = code[last];
+        let fall = (!ins.is_terminator() && last + 1 < n).then_some(b + 1);
+        let jump = ins.jump_offset().map(|off| block_at(target(last, off)));
+        fall.into_iter().chain(jump)
+    };
+    // Reverse postorder by an iterative depth-first walk.
+    let nb = starts.len();
+    let mut order = vec![u32::MAX; nb];
+    let mut post = Vec::with_capacity(nb);
+    let mut seen = vec![false; nb];
+    let mut stack: Vec<(usize, bool)> = vec![(0, false)];
+    while let Some((b, done)) = stack.pop() {
+        if done {
+            post.push(b);
+            continue;
+        }
+        if seen[b] {
+            continue;
+        }
+        seen[b] = true;
+        stack.push((b, true));
+        for t in succs(b) {
+            if !seen[t] {
+                stack.push((t, false));
+            }
+        }
+    }
+    for (i, &b) in post.iter().rev().enumerate() {
+        order[b] = i as u32;
+    }
+    let by_order: Vec<usize> = post.iter().rev().copied().collect();
+
+    let mut entry = Kinds::BAD;
+    for (i, t) in f.params.iter().enumerate() {
+        entry.set(i as u8, kind(*t));
+    }
+    let mut states: Vec<Option<Kinds>> = vec![None; nb];
     states[0] = Some(entry);
-    let mut work = vec![0usize];
-    while let Some(pc) = work.pop() {
-        let Some(mut s) = states[pc].clone() else {
+    let mut queued = vec![false; nb];
+    let mut work = BinaryHeap::from([Reverse(0u32)]);
+    queued[0] = true;
+    let mut steps = 0u64;
+    while let Some(Reverse(o)) = work.pop() {
+        let b = by_order[o as usize];
+        queued[b] = false;
+        let Some(mut s) = states[b] else {
             continue;
         };
-        let ins = f.code[pc];
-        let at = |detail: String| err(Rule::OperandType, Some(fi), Some(pc as u32), detail);
-        let need = |s: &[K], r: u8, k: K| -> Result<(), VerifyError> {
-            if s[r as usize] == k && k != K::Bad {
-                Ok(())
-            } else {
-                Err(at(format!(
-                    "{} reads r{r} as {k:?} but it holds {:?}",
-                    ins.name(),
-                    s[r as usize]
-                )))
-            }
-        };
-        let need_window = |s: &[K], base: u8, types: &[Type]| -> Result<(), VerifyError> {
-            for (i, t) in types.iter().enumerate() {
-                need(s, base + i as u8, kind(*t))?;
-            }
-            Ok(())
-        };
-        use Instr::*;
-        match ins {
-            Move { dst, src } => {
-                if s[src.0 as usize] == K::Bad {
-                    return Err(at(format!("Move reads r{} before it is written", src.0)));
-                }
-                s[dst.0 as usize] = s[src.0 as usize];
-            }
-            LoadK { dst, k } => {
-                s[dst.0 as usize] = match m.consts[k.0 as usize] {
-                    Const::Int(_) => K::Int,
-                    Const::Float(_) => K::Float,
-                    Const::Str(_) => K::Str,
-                }
-            }
-            LoadI { dst, .. } => s[dst.0 as usize] = K::Int,
-            GetGlobal { dst, g } => s[dst.0 as usize] = kind(m.globals[g.0 as usize].ty),
-            SetGlobal { src, g } => need(&s, src.0, kind(m.globals[g.0 as usize].ty))?,
-            GetSensor { dst, s: x } => s[dst.0 as usize] = kind(m.sensors[x.0 as usize].ty),
-            AddI { dst, a, b }
-            | SubI { dst, a, b }
-            | MulI { dst, a, b }
-            | DivI { dst, a, b }
-            | RemI { dst, a, b }
-            | EqI { dst, a, b }
-            | NeI { dst, a, b }
-            | LtI { dst, a, b }
-            | LeI { dst, a, b } => {
-                need(&s, a.0, K::Int)?;
-                need(&s, b.0, K::Int)?;
-                s[dst.0 as usize] = K::Int;
-            }
-            NegI { dst, a } | AddImm { dst, a, .. } | Not { dst, a } => {
-                need(&s, a.0, K::Int)?;
-                s[dst.0 as usize] = K::Int;
-            }
-            AddF { dst, a, b }
-            | SubF { dst, a, b }
-            | MulF { dst, a, b }
-            | DivF { dst, a, b }
-            | RemF { dst, a, b } => {
-                need(&s, a.0, K::Float)?;
-                need(&s, b.0, K::Float)?;
-                s[dst.0 as usize] = K::Float;
-            }
-            EqF { dst, a, b } | NeF { dst, a, b } | LtF { dst, a, b } | LeF { dst, a, b } => {
-                need(&s, a.0, K::Float)?;
-                need(&s, b.0, K::Float)?;
-                s[dst.0 as usize] = K::Int;
-            }
-            NegF { dst, a } => {
-                need(&s, a.0, K::Float)?;
-                s[dst.0 as usize] = K::Float;
-            }
-            MulDF { dst, a, b } | DivDF { dst, a, b } => {
-                need(&s, a.0, K::Int)?;
-                need(&s, b.0, K::Float)?;
-                s[dst.0 as usize] = K::Int;
-            }
-            DivDD { dst, a, b } => {
-                need(&s, a.0, K::Int)?;
-                need(&s, b.0, K::Int)?;
-                s[dst.0 as usize] = K::Float;
-            }
-            Concat { dst, a, b } => {
-                need(&s, a.0, K::Str)?;
-                need(&s, b.0, K::Str)?;
-                s[dst.0 as usize] = K::Str;
-            }
-            EqS { dst, a, b } | NeS { dst, a, b } | LtS { dst, a, b } | LeS { dst, a, b } => {
-                need(&s, a.0, K::Str)?;
-                need(&s, b.0, K::Str)?;
-                s[dst.0 as usize] = K::Int;
-            }
-            Jmp { .. }
-            | RetNone {}
-            | WaitTick {}
-            | Suspend { .. }
-            | Resume { .. }
-            | Quit { .. } => {}
-            JmpIf { cond, .. } | JmpIfNot { cond, .. } => need(&s, cond.0, K::Int)?,
-            JmpLtI { a, b, .. } => {
-                need(&s, a.0, K::Int)?;
-                need(&s, b.0, K::Int)?;
-            }
-            ForLoop { i, n, .. } => {
-                need(&s, i.0, K::Int)?;
-                need(&s, n.0, K::Int)?;
-            }
-            Ret { src } => {
-                if f.ret == Type::Unit {
-                    return Err(at(
-                        "Ret with a value in a function that returns nothing".into()
-                    ));
-                }
-                need(&s, src.0, kind(f.ret))?;
-            }
-            Call { f: c, base } => {
-                let callee = &m.funcs[c.0 as usize];
-                if !matches!(callee.kind, FuncKind::Plain { .. }) {
-                    return Err(err(
-                        Rule::Placement,
-                        Some(fi),
-                        Some(pc as u32),
-                        "Call of a function that is not a plain function",
-                    ));
-                }
-                need_window(&s, base.0, &callee.params)?;
-                // The callee's frame overwrites everything from `base` up.
-                for k in s.iter_mut().skip(base.0 as usize) {
-                    *k = K::Bad;
-                }
-                if callee.ret != Type::Unit {
-                    s[base.0 as usize] = kind(callee.ret);
-                }
-            }
-            CallNative { n, base } => {
-                let imp = &m.natives[n.0 as usize];
-                need_window(&s, base.0, &imp.params)?;
-                if imp.ret != Type::Unit {
-                    s[base.0 as usize] = kind(imp.ret);
-                }
-            }
-            CallExtern { x, base } | CallAsync { x, base } => {
-                let def = &m.externs[x.0 as usize];
-                need_window(&s, base.0, &def.params)?;
-                if def.ret != Type::Unit {
-                    s[base.0 as usize] = kind(def.ret);
-                }
-            }
-            Log { base, count } => {
-                for i in 0..count.0 {
-                    need(&s, base.0 + i, K::Str)?;
-                }
-            }
-            Wait { d } => need(&s, d.0, K::Int)?,
-            Emit { e, base } | Fire { e, base } => {
-                let types: Vec<Type> = m.events[e.0 as usize].outputs.iter().map(|o| o.1).collect();
-                need_window(&s, base.0, &types)?;
-            }
-            Edge { r, .. } => need(&s, r.0, K::Int)?,
-            Join { b, base } | Restart { b, base } => {
-                let types: Vec<Type> = m.behaviours[b.0 as usize]
-                    .params
-                    .iter()
-                    .map(|p| p.1)
-                    .collect();
-                need_window(&s, base.0, &types)?;
-            }
+        for pc in starts[b]..end_of(b) {
+            steps += 1;
+            transfer(m, fi, f, pc, &mut s)?;
         }
-        let mut succ = Vec::with_capacity(2);
-        if !ins.is_terminator() {
-            succ.push(pc + 1);
-        }
-        if let Some(off) = ins.jump_offset() {
-            succ.push((pc as i64 + 1 + off as i64) as usize);
-        }
-        for t in succ {
-            match &mut states[t] {
+        for t in succs(b) {
+            let changed = match &mut states[t] {
                 slot @ None => {
-                    *slot = Some(s.clone());
-                    work.push(t);
+                    *slot = Some(s);
+                    true
                 }
-                Some(old) => {
-                    let mut changed = false;
-                    for (o, k) in old.iter_mut().zip(&s) {
-                        if *o != *k && *o != K::Bad {
-                            *o = K::Bad;
-                            changed = true;
-                        }
-                    }
-                    if changed {
-                        work.push(t);
-                    }
-                }
+                Some(old) => old.meet(&s),
+            };
+            if changed && !queued[t] {
+                queued[t] = true;
+                work.push(Reverse(order[t]));
             }
+        }
+    }
+    Ok(steps)
+}
+
+/// What instruction `pc` needs of the registers and does to them.
+fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(), VerifyError> {
+    let ins = f.code[pc];
+    let at = |detail: String| err(Rule::OperandType, Some(fi), Some(pc as u32), detail);
+    let need = |s: &Kinds, r: u8, k: K| -> Result<(), VerifyError> {
+        if s.get(r) == k && k != K::Bad {
+            Ok(())
+        } else {
+            Err(at(format!(
+                "{} reads r{r} as {k:?} but it holds {:?}",
+                ins.name(),
+                s.get(r)
+            )))
+        }
+    };
+    let need_window = |s: &Kinds, base: u8, types: &[Type]| -> Result<(), VerifyError> {
+        for (i, t) in types.iter().enumerate() {
+            need(s, base + i as u8, kind(*t))?;
+        }
+        Ok(())
+    };
+    use Instr::*;
+    match ins {
+        Move { dst, src } => {
+            if s.get(src.0) == K::Bad {
+                return Err(at(format!("Move reads r{} before it is written", src.0)));
+            }
+            s.set(dst.0, s.get(src.0));
+        }
+        LoadK { dst, k } => {
+            let k = match m.consts[k.0 as usize] {
+                Const::Int(_) => K::Int,
+                Const::Float(_) => K::Float,
+                Const::Str(_) => K::Str,
+            };
+            s.set(dst.0, k);
+        }
+        LoadI { dst, .. } => s.set(dst.0, K::Int),
+        GetGlobal { dst, g } => s.set(dst.0, kind(m.globals[g.0 as usize].ty)),
+        SetGlobal { src, g } => need(s, src.0, kind(m.globals[g.0 as usize].ty))?,
+        GetSensor { dst, s: x } => s.set(dst.0, kind(m.sensors[x.0 as usize].ty)),
+        AddI { dst, a, b }
+        | SubI { dst, a, b }
+        | MulI { dst, a, b }
+        | DivI { dst, a, b }
+        | RemI { dst, a, b }
+        | EqI { dst, a, b }
+        | NeI { dst, a, b }
+        | LtI { dst, a, b }
+        | LeI { dst, a, b } => {
+            need(s, a.0, K::Int)?;
+            need(s, b.0, K::Int)?;
+            s.set(dst.0, K::Int);
+        }
+        NegI { dst, a } | AddImm { dst, a, .. } | Not { dst, a } => {
+            need(s, a.0, K::Int)?;
+            s.set(dst.0, K::Int);
+        }
+        AddF { dst, a, b }
+        | SubF { dst, a, b }
+        | MulF { dst, a, b }
+        | DivF { dst, a, b }
+        | RemF { dst, a, b } => {
+            need(s, a.0, K::Float)?;
+            need(s, b.0, K::Float)?;
+            s.set(dst.0, K::Float);
+        }
+        EqF { dst, a, b } | NeF { dst, a, b } | LtF { dst, a, b } | LeF { dst, a, b } => {
+            need(s, a.0, K::Float)?;
+            need(s, b.0, K::Float)?;
+            s.set(dst.0, K::Int);
+        }
+        NegF { dst, a } => {
+            need(s, a.0, K::Float)?;
+            s.set(dst.0, K::Float);
+        }
+        MulDF { dst, a, b } | DivDF { dst, a, b } => {
+            need(s, a.0, K::Int)?;
+            need(s, b.0, K::Float)?;
+            s.set(dst.0, K::Int);
+        }
+        DivDD { dst, a, b } => {
+            need(s, a.0, K::Int)?;
+            need(s, b.0, K::Int)?;
+            s.set(dst.0, K::Float);
+        }
+        Concat { dst, a, b } => {
+            need(s, a.0, K::Str)?;
+            need(s, b.0, K::Str)?;
+            s.set(dst.0, K::Str);
+        }
+        EqS { dst, a, b } | NeS { dst, a, b } | LtS { dst, a, b } | LeS { dst, a, b } => {
+            need(s, a.0, K::Str)?;
+            need(s, b.0, K::Str)?;
+            s.set(dst.0, K::Int);
+        }
+        Jmp { .. } | RetNone {} | WaitTick {} | Suspend { .. } | Resume { .. } | Quit { .. } => {}
+        JmpIf { cond, .. } | JmpIfNot { cond, .. } => need(s, cond.0, K::Int)?,
+        JmpLtI { a, b, .. } => {
+            need(s, a.0, K::Int)?;
+            need(s, b.0, K::Int)?;
+        }
+        ForLoop { i, n, .. } => {
+            need(s, i.0, K::Int)?;
+            need(s, n.0, K::Int)?;
+        }
+        Ret { src } => {
+            if f.ret == Type::Unit {
+                return Err(at(
+                    "Ret with a value in a function that returns nothing".into()
+                ));
+            }
+            need(s, src.0, kind(f.ret))?;
+        }
+        Call { f: c, base } => {
+            let callee = &m.funcs[c.0 as usize];
+            if !matches!(callee.kind, FuncKind::Plain { .. }) {
+                return Err(err(
+                    Rule::Placement,
+                    Some(fi),
+                    Some(pc as u32),
+                    "Call of a function that is not a plain function",
+                ));
+            }
+            need_window(s, base.0, &callee.params)?;
+            // The callee's frame overwrites everything from `base` up.
+            s.clobber_from(base.0);
+            if callee.ret != Type::Unit {
+                s.set(base.0, kind(callee.ret));
+            }
+        }
+        CallNative { n, base } => {
+            let imp = &m.natives[n.0 as usize];
+            need_window(s, base.0, &imp.params)?;
+            if imp.ret != Type::Unit {
+                s.set(base.0, kind(imp.ret));
+            }
+        }
+        CallExtern { x, base } | CallAsync { x, base } => {
+            let def = &m.externs[x.0 as usize];
+            need_window(s, base.0, &def.params)?;
+            if def.ret != Type::Unit {
+                s.set(base.0, kind(def.ret));
+            }
+        }
+        Log { base, count } => {
+            for i in 0..count.0 {
+                need(s, base.0 + i, K::Str)?;
+            }
+        }
+        Wait { d } => need(s, d.0, K::Int)?,
+        Emit { e, base } | Fire { e, base } => {
+            let types: Vec<Type> = m.events[e.0 as usize].outputs.iter().map(|o| o.1).collect();
+            need_window(s, base.0, &types)?;
+        }
+        Edge { r, .. } => need(s, r.0, K::Int)?,
+        Join { b, base } | Restart { b, base } => {
+            let types: Vec<Type> = m.behaviours[b.0 as usize]
+                .params
+                .iter()
+                .map(|p| p.1)
+                .collect();
+            need_window(s, base.0, &types)?;
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Kinds, K};
+
+    #[test]
+    fn kinds_set_get_meet_and_clobber() {
+        let mut a = Kinds::BAD;
+        for r in 0..=255u8 {
+            a.set(r, [K::Int, K::Float, K::Str][r as usize % 3]);
+        }
+        for r in 0..=255u8 {
+            assert_eq!(a.get(r), [K::Int, K::Float, K::Str][r as usize % 3]);
+        }
+        let mut b = a;
+        b.set(64, K::Str);
+        assert!(!b.clone().meet(&b), "meeting itself changes nothing");
+        assert!(b.meet(&a), "r64 differs");
+        assert_eq!(b.get(64), K::Bad);
+        assert_eq!(b.get(63), a.get(63));
+        for base in [0u8, 1, 63, 64, 65, 128, 255] {
+            let mut c = a;
+            c.clobber_from(base);
+            for r in 0..=255u8 {
+                let want = if r >= base { K::Bad } else { a.get(r) };
+                assert_eq!(c.get(r), want, "base {base} r{r}");
+            }
+        }
+    }
 }

@@ -883,7 +883,11 @@ fn one_memory_meter_covers_registers_and_strings() {
         .iter()
         .filter(|l| l.contains("memory limit exceeded (registers and strings) in `deep`"))
         .collect();
-    assert!(!faults.is_empty(), "no memory fault in {} lines", lines.len());
+    assert!(
+        !faults.is_empty(),
+        "no memory fault in {} lines",
+        lines.len()
+    );
     let oks = lines.iter().filter(|l| l.contains("\"ok\"")).count();
     assert!(oks >= 199, "$Small ran on: {oks}");
     assert!(

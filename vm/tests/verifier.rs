@@ -1115,3 +1115,95 @@ fn the_work_limit_is_inclusive() {
     m.funcs[0].code.insert(0, first);
     assert_eq!(rule_of(m), Rule::TooLarge);
 }
+
+/// Hostile-input finding 6: 255 diamonds, each making one register `Bad`
+/// on one branch, ahead of a 64,000-instruction tail. The type check used
+/// to walk paths depth first with a state per instruction, so it re-walked
+/// the tail once per diamond and copied the whole register file at every
+/// step: 4.6 s for this one function in a release build, 37 s for a
+/// crafted 2.6 MB module of such functions.
+fn diamonds_then_a_tail(tail: usize) -> Module {
+    let mut code = Vec::new();
+    for i in 0..=255u8 {
+        code.push(Instr::LoadI {
+            dst: r(i),
+            imm: Imm16(0),
+        });
+    }
+    for i in 1..=255u8 {
+        code.push(Instr::JmpIf {
+            cond: r(0),
+            off: Jump(1),
+        });
+        code.push(Instr::LoadK {
+            dst: r(i),
+            k: ConstIdx(1),
+        });
+    }
+    for _ in 0..tail {
+        code.push(Instr::AddImm {
+            dst: r(0),
+            a: r(0),
+            imm: Imm8(1),
+        });
+    }
+    code.push(Instr::Ret { src: r(0) });
+    let mut m = plain(code);
+    m.funcs[0].regs = 256;
+    m
+}
+
+#[test]
+fn the_type_check_walks_straight_code_and_diamonds_once() {
+    let m = diamonds_then_a_tail(64_000);
+    let n: u64 = m.funcs.iter().map(|f| f.code.len() as u64).sum();
+    let (result, steps) = rpl_vm::verify::verify_counting(m);
+    assert!(result.is_ok(), "{:?}", result.err());
+    assert_eq!(steps, n, "{steps} steps for {n} instructions");
+    // And the merges still see what each diamond did: reading a register
+    // that one branch made a float is refused.
+    let mut m = diamonds_then_a_tail(10);
+    let last = m.funcs[0].code.len() - 1;
+    m.funcs[0].code.insert(
+        last,
+        Instr::AddImm {
+            dst: r(0),
+            a: r(7),
+            imm: Imm8(1),
+        },
+    );
+    assert_eq!(rule_of(m), Rule::OperandType);
+}
+
+/// Loops are walked again only while their entry changes; compiled
+/// programs stay within a small multiple of their size.
+#[test]
+fn the_type_check_of_compiled_programs_is_near_linear() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut checked = 0;
+    for dir in ["examples", "tests/programs", "spec/conformance"] {
+        let Ok(entries) = std::fs::read_dir(root.join(dir)) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.extension().is_none_or(|x| x != "rpl") {
+                continue;
+            }
+            let src = std::fs::read_to_string(&p).expect("readable");
+            let Ok(c) = rpl_compiler::compile(&src, "x.rpl") else {
+                continue;
+            };
+            let n: u64 = c.module.funcs.iter().map(|f| f.code.len() as u64).sum();
+            let (r, steps) = rpl_vm::verify::verify_counting(c.module);
+            assert!(r.is_ok(), "{}", p.display());
+            assert!(
+                steps <= 3 * n,
+                "{}: {steps} steps for {n} instructions",
+                p.display()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "only {checked} programs found");
+}

@@ -158,7 +158,7 @@ macro_rules! for_each_op {
             0x55 Ret { src: Reg } "return R[src] to the caller's R[base]";
             0x56 RetNone {} "return nothing";
             // ---- calls: arguments in R[base..], the result in R[base]
-            0x60 Call { f: FuncIdx, base: Reg } "call function f with its arguments in R[base..]; its result goes to R[base]";
+            0x60 Call { f: FuncIdx, base: Reg } "call function f with its arguments in R[base..]; its result goes to R[base]; fault past the call-depth limit, or if the callee's frame would pass the VM's memory limit";
             0x61 CallNative { n: NativeIdx, base: Reg } "call native n on R[base..]; result in R[base]";
             0x62 CallExtern { x: ExternIdx, base: Reg } "call host extern x on R[base..]; result in R[base]";
             0x63 CallAsync { x: ExternIdx, base: Reg } "start async extern x on R[base..] and block until the host completes it; result in R[base]";

@@ -22,4 +22,4 @@ pub use encode::encode;
 pub use instr::Instr;
 pub use module::Module;
 pub use types::Type;
-pub use value::{Str, StrMeter, Value, REGISTER_BYTES};
+pub use value::{Charge, Str, StrMeter, Value, REGISTER_BYTES};

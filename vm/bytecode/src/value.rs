@@ -132,10 +132,62 @@ impl StrMeter {
     pub fn release(&self, bytes: usize) {
         self.counts.total.fetch_sub(bytes, Ordering::Relaxed);
     }
+}
 
-    /// Whether `other` counts into the same totals.
-    pub fn same(&self, other: &StrMeter) -> bool {
-        Arc::ptr_eq(&self.counts, &other.counts)
+/// Bytes one owner (a thread's registers) has charged to a meter; given
+/// back when it shrinks, moves to another meter or is dropped. A clone
+/// charges nothing until it is set.
+#[derive(Debug, Default)]
+pub struct Charge {
+    counts: Option<Arc<Counts>>,
+    bytes: usize,
+}
+
+impl Charge {
+    /// Brings the charge to `bytes` on `meter`, or says no (and keeps the
+    /// old charge) if the meter's limit would be passed.
+    pub fn set(&mut self, meter: &StrMeter, bytes: usize) -> bool {
+        if !self
+            .counts
+            .as_ref()
+            .is_some_and(|c| Arc::ptr_eq(c, &meter.counts))
+        {
+            self.release();
+            self.counts = Some(meter.counts.clone());
+        }
+        if bytes > self.bytes {
+            if !meter.charge(bytes - self.bytes) {
+                return false;
+            }
+        } else {
+            meter.release(self.bytes - bytes);
+        }
+        self.bytes = bytes;
+        true
+    }
+
+    /// What is charged now.
+    pub fn bytes(&self) -> usize {
+        self.bytes
+    }
+
+    fn release(&mut self) {
+        if let Some(c) = &self.counts {
+            c.total.fetch_sub(self.bytes, Ordering::Relaxed);
+        }
+        self.bytes = 0;
+    }
+}
+
+impl Drop for Charge {
+    fn drop(&mut self) {
+        self.release();
+    }
+}
+
+impl Clone for Charge {
+    fn clone(&self) -> Charge {
+        Charge::default()
     }
 }
 
@@ -318,6 +370,24 @@ mod tests {
         drop(s);
         assert_eq!((m.used(), m.total()), (0, 0));
         assert!(!m.charge(usize::MAX), "no overflow");
+    }
+
+    #[test]
+    fn a_charge_follows_its_owner() {
+        let m = StrMeter::with_memory(0, 100);
+        let mut c = Charge::default();
+        assert!(c.set(&m, 60));
+        assert!(!c.set(&m, 101), "past the limit");
+        assert_eq!((c.bytes(), m.total()), (60, 60), "the old charge stays");
+        let d = c.clone();
+        assert_eq!((d.bytes(), m.total()), (0, 60), "a clone charges nothing");
+        assert!(c.set(&m, 10));
+        assert_eq!(m.total(), 10);
+        let other = StrMeter::with_memory(0, 100);
+        assert!(c.set(&other, 30));
+        assert_eq!((m.total(), other.total()), (0, 30), "moved");
+        drop(c);
+        assert_eq!(other.total(), 0, "dropped");
     }
 
     #[test]

@@ -126,6 +126,58 @@ pub fn out_line(tick: u64, record_json: &str) -> String {
     json!({ "kind": "out", "tick": tick, "record": record_json }).to_string()
 }
 
+/// Writes the record of a scenario run as it goes: the header, then per
+/// tick its inputs, its trace records and the marks, then the end line.
+/// The CLI's `--record` and the fuzzer's record round trip both use it.
+pub struct Recorder<W: std::io::Write> {
+    w: W,
+    records: u64,
+}
+
+impl<W: std::io::Write> Recorder<W> {
+    /// Writes the header of `runner`'s run of `program` (a name).
+    ///
+    /// # Errors
+    /// The writer's.
+    pub fn start(mut w: W, program: &str, runner: &crate::runner::Runner) -> std::io::Result<Self> {
+        let h = header(program, runner.vm.config(), runner.ticks(), &runner.scripted);
+        writeln!(w, "{h}")?;
+        Ok(Recorder { w, records: 0 })
+    }
+
+    /// Writes the tick `runner` has just run.
+    ///
+    /// # Errors
+    /// The writer's.
+    pub fn tick(&mut self, runner: &crate::runner::Runner) -> std::io::Result<()> {
+        let report = runner.vm.last_report();
+        let tick = report.tick;
+        if let Some(line) = inputs_line(tick, &runner.last_inputs, &runner.sync_results()) {
+            writeln!(self.w, "{line}")?;
+        }
+        let module = runner.vm.module();
+        for r in report.records {
+            writeln!(self.w, "{}", out_line(tick, &r.to_json(module)))?;
+            self.records += 1;
+        }
+        let next = tick + 1;
+        if next % MARK_EVERY == 0 {
+            writeln!(self.w, "{}", mark_line(next))?;
+        }
+        Ok(())
+    }
+
+    /// Writes the end line, after `ticks` ticks, and gives the writer back.
+    ///
+    /// # Errors
+    /// The writer's.
+    pub fn finish(mut self, ticks: u64) -> std::io::Result<W> {
+        writeln!(self.w, "{}", end_line(ticks, self.records))?;
+        self.w.flush()?;
+        Ok(self.w)
+    }
+}
+
 /// A record read back.
 pub struct Record {
     pub program: String,

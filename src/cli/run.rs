@@ -339,18 +339,14 @@ pub fn run(args: Args) -> i32 {
     let mut record = match &args.record {
         Some(p) => match std::fs::File::create(p) {
             Ok(f) => {
-                let mut w = BufWriter::new(f);
-                let h = rpl::record::header(
-                    &args.file.display().to_string(),
-                    runner.vm.config(),
-                    runner.ticks(),
-                    &runner.scripted,
-                );
-                if writeln!(w, "{h}").is_err() {
-                    eprintln!("error: cannot write `{}`", p.display());
-                    return EXIT_USAGE;
+                let name = args.file.display().to_string();
+                match rpl::record::Recorder::start(BufWriter::new(f), &name, &runner) {
+                    Ok(r) => Some(r),
+                    Err(e) => {
+                        eprintln!("error: cannot write `{}`: {e}", p.display());
+                        return EXIT_USAGE;
+                    }
                 }
-                Some(w)
             }
             Err(e) => {
                 eprintln!("error: cannot write `{}`: {e}", p.display());
@@ -390,7 +386,6 @@ pub fn run(args: Args) -> i32 {
     // The worst tick is the one that ran the most instructions: a
     // deterministic measure (wall time per tick would cost more to take
     // than an idle tick does to run).
-    let mut recorded = 0u64;
     let mut stdout_failed: Option<(u64, std::io::Error)> = None;
     let mut worst = (0u64, 0u64);
     for _ in 0..total {
@@ -402,22 +397,8 @@ pub fn run(args: Args) -> i32 {
         }
         let tick = report.tick;
         if let Some(w) = record.as_mut() {
-            let mut ok = true;
-            if let Some(line) =
-                rpl::record::inputs_line(tick, &runner.last_inputs, &runner.sync_results())
-            {
-                ok &= writeln!(w, "{line}").is_ok();
-            }
-            for r in runner.vm.last_report().records {
-                ok &= writeln!(w, "{}", rpl::record::out_line(tick, &r.to_json(&module))).is_ok();
-                recorded += 1;
-            }
-            let next = tick + 1;
-            if next % rpl::record::MARK_EVERY == 0 {
-                ok &= writeln!(w, "{}", rpl::record::mark_line(next)).is_ok();
-            }
-            if !ok {
-                eprintln!("error: cannot write the record");
+            if let Err(e) = w.tick(&runner) {
+                eprintln!("error: cannot write the record: {e}");
                 return EXIT_USAGE;
             }
         }
@@ -463,10 +444,9 @@ pub fn run(args: Args) -> i32 {
             stdout_failed = Some((total, e));
         }
     }
-    if let Some(mut w) = record {
-        if writeln!(w, "{}", rpl::record::end_line(total, recorded)).is_err() || w.flush().is_err()
-        {
-            eprintln!("error: cannot write the record");
+    if let Some(w) = record {
+        if let Err(e) = w.finish(total) {
+            eprintln!("error: cannot write the record: {e}");
             return EXIT_USAGE;
         }
     }

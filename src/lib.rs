@@ -71,7 +71,7 @@ pub use rpl_vm::{
 };
 
 pub use rpl_vm::sched::trace;
-pub use rpl_vm::{Config, TickInputs, TickReport, Vm};
+pub use rpl_vm::{AsyncCall, Config, HostError, State, TickInputs, TickReport, Ticket, Vm};
 
 /// The compiler crate, for tools that need the tree or the lexer.
 pub use rpl_compiler as compiler;

@@ -140,7 +140,12 @@ impl<W: std::io::Write> Recorder<W> {
     /// # Errors
     /// The writer's.
     pub fn start(mut w: W, program: &str, runner: &crate::runner::Runner) -> std::io::Result<Self> {
-        let h = header(program, runner.vm.config(), runner.ticks(), &runner.scripted);
+        let h = header(
+            program,
+            runner.vm.config(),
+            runner.ticks(),
+            &runner.scripted,
+        );
         writeln!(w, "{h}")?;
         Ok(Recorder { w, records: 0 })
     }

@@ -1,6 +1,7 @@
-//! The real-time runtime: inputs from another thread, clean shutdown.
+//! The real-time runtime: inputs from another thread, bounded queues,
+//! clean shutdown, initial inputs, live queries, contained host panics.
 
-use rpl::runtime::{Input, Runtime};
+use rpl::runtime::{Input, Runtime, RuntimeError, SendError};
 use rpl::{Config, Linker, Value, Vm};
 use std::time::Duration;
 
@@ -10,24 +11,32 @@ const SRC: &str = "sensor button: bool;
     $React { }
     #@Press { join $React; }";
 
-fn vm() -> Vm {
-    let module = rpl::compile(SRC, "rt.rpl").expect("compiles").module;
-    let mut l = Linker::new();
-    l.allow_missing = true;
+fn vm_of(src: &str, period_us: i64, linker: Linker) -> Vm {
+    let module = rpl::compile(src, "rt.rpl").expect("compiles").module;
     Vm::new(
         rpl::verify(module).expect("verifies"),
-        l,
+        linker,
         Config {
-            period_us: 2_000,
+            period_us,
             ..Config::default()
         },
     )
     .expect("links")
 }
 
+fn lenient() -> Linker {
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    l
+}
+
+fn vm(period_us: i64) -> Vm {
+    vm_of(SRC, period_us, lenient())
+}
+
 #[test]
 fn an_input_from_another_thread_takes_effect_on_the_next_tick() {
-    let rt = Runtime::spawn(vm(), Duration::from_millis(20));
+    let rt = Runtime::spawn(vm(20_000)).expect("starts");
     let m = rpl::compile(SRC, "rt.rpl").expect("compiles").module;
     // Wait for a few ticks, take the latest, then press from another thread.
     let mut last = 0;
@@ -42,7 +51,7 @@ fn an_input_from_another_thread_takes_effect_on_the_next_tick() {
         last = out.tick;
     }
     let inputs = rt.inputs();
-    std::thread::spawn(move || assert!(inputs.send(Input::Sensor(0, Value::Int(1)))))
+    std::thread::spawn(move || inputs.send(Input::Sensor(0, Value::Int(1))).expect("sent"))
         .join()
         .expect("sender");
     let mut seen = None;
@@ -75,7 +84,7 @@ fn an_input_from_another_thread_takes_effect_on_the_next_tick() {
         stats.ticks
     );
     assert!(stats.overruns <= stats.ticks);
-    let (vm, _) = rt.shutdown();
+    let vm = rt.shutdown().vm;
     assert_eq!(
         vm.expect("the VM comes back").sensor(0),
         Some(&Value::Int(1))
@@ -84,22 +93,26 @@ fn an_input_from_another_thread_takes_effect_on_the_next_tick() {
 
 #[test]
 fn shutdown_loses_nothing_the_host_sent() {
-    let rt = Runtime::spawn(vm(), Duration::from_millis(5));
+    let rt = Runtime::spawn(vm(5_000)).expect("starts");
     let m = rpl::compile(SRC, "rt.rpl").expect("compiles").module;
     let ping = m.event("Ping").expect("Ping");
     let inputs = rt.inputs();
     for n in 0..200 {
-        assert!(inputs.send(Input::Event(ping, vec![Value::Int(n)])));
+        inputs
+            .send(Input::Event(ping, vec![Value::Int(n)]))
+            .expect("room");
     }
     // Host misuse is reported, not fatal, and does not take the rest down.
-    assert!(inputs.send(Input::Event(ping, vec![Value::from("not an int")])));
-    assert!(inputs.send(Input::Sensor(99, Value::Int(1))));
-    let outputs = rt.outputs().clone();
-    let (vm, stats) = rt.shutdown();
-    assert!(vm.is_some());
+    inputs
+        .send(Input::Event(ping, vec![Value::from("not an int")]))
+        .expect("room");
+    inputs.send(Input::Sensor(99, Value::Int(1))).expect("room");
+    let done = rt.shutdown();
+    assert!(done.vm.is_some());
+    let stats = done.stats;
     let mut pings = Vec::new();
     let mut refused = 0;
-    while let Ok(out) = outputs.try_recv() {
+    for out in done.unread {
         refused += out.refused.len();
         for r in &out.records {
             let j = r.to_json(&m);
@@ -153,4 +166,214 @@ fn slow_externs_are_measured_and_reported_as_overruns() {
     assert_eq!((s["fast"].calls, s["fast"].overruns), (1, 0));
     assert_eq!((s["slow"].calls, s["slow"].overruns), (2, 2));
     assert!(s["slow"].worst >= Duration::from_millis(12));
+}
+
+#[test]
+fn the_period_comes_from_the_config_and_must_be_sane() {
+    let rt = Runtime::spawn(vm(2_000)).expect("starts");
+    let mut outs = Vec::new();
+    for _ in 0..3 {
+        outs.push(
+            rt.outputs()
+                .recv_timeout(Duration::from_secs(5))
+                .expect("tick"),
+        );
+    }
+    let done = rt.shutdown();
+    // Virtual time is the VM's: tick k is at k × 2 ms.
+    let v = done.vm.expect("vm");
+    assert!(v.tick_number() >= 3);
+    assert_eq!(v.config().period_us, 2_000);
+    match Runtime::spawn(vm_of(SRC, rpl::runtime::MAX_PERIOD_US + 1, lenient())) {
+        Err(RuntimeError::Period { period_us }) => {
+            assert_eq!(period_us, rpl::runtime::MAX_PERIOD_US + 1)
+        }
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("a period over an hour started"),
+    }
+    let e = Runtime::builder(vm(1_000))
+        .input_capacity(0)
+        .spawn()
+        .err()
+        .expect("refused");
+    assert_eq!(e, RuntimeError::Capacity { queue: "input" });
+    assert!(e.to_string().contains("input queue"));
+}
+
+#[test]
+fn initial_inputs_are_seen_by_tick_zero() {
+    let src = "sensor battery: float; @Low [battery] { when battery < 0.2 { fire(); } }";
+    let lows = |initial: bool| {
+        let mut b = Runtime::builder(vm_of(src, 1_000, lenient()));
+        if initial {
+            b = b.initial(Input::Sensor(0, Value::Float(0.9)));
+        }
+        let rt = b.spawn().expect("starts");
+        let first = rt
+            .outputs()
+            .recv_timeout(Duration::from_secs(5))
+            .expect("tick 0");
+        let m = rt.shutdown();
+        assert!(m.vm.is_some());
+        assert_eq!(first.tick, 0);
+        first
+            .records
+            .iter()
+            .filter(|r| matches!(r.body, rpl::trace::Body::Event { .. }))
+            .count()
+    };
+    assert_eq!(
+        lows(false),
+        1,
+        "a battery of 0.0 before the host says otherwise"
+    );
+    assert_eq!(lows(true), 0, "the robot's real first value");
+}
+
+#[test]
+fn a_full_input_queue_refuses_and_hands_the_input_back() {
+    // One tick a second: the queue does not drain during the test.
+    let rt = Runtime::builder(vm(1_000_000))
+        .input_capacity(4)
+        .spawn()
+        .expect("starts");
+    // Let tick 0 pass so the queue is not drained under us.
+    rt.outputs()
+        .recv_timeout(Duration::from_secs(5))
+        .expect("tick 0");
+    let inputs = rt.inputs();
+    for n in 0..4 {
+        inputs
+            .send(Input::Sensor(0, Value::Int(n % 2)))
+            .expect("room");
+    }
+    match inputs.send(Input::Sensor(0, Value::Int(7))) {
+        Err(SendError::Full(i)) => assert_eq!(i, Input::Sensor(0, Value::Int(7))),
+        r => panic!("{r:?}"),
+    }
+    assert_eq!(rt.stats().inputs_refused, 1);
+    let done = rt.shutdown();
+    // The four accepted ones were applied in the last tick.
+    assert_eq!(done.vm.expect("vm").sensor(0), Some(&Value::Int(1)));
+    match inputs.send(Input::Sensor(0, Value::Int(0))) {
+        Err(SendError::Stopped(_)) => {}
+        r => panic!("{r:?}"),
+    }
+}
+
+#[test]
+fn every_input_accepted_during_shutdown_is_applied() {
+    let src = "@Ping (n: int); var got: int = 0; #@Ping(n) { got += 1; }";
+    let rt = Runtime::builder(vm_of(src, 500, lenient()))
+        .input_capacity(100_000)
+        .spawn()
+        .expect("starts");
+    let inputs = rt.inputs();
+    let sender = std::thread::spawn(move || {
+        let (mut ok, mut refused) = (0u64, 0u64);
+        loop {
+            match inputs.send(Input::Event(1, vec![Value::Int(1)])) {
+                Ok(()) => ok += 1,
+                Err(SendError::Full(_)) => {
+                    refused += 1;
+                    std::thread::yield_now();
+                }
+                Err(SendError::Stopped(_)) => return (ok, refused),
+            }
+        }
+    });
+    std::thread::sleep(Duration::from_millis(30));
+    let done = rt.shutdown();
+    let (ok, _) = sender.join().expect("sender");
+    let v = done.vm.expect("vm");
+    assert!(ok > 0);
+    // `got` counts the dispatches: one per accepted input, none lost. Each
+    // occurrence while the rule runs is its own activation (handlers end
+    // within their tick), so every one counts.
+    assert_eq!(v.global(0), Some(&Value::Int(ok as i64)), "{ok} accepted");
+}
+
+#[test]
+fn unread_outputs_are_merged_not_lost_and_keep_their_actions() {
+    // A behaviour that makes an async call every tick; the host reads
+    // nothing while 30 ticks pass through a queue of 2.
+    let src = "extern async fn go() -> int; @T every 1ms;
+        $B { let x = go(); } #@T { join $B; }";
+    let mut l = Linker::new();
+    l.async_func("go", &[], rpl::Type::Int);
+    let rt = Runtime::builder(vm_of(src, 1_000, l))
+        .output_capacity(2)
+        .spawn()
+        .expect("starts");
+    std::thread::sleep(Duration::from_millis(40));
+    let done = rt.shutdown();
+    let s = done.stats;
+    assert!(s.records_dropped > 0 && s.outputs_merged > 0, "{s:?}");
+    // One call was made (the behaviour waits for its completion), and it
+    // reaches the host through the merged outputs.
+    let calls: usize = done.unread.iter().map(|o| o.async_calls.len()).sum();
+    assert_eq!(calls, 1);
+    let merged: u64 = done.unread.iter().map(|o| o.merged_ticks).sum();
+    assert!(merged > 0);
+    let dropped: u64 = done.unread.iter().map(|o| o.dropped_records).sum();
+    assert_eq!(
+        dropped, s.records_dropped,
+        "every dropped record is reported"
+    );
+}
+
+#[test]
+fn a_monitor_queries_live_state_while_the_runtime_owns_the_vm() {
+    let rt = Runtime::builder(vm(1_000))
+        .initial(Input::Sensor(0, Value::Int(1)))
+        .spawn()
+        .expect("starts");
+    let snap = rt.query(Duration::from_secs(5)).expect("answers");
+    assert_eq!(snap.behaviours.len(), 1);
+    assert_eq!(snap.behaviours[0].0, "React");
+    assert_eq!(
+        snap.behaviours[0].1,
+        rpl::State::Finished,
+        "joined at tick 0"
+    );
+    let done = rt.shutdown();
+    assert!(done.vm.is_some());
+}
+
+#[test]
+fn a_start_hook_that_fails_stops_the_start() {
+    let e = Runtime::builder(vm(1_000))
+        .on_thread_start(|| Err("SCHED_FIFO not permitted".into()))
+        .spawn()
+        .err()
+        .expect("refused");
+    assert_eq!(e, RuntimeError::Start("SCHED_FIFO not permitted".into()));
+    let rt = Runtime::builder(vm(1_000))
+        .on_thread_start(|| Ok(()))
+        .spawn()
+        .expect("starts");
+    assert!(rt.shutdown().vm.is_some());
+}
+
+#[test]
+fn a_host_function_that_panics_does_not_stop_the_runtime() {
+    let src = "extern fn boom(); @T every 1ms; $B { boom(); } #@T { join $B; }";
+    let mut l = Linker::new();
+    l.func("boom", &[], rpl::Type::Unit, |_| panic!("driver bug"));
+    let rt = Runtime::spawn(vm_of(src, 1_000, l)).expect("starts");
+    let mut faults = 0;
+    for _ in 0..5 {
+        let o = rt
+            .outputs()
+            .recv_timeout(Duration::from_secs(5))
+            .expect("ticking");
+        faults += o
+            .records
+            .iter()
+            .filter(|r| matches!(r.body, rpl::trace::Body::Fault { .. }))
+            .count();
+    }
+    assert!(faults >= 1);
+    let done = rt.shutdown();
+    assert!(done.vm.is_some(), "the VM lives on");
 }

@@ -86,14 +86,35 @@ fn program(u: &mut Unstructured) -> arbitrary::Result<String> {
         s += &format!("#{rel} @E{r} {{ {body}}}\n");
     }
     s += "#@D { join $B0; }\n#@Fault(who, what) { }\n";
+    // Now and then, a table at the edge of the format's 65,535 entries: one
+    // past it must be refused (E0014), never compiled with a truncated index.
+    if u.ratio(1, 32)? {
+        let n = u.int_in_range(65_530..=65_540u32)?;
+        let mut wide = String::with_capacity(n as usize * 24);
+        for i in 0..n {
+            wide += &format!("var w{i}: int = {i};\n");
+        }
+        s = wide + &s + &format!("$Wide {{ w{} = 123456; g = w{}; }}\n", n - 1, n - 2);
+    }
     Ok(s)
+}
+
+/// Whether the program declares more globals than a table holds.
+fn too_wide(src: &str) -> bool {
+    src.matches("\nvar w").count() + usize::from(src.starts_with("var w"))
+        > rpl_bytecode::limits::MAX_TABLE - 1
 }
 
 fuzz_target!(|data: &[u8]| {
     let mut u = Unstructured::new(data);
     let Ok(src) = program(&mut u) else { return };
     let module = match rpl_compiler::compile(&src, "gen.rpl") {
+        Ok(c) if too_wide(&src) => panic!("{} globals compiled", c.module.globals.len()),
         Ok(c) => c.module,
+        Err(d) if too_wide(&src) => {
+            assert!(d.iter().any(|d| d.code.as_str() == "E0014"), "{d:?}");
+            return;
+        }
         Err(d) => panic!("the generator made an invalid program:\n{src}\n{d:?}"),
     };
     let program = rpl_vm::verify(module)

@@ -18,6 +18,8 @@ pub enum FaultKind {
     StringLimit,
     /// A call's registers would pass the VM's memory limit.
     MemoryLimit,
+    /// The host ran a thread made for another program (host API misuse).
+    ForeignThread,
     /// Too many events queued in one tick.
     EventQueueFull,
     /// Too many bytes logged in one tick.
@@ -63,6 +65,7 @@ impl fmt::Display for FaultKind {
             FaultKind::CallDepth => f.write_str("call depth limit exceeded"),
             FaultKind::StringLimit => f.write_str("string memory limit exceeded"),
             FaultKind::MemoryLimit => f.write_str("memory limit exceeded (registers and strings)"),
+            FaultKind::ForeignThread => f.write_str("the thread was made for another program"),
             FaultKind::EventQueueFull => f.write_str("too many events emitted in one tick"),
             FaultKind::LogLimit => f.write_str("log output limit for one tick exceeded"),
             FaultKind::BoundedBudget => f.write_str(

@@ -15,13 +15,13 @@ use rpl_bytecode::{Str, Value};
 pub struct Instance {
     program: Verified,
     natives: Vec<rpl_stdlib::NativeFn>,
-    pub host: Linked,
-    pub globals: Vec<Value>,
-    pub sensors: Vec<Value>,
-    pub sites: Vec<bool>,
-    pub effects: Effects,
-    pub clock: Clock,
-    pub limits: Limits,
+    pub(crate) host: Linked,
+    pub(crate) globals: Vec<Value>,
+    pub(crate) sensors: Vec<Value>,
+    pub(crate) sites: Vec<bool>,
+    pub(crate) effects: Effects,
+    pub(crate) clock: Clock,
+    pub(crate) limits: Limits,
     meter: StrMeter,
 }
 
@@ -82,6 +82,62 @@ impl Instance {
     /// Bytes of strings the program has alive.
     pub fn string_bytes(&self) -> usize {
         self.meter.used()
+    }
+
+    /// The globals' current values, by index.
+    pub fn globals(&self) -> &[Value] {
+        &self.globals
+    }
+
+    /// The sensors' values as the program sees them.
+    pub fn sensors(&self) -> &[Value] {
+        &self.sensors
+    }
+
+    /// Sets sensor `s` to `v`, checked against its declared type.
+    ///
+    /// # Errors
+    /// No such sensor, or a value of another type.
+    pub fn set_sensor(&mut self, s: u32, v: Value) -> Result<(), HostError> {
+        let def = self
+            .program
+            .module()
+            .sensors
+            .get(s as usize)
+            .ok_or(HostError::NoSuchSensor(s))?;
+        if !v.fits(def.ty) {
+            return Err(HostError::SensorType {
+                sensor: def.name.clone(),
+                ty: def.ty,
+            });
+        }
+        self.sensors[s as usize] = v;
+        Ok(())
+    }
+
+    /// The `when` edge states, by site.
+    pub fn sites(&self) -> &[bool] {
+        &self.sites
+    }
+
+    /// What the last runs emitted, fired and asked of behaviours.
+    pub fn effects(&self) -> &Effects {
+        &self.effects
+    }
+
+    /// Forgets the effects of the last runs.
+    pub fn clear_effects(&mut self) {
+        self.effects.clear();
+    }
+
+    /// Lines the program logged, oldest first.
+    pub fn logs(&self) -> &[String] {
+        &self.host.logs
+    }
+
+    /// Sets the virtual time the program sees.
+    pub fn set_clock(&mut self, clock: Clock) {
+        self.clock = clock;
     }
 
     /// The VM's memory meter: strings and registers.

@@ -103,7 +103,22 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         frames,
         async_dst,
         charge,
+        program,
     } = thread;
+    // A thread made for another program would index its functions.
+    if *program != env.program.id() {
+        if let Some(f) = frames.last() {
+            let at = Fault {
+                kind: FaultKind::ForeignThread,
+                func: f.func,
+                pc: f.pc,
+                line: None,
+                func_name: String::new(),
+            };
+            frames.clear();
+            return Outcome::Faulted(at);
+        }
+    }
     // A thread made or reset since it last ran brings its registers under
     // the meter before it runs an instruction.
     if !charge.set(env.meter, regs.len() * REGISTER_BYTES) {

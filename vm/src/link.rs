@@ -202,7 +202,10 @@ impl Host for Linked {
             self.calls.push((ext, args.to_vec()));
         }
         match self.externs.get_mut(ext as usize) {
-            Some(Some(f)) => f(args),
+            // A host function that panics faults its caller like one that
+            // returns an error; the VM has not unwound, so it stays whole.
+            Some(Some(f)) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(args)))
+                .unwrap_or_else(|p| Err(format!("panicked: {}", panic_text(p.as_ref())))),
             _ => Ok(Value::zero(
                 self.rets.get(ext as usize).copied().unwrap_or(Type::Unit),
             )),
@@ -212,4 +215,13 @@ impl Host for Linked {
     fn log(&mut self, text: String) {
         self.logs.push(text);
     }
+}
+
+/// The message of a panic payload (`panic!("…")` gives a `&str` or a
+/// `String`).
+fn panic_text(p: &(dyn std::any::Any + Send)) -> &str {
+    p.downcast_ref::<&str>()
+        .copied()
+        .or_else(|| p.downcast_ref::<String>().map(String::as_str))
+        .unwrap_or("a panic without a message")
 }

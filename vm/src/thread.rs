@@ -25,6 +25,9 @@ pub struct Thread {
     pub(crate) async_dst: Option<u32>,
     /// The registers' bytes charged to a VM's memory meter.
     pub(crate) charge: Charge,
+    /// The program it was made for (`Verified::id`): its frames index that
+    /// program's functions, so it runs on no other.
+    pub(crate) program: usize,
 }
 
 /// Why [`crate::run`] returned.
@@ -53,6 +56,7 @@ impl Thread {
             frames: Vec::new(),
             async_dst: None,
             charge: Charge::default(),
+            program: 0,
         }
     }
 
@@ -98,6 +102,7 @@ impl Thread {
             base: 0,
         });
         self.async_dst = None;
+        self.program = program.id();
         Ok(())
     }
 

@@ -127,6 +127,12 @@ impl Verified {
         &self.inner.consts[k as usize]
     }
 
+    /// An identity of this program, the same for every clone of it, for
+    /// checking that a thread runs on the program it was made for.
+    pub(crate) fn id(&self) -> usize {
+        Arc::as_ptr(&self.inner) as usize
+    }
+
     /// The stdlib native each module native import resolved to.
     pub fn native_ids(&self) -> &[rpl_stdlib::NativeId] {
         &self.inner.natives

@@ -26,7 +26,8 @@ fn run_kind(kind: FuncKind, params: &[Type], ret: Type, args: &[Value], code: Ve
     });
     l.async_func("aext", &[Type::Int], Type::Int);
     let mut vm = Instance::new(v, l, Limits::default()).expect("links");
-    vm.sensors[0] = Value::Float(0.75);
+    vm.set_sensor(0, Value::Float(0.75))
+        .expect("a float sensor");
     let mut thread = Thread::new(vm.program(), 0, args).expect("thread");
     let mut fuel = 1000;
     let outcome = vm.run(&mut thread, &mut fuel);
@@ -191,7 +192,7 @@ fn moves_and_loads() {
             Instr::RetNone {},
         ],
     );
-    assert_eq!(o.vm.globals[0], int(9));
+    assert_eq!(o.vm.globals()[0], int(9));
     let o = run_kind(
         plain,
         &[],
@@ -577,7 +578,7 @@ fn calls() {
     o.thread.complete_async(int(99));
     let mut fuel = 10;
     assert_eq!(o.vm.run(&mut o.thread, &mut fuel), Outcome::Finished(None));
-    assert_eq!(o.vm.globals[0], int(99));
+    assert_eq!(o.vm.globals()[0], int(99));
     let o = run_kind(
         plain,
         &[Type::String, Type::String],
@@ -591,7 +592,7 @@ fn calls() {
             Instr::RetNone {},
         ],
     );
-    assert_eq!(o.vm.host.logs, vec!["a b".to_owned()]);
+    assert_eq!(o.vm.logs(), vec!["a b".to_owned()]);
 }
 
 #[test]
@@ -646,9 +647,9 @@ fn events_and_behaviours() {
             Instr::Ret { src: r(0) },
         ],
     );
-    assert_eq!(o.vm.effects.emitted, vec![(1, vec![int(2)])]);
+    assert_eq!(o.vm.effects().emitted, vec![(1, vec![int(2)])]);
     assert_eq!(
-        o.vm.effects.ops,
+        o.vm.effects().ops,
         vec![
             Op::Join(0, vec![int(2)]),
             Op::Suspend(0),
@@ -688,16 +689,16 @@ fn events_and_behaviours() {
     ];
     let mut o = run_kind(d, &[], Type::Unit, &[], code);
     assert_eq!(
-        o.vm.effects.fired,
+        o.vm.effects().fired,
         Some((1, vec![int(5)])),
         "the second fire is ignored"
     );
-    assert_eq!(o.vm.sites, vec![true]);
-    o.vm.effects.clear();
+    assert_eq!(o.vm.sites(), vec![true]);
+    o.vm.clear_effects();
     let mut t = Thread::new(o.vm.program(), 0, &[]).expect("thread");
     let mut fuel = 100;
     o.vm.run(&mut t, &mut fuel);
-    assert_eq!(o.vm.effects.fired, None, "still true: no new edge");
+    assert_eq!(o.vm.effects().fired, None, "still true: no new edge");
 }
 
 /// The bodies of this file's `#[test]` functions, without comments.
@@ -808,7 +809,7 @@ fn a_unit_async_completion_writes_no_register() {
     assert!(!thread.awaiting_async(), "a unit call awaits no value");
     thread.complete_async(Value::from("not an int"));
     assert_eq!(vm.run(&mut thread, &mut fuel), Outcome::Finished(None));
-    assert_eq!(vm.globals[0], int(42));
+    assert_eq!(vm.globals()[0], int(42));
 }
 
 /// A join whose arguments do not fit the behaviour (crafted bytecode: an

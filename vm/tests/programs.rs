@@ -897,3 +897,48 @@ fn one_memory_meter_covers_registers_and_strings() {
     // A faulted behaviour gives its registers back.
     assert!(vm.memory().charged_bytes < 4 << 10, "{:?}", vm.memory());
 }
+
+/// Issue 12: a host function that panics faults the behaviour that called
+/// it, like one that returns an error; the VM and its other behaviours run
+/// on, and the same extern can be called again.
+#[test]
+fn a_panicking_host_function_faults_its_caller_only() {
+    use rpl_vm::{Config, Linker, TickInputs, Vm};
+    let src = r#"@Go; extern fn flaky(n: int) -> int;
+        $Bad { let x = flaky(1); log("not reached"); }
+        $Good { loop { let y = flaky(2); log(string(y)); wait 10ms; } }
+        #@Go { join $Good; join $Bad; }"#;
+    let module = rpl_compiler::compile(src, "p.rpl")
+        .expect("compiles")
+        .module;
+    let program = rpl_vm::verify(module).expect("verifies");
+    let mut linker = Linker::new();
+    linker.func("flaky", &[Type::Int], Type::Int, |a| match a[0] {
+        Value::Int(1) => panic!("sensor bus gone"),
+        Value::Int(n) => Ok(Value::Int(n * 10)),
+        _ => Err("bad".into()),
+    });
+    let mut vm = Vm::new(program, linker, Config::default()).expect("links");
+    let m = vm.module().clone();
+    let go = m.event("Go").expect("Go");
+    let r = vm.tick(&host_event(go)).expect("tick");
+    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&m)).collect();
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("extern `flaky` failed: panicked: sensor bus gone")),
+        "{lines:?}"
+    );
+    assert_eq!(
+        vm.state(m.behaviour("Bad").expect("Bad")),
+        rpl_vm::State::Faulted
+    );
+    for _ in 0..3 {
+        vm.tick(&TickInputs::default()).expect("tick");
+    }
+    assert_eq!(
+        vm.state(m.behaviour("Good").expect("Good")),
+        rpl_vm::State::Waiting
+    );
+    vm.check_invariants().expect("consistent after the panic");
+}

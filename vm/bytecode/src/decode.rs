@@ -284,18 +284,22 @@ impl Reader<'_> {
     }
 
     /// A u32 that must fit `limit`.
-    fn index(&mut self, what: &'static str, limit: usize) -> R<u32> {
+    /// An index or count up to `limit` (in `u64`, so that `u32::MAX + 1`
+    /// is a limit on 32-bit targets too).
+    fn index(&mut self, what: &'static str, limit: u64) -> R<u32> {
         let start = self.pos;
         let v = self.uvar()?;
-        if v > limit as u64 {
-            self.pos = start;
-            return Err(self.error(DecodeErrorKind::TooMany {
-                what,
-                count: v,
-                limit,
-            }));
+        match u32::try_from(v) {
+            Ok(x) if v <= limit => Ok(x),
+            _ => {
+                self.pos = start;
+                Err(self.error(DecodeErrorKind::TooMany {
+                    what,
+                    count: v,
+                    limit: usize::try_from(limit).unwrap_or(usize::MAX),
+                }))
+            }
         }
-        Ok(v as u32)
     }
 
     /// A count of items, each at least `min_item` bytes, bounded by `limit`
@@ -372,14 +376,25 @@ impl Reader<'_> {
 
     fn indices(&mut self, what: &'static str) -> R<Vec<u32>> {
         let n = self.count(what, self.limits.table, 1)?;
-        (0..n)
-            .map(|_| self.index(what, u32::MAX as usize))
-            .collect()
+        (0..n).map(|_| self.index(what, u32::MAX.into())).collect()
     }
 
     fn opt(&mut self, what: &'static str) -> R<Option<u32>> {
-        let v = self.index(what, u32::MAX as usize + 1)?;
-        Ok(v.checked_sub(1))
+        // `None` is 0 and `Some(x)` is `x + 1`, so the largest is 2^32.
+        let start = self.pos;
+        let v = self.uvar()?;
+        match v.checked_sub(1).map(u32::try_from) {
+            None => Ok(None),
+            Some(Ok(x)) => Ok(Some(x)),
+            Some(Err(_)) => {
+                self.pos = start;
+                Err(self.error(DecodeErrorKind::TooMany {
+                    what,
+                    count: v,
+                    limit: usize::try_from(u64::from(u32::MAX) + 1).unwrap_or(usize::MAX),
+                }))
+            }
+        }
     }
 
     fn konst(&mut self) -> R<Const> {
@@ -426,7 +441,7 @@ impl Reader<'_> {
         let params = self.types()?;
         let ret = self.ty()?;
         let regs = self.index("registers", 256)? as u16;
-        let bound = self.index("bound", u32::MAX as usize)?;
+        let bound = self.index("bound", u32::MAX.into())?;
         let n = self.count("instructions", self.limits.code, 4)?;
         let mut code = Vec::with_capacity(n);
         for pc in 0..n {
@@ -449,8 +464,8 @@ impl Reader<'_> {
         let mut lines = Vec::with_capacity(nl);
         let mut pc = 0u32;
         for _ in 0..nl {
-            pc = pc.saturating_add(self.index("pc", MAX_CODE)?);
-            let line = self.index("line", u32::MAX as usize)?;
+            pc = pc.saturating_add(self.index("pc", MAX_CODE as u64)?);
+            let line = self.index("line", u32::MAX.into())?;
             lines.push((pc, line));
         }
         Ok(Func {
@@ -525,7 +540,7 @@ impl Reader<'_> {
                 let outputs = self.named_types()?;
                 let source = match self.u8()? {
                     0 => EventSource::Detector {
-                        func: self.index("function", self.limits.table)?,
+                        func: self.index("function", self.limits.table as u64)?,
                         inputs: self.indices("inputs")?,
                     },
                     1 => EventSource::Every {
@@ -561,7 +576,7 @@ impl Reader<'_> {
                     name: self.str()?,
                     params: self.named_types()?,
                     uses: self.indices("uses")?,
-                    body: self.index("function", self.limits.table)?,
+                    body: self.index("function", self.limits.table as u64)?,
                     hooks: Hooks {
                         on_suspend: self.opt("hook")?,
                         on_resume: self.opt("hook")?,
@@ -573,15 +588,15 @@ impl Reader<'_> {
         let n = self.count("rules", self.limits.table, 3)?;
         let rules = (0..n)
             .map(|_| {
-                let level = self.index("level", u32::MAX as usize)?;
+                let level = self.index("level", u32::MAX.into())?;
                 let preempts = self.indices("preempts")?;
                 let nh = self.count("handlers", self.limits.table, 3)?;
                 let handlers = (0..nh)
                     .map(|_| {
                         Ok(HandlerDef {
-                            event: self.index("event", self.limits.table)?,
+                            event: self.index("event", self.limits.table as u64)?,
                             parent: self.opt("parent")?,
-                            func: self.index("function", self.limits.table)?,
+                            func: self.index("function", self.limits.table as u64)?,
                         })
                     })
                     .collect::<R<_>>()?;
@@ -592,7 +607,7 @@ impl Reader<'_> {
                 })
             })
             .collect::<R<_>>()?;
-        let sites = self.index("sites", self.limits.table)?;
+        let sites = self.index("sites", self.limits.table as u64)?;
         Ok(Module {
             source_name,
             consts,

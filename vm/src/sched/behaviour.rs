@@ -100,6 +100,9 @@ impl Live {
     }
 }
 
+// One `Life` per declared behaviour, allocated once with the VM: a boxed
+// `Live` would make every join allocate, so the size difference stays.
+#[allow(clippy::large_enum_variant)]
 pub enum Life {
     /// Never joined (`Inactive`) or ended (`Finished`, `Quit`, `Faulted`).
     Idle(State),

@@ -185,6 +185,11 @@ impl Vm {
                     return;
                 }
                 self.take_emitted(Origin::Act(act));
+                // A handler that faults has taken the occurrence: no other
+                // handler is offered it (semantics §2.7).
+                if passed.is_none() {
+                    return;
+                }
             }
         }
         if !armed {

@@ -8,9 +8,8 @@
 //! ```
 
 use rpl::{Config, Linker, TickInputs, Type, Value, Vm};
-use std::sync::{Arc, Mutex};
 
-/// The simulated robot.
+/// The simulated robot: the host context every host function gets.
 #[derive(Default)]
 struct Robot {
     x: f64,
@@ -34,41 +33,29 @@ fn near(a: (f64, f64), b: (f64, f64), d: f64) -> bool {
     ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt() < d
 }
 
-fn main() {
-    let src = include_str!("elder_assistant.rpl");
-    let compiled =
-        rpl::compile(src, "examples/elder_assistant.rpl").expect("the case study compiles");
-    let program = rpl::verify(compiled.module).expect("and verifies");
-    let robot = Arc::new(Mutex::new(Robot {
-        x: 1.0,
-        y: 1.0,
-        battery: 0.35,
-        ..Robot::default()
-    }));
-
-    // The host's functions. Sync ones act at once; async ones are started
-    // by the VM and completed by this loop when the robot is done.
+fn main() -> Result<(), rpl::Error> {
+    let program = rpl::from_source(
+        include_str!("elder_assistant.rpl"),
+        "examples/elder_assistant.rpl",
+    )?;
+    // The host's functions, typed from their closures. Sync ones act at
+    // once; async ones are started by the VM and completed by this loop.
     let mut linker = Linker::new();
-    let r = robot.clone();
-    linker.func("say", &[Type::String], Type::Unit, move |args| {
-        if let [Value::Str(s)] = args {
-            r.lock()
-                .map_err(|_| "robot lock poisoned")?
-                .said
-                .push(s.as_str().to_owned());
-        }
-        Ok(Value::Int(0))
-    });
-    let r = robot.clone();
-    linker.func("stop_motors", &[], Type::Unit, move |_| {
-        let mut rb = r.lock().map_err(|_| "robot lock poisoned")?;
-        if let Some((_, _, ticket)) = rb.walking.take() {
-            rb.stopped.push(ticket);
-        }
-        Ok(Value::Int(0))
-    });
-    linker.func("dispense_pill", &[], Type::Unit, |_| Ok(Value::Int(0)));
-    linker.async_func("walk_to", &[Type::Float, Type::Float], Type::Bool);
+    linker
+        .context(Robot {
+            x: 1.0,
+            y: 1.0,
+            battery: 0.35,
+            ..Robot::default()
+        })
+        .func_wrap("say", |rb: &mut Robot, s: String| rb.said.push(s))
+        .func_wrap("stop_motors", |rb: &mut Robot| {
+            if let Some((_, _, ticket)) = rb.walking.take() {
+                rb.stopped.push(ticket);
+            }
+        })
+        .func_wrap("dispense_pill", || ())
+        .async_func("walk_to", &[Type::Float, Type::Float], Type::Bool);
     for name in ["pick_up", "sidestep", "dock", "call_family"] {
         linker.async_func(name, &[], Type::Bool);
     }
@@ -77,16 +64,13 @@ fn main() {
         start_us: (8 * 60 + 59) * 60_000_000,
         ..Config::default()
     };
-    let mut vm = Vm::new(program, linker, config).expect("the host provides every extern");
+    let mut vm = Vm::new(program, linker, config)?;
+    let battery = vm.sensor::<f64>("battery")?;
+    let obstacle = vm.sensor::<bool>("obstacle")?;
+    let trash = vm.sensor::<bool>("trash")?;
+    let heard = vm.sensor::<String>("heard")?;
     let m = vm.module().clone();
-    let sensor = |n: &str| m.sensors.iter().position(|s| s.name == n).expect("sensor") as u32;
-    let (battery, obstacle, trash, heard) = (
-        sensor("battery"),
-        sensor("obstacle"),
-        sensor("trash"),
-        sensor("heard"),
-    );
-    let ext = |n: &str| m.externs.iter().position(|x| x.name == n).expect("extern") as u32;
+    let ext = |n: &str| m.externs.iter().position(|x| x.name == n).map(|i| i as u32);
     let (walk_to, dock) = (ext("walk_to"), ext("dock"));
 
     let mut inputs = TickInputs::default();
@@ -95,25 +79,15 @@ fn main() {
     let mut shown = 0usize;
     for tick in 0..3 * ticks_per_hour {
         // 1. Sensors from the simulated robot.
-        {
-            let rb = robot.lock().expect("robot");
-            let here = (rb.x, rb.y);
-            inputs.sensors.push((battery, Value::Float(rb.battery)));
-            inputs.sensors.push((
-                obstacle,
-                Value::Int(OBSTACLES.iter().any(|&o| near(here, o, 0.4)) as i64),
-            ));
-            inputs.sensors.push((
-                trash,
-                Value::Int(TRASH.iter().any(|&t| near(here, t, 0.3)) as i64),
-            ));
-            let word = if tick == help_at { "help" } else { "" };
-            inputs.sensors.push((heard, Value::from(word)));
-        }
+        let rb = vm.context::<Robot>().expect("the robot");
+        let here = (rb.x, rb.y);
+        inputs
+            .set(battery, rb.battery)
+            .set(obstacle, OBSTACLES.iter().any(|&o| near(here, o, 0.4)))
+            .set(trash, TRASH.iter().any(|&t| near(here, t, 0.3)))
+            .set(heard, if tick == help_at { "help" } else { "" }.into());
         // 2. One tick of the program.
-        let report = vm
-            .tick(&inputs)
-            .expect("the controller's inputs fit the program");
+        let report = vm.tick(&inputs)?;
         inputs.clear();
         for r in report.records {
             if matches!(
@@ -133,9 +107,10 @@ fn main() {
             }
         }
         // 3. Start the actions the program asked for.
-        let mut rb = robot.lock().expect("robot");
-        for call in report.async_calls {
-            match (call.ext, call.args.as_slice()) {
+        let (calls, cancelled) = (report.async_calls.to_vec(), report.cancelled.to_vec());
+        let rb = vm.context_mut::<Robot>().expect("the robot");
+        for call in calls {
+            match (Some(call.ext), call.args.as_slice()) {
                 (x, [Value::Float(tx), Value::Float(ty)]) if x == walk_to => {
                     rb.walking = Some((*tx, *ty, call.ticket))
                 }
@@ -177,14 +152,14 @@ fn main() {
             inputs.completions.push((t, Ok(Value::Int(1))));
         }
         // A quit or faulted behaviour cancels its call: drop that work.
-        for t in report.cancelled {
-            rb.busy.retain(|(_, x)| x != t);
-            if rb.walking.is_some_and(|w| w.2 == *t) {
+        for t in cancelled {
+            rb.busy.retain(|&(_, x)| x != t);
+            if rb.walking.is_some_and(|w| w.2 == t) {
                 rb.walking = None;
             }
         }
     }
-    let rb = robot.lock().expect("robot");
+    let rb = vm.context::<Robot>().expect("the robot");
     println!(
         "\nafter three hours: robot at ({:.1}, {:.1}), battery {:.2}",
         rb.x, rb.y, rb.battery
@@ -193,4 +168,5 @@ fn main() {
     for s in &rb.said {
         println!("  {s}");
     }
+    Ok(())
 }

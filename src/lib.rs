@@ -2,20 +2,27 @@
 //!
 //! This facade crate is the embedding API. In five minutes:
 //!
-//! 1. [`compile`] source (or [`load`] a `.rplc` file) into a [`Module`], and
-//!    [`verify`] it: only a [`Verified`] module runs.
-//! 2. Provide the program's externs with a [`Linker`]: sync ones as
-//!    closures, async ones (long robot actions) as declarations whose calls
-//!    come back to you as tickets.
-//! 3. Build a [`Vm`] with a [`Config`] (period, start time, slice, budget,
-//!    limits).
+//! 1. [`from_source`] compiles and verifies a program (or [`from_bytecode`]
+//!    loads a `.rplc` file): only a [`Verified`] program runs.
+//! 2. A [`Linker`] provides the program's externs: sync ones as typed
+//!    closures ([`Linker::func_wrap`]: the RPL signature comes from the
+//!    closure's types), async ones (long robot actions) as declarations
+//!    whose calls come back to you as tickets. [`Linker::context`] gives
+//!    every host function `&mut` your own state.
+//! 3. A [`Vm`] is built from both with a [`Config`] (period, start time,
+//!    slice, budget, limits). Names resolve once into typed handles:
+//!    [`Vm::sensor`], [`Vm::event`], [`Vm::behaviour`].
 //! 4. Either step it from your own control loop with [`Vm::tick`], giving
 //!    the tick's [`TickInputs`] and reading its [`TickReport`], or hand it
-//!    to [`runtime::Runtime::spawn`], which ticks it on its own thread at a
-//!    fixed period and talks over channels.
+//!    to [`runtime::Runtime::spawn`], which ticks it on its own thread.
+//!
+//! Every refusal is an [`Error`], so `?` works throughout.
 //!
 //! ```
-//! use rpl::{Config, Linker, TickInputs, Type, Value, Vm};
+//! use rpl::{Config, Linker, TickInputs, Vm};
+//!
+//! #[derive(Default)]
+//! struct Robot { beeps: i64 }
 //!
 //! let src = r#"
 //!     sensor button: bool;
@@ -24,38 +31,47 @@
 //!     $Greet { beep(2); }
 //!     #@Pressed { join $Greet; }
 //! "#;
-//! let program = rpl::verify(rpl::compile(src, "greet.rpl").unwrap().module).unwrap();
+//! let program = rpl::from_source(src, "greet.rpl")?;
 //! let mut linker = Linker::new();
-//! linker.func("beep", &[Type::Int], Type::Unit, |args| {
-//!     assert_eq!(args, [Value::Int(2)]);
-//!     Ok(Value::Int(0))
-//! });
-//! let mut vm = Vm::new(program, linker, Config::default()).unwrap();
+//! linker
+//!     .context(Robot::default())
+//!     .func_wrap("beep", |r: &mut Robot, times: i64| r.beeps += times);
+//! let mut vm = Vm::new(program, linker, Config::default())?;
+//! let button = vm.sensor::<bool>("button")?;
 //! let m = vm.module().clone();
-//! let button = m.sensors.iter().position(|s| s.name == "button").unwrap() as u32;
 //!
-//! vm.tick(&TickInputs::default()).unwrap();                      // tick 0: nothing pressed
-//! let pressed = TickInputs { sensors: vec![(button, Value::Int(1))], ..TickInputs::default() };
-//! let report = vm.tick(&pressed).unwrap();                       // tick 1: pressed
+//! vm.tick(&TickInputs::default())?;                              // tick 0: nothing pressed
+//! let report = vm.tick(TickInputs::default().set(button, true))?; // tick 1: pressed
 //! let lines: Vec<String> = report.records.iter().map(|r| r.to_json(&m)).collect();
 //! assert!(lines[0].contains(r#""kind":"event","event":"Pressed""#));
 //! assert!(lines.iter().any(|l| l.contains(r#""fn":"beep""#)), "the behaviour ran in the same tick");
+//! assert_eq!(vm.context::<Robot>().map(|r| r.beeps), Some(2));
+//! # Ok::<(), rpl::Error>(())
 //! ```
 //!
-//! On its own thread (inputs from anywhere, nothing lost at shutdown):
+//! On its own thread (inputs from anywhere, nothing accepted is lost at
+//! shutdown):
 //!
 //! ```
 //! use rpl::runtime::{Input, Runtime};
-//! use std::time::Duration;
-//! # let program = rpl::verify(rpl::compile("sensor level: float;", "x.rpl").unwrap().module).unwrap();
-//! # let vm = rpl::Vm::new(program, rpl::Linker::new(), rpl::Config::default()).unwrap();
-//! let rt = Runtime::spawn(vm, Duration::from_millis(10));
-//! rt.inputs().send(Input::Sensor(0, rpl::Value::Float(0.5)));
-//! let (vm, stats) = rt.shutdown();
-//! assert_eq!(vm.unwrap().sensor(0), Some(&rpl::Value::Float(0.5)));
-//! assert!(stats.ticks >= 1);
+//! # let program = rpl::from_source("sensor level: float;", "x.rpl")?;
+//! # let vm = rpl::Vm::new(program, rpl::Linker::new(), rpl::Config::default())?;
+//! let level = vm.sensor::<f64>("level")?;
+//! let rt = Runtime::builder(vm)
+//!     .initial(Input::Sensor(level.index(), rpl::Value::Float(1.0))) // seen by tick 0
+//!     .spawn()?;
+//! rt.inputs().send(Input::Sensor(level.index(), rpl::Value::Float(0.5)))?;
+//! let done = rt.shutdown();
+//! assert_eq!(done.vm.and_then(|vm| vm.read(level)), Some(0.5));
+//! assert!(done.stats.ticks >= 1);
+//! # Ok::<(), rpl::Error>(())
 //! ```
 
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
+mod error;
 pub mod record;
 pub mod runner;
 pub mod runtime;
@@ -70,8 +86,13 @@ pub use rpl_vm::{
     verify, CallError, Fault, FaultKind, Instance, Limits, LinkError, Linker, Verified, VerifyError,
 };
 
+pub use error::{from_bytecode, from_source, Error};
 pub use rpl_vm::sched::trace;
-pub use rpl_vm::{AsyncCall, Config, HostError, State, TickInputs, TickReport, Ticket, Vm};
+pub use rpl_vm::typed::{Behaviour, Event, HostResult, HostType, IntoHostFn, Sensor};
+pub use rpl_vm::{
+    AsyncCall, Config, Counters, HostError, Memory, Record, State, TickInputs, TickReport,
+    TickStats, Ticket, Vm,
+};
 
 /// The compiler crate, for tools that need the tree or the lexer.
 pub use rpl_compiler as compiler;

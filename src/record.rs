@@ -529,3 +529,5 @@ impl Record {
         Ok((self.ticks, index))
     }
 }
+
+impl std::error::Error for ReplayError {}

@@ -331,3 +331,5 @@ pub fn render(jsonl: &str, start_ms: Option<f64>) -> Result<String, TimelineErro
     o.push_str("</svg>\n");
     Ok(o)
 }
+
+impl std::error::Error for TimelineError {}

@@ -86,7 +86,7 @@ fn an_input_from_another_thread_takes_effect_on_the_next_tick() {
     assert!(stats.overruns <= stats.ticks);
     let vm = rt.shutdown().vm;
     assert_eq!(
-        vm.expect("the VM comes back").sensor(0),
+        vm.expect("the VM comes back").sensor_value(0),
         Some(&Value::Int(1))
     );
 }
@@ -254,7 +254,7 @@ fn a_full_input_queue_refuses_and_hands_the_input_back() {
     assert_eq!(rt.stats().inputs_refused, 1);
     let done = rt.shutdown();
     // The four accepted ones were applied in the last tick.
-    assert_eq!(done.vm.expect("vm").sensor(0), Some(&Value::Int(1)));
+    assert_eq!(done.vm.expect("vm").sensor_value(0), Some(&Value::Int(1)));
     match inputs.send(Input::Sensor(0, Value::Int(0))) {
         Err(SendError::Stopped(_)) => {}
         r => panic!("{r:?}"),

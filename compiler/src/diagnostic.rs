@@ -126,6 +126,16 @@ pub struct Diagnostic {
     pub notes: Vec<String>,
 }
 
+/// The code and the message, without the source (use
+/// [`Diagnostic::render_plain`] for the excerpt).
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "[{}] {}", self.code, self.message)
+    }
+}
+
+impl std::error::Error for Diagnostic {}
+
 impl Diagnostic {
     pub fn error(code: Code, span: Span, message: impl Into<String>) -> Diagnostic {
         Diagnostic {

@@ -4,6 +4,15 @@
 //! ([`NATIVES`]); the compiler resolves and type-checks calls against it and
 //! the VM (a later crate) dispatches on the row's index. Names may be
 //! overloaded on their parameter types (`abs(int)`, `abs(float)`).
+#![no_std]
+
+extern crate alloc;
+#[cfg(any(feature = "std", test))]
+extern crate std;
+
+mod prelude;
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 pub mod natives;
 mod registry;

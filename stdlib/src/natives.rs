@@ -4,6 +4,8 @@
 //!
 //! Transcendental functions come from the pure-Rust `libm`, so every
 //! platform computes the same bits.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use rpl_bytecode::value::{dur_from_f64, Str, StrMeter, Value};
 use rpl_bytecode::Type;
@@ -292,6 +294,8 @@ pub fn text_value(s: &str) -> Value {
 mod tests {
     use super::*;
     use crate::lookup;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
     use rpl_bytecode::Type::{Bool, Duration as D, Float as F, Int as I, String as S};
 
     fn call(name: &str, types: &[Type], args: &[Value]) -> R {
@@ -350,7 +354,7 @@ mod tests {
         );
         assert_eq!(
             call("sqrt", &[F], &[fl(2.0)]),
-            Ok(fl(std::f64::consts::SQRT_2))
+            Ok(fl(core::f64::consts::SQRT_2))
         );
         assert_eq!(call("floor", &[F], &[fl(-1.5)]), Ok(fl(-2.0)));
         assert_eq!(call("ceil", &[F], &[fl(-1.5)]), Ok(fl(-1.0)));
@@ -362,7 +366,7 @@ mod tests {
         assert_eq!(call("ln", &[F], &[fl(1.0)]), Ok(fl(0.0)));
         assert_eq!(
             call("atan2", &[F, F], &[fl(1.0), fl(1.0)]),
-            Ok(fl(std::f64::consts::FRAC_PI_4))
+            Ok(fl(core::f64::consts::FRAC_PI_4))
         );
         assert_eq!(call("tan", &[F], &[fl(0.0)]), Ok(fl(0.0)));
     }

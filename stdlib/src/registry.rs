@@ -1,4 +1,6 @@
 //! The native table: one row per (name, parameter types) overload.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::natives::{self as n, NativeFn};
 use rpl_bytecode::Type::{self, Bool, Duration, Float, Int, String as Str, Unit};
@@ -31,8 +33,8 @@ pub struct NativeSig {
     pub func: NativeFn,
 }
 
-impl std::fmt::Debug for NativeFn {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Debug for NativeFn {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str("NativeFn")
     }
 }
@@ -120,6 +122,8 @@ pub fn lookup(name: &str, args: &[Type]) -> Option<(NativeId, &'static NativeSig
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn overloads_resolve_by_parameter_types() {

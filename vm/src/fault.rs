@@ -1,8 +1,10 @@
 //! Faults: runtime errors of one thread. A fault is a value, never a panic;
 //! it ends the thread that raised it and nothing else.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
+use core::fmt;
 use rpl_stdlib::NativeFault;
-use std::fmt;
 
 /// What went wrong.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -106,3 +108,5 @@ impl fmt::Display for Fault {
         }
     }
 }
+
+impl core::error::Error for Fault {}

@@ -1,6 +1,8 @@
 //! An instance: a verified, linked module with its globals, sensors and
 //! string memory, able to run threads. The scheduler drives one; tests and
 //! benchmarks call functions on one directly.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::interp::{run, Clock, Effects, Env};
 use crate::link::{LinkError, Linked, Linker};
@@ -34,6 +36,20 @@ pub enum CallError {
     /// call cannot do.
     Blocked,
 }
+
+impl core::fmt::Display for CallError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            CallError::Host(e) => e.fmt(f),
+            CallError::Fault(e) => e.fmt(f),
+            CallError::Blocked => f.write_str(
+                "the function waits or calls an async extern, which a direct call cannot do",
+            ),
+        }
+    }
+}
+
+impl core::error::Error for CallError {}
 
 impl Instance {
     /// Links `program` against `linker` and sets globals to their initial

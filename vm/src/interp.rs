@@ -4,6 +4,8 @@
 //! state (pc, frame base, code) lives in locals and is written back only
 //! when the thread leaves the loop or changes frame, as `luaV_execute`
 //! does. Handlers are grouped by kind in one `match`.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::fault::{Fault, FaultKind};
 use crate::thread::{Frame, Outcome, Thread};
@@ -393,7 +395,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     }
                 }
                 Instr::Ret { src } => {
-                    let v = std::mem::take(&mut r!(src));
+                    let v = core::mem::take(&mut r!(src));
                     *fuel = left;
                     frames.pop();
                     if frames.is_empty() {
@@ -603,8 +605,8 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
             for (i, v) in fr[reg(b)..reg(b) + count.0 as usize].iter().enumerate() {
                 let sep = usize::from(i > 0);
                 let piece = match v {
-                    Value::Str(t) => std::borrow::Cow::Borrowed(t.as_str()),
-                    other => std::borrow::Cow::Owned(other.display(Type::Int).to_string()),
+                    Value::Str(t) => alloc::borrow::Cow::Borrowed(t.as_str()),
+                    other => alloc::borrow::Cow::Owned(other.display(Type::Int).to_string()),
                 };
                 if line.len() + sep + piece.len() > room {
                     return Err(FaultKind::LogLimit);
@@ -631,7 +633,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
         }
         Instr::Edge { r, site } => {
             let now = int(&fr[reg(r)])? != 0;
-            let was = std::mem::replace(&mut env.sites[site.0 as usize], now);
+            let was = core::mem::replace(&mut env.sites[site.0 as usize], now);
             fr[reg(r)] = Value::Int((now && !was) as i64);
         }
         Instr::Join { b, base: ab } => {

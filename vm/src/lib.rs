@@ -11,6 +11,15 @@
 //! let mut vm = Instance::new(program, Linker::new(), Limits::default()).unwrap();
 //! assert_eq!(vm.call("add", &[Value::Int(2), Value::Int(3)]), Ok(Some(Value::Int(5))));
 //! ```
+#![no_std]
+
+extern crate alloc;
+#[cfg(any(feature = "std", test))]
+extern crate std;
+
+mod prelude;
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 mod fault;
 mod instance;
@@ -19,6 +28,7 @@ mod limits;
 mod link;
 pub mod sched;
 mod thread;
+pub mod typed;
 pub mod verify;
 
 pub use fault::{Fault, FaultKind};
@@ -32,6 +42,7 @@ pub use sched::{
     LONG_SLICE_STREAK,
 };
 pub use thread::{Outcome, Thread};
+pub use typed::{Behaviour, Event, HostResult, HostType, IntoHostFn, Sensor};
 pub use verify::{verify, Rule, Verified, VerifyError};
 
 /// A misuse of the host API: reported to the host, never a panic.
@@ -60,10 +71,21 @@ pub enum HostError {
     TimeOverflow {
         tick: u64,
     },
+    /// No sensor, event or behaviour has this name.
+    UnknownName {
+        kind: &'static str,
+        name: String,
+    },
+    /// A handle asked for a sensor with another Rust type than its own.
+    HandleType {
+        name: String,
+        declared: rpl_bytecode::Type,
+        asked: rpl_bytecode::Type,
+    },
 }
 
-impl std::fmt::Display for HostError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Display for HostError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             HostError::NoSuchFunction(i) => write!(f, "no function {i}"),
             HostError::NoSuchName(n) => write!(f, "no function named `{n}`"),
@@ -80,6 +102,14 @@ impl std::fmt::Display for HostError {
             HostError::CompletionType { ticket, ty } => {
                 write!(f, "async call {ticket} must complete with a {ty}")
             }
+            HostError::UnknownName { kind, name } => {
+                write!(f, "the program has no {kind} `{name}`")
+            }
+            HostError::HandleType {
+                name,
+                declared,
+                asked,
+            } => write!(f, "sensor `{name}` is a {declared}, not a {asked}"),
             HostError::TimeOverflow { tick } => write!(
                 f,
                 "tick {tick}: virtual time no longer fits in 64-bit microseconds"
@@ -88,4 +118,4 @@ impl std::fmt::Display for HostError {
     }
 }
 
-impl std::error::Error for HostError {}
+impl core::error::Error for HostError {}

@@ -1,5 +1,7 @@
 //! Per-VM limits. Every one is enforced, and reaching one is a contained
 //! fault of the thread that reached it, never a crash of the host.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 /// What a VM may use.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -1,22 +1,29 @@
 //! Linking: the host provides the module's externs by name, as wasm
 //! imports. A missing extern, or one with another signature, is an error at
 //! link time, before anything runs.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::interp::Host;
+use crate::typed::IntoHostFn;
 use crate::verify::Verified;
+use alloc::collections::BTreeMap;
+use core::any::{Any, TypeId};
+use core::fmt;
 use rpl_bytecode::{Type, Value};
-use std::collections::BTreeMap;
-use std::fmt;
 
-/// A host function: gets the arguments, returns the result or a message
-/// that faults the calling behaviour.
-pub type ExternFn = Box<dyn FnMut(&[Value]) -> Result<Value, String> + Send>;
+/// A host function as the linker stores it: gets the host context and the
+/// arguments, returns the result or a message that faults the calling
+/// behaviour. [`Linker::func_wrap`] builds one from a typed closure.
+pub type ExternFn = Box<dyn FnMut(&mut dyn Any, &[Value]) -> Result<Value, String> + Send>;
 
 struct HostDef {
     params: Vec<Type>,
     ret: Type,
     is_async: bool,
     func: Option<ExternFn>,
+    /// The context type the function needs, if any.
+    context: Option<(TypeId, &'static str)>,
 }
 
 /// Why linking failed.
@@ -29,6 +36,12 @@ pub enum LinkError {
         name: String,
         module: String,
         host: String,
+    },
+    /// A host function needs a context of another type than the linker's.
+    Context {
+        name: String,
+        needs: &'static str,
+        has: &'static str,
     },
     /// The program needs more of something than the VM's limits allow.
     Limit {
@@ -44,6 +57,10 @@ impl fmt::Display for LinkError {
             LinkError::Missing { name, signature } => {
                 write!(f, "the program needs extern `{name}` ({signature}), which the host does not provide")
             }
+            LinkError::Context { name, needs, has } => write!(
+                f,
+                "host function `{name}` takes a `{needs}` context, but the linker's context is `{has}`"
+            ),
             LinkError::Limit { what, count, limit } => {
                 write!(
                     f,
@@ -60,7 +77,7 @@ impl fmt::Display for LinkError {
     }
 }
 
-impl std::error::Error for LinkError {}
+impl core::error::Error for LinkError {}
 
 fn signature(params: &[Type], ret: Type, is_async: bool) -> String {
     let ps: Vec<&str> = params.iter().map(|t| t.name()).collect();
@@ -71,10 +88,12 @@ fn signature(params: &[Type], ret: Type, is_async: bool) -> String {
     )
 }
 
-/// Collects the host's externs, then links them to a module.
+/// Collects the host's externs and its context, then links them to a
+/// module.
 #[derive(Default)]
 pub struct Linker {
     defs: BTreeMap<String, HostDef>,
+    context: Option<(Box<dyn Any + Send>, &'static str)>,
     /// Externs the host lacks return their type's zero value (the CLI's
     /// behaviour) instead of failing the link.
     pub allow_missing: bool,
@@ -85,13 +104,49 @@ impl Linker {
         Linker::default()
     }
 
-    /// Provides a sync extern.
+    /// Gives the VM a host context: every host function made with
+    /// [`Linker::func_wrap`] that takes `&mut C` first gets it, and the
+    /// host reads it between ticks with `Vm::context`. No `Arc<Mutex>`.
+    pub fn context<C: Any + Send>(&mut self, ctx: C) -> &mut Linker {
+        self.context = Some((Box::new(ctx), core::any::type_name::<C>()));
+        self
+    }
+
+    /// Provides sync extern `name` as a typed closure, whose RPL signature
+    /// comes from its own types: `|v: f64| -> bool`, or with the context
+    /// first, `|cart: &mut Cart, v: f64| -> bool`. Arguments are `i64`,
+    /// `f64`, `bool`, `String` or `Duration`; the result one of those,
+    /// `()`, or a `Result` whose error faults the caller.
+    pub fn func_wrap<M>(&mut self, name: &str, f: impl IntoHostFn<M>) -> &mut Linker {
+        fn params_of<M, F: IntoHostFn<M>>(_: &F) -> (Vec<Type>, Type) {
+            (F::params(), F::ret())
+        }
+        fn context_of<M, F: IntoHostFn<M>>(_: &F) -> Option<(TypeId, &'static str)> {
+            F::context()
+        }
+        let (params, ret) = params_of(&f);
+        let context = context_of(&f);
+        self.defs.insert(
+            name.to_owned(),
+            HostDef {
+                params,
+                ret,
+                is_async: false,
+                func: Some(f.into_extern()),
+                context,
+            },
+        );
+        self
+    }
+
+    /// Provides a sync extern with its signature written out and its
+    /// arguments as values.
     pub fn func(
         &mut self,
         name: &str,
         params: &[Type],
         ret: Type,
-        f: impl FnMut(&[Value]) -> Result<Value, String> + Send + 'static,
+        mut f: impl FnMut(&[Value]) -> Result<Value, String> + Send + 'static,
     ) -> &mut Linker {
         self.defs.insert(
             name.to_owned(),
@@ -99,7 +154,8 @@ impl Linker {
                 params: params.to_vec(),
                 ret,
                 is_async: false,
-                func: Some(Box::new(f)),
+                func: Some(Box::new(move |_: &mut dyn Any, args: &[Value]| f(args))),
+                context: None,
             },
         );
         self
@@ -115,6 +171,7 @@ impl Linker {
                 ret,
                 is_async: true,
                 func: None,
+                context: None,
             },
         );
         self
@@ -126,6 +183,19 @@ impl Linker {
     /// The first extern that is missing or has another signature.
     pub fn link(mut self, program: &Verified) -> Result<Linked, LinkError> {
         let m = program.module();
+        let (ctx, has): (Box<dyn Any + Send>, &'static str) =
+            self.context.take().unwrap_or((Box::new(()), "()"));
+        for (name, d) in &self.defs {
+            if let Some((id, needs)) = d.context {
+                if (*ctx).type_id() != id {
+                    return Err(LinkError::Context {
+                        name: name.clone(),
+                        needs,
+                        has,
+                    });
+                }
+            }
+        }
         let mut externs = Vec::with_capacity(m.externs.len());
         let mut host_async = Vec::with_capacity(m.externs.len());
         for x in &m.externs {
@@ -157,6 +227,7 @@ impl Linker {
         }
         let rets = m.externs.iter().map(|x| x.ret).collect();
         Ok(Linked {
+            ctx,
             externs,
             rets,
             host_async,
@@ -170,6 +241,8 @@ impl Linker {
 /// The host side of a linked module: extern implementations by index and
 /// the log lines the program wrote.
 pub struct Linked {
+    /// The host context (`()` when the host gave none).
+    pub(crate) ctx: Box<dyn Any + Send>,
     externs: Vec<Option<ExternFn>>,
     rets: Vec<Type>,
     host_async: Vec<bool>,
@@ -204,8 +277,15 @@ impl Host for Linked {
         match self.externs.get_mut(ext as usize) {
             // A host function that panics faults its caller like one that
             // returns an error; the VM has not unwound, so it stays whole.
-            Some(Some(f)) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(args)))
-                .unwrap_or_else(|p| Err(format!("panicked: {}", panic_text(p.as_ref())))),
+            #[cfg(feature = "std")]
+            Some(Some(f)) => {
+                let ctx = &mut *self.ctx;
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(ctx, args)))
+                    .unwrap_or_else(|p| Err(format!("panicked: {}", panic_text(p.as_ref()))))
+            }
+            // Without `std` there is no unwinding to catch (`panic = "abort"`).
+            #[cfg(not(feature = "std"))]
+            Some(Some(f)) => f(&mut *self.ctx, args),
             _ => Ok(Value::zero(
                 self.rets.get(ext as usize).copied().unwrap_or(Type::Unit),
             )),
@@ -217,9 +297,10 @@ impl Host for Linked {
     }
 }
 
+#[cfg(feature = "std")]
 /// The message of a panic payload (`panic!("…")` gives a `&str` or a
 /// `String`).
-fn panic_text(p: &(dyn std::any::Any + Send)) -> &str {
+fn panic_text(p: &(dyn core::any::Any + Send)) -> &str {
     p.downcast_ref::<&str>()
         .copied()
         .or_else(|| p.downcast_ref::<String>().map(String::as_str))

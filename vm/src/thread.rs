@@ -2,6 +2,8 @@
 //! handler run) is a [`Thread`] with its own frames and registers. Frames
 //! are plain data, not Rust recursion, so a thread can stop after any
 //! instruction and continue exactly there.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::verify::Verified;
 use rpl_bytecode::{Charge, StrMeter, Value, REGISTER_BYTES};

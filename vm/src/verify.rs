@@ -3,13 +3,15 @@
 //! the VM panic, index out of bounds, or run a bounded body for more than
 //! its declared bound; `spec/bytecode.md` lists the rules, and each has a
 //! test on a hand-broken module.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
+use alloc::sync::Arc;
+use core::fmt;
 use rpl_bytecode::bound::{compute_all, BoundError};
 use rpl_bytecode::instr::{Instr, Operand};
 use rpl_bytecode::module::*;
 use rpl_bytecode::{Type, Value};
-use std::fmt;
-use std::sync::Arc;
 
 /// The rule a module broke.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -100,7 +102,7 @@ impl fmt::Display for VerifyError {
     }
 }
 
-impl std::error::Error for VerifyError {}
+impl core::error::Error for VerifyError {}
 
 /// A module that passed the verifier, with its constants as values and its
 /// natives resolved. Cheap to clone.
@@ -242,7 +244,7 @@ fn resolve_natives(m: &Module) -> Result<Vec<rpl_stdlib::NativeId>, VerifyError>
 }
 
 fn unique<'a>(what: &str, names: impl Iterator<Item = &'a str>) -> Result<(), VerifyError> {
-    let mut seen = std::collections::BTreeSet::new();
+    let mut seen = alloc::collections::BTreeSet::new();
     for n in names {
         if !seen.insert(n) {
             return Err(err(
@@ -678,8 +680,8 @@ impl Kinds {
 /// its back edge changes what their entry holds. Returns the instructions
 /// walked.
 fn check_types(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
-    use std::cmp::Reverse;
-    use std::collections::BinaryHeap;
+    use alloc::collections::BinaryHeap;
+    use core::cmp::Reverse;
     let code = &f.code[..];
     let n = code.len();
     let target = |pc: usize, off: i32| (pc as i64 + 1 + i64::from(off)) as usize;
@@ -941,6 +943,8 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
 #[cfg(test)]
 mod tests {
     use super::{Kinds, K};
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn kinds_set_get_meet_and_clobber() {

@@ -6,6 +6,8 @@
 //! code: one per instruction, plus the callee's bound at each `Call`. The
 //! compiler writes the bound into the module and the verifier recomputes
 //! it, so the bound a scheduler relies on is never taken on trust.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::instr::Instr;
 use crate::module::Module;
@@ -144,6 +146,8 @@ mod tests {
     use super::*;
     use crate::instr::*;
     use crate::module::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
     use crate::Type;
 
     fn func(kind: FuncKind, code: Vec<Instr>) -> Func {

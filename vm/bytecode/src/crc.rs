@@ -1,4 +1,6 @@
 //! CRC-32 (IEEE 802.3, the zlib polynomial), for the module checksum.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 const TABLE: [u32; 256] = {
     let mut t = [0u32; 256];
@@ -31,6 +33,8 @@ pub fn crc32(bytes: &[u8]) -> u32 {
 
 #[cfg(test)]
 mod tests {
+    #[allow(unused_imports)]
+    use crate::prelude::*;
     #[test]
     fn known_vectors() {
         assert_eq!(super::crc32(b""), 0);

@@ -2,13 +2,15 @@
 //! every count is checked against what is left of the input and against a
 //! limit, and every error names the byte offset and the broken rule. A
 //! decoded module still has to pass the verifier before it runs.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::crc::crc32;
 use crate::encode::{HEADER_LEN, MAGIC, VERSION};
 use crate::instr::Instr;
 use crate::module::*;
 use crate::Type;
-use std::fmt;
+use core::fmt;
 
 pub use crate::limits::{MAX_CODE, MAX_LIST, MAX_MODULE_BYTES, MAX_STRING, MAX_TABLE};
 
@@ -109,7 +111,7 @@ impl fmt::Display for DecodeError {
     }
 }
 
-impl std::error::Error for DecodeError {}
+impl core::error::Error for DecodeError {}
 
 /// What the loader accepts, so that an embedder can load bytecode it did
 /// not compile under limits of its own. The defaults are the format's
@@ -329,7 +331,7 @@ impl Reader<'_> {
         let n = self.count("string bytes", self.limits.string, 1)?;
         let start = self.pos;
         let raw = self.take(n)?;
-        match std::str::from_utf8(raw) {
+        match core::str::from_utf8(raw) {
             Ok(s) => Ok(s.to_owned()),
             Err(_) => {
                 self.pos = start;
@@ -630,6 +632,8 @@ mod tests {
     use super::*;
     use crate::encode::encode;
     use crate::instr::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     fn sample() -> Module {
         Module {
@@ -807,7 +811,7 @@ mod tests {
         }
     }
 
-    fn kind_at<T: std::fmt::Debug>(r: R<T>) -> (usize, DecodeErrorKind) {
+    fn kind_at<T: core::fmt::Debug>(r: R<T>) -> (usize, DecodeErrorKind) {
         let e = r.expect_err("an error");
         (e.offset, e.kind)
     }

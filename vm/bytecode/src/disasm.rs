@@ -1,8 +1,10 @@
 //! A readable listing of a module, with source names and lines.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::instr::{Instr, Operand};
 use crate::module::*;
-use std::fmt::Write;
+use core::fmt::Write;
 
 /// The listing of `m`: tables, then every function's code with the source
 /// line of each instruction and operands annotated by name.

@@ -1,5 +1,7 @@
 //! Writes a [`Module`] in the binary format that `spec/bytecode.md`
 //! describes: a 16-byte header, then the sections in a fixed order.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::crc::crc32;
 use crate::module::*;

@@ -14,8 +14,10 @@
 //! pool, `G[x]` a global, `S[x]` a latched sensor, `pc` the index of the
 //! next instruction. Booleans are integers 0 and 1; durations are integer
 //! microseconds.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
-use std::fmt;
+use core::fmt;
 
 /// Defines a `u8` or `u16` operand newtype with its bit width.
 macro_rules! operand_types {
@@ -316,10 +318,12 @@ impl fmt::Display for Operand {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn an_instruction_is_four_bytes_in_memory_and_on_disk() {
-        assert_eq!(std::mem::size_of::<Instr>(), 4);
+        assert_eq!(core::mem::size_of::<Instr>(), 4);
     }
 
     #[test]

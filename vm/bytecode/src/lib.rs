@@ -5,6 +5,15 @@
 //! ([`for_each_op!`]), the module tables, the binary encoding with its
 //! header and checksum, and the disassembler. `spec/bytecode.md` is its
 //! written form.
+#![no_std]
+
+extern crate alloc;
+#[cfg(any(feature = "std", test))]
+extern crate std;
+
+mod prelude;
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 pub mod bound;
 mod crc;

@@ -1,9 +1,11 @@
 //! The format's limits, in one place. The compiler refuses a program past
 //! them (so `rpl check`, `rpl build` and the loader always agree), and the
 //! decoder refuses a file past them.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::module::{Const, Module};
-use std::fmt;
+use core::fmt;
 
 /// Entries in any one table: indices in instructions are 16-bit.
 pub const MAX_TABLE: usize = u16::MAX as usize;
@@ -67,7 +69,7 @@ impl fmt::Display for LimitError {
     }
 }
 
-impl std::error::Error for LimitError {}
+impl core::error::Error for LimitError {}
 
 fn at_most(
     what: impl Into<String>,

@@ -3,6 +3,8 @@
 //!
 //! Indices between tables are plain integers; the verifier
 //! (`rpl_vm::verify`) checks every one of them before the module runs.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use crate::instr::Instr;
 use crate::Type;

@@ -1,6 +1,8 @@
 //! Value types of RPL.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
-use std::fmt;
+use core::fmt;
 
 /// The static type of an RPL value.
 ///
@@ -68,6 +70,8 @@ impl fmt::Display for Type {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn names_round_trip() {

@@ -4,10 +4,12 @@
 //! sake; the tag is there so that the VM stays memory-safe even if a module
 //! lies about its types, turning a confusion into a fault. Booleans are the
 //! integers 0 and 1; durations are integer microseconds.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
-use std::fmt;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
+use alloc::sync::Arc;
+use core::fmt;
+use core::sync::atomic::{AtomicUsize, Ordering};
 
 /// A value in a register, a global, a constant or an event argument.
 #[derive(Clone, Debug, PartialEq)]
@@ -258,7 +260,7 @@ impl Value {
 /// zero, `None` if it is not finite or out of i64 range. `duration × float`
 /// and `duration / float` use it, in the VM and in constant folding alike.
 pub fn dur_from_f64(us: f64) -> Option<i64> {
-    let r = us.round();
+    let r = libm::round(us);
     // 2^63 is exactly representable; anything at or past it is out of range.
     (-9_223_372_036_854_775_808.0..9_223_372_036_854_775_808.0)
         .contains(&r)
@@ -301,7 +303,7 @@ pub fn fmt_float(x: f64, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{x}")
     } else if a != 0.0 && !(1e-5..1e16).contains(&a) {
         write!(f, "{x:e}")
-    } else if x == x.trunc() {
+    } else if x == libm::trunc(x) {
         write!(f, "{x:.1}")
     } else {
         write!(f, "{x}")
@@ -335,12 +337,14 @@ pub fn fmt_duration(us: i64, f: &mut fmt::Formatter<'_>) -> fmt::Result {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
     use crate::Type;
 
     #[test]
     fn a_value_is_two_words() {
         // A tag and a payload: an i64, an f64 or one pointer.
-        assert_eq!(std::mem::size_of::<Value>(), 16);
+        assert_eq!(core::mem::size_of::<Value>(), 16);
     }
 
     #[test]

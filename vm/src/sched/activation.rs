@@ -6,6 +6,8 @@
 //! that one of its nested handlers handles still waits to be dispatched.
 //! When neither holds it ends at once, so the next occurrence of its event
 //! starts a new activation.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::ids::{ActId, RuleId};
 

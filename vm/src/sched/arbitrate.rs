@@ -1,9 +1,11 @@
 //! Arbitration of resources and `>>` preemption, as a pure function of the
 //! live behaviours' claims (spec/semantics.md §2.6).
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::behaviour::Preempt;
 use super::ids::{ActId, BehId, RuleId};
-use std::cmp::Reverse;
+use core::cmp::Reverse;
 
 /// What a live, not suspended behaviour asks of arbitration.
 #[derive(Clone, Copy, Debug)]
@@ -91,6 +93,8 @@ pub fn preempted_by(owners: &[ActId], preemptors: &[RuleId], facts: &impl Facts)
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     /// Behaviour i uses `uses[i]` and is owned by `owners[i]`; rule r
     /// preempts `preempts[r]`.

@@ -6,6 +6,8 @@
 //! preemption by arbitration. What it is blocked on when active is its
 //! [`Block`]. Hooks run on the edges of "active", so they alternate by
 //! construction (see `Vm::set_hold`).
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::ids::{ActId, BehId, RuleId};
 use super::trace::{Reason, State};

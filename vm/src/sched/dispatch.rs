@@ -1,20 +1,22 @@
 //! Phases 1–3 of the tick: latch the sensors, collect the occurrences, and
 //! dispatch them to the rules; with the bounded code they run (detectors,
 //! handlers, hooks) and where what that code emits goes.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::ids::{ActId, BehId, EventId, RuleId, FAULT};
 use super::trace::{Body, HookKind, RuleAction, Source};
 use super::{Origin, TickInputs, Ticket, Vm};
 use crate::thread::{Outcome, Thread};
+use core::cmp::Reverse;
 use rpl_bytecode::module::EventSource;
 use rpl_bytecode::{Module, Str, Value};
-use std::cmp::Reverse;
 
 impl Vm {
     /// Applies the host's sensor values; returns the detectors to run, in
     /// declaration order.
     pub(super) fn latch(&mut self, inputs: &TickInputs) -> Vec<EventId> {
-        let mut run = std::mem::take(&mut self.scratch.detectors);
+        let mut run = core::mem::take(&mut self.scratch.detectors);
         run.clear();
         for (s, v) in &inputs.sensors {
             let slot = &mut self.inst.sensors[*s as usize];
@@ -48,7 +50,7 @@ impl Vm {
         if !self.pending.has_auto() {
             return;
         }
-        let mut auto = std::mem::take(&mut self.scratch.auto);
+        let mut auto = core::mem::take(&mut self.scratch.auto);
         self.pending.take_auto(&mut auto);
         for (t, v) in auto.drain(..) {
             self.complete(t, Ok(v));
@@ -84,7 +86,7 @@ impl Vm {
         args: Vec<Value>,
         source: Source,
         count: u32,
-        holds: std::ops::Range<u32>,
+        holds: core::ops::Range<u32>,
     ) {
         self.record(Body::Event {
             event: event.0,
@@ -100,7 +102,7 @@ impl Vm {
         if self.events.now.is_empty() {
             return;
         }
-        let mut pairs = std::mem::take(&mut self.scratch.pairs);
+        let mut pairs = core::mem::take(&mut self.scratch.pairs);
         pairs.clear();
         for (oi, occ) in self.events.now.iter().enumerate() {
             for &r in &self.index.rules_by_event[occ.event.ix()] {
@@ -329,8 +331,8 @@ impl Vm {
         if self.inst.effects.emitted.is_empty() {
             return;
         }
-        let mut buf = std::mem::take(&mut self.scratch.effects);
-        std::mem::swap(&mut buf, &mut self.inst.effects.emitted);
+        let mut buf = core::mem::take(&mut self.scratch.effects);
+        core::mem::swap(&mut buf, &mut self.inst.effects.emitted);
         for (e, a) in buf.drain(..) {
             self.emit(EventId(e), a, Source::Emit, &origin);
         }
@@ -342,7 +344,7 @@ impl Vm {
     fn emit(&mut self, event: EventId, args: Vec<Value>, source: Source, origin: &Origin) {
         let owners: &[ActId] = match origin {
             Origin::Nobody => &[],
-            Origin::Act(a) => std::slice::from_ref(a),
+            Origin::Act(a) => core::slice::from_ref(a),
             Origin::Beh(b) => self.behs[b.ix()]
                 .live()
                 .map_or(&[][..], |l| l.owners.as_slice()),
@@ -394,7 +396,7 @@ impl Vm {
             }
         }
         if !self.inst.host.logs.is_empty() {
-            let logs = std::mem::take(&mut self.inst.host.logs);
+            let logs = core::mem::take(&mut self.inst.host.logs);
             for text in logs {
                 self.record(Body::Log {
                     behaviour: behaviour.map(|b| b.0),

@@ -1,11 +1,13 @@
 //! Event occurrences: those emitted this tick (dispatched next tick) and
 //! those collected for this tick's dispatch, each with the activations it
 //! holds open (see `activation.rs`).
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::ids::{ActId, EventId};
 use super::trace::Source;
+use core::ops::Range;
 use rpl_bytecode::Value;
-use std::ops::Range;
 
 pub struct Emitted {
     pub event: EventId,
@@ -63,9 +65,9 @@ impl Events {
     pub fn begin(&mut self) -> Vec<Emitted> {
         self.now.clear();
         self.now_holds.clear();
-        std::mem::swap(&mut self.now_holds, &mut self.next_holds);
-        let mut last = std::mem::take(&mut self.spare);
-        std::mem::swap(&mut last, &mut self.next);
+        core::mem::swap(&mut self.now_holds, &mut self.next_holds);
+        let mut last = core::mem::take(&mut self.spare);
+        core::mem::swap(&mut last, &mut self.next);
         last
     }
 

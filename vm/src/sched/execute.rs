@@ -1,6 +1,8 @@
 //! Phase 5 of the tick: wake the sleepers that are due, then run the ready
 //! behaviours by level and join order within the slice and the budget,
 //! and act on how each stopped.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::behaviour::Block;
 use super::ids::BehId;
@@ -36,7 +38,7 @@ impl Vm {
         if self.queues.is_empty_ready() {
             return;
         }
-        let mut ready = std::mem::take(&mut self.scratch.ready);
+        let mut ready = core::mem::take(&mut self.scratch.ready);
         self.queues.ready_into(&mut ready);
         for &(_, _, b) in &ready {
             if !self.queues.is_ready(b) {
@@ -82,7 +84,7 @@ impl Vm {
         if was_until {
             l.block = Block::Ready;
         }
-        let mut thread = std::mem::replace(&mut l.thread, Thread::empty());
+        let mut thread = core::mem::replace(&mut l.thread, Thread::empty());
         self.inst.effects.clear();
         let out = self.inst.run(&mut thread, &mut fuel);
         if !matches!(out, Outcome::OutOfFuel) {
@@ -189,6 +191,8 @@ impl Vm {
 
 #[cfg(test)]
 mod tests {
+    #[allow(unused_imports)]
+    use crate::prelude::*;
     #[test]
     fn milestones_are_powers_of_ten_from_the_first() {
         let hits: Vec<u64> = (1..=1000).filter(|&n| super::milestone(n, 1)).collect();

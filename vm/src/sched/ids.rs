@@ -1,6 +1,8 @@
 //! Typed indices, so that a behaviour can never be passed where a rule is
 //! meant. Each is the index in its module table; records keep the raw
 //! index and get names only at the JSON edge.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 macro_rules! id {
     ($(#[$doc:meta])* $name:ident) => {

@@ -1,5 +1,7 @@
 //! The module's tables, indexed the way the tick looks them up: an event
 //! finds its rules and detectors without a scan.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::ids::{EventId, RuleId};
 use rpl_bytecode::module::EventSource;

@@ -1,11 +1,13 @@
 //! What must hold between ticks. [`check`] is cheap enough to run after
 //! every tick in the tests (the `invariants` feature does so in
 //! [`super::Vm::tick`]), and says which invariant broke.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::behaviour::{Block, Life};
 use super::ids::BehId;
 use super::Vm;
-use std::cmp::Reverse;
+use core::cmp::Reverse;
 
 macro_rules! ensure {
     ($c:expr, $($msg:tt)*) => {
@@ -211,6 +213,8 @@ pub fn check(vm: &Vm) -> Result<(), String> {
 mod tests {
     //! The checker must be able to fail: each test breaks one invariant by
     //! hand and expects the checker to name it.
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     use super::super::ids::{BehId, RuleId};
     use super::super::{Config, TickInputs, Vm};

@@ -6,6 +6,8 @@
 //! suspend` when a behaviour stops being active and `on resume` when it
 //! becomes active again, and nowhere else: the hooks alternate however
 //! suspension and preemption interleave.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::arbitrate::{self, Claim};
 use super::behaviour::{Block, Hold, Life, Live, Preempt};
@@ -14,14 +16,14 @@ use super::trace::{Body, HookKind, Reason, RuleAction, State, TicketAction};
 use super::Vm;
 use crate::interp::Op;
 use crate::thread::Thread;
+use core::cmp::Reverse;
 use rpl_bytecode::Value;
-use std::cmp::Reverse;
 
 impl Vm {
     /// Applies the operations of the handler that just ran for `act`.
     pub(super) fn apply_ops(&mut self, act: ActId) {
-        let mut ops = std::mem::take(&mut self.scratch.ops);
-        std::mem::swap(&mut ops, &mut self.inst.effects.ops);
+        let mut ops = core::mem::take(&mut self.scratch.ops);
+        core::mem::swap(&mut ops, &mut self.inst.effects.ops);
         for op in ops.drain(..) {
             match op {
                 Op::Join(b, args) => self.join(act, BehId(b), args),
@@ -266,7 +268,7 @@ impl Vm {
 
     /// Ends a live behaviour.
     pub(super) fn end(&mut self, b: BehId, state: State, reason: Reason) {
-        let life = std::mem::replace(&mut self.behs[b.ix()].life, Life::Idle(state));
+        let life = core::mem::replace(&mut self.behs[b.ix()].life, Life::Idle(state));
         let Life::Live(l) = life else {
             self.behs[b.ix()].life = life;
             return;
@@ -345,8 +347,8 @@ impl Vm {
 
     #[inline(never)]
     fn settle_now(&mut self) {
-        let mut checks = std::mem::take(&mut self.scratch.checks);
-        std::mem::swap(&mut checks, &mut self.check_end);
+        let mut checks = core::mem::take(&mut self.scratch.checks);
+        core::mem::swap(&mut checks, &mut self.check_end);
         for r in checks.drain(..) {
             if let Some(preempts) = self.acts.end_if_idle(r) {
                 let event = self.module().rules[r.ix()].handlers[0].event;
@@ -367,8 +369,8 @@ impl Vm {
     /// decision through [`Vm::set_hold`].
     pub(super) fn arbitrate(&mut self) {
         self.dirty = false;
-        let mut claims = std::mem::take(&mut self.scratch.claims);
-        let mut decisions = std::mem::take(&mut self.scratch.decisions);
+        let mut claims = core::mem::take(&mut self.scratch.claims);
+        let mut decisions = core::mem::take(&mut self.scratch.decisions);
         claims.clear();
         let m = self.inst.program().module();
         for &b in &self.live_behs {

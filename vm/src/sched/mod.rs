@@ -20,6 +20,8 @@
 //! function (`arbitrate.rs`). The phases are `dispatch.rs`, `lifecycle.rs`
 //! (behaviour operations and holds) and `execute.rs`; `invariants.rs`
 //! checks what must hold between ticks.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 mod activation;
 mod arbitrate;
@@ -42,6 +44,7 @@ use crate::interp::Clock;
 use crate::verify::Verified;
 use crate::{HostError, Instance, Limits, LinkError, Linker};
 use activation::Activations;
+use alloc::collections::BTreeSet;
 use behaviour::Beh;
 use events::Events;
 use ids::{ActId, BehId, EventId, RuleId};
@@ -49,7 +52,6 @@ use index::Index;
 use pending::Pending;
 use queues::{Queues, ReadyKey};
 use rpl_bytecode::{Module, Type, Value};
-use std::collections::BTreeSet;
 use timers::{Timers, DAY_US};
 use trace::{Body, Record, State};
 
@@ -103,6 +105,25 @@ pub struct TickInputs {
 }
 
 impl TickInputs {
+    /// Sets sensor `s` to `v` this tick.
+    pub fn set<T: crate::HostType>(&mut self, s: crate::Sensor<T>, v: T) -> &mut TickInputs {
+        self.sensors.push((s.index, v.into_value()));
+        self
+    }
+
+    /// Injects event `e` with `args` this tick (checked against the
+    /// event's values when the tick runs).
+    pub fn emit(&mut self, e: crate::Event, args: Vec<Value>) -> &mut TickInputs {
+        self.events.push((e.index, args));
+        self
+    }
+
+    /// Completes async call `t` with `result`.
+    pub fn complete(&mut self, t: Ticket, result: Result<Value, String>) -> &mut TickInputs {
+        self.completions.push((t, result));
+        self
+    }
+
     pub fn clear(&mut self) {
         self.sensors.clear();
         self.events.clear();
@@ -206,7 +227,7 @@ enum Origin {
 /// allocate nothing.
 #[derive(Default)]
 struct Scratch {
-    pairs: Vec<(std::cmp::Reverse<u32>, usize, RuleId)>,
+    pairs: Vec<(core::cmp::Reverse<u32>, usize, RuleId)>,
     ready: Vec<ReadyKey>,
     ops: Vec<crate::interp::Op>,
     effects: Vec<(u32, Vec<Value>)>,
@@ -406,12 +427,90 @@ impl Vm {
 
     /// Lines the program logged, oldest first, taken out.
     pub fn take_logs(&mut self) -> Vec<String> {
-        std::mem::take(&mut self.inst.host.logs)
+        core::mem::take(&mut self.inst.host.logs)
     }
 
     /// The current value of sensor `s`.
-    pub fn sensor(&self, s: u32) -> Option<&Value> {
+    pub fn sensor_value(&self, s: u32) -> Option<&Value> {
         self.inst.sensors.get(s as usize)
+    }
+
+    /// Sensor `name` as a typed handle, resolved once.
+    ///
+    /// # Errors
+    /// No such sensor, or `T` is not its type.
+    pub fn sensor<T: crate::HostType>(&self, name: &str) -> Result<crate::Sensor<T>, HostError> {
+        let m = self.module();
+        let (i, def) = m
+            .sensors
+            .iter()
+            .enumerate()
+            .find(|(_, s)| s.name == name)
+            .ok_or_else(|| HostError::UnknownName {
+                kind: "sensor",
+                name: name.to_owned(),
+            })?;
+        // A bool sensor's values are ints 0 and 1, and so on: the Rust type
+        // must be the sensor's own.
+        if def.ty != T::TYPE {
+            return Err(HostError::HandleType {
+                name: name.to_owned(),
+                declared: def.ty,
+                asked: T::TYPE,
+            });
+        }
+        Ok(crate::Sensor::new(i as u32))
+    }
+
+    /// The value of sensor `s` as the program sees it.
+    pub fn read<T: crate::HostType>(&self, s: crate::Sensor<T>) -> Option<T> {
+        self.inst
+            .sensors
+            .get(s.index as usize)
+            .and_then(T::from_value)
+    }
+
+    /// Event `name` as a handle, resolved once.
+    ///
+    /// # Errors
+    /// No such event.
+    pub fn event(&self, name: &str) -> Result<crate::Event, HostError> {
+        self.module()
+            .event(name)
+            .map(|index| crate::Event { index })
+            .ok_or_else(|| HostError::UnknownName {
+                kind: "event",
+                name: name.to_owned(),
+            })
+    }
+
+    /// Behaviour `name` as a handle, resolved once.
+    ///
+    /// # Errors
+    /// No such behaviour.
+    pub fn behaviour(&self, name: &str) -> Result<crate::Behaviour, HostError> {
+        self.module()
+            .behaviour(name)
+            .map(|index| crate::Behaviour { index })
+            .ok_or_else(|| HostError::UnknownName {
+                kind: "behaviour",
+                name: name.to_owned(),
+            })
+    }
+
+    /// The state of behaviour `b`.
+    pub fn state_of(&self, b: crate::Behaviour) -> State {
+        self.state(b.index)
+    }
+
+    /// The host context given to the linker, if it is a `C`.
+    pub fn context<C: core::any::Any>(&self) -> Option<&C> {
+        self.inst.host.ctx.downcast_ref()
+    }
+
+    /// The host context, to change between ticks.
+    pub fn context_mut<C: core::any::Any>(&mut self) -> Option<&mut C> {
+        self.inst.host.ctx.downcast_mut()
     }
 
     /// Checks what must hold between ticks (spec/semantics.md §2.11): the

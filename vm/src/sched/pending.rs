@@ -1,10 +1,12 @@
 //! Async calls in flight: which behaviour waits on each ticket, and the
 //! completions the VM gives itself for externs the host does not provide.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::ids::BehId;
 use super::Ticket;
+use alloc::collections::BTreeMap;
 use rpl_bytecode::Value;
-use std::collections::BTreeMap;
 
 #[derive(Default)]
 pub struct Pending {
@@ -58,7 +60,7 @@ impl Pending {
     /// The VM's own completions due this tick, swapped into `out`.
     pub fn take_auto(&mut self, out: &mut Vec<(Ticket, Value)>) {
         out.clear();
-        std::mem::swap(out, &mut self.auto);
+        core::mem::swap(out, &mut self.auto);
     }
 
     pub fn iter(&self) -> impl Iterator<Item = (Ticket, BehId)> + '_ {

@@ -2,10 +2,12 @@
 //! execute phase takes it (level high first, then join order), and the
 //! sleepers, ordered by the tick their `wait` is due. Each knows whether a
 //! behaviour is in it, so adding and removing are exact.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::ids::BehId;
-use std::cmp::Reverse;
-use std::collections::BTreeSet;
+use alloc::collections::BTreeSet;
+use core::cmp::Reverse;
 
 /// The ready queue's order: level (high first), then join order.
 pub type ReadyKey = (Reverse<u32>, u64, BehId);

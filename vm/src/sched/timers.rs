@@ -4,11 +4,13 @@
 //! A timer keeps the virtual time of its next occurrence, not the tick, so
 //! it never drifts; when several occurrences fall in one tick (an `every`
 //! shorter than the period) they are dispatched as one, counted.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use super::ids::EventId;
+use alloc::collections::BTreeMap;
 use rpl_bytecode::module::EventSource;
 use rpl_bytecode::{Module, Type, Value};
-use std::collections::BTreeMap;
 
 /// Microseconds in a day.
 pub const DAY_US: i64 = 86_400_000_000;

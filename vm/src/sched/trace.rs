@@ -4,9 +4,11 @@
 //! names, so that recording one allocates nothing but its argument values;
 //! [`Record::to_json`] names them from the module. Only `tick_stats` may
 //! carry host timings; every other record is deterministic.
+#[allow(unused_imports)]
+use crate::prelude::*;
 
+use core::fmt::Write;
 use rpl_bytecode::{Module, Type, Value};
-use std::fmt::Write;
 
 /// A behaviour's state, as the trace names it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -1,0 +1,299 @@
+//! The typed side of the embedding API: Rust types that stand for RPL
+//! types, host functions whose RPL signature comes from the closure's own
+//! types, and handles that resolve a name once.
+//!
+//! ```
+//! use rpl_vm::{Config, Linker, TickInputs, Vm};
+//!
+//! #[derive(Default)]
+//! struct Cart { speed: f64 }
+//!
+//! let src = "sensor battery: float; extern fn drive(v: float) -> bool;
+//!     @Low [battery] { when battery < 0.2 { fire(); } } $Stop { let ok = drive(0.0); }
+//!     #@Low { join $Stop; }";
+//! let module = rpl_compiler::compile(src, "cart.rpl").unwrap().module;
+//! let mut linker = Linker::new();
+//! linker.context(Cart { speed: 1.0 });
+//! linker.func_wrap("drive", |cart: &mut Cart, v: f64| { cart.speed = v; true });
+//! let mut vm = Vm::new(rpl_vm::verify(module).unwrap(), linker, Config::default()).unwrap();
+//! let battery = vm.sensor::<f64>("battery").unwrap();
+//! vm.tick(TickInputs::default().set(battery, 0.9)).unwrap();
+//! vm.tick(TickInputs::default().set(battery, 0.1)).unwrap();
+//! assert_eq!(vm.context::<Cart>().unwrap().speed, 0.0);
+//! ```
+
+use crate::link::ExternFn;
+#[allow(unused_imports)]
+use crate::prelude::*;
+use core::any::Any;
+use core::fmt::Display;
+use core::marker::PhantomData;
+use rpl_bytecode::{Str, Type, Value};
+
+/// A Rust type that stands for an RPL type in host functions and handles.
+pub trait HostType: Sized + 'static {
+    /// The RPL type.
+    const TYPE: Type;
+    /// The Rust value of an RPL value of [`HostType::TYPE`]; `None` for a
+    /// value of another kind or out of the Rust type's range.
+    fn from_value(v: &Value) -> Option<Self>;
+    /// The RPL value.
+    fn into_value(self) -> Value;
+}
+
+impl HostType for i64 {
+    const TYPE: Type = Type::Int;
+    fn from_value(v: &Value) -> Option<i64> {
+        match v {
+            Value::Int(x) => Some(*x),
+            _ => None,
+        }
+    }
+    fn into_value(self) -> Value {
+        Value::Int(self)
+    }
+}
+
+impl HostType for f64 {
+    const TYPE: Type = Type::Float;
+    fn from_value(v: &Value) -> Option<f64> {
+        match v {
+            Value::Float(x) => Some(*x),
+            _ => None,
+        }
+    }
+    fn into_value(self) -> Value {
+        Value::Float(self)
+    }
+}
+
+impl HostType for bool {
+    const TYPE: Type = Type::Bool;
+    fn from_value(v: &Value) -> Option<bool> {
+        match v {
+            Value::Int(0) => Some(false),
+            Value::Int(1) => Some(true),
+            _ => None,
+        }
+    }
+    fn into_value(self) -> Value {
+        Value::Int(i64::from(self))
+    }
+}
+
+impl HostType for String {
+    const TYPE: Type = Type::String;
+    fn from_value(v: &Value) -> Option<String> {
+        match v {
+            Value::Str(s) => Some(s.as_str().to_owned()),
+            _ => None,
+        }
+    }
+    fn into_value(self) -> Value {
+        Value::Str(Str::unmetered(self))
+    }
+}
+
+/// A duration: RPL's are signed microseconds, so a negative one does not
+/// convert.
+impl HostType for core::time::Duration {
+    const TYPE: Type = Type::Duration;
+    fn from_value(v: &Value) -> Option<core::time::Duration> {
+        match v {
+            Value::Int(us) => u64::try_from(*us)
+                .ok()
+                .map(core::time::Duration::from_micros),
+            _ => None,
+        }
+    }
+    fn into_value(self) -> Value {
+        Value::Int(i64::try_from(self.as_micros()).unwrap_or(i64::MAX))
+    }
+}
+
+/// What a host function may return: `()`, a [`HostType`], or a `Result`
+/// of either whose error is shown in the fault of the calling behaviour.
+pub trait HostResult {
+    /// The RPL return type.
+    const TYPE: Type;
+    /// The RPL value, or the message to fault with.
+    fn into_result(self) -> Result<Value, String>;
+}
+
+impl HostResult for () {
+    const TYPE: Type = Type::Unit;
+    fn into_result(self) -> Result<Value, String> {
+        Ok(Value::Int(0))
+    }
+}
+
+impl<T: HostType> HostResult for T {
+    const TYPE: Type = T::TYPE;
+    fn into_result(self) -> Result<Value, String> {
+        Ok(self.into_value())
+    }
+}
+
+impl<T: HostResult, E: Display> HostResult for Result<T, E> {
+    const TYPE: Type = T::TYPE;
+    fn into_result(self) -> Result<Value, String> {
+        self.map_err(|e| e.to_string())?.into_result()
+    }
+}
+
+/// Marks a host function that takes the host context first.
+pub struct WithContext<C>(PhantomData<fn(C)>);
+
+/// A Rust closure that can be an RPL host function: `FnMut(A, B, …) -> R`
+/// or `FnMut(&mut C, A, B, …) -> R` where `C` is the [`Linker`]'s context,
+/// the arguments are [`HostType`]s and `R` a [`HostResult`]. `M` is a
+/// marker that tells the two kinds apart; it is always inferred.
+///
+/// [`Linker`]: crate::Linker
+pub trait IntoHostFn<M>: Send + 'static {
+    /// The RPL parameter types.
+    fn params() -> Vec<Type>;
+    /// The RPL return type.
+    fn ret() -> Type;
+    /// The context type it needs, if any.
+    fn context() -> Option<(core::any::TypeId, &'static str)>;
+    /// The function the linker stores.
+    fn into_extern(self) -> ExternFn;
+}
+
+/// The message for an argument the VM's checks should have made right.
+fn bad_arg(i: usize) -> String {
+    format!("argument {} has the wrong type", i + 1)
+}
+
+macro_rules! impl_into_host_fn {
+    ($($a:ident),*) => {
+        impl<F, R, $($a,)*> IntoHostFn<(R, $($a,)*)> for F
+        where
+            F: FnMut($($a),*) -> R + Send + 'static,
+            R: HostResult,
+            $($a: HostType,)*
+        {
+            fn params() -> Vec<Type> {
+                vec![$($a::TYPE),*]
+            }
+            fn ret() -> Type {
+                R::TYPE
+            }
+            fn context() -> Option<(core::any::TypeId, &'static str)> {
+                None
+            }
+            #[allow(non_snake_case, unused_mut, unused_variables, unused_assignments)]
+            fn into_extern(mut self) -> ExternFn {
+                Box::new(move |_ctx: &mut dyn Any, args: &[Value]| {
+                    let mut i = 0;
+                    $(
+                        let $a = args.get(i).and_then($a::from_value).ok_or_else(|| bad_arg(i))?;
+                        i += 1;
+                    )*
+                    (self)($($a),*).into_result()
+                })
+            }
+        }
+
+        impl<C, F, R, $($a,)*> IntoHostFn<(WithContext<C>, R, $($a,)*)> for F
+        where
+            C: Any + Send,
+            F: FnMut(&mut C, $($a),*) -> R + Send + 'static,
+            R: HostResult,
+            $($a: HostType,)*
+        {
+            fn params() -> Vec<Type> {
+                vec![$($a::TYPE),*]
+            }
+            fn ret() -> Type {
+                R::TYPE
+            }
+            fn context() -> Option<(core::any::TypeId, &'static str)> {
+                Some((core::any::TypeId::of::<C>(), core::any::type_name::<C>()))
+            }
+            #[allow(non_snake_case, unused_mut, unused_variables, unused_assignments)]
+            fn into_extern(mut self) -> ExternFn {
+                Box::new(move |ctx: &mut dyn Any, args: &[Value]| {
+                    let ctx = ctx.downcast_mut::<C>().ok_or_else(|| {
+                        format!("the host context is not a `{}`", core::any::type_name::<C>())
+                    })?;
+                    let mut i = 0;
+                    $(
+                        let $a = args.get(i).and_then($a::from_value).ok_or_else(|| bad_arg(i))?;
+                        i += 1;
+                    )*
+                    (self)(ctx, $($a),*).into_result()
+                })
+            }
+        }
+    };
+}
+
+impl_into_host_fn!();
+impl_into_host_fn!(A1);
+impl_into_host_fn!(A1, A2);
+impl_into_host_fn!(A1, A2, A3);
+impl_into_host_fn!(A1, A2, A3, A4);
+impl_into_host_fn!(A1, A2, A3, A4, A5);
+impl_into_host_fn!(A1, A2, A3, A4, A5, A6);
+
+/// A sensor resolved by name, with the Rust type of its values
+/// ([`crate::Vm::sensor`]).
+pub struct Sensor<T> {
+    pub(crate) index: u32,
+    _t: PhantomData<fn() -> T>,
+}
+
+impl<T> Sensor<T> {
+    pub(crate) fn new(index: u32) -> Sensor<T> {
+        Sensor {
+            index,
+            _t: PhantomData,
+        }
+    }
+
+    /// Its index in the module's sensor table.
+    pub fn index(&self) -> u32 {
+        self.index
+    }
+}
+
+impl<T> Clone for Sensor<T> {
+    fn clone(&self) -> Sensor<T> {
+        *self
+    }
+}
+impl<T> Copy for Sensor<T> {}
+
+impl<T> core::fmt::Debug for Sensor<T> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "Sensor({})", self.index)
+    }
+}
+
+/// An event resolved by name ([`crate::Vm::event`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Event {
+    pub(crate) index: u32,
+}
+
+impl Event {
+    /// Its index in the module's event table.
+    pub fn index(&self) -> u32 {
+        self.index
+    }
+}
+
+/// A behaviour resolved by name ([`crate::Vm::behaviour`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Behaviour {
+    pub(crate) index: u32,
+}
+
+impl Behaviour {
+    /// Its index in the module's behaviour table.
+    pub fn index(&self) -> u32 {
+        self.index
+    }
+}

@@ -1,0 +1,163 @@
+//! The typed embedding API: host functions whose signature comes from the
+//! closure, a host context, handles resolved once, and every misuse an
+//! error rather than a panic.
+
+use core::time::Duration;
+use rpl_vm::{Config, HostError, LinkError, Linker, State, TickInputs, Vm};
+
+fn program(src: &str) -> rpl_vm::Verified {
+    rpl_vm::verify(
+        rpl_compiler::compile(src, "e.rpl")
+            .expect("compiles")
+            .module,
+    )
+    .expect("verifies")
+}
+
+#[derive(Default)]
+struct Robot {
+    speed: f64,
+    said: Vec<String>,
+    waited: Duration,
+}
+
+const SRC: &str = "sensor battery: float; sensor door: bool; @Go (n: int);
+    extern fn drive(v: float) -> bool; extern fn say(s: string, n: int);
+    extern fn pause(d: duration); extern fn limit() -> float;
+    $Run(n: int) { let ok = drive(limit()); say(\"lap\", n); pause(250ms); }
+    #@Go(n) { join $Run(n); }";
+
+fn linker() -> Linker {
+    let mut l = Linker::new();
+    l.context(Robot::default())
+        .func_wrap("drive", |r: &mut Robot, v: f64| {
+            r.speed = v;
+            v > 0.0
+        })
+        .func_wrap("say", |r: &mut Robot, s: String, n: i64| {
+            r.said.push(format!("{s} {n}"))
+        })
+        .func_wrap("pause", |r: &mut Robot, d: Duration| r.waited += d)
+        .func_wrap("limit", || 0.8);
+    l
+}
+
+#[test]
+fn typed_host_functions_get_the_context_and_their_arguments() {
+    let mut vm = Vm::new(program(SRC), linker(), Config::default()).expect("links");
+    let go = vm.event("Go").expect("Go");
+    let run = vm.behaviour("Run").expect("Run");
+    vm.tick(TickInputs::default().emit(go, vec![rpl_bytecode::Value::Int(3)]))
+        .expect("tick");
+    assert_eq!(vm.state_of(run), State::Finished);
+    let r = vm.context::<Robot>().expect("a Robot");
+    assert_eq!(r.speed, 0.8);
+    assert_eq!(r.said, ["lap 3"]);
+    assert_eq!(r.waited, Duration::from_millis(250));
+    vm.context_mut::<Robot>().expect("a Robot").speed = 0.0;
+    assert_eq!(vm.context::<Robot>().map(|r| r.speed), Some(0.0));
+    assert!(
+        vm.context::<String>().is_none(),
+        "another type is not there"
+    );
+}
+
+#[test]
+fn sensor_handles_are_typed_and_checked_once() {
+    let mut vm = Vm::new(program(SRC), linker(), Config::default()).expect("links");
+    let battery = vm.sensor::<f64>("battery").expect("battery");
+    let door = vm.sensor::<bool>("door").expect("door");
+    vm.tick(TickInputs::default().set(battery, 0.5).set(door, true))
+        .expect("tick");
+    assert_eq!(vm.read(battery), Some(0.5));
+    assert_eq!(vm.read(door), Some(true));
+    assert_eq!(
+        vm.sensor::<i64>("battery").err(),
+        Some(HostError::HandleType {
+            name: "battery".into(),
+            declared: rpl_bytecode::Type::Float,
+            asked: rpl_bytecode::Type::Int,
+        })
+    );
+    let e = vm.sensor::<f64>("batery").expect_err("unknown");
+    assert_eq!(e.to_string(), "the program has no sensor `batery`");
+    assert!(vm.event("Stop").is_err() && vm.behaviour("Walk").is_err());
+}
+
+#[test]
+fn a_closure_whose_types_differ_from_the_program_does_not_link() {
+    let mut l = linker();
+    l.func_wrap("drive", |v: i64| v > 0);
+    match Vm::new(program(SRC), l, Config::default()) {
+        Err(LinkError::Signature { name, module, host }) => {
+            assert_eq!(name, "drive");
+            assert_eq!(module, "fn(float) -> bool");
+            assert_eq!(host, "fn(int) -> bool");
+        }
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("linked"),
+    }
+    // A context function with no context, or another one.
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    l.func_wrap("drive", |r: &mut Robot, v: f64| {
+        r.speed = v;
+        true
+    });
+    match Vm::new(program(SRC), l, Config::default()) {
+        Err(LinkError::Context { name, needs, has }) => {
+            assert_eq!(name, "drive");
+            assert!(needs.ends_with("Robot"), "{needs}");
+            assert_eq!(has, "()");
+        }
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("linked"),
+    }
+}
+
+#[test]
+fn an_error_result_faults_the_caller_with_its_message() {
+    let src = "extern fn check(n: int) -> int; @Go; $B { let x = check(-1); } #@Go { join $B; }";
+    let mut l = Linker::new();
+    l.func_wrap("check", |n: i64| {
+        if n < 0 {
+            Err(format!("{n} is negative"))
+        } else {
+            Ok(n)
+        }
+    });
+    let mut vm = Vm::new(program(src), l, Config::default()).expect("links");
+    let go = vm.event("Go").expect("Go");
+    let m = vm.module().clone();
+    let r = vm
+        .tick(TickInputs::default().emit(go, vec![]))
+        .expect("tick");
+    let faults: Vec<String> = r
+        .records
+        .iter()
+        .map(|x| x.to_json(&m))
+        .filter(|j| j.contains("\"kind\":\"fault\""))
+        .collect();
+    assert_eq!(faults.len(), 1);
+    assert!(
+        faults[0].contains("extern `check` failed: -1 is negative"),
+        "{faults:?}"
+    );
+}
+
+#[test]
+fn a_negative_duration_argument_is_a_fault_not_a_wrap() {
+    let src = "extern fn pause(d: duration); @Go; $B { pause(0s - 5ms); } #@Go { join $B; }";
+    let mut l = Linker::new();
+    l.func_wrap("pause", |_d: Duration| ());
+    let mut vm = Vm::new(program(src), l, Config::default()).expect("links");
+    let go = vm.event("Go").expect("Go");
+    let m = vm.module().clone();
+    let r = vm
+        .tick(TickInputs::default().emit(go, vec![]))
+        .expect("tick");
+    assert!(r
+        .records
+        .iter()
+        .any(|x| x.to_json(&m).contains("argument 1 has the wrong type")));
+}

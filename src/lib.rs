@@ -72,10 +72,14 @@
 struct ReadmeDoctests;
 
 mod error;
+#[cfg(feature = "cli")]
 pub mod record;
+#[cfg(feature = "cli")]
 pub mod runner;
 pub mod runtime;
+#[cfg(feature = "cli")]
 pub mod scenario;
+#[cfg(feature = "cli")]
 pub mod timeline;
 
 pub use rpl_bytecode::{decode as load, encode, Module, Type, Value};

@@ -88,7 +88,9 @@ fn program(u: &mut Unstructured) -> arbitrary::Result<String> {
     s += "#@D { join $B0; }\n#@Fault(who, what) { }\n";
     // Now and then, a table at the edge of the format's 65,535 entries: one
     // past it must be refused (E0014), never compiled with a truncated index.
-    if u.ratio(1, 32)? {
+    // (One byte value in 256, and never from exhausted input: a wide
+    // program takes seconds under the sanitizers.)
+    if u.arbitrary::<u8>()? == 0xA5 {
         let n = u.int_in_range(65_530..=65_540u32)?;
         let mut wide = String::with_capacity(n as usize * 24);
         for i in 0..n {

@@ -249,9 +249,12 @@ pub unsafe extern "C" fn rpl_linker_func(
 ) -> RplStatus {
     guard(|| {
         // SAFETY: by the contract.
-        let (Some(l), Some(name), Some(ps), Some(f)) = (unsafe { l.as_mut() }, unsafe { text(name) }, unsafe {
-            signature(params, nparams)
-        }, f) else {
+        let (Some(l), Some(name), Some(ps), Some(f)) = (
+            unsafe { l.as_mut() },
+            unsafe { text(name) },
+            unsafe { signature(params, nparams) },
+            f,
+        ) else {
             return RplStatus::BadArgument;
         };
         let user = UserPtr(user);
@@ -264,7 +267,9 @@ pub unsafe extern "C" fn rpl_linker_func(
             let owned: Vec<std::ffi::CString> = args
                 .iter()
                 .filter_map(|a| match a {
-                    Value::Str(s) => Some(std::ffi::CString::new(s.as_str().replace('\0', "")).unwrap_or_default()),
+                    Value::Str(s) => Some(
+                        std::ffi::CString::new(s.as_str().replace('\0', "")).unwrap_or_default(),
+                    ),
                     _ => None,
                 })
                 .collect();
@@ -282,7 +287,9 @@ pub unsafe extern "C" fn rpl_linker_func(
                     match a {
                         Value::Int(x) => v.i = *x,
                         Value::Float(x) => v.f = *x,
-                        Value::Str(_) => v.s = strings.next().map_or(std::ptr::null(), |c| c.as_ptr()),
+                        Value::Str(_) => {
+                            v.s = strings.next().map_or(std::ptr::null(), |c| c.as_ptr())
+                        }
                     }
                     v
                 })
@@ -298,13 +305,28 @@ pub unsafe extern "C" fn rpl_linker_func(
             // contract of `rpl_linker_func`); the argument array and the
             // strings it points to live until the call returns; `out` and
             // `err` are ours, `err` 256 bytes long.
-            let rc = unsafe { f(user.0, cargs.as_ptr(), cargs.len(), &mut out, err.as_mut_ptr(), err.len()) };
+            let rc = unsafe {
+                f(
+                    user.0,
+                    cargs.as_ptr(),
+                    cargs.len(),
+                    &mut out,
+                    err.as_mut_ptr(),
+                    err.len(),
+                )
+            };
             if rc != 0 {
                 // SAFETY: the callback was given a 256-byte buffer; a
                 // callback that wrote no NUL is cut at the last byte.
                 err[255] = 0;
-                let msg = unsafe { CStr::from_ptr(err.as_ptr()) }.to_string_lossy().into_owned();
-                return Err(if msg.is_empty() { format!("returned {rc}") } else { msg });
+                let msg = unsafe { CStr::from_ptr(err.as_ptr()) }
+                    .to_string_lossy()
+                    .into_owned();
+                return Err(if msg.is_empty() {
+                    format!("returned {rc}")
+                } else {
+                    msg
+                });
             }
             if ret_ty == Type::Unit {
                 return Ok(Value::Int(0));
@@ -334,9 +356,11 @@ pub unsafe extern "C" fn rpl_linker_async(
 ) -> RplStatus {
     guard(|| {
         // SAFETY: by the contract.
-        let (Some(l), Some(name), Some(ps)) = (unsafe { l.as_mut() }, unsafe { text(name) }, unsafe {
-            signature(params, nparams)
-        }) else {
+        let (Some(l), Some(name), Some(ps)) =
+            (unsafe { l.as_mut() }, unsafe { text(name) }, unsafe {
+                signature(params, nparams)
+            })
+        else {
             return RplStatus::BadArgument;
         };
         l.linker.async_func(name, &ps, ret.rpl());
@@ -356,7 +380,8 @@ fn make_vm(
         period_us,
         ..Config::default()
     };
-    let made = program.and_then(|p| Vm::new(p, linker, config).map_err(|e| (RplStatus::Link, e.to_string())));
+    let made = program
+        .and_then(|p| Vm::new(p, linker, config).map_err(|e| (RplStatus::Link, e.to_string())));
     match made {
         Ok(vm) => {
             let b = Box::new(RplVm {
@@ -412,7 +437,9 @@ pub unsafe extern "C" fn rpl_vm_new_source(
     guard(|| {
         // SAFETY: by the contract.
         let linker = unsafe { take_linker(linker) };
-        let (Some(src), Some(name), Some(linker)) = (unsafe { text(source) }, unsafe { text(name) }, linker) else {
+        let (Some(src), Some(name), Some(linker)) =
+            (unsafe { text(source) }, unsafe { text(name) }, linker)
+        else {
             write_c("a null pointer or a string that is not UTF-8", err, err_len);
             return RplStatus::BadArgument;
         };
@@ -483,7 +510,10 @@ pub unsafe extern "C" fn rpl_vm_free(vm: *mut RplVm) {
 ///
 /// # Safety
 /// `vm` is null or live.
-unsafe fn with_vm(vm: *mut RplVm, f: impl FnOnce(&mut RplVm) -> Result<(), (RplStatus, String)>) -> RplStatus {
+unsafe fn with_vm(
+    vm: *mut RplVm,
+    f: impl FnOnce(&mut RplVm) -> Result<(), (RplStatus, String)>,
+) -> RplStatus {
     guard(|| {
         // SAFETY: null or live, by the contract.
         let Some(v) = (unsafe { vm.as_mut() }) else {
@@ -508,7 +538,11 @@ unsafe fn with_vm(vm: *mut RplVm, f: impl FnOnce(&mut RplVm) -> Result<(), (RplS
 /// # Safety
 /// `vm` is live; `buf` is null or `len` bytes.
 #[no_mangle]
-pub unsafe extern "C" fn rpl_vm_last_error(vm: *const RplVm, buf: *mut c_char, len: usize) -> usize {
+pub unsafe extern "C" fn rpl_vm_last_error(
+    vm: *const RplVm,
+    buf: *mut c_char,
+    len: usize,
+) -> usize {
     // SAFETY: null or live, by the contract.
     let Some(v) = (unsafe { vm.as_ref() }) else {
         return 0;
@@ -522,61 +556,116 @@ pub unsafe extern "C" fn rpl_vm_last_error(vm: *const RplVm, buf: *mut c_char, l
 fn index_of(vm: &Vm, kind: &str, name: &str) -> Option<u32> {
     let m = vm.module();
     match kind {
-        "sensor" => m.sensors.iter().position(|s| s.name == name).map(|i| i as u32),
+        "sensor" => m
+            .sensors
+            .iter()
+            .position(|s| s.name == name)
+            .map(|i| i as u32),
         "event" => m.event(name),
-        "extern" => m.externs.iter().position(|x| x.name == name).map(|i| i as u32),
+        "extern" => m
+            .externs
+            .iter()
+            .position(|x| x.name == name)
+            .map(|i| i as u32),
         _ => None,
     }
 }
 
-macro_rules! lookup_fn {
-    ($fname:ident, $kind:literal, $doc:literal) => {
-        #[doc = $doc]
-        ///
-        /// # Safety
-        /// `vm` is live, `name` NUL-terminated, `index` writable.
-        #[no_mangle]
-        pub unsafe extern "C" fn $fname(vm: *mut RplVm, name: *const c_char, index: *mut u32) -> RplStatus {
-            // SAFETY: by the contract.
-            let name = unsafe { text(name) };
-            unsafe {
-                with_vm(vm, |v| {
-                    let (Some(name), false) = (name, index.is_null()) else {
-                        return Err((RplStatus::BadArgument, "a null pointer or bad UTF-8".into()));
-                    };
-                    let i = index_of(&v.vm, $kind, name)
-                        .ok_or_else(|| (RplStatus::Host, format!("the program has no {} `{name}`", $kind)))?;
-                    // SAFETY: checked non-null; writable by the contract.
-                    *index = i;
-                    Ok(())
-                })
-            }
-        }
-    };
+/// Writes the index of `kind` `name` to `*index`.
+///
+/// # Safety
+/// As the `rpl_vm_sensor` family.
+unsafe fn lookup(
+    vm: *mut RplVm,
+    kind: &'static str,
+    name: *const c_char,
+    index: *mut u32,
+) -> RplStatus {
+    // SAFETY: null or NUL-terminated, by the contract.
+    let name = unsafe { text(name) };
+    // SAFETY: null or live, by the contract.
+    unsafe {
+        with_vm(vm, |v| {
+            let (Some(name), false) = (name, index.is_null()) else {
+                return Err((RplStatus::BadArgument, "a null pointer or bad UTF-8".into()));
+            };
+            let i = index_of(&v.vm, kind, name).ok_or_else(|| {
+                (
+                    RplStatus::Host,
+                    format!("the program has no {kind} `{name}`"),
+                )
+            })?;
+            // SAFETY: checked non-null; writable by the contract.
+            *index = i;
+            Ok(())
+        })
+    }
 }
 
-lookup_fn!(rpl_vm_sensor, "sensor", "The index of sensor `name`.");
-lookup_fn!(rpl_vm_event, "event", "The index of event `name`.");
-lookup_fn!(rpl_vm_extern, "extern", "The index of extern `name` (as in async calls).");
+/// The index of sensor `name`, for `rpl_vm_set_sensor`.
+///
+/// # Safety
+/// `vm` is live, `name` NUL-terminated, `index` writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_sensor(
+    vm: *mut RplVm,
+    name: *const c_char,
+    index: *mut u32,
+) -> RplStatus {
+    // SAFETY: the same contract.
+    unsafe { lookup(vm, "sensor", name, index) }
+}
+
+/// The index of event `name`, for `rpl_vm_inject`.
+///
+/// # Safety
+/// `vm` is live, `name` NUL-terminated, `index` writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_event(
+    vm: *mut RplVm,
+    name: *const c_char,
+    index: *mut u32,
+) -> RplStatus {
+    // SAFETY: the same contract.
+    unsafe { lookup(vm, "event", name, index) }
+}
+
+/// The index of extern `name`, as async calls name their extern.
+///
+/// # Safety
+/// `vm` is live, `name` NUL-terminated, `index` writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_extern(
+    vm: *mut RplVm,
+    name: *const c_char,
+    index: *mut u32,
+) -> RplStatus {
+    // SAFETY: the same contract.
+    unsafe { lookup(vm, "extern", name, index) }
+}
 
 /// Stages sensor `sensor`'s value for the next tick.
 ///
 /// # Safety
 /// `vm` is live; a string value's `s` is NUL-terminated.
 #[no_mangle]
-pub unsafe extern "C" fn rpl_vm_set_sensor(vm: *mut RplVm, sensor: u32, value: RplValue) -> RplStatus {
+pub unsafe extern "C" fn rpl_vm_set_sensor(
+    vm: *mut RplVm,
+    sensor: u32,
+    value: RplValue,
+) -> RplStatus {
     // SAFETY: by the contract.
     unsafe {
         with_vm(vm, |v| {
-            let def = v
-                .vm
-                .module()
-                .sensors
-                .get(sensor as usize)
-                .ok_or_else(|| (RplStatus::Host, format!("no sensor {sensor}")))?;
+            let def =
+                v.vm.module()
+                    .sensors
+                    .get(sensor as usize)
+                    .ok_or_else(|| (RplStatus::Host, format!("no sensor {sensor}")))?;
             let (ty, name) = (def.ty, def.name.clone());
             // SAFETY: by the contract.
-            let val = value_of(&value, ty).ok_or_else(|| (RplStatus::Host, format!("sensor `{name}` takes a {ty}")))?;
+            let val = value_of(&value, ty)
+                .ok_or_else(|| (RplStatus::Host, format!("sensor `{name}` takes a {ty}")))?;
             v.inputs.sensors.push((sensor, val));
             Ok(())
         })
@@ -588,16 +677,20 @@ pub unsafe extern "C" fn rpl_vm_set_sensor(vm: *mut RplVm, sensor: u32, value: R
 /// # Safety
 /// `vm` is live; `args` points to `nargs` values (or `nargs` is 0).
 #[no_mangle]
-pub unsafe extern "C" fn rpl_vm_inject(vm: *mut RplVm, event: u32, args: *const RplValue, nargs: usize) -> RplStatus {
+pub unsafe extern "C" fn rpl_vm_inject(
+    vm: *mut RplVm,
+    event: u32,
+    args: *const RplValue,
+    nargs: usize,
+) -> RplStatus {
     // SAFETY: by the contract.
     unsafe {
         with_vm(vm, |v| {
-            let def = v
-                .vm
-                .module()
-                .events
-                .get(event as usize)
-                .ok_or_else(|| (RplStatus::Host, format!("no event {event}")))?;
+            let def =
+                v.vm.module()
+                    .events
+                    .get(event as usize)
+                    .ok_or_else(|| (RplStatus::Host, format!("no event {event}")))?;
             let types: Vec<Type> = def.outputs.iter().map(|o| o.1).collect();
             let name = def.name.clone();
             let given: &[RplValue] = if nargs == 0 {
@@ -609,7 +702,10 @@ pub unsafe extern "C" fn rpl_vm_inject(vm: *mut RplVm, event: u32, args: *const 
                 std::slice::from_raw_parts(args, nargs)
             };
             if given.len() != types.len() {
-                return Err((RplStatus::Host, format!("@{name} takes {} values", types.len())));
+                return Err((
+                    RplStatus::Host,
+                    format!("@{name} takes {} values", types.len()),
+                ));
             }
             let vals = given
                 .iter()
@@ -646,7 +742,12 @@ pub unsafe extern "C" fn rpl_vm_complete(
                         RplType::Unit => Type::Unit,
                         t => t.rpl(),
                     };
-                    Ok(value_of(val, ty).ok_or_else(|| (RplStatus::BadArgument, "a string that is not UTF-8".to_owned()))?)
+                    Ok(value_of(val, ty).ok_or_else(|| {
+                        (
+                            RplStatus::BadArgument,
+                            "a string that is not UTF-8".to_owned(),
+                        )
+                    })?)
                 }
                 None => Err(text(failure).unwrap_or("failed").to_owned()),
             };
@@ -667,7 +768,8 @@ pub unsafe extern "C" fn rpl_vm_tick(vm: *mut RplVm) -> RplStatus {
     unsafe {
         with_vm(vm, |v| {
             let inputs = std::mem::take(&mut v.inputs);
-            v.vm.tick(&inputs).map_err(|e| (RplStatus::Host, e.to_string()))?;
+            v.vm.tick(&inputs)
+                .map_err(|e| (RplStatus::Host, e.to_string()))?;
             let r = v.vm.last_report();
             let m = v.vm.module();
             v.records = r
@@ -758,7 +860,12 @@ pub unsafe extern "C" fn rpl_vm_async_call(
 /// # Safety
 /// `vm` is live; `out` is writable.
 #[no_mangle]
-pub unsafe extern "C" fn rpl_vm_async_arg(vm: *const RplVm, i: usize, j: usize, out: *mut RplValue) -> RplStatus {
+pub unsafe extern "C" fn rpl_vm_async_arg(
+    vm: *const RplVm,
+    i: usize,
+    j: usize,
+    out: *mut RplValue,
+) -> RplStatus {
     guard(|| {
         // SAFETY: null or live.
         let Some(v) = (unsafe { vm.as_ref() }) else {
@@ -788,41 +895,84 @@ pub unsafe extern "C" fn rpl_vm_async_arg(vm: *const RplVm, i: usize, j: usize, 
     })
 }
 
-macro_rules! ticket_list {
-    ($count:ident, $get:ident, $field:ident, $what:literal) => {
-        #[doc = concat!("Tickets the last tick ", $what, ".")]
-        ///
-        /// # Safety
-        /// `vm` is live.
-        #[no_mangle]
-        pub unsafe extern "C" fn $count(vm: *const RplVm) -> usize {
-            // SAFETY: null or live.
-            unsafe { vm.as_ref() }.map_or(0, |v| v.$field.len())
+/// Writes ticket `i` of `list` to `*ticket`.
+///
+/// # Safety
+/// `ticket` is null or writable.
+unsafe fn nth_ticket(list: Option<&[u64]>, i: usize, ticket: *mut u64) -> RplStatus {
+    match list.and_then(|l| l.get(i)) {
+        Some(&t) if !ticket.is_null() => {
+            // SAFETY: checked non-null; writable by the contract.
+            unsafe { *ticket = t };
+            RplStatus::Ok
         }
-
-        #[doc = concat!("Ticket `i` of those the last tick ", $what, ", into `*ticket`.")]
-        ///
-        /// # Safety
-        /// `vm` is live; `ticket` is writable.
-        #[no_mangle]
-        pub unsafe extern "C" fn $get(vm: *const RplVm, i: usize, ticket: *mut u64) -> RplStatus {
-            // SAFETY: null or live.
-            let t = unsafe { vm.as_ref() }.and_then(|v| v.$field.get(i).copied());
-            match t {
-                Some(t) if !ticket.is_null() => {
-                    // SAFETY: checked non-null; writable by the contract.
-                    unsafe { *ticket = t };
-                    RplStatus::Ok
-                }
-                _ => RplStatus::BadArgument,
-            }
-        }
-    };
+        _ => RplStatus::BadArgument,
+    }
 }
 
-ticket_list!(rpl_vm_cancelled_count, rpl_vm_cancelled, cancelled, "cancelled (stop the action)");
-ticket_list!(rpl_vm_paused_count, rpl_vm_paused, paused, "paused (hold the action)");
-ticket_list!(rpl_vm_resumed_count, rpl_vm_resumed, resumed, "resumed (carry on)");
+/// Tickets the last tick cancelled (stop the action).
+///
+/// # Safety
+/// `vm` is live.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_cancelled_count(vm: *const RplVm) -> usize {
+    // SAFETY: null or live.
+    unsafe { vm.as_ref() }.map_or(0, |v| v.cancelled.len())
+}
+
+/// Ticket `i` of those the last tick cancelled, into `*ticket`.
+///
+/// # Safety
+/// `vm` is live; `ticket` is writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_cancelled(
+    vm: *const RplVm,
+    i: usize,
+    ticket: *mut u64,
+) -> RplStatus {
+    // SAFETY: null or live, and writable, by the contract.
+    unsafe { nth_ticket(vm.as_ref().map(|v| &v.cancelled[..]), i, ticket) }
+}
+
+/// Tickets the last tick paused (hold the action).
+///
+/// # Safety
+/// `vm` is live.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_paused_count(vm: *const RplVm) -> usize {
+    // SAFETY: null or live.
+    unsafe { vm.as_ref() }.map_or(0, |v| v.paused.len())
+}
+
+/// Ticket `i` of those the last tick paused, into `*ticket`.
+///
+/// # Safety
+/// `vm` is live; `ticket` is writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_paused(vm: *const RplVm, i: usize, ticket: *mut u64) -> RplStatus {
+    // SAFETY: null or live, and writable, by the contract.
+    unsafe { nth_ticket(vm.as_ref().map(|v| &v.paused[..]), i, ticket) }
+}
+
+/// Tickets the last tick resumed (carry on with the action).
+///
+/// # Safety
+/// `vm` is live.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_resumed_count(vm: *const RplVm) -> usize {
+    // SAFETY: null or live.
+    unsafe { vm.as_ref() }.map_or(0, |v| v.resumed.len())
+}
+
+/// Ticket `i` of those the last tick resumed, into `*ticket`.
+///
+/// # Safety
+/// `vm` is live; `ticket` is writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_resumed(vm: *const RplVm, i: usize, ticket: *mut u64) -> RplStatus {
+    // SAFETY: null or live, and writable, by the contract.
+    unsafe { nth_ticket(vm.as_ref().map(|v| &v.resumed[..]), i, ticket) }
+}
 
 #[cfg(test)]
 mod tests;

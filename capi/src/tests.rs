@@ -44,11 +44,30 @@ fn vm_with(user: *mut f64) -> *mut RplVm {
     // SAFETY: live linker, NUL-terminated strings, buffers of their sizes.
     unsafe {
         assert_eq!(
-            rpl_linker_func(l, c("drive").as_ptr(), p.as_ptr(), 1, RplType::Bool, Some(add_speed), user.cast()),
+            rpl_linker_func(
+                l,
+                c("drive").as_ptr(),
+                p.as_ptr(),
+                1,
+                RplType::Bool,
+                Some(add_speed),
+                user.cast()
+            ),
             RplStatus::Ok
         );
-        assert_eq!(rpl_linker_async(l, c("dock").as_ptr(), std::ptr::null(), 0, RplType::Bool), RplStatus::Ok);
-        let s = rpl_vm_new_source(c(SRC).as_ptr(), c("t.rpl").as_ptr(), l, 10_000, &mut vm, err.as_mut_ptr(), err.len());
+        assert_eq!(
+            rpl_linker_async(l, c("dock").as_ptr(), std::ptr::null(), 0, RplType::Bool),
+            RplStatus::Ok
+        );
+        let s = rpl_vm_new_source(
+            c(SRC).as_ptr(),
+            c("t.rpl").as_ptr(),
+            l,
+            10_000,
+            &mut vm,
+            err.as_mut_ptr(),
+            err.len(),
+        );
         assert_eq!(s, RplStatus::Ok, "{:?}", CStr::from_ptr(err.as_ptr()));
     }
     vm
@@ -73,15 +92,25 @@ fn a_c_host_links_ticks_and_completes() {
         assert_eq!(speed, 0.5, "the callback ran with its user pointer");
         let n = rpl_vm_record_count(vm);
         let lines: Vec<String> = (0..n)
-            .map(|i| CStr::from_ptr(rpl_vm_record(vm, i)).to_string_lossy().into_owned())
+            .map(|i| {
+                CStr::from_ptr(rpl_vm_record(vm, i))
+                    .to_string_lossy()
+                    .into_owned()
+            })
             .collect();
         assert!(lines[0].contains("\"event\":\"Go\""), "{lines:?}");
         assert!(rpl_vm_record(vm, n).is_null());
         assert_eq!(rpl_vm_async_count(vm), 1);
         let (mut t, mut x, mut na) = (0, 0, 9);
-        assert_eq!(rpl_vm_async_call(vm, 0, &mut t, &mut x, &mut na), RplStatus::Ok);
+        assert_eq!(
+            rpl_vm_async_call(vm, 0, &mut t, &mut x, &mut na),
+            RplStatus::Ok
+        );
         let mut dock = 0;
-        assert_eq!(rpl_vm_extern(vm, c("dock").as_ptr(), &mut dock), RplStatus::Ok);
+        assert_eq!(
+            rpl_vm_extern(vm, c("dock").as_ptr(), &mut dock),
+            RplStatus::Ok
+        );
         assert_eq!((x, na), (dock, 0));
         let done = RplValue {
             ty: RplType::Bool,
@@ -89,7 +118,10 @@ fn a_c_host_links_ticks_and_completes() {
             f: 0.0,
             s: std::ptr::null(),
         };
-        assert_eq!(rpl_vm_complete(vm, t, &done, std::ptr::null()), RplStatus::Ok);
+        assert_eq!(
+            rpl_vm_complete(vm, t, &done, std::ptr::null()),
+            RplStatus::Ok
+        );
         assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
         let n = rpl_vm_record_count(vm);
         let ended = (0..n).any(|i| {
@@ -110,9 +142,15 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
     // SAFETY: `vm` is live until freed; buffers are ours.
     unsafe {
         let mut i = 0;
-        assert_eq!(rpl_vm_sensor(vm, c("batery").as_ptr(), &mut i), RplStatus::Host);
+        assert_eq!(
+            rpl_vm_sensor(vm, c("batery").as_ptr(), &mut i),
+            RplStatus::Host
+        );
         rpl_vm_last_error(vm, buf.as_mut_ptr(), buf.len());
-        assert_eq!(CStr::from_ptr(buf.as_ptr()).to_str(), Ok("the program has no sensor `batery`"));
+        assert_eq!(
+            CStr::from_ptr(buf.as_ptr()).to_str(),
+            Ok("the program has no sensor `batery`")
+        );
         let wrong = RplValue {
             ty: RplType::Int,
             i: 3,
@@ -121,11 +159,22 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
         };
         assert_eq!(rpl_vm_set_sensor(vm, 0, wrong), RplStatus::Host);
         assert_eq!(rpl_vm_set_sensor(vm, 7, wrong), RplStatus::Host);
-        assert_eq!(rpl_vm_inject(vm, 1, std::ptr::null(), 0), RplStatus::Host, "@Go takes a value");
+        assert_eq!(
+            rpl_vm_inject(vm, 1, std::ptr::null(), 0),
+            RplStatus::Host,
+            "@Go takes a value"
+        );
         assert_eq!(rpl_vm_tick(std::ptr::null_mut()), RplStatus::BadArgument);
-        assert_eq!(rpl_vm_sensor(vm, std::ptr::null(), &mut i), RplStatus::BadArgument);
+        assert_eq!(
+            rpl_vm_sensor(vm, std::ptr::null(), &mut i),
+            RplStatus::BadArgument
+        );
         let mut t = 0;
-        assert_eq!(rpl_vm_cancelled(vm, 0, &mut t), RplStatus::BadArgument, "no tick yet");
+        assert_eq!(
+            rpl_vm_cancelled(vm, 0, &mut t),
+            RplStatus::BadArgument,
+            "no tick yet"
+        );
         // A failing callback faults its behaviour: the VM goes on.
         let mut go = 0;
         rpl_vm_event(vm, c("Go").as_ptr(), &mut go);
@@ -151,7 +200,15 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
     let mut err = [0 as c_char; 256];
     // SAFETY: as above.
     unsafe {
-        let s = rpl_vm_new_source(c("$B { x = 1; }").as_ptr(), c("bad.rpl").as_ptr(), l, 10_000, &mut vm, err.as_mut_ptr(), err.len());
+        let s = rpl_vm_new_source(
+            c("$B { x = 1; }").as_ptr(),
+            c("bad.rpl").as_ptr(),
+            l,
+            10_000,
+            &mut vm,
+            err.as_mut_ptr(),
+            err.len(),
+        );
         assert_eq!(s, RplStatus::Compile);
         let msg = CStr::from_ptr(err.as_ptr()).to_string_lossy();
         assert!(msg.contains("bad.rpl:1"), "{msg}");
@@ -160,7 +217,15 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
         let l = rpl_linker_new();
         let junk = [1u8, 2, 3];
         assert_eq!(
-            rpl_vm_new_bytecode(junk.as_ptr(), junk.len(), l, 10_000, &mut vm, err.as_mut_ptr(), err.len()),
+            rpl_vm_new_bytecode(
+                junk.as_ptr(),
+                junk.len(),
+                l,
+                10_000,
+                &mut vm,
+                err.as_mut_ptr(),
+                err.len()
+            ),
             RplStatus::Decode
         );
         // A message cut to a tiny buffer stays NUL-terminated.

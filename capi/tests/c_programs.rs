@@ -1,0 +1,60 @@
+//! The C example controller and the C++ smoke test, compiled with the
+//! system's `cc` and `c++` against `rpl.h` and the static library, run, and
+//! their output checked.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// `target/<profile>`, where cargo put `librpl_c.a` for this test run.
+fn lib_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test binary path");
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps/<test>")
+        .to_path_buf()
+}
+
+fn build_and_run(compiler: &str, source: &str, out: &str) -> (i32, String, String) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let lib = lib_dir().join("librpl_c.a");
+    assert!(lib.exists(), "{} not built", lib.display());
+    let exe = lib_dir().join(out);
+    let status = Command::new(compiler)
+        .args(["-Wall", "-Wextra", "-Werror"])
+        .arg(root.join(source))
+        .arg("-I")
+        .arg(root.join("capi/include"))
+        .arg(&lib)
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&exe)
+        .status()
+        .unwrap_or_else(|e| panic!("cannot run `{compiler}`: {e}"));
+    assert!(status.success(), "{compiler} failed on {source}");
+    let run = Command::new(&exe).output().expect("runs");
+    (
+        run.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&run.stdout).into_owned(),
+        String::from_utf8_lossy(&run.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn the_c_controller_cruises_docks_charges_and_cruises_again() {
+    let (code, out, err) = build_and_run("cc", "examples/c/controller.c", "rpl_c_controller");
+    assert_eq!(code, 0, "stdout:\n{out}\nstderr:\n{err}");
+    assert!(out.contains(r#""event":"Low""#), "{out}");
+    assert!(
+        out.contains(r#""to":"preempted","reason":"preempted by Low""#),
+        "{out}"
+    );
+    assert!(
+        out.ends_with("speed 0.8 after 34 drive calls, 1 stop; docked: yes; charged: yes\n"),
+        "{out}"
+    );
+}
+
+#[test]
+fn the_header_compiles_as_cpp_and_the_calls_run() {
+    let (code, out, err) = build_and_run("c++", "examples/c/smoke.cpp", "rpl_cpp_smoke");
+    assert_eq!((code, out.as_str()), (0, "ok\n"), "{err}");
+}

@@ -62,6 +62,11 @@ fn host_calls(c: &mut Criterion) {
     g.bench_function("rpl", |b| {
         b.iter(|| rpl_call(&mut vm, "host_calls", black_box(n)))
     });
+    let mut typed = rpl_instance_typed();
+    assert_eq!(rpl_call(&mut typed, "host_calls", n), n);
+    g.bench_function("rpl_typed", |b| {
+        b.iter(|| rpl_call(&mut typed, "host_calls", black_box(n)))
+    });
     let lua = lua();
     g.bench_function("lua54", |b| {
         b.iter(|| lua_call(&lua, "host_calls", black_box(n)))

@@ -110,6 +110,17 @@ fn host_tick(c: &mut Criterion) {
     g.bench_function("case_study_no_events", |b| {
         b.iter(|| black_box(vm.tick(&empty).expect("tick").records.len()))
     });
+    // The same idle tick with a sensor set through a typed handle, as a
+    // controller does every tick (the value does not change).
+    let battery = vm.sensor::<f64>("battery").expect("battery");
+    let mut inputs = TickInputs::default();
+    g.bench_function("case_study_typed_sensor", |b| {
+        b.iter(|| {
+            inputs.clear();
+            inputs.set(battery, 1.0);
+            black_box(vm.tick(&inputs).expect("tick").records.len())
+        })
+    });
     let mut vm = vm_button();
     let up = TickInputs {
         sensors: vec![(0, Value::Int(1))],

@@ -46,6 +46,17 @@ pub fn rpl_instance() -> Instance {
     Instance::new(program, l, Limits::default()).expect("links")
 }
 
+/// The same program with `inc` as a typed closure (`Linker::func_wrap`).
+pub fn rpl_instance_typed() -> Instance {
+    let module = rpl::compile(RPL_SRC, "bench.rpl")
+        .expect("bench program compiles")
+        .module;
+    let program = rpl::verify(module).expect("verifies");
+    let mut l = Linker::new();
+    l.func_wrap("inc", |x: i64| x + 1);
+    Instance::new(program, l, Limits::default()).expect("links")
+}
+
 pub fn rpl_call(vm: &mut Instance, f: &str, n: i64) -> i64 {
     match vm.call(f, &[Value::Int(n)]) {
         Ok(Some(Value::Int(x))) => x,

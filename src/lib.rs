@@ -71,6 +71,10 @@
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
 
+#[cfg(doctest)]
+#[doc = include_str!("../docs/embedding.md")]
+struct EmbeddingDoctests;
+
 mod error;
 #[cfg(feature = "cli")]
 pub mod record;

@@ -8,7 +8,9 @@ use std::fmt;
 pub enum Error {
     /// The source has errors (every diagnostic, warnings included).
     Compile {
+        /// The name the source was given.
         source_name: String,
+        /// Every diagnostic, errors first in source order.
         diagnostics: Vec<rpl_compiler::Diagnostic>,
     },
     /// A bytecode file that does not decode.

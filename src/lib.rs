@@ -66,6 +66,7 @@
 //! assert!(done.stats.ticks >= 1);
 //! # Ok::<(), rpl::Error>(())
 //! ```
+#![warn(missing_docs)]
 
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]

@@ -185,8 +185,11 @@ impl<W: std::io::Write> Recorder<W> {
 
 /// A record read back.
 pub struct Record {
+    /// The program file the run was made with, as named on the command line.
     pub program: String,
+    /// The configuration of the run (period, budgets, limits).
     pub config: Config,
+    /// The ticks the record holds.
     pub ticks: u64,
     sync_externs: Vec<u32>,
     async_externs: Vec<u32>,
@@ -203,9 +206,13 @@ pub enum ReplayError {
     Link(String),
     /// The replayed trace differs.
     Diverged {
+        /// The tick where they first differ.
         tick: u64,
+        /// The record's index within that tick.
         index: usize,
+        /// What the record holds there (`None`: it had ended).
         recorded: Option<String>,
+        /// What the replay produced there (`None`: it produced nothing more).
         replayed: Option<String>,
     },
 }

@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 
 /// A VM driven by a scenario.
 pub struct Runner {
+    /// The VM the scenario drives.
     pub vm: Vm,
     scenario: Scenario,
     inputs: TickInputs,
@@ -115,6 +116,7 @@ impl Runner {
         self.ticks
     }
 
+    /// Runs `n` ticks instead of the scenario's own count.
     pub fn set_ticks(&mut self, n: u64) {
         self.ticks = n;
     }

@@ -9,9 +9,13 @@ use std::fmt;
 /// A scenario error: where and what.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ScenarioError {
+    /// The scenario file.
     pub file: String,
+    /// The 1-based line of the key.
     pub line: usize,
+    /// The key, as a path (`at[3].t`).
     pub key: String,
+    /// What is wrong with it.
     pub message: String,
 }
 
@@ -34,6 +38,7 @@ impl std::error::Error for ScenarioError {}
 /// How long a run lasts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Length {
+    /// A number of ticks.
     Ticks(u64),
     /// Microseconds of virtual time.
     For(i64),
@@ -42,17 +47,24 @@ pub enum Length {
 /// A timed change, applied before the first tick at or after its time.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Action {
+    /// Set sensors (by index) to values.
     Set(Vec<(u32, Value)>),
+    /// Inject an event (by index) with its values.
     Emit(u32, Vec<Value>),
 }
 
 /// A linear change of a float sensor, sampled each tick.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ramp {
+    /// The sensor, by index.
     pub sensor: u32,
+    /// The value at the start.
     pub from: f64,
+    /// The value at the end.
     pub to: f64,
+    /// When it starts.
     pub start_us: i64,
+    /// When it ends (it holds `to` from then).
     pub end_us: i64,
 }
 
@@ -164,16 +176,21 @@ impl RunLimits {
 /// A parsed, checked scenario.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
+    /// The tick period in microseconds.
     pub period_us: i64,
+    /// The time of day the run starts at, in microseconds.
     pub start_us: i64,
+    /// How long the run is.
     pub length: Length,
     /// Values at tick 0.
     pub sensors: Vec<(u32, Value)>,
     /// Sorted by time, then file order.
     pub at: Vec<(i64, Action)>,
+    /// Sensor ramps, in file order.
     pub ramps: Vec<Ramp>,
     /// By extern index.
     pub externs: BTreeMap<u32, ExternScript>,
+    /// The `[limits]` section.
     pub limits: RunLimits,
 }
 

@@ -12,7 +12,9 @@ use std::fmt::Write;
 /// A trace that cannot be drawn.
 #[derive(Debug, PartialEq, Eq)]
 pub struct TimelineError {
+    /// The 1-based line of the trace.
     pub line: usize,
+    /// What is wrong.
     pub message: String,
 }
 

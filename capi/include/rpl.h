@@ -12,6 +12,7 @@
 
 // What a call did.
 typedef enum RplStatus {
+  // It worked.
   RPL_STATUS_OK = 0,
   // A null pointer, a string that is not UTF-8, an index out of range.
   RPL_STATUS_BAD_ARGUMENT = 1,
@@ -31,11 +32,17 @@ typedef enum RplStatus {
 
 // The RPL types, for signatures and values.
 typedef enum RplType {
+  // No value (a function that returns nothing).
   RPL_TYPE_UNIT = 0,
+  // A 64-bit signed integer, in `i`.
   RPL_TYPE_INT = 1,
+  // A 64-bit float, in `f`.
   RPL_TYPE_FLOAT = 2,
+  // 0 or 1, in `i`.
   RPL_TYPE_BOOL = 3,
+  // NUL-terminated UTF-8, in `s`.
   RPL_TYPE_STRING = 4,
+  // Signed microseconds, in `i`.
   RPL_TYPE_DURATION = 5,
 } RplType;
 
@@ -49,9 +56,13 @@ typedef struct RplVm RplVm;
 // durations (microseconds), `f` floats, `s` strings (NUL-terminated
 // UTF-8; a string RPL gives C lives until the call returns).
 typedef struct RplValue {
+  // Which field holds the value.
   enum RplType ty;
+  // Ints, bools and durations.
   int64_t i;
+  // Floats.
   double f;
+  // Strings.
   const char *s;
 } RplValue;
 

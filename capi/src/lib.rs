@@ -10,6 +10,7 @@
 //! `rpl_vm_last_error` (or in the caller's buffer, for calls that make a
 //! VM). No call panics across the boundary: a panic is caught and
 //! reported as `RPL_PANIC`.
+#![warn(missing_docs)]
 
 use rpl_bytecode::{Str, Type, Value};
 use rpl_vm::{Config, Linker, TickInputs, Vm};
@@ -20,6 +21,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RplStatus {
+    /// It worked.
     Ok = 0,
     /// A null pointer, a string that is not UTF-8, an index out of range.
     BadArgument = 1,
@@ -41,11 +43,17 @@ pub enum RplStatus {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RplType {
+    /// No value (a function that returns nothing).
     Unit = 0,
+    /// A 64-bit signed integer, in `i`.
     Int = 1,
+    /// A 64-bit float, in `f`.
     Float = 2,
+    /// 0 or 1, in `i`.
     Bool = 3,
+    /// NUL-terminated UTF-8, in `s`.
     String = 4,
+    /// Signed microseconds, in `i`.
     Duration = 5,
 }
 
@@ -79,9 +87,13 @@ impl RplType {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct RplValue {
+    /// Which field holds the value.
     pub ty: RplType,
+    /// Ints, bools and durations.
     pub i: i64,
+    /// Floats.
     pub f: f64,
+    /// Strings.
     pub s: *const c_char,
 }
 

@@ -19,9 +19,11 @@ pub struct ExternTimer {
 /// What an [`ExternTimer`] measured for one extern.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ExternStats {
+    /// Calls measured.
     pub calls: u64,
     /// Calls that took longer than the budget.
     pub overruns: u64,
+    /// The longest call.
     pub worst: Duration,
 }
 

@@ -40,8 +40,11 @@ use std::time::{Duration, Instant};
 /// Something the host sends to the running VM.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Input {
+    /// A new value for sensor (by index), from the next tick on.
     Sensor(u32, Value),
+    /// An occurrence of event (by index) with its values, injected in the next tick.
     Event(u32, Vec<Value>),
+    /// The completion of an async call: its result, or a failure message.
     Complete(Ticket, Result<Value, String>),
 }
 
@@ -49,9 +52,13 @@ pub enum Input {
 /// merged into it).
 #[derive(Clone, Debug, Default)]
 pub struct TickOutput {
+    /// The tick that produced it.
     pub tick: u64,
+    /// The tick's trace records.
     pub records: Vec<Record>,
+    /// Async calls started: actions for the host to begin.
     pub async_calls: Vec<AsyncCall>,
+    /// Async calls cancelled (their behaviour ended): stop the action.
     pub cancelled: Vec<Ticket>,
     /// Async calls whose behaviour was suspended or preempted: pause the
     /// action (semantics §2.5).
@@ -143,9 +150,15 @@ impl std::error::Error for SendError {}
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum RuntimeError {
     /// The VM's period is outside 1 µs ..= 1 h.
-    Period { period_us: i64 },
+    Period {
+        /// The period asked for.
+        period_us: i64,
+    },
     /// A queue capacity of zero.
-    Capacity { queue: &'static str },
+    Capacity {
+        /// `"input"` or `"output"`.
+        queue: &'static str,
+    },
     /// The thread could not start, or its start hook failed.
     Start(String),
     /// The tick thread did not answer a query in time.
@@ -215,6 +228,7 @@ pub struct Shutdown {
     /// The VM, after its last tick (`None` only if the tick thread died,
     /// which would be a bug in RPL).
     pub vm: Option<Vm>,
+    /// The statistics at the end.
     pub stats: RuntimeStats,
     /// Outputs nobody had read, oldest first.
     pub unread: Vec<TickOutput>,

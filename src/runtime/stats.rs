@@ -9,13 +9,16 @@ use std::time::Duration;
 /// after its deadline a tick started.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RuntimeStats {
+    /// Ticks run.
     pub ticks: u64,
     /// Ticks that ended after the next tick's deadline.
     pub overruns: u64,
     /// Percentiles over every tick so far, within 1/32 (about 3 %) of the
     /// true value.
     pub lateness_p50: Duration,
+    /// The 99th percentile, likewise.
     pub lateness_p99: Duration,
+    /// The latest a tick started.
     pub lateness_max: Duration,
     /// The longest a tick took to run.
     pub worst_tick: Duration,

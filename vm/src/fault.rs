@@ -36,9 +36,17 @@ pub enum FaultKind {
     /// `assert(false, message)`.
     Assert(String),
     /// The host's extern reported a failure.
-    Extern { name: String, message: String },
+    Extern {
+        /// The extern.
+        name: String,
+        /// The host's message.
+        message: String,
+    },
     /// The host's extern returned a value of the wrong type.
-    ExternResult { name: String },
+    ExternResult {
+        /// The extern.
+        name: String,
+    },
     /// A function with a result type ended without `return`.
     MissingReturn,
     /// A register held a value of the wrong kind. Verified modules never
@@ -89,9 +97,11 @@ impl fmt::Display for FaultKind {
 /// A fault and where it happened.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Fault {
+    /// What went wrong.
     pub kind: FaultKind,
     /// The function, by index, and the instruction.
     pub func: u32,
+    /// The instruction's index in the function's code.
     pub pc: u32,
     /// The source line, when the module has a line table.
     pub line: Option<u32>,

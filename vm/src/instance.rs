@@ -30,7 +30,9 @@ pub struct Instance {
 /// Why a direct call did not return a value.
 #[derive(Clone, Debug, PartialEq)]
 pub enum CallError {
+    /// No such function, or arguments that do not fit it.
     Host(HostError),
+    /// The function faulted.
     Fault(Fault),
     /// The function tried to wait or call an async extern, which a direct
     /// call cannot do.
@@ -91,6 +93,7 @@ impl Instance {
         })
     }
 
+    /// The program it runs.
     pub fn program(&self) -> &Verified {
         &self.program
     }

@@ -32,9 +32,13 @@ pub trait Host {
 /// A behaviour operation a rule asked for.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Op {
+    /// `join $B(args)`, by behaviour index.
     Join(u32, Vec<Value>),
+    /// `suspend $B`.
     Suspend(u32),
+    /// `resume $B`.
     Resume(u32),
+    /// `quit $B`.
     Quit(u32),
     /// `restart $B(args)`: quit and join anew in one operation.
     Restart(u32, Vec<Value>),
@@ -74,6 +78,7 @@ impl Effects {
 /// Virtual time as the program sees it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Clock {
+    /// The tick number.
     pub tick: u64,
     /// Microseconds since tick 0.
     pub now_us: i64,

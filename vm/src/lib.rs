@@ -33,9 +33,9 @@ pub mod verify;
 
 pub use fault::{Fault, FaultKind};
 pub use instance::{CallError, Instance};
-pub use interp::{run, Clock, Effects, Env, Host, Op};
+pub use interp::{Clock, Effects, Op};
 pub use limits::Limits;
-pub use link::{ExternFn, LinkError, Linked, Linker};
+pub use link::{ExternFn, LinkError, Linker};
 pub use sched::trace::{Record, State};
 pub use sched::{
     AsyncCall, Config, Counters, Memory, TickInputs, TickReport, TickStats, Ticket, Vm,
@@ -48,38 +48,59 @@ pub use verify::{verify, Rule, Verified, VerifyError};
 /// A misuse of the host API: reported to the host, never a panic.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum HostError {
+    /// No function with this index.
     NoSuchFunction(u32),
+    /// No function with this name.
     NoSuchName(String),
+    /// Arguments that do not match a function's parameters.
     BadArguments {
+        /// The function.
         func: String,
     },
+    /// No sensor with this index.
     NoSuchSensor(u32),
+    /// A sensor value of another type than the sensor's.
     SensorType {
+        /// The sensor.
         sensor: String,
+        /// Its type.
         ty: rpl_bytecode::Type,
     },
+    /// No event with this index.
     NoSuchEvent(u32),
+    /// Injected values that do not match the event's.
     EventArguments {
+        /// The event.
         event: String,
     },
+    /// A completion for a ticket never issued.
     NoSuchTicket(u64),
+    /// A completion of another type than the extern returns.
     CompletionType {
+        /// The async call.
         ticket: u64,
+        /// The extern's return type.
         ty: rpl_bytecode::Type,
     },
     /// Tick × period no longer fits in virtual time (i64 microseconds).
     TimeOverflow {
+        /// The tick that would not fit.
         tick: u64,
     },
     /// No sensor, event or behaviour has this name.
     UnknownName {
+        /// `"sensor"`, `"event"` or `"behaviour"`.
         kind: &'static str,
+        /// The name asked for.
         name: String,
     },
     /// A handle asked for a sensor with another Rust type than its own.
     HandleType {
+        /// The sensor.
         name: String,
+        /// Its RPL type.
         declared: rpl_bytecode::Type,
+        /// The RPL type of the Rust type asked for.
         asked: rpl_bytecode::Type,
     },
 }

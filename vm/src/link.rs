@@ -30,23 +30,37 @@ struct HostDef {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum LinkError {
     /// The module imports an extern the host does not provide.
-    Missing { name: String, signature: String },
+    Missing {
+        /// The extern.
+        name: String,
+        /// Its signature in the program.
+        signature: String,
+    },
     /// The host provides it with another signature.
     Signature {
+        /// The extern.
         name: String,
+        /// Its signature in the program.
         module: String,
+        /// The signature the host gave.
         host: String,
     },
     /// A host function needs a context of another type than the linker's.
     Context {
+        /// The host function.
         name: String,
+        /// The context type it takes.
         needs: &'static str,
+        /// The linker's context type.
         has: &'static str,
     },
     /// The program needs more of something than the VM's limits allow.
     Limit {
+        /// What there is too much of.
         what: &'static str,
+        /// How many the program has.
         count: usize,
+        /// How many the VM allows.
         limit: usize,
     },
 }
@@ -100,6 +114,7 @@ pub struct Linker {
 }
 
 impl Linker {
+    /// A linker with no externs and no context.
     pub fn new() -> Linker {
         Linker::default()
     }

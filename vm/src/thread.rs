@@ -43,7 +43,12 @@ pub enum Outcome {
     WaitTick,
     /// An async extern call: the host gets `args` and later completes the
     /// call with [`Thread::complete_async`].
-    Async { ext: u32, args: Vec<Value> },
+    Async {
+        /// The extern, by index.
+        ext: u32,
+        /// Its arguments.
+        args: Vec<Value>,
+    },
     /// The fuel ran out; the thread continues where it stopped.
     OutOfFuel,
     /// The thread faulted and cannot continue.

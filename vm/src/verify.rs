@@ -53,6 +53,7 @@ pub enum Rule {
 }
 
 impl Rule {
+    /// What the rule requires, in words.
     pub fn describe(self) -> &'static str {
         match self {
             Rule::FaultEvent => {
@@ -80,10 +81,13 @@ impl Rule {
 /// Why a module was rejected, and where.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct VerifyError {
+    /// The rule broken.
     pub rule: Rule,
     /// The function and instruction, when the problem is in code.
     pub func: Option<u32>,
+    /// The instruction, by index, when the rule is about one.
     pub pc: Option<u32>,
+    /// What exactly is wrong.
     pub detail: String,
 }
 
@@ -119,6 +123,7 @@ struct VerifiedInner {
 }
 
 impl Verified {
+    /// The module that was verified.
     pub fn module(&self) -> &Module {
         &self.inner.module
     }

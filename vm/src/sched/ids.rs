@@ -40,6 +40,8 @@ pub const FAULT: EventId = EventId(0);
 /// for the rule's current one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct ActId {
+    /// The rule it is an activation of.
     pub rule: RuleId,
+    /// Which activation of that rule, counting from 0.
     pub serial: u64,
 }

@@ -70,6 +70,7 @@ pub struct Config {
     /// Their static bounds make each run finite; this makes the tick's
     /// total finite too. Code that runs past it faults.
     pub bounded_budget: u64,
+    /// What the VM may use (memory, call depth, events and log per tick).
     pub limits: Limits,
     /// Emit a `tick_stats` record at the end of every tick.
     pub tick_stats: bool,
@@ -124,6 +125,7 @@ impl TickInputs {
         self
     }
 
+    /// Empties it for the next tick, keeping its buffers.
     pub fn clear(&mut self) {
         self.sensors.clear();
         self.events.clear();
@@ -134,9 +136,13 @@ impl TickInputs {
 /// An async extern call the host must complete.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AsyncCall {
+    /// What to complete it with (`TickInputs::complete`).
     pub ticket: Ticket,
+    /// The extern, by index.
     pub ext: u32,
+    /// Its arguments.
     pub args: Vec<Value>,
+    /// The behaviour that waits for it, by index.
     pub behaviour: u32,
 }
 
@@ -147,7 +153,9 @@ pub struct TickStats {
     pub instructions: u64,
     /// Detector, handler and hook instructions (bounded statically).
     pub bounded_instructions: u64,
+    /// Behaviour instructions left of the tick's budget.
     pub budget_left: u64,
+    /// Behaviour threads that ran.
     pub threads_run: u32,
     /// Runnable behaviours that did not run because the budget ran out.
     pub skipped: u32,
@@ -156,7 +164,9 @@ pub struct TickStats {
 /// What one tick did.
 #[derive(Debug)]
 pub struct TickReport<'a> {
+    /// The tick that ran.
     pub tick: u64,
+    /// Its trace records, in order.
     pub records: &'a [Record],
     /// Async calls started this tick, for the host to complete.
     pub async_calls: &'a [AsyncCall],
@@ -168,6 +178,7 @@ pub struct TickReport<'a> {
     /// Paused async calls whose behaviour continues this tick: the host
     /// should carry on with the action.
     pub resumed: &'a [Ticket],
+    /// What it counted.
     pub stats: TickStats,
 }
 
@@ -336,10 +347,12 @@ impl Vm {
         })
     }
 
+    /// The program's module.
     pub fn module(&self) -> &Module {
         self.inst.program().module()
     }
 
+    /// The configuration it was built with.
     pub fn config(&self) -> &Config {
         &self.config
     }

@@ -445,7 +445,8 @@ mod tests {
     #[test]
     fn floats_print_shortest_exact_and_as_floats() {
         let mut x = 0x9E37_79B9_7F4A_7C15u64;
-        for _ in 0..200_000 {
+        // Fewer under Miri, which interprets every step.
+        for _ in 0..if cfg!(miri) { 500 } else { 200_000 } {
             // xorshift: a spread over every exponent and sign.
             x ^= x << 13;
             x ^= x >> 7;

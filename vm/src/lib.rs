@@ -12,6 +12,7 @@
 //! assert_eq!(vm.call("add", &[Value::Int(2), Value::Int(3)]), Ok(Some(Value::Int(5))));
 //! ```
 #![no_std]
+#![warn(missing_docs)]
 
 extern crate alloc;
 #[cfg(any(feature = "std", test))]

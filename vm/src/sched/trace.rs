@@ -13,17 +13,26 @@ use rpl_bytecode::{Module, Type, Value};
 /// A behaviour's state, as the trace names it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum State {
+    /// Never joined.
     Inactive,
+    /// Runnable: it runs when its turn comes.
     Running,
+    /// Blocked on `wait`, `wait until` or an async call.
     Waiting,
+    /// Held by `suspend` until a `resume`.
     Suspended,
+    /// Held by a `>>` rule or a resource another behaviour holds.
     Preempted,
+    /// Its body ended.
     Finished,
+    /// Ended by `quit` (or the `quit` half of `restart`).
     Quit,
+    /// Ended by a fault.
     Faulted,
 }
 
 impl State {
+    /// The trace's name for it.
     pub fn name(self) -> &'static str {
         match self {
             State::Inactive => "inactive",
@@ -110,87 +119,136 @@ impl RuleAction {
 /// Why a behaviour changed state.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Reason {
+    /// Joined by a rule's handler.
     Join {
+        /// The rule, by index.
         rule: u32,
     },
+    /// Suspended by a rule's handler.
     Suspend {
+        /// The rule, by index.
         rule: u32,
     },
+    /// Resumed by a rule's handler.
     Resume {
+        /// The rule, by index.
         rule: u32,
     },
+    /// Quit by a rule's handler.
     Quit {
+        /// The rule, by index.
         rule: u32,
     },
     /// A resource it uses is held by `holder`, which goes first.
     Resource {
+        /// The resource, by index.
         resource: u32,
+        /// The behaviour holding it, by index.
         holder: u32,
     },
     /// A resource it was waiting for came back.
     ResourceBack,
     /// Preempted by a live `>>` rule.
     PreemptedBy {
+        /// The preempting rule, by index.
         rule: u32,
     },
     /// The preempting rule's activation ended.
     PreemptionEnded,
+    /// `wait d`.
     Wait,
+    /// `wait until` whose condition was false.
     WaitUntil,
+    /// An async extern call.
     Async,
+    /// Its `wait` or `wait until` is over.
     Woke,
+    /// Its async call completed.
     Completed,
+    /// Its body ended.
     Finished,
+    /// It faulted.
     Fault,
 }
 
 /// What happened, besides when.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Body {
+    /// An occurrence dispatched this tick.
     Event {
+        /// The event, by index.
         event: u32,
+        /// Its values.
         args: Vec<Value>,
+        /// Where it came from.
         source: Source,
         /// Occurrences that fell due in this tick and are dispatched as
         /// this one (more than 1 only for an `every` shorter than the
         /// period).
         count: u32,
     },
+    /// What a rule did with an occurrence.
     Rule {
+        /// The rule, by index.
         rule: u32,
+        /// The handler, by pre-order index in the rule.
         handler: u32,
+        /// The event, by index.
         event: u32,
+        /// What it did.
         action: RuleAction,
     },
+    /// A behaviour operation a handler asked for.
     Op {
+        /// `join`, `suspend`, `resume`, `quit` or `restart`.
         op: &'static str,
+        /// The behaviour, by index.
         behaviour: u32,
+        /// The rule, by index.
         rule: u32,
+        /// Whether it changed anything.
         applied: bool,
         /// A join of a behaviour live for another activation: it now
         /// belongs to both.
         adopted: bool,
     },
+    /// A behaviour changed state.
     State {
+        /// The behaviour, by index.
         behaviour: u32,
+        /// Its state before.
         from: State,
+        /// Its state after.
         to: State,
+        /// Why.
         reason: Reason,
     },
     /// An extern call; `hook` when a hook made it.
     Call {
+        /// The calling behaviour, by index.
         behaviour: u32,
+        /// The extern, by index.
         ext: u32,
+        /// Its arguments.
         args: Vec<Value>,
+        /// The async call's ticket, for an async extern.
         ticket: Option<u64>,
+        /// Whether a hook made it.
         hook: bool,
     },
+    /// A `log(...)` line.
     Log {
+        /// The behaviour that logged it, when a behaviour did.
         behaviour: Option<u32>,
+        /// The line.
         text: String,
     },
+    /// A fault ended a thread.
     Fault {
+        /// The behaviour, `@Event` (a detector) or `#rule @Event` (a
+        /// handler) that faulted.
         who: String,
+        /// What went wrong, and where.
         message: String,
         /// `@Fault` was not raised for it: the tick's event queue was full
         /// (a fault in a `@Fault` handler is never raised, and says so by
@@ -198,27 +256,44 @@ pub enum Body {
         dropped: bool,
     },
     /// A hook ran (its calls follow, marked `hook`).
-    Hook { behaviour: u32, hook: HookKind },
+    Hook {
+        /// The behaviour, by index.
+        behaviour: u32,
+        /// Which hook.
+        hook: HookKind,
+    },
     /// An async call in flight was paused, resumed or cancelled with its
     /// behaviour: the host should stop, restart or abandon the action.
     Ticket {
+        /// The behaviour, by index.
         behaviour: u32,
+        /// The async call.
         ticket: u64,
+        /// What became of it.
         action: TicketAction,
     },
     /// A behaviour the budget skipped, or one that spent its whole slice,
     /// for `ticks` consecutive ticks (written at 1, 10, 100, … ticks
     /// skipped, and at 10, 100, 1000, … ticks of spent slices).
     Budget {
+        /// The behaviour, by index.
         behaviour: u32,
+        /// Skipped, or its slice spent.
         what: BudgetWhat,
+        /// For how many consecutive ticks.
         ticks: u64,
     },
+    /// The tick's counters (with `Config::tick_stats`).
     TickStats {
+        /// Behaviour instructions run.
         instructions: u64,
+        /// Detector, handler and hook instructions run.
         bounded_instructions: u64,
+        /// Behaviour instructions left of the budget.
         budget_left: u64,
+        /// Behaviour threads that ran.
         threads_run: u32,
+        /// Runnable behaviours the budget skipped.
         skipped: u32,
     },
 }
@@ -226,12 +301,16 @@ pub enum Body {
 /// Which hook ran.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HookKind {
+    /// `on suspend`.
     Suspend,
+    /// `on resume`.
     Resume,
+    /// `on quit`.
     Quit,
 }
 
 impl HookKind {
+    /// The trace's name for it.
     pub fn name(self) -> &'static str {
         match self {
             HookKind::Suspend => "suspend",
@@ -241,14 +320,19 @@ impl HookKind {
     }
 }
 
+/// What became of an async call in flight.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TicketAction {
+    /// Its behaviour was suspended or preempted: hold the action.
     Paused,
+    /// Its behaviour continues: carry on.
     Resumed,
+    /// Its behaviour ended: abandon the action.
     Cancelled,
 }
 
 impl TicketAction {
+    /// The trace's name for it.
     pub fn name(self) -> &'static str {
         match self {
             TicketAction::Paused => "paused",
@@ -258,6 +342,7 @@ impl TicketAction {
     }
 }
 
+/// Which budget record.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BudgetWhat {
     /// Runnable, but the tick's budget ran out before its turn.
@@ -267,6 +352,7 @@ pub enum BudgetWhat {
 }
 
 impl BudgetWhat {
+    /// The trace's name for it.
     pub fn name(self) -> &'static str {
         match self {
             BudgetWhat::Skipped => "skipped",
@@ -278,6 +364,7 @@ impl BudgetWhat {
 /// One trace record.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Record {
+    /// The tick it happened in.
     pub tick: u64,
     /// Virtual time since tick 0, in microseconds.
     pub t_us: i64,
@@ -285,6 +372,7 @@ pub struct Record {
     /// written with three decimals on every record, so that a reader sees
     /// one number format for the whole run.
     pub ms_decimals: bool,
+    /// What happened.
     pub body: Body,
 }
 

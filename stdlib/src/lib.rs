@@ -5,6 +5,7 @@
 //! the VM (a later crate) dispatches on the row's index. Names may be
 //! overloaded on their parameter types (`abs(int)`, `abs(float)`).
 #![no_std]
+#![warn(missing_docs)]
 
 extern crate alloc;
 #[cfg(any(feature = "std", test))]

@@ -4,6 +4,9 @@
 //!
 //! Transcendental functions come from the pure-Rust `libm`, so every
 //! platform computes the same bits.
+// Each native's contract is its row in `registry.rs` (name, signature,
+// what it does) and `spec/`; the functions here only implement it.
+#![allow(missing_docs)]
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -315,6 +318,8 @@ mod tests {
     }
 
     #[test]
+    // libm's `sqrt` is inline assembly on x86, which Miri cannot run.
+    #[cfg_attr(miri, ignore)]
     fn math() {
         assert_eq!(call("abs", &[I], &[Value::Int(-3)]), Ok(Value::Int(3)));
         assert_eq!(

@@ -17,20 +17,27 @@ use crate::module::Module;
 /// (`W0422`) about a detector, handler or hook whose bound passes it.
 pub const DEFAULT_BOUNDED_BUDGET: u64 = 1_000_000;
 
-/// Why a function has no static bound.
+/// Why a function has no static bound. Each names the function (`func`)
+/// and, where it is about one, the instruction (`pc`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum BoundError {
     /// A jump at `pc` goes backward (or to itself).
+    #[allow(missing_docs)]
     BackwardJump { func: u32, pc: u32 },
     /// The instruction at `pc` may block.
+    #[allow(missing_docs)]
     Blocks { func: u32, pc: u32 },
     /// The call at `pc` goes to a function that is not bounded.
+    #[allow(missing_docs)]
     CallsUnbounded { func: u32, pc: u32, callee: u32 },
     /// Bounded functions call each other in a cycle through `func`.
+    #[allow(missing_docs)]
     Recursive { func: u32 },
     /// A jump leaves the code or the function falls off its end.
+    #[allow(missing_docs)]
     BadControl { func: u32, pc: u32 },
     /// The bound does not fit in 32 bits.
+    #[allow(missing_docs)]
     Overflow { func: u32 },
 }
 

@@ -16,32 +16,28 @@ pub use crate::limits::{MAX_CODE, MAX_LIST, MAX_MODULE_BYTES, MAX_STRING, MAX_TA
 
 /// Why a module file was rejected.
 #[derive(Clone, Debug, PartialEq, Eq)]
+#[allow(missing_docs)] // the fields are named for what they hold; Display words each
 pub enum DecodeErrorKind {
+    /// Not an RPL module: the first bytes are not `RPLC`.
     BadMagic,
+    /// A format version this decoder does not read.
     UnsupportedVersion(u16),
+    /// Header flags this decoder does not know.
     UnknownFlags(u16),
     /// The input ends before `needed` more bytes.
-    Truncated {
-        needed: usize,
-    },
-    LengthMismatch {
-        header: usize,
-        actual: usize,
-    },
-    ChecksumMismatch {
-        header: u32,
-        actual: u32,
-    },
-    TooLarge {
-        size: usize,
-    },
+    Truncated { needed: usize },
+    /// The header's length is not the file's.
+    LengthMismatch { header: usize, actual: usize },
+    /// The checksum does not match the contents.
+    ChecksumMismatch { header: u32, actual: u32 },
+    /// The file is over the format's size limit.
+    TooLarge { size: usize },
+    /// A variable-length integer that does not end or overflows.
     BadVarint,
+    /// A string that is not UTF-8.
     BadUtf8,
     /// An unknown tag byte for `what`.
-    BadTag {
-        what: &'static str,
-        tag: u8,
-    },
+    BadTag { what: &'static str, tag: u8 },
     /// A count over the limit for `what`.
     TooMany {
         what: &'static str,
@@ -49,21 +45,17 @@ pub enum DecodeErrorKind {
         limit: usize,
     },
     /// A word that is no instruction.
-    BadInstruction {
-        func: usize,
-        pc: usize,
-        word: u32,
-    },
+    BadInstruction { func: usize, pc: usize, word: u32 },
     /// Bytes left after the last section.
-    TrailingBytes {
-        count: usize,
-    },
+    TrailingBytes { count: usize },
 }
 
 /// A rejected module: where and why.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DecodeError {
+    /// The byte offset where it went wrong.
     pub offset: usize,
+    /// What went wrong.
     pub kind: DecodeErrorKind,
 }
 
@@ -118,6 +110,7 @@ impl core::error::Error for DecodeError {}
 /// maxima.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DecodeLimits {
+    /// The largest file accepted, in bytes.
     pub module_bytes: usize,
     /// Entries per table (constants, functions, events, …), at most 65 535.
     pub table: usize,

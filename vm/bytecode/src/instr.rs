@@ -28,6 +28,7 @@ macro_rules! operand_types {
             pub struct $name(pub $inner);
 
             impl $name {
+                /// Its width in the encoding.
                 pub const BITS: u32 = $bits;
                 #[inline]
                 fn to_bits(self) -> u32 {
@@ -37,6 +38,7 @@ macro_rules! operand_types {
                 fn from_bits(bits: u32) -> Self {
                     $name(bits as $inner)
                 }
+                /// As an [`Operand`].
                 #[inline]
                 pub const fn operand(self) -> Operand {
                     Operand::$kind(self.0 as _)
@@ -47,13 +49,16 @@ macro_rules! operand_types {
         /// An operand with the table it refers to, for the verifier and the
         /// disassembler.
         #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        #[allow(missing_docs)] // one variant per operand type, as the table names them
         pub enum Operand { $( $kind(<$name as OperandRepr>::Wide), )* }
 
         /// The kinds of operand, as named in the instruction table.
         #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        #[allow(missing_docs)] // as `Operand`
         pub enum OperandKind { $( $kind, )* }
 
         impl Operand {
+            /// Its kind.
             pub const fn kind(self) -> OperandKind {
                 match self { $( Operand::$kind(_) => OperandKind::$kind, )* }
             }
@@ -63,6 +68,7 @@ macro_rules! operand_types {
 
 /// Maps an operand newtype to the integer type [`Operand`] carries.
 pub trait OperandRepr {
+    /// The integer type.
     type Wide;
 }
 
@@ -185,6 +191,8 @@ macro_rules! define_instr {
     ($( $code:literal $name:ident { $($field:ident : $ty:ident),* } $effect:literal; )*) => {
         /// One instruction. Its encoding is [`Instr::encode`].
         #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        // The operands are named in the table and in spec/bytecode.md.
+        #[allow(missing_docs)]
         pub enum Instr {
             $( #[doc = $effect] $name { $($field: $ty),* }, )*
         }
@@ -192,9 +200,13 @@ macro_rules! define_instr {
         /// A row of the instruction table.
         #[derive(Clone, Copy, Debug)]
         pub struct OpInfo {
+            /// The opcode byte.
             pub code: u8,
+            /// The mnemonic.
             pub name: &'static str,
+            /// The operands, by name and kind, in encoding order.
             pub operands: &'static [(&'static str, OperandKind)],
+            /// What it does, in words (spec/bytecode.md's table).
             pub effect: &'static str,
         }
 

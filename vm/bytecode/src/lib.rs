@@ -6,6 +6,7 @@
 //! header and checksum, and the disassembler. `spec/bytecode.md` is its
 //! written form.
 #![no_std]
+#![warn(missing_docs)]
 
 extern crate alloc;
 #[cfg(any(feature = "std", test))]

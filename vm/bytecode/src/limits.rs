@@ -23,7 +23,9 @@ pub const MAX_MODULE_BYTES: usize = 64 << 20;
 pub struct LimitError {
     /// What is too big: "events", "parameters of `f`", "string constant 3".
     pub what: String,
+    /// How many there are.
     pub count: usize,
+    /// How many the format allows.
     pub limit: usize,
     /// Where, for a message with a location.
     pub at: Place,
@@ -34,17 +36,27 @@ pub struct LimitError {
 pub enum Place {
     /// A table as a whole: its first entry past the limit is this index.
     Table(Table, usize),
+    /// A constant, by index.
     Const(usize),
+    /// A function, by index.
     Func(usize),
+    /// An extern, by index.
     Extern(usize),
+    /// An event, by index.
     Event(usize),
+    /// A behaviour, by index.
     Behaviour(usize),
+    /// A rule, by index.
     Rule(usize),
+    /// A global, by index.
     Global(usize),
+    /// A sensor, by index.
     Sensor(usize),
 }
 
+/// The module's tables, as the limits name them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(missing_docs)] // one per `Module` table of the same name
 pub enum Table {
     Consts,
     Funcs,

@@ -12,8 +12,11 @@ use crate::Type;
 /// A constant-pool entry.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Const {
+    /// An int (bools and durations too).
     Int(i64),
+    /// A float.
     Float(f64),
+    /// A string.
     Str(String),
 }
 
@@ -23,7 +26,10 @@ pub enum Const {
 pub enum FuncKind {
     /// A script `fn`; bounded if every detector, hook or rule that calls it
     /// needs it to be (the compiler marks it).
-    Plain { bounded: bool },
+    Plain {
+        /// Whether bounded code calls it.
+        bounded: bool,
+    },
     /// A behaviour's main body.
     Behaviour,
     /// A behaviour's `on suspend/resume/quit` hook.
@@ -35,6 +41,7 @@ pub enum FuncKind {
 }
 
 impl FuncKind {
+    /// Whether its code must have a static bound.
     pub fn is_bounded(self) -> bool {
         match self {
             FuncKind::Plain { bounded } => bounded,
@@ -51,15 +58,18 @@ pub struct Func {
     /// For the disassembler and fault messages: `fib`, `$CheckTrash`,
     /// `$CheckTrash.on_suspend`, `@BatteryLow.detector`, `rule 2 @E`.
     pub name: String,
+    /// What it is for.
     pub kind: FuncKind,
     /// The parameter types; parameters are registers `0..params.len()`.
     pub params: Vec<Type>,
+    /// The return type (`unit` for none).
     pub ret: Type,
     /// Registers the frame needs, parameters included.
     pub regs: u16,
     /// For bounded functions: the most instructions one call can execute,
     /// calls included. Zero for others.
     pub bound: u32,
+    /// The instructions.
     pub code: Vec<Instr>,
     /// `(first pc, source line)` pairs in pc order: the line of every
     /// instruction, for faults and the disassembler.
@@ -79,16 +89,22 @@ impl Func {
 /// A sensor channel the host latches each tick.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SensorDef {
+    /// Its name.
     pub name: String,
+    /// Its type.
     pub ty: Type,
 }
 
 /// A host function the module imports.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExternDef {
+    /// Its name, which the host links by.
     pub name: String,
+    /// Its parameter types.
     pub params: Vec<Type>,
+    /// Its return type.
     pub ret: Type,
+    /// Whether calls come back to the host as tickets.
     pub is_async: bool,
 }
 
@@ -97,8 +113,11 @@ pub struct ExternDef {
 /// the wrong thing.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NativeImport {
+    /// Its name in the stdlib.
     pub name: String,
+    /// Its parameter types.
     pub params: Vec<Type>,
+    /// Its return type.
     pub ret: Type,
     /// For `log`, the only variadic native: unused (the `Log` instruction
     /// carries its count); otherwise the fixed parameter types above.
@@ -108,8 +127,11 @@ pub struct NativeImport {
 /// A global variable and its initial value.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GlobalDef {
+    /// Its name.
     pub name: String,
+    /// Its type.
     pub ty: Type,
+    /// Its value before the first tick.
     pub init: Const,
 }
 
@@ -118,43 +140,69 @@ pub struct GlobalDef {
 pub enum EventSource {
     /// A detector function, run when one of `inputs` (sensor indices)
     /// changed, and on the first tick.
-    Detector { func: u32, inputs: Vec<u32> },
+    Detector {
+        /// The detector, by function index.
+        func: u32,
+        /// The sensors it reads, by index.
+        inputs: Vec<u32>,
+    },
     /// Every `period` microseconds of virtual time, first at `t = period`.
-    Every { period_us: i64 },
+    Every {
+        /// The period, in microseconds.
+        period_us: i64,
+    },
     /// Every `period` microseconds, aligned to the clock: at the times of
     /// day `from + k × period` (`every 15min from 00:00`), the first at or
     /// after the run's start.
-    EveryFrom { period_us: i64, from_us: i64 },
+    EveryFrom {
+        /// The period, in microseconds.
+        period_us: i64,
+        /// The time of day it is aligned to, in microseconds.
+        from_us: i64,
+    },
     /// Once a day at this time of day (microseconds since midnight).
-    At { time_us: i64 },
+    At {
+        /// The time of day, in microseconds since midnight.
+        time_us: i64,
+    },
     /// Only `emit`, the host, or (for `@Fault`) the runtime.
     None,
 }
 
+/// An event (`@Name`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EventDef {
+    /// Its name, without the `@`.
     pub name: String,
     /// The values it carries, with their names.
     pub outputs: Vec<(String, Type)>,
+    /// What makes it occur.
     pub source: EventSource,
 }
 
 /// The hooks of a behaviour, by function index.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Hooks {
+    /// `on suspend`.
     pub on_suspend: Option<u32>,
+    /// `on resume`.
     pub on_resume: Option<u32>,
+    /// `on quit`.
     pub on_quit: Option<u32>,
 }
 
+/// A behaviour (`$Name`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BehaviourDef {
+    /// Its name, without the `$`.
     pub name: String,
+    /// Its parameters, with their names.
     pub params: Vec<(String, Type)>,
     /// Resources it needs to run, by index.
     pub uses: Vec<u32>,
     /// Its main body.
     pub body: u32,
+    /// Its hooks.
     pub hooks: Hooks,
 }
 
@@ -162,19 +210,24 @@ pub struct BehaviourDef {
 /// nested, in preorder, each after its parent.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HandlerDef {
+    /// The event it handles, by index.
     pub event: u32,
+    /// The handler it is nested in, by index in the rule (`None` for the
+    /// top handler).
     pub parent: Option<u32>,
     /// The handler's function: parameters are the bindings (the event's
     /// first values); it returns 1 if its guard passed.
     pub func: u32,
 }
 
+/// A rule (`#(…) @Event { … }`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RuleDef {
     /// Priority level: higher dispatches and runs first.
     pub level: u32,
     /// Rules this one preempts while live (`>>`), by index.
     pub preempts: Vec<u32>,
+    /// Its handlers in pre-order: the top handler first.
     pub handlers: Vec<HandlerDef>,
 }
 
@@ -183,16 +236,25 @@ pub struct RuleDef {
 pub struct Module {
     /// The source file name, for messages.
     pub source_name: String,
+    /// The constant pool.
     pub consts: Vec<Const>,
+    /// Every code object.
     pub funcs: Vec<Func>,
+    /// The stdlib natives it imports.
     pub natives: Vec<NativeImport>,
+    /// The host functions it imports.
     pub externs: Vec<ExternDef>,
+    /// Its sensors.
     pub sensors: Vec<SensorDef>,
+    /// Its resources, by name.
     pub resources: Vec<String>,
+    /// Its globals.
     pub globals: Vec<GlobalDef>,
     /// Event 0 is always the built-in `@Fault(behaviour, message)`.
     pub events: Vec<EventDef>,
+    /// Its behaviours.
     pub behaviours: Vec<BehaviourDef>,
+    /// Its rules.
     pub rules: Vec<RuleDef>,
     /// Slots of `when` edge state.
     pub sites: u32,

@@ -16,7 +16,9 @@ use core::sync::atomic::{AtomicUsize, Ordering};
 pub enum Value {
     /// `int`, `bool` (0 or 1) and `duration` (microseconds).
     Int(i64),
+    /// `float`.
     Float(f64),
+    /// `string`.
     Str(Str),
 }
 
@@ -89,10 +91,12 @@ impl StrMeter {
         self.counts.total.load(Ordering::Relaxed)
     }
 
+    /// The string limit.
     pub fn limit(&self) -> usize {
         self.limit
     }
 
+    /// The limit on everything charged.
     pub fn memory_limit(&self) -> usize {
         self.memory_limit
     }
@@ -203,6 +207,7 @@ impl Str {
         }))
     }
 
+    /// Its text.
     pub fn as_str(&self) -> &str {
         &self.0.text
     }

@@ -13,7 +13,9 @@ use std::fmt;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Severity {
+    /// The program still compiles.
     Warning,
+    /// The program does not compile.
     Error,
 }
 
@@ -22,7 +24,7 @@ macro_rules! codes {
         /// A diagnostic's code. Codes are stable: tools and tests match on
         /// them, so a code is never reused for another meaning.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-        pub enum Code { $( $variant, )* }
+        pub enum Code { $( #[doc = $title] $variant, )* }
 
         impl Code {
             /// Every code, in numeric order.
@@ -117,12 +119,17 @@ impl fmt::Display for Code {
 /// One finding, with where it is and what to do about it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Diagnostic {
+    /// Its stable code (`E0200`).
     pub code: Code,
+    /// Where, in bytes of the source.
     pub span: Span,
+    /// What is wrong, in one sentence.
     pub message: String,
     /// Secondary places, each with a note ("first defined here").
     pub labels: Vec<(Span, String)>,
+    /// How to fix it, when there is a likely fix.
     pub help: Option<String>,
+    /// More context.
     pub notes: Vec<String>,
 }
 
@@ -137,6 +144,7 @@ impl fmt::Display for Diagnostic {
 impl std::error::Error for Diagnostic {}
 
 impl Diagnostic {
+    /// A diagnostic of `code` (its severity comes from the code's row).
     pub fn error(code: Code, span: Span, message: impl Into<String>) -> Diagnostic {
         Diagnostic {
             code,
@@ -148,25 +156,30 @@ impl Diagnostic {
         }
     }
 
+    /// Adds a secondary place with a note.
     pub fn with_label(mut self, span: Span, text: impl Into<String>) -> Diagnostic {
         self.labels.push((span, text.into()));
         self
     }
 
+    /// Sets the help line.
     pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
         self.help = Some(help.into());
         self
     }
 
+    /// Adds a note.
     pub fn with_note(mut self, note: impl Into<String>) -> Diagnostic {
         self.notes.push(note.into());
         self
     }
 
+    /// Error or warning, from the code.
     pub fn severity(&self) -> Severity {
         self.code.severity()
     }
 
+    /// Whether it stops compilation.
     pub fn is_error(&self) -> bool {
         self.severity() == Severity::Error
     }
@@ -266,6 +279,7 @@ pub struct LineIndex<'a> {
 }
 
 impl<'a> LineIndex<'a> {
+    /// The line starts of `source`.
     pub fn new(source: &'a str) -> LineIndex<'a> {
         let mut starts = vec![0];
         starts.extend(source.match_indices('\n').map(|(i, _)| i + 1));

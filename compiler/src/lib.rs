@@ -21,7 +21,9 @@ pub use span::Span;
 /// The result of checking one source file.
 #[derive(Debug)]
 pub struct Checked {
+    /// The syntax tree, with what sema annotated on it.
     pub program: ast::Program,
+    /// What sema found: symbols, rules, bounds.
     pub analysis: Analysis,
     /// Errors and warnings, in source order.
     pub diagnostics: Vec<Diagnostic>,
@@ -35,10 +37,12 @@ impl Checked {
         self.diagnostics.iter().any(Diagnostic::is_error)
     }
 
+    /// The errors, in source order.
     pub fn errors(&self) -> impl Iterator<Item = &Diagnostic> {
         self.diagnostics.iter().filter(|d| d.is_error())
     }
 
+    /// The warnings, in source order.
     pub fn warnings(&self) -> impl Iterator<Item = &Diagnostic> {
         self.diagnostics.iter().filter(|d| !d.is_error())
     }
@@ -156,7 +160,9 @@ fn over_budget(m: &rpl_bytecode::Module, source: &str) -> Vec<Diagnostic> {
 /// A compiled module with the warnings its source produced.
 #[derive(Debug)]
 pub struct Compiled {
+    /// The module.
     pub module: rpl_bytecode::Module,
+    /// The source's warnings.
     pub warnings: Vec<Diagnostic>,
 }
 

@@ -8,7 +8,9 @@ use std::ops::Range;
 /// at the text it is about.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Span {
+    /// The first byte.
     pub start: u32,
+    /// One past the last byte.
     pub end: u32,
 }
 
@@ -30,14 +32,17 @@ impl Span {
         }
     }
 
+    /// As a byte range.
     pub fn range(self) -> Range<usize> {
         self.start as usize..self.end as usize
     }
 
+    /// Its length in bytes.
     pub fn len(self) -> u32 {
         self.end - self.start
     }
 
+    /// Whether it covers no byte.
     pub fn is_empty(self) -> bool {
         self.start == self.end
     }
@@ -46,11 +51,14 @@ impl Span {
 /// A value with the span of the text it came from.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Spanned<T> {
+    /// The node.
     pub node: T,
+    /// Where it is.
     pub span: Span,
 }
 
 impl<T> Spanned<T> {
+    /// `node` at `span`.
     pub fn new(node: T, span: Span) -> Self {
         Spanned { node, span }
     }

@@ -159,6 +159,8 @@ mod tests {
     /// values of its parameter types, every fixed-arity native gives a
     /// value of its return type or a fault, never a value of another type.
     #[test]
+    // It calls `sqrt`: libm's is inline assembly on x86, which Miri cannot run.
+    #[cfg_attr(miri, ignore)]
     fn implementations_return_their_declared_type() {
         use crate::natives::{text_value, NativeCx};
         use rpl_bytecode::{StrMeter, Value};

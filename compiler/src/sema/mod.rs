@@ -32,6 +32,7 @@ pub struct HandlerInfo {
     pub depth: u32,
     /// Static bound on the operations its guard and body execute.
     pub bound: u64,
+    /// Where it is in the source.
     pub span: Span,
 }
 
@@ -44,7 +45,9 @@ pub struct RuleInfo {
     pub level: u32,
     /// The rules it preempts with `>>`, by index.
     pub preempts: Vec<u32>,
+    /// Its handlers in pre-order, the top handler first.
     pub handlers: Vec<HandlerInfo>,
+    /// Where it is in the source.
     pub span: Span,
 }
 
@@ -60,10 +63,13 @@ pub struct Bounds {
 /// What the checks learned about a program, for the code generator.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Analysis {
+    /// Every declaration, by kind and index.
     pub symbols: Symbols,
     /// The type of every global, by index.
     pub global_types: Vec<Type>,
+    /// Every rule, by index.
     pub rules: Vec<RuleInfo>,
+    /// The static bounds of bounded code.
     pub bounds: Bounds,
 }
 

@@ -5,20 +5,46 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// `target/<profile>`, where cargo put `librpl_c.a` for this test run.
-fn lib_dir() -> PathBuf {
+/// `librpl_c.a`, built for these tests. Cargo builds only the rlib of a
+/// library its tests link, so the static library is built here, with a
+/// target directory of its own (the test run holds the main one's lock).
+fn static_lib() -> PathBuf {
+    static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+            let dir = root.join("target").join("c-abi");
+            let status = Command::new(env!("CARGO"))
+                .args([
+                    "build",
+                    "--quiet",
+                    "-p",
+                    "rpl-capi",
+                    "--lib",
+                    "--target-dir",
+                ])
+                .arg(&dir)
+                .current_dir(&root)
+                .status()
+                .expect("cargo runs");
+            assert!(status.success(), "building librpl_c.a failed");
+            let lib = dir.join("debug").join("librpl_c.a");
+            assert!(lib.exists(), "{} not built", lib.display());
+            lib
+        })
+        .clone()
+}
+
+/// Where the test programs go.
+fn out_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test binary path");
-    exe.parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps/<test>")
-        .to_path_buf()
+    exe.parent().expect("target/<profile>/deps").to_path_buf()
 }
 
 fn build_and_run(compiler: &str, source: &str, out: &str) -> (i32, String, String) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let lib = lib_dir().join("librpl_c.a");
-    assert!(lib.exists(), "{} not built", lib.display());
-    let exe = lib_dir().join(out);
+    let lib = static_lib();
+    let exe = out_dir().join(out);
     let status = Command::new(compiler)
         .args(["-Wall", "-Wextra", "-Werror"])
         .arg(root.join(source))

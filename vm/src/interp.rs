@@ -485,14 +485,11 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         let callee = &module.funcs[callee_index];
         let nb = base + call_base;
         let need = nb + callee.regs as usize;
-        if regs.len() < need {
-            if !charge.set(env.meter, need * REGISTER_BYTES) {
-                // The call's own instruction is the one that faults (the
-                // saved pc is the one after it).
-                let func = &module.funcs[fi as usize];
-                return faulted(frames, FaultKind::MemoryLimit, fi, func, pc);
-            }
-            regs.resize(need, Value::Int(0));
+        if regs.len() < need && !grow(regs, charge, env.meter, need) {
+            // The call's own instruction is the one that faults (the saved
+            // pc is the one after it).
+            let func = &module.funcs[fi as usize];
+            return faulted(frames, FaultKind::MemoryLimit, fi, func, pc);
         }
         frames.push(Frame {
             func: callee_index as u32,
@@ -500,6 +497,24 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
             base: nb as u32,
         });
     }
+}
+
+/// Grows a thread's registers to `need`, charged to the meter; false if
+/// the meter's limit would be passed. Out of line: calls reach it only
+/// when a frame goes deeper than the thread has been.
+#[cold]
+#[inline(never)]
+fn grow(
+    regs: &mut Vec<Value>,
+    charge: &mut rpl_bytecode::Charge,
+    meter: &StrMeter,
+    need: usize,
+) -> bool {
+    if !charge.set(meter, need * REGISTER_BYTES) {
+        return false;
+    }
+    regs.resize(need, Value::Int(0));
+    true
 }
 
 /// The instructions that are not worth a place in the hot loop.

@@ -62,10 +62,15 @@ fn host_calls(c: &mut Criterion) {
     g.bench_function("rpl", |b| {
         b.iter(|| rpl_call(&mut vm, "host_calls", black_box(n)))
     });
-    let mut typed = rpl_instance_typed();
+    let mut typed = rpl_instance_typed(false);
     assert_eq!(rpl_call(&mut typed, "host_calls", n), n);
     g.bench_function("rpl_typed", |b| {
         b.iter(|| rpl_call(&mut typed, "host_calls", black_box(n)))
+    });
+    let mut uncaught = rpl_instance_typed(true);
+    assert_eq!(rpl_call(&mut uncaught, "host_calls", n), n);
+    g.bench_function("rpl_typed_uncaught", |b| {
+        b.iter(|| rpl_call(&mut uncaught, "host_calls", black_box(n)))
     });
     let lua = lua();
     g.bench_function("lua54", |b| {

@@ -72,7 +72,9 @@ fn dispatch(c: &mut Criterion) {
 
 fn idle(c: &mut Criterion) {
     let mut g = c.benchmark_group("idle_tick");
-    for n in [10usize, 1_000, 100_000] {
+    // 60,000 behaviours: each is a function, and a module holds at most
+    // 65,535 (rpl_bytecode::limits).
+    for n in [10usize, 1_000, 60_000] {
         let mut s = String::from("@Go;\n");
         for i in 0..n {
             s.push_str(&format!("$W{i} {{ wait 24h; }}\n"));

@@ -46,13 +46,17 @@ pub fn rpl_instance() -> Instance {
     Instance::new(program, l, Limits::default()).expect("links")
 }
 
-/// The same program with `inc` as a typed closure (`Linker::func_wrap`).
-pub fn rpl_instance_typed() -> Instance {
+/// The same program with `inc` as a typed closure (`Linker::func_wrap`);
+/// `uncaught`: without catching host panics.
+pub fn rpl_instance_typed(uncaught: bool) -> Instance {
     let module = rpl::compile(RPL_SRC, "bench.rpl")
         .expect("bench program compiles")
         .module;
     let program = rpl::verify(module).expect("verifies");
     let mut l = Linker::new();
+    if uncaught {
+        l.uncaught_panics();
+    }
     l.func_wrap("inc", |x: i64| x + 1);
     Instance::new(program, l, Limits::default()).expect("links")
 }

@@ -111,9 +111,21 @@ pub struct Linker {
     /// Externs the host lacks return their type's zero value (the CLI's
     /// behaviour) instead of failing the link.
     pub allow_missing: bool,
+    /// Set by [`Linker::uncaught_panics`].
+    uncaught: bool,
 }
 
 impl Linker {
+    /// Lets a host function's panic unwind instead of catching it as a
+    /// fault of the caller: about 2.5 ns less per host call (BENCHMARKS.md),
+    /// for hosts whose functions cannot panic or that build with
+    /// `panic = "abort"`. A panic then unwinds through the VM, which must
+    /// not be used again.
+    pub fn uncaught_panics(&mut self) -> &mut Linker {
+        self.uncaught = true;
+        self
+    }
+
     /// A linker with no externs and no context.
     pub fn new() -> Linker {
         Linker::default()
@@ -249,6 +261,7 @@ impl Linker {
             logs: Vec::new(),
             calls: Vec::new(),
             record_calls: false,
+            catch: !self.uncaught,
         })
     }
 }
@@ -268,6 +281,8 @@ pub struct Linked {
     pub calls: Vec<(u32, Vec<Value>)>,
     /// Whether to record `calls` (the scheduler does, to trace them).
     pub record_calls: bool,
+    /// Whether a host function's panic is caught as a fault.
+    catch: bool,
 }
 
 impl Linked {
@@ -292,6 +307,8 @@ impl Host for Linked {
         match self.externs.get_mut(ext as usize) {
             // A host function that panics faults its caller like one that
             // returns an error; the VM has not unwound, so it stays whole.
+            #[cfg(feature = "std")]
+            Some(Some(f)) if !self.catch => f(&mut *self.ctx, args),
             #[cfg(feature = "std")]
             Some(Some(f)) => {
                 let ctx = &mut *self.ctx;

@@ -166,7 +166,8 @@ fn a_negative_duration_argument_is_a_fault_not_a_wrap() {
 fn uncaught_panics_unwind_to_the_host() {
     let src = "extern fn boom(); @Go; $B { boom(); } #@Go { join $B; }";
     let mut l = Linker::new();
-    l.uncaught_panics().func_wrap("boom", || -> () { panic!("driver bug") });
+    l.uncaught_panics()
+        .func_wrap("boom", || -> () { panic!("driver bug") });
     let mut vm = Vm::new(program(src), l, Config::default()).expect("links");
     let go = vm.event("Go").expect("Go");
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {

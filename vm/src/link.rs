@@ -281,7 +281,9 @@ pub struct Linked {
     pub calls: Vec<(u32, Vec<Value>)>,
     /// Whether to record `calls` (the scheduler does, to trace them).
     pub record_calls: bool,
-    /// Whether a host function's panic is caught as a fault.
+    /// Whether a host function's panic is caught as a fault (without
+    /// `std` there is no unwinding to catch).
+    #[cfg_attr(not(feature = "std"), allow(dead_code))]
     catch: bool,
 }
 

@@ -30,6 +30,24 @@ fn lenient() -> Linker {
     l
 }
 
+/// Waits until the runtime has run `n` ticks (at most 30 s).
+fn wait_for_ticks(rt: &Runtime, n: u64) {
+    wait_for_ticks_within(rt, n, Duration::from_secs(30));
+}
+
+/// Waits until the runtime has run `n` ticks; fails after `limit`.
+fn wait_for_ticks_within(rt: &Runtime, n: u64, limit: Duration) {
+    let start = std::time::Instant::now();
+    while rt.stats().ticks < n {
+        assert!(
+            start.elapsed() < limit,
+            "the runtime stalled: {} ticks",
+            rt.stats().ticks
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 fn vm(period_us: i64) -> Vm {
     vm_of(SRC, period_us, lenient())
 }
@@ -265,7 +283,7 @@ fn a_full_input_queue_refuses_and_hands_the_input_back() {
 fn every_input_accepted_during_shutdown_is_applied() {
     let src = "@Ping (n: int); var got: int = 0; #@Ping(n) { got += 1; }";
     let rt = Runtime::builder(vm_of(src, 500, lenient()))
-        .input_capacity(100_000)
+        .input_capacity(2_000)
         .spawn()
         .expect("starts");
     let inputs = rt.inputs();
@@ -282,7 +300,9 @@ fn every_input_accepted_during_shutdown_is_applied() {
             }
         }
     });
-    std::thread::sleep(Duration::from_millis(30));
+    // Let the flood run for some ticks (by the tick count, not the clock,
+    // so a loaded machine only makes it take longer).
+    wait_for_ticks(&rt, 20);
     let done = rt.shutdown();
     let (ok, _) = sender.join().expect("sender");
     let v = done.vm.expect("vm");
@@ -305,7 +325,7 @@ fn unread_outputs_are_merged_not_lost_and_keep_their_actions() {
         .output_capacity(2)
         .spawn()
         .expect("starts");
-    std::thread::sleep(Duration::from_millis(40));
+    wait_for_ticks(&rt, 30);
     let done = rt.shutdown();
     let s = done.stats;
     assert!(s.records_dropped > 0 && s.outputs_merged > 0, "{s:?}");
@@ -376,4 +396,41 @@ fn a_host_function_that_panics_does_not_stop_the_runtime() {
     assert!(faults >= 1);
     let done = rt.shutdown();
     assert!(done.vm.is_some(), "the VM lives on");
+}
+
+/// A host that sends as fast as it can must not keep a tick from starting:
+/// each tick takes what was queued when it began, the rest waits for the
+/// next one. (The tick used to drain until the queue was empty, which a
+/// fast sender never let happen.)
+#[test]
+fn a_host_that_keeps_sending_does_not_hold_the_tick_back() {
+    let src = "sensor level: int; var x: int = 0;";
+    let rt = Runtime::builder(vm_of(src, 500, lenient()))
+        .input_capacity(1 << 20)
+        .spawn()
+        .expect("starts");
+    let inputs = rt.inputs();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = stop.clone();
+    let sender = std::thread::spawn(move || {
+        let mut n = 0i64;
+        while !flag.load(std::sync::atomic::Ordering::Relaxed) {
+            if inputs.send(Input::Sensor(0, Value::Int(n))).is_ok() {
+                n += 1;
+            }
+        }
+        n
+    });
+    // 8 ticks of 0.5 ms take about 2 s here in a debug build, the time to
+    // check and apply the flood; draining until empty took 25 s.
+    wait_for_ticks_within(&rt, 8, Duration::from_secs(15));
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let sent = sender.join().expect("sender");
+    let done = rt.shutdown();
+    assert!(sent > 0);
+    // The last value sent was applied by the last tick.
+    assert_eq!(
+        done.vm.expect("vm").sensor_value(0),
+        Some(&Value::Int(sent - 1))
+    );
 }

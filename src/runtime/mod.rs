@@ -423,7 +423,11 @@ impl Ticker {
             // Read before draining: every send accepted before the stop is
             // already in the queue.
             let stop = gate.stop.load(SeqCst);
-            pending.extend(self.rx.try_iter());
+            // What is queued now, and no more: a host that keeps sending
+            // must not keep the tick from starting (its inputs wait for the
+            // next tick). The last tick takes everything; sends have ended.
+            let n = if stop { usize::MAX } else { self.rx.len() };
+            pending.extend(self.rx.try_iter().take(n));
             let out = tick(vm, std::mem::take(&mut pending));
             let ended = Instant::now();
             let next = period

@@ -5,7 +5,9 @@
 //!
 //! What it promises:
 //! - **Bounded queues.** Inputs go in through a bounded queue: a full one
-//!   refuses with [`SendError::Full`], handing the input back. Outputs come
+//!   refuses with [`SendError::Full`], handing the input back; a tick takes
+//!   what was queued when it began, so a fast sender cannot hold it back.
+//!   Outputs come
 //!   out through a bounded queue: when nobody reads, a tick's output is
 //!   merged into the next one, its trace records are dropped and counted
 //!   (`TickOutput::dropped_records`, [`RuntimeStats::records_dropped`]),

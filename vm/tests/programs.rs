@@ -591,6 +591,17 @@ fn sched_vm(src: &str, config: rpl_vm::Config) -> rpl_vm::Vm {
     rpl_vm::Vm::new(verify(module).expect("verifies"), l, config).expect("links")
 }
 
+/// [`sched_vm`] with the default configuration but for `limits`.
+fn sched_vm_with(src: &str, limits: Limits) -> rpl_vm::Vm {
+    sched_vm(
+        src,
+        rpl_vm::Config {
+            limits,
+            ..rpl_vm::Config::default()
+        },
+    )
+}
+
 /// Hostile-input finding 1: handlers that emit their own event twice
 /// doubled the queue every tick (2.1 M events and 299 MB by tick 22, then
 /// an out-of-memory abort), because the queue limit counted per run. It is
@@ -598,20 +609,14 @@ fn sched_vm(src: &str, config: rpl_vm::Config) -> rpl_vm::Vm {
 /// crosses it faults, and the run goes on.
 #[test]
 fn event_amplification_is_capped_per_tick() {
-    use rpl_vm::{Config, TickInputs};
+    use rpl_vm::TickInputs;
     let src = "@Start; @F; $Keep { loop { wait 1s; } }
         #@Start { join $Keep; emit F; @F { emit F; emit F; } }";
     let limits = Limits {
         queued_events: 64,
         ..Limits::default()
     };
-    let mut vm = sched_vm(
-        src,
-        Config {
-            limits,
-            ..Config::default()
-        },
-    );
+    let mut vm = sched_vm_with(src, limits);
     let m = vm.module().clone();
     let start = m.event("Start").expect("Start");
     let f = m.event("F").expect("F");
@@ -750,7 +755,7 @@ fn bounded_code_has_a_budget_per_tick() {
 /// line that would cross the limit is never built: its thread faults.
 #[test]
 fn log_output_is_metered_per_tick() {
-    use rpl_vm::{Config, TickInputs};
+    use rpl_vm::TickInputs;
     let src = r#"@Go; var s: string = "0123456789";
         $Big { let t = s; for i in 0..10 { t = t + t; } loop { log(t, t); } }
         $Small { loop { log("ok"); wait 10ms; } }
@@ -759,13 +764,7 @@ fn log_output_is_metered_per_tick() {
         log_bytes: 50_000,
         ..Limits::default()
     };
-    let mut vm = sched_vm(
-        src,
-        Config {
-            limits,
-            ..Config::default()
-        },
-    );
+    let mut vm = sched_vm_with(src, limits);
     let m = vm.module().clone();
     let go = m.event("Go").expect("Go");
     let r = vm.tick(&host_event(go)).expect("tick");

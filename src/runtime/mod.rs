@@ -489,19 +489,30 @@ fn apply(inputs: &mut TickInputs, i: Input) {
 /// that do not fit.
 fn tick(vm: &mut Vm, pending: Vec<Input>) -> TickOutput {
     let mut inputs = TickInputs::default();
-    let mut accepted = Vec::new();
-    let mut refused = Vec::new();
-    for i in pending {
-        let mut one = TickInputs::default();
-        apply(&mut one, i.clone());
-        match vm.check_inputs(&one) {
-            Ok(()) => {
-                apply(&mut inputs, i.clone());
-                accepted.push(i);
-            }
-            Err(e) => refused.push((i, e.to_string())),
-        }
+    for i in &pending {
+        apply(&mut inputs, i.clone());
     }
+    let mut refused = Vec::new();
+    // Almost always every input fits: one check. Otherwise each is checked
+    // on its own, so that one bad input loses no good one.
+    let accepted = if vm.check_inputs(&inputs).is_ok() {
+        pending
+    } else {
+        inputs.clear();
+        let mut accepted = Vec::new();
+        for i in pending {
+            let mut one = TickInputs::default();
+            apply(&mut one, i.clone());
+            match vm.check_inputs(&one) {
+                Ok(()) => {
+                    apply(&mut inputs, i.clone());
+                    accepted.push(i);
+                }
+                Err(e) => refused.push((i, e.to_string())),
+            }
+        }
+        accepted
+    };
     match vm.tick(&inputs) {
         Ok(r) => TickOutput {
             tick: r.tick,

@@ -1,0 +1,16 @@
+//! RPL on a robot: bindings from a program's sensors, events and externs
+//! to ROS 2 topics and services over zenoh (as rmw_zenoh lays them out) or
+//! to plain zenoh key expressions, and robot logs (MCAP) in and out.
+//!
+//! The pieces, each in its own file:
+//! - [`msg`]: the message and service types, one table;
+//! - [`rihs`]: their type hashes (REP 2011);
+//! - [`cdr`]: their wire format;
+//! - [`binding`]: the binding file, checked against the program;
+//! - [`keys`]: rmw_zenoh's key expressions and liveliness tokens;
+//! - [`live`]: the zenoh session that feeds a running VM;
+//! - [`bag`]: MCAP logs read into a run and traces written out.
+
+pub mod cdr;
+pub mod msg;
+pub mod rihs;

@@ -11,6 +11,8 @@
 //! - [`live`]: the zenoh session that feeds a running VM;
 //! - [`bag`]: MCAP logs read into a run and traces written out.
 
+pub mod binding;
 pub mod cdr;
+pub mod codec;
 pub mod msg;
 pub mod rihs;

@@ -40,6 +40,13 @@ pub fn end_line(ticks: u64, records: u64) -> String {
     json!({ "kind": "end", "tick": ticks, "ticks": ticks, "records": records }).to_string()
 }
 
+/// The end line of a live record, which also says how many of its lines
+/// were lost because the writer fell behind (a record with losses is
+/// refused by replay, not replayed wrong).
+pub fn live_end_line(ticks: u64, records: u64, lost: u64) -> String {
+    json!({ "kind": "end", "tick": ticks, "ticks": ticks, "records": records, "lost": lost }).to_string()
+}
+
 /// A value with its kind, exactly (floats by their bits).
 pub fn value_json(v: &Value) -> Json {
     match v {
@@ -59,14 +66,16 @@ fn json_value(j: &Json) -> Option<Value> {
     j.get("s").and_then(Json::as_str).map(Value::from)
 }
 
-/// The header line.
+/// The header line. A live run does not know its length when it starts
+/// (`ticks: None`): its header says `"live": true` and its end line is
+/// the length.
 pub fn header(
     program: &str,
     config: &Config,
-    ticks: u64,
+    ticks: Option<u64>,
     scripted: &(Vec<u32>, Vec<u32>),
 ) -> String {
-    json!({
+    let mut h = json!({
         "kind": "rpl-record",
         "format": FORMAT,
         "program": program,
@@ -84,11 +93,14 @@ pub fn header(
             "call_depth": config.limits.call_depth,
         },
         "bounded_budget": config.bounded_budget,
-        "ticks": ticks,
         "sync_externs": scripted.0,
         "async_externs": scripted.1,
-    })
-    .to_string()
+    });
+    match ticks {
+        Some(t) => h["ticks"] = json!(t),
+        None => h["live"] = json!(true),
+    }
+    h.to_string()
 }
 
 /// The inputs line of one tick, or `None` if it had none.
@@ -143,10 +155,26 @@ impl<W: std::io::Write> Recorder<W> {
         let h = header(
             program,
             runner.vm.config(),
-            runner.ticks(),
+            Some(runner.ticks()),
             &runner.scripted,
         );
         writeln!(w, "{h}")?;
+        Ok(Recorder { w, records: 0 })
+    }
+
+    /// Writes the header of a live run of `program`, whose length is
+    /// known only at its end; `externs` are the (sync, async) externs the
+    /// host serves.
+    ///
+    /// # Errors
+    /// The writer's.
+    pub fn start_live(
+        mut w: W,
+        program: &str,
+        config: &Config,
+        externs: &(Vec<u32>, Vec<u32>),
+    ) -> std::io::Result<Self> {
+        writeln!(w, "{}", header(program, config, None, externs))?;
         Ok(Recorder { w, records: 0 })
     }
 
@@ -155,12 +183,26 @@ impl<W: std::io::Write> Recorder<W> {
     /// # Errors
     /// The writer's.
     pub fn tick(&mut self, runner: &crate::runner::Runner) -> std::io::Result<()> {
-        let report = runner.vm.last_report();
+        self.tick_of(&runner.vm, &runner.last_inputs, &runner.sync_results())
+    }
+
+    /// Writes the tick `vm` has just run on `inputs`, with what sync
+    /// externs returned (those whose results the trace depends on).
+    ///
+    /// # Errors
+    /// The writer's.
+    pub fn tick_of(
+        &mut self,
+        vm: &Vm,
+        inputs: &TickInputs,
+        sync: &[(u32, Value)],
+    ) -> std::io::Result<()> {
+        let report = vm.last_report();
         let tick = report.tick;
-        if let Some(line) = inputs_line(tick, &runner.last_inputs, &runner.sync_results()) {
+        if let Some(line) = inputs_line(tick, inputs, sync) {
             writeln!(self.w, "{line}")?;
         }
-        let module = runner.vm.module();
+        let module = vm.module();
         for r in report.records {
             writeln!(self.w, "{}", out_line(tick, &r.to_json(module)))?;
             self.records += 1;
@@ -170,6 +212,16 @@ impl<W: std::io::Write> Recorder<W> {
             writeln!(self.w, "{}", mark_line(next))?;
         }
         Ok(())
+    }
+
+    /// The trace records written so far.
+    pub fn records(&self) -> u64 {
+        self.records
+    }
+
+    /// The writer, for a caller that moves what was written elsewhere.
+    pub fn writer(&mut self) -> &mut W {
+        &mut self.w
     }
 
     /// Writes the end line, after `ticks` ticks, and gives the writer back.
@@ -327,8 +379,16 @@ impl Record {
         if !(0..86_400_000_000).contains(&config.start_us) {
             return Err(bad(0, "`start_us` must be a time of day (0 to 24 h)"));
         }
-        let ticks = u64::try_from(num("ticks")?).map_err(|_| bad(0, "`ticks` is negative"))?;
-        if (ticks as i128) * (config.period_us as i128) > i64::MAX as i128 {
+        let live = h.get("live") == Some(&Json::Bool(true));
+        // A live run's length is its end line's (checked there).
+        let ticks = if live && h.get("ticks").is_none() {
+            None
+        } else {
+            Some(u64::try_from(num("ticks")?).map_err(|_| bad(0, "`ticks` is negative"))?)
+        };
+        let period = config.period_us as i128;
+        let fits = move |t: u64| (t as i128) * period <= i64::MAX as i128;
+        if ticks.is_some_and(|t| !fits(t)) {
             return Err(bad(0, "`ticks` × `period_us` does not fit in virtual time"));
         }
         let mut rec = Record {
@@ -337,7 +397,7 @@ impl Record {
                 .and_then(Json::as_str)
                 .unwrap_or("")
                 .to_owned(),
-            ticks,
+            ticks: ticks.unwrap_or(0),
             sync_externs: ids("sync_externs")?,
             async_externs: ids("async_externs")?,
             config,
@@ -346,6 +406,7 @@ impl Record {
         };
         let mut marks = 0u64;
         let mut end: Option<(usize, u64, u64)> = None;
+        let mut end_lost: Option<u64> = None;
         for (n, line) in lines {
             if line.trim().is_empty() {
                 continue;
@@ -423,6 +484,7 @@ impl Record {
                         return Err(bad(n, "an `end` line without `ticks` and `records`"));
                     };
                     end = Some((n, t, r));
+                    end_lost = j.get("lost").and_then(Json::as_u64).filter(|&l| l > 0);
                 }
                 _ => return Err(bad(n, "unknown line kind")),
             }
@@ -433,6 +495,18 @@ impl Record {
                 "the record has no `end` line: it was cut short",
             ));
         };
+        if live && h.get("ticks").is_none() {
+            if !fits(ticks) {
+                return Err(bad(n, "`ticks` × `period_us` does not fit in virtual time"));
+            }
+            rec.ticks = ticks;
+        }
+        if let Some(lost) = end_lost {
+            return Err(bad(
+                n,
+                &format!("the run lost {lost} lines of its record (its writer fell behind): it cannot replay"),
+            ));
+        }
         if ticks != rec.ticks {
             return Err(bad(
                 n,

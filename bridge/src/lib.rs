@@ -14,5 +14,7 @@
 pub mod binding;
 pub mod cdr;
 pub mod codec;
+pub mod keys;
+pub mod live;
 pub mod msg;
 pub mod rihs;

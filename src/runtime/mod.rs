@@ -39,16 +39,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// Something the host sends to the running VM.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Input {
-    /// A new value for sensor (by index), from the next tick on.
-    Sensor(u32, Value),
-    /// An occurrence of event (by index) with its values, injected in the next tick.
-    Event(u32, Vec<Value>),
-    /// The completion of an async call: its result, or a failure message.
-    Complete(Ticket, Result<Value, String>),
-}
+pub use rpl_vm::Input;
 
 /// What one tick produced (and, after a full output queue, the ticks
 /// merged into it).
@@ -286,7 +277,12 @@ pub struct Builder {
     output_capacity: usize,
     initial: Vec<Input>,
     on_start: Option<Box<dyn FnOnce() -> Result<(), String> + Send>>,
+    observer: Option<Observer>,
 }
+
+/// Sees every tick on the tick thread, after it ran, with the inputs the
+/// VM was given: what a recorder needs. It runs inside the tick's time.
+pub type Observer = Box<dyn FnMut(&Vm, &TickInputs) + Send>;
 
 impl Builder {
     /// Inputs the queue holds before `send` refuses (default 4096).
@@ -322,6 +318,16 @@ impl Builder {
         self
     }
 
+    /// Calls `f` on the tick thread after every tick, with the VM (its
+    /// `last_report`) and the inputs it was given, before the tick's
+    /// output is sent. A live run records with it: unlike the output
+    /// queue, it never merges or drops a tick. Keep it short (format and
+    /// hand off; no I/O that can block).
+    pub fn observe(mut self, f: impl FnMut(&Vm, &TickInputs) + Send + 'static) -> Builder {
+        self.observer = Some(Box::new(f));
+        self
+    }
+
     /// Starts the tick thread.
     ///
     /// # Errors
@@ -354,6 +360,7 @@ impl Builder {
             mut vm,
             initial,
             on_start,
+            observer,
             ..
         } = self;
         let thread = std::thread::Builder::new()
@@ -375,6 +382,7 @@ impl Builder {
                     out: out_tx,
                     queries: query_rx,
                     backlog: None,
+                    observer,
                 };
                 ticker.run(&mut vm, initial, period, &shared);
                 vm
@@ -405,6 +413,7 @@ struct Ticker {
     queries: Receiver<Sender<Snapshot>>,
     /// An output the queue had no room for, waiting for the next tick.
     backlog: Option<TickOutput>,
+    observer: Option<Observer>,
 }
 
 impl Ticker {
@@ -430,7 +439,7 @@ impl Ticker {
             // next tick). The last tick takes everything; sends have ended.
             let n = if stop { usize::MAX } else { self.rx.len() };
             pending.extend(self.rx.try_iter().take(n));
-            let out = tick(vm, std::mem::take(&mut pending));
+            let out = tick(vm, std::mem::take(&mut pending), self.observer.as_mut());
             let ended = Instant::now();
             let next = period
                 .checked_mul(k.saturating_add(1))
@@ -478,16 +487,12 @@ impl Ticker {
 }
 
 fn apply(inputs: &mut TickInputs, i: Input) {
-    match i {
-        Input::Sensor(s, v) => inputs.sensors.push((s, v)),
-        Input::Event(e, a) => inputs.events.push((e, a)),
-        Input::Complete(t, r) => inputs.completions.push((t, r)),
-    }
+    inputs.push(i);
 }
 
 /// Runs one tick with `pending`, refusing (and reporting) only the inputs
 /// that do not fit.
-fn tick(vm: &mut Vm, pending: Vec<Input>) -> TickOutput {
+fn tick(vm: &mut Vm, pending: Vec<Input>, observer: Option<&mut Observer>) -> TickOutput {
     let mut inputs = TickInputs::default();
     for i in &pending {
         apply(&mut inputs, i.clone());
@@ -513,7 +518,7 @@ fn tick(vm: &mut Vm, pending: Vec<Input>) -> TickOutput {
         }
         accepted
     };
-    match vm.tick(&inputs) {
+    let out = match vm.tick(&inputs) {
         Ok(r) => TickOutput {
             tick: r.tick,
             records: r.records.to_vec(),
@@ -535,7 +540,12 @@ fn tick(vm: &mut Vm, pending: Vec<Input>) -> TickOutput {
                 ..TickOutput::default()
             }
         }
+    };
+    // A refused tick ran nothing: there is nothing to observe.
+    if let (Some(f), true) = (observer, vm.tick_number() > out.tick) {
+        f(vm, &inputs);
     }
+    out
 }
 
 /// A VM ticking on its own thread.
@@ -556,6 +566,7 @@ impl Runtime {
             output_capacity: 1024,
             initial: Vec::new(),
             on_start: None,
+            observer: None,
         }
     }
 

@@ -39,7 +39,7 @@ pub use limits::Limits;
 pub use link::{ExternFn, LinkError, Linker};
 pub use sched::trace::{Record, State};
 pub use sched::{
-    AsyncCall, Config, Counters, Memory, TickInputs, TickReport, TickStats, Ticket, Vm,
+    AsyncCall, Config, Counters, Input, Memory, TickInputs, TickReport, TickStats, Ticket, Vm,
     LONG_SLICE_STREAK,
 };
 pub use thread::{Outcome, Thread};

@@ -93,6 +93,19 @@ impl Default for Config {
 /// An async call in flight.
 pub type Ticket = u64;
 
+/// One input from the host, as a queue carries it to a running VM
+/// (`rpl::runtime`, the bridge) before a tick gathers it into
+/// [`TickInputs`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Input {
+    /// A new value for sensor (by index), from the next tick on.
+    Sensor(u32, Value),
+    /// An occurrence of event (by index) with its values, injected in the next tick.
+    Event(u32, Vec<Value>),
+    /// The completion of an async call: its result, or a failure message.
+    Complete(Ticket, Result<Value, String>),
+}
+
 /// What the host gives the VM for one tick.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TickInputs {
@@ -116,6 +129,16 @@ impl TickInputs {
     /// event's values when the tick runs).
     pub fn emit(&mut self, e: crate::Event, args: Vec<Value>) -> &mut TickInputs {
         self.events.push((e.index, args));
+        self
+    }
+
+    /// Adds one queued input.
+    pub fn push(&mut self, i: Input) -> &mut TickInputs {
+        match i {
+            Input::Sensor(s, v) => self.sensors.push((s, v)),
+            Input::Event(e, a) => self.events.push((e, a)),
+            Input::Complete(t, r) => self.completions.push((t, r)),
+        }
         self
     }
 

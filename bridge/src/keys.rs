@@ -1,0 +1,144 @@
+//! Names on the wire: rmw_zenoh's key expressions and liveliness tokens
+//! (from its design document and sources; see `docs/ros2.md` for what was
+//! checked against an independent implementation), and plain keys.
+
+use crate::binding::{Protocol, Session};
+use crate::msg::{dds_name, Msg, Srv};
+use crate::rihs;
+
+/// A fully qualified ROS name: `topic` if absolute, else under the
+/// namespace (`/robot1` + `battery` → `/robot1/battery`).
+pub fn qualify(namespace: &str, topic: &str) -> String {
+    if topic.starts_with('/') {
+        topic.to_owned()
+    } else {
+        format!("{namespace}/{topic}")
+    }
+}
+
+/// The data key of a topic of type `m`:
+/// `<domain>/<topic>/<dds type>/<hash>` for ROS 2, the topic as written
+/// for plain zenoh.
+pub fn topic_key(s: &Session, topic: &str, m: Option<&Msg>) -> String {
+    match (s.protocol, m) {
+        (Protocol::Ros2, Some(m)) => format!(
+            "{}/{}/{}/{}",
+            s.domain,
+            qualify(&s.namespace, topic).trim_matches('/'),
+            dds_name(m.name),
+            rihs::message_hash(m)
+        ),
+        _ => topic.to_owned(),
+    }
+}
+
+/// The key of a service: as a topic, with the service type and its hash.
+pub fn service_key(s: &Session, service: &str, srv: Option<&Srv>) -> String {
+    match (s.protocol, srv) {
+        (Protocol::Ros2, Some(t)) => format!(
+            "{}/{}/{}/{}",
+            s.domain,
+            qualify(&s.namespace, service).trim_matches('/'),
+            dds_name(t.name),
+            rihs::service_hash(t)
+        ),
+        _ => service.to_owned(),
+    }
+}
+
+/// Liveliness names cannot hold `/`: rmw_zenoh writes it as `%`, and an
+/// empty name as `%` alone.
+pub fn mangle(name: &str) -> String {
+    if name.is_empty() {
+        "%".into()
+    } else {
+        name.replace('/', "%")
+    }
+}
+
+/// The kind of a graph entity, as a liveliness token spells it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Entity {
+    /// `NN`, the node.
+    Node,
+    /// `MP`, a publisher.
+    Publisher,
+    /// `MS`, a subscription.
+    Subscription,
+    /// `SC`, a service client.
+    Client,
+}
+
+impl Entity {
+    fn code(self) -> &'static str {
+        match self {
+            Entity::Node => "NN",
+            Entity::Publisher => "MP",
+            Entity::Subscription => "MS",
+            Entity::Client => "SC",
+        }
+    }
+}
+
+/// The QoS the bridge declares: reliable, volatile, keep last 10 (the
+/// fields rmw_zenoh leaves empty are its defaults).
+pub const QOS: &str = "1:2:1,10:,:,:,,";
+
+/// A liveliness token, `@ros2_lv/<domain>/<zid>/<node id>/<entity id>/
+/// <kind>/<enclave>/<namespace>/<node>[/<topic>/<type>/<hash>/<qos>]`.
+/// `topic` is (fully qualified name, DDS type name, type hash).
+pub fn liveliness(
+    s: &Session,
+    zid: &str,
+    id: u32,
+    kind: Entity,
+    topic: Option<(&str, &str, &str)>,
+) -> String {
+    let mut key = format!(
+        "@ros2_lv/{}/{zid}/0/{id}/{}/%/{}/{}",
+        s.domain,
+        kind.code(),
+        mangle(&s.namespace),
+        mangle(&s.node)
+    );
+    if let Some((name, ty, hash)) = topic {
+        key.push_str(&format!("/{}/{ty}/{hash}/{QOS}", mangle(name)));
+    }
+    key
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::{STRING, TRIGGER};
+
+    fn ros(ns: &str) -> Session {
+        Session {
+            namespace: ns.into(),
+            ..Session::default()
+        }
+    }
+
+    #[test]
+    fn keys_follow_rmw_zenoh() {
+        assert_eq!(
+            topic_key(&ros(""), "/chatter", Some(&STRING)),
+            "0/chatter/std_msgs::msg::dds_::String_/RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
+        );
+        assert!(topic_key(&ros("/robot1"), "chatter", Some(&STRING)).starts_with("0/robot1/chatter/std_msgs"));
+        assert!(topic_key(&ros("/robot1"), "/chatter", Some(&STRING)).starts_with("0/chatter/"));
+        assert!(service_key(&ros(""), "dock", Some(&TRIGGER)).starts_with("0/dock/std_srvs::srv::dds_::Trigger_/RIHS01_eeff2cd6"));
+        let plain = Session {
+            protocol: Protocol::Zenoh,
+            ..Session::default()
+        };
+        assert_eq!(topic_key(&plain, "robot/battery", Some(&STRING)), "robot/battery");
+    }
+
+    #[test]
+    fn liveliness_tokens_mangle_names() {
+        assert_eq!(liveliness(&ros(""), "abc", 0, Entity::Node, None), "@ros2_lv/0/abc/0/0/NN/%/%/rpl");
+        let t = liveliness(&ros("/r1"), "abc", 3, Entity::Subscription, Some(("/r1/battery", "std_msgs::msg::dds_::Float64_", "RIHS01_x")));
+        assert_eq!(t, format!("@ros2_lv/0/abc/0/3/MS/%/%r1/rpl/%r1%battery/std_msgs::msg::dds_::Float64_/RIHS01_x/{QOS}"));
+    }
+}

@@ -1,0 +1,600 @@
+//! The live bridge: one zenoh session that turns the robot's messages into
+//! a running VM's inputs and its actions into messages.
+//!
+//! Nothing here blocks a tick. Subscriber callbacks (zenoh's threads)
+//! decode and hand each input to the host's queue (`inbound`); a full
+//! queue is counted. Sync externs called by the VM encode on the tick
+//! thread and hand the payload to a publisher thread through a bounded
+//! queue; a full one is counted. Async calls are zenoh queries whose
+//! replies come back through `inbound` as completions. Every message the
+//! bridge drops is counted ([`BridgeStats`]) and reported with its reason
+//! ([`Bridge::take_problems`]).
+
+use crate::binding::{Binding, CallBinding, Codec, Mode, Protocol};
+use crate::codec;
+use crate::keys::{self, Entity};
+use crate::msg::{self, dds_name};
+use crate::rihs;
+use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
+use rpl_bytecode::{Module, Type, Value};
+use rpl_vm::{AsyncCall, Input, Linker, Ticket};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use zenoh::bytes::ZBytes;
+use zenoh::Wait;
+
+/// Publications waiting for the publisher thread, at most.
+pub const PUBLISH_QUEUE: usize = 1024;
+/// Problems kept for [`Bridge::take_problems`] between two takes; more
+/// are counted in [`BridgeStats::problems_unreported`].
+pub const MAX_PROBLEMS: usize = 1024;
+
+/// Why the bridge did not start.
+#[derive(Debug)]
+pub struct BridgeError(pub String);
+
+impl fmt::Display for BridgeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BridgeError {}
+
+/// What the bridge has done, by count. Every message it did not deliver is
+/// in one of the `*_dropped`, `bad_*` or `*_failed` counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BridgeStats {
+    /// Messages received on bound topics.
+    pub received: u64,
+    /// Of those, payloads that did not decode (dropped).
+    pub bad_messages: u64,
+    /// Inputs the host's queue refused (dropped).
+    pub inputs_dropped: u64,
+    /// Messages published for sync externs.
+    pub published: u64,
+    /// Publications dropped because the publisher queue was full.
+    pub publish_dropped: u64,
+    /// Publications zenoh refused.
+    pub publish_failed: u64,
+    /// Async calls sent as queries.
+    pub calls: u64,
+    /// Calls completed by a reply.
+    pub replies: u64,
+    /// Calls failed: an error reply, a reply that did not decode, or none
+    /// within the timeout.
+    pub calls_failed: u64,
+    /// Replies to calls already cancelled (dropped).
+    pub late_replies: u64,
+    /// Cancel, pause and resume notices sent.
+    pub notices: u64,
+    /// Problems beyond [`MAX_PROBLEMS`] between two takes.
+    pub problems_unreported: u64,
+}
+
+/// A message, input or action the bridge dropped or failed, and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Problem {
+    /// What was lost: `message`, `input`, `publish`, `call`, `reply`.
+    pub what: &'static str,
+    /// The topic, service or extern it concerned.
+    pub topic: String,
+    /// Why.
+    pub reason: String,
+}
+
+#[derive(Default)]
+struct Counters {
+    received: AtomicU64,
+    bad_messages: AtomicU64,
+    inputs_dropped: AtomicU64,
+    published: AtomicU64,
+    publish_dropped: AtomicU64,
+    publish_failed: AtomicU64,
+    calls: AtomicU64,
+    replies: AtomicU64,
+    calls_failed: AtomicU64,
+    late_replies: AtomicU64,
+    notices: AtomicU64,
+    problems_unreported: AtomicU64,
+}
+
+/// The state shared with zenoh's callbacks.
+struct Shared {
+    counters: Counters,
+    problems: Mutex<Vec<Problem>>,
+    inbound: Box<dyn Fn(Input) -> bool + Send + Sync>,
+    /// Calls sent and not yet completed, by ticket.
+    outstanding: Mutex<BTreeMap<Ticket, ()>>,
+}
+
+impl Shared {
+    fn problem(&self, what: &'static str, topic: &str, reason: String) {
+        let mut p = self.problems.lock().unwrap_or_else(|e| e.into_inner());
+        if p.len() < MAX_PROBLEMS {
+            p.push(Problem {
+                what,
+                topic: topic.to_owned(),
+                reason,
+            });
+        } else {
+            self.counters.problems_unreported.fetch_add(1, Relaxed);
+        }
+    }
+
+    fn send(&self, input: Input, topic: &str) {
+        if !(self.inbound)(input) {
+            self.counters.inputs_dropped.fetch_add(1, Relaxed);
+            self.problem("input", topic, "the input queue is full".into());
+        }
+    }
+
+    /// Completes `ticket` unless it was cancelled (or completed) already.
+    fn complete(&self, ticket: Ticket, result: Result<Value, String>, service: &str) {
+        let live = self
+            .outstanding
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(&ticket)
+            .is_some();
+        if !live {
+            self.counters.late_replies.fetch_add(1, Relaxed);
+            self.problem("reply", service, format!("call {ticket} was cancelled or completed already"));
+            return;
+        }
+        if result.is_ok() {
+            self.counters.replies.fetch_add(1, Relaxed);
+        } else {
+            self.counters.calls_failed.fetch_add(1, Relaxed);
+        }
+        self.send(Input::Complete(ticket, result), service);
+    }
+}
+
+/// rmw_zenoh's attachment on every message and query: sequence number,
+/// source timestamp (ns) and the 16-byte source gid.
+fn attachment(seq: i64, gid: &[u8; 16]) -> ZBytes {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i64);
+    zenoh_ext::z_serialize(&(seq, now, *gid))
+}
+
+/// A running bridge. Dropping it (or [`Bridge::close`]) undeclares
+/// everything and closes the session.
+pub struct Bridge {
+    session: zenoh::Session,
+    shared: Arc<Shared>,
+    ros: bool,
+    gid: [u8; 16],
+    calls: BTreeMap<u32, Call>,
+    publish_tx: Option<Sender<(usize, Vec<u8>)>>,
+    publish_rx: Option<Receiver<(usize, Vec<u8>)>>,
+    publishers: Arc<Vec<(String, zenoh::pubsub::Publisher<'static>)>>,
+    publisher_thread: Option<std::thread::JoinHandle<()>>,
+    seq: Arc<AtomicU64>,
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    _tokens: Vec<zenoh::liveliness::LivelinessToken>,
+}
+
+struct Call {
+    binding: CallBinding,
+    key: String,
+    params: Vec<Type>,
+    ret: Type,
+    control_key: Option<String>,
+}
+
+/// The zenoh configuration of a binding's session: its mode and
+/// endpoints, multicast scouting off unless the binding opts in.
+///
+/// # Errors
+/// A setting zenoh refuses.
+pub fn zenoh_config(b: &Binding) -> Result<zenoh::Config, BridgeError> {
+    let s = &b.session;
+    let mut c = zenoh::Config::default();
+    let set = |c: &mut zenoh::Config, k: &str, v: String| {
+        c.insert_json5(k, &v)
+            .map_err(|e| BridgeError(format!("{}: zenoh refuses `{k}` = {v}: {e}", b.file)))
+    };
+    let mode = match s.mode {
+        Mode::Peer => "peer",
+        Mode::Client => "client",
+    };
+    set(&mut c, "mode", format!("{mode:?}"))?;
+    set(&mut c, "connect/endpoints", serde_json::to_string(&s.connect).unwrap_or_default())?;
+    set(&mut c, "listen/endpoints", serde_json::to_string(&s.listen).unwrap_or_default())?;
+    set(&mut c, "scouting/multicast/enabled", s.scouting.to_string())?;
+    Ok(c)
+}
+
+impl Bridge {
+    /// Opens the session of `binding` (checked against `module`) and
+    /// declares its subscribers, publishers and liveliness tokens.
+    /// `inbound` takes each input for the VM and says whether it was
+    /// accepted (a queue's `try_send`); it must not block.
+    ///
+    /// # Errors
+    /// zenoh could not open the session or declare a key.
+    pub fn open(
+        binding: &Binding,
+        module: &Module,
+        inbound: impl Fn(Input) -> bool + Send + Sync + 'static,
+    ) -> Result<Bridge, BridgeError> {
+        let s = &binding.session;
+        let ros = s.protocol == Protocol::Ros2;
+        let zerr = |what: &str, e: zenoh::Error| BridgeError(format!("{}: {what}: {e}", binding.file));
+        let session = zenoh::open(zenoh_config(binding)?)
+            .wait()
+            .map_err(|e| zerr("cannot open the zenoh session", e))?;
+        let zid = session.zid().to_string();
+        let mut gid = [0u8; 16];
+        gid.copy_from_slice(&session.zid().to_le_bytes()[..16]);
+        let shared = Arc::new(Shared {
+            counters: Counters::default(),
+            problems: Mutex::new(Vec::new()),
+            inbound: Box::new(inbound),
+            outstanding: Mutex::new(BTreeMap::new()),
+        });
+        let mut tokens = Vec::new();
+        let mut next_id = 1u32;
+        let mut token = |kind: Entity, topic: Option<(&str, &str, &str)>| -> Result<(), BridgeError> {
+            if !ros {
+                return Ok(());
+            }
+            let id = if kind == Entity::Node { 0 } else { next_id };
+            next_id += u32::from(kind != Entity::Node);
+            let key = keys::liveliness(s, &zid, id, kind, topic);
+            let t = session
+                .liveliness()
+                .declare_token(key.clone())
+                .wait()
+                .map_err(|e| zerr(&format!("cannot declare liveliness token `{key}`"), e))?;
+            tokens.push(t);
+            Ok(())
+        };
+        token(Entity::Node, None)?;
+        let msg_of = |c: Codec| match c {
+            Codec::Cdr(m) | Codec::Json(m) => Some(m),
+            Codec::Raw => None,
+        };
+        let mut subscribers = Vec::new();
+        let mut subscribe = |topic: &str, codec: Codec, want: Vec<Type>, make: Box<dyn Fn(Vec<Value>) -> Input + Send + Sync>| -> Result<(), BridgeError> {
+            let m = msg_of(codec);
+            let key = keys::topic_key(s, topic, m);
+            if let Some(m) = m {
+                let name = keys::qualify(&s.namespace, topic);
+                token(Entity::Subscription, Some((&name, &dds_name(m.name), &rihs::message_hash(m))))?;
+            }
+            let sh = shared.clone();
+            let label = key.clone();
+            let sub = session
+                .declare_subscriber(key.clone())
+                .callback(move |sample| {
+                    sh.counters.received.fetch_add(1, Relaxed);
+                    match codec::decode(codec, &sample.payload().to_bytes(), &want) {
+                        Ok(values) => sh.send(make(values), &label),
+                        Err(e) => {
+                            sh.counters.bad_messages.fetch_add(1, Relaxed);
+                            sh.problem("message", &label, e);
+                        }
+                    }
+                })
+                .wait()
+                .map_err(|e| zerr(&format!("cannot subscribe to `{key}`"), e))?;
+            subscribers.push(sub);
+            Ok(())
+        };
+        for sb in &binding.sensors {
+            let (sensor, leaf) = (sb.sensor, sb.leaf);
+            let ty = module.sensors[sensor as usize].ty;
+            subscribe(
+                &sb.topic,
+                sb.codec,
+                vec![ty],
+                Box::new(move |mut v| Input::Sensor(sensor, v.swap_remove(leaf.min(v.len() - 1)))),
+            )?;
+        }
+        for eb in &binding.events {
+            let (event, args) = (eb.event, eb.args.clone());
+            let want: Vec<Type> = module.events[event as usize].outputs.iter().map(|o| o.1).collect();
+            subscribe(
+                &eb.topic,
+                eb.codec,
+                want,
+                Box::new(move |v| Input::Event(event, args.iter().map(|&i| v[i].clone()).collect())),
+            )?;
+        }
+        let mut publishers = Vec::new();
+        for pb in &binding.publishes {
+            let m = msg_of(pb.codec);
+            let key = keys::topic_key(s, &pb.topic, m);
+            if let Some(m) = m {
+                let name = keys::qualify(&s.namespace, &pb.topic);
+                token(Entity::Publisher, Some((&name, &dds_name(m.name), &rihs::message_hash(m))))?;
+            }
+            let p = session
+                .declare_publisher(key.clone())
+                .wait()
+                .map_err(|e| zerr(&format!("cannot declare publisher `{key}`"), e))?;
+            publishers.push((key, p));
+        }
+        let mut calls = BTreeMap::new();
+        for cb in &binding.calls {
+            let key = keys::service_key(s, &cb.service, cb.srv);
+            if let Some(t) = cb.srv {
+                let name = keys::qualify(&s.namespace, &cb.service);
+                token(Entity::Client, Some((&name, &dds_name(t.name), &rihs::service_hash(t))))?;
+            }
+            let def = &module.externs[cb.ext as usize];
+            let control_key = cb.control.as_ref().map(|c| keys::topic_key(s, c, Some(&msg::STRING)));
+            calls.insert(
+                cb.ext,
+                Call {
+                    binding: cb.clone(),
+                    key,
+                    params: def.params.clone(),
+                    ret: def.ret,
+                    control_key,
+                },
+            );
+        }
+        let (tx, rx) = bounded(PUBLISH_QUEUE);
+        Ok(Bridge {
+            session,
+            shared,
+            ros,
+            gid,
+            calls,
+            publish_tx: Some(tx),
+            publish_rx: Some(rx),
+            publishers: Arc::new(publishers),
+            publisher_thread: None,
+            seq: Arc::new(AtomicU64::new(0)),
+            _subscribers: subscribers,
+            _tokens: tokens,
+        })
+    }
+
+    /// Links the binding's sync externs into `linker`: each call encodes
+    /// its message on the calling thread and queues it for the publisher
+    /// thread (started here); a full queue drops it, counted.
+    pub fn link(&mut self, binding: &Binding, module: &Module, linker: &mut Linker) {
+        let Some(tx) = self.publish_tx.clone() else {
+            return;
+        };
+        for (i, pb) in binding.publishes.iter().enumerate() {
+            let def = &module.externs[pb.ext as usize];
+            let (codec, at, params) = (pb.codec, pb.args.clone(), def.params.clone());
+            let tx = tx.clone();
+            let sh = self.shared.clone();
+            let name = def.name.clone();
+            linker.func(&def.name, &def.params, def.ret, move |args| {
+                let payload = match codec {
+                    Codec::Cdr(m) | Codec::Json(m) => codec::encode(codec, &codec::fill(m, &at, args), &[]),
+                    Codec::Raw => codec::encode(codec, args, &params),
+                };
+                match tx.try_send((i, payload)) {
+                    Ok(()) => {}
+                    Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
+                        sh.counters.publish_dropped.fetch_add(1, Relaxed);
+                        sh.problem("publish", &name, "the publish queue is full".into());
+                    }
+                }
+                Ok(Value::Int(0))
+            });
+        }
+        for c in self.calls.values() {
+            linker.async_func(&module.externs[c.binding.ext as usize].name, &c.params, c.ret);
+        }
+        if let Some(rx) = self.publish_rx.take() {
+            let pubs = self.publishers.clone();
+            let sh = self.shared.clone();
+            let (ros, gid, seq) = (self.ros, self.gid, self.seq.clone());
+            self.publisher_thread = std::thread::Builder::new()
+                .name("rpl-publish".into())
+                .spawn(move || {
+                    for (i, payload) in rx {
+                        let (key, p) = &pubs[i];
+                        let mut put = p.put(payload);
+                        if ros {
+                            put = put.attachment(attachment(seq.fetch_add(1, Relaxed) as i64 + 1, &gid));
+                        }
+                        match put.wait() {
+                            Ok(()) => {
+                                sh.counters.published.fetch_add(1, Relaxed);
+                            }
+                            Err(e) => {
+                                sh.counters.publish_failed.fetch_add(1, Relaxed);
+                                sh.problem("publish", key, e.to_string());
+                            }
+                        }
+                    }
+                })
+                .ok();
+        }
+    }
+
+    /// Starts the async calls of a tick: one query each, whose reply (or
+    /// failure, or timeout) comes back through `inbound`.
+    pub fn call(&self, calls: &[AsyncCall]) {
+        for c in calls {
+            let Some(call) = self.calls.get(&c.ext) else {
+                continue;
+            };
+            let b = &call.binding;
+            let payload = match (b.srv, b.cdr) {
+                (Some(t), true) => crate::cdr::encode(t.request, &codec::fill(t.request, &b.args, &c.args)),
+                (Some(t), false) => codec::message_json(t.request, &codec::fill(t.request, &b.args, &c.args)).to_string().into_bytes(),
+                (None, _) => codec::encode(Codec::Raw, &c.args, &call.params).into(),
+            };
+            self.shared.outstanding.lock().unwrap_or_else(|e| e.into_inner()).insert(c.ticket, ());
+            self.shared.counters.calls.fetch_add(1, Relaxed);
+            let guard = Reply {
+                ticket: c.ticket,
+                service: call.key.clone(),
+                srv: b.srv,
+                cdr: b.cdr,
+                result: b.result,
+                ret: call.ret,
+                timeout_ms: b.timeout_ms,
+                shared: self.shared.clone(),
+                done: Mutex::new(false),
+            };
+            let mut get = self
+                .session
+                .get(call.key.clone())
+                .payload(payload)
+                .timeout(Duration::from_millis(b.timeout_ms));
+            if self.ros {
+                get = get.attachment(attachment(self.seq.fetch_add(1, Relaxed) as i64 + 1, &self.gid));
+            }
+            let sent = get.callback(move |reply| guard.reply(reply)).wait();
+            if let Err(e) = sent {
+                self.shared.complete(c.ticket, Err(format!("query to `{}` not sent: {e}", call.key)), &call.key);
+            }
+        }
+    }
+
+    /// Tells the far side of each call in `tickets` (`cancel`, `pause` or
+    /// `resume`) on its `control` topic, and forgets cancelled calls, so
+    /// that a late reply is dropped (counted), not delivered.
+    pub fn notify(&self, action: &str, tickets: &[Ticket], calls_of: &dyn Fn(Ticket) -> Option<u32>) {
+        for &t in tickets {
+            if action == "cancel" {
+                self.shared.outstanding.lock().unwrap_or_else(|e| e.into_inner()).remove(&t);
+            }
+            let Some(call) = calls_of(t).and_then(|x| self.calls.get(&x)) else {
+                continue;
+            };
+            let Some(key) = &call.control_key else {
+                continue;
+            };
+            let text = serde_json::json!({ "ticket": t, "action": action, "service": call.binding.service }).to_string();
+            let payload = if self.ros {
+                crate::cdr::encode(&msg::STRING, &[Value::from(text.as_str())])
+            } else {
+                text.into_bytes()
+            };
+            match self.session.put(key.clone(), payload).wait() {
+                Ok(()) => {
+                    self.shared.counters.notices.fetch_add(1, Relaxed);
+                }
+                Err(e) => self.shared.problem("notice", key, e.to_string()),
+            }
+        }
+    }
+
+    /// The counters so far.
+    pub fn stats(&self) -> BridgeStats {
+        let c = &self.shared.counters;
+        BridgeStats {
+            received: c.received.load(Relaxed),
+            bad_messages: c.bad_messages.load(Relaxed),
+            inputs_dropped: c.inputs_dropped.load(Relaxed),
+            published: c.published.load(Relaxed),
+            publish_dropped: c.publish_dropped.load(Relaxed),
+            publish_failed: c.publish_failed.load(Relaxed),
+            calls: c.calls.load(Relaxed),
+            replies: c.replies.load(Relaxed),
+            calls_failed: c.calls_failed.load(Relaxed),
+            late_replies: c.late_replies.load(Relaxed),
+            notices: c.notices.load(Relaxed),
+            problems_unreported: c.problems_unreported.load(Relaxed),
+        }
+    }
+
+    /// The problems since the last take, oldest first.
+    pub fn take_problems(&self) -> Vec<Problem> {
+        std::mem::take(&mut *self.shared.problems.lock().unwrap_or_else(|e| e.into_inner()))
+    }
+
+    /// The session's zenoh id.
+    pub fn zid(&self) -> String {
+        self.session.zid().to_string()
+    }
+
+    /// Publishes what is queued, undeclares everything and closes the
+    /// session. Call it after the VM has stopped (no more sync calls).
+    pub fn close(mut self) {
+        self.publish_tx = None;
+        // The linker's closures hold senders too; they went with the VM.
+        if let Some(t) = self.publisher_thread.take() {
+            let _ = t.join();
+        }
+        let _ = self.session.close().wait();
+    }
+}
+
+/// One call's reply handler. zenoh drops it when the query ends: with no
+/// reply by then, the call fails with a timeout.
+struct Reply {
+    ticket: Ticket,
+    service: String,
+    srv: Option<&'static msg::Srv>,
+    cdr: bool,
+    result: Option<usize>,
+    ret: Type,
+    timeout_ms: u64,
+    shared: Arc<Shared>,
+    done: Mutex<bool>,
+}
+
+impl Reply {
+    fn reply(&self, reply: zenoh::query::Reply) {
+        let mut done = self.done.lock().unwrap_or_else(|e| e.into_inner());
+        if *done {
+            return;
+        }
+        *done = true;
+        let result = match reply.result() {
+            Err(e) => Err(format!(
+                "`{}` replied with an error: {}",
+                self.service,
+                e.payload().try_to_string().unwrap_or_default()
+            )),
+            Ok(sample) => self.decode(&sample.payload().to_bytes()),
+        };
+        self.shared.complete(self.ticket, result, &self.service);
+    }
+
+    fn decode(&self, bytes: &[u8]) -> Result<Value, String> {
+        let bad = |e: String| format!("the reply of `{}` does not decode: {e}", self.service);
+        match self.srv {
+            Some(t) => {
+                let values = if self.cdr {
+                    crate::cdr::decode(t.response, bytes).map_err(|e| bad(e.to_string()))?
+                } else {
+                    codec::decode(Codec::Json(t.response), bytes, &[]).map_err(bad)?
+                };
+                Ok(match self.result {
+                    Some(i) => values[i].clone(),
+                    None => Value::zero(self.ret),
+                })
+            }
+            None if self.ret == Type::Unit => Ok(Value::zero(Type::Unit)),
+            None => codec::decode(Codec::Raw, bytes, &[self.ret]).map(|mut v| v.remove(0)).map_err(bad),
+        }
+    }
+}
+
+impl Drop for Reply {
+    fn drop(&mut self) {
+        let cancelled = !self
+            .shared
+            .outstanding
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .contains_key(&self.ticket);
+        if !cancelled && !*self.done.get_mut().unwrap_or_else(|e| e.into_inner()) {
+            self.shared.complete(
+                self.ticket,
+                Err(format!("no reply from `{}` within {} ms", self.service, self.timeout_ms)),
+                &self.service,
+            );
+        }
+    }
+}

@@ -44,7 +44,8 @@ pub fn end_line(ticks: u64, records: u64) -> String {
 /// were lost because the writer fell behind (a record with losses is
 /// refused by replay, not replayed wrong).
 pub fn live_end_line(ticks: u64, records: u64, lost: u64) -> String {
-    json!({ "kind": "end", "tick": ticks, "ticks": ticks, "records": records, "lost": lost }).to_string()
+    json!({ "kind": "end", "tick": ticks, "ticks": ticks, "records": records, "lost": lost })
+        .to_string()
 }
 
 /// A value with its kind, exactly (floats by their bits).

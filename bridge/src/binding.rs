@@ -28,7 +28,11 @@ impl fmt::Display for BindError {
         if self.key.is_empty() {
             write!(f, "{}:{}: {}", self.file, self.line, self.message)
         } else {
-            write!(f, "{}:{}: `{}`: {}", self.file, self.line, self.key, self.message)
+            write!(
+                f,
+                "{}:{}: `{}`: {}",
+                self.file, self.line, self.key, self.message
+            )
         }
     }
 }
@@ -191,7 +195,10 @@ impl Ctx<'_> {
 struct Keys<'t, 'i> {
     path: String,
     at: usize,
-    entries: Vec<(&'t Spanned<std::borrow::Cow<'i, str>>, &'t Spanned<DeValue<'i>>)>,
+    entries: Vec<(
+        &'t Spanned<std::borrow::Cow<'i, str>>,
+        &'t Spanned<DeValue<'i>>,
+    )>,
 }
 
 impl<'t, 'i> Keys<'t, 'i> {
@@ -254,7 +261,11 @@ impl<'t, 'i> Keys<'t, 'i> {
         }
     }
 
-    fn strs(&mut self, c: &Ctx, k: &str) -> Result<Option<(String, usize, Vec<String>)>, BindError> {
+    fn strs(
+        &mut self,
+        c: &Ctx,
+        k: &str,
+    ) -> Result<Option<(String, usize, Vec<String>)>, BindError> {
         match self.take(k) {
             None => Ok(None),
             Some((key, v)) => {
@@ -265,7 +276,9 @@ impl<'t, 'i> Keys<'t, 'i> {
                 for x in a {
                     match x.get_ref() {
                         DeValue::String(s) => out.push(s.to_string()),
-                        _ => return Err(c.err(x.span().start, &key, "must be an array of strings")),
+                        _ => {
+                            return Err(c.err(x.span().start, &key, "must be an array of strings"))
+                        }
                     }
                 }
                 Ok(Some((key, v.span().start, out)))
@@ -285,7 +298,11 @@ impl<'t, 'i> Keys<'t, 'i> {
     }
 }
 
-fn table<'t, 'i>(c: &Ctx, key: &str, v: &'t Spanned<DeValue<'i>>) -> Result<&'t Table<'i>, BindError> {
+fn table<'t, 'i>(
+    c: &Ctx,
+    key: &str,
+    v: &'t Spanned<DeValue<'i>>,
+) -> Result<&'t Table<'i>, BindError> {
     match v.get_ref() {
         DeValue::Table(t) => Ok(t),
         _ => Err(c.err(v.span().start, key, "must be a table")),
@@ -303,37 +320,79 @@ fn codec_for(
         None => None,
         Some((key, at, name)) => Some(msg::message(name).ok_or_else(|| {
             let known: Vec<&str> = msg::MESSAGES.iter().map(|m| m.name).collect();
-            c.err(*at, key, format!("unknown message type `{name}` (known: {})", known.join(", ")))
+            c.err(
+                *at,
+                key,
+                format!(
+                    "unknown message type `{name}` (known: {})",
+                    known.join(", ")
+                ),
+            )
         })?),
     };
     match (protocol, encoding.as_ref().map(|e| e.2.as_str()), msg) {
         (Protocol::Ros2, None | Some("cdr"), Some(m)) => Ok(Codec::Cdr(m)),
-        (Protocol::Ros2, None | Some("cdr"), None) => Err(c.err(key_at.1, &format!("{}.type", key_at.0), "is missing (a ROS 2 topic has a message type)")),
+        (Protocol::Ros2, None | Some("cdr"), None) => Err(c.err(
+            key_at.1,
+            &format!("{}.type", key_at.0),
+            "is missing (a ROS 2 topic has a message type)",
+        )),
         (Protocol::Ros2, Some(_), _) | (Protocol::Zenoh, Some("cdr"), None) => {
-            let (key, at, e) = encoding.as_ref().map(|e| (e.0.as_str(), e.1, e.2.as_str())).unwrap_or(("", 0, ""));
-            Err(c.err(at, key, format!("encoding `{e}` needs protocol = \"zenoh\" and, for cdr, a `type`")))
+            let (key, at, e) = encoding
+                .as_ref()
+                .map(|e| (e.0.as_str(), e.1, e.2.as_str()))
+                .unwrap_or(("", 0, ""));
+            Err(c.err(
+                at,
+                key,
+                format!("encoding `{e}` needs protocol = \"zenoh\" and, for cdr, a `type`"),
+            ))
         }
         (Protocol::Zenoh, Some("cdr"), Some(m)) => Ok(Codec::Cdr(m)),
         (Protocol::Zenoh, None | Some("json"), Some(m)) => Ok(Codec::Json(m)),
         (Protocol::Zenoh, None | Some("json"), None) => Ok(Codec::Raw),
         (Protocol::Zenoh, Some(e), _) => {
-            let (key, at) = encoding.as_ref().map(|x| (x.0.clone(), x.1)).unwrap_or_default();
+            let (key, at) = encoding
+                .as_ref()
+                .map(|x| (x.0.clone(), x.1))
+                .unwrap_or_default();
             Err(c.err(at, &key, format!("unknown encoding `{e}` (cdr or json)")))
         }
     }
 }
 
 /// The leaf at `path` of `m`, of RPL type `want`.
-fn leaf_of(c: &Ctx, key: &str, at: usize, m: &Msg, path: &str, want: Type) -> Result<usize, BindError> {
+fn leaf_of(
+    c: &Ctx,
+    key: &str,
+    at: usize,
+    m: &Msg,
+    path: &str,
+    want: Type,
+) -> Result<usize, BindError> {
     let (i, prim) = m.leaf(path).ok_or_else(|| {
         let known: Vec<String> = m.leaves().into_iter().map(|l| l.path).collect();
-        c.err(at, key, format!("`{}` has no field `{path}` (fields: {})", m.name, known.join(", ")))
+        c.err(
+            at,
+            key,
+            format!(
+                "`{}` has no field `{path}` (fields: {})",
+                m.name,
+                known.join(", ")
+            ),
+        )
     })?;
     if prim.rpl_type() != want {
         return Err(c.err(
             at,
             key,
-            format!("field `{path}` of `{}` is {} ({:?}), the program's value is {}", m.name, prim.rpl_type(), prim, want),
+            format!(
+                "field `{path}` of `{}` is {} ({:?}), the program's value is {}",
+                m.name,
+                prim.rpl_type(),
+                prim,
+                want
+            ),
         ));
     }
     Ok(i)
@@ -341,25 +400,42 @@ fn leaf_of(c: &Ctx, key: &str, at: usize, m: &Msg, path: &str, want: Type) -> Re
 
 /// The leaves for `want` values: named by `args`, or, when absent, the
 /// message's only leaf for one value.
-fn leaves_for(
-    c: &Ctx,
-    k: &mut Keys,
-    m: &Msg,
-    want: &[Type],
-) -> Result<Vec<usize>, BindError> {
+fn leaves_for(c: &Ctx, k: &mut Keys, m: &Msg, want: &[Type]) -> Result<Vec<usize>, BindError> {
     match k.strs(c, "args")? {
         Some((key, at, paths)) => {
             if paths.len() != want.len() {
-                return Err(c.err(at, &key, format!("names {} fields, the program has {} values", paths.len(), want.len())));
+                return Err(c.err(
+                    at,
+                    &key,
+                    format!(
+                        "names {} fields, the program has {} values",
+                        paths.len(),
+                        want.len()
+                    ),
+                ));
             }
-            paths.iter().zip(want).map(|(p, t)| leaf_of(c, &key, at, m, p, *t)).collect()
+            paths
+                .iter()
+                .zip(want)
+                .map(|(p, t)| leaf_of(c, &key, at, m, p, *t))
+                .collect()
         }
         None => {
             let leaves = m.leaves();
             match (want, leaves.as_slice()) {
                 ([], _) => Ok(Vec::new()),
-                ([t], [only]) => leaf_of(c, &k.key("args"), k.at, m, &only.path, *t).map(|i| vec![i]),
-                _ => Err(c.err(k.at, &k.key("args"), format!("is missing: say which fields of `{}` carry the {} values", m.name, want.len()))),
+                ([t], [only]) => {
+                    leaf_of(c, &k.key("args"), k.at, m, &only.path, *t).map(|i| vec![i])
+                }
+                _ => Err(c.err(
+                    k.at,
+                    &k.key("args"),
+                    format!(
+                        "is missing: say which fields of `{}` carry the {} values",
+                        m.name,
+                        want.len()
+                    ),
+                )),
             }
         }
     }
@@ -378,7 +454,12 @@ fn value_of(c: &Ctx, key: &str, v: &Spanned<DeValue>, ty: Type) -> Result<Value,
             .parse::<f64>()
             .map(Value::Float)
             .map_err(|_| c.err(at, key, "is not a float")),
-        (DeValue::Integer(i), Type::Float) => i.as_str().replace('_', "").parse::<f64>().map(Value::Float).map_err(|_| c.err(at, key, "is not a float")),
+        (DeValue::Integer(i), Type::Float) => i
+            .as_str()
+            .replace('_', "")
+            .parse::<f64>()
+            .map(Value::Float)
+            .map_err(|_| c.err(at, key, "is not a float")),
         (DeValue::String(s), Type::String) => Ok(Value::from(s.as_ref())),
         _ => Err(c.err(at, key, format!("must be a {ty} value"))),
     }
@@ -413,7 +494,17 @@ impl Binding {
             for (name, entry) in table(&c, &key, v)? {
                 let path = format!("{key}.{}", name.get_ref());
                 let at = name.span().start;
-                let s = module.sensors.iter().position(|s| s.name == *name.get_ref()).ok_or_else(|| c.err(at, &path, format!("the program has no sensor `{}`", name.get_ref())))?;
+                let s = module
+                    .sensors
+                    .iter()
+                    .position(|s| s.name == *name.get_ref())
+                    .ok_or_else(|| {
+                        c.err(
+                            at,
+                            &path,
+                            format!("the program has no sensor `{}`", name.get_ref()),
+                        )
+                    })?;
                 let ty = module.sensors[s].ty;
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
                 let (_, _, topic) = k.need_str(&c, "topic")?;
@@ -430,7 +521,13 @@ impl Binding {
                         Some((key, at, f)) => leaf_of(&c, &key, at, m, &f, ty)?,
                         None => match m.leaves().as_slice() {
                             [only] => leaf_of(&c, &k.key("field"), at, m, &only.path, ty)?,
-                            _ => return Err(c.err(at, &k.key("field"), format!("is missing: `{}` has several fields", m.name))),
+                            _ => {
+                                return Err(c.err(
+                                    at,
+                                    &k.key("field"),
+                                    format!("is missing: `{}` has several fields", m.name),
+                                ))
+                            }
                         },
                     },
                 };
@@ -439,15 +536,37 @@ impl Binding {
                     Some((key, v)) => Some(value_of(&c, &key, v, ty)?),
                 };
                 k.done(&c, &["topic", "type", "field", "encoding", "initial"])?;
-                b.sensors.push(SensorBinding { sensor: s as u32, topic, codec, leaf, initial });
+                b.sensors.push(SensorBinding {
+                    sensor: s as u32,
+                    topic,
+                    codec,
+                    leaf,
+                    initial,
+                });
             }
         }
         if let Some((key, v)) = top.take("events") {
             for (name, entry) in table(&c, &key, v)? {
                 let path = format!("{key}.{}", name.get_ref());
                 let at = name.span().start;
-                let e = module.event(name.get_ref()).filter(|&e| e != 0).ok_or_else(|| c.err(at, &path, format!("the program has no event `{}` a message can raise", name.get_ref())))?;
-                let want: Vec<Type> = module.events[e as usize].outputs.iter().map(|o| o.1).collect();
+                let e = module
+                    .event(name.get_ref())
+                    .filter(|&e| e != 0)
+                    .ok_or_else(|| {
+                        c.err(
+                            at,
+                            &path,
+                            format!(
+                                "the program has no event `{}` a message can raise",
+                                name.get_ref()
+                            ),
+                        )
+                    })?;
+                let want: Vec<Type> = module.events[e as usize]
+                    .outputs
+                    .iter()
+                    .map(|o| o.1)
+                    .collect();
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
                 let (_, _, topic) = k.need_str(&c, "topic")?;
                 let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
@@ -457,19 +576,46 @@ impl Binding {
                     Codec::Cdr(m) | Codec::Json(m) => leaves_for(&c, &mut k, m, &want)?,
                 };
                 k.done(&c, &["topic", "type", "args", "encoding"])?;
-                b.events.push(EventBinding { event: e, topic, codec, args });
+                b.events.push(EventBinding {
+                    event: e,
+                    topic,
+                    codec,
+                    args,
+                });
             }
         }
         if let Some((key, v)) = top.take("externs") {
             for (name, entry) in table(&c, &key, v)? {
                 let path = format!("{key}.{}", name.get_ref());
                 let at = name.span().start;
-                let x = module.externs.iter().position(|x| x.name == *name.get_ref()).ok_or_else(|| c.err(at, &path, format!("the program has no extern `{}`", name.get_ref())))?;
+                let x = module
+                    .externs
+                    .iter()
+                    .position(|x| x.name == *name.get_ref())
+                    .ok_or_else(|| {
+                        c.err(
+                            at,
+                            &path,
+                            format!("the program has no extern `{}`", name.get_ref()),
+                        )
+                    })?;
                 let def = &module.externs[x];
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
                 if def.is_async {
-                    b.calls.push(parse_call(&c, &mut k, p, x as u32, &def.params, def.ret)?);
-                    k.done(&c, &["service", "type", "args", "result", "timeout_ms", "control", "encoding"])?;
+                    b.calls
+                        .push(parse_call(&c, &mut k, p, x as u32, &def.params, def.ret)?);
+                    k.done(
+                        &c,
+                        &[
+                            "service",
+                            "type",
+                            "args",
+                            "result",
+                            "timeout_ms",
+                            "control",
+                            "encoding",
+                        ],
+                    )?;
                 } else {
                     if def.ret != Type::Unit {
                         return Err(c.err(at, &path, format!("`{}` returns {}; a sync extern bound to a topic publishes and returns nothing", def.name, def.ret)));
@@ -482,22 +628,39 @@ impl Binding {
                         Codec::Cdr(m) | Codec::Json(m) => leaves_for(&c, &mut k, m, &def.params)?,
                     };
                     k.done(&c, &["topic", "type", "args", "encoding"])?;
-                    b.publishes.push(PublishBinding { ext: x as u32, topic, codec, args });
+                    b.publishes.push(PublishBinding {
+                        ext: x as u32,
+                        topic,
+                        codec,
+                        args,
+                    });
                 }
             }
         }
         top.done(&c, &["session", "sensors", "events", "externs"])?;
         for (x, def) in module.externs.iter().enumerate() {
-            let bound = b.publishes.iter().any(|p| p.ext == x as u32) || b.calls.iter().any(|p| p.ext == x as u32);
+            let bound = b.publishes.iter().any(|p| p.ext == x as u32)
+                || b.calls.iter().any(|p| p.ext == x as u32);
             if !bound {
-                return Err(c.err(text.len(), &format!("externs.{}", def.name), "is missing: every extern the program declares needs a binding in a live run"));
+                return Err(c.err(
+                    text.len(),
+                    &format!("externs.{}", def.name),
+                    "is missing: every extern the program declares needs a binding in a live run",
+                ));
             }
         }
         Ok(b)
     }
 }
 
-fn parse_call(c: &Ctx, k: &mut Keys, p: Protocol, ext: u32, params: &[Type], ret: Type) -> Result<CallBinding, BindError> {
+fn parse_call(
+    c: &Ctx,
+    k: &mut Keys,
+    p: Protocol,
+    ext: u32,
+    params: &[Type],
+    ret: Type,
+) -> Result<CallBinding, BindError> {
     let at = k.at;
     let (_, _, service) = k.need_str(c, "service")?;
     let enc = k.str(c, "encoding")?;
@@ -505,12 +668,25 @@ fn parse_call(c: &Ctx, k: &mut Keys, p: Protocol, ext: u32, params: &[Type], ret
         None => None,
         Some((key, at, name)) => Some(msg::service(&name).ok_or_else(|| {
             let known: Vec<&str> = msg::SERVICES.iter().map(|s| s.name).collect();
-            c.err(at, &key, format!("unknown service type `{name}` (known: {})", known.join(", ")))
+            c.err(
+                at,
+                &key,
+                format!(
+                    "unknown service type `{name}` (known: {})",
+                    known.join(", ")
+                ),
+            )
         })?),
     };
     let cdr = match (p, enc.as_ref().map(|e| e.2.as_str()), srv) {
         (Protocol::Ros2, None | Some("cdr"), Some(_)) => true,
-        (Protocol::Ros2, _, None) => return Err(c.err(at, &k.key("type"), "is missing (a ROS 2 service has a service type)")),
+        (Protocol::Ros2, _, None) => {
+            return Err(c.err(
+                at,
+                &k.key("type"),
+                "is missing (a ROS 2 service has a service type)",
+            ))
+        }
         (Protocol::Zenoh, Some("cdr"), Some(_)) => true,
         (Protocol::Zenoh, None | Some("json"), _) => false,
         (_, Some(e), _) => {
@@ -529,11 +705,40 @@ fn parse_call(c: &Ctx, k: &mut Keys, p: Protocol, ext: u32, params: &[Type], ret
             let args = leaves_for(c, k, s.request, params)?;
             let result = match (k.str(c, "result")?, ret) {
                 (None, Type::Unit) => None,
-                (Some((key, at, f)), Type::Unit) => return Err(c.err(at, &key, format!("the extern returns nothing; `{f}` has nowhere to go"))),
+                (Some((key, at, f)), Type::Unit) => {
+                    return Err(c.err(
+                        at,
+                        &key,
+                        format!("the extern returns nothing; `{f}` has nowhere to go"),
+                    ))
+                }
                 (Some((key, at, f)), t) => Some(leaf_of(c, &key, at, s.response, &f, t)?),
-                (None, t) => match s.response.leaves().iter().position(|l| l.prim.rpl_type() == t) {
-                    Some(i) if s.response.leaves().iter().filter(|l| l.prim.rpl_type() == t).count() == 1 => Some(i),
-                    _ => return Err(c.err(at, &k.key("result"), format!("is missing: which field of `{}` is the {t} result?", s.response.name))),
+                (None, t) => match s
+                    .response
+                    .leaves()
+                    .iter()
+                    .position(|l| l.prim.rpl_type() == t)
+                {
+                    Some(i)
+                        if s.response
+                            .leaves()
+                            .iter()
+                            .filter(|l| l.prim.rpl_type() == t)
+                            .count()
+                            == 1 =>
+                    {
+                        Some(i)
+                    }
+                    _ => {
+                        return Err(c.err(
+                            at,
+                            &k.key("result"),
+                            format!(
+                                "is missing: which field of `{}` is the {t} result?",
+                                s.response.name
+                            ),
+                        ))
+                    }
                 },
             };
             (args, result)
@@ -545,7 +750,16 @@ fn parse_call(c: &Ctx, k: &mut Keys, p: Protocol, ext: u32, params: &[Type], ret
         Some((at, _)) => return Err(c.err(at, &k.key("timeout_ms"), "must be at least 1")),
     };
     let control = k.str(c, "control")?.map(|x| x.2);
-    Ok(CallBinding { ext, service, srv, cdr, args, result, timeout_ms, control })
+    Ok(CallBinding {
+        ext,
+        service,
+        srv,
+        cdr,
+        args,
+        result,
+        timeout_ms,
+        control,
+    })
 }
 
 impl Default for Session {
@@ -579,9 +793,16 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
     if let Some((_, _, v)) = k.strs(c, "listen")? {
         s.listen = v;
     }
-    for (key, at, e) in [("connect", &s.connect), ("listen", &s.listen)].iter().flat_map(|(n, v)| v.iter().map(move |e| (*n, at, e))) {
+    for (key, at, e) in [("connect", &s.connect), ("listen", &s.listen)]
+        .iter()
+        .flat_map(|(n, v)| v.iter().map(move |e| (*n, at, e)))
+    {
         if e.parse::<zenoh::config::EndPoint>().is_err() {
-            return Err(c.err(at, &k.key(key), format!("`{e}` is not a zenoh endpoint (e.g. tcp/127.0.0.1:7447)")));
+            return Err(c.err(
+                at,
+                &k.key(key),
+                format!("`{e}` is not a zenoh endpoint (e.g. tcp/127.0.0.1:7447)"),
+            ));
         }
     }
     if let Some(b) = k.bool(c, "scouting")? {
@@ -595,7 +816,10 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
         };
     }
     if let Some((at, d)) = k.int(c, "domain")? {
-        s.domain = u32::try_from(d).ok().filter(|&d| d <= 232).ok_or_else(|| c.err(at, &k.key("domain"), "must be a ROS domain id, 0 to 232"))?;
+        s.domain = u32::try_from(d)
+            .ok()
+            .filter(|&d| d <= 232)
+            .ok_or_else(|| c.err(at, &k.key("domain"), "must be a ROS domain id, 0 to 232"))?;
     }
     if let Some((key, at, n)) = k.str(c, "namespace")? {
         if !(n.is_empty() || (n.starts_with('/') && !n.ends_with('/') && !n.contains("//"))) {
@@ -609,7 +833,19 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
         }
         s.node = n;
     }
-    k.done(c, &["mode", "connect", "listen", "scouting", "protocol", "domain", "namespace", "node"])?;
+    k.done(
+        c,
+        &[
+            "mode",
+            "connect",
+            "listen",
+            "scouting",
+            "protocol",
+            "domain",
+            "namespace",
+            "node",
+        ],
+    )?;
     Ok(s)
 }
 

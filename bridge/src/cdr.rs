@@ -108,7 +108,11 @@ pub fn decode(msg: &Msg, payload: &[u8]) -> Result<Vec<Value>, CdrError> {
             ))
         }
     };
-    let mut r = Reader { body: &payload[4..], at: 0, le };
+    let mut r = Reader {
+        body: &payload[4..],
+        at: 0,
+        le,
+    };
     let mut values = Vec::new();
     for leaf in msg.leaves() {
         let start = r.at + 4;
@@ -152,7 +156,10 @@ mod tests {
     #[test]
     fn layouts_are_the_ones_ros2_writes() {
         // std_msgs/String "hi": header, length 3 (with the NUL), bytes.
-        assert_eq!(encode(&STRING, &[Value::from("hi")]), [0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0]);
+        assert_eq!(
+            encode(&STRING, &[Value::from("hi")]),
+            [0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0]
+        );
         // Bool then nothing: one byte.
         assert_eq!(encode(&BOOL, &[Value::Int(1)]), [0, 1, 0, 0, 1]);
         // Twist: six doubles, 48 bytes after the header.
@@ -232,10 +239,13 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     fn bytes(&mut self, n: usize) -> Result<&[u8], CdrError> {
-        let bytes = self.body.get(self.at..self.at + n).ok_or_else(|| CdrError {
-            offset: self.at + 4,
-            message: format!("cut short: {n} more bytes expected"),
-        })?;
+        let bytes = self
+            .body
+            .get(self.at..self.at + n)
+            .ok_or_else(|| CdrError {
+                offset: self.at + 4,
+                message: format!("cut short: {n} more bytes expected"),
+            })?;
         self.at += n;
         Ok(bytes)
     }
@@ -250,11 +260,19 @@ impl Reader<'_> {
 
     fn u32(&mut self) -> Result<u32, CdrError> {
         let b = self.take::<4>()?;
-        Ok(if self.le { u32::from_le_bytes(b) } else { u32::from_be_bytes(b) })
+        Ok(if self.le {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        })
     }
 
     fn u64(&mut self) -> Result<u64, CdrError> {
         let b = self.take::<8>()?;
-        Ok(if self.le { u64::from_le_bytes(b) } else { u64::from_be_bytes(b) })
+        Ok(if self.le {
+            u64::from_le_bytes(b)
+        } else {
+            u64::from_be_bytes(b)
+        })
     }
 }

@@ -23,7 +23,9 @@ pub fn decode(codec: Codec, payload: &[u8], want: &[Type]) -> Result<Vec<Value>,
                 .map(|l| {
                     let mut at = &j;
                     for part in l.path.split('.') {
-                        at = at.get(part).ok_or_else(|| format!("JSON: no field `{}`", l.path))?;
+                        at = at
+                            .get(part)
+                            .ok_or_else(|| format!("JSON: no field `{}`", l.path))?;
                     }
                     from_json(at, l.prim.rpl_type()).map_err(|e| format!("JSON `{}`: {e}", l.path))
                 })
@@ -32,9 +34,13 @@ pub fn decode(codec: Codec, payload: &[u8], want: &[Type]) -> Result<Vec<Value>,
         Codec::Raw => {
             let j = parse(payload)?;
             match (want, &j) {
-                ([t], Json::Array(_)) if *t != Type::String => Err(format!("JSON: expected one {t} value, got an array")),
+                ([t], Json::Array(_)) if *t != Type::String => {
+                    Err(format!("JSON: expected one {t} value, got an array"))
+                }
                 ([t], _) => Ok(vec![from_json(&j, *t)?]),
-                (_, Json::Array(a)) if a.len() == want.len() => a.iter().zip(want).map(|(v, t)| from_json(v, *t)).collect(),
+                (_, Json::Array(a)) if a.len() == want.len() => {
+                    a.iter().zip(want).map(|(v, t)| from_json(v, *t)).collect()
+                }
                 ([], Json::Null) => Ok(Vec::new()),
                 _ => Err(format!("JSON: expected an array of {} values", want.len())),
             }
@@ -49,7 +55,13 @@ pub fn encode(codec: Codec, values: &[Value], types: &[Type]) -> Vec<u8> {
         Codec::Json(m) => message_json(m, values).to_string().into_bytes(),
         Codec::Raw => match values {
             [one] => to_json(one, types.first().copied().unwrap_or(Type::Int)),
-            _ => Json::Array(values.iter().zip(types).map(|(v, t)| to_json(v, *t)).collect()),
+            _ => Json::Array(
+                values
+                    .iter()
+                    .zip(types)
+                    .map(|(v, t)| to_json(v, *t))
+                    .collect(),
+            ),
         }
         .to_string()
         .into_bytes(),
@@ -69,7 +81,10 @@ pub fn message_json(m: &Msg, values: &[Value]) -> Json {
                 .as_object_mut()
                 .expect("built here as an object");
         }
-        at.insert(parts[parts.len() - 1].to_owned(), to_json(v, l.prim.rpl_type()));
+        at.insert(
+            parts[parts.len() - 1].to_owned(),
+            to_json(v, l.prim.rpl_type()),
+        );
     }
     Json::Object(root)
 }
@@ -93,8 +108,14 @@ fn parse(payload: &[u8]) -> Result<Json, String> {
 pub fn from_json(j: &Json, t: Type) -> Result<Value, String> {
     match (t, j) {
         (Type::Bool, Json::Bool(b)) => Ok(Value::Int(i64::from(*b))),
-        (Type::Int | Type::Duration, Json::Number(n)) => n.as_i64().map(Value::Int).ok_or_else(|| format!("{n} is not a whole number in range")),
-        (Type::Float, Json::Number(n)) => n.as_f64().map(Value::Float).ok_or_else(|| format!("{n} is not a float")),
+        (Type::Int | Type::Duration, Json::Number(n)) => n
+            .as_i64()
+            .map(Value::Int)
+            .ok_or_else(|| format!("{n} is not a whole number in range")),
+        (Type::Float, Json::Number(n)) => n
+            .as_f64()
+            .map(Value::Float)
+            .ok_or_else(|| format!("{n} is not a float")),
         (Type::String, Json::String(s)) => Ok(Value::from(s.as_str())),
         (Type::String, other) => Ok(Value::from(other.to_string().as_str())),
         _ => Err(format!("expected a {t} value, got {j}")),
@@ -131,14 +152,19 @@ mod tests {
 
     #[test]
     fn raw_json_is_a_value_or_an_array() {
-        assert_eq!(decode(Codec::Raw, b"0.25", &[Type::Float]).unwrap(), [Value::Float(0.25)]);
+        assert_eq!(
+            decode(Codec::Raw, b"0.25", &[Type::Float]).unwrap(),
+            [Value::Float(0.25)]
+        );
         assert_eq!(
             decode(Codec::Raw, br#"[3, true]"#, &[Type::Int, Type::Bool]).unwrap(),
             [Value::Int(3), Value::Int(1)]
         );
         assert!(decode(Codec::Raw, b"[1]", &[Type::Int, Type::Int]).is_err());
         assert!(decode(Codec::Raw, b"\"x\"", &[Type::Float]).is_err());
-        assert!(decode(Codec::Raw, b"{", &[Type::Float]).unwrap_err().contains("not JSON"));
+        assert!(decode(Codec::Raw, b"{", &[Type::Float])
+            .unwrap_err()
+            .contains("not JSON"));
         assert_eq!(encode(Codec::Raw, &[Value::Int(1)], &[Type::Bool]), b"true");
     }
 }

@@ -125,20 +125,34 @@ mod tests {
             topic_key(&ros(""), "/chatter", Some(&STRING)),
             "0/chatter/std_msgs::msg::dds_::String_/RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
         );
-        assert!(topic_key(&ros("/robot1"), "chatter", Some(&STRING)).starts_with("0/robot1/chatter/std_msgs"));
+        assert!(topic_key(&ros("/robot1"), "chatter", Some(&STRING))
+            .starts_with("0/robot1/chatter/std_msgs"));
         assert!(topic_key(&ros("/robot1"), "/chatter", Some(&STRING)).starts_with("0/chatter/"));
-        assert!(service_key(&ros(""), "dock", Some(&TRIGGER)).starts_with("0/dock/std_srvs::srv::dds_::Trigger_/RIHS01_eeff2cd6"));
+        assert!(service_key(&ros(""), "dock", Some(&TRIGGER))
+            .starts_with("0/dock/std_srvs::srv::dds_::Trigger_/RIHS01_eeff2cd6"));
         let plain = Session {
             protocol: Protocol::Zenoh,
             ..Session::default()
         };
-        assert_eq!(topic_key(&plain, "robot/battery", Some(&STRING)), "robot/battery");
+        assert_eq!(
+            topic_key(&plain, "robot/battery", Some(&STRING)),
+            "robot/battery"
+        );
     }
 
     #[test]
     fn liveliness_tokens_mangle_names() {
-        assert_eq!(liveliness(&ros(""), "abc", 0, Entity::Node, None), "@ros2_lv/0/abc/0/0/NN/%/%/rpl");
-        let t = liveliness(&ros("/r1"), "abc", 3, Entity::Subscription, Some(("/r1/battery", "std_msgs::msg::dds_::Float64_", "RIHS01_x")));
+        assert_eq!(
+            liveliness(&ros(""), "abc", 0, Entity::Node, None),
+            "@ros2_lv/0/abc/0/0/NN/%/%/rpl"
+        );
+        let t = liveliness(
+            &ros("/r1"),
+            "abc",
+            3,
+            Entity::Subscription,
+            Some(("/r1/battery", "std_msgs::msg::dds_::Float64_", "RIHS01_x")),
+        );
         assert_eq!(t, format!("@ros2_lv/0/abc/0/3/MS/%/%r1/rpl/%r1%battery/std_msgs::msg::dds_::Float64_/RIHS01_x/{QOS}"));
     }
 }

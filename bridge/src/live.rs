@@ -106,7 +106,8 @@ struct Counters {
 struct Shared {
     counters: Counters,
     problems: Mutex<Vec<Problem>>,
-    inbound: Box<dyn Fn(Input) -> bool + Send + Sync>,
+    /// Where inputs go: set by [`Bridge::start`].
+    inbound: std::sync::OnceLock<Box<dyn Fn(Input) -> bool + Send + Sync>>,
     /// Calls sent and not yet completed, by ticket.
     outstanding: Mutex<BTreeMap<Ticket, ()>>,
 }
@@ -126,7 +127,7 @@ impl Shared {
     }
 
     fn send(&self, input: Input, topic: &str) {
-        if !(self.inbound)(input) {
+        if !self.inbound.get().is_some_and(|f| f(input)) {
             self.counters.inputs_dropped.fetch_add(1, Relaxed);
             self.problem("input", topic, "the input queue is full".into());
         }
@@ -142,7 +143,11 @@ impl Shared {
             .is_some();
         if !live {
             self.counters.late_replies.fetch_add(1, Relaxed);
-            self.problem("reply", service, format!("call {ticket} was cancelled or completed already"));
+            self.problem(
+                "reply",
+                service,
+                format!("call {ticket} was cancelled or completed already"),
+            );
             return;
         }
         if result.is_ok() {
@@ -176,8 +181,10 @@ pub struct Bridge {
     publishers: Arc<Vec<(String, zenoh::pubsub::Publisher<'static>)>>,
     publisher_thread: Option<std::thread::JoinHandle<()>>,
     seq: Arc<AtomicU64>,
-    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
-    _tokens: Vec<zenoh::liveliness::LivelinessToken>,
+    subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    tokens: Vec<zenoh::liveliness::LivelinessToken>,
+    next_id: u32,
+    zid: String,
 }
 
 struct Call {
@@ -205,28 +212,32 @@ pub fn zenoh_config(b: &Binding) -> Result<zenoh::Config, BridgeError> {
         Mode::Client => "client",
     };
     set(&mut c, "mode", format!("{mode:?}"))?;
-    set(&mut c, "connect/endpoints", serde_json::to_string(&s.connect).unwrap_or_default())?;
-    set(&mut c, "listen/endpoints", serde_json::to_string(&s.listen).unwrap_or_default())?;
+    set(
+        &mut c,
+        "connect/endpoints",
+        serde_json::to_string(&s.connect).unwrap_or_default(),
+    )?;
+    set(
+        &mut c,
+        "listen/endpoints",
+        serde_json::to_string(&s.listen).unwrap_or_default(),
+    )?;
     set(&mut c, "scouting/multicast/enabled", s.scouting.to_string())?;
     Ok(c)
 }
 
 impl Bridge {
     /// Opens the session of `binding` (checked against `module`) and
-    /// declares its subscribers, publishers and liveliness tokens.
-    /// `inbound` takes each input for the VM and says whether it was
-    /// accepted (a queue's `try_send`); it must not block.
+    /// declares its publishers, service clients and liveliness tokens.
+    /// Nothing is received until [`Bridge::start`].
     ///
     /// # Errors
     /// zenoh could not open the session or declare a key.
-    pub fn open(
-        binding: &Binding,
-        module: &Module,
-        inbound: impl Fn(Input) -> bool + Send + Sync + 'static,
-    ) -> Result<Bridge, BridgeError> {
+    pub fn open(binding: &Binding, module: &Module) -> Result<Bridge, BridgeError> {
         let s = &binding.session;
         let ros = s.protocol == Protocol::Ros2;
-        let zerr = |what: &str, e: zenoh::Error| BridgeError(format!("{}: {what}: {e}", binding.file));
+        let zerr =
+            |what: &str, e: zenoh::Error| BridgeError(format!("{}: {what}: {e}", binding.file));
         let session = zenoh::open(zenoh_config(binding)?)
             .wait()
             .map_err(|e| zerr("cannot open the zenoh session", e))?;
@@ -236,38 +247,150 @@ impl Bridge {
         let shared = Arc::new(Shared {
             counters: Counters::default(),
             problems: Mutex::new(Vec::new()),
-            inbound: Box::new(inbound),
+            inbound: std::sync::OnceLock::new(),
             outstanding: Mutex::new(BTreeMap::new()),
         });
         let mut tokens = Vec::new();
         let mut next_id = 1u32;
-        let mut token = |kind: Entity, topic: Option<(&str, &str, &str)>| -> Result<(), BridgeError> {
-            if !ros {
-                return Ok(());
-            }
-            let id = if kind == Entity::Node { 0 } else { next_id };
-            next_id += u32::from(kind != Entity::Node);
-            let key = keys::liveliness(s, &zid, id, kind, topic);
-            let t = session
-                .liveliness()
-                .declare_token(key.clone())
-                .wait()
-                .map_err(|e| zerr(&format!("cannot declare liveliness token `{key}`"), e))?;
-            tokens.push(t);
-            Ok(())
-        };
+        let mut token =
+            |kind: Entity, topic: Option<(&str, &str, &str)>| -> Result<(), BridgeError> {
+                if !ros {
+                    return Ok(());
+                }
+                let id = if kind == Entity::Node { 0 } else { next_id };
+                next_id += u32::from(kind != Entity::Node);
+                let key = keys::liveliness(s, &zid, id, kind, topic);
+                let t = session
+                    .liveliness()
+                    .declare_token(key.clone())
+                    .wait()
+                    .map_err(|e| zerr(&format!("cannot declare liveliness token `{key}`"), e))?;
+                tokens.push(t);
+                Ok(())
+            };
         token(Entity::Node, None)?;
         let msg_of = |c: Codec| match c {
             Codec::Cdr(m) | Codec::Json(m) => Some(m),
             Codec::Raw => None,
         };
+        let mut publishers = Vec::new();
+        for pb in &binding.publishes {
+            let m = msg_of(pb.codec);
+            let key = keys::topic_key(s, &pb.topic, m);
+            if let Some(m) = m {
+                let name = keys::qualify(&s.namespace, &pb.topic);
+                token(
+                    Entity::Publisher,
+                    Some((&name, &dds_name(m.name), &rihs::message_hash(m))),
+                )?;
+            }
+            let p = session
+                .declare_publisher(key.clone())
+                .wait()
+                .map_err(|e| zerr(&format!("cannot declare publisher `{key}`"), e))?;
+            publishers.push((key, p));
+        }
+        let mut calls = BTreeMap::new();
+        for cb in &binding.calls {
+            let key = keys::service_key(s, &cb.service, cb.srv);
+            if let Some(t) = cb.srv {
+                let name = keys::qualify(&s.namespace, &cb.service);
+                token(
+                    Entity::Client,
+                    Some((&name, &dds_name(t.name), &rihs::service_hash(t))),
+                )?;
+            }
+            let def = &module.externs[cb.ext as usize];
+            let control_key = cb
+                .control
+                .as_ref()
+                .map(|c| keys::topic_key(s, c, Some(&msg::STRING)));
+            calls.insert(
+                cb.ext,
+                Call {
+                    binding: cb.clone(),
+                    key,
+                    params: def.params.clone(),
+                    ret: def.ret,
+                    control_key,
+                },
+            );
+        }
+        let (tx, rx) = bounded(PUBLISH_QUEUE);
+        Ok(Bridge {
+            session,
+            shared,
+            ros,
+            gid,
+            calls,
+            publish_tx: Some(tx),
+            publish_rx: Some(rx),
+            publishers: Arc::new(publishers),
+            publisher_thread: None,
+            seq: Arc::new(AtomicU64::new(0)),
+            subscribers: Vec::new(),
+            tokens,
+            next_id,
+            zid,
+        })
+    }
+
+    /// Declares the subscribers: from now on each message on a bound topic
+    /// becomes an input handed to `inbound`, which says whether it was
+    /// accepted (a bounded queue's `try_send`) and must not block. Call
+    /// once, when the VM can take inputs.
+    ///
+    /// # Errors
+    /// zenoh could not declare a subscriber, or `start` ran before.
+    pub fn start(
+        &mut self,
+        binding: &Binding,
+        module: &Module,
+        inbound: impl Fn(Input) -> bool + Send + Sync + 'static,
+    ) -> Result<(), BridgeError> {
+        if self.shared.inbound.set(Box::new(inbound)).is_err() {
+            return Err(BridgeError("the bridge was started already".into()));
+        }
+        let s = &binding.session;
+        let ros = self.ros;
+        let zerr =
+            |what: &str, e: zenoh::Error| BridgeError(format!("{}: {what}: {e}", binding.file));
+        let (session, shared, zid) = (&self.session, &self.shared, self.zid.clone());
+        let mut tokens = Vec::new();
+        let mut next_id = self.next_id;
+        let mut token =
+            |kind: Entity, topic: Option<(&str, &str, &str)>| -> Result<(), BridgeError> {
+                if !ros {
+                    return Ok(());
+                }
+                let key = keys::liveliness(s, &zid, next_id, kind, topic);
+                next_id += 1;
+                let t = session
+                    .liveliness()
+                    .declare_token(key.clone())
+                    .wait()
+                    .map_err(|e| zerr(&format!("cannot declare liveliness token `{key}`"), e))?;
+                tokens.push(t);
+                Ok(())
+            };
+        let msg_of = |c: Codec| match c {
+            Codec::Cdr(m) | Codec::Json(m) => Some(m),
+            Codec::Raw => None,
+        };
         let mut subscribers = Vec::new();
-        let mut subscribe = |topic: &str, codec: Codec, want: Vec<Type>, make: Box<dyn Fn(Vec<Value>) -> Input + Send + Sync>| -> Result<(), BridgeError> {
+        let mut subscribe = |topic: &str,
+                             codec: Codec,
+                             want: Vec<Type>,
+                             make: Box<dyn Fn(Vec<Value>) -> Input + Send + Sync>|
+         -> Result<(), BridgeError> {
             let m = msg_of(codec);
             let key = keys::topic_key(s, topic, m);
             if let Some(m) = m {
                 let name = keys::qualify(&s.namespace, topic);
-                token(Entity::Subscription, Some((&name, &dds_name(m.name), &rihs::message_hash(m))))?;
+                token(
+                    Entity::Subscription,
+                    Some((&name, &dds_name(m.name), &rihs::message_hash(m))),
+                )?;
             }
             let sh = shared.clone();
             let label = key.clone();
@@ -300,63 +423,24 @@ impl Bridge {
         }
         for eb in &binding.events {
             let (event, args) = (eb.event, eb.args.clone());
-            let want: Vec<Type> = module.events[event as usize].outputs.iter().map(|o| o.1).collect();
+            let want: Vec<Type> = module.events[event as usize]
+                .outputs
+                .iter()
+                .map(|o| o.1)
+                .collect();
             subscribe(
                 &eb.topic,
                 eb.codec,
                 want,
-                Box::new(move |v| Input::Event(event, args.iter().map(|&i| v[i].clone()).collect())),
+                Box::new(move |v| {
+                    Input::Event(event, args.iter().map(|&i| v[i].clone()).collect())
+                }),
             )?;
         }
-        let mut publishers = Vec::new();
-        for pb in &binding.publishes {
-            let m = msg_of(pb.codec);
-            let key = keys::topic_key(s, &pb.topic, m);
-            if let Some(m) = m {
-                let name = keys::qualify(&s.namespace, &pb.topic);
-                token(Entity::Publisher, Some((&name, &dds_name(m.name), &rihs::message_hash(m))))?;
-            }
-            let p = session
-                .declare_publisher(key.clone())
-                .wait()
-                .map_err(|e| zerr(&format!("cannot declare publisher `{key}`"), e))?;
-            publishers.push((key, p));
-        }
-        let mut calls = BTreeMap::new();
-        for cb in &binding.calls {
-            let key = keys::service_key(s, &cb.service, cb.srv);
-            if let Some(t) = cb.srv {
-                let name = keys::qualify(&s.namespace, &cb.service);
-                token(Entity::Client, Some((&name, &dds_name(t.name), &rihs::service_hash(t))))?;
-            }
-            let def = &module.externs[cb.ext as usize];
-            let control_key = cb.control.as_ref().map(|c| keys::topic_key(s, c, Some(&msg::STRING)));
-            calls.insert(
-                cb.ext,
-                Call {
-                    binding: cb.clone(),
-                    key,
-                    params: def.params.clone(),
-                    ret: def.ret,
-                    control_key,
-                },
-            );
-        }
-        let (tx, rx) = bounded(PUBLISH_QUEUE);
-        Ok(Bridge {
-            session,
-            shared,
-            ros,
-            gid,
-            calls,
-            publish_tx: Some(tx),
-            publish_rx: Some(rx),
-            publishers: Arc::new(publishers),
-            publisher_thread: None,
-            seq: Arc::new(AtomicU64::new(0)),
-            _subscribers: subscribers,
-            _tokens: tokens,
-        })
+        self.subscribers.extend(subscribers);
+        self.tokens.extend(tokens);
+        self.next_id = next_id;
+        Ok(())
     }
 
     /// Links the binding's sync externs into `linker`: each call encodes
@@ -374,7 +458,9 @@ impl Bridge {
             let name = def.name.clone();
             linker.func(&def.name, &def.params, def.ret, move |args| {
                 let payload = match codec {
-                    Codec::Cdr(m) | Codec::Json(m) => codec::encode(codec, &codec::fill(m, &at, args), &[]),
+                    Codec::Cdr(m) | Codec::Json(m) => {
+                        codec::encode(codec, &codec::fill(m, &at, args), &[])
+                    }
                     Codec::Raw => codec::encode(codec, args, &params),
                 };
                 match tx.try_send((i, payload)) {
@@ -388,7 +474,11 @@ impl Bridge {
             });
         }
         for c in self.calls.values() {
-            linker.async_func(&module.externs[c.binding.ext as usize].name, &c.params, c.ret);
+            linker.async_func(
+                &module.externs[c.binding.ext as usize].name,
+                &c.params,
+                c.ret,
+            );
         }
         if let Some(rx) = self.publish_rx.take() {
             let pubs = self.publishers.clone();
@@ -401,7 +491,8 @@ impl Bridge {
                         let (key, p) = &pubs[i];
                         let mut put = p.put(payload);
                         if ros {
-                            put = put.attachment(attachment(seq.fetch_add(1, Relaxed) as i64 + 1, &gid));
+                            put = put
+                                .attachment(attachment(seq.fetch_add(1, Relaxed) as i64 + 1, &gid));
                         }
                         match put.wait() {
                             Ok(()) => {
@@ -427,11 +518,21 @@ impl Bridge {
             };
             let b = &call.binding;
             let payload = match (b.srv, b.cdr) {
-                (Some(t), true) => crate::cdr::encode(t.request, &codec::fill(t.request, &b.args, &c.args)),
-                (Some(t), false) => codec::message_json(t.request, &codec::fill(t.request, &b.args, &c.args)).to_string().into_bytes(),
+                (Some(t), true) => {
+                    crate::cdr::encode(t.request, &codec::fill(t.request, &b.args, &c.args))
+                }
+                (Some(t), false) => {
+                    codec::message_json(t.request, &codec::fill(t.request, &b.args, &c.args))
+                        .to_string()
+                        .into_bytes()
+                }
                 (None, _) => codec::encode(Codec::Raw, &c.args, &call.params).into(),
             };
-            self.shared.outstanding.lock().unwrap_or_else(|e| e.into_inner()).insert(c.ticket, ());
+            self.shared
+                .outstanding
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .insert(c.ticket, ());
             self.shared.counters.calls.fetch_add(1, Relaxed);
             let guard = Reply {
                 ticket: c.ticket,
@@ -450,11 +551,18 @@ impl Bridge {
                 .payload(payload)
                 .timeout(Duration::from_millis(b.timeout_ms));
             if self.ros {
-                get = get.attachment(attachment(self.seq.fetch_add(1, Relaxed) as i64 + 1, &self.gid));
+                get = get.attachment(attachment(
+                    self.seq.fetch_add(1, Relaxed) as i64 + 1,
+                    &self.gid,
+                ));
             }
             let sent = get.callback(move |reply| guard.reply(reply)).wait();
             if let Err(e) = sent {
-                self.shared.complete(c.ticket, Err(format!("query to `{}` not sent: {e}", call.key)), &call.key);
+                self.shared.complete(
+                    c.ticket,
+                    Err(format!("query to `{}` not sent: {e}", call.key)),
+                    &call.key,
+                );
             }
         }
     }
@@ -462,10 +570,19 @@ impl Bridge {
     /// Tells the far side of each call in `tickets` (`cancel`, `pause` or
     /// `resume`) on its `control` topic, and forgets cancelled calls, so
     /// that a late reply is dropped (counted), not delivered.
-    pub fn notify(&self, action: &str, tickets: &[Ticket], calls_of: &dyn Fn(Ticket) -> Option<u32>) {
+    pub fn notify(
+        &self,
+        action: &str,
+        tickets: &[Ticket],
+        calls_of: &dyn Fn(Ticket) -> Option<u32>,
+    ) {
         for &t in tickets {
             if action == "cancel" {
-                self.shared.outstanding.lock().unwrap_or_else(|e| e.into_inner()).remove(&t);
+                self.shared
+                    .outstanding
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .remove(&t);
             }
             let Some(call) = calls_of(t).and_then(|x| self.calls.get(&x)) else {
                 continue;
@@ -509,7 +626,13 @@ impl Bridge {
 
     /// The problems since the last take, oldest first.
     pub fn take_problems(&self) -> Vec<Problem> {
-        std::mem::take(&mut *self.shared.problems.lock().unwrap_or_else(|e| e.into_inner()))
+        std::mem::take(
+            &mut *self
+                .shared
+                .problems
+                .lock()
+                .unwrap_or_else(|e| e.into_inner()),
+        )
     }
 
     /// The session's zenoh id.
@@ -576,7 +699,9 @@ impl Reply {
                 })
             }
             None if self.ret == Type::Unit => Ok(Value::zero(Type::Unit)),
-            None => codec::decode(Codec::Raw, bytes, &[self.ret]).map(|mut v| v.remove(0)).map_err(bad),
+            None => codec::decode(Codec::Raw, bytes, &[self.ret])
+                .map(|mut v| v.remove(0))
+                .map_err(bad),
         }
     }
 }
@@ -592,7 +717,10 @@ impl Drop for Reply {
         if !cancelled && !*self.done.get_mut().unwrap_or_else(|e| e.into_inner()) {
             self.shared.complete(
                 self.ticket,
-                Err(format!("no reply from `{}` within {} ms", self.service, self.timeout_ms)),
+                Err(format!(
+                    "no reply from `{}` within {} ms",
+                    self.service, self.timeout_ms
+                )),
                 &self.service,
             );
         }

@@ -286,7 +286,14 @@ mod tests {
         let paths: Vec<String> = TWIST.leaves().into_iter().map(|l| l.path).collect();
         assert_eq!(
             paths,
-            ["linear.x", "linear.y", "linear.z", "angular.x", "angular.y", "angular.z"]
+            [
+                "linear.x",
+                "linear.y",
+                "linear.z",
+                "angular.x",
+                "angular.y",
+                "angular.z"
+            ]
         );
         assert_eq!(TWIST.leaf("angular.z"), Some((5, Prim::Float64)));
         assert_eq!(TWIST.leaf("angular"), None);
@@ -296,8 +303,14 @@ mod tests {
     #[test]
     fn names_resolve_long_and_short() {
         assert!(std::ptr::eq(message("std_msgs/Bool").unwrap(), &BOOL));
-        assert!(std::ptr::eq(message("geometry_msgs/msg/Twist").unwrap(), &TWIST));
+        assert!(std::ptr::eq(
+            message("geometry_msgs/msg/Twist").unwrap(),
+            &TWIST
+        ));
         assert!(message("std_msgs/msg/Nope").is_none());
-        assert!(std::ptr::eq(service("std_srvs/SetBool").unwrap(), &SET_BOOL));
+        assert!(std::ptr::eq(
+            service("std_srvs/SetBool").unwrap(),
+            &SET_BOOL
+        ));
     }
 }

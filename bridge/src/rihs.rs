@@ -79,7 +79,10 @@ impl Msg {
             })
             .collect::<Vec<_>>()
             .join(", ");
-        format!("{{\"type_name\": {}, \"fields\": [{fields}]}}", json_str(name))
+        format!(
+            "{{\"type_name\": {}, \"fields\": [{fields}]}}",
+            json_str(name)
+        )
     }
 
     fn refs(&self, out: &mut BTreeMap<&'static str, String>) {
@@ -104,13 +107,34 @@ mod tests {
     #[test]
     fn hashes_match_the_ones_ros2_publishes() {
         let known = [
-            (&BOOL, "feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9"),
-            (&INT64, "8cd1048c2f186b6bd9a92472dc1ce51723c0833a221e2b7aecfff111774f4b49"),
-            (&FLOAT64, "705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"),
-            (&STRING, "df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"),
-            (&TWIST, "9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a"),
-            (&POINT, "6963084842a9b04494d6b2941d11444708d892da2f4b09843b9c43f42a7f6881"),
-            (&POSE2D, "d68efa5b46e70f7b16ca23085474fdac5a44b638783ec42f661da64da4724ccc"),
+            (
+                &BOOL,
+                "feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9",
+            ),
+            (
+                &INT64,
+                "8cd1048c2f186b6bd9a92472dc1ce51723c0833a221e2b7aecfff111774f4b49",
+            ),
+            (
+                &FLOAT64,
+                "705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a",
+            ),
+            (
+                &STRING,
+                "df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+            ),
+            (
+                &TWIST,
+                "9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a",
+            ),
+            (
+                &POINT,
+                "6963084842a9b04494d6b2941d11444708d892da2f4b09843b9c43f42a7f6881",
+            ),
+            (
+                &POSE2D,
+                "d68efa5b46e70f7b16ca23085474fdac5a44b638783ec42f661da64da4724ccc",
+            ),
         ];
         for (m, h) in known {
             assert_eq!(message_hash(m), format!("RIHS01_{h}"), "{}", m.name);

@@ -16,6 +16,8 @@ macro_rules! eprintln {
 
 mod build;
 mod check;
+#[cfg(feature = "live")]
+mod live;
 mod run;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -165,6 +167,27 @@ enum Command {
         /// Bytes of strings and registers together (default 67108864).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         memory_bytes: Option<u64>,
+        /// The tick period, e.g. `10ms` or `1ms` (overrides the scenario).
+        #[arg(long)]
+        period: Option<String>,
+        /// The clock at tick 0, HH:MM or HH:MM:SS (overrides the scenario;
+        /// a live run without it starts at the UTC time of day).
+        #[arg(long)]
+        start: Option<String>,
+        /// Run live on the robot, bound by this binding file (ROS 2 or
+        /// zenoh; docs/ros2.md). Needs a build with `--features live`.
+        #[arg(long, conflicts_with_all = ["scenario_bag", "scenario"])]
+        live: Option<PathBuf>,
+        /// Drive the run from a recorded MCAP bag (with `--bind`).
+        #[arg(long = "bag", id = "scenario_bag", requires = "bind")]
+        bag: Option<PathBuf>,
+        /// The binding file that maps the bag's topics (with `--bag`).
+        #[arg(long)]
+        bind: Option<PathBuf>,
+        /// Also write the trace as MCAP (JSON messages with schemas), to
+        /// open beside the robot's own logs.
+        #[arg(long)]
+        trace_mcap: Option<PathBuf>,
     },
     /// Re-run a record made with `rpl run --record` and check that the
     /// trace is identical.
@@ -238,6 +261,12 @@ pub fn main() -> i32 {
             bounded_budget,
             log_bytes,
             memory_bytes,
+            period,
+            start,
+            live,
+            bag,
+            bind,
+            trace_mcap,
         } => run::run(run::Args {
             file,
             scenario,
@@ -258,6 +287,12 @@ pub fn main() -> i32 {
                 log_bytes: log_bytes.map(|n| n as usize),
                 memory_bytes: memory_bytes.map(|n| n as usize),
             },
+            period,
+            start,
+            live,
+            bag,
+            bind,
+            trace_mcap,
         }),
         Command::Replay { record, program } => run::replay(&record, program.as_deref()),
     }

@@ -24,6 +24,46 @@ pub struct Args {
     pub color: Color,
     /// Limits from the flags; they override the scenario's `[limits]`.
     pub limits: rpl::scenario::RunLimits,
+    pub period: Option<String>,
+    pub start: Option<String>,
+    pub live: Option<PathBuf>,
+    pub bag: Option<PathBuf>,
+    pub bind: Option<PathBuf>,
+    pub trace_mcap: Option<PathBuf>,
+}
+
+/// Why `--live`, `--bag` and `--trace-mcap` are not in this build.
+#[cfg(not(feature = "live"))]
+fn no_bridge(flag: &str) -> i32 {
+    eprintln!("error: {flag} needs the ROS 2 / zenoh bridge, which this `rpl` was built without; build it with `cargo build --release --features live` (docs/ros2.md)");
+    EXIT_USAGE
+}
+
+/// `--period` and `--start`, checked.
+fn clock_flags(args: &Args) -> Result<(Option<i64>, Option<i64>), i32> {
+    let period = match &args.period {
+        None => None,
+        Some(p) => match parse_duration(p) {
+            Some(us) if us >= 1 => Some(us),
+            _ => {
+                eprintln!(
+                    "error: --period `{p}` is not a positive duration (e.g. 10ms, 1ms, 500us)"
+                );
+                return Err(EXIT_USAGE);
+            }
+        },
+    };
+    let start = match &args.start {
+        None => None,
+        Some(s) => match rpl::scenario::parse_time_of_day(s) {
+            Some(us) => Some(us),
+            None => {
+                eprintln!("error: --start `{s}` is not a time of day (HH:MM or HH:MM:SS)");
+                return Err(EXIT_USAGE);
+            }
+        },
+    };
+    Ok((period, start))
 }
 
 /// Loads the program: a module file, or a source to compile.
@@ -68,7 +108,7 @@ pub fn load_scenario(
     }
 }
 
-struct Style {
+pub(super) struct Style {
     on: bool,
 }
 
@@ -83,7 +123,7 @@ impl Style {
 }
 
 /// `09:59:10.000`: the virtual clock.
-fn clock(start_us: i64, t_us: i64) -> String {
+pub(super) fn clock(start_us: i64, t_us: i64) -> String {
     let c = (start_us + t_us).rem_euclid(86_400_000_000);
     let ms = c / 1000;
     format!(
@@ -97,7 +137,7 @@ fn clock(start_us: i64, t_us: i64) -> String {
 
 /// One readable line for a record, or `None` for records the readable
 /// trace leaves out.
-fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<String> {
+pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<String> {
     let beh = |b: u32| {
         m.behaviours
             .get(b as usize)
@@ -266,16 +306,40 @@ fn escape_controls(text: &str) -> String {
 }
 
 pub fn run(args: Args) -> i32 {
+    let (period, start) = match clock_flags(&args) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    #[cfg(not(feature = "live"))]
+    for (set, flag) in [
+        (args.live.is_some(), "--live"),
+        (args.bag.is_some(), "--bag"),
+        (args.trace_mcap.is_some(), "--trace-mcap"),
+    ] {
+        if set {
+            return no_bridge(flag);
+        }
+    }
     let program = match load_program(&args.file, args.color) {
         Ok(p) => p,
         Err(code) => return code,
     };
     let module = program.module().clone();
+    #[cfg(feature = "live")]
+    if let Some(binding) = &args.live {
+        return live(program, binding.clone(), period, start, &args);
+    }
     let (mut scenario, scenario_path) =
         match load_scenario(&args.file, args.scenario.as_deref(), &module) {
             Ok(s) => s,
             Err(code) => return code,
         };
+    if let Some(p) = period {
+        scenario.period_us = p;
+    }
+    if let Some(s) = start {
+        scenario.start_us = s;
+    }
     scenario.limits = scenario.limits.overridden_by(&args.limits);
     let start_us = scenario.start_us;
     let period_us = scenario.period_us;
@@ -490,7 +554,7 @@ pub fn run(args: Args) -> i32 {
 
 /// The summary's account of what was ignored, starved or ran long, one
 /// line per kind (none when nothing was).
-fn accounting(m: &Module, c: &rpl_vm::Counters) -> Vec<String> {
+pub(super) fn accounting(m: &Module, c: &rpl_vm::Counters) -> Vec<String> {
     let rule = |r: usize| {
         let e = m.rules[r].handlers[0].event as usize;
         format!("#{r} @{}", m.events[e].name)
@@ -538,6 +602,63 @@ fn accounting(m: &Module, c: &rpl_vm::Counters) -> Vec<String> {
         ));
     }
     out
+}
+
+/// `--live`: the run on the robot (`live.rs`).
+#[cfg(feature = "live")]
+fn live(
+    program: rpl_vm::Verified,
+    binding: PathBuf,
+    period: Option<i64>,
+    start: Option<i64>,
+    args: &Args,
+) -> i32 {
+    let mut config = rpl_vm::Config {
+        tick_stats: args.tick_stats,
+        period_us: period.unwrap_or(10_000),
+        // The robot's clock: UTC time of day, unless --start says.
+        start_us: start.unwrap_or_else(|| {
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_micros() as i64);
+            now.rem_euclid(86_400_000_000)
+        }),
+        ..rpl_vm::Config::default()
+    };
+    args.limits.apply(&mut config);
+    let ticks = match (&args.for_, args.ticks) {
+        (_, Some(n)) => Some(n),
+        (Some(d), None) => match parse_duration(d) {
+            Some(us) => Some((us.max(0) as u64).div_ceil(config.period_us as u64)),
+            None => {
+                eprintln!("error: --for `{d}` is not a duration (write number-unit pairs: 90s, 2h, 1h30min)");
+                return EXIT_USAGE;
+            }
+        },
+        (None, None) => None,
+    };
+    let style = Style {
+        on: match args.color {
+            Color::Always => true,
+            Color::Never => false,
+            Color::Auto => {
+                std::io::stdout().is_terminal() && std::env::var_os("NO_COLOR").is_none()
+            }
+        },
+    };
+    super::live::run(
+        program,
+        super::live::LiveArgs {
+            file: args.file.clone(),
+            binding,
+            config,
+            ticks,
+            trace: args.trace.clone(),
+            record: args.record.clone(),
+            quiet: args.quiet,
+            style,
+        },
+    )
 }
 
 pub fn replay(path: &Path, program: Option<&Path>) -> i32 {

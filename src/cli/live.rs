@@ -1,0 +1,368 @@
+//! `rpl run --live BINDING`: the program on the real-time `Runtime`
+//! thread, its sensors, events and externs bound to the robot over zenoh.
+//!
+//! The tick thread never waits for the network: subscriber callbacks feed
+//! the Runtime's input queue, sync externs hand their messages to the
+//! bridge's publisher thread, and this thread (the output reader) starts
+//! async calls and notices from each tick's output and writes the traces.
+//! `--record` is written from the tick thread's observer, so it holds every
+//! tick's inputs exactly as the VM saw them even when the output queue
+//! merged ticks; `rpl replay` re-runs it offline.
+
+use super::run::{accounting, readable, Style};
+use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crossbeam_channel::{bounded, TrySendError};
+use rpl::runtime::{Input, Runtime, TickOutput};
+use rpl::trace::Body;
+use rpl_bridge::binding::Binding;
+use rpl_bridge::live::{Bridge, BridgeStats, Problem};
+use rpl_bytecode::Module;
+use std::collections::BTreeMap;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Record chunks (one per tick) waiting for the writer thread, at most.
+const RECORD_QUEUE: usize = 1 << 16;
+
+pub struct LiveArgs {
+    pub file: PathBuf,
+    pub binding: PathBuf,
+    pub config: rpl_vm::Config,
+    /// Stop after this many ticks (`--for`, `--ticks`); else at Ctrl-C.
+    pub ticks: Option<u64>,
+    pub trace: Option<PathBuf>,
+    pub record: Option<PathBuf>,
+    pub quiet: bool,
+    pub style: Style,
+}
+
+/// Parses and checks the binding file against `module`.
+pub fn load_binding(path: &Path, module: &Module) -> Result<Binding, i32> {
+    let text = match super::read_input(path) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: cannot read binding `{}`: {e}", path.display());
+            return Err(EXIT_USAGE);
+        }
+    };
+    Binding::parse(&text, &path.display().to_string(), module).map_err(|e| {
+        eprintln!("error: {e}");
+        EXIT_ERRORS
+    })
+}
+
+/// The JSONL line for something the bridge dropped.
+fn problem_json(tick: u64, p: &Problem) -> String {
+    serde_json::json!({
+        "tick": tick, "kind": "bridge", "dropped": p.what, "topic": p.topic, "reason": p.reason,
+    })
+    .to_string()
+}
+
+pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
+    let module = program.module().clone();
+    let binding = match load_binding(&args.binding, &module) {
+        Ok(b) => b,
+        Err(code) => return code,
+    };
+    for out in args.trace.iter().chain(&args.record) {
+        if super::is_an_input(out, &[&args.file, &args.binding]) {
+            eprintln!(
+                "error: `{}` is an input of this run; choose another output",
+                out.display()
+            );
+            return EXIT_USAGE;
+        }
+    }
+    let mut bridge = match Bridge::open(&binding, &module) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_ERRORS;
+        }
+    };
+    let mut linker = rpl_vm::Linker::new();
+    bridge.link(&binding, &module, &mut linker);
+    let vm = match rpl_vm::Vm::new(program, linker, args.config.clone()) {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_ERRORS;
+        }
+    };
+    for w in vm.warnings() {
+        eprintln!("warning: {w}");
+    }
+    let mut trace = match &args.trace {
+        Some(p) => match std::fs::File::create(p) {
+            Ok(f) => Some(BufWriter::new(f)),
+            Err(e) => {
+                eprintln!("error: cannot write `{}`: {e}", p.display());
+                return EXIT_USAGE;
+            }
+        },
+        None => None,
+    };
+    // The record: formatted on the tick thread, written by its own thread.
+    let lost = Arc::new(AtomicU64::new(0));
+    let records = Arc::new(AtomicU64::new(0));
+    let mut builder = Runtime::builder(vm);
+    for s in &binding.sensors {
+        if let Some(v) = &s.initial {
+            builder = builder.initial(Input::Sensor(s.sensor, v.clone()));
+        }
+    }
+    let mut writer = None;
+    if let Some(p) = &args.record {
+        let file = match std::fs::File::create(p) {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("error: cannot write `{}`: {e}", p.display());
+                return EXIT_USAGE;
+            }
+        };
+        let externs = (
+            binding.publishes.iter().map(|p| p.ext).collect::<Vec<_>>(),
+            binding.calls.iter().map(|c| c.ext).collect::<Vec<_>>(),
+        );
+        let name = args.file.display().to_string();
+        let Ok(mut rec) =
+            rpl::record::Recorder::start_live(Vec::new(), &name, &args.config, &externs)
+        else {
+            return EXIT_USAGE;
+        };
+        let (tx, rx) = bounded::<Vec<u8>>(RECORD_QUEUE);
+        let _ = tx.try_send(std::mem::take(rec.writer()));
+        let (lost2, records2) = (lost.clone(), records.clone());
+        builder = builder.observe(move |vm, inputs| {
+            if rec.tick_of(vm, inputs, &[]).is_ok() {
+                records2.store(rec.records(), Ordering::Relaxed);
+                let chunk = std::mem::take(rec.writer());
+                if !chunk.is_empty() {
+                    if let Err(TrySendError::Full(c) | TrySendError::Disconnected(c)) =
+                        tx.try_send(chunk)
+                    {
+                        lost2.fetch_add(
+                            c.iter().filter(|&&b| b == b'\n').count() as u64,
+                            Ordering::Relaxed,
+                        );
+                    }
+                }
+            }
+        });
+        let path = p.clone();
+        writer = Some(std::thread::spawn(
+            move || -> std::io::Result<BufWriter<std::fs::File>> {
+                let mut w = BufWriter::new(file);
+                for chunk in rx {
+                    w.write_all(&chunk)?;
+                }
+                let _ = path;
+                Ok(w)
+            },
+        ));
+    }
+    let rt = match builder.spawn() {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_ERRORS;
+        }
+    };
+    let inputs = rt.inputs();
+    if let Err(e) = bridge.start(&binding, &module, move |i| inputs.send(i).is_ok()) {
+        eprintln!("error: {e}");
+        let _ = rt.shutdown();
+        return EXIT_ERRORS;
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second Ctrl-C while shutting down is ignored: the record is
+        // being finished.
+        if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)) {
+            eprintln!("warning: Ctrl-C will not stop the run cleanly: {e}");
+        }
+    }
+    eprintln!(
+        "live: `{}` bound by `{}` (session {}), {} ms ticks; Ctrl-C stops",
+        args.file.display(),
+        args.binding.display(),
+        bridge.zid(),
+        args.config.period_us as f64 / 1000.0
+    );
+    let start_us = args.config.start_us;
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    let mut tally = Tally::default();
+    let mut calls: BTreeMap<u64, u32> = BTreeMap::new();
+    let mut handle = |o: TickOutput,
+                      tally: &mut Tally,
+                      out: &mut dyn Write,
+                      trace: &mut Option<BufWriter<std::fs::File>>| {
+        for c in &o.async_calls {
+            calls.insert(c.ticket, c.ext);
+        }
+        bridge.call(&o.async_calls);
+        let ext_of = |t: u64| calls.get(&t).copied();
+        bridge.notify("pause", &o.paused, &ext_of);
+        bridge.notify("resume", &o.resumed, &ext_of);
+        bridge.notify("cancel", &o.cancelled, &ext_of);
+        for t in &o.cancelled {
+            calls.remove(t);
+        }
+        tally.dropped_records += o.dropped_records;
+        for (i, why) in &o.refused {
+            eprintln!("warning: tick {}: the VM refused {i:?}: {why}", o.tick);
+            tally.refused += 1;
+        }
+        for r in &o.records {
+            match r.body {
+                Body::Event { .. } => tally.events += 1,
+                Body::Fault { .. } => tally.faults += 1,
+                _ => {}
+            }
+            if let Some(t) = trace.as_mut() {
+                let _ = writeln!(t, "{}", r.to_json(&module));
+            }
+            if !args.quiet {
+                if let Some(line) = readable(r, &module, &args.style, start_us) {
+                    let _ = writeln!(out, "{line}");
+                }
+            }
+        }
+        tally.last_tick = o.tick;
+        for p in bridge.take_problems() {
+            if let Some(t) = trace.as_mut() {
+                let _ = writeln!(t, "{}", problem_json(o.tick, &p));
+            }
+            if !args.quiet {
+                let _ = writeln!(
+                    out,
+                    "bridge: dropped {} on `{}`: {}",
+                    p.what, p.topic, p.reason
+                );
+            }
+        }
+    };
+    loop {
+        if stop.load(Ordering::SeqCst) {
+            break;
+        }
+        match rt.outputs().recv_timeout(Duration::from_millis(100)) {
+            Ok(o) => {
+                let done = args.ticks.is_some_and(|n| o.tick + 1 >= n);
+                handle(o, &mut tally, &mut out, &mut trace);
+                if done {
+                    break;
+                }
+            }
+            Err(crossbeam_channel::RecvTimeoutError::Timeout) => {}
+            Err(crossbeam_channel::RecvTimeoutError::Disconnected) => break,
+        }
+        let _ = out.flush();
+    }
+    let mut done = rt.shutdown();
+    for o in std::mem::take(&mut done.unread) {
+        handle(o, &mut tally, &mut out, &mut trace);
+    }
+    // Quitting ends every call still out: tell the far side.
+    let open: Vec<u64> = calls.keys().copied().collect();
+    bridge.notify("cancel", &open, &|t| calls.get(&t).copied());
+    let _ = out.flush();
+    // The tick thread hands the VM back unless it panicked.
+    let ticks = done
+        .vm
+        .as_ref()
+        .map_or(tally.last_tick + 1, |v| v.tick_number());
+    let counters = done.vm.as_ref().map(|v| v.counters().clone());
+    let stats = done.stats;
+    drop(done.vm); // the linker's publish closures go with it
+    let bstats = bridge.stats();
+    bridge.close();
+    let mut code = EXIT_OK;
+    if let (Some(w), Some(p)) = (writer, &args.record) {
+        match w.join() {
+            Ok(Ok(mut w)) => {
+                let lost = lost.load(Ordering::Relaxed);
+                let end = rpl::record::live_end_line(ticks, records.load(Ordering::Relaxed), lost);
+                if writeln!(w, "{end}").and_then(|()| w.flush()).is_err() {
+                    eprintln!("error: cannot write the record `{}`", p.display());
+                    code = EXIT_USAGE;
+                }
+                if lost > 0 {
+                    eprintln!("error: the record `{}` lost {lost} lines (the disk fell behind); it will not replay", p.display());
+                    code = EXIT_ERRORS;
+                }
+            }
+            _ => {
+                eprintln!("error: cannot write the record `{}`", p.display());
+                code = EXIT_USAGE;
+            }
+        }
+    }
+    if let Some(mut t) = trace {
+        if t.flush().is_err() {
+            eprintln!("error: cannot write the trace");
+            code = EXIT_USAGE;
+        }
+    }
+    let ms = |d: Duration| d.as_secs_f64() * 1000.0;
+    eprintln!(
+        "summary: {ticks} live ticks, {} events, {} faults; lateness p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; {} overruns",
+        tally.events,
+        tally.faults,
+        ms(stats.lateness_p50),
+        ms(stats.lateness_p99),
+        ms(stats.lateness_max),
+        stats.overruns
+    );
+    eprintln!("  bridge: {}", bridge_summary(&bstats));
+    if tally.dropped_records > 0 {
+        eprintln!(
+            "  {} trace records dropped from the readable and JSONL traces (this reader fell behind; a --record has them all)",
+            tally.dropped_records
+        );
+    }
+    if tally.refused > 0 {
+        eprintln!("  {} inputs refused by the VM", tally.refused);
+    }
+    for line in counters.iter().flat_map(|c| accounting(&module, c)) {
+        eprintln!("  {line}");
+    }
+    code
+}
+
+#[derive(Default)]
+struct Tally {
+    events: u64,
+    faults: u64,
+    dropped_records: u64,
+    refused: u64,
+    last_tick: u64,
+}
+
+/// The bridge's counters, for the summary.
+pub fn bridge_summary(b: &BridgeStats) -> String {
+    format!(
+        "{} messages received ({} bad, {} dropped at a full queue), {} published ({} dropped, {} failed), {} calls ({} replied, {} failed, {} late replies dropped), {} notices{}",
+        b.received,
+        b.bad_messages,
+        b.inputs_dropped,
+        b.published,
+        b.publish_dropped,
+        b.publish_failed,
+        b.calls,
+        b.replies,
+        b.calls_failed,
+        b.late_replies,
+        b.notices,
+        if b.problems_unreported > 0 {
+            format!(", {} problems not listed", b.problems_unreported)
+        } else {
+            String::new()
+        }
+    )
+}

@@ -11,6 +11,7 @@
 //! - [`live`]: the zenoh session that feeds a running VM;
 //! - [`bag`]: MCAP logs read into a run and traces written out.
 
+pub mod bag;
 pub mod binding;
 pub mod cdr;
 pub mod codec;

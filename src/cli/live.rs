@@ -34,6 +34,7 @@ pub struct LiveArgs {
     /// Stop after this many ticks (`--for`, `--ticks`); else at Ctrl-C.
     pub ticks: Option<u64>,
     pub trace: Option<PathBuf>,
+    pub trace_mcap: Option<PathBuf>,
     pub record: Option<PathBuf>,
     pub quiet: bool,
     pub style: Style,
@@ -198,6 +199,22 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
     let mut out = BufWriter::new(std::io::stdout().lock());
     let mut tally = Tally::default();
     let mut calls: BTreeMap<u64, u32> = BTreeMap::new();
+    let mut mcap = match &args.trace_mcap {
+        Some(p) => {
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as u64);
+            let day = now - now % 86_400_000_000_000;
+            match mcap_trace(p, day + start_us as u64 * 1000, args.config.period_us) {
+                Ok(w) => Some(w),
+                Err(code) => {
+                    let _ = rt.shutdown();
+                    return code;
+                }
+            }
+        }
+        None => None,
+    };
     let mut handle = |o: TickOutput,
                       tally: &mut Tally,
                       out: &mut dyn Write,
@@ -226,6 +243,11 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
             }
             if let Some(t) = trace.as_mut() {
                 let _ = writeln!(t, "{}", r.to_json(&module));
+            }
+            if let Some(m) = mcap.as_mut() {
+                if let Err(e) = m.record(o.tick, &r.to_json(&module)) {
+                    tally.mcap_error.get_or_insert(e);
+                }
             }
             if !args.quiet {
                 if let Some(line) = readable(r, &module, &args.style, start_us) {
@@ -283,6 +305,12 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
     let bstats = bridge.stats();
     bridge.close();
     let mut code = EXIT_OK;
+    if let Some(m) = mcap {
+        if let Some(e) = tally.mcap_error.take().or_else(|| m.finish().err()) {
+            eprintln!("error: cannot write the MCAP trace: {e}");
+            code = EXIT_USAGE;
+        }
+    }
     if let (Some(w), Some(p)) = (writer, &args.record) {
         match w.join() {
             Ok(Ok(mut w)) => {
@@ -342,6 +370,7 @@ struct Tally {
     dropped_records: u64,
     refused: u64,
     last_tick: u64,
+    mcap_error: Option<String>,
 }
 
 /// The bridge's counters, for the summary.
@@ -365,4 +394,89 @@ pub fn bridge_summary(b: &BridgeStats) -> String {
             String::new()
         }
     )
+}
+
+/// `--bag BAG --bind BINDING`: the bag's messages on bound topics become
+/// the scenario's timed sensor values and events, at their log times from
+/// the bag's first message. The run starts at the bag's time of day
+/// (UTC) unless `--start` says, and lasts as long as the bag unless
+/// `--for` or `--ticks` say. Returns the log time of tick 0 (ns since
+/// the Unix epoch), for `--trace-mcap`.
+pub fn bag_scenario(
+    bag: &Path,
+    bind: &Path,
+    module: &Module,
+    scenario: &mut rpl::scenario::Scenario,
+    start_given: bool,
+) -> Result<u64, i32> {
+    use rpl::scenario::{Action, Length};
+    const DAY_NS: u64 = 86_400_000_000_000;
+    let binding = load_binding(bind, module)?;
+    let bytes = match std::fs::read(bag) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: cannot read bag `{}`: {e}", bag.display());
+            return Err(EXIT_USAGE);
+        }
+    };
+    let b = match rpl_bridge::bag::read(&bytes, &binding, module) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: bag `{}`: {e}", bag.display());
+            return Err(EXIT_ERRORS);
+        }
+    };
+    for s in &binding.sensors {
+        if let Some(v) = &s.initial {
+            scenario.sensors.push((s.sensor, v.clone()));
+        }
+    }
+    for (t, input) in &b.inputs {
+        let at = (*t / 1000) as i64;
+        let action = match input {
+            Input::Sensor(s, v) => Action::Set(vec![(*s, v.clone())]),
+            Input::Event(e, a) => Action::Emit(*e, a.clone()),
+            Input::Complete(..) => continue,
+        };
+        scenario.at.push((at, action));
+    }
+    scenario.at.sort_by_key(|a| a.0);
+    if !start_given {
+        scenario.start_us = ((b.start_ns % DAY_NS) / 1000) as i64;
+    }
+    let span_us = ((b.end_ns - b.start_ns) / 1000) as i64;
+    scenario.length = Length::For(span_us + scenario.period_us);
+    eprintln!(
+        "bag `{}`: {} inputs from {} s of log",
+        bag.display(),
+        b.inputs.len(),
+        span_us as f64 / 1e6
+    );
+    for (topic, n) in &b.unbound {
+        eprintln!("  not bound, skipped: `{topic}` ({n} messages)");
+    }
+    if let Some((topic, t, why)) = b.bad.first() {
+        eprintln!(
+            "warning: {} bag messages did not decode and were skipped; the first on `{topic}` at {:.3} s: {why}",
+            b.bad.len(),
+            *t as f64 / 1e9
+        );
+    }
+    let day = b.start_ns - b.start_ns % DAY_NS;
+    Ok(day + scenario.start_us as u64 * 1000)
+}
+
+/// The MCAP trace writer of `--trace-mcap`.
+pub type McapTrace = rpl_bridge::bag::TraceWriter<BufWriter<std::fs::File>>;
+
+/// Opens `--trace-mcap`.
+pub fn mcap_trace(path: &Path, base_ns: u64, period_us: i64) -> Result<McapTrace, i32> {
+    let f = std::fs::File::create(path).map_err(|e| {
+        eprintln!("error: cannot write `{}`: {e}", path.display());
+        EXIT_USAGE
+    })?;
+    rpl_bridge::bag::TraceWriter::new(BufWriter::new(f), base_ns, period_us).map_err(|e| {
+        eprintln!("error: cannot write `{}`: {e}", path.display());
+        EXIT_USAGE
+    })
 }

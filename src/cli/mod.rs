@@ -182,7 +182,7 @@ enum Command {
         #[arg(long = "bag", id = "scenario_bag", requires = "bind")]
         bag: Option<PathBuf>,
         /// The binding file that maps the bag's topics (with `--bag`).
-        #[arg(long)]
+        #[arg(long, requires = "scenario_bag")]
         bind: Option<PathBuf>,
         /// Also write the trace as MCAP (JSON messages with schemas), to
         /// open beside the robot's own logs.

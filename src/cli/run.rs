@@ -315,6 +315,7 @@ pub fn run(args: Args) -> i32 {
         (args.live.is_some(), "--live"),
         (args.bag.is_some(), "--bag"),
         (args.trace_mcap.is_some(), "--trace-mcap"),
+        (args.bind.is_some(), "--bind"),
     ] {
         if set {
             return no_bridge(flag);
@@ -341,6 +342,20 @@ pub fn run(args: Args) -> i32 {
         scenario.start_us = s;
     }
     scenario.limits = scenario.limits.overridden_by(&args.limits);
+    // Tick 0's log time in a `--trace-mcap`: the bag's day, or the epoch's.
+    #[cfg(feature = "live")]
+    let mut base_ns = scenario.start_us as u64 * 1000;
+    #[cfg(feature = "live")]
+    if let Some(bag) = &args.bag {
+        let Some(bind) = &args.bind else {
+            eprintln!("error: --bag needs --bind BINDING to map its topics");
+            return EXIT_USAGE;
+        };
+        match super::live::bag_scenario(bag, bind, &module, &mut scenario, start.is_some()) {
+            Ok(b) => base_ns = b,
+            Err(code) => return code,
+        }
+    }
     let start_us = scenario.start_us;
     let period_us = scenario.period_us;
     let config = rpl_vm::Config {
@@ -443,6 +458,14 @@ pub fn run(args: Args) -> i32 {
             period_us as f64 / 1000.0
         );
     }
+    #[cfg(feature = "live")]
+    let mut mcap = match &args.trace_mcap {
+        Some(p) => match super::live::mcap_trace(p, base_ns, period_us) {
+            Ok(w) => Some(w),
+            Err(code) => return code,
+        },
+        None => None,
+    };
     let mut out = BufWriter::new(std::io::stdout().lock());
     let wall = Instant::now();
     let mut last_progress = Instant::now();
@@ -476,6 +499,13 @@ pub fn run(args: Args) -> i32 {
             if let Some(t) = trace.as_mut() {
                 if writeln!(t, "{}", r.to_json(&module)).is_err() {
                     eprintln!("error: cannot write the trace");
+                    return EXIT_USAGE;
+                }
+            }
+            #[cfg(feature = "live")]
+            if let Some(m) = mcap.as_mut() {
+                if let Err(e) = m.record(tick, &r.to_json(&module)) {
+                    eprintln!("error: cannot write the MCAP trace: {e}");
                     return EXIT_USAGE;
                 }
             }
@@ -517,6 +547,13 @@ pub fn run(args: Args) -> i32 {
     if let Some(mut t) = trace {
         if t.flush().is_err() {
             eprintln!("error: cannot write the trace");
+            return EXIT_USAGE;
+        }
+    }
+    #[cfg(feature = "live")]
+    if let Some(m) = mcap {
+        if let Err(e) = m.finish() {
+            eprintln!("error: cannot write the MCAP trace: {e}");
             return EXIT_USAGE;
         }
     }
@@ -654,6 +691,7 @@ fn live(
             config,
             ticks,
             trace: args.trace.clone(),
+            trace_mcap: args.trace_mcap.clone(),
             record: args.record.clone(),
             quiet: args.quiet,
             style,

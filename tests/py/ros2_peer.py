@@ -1,0 +1,88 @@
+"""An independent ROS 2 peer for RPL's bridge: eclipse-zenoh for the
+session, rosbags for the type hashes (REP 2011) and pycdr2 for CDR.
+
+Usage: ros2_peer.py PORT
+Listens on tcp/127.0.0.1:PORT (multicast scouting off), prints `ready`,
+then publishes /go (geometry_msgs/Twist, linear.x = 0.3) until RPL's
+/cmd_vel arrives on the key rmw_zenoh would use, decodes it, checks RPL's
+liveliness tokens and prints one JSON line with what it saw."""
+
+import json
+import sys
+import time
+from dataclasses import dataclass
+
+import zenoh
+from pycdr2 import IdlStruct
+from pycdr2.types import float64
+from rosbags.typesys import Stores, get_typestore
+
+TS = get_typestore(Stores.ROS2_JAZZY)
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs/msg/Vector3"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+class Twist(IdlStruct, typename="geometry_msgs/msg/Twist"):
+    linear: Vector3
+    angular: Vector3
+
+
+def key(topic, typename):
+    pkg, kind, name = typename.split("/")
+    return f"0/{topic}/{pkg}::{kind}::dds_::{name}_/{TS.hash_rihs01(typename)}"
+
+
+def main():
+    port = int(sys.argv[1])
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("listen/endpoints", json.dumps([f"tcp/127.0.0.1:{port}"]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    session = zenoh.open(conf)
+    got = []
+    sub = session.declare_subscriber(
+        key("cmd_vel", "geometry_msgs/msg/Twist"),
+        lambda s: got.append(Twist.deserialize(bytes(s.payload.to_bytes()))),
+    )
+    print("ready", flush=True)
+    go = Twist(Vector3(0.3, 0.0, 0.0), Vector3(0.0, 0.0, 0.0)).serialize()
+    deadline = time.time() + 30
+    while time.time() < deadline and not any(t.linear.x == 0.3 for t in got):
+        session.put(key("go", "geometry_msgs/msg/Twist"), go)
+        time.sleep(0.05)
+    tokens = [str(r.ok.key_expr) for r in session.liveliness().get("@ros2_lv/0/**") if r.ok]
+    hashes = {
+        t: TS.hash_rihs01(t)
+        for t in [
+            "std_msgs/msg/Bool",
+            "std_msgs/msg/Int64",
+            "std_msgs/msg/Float64",
+            "std_msgs/msg/String",
+            "geometry_msgs/msg/Twist",
+            "geometry_msgs/msg/Point",
+            "geometry_msgs/msg/Pose2D",
+        ]
+    }
+    twist = got[-1] if got else None
+    print(
+        json.dumps(
+            {
+                "cmd_vel": None if twist is None else [twist.linear.x, twist.angular.z],
+                "tokens": tokens,
+                "hashes": hashes,
+            }
+        ),
+        flush=True,
+    )
+    sub.undeclare()
+    session.close()
+
+
+if __name__ == "__main__":
+    main()

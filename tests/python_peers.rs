@@ -1,0 +1,198 @@
+//! Interop with independent implementations, in Python: eclipse-zenoh for
+//! the session, rosbags for type hashes and CDR, pycdr2 for CDR, and the
+//! `mcap` package for bags. `.ci/run` installs them with pip and sets
+//! `RPL_REQUIRE_PY_PEERS=1`, so there a missing module fails the test;
+//! elsewhere the tests skip, saying why.
+#![cfg(feature = "live")]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `python3`, if it has the peers' modules.
+fn python() -> Option<Command> {
+    let ok = Command::new("python3")
+        .args(["-c", "import zenoh, pycdr2, rosbags, mcap"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if ok {
+        return Some(Command::new("python3"));
+    }
+    assert!(
+        std::env::var_os("RPL_REQUIRE_PY_PEERS").is_none(),
+        "RPL_REQUIRE_PY_PEERS is set but python3 lacks eclipse-zenoh, pycdr2, rosbags or mcap"
+    );
+    eprintln!("skipped: python3 lacks eclipse-zenoh, pycdr2, rosbags or mcap (pip install eclipse-zenoh pycdr2 rosbags mcap)");
+    None
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rpl-py-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn a_python_ros2_peer_talks_to_a_live_run() {
+    let Some(mut py) = python() else { return };
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .unwrap()
+        .port();
+    let mut peer = py
+        .arg(root().join("tests/py/ros2_peer.py"))
+        .arg(port.to_string())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 starts");
+    let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let d = dir("peer");
+    let bind = d.join("patrol.bind.toml");
+    let text = std::fs::read_to_string(root().join("examples/ros2/patrol.bind.toml")).unwrap();
+    std::fs::write(&bind, text.replace("7447", &port.to_string())).unwrap();
+    let mut rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .args(["run", "examples/ros2/patrol.rpl", "--quiet", "--live"])
+        .arg(&bind)
+        .current_dir(root())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let report = lines.next().expect("the peer reports").unwrap();
+    let _ = Command::new("kill")
+        .args(["-INT", &rpl.id().to_string()])
+        .status();
+    let t = Instant::now();
+    while rpl.try_wait().unwrap().is_none() {
+        assert!(t.elapsed() < Duration::from_secs(20), "rpl stops on SIGINT");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = peer.wait();
+    let j: serde_json::Value = serde_json::from_str(&report).unwrap();
+    // pycdr2 decoded what RPL published, on the key rosbags' hash names.
+    assert_eq!(j["cmd_vel"], serde_json::json!([0.3, 0.0]), "{report}");
+    // The type hashes rosbags computes are the bridge's.
+    for m in rpl_bridge::msg::MESSAGES {
+        if let Some(h) = j["hashes"].get(m.name) {
+            assert_eq!(
+                h,
+                &serde_json::json!(rpl_bridge::rihs::message_hash(m)),
+                "{}",
+                m.name
+            );
+        }
+    }
+    assert_eq!(j["hashes"].as_object().unwrap().len(), 7);
+    let tokens: Vec<&str> = j["tokens"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|t| t.as_str())
+        .collect();
+    assert!(
+        tokens.iter().any(|t| t.ends_with("/NN/%/%/patrol")),
+        "{tokens:?}"
+    );
+    assert!(
+        tokens
+            .iter()
+            .any(|t| t.contains("/MP/%/%/patrol/%cmd_vel/")),
+        "{tokens:?}"
+    );
+}
+
+#[test]
+fn a_bag_written_by_python_drives_a_run_and_its_mcap_trace_reads_back() {
+    let Some(mut py) = python() else { return };
+    let d = dir("bag");
+    let (bag, out) = (d.join("patrol.mcap"), d.join("trace.mcap"));
+    let st = py
+        .arg(root().join("tests/py/bag.py"))
+        .arg("write")
+        .arg(&bag)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let scenario = d.join("patrol.toml");
+    std::fs::write(
+        &scenario,
+        "[externs.dock]\ntakes = \"2s\"\nreturns = true\n",
+    )
+    .unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .args([
+            "run",
+            "examples/ros2/patrol.rpl",
+            "--color",
+            "never",
+            "--bag",
+        ])
+        .arg(&bag)
+        .args(["--bind", "examples/ros2/patrol.bind.toml", "--scenario"])
+        .arg(&scenario)
+        .arg("--trace-mcap")
+        .arg(&out)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr),
+    );
+    assert!(run.status.success(), "{stderr}");
+    // The bag's clock: it starts at 22:13:20 UTC; the goal is at +0.5 s,
+    // the bump at +3 s, the low battery at +6 s.
+    assert!(stdout.contains("22:13:20.500  @Go(0.4)"), "{stdout}");
+    assert!(stdout.contains("22:13:23.000  @Bumped"), "{stdout}");
+    assert!(
+        stdout.contains("22:13:26.000  @BatteryLow(0.15)"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("log: docked: true"), "{stdout}");
+    assert!(
+        stderr.contains("not bound, skipped: `/tf_static` (1 messages)"),
+        "{stderr}"
+    );
+
+    let read = Command::new("python3")
+        .arg(root().join("tests/py/bag.py"))
+        .arg("read")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        read.status.success(),
+        "{}",
+        String::from_utf8_lossy(&read.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    let event = &j["schemas"]["rpl.trace.event"];
+    assert_eq!(event[0], "jsonschema");
+    assert_eq!(event[1]["properties"]["event"]["type"], "string");
+    let msgs = j["messages"].as_array().unwrap();
+    let events: Vec<(&str, u64)> = msgs
+        .iter()
+        .filter(|m| m[0] == "/rpl/event")
+        .map(|m| (m[3]["event"].as_str().unwrap(), m[2].as_u64().unwrap()))
+        .collect();
+    const T0: u64 = 1_700_000_000_000_000_000;
+    assert_eq!(
+        events,
+        [
+            ("Go", T0 + 500_000_000),
+            ("Bumped", T0 + 3_000_000_000),
+            ("BatteryLow", T0 + 6_000_000_000)
+        ]
+    );
+    assert!(msgs.iter().all(|m| m[1] == "json"));
+    assert!(msgs
+        .iter()
+        .any(|m| m[0] == "/rpl/state" && m[3]["behaviour"] == "Charge"));
+}

@@ -195,6 +195,9 @@ impl Ctx<'_> {
 struct Keys<'t, 'i> {
     path: String,
     at: usize,
+    /// Where `type` was, once taken: a field implied by the type is
+    /// reported there.
+    type_at: Option<(String, usize)>,
     entries: Vec<(
         &'t Spanned<std::borrow::Cow<'i, str>>,
         &'t Spanned<DeValue<'i>>,
@@ -206,6 +209,7 @@ impl<'t, 'i> Keys<'t, 'i> {
         Keys {
             path: path.to_owned(),
             at,
+            type_at: None,
             entries: t.iter().collect(),
         }
     }
@@ -228,7 +232,12 @@ impl<'t, 'i> Keys<'t, 'i> {
         match self.take(k) {
             None => Ok(None),
             Some((key, v)) => match v.get_ref() {
-                DeValue::String(s) => Ok(Some((key, v.span().start, s.to_string()))),
+                DeValue::String(s) => {
+                    if k == "type" {
+                        self.type_at = Some((key.clone(), v.span().start));
+                    }
+                    Ok(Some((key, v.span().start, s.to_string())))
+                }
                 _ => Err(c.err(v.span().start, &key, "must be a string")),
             },
         }
@@ -425,7 +434,8 @@ fn leaves_for(c: &Ctx, k: &mut Keys, m: &Msg, want: &[Type]) -> Result<Vec<usize
             match (want, leaves.as_slice()) {
                 ([], _) => Ok(Vec::new()),
                 ([t], [only]) => {
-                    leaf_of(c, &k.key("args"), k.at, m, &only.path, *t).map(|i| vec![i])
+                    let (key, at) = k.type_at.clone().unwrap_or((k.key("args"), k.at));
+                    leaf_of(c, &key, at, m, &only.path, *t).map(|i| vec![i])
                 }
                 _ => Err(c.err(
                     k.at,
@@ -520,7 +530,10 @@ impl Binding {
                     Codec::Cdr(m) | Codec::Json(m) => match k.str(&c, "field")? {
                         Some((key, at, f)) => leaf_of(&c, &key, at, m, &f, ty)?,
                         None => match m.leaves().as_slice() {
-                            [only] => leaf_of(&c, &k.key("field"), at, m, &only.path, ty)?,
+                            [only] => {
+                                let (key, at) = k.type_at.clone().unwrap_or((k.key("field"), at));
+                                leaf_of(&c, &key, at, m, &only.path, ty)?
+                            }
                             _ => {
                                 return Err(c.err(
                                     at,
@@ -787,22 +800,20 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
             _ => return Err(c.err(at, &key, format!("unknown mode `{m}` (peer or client)"))),
         };
     }
-    if let Some((_, _, v)) = k.strs(c, "connect")? {
-        s.connect = v;
-    }
-    if let Some((_, _, v)) = k.strs(c, "listen")? {
-        s.listen = v;
-    }
-    for (key, at, e) in [("connect", &s.connect), ("listen", &s.listen)]
-        .iter()
-        .flat_map(|(n, v)| v.iter().map(move |e| (*n, at, e)))
-    {
-        if e.parse::<zenoh::config::EndPoint>().is_err() {
+    for name in ["connect", "listen"] {
+        let Some((key, at, v)) = k.strs(c, name)? else {
+            continue;
+        };
+        if let Some(e) = v.iter().find(|e| e.parse::<zenoh::config::EndPoint>().is_err()) {
             return Err(c.err(
                 at,
-                &k.key(key),
+                &key,
                 format!("`{e}` is not a zenoh endpoint (e.g. tcp/127.0.0.1:7447)"),
             ));
+        }
+        match name {
+            "connect" => s.connect = v,
+            _ => s.listen = v,
         }
     }
     if let Some(b) = k.bool(c, "scouting")? {

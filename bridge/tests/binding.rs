@@ -1,0 +1,181 @@
+//! The binding file, checked against a program: what a good one resolves
+//! to, and that each mistake names the file, the key and its line.
+
+use rpl_bridge::binding::{Binding, Codec, Mode, Protocol};
+use rpl_bytecode::{Module, Value};
+
+const PROGRAM: &str = "
+sensor battery: float;
+sensor bumper: bool;
+sensor heard: string;
+extern fn drive(v: float, w: float);
+extern fn say(text: string);
+extern async fn dock() -> bool;
+extern async fn arm(enable: bool) -> string;
+@Go (speed: float);
+@Help (room: int, who: string);
+$Idle { wait 1s; }
+#@Go { join $Idle; }
+";
+
+fn module(src: &str) -> Module {
+    rpl_compiler::compile(src, "robot.rpl")
+        .expect("the test program compiles")
+        .module
+}
+
+const GOOD: &str = r#"
+[session]
+mode = "client"
+connect = ["tcp/127.0.0.1:7447"]
+domain = 7
+namespace = "/r1"
+node = "robot"
+
+[sensors.battery]
+topic = "battery"
+type = "std_msgs/msg/Float64"
+initial = 0.5
+
+[sensors.bumper]
+topic = "/bumper"
+type = "std_msgs/Bool"
+
+[events.Go]
+topic = "/go"
+type = "geometry_msgs/msg/Twist"
+args = ["linear.x"]
+
+[externs.drive]
+topic = "/cmd_vel"
+type = "geometry_msgs/msg/Twist"
+args = ["linear.x", "angular.z"]
+
+[externs.say]
+topic = "/speech"
+type = "std_msgs/msg/String"
+
+[externs.dock]
+service = "/dock"
+type = "std_srvs/srv/Trigger"
+
+[externs.arm]
+service = "/arm"
+type = "std_srvs/srv/SetBool"
+args = ["data"]
+result = "message"
+"#;
+
+#[test]
+fn a_good_binding_resolves_every_name() {
+    let b = Binding::parse(GOOD, "robot.bind.toml", &module(PROGRAM)).expect("a good binding");
+    assert_eq!(b.session.mode, Mode::Client);
+    assert_eq!(b.session.protocol, Protocol::Ros2);
+    assert_eq!((b.session.domain, b.session.namespace.as_str()), (7, "/r1"));
+    assert!(!b.session.scouting, "multicast scouting is off unless asked for");
+    assert_eq!(b.sensors.len(), 2);
+    assert_eq!(b.sensors[0].initial, Some(Value::Float(0.5)));
+    assert!(matches!(b.sensors[1].codec, Codec::Cdr(m) if m.name == "std_msgs/msg/Bool"));
+    assert_eq!(b.events[0].args, [0]);
+    assert_eq!(b.publishes[0].args, [0, 5], "linear.x and angular.z");
+    assert_eq!(b.publishes[1].args, [0], "one-field messages need no args");
+    let call = |s: &str| b.calls.iter().find(|c| c.service == s).unwrap();
+    assert_eq!(call("/dock").result, Some(0), "Trigger's only bool: success");
+    assert_eq!(call("/dock").timeout_ms, rpl_bridge::binding::DEFAULT_TIMEOUT_MS);
+    assert_eq!((call("/arm").args.as_slice(), call("/arm").result), (&[0][..], Some(1)));
+}
+
+#[test]
+fn plain_zenoh_takes_raw_json_and_keys_as_written() {
+    let program = PROGRAM.to_owned() + "extern async fn walk_to(x: float, y: float) -> bool;";
+    let text = r#"
+[session]
+protocol = "zenoh"
+listen = ["tcp/127.0.0.1:0"]
+[sensors.battery]
+topic = "robot/battery"
+[sensors.heard]
+topic = "robot/heard"
+[events.Help]
+topic = "robot/help"
+[externs.drive]
+topic = "robot/drive"
+[externs.say]
+topic = "robot/say"
+encoding = "json"
+type = "std_msgs/msg/String"
+[externs.dock]
+service = "robot/dock"
+[externs.arm]
+service = "robot/arm"
+[externs.walk_to]
+service = "robot/walk"
+timeout_ms = 250
+control = "robot/walk/control"
+"#;
+    let b = Binding::parse(text, "robot.bind.toml", &module(&program)).expect("plain binding");
+    assert!(matches!(b.sensors[0].codec, Codec::Raw));
+    assert_eq!(b.events[0].args, [0, 1]);
+    assert!(matches!(b.publishes[1].codec, Codec::Json(_)));
+    let walk = b.calls.iter().find(|c| c.service == "robot/walk").unwrap();
+    assert_eq!(walk.timeout_ms, 250);
+    assert_eq!(walk.control.as_deref(), Some("robot/walk/control"));
+}
+
+fn err(text: &str, program: &str) -> rpl_bridge::binding::BindError {
+    match Binding::parse(text, "robot.bind.toml", &module(program)) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn every_mistake_names_the_file_the_key_and_the_line() {
+    // (replace, with, the key, the message starts) — the line is where
+    // the replacement's first line is.
+    let cases: &[(&str, &str, &str, &str)] = &[
+        ("type = \"std_msgs/msg/Float64\"", "type = \"std_msgs/msg/Float32\"", "sensors.battery.type", "unknown message type `std_msgs/msg/Float32`"),
+        ("[sensors.bumper]", "[sensors.bumpr]", "sensors.bumpr", "the program has no sensor `bumpr`"),
+        ("args = [\"linear.x\"]", "args = [\"linear.q\"]", "events.Go.args", "`geometry_msgs/msg/Twist` has no field `linear.q`"),
+        ("args = [\"linear.x\", \"angular.z\"]", "args = [\"linear.x\"]", "externs.drive.args", "names 1 fields, the program has 2 values"),
+        ("mode = \"client\"", "mode = \"router\"", "session.mode", "unknown mode `router`"),
+        ("domain = 7", "domain = 400", "session.domain", "must be a ROS domain id"),
+        ("namespace = \"/r1\"", "namespace = \"r1/\"", "session.namespace", "must be empty or start with `/`"),
+        ("connect = [\"tcp/127.0.0.1:7447\"]", "connect = [\"127.0.0.1\"]", "session.connect", "`127.0.0.1` is not a zenoh endpoint"),
+        ("initial = 0.5", "initial = \"full\"", "sensors.battery.initial", "must be a float value"),
+        ("node = \"robot\"", "node = \"robot\"\nspeed = 3", "session.speed", "unknown key"),
+        ("topic = \"/speech\"\ntype = \"std_msgs/msg/String\"", "topic = \"/speech\"\ntype = \"std_msgs/msg/Bool\"", "externs.say.type", "field `data` of `std_msgs/msg/Bool` is bool"),
+        ("type = \"std_srvs/srv/Trigger\"", "type = \"std_srvs/srv/Nope\"", "externs.dock.type", "unknown service type `std_srvs/srv/Nope`"),
+        ("result = \"message\"", "result = \"success\"", "externs.arm.result", "field `success` of `std_srvs/srv/SetBool_Response` is bool"),
+    ];
+    for (from, to, key, msg) in cases {
+        assert!(GOOD.contains(from), "case setup: {from}");
+        let text = GOOD.replacen(from, to, 1);
+        let at = GOOD.find(from).unwrap() + to.rfind('\n').map_or(0, |i| i + 1);
+        let line = text[..at].matches('\n').count() + 1;
+        let e = err(&text, PROGRAM);
+        assert_eq!((e.file.as_str(), e.line, e.key.as_str()), ("robot.bind.toml", line, *key), "{e}");
+        assert!(e.message.starts_with(msg), "wanted `{msg}`, got `{e}`");
+        assert!(e.to_string().starts_with(&format!("robot.bind.toml:{line}: `{key}`: ")), "{e}");
+    }
+    // Not TOML at all: the line of the syntax error.
+    let e = err(&GOOD.replacen("[sensors.bumper]", "[sensors.bumper", 1), PROGRAM);
+    assert_eq!(e.line, 14, "{e}");
+    assert!(e.message.starts_with("not TOML"), "{e}");
+    // A key the table must have.
+    let e = err(&GOOD.replacen("topic = \"/bumper\"", "topc = \"/bumper\"", 1), PROGRAM);
+    assert_eq!((e.line, e.key.as_str()), (14, "sensors.bumper.topic"), "{e}");
+    let e = err(&GOOD.replacen("topic = \"/cmd_vel\"\n", "", 1), PROGRAM);
+    assert_eq!((e.line, e.key.as_str(), e.message.as_str()), (23, "externs.drive.topic", "is missing"), "{e}");
+    // An extern the binding leaves out.
+    let e = err(GOOD.split("[externs.arm]").next().unwrap(), PROGRAM);
+    assert_eq!(e.key, "externs.arm");
+    assert!(e.message.starts_with("is missing"), "{e}");
+    // A sync extern with a result cannot be a publication.
+    let e = err(
+        "[externs.speed]\ntopic = \"/s\"\ntype = \"std_msgs/msg/Float64\"\n",
+        "extern fn speed() -> float; $A { let x = speed(); }",
+    );
+    assert_eq!((e.line, e.key.as_str()), (1, "externs.speed"), "{e}");
+    assert!(e.message.contains("publishes and returns nothing"), "{e}");
+}

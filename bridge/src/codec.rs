@@ -34,9 +34,9 @@ pub fn decode(codec: Codec, payload: &[u8], want: &[Type]) -> Result<Vec<Value>,
         Codec::Raw => {
             let j = parse(payload)?;
             match (want, &j) {
-                ([t], Json::Array(_)) if *t != Type::String => {
-                    Err(format!("JSON: expected one {t} value, got an array"))
-                }
+                // One value: bare, or as an array of one.
+                ([t], Json::Array(a)) if a.len() == 1 => Ok(vec![from_json(&a[0], *t)?]),
+                ([t], Json::Array(_)) => Err(format!("JSON: expected one {t} value, got an array")),
                 ([t], _) => Ok(vec![from_json(&j, *t)?]),
                 (_, Json::Array(a)) if a.len() == want.len() => {
                     a.iter().zip(want).map(|(v, t)| from_json(v, *t)).collect()
@@ -161,6 +161,8 @@ mod tests {
             [Value::Int(3), Value::Int(1)]
         );
         assert!(decode(Codec::Raw, b"[1]", &[Type::Int, Type::Int]).is_err());
+        assert_eq!(decode(Codec::Raw, b"[3]", &[Type::Int]).unwrap(), [Value::Int(3)]);
+        assert!(decode(Codec::Raw, b"[3, 4]", &[Type::Int]).is_err());
         assert!(decode(Codec::Raw, b"\"x\"", &[Type::Float]).is_err());
         assert!(decode(Codec::Raw, b"{", &[Type::Float])
             .unwrap_err()

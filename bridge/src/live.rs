@@ -107,7 +107,7 @@ struct Shared {
     counters: Counters,
     problems: Mutex<Vec<Problem>>,
     /// Where inputs go: set by [`Bridge::start`].
-    inbound: std::sync::OnceLock<Box<dyn Fn(Input) -> bool + Send + Sync>>,
+    inbound: std::sync::OnceLock<Inbound>,
     /// Calls sent and not yet completed, by ticket.
     outstanding: Mutex<BTreeMap<Ticket, ()>>,
 }
@@ -127,9 +127,13 @@ impl Shared {
     }
 
     fn send(&self, input: Input, topic: &str) {
-        if !self.inbound.get().is_some_and(|f| f(input)) {
+        let sent = match self.inbound.get() {
+            Some(f) => f(input),
+            None => Err("the bridge was not started".into()),
+        };
+        if let Err(why) = sent {
             self.counters.inputs_dropped.fetch_add(1, Relaxed);
-            self.problem("input", topic, "the input queue is full".into());
+            self.problem("input", topic, why);
         }
     }
 
@@ -159,6 +163,10 @@ impl Shared {
     }
 }
 
+/// Takes each input for the VM, or says why not (a full queue, a run that
+/// is stopping). It must not block.
+pub type Inbound = Box<dyn Fn(Input) -> Result<(), String> + Send + Sync>;
+
 /// rmw_zenoh's attachment on every message and query: sequence number,
 /// source timestamp (ns) and the 16-byte source gid.
 fn attachment(seq: i64, gid: &[u8; 16]) -> ZBytes {
@@ -181,7 +189,7 @@ pub struct Bridge {
     publishers: Arc<Vec<(String, zenoh::pubsub::Publisher<'static>)>>,
     publisher_thread: Option<std::thread::JoinHandle<()>>,
     seq: Arc<AtomicU64>,
-    subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    subscribers: Mutex<Vec<zenoh::pubsub::Subscriber<()>>>,
     tokens: Vec<zenoh::liveliness::LivelinessToken>,
     next_id: u32,
     zid: String,
@@ -328,7 +336,7 @@ impl Bridge {
             publishers: Arc::new(publishers),
             publisher_thread: None,
             seq: Arc::new(AtomicU64::new(0)),
-            subscribers: Vec::new(),
+            subscribers: Mutex::new(Vec::new()),
             tokens,
             next_id,
             zid,
@@ -336,9 +344,9 @@ impl Bridge {
     }
 
     /// Declares the subscribers: from now on each message on a bound topic
-    /// becomes an input handed to `inbound`, which says whether it was
-    /// accepted (a bounded queue's `try_send`) and must not block. Call
-    /// once, when the VM can take inputs.
+    /// becomes an input handed to `inbound`, which takes it or says why
+    /// not (a bounded queue's `try_send`) and must not block. Call once,
+    /// when the VM can take inputs.
     ///
     /// # Errors
     /// zenoh could not declare a subscriber, or `start` ran before.
@@ -346,7 +354,7 @@ impl Bridge {
         &mut self,
         binding: &Binding,
         module: &Module,
-        inbound: impl Fn(Input) -> bool + Send + Sync + 'static,
+        inbound: impl Fn(Input) -> Result<(), String> + Send + Sync + 'static,
     ) -> Result<(), BridgeError> {
         if self.shared.inbound.set(Box::new(inbound)).is_err() {
             return Err(BridgeError("the bridge was started already".into()));
@@ -437,7 +445,10 @@ impl Bridge {
                 }),
             )?;
         }
-        self.subscribers.extend(subscribers);
+        self.subscribers
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .extend(subscribers);
         self.tokens.extend(tokens);
         self.next_id = next_id;
         Ok(())
@@ -603,6 +614,12 @@ impl Bridge {
                 Err(e) => self.shared.problem("notice", key, e.to_string()),
             }
         }
+    }
+
+    /// Undeclares the subscribers: no more inputs come in. Call it before
+    /// stopping the VM, so that no message arrives to a run that ended.
+    pub fn stop_receiving(&self) {
+        self.subscribers.lock().unwrap_or_else(|e| e.into_inner()).clear();
     }
 
     /// The counters so far.

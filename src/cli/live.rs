@@ -174,7 +174,13 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
         }
     };
     let inputs = rt.inputs();
-    if let Err(e) = bridge.start(&binding, &module, move |i| inputs.send(i).is_ok()) {
+    let inbound = move |i| {
+        inputs.send(i).map_err(|e| match e {
+            rpl::runtime::SendError::Full(_) => "the input queue is full".to_owned(),
+            rpl::runtime::SendError::Stopped(_) => "the run has stopped".to_owned(),
+        })
+    };
+    if let Err(e) = bridge.start(&binding, &module, inbound) {
         eprintln!("error: {e}");
         let _ = rt.shutdown();
         return EXIT_ERRORS;
@@ -286,6 +292,7 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
         }
         let _ = out.flush();
     }
+    bridge.stop_receiving();
     let mut done = rt.shutdown();
     for o in std::mem::take(&mut done.unread) {
         handle(o, &mut tally, &mut out, &mut trace);

@@ -14,10 +14,17 @@ fn root() -> &'static Path {
 
 fn robot(name: &str, port: u16, dir: &Path) -> Child {
     let bind = dir.join(format!("{name}.bind.toml"));
-    let text = std::fs::read_to_string(root().join(format!("examples/fleet/robots/{name}.bind.toml"))).unwrap();
+    let text =
+        std::fs::read_to_string(root().join(format!("examples/fleet/robots/{name}.bind.toml")))
+            .unwrap();
     std::fs::write(&bind, text.replace("7448", &port.to_string())).unwrap();
     Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .args(["run", &format!("examples/fleet/robots/{name}.rpl"), "--quiet", "--live"])
+        .args([
+            "run",
+            &format!("examples/fleet/robots/{name}.rpl"),
+            "--quiet",
+            "--live",
+        ])
         .arg(&bind)
         .arg("--record")
         .arg(dir.join(format!("{name}.rec.jsonl")))
@@ -28,7 +35,9 @@ fn robot(name: &str, port: u16, dir: &Path) -> Child {
 }
 
 fn stop(child: Child) -> String {
-    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(out.status.success(), "{err}");
@@ -37,7 +46,11 @@ fn stop(child: Child) -> String {
 
 #[test]
 fn the_carer_calls_the_helper_across_robots() {
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
     let dir = std::env::temp_dir().join(format!("rpl-fleet-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -59,17 +72,32 @@ fn the_carer_calls_the_helper_across_robots() {
         }
         all
     });
-    rx.recv_timeout(Duration::from_secs(20)).expect("the helper goes live");
+    rx.recv_timeout(Duration::from_secs(20))
+        .expect("the helper goes live");
     std::thread::sleep(Duration::from_millis(500));
     let mut carer = Reaper(Some(robot("carer", port, &dir)));
     let t = Instant::now();
-    while !plant.said().iter().any(|l| l == "helper: arrived in room 3") {
-        assert!(t.elapsed() < Duration::from_secs(30), "the helper never arrived: {:?}", plant.said());
+    while !plant
+        .said()
+        .iter()
+        .any(|l| l == "helper: arrived in room 3")
+    {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "the helper never arrived: {:?}",
+            plant.said()
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     let said = plant.said();
-    assert!(said.contains(&"carer: battery low, asking the helper to go to room 3".to_owned()), "{said:?}");
-    assert!(said.contains(&"helper: on my way to room 3".to_owned()), "{said:?}");
+    assert!(
+        said.contains(&"carer: battery low, asking the helper to go to room 3".to_owned()),
+        "{said:?}"
+    );
+    assert!(
+        said.contains(&"helper: on my way to room 3".to_owned()),
+        "{said:?}"
+    );
     stop(helper.0.take().unwrap());
     stop(carer.0.take().unwrap());
     let helper_err = lines.join().unwrap();
@@ -83,7 +111,10 @@ fn the_carer_calls_the_helper_across_robots() {
             .output()
             .unwrap();
         let msg = String::from_utf8_lossy(&out.stderr);
-        assert!(out.status.success() && msg.contains("replay identical"), "{name}: {msg}");
+        assert!(
+            out.status.success() && msg.contains("replay identical"),
+            "{name}: {msg}"
+        );
     }
 }
 

@@ -165,6 +165,8 @@ fn a_live_run_drives_the_plant_and_replays_offline() {
         .arg("--trace")
         .arg(&trace)
         .args(["--period", "10ms", "--start", "08:00", "--color", "never"])
+        // Bounded, so that a failed test leaves no run behind.
+        .args(["--for", "120s"])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

@@ -59,7 +59,14 @@ fn a_python_ros2_peer_talks_to_a_live_run() {
     let text = std::fs::read_to_string(root().join("examples/ros2/patrol.bind.toml")).unwrap();
     std::fs::write(&bind, text.replace("7447", &port.to_string())).unwrap();
     let mut rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .args(["run", "examples/ros2/patrol.rpl", "--quiet", "--live"])
+        .args([
+            "run",
+            "examples/ros2/patrol.rpl",
+            "--quiet",
+            "--for",
+            "120s",
+            "--live",
+        ])
         .arg(&bind)
         .current_dir(root())
         .stderr(Stdio::null())

@@ -804,7 +804,10 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
         let Some((key, at, v)) = k.strs(c, name)? else {
             continue;
         };
-        if let Some(e) = v.iter().find(|e| e.parse::<zenoh::config::EndPoint>().is_err()) {
+        if let Some(e) = v
+            .iter()
+            .find(|e| e.parse::<zenoh::config::EndPoint>().is_err())
+        {
             return Err(c.err(
                 at,
                 &key,
@@ -833,7 +836,8 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
             .ok_or_else(|| c.err(at, &k.key("domain"), "must be a ROS domain id, 0 to 232"))?;
     }
     if let Some((key, at, n)) = k.str(c, "namespace")? {
-        if !(n.is_empty() || (n.starts_with('/') && !n.ends_with('/') && !n.contains("//"))) {
+        let well_formed = n.starts_with('/') && !n.ends_with('/') && !n.contains("//");
+        if !n.is_empty() && !well_formed {
             return Err(c.err(at, &key, "must be empty or start with `/` (e.g. /robot1)"));
         }
         s.namespace = n;

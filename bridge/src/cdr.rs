@@ -147,6 +147,53 @@ pub fn decode(msg: &Msg, payload: &[u8]) -> Result<Vec<Value>, CdrError> {
     Ok(values)
 }
 
+/// Reads aligned primitives from a body; offsets in errors count the header.
+struct Reader<'a> {
+    body: &'a [u8],
+    at: usize,
+    le: bool,
+}
+
+impl Reader<'_> {
+    fn bytes(&mut self, n: usize) -> Result<&[u8], CdrError> {
+        let bytes = self
+            .body
+            .get(self.at..self.at + n)
+            .ok_or_else(|| CdrError {
+                offset: self.at + 4,
+                message: format!("cut short: {n} more bytes expected"),
+            })?;
+        self.at += n;
+        Ok(bytes)
+    }
+
+    fn take<const N: usize>(&mut self) -> Result<[u8; N], CdrError> {
+        self.at += (N - self.at % N) % N;
+        let b = self.bytes(N)?;
+        let mut out = [0u8; N];
+        out.copy_from_slice(b);
+        Ok(out)
+    }
+
+    fn u32(&mut self) -> Result<u32, CdrError> {
+        let b = self.take::<4>()?;
+        Ok(if self.le {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        })
+    }
+
+    fn u64(&mut self) -> Result<u64, CdrError> {
+        let b = self.take::<8>()?;
+        Ok(if self.le {
+            u64::from_le_bytes(b)
+        } else {
+            u64::from_be_bytes(b)
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,52 +274,5 @@ mod tests {
                 let _ = decode(m, &bytes);
             }
         }
-    }
-}
-
-/// Reads aligned primitives from a body; offsets in errors count the header.
-struct Reader<'a> {
-    body: &'a [u8],
-    at: usize,
-    le: bool,
-}
-
-impl Reader<'_> {
-    fn bytes(&mut self, n: usize) -> Result<&[u8], CdrError> {
-        let bytes = self
-            .body
-            .get(self.at..self.at + n)
-            .ok_or_else(|| CdrError {
-                offset: self.at + 4,
-                message: format!("cut short: {n} more bytes expected"),
-            })?;
-        self.at += n;
-        Ok(bytes)
-    }
-
-    fn take<const N: usize>(&mut self) -> Result<[u8; N], CdrError> {
-        self.at += (N - self.at % N) % N;
-        let b = self.bytes(N)?;
-        let mut out = [0u8; N];
-        out.copy_from_slice(b);
-        Ok(out)
-    }
-
-    fn u32(&mut self) -> Result<u32, CdrError> {
-        let b = self.take::<4>()?;
-        Ok(if self.le {
-            u32::from_le_bytes(b)
-        } else {
-            u32::from_be_bytes(b)
-        })
-    }
-
-    fn u64(&mut self) -> Result<u64, CdrError> {
-        let b = self.take::<8>()?;
-        Ok(if self.le {
-            u64::from_le_bytes(b)
-        } else {
-            u64::from_be_bytes(b)
-        })
     }
 }

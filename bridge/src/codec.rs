@@ -161,7 +161,10 @@ mod tests {
             [Value::Int(3), Value::Int(1)]
         );
         assert!(decode(Codec::Raw, b"[1]", &[Type::Int, Type::Int]).is_err());
-        assert_eq!(decode(Codec::Raw, b"[3]", &[Type::Int]).unwrap(), [Value::Int(3)]);
+        assert_eq!(
+            decode(Codec::Raw, b"[3]", &[Type::Int]).unwrap(),
+            [Value::Int(3)]
+        );
         assert!(decode(Codec::Raw, b"[3, 4]", &[Type::Int]).is_err());
         assert!(decode(Codec::Raw, b"\"x\"", &[Type::Float]).is_err());
         assert!(decode(Codec::Raw, b"{", &[Type::Float])

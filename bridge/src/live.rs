@@ -537,7 +537,7 @@ impl Bridge {
                         .to_string()
                         .into_bytes()
                 }
-                (None, _) => codec::encode(Codec::Raw, &c.args, &call.params).into(),
+                (None, _) => codec::encode(Codec::Raw, &c.args, &call.params),
             };
             self.shared
                 .outstanding
@@ -619,7 +619,10 @@ impl Bridge {
     /// Undeclares the subscribers: no more inputs come in. Call it before
     /// stopping the VM, so that no message arrives to a run that ended.
     pub fn stop_receiving(&self) {
-        self.subscribers.lock().unwrap_or_else(|e| e.into_inner()).clear();
+        self.subscribers
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clear();
     }
 
     /// The counters so far.

@@ -72,7 +72,10 @@ fn a_good_binding_resolves_every_name() {
     assert_eq!(b.session.mode, Mode::Client);
     assert_eq!(b.session.protocol, Protocol::Ros2);
     assert_eq!((b.session.domain, b.session.namespace.as_str()), (7, "/r1"));
-    assert!(!b.session.scouting, "multicast scouting is off unless asked for");
+    assert!(
+        !b.session.scouting,
+        "multicast scouting is off unless asked for"
+    );
     assert_eq!(b.sensors.len(), 2);
     assert_eq!(b.sensors[0].initial, Some(Value::Float(0.5)));
     assert!(matches!(b.sensors[1].codec, Codec::Cdr(m) if m.name == "std_msgs/msg/Bool"));
@@ -80,9 +83,19 @@ fn a_good_binding_resolves_every_name() {
     assert_eq!(b.publishes[0].args, [0, 5], "linear.x and angular.z");
     assert_eq!(b.publishes[1].args, [0], "one-field messages need no args");
     let call = |s: &str| b.calls.iter().find(|c| c.service == s).unwrap();
-    assert_eq!(call("/dock").result, Some(0), "Trigger's only bool: success");
-    assert_eq!(call("/dock").timeout_ms, rpl_bridge::binding::DEFAULT_TIMEOUT_MS);
-    assert_eq!((call("/arm").args.as_slice(), call("/arm").result), (&[0][..], Some(1)));
+    assert_eq!(
+        call("/dock").result,
+        Some(0),
+        "Trigger's only bool: success"
+    );
+    assert_eq!(
+        call("/dock").timeout_ms,
+        rpl_bridge::binding::DEFAULT_TIMEOUT_MS
+    );
+    assert_eq!(
+        (call("/arm").args.as_slice(), call("/arm").result),
+        (&[0][..], Some(1))
+    );
 }
 
 #[test]
@@ -134,19 +147,84 @@ fn every_mistake_names_the_file_the_key_and_the_line() {
     // (replace, with, the key, the message starts) — the line is where
     // the replacement's first line is.
     let cases: &[(&str, &str, &str, &str)] = &[
-        ("type = \"std_msgs/msg/Float64\"", "type = \"std_msgs/msg/Float32\"", "sensors.battery.type", "unknown message type `std_msgs/msg/Float32`"),
-        ("[sensors.bumper]", "[sensors.bumpr]", "sensors.bumpr", "the program has no sensor `bumpr`"),
-        ("args = [\"linear.x\"]", "args = [\"linear.q\"]", "events.Go.args", "`geometry_msgs/msg/Twist` has no field `linear.q`"),
-        ("args = [\"linear.x\", \"angular.z\"]", "args = [\"linear.x\"]", "externs.drive.args", "names 1 fields, the program has 2 values"),
-        ("mode = \"client\"", "mode = \"router\"", "session.mode", "unknown mode `router`"),
-        ("domain = 7", "domain = 400", "session.domain", "must be a ROS domain id"),
-        ("namespace = \"/r1\"", "namespace = \"r1/\"", "session.namespace", "must be empty or start with `/`"),
-        ("connect = [\"tcp/127.0.0.1:7447\"]", "connect = [\"127.0.0.1\"]", "session.connect", "`127.0.0.1` is not a zenoh endpoint"),
-        ("initial = 0.5", "initial = \"full\"", "sensors.battery.initial", "must be a float value"),
-        ("node = \"robot\"", "node = \"robot\"\nspeed = 3", "session.speed", "unknown key"),
-        ("topic = \"/speech\"\ntype = \"std_msgs/msg/String\"", "topic = \"/speech\"\ntype = \"std_msgs/msg/Bool\"", "externs.say.type", "field `data` of `std_msgs/msg/Bool` is bool"),
-        ("type = \"std_srvs/srv/Trigger\"", "type = \"std_srvs/srv/Nope\"", "externs.dock.type", "unknown service type `std_srvs/srv/Nope`"),
-        ("result = \"message\"", "result = \"success\"", "externs.arm.result", "field `success` of `std_srvs/srv/SetBool_Response` is bool"),
+        (
+            "type = \"std_msgs/msg/Float64\"",
+            "type = \"std_msgs/msg/Float32\"",
+            "sensors.battery.type",
+            "unknown message type `std_msgs/msg/Float32`",
+        ),
+        (
+            "[sensors.bumper]",
+            "[sensors.bumpr]",
+            "sensors.bumpr",
+            "the program has no sensor `bumpr`",
+        ),
+        (
+            "args = [\"linear.x\"]",
+            "args = [\"linear.q\"]",
+            "events.Go.args",
+            "`geometry_msgs/msg/Twist` has no field `linear.q`",
+        ),
+        (
+            "args = [\"linear.x\", \"angular.z\"]",
+            "args = [\"linear.x\"]",
+            "externs.drive.args",
+            "names 1 fields, the program has 2 values",
+        ),
+        (
+            "mode = \"client\"",
+            "mode = \"router\"",
+            "session.mode",
+            "unknown mode `router`",
+        ),
+        (
+            "domain = 7",
+            "domain = 400",
+            "session.domain",
+            "must be a ROS domain id",
+        ),
+        (
+            "namespace = \"/r1\"",
+            "namespace = \"r1/\"",
+            "session.namespace",
+            "must be empty or start with `/`",
+        ),
+        (
+            "connect = [\"tcp/127.0.0.1:7447\"]",
+            "connect = [\"127.0.0.1\"]",
+            "session.connect",
+            "`127.0.0.1` is not a zenoh endpoint",
+        ),
+        (
+            "initial = 0.5",
+            "initial = \"full\"",
+            "sensors.battery.initial",
+            "must be a float value",
+        ),
+        (
+            "node = \"robot\"",
+            "node = \"robot\"\nspeed = 3",
+            "session.speed",
+            "unknown key",
+        ),
+        (
+            "topic = \"/speech\"\ntype = \"std_msgs/msg/String\"",
+            "topic = \"/speech\"\ntype = \"std_msgs/msg/Bool\"",
+            "externs.say.type",
+            "field `data` of `std_msgs/msg/Bool` is bool",
+        ),
+        (
+            "type = \"std_srvs/srv/Trigger\"",
+            "type = \"std_srvs/srv/Nope\"",
+            "externs.dock.type",
+            "unknown service type `std_srvs/srv/Nope`",
+        ),
+        (
+            "result = \"message\"",
+            "result = \"success\"",
+            "externs.arm.result",
+            "field `success` of `std_srvs/srv/SetBool_Response` is bool",
+        ),
     ];
     for (from, to, key, msg) in cases {
         assert!(GOOD.contains(from), "case setup: {from}");
@@ -154,19 +232,41 @@ fn every_mistake_names_the_file_the_key_and_the_line() {
         let at = GOOD.find(from).unwrap() + to.rfind('\n').map_or(0, |i| i + 1);
         let line = text[..at].matches('\n').count() + 1;
         let e = err(&text, PROGRAM);
-        assert_eq!((e.file.as_str(), e.line, e.key.as_str()), ("robot.bind.toml", line, *key), "{e}");
+        assert_eq!(
+            (e.file.as_str(), e.line, e.key.as_str()),
+            ("robot.bind.toml", line, *key),
+            "{e}"
+        );
         assert!(e.message.starts_with(msg), "wanted `{msg}`, got `{e}`");
-        assert!(e.to_string().starts_with(&format!("robot.bind.toml:{line}: `{key}`: ")), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with(&format!("robot.bind.toml:{line}: `{key}`: ")),
+            "{e}"
+        );
     }
     // Not TOML at all: the line of the syntax error.
-    let e = err(&GOOD.replacen("[sensors.bumper]", "[sensors.bumper", 1), PROGRAM);
+    let e = err(
+        &GOOD.replacen("[sensors.bumper]", "[sensors.bumper", 1),
+        PROGRAM,
+    );
     assert_eq!(e.line, 14, "{e}");
     assert!(e.message.starts_with("not TOML"), "{e}");
     // A key the table must have.
-    let e = err(&GOOD.replacen("topic = \"/bumper\"", "topc = \"/bumper\"", 1), PROGRAM);
-    assert_eq!((e.line, e.key.as_str()), (14, "sensors.bumper.topic"), "{e}");
+    let e = err(
+        &GOOD.replacen("topic = \"/bumper\"", "topc = \"/bumper\"", 1),
+        PROGRAM,
+    );
+    assert_eq!(
+        (e.line, e.key.as_str()),
+        (14, "sensors.bumper.topic"),
+        "{e}"
+    );
     let e = err(&GOOD.replacen("topic = \"/cmd_vel\"\n", "", 1), PROGRAM);
-    assert_eq!((e.line, e.key.as_str(), e.message.as_str()), (23, "externs.drive.topic", "is missing"), "{e}");
+    assert_eq!(
+        (e.line, e.key.as_str(), e.message.as_str()),
+        (23, "externs.drive.topic", "is missing"),
+        "{e}"
+    );
     // An extern the binding leaves out.
     let e = err(GOOD.split("[externs.arm]").next().unwrap(), PROGRAM);
     assert_eq!(e.key, "externs.arm");

@@ -83,6 +83,8 @@ pub enum Format {
     Short,
 }
 
+// Parsed once per process: the size of the `run` variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Check source files and print their diagnostics.

@@ -51,7 +51,9 @@ impl Plant {
                 .callback(move |s| {
                     let text: String = serde_json::from_slice(&s.payload().to_bytes())
                         .unwrap_or_else(|_| "(not a JSON string)".into());
-                    log.lock().unwrap_or_else(|e| e.into_inner()).push(format!("{robot}: {text}"));
+                    log.lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push(format!("{robot}: {text}"));
                 })
                 .wait()
                 .map_err(|e| e.to_string())?;
@@ -64,7 +66,9 @@ impl Plant {
                     std::thread::spawn(move || {
                         let x = query
                             .payload()
-                            .and_then(|p| serde_json::from_slice::<serde_json::Value>(&p.to_bytes()).ok())
+                            .and_then(|p| {
+                                serde_json::from_slice::<serde_json::Value>(&p.to_bytes()).ok()
+                            })
                             .and_then(|v| v.get(0).and_then(|x| x.as_f64()))
                             .unwrap_or(0.0);
                         std::thread::sleep(Duration::from_millis((x.abs() * 100.0) as u64));
@@ -81,12 +85,19 @@ impl Plant {
             let mut n = 0u64;
             while !stop2.load(Ordering::SeqCst) {
                 for (robot, level) in ROBOTS {
-                    let _ = s2.put(format!("fleet/{robot}/battery"), level.to_string()).wait();
+                    let _ = s2
+                        .put(format!("fleet/{robot}/battery"), level.to_string())
+                        .wait();
                 }
                 // Every second until the carer answers.
-                let answered = said2.lock().map(|s| s.iter().any(|l| l.starts_with("carer:"))).unwrap_or(false);
+                let answered = said2
+                    .lock()
+                    .map(|s| s.iter().any(|l| l.starts_with("carer:")))
+                    .unwrap_or(false);
                 if n % 10 == 0 && !answered {
-                    let _ = s2.put("fleet/elder/fall", json!([FALL_ROOM]).to_string()).wait();
+                    let _ = s2
+                        .put("fleet/elder/fall", json!([FALL_ROOM]).to_string())
+                        .wait();
                 }
                 n += 1;
                 std::thread::sleep(Duration::from_millis(100));

@@ -3,7 +3,9 @@
 //! `tcp/127.0.0.1:7448`; stop it with Ctrl-C.
 
 fn main() {
-    let listen = std::env::args().nth(1).unwrap_or_else(|| "tcp/127.0.0.1:7448".into());
+    let listen = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "tcp/127.0.0.1:7448".into());
     let plant = match rpl_fleet::Plant::start(&listen) {
         Ok(p) => p,
         Err(e) => {
@@ -11,7 +13,10 @@ fn main() {
             std::process::exit(2);
         }
     };
-    eprintln!("plant on {listen}: an elder falls in room {}", rpl_fleet::FALL_ROOM);
+    eprintln!(
+        "plant on {listen}: an elder falls in room {}",
+        rpl_fleet::FALL_ROOM
+    );
     let mut seen = 0;
     loop {
         let said = plant.said();

@@ -1,0 +1,205 @@
+//! End to end in one process: a plant session and the bridge on rpl's
+//! Runtime, two zenoh sessions on loopback (plain zenoh, JSON payloads,
+//! multicast scouting off). A flood of events right before shutdown loses
+//! nothing; a cancelled call tells the far side and its late reply is
+//! dropped, counted.
+
+use rpl::runtime::{Runtime, SendError};
+use rpl_bridge::binding::Binding;
+use rpl_bridge::live::Bridge;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+const PROGRAM: &str = "
+sensor level: float;
+extern fn act(v: float);
+extern async fn slow(x: float) -> bool;
+@Ping (n: int);
+@Stop;
+@High [level] { when level > 0.5 { fire(); } }
+$Act { act(level); }
+$Slow { let ok = slow(2.5); }
+#@High { join $Act; join $Slow; }
+#@Ping(n) { }
+#@Stop { quit $Slow; }
+";
+
+fn until(secs: u64, what: &str, mut f: impl FnMut() -> bool) {
+    let t = Instant::now();
+    while !f() {
+        assert!(
+            t.elapsed() < Duration::from_secs(secs),
+            "timed out waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn a_flood_before_shutdown_loses_nothing_and_cancels_tell_the_far_side() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"peer\"").unwrap();
+    c.insert_json5("listen/endpoints", &format!("[\"tcp/127.0.0.1:{port}\"]"))
+        .unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    let plant = zenoh::open(c).wait().unwrap();
+
+    let binding_text = format!(
+        r#"
+[session]
+protocol = "zenoh"
+connect = ["tcp/127.0.0.1:{port}"]
+[sensors.level]
+topic = "t/level"
+[events.Ping]
+topic = "t/ping"
+[events.Stop]
+topic = "t/stop"
+[externs.act]
+topic = "t/act"
+[externs.slow]
+service = "t/slow"
+timeout_ms = 20000
+control = "t/slow/control"
+"#
+    );
+    let program = rpl::from_source(PROGRAM, "t.rpl").unwrap();
+    let module = program.module().clone();
+    let binding = Binding::parse(&binding_text, "t.bind.toml", &module).unwrap();
+
+    let acts: Arc<Mutex<Vec<String>>> = Arc::default();
+    let a2 = acts.clone();
+    let _acts = plant
+        .declare_subscriber("t/act")
+        .callback(move |s| {
+            a2.lock()
+                .unwrap()
+                .push(String::from_utf8_lossy(&s.payload().to_bytes()).into_owned())
+        })
+        .wait()
+        .unwrap();
+    let notices: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
+    let n2 = notices.clone();
+    let _control = plant
+        .declare_subscriber("t/slow/control")
+        .callback(move |s| {
+            n2.lock()
+                .unwrap()
+                .push(serde_json::from_slice(&s.payload().to_bytes()).unwrap())
+        })
+        .wait()
+        .unwrap();
+    // The slow service answers only when told to, after the cancel.
+    let pending: Arc<Mutex<Vec<zenoh::query::Query>>> = Arc::default();
+    let p2 = pending.clone();
+    let _slow = plant
+        .declare_queryable("t/slow")
+        .callback(move |q| p2.lock().unwrap().push(q))
+        .wait()
+        .unwrap();
+
+    let mut bridge = Bridge::open(&binding, &module).unwrap();
+    let mut linker = rpl::Linker::new();
+    bridge.link(&binding, &module, &mut linker);
+    let config = rpl::Config {
+        period_us: 1000,
+        ..rpl::Config::default()
+    };
+    let vm = rpl::Vm::new(program, linker, config).unwrap();
+    let rt = Runtime::builder(vm).input_capacity(8192).spawn().unwrap();
+    let inputs = rt.inputs();
+    bridge
+        .start(&binding, &module, move |i| {
+            inputs.send(i).map_err(|e| match e {
+                SendError::Full(_) => "full".to_owned(),
+                SendError::Stopped(_) => "stopped".to_owned(),
+            })
+        })
+        .unwrap();
+
+    let outputs = Arc::new(Mutex::new(Vec::new()));
+    let (o2, rx) = (outputs.clone(), rt.outputs().clone());
+    let stop_reader = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s2 = stop_reader.clone();
+    let bridge = Arc::new(bridge);
+    let b2 = bridge.clone();
+    let reader = std::thread::spawn(move || {
+        let mut calls = std::collections::BTreeMap::new();
+        while !s2.load(std::sync::atomic::Ordering::SeqCst) {
+            if let Ok(o) = rx.recv_timeout(Duration::from_millis(10)) {
+                for c in &o.async_calls {
+                    calls.insert(c.ticket, c.ext);
+                }
+                b2.call(&o.async_calls);
+                b2.notify("cancel", &o.cancelled, &|t| calls.get(&t).copied());
+                o2.lock().unwrap().push(o);
+            }
+        }
+    });
+
+    // The level rises: the robot acts once and starts the slow call.
+    until(10, "the act publication", || {
+        plant.put("t/level", "0.9").wait().unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        !acts.lock().unwrap().is_empty()
+    });
+    assert_eq!(acts.lock().unwrap()[0], "0.9");
+    until(5, "the slow query", || !pending.lock().unwrap().is_empty());
+    let q = pending.lock().unwrap().remove(0);
+    assert_eq!(
+        q.payload().map(|p| p.to_bytes().to_vec()),
+        Some(b"2.5".to_vec())
+    );
+    // Stop quits $Slow: the far side hears of it, and its reply is late.
+    plant.put("t/stop", "null").wait().unwrap();
+    until(5, "the cancel notice", || {
+        !notices.lock().unwrap().is_empty()
+    });
+    let n = notices.lock().unwrap()[0].clone();
+    assert_eq!(
+        (n["action"].as_str(), n["service"].as_str()),
+        (Some("cancel"), Some("t/slow"))
+    );
+    q.reply("t/slow", "true").wait().unwrap();
+    drop(q);
+    until(5, "the late reply", || bridge.stats().late_replies == 1);
+
+    // A flood of events, then shutdown: every one received is applied.
+    const FLOOD: u64 = 3000;
+    let before = bridge.stats().received;
+    for i in 0..FLOOD {
+        plant.put("t/ping", i.to_string()).wait().unwrap();
+    }
+    until(20, "the flood to arrive", || {
+        bridge.stats().received >= before + FLOOD
+    });
+    bridge.stop_receiving();
+    let done = rt.shutdown();
+    stop_reader.store(true, std::sync::atomic::Ordering::SeqCst);
+    reader.join().unwrap();
+    let mut all = std::mem::take(&mut *outputs.lock().unwrap());
+    all.extend(done.unread);
+    let pings = all
+        .iter()
+        .flat_map(|o| &o.records)
+        .filter(|r| matches!(&r.body, rpl::trace::Body::Event { event, .. } if module.events[*event as usize].name == "Ping"))
+        .count() as u64;
+    let dropped: u64 = all.iter().map(|o| o.dropped_records).sum();
+    let stats = bridge.stats();
+    assert_eq!(stats.inputs_dropped, 0, "{stats:?}");
+    assert_eq!(stats.bad_messages, 0, "{stats:?}");
+    assert_eq!(dropped, 0, "the reader kept up");
+    assert_eq!(
+        pings, FLOOD,
+        "every ping the bridge received reached the VM"
+    );
+    assert_eq!(stats.calls, 1);
+    assert_eq!(stats.published, 1);
+}

@@ -180,9 +180,8 @@ fn main() {
     let (mut one, s1) = rpl_run(1000, n);
     let (mut ten, s10) = rpl_run(10_000, n / 2);
     println!(
-        "messages: {n} at {} ms spacing, loopback, zenoh {}",
-        SPACING.as_millis(),
-        "1.x"
+        "messages: {n} at {} ms spacing, loopback",
+        SPACING.as_millis()
     );
     println!("| path | received | p50 µs | p99 µs | max µs |");
     println!("|---|---|---|---|---|");

@@ -35,8 +35,8 @@ fn robot(name: &str, port: u16, dir: &Path) -> Child {
 }
 
 fn stop(child: Child) -> String {
-    let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+    let _ = Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", child.id())])
         .status();
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr).into_owned();

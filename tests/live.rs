@@ -77,8 +77,8 @@ fn until(secs: u64, what: &str, mut f: impl FnMut() -> bool) {
 }
 
 fn sigint(child: &Child) {
-    let ok = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+    let ok = Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", child.id())])
         .status()
         .expect("kill runs")
         .success();

@@ -73,8 +73,8 @@ fn a_python_ros2_peer_talks_to_a_live_run() {
         .spawn()
         .unwrap();
     let report = lines.next().expect("the peer reports").unwrap();
-    let _ = Command::new("kill")
-        .args(["-INT", &rpl.id().to_string()])
+    let _ = Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", rpl.id())])
         .status();
     let t = Instant::now();
     while rpl.try_wait().unwrap().is_none() {

@@ -279,3 +279,21 @@ fn every_mistake_names_the_file_the_key_and_the_line() {
     assert_eq!((e.line, e.key.as_str()), (1, "externs.speed"), "{e}");
     assert!(e.message.contains("publishes and returns nothing"), "{e}");
 }
+
+proptest::proptest! {
+    /// No text makes the binding parser panic: a binding file is user
+    /// input, and its errors are values with a line.
+    #[test]
+    fn no_text_makes_the_parser_panic(cut in 0usize..1200, junk in "\\PC{0,12}", at in 0usize..1200) {
+        let m = module(PROGRAM);
+        let mut text = GOOD.to_owned();
+        let at = at.min(text.len());
+        let at = (0..=at).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
+        text.insert_str(at, &junk);
+        let cut = cut.min(text.len());
+        let cut = (0..=cut).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
+        if let Err(e) = Binding::parse(&text[..cut], "b.toml", &m) {
+            proptest::prop_assert!(e.line >= 1 && e.line <= text.lines().count() + 1, "{e}");
+        }
+    }
+}

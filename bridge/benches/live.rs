@@ -22,7 +22,7 @@ $Act(v: int) { act(v); }
 #@Changed(v) { join $Act(v); }
 ";
 
-/// Messages are sent this far apart.
+/// Messages are sent this far apart (plus a phase, below).
 const SPACING: Duration = Duration::from_millis(2);
 
 fn session(listen: Option<u16>, connect: Option<u16>) -> zenoh::Session {
@@ -82,7 +82,10 @@ fn drive(plant: &zenoh::Session, x_key: &str, act_key: &str, n: usize) -> Vec<u6
     lat.lock().unwrap().clear();
     let start = Instant::now();
     for i in 1..n {
-        let due = start + SPACING * i as u32;
+        // A pseudo-random phase in [0, 1 ms) against the tick, so that
+        // the wait for the next tick is sampled, not locked to one phase.
+        let phase = Duration::from_micros((i as u64).wrapping_mul(7919) % 1000);
+        let due = start + SPACING * i as u32 + phase;
         if let Some(d) = due.checked_duration_since(Instant::now()) {
             std::thread::sleep(d);
         }

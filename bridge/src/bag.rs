@@ -108,12 +108,12 @@ pub fn read(bytes: &[u8], binding: &Binding, module: &Module) -> Result<Bag, Str
         let at = t - bag.start_ns;
         let target = &targets[&topic][i];
         let input = match target {
-            Target::Sensor(s, leaf, c, ty) => codec::decode(*c, &data, &[*ty]).map(|mut v| {
-                let leaf = (*leaf).min(v.len().saturating_sub(1));
-                Input::Sensor(*s, v.swap_remove(leaf))
-            }),
+            Target::Sensor(s, leaf, c, ty) => codec::decode(*c, &data, &[*ty])
+                .and_then(|v| codec::pick(&v, &[*leaf]))
+                .map(|mut v| Input::Sensor(*s, v.remove(0))),
             Target::Event(e, args, c, want) => codec::decode(*c, &data, want)
-                .map(|v| Input::Event(*e, args.iter().map(|&i| v[i].clone()).collect())),
+                .and_then(|v| codec::pick(&v, args))
+                .map(|v| Input::Event(*e, v)),
         };
         match input {
             Ok(i) => bag.inputs.push((at, i)),

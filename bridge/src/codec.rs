@@ -89,6 +89,22 @@ pub fn message_json(m: &Msg, values: &[Value]) -> Json {
     Json::Object(root)
 }
 
+/// The values at leaves `at` of a decoded payload, in order (an event's
+/// values, or a sensor's one).
+///
+/// # Errors
+/// A leaf the payload does not have.
+pub fn pick(values: &[Value], at: &[usize]) -> Result<Vec<Value>, String> {
+    at.iter()
+        .map(|&i| {
+            values
+                .get(i)
+                .cloned()
+                .ok_or_else(|| format!("the payload has no field {i}"))
+        })
+        .collect()
+}
+
 /// A message whose leaves at `at` hold `args`, the others zero.
 pub fn fill(m: &Msg, at: &[usize], args: &[Value]) -> Vec<Value> {
     let mut leaves: Vec<Value> = m.leaves().iter().map(|l| Prim::zero(l.prim)).collect();

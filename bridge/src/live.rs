@@ -389,7 +389,7 @@ impl Bridge {
         let mut subscribe = |topic: &str,
                              codec: Codec,
                              want: Vec<Type>,
-                             make: Box<dyn Fn(Vec<Value>) -> Input + Send + Sync>|
+                             make: Box<dyn Fn(Vec<Value>) -> Option<Input> + Send + Sync>|
          -> Result<(), BridgeError> {
             let m = msg_of(codec);
             let key = keys::topic_key(s, topic, m);
@@ -407,7 +407,17 @@ impl Bridge {
                 .callback(move |sample| {
                     sh.counters.received.fetch_add(1, Relaxed);
                     match codec::decode(codec, &sample.payload().to_bytes(), &want) {
-                        Ok(values) => sh.send(make(values), &label),
+                        Ok(values) => match make(values) {
+                            Some(input) => sh.send(input, &label),
+                            None => {
+                                sh.counters.bad_messages.fetch_add(1, Relaxed);
+                                sh.problem(
+                                    "message",
+                                    &label,
+                                    "fewer fields than the binding names".into(),
+                                );
+                            }
+                        },
                         Err(e) => {
                             sh.counters.bad_messages.fetch_add(1, Relaxed);
                             sh.problem("message", &label, e);
@@ -426,7 +436,11 @@ impl Bridge {
                 &sb.topic,
                 sb.codec,
                 vec![ty],
-                Box::new(move |mut v| Input::Sensor(sensor, v.swap_remove(leaf.min(v.len() - 1)))),
+                Box::new(move |v| {
+                    codec::pick(&v, &[leaf])
+                        .ok()
+                        .map(|mut x| Input::Sensor(sensor, x.remove(0)))
+                }),
             )?;
         }
         for eb in &binding.events {
@@ -440,9 +454,7 @@ impl Bridge {
                 &eb.topic,
                 eb.codec,
                 want,
-                Box::new(move |v| {
-                    Input::Event(event, args.iter().map(|&i| v[i].clone()).collect())
-                }),
+                Box::new(move |v| codec::pick(&v, &args).ok().map(|v| Input::Event(event, v))),
             )?;
         }
         self.subscribers

@@ -145,6 +145,18 @@ pub fn tan(a: &[Value], _: &NativeCx) -> R {
 pub fn atan2(a: &[Value], _: &NativeCx) -> R {
     f2(a, libm::atan2)
 }
+pub fn asin(a: &[Value], _: &NativeCx) -> R {
+    f1(a, libm::asin)
+}
+pub fn acos(a: &[Value], _: &NativeCx) -> R {
+    f1(a, libm::acos)
+}
+pub fn atan(a: &[Value], _: &NativeCx) -> R {
+    f1(a, libm::atan)
+}
+pub fn log10(a: &[Value], _: &NativeCx) -> R {
+    f1(a, libm::log10)
+}
 pub fn floor(a: &[Value], _: &NativeCx) -> R {
     f1(a, libm::floor)
 }
@@ -390,6 +402,11 @@ mod tests {
         assert_eq!(bits("cos", 1.0), 0x3FE1_4A28_0FB5_068C);
         assert_eq!(bits("exp", 1.0), 0x4005_BF0A_8B14_576A);
         assert_eq!(bits("ln", 10.0), 0x4002_6BB1_BBB5_5516);
+        assert_eq!(bits("asin", 0.5), 0x3FE0_C152_382D_7366);
+        assert_eq!(bits("acos", 0.5), 0x3FF0_C152_382D_7366);
+        assert_eq!(bits("atan", 1.0), 0x3FE9_21FB_5444_2D18);
+        assert_eq!(bits("log10", 2.0), 0x3FD3_4413_509F_79FF);
+        assert!(matches!(call("asin", &[F], &[fl(2.0)]), Ok(Value::Float(x)) if x.is_nan()));
     }
 
     #[test]

@@ -68,11 +68,15 @@ natives! {
     "cos"(Float) -> Float, n::cos, "Cosine of radians (libm).";
     "tan"(Float) -> Float, n::tan, "Tangent of radians (libm).";
     "atan2"(Float, Float) -> Float, n::atan2, "atan2(y, x) in radians (libm).";
+    "asin"(Float) -> Float, n::asin, "Arc sine in radians, in [-pi/2, pi/2]; NaN outside [-1, 1] (libm).";
+    "acos"(Float) -> Float, n::acos, "Arc cosine in radians, in [0, pi]; NaN outside [-1, 1] (libm).";
+    "atan"(Float) -> Float, n::atan, "Arc tangent in radians, in [-pi/2, pi/2] (libm).";
     "floor"(Float) -> Float, n::floor, "Largest integer value not above x.";
     "ceil"(Float) -> Float, n::ceil, "Smallest integer value not below x.";
     "round"(Float) -> Float, n::round, "Nearest integer value, halves away from zero.";
     "exp"(Float) -> Float, n::exp, "e to the power x (libm).";
     "ln"(Float) -> Float, n::ln, "Natural logarithm (libm).";
+    "log10"(Float) -> Float, n::log10, "Base-10 logarithm (libm).";
     "pow"(Float, Float) -> Float, n::pow, "x to the power y (libm).";
     "hypot"(Float, Float) -> Float, n::hypot, "sqrt(x*x + y*y) without undue overflow (libm).";
     "int"(Float) -> Int, n::int_of_float, "Truncates toward zero; faults on NaN or out of range.";

@@ -230,45 +230,7 @@ impl Scenario {
 
 /// Parses `500ms`, `90s`, `1h10s`, `1h2min`, `1.5s` into microseconds.
 pub fn parse_duration(s: &str) -> Option<i64> {
-    let s = s.trim();
-    if s.is_empty() {
-        return None;
-    }
-    let mut total: i64 = 0;
-    let mut rest = s;
-    while !rest.is_empty() {
-        let num_len = rest
-            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
-            .unwrap_or(rest.len());
-        let (num, after) = rest.split_at(num_len);
-        let unit_len = after
-            .find(|c: char| !c.is_ascii_alphabetic())
-            .unwrap_or(after.len());
-        let (unit, next) = after.split_at(unit_len);
-        let scale: i64 = match unit {
-            "ms" => 1_000,
-            "s" => 1_000_000,
-            "min" => 60_000_000,
-            "h" => 3_600_000_000,
-            _ => return None,
-        };
-        if num.is_empty() || num.matches('.').count() > 1 {
-            return None;
-        }
-        let (whole, frac) = num.split_once('.').unwrap_or((num, ""));
-        let mut v = whole.parse::<i64>().ok()?.checked_mul(scale)?;
-        let mut unit_us = scale;
-        for d in frac.bytes() {
-            unit_us /= 10;
-            if unit_us == 0 && d != b'0' {
-                return None;
-            }
-            v = v.checked_add(i64::from(d - b'0') * unit_us)?;
-        }
-        total = total.checked_add(v)?;
-        rest = next;
-    }
-    Some(total)
+    rpl_bytecode::duration::parse(s.trim())
 }
 
 /// Parses `HH:MM` or `HH:MM:SS` into microseconds since midnight.
@@ -409,7 +371,7 @@ impl Parser<'_> {
 
     fn duration(&self, v: &toml::Value, at: usize, key: &str) -> Result<i64, ScenarioError> {
         let s = self.string(v, at, key)?;
-        parse_duration(s).ok_or_else(|| self.err(at, key, format!("`{s}` is not a duration (write number-unit pairs, units ms s min h: \"500ms\", \"1h10s\")")))
+        parse_duration(s).ok_or_else(|| self.err(at, key, format!("`{s}` is not a duration (write number-unit pairs, largest unit first, units h min s ms us: \"500ms\", \"1h10s\")")))
     }
 
     fn run(&self, run: &Table, sc: &mut Scenario) -> Result<(), ScenarioError> {

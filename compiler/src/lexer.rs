@@ -9,7 +9,6 @@ use logos::{FilterResult, Logos};
 use std::fmt;
 
 /// Microseconds per unit of a duration literal.
-const US_PER_MS: i64 = 1_000;
 const US_PER_S: i64 = 1_000_000;
 const US_PER_MIN: i64 = 60 * US_PER_S;
 const US_PER_H: i64 = 60 * US_PER_MIN;
@@ -202,7 +201,7 @@ pub enum Token {
     #[regex(r"[0-9][0-9_]*[eE][+-]?[0-9]+", float_literal)]
     Float(f64),
     /// A duration literal, in microseconds.
-    #[regex(r"[0-9][0-9_]*(\.[0-9][0-9_]*)?(ms|s|min|h)", duration_literal)]
+    #[regex(r"[0-9][0-9_]*(\.[0-9][0-9_]*)?(us|ms|s|min|h)([0-9][0-9_]*(\.[0-9][0-9_]*)?(us|ms|s|min|h))*", duration_literal)]
     Duration(i64),
     /// A time of day (`09:00`, `17:30:15`), in microseconds since midnight.
     #[regex(r"[0-9][0-9]:[0-9][0-9](:[0-9][0-9])?", time_literal)]
@@ -241,42 +240,10 @@ fn float_literal(lex: &mut logos::Lexer<Token>) -> f64 {
     digits(lex.slice()).parse().unwrap_or(f64::NAN)
 }
 
-/// Parses `1.5s` exactly: integer and fractional parts are scaled in integer
-/// arithmetic, so `0.1s` is exactly 100 000 µs.
+/// Parses `1.5s` and `1h30min` exactly, with the one duration parser
+/// (`rpl_bytecode::duration`): `0.1s` is exactly 100 000 µs.
 fn duration_literal(lex: &mut logos::Lexer<Token>) -> Result<i64, LexErrorKind> {
-    let text = digits(lex.slice());
-    let unit_at = text
-        .find(|c: char| c.is_ascii_alphabetic())
-        .ok_or(LexErrorKind::BadDuration)?;
-    let (number, unit) = text.split_at(unit_at);
-    let scale = match unit {
-        "ms" => US_PER_MS,
-        "s" => US_PER_S,
-        "min" => US_PER_MIN,
-        "h" => US_PER_H,
-        _ => return Err(LexErrorKind::BadDuration),
-    };
-    parse_scaled(number, scale).ok_or(LexErrorKind::BadDuration)
-}
-
-/// `number × scale` for a decimal `number`, if it is a whole number of the
-/// base unit and fits in i64.
-pub(crate) fn parse_scaled(number: &str, scale: i64) -> Option<i64> {
-    let (whole, frac) = match number.split_once('.') {
-        Some((w, f)) => (w, f),
-        None => (number, ""),
-    };
-    let mut total = whole.parse::<i64>().ok()?.checked_mul(scale)?;
-    let mut unit = scale;
-    for d in frac.bytes() {
-        let digit = i64::from(d.checked_sub(b'0').filter(|d| *d < 10)?);
-        if digit != 0 && unit % 10 != 0 {
-            return None;
-        }
-        unit /= 10;
-        total = total.checked_add(digit.checked_mul(unit)?)?;
-    }
-    Some(total)
+    rpl_bytecode::duration::parse(lex.slice()).ok_or(LexErrorKind::BadDuration)
 }
 
 fn time_literal(lex: &mut logos::Lexer<Token>) -> Result<i64, LexErrorKind> {
@@ -563,6 +530,22 @@ mod tests {
         );
         assert_eq!(errs("0.0001ms"), vec![LexErrorKind::BadDuration]);
         assert_eq!(errs("9999999999999999h"), vec![LexErrorKind::BadDuration]);
+    }
+
+    #[test]
+    fn compound_durations_are_one_literal() {
+        assert_eq!(
+            toks("1h30min 1s500ms 250us 1h0.5min"),
+            vec![
+                Token::Duration(5_400_000_000),
+                Token::Duration(1_500_000),
+                Token::Duration(250),
+                Token::Duration(3_630_000_000),
+            ]
+        );
+        // Units largest first, each once: what `string(d)` prints.
+        assert_eq!(errs("30min1h"), vec![LexErrorKind::BadDuration]);
+        assert_eq!(errs("1s1s"), vec![LexErrorKind::BadDuration]);
     }
 
     #[test]

@@ -224,6 +224,22 @@ pub fn string_of_duration(a: &[Value], cx: &NativeCx) -> R {
         Value::Int(int(a, 0)?).display(Type::Duration).to_string(),
     )
 }
+pub fn time_of_day(a: &[Value], cx: &NativeCx) -> R {
+    const DAY: i64 = 86_400_000_000;
+    let us = int(a, 0)?.rem_euclid(DAY);
+    let (h, m, s, ms) = (
+        us / 3_600_000_000,
+        us / 60_000_000 % 60,
+        us / 1_000_000 % 60,
+        us / 1_000 % 1_000,
+    );
+    let text = if us % 1_000_000 == 0 {
+        format!("{h:02}:{m:02}:{s:02}")
+    } else {
+        format!("{h:02}:{m:02}:{s:02}.{ms:03}")
+    };
+    string(cx, text)
+}
 pub fn secs(a: &[Value], _: &NativeCx) -> R {
     Ok(Value::Float(int(a, 0)? as f64 / 1e6))
 }
@@ -402,6 +418,18 @@ mod tests {
         assert_eq!(bits("cos", 1.0), 0x3FE1_4A28_0FB5_068C);
         assert_eq!(bits("exp", 1.0), 0x4005_BF0A_8B14_576A);
         assert_eq!(bits("ln", 10.0), 0x4002_6BB1_BBB5_5516);
+        let tod = |us: i64| match call(
+            "time_of_day",
+            &[rpl_bytecode::Type::Duration],
+            &[Value::Int(us)],
+        ) {
+            Ok(Value::Str(s)) => s.as_str().to_owned(),
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(tod(81_600_000_000), "22:40:00");
+        assert_eq!(tod(81_600_250_000), "22:40:00.250");
+        assert_eq!(tod(86_400_000_000 + 60_000_000), "00:01:00");
+        assert_eq!(tod(-60_000_000), "23:59:00");
         assert_eq!(bits("asin", 0.5), 0x3FE0_C152_382D_7366);
         assert_eq!(bits("acos", 0.5), 0x3FF0_C152_382D_7366);
         assert_eq!(bits("atan", 1.0), 0x3FE9_21FB_5444_2D18);
@@ -439,7 +467,7 @@ mod tests {
         );
         assert_eq!(
             call("string", &[D], &[Value::Int(1_500_000)]),
-            Ok(text_value("1.5s"))
+            Ok(text_value("1s500ms"))
         );
         assert_eq!(call("secs", &[D], &[Value::Int(1_500_000)]), Ok(fl(1.5)));
         assert_eq!(

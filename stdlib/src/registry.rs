@@ -87,7 +87,8 @@ natives! {
     "string"(Int) -> Str, n::string_of_int, "Decimal text.";
     "string"(Float) -> Str, n::string_of_float, "Shortest text that reads back as the same float.";
     "string"(Bool) -> Str, n::string_of_bool, "`true` or `false`.";
-    "string"(Duration) -> Str, n::string_of_duration, "Text such as `1.5s` or `2min`.";
+    "string"(Duration) -> Str, n::string_of_duration, "The canonical form, as source writes it: `1h10min`, `1s500ms`, `250ms`.";
+    "time_of_day"(Duration) -> Str, n::time_of_day, "A clock reading as `HH:MM:SS` (`.mmm` when not whole seconds), e.g. `time_of_day(clock())`; whole days wrap.";
     "secs"(Duration) -> Float, n::secs, "The duration in seconds.";
     "millis"(Duration) -> Int, n::millis, "The duration in whole milliseconds, truncated.";
     "seconds"(Float) -> Duration, n::seconds, "A duration of x seconds, rounded to the microsecond; faults on NaN or out of range.";

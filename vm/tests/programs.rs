@@ -64,7 +64,7 @@ fn floats_durations_strings() {
         fn f(x: float) -> float { return x * 2 + 0.5; }
         fn d(a: duration) -> duration { return a * 1.5 + 10ms - a / 2; }
         fn r(a: duration, b: duration) -> float { return a / b; }
-        fn s(n: int) -> string { return "n=" + string(n) + " " + string(1.5s); }
+        fn s(n: int) -> string { return "n=" + string(n) + " " + string(1.5s) + " " + string(1h30min); }
         fn cmp(a: string, b: string) -> bool { return a < b && a != b && !(a == b); }
         fn t() -> bool { return 2 > 1 && 1 >= 1 && 1.5 >= 1.5 && !(1 > 2); }
     "#;
@@ -77,7 +77,10 @@ fn floats_durations_strings() {
         call(src, "r", &[int(3_000_000), int(2_000_000)]),
         Ok(Some(Value::Float(1.5)))
     );
-    assert_eq!(call(src, "s", &[int(7)]), Ok(Some(Value::from("n=7 1.5s"))));
+    assert_eq!(
+        call(src, "s", &[int(7)]),
+        Ok(Some(Value::from("n=7 1s500ms 1h30min")))
+    );
     assert_eq!(
         call(src, "cmp", &[Value::from("a"), Value::from("b")]),
         Ok(Some(int(1)))

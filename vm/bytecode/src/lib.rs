@@ -20,6 +20,7 @@ pub mod bound;
 mod crc;
 pub mod decode;
 pub mod disasm;
+pub mod duration;
 pub mod encode;
 pub mod instr;
 pub mod limits;

@@ -315,28 +315,10 @@ pub fn fmt_float(x: f64, f: &mut fmt::Formatter<'_>) -> fmt::Result {
     }
 }
 
-/// `1.5s`, `2min`, `250ms`, `7us`: whole hours or minutes when exact,
-/// else seconds with a fraction from one second up, else milliseconds or
-/// microseconds.
+/// A duration in its canonical form (`1h10min`, `1s500ms`, `7us`; see
+/// [`crate::duration`]).
 pub fn fmt_duration(us: i64, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-    let sign = if us < 0 { "-" } else { "" };
-    let a = us.unsigned_abs();
-    match a {
-        0 => f.write_str("0s"),
-        a if a % 3_600_000_000 == 0 => write!(f, "{sign}{}h", a / 3_600_000_000),
-        a if a % 60_000_000 == 0 => write!(f, "{sign}{}min", a / 60_000_000),
-        a if a >= 1_000_000 => {
-            let frac = format!("{:06}", a % 1_000_000);
-            let frac = frac.trim_end_matches('0');
-            if frac.is_empty() {
-                write!(f, "{sign}{}s", a / 1_000_000)
-            } else {
-                write!(f, "{sign}{}.{frac}s", a / 1_000_000)
-            }
-        }
-        a if a % 1_000 == 0 => write!(f, "{sign}{}ms", a / 1_000),
-        a => write!(f, "{sign}{a}us"),
-    }
+    crate::duration::write(us, f)
 }
 
 #[cfg(test)]
@@ -404,7 +386,7 @@ mod tests {
         assert_eq!(Value::Int(1).display(Type::Bool).to_string(), "true");
         assert_eq!(
             Value::Int(1_500_000).display(Type::Duration).to_string(),
-            "1.5s"
+            "1s500ms"
         );
         assert_eq!(
             Value::Int(120_000_000).display(Type::Duration).to_string(),
@@ -417,11 +399,11 @@ mod tests {
         assert_eq!(Value::Int(7).display(Type::Duration).to_string(), "7us");
         assert_eq!(
             Value::Int(-1_000_001).display(Type::Duration).to_string(),
-            "-1.000001s"
+            "-1s1us"
         );
         assert_eq!(
             Value::Int(90_000_000).display(Type::Duration).to_string(),
-            "90s"
+            "1min30s"
         );
         assert_eq!(
             Value::Int(7_200_000_000)

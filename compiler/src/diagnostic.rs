@@ -88,6 +88,7 @@ codes! {
     CallArity = "E0300", Error, "wrong number of arguments to a function";
     EventArity = "E0301", Error, "wrong number of event values";
     BehaviourArity = "E0302", Error, "wrong number of behaviour arguments";
+    FormatString = "E0303", Error, "a format string that does not match its values";
     // Where a construct may appear, and real-time bounds.
     LoopInBounded = "E0400", Error, "loop in a detector, hook or rule";
     RecursionInBounded = "E0401", Error, "recursion reachable from a detector, hook or rule";

@@ -8,6 +8,7 @@
 pub mod ast;
 pub mod codegen;
 pub mod diagnostic;
+mod format;
 pub mod lexer;
 pub mod parser;
 pub mod sema;

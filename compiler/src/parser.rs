@@ -69,6 +69,9 @@ impl ParseState {
     }
 
     pub fn call(&mut self, callee: Ident, args: Vec<Expr>, l: usize, r: usize) -> Expr {
+        if callee.name == crate::format::NAME {
+            return crate::format::lower(self, callee, args, l, r);
+        }
         let d = args.iter().map(|a| a.depth).max().unwrap_or(0);
         self.node(ExprKind::Call(callee, args, Default::default()), d, l, r)
     }

@@ -224,6 +224,18 @@ pub fn string_of_duration(a: &[Value], cx: &NativeCx) -> R {
         Value::Int(int(a, 0)?).display(Type::Duration).to_string(),
     )
 }
+pub fn identity_str(a: &[Value], _: &NativeCx) -> R {
+    a.first().cloned().ok_or(NativeFault::BadArgument)
+}
+pub fn fixed(a: &[Value], cx: &NativeCx) -> R {
+    let x = float(a, 0)?;
+    let n = int(a, 1)?;
+    if !(0..=17).contains(&n) {
+        return Err(NativeFault::Domain("fixed(x, n): n must be 0 to 17"));
+    }
+    // Rust's own float formatting: exact, the same on every platform.
+    string(cx, format!("{x:.0$}", n as usize))
+}
 pub fn time_of_day(a: &[Value], cx: &NativeCx) -> R {
     const DAY: i64 = 86_400_000_000;
     let us = int(a, 0)?.rem_euclid(DAY);

@@ -87,6 +87,8 @@ natives! {
     "string"(Int) -> Str, n::string_of_int, "Decimal text.";
     "string"(Float) -> Str, n::string_of_float, "Shortest text that reads back as the same float.";
     "string"(Bool) -> Str, n::string_of_bool, "`true` or `false`.";
+    "string"(Str) -> Str, n::identity_str, "The text itself (what `format`'s `{}` writes for a string).";
+    "fixed"(Float, Int) -> Str, n::fixed, "fixed(x, n): x with n decimals (0 to 17), rounded to nearest on x's exact binary value, ties to even. What `format`'s `{:.N}` writes.";
     "string"(Duration) -> Str, n::string_of_duration, "The canonical form, as source writes it: `1h10min`, `1s500ms`, `250ms`.";
     "time_of_day"(Duration) -> Str, n::time_of_day, "A clock reading as `HH:MM:SS` (`.mmm` when not whole seconds), e.g. `time_of_day(clock())`; whole days wrap.";
     "secs"(Duration) -> Float, n::secs, "The duration in seconds.";

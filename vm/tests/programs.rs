@@ -944,3 +944,29 @@ fn a_panicking_host_function_faults_its_caller_only() {
     );
     vm.check_invariants().expect("consistent after the panic");
 }
+
+#[test]
+fn format_lowers_to_text_exactly() {
+    let src = r#"
+        fn f(n: int, t: duration, x: float, ok: bool, s: string) -> string {
+            return format("lap {} at {} x={:.2} {:.0} {} {} {{}}", n, t, x, x, ok, s);
+        }
+        fn empty() -> string { return format(""); }
+    "#;
+    assert_eq!(
+        call(
+            src,
+            "f",
+            &[
+                int(3),
+                int(5_400_000_000),
+                Value::Float(2.675),
+                Value::Int(1),
+                Value::from("go")
+            ]
+        ),
+        // 2.675 is below the halfway point in binary: 2.67.
+        Ok(Some(Value::from("lap 3 at 1h30min x=2.67 3 true go {}")))
+    );
+    assert_eq!(call(src, "empty", &[]), Ok(Some(Value::from(""))));
+}

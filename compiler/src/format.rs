@@ -1,0 +1,161 @@
+//! `format("lap {} at {:.2}", n, t)`: lowered by the parser into string
+//! concatenation, `"lap " + string(n) + " at " + fixed(t, 2)`, so that it
+//! is checked like any expression, has a static bound in bounded code and
+//! needs no variadic call at run time. The format string must be a literal;
+//! its placeholders are checked against the values here (E0303).
+//!
+//! Placeholders: `{}` (any value, as `string(x)` writes it) and `{:.N}`
+//! (a float with N decimals, 0 to 17). `{{` and `}}` are braces.
+
+use crate::ast::{BinaryOp, Expr, ExprKind, Ident};
+use crate::diagnostic::{Code, Diagnostic};
+use crate::parser::ParseState;
+use crate::span::Span;
+
+/// The name the parser lowers.
+pub const NAME: &str = "format";
+/// The most decimals `{:.N}` takes (what distinguishes every f64).
+pub const MAX_DECIMALS: u32 = 17;
+
+enum Piece {
+    Text(String),
+    Value(Option<u32>),
+}
+
+fn pieces(text: &str) -> Result<Vec<Piece>, String> {
+    let mut out = Vec::new();
+    let mut run = String::new();
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '{' if chars.peek() == Some(&'{') => {
+                chars.next();
+                run.push('{');
+            }
+            '}' if chars.peek() == Some(&'}') => {
+                chars.next();
+                run.push('}');
+            }
+            '{' => {
+                let mut spec = String::new();
+                loop {
+                    match chars.next() {
+                        Some('}') => break,
+                        Some(c) => spec.push(c),
+                        None => return Err("a `{` without its `}` (write `{{` for a brace)".into()),
+                    }
+                }
+                let decimals = match spec.as_str() {
+                    "" => None,
+                    s => match s.strip_prefix(":.").and_then(|n| n.parse::<u32>().ok()) {
+                        Some(n) if n <= MAX_DECIMALS => Some(n),
+                        _ => {
+                            return Err(format!(
+                                "`{{{s}}}` is not a placeholder: write `{{}}` or `{{:.N}}` with N from 0 to {MAX_DECIMALS}"
+                            ))
+                        }
+                    },
+                };
+                if !run.is_empty() {
+                    out.push(Piece::Text(std::mem::take(&mut run)));
+                }
+                out.push(Piece::Value(decimals));
+            }
+            '}' => return Err("a `}` without its `{` (write `}}` for a brace)".into()),
+            c => run.push(c),
+        }
+    }
+    if !run.is_empty() {
+        out.push(Piece::Text(run));
+    }
+    Ok(out)
+}
+
+/// The expression `format(args)` stands for, or an error expression with
+/// its diagnostic in `st`.
+pub(crate) fn lower(
+    st: &mut ParseState,
+    callee: Ident,
+    args: Vec<Expr>,
+    l: usize,
+    r: usize,
+) -> Expr {
+    let span = Span::new(l, r);
+    let fail = |st: &mut ParseState, at: Span, msg: String, help: &str| {
+        st.diags
+            .push(Diagnostic::error(Code::FormatString, at, msg).with_help(help));
+        Expr::new(ExprKind::Error, span)
+    };
+    let mut args = args.into_iter();
+    let Some(first) = args.next() else {
+        return fail(
+            st,
+            span,
+            "`format` needs a format string".into(),
+            "format(\"x = {}\", x)",
+        );
+    };
+    let ExprKind::Str(text) = &first.kind else {
+        return fail(
+            st,
+            first.span,
+            "the format string must be a string literal".into(),
+            "write the text in the call: format(\"x = {}\", x)",
+        );
+    };
+    let pieces = match pieces(text) {
+        Ok(p) => p,
+        Err(m) => return fail(st, first.span, m, "placeholders are `{}` and `{:.2}`"),
+    };
+    let values: Vec<Expr> = args.collect();
+    let wanted = pieces
+        .iter()
+        .filter(|p| matches!(p, Piece::Value(_)))
+        .count();
+    if wanted != values.len() {
+        return fail(
+            st,
+            span,
+            format!(
+                "the format string has {wanted} placeholders, the call gives {} values",
+                values.len()
+            ),
+            "one `{}` or `{:.N}` per value",
+        );
+    }
+    let name = |n: &str| Ident {
+        name: n.to_owned(),
+        span: callee.span,
+    };
+    let mut values = values.into_iter();
+    let mut acc: Option<Expr> = None;
+    for p in pieces {
+        let part = match p {
+            Piece::Text(t) => Expr::new(ExprKind::Str(t), first.span),
+            Piece::Value(None) => {
+                let v = values
+                    .next()
+                    .unwrap_or_else(|| Expr::new(ExprKind::Error, span));
+                let (vl, vr) = (v.span.start as usize, v.span.end as usize);
+                st.call(name("string"), vec![v], vl, vr)
+            }
+            Piece::Value(Some(n)) => {
+                let v = values
+                    .next()
+                    .unwrap_or_else(|| Expr::new(ExprKind::Error, span));
+                let (vl, vr) = (v.span.start as usize, v.span.end as usize);
+                st.call(
+                    name("fixed"),
+                    vec![v, Expr::new(ExprKind::Int(i64::from(n)), first.span)],
+                    vl,
+                    vr,
+                )
+            }
+        };
+        acc = Some(match acc {
+            None => part,
+            Some(a) => st.binary(BinaryOp::Add, a, part, l, r),
+        });
+    }
+    acc.unwrap_or_else(|| Expr::new(ExprKind::Str(String::new()), span))
+}

@@ -68,13 +68,16 @@ pub struct ResourceDecl {
     pub span: Span,
 }
 
-/// `var name [: type] = constant;`
+/// `var name [: type] = constant;`, or `const NAME [: type] = constant;`
+/// (a global that cannot be assigned and that later constants and
+/// globals may use in their initial values).
 #[derive(Clone, Debug, PartialEq)]
 pub struct GlobalDecl {
     pub name: Ident,
     pub ty: Option<Ident>,
     pub init: Expr,
     pub span: Span,
+    pub is_const: bool,
 }
 
 /// `fn name(params) [-> type] { body }`

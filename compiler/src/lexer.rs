@@ -137,6 +137,8 @@ pub enum Token {
     Resource,
     #[token("var")]
     Var,
+    #[token("const")]
+    Const,
     #[token("let")]
     Let,
     #[token("if")]
@@ -447,6 +449,7 @@ pub fn token_text(tok: &Token) -> &'static str {
         Fn => "fn",
         Resource => "resource",
         Var => "var",
+        Const => "const",
         Let => "let",
         If => "if",
         Else => "else",

@@ -8,6 +8,14 @@ use rpl_bytecode::Type;
 
 /// The constant value of `e`, if it has one. `e` must be type-checked.
 pub fn fold(e: &Expr) -> Option<Const> {
+    fold_in(e, &|_| None)
+}
+
+/// [`fold`], where `global(g)` is the value of global `g` when it is a
+/// constant known here (in a global's initial value, the constants before
+/// it).
+pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const> {
+    let fold = |e: &Expr| fold_in(e, global);
     let ty = e.ty.get();
     Some(match &e.kind {
         ExprKind::Int(i) if ty == Type::Float => Const::Float(*i as f64),
@@ -26,7 +34,14 @@ pub fn fold(e: &Expr) -> Option<Const> {
             _ => return None,
         },
         ExprKind::Binary(op, a, b) => binary(*op, a.ty.get(), b.ty.get(), fold(a)?, fold(b)?)?,
-        ExprKind::Name(..) | ExprKind::Call(..) | ExprKind::Error => return None,
+        ExprKind::Name(_, r) => match r.get() {
+            NameRef::Global(g) => match (global(g)?, ty) {
+                (Const::Int(i), Type::Float) => Const::Float(i as f64),
+                (c, _) => c,
+            },
+            _ => return None,
+        },
+        ExprKind::Call(..) | ExprKind::Error => return None,
     })
 }
 

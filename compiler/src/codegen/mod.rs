@@ -201,7 +201,18 @@ pub fn generate(
         if syms.globals[i as usize].span != d.name.span {
             continue;
         }
-        match fold(&d.init) {
+        // Constants declared earlier, by global index.
+        let known = |g: u32| {
+            let info = syms.globals.get(g as usize)?;
+            if !info.is_const {
+                return None;
+            }
+            globals
+                .iter()
+                .find(|x: &&GlobalDef| x.name == info.name)
+                .map(|x| x.init.clone())
+        };
+        match crate::codegen::fold::fold_in(&d.init, &known) {
             Some(init) => globals.push(GlobalDef {
                 name: d.name.name.clone(),
                 ty: analysis.global_types[i as usize],

@@ -57,6 +57,9 @@ pub struct BodyChecker<'a> {
     globals: &'a [Type],
     diags: &'a mut Vec<Diagnostic>,
     kind: BodyKind,
+    /// In a global's initial value: that global, so that only constants
+    /// declared before it are read.
+    pub init_of: Option<u32>,
     scopes: Vec<Vec<Local>>,
     next_local: u32,
     loop_depth: u32,
@@ -74,6 +77,7 @@ impl<'a> BodyChecker<'a> {
             globals,
             diags,
             kind,
+            init_of: None,
             scopes: vec![Vec::new()],
             next_local: 0,
             loop_depth: 0,
@@ -399,6 +403,16 @@ impl<'a> BodyChecker<'a> {
                 (NameRef::Local(l.id), Some(l.ty))
             }
         } else if let Some(g) = self.syms.global(&target.name) {
+            if self.syms.globals[g as usize].is_const {
+                self.err(
+                    Diagnostic::error(
+                        Code::NotAssignable,
+                        target.span,
+                        format!("cannot assign to constant `{}`", target.name),
+                    )
+                    .with_help("declare it with `var` to change it"),
+                );
+            }
             (NameRef::Global(g), Some(self.globals[g as usize]))
         } else if let Some(sn) = self.syms.sensor(&target.name) {
             self.err(
@@ -558,7 +572,21 @@ impl<'a> BodyChecker<'a> {
             return Some((NameRef::Local(l.id), l.ty));
         }
         if let Some(g) = self.syms.global(&id.name) {
-            if self.kind == BodyKind::GlobalInit {
+            // A constant declared earlier is a constant.
+            let earlier_const = self.syms.globals[g as usize].is_const
+                && self.init_of.is_some_and(|current| g < current);
+            if self.kind == BodyKind::GlobalInit && !earlier_const {
+                if self.syms.globals[g as usize].is_const {
+                    self.err(
+                        Diagnostic::error(
+                            Code::NotConstant,
+                            id.span,
+                            format!("constant `{}` is declared later", id.name),
+                        )
+                        .with_help("declare a constant before the values that use it"),
+                    );
+                    return None;
+                }
                 self.err(
                     Diagnostic::error(
                         Code::NotConstant,

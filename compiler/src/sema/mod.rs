@@ -89,6 +89,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
         }
         let declared = global_types[i as usize];
         let mut c = BodyChecker::new(&syms, &global_types, &mut diags, BodyKind::GlobalInit);
+        c.init_of = Some(i);
         let got = if declared == Type::Unit {
             c.value(&g.init, None)
         } else {

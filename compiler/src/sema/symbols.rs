@@ -34,6 +34,8 @@ pub struct GlobalInfo {
     pub name: String,
     pub ty: Type,
     pub span: Span,
+    /// Declared with `const`: read-only, usable in later initial values.
+    pub is_const: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -377,6 +379,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                         name: d.name.name.clone(),
                         ty,
                         span: d.name.span,
+                        is_const: d.is_const,
                     });
                 }
             }

@@ -85,6 +85,7 @@ pub fn header(
         "slice": config.slice,
         "budget": config.budget,
         "tick_stats": config.tick_stats,
+        "seed": config.seed,
         "limits": {
             "threads": config.limits.threads,
             "string_bytes": config.limits.string_bytes,
@@ -355,6 +356,15 @@ impl Record {
             }
             if l.get("memory_bytes").is_some() {
                 config.limits.memory_bytes = lim("memory_bytes")? as usize;
+            }
+        }
+        // Records made before `random()` ran with seed 0.
+        match h.get("seed") {
+            None => {}
+            Some(v) => {
+                config.seed = v
+                    .as_u64()
+                    .ok_or_else(|| bad(0, "`seed` must be a whole number"))?;
             }
         }
         match h.get("bounded_budget") {

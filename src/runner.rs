@@ -81,6 +81,7 @@ impl Runner {
         }
         config.period_us = scenario.period_us;
         config.start_us = scenario.start_us;
+        config.seed = scenario.seed;
         scenario.limits.apply(&mut config);
         let vm = Vm::new(program, linker, config)?;
         let mut inputs = TickInputs::default();

@@ -192,6 +192,8 @@ pub struct Scenario {
     pub externs: BTreeMap<u32, ExternScript>,
     /// The `[limits]` section.
     pub limits: RunLimits,
+    /// `[run] seed`: the seed of `random()` (default 0).
+    pub seed: u64,
 }
 
 impl Scenario {
@@ -207,6 +209,7 @@ impl Scenario {
             ramps: Vec::new(),
             externs: BTreeMap::new(),
             limits: RunLimits::default(),
+            seed: 0,
         }
     }
 
@@ -404,11 +407,18 @@ impl Parser<'_> {
                         .ok_or_else(|| self.err(at, &full, "must be a non-negative integer"))?;
                     sc.length = Length::Ticks(n as u64);
                 }
+                "seed" => {
+                    let n = v
+                        .as_integer()
+                        .filter(|n| *n >= 0)
+                        .ok_or_else(|| self.err(at, &full, "must be a non-negative integer"))?;
+                    sc.seed = n as u64;
+                }
                 _ => {
                     return Err(self.err(
                         at,
                         &full,
-                        "unknown key (run takes period, start, and for or ticks)",
+                        "unknown key (run takes period, start, seed, and for or ticks)",
                     ))
                 }
             }

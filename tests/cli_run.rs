@@ -704,3 +704,60 @@ fn a_long_inline_at_array_parses() {
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(err.contains("20000 events"), "{err}");
 }
+
+#[test]
+fn random_is_seeded_recorded_and_replayed() {
+    let src = tmp("dice.rpl");
+    std::fs::write(
+        &src,
+        "@Roll every 1s;\n$Dice { log(format(\"{:.6}\", random())); }\n#@Roll { join $Dice; }\n",
+    )
+    .expect("write");
+    let run = |seed: &str, extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            src.to_str().expect("utf-8"),
+            "--for",
+            "5s",
+            "--color",
+            "never",
+            "--seed",
+            seed,
+        ];
+        args.extend_from_slice(extra);
+        let o = rpl(&args);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .filter(|l| l.contains("log:"))
+            .map(str::to_owned)
+            .collect::<Vec<_>>()
+    };
+    let a = run("7", &[]);
+    assert_eq!(a.len(), 4, "{a:?}"); // at 1 s, 2 s, 3 s and 4 s of a 5 s run
+    assert_eq!(a, run("7", &[]), "the same seed draws the same numbers");
+    assert_ne!(a, run("8", &[]), "another seed draws others");
+    let values: Vec<f64> = a
+        .iter()
+        .map(|l| l.rsplit(' ').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(values.iter().all(|v| (0.0..1.0).contains(v)), "{values:?}");
+    // The record keeps the seed: its replay draws the same numbers.
+    let rec = tmp("dice.rec");
+    run("7", &["--record", rec.to_str().expect("utf-8")]);
+    assert!(std::fs::read_to_string(&rec)
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .contains("\"seed\":7"));
+    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("replay identical"), "{err}");
+}

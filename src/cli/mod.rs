@@ -169,6 +169,10 @@ enum Command {
         /// Bytes of strings and registers together (default 67108864).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         memory_bytes: Option<u64>,
+        /// The seed of `random()` (overrides the scenario's `[run] seed`;
+        /// default 0). Records keep it.
+        #[arg(long)]
+        seed: Option<u64>,
         /// The tick period, e.g. `10ms` or `1ms` (overrides the scenario).
         #[arg(long)]
         period: Option<String>,
@@ -263,6 +267,7 @@ pub fn main() -> i32 {
             bounded_budget,
             log_bytes,
             memory_bytes,
+            seed,
             period,
             start,
             live,
@@ -289,6 +294,7 @@ pub fn main() -> i32 {
                 log_bytes: log_bytes.map(|n| n as usize),
                 memory_bytes: memory_bytes.map(|n| n as usize),
             },
+            seed,
             period,
             start,
             live,

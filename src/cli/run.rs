@@ -24,6 +24,7 @@ pub struct Args {
     pub color: Color,
     /// Limits from the flags; they override the scenario's `[limits]`.
     pub limits: rpl::scenario::RunLimits,
+    pub seed: Option<u64>,
     pub period: Option<String>,
     pub start: Option<String>,
     pub live: Option<PathBuf>,
@@ -342,6 +343,9 @@ pub fn run(args: Args) -> i32 {
         scenario.start_us = s;
     }
     scenario.limits = scenario.limits.overridden_by(&args.limits);
+    if let Some(s) = args.seed {
+        scenario.seed = s;
+    }
     // Tick 0's log time in a `--trace-mcap`: the bag's day, or the epoch's.
     #[cfg(feature = "live")]
     let mut base_ns = scenario.start_us as u64 * 1000;
@@ -652,6 +656,7 @@ fn live(
 ) -> i32 {
     let mut config = rpl_vm::Config {
         tick_stats: args.tick_stats,
+        seed: args.seed.unwrap_or(0),
         period_us: period.unwrap_or(10_000),
         // The robot's clock: UTC time of day, unless --start says.
         start_us: start.unwrap_or_else(|| {

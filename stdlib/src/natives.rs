@@ -23,6 +23,9 @@ pub struct NativeCx<'a> {
     pub clock_us: i64,
     /// Where new strings are charged.
     pub meter: &'a StrMeter,
+    /// The state of `random()`'s generator (SplitMix64), seeded from
+    /// `Config::seed`: the same seed gives the same numbers.
+    pub rng: &'a core::cell::Cell<u64>,
 }
 
 /// Why a native call failed; it becomes a fault of the calling behaviour.
@@ -224,6 +227,18 @@ pub fn string_of_duration(a: &[Value], cx: &NativeCx) -> R {
         Value::Int(int(a, 0)?).display(Type::Duration).to_string(),
     )
 }
+/// SplitMix64 (Steele, Lea, Flood 2014): one 64-bit step of a state that
+/// only the VM advances, in call order, so a run and its replay agree.
+pub fn random(_: &[Value], cx: &NativeCx) -> R {
+    let s = cx.rng.get().wrapping_add(0x9E37_79B9_7F4A_7C15);
+    cx.rng.set(s);
+    let mut z = s;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    // The top 53 bits: a float in [0, 1), every value equally likely.
+    Ok(Value::Float((z >> 11) as f64 / (1u64 << 53) as f64))
+}
 pub fn identity_str(a: &[Value], _: &NativeCx) -> R {
     a.first().cloned().ok_or(NativeFault::BadArgument)
 }
@@ -343,11 +358,13 @@ mod tests {
 
     fn call(name: &str, types: &[Type], args: &[Value]) -> R {
         let meter = StrMeter::new(64);
+        let rng = core::cell::Cell::new(0);
         let cx = NativeCx {
             tick: 7,
             now_us: 1_500_000,
             clock_us: 9 * 3_600_000_000,
             meter: &meter,
+            rng: &rng,
         };
         let (_, sig) = lookup(name, types).unwrap_or_else(|| panic!("no {name}{types:?}"));
         (sig.func.0)(args, &cx)
@@ -420,6 +437,29 @@ mod tests {
     /// library or platform cannot go unnoticed. They are what libm computes
     /// on every platform, not necessarily the correctly rounded value:
     /// `exp(1)` is one ulp above it (glibc gives ...769).
+    /// SplitMix64's published first output for seed 0 is 0xE220A8397B1DCDAF:
+    /// the generator is the standard one, the same on every platform.
+    #[test]
+    fn random_is_splitmix64() {
+        let meter = StrMeter::new(64);
+        let rng = core::cell::Cell::new(0);
+        let cx = NativeCx {
+            tick: 0,
+            now_us: 0,
+            clock_us: 0,
+            meter: &meter,
+            rng: &rng,
+        };
+        let first = random(&[], &cx).unwrap();
+        assert_eq!(
+            first,
+            Value::Float((0xE220_A839_7B1D_CDAFu64 >> 11) as f64 / (1u64 << 53) as f64)
+        );
+        assert_eq!(rng.get(), 0x9E37_79B9_7F4A_7C15);
+        let second = random(&[], &cx).unwrap();
+        assert_ne!(first, second);
+    }
+
     #[test]
     fn transcendentals_are_bit_exact() {
         let bits = |name: &str, x: f64| match call(name, &[F], &[fl(x)]) {

@@ -88,6 +88,7 @@ natives! {
     "string"(Float) -> Str, n::string_of_float, "Shortest text that reads back as the same float.";
     "string"(Bool) -> Str, n::string_of_bool, "`true` or `false`.";
     "string"(Str) -> Str, n::identity_str, "The text itself (what `format`'s `{}` writes for a string).";
+    "random"() -> Float, n::random, "A float in [0, 1) from the VM's generator, seeded by `Config::seed` (scenario `[run] seed`, `--seed`) and recorded, so a run replays.";
     "fixed"(Float, Int) -> Str, n::fixed, "fixed(x, n): x with n decimals (0 to 17), rounded to nearest on x's exact binary value, ties to even. What `format`'s `{:.N}` writes.";
     "string"(Duration) -> Str, n::string_of_duration, "The canonical form, as source writes it: `1h10min`, `1s500ms`, `250ms`.";
     "time_of_day"(Duration) -> Str, n::time_of_day, "A clock reading as `HH:MM:SS` (`.mmm` when not whole seconds), e.g. `time_of_day(clock())`; whole days wrap.";
@@ -185,11 +186,13 @@ mod tests {
             }
         };
         let meter = StrMeter::new(1 << 16);
+        let rng = core::cell::Cell::new(0);
         let cx = NativeCx {
             tick: 3,
             now_us: 30_000,
             clock_us: 30_000,
             meter: &meter,
+            rng: &rng,
         };
         let mut calls = 0;
         for sig in NATIVES {

@@ -25,6 +25,8 @@ pub struct Instance {
     pub(crate) clock: Clock,
     pub(crate) limits: Limits,
     meter: StrMeter,
+    /// `random()`'s state.
+    rng: core::cell::Cell<u64>,
 }
 
 /// Why a direct call did not return a value.
@@ -90,7 +92,13 @@ impl Instance {
             clock: Clock::default(),
             limits,
             meter,
+            rng: core::cell::Cell::new(0),
         })
+    }
+
+    /// Seeds `random()`: the same seed gives the same numbers, in call order.
+    pub fn seed(&mut self, seed: u64) {
+        self.rng.set(seed);
     }
 
     /// The program it runs.
@@ -177,6 +185,7 @@ impl Instance {
             clock: self.clock,
             limits: &self.limits,
             meter: &self.meter,
+            rng: &self.rng,
         };
         run(&mut env, thread, fuel)
     }

@@ -99,6 +99,7 @@ pub struct Env<'a> {
     pub clock: Clock,
     pub limits: &'a Limits,
     pub meter: &'a StrMeter,
+    pub rng: &'a core::cell::Cell<u64>,
 }
 
 /// Runs `thread` until it finishes, blocks, faults or has used `fuel`
@@ -585,6 +586,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
                 now_us: env.clock.now_us,
                 clock_us: env.clock.clock_us,
                 meter: env.meter,
+                rng: env.rng,
             };
             let v = (env.natives[n.0 as usize].0)(&fr[s..s + imp.params.len()], &cx)
                 .map_err(FaultKind::from_native)?;

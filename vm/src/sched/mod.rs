@@ -74,6 +74,9 @@ pub struct Config {
     pub limits: Limits,
     /// Emit a `tick_stats` record at the end of every tick.
     pub tick_stats: bool,
+    /// The seed of `random()` (default 0). It is in every record, so a
+    /// replay draws the same numbers.
+    pub seed: u64,
 }
 
 impl Default for Config {
@@ -86,6 +89,7 @@ impl Default for Config {
             bounded_budget: rpl_bytecode::bound::DEFAULT_BOUNDED_BUDGET,
             limits: Limits::default(),
             tick_stats: false,
+            seed: 0,
         }
     }
 }
@@ -326,6 +330,7 @@ impl Vm {
         }
         config.period_us = config.period_us.max(1);
         let mut inst = Instance::new(program, linker, config.limits.clone())?;
+        inst.seed(config.seed);
         inst.host.record_calls = true;
         let m = inst.program().module().clone();
         let (timers, mut warnings) = Timers::new(&m, config.period_us, config.start_us);

@@ -761,3 +761,36 @@ fn random_is_seeded_recorded_and_replayed() {
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(err.contains("replay identical"), "{err}");
 }
+
+#[test]
+fn wait_until_or_gives_up_at_its_deadline() {
+    let dir = tmp("deadline");
+    let _ = std::fs::create_dir_all(&dir);
+    let scenario = dir.join("dock.toml");
+    std::fs::write(&scenario, "[run]\nfor = \"20s\"\n[[at]]\nt = \"1s\"\nemit = \"Go\"\n[[at]]\nt = \"6s\"\nset = { docked = true }\n").expect("write");
+    let o = rpl(&[
+        "run",
+        "tests/programs/ok/deadlines.rpl",
+        "--scenario",
+        scenario.to_str().expect("utf-8"),
+        "--color",
+        "never",
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // Joined at 1 s: the first wait gives up 3 s later; the second ends
+    // when the dock reports, well before its 10 s.
+    assert!(
+        out.contains("00:00:04.000  $Dock say(\"gave up after 3s\")"),
+        "{out}"
+    );
+    assert!(
+        out.contains("00:00:06.000  $Dock say(\"docked at 00:00:06\")"),
+        "{out}"
+    );
+}

@@ -163,6 +163,8 @@ pub enum Token {
     Wait,
     #[token("until")]
     Until,
+    #[token("or")]
+    Or,
     #[token("emit")]
     Emit,
     #[token("fire")]
@@ -462,6 +464,7 @@ pub fn token_text(tok: &Token) -> &'static str {
         Return => "return",
         Wait => "wait",
         Until => "until",
+        Or => "or",
         Emit => "emit",
         Fire => "fire",
         When => "when",

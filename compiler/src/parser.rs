@@ -68,6 +68,51 @@ impl ParseState {
         self.node(ExprKind::Unary(op, Box::new(a)), d, l, r)
     }
 
+    /// `wait until c or d;`: a wait with a deadline `d` after it begins,
+    /// lowered to `{ let __deadline = now() + d; wait until c || now() >=
+    /// __deadline; }` (an `if true` block, folded away by codegen). After
+    /// it, `c` says which happened.
+    pub fn wait_until_or(&mut self, c: Expr, d: Expr, l: usize, r: usize) -> crate::ast::StmtKind {
+        use crate::ast::{Block, Stmt, StmtKind};
+        let span = Span::new(l, r);
+        let ident = |n: &str| Ident {
+            name: n.to_owned(),
+            span,
+        };
+        let now = |st: &mut ParseState| st.call(ident("now"), Vec::new(), l, r);
+        let deadline = "__deadline";
+        // Typed, and spanned at `d`: a deadline that is not a duration is
+        // one error, there.
+        let (dl, dr) = (d.span.start as usize, d.span.end as usize);
+        let start = now(self);
+        let init = self.binary(BinaryOp::Add, start, d, dl, dr);
+        let late = {
+            let n = now(self);
+            let limit = Expr::new(ExprKind::Name(ident(deadline), Default::default()), span);
+            self.binary(BinaryOp::Ge, n, limit, l, r)
+        };
+        let cond = self.binary(BinaryOp::Or, c, late, l, r);
+        let stmts = vec![
+            Stmt {
+                kind: StmtKind::Let {
+                    name: ident(deadline),
+                    ty: Some(ident("duration")),
+                    init,
+                    local: Default::default(),
+                },
+                span,
+            },
+            Stmt {
+                kind: StmtKind::WaitUntil(cond),
+                span,
+            },
+        ];
+        StmtKind::If {
+            arms: vec![(Expr::new(ExprKind::Bool(true), span), Block { stmts, span })],
+            els: None,
+        }
+    }
+
     pub fn call(&mut self, callee: Ident, args: Vec<Expr>, l: usize, r: usize) -> Expr {
         if callee.name == crate::format::NAME {
             return crate::format::lower(self, callee, args, l, r);

@@ -359,6 +359,8 @@ pub enum NameRef {
     Global(u32),
     /// A sensor channel, by index.
     Sensor(u32),
+    /// A standard-library constant (`pi`), by index in `rpl_stdlib::CONSTANTS`.
+    Builtin(u32),
 }
 
 /// What a call resolves to, filled in by name resolution.

@@ -19,4 +19,4 @@ pub mod natives;
 mod registry;
 
 pub use natives::{NativeCx, NativeFault, NativeFn};
-pub use registry::{lookup, overloads, NativeId, NativeSig, Params, NATIVES};
+pub use registry::{constant, lookup, overloads, NativeId, NativeSig, Params, CONSTANTS, NATIVES};

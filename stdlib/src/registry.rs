@@ -110,6 +110,19 @@ natives! {
     "assert"(Bool, Str) -> Unit, n::assert, "Faults the running behaviour with the message when the condition is false.";
 }
 
+/// The standard library's named constants: a name, its value, one line of
+/// doc. A program's own declarations shadow them.
+pub static CONSTANTS: &[(&str, f64, &str)] = &[(
+    "pi",
+    core::f64::consts::PI,
+    "The ratio of a circle's circumference to its diameter (the f64 nearest it).",
+)];
+
+/// The index of the constant called `name` in [`CONSTANTS`].
+pub fn constant(name: &str) -> Option<u32> {
+    CONSTANTS.iter().position(|c| c.0 == name).map(|i| i as u32)
+}
+
 /// Every overload of `name`, with its id.
 pub fn overloads(name: &str) -> impl Iterator<Item = (NativeId, &'static NativeSig)> + '_ {
     NATIVES

@@ -970,3 +970,21 @@ fn format_lowers_to_text_exactly() {
     );
     assert_eq!(call(src, "empty", &[]), Ok(Some(Value::from(""))));
 }
+
+#[test]
+fn pi_is_the_f64_nearest_pi_and_constants_fold() {
+    let src = r#"
+        const TURN: float = 2.0 * pi;
+        fn turn() -> float { return TURN; }
+        fn local_pi() -> float { let pi = 3.0; return pi; }
+    "#;
+    assert_eq!(
+        call(src, "turn", &[]),
+        Ok(Some(Value::Float(std::f64::consts::TAU)))
+    );
+    assert_eq!(
+        call(src, "local_pi", &[]),
+        Ok(Some(Value::Float(3.0))),
+        "a local shadows pi"
+    );
+}

@@ -35,6 +35,7 @@ pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const>
         },
         ExprKind::Binary(op, a, b) => binary(*op, a.ty.get(), b.ty.get(), fold(a)?, fold(b)?)?,
         ExprKind::Name(_, r) => match r.get() {
+            NameRef::Builtin(c) => Const::Float(rpl_stdlib::CONSTANTS.get(c as usize)?.1),
             NameRef::Global(g) => match (global(g)?, ty) {
                 (Const::Int(i), Type::Float) => Const::Float(i as f64),
                 (c, _) => c,

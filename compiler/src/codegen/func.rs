@@ -496,7 +496,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 }
                 self.emit(Instr::SetGlobal { src: Reg(t), g });
             }
-            NameRef::Sensor(_) | NameRef::Unresolved => {}
+            NameRef::Sensor(_) | NameRef::Builtin(_) | NameRef::Unresolved => {}
         }
     }
 
@@ -583,7 +583,8 @@ impl<'m, 'a> FnGen<'m, 'a> {
                         s: SensorIdx(super::ix16(s)),
                     });
                 }
-                NameRef::Unresolved => {}
+                // Always folded above.
+                NameRef::Builtin(_) | NameRef::Unresolved => {}
             },
             ExprKind::Call(_, args, target) => self.call(e, args, target.get(), dst),
             ExprKind::Unary(op, a) => {

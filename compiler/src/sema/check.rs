@@ -427,6 +427,16 @@ impl<'a> BodyChecker<'a> {
                 .with_help("keep derived state in a `var`"),
             );
             (NameRef::Sensor(sn), None)
+        } else if let Some(c) = rpl_stdlib::constant(&target.name) {
+            self.err(Diagnostic::error(
+                Code::NotAssignable,
+                target.span,
+                format!(
+                    "cannot assign to `{}`: it is the standard library's constant",
+                    target.name
+                ),
+            ));
+            (NameRef::Builtin(c), None)
         } else {
             self.unknown_name(target);
             (NameRef::Unresolved, None)
@@ -609,6 +619,9 @@ impl<'a> BodyChecker<'a> {
                 return None;
             }
             return Some((NameRef::Sensor(s), self.syms.sensors[s as usize].ty));
+        }
+        if let Some(c) = rpl_stdlib::constant(&id.name) {
+            return Some((NameRef::Builtin(c), Type::Float));
         }
         self.unknown_name(id);
         None

@@ -295,6 +295,24 @@ impl<'t, 'i> Keys<'t, 'i> {
         }
     }
 
+    /// Refuses a key that is not in `known` before any key is read, so a
+    /// misspelt key is reported as itself, not as the key it stands for
+    /// being missing.
+    fn known(&self, c: &Ctx, known: &[&str]) -> Result<(), BindError> {
+        match self
+            .entries
+            .iter()
+            .find(|(k, _)| !known.contains(&k.get_ref().as_ref()))
+        {
+            None => Ok(()),
+            Some((k, _)) => Err(c.err(
+                k.span().start,
+                &self.key(k.get_ref()),
+                format!("unknown key (known here: {})", known.join(", ")),
+            )),
+        }
+    }
+
     fn done(self, c: &Ctx, known: &[&str]) -> Result<(), BindError> {
         match self.entries.first() {
             None => Ok(()),
@@ -487,6 +505,7 @@ impl Binding {
             c.err(at, "", format!("not TOML: {}", e.message()))
         })?;
         let mut top = Keys::new("", 0, root.get_ref());
+        top.known(&c, &["session", "sensors", "events", "externs"])?;
         let session = match top.take("session") {
             None => Session::default(),
             Some((key, v)) => parse_session(&c, &key, v.span().start, table(&c, &key, v)?)?,
@@ -517,6 +536,7 @@ impl Binding {
                     })?;
                 let ty = module.sensors[s].ty;
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
+                k.known(&c, &["topic", "type", "field", "encoding", "initial"])?;
                 let (_, _, topic) = k.need_str(&c, "topic")?;
                 let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
                 let codec = codec_for(&c, p, enc, typ, (&path, at))?;
@@ -581,6 +601,7 @@ impl Binding {
                     .map(|o| o.1)
                     .collect();
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
+                k.known(&c, &["topic", "type", "args", "encoding"])?;
                 let (_, _, topic) = k.need_str(&c, "topic")?;
                 let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
                 let codec = codec_for(&c, p, enc, typ, (&path, at))?;
@@ -614,6 +635,24 @@ impl Binding {
                     })?;
                 let def = &module.externs[x];
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
+                const CALL_KEYS: [&str; 7] = [
+                    "service",
+                    "type",
+                    "args",
+                    "result",
+                    "timeout_ms",
+                    "control",
+                    "encoding",
+                ];
+                const PUBLISH_KEYS: [&str; 4] = ["topic", "type", "args", "encoding"];
+                k.known(
+                    &c,
+                    if def.is_async {
+                        &CALL_KEYS
+                    } else {
+                        &PUBLISH_KEYS
+                    },
+                )?;
                 if def.is_async {
                     b.calls
                         .push(parse_call(&c, &mut k, p, x as u32, &def.params, def.ret)?);
@@ -792,6 +831,19 @@ impl Default for Session {
 
 fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, BindError> {
     let mut k = Keys::new(key, at, t);
+    k.known(
+        c,
+        &[
+            "mode",
+            "connect",
+            "listen",
+            "scouting",
+            "protocol",
+            "domain",
+            "namespace",
+            "node",
+        ],
+    )?;
     let mut s = Session::default();
     if let Some((key, at, m)) = k.str(c, "mode")? {
         s.mode = match m.as_str() {

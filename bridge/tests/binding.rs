@@ -256,11 +256,9 @@ fn every_mistake_names_the_file_the_key_and_the_line() {
         &GOOD.replacen("topic = \"/bumper\"", "topc = \"/bumper\"", 1),
         PROGRAM,
     );
-    assert_eq!(
-        (e.line, e.key.as_str()),
-        (14, "sensors.bumper.topic"),
-        "{e}"
-    );
+    // A misspelt key is reported as itself, not as the key it stands for.
+    assert!(e.message.starts_with("unknown key"), "{e}");
+    assert_eq!((e.line, e.key.as_str()), (15, "sensors.bumper.topc"), "{e}");
     let e = err(&GOOD.replacen("topic = \"/cmd_vel\"\n", "", 1), PROGRAM);
     assert_eq!(
         (e.line, e.key.as_str(), e.message.as_str()),

@@ -69,6 +69,16 @@ pub enum Codec {
     Raw,
 }
 
+impl Codec {
+    /// The message type, unless the payload is plain JSON.
+    pub fn message(self) -> Option<&'static Msg> {
+        match self {
+            Codec::Cdr(m) | Codec::Json(m) => Some(m),
+            Codec::Raw => None,
+        }
+    }
+}
+
 /// The session settings (`[session]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Session {

@@ -190,9 +190,50 @@ pub struct Bridge {
     publisher_thread: Option<std::thread::JoinHandle<()>>,
     seq: Arc<AtomicU64>,
     subscribers: Mutex<Vec<zenoh::pubsub::Subscriber<()>>>,
-    tokens: Vec<zenoh::liveliness::LivelinessToken>,
-    next_id: u32,
+    graph: Graph,
+}
+
+/// This session's entities in the ROS 2 graph: one liveliness token each
+/// (rmw_zenoh's discovery), numbered from 1 after the node's 0. Plain-zenoh
+/// sessions declare none.
+struct Graph {
+    ros: bool,
     zid: String,
+    next_id: u32,
+    tokens: Vec<zenoh::liveliness::LivelinessToken>,
+}
+
+impl Graph {
+    fn declare(
+        &mut self,
+        session: &zenoh::Session,
+        binding: &Binding,
+        kind: Entity,
+        topic: Option<(&str, &str, &str)>,
+    ) -> Result<(), BridgeError> {
+        if !self.ros {
+            return Ok(());
+        }
+        let id = if kind == Entity::Node {
+            0
+        } else {
+            self.next_id
+        };
+        self.next_id += u32::from(kind != Entity::Node);
+        let key = keys::liveliness(&binding.session, &self.zid, id, kind, topic);
+        let t = session
+            .liveliness()
+            .declare_token(key.clone())
+            .wait()
+            .map_err(|e| {
+                BridgeError(format!(
+                    "{}: cannot declare liveliness token `{key}`: {e}",
+                    binding.file
+                ))
+            })?;
+        self.tokens.push(t);
+        Ok(())
+    }
 }
 
 struct Call {
@@ -258,36 +299,22 @@ impl Bridge {
             inbound: std::sync::OnceLock::new(),
             outstanding: Mutex::new(BTreeMap::new()),
         });
-        let mut tokens = Vec::new();
-        let mut next_id = 1u32;
-        let mut token =
-            |kind: Entity, topic: Option<(&str, &str, &str)>| -> Result<(), BridgeError> {
-                if !ros {
-                    return Ok(());
-                }
-                let id = if kind == Entity::Node { 0 } else { next_id };
-                next_id += u32::from(kind != Entity::Node);
-                let key = keys::liveliness(s, &zid, id, kind, topic);
-                let t = session
-                    .liveliness()
-                    .declare_token(key.clone())
-                    .wait()
-                    .map_err(|e| zerr(&format!("cannot declare liveliness token `{key}`"), e))?;
-                tokens.push(t);
-                Ok(())
-            };
-        token(Entity::Node, None)?;
-        let msg_of = |c: Codec| match c {
-            Codec::Cdr(m) | Codec::Json(m) => Some(m),
-            Codec::Raw => None,
+        let mut graph = Graph {
+            ros,
+            zid: zid.clone(),
+            next_id: 1,
+            tokens: Vec::new(),
         };
+        graph.declare(&session, binding, Entity::Node, None)?;
         let mut publishers = Vec::new();
         for pb in &binding.publishes {
-            let m = msg_of(pb.codec);
+            let m = pb.codec.message();
             let key = keys::topic_key(s, &pb.topic, m);
             if let Some(m) = m {
                 let name = keys::qualify(&s.namespace, &pb.topic);
-                token(
+                graph.declare(
+                    &session,
+                    binding,
                     Entity::Publisher,
                     Some((&name, &dds_name(m.name), &rihs::message_hash(m))),
                 )?;
@@ -303,7 +330,9 @@ impl Bridge {
             let key = keys::service_key(s, &cb.service, cb.srv);
             if let Some(t) = cb.srv {
                 let name = keys::qualify(&s.namespace, &cb.service);
-                token(
+                graph.declare(
+                    &session,
+                    binding,
                     Entity::Client,
                     Some((&name, &dds_name(t.name), &rihs::service_hash(t))),
                 )?;
@@ -337,9 +366,7 @@ impl Bridge {
             publisher_thread: None,
             seq: Arc::new(AtomicU64::new(0)),
             subscribers: Mutex::new(Vec::new()),
-            tokens,
-            next_id,
-            zid,
+            graph,
         })
     }
 
@@ -360,30 +387,11 @@ impl Bridge {
             return Err(BridgeError("the bridge was started already".into()));
         }
         let s = &binding.session;
-        let ros = self.ros;
         let zerr =
             |what: &str, e: zenoh::Error| BridgeError(format!("{}: {what}: {e}", binding.file));
-        let (session, shared, zid) = (&self.session, &self.shared, self.zid.clone());
-        let mut tokens = Vec::new();
-        let mut next_id = self.next_id;
-        let mut token =
-            |kind: Entity, topic: Option<(&str, &str, &str)>| -> Result<(), BridgeError> {
-                if !ros {
-                    return Ok(());
-                }
-                let key = keys::liveliness(s, &zid, next_id, kind, topic);
-                next_id += 1;
-                let t = session
-                    .liveliness()
-                    .declare_token(key.clone())
-                    .wait()
-                    .map_err(|e| zerr(&format!("cannot declare liveliness token `{key}`"), e))?;
-                tokens.push(t);
-                Ok(())
-            };
-        let msg_of = |c: Codec| match c {
-            Codec::Cdr(m) | Codec::Json(m) => Some(m),
-            Codec::Raw => None,
+        let (session, shared, graph) = (&self.session, &self.shared, &mut self.graph);
+        let mut token = |kind: Entity, topic: Option<(&str, &str, &str)>| {
+            graph.declare(session, binding, kind, topic)
         };
         let mut subscribers = Vec::new();
         let mut subscribe = |topic: &str,
@@ -391,7 +399,7 @@ impl Bridge {
                              want: Vec<Type>,
                              make: Box<dyn Fn(Vec<Value>) -> Option<Input> + Send + Sync>|
          -> Result<(), BridgeError> {
-            let m = msg_of(codec);
+            let m = codec.message();
             let key = keys::topic_key(s, topic, m);
             if let Some(m) = m {
                 let name = keys::qualify(&s.namespace, topic);
@@ -461,8 +469,6 @@ impl Bridge {
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .extend(subscribers);
-        self.tokens.extend(tokens);
-        self.next_id = next_id;
         Ok(())
     }
 

@@ -97,15 +97,9 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
     for w in vm.warnings() {
         eprintln!("warning: {w}");
     }
-    let mut trace = match &args.trace {
-        Some(p) => match std::fs::File::create(p) {
-            Ok(f) => Some(BufWriter::new(f)),
-            Err(e) => {
-                eprintln!("error: cannot write `{}`: {e}", p.display());
-                return EXIT_USAGE;
-            }
-        },
-        None => None,
+    let mut trace = match args.trace.as_deref().map(super::create_output).transpose() {
+        Ok(f) => f.map(BufWriter::new),
+        Err(code) => return code,
     };
     // The record: formatted on the tick thread, written by its own thread.
     let lost = Arc::new(AtomicU64::new(0));
@@ -118,12 +112,9 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
     }
     let mut writer = None;
     if let Some(p) = &args.record {
-        let file = match std::fs::File::create(p) {
+        let file = match super::create_output(p) {
             Ok(f) => f,
-            Err(e) => {
-                eprintln!("error: cannot write `{}`: {e}", p.display());
-                return EXIT_USAGE;
-            }
+            Err(code) => return code,
         };
         let externs = (
             binding.publishes.iter().map(|p| p.ext).collect::<Vec<_>>(),
@@ -478,10 +469,7 @@ pub type McapTrace = rpl_bridge::bag::TraceWriter<BufWriter<std::fs::File>>;
 
 /// Opens `--trace-mcap`.
 pub fn mcap_trace(path: &Path, base_ns: u64, period_us: i64) -> Result<McapTrace, i32> {
-    let f = std::fs::File::create(path).map_err(|e| {
-        eprintln!("error: cannot write `{}`: {e}", path.display());
-        EXIT_USAGE
-    })?;
+    let f = super::create_output(path)?;
     rpl_bridge::bag::TraceWriter::new(BufWriter::new(f), base_ns, period_us).map_err(|e| {
         eprintln!("error: cannot write `{}`: {e}", path.display());
         EXIT_USAGE

@@ -47,6 +47,15 @@ pub fn read_input(path: &std::path::Path) -> Result<String, String> {
     std::fs::read_to_string(path).map_err(|e| e.to_string())
 }
 
+/// Creates an output file (a trace, a record), or says why not and gives
+/// the exit code.
+pub fn create_output(path: &std::path::Path) -> Result<std::fs::File, i32> {
+    std::fs::File::create(path).map_err(|e| {
+        eprintln!("error: cannot write `{}`: {e}", path.display());
+        EXIT_USAGE
+    })
+}
+
 /// Whether writing `output` would overwrite one of `inputs`.
 pub fn is_an_input(output: &std::path::Path, inputs: &[&std::path::Path]) -> bool {
     let Ok(out) = std::fs::canonicalize(output) else {

@@ -114,6 +114,19 @@ pub(super) struct Style {
 }
 
 impl Style {
+    /// Colour on stdout as `--color` asks (`auto`: a terminal, no `NO_COLOR`).
+    pub(super) fn for_output(color: Color) -> Style {
+        Style {
+            on: match color {
+                Color::Always => true,
+                Color::Never => false,
+                Color::Auto => {
+                    std::io::stdout().is_terminal() && std::env::var_os("NO_COLOR").is_none()
+                }
+            },
+        }
+    }
+
     fn paint(&self, code: &str, text: &str) -> String {
         if self.on {
             format!("\x1b[{code}m{text}\x1b[0m")
@@ -409,18 +422,12 @@ pub fn run(args: Args) -> i32 {
             return EXIT_USAGE;
         }
     }
-    let mut trace = match &args.trace {
-        Some(p) => match std::fs::File::create(p) {
-            Ok(f) => Some(BufWriter::new(f)),
-            Err(e) => {
-                eprintln!("error: cannot write `{}`: {e}", p.display());
-                return EXIT_USAGE;
-            }
-        },
-        None => None,
+    let mut trace = match args.trace.as_deref().map(super::create_output).transpose() {
+        Ok(f) => f.map(BufWriter::new),
+        Err(code) => return code,
     };
     let mut record = match &args.record {
-        Some(p) => match std::fs::File::create(p) {
+        Some(p) => match super::create_output(p) {
             Ok(f) => {
                 let name = args.file.display().to_string();
                 match rpl::record::Recorder::start(BufWriter::new(f), &name, &runner) {
@@ -431,22 +438,11 @@ pub fn run(args: Args) -> i32 {
                     }
                 }
             }
-            Err(e) => {
-                eprintln!("error: cannot write `{}`: {e}", p.display());
-                return EXIT_USAGE;
-            }
+            Err(code) => return code,
         },
         None => None,
     };
-    let style = Style {
-        on: match args.color {
-            Color::Always => true,
-            Color::Never => false,
-            Color::Auto => {
-                std::io::stdout().is_terminal() && std::env::var_os("NO_COLOR").is_none()
-            }
-        },
-    };
+    let style = Style::for_output(args.color);
     let total = runner.ticks();
     if let Some(p) = &scenario_path {
         eprintln!(
@@ -679,15 +675,7 @@ fn live(
         },
         (None, None) => None,
     };
-    let style = Style {
-        on: match args.color {
-            Color::Always => true,
-            Color::Never => false,
-            Color::Auto => {
-                std::io::stdout().is_terminal() && std::env::var_os("NO_COLOR").is_none()
-            }
-        },
-    };
+    let style = Style::for_output(args.color);
     super::live::run(
         program,
         super::live::LiveArgs {

@@ -87,7 +87,7 @@ pub mod scenario;
 #[cfg(feature = "cli")]
 pub mod timeline;
 
-pub use rpl_bytecode::{decode as load, encode, Module, Type, Value};
+pub use rpl_bytecode::{decode as load, encode, Agg, Module, Type, TypeDef, Value};
 pub use rpl_compiler::{
     check, compile, Analysis, Checked, Code, Compiled, Diagnostic, Severity, Span,
 };

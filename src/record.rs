@@ -54,10 +54,22 @@ pub fn value_json(v: &Value) -> Json {
         Value::Int(i) => json!({ "i": i }),
         Value::Float(x) => json!({ "f": x.to_bits() }),
         Value::Str(s) => json!({ "s": s.as_str() }),
+        Value::Agg(a) => json!({
+            "a": a.items().iter().map(value_json).collect::<Vec<_>>(),
+            "cap": a.cap(),
+        }),
     }
 }
 
 fn json_value(j: &Json) -> Option<Value> {
+    if let Some(items) = j.get("a").and_then(Json::as_array) {
+        let cap = u16::try_from(j.get("cap")?.as_u64()?).ok()?;
+        if items.len() > cap as usize {
+            return None;
+        }
+        let items = items.iter().map(json_value).collect::<Option<Vec<_>>>()?;
+        return Some(Value::Agg(crate::Agg::unmetered(items, cap)));
+    }
     if let Some(i) = j.get("i").and_then(Json::as_i64) {
         return Some(Value::Int(i));
     }

@@ -134,6 +134,9 @@ pub fn from_json(j: &Json, t: Type) -> Result<Value, String> {
             .ok_or_else(|| format!("{n} is not a float")),
         (Type::String, Json::String(s)) => Ok(Value::from(s.as_str())),
         (Type::String, other) => Ok(Value::from(other.to_string().as_str())),
+        _ if t.def().is_some() => Err(format!(
+            "a {t} value: records, lists and enums are not carried by the bridge yet"
+        )),
         _ => Err(format!("expected a {t} value, got {j}")),
     }
 }
@@ -145,6 +148,10 @@ pub fn to_json(v: &Value, t: Type) -> Json {
         (Value::Int(i), _) => json!(i),
         (Value::Float(x), _) => json!(x),
         (Value::Str(s), _) => json!(s.as_str()),
+        // Records, lists and enums are not bridged yet (`docs/ros2.md`): a
+        // binding whose types hold one fails `from_json` on every message,
+        // which is counted and reported; this arm only keeps output total.
+        (Value::Agg(a), _) => Json::Array(a.items().iter().map(|v| to_json(v, Type::Int)).collect()),
     }
 }
 

@@ -77,6 +77,12 @@ impl RplType {
             Type::Bool => RplType::Bool,
             Type::String => RplType::String,
             Type::Duration => RplType::Duration,
+            // An enum is its variant's number.
+            Type::Enum(_) => RplType::Int,
+            // Not reached: a C host declares scalar signatures only, so an
+            // extern, event or sensor of a record or list type never links
+            // (`docs/embedding.md`, "C").
+            Type::Record(_) | Type::List(_) => RplType::Unit,
         }
     }
 }
@@ -302,6 +308,7 @@ pub unsafe extern "C" fn rpl_linker_func(
                         Value::Str(_) => {
                             v.s = strings.next().map_or(std::ptr::null(), |c| c.as_ptr())
                         }
+                        Value::Agg(_) => {}
                     }
                     v
                 })
@@ -899,7 +906,7 @@ pub unsafe extern "C" fn rpl_vm_async_arg(
         match a {
             Value::Int(x) => r.i = *x,
             Value::Float(x) => r.f = *x,
-            Value::Str(_) => {}
+            Value::Str(_) | Value::Agg(_) => {}
         }
         // SAFETY: checked non-null; writable by the contract.
         unsafe { *out = r };

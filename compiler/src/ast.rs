@@ -24,6 +24,8 @@ pub struct Program {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Item {
+    Type(TypeDecl),
+    Enum(EnumDecl),
     Sensor(SensorDecl),
     Extern(ExternDecl),
     Resource(ResourceDecl),
@@ -36,11 +38,48 @@ pub enum Item {
     Error(Span),
 }
 
+/// A type as written: a name (`int`, `Pose`, `Mode`) or a bounded list
+/// (`[Pose; 16]`, whose capacity is a constant expression).
+#[derive(Clone, Debug, PartialEq)]
+pub enum TypeExpr {
+    Named(Ident),
+    List {
+        elem: Box<TypeExpr>,
+        cap: Box<Expr>,
+        span: Span,
+    },
+}
+
+impl TypeExpr {
+    pub fn span(&self) -> Span {
+        match self {
+            TypeExpr::Named(id) => id.span,
+            TypeExpr::List { span, .. } => *span,
+        }
+    }
+}
+
+/// `type Pose = { x: float, y: float };`
+#[derive(Clone, Debug, PartialEq)]
+pub struct TypeDecl {
+    pub name: Ident,
+    pub fields: Vec<Param>,
+    pub span: Span,
+}
+
+/// `enum Mode { Idle, Patrol }`
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnumDecl {
+    pub name: Ident,
+    pub variants: Vec<Ident>,
+    pub span: Span,
+}
+
 /// `name: type`. The type is optional only on event input parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Param {
     pub name: Ident,
-    pub ty: Option<Ident>,
+    pub ty: Option<TypeExpr>,
     pub span: Span,
 }
 
@@ -57,7 +96,7 @@ pub struct ExternDecl {
     pub is_async: bool,
     pub name: Ident,
     pub params: Vec<Param>,
-    pub ret: Option<Ident>,
+    pub ret: Option<TypeExpr>,
     pub span: Span,
 }
 
@@ -74,7 +113,7 @@ pub struct ResourceDecl {
 #[derive(Clone, Debug, PartialEq)]
 pub struct GlobalDecl {
     pub name: Ident,
-    pub ty: Option<Ident>,
+    pub ty: Option<TypeExpr>,
     pub init: Expr,
     pub span: Span,
     pub is_const: bool,
@@ -85,7 +124,7 @@ pub struct GlobalDecl {
 pub struct FnDecl {
     pub name: Ident,
     pub params: Vec<Param>,
-    pub ret: Option<Ident>,
+    pub ret: Option<TypeExpr>,
     pub body: Block,
     pub span: Span,
 }
@@ -243,17 +282,17 @@ impl BehaviourOp {
 pub enum StmtKind {
     Let {
         name: Ident,
-        ty: Option<Ident>,
+        ty: Option<TypeExpr>,
         init: Expr,
         /// The local's number in its body, once checked.
         local: Cell<u32>,
     },
+    /// `place op= value`: the place is a name, a field or an element of
+    /// one (`x`, `p.x`, `route[i].x`).
     Assign {
-        target: Ident,
+        target: Expr,
         op: AssignOp,
         value: Expr,
-        /// What the target is, once checked.
-        target_ref: Cell<NameRef>,
     },
     Expr(Expr),
     /// `if c1 { } else if c2 { } … else { }`: the arms in order.
@@ -274,6 +313,19 @@ pub enum StmtKind {
         body: Block,
         /// The loop variable's local number, once checked.
         local: Cell<u32>,
+    },
+    /// `for x in xs`: `x` takes each element of a snapshot of `xs`.
+    ForEach {
+        var: Ident,
+        list: Expr,
+        body: Block,
+        /// The loop variable's local number, once checked.
+        local: Cell<u32>,
+    },
+    /// `match e { A::B | A::C => { } _ => { } }`, exhaustive over an enum.
+    Match {
+        scrutinee: Expr,
+        arms: Vec<MatchArm>,
     },
     Break,
     Continue,
@@ -297,6 +349,31 @@ pub enum StmtKind {
     Handler(Handler),
     /// Text the parser skipped after a syntax error.
     Error,
+}
+
+/// One arm of a `match`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MatchArm {
+    pub patterns: Vec<Pattern>,
+    pub body: Block,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Pattern {
+    /// `Mode::Idle`, with the variant's number once checked.
+    Variant(Ident, Ident, Cell<u16>),
+    /// `_`: every other variant.
+    Wild(Span),
+}
+
+/// `name: value` in a record literal, with the field's position once
+/// checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FieldInit {
+    pub name: Ident,
+    pub value: Expr,
+    pub index: Cell<u8>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -374,6 +451,8 @@ pub enum CallTarget {
     Extern(u32),
     /// A standard-library native.
     Native(NativeId),
+    /// `string(x)` of a record, list or enum: the `ToStr` instruction.
+    ToText,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -411,6 +490,18 @@ pub enum ExprKind {
     Call(Ident, Vec<Expr>, Cell<CallTarget>),
     Unary(UnaryOp, Box<Expr>),
     Binary(BinaryOp, Box<Expr>, Box<Expr>),
+    /// `Pose { x: 1.0, y: 2.0 }`.
+    Record(Ident, Vec<FieldInit>),
+    /// `Mode::Idle`, with the variant's number once checked.
+    Variant(Ident, Ident, Cell<u16>),
+    /// `[a, b, c]`: its type (and capacity) comes from where it goes.
+    List(Vec<Expr>),
+    /// `e.name`, with the field's position once checked.
+    Field(Box<Expr>, Ident, Cell<u8>),
+    /// `e[i]`.
+    Index(Box<Expr>, Box<Expr>),
+    /// `e.len()`, `e.push(v)`, `e.pop()`.
+    Method(Box<Expr>, Ident, Vec<Expr>),
     /// Text the parser could not read as an expression.
     Error,
 }

@@ -76,6 +76,9 @@ codes! {
     SensorTypeConflict = "E0107", Error, "sensor declared with different types";
     NotAssignable = "E0108", Error, "cannot assign to this name";
     UntypedSensor = "E0109", Error, "sensor without a type";
+    UnknownField = "E0110", Error, "unknown record field";
+    UnknownVariant = "E0111", Error, "unknown enum variant";
+    UnknownMethod = "E0112", Error, "unknown method";
     // Types.
     TypeMismatch = "E0200", Error, "mismatched types";
     BadOperands = "E0201", Error, "operator not defined on these types";
@@ -84,6 +87,10 @@ codes! {
     NotConstant = "E0204", Error, "global initializer is not a constant";
     NoOverload = "E0205", Error, "no overload of a native takes these arguments";
     ConstFault = "E0206", Error, "constant initializer faults";
+    BadCapacity = "E0207", Error, "list capacity is not a constant from 1 to 65535";
+    ListLiteral = "E0208", Error, "list literal without a list type, or past its capacity";
+    NonExhaustive = "E0209", Error, "`match` does not cover every variant";
+    RecordFields = "E0210", Error, "record literal with a missing or repeated field";
     // Arity.
     CallArity = "E0300", Error, "wrong number of arguments to a function";
     EventArity = "E0301", Error, "wrong number of event values";

@@ -81,6 +81,18 @@ pub enum Token {
     Arrow,
     #[token("..")]
     DotDot,
+    #[token(".")]
+    Dot,
+    #[token("::")]
+    ColonColon,
+    #[token("=>")]
+    FatArrow,
+    #[token("|")]
+    Pipe,
+    /// A `{` that opens fields (`Pose { x: 1.0 }`, `type P = { x: float }`):
+    /// the lexer looks past it for `name :`, which no block can start with,
+    /// so the grammar tells a record from a block without backtracking.
+    LBraceField,
 
     // Operators. `>>` is only meaningful in rule relations.
     #[token("=")]
@@ -195,6 +207,14 @@ pub enum Token {
     True,
     #[token("false")]
     False,
+    #[token("type")]
+    Type,
+    #[token("enum")]
+    Enum,
+    #[token("match")]
+    Match,
+    #[token("import")]
+    Import,
 
     // Literals and names.
     #[regex(r"[A-Za-z_][A-Za-z0-9_]*", |lex| lex.slice().to_owned())]
@@ -344,9 +364,12 @@ impl Iterator for Lexer<'_> {
             let tok = self.inner.next()?;
             let range = self.inner.span();
             match tok {
-                Ok(tok) => {
+                Ok(mut tok) => {
+                    if tok == Token::LBrace && opens_fields(&self.inner) {
+                        tok = Token::LBraceField;
+                    }
                     match tok {
-                        Token::LParen | Token::LBrace | Token::LBracket => {
+                        Token::LParen | Token::LBrace | Token::LBraceField | Token::LBracket => {
                             self.depth += 1;
                             if self.depth > self.max_depth {
                                 self.too_deep = Some(Span::new(range.start, range.end));
@@ -383,6 +406,12 @@ impl Iterator for Lexer<'_> {
             }
         }
     }
+}
+
+/// Whether the tokens after a `{` are `name :` (and not `name ::`).
+fn opens_fields(after: &logos::Lexer<Token>) -> bool {
+    let mut peek = after.clone();
+    matches!(peek.next(), Some(Ok(Token::Ident(_)))) && matches!(peek.next(), Some(Ok(Token::Colon)))
 }
 
 /// All tokens of `source` and the lexical errors, for tests and tools.
@@ -425,6 +454,11 @@ pub fn token_text(tok: &Token) -> &'static str {
         Colon => ":",
         Arrow => "->",
         DotDot => "..",
+        Dot => ".",
+        ColonColon => "::",
+        FatArrow => "=>",
+        Pipe => "|",
+        LBraceField => "{",
         Assign => "=",
         PlusAssign => "+=",
         MinusAssign => "-=",
@@ -480,6 +514,10 @@ pub fn token_text(tok: &Token) -> &'static str {
         From => "from",
         True => "true",
         False => "false",
+        Type => "type",
+        Enum => "enum",
+        Match => "match",
+        Import => "import",
         Ident(_) | Int(_) | Float(_) | Duration(_) | TimeOfDay(_) | Str(_) => "",
     }
 }

@@ -2,7 +2,7 @@
 //! diagnostics in one place ([`syntax_error`]).
 
 use crate::ast::Program;
-use crate::ast::{BinaryOp, Expr, ExprKind, Ident, UnaryOp};
+use crate::ast::{BinaryOp, Expr, ExprKind, FieldInit, Ident, UnaryOp};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::lexer::{LexError, LexErrorKind, Lexer, Token};
 use crate::span::Span;
@@ -96,7 +96,7 @@ impl ParseState {
             Stmt {
                 kind: StmtKind::Let {
                     name: ident(deadline),
-                    ty: Some(ident("duration")),
+                    ty: Some(crate::ast::TypeExpr::Named(ident("duration"))),
                     init,
                     local: Default::default(),
                 },
@@ -111,6 +111,32 @@ impl ParseState {
             arms: vec![(Expr::new(ExprKind::Bool(true), span), Block { stmts, span })],
             els: None,
         }
+    }
+
+    /// `e.name(args)`, `e.name`, `e[i]`, `Name { fields }`, `[items]`.
+    pub fn field(&mut self, e: Expr, f: Ident, l: usize, r: usize) -> Expr {
+        let d = e.depth;
+        self.node(ExprKind::Field(Box::new(e), f, Default::default()), d, l, r)
+    }
+
+    pub fn index(&mut self, e: Expr, i: Expr, l: usize, r: usize) -> Expr {
+        let d = e.depth.max(i.depth);
+        self.node(ExprKind::Index(Box::new(e), Box::new(i)), d, l, r)
+    }
+
+    pub fn method(&mut self, e: Expr, m: Ident, args: Vec<Expr>, l: usize, r: usize) -> Expr {
+        let d = args.iter().map(|a| a.depth).max().unwrap_or(0).max(e.depth);
+        self.node(ExprKind::Method(Box::new(e), m, args), d, l, r)
+    }
+
+    pub fn record(&mut self, name: Ident, fields: Vec<FieldInit>, l: usize, r: usize) -> Expr {
+        let d = fields.iter().map(|f| f.value.depth).max().unwrap_or(0);
+        self.node(ExprKind::Record(name, fields), d, l, r)
+    }
+
+    pub fn list(&mut self, items: Vec<Expr>, l: usize, r: usize) -> Expr {
+        let d = items.iter().map(|a| a.depth).max().unwrap_or(0);
+        self.node(ExprKind::List(items), d, l, r)
     }
 
     pub fn call(&mut self, callee: Ident, args: Vec<Expr>, l: usize, r: usize) -> Expr {

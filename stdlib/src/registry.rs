@@ -195,7 +195,8 @@ mod tests {
                     Value::Float(f64::NAN),
                 ],
                 Str => vec![text_value(""), text_value("12"), text_value("Ab c")],
-                Unit => vec![],
+                // No native takes or gives a composite type.
+                Unit | Type::Record(_) | Type::List(_) | Type::Enum(_) => vec![],
             }
         };
         let meter = StrMeter::new(1 << 16);

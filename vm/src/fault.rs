@@ -49,6 +49,20 @@ pub enum FaultKind {
     },
     /// A function with a result type ended without `return`.
     MissingReturn,
+    /// A list index outside `0..len`.
+    IndexOutOfRange {
+        /// The index.
+        index: i64,
+        /// The list's length.
+        len: usize,
+    },
+    /// `push` onto a list at its capacity.
+    ListFull {
+        /// The capacity.
+        cap: u16,
+    },
+    /// `pop` from an empty list.
+    ListEmpty,
     /// A register held a value of the wrong kind. Verified modules never
     /// get here; the check keeps the VM memory-safe regardless.
     TypeConfusion,
@@ -72,6 +86,11 @@ impl fmt::Display for FaultKind {
         match self {
             FaultKind::DivisionByZero => f.write_str("division by zero"),
             FaultKind::Overflow => f.write_str("integer overflow"),
+            FaultKind::IndexOutOfRange { index, len } => {
+                write!(f, "index {index} out of range for a list of length {len}")
+            }
+            FaultKind::ListFull { cap } => write!(f, "push onto a full list (capacity {cap})"),
+            FaultKind::ListEmpty => f.write_str("pop from an empty list"),
             FaultKind::CallDepth => f.write_str("call depth limit exceeded"),
             FaultKind::StringLimit => f.write_str("string memory limit exceeded"),
             FaultKind::MemoryLimit => f.write_str("memory limit exceeded (registers and strings)"),

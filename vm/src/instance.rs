@@ -9,9 +9,8 @@ use crate::link::{LinkError, Linked, Linker};
 use crate::thread::{Outcome, Thread};
 use crate::verify::Verified;
 use crate::{Fault, HostError, Limits};
-use rpl_bytecode::module::Const;
 use rpl_bytecode::value::StrMeter;
-use rpl_bytecode::{Str, Value};
+use rpl_bytecode::Value;
 
 /// A running module's state outside its threads.
 pub struct Instance {
@@ -67,13 +66,13 @@ impl Instance {
         let globals = m
             .globals
             .iter()
-            .map(|g| match &g.init {
-                Const::Int(i) => Value::Int(*i),
-                Const::Float(x) => Value::Float(*x),
-                Const::Str(s) => Value::Str(Str::unmetered(s.as_str())),
-            })
+            .map(|g| g.init.value(&m.types))
             .collect();
-        let sensors = m.sensors.iter().map(|s| Value::zero(s.ty)).collect();
+        let sensors = m
+            .sensors
+            .iter()
+            .map(|s| Value::zero_in(s.ty, &m.types))
+            .collect();
         let sites = vec![false; m.sites as usize];
         let meter = StrMeter::with_memory(limits.string_bytes, limits.memory_bytes);
         let natives = program

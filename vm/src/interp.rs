@@ -14,7 +14,7 @@ use crate::Limits;
 use rpl_bytecode::instr::Instr;
 use rpl_bytecode::value::{dur_from_f64, StrMeter};
 use rpl_bytecode::REGISTER_BYTES;
-use rpl_bytecode::{Type, Value};
+use rpl_bytecode::{Type, TypeDef, Value};
 use rpl_stdlib::{NativeCx, NativeFn};
 
 /// What a running thread can reach outside itself: the host's sync
@@ -392,6 +392,47 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                         loop_head!();
                     }
                 }
+                Instr::LoopInit { c, k } => set_int!(c, k.0 as i64),
+                Instr::LoopBack { c, off } => {
+                    let n = int!(c) - 1;
+                    set_int!(c, n);
+                    if n > 0 {
+                        jump!(off.0);
+                        loop_head!();
+                    }
+                }
+                // ---- records and lists: reads in the hot loop
+                Instr::GetField { dst, a, i } => {
+                    let v = match &r!(a) {
+                        Value::Agg(x) => x.items().get(i.0 as usize).cloned(),
+                        _ => None,
+                    };
+                    match v {
+                        Some(v) => r!(dst) = v,
+                        None => fault!(FaultKind::TypeConfusion),
+                    }
+                }
+                Instr::Index { dst, a, i } => {
+                    let k = int!(i);
+                    let v = match &r!(a) {
+                        Value::Agg(x) => match usize::try_from(k).ok().and_then(|k| x.items().get(k)) {
+                            Some(v) => Ok(v.clone()),
+                            None => Err(x.items().len()),
+                        },
+                        _ => fault!(FaultKind::TypeConfusion),
+                    };
+                    match v {
+                        Ok(v) => r!(dst) = v,
+                        Err(len) => fault!(FaultKind::IndexOutOfRange { index: k, len }),
+                    }
+                }
+                Instr::Len { dst, a } => {
+                    let n = match &r!(a) {
+                        Value::Agg(x) => x.items().len() as i64,
+                        _ => fault!(FaultKind::TypeConfusion),
+                    };
+                    set_int!(dst, n);
+                }
                 Instr::JmpLtI { a, b, off } => {
                     if int!(a) < int!(b) {
                         jump!(off.0);
@@ -464,7 +505,16 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 | Instr::Suspend { .. }
                 | Instr::Resume { .. }
                 | Instr::Quit { .. }
-                | Instr::Restart { .. } => {
+                | Instr::Restart { .. }
+                | Instr::MakeRecord { .. }
+                | Instr::SetField { .. }
+                | Instr::MakeList { .. }
+                | Instr::SetIndex { .. }
+                | Instr::Push { .. }
+                | Instr::Pop { .. }
+                | Instr::EqA { .. }
+                | Instr::NeA { .. }
+                | Instr::ToStr { .. } => {
                     if let Err(kind) = cold(env, fr, ins) {
                         fault!(kind);
                     }
@@ -544,7 +594,87 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
     let window = |fr: &[Value], b: rpl_bytecode::instr::Reg, n: usize| {
         fr[b.0 as usize..b.0 as usize + n].to_vec()
     };
+    // The items of the aggregate in `v`, to write (copied first if shared).
+    let meter = env.meter;
+    fn items<'v>(v: &'v mut Value, meter: &StrMeter) -> Result<&'v mut Vec<Value>, FaultKind> {
+        match v {
+            Value::Agg(a) => a.make_mut(meter).ok_or(FaultKind::MemoryLimit),
+            _ => Err(FaultKind::TypeConfusion),
+        }
+    }
     match ins {
+        Instr::MakeRecord { dst, t } => {
+            let Some(TypeDef::Record { fields, .. }) = module.types.get(t.0 as usize) else {
+                return Err(FaultKind::TypeConfusion);
+            };
+            let n = fields.len();
+            let v = env
+                .meter
+                .make_agg(window(fr, dst, n), n as u16)
+                .ok_or(FaultKind::MemoryLimit)?;
+            fr[reg(dst)] = Value::Agg(v);
+        }
+        Instr::MakeList { dst, t } => {
+            let Some(TypeDef::List { cap, .. }) = module.types.get(t.0 as usize) else {
+                return Err(FaultKind::TypeConfusion);
+            };
+            let v = env
+                .meter
+                .make_agg(Vec::new(), *cap)
+                .ok_or(FaultKind::MemoryLimit)?;
+            fr[reg(dst)] = Value::Agg(v);
+        }
+        Instr::SetField { a, i, src } => {
+            let v = fr[reg(src)].clone();
+            let it = items(&mut fr[reg(a)], meter)?;
+            *it.get_mut(i.0 as usize).ok_or(FaultKind::TypeConfusion)? = v;
+        }
+        Instr::SetIndex { a, i, src } => {
+            let k = int(&fr[reg(i)])?;
+            let v = fr[reg(src)].clone();
+            let it = items(&mut fr[reg(a)], meter)?;
+            let len = it.len();
+            match usize::try_from(k).ok().and_then(|k| it.get_mut(k)) {
+                Some(slot) => *slot = v,
+                None => return Err(FaultKind::IndexOutOfRange { index: k, len }),
+            }
+        }
+        Instr::Push { a, src } => {
+            let cap = match &fr[reg(a)] {
+                Value::Agg(x) if x.items().len() < x.cap() as usize => x.cap(),
+                Value::Agg(x) => return Err(FaultKind::ListFull { cap: x.cap() }),
+                _ => return Err(FaultKind::TypeConfusion),
+            };
+            let v = fr[reg(src)].clone();
+            let it = items(&mut fr[reg(a)], meter)?;
+            debug_assert!(it.len() < cap as usize);
+            it.push(v);
+        }
+        Instr::Pop { dst, a } => {
+            if matches!(&fr[reg(a)], Value::Agg(x) if x.items().is_empty()) {
+                return Err(FaultKind::ListEmpty);
+            }
+            let v = items(&mut fr[reg(a)], meter)?
+                .pop()
+                .ok_or(FaultKind::ListEmpty)?;
+            fr[reg(dst)] = v;
+        }
+        Instr::EqA { dst, a, b } | Instr::NeA { dst, a, b } => {
+            let (Value::Agg(x), Value::Agg(y)) = (&fr[reg(a)], &fr[reg(b)]) else {
+                return Err(FaultKind::TypeConfusion);
+            };
+            let eq = x == y;
+            let v = if matches!(ins, Instr::EqA { .. }) { eq } else { !eq };
+            fr[reg(dst)] = Value::Int(v as i64);
+        }
+        Instr::ToStr { dst, t } => {
+            let Some(d) = module.types.get(t.0 as usize) else {
+                return Err(FaultKind::TypeConfusion);
+            };
+            let ty = d.as_type(t.0);
+            let text = fr[reg(dst)].display_in(ty, &module.types).to_string();
+            fr[reg(dst)] = Value::Str(env.meter.make(text).ok_or(FaultKind::StringLimit)?);
+        }
         Instr::MulDF { dst, a, b } => {
             let v = dur_from_f64(int(&fr[reg(a)])? as f64 * float(&fr[reg(b)])?)
                 .ok_or(FaultKind::Overflow)?;

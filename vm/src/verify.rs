@@ -11,7 +11,7 @@ use core::fmt;
 use rpl_bytecode::bound::{compute_all, BoundError};
 use rpl_bytecode::instr::{Instr, Operand};
 use rpl_bytecode::module::*;
-use rpl_bytecode::{Type, Value};
+use rpl_bytecode::{Type, TypeDef, Value};
 
 /// The rule a module broke.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -206,15 +206,7 @@ fn verify_inner(module: Module, steps: &mut u64) -> Result<Verified, VerifyError
             ));
         }
     }
-    let consts = m
-        .consts
-        .iter()
-        .map(|c| match c {
-            Const::Int(i) => Value::Int(*i),
-            Const::Float(x) => Value::Float(*x),
-            Const::Str(s) => Value::Str(rpl_bytecode::Str::unmetered(s.as_str())),
-        })
-        .collect();
+    let consts = m.consts.iter().map(|c| c.value(&m.types)).collect();
     Ok(Verified {
         inner: Arc::new(VerifiedInner {
             module,
@@ -304,13 +296,9 @@ fn check_tables(m: &Module) -> Result<(), VerifyError> {
             ));
         }
     }
+    check_type_table(m)?;
     for g in &m.globals {
-        let v = match &g.init {
-            Const::Int(i) => Value::Int(*i),
-            Const::Float(x) => Value::Float(*x),
-            Const::Str(_) => Value::from(""),
-        };
-        if !v.fits(g.ty) {
+        if !g.init.value(&m.types).fits_in(g.ty, &m.types) {
             return Err(err(
                 Rule::GlobalInit,
                 None,
@@ -485,17 +473,104 @@ enum K {
     Int,
     Float,
     Str,
+    /// A record or list of this type-table entry.
+    Agg(u16),
+    /// A bounded loop's trip counter: written only by `LoopInit`, read only
+    /// by `LoopBack`, so that nothing else can make a loop run longer.
+    Counter,
     /// Not written on every path, or different kinds on different paths.
     Bad,
 }
 
 fn kind(t: Type) -> K {
     match t {
-        Type::Int | Type::Bool | Type::Duration => K::Int,
+        Type::Int | Type::Bool | Type::Duration | Type::Enum(_) => K::Int,
         Type::Float => K::Float,
         Type::String => K::Str,
+        Type::Record(i) | Type::List(i) => K::Agg(i),
         Type::Unit => K::Bad,
     }
+}
+
+/// Whether `t` names an entry of the type table of the right sort.
+fn type_ok(types: &[TypeDef], t: Type) -> bool {
+    match (t, t.def().map(|i| types.get(i as usize))) {
+        (_, None) => true,
+        (Type::Record(_), Some(Some(TypeDef::Record { .. })))
+        | (Type::List(_), Some(Some(TypeDef::List { .. })))
+        | (Type::Enum(_), Some(Some(TypeDef::Enum { .. }))) => true,
+        _ => false,
+    }
+}
+
+/// The type table: each entry refers only to entries before it (so no type
+/// contains itself), records have 1..=255 fields and lists a capacity of at
+/// least one, nothing holds `()`.
+fn check_type_table(m: &Module) -> Result<(), VerifyError> {
+    for (i, d) in m.types.iter().enumerate() {
+        let earlier = &m.types[..i];
+        let ok_ty = |t: &Type| t != &Type::Unit && type_ok(earlier, *t);
+        let ok = match d {
+            TypeDef::Record { fields, .. } => {
+                !fields.is_empty()
+                    && fields.len() <= rpl_bytecode::MAX_FIELDS
+                    && fields.iter().all(|(_, t)| ok_ty(t))
+            }
+            TypeDef::List { elem, cap } => *cap >= 1 && ok_ty(elem),
+            TypeDef::Enum { variants, .. } => {
+                !variants.is_empty() && variants.len() <= u16::MAX as usize
+            }
+        };
+        if !ok {
+            return Err(err(Rule::Signature, None, None, format!("type {i}")));
+        }
+    }
+    let mut all = Vec::new();
+    for f in &m.funcs {
+        all.extend(f.params.iter().copied());
+        all.push(f.ret);
+    }
+    for x in &m.externs {
+        all.extend(x.params.iter().copied());
+        all.push(x.ret);
+    }
+    for n in &m.natives {
+        all.extend(n.params.iter().copied());
+        all.push(n.ret);
+    }
+    all.extend(m.sensors.iter().map(|s| s.ty));
+    all.extend(m.globals.iter().map(|g| g.ty));
+    for e in &m.events {
+        all.extend(e.outputs.iter().map(|o| o.1));
+    }
+    for b in &m.behaviours {
+        all.extend(b.params.iter().map(|p| p.1));
+    }
+    if let Some(t) = all.iter().find(|t| !type_ok(&m.types, **t)) {
+        return Err(err(
+            Rule::Index,
+            None,
+            None,
+            format!("{t:?} is not in the type table"),
+        ));
+    }
+    for (i, c) in m.consts.iter().enumerate() {
+        if let Const::Agg(t, _) = c {
+            let fits = m
+                .types
+                .get(*t as usize)
+                .is_some_and(|d| c.value(&m.types).fits_in(d.as_type(*t), &m.types));
+            if !fits {
+                return Err(err(
+                    Rule::Signature,
+                    None,
+                    None,
+                    format!("constant {i} does not fit type {t}"),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Checks one function; returns the instructions its type check walked.
@@ -535,9 +610,12 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
                 Operand::Global(x) => ((x as usize) < m.globals.len(), "global"),
                 Operand::Sensor(x) => ((x as usize) < m.sensors.len(), "sensor"),
                 Operand::Site(x) => ((x as u32) < m.sites, "site"),
-                Operand::Jump(_) | Operand::Imm8(_) | Operand::Imm16(_) | Operand::Count(_) => {
-                    (true, "")
-                }
+                Operand::Type(x) => ((x as usize) < m.types.len(), "type"),
+                Operand::Jump(_)
+                | Operand::Imm8(_)
+                | Operand::Imm16(_)
+                | Operand::Count(_)
+                | Operand::Trips(_) => (true, ""),
             };
             if !ok {
                 let rule = if table == "register" {
@@ -617,6 +695,10 @@ struct Kinds {
     int: [u64; 4],
     float: [u64; 4],
     str: [u64; 4],
+    agg: [u64; 4],
+    counter: [u64; 4],
+    /// For registers in `agg`: the type-table entry.
+    agg_ty: [u16; 256],
 }
 
 impl Kinds {
@@ -624,6 +706,9 @@ impl Kinds {
         int: [0; 4],
         float: [0; 4],
         str: [0; 4],
+        agg: [0; 4],
+        counter: [0; 4],
+        agg_ty: [0; 256],
     };
 
     fn get(&self, r: u8) -> K {
@@ -634,6 +719,10 @@ impl Kinds {
             K::Float
         } else if self.str[w] & b != 0 {
             K::Str
+        } else if self.agg[w] & b != 0 {
+            K::Agg(self.agg_ty[r as usize])
+        } else if self.counter[w] & b != 0 {
+            K::Counter
         } else {
             K::Bad
         }
@@ -644,10 +733,17 @@ impl Kinds {
         self.int[w] &= !b;
         self.float[w] &= !b;
         self.str[w] &= !b;
+        self.agg[w] &= !b;
+        self.counter[w] &= !b;
         match k {
             K::Int => self.int[w] |= b,
             K::Float => self.float[w] |= b,
             K::Str => self.str[w] |= b,
+            K::Agg(t) => {
+                self.agg[w] |= b;
+                self.agg_ty[r as usize] = t;
+            }
+            K::Counter => self.counter[w] |= b,
             K::Bad => {}
         }
     }
@@ -664,6 +760,8 @@ impl Kinds {
             self.int[w] &= keep;
             self.float[w] &= keep;
             self.str[w] &= keep;
+            self.agg[w] &= keep;
+            self.counter[w] &= keep;
         }
     }
 
@@ -674,6 +772,18 @@ impl Kinds {
             self.int[w] &= other.int[w];
             self.float[w] &= other.float[w];
             self.str[w] &= other.str[w];
+            self.counter[w] &= other.counter[w];
+            // An aggregate on both paths, of different types, is neither.
+            let mut both = self.agg[w] & other.agg[w];
+            let mut bits = both;
+            while bits != 0 {
+                let r = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if self.agg_ty[r] != other.agg_ty[r] {
+                    both &= !(1u64 << (r % 64));
+                }
+            }
+            self.agg[w] = both;
         }
         *self != old
     }
@@ -798,19 +908,48 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
         }
         Ok(())
     };
+    // The field type of the record in `r`, and the element type of the
+    // list in `r`.
+    let field = |s: &Kinds, r: u8, i: u8| -> Result<Type, VerifyError> {
+        match s.get(r) {
+            K::Agg(t) => match m.types.get(t as usize) {
+                Some(TypeDef::Record { fields, .. }) if (i as usize) < fields.len() => {
+                    Ok(fields[i as usize].1)
+                }
+                _ => Err(at(format!("{} reads field {i} of r{r}, a t{t}", ins.name()))),
+            },
+            k => Err(at(format!("{} reads r{r} as a record but it holds {k:?}", ins.name()))),
+        }
+    };
+    let elem = |s: &Kinds, r: u8| -> Result<Type, VerifyError> {
+        match s.get(r) {
+            K::Agg(t) => match m.types.get(t as usize) {
+                Some(TypeDef::List { elem, .. }) => Ok(*elem),
+                _ => Err(at(format!("{} reads r{r}, a t{t}, as a list", ins.name()))),
+            },
+            k => Err(at(format!("{} reads r{r} as a list but it holds {k:?}", ins.name()))),
+        }
+    };
     use Instr::*;
     match ins {
         Move { dst, src } => {
             if s.get(src.0) == K::Bad {
                 return Err(at(format!("Move reads r{} before it is written", src.0)));
             }
-            s.set(dst.0, s.get(src.0));
+            // A trip counter cannot be copied: a copy written back would
+            // reset it.
+            let k = match s.get(src.0) {
+                K::Counter => K::Bad,
+                k => k,
+            };
+            s.set(dst.0, k);
         }
         LoadK { dst, k } => {
             let k = match m.consts[k.0 as usize] {
                 Const::Int(_) => K::Int,
                 Const::Float(_) => K::Float,
                 Const::Str(_) => K::Str,
+                Const::Agg(t, _) => K::Agg(t),
             };
             s.set(dst.0, k);
         }
@@ -882,6 +1021,74 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
         ForLoop { i, n, .. } => {
             need(s, i.0, K::Int)?;
             need(s, n.0, K::Int)?;
+        }
+        LoopInit { c, .. } => s.set(c.0, K::Counter),
+        LoopBack { c, .. } => need(s, c.0, K::Counter)?,
+        MakeRecord { dst, t } => {
+            let Some(TypeDef::Record { fields, .. }) = m.types.get(t.0 as usize) else {
+                return Err(at(format!("MakeRecord of t{}, not a record", t.0)));
+            };
+            if dst.0 as usize + fields.len() > f.regs as usize {
+                return Err(err(
+                    Rule::FrameSize,
+                    Some(fi),
+                    Some(pc as u32),
+                    "MakeRecord: fields run past the frame",
+                ));
+            }
+            let types: Vec<Type> = fields.iter().map(|x| x.1).collect();
+            need_window(s, dst.0, &types)?;
+            s.set(dst.0, K::Agg(t.0));
+        }
+        MakeList { dst, t } => {
+            if !matches!(m.types.get(t.0 as usize), Some(TypeDef::List { .. })) {
+                return Err(at(format!("MakeList of t{}, not a list", t.0)));
+            }
+            s.set(dst.0, K::Agg(t.0));
+        }
+        GetField { dst, a, i } => {
+            let t = field(s, a.0, i.0)?;
+            s.set(dst.0, kind(t));
+        }
+        SetField { a, i, src } => {
+            let t = field(s, a.0, i.0)?;
+            need(s, src.0, kind(t))?;
+        }
+        Index { dst, a, i } => {
+            let t = elem(s, a.0)?;
+            need(s, i.0, K::Int)?;
+            s.set(dst.0, kind(t));
+        }
+        Pop { dst, a } => {
+            let t = elem(s, a.0)?;
+            s.set(dst.0, kind(t));
+        }
+        SetIndex { a, i, src } => {
+            let t = elem(s, a.0)?;
+            need(s, i.0, K::Int)?;
+            need(s, src.0, kind(t))?;
+        }
+        Push { a, src } => {
+            let t = elem(s, a.0)?;
+            need(s, src.0, kind(t))?;
+        }
+        Len { dst, a } => {
+            elem(s, a.0)?;
+            s.set(dst.0, K::Int);
+        }
+        EqA { dst, a, b } | NeA { dst, a, b } => {
+            match (s.get(a.0), s.get(b.0)) {
+                (K::Agg(x), K::Agg(y)) if x == y => {}
+                (x, y) => return Err(at(format!("{} compares {x:?} with {y:?}", ins.name()))),
+            }
+            s.set(dst.0, K::Int);
+        }
+        ToStr { dst, t } => {
+            let Some(d) = m.types.get(t.0 as usize) else {
+                return Err(at(format!("ToStr of t{}", t.0)));
+            };
+            need(s, dst.0, kind(d.as_type(t.0)))?;
+            s.set(dst.0, K::Str);
         }
         Ret { src } => {
             if f.ret == Type::Unit {

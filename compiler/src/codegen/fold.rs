@@ -27,7 +27,22 @@ pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const>
         ExprKind::Unary(UnaryOp::Neg, a) => match fold(a)? {
             Const::Int(i) => Const::Int(i.checked_neg()?),
             Const::Float(x) => Const::Float(-x),
-            Const::Str(_) => return None,
+            Const::Str(_) | Const::Agg(..) => return None,
+        },
+        ExprKind::Variant(_, _, v) => Const::Int(v.get().into()),
+        ExprKind::Record(_, fields) => {
+            let mut items: Vec<Option<Const>> = vec![None; fields.len()];
+            for f in fields {
+                *items.get_mut(f.index.get() as usize)? = Some(fold(&f.value)?);
+            }
+            Const::Agg(ty.def()?, items.into_iter().collect::<Option<_>>()?)
+        }
+        ExprKind::List(items) => {
+            Const::Agg(ty.def()?, items.iter().map(fold).collect::<Option<_>>()?)
+        }
+        ExprKind::Field(base, _, i) => match fold(base)? {
+            Const::Agg(_, items) => items.get(i.get() as usize)?.clone(),
+            _ => return None,
         },
         ExprKind::Unary(UnaryOp::Not, a) => match fold(a)? {
             Const::Int(i) => Const::Int(1 - i),
@@ -42,7 +57,9 @@ pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const>
             },
             _ => return None,
         },
-        ExprKind::Call(..) | ExprKind::Error => return None,
+        ExprKind::Call(..) | ExprKind::Index(..) | ExprKind::Method(..) | ExprKind::Error => {
+            return None
+        }
     })
 }
 
@@ -88,6 +105,8 @@ fn binary(op: BinaryOp, ta: Type, tb: Type, a: Const, b: Const) -> Option<Const>
         (Le, Str(x), Str(y)) => Int((x <= y) as i64),
         (Gt, Str(x), Str(y)) => Int((x > y) as i64),
         (Ge, Str(x), Str(y)) => Int((x >= y) as i64),
+        (Eq, x @ Agg(..), y @ Agg(..)) => Int((x == y) as i64),
+        (Ne, x @ Agg(..), y @ Agg(..)) => Int((x != y) as i64),
         _ => return None,
     })
 }

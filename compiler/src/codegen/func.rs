@@ -25,6 +25,35 @@ struct Loop {
     continues: Vec<usize>,
 }
 
+/// One step from a value into a part of it, as written.
+#[derive(Clone, Copy)]
+enum Step<'e> {
+    Field(u8),
+    Index(&'e Expr),
+}
+
+/// A step with its index computed into a register.
+#[derive(Clone, Copy)]
+enum StepReg {
+    Field(u8),
+    Index(u8),
+}
+
+/// A place's value loaded for writing: `regs[0]` the root (a local's own
+/// register, or a global loaded into a temporary), each next register the
+/// part one step in.
+struct OpenPlace {
+    root: Option<GlobalIdx>,
+    regs: Vec<u8>,
+    steps: Vec<StepReg>,
+}
+
+impl OpenPlace {
+    fn leaf(&self) -> u8 {
+        self.regs.last().copied().unwrap_or(0)
+    }
+}
+
 pub(super) struct FnGen<'m, 'a> {
     pub m: &'m mut ModuleGen<'a>,
     name: String,
@@ -46,6 +75,9 @@ pub(super) struct FnGen<'m, 'a> {
     loops: Vec<Loop>,
     /// For detectors: the event `fire` makes occur.
     pub fire_event: u16,
+    /// Whether the code must have a static bound, so that its loops are
+    /// the bounded kind (`LoopInit` … `LoopBack`).
+    pub bounded: bool,
     /// The first error, if the body does not fit the format.
     pub error: Option<Diagnostic>,
 }
@@ -74,6 +106,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             max_top: 0,
             loops: Vec::new(),
             fire_event: 0,
+            bounded: kind.is_bounded(),
             error: None,
         };
         for (i, t) in params.iter().enumerate() {
@@ -258,12 +291,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 // The local's register stays allocated until its block ends.
                 return;
             }
-            StmtKind::Assign {
-                op,
-                value,
-                target_ref,
-                ..
-            } => self.assign(*op, value, target_ref.get(), s.span),
+            StmtKind::Assign { target, op, value } => self.assign(*op, target, value, s.span),
             StmtKind::Expr(e) => {
                 let t = self.alloc(e.span);
                 self.expr_into(e, t);
@@ -307,6 +335,43 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 self.patch(back, top);
                 self.close_loop(top);
             }
+            StmtKind::For {
+                start,
+                end,
+                body,
+                local,
+                ..
+            } if self.bounded => {
+                // A constant range (sema checked it): the trip count is
+                // static, and the loop is the kind bounded code may run.
+                let syms = &self.m.analysis.symbols;
+                let trips = crate::sema::realtime::static_trips(syms, start, end).unwrap_or(0);
+                let i = self.alloc(s.span);
+                self.expr_into(start, i);
+                self.bind_local(local.get(), i, Type::Int);
+                if trips > 0 {
+                    let c = self.alloc(s.span);
+                    self.emit(Instr::LoopInit {
+                        c: Reg(c),
+                        k: Trips(trips as u16),
+                    });
+                    let top = self.code.len();
+                    self.loop_body(body);
+                    let step = self.code.len();
+                    self.set_line(s.span);
+                    self.emit(Instr::AddImm {
+                        dst: Reg(i),
+                        a: Reg(i),
+                        imm: Imm8(1),
+                    });
+                    self.loop_back(c, top);
+                    self.close_loop(step);
+                }
+            }
+            StmtKind::ForEach {
+                list, body, local, ..
+            } => self.for_each(list, body, local.get(), s.span),
+            StmtKind::Match { scrutinee, arms } => self.match_stmt(scrutinee, arms),
             StmtKind::For {
                 start,
                 end,
@@ -464,7 +529,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
         }
     }
 
-    fn assign(&mut self, op: AssignOp, value: &Expr, target: NameRef, span: Span) {
+    fn assign(&mut self, op: AssignOp, target: &Expr, value: &Expr, span: Span) {
         let bin = match op {
             AssignOp::Set => None,
             AssignOp::Add => Some(BinaryOp::Add),
@@ -472,6 +537,41 @@ impl<'m, 'a> FnGen<'m, 'a> {
             AssignOp::Mul => Some(BinaryOp::Mul),
             AssignOp::Div => Some(BinaryOp::Div),
         };
+        let (parent, step) = match &target.kind {
+            ExprKind::Name(_, r) => return self.assign_name(bin, r.get(), value, span),
+            ExprKind::Field(base, _, i) => (base, Step::Field(i.get())),
+            ExprKind::Index(base, ix) => (base, Step::Index(ix)),
+            _ => return,
+        };
+        // The value first, then the place (`spec/semantics.md` §2.2).
+        let t = self.top_value(value, bin.is_none());
+        let Some(p) = self.open_place(parent) else {
+            return;
+        };
+        let step = self.step_reg(step);
+        let leaf = p.leaf();
+        if let Some(op) = bin {
+            let cur = self.alloc(span);
+            self.read_step(cur, leaf, step);
+            self.compound(op, cur, target.ty.get(), value);
+            self.write_step(leaf, step, cur);
+        } else {
+            self.write_step(leaf, step, t);
+        }
+        self.close_place(p);
+    }
+
+    /// Evaluates `value` into a fresh register (unless it is a compound
+    /// assignment's operand, evaluated later by `compound`).
+    fn top_value(&mut self, value: &Expr, now: bool) -> u8 {
+        let t = self.alloc(value.span);
+        if now {
+            self.expr_into(value, t);
+        }
+        t
+    }
+
+    fn assign_name(&mut self, bin: Option<BinaryOp>, target: NameRef, value: &Expr, span: Span) {
         match target {
             NameRef::Local(id) => {
                 let Some(x) = self.local_regs.get(id as usize).copied().flatten() else {
@@ -497,6 +597,225 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 self.emit(Instr::SetGlobal { src: Reg(t), g });
             }
             NameRef::Sensor(_) | NameRef::Builtin(_) | NameRef::Unresolved => {}
+        }
+    }
+
+    /// Loads the value of a place (`x`, `g`, `p.pose`, `route[i]`) into a
+    /// register that may be changed: a local's own register, or a chain of
+    /// temporaries that [`FnGen::close_place`] writes back, innermost first.
+    fn open_place(&mut self, place: &Expr) -> Option<OpenPlace> {
+        let mut steps = Vec::new();
+        let mut e = place;
+        loop {
+            match &e.kind {
+                ExprKind::Field(base, _, i) => {
+                    steps.push(Step::Field(i.get()));
+                    e = base;
+                }
+                ExprKind::Index(base, ix) => {
+                    steps.push(Step::Index(ix));
+                    e = base;
+                }
+                ExprKind::Name(..) => break,
+                _ => return None,
+            }
+        }
+        steps.reverse();
+        let ExprKind::Name(_, r) = &e.kind else {
+            return None;
+        };
+        let (root, reg) = match r.get() {
+            NameRef::Local(id) => (None, self.local_regs.get(id as usize).copied().flatten()?),
+            NameRef::Global(g) => {
+                let t = self.alloc(e.span);
+                let g = GlobalIdx(super::ix16(g));
+                self.emit(Instr::GetGlobal { dst: Reg(t), g });
+                (Some(g), t)
+            }
+            _ => return None,
+        };
+        let mut p = OpenPlace {
+            root,
+            regs: vec![reg],
+            steps: Vec::new(),
+        };
+        for st in steps {
+            let st = self.step_reg(st);
+            let t = self.alloc(place.span);
+            self.read_step(t, p.leaf(), st);
+            p.regs.push(t);
+            p.steps.push(st);
+        }
+        Some(p)
+    }
+
+    fn close_place(&mut self, p: OpenPlace) {
+        for k in (1..p.regs.len()).rev() {
+            self.write_step(p.regs[k - 1], p.steps[k - 1], p.regs[k]);
+        }
+        if let Some(g) = p.root {
+            self.emit(Instr::SetGlobal {
+                src: Reg(p.regs[0]),
+                g,
+            });
+        }
+    }
+
+    fn step_reg(&mut self, st: Step) -> StepReg {
+        match st {
+            Step::Field(i) => StepReg::Field(i),
+            Step::Index(ix) => {
+                let t = self.alloc(ix.span);
+                self.expr_into(ix, t);
+                StepReg::Index(t)
+            }
+        }
+    }
+
+    fn read_step(&mut self, dst: u8, from: u8, st: StepReg) {
+        self.emit(match st {
+            StepReg::Field(i) => Instr::GetField {
+                dst: Reg(dst),
+                a: Reg(from),
+                i: Count(i),
+            },
+            StepReg::Index(r) => Instr::Index {
+                dst: Reg(dst),
+                a: Reg(from),
+                i: Reg(r),
+            },
+        });
+    }
+
+    fn write_step(&mut self, into: u8, st: StepReg, src: u8) {
+        self.emit(match st {
+            StepReg::Field(i) => Instr::SetField {
+                a: Reg(into),
+                i: Count(i),
+                src: Reg(src),
+            },
+            StepReg::Index(r) => Instr::SetIndex {
+                a: Reg(into),
+                i: Reg(r),
+                src: Reg(src),
+            },
+        });
+    }
+
+    /// `for x in xs`: over a snapshot of the list (a value), by index. In
+    /// bounded code the loop runs at most the list type's capacity.
+    fn for_each(&mut self, list: &Expr, body: &Block, local: u32, span: Span) {
+        let table = self.m.analysis.symbols.types.borrow();
+        let Some((elem, cap)) = table.elem(list.ty.get()) else {
+            return;
+        };
+        drop(table);
+        let xs = self.alloc(span);
+        self.expr_into(list, xs);
+        let n = self.alloc(span);
+        self.emit(Instr::Len {
+            dst: Reg(n),
+            a: Reg(xs),
+        });
+        let i = self.alloc(span);
+        self.emit(Instr::LoadI {
+            dst: Reg(i),
+            imm: Imm16(0),
+        });
+        let x = self.alloc(span);
+        self.bind_local(local, x, elem);
+        // if !(i < n) skip the loop
+        let t = self.alloc(span);
+        self.emit(Instr::LtI {
+            dst: Reg(t),
+            a: Reg(i),
+            b: Reg(n),
+        });
+        let skip = self.emit(Instr::JmpIfNot { cond: Reg(t), off: Jump(0) });
+        let c = self.bounded.then(|| self.alloc(span));
+        if let Some(c) = c {
+            self.emit(Instr::LoopInit {
+                c: Reg(c),
+                k: Trips(cap),
+            });
+        }
+        let top = self.code.len();
+        self.emit(Instr::Index {
+            dst: Reg(x),
+            a: Reg(xs),
+            i: Reg(i),
+        });
+        self.loop_body(body);
+        let step = self.code.len();
+        self.set_line(span);
+        self.emit(Instr::AddImm {
+            dst: Reg(i),
+            a: Reg(i),
+            imm: Imm8(1),
+        });
+        match c {
+            Some(c) => {
+                self.emit(Instr::LtI {
+                    dst: Reg(t),
+                    a: Reg(i),
+                    b: Reg(n),
+                });
+                let done = self.emit(Instr::JmpIfNot { cond: Reg(t), off: Jump(0) });
+                self.loop_back(c, top);
+                self.patch_here(done);
+            }
+            None => self.jump_lt(i, n, top),
+        }
+        self.close_loop(step);
+        self.patch_here(skip);
+    }
+
+    /// `R[c] -= 1; if R[c] > 0 goto top`.
+    fn loop_back(&mut self, c: u8, top: usize) {
+        let off = self.offset(self.code.len(), top);
+        self.emit(Instr::LoopBack { c: Reg(c), off });
+    }
+
+    /// `match`: the scrutinee once, then one test per variant, in order.
+    fn match_stmt(&mut self, scrutinee: &Expr, arms: &[MatchArm]) {
+        let v = self.expr_reg(scrutinee);
+        let t = self.alloc(scrutinee.span);
+        let k = self.alloc(scrutinee.span);
+        let mut ends = Vec::new();
+        for a in arms {
+            let mut hits = Vec::new();
+            let mut wild = false;
+            for p in &a.patterns {
+                match p {
+                    Pattern::Wild(_) => wild = true,
+                    Pattern::Variant(_, _, i) => {
+                        self.load_const(Const::Int(i.get().into()), k);
+                        self.emit(Instr::EqI {
+                            dst: Reg(t),
+                            a: Reg(v),
+                            b: Reg(k),
+                        });
+                        hits.push(self.emit(Instr::JmpIf { cond: Reg(t), off: Jump(0) }));
+                    }
+                }
+            }
+            let miss = (!wild).then(|| self.emit_jump(|off| Instr::Jmp { off }));
+            for h in hits {
+                self.patch_here(h);
+            }
+            self.block(&a.body);
+            if self.code.last().is_none_or(|i| !i.is_terminator()) {
+                ends.push(self.emit_jump(|off| Instr::Jmp { off }));
+            }
+            if let Some(m) = miss {
+                self.patch_here(m);
+            }
+            if wild {
+                break;
+            }
+        }
+        for e in ends {
+            self.patch_here(e);
         }
     }
 
@@ -651,12 +970,112 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 let rb = self.expr_reg(b);
                 self.binary_op(*op, a.ty.get(), b.ty.get(), dst, ra, rb);
             }
+            ExprKind::Record(_, fields) => {
+                // Fields at the top, in declaration order, then one record.
+                let base = self.top as u8;
+                for _ in fields {
+                    self.alloc(e.span);
+                }
+                for f in fields {
+                    self.expr_into(&f.value, base + f.index.get());
+                }
+                if let Some(t) = e.ty.get().def() {
+                    self.emit(Instr::MakeRecord {
+                        dst: Reg(base),
+                        t: TypeIdx(t),
+                    });
+                }
+                if base != dst {
+                    self.emit(Instr::Move {
+                        dst: Reg(dst),
+                        src: Reg(base),
+                    });
+                }
+            }
+            ExprKind::List(items) => {
+                let l = self.alloc(e.span);
+                if let Some(t) = e.ty.get().def() {
+                    self.emit(Instr::MakeList {
+                        dst: Reg(l),
+                        t: TypeIdx(t),
+                    });
+                }
+                for it in items {
+                    let m = self.top;
+                    let r = self.expr_reg(it);
+                    self.emit(Instr::Push {
+                        a: Reg(l),
+                        src: Reg(r),
+                    });
+                    self.release_to(m);
+                }
+                self.emit(Instr::Move {
+                    dst: Reg(dst),
+                    src: Reg(l),
+                });
+            }
+            ExprKind::Field(base, _, i) => {
+                let rb = self.expr_reg(base);
+                self.emit(Instr::GetField {
+                    dst: Reg(dst),
+                    a: Reg(rb),
+                    i: Count(i.get()),
+                });
+            }
+            ExprKind::Index(base, ix) => {
+                let rb = self.expr_reg(base);
+                let ri = self.expr_reg(ix);
+                self.emit(Instr::Index {
+                    dst: Reg(dst),
+                    a: Reg(rb),
+                    i: Reg(ri),
+                });
+            }
+            ExprKind::Method(recv, m, args) => match m.name.as_str() {
+                "len" => {
+                    let r = self.expr_reg(recv);
+                    self.emit(Instr::Len {
+                        dst: Reg(dst),
+                        a: Reg(r),
+                    });
+                }
+                "push" => {
+                    let v = self.alloc(e.span);
+                    if let Some(a) = args.first() {
+                        self.expr_into(a, v);
+                    }
+                    if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::Push {
+                            a: Reg(p.leaf()),
+                            src: Reg(v),
+                        });
+                        self.close_place(p);
+                    }
+                }
+                _ => {
+                    // `pop`: into a fresh register, since `dst` may be the
+                    // list itself.
+                    let v = self.alloc(e.span);
+                    if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::Pop {
+                            dst: Reg(v),
+                            a: Reg(p.leaf()),
+                        });
+                        self.close_place(p);
+                    }
+                    self.emit(Instr::Move {
+                        dst: Reg(dst),
+                        src: Reg(v),
+                    });
+                }
+            },
             ExprKind::Int(_)
             | ExprKind::Float(_)
             | ExprKind::Bool(_)
             | ExprKind::Str(_)
             | ExprKind::Duration(_)
             | ExprKind::TimeOfDay(_)
+            | ExprKind::Variant(..)
             | ExprKind::Error => {}
         }
         self.release_to(mark);
@@ -683,6 +1102,8 @@ impl<'m, 'a> FnGen<'m, 'a> {
             (Div, _, _) => Instr::DivI { dst: d, a, b },
             (Rem, Float, _) => Instr::RemF { dst: d, a, b },
             (Rem, _, _) => Instr::RemI { dst: d, a, b },
+            (Eq, Record(_) | List(_), _) => Instr::EqA { dst: d, a, b },
+            (Ne, Record(_) | List(_), _) => Instr::NeA { dst: d, a, b },
             (Eq, Float, _) => Instr::EqF { dst: d, a, b },
             (Eq, String, _) => Instr::EqS { dst: d, a, b },
             (Eq, _, _) => Instr::EqI { dst: d, a, b },
@@ -766,7 +1187,12 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     // `log`: every value becomes text first.
                     for (i, a) in args.iter().enumerate() {
                         let t = a.ty.get();
-                        if t != Type::String {
+                        if let Some(td) = t.def() {
+                            self.emit(Instr::ToStr {
+                                dst: Reg(base + i as u8),
+                                t: TypeIdx(td),
+                            });
+                        } else if t != Type::String {
                             let (conv, _) = rpl_stdlib::lookup("string", &[t]).unwrap_or((id, sig));
                             let n = self.m.native(conv);
                             self.emit(Instr::CallNative {
@@ -784,6 +1210,14 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     self.emit(Instr::CallNative {
                         n: NativeIdx(n),
                         base: Reg(base),
+                    });
+                }
+            }
+            CallTarget::ToText => {
+                if let Some(td) = args.first().and_then(|a| a.ty.get().def()) {
+                    self.emit(Instr::ToStr {
+                        dst: Reg(base),
+                        t: TypeIdx(td),
                     });
                 }
             }

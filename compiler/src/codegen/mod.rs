@@ -68,6 +68,7 @@ pub fn generate(
             &info.params,
             info.ret,
         );
+        fg.bounded = fg.m.fn_is_bounded(i as u32);
         if let Some(d) = decl {
             fg.block(&d.body);
         }
@@ -232,6 +233,7 @@ pub fn generate(
     mark_bounded(&mut g.funcs);
     let mut module = Module {
         source_name: source_name.to_owned(),
+        types: syms.types.borrow().defs.clone(),
         consts: g.consts,
         funcs: g.funcs,
         natives: g.natives,
@@ -348,6 +350,18 @@ enum ConstKey {
     Int(i64),
     Float(u64),
     Str(String),
+    Agg(u16, Vec<ConstKey>),
+}
+
+impl ConstKey {
+    fn of(c: &Const) -> ConstKey {
+        match c {
+            Const::Int(i) => ConstKey::Int(*i),
+            Const::Float(x) => ConstKey::Float(x.to_bits()),
+            Const::Str(s) => ConstKey::Str(s.clone()),
+            Const::Agg(t, items) => ConstKey::Agg(*t, items.iter().map(ConstKey::of).collect()),
+        }
+    }
 }
 
 impl ModuleGen<'_> {
@@ -366,11 +380,7 @@ impl ModuleGen<'_> {
     }
 
     pub(crate) fn konst(&mut self, c: Const) -> u16 {
-        let key = match &c {
-            Const::Int(i) => ConstKey::Int(*i),
-            Const::Float(x) => ConstKey::Float(x.to_bits()),
-            Const::Str(s) => ConstKey::Str(s.clone()),
-        };
+        let key = ConstKey::of(&c);
         if let Some(&k) = self.const_ix.get(&key) {
             return k;
         }
@@ -419,6 +429,16 @@ impl ModuleGen<'_> {
 
     pub(crate) fn behaviour_index(&self, name: &str) -> u16 {
         ix16(self.analysis.symbols.behaviour(name).unwrap_or(0))
+    }
+
+    /// Whether script function `f` must have a static bound.
+    pub(crate) fn fn_is_bounded(&self, f: u32) -> bool {
+        self.analysis
+            .bounds
+            .bounded_fns
+            .get(f as usize)
+            .copied()
+            .unwrap_or(false)
     }
 
     pub(crate) fn global_type(&self, g: u32) -> Type {

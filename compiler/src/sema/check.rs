@@ -140,7 +140,7 @@ impl<'a> BodyChecker<'a> {
             } => {
                 let want = ty
                     .as_ref()
-                    .and_then(|t| super::symbols::resolve_type(t, self.diags));
+                    .and_then(|t| super::symbols::resolve_type(t, self.syms, self.diags));
                 let got = match want {
                     Some(w) => self.expect(init, w),
                     None => self.value(init, None),
@@ -148,12 +148,7 @@ impl<'a> BodyChecker<'a> {
                 let t = want.or(got).unwrap_or(Type::Int);
                 local.set(self.declare(&name.name, t, true));
             }
-            StmtKind::Assign {
-                target,
-                op,
-                value,
-                target_ref,
-            } => self.assign(target, *op, value, target_ref),
+            StmtKind::Assign { target, op, value } => self.assign(target, *op, value),
             StmtKind::Expr(e) => {
                 self.expr(e, None);
             }
@@ -185,6 +180,36 @@ impl<'a> BodyChecker<'a> {
                 self.loop_body(body);
                 self.scopes.pop();
             }
+            StmtKind::ForEach {
+                var,
+                list,
+                body,
+                local,
+            } => {
+                let elem = match self.value(list, None) {
+                    Some(t) => match self.syms.types.borrow().elem(t) {
+                        Some((e, _)) => Some(e),
+                        None => {
+                            let shown = self.tn(t);
+                            self.err(
+                                Diagnostic::error(
+                                    Code::TypeMismatch,
+                                    list.span,
+                                    format!("`for … in` goes over a list or a range, not `{shown}`"),
+                                )
+                                .with_help("write `for i in 0..n` for a range"),
+                            );
+                            None
+                        }
+                    },
+                    None => None,
+                };
+                self.scopes.push(Vec::new());
+                local.set(self.declare(&var.name, elem.unwrap_or(Type::Int), false));
+                self.loop_body(body);
+                self.scopes.pop();
+            }
+            StmtKind::Match { scrutinee, arms } => self.match_stmt(s.span, scrutinee, arms),
             StmtKind::Break | StmtKind::Continue => {
                 if self.loop_depth == 0 {
                     self.err(Diagnostic::error(
@@ -383,14 +408,41 @@ impl<'a> BodyChecker<'a> {
         }
     }
 
-    fn assign(
-        &mut self,
-        target: &Ident,
-        op: AssignOp,
-        value: &Expr,
-        target_ref: &std::cell::Cell<NameRef>,
-    ) {
-        let (r, ty) = if let Some(l) = self.lookup_local(&target.name) {
+    /// The type of a place that may be written (`x`, `p.x`, `xs[i].y`),
+    /// resolving its names; reports a read-only root or a non-place.
+    fn place(&mut self, target: &Expr) -> Option<Type> {
+        let t = match &target.kind {
+            ExprKind::Name(id, cell) => {
+                let (r, ty) = self.place_root(id);
+                cell.set(r);
+                ty?
+            }
+            ExprKind::Field(base, f, index) => {
+                let bt = self.place(base)?;
+                self.field_of(bt, f, index)?
+            }
+            ExprKind::Index(base, i) => {
+                let bt = self.place(base)?;
+                self.expect(i, Type::Int);
+                self.elem_of(bt, target.span, "`[]`")?
+            }
+            _ => {
+                self.err(Diagnostic::error(
+                    Code::NotAssignable,
+                    target.span,
+                    "this can't be assigned to: only a variable, a field or a list element can",
+                ));
+                self.value(target, None);
+                return None;
+            }
+        };
+        target.ty.set(t);
+        Some(t)
+    }
+
+    /// The root name of a place, and its type if it may be written.
+    fn place_root(&mut self, target: &Ident) -> (NameRef, Option<Type>) {
+        if let Some(l) = self.lookup_local(&target.name) {
             if !l.assignable {
                 let (id, ty) = (l.id, l.ty);
                 self.err(Diagnostic::error(
@@ -440,9 +492,11 @@ impl<'a> BodyChecker<'a> {
         } else {
             self.unknown_name(target);
             (NameRef::Unresolved, None)
-        };
-        target_ref.set(r);
-        let Some(ty) = ty else {
+        }
+    }
+
+    fn assign(&mut self, target: &Expr, op: AssignOp, value: &Expr) {
+        let Some(ty) = self.place(target) else {
             self.value(value, None);
             return;
         };
@@ -461,15 +515,159 @@ impl<'a> BodyChecker<'a> {
         };
         match binary_type(bop, ty, vt) {
             Some(t) if t == ty => {}
-            _ => self.err(Diagnostic::error(
-                Code::BadOperands,
-                value.span,
-                format!(
-                    "`{}=` cannot combine `{ty}` with `{vt}` into `{ty}`",
-                    bop.symbol()
-                ),
-            )),
+            _ => {
+                let (a, b) = (self.tn(ty), self.tn(vt));
+                self.err(Diagnostic::error(
+                    Code::BadOperands,
+                    value.span,
+                    format!("`{}=` cannot combine `{a}` with `{b}` into `{a}`", bop.symbol()),
+                ))
+            }
         }
+    }
+
+    /// How a type is written, records and lists included.
+    fn tn(&self, t: Type) -> String {
+        self.syms.types.borrow().name(t)
+    }
+
+    /// The type of field `f` of a value of type `t`; sets its position.
+    fn field_of(&mut self, t: Type, f: &Ident, index: &std::cell::Cell<u8>) -> Option<Type> {
+        let table = self.syms.types.borrow();
+        let Some(fields) = table.fields(t) else {
+            let shown = table.name(t);
+            drop(table);
+            self.err(Diagnostic::error(
+                Code::UnknownField,
+                f.span,
+                format!("`{shown}` has no fields: `.{}` reads a record's field", f.name),
+            ));
+            return None;
+        };
+        if let Some(i) = fields.iter().position(|x| x.0 == f.name) {
+            index.set(i as u8);
+            return Some(fields[i].1);
+        }
+        let mut d = Diagnostic::error(
+            Code::UnknownField,
+            f.span,
+            format!("`{}` has no field `{}`", table.name(t), f.name),
+        );
+        let names: Vec<&str> = fields.iter().map(|x| x.0.as_str()).collect();
+        d = match did_you_mean(&f.name, names.iter().copied()) {
+            Some(c) => d.with_help(format!("did you mean `{c}`?")),
+            None => d.with_help(format!("its fields are {}", names.join(", "))),
+        };
+        drop(table);
+        self.err(d);
+        None
+    }
+
+    /// The element type of a list of type `t`.
+    fn elem_of(&mut self, t: Type, span: Span, what: &str) -> Option<Type> {
+        let found = self.syms.types.borrow().elem(t);
+        match found {
+            Some((e, _)) => Some(e),
+            None => {
+                let shown = self.tn(t);
+                self.err(Diagnostic::error(
+                    Code::BadOperands,
+                    span,
+                    format!("{what} works on a list, not on `{shown}`"),
+                ));
+                None
+            }
+        }
+    }
+
+    fn match_stmt(&mut self, span: Span, scrutinee: &Expr, arms: &[MatchArm]) {
+        let t = self.value(scrutinee, None);
+        let variants: Option<Vec<String>> =
+            t.and_then(|t| self.syms.types.borrow().variants(t).map(<[String]>::to_vec));
+        let (Some(t), Some(variants)) = (t, variants.clone()) else {
+            if let Some(t) = t {
+                let shown = self.tn(t);
+                self.err(Diagnostic::error(
+                    Code::TypeMismatch,
+                    scrutinee.span,
+                    format!("`match` needs an enum, not `{shown}`"),
+                ));
+            }
+            for a in arms {
+                self.block(&a.body);
+            }
+            return;
+        };
+        let name = self.tn(t);
+        let mut covered = vec![false; variants.len()];
+        let mut wild = false;
+        for a in arms {
+            for p in &a.patterns {
+                if wild {
+                    self.err(Diagnostic::error(
+                        Code::Duplicate,
+                        a.span,
+                        "this arm comes after `_`, which has taken every other variant",
+                    ));
+                }
+                match p {
+                    Pattern::Wild(_) => wild = true,
+                    Pattern::Variant(e, v, cell) => {
+                        if e.name != name {
+                            let msg = if e.name.is_empty() {
+                                format!("write the variant with its enum: `{name}::{}`", v.name)
+                            } else {
+                                format!("`{}::{}` is not a variant of `{name}`", e.name, v.name)
+                            };
+                            self.err(Diagnostic::error(Code::UnknownVariant, v.span, msg));
+                            continue;
+                        }
+                        match variants.iter().position(|x| *x == v.name) {
+                            Some(i) if covered[i] => self.err(Diagnostic::error(
+                                Code::Duplicate,
+                                v.span,
+                                format!("`{name}::{}` is matched twice", v.name),
+                            )),
+                            Some(i) => {
+                                covered[i] = true;
+                                cell.set(i as u16);
+                            }
+                            None => self.unknown_variant(&name, &variants, v),
+                        }
+                    }
+                }
+            }
+            self.block(&a.body);
+        }
+        let missing: Vec<String> = variants
+            .iter()
+            .zip(&covered)
+            .filter(|(_, c)| !**c)
+            .map(|(v, _)| format!("`{name}::{v}`"))
+            .collect();
+        if !wild && !missing.is_empty() {
+            self.err(
+                Diagnostic::error(
+                    Code::NonExhaustive,
+                    span,
+                    format!("`match` does not cover {}", missing.join(", ")),
+                )
+                .with_help("add an arm for each, or `_ => { }` for the rest"),
+            );
+        }
+    }
+
+    fn unknown_variant(&mut self, name: &str, variants: &[String], v: &Ident) {
+        let mut d = Diagnostic::error(
+            Code::UnknownVariant,
+            v.span,
+            format!("`{name}` has no variant `{}`", v.name),
+        );
+        d = match did_you_mean(&v.name, variants.iter().map(String::as_str)) {
+            Some(c) => d.with_help(format!("did you mean `{name}::{c}`?")),
+            None => d.with_help(format!("its variants are {}", variants.join(", "))),
+        };
+        self.err(d);
     }
 
     /// The values of `fire(...)` or `emit E(...)` against the event's outputs.
@@ -512,11 +710,12 @@ impl<'a> BodyChecker<'a> {
     pub fn expect(&mut self, e: &Expr, want: Type) -> Option<Type> {
         let got = self.value(e, Some(want))?;
         if got != want {
+            let (w, g) = (self.tn(want), self.tn(got));
             self.err(
                 Diagnostic::error(
                     Code::TypeMismatch,
                     e.span,
-                    format!("expected `{want}`, found `{got}`"),
+                    format!("expected `{w}`, found `{g}`"),
                 )
                 .with_help(conversion_help(got, want)),
             );
@@ -571,10 +770,190 @@ impl<'a> BodyChecker<'a> {
                 Type::Bool
             }
             ExprKind::Binary(op, a, b) => self.binary(e.span, *op, a, b, hint)?,
+            ExprKind::Record(name, fields) => self.record(e.span, name, fields)?,
+            ExprKind::Variant(en, v, cell) => {
+                let t = self.syms.types.borrow().named(&en.name);
+                let variants = t.and_then(|t| self.syms.types.borrow().variants(t).map(<[String]>::to_vec));
+                let (Some(t), Some(variants)) = (t, variants) else {
+                    self.err(Diagnostic::error(
+                        Code::UnknownType,
+                        en.span,
+                        format!("no enum named `{}`", en.name),
+                    ));
+                    return None;
+                };
+                match variants.iter().position(|x| *x == v.name) {
+                    Some(i) => cell.set(i as u16),
+                    None => {
+                        self.unknown_variant(&en.name, &variants, v);
+                        return None;
+                    }
+                }
+                t
+            }
+            ExprKind::List(items) => {
+                let want = hint.and_then(|h| self.syms.types.borrow().elem(h).map(|x| (h, x)));
+                let Some((t, (elem, cap))) = want else {
+                    self.err(
+                        Diagnostic::error(
+                            Code::ListLiteral,
+                            e.span,
+                            "a list literal needs its list type from where it goes",
+                        )
+                        .with_help("give the variable a type: `let stops: [Pose; 8] = [...];`"),
+                    );
+                    self.args_unchecked(items);
+                    return None;
+                };
+                if items.len() > cap as usize {
+                    let shown = self.tn(t);
+                    self.err(Diagnostic::error(
+                        Code::ListLiteral,
+                        e.span,
+                        format!("{} items do not fit `{shown}`", items.len()),
+                    ));
+                }
+                for i in items {
+                    self.expect(i, elem);
+                }
+                t
+            }
+            ExprKind::Field(base, f, index) => {
+                let bt = self.value(base, None)?;
+                self.field_of(bt, f, index)?
+            }
+            ExprKind::Index(base, i) => {
+                let bt = self.value(base, None)?;
+                self.expect(i, Type::Int);
+                self.elem_of(bt, e.span, "`[]`")?
+            }
+            ExprKind::Method(recv, m, args) => self.method(e.span, recv, m, args)?,
             ExprKind::Error => return None,
         };
         e.ty.set(t);
         Some(t)
+    }
+
+    fn record(&mut self, span: Span, name: &Ident, fields: &[FieldInit]) -> Option<Type> {
+        let t = self.syms.types.borrow().named(&name.name);
+        let decl: Option<Vec<(String, Type)>> =
+            t.and_then(|t| self.syms.types.borrow().fields(t).map(<[(String, Type)]>::to_vec));
+        let (Some(t), Some(decl)) = (t, decl) else {
+            let mut d = Diagnostic::error(
+                Code::UnknownType,
+                name.span,
+                format!("no record type named `{}`", name.name),
+            );
+            let names: Vec<String> = self.syms.types.borrow().names().map(str::to_owned).collect();
+            if let Some(c) = did_you_mean(&name.name, names.iter().map(String::as_str)) {
+                d = d.with_help(format!("did you mean `{c}`?"));
+            }
+            self.err(d);
+            for f in fields {
+                self.value(&f.value, None);
+            }
+            return None;
+        };
+        let mut given = vec![false; decl.len()];
+        for f in fields {
+            match decl.iter().position(|x| x.0 == f.name.name) {
+                Some(i) if given[i] => {
+                    self.err(Diagnostic::error(
+                        Code::RecordFields,
+                        f.name.span,
+                        format!("field `{}` is given twice", f.name.name),
+                    ));
+                    self.value(&f.value, None);
+                }
+                Some(i) => {
+                    given[i] = true;
+                    f.index.set(i as u8);
+                    self.expect(&f.value, decl[i].1);
+                }
+                None => {
+                    let idx = std::cell::Cell::new(0);
+                    self.field_of(t, &f.name, &idx);
+                    self.value(&f.value, None);
+                }
+            }
+        }
+        let missing: Vec<&str> = decl
+            .iter()
+            .zip(&given)
+            .filter(|(_, g)| !**g)
+            .map(|(f, _)| f.0.as_str())
+            .collect();
+        if !missing.is_empty() {
+            self.err(
+                Diagnostic::error(
+                    Code::RecordFields,
+                    span,
+                    format!("`{}` needs {}", name.name, missing.join(", ")),
+                )
+                .with_help("a record literal gives every field"),
+            );
+        }
+        Some(t)
+    }
+
+    /// `xs.len()`, `xs.push(v)`, `xs.pop()`: `push` and `pop` change the
+    /// list, so it must be a place that may be written.
+    fn method(&mut self, span: Span, recv: &Expr, m: &Ident, args: &[Expr]) -> Option<Type> {
+        let arity = |want: usize, c: &mut Self| {
+            if args.len() != want {
+                c.err(Diagnostic::error(
+                    Code::CallArity,
+                    span,
+                    format!(
+                        "`{}` takes {want} argument{}, but {} {} given",
+                        m.name,
+                        plural(want),
+                        args.len(),
+                        was_were(args.len())
+                    ),
+                ));
+            }
+        };
+        match m.name.as_str() {
+            "len" => {
+                let t = self.value(recv, None)?;
+                arity(0, self);
+                self.args_unchecked(args);
+                self.elem_of(t, recv.span, "`len`")?;
+                Some(Type::Int)
+            }
+            "push" | "pop" => {
+                let t = self.place(recv)?;
+                let elem = self.elem_of(t, recv.span, &format!("`{}`", m.name))?;
+                if m.name == "push" {
+                    arity(1, self);
+                    if let Some(v) = args.first() {
+                        self.expect(v, elem);
+                    }
+                    self.args_unchecked(args.get(1..).unwrap_or(&[]));
+                    Some(Type::Unit)
+                } else {
+                    arity(0, self);
+                    self.args_unchecked(args);
+                    Some(elem)
+                }
+            }
+            other => {
+                self.value(recv, None);
+                self.args_unchecked(args);
+                let mut d = Diagnostic::error(
+                    Code::UnknownMethod,
+                    m.span,
+                    format!("no method `{other}`"),
+                );
+                d = match did_you_mean(other, ["len", "push", "pop"].into_iter()) {
+                    Some(c) => d.with_help(format!("did you mean `{c}`?")),
+                    None => d.with_help("a list has `len()`, `push(v)` and `pop()`"),
+                };
+                self.err(d);
+                None
+            }
+        }
     }
 
     fn name(&mut self, id: &Ident) -> Option<(NameRef, Type)> {
@@ -758,13 +1137,17 @@ impl<'a> BodyChecker<'a> {
                 }
             }
         }
+        if chosen.is_none() && callee.name == "string" && types.len() == 1 && types[0].def().is_some() {
+            target.set(CallTarget::ToText);
+            return Some(Type::String);
+        }
         match chosen {
             Some((id, ret)) => {
                 target.set(CallTarget::Native(id));
                 Some(ret)
             }
             None => {
-                let shown: Vec<String> = types.iter().map(|t| t.to_string()).collect();
+                let shown: Vec<String> = types.iter().map(|t| self.tn(*t)).collect();
                 let mut d = Diagnostic::error(
                     Code::NoOverload,
                     span,
@@ -837,10 +1220,11 @@ impl<'a> BodyChecker<'a> {
         match binary_type(op, ta, tb) {
             Some(t) => Some(t),
             None => {
+                let (na, nb) = (self.tn(ta), self.tn(tb));
                 let mut d = Diagnostic::error(
                     Code::BadOperands,
                     span,
-                    format!("`{}` is not defined on `{ta}` and `{tb}`", op.symbol()),
+                    format!("`{}` is not defined on `{na}` and `{nb}`", op.symbol()),
                 );
                 if (ta, tb) == (Type::Int, Type::Float) || (ta, tb) == (Type::Float, Type::Int) {
                     d = d.with_help("convert one side: `float(n)` or `int(x)`");

@@ -58,6 +58,9 @@ pub struct Bounds {
     pub detectors: Vec<(u32, u64)>,
     /// Per hook: (behaviour index, hook, bound).
     pub hooks: Vec<(u32, HookKind, u64)>,
+    /// Per script function: whether bounded code calls it (so that its
+    /// loops must be the bounded kind).
+    pub bounded_fns: Vec<bool>,
 }
 
 /// What the checks learned about a program, for the code generator.
@@ -196,6 +199,8 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
             | Item::Extern(_)
             | Item::Resource(_)
             | Item::Global(_)
+            | Item::Type(_)
+            | Item::Enum(_)
             | Item::Error(_) => {}
         }
     }

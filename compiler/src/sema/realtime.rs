@@ -47,6 +47,7 @@ enum State {
 }
 
 struct Bounder<'a> {
+    syms: &'a Symbols,
     fns: Vec<Option<&'a FnDecl>>,
     memo: Vec<State>,
     stack: Vec<u32>,
@@ -93,7 +94,9 @@ impl<'a> Bounder<'a> {
     fn stmt(&mut self, s: &Stmt) -> Cost {
         Ok(match &s.kind {
             StmtKind::Let { init, .. } => 1 + self.expr(init)?,
-            StmtKind::Assign { value, .. } => 1 + self.expr(value)?,
+            StmtKind::Assign { target, value, .. } => {
+                (1 + self.expr(target)?).saturating_add(self.expr(value)?)
+            }
             StmtKind::Expr(e) => self.expr(e)?,
             StmtKind::If { arms, els } => {
                 let mut conds = 0u64;
@@ -106,6 +109,27 @@ impl<'a> Bounder<'a> {
                     worst = worst.max(self.block(body)?);
                 }
                 conds.saturating_add(worst)
+            }
+            StmtKind::For {
+                start, end, body, ..
+            } if static_trips(self.syms, start, end).is_some() => {
+                let trips = static_trips(self.syms, start, end).unwrap_or(0);
+                let pass = self.block(body)?.saturating_add(1);
+                (1 + self.expr(start)? + self.expr(end)?).saturating_add(pass.saturating_mul(trips))
+            }
+            StmtKind::ForEach { list, body, .. } => {
+                let cap = self.syms.types.borrow().elem(list.ty.get()).map_or(0, |x| x.1);
+                let pass = self.block(body)?.saturating_add(2);
+                (1 + self.expr(list)?).saturating_add(pass.saturating_mul(cap.into()))
+            }
+            StmtKind::Match { scrutinee, arms } => {
+                let mut worst = 0u64;
+                for a in arms {
+                    worst = worst.max(self.block(&a.body)?);
+                }
+                (1 + self.expr(scrutinee)?)
+                    .saturating_add(arms.len() as u64)
+                    .saturating_add(worst)
             }
             StmtKind::While { .. } | StmtKind::Loop(_) | StmtKind::For { .. } => {
                 let keyword = match s.kind {
@@ -151,7 +175,18 @@ impl<'a> Bounder<'a> {
             | ExprKind::TimeOfDay(_)
             | ExprKind::Name(..)
             | ExprKind::Error => 1,
-            ExprKind::Unary(_, a) => 1 + self.expr(a)?,
+            ExprKind::Variant(..) => 1,
+            ExprKind::Unary(_, a) | ExprKind::Field(a, ..) => 1 + self.expr(a)?,
+            ExprKind::Index(a, i) => (1 + self.expr(a)?).saturating_add(self.expr(i)?),
+            ExprKind::Method(a, _, args) => (1 + self.expr(a)?).saturating_add(self.exprs(args)?),
+            ExprKind::List(items) => 1 + self.exprs(items)?,
+            ExprKind::Record(_, fields) => {
+                let mut total = 1u64;
+                for f in fields {
+                    total = total.saturating_add(self.expr(&f.value)?);
+                }
+                total
+            }
             ExprKind::Binary(_, a, b) => (1 + self.expr(a)?).saturating_add(self.expr(b)?),
             ExprKind::Call(_, args, target) => {
                 let callee = match target.get() {
@@ -162,6 +197,15 @@ impl<'a> Bounder<'a> {
             }
         })
     }
+}
+
+/// The number of times `for i in start..end` runs, when both ends are
+/// constants and it is at most 65535 (what a bounded loop may run).
+pub fn static_trips(syms: &Symbols, start: &Expr, end: &Expr) -> Option<u64> {
+    let a = super::symbols::const_int(start, syms, 0)?;
+    let b = super::symbols::const_int(end, syms, 0)?;
+    let n = b.saturating_sub(a).max(0);
+    (n <= u16::MAX as i64).then_some(n as u64)
 }
 
 /// Checks every bounded body and returns the bounds; fills in each rule
@@ -183,6 +227,7 @@ pub fn check(
         }
     }
     let mut b = Bounder {
+        syms,
         memo: vec![State::Todo; fns.len()],
         fns,
         stack: Vec::new(),
@@ -225,6 +270,11 @@ pub fn check(
             _ => {}
         }
     }
+    bounds.bounded_fns = b
+        .memo
+        .iter()
+        .map(|m| !matches!(m, State::Todo))
+        .collect();
     bounds
 }
 
@@ -261,7 +311,7 @@ fn report(syms: &Symbols, cost: Cost, what: &str, diags: &mut Vec<Diagnostic>) -
         Err(Unbounded::Loop { at, via, .. }) if via.is_empty() => {
             diags.push(
                 Diagnostic::error(Code::LoopInBounded, at, format!("loop in {what}"))
-                    .with_help("detectors, hooks and rules run to completion within a tick and must be loop-free; loop in a behaviour instead"),
+                    .with_help("detectors, hooks and rules run to completion within a tick: they may loop only with a static bound, `for i in 0..N` (N a constant, at most 65535) or `for x in list`; loop in a behaviour otherwise"),
             );
             0
         }
@@ -275,7 +325,7 @@ fn report(syms: &Symbols, cost: Cost, what: &str, diags: &mut Vec<Diagnostic>) -
                 .with_label(at, "the loop")
                 .with_note(format!("call chain: {}", names(syms, &via)))
                 .with_help(
-                    "detectors, hooks and rules must be loop-free; loop in a behaviour instead",
+                    "detectors, hooks and rules may loop only with a static bound (`for i in 0..N`, `for x in list`); loop in a behaviour otherwise",
                 ),
             );
             0

@@ -10,8 +10,98 @@ use crate::ast::*;
 use crate::diagnostic::{Code, Diagnostic};
 use crate::span::Span;
 use crate::suggest::help_for;
-use rpl_bytecode::Type;
+use rpl_bytecode::{Type, TypeDef};
+use std::cell::RefCell;
 use std::collections::BTreeMap;
+
+/// The program's records, enums and list types: the module's type table.
+/// Records and enums are numbered in declaration order; a list type gets
+/// its entry the first time it is written, so an entry refers only to
+/// entries before it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TypeTable {
+    pub defs: Vec<TypeDef>,
+    named: BTreeMap<String, (Type, Span)>,
+    lists: BTreeMap<(Type, u16), u16>,
+}
+
+impl TypeTable {
+    /// The record or enum named `name`.
+    pub fn named(&self, name: &str) -> Option<Type> {
+        self.named.get(name).map(|x| x.0)
+    }
+
+    /// The list type `[elem; cap]`, made on first use.
+    pub fn list(&mut self, elem: Type, cap: u16) -> Type {
+        if let Some(&i) = self.lists.get(&(elem, cap)) {
+            return Type::List(i);
+        }
+        let i = self.defs.len() as u16;
+        self.defs.push(TypeDef::List { elem, cap });
+        self.lists.insert((elem, cap), i);
+        Type::List(i)
+    }
+
+    /// How `t` is written.
+    pub fn name(&self, t: Type) -> String {
+        rpl_bytecode::type_name(&self.defs, t)
+    }
+
+    /// A record's fields.
+    pub fn fields(&self, t: Type) -> Option<&[(String, Type)]> {
+        match (t, t.def().and_then(|i| self.defs.get(i as usize))) {
+            (Type::Record(_), Some(TypeDef::Record { fields, .. })) => Some(fields),
+            _ => None,
+        }
+    }
+
+    /// A list's element type and capacity.
+    pub fn elem(&self, t: Type) -> Option<(Type, u16)> {
+        match (t, t.def().and_then(|i| self.defs.get(i as usize))) {
+            (Type::List(_), Some(TypeDef::List { elem, cap })) => Some((*elem, *cap)),
+            _ => None,
+        }
+    }
+
+    /// An enum's variants.
+    pub fn variants(&self, t: Type) -> Option<&[String]> {
+        match (t, t.def().and_then(|i| self.defs.get(i as usize))) {
+            (Type::Enum(_), Some(TypeDef::Enum { variants, .. })) => Some(variants),
+            _ => None,
+        }
+    }
+
+    /// Every record and enum name, for "did you mean".
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.named.keys().map(String::as_str)
+    }
+
+    fn declare(&mut self, name: &Ident, def: TypeDef, diags: &mut Vec<Diagnostic>) {
+        if Type::from_name(&name.name).is_some() {
+            diags.push(Diagnostic::error(
+                Code::Duplicate,
+                name.span,
+                format!("`{}` is a built-in type", name.name),
+            ));
+            return;
+        }
+        if let Some((_, prev)) = self.named.get(&name.name) {
+            diags.push(
+                Diagnostic::error(
+                    Code::Duplicate,
+                    name.span,
+                    format!("type `{}` is defined twice", name.name),
+                )
+                .with_label(*prev, "first defined here"),
+            );
+            return;
+        }
+        let i = self.defs.len() as u16;
+        let t = def.as_type(i);
+        self.defs.push(def);
+        self.named.insert(name.name.clone(), (t, name.span));
+    }
+}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct SensorInfo {
@@ -89,6 +179,12 @@ pub struct Symbols {
     pub fns: Vec<FnInfo>,
     pub events: Vec<EventInfo>,
     pub behaviours: Vec<BehaviourInfo>,
+    /// Records, enums and list types.
+    pub types: RefCell<TypeTable>,
+    /// The initial value of every `const`, for capacities and loop bounds.
+    pub consts: BTreeMap<String, Expr>,
+    /// Every record and enum name, declared before or after, for messages.
+    pub declared_types: std::collections::BTreeSet<String>,
     sensor_ix: BTreeMap<String, u32>,
     extern_ix: BTreeMap<String, u32>,
     resource_ix: BTreeMap<String, u32>,
@@ -183,30 +279,94 @@ impl Symbols {
 }
 
 /// Resolves a written type, reporting an unknown one.
-pub fn resolve_type(id: &Ident, diags: &mut Vec<Diagnostic>) -> Option<Type> {
-    let t = Type::from_name(&id.name);
-    if t.is_none() {
-        let mut d = Diagnostic::error(
-            Code::UnknownType,
-            id.span,
-            format!("unknown type `{}`", id.name),
-        );
-        d = match help_for(&id.name, Type::NAMES, "") {
-            Some(h) => d.with_help(h),
-            None => d.with_help("the types are int, float, bool, string and duration"),
-        };
-        diags.push(d);
+pub fn resolve_type(t: &TypeExpr, syms: &Symbols, diags: &mut Vec<Diagnostic>) -> Option<Type> {
+    match t {
+        TypeExpr::Named(id) => {
+            if let Some(t) = Type::from_name(&id.name) {
+                return Some(t);
+            }
+            if let Some(t) = syms.types.borrow().named(&id.name) {
+                return Some(t);
+            }
+            let mut d = Diagnostic::error(
+                Code::UnknownType,
+                id.span,
+                format!("unknown type `{}`", id.name),
+            );
+            let table = syms.types.borrow();
+            let names: Vec<&str> = Type::NAMES.iter().copied().chain(table.names()).collect();
+            d = if syms.declared_types.contains(&id.name) {
+                d.with_help(format!(
+                    "`{}` is declared further down: declare a type before the types that use it",
+                    id.name
+                ))
+            } else {
+                match help_for(&id.name, names.iter().copied(), "") {
+                    Some(h) => d.with_help(h),
+                    None => d.with_help(
+                        "the types are int, float, bool, string, duration, the records and enums \
+                         the program declares, and lists `[T; N]`",
+                    ),
+                }
+            };
+            diags.push(d);
+            None
+        }
+        TypeExpr::List { elem, cap, span } => {
+            let elem = resolve_type(elem, syms, diags)?;
+            let n = match const_int(cap, syms, 0) {
+                Some(n) if (1..=u16::MAX as i64).contains(&n) => n as u16,
+                found => {
+                    let what = match found {
+                        Some(n) => format!("a list's capacity must be 1 to 65535, not {n}"),
+                        None => "a list's capacity must be a constant integer".to_owned(),
+                    };
+                    diags.push(
+                        Diagnostic::error(Code::BadCapacity, cap.span, what).with_help(
+                            "write a number or a `const`: `[Pose; 16]`, `[Pose; MAX_STOPS]`",
+                        ),
+                    );
+                    return None;
+                }
+            };
+            let _ = span;
+            Some(syms.types.borrow_mut().list(elem, n))
+        }
     }
-    t
 }
 
-fn types_of(params: &[Param], diags: &mut Vec<Diagnostic>) -> Vec<(String, Type)> {
+/// The value of an integer constant expression: literals, `const` names
+/// and `+ - * / %`, checked. Capacities and bounded loop ranges use it.
+pub fn const_int(e: &Expr, syms: &Symbols, depth: u32) -> Option<i64> {
+    if depth > 32 {
+        return None;
+    }
+    match &e.kind {
+        ExprKind::Int(i) => Some(*i),
+        ExprKind::Unary(UnaryOp::Neg, a) => const_int(a, syms, depth + 1)?.checked_neg(),
+        ExprKind::Binary(op, a, b) => {
+            let (x, y) = (const_int(a, syms, depth + 1)?, const_int(b, syms, depth + 1)?);
+            match op {
+                BinaryOp::Add => x.checked_add(y),
+                BinaryOp::Sub => x.checked_sub(y),
+                BinaryOp::Mul => x.checked_mul(y),
+                BinaryOp::Div => x.checked_div(y),
+                BinaryOp::Rem => x.checked_rem(y),
+                _ => None,
+            }
+        }
+        ExprKind::Name(id, _) => const_int(syms.consts.get(&id.name)?, syms, depth + 1),
+        _ => None,
+    }
+}
+
+fn types_of(params: &[Param], syms: &Symbols, diags: &mut Vec<Diagnostic>) -> Vec<(String, Type)> {
     params
         .iter()
         .map(|p| {
             let ty =
                 p.ty.as_ref()
-                    .and_then(|t| resolve_type(t, diags))
+                    .and_then(|t| resolve_type(t, syms, diags))
                     .unwrap_or(Type::Int);
             (p.name.name.clone(), ty)
         })
@@ -258,13 +418,90 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
         builtin: true,
     });
 
+    // Constants' values (for capacities), then records and enums in
+    // declaration order: a type refers only to types declared before it.
+    for item in &program.items {
+        match item {
+            Item::Global(g) if g.is_const => {
+                s.consts.entry(g.name.name.clone()).or_insert_with(|| g.init.clone());
+            }
+            Item::Type(d) => {
+                s.declared_types.insert(d.name.name.clone());
+            }
+            Item::Enum(d) => {
+                s.declared_types.insert(d.name.name.clone());
+            }
+            _ => {}
+        }
+    }
+    for item in &program.items {
+        match item {
+            Item::Type(d) => {
+                let mut fields: Vec<(String, Type)> = Vec::new();
+                for p in &d.fields {
+                    if fields.iter().any(|f| f.0 == p.name.name) {
+                        diags.push(Diagnostic::error(
+                            Code::Duplicate,
+                            p.name.span,
+                            format!("field `{}` is declared twice", p.name.name),
+                        ));
+                        continue;
+                    }
+                    let t = p.ty.as_ref().and_then(|t| resolve_type(t, &s, diags));
+                    fields.push((p.name.name.clone(), t.unwrap_or(Type::Int)));
+                }
+                if fields.len() > rpl_bytecode::MAX_FIELDS {
+                    diags.push(Diagnostic::error(
+                        Code::TooLarge,
+                        d.name.span,
+                        format!("a record has at most {} fields", rpl_bytecode::MAX_FIELDS),
+                    ));
+                    fields.truncate(rpl_bytecode::MAX_FIELDS);
+                }
+                let def = TypeDef::Record {
+                    name: d.name.name.clone(),
+                    fields,
+                };
+                s.types.get_mut().declare(&d.name, def, diags);
+            }
+            Item::Enum(d) => {
+                let mut variants: Vec<String> = Vec::new();
+                for v in &d.variants {
+                    if variants.contains(&v.name) {
+                        diags.push(Diagnostic::error(
+                            Code::Duplicate,
+                            v.span,
+                            format!("variant `{}` is declared twice", v.name),
+                        ));
+                        continue;
+                    }
+                    variants.push(v.name.clone());
+                }
+                if variants.is_empty() {
+                    diags.push(Diagnostic::error(
+                        Code::UnknownVariant,
+                        d.name.span,
+                        format!("enum `{}` has no variants", d.name.name),
+                    ));
+                    variants.push("_".into());
+                }
+                let def = TypeDef::Enum {
+                    name: d.name.name.clone(),
+                    variants,
+                };
+                s.types.get_mut().declare(&d.name, def, diags);
+            }
+            _ => {}
+        }
+    }
+
     // Sensors and resources first, so that event inputs and `uses` can
     // refer to them wherever they are declared.
     for item in &program.items {
         match item {
             Item::Sensor(d) => {
                 for p in &d.sensors {
-                    let Some(ty) = p.ty.as_ref().and_then(|t| resolve_type(t, diags)) else {
+                    let Some(ty) = p.ty.as_ref().and_then(|t| resolve_type(t, &s, diags)) else {
                         continue;
                     };
                     declare_sensor(&mut s, &p.name, ty, diags);
@@ -292,7 +529,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
         if let Item::Event(e) = item {
             for p in &e.inputs {
                 let Some(t) = &p.ty else { continue };
-                let Some(ty) = resolve_type(t, diags) else {
+                let Some(ty) = resolve_type(t, &s, diags) else {
                     continue;
                 };
                 match s.sensor(&p.name.name) {
@@ -303,7 +540,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                             diags.push(
                                 Diagnostic::error(
                                     Code::SensorTypeConflict,
-                                    t.span,
+                                    t.span(),
                                     format!(
                                         "sensor `{}` is `{}` here but `{}` elsewhere",
                                         p.name.name, ty, prev.ty
@@ -321,14 +558,14 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
     for item in &program.items {
         match item {
             Item::Extern(d) => {
-                let params = types_of(&d.params, diags)
+                let params = types_of(&d.params, &s, diags)
                     .into_iter()
                     .map(|p| p.1)
                     .collect();
                 let ret = d
                     .ret
                     .as_ref()
-                    .and_then(|t| resolve_type(t, diags))
+                    .and_then(|t| resolve_type(t, &s, diags))
                     .unwrap_or(Type::Unit);
                 if let Some(i) = s.function(&d.name.name) {
                     clash(&d.name, s.fns[i as usize].span, diags);
@@ -354,7 +591,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                 // initializer when the body checker sees it.
                 let ty =
                     d.ty.as_ref()
-                        .and_then(|t| resolve_type(t, diags))
+                        .and_then(|t| resolve_type(t, &s, diags))
                         .unwrap_or(Type::Unit);
                 if let Some(i) = s.sensor(&d.name.name) {
                     diags.push(
@@ -384,14 +621,14 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                 }
             }
             Item::Fn(d) => {
-                let params = types_of(&d.params, diags)
+                let params = types_of(&d.params, &s, diags)
                     .into_iter()
                     .map(|p| p.1)
                     .collect();
                 let ret = d
                     .ret
                     .as_ref()
-                    .and_then(|t| resolve_type(t, diags))
+                    .and_then(|t| resolve_type(t, &s, diags))
                     .unwrap_or(Type::Unit);
                 if let Some(i) = s.extern_fn(&d.name.name) {
                     clash(&d.name, s.externs[i as usize].span, diags);
@@ -412,7 +649,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                 }
             }
             Item::Event(d) => {
-                let outputs = types_of(&d.outputs, diags);
+                let outputs = types_of(&d.outputs, &s, diags);
                 let inputs = d
                     .inputs
                     .iter()
@@ -476,7 +713,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                 }
             }
             Item::Behaviour(d) => {
-                let params = types_of(&d.params, diags);
+                let params = types_of(&d.params, &s, diags);
                 let mut uses = Vec::new();
                 for r in &d.uses {
                     match s.resource(&r.name) {
@@ -520,7 +757,12 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     });
                 }
             }
-            Item::Sensor(_) | Item::Resource(_) | Item::Rule(_) | Item::Error(_) => {}
+            Item::Sensor(_)
+            | Item::Resource(_)
+            | Item::Rule(_)
+            | Item::Type(_)
+            | Item::Enum(_)
+            | Item::Error(_) => {}
         }
     }
     s

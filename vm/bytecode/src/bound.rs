@@ -95,11 +95,36 @@ pub fn compute_all(m: &Module) -> Result<Vec<u32>, BoundError> {
     Ok(bounds)
 }
 
+/// A bounded loop being walked: its first and last (`LoopBack`) pc, and
+/// the most that one of its exits costs after it.
+struct Region {
+    head: usize,
+    back: usize,
+    exit: u64,
+}
+
 /// The longest path through `f`, given the bounds of its callees.
+///
+/// The only backward jump allowed is a `LoopBack` at `b` to `h`, right
+/// after a `LoopInit` at `h - 1` with the same counter register and a trip
+/// count `k`: the loop `h..=b`. Loops nest properly; control enters one only
+/// at `h` from `h - 1`, and leaves it only to the code around it (`break`
+/// and the loop's end: never two levels at once). Then one pass costs at
+/// most `iter`, the longest path from `h` to the back edge or an exit, the
+/// loop at most `k × iter` plus its dearest exit. (The verifier's kind check
+/// makes the counter a register only `LoopInit` writes.)
 fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
     let code = &m.funcs[f as usize].code;
     let len = code.len();
+    let bad = |pc: usize| BoundError::BadControl {
+        func: f,
+        pc: pc as u32,
+    };
+    // `cost[pc]`: the longest path from `pc` to leaving the innermost loop
+    // around it (or the function). `depth[pc]`: how many loops are around it.
     let mut cost = vec![0u64; len + 1];
+    let mut depth = vec![0u32; len + 1];
+    let mut open: Vec<Region> = Vec::new();
     for pc in (0..len).rev() {
         let ins = code[pc];
         if ins.may_block() {
@@ -114,15 +139,48 @@ fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
             }
             _ => 0,
         };
-        let mut next = 0u64;
-        if !ins.is_terminator() {
-            if pc + 1 >= len {
-                return Err(BoundError::BadControl {
+        if let Instr::LoopBack { c, off } = ins {
+            // A new innermost loop `head..=pc`.
+            let head = pc as i64 + 1 + off.0 as i64;
+            let inside = open.last().map_or(0, |r| r.head);
+            if off.0 >= 0 || head < 1 || (head as usize) - 1 < inside {
+                return Err(BoundError::BackwardJump {
                     func: f,
                     pc: pc as u32,
                 });
             }
-            next = cost[pc + 1];
+            let head = head as usize;
+            match code[head - 1] {
+                Instr::LoopInit { c: c0, k } if c0 == c && k.0 >= 1 => {}
+                _ => {
+                    return Err(BoundError::BackwardJump {
+                        func: f,
+                        pc: pc as u32,
+                    })
+                }
+            }
+            if pc + 1 >= len {
+                return Err(bad(pc));
+            }
+            let level = open.len() as u32;
+            open.push(Region {
+                head,
+                back: pc,
+                exit: cost[pc + 1],
+            });
+            depth[pc] = level + 1;
+            cost[pc] = own;
+            continue;
+        }
+        let level = open.len() as u32;
+        depth[pc] = level;
+        // Where control goes: the next instruction and a jump's target.
+        let mut succ = [None, None];
+        if !ins.is_terminator() {
+            if pc + 1 >= len {
+                return Err(bad(pc));
+            }
+            succ[0] = Some(pc + 1);
         }
         if let Some(off) = ins.jump_offset() {
             if off < 0 {
@@ -133,17 +191,49 @@ fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
             }
             let target = pc + 1 + off as usize;
             if target >= len {
-                return Err(BoundError::BadControl {
-                    func: f,
-                    pc: pc as u32,
-                });
+                return Err(bad(pc));
             }
-            next = next.max(cost[target]);
+            succ[1] = Some(target);
+        }
+        let mut next = 0u64;
+        for t in succ.into_iter().flatten() {
+            if depth[t] == level && !open.last().is_some_and(|r| t > r.back) {
+                // Within the same loop (or both outside every loop).
+                next = next.max(cost[t]);
+            } else if level > 0 && depth[t] == level - 1 && open.last().is_some_and(|r| t > r.back) {
+                // An exit to the code around the loop.
+                if let Some(r) = open.last_mut() {
+                    r.exit = r.exit.max(cost[t]);
+                }
+            } else {
+                // Into a loop other than at its head, or out of two.
+                return Err(bad(pc));
+            }
         }
         cost[pc] = own + next;
+        // The head of the innermost loop: the loop becomes one step of the
+        // code around it.
+        while let Some(r) = open.last() {
+            if r.head != pc {
+                break;
+            }
+            let Instr::LoopInit { k, .. } = code[pc - 1] else {
+                return Err(bad(pc));
+            };
+            let total = u64::from(k.0)
+                .checked_mul(cost[pc])
+                .and_then(|x| x.checked_add(r.exit))
+                .ok_or(BoundError::Overflow { func: f })?;
+            open.pop();
+            cost[pc] = total;
+            depth[pc] = open.len() as u32;
+        }
         if cost[pc] > u32::MAX as u64 {
             return Err(BoundError::Overflow { func: f });
         }
+    }
+    if !open.is_empty() {
+        return Err(bad(0));
     }
     Ok(cost.first().copied().unwrap_or(0) as u32)
 }
@@ -295,5 +385,60 @@ mod tests {
             compute_all(&fall),
             Err(BoundError::BadControl { func: 0, pc: 0 })
         );
+    }
+
+    #[test]
+    fn a_bounded_loop_costs_its_trips_times_a_pass_plus_its_exit() {
+        // 0 LoopInit c=1 k=3; 1 JmpIf r0 +2 (break, to 4); 2 LoadI; 3 LoopBack -3 (to 1);
+        // 4 LoadI; 5 RetNone. A pass is 1..=3 (3), the exit 4..=5 (2): 1 + 3×3 + 2.
+        let code = vec![
+            Instr::LoopInit { c: Reg(1), k: Trips(3) },
+            Instr::JmpIf { cond: Reg(0), off: Jump(2) },
+            Instr::LoadI { dst: Reg(2), imm: Imm16(1) },
+            Instr::LoopBack { c: Reg(1), off: Jump(-3) },
+            Instr::LoadI { dst: Reg(2), imm: Imm16(2) },
+            Instr::RetNone {},
+        ];
+        let m = Module { funcs: vec![func(B, code.clone())], ..Module::default() };
+        assert_eq!(compute_all(&m), Ok(vec![12]));
+        // Nested: the inner loop (k=2) of one LoadI inside an outer of k=4.
+        let nested = vec![
+            Instr::LoopInit { c: Reg(1), k: Trips(4) },
+            Instr::LoopInit { c: Reg(2), k: Trips(2) },
+            Instr::LoadI { dst: Reg(3), imm: Imm16(1) },
+            Instr::LoopBack { c: Reg(2), off: Jump(-2) },
+            Instr::LoopBack { c: Reg(1), off: Jump(-4) },
+            Instr::RetNone {},
+        ];
+        // inner: 2×(LoadI+LoopBack)=4; a pass of the outer: LoopInit 1 + 4 + LoopBack 1 = 6.
+        let m = Module { funcs: vec![func(B, nested)], ..Module::default() };
+        assert_eq!(compute_all(&m), Ok(vec![1 + 4 * 6 + 1]));
+    }
+
+    #[test]
+    fn a_loop_without_its_init_or_entered_in_the_middle_has_no_bound() {
+        let no_init = vec![
+            Instr::LoadI { dst: Reg(1), imm: Imm16(3) },
+            Instr::LoopBack { c: Reg(1), off: Jump(-2) },
+            Instr::RetNone {},
+        ];
+        let m = Module { funcs: vec![func(B, no_init)], ..Module::default() };
+        assert_eq!(compute_all(&m), Err(BoundError::BackwardJump { func: 0, pc: 1 }));
+        let other_counter = vec![
+            Instr::LoopInit { c: Reg(2), k: Trips(3) },
+            Instr::LoopBack { c: Reg(1), off: Jump(-1) },
+            Instr::RetNone {},
+        ];
+        let m = Module { funcs: vec![func(B, other_counter)], ..Module::default() };
+        assert!(compute_all(&m).is_err());
+        let jump_in = vec![
+            Instr::JmpIf { cond: Reg(0), off: Jump(2) },
+            Instr::LoopInit { c: Reg(1), k: Trips(3) },
+            Instr::LoadI { dst: Reg(2), imm: Imm16(1) },
+            Instr::LoopBack { c: Reg(1), off: Jump(-2) },
+            Instr::RetNone {},
+        ];
+        let m = Module { funcs: vec![func(B, jump_in)], ..Module::default() };
+        assert_eq!(compute_all(&m), Err(BoundError::BadControl { func: 0, pc: 0 }));
     }
 }

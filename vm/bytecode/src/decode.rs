@@ -9,10 +9,10 @@ use crate::crc::crc32;
 use crate::encode::{HEADER_LEN, MAGIC, VERSION};
 use crate::instr::Instr;
 use crate::module::*;
-use crate::Type;
+use crate::{Type, TypeDef};
 use core::fmt;
 
-pub use crate::limits::{MAX_CODE, MAX_LIST, MAX_MODULE_BYTES, MAX_STRING, MAX_TABLE};
+pub use crate::limits::{MAX_CODE, MAX_LIST, MAX_MODULE_BYTES, MAX_NESTING, MAX_STRING, MAX_TABLE};
 
 /// Why a module file was rejected.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -352,9 +352,44 @@ impl Reader<'_> {
             3 => Type::Bool,
             4 => Type::String,
             5 => Type::Duration,
+            6 => Type::Record(self.type_index()?),
+            7 => Type::List(self.type_index()?),
+            8 => Type::Enum(self.type_index()?),
             tag => {
                 self.pos -= 1;
                 return Err(self.error(DecodeErrorKind::BadTag { what: "type", tag }));
+            }
+        })
+    }
+
+    fn type_index(&mut self) -> R<u16> {
+        Ok(self.index("type index", u16::MAX.into())? as u16)
+    }
+
+    fn type_def(&mut self) -> R<TypeDef> {
+        Ok(match self.u8()? {
+            0 => {
+                let name = self.str()?;
+                let fields = self.named_types()?;
+                TypeDef::Record { name, fields }
+            }
+            1 => {
+                let elem = self.ty()?;
+                let cap = self.index("list capacity", u16::MAX.into())? as u16;
+                TypeDef::List { elem, cap }
+            }
+            2 => {
+                let name = self.str()?;
+                let n = self.count("variants", MAX_TABLE, 1)?;
+                let variants = (0..n).map(|_| self.str()).collect::<R<_>>()?;
+                TypeDef::Enum { name, variants }
+            }
+            tag => {
+                self.pos -= 1;
+                return Err(self.error(DecodeErrorKind::BadTag {
+                    what: "type definition",
+                    tag,
+                }));
             }
         })
     }
@@ -393,6 +428,10 @@ impl Reader<'_> {
     }
 
     fn konst(&mut self) -> R<Const> {
+        self.konst_at(0)
+    }
+
+    fn konst_at(&mut self, depth: usize) -> R<Const> {
         Ok(match self.u8()? {
             0 => Const::Int(self.svar()?),
             1 => {
@@ -402,6 +441,19 @@ impl Reader<'_> {
                 )))
             }
             2 => Const::Str(self.str()?),
+            3 if depth < MAX_NESTING => {
+                let t = self.type_index()?;
+                let n = self.count("constant items", MAX_TABLE, 1)?;
+                let items = (0..n).map(|_| self.konst_at(depth + 1)).collect::<R<_>>()?;
+                Const::Agg(t, items)
+            }
+            3 => {
+                return Err(self.error(DecodeErrorKind::TooMany {
+                    what: "levels of nested constants",
+                    count: depth as u64 + 1,
+                    limit: MAX_NESTING,
+                }))
+            }
             tag => {
                 self.pos -= 1;
                 return Err(self.error(DecodeErrorKind::BadTag {
@@ -477,6 +529,8 @@ impl Reader<'_> {
 
     fn module(&mut self) -> R<Module> {
         let source_name = self.str()?;
+        let n = self.count("types", self.limits.table, 2)?;
+        let types = (0..n).map(|_| self.type_def()).collect::<R<_>>()?;
         let n = self.count("constants", self.limits.table, 2)?;
         let consts = (0..n).map(|_| self.konst()).collect::<R<_>>()?;
         let n = self.count("natives", self.limits.table, 4)?;
@@ -605,6 +659,7 @@ impl Reader<'_> {
         let sites = self.index("sites", self.limits.table as u64)?;
         Ok(Module {
             source_name,
+            types,
             consts,
             funcs,
             natives,
@@ -773,10 +828,10 @@ mod tests {
     #[test]
     fn a_lying_count_cannot_allocate() {
         // A payload claiming 2^40 constants.
-        let mut payload = vec![0u8]; // empty source name
+        let mut payload = vec![0u8, 0u8]; // empty source name, no types
         payload.extend_from_slice(&[0x80, 0x80, 0x80, 0x80, 0x80, 0x20]);
         let mut bytes = b"RPLC".to_vec();
-        bytes.extend_from_slice(&1u16.to_le_bytes());
+        bytes.extend_from_slice(&VERSION.to_le_bytes());
         bytes.extend_from_slice(&0u16.to_le_bytes());
         bytes.extend_from_slice(&(payload.len() as u32).to_le_bytes());
         bytes.extend_from_slice(&crate::crc::crc32(&payload).to_le_bytes());
@@ -876,7 +931,7 @@ mod tests {
                 }
             )
         );
-        let mut r = reader(&[5, 6]);
+        let mut r = reader(&[5, 9]);
         assert_eq!(r.ty(), Ok(Type::Duration));
         assert_eq!(
             kind_at(r.ty()),
@@ -884,7 +939,7 @@ mod tests {
                 101,
                 BadTag {
                     what: "type",
-                    tag: 6
+                    tag: 9
                 }
             )
         );
@@ -900,7 +955,7 @@ mod tests {
                 }
             )
         );
-        let mut r = reader(&[0, 3, 3]);
+        let mut r = reader(&[0, 3, 4]);
         assert_eq!(r.konst(), Ok(Const::Int(-2)));
         assert_eq!(
             kind_at(r.konst()),
@@ -908,10 +963,17 @@ mod tests {
                 102,
                 BadTag {
                     what: "constant",
-                    tag: 3
+                    tag: 4
                 }
             )
         );
+        // An aggregate constant nested past the limit.
+        let deep: Vec<u8> = core::iter::repeat([3u8, 0, 1]).take(MAX_NESTING + 1).flatten().collect();
+        let mut r = reader(&deep);
+        assert!(matches!(
+            r.konst(),
+            Err(DecodeError { kind: TooMany { what: "levels of nested constants", .. }, .. })
+        ));
         // opt: 0 is none, n + 1 is Some(n), up to u32::MAX.
         let mut r = reader(&[0, 1, 0xFF, 0xFF, 0xFF, 0xFF, 0x0F]);
         assert_eq!(r.opt("x"), Ok(None));

@@ -218,6 +218,10 @@ fn konst(c: &Const) -> String {
         Const::Int(i) => format!("int {i}"),
         Const::Float(x) => format!("float {x:?}"),
         Const::Str(s) => format!("string {s:?}"),
+        Const::Agg(t, items) => {
+            let items: Vec<String> = items.iter().map(konst).collect();
+            format!("t{t} [{}]", items.join(", "))
+        }
     }
 }
 
@@ -242,6 +246,10 @@ fn operands(m: &Module, ins: &Instr, pc: usize) -> String {
             Operand::Global(g) => format!("g{g} <{}>", name(&m.globals, g as u32, |x| &x.name)),
             Operand::Sensor(s) => format!("s{s} <{}>", name(&m.sensors, s as u32, |x| &x.name)),
             Operand::Jump(off) => format!("{off:+} -> {:04}", pc as i64 + 1 + off as i64),
+            Operand::Type(t) => match m.types.get(t as usize) {
+                Some(d) => format!("t{t} <{}>", crate::type_name(&m.types, d.as_type(t))),
+                None => format!("t{t}"),
+            },
             Operand::Imm8(off) if ins.jump_offset().is_some() => {
                 format!("{off:+} -> {:04}", pc as i64 + 1 + off as i64)
             }

@@ -5,12 +5,12 @@ use crate::prelude::*;
 
 use crate::crc::crc32;
 use crate::module::*;
-use crate::Type;
+use crate::{Type, TypeDef};
 
 /// The first four bytes of every module file.
 pub const MAGIC: [u8; 4] = *b"RPLC";
 /// The format version this crate writes and reads.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// Header size in bytes: magic, version, flags, payload length, checksum.
 pub const HEADER_LEN: usize = 16;
 
@@ -37,6 +37,9 @@ pub(crate) fn type_tag(t: Type) -> u8 {
         Type::Bool => 3,
         Type::String => 4,
         Type::Duration => 5,
+        Type::Record(_) => 6,
+        Type::List(_) => 7,
+        Type::Enum(_) => 8,
     }
 }
 
@@ -88,6 +91,36 @@ impl Writer {
 
     fn ty(&mut self, t: Type) {
         self.u8(type_tag(t));
+        if let Some(i) = t.def() {
+            self.uvar(i.into());
+        }
+    }
+
+    fn type_def(&mut self, d: &TypeDef) {
+        match d {
+            TypeDef::Record { name, fields } => {
+                self.u8(0);
+                self.str(name);
+                self.len(fields.len());
+                for (f, t) in fields {
+                    self.str(f);
+                    self.ty(*t);
+                }
+            }
+            TypeDef::List { elem, cap } => {
+                self.u8(1);
+                self.ty(*elem);
+                self.uvar((*cap).into());
+            }
+            TypeDef::Enum { name, variants } => {
+                self.u8(2);
+                self.str(name);
+                self.len(variants.len());
+                for v in variants {
+                    self.str(v);
+                }
+            }
+        }
     }
 
     fn types(&mut self, ts: &[Type]) {
@@ -115,6 +148,14 @@ impl Writer {
                 self.u8(2);
                 self.str(s);
             }
+            Const::Agg(t, items) => {
+                self.u8(3);
+                self.uvar((*t).into());
+                self.len(items.len());
+                for c in items {
+                    self.konst(c);
+                }
+            }
         }
     }
 
@@ -127,6 +168,10 @@ impl Writer {
 
     fn payload(&mut self, m: &Module) {
         self.str(&m.source_name);
+        self.len(m.types.len());
+        for d in &m.types {
+            self.type_def(d);
+        }
         self.len(m.consts.len());
         for c in &m.consts {
             self.konst(c);

@@ -99,8 +99,12 @@ operand_types! {
     Imm8(i8, 8, Imm8);
     /// A small signed immediate.
     Imm16(i16, 16, Imm16);
-    /// A count of registers.
+    /// A count of registers, or a field's position in a record.
     Count(u8, 8, Count);
+    /// An entry of the module's type table.
+    TypeIdx(u16, 16, Type);
+    /// The most times a bounded loop may run (`LoopInit`).
+    Trips(u16, 16, Trips);
 }
 
 macro_rules! wide {
@@ -108,7 +112,7 @@ macro_rules! wide {
 }
 wide!(Reg => u8, ConstIdx => u16, FuncIdx => u16, NativeIdx => u16, ExternIdx => u16, EventIdx => u16,
       BehaviourIdx => u16, GlobalIdx => u16, SensorIdx => u16, SiteIdx => u16, Jump => i16, Imm8 => i8,
-      Imm16 => i16, Count => u8);
+      Imm16 => i16, Count => u8, TypeIdx => u16, Trips => u16);
 
 /// Calls `$m!` with the whole instruction table.
 #[macro_export]
@@ -165,6 +169,8 @@ macro_rules! for_each_op {
             0x54 ForLoop { i: Reg, n: Reg, off: Imm8 } "R[i] += 1 (fault on overflow); if R[i] < R[n] (ints) then pc += off";
             0x55 Ret { src: Reg } "return R[src] to the caller's R[base]";
             0x56 RetNone {} "return nothing";
+            0x57 LoopInit { c: Reg, k: Trips } "R[c] := k (k >= 1): the loop that starts at the next instruction runs at most k times";
+            0x58 LoopBack { c: Reg, off: Jump } "R[c] -= 1; if R[c] > 0 then pc += off (the one backward jump bounded code may use: see `Bound`)";
             // ---- calls: arguments in R[base..], the result in R[base]
             0x60 Call { f: FuncIdx, base: Reg } "call function f with its arguments in R[base..]; its result goes to R[base]; fault past the call-depth limit, or if the callee's frame would pass the VM's memory limit";
             0x61 CallNative { n: NativeIdx, base: Reg } "call native n on R[base..]; result in R[base]";
@@ -183,6 +189,19 @@ macro_rules! for_each_op {
             0x85 Resume { b: BehaviourIdx } "resume behaviour b";
             0x86 Quit { b: BehaviourIdx } "quit behaviour b";
             0x87 Restart { b: BehaviourIdx, base: Reg } "quit behaviour b and join it anew with arguments R[base..]";
+            // ---- records and lists: values, shared until written (copy on write)
+            0x90 MakeRecord { dst: Reg, t: TypeIdx } "R[dst] := a record of type t with the fields R[dst..dst+n], n its field count; fault past the memory limit";
+            0x91 GetField { dst: Reg, a: Reg, i: Count } "R[dst] := field i of the record R[a]";
+            0x92 SetField { a: Reg, i: Count, src: Reg } "field i of the record R[a] := R[src]; a shared record is copied first (fault past the memory limit)";
+            0x93 MakeList { dst: Reg, t: TypeIdx } "R[dst] := an empty list of type t; fault past the memory limit";
+            0x94 Index { dst: Reg, a: Reg, i: Reg } "R[dst] := R[a][R[i]]; fault unless 0 <= R[i] < len(R[a])";
+            0x95 SetIndex { a: Reg, i: Reg, src: Reg } "R[a][R[i]] := R[src]; fault unless 0 <= R[i] < len(R[a]); a shared list is copied first";
+            0x96 Len { dst: Reg, a: Reg } "R[dst] := the length of the list R[a]";
+            0x97 Push { a: Reg, src: Reg } "append R[src] to the list R[a]; fault if it is full; a shared list is copied first";
+            0x98 Pop { dst: Reg, a: Reg } "R[dst] := the last element of the list R[a], removed; fault if it is empty";
+            0x99 EqA { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] == R[b] (records or lists of one type, item by item; floats as IEEE)";
+            0x9A NeA { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] != R[b] (records or lists of one type)";
+            0x9B ToStr { dst: Reg, t: TypeIdx } "R[dst] := R[dst] as text, read as type t (a record, list or enum), as the trace prints it; fault past the string memory limit";
         }
     };
 }
@@ -292,6 +311,7 @@ impl Instr {
                 Some(off.0 as i32)
             }
             Instr::JmpLtI { off, .. } | Instr::ForLoop { off, .. } => Some(off.0 as i32),
+            Instr::LoopBack { off, .. } => Some(off.0 as i32),
             _ => None,
         }
     }
@@ -323,6 +343,8 @@ impl fmt::Display for Operand {
             Operand::Imm8(x) => write!(f, "{x}"),
             Operand::Imm16(x) => write!(f, "{x}"),
             Operand::Count(x) => write!(f, "{x}"),
+            Operand::Type(x) => write!(f, "t{x}"),
+            Operand::Trips(x) => write!(f, "{x}"),
         }
     }
 }

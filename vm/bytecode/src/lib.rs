@@ -32,5 +32,5 @@ pub use decode::{decode, decode_with, DecodeError, DecodeErrorKind, DecodeLimits
 pub use encode::encode;
 pub use instr::Instr;
 pub use module::Module;
-pub use types::Type;
-pub use value::{Charge, Str, StrMeter, Value, REGISTER_BYTES};
+pub use types::{type_name, Type, TypeDef, MAX_FIELDS};
+pub use value::{Agg, Charge, Str, StrMeter, Value, REGISTER_BYTES};

@@ -15,6 +15,9 @@ pub const MAX_LIST: usize = 255;
 pub const MAX_CODE: usize = 1 << 20;
 /// Bytes in one string (a name or a constant).
 pub const MAX_STRING: usize = 1 << 20;
+/// Most levels of records and lists inside each other, in a type or a
+/// constant (so that decoding and printing recurse a bounded depth).
+pub const MAX_NESTING: usize = 32;
 /// Bytes in a module file.
 pub const MAX_MODULE_BYTES: usize = 64 << 20;
 
@@ -58,6 +61,7 @@ pub enum Place {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[allow(missing_docs)] // one per `Module` table of the same name
 pub enum Table {
+    Types,
     Consts,
     Funcs,
     Natives,
@@ -108,6 +112,7 @@ fn at_most(
 pub fn check(m: &Module) -> Result<(), LimitError> {
     use Table as T;
     let tables = [
+        ("types", m.types.len(), T::Types),
         ("constants", m.consts.len(), T::Consts),
         ("functions", m.funcs.len(), T::Funcs),
         ("natives", m.natives.len(), T::Natives),

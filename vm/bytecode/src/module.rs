@@ -18,6 +18,31 @@ pub enum Const {
     Float(f64),
     /// A string.
     Str(String),
+    /// A record or a list of the type-table entry `.0`, with its fields or
+    /// elements.
+    Agg(u16, Vec<Const>),
+}
+
+impl Const {
+    /// The constant as a value; a list's capacity comes from `types`.
+    pub fn value(&self, types: &[crate::TypeDef]) -> crate::Value {
+        use crate::{Agg, Str, TypeDef, Value};
+        match self {
+            Const::Int(i) => Value::Int(*i),
+            Const::Float(x) => Value::Float(*x),
+            Const::Str(s) => Value::Str(Str::unmetered(s.as_str())),
+            Const::Agg(t, items) => {
+                let cap = match types.get(*t as usize) {
+                    Some(TypeDef::List { cap, .. }) => *cap,
+                    _ => items.len() as u16,
+                };
+                Value::Agg(Agg::unmetered(
+                    items.iter().map(|c| c.value(types)).collect(),
+                    cap,
+                ))
+            }
+        }
+    }
 }
 
 /// What a function is for. Bounded kinds must be loop-free, must not block
@@ -236,6 +261,9 @@ pub struct RuleDef {
 pub struct Module {
     /// The source file name, for messages.
     pub source_name: String,
+    /// Records, lists and enums, referred to by [`Type`]'s composite
+    /// variants; each entry refers only to entries before it.
+    pub types: Vec<crate::TypeDef>,
     /// The constant pool.
     pub consts: Vec<Const>,
     /// Every code object.

@@ -22,6 +22,73 @@ pub enum Type {
     String,
     /// A span of virtual time, counted in whole microseconds (i64).
     Duration,
+    /// A record (`type Pose = { x: float, … }`), by index in the module's
+    /// type table ([`TypeDef::Record`]).
+    Record(u16),
+    /// A bounded list (`[Pose; 16]`), by index in the type table
+    /// ([`TypeDef::List`]).
+    List(u16),
+    /// An enum (`enum Mode { Idle, … }`), by index in the type table
+    /// ([`TypeDef::Enum`]). At run time a variant is its index, an int.
+    Enum(u16),
+}
+
+/// A composite type: an entry of the module's type table. An entry refers
+/// only to entries before it, so no type contains itself and every value
+/// has a size known at compile time.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum TypeDef {
+    /// Named fields, in declaration order; a value holds them by position.
+    Record {
+        /// The type's name.
+        name: String,
+        /// The fields and their types (at least one, at most 255).
+        fields: Vec<(String, Type)>,
+    },
+    /// At most `cap` values of `elem`.
+    List {
+        /// The element type.
+        elem: Type,
+        /// The capacity, fixed at compile time (1..=65535).
+        cap: u16,
+    },
+    /// Named variants, numbered from 0 in declaration order.
+    Enum {
+        /// The type's name.
+        name: String,
+        /// The variants (at least one, at most 65535).
+        variants: Vec<String>,
+    },
+}
+
+impl TypeDef {
+    /// The type that names entry `i` of a table, given the entry there.
+    pub fn as_type(&self, i: u16) -> Type {
+        match self {
+            TypeDef::Record { .. } => Type::Record(i),
+            TypeDef::List { .. } => Type::List(i),
+            TypeDef::Enum { .. } => Type::Enum(i),
+        }
+    }
+}
+
+/// The most fields a record may have (a field index is one byte).
+pub const MAX_FIELDS: usize = 255;
+
+/// How a type is written in source, with the names the type table gives
+/// composite types: `Pose`, `[Pose; 16]`, `Mode`.
+pub fn type_name(types: &[TypeDef], t: Type) -> String {
+    match t {
+        Type::Record(i) | Type::Enum(i) => match types.get(i as usize) {
+            Some(TypeDef::Record { name, .. } | TypeDef::Enum { name, .. }) => name.clone(),
+            _ => format!("<type {i}>"),
+        },
+        Type::List(i) => match types.get(i as usize) {
+            Some(TypeDef::List { elem, cap }) => format!("[{}; {cap}]", type_name(types, *elem)),
+            _ => format!("<type {i}>"),
+        },
+        _ => t.name().to_string(),
+    }
 }
 
 impl Type {
@@ -49,7 +116,23 @@ impl Type {
             Type::Bool => "bool",
             Type::String => "string",
             Type::Duration => "duration",
+            Type::Record(_) => "record",
+            Type::List(_) => "list",
+            Type::Enum(_) => "enum",
         }
+    }
+
+    /// The type-table entry it refers to, for composite types.
+    pub fn def(self) -> Option<u16> {
+        match self {
+            Type::Record(i) | Type::List(i) | Type::Enum(i) => Some(i),
+            _ => None,
+        }
+    }
+
+    /// Whether its values are aggregates (`Value::Agg`): records and lists.
+    pub fn is_aggregate(self) -> bool {
+        matches!(self, Type::Record(_) | Type::List(_))
     }
 
     /// Whether `<`, `<=`, `>`, `>=` are defined on this type.

@@ -11,6 +11,8 @@ use alloc::sync::Arc;
 use core::fmt;
 use core::sync::atomic::{AtomicUsize, Ordering};
 
+use crate::types::TypeDef;
+
 /// A value in a register, a global, a constant or an event argument.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Value {
@@ -20,6 +22,81 @@ pub enum Value {
     Float(f64),
     /// `string`.
     Str(Str),
+    /// A record or a bounded list.
+    Agg(Agg),
+}
+
+/// A record's fields or a list's elements, shared until written: copying a
+/// value is a reference count, and a write copies the items first only if
+/// another value still shares them (copy on write), so records and lists
+/// behave as values. Aggregates a program makes are charged to its meter at
+/// [`REGISTER_BYTES`] per slot of capacity, plus one slot, for as long as
+/// they live.
+#[derive(Clone)]
+pub struct Agg(Arc<AggObj>);
+
+struct AggObj {
+    items: Vec<Value>,
+    cap: u16,
+    meter: Option<Arc<Counts>>,
+}
+
+impl AggObj {
+    fn charge(cap: u16) -> usize {
+        (cap as usize + 1) * REGISTER_BYTES
+    }
+}
+
+impl Drop for AggObj {
+    fn drop(&mut self) {
+        if let Some(m) = &self.meter {
+            m.total.fetch_sub(AggObj::charge(self.cap), Ordering::Relaxed);
+        }
+    }
+}
+
+impl Agg {
+    /// An aggregate no meter counts: constants and values from the host.
+    /// `items.len()` must not pass `cap`; the items are kept as given.
+    pub fn unmetered(items: Vec<Value>, cap: u16) -> Agg {
+        Agg(Arc::new(AggObj {
+            items,
+            cap,
+            meter: None,
+        }))
+    }
+
+    /// The fields or elements.
+    pub fn items(&self) -> &[Value] {
+        &self.0.items
+    }
+
+    /// The capacity: a record's field count, a list's static bound.
+    pub fn cap(&self) -> u16 {
+        self.0.cap
+    }
+
+    /// The items to write, copied first (and charged to `meter`) if another
+    /// value shares them; `None` if the copy would pass the memory limit.
+    pub fn make_mut(&mut self, meter: &StrMeter) -> Option<&mut Vec<Value>> {
+        if Arc::get_mut(&mut self.0).is_none() {
+            let copy = meter.make_agg(self.0.items.clone(), self.0.cap)?;
+            *self = copy;
+        }
+        Arc::get_mut(&mut self.0).map(|o| &mut o.items)
+    }
+}
+
+impl PartialEq for Agg {
+    fn eq(&self, other: &Agg) -> bool {
+        Arc::ptr_eq(&self.0, &other.0) || self.items() == other.items()
+    }
+}
+
+impl fmt::Debug for Agg {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_list().entries(self.items()).finish()
+    }
 }
 
 /// An immutable string, shared by reference count. Strings made while a
@@ -118,6 +195,20 @@ impl StrMeter {
         self.counts.total.fetch_add(text.len(), Ordering::Relaxed);
         Some(Str(Arc::new(StrObj {
             text,
+            meter: Some(self.counts.clone()),
+        })))
+    }
+
+    /// A new aggregate of `items` with room for `cap`, charged to this
+    /// meter, or `None` if it would pass the memory limit.
+    pub fn make_agg(&self, mut items: Vec<Value>, cap: u16) -> Option<Agg> {
+        if !self.charge(AggObj::charge(cap)) {
+            return None;
+        }
+        items.reserve_exact((cap as usize).saturating_sub(items.len()));
+        Some(Agg(Arc::new(AggObj {
+            items,
+            cap,
             meter: Some(self.counts.clone()),
         })))
     }
@@ -232,32 +323,84 @@ impl From<&str> for Value {
 }
 
 impl Value {
-    /// The zero value of a type: `0`, `0.0`, `false`, `""`, `0s`.
+    /// The zero value of a scalar type: `0`, `0.0`, `false`, `""`, `0s`.
     pub fn zero(ty: crate::Type) -> Value {
+        Value::zero_in(ty, &[])
+    }
+
+    /// The zero value of any type, composite ones looked up in `types`: a
+    /// record of zero fields, an empty list, an enum's first variant.
+    pub fn zero_in(ty: crate::Type, types: &[TypeDef]) -> Value {
         match ty {
             crate::Type::Float => Value::Float(0.0),
             crate::Type::String => Value::Str(Str::unmetered("")),
+            crate::Type::Record(i) => match types.get(i as usize) {
+                Some(TypeDef::Record { fields, .. }) => Value::Agg(Agg::unmetered(
+                    fields.iter().map(|(_, t)| Value::zero_in(*t, types)).collect(),
+                    fields.len() as u16,
+                )),
+                _ => Value::Int(0),
+            },
+            crate::Type::List(i) => match types.get(i as usize) {
+                Some(TypeDef::List { cap, .. }) => Value::Agg(Agg::unmetered(Vec::new(), *cap)),
+                _ => Value::Int(0),
+            },
             _ => Value::Int(0),
         }
     }
 
-    /// Whether this value can have static type `ty`.
+    /// Whether this value can have static type `ty` (a scalar type).
     pub fn fits(&self, ty: crate::Type) -> bool {
+        self.fits_in(ty, &[])
+    }
+
+    /// Whether this value can have static type `ty`, composite types looked
+    /// up in `types`: every field and element fits, a list is within its
+    /// capacity, an enum is one of its variants.
+    pub fn fits_in(&self, ty: crate::Type, types: &[TypeDef]) -> bool {
         use crate::Type;
         match self {
             Value::Int(i) => match ty {
                 Type::Int | Type::Duration => true,
                 Type::Bool => *i == 0 || *i == 1,
+                Type::Enum(e) => matches!(types.get(e as usize),
+                    Some(TypeDef::Enum { variants, .. }) if (0..variants.len() as i64).contains(i)),
                 _ => false,
             },
             Value::Float(_) => ty == Type::Float,
             Value::Str(_) => ty == Type::String,
+            Value::Agg(a) => match (ty, ty.def().and_then(|i| types.get(i as usize))) {
+                (Type::Record(_), Some(TypeDef::Record { fields, .. })) => {
+                    a.items().len() == fields.len()
+                        && a.cap() as usize == fields.len()
+                        && a.items().iter().zip(fields).all(|(v, (_, t))| v.fits_in(*t, types))
+                }
+                (Type::List(_), Some(TypeDef::List { elem, cap })) => {
+                    a.cap() == *cap
+                        && a.items().len() <= *cap as usize
+                        && a.items().iter().all(|v| v.fits_in(*elem, types))
+                }
+                _ => false,
+            },
         }
     }
 
-    /// The value as it reads in a trace or a log line, given its type.
+    /// The value as it reads in a trace or a log line, given its (scalar)
+    /// type.
     pub fn display(&self, ty: crate::Type) -> Display<'_> {
-        Display { value: self, ty }
+        self.display_in(ty, &[])
+    }
+
+    /// The value as it reads in a trace or a log line, composite types
+    /// looked up in `types`: `Pose { x: 1.0, y: 2.0 }`, `[1, 2]`,
+    /// `Mode::Idle`; strings inside them are quoted.
+    pub fn display_in<'a>(&'a self, ty: crate::Type, types: &'a [TypeDef]) -> Display<'a> {
+        Display {
+            value: self,
+            ty,
+            types,
+            nested: false,
+        }
     }
 }
 
@@ -282,12 +425,57 @@ impl Default for Value {
 pub struct Display<'a> {
     value: &'a Value,
     ty: crate::Type,
+    types: &'a [TypeDef],
+    nested: bool,
 }
 
-impl fmt::Display for Display<'_> {
+impl<'a> fmt::Display for Display<'a> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         use crate::Type;
+        let inner = |value: &'a Value, ty: Type| Display {
+            value,
+            ty,
+            types: self.types,
+            nested: true,
+        };
+        let def = self.ty.def().and_then(|i| self.types.get(i as usize));
         match (self.value, self.ty) {
+            (Value::Int(i), Type::Enum(_)) => match def {
+                Some(TypeDef::Enum { name, variants }) => match variants.get(*i as usize) {
+                    Some(v) => write!(f, "{name}::{v}"),
+                    None => write!(f, "{name}::<{i}>"),
+                },
+                _ => write!(f, "{i}"),
+            },
+            (Value::Agg(a), Type::Record(_)) => {
+                let Some(TypeDef::Record { name, fields }) = def else {
+                    return write!(f, "{a:?}");
+                };
+                write!(f, "{name} {{ ")?;
+                for (k, (v, (field, t))) in a.items().iter().zip(fields).enumerate() {
+                    if k > 0 {
+                        f.write_str(", ")?;
+                    }
+                    write!(f, "{field}: {}", inner(v, *t))?;
+                }
+                f.write_str(" }")
+            }
+            (Value::Agg(a), Type::List(_)) => {
+                let elem = match def {
+                    Some(TypeDef::List { elem, .. }) => *elem,
+                    _ => return write!(f, "{a:?}"),
+                };
+                f.write_str("[")?;
+                for (k, v) in a.items().iter().enumerate() {
+                    if k > 0 {
+                        f.write_str(", ")?;
+                    }
+                    write!(f, "{}", inner(v, elem))?;
+                }
+                f.write_str("]")
+            }
+            (Value::Agg(a), _) => write!(f, "{a:?}"),
+            (Value::Str(s), Type::String) if self.nested => write!(f, "{:?}", s.as_str()),
             (Value::Int(i), Type::Bool) => f.write_str(if *i != 0 { "true" } else { "false" }),
             (Value::Int(us), Type::Duration) => fmt_duration(*us, f),
             (Value::Int(i), _) => write!(f, "{i}"),

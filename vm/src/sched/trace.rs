@@ -8,7 +8,7 @@
 use crate::prelude::*;
 
 use core::fmt::Write;
-use rpl_bytecode::{Module, Type, Value};
+use rpl_bytecode::{Module, Type, TypeDef, Value};
 
 /// A behaviour's state, as the trace names it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -420,7 +420,7 @@ impl Record {
                     .events
                     .get(*event as usize)
                     .map_or(Vec::new(), |e| e.outputs.iter().map(|x| x.1).collect());
-                write_values(&mut o, args, &types);
+                write_values(&mut o, args, &types, &m.types);
                 field(&mut o, "source", source.name());
                 if *count != 1 {
                     let _ = write!(o, ",\"count\":{count}");
@@ -475,7 +475,7 @@ impl Record {
                 let x = m.externs.get(*ext as usize);
                 field(&mut o, "fn", x.map_or("?", |x| x.name.as_str()));
                 o.push_str(",\"args\":");
-                write_values(&mut o, args, x.map_or(&[][..], |x| &x.params));
+                write_values(&mut o, args, x.map_or(&[][..], |x| &x.params), &m.types);
                 if let Some(t) = ticket {
                     let _ = write!(o, ",\"ticket\":{t}");
                 }
@@ -612,20 +612,59 @@ pub fn write_str(o: &mut String, s: &str) {
 
 /// Values by their static types: ints and floats as numbers, bools as
 /// booleans, strings as strings, durations as text (`"1.5s"`), and
-/// non-finite floats as the strings `"NaN"`, `"inf"`, `"-inf"`.
-pub fn write_values(o: &mut String, vs: &[Value], types: &[Type]) {
+/// non-finite floats as the strings `"NaN"`, `"inf"`, `"-inf"`; records as
+/// objects by field name, lists as arrays, enums as their variant's name.
+pub fn write_values(o: &mut String, vs: &[Value], types: &[Type], defs: &[TypeDef]) {
     o.push('[');
     for (i, v) in vs.iter().enumerate() {
         if i > 0 {
             o.push(',');
         }
-        write_value(o, v, types.get(i).copied().unwrap_or(Type::Int));
+        write_value(o, v, types.get(i).copied().unwrap_or(Type::Int), defs);
     }
     o.push(']');
 }
 
-fn write_value(o: &mut String, v: &Value, ty: Type) {
+/// One value as JSON, by its static type (see [`write_values`]).
+pub fn write_value(o: &mut String, v: &Value, ty: Type, defs: &[TypeDef]) {
+    let def = ty.def().and_then(|i| defs.get(i as usize));
     match (v, ty) {
+        (Value::Int(i), Type::Enum(_)) => match def {
+            Some(TypeDef::Enum { variants, .. }) if (*i as u64) < variants.len() as u64 => {
+                write_str(o, &variants[*i as usize])
+            }
+            _ => {
+                let _ = write!(o, "{i}");
+            }
+        },
+        (Value::Agg(a), Type::Record(_)) => {
+            o.push('{');
+            if let Some(TypeDef::Record { fields, .. }) = def {
+                for (k, (v, (name, t))) in a.items().iter().zip(fields).enumerate() {
+                    if k > 0 {
+                        o.push(',');
+                    }
+                    write_str(o, name);
+                    o.push(':');
+                    write_value(o, v, *t, defs);
+                }
+            }
+            o.push('}');
+        }
+        (Value::Agg(a), _) => {
+            let elem = match def {
+                Some(TypeDef::List { elem, .. }) => *elem,
+                _ => Type::Int,
+            };
+            o.push('[');
+            for (k, v) in a.items().iter().enumerate() {
+                if k > 0 {
+                    o.push(',');
+                }
+                write_value(o, v, elem, defs);
+            }
+            o.push(']');
+        }
         (Value::Int(i), Type::Bool) => o.push_str(if *i != 0 { "true" } else { "false" }),
         (Value::Int(_), Type::Duration) => write_str(o, &v.display(Type::Duration).to_string()),
         (Value::Int(i), _) => {

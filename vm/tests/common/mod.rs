@@ -3,7 +3,7 @@
 
 use rpl_bytecode::instr::*;
 use rpl_bytecode::module::*;
-use rpl_bytecode::Type;
+use rpl_bytecode::{Type, TypeDef};
 
 pub fn r(x: u8) -> Reg {
     Reg(x)
@@ -27,10 +27,26 @@ pub fn module(kind: FuncKind, params: &[Type], ret: Type, code: Vec<Instr>) -> M
     };
     let mut m = Module {
         source_name: "hand.rpl".into(),
+        // t0 = Pose { x: float, y: float }, t1 = [int; 3], t2 = Mode { A, B }.
+        types: vec![
+            TypeDef::Record {
+                name: "Pose".into(),
+                fields: vec![("x".into(), Type::Float), ("y".into(), Type::Float)],
+            },
+            TypeDef::List {
+                elem: Type::Int,
+                cap: 3,
+            },
+            TypeDef::Enum {
+                name: "Mode".into(),
+                variants: vec!["A".into(), "B".into()],
+            },
+        ],
         consts: vec![
             Const::Int(1 << 40),
             Const::Float(2.5),
             Const::Str("ab".into()),
+            Const::Agg(0, vec![Const::Float(1.0), Const::Float(2.0)]),
         ],
         funcs: vec![
             f("test", kind, params, ret, 8, code),

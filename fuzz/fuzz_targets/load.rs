@@ -16,7 +16,9 @@ fn with_header(payload: &[u8]) -> Vec<u8> {
             c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
         }
     }
-    let mut out = b"RPLC\x01\x00\x00\x00".to_vec();
+    let mut out = b"RPLC".to_vec();
+    out.extend_from_slice(&rpl_bytecode::encode::VERSION.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
     out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
     out.extend_from_slice(&(!c).to_le_bytes());
     out.extend_from_slice(payload);

@@ -701,6 +701,162 @@ fn events_and_behaviours() {
     assert_eq!(o.vm.effects().fired, None, "still true: no new edge");
 }
 
+/// Runs a plain `(float, float) -> ret` function on 1.5 and 2.5.
+fn run_ff(ret: Type, code: Vec<Instr>) -> Outcome {
+    run2(ret, fl(1.5), fl(2.5), Type::Float, code)
+}
+
+/// The test module's types: t0 `Pose { x: float, y: float }`, t1
+/// `[int; 3]`, t2 `Mode { A, B }`.
+fn pose(x: f64, y: f64) -> Value {
+    Value::Agg(rpl_bytecode::Agg::unmetered(vec![fl(x), fl(y)], 2))
+}
+
+#[test]
+fn records() {
+    // r2..r3 = the fields; MakeRecord folds them into r2.
+    let make = || {
+        vec![
+            Instr::Move { dst: r(2), src: r(0) },
+            Instr::Move { dst: r(3), src: r(1) },
+            Instr::MakeRecord { dst: r(2), t: TypeIdx(0) },
+        ]
+    };
+    let mut code = make();
+    code.push(Instr::Ret { src: r(2) });
+    assert_eq!(run_ff(Type::Record(0), code), ret(pose(1.5, 2.5)));
+    // GetField reads by position.
+    let mut code = make();
+    code.extend([Instr::GetField { dst: r(4), a: r(2), i: Count(1) }, Instr::Ret { src: r(4) }]);
+    assert_eq!(run_ff(Type::Float, code), ret(fl(2.5)));
+    // A copy is a value: SetField on it leaves the original, and EqA/NeA
+    // compare field by field.
+    let mut code = make();
+    code.extend([
+        Instr::Move { dst: r(4), src: r(2) },
+        Instr::SetField { a: r(4), i: Count(0), src: r(1) },
+        Instr::GetField { dst: r(5), a: r(2), i: Count(0) },
+        Instr::Ret { src: r(5) },
+    ]);
+    assert_eq!(run_ff(Type::Float, code), ret(fl(1.5)), "the original is unchanged");
+    let mut code = make();
+    code.extend([
+        Instr::Move { dst: r(4), src: r(2) },
+        Instr::EqA { dst: r(5), a: r(2), b: r(4) },
+        Instr::SetField { a: r(4), i: Count(0), src: r(1) },
+        Instr::NeA { dst: r(6), a: r(2), b: r(4) },
+        Instr::AddI { dst: r(7), a: r(5), b: r(6) },
+        Instr::Ret { src: r(7) },
+    ]);
+    assert_eq!(run_ff(Type::Int, code), ret(int(2)), "equal, then different");
+    // A record constant loads like any constant.
+    let code = vec![Instr::LoadK { dst: r(2), k: ConstIdx(3) }, Instr::Ret { src: r(2) }];
+    assert_eq!(run_ff(Type::Record(0), code), ret(pose(1.0, 2.0)));
+    // ToStr writes it as the trace does.
+    let mut code = make();
+    code.extend([Instr::ToStr { dst: r(2), t: TypeIdx(0) }, Instr::Ret { src: r(2) }]);
+    assert_eq!(
+        run_ff(Type::String, code),
+        ret(Value::from("Pose { x: 1.5, y: 2.5 }"))
+    );
+    let code = vec![
+        Instr::LoadI { dst: r(2), imm: Imm16(1) },
+        Instr::ToStr { dst: r(2), t: TypeIdx(2) },
+        Instr::Ret { src: r(2) },
+    ];
+    assert_eq!(run_ff(Type::String, code), ret(Value::from("Mode::B")));
+}
+
+#[test]
+fn lists() {
+    let start = || {
+        vec![
+            Instr::MakeList { dst: r(2), t: TypeIdx(1) },
+            Instr::LoadI { dst: r(3), imm: Imm16(7) },
+            Instr::Push { a: r(2), src: r(3) },
+            Instr::LoadI { dst: r(3), imm: Imm16(8) },
+            Instr::Push { a: r(2), src: r(3) },
+        ]
+    };
+    let list = |xs: &[i64]| {
+        Value::Agg(rpl_bytecode::Agg::unmetered(xs.iter().map(|&x| int(x)).collect(), 3))
+    };
+    let mut code = start();
+    code.push(Instr::Ret { src: r(2) });
+    assert_eq!(run_ff(Type::List(1), code), ret(list(&[7, 8])));
+    // Len, Index, SetIndex, Pop.
+    let mut code = start();
+    code.extend([
+        Instr::Len { dst: r(4), a: r(2) },
+        Instr::LoadI { dst: r(5), imm: Imm16(1) },
+        Instr::Index { dst: r(6), a: r(2), i: r(5) },
+        Instr::MulI { dst: r(7), a: r(4), b: r(6) },
+        Instr::Ret { src: r(7) },
+    ]);
+    assert_eq!(run_ff(Type::Int, code), ret(int(16)), "len 2 × xs[1] 8");
+    let mut code = start();
+    code.extend([
+        Instr::LoadI { dst: r(5), imm: Imm16(0) },
+        Instr::LoadI { dst: r(6), imm: Imm16(9) },
+        Instr::Move { dst: r(7), src: r(2) },
+        Instr::SetIndex { a: r(2), i: r(5), src: r(6) },
+        Instr::Pop { dst: r(4), a: r(7) },
+        Instr::Push { a: r(7), src: r(4) },
+        Instr::Push { a: r(7), src: r(4) },
+        Instr::EqA { dst: r(4), a: r(2), b: r(7) },
+        Instr::Ret { src: r(2) },
+    ]);
+    assert_eq!(run_ff(Type::List(1), code), ret(list(&[9, 8])), "the copy was not written");
+    // Out of range, full and empty are faults.
+    let mut code = start();
+    code.extend([
+        Instr::LoadI { dst: r(5), imm: Imm16(2) },
+        Instr::Index { dst: r(6), a: r(2), i: r(5) },
+        Instr::Ret { src: r(6) },
+    ]);
+    assert_eq!(
+        faulted(&run_ff(Type::Int, code)),
+        FaultKind::IndexOutOfRange { index: 2, len: 2 }
+    );
+    let mut code = start();
+    code.extend([
+        Instr::LoadI { dst: r(5), imm: Imm16(-1) },
+        Instr::SetIndex { a: r(2), i: r(5), src: r(3) },
+        Instr::Ret { src: r(3) },
+    ]);
+    assert_eq!(
+        faulted(&run_ff(Type::Int, code)),
+        FaultKind::IndexOutOfRange { index: -1, len: 2 }
+    );
+    let mut code = start();
+    code.extend([
+        Instr::Push { a: r(2), src: r(3) },
+        Instr::Push { a: r(2), src: r(3) },
+        Instr::Ret { src: r(3) },
+    ]);
+    assert_eq!(faulted(&run_ff(Type::Int, code)), FaultKind::ListFull { cap: 3 });
+    let code = vec![
+        Instr::MakeList { dst: r(2), t: TypeIdx(1) },
+        Instr::Pop { dst: r(3), a: r(2) },
+        Instr::Ret { src: r(3) },
+    ];
+    assert_eq!(faulted(&run_ff(Type::Int, code)), FaultKind::ListEmpty);
+}
+
+#[test]
+fn bounded_loops() {
+    // A loop of five trips: LoopInit sets the counter, LoopBack counts it
+    // down and jumps back while it is above zero.
+    let code = vec![
+        Instr::LoadI { dst: r(2), imm: Imm16(0) },
+        Instr::LoopInit { c: r(3), k: Trips(5) },
+        Instr::AddImm { dst: r(2), a: r(2), imm: Imm8(1) },
+        Instr::LoopBack { c: r(3), off: Jump(-2) },
+        Instr::Ret { src: r(2) },
+    ];
+    assert_eq!(run_ff(Type::Int, code), ret(int(5)));
+}
+
 /// The bodies of this file's `#[test]` functions, without comments.
 fn test_bodies(src: &str) -> Vec<(&str, String)> {
     let mut out = Vec::new();

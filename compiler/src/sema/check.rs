@@ -141,9 +141,12 @@ impl<'a> BodyChecker<'a> {
                 let want = ty
                     .as_ref()
                     .and_then(|t| super::symbols::resolve_type(t, self.syms, self.diags));
-                let got = match want {
-                    Some(w) => self.expect(init, w),
-                    None => self.value(init, None),
+                let got = match (want, ty) {
+                    (Some(w), _) => self.expect(init, w),
+                    (None, None) => self.value(init, None),
+                    // The annotation was wrong (and reported): checking the
+                    // value against a guess would only add errors.
+                    (None, Some(_)) => None,
                 };
                 let t = want.or(got).unwrap_or(Type::Int);
                 local.set(self.declare(&name.name, t, true));
@@ -601,6 +604,7 @@ impl<'a> BodyChecker<'a> {
         let name = self.tn(t);
         let mut covered = vec![false; variants.len()];
         let mut wild = false;
+        let errors = self.diags.len();
         for a in arms {
             for p in &a.patterns {
                 if wild {
@@ -645,7 +649,7 @@ impl<'a> BodyChecker<'a> {
             .filter(|(_, c)| !**c)
             .map(|(v, _)| format!("`{name}::{v}`"))
             .collect();
-        if !wild && !missing.is_empty() {
+        if !wild && !missing.is_empty() && self.diags.len() == errors {
             self.err(
                 Diagnostic::error(
                     Code::NonExhaustive,

@@ -91,6 +91,10 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
             continue; // a duplicate, already reported
         }
         let declared = global_types[i as usize];
+        if syms.globals[i as usize].ty_failed {
+            global_types[i as usize] = Type::Int;
+            continue;
+        }
         let mut c = BodyChecker::new(&syms, &global_types, &mut diags, BodyKind::GlobalInit);
         c.init_of = Some(i);
         let got = if declared == Type::Unit {

@@ -126,6 +126,8 @@ pub struct GlobalInfo {
     pub span: Span,
     /// Declared with `const`: read-only, usable in later initial values.
     pub is_const: bool,
+    /// Its written type did not resolve (and was reported).
+    pub ty_failed: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -589,10 +591,9 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
             Item::Global(d) => {
                 // The type comes from the annotation, or from the
                 // initializer when the body checker sees it.
-                let ty =
-                    d.ty.as_ref()
-                        .and_then(|t| resolve_type(t, &s, diags))
-                        .unwrap_or(Type::Unit);
+                let resolved = d.ty.as_ref().map(|t| resolve_type(t, &s, diags));
+                let ty = resolved.flatten().unwrap_or(Type::Unit);
+                let ty_failed = matches!(resolved, Some(None));
                 if let Some(i) = s.sensor(&d.name.name) {
                     diags.push(
                         Diagnostic::error(
@@ -617,6 +618,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                         ty,
                         span: d.name.span,
                         is_const: d.is_const,
+                        ty_failed,
                     });
                 }
             }

@@ -67,7 +67,8 @@ impl fmt::Display for DecodeError {
             BadMagic => write!(f, "not an RPL module (the file must start with `RPLC`)"),
             UnsupportedVersion(v) => write!(
                 f,
-                "format version {v} is not supported (this build reads version {VERSION})"
+                "format version {v} is not supported (this build reads version {VERSION}): \
+                 rebuild the module from its source with `rpl build`"
             ),
             UnknownFlags(x) => write!(f, "unknown header flags {x:#06x}"),
             Truncated { needed } => write!(f, "truncated: {needed} more byte(s) expected"),

@@ -580,12 +580,12 @@ impl Record {
                 .get(x as usize)
                 .ok_or_else(|| ReplayError::Link(format!("the program has no extern {x}")))?;
             let q = queue.clone();
-            let ret = d.ret;
+            let zero = Value::zero_in(d.ret, &module.types);
             linker.func(&d.name, &d.params, d.ret, move |_| {
                 let next = q.lock().ok().and_then(|mut q| q.pop_front());
                 Ok(match next {
                     Some((ext, v)) if ext == x => v,
-                    _ => Value::zero(ret),
+                    _ => zero.clone(),
                 })
             });
         }

@@ -33,12 +33,12 @@ pub struct Runner {
 }
 
 /// The `n`-th scripted result (the last repeats), or the zero value.
-fn nth(returns: &[Value], n: usize, ty: Type) -> Value {
+fn nth(returns: &[Value], n: usize, ty: Type, types: &[rpl_bytecode::TypeDef]) -> Value {
     returns
         .get(n)
         .or(returns.last())
         .cloned()
-        .unwrap_or_else(|| Value::zero(ty))
+        .unwrap_or_else(|| Value::zero_in(ty, types))
 }
 
 impl Runner {
@@ -66,10 +66,11 @@ impl Runner {
             } else {
                 let returns = script.returns.clone();
                 let ret = def.ret;
+                let types = module.types.clone();
                 let mut n = 0usize;
                 let log = sync_results.clone();
                 linker.func(&def.name, &def.params, def.ret, move |_| {
-                    let v = nth(&returns, n, ret);
+                    let v = nth(&returns, n, ret, &types);
                     n += 1;
                     if let Ok(mut l) = log.lock() {
                         l.push((x, v.clone()));
@@ -195,7 +196,7 @@ impl Runner {
             let script = &self.scenario.externs[&call.ext];
             let n = self.async_calls.entry(call.ext).or_insert(0);
             let ret = self.vm.module().externs[call.ext as usize].ret;
-            let v = nth(&script.returns, *n, ret);
+            let v = nth(&script.returns, *n, ret, &self.vm.module().types);
             *n += 1;
             let ticks = (script.takes_us.unwrap_or(0).max(0) as u64)
                 .div_ceil(period as u64)

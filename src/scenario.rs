@@ -2,7 +2,7 @@
 //! `rpl run` and the tests. Every error names the file, the key and the
 //! line, and is found before anything runs.
 
-use rpl_bytecode::{Module, Type, Value};
+use rpl_bytecode::{Module, Type, TypeDef, Value};
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -479,7 +479,10 @@ impl Parser<'_> {
         at: usize,
         key: &str,
     ) -> Result<Value, ScenarioError> {
-        let bad = || self.err(at, key, format!("expected a {ty}, found {}", v.type_str()));
+        let types = &self.module.types;
+        let shown = rpl_bytecode::type_name(types, ty);
+        let bad = || self.err(at, key, format!("expected a {shown}, found {}", v.type_str()));
+        let def = ty.def().and_then(|i| types.get(i as usize));
         Ok(match (ty, v) {
             (Type::Int, toml::Value::Integer(i)) => Value::Int(*i),
             (Type::Float, toml::Value::Float(x)) => Value::Float(*x),
@@ -487,6 +490,61 @@ impl Parser<'_> {
             (Type::Bool, toml::Value::Boolean(b)) => Value::Int(*b as i64),
             (Type::String, toml::Value::String(s)) => Value::from(s.as_str()),
             (Type::Duration, toml::Value::String(_)) => Value::Int(self.duration(v, at, key)?),
+            // An enum by its variant's name: "Patrol".
+            (Type::Enum(_), toml::Value::String(name)) => {
+                let Some(TypeDef::Enum { variants, .. }) = def else {
+                    return Err(bad());
+                };
+                match variants.iter().position(|x| x == name) {
+                    Some(i) => Value::Int(i as i64),
+                    None => {
+                        return Err(self.err(
+                            at,
+                            key,
+                            format!(
+                                "`{name}` is not a variant of {shown} (it has: {})",
+                                variants.join(", ")
+                            ),
+                        ))
+                    }
+                }
+            }
+            // A record as an inline table that gives every field once.
+            (Type::Record(_), toml::Value::Table(t)) => {
+                let Some(TypeDef::Record { fields, .. }) = def else {
+                    return Err(bad());
+                };
+                if let Some(extra) = t.keys().find(|k| !fields.iter().any(|f| &f.0 == *k)) {
+                    return Err(self.err(at, key, format!("{shown} has no field `{extra}`")));
+                }
+                let mut items = Vec::with_capacity(fields.len());
+                for (f, ft) in fields {
+                    let Some(fv) = t.get(f) else {
+                        return Err(self.err(at, key, format!("{shown} needs its field `{f}`")));
+                    };
+                    items.push(self.value(fv, *ft, at, &format!("{key}.{f}"))?);
+                }
+                Value::Agg(crate::Agg::unmetered(items, fields.len() as u16))
+            }
+            // A list as an array of at most its capacity.
+            (Type::List(_), toml::Value::Array(a)) => {
+                let Some(TypeDef::List { elem, cap }) = def else {
+                    return Err(bad());
+                };
+                if a.len() > *cap as usize {
+                    return Err(self.err(
+                        at,
+                        key,
+                        format!("{} items do not fit {shown}", a.len()),
+                    ));
+                }
+                let items = a
+                    .iter()
+                    .enumerate()
+                    .map(|(i, x)| self.value(x, *elem, at, &format!("{key}[{i}]")))
+                    .collect::<Result<Vec<_>, _>>()?;
+                Value::Agg(crate::Agg::unmetered(items, *cap))
+            }
             _ => return Err(bad()),
         })
     }

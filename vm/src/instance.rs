@@ -131,7 +131,7 @@ impl Instance {
             .sensors
             .get(s as usize)
             .ok_or(HostError::NoSuchSensor(s))?;
-        if !v.fits(def.ty) {
+        if !v.fits_in(def.ty, &self.program.module().types) {
             return Err(HostError::SensorType {
                 sensor: def.name.clone(),
                 ty: def.ty,

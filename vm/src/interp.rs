@@ -732,7 +732,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
                 .call_extern(x.0 as u32, &fr[s..s + def.params.len()])
             {
                 Ok(_) if def.ret == Type::Unit => {}
-                Ok(v) if v.fits(def.ret) => fr[s] = v,
+                Ok(v) if v.fits_in(def.ret, &module.types) => fr[s] = v,
                 Ok(_) => {
                     return Err(FaultKind::ExternResult {
                         name: def.name.clone(),

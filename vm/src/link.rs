@@ -252,7 +252,11 @@ impl Linker {
                 }
             }
         }
-        let rets = m.externs.iter().map(|x| x.ret).collect();
+        let rets = m
+            .externs
+            .iter()
+            .map(|x| Value::zero_in(x.ret, &m.types))
+            .collect();
         Ok(Linked {
             ctx,
             externs,
@@ -272,7 +276,8 @@ pub struct Linked {
     /// The host context (`()` when the host gave none).
     pub(crate) ctx: Box<dyn Any + Send>,
     externs: Vec<Option<ExternFn>>,
-    rets: Vec<Type>,
+    /// What an extern the host lacks returns: its type's zero value.
+    rets: Vec<Value>,
     host_async: Vec<bool>,
     /// `log(...)` lines, oldest first, until the host takes them.
     pub logs: Vec<String>,
@@ -320,9 +325,7 @@ impl Host for Linked {
             // Without `std` there is no unwinding to catch (`panic = "abort"`).
             #[cfg(not(feature = "std"))]
             Some(Some(f)) => f(&mut *self.ctx, args),
-            _ => Ok(Value::zero(
-                self.rets.get(ext as usize).copied().unwrap_or(Type::Unit),
-            )),
+            _ => Ok(self.rets.get(ext as usize).cloned().unwrap_or_default()),
         }
     }
 

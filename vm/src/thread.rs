@@ -88,12 +88,14 @@ impl Thread {
         func: u32,
         args: &[Value],
     ) -> Result<(), crate::HostError> {
-        let f = program
-            .module()
+        let m = program.module();
+        let f = m
             .funcs
             .get(func as usize)
             .ok_or(crate::HostError::NoSuchFunction(func))?;
-        if args.len() != f.params.len() || !args.iter().zip(&f.params).all(|(a, t)| a.fits(*t)) {
+        if args.len() != f.params.len()
+            || !args.iter().zip(&f.params).all(|(a, t)| a.fits_in(*t, &m.types))
+        {
             return Err(crate::HostError::BadArguments {
                 func: f.name.clone(),
             });

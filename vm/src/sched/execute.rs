@@ -141,8 +141,9 @@ impl Vm {
                         behaviour: b.0,
                     });
                 } else {
-                    let ret = self.module().externs[ext as usize].ret;
-                    self.pending.complete_later(ticket, Value::zero(ret));
+                    let m = self.module();
+                    let zero = Value::zero_in(m.externs[ext as usize].ret, &m.types);
+                    self.pending.complete_later(ticket, zero);
                 }
                 self.show(b, Reason::Async);
             }

@@ -598,7 +598,7 @@ impl Vm {
             let Some(def) = m.sensors.get(*s as usize) else {
                 return Err(HostError::NoSuchSensor(*s));
             };
-            if !v.fits(def.ty) {
+            if !v.fits_in(def.ty, &m.types) {
                 return Err(HostError::SensorType {
                     sensor: def.name.clone(),
                     ty: def.ty,
@@ -610,7 +610,7 @@ impl Vm {
                 return Err(HostError::NoSuchEvent(*e));
             };
             if args.len() != def.outputs.len()
-                || !args.iter().zip(&def.outputs).all(|(a, o)| a.fits(o.1))
+                || !args.iter().zip(&def.outputs).all(|(a, o)| a.fits_in(o.1, &m.types))
             {
                 return Err(HostError::EventArguments {
                     event: def.name.clone(),
@@ -630,7 +630,7 @@ impl Vm {
             };
             if let Ok(v) = r {
                 let ret = m.externs[ext as usize].ret;
-                if ret != Type::Unit && !v.fits(ret) {
+                if ret != Type::Unit && !v.fits_in(ret, &m.types) {
                     return Err(HostError::CompletionType {
                         ticket: *t,
                         ty: ret,

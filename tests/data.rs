@@ -1,0 +1,118 @@
+//! Records, lists and enums all the way through: set by a scenario (TOML
+//! inline tables, arrays, variant names), written by the JSONL trace as
+//! objects and arrays, printed by the readable trace, and replayed from a
+//! record bit for bit.
+
+mod common;
+use common::{program_files, rpl, tmp};
+
+const PROGRAM: &str = r#"
+type Point = { x: float, y: float };
+enum Mode { Idle, Busy }
+sensor pos: Point;
+extern fn plan(start: Point) -> [Point; 4];
+@Moved [pos] { when pos.x > 1.0 { fire(); } }
+@Goal (to: Point, mode: Mode);
+var path: [Point; 4] = [];
+$Go(to: Point, mode: Mode) {
+    path = plan(pos);
+    match mode {
+        Mode::Idle => { log("idle", to); }
+        Mode::Busy => { log("busy to", to, "via", path, path.len()); }
+    }
+}
+#@Goal(to, mode) { join $Go(to, mode); }
+#@Moved { log("moved", pos); }
+"#;
+
+const SCENARIO: &str = r#"
+[run]
+for = "3s"
+
+[sensors]
+pos = { x = 0.0, y = 0.0 }
+
+[[at]]
+t = "1s"
+emit = "Goal"
+args = [{ x = 3.5, y = -1.0 }, "Busy"]
+
+[[at]]
+t = "2s"
+set = { pos = { y = 2.0, x = 1.5 } }
+
+[externs.plan]
+returns = [[{ x = 0.0, y = 0.0 }, { x = 3.5, y = -1.0 }]]
+"#;
+
+#[test]
+fn scenario_trace_and_replay_carry_records_lists_and_enums() {
+    let (prog, sc) = program_files("data", PROGRAM, SCENARIO);
+    let trace = tmp("data.jsonl");
+    let rec = tmp("data.rec");
+    let o = rpl(&[
+        "run",
+        prog.to_str().unwrap(),
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--trace",
+        trace.to_str().unwrap(),
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    // The readable trace prints them as source writes them.
+    assert!(
+        out.contains(
+            "log: busy to Point { x: 3.5, y: -1.0 } via [Point { x: 0.0, y: 0.0 }, Point { x: 3.5, y: -1.0 }] 2"
+        ),
+        "{out}"
+    );
+    assert!(out.contains("log: moved Point { x: 1.5, y: 2.0 }"), "{out}");
+    // The JSONL trace writes records as objects, lists as arrays and enums
+    // by name.
+    let jsonl = std::fs::read_to_string(&trace).expect("trace");
+    let goal = jsonl
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).expect("JSON"))
+        .find(|j| j["kind"] == "event" && j["event"] == "Goal")
+        .expect("the Goal event");
+    assert_eq!(goal["args"], serde_json::json!([{ "x": 3.5, "y": -1.0 }, "Busy"]));
+    // The record replays identically.
+    let o = rpl(&["replay", rec.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("replay identical"), "{err}");
+}
+
+#[test]
+fn scenario_values_of_the_wrong_shape_name_their_key() {
+    let bad = [
+        ("pos = { x = 0.0 }", "needs its field `y`"),
+        ("pos = { x = 0.0, y = 0.0, z = 1.0 }", "has no field `z`"),
+        ("pos = { x = \"a\", y = 0.0 }", "pos.x"),
+        ("pos = [0.0, 0.0]", "expected a Point"),
+    ];
+    for (line, want) in bad {
+        let scenario = SCENARIO.replace("pos = { x = 0.0, y = 0.0 }", line);
+        let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
+        let o = rpl(&["run", prog.to_str().unwrap(), "--scenario", sc.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{line}: {err}");
+        assert!(err.contains(want), "{line}: {err}");
+    }
+    let scenario = SCENARIO.replace("\"Busy\"", "\"Sleeping\"");
+    let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
+    let o = rpl(&["run", prog.to_str().unwrap(), "--scenario", sc.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("`Sleeping` is not a variant of Mode (it has: Idle, Busy)"), "{err}");
+    let scenario = SCENARIO.replace(
+        "returns = [[{ x = 0.0, y = 0.0 }, { x = 3.5, y = -1.0 }]]",
+        "returns = [[{ x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }]]",
+    );
+    let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
+    let o = rpl(&["run", prog.to_str().unwrap(), "--scenario", sc.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("5 items do not fit [Point; 4]"), "{err}");
+}

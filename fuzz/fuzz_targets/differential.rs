@@ -34,11 +34,14 @@ fn expr(u: &mut Unstructured, depth: u32) -> Result<E> {
 }
 
 fn stmt(u: &mut Unstructured) -> Result<S> {
-    Ok(match u.int_in_range(0..=3)? {
+    Ok(match u.int_in_range(0..=6)? {
         0 => S::Set(u.int_in_range(0..=2)?, expr(u, 3)?),
         1 => S::If(expr(u, 2)?, expr(u, 2)?, u.int_in_range(0..=2)?, expr(u, 3)?),
         2 => S::Loop(u.int_in_range(0..=2)?, u.int_in_range(0..=11)?, expr(u, 3)?),
-        _ => S::Float(u.int_in_range(0..=2)?, u.int_in_range(0..=2)?, expr(u, 3)?),
+        3 => S::Float(u.int_in_range(0..=2)?, u.int_in_range(0..=2)?, expr(u, 3)?),
+        4 => S::Rec(u.int_in_range(0..=2)?, expr(u, 2)?, expr(u, 2)?),
+        5 => S::List(u.int_in_range(0..=2)?, expr(u, 2)?, expr(u, 2)?, expr(u, 2)?),
+        _ => S::Match(u.int_in_range(0..=2)?, expr(u, 3)?),
     })
 }
 
@@ -57,7 +60,10 @@ fuzz_target!(|data: &[u8]| {
         let got = match vm.call("main", &[Value::Int(a), Value::Int(b)]) {
             Ok(Some(Value::Int(x))) => RefResult::Value(x),
             Err(CallError::Fault(f)) => match f.kind {
-                FaultKind::Overflow | FaultKind::DivisionByZero | FaultKind::Conversion(_) => {
+                FaultKind::Overflow
+                | FaultKind::DivisionByZero
+                | FaultKind::Conversion(_)
+                | FaultKind::IndexOutOfRange { .. } => {
                     RefResult::Fault(f.to_string())
                 }
                 other => panic!("unexpected fault {other:?}\n{src}"),

@@ -33,10 +33,13 @@ fn expr() -> impl Strategy<Value = E> {
 
 fn stmt() -> impl Strategy<Value = S> {
     prop_oneof![
-        (0u8..3, expr()).prop_map(|(v, e)| S::Set(v, e)),
-        (expr(), expr(), 0u8..3, expr()).prop_map(|(a, b, v, e)| S::If(a, b, v, e)),
-        (0u8..3, 0u8..12, expr()).prop_map(|(v, n, e)| S::Loop(v, n, e)),
-        (0u8..3, 0u8..3, expr()).prop_map(|(v, k, e)| S::Float(v, k, e)),
+        3 => (0u8..3, expr()).prop_map(|(v, e)| S::Set(v, e)),
+        3 => (expr(), expr(), 0u8..3, expr()).prop_map(|(a, b, v, e)| S::If(a, b, v, e)),
+        3 => (0u8..3, 0u8..12, expr()).prop_map(|(v, n, e)| S::Loop(v, n, e)),
+        3 => (0u8..3, 0u8..3, expr()).prop_map(|(v, k, e)| S::Float(v, k, e)),
+        2 => (0u8..3, expr(), expr()).prop_map(|(v, a, b)| S::Rec(v, a, b)),
+        1 => (0u8..3, expr(), expr(), expr()).prop_map(|(v, a, b, k)| S::List(v, a, b, k)),
+        2 => (0u8..3, expr()).prop_map(|(v, e)| S::Match(v, e)),
     ]
 }
 
@@ -103,7 +106,10 @@ fn vm_result(r: &Result_) -> RefResult {
     match r {
         Result_::Value(Some(Value::Int(x))) => RefResult::Value(*x),
         Result_::Fault(
-            FaultKind::Overflow | FaultKind::DivisionByZero | FaultKind::Conversion(_),
+            FaultKind::Overflow
+            | FaultKind::DivisionByZero
+            | FaultKind::Conversion(_)
+            | FaultKind::IndexOutOfRange { .. },
             ..,
             message,
         ) => RefResult::Fault(message.clone()),
@@ -176,6 +182,7 @@ fn the_differential_generator_reaches_values_and_every_fault() {
             let key = match &want {
                 RefResult::Value(_) => "value".to_owned(),
                 RefResult::Fault(m) if m.contains("`helper`") => "fault in helper".to_owned(),
+                RefResult::Fault(m) if m.starts_with("index ") => "index out of range".to_owned(),
                 RefResult::Fault(m) => m
                     .split(" in `")
                     .next()
@@ -199,6 +206,7 @@ fn the_differential_generator_reaches_values_and_every_fault() {
         "division by zero",
         "failed conversion",
         "fault in helper",
+        "index out of range",
     ] {
         assert!(share(fault) >= 0.005, "{fault} is not reached: {t:?}");
     }

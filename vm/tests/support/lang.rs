@@ -29,6 +29,15 @@ pub enum S {
     Loop(u8, u8, E),
     /// `v = int(floor(float(e) * SCALES[k] + 0.25))`.
     Float(u8, u8, E),
+    /// A record `R { p: e1, q: e2 }`, a copy changed (value semantics), a
+    /// field written, an equality: `v` from the fields.
+    Rec(u8, E, E),
+    /// A list `[e1, e2]` of `[int; 4]`, a push, an index `e3 % 4` (out of
+    /// range when negative or 3), a pop: `v = xs[k] + xs.pop()`.
+    List(u8, E, E, E),
+    /// `match mode(e)` over the enum `M { X, Y, Z }`, one arm per kind of
+    /// pattern: a variant, two variants, `_`.
+    Match(u8, E),
 }
 
 /// How `a` and `b` are written: as the parameters (computed at run time)
@@ -79,7 +88,9 @@ pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
         Args::Consts(a, b) => (int_lit(a), int_lit(b)),
     };
     let mut s = format!(
-        "fn helper(x: int) -> int {{ if x > 1000 {{ return x / 7; }} return x * 3 - 1; }}\n\
+        "fn helper(x: int) -> int {{ if x > 1000 {{ return x / 7; }} return x * 3 - 1; }} \
+         type R = {{ p: int, q: int }}; enum M {{ X, Y, Z }} \
+         fn mode(x: int) -> M {{ if x < 0 {{ return M::X; }} if x < 100 {{ return M::Y; }} return M::Z; }}\n\
          fn main(a: int, b: int) -> int {{\n  let v0 = 1;\n  let v1 = {a};\n  let v2 = {b};\n"
     );
     let show = |e: &E| show_with(e, args);
@@ -105,6 +116,27 @@ pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
                     "  let f{v} = float({}) * {} + 0.25; v{v} = int(floor(f{v}));\n",
                     show(e),
                     SCALES[*k as usize % SCALES.len()]
+                )
+            }
+            S::Rec(v, a, b) => {
+                s += &format!(
+                    "  if true {{ let r = R {{ q: {}, p: {} }}; let c = r; c.p = c.p + 1; if c == r {{ v{v} = 0; }} else {{ v{v} = r.q - c.p * 2; }} }}\n",
+                    show(b),
+                    show(a)
+                )
+            }
+            S::List(v, a, b, k) => {
+                s += &format!(
+                    "  if true {{ let xs: [int; 4] = [{}, {}]; xs.push(v{v}); let k = {} % 4; v{v} = xs[k] + xs.pop(); }}\n",
+                    show(a),
+                    show(b),
+                    show(k)
+                )
+            }
+            S::Match(v, e) => {
+                s += &format!(
+                    "  match mode({}) {{ M::X => {{ v{v} = v{v} - 1; }} M::Y | M::Z => {{ if mode(v{v}) == M::Z {{ v{v} = v{v} * 2; }} }} _ => {{ v{v} = 7; }} }}\n",
+                    show(e)
                 )
             }
         }
@@ -221,6 +253,44 @@ impl Reference {
                     });
                 }
                 self.v[*v as usize] = fl as i64;
+            }
+            S::Rec(v, a, b) => {
+                // Fields in the literal's order: q, then p.
+                let q = self.eval(b)?;
+                let p = self.eval(a)?;
+                let cp = p.checked_add(1).ok_or_else(overflow)?;
+                self.v[*v as usize] = if cp == p {
+                    0
+                } else {
+                    q.checked_sub(cp.checked_mul(2).ok_or_else(overflow)?)
+                        .ok_or_else(overflow)?
+                };
+            }
+            S::List(v, a, b, k) => {
+                let mut xs = vec![self.eval(a)?, self.eval(b)?];
+                xs.push(self.v[*v as usize]);
+                let k = self.eval(k)?.wrapping_rem(4);
+                let Some(&at) = usize::try_from(k).ok().and_then(|i| xs.get(i)) else {
+                    return Err(RefFault {
+                        kind: format!("index {k} out of range for a list of length {}", xs.len()),
+                        in_helper: false,
+                    });
+                };
+                let last = xs.pop().unwrap_or(0);
+                self.v[*v as usize] = at.checked_add(last).ok_or_else(overflow)?;
+            }
+            S::Match(v, e) => {
+                let m = |x: i64| if x < 0 { 0 } else if x < 100 { 1 } else { 2 };
+                let which = m(self.eval(e)?);
+                let x = &mut self.v[*v as usize];
+                match which {
+                    0 => *x = x.checked_sub(1).ok_or_else(overflow)?,
+                    _ => {
+                        if m(*x) == 2 {
+                            *x = x.checked_mul(2).ok_or_else(overflow)?;
+                        }
+                    }
+                }
             }
         }
         Ok(())

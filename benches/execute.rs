@@ -98,5 +98,41 @@ fn switches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, fib, sum_loop, host_calls, switches);
+/// A route of 16 waypoint records, read by index and field in a loop.
+fn waypoints(c: &mut Criterion) {
+    let n = 100_000;
+    let mut g = c.benchmark_group("waypoints_100k");
+    g.throughput(Throughput::Elements(n as u64));
+    let mut vm = rpl_instance();
+    assert_eq!(rpl_call(&mut vm, "waypoints", n), 1_875_000);
+    g.bench_function("rpl", |b| {
+        b.iter(|| rpl_call(&mut vm, "waypoints", black_box(n)))
+    });
+    let lua = lua();
+    assert_eq!(lua_call(&lua, "waypoints", n), 1_875_000);
+    g.bench_function("lua54", |b| {
+        b.iter(|| lua_call(&lua, "waypoints", black_box(n)))
+    });
+    g.finish();
+}
+
+/// `format("lap {} at {:.2}", i, x)` against Lua's `string.format`.
+fn formatting(c: &mut Criterion) {
+    let n = 10_000;
+    let mut g = c.benchmark_group("format_10k");
+    g.throughput(Throughput::Elements(n as u64));
+    let mut vm = rpl_instance();
+    let want = rpl_call(&mut vm, "formatting", n);
+    assert_eq!(lua_call(&lua(), "formatting", n), want, "the same text");
+    g.bench_function("rpl", |b| {
+        b.iter(|| rpl_call(&mut vm, "formatting", black_box(n)))
+    });
+    let lua = lua();
+    g.bench_function("lua54", |b| {
+        b.iter(|| lua_call(&lua, "formatting", black_box(n)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, fib, sum_loop, host_calls, switches, waypoints, formatting);
 criterion_main!(benches);

@@ -15,7 +15,8 @@ use workloads::*;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch) N";
+    let usage =
+        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format) N";
     let (Some(who), Some(what), Some(n)) = (
         args.get(1),
         args.get(2),
@@ -29,6 +30,8 @@ fn main() {
         "loop" => "sum_loop",
         "calls" => "host_calls",
         "switch" => "switch",
+        "waypoints" => "waypoints",
+        "format" => "formatting",
         _ => {
             eprintln!("{usage}");
             std::process::exit(2);
@@ -47,6 +50,10 @@ fn main() {
         ("lua", f) => lua_call(&lua(), f, n),
         ("rhai", "switch") => {
             eprintln!("Rhai has no coroutines");
+            std::process::exit(2);
+        }
+        ("rhai", "waypoints" | "formatting") => {
+            eprintln!("the Rhai peer has only fib, loop and calls");
             std::process::exit(2);
         }
         ("rhai", f) => rhai_call(&rhai(), f, n),

@@ -11,6 +11,19 @@ extern fn inc(x: int) -> int;
 fn fib(n: int) -> int { if n < 2 { return n; } return fib(n - 1) + fib(n - 2); }
 fn sum_loop(n: int) -> int { let s = 0; for i in 0..n { s += i; } return s; }
 fn host_calls(n: int) -> int { let s = 0; for i in 0..n { s = inc(s); } return s; }
+type Wp = { x: float, y: float };
+fn waypoints(n: int) -> int {
+    let route: [Wp; 16] = [];
+    for i in 0..16 { route.push(Wp { x: float(i), y: float(i * 2) }); }
+    let total = 0.0;
+    for k in 0..n { let w = route[k % 16]; total += w.x * 0.5 + w.y; }
+    return int(total);
+}
+fn formatting(n: int) -> int {
+    let total = 0;
+    for i in 0..n { total += len(format("lap {} at {:.2}", i, float(i) * 0.25)); }
+    return total;
+}
 @Never;
 $Yielder { loop { wait until false; } }
 #@Never { join $Yielder; }
@@ -20,6 +33,18 @@ pub const LUA_SRC: &str = r#"
 function fib(n) if n < 2 then return n end return fib(n - 1) + fib(n - 2) end
 function sum_loop(n) local s = 0 for i = 0, n - 1 do s = s + i end return s end
 function host_calls(n) local s = 0 for i = 0, n - 1 do s = inc(s) end return s end
+function waypoints(n)
+  local route = {}
+  for i = 0, 15 do route[i + 1] = { x = i + 0.0, y = i * 2.0 } end
+  local total = 0.0
+  for k = 0, n - 1 do local w = route[k % 16 + 1] total = total + w.x * 0.5 + w.y end
+  return math.floor(total)
+end
+function formatting(n)
+  local total = 0
+  for i = 0, n - 1 do total = total + #string.format("lap %d at %.2f", i, i * 0.25) end
+  return total
+end
 function switches(n)
   local a = coroutine.create(function() while true do coroutine.yield() end end)
   local b = coroutine.create(function() while true do coroutine.yield() end end)

@@ -175,3 +175,44 @@ fn uncaught_panics_unwind_to_the_host() {
     }));
     assert!(r.is_err(), "the panic reached the host");
 }
+
+/// A host builds records and lists as values (`Value::record`,
+/// `Value::list`), checked against the program's type table; one of the
+/// wrong shape is refused, not run.
+#[test]
+fn the_host_builds_and_reads_records_and_lists() {
+    use rpl_bytecode::Value;
+    let src = "type P = { x: float, y: float }; sensor at_: P;
+        extern fn route() -> [P; 2];
+        var last: P = P { x: 0.0, y: 0.0 };
+        var got: [P; 2] = [];
+        @Moved [at_] { when at_.x > 1.0 { fire(); } }
+        #@Moved { last = at_; got = route(); }";
+    let mut l = Linker::new();
+    l.func("route", &[], rpl_bytecode::Type::List(1), |_| {
+        Ok(Value::list(
+            vec![Value::record(vec![Value::Float(1.0), Value::Float(2.0)])],
+            2,
+        ))
+    });
+    let mut vm = Vm::new(program(src), l, Config::default()).expect("links");
+    let at = vm.module().sensors.iter().position(|s| s.name == "at_").unwrap() as u32;
+    let p = Value::record(vec![Value::Float(3.0), Value::Float(4.0)]);
+    vm.tick(TickInputs::default().push(rpl_vm::Input::Sensor(at, p.clone())))
+        .expect("tick");
+    let g = |vm: &Vm, name: &str| {
+        let m = vm.module();
+        let i = m.globals.iter().position(|g| g.name == name).unwrap();
+        vm.global(i as u32).cloned()
+    };
+    assert_eq!(g(&vm, "last"), Some(p));
+    let route = g(&vm, "got").expect("a global");
+    let first = &route.items().expect("a list")[0];
+    assert_eq!(first.items().expect("a record")[1], Value::Float(2.0));
+    // Three fields where the record has two: refused before the tick.
+    let bad = Value::record(vec![Value::Float(1.0); 3]);
+    assert!(matches!(
+        vm.tick(TickInputs::default().push(rpl_vm::Input::Sensor(at, bad))),
+        Err(HostError::SensorType { .. })
+    ));
+}

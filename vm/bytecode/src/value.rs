@@ -323,6 +323,25 @@ impl From<&str> for Value {
 }
 
 impl Value {
+    /// A record of these fields, in declaration order, for the host.
+    pub fn record(fields: Vec<Value>) -> Value {
+        let n = fields.len().min(crate::MAX_FIELDS) as u16;
+        Value::Agg(Agg::unmetered(fields, n))
+    }
+
+    /// A list of these items with room for `cap`, for the host.
+    pub fn list(items: Vec<Value>, cap: u16) -> Value {
+        Value::Agg(Agg::unmetered(items, cap))
+    }
+
+    /// A record's fields or a list's items.
+    pub fn items(&self) -> Option<&[Value]> {
+        match self {
+            Value::Agg(a) => Some(a.items()),
+            _ => None,
+        }
+    }
+
     /// The zero value of a scalar type: `0`, `0.0`, `false`, `""`, `0s`.
     pub fn zero(ty: crate::Type) -> Value {
         Value::zero_in(ty, &[])

@@ -233,3 +233,29 @@ fn a_faulting_loop_head_costs_the_same_on_either_path() {
         assert_eq!(run(&program, &args, n), whole, "slices of {n}");
     }
 }
+
+/// Found by the differential fuzz target: an `if` whose condition folds to
+/// true and whose body is empty, right after code ending in a jump (a
+/// `match` arm, a `loop`), ran its `else` too, because the code generator
+/// took the earlier jump for the end of the body. An empty `match` arm
+/// fell into the next arm the same way.
+#[test]
+fn an_empty_branch_after_a_jump_does_not_fall_into_the_next() {
+    let cases = [
+        // loop's back jump, then an empty constant-true `if`.
+        ("let x = a; loop { break; } if 1 < 2 { } else { x += 1; } return x;", 5, 5),
+        // A match arm, then the same `if`.
+        ("let x = a; match M::X { M::X => { x = x - 1; } _ => { } } if 1 < 2 { } else { x += 1; } return x;", 5, 4),
+        // An empty arm must not fall into the next.
+        ("let x = a; match M::Y { M::X => { x = 1; } M::Y => { } _ => { x = 9; } } return x;", 5, 5),
+    ];
+    for (body, a, want) in cases {
+        let src = format!("enum M {{ X, Y, Z }}\nfn main(a: int, b: int) -> int {{ {body} }}");
+        let module = rpl_compiler::compile(&src, "empty.rpl")
+            .unwrap_or_else(|d| panic!("{src}\n{d:?}"))
+            .module;
+        let program = verify(module).expect("verifies");
+        let got = run(&program, &[Value::Int(a), Value::Int(0)], u64::MAX).0;
+        assert_eq!(got, Result_::Value(Some(Value::Int(want))), "{src}");
+    }
+}

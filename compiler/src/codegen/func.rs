@@ -301,9 +301,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 for (i, (cond, body)) in arms.iter().enumerate() {
                     self.set_line(cond.span);
                     let skip = self.cond_jump_false(cond);
+                    let start = self.code.len();
                     self.block(body);
                     let last = i + 1 == arms.len() && els.is_none();
-                    if !last && self.code.last().is_none_or(|i| !i.is_terminator()) {
+                    if !last && !self.ends_in_terminator(start) {
                         ends.push(self.emit_jump(|off| Instr::Jmp { off }));
                     }
                     if let Some(skip) = skip {
@@ -770,6 +771,14 @@ impl<'m, 'a> FnGen<'m, 'a> {
         self.patch_here(skip);
     }
 
+    /// Whether the code emitted since `start` ends in a terminator, so that
+    /// nothing falls out of it. Only the body's own code counts: an empty
+    /// body after a jump still falls through (the differential fuzzer found
+    /// `if <constant true> { }` after a `match` running its `else`).
+    fn ends_in_terminator(&self, start: usize) -> bool {
+        self.code.len() > start && self.code.last().is_some_and(|i| i.is_terminator())
+    }
+
     /// `R[c] -= 1; if R[c] > 0 goto top`.
     fn loop_back(&mut self, c: u8, top: usize) {
         let off = self.offset(self.code.len(), top);
@@ -803,8 +812,9 @@ impl<'m, 'a> FnGen<'m, 'a> {
             for h in hits {
                 self.patch_here(h);
             }
+            let start = self.code.len();
             self.block(&a.body);
-            if self.code.last().is_none_or(|i| !i.is_terminator()) {
+            if !self.ends_in_terminator(start) {
                 ends.push(self.emit_jump(|off| Instr::Jmp { off }));
             }
             if let Some(m) = miss {

@@ -502,6 +502,12 @@ pub enum ExprKind {
     Index(Box<Expr>, Box<Expr>),
     /// `e.len()`, `e.push(v)`, `e.pop()`.
     Method(Box<Expr>, Ident, Vec<Expr>),
+    /// `call within d [else v]`: an async call with a deadline.
+    Within {
+        call: Box<Expr>,
+        deadline: Box<Expr>,
+        fallback: Option<Box<Expr>>,
+    },
     /// Text the parser could not read as an expression.
     Error,
 }

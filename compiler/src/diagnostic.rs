@@ -109,6 +109,7 @@ codes! {
     EmitInDetector = "E0409", Error, "`emit` in a detector or function";
     ReturnOutsideFn = "E0410", Error, "`return` with a value outside a function";
     EmitFault = "E0411", Error, "`emit` of the runtime's `@Fault`";
+    WithinNotAsync = "E0412", Error, "`within` on a call that is not an async extern";
     DetectorWithoutInputs = "W0420", Warning, "detector with no input sensors";
     FireTwice = "W0421", Warning, "a detector run can reach a second `fire`";
     OverBoundedBudget = "W0422", Warning, "bounded code may pass the default budget per tick";

@@ -215,6 +215,8 @@ pub enum Token {
     Match,
     #[token("import")]
     Import,
+    #[token("within")]
+    Within,
 
     // Literals and names.
     #[regex(r"[A-Za-z_][A-Za-z0-9_]*", |lex| lex.slice().to_owned())]
@@ -518,6 +520,7 @@ pub fn token_text(tok: &Token) -> &'static str {
         Enum => "enum",
         Match => "match",
         Import => "import",
+        Within => "within",
         Ident(_) | Int(_) | Float(_) | Duration(_) | TimeOfDay(_) | Str(_) => "",
     }
 }

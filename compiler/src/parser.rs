@@ -134,6 +134,26 @@ impl ParseState {
         self.node(ExprKind::Record(name, fields), d, l, r)
     }
 
+    pub fn within(
+        &mut self,
+        call: Expr,
+        deadline: Expr,
+        fallback: Option<Expr>,
+        l: usize,
+        r: usize,
+    ) -> Expr {
+        let d = call
+            .depth
+            .max(deadline.depth)
+            .max(fallback.as_ref().map_or(0, |f| f.depth));
+        let kind = ExprKind::Within {
+            call: Box::new(call),
+            deadline: Box::new(deadline),
+            fallback: fallback.map(Box::new),
+        };
+        self.node(kind, d, l, r)
+    }
+
     pub fn list(&mut self, items: Vec<Expr>, l: usize, r: usize) -> Expr {
         let d = items.iter().map(|a| a.depth).max().unwrap_or(0);
         self.node(ExprKind::List(items), d, l, r)

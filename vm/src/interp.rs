@@ -11,7 +11,7 @@ use crate::fault::{Fault, FaultKind};
 use crate::thread::{Frame, Outcome, Thread};
 use crate::verify::Verified;
 use crate::Limits;
-use rpl_bytecode::instr::Instr;
+use rpl_bytecode::instr::{Instr, Reg};
 use rpl_bytecode::value::{dur_from_f64, StrMeter};
 use rpl_bytecode::REGISTER_BYTES;
 use rpl_bytecode::{Type, TypeDef, Value};
@@ -110,6 +110,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         regs,
         frames,
         async_dst,
+        async_flag,
         charge,
         program,
     } = thread;
@@ -483,6 +484,22 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     return Outcome::Async {
                         ext: x.0 as u32,
                         args,
+                        within_us: None,
+                    };
+                }
+                Instr::CallAsyncWithin { x, base: b } => {
+                    let def = &module.externs[x.0 as usize];
+                    let n = def.params.len();
+                    let args = args!(b, n);
+                    let flag = Reg(b.0 + n.max(1) as u8);
+                    let us = int!(flag);
+                    *async_dst = (def.ret != Type::Unit).then_some((base + b.0 as usize) as u32);
+                    *async_flag = Some((base + flag.0 as usize) as u32);
+                    save!();
+                    return Outcome::Async {
+                        ext: x.0 as u32,
+                        args,
+                        within_us: Some(us),
                     };
                 }
                 // ---- everything rarer, out of line so that the hot loop

@@ -25,6 +25,9 @@ pub struct Thread {
     pub(crate) frames: Vec<Frame>,
     /// Where the result of the async call in flight goes.
     pub(crate) async_dst: Option<u32>,
+    /// For a call with a deadline (`within`): the register that says
+    /// whether it completed in time.
+    pub(crate) async_flag: Option<u32>,
     /// The registers' bytes charged to a VM's memory meter.
     pub(crate) charge: Charge,
     /// The program it was made for (`Verified::id`): its frames index that
@@ -48,6 +51,10 @@ pub enum Outcome {
         ext: u32,
         /// Its arguments.
         args: Vec<Value>,
+        /// For `call within d`: the deadline, in microseconds from now. When
+        /// it passes first, the host cancels the call and the thread goes
+        /// on with [`Thread::time_out_async`].
+        within_us: Option<i64>,
     },
     /// The fuel ran out; the thread continues where it stopped.
     OutOfFuel,
@@ -62,6 +69,7 @@ impl Thread {
             regs: Vec::new(),
             frames: Vec::new(),
             async_dst: None,
+            async_flag: None,
             charge: Charge::default(),
             program: 0,
         }
@@ -111,6 +119,7 @@ impl Thread {
             base: 0,
         });
         self.async_dst = None;
+        self.async_flag = None;
         self.program = program.id();
         Ok(())
     }
@@ -129,7 +138,9 @@ impl Thread {
             f.base as usize + regs
         });
         // The register an async result goes to must stay.
-        let need = need.max(self.async_dst.map_or(0, |d| d as usize + 1));
+        let need = need
+            .max(self.async_dst.map_or(0, |d| d as usize + 1))
+            .max(self.async_flag.map_or(0, |d| d as usize + 1));
         if self.regs.len() > need {
             self.regs.truncate(need);
         }
@@ -161,9 +172,24 @@ impl Thread {
     /// Completes the async call in flight with `value`. The value's type is
     /// the caller's to check against the extern's signature.
     pub fn complete_async(&mut self, value: Value) {
+        self.finish_async(value, true);
+    }
+
+    /// Ends the async call in flight at its deadline (`within`): its result
+    /// register gets `zero` (the result type's zero value) and its flag 0.
+    pub fn time_out_async(&mut self, zero: Value) {
+        self.finish_async(zero, false);
+    }
+
+    fn finish_async(&mut self, value: Value, in_time: bool) {
         if let Some(d) = self.async_dst.take() {
             if let Some(r) = self.regs.get_mut(d as usize) {
                 *r = value;
+            }
+        }
+        if let Some(f) = self.async_flag.take() {
+            if let Some(r) = self.regs.get_mut(f as usize) {
+                *r = Value::Int(in_time as i64);
             }
         }
     }

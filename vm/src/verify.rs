@@ -640,6 +640,10 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
             Instr::CallExtern { x, base } | Instr::CallAsync { x, base } => {
                 window(base.0, m.externs[x.0 as usize].params.len())
             }
+            // The deadline after the arguments.
+            Instr::CallAsyncWithin { x, base } => {
+                window(base.0, m.externs[x.0 as usize].params.len().max(1) + 1)
+            }
             Instr::Log { base, count } => window(base.0, count.0 as usize),
             Instr::Emit { e, base } | Instr::Fire { e, base } => {
                 window(base.0, m.events[e.0 as usize].outputs.len())
@@ -666,7 +670,10 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
             | Instr::Resume { .. }
             | Instr::Quit { .. }
             | Instr::Restart { .. } => f.kind == FuncKind::Handler,
-            Instr::Wait { .. } | Instr::WaitTick {} | Instr::CallAsync { .. } => {
+            Instr::Wait { .. }
+            | Instr::WaitTick {}
+            | Instr::CallAsync { .. }
+            | Instr::CallAsyncWithin { .. } => {
                 f.kind == FuncKind::Behaviour
             }
             Instr::CallExtern { x, .. } => !m.externs[x.0 as usize].is_async,
@@ -1121,6 +1128,24 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
             if imp.ret != Type::Unit {
                 s.set(base.0, kind(imp.ret));
             }
+        }
+        CallAsyncWithin { x, base } => {
+            let def = &m.externs[x.0 as usize];
+            if !def.is_async {
+                return Err(err(
+                    Rule::Placement,
+                    Some(fi),
+                    Some(pc as u32),
+                    "CallAsyncWithin of a sync extern",
+                ));
+            }
+            need_window(s, base.0, &def.params)?;
+            let flag = base.0 + def.params.len().max(1) as u8;
+            need(s, flag, K::Int)?;
+            if def.ret != Type::Unit {
+                s.set(base.0, kind(def.ret));
+            }
+            s.set(flag, K::Int);
         }
         CallExtern { x, base } | CallAsync { x, base } => {
             let def = &m.externs[x.0 as usize];

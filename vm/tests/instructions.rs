@@ -571,7 +571,8 @@ fn calls() {
         o.outcome,
         Outcome::Async {
             ext: 1,
-            args: vec![int(3)]
+            args: vec![int(3)],
+            within_us: None,
         }
     );
     assert!(o.thread.awaiting_async());
@@ -699,6 +700,43 @@ fn events_and_behaviours() {
     let mut fuel = 100;
     o.vm.run(&mut t, &mut fuel);
     assert_eq!(o.vm.effects().fired, None, "still true: no new edge");
+}
+
+#[test]
+fn async_calls_with_a_deadline() {
+    // r0 = the argument, r1 = the deadline; afterwards r0 holds the result
+    // and r1 whether it came in time: `r0 * 10 + r1` goes to global 0.
+    let code = || {
+        vec![
+            Instr::CallAsyncWithin {
+                x: ExternIdx(1),
+                base: r(0),
+            },
+            Instr::LoadI { dst: r(2), imm: Imm16(10) },
+            Instr::MulI { dst: r(3), a: r(0), b: r(2) },
+            Instr::AddI { dst: r(3), a: r(3), b: r(1) },
+            Instr::SetGlobal { src: r(3), g: GlobalIdx(0) },
+            Instr::RetNone {},
+        ]
+    };
+    let mut o = run_kind(FuncKind::Behaviour, &[Type::Int, Type::Duration], Type::Unit, &[int(3), int(250_000)], code());
+    assert_eq!(
+        o.outcome,
+        Outcome::Async {
+            ext: 1,
+            args: vec![int(3)],
+            within_us: Some(250_000),
+        }
+    );
+    o.thread.complete_async(int(7));
+    let mut fuel = 10;
+    assert_eq!(o.vm.run(&mut o.thread, &mut fuel), Outcome::Finished(None));
+    assert_eq!(o.vm.globals()[0], int(71), "in time: the result, and 1");
+    let mut o = run_kind(FuncKind::Behaviour, &[Type::Int, Type::Duration], Type::Unit, &[int(3), int(250_000)], code());
+    o.thread.time_out_async(int(0));
+    let mut fuel = 10;
+    assert_eq!(o.vm.run(&mut o.thread, &mut fuel), Outcome::Finished(None));
+    assert_eq!(o.vm.globals()[0], int(0), "too late: the zero, and 0");
 }
 
 /// Runs a plain `(float, float) -> ret` function on 1.5 and 2.5.

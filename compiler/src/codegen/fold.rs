@@ -57,7 +57,11 @@ pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const>
             },
             _ => return None,
         },
-        ExprKind::Call(..) | ExprKind::Index(..) | ExprKind::Method(..) | ExprKind::Error => {
+        ExprKind::Call(..)
+        | ExprKind::Index(..)
+        | ExprKind::Method(..)
+        | ExprKind::Within { .. }
+        | ExprKind::Error => {
             return None
         }
     })

@@ -1079,6 +1079,11 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     });
                 }
             },
+            ExprKind::Within {
+                call,
+                deadline,
+                fallback,
+            } => self.within(call, deadline, fallback.as_deref(), dst),
             ExprKind::Int(_)
             | ExprKind::Float(_)
             | ExprKind::Bool(_)
@@ -1089,6 +1094,50 @@ impl<'m, 'a> FnGen<'m, 'a> {
             | ExprKind::Error => {}
         }
         self.release_to(mark);
+    }
+
+    /// `call within d [else v]`: the arguments, then the deadline in the
+    /// register after them (after the first, for a call of none), which
+    /// `CallAsyncWithin` turns into the flag "came in time".
+    fn within(&mut self, call: &Expr, deadline: &Expr, fallback: Option<&Expr>, dst: u8) {
+        let ExprKind::Call(_, args, target) = &call.kind else {
+            return;
+        };
+        let CallTarget::Extern(x) = target.get() else {
+            return;
+        };
+        let base = self.top as u8;
+        for a in args {
+            let r = self.alloc(a.span);
+            self.expr_into(a, r);
+        }
+        if args.is_empty() {
+            self.alloc(call.span);
+        }
+        let flag = self.alloc(deadline.span);
+        self.expr_into(deadline, flag);
+        self.emit(Instr::CallAsyncWithin {
+            x: ExternIdx(super::ix16(x)),
+            base: Reg(base),
+        });
+        let out = match fallback {
+            None => flag,
+            Some(v) => {
+                let in_time = self.emit(Instr::JmpIf {
+                    cond: Reg(flag),
+                    off: Jump(0),
+                });
+                self.expr_into(v, base);
+                self.patch_here(in_time);
+                base
+            }
+        };
+        if out != dst {
+            self.emit(Instr::Move {
+                dst: Reg(dst),
+                src: Reg(out),
+            });
+        }
     }
 
     /// `dst := a op b` for operands of types `ta`, `tb`.

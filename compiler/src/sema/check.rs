@@ -832,6 +832,11 @@ impl<'a> BodyChecker<'a> {
                 self.elem_of(bt, e.span, "`[]`")?
             }
             ExprKind::Method(recv, m, args) => self.method(e.span, recv, m, args)?,
+            ExprKind::Within {
+                call,
+                deadline,
+                fallback,
+            } => self.within(call, deadline, fallback.as_deref(), hint)?,
             ExprKind::Error => return None,
         };
         e.ty.set(t);
@@ -956,6 +961,61 @@ impl<'a> BodyChecker<'a> {
                 };
                 self.err(d);
                 None
+            }
+        }
+    }
+
+    /// `call within d [else v]`: without `else` a `bool`, whether it came
+    /// in time; with it, the call's type (`v` if it did not).
+    fn within(
+        &mut self,
+        call: &Expr,
+        deadline: &Expr,
+        fallback: Option<&Expr>,
+        hint: Option<Type>,
+    ) -> Option<Type> {
+        let ret = self.expr(call, if fallback.is_some() { hint } else { None });
+        self.expect(deadline, Type::Duration);
+        let is_async = match &call.kind {
+            ExprKind::Call(_, _, t) => match t.get() {
+                CallTarget::Extern(x) => self.syms.externs[x as usize].is_async,
+                _ => false,
+            },
+            _ => false,
+        };
+        if !is_async {
+            if let ExprKind::Call(name, ..) = &call.kind {
+                self.err(
+                    Diagnostic::error(
+                        Code::WithinNotAsync,
+                        call.span,
+                        format!("`{}` is not an async extern: only a call the host completes later can have a deadline", name.name),
+                    )
+                    .with_help("declare it `extern async fn`, or call it without `within`"),
+                );
+            }
+            if let Some(f) = fallback {
+                self.value(f, None);
+            }
+            return None;
+        }
+        let ret = ret?;
+        match fallback {
+            None => Some(Type::Bool),
+            Some(f) if ret == Type::Unit => {
+                self.err(
+                    Diagnostic::error(
+                        Code::UnitValue,
+                        f.span,
+                        "this call returns nothing, so `else` has no value to stand in for",
+                    )
+                    .with_help("drop `else`: `call within d` is true when the call came in time"),
+                );
+                None
+            }
+            Some(f) => {
+                self.expect(f, ret);
+                Some(ret)
             }
         }
     }

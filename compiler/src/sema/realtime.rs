@@ -180,6 +180,16 @@ impl<'a> Bounder<'a> {
             ExprKind::Index(a, i) => (1 + self.expr(a)?).saturating_add(self.expr(i)?),
             ExprKind::Method(a, _, args) => (1 + self.expr(a)?).saturating_add(self.exprs(args)?),
             ExprKind::List(items) => 1 + self.exprs(items)?,
+            ExprKind::Within {
+                call,
+                deadline,
+                fallback,
+            } => {
+                let f = fallback.as_ref().map_or(Ok(0), |f| self.expr(f))?;
+                (1 + self.expr(call)?)
+                    .saturating_add(self.expr(deadline)?)
+                    .saturating_add(f)
+            }
             ExprKind::Record(_, fields) => {
                 let mut total = 1u64;
                 for f in fields {

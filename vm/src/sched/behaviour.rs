@@ -29,6 +29,15 @@ pub enum Block {
     Async(Ticket),
 }
 
+/// The deadline of an async call made with `within`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Deadline {
+    /// While active: the tick it passes on (in the sleeper queue).
+    At(u64),
+    /// While held: the ticks left. The clock stops, as a `wait`'s does.
+    Left(u64),
+}
+
 /// Why arbitration preempts a behaviour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Preempt {
@@ -75,6 +84,8 @@ pub struct Live {
     /// A completion that arrived while it was held, delivered when it
     /// continues.
     pub parked: Option<Value>,
+    /// The deadline of its async call, if it was made with `within`.
+    pub deadline: Option<Deadline>,
     /// Consecutive ticks on which it spent its whole slice.
     pub slice_streak: u64,
     /// Consecutive ticks on which the budget skipped it.

@@ -417,6 +417,13 @@ impl Vm {
                 let Some(l) = self.behs[b.ix()].live_mut() else {
                     return;
                 };
+                // In time: its deadline, if it has one, is off.
+                if let Some(super::behaviour::Deadline::At(d)) = l.deadline.take() {
+                    self.queues.unsleep(b, d);
+                }
+                let Some(l) = self.behs[b.ix()].live_mut() else {
+                    return;
+                };
                 if !l.active() {
                     l.parked = Some(v);
                 } else {

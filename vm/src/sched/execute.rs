@@ -4,9 +4,9 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::behaviour::Block;
+use super::behaviour::{Block, Deadline};
 use super::ids::BehId;
-use super::trace::{Body, BudgetWhat, Reason, State};
+use super::trace::{Body, BudgetWhat, Reason, State, TicketAction};
 use super::{AsyncCall, Origin, Vm};
 use crate::thread::{Outcome, Thread};
 use rpl_bytecode::Value;
@@ -29,11 +29,29 @@ pub const LONG_SLICE_STREAK: u64 = 10;
 impl Vm {
     pub(super) fn execute(&mut self) {
         while let Some(b) = self.queues.pop_due(self.tick) {
-            if let Some(l) = self.behs[b.ix()].live_mut() {
-                l.block = Block::Ready;
+            // A sleeper is a `wait` that is over, or an async call's
+            // deadline (`within`) that passed first.
+            let timed_out = match self.behs[b.ix()].live_mut() {
+                Some(l) if matches!(l.deadline, Some(Deadline::At(_))) => {
+                    l.deadline = None;
+                    match l.block {
+                        Block::Async(t) => Some(t),
+                        _ => None,
+                    }
+                }
+                Some(l) => {
+                    l.block = Block::Ready;
+                    None
+                }
+                None => None,
+            };
+            match timed_out {
+                Some(t) => self.time_out(b, t),
+                None => {
+                    self.requeue(b);
+                    self.show(b, Reason::Woke);
+                }
             }
-            self.requeue(b);
-            self.show(b, Reason::Woke);
         }
         if self.queues.is_empty_ready() {
             return;
@@ -54,6 +72,24 @@ impl Vm {
             self.settle();
         }
         self.scratch.ready = ready;
+    }
+
+    /// `b`'s call `t` passed its deadline: the host is told to abandon it
+    /// (it is among the tick's cancelled calls), and `b` goes on with the
+    /// result type's zero and its `within` flag false.
+    fn time_out(&mut self, b: BehId, t: super::Ticket) {
+        let Some((_, ext)) = self.pending.take(t) else {
+            return;
+        };
+        let m = self.module();
+        let zero = Value::zero_in(m.externs[ext as usize].ret, &m.types);
+        if let Some(l) = self.behs[b.ix()].live_mut() {
+            l.thread.time_out_async(zero);
+            l.block = Block::Ready;
+        }
+        self.requeue(b);
+        self.show(b, Reason::TimedOut);
+        self.ticket(b, t, TicketAction::TimedOut);
     }
 
     /// The budget ran out before `b`'s turn.
@@ -123,8 +159,25 @@ impl Vm {
                 self.set_block(b, Block::Until);
                 self.show(b, Reason::WaitUntil);
             }
-            Outcome::Async { ext, args } => {
+            Outcome::Async {
+                ext,
+                args,
+                within_us,
+            } => {
                 let ticket = self.pending.start(b, ext);
+                if let Some(us) = within_us {
+                    // Like `wait d`: at least the next tick.
+                    let ticks = if us <= 0 {
+                        1
+                    } else {
+                        (us as u64).div_ceil(self.config.period_us as u64).max(1)
+                    };
+                    let d = self.tick + ticks;
+                    if let Some(l) = self.behs[b.ix()].live_mut() {
+                        l.deadline = Some(Deadline::At(d));
+                    }
+                    self.queues.sleep(b, d);
+                }
                 self.record(Body::Call {
                     behaviour: b.0,
                     ext,

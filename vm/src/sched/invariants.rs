@@ -81,6 +81,22 @@ pub fn check(vm: &Vm) -> Result<(), String> {
             l.parked.is_none() || !l.active(),
             "${name} is active with a completion parked"
         );
+        // A deadline belongs to a call in flight, and its clock runs only
+        // while active.
+        match l.deadline {
+            None => {}
+            Some(super::behaviour::Deadline::At(d)) => {
+                ensure!(
+                    matches!(l.block, Block::Async(_)) && l.active(),
+                    "${name} has a running deadline but no active call"
+                );
+                ensure!(vm.queues.is_sleeping(b, d), "${name}'s deadline is not queued");
+            }
+            Some(super::behaviour::Deadline::Left(_)) => ensure!(
+                matches!(l.block, Block::Async(_)) && !l.active(),
+                "${name} has a stopped deadline while active"
+            ),
+        }
         // Owners: current activations, counted, and the level is theirs.
         ensure!(!l.owners.is_empty(), "${name} is live with no owner");
         let mut level = 0;
@@ -139,8 +155,15 @@ pub fn check(vm: &Vm) -> Result<(), String> {
             == vm
                 .behs
                 .iter()
-                .filter(|x| x.live().is_some_and(|l| matches!(l.block, Block::Sleep(_))))
-                .count(),
+                .filter_map(|x| x.live())
+                .map(|l| {
+                    usize::from(matches!(l.block, Block::Sleep(_)))
+                        + usize::from(matches!(
+                            l.deadline,
+                            Some(super::behaviour::Deadline::At(_))
+                        ))
+                })
+                .sum::<usize>(),
         "the sleeper queue holds a behaviour that does not sleep"
     );
     for (r, h) in vm.holder.iter().enumerate() {

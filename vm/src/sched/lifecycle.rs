@@ -10,7 +10,7 @@
 use crate::prelude::*;
 
 use super::arbitrate::{self, Claim};
-use super::behaviour::{Block, Hold, Life, Live, Preempt};
+use super::behaviour::{Block, Deadline, Hold, Life, Live, Preempt};
 use super::ids::{ActId, BehId, RuleId};
 use super::trace::{Body, HookKind, Reason, RuleAction, State, TicketAction};
 use super::Vm;
@@ -102,6 +102,7 @@ impl Vm {
             preempted: None,
             block: Block::Ready,
             parked: None,
+            deadline: None,
             slice_streak: 0,
             skip_streak: 0,
         });
@@ -217,6 +218,10 @@ impl Vm {
                 l.block = Block::Frozen(t.saturating_sub(tick));
                 self.queues.unsleep(b, t);
             }
+            if let Some(Deadline::At(d)) = l.deadline {
+                l.deadline = Some(Deadline::Left(d.saturating_sub(tick)));
+                self.queues.unsleep(b, d);
+            }
             self.release(b);
             self.requeue(b);
             self.show(b, trigger);
@@ -237,6 +242,10 @@ impl Vm {
                         l.thread.complete_async(v);
                         l.block = Block::Ready;
                     } else if self.pending.get(t).is_some() {
+                        if let Some(Deadline::Left(n)) = l.deadline {
+                            l.deadline = Some(Deadline::At(tick + n));
+                            self.queues.sleep(b, tick + n);
+                        }
                         resumed = Some(t);
                     }
                 }
@@ -253,11 +262,12 @@ impl Vm {
         }
     }
 
-    fn ticket(&mut self, b: BehId, ticket: u64, action: TicketAction) {
+    pub(super) fn ticket(&mut self, b: BehId, ticket: u64, action: TicketAction) {
         match action {
             TicketAction::Paused => self.out.paused.push(ticket),
             TicketAction::Resumed => self.out.resumed.push(ticket),
-            TicketAction::Cancelled => self.out.cancelled.push(ticket),
+            // The host abandons the action either way.
+            TicketAction::Cancelled | TicketAction::TimedOut => self.out.cancelled.push(ticket),
         }
         self.record(Body::Ticket {
             behaviour: b.0,
@@ -279,6 +289,9 @@ impl Vm {
             Block::Sleep(t) => self.queues.unsleep(b, t),
             Block::Async(t) if self.pending.take(t).is_some() => cancelled = Some(t),
             _ => {}
+        }
+        if let Some(Deadline::At(d)) = l.deadline {
+            self.queues.unsleep(b, d);
         }
         self.queues.set_ready(b, None);
         self.release(b);

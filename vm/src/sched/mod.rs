@@ -197,7 +197,8 @@ pub struct TickReport<'a> {
     pub records: &'a [Record],
     /// Async calls started this tick, for the host to complete.
     pub async_calls: &'a [AsyncCall],
-    /// Async calls cancelled this tick (their behaviour quit or faulted).
+    /// Async calls cancelled this tick (their behaviour quit or faulted,
+    /// or their `within` deadline passed): the host abandons the action.
     pub cancelled: &'a [Ticket],
     /// Async calls whose behaviour was suspended or preempted this tick:
     /// the host should pause the action (stop the wheels).

@@ -165,6 +165,8 @@ pub enum Reason {
     Woke,
     /// Its async call completed.
     Completed,
+    /// Its async call passed its deadline (`within`) and was cancelled.
+    TimedOut,
     /// Its body ended.
     Finished,
     /// It faulted.
@@ -329,6 +331,8 @@ pub enum TicketAction {
     Resumed,
     /// Its behaviour ended: abandon the action.
     Cancelled,
+    /// Its deadline (`within`) passed first: abandon the action.
+    TimedOut,
 }
 
 impl TicketAction {
@@ -338,6 +342,7 @@ impl TicketAction {
             TicketAction::Paused => "paused",
             TicketAction::Resumed => "resumed",
             TicketAction::Cancelled => "cancelled",
+            TicketAction::TimedOut => "timed out",
         }
     }
 }
@@ -573,6 +578,7 @@ pub fn reason_text(m: &Module, r: &Reason) -> String {
         Reason::Async => "async call".to_owned(),
         Reason::Woke => "woke".to_owned(),
         Reason::Completed => "async call completed".to_owned(),
+        Reason::TimedOut => "async call timed out".to_owned(),
         Reason::Finished => "finished".to_owned(),
         Reason::Fault => "fault".to_owned(),
     }

@@ -110,9 +110,9 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         regs,
         frames,
         async_dst,
-        async_flag,
         charge,
         program,
+        ..
     } = thread;
     // A thread made for another program would index its functions.
     if *program != env.program.id() {
@@ -282,8 +282,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                             true
                         }
                         Instr::Move { dst, src } => {
-                            let v = r!(src).clone();
-                            r!(dst) = v;
+                            move_reg(fr, dst, src);
                             true
                         }
                         _ => false,
@@ -312,10 +311,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
             pc += 1;
             match ins {
                 // ---- moves and loads
-                Instr::Move { dst, src } => {
-                    let v = r!(src).clone();
-                    r!(dst) = v;
-                }
+                Instr::Move { dst, src } => move_reg(fr, dst, src),
                 Instr::LoadK { dst, k } => {
                     r!(dst) = env.program.constant(k.0).clone();
                 }
@@ -494,7 +490,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     let flag = Reg(b.0 + n.max(1) as u8);
                     let us = int!(flag);
                     *async_dst = (def.ret != Type::Unit).then_some((base + b.0 as usize) as u32);
-                    *async_flag = Some((base + flag.0 as usize) as u32);
+                    thread.async_flag = Some((base + flag.0 as usize) as u32);
                     save!();
                     return Outcome::Async {
                         ext: x.0 as u32,
@@ -583,6 +579,22 @@ fn grow(
     }
     regs.resize(need, Value::Int(0));
     true
+}
+
+/// `R[dst] := R[src]`.
+#[inline(always)]
+fn move_reg(fr: &mut [Value], dst: Reg, src: Reg) {
+    let (d, s) = (dst.0 as usize, src.0 as usize);
+    if d != s {
+        let (a, b) = if d < s {
+            let (lo, hi) = fr.split_at_mut(s);
+            (&mut lo[d], &hi[0])
+        } else {
+            let (lo, hi) = fr.split_at_mut(d);
+            (&mut hi[0], &lo[s])
+        };
+        b.copy_to(a);
+    }
 }
 
 /// The instructions that are not worth a place in the hot loop.

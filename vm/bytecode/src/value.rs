@@ -323,6 +323,19 @@ impl From<&str> for Value {
 }
 
 impl Value {
+    /// `*slot = self.clone()`, where ints and floats store only their
+    /// payload: no call to the clone or the drop glue, which two
+    /// reference-counted variants make too big to inline (`Move` is the
+    /// commonest instruction).
+    #[inline(always)]
+    pub fn copy_to(&self, slot: &mut Value) {
+        match (self, slot) {
+            (Value::Int(x), Value::Int(s)) => *s = *x,
+            (Value::Float(x), Value::Float(s)) => *s = *x,
+            (v, slot) => *slot = v.clone(),
+        }
+    }
+
     /// A record of these fields, in declaration order, for the host.
     pub fn record(fields: Vec<Value>) -> Value {
         let n = fields.len().min(crate::MAX_FIELDS) as u16;
@@ -376,7 +389,19 @@ impl Value {
     /// Whether this value can have static type `ty`, composite types looked
     /// up in `types`: every field and element fits, a list is within its
     /// capacity, an enum is one of its variants.
+    #[inline]
     pub fn fits_in(&self, ty: crate::Type, types: &[TypeDef]) -> bool {
+        use crate::Type;
+        match (self, ty) {
+            (Value::Int(_), Type::Int | Type::Duration)
+            | (Value::Float(_), Type::Float)
+            | (Value::Str(_), Type::String) => true,
+            _ => self.fits_slow(ty, types),
+        }
+    }
+
+    #[cold]
+    fn fits_slow(&self, ty: crate::Type, types: &[TypeDef]) -> bool {
         use crate::Type;
         match self {
             Value::Int(i) => match ty {

@@ -43,22 +43,25 @@ fn expected(source: &str) -> Vec<(usize, String)> {
     out
 }
 
-/// Checks one file against its annotations; returns a failure report.
+/// Checks one file, and the files it imports, against their annotations;
+/// returns a failure report. Diagnostics are keyed by file and line.
 fn run(path: &Path, must_fail: bool) -> Option<String> {
-    let source = std::fs::read_to_string(path).expect("readable corpus file");
-    let checked = rpl::check(&source);
-    let mut actual: Vec<(usize, String)> = checked
-        .diagnostics
-        .iter()
-        .map(|d| {
-            (
-                line_col(&source, d.span.start as usize).0,
-                d.code.to_string(),
-            )
-        })
-        .collect();
+    let (sources, load_diags) =
+        rpl::compiler::sources::Sources::load(path).expect("readable corpus file");
+    let checked = rpl::compiler::check_sources(&sources, load_diags);
+    let place = |d: &rpl::Diagnostic| {
+        let (i, r) = sources.local(d.span);
+        let line = line_col(sources.file_text(i), r.start).0;
+        (sources.files()[i].name.clone(), line, d.code.to_string())
+    };
+    let mut actual: Vec<(String, usize, String)> = checked.diagnostics.iter().map(place).collect();
     actual.sort();
-    let want = expected(&source);
+    let mut want: Vec<(String, usize, String)> = Vec::new();
+    for (i, f) in sources.files().iter().enumerate() {
+        let text = sources.file_text(i);
+        want.extend(expected(text).into_iter().map(|(l, c)| (f.name.clone(), l, c)));
+    }
+    want.sort();
     let mut problems = Vec::new();
     if must_fail && !checked.has_errors() {
         problems.push("expected at least one error".to_owned());
@@ -67,19 +70,18 @@ fn run(path: &Path, must_fail: bool) -> Option<String> {
         problems.push("expected no errors".to_owned());
     }
     if actual != want {
-        let name = path.display().to_string();
         let missing: Vec<_> = want.iter().filter(|w| !actual.contains(w)).collect();
         let extra: Vec<String> = checked
             .diagnostics
             .iter()
-            .filter(|d| {
-                let key = (
-                    line_col(&source, d.span.start as usize).0,
-                    d.code.to_string(),
-                );
-                !want.contains(&key)
+            .filter(|d| !want.contains(&place(d)))
+            .map(|d| {
+                let (i, r) = sources.local(d.span);
+                let mut local = d.clone();
+                local.span = rpl::Span::new(r.start, r.end);
+                local.labels.clear();
+                local.render_plain(&sources.files()[i].name, sources.file_text(i))
             })
-            .map(|d| d.render_plain(&name, &source))
             .collect();
         problems.push(format!(
             "annotations do not match\n  expected: {want:?}\n  actual:   {actual:?}\n  missing: {missing:?}\n  unexpected:\n{}",
@@ -87,8 +89,8 @@ fn run(path: &Path, must_fail: bool) -> Option<String> {
         ));
     }
     for d in &checked.diagnostics {
-        if d.span.end as usize > source.len() || d.span.start > d.span.end {
-            problems.push(format!("span {:?} outside the file", d.span));
+        if d.span.end as usize > sources.text().len() || d.span.start > d.span.end {
+            problems.push(format!("span {:?} outside the files", d.span));
         }
     }
     (!problems.is_empty()).then(|| format!("{}:\n{}", path.display(), problems.join("\n")))

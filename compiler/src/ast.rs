@@ -24,6 +24,9 @@ pub struct Program {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Item {
+    /// `import "nav.rpl";`: the loader (`crate::sources`) brings the file's
+    /// items into the program.
+    Import(ImportDecl),
     Type(TypeDecl),
     Enum(EnumDecl),
     Sensor(SensorDecl),
@@ -57,6 +60,15 @@ impl TypeExpr {
             TypeExpr::List { span, .. } => *span,
         }
     }
+}
+
+/// `import "path";`, the path relative to the importing file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportDecl {
+    pub path: String,
+    /// The path literal's span.
+    pub path_span: Span,
+    pub span: Span,
 }
 
 /// `type Pose = { x: float, y: float };`

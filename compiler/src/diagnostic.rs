@@ -79,6 +79,7 @@ codes! {
     UnknownField = "E0110", Error, "unknown record field";
     UnknownVariant = "E0111", Error, "unknown enum variant";
     UnknownMethod = "E0112", Error, "unknown method";
+    ImportFailed = "E0113", Error, "an import that cannot be followed";
     // Types.
     TypeMismatch = "E0200", Error, "mismatched types";
     BadOperands = "E0201", Error, "operator not defined on these types";
@@ -194,16 +195,24 @@ impl Diagnostic {
     }
 
     fn to_codespan(&self) -> cs::Diagnostic<()> {
+        self.to_codespan_in(|s| ((), s.range()))
+    }
+
+    /// The codespan diagnostic, with each span mapped to its file.
+    fn to_codespan_in<F: Copy>(
+        &self,
+        at: impl Fn(Span) -> (F, std::ops::Range<usize>),
+    ) -> cs::Diagnostic<F> {
         let d = match self.severity() {
             Severity::Error => cs::Diagnostic::error(),
             Severity::Warning => cs::Diagnostic::warning(),
         };
-        let mut labels = vec![cs::Label::primary((), self.span.range())];
-        labels.extend(
-            self.labels
-                .iter()
-                .map(|(s, t)| cs::Label::secondary((), s.range()).with_message(t)),
-        );
+        let (f, r) = at(self.span);
+        let mut labels = vec![cs::Label::primary(f, r)];
+        labels.extend(self.labels.iter().map(|(s, t)| {
+            let (f, r) = at(*s);
+            cs::Label::secondary(f, r).with_message(t)
+        }));
         let mut notes = Vec::new();
         if let Some(h) = &self.help {
             notes.push(format!("help: {h}"));
@@ -282,6 +291,41 @@ pub fn render_all(
 }
 
 /// Byte offsets to line and column, with the line starts found once.
+/// [`render_all`] for a program of several files: each diagnostic shows
+/// in the file its span is in.
+pub fn render_sources(
+    diags: &[Diagnostic],
+    sources: &crate::sources::Sources,
+    out: &mut dyn WriteColor,
+) -> std::io::Result<()> {
+    let mut files = codespan_reporting::files::SimpleFiles::new();
+    for (i, f) in sources.files().iter().enumerate() {
+        files.add(f.name.clone(), sources.file_text(i).to_owned());
+    }
+    let config = term::Config::default();
+    for d in diags.iter().take(MAX_SHOWN) {
+        let cs = d.to_codespan_in(|s| sources.local(s));
+        term::emit_to_write_style(out, &config, &files, &cs).map_err(std::io::Error::other)?;
+    }
+    if let Some(rest) = diags.get(MAX_SHOWN..).filter(|r| !r.is_empty()) {
+        let errors = rest.iter().filter(|d| d.is_error()).count();
+        writeln!(
+            out,
+            "… and {} more ({errors} errors, {} warnings) not shown",
+            rest.len(),
+            rest.len() - errors
+        )?;
+    }
+    Ok(())
+}
+
+/// Where `span` is, as `file:line:col` text for one-line formats.
+pub fn place_in(sources: &crate::sources::Sources, span: Span) -> (String, usize, usize) {
+    let (i, r) = sources.local(span);
+    let (line, col) = LineIndex::new(sources.file_text(i)).line_col(r.start);
+    (sources.files()[i].name.clone(), line, col)
+}
+
 pub struct LineIndex<'a> {
     source: &'a str,
     starts: Vec<usize>,

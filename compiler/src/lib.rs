@@ -12,6 +12,7 @@ mod format;
 pub mod lexer;
 pub mod parser;
 pub mod sema;
+pub mod sources;
 pub mod span;
 mod suggest;
 
@@ -60,7 +61,31 @@ pub fn check(source: &str) -> Checked {
 
 /// [`check`], recording `source_name` in the module.
 pub fn check_named(source: &str, source_name: &str) -> Checked {
+    check_sources(&sources::Sources::single(source_name, source), Vec::new())
+}
+
+/// Checks a program of several files ([`sources::Sources::load`]), with the
+/// loader's own diagnostics (imports it could not read). Spans are in the
+/// joined text; [`sources::Sources::local`] maps them to their file.
+pub fn check_sources(sources: &sources::Sources, load_diags: Vec<Diagnostic>) -> Checked {
+    let source = sources.text();
+    let source_name = sources.main_name();
     let (program, mut diagnostics) = parser::parse(source);
+    diagnostics.extend(load_diags);
+    if !sources.resolved() {
+        for item in &program.items {
+            if let ast::Item::Import(i) = item {
+                diagnostics.push(
+                    Diagnostic::error(
+                        Code::ImportFailed,
+                        i.path_span,
+                        "an import is followed only when the program is read from its file",
+                    )
+                    .with_help("check or build the program from its path: `rpl check main.rpl`"),
+                );
+            }
+        }
+    }
     let (analysis, sema_diags) = sema::analyse(&program);
     diagnostics.extend(sema_diags);
     let mut module = None;
@@ -69,9 +94,18 @@ pub fn check_named(source: &str, source_name: &str) -> Checked {
             // Past the format's limits an index would not fit its operand:
             // the program is refused here, so `rpl check`, `rpl build` and
             // the loader agree (a module that passes would load).
-            Ok(m) => match format_limits(&m, &analysis) {
+            Ok(mut m) => match format_limits(&m, &analysis) {
                 Ok(()) => {
                     diagnostics.extend(over_budget(&m, source));
+                    // Lines in the module are lines of the joined text; the
+                    // file table maps them back for fault messages.
+                    if sources.files().len() > 1 {
+                        m.files = sources
+                            .files()
+                            .iter()
+                            .map(|f| (f.name.clone(), f.first_line))
+                            .collect();
+                    }
                     module = Some(m);
                 }
                 Err(d) => diagnostics.push(d),
@@ -173,7 +207,21 @@ pub struct Compiled {
 /// # Errors
 /// Every diagnostic (errors and warnings) when there is at least one error.
 pub fn compile(source: &str, source_name: &str) -> Result<Compiled, Vec<Diagnostic>> {
-    let checked = check_named(source, source_name);
+    compiled(check_named(source, source_name))
+}
+
+/// [`compile`] of a program of several files (see [`check_sources`]).
+///
+/// # Errors
+/// As [`compile`].
+pub fn compile_sources(
+    sources: &sources::Sources,
+    load_diags: Vec<Diagnostic>,
+) -> Result<Compiled, Vec<Diagnostic>> {
+    compiled(check_sources(sources, load_diags))
+}
+
+fn compiled(checked: Checked) -> Result<Compiled, Vec<Diagnostic>> {
     match checked.module {
         Some(module) => Ok(Compiled {
             module,

@@ -46,7 +46,7 @@ fn spec_grammar_names_every_keyword_and_operator() {
     let ebnf: String = blocks(GRAMMAR, "ebnf").into_iter().map(|b| b.1).collect();
     let keywords = "sensor extern async fn resource var let if else while loop for in break continue \
                     return wait until emit fire when every at uses on join suspend resume quit true false \
-                    type enum match within";
+                    type enum match within import";
     let ops = "@ $ # ( ) { } [ ] , ; : -> .. . :: => | = += -= *= /= == != < <= > >= >> + - * / % ! && ||";
     for word in keywords.split_whitespace().chain(ops.split_whitespace()) {
         // Each must be a terminal of the lexer...

@@ -24,22 +24,28 @@ pub fn compile_file(file: &Path, color: Color) -> Result<rpl_bytecode::Module, i
             return Err(EXIT_ERRORS);
         }
     };
-    match rpl_compiler::compile(&source, &name) {
+    let _ = source;
+    let (sources, load_diags) = match super::check::load_sources(file) {
+        Ok(s) => s,
+        Err(e) => {
+            let _ = writeln!(err, "error: cannot read `{name}`: {e}");
+            return Err(EXIT_USAGE);
+        }
+    };
+    match rpl_compiler::compile_sources(&sources, load_diags) {
         Ok(c) => {
-            let _ = rpl_compiler::diagnostic::render_all(
+            let _ = rpl_compiler::diagnostic::render_sources(
                 &c.warnings,
-                &name,
-                &source,
+                &sources,
                 &mut err as &mut dyn WriteColor,
             );
             Ok(c.module)
         }
         Err(diags) => {
             let errors = diags.iter().filter(|d| d.is_error()).count();
-            let _ = rpl_compiler::diagnostic::render_all(
+            let _ = rpl_compiler::diagnostic::render_sources(
                 &diags,
-                &name,
-                &source,
+                &sources,
                 &mut err as &mut dyn WriteColor,
             );
             let _ = writeln!(

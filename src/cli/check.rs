@@ -2,7 +2,8 @@
 
 use super::{Color, Format, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use codespan_reporting::term::termcolor::{ColorChoice, StandardStream, WriteColor};
-use rpl_compiler::diagnostic::{render_all, LineIndex};
+use rpl_compiler::diagnostic::{place_in, render_sources};
+use rpl_compiler::sources::Sources;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
@@ -42,20 +43,28 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
                 continue;
             }
         };
-        let checked = rpl_compiler::check(&source);
+        let _ = source;
+        let (sources, load_diags) = match load_sources(path) {
+            Ok(s) => s,
+            Err(e) => {
+                let _ = writeln!(err, "error: cannot read `{name}`: {e}");
+                unreadable = true;
+                continue;
+            }
+        };
+        let checked = rpl_compiler::check_sources(&sources, load_diags);
         let diags = &checked.diagnostics;
         let e = diags.iter().filter(|d| d.is_error()).count();
         errors += e;
         warnings += diags.len() - e;
         let _ = match format {
-            Format::Human => render_all(diags, &name, &source, &mut err as &mut dyn WriteColor),
+            Format::Human => render_sources(diags, &sources, &mut err as &mut dyn WriteColor),
             Format::Short => {
                 // One line each, every one of them: tools read this format.
-                let index = LineIndex::new(&source);
                 diags.iter().try_for_each(|d| {
-                    let (line, col) = index.line_col(d.span.start as usize);
+                    let (file, line, col) = place_in(&sources, d.span);
                     let sev = if d.is_error() { "error" } else { "warning" };
-                    writeln!(err, "{name}:{line}:{col}: {sev}[{}]: {}", d.code, d.message)
+                    writeln!(err, "{file}:{line}:{col}: {sev}[{}]: {}", d.code, d.message)
                 })
             }
         };
@@ -93,6 +102,19 @@ pub enum ReadError {
 }
 
 /// Reads a source file as UTF-8 text.
+/// The program's files: `path` and what it imports (read after
+/// [`read_source`] has checked the main file).
+pub fn load_sources(
+    path: &Path,
+) -> Result<(Sources, Vec<rpl_compiler::Diagnostic>), std::io::Error> {
+    Sources::load(path).map_err(|e| match e {
+        rpl_compiler::sources::ReadError::Io(e) => e,
+        rpl_compiler::sources::ReadError::NotUtf8(at) => {
+            std::io::Error::other(format!("not UTF-8 text (invalid byte at offset {at})"))
+        }
+    })
+}
+
 pub fn read_source(path: &Path) -> Result<String, ReadError> {
     // A file past the front end's limit is refused before it is read.
     let limit = rpl_compiler::parser::MAX_SOURCE_BYTES as u64;

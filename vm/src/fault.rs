@@ -124,6 +124,8 @@ pub struct Fault {
     pub pc: u32,
     /// The source line, when the module has a line table.
     pub line: Option<u32>,
+    /// For a program of several files: the file the line is in.
+    pub file: Option<String>,
     /// The function's name, for messages.
     pub func_name: String,
 }
@@ -131,9 +133,10 @@ pub struct Fault {
 impl fmt::Display for Fault {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} in `{}`", self.kind, self.func_name)?;
-        match self.line {
-            Some(l) => write!(f, " at line {l}"),
-            None => write!(f, " at pc {}", self.pc),
+        match (&self.file, self.line) {
+            (Some(file), Some(l)) => write!(f, " at {file}:{l}"),
+            (None, Some(l)) => write!(f, " at line {l}"),
+            _ => write!(f, " at pc {}", self.pc),
         }
     }
 }

@@ -122,6 +122,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 func: f.func,
                 pc: f.pc,
                 line: None,
+                file: None,
                 func_name: String::new(),
             };
             frames.clear();
@@ -132,10 +133,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
     // the meter before it runs an instruction.
     if !charge.set(env.meter, regs.len() * REGISTER_BYTES) {
         return match frames.last() {
-            Some(f) => {
-                let func = &module.funcs[f.func as usize];
-                faulted(frames, FaultKind::MemoryLimit, f.func, func, f.pc as usize)
-            }
+            Some(f) => faulted(frames, FaultKind::MemoryLimit, f.func, module, f.pc as usize),
             None => Outcome::Finished(None),
         };
     }
@@ -170,7 +168,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         macro_rules! fault {
             ($kind:expr) => {{
                 *fuel = left;
-                return faulted(frames, $kind, fi, func, pc);
+                return faulted(frames, $kind, fi, module, pc);
             }};
         }
         macro_rules! r {
@@ -552,8 +550,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         if regs.len() < need && !grow(regs, charge, env.meter, need) {
             // The call's own instruction is the one that faults (the saved
             // pc is the one after it).
-            let func = &module.funcs[fi as usize];
-            return faulted(frames, FaultKind::MemoryLimit, fi, func, pc);
+            return faulted(frames, FaultKind::MemoryLimit, fi, module, pc);
         }
         frames.push(Frame {
             func: callee_index as u32,
@@ -845,16 +842,24 @@ fn faulted(
     frames: &mut Vec<Frame>,
     kind: FaultKind,
     fi: u32,
-    func: &rpl_bytecode::module::Func,
+    module: &rpl_bytecode::Module,
     pc: usize,
 ) -> Outcome {
     let at = pc.saturating_sub(1);
     frames.clear();
+    let func = &module.funcs[fi as usize];
+    let line = func.line_at(at);
+    // In a program of several files, the line of the file it is in.
+    let (file, line) = match line.and_then(|l| module.file_line(l)) {
+        Some((name, l)) => (Some(name.to_owned()), Some(l)),
+        None => (None, line),
+    };
     Outcome::Faulted(Fault {
         kind,
         func: fi,
         pc: at as u32,
-        line: func.line_at(at),
+        line,
+        file,
         func_name: func.name.clone(),
     })
 }

@@ -233,6 +233,7 @@ pub fn generate(
     mark_bounded(&mut g.funcs);
     let mut module = Module {
         source_name: source_name.to_owned(),
+        files: Vec::new(),
         types: syms.types.borrow().defs.clone(),
         consts: g.consts,
         funcs: g.funcs,

@@ -204,6 +204,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
             | Item::Resource(_)
             | Item::Global(_)
             | Item::Type(_)
+            | Item::Import(_)
             | Item::Enum(_)
             | Item::Error(_) => {}
         }

@@ -763,6 +763,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
             | Item::Resource(_)
             | Item::Rule(_)
             | Item::Type(_)
+            | Item::Import(_)
             | Item::Enum(_)
             | Item::Error(_) => {}
         }

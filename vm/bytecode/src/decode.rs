@@ -530,6 +530,10 @@ impl Reader<'_> {
 
     fn module(&mut self) -> R<Module> {
         let source_name = self.str()?;
+        let n = self.count("source files", self.limits.table, 2)?;
+        let files = (0..n)
+            .map(|_| Ok((self.str()?, self.index("line", u32::MAX.into())?)))
+            .collect::<R<_>>()?;
         let n = self.count("types", self.limits.table, 2)?;
         let types = (0..n).map(|_| self.type_def()).collect::<R<_>>()?;
         let n = self.count("constants", self.limits.table, 2)?;
@@ -660,6 +664,7 @@ impl Reader<'_> {
         let sites = self.index("sites", self.limits.table as u64)?;
         Ok(Module {
             source_name,
+            files,
             types,
             consts,
             funcs,
@@ -829,7 +834,7 @@ mod tests {
     #[test]
     fn a_lying_count_cannot_allocate() {
         // A payload claiming 2^40 constants.
-        let mut payload = vec![0u8, 0u8]; // empty source name, no types
+        let mut payload = vec![0u8, 0u8, 0u8]; // empty source name, no files, no types
         payload.extend_from_slice(&[0x80, 0x80, 0x80, 0x80, 0x80, 0x20]);
         let mut bytes = b"RPLC".to_vec();
         bytes.extend_from_slice(&VERSION.to_le_bytes());

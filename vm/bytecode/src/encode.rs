@@ -168,6 +168,11 @@ impl Writer {
 
     fn payload(&mut self, m: &Module) {
         self.str(&m.source_name);
+        self.len(m.files.len());
+        for (name, line) in &m.files {
+            self.str(name);
+            self.uvar((*line).into());
+        }
         self.len(m.types.len());
         for d in &m.types {
             self.type_def(d);

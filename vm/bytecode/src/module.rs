@@ -261,6 +261,10 @@ pub struct RuleDef {
 pub struct Module {
     /// The source file name, for messages.
     pub source_name: String,
+    /// For a program of several files (`import`): each file's name and the
+    /// line of the joined source it starts on, in order. Line tables count
+    /// lines of the joined source; this maps them back. Empty for one file.
+    pub files: Vec<(String, u32)>,
     /// Records, lists and enums, referred to by [`Type`]'s composite
     /// variants; each entry refers only to entries before it.
     pub types: Vec<crate::TypeDef>,
@@ -289,6 +293,14 @@ pub struct Module {
 }
 
 impl Module {
+    /// The file and the line in it of line `line` of the joined source:
+    /// `None` for a program of one file (whose lines are its own).
+    pub fn file_line(&self, line: u32) -> Option<(&str, u32)> {
+        let i = self.files.partition_point(|f| f.1 <= line).checked_sub(1)?;
+        let (name, first) = &self.files[i];
+        Some((name.as_str(), line - first + 1))
+    }
+
     /// The index of the event named `name`.
     pub fn event(&self, name: &str) -> Option<u32> {
         self.events

@@ -27,6 +27,7 @@ pub fn module(kind: FuncKind, params: &[Type], ret: Type, code: Vec<Instr>) -> M
     };
     let mut m = Module {
         source_name: "hand.rpl".into(),
+        files: vec![],
         // t0 = Pose { x: float, y: float }, t1 = [int; 3], t2 = Mode { A, B }.
         types: vec![
             TypeDef::Record {

@@ -1,0 +1,226 @@
+//! The files of a program: the one it is compiled from and every file it
+//! imports (`import "nav.rpl";`), read once each and laid end to end in one
+//! text, so that the parser, the checks and the code generator work on a
+//! single source whose spans still name their file.
+//!
+//! Order: an imported file comes before the file that imports it, in the
+//! order of the imports (a depth-first walk), so that the types and
+//! constants a file imports are declared above it. A file imported twice,
+//! or in a cycle, is read once. Paths are relative to the importing file.
+
+use crate::diagnostic::{Code, Diagnostic};
+use crate::lexer::{Lexer, Token};
+use crate::span::Span;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+/// One file's place in the joined text.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SourceFile {
+    /// Its name as the importer wrote it, joined to the importer's
+    /// directory (the main file: as given).
+    pub name: String,
+    /// Its bytes in [`Sources::text`]: `start..end`, its own text and the
+    /// newline the joining adds.
+    pub start: usize,
+    pub end: usize,
+    /// The joined text's line on which it starts (1-based).
+    pub first_line: u32,
+}
+
+/// A program's files, joined.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Sources {
+    text: String,
+    files: Vec<SourceFile>,
+    /// Whether imports were resolved (by [`Sources::load`]); a single
+    /// text given as is cannot follow them.
+    resolved: bool,
+}
+
+/// Why the main file could not be read.
+#[derive(Debug)]
+pub enum ReadError {
+    Io(std::io::Error),
+    /// Not UTF-8: the offset of the first bad byte.
+    NotUtf8(usize),
+}
+
+impl Sources {
+    /// One text, named `name`, whose imports are not followed (an import
+    /// in it is `E0113`).
+    pub fn single(name: &str, text: &str) -> Sources {
+        let mut s = Sources::default();
+        s.push(name, text);
+        s
+    }
+
+    /// Reads `main` and, recursively, every file it imports. An import that
+    /// cannot be read is a diagnostic at its path in the importing file;
+    /// the rest of the program is still checked.
+    ///
+    /// # Errors
+    /// The main file cannot be read.
+    pub fn load(main: &Path) -> Result<(Sources, Vec<Diagnostic>), ReadError> {
+        let text = read(main)?;
+        let mut s = Sources {
+            resolved: true,
+            ..Sources::default()
+        };
+        let mut diags = Vec::new();
+        let mut seen = vec![canonical(main)];
+        s.walk(&main.display().to_string(), main, text, &mut seen, &mut diags);
+        Ok((s, diags))
+    }
+
+    /// Appends the files `text` (the file at `path`) imports, then it.
+    fn walk(
+        &mut self,
+        name: &str,
+        path: &Path,
+        text: String,
+        seen: &mut Vec<PathBuf>,
+        diags: &mut Vec<Diagnostic>,
+    ) {
+        // Where this file will start, for the spans of its diagnostics,
+        // which are reported after the walk against the joined text.
+        let mut pending: Vec<(String, Range<usize>, String)> = Vec::new();
+        let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
+        for (path_text, range) in imports(&text) {
+            let p = dir.join(&path_text);
+            let key = canonical(&p);
+            if seen.contains(&key) {
+                continue;
+            }
+            seen.push(key);
+            match read(&p) {
+                Ok(t) => self.walk(&p.display().to_string(), &p, t, seen, diags),
+                Err(e) => {
+                    let why = match e {
+                        ReadError::Io(e) => e.to_string(),
+                        ReadError::NotUtf8(at) => {
+                            format!("it is not UTF-8 text (invalid byte at offset {at})")
+                        }
+                    };
+                    pending.push((p.display().to_string(), range, why));
+                }
+            }
+        }
+        let start = self.push(name, &text);
+        for (file, range, why) in pending {
+            diags.push(
+                Diagnostic::error(
+                    Code::ImportFailed,
+                    Span::new(start + range.start, start + range.end),
+                    format!("cannot read the imported file `{file}`: {why}"),
+                )
+                .with_help("the path is relative to the file that imports it"),
+            );
+        }
+    }
+
+    /// Appends one file; returns where it starts.
+    fn push(&mut self, name: &str, text: &str) -> usize {
+        let start = self.text.len();
+        let first_line = self.text.matches('\n').count() as u32 + 1;
+        self.text.push_str(text);
+        self.text.push('\n');
+        self.files.push(SourceFile {
+            name: name.to_owned(),
+            start,
+            end: self.text.len(),
+            first_line,
+        });
+        start
+    }
+
+    /// The joined text.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// The files, in the order they are joined (the main file last).
+    pub fn files(&self) -> &[SourceFile] {
+        &self.files
+    }
+
+    /// The main file's name.
+    pub fn main_name(&self) -> &str {
+        self.files.last().map_or("<source>", |f| f.name.as_str())
+    }
+
+    /// Whether imports were followed.
+    pub fn resolved(&self) -> bool {
+        self.resolved
+    }
+
+    /// The file that holds byte `offset` of the joined text.
+    pub fn file_at(&self, offset: usize) -> usize {
+        self.files
+            .partition_point(|f| f.end <= offset)
+            .min(self.files.len().saturating_sub(1))
+    }
+
+    /// `span` in its own file: the file's index and the byte range there.
+    pub fn local(&self, span: Span) -> (usize, Range<usize>) {
+        let i = self.file_at(span.start as usize);
+        let f = &self.files[i];
+        let s = (span.start as usize).saturating_sub(f.start);
+        let e = (span.end as usize).saturating_sub(f.start).max(s);
+        (i, s..e.min(f.end - f.start))
+    }
+
+    /// The text of file `i`.
+    pub fn file_text(&self, i: usize) -> &str {
+        let f = &self.files[i];
+        &self.text[f.start..f.end]
+    }
+}
+
+/// The `import "..."` paths of a text and their ranges, from its tokens (so
+/// that an import in a comment or a string is not one).
+fn imports(text: &str) -> Vec<(String, Range<usize>)> {
+    let mut out = Vec::new();
+    let mut lexer = Lexer::new(text);
+    let mut after_import = false;
+    for (start, tok, end) in lexer.by_ref().flatten() {
+        if let (true, Token::Str(p)) = (after_import, &tok) {
+            out.push((p.clone(), start..end));
+        }
+        after_import = tok == Token::Import;
+    }
+    out
+}
+
+fn read(path: &Path) -> Result<String, ReadError> {
+    let bytes = std::fs::read(path).map_err(ReadError::Io)?;
+    String::from_utf8(bytes).map_err(|e| ReadError::NotUtf8(e.utf8_error().valid_up_to()))
+}
+
+fn canonical(p: &Path) -> PathBuf {
+    std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spans_map_back_to_their_file() {
+        let mut s = Sources::single("a.rpl", "var x: int = 1;");
+        s.push("b.rpl", "var y: int = 2;\nvar z: int = 3;");
+        let at = s.text().find("var z").unwrap();
+        let (file, range) = s.local(Span::new(at, at + 5));
+        assert_eq!(s.files()[file].name, "b.rpl");
+        assert_eq!(&s.file_text(file)[range], "var z");
+        assert_eq!(s.files()[1].first_line, 2);
+        assert_eq!(s.main_name(), "b.rpl");
+    }
+
+    #[test]
+    fn imports_come_from_tokens_not_text() {
+        let found = imports("// import \"no.rpl\";\nimport \"yes.rpl\";\nvar s: string = \"import \\\"x\\\"\";");
+        let paths: Vec<&str> = found.iter().map(|(p, _)| p.as_str()).collect();
+        assert_eq!(paths, ["yes.rpl"]);
+    }
+}

@@ -57,3 +57,18 @@ fn an_error_in_an_imported_file_is_shown_in_that_file() {
     assert!(err.contains(&format!("{}:2:8: error[E0113]", main.display())), "{err}");
     assert!(err.contains("gone.rpl"), "{err}");
 }
+
+/// Each file is lexed on its own: an unterminated comment ends with its
+/// file instead of swallowing the next one.
+#[test]
+fn an_unterminated_comment_stays_in_its_file() {
+    let dir = tmp("modules_comment");
+    write(&dir, "a.rpl", "var a: int = 1;\n/* never closed\n");
+    let main = write(&dir, "main.rpl", "import \"a.rpl\";\nvar b: int = a + nope;\n");
+    let o = rpl(&["check", main.to_str().unwrap(), "--format", "short"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let a = dir.join("a.rpl");
+    assert!(err.contains(&format!("{}:2:1: error[E0004]", a.display())), "{err}");
+    // The main file is still read: its own error is found.
+    assert!(err.contains(&format!("{}:2:18: error[E0102]", main.display())), "{err}");
+}

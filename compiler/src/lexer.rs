@@ -337,6 +337,9 @@ pub struct Lexer<'src> {
     max_depth: usize,
     /// The bracket that went past `max_depth`, if one did.
     pub too_deep: Option<Span>,
+    /// Added to every offset: where this text starts in a program of
+    /// several files (`crate::sources`).
+    base: usize,
 }
 
 impl<'src> Lexer<'src> {
@@ -351,6 +354,15 @@ impl<'src> Lexer<'src> {
             depth: 0,
             max_depth,
             too_deep: None,
+            base: 0,
+        }
+    }
+
+    /// A lexer whose offsets start at `base` (one file of several).
+    pub fn at(source: &'src str, max_depth: usize, base: usize) -> Self {
+        Lexer {
+            base,
+            ..Lexer::with_max_depth(source, max_depth)
         }
     }
 }
@@ -365,6 +377,7 @@ impl Iterator for Lexer<'_> {
         loop {
             let tok = self.inner.next()?;
             let range = self.inner.span();
+            let range = range.start + self.base..range.end + self.base;
             match tok {
                 Ok(mut tok) => {
                     if tok == Token::LBrace && opens_fields(&self.inner) {

@@ -70,7 +70,7 @@ pub fn check_named(source: &str, source_name: &str) -> Checked {
 pub fn check_sources(sources: &sources::Sources, load_diags: Vec<Diagnostic>) -> Checked {
     let source = sources.text();
     let source_name = sources.main_name();
-    let (program, mut diagnostics) = parser::parse(source);
+    let (program, mut diagnostics) = parser::parse_parts(source, &sources.parts());
     diagnostics.extend(load_diags);
     if !sources.resolved() {
         for item in &program.items {

@@ -171,6 +171,13 @@ impl ParseState {
 /// Parses `source`, recovering from syntax errors. The program holds what
 /// could be read; the diagnostics say what could not.
 pub fn parse(source: &str) -> (Program, Vec<Diagnostic>) {
+    parse_parts(source, &[(0, source.len())])
+}
+
+/// Parses the joined text of several files (`crate::sources`), each file
+/// lexed on its own so that an unterminated comment or string ends with its
+/// file; `parts` are the files' byte ranges.
+pub fn parse_parts(source: &str, parts: &[(usize, usize)]) -> (Program, Vec<Diagnostic>) {
     let mut diags = Vec::new();
     if source.len() > MAX_SOURCE_BYTES {
         diags.push(Diagnostic::error(
@@ -183,10 +190,14 @@ pub fn parse(source: &str) -> (Program, Vec<Diagnostic>) {
         ));
         return (Program::default(), diags);
     }
-    let mut lexer = Lexer::with_max_depth(source, MAX_NESTING);
+    let mut lexers: Vec<Lexer> = parts
+        .iter()
+        .map(|&(s, e)| Lexer::at(&source[s..e], MAX_NESTING, s))
+        .collect();
     let mut state = ParseState::default();
-    let result = grammar::ProgramParser::new().parse(&mut state, lexer.by_ref());
-    if let Some(span) = lexer.too_deep {
+    let tokens = lexers.iter_mut().flat_map(|l| l.by_ref());
+    let result = grammar::ProgramParser::new().parse(&mut state, tokens);
+    if let Some(span) = lexers.iter().find_map(|l| l.too_deep) {
         // The stream was cut short: report only why.
         diags.push(
             Diagnostic::error(
@@ -198,7 +209,7 @@ pub fn parse(source: &str) -> (Program, Vec<Diagnostic>) {
         );
         return (Program::default(), diags);
     }
-    for e in &lexer.errors {
+    for e in lexers.iter().flat_map(|l| &l.errors) {
         diags.push(lex_error(e));
     }
     let program = match result {

@@ -21,7 +21,7 @@ pub struct SourceFile {
     /// directory (the main file: as given).
     pub name: String,
     /// Its bytes in [`Sources::text`]: `start..end`, its own text and the
-    /// newline the joining adds.
+    /// newline the joining adds when it does not end with one.
     pub start: usize,
     pub end: usize,
     /// The joined text's line on which it starts (1-based).
@@ -119,12 +119,18 @@ impl Sources {
         }
     }
 
-    /// Appends one file; returns where it starts.
+    /// Appends one file; returns where it starts. Files after the first
+    /// start on a line of their own.
     fn push(&mut self, name: &str, text: &str) -> usize {
+        if !self.text.is_empty() && !self.text.ends_with('\n') {
+            self.text.push('\n');
+            if let Some(f) = self.files.last_mut() {
+                f.end = self.text.len();
+            }
+        }
         let start = self.text.len();
         let first_line = self.text.matches('\n').count() as u32 + 1;
         self.text.push_str(text);
-        self.text.push('\n');
         self.files.push(SourceFile {
             name: name.to_owned(),
             start,
@@ -132,6 +138,11 @@ impl Sources {
             first_line,
         });
         start
+    }
+
+    /// Each file's byte range in the joined text, for the parser.
+    pub fn parts(&self) -> Vec<(usize, usize)> {
+        self.files.iter().map(|f| (f.start, f.end)).collect()
     }
 
     /// The joined text.

@@ -28,8 +28,8 @@ fn every_corpus_program_and_example_verifies() {
             if p.extension().is_none_or(|x| x != "rpl") {
                 continue;
             }
-            let src = std::fs::read_to_string(&p).expect("read");
-            let c = rpl_compiler::compile(&src, "x")
+            let (sources, load) = rpl_compiler::sources::Sources::load(&p).expect("read");
+            let c = rpl_compiler::compile_sources(&sources, load)
                 .unwrap_or_else(|d| panic!("{}: {d:?}", p.display()));
             if let Err(e) = verify(c.module) {
                 panic!("{}: {e}", p.display());

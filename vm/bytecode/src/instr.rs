@@ -176,8 +176,8 @@ macro_rules! for_each_op {
             0x61 CallNative { n: NativeIdx, base: Reg } "call native n on R[base..]; result in R[base]";
             0x62 CallExtern { x: ExternIdx, base: Reg } "call host extern x on R[base..]; result in R[base]";
             0x63 CallAsync { x: ExternIdx, base: Reg } "start async extern x on R[base..] and block until the host completes it; result in R[base]";
-            0x65 CallAsyncWithin { x: ExternIdx, base: Reg } "start async extern x on R[base..base+n] (n its parameters) with the deadline R[base+m], m = max(n, 1) (a duration), and block until the host completes it, R[base] := its result and R[base+m] := 1, or until the deadline passes, when the call is cancelled (the host is told), R[base] := the result type's zero and R[base+m] := 0";
             0x64 Log { base: Reg, count: Count } "write R[base..base+count] to the trace as text; the native table gives each register's type";
+            0x65 CallAsyncWithin { x: ExternIdx, base: Reg } "start async extern x on R[base..base+n] (n its parameters) with the deadline R[base+m], m = max(n, 1) (a duration), and block until the host completes it, R[base] := its result and R[base+m] := 1, or until the deadline passes, when the call is cancelled (the host is told), R[base] := the result type's zero and R[base+m] := 0";
             // ---- time
             0x70 Wait { d: Reg } "block for the duration R[d]";
             0x71 WaitTick {} "block until the next tick";

@@ -15,8 +15,7 @@ use workloads::*;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage =
-        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format) N";
+    let usage = "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format) N";
     let (Some(who), Some(what), Some(n)) = (
         args.get(1),
         args.get(2),

@@ -481,7 +481,13 @@ impl Parser<'_> {
     ) -> Result<Value, ScenarioError> {
         let types = &self.module.types;
         let shown = rpl_bytecode::type_name(types, ty);
-        let bad = || self.err(at, key, format!("expected a {shown}, found {}", v.type_str()));
+        let bad = || {
+            self.err(
+                at,
+                key,
+                format!("expected a {shown}, found {}", v.type_str()),
+            )
+        };
         let def = ty.def().and_then(|i| types.get(i as usize));
         Ok(match (ty, v) {
             (Type::Int, toml::Value::Integer(i)) => Value::Int(*i),
@@ -532,11 +538,7 @@ impl Parser<'_> {
                     return Err(bad());
                 };
                 if a.len() > *cap as usize {
-                    return Err(self.err(
-                        at,
-                        key,
-                        format!("{} items do not fit {shown}", a.len()),
-                    ));
+                    return Err(self.err(at, key, format!("{} items do not fit {shown}", a.len())));
                 }
                 let items = a
                     .iter()

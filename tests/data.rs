@@ -61,7 +61,12 @@ fn scenario_trace_and_replay_carry_records_lists_and_enums() {
         rec.to_str().unwrap(),
     ]);
     let out = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // The readable trace prints them as source writes them.
     assert!(
         out.contains(
@@ -78,7 +83,10 @@ fn scenario_trace_and_replay_carry_records_lists_and_enums() {
         .map(|l| serde_json::from_str::<serde_json::Value>(l).expect("JSON"))
         .find(|j| j["kind"] == "event" && j["event"] == "Goal")
         .expect("the Goal event");
-    assert_eq!(goal["args"], serde_json::json!([{ "x": 3.5, "y": -1.0 }, "Busy"]));
+    assert_eq!(
+        goal["args"],
+        serde_json::json!([{ "x": 3.5, "y": -1.0 }, "Busy"])
+    );
     // The record replays identically.
     let o = rpl(&["replay", rec.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -97,22 +105,40 @@ fn scenario_values_of_the_wrong_shape_name_their_key() {
     for (line, want) in bad {
         let scenario = SCENARIO.replace("pos = { x = 0.0, y = 0.0 }", line);
         let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
-        let o = rpl(&["run", prog.to_str().unwrap(), "--scenario", sc.to_str().unwrap()]);
+        let o = rpl(&[
+            "run",
+            prog.to_str().unwrap(),
+            "--scenario",
+            sc.to_str().unwrap(),
+        ]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{line}: {err}");
         assert!(err.contains(want), "{line}: {err}");
     }
     let scenario = SCENARIO.replace("\"Busy\"", "\"Sleeping\"");
     let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
-    let o = rpl(&["run", prog.to_str().unwrap(), "--scenario", sc.to_str().unwrap()]);
+    let o = rpl(&[
+        "run",
+        prog.to_str().unwrap(),
+        "--scenario",
+        sc.to_str().unwrap(),
+    ]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("`Sleeping` is not a variant of Mode (it has: Idle, Busy)"), "{err}");
+    assert!(
+        err.contains("`Sleeping` is not a variant of Mode (it has: Idle, Busy)"),
+        "{err}"
+    );
     let scenario = SCENARIO.replace(
         "returns = [[{ x = 0.0, y = 0.0 }, { x = 3.5, y = -1.0 }]]",
         "returns = [[{ x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }]]",
     );
     let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
-    let o = rpl(&["run", prog.to_str().unwrap(), "--scenario", sc.to_str().unwrap()]);
+    let o = rpl(&[
+        "run",
+        prog.to_str().unwrap(),
+        "--scenario",
+        sc.to_str().unwrap(),
+    ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("5 items do not fit [Point; 4]"), "{err}");
 }

@@ -59,7 +59,11 @@ fn run(path: &Path, must_fail: bool) -> Option<String> {
     let mut want: Vec<(String, usize, String)> = Vec::new();
     for (i, f) in sources.files().iter().enumerate() {
         let text = sources.file_text(i);
-        want.extend(expected(text).into_iter().map(|(l, c)| (f.name.clone(), l, c)));
+        want.extend(
+            expected(text)
+                .into_iter()
+                .map(|(l, c)| (f.name.clone(), l, c)),
+        );
     }
     want.sort();
     let mut problems = Vec::new();

@@ -151,7 +151,9 @@ pub fn to_json(v: &Value, t: Type) -> Json {
         // Records, lists and enums are not bridged yet (`docs/ros2.md`): a
         // binding whose types hold one fails `from_json` on every message,
         // which is counted and reported; this arm only keeps output total.
-        (Value::Agg(a), _) => Json::Array(a.items().iter().map(|v| to_json(v, Type::Int)).collect()),
+        (Value::Agg(a), _) => {
+            Json::Array(a.items().iter().map(|v| to_json(v, Type::Int)).collect())
+        }
     }
 }
 

@@ -426,7 +426,8 @@ impl Iterator for Lexer<'_> {
 /// Whether the tokens after a `{` are `name :` (and not `name ::`).
 fn opens_fields(after: &logos::Lexer<Token>) -> bool {
     let mut peek = after.clone();
-    matches!(peek.next(), Some(Ok(Token::Ident(_)))) && matches!(peek.next(), Some(Ok(Token::Colon)))
+    matches!(peek.next(), Some(Ok(Token::Ident(_))))
+        && matches!(peek.next(), Some(Ok(Token::Colon)))
 }
 
 /// All tokens of `source` and the lexical errors, for tests and tools.

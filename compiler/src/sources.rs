@@ -69,7 +69,13 @@ impl Sources {
         };
         let mut diags = Vec::new();
         let mut seen = vec![canonical(main)];
-        s.walk(&main.display().to_string(), main, text, &mut seen, &mut diags);
+        s.walk(
+            &main.display().to_string(),
+            main,
+            text,
+            &mut seen,
+            &mut diags,
+        );
         Ok((s, diags))
     }
 
@@ -230,7 +236,9 @@ mod tests {
 
     #[test]
     fn imports_come_from_tokens_not_text() {
-        let found = imports("// import \"no.rpl\";\nimport \"yes.rpl\";\nvar s: string = \"import \\\"x\\\"\";");
+        let found = imports(
+            "// import \"no.rpl\";\nimport \"yes.rpl\";\nvar s: string = \"import \\\"x\\\"\";",
+        );
         let paths: Vec<&str> = found.iter().map(|(p, _)| p.as_str()).collect();
         assert_eq!(paths, ["yes.rpl"]);
     }

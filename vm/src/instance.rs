@@ -63,11 +63,7 @@ impl Instance {
     pub fn new(program: Verified, linker: Linker, limits: Limits) -> Result<Instance, LinkError> {
         let host = linker.link(&program)?;
         let m = program.module();
-        let globals = m
-            .globals
-            .iter()
-            .map(|g| g.init.value(&m.types))
-            .collect();
+        let globals = m.globals.iter().map(|g| g.init.value(&m.types)).collect();
         let sensors = m
             .sensors
             .iter()

@@ -133,7 +133,13 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
     // the meter before it runs an instruction.
     if !charge.set(env.meter, regs.len() * REGISTER_BYTES) {
         return match frames.last() {
-            Some(f) => faulted(frames, FaultKind::MemoryLimit, f.func, module, f.pc as usize),
+            Some(f) => faulted(
+                frames,
+                FaultKind::MemoryLimit,
+                f.func,
+                module,
+                f.pc as usize,
+            ),
             None => Outcome::Finished(None),
         };
     }
@@ -410,10 +416,12 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::Index { dst, a, i } => {
                     let k = int!(i);
                     let v = match &r!(a) {
-                        Value::Agg(x) => match usize::try_from(k).ok().and_then(|k| x.items().get(k)) {
-                            Some(v) => Ok(v.clone()),
-                            None => Err(x.items().len()),
-                        },
+                        Value::Agg(x) => {
+                            match usize::try_from(k).ok().and_then(|k| x.items().get(k)) {
+                                Some(v) => Ok(v.clone()),
+                                None => Err(x.items().len()),
+                            }
+                        }
                         _ => fault!(FaultKind::TypeConfusion),
                     };
                     match v {
@@ -690,7 +698,11 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
                 return Err(FaultKind::TypeConfusion);
             };
             let eq = x == y;
-            let v = if matches!(ins, Instr::EqA { .. }) { eq } else { !eq };
+            let v = if matches!(ins, Instr::EqA { .. }) {
+                eq
+            } else {
+                !eq
+            };
             fr[reg(dst)] = Value::Int(v as i64);
         }
         Instr::ToStr { dst, t } => {

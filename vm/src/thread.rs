@@ -102,7 +102,10 @@ impl Thread {
             .get(func as usize)
             .ok_or(crate::HostError::NoSuchFunction(func))?;
         if args.len() != f.params.len()
-            || !args.iter().zip(&f.params).all(|(a, t)| a.fits_in(*t, &m.types))
+            || !args
+                .iter()
+                .zip(&f.params)
+                .all(|(a, t)| a.fits_in(*t, &m.types))
         {
             return Err(crate::HostError::BadArguments {
                 func: f.name.clone(),

@@ -494,13 +494,13 @@ fn kind(t: Type) -> K {
 
 /// Whether `t` names an entry of the type table of the right sort.
 fn type_ok(types: &[TypeDef], t: Type) -> bool {
-    match (t, t.def().map(|i| types.get(i as usize))) {
-        (_, None) => true,
-        (Type::Record(_), Some(Some(TypeDef::Record { .. })))
-        | (Type::List(_), Some(Some(TypeDef::List { .. })))
-        | (Type::Enum(_), Some(Some(TypeDef::Enum { .. }))) => true,
-        _ => false,
-    }
+    matches!(
+        (t, t.def().map(|i| types.get(i as usize))),
+        (_, None)
+            | (Type::Record(_), Some(Some(TypeDef::Record { .. })))
+            | (Type::List(_), Some(Some(TypeDef::List { .. })))
+            | (Type::Enum(_), Some(Some(TypeDef::Enum { .. })))
+    )
 }
 
 /// The type table: each entry refers only to entries before it (so no type
@@ -673,9 +673,7 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
             Instr::Wait { .. }
             | Instr::WaitTick {}
             | Instr::CallAsync { .. }
-            | Instr::CallAsyncWithin { .. } => {
-                f.kind == FuncKind::Behaviour
-            }
+            | Instr::CallAsyncWithin { .. } => f.kind == FuncKind::Behaviour,
             Instr::CallExtern { x, .. } => !m.externs[x.0 as usize].is_async,
             Instr::Emit { .. } => !matches!(f.kind, FuncKind::Detector | FuncKind::Plain { .. }),
             Instr::CallNative { n, .. } => !m.natives[n.0 as usize].variadic,
@@ -923,9 +921,15 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
                 Some(TypeDef::Record { fields, .. }) if (i as usize) < fields.len() => {
                     Ok(fields[i as usize].1)
                 }
-                _ => Err(at(format!("{} reads field {i} of r{r}, a t{t}", ins.name()))),
+                _ => Err(at(format!(
+                    "{} reads field {i} of r{r}, a t{t}",
+                    ins.name()
+                ))),
             },
-            k => Err(at(format!("{} reads r{r} as a record but it holds {k:?}", ins.name()))),
+            k => Err(at(format!(
+                "{} reads r{r} as a record but it holds {k:?}",
+                ins.name()
+            ))),
         }
     };
     let elem = |s: &Kinds, r: u8| -> Result<Type, VerifyError> {
@@ -934,7 +938,10 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
                 Some(TypeDef::List { elem, .. }) => Ok(*elem),
                 _ => Err(at(format!("{} reads r{r}, a t{t}, as a list", ins.name()))),
             },
-            k => Err(at(format!("{} reads r{r} as a list but it holds {k:?}", ins.name()))),
+            k => Err(at(format!(
+                "{} reads r{r} as a list but it holds {k:?}",
+                ins.name()
+            ))),
         }
     };
     use Instr::*;

@@ -15,10 +15,18 @@ const SRC: &str = "
 ";
 
 fn vm() -> Vm {
-    let program = rpl_vm::verify(rpl_compiler::compile(SRC, "d.rpl").expect("compiles").module)
-        .expect("verifies");
+    let program = rpl_vm::verify(
+        rpl_compiler::compile(SRC, "d.rpl")
+            .expect("compiles")
+            .module,
+    )
+    .expect("verifies");
     let mut l = Linker::new();
-    l.async_func("walk_to", &[rpl_bytecode::Type::Float], rpl_bytecode::Type::Bool);
+    l.async_func(
+        "walk_to",
+        &[rpl_bytecode::Type::Float],
+        rpl_bytecode::Type::Bool,
+    );
     let config = Config {
         period_us: 10_000,
         ..Config::default()
@@ -54,7 +62,10 @@ fn the_deadline_cancels_the_call_and_says_so() {
             assert!(cancelled.is_empty(), "tick {n}");
         } else {
             assert_eq!(cancelled, [ticket], "the host is told to abandon it");
-            assert!(r.records.iter().any(|x| x.to_json(&module).contains("\"timed out\"")));
+            assert!(r
+                .records
+                .iter()
+                .any(|x| x.to_json(&module).contains("\"timed out\"")));
         }
     }
     assert_eq!(result(&vm), Value::Int(2), "it went on with `else false`");
@@ -76,7 +87,11 @@ fn a_completion_in_time_wins() {
     vm.tick(&done).expect("tick");
     assert_eq!(result(&vm), Value::Int(1));
     for _ in 0..10 {
-        assert!(vm.tick(&TickInputs::default()).expect("tick").cancelled.is_empty());
+        assert!(vm
+            .tick(&TickInputs::default())
+            .expect("tick")
+            .cancelled
+            .is_empty());
     }
 }
 
@@ -89,7 +104,11 @@ fn the_deadline_stops_while_the_behaviour_is_suspended() {
     let hold = emit(&mut vm, "Hold");
     assert_eq!(vm.tick(&hold).expect("tick").paused, [ticket]);
     for _ in 0..20 {
-        assert!(vm.tick(&TickInputs::default()).expect("tick").cancelled.is_empty());
+        assert!(vm
+            .tick(&TickInputs::default())
+            .expect("tick")
+            .cancelled
+            .is_empty());
     }
     let free = emit(&mut vm, "Free");
     assert_eq!(vm.tick(&free).expect("tick").resumed, [ticket]);
@@ -97,7 +116,12 @@ fn the_deadline_stops_while_the_behaviour_is_suspended() {
     // are left after it.
     let mut at = 0;
     for n in 1..=10 {
-        if !vm.tick(&TickInputs::default()).expect("tick").cancelled.is_empty() {
+        if !vm
+            .tick(&TickInputs::default())
+            .expect("tick")
+            .cancelled
+            .is_empty()
+        {
             at = n;
             break;
         }

@@ -196,7 +196,12 @@ fn the_host_builds_and_reads_records_and_lists() {
         ))
     });
     let mut vm = Vm::new(program(src), l, Config::default()).expect("links");
-    let at = vm.module().sensors.iter().position(|s| s.name == "at_").unwrap() as u32;
+    let at = vm
+        .module()
+        .sensors
+        .iter()
+        .position(|s| s.name == "at_")
+        .unwrap() as u32;
     let p = Value::record(vec![Value::Float(3.0), Value::Float(4.0)]);
     vm.tick(TickInputs::default().push(rpl_vm::Input::Sensor(at, p.clone())))
         .expect("tick");

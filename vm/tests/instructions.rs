@@ -712,14 +712,34 @@ fn async_calls_with_a_deadline() {
                 x: ExternIdx(1),
                 base: r(0),
             },
-            Instr::LoadI { dst: r(2), imm: Imm16(10) },
-            Instr::MulI { dst: r(3), a: r(0), b: r(2) },
-            Instr::AddI { dst: r(3), a: r(3), b: r(1) },
-            Instr::SetGlobal { src: r(3), g: GlobalIdx(0) },
+            Instr::LoadI {
+                dst: r(2),
+                imm: Imm16(10),
+            },
+            Instr::MulI {
+                dst: r(3),
+                a: r(0),
+                b: r(2),
+            },
+            Instr::AddI {
+                dst: r(3),
+                a: r(3),
+                b: r(1),
+            },
+            Instr::SetGlobal {
+                src: r(3),
+                g: GlobalIdx(0),
+            },
             Instr::RetNone {},
         ]
     };
-    let mut o = run_kind(FuncKind::Behaviour, &[Type::Int, Type::Duration], Type::Unit, &[int(3), int(250_000)], code());
+    let mut o = run_kind(
+        FuncKind::Behaviour,
+        &[Type::Int, Type::Duration],
+        Type::Unit,
+        &[int(3), int(250_000)],
+        code(),
+    );
     assert_eq!(
         o.outcome,
         Outcome::Async {
@@ -732,7 +752,13 @@ fn async_calls_with_a_deadline() {
     let mut fuel = 10;
     assert_eq!(o.vm.run(&mut o.thread, &mut fuel), Outcome::Finished(None));
     assert_eq!(o.vm.globals()[0], int(71), "in time: the result, and 1");
-    let mut o = run_kind(FuncKind::Behaviour, &[Type::Int, Type::Duration], Type::Unit, &[int(3), int(250_000)], code());
+    let mut o = run_kind(
+        FuncKind::Behaviour,
+        &[Type::Int, Type::Duration],
+        Type::Unit,
+        &[int(3), int(250_000)],
+        code(),
+    );
     o.thread.time_out_async(int(0));
     let mut fuel = 10;
     assert_eq!(o.vm.run(&mut o.thread, &mut fuel), Outcome::Finished(None));
@@ -755,9 +781,18 @@ fn records() {
     // r2..r3 = the fields; MakeRecord folds them into r2.
     let make = || {
         vec![
-            Instr::Move { dst: r(2), src: r(0) },
-            Instr::Move { dst: r(3), src: r(1) },
-            Instr::MakeRecord { dst: r(2), t: TypeIdx(0) },
+            Instr::Move {
+                dst: r(2),
+                src: r(0),
+            },
+            Instr::Move {
+                dst: r(3),
+                src: r(1),
+            },
+            Instr::MakeRecord {
+                dst: r(2),
+                t: TypeIdx(0),
+            },
         ]
     };
     let mut code = make();
@@ -765,41 +800,104 @@ fn records() {
     assert_eq!(run_ff(Type::Record(0), code), ret(pose(1.5, 2.5)));
     // GetField reads by position.
     let mut code = make();
-    code.extend([Instr::GetField { dst: r(4), a: r(2), i: Count(1) }, Instr::Ret { src: r(4) }]);
+    code.extend([
+        Instr::GetField {
+            dst: r(4),
+            a: r(2),
+            i: Count(1),
+        },
+        Instr::Ret { src: r(4) },
+    ]);
     assert_eq!(run_ff(Type::Float, code), ret(fl(2.5)));
     // A copy is a value: SetField on it leaves the original, and EqA/NeA
     // compare field by field.
     let mut code = make();
     code.extend([
-        Instr::Move { dst: r(4), src: r(2) },
-        Instr::SetField { a: r(4), i: Count(0), src: r(1) },
-        Instr::GetField { dst: r(5), a: r(2), i: Count(0) },
+        Instr::Move {
+            dst: r(4),
+            src: r(2),
+        },
+        Instr::SetField {
+            a: r(4),
+            i: Count(0),
+            src: r(1),
+        },
+        Instr::GetField {
+            dst: r(5),
+            a: r(2),
+            i: Count(0),
+        },
         Instr::Ret { src: r(5) },
     ]);
-    assert_eq!(run_ff(Type::Float, code), ret(fl(1.5)), "the original is unchanged");
+    assert_eq!(
+        run_ff(Type::Float, code),
+        ret(fl(1.5)),
+        "the original is unchanged"
+    );
     let mut code = make();
     code.extend([
-        Instr::Move { dst: r(4), src: r(2) },
-        Instr::EqA { dst: r(5), a: r(2), b: r(4) },
-        Instr::SetField { a: r(4), i: Count(0), src: r(1) },
-        Instr::NeA { dst: r(6), a: r(2), b: r(4) },
-        Instr::AddI { dst: r(7), a: r(5), b: r(6) },
+        Instr::Move {
+            dst: r(4),
+            src: r(2),
+        },
+        Instr::EqA {
+            dst: r(5),
+            a: r(2),
+            b: r(4),
+        },
+        Instr::SetField {
+            a: r(4),
+            i: Count(0),
+            src: r(1),
+        },
+        Instr::NeA {
+            dst: r(6),
+            a: r(2),
+            b: r(4),
+        },
+        Instr::AddI {
+            dst: r(7),
+            a: r(5),
+            b: r(6),
+        },
         Instr::Ret { src: r(7) },
     ]);
-    assert_eq!(run_ff(Type::Int, code), ret(int(2)), "equal, then different");
+    assert_eq!(
+        run_ff(Type::Int, code),
+        ret(int(2)),
+        "equal, then different"
+    );
     // A record constant loads like any constant.
-    let code = vec![Instr::LoadK { dst: r(2), k: ConstIdx(3) }, Instr::Ret { src: r(2) }];
+    let code = vec![
+        Instr::LoadK {
+            dst: r(2),
+            k: ConstIdx(3),
+        },
+        Instr::Ret { src: r(2) },
+    ];
     assert_eq!(run_ff(Type::Record(0), code), ret(pose(1.0, 2.0)));
     // ToStr writes it as the trace does.
     let mut code = make();
-    code.extend([Instr::ToStr { dst: r(2), t: TypeIdx(0) }, Instr::Ret { src: r(2) }]);
+    code.extend([
+        Instr::ToStr {
+            dst: r(2),
+            t: TypeIdx(0),
+        },
+        Instr::Ret { src: r(2) },
+    ]);
     assert_eq!(
         run_ff(Type::String, code),
         ret(Value::from("Pose { x: 1.5, y: 2.5 }"))
     );
     let code = vec![
-        Instr::LoadI { dst: r(2), imm: Imm16(1) },
-        Instr::ToStr { dst: r(2), t: TypeIdx(2) },
+        Instr::LoadI {
+            dst: r(2),
+            imm: Imm16(1),
+        },
+        Instr::ToStr {
+            dst: r(2),
+            t: TypeIdx(2),
+        },
         Instr::Ret { src: r(2) },
     ];
     assert_eq!(run_ff(Type::String, code), ret(Value::from("Mode::B")));
@@ -809,15 +907,27 @@ fn records() {
 fn lists() {
     let start = || {
         vec![
-            Instr::MakeList { dst: r(2), t: TypeIdx(1) },
-            Instr::LoadI { dst: r(3), imm: Imm16(7) },
+            Instr::MakeList {
+                dst: r(2),
+                t: TypeIdx(1),
+            },
+            Instr::LoadI {
+                dst: r(3),
+                imm: Imm16(7),
+            },
             Instr::Push { a: r(2), src: r(3) },
-            Instr::LoadI { dst: r(3), imm: Imm16(8) },
+            Instr::LoadI {
+                dst: r(3),
+                imm: Imm16(8),
+            },
             Instr::Push { a: r(2), src: r(3) },
         ]
     };
     let list = |xs: &[i64]| {
-        Value::Agg(rpl_bytecode::Agg::unmetered(xs.iter().map(|&x| int(x)).collect(), 3))
+        Value::Agg(rpl_bytecode::Agg::unmetered(
+            xs.iter().map(|&x| int(x)).collect(),
+            3,
+        ))
     };
     let mut code = start();
     code.push(Instr::Ret { src: r(2) });
@@ -826,30 +936,69 @@ fn lists() {
     let mut code = start();
     code.extend([
         Instr::Len { dst: r(4), a: r(2) },
-        Instr::LoadI { dst: r(5), imm: Imm16(1) },
-        Instr::Index { dst: r(6), a: r(2), i: r(5) },
-        Instr::MulI { dst: r(7), a: r(4), b: r(6) },
+        Instr::LoadI {
+            dst: r(5),
+            imm: Imm16(1),
+        },
+        Instr::Index {
+            dst: r(6),
+            a: r(2),
+            i: r(5),
+        },
+        Instr::MulI {
+            dst: r(7),
+            a: r(4),
+            b: r(6),
+        },
         Instr::Ret { src: r(7) },
     ]);
     assert_eq!(run_ff(Type::Int, code), ret(int(16)), "len 2 × xs[1] 8");
     let mut code = start();
     code.extend([
-        Instr::LoadI { dst: r(5), imm: Imm16(0) },
-        Instr::LoadI { dst: r(6), imm: Imm16(9) },
-        Instr::Move { dst: r(7), src: r(2) },
-        Instr::SetIndex { a: r(2), i: r(5), src: r(6) },
+        Instr::LoadI {
+            dst: r(5),
+            imm: Imm16(0),
+        },
+        Instr::LoadI {
+            dst: r(6),
+            imm: Imm16(9),
+        },
+        Instr::Move {
+            dst: r(7),
+            src: r(2),
+        },
+        Instr::SetIndex {
+            a: r(2),
+            i: r(5),
+            src: r(6),
+        },
         Instr::Pop { dst: r(4), a: r(7) },
         Instr::Push { a: r(7), src: r(4) },
         Instr::Push { a: r(7), src: r(4) },
-        Instr::EqA { dst: r(4), a: r(2), b: r(7) },
+        Instr::EqA {
+            dst: r(4),
+            a: r(2),
+            b: r(7),
+        },
         Instr::Ret { src: r(2) },
     ]);
-    assert_eq!(run_ff(Type::List(1), code), ret(list(&[9, 8])), "the copy was not written");
+    assert_eq!(
+        run_ff(Type::List(1), code),
+        ret(list(&[9, 8])),
+        "the copy was not written"
+    );
     // Out of range, full and empty are faults.
     let mut code = start();
     code.extend([
-        Instr::LoadI { dst: r(5), imm: Imm16(2) },
-        Instr::Index { dst: r(6), a: r(2), i: r(5) },
+        Instr::LoadI {
+            dst: r(5),
+            imm: Imm16(2),
+        },
+        Instr::Index {
+            dst: r(6),
+            a: r(2),
+            i: r(5),
+        },
         Instr::Ret { src: r(6) },
     ]);
     assert_eq!(
@@ -858,8 +1007,15 @@ fn lists() {
     );
     let mut code = start();
     code.extend([
-        Instr::LoadI { dst: r(5), imm: Imm16(-1) },
-        Instr::SetIndex { a: r(2), i: r(5), src: r(3) },
+        Instr::LoadI {
+            dst: r(5),
+            imm: Imm16(-1),
+        },
+        Instr::SetIndex {
+            a: r(2),
+            i: r(5),
+            src: r(3),
+        },
         Instr::Ret { src: r(3) },
     ]);
     assert_eq!(
@@ -872,9 +1028,15 @@ fn lists() {
         Instr::Push { a: r(2), src: r(3) },
         Instr::Ret { src: r(3) },
     ]);
-    assert_eq!(faulted(&run_ff(Type::Int, code)), FaultKind::ListFull { cap: 3 });
+    assert_eq!(
+        faulted(&run_ff(Type::Int, code)),
+        FaultKind::ListFull { cap: 3 }
+    );
     let code = vec![
-        Instr::MakeList { dst: r(2), t: TypeIdx(1) },
+        Instr::MakeList {
+            dst: r(2),
+            t: TypeIdx(1),
+        },
         Instr::Pop { dst: r(3), a: r(2) },
         Instr::Ret { src: r(3) },
     ];
@@ -886,10 +1048,23 @@ fn bounded_loops() {
     // A loop of five trips: LoopInit sets the counter, LoopBack counts it
     // down and jumps back while it is above zero.
     let code = vec![
-        Instr::LoadI { dst: r(2), imm: Imm16(0) },
-        Instr::LoopInit { c: r(3), k: Trips(5) },
-        Instr::AddImm { dst: r(2), a: r(2), imm: Imm8(1) },
-        Instr::LoopBack { c: r(3), off: Jump(-2) },
+        Instr::LoadI {
+            dst: r(2),
+            imm: Imm16(0),
+        },
+        Instr::LoopInit {
+            c: r(3),
+            k: Trips(5),
+        },
+        Instr::AddImm {
+            dst: r(2),
+            a: r(2),
+            imm: Imm8(1),
+        },
+        Instr::LoopBack {
+            c: r(3),
+            off: Jump(-2),
+        },
         Instr::Ret { src: r(2) },
     ];
     assert_eq!(run_ff(Type::Int, code), ret(int(5)));

@@ -61,9 +61,7 @@ pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const>
         | ExprKind::Index(..)
         | ExprKind::Method(..)
         | ExprKind::Within { .. }
-        | ExprKind::Error => {
-            return None
-        }
+        | ExprKind::Error => return None,
     })
 }
 

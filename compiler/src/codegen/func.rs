@@ -732,7 +732,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
             a: Reg(i),
             b: Reg(n),
         });
-        let skip = self.emit(Instr::JmpIfNot { cond: Reg(t), off: Jump(0) });
+        let skip = self.emit(Instr::JmpIfNot {
+            cond: Reg(t),
+            off: Jump(0),
+        });
         let c = self.bounded.then(|| self.alloc(span));
         if let Some(c) = c {
             self.emit(Instr::LoopInit {
@@ -761,7 +764,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     a: Reg(i),
                     b: Reg(n),
                 });
-                let done = self.emit(Instr::JmpIfNot { cond: Reg(t), off: Jump(0) });
+                let done = self.emit(Instr::JmpIfNot {
+                    cond: Reg(t),
+                    off: Jump(0),
+                });
                 self.loop_back(c, top);
                 self.patch_here(done);
             }
@@ -804,7 +810,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
                             a: Reg(v),
                             b: Reg(k),
                         });
-                        hits.push(self.emit(Instr::JmpIf { cond: Reg(t), off: Jump(0) }));
+                        hits.push(self.emit(Instr::JmpIf {
+                            cond: Reg(t),
+                            off: Jump(0),
+                        }));
                     }
                 }
             }

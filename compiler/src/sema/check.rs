@@ -198,7 +198,9 @@ impl<'a> BodyChecker<'a> {
                                 Diagnostic::error(
                                     Code::TypeMismatch,
                                     list.span,
-                                    format!("`for … in` goes over a list or a range, not `{shown}`"),
+                                    format!(
+                                        "`for … in` goes over a list or a range, not `{shown}`"
+                                    ),
                                 )
                                 .with_help("write `for i in 0..n` for a range"),
                             );
@@ -523,7 +525,10 @@ impl<'a> BodyChecker<'a> {
                 self.err(Diagnostic::error(
                     Code::BadOperands,
                     value.span,
-                    format!("`{}=` cannot combine `{a}` with `{b}` into `{a}`", bop.symbol()),
+                    format!(
+                        "`{}=` cannot combine `{a}` with `{b}` into `{a}`",
+                        bop.symbol()
+                    ),
                 ))
             }
         }
@@ -543,7 +548,10 @@ impl<'a> BodyChecker<'a> {
             self.err(Diagnostic::error(
                 Code::UnknownField,
                 f.span,
-                format!("`{shown}` has no fields: `.{}` reads a record's field", f.name),
+                format!(
+                    "`{shown}` has no fields: `.{}` reads a record's field",
+                    f.name
+                ),
             ));
             return None;
         };
@@ -777,7 +785,8 @@ impl<'a> BodyChecker<'a> {
             ExprKind::Record(name, fields) => self.record(e.span, name, fields)?,
             ExprKind::Variant(en, v, cell) => {
                 let t = self.syms.types.borrow().named(&en.name);
-                let variants = t.and_then(|t| self.syms.types.borrow().variants(t).map(<[String]>::to_vec));
+                let variants =
+                    t.and_then(|t| self.syms.types.borrow().variants(t).map(<[String]>::to_vec));
                 let (Some(t), Some(variants)) = (t, variants) else {
                     self.err(Diagnostic::error(
                         Code::UnknownType,
@@ -845,15 +854,26 @@ impl<'a> BodyChecker<'a> {
 
     fn record(&mut self, span: Span, name: &Ident, fields: &[FieldInit]) -> Option<Type> {
         let t = self.syms.types.borrow().named(&name.name);
-        let decl: Option<Vec<(String, Type)>> =
-            t.and_then(|t| self.syms.types.borrow().fields(t).map(<[(String, Type)]>::to_vec));
+        let decl: Option<Vec<(String, Type)>> = t.and_then(|t| {
+            self.syms
+                .types
+                .borrow()
+                .fields(t)
+                .map(<[(String, Type)]>::to_vec)
+        });
         let (Some(t), Some(decl)) = (t, decl) else {
             let mut d = Diagnostic::error(
                 Code::UnknownType,
                 name.span,
                 format!("no record type named `{}`", name.name),
             );
-            let names: Vec<String> = self.syms.types.borrow().names().map(str::to_owned).collect();
+            let names: Vec<String> = self
+                .syms
+                .types
+                .borrow()
+                .names()
+                .map(str::to_owned)
+                .collect();
             if let Some(c) = did_you_mean(&name.name, names.iter().map(String::as_str)) {
                 d = d.with_help(format!("did you mean `{c}`?"));
             }
@@ -950,12 +970,9 @@ impl<'a> BodyChecker<'a> {
             other => {
                 self.value(recv, None);
                 self.args_unchecked(args);
-                let mut d = Diagnostic::error(
-                    Code::UnknownMethod,
-                    m.span,
-                    format!("no method `{other}`"),
-                );
-                d = match did_you_mean(other, ["len", "push", "pop"].into_iter()) {
+                let mut d =
+                    Diagnostic::error(Code::UnknownMethod, m.span, format!("no method `{other}`"));
+                d = match did_you_mean(other, ["len", "push", "pop"]) {
                     Some(c) => d.with_help(format!("did you mean `{c}`?")),
                     None => d.with_help("a list has `len()`, `push(v)` and `pop()`"),
                 };
@@ -1201,7 +1218,11 @@ impl<'a> BodyChecker<'a> {
                 }
             }
         }
-        if chosen.is_none() && callee.name == "string" && types.len() == 1 && types[0].def().is_some() {
+        if chosen.is_none()
+            && callee.name == "string"
+            && types.len() == 1
+            && types[0].def().is_some()
+        {
             target.set(CallTarget::ToText);
             return Some(Type::String);
         }

@@ -118,7 +118,12 @@ impl<'a> Bounder<'a> {
                 (1 + self.expr(start)? + self.expr(end)?).saturating_add(pass.saturating_mul(trips))
             }
             StmtKind::ForEach { list, body, .. } => {
-                let cap = self.syms.types.borrow().elem(list.ty.get()).map_or(0, |x| x.1);
+                let cap = self
+                    .syms
+                    .types
+                    .borrow()
+                    .elem(list.ty.get())
+                    .map_or(0, |x| x.1);
                 let pass = self.block(body)?.saturating_add(2);
                 (1 + self.expr(list)?).saturating_add(pass.saturating_mul(cap.into()))
             }
@@ -280,11 +285,7 @@ pub fn check(
             _ => {}
         }
     }
-    bounds.bounded_fns = b
-        .memo
-        .iter()
-        .map(|m| !matches!(m, State::Todo))
-        .collect();
+    bounds.bounded_fns = b.memo.iter().map(|m| !matches!(m, State::Todo)).collect();
     bounds
 }
 

@@ -347,7 +347,10 @@ pub fn const_int(e: &Expr, syms: &Symbols, depth: u32) -> Option<i64> {
         ExprKind::Int(i) => Some(*i),
         ExprKind::Unary(UnaryOp::Neg, a) => const_int(a, syms, depth + 1)?.checked_neg(),
         ExprKind::Binary(op, a, b) => {
-            let (x, y) = (const_int(a, syms, depth + 1)?, const_int(b, syms, depth + 1)?);
+            let (x, y) = (
+                const_int(a, syms, depth + 1)?,
+                const_int(b, syms, depth + 1)?,
+            );
             match op {
                 BinaryOp::Add => x.checked_add(y),
                 BinaryOp::Sub => x.checked_sub(y),
@@ -425,7 +428,9 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
     for item in &program.items {
         match item {
             Item::Global(g) if g.is_const => {
-                s.consts.entry(g.name.name.clone()).or_insert_with(|| g.init.clone());
+                s.consts
+                    .entry(g.name.name.clone())
+                    .or_insert_with(|| g.init.clone());
             }
             Item::Type(d) => {
                 s.declared_types.insert(d.name.name.clone());

@@ -197,10 +197,11 @@ fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
         }
         let mut next = 0u64;
         for t in succ.into_iter().flatten() {
-            if depth[t] == level && !open.last().is_some_and(|r| t > r.back) {
+            if depth[t] == level && open.last().is_none_or(|r| t <= r.back) {
                 // Within the same loop (or both outside every loop).
                 next = next.max(cost[t]);
-            } else if level > 0 && depth[t] == level - 1 && open.last().is_some_and(|r| t > r.back) {
+            } else if level > 0 && depth[t] == level - 1 && open.last().is_some_and(|r| t > r.back)
+            {
                 // An exit to the code around the loop.
                 if let Some(r) = open.last_mut() {
                     r.exit = r.exit.max(cost[t]);
@@ -392,53 +393,128 @@ mod tests {
         // 0 LoopInit c=1 k=3; 1 JmpIf r0 +2 (break, to 4); 2 LoadI; 3 LoopBack -3 (to 1);
         // 4 LoadI; 5 RetNone. A pass is 1..=3 (3), the exit 4..=5 (2): 1 + 3×3 + 2.
         let code = vec![
-            Instr::LoopInit { c: Reg(1), k: Trips(3) },
-            Instr::JmpIf { cond: Reg(0), off: Jump(2) },
-            Instr::LoadI { dst: Reg(2), imm: Imm16(1) },
-            Instr::LoopBack { c: Reg(1), off: Jump(-3) },
-            Instr::LoadI { dst: Reg(2), imm: Imm16(2) },
+            Instr::LoopInit {
+                c: Reg(1),
+                k: Trips(3),
+            },
+            Instr::JmpIf {
+                cond: Reg(0),
+                off: Jump(2),
+            },
+            Instr::LoadI {
+                dst: Reg(2),
+                imm: Imm16(1),
+            },
+            Instr::LoopBack {
+                c: Reg(1),
+                off: Jump(-3),
+            },
+            Instr::LoadI {
+                dst: Reg(2),
+                imm: Imm16(2),
+            },
             Instr::RetNone {},
         ];
-        let m = Module { funcs: vec![func(B, code.clone())], ..Module::default() };
+        let m = Module {
+            funcs: vec![func(B, code.clone())],
+            ..Module::default()
+        };
         assert_eq!(compute_all(&m), Ok(vec![12]));
         // Nested: the inner loop (k=2) of one LoadI inside an outer of k=4.
         let nested = vec![
-            Instr::LoopInit { c: Reg(1), k: Trips(4) },
-            Instr::LoopInit { c: Reg(2), k: Trips(2) },
-            Instr::LoadI { dst: Reg(3), imm: Imm16(1) },
-            Instr::LoopBack { c: Reg(2), off: Jump(-2) },
-            Instr::LoopBack { c: Reg(1), off: Jump(-4) },
+            Instr::LoopInit {
+                c: Reg(1),
+                k: Trips(4),
+            },
+            Instr::LoopInit {
+                c: Reg(2),
+                k: Trips(2),
+            },
+            Instr::LoadI {
+                dst: Reg(3),
+                imm: Imm16(1),
+            },
+            Instr::LoopBack {
+                c: Reg(2),
+                off: Jump(-2),
+            },
+            Instr::LoopBack {
+                c: Reg(1),
+                off: Jump(-4),
+            },
             Instr::RetNone {},
         ];
         // inner: 2×(LoadI+LoopBack)=4; a pass of the outer: LoopInit 1 + 4 + LoopBack 1 = 6.
-        let m = Module { funcs: vec![func(B, nested)], ..Module::default() };
+        let m = Module {
+            funcs: vec![func(B, nested)],
+            ..Module::default()
+        };
         assert_eq!(compute_all(&m), Ok(vec![1 + 4 * 6 + 1]));
     }
 
     #[test]
     fn a_loop_without_its_init_or_entered_in_the_middle_has_no_bound() {
         let no_init = vec![
-            Instr::LoadI { dst: Reg(1), imm: Imm16(3) },
-            Instr::LoopBack { c: Reg(1), off: Jump(-2) },
+            Instr::LoadI {
+                dst: Reg(1),
+                imm: Imm16(3),
+            },
+            Instr::LoopBack {
+                c: Reg(1),
+                off: Jump(-2),
+            },
             Instr::RetNone {},
         ];
-        let m = Module { funcs: vec![func(B, no_init)], ..Module::default() };
-        assert_eq!(compute_all(&m), Err(BoundError::BackwardJump { func: 0, pc: 1 }));
+        let m = Module {
+            funcs: vec![func(B, no_init)],
+            ..Module::default()
+        };
+        assert_eq!(
+            compute_all(&m),
+            Err(BoundError::BackwardJump { func: 0, pc: 1 })
+        );
         let other_counter = vec![
-            Instr::LoopInit { c: Reg(2), k: Trips(3) },
-            Instr::LoopBack { c: Reg(1), off: Jump(-1) },
+            Instr::LoopInit {
+                c: Reg(2),
+                k: Trips(3),
+            },
+            Instr::LoopBack {
+                c: Reg(1),
+                off: Jump(-1),
+            },
             Instr::RetNone {},
         ];
-        let m = Module { funcs: vec![func(B, other_counter)], ..Module::default() };
+        let m = Module {
+            funcs: vec![func(B, other_counter)],
+            ..Module::default()
+        };
         assert!(compute_all(&m).is_err());
         let jump_in = vec![
-            Instr::JmpIf { cond: Reg(0), off: Jump(2) },
-            Instr::LoopInit { c: Reg(1), k: Trips(3) },
-            Instr::LoadI { dst: Reg(2), imm: Imm16(1) },
-            Instr::LoopBack { c: Reg(1), off: Jump(-2) },
+            Instr::JmpIf {
+                cond: Reg(0),
+                off: Jump(2),
+            },
+            Instr::LoopInit {
+                c: Reg(1),
+                k: Trips(3),
+            },
+            Instr::LoadI {
+                dst: Reg(2),
+                imm: Imm16(1),
+            },
+            Instr::LoopBack {
+                c: Reg(1),
+                off: Jump(-2),
+            },
             Instr::RetNone {},
         ];
-        let m = Module { funcs: vec![func(B, jump_in)], ..Module::default() };
-        assert_eq!(compute_all(&m), Err(BoundError::BadControl { func: 0, pc: 0 }));
+        let m = Module {
+            funcs: vec![func(B, jump_in)],
+            ..Module::default()
+        };
+        assert_eq!(
+            compute_all(&m),
+            Err(BoundError::BadControl { func: 0, pc: 0 })
+        );
     }
 }

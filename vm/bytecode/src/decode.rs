@@ -974,11 +974,19 @@ mod tests {
             )
         );
         // An aggregate constant nested past the limit.
-        let deep: Vec<u8> = core::iter::repeat([3u8, 0, 1]).take(MAX_NESTING + 1).flatten().collect();
+        let deep: Vec<u8> = core::iter::repeat_n([3u8, 0, 1], MAX_NESTING + 1)
+            .flatten()
+            .collect();
         let mut r = reader(&deep);
         assert!(matches!(
             r.konst(),
-            Err(DecodeError { kind: TooMany { what: "levels of nested constants", .. }, .. })
+            Err(DecodeError {
+                kind: TooMany {
+                    what: "levels of nested constants",
+                    ..
+                },
+                ..
+            })
         ));
         // opt: 0 is none, n + 1 is Some(n), up to u32::MAX.
         let mut r = reader(&[0, 1, 0xFF, 0xFF, 0xFF, 0xFF, 0x0F]);

@@ -50,7 +50,8 @@ impl AggObj {
 impl Drop for AggObj {
     fn drop(&mut self) {
         if let Some(m) = &self.meter {
-            m.total.fetch_sub(AggObj::charge(self.cap), Ordering::Relaxed);
+            m.total
+                .fetch_sub(AggObj::charge(self.cap), Ordering::Relaxed);
         }
     }
 }
@@ -368,7 +369,10 @@ impl Value {
             crate::Type::String => Value::Str(Str::unmetered("")),
             crate::Type::Record(i) => match types.get(i as usize) {
                 Some(TypeDef::Record { fields, .. }) => Value::Agg(Agg::unmetered(
-                    fields.iter().map(|(_, t)| Value::zero_in(*t, types)).collect(),
+                    fields
+                        .iter()
+                        .map(|(_, t)| Value::zero_in(*t, types))
+                        .collect(),
                     fields.len() as u16,
                 )),
                 _ => Value::Int(0),
@@ -417,7 +421,10 @@ impl Value {
                 (Type::Record(_), Some(TypeDef::Record { fields, .. })) => {
                     a.items().len() == fields.len()
                         && a.cap() as usize == fields.len()
-                        && a.items().iter().zip(fields).all(|(v, (_, t))| v.fits_in(*t, types))
+                        && a.items()
+                            .iter()
+                            .zip(fields)
+                            .all(|(v, (_, t))| v.fits_in(*t, types))
                 }
                 (Type::List(_), Some(TypeDef::List { elem, cap })) => {
                     a.cap() == *cap

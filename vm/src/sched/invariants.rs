@@ -90,7 +90,10 @@ pub fn check(vm: &Vm) -> Result<(), String> {
                     matches!(l.block, Block::Async(_)) && l.active(),
                     "${name} has a running deadline but no active call"
                 );
-                ensure!(vm.queues.is_sleeping(b, d), "${name}'s deadline is not queued");
+                ensure!(
+                    vm.queues.is_sleeping(b, d),
+                    "${name}'s deadline is not queued"
+                );
             }
             Some(super::behaviour::Deadline::Left(_)) => ensure!(
                 matches!(l.block, Block::Async(_)) && !l.active(),

@@ -611,7 +611,10 @@ impl Vm {
                 return Err(HostError::NoSuchEvent(*e));
             };
             if args.len() != def.outputs.len()
-                || !args.iter().zip(&def.outputs).all(|(a, o)| a.fits_in(o.1, &m.types))
+                || !args
+                    .iter()
+                    .zip(&def.outputs)
+                    .all(|(a, o)| a.fits_in(o.1, &m.types))
             {
                 return Err(HostError::EventArguments {
                     event: def.name.clone(),

@@ -280,7 +280,15 @@ impl Reference {
                 self.v[*v as usize] = at.checked_add(last).ok_or_else(overflow)?;
             }
             S::Match(v, e) => {
-                let m = |x: i64| if x < 0 { 0 } else if x < 100 { 1 } else { 2 };
+                let m = |x: i64| {
+                    if x < 0 {
+                        0
+                    } else if x < 100 {
+                        1
+                    } else {
+                        2
+                    }
+                };
                 let which = m(self.eval(e)?);
                 let x = &mut self.v[*v as usize];
                 match which {

@@ -151,6 +151,25 @@ pub(super) fn clock(start_us: i64, t_us: i64) -> String {
 
 /// One readable line for a record, or `None` for records the readable
 /// trace leaves out.
+/// Values as the readable trace shows them: scalars as the JSONL writes
+/// them, records, lists and enums as source writes them (`Point { x: 1.0,
+/// y: 2.0 }`, `Mode::Busy`).
+fn show_values(values: &[rpl::Value], types: &[rpl::Type], m: &Module) -> String {
+    let mut out = String::new();
+    for (i, v) in values.iter().enumerate() {
+        if i > 0 {
+            out.push(',');
+        }
+        let t = types.get(i).copied().unwrap_or(rpl::Type::Int);
+        if t.def().is_some() {
+            out.push_str(&v.display_in(t, &m.types).to_string());
+        } else {
+            rpl::trace::write_value(&mut out, v, t, &m.types);
+        }
+    }
+    out
+}
+
 pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<String> {
     let beh = |b: u32| {
         m.behaviours
@@ -164,12 +183,21 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
     };
     let json: serde_json::Value = serde_json::from_str(&r.to_json(m)).ok()?;
     let text = match &r.body {
-        Body::Event { event, source, .. } => {
-            let args = json.get("args").map(|a| a.to_string()).unwrap_or_default();
-            let args = if args == "[]" {
+        Body::Event {
+            event,
+            source,
+            args: values,
+            ..
+        } => {
+            let types: Vec<rpl::Type> = m
+                .events
+                .get(*event as usize)
+                .map_or(Vec::new(), |e| e.outputs.iter().map(|o| o.1).collect());
+            let args = show_values(values, &types, m);
+            let args = if args.is_empty() {
                 String::new()
             } else {
-                format!("({})", args.trim_matches(|c| c == '[' || c == ']'))
+                format!("({args})")
             };
             let _ = source;
             let count = match json.get("count").and_then(|c| c.as_u64()) {
@@ -239,8 +267,14 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
                 )
             )
         }
-        Body::Call { behaviour, .. } => {
-            let args = json["args"].to_string();
+        Body::Call {
+            behaviour,
+            ext,
+            args: values,
+            ..
+        } => {
+            let types = m.externs.get(*ext as usize).map_or(&[][..], |x| &x.params);
+            let args = show_values(values, types, m);
             let ticket = if json.get("ticket").is_some() {
                 " …"
             } else {
@@ -252,7 +286,7 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
                     "{} {}({}){ticket}",
                     beh(*behaviour),
                     json["fn"].as_str().unwrap_or("?"),
-                    args.trim_matches(|c| c == '[' || c == ']')
+                    args
                 ),
             )
         }

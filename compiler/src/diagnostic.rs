@@ -278,6 +278,13 @@ pub fn render_all(
         term::emit_to_write_style(out, &config, &files, &d.to_codespan())
             .map_err(std::io::Error::other)?;
     }
+    not_shown(diags, out)
+}
+
+/// Byte offsets to line and column, with the line starts found once.
+/// The line that says how many diagnostics past [`MAX_SHOWN`] were left
+/// out.
+fn not_shown(diags: &[Diagnostic], out: &mut dyn WriteColor) -> std::io::Result<()> {
     if let Some(rest) = diags.get(MAX_SHOWN..).filter(|r| !r.is_empty()) {
         let errors = rest.iter().filter(|d| d.is_error()).count();
         writeln!(
@@ -290,7 +297,6 @@ pub fn render_all(
     Ok(())
 }
 
-/// Byte offsets to line and column, with the line starts found once.
 /// [`render_all`] for a program of several files: each diagnostic shows
 /// in the file its span is in.
 pub fn render_sources(
@@ -307,16 +313,7 @@ pub fn render_sources(
         let cs = d.to_codespan_in(|s| sources.local(s));
         term::emit_to_write_style(out, &config, &files, &cs).map_err(std::io::Error::other)?;
     }
-    if let Some(rest) = diags.get(MAX_SHOWN..).filter(|r| !r.is_empty()) {
-        let errors = rest.iter().filter(|d| d.is_error()).count();
-        writeln!(
-            out,
-            "… and {} more ({errors} errors, {} warnings) not shown",
-            rest.len(),
-            rest.len() - errors
-        )?;
-    }
-    Ok(())
+    not_shown(diags, out)
 }
 
 /// Where `span` is, as `file:line:col` text for one-line formats.

@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 pub fn compile_file(file: &Path, color: Color) -> Result<rpl_bytecode::Module, i32> {
     let name = file.display().to_string();
     let mut err = StandardStream::stderr(stderr_color(color));
-    let source = match read_source(file) {
-        Ok(s) => s,
+    // The main file's size and encoding first, with their own messages.
+    match read_source(file) {
+        Ok(_) => {}
         Err(ReadError::Io(e)) => {
             let _ = writeln!(err, "error: cannot read `{name}`: {e}");
             return Err(EXIT_USAGE);
@@ -24,7 +25,6 @@ pub fn compile_file(file: &Path, color: Color) -> Result<rpl_bytecode::Module, i
             return Err(EXIT_ERRORS);
         }
     };
-    let _ = source;
     let (sources, load_diags) = match super::check::load_sources(file) {
         Ok(s) => s,
         Err(e) => {

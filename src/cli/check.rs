@@ -27,8 +27,9 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
     let (mut errors, mut warnings, mut unreadable) = (0usize, 0usize, false);
     for path in files {
         let name = path.display().to_string();
-        let source = match read_source(path) {
-            Ok(s) => s,
+        // The main file's size and encoding first, with their own messages.
+        match read_source(path) {
+            Ok(_) => {}
             Err(ReadError::Io(e)) => {
                 let _ = writeln!(err, "error: cannot read `{name}`: {e}");
                 unreadable = true;
@@ -43,7 +44,6 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
                 continue;
             }
         };
-        let _ = source;
         let (sources, load_diags) = match load_sources(path) {
             Ok(s) => s,
             Err(e) => {

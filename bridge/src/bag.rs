@@ -32,8 +32,8 @@ pub struct Bag {
 
 /// What one bag topic feeds.
 enum Target {
-    Sensor(u32, usize, Codec, Type),
-    Event(u32, Vec<usize>, Codec, Vec<Type>),
+    Sensor(u32, codec::Shape, Codec, Type),
+    Event(u32, Vec<codec::Shape>, Codec, Vec<Type>),
 }
 
 /// Reads the messages of `bytes` (an MCAP file) that `binding` maps.
@@ -48,7 +48,7 @@ pub fn read(bytes: &[u8], binding: &Binding, module: &Module) -> Result<Bag, Str
         targets
             .entry(keys::qualify(ns, &s.topic))
             .or_default()
-            .push(Target::Sensor(s.sensor, s.leaf, s.codec, ty));
+            .push(Target::Sensor(s.sensor, s.leaf.clone(), s.codec, ty));
     }
     for e in &binding.events {
         let want = module.events[e.event as usize]
@@ -109,7 +109,7 @@ pub fn read(bytes: &[u8], binding: &Binding, module: &Module) -> Result<Bag, Str
         let target = &targets[&topic][i];
         let input = match target {
             Target::Sensor(s, leaf, c, ty) => codec::decode(*c, &data, &[*ty])
-                .and_then(|v| codec::pick(&v, &[*leaf]))
+                .and_then(|v| codec::pick(&v, std::slice::from_ref(leaf)))
                 .map(|mut v| Input::Sensor(*s, v.remove(0))),
             Target::Event(e, args, c, want) => codec::decode(*c, &data, want)
                 .and_then(|v| codec::pick(&v, args))

@@ -4,8 +4,9 @@
 //! the file, the key and its line. The format is `docs/ros2.md`'s
 //! "Binding file" section.
 
+use crate::codec::Shape;
 use crate::msg::{self, Msg, Prim, Srv};
-use rpl_bytecode::{Module, Type, Value};
+use rpl_bytecode::{Module, Type, TypeDef, Value};
 use std::fmt;
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
@@ -110,8 +111,8 @@ pub struct SensorBinding {
     pub topic: String,
     /// The payload.
     pub codec: Codec,
-    /// Which leaf of the message is the value (0 for raw JSON).
-    pub leaf: usize,
+    /// Where the value is in the message (leaf 0 for raw JSON).
+    pub leaf: Shape,
     /// The value before the first message (`initial`), if any.
     pub initial: Option<Value>,
 }
@@ -125,8 +126,8 @@ pub struct EventBinding {
     pub topic: String,
     /// The payload.
     pub codec: Codec,
-    /// The leaf of each event value, in order.
-    pub args: Vec<usize>,
+    /// Where each event value is, in order.
+    pub args: Vec<Shape>,
 }
 
 /// A sync extern that publishes a message per call.
@@ -138,8 +139,8 @@ pub struct PublishBinding {
     pub topic: String,
     /// The payload.
     pub codec: Codec,
-    /// The leaf each parameter goes to, in order (other leaves are zero).
-    pub args: Vec<usize>,
+    /// Where each parameter goes, in order (other leaves are zero).
+    pub args: Vec<Shape>,
 }
 
 /// An async extern served by request/reply.
@@ -153,8 +154,8 @@ pub struct CallBinding {
     pub srv: Option<&'static Srv>,
     /// Whether the request and reply are CDR (ROS 2) or JSON.
     pub cdr: bool,
-    /// The request leaf of each parameter, in order.
-    pub args: Vec<usize>,
+    /// Where each parameter goes in the request, in order.
+    pub args: Vec<Shape>,
     /// The reply leaf that is the call's result (`None` for unit, or raw).
     pub result: Option<usize>,
     /// A reply not in by then fails the call.
@@ -435,9 +436,71 @@ fn leaf_of(
     Ok(i)
 }
 
+/// Where a value of type `want` is in `m` at `path` (`""`: the whole
+/// message): a leaf for a scalar; for a record, its fields by name, each a
+/// part of the message at `path.field` (fields the record leaves out are
+/// not read). Lists and enums have no message form yet.
+fn shape_of(
+    c: &Ctx,
+    key: &str,
+    at: usize,
+    m: &Msg,
+    path: &str,
+    want: Type,
+    types: &[TypeDef],
+) -> Result<Shape, BindError> {
+    match (want, want.def().and_then(|i| types.get(i as usize))) {
+        (Type::Record(_), Some(TypeDef::Record { fields, .. })) => fields
+            .iter()
+            .map(|(f, t)| {
+                let sub = if path.is_empty() {
+                    f.clone()
+                } else {
+                    format!("{path}.{f}")
+                };
+                if !matches!(t, Type::Record(_))
+                    && m.leaf(&sub).is_none()
+                    && !m
+                        .leaves()
+                        .iter()
+                        .any(|l| l.path.starts_with(&format!("{sub}.")))
+                {
+                    let known: Vec<String> = m.leaves().into_iter().map(|l| l.path).collect();
+                    return Err(c.err(
+                        at,
+                        key,
+                        format!(
+                            "`{}` has no field `{sub}` for the record's field `{f}` (fields: {})",
+                            m.name,
+                            known.join(", ")
+                        ),
+                    ));
+                }
+                shape_of(c, key, at, m, &sub, *t, types)
+            })
+            .collect::<Result<_, _>>()
+            .map(Shape::Record),
+        (Type::List(_) | Type::Enum(_), _) => Err(c.err(
+            at,
+            key,
+            format!(
+                "a {} value: lists and enums are not carried by the bridge yet (records are)",
+                rpl_bytecode::type_name(types, want)
+            ),
+        )),
+        _ => leaf_of(c, key, at, m, path, want).map(Shape::Leaf),
+    }
+}
+
 /// The leaves for `want` values: named by `args`, or, when absent, the
 /// message's only leaf for one value.
-fn leaves_for(c: &Ctx, k: &mut Keys, m: &Msg, want: &[Type]) -> Result<Vec<usize>, BindError> {
+fn leaves_for(
+    c: &Ctx,
+    k: &mut Keys,
+    m: &Msg,
+    want: &[Type],
+    types: &[TypeDef],
+) -> Result<Vec<Shape>, BindError> {
     match k.strs(c, "args")? {
         Some((key, at, paths)) => {
             if paths.len() != want.len() {
@@ -454,16 +517,22 @@ fn leaves_for(c: &Ctx, k: &mut Keys, m: &Msg, want: &[Type]) -> Result<Vec<usize
             paths
                 .iter()
                 .zip(want)
-                .map(|(p, t)| leaf_of(c, &key, at, m, p, *t))
+                .map(|(p, t)| shape_of(c, &key, at, m, p, *t, types))
                 .collect()
         }
         None => {
             let leaves = m.leaves();
             match (want, leaves.as_slice()) {
                 ([], _) => Ok(Vec::new()),
+                // One record: the whole message (a list or an enum: refused
+                // there, with the reason).
+                ([t], _) if t.def().is_some() => {
+                    let (key, at) = k.type_at.clone().unwrap_or((k.key("args"), k.at));
+                    shape_of(c, &key, at, m, "", *t, types).map(|s| vec![s])
+                }
                 ([t], [only]) => {
                     let (key, at) = k.type_at.clone().unwrap_or((k.key("args"), k.at));
-                    leaf_of(c, &key, at, m, &only.path, *t).map(|i| vec![i])
+                    leaf_of(c, &key, at, m, &only.path, *t).map(|i| vec![Shape::Leaf(i)])
                 }
                 _ => Err(c.err(
                     k.at,
@@ -555,14 +624,18 @@ impl Binding {
                         if let Some((key, _)) = k.take("field") {
                             return Err(c.err(at, &key, "needs a message `type`"));
                         }
-                        0
+                        Shape::Leaf(0)
                     }
                     Codec::Cdr(m) | Codec::Json(m) => match k.str(&c, "field")? {
-                        Some((key, at, f)) => leaf_of(&c, &key, at, m, &f, ty)?,
+                        Some((key, at, f)) => shape_of(&c, &key, at, m, &f, ty, &module.types)?,
+                        None if ty.def().is_some() => {
+                            let (key, at) = k.type_at.clone().unwrap_or((k.key("field"), at));
+                            shape_of(&c, &key, at, m, "", ty, &module.types)?
+                        }
                         None => match m.leaves().as_slice() {
                             [only] => {
                                 let (key, at) = k.type_at.clone().unwrap_or((k.key("field"), at));
-                                leaf_of(&c, &key, at, m, &only.path, ty)?
+                                Shape::Leaf(leaf_of(&c, &key, at, m, &only.path, ty)?)
                             }
                             _ => {
                                 return Err(c.err(
@@ -616,8 +689,10 @@ impl Binding {
                 let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
                 let codec = codec_for(&c, p, enc, typ, (&path, at))?;
                 let args = match codec {
-                    Codec::Raw => (0..want.len()).collect(),
-                    Codec::Cdr(m) | Codec::Json(m) => leaves_for(&c, &mut k, m, &want)?,
+                    Codec::Raw => (0..want.len()).map(Shape::Leaf).collect(),
+                    Codec::Cdr(m) | Codec::Json(m) => {
+                        leaves_for(&c, &mut k, m, &want, &module.types)?
+                    }
                 };
                 k.done(&c, &["topic", "type", "args", "encoding"])?;
                 b.events.push(EventBinding {
@@ -664,8 +739,15 @@ impl Binding {
                     },
                 )?;
                 if def.is_async {
-                    b.calls
-                        .push(parse_call(&c, &mut k, p, x as u32, &def.params, def.ret)?);
+                    b.calls.push(parse_call(
+                        &c,
+                        &mut k,
+                        p,
+                        x as u32,
+                        &def.params,
+                        def.ret,
+                        &module.types,
+                    )?);
                     k.done(
                         &c,
                         &[
@@ -686,8 +768,10 @@ impl Binding {
                     let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
                     let codec = codec_for(&c, p, enc, typ, (&path, at))?;
                     let args = match codec {
-                        Codec::Raw => (0..def.params.len()).collect(),
-                        Codec::Cdr(m) | Codec::Json(m) => leaves_for(&c, &mut k, m, &def.params)?,
+                        Codec::Raw => (0..def.params.len()).map(Shape::Leaf).collect(),
+                        Codec::Cdr(m) | Codec::Json(m) => {
+                            leaves_for(&c, &mut k, m, &def.params, &module.types)?
+                        }
                     };
                     k.done(&c, &["topic", "type", "args", "encoding"])?;
                     b.publishes.push(PublishBinding {
@@ -722,6 +806,7 @@ fn parse_call(
     ext: u32,
     params: &[Type],
     ret: Type,
+    types: &[TypeDef],
 ) -> Result<CallBinding, BindError> {
     let at = k.at;
     let (_, _, service) = k.need_str(c, "service")?;
@@ -761,10 +846,10 @@ fn parse_call(
             if let Some((key, _)) = k.take("result") {
                 return Err(c.err(at, &key, "needs a service `type`"));
             }
-            ((0..params.len()).collect(), None)
+            ((0..params.len()).map(Shape::Leaf).collect(), None)
         }
         Some(s) => {
-            let args = leaves_for(c, k, s.request, params)?;
+            let args = leaves_for(c, k, s.request, params, types)?;
             let result = match (k.str(c, "result")?, ret) {
                 (None, Type::Unit) => None,
                 (Some((key, at, f)), Type::Unit) => {

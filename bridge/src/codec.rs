@@ -94,26 +94,63 @@ pub fn message_json(m: &Msg, values: &[Value]) -> Json {
 ///
 /// # Errors
 /// A leaf the payload does not have.
-pub fn pick(values: &[Value], at: &[usize]) -> Result<Vec<Value>, String> {
-    at.iter()
-        .map(|&i| {
-            values
-                .get(i)
-                .cloned()
-                .ok_or_else(|| format!("the payload has no field {i}"))
-        })
-        .collect()
+pub fn pick(values: &[Value], at: &[Shape]) -> Result<Vec<Value>, String> {
+    at.iter().map(|s| s.take(values)).collect()
 }
 
 /// A message whose leaves at `at` hold `args`, the others zero.
-pub fn fill(m: &Msg, at: &[usize], args: &[Value]) -> Vec<Value> {
+pub fn fill(m: &Msg, at: &[Shape], args: &[Value]) -> Vec<Value> {
     let mut leaves: Vec<Value> = m.leaves().iter().map(|l| Prim::zero(l.prim)).collect();
-    for (&i, v) in at.iter().zip(args) {
-        if let Some(slot) = leaves.get_mut(i) {
-            *slot = v.clone();
-        }
+    for (s, v) in at.iter().zip(args) {
+        s.put(v, &mut leaves);
     }
     leaves
+}
+
+/// Where a program value is in a message: one leaf (a scalar), or a record
+/// whose fields are parts of the message, in the record's order (a
+/// `Pose2D` as `type Pose = { x: float, y: float, theta: float }`, a `Twist`
+/// as a record of two `Vector3` records).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Shape {
+    /// The leaf at this index of [`Msg::leaves`].
+    Leaf(usize),
+    /// A record of these parts.
+    Record(Vec<Shape>),
+}
+
+impl Shape {
+    /// The value made from a message's leaves.
+    pub fn take(&self, leaves: &[Value]) -> Result<Value, String> {
+        match self {
+            Shape::Leaf(i) => leaves
+                .get(*i)
+                .cloned()
+                .ok_or_else(|| format!("the payload has no field {i}")),
+            Shape::Record(parts) => Ok(Value::record(
+                parts
+                    .iter()
+                    .map(|p| p.take(leaves))
+                    .collect::<Result<_, _>>()?,
+            )),
+        }
+    }
+
+    /// Writes `v` into a message's leaves.
+    pub fn put(&self, v: &Value, leaves: &mut [Value]) {
+        match self {
+            Shape::Leaf(i) => {
+                if let Some(slot) = leaves.get_mut(*i) {
+                    *slot = v.clone();
+                }
+            }
+            Shape::Record(parts) => {
+                for (p, x) in parts.iter().zip(v.items().unwrap_or(&[])) {
+                    p.put(x, leaves);
+                }
+            }
+        }
+    }
 }
 
 fn parse(payload: &[u8]) -> Result<Json, String> {
@@ -164,7 +201,11 @@ mod tests {
 
     #[test]
     fn json_messages_nest_by_path() {
-        let v = fill(&TWIST, &[0, 5], &[Value::Float(0.5), Value::Float(-1.0)]);
+        let v = fill(
+            &TWIST,
+            &[Shape::Leaf(0), Shape::Leaf(5)],
+            &[Value::Float(0.5), Value::Float(-1.0)],
+        );
         let bytes = encode(Codec::Json(&TWIST), &v, &[]);
         let j: Json = serde_json::from_slice(&bytes).unwrap();
         assert_eq!(j["linear"]["x"], json!(0.5));

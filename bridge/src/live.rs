@@ -438,14 +438,14 @@ impl Bridge {
             Ok(())
         };
         for sb in &binding.sensors {
-            let (sensor, leaf) = (sb.sensor, sb.leaf);
+            let (sensor, leaf) = (sb.sensor, sb.leaf.clone());
             let ty = module.sensors[sensor as usize].ty;
             subscribe(
                 &sb.topic,
                 sb.codec,
                 vec![ty],
                 Box::new(move |v| {
-                    codec::pick(&v, &[leaf])
+                    codec::pick(&v, std::slice::from_ref(&leaf))
                         .ok()
                         .map(|mut x| Input::Sensor(sensor, x.remove(0)))
                 }),

@@ -2,6 +2,7 @@
 //! to, and that each mistake names the file, the key and its line.
 
 use rpl_bridge::binding::{Binding, Codec, Mode, Protocol};
+use rpl_bridge::codec::Shape::Leaf;
 use rpl_bytecode::{Module, Value};
 
 const PROGRAM: &str = "
@@ -79,9 +80,17 @@ fn a_good_binding_resolves_every_name() {
     assert_eq!(b.sensors.len(), 2);
     assert_eq!(b.sensors[0].initial, Some(Value::Float(0.5)));
     assert!(matches!(b.sensors[1].codec, Codec::Cdr(m) if m.name == "std_msgs/msg/Bool"));
-    assert_eq!(b.events[0].args, [0]);
-    assert_eq!(b.publishes[0].args, [0, 5], "linear.x and angular.z");
-    assert_eq!(b.publishes[1].args, [0], "one-field messages need no args");
+    assert_eq!(b.events[0].args, [Leaf(0)]);
+    assert_eq!(
+        b.publishes[0].args,
+        [Leaf(0), Leaf(5)],
+        "linear.x and angular.z"
+    );
+    assert_eq!(
+        b.publishes[1].args,
+        [Leaf(0)],
+        "one-field messages need no args"
+    );
     let call = |s: &str| b.calls.iter().find(|c| c.service == s).unwrap();
     assert_eq!(
         call("/dock").result,
@@ -94,7 +103,7 @@ fn a_good_binding_resolves_every_name() {
     );
     assert_eq!(
         (call("/arm").args.as_slice(), call("/arm").result),
-        (&[0][..], Some(1))
+        (&[Leaf(0)][..], Some(1))
     );
 }
 
@@ -128,7 +137,7 @@ control = "robot/walk/control"
 "#;
     let b = Binding::parse(text, "robot.bind.toml", &module(&program)).expect("plain binding");
     assert!(matches!(b.sensors[0].codec, Codec::Raw));
-    assert_eq!(b.events[0].args, [0, 1]);
+    assert_eq!(b.events[0].args, [Leaf(0), Leaf(1)]);
     assert!(matches!(b.publishes[1].codec, Codec::Json(_)));
     let walk = b.calls.iter().find(|c| c.service == "robot/walk").unwrap();
     assert_eq!(walk.timeout_ms, 250);
@@ -294,4 +303,89 @@ proptest::proptest! {
             proptest::prop_assert!(e.line >= 1 && e.line <= text.lines().count() + 1, "{e}");
         }
     }
+}
+
+/// Records map onto whole messages (or a nested part of one) by field
+/// name, and back: a `Pose2D` sensor, a `Twist` event of two `Vector3`
+/// records, a publishing extern that takes a record. A field the message
+/// does not have, or a list, is an error at the key.
+#[test]
+fn records_map_onto_messages_by_field_name() {
+    use rpl_bridge::codec::{self, Shape};
+    let program = "
+        type Pose = { theta: float, x: float, y: float };
+        type V = { x: float, z: float };
+        type Motion = { linear: V, angular: V };
+        sensor pose: Pose;
+        sensor spin: V;
+        extern fn drive(m: Motion);
+        @Move (m: Motion);
+        $Idle { wait 1s; }
+        #@Move { join $Idle; }";
+    let text = r#"
+[sensors.pose]
+topic = "/pose"
+type = "geometry_msgs/msg/Pose2D"
+
+[sensors.spin]
+topic = "/cmd_vel"
+type = "geometry_msgs/msg/Twist"
+field = "angular"
+
+[events.Move]
+topic = "/move"
+type = "geometry_msgs/msg/Twist"
+
+[externs.drive]
+topic = "/cmd_vel"
+type = "geometry_msgs/msg/Twist"
+"#;
+    let b = Binding::parse(text, "robot.bind.toml", &module(program)).expect("parses");
+    // Pose2D leaves: x, y, theta; the record's order is theta, x, y.
+    assert_eq!(
+        b.sensors[0].leaf,
+        Shape::Record(vec![Leaf(2), Leaf(0), Leaf(1)])
+    );
+    // Twist leaves: linear.x/y/z, angular.x/y/z.
+    assert_eq!(b.sensors[1].leaf, Shape::Record(vec![Leaf(3), Leaf(5)]));
+    let motion = Shape::Record(vec![
+        Shape::Record(vec![Leaf(0), Leaf(2)]),
+        Shape::Record(vec![Leaf(3), Leaf(5)]),
+    ]);
+    assert_eq!(b.events[0].args, std::slice::from_ref(&motion));
+    assert_eq!(b.publishes[0].args, [motion]);
+    // A message decoded into a record, and a record encoded as a message.
+    let twist = &rpl_bridge::msg::TWIST;
+    let leaves: Vec<Value> = [0.5, 0.0, -0.25, 0.0, 0.0, 1.5].map(Value::Float).to_vec();
+    let got = codec::pick(&leaves, &b.events[0].args).expect("picks");
+    let v = |x: f64, z: f64| Value::record(vec![Value::Float(x), Value::Float(z)]);
+    assert_eq!(got, [Value::record(vec![v(0.5, -0.25), v(0.0, 1.5)])]);
+    let back = codec::fill(twist, &b.publishes[0].args, &got);
+    assert_eq!(back, leaves, "y leaves are zero, the rest round-trip");
+    // A record field the message lacks; a list.
+    let e = err(
+        text,
+        &program.replace(
+            "type Pose = { theta: float, x: float, y: float };",
+            "type Pose = { x: float, z: float };",
+        ),
+    );
+    assert!(
+        e.to_string()
+            .contains("`geometry_msgs/msg/Pose2D` has no field `z`"),
+        "{e}"
+    );
+    assert!(e.to_string().contains("sensors.pose"), "{e}");
+    let e = err(
+        &text.replace(
+            "type = \"geometry_msgs/msg/Pose2D\"",
+            "type = \"std_msgs/msg/Float64\"",
+        ),
+        &program.replace("sensor pose: Pose;", "sensor pose: [float; 3];"),
+    );
+    assert!(
+        e.to_string()
+            .contains("lists and enums are not carried by the bridge yet"),
+        "{e}"
+    );
 }

@@ -25,6 +25,22 @@ $Slow { let ok = slow(2.5); }
 #@Stop { quit $Slow; }
 ";
 
+/// The plant's zenoh session, listening on a free loopback port.
+fn plant() -> (zenoh::Session, u16) {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"peer\"").unwrap();
+    c.insert_json5("listen/endpoints", &format!("[\"tcp/127.0.0.1:{port}\"]"))
+        .unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    (zenoh::open(c).wait().unwrap(), port)
+}
+
 fn until(secs: u64, what: &str, mut f: impl FnMut() -> bool) {
     let t = Instant::now();
     while !f() {
@@ -38,18 +54,7 @@ fn until(secs: u64, what: &str, mut f: impl FnMut() -> bool) {
 
 #[test]
 fn a_flood_before_shutdown_loses_nothing_and_cancels_tell_the_far_side() {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
-    c.insert_json5("listen/endpoints", &format!("[\"tcp/127.0.0.1:{port}\"]"))
-        .unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    let plant = zenoh::open(c).wait().unwrap();
+    let (plant, port) = plant();
 
     let binding_text = format!(
         r#"
@@ -202,4 +207,78 @@ control = "t/slow/control"
     );
     assert_eq!(stats.calls, 1);
     assert_eq!(stats.published, 1);
+}
+
+/// Records through a live session: a `Pose2D` message becomes a record
+/// sensor, and an extern that takes a record of two records publishes a
+/// `Twist` (JSON messages on plain zenoh).
+#[test]
+fn records_ride_messages_both_ways() {
+    let (plant, port) = plant();
+    let binding_text = format!(
+        r#"
+[session]
+protocol = "zenoh"
+connect = ["tcp/127.0.0.1:{port}"]
+[sensors.pose]
+topic = "t/pose"
+type = "geometry_msgs/msg/Pose2D"
+[externs.drive]
+topic = "t/cmd_vel"
+type = "geometry_msgs/msg/Twist"
+"#
+    );
+    let src = "
+        type Pose = { x: float, y: float, theta: float };
+        type V = { x: float, z: float };
+        type Motion = { linear: V, angular: V };
+        sensor pose: Pose;
+        extern fn drive(m: Motion);
+        @Far [pose] { when pose.x > 1.0 { fire(); } }
+        $Back { drive(Motion { linear: V { x: -pose.x, z: 0.0 }, angular: V { x: 0.0, z: pose.theta } }); }
+        #@Far { join $Back; }";
+    let program = rpl::from_source(src, "r.rpl").unwrap();
+    let module = program.module().clone();
+    let binding = Binding::parse(&binding_text, "r.bind.toml", &module).unwrap();
+    let sent: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
+    let s2 = sent.clone();
+    let _cmd = plant
+        .declare_subscriber("t/cmd_vel")
+        .callback(move |s| {
+            s2.lock()
+                .unwrap()
+                .push(serde_json::from_slice(&s.payload().to_bytes()).unwrap())
+        })
+        .wait()
+        .unwrap();
+    let mut bridge = Bridge::open(&binding, &module).unwrap();
+    let mut linker = rpl::Linker::new();
+    bridge.link(&binding, &module, &mut linker);
+    let config = rpl::Config {
+        period_us: 1000,
+        ..rpl::Config::default()
+    };
+    let vm = rpl::Vm::new(program, linker, config).unwrap();
+    let rt = Runtime::builder(vm).spawn().unwrap();
+    let inputs = rt.inputs();
+    bridge
+        .start(&binding, &module, move |i| {
+            inputs.send(i).map_err(|_| "refused".to_owned())
+        })
+        .unwrap();
+    until(10, "the Twist", || {
+        plant
+            .put("t/pose", r#"{"x": 2.5, "y": 0.0, "theta": 0.75}"#)
+            .wait()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        !sent.lock().unwrap().is_empty()
+    });
+    let twist = sent.lock().unwrap()[0].clone();
+    assert_eq!(twist["linear"]["x"], serde_json::json!(-2.5));
+    assert_eq!(twist["linear"]["y"], serde_json::json!(0.0));
+    assert_eq!(twist["angular"]["z"], serde_json::json!(0.75));
+    bridge.stop_receiving();
+    drop(rt.shutdown());
+    assert_eq!(bridge.stats().bad_messages, 0, "{:?}", bridge.stats());
 }

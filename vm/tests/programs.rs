@@ -988,3 +988,60 @@ fn pi_is_the_f64_nearest_pi_and_constants_fold() {
         "a local shadows pi"
     );
 }
+
+/// Records and lists are charged to the one memory meter while they live:
+/// a function that keeps 1,000 records in a list passes a 32 KiB limit and
+/// faults there (a fault of the call, not a panic); under the default
+/// limit it runs, and when it has returned everything it made is given
+/// back.
+#[test]
+fn records_and_lists_are_charged_to_the_memory_meter() {
+    let src = "type P = { a: int, b: int };
+        fn keep() -> int {
+            let xs: [P; 1000] = [];
+            for i in 0..1000 { xs.push(P { a: i, b: i }); }
+            return xs.len();
+        }";
+    let program = verify(
+        rpl_compiler::compile(src, "m.rpl")
+            .expect("compiles")
+            .module,
+    )
+    .expect("verifies");
+    let small = Limits {
+        memory_bytes: 32 * 1024,
+        ..Limits::default()
+    };
+    let mut vm = Instance::new(program.clone(), Linker::new(), small).expect("links");
+    match vm.call("keep", &[]) {
+        Err(CallError::Fault(f)) => assert_eq!(f.kind, FaultKind::MemoryLimit, "{f}"),
+        other => panic!("{other:?}"),
+    }
+    let mut vm = Instance::new(program, Linker::new(), Limits::default()).expect("links");
+    assert_eq!(vm.call("keep", &[]), Ok(Some(int(1000))));
+    // Through the scheduler: after the behaviour, the meter holds what it
+    // holds after one that makes no aggregates.
+    let charged = |body: &str| {
+        let src2 = format!("{src} var n: int = 0; @Go; $K {{ {body} }} #@Go {{ join $K; }}");
+        let program = verify(
+            rpl_compiler::compile(&src2, "m.rpl")
+                .expect("compiles")
+                .module,
+        )
+        .expect("verifies");
+        let mut vm =
+            rpl_vm::Vm::new(program, Linker::new(), rpl_vm::Config::default()).expect("links");
+        let go = vm.event("Go").expect("event");
+        let mut i = rpl_vm::TickInputs::default();
+        i.emit(go, vec![]);
+        vm.tick(&i).expect("tick");
+        vm.tick(&rpl_vm::TickInputs::default()).expect("tick");
+        assert_eq!(vm.global(0), Some(&int(1000)));
+        vm.memory().charged_bytes
+    };
+    assert_eq!(
+        charged("n = keep();"),
+        charged("n = 1000;"),
+        "every record and the list were given back"
+    );
+}

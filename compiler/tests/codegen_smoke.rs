@@ -25,3 +25,31 @@ fn case_study_compiles_small() {
     }
     assert_eq!(rpl_bytecode::decode(&bytes).as_ref(), Ok(m));
 }
+
+/// The listing names composite types by their source names and shows the
+/// type table.
+#[test]
+fn the_listing_shows_the_type_table() {
+    let src = "type P = { x: float, y: float }; enum M { A, B }
+        var route: [P; 4] = [P { x: 1.0, y: 2.0 }];
+        extern fn go(p: P, m: M);
+        fn first() -> P { return route[0]; }";
+    let m = rpl_compiler::compile(src, "t.rpl")
+        .expect("compiles")
+        .module;
+    let text = rpl_bytecode::disasm::disassemble(&m);
+    for want in [
+        "type P = { x: float, y: float }",
+        "enum M { A, B }",
+        "[P; 4]",
+        "route: [P; 4] =",
+        "fn go(P, M) -> ()",
+        "`first` (Plain { bounded: false }) () -> P",
+    ] {
+        assert!(text.contains(want), "`{want}` missing:\n{text}");
+    }
+    assert_eq!(
+        rpl_bytecode::decode(&rpl_bytecode::encode(&m)).as_ref(),
+        Ok(&m)
+    );
+}

@@ -16,6 +16,31 @@ pub fn disassemble(m: &Module) -> String {
         m.source_name,
         crate::encode::VERSION
     );
+    let tn = |t: crate::Type| crate::type_name(&m.types, t);
+    section(
+        &mut o,
+        "source files",
+        m.files
+            .iter()
+            .map(|(name, line)| format!("from L{line:<5} {name}")),
+    );
+    section(
+        &mut o,
+        "types",
+        m.types.iter().enumerate().map(|(i, d)| match d {
+            crate::TypeDef::Record { name, fields } => {
+                let fs: Vec<String> = fields
+                    .iter()
+                    .map(|(f, t)| format!("{f}: {}", tn(*t)))
+                    .collect();
+                format!("t{i:<4} type {name} = {{ {} }}", fs.join(", "))
+            }
+            crate::TypeDef::List { elem, cap } => format!("t{i:<4} [{}; {cap}]", tn(*elem)),
+            crate::TypeDef::Enum { name, variants } => {
+                format!("t{i:<4} enum {name} {{ {} }}", variants.join(", "))
+            }
+        }),
+    );
     section(
         &mut o,
         "constants",
@@ -30,19 +55,19 @@ pub fn disassemble(m: &Module) -> String {
         m.sensors
             .iter()
             .enumerate()
-            .map(|(i, s)| format!("s{i:<4} {}: {}", s.name, s.ty)),
+            .map(|(i, s)| format!("s{i:<4} {}: {}", s.name, tn(s.ty))),
     );
     section(
         &mut o,
         "externs",
         m.externs.iter().enumerate().map(|(i, x)| {
-            let ps: Vec<&str> = x.params.iter().map(|t| t.name()).collect();
+            let ps: Vec<String> = x.params.iter().map(|t| tn(*t)).collect();
             format!(
                 "x{i:<4} {}fn {}({}) -> {}",
                 if x.is_async { "async " } else { "" },
                 x.name,
                 ps.join(", "),
-                x.ret
+                tn(x.ret)
             )
         }),
     );
@@ -73,13 +98,17 @@ pub fn disassemble(m: &Module) -> String {
         m.globals
             .iter()
             .enumerate()
-            .map(|(i, g)| format!("g{i:<4} {}: {} = {}", g.name, g.ty, konst(&g.init))),
+            .map(|(i, g)| format!("g{i:<4} {}: {} = {}", g.name, tn(g.ty), konst(&g.init))),
     );
     section(
         &mut o,
         "events",
         m.events.iter().enumerate().map(|(i, e)| {
-            let outs: Vec<String> = e.outputs.iter().map(|(n, t)| format!("{n}: {t}")).collect();
+            let outs: Vec<String> = e
+                .outputs
+                .iter()
+                .map(|(n, t)| format!("{n}: {}", tn(*t)))
+                .collect();
             let src = match &e.source {
                 EventSource::Detector { func, inputs } => {
                     let ins: Vec<&str> = inputs
@@ -155,7 +184,7 @@ pub fn disassemble(m: &Module) -> String {
         }),
     );
     for (i, f) in m.funcs.iter().enumerate() {
-        let ps: Vec<&str> = f.params.iter().map(|t| t.name()).collect();
+        let ps: Vec<String> = f.params.iter().map(|t| tn(*t)).collect();
         let bound = if f.kind.is_bounded() {
             format!(", bound {}", f.bound)
         } else {
@@ -167,7 +196,7 @@ pub fn disassemble(m: &Module) -> String {
             f.name,
             f.kind,
             ps.join(", "),
-            f.ret,
+            tn(f.ret),
             f.regs
         );
         let mut last_line = None;

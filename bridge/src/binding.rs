@@ -213,6 +213,8 @@ struct Keys<'t, 'i> {
         &'t Spanned<std::borrow::Cow<'i, str>>,
         &'t Spanned<DeValue<'i>>,
     )>,
+    /// The keys this table may have, as [`Keys::known`] checked them.
+    known: &'static [&'static str],
 }
 
 impl<'t, 'i> Keys<'t, 'i> {
@@ -222,6 +224,7 @@ impl<'t, 'i> Keys<'t, 'i> {
             at,
             type_at: None,
             entries: t.iter().collect(),
+            known: &[],
         }
     }
 
@@ -309,7 +312,8 @@ impl<'t, 'i> Keys<'t, 'i> {
     /// Refuses a key that is not in `known` before any key is read, so a
     /// misspelt key is reported as itself, not as the key it stands for
     /// being missing.
-    fn known(&self, c: &Ctx, known: &[&str]) -> Result<(), BindError> {
+    fn known(&mut self, c: &Ctx, known: &'static [&'static str]) -> Result<(), BindError> {
+        self.known = known;
         match self
             .entries
             .iter()
@@ -324,7 +328,8 @@ impl<'t, 'i> Keys<'t, 'i> {
         }
     }
 
-    fn done(self, c: &Ctx, known: &[&str]) -> Result<(), BindError> {
+    fn done(self, c: &Ctx) -> Result<(), BindError> {
+        let known = self.known;
         match self.entries.first() {
             None => Ok(()),
             Some((k, _)) => Err(c.err(
@@ -651,7 +656,7 @@ impl Binding {
                     None => None,
                     Some((key, v)) => Some(value_of(&c, &key, v, ty)?),
                 };
-                k.done(&c, &["topic", "type", "field", "encoding", "initial"])?;
+                k.done(&c)?;
                 b.sensors.push(SensorBinding {
                     sensor: s as u32,
                     topic,
@@ -694,7 +699,7 @@ impl Binding {
                         leaves_for(&c, &mut k, m, &want, &module.types)?
                     }
                 };
-                k.done(&c, &["topic", "type", "args", "encoding"])?;
+                k.done(&c)?;
                 b.events.push(EventBinding {
                     event: e,
                     topic,
@@ -748,18 +753,7 @@ impl Binding {
                         def.ret,
                         &module.types,
                     )?);
-                    k.done(
-                        &c,
-                        &[
-                            "service",
-                            "type",
-                            "args",
-                            "result",
-                            "timeout_ms",
-                            "control",
-                            "encoding",
-                        ],
-                    )?;
+                    k.done(&c)?;
                 } else {
                     if def.ret != Type::Unit {
                         return Err(c.err(at, &path, format!("`{}` returns {}; a sync extern bound to a topic publishes and returns nothing", def.name, def.ret)));
@@ -773,7 +767,7 @@ impl Binding {
                             leaves_for(&c, &mut k, m, &def.params, &module.types)?
                         }
                     };
-                    k.done(&c, &["topic", "type", "args", "encoding"])?;
+                    k.done(&c)?;
                     b.publishes.push(PublishBinding {
                         ext: x as u32,
                         topic,
@@ -783,7 +777,7 @@ impl Binding {
                 }
             }
         }
-        top.done(&c, &["session", "sensors", "events", "externs"])?;
+        top.done(&c)?;
         for (x, def) in module.externs.iter().enumerate() {
             let bound = b.publishes.iter().any(|p| p.ext == x as u32)
                 || b.calls.iter().any(|p| p.ext == x as u32);
@@ -995,19 +989,7 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
         }
         s.node = n;
     }
-    k.done(
-        c,
-        &[
-            "mode",
-            "connect",
-            "listen",
-            "scouting",
-            "protocol",
-            "domain",
-            "namespace",
-            "node",
-        ],
-    )?;
+    k.done(c)?;
     Ok(s)
 }
 

@@ -41,6 +41,59 @@ fn plant() -> (zenoh::Session, u16) {
     (zenoh::open(c).wait().unwrap(), port)
 }
 
+/// Every JSON payload the plant receives on `key`.
+fn collect(
+    plant: &zenoh::Session,
+    key: &str,
+) -> (
+    Arc<Mutex<Vec<serde_json::Value>>>,
+    zenoh::pubsub::Subscriber<()>,
+) {
+    let got: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
+    let g2 = got.clone();
+    let sub = plant
+        .declare_subscriber(key)
+        .callback(move |s| {
+            g2.lock()
+                .unwrap()
+                .push(serde_json::from_slice(&s.payload().to_bytes()).unwrap())
+        })
+        .wait()
+        .unwrap();
+    (got, sub)
+}
+
+/// The bridge linked into a VM at 1 ms ticks on a Runtime, receiving.
+fn start(
+    program: rpl::Verified,
+    binding: &Binding,
+    module: &rpl::Module,
+    input_capacity: usize,
+) -> (Bridge, Runtime) {
+    let mut bridge = Bridge::open(binding, module).unwrap();
+    let mut linker = rpl::Linker::new();
+    bridge.link(binding, module, &mut linker);
+    let config = rpl::Config {
+        period_us: 1000,
+        ..rpl::Config::default()
+    };
+    let vm = rpl::Vm::new(program, linker, config).unwrap();
+    let rt = Runtime::builder(vm)
+        .input_capacity(input_capacity)
+        .spawn()
+        .unwrap();
+    let inputs = rt.inputs();
+    bridge
+        .start(binding, module, move |i| {
+            inputs.send(i).map_err(|e| match e {
+                SendError::Full(_) => "full".to_owned(),
+                SendError::Stopped(_) => "stopped".to_owned(),
+            })
+        })
+        .unwrap();
+    (bridge, rt)
+}
+
 fn until(secs: u64, what: &str, mut f: impl FnMut() -> bool) {
     let t = Instant::now();
     while !f() {
@@ -90,17 +143,7 @@ control = "t/slow/control"
         })
         .wait()
         .unwrap();
-    let notices: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
-    let n2 = notices.clone();
-    let _control = plant
-        .declare_subscriber("t/slow/control")
-        .callback(move |s| {
-            n2.lock()
-                .unwrap()
-                .push(serde_json::from_slice(&s.payload().to_bytes()).unwrap())
-        })
-        .wait()
-        .unwrap();
+    let (notices, _control) = collect(&plant, "t/slow/control");
     // The slow service answers only when told to, after the cancel.
     let pending: Arc<Mutex<Vec<zenoh::query::Query>>> = Arc::default();
     let p2 = pending.clone();
@@ -110,24 +153,7 @@ control = "t/slow/control"
         .wait()
         .unwrap();
 
-    let mut bridge = Bridge::open(&binding, &module).unwrap();
-    let mut linker = rpl::Linker::new();
-    bridge.link(&binding, &module, &mut linker);
-    let config = rpl::Config {
-        period_us: 1000,
-        ..rpl::Config::default()
-    };
-    let vm = rpl::Vm::new(program, linker, config).unwrap();
-    let rt = Runtime::builder(vm).input_capacity(8192).spawn().unwrap();
-    let inputs = rt.inputs();
-    bridge
-        .start(&binding, &module, move |i| {
-            inputs.send(i).map_err(|e| match e {
-                SendError::Full(_) => "full".to_owned(),
-                SendError::Stopped(_) => "stopped".to_owned(),
-            })
-        })
-        .unwrap();
+    let (bridge, rt) = start(program, &binding, &module, 8192);
 
     let outputs = Arc::new(Mutex::new(Vec::new()));
     let (o2, rx) = (outputs.clone(), rt.outputs().clone());
@@ -240,32 +266,8 @@ type = "geometry_msgs/msg/Twist"
     let program = rpl::from_source(src, "r.rpl").unwrap();
     let module = program.module().clone();
     let binding = Binding::parse(&binding_text, "r.bind.toml", &module).unwrap();
-    let sent: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
-    let s2 = sent.clone();
-    let _cmd = plant
-        .declare_subscriber("t/cmd_vel")
-        .callback(move |s| {
-            s2.lock()
-                .unwrap()
-                .push(serde_json::from_slice(&s.payload().to_bytes()).unwrap())
-        })
-        .wait()
-        .unwrap();
-    let mut bridge = Bridge::open(&binding, &module).unwrap();
-    let mut linker = rpl::Linker::new();
-    bridge.link(&binding, &module, &mut linker);
-    let config = rpl::Config {
-        period_us: 1000,
-        ..rpl::Config::default()
-    };
-    let vm = rpl::Vm::new(program, linker, config).unwrap();
-    let rt = Runtime::builder(vm).spawn().unwrap();
-    let inputs = rt.inputs();
-    bridge
-        .start(&binding, &module, move |i| {
-            inputs.send(i).map_err(|_| "refused".to_owned())
-        })
-        .unwrap();
+    let (sent, _cmd) = collect(&plant, "t/cmd_vel");
+    let (bridge, rt) = start(program, &binding, &module, 4096);
     until(10, "the Twist", || {
         plant
             .put("t/pose", r#"{"x": 2.5, "y": 0.0, "theta": 0.75}"#)

@@ -94,51 +94,61 @@ fn scenario_trace_and_replay_carry_records_lists_and_enums() {
     assert!(err.contains("replay identical"), "{err}");
 }
 
+/// The program run on `SCENARIO` with `from` replaced by `to`: the exit
+/// code and what it printed on stderr.
+fn run_changed(from: &str, to: &str) -> (Option<i32>, String) {
+    let scenario = SCENARIO.replace(from, to);
+    let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
+    let o = rpl(&[
+        "run",
+        prog.to_str().unwrap(),
+        "--scenario",
+        sc.to_str().unwrap(),
+    ]);
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 #[test]
 fn scenario_values_of_the_wrong_shape_name_their_key() {
-    let bad = [
-        ("pos = { x = 0.0 }", "needs its field `y`"),
-        ("pos = { x = 0.0, y = 0.0, z = 1.0 }", "has no field `z`"),
-        ("pos = { x = \"a\", y = 0.0 }", "pos.x"),
-        ("pos = [0.0, 0.0]", "expected a Point"),
+    let many = "[[{ x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }]]";
+    let cases = [
+        (
+            "pos = { x = 0.0, y = 0.0 }",
+            "pos = { x = 0.0 }",
+            "needs its field `y`",
+        ),
+        (
+            "pos = { x = 0.0, y = 0.0 }",
+            "pos = { x = 0.0, y = 0.0, z = 1.0 }",
+            "has no field `z`",
+        ),
+        (
+            "pos = { x = 0.0, y = 0.0 }",
+            "pos = { x = \"a\", y = 0.0 }",
+            "pos.x",
+        ),
+        (
+            "pos = { x = 0.0, y = 0.0 }",
+            "pos = [0.0, 0.0]",
+            "expected a Point",
+        ),
+        (
+            "\"Busy\"",
+            "\"Sleeping\"",
+            "`Sleeping` is not a variant of Mode (it has: Idle, Busy)",
+        ),
+        (
+            "[[{ x = 0.0, y = 0.0 }, { x = 3.5, y = -1.0 }]]",
+            many,
+            "5 items do not fit [Point; 4]",
+        ),
     ];
-    for (line, want) in bad {
-        let scenario = SCENARIO.replace("pos = { x = 0.0, y = 0.0 }", line);
-        let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
-        let o = rpl(&[
-            "run",
-            prog.to_str().unwrap(),
-            "--scenario",
-            sc.to_str().unwrap(),
-        ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{line}: {err}");
-        assert!(err.contains(want), "{line}: {err}");
+    for (from, to, want) in cases {
+        let (code, err) = run_changed(from, to);
+        assert_eq!(code, Some(1), "{to}: {err}");
+        assert!(err.contains(want), "{to}: {err}");
     }
-    let scenario = SCENARIO.replace("\"Busy\"", "\"Sleeping\"");
-    let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
-    let o = rpl(&[
-        "run",
-        prog.to_str().unwrap(),
-        "--scenario",
-        sc.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("`Sleeping` is not a variant of Mode (it has: Idle, Busy)"),
-        "{err}"
-    );
-    let scenario = SCENARIO.replace(
-        "returns = [[{ x = 0.0, y = 0.0 }, { x = 3.5, y = -1.0 }]]",
-        "returns = [[{ x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }, { x = 0.0, y = 0.0 }]]",
-    );
-    let (prog, sc) = program_files("data_bad", PROGRAM, &scenario);
-    let o = rpl(&[
-        "run",
-        prog.to_str().unwrap(),
-        "--scenario",
-        sc.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("5 items do not fit [Point; 4]"), "{err}");
 }

@@ -62,7 +62,11 @@ impl Sources {
     /// # Errors
     /// The main file cannot be read.
     pub fn load(main: &Path) -> Result<(Sources, Vec<Diagnostic>), ReadError> {
-        let text = read(main)?;
+        Ok(Sources::load_main(main, read(main)?))
+    }
+
+    /// [`Sources::load`] for a main file already read (its `text`).
+    pub fn load_main(main: &Path, text: String) -> (Sources, Vec<Diagnostic>) {
         let mut s = Sources {
             resolved: true,
             ..Sources::default()
@@ -76,7 +80,7 @@ impl Sources {
             &mut seen,
             &mut diags,
         );
-        Ok((s, diags))
+        (s, diags)
     }
 
     /// Appends the files `text` (the file at `path`) imports, then it.

@@ -11,8 +11,8 @@ pub fn compile_file(file: &Path, color: Color) -> Result<rpl_bytecode::Module, i
     let name = file.display().to_string();
     let mut err = StandardStream::stderr(stderr_color(color));
     // The main file's size and encoding first, with their own messages.
-    match read_source(file) {
-        Ok(_) => {}
+    let source = match read_source(file) {
+        Ok(s) => s,
         Err(ReadError::Io(e)) => {
             let _ = writeln!(err, "error: cannot read `{name}`: {e}");
             return Err(EXIT_USAGE);
@@ -25,13 +25,7 @@ pub fn compile_file(file: &Path, color: Color) -> Result<rpl_bytecode::Module, i
             return Err(EXIT_ERRORS);
         }
     };
-    let (sources, load_diags) = match super::check::load_sources(file) {
-        Ok(s) => s,
-        Err(e) => {
-            let _ = writeln!(err, "error: cannot read `{name}`: {e}");
-            return Err(EXIT_USAGE);
-        }
-    };
+    let (sources, load_diags) = rpl_compiler::sources::Sources::load_main(file, source);
     match rpl_compiler::compile_sources(&sources, load_diags) {
         Ok(c) => {
             let _ = rpl_compiler::diagnostic::render_sources(

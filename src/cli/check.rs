@@ -28,8 +28,8 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
     for path in files {
         let name = path.display().to_string();
         // The main file's size and encoding first, with their own messages.
-        match read_source(path) {
-            Ok(_) => {}
+        let source = match read_source(path) {
+            Ok(s) => s,
             Err(ReadError::Io(e)) => {
                 let _ = writeln!(err, "error: cannot read `{name}`: {e}");
                 unreadable = true;
@@ -44,14 +44,7 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
                 continue;
             }
         };
-        let (sources, load_diags) = match load_sources(path) {
-            Ok(s) => s,
-            Err(e) => {
-                let _ = writeln!(err, "error: cannot read `{name}`: {e}");
-                unreadable = true;
-                continue;
-            }
-        };
+        let (sources, load_diags) = Sources::load_main(path, source);
         let checked = rpl_compiler::check_sources(&sources, load_diags);
         let diags = &checked.diagnostics;
         let e = diags.iter().filter(|d| d.is_error()).count();
@@ -102,19 +95,6 @@ pub enum ReadError {
 }
 
 /// Reads a source file as UTF-8 text.
-/// The program's files: `path` and what it imports (read after
-/// [`read_source`] has checked the main file).
-pub fn load_sources(
-    path: &Path,
-) -> Result<(Sources, Vec<rpl_compiler::Diagnostic>), std::io::Error> {
-    Sources::load(path).map_err(|e| match e {
-        rpl_compiler::sources::ReadError::Io(e) => e,
-        rpl_compiler::sources::ReadError::NotUtf8(at) => {
-            std::io::Error::other(format!("not UTF-8 text (invalid byte at offset {at})"))
-        }
-    })
-}
-
 pub fn read_source(path: &Path) -> Result<String, ReadError> {
     // A file past the front end's limit is refused before it is read.
     let limit = rpl_compiler::parser::MAX_SOURCE_BYTES as u64;

@@ -314,7 +314,7 @@ pub fn resolve_type(t: &TypeExpr, syms: &Symbols, diags: &mut Vec<Diagnostic>) -
             diags.push(d);
             None
         }
-        TypeExpr::List { elem, cap, span } => {
+        TypeExpr::List { elem, cap, .. } => {
             let elem = resolve_type(elem, syms, diags)?;
             let n = match const_int(cap, syms, 0) {
                 Some(n) if (1..=u16::MAX as i64).contains(&n) => n as u16,
@@ -331,7 +331,6 @@ pub fn resolve_type(t: &TypeExpr, syms: &Symbols, diags: &mut Vec<Diagnostic>) -
                     return None;
                 }
             };
-            let _ = span;
             Some(syms.types.borrow_mut().list(elem, n))
         }
     }

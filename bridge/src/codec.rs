@@ -172,7 +172,7 @@ pub fn from_json(j: &Json, t: Type) -> Result<Value, String> {
         (Type::String, Json::String(s)) => Ok(Value::from(s.as_str())),
         (Type::String, other) => Ok(Value::from(other.to_string().as_str())),
         _ if t.def().is_some() => Err(format!(
-            "a {t} value: records, lists and enums are not carried by the bridge yet"
+            "a {t} value: raw JSON carries scalars only (give the binding a message `type` for a record)"
         )),
         _ => Err(format!("expected a {t} value, got {j}")),
     }
@@ -185,9 +185,9 @@ pub fn to_json(v: &Value, t: Type) -> Json {
         (Value::Int(i), _) => json!(i),
         (Value::Float(x), _) => json!(x),
         (Value::Str(s), _) => json!(s.as_str()),
-        // Records, lists and enums are not bridged yet (`docs/ros2.md`): a
-        // binding whose types hold one fails `from_json` on every message,
-        // which is counted and reported; this arm only keeps output total.
+        // Raw JSON carries scalars only (records go through message types,
+        // `Shape`): a raw binding of a composite type fails `from_json` on
+        // every message, counted and reported; this arm keeps output total.
         (Value::Agg(a), _) => {
             Json::Array(a.items().iter().map(|v| to_json(v, Type::Int)).collect())
         }

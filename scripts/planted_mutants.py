@@ -20,7 +20,7 @@ LIFECYCLE = "vm/src/sched/lifecycle.rs"
 EXECUTE = "vm/src/sched/execute.rs"
 TIMERS = "vm/src/sched/timers.rs"
 VERIFY = "vm/src/verify.rs"
-DECODE = "vm/bytecode/src/decode.rs"
+DECODE = "bytecode/src/decode.rs"
 FOLD = "compiler/src/codegen/fold.rs"
 
 CONFORMANCE = ["cargo", "test", "-q", "--test", "conformance", "conformance"]

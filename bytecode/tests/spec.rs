@@ -3,7 +3,7 @@
 
 #[test]
 fn spec_opcode_table_matches_the_code() {
-    let doc = include_str!("../../../spec/bytecode.md");
+    let doc = include_str!("../../spec/bytecode.md");
     let start = doc.find("<!-- BEGIN OPCODES -->\n").expect("begin marker")
         + "<!-- BEGIN OPCODES -->\n".len();
     let end = doc.find("<!-- END OPCODES -->").expect("end marker");

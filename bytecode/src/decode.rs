@@ -714,14 +714,7 @@ mod tests {
                 ],
                 lines: vec![(0, 3), (2, 4)],
             }],
-            events: vec![EventDef {
-                name: "Fault".into(),
-                outputs: vec![
-                    ("behaviour".into(), Type::String),
-                    ("message".into(), Type::String),
-                ],
-                source: EventSource::None,
-            }],
+            events: vec![EventDef::fault()],
             sites: 2,
             ..Module::default()
         }

@@ -279,9 +279,7 @@ fn operands(m: &Module, ins: &Instr, pc: usize) -> String {
                 Some(d) => format!("t{t} <{}>", crate::type_name(&m.types, d.as_type(t))),
                 None => format!("t{t}"),
             },
-            Operand::Imm8(off) if ins.jump_offset().is_some() => {
-                format!("{off:+} -> {:04}", pc as i64 + 1 + off as i64)
-            }
+            Operand::ShortJump(off) => format!("{off:+} -> {:04}", pc as i64 + 1 + off as i64),
             other => other.to_string(),
         })
         .collect();
@@ -290,19 +288,52 @@ fn operands(m: &Module, ins: &Instr, pc: usize) -> String {
 
 /// The instruction table as Markdown rows, as `spec/bytecode.md` prints it.
 pub fn opcode_table_markdown() -> String {
-    let mut o = String::from("| op | name | operands | effect |\n|---|---|---|---|\n");
+    use crate::instr::{Place, SigInfo};
+    let mut o = String::from(
+        "| op | name | operands | reads → writes | where | effect |\n|---|---|---|---|---|---|\n",
+    );
     for op in crate::instr::OPS {
         let operands: Vec<String> = op
             .operands
             .iter()
             .map(|(n, k)| format!("{n}:{k:?}"))
             .collect();
+        let sig = match op.sig {
+            SigInfo::Custom => "from the tables".to_string(),
+            SigInfo::Fixed { reads, writes } => {
+                let side = |xs: &[(&str, crate::instr::RegKind)]| {
+                    let v: Vec<String> = xs.iter().map(|(n, k)| format!("{n}:{k:?}")).collect();
+                    if v.is_empty() {
+                        "·".to_string()
+                    } else {
+                        v.join(" ")
+                    }
+                };
+                format!("{} → {}", side(reads), side(writes))
+            }
+        };
+        let mut place = match op.place {
+            Place::Any => "any",
+            Place::Behaviour => "behaviour",
+            Place::Handler => "handler",
+            Place::Detector => "detector",
+            Place::Emitter => "not detector, plain",
+        }
+        .to_string();
+        if op.term {
+            place.push_str(", ends a block");
+        }
+        if op.block {
+            place.push_str(", blocks");
+        }
         let _ = writeln!(
             o,
-            "| `{:#04x}` | `{}` | {} | {} |",
+            "| `{:#04x}` | `{}` | {} | {} | {} | {} |",
             op.code,
             op.name,
             operands.join(" "),
+            sig,
+            place,
             op.effect.replace('|', "\\|")
         );
     }

@@ -95,6 +95,9 @@ operand_types! {
     SiteIdx(u16, 16, Site);
     /// A jump offset, relative to the next instruction.
     Jump(i16, 16, Jump);
+    /// A short jump offset, relative to the next instruction (the fused
+    /// compare-and-branch instructions, which have 8 bits left for it).
+    ShortJump(i8, 8, ShortJump);
     /// A small signed immediate.
     Imm8(i8, 8, Imm8);
     /// A small signed immediate.
@@ -111,7 +114,7 @@ macro_rules! wide {
     ($($t:ident => $w:ty),*) => { $( impl OperandRepr for $t { type Wide = $w; } )* };
 }
 wide!(Reg => u8, ConstIdx => u16, FuncIdx => u16, NativeIdx => u16, ExternIdx => u16, EventIdx => u16,
-      BehaviourIdx => u16, GlobalIdx => u16, SensorIdx => u16, SiteIdx => u16, Jump => i16, Imm8 => i8,
+      BehaviourIdx => u16, GlobalIdx => u16, SensorIdx => u16, SiteIdx => u16, Jump => i16, ShortJump => i8, Imm8 => i8,
       Imm16 => i16, Count => u8, TypeIdx => u16, Trips => u16);
 
 /// Calls `$m!` with the whole instruction table.
@@ -120,95 +123,201 @@ macro_rules! for_each_op {
     ($m:ident) => {
         $m! {
             // ---- moves and loads
-            0x00 Move { dst: Reg, src: Reg } "R[dst] := R[src]";
-            0x01 LoadK { dst: Reg, k: ConstIdx } "R[dst] := K[k]";
-            0x02 LoadI { dst: Reg, imm: Imm16 } "R[dst] := imm (an int)";
-            0x03 GetGlobal { dst: Reg, g: GlobalIdx } "R[dst] := G[g]";
-            0x04 SetGlobal { src: Reg, g: GlobalIdx } "G[g] := R[src]";
-            0x05 GetSensor { dst: Reg, s: SensorIdx } "R[dst] := S[s], the value latched this tick";
+            0x00 Move { dst: Reg, src: Reg } [custom] any "R[dst] := R[src]";
+            0x01 LoadK { dst: Reg, k: ConstIdx } [custom] any "R[dst] := K[k]";
+            0x02 LoadI { dst: Reg, imm: Imm16 } [=> dst: Int] any "R[dst] := imm (an int)";
+            0x03 GetGlobal { dst: Reg, g: GlobalIdx } [custom] any "R[dst] := G[g]";
+            0x04 SetGlobal { src: Reg, g: GlobalIdx } [custom] any "G[g] := R[src]";
+            0x05 GetSensor { dst: Reg, s: SensorIdx } [custom] any "R[dst] := S[s], the value latched this tick";
             // ---- integer (and duration, bool) arithmetic: overflow faults
-            0x10 AddI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] + R[b]; fault on overflow";
-            0x11 SubI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] - R[b]; fault on overflow";
-            0x12 MulI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] * R[b]; fault on overflow";
-            0x13 DivI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] / R[b], truncated; fault on zero or overflow";
-            0x14 RemI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] % R[b], sign of R[a]; fault on zero";
-            0x15 NegI { dst: Reg, a: Reg } "R[dst] := -R[a]; fault on overflow";
-            0x16 AddImm { dst: Reg, a: Reg, imm: Imm8 } "R[dst] := R[a] + imm; fault on overflow";
+            0x10 AddI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] + R[b]; fault on overflow";
+            0x11 SubI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] - R[b]; fault on overflow";
+            0x12 MulI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] * R[b]; fault on overflow";
+            0x13 DivI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] / R[b], truncated; fault on zero or overflow";
+            0x14 RemI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] % R[b], sign of R[a]; fault on zero";
+            0x15 NegI { dst: Reg, a: Reg } [a: Int => dst: Int] any "R[dst] := -R[a]; fault on overflow";
+            0x16 AddImm { dst: Reg, a: Reg, imm: Imm8 } [a: Int => dst: Int] any "R[dst] := R[a] + imm; fault on overflow";
             // ---- float arithmetic: IEEE-754 binary64
-            0x20 AddF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] + R[b]";
-            0x21 SubF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] - R[b]";
-            0x22 MulF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] * R[b]";
-            0x23 DivF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] / R[b]";
-            0x24 RemF { dst: Reg, a: Reg, b: Reg } "R[dst] := fmod(R[a], R[b])";
-            0x25 NegF { dst: Reg, a: Reg } "R[dst] := -R[a]";
+            0x20 AddF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Float] any "R[dst] := R[a] + R[b]";
+            0x21 SubF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Float] any "R[dst] := R[a] - R[b]";
+            0x22 MulF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Float] any "R[dst] := R[a] * R[b]";
+            0x23 DivF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Float] any "R[dst] := R[a] / R[b]";
+            0x24 RemF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Float] any "R[dst] := fmod(R[a], R[b])";
+            0x25 NegF { dst: Reg, a: Reg } [a: Float => dst: Float] any "R[dst] := -R[a]";
             // ---- durations with floats
-            0x28 MulDF { dst: Reg, a: Reg, b: Reg } "R[dst] := round(R[a] * R[b]) µs (duration × float); fault if not finite or out of range";
-            0x29 DivDF { dst: Reg, a: Reg, b: Reg } "R[dst] := round(R[a] / R[b]) µs (duration / float); fault if not finite or out of range";
-            0x2A DivDD { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] / R[b] as a float (duration / duration)";
+            0x28 MulDF { dst: Reg, a: Reg, b: Reg } [a: Int, b: Float => dst: Int] any "R[dst] := round(R[a] * R[b]) µs (duration × float); fault if not finite or out of range";
+            0x29 DivDF { dst: Reg, a: Reg, b: Reg } [a: Int, b: Float => dst: Int] any "R[dst] := round(R[a] / R[b]) µs (duration / float); fault if not finite or out of range";
+            0x2A DivDD { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Float] any "R[dst] := R[a] / R[b] as a float (duration / duration)";
             // ---- strings
-            0x30 Concat { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] ++ R[b]; fault past the string memory limit";
+            0x30 Concat { dst: Reg, a: Reg, b: Reg } [a: Str, b: Str => dst: Str] any "R[dst] := R[a] ++ R[b]; fault past the string memory limit";
             // ---- comparisons: the result is 0 or 1
-            0x40 EqI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] == R[b] (ints)";
-            0x41 NeI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] != R[b] (ints)";
-            0x42 LtI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] < R[b] (ints)";
-            0x43 LeI { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] <= R[b] (ints)";
-            0x44 EqF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] == R[b] (floats, IEEE)";
-            0x45 NeF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] != R[b] (floats, IEEE)";
-            0x46 LtF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] < R[b] (floats, IEEE)";
-            0x47 LeF { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] <= R[b] (floats, IEEE)";
-            0x48 EqS { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] == R[b] (strings)";
-            0x49 NeS { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] != R[b] (strings)";
-            0x4A LtS { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] < R[b] (strings, bytewise)";
-            0x4B LeS { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] <= R[b] (strings, bytewise)";
-            0x4C Not { dst: Reg, a: Reg } "R[dst] := 1 - R[a] (bools)";
+            0x40 EqI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] == R[b] (ints)";
+            0x41 NeI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] != R[b] (ints)";
+            0x42 LtI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] < R[b] (ints)";
+            0x43 LeI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] <= R[b] (ints)";
+            0x44 EqF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Int] any "R[dst] := R[a] == R[b] (floats, IEEE)";
+            0x45 NeF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Int] any "R[dst] := R[a] != R[b] (floats, IEEE)";
+            0x46 LtF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Int] any "R[dst] := R[a] < R[b] (floats, IEEE)";
+            0x47 LeF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Int] any "R[dst] := R[a] <= R[b] (floats, IEEE)";
+            0x48 EqS { dst: Reg, a: Reg, b: Reg } [a: Str, b: Str => dst: Int] any "R[dst] := R[a] == R[b] (strings)";
+            0x49 NeS { dst: Reg, a: Reg, b: Reg } [a: Str, b: Str => dst: Int] any "R[dst] := R[a] != R[b] (strings)";
+            0x4A LtS { dst: Reg, a: Reg, b: Reg } [a: Str, b: Str => dst: Int] any "R[dst] := R[a] < R[b] (strings, bytewise)";
+            0x4B LeS { dst: Reg, a: Reg, b: Reg } [a: Str, b: Str => dst: Int] any "R[dst] := R[a] <= R[b] (strings, bytewise)";
+            0x4C Not { dst: Reg, a: Reg } [a: Int => dst: Int] any "R[dst] := 1 - R[a] (bools)";
             // ---- control
-            0x50 Jmp { off: Jump } "pc += off";
-            0x51 JmpIf { cond: Reg, off: Jump } "if R[cond] != 0 then pc += off";
-            0x52 JmpIfNot { cond: Reg, off: Jump } "if R[cond] == 0 then pc += off";
-            0x53 JmpLtI { a: Reg, b: Reg, off: Imm8 } "if R[a] < R[b] (ints) then pc += off";
-            0x54 ForLoop { i: Reg, n: Reg, off: Imm8 } "R[i] += 1 (fault on overflow); if R[i] < R[n] (ints) then pc += off";
-            0x55 Ret { src: Reg } "return R[src] to the caller's R[base]";
-            0x56 RetNone {} "return nothing";
-            0x57 LoopInit { c: Reg, k: Trips } "R[c] := k (k >= 1): the loop that starts at the next instruction runs at most k times";
-            0x58 LoopBack { c: Reg, off: Jump } "R[c] -= 1; if R[c] > 0 then pc += off (the one backward jump bounded code may use: see `Bound`)";
+            0x50 Jmp { off: Jump } [=>] any term "pc += off";
+            0x51 JmpIf { cond: Reg, off: Jump } [cond: Int =>] any "if R[cond] != 0 then pc += off";
+            0x52 JmpIfNot { cond: Reg, off: Jump } [cond: Int =>] any "if R[cond] == 0 then pc += off";
+            0x53 JmpLtI { a: Reg, b: Reg, off: ShortJump } [a: Int, b: Int =>] any "if R[a] < R[b] (ints) then pc += off";
+            0x54 ForLoop { i: Reg, n: Reg, off: ShortJump } [i: Int, n: Int => i: Int] any "R[i] += 1 (fault on overflow); if R[i] < R[n] (ints) then pc += off";
+            0x55 Ret { src: Reg } [custom] any term "return R[src] to the caller's R[base]";
+            0x56 RetNone {} [=>] any term "return nothing";
+            0x57 LoopInit { c: Reg, k: Trips } [=> c: Counter] any "R[c] := k (k >= 1): the loop that starts at the next instruction runs at most k times";
+            0x58 LoopBack { c: Reg, off: Jump } [c: Counter =>] any "R[c] -= 1; if R[c] > 0 then pc += off (the one backward jump bounded code may use: see `Bound`)";
             // ---- calls: arguments in R[base..], the result in R[base]
-            0x60 Call { f: FuncIdx, base: Reg } "call function f with its arguments in R[base..]; its result goes to R[base]; fault past the call-depth limit, or if the callee's frame would pass the VM's memory limit";
-            0x61 CallNative { n: NativeIdx, base: Reg } "call native n on R[base..]; result in R[base]";
-            0x62 CallExtern { x: ExternIdx, base: Reg } "call host extern x on R[base..]; result in R[base]";
-            0x63 CallAsync { x: ExternIdx, base: Reg } "start async extern x on R[base..] and block until the host completes it; result in R[base]";
-            0x64 Log { base: Reg, count: Count } "write R[base..base+count] to the trace as text; the native table gives each register's type";
-            0x65 CallAsyncWithin { x: ExternIdx, base: Reg } "start async extern x on R[base..base+n] (n its parameters) with the deadline R[base+m], m = max(n, 1) (a duration), and block until the host completes it, R[base] := its result and R[base+m] := 1, or until the deadline passes, when the call is cancelled (the host is told), R[base] := the result type's zero and R[base+m] := 0";
+            0x60 Call { f: FuncIdx, base: Reg } [custom] any "call function f with its arguments in R[base..]; its result goes to R[base]; fault past the call-depth limit, or if the callee's frame would pass the VM's memory limit";
+            0x61 CallNative { n: NativeIdx, base: Reg } [custom] any "call native n on R[base..]; result in R[base]";
+            0x62 CallExtern { x: ExternIdx, base: Reg } [custom] any "call host extern x on R[base..]; result in R[base]";
+            0x63 CallAsync { x: ExternIdx, base: Reg } [custom] behaviour block "start async extern x on R[base..] and block until the host completes it; result in R[base]";
+            0x64 Log { base: Reg, count: Count } [custom] any "write R[base..base+count] to the trace as text; the native table gives each register's type";
+            0x65 CallAsyncWithin { x: ExternIdx, base: Reg } [custom] behaviour block "start async extern x on R[base..base+n] (n its parameters) with the deadline R[base+m], m = max(n, 1) (a duration), and block until the host completes it, R[base] := its result and R[base+m] := 1, or until the deadline passes, when the call is cancelled (the host is told), R[base] := the result type's zero and R[base+m] := 0";
             // ---- time
-            0x70 Wait { d: Reg } "block for the duration R[d]";
-            0x71 WaitTick {} "block until the next tick";
+            0x70 Wait { d: Reg } [d: Int =>] behaviour block "block for the duration R[d]";
+            0x71 WaitTick {} [=>] behaviour block "block until the next tick";
             // ---- events and behaviours
-            0x80 Emit { e: EventIdx, base: Reg } "queue event e with values R[base..] for the next tick";
-            0x81 Fire { e: EventIdx, base: Reg } "make event e (this detector's) occur this tick with R[base..]; once per tick";
-            0x82 Edge { r: Reg, site: SiteIdx } "R[r] := R[r] && !W[site]; W[site] := old R[r] (the `when` edge)";
-            0x83 Join { b: BehaviourIdx, base: Reg } "join behaviour b with arguments R[base..]";
-            0x84 Suspend { b: BehaviourIdx } "suspend behaviour b";
-            0x85 Resume { b: BehaviourIdx } "resume behaviour b";
-            0x86 Quit { b: BehaviourIdx } "quit behaviour b";
-            0x87 Restart { b: BehaviourIdx, base: Reg } "quit behaviour b and join it anew with arguments R[base..]";
+            0x80 Emit { e: EventIdx, base: Reg } [custom] emitter "queue event e with values R[base..] for the next tick";
+            0x81 Fire { e: EventIdx, base: Reg } [custom] detector "make event e (this detector's) occur this tick with R[base..]; once per tick";
+            0x82 Edge { r: Reg, site: SiteIdx } [r: Int =>] detector "R[r] := R[r] && !W[site]; W[site] := old R[r] (the `when` edge)";
+            0x83 Join { b: BehaviourIdx, base: Reg } [custom] handler "join behaviour b with arguments R[base..]";
+            0x84 Suspend { b: BehaviourIdx } [=>] handler "suspend behaviour b";
+            0x85 Resume { b: BehaviourIdx } [=>] handler "resume behaviour b";
+            0x86 Quit { b: BehaviourIdx } [=>] handler "quit behaviour b";
+            0x87 Restart { b: BehaviourIdx, base: Reg } [custom] handler "quit behaviour b and join it anew with arguments R[base..]";
             // ---- records and lists: values, shared until written (copy on write)
-            0x90 MakeRecord { dst: Reg, t: TypeIdx } "R[dst] := a record of type t with the fields R[dst..dst+n], n its field count; fault past the memory limit";
-            0x91 GetField { dst: Reg, a: Reg, i: Count } "R[dst] := field i of the record R[a]";
-            0x92 SetField { a: Reg, i: Count, src: Reg } "field i of the record R[a] := R[src]; a shared record is copied first (fault past the memory limit)";
-            0x93 MakeList { dst: Reg, t: TypeIdx } "R[dst] := an empty list of type t; fault past the memory limit";
-            0x94 Index { dst: Reg, a: Reg, i: Reg } "R[dst] := R[a][R[i]]; fault unless 0 <= R[i] < len(R[a])";
-            0x95 SetIndex { a: Reg, i: Reg, src: Reg } "R[a][R[i]] := R[src]; fault unless 0 <= R[i] < len(R[a]); a shared list is copied first";
-            0x96 Len { dst: Reg, a: Reg } "R[dst] := the length of the list R[a]";
-            0x97 Push { a: Reg, src: Reg } "append R[src] to the list R[a]; fault if it is full; a shared list is copied first";
-            0x98 Pop { dst: Reg, a: Reg } "R[dst] := the last element of the list R[a], removed; fault if it is empty";
-            0x99 EqA { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] == R[b] (records or lists of one type, item by item; floats as IEEE)";
-            0x9A NeA { dst: Reg, a: Reg, b: Reg } "R[dst] := R[a] != R[b] (records or lists of one type)";
-            0x9B ToStr { dst: Reg, t: TypeIdx } "R[dst] := R[dst] as text, read as type t (a record, list or enum), as the trace prints it; fault past the string memory limit";
+            0x90 MakeRecord { dst: Reg, t: TypeIdx } [custom] any "R[dst] := a record of type t with the fields R[dst..dst+n], n its field count; fault past the memory limit";
+            0x91 GetField { dst: Reg, a: Reg, i: Count } [custom] any "R[dst] := field i of the record R[a]";
+            0x92 SetField { a: Reg, i: Count, src: Reg } [custom] any "field i of the record R[a] := R[src]; a shared record is copied first (fault past the memory limit)";
+            0x93 MakeList { dst: Reg, t: TypeIdx } [custom] any "R[dst] := an empty list of type t; fault past the memory limit";
+            0x94 Index { dst: Reg, a: Reg, i: Reg } [custom] any "R[dst] := R[a][R[i]]; fault unless 0 <= R[i] < len(R[a])";
+            0x95 SetIndex { a: Reg, i: Reg, src: Reg } [custom] any "R[a][R[i]] := R[src]; fault unless 0 <= R[i] < len(R[a]); a shared list is copied first";
+            0x96 Len { dst: Reg, a: Reg } [custom] any "R[dst] := the length of the list R[a]";
+            0x97 Push { a: Reg, src: Reg } [custom] any "append R[src] to the list R[a]; fault if it is full; a shared list is copied first";
+            0x98 Pop { dst: Reg, a: Reg } [custom] any "R[dst] := the last element of the list R[a], removed; fault if it is empty";
+            0x99 EqA { dst: Reg, a: Reg, b: Reg } [custom] any "R[dst] := R[a] == R[b] (records or lists of one type, item by item; floats as IEEE)";
+            0x9A NeA { dst: Reg, a: Reg, b: Reg } [custom] any "R[dst] := R[a] != R[b] (records or lists of one type)";
+            0x9B ToStr { dst: Reg, t: TypeIdx } [custom] any "R[dst] := R[dst] as text, read as type t (a record, list or enum), as the trace prints it; fault past the string memory limit";
         }
     };
 }
 
+/// What a register holds, as the instruction table's signatures name it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RegKind {
+    /// An `int`, `bool`, `duration` or `time` (and an enum's variant).
+    Int,
+    /// A `float`.
+    Float,
+    /// A `string`.
+    Str,
+    /// A bounded loop's trip counter (`LoopInit`): no other instruction
+    /// may read or copy it.
+    Counter,
+}
+
+/// Where an instruction may appear: the verifier's placement rule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Place {
+    /// In any function.
+    Any,
+    /// Only in behaviour bodies (it may block the thread).
+    Behaviour,
+    /// Only in handlers (behaviour operations).
+    Handler,
+    /// Only in detectors.
+    Detector,
+    /// Not in detectors or plain functions (they are called from anywhere,
+    /// and a detector's only output is its own event).
+    Emitter,
+}
+
+/// The register types an instruction reads and writes, as its row in
+/// the table states them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SigInfo {
+    /// Fixed kinds: the registers named read these kinds, then the ones
+    /// named in `writes` hold these.
+    Fixed {
+        /// The operands read, with the kind each must hold.
+        reads: &'static [(&'static str, RegKind)],
+        /// The operands written, with the kind each then holds.
+        writes: &'static [(&'static str, RegKind)],
+    },
+    /// The kinds depend on the module's tables (a global's type, a
+    /// callee's parameters, a record's fields): the verifier types it.
+    Custom,
+}
+
+/// One instruction's fixed signature with its registers filled in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Signature {
+    /// The registers read and the kind each must hold; `reads[..n]`.
+    pub reads: [(u8, RegKind); 3],
+    /// How many of `reads` are used.
+    pub n: u8,
+    /// The register written, and the kind it then holds.
+    pub write: Option<(u8, RegKind)>,
+}
+
+macro_rules! signature {
+    (custom) => { None };
+    ($($rf:ident : $rk:ident),* => $($wf:ident : $wk:ident)?) => {{
+        #[allow(unused_mut)]
+        let mut sig = Signature { reads: [(0, RegKind::Int); 3], n: 0, write: None };
+        $( sig.reads[sig.n as usize] = ($rf.0, RegKind::$rk); sig.n += 1; )*
+        $( sig.write = Some(($wf.0, RegKind::$wk)); )?
+        Some(sig)
+    }};
+}
+
+macro_rules! sig_info {
+    (custom) => { SigInfo::Custom };
+    ($($rf:ident : $rk:ident),* => $($wf:ident : $wk:ident)?) => {
+        SigInfo::Fixed {
+            reads: &[ $( (stringify!($rf), RegKind::$rk) ),* ],
+            writes: &[ $( (stringify!($wf), RegKind::$wk) )? ],
+        }
+    };
+}
+
+macro_rules! place {
+    (any) => {
+        Place::Any
+    };
+    (behaviour) => {
+        Place::Behaviour
+    };
+    (handler) => {
+        Place::Handler
+    };
+    (detector) => {
+        Place::Detector
+    };
+    (emitter) => {
+        Place::Emitter
+    };
+}
+
+/// `flag!(term f1 f2 …)`: whether `term` is among the row's flags.
+macro_rules! flag {
+    (term term $($rest:ident)*) => { true };
+    (block block $($rest:ident)*) => { true };
+    ($want:ident) => { false };
+    ($want:ident $other:ident $($rest:ident)*) => { flag!($want $($rest)*) };
+}
+
 macro_rules! define_instr {
-    ($( $code:literal $name:ident { $($field:ident : $ty:ident),* } $effect:literal; )*) => {
+    ($( $code:literal $name:ident { $($field:ident : $ty:ident),* }
+        [ $($sig:tt)* ] $place:ident $($flag:ident)* $effect:literal; )*) => {
         /// One instruction. Its encoding is [`Instr::encode`].
         #[derive(Clone, Copy, Debug, PartialEq, Eq)]
         // The operands are named in the table and in spec/bytecode.md.
@@ -226,6 +335,14 @@ macro_rules! define_instr {
             pub name: &'static str,
             /// The operands, by name and kind, in encoding order.
             pub operands: &'static [(&'static str, OperandKind)],
+            /// The register kinds it reads and writes.
+            pub sig: SigInfo,
+            /// Where it may appear.
+            pub place: Place,
+            /// Control never falls through to the next instruction.
+            pub term: bool,
+            /// It may block the thread (only in behaviour bodies).
+            pub block: bool,
             /// What it does, in words (spec/bytecode.md's table).
             pub effect: &'static str,
         }
@@ -236,6 +353,10 @@ macro_rules! define_instr {
                 code: $code,
                 name: stringify!($name),
                 operands: &[ $( (stringify!($field), $ty(0).operand().kind()) ),* ],
+                sig: sig_info!($($sig)*),
+                place: place!($place),
+                term: flag!(term $($flag)*),
+                block: flag!(block $($flag)*),
                 effect: $effect,
             }, )*
         ];
@@ -249,6 +370,47 @@ macro_rules! define_instr {
             /// The mnemonic.
             pub fn name(&self) -> &'static str {
                 match self { $( Instr::$name { .. } => stringify!($name), )* }
+            }
+
+            /// Whether control never falls through to the next instruction.
+            pub fn is_terminator(&self) -> bool {
+                match self { $( Instr::$name { .. } => flag!(term $($flag)*), )* }
+            }
+
+            /// Whether the instruction may block the thread (not allowed in
+            /// bounded bodies).
+            pub fn may_block(&self) -> bool {
+                match self { $( Instr::$name { .. } => flag!(block $($flag)*), )* }
+            }
+
+            /// Where it may appear.
+            pub fn place(&self) -> Place {
+                match self { $( Instr::$name { .. } => place!($place), )* }
+            }
+
+            /// Its fixed signature with its registers, or `None` where the
+            /// verifier types it from the module's tables.
+            #[allow(unused_variables)]
+            pub fn signature(&self) -> Option<Signature> {
+                match *self {
+                    $( Instr::$name { $($field),* } => signature!($($sig)*), )*
+                }
+            }
+
+            /// The relative jump offset, if this is a jump (an operand of
+            /// kind `Jump` or `ShortJump`).
+            #[allow(unused_variables)]
+            pub fn jump_offset(&self) -> Option<i32> {
+                match *self {
+                    $( Instr::$name { $($field),* } => {
+                        $( match $field.operand() {
+                            Operand::Jump(o) => return Some(o as i32),
+                            Operand::ShortJump(o) => return Some(o as i32),
+                            _ => {}
+                        } )*
+                        None
+                    } )*
+                }
             }
 
             /// The 32-bit word: opcode in bits 0..8, operands upward.
@@ -296,40 +458,6 @@ macro_rules! define_instr {
 
 for_each_op!(define_instr);
 
-impl Instr {
-    /// Whether control never falls through to the next instruction.
-    pub fn is_terminator(&self) -> bool {
-        matches!(
-            self,
-            Instr::Jmp { .. } | Instr::Ret { .. } | Instr::RetNone {}
-        )
-    }
-
-    /// The relative jump offset, if this is a jump.
-    pub fn jump_offset(&self) -> Option<i32> {
-        match *self {
-            Instr::Jmp { off } | Instr::JmpIf { off, .. } | Instr::JmpIfNot { off, .. } => {
-                Some(off.0 as i32)
-            }
-            Instr::JmpLtI { off, .. } | Instr::ForLoop { off, .. } => Some(off.0 as i32),
-            Instr::LoopBack { off, .. } => Some(off.0 as i32),
-            _ => None,
-        }
-    }
-
-    /// Whether the instruction may block the thread (not allowed in bounded
-    /// bodies).
-    pub fn may_block(&self) -> bool {
-        matches!(
-            self,
-            Instr::Wait { .. }
-                | Instr::WaitTick {}
-                | Instr::CallAsync { .. }
-                | Instr::CallAsyncWithin { .. }
-        )
-    }
-}
-
 impl fmt::Display for Operand {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
@@ -344,6 +472,7 @@ impl fmt::Display for Operand {
             Operand::Sensor(x) => write!(f, "s{x}"),
             Operand::Site(x) => write!(f, "w{x}"),
             Operand::Jump(x) => write!(f, "{x:+}"),
+            Operand::ShortJump(x) => write!(f, "{x:+}"),
             Operand::Imm8(x) => write!(f, "{x}"),
             Operand::Imm16(x) => write!(f, "{x}"),
             Operand::Count(x) => write!(f, "{x}"),
@@ -365,6 +494,76 @@ mod tests {
     }
 
     #[test]
+    fn the_flag_columns_read_as_written() {
+        let row = |name: &str| OPS.iter().find(|o| o.name == name).expect(name);
+        let terms: Vec<&str> = OPS.iter().filter(|o| o.term).map(|o| o.name).collect();
+        assert_eq!(terms, ["Jmp", "Ret", "RetNone"]);
+        let blocks: Vec<&str> = OPS.iter().filter(|o| o.block).map(|o| o.name).collect();
+        assert_eq!(blocks, ["CallAsync", "CallAsyncWithin", "Wait", "WaitTick"]);
+        // Blocking is only for behaviour bodies.
+        for op in OPS.iter().filter(|o| o.block) {
+            assert_eq!(op.place, Place::Behaviour, "{}", op.name);
+        }
+        assert_eq!(row("Edge").place, Place::Detector);
+        assert_eq!(row("Join").place, Place::Handler);
+        assert_eq!(row("Emit").place, Place::Emitter);
+        let add = Instr::AddF {
+            dst: Reg(3),
+            a: Reg(1),
+            b: Reg(2),
+        };
+        let sig = add.signature().expect("fixed");
+        assert_eq!(
+            &sig.reads[..sig.n as usize],
+            &[(1, RegKind::Float), (2, RegKind::Float)]
+        );
+        assert_eq!(sig.write, Some((3, RegKind::Float)));
+        assert_eq!(
+            Instr::Call {
+                f: FuncIdx(0),
+                base: Reg(0)
+            }
+            .signature(),
+            None
+        );
+        // Every operand the table names in a fixed signature is a register.
+        for op in OPS {
+            if let SigInfo::Fixed { reads, writes } = op.sig {
+                for (name, _) in reads.iter().chain(writes) {
+                    let kind = op.operands.iter().find(|(n, _)| n == name).map(|x| x.1);
+                    assert_eq!(kind, Some(OperandKind::Reg), "{}.{name}", op.name);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn jumps_are_the_rows_with_a_jump_operand() {
+        let jumps: Vec<&str> = OPS
+            .iter()
+            .filter(|o| {
+                o.operands
+                    .iter()
+                    .any(|(_, k)| matches!(k, OperandKind::Jump | OperandKind::ShortJump))
+            })
+            .map(|o| o.name)
+            .collect();
+        assert_eq!(
+            jumps,
+            ["Jmp", "JmpIf", "JmpIfNot", "JmpLtI", "ForLoop", "LoopBack"]
+        );
+        for op in OPS {
+            let i = Instr::decode(op.code as u32).expect("decodes");
+            assert_eq!(
+                i.jump_offset().is_some(),
+                jumps.contains(&op.name),
+                "{}",
+                op.name
+            );
+        }
+    }
+
+    #[test]
     fn opcodes_are_unique_and_sorted() {
         for w in OPS.windows(2) {
             assert!(w[0].code < w[1].code, "{} and {}", w[0].name, w[1].name);
@@ -378,7 +577,10 @@ mod tests {
                 .operands
                 .iter()
                 .map(|(_, k)| match k {
-                    OperandKind::Reg | OperandKind::Imm8 | OperandKind::Count => 8,
+                    OperandKind::Reg
+                    | OperandKind::Imm8
+                    | OperandKind::ShortJump
+                    | OperandKind::Count => 8,
                     _ => 16,
                 })
                 .sum();
@@ -400,7 +602,7 @@ mod tests {
             Instr::JmpLtI {
                 a: Reg(1),
                 b: Reg(2),
-                off: Imm8(-128),
+                off: ShortJump(-128),
             },
             Instr::Jmp { off: Jump(-1) },
             Instr::Call {

@@ -25,6 +25,7 @@ pub mod encode;
 pub mod instr;
 pub mod limits;
 pub mod module;
+pub mod ops;
 mod types;
 pub mod value;
 

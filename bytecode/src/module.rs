@@ -194,6 +194,9 @@ pub enum EventSource {
     None,
 }
 
+/// Event 0 of every module: the runtime's `@Fault(behaviour, message)`.
+pub const FAULT_EVENT: u32 = 0;
+
 /// An event (`@Name`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EventDef {
@@ -203,6 +206,21 @@ pub struct EventDef {
     pub outputs: Vec<(String, Type)>,
     /// What makes it occur.
     pub source: EventSource,
+}
+
+impl EventDef {
+    /// `@Fault`, event [`FAULT_EVENT`] of every module: raised by the
+    /// runtime with the faulting behaviour's name and the message.
+    pub fn fault() -> EventDef {
+        EventDef {
+            name: "Fault".into(),
+            outputs: vec![
+                ("behaviour".into(), crate::Type::String),
+                ("message".into(), crate::Type::String),
+            ],
+            source: EventSource::None,
+        }
+    }
 }
 
 /// The hooks of a behaviour, by function index.
@@ -282,7 +300,7 @@ pub struct Module {
     pub resources: Vec<String>,
     /// Its globals.
     pub globals: Vec<GlobalDef>,
-    /// Event 0 is always the built-in `@Fault(behaviour, message)`.
+    /// Event [`FAULT_EVENT`] is always [`EventDef::fault`].
     pub events: Vec<EventDef>,
     /// Its behaviours.
     pub behaviours: Vec<BehaviourDef>,

@@ -12,7 +12,8 @@ use crate::thread::{Frame, Outcome, Thread};
 use crate::verify::Verified;
 use crate::Limits;
 use rpl_bytecode::instr::{Instr, Reg};
-use rpl_bytecode::value::{dur_from_f64, StrMeter};
+use rpl_bytecode::ops;
+use rpl_bytecode::value::StrMeter;
 use rpl_bytecode::REGISTER_BYTES;
 use rpl_bytecode::{Type, TypeDef, Value};
 use rpl_stdlib::{NativeCx, NativeFn};
@@ -218,14 +219,6 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 }
             }};
         }
-        macro_rules! checked {
-            ($dst:expr, $e:expr) => {
-                match $e {
-                    Some(v) => set_int!($dst, v),
-                    None => fault!(FaultKind::Overflow),
-                }
-            };
-        }
         macro_rules! cmp {
             ($dst:expr, $v:expr) => {
                 set_int!($dst, $v as i64)
@@ -234,6 +227,29 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         macro_rules! jump {
             ($off:expr) => {
                 pc = (pc as isize + $off as isize) as usize
+            };
+        }
+        macro_rules! arith {
+            ($dst:expr, $e:expr) => {
+                match $e {
+                    Ok(v) => set_int!($dst, v),
+                    Err(e) => fault!(arith_fault(e)),
+                }
+            };
+        }
+        // The instructions a loop head runs from its own dispatch (below),
+        // written once: the main dispatch and the loop head both expand
+        // this match, each with its own arms for everything else.
+        macro_rules! with_head_arms {
+            ($ins:expr, { $($rest:tt)* }) => {
+                match $ins {
+                    Instr::AddI { dst, a, b } => arith!(dst, ops::add_i(int!(a), int!(b))),
+                    Instr::SubI { dst, a, b } => arith!(dst, ops::sub_i(int!(a), int!(b))),
+                    Instr::MulI { dst, a, b } => arith!(dst, ops::mul_i(int!(a), int!(b))),
+                    Instr::AddImm { dst, a, imm } => arith!(dst, ops::add_i(int!(a), imm.0 as i64)),
+                        Instr::MulF { dst, a, b } => set_float!(dst, float!(a) * float!(b)),
+                                $($rest)*
+                }
             };
         }
         // After a taken backward jump (a loop's back edge) the next
@@ -252,45 +268,8 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     // the same on either path.
                     pc += 1;
                     left -= 1;
-                    let done = match head {
-                        Instr::AddI { dst, a, b } => {
-                            checked!(dst, int!(a).checked_add(int!(b)));
-                            true
-                        }
-                        Instr::SubI { dst, a, b } => {
-                            checked!(dst, int!(a).checked_sub(int!(b)));
-                            true
-                        }
-                        Instr::MulI { dst, a, b } => {
-                            checked!(dst, int!(a).checked_mul(int!(b)));
-                            true
-                        }
-                        Instr::AddImm { dst, a, imm } => {
-                            checked!(dst, int!(a).checked_add(imm.0 as i64));
-                            true
-                        }
-                        Instr::AddF { dst, a, b } => {
-                            set_float!(dst, float!(a) + float!(b));
-                            true
-                        }
-                        Instr::MulF { dst, a, b } => {
-                            set_float!(dst, float!(a) * float!(b));
-                            true
-                        }
-                        Instr::LoadI { dst, imm } => {
-                            set_int!(dst, imm.0 as i64);
-                            true
-                        }
-                        Instr::GetGlobal { dst, g } => {
-                            r!(dst) = env.globals[g.0 as usize].clone();
-                            true
-                        }
-                        Instr::Move { dst, src } => {
-                            move_reg(fr, dst, src);
-                            true
-                        }
-                        _ => false,
-                    };
+                    let mut done = true;
+                    with_head_arms!(head, { _ => done = false });
                     if !done {
                         pc -= 1;
                         left += 1;
@@ -313,7 +292,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
             left -= 1;
             let ins = code[pc];
             pc += 1;
-            match ins {
+            with_head_arms!(ins, {
                 // ---- moves and loads
                 Instr::Move { dst, src } => move_reg(fr, dst, src),
                 Instr::LoadK { dst, k } => {
@@ -325,35 +304,15 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::GetSensor { dst, s } => r!(dst) = env.sensors[s.0 as usize].clone(),
 
                 // ---- integer arithmetic
-                Instr::AddI { dst, a, b } => checked!(dst, int!(a).checked_add(int!(b))),
-                Instr::SubI { dst, a, b } => checked!(dst, int!(a).checked_sub(int!(b))),
-                Instr::MulI { dst, a, b } => checked!(dst, int!(a).checked_mul(int!(b))),
-                Instr::DivI { dst, a, b } => {
-                    let y = int!(b);
-                    if y == 0 {
-                        fault!(FaultKind::DivisionByZero);
-                    }
-                    checked!(dst, int!(a).checked_div(y));
-                }
-                Instr::RemI { dst, a, b } => {
-                    let y = int!(b);
-                    if y == 0 {
-                        fault!(FaultKind::DivisionByZero);
-                    }
-                    // i64::MIN % -1 is 0, not an overflow.
-                    r!(dst) = Value::Int(int!(a).wrapping_rem(y));
-                }
-                Instr::NegI { dst, a } => checked!(dst, int!(a).checked_neg()),
-                Instr::AddImm { dst, a, imm } => checked!(dst, int!(a).checked_add(imm.0 as i64)),
+                Instr::DivI { dst, a, b } => arith!(dst, ops::div_i(int!(a), int!(b))),
+                Instr::RemI { dst, a, b } => arith!(dst, ops::rem_i(int!(a), int!(b))),
+                Instr::NegI { dst, a } => arith!(dst, ops::neg_i(int!(a))),
 
                 // ---- float arithmetic
                 Instr::AddF { dst, a, b } => set_float!(dst, float!(a) + float!(b)),
                 Instr::SubF { dst, a, b } => r!(dst) = Value::Float(float!(a) - float!(b)),
-                Instr::MulF { dst, a, b } => r!(dst) = Value::Float(float!(a) * float!(b)),
                 Instr::DivF { dst, a, b } => r!(dst) = Value::Float(float!(a) / float!(b)),
-                Instr::RemF { dst, a, b } => {
-                    r!(dst) = Value::Float(libm::fmod(float!(a), float!(b)))
-                }
+                Instr::RemF { dst, a, b } => r!(dst) = Value::Float(ops::rem_f(float!(a), float!(b))),
                 Instr::NegF { dst, a } => r!(dst) = Value::Float(-float!(a)),
                 // ---- comparisons
                 Instr::EqI { dst, a, b } => cmp!(dst, int!(a) == int!(b)),
@@ -549,7 +508,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     save!();
                     return Outcome::WaitTick;
                 }
-            }
+            })
         };
         // A call: the callee's frame starts at the call's base register.
         let callee = &module.funcs[callee_index];
@@ -584,6 +543,15 @@ fn grow(
     }
     regs.resize(need, Value::Int(0));
     true
+}
+
+/// The fault of an arithmetic operation that has no value.
+#[inline]
+fn arith_fault(e: ops::ArithFault) -> FaultKind {
+    match e {
+        ops::ArithFault::Overflow => FaultKind::Overflow,
+        ops::ArithFault::DivisionByZero => FaultKind::DivisionByZero,
+    }
 }
 
 /// `R[dst] := R[src]`.
@@ -714,17 +682,15 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
             fr[reg(dst)] = Value::Str(env.meter.make(text).ok_or(FaultKind::StringLimit)?);
         }
         Instr::MulDF { dst, a, b } => {
-            let v = dur_from_f64(int(&fr[reg(a)])? as f64 * float(&fr[reg(b)])?)
-                .ok_or(FaultKind::Overflow)?;
+            let v = ops::mul_df(int(&fr[reg(a)])?, float(&fr[reg(b)])?).map_err(arith_fault)?;
             fr[reg(dst)] = Value::Int(v);
         }
         Instr::DivDF { dst, a, b } => {
-            let v = dur_from_f64(int(&fr[reg(a)])? as f64 / float(&fr[reg(b)])?)
-                .ok_or(FaultKind::Overflow)?;
+            let v = ops::div_df(int(&fr[reg(a)])?, float(&fr[reg(b)])?).map_err(arith_fault)?;
             fr[reg(dst)] = Value::Int(v);
         }
         Instr::DivDD { dst, a, b } => {
-            fr[reg(dst)] = Value::Float(int(&fr[reg(a)])? as f64 / int(&fr[reg(b)])? as f64);
+            fr[reg(dst)] = Value::Float(ops::div_dd(int(&fr[reg(a)])?, int(&fr[reg(b)])?));
         }
         Instr::Concat { dst, a, b } => {
             let (x, y) = (text(&fr[reg(a)])?, text(&fr[reg(b)])?);

@@ -9,7 +9,7 @@ use crate::prelude::*;
 use alloc::sync::Arc;
 use core::fmt;
 use rpl_bytecode::bound::{compute_all, BoundError};
-use rpl_bytecode::instr::{Instr, Operand};
+use rpl_bytecode::instr::{Instr, Operand, Place, RegKind};
 use rpl_bytecode::module::*;
 use rpl_bytecode::{Type, TypeDef, Value};
 
@@ -267,10 +267,12 @@ fn func_of<'m>(m: &'m Module, f: u32, what: &str) -> Result<&'m Func, VerifyErro
 }
 
 fn check_tables(m: &Module) -> Result<(), VerifyError> {
-    let fault_ok = m.events.first().is_some_and(|e| {
-        e.name == "Fault"
-            && e.source == EventSource::None
-            && e.outputs.iter().map(|o| o.1).collect::<Vec<_>>() == [Type::String, Type::String]
+    // The parameter names are the compiler's business; the VM relies on
+    // the name, the source and the types.
+    let want = EventDef::fault();
+    let types = |e: &EventDef| e.outputs.iter().map(|o| o.1).collect::<Vec<_>>();
+    let fault_ok = m.events.get(FAULT_EVENT as usize).is_some_and(|e| {
+        e.name == want.name && e.source == want.source && types(e) == types(&want)
     });
     if !fault_ok {
         return Err(err(Rule::FaultEvent, None, None, ""));
@@ -482,6 +484,16 @@ enum K {
     Bad,
 }
 
+/// The verifier's kind for a kind the instruction table names.
+fn reg_kind(k: RegKind) -> K {
+    match k {
+        RegKind::Int => K::Int,
+        RegKind::Float => K::Float,
+        RegKind::Str => K::Str,
+        RegKind::Counter => K::Counter,
+    }
+}
+
 fn kind(t: Type) -> K {
     match t {
         Type::Int | Type::Bool | Type::Duration | Type::Enum(_) => K::Int,
@@ -612,6 +624,7 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
                 Operand::Site(x) => ((x as u32) < m.sites, "site"),
                 Operand::Type(x) => ((x as usize) < m.types.len(), "type"),
                 Operand::Jump(_)
+                | Operand::ShortJump(_)
                 | Operand::Imm8(_)
                 | Operand::Imm16(_)
                 | Operand::Count(_)
@@ -659,26 +672,26 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
                 format!("{}: arguments run past the frame", ins.name()),
             ));
         }
-        let allowed = match ins {
-            Instr::Fire { e, .. } => {
-                f.kind == FuncKind::Detector
-                    && matches!(&m.events[e.0 as usize].source, EventSource::Detector { func, .. } if *func == fi)
-            }
-            Instr::Edge { .. } => f.kind == FuncKind::Detector,
-            Instr::Join { .. }
-            | Instr::Suspend { .. }
-            | Instr::Resume { .. }
-            | Instr::Quit { .. }
-            | Instr::Restart { .. } => f.kind == FuncKind::Handler,
-            Instr::Wait { .. }
-            | Instr::WaitTick {}
-            | Instr::CallAsync { .. }
-            | Instr::CallAsyncWithin { .. } => f.kind == FuncKind::Behaviour,
-            Instr::CallExtern { x, .. } => !m.externs[x.0 as usize].is_async,
-            Instr::Emit { .. } => !matches!(f.kind, FuncKind::Detector | FuncKind::Plain { .. }),
-            Instr::CallNative { n, .. } => !m.natives[n.0 as usize].variadic,
-            _ => true,
+        // Where the table lets it appear, then what the module's tables
+        // add: a detector fires only its own event, and a sync call is
+        // not of an async extern or a variadic native.
+        let placed = match ins.place() {
+            Place::Any => true,
+            Place::Behaviour => f.kind == FuncKind::Behaviour,
+            Place::Handler => f.kind == FuncKind::Handler,
+            Place::Detector => f.kind == FuncKind::Detector,
+            Place::Emitter => !matches!(f.kind, FuncKind::Detector | FuncKind::Plain { .. }),
         };
+        let allowed = placed
+            && match *ins {
+                Instr::Fire { e, .. } => matches!(
+                    &m.events[e.0 as usize].source,
+                    EventSource::Detector { func, .. } if *func == fi
+                ),
+                Instr::CallExtern { x, .. } => !m.externs[x.0 as usize].is_async,
+                Instr::CallNative { n, .. } => !m.natives[n.0 as usize].variadic,
+                _ => true,
+            };
         if !allowed {
             return Err(at(
                 Rule::Placement,
@@ -944,6 +957,17 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
             ))),
         }
     };
+    // Most instructions read and write fixed kinds, as the table says.
+    if let Some(sig) = ins.signature() {
+        for &(r, k) in &sig.reads[..sig.n as usize] {
+            need(s, r, reg_kind(k))?;
+        }
+        if let Some((r, k)) = sig.write {
+            s.set(r, reg_kind(k));
+        }
+        return Ok(());
+    }
+    // The rest: their kinds come from the module's tables.
     use Instr::*;
     match ins {
         Move { dst, src } => {
@@ -967,77 +991,9 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
             };
             s.set(dst.0, k);
         }
-        LoadI { dst, .. } => s.set(dst.0, K::Int),
         GetGlobal { dst, g } => s.set(dst.0, kind(m.globals[g.0 as usize].ty)),
         SetGlobal { src, g } => need(s, src.0, kind(m.globals[g.0 as usize].ty))?,
         GetSensor { dst, s: x } => s.set(dst.0, kind(m.sensors[x.0 as usize].ty)),
-        AddI { dst, a, b }
-        | SubI { dst, a, b }
-        | MulI { dst, a, b }
-        | DivI { dst, a, b }
-        | RemI { dst, a, b }
-        | EqI { dst, a, b }
-        | NeI { dst, a, b }
-        | LtI { dst, a, b }
-        | LeI { dst, a, b } => {
-            need(s, a.0, K::Int)?;
-            need(s, b.0, K::Int)?;
-            s.set(dst.0, K::Int);
-        }
-        NegI { dst, a } | AddImm { dst, a, .. } | Not { dst, a } => {
-            need(s, a.0, K::Int)?;
-            s.set(dst.0, K::Int);
-        }
-        AddF { dst, a, b }
-        | SubF { dst, a, b }
-        | MulF { dst, a, b }
-        | DivF { dst, a, b }
-        | RemF { dst, a, b } => {
-            need(s, a.0, K::Float)?;
-            need(s, b.0, K::Float)?;
-            s.set(dst.0, K::Float);
-        }
-        EqF { dst, a, b } | NeF { dst, a, b } | LtF { dst, a, b } | LeF { dst, a, b } => {
-            need(s, a.0, K::Float)?;
-            need(s, b.0, K::Float)?;
-            s.set(dst.0, K::Int);
-        }
-        NegF { dst, a } => {
-            need(s, a.0, K::Float)?;
-            s.set(dst.0, K::Float);
-        }
-        MulDF { dst, a, b } | DivDF { dst, a, b } => {
-            need(s, a.0, K::Int)?;
-            need(s, b.0, K::Float)?;
-            s.set(dst.0, K::Int);
-        }
-        DivDD { dst, a, b } => {
-            need(s, a.0, K::Int)?;
-            need(s, b.0, K::Int)?;
-            s.set(dst.0, K::Float);
-        }
-        Concat { dst, a, b } => {
-            need(s, a.0, K::Str)?;
-            need(s, b.0, K::Str)?;
-            s.set(dst.0, K::Str);
-        }
-        EqS { dst, a, b } | NeS { dst, a, b } | LtS { dst, a, b } | LeS { dst, a, b } => {
-            need(s, a.0, K::Str)?;
-            need(s, b.0, K::Str)?;
-            s.set(dst.0, K::Int);
-        }
-        Jmp { .. } | RetNone {} | WaitTick {} | Suspend { .. } | Resume { .. } | Quit { .. } => {}
-        JmpIf { cond, .. } | JmpIfNot { cond, .. } => need(s, cond.0, K::Int)?,
-        JmpLtI { a, b, .. } => {
-            need(s, a.0, K::Int)?;
-            need(s, b.0, K::Int)?;
-        }
-        ForLoop { i, n, .. } => {
-            need(s, i.0, K::Int)?;
-            need(s, n.0, K::Int)?;
-        }
-        LoopInit { c, .. } => s.set(c.0, K::Counter),
-        LoopBack { c, .. } => need(s, c.0, K::Counter)?,
         MakeRecord { dst, t } => {
             let Some(TypeDef::Record { fields, .. }) = m.types.get(t.0 as usize) else {
                 return Err(at(format!("MakeRecord of t{}, not a record", t.0)));
@@ -1166,12 +1122,10 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
                 need(s, base.0 + i, K::Str)?;
             }
         }
-        Wait { d } => need(s, d.0, K::Int)?,
         Emit { e, base } | Fire { e, base } => {
             let types: Vec<Type> = m.events[e.0 as usize].outputs.iter().map(|o| o.1).collect();
             need_window(s, base.0, &types)?;
         }
-        Edge { r, .. } => need(s, r.0, K::Int)?,
         Join { b, base } | Restart { b, base } => {
             let types: Vec<Type> = m.behaviours[b.0 as usize]
                 .params
@@ -1180,15 +1134,96 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
                 .collect();
             need_window(s, base.0, &types)?;
         }
+        // A fixed signature returned above; an instruction without one
+        // and without a rule here would be a table the verifier does not
+        // know: refuse it rather than let it pass unchecked.
+        _ => return Err(at(format!("{} has no type rule", ins.name()))),
     }
     Ok(())
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{Kinds, K};
+    use super::{transfer, Kinds, K};
     #[allow(unused_imports)]
     use crate::prelude::*;
+    use rpl_bytecode::instr::{Instr, SigInfo, OPS};
+    use rpl_bytecode::module::*;
+    use rpl_bytecode::Type;
+
+    /// Every row the table marks `custom` has a rule in `transfer`: with
+    /// one entry in each table, its all-zero form may be refused for its
+    /// operands' kinds, but never for want of a rule.
+    #[test]
+    fn every_custom_row_has_a_type_rule() {
+        let func = Func {
+            name: "f".into(),
+            kind: FuncKind::Behaviour,
+            params: vec![],
+            ret: Type::Int,
+            regs: 8,
+            bound: 0,
+            code: vec![],
+            lines: vec![],
+        };
+        let m = Module {
+            types: vec![rpl_bytecode::TypeDef::Record {
+                name: "P".into(),
+                fields: vec![("x".into(), Type::Int)],
+            }],
+            consts: vec![Const::Int(1)],
+            funcs: vec![func.clone()],
+            natives: vec![NativeImport {
+                name: "n".into(),
+                params: vec![Type::Int],
+                ret: Type::Int,
+                variadic: false,
+            }],
+            externs: vec![ExternDef {
+                name: "x".into(),
+                params: vec![Type::Int],
+                ret: Type::Int,
+                is_async: true,
+            }],
+            sensors: vec![SensorDef {
+                name: "s".into(),
+                ty: Type::Int,
+            }],
+            globals: vec![GlobalDef {
+                name: "g".into(),
+                ty: Type::Int,
+                init: Const::Int(0),
+            }],
+            events: vec![EventDef {
+                name: "E".into(),
+                outputs: vec![("v".into(), Type::Int)],
+                source: EventSource::None,
+            }],
+            behaviours: vec![BehaviourDef {
+                name: "B".into(),
+                params: vec![("v".into(), Type::Int)],
+                uses: vec![],
+                body: 0,
+                hooks: Hooks::default(),
+            }],
+            ..Module::default()
+        };
+        let mut custom = 0;
+        for op in OPS.iter().filter(|op| op.sig == SigInfo::Custom) {
+            custom += 1;
+            let ins = Instr::decode(op.code as u32).expect("the all-zero form decodes");
+            let mut f = func.clone();
+            f.code = vec![ins];
+            let mut s = Kinds::BAD;
+            for r in 0..8 {
+                s.set(r, K::Int);
+            }
+            if let Err(e) = transfer(&m, 0, &f, 0, &mut s) {
+                assert!(!e.detail.contains("no type rule"), "{}: {e}", op.name);
+            }
+        }
+        assert!(custom > 20, "{custom} custom rows");
+    }
 
     #[test]
     fn kinds_set_get_meet_and_clobber() {

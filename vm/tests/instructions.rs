@@ -428,7 +428,7 @@ fn control_flow() {
             Instr::JmpLtI {
                 a: r(0),
                 b: r(1),
-                off: Imm8(2)
+                off: ShortJump(2)
             },
             1,
             2
@@ -440,7 +440,7 @@ fn control_flow() {
             Instr::JmpLtI {
                 a: r(0),
                 b: r(1),
-                off: Imm8(2)
+                off: ShortJump(2)
             },
             3,
             2
@@ -468,7 +468,7 @@ fn control_flow() {
                 Instr::ForLoop {
                     i: r(0),
                     n: r(1),
-                    off: Imm8(-2),
+                    off: ShortJump(-2),
                 },
                 Instr::Ret { src: r(2) },
             ],

@@ -4,6 +4,7 @@
 
 use crate::ast::*;
 use rpl_bytecode::module::Const;
+use rpl_bytecode::ops;
 use rpl_bytecode::Type;
 
 /// The constant value of `e`, if it has one. `e` must be type-checked.
@@ -25,7 +26,7 @@ pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const>
         ExprKind::Str(s) => Const::Str(s.clone()),
         ExprKind::Duration(us) | ExprKind::TimeOfDay(us) => Const::Int(*us),
         ExprKind::Unary(UnaryOp::Neg, a) => match fold(a)? {
-            Const::Int(i) => Const::Int(i.checked_neg()?),
+            Const::Int(i) => Const::Int(ops::neg_i(i).ok()?),
             Const::Float(x) => Const::Float(-x),
             Const::Str(_) | Const::Agg(..) => return None,
         },
@@ -72,22 +73,22 @@ fn binary(op: BinaryOp, ta: Type, tb: Type, a: Const, b: Const) -> Option<Const>
         (And, Int(x), Int(y)) => Int((x != 0 && y != 0) as i64),
         (Or, Int(x), Int(y)) => Int((x != 0 || y != 0) as i64),
         (Div, Int(x), Int(y)) if ta == Type::Duration && tb == Type::Duration => {
-            Float(x as f64 / y as f64)
+            Float(ops::div_dd(x, y))
         }
-        (Add, Int(x), Int(y)) => Int(x.checked_add(y)?),
-        (Sub, Int(x), Int(y)) => Int(x.checked_sub(y)?),
-        (Mul, Int(x), Int(y)) => Int(x.checked_mul(y)?),
-        (Div, Int(x), Int(y)) => Int(x.checked_div(y)?),
-        (Rem, Int(x), Int(y)) => Int(x.checked_rem(y)?),
+        (Add, Int(x), Int(y)) => Int(ops::add_i(x, y).ok()?),
+        (Sub, Int(x), Int(y)) => Int(ops::sub_i(x, y).ok()?),
+        (Mul, Int(x), Int(y)) => Int(ops::mul_i(x, y).ok()?),
+        (Div, Int(x), Int(y)) => Int(ops::div_i(x, y).ok()?),
+        (Rem, Int(x), Int(y)) => Int(ops::rem_i(x, y).ok()?),
         (Add, Float(x), Float(y)) => Float(x + y),
         (Sub, Float(x), Float(y)) => Float(x - y),
         (Mul, Float(x), Float(y)) => Float(x * y),
         (Div, Float(x), Float(y)) => Float(x / y),
-        (Rem, Float(x), Float(y)) => Float(libm::fmod(x, y)),
+        (Rem, Float(x), Float(y)) => Float(ops::rem_f(x, y)),
         // duration × float and duration / float: rounded microseconds.
-        (Mul, Int(d), Float(f)) if ta == Type::Duration => Int(dur_of(d as f64 * f)?),
-        (Mul, Float(f), Int(d)) if tb == Type::Duration => Int(dur_of(d as f64 * f)?),
-        (Div, Int(d), Float(f)) if ta == Type::Duration => Int(dur_of(d as f64 / f)?),
+        (Mul, Int(d), Float(f)) if ta == Type::Duration => Int(ops::mul_df(d, f).ok()?),
+        (Mul, Float(f), Int(d)) if tb == Type::Duration => Int(ops::mul_df(d, f).ok()?),
+        (Div, Int(d), Float(f)) if ta == Type::Duration => Int(ops::div_df(d, f).ok()?),
         (Add, Str(x), Str(y)) => Str(x + &y),
         (Eq, Int(x), Int(y)) => Int((x == y) as i64),
         (Ne, Int(x), Int(y)) => Int((x != y) as i64),
@@ -112,5 +113,3 @@ fn binary(op: BinaryOp, ta: Type, tb: Type, a: Const, b: Const) -> Option<Const>
         _ => return None,
     })
 }
-
-use rpl_bytecode::value::dur_from_f64 as dur_of;

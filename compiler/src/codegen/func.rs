@@ -398,7 +398,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     self.emit(Instr::ForLoop {
                         i: Reg(i),
                         n: Reg(n),
-                        off: Imm8(off),
+                        off: ShortJump(off),
                     });
                     // The first test, reached from the entry jump.
                     let after = self.emit_jump(|off| Instr::Jmp { off });
@@ -1370,7 +1370,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             self.emit(Instr::JmpLtI {
                 a: Reg(a),
                 b: Reg(b),
-                off: Imm8(o),
+                off: ShortJump(o),
             });
         } else {
             let t = self.alloc(Span::default());

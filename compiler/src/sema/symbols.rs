@@ -344,18 +344,21 @@ pub fn const_int(e: &Expr, syms: &Symbols, depth: u32) -> Option<i64> {
     }
     match &e.kind {
         ExprKind::Int(i) => Some(*i),
-        ExprKind::Unary(UnaryOp::Neg, a) => const_int(a, syms, depth + 1)?.checked_neg(),
+        ExprKind::Unary(UnaryOp::Neg, a) => {
+            rpl_bytecode::ops::neg_i(const_int(a, syms, depth + 1)?).ok()
+        }
         ExprKind::Binary(op, a, b) => {
             let (x, y) = (
                 const_int(a, syms, depth + 1)?,
                 const_int(b, syms, depth + 1)?,
             );
+            use rpl_bytecode::ops;
             match op {
-                BinaryOp::Add => x.checked_add(y),
-                BinaryOp::Sub => x.checked_sub(y),
-                BinaryOp::Mul => x.checked_mul(y),
-                BinaryOp::Div => x.checked_div(y),
-                BinaryOp::Rem => x.checked_rem(y),
+                BinaryOp::Add => ops::add_i(x, y).ok(),
+                BinaryOp::Sub => ops::sub_i(x, y).ok(),
+                BinaryOp::Mul => ops::mul_i(x, y).ok(),
+                BinaryOp::Div => ops::div_i(x, y).ok(),
+                BinaryOp::Rem => ops::rem_i(x, y).ok(),
                 _ => None,
             }
         }
@@ -409,14 +412,13 @@ fn define(
 /// Collects every declaration of `program`.
 pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
     let mut s = Symbols::default();
-    s.event_ix.insert(FAULT_EVENT.to_owned(), 0);
+    let fault = rpl_bytecode::module::EventDef::fault();
+    s.event_ix
+        .insert(fault.name.clone(), rpl_bytecode::module::FAULT_EVENT);
     s.events.push(EventInfo {
-        name: FAULT_EVENT.to_owned(),
+        name: fault.name,
         inputs: Vec::new(),
-        outputs: vec![
-            ("behaviour".to_owned(), Type::String),
-            ("message".to_owned(), Type::String),
-        ],
+        outputs: fault.outputs,
         kind: EventKind::Plain,
         span: Span::default(),
         builtin: true,

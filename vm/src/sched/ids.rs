@@ -33,7 +33,7 @@ id!(
 );
 
 /// Event 0 of every module is the runtime's `@Fault`.
-pub const FAULT: EventId = EventId(0);
+pub const FAULT: EventId = EventId(rpl_bytecode::module::FAULT_EVENT);
 
 /// One activation of a rule: the rule and a serial number unique in the
 /// run, so that a stale reference to an ended activation is never taken

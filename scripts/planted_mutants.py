@@ -21,6 +21,7 @@ EXECUTE = "vm/src/sched/execute.rs"
 TIMERS = "vm/src/sched/timers.rs"
 VERIFY = "vm/src/verify.rs"
 DECODE = "bytecode/src/decode.rs"
+INSTR = "bytecode/src/instr.rs"
 FOLD = "compiler/src/codegen/fold.rs"
 
 CONFORMANCE = ["cargo", "test", "-q", "--test", "conformance", "conformance"]
@@ -28,6 +29,10 @@ CONFORMANCE = ["cargo", "test", "-q", "--test", "conformance", "conformance"]
 
 def vm_test(target, name):
     return ["cargo", "test", "-q", "-p", "rpl-vm", "--test", target, name]
+
+
+# The listings of vm/tests/asm/*.rplasm: one case per instruction and rule.
+ASM = vm_test("asm", "every_rplasm_case_has_its_written_outcomes")
 
 
 # (what, file, original text, mutated text, test command)
@@ -63,32 +68,30 @@ MUTANTS = [
     ("a short every drops the occurrences it counts", TIMERS,
      "let count = ((now_us - due).max(0) / step).saturating_add(1);", "let count: i64 = 1;",
      CONFORMANCE),
-    ("Edge allowed outside detectors", VERIFY,
-     "Instr::Edge { .. } => f.kind == FuncKind::Detector,", "Instr::Edge { .. } => true,",
-     vm_test("verifier", "placement_of_edge_and_emit")),
-    ("Emit allowed in detectors and plain functions", VERIFY,
-     "Instr::Emit { .. } => !matches!(f.kind, FuncKind::Detector | FuncKind::Plain { .. }),",
-     "Instr::Emit { .. } => true,", vm_test("verifier", "placement_of_edge_and_emit")),
+    # Placement is a column of the instruction table since issue 15.
+    ("Edge allowed outside detectors", INSTR,
+     "0x82 Edge { r: Reg, site: SiteIdx } [r: Int =>] detector",
+     "0x82 Edge { r: Reg, site: SiteIdx } [r: Int =>] any", ASM),
+    ("Emit allowed in detectors and plain functions", INSTR,
+     "0x80 Emit { e: EventIdx, base: Reg } [custom] emitter",
+     "0x80 Emit { e: EventIdx, base: Reg } [custom] any", ASM),
     ("a jump to one past the end accepted", VERIFY,
      "if target < 0 || target >= f.code.len() as i64 {",
-     "if target < 0 || target > f.code.len() as i64 {",
-     vm_test("verifier", "jump_one_past_the_end")),
+     "if target < 0 || target > f.code.len() as i64 {", ASM),
     ("Join argument window unchecked", VERIFY,
-     "Instr::Join { b, base } => window(base.0, m.behaviours[b.0 as usize].params.len()),",
-     "Instr::Join { .. } => true,", vm_test("verifier", "join_argument_window")),
+     "window(base.0, m.behaviours[b.0 as usize].params.len())", "true", ASM),
     ("hook parameters unchecked", VERIFY,
-     "if f.kind != FuncKind::Hook || f.params != params {", "if f.kind != FuncKind::Hook {",
-     vm_test("verifier", "hook_parameters")),
+     "if f.kind != FuncKind::Hook || f.params != params {", "if f.kind != FuncKind::Hook {", ASM),
     ("trailing bytes accepted", DECODE,
      "if r.pos != payload.len() {", "if r.pos > payload.len() {",
      vm_test("verifier", "trailing_bytes_are_refused")),
     ("constant % folds with the wrong sign", FOLD,
-     "(Rem, Int(x), Int(y)) => Int(x.checked_rem(y)?),",
+     "(Rem, Int(x), Int(y)) => Int(ops::rem_i(x, y).ok()?),",
      "(Rem, Int(x), Int(y)) => Int(x.checked_rem_euclid(y)?),",
      vm_test("folding", "folded")),
     ("constant a-b folds as b-a", FOLD,
-     "(Sub, Int(x), Int(y)) => Int(x.checked_sub(y)?),",
-     "(Sub, Int(x), Int(y)) => Int(y.checked_sub(x)?),",
+     "(Sub, Int(x), Int(y)) => Int(ops::sub_i(x, y).ok()?),",
+     "(Sub, Int(x), Int(y)) => Int(ops::sub_i(y, x).ok()?),",
      vm_test("folding", "folded")),
 ]
 

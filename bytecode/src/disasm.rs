@@ -117,21 +117,11 @@ pub fn disassemble(m: &Module) -> String {
                         .collect();
                     format!("detector fn{func} on [{}]", ins.join(", "))
                 }
-                EventSource::Every { period_us } => format!(
-                    "every {}",
-                    crate::Value::Int(*period_us).display(crate::Type::Duration)
-                ),
-                EventSource::EveryFrom { period_us, from_us } => format!(
-                    "every {} from {:02}:{:02}",
-                    crate::Value::Int(*period_us).display(crate::Type::Duration),
-                    from_us / 3_600_000_000,
-                    from_us / 60_000_000 % 60
-                ),
-                EventSource::At { time_us } => format!(
-                    "at {:02}:{:02}",
-                    time_us / 3_600_000_000,
-                    time_us / 60_000_000 % 60
-                ),
+                EventSource::Every { period_us } => format!("every {}", duration(*period_us)),
+                EventSource::EveryFrom { period_us, from_us } => {
+                    format!("every {} from {}", duration(*period_us), clock(*from_us))
+                }
+                EventSource::At { time_us } => format!("at {}", clock(*time_us)),
                 EventSource::None => "raised".to_owned(),
             };
             format!("@{i:<4} {}({}) {src}", e.name, outs.join(", "))
@@ -154,14 +144,27 @@ pub fn disassemble(m: &Module) -> String {
             .iter()
             .filter_map(|(n, f)| f.map(|f| format!(" on {n} fn{f}")))
             .collect::<String>();
+            let ps: Vec<String> = b
+                .params
+                .iter()
+                .map(|(n, t)| format!("{n}: {}", tn(*t)))
+                .collect();
             format!(
-                "${i:<4} {} uses [{}] body fn{}{hooks}",
+                "${i:<4} {}({}) uses [{}] body fn{}{hooks}",
                 b.name,
+                ps.join(", "),
                 uses.join(", "),
                 b.body
             )
         }),
     );
+    if m.sites > 0 {
+        section(
+            &mut o,
+            "when sites",
+            core::iter::once(format!("{}", m.sites)),
+        );
+    }
     section(
         &mut o,
         "rules",
@@ -179,13 +182,16 @@ pub fn disassemble(m: &Module) -> String {
                     name(&m.events, h.event, |e| &e.name),
                     h.func
                 );
+                if let Some(p) = h.parent {
+                    let _ = write!(s, " in [{p}]");
+                }
             }
             s
         }),
     );
     for (i, f) in m.funcs.iter().enumerate() {
         let ps: Vec<String> = f.params.iter().map(|t| tn(*t)).collect();
-        let bound = if f.kind.is_bounded() {
+        let bound = if f.kind.is_bounded() || f.bound != 0 {
             format!(", bound {}", f.bound)
         } else {
             String::new()
@@ -217,6 +223,28 @@ pub fn disassemble(m: &Module) -> String {
         }
     }
     o
+}
+
+/// A duration as the source writes it.
+fn duration(us: i64) -> String {
+    let mut s = String::new();
+    let _ = crate::duration::write(us, &mut s);
+    s
+}
+
+/// A time of day: `09:00`, with seconds and microseconds where it has them.
+fn clock(us: i64) -> String {
+    let (h, m, s, frac) = (
+        us / 3_600_000_000,
+        us / 60_000_000 % 60,
+        us / 1_000_000 % 60,
+        us % 1_000_000,
+    );
+    match (s, frac) {
+        (0, 0) => format!("{h:02}:{m:02}"),
+        (s, 0) => format!("{h:02}:{m:02}:{s:02}"),
+        (s, f) => format!("{h:02}:{m:02}:{s:02}.{f:06}"),
+    }
 }
 
 fn ancestors(r: &RuleDef, mut j: usize) -> usize {
@@ -268,8 +296,8 @@ fn operands(m: &Module, ins: &Instr, pc: usize) -> String {
                 None => format!("k{k}"),
             },
             Operand::Func(f) => format!("fn{f} <{}>", name(&m.funcs, f as u32, |x| &x.name)),
-            Operand::Native(n) => format!("<{}>", name(&m.natives, n as u32, |x| &x.name)),
-            Operand::Extern(x) => format!("<{}>", name(&m.externs, x as u32, |e| &e.name)),
+            Operand::Native(n) => format!("n{n} <{}>", name(&m.natives, n as u32, |x| &x.name)),
+            Operand::Extern(x) => format!("x{x} <{}>", name(&m.externs, x as u32, |e| &e.name)),
             Operand::Event(e) => format!("@{}", name(&m.events, e as u32, |x| &x.name)),
             Operand::Behaviour(b) => format!("${}", name(&m.behaviours, b as u32, |x| &x.name)),
             Operand::Global(g) => format!("g{g} <{}>", name(&m.globals, g as u32, |x| &x.name)),

@@ -16,6 +16,7 @@ mod prelude;
 #[allow(unused_imports)]
 use crate::prelude::*;
 
+pub mod asm;
 pub mod bound;
 mod crc;
 pub mod decode;

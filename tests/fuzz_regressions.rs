@@ -1,4 +1,8 @@
-//! Replays `fuzz/regressions/programs/*.rpl` on every `cargo test`: inputs
+//! Replays the fuzz regressions on every `cargo test`. Each folder
+//! `fuzz/regressions/<target>/` goes through that target's own body
+//! (`fuzz/bodies/<target>.rs`, the code the fuzzer runs): a crash input
+//! once fixed, and a few inputs from each corpus that reach deep. And
+//! `fuzz/regressions/programs/*.rpl`, below: inputs
 //! that once crashed, hung or ran out of memory, or that the hostile-input
 //! reviews built by hand. Each must compile or be refused with
 //! diagnostics, and a program that compiles runs 300 ticks, with its
@@ -8,6 +12,77 @@
 
 use rpl::{Config, Linker, TickInputs, Value, Vm};
 use rpl_bytecode::module::EventSource;
+use std::path::Path;
+
+#[path = "../fuzz/bodies/compile.rs"]
+mod compile;
+#[path = "../fuzz/bodies/differential.rs"]
+mod differential;
+#[path = "../fuzz/bodies/load.rs"]
+mod load;
+#[path = "../fuzz/bodies/record.rs"]
+mod record;
+#[path = "../fuzz/bodies/run_generated.rs"]
+mod run_generated;
+#[path = "../fuzz/bodies/scenario.rs"]
+mod scenario;
+
+/// Runs every file of `fuzz/regressions/<target>/` through `body`; a panic
+/// names the file.
+fn replay(target: &str, body: fn(&[u8])) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fuzz/regressions")
+        .join(target);
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "{} is empty", dir.display());
+    for path in files {
+        let data = std::fs::read(&path).expect("read");
+        let name = path.display().to_string();
+        if let Err(e) = std::panic::catch_unwind(|| body(&data)) {
+            let msg = e
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default();
+            panic!("{name}: the {target} target panics: {msg}");
+        }
+    }
+}
+
+#[test]
+fn the_compile_regressions_pass() {
+    replay("compile", compile::run);
+}
+
+#[test]
+fn the_differential_regressions_pass() {
+    replay("differential", differential::run);
+}
+
+#[test]
+fn the_load_regressions_pass() {
+    replay("load", load::run);
+}
+
+#[test]
+fn the_record_regressions_pass() {
+    replay("record", record::run);
+}
+
+#[test]
+fn the_run_generated_regressions_pass() {
+    replay("run_generated", run_generated::run);
+}
+
+#[test]
+fn the_scenario_regressions_pass() {
+    replay("scenario", scenario::run);
+}
 
 #[test]
 fn every_regression_input_is_handled() {

@@ -1,17 +1,8 @@
-//! Bytes as source through the whole front end: it must never panic, and
-//! every diagnostic must point inside the text and render.
+//! The `compile` fuzz target: the input goes to `bodies/compile.rs`, which
+//! `tests/fuzz_regressions.rs` also runs on `fuzz/regressions/compile/`.
 #![no_main]
 
-use libfuzzer_sys::fuzz_target;
+#[path = "../bodies/compile.rs"]
+mod body;
 
-fuzz_target!(|data: &[u8]| {
-    let Ok(src) = std::str::from_utf8(data) else { return };
-    let checked = rpl_compiler::check(src);
-    for d in &checked.diagnostics {
-        assert!(d.span.start <= d.span.end && d.span.end as usize <= src.len());
-        assert!(src.is_char_boundary(d.span.start as usize) && src.is_char_boundary(d.span.end as usize));
-    }
-    if let Some(d) = checked.diagnostics.first() {
-        let _ = d.render_plain("fuzz.rpl", src);
-    }
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| body::run(data));

@@ -1,28 +1,8 @@
-//! Bytes as a record file (`rpl run --record`): parsed, and when it parses,
-//! replayed on a small program under the header's configuration. A lying
-//! or cut record must be refused with a line, never panic and never run
-//! for ever (the `mark` lines bound the ticks by the file's size).
+//! The `record` fuzz target: the input goes to `bodies/record.rs`, which
+//! `tests/fuzz_regressions.rs` also runs on `fuzz/regressions/record/`.
 #![no_main]
 
-use libfuzzer_sys::fuzz_target;
+#[path = "../bodies/record.rs"]
+mod body;
 
-const PROGRAM: &str = "sensor s: int; extern async fn go(n: int) -> bool; extern fn say(n: int);
-    @D [s] { when s > 2 { fire(); } } @E (n: int);
-    $B { let ok = go(1); say(1); wait 20ms; }
-    #@D { join $B; } #@E(n) { say(n); }";
-
-fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else {
-        return;
-    };
-    let Ok(rec) = rpl::record::Record::parse(text) else {
-        return;
-    };
-    // Bounded by construction: at most 2^20 ticks per line of the file.
-    assert!(rec.ticks <= (text.lines().count() as u64 + 1) << 20);
-    let module = rpl::compile(PROGRAM, "fuzz.rpl")
-        .expect("the fixed program compiles")
-        .module;
-    let program = rpl::verify(module).expect("verifies");
-    let _ = rec.replay(program);
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| body::run(data));

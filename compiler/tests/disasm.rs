@@ -7,7 +7,9 @@
 use std::path::{Path, PathBuf};
 
 fn programs() -> Vec<(String, PathBuf)> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    // Relative to the package (cargo runs tests there), so that the file
+    // names in a listing do not depend on where the clone is.
+    let root = Path::new("..");
     let mut out = Vec::new();
     for dir in ["examples", "tests/programs/ok"] {
         let mut paths: Vec<PathBuf> = std::fs::read_dir(root.join(dir))

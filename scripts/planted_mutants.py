@@ -22,7 +22,7 @@ TIMERS = "vm/src/sched/timers.rs"
 VERIFY = "vm/src/verify.rs"
 DECODE = "bytecode/src/decode.rs"
 INSTR = "bytecode/src/instr.rs"
-FOLD = "compiler/src/codegen/fold.rs"
+OPERATORS = "compiler/src/sema/operators.rs"
 
 CONFORMANCE = ["cargo", "test", "-q", "--test", "conformance", "conformance"]
 
@@ -85,13 +85,14 @@ MUTANTS = [
     ("trailing bytes accepted", DECODE,
      "if r.pos != payload.len() {", "if r.pos > payload.len() {",
      vm_test("verifier", "trailing_bytes_are_refused")),
-    ("constant % folds with the wrong sign", FOLD,
-     "(Rem, Int(x), Int(y)) => Int(ops::rem_i(x, y).ok()?),",
-     "(Rem, Int(x), Int(y)) => Int(x.checked_rem_euclid(y)?),",
+    # The folder evaluates the instruction the operator table picks.
+    ("constant % folds with the wrong sign", OPERATORS,
+     "(Code::RemI, I(x), I(y)) => I(ops::rem_i(x, y).ok()?),",
+     "(Code::RemI, I(x), I(y)) => I(x.checked_rem_euclid(y)?),",
      vm_test("folding", "folded")),
-    ("constant a-b folds as b-a", FOLD,
-     "(Sub, Int(x), Int(y)) => Int(ops::sub_i(x, y).ok()?),",
-     "(Sub, Int(x), Int(y)) => Int(ops::sub_i(y, x).ok()?),",
+    ("constant a-b folds as b-a", OPERATORS,
+     "(Code::SubI, I(x), I(y)) => I(ops::sub_i(x, y).ok()?),",
+     "(Code::SubI, I(x), I(y)) => I(ops::sub_i(y, x).ok()?),",
      vm_test("folding", "folded")),
 ]
 

@@ -129,6 +129,9 @@ pub struct GlobalDecl {
     pub init: Expr,
     pub span: Span,
     pub is_const: bool,
+    /// Its index in the symbol table, once declared (`None` for a
+    /// duplicate).
+    pub id: Cell<Option<u32>>,
 }
 
 /// `fn name(params) [-> type] { body }`
@@ -139,6 +142,8 @@ pub struct FnDecl {
     pub ret: Option<TypeExpr>,
     pub body: Block,
     pub span: Span,
+    /// As [`GlobalDecl::id`].
+    pub id: Cell<Option<u32>>,
 }
 
 /// A SensorEvent: `@Name [inputs] (outputs) <source>`.
@@ -149,6 +154,8 @@ pub struct EventDecl {
     pub outputs: Vec<Param>,
     pub source: EventSource,
     pub span: Span,
+    /// As [`GlobalDecl::id`].
+    pub id: Cell<Option<u32>>,
 }
 
 /// What makes an event occur, besides `emit` and the host.
@@ -174,6 +181,8 @@ pub struct BehaviourDecl {
     pub body: Block,
     pub hooks: Vec<Hook>,
     pub span: Span,
+    /// As [`GlobalDecl::id`].
+    pub id: Cell<Option<u32>>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -207,6 +216,8 @@ pub struct RuleDecl {
     pub relations: Vec<Relation>,
     pub handler: Handler,
     pub span: Span,
+    /// Its index in the analysis's rule table, once checked.
+    pub id: Cell<Option<u32>>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -245,6 +256,8 @@ pub struct Handler {
     pub guard: Option<Expr>,
     pub body: Block,
     pub span: Span,
+    /// Its index in its rule's handler table (preorder), once checked.
+    pub index: Cell<Option<u32>>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -347,6 +360,8 @@ pub enum StmtKind {
     Emit {
         event: Ident,
         args: Vec<Expr>,
+        /// The event, once resolved.
+        id: Cell<Option<u32>>,
     },
     Fire(Vec<Expr>),
     When {
@@ -357,6 +372,8 @@ pub enum StmtKind {
         op: BehaviourOp,
         behaviour: Ident,
         args: Vec<Expr>,
+        /// The behaviour, once resolved.
+        id: Cell<Option<u32>>,
     },
     Handler(Handler),
     /// Text the parser skipped after a syntax error.

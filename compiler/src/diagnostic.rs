@@ -65,6 +65,7 @@ codes! {
     NestingTooDeep = "E0012", Error, "nesting too deep";
     SourceTooLarge = "E0013", Error, "source file too large";
     TooLarge = "E0014", Error, "body too large for the bytecode format";
+    Internal = "E0015", Error, "internal compiler error";
     // Names.
     UnknownEvent = "E0100", Error, "unknown event";
     UnknownBehaviour = "E0101", Error, "unknown behaviour";

@@ -19,7 +19,11 @@ fn programs() -> Vec<(String, PathBuf)> {
             .collect();
         paths.sort();
         for p in paths {
-            let stem = p.file_stem().unwrap_or_default().to_string_lossy().to_string();
+            let stem = p
+                .file_stem()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .to_string();
             out.push((format!("{dir}/{stem}.rpl"), p));
         }
     }

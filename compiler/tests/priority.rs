@@ -96,7 +96,16 @@ fn case_study_handler_tree_is_in_preorder() {
         .map(|(e, p, d)| (e.to_string(), *p, *d))
         .collect();
     assert_eq!(shape, expect);
-    assert!(t2.handlers.iter().all(|h| h.bound > 0));
+    // The module has the same tree, and every handler a static bound.
+    let m = c.module.as_ref().expect("compiles");
+    let rule = &m.rules[1];
+    let tree: Vec<(u32, Option<u32>)> = rule.handlers.iter().map(|h| (h.event, h.parent)).collect();
+    let want: Vec<(u32, Option<u32>)> = t2.handlers.iter().map(|h| (h.event, h.parent)).collect();
+    assert_eq!(tree, want);
+    assert!(rule
+        .handlers
+        .iter()
+        .all(|h| m.funcs[h.func as usize].bound > 0));
 }
 
 #[test]

@@ -88,7 +88,8 @@ fn spec_diagnostics_document_every_code_with_an_example_that_produces_it() {
         exemplified.insert(code);
     }
     for code in Code::ALL {
-        if !matches!(code, Code::SourceTooLarge | Code::TooLarge) {
+        // No program produces an internal error: that is the point of it.
+        if !matches!(code, Code::SourceTooLarge | Code::TooLarge | Code::Internal) {
             assert!(
                 exemplified.contains(code),
                 "diagnostics.md has no example for {code}"

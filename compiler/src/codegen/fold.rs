@@ -66,50 +66,10 @@ pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const>
     })
 }
 
+/// `a op b` on constants: the instruction the operator table picks,
+/// evaluated as the VM would.
 fn binary(op: BinaryOp, ta: Type, tb: Type, a: Const, b: Const) -> Option<Const> {
-    use BinaryOp::*;
-    use Const::*;
-    Some(match (op, a, b) {
-        (And, Int(x), Int(y)) => Int((x != 0 && y != 0) as i64),
-        (Or, Int(x), Int(y)) => Int((x != 0 || y != 0) as i64),
-        (Div, Int(x), Int(y)) if ta == Type::Duration && tb == Type::Duration => {
-            Float(ops::div_dd(x, y))
-        }
-        (Add, Int(x), Int(y)) => Int(ops::add_i(x, y).ok()?),
-        (Sub, Int(x), Int(y)) => Int(ops::sub_i(x, y).ok()?),
-        (Mul, Int(x), Int(y)) => Int(ops::mul_i(x, y).ok()?),
-        (Div, Int(x), Int(y)) => Int(ops::div_i(x, y).ok()?),
-        (Rem, Int(x), Int(y)) => Int(ops::rem_i(x, y).ok()?),
-        (Add, Float(x), Float(y)) => Float(x + y),
-        (Sub, Float(x), Float(y)) => Float(x - y),
-        (Mul, Float(x), Float(y)) => Float(x * y),
-        (Div, Float(x), Float(y)) => Float(x / y),
-        (Rem, Float(x), Float(y)) => Float(ops::rem_f(x, y)),
-        // duration × float and duration / float: rounded microseconds.
-        (Mul, Int(d), Float(f)) if ta == Type::Duration => Int(ops::mul_df(d, f).ok()?),
-        (Mul, Float(f), Int(d)) if tb == Type::Duration => Int(ops::mul_df(d, f).ok()?),
-        (Div, Int(d), Float(f)) if ta == Type::Duration => Int(ops::div_df(d, f).ok()?),
-        (Add, Str(x), Str(y)) => Str(x + &y),
-        (Eq, Int(x), Int(y)) => Int((x == y) as i64),
-        (Ne, Int(x), Int(y)) => Int((x != y) as i64),
-        (Lt, Int(x), Int(y)) => Int((x < y) as i64),
-        (Le, Int(x), Int(y)) => Int((x <= y) as i64),
-        (Gt, Int(x), Int(y)) => Int((x > y) as i64),
-        (Ge, Int(x), Int(y)) => Int((x >= y) as i64),
-        (Eq, Float(x), Float(y)) => Int((x == y) as i64),
-        (Ne, Float(x), Float(y)) => Int((x != y) as i64),
-        (Lt, Float(x), Float(y)) => Int((x < y) as i64),
-        (Le, Float(x), Float(y)) => Int((x <= y) as i64),
-        (Gt, Float(x), Float(y)) => Int((x > y) as i64),
-        (Ge, Float(x), Float(y)) => Int((x >= y) as i64),
-        (Eq, Str(x), Str(y)) => Int((x == y) as i64),
-        (Ne, Str(x), Str(y)) => Int((x != y) as i64),
-        (Lt, Str(x), Str(y)) => Int((x < y) as i64),
-        (Le, Str(x), Str(y)) => Int((x <= y) as i64),
-        (Gt, Str(x), Str(y)) => Int((x > y) as i64),
-        (Ge, Str(x), Str(y)) => Int((x >= y) as i64),
-        (Eq, x @ Agg(..), y @ Agg(..)) => Int((x == y) as i64),
-        (Ne, x @ Agg(..), y @ Agg(..)) => Int((x != y) as i64),
-        _ => return None,
-    })
+    let row = crate::sema::operators::binary(op, ta, tb)?;
+    let (a, b) = if row.swap { (b, a) } else { (a, b) };
+    row.code.eval(a, b)
 }

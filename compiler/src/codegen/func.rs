@@ -9,7 +9,7 @@
 //! starts there, and the result comes back in the first of them.
 
 use super::fold::fold;
-use super::ModuleGen;
+use super::{ix16, ModuleGen};
 use crate::ast::*;
 use crate::diagnostic::{Code, Diagnostic};
 use crate::span::Span;
@@ -115,6 +115,21 @@ impl<'m, 'a> FnGen<'m, 'a> {
         }
         g.max_top = g.top;
         g
+    }
+
+    /// A name sema should have resolved and did not: a bug in the
+    /// compiler, reported as such rather than compiled to a wrong index.
+    fn unresolved(&mut self, name: &Ident) {
+        if self.error.is_none() {
+            self.error = Some(Diagnostic::error(
+                Code::Internal,
+                name.span,
+                format!(
+                    "internal error: `{}` was not resolved; please report it",
+                    name.name
+                ),
+            ));
+        }
     }
 
     fn fail(&mut self, span: Span, msg: String) {
@@ -448,8 +463,11 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 self.patch(back, top);
                 self.patch_here(done);
             }
-            StmtKind::Emit { event, args } => {
-                let e = self.m.event_index(&event.name);
+            StmtKind::Emit { event, args, id } => {
+                let Some(e) = id.get() else {
+                    return self.unresolved(event);
+                };
+                let e = ix16(e);
                 let base = self.args(args, s.span);
                 self.emit(Instr::Emit {
                     e: EventIdx(e),
@@ -483,8 +501,12 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 op,
                 behaviour,
                 args,
+                id,
             } => {
-                let b = BehaviourIdx(self.m.behaviour_index(&behaviour.name));
+                let Some(b) = id.get() else {
+                    return self.unresolved(behaviour);
+                };
+                let b = BehaviourIdx(ix16(b));
                 match op {
                     BehaviourOp::Join => {
                         let base = self.args(args, s.span);
@@ -1149,51 +1171,26 @@ impl<'m, 'a> FnGen<'m, 'a> {
         }
     }
 
-    /// `dst := a op b` for operands of types `ta`, `tb`.
+    /// `dst := a op b` for operands of types `ta`, `tb`, as the operator
+    /// table gives it (`&&` and `||` are jumps, lowered by the caller).
     fn binary_op(&mut self, op: BinaryOp, ta: Type, tb: Type, dst: u8, a: u8, b: u8) {
-        use BinaryOp::*;
-        use Type::*;
-        let (d, a, b) = (Reg(dst), Reg(a), Reg(b));
-        let i = match (op, ta, tb) {
-            (Add, String, _) => Instr::Concat { dst: d, a, b },
-            (Add, Float, _) => Instr::AddF { dst: d, a, b },
-            (Add, _, _) => Instr::AddI { dst: d, a, b },
-            (Sub, Float, _) => Instr::SubF { dst: d, a, b },
-            (Sub, _, _) => Instr::SubI { dst: d, a, b },
-            (Mul, Duration, Float) => Instr::MulDF { dst: d, a, b },
-            (Mul, Float, Duration) => Instr::MulDF { dst: d, a: b, b: a },
-            (Mul, Float, _) => Instr::MulF { dst: d, a, b },
-            (Mul, _, _) => Instr::MulI { dst: d, a, b },
-            (Div, Duration, Float) => Instr::DivDF { dst: d, a, b },
-            (Div, Duration, Duration) => Instr::DivDD { dst: d, a, b },
-            (Div, Float, _) => Instr::DivF { dst: d, a, b },
-            (Div, _, _) => Instr::DivI { dst: d, a, b },
-            (Rem, Float, _) => Instr::RemF { dst: d, a, b },
-            (Rem, _, _) => Instr::RemI { dst: d, a, b },
-            (Eq, Record(_) | List(_), _) => Instr::EqA { dst: d, a, b },
-            (Ne, Record(_) | List(_), _) => Instr::NeA { dst: d, a, b },
-            (Eq, Float, _) => Instr::EqF { dst: d, a, b },
-            (Eq, String, _) => Instr::EqS { dst: d, a, b },
-            (Eq, _, _) => Instr::EqI { dst: d, a, b },
-            (Ne, Float, _) => Instr::NeF { dst: d, a, b },
-            (Ne, String, _) => Instr::NeS { dst: d, a, b },
-            (Ne, _, _) => Instr::NeI { dst: d, a, b },
-            (Lt, Float, _) => Instr::LtF { dst: d, a, b },
-            (Lt, String, _) => Instr::LtS { dst: d, a, b },
-            (Lt, _, _) => Instr::LtI { dst: d, a, b },
-            (Le, Float, _) => Instr::LeF { dst: d, a, b },
-            (Le, String, _) => Instr::LeS { dst: d, a, b },
-            (Le, _, _) => Instr::LeI { dst: d, a, b },
-            // a > b is b < a; a >= b is b <= a.
-            (Gt, Float, _) => Instr::LtF { dst: d, a: b, b: a },
-            (Gt, String, _) => Instr::LtS { dst: d, a: b, b: a },
-            (Gt, _, _) => Instr::LtI { dst: d, a: b, b: a },
-            (Ge, Float, _) => Instr::LeF { dst: d, a: b, b: a },
-            (Ge, String, _) => Instr::LeS { dst: d, a: b, b: a },
-            (Ge, _, _) => Instr::LeI { dst: d, a: b, b: a },
-            (And | Or, _, _) => return,
+        let Some(row) = crate::sema::operators::binary(op, ta, tb) else {
+            if self.error.is_none() {
+                self.error = Some(Diagnostic::error(
+                    Code::Internal,
+                    Span::default(),
+                    format!(
+                        "internal error: `{}` on `{ta}` and `{tb}` passed the checks; please report it",
+                        op.symbol()
+                    ),
+                ));
+            }
+            return;
         };
-        self.emit(i);
+        let (a, b) = if row.swap { (b, a) } else { (a, b) };
+        if let Some(i) = row.code.instr(dst, a, b) {
+            self.emit(i);
+        }
     }
 
     /// Puts `args` in consecutive fresh registers; returns the first.

@@ -52,10 +52,8 @@ pub fn generate(
     let mut fn_decls: Vec<Option<&FnDecl>> = vec![None; syms.fns.len()];
     for item in &program.items {
         if let Item::Fn(f) = item {
-            if let Some(i) = syms.function(&f.name.name) {
-                if syms.fns[i as usize].span == f.name.span {
-                    fn_decls[i as usize] = Some(f);
-                }
+            if let Some(i) = f.id.get() {
+                fn_decls[i as usize] = Some(f);
             }
         }
     }
@@ -99,7 +97,7 @@ pub fn generate(
         let ast::EventSource::Detector(body) = &e.source else {
             continue;
         };
-        let Some(ev) = syms.event(&e.name.name) else {
+        let Some(ev) = e.id.get() else {
             continue;
         };
         let mut fg = FnGen::new(
@@ -123,7 +121,7 @@ pub fn generate(
     let mut behaviours = Vec::new();
     for item in &program.items {
         let Item::Behaviour(b) = item else { continue };
-        let Some(bi) = syms.behaviour(&b.name.name) else {
+        let Some(bi) = b.id.get() else {
             continue;
         };
         let info = &syms.behaviours[bi as usize];
@@ -165,43 +163,45 @@ pub fn generate(
         });
     }
 
-    // Rules: handlers in the checker's preorder.
-    let mut rules = Vec::new();
-    let decls = program.items.iter().filter_map(|i| match i {
-        Item::Rule(r) => Some(r),
-        _ => None,
-    });
-    for (ri, decl) in decls.enumerate() {
-        let info = &analysis.rules[ri];
-        let mut funcs = Vec::new();
+    // Rules, at the checker's index, and their handlers at theirs
+    // (preorder): each declaration carries both.
+    let mut rules: Vec<Option<RuleDef>> = vec![None; analysis.rules.len()];
+    for item in &program.items {
+        let Item::Rule(decl) = item else { continue };
+        let Some(ri) = decl.id.get() else {
+            g.internal(decl.span, "a rule without its index");
+            continue;
+        };
+        let info = &analysis.rules[ri as usize];
+        let mut funcs: Vec<Option<u32>> = vec![None; info.handlers.len()];
         handler_funcs(&mut g, ri, &decl.handler, &mut funcs);
-        let handlers = info
-            .handlers
-            .iter()
-            .zip(funcs)
-            .map(|(h, func)| HandlerDef {
+        let mut handlers = Vec::with_capacity(funcs.len());
+        for (h, func) in info.handlers.iter().zip(funcs) {
+            let Some(func) = func else {
+                g.internal(h.span, "a handler without its function");
+                continue;
+            };
+            handlers.push(HandlerDef {
                 event: h.event,
                 parent: h.parent,
                 func,
-            })
-            .collect();
-        rules.push(RuleDef {
+            });
+        }
+        rules[ri as usize] = Some(RuleDef {
             level: info.level,
             preempts: info.preempts.clone(),
             handlers,
         });
     }
+    let rules: Vec<RuleDef> = rules.into_iter().flatten().collect();
 
     // Globals: constant initial values.
     let mut globals = Vec::new();
     for item in &program.items {
         let Item::Global(d) = item else { continue };
-        let Some(i) = syms.global(&d.name.name) else {
+        let Some(i) = d.id.get() else {
             continue;
         };
-        if syms.globals[i as usize].span != d.name.span {
-            continue;
-        }
         // Constants declared earlier, by global index.
         let known = |g: u32| {
             let info = syms.globals.get(g as usize)?;
@@ -270,7 +270,7 @@ pub fn generate(
             }
         }
         Err(e) => g.errors.push(Diagnostic::error(
-            Code::TooLarge,
+            Code::Internal,
             Span::default(),
             format!("internal error: a bounded body has no static bound ({e:?}); please report it"),
         )),
@@ -282,25 +282,32 @@ pub fn generate(
     }
 }
 
-fn handler_funcs(g: &mut ModuleGen, rule: usize, h: &Handler, out: &mut Vec<u32>) {
-    let outputs: Vec<Type> = g
-        .analysis
+/// Generates `h` and the handlers inside it, each into `out` at the index
+/// the checker gave it.
+fn handler_funcs(g: &mut ModuleGen, rule: u32, h: &Handler, out: &mut [Option<u32>]) {
+    let analysis = g.analysis;
+    let Some(slot) = h.index.get().filter(|&i| (i as usize) < out.len()) else {
+        g.internal(h.span, "a handler without its index");
+        return;
+    };
+    let info = &analysis.rules[rule as usize].handlers[slot as usize];
+    let params: Vec<Type> = analysis
         .symbols
-        .event(&h.event.name)
+        .events
+        .get(info.event as usize)
         .map(|e| {
-            g.analysis.symbols.events[e as usize]
-                .outputs
+            e.outputs
                 .iter()
                 .map(|o| o.1)
+                .take(h.bindings.len())
                 .collect()
         })
         .unwrap_or_default();
-    let params: Vec<Type> = outputs.into_iter().take(h.bindings.len()).collect();
-    let name = format!("#{rule}.{}@{}", out.len(), h.event.name);
+    let name = format!("#{rule}.{slot}@{}", h.event.name);
     let mut fg = FnGen::new(g, name, FuncKind::Handler, &params, Type::Bool);
     fg.handler(h);
     let (f, err, _) = fg.finish();
-    out.push(g.push_func(f, err));
+    out[slot as usize] = Some(g.push_func(f, err));
     for s in &h.body.stmts {
         if let StmtKind::Handler(inner) = &s.kind {
             handler_funcs(g, rule, inner, out);
@@ -419,17 +426,19 @@ impl ModuleGen<'_> {
         n
     }
 
+    /// A fault in the compiler itself (E0015): reported, never compiled
+    /// into a wrong index.
+    pub(crate) fn internal(&mut self, span: Span, what: &str) {
+        self.errors.push(Diagnostic::error(
+            Code::Internal,
+            span,
+            format!("internal error: {what}; please report it"),
+        ));
+    }
+
     pub(crate) fn new_site(&mut self) -> u16 {
         self.sites += 1;
         self.sites - 1
-    }
-
-    pub(crate) fn event_index(&self, name: &str) -> u16 {
-        ix16(self.analysis.symbols.event(name).unwrap_or(0))
-    }
-
-    pub(crate) fn behaviour_index(&self, name: &str) -> u16 {
-        ix16(self.analysis.symbols.behaviour(name).unwrap_or(0))
     }
 
     /// Whether script function `f` must have a static bound.

@@ -233,7 +233,7 @@ impl<'a> BodyChecker<'a> {
                 self.only_in_behaviour(s.span, "wait until");
                 self.cond(c);
             }
-            StmtKind::Emit { event, args } => {
+            StmtKind::Emit { event, args, id } => {
                 if matches!(self.kind, BodyKind::Detector(_) | BodyKind::Function(_)) {
                     let help = if matches!(self.kind, BodyKind::Detector(_)) {
                         "a detector makes its own event occur with `fire(...)`"
@@ -249,18 +249,23 @@ impl<'a> BodyChecker<'a> {
                         .with_help(help),
                     );
                 }
-                if event.name == crate::sema::symbols::FAULT_EVENT {
-                    self.err(
-                        Diagnostic::error(
-                            Code::EmitFault,
-                            s.span,
-                            "`@Fault` is raised only by the runtime, when something faults",
-                        )
-                        .with_help("declare an event of your own for the condition, and emit that"),
-                    );
-                }
                 match self.syms.expect_event(event, self.diags) {
-                    Some(ev) => self.event_values(ev, args, s.span, "emit"),
+                    Some(ev) => {
+                        id.set(Some(ev));
+                        if ev == rpl_bytecode::module::FAULT_EVENT {
+                            self.err(
+                                Diagnostic::error(
+                                    Code::EmitFault,
+                                    s.span,
+                                    "`@Fault` is raised only by the runtime, when something faults",
+                                )
+                                .with_help(
+                                    "declare an event of your own for the condition, and emit that",
+                                ),
+                            );
+                        }
+                        self.event_values(ev, args, s.span, "emit")
+                    }
                     None => self.args_unchecked(args),
                 }
             }
@@ -296,6 +301,7 @@ impl<'a> BodyChecker<'a> {
                 op,
                 behaviour,
                 args,
+                id,
             } => {
                 if self.kind != BodyKind::Rule {
                     self.err(
@@ -311,6 +317,7 @@ impl<'a> BodyChecker<'a> {
                     self.args_unchecked(args);
                     return;
                 };
+                id.set(Some(b));
                 let params = &self.syms.behaviours[b as usize].params;
                 if matches!(op, BehaviourOp::Join | BehaviourOp::Restart) {
                     if args.len() != params.len() {
@@ -1338,26 +1345,10 @@ fn is_flexible(e: &Expr) -> bool {
     }
 }
 
-/// The result type of `a op b`, if the operator is defined on those types.
-/// This table is the one `spec/semantics.md` gives.
+/// The result type of `a op b`, if the operator is defined on those types
+/// (the operator table, `operators.rs`).
 pub fn binary_type(op: BinaryOp, a: Type, b: Type) -> Option<Type> {
-    use BinaryOp::*;
-    use Type::*;
-    match (op, a, b) {
-        (And | Or, Bool, Bool) => Some(Bool),
-        (Eq | Ne, x, y) if x == y && x != Unit => Some(Bool),
-        (Lt | Le | Gt | Ge, x, y) if x == y && x.is_ordered() => Some(Bool),
-        (Add, Int, Int) | (Sub, Int, Int) | (Mul, Int, Int) | (Div, Int, Int) | (Rem, Int, Int) => {
-            Some(Int)
-        }
-        (Add | Sub | Mul | Div | Rem, Float, Float) => Some(Float),
-        (Add | Sub | Rem, Duration, Duration) => Some(Duration),
-        (Mul, Duration, Int | Float) | (Mul, Int | Float, Duration) => Some(Duration),
-        (Div, Duration, Int | Float) => Some(Duration),
-        (Div, Duration, Duration) => Some(Float),
-        (Add, String, String) => Some(String),
-        _ => None,
-    }
+    super::operators::binary(op, a, b).map(|r| r.ty)
 }
 
 fn conversion_help(got: Type, want: Type) -> String {

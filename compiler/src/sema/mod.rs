@@ -9,6 +9,7 @@
 
 pub mod check;
 mod fires;
+pub mod operators;
 pub mod priority;
 pub mod realtime;
 pub mod symbols;
@@ -30,8 +31,6 @@ pub struct HandlerInfo {
     pub parent: Option<u32>,
     /// Nesting depth: 0 for the top handler.
     pub depth: u32,
-    /// Static bound on the operations its guard and body execute.
-    pub bound: u64,
     /// Where it is in the source.
     pub span: Span,
 }
@@ -51,13 +50,10 @@ pub struct RuleInfo {
     pub span: Span,
 }
 
-/// Static bounds of the code that must run to completion inside a tick.
+/// What the real-time checks learned about bounded code. (Its static
+/// bounds are counted on the bytecode: `rpl_bytecode::bound`.)
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Bounds {
-    /// Per event with a detector: (event index, bound).
-    pub detectors: Vec<(u32, u64)>,
-    /// Per hook: (behaviour index, hook, bound).
-    pub hooks: Vec<(u32, HookKind, u64)>,
     /// Per script function: whether bounded code calls it (so that its
     /// loops must be the bounded kind).
     pub bounded_fns: Vec<bool>,
@@ -84,12 +80,9 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
     let mut global_types: Vec<Type> = syms.globals.iter().map(|g| g.ty).collect();
     for item in &program.items {
         let Item::Global(g) = item else { continue };
-        let Some(i) = syms.global(&g.name.name) else {
-            continue;
-        };
-        if syms.globals[i as usize].span != g.name.span {
+        let Some(i) = g.id.get() else {
             continue; // a duplicate, already reported
-        }
+        };
         let declared = global_types[i as usize];
         if syms.globals[i as usize].ty_failed {
             global_types[i as usize] = Type::Int;
@@ -113,17 +106,16 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
             Item::Fn(f) => check_fn(&syms, &global_types, f, &mut diags),
             Item::Event(e) => {
                 if let EventSource::Detector(body) = &e.source {
-                    if let Some(ev) = syms.event(&e.name.name) {
-                        if syms.events[ev as usize].span == e.name.span {
-                            let mut c = BodyChecker::new(
-                                &syms,
-                                &global_types,
-                                &mut diags,
-                                BodyKind::Detector(ev),
-                            );
-                            c.block(body);
-                            if e.inputs.is_empty() {
-                                diags.push(
+                    if let Some(ev) = e.id.get() {
+                        let mut c = BodyChecker::new(
+                            &syms,
+                            &global_types,
+                            &mut diags,
+                            BodyKind::Detector(ev),
+                        );
+                        c.block(body);
+                        if e.inputs.is_empty() {
+                            diags.push(
                                     Diagnostic::error(
                                         Code::DetectorWithoutInputs,
                                         e.name.span,
@@ -137,9 +129,9 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                                         e.name.name
                                     )),
                                 );
-                            }
-                            if let Some(span) = fires::second_fire(body) {
-                                diags.push(
+                        }
+                        if let Some(span) = fires::second_fire(body) {
+                            diags.push(
                                     Diagnostic::error(
                                         Code::FireTwice,
                                         span,
@@ -147,13 +139,14 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                                     )
                                     .with_help("a run fires its event once: make the branches exclusive (`if … else`), or `return` after the first `fire`"),
                                 );
-                            }
                         }
                     }
                 }
             }
             Item::Behaviour(b) => {
-                let params: Vec<(String, Type)> = match syms.behaviour(&b.name.name) {
+                // A duplicate's body is checked with the first's parameters.
+                let params: Vec<(String, Type)> = match b.id.get().or(syms.behaviour(&b.name.name))
+                {
                     Some(i) => syms.behaviours[i as usize].params.clone(),
                     None => Vec::new(),
                 };
@@ -191,6 +184,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                     &mut diags,
                 );
                 let event = handlers.first().map_or(u32::MAX, |h: &HandlerInfo| h.event);
+                r.id.set(Some(rules.len() as u32));
                 rules.push(RuleInfo {
                     event,
                     level: 0,
@@ -210,7 +204,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
         }
     }
 
-    let bounds = realtime::check(program, &syms, &mut rules, &mut diags);
+    let bounds = realtime::check(program, &syms, &mut diags);
     priority::assign_levels(program, &syms, &mut rules, &mut diags);
 
     let analysis = Analysis {
@@ -223,13 +217,10 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
 }
 
 fn check_fn(syms: &Symbols, globals: &[Type], f: &FnDecl, diags: &mut Vec<Diagnostic>) {
-    let Some(i) = syms.function(&f.name.name) else {
-        return;
+    let Some(i) = f.id.get() else {
+        return; // a duplicate, already reported
     };
     let info = &syms.fns[i as usize];
-    if info.span != f.name.span {
-        return;
-    }
     let mut c = BodyChecker::new(syms, globals, diags, BodyKind::Function(info.ret));
     for (p, t) in f.params.iter().zip(&info.params) {
         c.param(&p.name.name, *t);
@@ -292,11 +283,11 @@ fn check_handler(
     }
     c.block(&h.body);
     let me = out.len() as u32;
+    h.index.set(Some(me));
     out.push(HandlerInfo {
         event: ev.unwrap_or(u32::MAX),
         parent,
         depth,
-        bound: 0,
         span: h.span,
     });
     for s in &h.body.stmts {

@@ -46,7 +46,10 @@ pub fn assign_levels(
     let up = |e: u32| n + 2 * e as usize + 1;
     let mut below: Vec<Vec<u32>> = vec![Vec::new(); n + 2 * ne];
     let mut used = vec![false; 2 * ne];
-    for (ri, decl) in decls.iter().enumerate() {
+    for decl in &decls {
+        let Some(ri) = decl.id.get().map(|i| i as usize) else {
+            continue;
+        };
         let own = rules[ri].event;
         for rel in &decl.relations {
             for name in &rel.events {

@@ -196,9 +196,6 @@ pub struct Symbols {
     behaviour_ix: BTreeMap<String, u32>,
 }
 
-/// The name and outputs of the runtime's fault event.
-pub const FAULT_EVENT: &str = "Fault";
-
 impl Symbols {
     pub fn sensor(&self, name: &str) -> Option<u32> {
         self.sensor_ix.get(name).copied()
@@ -619,6 +616,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     s.globals.len() as u32,
                     diags,
                 ) {
+                    d.id.set(Some(s.globals.len() as u32));
                     s.globals.push(GlobalInfo {
                         name: d.name.name.clone(),
                         ty,
@@ -648,6 +646,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     s.fns.len() as u32,
                     diags,
                 ) {
+                    d.id.set(Some(s.fns.len() as u32));
                     s.fns.push(FnInfo {
                         name: d.name.name.clone(),
                         params,
@@ -710,6 +709,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     s.events.len() as u32,
                     diags,
                 ) {
+                    d.id.set(Some(s.events.len() as u32));
                     s.events.push(EventInfo {
                         name: d.name.name.clone(),
                         inputs,
@@ -757,6 +757,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     s.behaviours.len() as u32,
                     diags,
                 ) {
+                    d.id.set(Some(s.behaviours.len() as u32));
                     s.behaviours.push(BehaviourInfo {
                         name: d.name.name.clone(),
                         params,

@@ -132,11 +132,12 @@ fn every_error_code_is_exercised_by_the_corpus() {
             seen.extend(expected(&src).into_iter().map(|(_, c)| c));
         }
     }
-    // E0013 needs a 64 MiB file; the parser's unit tests cover it.
+    // E0013 needs a 64 MiB file; the parser's unit tests cover it. E0015
+    // is an internal compiler error: no program should produce it.
     let missing: Vec<&str> = rpl::Code::ALL
         .iter()
         .map(|c| c.as_str())
-        .filter(|c| !seen.contains(*c) && *c != "E0013")
+        .filter(|c| !seen.contains(*c) && *c != "E0013" && *c != "E0015")
         .collect();
     assert!(missing.is_empty(), "codes with no corpus file: {missing:?}");
 }

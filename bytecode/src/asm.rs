@@ -587,44 +587,32 @@ impl Asm {
     }
 
     fn event(&self, w: &str) -> R<u32> {
-        let name = w
-            .strip_prefix('@')
-            .ok_or_else(|| format!("expected `@Event`, found `{w}`"))?;
-        by_name_or_number(
-            name,
-            self.events
-                .iter()
-                .map(|e| e.as_ref().map(|e| e.name.as_str())),
-        )
-        .ok_or_else(|| format!("no event `@{name}`"))
+        let names = self
+            .events
+            .iter()
+            .map(|e| e.as_ref().map(|e| e.name.as_str()));
+        sigiled(w, '@', "event", names)
     }
 
     fn behaviour(&self, w: &str) -> R<u32> {
-        let name = w
-            .strip_prefix('$')
-            .ok_or_else(|| format!("expected `$Behaviour`, found `{w}`"))?;
-        by_name_or_number(
-            name,
-            self.behaviours
-                .iter()
-                .map(|b| b.as_ref().map(|b| b.name.as_str())),
-        )
-        .ok_or_else(|| format!("no behaviour `${name}`"))
+        let names = self
+            .behaviours
+            .iter()
+            .map(|b| b.as_ref().map(|b| b.name.as_str()));
+        sigiled(w, '$', "behaviour", names)
     }
 
     fn resource(&self, name: &str) -> R<u32> {
-        by_name_or_number(name, self.resources.iter().map(|r| r.as_deref()))
-            .ok_or_else(|| format!("no resource `{name}`"))
+        let names = self.resources.iter().map(|r| r.as_deref());
+        by_name_or_number(name, names).ok_or_else(|| format!("no resource `{name}`"))
     }
 
     fn sensor(&self, name: &str) -> R<u32> {
-        by_name_or_number(
-            name,
-            self.sensors
-                .iter()
-                .map(|s| s.as_ref().map(|s| s.name.as_str())),
-        )
-        .ok_or_else(|| format!("no sensor `{name}`"))
+        let names = self
+            .sensors
+            .iter()
+            .map(|s| s.as_ref().map(|s| s.name.as_str()));
+        by_name_or_number(name, names).ok_or_else(|| format!("no sensor `{name}`"))
     }
 
     /// A type by the name the listing prints: a scalar, `()`, a record or
@@ -799,6 +787,19 @@ pub fn constants(text: &str) -> Result<Vec<Const>, String> {
         }
         p.expect(",")?;
     }
+}
+
+/// `@Name` or `@3` (with `sigil`), as an index into a table of `names`.
+fn sigiled<'a>(
+    w: &str,
+    sigil: char,
+    what: &str,
+    names: impl Iterator<Item = Option<&'a str>>,
+) -> R<u32> {
+    let name = w
+        .strip_prefix(sigil)
+        .ok_or_else(|| format!("expected `{sigil}Name` for a {what}, found `{w}`"))?;
+    by_name_or_number(name, names).ok_or_else(|| format!("no {what} `{sigil}{name}`"))
 }
 
 fn by_name_or_number<'a>(

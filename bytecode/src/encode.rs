@@ -18,14 +18,20 @@ pub const HEADER_LEN: usize = 16;
 pub fn encode(module: &Module) -> Vec<u8> {
     let mut w = Writer::default();
     w.payload(module);
-    let payload = w.out;
+    frame(&w.out)
+}
+
+/// `payload` behind a valid header (magic, version, length, checksum):
+/// what [`encode`] writes around the tables, and what a fuzzer puts
+/// around mutated tables so that they reach the decoder's sections.
+pub fn frame(payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
     out.extend_from_slice(&0u16.to_le_bytes());
     out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    out.extend_from_slice(&crc32(&payload).to_le_bytes());
-    out.extend_from_slice(&payload);
+    out.extend_from_slice(&crc32(payload).to_le_bytes());
+    out.extend_from_slice(payload);
     out
 }
 

@@ -3,35 +3,11 @@
 
 use rpl_vm::{Config, Linker, TickInputs, Vm};
 
-/// The bytes with a valid header in front (magic, version, length and
-/// checksum), so that mutations reach the decoder's sections and the
-/// verifier instead of stopping at the checksum.
-fn with_header(payload: &[u8]) -> Vec<u8> {
-    let mut c = !0u32;
-    for &b in payload {
-        c ^= b as u32;
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                0xEDB8_8320 ^ (c >> 1)
-            } else {
-                c >> 1
-            };
-        }
-    }
-    let mut out = b"RPLC".to_vec();
-    out.extend_from_slice(&rpl_bytecode::encode::VERSION.to_le_bytes());
-    out.extend_from_slice(&0u16.to_le_bytes());
-    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    out.extend_from_slice(&(!c).to_le_bytes());
-    out.extend_from_slice(payload);
-    out
-}
-
 /// One input, as the fuzz target and the regression test run it.
 pub fn run(data: &[u8]) {
     load(data);
     if data.len() > 16 {
-        load(&with_header(&data[16..]));
+        load(&rpl_bytecode::encode::frame(&data[16..]));
     }
 }
 

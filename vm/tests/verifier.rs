@@ -772,127 +772,12 @@ fn the_type_check_of_compiled_programs_is_near_linear() {
     assert!(checked >= 10, "only {checked} programs found");
 }
 
-/// Aggregates and loop counters in the kind dataflow, and the type table.
+/// The type table, where a listing cannot name the broken entry: a list
+/// of a later type, a record of no fields, a type index past the table,
+/// a constant that does not fit its type. (The code-level kind checks of
+/// records, lists and counters are cases in `asm/verify.rplasm`.)
 #[test]
-fn aggregates_and_counters_are_typed() {
-    // GetField on an int.
-    let m = plain(vec![
-        Instr::GetField {
-            dst: r(1),
-            a: r(0),
-            i: Count(0),
-        },
-        Instr::Ret { src: r(1) },
-    ]);
-    assert_eq!(rule_of(m), Rule::OperandType);
-    // A field past the record's end.
-    let m = plain(vec![
-        Instr::LoadK {
-            dst: r(1),
-            k: ConstIdx(3),
-        },
-        Instr::GetField {
-            dst: r(2),
-            a: r(1),
-            i: Count(2),
-        },
-        Instr::Ret { src: r(0) },
-    ]);
-    assert_eq!(rule_of(m), Rule::OperandType);
-    // Index on a record, Push of a float onto `[int; 3]`.
-    let m = plain(vec![
-        Instr::LoadK {
-            dst: r(1),
-            k: ConstIdx(3),
-        },
-        Instr::Index {
-            dst: r(2),
-            a: r(1),
-            i: r(0),
-        },
-        Instr::Ret { src: r(0) },
-    ]);
-    assert_eq!(rule_of(m), Rule::OperandType);
-    let m = plain(vec![
-        Instr::MakeList {
-            dst: r(1),
-            t: TypeIdx(1),
-        },
-        Instr::LoadK {
-            dst: r(2),
-            k: ConstIdx(1),
-        },
-        Instr::Push { a: r(1), src: r(2) },
-        Instr::Ret { src: r(0) },
-    ]);
-    assert_eq!(rule_of(m), Rule::OperandType);
-    // MakeRecord of a list type; a type operand past the table.
-    let m = plain(vec![
-        Instr::MakeRecord {
-            dst: r(1),
-            t: TypeIdx(1),
-        },
-        Instr::Ret { src: r(0) },
-    ]);
-    assert_eq!(rule_of(m), Rule::OperandType);
-    let m = plain(vec![
-        Instr::MakeList {
-            dst: r(1),
-            t: TypeIdx(9),
-        },
-        Instr::Ret { src: r(0) },
-    ]);
-    assert_eq!(rule_of(m), Rule::Index);
-    // A record returned as an int.
-    let m = plain(vec![
-        Instr::LoadK {
-            dst: r(1),
-            k: ConstIdx(3),
-        },
-        Instr::Ret { src: r(1) },
-    ]);
-    assert_eq!(rule_of(m), Rule::OperandType);
-    // LoopBack needs a counter that only LoopInit wrote: not an int, and
-    // not a copy of a counter (a copy written back would reset it).
-    let m = plain(vec![
-        Instr::LoadI {
-            dst: r(1),
-            imm: Imm16(3),
-        },
-        Instr::LoopBack {
-            c: r(1),
-            off: Jump(-1),
-        },
-        Instr::Ret { src: r(0) },
-    ]);
-    assert_eq!(rule_of(m), Rule::OperandType);
-    let m = plain(vec![
-        Instr::LoopInit {
-            c: r(1),
-            k: Trips(3),
-        },
-        Instr::Move {
-            dst: r(2),
-            src: r(1),
-        },
-        Instr::LoopBack {
-            c: r(2),
-            off: Jump(-2),
-        },
-        Instr::Ret { src: r(0) },
-    ]);
-    assert_eq!(rule_of(m), Rule::OperandType);
-    // A counter cannot be read as an int either.
-    let m = plain(vec![
-        Instr::LoopInit {
-            c: r(1),
-            k: Trips(3),
-        },
-        Instr::Ret { src: r(1) },
-    ]);
-    assert_eq!(rule_of(m), Rule::OperandType);
-    // The type table: a list of a later type, a record of no fields, a
-    // type index past the table, a constant that does not fit its type.
+fn the_type_table_is_checked() {
     let mut m = plain(ok_code());
     m.types.push(TypeDef::List {
         elem: Type::Record(4),
@@ -911,39 +796,4 @@ fn aggregates_and_counters_are_typed() {
     let mut m = plain(ok_code());
     m.consts.push(Const::Agg(1, vec![Const::Int(1); 4]));
     assert_eq!(rule_of(m), Rule::Signature, "four items in a [int; 3]");
-}
-
-/// Rule `Bound`: a bounded function may loop only with LoopInit/LoopBack.
-#[test]
-fn bounded_code_loops_only_with_a_trip_count() {
-    let code = vec![
-        Instr::LoadI {
-            dst: r(1),
-            imm: Imm16(0),
-        },
-        Instr::LoopInit {
-            c: r(2),
-            k: Trips(4),
-        },
-        Instr::AddImm {
-            dst: r(1),
-            a: r(1),
-            imm: Imm8(1),
-        },
-        Instr::LoopBack {
-            c: r(2),
-            off: Jump(-2),
-        },
-        Instr::Ret { src: r(1) },
-    ];
-    let mut m = module(
-        FuncKind::Plain { bounded: true },
-        &[Type::Int],
-        Type::Int,
-        code,
-    );
-    m.funcs[0].bound = 2 + 4 * 2 + 1;
-    assert!(verify(m.clone()).is_ok(), "LoadI + LoopInit + 4 × 2 + Ret");
-    m.funcs[0].bound = 3;
-    assert_eq!(rule_of(m), Rule::Bound);
 }

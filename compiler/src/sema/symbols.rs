@@ -364,6 +364,21 @@ pub fn const_int(e: &Expr, syms: &Symbols, depth: u32) -> Option<i64> {
     }
 }
 
+/// A function's or extern's parameter types and result type (unit when
+/// none is written).
+fn signature(
+    params: &[Param],
+    ret: Option<&TypeExpr>,
+    syms: &Symbols,
+    diags: &mut Vec<Diagnostic>,
+) -> (Vec<Type>, Type) {
+    let params = types_of(params, syms, diags).into_iter().map(|p| p.1).collect();
+    let ret = ret
+        .and_then(|t| resolve_type(t, syms, diags))
+        .unwrap_or(Type::Unit);
+    (params, ret)
+}
+
 fn types_of(params: &[Param], syms: &Symbols, diags: &mut Vec<Diagnostic>) -> Vec<(String, Type)> {
     params
         .iter()
@@ -563,15 +578,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
     for item in &program.items {
         match item {
             Item::Extern(d) => {
-                let params = types_of(&d.params, &s, diags)
-                    .into_iter()
-                    .map(|p| p.1)
-                    .collect();
-                let ret = d
-                    .ret
-                    .as_ref()
-                    .and_then(|t| resolve_type(t, &s, diags))
-                    .unwrap_or(Type::Unit);
+                let (params, ret) = signature(&d.params, d.ret.as_ref(), &s, diags);
                 if let Some(i) = s.function(&d.name.name) {
                     clash(&d.name, s.fns[i as usize].span, diags);
                 } else if define(
@@ -627,15 +634,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                 }
             }
             Item::Fn(d) => {
-                let params = types_of(&d.params, &s, diags)
-                    .into_iter()
-                    .map(|p| p.1)
-                    .collect();
-                let ret = d
-                    .ret
-                    .as_ref()
-                    .and_then(|t| resolve_type(t, &s, diags))
-                    .unwrap_or(Type::Unit);
+                let (params, ret) = signature(&d.params, d.ret.as_ref(), &s, diags);
                 if let Some(i) = s.extern_fn(&d.name.name) {
                     clash(&d.name, s.externs[i as usize].span, diags);
                 } else if define(

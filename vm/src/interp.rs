@@ -233,7 +233,8 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
             ($dst:expr, $e:expr) => {
                 match $e {
                     Ok(v) => set_int!($dst, v),
-                    Err(e) => fault!(arith_fault(e)),
+                    Err(ops::ArithFault::Overflow) => fault!(FaultKind::Overflow),
+                    Err(ops::ArithFault::DivisionByZero) => fault!(FaultKind::DivisionByZero),
                 }
             };
         }
@@ -247,8 +248,12 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     Instr::SubI { dst, a, b } => arith!(dst, ops::sub_i(int!(a), int!(b))),
                     Instr::MulI { dst, a, b } => arith!(dst, ops::mul_i(int!(a), int!(b))),
                     Instr::AddImm { dst, a, imm } => arith!(dst, ops::add_i(int!(a), imm.0 as i64)),
-                        Instr::MulF { dst, a, b } => set_float!(dst, float!(a) * float!(b)),
-                                $($rest)*
+                    Instr::AddF { dst, a, b } => set_float!(dst, float!(a) + float!(b)),
+                    Instr::MulF { dst, a, b } => set_float!(dst, float!(a) * float!(b)),
+                    Instr::LoadI { dst, imm } => set_int!(dst, imm.0 as i64),
+                    Instr::GetGlobal { dst, g } => r!(dst) = env.globals[g.0 as usize].clone(),
+                    Instr::Move { dst, src } => move_reg(fr, dst, src),
+                    $($rest)*
                 }
             };
         }
@@ -294,12 +299,9 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
             pc += 1;
             with_head_arms!(ins, {
                 // ---- moves and loads
-                Instr::Move { dst, src } => move_reg(fr, dst, src),
                 Instr::LoadK { dst, k } => {
                     r!(dst) = env.program.constant(k.0).clone();
                 }
-                Instr::LoadI { dst, imm } => set_int!(dst, imm.0 as i64),
-                Instr::GetGlobal { dst, g } => r!(dst) = env.globals[g.0 as usize].clone(),
                 Instr::SetGlobal { src, g } => env.globals[g.0 as usize] = r!(src).clone(),
                 Instr::GetSensor { dst, s } => r!(dst) = env.sensors[s.0 as usize].clone(),
 
@@ -309,7 +311,6 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::NegI { dst, a } => arith!(dst, ops::neg_i(int!(a))),
 
                 // ---- float arithmetic
-                Instr::AddF { dst, a, b } => set_float!(dst, float!(a) + float!(b)),
                 Instr::SubF { dst, a, b } => r!(dst) = Value::Float(float!(a) - float!(b)),
                 Instr::DivF { dst, a, b } => r!(dst) = Value::Float(float!(a) / float!(b)),
                 Instr::RemF { dst, a, b } => r!(dst) = Value::Float(ops::rem_f(float!(a), float!(b))),

@@ -372,7 +372,10 @@ fn signature(
     syms: &Symbols,
     diags: &mut Vec<Diagnostic>,
 ) -> (Vec<Type>, Type) {
-    let params = types_of(params, syms, diags).into_iter().map(|p| p.1).collect();
+    let params = types_of(params, syms, diags)
+        .into_iter()
+        .map(|p| p.1)
+        .collect();
     let ret = ret
         .and_then(|t| resolve_type(t, syms, diags))
         .unwrap_or(Type::Unit);

@@ -396,31 +396,36 @@ fn types_of(params: &[Param], syms: &Symbols, diags: &mut Vec<Diagnostic>) -> Ve
 }
 
 /// Inserts `name` into a namespace, reporting a duplicate.
-fn define(
+/// Declares `name` as `value` in `table` (indexed by `ix`): its index, or
+/// `None` after reporting the name as taken.
+fn declare<T>(
     ix: &mut BTreeMap<String, u32>,
-    prev_span: impl Fn(u32) -> Span,
+    table: &mut Vec<T>,
+    span_of: impl Fn(&T) -> Span,
     name: &Ident,
     what: &str,
-    next: u32,
+    value: T,
     diags: &mut Vec<Diagnostic>,
-) -> bool {
+) -> Option<u32> {
     if let Some(&prev) = ix.get(&name.name) {
         let mut d = Diagnostic::error(
             Code::Duplicate,
             name.span,
             format!("{what} `{}` is defined twice", name.name),
         );
-        let s = prev_span(prev);
+        let s = table.get(prev as usize).map_or(Span::default(), &span_of);
         if s != Span::default() {
             d = d.with_label(s, "first defined here");
         } else {
             d = d.with_note(format!("`{}` is built in", name.name));
         }
         diags.push(d);
-        false
+        None
     } else {
-        ix.insert(name.name.clone(), next);
-        true
+        let i = table.len() as u32;
+        ix.insert(name.name.clone(), i);
+        table.push(value);
+        Some(i)
     }
 }
 
@@ -532,16 +537,16 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
             }
             Item::Resource(d) => {
                 for n in &d.names {
-                    if define(
+                    let r = (n.name.clone(), n.span);
+                    declare(
                         &mut s.resource_ix,
-                        |i| s.resources[i as usize].1,
+                        &mut s.resources,
+                        |x| x.1,
                         n,
                         "resource",
-                        s.resources.len() as u32,
+                        r,
                         diags,
-                    ) {
-                        s.resources.push((n.name.clone(), n.span));
-                    }
+                    );
                 }
             }
             _ => {}
@@ -584,21 +589,22 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                 let (params, ret) = signature(&d.params, d.ret.as_ref(), &s, diags);
                 if let Some(i) = s.function(&d.name.name) {
                     clash(&d.name, s.fns[i as usize].span, diags);
-                } else if define(
-                    &mut s.extern_ix,
-                    |i| s.externs[i as usize].span,
-                    &d.name,
-                    "extern",
-                    s.externs.len() as u32,
-                    diags,
-                ) {
-                    s.externs.push(ExternInfo {
-                        name: d.name.name.clone(),
-                        params,
-                        ret,
-                        is_async: d.is_async,
-                        span: d.name.span,
-                    });
+                } else {
+                    declare(
+                        &mut s.extern_ix,
+                        &mut s.externs,
+                        |x| x.span,
+                        &d.name,
+                        "extern",
+                        ExternInfo {
+                            name: d.name.name.clone(),
+                            params,
+                            ret,
+                            is_async: d.is_async,
+                            span: d.name.span,
+                        },
+                        diags,
+                    );
                 }
             }
             Item::Global(d) => {
@@ -618,43 +624,41 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     );
                     continue;
                 }
-                if define(
+                d.id.set(declare(
                     &mut s.global_ix,
-                    |i| s.globals[i as usize].span,
+                    &mut s.globals,
+                    |x| x.span,
                     &d.name,
                     "variable",
-                    s.globals.len() as u32,
-                    diags,
-                ) {
-                    d.id.set(Some(s.globals.len() as u32));
-                    s.globals.push(GlobalInfo {
+                    GlobalInfo {
                         name: d.name.name.clone(),
                         ty,
                         span: d.name.span,
                         is_const: d.is_const,
                         ty_failed,
-                    });
-                }
+                    },
+                    diags,
+                ));
             }
             Item::Fn(d) => {
                 let (params, ret) = signature(&d.params, d.ret.as_ref(), &s, diags);
                 if let Some(i) = s.extern_fn(&d.name.name) {
                     clash(&d.name, s.externs[i as usize].span, diags);
-                } else if define(
-                    &mut s.fn_ix,
-                    |i| s.fns[i as usize].span,
-                    &d.name,
-                    "function",
-                    s.fns.len() as u32,
-                    diags,
-                ) {
-                    d.id.set(Some(s.fns.len() as u32));
-                    s.fns.push(FnInfo {
-                        name: d.name.name.clone(),
-                        params,
-                        ret,
-                        span: d.name.span,
-                    });
+                } else {
+                    d.id.set(declare(
+                        &mut s.fn_ix,
+                        &mut s.fns,
+                        |x| x.span,
+                        &d.name,
+                        "function",
+                        FnInfo {
+                            name: d.name.name.clone(),
+                            params,
+                            ret,
+                            span: d.name.span,
+                        },
+                        diags,
+                    ));
                 }
             }
             Item::Event(d) => {
@@ -703,24 +707,22 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                         "a timer event carries no values",
                     ));
                 }
-                if define(
+                d.id.set(declare(
                     &mut s.event_ix,
-                    |i| s.events[i as usize].span,
+                    &mut s.events,
+                    |x| x.span,
                     &d.name,
                     "event",
-                    s.events.len() as u32,
-                    diags,
-                ) {
-                    d.id.set(Some(s.events.len() as u32));
-                    s.events.push(EventInfo {
+                    EventInfo {
                         name: d.name.name.clone(),
                         inputs,
                         outputs,
                         kind,
                         span: d.name.span,
                         builtin: false,
-                    });
-                }
+                    },
+                    diags,
+                ));
             }
             Item::Behaviour(d) => {
                 let params = types_of(&d.params, &s, diags);
@@ -751,22 +753,20 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                         }
                     }
                 }
-                if define(
+                d.id.set(declare(
                     &mut s.behaviour_ix,
-                    |i| s.behaviours[i as usize].span,
+                    &mut s.behaviours,
+                    |x| x.span,
                     &d.name,
                     "behaviour",
-                    s.behaviours.len() as u32,
-                    diags,
-                ) {
-                    d.id.set(Some(s.behaviours.len() as u32));
-                    s.behaviours.push(BehaviourInfo {
+                    BehaviourInfo {
                         name: d.name.name.clone(),
                         params,
                         uses,
                         span: d.name.span,
-                    });
-                }
+                    },
+                    diags,
+                ));
             }
             Item::Sensor(_)
             | Item::Resource(_)
@@ -781,20 +781,20 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
 }
 
 fn declare_sensor(s: &mut Symbols, name: &Ident, ty: Type, diags: &mut Vec<Diagnostic>) {
-    if define(
+    let info = SensorInfo {
+        name: name.name.clone(),
+        ty,
+        span: name.span,
+    };
+    declare(
         &mut s.sensor_ix,
-        |i| s.sensors[i as usize].span,
+        &mut s.sensors,
+        |x| x.span,
         name,
         "sensor",
-        s.sensors.len() as u32,
+        info,
         diags,
-    ) {
-        s.sensors.push(SensorInfo {
-            name: name.name.clone(),
-            ty,
-            span: name.span,
-        });
-    }
+    );
 }
 
 /// A script function and an extern may not share a name.

@@ -228,6 +228,21 @@ impl<W: std::io::Write> Recorder<W> {
         Ok(())
     }
 
+    /// Writes what ticks `from..to` leave in a record when each runs idle
+    /// (no inputs, no records): the marks that fall among them.
+    ///
+    /// # Errors
+    /// The writer's.
+    pub fn idle(&mut self, from: u64, to: u64) -> std::io::Result<()> {
+        // The marks of ticks from..to are at from+1..=to.
+        let mut m = (from / MARK_EVERY + 1) * MARK_EVERY;
+        while m <= to {
+            writeln!(self.w, "{}", mark_line(m))?;
+            m += MARK_EVERY;
+        }
+        Ok(())
+    }
+
     /// The trace records written so far.
     pub fn records(&self) -> u64 {
         self.records

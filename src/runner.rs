@@ -138,6 +138,62 @@ impl Runner {
         Some((at, v))
     }
 
+    /// The first tick, from the next one on, at which the scenario gives
+    /// the VM something: a timed change, a ramp's value, an async call's
+    /// completion (the initial sensor values, at tick 0).
+    pub fn next_input_tick(&self) -> u64 {
+        let now = self.vm.tick_number();
+        if !self.inputs.is_empty() {
+            return now;
+        }
+        let period = self.scenario.period_us.max(1);
+        // The first tick at or after time `us` (timed changes apply there).
+        let tick_of = |us: i64| {
+            if us <= 0 {
+                0
+            } else {
+                (us as u64).div_ceil(period as u64)
+            }
+        };
+        let mut next = u64::MAX;
+        if let Some((at, _)) = self.scenario.at.get(self.next_at) {
+            next = next.min(tick_of(*at));
+        }
+        let t = (now as i64).saturating_mul(period);
+        for r in &self.scenario.ramps {
+            if t >= r.start_us {
+                // A ramp gives its value on every tick up to the first past
+                // its end (and on tick 0).
+                if t <= r.end_us || now == 0 || t - period <= r.end_us {
+                    return now;
+                }
+            } else {
+                next = next.min(tick_of(r.start_us));
+            }
+        }
+        if let Some((&k, _)) = self.due.first_key_value() {
+            next = next.min(k);
+        }
+        next.max(now)
+    }
+
+    /// Jumps to `tick` over the ticks where neither the scenario nor the
+    /// VM has anything to do (see [`Vm::advance_to`]): the run is the same
+    /// as running them one by one, and so is its trace. Returns the tick
+    /// reached, the next to run.
+    pub fn advance_to(&mut self, tick: u64) -> u64 {
+        let to = tick.min(self.next_input_tick());
+        let from = self.vm.tick_number();
+        let reached = self.vm.advance_to(to);
+        if reached > from {
+            self.last_inputs.clear();
+            if let Ok(mut l) = self.sync_results.lock() {
+                l.clear();
+            }
+        }
+        reached
+    }
+
     /// Runs one tick with the scenario's inputs for it.
     pub fn step(&mut self) -> TickReport<'_> {
         let tick = self.vm.tick_number();

@@ -509,7 +509,22 @@ pub fn run(args: Args) -> i32 {
     // than an idle tick does to run).
     let mut stdout_failed: Option<(u64, std::io::Error)> = None;
     let mut worst = (0u64, 0u64);
-    for _ in 0..total {
+    let mut steps = 0u64;
+    loop {
+        // Idle ticks (nothing due in the VM, no input from the scenario)
+        // are jumped over: the same run and trace, in constant time.
+        let from = runner.vm.tick_number();
+        let at = runner.advance_to(total);
+        if let Some(w) = record.as_mut() {
+            if let Err(e) = w.idle(from, at) {
+                eprintln!("error: cannot write the record: {e}");
+                return EXIT_USAGE;
+            }
+        }
+        if at >= total {
+            break;
+        }
+        steps += 1;
         let report = runner.step();
         let spent = report.stats.instructions + report.stats.bounded_instructions;
         instructions += spent;
@@ -553,7 +568,8 @@ pub fn run(args: Args) -> i32 {
                 }
             }
         }
-        if last_progress.elapsed().as_secs() >= 2 {
+        // The clock is read once in 1024 ticks run, not on every tick.
+        if steps % 1024 == 0 && last_progress.elapsed().as_secs() >= 2 {
             last_progress = Instant::now();
             if stdout_failed.is_none() {
                 if let Err(e) = out.flush() {

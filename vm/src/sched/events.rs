@@ -60,6 +60,12 @@ impl Events {
         self.next.is_empty() && self.now.is_empty()
     }
 
+    /// Whether anything was emitted for the next tick.
+    #[inline]
+    pub fn any_next(&self) -> bool {
+        !self.next.is_empty()
+    }
+
     /// Starts collecting a tick: what was emitted last tick, in order.
     /// The caller pushes each back with [`Events::collect`].
     pub fn begin(&mut self) -> Vec<Emitted> {

@@ -152,6 +152,11 @@ impl TickInputs {
         self
     }
 
+    /// Whether it holds nothing for the VM.
+    pub fn is_empty(&self) -> bool {
+        self.sensors.is_empty() && self.events.is_empty() && self.completions.is_empty()
+    }
+
     /// Empties it for the next tick, keeping its buffers.
     pub fn clear(&mut self) {
         self.sensors.clear();
@@ -388,6 +393,57 @@ impl Vm {
 
     /// The number of the next tick to run.
     pub fn tick_number(&self) -> u64 {
+        self.tick
+    }
+
+    /// The first tick, from the next one to run on, at which the VM has
+    /// something of its own to do: a timer, a sleeper's wake or deadline,
+    /// an event emitted for it, a ready behaviour (also one in `wait
+    /// until`), one of its own completions, or the first tick. Every tick
+    /// before it that gets no host input runs nothing and traces nothing,
+    /// so [`Vm::advance_to`] may jump over it. `tick_number()` when
+    /// something is due now (always, with `Config::tick_stats`).
+    pub fn next_due_tick(&self) -> u64 {
+        let now = self.tick;
+        if now == 0
+            || self.config.tick_stats
+            || self.dirty
+            || !self.check_end.is_empty()
+            || !self.queues.is_empty_ready()
+            || self.events.any_next()
+            || self.pending.has_auto()
+        {
+            return now;
+        }
+        self.queues
+            .next_wake()
+            .min(self.timers.next_tick())
+            .max(now)
+    }
+
+    /// Jumps to `tick` over ticks that would be idle: as if [`Vm::tick`]
+    /// ran each with no inputs, and with the same trace (none), but in
+    /// constant time. It stops early at [`Vm::next_due_tick`], so it never
+    /// skips work; returns the tick it reached, the next to run. A tick
+    /// before the current one, or past the range of time, leaves it where
+    /// it is.
+    pub fn advance_to(&mut self, tick: u64) -> u64 {
+        let to = tick.min(self.next_due_tick());
+        let fits = (to as i64)
+            .checked_mul(self.config.period_us)
+            .is_some_and(|_| to <= i64::MAX as u64);
+        if to > self.tick && fits {
+            self.tick = to;
+            self.out.records.clear();
+            self.out.async_calls.clear();
+            self.out.cancelled.clear();
+            self.out.paused.clear();
+            self.out.resumed.clear();
+            self.out.stats = TickStats {
+                budget_left: self.config.budget,
+                ..TickStats::default()
+            };
+        }
         self.tick
     }
 
@@ -658,6 +714,15 @@ impl Vm {
         {
             return Err(HostError::TimeOverflow { tick: self.tick });
         }
+        // An idle tick does nothing: the same report, without the phases.
+        // Debug builds (every test) run the phases anyway and check below
+        // that the tick was idle indeed.
+        let idle = inputs.is_empty() && self.next_due_tick() > self.tick;
+        if idle && !self.checking {
+            let next = self.tick + 1;
+            self.advance_to(next);
+            return Ok(self.last_report());
+        }
         self.out.records.clear();
         self.out.async_calls.clear();
         self.out.cancelled.clear();
@@ -706,6 +771,22 @@ impl Vm {
                 threads_run: s.threads_run,
                 skipped: s.skipped,
             });
+        }
+        if idle {
+            let o = &self.out;
+            assert!(
+                o.records.is_empty()
+                    && o.async_calls.is_empty()
+                    && o.cancelled.is_empty()
+                    && o.paused.is_empty()
+                    && o.resumed.is_empty()
+                    && o.stats.instructions == 0
+                    && o.stats.bounded_instructions == 0,
+                "tick {} was not idle, though next_due_tick() said {}: {:?}",
+                self.tick,
+                self.next_due_tick(),
+                o.records
+            );
         }
         self.tick += 1;
         // A tick that traced nothing changed no state the checker sees

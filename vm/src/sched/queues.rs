@@ -91,6 +91,12 @@ impl Queues {
         Some(b)
     }
 
+    /// The tick the first sleeper wakes (`u64::MAX` when none sleeps).
+    #[inline]
+    pub fn next_wake(&self) -> u64 {
+        self.next_wake
+    }
+
     pub fn is_empty_ready(&self) -> bool {
         self.ready.is_empty()
     }

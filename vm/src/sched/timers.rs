@@ -91,6 +91,12 @@ impl Timers {
         self.pop_due_now(tick, now_us)
     }
 
+    /// The tick the next timer is due (`u64::MAX` when none is).
+    #[inline]
+    pub fn next_tick(&self) -> u64 {
+        self.next_tick
+    }
+
     fn first_tick(&self) -> u64 {
         self.queue.first_key_value().map_or(u64::MAX, |(k, _)| k.0)
     }

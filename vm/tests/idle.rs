@@ -1,0 +1,71 @@
+//! Idle ticks: `Vm::next_due_tick` names the first tick with work of the
+//! VM's own, and `Vm::advance_to` jumps to it and never past it.
+
+use rpl_vm::{verify, Config, Linker, TickInputs, Vm};
+
+fn vm(src: &str) -> Vm {
+    let module = rpl_compiler::compile(src, "idle.rpl")
+        .expect("compiles")
+        .module;
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    let config = Config {
+        period_us: 10_000,
+        ..Config::default()
+    };
+    Vm::new(verify(module).expect("verifies"), l, config).expect("links")
+}
+
+#[test]
+fn the_next_due_tick_is_a_timer_or_a_wake_and_advance_stops_there() {
+    let mut vm = vm("@T every 1s; $B { wait 250ms; } #@T { join $B; }");
+    let none = TickInputs::default();
+    assert_eq!(vm.next_due_tick(), 0, "the first tick runs the detectors");
+    vm.tick(&none).expect("tick 0");
+    assert_eq!(vm.next_due_tick(), 100, "`every 1s` at 10 ms a tick");
+    assert_eq!(vm.advance_to(1_000), 100, "not past the timer");
+    assert_eq!(vm.advance_to(50), 100, "nor backwards");
+    let r = vm.tick(&none).expect("tick 100");
+    assert!(!r.records.is_empty(), "the timer fired");
+    // `$B` was joined and ran in the same tick: asleep for 25 ticks.
+    assert_eq!(vm.next_due_tick(), 125, "its wake");
+    assert_eq!(vm.advance_to(u64::MAX), 125);
+    let r = vm.tick(&none).expect("tick 125");
+    assert!(!r.records.is_empty(), "it woke and finished");
+    assert_eq!(vm.next_due_tick(), 200, "the next timer");
+}
+
+#[test]
+fn a_behaviour_in_wait_until_is_due_on_every_tick() {
+    let mut vm = vm("sensor s: int; @Go; $B { wait until s > 3; } #@Go { join $B; }");
+    let none = TickInputs::default();
+    vm.tick(&none).expect("tick 0");
+    assert_eq!(vm.next_due_tick(), u64::MAX, "nothing scheduled");
+    assert_eq!(vm.advance_to(500), 500);
+    let mut go = TickInputs::default();
+    go.events.push((1, vec![]));
+    vm.tick(&go).expect("join");
+    for _ in 0..3 {
+        assert_eq!(
+            vm.next_due_tick(),
+            vm.tick_number(),
+            "it re-checks every tick"
+        );
+        vm.tick(&none).expect("tick");
+    }
+    assert_eq!(vm.advance_to(10_000), vm.tick_number(), "no jump");
+}
+
+#[test]
+fn an_event_emitted_for_the_next_tick_is_due_then() {
+    let mut vm = vm("@A; @B; #@A { emit B; } #@B { }");
+    let none = TickInputs::default();
+    vm.tick(&none).expect("tick 0");
+    let mut a = TickInputs::default();
+    a.events.push((1, vec![]));
+    vm.tick(&a).expect("tick 1");
+    assert_eq!(vm.next_due_tick(), 2, "`@B` is collected on tick 2");
+    let r = vm.tick(&none).expect("tick 2");
+    assert!(!r.records.is_empty());
+    assert_eq!(vm.next_due_tick(), u64::MAX);
+}

@@ -245,8 +245,9 @@ impl Runner {
                 Default::default()
             }
         };
-        self.last_inputs.clone_from(&inputs);
-        self.inputs = inputs;
+        // The tick's inputs become the last inputs, and the last tick's
+        // buffers (emptied) the next one's: swapped, not copied.
+        self.inputs = std::mem::replace(&mut self.last_inputs, inputs);
         self.inputs.clear();
         for call in &calls {
             let script = &self.scenario.externs[&call.ext];

@@ -134,7 +134,7 @@ impl Vm {
         stats.instructions += used;
         stats.budget_left -= used;
         stats.threads_run += 1;
-        if was_until && out != Outcome::WaitTick {
+        if was_until && !matches!(out, Outcome::WaitTick) {
             // The condition held: it was running when it made its calls.
             self.show(b, Reason::Woke);
         }

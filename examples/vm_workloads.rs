@@ -15,7 +15,8 @@ use workloads::*;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format) N";
+    let usage =
+        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format) N | rpl idle N";
     let (Some(who), Some(what), Some(n)) = (
         args.get(1),
         args.get(2),
@@ -24,6 +25,10 @@ fn main() {
         eprintln!("{usage}");
         std::process::exit(2);
     };
+    if (who.as_str(), what.as_str()) == ("rpl", "idle") {
+        idle_ticks(n as u64);
+        return;
+    }
     let f = match what.as_str() {
         "fib" => "fib",
         "loop" => "sum_loop",
@@ -62,4 +67,35 @@ fn main() {
         }
     };
     println!("{result}");
+}
+
+/// `n` idle ticks through `Vm::tick` (three behaviours waiting a day, as
+/// the scheduler bench's `idle_tick`), for the Ir of one idle tick.
+fn idle_ticks(n: u64) {
+    use rpl_vm::{Config, Linker, TickInputs, Vm};
+    let src = "@Go; $A { wait 24h; } $B { wait 24h; } $C { wait 24h; }
+        #@Go { join $A; join $B; join $C; }";
+    let module = rpl_compiler::compile(src, "idle.rpl")
+        .expect("compiles")
+        .module;
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    let mut vm = Vm::new(
+        rpl_vm::verify(module).expect("verifies"),
+        l,
+        Config::default(),
+    )
+    .expect("links");
+    let go = vm.module().event("Go").expect("Go");
+    vm.tick(&TickInputs {
+        events: vec![(go, vec![])],
+        ..TickInputs::default()
+    })
+    .expect("tick");
+    let empty = TickInputs::default();
+    let mut records = 0;
+    for _ in 0..n {
+        records += vm.tick(&empty).expect("tick").records.len();
+    }
+    println!("{records}");
 }

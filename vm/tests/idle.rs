@@ -69,3 +69,45 @@ fn an_event_emitted_for_the_next_tick_is_due_then() {
     assert!(!r.records.is_empty());
     assert_eq!(vm.next_due_tick(), u64::MAX);
 }
+
+/// With the checks off, an idle `Vm::tick` skips the phases; with them on
+/// (the default in this debug build) it runs them and checks they did
+/// nothing. Both give the same reports, tick for tick.
+#[test]
+fn an_idle_tick_reports_what_running_its_phases_reports() {
+    let src = "sensor s: int; @T every 70ms; @Hi [s] { when s > 1 { fire(); } }
+        $B { wait 130ms; log(\"woke\"); } $C { wait until s > 2; log(\"high\"); }
+        #@T { join $B; } #@Hi { join $C; }";
+    let mut fast = vm(src);
+    fast.set_invariant_checks(false);
+    let mut full = vm(src);
+    let m = full.module().clone();
+    let mut idle = 0;
+    for t in 0..600u64 {
+        let mut i = TickInputs::default();
+        if t % 97 == 5 {
+            i.sensors
+                .push((0, rpl_bytecode::Value::Int((t % 4) as i64)));
+        }
+        if i.is_empty() && full.next_due_tick() > t {
+            idle += 1;
+        }
+        let a: Vec<String> = fast
+            .tick(&i)
+            .expect("tick")
+            .records
+            .iter()
+            .map(|r| r.to_json(&m))
+            .collect();
+        let b: Vec<String> = full
+            .tick(&i)
+            .expect("tick")
+            .records
+            .iter()
+            .map(|r| r.to_json(&m))
+            .collect();
+        assert_eq!(a, b, "tick {t}");
+        assert_eq!(fast.next_due_tick(), full.next_due_tick(), "tick {t}");
+    }
+    assert!(idle > 300, "only {idle} idle ticks");
+}

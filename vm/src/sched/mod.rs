@@ -255,6 +255,9 @@ struct Output {
     paused: Vec<Ticket>,
     resumed: Vec<Ticket>,
     stats: TickStats,
+    /// It holds an idle tick's output already (nothing, the whole budget
+    /// left), so a run of idle ticks clears nothing.
+    idle: bool,
 }
 
 /// Who an emitted event comes from, to know which activations it holds
@@ -434,17 +437,28 @@ impl Vm {
             .is_some_and(|_| to <= i64::MAX as u64);
         if to > self.tick && fits {
             self.tick = to;
-            self.out.records.clear();
-            self.out.async_calls.clear();
-            self.out.cancelled.clear();
-            self.out.paused.clear();
-            self.out.resumed.clear();
-            self.out.stats = TickStats {
-                budget_left: self.config.budget,
-                ..TickStats::default()
-            };
+            self.idle_output();
         }
         self.tick
+    }
+
+    /// The output of an idle tick: nothing, and the whole budget left.
+    #[inline]
+    fn idle_output(&mut self) {
+        let o = &mut self.out;
+        if o.idle {
+            return;
+        }
+        o.records.clear();
+        o.async_calls.clear();
+        o.cancelled.clear();
+        o.paused.clear();
+        o.resumed.clear();
+        o.stats = TickStats {
+            budget_left: self.config.budget,
+            ..TickStats::default()
+        };
+        o.idle = true;
     }
 
     /// The state of behaviour `b`.
@@ -707,21 +721,35 @@ impl Vm {
     /// Inputs that do not fit the program (an unknown sensor, a value of
     /// the wrong type, …). Nothing of a rejected tick is applied.
     pub fn tick(&mut self, inputs: &TickInputs) -> Result<TickReport<'_>, HostError> {
+        // An idle tick does nothing: the same report, without the phases.
+        // Debug builds (every test) run the phases anyway and check below
+        // that the tick was idle indeed.
+        let idle = inputs.is_empty() && self.next_due_tick() > self.tick;
+        if idle && !self.checking {
+            if (self.tick as i64)
+                .checked_mul(self.config.period_us)
+                .is_none()
+            {
+                return Err(HostError::TimeOverflow { tick: self.tick });
+            }
+            self.tick += 1;
+            self.idle_output();
+            return Ok(self.last_report());
+        }
+        self.tick_phases(inputs, idle)?;
+        Ok(self.last_report())
+    }
+
+    /// A tick that runs its phases; `idle` when it should have been idle
+    /// (debug builds check that it was).
+    #[inline(never)]
+    fn tick_phases(&mut self, inputs: &TickInputs, idle: bool) -> Result<(), HostError> {
         self.check_inputs(inputs)?;
         if (self.tick as i64)
             .checked_mul(self.config.period_us)
             .is_none()
         {
             return Err(HostError::TimeOverflow { tick: self.tick });
-        }
-        // An idle tick does nothing: the same report, without the phases.
-        // Debug builds (every test) run the phases anyway and check below
-        // that the tick was idle indeed.
-        let idle = inputs.is_empty() && self.next_due_tick() > self.tick;
-        if idle && !self.checking {
-            let next = self.tick + 1;
-            self.advance_to(next);
-            return Ok(self.last_report());
         }
         self.out.records.clear();
         self.out.async_calls.clear();
@@ -732,6 +760,7 @@ impl Vm {
             budget_left: self.config.budget,
             ..TickStats::default()
         };
+        self.out.idle = false;
         self.inst.effects.new_tick();
         let now = self.now_us();
         self.inst.clock = Clock {
@@ -800,7 +829,7 @@ impl Vm {
                 );
             }
         }
-        Ok(self.last_report())
+        Ok(())
     }
 
     /// The report of the last tick run.

@@ -134,5 +134,21 @@ fn formatting(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, fib, sum_loop, host_calls, switches, waypoints, formatting);
+/// The performance issue's workloads (`workloads::PAIRED`): each gives the
+/// same result in both languages, checked before it is timed.
+fn paired(c: &mut Criterion) {
+    for (f, n) in PAIRED {
+        let mut g = c.benchmark_group(format!("{f}_{n}"));
+        g.throughput(Throughput::Elements(n as u64));
+        let mut vm = rpl_instance();
+        let lua = lua();
+        let want = rpl_call(&mut vm, f, n);
+        assert_eq!(lua_call(&lua, f, n), want, "{f}: the same result");
+        g.bench_function("rpl", |b| b.iter(|| rpl_call(&mut vm, f, black_box(n))));
+        g.bench_function("lua54", |b| b.iter(|| lua_call(&lua, f, black_box(n))));
+        g.finish();
+    }
+}
+
+criterion_group!(benches, fib, sum_loop, host_calls, switches, waypoints, formatting, paired);
 criterion_main!(benches);

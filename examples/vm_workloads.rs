@@ -16,7 +16,7 @@ use workloads::*;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage =
-        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format) N | rpl idle N";
+        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format|machine|pid|trig|strings|small_calls) N | rpl idle N";
     let (Some(who), Some(what), Some(n)) = (
         args.get(1),
         args.get(2),
@@ -36,6 +36,11 @@ fn main() {
         "switch" => "switch",
         "waypoints" => "waypoints",
         "format" => "formatting",
+        "machine" => "machine",
+        "pid" => "pid",
+        "trig" => "trig",
+        "strings" => "strings",
+        "small_calls" => "small_calls",
         _ => {
             eprintln!("{usage}");
             std::process::exit(2);
@@ -56,7 +61,10 @@ fn main() {
             eprintln!("Rhai has no coroutines");
             std::process::exit(2);
         }
-        ("rhai", "waypoints" | "formatting") => {
+        (
+            "rhai",
+            "waypoints" | "formatting" | "machine" | "pid" | "trig" | "strings" | "small_calls",
+        ) => {
             eprintln!("the Rhai peer has only fib, loop and calls");
             std::process::exit(2);
         }

@@ -24,6 +24,57 @@ fn formatting(n: int) -> int {
     for i in 0..n { total += len(format("lap {} at {:.2}", i, float(i) * 0.25)); }
     return total;
 }
+// The performance issue's workloads: a state machine, a PID step, sqrt and
+// sin, string building and small calls, the same work as the Lua below.
+fn machine(n: int) -> int {
+    let s = 0;
+    let count = 0;
+    for i in 0..n {
+        if s == 0 {
+            if i % 3 == 0 { s = 1; }
+        } else if s == 1 {
+            count += 1;
+            if count % 5 == 0 { s = 2; }
+        } else if s == 2 {
+            s = 3;
+        } else {
+            s = 0;
+        }
+    }
+    return count;
+}
+fn pid(n: int) -> int {
+    let kp = 0.8;
+    let ki = 0.1;
+    let kd = 0.05;
+    let x = 0.0;
+    let integral = 0.0;
+    let prev = 0.0;
+    for i in 0..n {
+        let e = 1.0 - x;
+        integral += e * 0.01;
+        let d = (e - prev) / 0.01;
+        x += (kp * e + ki * integral + kd * d) * 0.01;
+        prev = e;
+    }
+    return int(x * 1000000.0);
+}
+fn trig(n: int) -> int {
+    let total = 0.0;
+    for i in 0..n { let x = float(i) * 0.001; total += sqrt(x) + sin(x); }
+    return int(total);
+}
+fn strings(n: int) -> int {
+    let total = 0;
+    for i in 0..n { total += len("id-" + string(i) + "-ok"); }
+    return total;
+}
+fn add3(a: int, b: int, c: int) -> int { return a + b + c; }
+fn small_calls(n: int) -> int {
+    let s = 0;
+    for i in 0..n { s = add3(s, i, 1) % 1000003; }
+    return s;
+}
 @Never;
 $Yielder { loop { wait until false; } }
 #@Never { join $Yielder; }
@@ -44,6 +95,50 @@ function formatting(n)
   local total = 0
   for i = 0, n - 1 do total = total + #string.format("lap %d at %.2f", i, i * 0.25) end
   return total
+end
+function machine(n)
+  local s, count = 0, 0
+  for i = 0, n - 1 do
+    if s == 0 then
+      if i % 3 == 0 then s = 1 end
+    elseif s == 1 then
+      count = count + 1
+      if count % 5 == 0 then s = 2 end
+    elseif s == 2 then
+      s = 3
+    else
+      s = 0
+    end
+  end
+  return count
+end
+function pid(n)
+  local kp, ki, kd = 0.8, 0.1, 0.05
+  local x, integral, prev = 0.0, 0.0, 0.0
+  for i = 0, n - 1 do
+    local e = 1.0 - x
+    integral = integral + e * 0.01
+    local d = (e - prev) / 0.01
+    x = x + (kp * e + ki * integral + kd * d) * 0.01
+    prev = e
+  end
+  return math.floor(x * 1000000.0)
+end
+function trig(n)
+  local total = 0.0
+  for i = 0, n - 1 do local x = i * 0.001 total = total + math.sqrt(x) + math.sin(x) end
+  return math.floor(total)
+end
+function strings(n)
+  local total = 0
+  for i = 0, n - 1 do total = total + #("id-" .. tostring(i) .. "-ok") end
+  return total
+end
+function add3(a, b, c) return a + b + c end
+function small_calls(n)
+  local s = 0
+  for i = 0, n - 1 do s = add3(s, i, 1) % 1000003 end
+  return s
 end
 function switches(n)
   local a = coroutine.create(function() while true do coroutine.yield() end end)
@@ -158,3 +253,13 @@ pub fn rhai_call(e: &(rhai::Engine, rhai::AST), f: &str, n: i64) -> i64 {
     e.0.call_fn::<i64>(&mut scope, &e.1, f, (n,))
         .expect("rhai call")
 }
+
+/// The workloads that are one call `f(n)` in both RPL and Lua, with the
+/// `n` the benches use: (function, n).
+pub const PAIRED: [(&str, i64); 5] = [
+    ("machine", 1_000_000),
+    ("pid", 1_000_000),
+    ("trig", 1_000_000),
+    ("strings", 100_000),
+    ("small_calls", 1_000_000),
+];

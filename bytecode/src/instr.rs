@@ -137,6 +137,7 @@ macro_rules! for_each_op {
             0x14 RemI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] % R[b], sign of R[a]; fault on zero";
             0x15 NegI { dst: Reg, a: Reg } [a: Int => dst: Int] any "R[dst] := -R[a]; fault on overflow";
             0x16 AddImm { dst: Reg, a: Reg, imm: Imm8 } [a: Int => dst: Int] any "R[dst] := R[a] + imm; fault on overflow";
+            0x17 RemImm { dst: Reg, a: Reg, imm: Imm8 } [a: Int => dst: Int] any "R[dst] := R[a] % imm, sign of R[a]; fault if imm is 0";
             // ---- float arithmetic: IEEE-754 binary64
             0x20 AddF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Float] any "R[dst] := R[a] + R[b]";
             0x21 SubF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Float] any "R[dst] := R[a] - R[b]";
@@ -164,6 +165,8 @@ macro_rules! for_each_op {
             0x4A LtS { dst: Reg, a: Reg, b: Reg } [a: Str, b: Str => dst: Int] any "R[dst] := R[a] < R[b] (strings, bytewise)";
             0x4B LeS { dst: Reg, a: Reg, b: Reg } [a: Str, b: Str => dst: Int] any "R[dst] := R[a] <= R[b] (strings, bytewise)";
             0x4C Not { dst: Reg, a: Reg } [a: Int => dst: Int] any "R[dst] := 1 - R[a] (bools)";
+            0x4D EqImm { dst: Reg, a: Reg, imm: Imm8 } [a: Int => dst: Int] any "R[dst] := R[a] == imm (ints)";
+            0x4E NeImm { dst: Reg, a: Reg, imm: Imm8 } [a: Int => dst: Int] any "R[dst] := R[a] != imm (ints)";
             // ---- control
             0x50 Jmp { off: Jump } [=>] any term "pc += off";
             0x51 JmpIf { cond: Reg, off: Jump } [cond: Int =>] any "if R[cond] != 0 then pc += off";

@@ -309,6 +309,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::DivI { dst, a, b } => arith!(dst, ops::div_i(int!(a), int!(b))),
                 Instr::RemI { dst, a, b } => arith!(dst, ops::rem_i(int!(a), int!(b))),
                 Instr::NegI { dst, a } => arith!(dst, ops::neg_i(int!(a))),
+                Instr::RemImm { dst, a, imm } => arith!(dst, ops::rem_i(int!(a), imm.0 as i64)),
 
                 // ---- float arithmetic
                 Instr::SubF { dst, a, b } => r!(dst) = Value::Float(float!(a) - float!(b)),
@@ -325,6 +326,8 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::LtF { dst, a, b } => cmp!(dst, float!(a) < float!(b)),
                 Instr::LeF { dst, a, b } => cmp!(dst, float!(a) <= float!(b)),
                 Instr::Not { dst, a } => cmp!(dst, int!(a) == 0),
+                Instr::EqImm { dst, a, imm } => cmp!(dst, int!(a) == imm.0 as i64),
+                Instr::NeImm { dst, a, imm } => cmp!(dst, int!(a) != imm.0 as i64),
 
                 // ---- control
                 Instr::Jmp { off } => {

@@ -1006,6 +1006,22 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     imm: Imm8(k),
                 });
             }
+            // `x == 3`, `x != 0`, `i % 16`: the constant as an immediate.
+            ExprKind::Binary(op @ (BinaryOp::Eq | BinaryOp::Ne | BinaryOp::Rem), a, b)
+                if matches!(
+                    a.ty.get(),
+                    Type::Int | Type::Duration | Type::Bool | Type::Enum(_)
+                ) && a.ty.get() == b.ty.get()
+                    && small_int(b, BinaryOp::Add).is_some() =>
+            {
+                let k = Imm8(small_int(b, BinaryOp::Add).unwrap_or(0));
+                let (dst, a) = (Reg(dst), Reg(self.expr_reg(a)));
+                self.emit(match op {
+                    BinaryOp::Eq => Instr::EqImm { dst, a, imm: k },
+                    BinaryOp::Ne => Instr::NeImm { dst, a, imm: k },
+                    _ => Instr::RemImm { dst, a, imm: k },
+                });
+            }
             ExprKind::Binary(op, a, b) => {
                 let ra = self.expr_reg(a);
                 let rb = self.expr_reg(b);

@@ -1,0 +1,70 @@
+#!/usr/bin/env python3
+"""Instructions (Ir) per operation of every execution workload, RPL and Lua
+5.4, from callgrind: each workload runs at two sizes and the difference is
+divided by the extra operations, so start-up costs cancel. Exact and
+repeatable; see BENCHMARKS.md. Run from the repository root:
+
+    cargo build --release --example vm_workloads
+    python3 scripts/ir_per_op.py              # all workloads
+    python3 scripts/ir_per_op.py loop fib     # some
+"""
+
+import re
+import subprocess
+import sys
+import tempfile
+
+BIN = "target/release/examples/vm_workloads"
+
+
+def fib_calls(n):
+    a, b = 0, 1  # F(0), F(1)
+    for _ in range(n + 1):
+        a, b = b, a + b
+    return 2 * a - 1  # calls of naive fib(n): 2 F(n+1) - 1
+
+
+# name: (small N, large N, operations between them, what one operation is)
+WORKLOADS = {
+    "loop": (1_000_000, 2_000_000, 1_000_000, "iteration"),
+    "fib": (20, 22, fib_calls(22) - fib_calls(20), "call"),
+    "calls": (100_000, 200_000, 100_000, "host call"),
+    "switch": (20_000, 40_000, 20_000, "round of two switches"),
+    "waypoints": (100_000, 200_000, 100_000, "waypoint read"),
+    "format": (10_000, 20_000, 10_000, "formatted line"),
+    "machine": (500_000, 1_000_000, 500_000, "step"),
+    "pid": (500_000, 1_000_000, 500_000, "step"),
+    "trig": (500_000, 1_000_000, 500_000, "sqrt + sin"),
+    "strings": (50_000, 100_000, 50_000, "string built"),
+    "small_calls": (500_000, 1_000_000, 500_000, "call"),
+    "idle": (100_000, 200_000, 100_000, "idle tick (RPL only)"),
+}
+
+
+def ir(who, what, n):
+    with tempfile.NamedTemporaryFile() as out:
+        r = subprocess.run(
+            ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out.name}", BIN, who, what, str(n)],
+            capture_output=True, text=True)
+        m = re.search(r"Collected : (\d+)", r.stderr)
+        if r.returncode != 0 or not m:
+            raise SystemExit(f"{who} {what} {n}: {r.stderr[-400:]}")
+        return int(m.group(1))
+
+
+def main():
+    names = sys.argv[1:] or list(WORKLOADS)
+    print(f"| workload | per | RPL | Lua 5.4 | RPL / Lua |")
+    print(f"|---|---|---|---|---|")
+    for name in names:
+        small, large, ops, unit = WORKLOADS[name]
+        rpl = (ir("rpl", name, large) - ir("rpl", name, small)) / ops
+        if name == "idle":
+            print(f"| {name} | {unit} | {rpl:,.0f} | — | — |")
+            continue
+        lua = (ir("lua", name, large) - ir("lua", name, small)) / ops
+        print(f"| {name} | {unit} | {rpl:,.0f} | {lua:,.0f} | {rpl / lua:.2f}× |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

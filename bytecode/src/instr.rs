@@ -145,6 +145,8 @@ macro_rules! for_each_op {
             0x23 DivF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Float] any "R[dst] := R[a] / R[b]";
             0x24 RemF { dst: Reg, a: Reg, b: Reg } [a: Float, b: Float => dst: Float] any "R[dst] := fmod(R[a], R[b])";
             0x25 NegF { dst: Reg, a: Reg } [a: Float => dst: Float] any "R[dst] := -R[a]";
+            0x26 Sqrt { dst: Reg, a: Reg } [a: Float => dst: Float] any "R[dst] := sqrt(R[a]) (libm; the native `sqrt`)";
+            0x27 IntToFloat { dst: Reg, a: Reg } [a: Int => dst: Float] any "R[dst] := R[a] as the nearest float (the native `float(int)`)";
             // ---- durations with floats
             0x28 MulDF { dst: Reg, a: Reg, b: Reg } [a: Int, b: Float => dst: Int] any "R[dst] := round(R[a] * R[b]) µs (duration × float); fault if not finite or out of range";
             0x29 DivDF { dst: Reg, a: Reg, b: Reg } [a: Int, b: Float => dst: Int] any "R[dst] := round(R[a] / R[b]) µs (duration / float); fault if not finite or out of range";

@@ -64,6 +64,18 @@ pub fn rem_f(a: f64, b: f64) -> f64 {
     libm::fmod(a, b)
 }
 
+/// `sqrt(x)` (`Sqrt`, and the native of that name), from `libm`.
+#[inline(always)]
+pub fn sqrt(x: f64) -> f64 {
+    libm::sqrt(x)
+}
+
+/// An int as the nearest float (`IntToFloat`, and the native `float`).
+#[inline(always)]
+pub fn int_to_float(i: i64) -> f64 {
+    i as f64
+}
+
 /// A duration times a float, rounded to microseconds (`MulDF`).
 #[inline]
 pub fn mul_df(d: i64, x: f64) -> Result<i64, ArithFault> {

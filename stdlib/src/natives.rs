@@ -134,7 +134,7 @@ pub fn clamp_f(a: &[Value], _: &NativeCx) -> R {
     }))
 }
 pub fn sqrt(a: &[Value], _: &NativeCx) -> R {
-    f1(a, libm::sqrt)
+    f1(a, rpl_bytecode::ops::sqrt)
 }
 pub fn sin(a: &[Value], _: &NativeCx) -> R {
     f1(a, libm::sin)
@@ -200,7 +200,7 @@ pub fn int_of_string(a: &[Value], _: &NativeCx) -> R {
         .map_err(|_| NativeFault::Conversion(format!("int({s:?}): not a decimal integer")))
 }
 pub fn float_of_int(a: &[Value], _: &NativeCx) -> R {
-    Ok(Value::Float(int(a, 0)? as f64))
+    Ok(Value::Float(rpl_bytecode::ops::int_to_float(int(a, 0)?)))
 }
 pub fn float_of_string(a: &[Value], _: &NativeCx) -> R {
     let s = text(a, 0)?;

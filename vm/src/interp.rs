@@ -316,6 +316,8 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::DivF { dst, a, b } => r!(dst) = Value::Float(float!(a) / float!(b)),
                 Instr::RemF { dst, a, b } => r!(dst) = Value::Float(ops::rem_f(float!(a), float!(b))),
                 Instr::NegF { dst, a } => r!(dst) = Value::Float(-float!(a)),
+                Instr::Sqrt { dst, a } => set_float!(dst, ops::sqrt(float!(a))),
+                Instr::IntToFloat { dst, a } => set_float!(dst, ops::int_to_float(int!(a))),
                 // ---- comparisons
                 Instr::EqI { dst, a, b } => cmp!(dst, int!(a) == int!(b)),
                 Instr::NeI { dst, a, b } => cmp!(dst, int!(a) != int!(b)),

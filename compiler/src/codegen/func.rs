@@ -1286,6 +1286,11 @@ impl<'m, 'a> FnGen<'m, 'a> {
                         base: Reg(base),
                         count: Count(args.len() as u8),
                     });
+                } else if let Some(i) = native_instr(id, base) {
+                    // Natives with an instruction of their own: the same
+                    // value (`rpl_bytecode::ops`) and the same one unit of
+                    // fuel, without the call.
+                    self.emit(i);
                 } else {
                     let n = self.m.native(id);
                     self.emit(Instr::CallNative {
@@ -1403,6 +1408,22 @@ impl<'m, 'a> FnGen<'m, 'a> {
 }
 
 /// `b` as the immediate of `a + imm` (or `a - b` as `a + -b`), if it fits.
+/// The instruction that computes native `id` on `R[base]` into `R[base]`,
+/// for the natives that have one.
+fn native_instr(id: rpl_stdlib::NativeId, base: u8) -> Option<Instr> {
+    let is = |name: &str, params: &[Type]| {
+        rpl_stdlib::lookup(name, params).is_some_and(|(n, _)| n == id)
+    };
+    let (dst, a) = (Reg(base), Reg(base));
+    if is("sqrt", &[Type::Float]) {
+        Some(Instr::Sqrt { dst, a })
+    } else if is("float", &[Type::Int]) {
+        Some(Instr::IntToFloat { dst, a })
+    } else {
+        None
+    }
+}
+
 fn small_int(b: &Expr, op: BinaryOp) -> Option<i8> {
     let Some(Const::Int(k)) = fold(b) else {
         return None;

@@ -312,10 +312,10 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 Instr::RemImm { dst, a, imm } => arith!(dst, ops::rem_i(int!(a), imm.0 as i64)),
 
                 // ---- float arithmetic
-                Instr::SubF { dst, a, b } => r!(dst) = Value::Float(float!(a) - float!(b)),
-                Instr::DivF { dst, a, b } => r!(dst) = Value::Float(float!(a) / float!(b)),
-                Instr::RemF { dst, a, b } => r!(dst) = Value::Float(ops::rem_f(float!(a), float!(b))),
-                Instr::NegF { dst, a } => r!(dst) = Value::Float(-float!(a)),
+                Instr::SubF { dst, a, b } => set_float!(dst, float!(a) - float!(b)),
+                Instr::DivF { dst, a, b } => set_float!(dst, float!(a) / float!(b)),
+                Instr::RemF { dst, a, b } => set_float!(dst, ops::rem_f(float!(a), float!(b))),
+                Instr::NegF { dst, a } => set_float!(dst, -float!(a)),
                 Instr::Sqrt { dst, a } => set_float!(dst, ops::sqrt(float!(a))),
                 Instr::IntToFloat { dst, a } => set_float!(dst, ops::int_to_float(int!(a))),
                 // ---- comparisons

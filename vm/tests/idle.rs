@@ -92,21 +92,11 @@ fn an_idle_tick_reports_what_running_its_phases_reports() {
         if i.is_empty() && full.next_due_tick() > t {
             idle += 1;
         }
-        let a: Vec<String> = fast
-            .tick(&i)
-            .expect("tick")
-            .records
-            .iter()
-            .map(|r| r.to_json(&m))
-            .collect();
-        let b: Vec<String> = full
-            .tick(&i)
-            .expect("tick")
-            .records
-            .iter()
-            .map(|r| r.to_json(&m))
-            .collect();
-        assert_eq!(a, b, "tick {t}");
+        let mut records = |vm: &mut Vm| -> Vec<String> {
+            let r = vm.tick(&i).expect("tick");
+            r.records.iter().map(|r| r.to_json(&m)).collect()
+        };
+        assert_eq!(records(&mut fast), records(&mut full), "tick {t}");
         assert_eq!(fast.next_due_tick(), full.next_due_tick(), "tick {t}");
     }
     assert!(idle > 300, "only {idle} idle ticks");

@@ -92,7 +92,7 @@ fn an_idle_tick_reports_what_running_its_phases_reports() {
         if i.is_empty() && full.next_due_tick() > t {
             idle += 1;
         }
-        let mut records = |vm: &mut Vm| -> Vec<String> {
+        let records = |vm: &mut Vm| -> Vec<String> {
             let r = vm.tick(&i).expect("tick");
             r.records.iter().map(|r| r.to_json(&m)).collect()
         };

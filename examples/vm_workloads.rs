@@ -16,7 +16,7 @@ use workloads::*;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage =
-        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format|machine|pid|trig|strings|small_calls) N | rpl idle N";
+        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format|machine|pid|trig|strings|small_calls) N | rpl idle N | rpl wakeK N";
     let (Some(who), Some(what), Some(n)) = (
         args.get(1),
         args.get(2),
@@ -27,6 +27,13 @@ fn main() {
     };
     if (who.as_str(), what.as_str()) == ("rpl", "idle") {
         idle_ticks(n as u64);
+        return;
+    }
+    if let Some(k) = what
+        .strip_prefix("wake")
+        .and_then(|k| k.parse::<usize>().ok())
+    {
+        waking_ticks(k, n as u64);
         return;
     }
     let f = match what.as_str() {
@@ -106,4 +113,40 @@ fn idle_ticks(n: u64) {
         records += vm.tick(&empty).expect("tick").records.len();
     }
     println!("{records}");
+}
+
+/// `n` ticks of `k` behaviours that each wait one tick and go round again,
+/// for the Ir of one behaviour-tick as `k` grows.
+fn waking_ticks(k: usize, n: u64) {
+    use rpl_vm::{Config, Linker, TickInputs, Vm};
+    let mut src = String::from("var n: int = 0;\n@Go;\n");
+    for i in 0..k {
+        src.push_str(&format!("$W{i} {{ loop {{ n += 1; wait 10ms; }} }}\n"));
+    }
+    src.push_str("#@Go {\n");
+    for i in 0..k {
+        src.push_str(&format!("join $W{i};\n"));
+    }
+    src.push_str("}\n");
+    let module = rpl_compiler::compile(&src, "wake.rpl")
+        .expect("compiles")
+        .module;
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    let mut config = Config::default();
+    config.limits.threads = k.max(1);
+    config.budget = 10 * k as u64 + 1000;
+    let mut vm = Vm::new(rpl_vm::verify(module).expect("verifies"), l, config).expect("links");
+    let go = vm.module().event("Go").expect("Go");
+    vm.tick(&TickInputs {
+        events: vec![(go, vec![])],
+        ..TickInputs::default()
+    })
+    .expect("tick");
+    let empty = TickInputs::default();
+    let mut runs = 0;
+    for _ in 0..n {
+        runs += vm.tick(&empty).expect("tick").stats.threads_run;
+    }
+    println!("{runs}");
 }

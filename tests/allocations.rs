@@ -51,11 +51,14 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn vm(src: &str) -> Vm {
+    vm_with(src, Config::default())
+}
+
+fn vm_with(src: &str, config: Config) -> Vm {
     let module = rpl::compile(src, "alloc.rpl").expect("compiles").module;
     let mut l = Linker::new();
     l.allow_missing = true;
-    let mut vm =
-        Vm::new(rpl::verify(module).expect("verifies"), l, Config::default()).expect("links");
+    let mut vm = Vm::new(rpl::verify(module).expect("verifies"), l, config).expect("links");
     // The invariant checker allocates; what is counted is the tick.
     vm.set_invariant_checks(false);
     vm
@@ -167,4 +170,46 @@ fn idle_ticks_allocate_nothing() {
     );
     assert_eq!(allocs.ticks, 1000, "every counted tick ran");
     assert_eq!(allocs.allocations, 0);
+}
+
+/// 10,000 behaviours that sleep 1 to 7 ticks and wake, about 2,600 a
+/// tick: the sleepers and the ready queue churn, and allocate nothing.
+#[test]
+fn ten_thousand_waking_behaviours_allocate_nothing() {
+    let n = 10_000;
+    let mut src = String::from("var n: int = 0;\n@Go;\n");
+    for i in 0..n {
+        src.push_str(&format!(
+            "$W{i} {{ loop {{ n += 1; wait {}ms; }} }}\n",
+            (i % 7 + 1) * 10
+        ));
+    }
+    src.push_str("#@Go {\n");
+    for i in 0..n {
+        src.push_str(&format!("join $W{i};\n"));
+    }
+    src.push_str("}\n");
+    let mut config = Config::default();
+    config.limits.threads = 2 * n;
+    let mut v = vm_with(&src, config);
+    let go = v.module().event("Go").expect("Go");
+    let allocs = steady_state(
+        &mut v,
+        |t| TickInputs {
+            events: if t == 0 { vec![(go, vec![])] } else { vec![] },
+            ..TickInputs::default()
+        },
+        200,
+    );
+    assert_eq!(allocs.ticks, 200);
+    assert!(
+        allocs.threads_run >= 200 * 2_000,
+        "{} runs",
+        allocs.threads_run
+    );
+    assert_eq!(
+        allocs.allocations, 0,
+        "{} allocations in 200 ticks of {} behaviour runs",
+        allocs.allocations, allocs.threads_run
+    );
 }

@@ -2,32 +2,44 @@
 //! execute phase takes it (level high first, then join order), and the
 //! sleepers, ordered by the tick their `wait` is due. Each knows whether a
 //! behaviour is in it, so adding and removing are exact.
+//!
+//! Neither allocates once its buffers have grown to the run's size: a
+//! behaviour's slot (`queued`, `sleeping`) is the truth, and the ordered
+//! buffers beside it may hold stale entries, which are skipped when read
+//! and dropped when the buffer is compacted. (Ordered sets allocated a
+//! node on one insert in three at 10,000 waking behaviours.)
 #[allow(unused_imports)]
 use crate::prelude::*;
 
 use super::ids::BehId;
-use alloc::collections::BTreeSet;
+use alloc::collections::BinaryHeap;
 use core::cmp::Reverse;
 
 /// The ready queue's order: level (high first), then join order.
 pub type ReadyKey = (Reverse<u32>, u64, BehId);
 
 pub struct Queues {
-    ready: BTreeSet<ReadyKey>,
-    /// The key each behaviour is queued under.
+    /// Keys pushed since the last compaction, possibly stale or repeated.
+    ready: Vec<ReadyKey>,
+    /// The key each behaviour is queued under: the truth.
     queued: Vec<Option<ReadyKey>>,
-    sleepers: BTreeSet<(u64, BehId)>,
-    /// The first sleeper's tick (`u64::MAX` when none sleeps).
-    next_wake: u64,
+    ready_count: usize,
+    /// `(tick, behaviour)`, earliest first; possibly stale.
+    sleepers: BinaryHeap<Reverse<(u64, BehId)>>,
+    /// The tick each behaviour sleeps until: the truth.
+    sleeping: Vec<Option<u64>>,
+    sleeper_count: usize,
 }
 
 impl Queues {
     pub fn new(behaviours: usize) -> Queues {
         Queues {
-            ready: BTreeSet::new(),
+            ready: Vec::new(),
             queued: vec![None; behaviours],
-            sleepers: BTreeSet::new(),
-            next_wake: u64::MAX,
+            ready_count: 0,
+            sleepers: BinaryHeap::new(),
+            sleeping: vec![None; behaviours],
+            sleeper_count: 0,
         }
     }
 
@@ -37,13 +49,19 @@ impl Queues {
         if *slot == key {
             return;
         }
-        if let Some(old) = slot.take() {
-            self.ready.remove(&old);
-        }
-        if let Some(k) = key {
-            self.ready.insert(k);
+        match (slot.is_some(), key.is_some()) {
+            (false, true) => self.ready_count += 1,
+            (true, false) => self.ready_count -= 1,
+            _ => {}
         }
         *slot = key;
+        if let Some(k) = key {
+            self.ready.push(k);
+            if self.ready.len() > 2 * self.ready_count + 64 {
+                let queued = &self.queued;
+                self.ready.retain(|k| queued[k.2.ix()] == Some(*k));
+            }
+        }
     }
 
     pub fn is_ready(&self, b: BehId) -> bool {
@@ -55,49 +73,84 @@ impl Queues {
     }
 
     /// The ready queue in order, copied into `out`.
-    pub fn ready_into(&self, out: &mut Vec<ReadyKey>) {
+    pub fn ready_into(&mut self, out: &mut Vec<ReadyKey>) {
+        let queued = &self.queued;
+        self.ready.retain(|k| queued[k.2.ix()] == Some(*k));
+        self.ready.sort_unstable();
+        self.ready.dedup();
         out.clear();
-        out.extend(self.ready.iter().copied());
+        out.extend_from_slice(&self.ready);
     }
 
     pub fn sleep(&mut self, b: BehId, until: u64) {
-        self.sleepers.insert((until, b));
-        self.next_wake = self.next_wake.min(until);
+        let slot = &mut self.sleeping[b.ix()];
+        debug_assert!(slot.is_none(), "a behaviour sleeps on one tick at a time");
+        if slot.is_none() {
+            self.sleeper_count += 1;
+        }
+        *slot = Some(until);
+        self.sleepers.push(Reverse((until, b)));
     }
 
     pub fn unsleep(&mut self, b: BehId, until: u64) {
-        self.sleepers.remove(&(until, b));
-        if until == self.next_wake {
-            self.next_wake = self.sleepers.first().map_or(u64::MAX, |s| s.0);
+        let slot = &mut self.sleeping[b.ix()];
+        if *slot == Some(until) {
+            *slot = None;
+            self.sleeper_count -= 1;
         }
+        self.drop_stale();
     }
 
     pub fn is_sleeping(&self, b: BehId, until: u64) -> bool {
-        self.sleepers.contains(&(until, b))
+        self.sleeping[b.ix()] == Some(until)
     }
 
     pub fn sleepers_len(&self) -> usize {
-        self.sleepers.len()
-    }
-
-    /// Takes the next sleeper due at or before `tick`.
-    #[inline]
-    pub fn pop_due(&mut self, tick: u64) -> Option<BehId> {
-        if tick < self.next_wake {
-            return None;
-        }
-        let &(t, b) = self.sleepers.first()?;
-        self.unsleep(b, t);
-        Some(b)
+        self.sleeper_count
     }
 
     /// The tick the first sleeper wakes (`u64::MAX` when none sleeps).
     #[inline]
     pub fn next_wake(&self) -> u64 {
-        self.next_wake
+        self.sleepers.peek().map_or(u64::MAX, |s| s.0 .0)
+    }
+
+    /// Takes the next sleeper due at or before `tick`, earliest tick first,
+    /// then lowest behaviour index.
+    #[inline]
+    pub fn pop_due(&mut self, tick: u64) -> Option<BehId> {
+        while let Some(&Reverse((t, b))) = self.sleepers.peek() {
+            if t > tick {
+                return None;
+            }
+            self.sleepers.pop();
+            if self.sleeping[b.ix()] == Some(t) {
+                self.sleeping[b.ix()] = None;
+                self.sleeper_count -= 1;
+                self.drop_stale();
+                return Some(b);
+            }
+        }
+        None
+    }
+
+    /// Drops stale entries at the top, so that `next_wake` is exact, and
+    /// rebuilds the heap when stale entries outnumber live ones.
+    fn drop_stale(&mut self) {
+        while let Some(&Reverse((t, b))) = self.sleepers.peek() {
+            if self.sleeping[b.ix()] == Some(t) {
+                break;
+            }
+            self.sleepers.pop();
+        }
+        if self.sleepers.len() > 2 * self.sleeper_count + 64 {
+            let sleeping = &self.sleeping;
+            self.sleepers
+                .retain(|Reverse((t, b))| sleeping[b.ix()] == Some(*t));
+        }
     }
 
     pub fn is_empty_ready(&self) -> bool {
-        self.ready.is_empty()
+        self.ready_count == 0
     }
 }

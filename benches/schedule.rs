@@ -142,5 +142,87 @@ fn vm_button() -> Vm {
     vm(&dispatch_program(1))
 }
 
-criterion_group!(benches, dispatch, idle, host_tick);
+/// `k` behaviours that each wait one tick and go round again: the tick's
+/// cost against the number of waking behaviours (per behaviour it should
+/// stay flat).
+fn waking_program(k: usize) -> String {
+    let mut s = String::from("var n: int = 0;\n@Go;\n");
+    for i in 0..k {
+        s.push_str(&format!("$W{i} {{ loop {{ n += 1; wait 10ms; }} }}\n"));
+    }
+    s.push_str("#@Go {\n");
+    for i in 0..k {
+        s.push_str(&format!("join $W{i};\n"));
+    }
+    s.push_str("}\n");
+    s
+}
+
+fn waking(c: &mut Criterion) {
+    let mut g = c.benchmark_group("waking_tick");
+    for k in [10usize, 1_000, 10_000, 60_000] {
+        let module = rpl::compile(&waking_program(k), "bench.rpl")
+            .expect("compiles")
+            .module;
+        let program = rpl::verify(module).expect("verifies");
+        let mut l = Linker::new();
+        l.allow_missing = true;
+        let mut config = Config::default();
+        config.limits.threads = k;
+        config.budget = 10 * k as u64 + 1_000;
+        let mut vm = Vm::new(program, l, config).expect("links");
+        let go = vm.module().event("Go").expect("Go");
+        vm.tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+        let empty = TickInputs::default();
+        g.throughput(criterion::Throughput::Elements(k as u64));
+        g.bench_function(BenchmarkId::new("behaviours", k), |b| {
+            b.iter(|| black_box(vm.tick(&empty).expect("tick").stats.threads_run))
+        });
+    }
+    g.finish();
+}
+
+/// A press dispatched while `k` behaviours are live (each waiting a day):
+/// the dispatch's cost against the number of live behaviours.
+fn dispatch_live(c: &mut Criterion) {
+    let mut g = c.benchmark_group("dispatch_with_live_behaviours");
+    for k in [10usize, 1_000, 10_000] {
+        let mut src = String::from(
+            "sensor button: bool;\n@Press [button] { when button { fire(); } }\n$React { }\n@Go;\n",
+        );
+        for i in 0..k {
+            src.push_str(&format!("$L{i} {{ wait 24h; }}\n"));
+        }
+        src.push_str("#@Go {\n");
+        for i in 0..k {
+            src.push_str(&format!("join $L{i};\n"));
+        }
+        src.push_str("}\n#@Press { join $React; }\n");
+        let mut vm = vm(&src);
+        let go = vm.module().event("Go").expect("Go");
+        vm.tick(&TickInputs {
+            events: vec![(go, vec![])],
+            ..TickInputs::default()
+        })
+        .expect("tick");
+        let up = TickInputs {
+            sensors: vec![(0, Value::Int(1))],
+            ..TickInputs::default()
+        };
+        let down = TickInputs {
+            sensors: vec![(0, Value::Int(0))],
+            ..TickInputs::default()
+        };
+        g.bench_function(BenchmarkId::new("live", k), |b| {
+            b.iter_custom(|iters| press_ticks(&mut vm, &up, &down, iters))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, dispatch, idle, host_tick, waking, dispatch_live);
 criterion_main!(benches);

@@ -110,6 +110,12 @@ impl Vm {
             a.live += 1;
         }
         self.live_behs.insert(b);
+        if !self.inst.program().module().behaviours[b.ix()]
+            .uses
+            .is_empty()
+        {
+            self.live_users.insert(b);
+        }
         self.requeue(b);
         self.dirty = true;
         self.show(b, Reason::Join { rule: act.rule.0 });
@@ -284,6 +290,7 @@ impl Vm {
             return;
         };
         self.live_behs.remove(&b);
+        self.live_users.remove(&b);
         let mut cancelled = None;
         match l.block {
             Block::Sleep(t) => self.queues.unsleep(b, t),
@@ -386,7 +393,20 @@ impl Vm {
         let mut decisions = core::mem::take(&mut self.scratch.decisions);
         claims.clear();
         let m = self.inst.program().module();
-        for &b in &self.live_behs {
+        // With no live `>>` rule, a behaviour that uses no resource and is
+        // not held can only be decided "not preempted", which it already
+        // is, and it touches no resource: it is left out of the claims. So
+        // only the resources' users are looked at, unless a `>>` rule is
+        // live or was at the last arbitration (its behaviours come back).
+        let preemption = !self.acts.live_preemptors().is_empty();
+        let all = preemption || self.preempting;
+        self.preempting = preemption;
+        let looked_at = if all {
+            &self.live_behs
+        } else {
+            &self.live_users
+        };
+        for &b in looked_at {
             let Some(l) = self.behs[b.ix()].live() else {
                 continue;
             };
@@ -394,6 +414,9 @@ impl Vm {
                 continue;
             }
             let uses = &m.behaviours[b.ix()].uses;
+            if !preemption && uses.is_empty() && l.preempted.is_none() {
+                continue;
+            }
             claims.push(Claim {
                 beh: b,
                 level: l.level,

@@ -300,6 +300,11 @@ pub struct Vm {
     behs: Vec<Beh>,
     /// Live behaviours, so that arbitration never scans the idle ones.
     live_behs: BTreeSet<BehId>,
+    /// The live behaviours that use a resource: all arbitration looks at
+    /// while no `>>` rule is live (or was at the last arbitration).
+    live_users: BTreeSet<BehId>,
+    /// A `>>` rule was live at the last arbitration.
+    preempting: bool,
     next_join: u64,
     acts: Activations,
     /// Rules whose activation may have nothing left holding it.
@@ -357,6 +362,8 @@ impl Vm {
             index: Index::new(&m),
             behs: (0..nb).map(|_| Beh::inactive()).collect(),
             live_behs: BTreeSet::new(),
+            live_users: BTreeSet::new(),
+            preempting: false,
             next_join: 1,
             acts: Activations::new(m.rules.iter().map(|r| !r.preempts.is_empty()).collect()),
             check_end: Vec::new(),

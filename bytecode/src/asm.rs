@@ -138,7 +138,11 @@ pub fn assemble(text: &str) -> Result<Module, AsmError> {
             }
             continue;
         }
-        let r = if let Some(rest) = body.strip_prefix("fn").filter(|_| !line.starts_with(' ')) {
+        // A function header (`fn2 …`): code lines start with their pc.
+        let header = body
+            .strip_prefix("fn")
+            .filter(|r| r.starts_with(|c: char| c.is_ascii_digit()));
+        let r = if let Some(rest) = header {
             section = Section::None;
             rule = None;
             a.func_header(rest).map(|i| func = Some(i))

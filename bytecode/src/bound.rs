@@ -241,280 +241,114 @@ fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
 
 #[cfg(test)]
 mod tests {
+    //! The cases as listings (`crate::asm`): a bounded function `fN` of
+    //! four registers per listing line group.
     use super::*;
-    use crate::instr::*;
-    use crate::module::*;
     #[allow(unused_imports)]
     use crate::prelude::*;
-    use crate::Type;
 
-    fn func(kind: FuncKind, code: Vec<Instr>) -> Func {
-        Func {
-            name: "f".into(),
-            kind,
-            params: vec![],
-            ret: Type::Unit,
-            regs: 4,
-            bound: 0,
-            code,
-            lines: vec![],
-        }
+    /// The bounds of the functions of `listing`.
+    fn bounds(listing: &str) -> Result<Vec<u32>, BoundError> {
+        compute_all(&crate::asm::assemble(listing).expect("the listing assembles"))
     }
 
-    const B: FuncKind = FuncKind::Plain { bounded: true };
+    /// `code` as function 0, bounded, of four registers.
+    fn one(code: &str) -> Result<Vec<u32>, BoundError> {
+        bounds(&format!(
+            "fn0 `f` (Plain {{ bounded: true }}) () -> (), 4 registers\n{code}"
+        ))
+    }
 
     #[test]
     fn an_if_costs_its_longer_arm() {
-        // 0 JmpIfNot +2; 1 LoadI; 2 LoadI; 3 RetNone  => longest 0,1,2,3 = 4
-        let m = Module {
-            funcs: vec![func(
-                B,
-                vec![
-                    Instr::JmpIfNot {
-                        cond: Reg(0),
-                        off: Jump(2),
-                    },
-                    Instr::LoadI {
-                        dst: Reg(1),
-                        imm: Imm16(1),
-                    },
-                    Instr::LoadI {
-                        dst: Reg(1),
-                        imm: Imm16(2),
-                    },
-                    Instr::RetNone {},
-                ],
-            )],
-            ..Module::default()
-        };
-        assert_eq!(compute_all(&m), Ok(vec![4]));
+        // The longest path is 0, 1, 2, 3.
+        let b = one("
+            0000 JmpIfNot r0, +2
+            0001 LoadI r1, 1
+            0002 LoadI r1, 2
+            0003 RetNone");
+        assert_eq!(b, Ok(vec![4]));
     }
 
     #[test]
     fn calls_add_the_callee_bound() {
-        let m = Module {
-            funcs: vec![
-                func(
-                    B,
-                    vec![
-                        Instr::Call {
-                            f: FuncIdx(1),
-                            base: Reg(0),
-                        },
-                        Instr::RetNone {},
-                    ],
-                ),
-                func(
-                    B,
-                    vec![
-                        Instr::LoadI {
-                            dst: Reg(0),
-                            imm: Imm16(1),
-                        },
-                        Instr::Ret { src: Reg(0) },
-                    ],
-                ),
-            ],
-            ..Module::default()
-        };
-        assert_eq!(compute_all(&m), Ok(vec![4, 2]));
+        let b = bounds(
+            "
+            fn0 `f` (Plain { bounded: true }) () -> (), 4 registers
+              0000 Call fn1, r0
+              0001 RetNone
+            fn1 `g` (Plain { bounded: true }) () -> int, 4 registers
+              0000 LoadI r0, 1
+              0001 Ret r0",
+        );
+        assert_eq!(b, Ok(vec![4, 2]));
     }
 
     #[test]
     fn loops_blocking_and_recursion_have_no_bound() {
-        let back = Module {
-            funcs: vec![func(B, vec![Instr::Jmp { off: Jump(-1) }])],
-            ..Module::default()
-        };
         assert_eq!(
-            compute_all(&back),
+            one("0000 Jmp -1"),
             Err(BoundError::BackwardJump { func: 0, pc: 0 })
         );
-        let wait = Module {
-            funcs: vec![func(B, vec![Instr::WaitTick {}, Instr::RetNone {}])],
-            ..Module::default()
-        };
         assert_eq!(
-            compute_all(&wait),
+            one("0000 WaitTick\n0001 RetNone"),
             Err(BoundError::Blocks { func: 0, pc: 0 })
         );
-        let rec = Module {
-            funcs: vec![func(
-                B,
-                vec![
-                    Instr::Call {
-                        f: FuncIdx(0),
-                        base: Reg(0),
-                    },
-                    Instr::RetNone {},
-                ],
-            )],
-            ..Module::default()
-        };
-        assert_eq!(compute_all(&rec), Err(BoundError::Recursive { func: 0 }));
-        let unb = Module {
-            funcs: vec![
-                func(
-                    B,
-                    vec![
-                        Instr::Call {
-                            f: FuncIdx(1),
-                            base: Reg(0),
-                        },
-                        Instr::RetNone {},
-                    ],
-                ),
-                func(FuncKind::Behaviour, vec![Instr::RetNone {}]),
-            ],
-            ..Module::default()
-        };
-        assert!(matches!(
-            compute_all(&unb),
-            Err(BoundError::CallsUnbounded { .. })
-        ));
-        let fall = Module {
-            funcs: vec![func(
-                B,
-                vec![Instr::LoadI {
-                    dst: Reg(0),
-                    imm: Imm16(0),
-                }],
-            )],
-            ..Module::default()
-        };
         assert_eq!(
-            compute_all(&fall),
+            one("0000 Call fn0, r0\n0001 RetNone"),
+            Err(BoundError::Recursive { func: 0 })
+        );
+        let unbounded = bounds(
+            "
+            fn0 `f` (Plain { bounded: true }) () -> (), 4 registers
+              0000 Call fn1, r0
+              0001 RetNone
+            fn1 `$B` (Behaviour) () -> (), 4 registers
+              0000 RetNone",
+        );
+        assert!(matches!(unbounded, Err(BoundError::CallsUnbounded { .. })));
+        assert_eq!(
+            one("0000 LoadI r0, 0"),
             Err(BoundError::BadControl { func: 0, pc: 0 })
         );
     }
 
     #[test]
     fn a_bounded_loop_costs_its_trips_times_a_pass_plus_its_exit() {
-        // 0 LoopInit c=1 k=3; 1 JmpIf r0 +2 (break, to 4); 2 LoadI; 3 LoopBack -3 (to 1);
-        // 4 LoadI; 5 RetNone. A pass is 1..=3 (3), the exit 4..=5 (2): 1 + 3×3 + 2.
-        let code = vec![
-            Instr::LoopInit {
-                c: Reg(1),
-                k: Trips(3),
-            },
-            Instr::JmpIf {
-                cond: Reg(0),
-                off: Jump(2),
-            },
-            Instr::LoadI {
-                dst: Reg(2),
-                imm: Imm16(1),
-            },
-            Instr::LoopBack {
-                c: Reg(1),
-                off: Jump(-3),
-            },
-            Instr::LoadI {
-                dst: Reg(2),
-                imm: Imm16(2),
-            },
-            Instr::RetNone {},
-        ];
-        let m = Module {
-            funcs: vec![func(B, code.clone())],
-            ..Module::default()
-        };
-        assert_eq!(compute_all(&m), Ok(vec![12]));
-        // Nested: the inner loop (k=2) of one LoadI inside an outer of k=4.
-        let nested = vec![
-            Instr::LoopInit {
-                c: Reg(1),
-                k: Trips(4),
-            },
-            Instr::LoopInit {
-                c: Reg(2),
-                k: Trips(2),
-            },
-            Instr::LoadI {
-                dst: Reg(3),
-                imm: Imm16(1),
-            },
-            Instr::LoopBack {
-                c: Reg(2),
-                off: Jump(-2),
-            },
-            Instr::LoopBack {
-                c: Reg(1),
-                off: Jump(-4),
-            },
-            Instr::RetNone {},
-        ];
-        // inner: 2×(LoadI+LoopBack)=4; a pass of the outer: LoopInit 1 + 4 + LoopBack 1 = 6.
-        let m = Module {
-            funcs: vec![func(B, nested)],
-            ..Module::default()
-        };
-        assert_eq!(compute_all(&m), Ok(vec![1 + 4 * 6 + 1]));
+        // A pass is 1..=3 (3), the exit 4..=5 (2): 1 + 3 × 3 + 2.
+        let b = one("
+            0000 LoopInit r1, 3
+            0001 JmpIf r0, +2
+            0002 LoadI r2, 1
+            0003 LoopBack r1, -3
+            0004 LoadI r2, 2
+            0005 RetNone");
+        assert_eq!(b, Ok(vec![12]));
+        // Nested: the inner loop (2 trips of LoadI + LoopBack = 4) in an
+        // outer of 4 trips, whose pass is LoopInit 1 + 4 + LoopBack 1.
+        let b = one("
+            0000 LoopInit r1, 4
+            0001 LoopInit r2, 2
+            0002 LoadI r3, 1
+            0003 LoopBack r2, -2
+            0004 LoopBack r1, -4
+            0005 RetNone");
+        assert_eq!(b, Ok(vec![1 + 4 * 6 + 1]));
     }
 
     #[test]
     fn a_loop_without_its_init_or_entered_in_the_middle_has_no_bound() {
-        let no_init = vec![
-            Instr::LoadI {
-                dst: Reg(1),
-                imm: Imm16(3),
-            },
-            Instr::LoopBack {
-                c: Reg(1),
-                off: Jump(-2),
-            },
-            Instr::RetNone {},
-        ];
-        let m = Module {
-            funcs: vec![func(B, no_init)],
-            ..Module::default()
-        };
         assert_eq!(
-            compute_all(&m),
+            one("0000 LoadI r1, 3\n0001 LoopBack r1, -2\n0002 RetNone"),
             Err(BoundError::BackwardJump { func: 0, pc: 1 })
         );
-        let other_counter = vec![
-            Instr::LoopInit {
-                c: Reg(2),
-                k: Trips(3),
-            },
-            Instr::LoopBack {
-                c: Reg(1),
-                off: Jump(-1),
-            },
-            Instr::RetNone {},
-        ];
-        let m = Module {
-            funcs: vec![func(B, other_counter)],
-            ..Module::default()
-        };
-        assert!(compute_all(&m).is_err());
-        let jump_in = vec![
-            Instr::JmpIf {
-                cond: Reg(0),
-                off: Jump(2),
-            },
-            Instr::LoopInit {
-                c: Reg(1),
-                k: Trips(3),
-            },
-            Instr::LoadI {
-                dst: Reg(2),
-                imm: Imm16(1),
-            },
-            Instr::LoopBack {
-                c: Reg(1),
-                off: Jump(-2),
-            },
-            Instr::RetNone {},
-        ];
-        let m = Module {
-            funcs: vec![func(B, jump_in)],
-            ..Module::default()
-        };
-        assert_eq!(
-            compute_all(&m),
-            Err(BoundError::BadControl { func: 0, pc: 0 })
-        );
+        assert!(one("0000 LoopInit r2, 3\n0001 LoopBack r1, -1\n0002 RetNone").is_err());
+        let jump_in = one("
+            0000 JmpIf r0, +2
+            0001 LoopInit r1, 3
+            0002 LoadI r2, 1
+            0003 LoopBack r1, -2
+            0004 RetNone");
+        assert_eq!(jump_in, Err(BoundError::BadControl { func: 0, pc: 0 }));
     }
 }

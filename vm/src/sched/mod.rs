@@ -305,6 +305,10 @@ pub struct Vm {
     live_users: BTreeSet<BehId>,
     /// A `>>` rule was live at the last arbitration.
     preempting: bool,
+    /// `next_due_tick()` as of the end of the last tick that ran its
+    /// phases: only they change what is due (the host's calls between
+    /// ticks do not), so an idle tick reads it instead of working it out.
+    due: u64,
     next_join: u64,
     acts: Activations,
     /// Rules whose activation may have nothing left holding it.
@@ -364,6 +368,7 @@ impl Vm {
             live_behs: BTreeSet::new(),
             live_users: BTreeSet::new(),
             preempting: false,
+            due: 0,
             next_join: 1,
             acts: Activations::new(m.rules.iter().map(|r| !r.preempts.is_empty()).collect()),
             check_end: Vec::new(),
@@ -731,7 +736,7 @@ impl Vm {
         // An idle tick does nothing: the same report, without the phases.
         // Debug builds (every test) run the phases anyway and check below
         // that the tick was idle indeed.
-        let idle = inputs.is_empty() && self.next_due_tick() > self.tick;
+        let idle = inputs.is_empty() && self.due > self.tick;
         if idle && !self.checking {
             if (self.tick as i64)
                 .checked_mul(self.config.period_us)
@@ -825,6 +830,7 @@ impl Vm {
             );
         }
         self.tick += 1;
+        self.due = self.next_due_tick();
         // A tick that traced nothing changed no state the checker sees
         // (a change of state, hold, activation or resource is traced), so
         // only those ticks are checked, and one in 4096 besides.

@@ -7,6 +7,10 @@ use rpl::{Config, Linker, TickInputs, Value, Vm};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
+#[path = "workloads/mod.rs"]
+mod workloads;
+use workloads::{crowd, crowd_config, started};
+
 fn vm(src: &str) -> Vm {
     let module = rpl::compile(src, "bench.rpl")
         .expect("bench program compiles")
@@ -75,22 +79,7 @@ fn idle(c: &mut Criterion) {
     // 60,000 behaviours: each is a function, and a module holds at most
     // 65,535 (rpl_bytecode::limits).
     for n in [10usize, 1_000, 60_000] {
-        let mut s = String::from("@Go;\n");
-        for i in 0..n {
-            s.push_str(&format!("$W{i} {{ wait 24h; }}\n"));
-        }
-        s.push_str("#@Go {\n");
-        for i in 0..n {
-            s.push_str(&format!("join $W{i};\n"));
-        }
-        s.push_str("}\n");
-        let mut vm = vm(&s);
-        let go = vm.module().event("Go").expect("Go");
-        vm.tick(&TickInputs {
-            events: vec![(go, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+        let mut vm = started(&crowd("", n, "wait 24h;"), Config::default());
         let empty = TickInputs::default();
         g.bench_function(BenchmarkId::new("waiting_behaviours", n), |b| {
             b.iter(|| black_box(vm.tick(&empty).expect("tick").records.len()))
@@ -145,38 +134,11 @@ fn vm_button() -> Vm {
 /// `k` behaviours that each wait one tick and go round again: the tick's
 /// cost against the number of waking behaviours (per behaviour it should
 /// stay flat).
-fn waking_program(k: usize) -> String {
-    let mut s = String::from("var n: int = 0;\n@Go;\n");
-    for i in 0..k {
-        s.push_str(&format!("$W{i} {{ loop {{ n += 1; wait 10ms; }} }}\n"));
-    }
-    s.push_str("#@Go {\n");
-    for i in 0..k {
-        s.push_str(&format!("join $W{i};\n"));
-    }
-    s.push_str("}\n");
-    s
-}
-
 fn waking(c: &mut Criterion) {
     let mut g = c.benchmark_group("waking_tick");
     for k in [10usize, 1_000, 10_000, 60_000] {
-        let module = rpl::compile(&waking_program(k), "bench.rpl")
-            .expect("compiles")
-            .module;
-        let program = rpl::verify(module).expect("verifies");
-        let mut l = Linker::new();
-        l.allow_missing = true;
-        let mut config = Config::default();
-        config.limits.threads = k;
-        config.budget = 10 * k as u64 + 1_000;
-        let mut vm = Vm::new(program, l, config).expect("links");
-        let go = vm.module().event("Go").expect("Go");
-        vm.tick(&TickInputs {
-            events: vec![(go, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+        let src = crowd("var n: int = 0;", k, "loop { n += 1; wait 10ms; }");
+        let mut vm = started(&src, crowd_config(k));
         let empty = TickInputs::default();
         g.throughput(criterion::Throughput::Elements(k as u64));
         g.bench_function(BenchmarkId::new("behaviours", k), |b| {
@@ -191,24 +153,8 @@ fn waking(c: &mut Criterion) {
 fn dispatch_live(c: &mut Criterion) {
     let mut g = c.benchmark_group("dispatch_with_live_behaviours");
     for k in [10usize, 1_000, 10_000] {
-        let mut src = String::from(
-            "sensor button: bool;\n@Press [button] { when button { fire(); } }\n$React { }\n@Go;\n",
-        );
-        for i in 0..k {
-            src.push_str(&format!("$L{i} {{ wait 24h; }}\n"));
-        }
-        src.push_str("#@Go {\n");
-        for i in 0..k {
-            src.push_str(&format!("join $L{i};\n"));
-        }
-        src.push_str("}\n#@Press { join $React; }\n");
-        let mut vm = vm(&src);
-        let go = vm.module().event("Go").expect("Go");
-        vm.tick(&TickInputs {
-            events: vec![(go, vec![])],
-            ..TickInputs::default()
-        })
-        .expect("tick");
+        let prelude = "sensor button: bool;\n@Press [button] { when button { fire(); } }\n$React { }\n#@Press { join $React; }";
+        let mut vm = started(&crowd(prelude, k, "wait 24h;"), Config::default());
         let up = TickInputs {
             sensors: vec![(0, Value::Int(1))],
             ..TickInputs::default()

@@ -87,27 +87,8 @@ fn main() {
 /// `n` idle ticks through `Vm::tick` (three behaviours waiting a day, as
 /// the scheduler bench's `idle_tick`), for the Ir of one idle tick.
 fn idle_ticks(n: u64) {
-    use rpl_vm::{Config, Linker, TickInputs, Vm};
-    let src = "@Go; $A { wait 24h; } $B { wait 24h; } $C { wait 24h; }
-        #@Go { join $A; join $B; join $C; }";
-    let module = rpl_compiler::compile(src, "idle.rpl")
-        .expect("compiles")
-        .module;
-    let mut l = Linker::new();
-    l.allow_missing = true;
-    let mut vm = Vm::new(
-        rpl_vm::verify(module).expect("verifies"),
-        l,
-        Config::default(),
-    )
-    .expect("links");
-    let go = vm.module().event("Go").expect("Go");
-    vm.tick(&TickInputs {
-        events: vec![(go, vec![])],
-        ..TickInputs::default()
-    })
-    .expect("tick");
-    let empty = TickInputs::default();
+    let mut vm = started(&crowd("", 3, "wait 24h;"), rpl::Config::default());
+    let empty = rpl::TickInputs::default();
     let mut records = 0;
     for _ in 0..n {
         records += vm.tick(&empty).expect("tick").records.len();
@@ -118,32 +99,9 @@ fn idle_ticks(n: u64) {
 /// `n` ticks of `k` behaviours that each wait one tick and go round again,
 /// for the Ir of one behaviour-tick as `k` grows.
 fn waking_ticks(k: usize, n: u64) {
-    use rpl_vm::{Config, Linker, TickInputs, Vm};
-    let mut src = String::from("var n: int = 0;\n@Go;\n");
-    for i in 0..k {
-        src.push_str(&format!("$W{i} {{ loop {{ n += 1; wait 10ms; }} }}\n"));
-    }
-    src.push_str("#@Go {\n");
-    for i in 0..k {
-        src.push_str(&format!("join $W{i};\n"));
-    }
-    src.push_str("}\n");
-    let module = rpl_compiler::compile(&src, "wake.rpl")
-        .expect("compiles")
-        .module;
-    let mut l = Linker::new();
-    l.allow_missing = true;
-    let mut config = Config::default();
-    config.limits.threads = k.max(1);
-    config.budget = 10 * k as u64 + 1000;
-    let mut vm = Vm::new(rpl_vm::verify(module).expect("verifies"), l, config).expect("links");
-    let go = vm.module().event("Go").expect("Go");
-    vm.tick(&TickInputs {
-        events: vec![(go, vec![])],
-        ..TickInputs::default()
-    })
-    .expect("tick");
-    let empty = TickInputs::default();
+    let src = crowd("var n: int = 0;", k, "loop { n += 1; wait 10ms; }");
+    let mut vm = started(&src, crowd_config(k));
+    let empty = rpl::TickInputs::default();
     let mut runs = 0;
     for _ in 0..n {
         runs += vm.tick(&empty).expect("tick").stats.threads_run;

@@ -3,7 +3,7 @@
 //! (`examples/vm_workloads.rs`).
 #![allow(dead_code)]
 
-use rpl::{Instance, Limits, Linker, Type, Value};
+use rpl::{Config, Instance, Limits, Linker, TickInputs, Type, Value, Vm};
 use rpl_vm::{Outcome, Thread};
 
 pub const RPL_SRC: &str = r#"
@@ -263,3 +263,46 @@ pub const PAIRED: [(&str, i64); 5] = [
     ("strings", 100_000),
     ("small_calls", 1_000_000),
 ];
+
+/// `prelude`, then `k` behaviours `$W0`, `$W1`, … with body `body`, all
+/// joined by the rule on `@Go` (which `prelude` must not declare).
+pub fn crowd(prelude: &str, k: usize, body: &str) -> String {
+    let mut s = format!("{prelude}\n@Go;\n");
+    for i in 0..k {
+        s.push_str(&format!("$W{i} {{ {body} }}\n"));
+    }
+    s.push_str("#@Go {\n");
+    for i in 0..k {
+        s.push_str(&format!("join $W{i};\n"));
+    }
+    s.push_str("}\n");
+    s
+}
+
+/// A VM of `src` (externs it lacks allowed) after the tick that raises
+/// `@Go`, with room for all its behaviours.
+pub fn started(src: &str, mut config: Config) -> Vm {
+    let module = rpl::compile(src, "bench.rpl").expect("compiles").module;
+    let program = rpl::verify(module).expect("verifies");
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    let n = program.module().behaviours.len();
+    config.limits.threads = config.limits.threads.max(n);
+    let mut vm = Vm::new(program, l, config).expect("links");
+    let go = vm.module().event("Go").expect("Go");
+    vm.tick(&TickInputs {
+        events: vec![(go, vec![])],
+        ..TickInputs::default()
+    })
+    .expect("tick");
+    vm
+}
+
+/// The config of `k` behaviours that each run every tick: a budget they
+/// all fit in.
+pub fn crowd_config(k: usize) -> Config {
+    Config {
+        budget: 10 * k as u64 + 1_000,
+        ..Config::default()
+    }
+}

@@ -39,6 +39,14 @@ fn dispatch_program(n: usize) -> String {
     s
 }
 
+/// The inputs that set sensor 0, the button, to `v`.
+fn button(v: i64) -> TickInputs {
+    TickInputs {
+        sensors: vec![(0, Value::Int(v))],
+        ..TickInputs::default()
+    }
+}
+
 /// Times `iters` ticks whose sensor change dispatches the press (each after
 /// an untimed tick that releases it).
 fn press_ticks(vm: &mut Vm, up: &TickInputs, down: &TickInputs, iters: u64) -> Duration {
@@ -56,14 +64,7 @@ fn dispatch(c: &mut Criterion) {
     let mut g = c.benchmark_group("dispatch_latency");
     for n in [1usize, 100, 10_000] {
         let mut vm = vm(&dispatch_program(n));
-        let up = TickInputs {
-            sensors: vec![(0, Value::Int(1))],
-            ..TickInputs::default()
-        };
-        let down = TickInputs {
-            sensors: vec![(0, Value::Int(0))],
-            ..TickInputs::default()
-        };
+        let (up, down) = (button(1), button(0));
         vm.tick(&down).expect("tick");
         // Timed: the tick whose sensor change detects @Press, dispatches the
         // rule and runs $React to its end.
@@ -155,14 +156,7 @@ fn dispatch_live(c: &mut Criterion) {
     for k in [10usize, 1_000, 10_000] {
         let prelude = "sensor button: bool;\n@Press [button] { when button { fire(); } }\n$React { }\n#@Press { join $React; }";
         let mut vm = started(&crowd(prelude, k, "wait 24h;"), Config::default());
-        let up = TickInputs {
-            sensors: vec![(0, Value::Int(1))],
-            ..TickInputs::default()
-        };
-        let down = TickInputs {
-            sensors: vec![(0, Value::Int(0))],
-            ..TickInputs::default()
-        };
+        let (up, down) = (button(1), button(0));
         g.bench_function(BenchmarkId::new("live", k), |b| {
             b.iter_custom(|iters| press_ticks(&mut vm, &up, &down, iters))
         });

@@ -116,6 +116,20 @@ fn steady_state(vm: &mut Vm, inputs: impl Fn(u64) -> TickInputs, ticks: u64) -> 
     }
 }
 
+/// [`steady_state`] of a program whose rule on `@Go`, raised on the first
+/// tick, starts everything.
+fn steady_after_go(vm: &mut Vm, ticks: u64) -> Counted {
+    let go = vm.module().event("Go").expect("Go");
+    steady_state(
+        vm,
+        |t| TickInputs {
+            events: if t == 0 { vec![(go, vec![])] } else { vec![] },
+            ..TickInputs::default()
+        },
+        ticks,
+    )
+}
+
 #[test]
 fn the_tick_allocates_nothing_in_steady_state() {
     // Behaviours that wait, compute and take turns at a resource; a timer;
@@ -128,15 +142,7 @@ fn the_tick_allocates_nothing_in_steady_state() {
         #@Go { join $Counter; join $Worker; }
         #@Beat { }";
     let mut v = vm(src);
-    let go = v.module().event("Go").expect("Go");
-    let allocs = steady_state(
-        &mut v,
-        |t| TickInputs {
-            events: if t == 0 { vec![(go, vec![])] } else { vec![] },
-            ..TickInputs::default()
-        },
-        1000,
-    );
+    let allocs = steady_after_go(&mut v, 1000);
     assert_eq!(allocs.ticks, 1000);
     // Counter runs every tick, Worker every third; both compute.
     assert!(allocs.threads_run >= 1300, "{} runs", allocs.threads_run);
@@ -192,15 +198,7 @@ fn ten_thousand_waking_behaviours_allocate_nothing() {
     let mut config = Config::default();
     config.limits.threads = 2 * n;
     let mut v = vm_with(&src, config);
-    let go = v.module().event("Go").expect("Go");
-    let allocs = steady_state(
-        &mut v,
-        |t| TickInputs {
-            events: if t == 0 { vec![(go, vec![])] } else { vec![] },
-            ..TickInputs::default()
-        },
-        200,
-    );
+    let allocs = steady_after_go(&mut v, 200);
     assert_eq!(allocs.ticks, 200);
     assert!(
         allocs.threads_run >= 200 * 2_000,

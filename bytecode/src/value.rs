@@ -244,7 +244,22 @@ pub struct Charge {
 impl Charge {
     /// Brings the charge to `bytes` on `meter`, or says no (and keeps the
     /// old charge) if the meter's limit would be passed.
+    #[inline]
     pub fn set(&mut self, meter: &StrMeter, bytes: usize) -> bool {
+        // The common case, a thread that runs again at the size it had:
+        // no atomic operation on the shared count.
+        if bytes == self.bytes
+            && self
+                .counts
+                .as_ref()
+                .is_some_and(|c| Arc::ptr_eq(c, &meter.counts))
+        {
+            return true;
+        }
+        self.change(meter, bytes)
+    }
+
+    fn change(&mut self, meter: &StrMeter, bytes: usize) -> bool {
         if !self
             .counts
             .as_ref()
@@ -334,6 +349,18 @@ impl Value {
             (Value::Int(x), Value::Int(s)) => *s = *x,
             (Value::Float(x), Value::Float(s)) => *s = *x,
             (v, slot) => *slot = v.clone(),
+        }
+    }
+
+    /// Moves `self` into `slot`, as `*slot = self` does, without a call
+    /// to the drop glue when the slot holds an int or a float (a return's
+    /// result goes over the caller's argument register).
+    #[inline(always)]
+    pub fn move_to(self, slot: &mut Value) {
+        if matches!(slot, Value::Int(_) | Value::Float(_)) {
+            core::mem::forget(core::mem::replace(slot, self));
+        } else {
+            *slot = self;
         }
     }
 

@@ -107,17 +107,9 @@ pub struct Env<'a> {
 /// instructions; `fuel` is decreased by what it used.
 pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
     let module = env.program.module();
-    let Thread {
-        regs,
-        frames,
-        async_dst,
-        charge,
-        program,
-        ..
-    } = thread;
     // A thread made for another program would index its functions.
-    if *program != env.program.id() {
-        if let Some(f) = frames.last() {
+    if thread.program != env.program.id() {
+        if let Some(f) = thread.frames.last() {
             let at = Fault {
                 kind: FaultKind::ForeignThread,
                 func: f.func,
@@ -126,16 +118,16 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 file: None,
                 func_name: String::new(),
             };
-            frames.clear();
+            thread.frames.clear();
             return Outcome::Faulted(at);
         }
     }
     // A thread made or reset since it last ran brings its registers under
     // the meter before it runs an instruction.
-    if !charge.set(env.meter, regs.len() * REGISTER_BYTES) {
-        return match frames.last() {
+    if !thread.charge.set(env.meter, thread.live * REGISTER_BYTES) {
+        return match thread.frames.last().copied() {
             Some(f) => faulted(
-                frames,
+                &mut thread.frames,
                 FaultKind::MemoryLimit,
                 f.func,
                 module,
@@ -143,6 +135,50 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
             ),
             None => Outcome::Finished(None),
         };
+    }
+    // A thread runs in one window size, the widest its calls can reach,
+    // from that size's copy of the loop.
+    let Some(entry) = thread.frames.first() else {
+        return Outcome::Finished(None);
+    };
+    match window(env.program.reach_regs(entry.func)) {
+        16 => frame::<16>(env, thread, fuel),
+        64 => frame::<64>(env, thread, fuel),
+        _ => frame::<256>(env, thread, fuel),
+    }
+}
+
+/// The register window of a function with `regs` registers: 16, 64 or 256.
+fn window(regs: u16) -> usize {
+    match regs {
+        0..=16 => 16,
+        17..=64 => 64,
+        _ => 256,
+    }
+}
+
+/// Runs the thread with a register window of `N` (see [`window`]): each
+/// frame's registers are an array of `N`, so that an index masked by
+/// `N - 1` needs no bounds check. Every function the thread can reach has
+/// at most `N` registers and the verifier has proved each index below that
+/// count, so the mask never changes one. The window past the registers in
+/// use is slack: ints, never charged, at most `N - 1` of them.
+#[inline(always)]
+fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
+    let module = env.program.module();
+    let Thread {
+        regs,
+        frames,
+        async_dst,
+        async_flag,
+        live,
+        charge,
+        ..
+    } = thread;
+    // The top frame's window: slack of ints past the registers in use,
+    // never charged and never read (the verifier); `Thread::trim` drops it.
+    if let Some(top) = frames.last() {
+        widen(regs, top.base as usize + N);
     }
     'frames: loop {
         let Some(&Frame {
@@ -162,7 +198,14 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         // The frame's registers as a slice: its pointer and length stay in
         // machine registers, where a `Vec` would be reloaded after every
         // write.
-        let fr: &mut [Value] = &mut regs[base..];
+        // The window was made when the frame was pushed (or the thread
+        // started running, below).
+        let Some(fr) = regs
+            .get_mut(base..base + N)
+            .and_then(|w| <&mut [Value; N]>::try_from(w).ok())
+        else {
+            return faulted(frames, FaultKind::MemoryLimit, fi, module, pc);
+        };
 
         macro_rules! save {
             () => {
@@ -180,7 +223,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         }
         macro_rules! r {
             ($r:expr) => {
-                fr[$r.0 as usize]
+                fr[$r.0 as usize & (N - 1)]
             };
         }
         macro_rules! int {
@@ -252,7 +295,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     Instr::MulF { dst, a, b } => set_float!(dst, float!(a) * float!(b)),
                     Instr::LoadI { dst, imm } => set_int!(dst, imm.0 as i64),
                     Instr::GetGlobal { dst, g } => r!(dst) = env.globals[g.0 as usize].clone(),
-                    Instr::Move { dst, src } => move_reg(fr, dst, src),
+                    Instr::Move { dst, src } => move_reg::<N>(fr, dst, src),
                     $($rest)*
                 }
             };
@@ -417,7 +460,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                         return Outcome::Finished(Some(v));
                     }
                     // The callee's register 0 is the caller's call base.
-                    fr[0] = v;
+                    v.move_to(&mut fr[0]);
                     continue 'frames;
                 }
                 Instr::RetNone {} => {
@@ -461,13 +504,18 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                     let flag = Reg(b.0 + n.max(1) as u8);
                     let us = int!(flag);
                     *async_dst = (def.ret != Type::Unit).then_some((base + b.0 as usize) as u32);
-                    thread.async_flag = Some((base + flag.0 as usize) as u32);
+                    *async_flag = Some((base + flag.0 as usize) as u32);
                     save!();
                     return Outcome::Async {
                         ext: x.0 as u32,
                         args,
                         within_us: Some(us),
                     };
+                }
+                Instr::CallExtern { x, base: b } => {
+                    if let Err(kind) = call_extern(env, &mut fr[..], x.0, b.0 as usize) {
+                        fault!(kind);
+                    }
                 }
                 // ---- everything rarer, out of line so that the hot loop
                 // keeps its state in machine registers
@@ -480,7 +528,6 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 | Instr::LtS { .. }
                 | Instr::LeS { .. }
                 | Instr::CallNative { .. }
-                | Instr::CallExtern { .. }
                 | Instr::Log { .. }
                 | Instr::Emit { .. }
                 | Instr::Fire { .. }
@@ -499,7 +546,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
                 | Instr::ToStr { .. } => {
-                    if let Err(kind) = cold(env, fr, ins) {
+                    if let Err(kind) = cold(env, &mut fr[..], ins) {
                         fault!(kind);
                     }
                 }
@@ -520,11 +567,15 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         let callee = &module.funcs[callee_index];
         let nb = base + call_base;
         let need = nb + callee.regs as usize;
-        if regs.len() < need && !grow(regs, charge, env.meter, need) {
-            // The call's own instruction is the one that faults (the saved
-            // pc is the one after it).
-            return faulted(frames, FaultKind::MemoryLimit, fi, module, pc);
+        if *live < need {
+            if !charge.set(env.meter, need * REGISTER_BYTES) {
+                // The call's own instruction is the one that faults (the
+                // saved pc is the one after it).
+                return faulted(frames, FaultKind::MemoryLimit, fi, module, pc);
+            }
+            *live = need;
         }
+        widen(regs, nb + N);
         frames.push(Frame {
             func: callee_index as u32,
             pc: 0,
@@ -533,22 +584,12 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
     }
 }
 
-/// Grows a thread's registers to `need`, charged to the meter; false if
-/// the meter's limit would be passed. Out of line: calls reach it only
-/// when a frame goes deeper than the thread has been.
-#[cold]
-#[inline(never)]
-fn grow(
-    regs: &mut Vec<Value>,
-    charge: &mut rpl_bytecode::Charge,
-    meter: &StrMeter,
-    need: usize,
-) -> bool {
-    if !charge.set(meter, need * REGISTER_BYTES) {
-        return false;
+/// Makes the registers at least `len` long, with ints.
+#[inline(always)]
+fn widen(regs: &mut Vec<Value>, len: usize) {
+    if regs.len() < len {
+        regs.resize(len, Value::Int(0));
     }
-    regs.resize(need, Value::Int(0));
-    true
 }
 
 /// The fault of an arithmetic operation that has no value.
@@ -562,8 +603,8 @@ fn arith_fault(e: ops::ArithFault) -> FaultKind {
 
 /// `R[dst] := R[src]`.
 #[inline(always)]
-fn move_reg(fr: &mut [Value], dst: Reg, src: Reg) {
-    let (d, s) = (dst.0 as usize, src.0 as usize);
+fn move_reg<const N: usize>(fr: &mut [Value; N], dst: Reg, src: Reg) {
+    let (d, s) = (dst.0 as usize & (N - 1), src.0 as usize & (N - 1));
     if d != s {
         let (a, b) = if d < s {
             let (lo, hi) = fr.split_at_mut(s);
@@ -573,6 +614,32 @@ fn move_reg(fr: &mut [Value], dst: Reg, src: Reg) {
             (&mut hi[0], &lo[s])
         };
         b.copy_to(a);
+    }
+}
+
+/// `CallExtern`: the host's sync extern `x` on the registers from `base`.
+/// Out of line, but apart from [`cold`], whose size makes every entry
+/// to it cost more.
+#[inline(never)]
+fn call_extern(env: &mut Env, fr: &mut [Value], x: u16, base: usize) -> Result<(), FaultKind> {
+    let module = env.program.module();
+    let def = &module.externs[x as usize];
+    match env
+        .host
+        .call_extern(u32::from(x), &fr[base..base + def.params.len()])
+    {
+        Ok(_) if def.ret == Type::Unit => Ok(()),
+        Ok(v) if v.fits_in(def.ret, &module.types) => {
+            fr[base] = v;
+            Ok(())
+        }
+        Ok(_) => Err(FaultKind::ExternResult {
+            name: def.name.clone(),
+        }),
+        Err(message) => Err(FaultKind::Extern {
+            name: def.name.clone(),
+            message,
+        }),
     }
 }
 
@@ -732,28 +799,6 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
                 .map_err(FaultKind::from_native)?;
             if imp.ret != Type::Unit {
                 fr[s] = v;
-            }
-        }
-        Instr::CallExtern { x, base: b } => {
-            let def = &module.externs[x.0 as usize];
-            let s = reg(b);
-            match env
-                .host
-                .call_extern(x.0 as u32, &fr[s..s + def.params.len()])
-            {
-                Ok(_) if def.ret == Type::Unit => {}
-                Ok(v) if v.fits_in(def.ret, &module.types) => fr[s] = v,
-                Ok(_) => {
-                    return Err(FaultKind::ExternResult {
-                        name: def.name.clone(),
-                    })
-                }
-                Err(message) => {
-                    return Err(FaultKind::Extern {
-                        name: def.name.clone(),
-                        message,
-                    })
-                }
             }
         }
         Instr::Log { base: b, count } => {

@@ -21,7 +21,11 @@ pub(crate) struct Frame {
 /// A thread of RPL code.
 #[derive(Clone, Debug)]
 pub struct Thread {
+    /// The registers: the first `live` are in use and charged; past them,
+    /// up to the top frame's window (see `interp::frame`), slack ints.
     pub(crate) regs: Vec<Value>,
+    /// Registers in use: what the meter is charged for.
+    pub(crate) live: usize,
     pub(crate) frames: Vec<Frame>,
     /// Where the result of the async call in flight goes.
     pub(crate) async_dst: Option<u32>,
@@ -67,6 +71,7 @@ impl Thread {
     pub fn empty() -> Thread {
         Thread {
             regs: Vec::new(),
+            live: 0,
             frames: Vec::new(),
             async_dst: None,
             async_flag: None,
@@ -115,6 +120,7 @@ impl Thread {
         self.regs.extend(args.iter().cloned());
         self.regs
             .resize((f.regs.max(1) as usize).max(args.len()), Value::Int(0));
+        self.live = self.regs.len();
         self.frames.clear();
         self.frames.push(Frame {
             func,
@@ -144,8 +150,12 @@ impl Thread {
         let need = need
             .max(self.async_dst.map_or(0, |d| d as usize + 1))
             .max(self.async_flag.map_or(0, |d| d as usize + 1));
-        if self.regs.len() > need {
-            self.regs.truncate(need);
+        // Registers past `need` that a deeper call wrote go (and with
+        // them the values they kept alive); the slack of ints stays.
+        if self.live > need {
+            let keep = self.regs.len().min(need);
+            self.regs.truncate(keep);
+            self.live = keep;
         }
         if self.regs.capacity() > 2 * need + 1024 {
             self.regs.shrink_to(need);
@@ -154,12 +164,12 @@ impl Thread {
             self.frames.shrink_to(self.frames.len());
         }
         // Shrinking always fits.
-        self.charge.set(meter, self.regs.len() * REGISTER_BYTES);
+        self.charge.set(meter, self.live * REGISTER_BYTES);
     }
 
     /// Registers the thread holds.
     pub fn registers(&self) -> usize {
-        self.regs.len()
+        self.live
     }
 
     /// Whether the thread has no code left to run.

@@ -120,6 +120,8 @@ struct VerifiedInner {
     module: Module,
     consts: Vec<Value>,
     natives: Vec<rpl_stdlib::NativeId>,
+    /// Per function, the most registers of it or any function it can call.
+    reach_regs: Vec<u16>,
 }
 
 impl Verified {
@@ -138,6 +140,17 @@ impl Verified {
     /// checking that a thread runs on the program it was made for.
     pub(crate) fn id(&self) -> usize {
         Arc::as_ptr(&self.inner) as usize
+    }
+
+    /// The most registers that function `func`, or any function it can
+    /// reach by calls, uses: a thread started there never needs a wider
+    /// register window (`interp::window`).
+    pub(crate) fn reach_regs(&self, func: u32) -> u16 {
+        self.inner
+            .reach_regs
+            .get(func as usize)
+            .copied()
+            .unwrap_or(u16::MAX)
     }
 
     /// The stdlib native each module native import resolved to.
@@ -207,13 +220,49 @@ fn verify_inner(module: Module, steps: &mut u64) -> Result<Verified, VerifyError
         }
     }
     let consts = m.consts.iter().map(|c| c.value(&m.types)).collect();
+    let reach_regs = reach_regs(m);
     Ok(Verified {
         inner: Arc::new(VerifiedInner {
             module,
             consts,
             natives,
+            reach_regs,
         }),
     })
+}
+
+/// Per function, the most registers of it and of every function its calls
+/// reach (a fixed point over the call graph; recursion is a cycle in it).
+fn reach_regs(m: &Module) -> Vec<u16> {
+    let callees: Vec<Vec<usize>> = m
+        .funcs
+        .iter()
+        .map(|f| {
+            f.code
+                .iter()
+                .filter_map(|i| match i {
+                    Instr::Call { f, .. } => Some(f.0 as usize),
+                    _ => None,
+                })
+                .collect()
+        })
+        .collect();
+    let mut reach: Vec<u16> = m.funcs.iter().map(|f| f.regs).collect();
+    let mut changed = true;
+    while changed {
+        changed = false;
+        for (f, calls) in callees.iter().enumerate() {
+            let most = calls
+                .iter()
+                .filter_map(|&g| reach.get(g).copied())
+                .fold(reach[f], u16::max);
+            if most > reach[f] {
+                reach[f] = most;
+                changed = true;
+            }
+        }
+    }
+    reach
 }
 
 fn resolve_natives(m: &Module) -> Result<Vec<rpl_stdlib::NativeId>, VerifyError> {

@@ -457,10 +457,15 @@ impl Vm {
     /// The output of an idle tick: nothing, and the whole budget left.
     #[inline]
     fn idle_output(&mut self) {
-        let o = &mut self.out;
-        if o.idle {
-            return;
+        // After the first idle tick in a row, there is nothing to clear.
+        if !self.out.idle {
+            self.clear_output();
         }
+    }
+
+    #[inline(never)]
+    fn clear_output(&mut self) {
+        let o = &mut self.out;
         o.records.clear();
         o.async_calls.clear();
         o.cancelled.clear();

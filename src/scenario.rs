@@ -1,4 +1,4 @@
-//! Scenario files (design brief §5.1): the simulated robot that drives
+//! Scenario files (`spec/scenario.md`): the simulated robot that drives
 //! `rpl run` and the tests. Every error names the file, the key and the
 //! line, and is found before anything runs.
 
@@ -197,7 +197,7 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// The defaults of brief §5.1 when there is no scenario file: 10 ms
+    /// The defaults (`spec/scenario.md`) when there is no scenario file: 10 ms
     /// ticks from 00:00, for one hour of virtual time.
     pub fn defaults() -> Scenario {
         Scenario {
@@ -227,7 +227,14 @@ impl Scenario {
     /// # Errors
     /// The first problem, with its line and key.
     pub fn parse(text: &str, file: &str, module: &Module) -> Result<Scenario, ScenarioError> {
-        Parser { text, file, module }.parse()
+        let spans = Spans::of(text);
+        Parser {
+            text,
+            file,
+            module,
+            spans,
+        }
+        .parse()
     }
 }
 
@@ -255,6 +262,65 @@ struct Parser<'a> {
     text: &'a str,
     file: &'a str,
     module: &'a Module,
+    spans: Spans,
+}
+
+/// Where each key of the file starts, by its path (`run.period`,
+/// `at[3].set.battery`, `externs.walk_to.returns[1]`), from the `toml`
+/// crate's spans: the one source of error lines.
+struct Spans(BTreeMap<String, usize>);
+
+impl Spans {
+    /// The spans of `text`'s keys; none if it is not TOML (the parse
+    /// reports that, with the error's own span).
+    fn of(text: &str) -> Spans {
+        let mut map = BTreeMap::new();
+        if let Ok(doc) = toml::de::DeTable::parse(text) {
+            Self::walk_table(doc.get_ref(), "", &mut map);
+        }
+        Spans(map)
+    }
+
+    fn walk_table(t: &toml::de::DeTable<'_>, path: &str, map: &mut BTreeMap<String, usize>) {
+        for (k, v) in t {
+            let here = if path.is_empty() {
+                k.get_ref().to_string()
+            } else {
+                format!("{path}.{}", k.get_ref())
+            };
+            map.insert(here.clone(), k.span().start);
+            Self::walk_value(v.get_ref(), &here, map);
+        }
+    }
+
+    fn walk_value(v: &toml::de::DeValue<'_>, path: &str, map: &mut BTreeMap<String, usize>) {
+        match v {
+            toml::de::DeValue::Table(t) => Self::walk_table(t, path, map),
+            toml::de::DeValue::Array(a) => {
+                for (i, item) in a.iter().enumerate() {
+                    let here = format!("{path}[{i}]");
+                    map.insert(here.clone(), item.span().start);
+                    Self::walk_value(item.get_ref(), &here, map);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// The offset of `key`, or of the nearest enclosing key the file
+    /// spells out (0 for none).
+    fn offset(&self, key: &str) -> usize {
+        let mut k = key;
+        loop {
+            if let Some(&at) = self.0.get(k) {
+                return at;
+            }
+            match k.rfind(['.', '[']) {
+                Some(cut) => k = &k[..cut],
+                None => return 0,
+            }
+        }
+    }
 }
 
 type Table = toml::Table;
@@ -267,60 +333,41 @@ impl Parser<'_> {
             + 1
     }
 
-    fn err(&self, offset: usize, key: &str, message: impl Into<String>) -> ScenarioError {
+    /// An error at `key` (a path: `at[3].set.battery`), on the line of
+    /// that key in the file, or of the nearest enclosing key that has one.
+    fn err(&self, key: &str, message: impl Into<String>) -> ScenarioError {
         ScenarioError {
             file: self.file.to_owned(),
-            line: self.line(offset),
+            line: self.line(self.spans.offset(key)),
             key: key.to_owned(),
             message: message.into(),
         }
     }
 
-    /// The byte offset of `key` inside section `section` (best effort, for
-    /// keys whose value carries no span of its own).
-    fn key_offset(&self, section: &str, key: &str) -> usize {
-        let start = if section.is_empty() {
-            Some(0)
-        } else {
-            self.text.find(&format!("[{section}]"))
-        };
-        let from = start.unwrap_or(0);
-        self.text[from..]
-            .lines()
-            .scan(from, |pos, l| {
-                let here = *pos;
-                *pos += l.len() + 1;
-                Some((here, l))
-            })
-            .find(|(_, l)| {
-                l.trim_start().starts_with(key)
-                    && l[l.find(key).unwrap_or(0) + key.len()..]
-                        .trim_start()
-                        .starts_with('=')
-            })
-            .map_or(from, |(p, _)| p)
-    }
-
     fn parse(&self) -> Result<Scenario, ScenarioError> {
         let table: Table = toml::from_str(self.text).map_err(|e: toml::de::Error| {
             let at = e.span().map_or(0, |s| s.start);
-            self.err(at, "", format!("not valid TOML: {}", e.message().trim()))
+            ScenarioError {
+                file: self.file.to_owned(),
+                line: self.line(at),
+                key: String::new(),
+                message: format!("not valid TOML: {}", e.message().trim()),
+            }
         })?;
         let mut sc = Scenario::defaults();
         for (key, value) in &table {
-            let at = self.key_offset("", key);
             match key.as_str() {
                 "run" | "sensors" | "externs" | "limits" => {
                     if !value.is_table() {
-                        return Err(self.err(at, key, "must be a table"));
+                        return Err(self.err(key, "must be a table"));
                     }
                 }
                 "at" | "ramp" => {
                     if !value.is_array() {
-                        return Err(self.err(at, key, format!("must be an array of tables: write [[{key}]]")));
+                        return Err(self.err(key, format!("must be an array of tables: write [[{key}]]")));
                     }
                 }
-                _ => return Err(self.err(at, key, "unknown key (the sections are [run], [limits], [sensors], [[at]], [[ramp]] and [externs.NAME])")),
+                _ => return Err(self.err(key, "unknown key (the sections are [run], [limits], [sensors], [[at]], [[ramp]] and [externs.NAME])")),
             }
         }
         if let Some(run) = table.get("run").and_then(|v| v.as_table()) {
@@ -328,15 +375,13 @@ impl Parser<'_> {
         }
         if let Some(limits) = table.get("limits").and_then(|v| v.as_table()) {
             for (key, v) in limits {
-                let at = self.key_offset("limits", key);
                 let full = format!("limits.{key}");
                 let n = v
                     .as_integer()
                     .filter(|n| *n > 0)
-                    .ok_or_else(|| self.err(at, &full, "must be a positive integer"))?;
+                    .ok_or_else(|| self.err(&full, "must be a positive integer"))?;
                 if !sc.limits.set(key, n as u64) {
                     return Err(self.err(
-                        at,
                         &full,
                         format!("unknown key (limits takes {})", RunLimits::KEYS.join(", ")),
                     ));
@@ -345,8 +390,7 @@ impl Parser<'_> {
         }
         if let Some(sensors) = table.get("sensors").and_then(|v| v.as_table()) {
             for (name, v) in sensors {
-                let at = self.key_offset("sensors", name);
-                let (s, value) = self.sensor_value(name, v, at, &format!("sensors.{name}"))?;
+                let (s, value) = self.sensor_value(name, v, &format!("sensors.{name}"))?;
                 sc.sensors.push((s, value));
             }
         }
@@ -362,61 +406,53 @@ impl Parser<'_> {
         Ok(sc)
     }
 
-    fn string<'v>(
-        &self,
-        v: &'v toml::Value,
-        at: usize,
-        key: &str,
-    ) -> Result<&'v str, ScenarioError> {
+    fn string<'v>(&self, v: &'v toml::Value, key: &str) -> Result<&'v str, ScenarioError> {
         v.as_str()
-            .ok_or_else(|| self.err(at, key, format!("must be a string, not {}", v.type_str())))
+            .ok_or_else(|| self.err(key, format!("must be a string, not {}", v.type_str())))
     }
 
-    fn duration(&self, v: &toml::Value, at: usize, key: &str) -> Result<i64, ScenarioError> {
-        let s = self.string(v, at, key)?;
-        parse_duration(s).ok_or_else(|| self.err(at, key, format!("`{s}` is not a duration (write number-unit pairs, largest unit first, units h min s ms us: \"500ms\", \"1h10s\")")))
+    fn duration(&self, v: &toml::Value, key: &str) -> Result<i64, ScenarioError> {
+        let s = self.string(v, key)?;
+        parse_duration(s).ok_or_else(|| self.err(key, format!("`{s}` is not a duration (write number-unit pairs, largest unit first, units h min s ms us: \"500ms\", \"1h10s\")")))
     }
 
     fn run(&self, run: &Table, sc: &mut Scenario) -> Result<(), ScenarioError> {
         for (key, v) in run {
-            let at = self.key_offset("run", key);
             let full = format!("run.{key}");
             match key.as_str() {
                 "period" => {
-                    let p = self.duration(v, at, &full)?;
+                    let p = self.duration(v, &full)?;
                     if p <= 0 {
-                        return Err(self.err(at, &full, "the period must be longer than zero"));
+                        return Err(self.err(&full, "the period must be longer than zero"));
                     }
                     sc.period_us = p;
                 }
                 "start" => {
-                    let s = self.string(v, at, &full)?;
+                    let s = self.string(v, &full)?;
                     sc.start_us = parse_time_of_day(s).ok_or_else(|| {
                         self.err(
-                            at,
                             &full,
                             format!("`{s}` is not a time of day (HH:MM or HH:MM:SS)"),
                         )
                     })?;
                 }
-                "for" => sc.length = Length::For(self.duration(v, at, &full)?),
+                "for" => sc.length = Length::For(self.duration(v, &full)?),
                 "ticks" => {
                     let n = v
                         .as_integer()
                         .filter(|n| *n >= 0)
-                        .ok_or_else(|| self.err(at, &full, "must be a non-negative integer"))?;
+                        .ok_or_else(|| self.err(&full, "must be a non-negative integer"))?;
                     sc.length = Length::Ticks(n as u64);
                 }
                 "seed" => {
                     let n = v
                         .as_integer()
                         .filter(|n| *n >= 0)
-                        .ok_or_else(|| self.err(at, &full, "must be a non-negative integer"))?;
+                        .ok_or_else(|| self.err(&full, "must be a non-negative integer"))?;
                     sc.seed = n as u64;
                 }
                 _ => {
                     return Err(self.err(
-                        at,
                         &full,
                         "unknown key (run takes period, start, seed, and for or ticks)",
                     ))
@@ -424,18 +460,13 @@ impl Parser<'_> {
             }
         }
         if run.contains_key("for") && run.contains_key("ticks") {
-            return Err(self.err(
-                self.key_offset("run", "ticks"),
-                "run.ticks",
-                "give `for` or `ticks`, not both",
-            ));
+            return Err(self.err("run.ticks", "give `for` or `ticks`, not both"));
         }
         // Virtual time is microseconds in an i64: a run it cannot hold is
         // refused here, with the key, rather than overflowing later.
         if let Length::Ticks(n) = sc.length {
             if (n as i128) * (sc.period_us as i128) > i64::MAX as i128 {
                 return Err(self.err(
-                    self.key_offset("run", "ticks"),
                     "run.ticks",
                     "ticks × period does not fit in virtual time (about 292,000 years)",
                 ));
@@ -448,7 +479,6 @@ impl Parser<'_> {
         &self,
         name: &str,
         v: &toml::Value,
-        at: usize,
         key: &str,
     ) -> Result<(u32, Value), ScenarioError> {
         let Some(s) = self.module.sensors.iter().position(|x| x.name == name) else {
@@ -459,7 +489,6 @@ impl Parser<'_> {
                 .map(|x| x.name.as_str())
                 .collect();
             return Err(self.err(
-                at,
                 key,
                 format!(
                     "the program has no sensor `{name}` (it has: {})",
@@ -468,26 +497,14 @@ impl Parser<'_> {
             ));
         };
         let ty = self.module.sensors[s].ty;
-        Ok((s as u32, self.value(v, ty, at, key)?))
+        Ok((s as u32, self.value(v, ty, key)?))
     }
 
     /// A TOML value as an RPL value of type `ty`.
-    fn value(
-        &self,
-        v: &toml::Value,
-        ty: Type,
-        at: usize,
-        key: &str,
-    ) -> Result<Value, ScenarioError> {
+    fn value(&self, v: &toml::Value, ty: Type, key: &str) -> Result<Value, ScenarioError> {
         let types = &self.module.types;
         let shown = rpl_bytecode::type_name(types, ty);
-        let bad = || {
-            self.err(
-                at,
-                key,
-                format!("expected a {shown}, found {}", v.type_str()),
-            )
-        };
+        let bad = || self.err(key, format!("expected a {shown}, found {}", v.type_str()));
         let def = ty.def().and_then(|i| types.get(i as usize));
         Ok(match (ty, v) {
             (Type::Int, toml::Value::Integer(i)) => Value::Int(*i),
@@ -495,7 +512,7 @@ impl Parser<'_> {
             (Type::Float, toml::Value::Integer(i)) => Value::Float(*i as f64),
             (Type::Bool, toml::Value::Boolean(b)) => Value::Int(*b as i64),
             (Type::String, toml::Value::String(s)) => Value::from(s.as_str()),
-            (Type::Duration, toml::Value::String(_)) => Value::Int(self.duration(v, at, key)?),
+            (Type::Duration, toml::Value::String(_)) => Value::Int(self.duration(v, key)?),
             // An enum by its variant's name: "Patrol".
             (Type::Enum(_), toml::Value::String(name)) => {
                 let Some(TypeDef::Enum { variants, .. }) = def else {
@@ -505,7 +522,6 @@ impl Parser<'_> {
                     Some(i) => Value::Int(i as i64),
                     None => {
                         return Err(self.err(
-                            at,
                             key,
                             format!(
                                 "`{name}` is not a variant of {shown} (it has: {})",
@@ -521,14 +537,14 @@ impl Parser<'_> {
                     return Err(bad());
                 };
                 if let Some(extra) = t.keys().find(|k| !fields.iter().any(|f| &f.0 == *k)) {
-                    return Err(self.err(at, key, format!("{shown} has no field `{extra}`")));
+                    return Err(self.err(key, format!("{shown} has no field `{extra}`")));
                 }
                 let mut items = Vec::with_capacity(fields.len());
                 for (f, ft) in fields {
                     let Some(fv) = t.get(f) else {
-                        return Err(self.err(at, key, format!("{shown} needs its field `{f}`")));
+                        return Err(self.err(key, format!("{shown} needs its field `{f}`")));
                     };
-                    items.push(self.value(fv, *ft, at, &format!("{key}.{f}"))?);
+                    items.push(self.value(fv, *ft, &format!("{key}.{f}"))?);
                 }
                 Value::Agg(crate::Agg::unmetered(items, fields.len() as u16))
             }
@@ -538,12 +554,12 @@ impl Parser<'_> {
                     return Err(bad());
                 };
                 if a.len() > *cap as usize {
-                    return Err(self.err(at, key, format!("{} items do not fit {shown}", a.len())));
+                    return Err(self.err(key, format!("{} items do not fit {shown}", a.len())));
                 }
                 let items = a
                     .iter()
                     .enumerate()
-                    .map(|(i, x)| self.value(x, *elem, at, &format!("{key}[{i}]")))
+                    .map(|(i, x)| self.value(x, *elem, &format!("{key}[{i}]")))
                     .collect::<Result<Vec<_>, _>>()?;
                 Value::Agg(crate::Agg::unmetered(items, *cap))
             }
@@ -552,78 +568,57 @@ impl Parser<'_> {
     }
 
     fn timed(&self, list: &[toml::Value], sc: &mut Scenario) -> Result<(), ScenarioError> {
-        let mut headers = Headers::new(self.text, "[[at]]");
         for (i, entry) in list.iter().enumerate() {
-            let at = headers.next();
             let key = format!("at[{i}]");
             let Some(t) = entry.as_table() else {
-                return Err(self.err(at, &key, "must be a table"));
+                return Err(self.err(&key, "must be a table"));
             };
             for k in t.keys() {
                 if !["t", "set", "emit", "args"].contains(&k.as_str()) {
                     return Err(self.err(
-                        at,
                         &format!("{key}.{k}"),
                         "unknown key ([[at]] takes t, and set or emit with args)",
                     ));
                 }
             }
             let time = self.duration(
-                t.get("t").ok_or_else(|| self.err(at, &key, "needs `t`"))?,
-                at,
+                t.get("t").ok_or_else(|| self.err(&key, "needs `t`"))?,
                 &format!("{key}.t"),
             )?;
             match (t.get("set"), t.get("emit")) {
                 (Some(set), None) => {
                     if t.contains_key("args") {
-                        return Err(self.err(
-                            at,
-                            &format!("{key}.args"),
-                            "`args` goes with `emit`",
-                        ));
+                        return Err(self.err(&format!("{key}.args"), "`args` goes with `emit`"));
                     }
                     let table = set.as_table().ok_or_else(|| {
                         self.err(
-                            at,
                             &format!("{key}.set"),
                             "must be an inline table: set = { name = value }",
                         )
                     })?;
                     let mut values = Vec::new();
                     for (name, v) in table {
-                        values.push(self.sensor_value(
-                            name,
-                            v,
-                            at,
-                            &format!("{key}.set.{name}"),
-                        )?);
+                        values.push(self.sensor_value(name, v, &format!("{key}.set.{name}"))?);
                     }
                     sc.at.push((time, Action::Set(values)));
                 }
                 (None, Some(emit)) => {
                     let ek = format!("{key}.emit");
-                    let name = self.string(emit, at, &ek)?;
+                    let name = self.string(emit, &ek)?;
                     let name = name.strip_prefix('@').unwrap_or(name);
                     let Some(e) = self.module.events.iter().position(|x| x.name == name) else {
-                        return Err(self.err(
-                            at,
-                            &ek,
-                            format!("the program has no event `@{name}`"),
-                        ));
+                        return Err(self.err(&ek, format!("the program has no event `@{name}`")));
                     };
                     let outputs = &self.module.events[e].outputs;
                     let args = match t.get("args") {
                         Some(a) => a
                             .as_array()
-                            .ok_or_else(|| {
-                                self.err(at, &format!("{key}.args"), "must be an array")
-                            })?
+                            .ok_or_else(|| self.err(&format!("{key}.args"), "must be an array"))?
                             .clone(),
                         None => Vec::new(),
                     };
                     if args.len() != outputs.len() {
                         return Err(self.err(
-                            at,
                             &format!("{key}.args"),
                             format!(
                                 "`@{name}` carries {} value(s), {} given",
@@ -634,11 +629,11 @@ impl Parser<'_> {
                     }
                     let mut values = Vec::new();
                     for (j, (a, o)) in args.iter().zip(outputs).enumerate() {
-                        values.push(self.value(a, o.1, at, &format!("{key}.args[{j}]"))?);
+                        values.push(self.value(a, o.1, &format!("{key}.args[{j}]"))?);
                     }
                     sc.at.push((time, Action::Emit(e as u32, values)));
                 }
-                _ => return Err(self.err(at, &key, "needs either `set` or `emit`")),
+                _ => return Err(self.err(&key, "needs either `set` or `emit`")),
             }
         }
         sc.at.sort_by_key(|(t, _)| *t);
@@ -646,17 +641,14 @@ impl Parser<'_> {
     }
 
     fn ramps(&self, list: &[toml::Value], sc: &mut Scenario) -> Result<(), ScenarioError> {
-        let mut headers = Headers::new(self.text, "[[ramp]]");
         for (i, entry) in list.iter().enumerate() {
-            let at = headers.next();
             let key = format!("ramp[{i}]");
             let Some(t) = entry.as_table() else {
-                return Err(self.err(at, &key, "must be a table"));
+                return Err(self.err(&key, "must be a table"));
             };
             for k in t.keys() {
                 if !["sensor", "from", "to", "start", "end"].contains(&k.as_str()) {
                     return Err(self.err(
-                        at,
                         &format!("{key}.{k}"),
                         "unknown key ([[ramp]] takes sensor, from, to, start, end)",
                     ));
@@ -664,19 +656,17 @@ impl Parser<'_> {
             }
             let need = |k: &str| {
                 t.get(k)
-                    .ok_or_else(|| self.err(at, &key, format!("needs `{k}`")))
+                    .ok_or_else(|| self.err(&key, format!("needs `{k}`")))
             };
-            let name = self.string(need("sensor")?, at, &format!("{key}.sensor"))?;
+            let name = self.string(need("sensor")?, &format!("{key}.sensor"))?;
             let Some(s) = self.module.sensors.iter().position(|x| x.name == name) else {
                 return Err(self.err(
-                    at,
                     &format!("{key}.sensor"),
                     format!("the program has no sensor `{name}`"),
                 ));
             };
             if self.module.sensors[s].ty != Type::Float {
                 return Err(self.err(
-                    at,
                     &format!("{key}.sensor"),
                     format!(
                         "`{name}` is a {}; only float sensors ramp",
@@ -689,17 +679,16 @@ impl Parser<'_> {
                     toml::Value::Float(x) => Ok(*x),
                     toml::Value::Integer(i) => Ok(*i as f64),
                     v => Err(self.err(
-                        at,
                         &format!("{key}.{k}"),
                         format!("must be a number, not {}", v.type_str()),
                     )),
                 }
             };
             let (from, to) = (num("from")?, num("to")?);
-            let start_us = self.duration(need("start")?, at, &format!("{key}.start"))?;
-            let end_us = self.duration(need("end")?, at, &format!("{key}.end"))?;
+            let start_us = self.duration(need("start")?, &format!("{key}.start"))?;
+            let end_us = self.duration(need("end")?, &format!("{key}.end"))?;
             if end_us < start_us {
-                return Err(self.err(at, &format!("{key}.end"), "ends before it starts"));
+                return Err(self.err(&format!("{key}.end"), "ends before it starts"));
             }
             sc.ramps.push(Ramp {
                 sensor: s as u32,
@@ -715,13 +704,12 @@ impl Parser<'_> {
     fn externs(&self, externs: &Table, sc: &mut Scenario) -> Result<(), ScenarioError> {
         for (name, v) in externs {
             let section = format!("externs.{name}");
-            let at = self.text.find(&format!("[{section}]")).unwrap_or(0);
             let Some(x) = self.module.externs.iter().position(|e| e.name == *name) else {
-                return Err(self.err(at, &section, format!("the program has no extern `{name}`")));
+                return Err(self.err(&section, format!("the program has no extern `{name}`")));
             };
             let def = &self.module.externs[x];
             let Some(t) = v.as_table() else {
-                return Err(self.err(at, &section, "must be a table"));
+                return Err(self.err(&section, "must be a table"));
             };
             let mut script = ExternScript {
                 takes_us: None,
@@ -730,16 +718,15 @@ impl Parser<'_> {
             for (k, v) in t {
                 let key = format!("{section}.{k}");
                 match k.as_str() {
-                    "takes" if def.is_async => script.takes_us = Some(self.duration(v, at, &key)?),
+                    "takes" if def.is_async => script.takes_us = Some(self.duration(v, &key)?),
                     "takes" => {
                         return Err(self.err(
-                            at,
                             &key,
                             format!("`{name}` is not async; only async externs take time"),
                         ))
                     }
                     "returns" if def.ret == Type::Unit => {
-                        return Err(self.err(at, &key, format!("`{name}` returns nothing")));
+                        return Err(self.err(&key, format!("`{name}` returns nothing")));
                     }
                     "returns" => {
                         let items: Vec<toml::Value> = match v {
@@ -750,62 +737,20 @@ impl Parser<'_> {
                             script.returns.push(self.value(
                                 item,
                                 def.ret,
-                                at,
                                 &format!("{key}[{j}]"),
                             )?);
                         }
                     }
                     _ => {
-                        return Err(self.err(
-                            at,
-                            &key,
-                            "unknown key (externs take `takes` and `returns`)",
-                        ))
+                        return Err(
+                            self.err(&key, "unknown key (externs take `takes` and `returns`)")
+                        )
                     }
                 }
             }
             sc.externs.insert(x as u32, script);
         }
         Ok(())
-    }
-}
-
-/// The offsets of successive `[[at]]` (or `[[ramp]]`) headers, for error
-/// lines. Each search starts where the last one ended and stops for good
-/// once there are no more (entries written inline, `at = [{…}, …]`), so
-/// the whole walk is linear in the file: searching from the start for
-/// every inline entry was quadratic.
-struct Headers<'t> {
-    text: &'t str,
-    header: &'static str,
-    from: usize,
-    last: usize,
-    done: bool,
-}
-
-impl<'t> Headers<'t> {
-    fn new(text: &'t str, header: &'static str) -> Headers<'t> {
-        Headers {
-            text,
-            header,
-            from: 0,
-            last: 0,
-            done: false,
-        }
-    }
-
-    /// The next header's offset, or the last one found (0 if none).
-    fn next(&mut self) -> usize {
-        if !self.done {
-            match self.text[self.from..].find(self.header) {
-                Some(p) => {
-                    self.last = self.from + p;
-                    self.from = self.last + self.header.len();
-                }
-                None => self.done = true,
-            }
-        }
-        self.last
     }
 }
 
@@ -823,15 +768,6 @@ mod tests {
         for bad in ["", "5", "5m", "1.2.3s", "s", "1h 2min", "-1s"] {
             assert_eq!(parse_duration(bad), None, "{bad}");
         }
-    }
-
-    #[test]
-    fn header_offsets_walk_forward_and_stop_for_good() {
-        let text = "[[at]]\nt = 1\n[[at]]\nt = 2\n";
-        let mut h = Headers::new(text, "[[at]]");
-        assert_eq!((h.next(), h.next(), h.next(), h.next()), (0, 13, 13, 13));
-        let mut none = Headers::new("at = []", "[[at]]");
-        assert_eq!((none.next(), none.next()), (0, 0));
     }
 
     #[test]

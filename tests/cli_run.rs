@@ -119,7 +119,29 @@ fn scenario_errors_name_file_key_and_line() {
         ),
         (
             "\n[[at]]\nt = \"1s\"\nemit = \"Nope\"\n",
-            "2: `at[0].emit`: the program has no event `@Nope`",
+            "4: `at[0].emit`: the program has no event `@Nope`",
+        ),
+        // The line of the key, not of its table's header: in the second
+        // [[at]], in an inline table, in a record's field, in a list.
+        (
+            "[[at]]\nt = \"1s\"\nset = { battery = 1.0 }\n\n[[at]]\nt = \"2s\"\n\nset = { battery = 0.5, obstacle = 3 }\n",
+            "8: `at[1].set.obstacle`: expected a bool, found integer",
+        ),
+        (
+            "[[at]]\nt = \"1s\"\nset = {\n  battery = \"low\"\n}\n",
+            "4: `at[0].set.battery`: expected a float, found string",
+        ),
+        (
+            "[externs.walk_to]\ntakes = \"1s\"\nreturns = [\n  true,\n  3,\n]\n",
+            "5: `externs.walk_to.returns[1]`: expected a bool, found integer",
+        ),
+        (
+            "[limits]\nthreads = 4\n\nbudget = 0\n",
+            "4: `limits.budget`: must be a positive integer",
+        ),
+        (
+            "[[ramp]]\nsensor = \"battery\"\nfrom = 1.0\nto = 0.5\nstart = \"2s\"\nend = \"1s\"\n",
+            "6: `ramp[0].end`: ends before it starts",
         ),
         (
             "[[at]]\nt = \"1s\"\nemit = \"HelpVoice\"\n",

@@ -118,7 +118,11 @@ pub fn header(
 }
 
 /// The inputs line of one tick, or `None` if it had none.
-pub fn inputs_line(tick: u64, inputs: &TickInputs, sync: &[(u32, Value)]) -> Option<String> {
+pub fn inputs_line(
+    tick: u64,
+    inputs: &TickInputs,
+    sync: &[(u32, Result<Value, String>)],
+) -> Option<String> {
     if inputs.sensors.is_empty()
         && inputs.events.is_empty()
         && inputs.completions.is_empty()
@@ -126,13 +130,15 @@ pub fn inputs_line(tick: u64, inputs: &TickInputs, sync: &[(u32, Value)]) -> Opt
     {
         return None;
     }
+    // A failure is `{"error": message}` where the value would be.
+    let result = |r: &Result<Value, String>| match r {
+        Ok(v) => value_json(v),
+        Err(e) => json!({ "error": e }),
+    };
     let completions: Vec<Json> = inputs
         .completions
         .iter()
-        .map(|(t, r)| match r {
-            Ok(v) => json!([t, value_json(v)]),
-            Err(e) => json!([t, { "error": e }]),
-        })
+        .map(|(t, r)| json!([t, result(r)]))
         .collect();
     Some(
         json!({
@@ -141,7 +147,7 @@ pub fn inputs_line(tick: u64, inputs: &TickInputs, sync: &[(u32, Value)]) -> Opt
             "sensors": inputs.sensors.iter().map(|(s, v)| json!([s, value_json(v)])).collect::<Vec<_>>(),
             "events": inputs.events.iter().map(|(e, a)| json!([e, a.iter().map(value_json).collect::<Vec<_>>()])).collect::<Vec<_>>(),
             "completions": completions,
-            "sync": sync.iter().map(|(x, v)| json!([x, value_json(v)])).collect::<Vec<_>>(),
+            "sync": sync.iter().map(|(x, r)| json!([x, result(r)])).collect::<Vec<_>>(),
         })
         .to_string(),
     )
@@ -209,7 +215,7 @@ impl<W: std::io::Write> Recorder<W> {
         &mut self,
         vm: &Vm,
         inputs: &TickInputs,
-        sync: &[(u32, Value)],
+        sync: &[(u32, Result<Value, String>)],
     ) -> std::io::Result<()> {
         let report = vm.last_report();
         let tick = report.tick;
@@ -274,7 +280,7 @@ pub struct Record {
     pub ticks: u64,
     sync_externs: Vec<u32>,
     async_externs: Vec<u32>,
-    inputs: BTreeMap<u64, (TickInputs, Vec<(u32, Value)>)>,
+    inputs: BTreeMap<u64, (TickInputs, Vec<(u32, Result<Value, String>)>)>,
     outs: Vec<(u64, String)>,
 }
 
@@ -494,18 +500,18 @@ impl Record {
                             .ok_or_else(|| bad(n, "bad value"))?;
                         inputs.events.push((e as u32, args));
                     }
+                    let result = |v: &Json| match v.get("error").and_then(Json::as_str) {
+                        Some(e) => Ok(Err(e.to_owned())),
+                        None => json_value(v).map(Ok).ok_or_else(|| bad(n, "bad value")),
+                    };
                     for p in arr("completions") {
                         let (t, v) = pair(&p).ok_or_else(|| bad(n, "bad completion entry"))?;
-                        let r = match v.get("error").and_then(Json::as_str) {
-                            Some(e) => Err(e.to_owned()),
-                            None => Ok(json_value(&v).ok_or_else(|| bad(n, "bad value"))?),
-                        };
-                        inputs.completions.push((t, r));
+                        inputs.completions.push((t, result(&v)?));
                     }
                     let mut sync = Vec::new();
                     for p in arr("sync") {
                         let (x, v) = pair(&p).ok_or_else(|| bad(n, "bad extern result"))?;
-                        sync.push((x as u32, json_value(&v).ok_or_else(|| bad(n, "bad value"))?));
+                        sync.push((x as u32, result(&v)?));
                     }
                     rec.inputs.insert(tick, (inputs, sync));
                 }
@@ -579,7 +585,8 @@ impl Record {
     /// The first divergence, or a program that does not link as it did.
     pub fn replay(&self, program: Verified) -> Result<(u64, usize), ReplayError> {
         let module = program.module().clone();
-        let queue: Arc<Mutex<VecDeque<(u32, Value)>>> = Arc::new(Mutex::new(VecDeque::new()));
+        let queue: Arc<Mutex<VecDeque<(u32, Result<Value, String>)>>> =
+            Arc::new(Mutex::new(VecDeque::new()));
         let mut linker = Linker::new();
         linker.allow_missing = true;
         for &x in &self.async_externs {
@@ -598,10 +605,10 @@ impl Record {
             let zero = Value::zero_in(d.ret, &module.types);
             linker.func(&d.name, &d.params, d.ret, move |_| {
                 let next = q.lock().ok().and_then(|mut q| q.pop_front());
-                Ok(match next {
-                    Some((ext, v)) if ext == x => v,
-                    _ => zero.clone(),
-                })
+                match next {
+                    Some((ext, r)) if ext == x => r,
+                    _ => Ok(zero.clone()),
+                }
             });
         }
         let mut vm = Vm::new(program, linker, self.config.clone())

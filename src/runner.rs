@@ -3,7 +3,7 @@
 //! long async ones take.
 
 use crate::scenario::{Action, Scenario};
-use rpl_bytecode::{Type, Value};
+use rpl_bytecode::Value;
 use rpl_vm::{Config, LinkError, Linker, TickInputs, TickReport, Verified, Vm};
 use std::collections::BTreeMap;
 
@@ -15,31 +15,25 @@ pub struct Runner {
     inputs: TickInputs,
     next_at: usize,
     /// Async completions due, by tick.
-    due: BTreeMap<u64, Vec<(u64, Value)>>,
+    due: BTreeMap<u64, Vec<(u64, Outcome)>>,
     /// Calls whose behaviour is held: ticks they still take, and result.
     /// Their `takes` clock stops, as a `wait` does.
-    paused: BTreeMap<u64, (u64, Value)>,
+    paused: BTreeMap<u64, (u64, Outcome)>,
     /// Calls made so far to each scripted async extern.
     async_calls: BTreeMap<u32, usize>,
     ticks: u64,
     /// Inputs the VM refused (never expected: see [`Runner::step`]).
     pub errors: Vec<String>,
     /// Results of scripted sync externs this tick, in call order.
-    sync_results: std::sync::Arc<std::sync::Mutex<Vec<(u32, Value)>>>,
+    sync_results: std::sync::Arc<std::sync::Mutex<Vec<(u32, Outcome)>>>,
     /// The inputs of the last tick, as given to the VM (for recording).
     pub last_inputs: TickInputs,
     /// Which externs the scenario scripts: (sync, async) indices.
     pub scripted: (Vec<u32>, Vec<u32>),
 }
 
-/// The `n`-th scripted result (the last repeats), or the zero value.
-fn nth(returns: &[Value], n: usize, ty: Type, types: &[rpl_bytecode::TypeDef]) -> Value {
-    returns
-        .get(n)
-        .or(returns.last())
-        .cloned()
-        .unwrap_or_else(|| Value::zero_in(ty, types))
-}
+/// What an extern call gave: its result, or the message it failed with.
+pub type Outcome = Result<Value, String>;
 
 impl Runner {
     /// Links `program` with the scenario's externs (externs it does not
@@ -64,18 +58,17 @@ impl Runner {
                 linker.async_func(&def.name, &def.params, def.ret);
                 scripted.1.push(x);
             } else {
-                let returns = script.returns.clone();
-                let ret = def.ret;
-                let types = module.types.clone();
+                let script = script.clone();
+                let zero = Value::zero_in(def.ret, &module.types);
                 let mut n = 0usize;
                 let log = sync_results.clone();
-                linker.func(&def.name, &def.params, def.ret, move |_| {
-                    let v = nth(&returns, n, ret, &types);
+                linker.func(&def.name, &def.params, def.ret, move |args| {
+                    let r = script.answer(n, args, zero.clone()).result;
                     n += 1;
                     if let Ok(mut l) = log.lock() {
-                        l.push((x, v.clone()));
+                        l.push((x, r.clone()));
                     }
-                    Ok(v)
+                    r
                 });
                 scripted.0.push(x);
             }
@@ -106,7 +99,7 @@ impl Runner {
 
     /// The results scripted sync externs returned in the last tick, in
     /// call order.
-    pub fn sync_results(&self) -> Vec<(u32, Value)> {
+    pub fn sync_results(&self) -> Vec<(u32, Outcome)> {
         self.sync_results
             .lock()
             .map(|l| l.clone())
@@ -118,6 +111,11 @@ impl Runner {
         self.ticks
     }
 
+    /// The scenario the runner plays.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
     /// Runs `n` ticks instead of the scenario's own count.
     pub fn set_ticks(&mut self, n: u64) {
         self.ticks = n;
@@ -125,7 +123,7 @@ impl Runner {
 
     /// Takes ticket `t`'s completion out of the schedule: its tick and
     /// value.
-    fn take_due(&mut self, t: u64) -> Option<(u64, Value)> {
+    fn take_due(&mut self, t: u64) -> Option<(u64, Outcome)> {
         let (&at, list) = self
             .due
             .iter_mut()
@@ -222,9 +220,7 @@ impl Runner {
             }
         }
         if let Some(done) = self.due.remove(&tick) {
-            self.inputs
-                .completions
-                .extend(done.into_iter().map(|(ticket, v)| (ticket, Ok(v))));
+            self.inputs.completions.extend(done.into_iter());
         }
         let inputs = std::mem::take(&mut self.inputs);
         if let Ok(mut l) = self.sync_results.lock() {
@@ -253,15 +249,16 @@ impl Runner {
             let script = &self.scenario.externs[&call.ext];
             let n = self.async_calls.entry(call.ext).or_insert(0);
             let ret = self.vm.module().externs[call.ext as usize].ret;
-            let v = nth(&script.returns, *n, ret, &self.vm.module().types);
+            let zero = Value::zero_in(ret, &self.vm.module().types);
+            let answer = script.answer(*n, &call.args, zero);
             *n += 1;
-            let ticks = (script.takes_us.unwrap_or(0).max(0) as u64)
+            let ticks = (answer.takes_us.max(0) as u64)
                 .div_ceil(period as u64)
                 .max(1);
             self.due
                 .entry(tick + ticks)
                 .or_default()
-                .push((call.ticket, v));
+                .push((call.ticket, answer.result));
         }
         for t in &cancelled {
             for list in self.due.values_mut() {

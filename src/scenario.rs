@@ -68,13 +68,87 @@ pub struct Ramp {
     pub end_us: i64,
 }
 
-/// What an extern does when no host provides it.
-#[derive(Clone, Debug, PartialEq)]
+/// What an extern does when no host provides it (`spec/scenario.md`).
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ExternScript {
     /// For async externs: how long a call takes.
     pub takes_us: Option<i64>,
+    /// `takes_per_unit` and `unit_arg`: for async externs, this much more
+    /// time per unit of the numeric argument at this index (its absolute
+    /// value): `walk_to(5.0)` takes less than `walk_to(30.0)`.
+    pub per_unit: Option<(usize, i64)>,
     /// Successive results; the last one repeats. Empty: the zero value.
     pub returns: Vec<Value>,
+    /// `fail_calls`: the calls (counted from 1) that fail.
+    pub fail_calls: Vec<u64>,
+    /// `failure`: what a failing call says.
+    pub failure: String,
+    /// `[[externs.NAME.when]]`: answers for calls with these arguments;
+    /// the first that matches wins.
+    pub cases: Vec<ExternCase>,
+}
+
+/// `[[externs.NAME.when]]`: what a call with exactly these arguments gets.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ExternCase {
+    /// The arguments the call must have, all of them.
+    pub args: Vec<Value>,
+    /// How long it takes (async externs), instead of the extern's own.
+    pub takes_us: Option<i64>,
+    /// What it returns, instead of the extern's `returns`.
+    pub returns: Option<Value>,
+    /// It fails, with this message.
+    pub fails: Option<String>,
+}
+
+/// What one scripted call gets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Answer {
+    /// Its result, or its failure's message.
+    pub result: Result<Value, String>,
+    /// How long it takes (async externs; at least one tick).
+    pub takes_us: i64,
+}
+
+/// The message of a failing call whose script gives no `failure`.
+pub const DEFAULT_FAILURE: &str = "scripted failure";
+
+impl ExternScript {
+    /// The answer to call number `n` (from 0) of this extern, on `args`;
+    /// `zero` is the result type's zero value, for a script without
+    /// results.
+    pub fn answer(&self, n: usize, args: &[Value], zero: Value) -> Answer {
+        let case = self.cases.iter().find(|c| c.args == args);
+        let result = match case.and_then(|c| c.fails.clone()) {
+            Some(message) => Err(message),
+            None if self.fail_calls.contains(&(n as u64 + 1)) => Err(self.failure.clone()),
+            None => Ok(match case.and_then(|c| c.returns.clone()) {
+                Some(v) => v,
+                None => self
+                    .returns
+                    .get(n)
+                    .or(self.returns.last())
+                    .cloned()
+                    .unwrap_or(zero),
+            }),
+        };
+        let takes_us = match case.and_then(|c| c.takes_us) {
+            Some(t) => t,
+            None => {
+                let extra = self.per_unit.map_or(0, |(i, each)| {
+                    let units = match args.get(i) {
+                        Some(Value::Int(x)) => x.unsigned_abs() as f64,
+                        Some(Value::Float(x)) => x.abs(),
+                        _ => 0.0,
+                    };
+                    // Saturates (`as` from f64); rounds to the microsecond.
+                    (units * each as f64).round() as i64
+                });
+                self.takes_us.unwrap_or(0).saturating_add(extra)
+            }
+        };
+        Answer { result, takes_us }
+    }
 }
 
 /// `[limits]`: what the run may use. A key not given keeps the VM's
@@ -186,6 +260,9 @@ pub struct Scenario {
     pub sensors: Vec<(u32, Value)>,
     /// Sorted by time, then file order.
     pub at: Vec<(i64, Action)>,
+    /// For each of `at`, where the file gives it: its index among the
+    /// `[[at]]` entries and the line of its `t`.
+    pub at_origin: Vec<(usize, usize)>,
     /// Sensor ramps, in file order.
     pub ramps: Vec<Ramp>,
     /// By extern index.
@@ -206,11 +283,24 @@ impl Scenario {
             length: Length::For(3_600_000_000),
             sensors: Vec::new(),
             at: Vec::new(),
+            at_origin: Vec::new(),
             ramps: Vec::new(),
             externs: BTreeMap::new(),
             limits: RunLimits::default(),
             seed: 0,
         }
+    }
+
+    /// The `[[at]]` entries that come after the end of a run of `ticks`
+    /// ticks, which never happen: their index in the file, line and time.
+    pub fn after_the_end(&self, ticks: u64) -> Vec<(usize, usize, i64)> {
+        let period = self.period_us.max(1) as u64;
+        self.at
+            .iter()
+            .zip(&self.at_origin)
+            .filter(|((t, _), _)| (t.max(&0).unsigned_abs()).div_ceil(period) >= ticks)
+            .map(|((t, _), (i, line))| (*i, *line, *t))
+            .collect()
     }
 
     /// The number of ticks the run lasts.
@@ -601,6 +691,8 @@ impl Parser<'_> {
                         values.push(self.sensor_value(name, v, &format!("{key}.set.{name}"))?);
                     }
                     sc.at.push((time, Action::Set(values)));
+                    sc.at_origin
+                        .push((i, self.line(self.spans.offset(&format!("{key}.t")))));
                 }
                 (None, Some(emit)) => {
                     let ek = format!("{key}.emit");
@@ -632,11 +724,16 @@ impl Parser<'_> {
                         values.push(self.value(a, o.1, &format!("{key}.args[{j}]"))?);
                     }
                     sc.at.push((time, Action::Emit(e as u32, values)));
+                    sc.at_origin
+                        .push((i, self.line(self.spans.offset(&format!("{key}.t")))));
                 }
                 _ => return Err(self.err(&key, "needs either `set` or `emit`")),
             }
         }
-        sc.at.sort_by_key(|(t, _)| *t);
+        // Stable: entries at the same time keep their file order.
+        let mut both: Vec<_> = sc.at.drain(..).zip(sc.at_origin.drain(..)).collect();
+        both.sort_by_key(|((t, _), _)| *t);
+        (sc.at, sc.at_origin) = both.into_iter().unzip();
         Ok(())
     }
 
@@ -712,18 +809,46 @@ impl Parser<'_> {
                 return Err(self.err(&section, "must be a table"));
             };
             let mut script = ExternScript {
-                takes_us: None,
-                returns: Vec::new(),
+                failure: DEFAULT_FAILURE.to_owned(),
+                ..ExternScript::default()
             };
+            let mut unit_arg = None;
             for (k, v) in t {
                 let key = format!("{section}.{k}");
+                let only_async = |what: &str| {
+                    self.err(
+                        &key,
+                        format!("`{name}` is not async; only async externs {what}"),
+                    )
+                };
                 match k.as_str() {
                     "takes" if def.is_async => script.takes_us = Some(self.duration(v, &key)?),
-                    "takes" => {
-                        return Err(self.err(
-                            &key,
-                            format!("`{name}` is not async; only async externs take time"),
-                        ))
+                    "takes" => return Err(only_async("take time")),
+                    "takes_per_unit" if def.is_async => {
+                        script.per_unit = Some((0, self.duration(v, &key)?));
+                    }
+                    "takes_per_unit" => return Err(only_async("take time")),
+                    "unit_arg" => {
+                        let i = v
+                            .as_integer()
+                            .filter(|i| *i >= 0)
+                            .ok_or_else(|| self.err(&key, "must be a non-negative integer"))?
+                            as usize;
+                        match def.params.get(i) {
+                            Some(Type::Int | Type::Float) => unit_arg = Some(i),
+                            Some(other) => {
+                                return Err(self.err(
+                                    &key,
+                                    format!("argument {i} of `{name}` is a {other}, not a number"),
+                                ))
+                            }
+                            None => {
+                                return Err(self.err(
+                                    &key,
+                                    format!("`{name}` takes {} argument(s)", def.params.len()),
+                                ))
+                            }
+                        }
                     }
                     "returns" if def.ret == Type::Unit => {
                         return Err(self.err(&key, format!("`{name}` returns nothing")));
@@ -734,23 +859,119 @@ impl Parser<'_> {
                             other => vec![other.clone()],
                         };
                         for (j, item) in items.iter().enumerate() {
-                            script.returns.push(self.value(
-                                item,
-                                def.ret,
-                                &format!("{key}[{j}]"),
-                            )?);
+                            script
+                                .returns
+                                .push(self.value(item, def.ret, &format!("{key}[{j}]"))?);
+                        }
+                    }
+                    "fail_calls" => {
+                        let a = v.as_array().ok_or_else(|| {
+                            self.err(&key, "must be an array of call numbers, from 1")
+                        })?;
+                        for (j, n) in a.iter().enumerate() {
+                            let n = n.as_integer().filter(|n| *n >= 1).ok_or_else(|| {
+                                self.err(&format!("{key}[{j}]"), "must be a call number, from 1")
+                            })?;
+                            script.fail_calls.push(n as u64);
+                        }
+                    }
+                    "failure" => script.failure = self.string(v, &key)?.to_owned(),
+                    "when" => {
+                        let a = v.as_array().ok_or_else(|| {
+                            self.err(&key, format!("must be an array of tables: write [[{key}]]"))
+                        })?;
+                        for (j, c) in a.iter().enumerate() {
+                            script.cases.push(self.case(c, def, &format!("{key}[{j}]"))?);
                         }
                     }
                     _ => {
+                        return Err(self.err(
+                            &key,
+                            "unknown key (externs take takes, takes_per_unit, unit_arg, returns, fail_calls, failure and [[when]])",
+                        ))
+                    }
+                }
+            }
+            if let Some(i) = unit_arg {
+                match &mut script.per_unit {
+                    Some((arg, _)) => *arg = i,
+                    None => {
                         return Err(
-                            self.err(&key, "unknown key (externs take `takes` and `returns`)")
+                            self.err(&format!("{section}.unit_arg"), "goes with `takes_per_unit`")
                         )
                     }
+                }
+            }
+            if let Some((i, _)) = script.per_unit {
+                if !matches!(def.params.get(i), Some(Type::Int | Type::Float)) {
+                    return Err(self.err(
+                        &format!("{section}.takes_per_unit"),
+                        format!("argument {i} of `{name}` is not a number: give `unit_arg`"),
+                    ));
                 }
             }
             sc.externs.insert(x as u32, script);
         }
         Ok(())
+    }
+
+    /// One `[[externs.NAME.when]]` table.
+    fn case(
+        &self,
+        v: &toml::Value,
+        def: &rpl_bytecode::module::ExternDef,
+        key: &str,
+    ) -> Result<ExternCase, ScenarioError> {
+        let t = v
+            .as_table()
+            .ok_or_else(|| self.err(key, "must be a table"))?;
+        let mut case = ExternCase::default();
+        let Some(args) = t.get("args") else {
+            return Err(self.err(key, "needs `args`, the arguments it answers"));
+        };
+        let args = args
+            .as_array()
+            .ok_or_else(|| self.err(&format!("{key}.args"), "must be an array"))?;
+        if args.len() != def.params.len() {
+            return Err(self.err(
+                &format!("{key}.args"),
+                format!(
+                    "`{}` takes {} argument(s), {} given",
+                    def.name,
+                    def.params.len(),
+                    args.len()
+                ),
+            ));
+        }
+        for (j, (a, ty)) in args.iter().zip(&def.params).enumerate() {
+            case.args
+                .push(self.value(a, *ty, &format!("{key}.args[{j}]"))?);
+        }
+        for (k, v) in t {
+            let full = format!("{key}.{k}");
+            match k.as_str() {
+                "args" => {}
+                "takes" if def.is_async => case.takes_us = Some(self.duration(v, &full)?),
+                "takes" => {
+                    return Err(self.err(
+                        &full,
+                        format!("`{}` is not async; only async externs take time", def.name),
+                    ))
+                }
+                "returns" if def.ret == Type::Unit => {
+                    return Err(self.err(&full, format!("`{}` returns nothing", def.name)));
+                }
+                "returns" => case.returns = Some(self.value(v, def.ret, &full)?),
+                "fails" => case.fails = Some(self.string(v, &full)?.to_owned()),
+                _ => {
+                    return Err(self.err(
+                        &full,
+                        "unknown key ([[when]] takes args, and takes, returns or fails)",
+                    ))
+                }
+            }
+        }
+        Ok(case)
     }
 }
 

@@ -816,3 +816,54 @@ fn wait_until_or_gives_up_at_its_deadline() {
         "{out}"
     );
 }
+
+#[test]
+fn scripted_failures_are_recorded_and_replay_identically() {
+    let prog = tmp("fails.rpl");
+    std::fs::write(
+        &prog,
+        "@Ask(n: int);\nextern fn ask(n: int) -> int;\nextern async fn go(x: float) -> bool;\n\
+         $Asker(n: int) { log(\"ask\", ask(n)); let ok = go(float(n)); log(\"went\", ok); }\n\
+         #@Ask(n) { join $Asker(n); }\n",
+    )
+    .expect("write");
+    let sc = tmp("fails.toml");
+    std::fs::write(
+        &sc,
+        "[run]\nperiod = \"100ms\"\nfor = \"20s\"\n\
+         [externs.ask]\nreturns = [1, 2]\nfail_calls = [2]\nfailure = \"no answer\"\n\
+         [externs.go]\ntakes_per_unit = \"1s\"\nreturns = true\n\
+         [[externs.go.when]]\nargs = [3.0]\nfails = \"stuck\"\n\
+         [[at]]\nt = \"0s\"\nemit = \"Ask\"\nargs = [1]\n\
+         [[at]]\nt = \"5s\"\nemit = \"Ask\"\nargs = [2]\n\
+         [[at]]\nt = \"10s\"\nemit = \"Ask\"\nargs = [3]\n\
+         [[at]]\nt = \"30s\"\nemit = \"Ask\"\nargs = [4]\n",
+    )
+    .expect("write");
+    let rec = tmp("fails.rec");
+    let o = rpl(&[
+        "run",
+        prog.to_str().expect("utf-8"),
+        "--scenario",
+        sc.to_str().expect("utf-8"),
+        "--record",
+        rec.to_str().expect("utf-8"),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(out.contains("no answer"), "the sync failure faults:\n{out}");
+    assert!(out.contains("stuck"), "the async failure faults:\n{out}");
+    // The entry at 30 s never happens in a 20 s run: a warning with its line.
+    assert!(
+        err.contains("fails.toml:27: `at[3]` at 30s comes after the end of the run (200 ticks of 100ms): it never happens"),
+        "{err}"
+    );
+    let text = std::fs::read_to_string(&rec).expect("read");
+    assert!(text.contains(r#"{"error":"no answer"}"#), "{text}");
+    assert!(text.contains(r#"{"error":"stuck"}"#), "{text}");
+    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("replay identical: 200 ticks"), "{err}");
+}

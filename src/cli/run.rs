@@ -435,6 +435,24 @@ pub fn run(args: Args) -> i32 {
             }
         }
     }
+    // Timed changes the run never reaches are dropped: say so, each with
+    // its line, before anything runs.
+    if let Some(file) = &scenario_path {
+        let show = |us: i64| {
+            let mut s = String::new();
+            let _ = rpl_bytecode::duration::write(us, &mut s);
+            s
+        };
+        for (i, line, t) in runner.scenario().after_the_end(runner.ticks()) {
+            eprintln!(
+                "warning: {}:{line}: `at[{i}]` at {} comes after the end of the run ({} ticks of {}): it never happens",
+                file.display(),
+                show(t),
+                runner.ticks(),
+                show(period_us),
+            );
+        }
+    }
     // Inputs are never overwritten: a trace or record named like the
     // program or the scenario is refused before anything is written.
     let mut inputs: Vec<&Path> = vec![args.file.as_path()];

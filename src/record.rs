@@ -117,12 +117,12 @@ pub fn header(
     h.to_string()
 }
 
+/// What a scripted sync extern (by index) gave a call: its result, or
+/// the message of its failure.
+pub type SyncResult = (u32, Result<Value, String>);
+
 /// The inputs line of one tick, or `None` if it had none.
-pub fn inputs_line(
-    tick: u64,
-    inputs: &TickInputs,
-    sync: &[(u32, Result<Value, String>)],
-) -> Option<String> {
+pub fn inputs_line(tick: u64, inputs: &TickInputs, sync: &[SyncResult]) -> Option<String> {
     if inputs.sensors.is_empty()
         && inputs.events.is_empty()
         && inputs.completions.is_empty()
@@ -215,7 +215,7 @@ impl<W: std::io::Write> Recorder<W> {
         &mut self,
         vm: &Vm,
         inputs: &TickInputs,
-        sync: &[(u32, Result<Value, String>)],
+        sync: &[SyncResult],
     ) -> std::io::Result<()> {
         let report = vm.last_report();
         let tick = report.tick;
@@ -280,7 +280,7 @@ pub struct Record {
     pub ticks: u64,
     sync_externs: Vec<u32>,
     async_externs: Vec<u32>,
-    inputs: BTreeMap<u64, (TickInputs, Vec<(u32, Result<Value, String>)>)>,
+    inputs: BTreeMap<u64, (TickInputs, Vec<SyncResult>)>,
     outs: Vec<(u64, String)>,
 }
 
@@ -585,8 +585,7 @@ impl Record {
     /// The first divergence, or a program that does not link as it did.
     pub fn replay(&self, program: Verified) -> Result<(u64, usize), ReplayError> {
         let module = program.module().clone();
-        let queue: Arc<Mutex<VecDeque<(u32, Result<Value, String>)>>> =
-            Arc::new(Mutex::new(VecDeque::new()));
+        let queue: Arc<Mutex<VecDeque<SyncResult>>> = Arc::new(Mutex::new(VecDeque::new()));
         let mut linker = Linker::new();
         linker.allow_missing = true;
         for &x in &self.async_externs {

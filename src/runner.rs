@@ -220,7 +220,7 @@ impl Runner {
             }
         }
         if let Some(done) = self.due.remove(&tick) {
-            self.inputs.completions.extend(done.into_iter());
+            self.inputs.completions.extend(done);
         }
         let inputs = std::mem::take(&mut self.inputs);
         if let Ok(mut l) = self.sync_results.lock() {

@@ -78,6 +78,8 @@ struct EmbeddingDoctests;
 
 mod error;
 #[cfg(feature = "cli")]
+pub mod expect;
+#[cfg(feature = "cli")]
 pub mod record;
 #[cfg(feature = "cli")]
 pub mod runner;

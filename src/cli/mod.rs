@@ -19,6 +19,7 @@ mod check;
 #[cfg(feature = "live")]
 mod live;
 mod run;
+mod test;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -96,6 +97,19 @@ pub enum Format {
 #[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
+    /// Run programs against their `.expect` files (spec/expect.md).
+    Test {
+        /// Folders to search for `.expect` files, `.expect` files, or
+        /// programs (`NAME.rpl`: its `NAME.expect`). Default: `.`.
+        paths: Vec<PathBuf>,
+        /// Write the expectation (every record of the run) of each
+        /// program that has none or fails.
+        #[arg(long)]
+        bless: bool,
+        /// When to use colour in diagnostics.
+        #[arg(long, value_enum, default_value = "auto")]
+        color: Color,
+    },
     /// Check source files and print their diagnostics.
     Check {
         /// The `.rpl` files to check.
@@ -253,6 +267,11 @@ pub fn main() -> i32 {
             color,
         } => build::build(&file, output, color),
         Command::Disasm { file } => build::disasm(&file),
+        Command::Test {
+            paths,
+            bless,
+            color,
+        } => test::run(&paths, bless, color),
         Command::Timeline {
             trace,
             output,

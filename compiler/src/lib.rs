@@ -87,7 +87,18 @@ pub fn check_sources(sources: &sources::Sources, load_diags: Vec<Diagnostic>) ->
         }
     }
     let (analysis, sema_diags) = sema::analyse(&program);
-    diagnostics.extend(sema_diags);
+    let syntax: Vec<Span> = diagnostics
+        .iter()
+        .filter(|d| matches!(d.code, Code::UnexpectedToken | Code::UnexpectedEof))
+        .map(|d| d.span)
+        .collect();
+    let broken = broken_names(source, &syntax);
+    diagnostics.extend(
+        sema_diags
+            .into_iter()
+            .filter(|d| !follows_syntax_error(d, source, &syntax, &broken)),
+    );
+    drop_cascades(&mut diagnostics, source);
     let mut module = None;
     if !diagnostics.iter().any(Diagnostic::is_error) {
         match codegen::generate(&program, &analysis, source, source_name) {
@@ -120,6 +131,70 @@ pub fn check_sources(sources: &sources::Sources, load_diags: Vec<Diagnostic>) ->
         diagnostics,
         module,
     }
+}
+
+/// Whether `d` only follows from a syntax error, so that saying it would
+/// be noise: it lies inside the error's span (`ec` of `1sec`), or it is
+/// an unknown name whose declaration failed to parse (`fan` after
+/// `extern fn fan(on: bool)`).
+fn follows_syntax_error(d: &Diagnostic, source: &str, syntax: &[Span], broken: &[&str]) -> bool {
+    let inside = syntax
+        .iter()
+        .any(|s| s.start <= d.span.start && d.span.end <= s.end.max(s.start + 1));
+    let named = source
+        .get(d.span.start as usize..d.span.end as usize)
+        .unwrap_or("");
+    inside
+        || (d.is_error()
+            && broken.contains(&named)
+            && named.chars().all(|c| c.is_alphanumeric() || c == '_'))
+}
+
+/// The names of the `fn` items (functions and externs) whose header a
+/// syntax error is in: they were not declared, so uses of them are not
+/// news.
+fn broken_names<'s>(source: &'s str, syntax: &[Span]) -> Vec<&'s str> {
+    let mut out = Vec::new();
+    for s in syntax {
+        let before = source.get(..s.start as usize).unwrap_or("");
+        // The item's header: from its `fn` to the error, with no body or
+        // end of item between.
+        let Some(f) = before.rfind("fn ") else {
+            continue;
+        };
+        let header = &before[f + 3..];
+        if header.contains(['{', '}', ';']) {
+            continue;
+        }
+        let name: &str = header
+            .trim_start()
+            .split(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .next()
+            .unwrap_or("");
+        if !name.is_empty() {
+            out.push(name);
+        }
+    }
+    out
+}
+
+/// Keeps the first syntax error of each line: the parser's recovery
+/// makes a second one on the same line out of the first. Known slips
+/// (`mistake` in the parser: a message that is not "unexpected …") are
+/// each their own and stay.
+fn drop_cascades(diags: &mut Vec<Diagnostic>, source: &str) {
+    let line = |at: usize| source.get(..at).map_or(0, |b| b.matches('\n').count());
+    diags.sort_by_key(|d| (d.span.start, d.span.end));
+    let mut last_line = None;
+    diags.retain(|d| {
+        if !matches!(d.code, Code::UnexpectedToken | Code::UnexpectedEof) {
+            return true;
+        }
+        let l = line(d.span.start as usize);
+        let keep = last_line != Some(l) || !d.message.starts_with("unexpected ");
+        last_line = Some(l);
+        keep
+    });
 }
 
 /// Checks `m` against the bytecode format's limits, as an `E0014` at the

@@ -215,12 +215,12 @@ pub fn parse_parts(source: &str, parts: &[(usize, usize)]) -> (Program, Vec<Diag
     let program = match result {
         Ok(p) => p,
         Err(e) => {
-            diags.push(syntax_error(e, source.len()));
+            diags.push(syntax_error(e, source));
             Program::default()
         }
     };
     for ErrorRecovery { error, .. } in state.recovered {
-        diags.push(syntax_error(error, source.len()));
+        diags.push(syntax_error(error, source));
     }
     diags.extend(state.diags);
     diags.sort_by_key(|d| d.span.start);
@@ -269,7 +269,8 @@ fn lex_error(e: &LexError) -> Diagnostic {
 }
 
 /// Turns one lalrpop error into a diagnostic.
-fn syntax_error(e: ParseError<usize, Token, LexError>, len: usize) -> Diagnostic {
+fn syntax_error(e: ParseError<usize, Token, LexError>, source: &str) -> Diagnostic {
+    let len = source.len();
     match e {
         ParseError::InvalidToken { location } => Diagnostic::error(
             Code::UnexpectedChar,
@@ -288,18 +289,164 @@ fn syntax_error(e: ParseError<usize, Token, LexError>, len: usize) -> Diagnostic
         ParseError::UnrecognizedToken {
             token: (l, tok, r),
             expected,
-        } => Diagnostic::error(
-            Code::UnexpectedToken,
-            Span::new(l, r),
-            format!("unexpected {tok}"),
-        )
-        .with_help(expected_help(&expected)),
+        } => match mistake(source, l, r, &tok, &expected) {
+            Some(d) => d,
+            None => Diagnostic::error(
+                Code::UnexpectedToken,
+                Span::new(l, r),
+                format!("unexpected {tok}"),
+            )
+            .with_help(expected_help(&expected)),
+        },
         ParseError::ExtraToken { token: (l, tok, r) } => Diagnostic::error(
             Code::UnexpectedToken,
             Span::new(l, r),
             format!("unexpected {tok}"),
         ),
         ParseError::User { error } => lex_error(&error),
+    }
+}
+
+/// A syntax error that is a known slip (from another language, or a
+/// keyword used as a name), said as what to write instead.
+fn mistake(
+    source: &str,
+    l: usize,
+    r: usize,
+    tok: &Token,
+    expected: &[String],
+) -> Option<Diagnostic> {
+    let wants = |t: &str| expected.iter().any(|e| e.trim_matches('"') == t);
+    let before = source.get(..l).unwrap_or("");
+    let at = |l: usize, r: usize, msg: String, help: String| {
+        Some(Diagnostic::error(Code::UnexpectedToken, Span::new(l, r), msg).with_help(help))
+    };
+    // `1sec`, `2hr`, `1m`: a number, then letters the lexer did not take
+    // as a unit.
+    if let Token::Ident(_) = tok {
+        let start = before
+            .char_indices()
+            .rev()
+            .find(|&(_, c)| !(c.is_ascii_alphanumeric() || c == '.' || c == '_'))
+            .map_or(0, |(i, c)| i + c.len_utf8());
+        let word = &source[start..r];
+        if word.starts_with(|c: char| c.is_ascii_digit()) {
+            let unit =
+                word.trim_start_matches(|c: char| c.is_ascii_digit() || c == '.' || c == '_');
+            return at(
+                start,
+                r,
+                format!("unknown duration unit `{unit}` in `{word}`"),
+                "the units are us, ms, s, min and h: `500ms`, `1s`, `2h`, `1h30min`".to_owned(),
+            );
+        }
+    }
+    // `9:00`: a time of day has two-digit hours.
+    if let Token::Int(h) = tok {
+        let rest = &source[r..];
+        if (0..10).contains(h)
+            && rest.starts_with(':')
+            && rest[1..].starts_with(|c: char| c.is_ascii_digit())
+        {
+            let minutes: String = rest[1..].chars().take_while(char::is_ascii_digit).collect();
+            return at(
+                l,
+                r + 1 + minutes.len(),
+                "a time of day needs two-digit hours".to_owned(),
+                format!("write `0{h}:{minutes}`"),
+            );
+        }
+    }
+    // `fn fan(on: bool)`: a keyword where a name goes.
+    let text = token_text_of(tok);
+    if wants("ident") && !text.is_empty() && text.chars().all(|c| c.is_ascii_alphabetic()) {
+        return at(
+            l,
+            r,
+            format!("`{text}` is a keyword and cannot be a name"),
+            format!("use another name, such as `{text}_`"),
+        );
+    }
+    // `if x = 2`: `=` where a comparison goes.
+    if matches!(tok, Token::Assign) && wants("==") {
+        return at(
+            l,
+            r,
+            "unexpected `=`".to_owned(),
+            "to compare, write `==` (`=` assigns, and only as a statement)".to_owned(),
+        );
+    }
+    // `n++`.
+    if matches!(tok, Token::Plus) && before.ends_with('+') {
+        let name: String = before[..before.len() - 1]
+            .chars()
+            .rev()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .collect();
+        let name = if name.is_empty() {
+            "n".to_owned()
+        } else {
+            name
+        };
+        return at(
+            l - 1,
+            r,
+            "RPL has no `++`".to_owned(),
+            format!("write `{name} += 1;`"),
+        );
+    }
+    // `elif c { … }`.
+    if before.trim_end().ends_with("elif") {
+        let e = before.trim_end().len();
+        return at(
+            e - 4,
+            e,
+            "RPL has no `elif`".to_owned(),
+            "write `else if`".to_owned(),
+        );
+    }
+    // A statement that ends at the end of a line without `;`.
+    if wants(";") {
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        if before[line_start..].trim().is_empty() {
+            let prev = before[..line_start].trim_end();
+            // The end of the previous line's code (a `//` comment aside).
+            let prev_line = prev.rfind('\n').map_or(0, |i| i + 1);
+            let code = match prev[prev_line..].find("//") {
+                Some(c) => prev[..prev_line + c].trim_end(),
+                None => prev,
+            };
+            if !code.is_empty() && !code.ends_with([';', '{', '}']) {
+                let end = code.len();
+                return Some(
+                    Diagnostic::error(Code::UnexpectedToken, Span::new(end, end), "missing `;`")
+                        .with_label(
+                            Span::new(l, r),
+                            format!("the next statement starts here with {tok}"),
+                        )
+                        .with_help("end the statement with `;`"),
+                );
+            }
+        }
+    }
+    None
+}
+
+/// The fixed text of a keyword or punctuation token (empty for a name, a
+/// literal or a comment).
+fn token_text_of(tok: &Token) -> &'static str {
+    match tok {
+        Token::Ident(_)
+        | Token::Int(_)
+        | Token::Float(_)
+        | Token::Duration(_)
+        | Token::TimeOfDay(_)
+        | Token::Str(_)
+        | Token::BlockComment => "",
+        other => crate::lexer::token_text(other),
     }
 }
 

@@ -99,3 +99,32 @@ fn a_missing_semicolon_points_at_the_end_of_its_line() {
     assert_eq!(errs[0].span.start as usize, src.find("1   //").unwrap() + 1);
     assert!(errs[0].help.as_deref().unwrap_or("").contains("`;`"));
 }
+
+#[test]
+fn a_local_of_the_body_around_a_nested_handler_is_explained() {
+    let src = "@E;\n@F;\n$B {}\n#@E { let x = 1; @F { join $B; log(x); } }\n";
+    let e = errors(src);
+    assert_eq!(e.len(), 1, "{e:#?}");
+    assert_eq!(e[0].0, "no variable, parameter or sensor named `x`");
+    assert!(e[0].1.contains("body around this handler"), "{}", e[0].1);
+    assert!(e[0].1.contains("`var`"), "{}", e[0].1);
+    // A binding of the outer handler, too.
+    let e = errors("@E(n: int);\n@F;\n#@E(n) { @F { log(n); } }\n");
+    assert!(e[0].1.contains("body around this handler"), "{e:#?}");
+}
+
+#[test]
+fn a_literal_of_the_wrong_kind_gets_a_help_that_works() {
+    // `int(0.5)` would not do for a global (E0204): the help gives the
+    // literal.
+    one(
+        "var limit: int = 0.5;",
+        "expected `int`, found `float`",
+        "write `0`, or make it a `float`",
+    );
+    assert!(
+        errors("var speed: float = 2;").is_empty(),
+        "an int literal is a float"
+    );
+    assert!(errors("var limit: int = 0;").is_empty());
+}

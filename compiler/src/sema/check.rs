@@ -63,6 +63,9 @@ pub struct BodyChecker<'a> {
     scopes: Vec<Vec<Local>>,
     next_local: u32,
     loop_depth: u32,
+    /// In a nested handler: the names the bodies around it bind, which it
+    /// does not see (it runs later, when its event comes).
+    pub outer: Vec<String>,
 }
 
 impl<'a> BodyChecker<'a> {
@@ -81,6 +84,7 @@ impl<'a> BodyChecker<'a> {
             scopes: vec![Vec::new()],
             next_local: 0,
             loop_depth: 0,
+            outer: Vec::new(),
         }
     }
 
@@ -736,7 +740,17 @@ impl<'a> BodyChecker<'a> {
                     e.span,
                     format!("expected `{w}`, found `{g}`"),
                 )
-                .with_help(conversion_help(got, want)),
+                .with_help(match (&e.kind, want) {
+                    // A literal of the wrong kind: the literal that fits,
+                    // which works where a constant is needed too.
+                    (ExprKind::Float(x), Type::Int) if x.is_finite() && x.abs() < 1e15 => {
+                        format!(
+                            "an `int` has no fraction: write `{}`, or make it a `float`",
+                            x.trunc() as i64
+                        )
+                    }
+                    _ => conversion_help(got, want),
+                }),
             );
         }
         Some(got)
@@ -1105,7 +1119,12 @@ impl<'a> BodyChecker<'a> {
             id.span,
             format!("no variable, parameter or sensor named `{}`", id.name),
         );
-        if let Some(c) = did_you_mean(
+        if self.outer.iter().any(|n| *n == id.name) {
+            d = d.with_help(format!(
+                "`{}` belongs to the body around this handler, which has finished by the time the handler runs (when its event comes): keep the value in a `var`",
+                id.name
+            ));
+        } else if let Some(c) = did_you_mean(
             &id.name,
             locals.iter().copied().chain(self.syms.value_names()),
         ) {

@@ -178,8 +178,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                     &syms,
                     &global_types,
                     &r.handler,
-                    None,
-                    0,
+                    (None, 0, &[]),
                     &mut handlers,
                     &mut diags,
                 );
@@ -247,15 +246,17 @@ fn check_fn(syms: &Symbols, globals: &[Type], f: &FnDecl, diags: &mut Vec<Diagno
 /// body, the handlers nested in it. Each handler body is a body of its own:
 /// it runs when its event occurs, so it sees its own bindings, globals and
 /// sensors, not the locals of the body around it.
+/// `at`: the parent handler, the depth, and the names the enclosing
+/// bodies bind, which this one does not see (for E0102's help).
 fn check_handler(
     syms: &Symbols,
     globals: &[Type],
     h: &Handler,
-    parent: Option<u32>,
-    depth: u32,
+    at: (Option<u32>, u32, &[String]),
     out: &mut Vec<HandlerInfo>,
     diags: &mut Vec<Diagnostic>,
 ) {
+    let (parent, depth, outer) = at;
     let ev = syms.expect_event(&h.event, diags);
     let outputs: Vec<(String, Type)> =
         ev.map_or(Vec::new(), |e| syms.events[e as usize].outputs.clone());
@@ -274,6 +275,7 @@ fn check_handler(
         ));
     }
     let mut c = BodyChecker::new(syms, globals, diags, BodyKind::Rule);
+    c.outer = outer.to_vec();
     for (i, b) in h.bindings.iter().enumerate() {
         let ty = outputs.get(i).map_or(Type::Int, |o| o.1);
         c.param(&b.name, ty);
@@ -290,9 +292,23 @@ fn check_handler(
         depth,
         span: h.span,
     });
+    // What this body binds, for the handlers inside it.
+    let mut names = outer.to_vec();
+    names.extend(h.bindings.iter().map(|b| b.name.clone()));
+    names.extend(h.body.stmts.iter().filter_map(|s| match &s.kind {
+        StmtKind::Let { name, .. } => Some(name.name.clone()),
+        _ => None,
+    }));
     for s in &h.body.stmts {
         if let StmtKind::Handler(inner) = &s.kind {
-            check_handler(syms, globals, inner, Some(me), depth + 1, out, diags);
+            check_handler(
+                syms,
+                globals,
+                inner,
+                (Some(me), depth + 1, &names),
+                out,
+                diags,
+            );
         }
     }
     for s in &h.body.stmts {

@@ -328,6 +328,24 @@ impl Scenario {
     }
 }
 
+/// "a" or "an" before `word`.
+pub fn article(word: &str) -> &'static str {
+    if word.starts_with(['a', 'e', 'i', 'o', 'u', 'A', 'E', 'I', 'O', 'U']) {
+        "an"
+    } else {
+        "a"
+    }
+}
+
+/// "it has: a, b", or "it has none".
+fn it_has(names: &[&str]) -> String {
+    if names.is_empty() {
+        "it has none".to_owned()
+    } else {
+        format!("it has: {}", names.join(", "))
+    }
+}
+
 /// Parses `500ms`, `90s`, `1h10s`, `1h2min`, `1.5s` into microseconds.
 pub fn parse_duration(s: &str) -> Option<i64> {
     rpl_bytecode::duration::parse(s.trim())
@@ -580,10 +598,7 @@ impl Parser<'_> {
                 .collect();
             return Err(self.err(
                 key,
-                format!(
-                    "the program has no sensor `{name}` (it has: {})",
-                    names.join(", ")
-                ),
+                format!("the program has no sensor `{name}` ({})", it_has(&names)),
             ));
         };
         let ty = self.module.sensors[s].ty;
@@ -594,7 +609,16 @@ impl Parser<'_> {
     fn value(&self, v: &toml::Value, ty: Type, key: &str) -> Result<Value, ScenarioError> {
         let types = &self.module.types;
         let shown = rpl_bytecode::type_name(types, ty);
-        let bad = || self.err(key, format!("expected a {shown}, found {}", v.type_str()));
+        let bad = || {
+            self.err(
+                key,
+                format!(
+                    "expected {} {shown}, found {}",
+                    article(&shown),
+                    v.type_str()
+                ),
+            )
+        };
         let def = ty.def().and_then(|i| types.get(i as usize));
         Ok(match (ty, v) {
             (Type::Int, toml::Value::Integer(i)) => Value::Int(*i),
@@ -614,8 +638,8 @@ impl Parser<'_> {
                         return Err(self.err(
                             key,
                             format!(
-                                "`{name}` is not a variant of {shown} (it has: {})",
-                                variants.join(", ")
+                                "`{name}` is not a variant of {shown} ({})",
+                                it_has(&variants.iter().map(String::as_str).collect::<Vec<_>>())
                             ),
                         ))
                     }

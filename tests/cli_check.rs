@@ -171,3 +171,32 @@ fn thousands_of_errors_are_capped_and_counted() {
         "columns from the line index"
     );
 }
+
+#[test]
+fn an_unreadable_file_is_not_counted_as_checked() {
+    let o = rpl(&["check", "no/such/file.rpl"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("cannot read `no/such/file.rpl`"), "{err}");
+    assert!(!err.contains("checked"), "{err}");
+    let o = rpl(&["check", "no/such/file.rpl", "examples/patrol.rpl"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("1 file checked"), "{err}");
+}
+
+#[test]
+fn levels_lists_every_rule_highest_first() {
+    let o = rpl(&["check", "--levels", "examples/elder_assistant.rpl"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0));
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 5, "{out}");
+    assert!(
+        lines[0].starts_with("level   2  rule #4 @HelpVoice  examples/elder_assistant.rpl:177  preempts @Every9AM, @EveryHour"),
+        "{out}"
+    );
+    assert!(
+        lines[4].starts_with("level   0  rule #1 @EveryHour"),
+        "{out}"
+    );
+}

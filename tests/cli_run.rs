@@ -867,3 +867,28 @@ fn scripted_failures_are_recorded_and_replay_identically() {
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(err.contains("replay identical: 200 ticks"), "{err}");
 }
+
+#[test]
+fn the_summary_counts_in_english() {
+    let (prog, sc) = program_files(
+        "english",
+        "@Bad;\n#@Bad { let a = 1 / 0; }\n",
+        "[run]\nticks = 3\n[[at]]\nt = \"0s\"\nemit = \"Bad\"\n",
+    );
+    let o = rpl(&[
+        "run",
+        prog.to_str().expect("utf-8"),
+        "--scenario",
+        sc.to_str().expect("utf-8"),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(", 1 fault, "), "{err}");
+    assert!(err.contains("behaviours: none;"), "{err}");
+    // Faults name the handler in the source's words, not `#0.0@Bad`.
+    assert!(
+        out.contains("division by zero in the handler of @Bad in rule #0 at line 2"),
+        "{out}"
+    );
+    assert!(!out.contains("#0.0@Bad"), "{out}");
+}

@@ -254,7 +254,7 @@ fn bad_extern_scripts_name_the_key_and_line() {
             "[[externs.ask.when]]\nargs = [\"x\"]\n",
             2,
             "externs.ask.when[0].args[0]",
-            "expected a int",
+            "expected an int",
         ),
         (
             "[[externs.ask.when]]\nargs = [1]\n\ntakes = \"1s\"\n",
@@ -280,4 +280,33 @@ fn bad_extern_scripts_name_the_key_and_line() {
         assert_eq!((e.line, e.key.as_str()), (line, key), "{text}: {e}");
         assert!(e.message.contains(want), "{text}: {e}");
     }
+}
+
+#[test]
+fn messages_read_as_english() {
+    let module = rpl::compile("$A {}", "s.rpl").expect("compiles").module;
+    let e = Scenario::parse("[sensors]\nlevel = 1.0\n", "s.toml", &module).expect_err("no sensors");
+    assert!(e.message.ends_with("(it has none)"), "{e}");
+    let module = rpl::compile(SRC, "s.rpl").expect("compiles").module;
+    let e = Scenario::parse("[sensors]\nlevel = \"x\"\n", "s.toml", &module).expect_err("a float");
+    assert!(e.message.contains("expected a float"), "{e}");
+    let e = Scenario::parse(
+        "[[at]]\nt = \"0s\"\nemit = \"Ask\"\nargs = [1.5]\n",
+        "s.toml",
+        &module,
+    )
+    .expect_err("an int");
+    assert!(e.message.contains("expected an int"), "{e}");
+    let d = rpl::check("@E(a: int, b: int);\n#@E(a, b, c) { }\n").diagnostics;
+    assert!(
+        d.iter()
+            .any(|d| d.message.ends_with("but 3 bindings are given")),
+        "{d:?}"
+    );
+    let d = rpl::check("@E;\n#@E(a) { }\n").diagnostics;
+    assert!(
+        d.iter()
+            .any(|d| d.message == "`@E` carries 0 values, but 1 binding is given"),
+        "{d:?}"
+    );
 }

@@ -174,7 +174,7 @@ pub fn from_json(j: &Json, t: Type) -> Result<Value, String> {
         _ if t.def().is_some() => Err(format!(
             "a {t} value: raw JSON carries scalars only (give the binding a message `type` for a record)"
         )),
-        _ => Err(format!("expected a {t} value, got {j}")),
+        _ => Err(format!("expected {} {t} value, got {j}", if t.to_string().starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" })),
     }
 }
 

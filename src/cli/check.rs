@@ -22,9 +22,16 @@ pub fn stderr_color(color: Color) -> ColorChoice {
     }
 }
 
-pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool) -> i32 {
+pub fn run(
+    files: &[PathBuf],
+    format: Format,
+    color: Color,
+    deny_warnings: bool,
+    levels: bool,
+) -> i32 {
     let mut err = StandardStream::stderr(stderr_color(color));
     let (mut errors, mut warnings, mut unreadable) = (0usize, 0usize, false);
+    let mut files_checked = 0usize;
     for path in files {
         let name = path.display().to_string();
         // The main file's size and encoding first, with their own messages.
@@ -44,9 +51,13 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
                 continue;
             }
         };
+        files_checked += 1;
         let (sources, load_diags) = Sources::load_main(path, source);
         let checked = rpl_compiler::check_sources(&sources, load_diags);
         let diags = &checked.diagnostics;
+        if levels {
+            print_levels(&checked, &sources);
+        }
         let e = diags.iter().filter(|d| d.is_error()).count();
         errors += e;
         warnings += diags.len() - e;
@@ -63,20 +74,56 @@ pub fn run(files: &[PathBuf], format: Format, color: Color, deny_warnings: bool)
         };
     }
     let failed = errors > 0 || (deny_warnings && warnings > 0);
-    let summary = format!(
-        "{} file{} checked: {errors} error{}, {warnings} warning{}",
-        files.len(),
-        s(files.len()),
-        s(errors),
-        s(warnings)
-    );
-    let _ = writeln!(err, "{summary}");
+    // Files that could not be read were not checked: they are not counted,
+    // and with none checked there is no summary.
+    if files_checked > 0 {
+        let summary = format!(
+            "{files_checked} file{} checked: {errors} error{}, {warnings} warning{}",
+            s(files_checked),
+            s(errors),
+            s(warnings)
+        );
+        let _ = writeln!(err, "{summary}");
+    }
     if unreadable {
         EXIT_USAGE
     } else if failed {
         EXIT_ERRORS
     } else {
         EXIT_OK
+    }
+}
+
+/// `--levels`: each rule's priority level, highest first, with where it
+/// is and what it preempts.
+fn print_levels(checked: &rpl_compiler::Checked, sources: &Sources) {
+    let a = &checked.analysis;
+    let mut order: Vec<usize> = (0..a.rules.len()).collect();
+    order.sort_by_key(|&r| (std::cmp::Reverse(a.rules[r].level), r));
+    for r in order {
+        let rule = &a.rules[r];
+        let event = a
+            .symbols
+            .events
+            .get(rule.event as usize)
+            .map_or("?", |e| e.name.as_str());
+        let (file, line, _) = place_in(sources, rule.span);
+        let preempts: Vec<String> = rule
+            .preempts
+            .iter()
+            .filter_map(|&p| a.rules.get(p as usize))
+            .filter_map(|p| a.symbols.events.get(p.event as usize))
+            .map(|e| format!("@{}", e.name))
+            .collect();
+        println!(
+            "level {:>3}  rule #{r} @{event}  {file}:{line}{}",
+            rule.level,
+            if preempts.is_empty() {
+                String::new()
+            } else {
+                format!("  preempts {}", preempts.join(", "))
+            }
+        );
     }
 }
 

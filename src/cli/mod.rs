@@ -57,6 +57,12 @@ pub fn create_output(path: &std::path::Path) -> Result<std::fs::File, i32> {
     })
 }
 
+/// "1 fault", "3 faults".
+pub fn count(n: impl Into<u64>, what: &str) -> String {
+    let n = n.into();
+    format!("{n} {what}{}", if n == 1 { "" } else { "s" })
+}
+
 /// Whether writing `output` would overwrite one of `inputs`.
 pub fn is_an_input(output: &std::path::Path, inputs: &[&std::path::Path]) -> bool {
     let Ok(out) = std::fs::canonicalize(output) else {
@@ -124,6 +130,9 @@ enum Command {
         /// Treat warnings as errors.
         #[arg(long)]
         deny_warnings: bool,
+        /// Print each rule's priority level (highest first) on stdout.
+        #[arg(long)]
+        levels: bool,
     },
     /// Compile a program to bytecode.
     Build {
@@ -260,7 +269,8 @@ pub fn main() -> i32 {
             format,
             color,
             deny_warnings,
-        } => check::run(&files, format, color, deny_warnings),
+            levels,
+        } => check::run(&files, format, color, deny_warnings, levels),
         Command::Build {
             file,
             output,

@@ -635,10 +635,18 @@ pub fn run(args: Args) -> i32 {
         *states.entry(runner.vm.state(b).name()).or_insert(0) += 1;
     }
     let states: Vec<String> = states.iter().map(|(s, n)| format!("{n} {s}")).collect();
+    let states = if states.is_empty() {
+        vec!["none".to_owned()]
+    } else {
+        states
+    };
     eprintln!(
-        "summary: {total} ticks ({} of virtual time in {:.2} s), {events} events, {faults} faults, {instructions} instructions; behaviours: {}; worst tick: {} at {} ({} instructions); {:.0}x real time",
+        "summary: {total} ticks ({} of virtual time in {:.2} s), {}, {}, {}; behaviours: {}; worst tick: {} at {} ({} instructions); {:.0}x real time",
         rpl::Value::Int((virtual_s * 1e6) as i64).display(rpl::Type::Duration),
         secs,
+        super::count(events, "event"),
+        super::count(faults, "fault"),
+        super::count(instructions, "instruction"),
         states.join(", "),
         worst.0,
         clock(start_us, worst.0 as i64 * period_us),

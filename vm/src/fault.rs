@@ -130,9 +130,33 @@ pub struct Fault {
     pub func_name: String,
 }
 
+/// The source's name for compiled function `name` (the compiler's
+/// naming, `compiler/src/codegen`): `#R.S@E` is a handler of `@E` in rule
+/// `#R`, `@E.detector` the detector of `@E`, `$B.on_quit` a hook.
+pub fn source_name(name: &str) -> String {
+    if let Some(rest) = name.strip_prefix('#') {
+        if let Some((rule, ev)) = rest.split_once('@') {
+            let rule = rule.split('.').next().unwrap_or(rule);
+            return format!("the handler of @{ev} in rule #{rule}");
+        }
+    }
+    if let Some(ev) = name.strip_suffix(".detector") {
+        return format!("the detector of {ev}");
+    }
+    if let Some((b, hook)) = name.split_once(".on_") {
+        if b.starts_with('$') {
+            return format!("`on {hook}` of {b}");
+        }
+    }
+    if name.starts_with('$') {
+        return name.to_owned();
+    }
+    format!("`{name}`")
+}
+
 impl fmt::Display for Fault {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} in `{}`", self.kind, self.func_name)?;
+        write!(f, "{} in {}", self.kind, source_name(&self.func_name))?;
         match (&self.file, self.line) {
             (Some(file), Some(l)) => write!(f, " at {file}:{l}"),
             (None, Some(l)) => write!(f, " at line {l}"),

@@ -266,11 +266,16 @@ fn check_handler(
             Code::EventArity,
             extra[0].span.to(extra[extra.len() - 1].span),
             format!(
-                "`@{}` carries {} value{}, but {} bindings are given",
+                "`@{}` carries {} value{}, but {} binding{} given",
                 h.event.name,
                 outputs.len(),
                 if outputs.len() == 1 { "" } else { "s" },
-                h.bindings.len()
+                h.bindings.len(),
+                if h.bindings.len() == 1 {
+                    " is"
+                } else {
+                    "s are"
+                }
             ),
         ));
     }

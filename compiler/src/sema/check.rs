@@ -1119,7 +1119,7 @@ impl<'a> BodyChecker<'a> {
             id.span,
             format!("no variable, parameter or sensor named `{}`", id.name),
         );
-        if self.outer.iter().any(|n| *n == id.name) {
+        if self.outer.contains(&id.name) {
             d = d.with_help(format!(
                 "`{}` belongs to the body around this handler, which has finished by the time the handler runs (when its event comes): keep the value in a `var`",
                 id.name

@@ -21,7 +21,7 @@ fn the_case_study_runs_on_its_scenario() {
         "09:00:00.000  $RemindTakeDrug inactive -> running  (join by Every9AM)",
         "09:59:10.000  @TrashChecked  detector",
         "09:59:10.000  $CheckTrash running -> suspended  (suspend by EveryHour)",
-        "09:59:12.000  rule #1 handler 2 @ObstacleDetected: entered",
+        "09:59:12.000  rule #1 @EveryHour/@TrashChecked/@ObstacleDetected: entered",
         "09:59:17.020  $CheckTrash suspended -> running  (resume by EveryHour)",
         "$CheckTrash waiting -> preempted  (resource legs held by $BatteryCharging)",
         "13:59:05.000  $CheckTrash waiting -> preempted  (preempted by HelpVoice)",
@@ -891,4 +891,38 @@ fn the_summary_counts_in_english() {
         "{out}"
     );
     assert!(!out.contains("#0.0@Bad"), "{out}");
+}
+
+#[test]
+fn the_readable_trace_shows_days_microseconds_and_who_logged() {
+    // A 30 h run: lines past midnight carry the day.
+    let (prog, sc) = program_files(
+        "days",
+        "@Tick every 10h;\n$L { log(\"tick\"); }\n#@Tick { join $L; }\n",
+        "[run]\nperiod = \"1s\"\nfor = \"30h\"\nstart = \"20:00\"\n",
+    );
+    let o = rpl(&[
+        "run",
+        prog.to_str().unwrap(),
+        "--scenario",
+        sc.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("+1d 06:00:00.000  @Tick  timer"), "{out}");
+    assert!(out.contains("+1d 16:00:00.000  @Tick  timer"), "{out}");
+    assert!(out.contains("$L log: tick"), "{out}");
+    // A 1.5 ms period: 4.5 ms is shown to the microsecond.
+    let (prog, sc) = program_files(
+        "micros",
+        "@Go;\n$W { wait 4ms; log(\"late\"); }\n#@Go { join $W; }\n",
+        "[run]\nperiod = \"1500us\"\nticks = 6\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n",
+    );
+    let o = rpl(&[
+        "run",
+        prog.to_str().unwrap(),
+        "--scenario",
+        sc.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("00:00:00.004500  $W log: late"), "{out}");
 }

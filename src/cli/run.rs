@@ -136,17 +136,57 @@ impl Style {
     }
 }
 
-/// `09:59:10.000`: the virtual clock.
+/// `09:59:10.000`: the virtual clock; `+1d 06:00:00.000` past the first
+/// midnight of the run; with microseconds (`00:00:00.004500`) when the
+/// period is not a whole number of milliseconds.
+pub(super) fn clock_at(start_us: i64, t_us: i64, micros: bool) -> String {
+    const DAY: i64 = 86_400_000_000;
+    let total = start_us + t_us;
+    let (day, c) = (total.div_euclid(DAY), total.rem_euclid(DAY));
+    let s = c / 1_000_000;
+    let mut out = if day > 0 {
+        format!("+{day}d ")
+    } else {
+        String::new()
+    };
+    out += &format!("{:02}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60);
+    if micros {
+        out += &format!(".{:06}", c % 1_000_000);
+    } else {
+        out += &format!(".{:03}", c / 1000 % 1000);
+    }
+    out
+}
+
+/// [`clock_at`] in milliseconds.
 pub(super) fn clock(start_us: i64, t_us: i64) -> String {
-    let c = (start_us + t_us).rem_euclid(86_400_000_000);
-    let ms = c / 1000;
-    format!(
-        "{:02}:{:02}:{:02}.{:03}",
-        ms / 3_600_000,
-        ms / 60_000 % 60,
-        ms / 1000 % 60,
-        ms % 1000
-    )
+    clock_at(start_us, t_us, false)
+}
+
+/// `@EveryHour/@TrashChecked`: a handler by the path of events from its
+/// rule's top handler.
+fn handler_path(m: &Module, rule: u32, handler: u32) -> String {
+    let Some(r) = m.rules.get(rule as usize) else {
+        return "?".to_owned();
+    };
+    let mut path = Vec::new();
+    let mut h = Some(handler);
+    while let Some(i) = h {
+        let Some(d) = r.handlers.get(i as usize) else {
+            break;
+        };
+        path.push(
+            m.events
+                .get(d.event as usize)
+                .map_or("@?".to_owned(), |e| format!("@{}", e.name)),
+        );
+        h = d.parent;
+        if path.len() > r.handlers.len() {
+            break;
+        }
+    }
+    path.reverse();
+    path.join("/")
 }
 
 /// One readable line for a record, or `None` for records the readable
@@ -181,13 +221,12 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             .get(e as usize)
             .map_or("?".to_owned(), |x| format!("@{}", x.name))
     };
-    let json: serde_json::Value = serde_json::from_str(&r.to_json(m)).ok()?;
     let text = match &r.body {
         Body::Event {
             event,
             source,
             args: values,
-            ..
+            count,
         } => {
             let types: Vec<rpl::Type> = m
                 .events
@@ -199,13 +238,13 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             } else {
                 format!("({args})")
             };
-            let _ = source;
-            let count = match json.get("count").and_then(|c| c.as_u64()) {
-                Some(n) => format!(" ×{n}"),
-                None => String::new(),
+            let count = if *count > 1 {
+                format!(" ×{count}")
+            } else {
+                String::new()
             };
             style.paint("1;36", &format!("{}{args}{count}", ev(*event)))
-                + &style.paint("2", &format!("  {}", json["source"].as_str().unwrap_or("")))
+                + &style.paint("2", &format!("  {}", source.name()))
         }
         Body::Rule {
             rule,
@@ -213,14 +252,15 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             event,
             action,
         } => {
-            let a = json["action"].as_str().unwrap_or("");
             let what = if *handler == 0 {
                 format!("rule #{rule} {}", ev(*event))
             } else {
-                format!("rule #{rule} handler {} {}", handler, ev(*event))
+                format!("rule #{rule} {}", handler_path(m, *rule, *handler))
             };
-            let _ = action;
-            style.paint("35", &format!("{what}: {}", a.replace('_', " ")))
+            style.paint(
+                "35",
+                &format!("{what}: {}", action.name().replace('_', " ")),
+            )
         }
         Body::Op {
             op,
@@ -240,7 +280,7 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             behaviour,
             from,
             to,
-            ..
+            reason,
         } => {
             let colour = match to {
                 State::Running => "32",
@@ -258,11 +298,12 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
                     "2",
                     &format!(
                         "({}{})",
-                        json["reason"].as_str().unwrap_or(""),
-                        json.get("held_by")
-                            .and_then(|h| h.as_str())
-                            .map(|h| format!(" held by ${h}"))
-                            .unwrap_or_default()
+                        rpl::trace::reason_text(m, reason),
+                        match reason {
+                            rpl::trace::Reason::Resource { holder, .. } =>
+                                format!(" held by {}", beh(*holder)),
+                            _ => String::new(),
+                        }
                     )
                 )
             )
@@ -271,28 +312,28 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             behaviour,
             ext,
             args: values,
-            ..
+            ticket,
+            hook,
         } => {
-            let types = m.externs.get(*ext as usize).map_or(&[][..], |x| &x.params);
-            let args = show_values(values, types, m);
-            let ticket = if json.get("ticket").is_some() {
-                " …"
-            } else {
-                ""
-            };
+            let x = m.externs.get(*ext as usize);
+            let args = show_values(values, x.map_or(&[][..], |x| &x.params), m);
+            let ticket = if ticket.is_some() { " …" } else { "" };
+            let hook = if *hook { "  (in a hook)" } else { "" };
             style.paint(
                 "2",
                 &format!(
-                    "{} {}({}){ticket}",
+                    "{} {}({args}){ticket}{hook}",
                     beh(*behaviour),
-                    json["fn"].as_str().unwrap_or("?"),
-                    args
+                    x.map_or("?", |x| x.name.as_str()),
                 ),
             )
         }
         // The program's own text: control characters are shown escaped,
         // so that a program cannot drive the terminal.
-        Body::Log { text, .. } => format!("log: {}", escape_controls(text)),
+        Body::Log { behaviour, text } => match behaviour {
+            Some(b) => format!("{} log: {}", beh(*b), escape_controls(text)),
+            None => format!("log: {}", escape_controls(text)),
+        },
         Body::Fault {
             who,
             message,
@@ -335,7 +376,7 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
     };
     Some(format!(
         "{}  {text}",
-        style.paint("2", &clock(start_us, r.t_us))
+        style.paint("2", &clock_at(start_us, r.t_us, r.ms_decimals))
     ))
 }
 

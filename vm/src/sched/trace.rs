@@ -71,7 +71,8 @@ pub enum Source {
 }
 
 impl Source {
-    fn name(self) -> &'static str {
+    /// The trace's name for it.
+    pub fn name(self) -> &'static str {
         match self {
             Source::Emit => "emit",
             Source::Host => "host",
@@ -103,7 +104,8 @@ pub enum RuleAction {
 }
 
 impl RuleAction {
-    fn name(self) -> &'static str {
+    /// The trace's name for it.
+    pub fn name(self) -> &'static str {
         match self {
             RuleAction::Activated => "activated",
             RuleAction::Entered => "entered",

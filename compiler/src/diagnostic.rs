@@ -119,6 +119,14 @@ codes! {
     PriorityCycle = "E0500", Error, "cycle in rule priorities";
     SelfRelation = "W0501", Warning, "rule names its own event in a relation";
     RelationWithoutRules = "W0502", Warning, "relation names an event no rule handles";
+    // Declarations nothing uses (`unused.rs`).
+    UnusedSensor = "W0600", Warning, "sensor never read";
+    UnusedExtern = "W0601", Warning, "extern never called";
+    UnusedResource = "W0602", Warning, "resource no behaviour uses";
+    UnusedGlobal = "W0603", Warning, "global never read";
+    UnusedFunction = "W0604", Warning, "function never called";
+    NeverJoined = "W0605", Warning, "behaviour no rule joins";
+    UnhandledEvent = "W0606", Warning, "event no rule handles";
 }
 
 impl fmt::Display for Code {

@@ -15,6 +15,7 @@ pub mod sema;
 pub mod sources;
 pub mod span;
 mod suggest;
+mod unused;
 
 pub use diagnostic::{Code, Diagnostic, Severity};
 pub use sema::Analysis;
@@ -108,6 +109,7 @@ pub fn check_sources(sources: &sources::Sources, load_diags: Vec<Diagnostic>) ->
             Ok(mut m) => match format_limits(&m, &analysis) {
                 Ok(()) => {
                     diagnostics.extend(over_budget(&m, source));
+                    diagnostics.extend(unused::unused(&m, &analysis));
                     // Lines in the module are lines of the joined text; the
                     // file table maps them back for fault messages.
                     if sources.files().len() > 1 {

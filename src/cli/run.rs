@@ -267,6 +267,7 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             behaviour,
             applied,
             adopted,
+            args,
             ..
         } => {
             let note = match (applied, adopted) {
@@ -274,7 +275,16 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
                 (true, true) => " (adopted: it now belongs to both rules)",
                 (true, false) => "",
             };
-            style.paint("33", &format!("{op} {}{note}", beh(*behaviour)))
+            let args = if args.is_empty() {
+                String::new()
+            } else {
+                let types: Vec<rpl::Type> = m
+                    .behaviours
+                    .get(*behaviour as usize)
+                    .map_or(Vec::new(), |b| b.params.iter().map(|p| p.1).collect());
+                format!("({})", show_values(args, &types, m))
+            };
+            style.paint("33", &format!("{op} {}{args}{note}", beh(*behaviour)))
         }
         Body::State {
             behaviour,
@@ -314,6 +324,7 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             args: values,
             ticket,
             hook,
+            handler,
         } => {
             let x = m.externs.get(*ext as usize);
             let args = show_values(values, x.map_or(&[][..], |x| &x.params), m);
@@ -323,16 +334,28 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
                 "2",
                 &format!(
                     "{} {}({args}){ticket}{hook}",
-                    beh(*behaviour),
+                    match handler {
+                        Some((r, h)) => format!("#{r} {}", handler_path(m, *r, *h)),
+                        None => beh(*behaviour),
+                    },
                     x.map_or("?", |x| x.name.as_str()),
                 ),
             )
         }
         // The program's own text: control characters are shown escaped,
         // so that a program cannot drive the terminal.
-        Body::Log { behaviour, text } => match behaviour {
-            Some(b) => format!("{} log: {}", beh(*b), escape_controls(text)),
-            None => format!("log: {}", escape_controls(text)),
+        Body::Log {
+            behaviour,
+            handler,
+            text,
+        } => match (behaviour, handler) {
+            (Some(b), _) => format!("{} log: {}", beh(*b), escape_controls(text)),
+            (None, Some((r, h))) => format!(
+                "#{r} {} log: {}",
+                handler_path(m, *r, *h),
+                escape_controls(text)
+            ),
+            (None, None) => format!("log: {}", escape_controls(text)),
         },
         Body::Fault {
             who,

@@ -139,11 +139,12 @@ impl Vm {
                 self.rule_record(r, self.first_handler(r, event), event, RuleAction::NotArmed);
                 return;
             }
+            let at = self.out.records.len();
             match self.run_handler(r, 0, args) {
                 Some(true) => {
                     let (id, preempts) = self.acts.start(r);
                     self.dirty |= preempts;
-                    self.rule_record(r, 0, event, RuleAction::Activated);
+                    self.rule_record_at(at, r, 0, event, RuleAction::Activated);
                     self.take_emitted(Origin::Act(id));
                     self.apply_ops(id);
                     self.check_end.push(r);
@@ -174,13 +175,14 @@ impl Vm {
                     continue;
                 }
                 armed = true;
+                let at = self.out.records.len();
                 let passed = self.run_handler(r, h, args);
                 if passed == Some(true) {
                     if let Some(path) = self.acts.path(r) {
                         path.truncate(depth + 1);
                         path.push(h);
                     }
-                    self.rule_record(r, h, event, RuleAction::Entered);
+                    self.rule_record_at(at, r, h, event, RuleAction::Entered);
                     self.take_emitted(Origin::Act(act));
                     self.apply_ops(act);
                     self.check_end.push(r);
@@ -207,6 +209,23 @@ impl Vm {
             .unwrap_or(0) as u32
     }
 
+    /// A handler's `activated` or `entered` record, placed before the
+    /// records of what the handler did (from `at`): cause before effect.
+    fn rule_record_at(
+        &mut self,
+        at: usize,
+        r: RuleId,
+        handler: u32,
+        event: EventId,
+        action: RuleAction,
+    ) {
+        self.rule_record(r, handler, event, action);
+        if let Some(rec) = self.out.records.pop() {
+            let at = at.min(self.out.records.len());
+            self.out.records.insert(at, rec);
+        }
+    }
+
     fn rule_record(&mut self, r: RuleId, handler: u32, event: EventId, action: RuleAction) {
         self.record(Body::Rule {
             rule: r.0,
@@ -225,7 +244,10 @@ impl Vm {
         let n = m.funcs[func as usize].params.len();
         let who = move |m: &Module| format!("#{} @{}", r.0, m.events[event.ix()].name);
         let raise = event != FAULT;
-        match self.run_bounded(func, &args[..n.min(args.len())], &who, None, raise) {
+        self.in_handler = Some((r.0, h));
+        let out = self.run_bounded(func, &args[..n.min(args.len())], &who, None, raise);
+        self.in_handler = None;
+        match out {
             Some(Some(Value::Int(1))) => Some(true),
             Some(_) => {
                 self.inst.effects.ops.clear();
@@ -392,6 +414,7 @@ impl Vm {
                     args,
                     ticket: None,
                     hook,
+                    handler: self.in_handler,
                 });
             }
         }
@@ -400,6 +423,7 @@ impl Vm {
             for text in logs {
                 self.record(Body::Log {
                     behaviour: behaviour.map(|b| b.0),
+                    handler: self.in_handler,
                     text,
                 });
             }

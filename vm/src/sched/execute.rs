@@ -184,6 +184,7 @@ impl Vm {
                     args: args.clone(),
                     ticket: Some(ticket),
                     hook: false,
+                    handler: None,
                 });
                 self.set_block(b, Block::Async(ticket));
                 if self.inst.host.provides_async(ext) {

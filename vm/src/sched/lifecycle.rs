@@ -37,12 +37,26 @@ impl Vm {
     }
 
     fn op_record(&mut self, op: &'static str, b: BehId, r: RuleId, applied: bool, adopted: bool) {
+        self.op_record_with(op, b, r, applied, adopted, Vec::new());
+    }
+
+    /// An `op` record with the arguments of a `join` or `restart`.
+    fn op_record_with(
+        &mut self,
+        op: &'static str,
+        b: BehId,
+        r: RuleId,
+        applied: bool,
+        adopted: bool,
+        args: Vec<Value>,
+    ) {
         self.record(Body::Op {
             op,
             behaviour: b.0,
             rule: r.0,
             applied,
             adopted,
+            args,
         });
     }
 
@@ -53,12 +67,12 @@ impl Vm {
         let r = act.rule;
         let level = self.index.level[r.ix()];
         let Some(l) = self.behs[b.ix()].live_mut() else {
-            self.op_record("join", b, r, true, false);
+            self.op_record_with("join", b, r, true, false, args.clone());
             self.start(act, b, args);
             return;
         };
         if l.owned_by(act) {
-            self.op_record("join", b, r, false, false);
+            self.op_record_with("join", b, r, false, false, args);
             return;
         }
         l.owners.push(act);
@@ -68,7 +82,7 @@ impl Vm {
         }
         self.requeue(b);
         self.dirty = true;
-        self.op_record("join", b, r, true, true);
+        self.op_record_with("join", b, r, true, true, args);
     }
 
     /// A new life of `b`, owned by `act`.
@@ -183,7 +197,7 @@ impl Vm {
     /// join anew with `args`, owned by this activation only.
     fn restart(&mut self, act: ActId, b: BehId, args: Vec<Value>) {
         let r = act.rule;
-        self.op_record("restart", b, r, true, false);
+        self.op_record_with("restart", b, r, true, false, args.clone());
         if self.behs[b.ix()].live().is_some() {
             self.run_hook(b, HookKind::Quit);
             self.end(b, State::Quit, Reason::Quit { rule: r.0 });

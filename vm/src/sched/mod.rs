@@ -324,6 +324,9 @@ pub struct Vm {
     detector_mark: Vec<u64>,
     /// A hook is running: its calls are traced as the hook's.
     in_hook: bool,
+    /// A rule's handler is running (rule, handler): its calls and logs
+    /// are traced as the handler's.
+    in_handler: Option<(u32, u32)>,
     out: Output,
     counters: Counters,
     warnings: Vec<String>,
@@ -380,6 +383,7 @@ impl Vm {
             events: Events::default(),
             detector_mark: vec![u64::MAX; m.events.len()],
             in_hook: false,
+            in_handler: None,
             out: Output::default(),
             counters: Counters {
                 ignored: vec![0; nr],

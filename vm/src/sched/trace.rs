@@ -215,6 +215,8 @@ pub enum Body {
         /// A join of a behaviour live for another activation: it now
         /// belongs to both.
         adopted: bool,
+        /// The arguments of a `join` or `restart` (empty for the others).
+        args: Vec<Value>,
     },
     /// A behaviour changed state.
     State {
@@ -239,11 +241,16 @@ pub enum Body {
         ticket: Option<u64>,
         /// Whether a hook made it.
         hook: bool,
+        /// When a rule's handler made it (`behaviour` is then `u32::MAX`):
+        /// the rule and the handler, by pre-order index.
+        handler: Option<(u32, u32)>,
     },
     /// A `log(...)` line.
     Log {
         /// The behaviour that logged it, when a behaviour did.
         behaviour: Option<u32>,
+        /// When a rule's handler logged it: the rule and the handler.
+        handler: Option<(u32, u32)>,
         /// The line.
         text: String,
     },
@@ -449,12 +456,22 @@ impl Record {
                 rule,
                 applied,
                 adopted,
+                args,
             } => {
                 field(&mut o, "op", op);
                 field(&mut o, "behaviour", beh(*behaviour));
                 let _ = write!(o, ",\"rule\":{rule},\"applied\":{applied}");
                 if *adopted {
                     o.push_str(",\"adopted\":true");
+                }
+                if !args.is_empty() {
+                    o.push_str(",\"args\":");
+                    let params = m
+                        .behaviours
+                        .get(*behaviour as usize)
+                        .map(|b| b.params.iter().map(|p| p.1).collect::<Vec<_>>())
+                        .unwrap_or_default();
+                    write_values(&mut o, args, &params, &m.types);
                 }
             }
             Body::State {
@@ -477,8 +494,15 @@ impl Record {
                 args,
                 ticket,
                 hook,
+                handler,
             } => {
-                field(&mut o, "behaviour", beh(*behaviour));
+                match handler {
+                    Some((r, h)) => {
+                        let _ = write!(o, ",\"rule\":{r},\"handler\":{h}");
+                    }
+                    None if *behaviour == u32::MAX => o.push_str(",\"behaviour\":null"),
+                    None => field(&mut o, "behaviour", beh(*behaviour)),
+                }
                 let x = m.externs.get(*ext as usize);
                 field(&mut o, "fn", x.map_or("?", |x| x.name.as_str()));
                 o.push_str(",\"args\":");
@@ -490,10 +514,17 @@ impl Record {
                     o.push_str(",\"hook\":true");
                 }
             }
-            Body::Log { behaviour, text } => {
-                match behaviour {
-                    Some(b) => field(&mut o, "behaviour", beh(*b)),
-                    None => o.push_str(",\"behaviour\":null"),
+            Body::Log {
+                behaviour,
+                handler,
+                text,
+            } => {
+                match (behaviour, handler) {
+                    (Some(b), _) => field(&mut o, "behaviour", beh(*b)),
+                    (None, Some((r, h))) => {
+                        let _ = write!(o, ",\"rule\":{r},\"handler\":{h}");
+                    }
+                    (None, None) => o.push_str(",\"behaviour\":null"),
                 }
                 field(&mut o, "fn", "log");
                 o.push_str(",\"args\":[");

@@ -372,6 +372,31 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
         Body::Hook { behaviour, hook } => {
             style.paint("2", &format!("{} on {}", beh(*behaviour), hook.name()))
         }
+        Body::Emit {
+            event,
+            args,
+            behaviour,
+            handler,
+            hook,
+        } => {
+            let types: Vec<rpl::Type> = m
+                .events
+                .get(*event as usize)
+                .map_or(Vec::new(), |e| e.outputs.iter().map(|o| o.1).collect());
+            let args = show_values(args, &types, m);
+            let args = if args.is_empty() {
+                String::new()
+            } else {
+                format!("({args})")
+            };
+            let who = match (behaviour, handler) {
+                (Some(b), _) => beh(*b),
+                (None, Some((r, h))) => format!("#{r} {}", handler_path(m, *r, *h)),
+                (None, None) => "?".to_owned(),
+            };
+            let hook = if *hook { "  (in a hook)" } else { "" };
+            style.paint("36", &format!("{who} emit {}{args}{hook}", ev(*event)))
+        }
         Body::Ticket {
             behaviour,
             ticket,

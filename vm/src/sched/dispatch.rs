@@ -428,6 +428,18 @@ impl Vm {
                 });
             }
         }
+        // What the run emitted, after its calls and logs (the effects keep
+        // it for `take_emitted`).
+        for i in 0..self.inst.effects.emitted.len() {
+            let (event, args) = self.inst.effects.emitted[i].clone();
+            self.record(Body::Emit {
+                event,
+                args,
+                behaviour: behaviour.map(|b| b.0),
+                handler: self.in_handler,
+                hook: self.in_hook,
+            });
+        }
     }
 
     /// An async call completed: delivered now, or kept until its behaviour

@@ -266,6 +266,20 @@ pub enum Body {
         /// its handler's name, not here).
         dropped: bool,
     },
+    /// `emit E(…)`, at the moment of the emit (the occurrence itself is
+    /// dispatched, as an `Event`, at the next tick).
+    Emit {
+        /// The event, by index.
+        event: u32,
+        /// Its values.
+        args: Vec<Value>,
+        /// The behaviour that emitted it, when a behaviour did.
+        behaviour: Option<u32>,
+        /// When a rule's handler emitted it: the rule and the handler.
+        handler: Option<(u32, u32)>,
+        /// Whether a hook emitted it.
+        hook: bool,
+    },
     /// A hook ran (its calls follow, marked `hook`).
     Hook {
         /// The behaviour, by index.
@@ -401,6 +415,7 @@ impl Record {
             Body::Call { .. } | Body::Log { .. } => "call",
             Body::Fault { .. } => "fault",
             Body::Hook { .. } => "hook",
+            Body::Emit { .. } => "emit",
             Body::Ticket { .. } => "ticket",
             Body::Budget { .. } => "budget",
             Body::TickStats { .. } => "tick_stats",
@@ -545,6 +560,31 @@ impl Record {
             Body::Hook { behaviour, hook } => {
                 field(&mut o, "behaviour", beh(*behaviour));
                 field(&mut o, "hook", hook.name());
+            }
+            Body::Emit {
+                event,
+                args,
+                behaviour,
+                handler,
+                hook,
+            } => {
+                field(&mut o, "event", ev(*event));
+                o.push_str(",\"args\":");
+                let types: Vec<Type> = m
+                    .events
+                    .get(*event as usize)
+                    .map_or(Vec::new(), |e| e.outputs.iter().map(|x| x.1).collect());
+                write_values(&mut o, args, &types, &m.types);
+                match (behaviour, handler) {
+                    (Some(b), _) => field(&mut o, "behaviour", beh(*b)),
+                    (None, Some((r, h))) => {
+                        let _ = write!(o, ",\"rule\":{r},\"handler\":{h}");
+                    }
+                    (None, None) => o.push_str(",\"behaviour\":null"),
+                }
+                if *hook {
+                    o.push_str(",\"hook\":true");
+                }
             }
             Body::Ticket {
                 behaviour,

@@ -35,7 +35,10 @@ fn the_case_study_runs_on_its_scenario() {
     }
     assert!(err.contains("summary: 8640000 ticks"), "{err}");
     let jsonl = std::fs::read_to_string(&trace).expect("trace written");
-    for line in jsonl.lines() {
+    let header: serde_json::Value =
+        serde_json::from_str(jsonl.lines().next().expect("a first line")).expect("JSON");
+    assert_eq!(header["kind"], "header", "the file opens with its header");
+    for line in jsonl.lines().skip(1) {
         let v: serde_json::Value = serde_json::from_str(line).expect("every line is JSON");
         for k in ["tick", "t_ms", "kind"] {
             assert!(v.get(k).is_some(), "{line} lacks {k}");
@@ -87,9 +90,14 @@ fn runs_are_deterministic_and_rplc_runs_like_rpl() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    // The same records after the header, which names the program file.
+    let body = |p: &std::path::Path| {
+        let t = std::fs::read_to_string(p).expect("trace");
+        t.split_once('\n').map(|x| x.1.to_owned()).unwrap_or_default()
+    };
     assert_eq!(
-        std::fs::read(&a).expect("a"),
-        std::fs::read(&b).expect("b"),
+        body(&a),
+        body(&b),
         "same program, same inputs, same trace"
     );
 }

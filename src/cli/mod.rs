@@ -243,9 +243,18 @@ enum Command {
         /// Where to write the SVG.
         #[arg(short, long, default_value = "timeline.svg")]
         output: PathBuf,
-        /// The clock at tick 0 (HH:MM or HH:MM:SS), for the axis labels.
+        /// The clock at tick 0 (HH:MM or HH:MM:SS), for the axis labels
+        /// (default: the trace's header).
         #[arg(long)]
         start: Option<String>,
+        /// Sensors to plot above the lanes, comma-separated:
+        /// `--plot battery,front_dist`.
+        #[arg(long, value_delimiter = ',')]
+        plot: Vec<String>,
+        /// One time scale for the whole run, without folding quiet
+        /// stretches.
+        #[arg(long)]
+        proportional: bool,
     },
     /// Print a module's tables and code, with source names and lines.
     Disasm {
@@ -286,7 +295,9 @@ pub fn main() -> i32 {
             trace,
             output,
             start,
-        } => timeline(&trace, &output, start.as_deref()),
+            plot,
+            proportional,
+        } => timeline(&trace, &output, start.as_deref(), plot, proportional),
         Command::Run {
             file,
             scenario,
@@ -344,7 +355,13 @@ pub fn main() -> i32 {
     }
 }
 
-fn timeline(trace: &std::path::Path, output: &std::path::Path, start: Option<&str>) -> i32 {
+fn timeline(
+    trace: &std::path::Path,
+    output: &std::path::Path,
+    start: Option<&str>,
+    plot: Vec<String>,
+    proportional: bool,
+) -> i32 {
     let start_ms = match start {
         Some(s) => match rpl::scenario::parse_time_of_day(s) {
             Some(us) => Some(us as f64 / 1000.0),
@@ -369,7 +386,16 @@ fn timeline(trace: &std::path::Path, output: &std::path::Path, start: Option<&st
             return EXIT_USAGE;
         }
     };
-    let svg = match rpl::timeline::render(&text, start_ms) {
+    let opts = rpl::timeline::Options {
+        start_ms,
+        plot,
+        layout: if proportional {
+            rpl::timeline::Layout::Proportional
+        } else {
+            rpl::timeline::Layout::Folded
+        },
+    };
+    let svg = match rpl::timeline::render(&text, &opts) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: `{}` {e}", trace.display());

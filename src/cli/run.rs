@@ -428,6 +428,125 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
     ))
 }
 
+/// The trace file's first line: `{"kind":"header", …}` (spec/semantics.md
+/// §2.10).
+fn trace_header(program: &Path, scenario: Option<&Path>, runner: &Runner) -> String {
+    let c = runner.vm.config();
+    let l = &c.limits;
+    serde_json::json!({
+        "kind": "header",
+        "program": program.display().to_string(),
+        "scenario": scenario.map(|p| p.display().to_string()),
+        "start": clock(c.start_us, 0),
+        "start_us": c.start_us,
+        "period_us": c.period_us,
+        "ticks": runner.ticks(),
+        "seed": c.seed,
+        "limits": {
+            "threads": l.threads,
+            "budget": c.budget,
+            "slice": c.slice,
+            "bounded_budget": c.bounded_budget,
+            "string_bytes": l.string_bytes,
+            "memory_bytes": l.memory_bytes,
+            "queued_events": l.queued_events,
+            "log_bytes": l.log_bytes,
+            "call_depth": l.call_depth,
+        },
+    })
+    .to_string()
+}
+
+/// Sensor values for the trace file (`{"kind":"sensor", …}` lines, for
+/// `rpl timeline --plot`): a sensor's line is written when its value
+/// changes, a float sensor's at most once in [`SENSOR_EVERY_US`] of virtual
+/// time (its latest value then), so that a ramp costs a line per period,
+/// not per tick.
+struct SensorLines {
+    /// Per sensor: the value last seen, whether it is not written yet,
+    /// and when it was last written.
+    state: Vec<(Option<rpl::Value>, bool, i64)>,
+    /// `t_ms` with three decimals, as the run's records write it.
+    decimals: bool,
+}
+
+/// How often a changing float sensor is written to the trace file.
+const SENSOR_EVERY_US: i64 = 10_000_000;
+
+impl SensorLines {
+    fn new(m: &Module, period_us: i64) -> SensorLines {
+        SensorLines {
+            state: vec![(None, false, i64::MIN / 2); m.sensors.len()],
+            decimals: period_us % 1000 != 0,
+        }
+    }
+
+    fn write(
+        &mut self,
+        out: &mut impl Write,
+        m: &Module,
+        tick: u64,
+        now_us: i64,
+        given: &[(u32, rpl::Value)],
+    ) -> std::io::Result<()> {
+        for (s, v) in given {
+            if let Some(st) = self.state.get_mut(*s as usize) {
+                if st.0.as_ref() != Some(v) {
+                    st.0 = Some(v.clone());
+                    st.1 = true;
+                }
+            }
+        }
+        for s in 0..self.state.len() {
+            let float = m.sensors[s].ty == rpl::Type::Float;
+            let (_, dirty, last) = self.state[s];
+            if dirty && (!float || now_us - last >= SENSOR_EVERY_US) {
+                self.line(out, m, s, tick, now_us)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes what is not written yet, at the run's last tick.
+    fn flush(
+        &mut self,
+        out: &mut impl Write,
+        m: &Module,
+        tick: u64,
+        now_us: i64,
+    ) -> std::io::Result<()> {
+        for s in 0..self.state.len() {
+            if self.state[s].1 {
+                self.line(out, m, s, tick, now_us)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn line(
+        &mut self,
+        out: &mut impl Write,
+        m: &Module,
+        s: usize,
+        tick: u64,
+        now_us: i64,
+    ) -> std::io::Result<()> {
+        let st = &mut self.state[s];
+        st.1 = false;
+        st.2 = now_us;
+        let Some(v) = &st.0 else { return Ok(()) };
+        let mut value = String::new();
+        rpl::trace::write_value(&mut value, v, m.sensors[s].ty, &m.types);
+        let mut t_ms = String::new();
+        rpl::trace::write_ms(&mut t_ms, now_us, self.decimals);
+        writeln!(
+            out,
+            "{{\"tick\":{tick},\"t_ms\":{t_ms},\"kind\":\"sensor\",\"sensor\":{},\"value\":{value}}}",
+            serde_json::Value::String(m.sensors[s].name.clone())
+        )
+    }
+}
+
 /// `text` with control characters (escape sequences, carriage returns,
 /// …) written as `\u{1b}`, the rest as is.
 fn escape_controls(text: &str) -> String {
@@ -567,6 +686,16 @@ pub fn run(args: Args) -> i32 {
         Ok(f) => f.map(BufWriter::new),
         Err(code) => return code,
     };
+    // The trace file opens with a header (what ran, and how), so that
+    // tools need not be told the start or the period.
+    if let Some(t) = trace.as_mut() {
+        let line = trace_header(&args.file, scenario_path.as_deref(), &runner);
+        if writeln!(t, "{line}").is_err() {
+            eprintln!("error: cannot write the trace");
+            return EXIT_USAGE;
+        }
+    }
+    let mut sensors = SensorLines::new(&module, period_us);
     let mut record = match &args.record {
         Some(p) => match super::create_output(p) {
             Ok(f) => {
@@ -645,6 +774,16 @@ pub fn run(args: Args) -> i32 {
                 return EXIT_USAGE;
             }
         }
+        if let Some(t) = trace.as_mut() {
+            let now_us = tick as i64 * period_us;
+            if sensors
+                .write(t, &module, tick, now_us, &runner.last_inputs.sensors)
+                .is_err()
+            {
+                eprintln!("error: cannot write the trace");
+                return EXIT_USAGE;
+            }
+        }
         let report = runner.vm.last_report();
         for r in report.records {
             match r.body {
@@ -688,6 +827,16 @@ pub fn run(args: Args) -> i32 {
                 report.tick * 100 / total.max(1),
                 report.tick + 1
             );
+        }
+    }
+    if let Some(t) = trace.as_mut() {
+        let last = total.saturating_sub(1);
+        if sensors
+            .flush(t, &module, last, last as i64 * period_us)
+            .is_err()
+        {
+            eprintln!("error: cannot write the trace");
+            return EXIT_USAGE;
         }
     }
     if stdout_failed.is_none() {

@@ -662,7 +662,9 @@ fn field(o: &mut String, name: &str, value: &str) {
     write_str(o, value);
 }
 
-fn write_ms(o: &mut String, us: i64, decimals: bool) {
+/// Writes `us` as the trace's `t_ms`: whole milliseconds, or with three
+/// decimals (`decimals`, or when it is not a whole millisecond).
+pub fn write_ms(o: &mut String, us: i64, decimals: bool) {
     if !decimals && us % 1000 == 0 {
         let _ = write!(o, "{}", us / 1000);
     } else {

@@ -93,13 +93,11 @@ fn runs_are_deterministic_and_rplc_runs_like_rpl() {
     // The same records after the header, which names the program file.
     let body = |p: &std::path::Path| {
         let t = std::fs::read_to_string(p).expect("trace");
-        t.split_once('\n').map(|x| x.1.to_owned()).unwrap_or_default()
+        t.split_once('\n')
+            .map(|x| x.1.to_owned())
+            .unwrap_or_default()
     };
-    assert_eq!(
-        body(&a),
-        body(&b),
-        "same program, same inputs, same trace"
-    );
+    assert_eq!(body(&a), body(&b), "same program, same inputs, same trace");
 }
 
 #[test]
@@ -933,4 +931,37 @@ fn the_readable_trace_shows_days_microseconds_and_who_logged() {
     ]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("00:00:00.004500  $W log: late"), "{out}");
+}
+
+#[test]
+fn logs_name_their_handler_or_hook() {
+    let (prog, sc) = program_files(
+        "hooklog",
+        "@Go;\n@Stop;\n$W { loop { wait 10ms; } } on quit { log(\"bye\"); }\n#@Go { join $W; log(\"joined\"); }\n#@Stop { quit $W; }\n",
+        "[run]\nticks = 5\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n[[at]]\nt = \"20ms\"\nemit = \"Stop\"\n",
+    );
+    let trace = tmp("hooklog.jsonl");
+    let o = rpl(&[
+        "run",
+        prog.to_str().unwrap(),
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("00:00:00.000  #0 @Go log: joined"), "{out}");
+    assert!(
+        out.contains("00:00:00.020  $W log: bye  (in a hook)"),
+        "{out}"
+    );
+    let t = std::fs::read_to_string(&trace).unwrap();
+    assert!(
+        t.contains(r#""kind":"call","rule":0,"handler":0,"fn":"log","args":["joined"]"#),
+        "{t}"
+    );
+    assert!(
+        t.contains(r#""kind":"call","behaviour":"W","fn":"log","args":["bye"],"hook":true"#),
+        "{t}"
+    );
 }

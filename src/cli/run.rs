@@ -347,16 +347,20 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
         Body::Log {
             behaviour,
             handler,
+            hook,
             text,
-        } => match (behaviour, handler) {
-            (Some(b), _) => format!("{} log: {}", beh(*b), escape_controls(text)),
-            (None, Some((r, h))) => format!(
-                "#{r} {} log: {}",
-                handler_path(m, *r, *h),
-                escape_controls(text)
-            ),
-            (None, None) => format!("log: {}", escape_controls(text)),
-        },
+        } => {
+            let hook = if *hook { "  (in a hook)" } else { "" };
+            match (behaviour, handler) {
+                (Some(b), _) => format!("{} log: {}{hook}", beh(*b), escape_controls(text)),
+                (None, Some((r, h))) => format!(
+                    "#{r} {} log: {}",
+                    handler_path(m, *r, *h),
+                    escape_controls(text)
+                ),
+                (None, None) => format!("log: {}", escape_controls(text)),
+            }
+        }
         Body::Fault {
             who,
             message,

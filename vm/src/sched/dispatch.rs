@@ -424,6 +424,7 @@ impl Vm {
                 self.record(Body::Log {
                     behaviour: behaviour.map(|b| b.0),
                     handler: self.in_handler,
+                    hook: self.in_hook,
                     text,
                 });
             }

@@ -251,6 +251,8 @@ pub enum Body {
         behaviour: Option<u32>,
         /// When a rule's handler logged it: the rule and the handler.
         handler: Option<(u32, u32)>,
+        /// Whether a hook logged it.
+        hook: bool,
         /// The line.
         text: String,
     },
@@ -532,6 +534,7 @@ impl Record {
             Body::Log {
                 behaviour,
                 handler,
+                hook,
                 text,
             } => {
                 match (behaviour, handler) {
@@ -545,6 +548,9 @@ impl Record {
                 o.push_str(",\"args\":[");
                 write_str(&mut o, text);
                 o.push(']');
+                if *hook {
+                    o.push_str(",\"hook\":true");
+                }
             }
             Body::Fault {
                 who,

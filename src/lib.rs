@@ -80,6 +80,8 @@ mod error;
 #[cfg(feature = "cli")]
 pub mod expect;
 #[cfg(feature = "cli")]
+pub mod ide;
+#[cfg(feature = "cli")]
 pub mod record;
 #[cfg(feature = "cli")]
 pub mod runner;

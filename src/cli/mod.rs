@@ -18,6 +18,7 @@ mod build;
 mod check;
 #[cfg(feature = "live")]
 mod live;
+mod lsp;
 mod run;
 mod test;
 
@@ -103,6 +104,8 @@ pub enum Format {
 #[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
+    /// A language server over stdio, for editors (docs/editors.md).
+    Lsp,
     /// Run programs against their `.expect` files (spec/expect.md).
     Test {
         /// Folders to search for `.expect` files, `.expect` files, or
@@ -286,6 +289,7 @@ pub fn main() -> i32 {
             color,
         } => build::build(&file, output, color),
         Command::Disasm { file } => build::disasm(&file),
+        Command::Lsp => lsp::run(),
         Command::Test {
             paths,
             bless,

@@ -1,0 +1,568 @@
+//! What an editor asks of a program, answered from one check of its text:
+//! diagnostics, the outline, where a name is declared and used, what it
+//! is (hover), what may be typed (completion) and a rename. `rpl lsp`
+//! (`src/cli/lsp.rs`) speaks the protocol; this module knows RPL.
+//!
+//! Names are found by token: `@Name` is an event, `$Name` a behaviour,
+//! and a plain name a sensor, extern, resource, global, constant,
+//! function, type or enum (the program's namespaces do not overlap), else
+//! an event or behaviour named in a relation list (`#(>>(HelpVoice))`).
+//! Locals (`let`, parameters, bindings) are not declarations here: they
+//! get no definition, references or rename (`docs/editors.md`).
+
+use rpl_compiler::lexer::Token;
+use rpl_compiler::{Checked, Diagnostic, Severity};
+use std::ops::Range;
+
+/// The kind of a declaration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Kind {
+    /// `sensor x: T;`
+    Sensor,
+    /// `extern fn f(…)`
+    Extern,
+    /// `resource r;`
+    Resource,
+    /// `var g: T = …;`
+    Global,
+    /// `const C: T = …;`
+    Constant,
+    /// `fn f(…)`
+    Function,
+    /// `@E …;`
+    Event,
+    /// `$B { … }`
+    Behaviour,
+    /// `#(…) @E { … }`
+    Rule,
+}
+
+impl Kind {
+    /// Its name, as a hover or an outline says it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Sensor => "sensor",
+            Kind::Extern => "extern",
+            Kind::Resource => "resource",
+            Kind::Global => "global",
+            Kind::Constant => "constant",
+            Kind::Function => "function",
+            Kind::Event => "event",
+            Kind::Behaviour => "behaviour",
+            Kind::Rule => "rule",
+        }
+    }
+}
+
+/// A declaration: what, where its name is, and what a hover says.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decl {
+    /// What it declares.
+    pub kind: Kind,
+    /// The name as written (without `@` or `$`); a rule's is `#R @Event`.
+    pub name: String,
+    /// The file it is in, when it is not the analysed one (an import).
+    pub file: Option<String>,
+    /// The name's bytes in its file.
+    pub at: Range<usize>,
+    /// The whole declaration's bytes in its file.
+    pub span: Range<usize>,
+    /// One line of Markdown: its kind and type.
+    pub detail: String,
+}
+
+/// One analysis of one text.
+pub struct Analysis {
+    text: String,
+    /// The program's files joined (the analysed one last), as checked.
+    joined: String,
+    /// Each imported file's name and bytes in `joined`.
+    files: Vec<(String, Range<usize>)>,
+    /// Where the analysed text starts in `joined`.
+    base: usize,
+    checked: Checked,
+    decls: Vec<Decl>,
+    /// Every name token: its bytes and the declaration it names.
+    uses: Vec<(Range<usize>, Option<usize>)>,
+}
+
+/// The keywords, for completion.
+pub const KEYWORDS: &[&str] = &[
+    "sensor", "extern", "async", "fn", "resource", "var", "const", "let", "if", "else", "while",
+    "loop", "for", "in", "break", "continue", "return", "wait", "until", "emit", "fire", "when",
+    "every", "at", "uses", "on", "join", "suspend", "resume", "quit", "restart", "true", "false",
+    "type", "enum", "match", "within", "import", "or",
+];
+
+impl Analysis {
+    /// Checks `text` and indexes its names. With the file's `path`, its
+    /// imports are read too (relative to it), as `rpl check` reads them.
+    pub fn new(text: &str, path: Option<&std::path::Path>) -> Analysis {
+        let (checked, joined, files, base) = match path {
+            Some(p) => {
+                let (sources, load) = rpl_compiler::sources::Sources::load_main(p, text.to_owned());
+                let checked = rpl_compiler::check_sources(&sources, load);
+                let all = sources.files();
+                let base = all.last().map_or(0, |f| f.start);
+                let files = all[..all.len().saturating_sub(1)]
+                    .iter()
+                    .map(|f| (f.name.clone(), f.start..f.end))
+                    .collect();
+                (checked, sources.text().to_owned(), files, base)
+            }
+            None => (rpl_compiler::check(text), text.to_owned(), Vec::new(), 0),
+        };
+        let mut a = Analysis {
+            text: text.to_owned(),
+            joined,
+            files,
+            base,
+            checked,
+            decls: Vec::new(),
+            uses: Vec::new(),
+        };
+        a.declarations();
+        a.index_uses();
+        a
+    }
+
+    /// A span of the joined text as (file, bytes in that file); `None`
+    /// for the analysed text.
+    fn locate(&self, r: Range<usize>) -> (Option<String>, Range<usize>) {
+        if r.start >= self.base {
+            return (None, r.start - self.base..r.end.saturating_sub(self.base));
+        }
+        match self
+            .files
+            .iter()
+            .find(|(_, f)| f.start <= r.start && r.start < f.end)
+        {
+            Some((name, f)) => (Some(name.clone()), r.start - f.start..r.end - f.start),
+            None => (None, 0..0),
+        }
+    }
+
+    /// The text analysed.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// The compiler's diagnostics in the analysed text, with their
+    /// bytes in it (those of imported files are theirs to show).
+    pub fn diagnostics(&self) -> Vec<(Range<usize>, &Diagnostic)> {
+        self.checked
+            .diagnostics
+            .iter()
+            .filter(|d| d.span.start as usize >= self.base)
+            .map(|d| {
+                let r = d.span.start as usize - self.base..d.span.end as usize - self.base;
+                (r, d)
+            })
+            .collect()
+    }
+
+    /// Whether `d` is an error (else a warning).
+    pub fn is_error(d: &Diagnostic) -> bool {
+        d.severity() == Severity::Error
+    }
+
+    /// Every declaration of the analysed text, in its order.
+    pub fn declarations_in_order(&self) -> Vec<&Decl> {
+        let mut v: Vec<&Decl> = self.decls.iter().filter(|d| d.file.is_none()).collect();
+        v.sort_by_key(|d| d.span.start);
+        v
+    }
+
+    /// The first whole-word `name` in `range` of the joined text, or the
+    /// range.
+    fn name_in(&self, name: &str, range: Range<usize>) -> Range<usize> {
+        let hay = self.joined.get(range.clone()).unwrap_or("");
+        let word = |c: char| c.is_alphanumeric() || c == '_';
+        let mut from = 0;
+        while let Some(i) = hay[from..].find(name) {
+            let s = from + i;
+            let e = s + name.len();
+            let before = hay[..s].chars().next_back().is_none_or(|c| !word(c));
+            let after = hay[e..].chars().next().is_none_or(|c| !word(c));
+            if before && after {
+                return range.start + s..range.start + e;
+            }
+            from = e;
+        }
+        range
+    }
+
+    fn push(&mut self, kind: Kind, name: &str, span: rpl_compiler::Span, detail: String) {
+        let span = span.start as usize..span.end as usize;
+        let at = self.name_in(name, span.clone());
+        let (file, at) = self.locate(at);
+        let (_, span) = self.locate(span);
+        self.decls.push(Decl {
+            kind,
+            name: name.to_owned(),
+            file,
+            at,
+            span,
+            detail,
+        });
+    }
+
+    fn declarations(&mut self) {
+        let s = self.checked.analysis.symbols.clone();
+        let module = self.checked.module.clone();
+        let bound = |func: &str| {
+            module
+                .as_ref()
+                .and_then(|m| m.funcs.iter().find(|f| f.name == func))
+                .map(|f| f.bound)
+        };
+        let types = |ts: &[rpl_bytecode::Type]| {
+            ts.iter()
+                .map(|t| t.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        for x in &s.sensors {
+            self.push(
+                Kind::Sensor,
+                &x.name,
+                x.span,
+                format!("sensor `{}`: {}", x.name, x.ty),
+            );
+        }
+        for x in &s.externs {
+            let ret = if x.ret == rpl_bytecode::Type::Unit {
+                String::new()
+            } else {
+                format!(" -> {}", x.ret)
+            };
+            let a = if x.is_async { "async " } else { "" };
+            let detail = format!("extern {a}fn `{}`({}){ret}", x.name, types(&x.params));
+            self.push(Kind::Extern, &x.name, x.span, detail);
+        }
+        for (name, span) in &s.resources {
+            self.push(Kind::Resource, name, *span, format!("resource `{name}`"));
+        }
+        for g in &s.globals {
+            let (kind, word) = if g.is_const {
+                (Kind::Constant, "const")
+            } else {
+                (Kind::Global, "var")
+            };
+            self.push(
+                kind,
+                &g.name,
+                g.span,
+                format!("{word} `{}`: {}", g.name, g.ty),
+            );
+        }
+        for f in &s.fns {
+            let ret = if f.ret == rpl_bytecode::Type::Unit {
+                String::new()
+            } else {
+                format!(" -> {}", f.ret)
+            };
+            let b = bound(&f.name)
+                .filter(|b| *b > 0)
+                .map(|b| format!("; at most {b} instructions from bounded code"))
+                .unwrap_or_default();
+            self.push(
+                Kind::Function,
+                &f.name,
+                f.span,
+                format!("fn `{}`({}){ret}{b}", f.name, types(&f.params)),
+            );
+        }
+        for e in s.events.iter().filter(|e| !e.builtin) {
+            let outs = e
+                .outputs
+                .iter()
+                .map(|(n, t)| format!("{n}: {t}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let how = match e.kind {
+                rpl_compiler::sema::symbols::EventKind::Detector => {
+                    let ins: Vec<&str> = e
+                        .inputs
+                        .iter()
+                        .filter_map(|&i| s.sensors.get(i as usize).map(|x| x.name.as_str()))
+                        .collect();
+                    let b = bound(&format!("@{}.detector", e.name))
+                        .map(|b| format!(", at most {b} instructions a run"))
+                        .unwrap_or_default();
+                    format!("; a detector on {}{b}", ins.join(", "))
+                }
+                rpl_compiler::sema::symbols::EventKind::Every(..) => "; a timer".to_owned(),
+                rpl_compiler::sema::symbols::EventKind::At(..) => "; at a time of day".to_owned(),
+                rpl_compiler::sema::symbols::EventKind::Plain => String::new(),
+            };
+            self.push(
+                Kind::Event,
+                &e.name,
+                e.span,
+                format!("event `@{}`({outs}){how}", e.name),
+            );
+        }
+        for b in &s.behaviours {
+            let params = b
+                .params
+                .iter()
+                .map(|(n, t)| format!("{n}: {t}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let uses: Vec<&str> = b
+                .uses
+                .iter()
+                .filter_map(|&r| s.resources.get(r as usize).map(|x| x.0.as_str()))
+                .collect();
+            let uses = if uses.is_empty() {
+                String::new()
+            } else {
+                format!(" uses {}", uses.join(", "))
+            };
+            let hooks: Vec<String> = ["suspend", "resume", "quit"]
+                .iter()
+                .filter_map(|h| {
+                    bound(&format!("${}.on_{h}", b.name))
+                        .map(|n| format!("on {h}: at most {n} instructions"))
+                })
+                .collect();
+            let hooks = if hooks.is_empty() {
+                String::new()
+            } else {
+                format!("; {}", hooks.join(", "))
+            };
+            self.push(
+                Kind::Behaviour,
+                &b.name,
+                b.span,
+                format!("behaviour `${}`({params}){uses}{hooks}", b.name),
+            );
+        }
+        for (i, r) in self.checked.analysis.rules.iter().enumerate() {
+            let ev = s
+                .events
+                .get(r.event as usize)
+                .map_or("?".to_owned(), |e| e.name.clone());
+            let b = module
+                .as_ref()
+                .and_then(|m| m.funcs.iter().find(|f| f.name == format!("#{i}.0@{ev}")))
+                .map(|f| format!("; its handler runs at most {} instructions", f.bound))
+                .unwrap_or_default();
+            let span = r.span.start as usize..r.span.end as usize;
+            // The rule's own event name, after `@` in its header.
+            let head = self.joined.get(span.clone()).unwrap_or("");
+            let at = head.find(&format!("@{ev}")).map_or(span.clone(), |p| {
+                span.start + p + 1..span.start + p + 1 + ev.len()
+            });
+            let (file, at) = self.locate(at);
+            let (_, span) = self.locate(span);
+            self.decls.push(Decl {
+                kind: Kind::Rule,
+                name: format!("#{i} @{ev}"),
+                file,
+                at,
+                span,
+                detail: format!("rule #{i} on `@{ev}`: priority level {}{b}", r.level),
+            });
+        }
+    }
+
+    /// The declaration a name token names.
+    fn resolve(&self, name: &str, sigil: Option<char>) -> Option<usize> {
+        let find = |kinds: &[Kind]| {
+            self.decls
+                .iter()
+                .position(|d| kinds.contains(&d.kind) && d.name == name)
+        };
+        match sigil {
+            Some('@') => find(&[Kind::Event]),
+            Some('$') => find(&[Kind::Behaviour]),
+            _ => find(&[
+                Kind::Sensor,
+                Kind::Extern,
+                Kind::Resource,
+                Kind::Global,
+                Kind::Constant,
+                Kind::Function,
+            ])
+            .or_else(|| find(&[Kind::Event]))
+            .or_else(|| find(&[Kind::Behaviour])),
+        }
+    }
+
+    fn index_uses(&mut self) {
+        let (tokens, _) = rpl_compiler::lexer::tokenize(&self.text);
+        let mut uses = Vec::new();
+        for (i, (l, tok, r)) in tokens.iter().enumerate() {
+            let Token::Ident(name) = tok else { continue };
+            let sigil = match i.checked_sub(1).map(|j| &tokens[j]) {
+                Some((_, Token::At, e)) if e == l => Some('@'),
+                Some((_, Token::Dollar, e)) if e == l => Some('$'),
+                _ => None,
+            };
+            uses.push((*l..*r, self.resolve(name, sigil)));
+        }
+        self.uses = uses;
+    }
+
+    /// The name token at byte `offset`, and what it names.
+    fn at(&self, offset: usize) -> Option<&(Range<usize>, Option<usize>)> {
+        self.uses
+            .iter()
+            .find(|(r, _)| r.start <= offset && offset <= r.end)
+    }
+
+    /// The declaration of the name at `offset`.
+    pub fn definition(&self, offset: usize) -> Option<&Decl> {
+        let (_, d) = self.at(offset)?;
+        let d = &self.decls[(*d)?];
+        // A rule's event name is the event's, not the rule's.
+        Some(d)
+    }
+
+    /// Every use of the name at `offset`, its declaration's name included.
+    pub fn references(&self, offset: usize) -> Vec<Range<usize>> {
+        let Some((_, Some(d))) = self.at(offset) else {
+            return Vec::new();
+        };
+        let mut out: Vec<Range<usize>> = self
+            .uses
+            .iter()
+            .filter(|(_, x)| *x == Some(*d))
+            .map(|(r, _)| r.clone())
+            .collect();
+        let decl = &self.decls[*d];
+        if decl.file.is_none() && !out.contains(&decl.at) {
+            out.push(decl.at.clone());
+        }
+        out.sort_by_key(|r| r.start);
+        out
+    }
+
+    /// What a hover at `offset` says: the declaration's detail, and for the
+    /// event that starts a rule, the rule's level and bound as well.
+    pub fn hover(&self, offset: usize) -> Option<(Range<usize>, String)> {
+        let (range, d) = self.at(offset)?;
+        let mut text = self.decls[(*d)?].detail.clone();
+        for r in self.decls.iter().filter(|x| x.kind == Kind::Rule) {
+            if r.file.is_none() && r.at == *range {
+                text = format!("{text}\n\n{}", r.detail);
+            }
+        }
+        Some((range.clone(), text))
+    }
+
+    /// What may be typed at `offset`: after `@` the events, after `$` the
+    /// behaviours, else keywords and every other name.
+    pub fn completions(&self, offset: usize) -> Vec<(String, Option<Kind>)> {
+        let before = self.text.get(..offset).unwrap_or("");
+        let word_start = before
+            .char_indices()
+            .rev()
+            .find(|(_, c)| !(c.is_alphanumeric() || *c == '_'))
+            .map_or(0, |(i, c)| i + c.len_utf8());
+        let sigil = before[..word_start].chars().next_back();
+        let prefix = &before[word_start..];
+        let mut out: Vec<(String, Option<Kind>)> = Vec::new();
+        let names = |kinds: &[Kind]| -> Vec<(String, Option<Kind>)> {
+            self.decls
+                .iter()
+                .filter(|d| kinds.contains(&d.kind))
+                .map(|d| (d.name.clone(), Some(d.kind)))
+                .collect()
+        };
+        match sigil {
+            Some('@') => out.extend(names(&[Kind::Event])),
+            Some('$') => out.extend(names(&[Kind::Behaviour])),
+            _ => {
+                out.extend(KEYWORDS.iter().map(|k| ((*k).to_owned(), None)));
+                out.extend(names(&[
+                    Kind::Sensor,
+                    Kind::Extern,
+                    Kind::Resource,
+                    Kind::Global,
+                    Kind::Constant,
+                    Kind::Function,
+                ]));
+                out.extend(
+                    rpl_stdlib::NATIVES
+                        .iter()
+                        .map(|n| (n.name.to_owned(), Some(Kind::Function))),
+                );
+            }
+        }
+        out.retain(|(n, _)| n.starts_with(prefix));
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    /// The edits that rename the name at `offset` to `new`, or why not.
+    ///
+    /// # Errors
+    /// Not a declared name, or `new` is not a name.
+    /// (Uses in other files, which the editor has not opened, are not
+    /// renamed: a declaration in an imported file is refused.)
+    pub fn rename(&self, offset: usize, new: &str) -> Result<Vec<Range<usize>>, String> {
+        let ok = new
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_alphabetic() || c == '_')
+            && new.chars().all(|c| c.is_alphanumeric() || c == '_')
+            && !KEYWORDS.contains(&new);
+        if !ok {
+            return Err(format!("`{new}` is not a name"));
+        }
+        match self.at(offset) {
+            Some((_, Some(d))) if self.decls[*d].file.is_some() => {
+                Err("it is declared in an imported file: rename it there".to_owned())
+            }
+            Some((_, Some(d))) if self.decls[*d].kind != Kind::Rule => Ok(self.references(offset)),
+            _ => Err(
+                "only a declared name can be renamed (not a local, a keyword or a built-in)"
+                    .to_owned(),
+            ),
+        }
+    }
+}
+
+/// Byte offsets to and from the editor's (line, UTF-16 column) positions.
+pub struct Lines {
+    starts: Vec<usize>,
+}
+
+impl Lines {
+    /// The line starts of `text`.
+    pub fn new(text: &str) -> Lines {
+        let mut starts = vec![0];
+        starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
+        Lines { starts }
+    }
+
+    /// (line, UTF-16 column) of byte `offset` in `text`.
+    pub fn position(&self, text: &str, offset: usize) -> (u32, u32) {
+        let offset = offset.min(text.len());
+        let line = self.starts.partition_point(|&s| s <= offset) - 1;
+        let col: usize = text[self.starts[line]..offset]
+            .chars()
+            .map(char::len_utf16)
+            .sum();
+        (line as u32, col as u32)
+    }
+
+    /// The byte offset of (line, UTF-16 column), clamped into the text.
+    pub fn offset(&self, text: &str, line: u32, col: u32) -> usize {
+        let Some(&start) = self.starts.get(line as usize) else {
+            return text.len();
+        };
+        let mut units = 0u32;
+        for (i, c) in text[start..].char_indices() {
+            if units >= col || c == '\n' {
+                return start + i;
+            }
+            units += c.len_utf16() as u32;
+        }
+        text.len()
+    }
+}

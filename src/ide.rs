@@ -84,6 +84,9 @@ pub struct Analysis {
     decls: Vec<Decl>,
     /// Every name token: its bytes and the declaration it names.
     uses: Vec<(Range<usize>, Option<usize>)>,
+    /// Declarations by namespace (0: values, 1: events, 2: behaviours)
+    /// and name: each token is resolved in one look-up.
+    by_name: std::collections::BTreeMap<(u8, String), usize>,
 }
 
 /// The keywords, for completion.
@@ -120,8 +123,18 @@ impl Analysis {
             checked,
             decls: Vec::new(),
             uses: Vec::new(),
+            by_name: std::collections::BTreeMap::new(),
         };
         a.declarations();
+        for (i, d) in a.decls.iter().enumerate() {
+            let ns = match d.kind {
+                Kind::Event => 1,
+                Kind::Behaviour => 2,
+                Kind::Rule => continue,
+                _ => 0,
+            };
+            a.by_name.entry((ns, d.name.clone())).or_insert(i);
+        }
         a.index_uses();
         a
     }
@@ -192,30 +205,35 @@ impl Analysis {
         range
     }
 
-    fn push(&mut self, kind: Kind, name: &str, span: rpl_compiler::Span, detail: String) {
+    fn decl(&self, kind: Kind, name: &str, span: rpl_compiler::Span, detail: String) -> Decl {
         let span = span.start as usize..span.end as usize;
         let at = self.name_in(name, span.clone());
         let (file, at) = self.locate(at);
         let (_, span) = self.locate(span);
-        self.decls.push(Decl {
+        Decl {
             kind,
             name: name.to_owned(),
             file,
             at,
             span,
             detail,
-        });
+        }
     }
 
     fn declarations(&mut self) {
-        let s = self.checked.analysis.symbols.clone();
-        let module = self.checked.module.clone();
-        let bound = |func: &str| {
-            module
-                .as_ref()
-                .and_then(|m| m.funcs.iter().find(|f| f.name == func))
-                .map(|f| f.bound)
-        };
+        let decls = self.collect_declarations();
+        self.decls = decls;
+    }
+
+    fn collect_declarations(&self) -> Vec<Decl> {
+        let s = &self.checked.analysis.symbols;
+        let module = &self.checked.module;
+        let mut decls = Vec::new();
+        let bounds: std::collections::BTreeMap<&str, u32> = module
+            .as_ref()
+            .map(|m| m.funcs.iter().map(|f| (f.name.as_str(), f.bound)).collect())
+            .unwrap_or_default();
+        let bound = |func: &str| bounds.get(func).copied();
         let types = |ts: &[rpl_bytecode::Type]| {
             ts.iter()
                 .map(|t| t.to_string())
@@ -223,12 +241,12 @@ impl Analysis {
                 .join(", ")
         };
         for x in &s.sensors {
-            self.push(
+            decls.push(self.decl(
                 Kind::Sensor,
                 &x.name,
                 x.span,
                 format!("sensor `{}`: {}", x.name, x.ty),
-            );
+            ));
         }
         for x in &s.externs {
             let ret = if x.ret == rpl_bytecode::Type::Unit {
@@ -238,10 +256,10 @@ impl Analysis {
             };
             let a = if x.is_async { "async " } else { "" };
             let detail = format!("extern {a}fn `{}`({}){ret}", x.name, types(&x.params));
-            self.push(Kind::Extern, &x.name, x.span, detail);
+            decls.push(self.decl(Kind::Extern, &x.name, x.span, detail));
         }
         for (name, span) in &s.resources {
-            self.push(Kind::Resource, name, *span, format!("resource `{name}`"));
+            decls.push(self.decl(Kind::Resource, name, *span, format!("resource `{name}`")));
         }
         for g in &s.globals {
             let (kind, word) = if g.is_const {
@@ -249,12 +267,12 @@ impl Analysis {
             } else {
                 (Kind::Global, "var")
             };
-            self.push(
+            decls.push(self.decl(
                 kind,
                 &g.name,
                 g.span,
                 format!("{word} `{}`: {}", g.name, g.ty),
-            );
+            ));
         }
         for f in &s.fns {
             let ret = if f.ret == rpl_bytecode::Type::Unit {
@@ -266,12 +284,12 @@ impl Analysis {
                 .filter(|b| *b > 0)
                 .map(|b| format!("; at most {b} instructions from bounded code"))
                 .unwrap_or_default();
-            self.push(
+            decls.push(self.decl(
                 Kind::Function,
                 &f.name,
                 f.span,
                 format!("fn `{}`({}){ret}{b}", f.name, types(&f.params)),
-            );
+            ));
         }
         for e in s.events.iter().filter(|e| !e.builtin) {
             let outs = e
@@ -296,12 +314,12 @@ impl Analysis {
                 rpl_compiler::sema::symbols::EventKind::At(..) => "; at a time of day".to_owned(),
                 rpl_compiler::sema::symbols::EventKind::Plain => String::new(),
             };
-            self.push(
+            decls.push(self.decl(
                 Kind::Event,
                 &e.name,
                 e.span,
                 format!("event `@{}`({outs}){how}", e.name),
-            );
+            ));
         }
         for b in &s.behaviours {
             let params = b
@@ -332,22 +350,20 @@ impl Analysis {
             } else {
                 format!("; {}", hooks.join(", "))
             };
-            self.push(
+            decls.push(self.decl(
                 Kind::Behaviour,
                 &b.name,
                 b.span,
                 format!("behaviour `${}`({params}){uses}{hooks}", b.name),
-            );
+            ));
         }
         for (i, r) in self.checked.analysis.rules.iter().enumerate() {
             let ev = s
                 .events
                 .get(r.event as usize)
                 .map_or("?".to_owned(), |e| e.name.clone());
-            let b = module
-                .as_ref()
-                .and_then(|m| m.funcs.iter().find(|f| f.name == format!("#{i}.0@{ev}")))
-                .map(|f| format!("; its handler runs at most {} instructions", f.bound))
+            let b = bound(&format!("#{i}.0@{ev}"))
+                .map(|n| format!("; its handler runs at most {n} instructions"))
                 .unwrap_or_default();
             let span = r.span.start as usize..r.span.end as usize;
             // The rule's own event name, after `@` in its header.
@@ -357,7 +373,7 @@ impl Analysis {
             });
             let (file, at) = self.locate(at);
             let (_, span) = self.locate(span);
-            self.decls.push(Decl {
+            decls.push(Decl {
                 kind: Kind::Rule,
                 name: format!("#{i} @{ev}"),
                 file,
@@ -366,28 +382,16 @@ impl Analysis {
                 detail: format!("rule #{i} on `@{ev}`: priority level {}{b}", r.level),
             });
         }
+        decls
     }
 
     /// The declaration a name token names.
     fn resolve(&self, name: &str, sigil: Option<char>) -> Option<usize> {
-        let find = |kinds: &[Kind]| {
-            self.decls
-                .iter()
-                .position(|d| kinds.contains(&d.kind) && d.name == name)
-        };
+        let find = |ns: u8| self.by_name.get(&(ns, name.to_owned())).copied();
         match sigil {
-            Some('@') => find(&[Kind::Event]),
-            Some('$') => find(&[Kind::Behaviour]),
-            _ => find(&[
-                Kind::Sensor,
-                Kind::Extern,
-                Kind::Resource,
-                Kind::Global,
-                Kind::Constant,
-                Kind::Function,
-            ])
-            .or_else(|| find(&[Kind::Event]))
-            .or_else(|| find(&[Kind::Behaviour])),
+            Some('@') => find(1),
+            Some('$') => find(2),
+            _ => find(0).or_else(|| find(1)).or_else(|| find(2)),
         }
     }
 

@@ -25,7 +25,11 @@ fn bench_keystroke(c: &mut Criterion) {
     });
     // The compiler's part of it, for the ratio.
     g.bench_function(BenchmarkId::new("check_only", "generated_10k_lines"), |b| {
-        b.iter(|| rpl_compiler::check(std::hint::black_box(&edited)).diagnostics.len())
+        b.iter(|| {
+            rpl_compiler::check(std::hint::black_box(&edited))
+                .diagnostics
+                .len()
+        })
     });
     g.bench_function(BenchmarkId::new("keystroke", "case_study"), |b| {
         b.iter(|| {

@@ -86,7 +86,7 @@ pub struct Analysis {
     uses: Vec<(Range<usize>, Option<usize>)>,
     /// Declarations by namespace (0: values, 1: events, 2: behaviours)
     /// and name: each token is resolved in one look-up.
-    by_name: std::collections::BTreeMap<(u8, String), usize>,
+    by_name: std::collections::BTreeMap<String, [Option<usize>; 3]>,
 }
 
 /// The keywords, for completion.
@@ -133,7 +133,10 @@ impl Analysis {
                 Kind::Rule => continue,
                 _ => 0,
             };
-            a.by_name.entry((ns, d.name.clone())).or_insert(i);
+            let slot = &mut a.by_name.entry(d.name.clone()).or_insert([None; 3])[ns];
+            if slot.is_none() {
+                *slot = Some(i);
+            }
         }
         a.index_uses();
         a
@@ -387,7 +390,8 @@ impl Analysis {
 
     /// The declaration a name token names.
     fn resolve(&self, name: &str, sigil: Option<char>) -> Option<usize> {
-        let find = |ns: u8| self.by_name.get(&(ns, name.to_owned())).copied();
+        let slots = self.by_name.get(name)?;
+        let find = |ns: usize| slots[ns];
         match sigil {
             Some('@') => find(1),
             Some('$') => find(2),

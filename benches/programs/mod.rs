@@ -38,4 +38,3 @@ pub fn generated(lines: usize) -> String {
     }
     s
 }
-

@@ -89,13 +89,8 @@ pub struct Analysis {
     by_name: std::collections::BTreeMap<String, [Option<usize>; 3]>,
 }
 
-/// The keywords, for completion.
-pub const KEYWORDS: &[&str] = &[
-    "sensor", "extern", "async", "fn", "resource", "var", "const", "let", "if", "else", "while",
-    "loop", "for", "in", "break", "continue", "return", "wait", "until", "emit", "fire", "when",
-    "every", "at", "uses", "on", "join", "suspend", "resume", "quit", "restart", "true", "false",
-    "type", "enum", "match", "within", "import", "or",
-];
+/// The keywords, for completion: the lexer's list.
+pub use rpl_compiler::lexer::KEYWORDS;
 
 impl Analysis {
     /// Checks `text` and indexes its names. With the file's `path`, its

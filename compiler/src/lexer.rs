@@ -430,6 +430,16 @@ fn opens_fields(after: &logos::Lexer<Token>) -> bool {
         && matches!(peek.next(), Some(Ok(Token::Colon)))
 }
 
+/// Every keyword, in the order the lexer declares them: the one list that
+/// completion, the editor grammar (`editors/vscode`) and the spec's test
+/// of the grammar read (each is checked to lex as one keyword token).
+pub const KEYWORDS: &[&str] = &[
+    "sensor", "extern", "async", "fn", "resource", "var", "const", "let", "if", "else", "while",
+    "loop", "for", "in", "break", "continue", "return", "wait", "until", "or", "emit", "fire",
+    "when", "every", "at", "uses", "on", "join", "suspend", "resume", "quit", "restart", "from",
+    "true", "false", "type", "enum", "match", "import", "within",
+];
+
 /// All tokens of `source` and the lexical errors, for tests and tools.
 pub fn tokenize(source: &str) -> (Vec<(usize, Token, usize)>, Vec<LexError>) {
     let mut lexer = Lexer::new(source);
@@ -660,6 +670,17 @@ mod tests {
             errs("/* never closed"),
             vec![LexErrorKind::UnterminatedComment]
         );
+    }
+
+    #[test]
+    fn every_keyword_is_one_keyword_token() {
+        for k in KEYWORDS {
+            let (toks, errs) = tokenize(k);
+            assert!(errs.is_empty() && toks.len() == 1, "{k}");
+            assert_eq!(token_text(&toks[0].1), *k, "{k} is a keyword token");
+        }
+        // An identifier that is not in the list is a name.
+        assert!(matches!(tokenize("sensors").0[0].1, Token::Ident(_)));
     }
 
     #[test]

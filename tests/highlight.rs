@@ -22,6 +22,10 @@ fn rpl_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// A token as the grammar gives it: line, start and end (UTF-16 columns),
+/// scopes.
+type TmToken = (usize, usize, usize, Vec<String>);
+
 /// What the grammar must say about a lexer token, if anything.
 fn wanted(tok: &Token, prev: Option<&Token>) -> Option<&'static str> {
     match tok {
@@ -73,8 +77,7 @@ fn the_grammar_gives_every_token_its_scope() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let all: BTreeMap<String, Vec<(usize, usize, usize, Vec<String>)>> =
-        serde_json::from_slice(&out.stdout).expect("JSON");
+    let all: BTreeMap<String, Vec<TmToken>> = serde_json::from_slice(&out.stdout).expect("JSON");
     let mut checked: BTreeMap<&str, usize> = BTreeMap::new();
     for f in &files {
         let text = std::fs::read_to_string(f).expect("read");

@@ -270,6 +270,26 @@ fn an_editor_session_on_the_case_study() {
         "{e}"
     );
     assert_eq!(e["range"]["start"], pos(&typo, 60, "batery", 0));
+    // Formatting: the typo'd text is formatted already (no edit); a badly
+    // indented one gets one whole-text edit.
+    let f = s.request(
+        "textDocument/formatting",
+        json!({"textDocument": doc, "options": {"tabSize": 4, "insertSpaces": true}}),
+    );
+    assert_eq!(f["result"], json!([]), "{f}");
+    let messy = typo.replacen("    when batery < 0.2", "  when   batery < 0.2", 1);
+    s.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": uri, "version": 4}, "contentChanges": [{"text": messy}]}),
+    );
+    let _ = s.diagnostics();
+    let f = s.request(
+        "textDocument/formatting",
+        json!({"textDocument": doc, "options": {"tabSize": 4, "insertSpaces": true}}),
+    );
+    let edits = f["result"].as_array().expect("edits");
+    assert_eq!(edits.len(), 1, "{f}");
+    assert_eq!(edits[0]["newText"], typo);
     // An unknown method is an error, not a crash.
     let u = s.request("textDocument/codeLens", json!({"textDocument": doc}));
     assert_eq!(u["error"]["code"], -32601);

@@ -9,6 +9,7 @@ pub mod ast;
 pub mod codegen;
 pub mod diagnostic;
 mod format;
+pub mod formatter;
 pub mod lexer;
 pub mod parser;
 pub mod sema;

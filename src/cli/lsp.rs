@@ -78,6 +78,7 @@ fn capabilities() -> ServerCapabilities {
         references_provider: Some(OneOf::Left(true)),
         document_symbol_provider: Some(OneOf::Left(true)),
         rename_provider: Some(OneOf::Left(true)),
+        document_formatting_provider: Some(OneOf::Left(true)),
         completion_provider: Some(CompletionOptions {
             trigger_characters: Some(vec!["@".into(), "$".into()]),
             ..CompletionOptions::default()
@@ -334,6 +335,24 @@ fn answer(docs: &BTreeMap<String, Doc>, req: Request) -> Response {
                     ok(json!(WorkspaceEdit::new(changes)))
                 }
                 Err(why) => error(id, why),
+            }
+        }
+        "textDocument/formatting" => {
+            let Ok(p) = serde_json::from_value::<lsp_types::DocumentFormattingParams>(req.params)
+            else {
+                return error(id, "bad formatting params".into());
+            };
+            let Some(doc) = docs.get(p.text_document.uri.as_str()) else {
+                return ok(json!(Vec::<TextEdit>::new()));
+            };
+            let text = doc.analysis.text();
+            match rpl_compiler::formatter::format(text) {
+                // One edit: the whole text, when it changes.
+                Some(f) if f != text => {
+                    ok(json!(vec![TextEdit::new(doc.range(&(0..text.len())), f)]))
+                }
+                Some(_) => ok(json!(Vec::<TextEdit>::new())),
+                None => error(id, "the text does not lex; `rpl check` says where".into()),
             }
         }
         "textDocument/documentSymbol" => {

@@ -16,6 +16,7 @@ macro_rules! eprintln {
 
 mod build;
 mod check;
+mod fmt;
 #[cfg(feature = "live")]
 mod live;
 mod lsp;
@@ -106,6 +107,15 @@ pub enum Format {
 enum Command {
     /// A language server over stdio, for editors (docs/editors.md).
     Lsp,
+    /// Format `.rpl` files in place (docs/editors.md).
+    Fmt {
+        /// Files or folders (default: `.`).
+        paths: Vec<PathBuf>,
+        /// Change nothing; list the files that would change, and fail if
+        /// there are any.
+        #[arg(long)]
+        check: bool,
+    },
     /// Run programs against their `.expect` files (spec/expect.md).
     Test {
         /// Folders to search for `.expect` files, `.expect` files, or
@@ -290,6 +300,7 @@ pub fn main() -> i32 {
         } => build::build(&file, output, color),
         Command::Disasm { file } => build::disasm(&file),
         Command::Lsp => lsp::run(),
+        Command::Fmt { paths, check } => fmt::run(&paths, check),
         Command::Test {
             paths,
             bless,

@@ -84,6 +84,9 @@ pub struct Analysis {
     decls: Vec<Decl>,
     /// Every name token: its bytes and the declaration it names.
     uses: Vec<(Range<usize>, Option<usize>)>,
+    /// Every `import "path";`: the path literal's bytes and the path as
+    /// written.
+    imports: Vec<(Range<usize>, String)>,
     /// Declarations by namespace (0: values, 1: events, 2: behaviours)
     /// and name: each token is resolved in one look-up.
     by_name: std::collections::BTreeMap<String, [Option<usize>; 3]>,
@@ -118,6 +121,7 @@ impl Analysis {
             checked,
             decls: Vec::new(),
             uses: Vec::new(),
+            imports: Vec::new(),
             by_name: std::collections::BTreeMap::new(),
         };
         a.declarations();
@@ -398,6 +402,12 @@ impl Analysis {
         let (tokens, _) = rpl_compiler::lexer::tokenize(&self.text);
         let mut uses = Vec::new();
         for (i, (l, tok, r)) in tokens.iter().enumerate() {
+            if let Token::Str(path) = tok {
+                if i > 0 && matches!(tokens[i - 1].1, Token::Import) {
+                    self.imports.push((*l..*r, path.clone()));
+                }
+                continue;
+            }
             let Token::Ident(name) = tok else { continue };
             let sigil = match i.checked_sub(1).map(|j| &tokens[j]) {
                 Some((_, Token::At, e)) if e == l => Some('@'),
@@ -422,6 +432,15 @@ impl Analysis {
         let d = &self.decls[(*d)?];
         // A rule's event name is the event's, not the rule's.
         Some(d)
+    }
+
+    /// The file an `import` at `offset` names, as written (relative to the
+    /// importing file).
+    pub fn import_at(&self, offset: usize) -> Option<&str> {
+        self.imports
+            .iter()
+            .find(|(r, _)| r.start <= offset && offset <= r.end)
+            .map(|(_, p)| p.as_str())
     }
 
     /// Every use of the name at `offset`, its declaration's name included.

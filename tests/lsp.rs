@@ -299,3 +299,74 @@ fn an_editor_session_on_the_case_study() {
     let status = s.child.wait().expect("wait");
     assert!(status.success(), "{status}");
 }
+
+#[test]
+fn definitions_reach_into_imported_files() {
+    let path = std::fs::canonicalize("tests/programs/ok/imports.rpl").expect("path");
+    let lib = std::fs::canonicalize("tests/programs/lib/geometry.rpl").expect("lib");
+    let uri = format!("file://{}", path.display());
+    let text = std::fs::read_to_string(&path).expect("read");
+    let lib_text = std::fs::read_to_string(&lib).expect("read");
+    let mut s = Server::start();
+    s.request(
+        "initialize",
+        json!({"processId": null, "rootUri": null, "capabilities": {}}),
+    );
+    s.notify("initialized", json!({}));
+    s.notify(
+        "textDocument/didOpen",
+        json!({"textDocument": {"uri": uri, "languageId": "rpl", "version": 1, "text": text}}),
+    );
+    // The imports are read: no "import is followed only from its file".
+    let d = s.diagnostics();
+    assert!(d.iter().all(|x| x["severity"] != 1), "{d:?}");
+    let doc = json!({"uri": uri});
+    // `dist` is declared in the imported file.
+    let line = text
+        .lines()
+        .position(|l| l.contains("dist(home"))
+        .expect("a call")
+        + 1;
+    let def = s.request(
+        "textDocument/definition",
+        json!({"textDocument": doc, "position": pos(&text, line, "dist", 1)}),
+    );
+    assert_eq!(
+        def["result"]["uri"],
+        format!("file://{}", lib.display()),
+        "{def}"
+    );
+    let decl_line = lib_text
+        .lines()
+        .position(|l| l.contains("fn dist"))
+        .expect("decl");
+    assert_eq!(
+        def["result"]["range"]["start"]["line"], decl_line as u64,
+        "{def}"
+    );
+    // The import's path: the file itself.
+    let def = s.request(
+        "textDocument/definition",
+        json!({"textDocument": doc, "position": pos(&text, 3, "geometry", 0)}),
+    );
+    assert_eq!(
+        def["result"]["uri"],
+        format!("file://{}", lib.display()),
+        "{def}"
+    );
+    // A rename of a name declared there is refused (its file is not open).
+    let r = s.request(
+        "textDocument/rename",
+        json!({"textDocument": doc, "position": pos(&text, line, "dist", 1), "newName": "distance"}),
+    );
+    assert!(
+        r["error"]["message"]
+            .as_str()
+            .unwrap_or("")
+            .contains("imported file"),
+        "{r}"
+    );
+    s.request("shutdown", Value::Null);
+    s.notify("exit", Value::Null);
+    assert!(s.child.wait().expect("wait").success());
+}

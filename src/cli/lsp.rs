@@ -268,6 +268,24 @@ fn answer(docs: &BTreeMap<String, Doc>, req: Request) -> Response {
             let Some((doc, off)) = at(docs, &p.text_document_position_params) else {
                 return ok(serde_json::Value::Null);
             };
+            // `import "nav.rpl";`: the file, relative to this one.
+            if let Some(rel) = doc.analysis.import_at(off) {
+                let here = path_of(uri.as_str());
+                let file = here
+                    .as_deref()
+                    .and_then(|h| h.parent())
+                    .map(|d| d.join(rel));
+                let target = file
+                    .and_then(|f| std::fs::canonicalize(f).ok())
+                    .and_then(|f| Uri::from_str(&format!("file://{}", f.display())).ok());
+                return match target {
+                    Some(u) => ok(json!(GotoDefinitionResponse::Scalar(Location::new(
+                        u,
+                        Range::new(Position::new(0, 0), Position::new(0, 0))
+                    )))),
+                    None => ok(serde_json::Value::Null),
+                };
+            }
             let Some(d) = doc.analysis.definition(off) else {
                 return ok(serde_json::Value::Null);
             };

@@ -319,6 +319,14 @@ impl Module {
         Some((name.as_str(), line - first + 1))
     }
 
+    /// The types of event `e`'s values, in order (none for an index out
+    /// of range): how its arguments are written and shown.
+    pub fn event_types(&self, e: u32) -> Vec<Type> {
+        self.events
+            .get(e as usize)
+            .map_or(Vec::new(), |d| d.outputs.iter().map(|o| o.1).collect())
+    }
+
     /// The index of the event named `name`.
     pub fn event(&self, name: &str) -> Option<u32> {
         self.events

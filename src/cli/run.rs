@@ -163,6 +163,16 @@ pub(super) fn clock(start_us: i64, t_us: i64) -> String {
     clock_at(start_us, t_us, false)
 }
 
+/// Who made a call, a log line or an emit: `$Behaviour`, or a rule's
+/// handler as `#R @Top/@Nested`.
+fn who(m: &Module, behaviour: Option<u32>, handler: Option<(u32, u32)>) -> Option<String> {
+    match (behaviour, handler) {
+        (Some(b), _) => m.behaviours.get(b as usize).map(|x| format!("${}", x.name)),
+        (None, Some((r, h))) => Some(format!("#{r} {}", handler_path(m, r, h))),
+        (None, None) => None,
+    }
+}
+
 /// `@EveryHour/@TrashChecked`: a handler by the path of events from its
 /// rule's top handler.
 fn handler_path(m: &Module, rule: u32, handler: u32) -> String {
@@ -228,11 +238,7 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             args: values,
             count,
         } => {
-            let types: Vec<rpl::Type> = m
-                .events
-                .get(*event as usize)
-                .map_or(Vec::new(), |e| e.outputs.iter().map(|o| o.1).collect());
-            let args = show_values(values, &types, m);
+            let args = show_values(values, &m.event_types(*event), m);
             let args = if args.is_empty() {
                 String::new()
             } else {
@@ -334,10 +340,8 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
                 "2",
                 &format!(
                     "{} {}({args}){ticket}{hook}",
-                    match handler {
-                        Some((r, h)) => format!("#{r} {}", handler_path(m, *r, *h)),
-                        None => beh(*behaviour),
-                    },
+                    who(m, (*behaviour != u32::MAX).then_some(*behaviour), *handler)
+                        .unwrap_or_else(|| "?".to_owned()),
                     x.map_or("?", |x| x.name.as_str()),
                 ),
             )
@@ -351,14 +355,9 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             text,
         } => {
             let hook = if *hook { "  (in a hook)" } else { "" };
-            match (behaviour, handler) {
-                (Some(b), _) => format!("{} log: {}{hook}", beh(*b), escape_controls(text)),
-                (None, Some((r, h))) => format!(
-                    "#{r} {} log: {}",
-                    handler_path(m, *r, *h),
-                    escape_controls(text)
-                ),
-                (None, None) => format!("log: {}", escape_controls(text)),
+            match who(m, *behaviour, *handler) {
+                Some(w) => format!("{w} log: {}{hook}", escape_controls(text)),
+                None => format!("log: {}", escape_controls(text)),
             }
         }
         Body::Fault {
@@ -383,21 +382,13 @@ pub(super) fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> 
             handler,
             hook,
         } => {
-            let types: Vec<rpl::Type> = m
-                .events
-                .get(*event as usize)
-                .map_or(Vec::new(), |e| e.outputs.iter().map(|o| o.1).collect());
-            let args = show_values(args, &types, m);
+            let args = show_values(args, &m.event_types(*event), m);
             let args = if args.is_empty() {
                 String::new()
             } else {
                 format!("({args})")
             };
-            let who = match (behaviour, handler) {
-                (Some(b), _) => beh(*b),
-                (None, Some((r, h))) => format!("#{r} {}", handler_path(m, *r, *h)),
-                (None, None) => "?".to_owned(),
-            };
+            let who = who(m, *behaviour, *handler).unwrap_or_else(|| "?".to_owned());
             let hook = if *hook { "  (in a hook)" } else { "" };
             style.paint("36", &format!("{who} emit {}{args}{hook}", ev(*event)))
         }

@@ -447,11 +447,7 @@ impl Record {
             } => {
                 field(&mut o, "event", ev(*event));
                 o.push_str(",\"args\":");
-                let types: Vec<Type> = m
-                    .events
-                    .get(*event as usize)
-                    .map_or(Vec::new(), |e| e.outputs.iter().map(|x| x.1).collect());
-                write_values(&mut o, args, &types, &m.types);
+                write_values(&mut o, args, &m.event_types(*event), &m.types);
                 field(&mut o, "source", source.name());
                 if *count != 1 {
                     let _ = write!(o, ",\"count\":{count}");
@@ -513,13 +509,8 @@ impl Record {
                 hook,
                 handler,
             } => {
-                match handler {
-                    Some((r, h)) => {
-                        let _ = write!(o, ",\"rule\":{r},\"handler\":{h}");
-                    }
-                    None if *behaviour == u32::MAX => o.push_str(",\"behaviour\":null"),
-                    None => field(&mut o, "behaviour", beh(*behaviour)),
-                }
+                let b = (*behaviour != u32::MAX).then_some(*behaviour);
+                write_who(&mut o, b.map(beh), *handler);
                 let x = m.externs.get(*ext as usize);
                 field(&mut o, "fn", x.map_or("?", |x| x.name.as_str()));
                 o.push_str(",\"args\":");
@@ -537,13 +528,7 @@ impl Record {
                 hook,
                 text,
             } => {
-                match (behaviour, handler) {
-                    (Some(b), _) => field(&mut o, "behaviour", beh(*b)),
-                    (None, Some((r, h))) => {
-                        let _ = write!(o, ",\"rule\":{r},\"handler\":{h}");
-                    }
-                    (None, None) => o.push_str(",\"behaviour\":null"),
-                }
+                write_who(&mut o, behaviour.map(beh), *handler);
                 field(&mut o, "fn", "log");
                 o.push_str(",\"args\":[");
                 write_str(&mut o, text);
@@ -576,18 +561,8 @@ impl Record {
             } => {
                 field(&mut o, "event", ev(*event));
                 o.push_str(",\"args\":");
-                let types: Vec<Type> = m
-                    .events
-                    .get(*event as usize)
-                    .map_or(Vec::new(), |e| e.outputs.iter().map(|x| x.1).collect());
-                write_values(&mut o, args, &types, &m.types);
-                match (behaviour, handler) {
-                    (Some(b), _) => field(&mut o, "behaviour", beh(*b)),
-                    (None, Some((r, h))) => {
-                        let _ = write!(o, ",\"rule\":{r},\"handler\":{h}");
-                    }
-                    (None, None) => o.push_str(",\"behaviour\":null"),
-                }
+                write_values(&mut o, args, &m.event_types(*event), &m.types);
+                write_who(&mut o, behaviour.map(beh), *handler);
                 if *hook {
                     o.push_str(",\"hook\":true");
                 }
@@ -666,6 +641,18 @@ pub fn reason_text(m: &Module, r: &Reason) -> String {
 fn field(o: &mut String, name: &str, value: &str) {
     let _ = write!(o, ",\"{name}\":");
     write_str(o, value);
+}
+
+/// Who made a call, a log line or an emit: `"behaviour":…`, else a rule's
+/// handler as `"rule":R,"handler":H`, else `"behaviour":null`.
+fn write_who(o: &mut String, behaviour: Option<&str>, handler: Option<(u32, u32)>) {
+    match (behaviour, handler) {
+        (Some(b), _) => field(o, "behaviour", b),
+        (None, Some((r, h))) => {
+            let _ = write!(o, ",\"rule\":{r},\"handler\":{h}");
+        }
+        (None, None) => o.push_str(",\"behaviour\":null"),
+    }
 }
 
 /// Writes `us` as the trace's `t_ms`: whole milliseconds, or with three

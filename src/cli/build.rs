@@ -8,6 +8,16 @@ use std::path::{Path, PathBuf};
 
 /// Compiles `file` and prints its diagnostics; `None` after errors.
 pub fn compile_file(file: &Path, color: Color) -> Result<rpl_bytecode::Module, i32> {
+    compile_file_with(file, color, true)
+}
+
+/// [`compile_file`]; `warnings`: whether to print warnings of a program
+/// that compiles (`rpl test` prints only what fails).
+pub fn compile_file_with(
+    file: &Path,
+    color: Color,
+    warnings: bool,
+) -> Result<rpl_bytecode::Module, i32> {
     let name = file.display().to_string();
     let mut err = StandardStream::stderr(stderr_color(color));
     // The main file's size and encoding first, with their own messages.
@@ -28,11 +38,13 @@ pub fn compile_file(file: &Path, color: Color) -> Result<rpl_bytecode::Module, i
     let (sources, load_diags) = rpl_compiler::sources::Sources::load_main(file, source);
     match rpl_compiler::compile_sources(&sources, load_diags) {
         Ok(c) => {
-            let _ = rpl_compiler::diagnostic::render_sources(
-                &c.warnings,
-                &sources,
-                &mut err as &mut dyn WriteColor,
-            );
+            if warnings {
+                let _ = rpl_compiler::diagnostic::render_sources(
+                    &c.warnings,
+                    &sources,
+                    &mut err as &mut dyn WriteColor,
+                );
+            }
             Ok(c.module)
         }
         Err(diags) => {

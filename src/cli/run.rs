@@ -1,7 +1,7 @@
 //! `rpl run`: a program on a scenario, with a readable trace, an optional
 //! JSONL trace, progress and a summary.
 
-use super::build::{compile_file, load_module};
+use super::build::load_module;
 use super::{Color, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use rpl::runner::Runner;
 use rpl::scenario::{parse_duration, Scenario};
@@ -69,10 +69,19 @@ fn clock_flags(args: &Args) -> Result<(Option<i64>, Option<i64>), i32> {
 
 /// Loads the program: a module file, or a source to compile.
 pub fn load_program(file: &Path, color: Color) -> Result<rpl_vm::Verified, i32> {
+    load_program_with(file, color, true)
+}
+
+/// [`load_program`]; `warnings`: whether a source's warnings are printed.
+pub fn load_program_with(
+    file: &Path,
+    color: Color,
+    warnings: bool,
+) -> Result<rpl_vm::Verified, i32> {
     if file.extension().is_some_and(|x| x == "rplc") {
         return load_module(file);
     }
-    let module = compile_file(file, color)?;
+    let module = super::build::compile_file_with(file, color, warnings)?;
     rpl_vm::verify(module).map_err(|e| {
         eprintln!("error: the compiled program fails verification (a compiler bug, please report it): {e}");
         EXIT_ERRORS

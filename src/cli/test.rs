@@ -3,7 +3,7 @@
 //! actual records; `--bless` writes the expectation of each program that
 //! has none or fails.
 
-use super::run::{load_program, load_scenario};
+use super::run::{load_program_with, load_scenario};
 use super::{Color, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use rpl::expect::{self, Expect, Schema};
 use std::path::{Path, PathBuf};
@@ -153,7 +153,9 @@ fn run_program(
     color: Color,
     schema: &Schema,
 ) -> Result<Vec<expect::Record>, String> {
-    let verified = load_program(program, color)
+    // Warnings are the program's business, not the test's: only what
+    // fails is printed.
+    let verified = load_program_with(program, color, false)
         .map_err(|_| format!("`{}` does not load (above)", program.display()))?;
     let (sc, _) = load_scenario(program, scenario, verified.module())
         .map_err(|_| "its scenario does not load (above)".to_owned())?;

@@ -741,6 +741,10 @@ impl Vm {
     /// # Errors
     /// Inputs that do not fit the program (an unknown sensor, a value of
     /// the wrong type, …). Nothing of a rejected tick is applied.
+    // Inlined into the host's loop: an idle tick is then a few compares
+    // and stores, and the report's fields the host does not read cost
+    // nothing. Everything else is out of line (`tick_phases`).
+    #[inline]
     pub fn tick(&mut self, inputs: &TickInputs) -> Result<TickReport<'_>, HostError> {
         // An idle tick does nothing: the same report, without the phases.
         // Debug builds (every test) run the phases anyway and check below

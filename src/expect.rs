@@ -351,9 +351,15 @@ pub fn blessed(headers: &[String], records: &[Record]) -> String {
     s
 }
 
-/// The `.expect` files under `dir`, recursively, sorted (hidden folders
-/// and `target` skipped).
+/// The `.expect` files under `dir`, recursively, sorted.
 pub fn find(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    files_under(dir, "expect")
+}
+
+/// The files under `dir` whose name ends in `.ext`, recursively, sorted;
+/// hidden folders, `target` and `node_modules` are skipped (`rpl test`,
+/// `rpl fmt`).
+pub fn files_under(dir: &Path, ext: &str) -> std::io::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     let mut todo = vec![dir.to_path_buf()];
     while let Some(d) = todo.pop() {
@@ -364,10 +370,10 @@ pub fn find(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
             if p.is_dir() {
-                if !name.starts_with('.') && name != "target" {
+                if !name.starts_with('.') && name != "target" && name != "node_modules" {
                     todo.push(p);
                 }
-            } else if p.extension().is_some_and(|x| x == "expect") {
+            } else if p.extension().is_some_and(|x| x == ext) {
                 out.push(p);
             }
         }

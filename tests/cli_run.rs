@@ -1,7 +1,7 @@
 //! `rpl run` end to end, and scenario errors.
 
 mod common;
-use common::{program_files, rpl, tmp};
+use common::{program_files, rpl, run_on, tmp};
 
 #[test]
 fn the_case_study_runs_on_its_scenario() {
@@ -876,17 +876,12 @@ fn scripted_failures_are_recorded_and_replay_identically() {
 
 #[test]
 fn the_summary_counts_in_english() {
-    let (prog, sc) = program_files(
+    let o = run_on(
         "english",
         "@Bad;\n#@Bad { let a = 1 / 0; }\n",
         "[run]\nticks = 3\n[[at]]\nt = \"0s\"\nemit = \"Bad\"\n",
+        &[],
     );
-    let o = rpl(&[
-        "run",
-        prog.to_str().expect("utf-8"),
-        "--scenario",
-        sc.to_str().expect("utf-8"),
-    ]);
     let out = String::from_utf8_lossy(&o.stdout);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains(", 1 fault, "), "{err}");
@@ -902,53 +897,36 @@ fn the_summary_counts_in_english() {
 #[test]
 fn the_readable_trace_shows_days_microseconds_and_who_logged() {
     // A 30 h run: lines past midnight carry the day.
-    let (prog, sc) = program_files(
+    let o = run_on(
         "days",
         "@Tick every 10h;\n$L { log(\"tick\"); }\n#@Tick { join $L; }\n",
         "[run]\nperiod = \"1s\"\nfor = \"30h\"\nstart = \"20:00\"\n",
+        &[],
     );
-    let o = rpl(&[
-        "run",
-        prog.to_str().unwrap(),
-        "--scenario",
-        sc.to_str().unwrap(),
-    ]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("+1d 06:00:00.000  @Tick  timer"), "{out}");
     assert!(out.contains("+1d 16:00:00.000  @Tick  timer"), "{out}");
     assert!(out.contains("$L log: tick"), "{out}");
     // A 1.5 ms period: 4.5 ms is shown to the microsecond.
-    let (prog, sc) = program_files(
+    let o = run_on(
         "micros",
         "@Go;\n$W { wait 4ms; log(\"late\"); }\n#@Go { join $W; }\n",
         "[run]\nperiod = \"1500us\"\nticks = 6\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n",
+        &[],
     );
-    let o = rpl(&[
-        "run",
-        prog.to_str().unwrap(),
-        "--scenario",
-        sc.to_str().unwrap(),
-    ]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("00:00:00.004500  $W log: late"), "{out}");
 }
 
 #[test]
 fn logs_name_their_handler_or_hook() {
-    let (prog, sc) = program_files(
+    let trace = tmp("hooklog.jsonl");
+    let o = run_on(
         "hooklog",
         "@Go;\n@Stop;\n$W { loop { wait 10ms; } } on quit { log(\"bye\"); }\n#@Go { join $W; log(\"joined\"); }\n#@Stop { quit $W; }\n",
         "[run]\nticks = 5\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n[[at]]\nt = \"20ms\"\nemit = \"Stop\"\n",
+        &["--trace", trace.to_str().unwrap()],
     );
-    let trace = tmp("hooklog.jsonl");
-    let o = rpl(&[
-        "run",
-        prog.to_str().unwrap(),
-        "--scenario",
-        sc.to_str().unwrap(),
-        "--trace",
-        trace.to_str().unwrap(),
-    ]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("00:00:00.000  #0 @Go log: joined"), "{out}");
     assert!(

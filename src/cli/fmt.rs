@@ -2,43 +2,22 @@
 //! or with `--check` lists those that would change and fails.
 
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
-use std::path::{Path, PathBuf};
-
-fn rpl_files(p: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
-    if p.is_dir() {
-        let mut entries: Vec<PathBuf> = std::fs::read_dir(p)?
-            .map(|e| e.map(|e| e.path()))
-            .collect::<Result<_, _>>()?;
-        entries.sort();
-        for e in entries {
-            let name = e
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            if e.is_dir() && (name.starts_with('.') || name == "target" || name == "node_modules") {
-                continue;
-            }
-            if e.is_dir() || e.extension().is_some_and(|x| x == "rpl") {
-                rpl_files(&e, out)?;
-            }
-        }
-    } else {
-        out.push(p.to_path_buf());
-    }
-    Ok(())
-}
+use std::path::PathBuf;
 
 pub fn run(paths: &[PathBuf], check: bool) -> i32 {
-    let paths = if paths.is_empty() {
-        vec![PathBuf::from(".")]
-    } else {
-        paths.to_vec()
-    };
+    let paths = super::paths_or_here(paths);
     let mut files = Vec::new();
     for p in &paths {
-        if let Err(e) = rpl_files(p, &mut files) {
-            eprintln!("error: cannot read `{}`: {e}", p.display());
-            return EXIT_USAGE;
+        if !p.is_dir() {
+            files.push(p.clone());
+            continue;
+        }
+        match rpl::expect::files_under(p, "rpl") {
+            Ok(found) => files.extend(found),
+            Err(e) => {
+                eprintln!("error: cannot read `{}`: {e}", p.display());
+                return EXIT_USAGE;
+            }
         }
     }
     let (mut changed, mut refused) = (Vec::new(), 0usize);

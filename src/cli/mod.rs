@@ -59,6 +59,15 @@ pub fn create_output(path: &std::path::Path) -> Result<std::fs::File, i32> {
     })
 }
 
+/// The paths a command was given, or `.` when it was given none.
+pub fn paths_or_here(paths: &[PathBuf]) -> Vec<PathBuf> {
+    if paths.is_empty() {
+        vec![PathBuf::from(".")]
+    } else {
+        paths.to_vec()
+    }
+}
+
 /// "1 fault", "3 faults".
 pub fn count(n: impl Into<u64>, what: &str) -> String {
     let n = n.into();

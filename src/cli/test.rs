@@ -16,11 +16,7 @@ enum Verdict {
 }
 
 pub fn run(paths: &[PathBuf], bless: bool, color: Color) -> i32 {
-    let paths = if paths.is_empty() {
-        vec![PathBuf::from(".")]
-    } else {
-        paths.to_vec()
-    };
+    let paths = super::paths_or_here(paths);
     let mut files = Vec::new();
     for p in &paths {
         if p.is_dir() {

@@ -34,3 +34,17 @@ pub fn program_files(name: &str, program: &str, scenario: &str) -> (PathBuf, Pat
     std::fs::write(&sc, scenario).expect("write the scenario");
     (prog, sc)
 }
+
+/// Writes `program` and `scenario` ([`program_files`]) and runs
+/// `rpl run PROGRAM --scenario SCENARIO` with `extra` flags.
+pub fn run_on(name: &str, program: &str, scenario: &str, extra: &[&str]) -> Output {
+    let (prog, sc) = program_files(name, program, scenario);
+    let mut args = vec![
+        "run",
+        prog.to_str().expect("utf-8"),
+        "--scenario",
+        sc.to_str().expect("utf-8"),
+    ];
+    args.extend_from_slice(extra);
+    rpl(&args)
+}

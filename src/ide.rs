@@ -7,8 +7,10 @@
 //! and a plain name a sensor, extern, resource, global, constant,
 //! function, type or enum (the program's namespaces do not overlap), else
 //! an event or behaviour named in a relation list (`#(>>(HelpVoice))`).
-//! Locals (`let`, parameters, bindings) are not declarations here: they
-//! get no definition, references or rename (`docs/editors.md`).
+//! A name the compiler resolved to a local (`let`, a parameter, a binding,
+//! a loop variable) is that local, shadowing included: the checker
+//! records each local's uses (`sema::Analysis::locals`), so the editor
+//! sees exactly the scopes the compiler does.
 
 use rpl_compiler::lexer::Token;
 use rpl_compiler::{Checked, Diagnostic, Severity};
@@ -35,6 +37,8 @@ pub enum Kind {
     Behaviour,
     /// `#(…) @E { … }`
     Rule,
+    /// `let x = …;`, a parameter, a binding or a loop variable.
+    Local,
 }
 
 impl Kind {
@@ -50,6 +54,7 @@ impl Kind {
             Kind::Event => "event",
             Kind::Behaviour => "behaviour",
             Kind::Rule => "rule",
+            Kind::Local => "local",
         }
     }
 }
@@ -129,7 +134,7 @@ impl Analysis {
             let ns = match d.kind {
                 Kind::Event => 1,
                 Kind::Behaviour => 2,
-                Kind::Rule => continue,
+                Kind::Rule | Kind::Local => continue,
                 _ => 0,
             };
             let slot = &mut a.by_name.entry(d.name.clone()).or_insert([None; 3])[ns];
@@ -138,7 +143,47 @@ impl Analysis {
             }
         }
         a.index_uses();
+        a.index_locals();
         a
+    }
+
+    /// Each local of the analysed text becomes a declaration, and the
+    /// tokens the compiler resolved to it name it (over any global of the
+    /// same name they were matched to by token).
+    fn index_locals(&mut self) {
+        let base = self.base;
+        let mine = |s: rpl_compiler::Span| -> Option<Range<usize>> {
+            let (l, r) = (s.start as usize, s.end as usize);
+            (l >= base && r > l).then(|| l - base..r - base)
+        };
+        let mut by_decl: std::collections::BTreeMap<usize, usize> = Default::default();
+        let refs = self.checked.analysis.locals.clone();
+        for r in refs.iter().filter(|r| r.at == r.decl) {
+            let Some(at) = mine(r.at) else { continue };
+            let name = self.text[at.clone()].to_owned();
+            by_decl.entry(at.start).or_insert_with(|| {
+                self.decls.push(Decl {
+                    kind: Kind::Local,
+                    detail: format!("local `{name}`: {}", r.ty),
+                    name,
+                    file: None,
+                    at: at.clone(),
+                    span: at.clone(),
+                });
+                self.decls.len() - 1
+            });
+        }
+        for r in &refs {
+            let (Some(at), Some(decl)) = (mine(r.at), mine(r.decl)) else {
+                continue;
+            };
+            let Some(&d) = by_decl.get(&decl.start) else { continue };
+            let i = self.uses.partition_point(|(u, _)| u.start < at.start);
+            match self.uses.get_mut(i) {
+                Some((u, slot)) if *u == at => *slot = Some(d),
+                _ => {}
+            }
+        }
     }
 
     /// A span of the joined text as (file, bytes in that file); `None`
@@ -183,7 +228,11 @@ impl Analysis {
 
     /// Every declaration of the analysed text, in its order.
     pub fn declarations_in_order(&self) -> Vec<&Decl> {
-        let mut v: Vec<&Decl> = self.decls.iter().filter(|d| d.file.is_none()).collect();
+        let mut v: Vec<&Decl> = self
+            .decls
+            .iter()
+            .filter(|d| d.file.is_none() && d.kind != Kind::Local)
+            .collect();
         v.sort_by_key(|d| d.span.start);
         v
     }
@@ -498,6 +547,26 @@ impl Analysis {
             Some('@') => out.extend(names(&[Kind::Event])),
             Some('$') => out.extend(names(&[Kind::Behaviour])),
             _ => {
+                // The locals declared before `offset` in the declaration
+                // around it (those of blocks already closed included).
+                let around = self.decls.iter().find(|d| {
+                    d.file.is_none()
+                        && d.kind != Kind::Local
+                        && d.span.start <= offset
+                        && offset <= d.span.end
+                });
+                if let Some(item) = around {
+                    out.extend(
+                        self.decls
+                            .iter()
+                            .filter(|d| {
+                                d.kind == Kind::Local
+                                    && item.span.start <= d.at.start
+                                    && d.at.end <= offset
+                            })
+                            .map(|d| (d.name.clone(), Some(Kind::Local))),
+                    );
+                }
                 out.extend(KEYWORDS.iter().map(|k| ((*k).to_owned(), None)));
                 out.extend(names(&[
                     Kind::Sensor,
@@ -523,7 +592,7 @@ impl Analysis {
     /// The edits that rename the name at `offset` to `new`, or why not.
     ///
     /// # Errors
-    /// Not a declared name, or `new` is not a name.
+    /// Not a declared name or a local, or `new` is not a name.
     /// (Uses in other files, which the editor has not opened, are not
     /// renamed: a declaration in an imported file is refused.)
     pub fn rename(&self, offset: usize, new: &str) -> Result<Vec<Range<usize>>, String> {
@@ -541,10 +610,7 @@ impl Analysis {
                 Err("it is declared in an imported file: rename it there".to_owned())
             }
             Some((_, Some(d))) if self.decls[*d].kind != Kind::Rule => Ok(self.references(offset)),
-            _ => Err(
-                "only a declared name can be renamed (not a local, a keyword or a built-in)"
-                    .to_owned(),
-            ),
+            _ => Err("only a declared name or a local can be renamed (not a keyword or a built-in)".to_owned()),
         }
     }
 }
@@ -586,5 +652,137 @@ impl Lines {
             units += c.len_utf16() as u32;
         }
         text.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Analysis, Kind};
+
+    /// The byte offset of the `n`th (from 0) whole-word `word` in `text`.
+    fn nth(text: &str, word: &str, n: usize) -> usize {
+        let word_char = |c: char| c.is_alphanumeric() || c == '_';
+        text.match_indices(word)
+            .map(|(i, _)| i)
+            .filter(|&i| {
+                let before = text[..i].chars().next_back().is_none_or(|c| !word_char(c));
+                let after = text[i + word.len()..]
+                    .chars()
+                    .next()
+                    .is_none_or(|c| !word_char(c));
+                before && after
+            })
+            .nth(n)
+            .unwrap_or_else(|| panic!("no {word} #{n}"))
+    }
+
+    fn words(text: &str, ranges: &[std::ops::Range<usize>]) -> Vec<String> {
+        ranges
+            .iter()
+            .map(|r| format!("{}@{}", &text[r.clone()], r.start))
+            .collect()
+    }
+
+    const SHADOW: &str = "\
+sensor speed: float;
+extern fn drive(v: float);
+fn clamp(speed: float) -> float {
+    let out = speed;
+    if out > 1.0 {
+        let out = 1.0;
+        return out;
+    }
+    return out;
+}
+$Cruise(limit: float) {
+    let speed = clamp(limit);
+    drive(speed);
+} on quit {
+    drive(limit * 0.0);
+}
+";
+
+    #[test]
+    fn a_local_is_the_compilers_local_shadowing_included() {
+        let a = Analysis::new(SHADOW, None);
+        let errors: Vec<_> = a
+            .diagnostics()
+            .into_iter()
+            .filter(|(_, d)| Analysis::is_error(d))
+            .collect();
+        assert!(errors.is_empty(), "{errors:?}");
+        // `speed` inside `clamp` is its parameter, not the sensor.
+        let p = nth(SHADOW, "speed", 1);
+        let d = a.definition(p).expect("a definition");
+        assert_eq!(d.kind, Kind::Local);
+        assert_eq!(d.at.start, p);
+        assert_eq!(d.detail, "local `speed`: float");
+        let uses = a.references(nth(SHADOW, "speed", 2));
+        assert_eq!(
+            words(SHADOW, &uses),
+            [format!("speed@{p}"), format!("speed@{}", nth(SHADOW, "speed", 2))]
+        );
+        // The sensor keeps only its own name.
+        let sensor = a.references(nth(SHADOW, "speed", 0));
+        assert_eq!(sensor, [nth(SHADOW, "speed", 0)..nth(SHADOW, "speed", 0) + 5]);
+        // The inner `out` shadows the outer one inside its block only.
+        let outer = a.references(nth(SHADOW, "out", 0));
+        let starts: Vec<usize> = outer.iter().map(|r| r.start).collect();
+        assert_eq!(
+            starts,
+            [0, 1, 4].map(|n| nth(SHADOW, "out", n)),
+            "outer out: {:?}",
+            words(SHADOW, &outer)
+        );
+        let inner = a.references(nth(SHADOW, "out", 3));
+        let starts: Vec<usize> = inner.iter().map(|r| r.start).collect();
+        assert_eq!(starts, [2, 3].map(|n| nth(SHADOW, "out", n)));
+    }
+
+    #[test]
+    fn a_behaviours_parameter_reaches_its_hooks_and_renames() {
+        let a = Analysis::new(SHADOW, None);
+        let decl = nth(SHADOW, "limit", 0);
+        let edits = a.rename(nth(SHADOW, "limit", 2), "cap").expect("renamed");
+        assert_eq!(
+            edits.iter().map(|r| r.start).collect::<Vec<_>>(),
+            [0, 1, 2].map(|n| nth(SHADOW, "limit", n))
+        );
+        assert_eq!(edits[0].start, decl);
+        // The hover says what it is.
+        let (_, text) = a.hover(nth(SHADOW, "limit", 1)).expect("hover");
+        assert_eq!(text, "local `limit`: float");
+        // Locals are not in the outline.
+        assert!(a.declarations_in_order().iter().all(|d| d.kind != Kind::Local));
+    }
+
+    #[test]
+    fn bindings_and_loop_variables_are_locals_and_complete_in_their_item() {
+        let src = "\
+@Tap (n: int);
+extern fn beep(k: int);
+#@Tap(count) {
+    for i in 0..count {
+        beep(i);
+    }
+    beep(co);
+}
+";
+        let a = Analysis::new(src, None);
+        let count = nth(src, "count", 0);
+        assert_eq!(
+            a.references(nth(src, "count", 1)).iter().map(|r| r.start).collect::<Vec<_>>(),
+            [count, nth(src, "count", 1)]
+        );
+        let i = a.references(nth(src, "i", 1));
+        assert_eq!(i.len(), 2);
+        assert_eq!(a.definition(nth(src, "i", 1)).unwrap().detail, "local `i`: int");
+        // Completion inside the rule offers its binding.
+        let at = src.find("co)").unwrap() + 2;
+        let names: Vec<String> = a.completions(at).into_iter().map(|c| c.0).collect();
+        assert!(names.contains(&"count".to_owned()), "{names:?}");
+        // and not in another item.
+        let elsewhere = a.completions(src.find("beep(k").unwrap() + 5);
+        assert!(elsewhere.iter().all(|c| c.0 != "count"));
     }
 }

@@ -202,6 +202,39 @@ fn an_editor_session_on_the_case_study() {
         .clone();
     assert_eq!(edits.len(), text.matches("$CheckTrash").count(), "{r}");
     assert!(edits.iter().all(|e| e["newText"] == "Patrol"));
+    // A local: its definition is its `let`, and a rename reaches its uses.
+    let d = s.request(
+        "textDocument/definition",
+        json!({"textDocument": doc, "position": pos(&text, 120, "cleared", 2)}),
+    );
+    assert_eq!(d["result"]["range"]["start"], pos(&text, 119, "cleared", 0), "{d}");
+    let h = s.request(
+        "textDocument/hover",
+        json!({"textDocument": doc, "position": pos(&text, 120, "cleared", 0)}),
+    );
+    assert!(
+        h["result"]["contents"]["value"]
+            .as_str()
+            .unwrap_or("")
+            .contains("local `cleared`: bool"),
+        "{h}"
+    );
+    let r = s.request(
+        "textDocument/rename",
+        json!({"textDocument": doc, "position": pos(&text, 119, "cleared", 0), "newName": "free"}),
+    );
+    let mut at: Vec<Value> = r["result"]["changes"][&uri]
+        .as_array()
+        .expect("edits")
+        .iter()
+        .map(|e| e["range"]["start"].clone())
+        .collect();
+    at.sort_by_key(|p| p["line"].as_u64());
+    assert_eq!(
+        at,
+        [pos(&text, 119, "cleared", 0), pos(&text, 120, "cleared", 0)],
+        "{r}"
+    );
     // A rename to a keyword is refused.
     let r = s.request(
         "textDocument/rename",

@@ -29,13 +29,16 @@ pub fn run(paths: &[PathBuf], check: bool) -> i32 {
                 return EXIT_USAGE;
             }
         };
-        let Some(formatted) = rpl_compiler::formatter::format(&text) else {
-            eprintln!(
-                "error: `{}` does not lex (`rpl check` says where); it is left as it is",
-                f.display()
-            );
-            refused += 1;
-            continue;
+        let formatted = match rpl_compiler::formatter::format(&text) {
+            Ok(t) => t,
+            Err(why) => {
+                eprintln!(
+                    "error: `{}` is left as it is: {why} (`rpl check` says where)",
+                    f.display()
+                );
+                refused += 1;
+                continue;
+            }
         };
         if formatted != text {
             if !check {

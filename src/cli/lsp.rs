@@ -366,11 +366,11 @@ fn answer(docs: &BTreeMap<String, Doc>, req: Request) -> Response {
             let text = doc.analysis.text();
             match rpl_compiler::formatter::format(text) {
                 // One edit: the whole text, when it changes.
-                Some(f) if f != text => {
+                Ok(f) if f != text => {
                     ok(json!(vec![TextEdit::new(doc.range(&(0..text.len())), f)]))
                 }
-                Some(_) => ok(json!(Vec::<TextEdit>::new())),
-                None => error(id, "the text does not lex; `rpl check` says where".into()),
+                Ok(_) => ok(json!(Vec::<TextEdit>::new())),
+                Err(why) => error(id, format!("not formatted: {why}; `rpl check` says where")),
             }
         }
         "textDocument/documentSymbol" => {
@@ -441,7 +441,7 @@ fn symbol_kind(k: Kind) -> SymbolKind {
         Kind::Sensor => SymbolKind::FIELD,
         Kind::Extern | Kind::Function => SymbolKind::FUNCTION,
         Kind::Resource => SymbolKind::OBJECT,
-        Kind::Global => SymbolKind::VARIABLE,
+        Kind::Global | Kind::Local => SymbolKind::VARIABLE,
         Kind::Constant => SymbolKind::CONSTANT,
         Kind::Event => SymbolKind::EVENT,
         Kind::Behaviour => SymbolKind::CLASS,

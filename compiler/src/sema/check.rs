@@ -48,6 +48,8 @@ struct Local {
     id: u32,
     ty: Type,
     assignable: bool,
+    /// Where its name is declared.
+    at: Span,
 }
 
 /// Checks one body. Locals are numbered from 0 in order of appearance;
@@ -66,6 +68,20 @@ pub struct BodyChecker<'a> {
     /// In a nested handler: the names the bodies around it bind, which it
     /// does not see (it runs later, when its event comes).
     pub outer: Vec<String>,
+    /// Every local's declaration and use: what an editor's definition,
+    /// references and rename of a local are (`Analysis::locals`).
+    pub refs: Vec<LocalUse>,
+}
+
+/// A local's name where it is declared or used.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalUse {
+    /// The name's bytes.
+    pub at: Span,
+    /// Its declaration's name (`at` itself at the declaration).
+    pub decl: Span,
+    /// Its type.
+    pub ty: Type,
 }
 
 impl<'a> BodyChecker<'a> {
@@ -85,12 +101,14 @@ impl<'a> BodyChecker<'a> {
             next_local: 0,
             loop_depth: 0,
             outer: Vec::new(),
+            refs: Vec::new(),
         }
     }
 
-    /// Declares a parameter or binding; `_` takes a slot but no name.
-    pub fn param(&mut self, name: &str, ty: Type) -> u32 {
-        self.declare(name, ty, false)
+    /// Declares a parameter or binding named at `at`; `_` takes a slot but
+    /// no name.
+    pub fn param(&mut self, name: &str, at: Span, ty: Type) -> u32 {
+        self.declare(name, at, ty, false)
     }
 
     /// The number of local slots the body needs.
@@ -98,15 +116,17 @@ impl<'a> BodyChecker<'a> {
         self.next_local
     }
 
-    fn declare(&mut self, name: &str, ty: Type, assignable: bool) -> u32 {
+    fn declare(&mut self, name: &str, at: Span, ty: Type, assignable: bool) -> u32 {
         let id = self.next_local;
         self.next_local += 1;
         if name != "_" {
+            self.refs.push(LocalUse { at, decl: at, ty });
             self.scopes.last_mut().expect("scope").push(Local {
                 name: name.to_owned(),
                 id,
                 ty,
                 assignable,
+                at,
             });
         }
         id
@@ -116,12 +136,20 @@ impl<'a> BodyChecker<'a> {
         self.diags.push(d);
     }
 
-    fn lookup_local(&self, name: &str) -> Option<&Local> {
-        self.scopes
+    /// The local `id` names, if any; the use is recorded in `refs`.
+    fn lookup_local(&mut self, id: &Ident) -> Option<&Local> {
+        let l = self
+            .scopes
             .iter()
             .rev()
             .flat_map(|s| s.iter().rev())
-            .find(|l| l.name == name)
+            .find(|l| l.name == id.name)?;
+        self.refs.push(LocalUse {
+            at: id.span,
+            decl: l.at,
+            ty: l.ty,
+        });
+        Some(l)
     }
 
     // ------------------------------------------------------------ statements
@@ -153,7 +181,7 @@ impl<'a> BodyChecker<'a> {
                     (None, Some(_)) => None,
                 };
                 let t = want.or(got).unwrap_or(Type::Int);
-                local.set(self.declare(&name.name, t, true));
+                local.set(self.declare(&name.name, name.span, t, true));
             }
             StmtKind::Assign { target, op, value } => self.assign(target, *op, value),
             StmtKind::Expr(e) => {
@@ -183,7 +211,7 @@ impl<'a> BodyChecker<'a> {
                 self.expect(start, Type::Int);
                 self.expect(end, Type::Int);
                 self.scopes.push(Vec::new());
-                local.set(self.declare(&var.name, Type::Int, false));
+                local.set(self.declare(&var.name, var.span, Type::Int, false));
                 self.loop_body(body);
                 self.scopes.pop();
             }
@@ -214,7 +242,7 @@ impl<'a> BodyChecker<'a> {
                     None => None,
                 };
                 self.scopes.push(Vec::new());
-                local.set(self.declare(&var.name, elem.unwrap_or(Type::Int), false));
+                local.set(self.declare(&var.name, var.span, elem.unwrap_or(Type::Int), false));
                 self.loop_body(body);
                 self.scopes.pop();
             }
@@ -458,7 +486,7 @@ impl<'a> BodyChecker<'a> {
 
     /// The root name of a place, and its type if it may be written.
     fn place_root(&mut self, target: &Ident) -> (NameRef, Option<Type>) {
-        if let Some(l) = self.lookup_local(&target.name) {
+        if let Some(l) = self.lookup_local(target) {
             if !l.assignable {
                 let (id, ty) = (l.id, l.ty);
                 self.err(Diagnostic::error(
@@ -1059,7 +1087,7 @@ impl<'a> BodyChecker<'a> {
     }
 
     fn name(&mut self, id: &Ident) -> Option<(NameRef, Type)> {
-        if let Some(l) = self.lookup_local(&id.name) {
+        if let Some(l) = self.lookup_local(id) {
             return Some((NameRef::Local(l.id), l.ty));
         }
         if let Some(g) = self.syms.global(&id.name) {

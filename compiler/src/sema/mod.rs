@@ -70,11 +70,16 @@ pub struct Analysis {
     pub rules: Vec<RuleInfo>,
     /// The static bounds of bounded code.
     pub bounds: Bounds,
+    /// Every declaration and use of a local (`let`, parameter, binding,
+    /// loop variable), as name resolution found them: an editor's
+    /// definition, references and rename of locals.
+    pub locals: Vec<check::LocalUse>,
 }
 
 /// Runs every check on `program`; returns the analysis and the findings.
 pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
     let mut diags = Vec::new();
+    let mut locals = Vec::new();
     let syms = symbols::collect(program, &mut diags);
 
     let mut global_types: Vec<Type> = syms.globals.iter().map(|g| g.ty).collect();
@@ -95,6 +100,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
         } else {
             c.expect(&g.init, declared)
         };
+        locals.append(&mut c.refs);
         if declared == Type::Unit {
             global_types[i as usize] = got.unwrap_or(Type::Int);
         }
@@ -103,7 +109,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
     let mut rules = Vec::new();
     for item in &program.items {
         match item {
-            Item::Fn(f) => check_fn(&syms, &global_types, f, &mut diags),
+            Item::Fn(f) => check_fn(&syms, &global_types, f, &mut diags, &mut locals),
             Item::Event(e) => {
                 if let EventSource::Detector(body) = &e.source {
                     if let Some(ev) = e.id.get() {
@@ -114,6 +120,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                             BodyKind::Detector(ev),
                         );
                         c.block(body);
+                        locals.append(&mut c.refs);
                         if e.inputs.is_empty() {
                             diags.push(
                                     Diagnostic::error(
@@ -150,11 +157,14 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                     Some(i) => syms.behaviours[i as usize].params.clone(),
                     None => Vec::new(),
                 };
+                // Where each parameter is named (a duplicate's own list).
+                let at = |i: usize| b.params.get(i).map_or(b.name.span, |p| p.name.span);
                 let mut c = BodyChecker::new(&syms, &global_types, &mut diags, BodyKind::Behaviour);
-                for (n, t) in &params {
-                    c.param(n, *t);
+                for (i, (n, t)) in params.iter().enumerate() {
+                    c.param(n, at(i), *t);
                 }
                 c.block(&b.body);
+                locals.append(&mut c.refs);
                 let mut seen: Vec<HookKind> = Vec::new();
                 for h in &b.hooks {
                     if seen.contains(&h.kind) {
@@ -166,10 +176,12 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                     }
                     seen.push(h.kind);
                     let mut c = BodyChecker::new(&syms, &global_types, &mut diags, BodyKind::Hook);
-                    for (n, t) in &params {
-                        c.param(n, *t);
+                    for (i, (n, t)) in params.iter().enumerate() {
+                        c.param(n, at(i), *t);
                     }
                     c.block(&h.body);
+                    // The parameters were recorded with the main body.
+                    locals.extend(c.refs.drain(..).filter(|r| r.at != r.decl));
                 }
             }
             Item::Rule(r) => {
@@ -180,7 +192,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                     &r.handler,
                     (None, 0, &[]),
                     &mut handlers,
-                    &mut diags,
+                    (&mut diags, &mut locals),
                 );
                 let event = handlers.first().map_or(u32::MAX, |h: &HandlerInfo| h.event);
                 r.id.set(Some(rules.len() as u32));
@@ -211,20 +223,28 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
         global_types,
         rules,
         bounds,
+        locals,
     };
     (analysis, diags)
 }
 
-fn check_fn(syms: &Symbols, globals: &[Type], f: &FnDecl, diags: &mut Vec<Diagnostic>) {
+fn check_fn(
+    syms: &Symbols,
+    globals: &[Type],
+    f: &FnDecl,
+    diags: &mut Vec<Diagnostic>,
+    locals: &mut Vec<check::LocalUse>,
+) {
     let Some(i) = f.id.get() else {
         return; // a duplicate, already reported
     };
     let info = &syms.fns[i as usize];
     let mut c = BodyChecker::new(syms, globals, diags, BodyKind::Function(info.ret));
     for (p, t) in f.params.iter().zip(&info.params) {
-        c.param(&p.name.name, *t);
+        c.param(&p.name.name, p.name.span, *t);
     }
     c.block(&f.body);
+    locals.append(&mut c.refs);
     if info.ret != Type::Unit && !always_returns(&f.body) {
         let end = Span::new(f.body.span.end as usize - 1, f.body.span.end as usize);
         diags.push(
@@ -254,7 +274,7 @@ fn check_handler(
     h: &Handler,
     at: (Option<u32>, u32, &[String]),
     out: &mut Vec<HandlerInfo>,
-    diags: &mut Vec<Diagnostic>,
+    (diags, locals): (&mut Vec<Diagnostic>, &mut Vec<check::LocalUse>),
 ) {
     let (parent, depth, outer) = at;
     let ev = syms.expect_event(&h.event, diags);
@@ -283,12 +303,13 @@ fn check_handler(
     c.outer = outer.to_vec();
     for (i, b) in h.bindings.iter().enumerate() {
         let ty = outputs.get(i).map_or(Type::Int, |o| o.1);
-        c.param(&b.name, ty);
+        c.param(&b.name, b.span, ty);
     }
     if let Some(g) = &h.guard {
         c.cond(g);
     }
     c.block(&h.body);
+    locals.append(&mut c.refs);
     let me = out.len() as u32;
     h.index.set(Some(me));
     out.push(HandlerInfo {
@@ -312,7 +333,7 @@ fn check_handler(
                 inner,
                 (Some(me), depth + 1, &names),
                 out,
-                diags,
+                (&mut *diags, &mut *locals),
             );
         }
     }

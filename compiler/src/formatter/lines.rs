@@ -1,28 +1,27 @@
-//! `rpl fmt`: one layout for RPL source (`docs/editors.md`).
-//!
-//! The formatter works on the token stream and keeps the author's line
-//! breaks, so comments, blank lines and the corpora's `//~` annotations
-//! stay where they are. It changes white space only, never a token:
+//! The line layout: indentation and the spacing between tokens on a
+//! line, after the tree's pass (`shape.rs`) has decided where lines break.
+//! It keeps the line breaks it is given, so comments, blank lines and the
+//! corpora's `//~` annotations stay on their lines:
 //!
 //! - each line is indented four spaces per `{`, `(` and `[` open before
 //!   it (a line that starts by closing them is indented as the line that
 //!   opened them);
 //! - a run of spaces between two tokens on a line becomes one space;
-//!   none is kept after `(` and `[` or before `)`, `]`, `,` and `;`; a
-//!   `,` is followed by one space;
+//!   none is kept after `(` and `[` or before `)`, `]`, `,`, `;` and `:`,
+//!   nor around `.` and `..`; one follows `,` and `:`, and `->` and `=>`
+//!   have one on each side;
 //! - the gap before a comment that ends a line of code is kept (aligned
 //!   comments stay aligned);
 //! - trailing white space goes, blank lines are at most one in a row,
 //!   none at the start or the end, and the file ends with one newline;
 //!   tabs in indentation become spaces.
 //!
-//! Lines inside a block comment are left as they are. Text that does not
-//! lex is returned unchanged: a formatter must not guess.
+//! Lines inside a block comment are left as they are.
 
 use crate::lexer::{tokenize, Token};
 
-/// `source` formatted, or `None` when it has lexical errors.
-pub fn format(source: &str) -> Option<String> {
+/// `source` laid out in lines; `None` when it has lexical errors.
+pub(super) fn layout(source: &str) -> Option<String> {
     let (tokens, errors) = tokenize(source);
     if !errors.is_empty() {
         return None;
@@ -181,8 +180,9 @@ fn spacing(a: &Token, b: &Token, gap: &str) -> String {
     match (a, b) {
         (LParen | LBracket, _) => String::new(),
         (LBrace | LBraceField, RBrace) if gap.is_empty() => String::new(),
-        (_, RParen | RBracket | Comma | Semi) => String::new(),
-        (Comma, _) => " ".to_owned(),
+        (_, RParen | RBracket | Comma | Semi | Colon) => String::new(),
+        (Dot | DotDot, _) | (_, Dot | DotDot) => String::new(),
+        (Comma | Colon | Arrow | FatArrow, _) | (_, Arrow | FatArrow) => " ".to_owned(),
         _ if gap.is_empty() => String::new(),
         _ => " ".to_owned(),
     }
@@ -190,7 +190,7 @@ fn spacing(a: &Token, b: &Token, gap: &str) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::format;
+    use super::layout as format;
 
     #[test]
     fn indents_by_nesting_and_tidies_spacing() {

@@ -177,7 +177,9 @@ impl Analysis {
             let (Some(at), Some(decl)) = (mine(r.at), mine(r.decl)) else {
                 continue;
             };
-            let Some(&d) = by_decl.get(&decl.start) else { continue };
+            let Some(&d) = by_decl.get(&decl.start) else {
+                continue;
+            };
             let i = self.uses.partition_point(|(u, _)| u.start < at.start);
             match self.uses.get_mut(i) {
                 Some((u, slot)) if *u == at => *slot = Some(d),
@@ -610,7 +612,10 @@ impl Analysis {
                 Err("it is declared in an imported file: rename it there".to_owned())
             }
             Some((_, Some(d))) if self.decls[*d].kind != Kind::Rule => Ok(self.references(offset)),
-            _ => Err("only a declared name or a local can be renamed (not a keyword or a built-in)".to_owned()),
+            _ => Err(
+                "only a declared name or a local can be renamed (not a keyword or a built-in)"
+                    .to_owned(),
+            ),
         }
     }
 }
@@ -720,11 +725,15 @@ $Cruise(limit: float) {
         let uses = a.references(nth(SHADOW, "speed", 2));
         assert_eq!(
             words(SHADOW, &uses),
-            [format!("speed@{p}"), format!("speed@{}", nth(SHADOW, "speed", 2))]
+            [
+                format!("speed@{p}"),
+                format!("speed@{}", nth(SHADOW, "speed", 2))
+            ]
         );
         // The sensor keeps only its own name.
         let sensor = a.references(nth(SHADOW, "speed", 0));
-        assert_eq!(sensor, [nth(SHADOW, "speed", 0)..nth(SHADOW, "speed", 0) + 5]);
+        let at = nth(SHADOW, "speed", 0);
+        assert_eq!(sensor, vec![at..at + 5]);
         // The inner `out` shadows the outer one inside its block only.
         let outer = a.references(nth(SHADOW, "out", 0));
         let starts: Vec<usize> = outer.iter().map(|r| r.start).collect();
@@ -753,7 +762,10 @@ $Cruise(limit: float) {
         let (_, text) = a.hover(nth(SHADOW, "limit", 1)).expect("hover");
         assert_eq!(text, "local `limit`: float");
         // Locals are not in the outline.
-        assert!(a.declarations_in_order().iter().all(|d| d.kind != Kind::Local));
+        assert!(a
+            .declarations_in_order()
+            .iter()
+            .all(|d| d.kind != Kind::Local));
     }
 
     #[test]
@@ -771,12 +783,18 @@ extern fn beep(k: int);
         let a = Analysis::new(src, None);
         let count = nth(src, "count", 0);
         assert_eq!(
-            a.references(nth(src, "count", 1)).iter().map(|r| r.start).collect::<Vec<_>>(),
+            a.references(nth(src, "count", 1))
+                .iter()
+                .map(|r| r.start)
+                .collect::<Vec<_>>(),
             [count, nth(src, "count", 1)]
         );
         let i = a.references(nth(src, "i", 1));
         assert_eq!(i.len(), 2);
-        assert_eq!(a.definition(nth(src, "i", 1)).unwrap().detail, "local `i`: int");
+        assert_eq!(
+            a.definition(nth(src, "i", 1)).unwrap().detail,
+            "local `i`: int"
+        );
         // Completion inside the rule offers its binding.
         let at = src.find("co)").unwrap() + 2;
         let names: Vec<String> = a.completions(at).into_iter().map(|c| c.0).collect();

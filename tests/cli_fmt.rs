@@ -48,3 +48,18 @@ fn a_file_that_does_not_lex_is_left_alone_with_an_error() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("does not lex"));
     assert_eq!(std::fs::read_to_string(&f).expect("read"), text);
 }
+
+#[test]
+fn a_file_with_a_syntax_error_is_left_alone_with_an_error() {
+    let f = tmp("syntax-fmt.rpl");
+    let text = "$A {  let = 1; }\n";
+    std::fs::write(&f, text).expect("write");
+    let o = rpl(&["fmt", "--check", f.to_str().expect("utf-8")]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("syntax error") && err.contains("syntax-fmt.rpl"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&f).expect("read"), text);
+}

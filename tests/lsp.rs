@@ -207,7 +207,11 @@ fn an_editor_session_on_the_case_study() {
         "textDocument/definition",
         json!({"textDocument": doc, "position": pos(&text, 120, "cleared", 2)}),
     );
-    assert_eq!(d["result"]["range"]["start"], pos(&text, 119, "cleared", 0), "{d}");
+    assert_eq!(
+        d["result"]["range"]["start"],
+        pos(&text, 119, "cleared", 0),
+        "{d}"
+    );
     let h = s.request(
         "textDocument/hover",
         json!({"textDocument": doc, "position": pos(&text, 120, "cleared", 0)}),

@@ -8,8 +8,9 @@
 //!   opened them);
 //! - a run of spaces between two tokens on a line becomes one space;
 //!   none is kept after `(` and `[` or before `)`, `]`, `,`, `;` and `:`,
-//!   nor around `.` and `..`; one follows `,` and `:`, and `->` and `=>`
-//!   have one on each side;
+//!   nor around `.` and `..`; one follows `,`, `:` and `;`; `=`, `+=`
+//!   (each assignment), `->`, `=>`, `{` and `}` have one on each side
+//!   (`{}` stays empty);
 //! - the gap before a comment that ends a line of code is kept (aligned
 //!   comments stay aligned);
 //! - trailing white space goes, blank lines are at most one in a row,
@@ -182,7 +183,10 @@ fn spacing(a: &Token, b: &Token, gap: &str) -> String {
         (LBrace | LBraceField, RBrace) if gap.is_empty() => String::new(),
         (_, RParen | RBracket | Comma | Semi | Colon) => String::new(),
         (Dot | DotDot, _) | (_, Dot | DotDot) => String::new(),
-        (Comma | Colon | Arrow | FatArrow, _) | (_, Arrow | FatArrow) => " ".to_owned(),
+        (Comma | Colon | Semi | Arrow | FatArrow | LBrace | LBraceField, _)
+        | (_, Arrow | FatArrow | LBrace | LBraceField | RBrace) => " ".to_owned(),
+        (Assign | PlusAssign | MinusAssign | StarAssign | SlashAssign, _)
+        | (_, Assign | PlusAssign | MinusAssign | StarAssign | SlashAssign) => " ".to_owned(),
         _ if gap.is_empty() => String::new(),
         _ => " ".to_owned(),
     }

@@ -33,11 +33,18 @@ impl std::fmt::Display for Refused {
     }
 }
 
+/// A file whose first line starts with this is left as written (a test of the
+/// paper's spacing, `$ Name`, must keep it).
+pub const SKIP: &str = "// rpl fmt: skip";
+
 /// `source` formatted.
 ///
 /// # Errors
 /// [`Refused`] when it does not lex or parse.
 pub fn format(source: &str) -> Result<String, Refused> {
+    if source.lines().next().is_some_and(|l| l.starts_with(SKIP)) {
+        return Ok(source.to_owned());
+    }
     if !crate::lexer::tokenize(source).1.is_empty() {
         return Err(Refused::Lex);
     }
@@ -86,6 +93,18 @@ mod tests {
         let out = format(src).unwrap();
         assert_eq!(out, "#@Go {\n    join $A; /* why */ quit $B; // end\n}\n");
         assert_eq!(format(&out).unwrap(), out);
+    }
+
+    #[test]
+    fn a_file_marked_skip_is_left_as_written() {
+        let src = "// rpl fmt: skip\n@ Go;   $ A { }\n";
+        assert_eq!(format(src).unwrap(), src);
+    }
+
+    #[test]
+    fn rule_headers_and_operations_touch_as_the_paper_writes_them() {
+        let src = "# (< (A) > ( B)) @ Go { join$X; }\n";
+        assert_eq!(format(src).unwrap(), "#(<(A) >(B)) @Go { join $X; }\n");
     }
 
     #[test]

@@ -123,13 +123,22 @@ impl<'s> Plan<'s> {
         }
     }
 
-    /// A sigil touches its name: `$ CheckTrash` is `$CheckTrash`.
+    /// A sigil touches what it marks: `$ CheckTrash` is `$CheckTrash`,
+    /// `# @Go` is `#@Go`.
     fn sigils(&mut self) {
         for i in 1..self.tokens.len() {
-            if matches!(self.tokens[i - 1].1, Token::At | Token::Dollar)
-                && matches!(self.tokens[i].1, Token::Ident(_))
-            {
+            let touch = matches!(
+                (&self.tokens[i - 1].1, &self.tokens[i].1),
+                (Token::At | Token::Dollar, Token::Ident(_))
+                    | (Token::Hash, Token::At | Token::LParen)
+            );
+            let (l, _, r) = &self.tokens[i - 1];
+            let after_word =
+                self.source[*l..*r].ends_with(|c: char| c.is_alphanumeric() || c == '_');
+            if touch {
                 self.set(i, Gap::Touch);
+            } else if after_word && matches!(self.tokens[i].1, Token::At | Token::Dollar) {
+                self.set(i, Gap::Space); // `join $A`, `quit $A`
             }
         }
     }
@@ -166,6 +175,14 @@ impl<'s> Plan<'s> {
                 d.span
             }
             Item::Rule(d) => {
+                // `#(<(A) >(B))`: a relation touches its list.
+                for r in &d.relations {
+                    if let Some(i) = self.starting(r.span.start) {
+                        if matches!(self.tokens.get(i + 1), Some((_, Token::LParen, _))) {
+                            self.set(i + 1, Gap::Touch);
+                        }
+                    }
+                }
                 self.handler(&d.handler);
                 d.span
             }
@@ -192,6 +209,24 @@ impl<'s> Plan<'s> {
         for s in &b.stmts {
             self.stmt(s);
         }
+        if self.spans_lines(b) {
+            self.break_block(b);
+        }
+    }
+
+    /// Whether block `b` must span lines: the author broke it, or it
+    /// holds a block.
+    fn spans_lines(&self, b: &Block) -> bool {
+        let (Some(open), Some(close)) = (self.starting(b.span.start), self.ending(b.span.end))
+        else {
+            return false;
+        };
+        let written = self.source[self.tokens[open].2..self.tokens[close].0].contains('\n');
+        written || b.stmts.iter().any(holds_block)
+    }
+
+    /// Each statement of `b` on a line, and its `}` on its own.
+    fn break_block(&mut self, b: &Block) {
         let (Some(open), Some(close)) = (self.starting(b.span.start), self.ending(b.span.end))
         else {
             return;
@@ -199,13 +234,10 @@ impl<'s> Plan<'s> {
         if self.tokens[open].1 != Token::LBrace || self.tokens[close].1 != Token::RBrace {
             return;
         }
-        let written_broken = self.source[self.tokens[open].2..self.tokens[close].0].contains('\n');
-        if written_broken || b.stmts.iter().any(holds_block) {
-            for s in &b.stmts {
-                self.break_before(s.span);
-            }
-            self.set(close, Gap::Break);
+        for s in &b.stmts {
+            self.break_before(s.span);
         }
+        self.set(close, Gap::Break);
     }
 
     /// Lays out a statement's blocks and expressions.
@@ -221,13 +253,18 @@ impl<'s> Plan<'s> {
             | StmtKind::WaitUntil(e)
             | StmtKind::Return(Some(e)) => self.expr(e),
             StmtKind::If { arms, els } => {
+                // One arm on several lines puts every arm on lines.
+                let blocks: Vec<&Block> = arms.iter().map(|a| &a.1).chain(els).collect();
+                let broken = blocks.iter().any(|b| self.spans_lines(b));
                 for (cond, body) in arms {
                     self.expr(cond);
-                    self.block(body);
                     self.join_else(body.span);
                 }
-                if let Some(b) = els {
+                for b in blocks {
                     self.block(b);
+                    if broken {
+                        self.break_block(b);
+                    }
                 }
             }
             StmtKind::While { cond, body } | StmtKind::When { cond, body } => {

@@ -39,6 +39,8 @@ pub enum Kind {
     Rule,
     /// `let x = …;`, a parameter, a binding or a loop variable.
     Local,
+    /// `type P = { … };` or `enum M { … }`.
+    Type,
 }
 
 impl Kind {
@@ -55,6 +57,7 @@ impl Kind {
             Kind::Behaviour => "behaviour",
             Kind::Rule => "rule",
             Kind::Local => "local",
+            Kind::Type => "type",
         }
     }
 }
@@ -92,6 +95,9 @@ pub struct Analysis {
     /// Every `import "path";`: the path literal's bytes and the path as
     /// written.
     imports: Vec<(Range<usize>, String)>,
+    /// Uses of the program's names in the imported files: the file, the
+    /// bytes in it, the declaration.
+    elsewhere: Vec<(String, Range<usize>, usize)>,
     /// Declarations by namespace (0: values, 1: events, 2: behaviours)
     /// and name: each token is resolved in one look-up.
     by_name: std::collections::BTreeMap<String, [Option<usize>; 3]>,
@@ -127,6 +133,7 @@ impl Analysis {
             decls: Vec::new(),
             uses: Vec::new(),
             imports: Vec::new(),
+            elsewhere: Vec::new(),
             by_name: std::collections::BTreeMap::new(),
         };
         a.declarations();
@@ -410,6 +417,31 @@ impl Analysis {
                 format!("behaviour `${}`({params}){uses}{hooks}", b.name),
             ));
         }
+        let show = |t: &Option<rpl_compiler::ast::TypeExpr>| -> String {
+            let span = t.as_ref().map(|t| t.span());
+            span.and_then(|s| self.joined.get(s.start as usize..s.end as usize))
+                .unwrap_or("?")
+                .to_owned()
+        };
+        for item in &self.checked.program.items {
+            match item {
+                rpl_compiler::ast::Item::Type(t) => {
+                    let fields: Vec<String> = t
+                        .fields
+                        .iter()
+                        .map(|f| format!("{}: {}", f.name.name, show(&f.ty)))
+                        .collect();
+                    let detail = format!("type `{}` = {{ {} }}", t.name.name, fields.join(", "));
+                    decls.push(self.decl(Kind::Type, &t.name.name, t.span, detail));
+                }
+                rpl_compiler::ast::Item::Enum(e) => {
+                    let vs: Vec<&str> = e.variants.iter().map(|v| v.name.as_str()).collect();
+                    let detail = format!("enum `{}` {{ {} }}", e.name.name, vs.join(", "));
+                    decls.push(self.decl(Kind::Type, &e.name.name, e.span, detail));
+                }
+                _ => {}
+            }
+        }
         for (i, r) in self.checked.analysis.rules.iter().enumerate() {
             let ev = s
                 .events
@@ -450,12 +482,40 @@ impl Analysis {
     }
 
     fn index_uses(&mut self) {
-        let (tokens, _) = rpl_compiler::lexer::tokenize(&self.text);
-        let mut uses = Vec::new();
+        let (uses, imports) = self.name_tokens(&self.text);
+        self.uses = uses;
+        self.imports = imports;
+        // The imported files' uses of the program's names.
+        let mut elsewhere = Vec::new();
+        for (name, r) in &self.files {
+            let Some(text) = self.joined.get(r.clone()) else {
+                continue;
+            };
+            for (at, d) in self.name_tokens(text).0 {
+                if let Some(d) = d {
+                    elsewhere.push((name.clone(), at, d));
+                }
+            }
+        }
+        self.elsewhere = elsewhere;
+    }
+
+    /// Every name token of `text` and what it names by token (before
+    /// locals are known), and its `import` paths.
+    #[allow(clippy::type_complexity)]
+    fn name_tokens(
+        &self,
+        text: &str,
+    ) -> (
+        Vec<(Range<usize>, Option<usize>)>,
+        Vec<(Range<usize>, String)>,
+    ) {
+        let (tokens, _) = rpl_compiler::lexer::tokenize(text);
+        let (mut uses, mut imports) = (Vec::new(), Vec::new());
         for (i, (l, tok, r)) in tokens.iter().enumerate() {
             if let Token::Str(path) = tok {
                 if i > 0 && matches!(tokens[i - 1].1, Token::Import) {
-                    self.imports.push((*l..*r, path.clone()));
+                    imports.push((*l..*r, path.clone()));
                 }
                 continue;
             }
@@ -467,7 +527,7 @@ impl Analysis {
             };
             uses.push((*l..*r, self.resolve(name, sigil)));
         }
-        self.uses = uses;
+        (uses, imports)
     }
 
     /// The name token at byte `offset`, and what it names.
@@ -510,6 +570,33 @@ impl Analysis {
             out.push(decl.at.clone());
         }
         out.sort_by_key(|r| r.start);
+        out
+    }
+
+    /// Every use of the name at `offset` in the program's files: in the
+    /// imported files (by file name), then [`Analysis::references`] in
+    /// this one (`None`).
+    pub fn references_in_files(&self, offset: usize) -> Vec<(Option<String>, Range<usize>)> {
+        let Some((_, Some(d))) = self.at(offset) else {
+            return Vec::new();
+        };
+        let decl = &self.decls[*d];
+        let mut out: Vec<(Option<String>, Range<usize>)> = self
+            .elsewhere
+            .iter()
+            .filter(|(_, _, x)| x == d)
+            .map(|(f, r, _)| (Some(f.clone()), r.clone()))
+            .collect();
+        if let Some(f) = &decl.file {
+            if !out
+                .iter()
+                .any(|(g, r)| g.as_ref() == Some(f) && *r == decl.at)
+            {
+                out.push((Some(f.clone()), decl.at.clone()));
+            }
+        }
+        out.sort_by(|a, b| (&a.0, a.1.start).cmp(&(&b.0, b.1.start)));
+        out.extend(self.references(offset).into_iter().map(|r| (None, r)));
         out
     }
 
@@ -577,6 +664,7 @@ impl Analysis {
                     Kind::Global,
                     Kind::Constant,
                     Kind::Function,
+                    Kind::Type,
                 ]));
                 out.extend(
                     rpl_stdlib::NATIVES

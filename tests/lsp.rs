@@ -391,6 +391,42 @@ fn definitions_reach_into_imported_files() {
         format!("file://{}", lib.display()),
         "{def}"
     );
+    // References: the declaration there, and the use here; `Point` is
+    // used in both files.
+    let refs = s.request(
+        "textDocument/references",
+        json!({"textDocument": doc, "position": pos(&text, line, "dist", 1), "context": {"includeDeclaration": true}}),
+    );
+    let at: Vec<(String, u64)> = refs["result"]
+        .as_array()
+        .expect("refs")
+        .iter()
+        .map(|r| {
+            (
+                r["uri"].as_str().unwrap().to_owned(),
+                r["range"]["start"]["line"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        at,
+        [
+            (format!("file://{}", lib.display()), decl_line as u64),
+            (uri.clone(), line as u64 - 1)
+        ],
+        "{refs}"
+    );
+    let refs = s.request(
+        "textDocument/references",
+        json!({"textDocument": doc, "position": pos(&text, line, "Point", 0), "context": {"includeDeclaration": true}}),
+    );
+    let in_lib = refs["result"]
+        .as_array()
+        .expect("refs")
+        .iter()
+        .filter(|r| r["uri"] == format!("file://{}", lib.display()))
+        .count();
+    assert_eq!(in_lib, lib_text.matches("Point").count(), "{refs}");
     // A rename of a name declared there is refused (its file is not open).
     let r = s.request(
         "textDocument/rename",

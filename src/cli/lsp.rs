@@ -321,12 +321,32 @@ fn answer(docs: &BTreeMap<String, Doc>, req: Request) -> Response {
             let Some((doc, off)) = at(docs, &p.text_document_position) else {
                 return ok(json!(Vec::<Location>::new()));
             };
-            let refs: Vec<Location> = doc
-                .analysis
-                .references(off)
-                .iter()
-                .map(|r| Location::new(uri.clone(), doc.range(r)))
-                .collect();
+            // This file's uses, and those in the files it imports.
+            let mut texts: std::collections::BTreeMap<String, Option<(Uri, String)>> =
+                Default::default();
+            let mut refs: Vec<Location> = Vec::new();
+            for (file, r) in doc.analysis.references_in_files(off) {
+                match file {
+                    None => refs.push(Location::new(uri.clone(), doc.range(&r))),
+                    Some(f) => {
+                        let entry = texts.entry(f.clone()).or_insert_with(|| {
+                            let text = std::fs::read_to_string(&f).ok()?;
+                            let abs = std::fs::canonicalize(&f).ok()?;
+                            let u = Uri::from_str(&format!("file://{}", abs.display())).ok()?;
+                            Some((u, text))
+                        });
+                        if let Some((u, text)) = entry {
+                            let lines = Lines::new(text);
+                            let (a, b) =
+                                (lines.position(text, r.start), lines.position(text, r.end));
+                            refs.push(Location::new(
+                                u.clone(),
+                                Range::new(Position::new(a.0, a.1), Position::new(b.0, b.1)),
+                            ));
+                        }
+                    }
+                }
+            }
             ok(json!(refs))
         }
         "textDocument/rename" => {
@@ -445,6 +465,7 @@ fn symbol_kind(k: Kind) -> SymbolKind {
         Kind::Constant => SymbolKind::CONSTANT,
         Kind::Event => SymbolKind::EVENT,
         Kind::Behaviour => SymbolKind::CLASS,
+        Kind::Type => SymbolKind::STRUCT,
         Kind::Rule => SymbolKind::METHOD,
     }
 }

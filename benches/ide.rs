@@ -17,19 +17,18 @@ fn bench_keystroke(c: &mut Criterion) {
     let case = include_str!("../examples/elder_assistant.rpl");
     let hover_at = case.find("battery < 0.2").expect("a use") + 2;
     let mut g = c.benchmark_group("ide");
+    // The server frees the analysis it replaces on another thread, so the
+    // drop is outside the keystroke here too.
     g.bench_function(BenchmarkId::new("keystroke", "generated_10k_lines"), |b| {
-        b.iter(|| {
+        b.iter_with_large_drop(|| {
             let a = rpl::ide::Analysis::new(std::hint::black_box(&edited), None);
-            a.hover(at).map(|h| h.1.len())
+            let n = a.hover(at).map(|h| h.1.len());
+            (a, n)
         })
     });
     // The compiler's part of it, for the ratio.
     g.bench_function(BenchmarkId::new("check_only", "generated_10k_lines"), |b| {
-        b.iter(|| {
-            rpl_compiler::check(std::hint::black_box(&edited))
-                .diagnostics
-                .len()
-        })
+        b.iter_with_large_drop(|| rpl_compiler::check(std::hint::black_box(&edited)))
     });
     g.bench_function(BenchmarkId::new("keystroke", "case_study"), |b| {
         b.iter(|| {

@@ -100,7 +100,8 @@ pub struct Analysis {
     elsewhere: Vec<(String, Range<usize>, usize)>,
     /// Declarations by namespace (0: values, 1: events, 2: behaviours)
     /// and name: each token is resolved in one look-up.
-    by_name: std::collections::BTreeMap<String, [Option<usize>; 3]>,
+    /// (Looked up, never iterated: its order cannot show.)
+    by_name: std::collections::HashMap<String, [Option<usize>; 3]>,
 }
 
 /// The keywords, for completion: the lexer's list.
@@ -134,7 +135,7 @@ impl Analysis {
             uses: Vec::new(),
             imports: Vec::new(),
             elsewhere: Vec::new(),
-            by_name: std::collections::BTreeMap::new(),
+            by_name: std::collections::HashMap::new(),
         };
         a.declarations();
         for (i, d) in a.decls.iter().enumerate() {
@@ -510,22 +511,27 @@ impl Analysis {
         Vec<(Range<usize>, Option<usize>)>,
         Vec<(Range<usize>, String)>,
     ) {
-        let (tokens, _) = rpl_compiler::lexer::tokenize(text);
         let (mut uses, mut imports) = (Vec::new(), Vec::new());
-        for (i, (l, tok, r)) in tokens.iter().enumerate() {
-            if let Token::Str(path) = tok {
-                if i > 0 && matches!(tokens[i - 1].1, Token::Import) {
-                    imports.push((*l..*r, path.clone()));
+        // The token before, as (kind, end): a sigil names only what it
+        // touches.
+        let mut prev: (Option<Token>, usize) = (None, usize::MAX);
+        for (l, tok, r) in rpl_compiler::lexer::Lexer::new(text).flatten() {
+            match &tok {
+                Token::Str(path) if matches!(prev.0, Some(Token::Import)) => {
+                    imports.push((l..r, path.clone()));
                 }
-                continue;
+                Token::Ident(name) => {
+                    let sigil = match prev {
+                        (Some(Token::At), e) if e == l => Some('@'),
+                        (Some(Token::Dollar), e) if e == l => Some('$'),
+                        _ => None,
+                    };
+                    uses.push((l..r, self.resolve(name, sigil)));
+                }
+                _ => {}
             }
-            let Token::Ident(name) = tok else { continue };
-            let sigil = match i.checked_sub(1).map(|j| &tokens[j]) {
-                Some((_, Token::At, e)) if e == l => Some('@'),
-                Some((_, Token::Dollar, e)) if e == l => Some('$'),
-                _ => None,
-            };
-            uses.push((*l..*r, self.resolve(name, sigil)));
+            let keep = matches!(tok, Token::At | Token::Dollar | Token::Import);
+            prev = (keep.then_some(tok), r);
         }
         (uses, imports)
     }

@@ -160,7 +160,12 @@ fn notified(docs: &mut BTreeMap<String, Doc>, n: Notification) -> Option<String>
             // Full sync: the last change is the whole text.
             let text = p.content_changes.into_iter().last()?.text;
             let key = p.text_document.uri.as_str().to_owned();
-            docs.insert(key.clone(), Doc::new(&p.text_document.uri, text));
+            let old = docs.insert(key.clone(), Doc::new(&p.text_document.uri, text));
+            // Freeing the last analysis of a large file takes a few ms:
+            // not on the keystroke's path.
+            if let Some(old) = old {
+                std::thread::spawn(move || drop(old));
+            }
             Some(key)
         }
         "textDocument/didClose" => {

@@ -11,9 +11,13 @@ fn dir() -> PathBuf {
     d
 }
 
-/// The case study's trace file, written by `rpl run --trace`.
+/// The case study's trace file, written by `rpl run --trace` (a file of
+/// its own per call: the tests run in parallel, and one reading the file
+/// while another rewrites it read a cut trace).
 fn case_study_trace() -> String {
-    let trace = dir().join("ea.jsonl");
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let trace = dir().join(format!("ea-{n}.jsonl"));
     let o = Command::new(env!("CARGO_BIN_EXE_rpl"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(["run", "examples/elder_assistant.rpl", "--quiet", "--trace"])

@@ -179,6 +179,8 @@ macro_rules! for_each_op {
             0x56 RetNone {} [=>] any term "return nothing";
             0x57 LoopInit { c: Reg, k: Trips } [=> c: Counter] any "R[c] := k (k >= 1): the loop that starts at the next instruction runs at most k times";
             0x58 LoopBack { c: Reg, off: Jump } [c: Counter =>] any "R[c] -= 1; if R[c] > 0 then pc += off (the one backward jump bounded code may use: see `Bound`)";
+            0x59 JmpNeImm { a: Reg, imm: Imm8, off: ShortJump } [a: Int =>] any "if R[a] != imm (ints) then pc += off (`if x == k` fused: EqImm and JmpIfNot in one)";
+            0x5A JmpEqImm { a: Reg, imm: Imm8, off: ShortJump } [a: Int =>] any "if R[a] == imm (ints) then pc += off (`if x != k` fused)";
             // ---- calls: arguments in R[base..], the result in R[base]
             0x60 Call { f: FuncIdx, base: Reg } [custom] any "call function f with its arguments in R[base..]; its result goes to R[base]; fault past the call-depth limit, or if the callee's frame would pass the VM's memory limit";
             0x61 CallNative { n: NativeIdx, base: Reg } [custom] any "call native n on R[base..]; result in R[base]";
@@ -418,6 +420,24 @@ macro_rules! define_instr {
                 }
             }
 
+            /// This jump with its offset set to `off`; `None` when it is not
+            /// a jump or `off` does not fit its operand.
+            #[allow(unused_mut)]
+            pub fn with_jump_offset(&self, off: i32) -> Option<Instr> {
+                self.jump_offset()?;
+                match *self {
+                    $( Instr::$name { $(mut $field),* } => {
+                        $( if matches!(
+                            $field.operand().kind(),
+                            OperandKind::Jump | OperandKind::ShortJump
+                        ) {
+                            $field = $ty(TryFrom::try_from(off).ok()?);
+                        } )*
+                        Some(Instr::$name { $($field),* })
+                    } )*
+                }
+            }
+
             /// The 32-bit word: opcode in bits 0..8, operands upward.
             #[allow(unused_mut, unused_assignments)]
             pub fn encode(&self) -> u32 {
@@ -555,7 +575,7 @@ mod tests {
             .collect();
         assert_eq!(
             jumps,
-            ["Jmp", "JmpIf", "JmpIfNot", "JmpLtI", "ForLoop", "LoopBack"]
+            ["Jmp", "JmpIf", "JmpIfNot", "JmpLtI", "ForLoop", "LoopBack", "JmpNeImm", "JmpEqImm"]
         );
         for op in OPS {
             let i = Instr::decode(op.code as u32).expect("decodes");

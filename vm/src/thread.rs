@@ -116,11 +116,21 @@ impl Thread {
                 func: f.name.clone(),
             });
         }
-        self.regs.clear();
-        self.regs.extend(args.iter().cloned());
-        self.regs
-            .resize((f.regs.max(1) as usize).max(args.len()), Value::Int(0));
-        self.live = self.regs.len();
+        // The registers the last run used go back to ints (releasing what
+        // they held); past them the window is ints already. The window
+        // stays, so a bounded run neither drops nor refills it.
+        let used = self.live.min(self.regs.len());
+        for r in &mut self.regs[..used] {
+            *r = Value::Int(0);
+        }
+        let need = (f.regs.max(1) as usize).max(args.len());
+        if self.regs.len() < need {
+            self.regs.resize(need, Value::Int(0));
+        }
+        for (r, a) in self.regs.iter_mut().zip(args) {
+            *r = a.clone();
+        }
+        self.live = need;
         self.frames.clear();
         self.frames.push(Frame {
             func,

@@ -80,6 +80,9 @@ pub(super) struct FnGen<'m, 'a> {
     pub bounded: bool,
     /// The first error, if the body does not fit the format.
     pub error: Option<Diagnostic>,
+    /// `EqImm`/`NeImm` + `JmpIfNot` pairs to fuse once laid out, by the
+    /// pc of the jump (`fuse.rs`).
+    fusable: Vec<usize>,
 }
 
 impl<'m, 'a> FnGen<'m, 'a> {
@@ -108,6 +111,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             fire_event: 0,
             bounded: kind.is_bounded(),
             error: None,
+            fusable: Vec::new(),
         };
         for (i, t) in params.iter().enumerate() {
             g.bind_local(i as u32, i as u8, *t);
@@ -215,12 +219,8 @@ impl<'m, 'a> FnGen<'m, 'a> {
 
     fn patch(&mut self, at: usize, to: usize) {
         let off = self.offset(at, to);
-        self.code[at] = match self.code[at] {
-            Instr::Jmp { .. } => Instr::Jmp { off },
-            Instr::JmpIf { cond, .. } => Instr::JmpIf { cond, off },
-            Instr::JmpIfNot { cond, .. } => Instr::JmpIfNot { cond, off },
-            other => other,
-        };
+        let i = self.code[at];
+        self.code[at] = i.with_jump_offset(off.0 as i32).unwrap_or(i);
     }
 
     pub fn finish(mut self) -> (Func, Option<Diagnostic>, u16) {
@@ -233,6 +233,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
         if jumps_to_end || self.code.last().is_none_or(|i| !i.is_terminator()) {
             self.ret_default();
         }
+        super::fuse::fuse_branches(&mut self.code, &mut self.lines, &self.fusable);
         let f = Func {
             name: self.name,
             kind: self.kind,
@@ -1329,10 +1330,16 @@ impl<'m, 'a> FnGen<'m, 'a> {
         let mark = self.top;
         let r = self.expr_reg(cond);
         self.release_to(mark);
-        Some(self.emit(Instr::JmpIfNot {
+        // A compare into a temporary, then this jump: a pair to fuse.
+        let temp = r as usize >= mark;
+        let j = self.emit(Instr::JmpIfNot {
             cond: Reg(r),
             off: Jump(0),
-        }))
+        });
+        if temp {
+            self.fusable.push(j);
+        }
+        Some(j)
     }
 
     /// Tests `cond` and jumps to the next instruction after a patch when

@@ -8,6 +8,7 @@
 
 mod fold;
 mod func;
+mod fuse;
 
 use crate::ast::{self, FnDecl, Handler, HookKind, Item, Program, StmtKind};
 use crate::diagnostic::{Code, Diagnostic};

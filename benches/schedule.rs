@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 #[path = "workloads/mod.rs"]
 mod workloads;
-use workloads::{crowd, crowd_config, started};
+use workloads::{crowd, crowd_config, press_crowd, started};
 
 fn vm(src: &str) -> Vm {
     let module = rpl::compile(src, "bench.rpl")
@@ -150,18 +150,24 @@ fn waking(c: &mut Criterion) {
 }
 
 /// A press dispatched while `k` behaviours are live (each waiting a day):
-/// the dispatch's cost against the number of live behaviours.
+/// the dispatch's cost against the number of live behaviours; then the
+/// same while a `>>` rule is live the whole time, over a rule that owns
+/// none of them (`press_crowd`).
 fn dispatch_live(c: &mut Criterion) {
-    let mut g = c.benchmark_group("dispatch_with_live_behaviours");
-    for k in [10usize, 1_000, 10_000] {
-        let prelude = "sensor button: bool;\n@Press [button] { when button { fire(); } }\n$React { }\n#@Press { join $React; }";
-        let mut vm = started(&crowd(prelude, k, "wait 24h;"), Config::default());
-        let (up, down) = (button(1), button(0));
-        g.bench_function(BenchmarkId::new("live", k), |b| {
-            b.iter_custom(|iters| press_ticks(&mut vm, &up, &down, iters))
-        });
+    for (group, preemptor) in [
+        ("dispatch_with_live_behaviours", false),
+        ("dispatch_with_live_behaviours_and_a_live_preemptor", true),
+    ] {
+        let mut g = c.benchmark_group(group);
+        for k in [10usize, 1_000, 10_000] {
+            let mut vm = started(&press_crowd(k, preemptor), Config::default());
+            let (up, down) = (button(1), button(0));
+            g.bench_function(BenchmarkId::new("live", k), |b| {
+                b.iter_custom(|iters| press_ticks(&mut vm, &up, &down, iters))
+            });
+        }
+        g.finish();
     }
-    g.finish();
 }
 
 criterion_group!(benches, dispatch, idle, host_tick, waking, dispatch_live);

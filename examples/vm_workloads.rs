@@ -16,7 +16,7 @@ use workloads::*;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage =
-        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format|machine|pid|trig|strings|small_calls) N | rpl idle N | rpl wakeK N";
+        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|waypoints|format|machine|pid|trig|strings|small_calls) N | rpl idle N | rpl wakeK N | rpl pressK N | rpl preemptK N";
     let (Some(who), Some(what), Some(n)) = (
         args.get(1),
         args.get(2),
@@ -35,6 +35,15 @@ fn main() {
     {
         waking_ticks(k, n as u64);
         return;
+    }
+    for (prefix, preemptor) in [("press", false), ("preempt", true)] {
+        if let Some(k) = what
+            .strip_prefix(prefix)
+            .and_then(|k| k.parse::<usize>().ok())
+        {
+            presses(k, preemptor, n as u64);
+            return;
+        }
     }
     let f = match what.as_str() {
         "fib" => "fib",
@@ -107,4 +116,22 @@ fn waking_ticks(k: usize, n: u64) {
         runs += vm.tick(&empty).expect("tick").stats.threads_run;
     }
     println!("{runs}");
+}
+
+/// `n` presses dispatched (each after a release) with `k` live behaviours,
+/// and a live `>>` rule with `preemptor`: the Ir of one dispatch as `k`
+/// grows.
+fn presses(k: usize, preemptor: bool, n: u64) {
+    let mut vm = started(&press_crowd(k, preemptor), rpl::Config::default());
+    let sensor = |v: i64| rpl::TickInputs {
+        sensors: vec![(0, rpl::Value::Int(v))],
+        ..rpl::TickInputs::default()
+    };
+    let (up, down) = (sensor(1), sensor(0));
+    let mut records = 0;
+    for _ in 0..n {
+        records += vm.tick(&down).expect("tick").records.len();
+        records += vm.tick(&up).expect("tick").records.len();
+    }
+    println!("{records}");
 }

@@ -279,6 +279,21 @@ pub fn crowd(prelude: &str, k: usize, body: &str) -> String {
     s
 }
 
+/// `k` behaviours waiting a day and a button whose press joins `$React`;
+/// with `preemptor`, a `>>` rule is live as well (`@Go` starts it with the
+/// crowd; its behaviour waits a day), over a rule that owns none of them.
+pub fn press_crowd(k: usize, preemptor: bool) -> String {
+    let mut prelude = String::from(
+        "sensor button: bool;\n@Press [button] { when button { fire(); } }\n$React { }\n#@Press { join $React; }",
+    );
+    if preemptor {
+        prelude.push_str(
+            "\n@Other;\n$Siren { wait 24h; }\n$Quiet { wait 24h; }\n#(>>(Other)) @Go { join $Siren; }\n#@Other { join $Quiet; }",
+        );
+    }
+    crowd(&prelude, k, "wait 24h;")
+}
+
 /// A VM of `src` (externs it lacks allowed) after the tick that raises
 /// `@Go`, with room for all its behaviours.
 pub fn started(src: &str, mut config: Config) -> Vm {

@@ -20,6 +20,9 @@ pub struct Index {
     pub detectors: Vec<EventId>,
     /// Each rule's level.
     pub level: Vec<u32>,
+    /// Whether some rule's `>>` names rule r: only the behaviours such a
+    /// rule owns can be preempted by a rule.
+    pub preemptable: Vec<bool>,
 }
 
 impl Index {
@@ -56,7 +59,16 @@ impl Index {
                 }
             }
         }
+        let mut preemptable = vec![false; m.rules.len()];
+        for r in &m.rules {
+            for &p in &r.preempts {
+                if let Some(x) = preemptable.get_mut(p as usize) {
+                    *x = true;
+                }
+            }
+        }
         Index {
+            preemptable,
             rules_by_event,
             nested_events,
             children,

@@ -37,6 +37,10 @@ pub fn check(vm: &Vm) -> Result<(), String> {
             );
             ensure!(!vm.queues.is_ready(b), "${name} is idle but ready");
             ensure!(
+                !vm.live_preemptable.contains(&b),
+                "${name} is idle but in the preemptable set"
+            );
+            ensure!(
                 !vm.holder.contains(&Some(b)),
                 "${name} is idle but holds a resource"
             );
@@ -46,6 +50,14 @@ pub fn check(vm: &Vm) -> Result<(), String> {
         ensure!(
             vm.live_behs.contains(&b),
             "${name} is live but not in the live set"
+        );
+        // Arbitration skips the others: the set must be exact.
+        let preemptable = l.owners.iter().any(|a| vm.index.preemptable[a.rule.ix()]);
+        ensure!(
+            vm.live_preemptable.contains(&b) == preemptable,
+            "${name}: in the preemptable set {}, owned by a rule a `>>` names {}",
+            vm.live_preemptable.contains(&b),
+            preemptable
         );
         // Ready queue: exactly the runnable ones, under their key.
         let key = l.runnable().then_some((Reverse(l.level), l.join_seq, b));

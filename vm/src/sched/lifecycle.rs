@@ -77,6 +77,9 @@ impl Vm {
         }
         l.owners.push(act);
         l.level = l.level.max(level);
+        if self.index.preemptable[act.rule.ix()] {
+            self.live_preemptable.insert(b);
+        }
         if let Some(a) = self.acts.current(act) {
             a.live += 1;
         }
@@ -129,6 +132,9 @@ impl Vm {
             .is_empty()
         {
             self.live_users.insert(b);
+        }
+        if self.index.preemptable[act.rule.ix()] {
+            self.live_preemptable.insert(b);
         }
         self.requeue(b);
         self.dirty = true;
@@ -305,6 +311,7 @@ impl Vm {
         };
         self.live_behs.remove(&b);
         self.live_users.remove(&b);
+        self.live_preemptable.remove(&b);
         let mut cancelled = None;
         match l.block {
             Block::Sleep(t) => self.queues.unsleep(b, t),
@@ -407,19 +414,23 @@ impl Vm {
         let mut decisions = core::mem::take(&mut self.scratch.decisions);
         claims.clear();
         let m = self.inst.program().module();
-        // With no live `>>` rule, a behaviour that uses no resource and is
-        // not held can only be decided "not preempted", which it already
-        // is, and it touches no resource: it is left out of the claims. So
-        // only the resources' users are looked at, unless a `>>` rule is
-        // live or was at the last arbitration (its behaviours come back).
+        // A behaviour that uses no resource and that no rule can preempt
+        // (no `>>` names a rule that owns it) can only be decided "not
+        // preempted", which it already is, and it touches no resource: it
+        // is left out of the claims. So arbitration looks at the
+        // resources' users, and, while a `>>` rule is live or was at the
+        // last arbitration (its behaviours come back), at the behaviours
+        // a rule can preempt: never at the others, however many are live.
         let preemption = !self.acts.live_preemptors().is_empty();
         let all = preemption || self.preempting;
         self.preempting = preemption;
-        let looked_at = if all {
-            &self.live_behs
-        } else {
-            &self.live_users
-        };
+        let preemptable = all.then_some(&self.live_preemptable);
+        let looked_at = self.live_users.iter().chain(
+            preemptable
+                .into_iter()
+                .flatten()
+                .filter(|b| !self.live_users.contains(b)),
+        );
         for &b in looked_at {
             let Some(l) = self.behs[b.ix()].live() else {
                 continue;

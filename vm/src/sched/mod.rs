@@ -303,6 +303,10 @@ pub struct Vm {
     /// The live behaviours that use a resource: all arbitration looks at
     /// while no `>>` rule is live (or was at the last arbitration).
     live_users: BTreeSet<BehId>,
+    /// The live behaviours that a rule some `>>` names owns: with the
+    /// users, all arbitration looks at while a `>>` rule is live (no
+    /// other behaviour can be preempted, by a rule or for a resource).
+    live_preemptable: BTreeSet<BehId>,
     /// A `>>` rule was live at the last arbitration.
     preempting: bool,
     /// `next_due_tick()` as of the end of the last tick that ran its
@@ -370,6 +374,7 @@ impl Vm {
             behs: (0..nb).map(|_| Beh::inactive()).collect(),
             live_behs: BTreeSet::new(),
             live_users: BTreeSet::new(),
+            live_preemptable: BTreeSet::new(),
             preempting: false,
             due: 0,
             next_join: 1,

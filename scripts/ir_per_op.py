@@ -7,6 +7,9 @@ repeatable; see BENCHMARKS.md. Run from the repository root:
     cargo build --release --example vm_workloads
     python3 scripts/ir_per_op.py              # all workloads
     python3 scripts/ir_per_op.py loop fib     # some
+
+The last rows are the scheduler's (RPL only): waking behaviours and a
+dispatch against live behaviours, at 10 and 10,000.
 """
 
 import re
@@ -38,7 +41,18 @@ WORKLOADS = {
     "strings": (50_000, 100_000, 50_000, "string built"),
     "small_calls": (500_000, 1_000_000, 500_000, "call"),
     "idle": (100_000, 200_000, 100_000, "idle tick (RPL only)"),
+    # The scheduler's scaling (RPL only): a behaviour-tick of K behaviours
+    # that wait a tick and wake; a press dispatched (with its release
+    # tick) while K behaviours are live, without and with a live `>>`.
+    "wake10": (1_000, 2_000, 1_000 * 10, "behaviour-tick, 10 waking"),
+    "wake10000": (20, 40, 20 * 10_000, "behaviour-tick, 10,000 waking"),
+    "press10": (200, 400, 200, "press, 10 live"),
+    "press10000": (200, 400, 200, "press, 10,000 live"),
+    "preempt10": (200, 400, 200, "press, 10 live, a `>>` live"),
+    "preempt10000": (200, 400, 200, "press, 10,000 live, a `>>` live"),
 }
+
+RPL_ONLY = {"idle", "wake10", "wake10000", "press10", "press10000", "preempt10", "preempt10000"}
 
 
 def ir(who, what, n):
@@ -59,7 +73,7 @@ def main():
     for name in names:
         small, large, ops, unit = WORKLOADS[name]
         rpl = (ir("rpl", name, large) - ir("rpl", name, small)) / ops
-        if name == "idle":
+        if name in RPL_ONLY:
             print(f"| {name} | {unit} | {rpl:,.0f} | — | — |")
             continue
         lua = (ir("lua", name, large) - ir("lua", name, small)) / ops

@@ -36,7 +36,7 @@ fn expr(u: &mut Unstructured, depth: u32) -> Result<E> {
 }
 
 fn stmt(u: &mut Unstructured) -> Result<S> {
-    Ok(match u.int_in_range(0..=6)? {
+    Ok(match u.int_in_range(0..=7)? {
         0 => S::Set(u.int_in_range(0..=2)?, expr(u, 3)?),
         1 => S::If(
             expr(u, 2)?,
@@ -53,7 +53,14 @@ fn stmt(u: &mut Unstructured) -> Result<S> {
             expr(u, 2)?,
             expr(u, 2)?,
         ),
-        _ => S::Match(u.int_in_range(0..=2)?, expr(u, 3)?),
+        6 => S::Match(u.int_in_range(0..=2)?, expr(u, 3)?),
+        _ => S::IfEq(
+            expr(u, 2)?,
+            u.int_in_range(-3..=3)?,
+            u.arbitrary()?,
+            u.int_in_range(0..=2)?,
+            expr(u, 3)?,
+        ),
     })
 }
 

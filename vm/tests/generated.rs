@@ -40,6 +40,8 @@ fn stmt() -> impl Strategy<Value = S> {
         2 => (0u8..3, expr(), expr()).prop_map(|(v, a, b)| S::Rec(v, a, b)),
         1 => (0u8..3, expr(), expr(), expr()).prop_map(|(v, a, b, k)| S::List(v, a, b, k)),
         2 => (0u8..3, expr()).prop_map(|(v, e)| S::Match(v, e)),
+        2 => (expr(), -3i8..4, any::<bool>(), 0u8..3, expr())
+            .prop_map(|(a, k, eq, v, e)| S::IfEq(a, k, eq, v, e)),
     ]
 }
 

@@ -38,6 +38,10 @@ pub enum S {
     /// `match mode(e)` over the enum `M { X, Y, Z }`, one arm per kind of
     /// pattern: a variant, two variants, `_`.
     Match(u8, E),
+    /// `if e % 4 == k { v = e2; } else { v += 1; }` (`!=` when the flag is
+    /// false): a compare with a small constant, which the code generator
+    /// fuses with its branch (`JmpNeImm`, `JmpEqImm`).
+    IfEq(E, i8, bool, u8, E),
 }
 
 /// How `a` and `b` are written: as the parameters (computed at run time)
@@ -139,6 +143,14 @@ pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
                     show(e)
                 )
             }
+            S::IfEq(a, k, eq, v, e) => {
+                s += &format!(
+                    "  if ({}) % 4 {} {k} {{ v{v} = {}; }} else {{ v{v} += 1; }}\n",
+                    show(a),
+                    if *eq { "==" } else { "!=" },
+                    show(e)
+                )
+            }
         }
     }
     s += &format!("  return {};\n}}\n", show(ret));
@@ -224,6 +236,15 @@ impl Reference {
     fn stmt(&mut self, st: &S) -> Ev<()> {
         match st {
             S::Set(v, e) => self.v[*v as usize] = self.eval(e)?,
+            S::IfEq(a, k, eq, v, e) => {
+                let r = self.eval(a)? % 4;
+                if (r == i64::from(*k)) == *eq {
+                    self.v[*v as usize] = self.eval(e)?;
+                } else {
+                    self.v[*v as usize] =
+                        self.v[*v as usize].checked_add(1).ok_or_else(overflow)?;
+                }
+            }
             S::If(a, b, v, e) => {
                 if self.eval(a)? < self.eval(b)? {
                     self.v[*v as usize] = self.eval(e)?;

@@ -165,12 +165,21 @@ impl Analysis {
             (l >= base && r > l).then(|| l - base..r - base)
         };
         let mut by_decl: std::collections::BTreeMap<usize, usize> = Default::default();
-        let refs = self.checked.analysis.locals.clone();
+        // The fields apart: the checker's list is read while the
+        // declarations and uses are written.
+        let Analysis {
+            checked,
+            decls,
+            uses,
+            text,
+            ..
+        } = self;
+        let refs = &checked.analysis.locals;
         for r in refs.iter().filter(|r| r.at == r.decl) {
             let Some(at) = mine(r.at) else { continue };
-            let name = self.text[at.clone()].to_owned();
             by_decl.entry(at.start).or_insert_with(|| {
-                self.decls.push(Decl {
+                let name = text[at.clone()].to_owned();
+                decls.push(Decl {
                     kind: Kind::Local,
                     detail: format!("local `{name}`: {}", r.ty),
                     name,
@@ -178,18 +187,18 @@ impl Analysis {
                     at: at.clone(),
                     span: at.clone(),
                 });
-                self.decls.len() - 1
+                decls.len() - 1
             });
         }
-        for r in &refs {
+        for r in refs {
             let (Some(at), Some(decl)) = (mine(r.at), mine(r.decl)) else {
                 continue;
             };
             let Some(&d) = by_decl.get(&decl.start) else {
                 continue;
             };
-            let i = self.uses.partition_point(|(u, _)| u.start < at.start);
-            match self.uses.get_mut(i) {
+            let i = uses.partition_point(|(u, _)| u.start < at.start);
+            match uses.get_mut(i) {
                 Some((u, slot)) if *u == at => *slot = Some(d),
                 _ => {}
             }

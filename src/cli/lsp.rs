@@ -49,6 +49,39 @@ impl Doc {
     }
 }
 
+/// `file://` and the absolute path.
+fn file_uri(path: &std::path::Path) -> Option<Uri> {
+    Uri::from_str(&format!("file://{}", path.display())).ok()
+}
+
+/// Imported files read from disk (they are not open in the editor), each
+/// once per request, for the positions of bytes in them.
+#[derive(Default)]
+struct ImportedFiles {
+    read: BTreeMap<String, Option<(Uri, String, Lines)>>,
+}
+
+impl ImportedFiles {
+    /// Where bytes `r` of `file` are, if it can be read.
+    fn location(&mut self, file: &str, r: &std::ops::Range<usize>) -> Option<Location> {
+        let (uri, text, lines) = self
+            .read
+            .entry(file.to_owned())
+            .or_insert_with(|| {
+                let text = std::fs::read_to_string(file).ok()?;
+                let abs = std::fs::canonicalize(file).unwrap_or_else(|_| PathBuf::from(file));
+                let lines = Lines::new(&text);
+                Some((file_uri(&abs)?, text, lines))
+            })
+            .as_ref()?;
+        let (a, b) = (lines.position(text, r.start), lines.position(text, r.end));
+        Some(Location::new(
+            uri.clone(),
+            Range::new(Position::new(a.0, a.1), Position::new(b.0, b.1)),
+        ))
+    }
+}
+
 /// The file a `file://` URI names (percent escapes decoded).
 fn path_of(uri: &str) -> Option<PathBuf> {
     let rest = uri.strip_prefix("file://")?;
@@ -282,7 +315,7 @@ fn answer(docs: &BTreeMap<String, Doc>, req: Request) -> Response {
                     .map(|d| d.join(rel));
                 let target = file
                     .and_then(|f| std::fs::canonicalize(f).ok())
-                    .and_then(|f| Uri::from_str(&format!("file://{}", f.display())).ok());
+                    .and_then(|f| file_uri(&f));
                 return match target {
                     Some(u) => ok(json!(GotoDefinitionResponse::Scalar(Location::new(
                         u,
@@ -296,25 +329,10 @@ fn answer(docs: &BTreeMap<String, Doc>, req: Request) -> Response {
             };
             let location = match &d.file {
                 None => Location::new(uri, doc.range(&d.at)),
-                Some(file) => {
-                    // In an imported file: its text, for the position.
-                    let Ok(text) = std::fs::read_to_string(file) else {
-                        return ok(serde_json::Value::Null);
-                    };
-                    let lines = Lines::new(&text);
-                    let (a, b) = (
-                        lines.position(&text, d.at.start),
-                        lines.position(&text, d.at.end),
-                    );
-                    let abs = std::fs::canonicalize(file).unwrap_or_else(|_| PathBuf::from(file));
-                    let Ok(u) = Uri::from_str(&format!("file://{}", abs.display())) else {
-                        return ok(serde_json::Value::Null);
-                    };
-                    Location::new(
-                        u,
-                        Range::new(Position::new(a.0, a.1), Position::new(b.0, b.1)),
-                    )
-                }
+                Some(file) => match ImportedFiles::default().location(file, &d.at) {
+                    Some(l) => l,
+                    None => return ok(serde_json::Value::Null),
+                },
             };
             ok(json!(GotoDefinitionResponse::Scalar(location)))
         }
@@ -327,31 +345,16 @@ fn answer(docs: &BTreeMap<String, Doc>, req: Request) -> Response {
                 return ok(json!(Vec::<Location>::new()));
             };
             // This file's uses, and those in the files it imports.
-            let mut texts: std::collections::BTreeMap<String, Option<(Uri, String)>> =
-                Default::default();
-            let mut refs: Vec<Location> = Vec::new();
-            for (file, r) in doc.analysis.references_in_files(off) {
-                match file {
-                    None => refs.push(Location::new(uri.clone(), doc.range(&r))),
-                    Some(f) => {
-                        let entry = texts.entry(f.clone()).or_insert_with(|| {
-                            let text = std::fs::read_to_string(&f).ok()?;
-                            let abs = std::fs::canonicalize(&f).ok()?;
-                            let u = Uri::from_str(&format!("file://{}", abs.display())).ok()?;
-                            Some((u, text))
-                        });
-                        if let Some((u, text)) = entry {
-                            let lines = Lines::new(text);
-                            let (a, b) =
-                                (lines.position(text, r.start), lines.position(text, r.end));
-                            refs.push(Location::new(
-                                u.clone(),
-                                Range::new(Position::new(a.0, a.1), Position::new(b.0, b.1)),
-                            ));
-                        }
-                    }
-                }
-            }
+            let mut files = ImportedFiles::default();
+            let refs: Vec<Location> = doc
+                .analysis
+                .references_in_files(off)
+                .into_iter()
+                .filter_map(|(file, r)| match file {
+                    None => Some(Location::new(uri.clone(), doc.range(&r))),
+                    Some(f) => files.location(&f, &r),
+                })
+                .collect();
             ok(json!(refs))
         }
         "textDocument/rename" => {

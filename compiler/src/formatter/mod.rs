@@ -45,14 +45,15 @@ pub fn format(source: &str) -> Result<String, Refused> {
     if source.lines().next().is_some_and(|l| l.starts_with(SKIP)) {
         return Ok(source.to_owned());
     }
-    if !crate::lexer::tokenize(source).1.is_empty() {
+    let (tokens, errors) = crate::lexer::tokenize(source);
+    if !errors.is_empty() {
         return Err(Refused::Lex);
     }
     let (program, diags) = crate::parser::parse(source);
     if diags.iter().any(crate::Diagnostic::is_error) {
         return Err(Refused::Syntax);
     }
-    let shaped = shape::Plan::new(source, &program).apply();
+    let shaped = shape::Plan::new(source, tokens, &program).apply();
     lines::layout(&shaped).ok_or(Refused::Lex)
 }
 

@@ -33,9 +33,12 @@ pub(super) struct Plan<'s> {
 }
 
 impl<'s> Plan<'s> {
-    /// The plan for `source`, whose tree is `program`.
-    pub(super) fn new(source: &'s str, program: &Program) -> Plan<'s> {
-        let (tokens, _) = tokenize(source);
+    /// The plan for `source`, whose `tokens` and tree are given.
+    pub(super) fn new(
+        source: &'s str,
+        tokens: Vec<(usize, Token, usize)>,
+        program: &Program,
+    ) -> Plan<'s> {
         let mut p = Plan {
             source,
             tokens,
@@ -214,11 +217,18 @@ impl<'s> Plan<'s> {
         }
     }
 
+    /// The tokens of block `b`'s `{` and `}` (`None` for a block the
+    /// parser made up for a lowering).
+    fn braces(&self, b: &Block) -> Option<(usize, usize)> {
+        let (open, close) = (self.starting(b.span.start)?, self.ending(b.span.end)?);
+        (self.tokens[open].1 == Token::LBrace && self.tokens[close].1 == Token::RBrace)
+            .then_some((open, close))
+    }
+
     /// Whether block `b` must span lines: the author broke it, or it
     /// holds a block.
     fn spans_lines(&self, b: &Block) -> bool {
-        let (Some(open), Some(close)) = (self.starting(b.span.start), self.ending(b.span.end))
-        else {
+        let Some((open, close)) = self.braces(b) else {
             return false;
         };
         let written = self.source[self.tokens[open].2..self.tokens[close].0].contains('\n');
@@ -227,13 +237,9 @@ impl<'s> Plan<'s> {
 
     /// Each statement of `b` on a line, and its `}` on its own.
     fn break_block(&mut self, b: &Block) {
-        let (Some(open), Some(close)) = (self.starting(b.span.start), self.ending(b.span.end))
-        else {
+        let Some((_, close)) = self.braces(b) else {
             return;
         };
-        if self.tokens[open].1 != Token::LBrace || self.tokens[close].1 != Token::RBrace {
-            return;
-        }
         for s in &b.stmts {
             self.break_before(s.span);
         }

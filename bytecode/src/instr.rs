@@ -181,6 +181,8 @@ macro_rules! for_each_op {
             0x58 LoopBack { c: Reg, off: Jump } [c: Counter =>] any "R[c] -= 1; if R[c] > 0 then pc += off (the one backward jump bounded code may use: see `Bound`)";
             0x59 JmpNeImm { a: Reg, imm: Imm8, off: ShortJump } [a: Int =>] any "if R[a] != imm (ints) then pc += off (`if x == k` fused: EqImm and JmpIfNot in one)";
             0x5A JmpEqImm { a: Reg, imm: Imm8, off: ShortJump } [a: Int =>] any "if R[a] == imm (ints) then pc += off (`if x != k` fused)";
+            0x5B JmpGeImm { a: Reg, imm: Imm8, off: ShortJump } [a: Int =>] any "if R[a] >= imm (ints) then pc += off (`if x < k` fused: LoadI, LtI and JmpIfNot in one; `if x <= k` as `x < k + 1`)";
+            0x5C JmpLeImm { a: Reg, imm: Imm8, off: ShortJump } [a: Int =>] any "if R[a] <= imm (ints) then pc += off (`if x > k` fused; `if x >= k` as `x > k - 1`)";
             // ---- calls: arguments in R[base..], the result in R[base]
             0x60 Call { f: FuncIdx, base: Reg } [custom] any "call function f with its arguments in R[base..]; its result goes to R[base]; fault past the call-depth limit, or if the callee's frame would pass the VM's memory limit";
             0x61 CallNative { n: NativeIdx, base: Reg } [custom] any "call native n on R[base..]; result in R[base]";
@@ -575,7 +577,10 @@ mod tests {
             .collect();
         assert_eq!(
             jumps,
-            ["Jmp", "JmpIf", "JmpIfNot", "JmpLtI", "ForLoop", "LoopBack", "JmpNeImm", "JmpEqImm"]
+            [
+                "Jmp", "JmpIf", "JmpIfNot", "JmpLtI", "ForLoop", "LoopBack", "JmpNeImm",
+                "JmpEqImm", "JmpGeImm", "JmpLeImm"
+            ]
         );
         for op in OPS {
             let i = Instr::decode(op.code as u32).expect("decodes");

@@ -503,6 +503,111 @@ impl Expr {
             depth: 1,
         }
     }
+
+    /// Calls `f` on each direct subexpression, in source order: the one
+    /// home of the tree's shape for passes that walk every expression.
+    pub fn for_each_child<'e>(&'e self, f: &mut dyn FnMut(&'e Expr)) {
+        match &self.kind {
+            ExprKind::Int(_)
+            | ExprKind::Float(_)
+            | ExprKind::Bool(_)
+            | ExprKind::Str(_)
+            | ExprKind::Duration(_)
+            | ExprKind::TimeOfDay(_)
+            | ExprKind::Name(..)
+            | ExprKind::Variant(..)
+            | ExprKind::Error => {}
+            ExprKind::Call(_, args, _) | ExprKind::List(args) => args.iter().for_each(f),
+            ExprKind::Unary(_, a) | ExprKind::Field(a, ..) => f(a),
+            ExprKind::Binary(_, a, b) | ExprKind::Index(a, b) => {
+                f(a);
+                f(b);
+            }
+            ExprKind::Record(_, fields) => fields.iter().for_each(|x| f(&x.value)),
+            ExprKind::Method(recv, _, args) => {
+                f(recv);
+                args.iter().for_each(f);
+            }
+            ExprKind::Within {
+                call,
+                deadline,
+                fallback,
+            } => {
+                f(call);
+                f(deadline);
+                if let Some(x) = fallback {
+                    f(x);
+                }
+            }
+        }
+    }
+}
+
+impl Stmt {
+    /// Calls `f` on each expression this statement holds itself and on
+    /// each block nested in it, in source order. A nested handler's guard
+    /// and body are not this statement's: they compile to a function of
+    /// their own.
+    pub fn for_each_part<'s>(&'s self, f: &mut dyn FnMut(Part<'s>)) {
+        use Part::{Block as B, Expr as E};
+        match &self.kind {
+            StmtKind::Let { init: e, .. }
+            | StmtKind::Expr(e)
+            | StmtKind::Wait(e)
+            | StmtKind::WaitUntil(e) => f(E(e)),
+            StmtKind::Assign { target, value, .. } => {
+                f(E(target));
+                f(E(value));
+            }
+            StmtKind::If { arms, els } => {
+                for (c, b) in arms {
+                    f(E(c));
+                    f(B(b));
+                }
+                if let Some(b) = els {
+                    f(B(b));
+                }
+            }
+            StmtKind::While { cond: e, body } | StmtKind::When { cond: e, body } => {
+                f(E(e));
+                f(B(body));
+            }
+            StmtKind::Loop(body) => f(B(body)),
+            StmtKind::For {
+                start, end, body, ..
+            } => {
+                f(E(start));
+                f(E(end));
+                f(B(body));
+            }
+            StmtKind::ForEach { list, body, .. } => {
+                f(E(list));
+                f(B(body));
+            }
+            StmtKind::Match { scrutinee, arms } => {
+                f(E(scrutinee));
+                for a in arms {
+                    f(B(&a.body));
+                }
+            }
+            StmtKind::Return(e) => {
+                if let Some(e) = e {
+                    f(E(e));
+                }
+            }
+            StmtKind::Emit { args, .. } | StmtKind::Fire(args) | StmtKind::Op { args, .. } => {
+                args.iter().for_each(|e| f(E(e)))
+            }
+            StmtKind::Break | StmtKind::Continue | StmtKind::Handler(_) | StmtKind::Error => {}
+        }
+    }
+}
+
+/// A part of a statement ([`Stmt::for_each_part`]).
+#[derive(Clone, Copy, Debug)]
+pub enum Part<'s> {
+    Expr(&'s Expr),
+    Block(&'s Block),
 }
 
 #[derive(Clone, Debug, PartialEq)]

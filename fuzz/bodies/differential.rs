@@ -8,7 +8,7 @@
 mod lang;
 
 use arbitrary::{Result, Unstructured};
-use lang::{program_with, Args, RefResult, Reference, E, S};
+use lang::{program_with, Args, Cmp, RefResult, Reference, E, S};
 use rpl_bytecode::Value;
 use rpl_vm::{CallError, FaultKind, Instance, Limits, Linker};
 
@@ -21,7 +21,9 @@ fn expr(u: &mut Unstructured, depth: u32) -> Result<E> {
             0 => E::A,
             1 => E::B,
             2 => E::Var(u.int_in_range(0..=2)?),
-            _ => E::Lit(u.arbitrary()?),
+            // Mostly 16 bits, sometimes past them (a pool constant).
+            _ if u.ratio(1, 4)? => E::Lit(u.arbitrary()?),
+            _ => E::Lit(u.arbitrary::<i16>()?.into()),
         });
     }
     Ok(if u.ratio(1, 5)? {
@@ -36,7 +38,7 @@ fn expr(u: &mut Unstructured, depth: u32) -> Result<E> {
 }
 
 fn stmt(u: &mut Unstructured) -> Result<S> {
-    Ok(match u.int_in_range(0..=7)? {
+    Ok(match u.int_in_range(0..=8)? {
         0 => S::Set(u.int_in_range(0..=2)?, expr(u, 3)?),
         1 => S::If(
             expr(u, 2)?,
@@ -54,11 +56,21 @@ fn stmt(u: &mut Unstructured) -> Result<S> {
             expr(u, 2)?,
         ),
         6 => S::Match(u.int_in_range(0..=2)?, expr(u, 3)?),
-        _ => S::IfEq(
+        7 => S::IfK(
             expr(u, 2)?,
-            u.int_in_range(-3..=3)?,
-            u.arbitrary()?,
+            match u.int_in_range(0..=5)? {
+                0 => i8::MIN,
+                1 => i8::MAX,
+                _ => u.int_in_range(-5..=5)?,
+            },
+            Cmp::ALL[u.choose_index(Cmp::ALL.len())?],
             u.int_in_range(0..=2)?,
+            expr(u, 3)?,
+        ),
+        _ => S::FloatLoop(
+            u.int_in_range(0..=2)?,
+            u.int_in_range(0..=2)?,
+            u.int_in_range(0..=5)?,
             expr(u, 3)?,
         ),
     })

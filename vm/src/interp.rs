@@ -460,6 +460,22 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                         }
                     }
                 }
+                Instr::JmpGeImm { a, imm, off } => {
+                    if int!(a) >= imm.0 as i64 {
+                        jump!(off.0);
+                        if off.0 < 0 {
+                            loop_head!();
+                        }
+                    }
+                }
+                Instr::JmpLeImm { a, imm, off } => {
+                    if int!(a) <= imm.0 as i64 {
+                        jump!(off.0);
+                        if off.0 < 0 {
+                            loop_head!();
+                        }
+                    }
+                }
                 Instr::JmpLtI { a, b, off } => {
                     if int!(a) < int!(b) {
                         jump!(off.0);

@@ -16,7 +16,8 @@ fn expr() -> impl Strategy<Value = E> {
         Just(E::A),
         Just(E::B),
         (0u8..3).prop_map(E::Var),
-        any::<i16>().prop_map(E::Lit)
+        any::<i16>().prop_map(|n| E::Lit(n.into())),
+        any::<i32>().prop_map(E::Lit)
     ];
     leaf.prop_recursive(4, 24, 2, |inner| {
         prop_oneof![
@@ -40,8 +41,15 @@ fn stmt() -> impl Strategy<Value = S> {
         2 => (0u8..3, expr(), expr()).prop_map(|(v, a, b)| S::Rec(v, a, b)),
         1 => (0u8..3, expr(), expr(), expr()).prop_map(|(v, a, b, k)| S::List(v, a, b, k)),
         2 => (0u8..3, expr()).prop_map(|(v, e)| S::Match(v, e)),
-        2 => (expr(), -3i8..4, any::<bool>(), 0u8..3, expr())
-            .prop_map(|(a, k, eq, v, e)| S::IfEq(a, k, eq, v, e)),
+        2 => (
+            expr(),
+            prop_oneof![-5i8..6, Just(i8::MIN), Just(i8::MAX)],
+            prop::sample::select(Cmp::ALL.to_vec()),
+            0u8..3,
+            expr()
+        )
+            .prop_map(|(a, k, cmp, v, e)| S::IfK(a, k, cmp, v, e)),
+        2 => (0u8..3, 0u8..3, 0u8..6, expr()).prop_map(|(v, k, n, e)| S::FloatLoop(v, k, n, e)),
     ]
 }
 

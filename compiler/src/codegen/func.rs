@@ -9,7 +9,7 @@
 //! starts there, and the result comes back in the first of them.
 
 use super::fold::fold;
-use super::{ix16, ModuleGen};
+use super::{ix16, ConstKey, ModuleGen};
 use crate::ast::*;
 use crate::diagnostic::{Code, Diagnostic};
 use crate::span::Span;
@@ -80,9 +80,13 @@ pub(super) struct FnGen<'m, 'a> {
     pub bounded: bool,
     /// The first error, if the body does not fit the format.
     pub error: Option<Diagnostic>,
-    /// `EqImm`/`NeImm` + `JmpIfNot` pairs to fuse once laid out, by the
-    /// pc of the jump (`fuse.rs`).
-    fusable: Vec<usize>,
+    /// Conditional jumps to fuse with their compare once laid out
+    /// (`fuse.rs`): the pc of each, and the first register of its
+    /// condition's temporaries.
+    fusable: Vec<(usize, usize)>,
+    /// The constants the outermost loop being compiled keeps in registers
+    /// (`hoist.rs`), and their registers.
+    hoisted: Vec<(ConstKey, u8)>,
 }
 
 impl<'m, 'a> FnGen<'m, 'a> {
@@ -112,6 +116,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             bounded: kind.is_bounded(),
             error: None,
             fusable: Vec::new(),
+            hoisted: Vec::new(),
         };
         for (i, t) in params.iter().enumerate() {
             g.bind_local(i as u32, i as u8, *t);
@@ -157,6 +162,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
 
     fn alloc(&mut self, span: Span) -> u8 {
         if self.top >= MAX_REGS {
+            self.m.out_of_registers |= self.m.hoist;
             self.fail(
                 span,
                 format!("`{}` needs more than {MAX_REGS} registers", self.name),
@@ -297,6 +303,40 @@ impl<'m, 'a> FnGen<'m, 'a> {
     }
 
     fn stmt(&mut self, s: &Stmt) {
+        let outermost_loop = self.m.hoist
+            && self.hoisted.is_empty()
+            && matches!(
+                s.kind,
+                StmtKind::While { .. }
+                    | StmtKind::Loop(_)
+                    | StmtKind::For { .. }
+                    | StmtKind::ForEach { .. }
+            );
+        if !outermost_loop {
+            return self.stmt_here(s);
+        }
+        // The loop's constants, loaded once before it (`hoist.rs`).
+        self.set_line(s.span);
+        let mark = self.top;
+        let externs = &self.m.analysis.symbols.externs;
+        let is_async = |x: u32| externs.get(x as usize).is_some_and(|e| e.is_async);
+        for (key, c) in super::hoist::loop_constants(s, &is_async) {
+            let r = self.alloc(s.span);
+            self.reg_ty[r as usize] = match c {
+                Const::Float(_) => Type::Float,
+                Const::Str(_) => Type::String,
+                _ => Type::Int,
+            };
+            self.load_const(c, r);
+            self.is_local[r as usize] = true;
+            self.hoisted.push((key, r));
+        }
+        self.stmt_here(s);
+        self.hoisted.clear();
+        self.release_to(mark);
+    }
+
+    fn stmt_here(&mut self, s: &Stmt) {
         self.set_line(s.span);
         let mark = self.top;
         match &s.kind {
@@ -890,6 +930,14 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 }
             }
         }
+        if !self.hoisted.is_empty() {
+            if let Some(c) = fold(e) {
+                let k = ConstKey::of(&c);
+                if let Some(&(_, r)) = self.hoisted.iter().find(|h| h.0 == k) {
+                    return r;
+                }
+            }
+        }
         let t = self.alloc(e.span);
         self.expr_into(e, t);
         t
@@ -1330,15 +1378,13 @@ impl<'m, 'a> FnGen<'m, 'a> {
         let mark = self.top;
         let r = self.expr_reg(cond);
         self.release_to(mark);
-        // A compare into a temporary, then this jump: a pair to fuse.
-        let temp = r as usize >= mark;
+        // A compare into a temporary, then this jump: to fuse, if the
+        // compare is one of the forms `fuse.rs` knows.
         let j = self.emit(Instr::JmpIfNot {
             cond: Reg(r),
             off: Jump(0),
         });
-        if temp {
-            self.fusable.push(j);
-        }
+        self.fusable.push((j, mark));
         Some(j)
     }
 

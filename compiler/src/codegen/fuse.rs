@@ -1,78 +1,72 @@
-//! Fused compare-and-branch: `if x == k` is `EqImm t, x, k` then
-//! `JmpIfNot t, off` as lowered; where the branch reaches its target with
-//! an 8-bit offset, the pair becomes one `JmpNeImm x, k, off` (and
-//! `x != k` one `JmpEqImm`). A forward jump's distance is known only once
-//! the body is laid out, so this runs on the finished code: it deletes
-//! each pair's first instruction and moves every jump and line entry
-//! over the gaps.
+//! Fused compare-and-branch. As lowered, `if x == k` is `EqImm t, x, k`
+//! then `JmpIfNot t, off`, and `if x < k` is `LoadI u, k`, `LtI t, x, u`,
+//! `JmpIfNot t, off`; where the branch reaches its target with an 8-bit
+//! offset, each becomes one jump on the negated test: `JmpNeImm x, k, off`
+//! (`x != k`: `JmpEqImm`), `JmpGeImm x, k, off` (`x > k`: `JmpLeImm`;
+//! `x <= k` and `x >= k` as `x < k + 1` and `x > k - 1`). A forward
+//! jump's distance is known only once the body is laid out, so this runs
+//! on the finished code: it deletes what each fused jump replaces and
+//! moves every jump and line entry over the gaps.
 //!
-//! Only pairs the lowering marked are fused (`FnGen::cond_jump_false`):
-//! there the compare's result is a temporary that nothing else reads.
+//! Only jumps the lowering marked are fused (`FnGen::cond_jump_false`),
+//! with the first register of the condition's temporaries: the compare's
+//! result and the loaded constant must be among them, so that nothing
+//! else reads them.
 
-use rpl_bytecode::instr::{Instr, Reg, ShortJump};
+use rpl_bytecode::instr::{Imm8, Instr, Reg, ShortJump};
+use std::collections::{BTreeMap, BTreeSet};
 
-/// Fuses the marked pairs of `code` (`pairs`: the pc of each pair's
-/// `JmpIfNot`) and moves `lines` to match.
-pub(super) fn fuse_branches(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>, pairs: &[usize]) {
-    if pairs.is_empty() {
+/// Fuses the marked jumps of `code` (`marked`: the pc of each
+/// `JmpIfNot`, and the first of its condition's temporaries) and moves
+/// `lines` to match.
+pub(super) fn fuse_branches(
+    code: &mut Vec<Instr>,
+    lines: &mut Vec<(u32, u32)>,
+    marked: &[(usize, usize)],
+) {
+    if marked.is_empty() {
         return;
     }
     let target =
         |pc: usize, i: &Instr| i.jump_offset().map(|o| (pc as i64 + 1 + o as i64) as usize);
-    let targets: std::collections::BTreeSet<usize> = code
+    let targets: BTreeSet<usize> = code
         .iter()
         .enumerate()
         .filter_map(|(pc, i)| target(pc, i))
         .collect();
-    // The pairs to fuse, by their `JmpIfNot`, with the fused jump. The
-    // old distance bounds the new one (deleting only shortens), so a pair
-    // that fits now fits after.
-    let mut fused: std::collections::BTreeMap<usize, Instr> = Default::default();
-    for &q in pairs {
-        let (Some(first), Some(&Instr::JmpIfNot { cond, off })) =
-            (q.checked_sub(1).and_then(|p| code.get(p)), code.get(q))
-        else {
+    // The fused jump at each marked jump's pc, and the pcs it replaces.
+    // The old distance bounds the new one (deleting only shortens), so a
+    // jump that fits now fits after.
+    let mut fused: BTreeMap<usize, Instr> = BTreeMap::new();
+    let mut deleted: BTreeSet<usize> = BTreeSet::new();
+    for &(q, temps) in marked {
+        let Some((first, make)) = fusion(code, q, temps) else {
             continue;
         };
-        let Ok(short) = i8::try_from(off.0) else {
-            continue;
-        };
-        let make = match *first {
-            Instr::EqImm { dst, a, imm } if dst == cond => Instr::JmpNeImm {
-                a,
-                imm,
-                off: ShortJump(short),
-            },
-            Instr::NeImm { dst, a, imm } if dst == cond => Instr::JmpEqImm {
-                a,
-                imm,
-                off: ShortJump(short),
-            },
-            _ => continue,
-        };
-        // Nothing may jump between the two, nor may the compare read
-        // its own result.
-        if targets.contains(&q) || reads(first, cond) {
+        // Nothing may jump into the middle of what is replaced (a jump
+        // to its first instruction lands on the fused jump).
+        if (first + 1..=q).any(|pc| targets.contains(&pc)) {
             continue;
         }
         fused.insert(q, make);
+        deleted.extend(first..q);
     }
     if fused.is_empty() {
         return;
     }
-    // New pc of each old one (a deleted compare maps to its fused jump).
+    // New pc of each old one (a deleted pc maps to its fused jump).
     let mut new_pc = Vec::with_capacity(code.len() + 1);
     let mut n = 0usize;
     for pc in 0..code.len() {
         new_pc.push(n);
-        if !fused.contains_key(&(pc + 1)) {
+        if !deleted.contains(&pc) {
             n += 1;
         }
     }
     new_pc.push(n);
     let mut out = Vec::with_capacity(n);
     for (pc, i) in code.iter().enumerate() {
-        if fused.contains_key(&(pc + 1)) {
+        if deleted.contains(&pc) {
             continue;
         }
         let i = fused.get(&pc).copied().unwrap_or(*i);
@@ -98,9 +92,63 @@ pub(super) fn fuse_branches(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>, 
     *lines = moved;
 }
 
-/// Whether the compare reads register `r` (then its result is not dead).
-fn reads(i: &Instr, r: Reg) -> bool {
-    matches!(*i, Instr::EqImm { a, .. } | Instr::NeImm { a, .. } if a == r)
+/// The fused jump for the `JmpIfNot` at `q`, and the pc of the first
+/// instruction it replaces; `temps` is the first register of the
+/// condition's temporaries.
+fn fusion(code: &[Instr], q: usize, temps: usize) -> Option<(usize, Instr)> {
+    let Instr::JmpIfNot { cond, off } = *code.get(q)? else {
+        return None;
+    };
+    let off = ShortJump(i8::try_from(off.0).ok()?);
+    let temp = |r: Reg| r.0 as usize >= temps;
+    if !temp(cond) {
+        return None;
+    }
+    match *code.get(q.checked_sub(1)?)? {
+        // The compare may not read its own result.
+        Instr::EqImm { dst, a, imm } if dst == cond && a != cond => {
+            Some((q - 1, Instr::JmpNeImm { a, imm, off }))
+        }
+        Instr::NeImm { dst, a, imm } if dst == cond && a != cond => {
+            Some((q - 1, Instr::JmpEqImm { a, imm, off }))
+        }
+        cmp @ (Instr::LtI { dst, a, b } | Instr::LeI { dst, a, b }) if dst == cond => {
+            let Instr::LoadI { dst: u, imm } = *code.get(q.checked_sub(2)?)? else {
+                return None;
+            };
+            // The constant is one operand, in a temporary of its own; the
+            // other is the value tested.
+            if !temp(u) || u == cond || (a == u) == (b == u) {
+                return None;
+            }
+            let (x, on_right) = if b == u { (a, true) } else { (b, false) };
+            if x == cond {
+                return None;
+            }
+            let k = i64::from(imm.0);
+            let le = matches!(cmp, Instr::LeI { .. });
+            // Jump when the test fails: `x < k` fails as `x >= k`, `k < x`
+            // as `x <= k`, `x <= k` as `x >= k + 1`, `k <= x` as
+            // `x <= k - 1`.
+            let (ge, k) = match (on_right, le) {
+                (true, false) => (true, k),
+                (false, false) => (false, k),
+                (true, true) => (true, k + 1),
+                (false, true) => (false, k - 1),
+            };
+            let imm = Imm8(i8::try_from(k).ok()?);
+            let a = x;
+            Some((
+                q - 2,
+                if ge {
+                    Instr::JmpGeImm { a, imm, off }
+                } else {
+                    Instr::JmpLeImm { a, imm, off }
+                },
+            ))
+        }
+        _ => None,
+    }
 }
 
 #[cfg(test)]
@@ -128,7 +176,7 @@ mod tests {
             Instr::RetNone {},
         ];
         let mut lines = vec![(0, 1), (2, 2), (4, 3)];
-        fuse_branches(&mut code, &mut lines, &[1]);
+        fuse_branches(&mut code, &mut lines, &[(1, 2)]);
         assert_eq!(
             code,
             [
@@ -162,7 +210,7 @@ mod tests {
             },
         ];
         let before = code.clone();
-        fuse_branches(&mut code, &mut vec![(0, 1)], &[1]);
+        fuse_branches(&mut code, &mut vec![(0, 1)], &[(1, 2)]);
         assert_eq!(code, before);
         let mut code = vec![
             Instr::Jmp { off: Jump(1) },
@@ -178,7 +226,76 @@ mod tests {
             Instr::Jmp { off: Jump(-2) },
         ];
         let before = code.clone();
-        fuse_branches(&mut code, &mut vec![(0, 1)], &[2]);
+        fuse_branches(&mut code, &mut vec![(0, 1)], &[(2, 2)]);
         assert_eq!(code, before);
+    }
+
+    fn triple(
+        cmp: fn(Reg, Reg, Reg) -> Instr,
+        k: i16,
+        const_right: bool,
+        temps: usize,
+    ) -> Vec<Instr> {
+        let mut code = vec![
+            Instr::LoadI {
+                dst: Reg(3),
+                imm: rpl_bytecode::instr::Imm16(k),
+            },
+            if const_right {
+                cmp(Reg(4), Reg(0), Reg(3))
+            } else {
+                cmp(Reg(4), Reg(3), Reg(0))
+            },
+            Instr::JmpIfNot {
+                cond: Reg(4),
+                off: Jump(1),
+            },
+            Instr::RetNone {},
+            Instr::RetNone {},
+        ];
+        fuse_branches(&mut code, &mut vec![(0, 1)], &[(2, temps)]);
+        code
+    }
+
+    fn lt(dst: Reg, a: Reg, b: Reg) -> Instr {
+        Instr::LtI { dst, a, b }
+    }
+
+    fn le(dst: Reg, a: Reg, b: Reg) -> Instr {
+        Instr::LeI { dst, a, b }
+    }
+
+    #[test]
+    fn an_ordering_with_a_small_constant_fuses_to_the_negated_test() {
+        let off = ShortJump(1);
+        let a = Reg(0);
+        let fused = |imm: i8, ge: bool| {
+            let imm = Imm8(imm);
+            let j = if ge {
+                Instr::JmpGeImm { a, imm, off }
+            } else {
+                Instr::JmpLeImm { a, imm, off }
+            };
+            vec![j, Instr::RetNone {}, Instr::RetNone {}]
+        };
+        // x < 5 fails as x >= 5; 5 < x as x <= 5; x <= 5 as x >= 6;
+        // 5 <= x as x <= 4.
+        assert_eq!(triple(lt, 5, true, 3), fused(5, true));
+        assert_eq!(triple(lt, 5, false, 3), fused(5, false));
+        assert_eq!(triple(le, 5, true, 3), fused(6, true));
+        assert_eq!(triple(le, 5, false, 3), fused(4, false));
+        assert_eq!(triple(lt, -128, true, 3), fused(-128, true));
+    }
+
+    #[test]
+    fn an_ordering_stays_when_its_constant_does_not_fit_or_is_no_temporary() {
+        // k + 1 past 8 bits, k past 8 bits.
+        assert_eq!(triple(le, 127, true, 3).len(), 5);
+        assert_eq!(triple(le, -128, false, 3).len(), 5);
+        assert_eq!(triple(lt, 200, true, 3).len(), 5);
+        // The loaded register is below the temporaries (a local): its
+        // load must stay.
+        assert_eq!(triple(lt, 5, true, 4).len(), 5);
+        assert_eq!(triple(lt, 5, true, 3).len(), 3);
     }
 }

@@ -9,6 +9,7 @@
 mod fold;
 mod func;
 mod fuse;
+mod hoist;
 
 use crate::ast::{self, FnDecl, Handler, HookKind, Item, Program, StmtKind};
 use crate::diagnostic::{Code, Diagnostic};
@@ -34,6 +35,24 @@ pub fn generate(
     source: &str,
     source_name: &str,
 ) -> Result<Module, Vec<Diagnostic>> {
+    // A body that fits 256 registers only without its loops' constants in
+    // registers of their own still compiles: without them.
+    match generate_with(program, analysis, source, source_name, true) {
+        Err((_, true)) => generate_with(program, analysis, source, source_name, false),
+        other => other,
+    }
+    .map_err(|(errors, _)| errors)
+}
+
+/// [`generate`], with or without loop constants in registers; an error
+/// says whether a body ran out of registers with them.
+fn generate_with(
+    program: &Program,
+    analysis: &Analysis,
+    source: &str,
+    source_name: &str,
+    hoist: bool,
+) -> Result<Module, (Vec<Diagnostic>, bool)> {
     let mut g = ModuleGen {
         analysis,
         line_starts: std::iter::once(0)
@@ -46,6 +65,8 @@ pub fn generate(
         sites: 0,
         funcs: Vec::new(),
         errors: Vec::new(),
+        hoist,
+        out_of_registers: false,
     };
     let syms = &analysis.symbols;
 
@@ -279,7 +300,7 @@ pub fn generate(
     if g.errors.is_empty() {
         Ok(module)
     } else {
-        Err(g.errors)
+        Err((g.errors, g.out_of_registers))
     }
 }
 
@@ -350,12 +371,17 @@ pub(crate) struct ModuleGen<'a> {
     sites: u16,
     funcs: Vec<Func>,
     errors: Vec<Diagnostic>,
+    /// Whether loops keep their constants in registers (`hoist.rs`).
+    hoist: bool,
+    /// A body ran out of registers while loops kept constants: the module
+    /// is generated again without (`generate`).
+    out_of_registers: bool,
 }
 
 /// Constants are shared by value; floats by their bits, so `0.0` and
 /// `-0.0` stay apart.
 #[derive(Clone, PartialEq, Eq, PartialOrd, Ord)]
-enum ConstKey {
+pub(super) enum ConstKey {
     Int(i64),
     Float(u64),
     Str(String),
@@ -363,7 +389,7 @@ enum ConstKey {
 }
 
 impl ConstKey {
-    fn of(c: &Const) -> ConstKey {
+    pub(super) fn of(c: &Const) -> ConstKey {
         match c {
             Const::Int(i) => ConstKey::Int(*i),
             Const::Float(x) => ConstKey::Float(x.to_bits()),

@@ -13,7 +13,9 @@ pub enum E {
     A,
     B,
     Var(u8),
-    Lit(i16),
+    /// Past 16 bits a literal is a pool constant (`LoadK`), which a loop
+    /// keeps in a register.
+    Lit(i32),
     Bin(&'static str, Box<E>, Box<E>),
     Call(Box<E>),
 }
@@ -38,10 +40,51 @@ pub enum S {
     /// `match mode(e)` over the enum `M { X, Y, Z }`, one arm per kind of
     /// pattern: a variant, two variants, `_`.
     Match(u8, E),
-    /// `if e % 4 == k { v = e2; } else { v += 1; }` (`!=` when the flag is
-    /// false): a compare with a small constant, which the code generator
-    /// fuses with its branch (`JmpNeImm`, `JmpEqImm`).
-    IfEq(E, i8, bool, u8, E),
+    /// `if e % 4 == k { v = e2; } else { v += 1; }` (or another compare):
+    /// a compare with a constant, which the code generator fuses with its
+    /// branch where it is small (`JmpNeImm`, `JmpEqImm`, `JmpGeImm`,
+    /// `JmpLeImm`).
+    IfK(E, i8, Cmp, u8, E),
+    /// `S::Float` in a loop of `n` passes, on `e + i`: its float constants
+    /// are loaded once, before the loop.
+    FloatLoop(u8, u8, u8, E),
+}
+
+/// A comparison operator.
+#[derive(Debug, Clone, Copy)]
+pub enum Cmp {
+    Eq,
+    Ne,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+}
+
+impl Cmp {
+    pub const ALL: [Cmp; 6] = [Cmp::Eq, Cmp::Ne, Cmp::Lt, Cmp::Le, Cmp::Gt, Cmp::Ge];
+
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Cmp::Eq => "==",
+            Cmp::Ne => "!=",
+            Cmp::Lt => "<",
+            Cmp::Le => "<=",
+            Cmp::Gt => ">",
+            Cmp::Ge => ">=",
+        }
+    }
+
+    pub fn holds(self, l: i64, r: i64) -> bool {
+        match self {
+            Cmp::Eq => l == r,
+            Cmp::Ne => l != r,
+            Cmp::Lt => l < r,
+            Cmp::Le => l <= r,
+            Cmp::Gt => l > r,
+            Cmp::Ge => l >= r,
+        }
+    }
 }
 
 /// How `a` and `b` are written: as the parameters (computed at run time)
@@ -143,12 +186,20 @@ pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
                     show(e)
                 )
             }
-            S::IfEq(a, k, eq, v, e) => {
+            S::IfK(a, k, cmp, v, e) => {
                 s += &format!(
-                    "  if ({}) % 4 {} {k} {{ v{v} = {}; }} else {{ v{v} += 1; }}\n",
+                    "  if ({}) % 4 {} {} {{ v{v} = {}; }} else {{ v{v} += 1; }}\n",
                     show(a),
-                    if *eq { "==" } else { "!=" },
+                    cmp.symbol(),
+                    int_lit((*k).into()),
                     show(e)
+                )
+            }
+            S::FloatLoop(v, k, n, e) => {
+                s += &format!(
+                    "  for i in 0..{n} {{ let f{v} = float({} + i) * {} + 0.25; v{v} = int(floor(f{v})); }}\n",
+                    show(e),
+                    SCALES[*k as usize % SCALES.len()]
                 )
             }
         }
@@ -236,9 +287,9 @@ impl Reference {
     fn stmt(&mut self, st: &S) -> Ev<()> {
         match st {
             S::Set(v, e) => self.v[*v as usize] = self.eval(e)?,
-            S::IfEq(a, k, eq, v, e) => {
+            S::IfK(a, k, cmp, v, e) => {
                 let r = self.eval(a)? % 4;
-                if (r == i64::from(*k)) == *eq {
+                if cmp.holds(r, i64::from(*k)) {
                     self.v[*v as usize] = self.eval(e)?;
                 } else {
                     self.v[*v as usize] =
@@ -262,18 +313,14 @@ impl Reference {
                 }
             }
             S::Float(v, k, e) => {
-                let scale: f64 = SCALES[*k as usize % SCALES.len()].parse().expect("scale");
-                let f = self.eval(e)? as f64 * scale + 0.25;
-                let fl = f.floor();
-                if fl.is_nan()
-                    || !(-9_223_372_036_854_775_808.0..9_223_372_036_854_775_808.0).contains(&fl)
-                {
-                    return Err(RefFault {
-                        kind: format!("failed conversion: int({fl}) is out of range"),
-                        in_helper: false,
-                    });
+                let x = self.eval(e)?;
+                self.v[*v as usize] = scaled(x, *k)?;
+            }
+            S::FloatLoop(v, k, n, e) => {
+                for i in 0..i64::from(*n) {
+                    let x = self.eval(e)?.checked_add(i).ok_or_else(overflow)?;
+                    self.v[*v as usize] = scaled(x, *k)?;
                 }
-                self.v[*v as usize] = fl as i64;
             }
             S::Rec(v, a, b) => {
                 // Fields in the literal's order: q, then p.
@@ -344,4 +391,17 @@ impl Reference {
             Err(f) => RefResult::Fault(format!("{} in `main` at line {line}", f.kind)),
         }
     }
+}
+
+/// `int(floor(float(x) * SCALES[k] + 0.25))`, as `S::Float` computes it.
+fn scaled(x: i64, k: u8) -> Ev<i64> {
+    let scale: f64 = SCALES[k as usize % SCALES.len()].parse().expect("scale");
+    let fl = (x as f64 * scale + 0.25).floor();
+    if fl.is_nan() || !(-9_223_372_036_854_775_808.0..9_223_372_036_854_775_808.0).contains(&fl) {
+        return Err(RefFault {
+            kind: format!("failed conversion: int({fl}) is out of range"),
+            in_helper: false,
+        });
+    }
+    Ok(fl as i64)
 }

@@ -15,6 +15,7 @@ mod prelude;
 #[allow(unused_imports)]
 use crate::prelude::*;
 
+mod fixed;
 pub mod natives;
 mod registry;
 

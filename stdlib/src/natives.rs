@@ -248,8 +248,7 @@ pub fn fixed(a: &[Value], cx: &NativeCx) -> R {
     if !(0..=17).contains(&n) {
         return Err(NativeFault::Domain("fixed(x, n): n must be 0 to 17"));
     }
-    // Rust's own float formatting: exact, the same on every platform.
-    string(cx, format!("{x:.0$}", n as usize))
+    string(cx, crate::fixed::fixed(x, n as u32))
 }
 pub fn time_of_day(a: &[Value], cx: &NativeCx) -> R {
     const DAY: i64 = 86_400_000_000;

@@ -392,10 +392,17 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                     }
                 }
                 Instr::ForLoop { i, n, off } => {
-                    let Some(next) = int!(i).checked_add(1) else {
-                        fault!(FaultKind::Overflow)
+                    // One tag check for the read and the write of `i`.
+                    let next = match &mut r!(i) {
+                        Value::Int(x) => {
+                            let Some(next) = x.checked_add(1) else {
+                                fault!(FaultKind::Overflow)
+                            };
+                            *x = next;
+                            next
+                        }
+                        _ => fault!(FaultKind::TypeConfusion),
                     };
-                    set_int!(i, next);
                     if next < int!(n) {
                         jump!(off.0);
                         loop_head!();

@@ -240,6 +240,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             self.ret_default();
         }
         super::fuse::fuse_branches(&mut self.code, &mut self.lines, &self.fusable);
+        super::step::thread_steps(&mut self.code, &mut self.lines);
         let f = Func {
             name: self.name,
             kind: self.kind,

@@ -48,6 +48,10 @@ pub enum S {
     /// `S::Float` in a loop of `n` passes, on `e + i`: its float constants
     /// are loaded once, before the loop.
     FloatLoop(u8, u8, u8, E),
+    /// `for i in 0..n { if v % 3 == 0 { v = e + i; } else { v += 1; } }`:
+    /// the `then` arm's jump to the loop's step becomes the step
+    /// (`codegen/step.rs`).
+    LoopIf(u8, u8, E),
 }
 
 /// A comparison operator.
@@ -195,6 +199,12 @@ pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
                     show(e)
                 )
             }
+            S::LoopIf(v, n, e) => {
+                s += &format!(
+                    "  for i in 0..{n} {{ if v{v} % 3 == 0 {{ v{v} = {} + i; }} else {{ v{v} += 1; }} }}\n",
+                    show(e)
+                )
+            }
             S::FloatLoop(v, k, n, e) => {
                 s += &format!(
                     "  for i in 0..{n} {{ let f{v} = float({} + i) * {} + 0.25; v{v} = int(floor(f{v})); }}\n",
@@ -315,6 +325,16 @@ impl Reference {
             S::Float(v, k, e) => {
                 let x = self.eval(e)?;
                 self.v[*v as usize] = scaled(x, *k)?;
+            }
+            S::LoopIf(v, n, e) => {
+                for i in 0..i64::from(*n) {
+                    let x = self.v[*v as usize];
+                    self.v[*v as usize] = if x.wrapping_rem(3) == 0 {
+                        self.eval(e)?.checked_add(i).ok_or_else(overflow)?
+                    } else {
+                        x.checked_add(1).ok_or_else(overflow)?
+                    };
+                }
             }
             S::FloatLoop(v, k, n, e) => {
                 for i in 0..i64::from(*n) {

@@ -1,0 +1,172 @@
+//! A jump to a `for` loop's step runs the step in its place. The arms of
+//! an `if` at the end of a loop body end in `Jmp X`, where X is the
+//! loop's `ForLoop i, n, off`: each such jump becomes a copy of the step
+//! (the same registers, the same loop top) and, after it, `Jmp X + 1`,
+//! taken only when the copy falls through because the loop is done. A
+//! pass then costs one instruction fewer on those arms: the copy counts
+//! as the one step the pass would have run, so fuel per pass falls by the
+//! jump. Runs on the finished code, after `fuse.rs`; a body where any
+//! jump would no longer fit its offset is left as it was.
+
+use rpl_bytecode::instr::{Instr, Jump};
+
+/// Puts a copy of the step in place of each jump to a `ForLoop` in
+/// `code`, and moves every jump and line entry to match.
+pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
+    let target = |pc: usize, off: i32| (pc as i64 + 1 + off as i64) as usize;
+    // The jumps to thread, by pc, with the step they reach.
+    let steps: Vec<Option<usize>> = code
+        .iter()
+        .enumerate()
+        .map(|(pc, i)| match *i {
+            Instr::Jmp { off } => {
+                let x = target(pc, off.0.into());
+                // A jump to the very next instruction runs nothing extra.
+                (x != pc + 1 && matches!(code.get(x), Some(Instr::ForLoop { .. }))).then_some(x)
+            }
+            _ => None,
+        })
+        .collect();
+    if steps.iter().all(Option::is_none) {
+        return;
+    }
+    // New pc of each old one: a threaded jump takes two.
+    let mut new_pc = Vec::with_capacity(code.len() + 1);
+    let mut n = 0usize;
+    for s in &steps {
+        new_pc.push(n);
+        n += if s.is_some() { 2 } else { 1 };
+    }
+    new_pc.push(n);
+    let mut out = Vec::with_capacity(n);
+    let mut line_of = Vec::with_capacity(n);
+    let old_lines = per_pc(lines, code.len());
+    for (pc, i) in code.iter().enumerate() {
+        let at = new_pc[pc];
+        let rel = |to: usize, from: usize| to as i32 - (from as i32 + 1);
+        match steps[pc] {
+            Some(x) => {
+                let Instr::ForLoop { off, .. } = code[x] else {
+                    return;
+                };
+                let top = target(x, off.0.into());
+                let (Some(copy), Some(exit)) = (
+                    code[x].with_jump_offset(rel(new_pc[top], at)),
+                    Instr::Jmp { off: Jump(0) }.with_jump_offset(rel(new_pc[x + 1], at + 1)),
+                ) else {
+                    return;
+                };
+                out.push(copy);
+                out.push(exit);
+                // The copy is the loop's step: its line, as a fault in it
+                // would be reported.
+                line_of.push(old_lines[x]);
+                line_of.push(old_lines[x]);
+            }
+            None => {
+                let moved = match i.jump_offset() {
+                    Some(off) => match i.with_jump_offset(rel(new_pc[target(pc, off)], at)) {
+                        Some(m) => m,
+                        None => return,
+                    },
+                    None => *i,
+                };
+                out.push(moved);
+                line_of.push(old_lines[pc]);
+            }
+        }
+    }
+    *code = out;
+    let mut packed: Vec<(u32, u32)> = Vec::new();
+    for (pc, &line) in line_of.iter().enumerate() {
+        if packed.last().is_none_or(|&(_, l)| l != line) {
+            packed.push((pc as u32, line));
+        }
+    }
+    *lines = packed;
+}
+
+/// The line of each of `len` instructions, from the table of runs.
+fn per_pc(lines: &[(u32, u32)], len: usize) -> Vec<u32> {
+    let mut out = vec![0; len];
+    for (k, &(pc, line)) in lines.iter().enumerate() {
+        let end = lines.get(k + 1).map_or(len, |&(next, _)| next as usize);
+        for slot in out.iter_mut().take(end).skip(pc as usize) {
+            *slot = line;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rpl_bytecode::instr::{Imm16, Reg, ShortJump};
+
+    fn step(off: i8) -> Instr {
+        Instr::ForLoop {
+            i: Reg(1),
+            n: Reg(2),
+            off: ShortJump(off),
+        }
+    }
+
+    #[test]
+    fn a_jump_to_the_step_becomes_the_step_and_a_jump_out() {
+        // 0: LoadI; 1: Jmp -> 3 (the step); 2: LoadI; 3: ForLoop -> 0;
+        // 4: RetNone.
+        let load = Instr::LoadI {
+            dst: Reg(0),
+            imm: Imm16(1),
+        };
+        let mut code = vec![
+            load,
+            Instr::Jmp { off: Jump(1) },
+            load,
+            step(-4),
+            Instr::RetNone {},
+        ];
+        let mut lines = vec![(0, 10), (3, 11), (4, 12)];
+        thread_steps(&mut code, &mut lines);
+        assert_eq!(
+            code,
+            [
+                load,
+                step(-2),
+                Instr::Jmp { off: Jump(2) },
+                load,
+                step(-5),
+                Instr::RetNone {},
+            ]
+        );
+        // The copy and its exit carry the step's line.
+        assert_eq!(lines, [(0, 10), (1, 11), (3, 10), (4, 11), (5, 12)]);
+    }
+
+    #[test]
+    fn a_body_whose_jumps_would_not_fit_is_left_alone() {
+        // 0..=124: LoadI; 125: Jmp -> 127; 126: LoadI; 127: ForLoop -> 0
+        // (-128, the farthest a step reaches); 128: RetNone. The copy
+        // would push the step one further from its top than 8 bits hold.
+        let load = Instr::LoadI {
+            dst: Reg(0),
+            imm: Imm16(1),
+        };
+        let mut code = vec![load; 125];
+        code.push(Instr::Jmp { off: Jump(1) });
+        code.push(load);
+        code.push(step(-128));
+        code.push(Instr::RetNone {});
+        let before = code.clone();
+        let mut lines = vec![(0, 1)];
+        thread_steps(&mut code, &mut lines);
+        assert_eq!(code, before);
+        assert_eq!(lines, [(0, 1)]);
+        // One instruction less and it fits.
+        code.remove(0);
+        code[126] = step(-127);
+        thread_steps(&mut code, &mut lines);
+        assert_eq!(code.len(), 129);
+        assert_eq!(code[124], step(-125));
+    }
+}

@@ -10,10 +10,12 @@
 
 use rpl_bytecode::instr::{Instr, Jump};
 
-/// Puts a copy of the step in place of each jump to a `ForLoop` in
-/// `code`, and moves every jump and line entry to match.
+/// Sends each jump to a `Jmp` where that one goes (as far as its offset
+/// reaches), then puts a copy of the step in place of each jump to a
+/// `ForLoop` in `code`, and moves every jump and line entry to match.
 pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
     let target = |pc: usize, off: i32| (pc as i64 + 1 + off as i64) as usize;
+    shorten_chains(code);
     // The jumps to thread, by pc, with the step they reach.
     let steps: Vec<Option<usize>> = code
         .iter()
@@ -84,6 +86,39 @@ pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
         }
     }
     *lines = packed;
+}
+
+/// A jump whose target is `Jmp` goes straight to where the chain ends
+/// (the jumps in between run for nothing: an `if` nested at the end of an
+/// `if` arm jumps to its end, which jumps to the outer end). Nothing
+/// moves; a jump whose new offset would not fit keeps its target.
+fn shorten_chains(code: &mut [Instr]) {
+    let target = |pc: usize, off: i32| pc as i64 + 1 + off as i64;
+    for pc in 0..code.len() {
+        // A loop's own back edge keeps its loop top (bounded loops'
+        // `Bound` rule reads it).
+        if matches!(code[pc], Instr::ForLoop { .. } | Instr::LoopBack { .. }) {
+            continue;
+        }
+        let Some(off) = code[pc].jump_offset() else {
+            continue;
+        };
+        let mut to = target(pc, off);
+        // At most as many hops as instructions: a cycle of jumps ends.
+        for _ in 0..code.len() {
+            match usize::try_from(to).ok().and_then(|t| code.get(t)) {
+                Some(&Instr::Jmp { off }) if target(to as usize, off.0.into()) != to => {
+                    to = target(to as usize, off.0.into());
+                }
+                _ => break,
+            }
+        }
+        if to != target(pc, off) {
+            if let Some(moved) = code[pc].with_jump_offset((to - (pc as i64 + 1)) as i32) {
+                code[pc] = moved;
+            }
+        }
+    }
 }
 
 /// The line of each of `len` instructions, from the table of runs.
@@ -168,5 +203,31 @@ mod tests {
         thread_steps(&mut code, &mut lines);
         assert_eq!(code.len(), 129);
         assert_eq!(code[124], step(-125));
+    }
+
+    #[test]
+    fn a_jump_to_a_jump_goes_where_the_chain_ends() {
+        // 0: JmpIfNot -> 2; 1: Jmp -> 3; 2: Jmp -> 4; 3: Jmp -> 3 (a
+        // cycle of one); 4: RetNone.
+        let mut code = vec![
+            Instr::JmpIfNot {
+                cond: Reg(0),
+                off: Jump(1),
+            },
+            Instr::Jmp { off: Jump(1) },
+            Instr::Jmp { off: Jump(1) },
+            Instr::Jmp { off: Jump(-1) },
+            Instr::RetNone {},
+        ];
+        shorten_chains(&mut code);
+        assert_eq!(
+            code[0],
+            Instr::JmpIfNot {
+                cond: Reg(0),
+                off: Jump(3)
+            }
+        );
+        assert_eq!(code[1], Instr::Jmp { off: Jump(1) });
+        assert_eq!(code[3], Instr::Jmp { off: Jump(-1) });
     }
 }

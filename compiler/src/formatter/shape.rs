@@ -337,64 +337,19 @@ impl<'s> Plan<'s> {
     }
 
     fn expr(&mut self, e: &Expr) {
-        match &e.kind {
-            ExprKind::Unary(_, x) => {
-                if let Some(i) = self.starting(e.span.start) {
-                    if matches!(self.tokens[i].1, Token::Minus | Token::Bang) {
-                        self.set(i + 1, Gap::Touch);
-                    }
-                }
-                self.expr(x);
-            }
-            ExprKind::Binary(op, a, b) => {
-                self.expr(a);
-                self.expr(b);
-                if let Some(i) = self.operator(*op, a.span, b.span) {
-                    self.set(i, Gap::Space);
-                    self.set(i + 1, Gap::Space);
+        if let ExprKind::Unary(..) = &e.kind {
+            if let Some(i) = self.starting(e.span.start) {
+                if matches!(self.tokens[i].1, Token::Minus | Token::Bang) {
+                    self.set(i + 1, Gap::Touch);
                 }
             }
-            ExprKind::Call(_, args, _) | ExprKind::List(args) => {
-                for a in args {
-                    self.expr(a);
-                }
+        }
+        e.for_each_child(&mut |c| self.expr(c));
+        if let ExprKind::Binary(op, a, b) = &e.kind {
+            if let Some(i) = self.operator(*op, a.span, b.span) {
+                self.set(i, Gap::Space);
+                self.set(i + 1, Gap::Space);
             }
-            ExprKind::Method(x, _, args) => {
-                self.expr(x);
-                for a in args {
-                    self.expr(a);
-                }
-            }
-            ExprKind::Record(_, fields) => {
-                for f in fields {
-                    self.expr(&f.value);
-                }
-            }
-            ExprKind::Field(x, _, _) => self.expr(x),
-            ExprKind::Index(x, i) => {
-                self.expr(x);
-                self.expr(i);
-            }
-            ExprKind::Within {
-                call,
-                deadline,
-                fallback,
-            } => {
-                self.expr(call);
-                self.expr(deadline);
-                if let Some(f) = fallback {
-                    self.expr(f);
-                }
-            }
-            ExprKind::Int(_)
-            | ExprKind::Float(_)
-            | ExprKind::Bool(_)
-            | ExprKind::Str(_)
-            | ExprKind::Duration(_)
-            | ExprKind::TimeOfDay(_)
-            | ExprKind::Name(..)
-            | ExprKind::Variant(..)
-            | ExprKind::Error => {}
         }
     }
 

@@ -149,43 +149,19 @@ impl<'a> Bounder<'a> {
     }
 
     fn expr(&mut self, e: &Expr) -> Cost {
-        match &e.kind {
-            ExprKind::Int(_)
-            | ExprKind::Float(_)
-            | ExprKind::Bool(_)
-            | ExprKind::Str(_)
-            | ExprKind::Duration(_)
-            | ExprKind::TimeOfDay(_)
-            | ExprKind::Name(..)
-            | ExprKind::Variant(..)
-            | ExprKind::Error => Ok(()),
-            ExprKind::Unary(_, a) | ExprKind::Field(a, ..) => self.expr(a),
-            ExprKind::Index(a, i) | ExprKind::Binary(_, a, i) => {
-                self.expr(a)?;
-                self.expr(i)
-            }
-            ExprKind::Method(a, _, args) => {
-                self.expr(a)?;
-                self.exprs(args)
-            }
-            ExprKind::List(items) => self.exprs(items),
-            ExprKind::Within {
-                call,
-                deadline,
-                fallback,
-            } => {
-                fallback.as_ref().map_or(Ok(()), |f| self.expr(f))?;
-                self.expr(call)?;
-                self.expr(deadline)
-            }
-            ExprKind::Record(_, fields) => fields.iter().try_for_each(|f| self.expr(&f.value)),
-            ExprKind::Call(_, args, target) => {
-                if let CallTarget::Fn(f) = target.get() {
-                    self.fn_bound(f).map_err(|u| u.called(f, e.span))?;
-                }
-                self.exprs(args)
+        if let ExprKind::Call(_, _, target) = &e.kind {
+            if let CallTarget::Fn(f) = target.get() {
+                self.fn_bound(f).map_err(|u| u.called(f, e.span))?;
             }
         }
+        // The first subexpression without a bound, in source order.
+        let mut cost = Ok(());
+        e.for_each_child(&mut |c| {
+            if cost.is_ok() {
+                cost = self.expr(c);
+            }
+        });
+        cost
     }
 }
 

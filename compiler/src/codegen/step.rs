@@ -5,8 +5,9 @@
 //! taken only when the copy falls through because the loop is done. A
 //! pass then costs one instruction fewer on those arms: the copy counts
 //! as the one step the pass would have run, so fuel per pass falls by the
-//! jump. Runs on the finished code, after `fuse.rs`; a body where any
-//! jump would no longer fit its offset is left as it was.
+//! jump. A jump, conditional or not, to the next instruction (what
+//! shortening a chain of jumps can leave) goes. Runs on the finished code, after `fuse.rs`; a body
+//! where any jump would no longer fit its offset is left as it was.
 
 use rpl_bytecode::instr::{Instr, Jump};
 
@@ -16,28 +17,46 @@ use rpl_bytecode::instr::{Instr, Jump};
 pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
     let target = |pc: usize, off: i32| (pc as i64 + 1 + off as i64) as usize;
     shorten_chains(code);
-    // The jumps to thread, by pc, with the step they reach.
-    let steps: Vec<Option<usize>> = code
-        .iter()
-        .enumerate()
-        .map(|(pc, i)| match *i {
-            Instr::Jmp { off } => {
-                let x = target(pc, off.0.into());
-                // A jump to the very next instruction runs nothing extra.
-                (x != pc + 1 && matches!(code.get(x), Some(Instr::ForLoop { .. }))).then_some(x)
-            }
-            _ => None,
-        })
-        .collect();
-    if steps.iter().all(Option::is_none) {
+    // What becomes of each instruction; from the end, so that a jump over
+    // jumps that go is known to reach its target next.
+    let mut plan = vec![Plan::Keep; code.len()];
+    for pc in (0..code.len()).rev() {
+        // A loop's step and back edge count and change their counter.
+        if matches!(code[pc], Instr::ForLoop { .. } | Instr::LoopBack { .. }) {
+            continue;
+        }
+        let Some(off) = code[pc].jump_offset() else {
+            continue;
+        };
+        let x = target(pc, off);
+        plan[pc] =
+            if x > pc && x <= plan.len() && plan[pc + 1..x].iter().all(|p| matches!(p, Plan::Drop))
+            {
+                // A jump, taken or not, to the next instruction that stays
+                // does nothing (its test has no effect).
+                Plan::Drop
+            } else if matches!(code[pc], Instr::Jmp { .. })
+                && matches!(code.get(x), Some(Instr::ForLoop { .. }))
+            {
+                Plan::Step(x)
+            } else {
+                Plan::Keep
+            };
+    }
+    if plan.iter().all(|p| matches!(p, Plan::Keep)) {
         return;
     }
-    // New pc of each old one: a threaded jump takes two.
+    // New pc of each old one: a threaded jump takes two, a dropped one
+    // none (what jumps to it lands on the next).
     let mut new_pc = Vec::with_capacity(code.len() + 1);
     let mut n = 0usize;
-    for s in &steps {
+    for p in &plan {
         new_pc.push(n);
-        n += if s.is_some() { 2 } else { 1 };
+        n += match p {
+            Plan::Keep => 1,
+            Plan::Step(_) => 2,
+            Plan::Drop => 0,
+        };
     }
     new_pc.push(n);
     let mut out = Vec::with_capacity(n);
@@ -46,8 +65,9 @@ pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
     for (pc, i) in code.iter().enumerate() {
         let at = new_pc[pc];
         let rel = |to: usize, from: usize| to as i32 - (from as i32 + 1);
-        match steps[pc] {
-            Some(x) => {
+        match plan[pc] {
+            Plan::Drop => {}
+            Plan::Step(x) => {
                 let Instr::ForLoop { off, .. } = code[x] else {
                     return;
                 };
@@ -65,7 +85,7 @@ pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
                 line_of.push(old_lines[x]);
                 line_of.push(old_lines[x]);
             }
-            None => {
+            Plan::Keep => {
                 let moved = match i.jump_offset() {
                     Some(off) => match i.with_jump_offset(rel(new_pc[target(pc, off)], at)) {
                         Some(m) => m,
@@ -119,6 +139,16 @@ fn shorten_chains(code: &mut [Instr]) {
             }
         }
     }
+}
+
+/// What [`thread_steps`] does with an instruction.
+#[derive(Clone, Copy)]
+enum Plan {
+    Keep,
+    /// A jump to the step at this pc: the step's copy and a jump out.
+    Step(usize),
+    /// A jump to the next instruction.
+    Drop,
 }
 
 /// The line of each of `len` instructions, from the table of runs.
@@ -229,5 +259,36 @@ mod tests {
         );
         assert_eq!(code[1], Instr::Jmp { off: Jump(1) });
         assert_eq!(code[3], Instr::Jmp { off: Jump(-1) });
+    }
+
+    #[test]
+    fn a_jump_to_the_next_instruction_goes() {
+        let load = Instr::LoadI {
+            dst: Reg(0),
+            imm: Imm16(1),
+        };
+        let mut code = vec![
+            load,
+            Instr::Jmp { off: Jump(0) },
+            Instr::JmpIfNot {
+                cond: Reg(0),
+                off: Jump(-3),
+            },
+            Instr::RetNone {},
+        ];
+        let mut lines = vec![(0, 1), (1, 2), (2, 3)];
+        thread_steps(&mut code, &mut lines);
+        assert_eq!(
+            code,
+            [
+                load,
+                Instr::JmpIfNot {
+                    cond: Reg(0),
+                    off: Jump(-2)
+                },
+                Instr::RetNone {}
+            ]
+        );
+        assert_eq!(lines, [(0, 1), (1, 3)]);
     }
 }

@@ -151,6 +151,7 @@ macro_rules! for_each_op {
             0x28 MulDF { dst: Reg, a: Reg, b: Reg } [a: Int, b: Float => dst: Int] any "R[dst] := round(R[a] * R[b]) µs (duration × float); fault if not finite or out of range";
             0x29 DivDF { dst: Reg, a: Reg, b: Reg } [a: Int, b: Float => dst: Int] any "R[dst] := round(R[a] / R[b]) µs (duration / float); fault if not finite or out of range";
             0x2A DivDD { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Float] any "R[dst] := R[a] / R[b] as a float (duration / duration)";
+            0x2B MulAddF { dst: Reg, a: Reg, b: Reg } [dst: Float, a: Float, b: Float => dst: Float] any "R[dst] := R[dst] + R[a] * R[b], the product rounded first: `x += a * b` as MulF then AddF, in one (never a fused multiply-add)";
             // ---- strings
             0x30 Concat { dst: Reg, a: Reg, b: Reg } [a: Str, b: Str => dst: Str] any "R[dst] := R[a] ++ R[b]; fault past the string memory limit";
             // ---- comparisons: the result is 0 or 1

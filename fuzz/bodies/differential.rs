@@ -38,7 +38,7 @@ fn expr(u: &mut Unstructured, depth: u32) -> Result<E> {
 }
 
 fn stmt(u: &mut Unstructured) -> Result<S> {
-    Ok(match u.int_in_range(0..=9)? {
+    Ok(match u.int_in_range(0..=10)? {
         0 => S::Set(u.int_in_range(0..=2)?, expr(u, 3)?),
         1 => S::If(
             expr(u, 2)?,
@@ -68,6 +68,12 @@ fn stmt(u: &mut Unstructured) -> Result<S> {
             expr(u, 3)?,
         ),
         8 => S::LoopIf(u.int_in_range(0..=2)?, u.int_in_range(0..=7)?, expr(u, 3)?),
+        9 => S::FloatAcc(
+            u.int_in_range(0..=2)?,
+            u.int_in_range(0..=2)?,
+            u.int_in_range(0..=5)?,
+            expr(u, 3)?,
+        ),
         _ => S::FloatLoop(
             u.int_in_range(0..=2)?,
             u.int_in_range(0..=2)?,

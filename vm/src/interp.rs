@@ -359,6 +359,10 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 Instr::DivF { dst, a, b } => set_float!(dst, float!(a) / float!(b)),
                 Instr::RemF { dst, a, b } => set_float!(dst, ops::rem_f(float!(a), float!(b))),
                 Instr::NegF { dst, a } => set_float!(dst, -float!(a)),
+                Instr::MulAddF { dst, a, b } => {
+                    let product = float!(a) * float!(b);
+                    set_float!(dst, float!(dst) + product)
+                }
                 Instr::Sqrt { dst, a } => set_float!(dst, ops::sqrt(float!(a))),
                 Instr::IntToFloat { dst, a } => set_float!(dst, ops::int_to_float(int!(a))),
                 // ---- comparisons

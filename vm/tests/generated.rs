@@ -51,6 +51,7 @@ fn stmt() -> impl Strategy<Value = S> {
             .prop_map(|(a, k, cmp, v, e)| S::IfK(a, k, cmp, v, e)),
         2 => (0u8..3, 0u8..3, 0u8..6, expr()).prop_map(|(v, k, n, e)| S::FloatLoop(v, k, n, e)),
         2 => (0u8..3, 0u8..8, expr()).prop_map(|(v, n, e)| S::LoopIf(v, n, e)),
+        2 => (0u8..3, 0u8..3, 0u8..6, expr()).prop_map(|(v, k, n, e)| S::FloatAcc(v, k, n, e)),
     ]
 }
 

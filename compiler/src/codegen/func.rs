@@ -916,6 +916,24 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 }
             }
         }
+        // `x += a * b` on floats: one multiply-accumulate, the same two
+        // roundings (`MulAddF`).
+        if let ExprKind::Binary(BinaryOp::Mul, a, b) = &value.kind {
+            if op == BinaryOp::Add
+                && xt == Type::Float
+                && a.ty.get() == Type::Float
+                && b.ty.get() == Type::Float
+                && fold(value).is_none()
+            {
+                let (ra, rb) = (self.expr_reg(a), self.expr_reg(b));
+                self.emit(Instr::MulAddF {
+                    dst: Reg(x),
+                    a: Reg(ra),
+                    b: Reg(rb),
+                });
+                return;
+            }
+        }
         let v = self.expr_reg(value);
         self.binary_op(op, xt, value.ty.get(), x, x, v);
     }

@@ -52,6 +52,9 @@ pub enum S {
     /// the `then` arm's jump to the loop's step becomes the step
     /// (`codegen/step.rs`).
     LoopIf(u8, u8, E),
+    /// `f += float(e + i) * SCALES[k]` over `n` passes from 0.5, then
+    /// `v = int(floor(f))`: a multiply-accumulate (`MulAddF`).
+    FloatAcc(u8, u8, u8, E),
 }
 
 /// A comparison operator.
@@ -199,6 +202,13 @@ pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
                     show(e)
                 )
             }
+            S::FloatAcc(v, k, n, e) => {
+                s += &format!(
+                    "  if true {{ let f = 0.5; for i in 0..{n} {{ f += float({} + i) * {}; }} v{v} = int(floor(f)); }}\n",
+                    show(e),
+                    SCALES[*k as usize % SCALES.len()]
+                )
+            }
             S::LoopIf(v, n, e) => {
                 s += &format!(
                     "  for i in 0..{n} {{ if v{v} % 3 == 0 {{ v{v} = {} + i; }} else {{ v{v} += 1; }} }}\n",
@@ -326,6 +336,15 @@ impl Reference {
                 let x = self.eval(e)?;
                 self.v[*v as usize] = scaled(x, *k)?;
             }
+            S::FloatAcc(v, k, n, e) => {
+                let scale: f64 = SCALES[*k as usize % SCALES.len()].parse().expect("scale");
+                let mut f = 0.5f64;
+                for i in 0..i64::from(*n) {
+                    let x = self.eval(e)?.checked_add(i).ok_or_else(overflow)?;
+                    f += x as f64 * scale;
+                }
+                self.v[*v as usize] = to_int(f.floor())?;
+            }
             S::LoopIf(v, n, e) => {
                 for i in 0..i64::from(*n) {
                     let x = self.v[*v as usize];
@@ -416,7 +435,11 @@ impl Reference {
 /// `int(floor(float(x) * SCALES[k] + 0.25))`, as `S::Float` computes it.
 fn scaled(x: i64, k: u8) -> Ev<i64> {
     let scale: f64 = SCALES[k as usize % SCALES.len()].parse().expect("scale");
-    let fl = (x as f64 * scale + 0.25).floor();
+    to_int((x as f64 * scale + 0.25).floor())
+}
+
+/// `int(fl)` of a floored float: out of range faults.
+fn to_int(fl: f64) -> Ev<i64> {
     if fl.is_nan() || !(-9_223_372_036_854_775_808.0..9_223_372_036_854_775_808.0).contains(&fl) {
         return Err(RefFault {
             kind: format!("failed conversion: int({fl}) is out of range"),

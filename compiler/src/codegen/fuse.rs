@@ -13,8 +13,9 @@
 //! result and the loaded constant must be among them, so that nothing
 //! else reads them.
 
+use super::relayout::{relayout, Edit};
 use rpl_bytecode::instr::{Imm8, Instr, Reg, ShortJump};
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 
 /// Fuses the marked jumps of `code` (`marked`: the pc of each
 /// `JmpIfNot`, and the first of its condition's temporaries) and moves
@@ -34,11 +35,11 @@ pub(super) fn fuse_branches(
         .enumerate()
         .filter_map(|(pc, i)| target(pc, i))
         .collect();
-    // The fused jump at each marked jump's pc, and the pcs it replaces.
-    // The old distance bounds the new one (deleting only shortens), so a
-    // jump that fits now fits after.
-    let mut fused: BTreeMap<usize, Instr> = BTreeMap::new();
-    let mut deleted: BTreeSet<usize> = BTreeSet::new();
+    // What each instruction becomes: a fused jump at each marked jump's
+    // pc, in place of what it replaces. The old distance bounds the new
+    // one (deleting only shortens), so a jump that fits now fits after.
+    let mut edits: Vec<Edit> = code.iter().map(|_| Edit::Keep).collect();
+    let mut any = false;
     for &(q, temps) in marked {
         let Some((first, make)) = fusion(code, q, temps) else {
             continue;
@@ -48,48 +49,16 @@ pub(super) fn fuse_branches(
         if (first + 1..=q).any(|pc| targets.contains(&pc)) {
             continue;
         }
-        fused.insert(q, make);
-        deleted.extend(first..q);
-    }
-    if fused.is_empty() {
-        return;
-    }
-    // New pc of each old one (a deleted pc maps to its fused jump).
-    let mut new_pc = Vec::with_capacity(code.len() + 1);
-    let mut n = 0usize;
-    for pc in 0..code.len() {
-        new_pc.push(n);
-        if !deleted.contains(&pc) {
-            n += 1;
+        for e in &mut edits[first..q] {
+            *e = Edit::Drop;
         }
+        edits[q] = Edit::With(vec![(make, target(q, &code[q]))], first);
+        any = true;
     }
-    new_pc.push(n);
-    let mut out = Vec::with_capacity(n);
-    for (pc, i) in code.iter().enumerate() {
-        if deleted.contains(&pc) {
-            continue;
-        }
-        let i = fused.get(&pc).copied().unwrap_or(*i);
-        let moved = match target(pc, code.get(pc).expect("pc")) {
-            Some(t) => {
-                let off = new_pc[t] as i64 - (new_pc[pc] as i64 + 1);
-                i.with_jump_offset(off as i32).expect("a shorter jump fits")
-            }
-            None => i,
-        };
-        out.push(moved);
+    if any {
+        let fitted = relayout(code, lines, &edits);
+        debug_assert!(fitted, "a shorter jump fits");
     }
-    *code = out;
-    let mut moved: Vec<(u32, u32)> = Vec::with_capacity(lines.len());
-    for &(pc, line) in lines.iter() {
-        let at = new_pc[pc as usize] as u32;
-        match moved.last_mut() {
-            Some(last) if last.0 == at => {}
-            _ => moved.push((at, line)),
-        }
-    }
-    moved.dedup_by(|b, a| a.1 == b.1);
-    *lines = moved;
 }
 
 /// The fused jump for the `JmpIfNot` at `q`, and the pc of the first

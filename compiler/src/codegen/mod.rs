@@ -10,6 +10,7 @@ mod fold;
 mod func;
 mod fuse;
 mod hoist;
+mod relayout;
 mod step;
 
 use crate::ast::{self, FnDecl, Handler, HookKind, Item, Program, StmtKind};

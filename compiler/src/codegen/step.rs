@@ -6,9 +6,11 @@
 //! pass then costs one instruction fewer on those arms: the copy counts
 //! as the one step the pass would have run, so fuel per pass falls by the
 //! jump. A jump, conditional or not, to the next instruction (what
-//! shortening a chain of jumps can leave) goes. Runs on the finished code, after `fuse.rs`; a body
-//! where any jump would no longer fit its offset is left as it was.
+//! shortening a chain of jumps can leave) goes. Runs on the finished
+//! code, after `fuse.rs`; a body where any jump would no longer fit its
+//! offset is left as it was (`relayout.rs`).
 
+use super::relayout::{relayout, Edit};
 use rpl_bytecode::instr::{Instr, Jump};
 
 /// Sends each jump to a `Jmp` where that one goes (as far as its offset
@@ -35,10 +37,10 @@ pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
                 // A jump, taken or not, to the next instruction that stays
                 // does nothing (its test has no effect).
                 Plan::Drop
-            } else if matches!(code[pc], Instr::Jmp { .. })
-                && matches!(code.get(x), Some(Instr::ForLoop { .. }))
+            } else if let (Instr::Jmp { .. }, Some(&Instr::ForLoop { off, .. })) =
+                (code[pc], code.get(x))
             {
-                Plan::Step(x)
+                Plan::Step(x, target(x, off.0.into()))
             } else {
                 Plan::Keep
             };
@@ -46,66 +48,24 @@ pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
     if plan.iter().all(|p| matches!(p, Plan::Keep)) {
         return;
     }
-    // New pc of each old one: a threaded jump takes two, a dropped one
-    // none (what jumps to it lands on the next).
-    let mut new_pc = Vec::with_capacity(code.len() + 1);
-    let mut n = 0usize;
-    for p in &plan {
-        new_pc.push(n);
-        n += match p {
-            Plan::Keep => 1,
-            Plan::Step(_) => 2,
-            Plan::Drop => 0,
-        };
-    }
-    new_pc.push(n);
-    let mut out = Vec::with_capacity(n);
-    let mut line_of = Vec::with_capacity(n);
-    let old_lines = per_pc(lines, code.len());
-    for (pc, i) in code.iter().enumerate() {
-        let at = new_pc[pc];
-        let rel = |to: usize, from: usize| to as i32 - (from as i32 + 1);
-        match plan[pc] {
-            Plan::Drop => {}
-            Plan::Step(x) => {
-                let Instr::ForLoop { off, .. } = code[x] else {
-                    return;
-                };
-                let top = target(x, off.0.into());
-                let (Some(copy), Some(exit)) = (
-                    code[x].with_jump_offset(rel(new_pc[top], at)),
-                    Instr::Jmp { off: Jump(0) }.with_jump_offset(rel(new_pc[x + 1], at + 1)),
-                ) else {
-                    return;
-                };
-                out.push(copy);
-                out.push(exit);
-                // The copy is the loop's step: its line, as a fault in it
-                // would be reported.
-                line_of.push(old_lines[x]);
-                line_of.push(old_lines[x]);
-            }
-            Plan::Keep => {
-                let moved = match i.jump_offset() {
-                    Some(off) => match i.with_jump_offset(rel(new_pc[target(pc, off)], at)) {
-                        Some(m) => m,
-                        None => return,
-                    },
-                    None => *i,
-                };
-                out.push(moved);
-                line_of.push(old_lines[pc]);
-            }
-        }
-    }
-    *code = out;
-    let mut packed: Vec<(u32, u32)> = Vec::new();
-    for (pc, &line) in line_of.iter().enumerate() {
-        if packed.last().is_none_or(|&(_, l)| l != line) {
-            packed.push((pc as u32, line));
-        }
-    }
-    *lines = packed;
+    let edits: Vec<Edit> = plan
+        .iter()
+        .map(|p| match *p {
+            Plan::Keep => Edit::Keep,
+            Plan::Drop => Edit::Drop,
+            // The copy and its exit are the loop's step: its line, as a
+            // fault in it would be reported.
+            Plan::Step(x, top) => Edit::With(
+                vec![
+                    (code[x], Some(top)),
+                    (Instr::Jmp { off: Jump(0) }, Some(x + 1)),
+                ],
+                x,
+            ),
+        })
+        .collect();
+    // A body where a jump would no longer fit stays as it was.
+    relayout(code, lines, &edits);
 }
 
 /// A jump whose target is `Jmp` goes straight to where the chain ends
@@ -145,22 +105,11 @@ fn shorten_chains(code: &mut [Instr]) {
 #[derive(Clone, Copy)]
 enum Plan {
     Keep,
-    /// A jump to the step at this pc: the step's copy and a jump out.
-    Step(usize),
+    /// A jump to the step at this pc, whose loop starts at the second:
+    /// the step's copy and a jump out.
+    Step(usize, usize),
     /// A jump to the next instruction.
     Drop,
-}
-
-/// The line of each of `len` instructions, from the table of runs.
-fn per_pc(lines: &[(u32, u32)], len: usize) -> Vec<u32> {
-    let mut out = vec![0; len];
-    for (k, &(pc, line)) in lines.iter().enumerate() {
-        let end = lines.get(k + 1).map_or(len, |&(next, _)| next as usize);
-        for slot in out.iter_mut().take(end).skip(pc as usize) {
-            *slot = line;
-        }
-    }
-    out
 }
 
 #[cfg(test)]

@@ -44,7 +44,7 @@ fn errors_exit_one_with_rustc_style_output() {
     );
     assert!(e.contains("tests/programs/err/types.rpl:3:18"), "{e}");
     assert!(e.contains("^"), "caret excerpt: {e}");
-    assert!(e.contains("10 errors"), "{e}");
+    assert!(e.contains("11 errors"), "{e}");
 }
 
 #[test]

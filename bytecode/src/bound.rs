@@ -125,6 +125,7 @@ fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
     let mut cost = vec![0u64; len + 1];
     let mut depth = vec![0u32; len + 1];
     let mut open: Vec<Region> = Vec::new();
+    let mut succ: Vec<usize> = Vec::new();
     for pc in (0..len).rev() {
         let ins = code[pc];
         if ins.may_block() {
@@ -174,29 +175,32 @@ fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
         }
         let level = open.len() as u32;
         depth[pc] = level;
-        // Where control goes: the next instruction and a jump's target.
-        let mut succ = [None, None];
+        // Where control goes: the next instruction, and where it jumps
+        // (`flow.rs`: a `Switch` to each entry's target).
+        succ.clear();
         if !ins.is_terminator() {
             if pc + 1 >= len {
                 return Err(bad(pc));
             }
-            succ[0] = Some(pc + 1);
+            succ.push(pc + 1);
         }
-        if let Some(off) = ins.jump_offset() {
-            if off < 0 {
+        if matches!(crate::flow::table(code, pc), Some(Err(_))) {
+            return Err(bad(pc));
+        }
+        for target in crate::flow::jump_targets(code, pc) {
+            if target <= pc as i64 {
                 return Err(BoundError::BackwardJump {
                     func: f,
                     pc: pc as u32,
                 });
             }
-            let target = pc + 1 + off as usize;
-            if target >= len {
+            if target >= len as i64 {
                 return Err(bad(pc));
             }
-            succ[1] = Some(target);
+            succ.push(target as usize);
         }
         let mut next = 0u64;
-        for t in succ.into_iter().flatten() {
+        for &t in &succ {
             if depth[t] == level && open.last().is_none_or(|r| t <= r.back) {
                 // Within the same loop (or both outside every loop).
                 next = next.max(cost[t]);

@@ -184,6 +184,7 @@ macro_rules! for_each_op {
             0x5A JmpEqImm { a: Reg, imm: Imm8, off: ShortJump } [a: Int =>] any "if R[a] == imm (ints) then pc += off (`if x != k` fused)";
             0x5B JmpGeImm { a: Reg, imm: Imm8, off: ShortJump } [a: Int =>] any "if R[a] >= imm (ints) then pc += off (`if x < k` fused: LoadI, LtI and JmpIfNot in one; `if x <= k` as `x < k + 1`)";
             0x5C JmpLeImm { a: Reg, imm: Imm8, off: ShortJump } [a: Int =>] any "if R[a] <= imm (ints) then pc += off (`if x > k` fused; `if x >= k` as `x > k - 1`)";
+            0x5D Switch { a: Reg, lo: Imm8, n: Count } [a: Int =>] any term "a jump table: the n + 1 instructions after it are its entries, each a `Jmp`; control goes where entry R[a] - lo goes if lo <= R[a] < lo + n, else where entry n (the default) goes. The entries are read, not run: the whole is one instruction (`match`, and `if x == a … else if x == b …` on one value)";
             // ---- calls: arguments in R[base..], the result in R[base]
             0x60 Call { f: FuncIdx, base: Reg } [custom] any "call function f with its arguments in R[base..]; its result goes to R[base]; fault past the call-depth limit, or if the callee's frame would pass the VM's memory limit";
             0x61 CallNative { n: NativeIdx, base: Reg } [custom] any "call native n on R[base..]; result in R[base]";
@@ -525,7 +526,7 @@ mod tests {
     fn the_flag_columns_read_as_written() {
         let row = |name: &str| OPS.iter().find(|o| o.name == name).expect(name);
         let terms: Vec<&str> = OPS.iter().filter(|o| o.term).map(|o| o.name).collect();
-        assert_eq!(terms, ["Jmp", "Ret", "RetNone"]);
+        assert_eq!(terms, ["Jmp", "Ret", "RetNone", "Switch"]);
         let blocks: Vec<&str> = OPS.iter().filter(|o| o.block).map(|o| o.name).collect();
         assert_eq!(blocks, ["CallAsync", "CallAsyncWithin", "Wait", "WaitTick"]);
         // Blocking is only for behaviour bodies.

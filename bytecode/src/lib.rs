@@ -23,6 +23,7 @@ pub mod decode;
 pub mod disasm;
 pub mod duration;
 pub mod encode;
+pub mod flow;
 pub mod instr;
 pub mod limits;
 pub mod module;

@@ -38,7 +38,7 @@ fn expr(u: &mut Unstructured, depth: u32) -> Result<E> {
 }
 
 fn stmt(u: &mut Unstructured) -> Result<S> {
-    Ok(match u.int_in_range(0..=10)? {
+    Ok(match u.int_in_range(0..=11)? {
         0 => S::Set(u.int_in_range(0..=2)?, expr(u, 3)?),
         1 => S::If(
             expr(u, 2)?,
@@ -74,6 +74,20 @@ fn stmt(u: &mut Unstructured) -> Result<S> {
             u.int_in_range(0..=5)?,
             expr(u, 3)?,
         ),
+        10 => {
+            let mut k = [0i8; 4];
+            for slot in &mut k {
+                // Mostly close together, so that tables form and values
+                // repeat (the first arm keeps a value).
+                *slot = match u.int_in_range(0..=7)? {
+                    0 => i8::MIN,
+                    1 => i8::MAX,
+                    2 => u.int_in_range(-8..=8)?,
+                    _ => u.int_in_range(-3..=4)?,
+                };
+            }
+            S::Chain(u.int_in_range(0..=2)?, k, u.arbitrary()?, expr(u, 3)?)
+        }
         _ => S::FloatLoop(
             u.int_in_range(0..=2)?,
             u.int_in_range(0..=2)?,

@@ -487,6 +487,18 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                         }
                     }
                 }
+                Instr::Switch { a, lo, n } => {
+                    // `x - lo` wraps to a number of `n` or more for every
+                    // `x` outside the cases (it is a bijection on i64), so
+                    // one unsigned comparison picks the entry.
+                    let k = int!(a).wrapping_sub(lo.0 as i64) as u64;
+                    let entry = pc + k.min(n.0 as u64) as usize;
+                    // The verifier made every entry a `Jmp` in the code.
+                    match code.get(entry) {
+                        Some(Instr::Jmp { off }) => pc = (entry as isize + 1 + off.0 as isize) as usize,
+                        _ => fault!(FaultKind::TypeConfusion),
+                    }
+                }
                 Instr::JmpLtI { a, b, off } => {
                     if int!(a) < int!(b) {
                         jump!(off.0);

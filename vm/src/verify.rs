@@ -9,6 +9,7 @@ use crate::prelude::*;
 use alloc::sync::Arc;
 use core::fmt;
 use rpl_bytecode::bound::{compute_all, BoundError};
+use rpl_bytecode::flow;
 use rpl_bytecode::instr::{Instr, Operand, Place, RegKind};
 use rpl_bytecode::module::*;
 use rpl_bytecode::{Type, TypeDef, Value};
@@ -694,6 +695,13 @@ fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
                 return Err(at(Rule::Jump, format!("to {target}")));
             }
         }
+        // A `Switch`'s entries are `Jmp`s, checked as every jump is.
+        if let Some(Err(e)) = flow::table(&f.code, pc) {
+            return Err(at(
+                Rule::Jump,
+                format!("the Switch's entry at {e} is not a Jmp in the code"),
+            ));
+        }
         // Argument windows must fit the frame.
         let window = |base: u8, n: usize| base as usize + n.max(1) <= regs;
         let fits = match *ins {
@@ -866,16 +874,15 @@ fn check_types(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
     use core::cmp::Reverse;
     let code = &f.code[..];
     let n = code.len();
-    let target = |pc: usize, off: i32| (pc as i64 + 1 + i64::from(off)) as usize;
     // Blocks start at 0, at every jump target, and after every jump or
-    // terminator (the ranges and targets were checked before).
+    // terminator (the ranges, targets and tables were checked before).
     let mut leader = vec![false; n];
     leader[0] = true;
     for (pc, ins) in code.iter().enumerate() {
-        if let Some(off) = ins.jump_offset() {
-            leader[target(pc, off)] = true;
+        for t in flow::jump_targets(code, pc) {
+            leader[t as usize] = true;
         }
-        if (ins.jump_offset().is_some() || ins.is_terminator()) && pc + 1 < n {
+        if flow::ends_block(ins) && pc + 1 < n {
             leader[pc + 1] = true;
         }
     }
@@ -887,8 +894,8 @@ fn check_types(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyError> {
         let last = end_of(b) - 1;
         let ins = code[last];
         let fall = (!ins.is_terminator() && last + 1 < n).then_some(b + 1);
-        let jump = ins.jump_offset().map(|off| block_at(target(last, off)));
-        fall.into_iter().chain(jump)
+        let jumps = flow::jump_targets(code, last).map(|t| block_at(t as usize));
+        fall.into_iter().chain(jumps)
     };
     // Reverse postorder by an iterative depth-first walk.
     let nb = starts.len();

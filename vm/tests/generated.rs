@@ -52,6 +52,13 @@ fn stmt() -> impl Strategy<Value = S> {
         2 => (0u8..3, 0u8..3, 0u8..6, expr()).prop_map(|(v, k, n, e)| S::FloatLoop(v, k, n, e)),
         2 => (0u8..3, 0u8..8, expr()).prop_map(|(v, n, e)| S::LoopIf(v, n, e)),
         2 => (0u8..3, 0u8..3, 0u8..6, expr()).prop_map(|(v, k, n, e)| S::FloatAcc(v, k, n, e)),
+        2 => (
+            0u8..3,
+            prop::array::uniform4(prop_oneof![6 => -3i8..5, 1 => -8i8..9, 1 => Just(i8::MIN), 1 => Just(i8::MAX)]),
+            any::<bool>(),
+            expr()
+        )
+            .prop_map(|(v, k, els, e)| S::Chain(v, k, els, e)),
     ]
 }
 

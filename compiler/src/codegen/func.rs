@@ -9,6 +9,7 @@
 //! starts there, and the result comes back in the first of them.
 
 use super::fold::fold;
+use super::switch;
 use super::{ix16, ConstKey, ModuleGen};
 use crate::ast::*;
 use crate::diagnostic::{Code, Diagnostic};
@@ -354,6 +355,18 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 self.expr_into(e, t);
             }
             StmtKind::If { arms, els } => {
+                if let Some((x, values)) = switch::chain(arms) {
+                    if let Some((lo, n)) = switch::table(&values) {
+                        let cases: Vec<(i64, usize)> = values.into_iter().zip(0..).collect();
+                        let mut bodies: Vec<&Block> = arms.iter().map(|(_, b)| b).collect();
+                        bodies.extend(els.as_ref());
+                        let default = els.as_ref().map(|_| arms.len());
+                        self.set_line(arms[0].0.span);
+                        self.switch(x, (lo, n), &cases, default, &bodies);
+                        self.release_to(mark);
+                        return;
+                    }
+                }
                 let mut ends = Vec::new();
                 for (i, (cond, body)) in arms.iter().enumerate() {
                     self.set_line(cond.span);
@@ -855,33 +868,125 @@ impl<'m, 'a> FnGen<'m, 'a> {
         self.emit(Instr::LoopBack { c: Reg(c), off });
     }
 
-    /// `match`: the scrutinee once, then one test per variant, in order.
+    /// `Switch` on `x` (`switch.rs`): the table `(lo, n)`, the arms
+    /// `bodies` in order, `cases` the (value, arm) pairs in source order,
+    /// `default` the arm of every other value (`None`: past the arms).
+    fn switch(
+        &mut self,
+        x: &Expr,
+        (lo, n): (i8, u8),
+        cases: &[(i64, usize)],
+        default: Option<usize>,
+        bodies: &[&Block],
+    ) {
+        let mark = self.top;
+        let v = self.expr_reg(x);
+        self.emit(Instr::Switch {
+            a: Reg(v),
+            lo: Imm8(lo),
+            n: Count(n),
+        });
+        self.release_to(mark);
+        let arms = switch::entry_arms(lo, n, cases, default);
+        let entries: Vec<usize> = arms
+            .iter()
+            .map(|_| self.emit_jump(|off| Instr::Jmp { off }))
+            .collect();
+        let mut ends = Vec::new();
+        for (i, body) in bodies.iter().enumerate() {
+            for (&e, _) in entries.iter().zip(&arms).filter(|(_, a)| **a == Some(i)) {
+                self.patch_here(e);
+            }
+            let start = self.code.len();
+            self.block(body);
+            if i + 1 < bodies.len() && !self.ends_in_terminator(start) {
+                ends.push(self.emit_jump(|off| Instr::Jmp { off }));
+            }
+        }
+        for (&e, _) in entries.iter().zip(&arms).filter(|(_, a)| a.is_none()) {
+            self.patch_here(e);
+        }
+        for e in ends {
+            self.patch_here(e);
+        }
+    }
+
+    /// `match`: the scrutinee once, then a `Switch` (`switch.rs`) or one
+    /// test per variant, in order.
     fn match_stmt(&mut self, scrutinee: &Expr, arms: &[MatchArm]) {
+        let mut cases = Vec::new();
+        let mut default = None;
+        for (i, a) in arms.iter().enumerate() {
+            for p in &a.patterns {
+                match p {
+                    Pattern::Wild(_) => default = Some(i),
+                    Pattern::Variant(_, _, v) => cases.push((i64::from(v.get()), i)),
+                }
+            }
+            if default.is_some() {
+                break;
+            }
+        }
+        let values: Vec<i64> = cases.iter().map(|c| c.0).collect();
+        if let Some(table) = switch::table(&values) {
+            let last = default.unwrap_or(arms.len() - 1);
+            let bodies: Vec<&Block> = arms[..=last].iter().map(|a| &a.body).collect();
+            self.switch(scrutinee, table, &cases, default, &bodies);
+            return;
+        }
         let v = self.expr_reg(scrutinee);
         let t = self.alloc(scrutinee.span);
         let k = self.alloc(scrutinee.span);
         let mut ends = Vec::new();
         for a in arms {
+            let wild = a.patterns.iter().any(|p| matches!(p, Pattern::Wild(_)));
+            let tests: Vec<u16> = a
+                .patterns
+                .iter()
+                .filter_map(|p| match p {
+                    Pattern::Variant(_, _, i) => Some(i.get()),
+                    Pattern::Wild(_) => None,
+                })
+                .collect();
+            // Each variant but the last jumps to the arm when it matches;
+            // the last jumps past it when it does not, a test `fuse.rs`
+            // makes one `JmpNeImm` (as `if x == k`).
             let mut hits = Vec::new();
-            let mut wild = false;
-            for p in &a.patterns {
-                match p {
-                    Pattern::Wild(_) => wild = true,
-                    Pattern::Variant(_, _, i) => {
-                        self.load_const(Const::Int(i.get().into()), k);
+            let mut miss = None;
+            for (n, &i) in tests
+                .iter()
+                .enumerate()
+                .take(if wild { 0 } else { tests.len() })
+            {
+                match i8::try_from(i) {
+                    Ok(imm) => self.emit(Instr::EqImm {
+                        dst: Reg(t),
+                        a: Reg(v),
+                        imm: Imm8(imm),
+                    }),
+                    Err(_) => {
+                        self.load_const(Const::Int(i.into()), k);
                         self.emit(Instr::EqI {
                             dst: Reg(t),
                             a: Reg(v),
                             b: Reg(k),
-                        });
-                        hits.push(self.emit(Instr::JmpIf {
-                            cond: Reg(t),
-                            off: Jump(0),
-                        }));
+                        })
                     }
+                };
+                if n + 1 < tests.len() {
+                    hits.push(self.emit(Instr::JmpIf {
+                        cond: Reg(t),
+                        off: Jump(0),
+                    }));
+                } else {
+                    let j = self.emit(Instr::JmpIfNot {
+                        cond: Reg(t),
+                        off: Jump(0),
+                    });
+                    self.fusable.push((j, t as usize));
+                    miss = Some(j);
                 }
             }
-            let miss = (!wild).then(|| self.emit_jump(|off| Instr::Jmp { off }));
             for h in hits {
                 self.patch_here(h);
             }

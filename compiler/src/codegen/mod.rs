@@ -12,6 +12,7 @@ mod fuse;
 mod hoist;
 mod relayout;
 mod step;
+mod switch;
 
 use crate::ast::{self, FnDecl, Handler, HookKind, Item, Program, StmtKind};
 use crate::diagnostic::{Code, Diagnostic};

@@ -11,6 +11,7 @@
 //! offset is left as it was (`relayout.rs`).
 
 use super::relayout::{relayout, Edit};
+use rpl_bytecode::flow;
 use rpl_bytecode::instr::{Instr, Jump};
 
 /// Sends each jump to a `Jmp` where that one goes (as far as its offset
@@ -22,9 +23,11 @@ pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
     // What becomes of each instruction; from the end, so that a jump over
     // jumps that go is known to reach its target next.
     let mut plan = vec![Plan::Keep; code.len()];
+    let entries = flow::table_entries(code);
     for pc in (0..code.len()).rev() {
-        // A loop's step and back edge count and change their counter.
-        if matches!(code[pc], Instr::ForLoop { .. } | Instr::LoopBack { .. }) {
+        // A loop's step and back edge count and change their counter; a
+        // `Switch`'s entries are its table, one `Jmp` each in place.
+        if entries[pc] || matches!(code[pc], Instr::ForLoop { .. } | Instr::LoopBack { .. }) {
             continue;
         }
         let Some(off) = code[pc].jump_offset() else {

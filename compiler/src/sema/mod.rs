@@ -253,7 +253,8 @@ fn check_fn(
                 end,
                 format!(
                     "`{}` may reach its end without returning a `{}`",
-                    f.name.name, info.ret
+                    f.name.name,
+                    syms.types.borrow().name(info.ret)
                 ),
             )
             .with_label(f.name.span, "declared here")
@@ -381,6 +382,8 @@ pub fn always_returns(b: &Block) -> bool {
         StmtKind::If { arms, els: Some(e) } => {
             arms.iter().all(|a| always_returns(&a.1)) && always_returns(e)
         }
+        // A `match` covers every variant (E0209), so one arm always runs.
+        StmtKind::Match { arms, .. } => arms.iter().all(|a| always_returns(&a.body)),
         StmtKind::Loop(body) => !breaks(body),
         _ => false,
     })
@@ -393,6 +396,7 @@ fn breaks(b: &Block) -> bool {
         StmtKind::If { arms, els } => {
             arms.iter().any(|a| breaks(&a.1)) || els.as_ref().is_some_and(breaks)
         }
+        StmtKind::Match { arms, .. } => arms.iter().any(|a| breaks(&a.body)),
         StmtKind::When { body, .. } => breaks(body),
         _ => false,
     })

@@ -55,6 +55,11 @@ pub enum S {
     /// `f += float(e + i) * SCALES[k]` over `n` passes from 0.5, then
     /// `v = int(floor(f))`: a multiply-accumulate (`MulAddF`).
     FloatAcc(u8, u8, u8, E),
+    /// `let c = e % 8;` then `if c == k0 { v += 1; } else if c == k1 { v -=
+    /// 3; } else if c == k2 { v *= 2; } else if c == k3 { v = 11; }`, and
+    /// `else { v = c; }` when the flag is set: close constants make a jump
+    /// table (`Switch`), duplicates keep the first arm, far ones stay tests.
+    Chain(u8, [i8; 4], bool, E),
 }
 
 /// A comparison operator.
@@ -209,6 +214,18 @@ pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
                     SCALES[*k as usize % SCALES.len()]
                 )
             }
+            S::Chain(v, k, els, e) => {
+                let k = k.map(|k| int_lit(k.into()));
+                s += &format!(
+                    "  if true {{ let c = ({}) % 8; if c == {} {{ v{v} += 1; }} else if {} == c {{ v{v} -= 3; }} else if c == {} {{ v{v} *= 2; }} else if c == {} {{ v{v} = 11; }}{} }}\n",
+                    show(e),
+                    k[0],
+                    k[1],
+                    k[2],
+                    k[3],
+                    if *els { format!(" else {{ v{v} = c; }}") } else { String::new() }
+                )
+            }
             S::LoopIf(v, n, e) => {
                 s += &format!(
                     "  for i in 0..{n} {{ if v{v} % 3 == 0 {{ v{v} = {} + i; }} else {{ v{v} += 1; }} }}\n",
@@ -344,6 +361,19 @@ impl Reference {
                     f += x as f64 * scale;
                 }
                 self.v[*v as usize] = to_int(f.floor())?;
+            }
+            S::Chain(v, k, els, e) => {
+                let c = self.eval(e)?.wrapping_rem(8);
+                let x = self.v[*v as usize];
+                let arm = k.iter().position(|&k| i64::from(k) == c);
+                self.v[*v as usize] = match arm {
+                    Some(0) => x.checked_add(1).ok_or_else(overflow)?,
+                    Some(1) => x.checked_sub(3).ok_or_else(overflow)?,
+                    Some(2) => x.checked_mul(2).ok_or_else(overflow)?,
+                    Some(_) => 11,
+                    None if *els => c,
+                    None => x,
+                };
             }
             S::LoopIf(v, n, e) => {
                 for i in 0..i64::from(*n) {

@@ -20,6 +20,9 @@ fn seeds() -> Vec<Module> {
         include_str!("../../tests/programs/ok/expressions.rpl"),
         include_str!("../../spec/conformance/suspension.rpl"),
         include_str!("../../spec/conformance/faults.rpl"),
+        // Jump tables: a flipped bit of `n` or an entry makes a table
+        // that ends early, runs past the code or holds another instruction.
+        include_str!("../../spec/conformance/switch.rpl"),
     ]
     .iter()
     .map(|src| {
@@ -361,9 +364,10 @@ fn structured_mutations_reach_the_verifier_and_the_vm() {
     for s in &seeds {
         load_and_run(s, &mut base);
     }
+    let n = seeds.len() as u32;
     assert_eq!(
         (base.verified, base.ran, base.ticked),
-        (5, 5, 5),
+        (n, n, n),
         "{base:?}"
     );
     let reach = RefCell::new(Reach::default());

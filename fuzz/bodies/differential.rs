@@ -8,7 +8,7 @@
 mod lang;
 
 use arbitrary::{Result, Unstructured};
-use lang::{program_with, Args, Cmp, RefResult, Reference, E, S};
+use lang::{program_with, Args, Cmp, RefResult, Reference, C, E, S};
 use rpl_bytecode::Value;
 use rpl_vm::{CallError, FaultKind, Instance, Limits, Linker};
 
@@ -37,8 +37,27 @@ fn expr(u: &mut Unstructured, depth: u32) -> Result<E> {
     })
 }
 
+fn cond(u: &mut Unstructured, depth: u32) -> Result<C> {
+    if depth == 0 || u.ratio(1, 3)? {
+        return Ok(if u.ratio(1, 8)? {
+            C::Const(u.arbitrary()?)
+        } else {
+            C::Cmp(
+                expr(u, 2)?,
+                Cmp::ALL[u.choose_index(Cmp::ALL.len())?],
+                u.int_in_range(-4..=4)?,
+            )
+        });
+    }
+    Ok(match u.int_in_range(0..=2)? {
+        0 => C::And(Box::new(cond(u, depth - 1)?), Box::new(cond(u, depth - 1)?)),
+        1 => C::Or(Box::new(cond(u, depth - 1)?), Box::new(cond(u, depth - 1)?)),
+        _ => C::Not(Box::new(cond(u, depth - 1)?)),
+    })
+}
+
 fn stmt(u: &mut Unstructured) -> Result<S> {
-    Ok(match u.int_in_range(0..=11)? {
+    Ok(match u.int_in_range(0..=13)? {
         0 => S::Set(u.int_in_range(0..=2)?, expr(u, 3)?),
         1 => S::If(
             expr(u, 2)?,
@@ -88,6 +107,8 @@ fn stmt(u: &mut Unstructured) -> Result<S> {
             }
             S::Chain(u.int_in_range(0..=2)?, k, u.arbitrary()?, expr(u, 3)?)
         }
+        11 => S::IfC(cond(u, 3)?, u.int_in_range(0..=2)?, expr(u, 3)?),
+        12 => S::WhileC(u.int_in_range(0..=2)?, cond(u, 3)?),
         _ => S::FloatLoop(
             u.int_in_range(0..=2)?,
             u.int_in_range(0..=2)?,

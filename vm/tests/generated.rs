@@ -32,6 +32,20 @@ fn expr() -> impl Strategy<Value = E> {
     })
 }
 
+fn cond() -> impl Strategy<Value = C> {
+    let leaf = prop_oneof![
+        6 => (expr(), prop::sample::select(Cmp::ALL.to_vec()), -4i8..5).prop_map(|(e, c, k)| C::Cmp(e, c, k)),
+        1 => any::<bool>().prop_map(C::Const),
+    ];
+    leaf.prop_recursive(2, 6, 2, |inner| {
+        prop_oneof![
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| C::And(Box::new(a), Box::new(b))),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| C::Or(Box::new(a), Box::new(b))),
+            inner.prop_map(|a| C::Not(Box::new(a))),
+        ]
+    })
+}
+
 fn stmt() -> impl Strategy<Value = S> {
     prop_oneof![
         3 => (0u8..3, expr()).prop_map(|(v, e)| S::Set(v, e)),
@@ -59,6 +73,8 @@ fn stmt() -> impl Strategy<Value = S> {
             expr()
         )
             .prop_map(|(v, k, els, e)| S::Chain(v, k, els, e)),
+        1 => (cond(), 0u8..3, expr()).prop_map(|(c, v, e)| S::IfC(c, v, e)),
+        1 => (0u8..3, cond()).prop_map(|(v, c)| S::WhileC(v, c)),
     ]
 }
 

@@ -370,15 +370,15 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 let mut ends = Vec::new();
                 for (i, (cond, body)) in arms.iter().enumerate() {
                     self.set_line(cond.span);
-                    let skip = self.cond_jump_false(cond);
+                    let skip = self.cond_jumps(cond, false);
                     let start = self.code.len();
                     self.block(body);
                     let last = i + 1 == arms.len() && els.is_none();
                     if !last && !self.ends_in_terminator(start) {
                         ends.push(self.emit_jump(|off| Instr::Jmp { off }));
                     }
-                    if let Some(skip) = skip {
-                        self.patch_here(skip);
+                    for j in skip {
+                        self.patch_here(j);
                     }
                 }
                 if let Some(b) = els {
@@ -512,11 +512,13 @@ impl<'m, 'a> FnGen<'m, 'a> {
             StmtKind::WaitUntil(c) => {
                 // top: if c goto done; wait a tick; goto top; done:
                 let top = self.code.len();
-                let done = self.cond_jump_true_forward(c);
+                let done = self.cond_jumps(c, true);
                 self.emit(Instr::WaitTick {});
                 let back = self.emit_jump(|off| Instr::Jmp { off });
                 self.patch(back, top);
-                self.patch_here(done);
+                for j in done {
+                    self.patch_here(j);
+                }
             }
             StmtKind::Emit { event, args, id } => {
                 let Some(e) = id.get() else {
@@ -1490,38 +1492,57 @@ impl<'m, 'a> FnGen<'m, 'a> {
         }
     }
 
-    /// Tests `cond`; returns a jump, to patch, taken when it is false.
-    /// `None` when the condition is constant true (nothing to skip).
-    fn cond_jump_false(&mut self, cond: &Expr) -> Option<usize> {
+    /// Tests `cond` and jumps when it is `when`: returns the jumps to
+    /// patch to where control then goes; otherwise control falls through.
+    /// `&&`, `||` and `!` become jumps (short-circuit, the operands tested
+    /// in order, as their values would be computed), so that each
+    /// comparison at the leaves is a compare and a jump that `fuse.rs`
+    /// makes one instruction where it knows the form. A constant
+    /// condition is one `Jmp` or nothing.
+    fn cond_jumps(&mut self, cond: &Expr, when: bool) -> Vec<usize> {
         if let Some(Const::Int(v)) = fold(cond) {
-            if v != 0 {
-                return None;
+            if (v != 0) == when {
+                return vec![self.emit(Instr::Jmp { off: Jump(0) })];
             }
-            return Some(self.emit(Instr::Jmp { off: Jump(0) }));
+            return Vec::new();
+        }
+        match &cond.kind {
+            ExprKind::Unary(UnaryOp::Not, a) => return self.cond_jumps(a, !when),
+            ExprKind::Binary(op @ (BinaryOp::And | BinaryOp::Or), a, b) => {
+                // `a && b` is false if `a` is; `a || b` is true if `a` is.
+                let decisive = *op == BinaryOp::Or;
+                if when == decisive {
+                    let mut jumps = self.cond_jumps(a, when);
+                    jumps.extend(self.cond_jumps(b, when));
+                    return jumps;
+                }
+                let past = self.cond_jumps(a, decisive);
+                let jumps = self.cond_jumps(b, when);
+                for p in past {
+                    self.patch_here(p);
+                }
+                return jumps;
+            }
+            _ => {}
         }
         let mark = self.top;
         let r = self.expr_reg(cond);
         self.release_to(mark);
         // A compare into a temporary, then this jump: to fuse, if the
         // compare is one of the forms `fuse.rs` knows.
-        let j = self.emit(Instr::JmpIfNot {
-            cond: Reg(r),
-            off: Jump(0),
+        let j = self.emit(if when {
+            Instr::JmpIf {
+                cond: Reg(r),
+                off: Jump(0),
+            }
+        } else {
+            Instr::JmpIfNot {
+                cond: Reg(r),
+                off: Jump(0),
+            }
         });
         self.fusable.push((j, mark));
-        Some(j)
-    }
-
-    /// Tests `cond` and jumps to the next instruction after a patch when
-    /// true: returns the jump to patch.
-    fn cond_jump_true_forward(&mut self, cond: &Expr) -> usize {
-        let mark = self.top;
-        let r = self.expr_reg(cond);
-        self.release_to(mark);
-        self.emit(Instr::JmpIf {
-            cond: Reg(r),
-            off: Jump(0),
-        })
+        vec![j]
     }
 
     /// Jumps back to `target` when `cond` holds; uses the fused `JmpLtI`
@@ -1541,21 +1562,9 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 return;
             }
         }
-        if let Some(Const::Int(v)) = fold(cond) {
-            if v != 0 {
-                let j = self.emit(Instr::Jmp { off: Jump(0) });
-                self.patch(j, target);
-            }
-            return;
+        for j in self.cond_jumps(cond, true) {
+            self.patch(j, target);
         }
-        let mark = self.top;
-        let r = self.expr_reg(cond);
-        self.release_to(mark);
-        let j = self.emit(Instr::JmpIf {
-            cond: Reg(r),
-            off: Jump(0),
-        });
-        self.patch(j, target);
     }
 
     /// `if R[a] < R[b] goto target`, fused when the offset fits 8 bits.

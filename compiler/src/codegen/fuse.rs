@@ -1,15 +1,17 @@
 //! Fused compare-and-branch. As lowered, `if x == k` is `EqImm t, x, k`
 //! then `JmpIfNot t, off`, and `if x < k` is `LoadI u, k`, `LtI t, x, u`,
 //! `JmpIfNot t, off`; where the branch reaches its target with an 8-bit
-//! offset, each becomes one jump on the negated test: `JmpNeImm x, k, off`
-//! (`x != k`: `JmpEqImm`), `JmpGeImm x, k, off` (`x > k`: `JmpLeImm`;
-//! `x <= k` and `x >= k` as `x < k + 1` and `x > k - 1`). A forward
-//! jump's distance is known only once the body is laid out, so this runs
-//! on the finished code: it deletes what each fused jump replaces and
-//! moves every jump and line entry over the gaps.
+//! offset, each becomes one jump on the test that takes the branch: for
+//! `JmpIfNot` the negated test, `JmpNeImm x, k, off` (`x != k`:
+//! `JmpEqImm`), `JmpGeImm x, k, off` (`x > k`: `JmpLeImm`; `x <= k` and
+//! `x >= k` as `x < k + 1` and `x > k - 1`); for `JmpIf` (the leaves of
+//! `||`, and of `&&` under `!`) the test itself. A forward jump's
+//! distance is known only once the body is laid out, so this runs on the
+//! finished code: it deletes what each fused jump replaces and moves every
+//! jump and line entry over the gaps.
 //!
-//! Only jumps the lowering marked are fused (`FnGen::cond_jump_false`),
-//! with the first register of the condition's temporaries: the compare's
+//! Only jumps the lowering marked are fused (`FnGen::cond_jumps`), with
+//! the first register of the condition's temporaries: the compare's
 //! result and the loaded constant must be among them, so that nothing
 //! else reads them.
 
@@ -65,8 +67,11 @@ pub(super) fn fuse_branches(
 /// instruction it replaces; `temps` is the first register of the
 /// condition's temporaries.
 fn fusion(code: &[Instr], q: usize, temps: usize) -> Option<(usize, Instr)> {
-    let Instr::JmpIfNot { cond, off } = *code.get(q)? else {
-        return None;
+    // `taken`: whether the jump is taken when the condition holds.
+    let (cond, off, taken) = match *code.get(q)? {
+        Instr::JmpIfNot { cond, off } => (cond, off, false),
+        Instr::JmpIf { cond, off } => (cond, off, true),
+        _ => return None,
     };
     let off = ShortJump(i8::try_from(off.0).ok()?);
     let temp = |r: Reg| r.0 as usize >= temps;
@@ -75,11 +80,17 @@ fn fusion(code: &[Instr], q: usize, temps: usize) -> Option<(usize, Instr)> {
     }
     match *code.get(q.checked_sub(1)?)? {
         // The compare may not read its own result.
-        Instr::EqImm { dst, a, imm } if dst == cond && a != cond => {
-            Some((q - 1, Instr::JmpNeImm { a, imm, off }))
-        }
-        Instr::NeImm { dst, a, imm } if dst == cond && a != cond => {
-            Some((q - 1, Instr::JmpEqImm { a, imm, off }))
+        Instr::EqImm { dst, a, imm } | Instr::NeImm { dst, a, imm } if dst == cond && a != cond => {
+            // Jump when equal: `EqImm` taken, or `NeImm` not taken.
+            let on_equal = matches!(code[q - 1], Instr::EqImm { .. }) == taken;
+            Some((
+                q - 1,
+                if on_equal {
+                    Instr::JmpEqImm { a, imm, off }
+                } else {
+                    Instr::JmpNeImm { a, imm, off }
+                },
+            ))
         }
         cmp @ (Instr::LtI { dst, a, b } | Instr::LeI { dst, a, b }) if dst == cond => {
             let Instr::LoadI { dst: u, imm } = *code.get(q.checked_sub(2)?)? else {
@@ -96,14 +107,20 @@ fn fusion(code: &[Instr], q: usize, temps: usize) -> Option<(usize, Instr)> {
             }
             let k = i64::from(imm.0);
             let le = matches!(cmp, Instr::LeI { .. });
-            // Jump when the test fails: `x < k` fails as `x >= k`, `k < x`
-            // as `x <= k`, `x <= k` as `x >= k + 1`, `k <= x` as
-            // `x <= k - 1`.
+            // The test as `x >= k'` or `x <= k'`: `x < k` is `x <= k - 1`,
+            // `k < x` is `x >= k + 1`, `x <= k` and `k <= x` as written.
             let (ge, k) = match (on_right, le) {
-                (true, false) => (true, k),
-                (false, false) => (false, k),
-                (true, true) => (true, k + 1),
+                (true, false) => (false, k - 1),
+                (false, false) => (true, k + 1),
+                (true, true) => (false, k),
+                (false, true) => (true, k),
+            };
+            // Jump when the test fails, for `JmpIfNot`: `x >= k'` fails as
+            // `x <= k' - 1`, `x <= k'` as `x >= k' + 1`.
+            let (ge, k) = match (taken, ge) {
+                (true, _) => (ge, k),
                 (false, true) => (false, k - 1),
+                (false, false) => (true, k + 1),
             };
             let imm = Imm8(i8::try_from(k).ok()?);
             let a = x;
@@ -205,6 +222,17 @@ mod tests {
         const_right: bool,
         temps: usize,
     ) -> Vec<Instr> {
+        triple_on(cmp, k, const_right, temps, false)
+    }
+
+    /// `triple`, the jump taken when the test holds (`JmpIf`) if `taken`.
+    fn triple_on(
+        cmp: fn(Reg, Reg, Reg) -> Instr,
+        k: i16,
+        const_right: bool,
+        temps: usize,
+        taken: bool,
+    ) -> Vec<Instr> {
         let mut code = vec![
             Instr::LoadI {
                 dst: Reg(3),
@@ -215,9 +243,16 @@ mod tests {
             } else {
                 cmp(Reg(4), Reg(3), Reg(0))
             },
-            Instr::JmpIfNot {
-                cond: Reg(4),
-                off: Jump(1),
+            if taken {
+                Instr::JmpIf {
+                    cond: Reg(4),
+                    off: Jump(1),
+                }
+            } else {
+                Instr::JmpIfNot {
+                    cond: Reg(4),
+                    off: Jump(1),
+                }
             },
             Instr::RetNone {},
             Instr::RetNone {},
@@ -254,6 +289,53 @@ mod tests {
         assert_eq!(triple(le, 5, true, 3), fused(6, true));
         assert_eq!(triple(le, 5, false, 3), fused(4, false));
         assert_eq!(triple(lt, -128, true, 3), fused(-128, true));
+        // Taken when the test holds (`||`): x < 5 as x <= 4; 5 < x as
+        // x >= 6; x <= 5 and 5 <= x as written.
+        assert_eq!(triple_on(lt, 5, true, 3, true), fused(4, false));
+        assert_eq!(triple_on(lt, 5, false, 3, true), fused(6, true));
+        assert_eq!(triple_on(le, 5, true, 3, true), fused(5, false));
+        assert_eq!(triple_on(le, 5, false, 3, true), fused(5, true));
+        // x < -128 would be x <= -129: it stays.
+        assert_eq!(triple_on(lt, -128, true, 3, true).len(), 5);
+    }
+
+    #[test]
+    fn an_equality_taken_when_it_holds_fuses_to_itself() {
+        let run = |eq: bool| {
+            let (dst, a, imm) = (Reg(4), Reg(0), Imm8(7));
+            let mut code = vec![
+                if eq {
+                    Instr::EqImm { dst, a, imm }
+                } else {
+                    Instr::NeImm { dst, a, imm }
+                },
+                Instr::JmpIf {
+                    cond: dst,
+                    off: Jump(1),
+                },
+                Instr::RetNone {},
+                Instr::RetNone {},
+            ];
+            fuse_branches(&mut code, &mut vec![(0, 1)], &[(1, 4)]);
+            code[0]
+        };
+        let off = ShortJump(1);
+        assert_eq!(
+            run(true),
+            Instr::JmpEqImm {
+                a: Reg(0),
+                imm: Imm8(7),
+                off
+            }
+        );
+        assert_eq!(
+            run(false),
+            Instr::JmpNeImm {
+                a: Reg(0),
+                imm: Imm8(7),
+                off
+            }
+        );
     }
 
     #[test]

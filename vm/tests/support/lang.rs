@@ -20,6 +20,33 @@ pub enum E {
     Call(Box<E>),
 }
 
+/// A condition: comparisons of `e % 4` with a constant under `&&`, `||`
+/// and `!`, which the code generator lowers to jumps (short-circuit: the
+/// right operand runs, and may fault, only when it decides).
+#[derive(Debug, Clone)]
+pub enum C {
+    Cmp(E, Cmp, i8),
+    And(Box<C>, Box<C>),
+    Or(Box<C>, Box<C>),
+    Not(Box<C>),
+    Const(bool),
+}
+
+pub fn show_cond(c: &C) -> String {
+    match c {
+        C::Cmp(e, cmp, k) => format!(
+            "(({}) % 4 {} {})",
+            show(e),
+            cmp.symbol(),
+            int_lit((*k).into())
+        ),
+        C::And(a, b) => format!("({} && {})", show_cond(a), show_cond(b)),
+        C::Or(a, b) => format!("({} || {})", show_cond(a), show_cond(b)),
+        C::Not(a) => format!("!{}", show_cond(a)),
+        C::Const(b) => format!("{b}"),
+    }
+}
+
 /// The factors a `S::Float` statement may scale by: the last two take
 /// large values past the range of `int`, so `int(...)` can fault.
 pub const SCALES: [&str; 3] = ["0.5", "4.0", "1e15"];
@@ -60,6 +87,11 @@ pub enum S {
     /// `else { v = c; }` when the flag is set: close constants make a jump
     /// table (`Switch`), duplicates keep the first arm, far ones stay tests.
     Chain(u8, [i8; 4], bool, E),
+    /// `if c { v = e; } else { v += 1; }` on a compound condition.
+    IfC(C, u8, E),
+    /// `let n = 0; while n < 6 && c { v += 1; n += 1; }`: the condition
+    /// as the loop's test at its bottom (jumps back when it holds).
+    WhileC(u8, C),
 }
 
 /// A comparison operator.
@@ -214,6 +246,19 @@ pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
                     SCALES[*k as usize % SCALES.len()]
                 )
             }
+            S::IfC(c, v, e) => {
+                s += &format!(
+                    "  if {} {{ v{v} = {}; }} else {{ v{v} += 1; }}\n",
+                    show_cond(c),
+                    show(e)
+                )
+            }
+            S::WhileC(v, c) => {
+                s += &format!(
+                    "  if true {{ let n = 0; while n < 6 && {} {{ v{v} += 1; n += 1; }} }}\n",
+                    show_cond(c)
+                )
+            }
             S::Chain(v, k, els, e) => {
                 let k = k.map(|k| int_lit(k.into()));
                 s += &format!(
@@ -299,6 +344,18 @@ impl Reference {
         }
     }
 
+    /// `c`, short-circuit: the right operand of `&&` and `||` only when
+    /// the left does not decide.
+    fn cond(&self, c: &C) -> Ev<bool> {
+        Ok(match c {
+            C::Cmp(e, cmp, k) => cmp.holds(self.eval(e)? % 4, i64::from(*k)),
+            C::And(a, b) => self.cond(a)? && self.cond(b)?,
+            C::Or(a, b) => self.cond(a)? || self.cond(b)?,
+            C::Not(a) => !self.cond(a)?,
+            C::Const(b) => *b,
+        })
+    }
+
     fn eval(&self, e: &E) -> Ev<i64> {
         Ok(match e {
             E::A => self.a,
@@ -361,6 +418,21 @@ impl Reference {
                     f += x as f64 * scale;
                 }
                 self.v[*v as usize] = to_int(f.floor())?;
+            }
+            S::IfC(c, v, e) => {
+                self.v[*v as usize] = if self.cond(c)? {
+                    self.eval(e)?
+                } else {
+                    self.v[*v as usize].checked_add(1).ok_or_else(overflow)?
+                };
+            }
+            S::WhileC(v, c) => {
+                let mut n = 0;
+                while n < 6 && self.cond(c)? {
+                    self.v[*v as usize] =
+                        self.v[*v as usize].checked_add(1).ok_or_else(overflow)?;
+                    n += 1;
+                }
             }
             S::Chain(v, k, els, e) => {
                 let c = self.eval(e)?.wrapping_rem(8);

@@ -494,8 +494,8 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                     let k = int!(a).wrapping_sub(lo.0 as i64) as u64;
                     let entry = pc + k.min(n.0 as u64) as usize;
                     // The verifier made every entry a `Jmp` in the code.
-                    match code.get(entry) {
-                        Some(Instr::Jmp { off }) => pc = (entry as isize + 1 + off.0 as isize) as usize,
+                    match code[entry] {
+                        Instr::Jmp { off } => pc = (entry as isize + 1 + off.0 as isize) as usize,
                         _ => fault!(FaultKind::TypeConfusion),
                     }
                 }

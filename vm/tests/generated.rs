@@ -86,17 +86,26 @@ enum Result_ {
     Fault(FaultKind, u32, u32, String),
 }
 
+/// More instructions than any generated program runs (its loops run at
+/// most a dozen passes): past it, a miscompiled loop that never ends fails
+/// the case instead of hanging the test.
+const RUNAWAY: u64 = 1_000_000;
+
 fn run(program: &rpl_vm::Verified, args: &[Value], slice: u64) -> (Result_, u64) {
     let mut vm = Instance::new(program.clone(), Linker::new(), Limits::default()).expect("links");
     let f = program.module().func("main").expect("main");
     let mut t = Thread::new(program, f, args).expect("thread");
     let mut used = 0u64;
+    let slice = slice.min(RUNAWAY);
     loop {
         let mut fuel = slice;
         let out = vm.run(&mut t, &mut fuel);
         used += slice - fuel;
         match out {
-            Outcome::OutOfFuel => continue,
+            Outcome::OutOfFuel if used < RUNAWAY => continue,
+            Outcome::OutOfFuel => {
+                panic!("ran past {RUNAWAY} instructions: a loop that does not end")
+            }
             Outcome::Finished(v) => return (Result_::Value(v), used),
             Outcome::Faulted(f) => {
                 let message = f.to_string();

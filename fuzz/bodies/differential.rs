@@ -57,7 +57,7 @@ fn cond(u: &mut Unstructured, depth: u32) -> Result<C> {
 }
 
 fn stmt(u: &mut Unstructured) -> Result<S> {
-    Ok(match u.int_in_range(0..=13)? {
+    Ok(match u.int_in_range(0..=14)? {
         0 => S::Set(u.int_in_range(0..=2)?, expr(u, 3)?),
         1 => S::If(
             expr(u, 2)?,
@@ -109,6 +109,16 @@ fn stmt(u: &mut Unstructured) -> Result<S> {
         }
         11 => S::IfC(cond(u, 3)?, u.int_in_range(0..=2)?, expr(u, 3)?),
         12 => S::WhileC(u.int_in_range(0..=2)?, cond(u, 3)?),
+        13 => S::Nest(
+            u.int_in_range(0..=2)?,
+            expr(u, 3)?,
+            [
+                u.int_in_range(-2..=3)?,
+                u.int_in_range(-2..=3)?,
+                u.int_in_range(-2..=3)?,
+            ],
+            u.arbitrary()?,
+        ),
         _ => S::FloatLoop(
             u.int_in_range(0..=2)?,
             u.int_in_range(0..=2)?,

@@ -75,6 +75,8 @@ fn stmt() -> impl Strategy<Value = S> {
             .prop_map(|(v, k, els, e)| S::Chain(v, k, els, e)),
         1 => (cond(), 0u8..3, expr()).prop_map(|(c, v, e)| S::IfC(c, v, e)),
         1 => (0u8..3, cond()).prop_map(|(v, c)| S::WhileC(v, c)),
+        2 => (0u8..3, expr(), prop::array::uniform3(-2i8..4), any::<bool>())
+            .prop_map(|(v, e, k, m)| S::Nest(v, e, k, m)),
     ]
 }
 

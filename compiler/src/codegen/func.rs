@@ -14,6 +14,7 @@ use super::{ix16, ConstKey, ModuleGen};
 use crate::ast::*;
 use crate::diagnostic::{Code, Diagnostic};
 use crate::span::Span;
+use rpl_bytecode::flow;
 use rpl_bytecode::instr::*;
 use rpl_bytecode::module::{Const, Func, FuncKind};
 use rpl_bytecode::Type;
@@ -856,12 +857,21 @@ impl<'m, 'a> FnGen<'m, 'a> {
         self.patch_here(skip);
     }
 
-    /// Whether the code emitted since `start` ends in a terminator, so that
-    /// nothing falls out of it. Only the body's own code counts: an empty
-    /// body after a jump still falls through (the differential fuzzer found
-    /// `if <constant true> { }` after a `match` running its `else`).
+    /// Whether nothing falls out of the code emitted since `start`: it ends
+    /// in a terminator and no jump in it goes to its end. Only the body's
+    /// own code counts: an empty body after a jump still falls through (the
+    /// differential fuzzer found `if <constant true> { }` after a `match`
+    /// running its `else`). And a body that ends in a nested `if` or
+    /// `match` whose last arm is empty ends in that statement's own jump
+    /// to its end, which is this body's end: control comes out of it
+    /// (an `if c { if d { x = 1; } else { } } else { x = 9; }` ran the
+    /// `else` after `x = 1`). A jump not yet aimed (`break`) counts as
+    /// going to the end, which costs at most a jump that is never taken.
     fn ends_in_terminator(&self, start: usize) -> bool {
-        self.code.len() > start && self.code.last().is_some_and(|i| i.is_terminator())
+        let end = self.code.len();
+        end > start
+            && self.code[end - 1].is_terminator()
+            && !(start..end).any(|pc| flow::jump_targets(&self.code, pc).any(|t| t == end as i64))
     }
 
     /// `R[c] -= 1; if R[c] > 0 goto top`.

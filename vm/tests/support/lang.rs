@@ -92,6 +92,12 @@ pub enum S {
     /// `let n = 0; while n < 6 && c { v += 1; n += 1; }`: the condition
     /// as the loop's test at its bottom (jumps back when it holds).
     WhileC(u8, C),
+    /// `if e % 2 == 0 { <inner> } else { v = 9; }`, the inner statement an
+    /// if-chain on `v` (k0: `v += 1`, k1: `v -= 1`, k2: nothing) or, with
+    /// the flag, `match mode(v) { X => v -= 1, Y => v += 2, Z => {} }`:
+    /// an arm that ends in a nested statement whose last arm is empty must
+    /// still jump past the `else`.
+    Nest(u8, E, [i8; 3], bool),
 }
 
 /// A comparison operator.
@@ -244,6 +250,23 @@ pub fn program_with(body: &[S], ret: &E, args: Args) -> String {
                     "  if true {{ let f = 0.5; for i in 0..{n} {{ f += float({} + i) * {}; }} v{v} = int(floor(f)); }}\n",
                     show(e),
                     SCALES[*k as usize % SCALES.len()]
+                )
+            }
+            S::Nest(v, e, k, true) => {
+                let _ = k;
+                s += &format!(
+                    "  if ({}) % 2 == 0 {{ match mode(v{v}) {{ M::X => {{ v{v} -= 1; }} M::Y => {{ v{v} += 2; }} M::Z => {{ }} }} }} else {{ v{v} = 9; }}\n",
+                    show(e)
+                )
+            }
+            S::Nest(v, e, k, false) => {
+                let k = k.map(|k| int_lit(k.into()));
+                s += &format!(
+                    "  if ({}) % 2 == 0 {{ if v{v} == {} {{ v{v} += 1; }} else if v{v} == {} {{ v{v} -= 1; }} else if v{v} == {} {{ }} }} else {{ v{v} = 9; }}\n",
+                    show(e),
+                    k[0],
+                    k[1],
+                    k[2]
                 )
             }
             S::IfC(c, v, e) => {
@@ -418,6 +441,31 @@ impl Reference {
                     f += x as f64 * scale;
                 }
                 self.v[*v as usize] = to_int(f.floor())?;
+            }
+            S::Nest(v, e, k, is_match) => {
+                if self.eval(e)? % 2 != 0 {
+                    self.v[*v as usize] = 9;
+                } else {
+                    let x = self.v[*v as usize];
+                    let arm = if *is_match {
+                        // mode(x): X below 0, Y below 100, Z from 100.
+                        if x < 0 {
+                            Some(1)
+                        } else if x < 100 {
+                            Some(0)
+                        } else {
+                            None
+                        }
+                    } else {
+                        k.iter().position(|&k| i64::from(k) == x).filter(|&a| a < 2)
+                    };
+                    self.v[*v as usize] = match arm {
+                        Some(0) if *is_match => x.checked_add(2).ok_or_else(overflow)?,
+                        Some(0) => x.checked_add(1).ok_or_else(overflow)?,
+                        Some(_) => x.checked_sub(1).ok_or_else(overflow)?,
+                        None => x,
+                    };
+                }
             }
             S::IfC(c, v, e) => {
                 self.v[*v as usize] = if self.cond(c)? {

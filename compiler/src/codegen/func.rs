@@ -952,12 +952,13 @@ impl<'m, 'a> FnGen<'m, 'a> {
         let mut ends = Vec::new();
         for a in arms {
             let wild = a.patterns.iter().any(|p| matches!(p, Pattern::Wild(_)));
+            // An arm with `_` takes every value: it tests nothing.
             let tests: Vec<u16> = a
                 .patterns
                 .iter()
                 .filter_map(|p| match p {
-                    Pattern::Variant(_, _, i) => Some(i.get()),
-                    Pattern::Wild(_) => None,
+                    Pattern::Variant(_, _, i) if !wild => Some(i.get()),
+                    _ => None,
                 })
                 .collect();
             // Each variant but the last jumps to the arm when it matches;
@@ -965,11 +966,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             // makes one `JmpNeImm` (as `if x == k`).
             let mut hits = Vec::new();
             let mut miss = None;
-            for (n, &i) in tests
-                .iter()
-                .enumerate()
-                .take(if wild { 0 } else { tests.len() })
-            {
+            for (n, &i) in tests.iter().enumerate() {
                 match i8::try_from(i) {
                     Ok(imm) => self.emit(Instr::EqImm {
                         dst: Reg(t),

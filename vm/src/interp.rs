@@ -177,18 +177,19 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
     } = thread;
     // The top frame's window: slack of ints past the registers in use,
     // never charged and never read (the verifier); `Thread::trim` drops it.
-    if let Some(top) = frames.last() {
-        widen(regs, top.base as usize + N);
-    }
+    let Some(&top) = frames.last() else {
+        return Outcome::Finished(None);
+    };
+    widen(regs, top.base as usize + N);
+    // The frame to run: a copy of the top one, made by the call or return
+    // that put it there rather than read back from `frames`.
+    let mut cur = top;
     'frames: loop {
-        let Some(&Frame {
+        let Frame {
             func: fi,
             pc: start,
             base,
-        }) = frames.last()
-        else {
-            return Outcome::Finished(None);
-        };
+        } = cur;
         let func = &module.funcs[fi as usize];
         let code = &func.code[..];
         let base = base as usize;
@@ -511,11 +512,12 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                     let v = core::mem::take(&mut r!(src));
                     *fuel = left;
                     frames.pop();
-                    if frames.is_empty() {
+                    let Some(&caller) = frames.last() else {
                         return Outcome::Finished(Some(v));
-                    }
+                    };
                     // The callee's register 0 is the caller's call base.
                     v.move_to(&mut fr[0]);
+                    cur = caller;
                     continue 'frames;
                 }
                 Instr::RetNone {} => {
@@ -524,9 +526,10 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                     }
                     *fuel = left;
                     frames.pop();
-                    if frames.is_empty() {
+                    let Some(&caller) = frames.last() else {
                         return Outcome::Finished(None);
-                    }
+                    };
+                    cur = caller;
                     continue 'frames;
                 }
 
@@ -631,11 +634,12 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
             *live = need;
         }
         widen(regs, nb + N);
-        frames.push(Frame {
+        cur = Frame {
             func: callee_index as u32,
             pc: 0,
             base: nb as u32,
-        });
+        };
+        frames.push(cur);
     }
 }
 

@@ -4,20 +4,34 @@
 divided by the extra operations, so start-up costs cancel. Exact and
 repeatable; see BENCHMARKS.md. Run from the repository root:
 
-    cargo build --release --example vm_workloads
     python3 scripts/ir_per_op.py              # all workloads
     python3 scripts/ir_per_op.py loop fib     # some
+
+It first builds `vm_workloads` in its own target directory (`target/ir`),
+with Lua's string-hash seed fixed at 0: Lua 5.4 seeds it from the clock
+and addresses (`luai_makeseed`), which moved its own counts by up to 13%
+from run to run (fib 281-315 Ir a call). RPL's code is the same as in
+`target/release`.
 
 The last rows are the scheduler's (RPL only): waking behaviours and a
 dispatch against live behaviours, at 10 and 10,000.
 """
 
+import os
 import re
 import subprocess
 import sys
 import tempfile
 
-BIN = "target/release/examples/vm_workloads"
+TARGET = "target/ir"
+BIN = f"{TARGET}/release/examples/vm_workloads"
+
+
+def build():
+    env = dict(os.environ, CFLAGS="-Dluai_makeseed(L)=0", CARGO_TARGET_DIR=TARGET)
+    r = subprocess.run(["cargo", "build", "--release", "--example", "vm_workloads"], env=env)
+    if r.returncode != 0:
+        raise SystemExit("cargo build --example vm_workloads failed")
 
 
 def fib_calls(n):
@@ -68,6 +82,10 @@ def ir(who, what, n):
 
 def main():
     names = sys.argv[1:] or list(WORKLOADS)
+    unknown = [n for n in names if n not in WORKLOADS]
+    if unknown:
+        raise SystemExit(f"unknown workload(s) {', '.join(unknown)}; known: {', '.join(WORKLOADS)}")
+    build()
     print(f"| workload | per | RPL | Lua 5.4 | RPL / Lua |")
     print(f"|---|---|---|---|---|")
     for name in names:

@@ -1,4 +1,5 @@
 //! The `rpl` command-line tool.
+#![forbid(unsafe_code)]
 
 mod cli;
 

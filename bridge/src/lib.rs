@@ -10,6 +10,7 @@
 //! - [`keys`]: rmw_zenoh's key expressions and liveliness tokens;
 //! - [`live`]: the zenoh session that feeds a running VM;
 //! - [`bag`]: MCAP logs read into a run and traces written out.
+#![forbid(unsafe_code)]
 
 pub mod bag;
 pub mod binding;

@@ -5,6 +5,8 @@
 //! panics on any input: every problem is a [`Diagnostic`] with a code and a
 //! span.
 
+#![forbid(unsafe_code)]
+
 pub mod ast;
 pub mod codegen;
 pub mod diagnostic;

@@ -6,6 +6,7 @@
 //! overloaded on their parameter types (`abs(int)`, `abs(float)`).
 #![no_std]
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 extern crate alloc;
 #[cfg(any(feature = "std", test))]

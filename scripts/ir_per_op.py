@@ -60,13 +60,14 @@ WORKLOADS = {
     # tick) while K behaviours are live, without and with a live `>>`.
     "wake10": (1_000, 2_000, 1_000 * 10, "behaviour-tick, 10 waking"),
     "wake10000": (20, 40, 20 * 10_000, "behaviour-tick, 10,000 waking"),
+    "wake60000": (10, 20, 10 * 60_000, "behaviour-tick, 60,000 waking"),
     "press10": (200, 400, 200, "press, 10 live"),
     "press10000": (200, 400, 200, "press, 10,000 live"),
     "preempt10": (200, 400, 200, "press, 10 live, a `>>` live"),
     "preempt10000": (200, 400, 200, "press, 10,000 live, a `>>` live"),
 }
 
-RPL_ONLY = {"idle", "wake10", "wake10000", "press10", "press10000", "preempt10", "preempt10000"}
+RPL_ONLY = {"idle", "wake10", "wake10000", "wake60000", "press10", "press10000", "preempt10", "preempt10000"}
 
 
 def ir(who, what, n):

@@ -35,6 +35,7 @@ mod invariants;
 mod lifecycle;
 mod pending;
 mod queues;
+mod sleepers;
 mod timers;
 pub mod trace;
 

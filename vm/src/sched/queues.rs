@@ -1,18 +1,18 @@
 //! Which behaviours execute this tick: the ready queue, ordered as the
 //! execute phase takes it (level high first, then join order), and the
-//! sleepers, ordered by the tick their `wait` is due. Each knows whether a
-//! behaviour is in it, so adding and removing are exact.
+//! sleepers (`sleepers.rs`), ordered by the tick their `wait` is due. Each
+//! knows whether a behaviour is in it, so adding and removing are exact.
 //!
 //! Neither allocates once its buffers have grown to the run's size: a
-//! behaviour's slot (`queued`, `sleeping`) is the truth, and the ordered
-//! buffers beside it may hold stale entries, which are skipped when read
-//! and dropped when the buffer is compacted. (Ordered sets allocated a
-//! node on one insert in three at 10,000 waking behaviours.)
+//! behaviour's slot (`queued`, and the sleepers' own) is the truth, and
+//! the ordered buffers beside it may hold stale entries, which are skipped
+//! when read and dropped when the buffer is compacted. (Ordered sets
+//! allocated a node on one insert in three at 10,000 waking behaviours.)
 #[allow(unused_imports)]
 use crate::prelude::*;
 
 use super::ids::BehId;
-use alloc::collections::BinaryHeap;
+use super::sleepers::Sleepers;
 use core::cmp::Reverse;
 
 /// The ready queue's order: level (high first), then join order.
@@ -24,11 +24,7 @@ pub struct Queues {
     /// The key each behaviour is queued under: the truth.
     queued: Vec<Option<ReadyKey>>,
     ready_count: usize,
-    /// `(tick, behaviour)`, earliest first; possibly stale.
-    sleepers: BinaryHeap<Reverse<(u64, BehId)>>,
-    /// The tick each behaviour sleeps until: the truth.
-    sleeping: Vec<Option<u64>>,
-    sleeper_count: usize,
+    sleepers: Sleepers,
 }
 
 impl Queues {
@@ -37,9 +33,7 @@ impl Queues {
             ready: Vec::new(),
             queued: vec![None; behaviours],
             ready_count: 0,
-            sleepers: BinaryHeap::new(),
-            sleeping: vec![None; behaviours],
-            sleeper_count: 0,
+            sleepers: Sleepers::new(behaviours),
         }
     }
 
@@ -83,71 +77,32 @@ impl Queues {
     }
 
     pub fn sleep(&mut self, b: BehId, until: u64) {
-        let slot = &mut self.sleeping[b.ix()];
-        debug_assert!(slot.is_none(), "a behaviour sleeps on one tick at a time");
-        if slot.is_none() {
-            self.sleeper_count += 1;
-        }
-        *slot = Some(until);
-        self.sleepers.push(Reverse((until, b)));
+        self.sleepers.sleep(b, until);
     }
 
     pub fn unsleep(&mut self, b: BehId, until: u64) {
-        let slot = &mut self.sleeping[b.ix()];
-        if *slot == Some(until) {
-            *slot = None;
-            self.sleeper_count -= 1;
-        }
-        self.drop_stale();
+        self.sleepers.unsleep(b, until);
     }
 
     pub fn is_sleeping(&self, b: BehId, until: u64) -> bool {
-        self.sleeping[b.ix()] == Some(until)
+        self.sleepers.is_sleeping(b, until)
     }
 
     pub fn sleepers_len(&self) -> usize {
-        self.sleeper_count
+        self.sleepers.len()
     }
 
     /// The tick the first sleeper wakes (`u64::MAX` when none sleeps).
     #[inline]
     pub fn next_wake(&self) -> u64 {
-        self.sleepers.peek().map_or(u64::MAX, |s| s.0 .0)
+        self.sleepers.next_wake()
     }
 
     /// Takes the next sleeper due at or before `tick`, earliest tick first,
     /// then lowest behaviour index.
     #[inline]
     pub fn pop_due(&mut self, tick: u64) -> Option<BehId> {
-        while let Some(&Reverse((t, b))) = self.sleepers.peek() {
-            if t > tick {
-                return None;
-            }
-            self.sleepers.pop();
-            if self.sleeping[b.ix()] == Some(t) {
-                self.sleeping[b.ix()] = None;
-                self.sleeper_count -= 1;
-                self.drop_stale();
-                return Some(b);
-            }
-        }
-        None
-    }
-
-    /// Drops stale entries at the top, so that `next_wake` is exact, and
-    /// rebuilds the heap when stale entries outnumber live ones.
-    fn drop_stale(&mut self) {
-        while let Some(&Reverse((t, b))) = self.sleepers.peek() {
-            if self.sleeping[b.ix()] == Some(t) {
-                break;
-            }
-            self.sleepers.pop();
-        }
-        if self.sleepers.len() > 2 * self.sleeper_count + 64 {
-            let sleeping = &self.sleeping;
-            self.sleepers
-                .retain(|Reverse((t, b))| sleeping[b.ix()] == Some(*t));
-        }
+        self.sleepers.pop_due(tick)
     }
 
     pub fn is_empty_ready(&self) -> bool {

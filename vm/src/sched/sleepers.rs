@@ -2,17 +2,18 @@
 //! taken earliest tick first, then lowest behaviour index.
 //!
 //! A hashed timer wheel: a sleep due within [`SLOTS`] ticks of the wheel's
-//! position goes in the slot of its tick, in constant time; one due later
-//! goes in a binary heap (`far`) until the wheel comes near. A tick's
-//! sleepers are sorted by index when the tick is taken (linear when they
-//! went to sleep in index order, as a crowd that runs in join order
-//! does), so a behaviour-tick costs the same with 10 or 60,000 sleepers,
-//! where a heap of them all cost a level per doubling.
+//! position is linked into the list of its tick's slot, in constant time;
+//! one due later waits in a binary heap (`far`) until the wheel comes
+//! near. A tick's sleepers are sorted by index when the tick is taken
+//! (linear when they went to sleep in index order, as a crowd that runs
+//! in join order does), so a behaviour-tick costs the same with 10,000 or
+//! 60,000 sleepers, where a heap of them all cost a level per doubling.
 //!
-//! A behaviour's slot in `until` is the truth; entries in the wheel and
-//! the heap may be stale (woken early, or asleep again until another
-//! tick) and are skipped when taken. Nothing allocates once the buffers
-//! have grown to the run's size.
+//! The lists are links by behaviour index (a behaviour sleeps on one tick
+//! at a time), so the wheel's memory is fixed when the VM is made: two
+//! words per slot and two per behaviour, nothing allocated after. The
+//! heap may hold stale entries (woken early, or asleep again until
+//! another tick), skipped when taken: a behaviour's `until` is the truth.
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -23,33 +24,35 @@ use core::cmp::Reverse;
 /// Ticks the wheel spans: a power of two, a multiple of 64.
 const SLOTS: usize = 256;
 
+/// No behaviour: the end of a list.
+const END: u32 = u32::MAX;
+
 pub struct Sleepers {
-    /// Slot `t % SLOTS`: the entries due at tick `t`, for `t` from `cur`
-    /// to `cur + SLOTS - 1`; each slot holds one tick's entries.
-    wheel: Vec<Vec<BehId>>,
-    /// Bit `s` set while slot `s` is not empty.
+    /// Slot `t % SLOTS`: the first and last behaviour of the list due at
+    /// tick `t`, for `t` from `cur` to `cur + SLOTS - 1`.
+    head: [u32; SLOTS],
+    tail: [u32; SLOTS],
+    /// Per behaviour, its neighbours in its slot's list.
+    next_in: Vec<u32>,
+    prev_in: Vec<u32>,
+    /// Per behaviour, whether it is in a slot's list.
+    linked: Vec<bool>,
+    /// Bit `s` set while slot `s`'s list is not empty.
     occupied: [u64; SLOTS / 64],
-    /// `(tick, behaviour)` due at `cur + SLOTS` or later when they went
-    /// to sleep, earliest first.
+    /// `(tick, behaviour)` not in the wheel: due past its span when they
+    /// went to sleep, or at a tick already taken; earliest first,
+    /// possibly stale.
     far: BinaryHeap<Reverse<(u64, BehId)>>,
-    /// Every tick before it has been taken.
+    /// Every tick before it has been taken; it moves only when one is.
     cur: u64,
-    /// The tick being taken and its entries, sorted, from `due_at` on.
+    /// The tick being taken and its behaviours, sorted, from `due_at` on.
     due_tick: u64,
     due: Vec<BehId>,
     due_at: usize,
-    /// Emptied buffers, for a slot to fill: a taken slot's buffer becomes
-    /// `due` and the last `due` comes here, so that a crowd that sleeps a
-    /// tick at a time passes two buffers round instead of growing one in
-    /// every slot.
-    spare: Vec<Vec<BehId>>,
-    /// The most entries a slot has held: a spare buffer is made this wide
-    /// before it takes a slot, so that buffers do not grow by turns.
-    widest: usize,
     /// The tick each behaviour sleeps until: the truth.
     until: Vec<Option<u64>>,
     count: usize,
-    /// The first tick a live entry is due (`u64::MAX` for none), exact
+    /// The first tick a live sleeper is due (`u64::MAX` for none), exact
     /// between calls.
     next: u64,
 }
@@ -57,15 +60,17 @@ pub struct Sleepers {
 impl Sleepers {
     pub fn new(behaviours: usize) -> Sleepers {
         Sleepers {
-            wheel: (0..SLOTS).map(|_| Vec::new()).collect(),
+            head: [END; SLOTS],
+            tail: [END; SLOTS],
+            next_in: vec![END; behaviours],
+            prev_in: vec![END; behaviours],
+            linked: vec![false; behaviours],
             occupied: [0; SLOTS / 64],
             far: BinaryHeap::new(),
             cur: 0,
             due_tick: 0,
             due: Vec::new(),
             due_at: 0,
-            spare: Vec::new(),
-            widest: 0,
             until: vec![None; behaviours],
             count: 0,
             next: u64::MAX,
@@ -87,13 +92,16 @@ impl Sleepers {
 
     /// Wakes `b` early if it sleeps until `t`.
     pub fn unsleep(&mut self, b: BehId, t: u64) {
-        let slot = &mut self.until[b.ix()];
-        if *slot == Some(t) {
-            *slot = None;
-            self.count -= 1;
-            if t == self.next {
-                self.settle();
-            }
+        if self.until[b.ix()] != Some(t) {
+            return;
+        }
+        self.until[b.ix()] = None;
+        self.count -= 1;
+        if self.linked[b.ix()] {
+            self.unlink(b, t);
+        }
+        if t == self.next {
+            self.settle();
         }
     }
 
@@ -144,44 +152,53 @@ impl Sleepers {
         }
     }
 
-    /// Files `b`, due at `t`, in the wheel or the heap.
-    fn place(&mut self, b: BehId, t: u64) {
-        if self.spans(t) {
-            let s = t as usize % SLOTS;
-            let slot = &mut self.wheel[s];
-            if slot.capacity() == 0 {
-                if let Some(mut buf) = self.spare.pop() {
-                    buf.reserve(self.widest);
-                    *slot = buf;
-                }
-            }
-            slot.push(b);
-            self.occupied[s / 64] |= 1 << (s % 64);
-        } else {
-            self.far.push(Reverse((t, b)));
-        }
-    }
-
     /// Whether tick `t` has a slot in the wheel now.
     fn spans(&self, t: u64) -> bool {
         t >= self.cur && t - self.cur < SLOTS as u64
     }
 
-    /// The earliest tick with an entry, live or stale, not yet taken.
-    fn first_tick(&self) -> u64 {
-        let far = self.far.peek().map_or(u64::MAX, |e| e.0 .0);
-        match self.first_slot() {
-            // Slot `s` holds tick `cur + (s - cur) mod SLOTS`.
-            Some(s) => {
-                let ahead = (s + SLOTS - self.cur as usize % SLOTS) % SLOTS;
-                far.min(self.cur + ahead as u64)
-            }
-            None => far,
+    /// Links `b`, due at `t`, at the end of its slot's list, or files it
+    /// in the heap.
+    fn place(&mut self, b: BehId, t: u64) {
+        if !self.spans(t) {
+            self.far.push(Reverse((t, b)));
+            return;
         }
+        let s = t as usize % SLOTS;
+        let last = self.tail[s];
+        self.prev_in[b.ix()] = last;
+        self.next_in[b.ix()] = END;
+        match last {
+            END => {
+                self.head[s] = b.0;
+                self.occupied[s / 64] |= 1 << (s % 64);
+            }
+            l => self.next_in[l as usize] = b.0,
+        }
+        self.tail[s] = b.0;
+        self.linked[b.ix()] = true;
     }
 
-    /// The first occupied slot from `cur`'s, in tick order.
-    fn first_slot(&self) -> Option<usize> {
+    /// Takes `b` out of the list of tick `t`'s slot.
+    fn unlink(&mut self, b: BehId, t: u64) {
+        let s = t as usize % SLOTS;
+        let (p, n) = (self.prev_in[b.ix()], self.next_in[b.ix()]);
+        match p {
+            END => self.head[s] = n,
+            p => self.next_in[p as usize] = n,
+        }
+        match n {
+            END => self.tail[s] = p,
+            n => self.prev_in[n as usize] = p,
+        }
+        if self.head[s] == END {
+            self.occupied[s / 64] &= !(1 << (s % 64));
+        }
+        self.linked[b.ix()] = false;
+    }
+
+    /// The tick of the first occupied slot from `cur`'s, if any.
+    fn first_slotted(&self) -> Option<u64> {
         let from = self.cur as usize % SLOTS;
         let words = SLOTS / 64;
         // The word of `from` without the bits before it, the other words,
@@ -195,28 +212,42 @@ impl Sleepers {
                 bits &= !(!0u64 << (from % 64));
             }
             if bits != 0 {
-                return Some(w * 64 + bits.trailing_zeros() as usize);
+                let s = w * 64 + bits.trailing_zeros() as usize;
+                return Some(self.cur + ((s + SLOTS - from) % SLOTS) as u64);
             }
         }
         None
     }
 
+    /// The earliest tick with a sleeper in the wheel or an entry, live
+    /// or stale, in the heap.
+    fn first_tick(&self) -> u64 {
+        let far = self.far.peek().map_or(u64::MAX, |e| e.0 .0);
+        self.first_slotted().map_or(far, |t| t.min(far))
+    }
+
     /// Makes tick `t` (the earliest with entries) the one being taken:
-    /// its entries from the wheel and the heap, sorted. The wheel moves
+    /// its behaviours from the wheel and the heap, sorted. The wheel moves
     /// past it and the heap's entries it now spans move into it.
     fn take(&mut self, t: u64) {
+        self.due.clear();
         self.due_at = 0;
         self.due_tick = t;
         if self.spans(t) {
             let s = t as usize % SLOTS;
-            let taken = core::mem::take(&mut self.wheel[s]);
-            self.widest = self.widest.max(taken.len());
-            let mut used = core::mem::replace(&mut self.due, taken);
-            used.clear();
-            self.spare.push(used);
+            let mut b = self.head[s];
+            while b != END {
+                debug_assert!(
+                    self.due.len() < self.until.len(),
+                    "a slot's list has a loop"
+                );
+                self.due.push(BehId(b));
+                self.linked[b as usize] = false;
+                b = self.next_in[b as usize];
+            }
+            self.head[s] = END;
+            self.tail[s] = END;
             self.occupied[s / 64] &= !(1 << (s % 64));
-        } else {
-            self.due.clear();
         }
         while let Some(&Reverse((ft, b))) = self.far.peek() {
             if ft != t {
@@ -227,19 +258,20 @@ impl Sleepers {
         }
         self.due.sort_unstable();
         self.cur = self.cur.max(t + 1);
-        // (An overdue entry, before `cur`, stays in the heap, in front.)
+        // (An entry due before `cur` stays in the heap, in front.)
         while let Some(&Reverse((ft, b))) = self.far.peek() {
             if !self.spans(ft) {
                 break;
             }
             self.far.pop();
-            if self.until[b.ix()] == Some(ft) {
+            if self.until[b.ix()] == Some(ft) && !self.linked[b.ix()] {
                 self.place(b, ft);
             }
         }
     }
 
-    /// Works out `next` again, dropping the stale entries in front of it.
+    /// Works out `next` again, dropping the stale entries in front of the
+    /// heap (the wheel holds none).
     fn settle(&mut self) {
         if self.due[self.due_at..]
             .iter()
@@ -248,32 +280,13 @@ impl Sleepers {
             self.next = self.due_tick;
             return;
         }
-        loop {
-            while let Some(&Reverse((t, b))) = self.far.peek() {
-                if self.until[b.ix()] == Some(t) {
-                    break;
-                }
-                self.far.pop();
+        while let Some(&Reverse((t, b))) = self.far.peek() {
+            if self.until[b.ix()] == Some(t) {
+                break;
             }
-            let Some(s) = self.first_slot() else {
-                self.next = self.far.peek().map_or(u64::MAX, |e| e.0 .0);
-                return;
-            };
-            let t = self.cur + ((s + SLOTS - self.cur as usize % SLOTS) % SLOTS) as u64;
-            let slot = &mut self.wheel[s];
-            while let Some(&b) = slot.last() {
-                if self.until[b.ix()] == Some(t) {
-                    break;
-                }
-                slot.pop();
-            }
-            if slot.is_empty() {
-                self.occupied[s / 64] &= !(1 << (s % 64));
-                continue;
-            }
-            self.next = self.far.peek().map_or(t, |e| e.0 .0.min(t));
-            return;
+            self.far.pop();
         }
+        self.next = self.first_tick();
     }
 }
 
@@ -381,6 +394,28 @@ mod tests {
         assert_eq!(w.pop_due(6), Some(BehId(0)));
         assert_eq!(w.pop_due(6), Some(BehId(1)));
         assert_eq!(w.pop_due(6 + SLOTS as u64), None);
+    }
+
+    #[test]
+    fn a_sleep_woken_and_made_again_in_the_heap_comes_back_once() {
+        let mut w = Sleepers::new(3);
+        // Behaviour 1 due first, in the heap; then two entries in the
+        // heap for behaviour 0 at tick 400, the first stale by the truth
+        // but matching it again.
+        w.sleep(BehId(1), 300);
+        w.sleep(BehId(0), 400);
+        w.unsleep(BehId(0), 400);
+        w.sleep(BehId(0), 400);
+        assert_eq!(w.pop_due(300), Some(BehId(1)));
+        assert_eq!(w.pop_due(300), None);
+        // The wheel now spans 400: the entries came into it, once.
+        w.sleep(BehId(2), 401);
+        let got: Vec<u32> = core::iter::from_fn(|| w.pop_due(401))
+            .map(|b| b.0)
+            .take(5)
+            .collect();
+        assert_eq!(got, [0, 2]);
+        assert_eq!((w.len(), w.next_wake()), (0, u64::MAX));
     }
 
     #[test]

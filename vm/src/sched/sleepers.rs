@@ -99,6 +99,11 @@ impl Sleepers {
         self.count -= 1;
         if self.linked[b.ix()] {
             self.unlink(b, t);
+        } else if self.far.len() > 2 * self.count + 64 {
+            // Woken early from the heap: its entry stays, stale; when the
+            // stale ones outnumber the sleepers, they go.
+            let until = &self.until;
+            self.far.retain(|&Reverse((t, b))| until[b.ix()] == Some(t));
         }
         if t == self.next {
             self.settle();
@@ -416,6 +421,22 @@ mod tests {
             .collect();
         assert_eq!(got, [0, 2]);
         assert_eq!((w.len(), w.next_wake()), (0, u64::MAX));
+    }
+
+    #[test]
+    fn stale_heap_entries_do_not_pile_up() {
+        // A deadline far ahead, met early, again and again (an async call
+        // `within` a long time that always completes).
+        let mut w = Sleepers::new(2);
+        w.sleep(BehId(1), 300);
+        for i in 0..10_000 {
+            w.sleep(BehId(0), 500_000 + i);
+            w.unsleep(BehId(0), 500_000 + i);
+        }
+        assert!(w.far.len() <= 2 * w.len() + 65, "{} entries", w.far.len());
+        assert_eq!(w.next_wake(), 300);
+        assert_eq!(w.pop_due(1_000_000), Some(BehId(1)));
+        assert_eq!(w.pop_due(1_000_000), None);
     }
 
     #[test]

@@ -7,9 +7,10 @@
 #![cfg(feature = "live")]
 
 use rpl_bridge::cdr;
-use rpl_bridge::msg::{self, Msg};
+use rpl_bridge::iface::{self, MsgType, Store};
+use rpl_bridge::plan::Plan;
 use rpl_bridge::rihs;
-use rpl_bytecode::Value;
+use rpl_bytecode::{Type, Value};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -40,11 +41,33 @@ fn plant(port: u16) -> zenoh::Session {
         .expect("the plant's session opens on loopback")
 }
 
-fn key(topic: &str, m: &Msg) -> String {
+fn key(topic: &str, m: &MsgType) -> String {
     format!(
         "0/{topic}/{}/{}",
-        msg::dds_name(m.name),
+        iface::dds_name(&m.name),
         rihs::message_hash(m)
+    )
+}
+
+/// A plan that reads or writes every field named, as floats, bools or
+/// strings, in the built-in types (no folder needed).
+fn plan(name: &str, fields: &[(&str, Type)]) -> Plan {
+    let m = Store::new(Vec::new()).message(name).unwrap();
+    Plan::new(&m, fields, &[]).unwrap()
+}
+
+fn twist() -> Plan {
+    let f = Type::Float;
+    plan(
+        "geometry_msgs/msg/Twist",
+        &[
+            ("linear.x", f),
+            ("linear.y", f),
+            ("linear.z", f),
+            ("angular.x", f),
+            ("angular.y", f),
+            ("angular.z", f),
+        ],
     )
 }
 
@@ -126,20 +149,29 @@ fn a_live_run_drives_the_plant_and_replays_offline() {
     let cmd_vel: Arc<Mutex<Vec<Vec<Value>>>> = Arc::default();
     let seen = cmd_vel.clone();
     let _sub = plant
-        .declare_subscriber(key("cmd_vel", &msg::TWIST))
+        .declare_subscriber(key("cmd_vel", &twist().msg))
         .callback(move |s| {
-            let v = cdr::decode(&msg::TWIST, &s.payload().to_bytes()).expect("cmd_vel is CDR");
+            let v = cdr::decode(&twist(), &s.payload().to_bytes()).expect("cmd_vel is CDR");
             seen.lock().unwrap().push(v);
         })
         .wait()
         .unwrap();
     let docked = Arc::new(Mutex::new(0u32));
     let d2 = docked.clone();
+    let trigger = Store::new(Vec::new())
+        .service("std_srvs/srv/Trigger")
+        .unwrap();
     let srv_key = format!(
         "0/dock/{}/{}",
-        msg::dds_name(msg::TRIGGER.name),
-        rihs::service_hash(&msg::TRIGGER)
+        iface::dds_name(&trigger.name),
+        rihs::service_hash(&trigger)
     );
+    let response = Plan::new(
+        &trigger.response,
+        &[("success", Type::Bool), ("message", Type::String)],
+        &[],
+    )
+    .unwrap();
     let _dock = plant
         .declare_queryable(srv_key.clone())
         .callback(move |q| {
@@ -148,10 +180,7 @@ fn a_live_run_drives_the_plant_and_replays_offline() {
                 q.attachment().is_some(),
                 "rmw_zenoh queries carry an attachment"
             );
-            let reply = cdr::encode(
-                msg::TRIGGER.response,
-                &[Value::Int(1), Value::from("docked")],
-            );
+            let reply = cdr::encode(&response, &[Value::Int(1), Value::from("docked")]).unwrap();
             q.reply(q.key_expr().clone(), reply).wait().unwrap();
         })
         .wait()
@@ -209,14 +238,22 @@ fn a_live_run_drives_the_plant_and_replays_offline() {
         );
     }
 
-    let put = |topic: &str, m: &Msg, v: &[Value]| {
-        plant.put(key(topic, m), cdr::encode(m, v)).wait().unwrap();
+    let put = |topic: &str, p: &Plan, v: &[Value]| {
+        plant
+            .put(key(topic, &p.msg), cdr::encode(p, v).unwrap())
+            .wait()
+            .unwrap();
     };
+    let (tw, bool_msg, float_msg) = (
+        twist(),
+        plan("std_msgs/msg/Bool", &[("data", Type::Bool)]),
+        plan("std_msgs/msg/Float64", &[("data", Type::Float)]),
+    );
     // A goal: the robot cruises at the commanded speed.
     let mut go = vec![Value::Float(0.0); 6];
     go[0] = Value::Float(0.3);
     until(10, "the subscriber to /go to match", || {
-        put("go", &msg::TWIST, &go);
+        put("go", &tw, &go);
         std::thread::sleep(Duration::from_millis(50));
         cmd_vel
             .lock()
@@ -231,7 +268,7 @@ fn a_live_run_drives_the_plant_and_replays_offline() {
         "angular.z from drive's second argument"
     );
     // The bumper: the robot backs off.
-    put("bumper", &msg::BOOL, &[Value::Int(1)]);
+    put("bumper", &bool_msg, &[Value::Int(1)]);
     until(5, "backing off", || {
         cmd_vel
             .lock()
@@ -240,16 +277,16 @@ fn a_live_run_drives_the_plant_and_replays_offline() {
             .any(|v| v[0] == Value::Float(-0.2))
     });
     // A low battery: the robot docks through the service.
-    put("battery", &msg::FLOAT64, &[Value::Float(0.1)]);
+    put("battery", &float_msg, &[Value::Float(0.1)]);
     until(5, "the dock call", || *docked.lock().unwrap() == 1);
     // A burst of goals right before Ctrl-C: every one the bridge received
     // is applied before the run ends.
     for _ in 0..40 {
-        put("go", &msg::TWIST, &go);
+        put("go", &tw, &go);
     }
     // A payload that is not CDR is counted and reported, never silent.
     plant
-        .put(key("battery", &msg::FLOAT64), vec![9u8, 9])
+        .put(key("battery", &float_msg.msg), vec![9u8, 9])
         .wait()
         .unwrap();
     std::thread::sleep(Duration::from_millis(500));
@@ -321,7 +358,7 @@ fn binding_errors_stop_the_run_before_anything_connects() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(
         err.contains(
-            "bad.bind.toml:6: `sensors.battery.type`: unknown message type `std_msgs/msg/Float32`"
+            "bad.bind.toml:6: `sensors.battery.type`: message type `std_msgs/msg/Float32`: no definition of `std_msgs/msg/Float32`"
         ),
         "{err}"
     );

@@ -86,15 +86,14 @@ fn a_python_ros2_peer_talks_to_a_live_run() {
     // pycdr2 decoded what RPL published, on the key rosbags' hash names.
     assert_eq!(j["cmd_vel"], serde_json::json!([0.3, 0.0]), "{report}");
     // The type hashes rosbags computes are the bridge's.
-    for m in rpl_bridge::msg::MESSAGES {
-        if let Some(h) = j["hashes"].get(m.name) {
-            assert_eq!(
-                h,
-                &serde_json::json!(rpl_bridge::rihs::message_hash(m)),
-                "{}",
-                m.name
-            );
-        }
+    let mut store = rpl_bridge::iface::Store::new(Vec::new());
+    for (name, h) in j["hashes"].as_object().unwrap() {
+        let m = store.message(name).unwrap();
+        assert_eq!(
+            h,
+            &serde_json::json!(rpl_bridge::rihs::message_hash(&m)),
+            "{name}"
+        );
     }
     assert_eq!(j["hashes"].as_object().unwrap().len(), 7);
     let tokens: Vec<&str> = j["tokens"]

@@ -7,9 +7,11 @@
 
 use rpl::runtime::Runtime;
 use rpl_bridge::binding::Binding;
+use rpl_bridge::iface::Store;
 use rpl_bridge::live::Bridge;
-use rpl_bridge::{cdr, keys, msg};
-use rpl_bytecode::Value;
+use rpl_bridge::plan::Plan;
+use rpl_bridge::{cdr, keys};
+use rpl_bytecode::{Type, Value};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
@@ -21,6 +23,14 @@ extern fn act(v: int);
 $Act(v: int) { act(v); }
 #@Changed(v) { join $Act(v); }
 ";
+
+/// `std_msgs/msg/Int64`'s `data`, from the built-in definitions.
+fn int64() -> Plan {
+    let m = Store::new(Vec::new())
+        .message("std_msgs/msg/Int64")
+        .unwrap();
+    Plan::new(&m, &[("data", Type::Int)], &[]).unwrap()
+}
 
 /// Messages are sent this far apart (plus a phase, below).
 const SPACING: Duration = Duration::from_millis(2);
@@ -54,11 +64,13 @@ fn drive(plant: &zenoh::Session, x_key: &str, act_key: &str, n: usize) -> Vec<u6
     let sent: Arc<Mutex<Vec<Option<Instant>>>> = Arc::new(Mutex::new(vec![None; n]));
     let lat: Arc<Mutex<Vec<u64>>> = Arc::default();
     let (s2, l2) = (sent.clone(), lat.clone());
+    let p = Arc::new(int64());
+    let p2 = p.clone();
     let _sub = plant
         .declare_subscriber(act_key.to_owned())
         .callback(move |s| {
             let now = Instant::now();
-            if let Ok(v) = cdr::decode(&msg::INT64, &s.payload().to_bytes()) {
+            if let Ok(v) = cdr::decode(&p2, &s.payload().to_bytes()) {
                 if let [Value::Int(i)] = v.as_slice() {
                     if let Some(Some(t)) = s2.lock().unwrap().get(*i as usize) {
                         l2.lock().unwrap().push((now - *t).as_nanos() as u64);
@@ -74,7 +86,7 @@ fn drive(plant: &zenoh::Session, x_key: &str, act_key: &str, n: usize) -> Vec<u6
     while lat.lock().unwrap().is_empty() && t.elapsed() < Duration::from_secs(10) {
         sent.lock().unwrap()[0] = Some(Instant::now());
         publisher
-            .put(cdr::encode(&msg::INT64, &[Value::Int(0)]))
+            .put(cdr::encode(&p, &[Value::Int(0)]).unwrap())
             .wait()
             .unwrap();
         std::thread::sleep(Duration::from_millis(20));
@@ -91,7 +103,7 @@ fn drive(plant: &zenoh::Session, x_key: &str, act_key: &str, n: usize) -> Vec<u6
         }
         sent.lock().unwrap()[i] = Some(Instant::now());
         publisher
-            .put(cdr::encode(&msg::INT64, &[Value::Int(i as i64)]))
+            .put(cdr::encode(&p, &[Value::Int(i as i64)]).unwrap())
             .wait()
             .unwrap();
     }
@@ -129,16 +141,14 @@ fn rpl_run(period_us: i64, n: usize) -> (Vec<u64>, rpl::runtime::RuntimeStats) {
     let rt = Runtime::builder(vm).spawn().unwrap();
     let inputs = rt.inputs();
     bridge
-        .start(&binding, &module, move |i| {
-            inputs.send(i).map_err(|e| e.to_string())
-        })
+        .start(&binding, move |i| inputs.send(i).map_err(|e| e.to_string()))
         .unwrap();
     // Nobody reads outputs: the Runtime folds them (this run has no async calls).
     let s = ros_session();
     let lat = drive(
         &plant,
-        &keys::topic_key(&s, "/x", Some(&msg::INT64)),
-        &keys::topic_key(&s, "/act", Some(&msg::INT64)),
+        &keys::topic_key(&s, "/x", Some(&int64().msg)),
+        &keys::topic_key(&s, "/act", Some(&int64().msg)),
         n,
     );
     bridge.stop_receiving();
@@ -165,8 +175,8 @@ fn main() {
     let echo = session(None, Some(p));
     let s = ros_session();
     let (x_key, act_key) = (
-        keys::topic_key(&s, "/x", Some(&msg::INT64)),
-        keys::topic_key(&s, "/act", Some(&msg::INT64)),
+        keys::topic_key(&s, "/x", Some(&int64().msg)),
+        keys::topic_key(&s, "/act", Some(&int64().msg)),
     );
     let back = echo.declare_publisher(act_key.clone()).wait().unwrap();
     let _echo = echo

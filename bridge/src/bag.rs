@@ -7,9 +7,7 @@
 //! tick, to open beside the robot's own logs.
 
 use crate::binding::{Binding, Codec};
-use crate::codec;
 use crate::keys;
-use rpl_bytecode::{Module, Type};
 use rpl_vm::Input;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
@@ -32,34 +30,28 @@ pub struct Bag {
 
 /// What one bag topic feeds.
 enum Target {
-    Sensor(u32, codec::Shape, Codec, Type),
-    Event(u32, Vec<codec::Shape>, Codec, Vec<Type>),
+    Sensor(u32, Codec),
+    Event(u32, Codec),
 }
 
 /// Reads the messages of `bytes` (an MCAP file) that `binding` maps.
 ///
 /// # Errors
 /// The file is not MCAP, or a bound topic's encoding is not the binding's.
-pub fn read(bytes: &[u8], binding: &Binding, module: &Module) -> Result<Bag, String> {
+pub fn read(bytes: &[u8], binding: &Binding) -> Result<Bag, String> {
     let ns = &binding.session.namespace;
     let mut targets: BTreeMap<String, Vec<Target>> = BTreeMap::new();
     for s in &binding.sensors {
-        let ty = module.sensors[s.sensor as usize].ty;
         targets
             .entry(keys::qualify(ns, &s.topic))
             .or_default()
-            .push(Target::Sensor(s.sensor, s.leaf.clone(), s.codec, ty));
+            .push(Target::Sensor(s.sensor, s.codec.clone()));
     }
     for e in &binding.events {
-        let want = module.events[e.event as usize]
-            .outputs
-            .iter()
-            .map(|o| o.1)
-            .collect();
         targets
             .entry(keys::qualify(ns, &e.topic))
             .or_default()
-            .push(Target::Event(e.event, e.args.clone(), e.codec, want));
+            .push(Target::Event(e.event, e.codec.clone()));
     }
     let mut bag = Bag::default();
     let stream = mcap::MessageStream::new(bytes).map_err(|e| format!("not an MCAP file: {e}"))?;
@@ -84,11 +76,11 @@ pub fn read(bytes: &[u8], binding: &Binding, module: &Module) -> Result<Bag, Str
                 let enc = m.channel.message_encoding.as_str();
                 for target in ts {
                     let codec = match target {
-                        Target::Sensor(_, _, c, _) | Target::Event(_, _, c, _) => *c,
+                        Target::Sensor(_, c) | Target::Event(_, c) => c,
                     };
                     let expected = match codec {
                         Codec::Cdr(_) => "cdr",
-                        Codec::Json(_) | Codec::Raw => "json",
+                        Codec::Json(_) | Codec::Raw(_) => "json",
                     };
                     if enc != expected {
                         return Err(format!(
@@ -108,12 +100,11 @@ pub fn read(bytes: &[u8], binding: &Binding, module: &Module) -> Result<Bag, Str
         let at = t - bag.start_ns;
         let target = &targets[&topic][i];
         let input = match target {
-            Target::Sensor(s, leaf, c, ty) => codec::decode(*c, &data, &[*ty])
-                .and_then(|v| codec::pick(&v, std::slice::from_ref(leaf)))
-                .map(|mut v| Input::Sensor(*s, v.remove(0))),
-            Target::Event(e, args, c, want) => codec::decode(*c, &data, want)
-                .and_then(|v| codec::pick(&v, args))
-                .map(|v| Input::Event(*e, v)),
+            Target::Sensor(s, c) => c
+                .decode(&data)
+                .and_then(|mut v| v.pop().ok_or_else(|| "no value".to_owned()))
+                .map(|v| Input::Sensor(*s, v)),
+            Target::Event(e, c) => c.decode(&data).map(|v| Input::Event(*e, v)),
         };
         match input {
             Ok(i) => bag.inputs.push((at, i)),

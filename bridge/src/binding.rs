@@ -4,10 +4,13 @@
 //! the file, the key and its line. The format is `docs/ros2.md`'s
 //! "Binding file" section.
 
-use crate::codec::Shape;
-use crate::msg::{self, Msg, Prim, Srv};
+pub use crate::codec::Codec;
+use crate::iface::{MsgType, SrvType, Store};
+use crate::plan::{only_leaf, Plan};
 use rpl_bytecode::{Module, Type, TypeDef, Value};
 use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
@@ -59,27 +62,6 @@ pub enum Protocol {
     Zenoh,
 }
 
-/// How a payload is written.
-#[derive(Clone, Copy, Debug)]
-pub enum Codec {
-    /// A ROS 2 message in CDR.
-    Cdr(&'static Msg),
-    /// A ROS 2 message as a JSON object (`{"linear": {"x": 0.5, …}}`).
-    Json(&'static Msg),
-    /// Plain JSON: a value, or an array of the values in order.
-    Raw,
-}
-
-impl Codec {
-    /// The message type, unless the payload is plain JSON.
-    pub fn message(self) -> Option<&'static Msg> {
-        match self {
-            Codec::Cdr(m) | Codec::Json(m) => Some(m),
-            Codec::Raw => None,
-        }
-    }
-}
-
 /// The session settings (`[session]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Session {
@@ -100,6 +82,9 @@ pub struct Session {
     pub namespace: String,
     /// `node`: the ROS node name (default `rpl`).
     pub node: String,
+    /// `interfaces`: folders searched for `.msg`, `.srv` and `.action`
+    /// files before `AMENT_PREFIX_PATH`, relative to the binding file.
+    pub interfaces: Vec<PathBuf>,
 }
 
 /// A sensor fed from a topic.
@@ -109,10 +94,8 @@ pub struct SensorBinding {
     pub sensor: u32,
     /// The topic (ROS 2) or key expression (zenoh).
     pub topic: String,
-    /// The payload.
+    /// The payload, whose plan reads the sensor's one value.
     pub codec: Codec,
-    /// Where the value is in the message (leaf 0 for raw JSON).
-    pub leaf: Shape,
     /// The value before the first message (`initial`), if any.
     pub initial: Option<Value>,
 }
@@ -124,10 +107,8 @@ pub struct EventBinding {
     pub event: u32,
     /// The topic.
     pub topic: String,
-    /// The payload.
+    /// The payload, whose plan reads the event's values in order.
     pub codec: Codec,
-    /// Where each event value is, in order.
-    pub args: Vec<Shape>,
 }
 
 /// A sync extern that publishes a message per call.
@@ -137,10 +118,9 @@ pub struct PublishBinding {
     pub ext: u32,
     /// The topic.
     pub topic: String,
-    /// The payload.
+    /// The payload, whose plan writes the parameters in order (the parts
+    /// of the message it does not name are their defaults).
     pub codec: Codec,
-    /// Where each parameter goes, in order (other leaves are zero).
-    pub args: Vec<Shape>,
 }
 
 /// An async extern served by request/reply.
@@ -151,13 +131,11 @@ pub struct CallBinding {
     /// The service (ROS 2) or key expression of the queryable (zenoh).
     pub service: String,
     /// The service type (`None`: raw JSON both ways).
-    pub srv: Option<&'static Srv>,
-    /// Whether the request and reply are CDR (ROS 2) or JSON.
-    pub cdr: bool,
-    /// Where each parameter goes in the request, in order.
-    pub args: Vec<Shape>,
-    /// The reply leaf that is the call's result (`None` for unit, or raw).
-    pub result: Option<usize>,
+    pub srv: Option<Arc<SrvType>>,
+    /// The request: the parameters, in order.
+    pub request: Codec,
+    /// The reply: the call's result, or nothing for unit.
+    pub response: Codec,
     /// A reply not in by then fails the call.
     pub timeout_ms: u64,
     /// Where cancel, pause and resume notices go, if anywhere.
@@ -189,6 +167,7 @@ type Table<'i> = DeTable<'i>;
 struct Ctx<'a> {
     file: &'a str,
     text: &'a str,
+    store: &'a mut Store,
 }
 
 impl Ctx<'_> {
@@ -352,29 +331,46 @@ fn table<'t, 'i>(
     }
 }
 
-fn codec_for(
-    c: &Ctx,
+/// What a binding's type says a payload is, before the plan is made.
+enum Wire {
+    Cdr(Arc<MsgType>),
+    Json(Arc<MsgType>),
+    Raw,
+}
+
+impl Wire {
+    fn codec(
+        &self,
+        plan: impl FnOnce(&Arc<MsgType>) -> Result<Plan, BindError>,
+        raw: &[Type],
+    ) -> Result<Codec, BindError> {
+        Ok(match self {
+            Wire::Cdr(m) => Codec::Cdr(Arc::new(plan(m)?)),
+            Wire::Json(m) => Codec::Json(Arc::new(plan(m)?)),
+            Wire::Raw => Codec::Raw(raw.to_vec()),
+        })
+    }
+}
+
+fn message_type(c: &mut Ctx, key: &str, at: usize, name: &str) -> Result<Arc<MsgType>, BindError> {
+    c.store
+        .message(name)
+        .map_err(|e| c.err(at, key, format!("message type `{name}`: {e}")))
+}
+
+fn wire_for(
+    c: &mut Ctx,
     protocol: Protocol,
     encoding: Option<(String, usize, String)>,
     ty: Option<(String, usize, String)>,
     key_at: (&str, usize),
-) -> Result<Codec, BindError> {
+) -> Result<Wire, BindError> {
     let msg = match &ty {
         None => None,
-        Some((key, at, name)) => Some(msg::message(name).ok_or_else(|| {
-            let known: Vec<&str> = msg::MESSAGES.iter().map(|m| m.name).collect();
-            c.err(
-                *at,
-                key,
-                format!(
-                    "unknown message type `{name}` (known: {})",
-                    known.join(", ")
-                ),
-            )
-        })?),
+        Some((key, at, name)) => Some(message_type(c, key, *at, name)?),
     };
     match (protocol, encoding.as_ref().map(|e| e.2.as_str()), msg) {
-        (Protocol::Ros2, None | Some("cdr"), Some(m)) => Ok(Codec::Cdr(m)),
+        (Protocol::Ros2, None | Some("cdr"), Some(m)) => Ok(Wire::Cdr(m)),
         (Protocol::Ros2, None | Some("cdr"), None) => Err(c.err(
             key_at.1,
             &format!("{}.type", key_at.0),
@@ -391,9 +387,9 @@ fn codec_for(
                 format!("encoding `{e}` needs protocol = \"zenoh\" and, for cdr, a `type`"),
             ))
         }
-        (Protocol::Zenoh, Some("cdr"), Some(m)) => Ok(Codec::Cdr(m)),
-        (Protocol::Zenoh, None | Some("json"), Some(m)) => Ok(Codec::Json(m)),
-        (Protocol::Zenoh, None | Some("json"), None) => Ok(Codec::Raw),
+        (Protocol::Zenoh, Some("cdr"), Some(m)) => Ok(Wire::Cdr(m)),
+        (Protocol::Zenoh, None | Some("json"), Some(m)) => Ok(Wire::Json(m)),
+        (Protocol::Zenoh, None | Some("json"), None) => Ok(Wire::Raw),
         (Protocol::Zenoh, Some(e), _) => {
             let (key, at) = encoding
                 .as_ref()
@@ -404,108 +400,27 @@ fn codec_for(
     }
 }
 
-/// The leaf at `path` of `m`, of RPL type `want`.
-fn leaf_of(
+/// The plan for `targets` in `m`, its errors at `key`.
+fn plan_of(
     c: &Ctx,
     key: &str,
     at: usize,
-    m: &Msg,
-    path: &str,
-    want: Type,
-) -> Result<usize, BindError> {
-    let (i, prim) = m.leaf(path).ok_or_else(|| {
-        let known: Vec<String> = m.leaves().into_iter().map(|l| l.path).collect();
-        c.err(
-            at,
-            key,
-            format!(
-                "`{}` has no field `{path}` (fields: {})",
-                m.name,
-                known.join(", ")
-            ),
-        )
-    })?;
-    if prim.rpl_type() != want {
-        return Err(c.err(
-            at,
-            key,
-            format!(
-                "field `{path}` of `{}` is {} ({:?}), the program's value is {}",
-                m.name,
-                prim.rpl_type(),
-                prim,
-                want
-            ),
-        ));
-    }
-    Ok(i)
-}
-
-/// Where a value of type `want` is in `m` at `path` (`""`: the whole
-/// message): a leaf for a scalar; for a record, its fields by name, each a
-/// part of the message at `path.field` (fields the record leaves out are
-/// not read). Lists and enums have no message form yet.
-fn shape_of(
-    c: &Ctx,
-    key: &str,
-    at: usize,
-    m: &Msg,
-    path: &str,
-    want: Type,
+    m: &Arc<MsgType>,
+    targets: &[(&str, Type)],
     types: &[TypeDef],
-) -> Result<Shape, BindError> {
-    match (want, want.def().and_then(|i| types.get(i as usize))) {
-        (Type::Record(_), Some(TypeDef::Record { fields, .. })) => fields
-            .iter()
-            .map(|(f, t)| {
-                let sub = if path.is_empty() {
-                    f.clone()
-                } else {
-                    format!("{path}.{f}")
-                };
-                if !matches!(t, Type::Record(_))
-                    && m.leaf(&sub).is_none()
-                    && !m
-                        .leaves()
-                        .iter()
-                        .any(|l| l.path.starts_with(&format!("{sub}.")))
-                {
-                    let known: Vec<String> = m.leaves().into_iter().map(|l| l.path).collect();
-                    return Err(c.err(
-                        at,
-                        key,
-                        format!(
-                            "`{}` has no field `{sub}` for the record's field `{f}` (fields: {})",
-                            m.name,
-                            known.join(", ")
-                        ),
-                    ));
-                }
-                shape_of(c, key, at, m, &sub, *t, types)
-            })
-            .collect::<Result<_, _>>()
-            .map(Shape::Record),
-        (Type::List(_) | Type::Enum(_), _) => Err(c.err(
-            at,
-            key,
-            format!(
-                "a {} value: lists and enums are not carried by the bridge yet (records are)",
-                rpl_bytecode::type_name(types, want)
-            ),
-        )),
-        _ => leaf_of(c, key, at, m, path, want).map(Shape::Leaf),
-    }
+) -> Result<Plan, BindError> {
+    Plan::new(m, targets, types).map_err(|e| c.err(at, key, e))
 }
 
-/// The leaves for `want` values: named by `args`, or, when absent, the
-/// message's only leaf for one value.
-fn leaves_for(
+/// The paths for `want` values in `m`: named by `args`, or, when absent,
+/// the whole message for one record, or the message's only primitive for
+/// one scalar. Returns the paths and where to report a misfit.
+fn paths_for(
     c: &Ctx,
     k: &mut Keys,
-    m: &Msg,
+    m: &MsgType,
     want: &[Type],
-    types: &[TypeDef],
-) -> Result<Vec<Shape>, BindError> {
+) -> Result<(Vec<String>, String, usize), BindError> {
     match k.strs(c, "args")? {
         Some((key, at, paths)) => {
             if paths.len() != want.len() {
@@ -519,26 +434,25 @@ fn leaves_for(
                     ),
                 ));
             }
-            paths
-                .iter()
-                .zip(want)
-                .map(|(p, t)| shape_of(c, &key, at, m, p, *t, types))
-                .collect()
+            Ok((paths, key, at))
         }
         None => {
-            let leaves = m.leaves();
-            match (want, leaves.as_slice()) {
-                ([], _) => Ok(Vec::new()),
-                // One record: the whole message (a list or an enum: refused
-                // there, with the reason).
-                ([t], _) if t.def().is_some() => {
-                    let (key, at) = k.type_at.clone().unwrap_or((k.key("args"), k.at));
-                    shape_of(c, &key, at, m, "", *t, types).map(|s| vec![s])
-                }
-                ([t], [only]) => {
-                    let (key, at) = k.type_at.clone().unwrap_or((k.key("args"), k.at));
-                    leaf_of(c, &key, at, m, &only.path, *t).map(|i| vec![Shape::Leaf(i)])
-                }
+            let (key, at) = k.type_at.clone().unwrap_or((k.key("args"), k.at));
+            match want {
+                [] => Ok((Vec::new(), key, at)),
+                [t] if t.def().is_some() => Ok((vec![String::new()], key, at)),
+                [_] => match only_leaf(m) {
+                    Some(p) => Ok((vec![p], key, at)),
+                    None => Err(c.err(
+                        k.at,
+                        &k.key("args"),
+                        format!(
+                            "is missing: say which field of `{}` carries the value (its fields: {})",
+                            m.name,
+                            m.field_names()
+                        ),
+                    )),
+                },
                 _ => Err(c.err(
                     k.at,
                     &k.key("args"),
@@ -551,6 +465,32 @@ fn leaves_for(
             }
         }
     }
+}
+
+/// The codec for values `want` named by `args` (events, publishes).
+fn args_codec(
+    c: &mut Ctx,
+    k: &mut Keys,
+    wire: &Wire,
+    want: &[Type],
+    types: &[TypeDef],
+) -> Result<Codec, BindError> {
+    let paths = match wire {
+        Wire::Cdr(m) | Wire::Json(m) => Some(paths_for(c, k, m, want)?),
+        Wire::Raw => None,
+    };
+    wire.codec(
+        |m| {
+            let (paths, key, at) = paths.expect("a message wire has paths");
+            let targets: Vec<(&str, Type)> = paths
+                .iter()
+                .map(String::as_str)
+                .zip(want.iter().copied())
+                .collect();
+            plan_of(c, &key, at, m, &targets, types)
+        },
+        want,
+    )
 }
 
 fn value_of(c: &Ctx, key: &str, v: &Spanned<DeValue>, ty: Type) -> Result<Value, BindError> {
@@ -583,7 +523,21 @@ impl Binding {
     /// # Errors
     /// The first problem, with its line and key.
     pub fn parse(text: &str, file: &str, module: &Module) -> Result<Binding, BindError> {
-        let c = Ctx { file, text };
+        Binding::parse_with(text, file, module, &mut Store::with_ament(Vec::new()))
+    }
+
+    /// As [`Binding::parse`], with interfaces from `store`; the binding's
+    /// own `interfaces` folders are searched before the store's.
+    ///
+    /// # Errors
+    /// The first problem, with its line and key.
+    pub fn parse_with(
+        text: &str,
+        file: &str,
+        module: &Module,
+        store: &mut Store,
+    ) -> Result<Binding, BindError> {
+        let mut c = Ctx { file, text, store };
         let root = DeTable::parse(text).map_err(|e| {
             let at = e.span().map_or(0, |s| s.start);
             c.err(at, "", format!("not TOML: {}", e.message()))
@@ -594,6 +548,9 @@ impl Binding {
             None => Session::default(),
             Some((key, v)) => parse_session(&c, &key, v.span().start, table(&c, &key, v)?)?,
         };
+        let base = Path::new(file).parent().unwrap_or(Path::new(""));
+        let own: Vec<PathBuf> = session.interfaces.iter().map(|f| base.join(f)).collect();
+        c.store.prepend(own);
         let mut b = Binding {
             file: file.to_owned(),
             session,
@@ -623,35 +580,46 @@ impl Binding {
                 k.known(&c, &["topic", "type", "field", "encoding", "initial"])?;
                 let (_, _, topic) = k.need_str(&c, "topic")?;
                 let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
-                let codec = codec_for(&c, p, enc, typ, (&path, at))?;
-                let leaf = match codec {
-                    Codec::Raw => {
+                let wire = wire_for(&mut c, p, enc, typ, (&path, at))?;
+                let target = match &wire {
+                    Wire::Raw => {
                         if let Some((key, _)) = k.take("field") {
                             return Err(c.err(at, &key, "needs a message `type`"));
                         }
-                        Shape::Leaf(0)
+                        None
                     }
-                    Codec::Cdr(m) | Codec::Json(m) => match k.str(&c, "field")? {
-                        Some((key, at, f)) => shape_of(&c, &key, at, m, &f, ty, &module.types)?,
-                        None if ty.def().is_some() => {
-                            let (key, at) = k.type_at.clone().unwrap_or((k.key("field"), at));
-                            shape_of(&c, &key, at, m, "", ty, &module.types)?
+                    Wire::Cdr(m) | Wire::Json(m) => Some(match k.str(&c, "field")? {
+                        Some((key, at, f)) => (f, key, at),
+                        None => {
+                            let (key, tat) = k.type_at.clone().unwrap_or((k.key("field"), at));
+                            if ty.def().is_some() {
+                                (String::new(), key, tat)
+                            } else {
+                                match only_leaf(m) {
+                                    Some(leaf) => (leaf, key, tat),
+                                    None => {
+                                        return Err(c.err(
+                                            at,
+                                            &k.key("field"),
+                                            format!(
+                                                "is missing: `{}` has several fields ({})",
+                                                m.name,
+                                                m.field_names()
+                                            ),
+                                        ))
+                                    }
+                                }
+                            }
                         }
-                        None => match m.leaves().as_slice() {
-                            [only] => {
-                                let (key, at) = k.type_at.clone().unwrap_or((k.key("field"), at));
-                                Shape::Leaf(leaf_of(&c, &key, at, m, &only.path, ty)?)
-                            }
-                            _ => {
-                                return Err(c.err(
-                                    at,
-                                    &k.key("field"),
-                                    format!("is missing: `{}` has several fields", m.name),
-                                ))
-                            }
-                        },
-                    },
+                    }),
                 };
+                let codec = wire.codec(
+                    |m| {
+                        let (f, key, at) = target.expect("a message wire has a target");
+                        plan_of(&c, &key, at, m, &[(&f, ty)], &module.types)
+                    },
+                    &[ty],
+                )?;
                 let initial = match k.take("initial") {
                     None => None,
                     Some((key, v)) => Some(value_of(&c, &key, v, ty)?),
@@ -661,7 +629,6 @@ impl Binding {
                     sensor: s as u32,
                     topic,
                     codec,
-                    leaf,
                     initial,
                 });
             }
@@ -692,19 +659,13 @@ impl Binding {
                 k.known(&c, &["topic", "type", "args", "encoding"])?;
                 let (_, _, topic) = k.need_str(&c, "topic")?;
                 let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
-                let codec = codec_for(&c, p, enc, typ, (&path, at))?;
-                let args = match codec {
-                    Codec::Raw => (0..want.len()).map(Shape::Leaf).collect(),
-                    Codec::Cdr(m) | Codec::Json(m) => {
-                        leaves_for(&c, &mut k, m, &want, &module.types)?
-                    }
-                };
+                let wire = wire_for(&mut c, p, enc, typ, (&path, at))?;
+                let codec = args_codec(&mut c, &mut k, &wire, &want, &module.types)?;
                 k.done(&c)?;
                 b.events.push(EventBinding {
                     event: e,
                     topic,
                     codec,
-                    args,
                 });
             }
         }
@@ -745,7 +706,7 @@ impl Binding {
                 )?;
                 if def.is_async {
                     b.calls.push(parse_call(
-                        &c,
+                        &mut c,
                         &mut k,
                         p,
                         x as u32,
@@ -760,19 +721,13 @@ impl Binding {
                     }
                     let (_, _, topic) = k.need_str(&c, "topic")?;
                     let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
-                    let codec = codec_for(&c, p, enc, typ, (&path, at))?;
-                    let args = match codec {
-                        Codec::Raw => (0..def.params.len()).map(Shape::Leaf).collect(),
-                        Codec::Cdr(m) | Codec::Json(m) => {
-                            leaves_for(&c, &mut k, m, &def.params, &module.types)?
-                        }
-                    };
+                    let wire = wire_for(&mut c, p, enc, typ, (&path, at))?;
+                    let codec = args_codec(&mut c, &mut k, &wire, &def.params, &module.types)?;
                     k.done(&c)?;
                     b.publishes.push(PublishBinding {
                         ext: x as u32,
                         topic,
                         codec,
-                        args,
                     });
                 }
             }
@@ -794,7 +749,7 @@ impl Binding {
 }
 
 fn parse_call(
-    c: &Ctx,
+    c: &mut Ctx,
     k: &mut Keys,
     p: Protocol,
     ext: u32,
@@ -807,19 +762,13 @@ fn parse_call(
     let enc = k.str(c, "encoding")?;
     let srv = match k.str(c, "type")? {
         None => None,
-        Some((key, at, name)) => Some(msg::service(&name).ok_or_else(|| {
-            let known: Vec<&str> = msg::SERVICES.iter().map(|s| s.name).collect();
-            c.err(
-                at,
-                &key,
-                format!(
-                    "unknown service type `{name}` (known: {})",
-                    known.join(", ")
-                ),
-            )
-        })?),
+        Some((key, at, name)) => Some(
+            c.store
+                .service(&name)
+                .map_err(|e| c.err(at, &key, format!("service type `{name}`: {e}")))?,
+        ),
     };
-    let cdr = match (p, enc.as_ref().map(|e| e.2.as_str()), srv) {
+    let cdr = match (p, enc.as_ref().map(|e| e.2.as_str()), &srv) {
         (Protocol::Ros2, None | Some("cdr"), Some(_)) => true,
         (Protocol::Ros2, _, None) => {
             return Err(c.err(
@@ -835,15 +784,26 @@ fn parse_call(
             return Err(c.err(at, &key, format!("encoding `{e}` is not possible here (ROS 2: cdr; zenoh: json, or cdr with a `type`)")));
         }
     };
-    let (args, result) = match srv {
+    let (request, response) = match &srv {
         None => {
             if let Some((key, _)) = k.take("result") {
                 return Err(c.err(at, &key, "needs a service `type`"));
             }
-            ((0..params.len()).map(Shape::Leaf).collect(), None)
+            let rets: Vec<Type> = if ret == Type::Unit {
+                Vec::new()
+            } else {
+                vec![ret]
+            };
+            (Codec::Raw(params.to_vec()), Codec::Raw(rets))
         }
         Some(s) => {
-            let args = leaves_for(c, k, s.request, params, types)?;
+            let (paths, key, kat) = paths_for(c, k, &s.request, params)?;
+            let targets: Vec<(&str, Type)> = paths
+                .iter()
+                .map(String::as_str)
+                .zip(params.iter().copied())
+                .collect();
+            let req = plan_of(c, &key, kat, &s.request, &targets, types)?;
             let result = match (k.str(c, "result")?, ret) {
                 (None, Type::Unit) => None,
                 (Some((key, at, f)), Type::Unit) => {
@@ -853,36 +813,45 @@ fn parse_call(
                         format!("the extern returns nothing; `{f}` has nowhere to go"),
                     ))
                 }
-                (Some((key, at, f)), t) => Some(leaf_of(c, &key, at, s.response, &f, t)?),
-                (None, t) => match s
-                    .response
-                    .leaves()
-                    .iter()
-                    .position(|l| l.prim.rpl_type() == t)
-                {
-                    Some(i)
-                        if s.response
-                            .leaves()
-                            .iter()
-                            .filter(|l| l.prim.rpl_type() == t)
-                            .count()
-                            == 1 =>
-                    {
-                        Some(i)
+                (Some((key, at, f)), _) => Some((f, key, at)),
+                (None, t) => {
+                    // The one top-level field that can carry the result.
+                    let fits: Vec<&str> = s
+                        .response
+                        .fields
+                        .iter()
+                        .filter(|f| Plan::new(&s.response, &[(&f.name, t)], types).is_ok())
+                        .map(|f| f.name.as_str())
+                        .collect();
+                    match fits.as_slice() {
+                        [one] => Some(((*one).to_owned(), k.key("result"), at)),
+                        _ => {
+                            return Err(c.err(
+                                at,
+                                &k.key("result"),
+                                format!(
+                                    "is missing: which field of `{}` is the {} result? (its fields: {})",
+                                    s.response.name,
+                                    rpl_bytecode::type_name(types, t),
+                                    s.response.field_names()
+                                ),
+                            ))
+                        }
                     }
-                    _ => {
-                        return Err(c.err(
-                            at,
-                            &k.key("result"),
-                            format!(
-                                "is missing: which field of `{}` is the {t} result?",
-                                s.response.name
-                            ),
-                        ))
-                    }
-                },
+                }
             };
-            (args, result)
+            let resp = match result {
+                None => plan_of(c, "", at, &s.response, &[], types)?,
+                Some((f, key, at)) => plan_of(c, &key, at, &s.response, &[(&f, ret)], types)?,
+            };
+            let wrap = |p: Plan| {
+                if cdr {
+                    Codec::Cdr(Arc::new(p))
+                } else {
+                    Codec::Json(Arc::new(p))
+                }
+            };
+            (wrap(req), wrap(resp))
         }
     };
     let timeout_ms = match k.int(c, "timeout_ms")? {
@@ -895,9 +864,8 @@ fn parse_call(
         ext,
         service,
         srv,
-        cdr,
-        args,
-        result,
+        request,
+        response,
         timeout_ms,
         control,
     })
@@ -914,6 +882,7 @@ impl Default for Session {
             domain: 0,
             namespace: String::new(),
             node: "rpl".into(),
+            interfaces: Vec::new(),
         }
     }
 }
@@ -931,6 +900,7 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
             "domain",
             "namespace",
             "node",
+            "interfaces",
         ],
     )?;
     let mut s = Session::default();
@@ -983,6 +953,9 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
         }
         s.namespace = n;
     }
+    if let Some((_, _, folders)) = k.strs(c, "interfaces")? {
+        s.interfaces = folders.into_iter().map(PathBuf::from).collect();
+    }
     if let Some((key, at, n)) = k.str(c, "node")? {
         if n.is_empty() || !n.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_') {
             return Err(c.err(at, &key, "must be a ROS node name (letters, digits, _)"));
@@ -991,11 +964,4 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
     }
     k.done(c)?;
     Ok(s)
-}
-
-impl Prim {
-    /// The zero of a leaf, for leaves a binding does not fill.
-    pub fn zero(self) -> Value {
-        Value::zero(self.rpl_type())
-    }
 }

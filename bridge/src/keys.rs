@@ -3,7 +3,7 @@
 //! checked against an independent implementation), and plain keys.
 
 use crate::binding::{Protocol, Session};
-use crate::msg::{dds_name, Msg, Srv};
+use crate::iface::{dds_name, MsgType, SrvType};
 use crate::rihs;
 
 /// A fully qualified ROS name: `topic` if absolute, else under the
@@ -19,13 +19,13 @@ pub fn qualify(namespace: &str, topic: &str) -> String {
 /// The data key of a topic of type `m`:
 /// `<domain>/<topic>/<dds type>/<hash>` for ROS 2, the topic as written
 /// for plain zenoh.
-pub fn topic_key(s: &Session, topic: &str, m: Option<&Msg>) -> String {
+pub fn topic_key(s: &Session, topic: &str, m: Option<&MsgType>) -> String {
     match (s.protocol, m) {
         (Protocol::Ros2, Some(m)) => format!(
             "{}/{}/{}/{}",
             s.domain,
             qualify(&s.namespace, topic).trim_matches('/'),
-            dds_name(m.name),
+            dds_name(&m.name),
             rihs::message_hash(m)
         ),
         _ => topic.to_owned(),
@@ -33,13 +33,13 @@ pub fn topic_key(s: &Session, topic: &str, m: Option<&Msg>) -> String {
 }
 
 /// The key of a service: as a topic, with the service type and its hash.
-pub fn service_key(s: &Session, service: &str, srv: Option<&Srv>) -> String {
+pub fn service_key(s: &Session, service: &str, srv: Option<&SrvType>) -> String {
     match (s.protocol, srv) {
         (Protocol::Ros2, Some(t)) => format!(
             "{}/{}/{}/{}",
             s.domain,
             qualify(&s.namespace, service).trim_matches('/'),
-            dds_name(t.name),
+            dds_name(&t.name),
             rihs::service_hash(t)
         ),
         _ => service.to_owned(),
@@ -110,7 +110,7 @@ pub fn liveliness(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::msg::{STRING, TRIGGER};
+    use crate::iface::Store;
 
     fn ros(ns: &str) -> Session {
         Session {
@@ -121,21 +121,25 @@ mod tests {
 
     #[test]
     fn keys_follow_rmw_zenoh() {
+        let mut store = Store::new(Vec::new());
+        let string = store.message("std_msgs/msg/String").unwrap();
+        let trigger = store.service("std_srvs/srv/Trigger").unwrap();
+        let (string, trigger) = (&*string, &*trigger);
         assert_eq!(
-            topic_key(&ros(""), "/chatter", Some(&STRING)),
+            topic_key(&ros(""), "/chatter", Some(string)),
             "0/chatter/std_msgs::msg::dds_::String_/RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
         );
-        assert!(topic_key(&ros("/robot1"), "chatter", Some(&STRING))
+        assert!(topic_key(&ros("/robot1"), "chatter", Some(string))
             .starts_with("0/robot1/chatter/std_msgs"));
-        assert!(topic_key(&ros("/robot1"), "/chatter", Some(&STRING)).starts_with("0/chatter/"));
-        assert!(service_key(&ros(""), "dock", Some(&TRIGGER))
+        assert!(topic_key(&ros("/robot1"), "/chatter", Some(string)).starts_with("0/chatter/"));
+        assert!(service_key(&ros(""), "dock", Some(trigger))
             .starts_with("0/dock/std_srvs::srv::dds_::Trigger_/RIHS01_eeff2cd6"));
         let plain = Session {
             protocol: Protocol::Zenoh,
             ..Session::default()
         };
         assert_eq!(
-            topic_key(&plain, "robot/battery", Some(&STRING)),
+            topic_key(&plain, "robot/battery", Some(string)),
             "robot/battery"
         );
     }

@@ -3,9 +3,10 @@
 //! to plain zenoh key expressions, and robot logs (MCAP) in and out.
 //!
 //! The pieces, each in its own file:
-//! - [`msg`]: the message and service types, one table;
+//! - [`iface`]: ROS 2 interfaces from their `.msg`/`.srv`/`.action` files;
 //! - [`rihs`]: their type hashes (REP 2011);
-//! - [`cdr`]: their wire format;
+//! - [`plan`]: how a binding's values sit in a message;
+//! - [`cdr`]: the wire format;
 //! - [`binding`]: the binding file, checked against the program;
 //! - [`keys`]: rmw_zenoh's key expressions and liveliness tokens;
 //! - [`live`]: the zenoh session that feeds a running VM;
@@ -16,7 +17,8 @@ pub mod bag;
 pub mod binding;
 pub mod cdr;
 pub mod codec;
+pub mod iface;
 pub mod keys;
 pub mod live;
-pub mod msg;
+pub mod plan;
 pub mod rihs;

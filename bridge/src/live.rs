@@ -11,9 +11,9 @@
 //! ([`Bridge::take_problems`]).
 
 use crate::binding::{Binding, CallBinding, Codec, Mode, Protocol};
-use crate::codec;
+use crate::iface::{dds_name, Store};
 use crate::keys::{self, Entity};
-use crate::msg::{self, dds_name};
+use crate::plan::Plan;
 use crate::rihs;
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
 use rpl_bytecode::{Module, Type, Value};
@@ -239,9 +239,9 @@ impl Graph {
 struct Call {
     binding: CallBinding,
     key: String,
-    params: Vec<Type>,
     ret: Type,
-    control_key: Option<String>,
+    /// The `control` topic and how its notices are written.
+    control: Option<(String, Codec)>,
 }
 
 /// The zenoh configuration of a binding's session: its mode and
@@ -309,14 +309,14 @@ impl Bridge {
         let mut publishers = Vec::new();
         for pb in &binding.publishes {
             let m = pb.codec.message();
-            let key = keys::topic_key(s, &pb.topic, m);
+            let key = keys::topic_key(s, &pb.topic, m.map(|m| &**m));
             if let Some(m) = m {
                 let name = keys::qualify(&s.namespace, &pb.topic);
                 graph.declare(
                     &session,
                     binding,
                     Entity::Publisher,
-                    Some((&name, &dds_name(m.name), &rihs::message_hash(m))),
+                    Some((&name, &dds_name(&m.name), rihs::message_hash(m))),
                 )?;
             }
             let p = session
@@ -326,30 +326,41 @@ impl Bridge {
             publishers.push((key, p));
         }
         let mut calls = BTreeMap::new();
+        // Notices are JSON text in a std_msgs/String (ROS 2) or bare.
+        let notice_codec = if ros {
+            let m = Store::new(Vec::new())
+                .message("std_msgs/msg/String")
+                .map_err(|e| BridgeError(e.to_string()))?;
+            let plan = Plan::new(&m, &[("data", Type::String)], &[]).map_err(BridgeError)?;
+            Codec::Cdr(Arc::new(plan))
+        } else {
+            Codec::Raw(vec![Type::String])
+        };
         for cb in &binding.calls {
-            let key = keys::service_key(s, &cb.service, cb.srv);
-            if let Some(t) = cb.srv {
+            let key = keys::service_key(s, &cb.service, cb.srv.as_deref());
+            if let Some(t) = &cb.srv {
                 let name = keys::qualify(&s.namespace, &cb.service);
                 graph.declare(
                     &session,
                     binding,
                     Entity::Client,
-                    Some((&name, &dds_name(t.name), &rihs::service_hash(t))),
+                    Some((&name, &dds_name(&t.name), rihs::service_hash(t))),
                 )?;
             }
             let def = &module.externs[cb.ext as usize];
-            let control_key = cb
-                .control
-                .as_ref()
-                .map(|c| keys::topic_key(s, c, Some(&msg::STRING)));
+            let control = cb.control.as_ref().map(|c| {
+                (
+                    keys::topic_key(s, c, notice_codec.message().map(|m| &**m)),
+                    notice_codec.clone(),
+                )
+            });
             calls.insert(
                 cb.ext,
                 Call {
                     binding: cb.clone(),
                     key,
-                    params: def.params.clone(),
                     ret: def.ret,
-                    control_key,
+                    control,
                 },
             );
         }
@@ -380,7 +391,6 @@ impl Bridge {
     pub fn start(
         &mut self,
         binding: &Binding,
-        module: &Module,
         inbound: impl Fn(Input) -> Result<(), String> + Send + Sync + 'static,
     ) -> Result<(), BridgeError> {
         if self.shared.inbound.set(Box::new(inbound)).is_err() {
@@ -396,16 +406,15 @@ impl Bridge {
         let mut subscribers = Vec::new();
         let mut subscribe = |topic: &str,
                              codec: Codec,
-                             want: Vec<Type>,
                              make: Box<dyn Fn(Vec<Value>) -> Option<Input> + Send + Sync>|
          -> Result<(), BridgeError> {
             let m = codec.message();
-            let key = keys::topic_key(s, topic, m);
+            let key = keys::topic_key(s, topic, m.map(|m| &**m));
             if let Some(m) = m {
                 let name = keys::qualify(&s.namespace, topic);
                 token(
                     Entity::Subscription,
-                    Some((&name, &dds_name(m.name), &rihs::message_hash(m))),
+                    Some((&name, &dds_name(&m.name), rihs::message_hash(m))),
                 )?;
             }
             let sh = shared.clone();
@@ -414,7 +423,7 @@ impl Bridge {
                 .declare_subscriber(key.clone())
                 .callback(move |sample| {
                     sh.counters.received.fetch_add(1, Relaxed);
-                    match codec::decode(codec, &sample.payload().to_bytes(), &want) {
+                    match codec.decode(&sample.payload().to_bytes()) {
                         Ok(values) => match make(values) {
                             Some(input) => sh.send(input, &label),
                             None => {
@@ -438,31 +447,19 @@ impl Bridge {
             Ok(())
         };
         for sb in &binding.sensors {
-            let (sensor, leaf) = (sb.sensor, sb.leaf.clone());
-            let ty = module.sensors[sensor as usize].ty;
+            let sensor = sb.sensor;
             subscribe(
                 &sb.topic,
-                sb.codec,
-                vec![ty],
-                Box::new(move |v| {
-                    codec::pick(&v, std::slice::from_ref(&leaf))
-                        .ok()
-                        .map(|mut x| Input::Sensor(sensor, x.remove(0)))
-                }),
+                sb.codec.clone(),
+                Box::new(move |mut v| v.pop().map(|x| Input::Sensor(sensor, x))),
             )?;
         }
         for eb in &binding.events {
-            let (event, args) = (eb.event, eb.args.clone());
-            let want: Vec<Type> = module.events[event as usize]
-                .outputs
-                .iter()
-                .map(|o| o.1)
-                .collect();
+            let event = eb.event;
             subscribe(
                 &eb.topic,
-                eb.codec,
-                want,
-                Box::new(move |v| codec::pick(&v, &args).ok().map(|v| Input::Event(event, v))),
+                eb.codec.clone(),
+                Box::new(move |v| Some(Input::Event(event, v))),
             )?;
         }
         self.subscribers
@@ -481,16 +478,18 @@ impl Bridge {
         };
         for (i, pb) in binding.publishes.iter().enumerate() {
             let def = &module.externs[pb.ext as usize];
-            let (codec, at, params) = (pb.codec, pb.args.clone(), def.params.clone());
+            let codec = pb.codec.clone();
             let tx = tx.clone();
             let sh = self.shared.clone();
             let name = def.name.clone();
             linker.func(&def.name, &def.params, def.ret, move |args| {
-                let payload = match codec {
-                    Codec::Cdr(m) | Codec::Json(m) => {
-                        codec::encode(codec, &codec::fill(m, &at, args), &[])
+                let payload = match codec.encode(args) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        sh.counters.publish_failed.fetch_add(1, Relaxed);
+                        sh.problem("publish", &name, e);
+                        return Ok(Value::Int(0));
                     }
-                    Codec::Raw => codec::encode(codec, args, &params),
                 };
                 match tx.try_send((i, payload)) {
                     Ok(()) => {}
@@ -505,7 +504,7 @@ impl Bridge {
         for c in self.calls.values() {
             linker.async_func(
                 &module.externs[c.binding.ext as usize].name,
-                &c.params,
+                &module.externs[c.binding.ext as usize].params,
                 c.ret,
             );
         }
@@ -546,16 +545,25 @@ impl Bridge {
                 continue;
             };
             let b = &call.binding;
-            let payload = match (b.srv, b.cdr) {
-                (Some(t), true) => {
-                    crate::cdr::encode(t.request, &codec::fill(t.request, &b.args, &c.args))
+            let payload = match b.request.encode(&c.args) {
+                Ok(p) => p,
+                Err(e) => {
+                    self.shared.counters.calls.fetch_add(1, Relaxed);
+                    self.shared
+                        .outstanding
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .insert(c.ticket, ());
+                    self.shared.complete(
+                        c.ticket,
+                        Err(format!(
+                            "the request to `{}` does not encode: {e}",
+                            call.key
+                        )),
+                        &call.key,
+                    );
+                    continue;
                 }
-                (Some(t), false) => {
-                    codec::message_json(t.request, &codec::fill(t.request, &b.args, &c.args))
-                        .to_string()
-                        .into_bytes()
-                }
-                (None, _) => codec::encode(Codec::Raw, &c.args, &call.params),
             };
             self.shared
                 .outstanding
@@ -566,9 +574,7 @@ impl Bridge {
             let guard = Reply {
                 ticket: c.ticket,
                 service: call.key.clone(),
-                srv: b.srv,
-                cdr: b.cdr,
-                result: b.result,
+                response: b.response.clone(),
                 ret: call.ret,
                 timeout_ms: b.timeout_ms,
                 shared: self.shared.clone(),
@@ -616,14 +622,19 @@ impl Bridge {
             let Some(call) = calls_of(t).and_then(|x| self.calls.get(&x)) else {
                 continue;
             };
-            let Some(key) = &call.control_key else {
+            let Some((key, codec)) = &call.control else {
                 continue;
             };
             let text = serde_json::json!({ "ticket": t, "action": action, "service": call.binding.service }).to_string();
-            let payload = if self.ros {
-                crate::cdr::encode(&msg::STRING, &[Value::from(text.as_str())])
-            } else {
-                text.into_bytes()
+            let payload = match codec {
+                Codec::Raw(_) => text.into_bytes(),
+                _ => match codec.encode(&[Value::from(text.as_str())]) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        self.shared.problem("notice", key, e);
+                        continue;
+                    }
+                },
             };
             match self.session.put(key.clone(), payload).wait() {
                 Ok(()) => {
@@ -695,9 +706,7 @@ impl Bridge {
 struct Reply {
     ticket: Ticket,
     service: String,
-    srv: Option<&'static msg::Srv>,
-    cdr: bool,
-    result: Option<usize>,
+    response: Codec,
     ret: Type,
     timeout_ms: u64,
     shared: Arc<Shared>,
@@ -724,23 +733,8 @@ impl Reply {
 
     fn decode(&self, bytes: &[u8]) -> Result<Value, String> {
         let bad = |e: String| format!("the reply of `{}` does not decode: {e}", self.service);
-        match self.srv {
-            Some(t) => {
-                let values = if self.cdr {
-                    crate::cdr::decode(t.response, bytes).map_err(|e| bad(e.to_string()))?
-                } else {
-                    codec::decode(Codec::Json(t.response), bytes, &[]).map_err(bad)?
-                };
-                Ok(match self.result {
-                    Some(i) => values[i].clone(),
-                    None => Value::zero(self.ret),
-                })
-            }
-            None if self.ret == Type::Unit => Ok(Value::zero(Type::Unit)),
-            None => codec::decode(Codec::Raw, bytes, &[self.ret])
-                .map(|mut v| v.remove(0))
-                .map_err(bad),
-        }
+        let mut values = self.response.decode(bytes).map_err(bad)?;
+        Ok(values.pop().unwrap_or_else(|| Value::zero(self.ret)))
     }
 }
 

@@ -2,8 +2,16 @@
 //! to, and that each mistake names the file, the key and its line.
 
 use rpl_bridge::binding::{Binding, Codec, Mode, Protocol};
-use rpl_bridge::codec::Shape::Leaf;
 use rpl_bytecode::{Module, Value};
+
+/// A Twist in CDR: the header, then linear.x/y/z and angular.x/y/z.
+fn twist(v: [f64; 6]) -> Vec<u8> {
+    let mut b = vec![0, 1, 0, 0];
+    for x in v {
+        b.extend(x.to_le_bytes());
+    }
+    b
+}
 
 const PROGRAM: &str = "
 sensor battery: float;
@@ -79,22 +87,28 @@ fn a_good_binding_resolves_every_name() {
     );
     assert_eq!(b.sensors.len(), 2);
     assert_eq!(b.sensors[0].initial, Some(Value::Float(0.5)));
-    assert!(matches!(b.sensors[1].codec, Codec::Cdr(m) if m.name == "std_msgs/msg/Bool"));
-    assert_eq!(b.events[0].args, [Leaf(0)]);
+    assert!(matches!(&b.sensors[1].codec, Codec::Cdr(p) if p.msg.name == "std_msgs/msg/Bool"));
+    let all = twist([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+    assert_eq!(b.events[0].codec.decode(&all).unwrap(), [Value::Float(1.0)]);
     assert_eq!(
-        b.publishes[0].args,
-        [Leaf(0), Leaf(5)],
-        "linear.x and angular.z"
+        b.publishes[0]
+            .codec
+            .encode(&[Value::Float(0.5), Value::Float(-1.0)])
+            .unwrap(),
+        twist([0.5, 0.0, 0.0, 0.0, 0.0, -1.0]),
+        "linear.x and angular.z, the rest zero"
     );
     assert_eq!(
-        b.publishes[1].args,
-        [Leaf(0)],
+        b.publishes[1].codec.encode(&[Value::from("hi")]).unwrap(),
+        [0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0],
         "one-field messages need no args"
     );
     let call = |s: &str| b.calls.iter().find(|c| c.service == s).unwrap();
+    // Trigger's response: success, then message.
+    let reply = [0, 1, 0, 0, 1, 0, 0, 0, 3, 0, 0, 0, b'o', b'k', 0];
     assert_eq!(
-        call("/dock").result,
-        Some(0),
+        call("/dock").response.decode(&reply).unwrap(),
+        [Value::Int(1)],
         "Trigger's only bool: success"
     );
     assert_eq!(
@@ -102,8 +116,12 @@ fn a_good_binding_resolves_every_name() {
         rpl_bridge::binding::DEFAULT_TIMEOUT_MS
     );
     assert_eq!(
-        (call("/arm").args.as_slice(), call("/arm").result),
-        (&[Leaf(0)][..], Some(1))
+        call("/arm").request.encode(&[Value::Int(1)]).unwrap(),
+        [0, 1, 0, 0, 1]
+    );
+    assert_eq!(
+        call("/arm").response.decode(&reply).unwrap(),
+        [Value::from("ok")]
     );
 }
 
@@ -136,8 +154,11 @@ timeout_ms = 250
 control = "robot/walk/control"
 "#;
     let b = Binding::parse(text, "robot.bind.toml", &module(&program)).expect("plain binding");
-    assert!(matches!(b.sensors[0].codec, Codec::Raw));
-    assert_eq!(b.events[0].args, [Leaf(0), Leaf(1)]);
+    assert!(matches!(b.sensors[0].codec, Codec::Raw(_)));
+    assert_eq!(
+        b.events[0].codec.decode(br#"[3, "ann"]"#).unwrap(),
+        [Value::Int(3), Value::from("ann")]
+    );
     assert!(matches!(b.publishes[1].codec, Codec::Json(_)));
     let walk = b.calls.iter().find(|c| c.service == "robot/walk").unwrap();
     assert_eq!(walk.timeout_ms, 250);
@@ -158,9 +179,9 @@ fn every_mistake_names_the_file_the_key_and_the_line() {
     let cases: &[(&str, &str, &str, &str)] = &[
         (
             "type = \"std_msgs/msg/Float64\"",
-            "type = \"std_msgs/msg/Float32\"",
+            "type = \"std_msgs/msg/Float99\"",
             "sensors.battery.type",
-            "unknown message type `std_msgs/msg/Float32`",
+            "message type `std_msgs/msg/Float99`: no definition of `std_msgs/msg/Float99`",
         ),
         (
             "[sensors.bumper]",
@@ -226,7 +247,7 @@ fn every_mistake_names_the_file_the_key_and_the_line() {
             "type = \"std_srvs/srv/Trigger\"",
             "type = \"std_srvs/srv/Nope\"",
             "externs.dock.type",
-            "unknown service type `std_srvs/srv/Nope`",
+            "service type `std_srvs/srv/Nope`: no definition of `std_srvs/srv/Nope`",
         ),
         (
             "result = \"message\"",
@@ -311,7 +332,6 @@ proptest::proptest! {
 /// does not have, or a list, is an error at the key.
 #[test]
 fn records_map_onto_messages_by_field_name() {
-    use rpl_bridge::codec::{self, Shape};
     let program = "
         type Pose = { theta: float, x: float, y: float };
         type V = { x: float, z: float };
@@ -341,27 +361,27 @@ topic = "/cmd_vel"
 type = "geometry_msgs/msg/Twist"
 "#;
     let b = Binding::parse(text, "robot.bind.toml", &module(program)).expect("parses");
-    // Pose2D leaves: x, y, theta; the record's order is theta, x, y.
+    // Pose2D is x, y, theta on the wire; the record's order is theta, x, y.
+    let mut pose = vec![0, 1, 0, 0];
+    for x in [1.0f64, 2.0, 3.0] {
+        pose.extend(x.to_le_bytes());
+    }
     assert_eq!(
-        b.sensors[0].leaf,
-        Shape::Record(vec![Leaf(2), Leaf(0), Leaf(1)])
+        b.sensors[0].codec.decode(&pose).unwrap(),
+        [Value::record(vec![
+            Value::Float(3.0),
+            Value::Float(1.0),
+            Value::Float(2.0)
+        ])]
     );
-    // Twist leaves: linear.x/y/z, angular.x/y/z.
-    assert_eq!(b.sensors[1].leaf, Shape::Record(vec![Leaf(3), Leaf(5)]));
-    let motion = Shape::Record(vec![
-        Shape::Record(vec![Leaf(0), Leaf(2)]),
-        Shape::Record(vec![Leaf(3), Leaf(5)]),
-    ]);
-    assert_eq!(b.events[0].args, std::slice::from_ref(&motion));
-    assert_eq!(b.publishes[0].args, [motion]);
-    // A message decoded into a record, and a record encoded as a message.
-    let twist = &rpl_bridge::msg::TWIST;
-    let leaves: Vec<Value> = [0.5, 0.0, -0.25, 0.0, 0.0, 1.5].map(Value::Float).to_vec();
-    let got = codec::pick(&leaves, &b.events[0].args).expect("picks");
     let v = |x: f64, z: f64| Value::record(vec![Value::Float(x), Value::Float(z)]);
+    let all = twist([0.5, 0.0, -0.25, 0.0, 0.0, 1.5]);
+    assert_eq!(b.sensors[1].codec.decode(&all).unwrap(), [v(0.0, 1.5)]);
+    // A message decoded into a record, and a record encoded as a message.
+    let got = b.events[0].codec.decode(&all).unwrap();
     assert_eq!(got, [Value::record(vec![v(0.5, -0.25), v(0.0, 1.5)])]);
-    let back = codec::fill(twist, &b.publishes[0].args, &got);
-    assert_eq!(back, leaves, "y leaves are zero, the rest round-trip");
+    let back = b.publishes[0].codec.encode(&got).unwrap();
+    assert_eq!(back, all, "y fields are zero, the rest round-trip");
     // A record field the message lacks; a list.
     let e = err(
         text,
@@ -385,7 +405,7 @@ type = "geometry_msgs/msg/Twist"
     );
     assert!(
         e.to_string()
-            .contains("lists and enums are not carried by the bridge yet"),
+            .contains("the message `std_msgs/msg/Float64` is std_msgs/msg/Float64, the program's value is [float; 3]"),
         "{e}"
     );
 }

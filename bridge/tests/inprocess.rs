@@ -84,7 +84,7 @@ fn start(
         .unwrap();
     let inputs = rt.inputs();
     bridge
-        .start(binding, module, move |i| {
+        .start(binding, move |i| {
             inputs.send(i).map_err(|e| match e {
                 SendError::Full(_) => "full".to_owned(),
                 SendError::Stopped(_) => "stopped".to_owned(),

@@ -171,7 +171,7 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
             rpl::runtime::SendError::Stopped(_) => "the run has stopped".to_owned(),
         })
     };
-    if let Err(e) = bridge.start(&binding, &module, inbound) {
+    if let Err(e) = bridge.start(&binding, inbound) {
         eprintln!("error: {e}");
         let _ = rt.shutdown();
         return EXIT_ERRORS;
@@ -417,7 +417,7 @@ pub fn bag_scenario(
             return Err(EXIT_USAGE);
         }
     };
-    let b = match rpl_bridge::bag::read(&bytes, &binding, module) {
+    let b = match rpl_bridge::bag::read(&bytes, &binding) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("error: bag `{}`: {e}", bag.display());

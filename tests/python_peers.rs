@@ -202,3 +202,150 @@ fn a_bag_written_by_python_drives_a_run_and_its_mcap_trace_reads_back() {
         .iter()
         .any(|m| m[0] == "/rpl/state" && m[3]["behaviour"] == "Charge"));
 }
+
+/// The message definitions of rosbags' Jazzy type store, written as
+/// `.msg` files into `<dir>/share` by `tests/py/interfaces.py`, and the
+/// hashes rosbags computes for them.
+fn jazzy_interfaces(py: &mut Command, d: &Path) -> serde_json::Map<String, serde_json::Value> {
+    let out = py
+        .arg(root().join("tests/py/interfaces.py"))
+        .arg(d.join("share"))
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    match serde_json::from_slice(&out.stdout).expect("a JSON object") {
+        serde_json::Value::Object(m) => m,
+        other => panic!("not an object: {other}"),
+    }
+}
+
+fn holds_char(m: &rpl_bridge::iface::MsgType) -> bool {
+    use rpl_bridge::iface::{Base, Prim};
+    m.fields.iter().any(|f| match &f.ty.base {
+        Base::Prim(p) => *p == Prim::Char,
+        Base::Msg(n) => holds_char(n),
+        Base::String { .. } => false,
+    })
+}
+
+/// Every message type of rosbags' Jazzy store parses from its definition
+/// and gets the hash rosbags computes, but for the types holding `char`:
+/// rosbags hashes `char` as FieldType 13 (CHAR), ROS 2 as 3 (UINT8, since
+/// rosidl turns a .msg `char` into IDL `uint8`), which the Trigger and
+/// SetBool hashes ROS 2 publishes confirm (`bridge/src/rihs.rs`, through
+/// `ServiceEventInfo.client_gid`). There the bridge follows ROS 2.
+#[test]
+fn every_jazzy_message_hashes_as_rosbags_computes() {
+    let Some(mut py) = python() else { return };
+    let d = dir("jazzy");
+    let hashes = jazzy_interfaces(&mut py, &d);
+    assert!(hashes.len() > 150, "{} types", hashes.len());
+    let mut store = rpl_bridge::iface::Store::new(vec![d.join("share")]);
+    let mut char_types = Vec::new();
+    for (name, h) in &hashes {
+        let m = store
+            .message(name)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(
+            !m.file.starts_with("<builtin>"),
+            "{name} was read from the folder"
+        );
+        let ours = rpl_bridge::rihs::message_hash(&m);
+        if holds_char(&m) {
+            assert_ne!(h, ours, "{name}: rosbags hashes char as CHAR");
+            char_types.push(name.as_str());
+        } else {
+            assert_eq!(h, ours, "{name}");
+        }
+    }
+    assert!(char_types.contains(&"service_msgs/msg/ServiceEventInfo"));
+    assert!(char_types.len() <= 8, "{char_types:?}");
+}
+
+/// A Python robot (rosbags' CDR and hashes) publishes BatteryState and
+/// Odometry, each with its Header; RPL reads them into records through
+/// definitions found under AMENT_PREFIX_PATH and answers on /cmd_vel with
+/// a Twist built from a record, which rosbags decodes.
+#[test]
+fn battery_state_and_odometry_in_twist_out() {
+    let Some(mut py) = python() else { return };
+    let d = dir("robot");
+    jazzy_interfaces(&mut py, &d);
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .unwrap()
+        .port();
+    let mut peer = Command::new("python3")
+        .arg(root().join("tests/py/robot_peer.py"))
+        .arg(port.to_string())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 starts");
+    let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let _peer = Reap(peer);
+    let bind = d.join("battery.bind.toml");
+    let text = std::fs::read_to_string(root().join("examples/ros2/battery.bind.toml")).unwrap();
+    std::fs::write(&bind, text.replace("7447", &port.to_string())).unwrap();
+    let mut rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .args([
+            "run",
+            "examples/ros2/battery.rpl",
+            "--quiet",
+            "--for",
+            "60s",
+            "--live",
+        ])
+        .arg(&bind)
+        .env("AMENT_PREFIX_PATH", &d)
+        .current_dir(root())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = rpl.id();
+    let report = match lines.next() {
+        Some(Ok(r)) => r,
+        _ => {
+            let _ = rpl.kill();
+            let mut err = String::new();
+            std::io::Read::read_to_string(&mut rpl.stderr.take().unwrap(), &mut err).unwrap();
+            panic!("the peer did not report; rpl said:\n{err}");
+        }
+    };
+    let _ = Command::new("sh")
+        .args(["-c", &format!("kill -INT {pid}")])
+        .status();
+    let t = Instant::now();
+    while rpl.try_wait().unwrap().is_none() {
+        assert!(t.elapsed() < Duration::from_secs(20), "rpl stops on SIGINT");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut rpl.stderr.take().unwrap(), &mut err).unwrap();
+    let j: serde_json::Value = serde_json::from_str(&report).unwrap();
+    let twists = j["twists"].as_array().unwrap();
+    // BatteryState: percentage 0.125, 3 cells, stamped 12.5 s.
+    assert!(
+        twists.contains(&serde_json::json!([0.125, 3.0, 12.5])),
+        "{report}\n{err}"
+    );
+    // Odometry: position.x 2.0, 36 covariance entries, stamped 7.25 s.
+    assert!(
+        twists.contains(&serde_json::json!([2.0, 36.0, 7.25])),
+        "{report}\n{err}"
+    );
+}
+
+/// Kills a child process when the test ends, passed or not.
+struct Reap(std::process::Child);
+
+impl Drop for Reap {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}

@@ -18,6 +18,10 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
 fn rpl() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rpl"))
 }
@@ -363,4 +367,52 @@ fn binding_errors_stop_the_run_before_anything_connects() {
         "{err}"
     );
     assert!(!err.contains("live:"), "nothing connected: {err}");
+}
+
+/// A live run whose router is not there says so a few seconds after the
+/// start, on stderr, in the JSONL trace and in the summary, instead of
+/// running silently with no messages.
+#[test]
+fn a_run_that_reaches_no_router_warns() {
+    let d = dir("alone");
+    let bind = d.join("alone.bind.toml");
+    let port = free_port();
+    let text = std::fs::read_to_string(root().join("examples/ros2/patrol.bind.toml"))
+        .unwrap()
+        .replace("7447", &port.to_string());
+    std::fs::write(&bind, text).unwrap();
+    let trace = d.join("alone.jsonl");
+    let out = rpl()
+        .args([
+            "run",
+            "examples/ros2/patrol.rpl",
+            "--quiet",
+            "--for",
+            "4s",
+            "--live",
+        ])
+        .arg(&bind)
+        .arg("--trace")
+        .arg(&trace)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("warning: no zenoh router or peer reached 3 s after the start"),
+        "{err}"
+    );
+    assert!(
+        err.contains("  no zenoh router or peer was reached 3 s after the start"),
+        "{err}"
+    );
+    let t = std::fs::read_to_string(&trace).unwrap();
+    let w: Vec<serde_json::Value> = t
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .filter(|j: &serde_json::Value| j["kind"] == "bridge")
+        .collect();
+    assert_eq!(w.len(), 1, "{t}");
+    assert_eq!(w[0]["warning"], "unreached");
 }

@@ -264,6 +264,18 @@ fn every_jazzy_message_hashes_as_rosbags_computes() {
     }
     assert!(char_types.contains(&"service_msgs/msg/ServiceEventInfo"));
     assert!(char_types.len() <= 8, "{char_types:?}");
+    // The bridge's own built-in definitions hash as rosbags' do.
+    let mut builtins = rpl_bridge::iface::Store::new(Vec::new());
+    let mut checked = 0;
+    for name in rpl_bridge::iface::builtin::names().filter(|n| n.contains("/msg/")) {
+        let m = builtins.message(name).unwrap();
+        assert!(m.file.starts_with("<builtin>"), "{name}");
+        if let Some(h) = hashes.get(name).filter(|_| !holds_char(&m)) {
+            assert_eq!(h, rpl_bridge::rihs::message_hash(&m), "built-in {name}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 15, "{checked} built-ins checked");
 }
 
 /// A Python robot (rosbags' CDR and hashes) publishes BatteryState and

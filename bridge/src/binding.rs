@@ -85,6 +85,9 @@ pub struct Session {
     /// `interfaces`: folders searched for `.msg`, `.srv` and `.action`
     /// files before `AMENT_PREFIX_PATH`, relative to the binding file.
     pub interfaces: Vec<PathBuf>,
+    /// `rosout`: the program's `log` lines are published on `/rosout` as
+    /// `rcl_interfaces/msg/Log` (ROS 2 only; default off).
+    pub rosout: bool,
 }
 
 /// A sensor fed from a topic.
@@ -138,6 +141,9 @@ pub struct CallBinding {
     pub response: Codec,
     /// A reply not in by then fails the call.
     pub timeout_ms: u64,
+    /// How long a call waits for the service to appear (`wait_for_service`)
+    /// before it fails as not available; 0 fails at once.
+    pub wait_ms: u64,
     /// Where cancel, pause and resume notices go, if anywhere.
     pub control: Option<String>,
 }
@@ -686,12 +692,13 @@ impl Binding {
                     })?;
                 let def = &module.externs[x];
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
-                const CALL_KEYS: [&str; 7] = [
+                const CALL_KEYS: [&str; 8] = [
                     "service",
                     "type",
                     "args",
                     "result",
                     "timeout_ms",
+                    "wait_ms",
                     "control",
                     "encoding",
                 ];
@@ -859,6 +866,11 @@ fn parse_call(
         Some((_, n)) if n >= 1 => n as u64,
         Some((at, _)) => return Err(c.err(at, &k.key("timeout_ms"), "must be at least 1")),
     };
+    let wait_ms = match k.int(c, "wait_ms")? {
+        None => 0,
+        Some((_, n)) if n >= 0 => n as u64,
+        Some((at, _)) => return Err(c.err(at, &k.key("wait_ms"), "must be 0 or more")),
+    };
     let control = k.str(c, "control")?.map(|x| x.2);
     Ok(CallBinding {
         ext,
@@ -867,6 +879,7 @@ fn parse_call(
         request,
         response,
         timeout_ms,
+        wait_ms,
         control,
     })
 }
@@ -883,6 +896,7 @@ impl Default for Session {
             namespace: String::new(),
             node: "rpl".into(),
             interfaces: Vec::new(),
+            rosout: false,
         }
     }
 }
@@ -901,6 +915,7 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
             "namespace",
             "node",
             "interfaces",
+            "rosout",
         ],
     )?;
     let mut s = Session::default();
@@ -932,6 +947,9 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
     }
     if let Some(b) = k.bool(c, "scouting")? {
         s.scouting = b;
+    }
+    if let Some(b) = k.bool(c, "rosout")? {
+        s.rosout = b;
     }
     if let Some((key, at, m)) = k.str(c, "protocol")? {
         s.protocol = match m.as_str() {

@@ -239,16 +239,12 @@ fn read_prim(r: &mut Reader, p: Prim, conv: &Conv) -> R<Value> {
         Conv::Bool | Conv::Int => i64::try_from(v)
             .map(Value::Int)
             .map_err(|_| r.err(format!("{v} is over int's range"))),
-        Conv::Enum(n) => {
-            if (0..i128::from(*n)).contains(&v) {
-                Ok(Value::Int(v as i64))
-            } else {
-                Err(r.err(format!(
-                    "{v} is not a variant of the program's enum (0 to {})",
-                    n - 1
-                )))
-            }
-        }
+        Conv::Enum(values) => match values.iter().position(|&x| i128::from(x) == v) {
+            Some(variant) => Ok(Value::Int(variant as i64)),
+            None => Err(r.err(format!(
+                "{v} is none of the program's enum variants (their values: {values:?})"
+            ))),
+        },
         _ => Err(r.err("a plan reads an integer as another type".into())),
     }
 }
@@ -489,7 +485,13 @@ fn write_elem(w: &mut Writer, base: &Base, conv: &Conv, v: &Value) -> R<()> {
         }
         (Base::Prim(p), Value::Int(i)) if !p.is_float() => {
             let (lo, hi) = p.range();
-            let i = i128::from(*i);
+            let i = match conv {
+                Conv::Enum(values) => match usize::try_from(*i).ok().and_then(|v| values.get(v)) {
+                    Some(x) => i128::from(*x),
+                    None => return Err(w.err(format!("{i} is not a variant of the enum"))),
+                },
+                _ => i128::from(*i),
+            };
             if i < lo || i > hi {
                 return Err(w.err(format!("{i} does not fit {} ({lo} to {hi})", p.name())));
             }

@@ -141,6 +141,9 @@ fn json_of_elem(base: &Base, conv: &Conv, v: &Value) -> Json {
     match (base, conv, v) {
         (Base::Msg(m), _, _) => json_of_msg_value(m, conv, v),
         (_, Conv::Bool, Value::Int(i)) => json!(*i != 0),
+        (_, Conv::Enum(values), Value::Int(i)) => {
+            json!(usize::try_from(*i).ok().and_then(|v| values.get(v)))
+        }
         _ => to_json(v, Type::Int),
     }
 }
@@ -284,12 +287,13 @@ fn json_elem(base: &Base, conv: &Conv, j: &Json, path: &str) -> Result<Value, St
         _ => Type::String,
     };
     let v = from_json(j, ty).map_err(|e| format!("JSON `{path}`: {e}"))?;
-    if let (Conv::Enum(n), Value::Int(i)) = (conv, &v) {
-        if !(0..i64::from(*n)).contains(i) {
-            return Err(format!(
-                "JSON `{path}`: {i} is not a variant of the program's enum"
-            ));
-        }
+    if let (Conv::Enum(values), Value::Int(i)) = (conv, &v) {
+        return match values.iter().position(|x| x == i) {
+            Some(variant) => Ok(Value::Int(variant as i64)),
+            None => Err(format!(
+                "JSON `{path}`: {i} is none of the program's enum variants (their values: {values:?})"
+            )),
+        };
     }
     Ok(v)
 }

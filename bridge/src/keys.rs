@@ -67,6 +67,8 @@ pub enum Entity {
     Subscription,
     /// `SC`, a service client.
     Client,
+    /// `SS`, a service server.
+    Server,
 }
 
 impl Entity {
@@ -76,6 +78,7 @@ impl Entity {
             Entity::Publisher => "MP",
             Entity::Subscription => "MS",
             Entity::Client => "SC",
+            Entity::Server => "SS",
         }
     }
 }
@@ -105,6 +108,18 @@ pub fn liveliness(
         key.push_str(&format!("/{}/{ty}/{hash}/{QOS}", mangle(name)));
     }
     key
+}
+
+/// An entity's gid, as rmw_zenoh derives it (`liveliness_utils.cpp`,
+/// `Entity::Entity`): XXH3-128 of its liveliness key, the low 64 bits then
+/// the high 64, each little endian. It is the `source_gid` of the entity's
+/// attachments, so that a ROS node tells RPL's publishers apart.
+pub fn gid(liveliness_key: &str) -> [u8; 16] {
+    let h = xxhash_rust::xxh3::xxh3_128(liveliness_key.as_bytes());
+    let mut g = [0u8; 16];
+    g[..8].copy_from_slice(&(h as u64).to_le_bytes());
+    g[8..].copy_from_slice(&((h >> 64) as u64).to_le_bytes());
+    g
 }
 
 #[cfg(test)]
@@ -158,5 +173,33 @@ mod tests {
             Some(("/r1/battery", "std_msgs::msg::dds_::Float64_", "RIHS01_x")),
         );
         assert_eq!(t, format!("@ros2_lv/0/abc/0/3/MS/%/%r1/rpl/%r1%battery/std_msgs::msg::dds_::Float64_/RIHS01_x/{QOS}"));
+    }
+
+    #[test]
+    fn gids_are_xxh3_128_of_the_token_low_half_first() {
+        // XXH3-128 of "" is 99aa06d3014798d8 6001c324468d497f (xxHash's
+        // reference vector): low64 = 6001c324468d497f.
+        assert_eq!(
+            gid(""),
+            [
+                0x7f, 0x49, 0x8d, 0x46, 0x24, 0xc3, 0x01, 0x60, 0xd8, 0x98, 0x47, 0x01, 0xd3, 0x06,
+                0xaa, 0x99
+            ]
+        );
+        let a = liveliness(
+            &ros(""),
+            "abc",
+            1,
+            Entity::Publisher,
+            Some(("/a", "t", "h")),
+        );
+        let b = liveliness(
+            &ros(""),
+            "abc",
+            2,
+            Entity::Publisher,
+            Some(("/a", "t", "h")),
+        );
+        assert_ne!(gid(&a), gid(&b), "one gid per entity");
     }
 }

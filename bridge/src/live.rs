@@ -11,7 +11,7 @@
 //! ([`Bridge::take_problems`]).
 
 use crate::binding::{Binding, CallBinding, Codec, Mode, Protocol};
-use crate::iface::{dds_name, Store};
+use crate::iface::{dds_name, MsgType, Store};
 use crate::keys::{self, Entity};
 use crate::plan::Plan;
 use crate::rihs;
@@ -22,7 +22,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use zenoh::bytes::ZBytes;
 use zenoh::Wait;
 
@@ -31,6 +31,14 @@ pub const PUBLISH_QUEUE: usize = 1024;
 /// Problems kept for [`Bridge::take_problems`] between two takes; more
 /// are counted in [`BridgeStats::problems_unreported`].
 pub const MAX_PROBLEMS: usize = 1024;
+/// Calls in flight at once, at most: one more fails at once, counted, so
+/// that the call map stays bounded whatever the program does.
+pub const MAX_IN_FLIGHT: usize = 4096;
+/// A call whose query ends with no reply this long before its timeout
+/// found no server (zenoh ends a query at once when nothing matches it).
+const NO_SERVER_MARGIN: Duration = Duration::from_millis(50);
+/// How often a call that waits for its service (`wait_ms`) asks again.
+const WAIT_RETRY: Duration = Duration::from_millis(100);
 
 /// Why the bridge did not start.
 #[derive(Debug)]
@@ -108,8 +116,8 @@ struct Shared {
     problems: Mutex<Vec<Problem>>,
     /// Where inputs go: set by [`Bridge::start`].
     inbound: std::sync::OnceLock<Inbound>,
-    /// Calls sent and not yet completed, by ticket.
-    outstanding: Mutex<BTreeMap<Ticket, ()>>,
+    /// Calls sent and not yet completed: ticket → extern.
+    outstanding: Mutex<BTreeMap<Ticket, u32>>,
 }
 
 impl Shared {
@@ -176,19 +184,52 @@ fn attachment(seq: i64, gid: &[u8; 16]) -> ZBytes {
     zenoh_ext::z_serialize(&(seq, now, *gid))
 }
 
+/// One ROS 2 endpoint's identity on the wire: its gid (from its liveliness
+/// token) and its own sequence numbers, from 1, as rmw_zenoh numbers each
+/// publisher's and client's.
+struct Endpoint {
+    gid: [u8; 16],
+    seq: AtomicU64,
+}
+
+impl Endpoint {
+    fn new(gid: [u8; 16]) -> Endpoint {
+        Endpoint {
+            gid,
+            seq: AtomicU64::new(1),
+        }
+    }
+
+    /// The next attachment, or none outside ROS 2.
+    fn next(&self, ros: bool) -> Option<ZBytes> {
+        ros.then(|| attachment(self.seq.fetch_add(1, Relaxed) as i64, &self.gid))
+    }
+}
+
+/// A declared publisher and its endpoint.
+struct Pub {
+    key: String,
+    publisher: zenoh::pubsub::Publisher<'static>,
+    endpoint: Endpoint,
+}
+
 /// A running bridge. Dropping it (or [`Bridge::close`]) undeclares
 /// everything and closes the session.
 pub struct Bridge {
     session: zenoh::Session,
     shared: Arc<Shared>,
     ros: bool,
-    gid: [u8; 16],
-    calls: BTreeMap<u32, Call>,
+    calls: BTreeMap<u32, Arc<Call>>,
     publish_tx: Option<Sender<(usize, Vec<u8>)>>,
     publish_rx: Option<Receiver<(usize, Vec<u8>)>>,
-    publishers: Arc<Vec<(String, zenoh::pubsub::Publisher<'static>)>>,
+    publishers: Arc<Vec<Pub>>,
     publisher_thread: Option<std::thread::JoinHandle<()>>,
-    seq: Arc<AtomicU64>,
+    /// The `control` topics' publishers (one per topic) and their codec.
+    notices: Vec<Pub>,
+    notice_codec: Codec,
+    /// `/rosout`, when the binding asks for it.
+    rosout: Option<(Pub, Codec)>,
+    retry: Retrier,
     subscribers: Mutex<Vec<zenoh::pubsub::Subscriber<()>>>,
     graph: Graph,
 }
@@ -210,9 +251,9 @@ impl Graph {
         binding: &Binding,
         kind: Entity,
         topic: Option<(&str, &str, &str)>,
-    ) -> Result<(), BridgeError> {
+    ) -> Result<[u8; 16], BridgeError> {
         if !self.ros {
-            return Ok(());
+            return Ok([0; 16]);
         }
         let id = if kind == Entity::Node {
             0
@@ -232,7 +273,7 @@ impl Graph {
                 ))
             })?;
         self.tokens.push(t);
-        Ok(())
+        Ok(keys::gid(&key))
     }
 }
 
@@ -240,8 +281,10 @@ struct Call {
     binding: CallBinding,
     key: String,
     ret: Type,
-    /// The `control` topic and how its notices are written.
-    control: Option<(String, Codec)>,
+    /// The client's gid and sequence numbers.
+    endpoint: Endpoint,
+    /// Which of [`Bridge::notices`] takes its notices.
+    control: Option<usize>,
 }
 
 /// The zenoh configuration of a binding's session: its mode and
@@ -291,8 +334,6 @@ impl Bridge {
             .wait()
             .map_err(|e| zerr("cannot open the zenoh session", e))?;
         let zid = session.zid().to_string();
-        let mut gid = [0u8; 16];
-        gid.copy_from_slice(&session.zid().to_le_bytes()[..16]);
         let shared = Arc::new(Shared {
             counters: Counters::default(),
             problems: Mutex::new(Vec::new()),
@@ -301,81 +342,133 @@ impl Bridge {
         });
         let mut graph = Graph {
             ros,
-            zid: zid.clone(),
+            zid,
             next_id: 1,
             tokens: Vec::new(),
         };
         graph.declare(&session, binding, Entity::Node, None)?;
-        let mut publishers = Vec::new();
-        for pb in &binding.publishes {
-            let m = pb.codec.message();
-            let key = keys::topic_key(s, &pb.topic, m.map(|m| &**m));
-            if let Some(m) = m {
-                let name = keys::qualify(&s.namespace, &pb.topic);
-                graph.declare(
+        // A publisher with its token (ROS 2) and its own endpoint.
+        let declare_pub = |graph: &mut Graph, topic: &str, m: Option<&Arc<MsgType>>| {
+            let key = keys::topic_key(s, topic, m.map(|m| &**m));
+            let gid = match m {
+                Some(m) => graph.declare(
                     &session,
                     binding,
                     Entity::Publisher,
-                    Some((&name, &dds_name(&m.name), rihs::message_hash(m))),
-                )?;
-            }
-            let p = session
+                    Some((
+                        &keys::qualify(&s.namespace, topic),
+                        &dds_name(&m.name),
+                        rihs::message_hash(m),
+                    )),
+                )?,
+                None => [0; 16],
+            };
+            let publisher = session
                 .declare_publisher(key.clone())
                 .wait()
                 .map_err(|e| zerr(&format!("cannot declare publisher `{key}`"), e))?;
-            publishers.push((key, p));
+            Ok::<Pub, BridgeError>(Pub {
+                key,
+                publisher,
+                endpoint: Endpoint::new(gid),
+            })
+        };
+        let mut publishers = Vec::new();
+        for pb in &binding.publishes {
+            publishers.push(declare_pub(&mut graph, &pb.topic, pb.codec.message())?);
         }
-        let mut calls = BTreeMap::new();
         // Notices are JSON text in a std_msgs/String (ROS 2) or bare.
-        let notice_codec = if ros {
+        let string_codec = |what: &str| -> Result<Codec, BridgeError> {
             let m = Store::new(Vec::new())
-                .message("std_msgs/msg/String")
+                .message(what)
                 .map_err(|e| BridgeError(e.to_string()))?;
             let plan = Plan::new(&m, &[("data", Type::String)], &[]).map_err(BridgeError)?;
-            Codec::Cdr(Arc::new(plan))
+            Ok(Codec::Cdr(Arc::new(plan)))
+        };
+        let notice_codec = if ros {
+            string_codec("std_msgs/msg/String")?
         } else {
             Codec::Raw(vec![Type::String])
         };
+        let mut notices: Vec<Pub> = Vec::new();
+        let mut calls = BTreeMap::new();
         for cb in &binding.calls {
             let key = keys::service_key(s, &cb.service, cb.srv.as_deref());
-            if let Some(t) = &cb.srv {
-                let name = keys::qualify(&s.namespace, &cb.service);
-                graph.declare(
+            let gid = match &cb.srv {
+                Some(t) => graph.declare(
                     &session,
                     binding,
                     Entity::Client,
-                    Some((&name, &dds_name(&t.name), rihs::service_hash(t))),
-                )?;
-            }
+                    Some((
+                        &keys::qualify(&s.namespace, &cb.service),
+                        &dds_name(&t.name),
+                        rihs::service_hash(t),
+                    )),
+                )?,
+                None => [0; 16],
+            };
+            let control = match &cb.control {
+                None => None,
+                Some(topic) => {
+                    let k = keys::topic_key(s, topic, notice_codec.message().map(|m| &**m));
+                    match notices.iter().position(|n| n.key == k) {
+                        Some(i) => Some(i),
+                        None => {
+                            notices.push(declare_pub(&mut graph, topic, notice_codec.message())?);
+                            Some(notices.len() - 1)
+                        }
+                    }
+                }
+            };
             let def = &module.externs[cb.ext as usize];
-            let control = cb.control.as_ref().map(|c| {
-                (
-                    keys::topic_key(s, c, notice_codec.message().map(|m| &**m)),
-                    notice_codec.clone(),
-                )
-            });
             calls.insert(
                 cb.ext,
-                Call {
+                Arc::new(Call {
                     binding: cb.clone(),
                     key,
                     ret: def.ret,
+                    endpoint: Endpoint::new(gid),
                     control,
-                },
+                }),
             );
         }
+        let rosout = if ros && s.rosout {
+            let m = Store::new(Vec::new())
+                .message("rcl_interfaces/msg/Log")
+                .map_err(|e| BridgeError(e.to_string()))?;
+            let plan = Plan::new(
+                &m,
+                &[
+                    ("stamp", Type::Duration),
+                    ("level", Type::Int),
+                    ("name", Type::String),
+                    ("msg", Type::String),
+                ],
+                &[],
+            )
+            .map_err(BridgeError)?;
+            Some((
+                declare_pub(&mut graph, "/rosout", Some(&m))?,
+                Codec::Cdr(Arc::new(plan)),
+            ))
+        } else {
+            None
+        };
+        let retry = Retrier::start(session.clone(), shared.clone(), ros);
         let (tx, rx) = bounded(PUBLISH_QUEUE);
         Ok(Bridge {
             session,
             shared,
             ros,
-            gid,
             calls,
             publish_tx: Some(tx),
             publish_rx: Some(rx),
             publishers: Arc::new(publishers),
             publisher_thread: None,
-            seq: Arc::new(AtomicU64::new(0)),
+            notices,
+            notice_codec,
+            rosout,
+            retry,
             subscribers: Mutex::new(Vec::new()),
             graph,
         })
@@ -511,16 +604,15 @@ impl Bridge {
         if let Some(rx) = self.publish_rx.take() {
             let pubs = self.publishers.clone();
             let sh = self.shared.clone();
-            let (ros, gid, seq) = (self.ros, self.gid, self.seq.clone());
+            let ros = self.ros;
             self.publisher_thread = std::thread::Builder::new()
                 .name("rpl-publish".into())
                 .spawn(move || {
                     for (i, payload) in rx {
-                        let (key, p) = &pubs[i];
-                        let mut put = p.put(payload);
-                        if ros {
-                            put = put
-                                .attachment(attachment(seq.fetch_add(1, Relaxed) as i64 + 1, &gid));
+                        let p = &pubs[i];
+                        let mut put = p.publisher.put(payload);
+                        if let Some(a) = p.endpoint.next(ros) {
+                            put = put.attachment(a);
                         }
                         match put.wait() {
                             Ok(()) => {
@@ -528,7 +620,7 @@ impl Bridge {
                             }
                             Err(e) => {
                                 sh.counters.publish_failed.fetch_add(1, Relaxed);
-                                sh.problem("publish", key, e.to_string());
+                                sh.problem("publish", &p.key, e.to_string());
                             }
                         }
                     }
@@ -544,16 +636,36 @@ impl Bridge {
             let Some(call) = self.calls.get(&c.ext) else {
                 continue;
             };
-            let b = &call.binding;
-            let payload = match b.request.encode(&c.args) {
+            self.shared.counters.calls.fetch_add(1, Relaxed);
+            let admitted = {
+                let mut out = self
+                    .shared
+                    .outstanding
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner());
+                let room = out.len() < MAX_IN_FLIGHT;
+                if room {
+                    out.insert(c.ticket, c.ext);
+                }
+                room
+            };
+            if !admitted {
+                self.shared.counters.calls_failed.fetch_add(1, Relaxed);
+                self.shared.send(
+                    Input::Complete(
+                        c.ticket,
+                        Err(format!(
+                            "`{}` not called: {MAX_IN_FLIGHT} calls are in flight already",
+                            call.key
+                        )),
+                    ),
+                    &call.key,
+                );
+                continue;
+            }
+            let payload = match call.binding.request.encode(&c.args) {
                 Ok(p) => p,
                 Err(e) => {
-                    self.shared.counters.calls.fetch_add(1, Relaxed);
-                    self.shared
-                        .outstanding
-                        .lock()
-                        .unwrap_or_else(|e| e.into_inner())
-                        .insert(c.ticket, ());
                     self.shared.complete(
                         c.ticket,
                         Err(format!(
@@ -565,82 +677,118 @@ impl Bridge {
                     continue;
                 }
             };
-            self.shared
-                .outstanding
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .insert(c.ticket, ());
-            self.shared.counters.calls.fetch_add(1, Relaxed);
-            let guard = Reply {
+            let now = Instant::now();
+            let query = Arc::new(Query {
                 ticket: c.ticket,
-                service: call.key.clone(),
-                response: b.response.clone(),
-                ret: call.ret,
-                timeout_ms: b.timeout_ms,
-                shared: self.shared.clone(),
-                done: Mutex::new(false),
-            };
-            let mut get = self
-                .session
-                .get(call.key.clone())
-                .payload(payload)
-                .timeout(Duration::from_millis(b.timeout_ms));
-            if self.ros {
-                get = get.attachment(attachment(
-                    self.seq.fetch_add(1, Relaxed) as i64 + 1,
-                    &self.gid,
-                ));
-            }
-            let sent = get.callback(move |reply| guard.reply(reply)).wait();
-            if let Err(e) = sent {
-                self.shared.complete(
-                    c.ticket,
-                    Err(format!("query to `{}` not sent: {e}", call.key)),
-                    &call.key,
-                );
-            }
+                call: call.clone(),
+                payload,
+                wait_until: now + Duration::from_millis(call.binding.wait_ms),
+                retry: self.retry.tx.clone(),
+            });
+            send_query(&self.session, &self.shared, self.ros, query);
         }
     }
 
-    /// Tells the far side of each call in `tickets` (`cancel`, `pause` or
-    /// `resume`) on its `control` topic, and forgets cancelled calls, so
-    /// that a late reply is dropped (counted), not delivered.
-    pub fn notify(
-        &self,
-        action: &str,
-        tickets: &[Ticket],
-        calls_of: &dyn Fn(Ticket) -> Option<u32>,
-    ) {
+    /// Tells the far side of each call in `tickets` that is still in
+    /// flight (`cancel`, `pause` or `resume`) on its `control` topic, and
+    /// forgets cancelled calls, so that a late reply is dropped (counted),
+    /// not delivered. Calls that completed are not told anything.
+    pub fn notify(&self, action: &str, tickets: &[Ticket]) {
         for &t in tickets {
-            if action == "cancel" {
-                self.shared
+            let ext = {
+                let mut out = self
+                    .shared
                     .outstanding
                     .lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .remove(&t);
-            }
-            let Some(call) = calls_of(t).and_then(|x| self.calls.get(&x)) else {
+                    .unwrap_or_else(|e| e.into_inner());
+                if action == "cancel" {
+                    out.remove(&t)
+                } else {
+                    out.get(&t).copied()
+                }
+            };
+            let Some(call) = ext.and_then(|x| self.calls.get(&x)) else {
                 continue;
             };
-            let Some((key, codec)) = &call.control else {
+            let Some(n) = call.control.and_then(|i| self.notices.get(i)) else {
                 continue;
             };
             let text = serde_json::json!({ "ticket": t, "action": action, "service": call.binding.service }).to_string();
-            let payload = match codec {
+            let payload = match &self.notice_codec {
                 Codec::Raw(_) => text.into_bytes(),
-                _ => match codec.encode(&[Value::from(text.as_str())]) {
+                codec => match codec.encode(&[Value::from(text.as_str())]) {
                     Ok(p) => p,
                     Err(e) => {
-                        self.shared.problem("notice", key, e);
+                        self.shared.problem("notice", &n.key, e);
                         continue;
                     }
                 },
             };
-            match self.session.put(key.clone(), payload).wait() {
+            let mut put = n.publisher.put(payload);
+            if let Some(a) = n.endpoint.next(self.ros) {
+                put = put.attachment(a);
+            }
+            match put.wait() {
                 Ok(()) => {
                     self.shared.counters.notices.fetch_add(1, Relaxed);
                 }
-                Err(e) => self.shared.problem("notice", key, e.to_string()),
+                Err(e) => self.shared.problem("notice", &n.key, e.to_string()),
+            }
+        }
+    }
+
+    /// The calls still in flight, oldest ticket first.
+    pub fn in_flight(&self) -> Vec<Ticket> {
+        self.shared
+            .outstanding
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .keys()
+            .copied()
+            .collect()
+    }
+
+    /// Cancels every call still in flight (at shutdown): each is told on
+    /// its `control` topic, and a reply that comes later is dropped.
+    pub fn cancel_in_flight(&self) {
+        let open = self.in_flight();
+        self.notify("cancel", &open);
+    }
+
+    /// How many zenoh routers and peers this session reaches now. 0 a few
+    /// seconds after the start means nothing will flow.
+    pub fn reached(&self) -> usize {
+        let info = self.session.info();
+        info.routers_zid().wait().count() + info.peers_zid().wait().count()
+    }
+
+    /// Publishes a `log` line on `/rosout` (`rcl_interfaces/msg/Log`, level
+    /// INFO), stamped `stamp_us` after the Unix epoch, if the binding asks
+    /// for it. A line that cannot go is counted as a failed publish.
+    pub fn rosout(&self, stamp_us: i64, node: &str, text: &str) {
+        let Some((p, codec)) = &self.rosout else {
+            return;
+        };
+        let values = [
+            Value::Int(stamp_us),
+            Value::Int(20),
+            Value::from(node),
+            Value::from(text),
+        ];
+        let sent = codec.encode(&values).and_then(|payload| {
+            let mut put = p.publisher.put(payload);
+            if let Some(a) = p.endpoint.next(self.ros) {
+                put = put.attachment(a);
+            }
+            put.wait().map_err(|e| e.to_string())
+        });
+        match sent {
+            Ok(()) => {
+                self.shared.counters.published.fetch_add(1, Relaxed);
+            }
+            Err(e) => {
+                self.shared.counters.publish_failed.fetch_add(1, Relaxed);
+                self.shared.problem("publish", &p.key, e);
             }
         }
     }
@@ -697,18 +845,114 @@ impl Bridge {
         if let Some(t) = self.publisher_thread.take() {
             let _ = t.join();
         }
+        self.retry.stop();
         let _ = self.session.close().wait();
     }
 }
 
-/// One call's reply handler. zenoh drops it when the query ends: with no
-/// reply by then, the call fails with a timeout.
-struct Reply {
+/// One call's query: sent once, and again while it waits for its service.
+struct Query {
     ticket: Ticket,
-    service: String,
-    response: Codec,
-    ret: Type,
-    timeout_ms: u64,
+    call: Arc<Call>,
+    payload: Vec<u8>,
+    /// Until when a query that finds no server is sent again.
+    wait_until: Instant,
+    retry: Sender<Job>,
+}
+
+/// What the [`Retrier`] is told.
+enum Job {
+    /// Send this query again, [`WAIT_RETRY`] from now.
+    Retry(Arc<Query>),
+    /// The bridge is closing.
+    Stop,
+}
+
+/// Sends `q` as a zenoh query; its [`Reply`] completes the call.
+fn send_query(session: &zenoh::Session, shared: &Arc<Shared>, ros: bool, q: Arc<Query>) {
+    let key = q.call.key.clone();
+    let timeout = Duration::from_millis(q.call.binding.timeout_ms);
+    let mut get = session
+        .get(key.clone())
+        .payload(q.payload.clone())
+        .timeout(timeout);
+    if let Some(a) = q.call.endpoint.next(ros) {
+        get = get.attachment(a);
+    }
+    let ticket = q.ticket;
+    let guard = Reply {
+        query: q,
+        sent: Instant::now(),
+        shared: shared.clone(),
+        done: Mutex::new(false),
+    };
+    if let Err(e) = get.callback(move |reply| guard.reply(reply)).wait() {
+        shared.complete(ticket, Err(format!("query to `{key}` not sent: {e}")), &key);
+    }
+}
+
+/// The thread that sends again the queries of calls waiting for their
+/// service (`wait_ms`), each [`WAIT_RETRY`] after the last found none.
+struct Retrier {
+    tx: Sender<Job>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Retrier {
+    fn start(session: zenoh::Session, shared: Arc<Shared>, ros: bool) -> Retrier {
+        let (tx, rx) = crossbeam_channel::unbounded::<Job>();
+        let thread = std::thread::Builder::new()
+            .name("rpl-wait-for-service".into())
+            .spawn(move || {
+                let mut due: std::collections::VecDeque<(Instant, Arc<Query>)> =
+                    std::collections::VecDeque::new();
+                loop {
+                    let next = due.front().map(|d| d.0);
+                    let got = match next {
+                        Some(t) => rx.recv_timeout(t.saturating_duration_since(Instant::now())),
+                        None => rx
+                            .recv()
+                            .map_err(|_| crossbeam_channel::RecvTimeoutError::Disconnected),
+                    };
+                    match got {
+                        Ok(Job::Stop) => return,
+                        Ok(Job::Retry(q)) => due.push_back((Instant::now() + WAIT_RETRY, q)),
+                        Err(crossbeam_channel::RecvTimeoutError::Timeout) => {}
+                        Err(crossbeam_channel::RecvTimeoutError::Disconnected) => return,
+                    }
+                    while due.front().is_some_and(|d| d.0 <= Instant::now()) {
+                        let Some((_, q)) = due.pop_front() else { break };
+                        let live = shared
+                            .outstanding
+                            .lock()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .contains_key(&q.ticket);
+                        if live {
+                            send_query(&session, &shared, ros, q);
+                        }
+                    }
+                }
+            })
+            .ok();
+        Retrier { tx, thread }
+    }
+
+    /// Ends the thread; calls still waiting are dropped with it (the run
+    /// has stopped, and [`Bridge::cancel_in_flight`] told their servers).
+    fn stop(&mut self) {
+        if let Some(t) = self.thread.take() {
+            let _ = self.tx.send(Job::Stop);
+            let _ = t.join();
+        }
+    }
+}
+
+/// One query's reply handler. zenoh drops it when the query ends: with no
+/// reply by then, the call failed: at once, no server (sent again while
+/// the call waits for its service); at the timeout, no reply in time.
+struct Reply {
+    query: Arc<Query>,
+    sent: Instant,
     shared: Arc<Shared>,
     done: Mutex<bool>,
 }
@@ -720,41 +964,68 @@ impl Reply {
             return;
         }
         *done = true;
+        let key = &self.query.call.key;
+        let timeout_ms = self.query.call.binding.timeout_ms;
         let result = match reply.result() {
+            // zenoh ends a query that timed out with an error reply of its
+            // own, "Timeout": that is no reply in time, not the server's.
+            Err(e)
+                if self.sent.elapsed() + NO_SERVER_MARGIN >= Duration::from_millis(timeout_ms)
+                    && e.payload().try_to_string().is_ok_and(|t| t == "Timeout") =>
+            {
+                Err(format!("no reply from `{key}` within {timeout_ms} ms"))
+            }
             Err(e) => Err(format!(
-                "`{}` replied with an error: {}",
-                self.service,
+                "`{key}` replied with an error: {}",
                 e.payload().try_to_string().unwrap_or_default()
             )),
             Ok(sample) => self.decode(&sample.payload().to_bytes()),
         };
-        self.shared.complete(self.ticket, result, &self.service);
+        self.shared.complete(self.query.ticket, result, key);
     }
 
     fn decode(&self, bytes: &[u8]) -> Result<Value, String> {
-        let bad = |e: String| format!("the reply of `{}` does not decode: {e}", self.service);
-        let mut values = self.response.decode(bytes).map_err(bad)?;
-        Ok(values.pop().unwrap_or_else(|| Value::zero(self.ret)))
+        let call = &self.query.call;
+        let bad = |e: String| format!("the reply of `{}` does not decode: {e}", call.key);
+        let mut values = call.binding.response.decode(bytes).map_err(bad)?;
+        Ok(values.pop().unwrap_or_else(|| Value::zero(call.ret)))
     }
 }
 
 impl Drop for Reply {
     fn drop(&mut self) {
-        let cancelled = !self
+        let q = &self.query;
+        let live = self
             .shared
             .outstanding
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .contains_key(&self.ticket);
-        if !cancelled && !*self.done.get_mut().unwrap_or_else(|e| e.into_inner()) {
-            self.shared.complete(
-                self.ticket,
-                Err(format!(
-                    "no reply from `{}` within {} ms",
-                    self.service, self.timeout_ms
-                )),
-                &self.service,
-            );
+            .contains_key(&q.ticket);
+        if !live || *self.done.get_mut().unwrap_or_else(|e| e.into_inner()) {
+            return;
         }
+        let b = &q.call.binding;
+        let timeout = Duration::from_millis(b.timeout_ms);
+        let no_server = self.sent.elapsed() + NO_SERVER_MARGIN < timeout;
+        if no_server
+            && Instant::now() + WAIT_RETRY <= q.wait_until
+            && q.retry.send(Job::Retry(q.clone())).is_ok()
+        {
+            return;
+        }
+        let why = if !no_server {
+            format!("no reply from `{}` within {} ms", q.call.key, b.timeout_ms)
+        } else if b.wait_ms > 0 {
+            format!(
+                "the service `{}` is not available: no server appeared within {} ms",
+                q.call.key, b.wait_ms
+            )
+        } else {
+            format!(
+                "the service `{}` is not available: no server answers it (`wait_ms` waits for one)",
+                q.call.key
+            )
+        };
+        self.shared.complete(q.ticket, Err(why), &q.call.key);
     }
 }

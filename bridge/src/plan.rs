@@ -21,9 +21,10 @@ pub enum Conv {
     Float,
     /// `string` ↔ string.
     Str,
-    /// An integer field ↔ an enum of this many variants (the value is the
+    /// An integer field ↔ an enum: the wire value of each variant, in
+    /// order (the message's constants named for the variants, else the
     /// variant's number).
-    Enum(u16),
+    Enum(Arc<[i64]>),
     /// `builtin_interfaces/msg/Time` or `Duration` (`sec`, `nanosec`) ↔
     /// duration in microseconds (nanoseconds below a microsecond are cut).
     Duration,
@@ -158,7 +159,10 @@ fn place(
             if *slot != Node::Skip {
                 return Err(overlap(path, targets));
             }
-            *slot = Node::Out(out, conv_field(root, &field.ty, here, ty, types)?);
+            *slot = Node::Out(
+                out,
+                conv_field(root, (msg, name), &field.ty, here, ty, types)?,
+            );
             Ok(())
         }
         Some(next) => match (&field.ty.base, field.ty.arity) {
@@ -193,6 +197,7 @@ fn mismatch(
 
 fn conv_field(
     root: &str,
+    owner: (&MsgType, &str),
     ft: &FieldType,
     path: &str,
     ty: Type,
@@ -202,8 +207,13 @@ fn conv_field(
         return Err(format!("field `{path}` of `{root}` is {ft}: wstring fields are not carried by the bridge (their CDR form differs between implementations)"));
     }
     if ft.arity == Arity::One {
-        return conv_base(root, &ft.base, path, ty, types)
-            .map_err(|_| mismatch(root, path, ft, ty, types));
+        return conv_base(root, owner, &ft.base, path, ty, types).map_err(|e| {
+            if e.is_empty() {
+                mismatch(root, path, ft, ty, types)
+            } else {
+                e
+            }
+        });
     }
     let (Type::List(i), Some(TypeDef::List { elem, cap })) =
         (ty, ty.def().and_then(|i| types.get(i as usize)))
@@ -222,7 +232,7 @@ fn conv_field(
             ));
         }
     }
-    let elem_conv = conv_base(root, &ft.base, path, *elem, types).map_err(|e| {
+    let elem_conv = conv_base(root, owner, &ft.base, path, *elem, types).map_err(|e| {
         if e.is_empty() {
             format!(
                 "the elements of `{path}` ({ft}) do not fit the program's {}",
@@ -239,6 +249,7 @@ fn conv_field(
 /// which the caller words.
 fn conv_base(
     root: &str,
+    owner: (&MsgType, &str),
     base: &Base,
     path: &str,
     ty: Type,
@@ -249,7 +260,9 @@ fn conv_base(
         (Base::Prim(p), Type::Int) if p.is_int() => Ok(Conv::Int),
         (Base::Prim(p), Type::Float) if p.is_float() => Ok(Conv::Float),
         (Base::Prim(p), Type::Enum(i)) if p.is_int() => match types.get(i as usize) {
-            Some(TypeDef::Enum { variants, .. }) => Ok(Conv::Enum(variants.len() as u16)),
+            Some(TypeDef::Enum { variants, .. }) => {
+                enum_values(owner, path, variants).map(Conv::Enum)
+            }
             _ => Err(String::new()),
         },
         (Base::String { wide: false, .. }, Type::String) => Ok(Conv::Str),
@@ -257,6 +270,86 @@ fn conv_base(
         (Base::Msg(m), Type::Record(_)) => conv_msg(root, m, path, ty, types),
         _ => Err(String::new()),
     }
+}
+
+/// The wire value of each of an enum's variants, read from the message's
+/// constants: variant `NotCharging` of field `power_supply_status` is the
+/// constant `POWER_SUPPLY_STATUS_NOT_CHARGING`, or else `NOT_CHARGING`
+/// (ROS names a field's constants so: `GoalStatus.STATUS_ACCEPTED`). With
+/// no variant named so, the variant's number is its value.
+///
+/// # Errors
+/// Some variants named by constants and others not, a constant that is
+/// not an integer, or two variants with one value.
+fn enum_values(
+    (msg, field): (&MsgType, &str),
+    path: &str,
+    variants: &[String],
+) -> Result<Arc<[i64]>, String> {
+    let prefix = format!("{}_", field.to_ascii_uppercase());
+    let found: Vec<Option<(&str, Option<i64>)>> = variants
+        .iter()
+        .map(|v| {
+            let snake = upper_snake(v);
+            [format!("{prefix}{snake}"), snake]
+                .into_iter()
+                .find_map(|n| {
+                    msg.constant(&n).map(|c| {
+                        let value = match c.value {
+                            crate::iface::Literal::Int(i) => i64::try_from(i).ok(),
+                            _ => None,
+                        };
+                        (c.name.as_str(), value)
+                    })
+                })
+        })
+        .collect();
+    if found.iter().all(Option::is_none) {
+        return Ok((0..variants.len() as i64).collect());
+    }
+    let mut values = Vec::with_capacity(variants.len());
+    for (v, f) in variants.iter().zip(&found) {
+        match f {
+            Some((_, Some(x))) => values.push(*x),
+            Some((c, None)) => {
+                return Err(format!(
+                "field `{path}` of `{}`: the constant `{c}` for variant `{v}` is not an integer",
+                msg.name
+            ))
+            }
+            None => {
+                let consts: Vec<&str> = msg.constants.iter().map(|c| c.name.as_str()).collect();
+                return Err(format!(
+                    "field `{path}` of `{}`: the enum's variants are named by the message's constants, but `{v}` has none (`{prefix}{}` or `{}`; the constants: {})",
+                    msg.name,
+                    upper_snake(v),
+                    upper_snake(v),
+                    consts.join(", ")
+                ));
+            }
+        }
+    }
+    for (i, x) in values.iter().enumerate() {
+        if let Some(j) = values[..i].iter().position(|y| y == x) {
+            return Err(format!(
+                "field `{path}` of `{}`: variants `{}` and `{}` are both {x}",
+                msg.name, variants[j], variants[i]
+            ));
+        }
+    }
+    Ok(values.into())
+}
+
+/// `NotCharging` → `NOT_CHARGING`.
+fn upper_snake(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 4);
+    for (i, c) in s.chars().enumerate() {
+        if c.is_ascii_uppercase() && i > 0 {
+            out.push('_');
+        }
+        out.push(c.to_ascii_uppercase());
+    }
+    out
 }
 
 /// `builtin_interfaces/msg/Time` and `Duration`: `int32 sec`, `uint32
@@ -301,7 +394,7 @@ fn conv_msg(
                 m.field_names()
             ));
         };
-        slots[idx] = Some((pos, conv_field(root, &f.ty, &sub, *t, types)?));
+        slots[idx] = Some((pos, conv_field(root, (m, name), &f.ty, &sub, *t, types)?));
     }
     Ok(Conv::Record(slots, fields.len()))
 }
@@ -323,6 +416,7 @@ pub fn only_leaf(m: &MsgType) -> Option<String> {
 mod tests {
     use super::*;
     use crate::iface::Store;
+    use rpl_bytecode::Value;
 
     fn table() -> Vec<TypeDef> {
         vec![
@@ -427,5 +521,47 @@ mod tests {
             Some("data")
         );
         assert_eq!(only_leaf(&s.message("geometry_msgs/Twist").unwrap()), None);
+    }
+
+    #[test]
+    fn enums_take_their_values_from_the_constants_named_for_them() {
+        let d = crate::iface::test_tree(&[(
+            "demo/msg/B.msg",
+            "uint8 STATUS_UNKNOWN=0\nuint8 STATUS_NOT_CHARGING=3\nuint8 STATUS_FULL=4\nuint8 FULL=9\nuint8 status\nint8 plain\n",
+        )]);
+        let mut s = Store::new(vec![d]);
+        let b = s.message("demo/B").unwrap();
+        let e = |vs: &[&str]| TypeDef::Enum {
+            name: "S".into(),
+            variants: vs.iter().map(|v| (*v).to_owned()).collect(),
+        };
+        // The field's own prefix wins over the bare name (FULL = 9).
+        let t = [e(&["Unknown", "NotCharging", "Full"])];
+        let p = Plan::new(&b, &[("status", Type::Enum(0))], &t).unwrap();
+        let Node::Fields(f) = &p.root else { panic!() };
+        assert_eq!(f[0], Node::Out(0, Conv::Enum(vec![0, 3, 4].into())));
+        let payload = [0, 1, 0, 0, 3, 0];
+        let got = crate::cdr::decode(&p, &payload).unwrap();
+        assert_eq!(got, vec![Value::Int(1)], "3 is NotCharging, variant 1");
+        assert_eq!(crate::cdr::encode(&p, &got).unwrap(), payload);
+        let bad = crate::cdr::decode(&p, &[0, 1, 0, 0, 2, 0]).unwrap_err();
+        assert!(
+            bad.to_string()
+                .contains("2 is none of the program's enum variants"),
+            "{bad}"
+        );
+        // No variant named by a constant: the variant's number.
+        let t = [e(&["A", "B"])];
+        let p = Plan::new(&b, &[("plain", Type::Enum(0))], &t).unwrap();
+        let Node::Fields(f) = &p.root else { panic!() };
+        assert_eq!(f[1], Node::Out(0, Conv::Enum(vec![0, 1].into())));
+        // Some named and some not is an error that lists the constants.
+        let t = [e(&["Unknown", "Charging"])];
+        let err = Plan::new(&b, &[("status", Type::Enum(0))], &t).unwrap_err();
+        assert!(
+            err.contains("`Charging` has none (`STATUS_CHARGING` or `CHARGING`"),
+            "{err}"
+        );
+        assert!(err.contains("STATUS_NOT_CHARGING"), "{err}");
     }
 }

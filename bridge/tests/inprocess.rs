@@ -4,11 +4,9 @@
 //! nothing; a cancelled call tells the far side and its late reply is
 //! dropped, counted.
 
-use rpl::runtime::{Runtime, SendError};
 use rpl_bridge::binding::Binding;
-use rpl_bridge::live::Bridge;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use zenoh::Wait;
 
 const PROGRAM: &str = "
@@ -25,85 +23,8 @@ $Slow { let ok = slow(2.5); }
 #@Stop { quit $Slow; }
 ";
 
-/// The plant's zenoh session, listening on a free loopback port.
-fn plant() -> (zenoh::Session, u16) {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
-    c.insert_json5("listen/endpoints", &format!("[\"tcp/127.0.0.1:{port}\"]"))
-        .unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    (zenoh::open(c).wait().unwrap(), port)
-}
-
-/// Every JSON payload the plant receives on `key`.
-fn collect(
-    plant: &zenoh::Session,
-    key: &str,
-) -> (
-    Arc<Mutex<Vec<serde_json::Value>>>,
-    zenoh::pubsub::Subscriber<()>,
-) {
-    let got: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
-    let g2 = got.clone();
-    let sub = plant
-        .declare_subscriber(key)
-        .callback(move |s| {
-            g2.lock()
-                .unwrap()
-                .push(serde_json::from_slice(&s.payload().to_bytes()).unwrap())
-        })
-        .wait()
-        .unwrap();
-    (got, sub)
-}
-
-/// The bridge linked into a VM at 1 ms ticks on a Runtime, receiving.
-fn start(
-    program: rpl::Verified,
-    binding: &Binding,
-    module: &rpl::Module,
-    input_capacity: usize,
-) -> (Bridge, Runtime) {
-    let mut bridge = Bridge::open(binding, module).unwrap();
-    let mut linker = rpl::Linker::new();
-    bridge.link(binding, module, &mut linker);
-    let config = rpl::Config {
-        period_us: 1000,
-        ..rpl::Config::default()
-    };
-    let vm = rpl::Vm::new(program, linker, config).unwrap();
-    let rt = Runtime::builder(vm)
-        .input_capacity(input_capacity)
-        .spawn()
-        .unwrap();
-    let inputs = rt.inputs();
-    bridge
-        .start(binding, move |i| {
-            inputs.send(i).map_err(|e| match e {
-                SendError::Full(_) => "full".to_owned(),
-                SendError::Stopped(_) => "stopped".to_owned(),
-            })
-        })
-        .unwrap();
-    (bridge, rt)
-}
-
-fn until(secs: u64, what: &str, mut f: impl FnMut() -> bool) {
-    let t = Instant::now();
-    while !f() {
-        assert!(
-            t.elapsed() < Duration::from_secs(secs),
-            "timed out waiting for {what}"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
+mod common;
+use common::{collect, plant, start, until};
 
 #[test]
 fn a_flood_before_shutdown_loses_nothing_and_cancels_tell_the_far_side() {
@@ -162,14 +83,10 @@ control = "t/slow/control"
     let bridge = Arc::new(bridge);
     let b2 = bridge.clone();
     let reader = std::thread::spawn(move || {
-        let mut calls = std::collections::BTreeMap::new();
         while !s2.load(std::sync::atomic::Ordering::SeqCst) {
             if let Ok(o) = rx.recv_timeout(Duration::from_millis(10)) {
-                for c in &o.async_calls {
-                    calls.insert(c.ticket, c.ext);
-                }
                 b2.call(&o.async_calls);
-                b2.notify("cancel", &o.cancelled, &|t| calls.get(&t).copied());
+                b2.notify("cancel", &o.cancelled);
                 o2.lock().unwrap().push(o);
             }
         }

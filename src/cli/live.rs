@@ -17,7 +17,6 @@ use rpl::trace::Body;
 use rpl_bridge::binding::Binding;
 use rpl_bridge::live::{Bridge, BridgeStats, Problem};
 use rpl_bytecode::Module;
-use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -26,6 +25,9 @@ use std::time::Duration;
 
 /// Record chunks (one per tick) waiting for the writer thread, at most.
 const RECORD_QUEUE: usize = 1 << 16;
+/// How long after the start a session that reaches no router or peer is
+/// warned about.
+const REACH_WITHIN: Duration = Duration::from_secs(3);
 
 pub struct LiveArgs {
     pub file: PathBuf,
@@ -193,49 +195,47 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
         args.config.period_us as f64 / 1000.0
     );
     let start_us = args.config.start_us;
+    // The UTC midnight of the run's day, in µs since the Unix epoch: tick
+    // times on the wire (MCAP log times, /rosout stamps) are this plus the
+    // run's virtual time.
+    let day_us = {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_micros() as i64);
+        now - now % 86_400_000_000
+    };
     let mut out = BufWriter::new(std::io::stdout().lock());
     let mut tally = Tally::default();
-    let mut calls: BTreeMap<u64, u32> = BTreeMap::new();
     let mut mcap = match &args.trace_mcap {
-        Some(p) => {
-            let now = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_nanos() as u64);
-            let day = now - now % 86_400_000_000_000;
-            match mcap_trace(p, day + start_us as u64 * 1000, args.config.period_us) {
-                Ok(w) => Some(w),
-                Err(code) => {
-                    let _ = rt.shutdown();
-                    return code;
-                }
+        Some(p) => match mcap_trace(p, (day_us + start_us) as u64 * 1000, args.config.period_us) {
+            Ok(w) => Some(w),
+            Err(code) => {
+                let _ = rt.shutdown();
+                return code;
             }
-        }
+        },
         None => None,
     };
     let mut handle = |o: TickOutput,
                       tally: &mut Tally,
                       out: &mut dyn Write,
                       trace: &mut Option<BufWriter<std::fs::File>>| {
-        for c in &o.async_calls {
-            calls.insert(c.ticket, c.ext);
-        }
         bridge.call(&o.async_calls);
-        let ext_of = |t: u64| calls.get(&t).copied();
-        bridge.notify("pause", &o.paused, &ext_of);
-        bridge.notify("resume", &o.resumed, &ext_of);
-        bridge.notify("cancel", &o.cancelled, &ext_of);
-        for t in &o.cancelled {
-            calls.remove(t);
-        }
+        bridge.notify("pause", &o.paused);
+        bridge.notify("resume", &o.resumed);
+        bridge.notify("cancel", &o.cancelled);
         tally.dropped_records += o.dropped_records;
         for (i, why) in &o.refused {
             eprintln!("warning: tick {}: the VM refused {i:?}: {why}", o.tick);
             tally.refused += 1;
         }
         for r in &o.records {
-            match r.body {
+            match &r.body {
                 Body::Event { .. } => tally.events += 1,
                 Body::Fault { .. } => tally.faults += 1,
+                Body::Log { text, .. } => {
+                    bridge.rosout(day_us + start_us + r.t_us, &binding.session.node, text)
+                }
                 _ => {}
             }
             if let Some(t) = trace.as_mut() {
@@ -266,9 +266,30 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
             }
         }
     };
+    let started = std::time::Instant::now();
+    let mut reach_checked = false;
     loop {
         if stop.load(Ordering::SeqCst) {
             break;
+        }
+        if !reach_checked && started.elapsed() >= REACH_WITHIN {
+            reach_checked = true;
+            if bridge.reached() == 0 {
+                let why = format!(
+                    "no zenoh router or peer reached {} s after the start (connect = {:?}): no message will flow until one is",
+                    REACH_WITHIN.as_secs(),
+                    binding.session.connect
+                );
+                eprintln!("warning: {why}");
+                if let Some(t) = trace.as_mut() {
+                    let _ = writeln!(
+                        t,
+                        "{}",
+                        serde_json::json!({"tick": tally.last_tick, "kind": "bridge", "warning": "unreached", "reason": why})
+                    );
+                }
+                tally.unreached = true;
+            }
         }
         match rt.outputs().recv_timeout(Duration::from_millis(100)) {
             Ok(o) => {
@@ -288,9 +309,8 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
     for o in std::mem::take(&mut done.unread) {
         handle(o, &mut tally, &mut out, &mut trace);
     }
-    // Quitting ends every call still out: tell the far side.
-    let open: Vec<u64> = calls.keys().copied().collect();
-    bridge.notify("cancel", &open, &|t| calls.get(&t).copied());
+    // Quitting ends every call still in flight: tell the far side.
+    bridge.cancel_in_flight();
     let _ = out.flush();
     // The tick thread hands the VM back unless it panicked.
     let ticks = done
@@ -346,6 +366,12 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
         stats.overruns
     );
     eprintln!("  bridge: {}", bridge_summary(&bstats));
+    if tally.unreached {
+        eprintln!(
+            "  no zenoh router or peer was reached {} s after the start",
+            REACH_WITHIN.as_secs()
+        );
+    }
     if tally.dropped_records > 0 {
         eprintln!(
             "  {} trace records dropped from the readable and JSONL traces (this reader fell behind; a --record has them all)",
@@ -369,6 +395,8 @@ struct Tally {
     refused: u64,
     last_tick: u64,
     mcap_error: Option<String>,
+    /// No router or peer was reached [`REACH_WITHIN`] after the start.
+    unreached: bool,
 }
 
 /// The bridge's counters, for the summary.

@@ -4,7 +4,7 @@
 //! these takes precedence. Field lists only, written for RPL (no comments).
 
 /// (name, definition).
-static BUILTIN: [(&str, &str); 17] = [
+static BUILTIN: [(&str, &str); 20] = [
     ("std_msgs/msg/Bool", "bool data\n"),
     ("std_msgs/msg/Int64", "int64 data\n"),
     ("std_msgs/msg/Float64", "float64 data\n"),
@@ -33,6 +33,17 @@ static BUILTIN: [(&str, &str); 17] = [
     (
         "action_msgs/msg/GoalInfo",
         "unique_identifier_msgs/UUID goal_id\nbuiltin_interfaces/Time stamp\n",
+    ),
+    ("action_msgs/msg/GoalStatusArray", "GoalStatus[] status_list\n"),
+    (
+        "action_msgs/srv/CancelGoal",
+        "int8 ERROR_NONE = 0\nint8 ERROR_REJECTED = 1\nint8 ERROR_UNKNOWN_GOAL_ID = 2\nint8 ERROR_GOAL_TERMINATED = 3\n\
+         GoalInfo goal_info\n---\nint8 return_code\nGoalInfo[] goals_canceling\n",
+    ),
+    (
+        "rcl_interfaces/msg/Log",
+        "byte DEBUG = 10\nbyte INFO = 20\nbyte WARN = 30\nbyte ERROR = 40\nbyte FATAL = 50\n\
+         builtin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\nstring function\nuint32 line\n",
     ),
 ];
 

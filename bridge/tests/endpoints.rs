@@ -1,0 +1,296 @@
+//! The bridge as a ROS 2 endpoint (rmw_zenoh conventions) against a plant
+//! session on loopback: each publisher and client has its own gid, the
+//! XXH3-128 of its liveliness token, and its own sequence numbers from 1;
+//! `control` notices are a real publisher with a token and attachments; a
+//! service with no server fails as not available at once, unlike one that
+//! does not answer in time; `wait_ms` waits for the server to appear; and
+//! only calls still in flight are cancelled at shutdown.
+
+mod common;
+use common::{plant, start, until};
+use rpl_bridge::binding::Binding;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+const PROGRAM: &str = r#"
+sensor go: int;
+extern fn a(v: int);
+extern fn b(v: int);
+extern async fn ask() -> bool;
+extern async fn gone() -> bool;
+extern async fn stuck() -> bool;
+@Go [go] (n: int) { when go > 0 { fire(go); } }
+$Pub { a(1); a(2); a(3); b(1); b(2); }
+$Ask { if ask() { log("ask: true"); } }
+$Gone { if gone() { log("gone: true"); } }
+$Stuck { if stuck() { log("stuck: true"); } }
+#@Go(n) { join $Pub; join $Ask; join $Gone; join $Stuck; }
+"#;
+
+/// (sequence number, gid) of an rmw_zenoh attachment.
+type Attachment = (i64, [u8; 16]);
+
+fn attachment(s: &zenoh::sample::Sample) -> Attachment {
+    let (seq, _time, gid): (i64, i64, [u8; 16]) =
+        zenoh_ext::z_deserialize(s.attachment().expect("an attachment")).expect("it decodes");
+    (seq, gid)
+}
+
+/// Every (key, attachment) the plant receives under `key`.
+type Seen = Arc<Mutex<Vec<(String, Attachment)>>>;
+fn attachments(plant: &zenoh::Session, key: &str) -> (Seen, zenoh::pubsub::Subscriber<()>) {
+    let got: Seen = Arc::default();
+    let g = got.clone();
+    let sub = plant
+        .declare_subscriber(key)
+        .callback(move |s| {
+            g.lock()
+                .unwrap()
+                .push((s.key_expr().to_string(), attachment(&s)))
+        })
+        .wait()
+        .unwrap();
+    (got, sub)
+}
+
+#[test]
+fn ros_endpoints_have_their_own_gids_sequences_and_errors() {
+    let (plant, port) = plant();
+    let text = format!(
+        r#"
+[session]
+connect = ["tcp/127.0.0.1:{port}"]
+node = "ends"
+rosout = true
+[sensors.go]
+topic = "/go"
+type = "std_msgs/msg/Int64"
+[externs.a]
+topic = "/a"
+type = "std_msgs/msg/Int64"
+[externs.b]
+topic = "/b"
+type = "std_msgs/msg/Int64"
+[externs.ask]
+service = "/ask"
+type = "std_srvs/srv/Trigger"
+wait_ms = 5000
+control = "/calls/control"
+[externs.gone]
+service = "/gone"
+type = "std_srvs/srv/Trigger"
+timeout_ms = 20000
+[externs.stuck]
+service = "/stuck"
+type = "std_srvs/srv/Trigger"
+timeout_ms = 600
+control = "/calls/control"
+"#
+    );
+    let program = rpl::from_source(PROGRAM, "ends.rpl").unwrap();
+    let module = program.module().clone();
+    let binding = Binding::parse(&text, "ends.bind.toml", &module).unwrap();
+    let (seen, _s1) = attachments(&plant, "0/a/**");
+    let (seen_b, _s2) = attachments(&plant, "0/b/**");
+    let (notices, _s3) = attachments(&plant, "0/calls/control/**");
+    let rosout: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+    let r2 = rosout.clone();
+    let _s4 = plant
+        .declare_subscriber("0/rosout/rcl_interfaces::msg::dds_::Log_/*")
+        .callback(move |s| r2.lock().unwrap().push(s.payload().to_bytes().to_vec()))
+        .wait()
+        .unwrap();
+    // /stuck takes the query and never answers; /ask appears later.
+    let held: Arc<Mutex<Vec<zenoh::query::Query>>> = Arc::default();
+    let h2 = held.clone();
+    let stuck_key =
+        rpl_bridge::keys::service_key(&binding.session, "/stuck", binding.calls[2].srv.as_deref());
+    let _stuck = plant
+        .declare_queryable(stuck_key)
+        .callback(move |q| h2.lock().unwrap().push(q))
+        .wait()
+        .unwrap();
+
+    let (bridge, rt) = start(program, &binding, &module, 1024);
+    let bridge = Arc::new(bridge);
+    let (b2, rx) = (bridge.clone(), rt.outputs().clone());
+    let logs: Arc<Mutex<Vec<(Instant, String)>>> = Arc::default();
+    let l2 = logs.clone();
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s2 = stop.clone();
+    let m2 = module.clone();
+    let reader = std::thread::spawn(move || {
+        while !s2.load(std::sync::atomic::Ordering::SeqCst) {
+            if let Ok(o) = rx.recv_timeout(Duration::from_millis(10)) {
+                b2.call(&o.async_calls);
+                b2.notify("cancel", &o.cancelled);
+                for r in &o.records {
+                    let j = r.to_json(&m2);
+                    if j.contains("\"fn\":\"log\"") || j.contains("\"kind\":\"fault\"") {
+                        l2.lock().unwrap().push((Instant::now(), j));
+                    }
+                }
+            }
+        }
+    });
+    let go_key = rpl_bridge::keys::topic_key(
+        &binding.session,
+        "/go",
+        binding.sensors[0].codec.message().map(|m| &**m),
+    );
+    // Once the subscription is up, one message starts everything.
+    std::thread::sleep(Duration::from_millis(500));
+    let t0 = Instant::now();
+    plant
+        .put(&go_key, [0u8, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0])
+        .wait()
+        .unwrap();
+    until(10, "the five publications", || {
+        seen.lock().unwrap().len() + seen_b.lock().unwrap().len() >= 5
+    });
+
+    // Each publisher numbers its own messages from 1.
+    let a: Vec<_> = seen.lock().unwrap().iter().map(|x| x.1).collect();
+    let b: Vec<_> = seen_b.lock().unwrap().iter().map(|x| x.1).collect();
+    assert_eq!(a.iter().map(|x| x.0).collect::<Vec<_>>(), [1, 2, 3]);
+    assert_eq!(b.iter().map(|x| x.0).collect::<Vec<_>>(), [1, 2]);
+    assert!(a.iter().all(|x| x.1 == a[0].1) && b.iter().all(|x| x.1 == b[0].1));
+    assert_ne!(a[0].1, b[0].1, "one gid per publisher");
+    // ... the gid of its own liveliness token, as rmw_zenoh derives it.
+    let tokens: Vec<String> = plant
+        .liveliness()
+        .get("@ros2_lv/**")
+        .wait()
+        .unwrap()
+        .iter()
+        .filter_map(|r| r.result().ok().map(|s| s.key_expr().to_string()))
+        .collect();
+    let gid_of = |needle: &str| {
+        let t = tokens
+            .iter()
+            .find(|t| t.contains(needle))
+            .unwrap_or_else(|| panic!("no token with {needle}: {tokens:#?}"));
+        rpl_bridge::keys::gid(t)
+    };
+    assert_eq!(a[0].1, gid_of("/MP/%/%/ends/%a/"));
+    assert_eq!(b[0].1, gid_of("/MP/%/%/ends/%b/"));
+    // The control topic (shared by two calls) is one publisher of the graph.
+    let control = tokens
+        .iter()
+        .filter(|t| t.contains("/MP/%/%/ends/%calls%control/std_msgs::msg::dds_::String_/"))
+        .count();
+    assert_eq!(control, 1, "{tokens:#?}");
+
+    // /gone has no server and no wait: it fails at once, as not available.
+    until(5, "/gone to fail", || {
+        logs.lock().unwrap().iter().any(|l| l.1.contains("gone"))
+    });
+    let gone = logs
+        .lock()
+        .unwrap()
+        .iter()
+        .find(|l| l.1.contains("gone"))
+        .cloned()
+        .unwrap();
+    assert!(
+        gone.1.contains("is not available: no server answers it"),
+        "{}",
+        gone.1
+    );
+    assert!(
+        gone.0 - t0 < Duration::from_secs(5),
+        "long before its 20 s timeout"
+    );
+    // /stuck has a server that does not answer: no reply in time.
+    until(10, "/stuck to time out", || {
+        logs.lock().unwrap().iter().any(|l| l.1.contains("stuck"))
+    });
+    let stuck = logs
+        .lock()
+        .unwrap()
+        .iter()
+        .find(|l| l.1.contains("stuck"))
+        .cloned()
+        .unwrap();
+    assert!(
+        stuck.1.contains("no reply from") && stuck.1.contains("within 600 ms"),
+        "{}",
+        stuck.1
+    );
+
+    // /ask waits for its server, which appears a while after the call.
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        !logs.lock().unwrap().iter().any(|l| l.1.contains("ask")),
+        "the call waits"
+    );
+    let ask_key =
+        rpl_bridge::keys::service_key(&binding.session, "/ask", binding.calls[0].srv.as_deref());
+    let asked: Arc<Mutex<Vec<Attachment>>> = Arc::default();
+    let a2 = asked.clone();
+    let k2 = ask_key.clone();
+    let _ask = plant
+        .declare_queryable(ask_key)
+        .callback(move |q| {
+            let (seq, _t, gid): (i64, i64, [u8; 16]) =
+                zenoh_ext::z_deserialize(q.attachment().unwrap()).unwrap();
+            a2.lock().unwrap().push((seq, gid));
+            // Trigger's response: success = true, message "ok".
+            let reply = [0u8, 1, 0, 0, 1, 0, 0, 0, 3, 0, 0, 0, b'o', b'k', 0];
+            q.reply(k2.clone(), reply.to_vec()).wait().unwrap();
+        })
+        .wait()
+        .unwrap();
+    until(10, "/ask to answer", || {
+        logs.lock()
+            .unwrap()
+            .iter()
+            .any(|l| l.1.contains("\"ask: true\""))
+    });
+    let asked = asked.lock().unwrap().clone();
+    assert_eq!(asked.len(), 1, "one query reached the server: {asked:?}");
+    assert!(
+        asked[0].0 >= 2,
+        "queries before the server appeared were numbered too"
+    );
+    assert_eq!(asked[0].1, gid_of("/SC/%/%/ends/%ask/"));
+
+    // `log` lines go to /rosout as rcl_interfaces/msg/Log, at INFO.
+    assert!(tokens
+        .iter()
+        .any(|t| t.contains("/MP/%/%/ends/%rosout/rcl_interfaces::msg::dds_::Log_/RIHS01_")));
+    bridge.rosout(1_700_000_000_250_000, "ends", "hello");
+    until(5, "the /rosout line", || !rosout.lock().unwrap().is_empty());
+    let log = rosout.lock().unwrap()[0].clone();
+    let u32_at = |i: usize| u32::from_le_bytes(log[i..i + 4].try_into().unwrap());
+    assert_eq!(
+        (u32_at(4), u32_at(8)),
+        (1_700_000_000, 250_000_000),
+        "stamp"
+    );
+    assert_eq!(log[12], 20, "INFO");
+    assert_eq!(u32_at(16), 5);
+    assert_eq!(&log[20..25], b"ends\0");
+    assert_eq!(u32_at(28), 6);
+    assert_eq!(&log[32..38], b"hello\0");
+
+    // Nothing is in flight now: shutdown cancels nothing.
+    assert_eq!(bridge.in_flight(), Vec::<u64>::new());
+    bridge.cancel_in_flight();
+    std::thread::sleep(Duration::from_millis(100));
+    assert!(
+        notices.lock().unwrap().is_empty(),
+        "finished calls are not cancelled"
+    );
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    reader.join().unwrap();
+    bridge.stop_receiving();
+    let _ = rt.shutdown();
+    let stats = bridge.stats();
+    assert_eq!(
+        (stats.calls, stats.replies, stats.calls_failed),
+        (3, 1, 2),
+        "{stats:?}"
+    );
+}

@@ -361,3 +361,95 @@ impl Drop for Reap {
         let _ = self.0.wait();
     }
 }
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .unwrap()
+        .port()
+}
+
+/// Transient local both ways, against zenoh-ext's advanced publisher and
+/// subscriber in Python (as rmw_zenoh builds them): a `/robot_description`
+/// published before RPL started reaches its sensor, and what RPL published
+/// latched reaches a subscriber that joins after it was sent.
+#[test]
+fn a_transient_local_late_join_both_ways() {
+    let Some(_) = python() else { return };
+    let d = dir("latched");
+    let (peer_port, rpl_port) = (free_port(), free_port());
+    let mut publisher = Command::new("python3")
+        .arg(root().join("tests/py/latched_peer.py"))
+        .args(["publish", &peer_port.to_string()])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 starts");
+    let mut lines = BufReader::new(publisher.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let _publisher = Reap(publisher);
+    std::fs::write(
+        d.join("latched.rpl"),
+        r#"sensor description: string;
+extern fn status(text: string);
+@Described [description] { when description != "" { fire(); } }
+$Tell { status("described: " + description); }
+#@Described { join $Tell; }
+"#,
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("latched.bind.toml"),
+        format!(
+            r#"[session]
+connect = ["tcp/127.0.0.1:{peer_port}"]
+listen = ["tcp/127.0.0.1:{rpl_port}"]
+node = "latched"
+[sensors.description]
+topic = "/robot_description"
+type = "std_msgs/msg/String"
+qos = "latched"
+[externs.status]
+topic = "/status"
+type = "std_msgs/msg/String"
+qos = {{ reliability = "reliable", durability = "transient_local", depth = 1 }}
+"#
+        ),
+    )
+    .unwrap();
+    let trace = d.join("latched.jsonl");
+    let rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("run")
+        .arg(d.join("latched.rpl"))
+        .args(["--quiet", "--for", "10s", "--live"])
+        .arg(d.join("latched.bind.toml"))
+        .arg("--trace")
+        .arg(&trace)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut rpl = Reap(rpl);
+    // Well after RPL published its status, a late subscriber joins.
+    std::thread::sleep(Duration::from_secs(4));
+    let late = Command::new("python3")
+        .arg(root().join("tests/py/latched_peer.py"))
+        .args(["subscribe", &rpl_port.to_string()])
+        .output()
+        .unwrap();
+    let got = String::from_utf8_lossy(&late.stdout).trim().to_owned();
+    let status = rpl.0.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    let t = std::fs::read_to_string(&trace).unwrap();
+    assert!(
+        t.contains(r#""fn":"status","args":["described: <robot name='r1'/>"]"#),
+        "RPL's sensor got the description published before it started:\n{t}\n{err}"
+    );
+    assert_eq!(
+        got,
+        r#""described: <robot name='r1'/>""#,
+        "the late subscriber got RPL's latched status: {}\n{err}",
+        String::from_utf8_lossy(&late.stderr)
+    );
+}

@@ -7,6 +7,7 @@
 pub use crate::codec::Codec;
 use crate::iface::{MsgType, SrvType, Store};
 use crate::plan::{only_leaf, Plan};
+use crate::qos::Qos;
 use rpl_bytecode::{Module, Type, TypeDef, Value};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -99,6 +100,8 @@ pub struct SensorBinding {
     pub topic: String,
     /// The payload, whose plan reads the sensor's one value.
     pub codec: Codec,
+    /// `qos`: the subscription's reliability, durability and history.
+    pub qos: Qos,
     /// The value before the first message (`initial`), if any.
     pub initial: Option<Value>,
 }
@@ -112,6 +115,8 @@ pub struct EventBinding {
     pub topic: String,
     /// The payload, whose plan reads the event's values in order.
     pub codec: Codec,
+    /// `qos`: the subscription's reliability, durability and history.
+    pub qos: Qos,
 }
 
 /// A sync extern that publishes a message per call.
@@ -124,6 +129,8 @@ pub struct PublishBinding {
     /// The payload, whose plan writes the parameters in order (the parts
     /// of the message it does not name are their defaults).
     pub codec: Codec,
+    /// `qos`: the publisher's reliability, durability and history.
+    pub qos: Qos,
 }
 
 /// An async extern served by request/reply.
@@ -583,7 +590,11 @@ impl Binding {
                     })?;
                 let ty = module.sensors[s].ty;
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
-                k.known(&c, &["topic", "type", "field", "encoding", "initial"])?;
+                k.known(
+                    &c,
+                    &["topic", "type", "field", "encoding", "initial", "qos"],
+                )?;
+                let qos = qos_of(&c, &mut k)?;
                 let (_, _, topic) = k.need_str(&c, "topic")?;
                 let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
                 let wire = wire_for(&mut c, p, enc, typ, (&path, at))?;
@@ -635,6 +646,7 @@ impl Binding {
                     sensor: s as u32,
                     topic,
                     codec,
+                    qos,
                     initial,
                 });
             }
@@ -662,7 +674,8 @@ impl Binding {
                     .map(|o| o.1)
                     .collect();
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
-                k.known(&c, &["topic", "type", "args", "encoding"])?;
+                k.known(&c, &["topic", "type", "args", "encoding", "qos"])?;
+                let qos = qos_of(&c, &mut k)?;
                 let (_, _, topic) = k.need_str(&c, "topic")?;
                 let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
                 let wire = wire_for(&mut c, p, enc, typ, (&path, at))?;
@@ -672,6 +685,7 @@ impl Binding {
                     event: e,
                     topic,
                     codec,
+                    qos,
                 });
             }
         }
@@ -702,7 +716,7 @@ impl Binding {
                     "control",
                     "encoding",
                 ];
-                const PUBLISH_KEYS: [&str; 4] = ["topic", "type", "args", "encoding"];
+                const PUBLISH_KEYS: [&str; 5] = ["topic", "type", "args", "encoding", "qos"];
                 k.known(
                     &c,
                     if def.is_async {
@@ -726,6 +740,7 @@ impl Binding {
                     if def.ret != Type::Unit {
                         return Err(c.err(at, &path, format!("`{}` returns {}; a sync extern bound to a topic publishes and returns nothing", def.name, def.ret)));
                     }
+                    let qos = qos_of(&c, &mut k)?;
                     let (_, _, topic) = k.need_str(&c, "topic")?;
                     let (enc, typ) = (k.str(&c, "encoding")?, k.str(&c, "type")?);
                     let wire = wire_for(&mut c, p, enc, typ, (&path, at))?;
@@ -735,6 +750,7 @@ impl Binding {
                         ext: x as u32,
                         topic,
                         codec,
+                        qos,
                     });
                 }
             }
@@ -753,6 +769,79 @@ impl Binding {
         }
         Ok(b)
     }
+}
+
+/// `qos`: a profile's name (`"sensor_data"`), or a table of
+/// `reliability` (`"reliable"`, `"best_effort"`), `durability`
+/// (`"volatile"`, `"transient_local"`), `depth` (keep last N, 1 to 10000)
+/// and `history` (`"keep_last"`, `"keep_all"`), each defaulting to ROS 2's
+/// default profile.
+fn qos_of(c: &Ctx, k: &mut Keys) -> Result<Qos, BindError> {
+    let Some((key, v)) = k.take("qos") else {
+        return Ok(Qos::DEFAULT);
+    };
+    let at = v.span().start;
+    if let DeValue::String(name) = v.get_ref() {
+        return Qos::preset(name).ok_or_else(|| {
+            c.err(
+                at,
+                &key,
+                format!("unknown QoS profile `{name}` (default, sensor_data, latched, or a table)"),
+            )
+        });
+    }
+    let mut q = Keys::new(&key, at, table(c, &key, v)?);
+    q.known(c, &["reliability", "durability", "depth", "history"])?;
+    let mut qos = Qos::DEFAULT;
+    if let Some((key, at, r)) = q.str(c, "reliability")? {
+        qos.reliable = match r.as_str() {
+            "reliable" => true,
+            "best_effort" => false,
+            _ => {
+                return Err(c.err(
+                    at,
+                    &key,
+                    format!("unknown reliability `{r}` (reliable or best_effort)"),
+                ))
+            }
+        };
+    }
+    if let Some((key, at, d)) = q.str(c, "durability")? {
+        qos.transient_local = match d.as_str() {
+            "volatile" => false,
+            "transient_local" => true,
+            _ => {
+                return Err(c.err(
+                    at,
+                    &key,
+                    format!("unknown durability `{d}` (volatile or transient_local)"),
+                ))
+            }
+        };
+    }
+    if let Some((at, n)) = q.int(c, "depth")? {
+        qos.depth = Some(
+            u32::try_from(n)
+                .ok()
+                .filter(|n| (1..=10_000).contains(n))
+                .ok_or_else(|| c.err(at, &q.key("depth"), "must be 1 to 10000"))?,
+        );
+    }
+    if let Some((key, at, h)) = q.str(c, "history")? {
+        match h.as_str() {
+            "keep_last" => {}
+            "keep_all" => qos.depth = None,
+            _ => {
+                return Err(c.err(
+                    at,
+                    &key,
+                    format!("unknown history `{h}` (keep_last or keep_all)"),
+                ))
+            }
+        }
+    }
+    q.done(c)?;
+    Ok(qos)
 }
 
 fn parse_call(

@@ -156,6 +156,43 @@ fn read_value(r: &mut Reader, ft: &FieldType, conv: &Conv) -> R<Value> {
             r.left()
         )));
     }
+    // Float arrays (scans, covariances, images' floats) in one pass: the
+    // elements are contiguous, so aligning the first aligns them all.
+    if let (Base::Prim(p @ (Prim::Float32 | Prim::Float64)), Conv::Float) = (&ft.base, &**elem) {
+        let size = p.size();
+        r.align(size);
+        let bytes = r.bytes(n as usize * size)?;
+        let le = r.le;
+        let items = if size == 4 {
+            bytes
+                .chunks_exact(4)
+                .map(|c| {
+                    let b = [c[0], c[1], c[2], c[3]];
+                    let bits = if le {
+                        u32::from_le_bytes(b)
+                    } else {
+                        u32::from_be_bytes(b)
+                    };
+                    Value::Float(f64::from(f32::from_bits(bits)))
+                })
+                .collect()
+        } else {
+            bytes
+                .chunks_exact(8)
+                .map(|c| {
+                    let mut b = [0u8; 8];
+                    b.copy_from_slice(c);
+                    let bits = if le {
+                        u64::from_le_bytes(b)
+                    } else {
+                        u64::from_be_bytes(b)
+                    };
+                    Value::Float(f64::from_bits(bits))
+                })
+                .collect()
+        };
+        return Ok(Value::list(items, *cap));
+    }
     let mut items = Vec::with_capacity(n as usize);
     for _ in 0..n {
         items.push(read_elem(r, &ft.base, elem)?);

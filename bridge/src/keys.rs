@@ -4,6 +4,7 @@
 
 use crate::binding::{Protocol, Session};
 use crate::iface::{dds_name, MsgType, SrvType};
+use crate::qos::Qos;
 use crate::rihs;
 
 /// A fully qualified ROS name: `topic` if absolute, else under the
@@ -83,19 +84,15 @@ impl Entity {
     }
 }
 
-/// The QoS the bridge declares: reliable, volatile, keep last 10 (the
-/// fields rmw_zenoh leaves empty are its defaults).
-pub const QOS: &str = "1:2:1,10:,:,:,,";
-
 /// A liveliness token, `@ros2_lv/<domain>/<zid>/<node id>/<entity id>/
 /// <kind>/<enclave>/<namespace>/<node>[/<topic>/<type>/<hash>/<qos>]`.
-/// `topic` is (fully qualified name, DDS type name, type hash).
+/// `topic` is (fully qualified name, DDS type name, type hash, QoS).
 pub fn liveliness(
     s: &Session,
     zid: &str,
     id: u32,
     kind: Entity,
-    topic: Option<(&str, &str, &str)>,
+    topic: Option<(&str, &str, &str, Qos)>,
 ) -> String {
     let mut key = format!(
         "@ros2_lv/{}/{zid}/0/{id}/{}/%/{}/{}",
@@ -104,8 +101,8 @@ pub fn liveliness(
         mangle(&s.namespace),
         mangle(&s.node)
     );
-    if let Some((name, ty, hash)) = topic {
-        key.push_str(&format!("/{}/{ty}/{hash}/{QOS}", mangle(name)));
+    if let Some((name, ty, hash, qos)) = topic {
+        key.push_str(&format!("/{}/{ty}/{hash}/{}", mangle(name), qos.token()));
     }
     key
 }
@@ -170,9 +167,14 @@ mod tests {
             "abc",
             3,
             Entity::Subscription,
-            Some(("/r1/battery", "std_msgs::msg::dds_::Float64_", "RIHS01_x")),
+            Some((
+                "/r1/battery",
+                "std_msgs::msg::dds_::Float64_",
+                "RIHS01_x",
+                Qos::DEFAULT,
+            )),
         );
-        assert_eq!(t, format!("@ros2_lv/0/abc/0/3/MS/%/%r1/rpl/%r1%battery/std_msgs::msg::dds_::Float64_/RIHS01_x/{QOS}"));
+        assert_eq!(t, "@ros2_lv/0/abc/0/3/MS/%/%r1/rpl/%r1%battery/std_msgs::msg::dds_::Float64_/RIHS01_x/::,10:,:,:,,");
     }
 
     #[test]
@@ -191,14 +193,14 @@ mod tests {
             "abc",
             1,
             Entity::Publisher,
-            Some(("/a", "t", "h")),
+            Some(("/a", "t", "h", Qos::DEFAULT)),
         );
         let b = liveliness(
             &ros(""),
             "abc",
             2,
             Entity::Publisher,
-            Some(("/a", "t", "h")),
+            Some(("/a", "t", "h", Qos::DEFAULT)),
         );
         assert_ne!(gid(&a), gid(&b), "one gid per entity");
     }

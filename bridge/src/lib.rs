@@ -21,4 +21,5 @@ pub mod iface;
 pub mod keys;
 pub mod live;
 pub mod plan;
+pub mod qos;
 pub mod rihs;

@@ -14,6 +14,7 @@ use crate::binding::{Binding, CallBinding, Codec, Mode, Protocol};
 use crate::iface::{dds_name, MsgType, Store};
 use crate::keys::{self, Entity};
 use crate::plan::Plan;
+use crate::qos::Qos;
 use crate::rihs;
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
 use rpl_bytecode::{Module, Type, Value};
@@ -209,7 +210,7 @@ impl Endpoint {
 /// A declared publisher and its endpoint.
 struct Pub {
     key: String,
-    publisher: zenoh::pubsub::Publisher<'static>,
+    publisher: zenoh_ext::AdvancedPublisher<'static>,
     endpoint: Endpoint,
 }
 
@@ -230,7 +231,7 @@ pub struct Bridge {
     /// `/rosout`, when the binding asks for it.
     rosout: Option<(Pub, Codec)>,
     retry: Retrier,
-    subscribers: Mutex<Vec<zenoh::pubsub::Subscriber<()>>>,
+    subscribers: Mutex<Vec<zenoh_ext::AdvancedSubscriber<()>>>,
     graph: Graph,
 }
 
@@ -250,7 +251,7 @@ impl Graph {
         session: &zenoh::Session,
         binding: &Binding,
         kind: Entity,
-        topic: Option<(&str, &str, &str)>,
+        topic: Option<(&str, &str, &str, Qos)>,
     ) -> Result<[u8; 16], BridgeError> {
         if !self.ros {
             return Ok([0; 16]);
@@ -315,7 +316,77 @@ pub fn zenoh_config(b: &Binding) -> Result<zenoh::Config, BridgeError> {
         serde_json::to_string(&s.listen).unwrap_or_default(),
     )?;
     set(&mut c, "scouting/multicast/enabled", s.scouting.to_string())?;
+    // Transient-local publishers' caches keep samples by timestamp, as
+    // rmw_zenoh's session configuration has them.
+    set(&mut c, "timestamping/enabled", "true".into())?;
     Ok(c)
+}
+
+/// A publisher as rmw_zenoh declares one: zenoh-ext's advanced publisher,
+/// best effort or reliable (a reliable keep-all one blocks rather than
+/// drops when the network is congested), and for transient local a cache
+/// of the last `depth` messages that late-joining subscribers query, with
+/// publisher detection and, when reliable, sporadic heartbeats every
+/// 500 ms so that subscribers recover missed samples
+/// (`rmw_publisher_data.cpp`).
+fn advanced_publisher(
+    session: &zenoh::Session,
+    key: String,
+    qos: Qos,
+) -> zenoh_ext::AdvancedPublisherBuilder<'_, 'static, 'static> {
+    use zenoh::qos::{CongestionControl, Reliability};
+    use zenoh_ext::{AdvancedPublisherBuilderExt, CacheConfig, MissDetectionConfig};
+    let mut p = session
+        .declare_publisher(key)
+        .reliability(if qos.reliable {
+            Reliability::Reliable
+        } else {
+            Reliability::BestEffort
+        })
+        .congestion_control(if qos.reliable && qos.depth.is_none() {
+            CongestionControl::Block
+        } else {
+            CongestionControl::Drop
+        })
+        .advanced();
+    if qos.transient_local {
+        p = p
+            .cache(CacheConfig::default().max_samples(qos.history_depth()))
+            .publisher_detection();
+        if qos.reliable {
+            p = p.sample_miss_detection(
+                MissDetectionConfig::default().sporadic_heartbeat(Duration::from_millis(500)),
+            );
+        }
+    }
+    p
+}
+
+/// A subscriber as rmw_zenoh declares one: for transient local, it asks
+/// every publisher, late joiners too, for its cached history (up to
+/// `depth`), and when reliable recovers missed samples by heartbeat
+/// (`rmw_subscription_data.cpp`).
+fn advanced_subscriber(
+    session: &zenoh::Session,
+    key: String,
+    qos: Qos,
+) -> zenoh_ext::AdvancedSubscriberBuilder<'_, 'static, 'static, zenoh::handlers::DefaultHandler> {
+    use zenoh_ext::{AdvancedSubscriberBuilderExt, HistoryConfig, RecoveryConfig};
+    let mut b = session.declare_subscriber(key).advanced();
+    if qos.transient_local {
+        b = b
+            .subscriber_detection()
+            .query_timeout(Duration::from_secs(10))
+            .history(
+                HistoryConfig::default()
+                    .detect_late_publishers()
+                    .max_samples(qos.history_depth()),
+            );
+        if qos.reliable {
+            b = b.recovery(RecoveryConfig::default().heartbeat());
+        }
+    }
+    b
 }
 
 impl Bridge {
@@ -348,7 +419,7 @@ impl Bridge {
         };
         graph.declare(&session, binding, Entity::Node, None)?;
         // A publisher with its token (ROS 2) and its own endpoint.
-        let declare_pub = |graph: &mut Graph, topic: &str, m: Option<&Arc<MsgType>>| {
+        let declare_pub = |graph: &mut Graph, topic: &str, m: Option<&Arc<MsgType>>, qos: Qos| {
             let key = keys::topic_key(s, topic, m.map(|m| &**m));
             let gid = match m {
                 Some(m) => graph.declare(
@@ -359,12 +430,12 @@ impl Bridge {
                         &keys::qualify(&s.namespace, topic),
                         &dds_name(&m.name),
                         rihs::message_hash(m),
+                        qos,
                     )),
                 )?,
                 None => [0; 16],
             };
-            let publisher = session
-                .declare_publisher(key.clone())
+            let publisher = advanced_publisher(&session, key.clone(), qos)
                 .wait()
                 .map_err(|e| zerr(&format!("cannot declare publisher `{key}`"), e))?;
             Ok::<Pub, BridgeError>(Pub {
@@ -375,7 +446,12 @@ impl Bridge {
         };
         let mut publishers = Vec::new();
         for pb in &binding.publishes {
-            publishers.push(declare_pub(&mut graph, &pb.topic, pb.codec.message())?);
+            publishers.push(declare_pub(
+                &mut graph,
+                &pb.topic,
+                pb.codec.message(),
+                pb.qos,
+            )?);
         }
         // Notices are JSON text in a std_msgs/String (ROS 2) or bare.
         let string_codec = |what: &str| -> Result<Codec, BridgeError> {
@@ -403,6 +479,7 @@ impl Bridge {
                         &keys::qualify(&s.namespace, &cb.service),
                         &dds_name(&t.name),
                         rihs::service_hash(t),
+                        Qos::DEFAULT,
                     )),
                 )?,
                 None => [0; 16],
@@ -414,7 +491,12 @@ impl Bridge {
                     match notices.iter().position(|n| n.key == k) {
                         Some(i) => Some(i),
                         None => {
-                            notices.push(declare_pub(&mut graph, topic, notice_codec.message())?);
+                            notices.push(declare_pub(
+                                &mut graph,
+                                topic,
+                                notice_codec.message(),
+                                Qos::DEFAULT,
+                            )?);
                             Some(notices.len() - 1)
                         }
                     }
@@ -448,7 +530,17 @@ impl Bridge {
             )
             .map_err(BridgeError)?;
             Some((
-                declare_pub(&mut graph, "/rosout", Some(&m))?,
+                // rcl's /rosout profile: reliable, transient local, depth 1000.
+                declare_pub(
+                    &mut graph,
+                    "/rosout",
+                    Some(&m),
+                    Qos {
+                        reliable: true,
+                        transient_local: true,
+                        depth: Some(1000),
+                    },
+                )?,
                 Codec::Cdr(Arc::new(plan)),
             ))
         } else {
@@ -493,12 +585,13 @@ impl Bridge {
         let zerr =
             |what: &str, e: zenoh::Error| BridgeError(format!("{}: {what}: {e}", binding.file));
         let (session, shared, graph) = (&self.session, &self.shared, &mut self.graph);
-        let mut token = |kind: Entity, topic: Option<(&str, &str, &str)>| {
+        let mut token = |kind: Entity, topic: Option<(&str, &str, &str, Qos)>| {
             graph.declare(session, binding, kind, topic)
         };
         let mut subscribers = Vec::new();
         let mut subscribe = |topic: &str,
                              codec: Codec,
+                             qos: Qos,
                              make: Box<dyn Fn(Vec<Value>) -> Option<Input> + Send + Sync>|
          -> Result<(), BridgeError> {
             let m = codec.message();
@@ -507,13 +600,12 @@ impl Bridge {
                 let name = keys::qualify(&s.namespace, topic);
                 token(
                     Entity::Subscription,
-                    Some((&name, &dds_name(&m.name), rihs::message_hash(m))),
+                    Some((&name, &dds_name(&m.name), rihs::message_hash(m), qos)),
                 )?;
             }
             let sh = shared.clone();
             let label = key.clone();
-            let sub = session
-                .declare_subscriber(key.clone())
+            let sub = advanced_subscriber(session, key.clone(), qos)
                 .callback(move |sample| {
                     sh.counters.received.fetch_add(1, Relaxed);
                     match codec.decode(&sample.payload().to_bytes()) {
@@ -544,6 +636,7 @@ impl Bridge {
             subscribe(
                 &sb.topic,
                 sb.codec.clone(),
+                sb.qos,
                 Box::new(move |mut v| v.pop().map(|x| Input::Sensor(sensor, x))),
             )?;
         }
@@ -552,6 +645,7 @@ impl Bridge {
             subscribe(
                 &eb.topic,
                 eb.codec.clone(),
+                eb.qos,
                 Box::new(move |v| Some(Input::Event(event, v))),
             )?;
         }

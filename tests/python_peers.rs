@@ -453,3 +453,87 @@ qos = {{ reliability = "reliable", durability = "transient_local", depth = 1 }}
         String::from_utf8_lossy(&late.stderr)
     );
 }
+
+/// A run driven by a simulator's `/clock` (a Python peer, ten times faster
+/// than real time): it starts at the clock's first reading, ticks as the
+/// clock moves and not with the wall clock, runs 10 simulated seconds in
+/// far less than 10 s, and its record replays offline identically.
+#[test]
+fn a_run_driven_by_clock() {
+    let Some(_) = python() else { return };
+    let d = dir("clock");
+    let port = free_port();
+    // 1000.25 s of simulated time, then 10 ms steps: 15 simulated seconds.
+    let mut peer = Command::new("python3")
+        .arg(root().join("tests/py/clock_peer.py"))
+        .args([&port.to_string(), "1000.25", "10", "1500"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 starts");
+    let mut go = peer.stdin.take().unwrap();
+    let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let _peer = Reap(peer);
+    std::fs::write(
+        d.join("sim.rpl"),
+        "@Tick every 1s;\n$Say { log(format(\"tick at {}\", time_of_day(clock()))); }\n#@Tick { join $Say; }\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("sim.bind.toml"),
+        format!("[session]\nconnect = [\"tcp/127.0.0.1:{port}\"]\nnode = \"sim\"\nuse_sim_time = true\n"),
+    )
+    .unwrap();
+    let (trace, record) = (d.join("sim.jsonl"), d.join("sim.rec.jsonl"));
+    let started = Instant::now();
+    let rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("run")
+        .arg(d.join("sim.rpl"))
+        .args(["--quiet", "--for", "10s", "--live"])
+        .arg(d.join("sim.bind.toml"))
+        .arg("--trace")
+        .arg(&trace)
+        .arg("--record")
+        .arg(&record)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut rpl = Reap(rpl);
+    // The clock starts once RPL is waiting for it.
+    std::thread::sleep(Duration::from_millis(1500));
+    use std::io::Write;
+    writeln!(go).unwrap();
+    let status = rpl.0.wait().unwrap();
+    let wall = started.elapsed();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    assert!(err.contains("waiting up to 30 s for /clock"), "{err}");
+    // 1000 ticks, and the last one that shutdown runs.
+    assert!(err.contains("1001 live ticks"), "{err}");
+    assert!(err.contains("/clock readings"), "{err}");
+    assert!(
+        wall < Duration::from_secs(8),
+        "10 simulated seconds took {wall:?} of wall time: {err}"
+    );
+    let t = std::fs::read_to_string(&trace).unwrap();
+    let logs: Vec<&str> = t.lines().filter(|l| l.contains("\"fn\":\"log\"")).collect();
+    // `every 1s` from the start: 1 s, 2 s, … 10 s in (the shutdown tick).
+    assert_eq!(logs.len(), 10, "{t}");
+    assert!(
+        logs[0].contains(r#""t_ms":1000,"#) && logs[0].contains("tick at 00:16:41.250"),
+        "the start is /clock's first reading: {}",
+        logs[0]
+    );
+    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("replay")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&replay.stderr);
+    assert!(
+        replay.status.success() && msg.contains("replay identical"),
+        "{msg}"
+    );
+}

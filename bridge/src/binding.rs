@@ -89,6 +89,9 @@ pub struct Session {
     /// `rosout`: the program's `log` lines are published on `/rosout` as
     /// `rcl_interfaces/msg/Log` (ROS 2 only; default off).
     pub rosout: bool,
+    /// `use_sim_time`: ticks follow `/clock` (`rosgraph_msgs/msg/Clock`),
+    /// as a ROS node's do with `use_sim_time:=true` (ROS 2 only).
+    pub use_sim_time: bool,
 }
 
 /// A sensor fed from a topic.
@@ -986,6 +989,7 @@ impl Default for Session {
             node: "rpl".into(),
             interfaces: Vec::new(),
             rosout: false,
+            use_sim_time: false,
         }
     }
 }
@@ -1005,6 +1009,7 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
             "node",
             "interfaces",
             "rosout",
+            "use_sim_time",
         ],
     )?;
     let mut s = Session::default();
@@ -1040,6 +1045,9 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
     if let Some(b) = k.bool(c, "rosout")? {
         s.rosout = b;
     }
+    if let Some(b) = k.bool(c, "use_sim_time")? {
+        s.use_sim_time = b;
+    }
     if let Some((key, at, m)) = k.str(c, "protocol")? {
         s.protocol = match m.as_str() {
             "ros2" => Protocol::Ros2,
@@ -1068,6 +1076,11 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
             return Err(c.err(at, &key, "must be a ROS node name (letters, digits, _)"));
         }
         s.node = n;
+    }
+    for (key, on) in [("rosout", s.rosout), ("use_sim_time", s.use_sim_time)] {
+        if on && s.protocol != Protocol::Ros2 {
+            return Err(c.err(at, &k.key(key), "needs protocol = \"ros2\""));
+        }
     }
     k.done(c)?;
     Ok(s)

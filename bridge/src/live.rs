@@ -82,6 +82,8 @@ pub struct BridgeStats {
     pub notices: u64,
     /// Problems beyond [`MAX_PROBLEMS`] between two takes.
     pub problems_unreported: u64,
+    /// `/clock` messages that moved the simulated clock.
+    pub clock_messages: u64,
 }
 
 /// A message, input or action the bridge dropped or failed, and why.
@@ -109,6 +111,7 @@ struct Counters {
     late_replies: AtomicU64,
     notices: AtomicU64,
     problems_unreported: AtomicU64,
+    clock_messages: AtomicU64,
 }
 
 /// The state shared with zenoh's callbacks.
@@ -831,6 +834,72 @@ impl Bridge {
         }
     }
 
+    /// With `use_sim_time`, subscribes to `/clock` (`rosgraph_msgs/msg/Clock`,
+    /// best effort, keep last 1, as rclcpp's clock subscription) and hands
+    /// each reading, in µs, to `on_clock`, which says whether it took it (a
+    /// reading that goes backwards is refused: dropped, counted, traced).
+    /// Call it right after [`Bridge::open`]: the run waits for the first
+    /// reading to know its start.
+    ///
+    /// # Errors
+    /// zenoh could not subscribe or declare the token.
+    pub fn follow_clock(
+        &mut self,
+        binding: &Binding,
+        on_clock: impl Fn(i64) -> bool + Send + Sync + 'static,
+    ) -> Result<(), BridgeError> {
+        let s = &binding.session;
+        if !s.use_sim_time {
+            return Ok(());
+        }
+        let m = Store::new(Vec::new())
+            .message("rosgraph_msgs/msg/Clock")
+            .map_err(|e| BridgeError(e.to_string()))?;
+        let plan = Plan::new(&m, &[("clock", Type::Duration)], &[]).map_err(BridgeError)?;
+        let codec = Codec::Cdr(Arc::new(plan));
+        let qos = Qos {
+            reliable: false,
+            transient_local: false,
+            depth: Some(1),
+        };
+        let key = keys::topic_key(s, "/clock", Some(&m));
+        self.graph.declare(
+            &self.session,
+            binding,
+            Entity::Subscription,
+            Some(("/clock", &dds_name(&m.name), rihs::message_hash(&m), qos)),
+        )?;
+        let sh = self.shared.clone();
+        let label = key.clone();
+        let sub = advanced_subscriber(&self.session, key.clone(), qos)
+            .callback(move |sample| match codec.decode(&sample.payload().to_bytes()) {
+                Ok(v) => match v.first() {
+                    Some(Value::Int(us)) if on_clock(*us) => {
+                        sh.counters.clock_messages.fetch_add(1, Relaxed);
+                    }
+                    _ => {
+                        sh.counters.bad_messages.fetch_add(1, Relaxed);
+                        sh.problem(
+                            "message",
+                            &label,
+                            "the clock went backwards (a simulator reset?): ticks never do, the reading is ignored".into(),
+                        );
+                    }
+                },
+                Err(e) => {
+                    sh.counters.bad_messages.fetch_add(1, Relaxed);
+                    sh.problem("message", &label, e);
+                }
+            })
+            .wait()
+            .map_err(|e| BridgeError(format!("{}: cannot subscribe to `{key}`: {e}", binding.file)))?;
+        self.subscribers
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(sub);
+        Ok(())
+    }
+
     /// The calls still in flight, oldest ticket first.
     pub fn in_flight(&self) -> Vec<Ticket> {
         self.shared
@@ -912,6 +981,7 @@ impl Bridge {
             late_replies: c.late_replies.load(Relaxed),
             notices: c.notices.load(Relaxed),
             problems_unreported: c.problems_unreported.load(Relaxed),
+            clock_messages: c.clock_messages.load(Relaxed),
         }
     }
 

@@ -12,7 +12,7 @@
 use super::run::{accounting, readable, Style};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crossbeam_channel::{bounded, TrySendError};
-use rpl::runtime::{Input, Runtime, TickOutput};
+use rpl::runtime::{Input, Runtime, SimClock, TickOutput};
 use rpl::trace::Body;
 use rpl_bridge::binding::Binding;
 use rpl_bridge::live::{Bridge, BridgeStats, Problem};
@@ -28,11 +28,17 @@ const RECORD_QUEUE: usize = 1 << 16;
 /// How long after the start a session that reaches no router or peer is
 /// warned about.
 const REACH_WITHIN: Duration = Duration::from_secs(3);
+/// How long a `use_sim_time` run waits for its first `/clock`.
+const CLOCK_WAIT: Duration = Duration::from_secs(30);
+const DAY_US: i64 = 86_400_000_000;
 
 pub struct LiveArgs {
     pub file: PathBuf,
     pub binding: PathBuf,
     pub config: rpl_vm::Config,
+    /// `--start` was given: with sim time, it is kept, not taken from
+    /// `/clock`.
+    pub start_given: bool,
     /// Stop after this many ticks (`--for`, `--ticks`); else at Ctrl-C.
     pub ticks: Option<u64>,
     pub trace: Option<PathBuf>,
@@ -65,7 +71,7 @@ fn problem_json(tick: u64, p: &Problem) -> String {
     .to_string()
 }
 
-pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
+pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
     let module = program.module().clone();
     let binding = match load_binding(&args.binding, &module) {
         Ok(b) => b,
@@ -87,6 +93,42 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
             return EXIT_ERRORS;
         }
     };
+    // Simulation time: ticks follow /clock, from its first reading, which
+    // is also the run's start (its time of day) unless --start says.
+    let sim = binding
+        .session
+        .use_sim_time
+        .then(|| Arc::new(SimClock::new()));
+    let mut sim_day_us = None;
+    if let Some(c) = &sim {
+        let c2 = c.clone();
+        if let Err(e) = bridge.follow_clock(&binding, move |t| c2.advance(t)) {
+            eprintln!("error: {e}");
+            return EXIT_ERRORS;
+        }
+        eprintln!(
+            "live: use_sim_time: waiting up to {} s for /clock",
+            CLOCK_WAIT.as_secs()
+        );
+        let waited = std::time::Instant::now();
+        let origin = loop {
+            if let Some(o) = c.origin() {
+                break o;
+            }
+            if waited.elapsed() >= CLOCK_WAIT {
+                eprintln!(
+                    "error: use_sim_time is on but no /clock message came within {} s (is the simulator running and publishing /clock?)",
+                    CLOCK_WAIT.as_secs()
+                );
+                return EXIT_ERRORS;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        if !args.start_given {
+            args.config.start_us = origin.rem_euclid(DAY_US);
+        }
+        sim_day_us = Some(origin - origin.rem_euclid(DAY_US));
+    }
     let mut linker = rpl_vm::Linker::new();
     bridge.link(&binding, &module, &mut linker);
     let vm = match rpl_vm::Vm::new(program, linker, args.config.clone()) {
@@ -107,6 +149,9 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
     let lost = Arc::new(AtomicU64::new(0));
     let records = Arc::new(AtomicU64::new(0));
     let mut builder = Runtime::builder(vm);
+    if let Some(c) = &sim {
+        builder = builder.clock(c.clone());
+    }
     for s in &binding.sensors {
         if let Some(v) = &s.initial {
             builder = builder.initial(Input::Sensor(s.sensor, v.clone()));
@@ -188,22 +233,23 @@ pub fn run(program: rpl_vm::Verified, args: LiveArgs) -> i32 {
         }
     }
     eprintln!(
-        "live: `{}` bound by `{}` (session {}), {} ms ticks; Ctrl-C stops",
+        "live: `{}` bound by `{}` (session {}), {} ms ticks{}; Ctrl-C stops",
         args.file.display(),
         args.binding.display(),
         bridge.zid(),
-        args.config.period_us as f64 / 1000.0
+        args.config.period_us as f64 / 1000.0,
+        if sim.is_some() { " of /clock time" } else { "" }
     );
     let start_us = args.config.start_us;
     // The UTC midnight of the run's day, in µs since the Unix epoch: tick
     // times on the wire (MCAP log times, /rosout stamps) are this plus the
     // run's virtual time.
-    let day_us = {
+    let day_us = sim_day_us.unwrap_or_else(|| {
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_micros() as i64);
-        now - now % 86_400_000_000
-    };
+        now - now % DAY_US
+    });
     let mut out = BufWriter::new(std::io::stdout().lock());
     let mut tally = Tally::default();
     let mut mcap = match &args.trace_mcap {
@@ -402,7 +448,7 @@ struct Tally {
 /// The bridge's counters, for the summary.
 pub fn bridge_summary(b: &BridgeStats) -> String {
     format!(
-        "{} messages received ({} bad, {} dropped at a full queue), {} published ({} dropped, {} failed), {} calls ({} replied, {} failed, {} late replies dropped), {} notices{}",
+        "{} messages received ({} bad, {} dropped at a full queue), {} published ({} dropped, {} failed), {} calls ({} replied, {} failed, {} late replies dropped), {} notices{}{}",
         b.received,
         b.bad_messages,
         b.inputs_dropped,
@@ -414,6 +460,11 @@ pub fn bridge_summary(b: &BridgeStats) -> String {
         b.calls_failed,
         b.late_replies,
         b.notices,
+        if b.clock_messages > 0 {
+            format!(", {} /clock readings", b.clock_messages)
+        } else {
+            String::new()
+        },
         if b.problems_unreported > 0 {
             format!(", {} problems not listed", b.problems_unreported)
         } else {

@@ -1000,6 +1000,7 @@ fn live(
             file: args.file.clone(),
             binding,
             config,
+            start_given: start.is_some(),
             ticks,
             trace: args.trace.clone(),
             trace_mcap: args.trace_mcap.clone(),

@@ -24,9 +24,11 @@
 //!   behaviour that called it (the VM catches it), and the VM lives on.
 
 mod extern_timer;
+mod sim_clock;
 mod stats;
 
 pub use extern_timer::{ExternStats, ExternTimer};
+pub use sim_clock::SimClock;
 pub use stats::RuntimeStats;
 
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
@@ -278,6 +280,7 @@ pub struct Builder {
     initial: Vec<Input>,
     on_start: Option<Box<dyn FnOnce() -> Result<(), String> + Send>>,
     observer: Option<Observer>,
+    clock: Option<Arc<SimClock>>,
 }
 
 /// Sees every tick on the tick thread, after it ran, with the inputs the
@@ -328,6 +331,14 @@ impl Builder {
         self
     }
 
+    /// Ticks follow `clock` (simulation time) instead of the wall clock:
+    /// tick `k` runs once the clock is `k × period` past its first
+    /// reading. Until the clock is first read, no tick runs.
+    pub fn clock(mut self, clock: Arc<SimClock>) -> Builder {
+        self.clock = Some(clock);
+        self
+    }
+
     /// Starts the tick thread.
     ///
     /// # Errors
@@ -361,6 +372,7 @@ impl Builder {
             initial,
             on_start,
             observer,
+            clock,
             ..
         } = self;
         let thread = std::thread::Builder::new()
@@ -384,7 +396,7 @@ impl Builder {
                     backlog: None,
                     observer,
                 };
-                ticker.run(&mut vm, initial, period, &shared);
+                ticker.run(&mut vm, initial, period, clock.as_deref(), &shared);
                 vm
             })
             .map_err(|e| RuntimeError::Start(e.to_string()))?;
@@ -417,18 +429,43 @@ struct Ticker {
 }
 
 impl Ticker {
-    fn run(&mut self, vm: &mut Vm, initial: Vec<Input>, period: Duration, gate: &Gate) {
+    fn run(
+        &mut self,
+        vm: &mut Vm,
+        initial: Vec<Input>,
+        period: Duration,
+        clock: Option<&SimClock>,
+        gate: &Gate,
+    ) {
         let start = Instant::now();
         let mut pending = initial;
         for k in 0u32.. {
             // Deadlines past `Instant`'s range end the run (centuries away
             // at the longest period).
-            let Some(deadline) = period.checked_mul(k).and_then(|d| start.checked_add(d)) else {
+            let Some(mut deadline) = period.checked_mul(k).and_then(|d| start.checked_add(d))
+            else {
                 return;
             };
-            let now = Instant::now();
-            if now < deadline {
-                std::thread::sleep(deadline - now);
+            match clock {
+                // Simulation time: due when the clock is k periods past its
+                // origin, or at once when the run is stopping.
+                Some(c) => {
+                    let offset = period.as_micros() as i64 * i64::from(k);
+                    deadline = loop {
+                        if let Some(moved) = c.wait_past(offset, Duration::from_millis(20)) {
+                            break moved;
+                        }
+                        if gate.stop.load(SeqCst) {
+                            break Instant::now();
+                        }
+                    };
+                }
+                None => {
+                    let now = Instant::now();
+                    if now < deadline {
+                        std::thread::sleep(deadline - now);
+                    }
+                }
             }
             let began = Instant::now();
             // Read before draining: every send accepted before the stop is
@@ -441,9 +478,12 @@ impl Ticker {
             pending.extend(self.rx.try_iter().take(n));
             let out = tick(vm, std::mem::take(&mut pending), self.observer.as_mut());
             let ended = Instant::now();
+            // Overruns are a wall-clock notion: a simulated clock that jumps
+            // ahead makes ticks run back to back, which is not one.
             let next = period
                 .checked_mul(k.saturating_add(1))
-                .and_then(|d| start.checked_add(d));
+                .and_then(|d| start.checked_add(d))
+                .filter(|_| clock.is_none());
             // Counted before its output is out: a host that has a tick's
             // output sees that tick in the statistics.
             gate.stats.tick(
@@ -567,6 +607,7 @@ impl Runtime {
             initial: Vec::new(),
             on_start: None,
             observer: None,
+            clock: None,
         }
     }
 

@@ -4,7 +4,7 @@
 //! these takes precedence. Field lists only, written for RPL (no comments).
 
 /// (name, definition).
-static BUILTIN: [(&str, &str); 20] = [
+static BUILTIN: [(&str, &str); 21] = [
     ("std_msgs/msg/Bool", "bool data\n"),
     ("std_msgs/msg/Int64", "int64 data\n"),
     ("std_msgs/msg/Float64", "float64 data\n"),
@@ -40,6 +40,7 @@ static BUILTIN: [(&str, &str); 20] = [
         "int8 ERROR_NONE = 0\nint8 ERROR_REJECTED = 1\nint8 ERROR_UNKNOWN_GOAL_ID = 2\nint8 ERROR_GOAL_TERMINATED = 3\n\
          GoalInfo goal_info\n---\nint8 return_code\nGoalInfo[] goals_canceling\n",
     ),
+    ("rosgraph_msgs/msg/Clock", "builtin_interfaces/Time clock\n"),
     (
         "rcl_interfaces/msg/Log",
         "byte DEBUG = 10\nbyte INFO = 20\nbyte WARN = 30\nbyte ERROR = 40\nbyte FATAL = 50\n\

@@ -537,3 +537,126 @@ fn a_run_driven_by_clock() {
         "{msg}"
     );
 }
+
+/// RPL serves a ROS 2 service: a Python client made as rmw_zenoh makes
+/// one (a query with the rmw attachment) calls `/arm`; each request is an
+/// `@Arm(id, on)` event and the program's `arm_reply(id, …)` is the
+/// response, with the request's sequence number and the client's gid in
+/// its attachment. A request the program does not answer in time gets an
+/// error reply. The run's record replays offline.
+#[test]
+fn a_service_served_by_rpl() {
+    let Some(_) = python() else { return };
+    let d = dir("serve");
+    let port = free_port();
+    std::fs::write(
+        d.join("arm.rpl"),
+        r#"@Arm(id: int, arm: bool);
+extern fn arm_reply(id: int, ok: bool, message: string);
+// Arming answers after a while; a request to disarm is never answered.
+$Arming(id: int, arm: bool) {
+    wait 50ms;
+    if arm { arm_reply(id, true, format("armed by request {}", id)); }
+}
+#@Arm(id, arm) { join $Arming(id, arm); }
+"#,
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("arm.bind.toml"),
+        format!(
+            r#"[session]
+listen = ["tcp/127.0.0.1:{port}"]
+node = "arm"
+[services.Arm]
+service = "/arm"
+type = "std_srvs/srv/SetBool"
+args = ["data"]
+reply = "arm_reply"
+result = ["success", "message"]
+timeout_ms = 500
+"#
+        ),
+    )
+    .unwrap();
+    let (trace, record) = (d.join("arm.jsonl"), d.join("arm.rec.jsonl"));
+    let rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("run")
+        .arg(d.join("arm.rpl"))
+        .args(["--quiet", "--for", "6s", "--live"])
+        .arg(d.join("arm.bind.toml"))
+        .arg("--trace")
+        .arg(&trace)
+        .arg("--record")
+        .arg(&record)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut rpl = Reap(rpl);
+    let client = Command::new("python3")
+        .arg(root().join("tests/py/service_client.py"))
+        .args([&port.to_string(), "/arm", "std_srvs/srv/SetBool"])
+        .args([
+            r#"{"data": true}"#,
+            r#"{"data": false}"#,
+            r#"{"data": true}"#,
+        ])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&client.stdout).into_owned();
+    let status = rpl.0.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(
+        lines.len(),
+        3,
+        "{out}\n{}\n{err}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    let gid: Vec<u64> = (0..16).collect();
+    assert_eq!(lines[0]["response"]["success"], true, "{out}");
+    assert_eq!(
+        lines[0]["response"]["message"], "armed by request 1",
+        "{out}"
+    );
+    assert_eq!(
+        (lines[0]["seq"].as_u64(), lines[0]["gid"].clone()),
+        (Some(1), serde_json::json!(gid))
+    );
+    assert!(
+        lines[1]["error"]
+            .as_str()
+            .unwrap_or("")
+            .contains("request 2 was not answered within 500 ms"),
+        "{out}"
+    );
+    assert_eq!(
+        lines[2]["response"]["message"], "armed by request 3",
+        "{out}"
+    );
+    assert_eq!(lines[2]["seq"].as_u64(), Some(3));
+    assert!(
+        err.contains("3 requests served (2 answered, 1 failed, 0 answers to no request)"),
+        "{err}"
+    );
+    let t = std::fs::read_to_string(&trace).unwrap();
+    assert!(
+        t.contains(r#""dropped":"request""#),
+        "the unanswered request is traced: {t}"
+    );
+    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("replay")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&replay.stderr);
+    assert!(
+        replay.status.success() && msg.contains("replay identical"),
+        "{msg}"
+    );
+}

@@ -173,6 +173,30 @@ pub struct Binding {
     pub publishes: Vec<PublishBinding>,
     /// `[externs.NAME]` of async externs.
     pub calls: Vec<CallBinding>,
+    /// `[services.NAME]`: services the program serves.
+    pub serves: Vec<ServeBinding>,
+}
+
+/// A service the program serves: each request is an occurrence of
+/// `@NAME(id, …)`, and the program answers by calling the `reply` extern
+/// with the same id and the response's values.
+#[derive(Clone, Debug)]
+pub struct ServeBinding {
+    /// The event each request raises, by index; its first value is the
+    /// request's id.
+    pub event: u32,
+    /// The service (ROS 2) or key expression of the queryable (zenoh).
+    pub service: String,
+    /// The service type (`None`: raw JSON both ways).
+    pub srv: Option<Arc<SrvType>>,
+    /// The request: the event's values after the id.
+    pub request: Codec,
+    /// The sync extern that answers, by index: `(id: int, …)`.
+    pub reply: u32,
+    /// The response: the reply extern's parameters after the id.
+    pub response: Codec,
+    /// A request not answered by then gets an error reply.
+    pub timeout_ms: u64,
 }
 
 /// The default reply timeout of an async call.
@@ -437,7 +461,19 @@ fn paths_for(
     m: &MsgType,
     want: &[Type],
 ) -> Result<(Vec<String>, String, usize), BindError> {
-    match k.strs(c, "args")? {
+    paths_at(c, k, "args", m, want)
+}
+
+/// The field paths that `key` lists, one per value of `want`; without the
+/// key, the whole message for one record, or its only leaf for one scalar.
+fn paths_at(
+    c: &Ctx,
+    k: &mut Keys,
+    name: &str,
+    m: &MsgType,
+    want: &[Type],
+) -> Result<(Vec<String>, String, usize), BindError> {
+    match k.strs(c, name)? {
         Some((key, at, paths)) => {
             if paths.len() != want.len() {
                 return Err(c.err(
@@ -453,7 +489,7 @@ fn paths_for(
             Ok((paths, key, at))
         }
         None => {
-            let (key, at) = k.type_at.clone().unwrap_or((k.key("args"), k.at));
+            let (key, at) = k.type_at.clone().unwrap_or((k.key(name), k.at));
             match want {
                 [] => Ok((Vec::new(), key, at)),
                 [t] if t.def().is_some() => Ok((vec![String::new()], key, at)),
@@ -461,7 +497,7 @@ fn paths_for(
                     Some(p) => Ok((vec![p], key, at)),
                     None => Err(c.err(
                         k.at,
-                        &k.key("args"),
+                        &k.key(name),
                         format!(
                             "is missing: say which field of `{}` carries the value (its fields: {})",
                             m.name,
@@ -471,7 +507,7 @@ fn paths_for(
                 },
                 _ => Err(c.err(
                     k.at,
-                    &k.key("args"),
+                    &k.key(name),
                     format!(
                         "is missing: say which fields of `{}` carry the {} values",
                         m.name,
@@ -559,7 +595,7 @@ impl Binding {
             c.err(at, "", format!("not TOML: {}", e.message()))
         })?;
         let mut top = Keys::new("", 0, root.get_ref());
-        top.known(&c, &["session", "sensors", "events", "externs"])?;
+        top.known(&c, &["session", "sensors", "events", "externs", "services"])?;
         let session = match top.take("session") {
             None => Session::default(),
             Some((key, v)) => parse_session(&c, &key, v.span().start, table(&c, &key, v)?)?,
@@ -574,6 +610,7 @@ impl Binding {
             events: Vec::new(),
             publishes: Vec::new(),
             calls: Vec::new(),
+            serves: Vec::new(),
         };
         let p = b.session.protocol;
         if let Some((key, v)) = top.take("sensors") {
@@ -758,10 +795,48 @@ impl Binding {
                 }
             }
         }
+        if let Some((key, v)) = top.take("services") {
+            for (name, entry) in table(&c, &key, v)? {
+                let path = format!("{key}.{}", name.get_ref());
+                let at = name.span().start;
+                let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
+                k.known(
+                    &c,
+                    &[
+                        "service",
+                        "type",
+                        "args",
+                        "reply",
+                        "result",
+                        "timeout_ms",
+                        "encoding",
+                    ],
+                )?;
+                let serve = parse_serve(&mut c, &mut k, p, name.get_ref(), module)?;
+                let reply_key = k.key("reply");
+                k.done(&c)?;
+                let ext = serve.reply;
+                if b.publishes.iter().any(|x| x.ext == ext)
+                    || b.calls.iter().any(|x| x.ext == ext)
+                    || b.serves.iter().any(|x| x.reply == ext)
+                {
+                    return Err(c.err(
+                        at,
+                        &reply_key,
+                        format!(
+                            "`{}` is bound already: a reply extern answers one service and is bound nowhere else",
+                            module.externs[ext as usize].name
+                        ),
+                    ));
+                }
+                b.serves.push(serve);
+            }
+        }
         top.done(&c)?;
         for (x, def) in module.externs.iter().enumerate() {
             let bound = b.publishes.iter().any(|p| p.ext == x as u32)
-                || b.calls.iter().any(|p| p.ext == x as u32);
+                || b.calls.iter().any(|p| p.ext == x as u32)
+                || b.serves.iter().any(|p| p.reply == x as u32);
             if !bound {
                 return Err(c.err(
                     text.len(),
@@ -845,6 +920,130 @@ fn qos_of(c: &Ctx, k: &mut Keys) -> Result<Qos, BindError> {
     }
     q.done(c)?;
     Ok(qos)
+}
+
+/// `[services.NAME]`: the event `@NAME(id: int, …)` that each request
+/// raises, and the sync extern `reply = "f"`, `extern fn f(id: int, …)`,
+/// whose call answers it.
+fn parse_serve(
+    c: &mut Ctx,
+    k: &mut Keys,
+    p: Protocol,
+    name: &str,
+    module: &Module,
+) -> Result<ServeBinding, BindError> {
+    let at = k.at;
+    let event = module.event(name).filter(|&e| e != 0).ok_or_else(|| {
+        c.err(
+            at,
+            &k.path,
+            format!("the program has no event `{name}` a request can raise"),
+        )
+    })?;
+    let outs: Vec<Type> = module.events[event as usize]
+        .outputs
+        .iter()
+        .map(|o| o.1)
+        .collect();
+    let Some((&Type::Int, want)) = outs.split_first() else {
+        return Err(c.err(
+            at,
+            &k.path,
+            format!("the event's first value is the request's id: declare `@{name}(id: int, …)`"),
+        ));
+    };
+    let (_, _, service) = k.need_str(c, "service")?;
+    let (rkey, rat, reply_name) = k.need_str(c, "reply")?;
+    let reply = module
+        .externs
+        .iter()
+        .position(|x| x.name == reply_name)
+        .ok_or_else(|| {
+            c.err(
+                rat,
+                &rkey,
+                format!("the program has no extern `{reply_name}`"),
+            )
+        })?;
+    let def = &module.externs[reply];
+    let Some((&Type::Int, resp_want)) = def
+        .params
+        .split_first()
+        .filter(|_| !def.is_async && def.ret == Type::Unit)
+    else {
+        return Err(c.err(
+            rat,
+            &rkey,
+            format!("a reply extern is sync, returns nothing and takes the request's id first: `extern fn {reply_name}(id: int, …)`"),
+        ));
+    };
+    let enc = k.str(c, "encoding")?;
+    let srv = match k.str(c, "type")? {
+        None => None,
+        Some((key, at, n)) => Some(
+            c.store
+                .service(&n)
+                .map_err(|e| c.err(at, &key, format!("service type `{n}`: {e}")))?,
+        ),
+    };
+    let cdr = match (p, enc.as_ref().map(|e| e.2.as_str()), &srv) {
+        (Protocol::Ros2, None | Some("cdr"), Some(_)) | (Protocol::Zenoh, Some("cdr"), Some(_)) => {
+            true
+        }
+        (Protocol::Ros2, _, None) => {
+            return Err(c.err(
+                at,
+                &k.key("type"),
+                "is missing (a ROS 2 service has a service type)",
+            ))
+        }
+        (Protocol::Zenoh, None | Some("json"), _) => false,
+        (_, Some(e), _) => {
+            let (key, at) = enc.as_ref().map(|x| (x.0.clone(), x.1)).unwrap_or_default();
+            return Err(c.err(at, &key, format!("encoding `{e}` is not possible here (ROS 2: cdr; zenoh: json, or cdr with a `type`)")));
+        }
+    };
+    let (request, response) = match &srv {
+        None => (Codec::Raw(want.to_vec()), Codec::Raw(resp_want.to_vec())),
+        Some(t) => {
+            let wrap = |pl: Plan| {
+                if cdr {
+                    Codec::Cdr(Arc::new(pl))
+                } else {
+                    Codec::Json(Arc::new(pl))
+                }
+            };
+            let (paths, key, kat) = paths_at(c, k, "args", &t.request, want)?;
+            let targets: Vec<(&str, Type)> = paths
+                .iter()
+                .map(String::as_str)
+                .zip(want.iter().copied())
+                .collect();
+            let req = plan_of(c, &key, kat, &t.request, &targets, &module.types)?;
+            let (paths, key, kat) = paths_at(c, k, "result", &t.response, resp_want)?;
+            let targets: Vec<(&str, Type)> = paths
+                .iter()
+                .map(String::as_str)
+                .zip(resp_want.iter().copied())
+                .collect();
+            let resp = plan_of(c, &key, kat, &t.response, &targets, &module.types)?;
+            (wrap(req), wrap(resp))
+        }
+    };
+    let timeout_ms = match k.int(c, "timeout_ms")? {
+        None => DEFAULT_TIMEOUT_MS,
+        Some((_, n)) if n >= 1 => n as u64,
+        Some((at, _)) => return Err(c.err(at, &k.key("timeout_ms"), "must be at least 1")),
+    };
+    Ok(ServeBinding {
+        event,
+        service,
+        srv,
+        request,
+        reply: reply as u32,
+        response,
+        timeout_ms,
+    })
 }
 
 fn parse_call(

@@ -502,6 +502,29 @@ fn write_value(w: &mut Writer, ft: &FieldType, conv: &Conv, v: &Value) -> R<()> 
         }
         _ => w.u32(n as u32),
     }
+    // Float arrays in one pass: aligned once, each element's bytes
+    // appended (a value that is not a float falls to the general path).
+    if let (Base::Prim(p @ (Prim::Float32 | Prim::Float64)), Conv::Float) = (&ft.base, &**ec) {
+        if items.iter().all(|x| matches!(x, Value::Float(_))) {
+            w.pad(p.size());
+            w.out.reserve(n * p.size());
+            for x in items {
+                if let Value::Float(f) = x {
+                    if *p == Prim::Float32 {
+                        w.out.extend_from_slice(&(*f as f32).to_le_bytes());
+                    } else {
+                        w.out.extend_from_slice(&f.to_le_bytes());
+                    }
+                }
+            }
+            if let Arity::Array(len) = ft.arity {
+                for _ in n..len as usize {
+                    write_zero(w, &ft.base)?;
+                }
+            }
+            return Ok(());
+        }
+    }
     for x in items {
         write_elem(w, &ft.base, ec, x)?;
     }

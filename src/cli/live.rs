@@ -164,7 +164,12 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
             Err(code) => return code,
         };
         let externs = (
-            binding.publishes.iter().map(|p| p.ext).collect::<Vec<_>>(),
+            binding
+                .publishes
+                .iter()
+                .map(|p| p.ext)
+                .chain(binding.serves.iter().map(|s| s.reply))
+                .collect::<Vec<_>>(),
             binding.calls.iter().map(|c| c.ext).collect::<Vec<_>>(),
         );
         let name = args.file.display().to_string();
@@ -448,7 +453,7 @@ struct Tally {
 /// The bridge's counters, for the summary.
 pub fn bridge_summary(b: &BridgeStats) -> String {
     format!(
-        "{} messages received ({} bad, {} dropped at a full queue), {} published ({} dropped, {} failed), {} calls ({} replied, {} failed, {} late replies dropped), {} notices{}{}",
+        "{} messages received ({} bad, {} dropped at a full queue), {} published ({} dropped, {} failed), {} calls ({} replied, {} failed, {} late replies dropped), {} notices{}{}{}",
         b.received,
         b.bad_messages,
         b.inputs_dropped,
@@ -462,6 +467,14 @@ pub fn bridge_summary(b: &BridgeStats) -> String {
         b.notices,
         if b.clock_messages > 0 {
             format!(", {} /clock readings", b.clock_messages)
+        } else {
+            String::new()
+        },
+        if b.requests > 0 || b.answers_unknown > 0 {
+            format!(
+                ", {} requests served ({} answered, {} failed, {} answers to no request)",
+                b.requests, b.answered, b.requests_failed, b.answers_unknown
+            )
         } else {
             String::new()
         },

@@ -25,6 +25,9 @@ use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::bytes::ZBytes;
+
+mod serve;
+use serve::{Served, Service};
 use zenoh::Wait;
 
 /// Publications waiting for the publisher thread, at most.
@@ -84,6 +87,16 @@ pub struct BridgeStats {
     pub problems_unreported: u64,
     /// `/clock` messages that moved the simulated clock.
     pub clock_messages: u64,
+    /// Requests to the services the program serves.
+    pub requests: u64,
+    /// Of those, answered by the program.
+    pub answered: u64,
+    /// Of those, answered with an error: not decoded, too many waiting,
+    /// not taken by the VM, not answered in time, an answer that did not
+    /// encode or send, or the run stopped.
+    pub requests_failed: u64,
+    /// Answers to requests that were not waiting (dropped).
+    pub answers_unknown: u64,
 }
 
 /// A message, input or action the bridge dropped or failed, and why.
@@ -112,6 +125,10 @@ struct Counters {
     notices: AtomicU64,
     problems_unreported: AtomicU64,
     clock_messages: AtomicU64,
+    requests: AtomicU64,
+    answered: AtomicU64,
+    requests_failed: AtomicU64,
+    answers_unknown: AtomicU64,
 }
 
 /// The state shared with zenoh's callbacks.
@@ -135,6 +152,14 @@ impl Shared {
             });
         } else {
             self.counters.problems_unreported.fetch_add(1, Relaxed);
+        }
+    }
+
+    /// Hands `input` to the VM's queue, or says why not.
+    fn try_send(&self, input: Input) -> Result<(), String> {
+        match self.inbound.get() {
+            Some(f) => f(input),
+            None => Err("the bridge was not started".into()),
         }
     }
 
@@ -188,6 +213,12 @@ fn attachment(seq: i64, gid: &[u8; 16]) -> ZBytes {
     zenoh_ext::z_serialize(&(seq, now, *gid))
 }
 
+/// The (sequence number, source timestamp, gid) of an rmw_zenoh
+/// attachment, if it is one.
+fn attachment_of(a: &ZBytes) -> Option<(i64, i64, [u8; 16])> {
+    zenoh_ext::z_deserialize(a).ok()
+}
+
 /// One ROS 2 endpoint's identity on the wire: its gid (from its liveliness
 /// token) and its own sequence numbers, from 1, as rmw_zenoh numbers each
 /// publisher's and client's.
@@ -210,6 +241,14 @@ impl Endpoint {
     }
 }
 
+/// What the publisher thread sends.
+enum Out {
+    /// A sync extern's message, on publisher `.0`.
+    Publish(usize, Vec<u8>),
+    /// The program's answer to request `.1` through reply extern `.0`.
+    Answer(String, i64, Result<Vec<u8>, String>),
+}
+
 /// A declared publisher and its endpoint.
 struct Pub {
     key: String,
@@ -224,8 +263,11 @@ pub struct Bridge {
     shared: Arc<Shared>,
     ros: bool,
     calls: BTreeMap<u32, Arc<Call>>,
-    publish_tx: Option<Sender<(usize, Vec<u8>)>>,
-    publish_rx: Option<Receiver<(usize, Vec<u8>)>>,
+    publish_tx: Option<Sender<Out>>,
+    publish_rx: Option<Receiver<Out>>,
+    /// The services the program serves, and their waiting requests.
+    served: Arc<Served>,
+    queryables: Mutex<Vec<zenoh::query::Queryable<()>>>,
     publishers: Arc<Vec<Pub>>,
     publisher_thread: Option<std::thread::JoinHandle<()>>,
     /// The `control` topics' publishers (one per topic) and their codec.
@@ -517,6 +559,27 @@ impl Bridge {
                 }),
             );
         }
+        let mut services = Vec::new();
+        for sb in &binding.serves {
+            let key = keys::service_key(s, &sb.service, sb.srv.as_deref());
+            if let Some(t) = &sb.srv {
+                graph.declare(
+                    &session,
+                    binding,
+                    Entity::Server,
+                    Some((
+                        &keys::qualify(&s.namespace, &sb.service),
+                        &dds_name(&t.name),
+                        rihs::service_hash(t),
+                        Qos::DEFAULT,
+                    )),
+                )?;
+            }
+            services.push(Service {
+                binding: sb.clone(),
+                key,
+            });
+        }
         let rosout = if ros && s.rosout {
             let m = Store::new(Vec::new())
                 .message("rcl_interfaces/msg/Log")
@@ -558,6 +621,8 @@ impl Bridge {
             calls,
             publish_tx: Some(tx),
             publish_rx: Some(rx),
+            served: Arc::new(Served::new(services, ros)),
+            queryables: Mutex::new(Vec::new()),
             publishers: Arc::new(publishers),
             publisher_thread: None,
             notices,
@@ -656,6 +721,22 @@ impl Bridge {
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .extend(subscribers);
+        let mut queryables = Vec::new();
+        for (i, sv) in self.served.services.iter().enumerate() {
+            let (served, sh) = (self.served.clone(), self.shared.clone());
+            let q = self
+                .session
+                .declare_queryable(sv.key.clone())
+                .complete(true)
+                .callback(move |query| served.request(&sh, i, query))
+                .wait()
+                .map_err(|e| zerr(&format!("cannot serve `{}`", sv.key), e))?;
+            queryables.push(q);
+        }
+        self.queryables
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .extend(queryables);
         Ok(())
     }
 
@@ -681,7 +762,7 @@ impl Bridge {
                         return Ok(Value::Int(0));
                     }
                 };
-                match tx.try_send((i, payload)) {
+                match tx.try_send(Out::Publish(i, payload)) {
                     Ok(()) => {}
                     Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
                         sh.counters.publish_dropped.fetch_add(1, Relaxed);
@@ -698,14 +779,40 @@ impl Bridge {
                 c.ret,
             );
         }
+        for s in &self.served.services {
+            let def = &module.externs[s.binding.reply as usize];
+            let codec = s.binding.response.clone();
+            let (tx, sh, name) = (tx.clone(), self.shared.clone(), def.name.clone());
+            linker.func(&def.name, &def.params, def.ret, move |args| {
+                let Some((Value::Int(id), rest)) = args.split_first() else {
+                    return Ok(Value::Int(0));
+                };
+                if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) =
+                    tx.try_send(Out::Answer(name.clone(), *id, codec.encode(rest)))
+                {
+                    // The request then gets an error reply at its timeout.
+                    sh.counters.publish_dropped.fetch_add(1, Relaxed);
+                    sh.problem("reply", &name, "the publish queue is full".into());
+                }
+                Ok(Value::Int(0))
+            });
+        }
         if let Some(rx) = self.publish_rx.take() {
             let pubs = self.publishers.clone();
+            let served = self.served.clone();
             let sh = self.shared.clone();
             let ros = self.ros;
             self.publisher_thread = std::thread::Builder::new()
                 .name("rpl-publish".into())
                 .spawn(move || {
-                    for (i, payload) in rx {
+                    for out in rx {
+                        let (i, payload) = match out {
+                            Out::Publish(i, p) => (i, p),
+                            Out::Answer(reply, id, payload) => {
+                                served.answer(&sh, &reply, id, payload);
+                                continue;
+                            }
+                        };
                         let p = &pubs[i];
                         let mut put = p.publisher.put(payload);
                         if let Some(a) = p.endpoint.next(ros) {
@@ -729,6 +836,7 @@ impl Bridge {
     /// Starts the async calls of a tick: one query each, whose reply (or
     /// failure, or timeout) comes back through `inbound`.
     pub fn call(&self, calls: &[AsyncCall]) {
+        self.served.expire(&self.shared);
         for c in calls {
             let Some(call) = self.calls.get(&c.ext) else {
                 continue;
@@ -963,6 +1071,10 @@ impl Bridge {
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .clear();
+        self.queryables
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clear();
     }
 
     /// The counters so far.
@@ -982,6 +1094,10 @@ impl Bridge {
             notices: c.notices.load(Relaxed),
             problems_unreported: c.problems_unreported.load(Relaxed),
             clock_messages: c.clock_messages.load(Relaxed),
+            requests: c.requests.load(Relaxed),
+            answered: c.answered.load(Relaxed),
+            requests_failed: c.requests_failed.load(Relaxed),
+            answers_unknown: c.answers_unknown.load(Relaxed),
         }
     }
 
@@ -1009,6 +1125,8 @@ impl Bridge {
         if let Some(t) = self.publisher_thread.take() {
             let _ = t.join();
         }
+        // The last answers went out with the publisher thread.
+        self.served.refuse_all(&self.shared);
         self.retry.stop();
         let _ = self.session.close().wait();
     }

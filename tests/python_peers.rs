@@ -660,3 +660,139 @@ timeout_ms = 500
         "{msg}"
     );
 }
+
+/// RPL drives a ROS 2 action: a Python Fibonacci server made as rcl_action
+/// makes one on rmw_zenoh. The first call's goal is accepted, its feedback
+/// raises `@Fed`, its result completes the call; the second call's
+/// behaviour quits on its first feedback, which cancels the goal on the
+/// server. The goals' status changes are in the trace, the keys carry the
+/// service hashes ROS 2 publishes for Fibonacci, and the record replays.
+#[test]
+fn an_action_driven_with_feedback_and_a_cancel() {
+    let Some(_) = python() else { return };
+    let d = dir("action");
+    jazzy_interfaces(&mut Command::new("python3"), &d);
+    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
+    std::fs::write(
+        d.join("share/example_interfaces/action/Fibonacci.action"),
+        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
+    )
+    .unwrap();
+    let port = free_port();
+    let mut server = Command::new("python3")
+        .arg(root().join("tests/py/action_server.py"))
+        .arg(port.to_string())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 starts");
+    let stdin = server.stdin.take().unwrap();
+    let mut lines = BufReader::new(server.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let _server = Reap(server);
+    std::fs::write(
+        d.join("fib.rpl"),
+        r#"sensor go: bool;
+extern async fn fib(order: int) -> bool;
+@Fed(seq: [int; 64]);
+@ShortDone;
+@Go [go] { when go { fire(); } }
+$Short { if fib(3) { log("fib 3 succeeded"); } emit ShortDone; }
+$Long { let ok = fib(40); log("fib 40 ended"); }
+#@Go { join $Short; }
+#@ShortDone { join $Long; }
+#@Fed(seq) { quit $Long; }
+"#,
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("fib.bind.toml"),
+        format!(
+            r#"[session]
+connect = ["tcp/127.0.0.1:{port}"]
+node = "fib"
+interfaces = ["share"]
+[sensors.go]
+topic = "/go"
+type = "std_msgs/msg/Bool"
+initial = true
+[externs.fib]
+action = "/fibonacci"
+type = "example_interfaces/action/Fibonacci"
+args = ["order"]
+feedback = "Fed"
+feedback_args = ["sequence"]
+wait_ms = 5000
+"#
+        ),
+    )
+    .unwrap();
+    let (trace, record) = (d.join("fib.jsonl"), d.join("fib.rec.jsonl"));
+    let out = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("run")
+        .arg(d.join("fib.rpl"))
+        .args(["--for", "4s", "--live"])
+        .arg(d.join("fib.bind.toml"))
+        .arg("--trace")
+        .arg(&trace)
+        .arg("--record")
+        .arg(&record)
+        .output()
+        .unwrap();
+    drop(stdin);
+    let report = lines.next().unwrap().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{err}");
+    let j: serde_json::Value = serde_json::from_str(&report).unwrap();
+    let goals = j["goals"].as_array().unwrap();
+    assert_eq!(goals.len(), 2, "{report}\n{stdout}\n{err}");
+    assert_eq!(
+        (goals[0]["order"].as_i64(), goals[0]["status"].as_i64()),
+        (Some(3), Some(4)),
+        "{report}"
+    );
+    assert_eq!(
+        (goals[1]["order"].as_i64(), goals[1]["status"].as_i64()),
+        (Some(40), Some(5)),
+        "{report}"
+    );
+    assert_eq!(
+        j["cancels"].as_array().unwrap(),
+        &[goals[1]["uuid"].clone()],
+        "{report}"
+    );
+    // The hashes ROS 2 publishes for Fibonacci's SendGoal and GetResult.
+    assert!(j["keys"]["send_goal"]
+        .as_str()
+        .unwrap()
+        .ends_with("/RIHS01_d1a57fb2a4afe8c21e34fb10db206f16ce6729b28531141472df92277c55b557"));
+    assert!(j["keys"]["get_result"]
+        .as_str()
+        .unwrap()
+        .ends_with("/RIHS01_1b0de0d5d29dc955d92f546706568428632771db13ec84c15ec1c1a59f424a57"));
+    assert!(stdout.contains("fib 3 succeeded"), "{stdout}");
+    assert!(
+        !stdout.contains("fib 40 ended"),
+        "the long goal's behaviour quit: {stdout}"
+    );
+    let t = std::fs::read_to_string(&trace).unwrap();
+    for goal in ["sent", "accepted", "succeeded", "cancel sent"] {
+        assert!(
+            t.contains(&format!(r#""goal":"{goal}""#)),
+            "{goal} is traced:\n{t}"
+        );
+    }
+    let fed = t.lines().filter(|l| l.contains(r#""event":"Fed""#)).count();
+    assert!(fed >= 2, "feedback events: {fed}\n{t}");
+    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("replay")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&replay.stderr);
+    assert!(
+        replay.status.success() && msg.contains("replay identical"),
+        "{msg}"
+    );
+}

@@ -5,7 +5,7 @@
 //! "Binding file" section.
 
 pub use crate::codec::Codec;
-use crate::iface::{MsgType, SrvType, Store};
+use crate::iface::{ActionType, MsgType, SrvType, Store};
 use crate::plan::{only_leaf, Plan};
 use crate::qos::Qos;
 use rpl_bytecode::{Module, Type, TypeDef, Value};
@@ -175,7 +175,40 @@ pub struct Binding {
     pub calls: Vec<CallBinding>,
     /// `[services.NAME]`: services the program serves.
     pub serves: Vec<ServeBinding>,
+    /// `[externs.NAME]` of async externs bound to ROS 2 actions.
+    pub actions: Vec<ActionBinding>,
 }
+
+/// An async extern bound to a ROS 2 action (rcl_action over rmw_zenoh):
+/// the call sends a goal, its feedback raises an event, its result
+/// completes the call, and a quit cancels the goal.
+#[derive(Clone, Debug)]
+pub struct ActionBinding {
+    /// The extern, by index.
+    pub ext: u32,
+    /// The action's name (`/navigate_to_pose`).
+    pub action: String,
+    /// The action type.
+    pub ty: Arc<ActionType>,
+    /// `…_SendGoal` request: the parameters into `goal.…` (the goal id is
+    /// written by the bridge).
+    pub send_goal: Codec,
+    /// `…_GetResult` response: `status`, then the call's result from
+    /// `result.…` if `result` names one.
+    pub get_result: Codec,
+    /// `…_FeedbackMessage`: the feedback event, by index, and its values
+    /// from `feedback.…`.
+    pub feedback: Option<(u32, Codec)>,
+    /// A result not in by then (after the goal was accepted) fails the call.
+    pub timeout_ms: u64,
+    /// How long a call waits for the action server to appear.
+    pub wait_ms: u64,
+    /// The extern's return type.
+    pub ret: Type,
+}
+
+/// The default time an action may take before its call fails.
+pub const DEFAULT_ACTION_TIMEOUT_MS: u64 = 3_600_000;
 
 /// A service the program serves: each request is an occurrence of
 /// `@NAME(id, …)`, and the program answers by calling the `reply` extern
@@ -611,6 +644,7 @@ impl Binding {
             publishes: Vec::new(),
             calls: Vec::new(),
             serves: Vec::new(),
+            actions: Vec::new(),
         };
         let p = b.session.protocol;
         if let Some((key, v)) = top.take("sensors") {
@@ -756,16 +790,37 @@ impl Binding {
                     "control",
                     "encoding",
                 ];
+                const ACTION_KEYS: [&str; 8] = [
+                    "action",
+                    "type",
+                    "args",
+                    "result",
+                    "feedback",
+                    "feedback_args",
+                    "timeout_ms",
+                    "wait_ms",
+                ];
                 const PUBLISH_KEYS: [&str; 5] = ["topic", "type", "args", "encoding", "qos"];
+                let is_action =
+                    def.is_async && k.entries.iter().any(|(n, _)| n.get_ref() == "action");
                 k.known(
                     &c,
-                    if def.is_async {
+                    if is_action {
+                        &ACTION_KEYS
+                    } else if def.is_async {
                         &CALL_KEYS
                     } else {
                         &PUBLISH_KEYS
                     },
                 )?;
-                if def.is_async {
+                if is_action {
+                    if p != Protocol::Ros2 {
+                        return Err(c.err(at, &k.key("action"), "needs protocol = \"ros2\""));
+                    }
+                    let a = parse_action(&mut c, &mut k, x as u32, module)?;
+                    k.done(&c)?;
+                    b.actions.push(a);
+                } else if def.is_async {
                     b.calls.push(parse_call(
                         &mut c,
                         &mut k,
@@ -818,6 +873,7 @@ impl Binding {
                 let ext = serve.reply;
                 if b.publishes.iter().any(|x| x.ext == ext)
                     || b.calls.iter().any(|x| x.ext == ext)
+                    || b.actions.iter().any(|x| x.ext == ext)
                     || b.serves.iter().any(|x| x.reply == ext)
                 {
                     return Err(c.err(
@@ -836,7 +892,8 @@ impl Binding {
         for (x, def) in module.externs.iter().enumerate() {
             let bound = b.publishes.iter().any(|p| p.ext == x as u32)
                 || b.calls.iter().any(|p| p.ext == x as u32)
-                || b.serves.iter().any(|p| p.reply == x as u32);
+                || b.serves.iter().any(|p| p.reply == x as u32)
+                || b.actions.iter().any(|p| p.ext == x as u32);
             if !bound {
                 return Err(c.err(
                     text.len(),
@@ -920,6 +977,158 @@ fn qos_of(c: &Ctx, k: &mut Keys) -> Result<Qos, BindError> {
     }
     q.done(c)?;
     Ok(qos)
+}
+
+/// `[externs.NAME]` with `action = "/name"`: the goal from the extern's
+/// parameters (`args`, paths in the action's Goal), the call's result
+/// (`result`, a path in its Result; without it a `bool` extern returns
+/// whether the goal succeeded, a unit one nothing), and the feedback event
+/// (`feedback = "Event"`, its values from `feedback_args`, paths in the
+/// Feedback).
+fn parse_action(
+    c: &mut Ctx,
+    k: &mut Keys,
+    ext: u32,
+    module: &Module,
+) -> Result<ActionBinding, BindError> {
+    let at = k.at;
+    let def = &module.externs[ext as usize];
+    let (_, _, action) = k.need_str(c, "action")?;
+    let (tkey, tat, tname) = k.str(c, "type")?.ok_or_else(|| {
+        c.err(
+            at,
+            &k.key("type"),
+            "is missing (an action has an action type)",
+        )
+    })?;
+    let ty = c
+        .store
+        .action(&tname)
+        .map_err(|e| c.err(tat, &tkey, format!("action type `{tname}`: {e}")))?;
+    let types = &module.types;
+    let cdr = |p: Plan| Codec::Cdr(Arc::new(p));
+    // The goal: paths in the Goal, under `goal.` in the SendGoal request.
+    let (paths, key, kat) = paths_at(c, k, "args", &ty.goal, &def.params)?;
+    let under = |prefix: &str, p: &str| {
+        if p.is_empty() {
+            prefix.to_owned()
+        } else {
+            format!("{prefix}.{p}")
+        }
+    };
+    let goal_paths: Vec<String> = paths.iter().map(|p| under("goal", p)).collect();
+    let targets: Vec<(&str, Type)> = goal_paths
+        .iter()
+        .map(String::as_str)
+        .zip(def.params.iter().copied())
+        .collect();
+    let send_goal = cdr(plan_of(
+        c,
+        &key,
+        kat,
+        &ty.send_goal.request,
+        &targets,
+        types,
+    )?);
+    // The result: `status`, then the named Result field.
+    let result_path = match (k.str(c, "result")?, def.ret) {
+        (Some((key, at, f)), Type::Unit) => {
+            return Err(c.err(at, &key, format!("the extern returns nothing; `{f}` has nowhere to go")))
+        }
+        (Some((key, at, f)), t) => Some((under("result", &f), key, at, t)),
+        (None, Type::Unit | Type::Bool) => None,
+        (None, t) => {
+            return Err(c.err(
+                at,
+                &k.key("result"),
+                format!(
+                    "is missing: which field of `{}` is the {} result? (its fields: {}; a bool extern without `result` returns whether the goal succeeded)",
+                    ty.result.name,
+                    rpl_bytecode::type_name(types, t),
+                    ty.result.field_names()
+                ),
+            ))
+        }
+    };
+    let get_result = match &result_path {
+        None => plan_of(
+            c,
+            "",
+            at,
+            &ty.get_result.response,
+            &[("status", Type::Int)],
+            types,
+        )?,
+        Some((p, key, at, t)) => plan_of(
+            c,
+            key,
+            *at,
+            &ty.get_result.response,
+            &[("status", Type::Int), (p, *t)],
+            types,
+        )?,
+    };
+    let feedback = match k.str(c, "feedback")? {
+        None => {
+            if let Some((key, _)) = k.take("feedback_args") {
+                return Err(c.err(at, &key, "needs `feedback`, the event the feedback raises"));
+            }
+            None
+        }
+        Some((key, fat, name)) => {
+            let e = module.event(&name).filter(|&e| e != 0).ok_or_else(|| {
+                c.err(
+                    fat,
+                    &key,
+                    format!("the program has no event `{name}` feedback can raise"),
+                )
+            })?;
+            let want: Vec<Type> = module.events[e as usize]
+                .outputs
+                .iter()
+                .map(|o| o.1)
+                .collect();
+            let (paths, key, kat) = paths_at(c, k, "feedback_args", &ty.feedback, &want)?;
+            let fb_paths: Vec<String> = paths.iter().map(|p| under("feedback", p)).collect();
+            let targets: Vec<(&str, Type)> = fb_paths
+                .iter()
+                .map(String::as_str)
+                .zip(want.iter().copied())
+                .collect();
+            Some((
+                e,
+                cdr(plan_of(
+                    c,
+                    &key,
+                    kat,
+                    &ty.feedback_message,
+                    &targets,
+                    types,
+                )?),
+            ))
+        }
+    };
+    let timeout_ms = match k.int(c, "timeout_ms")? {
+        None => DEFAULT_ACTION_TIMEOUT_MS,
+        Some((_, n)) if n >= 1 => n as u64,
+        Some((at, _)) => return Err(c.err(at, &k.key("timeout_ms"), "must be at least 1")),
+    };
+    let wait_ms = match k.int(c, "wait_ms")? {
+        None => 0,
+        Some((_, n)) if n >= 0 => n as u64,
+        Some((at, _)) => return Err(c.err(at, &k.key("wait_ms"), "must be 0 or more")),
+    };
+    Ok(ActionBinding {
+        ext,
+        action,
+        ty,
+        send_goal,
+        get_result: cdr(get_result),
+        feedback,
+        timeout_ms,
+        wait_ms,
+        ret: def.ret,
+    })
 }
 
 /// `[services.NAME]`: the event `@NAME(id: int, …)` that each request

@@ -237,4 +237,30 @@ mod tests {
             "RIHS01_abe9e4bb6b41b40e6789712c00ec8871923e089af3f667a79992a428cff2da0a"
         );
     }
+
+    /// example_interfaces/action/Fibonacci, its SendGoal and GetResult
+    /// services, against the type_hashes of the rosidl-generated type
+    /// description that Jazzy ships (`share/example_interfaces/action/
+    /// Fibonacci.json`), the hashes rmw_zenoh keys an action's services by.
+    #[test]
+    fn action_hashes_match_the_ones_ros2_publishes() {
+        let d = crate::iface::test_tree(&[(
+            "example_interfaces/action/Fibonacci.action",
+            "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
+        )]);
+        let mut s = Store::new(vec![d]);
+        let a = s.action("example_interfaces/action/Fibonacci").unwrap();
+        assert_eq!(
+            action_hash(&a),
+            "RIHS01_9508051da1ea4658de144b09bd0690ff3de52104683d847aed764d2915906f51"
+        );
+        assert_eq!(
+            service_hash(&a.send_goal),
+            "RIHS01_d1a57fb2a4afe8c21e34fb10db206f16ce6729b28531141472df92277c55b557"
+        );
+        assert_eq!(
+            service_hash(&a.get_result),
+            "RIHS01_1b0de0d5d29dc955d92f546706568428632771db13ec84c15ec1c1a59f424a57"
+        );
+    }
 }

@@ -170,7 +170,12 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
                 .map(|p| p.ext)
                 .chain(binding.serves.iter().map(|s| s.reply))
                 .collect::<Vec<_>>(),
-            binding.calls.iter().map(|c| c.ext).collect::<Vec<_>>(),
+            binding
+                .calls
+                .iter()
+                .map(|c| c.ext)
+                .chain(binding.actions.iter().map(|a| a.ext))
+                .collect::<Vec<_>>(),
         );
         let name = args.file.display().to_string();
         let Ok(mut rec) =
@@ -304,6 +309,22 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
             }
         }
         tally.last_tick = o.tick;
+        for n in bridge.take_notes() {
+            if let Some(t) = trace.as_mut() {
+                let _ = writeln!(
+                    t,
+                    "{}",
+                    serde_json::json!({"tick": o.tick, "kind": "bridge", "action": n.action, "ticket": n.ticket, "goal": n.status})
+                );
+            }
+            if !args.quiet {
+                let _ = writeln!(
+                    out,
+                    "bridge: action `{}` goal of call {}: {}",
+                    n.action, n.ticket, n.status
+                );
+            }
+        }
         for p in bridge.take_problems() {
             if let Some(t) = trace.as_mut() {
                 let _ = writeln!(t, "{}", problem_json(o.tick, &p));

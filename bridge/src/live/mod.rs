@@ -26,7 +26,10 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::bytes::ZBytes;
 
+mod action;
 mod serve;
+use action::Actions;
+pub use action::GoalNote;
 use serve::{Served, Service};
 use zenoh::Wait;
 
@@ -43,6 +46,8 @@ pub const MAX_IN_FLIGHT: usize = 4096;
 const NO_SERVER_MARGIN: Duration = Duration::from_millis(50);
 /// How often a call that waits for its service (`wait_ms`) asks again.
 const WAIT_RETRY: Duration = Duration::from_millis(100);
+/// How long an action's send_goal and cancel_goal wait for their answer.
+const DEFAULT_ACTION_REPLY_MS: u64 = 10_000;
 
 /// Why the bridge did not start.
 #[derive(Debug)]
@@ -135,6 +140,8 @@ struct Counters {
 struct Shared {
     counters: Counters,
     problems: Mutex<Vec<Problem>>,
+    /// Action goals' status changes since the last take.
+    notes: Mutex<Vec<GoalNote>>,
     /// Where inputs go: set by [`Bridge::start`].
     inbound: std::sync::OnceLock<Inbound>,
     /// Calls sent and not yet completed: ticket → extern.
@@ -149,6 +156,20 @@ impl Shared {
                 what,
                 topic: topic.to_owned(),
                 reason,
+            });
+        } else {
+            self.counters.problems_unreported.fetch_add(1, Relaxed);
+        }
+    }
+
+    /// Notes a goal's status change for the trace (bounded as problems are).
+    fn note(&self, action: &str, ticket: Ticket, status: &str) {
+        let mut n = self.notes.lock().unwrap_or_else(|e| e.into_inner());
+        if n.len() < MAX_PROBLEMS {
+            n.push(GoalNote {
+                action: action.to_owned(),
+                ticket,
+                status: status.to_owned(),
             });
         } else {
             self.counters.problems_unreported.fetch_add(1, Relaxed);
@@ -267,6 +288,8 @@ pub struct Bridge {
     publish_rx: Option<Receiver<Out>>,
     /// The services the program serves, and their waiting requests.
     served: Arc<Served>,
+    /// The async externs bound to actions, and their goals in flight.
+    actions: Arc<Actions>,
     queryables: Mutex<Vec<zenoh::query::Queryable<()>>>,
     publishers: Arc<Vec<Pub>>,
     publisher_thread: Option<std::thread::JoinHandle<()>>,
@@ -453,6 +476,7 @@ impl Bridge {
         let shared = Arc::new(Shared {
             counters: Counters::default(),
             problems: Mutex::new(Vec::new()),
+            notes: Mutex::new(Vec::new()),
             inbound: std::sync::OnceLock::new(),
             outstanding: Mutex::new(BTreeMap::new()),
         });
@@ -580,6 +604,7 @@ impl Bridge {
                 key,
             });
         }
+        let actions = Arc::new(Actions::open(&session, binding, &mut graph)?);
         let rosout = if ros && s.rosout {
             let m = Store::new(Vec::new())
                 .message("rcl_interfaces/msg/Log")
@@ -622,6 +647,7 @@ impl Bridge {
             publish_tx: Some(tx),
             publish_rx: Some(rx),
             served: Arc::new(Served::new(services, ros)),
+            actions,
             queryables: Mutex::new(Vec::new()),
             publishers: Arc::new(publishers),
             publisher_thread: None,
@@ -737,6 +763,37 @@ impl Bridge {
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .extend(queryables);
+        let mut subs = Vec::new();
+        for i in 0..self.actions.list.len() {
+            let (feedback, status) = self.actions.topics(i);
+            let qos_status = Qos {
+                reliable: true,
+                transient_local: true,
+                depth: Some(1),
+            };
+            for (key, qos, is_status) in [
+                (feedback.to_owned(), Qos::DEFAULT, false),
+                (status.to_owned(), qos_status, true),
+            ] {
+                let (actions, sh) = (self.actions.clone(), self.shared.clone());
+                let sub = advanced_subscriber(&self.session, key.clone(), qos)
+                    .callback(move |sample| {
+                        let p = sample.payload().to_bytes();
+                        if is_status {
+                            actions.status(&sh, i, &p);
+                        } else {
+                            actions.feedback(&sh, i, &p);
+                        }
+                    })
+                    .wait()
+                    .map_err(|e| zerr(&format!("cannot subscribe to `{key}`"), e))?;
+                subs.push(sub);
+            }
+        }
+        self.subscribers
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .extend(subs);
         Ok(())
     }
 
@@ -778,6 +835,10 @@ impl Bridge {
                 &module.externs[c.binding.ext as usize].params,
                 c.ret,
             );
+        }
+        for a in &self.actions.list {
+            let def = &module.externs[a.binding.ext as usize];
+            linker.async_func(&def.name, &def.params, def.ret);
         }
         for s in &self.served.services {
             let def = &module.externs[s.binding.reply as usize];
@@ -838,34 +899,26 @@ impl Bridge {
     pub fn call(&self, calls: &[AsyncCall]) {
         self.served.expire(&self.shared);
         for c in calls {
+            if let Some(i) = self.actions.of_extern(c.ext) {
+                self.shared.counters.calls.fetch_add(1, Relaxed);
+                let label = self.actions.list[i].binding.action.clone();
+                if self.admit(c.ticket, c.ext, &label) {
+                    self.actions.start(
+                        &self.session,
+                        &self.shared,
+                        &self.retry.tx,
+                        i,
+                        c.ticket,
+                        c.args.clone(),
+                    );
+                }
+                continue;
+            }
             let Some(call) = self.calls.get(&c.ext) else {
                 continue;
             };
             self.shared.counters.calls.fetch_add(1, Relaxed);
-            let admitted = {
-                let mut out = self
-                    .shared
-                    .outstanding
-                    .lock()
-                    .unwrap_or_else(|e| e.into_inner());
-                let room = out.len() < MAX_IN_FLIGHT;
-                if room {
-                    out.insert(c.ticket, c.ext);
-                }
-                room
-            };
-            if !admitted {
-                self.shared.counters.calls_failed.fetch_add(1, Relaxed);
-                self.shared.send(
-                    Input::Complete(
-                        c.ticket,
-                        Err(format!(
-                            "`{}` not called: {MAX_IN_FLIGHT} calls are in flight already",
-                            call.key
-                        )),
-                    ),
-                    &call.key,
-                );
+            if !self.admit(c.ticket, c.ext, &call.key) {
                 continue;
             }
             let payload = match call.binding.request.encode(&c.args) {
@@ -912,6 +965,11 @@ impl Bridge {
                     out.get(&t).copied()
                 }
             };
+            if ext.is_some_and(|x| self.actions.of_extern(x).is_some()) {
+                self.actions
+                    .notify(&self.session, &self.shared, &self.retry.tx, action, t);
+                continue;
+            }
             let Some(call) = ext.and_then(|x| self.calls.get(&x)) else {
                 continue;
             };
@@ -1006,6 +1064,41 @@ impl Bridge {
             .unwrap_or_else(|e| e.into_inner())
             .push(sub);
         Ok(())
+    }
+
+    /// Takes a call in flight into the bounded call map, or fails it at
+    /// once when [`MAX_IN_FLIGHT`] are out already.
+    fn admit(&self, ticket: Ticket, ext: u32, label: &str) -> bool {
+        let room = {
+            let mut out = self
+                .shared
+                .outstanding
+                .lock()
+                .unwrap_or_else(|e| e.into_inner());
+            let room = out.len() < MAX_IN_FLIGHT;
+            if room {
+                out.insert(ticket, ext);
+            }
+            room
+        };
+        if !room {
+            self.shared.counters.calls_failed.fetch_add(1, Relaxed);
+            self.shared.send(
+                Input::Complete(
+                    ticket,
+                    Err(format!(
+                        "`{label}` not called: {MAX_IN_FLIGHT} calls are in flight already"
+                    )),
+                ),
+                label,
+            );
+        }
+        room
+    }
+
+    /// The goals' status changes since the last take, oldest first.
+    pub fn take_notes(&self) -> Vec<GoalNote> {
+        std::mem::take(&mut *self.shared.notes.lock().unwrap_or_else(|e| e.into_inner()))
     }
 
     /// The calls still in flight, oldest ticket first.
@@ -1146,9 +1239,15 @@ struct Query {
 enum Job {
     /// Send this query again, [`WAIT_RETRY`] from now.
     Retry(Arc<Query>),
+    /// Run this [`WAIT_RETRY`] from now (an action's goal, sent again while
+    /// it waits for its server).
+    Later(Later),
     /// The bridge is closing.
     Stop,
 }
+
+/// Work for the [`Retrier`]'s thread, given the session.
+type Later = Box<dyn FnOnce(&zenoh::Session) + Send>;
 
 /// Sends `q` as a zenoh query; its [`Reply`] completes the call.
 fn send_query(session: &zenoh::Session, shared: &Arc<Shared>, ros: bool, q: Arc<Query>) {
@@ -1186,7 +1285,7 @@ impl Retrier {
         let thread = std::thread::Builder::new()
             .name("rpl-wait-for-service".into())
             .spawn(move || {
-                let mut due: std::collections::VecDeque<(Instant, Arc<Query>)> =
+                let mut due: std::collections::VecDeque<(Instant, Job)> =
                     std::collections::VecDeque::new();
                 loop {
                     let next = due.front().map(|d| d.0);
@@ -1198,12 +1297,22 @@ impl Retrier {
                     };
                     match got {
                         Ok(Job::Stop) => return,
-                        Ok(Job::Retry(q)) => due.push_back((Instant::now() + WAIT_RETRY, q)),
+                        Ok(job) => due.push_back((Instant::now() + WAIT_RETRY, job)),
                         Err(crossbeam_channel::RecvTimeoutError::Timeout) => {}
                         Err(crossbeam_channel::RecvTimeoutError::Disconnected) => return,
                     }
                     while due.front().is_some_and(|d| d.0 <= Instant::now()) {
-                        let Some((_, q)) = due.pop_front() else { break };
+                        let Some((_, job)) = due.pop_front() else {
+                            break;
+                        };
+                        let q = match job {
+                            Job::Retry(q) => q,
+                            Job::Later(f) => {
+                                f(&session);
+                                continue;
+                            }
+                            Job::Stop => return,
+                        };
                         let live = shared
                             .outstanding
                             .lock()

@@ -1,0 +1,738 @@
+//! Async externs bound to ROS 2 actions, as rcl_action builds them on
+//! rmw_zenoh: three services (`<action>/_action/send_goal`, `cancel_goal`,
+//! `get_result`) and two topics (`feedback`, `status`), each an ordinary
+//! rmw endpoint with its own token. A call sends a goal with a fresh
+//! goal id; once accepted it asks for the result, which completes the
+//! call. Feedback for the goal raises the binding's event; the status
+//! topic's changes for it are traced. The VM's rules for a call in flight
+//! map onto the goal: a quit or fault cancels it; a pause (its behaviour
+//! suspended or preempted) cancels it too, since a ROS action cannot be
+//! paused, and the resume sends the same goal again under a new id.
+
+use super::{Endpoint, Graph, Job, Shared, NO_SERVER_MARGIN, WAIT_RETRY};
+use crate::binding::{ActionBinding, Binding};
+use crate::codec::Codec;
+use crate::iface::{dds_name, Store};
+use crate::keys::{self, Entity};
+use crate::plan::Plan;
+use crate::qos::Qos;
+use crate::rihs;
+use crossbeam_channel::Sender;
+use rpl_bytecode::{Type, Value};
+use rpl_vm::{Input, Ticket};
+use std::collections::BTreeMap;
+use std::sync::atomic::Ordering::Relaxed;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+/// `action_msgs/msg/GoalStatus` values, by name, for the trace.
+const STATUS: [&str; 7] = [
+    "unknown",
+    "accepted",
+    "executing",
+    "canceling",
+    "succeeded",
+    "canceled",
+    "aborted",
+];
+const SUCCEEDED: i64 = 4;
+
+/// One bound action: its endpoints on the wire.
+pub(super) struct Action {
+    pub(super) binding: ActionBinding,
+    send_goal: (String, Endpoint),
+    cancel_goal: (String, Endpoint),
+    get_result: (String, Endpoint),
+    feedback_key: String,
+    status_key: String,
+    /// The GetResult and CancelGoal requests: all zero but the goal id,
+    /// which is written in place.
+    get_result_request: Codec,
+    cancel_request: Codec,
+}
+
+/// A goal in flight: the call's ticket owns it.
+struct Goal {
+    action: usize,
+    args: Vec<Value>,
+    /// This attempt's goal id (a resume sends the goal again, anew).
+    uuid: [u8; 16],
+    attempt: u32,
+    paused: bool,
+    /// The last status the status topic gave, for tracing changes only.
+    status: i8,
+    wait_until: Instant,
+}
+
+/// The bound actions and their goals in flight.
+pub(super) struct Actions {
+    pub(super) list: Vec<Action>,
+    goals: Mutex<BTreeMap<Ticket, Goal>>,
+    /// The session's id: goal ids are derived from it, the ticket and the
+    /// attempt, so they are unique across sessions and runs.
+    zid: String,
+    ros: bool,
+}
+
+/// A goal's status change, for the trace: `{"kind": "bridge", "action":
+/// A, "ticket": T, "goal": S}`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GoalNote {
+    /// The action's name.
+    pub action: String,
+    /// The call's ticket.
+    pub ticket: Ticket,
+    /// `sent`, `accepted`, `rejected`, `executing`, `canceling`,
+    /// `succeeded`, `canceled`, `aborted`, `paused`, `resent`, or
+    /// `cancel sent`.
+    pub status: String,
+}
+
+/// The goal id of a ticket's attempt: 16 bytes of XXH3-128 over the
+/// session id, the ticket and the attempt.
+fn goal_id(zid: &str, ticket: Ticket, attempt: u32) -> [u8; 16] {
+    keys::gid(&format!("{zid}/goal/{ticket}/{attempt}"))
+}
+
+/// Writes `uuid` over the first 16 body bytes (the goal id leads every
+/// request of an action: `goal_id` or `goal_info.goal_id`).
+fn with_goal_id(mut payload: Vec<u8>, uuid: &[u8; 16]) -> Vec<u8> {
+    if payload.len() >= 20 {
+        payload[4..20].copy_from_slice(uuid);
+    }
+    payload
+}
+
+impl Actions {
+    /// Declares each action's five endpoints' tokens (ROS 2) and the plans
+    /// of the requests the bridge writes itself.
+    pub(super) fn open(
+        session: &zenoh::Session,
+        binding: &Binding,
+        graph: &mut Graph,
+    ) -> Result<Actions, super::BridgeError> {
+        let s = &binding.session;
+        let err = |e: String| super::BridgeError(format!("{}: {e}", binding.file));
+        let mut store = Store::new(Vec::new());
+        let cancel = store
+            .service("action_msgs/srv/CancelGoal")
+            .map_err(|e| err(e.to_string()))?;
+        let status = store
+            .message("action_msgs/msg/GoalStatusArray")
+            .map_err(|e| err(e.to_string()))?;
+        let mut list = Vec::new();
+        for ab in &binding.actions {
+            let t = &ab.ty;
+            let base = keys::qualify(&s.namespace, &ab.action);
+            let name = |leaf: &str| format!("{base}/_action/{leaf}");
+            let mut client = |leaf: &str, srv: &crate::iface::SrvType| {
+                let n = name(leaf);
+                let key = keys::service_key(s, &n, Some(srv));
+                let gid = graph.declare(
+                    session,
+                    binding,
+                    Entity::Client,
+                    Some((
+                        &n,
+                        &dds_name(&srv.name),
+                        rihs::service_hash(srv),
+                        Qos::DEFAULT,
+                    )),
+                )?;
+                Ok::<_, super::BridgeError>((key, Endpoint::new(gid)))
+            };
+            let send_goal = client("send_goal", &t.send_goal)?;
+            let cancel_goal = client("cancel_goal", &cancel)?;
+            let get_result = client("get_result", &t.get_result)?;
+            let mut topic = |leaf: &str, m: &crate::iface::MsgType, qos: Qos| {
+                let n = name(leaf);
+                graph.declare(
+                    session,
+                    binding,
+                    Entity::Subscription,
+                    Some((&n, &dds_name(&m.name), rihs::message_hash(m), qos)),
+                )?;
+                Ok::<_, super::BridgeError>(keys::topic_key(s, &n, Some(m)))
+            };
+            let feedback_key = topic("feedback", &t.feedback_message, Qos::DEFAULT)?;
+            // rcl_action's status profile: reliable, transient local, depth 1.
+            let status_key = topic(
+                "status",
+                &status,
+                Qos {
+                    reliable: true,
+                    transient_local: true,
+                    depth: Some(1),
+                },
+            )?;
+            let plan = |m: &Arc<crate::iface::MsgType>| {
+                Plan::new(m, &[], &[])
+                    .map(|p| Codec::Cdr(Arc::new(p)))
+                    .map_err(err)
+            };
+            list.push(Action {
+                binding: ab.clone(),
+                send_goal,
+                cancel_goal,
+                get_result,
+                feedback_key,
+                status_key,
+                get_result_request: plan(&t.get_result.request)?,
+                cancel_request: plan(&cancel.request)?,
+            });
+        }
+        Ok(Actions {
+            list,
+            goals: Mutex::new(BTreeMap::new()),
+            zid: session.zid().to_string(),
+            ros: s.protocol == crate::binding::Protocol::Ros2,
+        })
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<Ticket, Goal>> {
+        self.goals.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The index of the action bound to extern `ext`.
+    pub(super) fn of_extern(&self, ext: u32) -> Option<usize> {
+        self.list.iter().position(|a| a.binding.ext == ext)
+    }
+
+    /// A call of action `i` with `args`: its goal goes out.
+    pub(super) fn start(
+        self: &Arc<Self>,
+        session: &zenoh::Session,
+        sh: &Arc<Shared>,
+        retry: &Sender<Job>,
+        i: usize,
+        ticket: Ticket,
+        args: Vec<Value>,
+    ) {
+        let wait = Duration::from_millis(self.list[i].binding.wait_ms);
+        self.lock().insert(
+            ticket,
+            Goal {
+                action: i,
+                args,
+                uuid: goal_id(&self.zid, ticket, 0),
+                attempt: 0,
+                paused: false,
+                status: -1,
+                wait_until: Instant::now() + wait,
+            },
+        );
+        self.send_goal(session, sh, retry, ticket);
+    }
+
+    /// Sends the current attempt of `ticket`'s goal.
+    fn send_goal(
+        self: &Arc<Self>,
+        session: &zenoh::Session,
+        sh: &Arc<Shared>,
+        retry: &Sender<Job>,
+        ticket: Ticket,
+    ) {
+        let Some((i, uuid, attempt, args)) = self
+            .lock()
+            .get(&ticket)
+            .map(|g| (g.action, g.uuid, g.attempt, g.args.clone()))
+        else {
+            return;
+        };
+        let a = &self.list[i];
+        let label = a.binding.action.clone();
+        let payload = match a.binding.send_goal.encode(&args) {
+            Ok(p) => with_goal_id(p, &uuid),
+            Err(e) => {
+                self.forget(ticket);
+                sh.complete(
+                    ticket,
+                    Err(format!("the goal for `{label}` does not encode: {e}")),
+                    &label,
+                );
+                return;
+            }
+        };
+        sh.note(&label, ticket, if attempt == 0 { "sent" } else { "resent" });
+        let mut get = session
+            .get(a.send_goal.0.clone())
+            .payload(payload)
+            .timeout(Duration::from_millis(super::DEFAULT_ACTION_REPLY_MS));
+        if let Some(att) = a.send_goal.1.next(self.ros) {
+            get = get.attachment(att);
+        }
+        let guard = GoalReply {
+            actions: self.clone(),
+            session: session.clone(),
+            shared: sh.clone(),
+            retry: retry.clone(),
+            ticket,
+            attempt,
+            sent: Instant::now(),
+            done: Mutex::new(false),
+        };
+        if let Err(e) = get.callback(move |r| guard.reply(r)).wait() {
+            self.forget(ticket);
+            sh.complete(
+                ticket,
+                Err(format!("the goal for `{label}` was not sent: {e}")),
+                &label,
+            );
+        }
+    }
+
+    /// Asks for the result of `ticket`'s accepted goal.
+    fn get_result(self: &Arc<Self>, session: &zenoh::Session, sh: &Arc<Shared>, ticket: Ticket) {
+        let Some((i, uuid, attempt)) = self
+            .lock()
+            .get(&ticket)
+            .map(|g| (g.action, g.uuid, g.attempt))
+        else {
+            return;
+        };
+        let a = &self.list[i];
+        let label = a.binding.action.clone();
+        let payload = match a.get_result_request.encode(&[]) {
+            Ok(p) => with_goal_id(p, &uuid),
+            Err(e) => {
+                self.forget(ticket);
+                sh.complete(ticket, Err(e), &label);
+                return;
+            }
+        };
+        let mut get = session
+            .get(a.get_result.0.clone())
+            .payload(payload)
+            .timeout(Duration::from_millis(a.binding.timeout_ms));
+        if let Some(att) = a.get_result.1.next(self.ros) {
+            get = get.attachment(att);
+        }
+        let guard = ResultReply {
+            actions: self.clone(),
+            shared: sh.clone(),
+            ticket,
+            attempt,
+            done: Mutex::new(false),
+        };
+        if let Err(e) = get.callback(move |r| guard.reply(r)).wait() {
+            self.forget(ticket);
+            sh.complete(
+                ticket,
+                Err(format!("the result of `{label}` was not asked for: {e}")),
+                &label,
+            );
+        }
+    }
+
+    /// Whether `attempt` of `ticket` is still the one that counts.
+    fn current(&self, ticket: Ticket, attempt: u32) -> bool {
+        self.lock()
+            .get(&ticket)
+            .is_some_and(|g| g.attempt == attempt && !g.paused)
+    }
+
+    fn forget(&self, ticket: Ticket) -> Option<Goal> {
+        self.lock().remove(&ticket)
+    }
+
+    /// The VM cancelled (`cancel`), paused or resumed `ticket`'s call.
+    pub(super) fn notify(
+        self: &Arc<Self>,
+        session: &zenoh::Session,
+        sh: &Arc<Shared>,
+        retry: &Sender<Job>,
+        what: &str,
+        ticket: Ticket,
+    ) {
+        match what {
+            "cancel" => {
+                if let Some(g) = self.forget(ticket) {
+                    self.cancel_goal(session, sh, g.action, ticket, &g.uuid);
+                }
+            }
+            "pause" => {
+                let g = {
+                    let mut goals = self.lock();
+                    goals.get_mut(&ticket).map(|g| {
+                        g.paused = true;
+                        (g.action, g.uuid)
+                    })
+                };
+                if let Some((i, uuid)) = g {
+                    sh.note(&self.list[i].binding.action, ticket, "paused");
+                    self.cancel_goal(session, sh, i, ticket, &uuid);
+                }
+            }
+            "resume" => {
+                let resumed = {
+                    let mut goals = self.lock();
+                    goals.get_mut(&ticket).filter(|g| g.paused).map(|g| {
+                        g.paused = false;
+                        g.attempt += 1;
+                        g.uuid = goal_id(&self.zid, ticket, g.attempt);
+                        g.status = -1;
+                    })
+                };
+                if resumed.is_some() {
+                    self.send_goal(session, sh, retry, ticket);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// Asks the server to cancel the goal `uuid`; the answer is not
+    /// waited for (the goal's status topic traces what became of it).
+    fn cancel_goal(
+        &self,
+        session: &zenoh::Session,
+        sh: &Shared,
+        i: usize,
+        ticket: Ticket,
+        uuid: &[u8; 16],
+    ) {
+        let a = &self.list[i];
+        let payload = match a.cancel_request.encode(&[]) {
+            Ok(p) => with_goal_id(p, uuid),
+            Err(e) => return sh.problem("cancel", &a.binding.action, e),
+        };
+        let mut get = session
+            .get(a.cancel_goal.0.clone())
+            .payload(payload)
+            .timeout(Duration::from_millis(super::DEFAULT_ACTION_REPLY_MS));
+        if let Some(att) = a.cancel_goal.1.next(self.ros) {
+            get = get.attachment(att);
+        }
+        match get.callback(|_| {}).wait() {
+            Ok(()) => {
+                sh.counters.notices.fetch_add(1, Relaxed);
+                sh.note(&a.binding.action, ticket, "cancel sent");
+            }
+            Err(e) => sh.problem("cancel", &a.binding.action, e.to_string()),
+        }
+    }
+
+    /// A feedback message on action `i`'s topic: its event, if the goal is
+    /// one of ours and its call is not paused. Other clients' goals share
+    /// the topic; their feedback is not ours and is skipped.
+    pub(super) fn feedback(&self, sh: &Shared, i: usize, payload: &[u8]) {
+        let a = &self.list[i];
+        let Some((event, codec)) = &a.binding.feedback else {
+            return;
+        };
+        let Some(uuid) = payload.get(4..20) else {
+            sh.counters.bad_messages.fetch_add(1, Relaxed);
+            return sh.problem(
+                "message",
+                &a.feedback_key,
+                "a feedback message shorter than its goal id".into(),
+            );
+        };
+        let ours = self
+            .lock()
+            .values()
+            .any(|g| g.action == i && !g.paused && g.uuid[..] == *uuid);
+        if !ours {
+            return;
+        }
+        sh.counters.received.fetch_add(1, Relaxed);
+        match codec.decode(payload) {
+            Ok(values) => sh.send(Input::Event(*event, values), &a.feedback_key),
+            Err(e) => {
+                sh.counters.bad_messages.fetch_add(1, Relaxed);
+                sh.problem("message", &a.feedback_key, e);
+            }
+        }
+    }
+
+    /// A status array on action `i`'s topic: each of our goals whose status
+    /// changed is traced.
+    pub(super) fn status(&self, sh: &Shared, i: usize, payload: &[u8]) {
+        let Some(list) = goal_statuses(payload) else {
+            sh.counters.bad_messages.fetch_add(1, Relaxed);
+            return sh.problem(
+                "message",
+                &self.list[i].status_key,
+                "a GoalStatusArray that does not decode".into(),
+            );
+        };
+        let mut changed = Vec::new();
+        {
+            let mut goals = self.lock();
+            for (uuid, status) in list {
+                for (t, g) in goals.iter_mut() {
+                    if g.action == i && g.uuid == uuid && g.status != status {
+                        g.status = status;
+                        changed.push((*t, status));
+                    }
+                }
+            }
+        }
+        for (t, status) in changed {
+            let name = STATUS.get(status as usize).copied().unwrap_or("unknown");
+            sh.note(&self.list[i].binding.action, t, name);
+        }
+    }
+
+    /// The feedback and status keys of action `i`.
+    pub(super) fn topics(&self, i: usize) -> (&str, &str) {
+        (&self.list[i].feedback_key, &self.list[i].status_key)
+    }
+}
+
+/// The (goal id, status) pairs of a `GoalStatusArray` in CDR: a count,
+/// then per goal its 16-byte id, its stamp (int32, uint32) and an int8.
+fn goal_statuses(payload: &[u8]) -> Option<Vec<([u8; 16], i8)>> {
+    let body = payload.get(4..)?;
+    let le = payload.get(..2)? == [0, 1];
+    let u32_at = |at: usize| -> Option<u32> {
+        let b: [u8; 4] = body.get(at..at + 4)?.try_into().ok()?;
+        Some(if le {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        })
+    };
+    let n = u32_at(0)? as usize;
+    // Each element takes 25 bytes at least: a count the payload cannot
+    // hold is refused before anything is allocated.
+    if n > body.len() / 25 {
+        return None;
+    }
+    let mut at = 4;
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..n {
+        let uuid: [u8; 16] = body.get(at..at + 16)?.try_into().ok()?;
+        at += 16;
+        at += (4 - at % 4) % 4;
+        at += 8; // stamp
+        let status = *body.get(at)? as i8;
+        at += 1;
+        out.push((uuid, status));
+    }
+    Some(out)
+}
+
+/// The SendGoal reply: accepted (then the result is asked for) or not.
+/// zenoh drops it when the query ends: with no reply, no server answered
+/// (asked again while the call waits for it) or it did not in time.
+struct GoalReply {
+    actions: Arc<Actions>,
+    session: zenoh::Session,
+    shared: Arc<Shared>,
+    retry: Sender<Job>,
+    ticket: Ticket,
+    attempt: u32,
+    sent: Instant,
+    done: Mutex<bool>,
+}
+
+impl GoalReply {
+    fn label(&self) -> String {
+        self.actions
+            .lock()
+            .get(&self.ticket)
+            .map_or_else(String::new, |g| {
+                self.actions.list[g.action].binding.action.clone()
+            })
+    }
+
+    fn reply(&self, reply: zenoh::query::Reply) {
+        *self.done.lock().unwrap_or_else(|e| e.into_inner()) = true;
+        if !self.actions.current(self.ticket, self.attempt) {
+            return;
+        }
+        let label = self.label();
+        let accepted = match reply.result() {
+            Ok(sample) => match sample.payload().to_bytes().get(4) {
+                Some(1) => Ok(true),
+                Some(0) => Ok(false),
+                _ => Err(format!(
+                    "the SendGoal response of `{label}` does not decode"
+                )),
+            },
+            Err(e) => Err(format!(
+                "`{label}` refused the goal: {}",
+                e.payload().try_to_string().unwrap_or_default()
+            )),
+        };
+        match accepted {
+            Ok(true) => {
+                self.shared.note(&label, self.ticket, "accepted");
+                self.actions
+                    .get_result(&self.session, &self.shared, self.ticket);
+            }
+            Ok(false) => {
+                self.actions.forget(self.ticket);
+                self.shared.note(&label, self.ticket, "rejected");
+                self.shared.complete(
+                    self.ticket,
+                    Err(format!("the goal was rejected by `{label}`")),
+                    &label,
+                );
+            }
+            Err(e) => {
+                self.actions.forget(self.ticket);
+                self.shared.complete(self.ticket, Err(e), &label);
+            }
+        }
+    }
+}
+
+impl Drop for GoalReply {
+    fn drop(&mut self) {
+        if *self.done.get_mut().unwrap_or_else(|e| e.into_inner())
+            || !self.actions.current(self.ticket, self.attempt)
+        {
+            return;
+        }
+        let label = self.label();
+        let early = self.sent.elapsed() + NO_SERVER_MARGIN
+            < Duration::from_millis(super::DEFAULT_ACTION_REPLY_MS);
+        let waiting = self
+            .actions
+            .lock()
+            .get(&self.ticket)
+            .is_some_and(|g| Instant::now() + WAIT_RETRY <= g.wait_until);
+        if early && waiting {
+            let (actions, shared, retry, ticket) = (
+                self.actions.clone(),
+                self.shared.clone(),
+                self.retry.clone(),
+                self.ticket,
+            );
+            let job = Job::Later(Box::new(move |session: &zenoh::Session| {
+                actions.send_goal(session, &shared, &retry, ticket);
+            }));
+            if self.retry.send(job).is_ok() {
+                return;
+            }
+        }
+        self.actions.forget(self.ticket);
+        let why = if early {
+            format!("the action server `{label}` is not available: no server answers its send_goal (`wait_ms` waits for one)")
+        } else {
+            format!(
+                "`{label}` did not answer the goal within {} ms",
+                super::DEFAULT_ACTION_REPLY_MS
+            )
+        };
+        self.shared.complete(self.ticket, Err(why), &label);
+    }
+}
+
+/// The GetResult reply: the goal's final status and result.
+struct ResultReply {
+    actions: Arc<Actions>,
+    shared: Arc<Shared>,
+    ticket: Ticket,
+    attempt: u32,
+    done: Mutex<bool>,
+}
+
+impl ResultReply {
+    fn reply(&self, reply: zenoh::query::Reply) {
+        *self.done.lock().unwrap_or_else(|e| e.into_inner()) = true;
+        if !self.actions.current(self.ticket, self.attempt) {
+            // A paused goal's result (canceled), or a resumed one's old.
+            return;
+        }
+        let Some(g) = self.actions.forget(self.ticket) else {
+            return;
+        };
+        let a = &self.actions.list[g.action];
+        let label = a.binding.action.clone();
+        let result = match reply.result() {
+            Err(e) => Err(format!(
+                "`{label}` gave no result: {}",
+                e.payload().try_to_string().unwrap_or_default()
+            )),
+            Ok(sample) => match a.binding.get_result.decode(&sample.payload().to_bytes()) {
+                Err(e) => Err(format!("the result of `{label}` does not decode: {e}")),
+                Ok(values) => {
+                    let status = match values.first() {
+                        Some(Value::Int(s)) => *s,
+                        _ => 0,
+                    };
+                    let name = STATUS.get(status as usize).copied().unwrap_or("unknown");
+                    // Traced once: the status topic may have said it first.
+                    if i64::from(g.status) != status {
+                        self.shared.note(&label, self.ticket, name);
+                    }
+                    // A named result, or for a bool extern whether it
+                    // succeeded; a unit extern's goal that did not succeed
+                    // fails the call, as a named result's does.
+                    match (values.get(1), a.binding.ret) {
+                        (Some(v), _) if status == SUCCEEDED => Ok(v.clone()),
+                        (None, Type::Bool) => Ok(Value::Int(i64::from(status == SUCCEEDED))),
+                        (None, _) if status == SUCCEEDED => Ok(Value::Int(0)),
+                        _ => Err(format!("the goal of `{label}` ended {name}")),
+                    }
+                }
+            },
+        };
+        self.shared.complete(self.ticket, result, &label);
+    }
+}
+
+impl Drop for ResultReply {
+    fn drop(&mut self) {
+        if *self.done.get_mut().unwrap_or_else(|e| e.into_inner())
+            || !self.actions.current(self.ticket, self.attempt)
+        {
+            return;
+        }
+        let Some(g) = self.actions.forget(self.ticket) else {
+            return;
+        };
+        let a = &self.actions.list[g.action];
+        let label = a.binding.action.clone();
+        self.shared.complete(
+            self.ticket,
+            Err(format!(
+                "`{label}` gave no result within {} ms",
+                a.binding.timeout_ms
+            )),
+            &label,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn goal_status_arrays_decode_and_lie_about_nothing() {
+        let mut p = vec![0, 1, 0, 0, 2, 0, 0, 0];
+        for (id, status) in [(7u8, 2u8), (9, 4)] {
+            p.extend([id; 16]);
+            p.extend([1, 0, 0, 0, 2, 0, 0, 0]); // stamp
+            p.push(status);
+            while (p.len() - 4) % 4 != 0 {
+                p.push(0);
+            }
+        }
+        assert_eq!(goal_statuses(&p), Some(vec![([7; 16], 2), ([9; 16], 4)]));
+        // A count the payload cannot hold is refused, not allocated.
+        assert_eq!(goal_statuses(&[0, 1, 0, 0, 255, 255, 255, 255]), None);
+        assert_eq!(goal_statuses(&p[..30]), None);
+    }
+
+    #[test]
+    fn goal_ids_differ_by_session_ticket_and_attempt() {
+        let a = goal_id("z1", 1, 0);
+        assert_ne!(a, goal_id("z2", 1, 0));
+        assert_ne!(a, goal_id("z1", 2, 0));
+        assert_ne!(a, goal_id("z1", 1, 1));
+        let p = with_goal_id(
+            vec![
+                0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 5,
+            ],
+            &a,
+        );
+        assert_eq!(&p[4..20], &a);
+        assert_eq!(p[20], 5);
+    }
+}

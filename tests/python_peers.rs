@@ -796,3 +796,135 @@ wait_ms = 5000
         "{msg}"
     );
 }
+
+/// RPL serves a ROS 2 action to a Python client made as rcl_action's:
+/// each accepted goal is `@Fib(id, order)`; the program publishes feedback
+/// through `fib_feedback(id, …)` and ends the goal through
+/// `fib_result(id, ok, …)`. The client's cancel raises `@FibCancel(id)`,
+/// and the program's result then ends the goal canceled. The record
+/// replays.
+#[test]
+fn an_action_served_by_rpl() {
+    let Some(_) = python() else { return };
+    let d = dir("action-server");
+    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
+    std::fs::write(
+        d.join("share/example_interfaces/action/Fibonacci.action"),
+        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
+    )
+    .unwrap();
+    let port = free_port();
+    std::fs::write(
+        d.join("fibd.rpl"),
+        r#"@Fib(id: int, order: int);
+@FibCancel(id: int);
+extern fn fib_feedback(id: int, seq: [int; 64]);
+extern fn fib_result(id: int, ok: bool, seq: [int; 64]);
+var stop: bool = false;
+// One step each 50 ms, feedback after each; a cancel ends it early.
+$Compute(id: int, order: int) {
+    stop = false;
+    let seq: [int; 64] = [0, 1];
+    let k = 0;
+    while k < order && !stop {
+        wait 50ms;
+        seq.push(seq[seq.len() - 1] + seq[seq.len() - 2]);
+        fib_feedback(id, seq);
+        k += 1;
+    }
+    fib_result(id, !stop, seq);
+}
+#@Fib(id, order) { join $Compute(id, order); }
+#@FibCancel(id) { stop = true; }
+"#,
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("fibd.bind.toml"),
+        format!(
+            r#"[session]
+listen = ["tcp/127.0.0.1:{port}"]
+node = "fibd"
+interfaces = ["share"]
+[actions.Fib]
+action = "/fibonacci"
+type = "example_interfaces/action/Fibonacci"
+args = ["order"]
+feedback = "fib_feedback"
+feedback_args = ["sequence"]
+result = "fib_result"
+result_args = ["sequence"]
+cancel = "FibCancel"
+"#
+        ),
+    )
+    .unwrap();
+    let (trace, record) = (d.join("fibd.jsonl"), d.join("fibd.rec.jsonl"));
+    let rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("run")
+        .arg(d.join("fibd.rpl"))
+        .args(["--quiet", "--for", "6s", "--live"])
+        .arg(d.join("fibd.bind.toml"))
+        .arg("--trace")
+        .arg(&trace)
+        .arg("--record")
+        .arg(&record)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut rpl = Reap(rpl);
+    let client = Command::new("python3")
+        .arg(root().join("tests/py/action_client.py"))
+        .arg(port.to_string())
+        .output()
+        .unwrap();
+    let report = String::from_utf8_lossy(&client.stdout).into_owned();
+    let status = rpl.0.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    let j: serde_json::Value = serde_json::from_str(report.trim()).unwrap_or_else(|e| {
+        panic!(
+            "{e}: {report}\n{}\n{err}",
+            String::from_utf8_lossy(&client.stderr)
+        )
+    });
+    let g = j["goals"].as_array().unwrap();
+    assert_eq!(g.len(), 2, "{report}");
+    // Goal 1: order 5, every step's feedback, succeeded with 7 numbers.
+    assert_eq!(g[0]["accepted"], true, "{report}");
+    assert_eq!(g[0]["status"], 4, "{report}\n{err}");
+    assert_eq!(
+        g[0]["sequence"],
+        serde_json::json!([0, 1, 1, 2, 3, 5, 8]),
+        "{report}"
+    );
+    assert_eq!(g[0]["feedback"].as_array().unwrap().len(), 5, "{report}");
+    // Goal 2: canceled after two feedbacks, ended canceled by the program.
+    assert_eq!(g[1]["cancel_code"], 0, "{report}");
+    assert_eq!(g[1]["status"], 5, "{report}\n{err}");
+    assert!(g[1]["sequence"].as_array().unwrap().len() < 32, "{report}");
+    let t = std::fs::read_to_string(&trace).unwrap();
+    for goal in [
+        "accepted",
+        "executing",
+        "canceling",
+        "succeeded",
+        "canceled",
+    ] {
+        assert!(
+            t.contains(&format!(r#""goal":"{goal}""#)),
+            "{goal} is traced:\n{t}"
+        );
+    }
+    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("replay")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&replay.stderr);
+    assert!(
+        replay.status.success() && msg.contains("replay identical"),
+        "{msg}"
+    );
+}

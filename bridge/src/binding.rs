@@ -177,6 +177,34 @@ pub struct Binding {
     pub serves: Vec<ServeBinding>,
     /// `[externs.NAME]` of async externs bound to ROS 2 actions.
     pub actions: Vec<ActionBinding>,
+    /// `[actions.NAME]`: actions the program serves.
+    pub action_servers: Vec<ActionServerBinding>,
+}
+
+/// An action the program serves: each accepted goal is an occurrence of
+/// `@NAME(id, …)`; the program sends feedback through the `feedback`
+/// extern and ends the goal through the `result` extern, each called with
+/// the goal's id.
+#[derive(Clone, Debug)]
+pub struct ActionServerBinding {
+    /// The event each accepted goal raises; its first value is the id.
+    pub event: u32,
+    /// The action's name.
+    pub action: String,
+    /// The action type.
+    pub ty: Arc<ActionType>,
+    /// `…_SendGoal` request: the event's values after the id, from
+    /// `goal.…` (the goal id is read by the bridge).
+    pub goal: Codec,
+    /// The sync extern `(id: int, …)` that publishes feedback, and the
+    /// `…_FeedbackMessage` its parameters after the id fill.
+    pub feedback: Option<(u32, Codec)>,
+    /// The sync extern `(id: int, succeeded: bool, …)` that ends the goal,
+    /// and the `…_GetResult` response: `status`, then its parameters after
+    /// `succeeded` into `result.…`.
+    pub result: (u32, Codec),
+    /// The event `@C(id: int)` a client's cancel request raises, if bound.
+    pub cancel: Option<u32>,
 }
 
 /// An async extern bound to a ROS 2 action (rcl_action over rmw_zenoh):
@@ -628,7 +656,12 @@ impl Binding {
             c.err(at, "", format!("not TOML: {}", e.message()))
         })?;
         let mut top = Keys::new("", 0, root.get_ref());
-        top.known(&c, &["session", "sensors", "events", "externs", "services"])?;
+        top.known(
+            &c,
+            &[
+                "session", "sensors", "events", "externs", "services", "actions",
+            ],
+        )?;
         let session = match top.take("session") {
             None => Session::default(),
             Some((key, v)) => parse_session(&c, &key, v.span().start, table(&c, &key, v)?)?,
@@ -645,6 +678,7 @@ impl Binding {
             calls: Vec::new(),
             serves: Vec::new(),
             actions: Vec::new(),
+            action_servers: Vec::new(),
         };
         let p = b.session.protocol;
         if let Some((key, v)) = top.take("sensors") {
@@ -888,12 +922,60 @@ impl Binding {
                 b.serves.push(serve);
             }
         }
+        if let Some((key, v)) = top.take("actions") {
+            for (name, entry) in table(&c, &key, v)? {
+                let path = format!("{key}.{}", name.get_ref());
+                let at = name.span().start;
+                if p != Protocol::Ros2 {
+                    return Err(c.err(at, &path, "needs protocol = \"ros2\""));
+                }
+                let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
+                k.known(
+                    &c,
+                    &[
+                        "action",
+                        "type",
+                        "args",
+                        "feedback",
+                        "feedback_args",
+                        "result",
+                        "result_args",
+                        "cancel",
+                    ],
+                )?;
+                let a = parse_action_server(&mut c, &mut k, name.get_ref(), module)?;
+                for ext in std::iter::once(a.result.0).chain(a.feedback.as_ref().map(|f| f.0)) {
+                    let used = b.publishes.iter().any(|x| x.ext == ext)
+                        || b.calls.iter().any(|x| x.ext == ext)
+                        || b.actions.iter().any(|x| x.ext == ext)
+                        || b.serves.iter().any(|x| x.reply == ext)
+                        || b.action_servers.iter().any(|x| {
+                            x.result.0 == ext || x.feedback.as_ref().is_some_and(|f| f.0 == ext)
+                        });
+                    if used {
+                        return Err(c.err(
+                            at,
+                            &path,
+                            format!(
+                                "`{}` is bound already: an action server's externs are bound nowhere else",
+                                module.externs[ext as usize].name
+                            ),
+                        ));
+                    }
+                }
+                k.done(&c)?;
+                b.action_servers.push(a);
+            }
+        }
         top.done(&c)?;
         for (x, def) in module.externs.iter().enumerate() {
             let bound = b.publishes.iter().any(|p| p.ext == x as u32)
                 || b.calls.iter().any(|p| p.ext == x as u32)
                 || b.serves.iter().any(|p| p.reply == x as u32)
-                || b.actions.iter().any(|p| p.ext == x as u32);
+                || b.actions.iter().any(|p| p.ext == x as u32)
+                || b.action_servers.iter().any(|a| {
+                    a.result.0 == x as u32 || a.feedback.as_ref().is_some_and(|f| f.0 == x as u32)
+                });
             if !bound {
                 return Err(c.err(
                     text.len(),
@@ -1128,6 +1210,186 @@ fn parse_action(
         timeout_ms,
         wait_ms,
         ret: def.ret,
+    })
+}
+
+/// A sync extern `(id: int, …)` named by `key`, returning nothing: its
+/// index and the parameters after the id.
+fn id_extern<'m>(
+    c: &Ctx,
+    k: &mut Keys,
+    key: &str,
+    module: &'m Module,
+    shape: &str,
+) -> Result<Option<(u32, &'m [Type])>, BindError> {
+    let Some((rkey, rat, name)) = k.str(c, key)? else {
+        return Ok(None);
+    };
+    let x = module
+        .externs
+        .iter()
+        .position(|x| x.name == name)
+        .ok_or_else(|| c.err(rat, &rkey, format!("the program has no extern `{name}`")))?;
+    let def = &module.externs[x];
+    match def.params.split_first() {
+        Some((&Type::Int, rest)) if !def.is_async && def.ret == Type::Unit => {
+            Ok(Some((x as u32, rest)))
+        }
+        _ => Err(c.err(
+            rat,
+            &rkey,
+            format!("`{name}` must be sync, return nothing and take the goal's id first: `extern fn {name}(id: int, {shape})`"),
+        )),
+    }
+}
+
+/// `[actions.NAME]`: each accepted goal raises `@NAME(id: int, …)` with
+/// the Goal's fields (`args`); `feedback = "f"`, `extern fn f(id: int,
+/// …)`, publishes feedback (`feedback_args`); `result = "r"`, `extern fn
+/// r(id: int, succeeded: bool, …)`, ends the goal (`result_args`); a
+/// client's cancel raises `cancel = "C"`, `@C(id: int)`.
+fn parse_action_server(
+    c: &mut Ctx,
+    k: &mut Keys,
+    name: &str,
+    module: &Module,
+) -> Result<ActionServerBinding, BindError> {
+    let at = k.at;
+    let event = module.event(name).filter(|&e| e != 0).ok_or_else(|| {
+        c.err(
+            at,
+            &k.path,
+            format!("the program has no event `{name}` a goal can raise"),
+        )
+    })?;
+    let outs: Vec<Type> = module.events[event as usize]
+        .outputs
+        .iter()
+        .map(|o| o.1)
+        .collect();
+    let Some((&Type::Int, want)) = outs.split_first() else {
+        return Err(c.err(
+            at,
+            &k.path,
+            format!("the event's first value is the goal's id: declare `@{name}(id: int, …)`"),
+        ));
+    };
+    let (_, _, action) = k.need_str(c, "action")?;
+    let (tkey, tat, tname) = k.need_str(c, "type")?;
+    let ty = c
+        .store
+        .action(&tname)
+        .map_err(|e| c.err(tat, &tkey, format!("action type `{tname}`: {e}")))?;
+    let types = &module.types;
+    let cdr = |p: Plan| Codec::Cdr(Arc::new(p));
+    let under = |prefix: &str, p: &str| {
+        if p.is_empty() {
+            prefix.to_owned()
+        } else {
+            format!("{prefix}.{p}")
+        }
+    };
+    let plan_under = |c: &mut Ctx,
+                      k: &mut Keys,
+                      key: &str,
+                      inner: &Arc<MsgType>,
+                      outer: &Arc<MsgType>,
+                      prefix: &str,
+                      lead: &[(&str, Type)],
+                      want: &[Type]|
+     -> Result<Codec, BindError> {
+        let (paths, pkey, kat) = paths_at(c, k, key, inner, want)?;
+        let full: Vec<String> = paths.iter().map(|p| under(prefix, p)).collect();
+        let mut targets: Vec<(&str, Type)> = lead.to_vec();
+        targets.extend(full.iter().map(String::as_str).zip(want.iter().copied()));
+        Ok(cdr(plan_of(c, &pkey, kat, outer, &targets, types)?))
+    };
+    let goal = plan_under(
+        c,
+        k,
+        "args",
+        &ty.goal,
+        &ty.send_goal.request,
+        "goal",
+        &[],
+        want,
+    )?;
+    let feedback = match id_extern(c, k, "feedback", module, "…")? {
+        None => None,
+        Some((x, rest)) => Some((
+            x,
+            plan_under(
+                c,
+                k,
+                "feedback_args",
+                &ty.feedback,
+                &ty.feedback_message,
+                "feedback",
+                &[],
+                rest,
+            )?,
+        )),
+    };
+    let (rx, rest) = id_extern(c, k, "result", module, "succeeded: bool, …")?.ok_or_else(|| {
+        c.err(
+            at,
+            &k.key("result"),
+            "is missing: the extern that ends a goal",
+        )
+    })?;
+    let Some((&Type::Bool, rest)) = rest.split_first() else {
+        return Err(c.err(
+            at,
+            &k.key("result"),
+            format!("`{}` takes the goal's id, then whether it succeeded: `(id: int, succeeded: bool, …)`", module.externs[rx as usize].name),
+        ));
+    };
+    let result = (
+        rx,
+        plan_under(
+            c,
+            k,
+            "result_args",
+            &ty.result,
+            &ty.get_result.response,
+            "result",
+            &[("status", Type::Int)],
+            rest,
+        )?,
+    );
+    let cancel = match k.str(c, "cancel")? {
+        None => None,
+        Some((key, cat, n)) => {
+            let e = module.event(&n).filter(|&e| e != 0).ok_or_else(|| {
+                c.err(
+                    cat,
+                    &key,
+                    format!("the program has no event `{n}` a cancel can raise"),
+                )
+            })?;
+            let o: Vec<Type> = module.events[e as usize]
+                .outputs
+                .iter()
+                .map(|o| o.1)
+                .collect();
+            if o != [Type::Int] {
+                return Err(c.err(
+                    cat,
+                    &key,
+                    format!("a cancel event carries the goal's id: declare `@{n}(id: int)`"),
+                ));
+            }
+            Some(e)
+        }
+    };
+    Ok(ActionServerBinding {
+        event,
+        action,
+        ty,
+        goal,
+        feedback,
+        result,
+        cancel,
     })
 }
 

@@ -169,6 +169,9 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
                 .iter()
                 .map(|p| p.ext)
                 .chain(binding.serves.iter().map(|s| s.reply))
+                .chain(binding.action_servers.iter().flat_map(|a| {
+                    std::iter::once(a.result.0).chain(a.feedback.as_ref().map(|f| f.0))
+                }))
                 .collect::<Vec<_>>(),
             binding
                 .calls
@@ -314,13 +317,22 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
                 let _ = writeln!(
                     t,
                     "{}",
-                    serde_json::json!({"tick": o.tick, "kind": "bridge", "action": n.action, "ticket": n.ticket, "goal": n.status})
+                    if n.served {
+                        serde_json::json!({"tick": o.tick, "kind": "bridge", "action": n.action, "id": n.ticket, "goal": n.status})
+                    } else {
+                        serde_json::json!({"tick": o.tick, "kind": "bridge", "action": n.action, "ticket": n.ticket, "goal": n.status})
+                    }
                 );
             }
             if !args.quiet {
+                let whose = if n.served {
+                    "served goal"
+                } else {
+                    "goal of call"
+                };
                 let _ = writeln!(
                     out,
-                    "bridge: action `{}` goal of call {}: {}",
+                    "bridge: action `{}` {whose} {}: {}",
                     n.action, n.ticket, n.status
                 );
             }

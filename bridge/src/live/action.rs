@@ -81,8 +81,10 @@ pub(super) struct Actions {
 pub struct GoalNote {
     /// The action's name.
     pub action: String,
-    /// The call's ticket.
+    /// The call's ticket, or for a goal the program serves its id.
     pub ticket: Ticket,
+    /// Whether the program serves the goal (`[actions.NAME]`).
+    pub served: bool,
     /// `sent`, `accepted`, `rejected`, `executing`, `canceling`,
     /// `succeeded`, `canceled`, `aborted`, `paused`, `resent`, or
     /// `cancel sent`.

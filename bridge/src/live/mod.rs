@@ -27,9 +27,11 @@ use std::time::{Duration, Instant};
 use zenoh::bytes::ZBytes;
 
 mod action;
+mod action_server;
 mod serve;
 use action::Actions;
 pub use action::GoalNote;
+use action_server::Servers;
 use serve::{Served, Service};
 use zenoh::Wait;
 
@@ -164,11 +166,21 @@ impl Shared {
 
     /// Notes a goal's status change for the trace (bounded as problems are).
     fn note(&self, action: &str, ticket: Ticket, status: &str) {
+        self.note_of(action, ticket, status, false);
+    }
+
+    /// As [`Shared::note`], for a goal the program serves (by its id).
+    fn note_served(&self, action: &str, id: u64, status: &str) {
+        self.note_of(action, id, status, true);
+    }
+
+    fn note_of(&self, action: &str, ticket: Ticket, status: &str, served: bool) {
         let mut n = self.notes.lock().unwrap_or_else(|e| e.into_inner());
         if n.len() < MAX_PROBLEMS {
             n.push(GoalNote {
                 action: action.to_owned(),
                 ticket,
+                served,
                 status: status.to_owned(),
             });
         } else {
@@ -268,6 +280,8 @@ enum Out {
     Publish(usize, Vec<u8>),
     /// The program's answer to request `.1` through reply extern `.0`.
     Answer(String, i64, Result<Vec<u8>, String>),
+    /// Work that sends (an action server's feedback or result).
+    Run(Box<dyn FnOnce() + Send>),
 }
 
 /// A declared publisher and its endpoint.
@@ -290,6 +304,8 @@ pub struct Bridge {
     served: Arc<Served>,
     /// The async externs bound to actions, and their goals in flight.
     actions: Arc<Actions>,
+    /// The actions the program serves, and their goals.
+    action_servers: Arc<Servers>,
     queryables: Mutex<Vec<zenoh::query::Queryable<()>>>,
     publishers: Arc<Vec<Pub>>,
     publisher_thread: Option<std::thread::JoinHandle<()>>,
@@ -605,6 +621,7 @@ impl Bridge {
             });
         }
         let actions = Arc::new(Actions::open(&session, binding, &mut graph)?);
+        let action_servers = Arc::new(Servers::open(&session, binding, &mut graph)?);
         let rosout = if ros && s.rosout {
             let m = Store::new(Vec::new())
                 .message("rcl_interfaces/msg/Log")
@@ -648,6 +665,7 @@ impl Bridge {
             publish_rx: Some(rx),
             served: Arc::new(Served::new(services, ros)),
             actions,
+            action_servers,
             queryables: Mutex::new(Vec::new()),
             publishers: Arc::new(publishers),
             publisher_thread: None,
@@ -759,6 +777,19 @@ impl Bridge {
                 .map_err(|e| zerr(&format!("cannot serve `{}`", sv.key), e))?;
             queryables.push(q);
         }
+        for (i, sv) in self.action_servers.list.iter().enumerate() {
+            for (which, key) in sv.keys.iter().enumerate() {
+                let (servers, sh) = (self.action_servers.clone(), self.shared.clone());
+                let q = self
+                    .session
+                    .declare_queryable(key.clone())
+                    .complete(true)
+                    .callback(move |query| servers.query(&sh, i, which, query))
+                    .wait()
+                    .map_err(|e| zerr(&format!("cannot serve `{key}`"), e))?;
+                queryables.push(q);
+            }
+        }
         self.queryables
             .lock()
             .unwrap_or_else(|e| e.into_inner())
@@ -858,6 +889,42 @@ impl Bridge {
                 Ok(Value::Int(0))
             });
         }
+        for (i, a) in self.action_servers.list.iter().enumerate() {
+            let ends = [
+                a.binding
+                    .feedback
+                    .as_ref()
+                    .map(|f| (f.0, f.1.clone(), false)),
+                Some((a.binding.result.0, a.binding.result.1.clone(), true)),
+            ];
+            for (ext, codec, is_result) in ends.into_iter().flatten() {
+                let def = &module.externs[ext as usize];
+                let (tx, sh, name) = (tx.clone(), self.shared.clone(), def.name.clone());
+                let servers = self.action_servers.clone();
+                linker.func(&def.name, &def.params, def.ret, move |args| {
+                    let Some((Value::Int(id), rest)) = args.split_first() else {
+                        return Ok(Value::Int(0));
+                    };
+                    let id = *id;
+                    let (sh2, servers) = (sh.clone(), servers.clone());
+                    let job: Box<dyn FnOnce() + Send> = if is_result {
+                        let ok = matches!(rest.first(), Some(Value::Int(1)));
+                        let mut vals = vec![Value::Int(0)];
+                        vals.extend(rest.iter().skip(1).cloned());
+                        let payload = codec.encode(&vals);
+                        Box::new(move || servers.result(&sh2, i, id, ok, payload))
+                    } else {
+                        let payload = codec.encode(rest);
+                        Box::new(move || servers.feedback(&sh2, i, id, payload))
+                    };
+                    if tx.try_send(Out::Run(job)).is_err() {
+                        sh.counters.publish_dropped.fetch_add(1, Relaxed);
+                        sh.problem("publish", &name, "the publish queue is full".into());
+                    }
+                    Ok(Value::Int(0))
+                });
+            }
+        }
         if let Some(rx) = self.publish_rx.take() {
             let pubs = self.publishers.clone();
             let served = self.served.clone();
@@ -871,6 +938,10 @@ impl Bridge {
                             Out::Publish(i, p) => (i, p),
                             Out::Answer(reply, id, payload) => {
                                 served.answer(&sh, &reply, id, payload);
+                                continue;
+                            }
+                            Out::Run(f) => {
+                                f();
                                 continue;
                             }
                         };
@@ -1220,6 +1291,7 @@ impl Bridge {
         }
         // The last answers went out with the publisher thread.
         self.served.refuse_all(&self.shared);
+        self.action_servers.abort_all(&self.shared);
         self.retry.stop();
         let _ = self.session.close().wait();
     }

@@ -904,6 +904,13 @@ cancel = "FibCancel"
     assert_eq!(g[1]["cancel_code"], 0, "{report}");
     assert_eq!(g[1]["status"], 5, "{report}\n{err}");
     assert!(g[1]["sequence"].as_array().unwrap().len() < 32, "{report}");
+    // The status topic, decoded by rosbags: accepted … succeeded, and
+    // … canceling, canceled.
+    let st = |i: usize| g[i]["statuses"].as_array().unwrap().clone();
+    assert_eq!(st(0).last(), Some(&serde_json::json!(4)), "{report}");
+    assert!(st(0).contains(&serde_json::json!(2)), "executing: {report}");
+    assert!(st(1).contains(&serde_json::json!(3)), "canceling: {report}");
+    assert_eq!(st(1).last(), Some(&serde_json::json!(5)), "{report}");
     let t = std::fs::read_to_string(&trace).unwrap();
     for goal in [
         "accepted",

@@ -7,6 +7,8 @@
 //! only calls still in flight are cancelled at shutdown.
 
 mod common;
+#[path = "common/rmw_token.rs"]
+mod rmw_token;
 use common::{plant, start, until};
 use rpl_bridge::binding::Binding;
 use std::sync::{Arc, Mutex};
@@ -166,6 +168,9 @@ control = "/calls/control"
         .iter()
         .filter_map(|r| r.result().ok().map(|s| s.key_expr().to_string()))
         .collect();
+    for t in &tokens {
+        rmw_token::parse(t).unwrap_or_else(|e| panic!("rmw_zenoh refuses {t}: {e}"));
+    }
     let gid_of = |needle: &str| {
         let t = tokens
             .iter()
@@ -293,4 +298,160 @@ control = "/calls/control"
         (3, 1, 2),
         "{stats:?}"
     );
+}
+
+/// Every kind of endpoint the bridge declares, in one binding: each of its
+/// liveliness tokens passes rmw_zenoh's own parser (ported in
+/// `common/rmw_token.rs`, with the commit it was read at), and carries the
+/// QoS the binding asked for.
+#[test]
+fn every_token_rpl_emits_passes_rmw_zenohs_parser() {
+    let (plant, port) = plant();
+    let d = std::env::temp_dir().join(format!("rpl-tokens-{}", std::process::id()));
+    std::fs::create_dir_all(d.join("example_interfaces/action")).unwrap();
+    std::fs::write(
+        d.join("example_interfaces/action/Fibonacci.action"),
+        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
+    )
+    .unwrap();
+    let src = r#"
+sensor level: float;
+extern fn say(v: float);
+extern fn latch(v: float);
+extern async fn ask() -> bool;
+extern async fn fib(order: int) -> bool;
+extern fn arm_reply(id: int, ok: bool, message: string);
+extern fn fb(id: int, seq: [int; 8]);
+extern fn done(id: int, ok: bool, seq: [int; 8]);
+@Go (v: float);
+@Arm(id: int, on_: bool);
+@Fib(id: int, order: int);
+"#;
+    let text = format!(
+        r#"
+[session]
+connect = ["tcp/127.0.0.1:{port}"]
+namespace = "/r1"
+node = "every"
+rosout = true
+use_sim_time = true
+interfaces = ["{dir}"]
+[sensors.level]
+topic = "level"
+type = "std_msgs/msg/Float64"
+qos = "sensor_data"
+[events.Go]
+topic = "/go"
+type = "std_msgs/msg/Float64"
+[externs.say]
+topic = "say"
+type = "std_msgs/msg/Float64"
+[externs.latch]
+topic = "latched"
+type = "std_msgs/msg/Float64"
+qos = {{ durability = "transient_local", depth = 1, history = "keep_all" }}
+[externs.ask]
+service = "ask"
+type = "std_srvs/srv/Trigger"
+control = "ask/control"
+[externs.fib]
+action = "fibonacci"
+type = "example_interfaces/action/Fibonacci"
+args = ["order"]
+[services.Arm]
+service = "arm"
+type = "std_srvs/srv/SetBool"
+reply = "arm_reply"
+result = ["success", "message"]
+[actions.Fib]
+action = "serve_fib"
+type = "example_interfaces/action/Fibonacci"
+args = ["order"]
+feedback = "fb"
+feedback_args = ["sequence"]
+result = "done"
+result_args = ["sequence"]
+"#,
+        dir = d.display()
+    );
+    let program = rpl::from_source(src, "every.rpl").unwrap();
+    let module = program.module().clone();
+    let binding = Binding::parse(&text, "every.bind.toml", &module).unwrap();
+    // Multicast scouting is off in the session the bridge opens, and
+    // nothing listens beyond loopback.
+    let config = rpl_bridge::live::zenoh_config(&binding).unwrap();
+    assert_eq!(
+        config.get_json("scouting/multicast/enabled").unwrap(),
+        "false"
+    );
+    assert_eq!(
+        config.get_json("listen/endpoints").unwrap(),
+        r#"["tcp/127.0.0.1:0"]"#
+    );
+    let mut bridge = rpl_bridge::live::Bridge::open(&binding, &module).unwrap();
+    bridge.follow_clock(&binding, |_| true).unwrap();
+    bridge.start(&binding, |_| Ok(())).unwrap();
+    let mut tokens: Vec<String> = Vec::new();
+    until(10, "every token", || {
+        tokens = plant
+            .liveliness()
+            .get("@ros2_lv/**")
+            .wait()
+            .unwrap()
+            .iter()
+            .filter_map(|r| r.result().ok().map(|s| s.key_expr().to_string()))
+            .collect();
+        // node; MP say, latched, control, rosout, 2 served feedback/status;
+        // MS level, go, clock, 2 client feedback/status; SC ask, 3 action
+        // client services; SS arm, 3 action server services.
+        tokens.len() >= 20
+    });
+    let parsed: Vec<rmw_token::Entity> = tokens
+        .iter()
+        .map(|t| rmw_token::parse(t).unwrap_or_else(|e| panic!("rmw_zenoh refuses {t}: {e}")))
+        .collect();
+    let count = |k: &str| parsed.iter().filter(|e| e.kind == k).count();
+    assert_eq!(
+        (
+            count("NN"),
+            count("MP"),
+            count("MS"),
+            count("SC"),
+            count("SS")
+        ),
+        (1, 6, 5, 4, 4),
+        "{tokens:#?}"
+    );
+    assert!(parsed
+        .iter()
+        .all(|e| e.namespace == "/r1" && e.node == "every"));
+    let topic = |name: &str| {
+        parsed
+            .iter()
+            .find(|e| e.topic.as_ref().is_some_and(|t| t.0 == name))
+            .unwrap_or_else(|| panic!("no token for {name}: {tokens:#?}"))
+    };
+    // (reliability, durability, history, depth) as rmw_zenoh reads them.
+    assert_eq!(topic("/r1/level").qos, Some((2, 2, 1, 5)), "sensor_data");
+    assert_eq!(
+        topic("/r1/latched").qos,
+        Some((1, 1, 2, 42)),
+        "transient local, keep all"
+    );
+    assert_eq!(topic("/go").qos, Some((1, 2, 1, 10)), "the default profile");
+    assert_eq!(topic("/rosout").qos, Some((1, 1, 1, 1000)));
+    assert_eq!(
+        topic("/r1/fibonacci/_action/status").qos,
+        Some((1, 1, 1, 1))
+    );
+    assert_eq!(
+        topic("/r1/fibonacci/_action/send_goal")
+            .topic
+            .as_ref()
+            .unwrap()
+            .1,
+        "example_interfaces::action::dds_::Fibonacci_SendGoal_"
+    );
+    bridge.close();
+    let _ = std::fs::remove_dir_all(&d);
 }

@@ -68,7 +68,16 @@ def main():
         with lock:
             feedback.setdefault(bytes(fb.goal_id.uuid), []).append([int(x) for x in fb.sequence])
 
+    statuses = {}
+
+    def on_status(sample):
+        arr = TS.deserialize_cdr(bytes(sample.payload.to_bytes()), "action_msgs/msg/GoalStatusArray")
+        with lock:
+            for st in arr.status_list:
+                statuses.setdefault(bytes(st.goal_info.goal_id.uuid), []).append(int(st.status))
+
     sub = s.declare_subscriber("0/fibonacci/_action/feedback/**", on_feedback)
+    status_sub = s.declare_subscriber("0/fibonacci/_action/status/**", on_status)
     time.sleep(0.5)
 
     def call(key, typ, msg, timeout=20.0):
@@ -99,11 +108,14 @@ def main():
             res = TS.deserialize_cdr(r, f"{A}_GetResult_Response")
             g["status"] = int(res.status)
             g["sequence"] = [int(x) for x in res.sequence]
+        time.sleep(0.3)
         with lock:
             g["feedback"] = feedback.get(u, [])
+            g["statuses"] = statuses.get(u, [])
         out["goals"].append(g)
     print(json.dumps(out), flush=True)
     sub.undeclare()
+    status_sub.undeclare()
     s.close()
 
 

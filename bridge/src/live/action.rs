@@ -708,13 +708,15 @@ mod tests {
     #[test]
     fn goal_status_arrays_decode_and_lie_about_nothing() {
         let mut p = vec![0, 1, 0, 0, 2, 0, 0, 0];
+        // As CDR lays it out: the id's bytes unaligned, the stamp aligned
+        // to 4 (three bytes of padding after the first goal's status).
         for (id, status) in [(7u8, 2u8), (9, 4)] {
             p.extend([id; 16]);
-            p.extend([1, 0, 0, 0, 2, 0, 0, 0]); // stamp
-            p.push(status);
             while (p.len() - 4) % 4 != 0 {
                 p.push(0);
             }
+            p.extend([1, 0, 0, 0, 2, 0, 0, 0]); // stamp
+            p.push(status);
         }
         assert_eq!(goal_statuses(&p), Some(vec![([7; 16], 2), ([9; 16], 4)]));
         // A count the payload cannot hold is refused, not allocated.

@@ -517,11 +517,12 @@ impl Servers {
             let mine: Vec<&Goal> = goals.values().filter(|g| g.server == i).collect();
             p.extend((mine.len() as u32).to_le_bytes());
             for g in mine {
+                // GoalStatus: GoalInfo { uuid[16], stamp { int32, uint32 } },
+                // int8: the id is bytes (no alignment), the stamp aligns to 4.
+                p.extend(g.uuid);
                 while (p.len() - 4) % 4 != 0 {
                     p.push(0);
                 }
-                // GoalStatus: GoalInfo { uuid[16], stamp { int32, uint32 } }, int8.
-                p.extend(g.uuid);
                 p.extend([0u8; 8]);
                 p.push(g.status as u8);
             }

@@ -394,10 +394,16 @@ pub fn zenoh_config(b: &Binding) -> Result<zenoh::Config, BridgeError> {
         "connect/endpoints",
         serde_json::to_string(&s.connect).unwrap_or_default(),
     )?;
+    // A peer listens on loopback only unless the binding names endpoints:
+    // nothing is reachable from off the machine by default (spec/binding.md).
+    let listen = match (s.mode, s.listen.is_empty()) {
+        (Mode::Peer, true) => vec!["tcp/127.0.0.1:0".to_owned()],
+        _ => s.listen.clone(),
+    };
     set(
         &mut c,
         "listen/endpoints",
-        serde_json::to_string(&s.listen).unwrap_or_default(),
+        serde_json::to_string(&listen).unwrap_or_default(),
     )?;
     set(&mut c, "scouting/multicast/enabled", s.scouting.to_string())?;
     // Transient-local publishers' caches keep samples by timestamp, as

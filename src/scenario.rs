@@ -271,6 +271,60 @@ pub struct Scenario {
     pub limits: RunLimits,
     /// `[run] seed`: the seed of `random()` (default 0).
     pub seed: u64,
+    /// `[run] date`: the run's day, in days since 1970-01-01 (default
+    /// [`DEFAULT_DATE`]). Only time stamps outside the VM use it (MCAP log
+    /// times); the program sees time of day only.
+    pub date_days: i64,
+}
+
+/// The day a scenario without `[run] date` runs on: 2000-01-01, so that
+/// MCAP traces of offline runs are not stamped 1970.
+pub const DEFAULT_DATE: &str = "2000-01-01";
+const DEFAULT_DATE_DAYS: i64 = 10_957;
+
+/// Days since 1970-01-01 of a `YYYY-MM-DD` date in the proleptic Gregorian
+/// calendar, years 1970 to 9999; `None` for anything else.
+pub fn parse_date(s: &str) -> Option<i64> {
+    let b = s.as_bytes();
+    if b.len() != 10 || b[4] != b'-' || b[7] != b'-' {
+        return None;
+    }
+    let num = |r: std::ops::Range<usize>| -> Option<i64> {
+        s.get(r)?.bytes().try_fold(0i64, |n, c| {
+            c.is_ascii_digit().then(|| n * 10 + i64::from(c - b'0'))
+        })
+    };
+    let (y, m, d) = (num(0..4)?, num(5..7)?, num(8..10)?);
+    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    let month_days = [
+        31,
+        if leap { 29 } else { 28 },
+        31,
+        30,
+        31,
+        30,
+        31,
+        31,
+        30,
+        31,
+        30,
+        31,
+    ];
+    if !(1970..=9999).contains(&y)
+        || !(1..=12).contains(&m)
+        || d < 1
+        || d > month_days[(m - 1) as usize]
+    {
+        return None;
+    }
+    // Days from civil (Howard Hinnant's algorithm), exact for these years.
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y / 400;
+    let yoe = y - era * 400;
+    let mp = (m + 9) % 12;
+    let doy = (153 * mp + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    Some(era * 146_097 + doe - 719_468)
 }
 
 impl Scenario {
@@ -288,6 +342,7 @@ impl Scenario {
             externs: BTreeMap::new(),
             limits: RunLimits::default(),
             seed: 0,
+            date_days: DEFAULT_DATE_DAYS,
         }
     }
 
@@ -559,10 +614,19 @@ impl Parser<'_> {
                         .ok_or_else(|| self.err(&full, "must be a non-negative integer"))?;
                     sc.seed = n as u64;
                 }
+                "date" => {
+                    let d = self.string(v, &full)?;
+                    sc.date_days = parse_date(d).ok_or_else(|| {
+                        self.err(
+                            &full,
+                            format!("`{d}` is not a date (YYYY-MM-DD, 1970 to 9999)"),
+                        )
+                    })?;
+                }
                 _ => {
                     return Err(self.err(
                         &full,
-                        "unknown key (run takes period, start, seed, and for or ticks)",
+                        "unknown key (run takes period, start, date, seed, and for or ticks)",
                     ))
                 }
             }
@@ -1002,6 +1066,24 @@ impl Parser<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dates_count_days_from_the_unix_epoch() {
+        assert_eq!(parse_date("1970-01-01"), Some(0));
+        assert_eq!(parse_date(DEFAULT_DATE), Some(DEFAULT_DATE_DAYS));
+        assert_eq!(parse_date("2026-12-24"), Some(20_811));
+        assert_eq!(parse_date("2024-02-29"), Some(19_782));
+        for bad in [
+            "2023-02-29",
+            "1969-12-31",
+            "2026-13-01",
+            "2026-1-01",
+            "26-12-24",
+            "2026-12-24x",
+        ] {
+            assert_eq!(parse_date(bad), None, "{bad}");
+        }
+    }
 
     #[test]
     fn durations() {

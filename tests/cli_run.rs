@@ -943,3 +943,82 @@ fn logs_name_their_handler_or_hook() {
         "{t}"
     );
 }
+
+/// `--trace-mcap` in the default build (no zenoh): records at their ticks'
+/// log times from the scenario's `[run] date` and `start`, one channel per
+/// kind, and `log` lines as `foxglove.Log` on `/rpl/log`.
+#[test]
+fn an_offline_mcap_trace_is_dated_and_logs_are_foxglove_logs() {
+    let (p, s) = program_files(
+        "mcapdate",
+        "@Tick every 1s;\n$Say { log(\"tick\"); }\n#@Tick { join $Say; }\n",
+        "[run]\ndate = \"2026-12-24\"\nstart = \"09:30\"\nfor = \"3s\"\n",
+    );
+    let out = tmp("mcapdate.mcap");
+    let o = rpl(&[
+        "run",
+        p.to_str().unwrap(),
+        "--scenario",
+        s.to_str().unwrap(),
+        "--quiet",
+        "--trace-mcap",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let bytes = std::fs::read(&out).unwrap();
+    let msgs: Vec<(String, String, u64, String)> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            let schema = m.channel.schema.as_ref().unwrap().name.clone();
+            (
+                m.channel.topic.clone(),
+                schema,
+                m.log_time,
+                String::from_utf8(m.data.to_vec()).unwrap(),
+            )
+        })
+        .collect();
+    // 2026-12-24 is day 20,811 of the Unix epoch; 09:30 is 34,200 s in.
+    let day0 = (20_811u64 * 86_400 + 34_200) * 1_000_000_000;
+    assert!(
+        msgs.iter().all(|m| m.2 >= day0),
+        "stamped from the scenario's date"
+    );
+    let logs: Vec<&(String, String, u64, String)> =
+        msgs.iter().filter(|m| m.0 == "/rpl/log").collect();
+    assert_eq!(logs.len(), 2, "at 1 s and 2 s: {msgs:#?}");
+    assert_eq!(logs[0].1, "foxglove.Log");
+    assert_eq!(logs[0].2, day0 + 1_000_000_000);
+    let log: serde_json::Value = serde_json::from_str(&logs[0].3).unwrap();
+    assert_eq!(log["message"], "tick");
+    assert_eq!(log["level"], 2);
+    assert_eq!(log["name"], "Say");
+    assert_eq!(log["timestamp"]["sec"], day0 / 1_000_000_000 + 1);
+    assert!(msgs
+        .iter()
+        .any(|m| m.0 == "/rpl/event" && m.1 == "rpl.trace.event"));
+    // A date that is not one is an error with its key.
+    let (p2, s2) = program_files(
+        "baddate",
+        "@Tick every 1s;\n",
+        "[run]\ndate = \"2026-02-30\"\n",
+    );
+    let o = rpl(&[
+        "run",
+        p2.to_str().unwrap(),
+        "--scenario",
+        s2.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_ne!(o.status.code(), Some(0));
+    assert!(
+        err.contains("run.date") && err.contains("`2026-02-30` is not a date"),
+        "{err}"
+    );
+}

@@ -266,7 +266,11 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
     let mut out = BufWriter::new(std::io::stdout().lock());
     let mut tally = Tally::default();
     let mut mcap = match &args.trace_mcap {
-        Some(p) => match mcap_trace(p, (day_us + start_us) as u64 * 1000, args.config.period_us) {
+        Some(p) => match super::mcap_trace::open(
+            p,
+            (day_us + start_us) as u64 * 1000,
+            args.config.period_us,
+        ) {
             Ok(w) => Some(w),
             Err(code) => {
                 let _ = rt.shutdown();
@@ -587,16 +591,4 @@ pub fn bag_scenario(
     }
     let day = b.start_ns - b.start_ns % DAY_NS;
     Ok(day + scenario.start_us as u64 * 1000)
-}
-
-/// The MCAP trace writer of `--trace-mcap`.
-pub type McapTrace = rpl_bridge::bag::TraceWriter<BufWriter<std::fs::File>>;
-
-/// Opens `--trace-mcap`.
-pub fn mcap_trace(path: &Path, base_ns: u64, period_us: i64) -> Result<McapTrace, i32> {
-    let f = super::create_output(path)?;
-    rpl_bridge::bag::TraceWriter::new(BufWriter::new(f), base_ns, period_us).map_err(|e| {
-        eprintln!("error: cannot write `{}`: {e}", path.display());
-        EXIT_USAGE
-    })
 }

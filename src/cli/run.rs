@@ -33,7 +33,7 @@ pub struct Args {
     pub trace_mcap: Option<PathBuf>,
 }
 
-/// Why `--live`, `--bag` and `--trace-mcap` are not in this build.
+/// Why `--live`, `--bag` and `--bind` are not in this build.
 #[cfg(not(feature = "live"))]
 fn no_bridge(flag: &str) -> i32 {
     eprintln!("error: {flag} needs the ROS 2 / zenoh bridge, which this `rpl` was built without; build it with `cargo build --release --features live` (docs/ros2.md)");
@@ -574,7 +574,6 @@ pub fn run(args: Args) -> i32 {
     for (set, flag) in [
         (args.live.is_some(), "--live"),
         (args.bag.is_some(), "--bag"),
-        (args.trace_mcap.is_some(), "--trace-mcap"),
         (args.bind.is_some(), "--bind"),
     ] {
         if set {
@@ -605,9 +604,11 @@ pub fn run(args: Args) -> i32 {
     if let Some(s) = args.seed {
         scenario.seed = s;
     }
-    // Tick 0's log time in a `--trace-mcap`: the bag's day, or the epoch's.
-    #[cfg(feature = "live")]
-    let mut base_ns = scenario.start_us as u64 * 1000;
+    // Tick 0's log time in a `--trace-mcap`: the bag's day, or the
+    // scenario's `[run] date`.
+    #[cfg_attr(not(feature = "live"), allow(unused_mut))]
+    let mut base_ns =
+        (scenario.date_days * 86_400_000_000 + scenario.start_us).max(0) as u64 * 1000;
     #[cfg(feature = "live")]
     if let Some(bag) = &args.bag {
         let Some(bind) = &args.bind else {
@@ -732,9 +733,8 @@ pub fn run(args: Args) -> i32 {
             period_us as f64 / 1000.0
         );
     }
-    #[cfg(feature = "live")]
     let mut mcap = match &args.trace_mcap {
-        Some(p) => match super::live::mcap_trace(p, base_ns, period_us) {
+        Some(p) => match super::mcap_trace::open(p, base_ns, period_us) {
             Ok(w) => Some(w),
             Err(code) => return code,
         },
@@ -801,7 +801,6 @@ pub fn run(args: Args) -> i32 {
                     return EXIT_USAGE;
                 }
             }
-            #[cfg(feature = "live")]
             if let Some(m) = mcap.as_mut() {
                 if let Err(e) = m.record(tick, &r.to_json(&module)) {
                     eprintln!("error: cannot write the MCAP trace: {e}");
@@ -860,7 +859,6 @@ pub fn run(args: Args) -> i32 {
             return EXIT_USAGE;
         }
     }
-    #[cfg(feature = "live")]
     if let Some(m) = mcap {
         if let Err(e) = m.finish() {
             eprintln!("error: cannot write the MCAP trace: {e}");

@@ -59,16 +59,10 @@ fn a_python_ros2_peer_talks_to_a_live_run() {
     let text = std::fs::read_to_string(root().join("examples/ros2/patrol.bind.toml")).unwrap();
     std::fs::write(&bind, text.replace("7447", &port.to_string())).unwrap();
     let mut rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .args([
-            "run",
-            "examples/ros2/patrol.rpl",
-            "--quiet",
-            "--for",
-            "120s",
-            "--live",
-        ])
+        .args(["run", "examples/ros2/patrol.rpl", "--for", "120s", "--live"])
         .arg(&bind)
         .current_dir(root())
+        .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
@@ -82,7 +76,15 @@ fn a_python_ros2_peer_talks_to_a_live_run() {
         std::thread::sleep(Duration::from_millis(20));
     }
     let _ = peer.wait();
+    let mut stdout = String::new();
+    std::io::Read::read_to_string(&mut rpl.stdout.take().unwrap(), &mut stdout).unwrap();
     let j: serde_json::Value = serde_json::from_str(&report).unwrap();
+    // RPL called the Python /dock service on the key with ROS 2's own
+    // Trigger hash, with an rmw attachment, and took its answer.
+    let dock = j["dock"].as_array().unwrap();
+    assert_eq!(dock.len(), 1, "{report}");
+    assert_eq!(dock[0]["attachment_len"], 33, "seq, time, gid: {report}");
+    assert!(stdout.contains("docked: true"), "{stdout}");
     // pycdr2 decoded what RPL published, on the key rosbags' hash names.
     assert_eq!(j["cmd_vel"], serde_json::json!([0.3, 0.0]), "{report}");
     // The type hashes rosbags computes are the bridge's.

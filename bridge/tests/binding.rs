@@ -409,3 +409,65 @@ type = "geometry_msgs/msg/Twist"
         "{e}"
     );
 }
+
+/// The keys of issue 30 (QoS, served services, actions both ways, sim
+/// time) say what is wrong where, like every other key.
+#[test]
+fn qos_services_and_actions_name_their_mistakes() {
+    let cases: &[(&str, &str, usize, &str, &str)] = &[
+        (
+            "[sensors.battery]\ntopic = \"/b\"\ntype = \"std_msgs/msg/Float64\"\nqos = \"fast\"\n",
+            "sensor battery: float;",
+            4,
+            "sensors.battery.qos",
+            "unknown QoS profile `fast`",
+        ),
+        (
+            "[sensors.battery]\ntopic = \"/b\"\ntype = \"std_msgs/msg/Float64\"\nqos = { depth = 0 }\n",
+            "sensor battery: float;",
+            4,
+            "sensors.battery.qos.depth",
+            "must be 1 to 10000",
+        ),
+        (
+            "[sensors.battery]\ntopic = \"/b\"\ntype = \"std_msgs/msg/Float64\"\nqos = { durability = \"forever\" }\n",
+            "sensor battery: float;",
+            4,
+            "sensors.battery.qos.durability",
+            "unknown durability `forever`",
+        ),
+        (
+            "[services.Arm]\nservice = \"/arm\"\ntype = \"std_srvs/srv/SetBool\"\nreply = \"r\"\n",
+            "@Arm(on_: bool); extern fn r(id: int, ok: bool, m: string);",
+            1,
+            "services.Arm",
+            "the event's first value is the request's id",
+        ),
+        (
+            "[services.Arm]\nservice = \"/arm\"\ntype = \"std_srvs/srv/SetBool\"\nreply = \"r\"\n",
+            "@Arm(id: int, on_: bool); extern async fn r(id: int) -> bool;",
+            4,
+            "services.Arm.reply",
+            "a reply extern is sync",
+        ),
+        (
+            "[externs.go]\naction = \"/nav\"\ntype = \"nav2_msgs/action/NavigateToPose\"\n",
+            "extern async fn go(x: float) -> bool;",
+            3,
+            "externs.go.type",
+            "action type `nav2_msgs/action/NavigateToPose`: no definition",
+        ),
+        (
+            "[session]\nprotocol = \"zenoh\"\nuse_sim_time = true\n",
+            "",
+            1,
+            "session.use_sim_time",
+            "needs protocol = \"ros2\"",
+        ),
+    ];
+    for (text, program, line, key, msg) in cases {
+        let e = err(text, program);
+        assert_eq!((e.line, e.key.as_str()), (*line, *key), "{e}");
+        assert!(e.message.contains(msg), "{e}");
+    }
+}

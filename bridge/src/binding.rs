@@ -92,6 +92,9 @@ pub struct Session {
     /// `use_sim_time`: ticks follow `/clock` (`rosgraph_msgs/msg/Clock`),
     /// as a ROS node's do with `use_sim_time:=true` (ROS 2 only).
     pub use_sim_time: bool,
+    /// `protocol = "ros2-dds"`: ROS 2's conventions over DDS instead of
+    /// rmw_zenoh (the `ros2` protocol, the same bindings).
+    pub dds: bool,
 }
 
 /// A sensor fed from a topic.
@@ -1660,6 +1663,7 @@ impl Default for Session {
             interfaces: Vec::new(),
             rosout: false,
             use_sim_time: false,
+            dds: false,
         }
     }
 }
@@ -1721,8 +1725,18 @@ fn parse_session(c: &Ctx, key: &str, at: usize, t: &Table) -> Result<Session, Bi
     if let Some((key, at, m)) = k.str(c, "protocol")? {
         s.protocol = match m.as_str() {
             "ros2" => Protocol::Ros2,
+            "ros2-dds" => {
+                s.dds = true;
+                Protocol::Ros2
+            }
             "zenoh" => Protocol::Zenoh,
-            _ => return Err(c.err(at, &key, format!("unknown protocol `{m}` (ros2 or zenoh)"))),
+            _ => {
+                return Err(c.err(
+                    at,
+                    &key,
+                    format!("unknown protocol `{m}` (ros2, ros2-dds or zenoh)"),
+                ))
+            }
         };
     }
     if let Some((at, d)) = k.int(c, "domain")? {

@@ -28,6 +28,12 @@ use zenoh::bytes::ZBytes;
 
 mod action;
 mod action_server;
+#[cfg(feature = "dds")]
+mod dds;
+#[cfg(not(feature = "dds"))]
+mod dds_off;
+#[cfg(not(feature = "dds"))]
+use dds_off as dds;
 mod serve;
 use action::Actions;
 pub use action::GoalNote;
@@ -306,6 +312,8 @@ pub struct Bridge {
     actions: Arc<Actions>,
     /// The actions the program serves, and their goals.
     action_servers: Arc<Servers>,
+    /// The DDS side, for `protocol = "ros2-dds"`.
+    dds: Option<Arc<dds::Dds>>,
     queryables: Mutex<Vec<zenoh::query::Queryable<()>>>,
     publishers: Arc<Vec<Pub>>,
     publisher_thread: Option<std::thread::JoinHandle<()>>,
@@ -487,6 +495,36 @@ impl Bridge {
     /// # Errors
     /// zenoh could not open the session or declare a key.
     pub fn open(binding: &Binding, module: &Module) -> Result<Bridge, BridgeError> {
+        // Over DDS, the DDS side carries the topics and services; the zenoh
+        // side is then empty (a session that declares nothing, on loopback).
+        let dds = if binding.session.dds {
+            Some(Arc::new(dds::Dds::open(binding)?))
+        } else {
+            None
+        };
+        let zenoh_side;
+        let binding = match &dds {
+            None => binding,
+            Some(_) => {
+                zenoh_side = Binding {
+                    session: crate::binding::Session {
+                        protocol: Protocol::Zenoh,
+                        connect: Vec::new(),
+                        dds: false,
+                        ..binding.session.clone()
+                    },
+                    sensors: Vec::new(),
+                    events: Vec::new(),
+                    publishes: Vec::new(),
+                    calls: Vec::new(),
+                    serves: Vec::new(),
+                    actions: Vec::new(),
+                    action_servers: Vec::new(),
+                    ..binding.clone()
+                };
+                &zenoh_side
+            }
+        };
         let s = &binding.session;
         let ros = s.protocol == Protocol::Ros2;
         let zerr =
@@ -672,6 +710,7 @@ impl Bridge {
             served: Arc::new(Served::new(services, ros)),
             actions,
             action_servers,
+            dds,
             queryables: Mutex::new(Vec::new()),
             publishers: Arc::new(publishers),
             publisher_thread: None,
@@ -698,6 +737,9 @@ impl Bridge {
     ) -> Result<(), BridgeError> {
         if self.shared.inbound.set(Box::new(inbound)).is_err() {
             return Err(BridgeError("the bridge was started already".into()));
+        }
+        if let Some(d) = &self.dds {
+            return d.start(binding, &self.shared);
         }
         let s = &binding.session;
         let zerr =
@@ -841,7 +883,16 @@ impl Bridge {
         let Some(tx) = self.publish_tx.clone() else {
             return;
         };
-        for (i, pb) in binding.publishes.iter().enumerate() {
+        if let Some(d) = self.dds.clone() {
+            self.link_dds(&d, binding, module, linker, &tx);
+        }
+        // Over DDS the publications are the DDS side's (above).
+        let publishes = if self.dds.is_some() {
+            &[][..]
+        } else {
+            &binding.publishes[..]
+        };
+        for (i, pb) in publishes.iter().enumerate() {
             let def = &module.externs[pb.ext as usize];
             let codec = pb.codec.clone();
             let tx = tx.clone();
@@ -971,10 +1022,75 @@ impl Bridge {
         }
     }
 
+    /// The DDS side's externs: publications and served replies go out on
+    /// the publisher thread, calls are DDS requests.
+    fn link_dds(
+        &self,
+        d: &Arc<dds::Dds>,
+        binding: &Binding,
+        module: &Module,
+        linker: &mut Linker,
+        tx: &Sender<Out>,
+    ) {
+        let mut sends: Vec<(u32, Codec, bool, usize)> = binding
+            .publishes
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.ext, p.codec.clone(), false, i))
+            .collect();
+        sends.extend(
+            binding
+                .serves
+                .iter()
+                .map(|sv| (sv.reply, sv.response.clone(), true, 0)),
+        );
+        for (ext, codec, is_reply, i) in sends {
+            let def = &module.externs[ext as usize];
+            let (tx, sh, name, d) = (tx.clone(), self.shared.clone(), def.name.clone(), d.clone());
+            linker.func(&def.name, &def.params, def.ret, move |args| {
+                let (sh2, d2, name2) = (sh.clone(), d.clone(), name.clone());
+                let job: Box<dyn FnOnce() + Send> = if is_reply {
+                    let Some((Value::Int(id), rest)) = args.split_first() else {
+                        return Ok(Value::Int(0));
+                    };
+                    let (id, payload) = (*id, codec.encode(rest));
+                    Box::new(move || d2.answer(&sh2, &name2, id, payload))
+                } else {
+                    match codec.encode(args) {
+                        Ok(p) => Box::new(move || d2.publish(&sh2, i, p)),
+                        Err(e) => {
+                            sh.counters.publish_failed.fetch_add(1, Relaxed);
+                            sh.problem("publish", &name, e);
+                            return Ok(Value::Int(0));
+                        }
+                    }
+                };
+                if tx.try_send(Out::Run(job)).is_err() {
+                    sh.counters.publish_dropped.fetch_add(1, Relaxed);
+                    sh.problem("publish", &name, "the publish queue is full".into());
+                }
+                Ok(Value::Int(0))
+            });
+        }
+        for cb in &binding.calls {
+            let def = &module.externs[cb.ext as usize];
+            linker.async_func(&def.name, &def.params, def.ret);
+        }
+    }
+
     /// Starts the async calls of a tick: one query each, whose reply (or
     /// failure, or timeout) comes back through `inbound`.
     pub fn call(&self, calls: &[AsyncCall]) {
         self.served.expire(&self.shared);
+        if let Some(d) = &self.dds {
+            for c in calls {
+                self.shared.counters.calls.fetch_add(1, Relaxed);
+                if self.admit(c.ticket, c.ext, "dds") {
+                    d.call(&self.shared, c.ext, c.ticket, &c.args);
+                }
+            }
+            return;
+        }
         for c in calls {
             if let Some(i) = self.actions.of_extern(c.ext) {
                 self.shared.counters.calls.fetch_add(1, Relaxed);
@@ -1029,6 +1145,9 @@ impl Bridge {
     /// forgets cancelled calls, so that a late reply is dropped (counted),
     /// not delivered. Calls that completed are not told anything.
     pub fn notify(&self, action: &str, tickets: &[Ticket]) {
+        if let (Some(d), "cancel") = (&self.dds, action) {
+            d.forget(tickets);
+        }
         for &t in tickets {
             let ext = {
                 let mut out = self
@@ -1199,6 +1318,9 @@ impl Bridge {
     /// How many zenoh routers and peers this session reaches now. 0 a few
     /// seconds after the start means nothing will flow.
     pub fn reached(&self) -> usize {
+        if let Some(d) = &self.dds {
+            return d.reached();
+        }
         let info = self.session.info();
         info.routers_zid().wait().count() + info.peers_zid().wait().count()
     }
@@ -1237,6 +1359,9 @@ impl Bridge {
     /// Undeclares the subscribers: no more inputs come in. Call it before
     /// stopping the VM, so that no message arrives to a run that ended.
     pub fn stop_receiving(&self) {
+        if let Some(d) = &self.dds {
+            d.stop();
+        }
         self.subscribers
             .lock()
             .unwrap_or_else(|e| e.into_inner())
@@ -1284,6 +1409,9 @@ impl Bridge {
 
     /// The session's zenoh id.
     pub fn zid(&self) -> String {
+        if let Some(d) = &self.dds {
+            return format!("DDS participant {}", d.id());
+        }
         self.session.zid().to_string()
     }
 

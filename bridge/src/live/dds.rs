@@ -1,0 +1,705 @@
+//! ROS 2 over DDS (`protocol = "ros2-dds"`), for robots on the default
+//! middleware, with rustdds underneath (docs/ros2.md says why). The
+//! conventions are the rmw implementations': topics `rt/<name>`, types
+//! `pkg::msg::dds_::Name_`, XCDR1 with its encapsulation header, the QoS
+//! mapped one to one, services as `rq/<name>Request` and `rr/<name>Reply`
+//! with rmw_cyclonedds's request header (the client's 8-byte id and a
+//! sequence number) before the message, which the reply echoes.
+//!
+//! The bindings, plans and codecs are the zenoh bridge's; what differs is
+//! the wire. One thread takes every reader's samples (1 ms apart when all
+//! are idle) and hands them on as the zenoh callbacks do; writes happen on
+//! the publisher thread, never on the tick.
+//!
+//! Not over DDS yet: actions (either way), `/rosout`, `use_sim_time`,
+//! `wait_ms` and `control` topics: a binding that asks for them is
+//! refused when the bridge opens.
+
+use super::{BridgeError, Shared, MAX_IN_FLIGHT};
+use crate::binding::{Binding, CallBinding, ServeBinding};
+use crate::codec::Codec;
+use crate::iface::dds_name;
+use crate::keys;
+use crate::qos::Qos;
+use rpl_bytecode::Value;
+use rpl_vm::{Input, Ticket};
+use rustdds::bytes::Bytes;
+use rustdds::no_key::{DataReader, DataWriter};
+use rustdds::policy::{Durability, History, Reliability};
+use rustdds::{
+    DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder, RTPSEntity,
+    RepresentationIdentifier, TopicKind,
+};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A payload as the codecs see it: the 4-byte encapsulation header, then
+/// the body. rustdds carries the representation separately; the adapter
+/// below moves the header between the two.
+#[derive(Clone, Debug)]
+pub struct Raw(pub Vec<u8>);
+
+/// rustdds's (de)serializer for [`Raw`]: the bytes as they are.
+pub struct RawAdapter;
+
+#[derive(Clone)]
+pub struct RawDecoder;
+
+impl rustdds::no_key::SerializerAdapter<Raw> for RawAdapter {
+    type Error = std::io::Error;
+    fn output_encoding() -> RepresentationIdentifier {
+        RepresentationIdentifier::CDR_LE
+    }
+    fn to_bytes(value: &Raw) -> Result<Bytes, Self::Error> {
+        Ok(Bytes::copy_from_slice(value.0.get(4..).unwrap_or_default()))
+    }
+}
+
+impl rustdds::no_key::DeserializerAdapter<Raw> for RawAdapter {
+    type Error = std::io::Error;
+    type Decoded = Raw;
+    fn supported_encodings() -> &'static [RepresentationIdentifier] {
+        &[
+            RepresentationIdentifier::CDR_LE,
+            RepresentationIdentifier::CDR_BE,
+        ]
+    }
+    fn transform_decoded(decoded: Raw) -> Raw {
+        decoded
+    }
+}
+
+impl<'de> rustdds::no_key::Decode<'de, Raw> for RawDecoder {
+    type Error = std::io::Error;
+    fn decode_bytes(
+        self,
+        input: &'de [u8],
+        encoding: RepresentationIdentifier,
+    ) -> Result<Raw, Self::Error> {
+        let le = encoding == RepresentationIdentifier::CDR_LE;
+        let mut v = Vec::with_capacity(input.len() + 4);
+        v.extend([0, u8::from(le), 0, 0]);
+        v.extend_from_slice(input);
+        Ok(Raw(v))
+    }
+}
+
+impl rustdds::no_key::DefaultDecoder<Raw> for RawAdapter {
+    type Decoder = RawDecoder;
+    const DECODER: Self::Decoder = RawDecoder;
+}
+
+type Writer = DataWriter<Raw, RawAdapter>;
+type Reader = DataReader<Raw, RawAdapter>;
+
+/// A binding's QoS as DDS policies (the rmw implementations map them one
+/// to one).
+fn policies(q: Qos) -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(if q.reliable {
+            Reliability::Reliable {
+                max_blocking_time: rustdds::Duration::from_millis(100),
+            }
+        } else {
+            Reliability::BestEffort
+        })
+        .durability(if q.transient_local {
+            Durability::TransientLocal
+        } else {
+            Durability::Volatile
+        })
+        .history(match q.depth {
+            Some(n) => History::KeepLast { depth: n as i32 },
+            None => History::KeepAll,
+        })
+        .build()
+}
+
+/// `/robot1/battery` → `rt/robot1/battery`.
+fn dds_topic(prefix: &str, namespace: &str, name: &str) -> String {
+    format!(
+        "{prefix}/{}",
+        keys::qualify(namespace, name).trim_start_matches('/')
+    )
+}
+
+/// `pkg/srv/Name` and `Request`/`Response` → `pkg::srv::dds_::Name_Request_`.
+fn srv_part(srv_name: &str, part: &str) -> String {
+    let d = dds_name(srv_name);
+    format!("{}{part}_", d)
+}
+
+/// What runs the DDS side of a live run.
+pub(super) struct Dds {
+    participant: DomainParticipant,
+    /// The publishing externs' writers, by publish index.
+    pub(super) writers: Vec<(String, Writer)>,
+    /// The service clients: request writer, and per call binding the
+    /// request header's client id.
+    clients: BTreeMap<u32, Client>,
+    /// The served services' reply writers.
+    servers: Vec<(String, Writer)>,
+    readers: Mutex<Vec<(String, Reader, Route)>>,
+    /// Calls in flight, by (client id, sequence).
+    waiting: Mutex<BTreeMap<(u64, i64), Waiting>>,
+    /// Served requests waiting for the program, by id.
+    served: Mutex<BTreeMap<u64, ServedRequest>>,
+    next_served: AtomicU64,
+    stop: Arc<AtomicBool>,
+    thread: Mutex<Option<std::thread::JoinHandle<()>>>,
+}
+
+/// A call in flight: its ticket, deadline and extern.
+type Waiting = (Ticket, Instant, u32);
+/// A served request: the service, the client id and sequence to echo, and
+/// its deadline.
+type ServedRequest = (usize, u64, i64, Instant);
+
+struct Client {
+    binding: CallBinding,
+    topic: String,
+    writer: Writer,
+    id: u64,
+    seq: AtomicU64,
+}
+
+/// Where a reader's samples go.
+enum Route {
+    Sensor(u32, Codec),
+    Event(u32, Codec),
+    /// Replies of the call bound to this extern.
+    Reply(u32),
+    /// Requests to served service `.0`.
+    Request(usize, ServeBinding),
+}
+
+impl Dds {
+    /// The participant on the binding's domain, and its writers.
+    ///
+    /// # Errors
+    /// A binding that asks for what DDS cannot do here yet, or rustdds
+    /// refusing an entity.
+    pub(super) fn open(binding: &Binding) -> Result<Dds, BridgeError> {
+        let s = &binding.session;
+        let refuse = |what: &str| {
+            Err(BridgeError(format!(
+                "{}: {what} is not available over DDS yet (protocol = \"ros2-dds\"); use protocol = \"ros2\" (rmw_zenoh)",
+                binding.file
+            )))
+        };
+        if !binding.actions.is_empty() || !binding.action_servers.is_empty() {
+            return refuse("an action");
+        }
+        if s.rosout {
+            return refuse("`rosout`");
+        }
+        if s.use_sim_time {
+            return refuse("`use_sim_time`");
+        }
+        if let Some(c) = binding
+            .calls
+            .iter()
+            .find(|c| c.control.is_some() || c.wait_ms > 0)
+        {
+            return refuse(&format!("`control` or `wait_ms` (service `{}`)", c.service));
+        }
+        let domain = u16::try_from(s.domain).unwrap_or(0);
+        let err = |what: String| BridgeError(format!("{}: DDS: {what}", binding.file));
+        let participant = DomainParticipantBuilder::new(domain)
+            .build()
+            .map_err(|e| err(format!("cannot join domain {domain}: {e:?}")))?;
+        let publisher = participant
+            .create_publisher(&QosPolicies::qos_none())
+            .map_err(|e| err(format!("{e:?}")))?;
+        let writer = |topic: &str, ty: &str, q: Qos| -> Result<Writer, BridgeError> {
+            let qos = policies(q);
+            let t = participant
+                .create_topic(topic.to_owned(), ty.to_owned(), &qos, TopicKind::NoKey)
+                .map_err(|e| err(format!("topic `{topic}`: {e:?}")))?;
+            publisher
+                .create_datawriter_no_key::<Raw, RawAdapter>(&t, Some(qos))
+                .map_err(|e| err(format!("writer `{topic}`: {e:?}")))
+        };
+        let mut writers = Vec::new();
+        for pb in &binding.publishes {
+            let m = pb
+                .codec
+                .message()
+                .ok_or_else(|| err("a topic without a type".into()))?;
+            let topic = dds_topic("rt", &s.namespace, &pb.topic);
+            writers.push((topic.clone(), writer(&topic, &dds_name(&m.name), pb.qos)?));
+        }
+        // The client id of rmw_cyclonedds's request header: from the
+        // participant's GUID, so that it differs between participants.
+        let base = {
+            let g = format!("{:?}", participant.guid());
+            keys::gid(&g)
+        };
+        let mut clients = BTreeMap::new();
+        for (i, cb) in binding.calls.iter().enumerate() {
+            let t = cb
+                .srv
+                .as_ref()
+                .ok_or_else(|| err("a service without a type".into()))?;
+            let topic = format!("{}Request", dds_topic("rq", &s.namespace, &cb.service));
+            let w = writer(&topic, &srv_part(&t.name, "Request"), Qos::DEFAULT)?;
+            let mut idb = [0u8; 8];
+            idb.copy_from_slice(&base[..8]);
+            clients.insert(
+                cb.ext,
+                Client {
+                    binding: cb.clone(),
+                    topic,
+                    writer: w,
+                    id: u64::from_le_bytes(idb) ^ i as u64,
+                    seq: AtomicU64::new(1),
+                },
+            );
+        }
+        let mut servers = Vec::new();
+        for sb in &binding.serves {
+            let t = sb
+                .srv
+                .as_ref()
+                .ok_or_else(|| err("a service without a type".into()))?;
+            let topic = format!("{}Reply", dds_topic("rr", &s.namespace, &sb.service));
+            servers.push((
+                topic.clone(),
+                writer(&topic, &srv_part(&t.name, "Response"), Qos::DEFAULT)?,
+            ));
+        }
+        Ok(Dds {
+            participant,
+            writers,
+            clients,
+            servers,
+            readers: Mutex::new(Vec::new()),
+            waiting: Mutex::new(BTreeMap::new()),
+            served: Mutex::new(BTreeMap::new()),
+            next_served: AtomicU64::new(1),
+            stop: Arc::new(AtomicBool::new(false)),
+            thread: Mutex::new(None),
+        })
+    }
+
+    /// The readers, and the thread that takes their samples.
+    ///
+    /// # Errors
+    /// rustdds refusing a reader.
+    pub(super) fn start(
+        self: &Arc<Self>,
+        binding: &Binding,
+        shared: &Arc<Shared>,
+    ) -> Result<(), BridgeError> {
+        let s = &binding.session;
+        let err = |what: String| BridgeError(format!("{}: DDS: {what}", binding.file));
+        let subscriber = self
+            .participant
+            .create_subscriber(&QosPolicies::qos_none())
+            .map_err(|e| err(format!("{e:?}")))?;
+        let reader = |topic: &str, ty: &str, q: Qos| -> Result<Reader, BridgeError> {
+            let qos = policies(q);
+            let t = self
+                .participant
+                .create_topic(topic.to_owned(), ty.to_owned(), &qos, TopicKind::NoKey)
+                .map_err(|e| err(format!("topic `{topic}`: {e:?}")))?;
+            subscriber
+                .create_datareader_no_key::<Raw, RawAdapter>(&t, Some(qos))
+                .map_err(|e| err(format!("reader `{topic}`: {e:?}")))
+        };
+        let mut readers = Vec::new();
+        for sb in &binding.sensors {
+            let m = sb
+                .codec
+                .message()
+                .ok_or_else(|| err("a topic without a type".into()))?;
+            let topic = dds_topic("rt", &s.namespace, &sb.topic);
+            let r = reader(&topic, &dds_name(&m.name), sb.qos)?;
+            readers.push((topic, r, Route::Sensor(sb.sensor, sb.codec.clone())));
+        }
+        for eb in &binding.events {
+            let m = eb
+                .codec
+                .message()
+                .ok_or_else(|| err("a topic without a type".into()))?;
+            let topic = dds_topic("rt", &s.namespace, &eb.topic);
+            let r = reader(&topic, &dds_name(&m.name), eb.qos)?;
+            readers.push((topic, r, Route::Event(eb.event, eb.codec.clone())));
+        }
+        for cb in &binding.calls {
+            let t = cb
+                .srv
+                .as_ref()
+                .ok_or_else(|| err("a service without a type".into()))?;
+            let topic = format!("{}Reply", dds_topic("rr", &s.namespace, &cb.service));
+            let r = reader(&topic, &srv_part(&t.name, "Response"), Qos::DEFAULT)?;
+            readers.push((topic, r, Route::Reply(cb.ext)));
+        }
+        for (i, sb) in binding.serves.iter().enumerate() {
+            let t = sb
+                .srv
+                .as_ref()
+                .ok_or_else(|| err("a service without a type".into()))?;
+            let topic = format!("{}Request", dds_topic("rq", &s.namespace, &sb.service));
+            let r = reader(&topic, &srv_part(&t.name, "Request"), Qos::DEFAULT)?;
+            readers.push((topic, r, Route::Request(i, sb.clone())));
+        }
+        *self.readers.lock().unwrap_or_else(|e| e.into_inner()) = readers;
+        let (me, sh, stop) = (self.clone(), shared.clone(), self.stop.clone());
+        let t = std::thread::Builder::new()
+            .name("rpl-dds".into())
+            .spawn(move || {
+                while !stop.load(Relaxed) {
+                    if !me.take_all(&sh) {
+                        std::thread::sleep(Duration::from_millis(1));
+                    }
+                    me.expire(&sh);
+                }
+            })
+            .map_err(|e| err(e.to_string()))?;
+        *self.thread.lock().unwrap_or_else(|e| e.into_inner()) = Some(t);
+        Ok(())
+    }
+
+    /// Takes every sample waiting; whether there was one.
+    fn take_all(&self, sh: &Shared) -> bool {
+        let mut any = false;
+        let mut readers = self.readers.lock().unwrap_or_else(|e| e.into_inner());
+        for (topic, r, route) in readers.iter_mut() {
+            loop {
+                let sample = match r.take_next_sample() {
+                    Ok(Some(s)) => s.into_value(),
+                    Ok(None) => break,
+                    Err(e) => {
+                        sh.counters.bad_messages.fetch_add(1, Relaxed);
+                        sh.problem("message", topic, format!("{e:?}"));
+                        break;
+                    }
+                };
+                any = true;
+                self.route(sh, topic, route, sample.0);
+            }
+        }
+        any
+    }
+
+    fn route(&self, sh: &Shared, topic: &str, route: &Route, payload: Vec<u8>) {
+        let bad = |why: String| {
+            sh.counters.bad_messages.fetch_add(1, Relaxed);
+            sh.problem("message", topic, why);
+        };
+        match route {
+            Route::Sensor(sensor, codec) => {
+                sh.counters.received.fetch_add(1, Relaxed);
+                match codec.decode(&payload) {
+                    Ok(mut v) => match v.pop() {
+                        Some(x) => sh.send(Input::Sensor(*sensor, x), topic),
+                        None => bad("no value".into()),
+                    },
+                    Err(e) => bad(e),
+                }
+            }
+            Route::Event(event, codec) => {
+                sh.counters.received.fetch_add(1, Relaxed);
+                match codec.decode(&payload) {
+                    Ok(v) => sh.send(Input::Event(*event, v), topic),
+                    Err(e) => bad(e),
+                }
+            }
+            Route::Reply(ext) => {
+                let Some((id, seq, body)) = split_header(&payload) else {
+                    return bad("a reply shorter than its request header".into());
+                };
+                let Some(client) = self.clients.get(ext) else {
+                    return;
+                };
+                if id != client.id {
+                    return; // another client's reply: the topic is shared
+                }
+                let waiting = self
+                    .waiting
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .remove(&(id, seq));
+                let Some((ticket, _, _)) = waiting else {
+                    sh.counters.late_replies.fetch_add(1, Relaxed);
+                    return sh.problem("reply", topic, format!("request {seq} is not waiting"));
+                };
+                let result = client
+                    .binding
+                    .response
+                    .decode(&body)
+                    .map(|mut v| v.pop().unwrap_or(Value::Int(0)))
+                    .map_err(|e| format!("the reply of `{topic}` does not decode: {e}"));
+                sh.complete(ticket, result, topic);
+            }
+            Route::Request(i, sb) => {
+                sh.counters.requests.fetch_add(1, Relaxed);
+                let Some((cid, seq, body)) = split_header(&payload) else {
+                    sh.counters.requests_failed.fetch_add(1, Relaxed);
+                    return sh.problem("request", topic, "shorter than its request header".into());
+                };
+                let values = match sb.request.decode(&body) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        sh.counters.requests_failed.fetch_add(1, Relaxed);
+                        return sh.problem(
+                            "request",
+                            topic,
+                            format!("the request does not decode: {e}"),
+                        );
+                    }
+                };
+                let id = self.next_served.fetch_add(1, Relaxed);
+                {
+                    let mut w = self.served.lock().unwrap_or_else(|e| e.into_inner());
+                    if w.len() >= super::serve::MAX_WAITING {
+                        sh.counters.requests_failed.fetch_add(1, Relaxed);
+                        return sh.problem(
+                            "request",
+                            topic,
+                            "too many requests are waiting".into(),
+                        );
+                    }
+                    let deadline = Instant::now() + Duration::from_millis(sb.timeout_ms);
+                    w.insert(id, (*i, cid, seq, deadline));
+                }
+                let mut args = vec![Value::Int(id as i64)];
+                args.extend(values);
+                if let Err(why) = sh.try_send(Input::Event(sb.event, args)) {
+                    self.served
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .remove(&id);
+                    sh.counters.requests_failed.fetch_add(1, Relaxed);
+                    sh.problem(
+                        "request",
+                        topic,
+                        format!("the program cannot take it: {why}"),
+                    );
+                }
+            }
+        }
+    }
+
+    /// Fails calls past their timeout and forgets served requests past
+    /// theirs (DDS has no error reply: the client times out).
+    fn expire(&self, sh: &Shared) {
+        let now = Instant::now();
+        let late: Vec<(Ticket, u32)> = {
+            let mut w = self.waiting.lock().unwrap_or_else(|e| e.into_inner());
+            let keys: Vec<(u64, i64)> = w
+                .iter()
+                .filter(|(_, v)| v.1 <= now)
+                .map(|(k, _)| *k)
+                .collect();
+            keys.iter()
+                .filter_map(|k| w.remove(k))
+                .map(|(t, _, x)| (t, x))
+                .collect()
+        };
+        for (t, ext) in late {
+            if let Some(c) = self.clients.get(&ext) {
+                let why = format!(
+                    "no reply from `{}` within {} ms",
+                    c.topic, c.binding.timeout_ms
+                );
+                sh.complete(t, Err(why), &c.topic);
+            }
+        }
+        let mut w = self.served.lock().unwrap_or_else(|e| e.into_inner());
+        let gone: Vec<u64> = w
+            .iter()
+            .filter(|(_, v)| v.3 <= now)
+            .map(|(k, _)| *k)
+            .collect();
+        for id in gone {
+            w.remove(&id);
+            sh.counters.requests_failed.fetch_add(1, Relaxed);
+            sh.problem(
+                "request",
+                "dds",
+                format!("request {id} was not answered in time"),
+            );
+        }
+    }
+
+    /// Sends a call's request (from the output reader's thread).
+    pub(super) fn call(&self, sh: &Shared, ext: u32, ticket: Ticket, args: &[Value]) -> bool {
+        let Some(c) = self.clients.get(&ext) else {
+            return false;
+        };
+        let payload = match c.binding.request.encode(args) {
+            Ok(p) => p,
+            Err(e) => {
+                sh.complete(
+                    ticket,
+                    Err(format!("the request to `{}` does not encode: {e}", c.topic)),
+                    &c.topic,
+                );
+                return true;
+            }
+        };
+        let seq = c.seq.fetch_add(1, Relaxed) as i64;
+        {
+            let mut w = self.waiting.lock().unwrap_or_else(|e| e.into_inner());
+            if w.len() >= MAX_IN_FLIGHT {
+                drop(w);
+                sh.complete(ticket, Err("too many calls in flight".into()), &c.topic);
+                return true;
+            }
+            let deadline = Instant::now() + Duration::from_millis(c.binding.timeout_ms);
+            w.insert((c.id, seq), (ticket, deadline, ext));
+        }
+        if let Err(e) = c.writer.write(Raw(with_header(&payload, c.id, seq)), None) {
+            self.waiting
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .remove(&(c.id, seq));
+            sh.complete(
+                ticket,
+                Err(format!("the request to `{}` was not sent: {e:?}", c.topic)),
+                &c.topic,
+            );
+        }
+        true
+    }
+
+    /// Forgets the calls of `tickets` (cancelled: a late reply is dropped).
+    pub(super) fn forget(&self, tickets: &[Ticket]) {
+        self.waiting
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .retain(|_, v| !tickets.contains(&v.0));
+    }
+
+    /// Publishes a sync extern's message on writer `i` (on the publisher
+    /// thread).
+    pub(super) fn publish(&self, sh: &Shared, i: usize, payload: Vec<u8>) {
+        let (topic, w) = &self.writers[i];
+        match w.write(Raw(payload), None) {
+            Ok(()) => {
+                sh.counters.published.fetch_add(1, Relaxed);
+            }
+            Err(e) => {
+                sh.counters.publish_failed.fetch_add(1, Relaxed);
+                sh.problem("publish", topic, format!("{e:?}"));
+            }
+        }
+    }
+
+    /// The program's answer to served request `id` (on the publisher thread).
+    pub(super) fn answer(
+        &self,
+        sh: &Shared,
+        name: &str,
+        id: i64,
+        payload: Result<Vec<u8>, String>,
+    ) {
+        let w = u64::try_from(id).ok().and_then(|id| {
+            self.served
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .remove(&id)
+        });
+        let Some((i, cid, seq, _)) = w else {
+            sh.counters.answers_unknown.fetch_add(1, Relaxed);
+            return sh.problem("reply", name, format!("request {id} is not waiting"));
+        };
+        let (topic, writer) = &self.servers[i];
+        match payload {
+            Ok(p) => match writer.write(Raw(with_header(&p, cid, seq)), None) {
+                Ok(()) => {
+                    sh.counters.answered.fetch_add(1, Relaxed);
+                }
+                Err(e) => {
+                    sh.counters.requests_failed.fetch_add(1, Relaxed);
+                    sh.problem("reply", topic, format!("{e:?}"));
+                }
+            },
+            Err(e) => {
+                sh.counters.requests_failed.fetch_add(1, Relaxed);
+                sh.problem("reply", topic, format!("the answer does not encode: {e}"));
+            }
+        }
+    }
+
+    /// How many other participants discovery has found.
+    pub(super) fn reached(&self) -> usize {
+        self.participant
+            .discovered_writers()
+            .iter()
+            .map(|w| w.writer_proxy.remote_writer_guid.prefix)
+            .chain(
+                self.participant
+                    .discovered_readers()
+                    .iter()
+                    .map(|r| r.reader_proxy.remote_reader_guid.prefix),
+            )
+            .filter(|p| *p != self.participant.guid().prefix)
+            .collect::<std::collections::BTreeSet<_>>()
+            .len()
+    }
+
+    /// The participant's GUID prefix, for the start line.
+    pub(super) fn id(&self) -> String {
+        format!("{:?}", self.participant.guid().prefix)
+    }
+
+    /// Stops taking samples.
+    pub(super) fn stop(&self) {
+        self.stop.store(true, Relaxed);
+        if let Some(t) = self.thread.lock().unwrap_or_else(|e| e.into_inner()).take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// rmw_cyclonedds's request header before the message: the client's id
+/// (8 bytes) and the sequence number (int64), after the encapsulation
+/// header; 16 bytes, so the message's alignment is unchanged.
+fn with_header(payload: &[u8], id: u64, seq: i64) -> Vec<u8> {
+    let mut v = Vec::with_capacity(payload.len() + 16);
+    v.extend_from_slice(payload.get(..4).unwrap_or(&[0, 1, 0, 0]));
+    v.extend(id.to_le_bytes());
+    v.extend(seq.to_le_bytes());
+    v.extend_from_slice(payload.get(4..).unwrap_or_default());
+    v
+}
+
+/// The (client id, sequence, payload without them) of a request or reply.
+fn split_header(payload: &[u8]) -> Option<(u64, i64, Vec<u8>)> {
+    let le = payload.get(1) == Some(&1);
+    let id: [u8; 8] = payload.get(4..12)?.try_into().ok()?;
+    let seq: [u8; 8] = payload.get(12..20)?.try_into().ok()?;
+    let (id, seq) = if le {
+        (u64::from_le_bytes(id), i64::from_le_bytes(seq))
+    } else {
+        (u64::from_be_bytes(id), i64::from_be_bytes(seq))
+    };
+    let mut rest = payload[..4].to_vec();
+    rest.extend_from_slice(&payload[20..]);
+    Some((id, seq, rest))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_request_header_goes_between_the_encapsulation_and_the_message() {
+        let p = [0, 1, 0, 0, 7, 8];
+        let h = with_header(&p, 0x0102, -3);
+        assert_eq!(h.len(), 22);
+        assert_eq!(split_header(&h), Some((0x0102, -3, p.to_vec())));
+        assert_eq!(split_header(&h[..10]), None);
+        assert_eq!(dds_topic("rt", "/r1", "battery"), "rt/r1/battery");
+        assert_eq!(dds_topic("rq", "", "/dock"), "rq/dock");
+        assert_eq!(
+            srv_part("std_srvs/srv/Trigger", "Request"),
+            "std_srvs::srv::dds_::Trigger_Request_"
+        );
+    }
+}

@@ -1,0 +1,228 @@
+//! ROS 2 over DDS against the real Cyclone DDS (the `cyclonedds` Python
+//! binding ships the C library rmw_cyclonedds_cpp uses), named and typed
+//! as a ROS 2 node would be. Both sides run inside a network namespace
+//! the test creates, with only `lo` (rustdds has no unicast-only
+//! discovery): no packet leaves the machine. `.ci/run` installs cyclonedds
+//! and sets `RPL_REQUIRE_DDS=1`, so there a missing module or namespace
+//! fails the test; elsewhere it skips, saying why.
+#![cfg(feature = "dds")]
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn skip(why: &str) {
+    assert!(
+        std::env::var_os("RPL_REQUIRE_DDS").is_none(),
+        "RPL_REQUIRE_DDS is set but {why}"
+    );
+    eprintln!("skipped: {why}");
+}
+
+/// A network namespace with only loopback (multicast on), removed when
+/// dropped.
+struct Netns(String);
+
+impl Netns {
+    fn new() -> Option<Netns> {
+        let name = format!("rpl-dds-{}", std::process::id());
+        let ok = |args: &[&str]| {
+            Command::new("ip")
+                .args(args)
+                .status()
+                .is_ok_and(|s| s.success())
+        };
+        if !ok(&["netns", "add", &name]) {
+            return None;
+        }
+        let ns = Netns(name);
+        for args in [
+            vec!["link", "set", "lo", "up"],
+            vec!["link", "set", "lo", "multicast", "on"],
+            vec!["route", "add", "224.0.0.0/4", "dev", "lo"],
+        ] {
+            let mut a = vec!["netns", "exec", ns.0.as_str(), "ip"];
+            a.extend(args);
+            if !ok(&a) {
+                return None;
+            }
+        }
+        Some(ns)
+    }
+
+    fn command(&self, program: &str) -> Command {
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", &self.0, program]);
+        c
+    }
+}
+
+impl Drop for Netns {
+    fn drop(&mut self) {
+        let _ = Command::new("ip")
+            .args(["netns", "delete", &self.0])
+            .status();
+    }
+}
+
+struct Reap(std::process::Child);
+impl Drop for Reap {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+const PROGRAM: &str = r#"
+type Header = { stamp: duration, frame_id: string };
+type Battery = { header: Header, percentage: float, cell_voltage: [float; 16] };
+type V = { x: float, y: float, z: float };
+type Twist = { linear: V, angular: V };
+sensor battery: Battery;
+extern fn drive(cmd: Twist);
+extern async fn dock() -> bool;
+@Arm(id: int, arm: bool);
+extern fn arm_reply(id: int, ok: bool, message: string);
+@Low [battery] (pct: float, cells: int) {
+    when battery.header.frame_id != "" && battery.percentage < 0.2 {
+        fire(battery.percentage, battery.cell_voltage.len());
+    }
+}
+$Report(pct: float, cells: int) {
+    drive(Twist { linear: V { x: pct, y: float(cells), z: 0.0 }, angular: V { x: 0.0, y: 0.0, z: secs(battery.header.stamp) } });
+    if dock() { log("docked"); }
+}
+$Arming(id: int, arm: bool) { arm_reply(id, arm, format("armed by request {}", id)); }
+#@Low(pct, cells) { join $Report(pct, cells); }
+#@Arm(id, arm) { join $Arming(id, arm); }
+"#;
+
+const BINDING: &str = r#"
+[session]
+protocol = "ros2-dds"
+node = "dds_robot"
+interfaces = ["share"]
+[sensors.battery]
+topic = "/battery_state"
+type = "sensor_msgs/msg/BatteryState"
+[externs.drive]
+topic = "/cmd_vel"
+type = "geometry_msgs/msg/Twist"
+[externs.dock]
+service = "/dock"
+type = "std_srvs/srv/Trigger"
+timeout_ms = 10000
+[services.Arm]
+service = "/arm"
+type = "std_srvs/srv/SetBool"
+args = ["data"]
+reply = "arm_reply"
+result = ["success", "message"]
+"#;
+
+/// BatteryState in and Twist out, a Trigger RPL calls and a SetBool it
+/// serves, all against Cyclone DDS; the record replays offline.
+#[test]
+fn cyclone_dds_topics_and_services_both_ways() {
+    let py_ok = Command::new("python3")
+        .args(["-c", "import cyclonedds.domain, rosbags"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !py_ok {
+        return skip("python3 lacks cyclonedds or rosbags (pip install cyclonedds rosbags)");
+    }
+    let Some(ns) = Netns::new() else {
+        return skip("no network namespace could be made (`ip netns` needs root)");
+    };
+    let d = std::env::temp_dir().join(format!("rpl-dds-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let st = Command::new("python3")
+        .arg(root().join("tests/py/interfaces.py"))
+        .arg(d.join("share"))
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    std::fs::write(d.join("robot.rpl"), PROGRAM).unwrap();
+    std::fs::write(d.join("robot.bind.toml"), BINDING).unwrap();
+    let mut peer = ns
+        .command("python3")
+        .arg(root().join("tests/py/dds_peer.py"))
+        .env(
+            "CYCLONEDDS_URI",
+            r#"<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General></Domain></CycloneDDS>"#,
+        )
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
+    let first = lines.next().and_then(Result::ok).unwrap_or_default();
+    let mut peer = Reap(peer);
+    if first != "ready" {
+        let mut err = String::new();
+        let _ = std::io::Read::read_to_string(&mut peer.0.stderr.take().unwrap(), &mut err);
+        panic!("the Cyclone peer did not start: {first}\n{err}");
+    }
+    let record = d.join("robot.rec.jsonl");
+    let rpl = ns
+        .command(env!("CARGO_BIN_EXE_rpl"))
+        .arg("run")
+        .arg(d.join("robot.rpl"))
+        .args(["--for", "30s", "--live"])
+        .arg(d.join("robot.bind.toml"))
+        .arg("--record")
+        .arg(&record)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut rpl = Reap(rpl);
+    let report = lines.next().and_then(Result::ok).unwrap_or_default();
+    let _ = Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", rpl.0.id())])
+        .status();
+    let _ = rpl.0.wait();
+    let (mut out, mut err) = (String::new(), String::new());
+    let _ = std::io::Read::read_to_string(&mut rpl.0.stdout.take().unwrap(), &mut out);
+    let _ = std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err);
+    let j: serde_json::Value =
+        serde_json::from_str(&report).unwrap_or_else(|e| panic!("{e}: {report}\n{out}\n{err}"));
+    // BatteryState in (percentage 0.1, 3 cells, stamped 12.5 s), Twist out.
+    assert!(
+        j["twists"]
+            .as_array()
+            .unwrap()
+            .contains(&serde_json::json!([0.1_f32 as f64, 3.0, 12.5])),
+        "{report}\n{out}\n{err}"
+    );
+    // RPL called the Cyclone-served Trigger with its request header.
+    assert!(!j["dock"].as_array().unwrap().is_empty(), "{report}\n{err}");
+    assert!(out.contains("docked"), "{out}\n{err}");
+    // The Cyclone client's SetBool reached RPL and came back matched.
+    assert_eq!(j["arm"]["success"], true, "{report}\n{err}");
+    assert!(
+        j["arm"]["message"]
+            .as_str()
+            .unwrap()
+            .starts_with("armed by request"),
+        "{report}"
+    );
+    let _ = peer.0.stdin.take().map(|mut s| s.write_all(b""));
+    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("replay")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&replay.stderr);
+    assert!(
+        replay.status.success() && msg.contains("replay identical"),
+        "{msg}"
+    );
+}

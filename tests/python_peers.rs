@@ -937,3 +937,108 @@ cancel = "FibCancel"
         "{msg}"
     );
 }
+
+/// The paused-call rule on an action: suspending the calling behaviour
+/// cancels its goal (a ROS action cannot be paused), and resuming it sends
+/// the same goal again under a new goal id, which then succeeds and
+/// completes the call. The Python Fibonacci server sees two goals.
+#[test]
+fn a_suspended_action_is_cancelled_and_resent_on_resume() {
+    let Some(_) = python() else { return };
+    let d = dir("action-pause");
+    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
+    std::fs::write(
+        d.join("share/example_interfaces/action/Fibonacci.action"),
+        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
+    )
+    .unwrap();
+    let port = free_port();
+    let mut server = Command::new("python3")
+        .arg(root().join("tests/py/action_server.py"))
+        .arg(port.to_string())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 starts");
+    let stdin = server.stdin.take().unwrap();
+    let mut lines = BufReader::new(server.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let _server = Reap(server);
+    std::fs::write(
+        d.join("pause.rpl"),
+        r#"sensor go: bool;
+extern async fn fib(order: int) -> bool;
+@Fed(seq: [int; 64]);
+@Go [go] { when go { fire(); } }
+@Later every 3s;
+var paused: int = 0;
+$Long { if fib(20) { log("fib 20 succeeded"); } }
+#@Go { join $Long; }
+#@Fed(seq) { if paused == 0 && seq.len() >= 4 { paused = 1; suspend $Long; } }
+#@Later { if paused == 1 { paused = 2; resume $Long; } }
+"#,
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("pause.bind.toml"),
+        format!(
+            r#"[session]
+connect = ["tcp/127.0.0.1:{port}"]
+node = "pause"
+interfaces = ["share"]
+[sensors.go]
+topic = "/go"
+type = "std_msgs/msg/Bool"
+initial = true
+[externs.fib]
+action = "/fibonacci"
+type = "example_interfaces/action/Fibonacci"
+args = ["order"]
+feedback = "Fed"
+feedback_args = ["sequence"]
+wait_ms = 5000
+"#
+        ),
+    )
+    .unwrap();
+    let trace = d.join("pause.jsonl");
+    let out = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("run")
+        .arg(d.join("pause.rpl"))
+        .args(["--for", "8s", "--live"])
+        .arg(d.join("pause.bind.toml"))
+        .arg("--trace")
+        .arg(&trace)
+        .output()
+        .unwrap();
+    drop(stdin);
+    let report = lines.next().unwrap().unwrap();
+    let (stdout, err) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{err}");
+    let j: serde_json::Value = serde_json::from_str(&report).unwrap();
+    let goals = j["goals"].as_array().unwrap();
+    assert_eq!(goals.len(), 2, "{report}\n{stdout}");
+    // The first was cancelled when its behaviour was suspended …
+    assert_eq!(goals[0]["status"], 5, "{report}");
+    assert_eq!(
+        j["cancels"].as_array().unwrap(),
+        &[goals[0]["uuid"].clone()]
+    );
+    // … the same goal, resent under a new id on resume, succeeded.
+    assert_eq!(
+        (goals[1]["order"].as_i64(), goals[1]["status"].as_i64()),
+        (Some(20), Some(4))
+    );
+    assert_ne!(goals[0]["uuid"], goals[1]["uuid"]);
+    assert!(stdout.contains("fib 20 succeeded"), "{stdout}");
+    let t = std::fs::read_to_string(&trace).unwrap();
+    for goal in ["paused", "cancel sent", "resent", "succeeded"] {
+        assert!(
+            t.contains(&format!(r#""goal":"{goal}""#)),
+            "{goal} is traced:\n{t}"
+        );
+    }
+}

@@ -7,9 +7,9 @@
 //! sequence number) before the message, which the reply echoes.
 //!
 //! The bindings, plans and codecs are the zenoh bridge's; what differs is
-//! the wire. One thread takes every reader's samples (1 ms apart when all
-//! are idle) and hands them on as the zenoh callbacks do; writes happen on
-//! the publisher thread, never on the tick.
+//! the wire. One thread takes every reader's samples (every
+//! [`IDLE_POLL`] when all are idle) and hands them on as the zenoh
+//! callbacks do; writes happen on the publisher thread, never on the tick.
 //!
 //! Not over DDS yet: actions (either way), `/rosout`, `use_sim_time`,
 //! `wait_ms` and `control` topics: a binding that asks for them is
@@ -34,6 +34,10 @@ use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+
+/// How long the reader thread sleeps when no reader had a sample: the
+/// most it adds to a message's latency (BENCHMARKS.md, "ROS 2 over DDS").
+const IDLE_POLL: Duration = Duration::from_micros(200);
 
 /// A payload as the codecs see it: the 4-byte encapsulation header, then
 /// the body. rustdds carries the representation separately; the adapter
@@ -353,7 +357,7 @@ impl Dds {
             .spawn(move || {
                 while !stop.load(Relaxed) {
                     if !me.take_all(&sh) {
-                        std::thread::sleep(Duration::from_millis(1));
+                        std::thread::sleep(IDLE_POLL);
                     }
                     me.expire(&sh);
                 }

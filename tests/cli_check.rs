@@ -200,3 +200,47 @@ fn levels_lists_every_rule_highest_first() {
         "{out}"
     );
 }
+
+/// Issue 32, item 3: a device or a FIFO is never read as a source, an
+/// import or an input: `/dev/zero` reports size 0 and never ends, a FIFO
+/// blocks. Each is an error at once, naming the file.
+#[test]
+fn devices_and_fifos_are_refused_not_read() {
+    let main = temp_file(
+        "imports_zero.rpl",
+        b"import \"/dev/zero\";\n@Tick every 1s;\n",
+    );
+    let t = std::time::Instant::now();
+    let o = rpl(&["check", main.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_ne!(o.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("/dev/zero") && err.contains("not a regular file"),
+        "{err}"
+    );
+    let o = rpl(&["check", "/dev/zero"]);
+    assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+    let fifo = std::env::temp_dir().join(format!("rpl-fifo-{}.rpl", std::process::id()));
+    let _ = std::fs::remove_file(&fifo);
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        let importer = temp_file(
+            "imports_fifo.rpl",
+            format!("import \"{}\";\n", fifo.display()).as_bytes(),
+        );
+        let o = rpl(&["check", importer.to_str().unwrap()]);
+        assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+        let o = rpl(&[
+            "run",
+            "examples/elder_assistant.rpl",
+            "--scenario",
+            fifo.to_str().unwrap(),
+        ]);
+        assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+        let _ = std::fs::remove_file(&fifo);
+    }
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(30),
+        "nothing blocked or filled memory"
+    );
+}

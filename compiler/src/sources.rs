@@ -214,8 +214,37 @@ fn imports(text: &str) -> Vec<(String, Range<usize>)> {
 }
 
 fn read(path: &Path) -> Result<String, ReadError> {
-    let bytes = std::fs::read(path).map_err(ReadError::Io)?;
+    let bytes =
+        read_bounded(path, crate::parser::MAX_SOURCE_BYTES as u64).map_err(ReadError::Io)?;
     String::from_utf8(bytes).map_err(|e| ReadError::NotUtf8(e.utf8_error().valid_up_to()))
+}
+
+/// Reads a regular file of at most `limit` bytes. The limit holds while
+/// reading, not by the size the file reports: a device reports 0
+/// (`/dev/zero` would take all memory), and a FIFO, a socket or a device
+/// may block or never end, so anything but a regular file is refused
+/// before it is opened for reading.
+///
+/// # Errors
+/// Not a regular file, over `limit`, or the OS's error.
+pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::other(
+            "it is not a regular file (a device, a FIFO or a directory is not read)",
+        ));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(std::io::Error::other(format!(
+            "it is over the limit of {limit} bytes"
+        )));
+    }
+    Ok(bytes)
 }
 
 fn canonical(p: &Path) -> PathBuf {
@@ -225,6 +254,23 @@ fn canonical(p: &Path) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reads_are_bounded_while_reading_and_only_of_regular_files() {
+        let e = read_bounded(Path::new("/dev/zero"), 1 << 20).unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        let d = std::env::temp_dir().join(format!("rpl-bounded-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let f = d.join("big.rpl");
+        std::fs::write(&f, vec![b' '; 11]).unwrap();
+        assert!(read_bounded(&f, 10)
+            .unwrap_err()
+            .to_string()
+            .contains("over the limit of 10"));
+        assert_eq!(read_bounded(&f, 11).unwrap().len(), 11);
+        assert!(read_bounded(&d, 10).is_err(), "a directory");
+        let _ = std::fs::remove_dir_all(&d);
+    }
 
     #[test]
     fn spans_map_back_to_their_file() {

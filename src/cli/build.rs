@@ -67,7 +67,7 @@ pub fn compile_file_with(
 /// Reads a module file: decoded and verified.
 pub fn load_module(file: &Path) -> Result<rpl_vm::Verified, i32> {
     let name = file.display();
-    let bytes = match std::fs::read(file) {
+    let bytes = match rpl_compiler::sources::read_bounded(file, super::MAX_INPUT_BYTES) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("error: cannot read `{name}`: {e}");

@@ -143,14 +143,8 @@ pub enum ReadError {
 
 /// Reads a source file as UTF-8 text.
 pub fn read_source(path: &Path) -> Result<String, ReadError> {
-    // A file past the front end's limit is refused before it is read.
+    // The front end's limit holds while reading (a device reports size 0).
     let limit = rpl_compiler::parser::MAX_SOURCE_BYTES as u64;
-    let len = std::fs::metadata(path).map_err(ReadError::Io)?.len();
-    if len > limit {
-        return Err(ReadError::Io(std::io::Error::other(format!(
-            "it is {len} bytes, over the source limit of {limit}"
-        ))));
-    }
-    let bytes = std::fs::read(path).map_err(ReadError::Io)?;
+    let bytes = rpl_compiler::sources::read_bounded(path, limit).map_err(ReadError::Io)?;
     String::from_utf8(bytes).map_err(|e| ReadError::NotUtf8(e.utf8_error().valid_up_to()))
 }

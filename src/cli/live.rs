@@ -539,7 +539,8 @@ pub fn bag_scenario(
     use rpl::scenario::{Action, Length};
     const DAY_NS: u64 = 86_400_000_000_000;
     let binding = load_binding(bind, module)?;
-    let bytes = match std::fs::read(bag) {
+    // A bag is read whole: bounded (4 GiB), and only a regular file.
+    let bytes = match rpl_compiler::sources::read_bounded(bag, 4 << 30) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("error: cannot read bag `{}`: {e}", bag.display());

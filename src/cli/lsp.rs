@@ -68,7 +68,14 @@ impl ImportedFiles {
             .read
             .entry(file.to_owned())
             .or_insert_with(|| {
-                let text = std::fs::read_to_string(file).ok()?;
+                // Bounded and regular files only: a FIFO would block the
+                // server, a device would fill its memory.
+                let bytes = rpl_compiler::sources::read_bounded(
+                    std::path::Path::new(file),
+                    rpl_compiler::parser::MAX_SOURCE_BYTES as u64,
+                )
+                .ok()?;
+                let text = String::from_utf8(bytes).ok()?;
                 let abs = std::fs::canonicalize(file).unwrap_or_else(|_| PathBuf::from(file));
                 let lines = Lines::new(&text);
                 Some((file_uri(&abs)?, text, lines))

@@ -41,14 +41,10 @@ pub const MAX_INPUT_BYTES: u64 = 256 << 20;
 /// Reads a text input (scenario, record, trace) of at most
 /// [`MAX_INPUT_BYTES`].
 pub fn read_input(path: &std::path::Path) -> Result<String, String> {
-    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
-    if meta.len() > MAX_INPUT_BYTES {
-        return Err(format!(
-            "it is {} bytes, over the limit of {MAX_INPUT_BYTES}",
-            meta.len()
-        ));
-    }
-    std::fs::read_to_string(path).map_err(|e| e.to_string())
+    let bytes =
+        rpl_compiler::sources::read_bounded(path, MAX_INPUT_BYTES).map_err(|e| e.to_string())?;
+    String::from_utf8(bytes)
+        .map_err(|e| format!("it is not UTF-8 (at byte {})", e.utf8_error().valid_up_to()))
 }
 
 /// Creates an output file (a trace, a record), or says why not and gives

@@ -36,6 +36,9 @@ pub struct Sources {
     /// Whether imports were resolved (by [`Sources::load`]); a single
     /// text given as is cannot follow them.
     resolved: bool,
+    /// Newlines in `text` so far: each file's first line without counting
+    /// the joined text again (which made many imports quadratic).
+    lines: u32,
 }
 
 /// Why the main file could not be read.
@@ -72,39 +75,72 @@ impl Sources {
             ..Sources::default()
         };
         let mut diags = Vec::new();
-        let mut seen = vec![canonical(main)];
-        s.walk(
-            &main.display().to_string(),
-            main,
-            text,
-            &mut seen,
-            &mut diags,
-        );
+        s.walk(main, text, &mut diags);
         (s, diags)
     }
 
-    /// Appends the files `text` (the file at `path`) imports, then it.
-    fn walk(
-        &mut self,
-        name: &str,
-        path: &Path,
-        text: String,
-        seen: &mut Vec<PathBuf>,
-        diags: &mut Vec<Diagnostic>,
-    ) {
-        // Where this file will start, for the spans of its diagnostics,
-        // which are reported after the walk against the joined text.
-        let mut pending: Vec<(String, Range<usize>, String)> = Vec::new();
-        let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
-        for (path_text, range) in imports(&text) {
-            let p = dir.join(&path_text);
-            let key = canonical(&p);
-            if seen.contains(&key) {
+    /// Appends the files `text` (the file at `main`) imports, depth first,
+    /// then it. The walk keeps its own stack, so that a chain of any length
+    /// does not overflow the thread's (it did at 16,000 imports), and a set
+    /// of the files seen; it stops reading once the files together pass
+    /// the source limit, at the import that would pass it.
+    fn walk(&mut self, main: &Path, text: String, diags: &mut Vec<Diagnostic>) {
+        struct Frame {
+            name: String,
+            dir: PathBuf,
+            text: String,
+            imports: std::vec::IntoIter<(String, Range<usize>)>,
+            /// Imports that could not be read: (file, range, why).
+            failed: Vec<(String, Range<usize>, String)>,
+        }
+        let frame = |name: String, path: &Path, text: String| Frame {
+            name,
+            dir: path.parent().unwrap_or(Path::new("")).to_path_buf(),
+            imports: imports(&text).into_iter(),
+            text,
+            failed: Vec::new(),
+        };
+        let mut seen = std::collections::BTreeSet::from([canonical(main)]);
+        let mut total = text.len();
+        let mut stack = vec![frame(main.display().to_string(), main, text)];
+        while let Some(top) = stack.last_mut() {
+            let Some((path_text, range)) = top.imports.next() else {
+                let Some(done) = stack.pop() else { break };
+                // Where this file starts, for the spans of its diagnostics,
+                // which are reported against the joined text.
+                let start = self.push(&done.name, &done.text);
+                for (file, range, why) in done.failed {
+                    diags.push(
+                        Diagnostic::error(
+                            Code::ImportFailed,
+                            Span::new(start + range.start, start + range.end),
+                            format!("cannot read the imported file `{file}`: {why}"),
+                        )
+                        .with_help("the path is relative to the file that imports it"),
+                    );
+                }
+                continue;
+            };
+            let p = top.dir.join(&path_text);
+            if !seen.insert(canonical(&p)) {
                 continue;
             }
-            seen.push(key);
+            let name = p.display().to_string();
             match read(&p) {
-                Ok(t) => self.walk(&p.display().to_string(), &p, t, seen, diags),
+                Ok(t) if total + t.len() > crate::parser::MAX_SOURCE_BYTES => {
+                    top.failed.push((
+                        name,
+                        range,
+                        format!(
+                            "the program's files together would pass the source limit of {} bytes",
+                            crate::parser::MAX_SOURCE_BYTES
+                        ),
+                    ));
+                }
+                Ok(t) => {
+                    total += t.len();
+                    stack.push(frame(name, &p, t));
+                }
                 Err(e) => {
                     let why = match e {
                         ReadError::Io(e) => e.to_string(),
@@ -112,20 +148,9 @@ impl Sources {
                             format!("it is not UTF-8 text (invalid byte at offset {at})")
                         }
                     };
-                    pending.push((p.display().to_string(), range, why));
+                    top.failed.push((name, range, why));
                 }
             }
-        }
-        let start = self.push(name, &text);
-        for (file, range, why) in pending {
-            diags.push(
-                Diagnostic::error(
-                    Code::ImportFailed,
-                    Span::new(start + range.start, start + range.end),
-                    format!("cannot read the imported file `{file}`: {why}"),
-                )
-                .with_help("the path is relative to the file that imports it"),
-            );
         }
     }
 
@@ -134,13 +159,15 @@ impl Sources {
     fn push(&mut self, name: &str, text: &str) -> usize {
         if !self.text.is_empty() && !self.text.ends_with('\n') {
             self.text.push('\n');
+            self.lines += 1;
             if let Some(f) = self.files.last_mut() {
                 f.end = self.text.len();
             }
         }
         let start = self.text.len();
-        let first_line = self.text.matches('\n').count() as u32 + 1;
+        let first_line = self.lines + 1;
         self.text.push_str(text);
+        self.lines += text.bytes().filter(|&b| b == b'\n').count() as u32;
         self.files.push(SourceFile {
             name: name.to_owned(),
             start,
@@ -269,6 +296,48 @@ mod tests {
             .contains("over the limit of 10"));
         assert_eq!(read_bounded(&f, 11).unwrap().len(), 11);
         assert!(read_bounded(&d, 10).is_err(), "a directory");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// Issue 32: a chain of 16,000 imports overflowed the stack (the walk
+    /// recursed), and 16,000 imports of one file took seconds (a Vec of
+    /// seen files, the joined text's lines counted again per file).
+    #[test]
+    fn long_chains_and_wide_imports_load_in_linear_time() {
+        let d = std::env::temp_dir().join(format!("rpl-chain-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        const N: usize = 16_000;
+        for i in 0..N {
+            let next = if i + 1 < N {
+                format!("import \"c{}.rpl\";\n", i + 1)
+            } else {
+                String::new()
+            };
+            std::fs::write(
+                d.join(format!("c{i}.rpl")),
+                format!("{next}const C{i}: int = {i};\n"),
+            )
+            .unwrap();
+        }
+        let t = std::time::Instant::now();
+        let (s, diags) = Sources::load(&d.join("c0.rpl")).unwrap();
+        assert!(diags.is_empty(), "{diags:?}");
+        assert_eq!(s.files().len(), N);
+        assert_eq!(s.main_name(), d.join("c0.rpl").display().to_string());
+        // The deepest file comes first; lines count across the join.
+        assert!(s.files()[0].name.ends_with(&format!("c{}.rpl", N - 1)));
+        // c15999 has one line, the others two each.
+        assert_eq!(s.files()[N - 1].first_line as usize, 1 + 1 + 2 * (N - 2));
+        let wide: String = (0..N).map(|i| format!("import \"c{i}.rpl\";\n")).collect();
+        std::fs::write(d.join("wide.rpl"), wide).unwrap();
+        let (s, _) = Sources::load(&d.join("wide.rpl")).unwrap();
+        assert_eq!(s.files().len(), N + 1, "each file once");
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(20),
+            "{:?}",
+            t.elapsed()
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 

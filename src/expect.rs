@@ -358,18 +358,21 @@ pub fn find(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
 
 /// The files under `dir` whose name ends in `.ext`, recursively, sorted;
 /// hidden folders, `target` and `node_modules` are skipped (`rpl test`,
-/// `rpl fmt`).
+/// `rpl fmt`). Symbolic links to folders are not followed: two links back
+/// to a parent made 2^40 paths and a walk that did not end.
 pub fn files_under(dir: &Path, ext: &str) -> std::io::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     let mut todo = vec![dir.to_path_buf()];
     while let Some(d) = todo.pop() {
         for entry in std::fs::read_dir(&d)? {
-            let p = entry?.path();
+            let entry = entry?;
+            let p = entry.path();
             let name = p
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            if p.is_dir() {
+            // The entry's own type: a link is a link, not what it names.
+            if entry.file_type()?.is_dir() {
                 if !name.starts_with('.') && name != "target" && name != "node_modules" {
                     todo.push(p);
                 }
@@ -380,4 +383,25 @@ pub fn files_under(dir: &Path, ext: &str) -> std::io::Result<Vec<PathBuf>> {
     }
     out.sort();
     Ok(out)
+}
+
+#[cfg(test)]
+mod walk_tests {
+    use super::*;
+
+    #[test]
+    fn symlinked_folders_are_not_followed() {
+        let d = std::env::temp_dir().join(format!("rpl-walk-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(d.join("a")).unwrap();
+        std::fs::write(d.join("a/x.expect"), "").unwrap();
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(&d, d.join("a/up1")).unwrap();
+            std::os::unix::fs::symlink(&d, d.join("a/up2")).unwrap();
+        }
+        let found = files_under(&d, "expect").unwrap();
+        assert_eq!(found, vec![d.join("a/x.expect")]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

@@ -378,6 +378,7 @@ impl Scenario {
             file,
             module,
             spans,
+            newlines: text.match_indices('\n').map(|(i, _)| i).collect(),
         }
         .parse()
     }
@@ -426,6 +427,9 @@ struct Parser<'a> {
     file: &'a str,
     module: &'a Module,
     spans: Spans,
+    /// Where each newline is: an offset's line by binary search (counting
+    /// from the file's start for each of 40,000 `[[at]]` was quadratic).
+    newlines: Vec<usize>,
 }
 
 /// Where each key of the file starts, by its path (`run.period`,
@@ -490,10 +494,8 @@ type Table = toml::Table;
 
 impl Parser<'_> {
     fn line(&self, offset: usize) -> usize {
-        self.text[..offset.min(self.text.len())]
-            .matches('\n')
-            .count()
-            + 1
+        let offset = offset.min(self.text.len());
+        self.newlines.partition_point(|&n| n < offset) + 1
     }
 
     /// An error at `key` (a path: `at[3].set.battery`), on the line of

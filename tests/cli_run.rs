@@ -1022,3 +1022,63 @@ fn an_offline_mcap_trace_is_dated_and_logs_are_foxglove_logs() {
         "{err}"
     );
 }
+
+/// Issue 32, item 7: `--trace-mcap` never overwrites an input, and a full
+/// disk is an error (exit 2), not a panic in the MCAP writer's drop.
+#[test]
+fn trace_mcap_refuses_inputs_and_survives_a_full_disk() {
+    let (p, s) = program_files(
+        "mcapguard",
+        "@Tick every 1s;\n$Say { log(\"tick\"); }\n#@Tick { join $Say; }\n",
+        "[run]\nfor = \"3s\"\n",
+    );
+    let before = std::fs::read(&p).unwrap();
+    for input in [&p, &s] {
+        let o = rpl(&[
+            "run",
+            p.to_str().unwrap(),
+            "--scenario",
+            s.to_str().unwrap(),
+            "--trace-mcap",
+            input.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("is an input of this run"), "{err}");
+    }
+    assert_eq!(
+        std::fs::read(&p).unwrap(),
+        before,
+        "the program is untouched"
+    );
+    if std::path::Path::new("/dev/full").exists() {
+        let o = rpl(&[
+            "run",
+            p.to_str().unwrap(),
+            "--scenario",
+            s.to_str().unwrap(),
+            "--quiet",
+            "--trace-mcap",
+            "/dev/full",
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("cannot write the MCAP trace"), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+/// Issue 32, item 8: `--ticks` past what virtual time holds is refused, as
+/// `[run] ticks` is.
+#[test]
+fn ticks_past_virtual_time_are_refused() {
+    let o = rpl(&[
+        "run",
+        "examples/elder_assistant.rpl",
+        "--ticks",
+        "922337203685478",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("does not fit in virtual time"), "{err}");
+}

@@ -310,3 +310,31 @@ fn messages_read_as_english() {
         "{d:?}"
     );
 }
+
+/// Issue 32, item 8: 40,000 `[[at]]` tables parse in linear time (each
+/// entry's line was counted from the file's start: 26.9 s), and an error
+/// in the last one still names its line.
+#[test]
+fn many_timed_changes_parse_in_linear_time() {
+    let m = rpl_compiler::compile("sensor battery: float;\n", "p.rpl")
+        .unwrap()
+        .module;
+    let mut text = String::new();
+    for i in 0..40_000 {
+        text.push_str(&format!(
+            "[[at]]\nt = \"{}ms\"\nset = {{ battery = 0.5 }}\n",
+            i
+        ));
+    }
+    let t = std::time::Instant::now();
+    let sc = rpl::scenario::Scenario::parse(&text, "s.toml", &m).unwrap();
+    assert_eq!(sc.at.len(), 40_000);
+    text.push_str("[[at]]\nt = \"nope\"\nset = { battery = 0.5 }\n");
+    let e = rpl::scenario::Scenario::parse(&text, "s.toml", &m).unwrap_err();
+    assert_eq!(e.line, 120_002, "{e}");
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(20),
+        "{:?}",
+        t.elapsed()
+    );
+}

@@ -77,7 +77,12 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
         Ok(b) => b,
         Err(code) => return code,
     };
-    for out in args.trace.iter().chain(&args.record) {
+    for out in args
+        .trace
+        .iter()
+        .chain(&args.record)
+        .chain(&args.trace_mcap)
+    {
         if super::is_an_input(out, &[&args.file, &args.binding]) {
             eprintln!(
                 "error: `{}` is an input of this run; choose another output",

@@ -23,7 +23,10 @@ pub fn open(path: &Path, base_ns: u64, period_us: i64) -> Result<McapTrace, i32>
 
 /// Writes a run's trace records to MCAP as they come.
 pub struct TraceWriter<W: Write + Seek> {
-    w: mcap::Writer<W>,
+    /// `None` once finished. A writer dropped unfinished (after an error)
+    /// is forgotten, not dropped: the `mcap` crate's drop finishes the
+    /// file and panics when that fails (`--trace-mcap /dev/full`).
+    w: Option<mcap::Writer<W>>,
     /// Channel by record kind.
     channels: BTreeMap<String, u16>,
     base_ns: u64,
@@ -44,7 +47,7 @@ impl<W: Write + Seek> TraceWriter<W> {
             .create(w)
             .map_err(|e| e.to_string())?;
         Ok(TraceWriter {
-            w,
+            w: Some(w),
             channels: BTreeMap::new(),
             base_ns,
             period_ns: period_us.max(1) as u64 * 1000,
@@ -80,15 +83,16 @@ impl<W: Write + Seek> TraceWriter<W> {
                 schema_of(&kind, &value),
             )
         };
+        let Some(w) = self.w.as_mut() else {
+            return Err("the trace was finished".into());
+        };
         let channel = match self.channels.get(&channel_name) {
             Some(&c) => c,
             None => {
-                let s = self
-                    .w
+                let s = w
                     .add_schema(&schema_name, "jsonschema", schema.as_bytes())
                     .map_err(|e| e.to_string())?;
-                let c = self
-                    .w
+                let c = w
                     .add_channel(s, &channel_name, "json", &BTreeMap::new())
                     .map_err(|e| e.to_string())?;
                 self.channels.insert(channel_name, c);
@@ -109,8 +113,7 @@ impl<W: Write + Seek> TraceWriter<W> {
             log_time: t,
             publish_time: t,
         };
-        self.w
-            .write_to_known_channel(&header, data)
+        w.write_to_known_channel(&header, data)
             .map_err(|e| e.to_string())
     }
 
@@ -119,7 +122,22 @@ impl<W: Write + Seek> TraceWriter<W> {
     /// # Errors
     /// The writer's.
     pub fn finish(mut self) -> Result<(), String> {
-        self.w.finish().map(|_| ()).map_err(|e| e.to_string())
+        let Some(mut w) = self.w.take() else {
+            return Ok(());
+        };
+        let r = w.finish().map(|_| ()).map_err(|e| e.to_string());
+        if r.is_err() {
+            std::mem::forget(w);
+        }
+        r
+    }
+}
+
+impl<W: Write + Seek> Drop for TraceWriter<W> {
+    fn drop(&mut self) {
+        if let Some(w) = self.w.take() {
+            std::mem::forget(w);
+        }
     }
 }
 

@@ -634,6 +634,12 @@ pub fn run(args: Args) -> i32 {
         }
     };
     if let Some(n) = args.ticks {
+        // As `[run] ticks`: a run virtual time (µs in an i64) cannot hold
+        // is refused, not run on and on.
+        if (n as i128) * (period_us as i128) > i64::MAX as i128 {
+            eprintln!("error: --ticks {n} × the period does not fit in virtual time (about 292,000 years)");
+            return EXIT_USAGE;
+        }
         runner.set_ticks(n);
     }
     for w in runner.vm.warnings() {
@@ -672,7 +678,13 @@ pub fn run(args: Args) -> i32 {
     if let Some(p) = &scenario_path {
         inputs.push(p);
     }
-    for out in args.trace.iter().chain(&args.record) {
+    inputs.extend(args.bag.iter().chain(&args.bind).map(PathBuf::as_path));
+    for out in args
+        .trace
+        .iter()
+        .chain(&args.record)
+        .chain(&args.trace_mcap)
+    {
         if super::is_an_input(out, &inputs) {
             eprintln!(
                 "error: `{}` is an input of this run; choose another output",

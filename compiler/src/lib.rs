@@ -216,11 +216,19 @@ fn format_limits(m: &rpl_bytecode::Module, analysis: &sema::Analysis) -> Result<
             Place::Table(Table::Sensors, i) | Place::Sensor(i) => s.sensors.get(i).map(|x| x.span),
             Place::Table(Table::Globals, i) | Place::Global(i) => s.globals.get(i).map(|x| x.span),
             Place::Table(Table::Externs, i) | Place::Extern(i) => s.externs.get(i).map(|x| x.span),
-            Place::Func(i) => s
+            Place::Func(i) | Place::Table(Table::Funcs, i) => s
                 .fns
                 .iter()
                 .find(|f| m.funcs.get(i).is_some_and(|g| g.name == f.name))
-                .map(|f| f.span),
+                .map(|f| f.span)
+                // Past the limit the module's function may be a rule's
+                // handler or a detector: point at the first declared
+                // function past it, not at 1:1.
+                .or_else(|| {
+                    s.fns
+                        .get(i.min(s.fns.len().saturating_sub(1)))
+                        .map(|f| f.span)
+                }),
             _ => None,
         };
         return Err(Diagnostic::error(

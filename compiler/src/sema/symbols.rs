@@ -494,8 +494,21 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
             }
             Item::Enum(d) => {
                 let mut variants: Vec<String> = Vec::new();
-                for v in &d.variants {
-                    if variants.contains(&v.name) {
+                let mut seen = std::collections::BTreeSet::new();
+                let max = rpl_bytecode::limits::MAX_TABLE;
+                if d.variants.len() > max {
+                    diags.push(Diagnostic::error(
+                        Code::TooLarge,
+                        d.name.span,
+                        format!(
+                            "enum `{}` has {} variants; the bytecode format holds at most {max}",
+                            d.name.name,
+                            d.variants.len()
+                        ),
+                    ));
+                }
+                for v in d.variants.iter().take(max) {
+                    if !seen.insert(v.name.as_str()) {
                         diags.push(Diagnostic::error(
                             Code::Duplicate,
                             v.span,

@@ -7,9 +7,7 @@ fn an_enum_past_the_format_is_e0014_at_the_enum() {
     let variants: Vec<String> = (0..65_536).map(|i| format!("V{i}")).collect();
     let src = format!("var x: int = 0;\nenum Big {{ {} }}\n", variants.join(", "));
     let t = std::time::Instant::now();
-    let errs = rpl_compiler::compile(&src, "big.rpl")
-        .err()
-        .expect("refused");
+    let errs = rpl_compiler::compile(&src, "big.rpl").expect_err("refused");
     let e = errs
         .iter()
         .find(|d| d.code.to_string() == "E0014")
@@ -26,9 +24,7 @@ fn an_enum_past_the_format_is_e0014_at_the_enum() {
 #[test]
 fn too_many_functions_is_e0014_at_a_function() {
     let src: String = (0..65_600).map(|i| format!("fn f{i}() {{ }}\n")).collect();
-    let errs = rpl_compiler::compile(&src, "many.rpl")
-        .err()
-        .expect("refused");
+    let errs = rpl_compiler::compile(&src, "many.rpl").expect_err("refused");
     let e = errs
         .iter()
         .find(|d| d.code.to_string() == "E0014")

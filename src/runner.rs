@@ -53,7 +53,14 @@ impl Runner {
         let sync_results = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
         let mut scripted = (Vec::new(), Vec::new());
         for (&x, script) in &scenario.externs {
-            let def = &module.externs[x as usize];
+            // A scenario parsed for another program names externs this one
+            // does not have (the fields are public).
+            let Some(def) = module.externs.get(x as usize) else {
+                return Err(LinkError::Missing {
+                    name: format!("extern #{x}"),
+                    signature: "a scenario made for another program scripts it".into(),
+                });
+            };
             if def.is_async {
                 linker.async_func(&def.name, &def.params, def.ret);
                 scripted.1.push(x);

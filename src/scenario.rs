@@ -362,7 +362,9 @@ impl Scenario {
     pub fn ticks(&self) -> u64 {
         match self.length {
             Length::Ticks(n) => n,
-            Length::For(us) => (us.max(0) as u64).div_ceil(self.period_us as u64),
+            // A period below 1 µs is the VM's error to report (the field
+            // is public); here it must not divide by zero.
+            Length::For(us) => (us.max(0) as u64).div_ceil(self.period_us.max(1) as u64),
         }
     }
 

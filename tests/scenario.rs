@@ -338,3 +338,40 @@ fn many_timed_changes_parse_in_linear_time() {
         t.elapsed()
     );
 }
+
+/// Issue 32, item 8: the library's public fields cannot panic it: a
+/// scenario with a zero period, one made for another program, and a
+/// start time at the edge of `i64`.
+#[test]
+fn public_fields_that_panicked_are_errors_or_harmless() {
+    const SRC: &str = "sensor level: float;\nextern async fn go() -> bool;\n";
+    let m = rpl_compiler::compile(SRC, "a.rpl").unwrap().module;
+    let mut sc = Scenario::parse(
+        "[externs.go]\ntakes = \"1s\"\nreturns = true\n",
+        "s.toml",
+        &m,
+    )
+    .unwrap();
+    assert_eq!(sc.externs.len(), 1);
+    let mut zero = sc.clone();
+    zero.period_us = 0;
+    let _ = zero.ticks(); // no division by zero
+                          // As if made for a program with an extern #5, which this one lacks.
+    let script = sc.externs.remove(&0).unwrap();
+    sc.externs.insert(5, script);
+    let p = rpl::from_source(SRC, "a.rpl").unwrap();
+    let e = Runner::new(p, sc, rpl::Config::default())
+        .err()
+        .expect("refused");
+    assert!(e.to_string().contains("extern #5"), "{e}");
+    // A start at i64::MAX ticks without overflow.
+    let p = rpl::from_source("@T every 1s;\n$B { }\n#@T { join $B; }\n", "b.rpl").unwrap();
+    let config = rpl::Config {
+        start_us: i64::MAX,
+        ..rpl::Config::default()
+    };
+    let mut vm = rpl::Vm::new(p, rpl::Linker::new(), config).unwrap();
+    for _ in 0..3 {
+        vm.tick(&rpl::TickInputs::default()).unwrap();
+    }
+}

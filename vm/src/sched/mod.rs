@@ -797,7 +797,10 @@ impl Vm {
         self.inst.clock = Clock {
             tick: self.tick,
             now_us: now,
-            clock_us: (self.config.start_us + now).rem_euclid(DAY_US),
+            // Each term below a day first: a public `start_us` of any value
+            // cannot overflow the sum.
+            clock_us: (self.config.start_us.rem_euclid(DAY_US) + now.rem_euclid(DAY_US))
+                .rem_euclid(DAY_US),
         };
 
         // 1. Latch sensors; 2. collect; 3. dispatch.

@@ -145,6 +145,9 @@ struct Mark {
 #[derive(Default)]
 struct Trace {
     lanes: Vec<String>,
+    /// The lanes' names, to find one in log time (a linear search made
+    /// 80,000 behaviours take seconds).
+    lane_set: std::collections::BTreeSet<String>,
     intervals: BTreeMap<String, Vec<Interval>>,
     marks: BTreeMap<String, Vec<Mark>>,
     events: Vec<(f64, String, String)>,
@@ -183,7 +186,7 @@ fn read(jsonl: &str) -> Result<Trace, TimelineError> {
         tr.end = tr.end.max(t);
         let text = |k: &str| r.get(k).and_then(Json::as_str).map(str::to_owned);
         let lane = |tr: &mut Trace, b: &str| {
-            if !tr.lanes.iter().any(|l| l == b) {
+            if tr.lane_set.insert(b.to_owned()) {
                 tr.lanes.push(b.to_owned());
             }
         };

@@ -253,3 +253,23 @@ fn the_timeline_stays_proportional_to_its_trace() {
         t.len()
     );
 }
+
+/// Issue 32, item 8: lanes are found in log time (a linear search made
+/// 80,000 behaviours take 11.4 s).
+#[test]
+fn many_lanes_render_in_reasonable_time() {
+    let mut jsonl = String::new();
+    for i in 0..80_000 {
+        jsonl.push_str(&format!(
+            "{{\"tick\":0,\"t_ms\":0,\"kind\":\"state\",\"behaviour\":\"B{i}\",\"from\":\"inactive\",\"to\":\"running\",\"reason\":\"join\"}}\n"
+        ));
+    }
+    let t = std::time::Instant::now();
+    let svg = render(&jsonl, &Options::default()).expect("renders");
+    assert!(svg.contains("B79999"));
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(10),
+        "{:?}",
+        t.elapsed()
+    );
+}

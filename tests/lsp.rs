@@ -443,3 +443,41 @@ fn definitions_reach_into_imported_files() {
     s.notify("exit", Value::Null);
     assert!(s.child.wait().expect("wait").success());
 }
+
+/// Issue 32, item 4: a malformed frame (bad JSON, no length) is answered
+/// with a JSON-RPC error and the server keeps serving; a frame that
+/// declares 10 GB is refused before anything is allocated for it, and the
+/// server ends cleanly instead of aborting.
+#[test]
+fn bad_frames_get_errors_and_huge_ones_do_not_abort() {
+    let mut s = Server::start();
+    write!(s.stdin, "Content-Length: 5\r\n\r\n{{bad}}").unwrap();
+    write!(s.stdin, "X-Other: 1\r\n\r\n").unwrap();
+    s.stdin.flush().unwrap();
+    let e1 = s.read();
+    assert_eq!(e1["error"]["code"], -32700, "{e1}");
+    assert!(e1["id"].is_null());
+    let e2 = s.read();
+    assert_eq!(e2["error"]["code"], -32600, "{e2}");
+    // Still serving.
+    let init = s.request(
+        "initialize",
+        json!({"processId": null, "rootUri": null, "capabilities": {}}),
+    );
+    assert!(!init["result"]["capabilities"].is_null(), "{init}");
+    write!(s.stdin, "Content-Length: 10000000000\r\n\r\n").unwrap();
+    s.stdin.flush().unwrap();
+    let e3 = s.read();
+    assert!(
+        e3["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("over the limit"),
+        "{e3}"
+    );
+    let status = s.child.wait().unwrap();
+    assert!(
+        status.code().is_some(),
+        "ended with a code, not a signal: {status}"
+    );
+}

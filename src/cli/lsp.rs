@@ -129,7 +129,7 @@ fn capabilities() -> ServerCapabilities {
 
 /// Serves the editor on stdin and stdout until it says `exit`.
 pub fn run() -> i32 {
-    let (connection, io) = Connection::stdio();
+    let (connection, io) = super::lsp_transport::stdio();
     let caps = match serde_json::to_value(capabilities()) {
         Ok(c) => c,
         Err(e) => {

@@ -20,6 +20,7 @@ mod fmt;
 #[cfg(feature = "live")]
 mod live;
 mod lsp;
+mod lsp_transport;
 mod mcap_trace;
 mod run;
 mod test;

@@ -33,6 +33,36 @@ enum Target {
     Event(u32, Codec),
 }
 
+/// A chunk may unpack to this many bytes at most, and a bag's chunks to
+/// [`MAX_UNPACKED`] together: the `mcap` crate sizes its buffer from the
+/// chunk's declared size, so a damaged bag declaring 2^40 bytes aborted
+/// the run. Real bags write chunks of a few MiB.
+pub const MAX_CHUNK: u64 = 256 << 20;
+/// All of a bag's chunks, unpacked.
+pub const MAX_UNPACKED: u64 = 8 << 30;
+
+/// Walks the bag's records without unpacking anything and refuses a chunk
+/// whose declared size passes the limits.
+fn check_chunks(bytes: &[u8]) -> Result<(), String> {
+    let reader =
+        mcap::read::LinearReader::new(bytes).map_err(|e| format!("not an MCAP file: {e}"))?;
+    let mut total = 0u64;
+    for r in reader {
+        if let mcap::records::Record::Chunk { header, .. } =
+            r.map_err(|e| format!("a damaged MCAP file: {e}"))?
+        {
+            let n = header.uncompressed_size;
+            total = total.saturating_add(n);
+            if n > MAX_CHUNK || total > MAX_UNPACKED {
+                return Err(format!(
+                    "a damaged MCAP file: a chunk declares {n} unpacked bytes (limits: {MAX_CHUNK} a chunk, {MAX_UNPACKED} a bag)"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Reads the messages of `bytes` (an MCAP file) that `binding` maps.
 ///
 /// # Errors
@@ -53,6 +83,7 @@ pub fn read(bytes: &[u8], binding: &Binding) -> Result<Bag, String> {
             .push(Target::Event(e.event, e.codec.clone()));
     }
     let mut bag = Bag::default();
+    check_chunks(bytes)?;
     let stream = mcap::MessageStream::new(bytes).map_err(|e| format!("not an MCAP file: {e}"))?;
     let mut first = None;
     let mut messages = Vec::new();
@@ -115,4 +146,51 @@ pub fn read(bytes: &[u8], binding: &Binding) -> Result<Bag, String> {
 
 fn target_index(ts: &[Target], t: &Target) -> usize {
     ts.iter().position(|x| std::ptr::eq(x, t)).unwrap_or(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bag with one zstd chunk, its declared unpacked size patched to
+    /// `size` if given.
+    fn bag_declaring(size: Option<u64>) -> Vec<u8> {
+        let mut out = std::io::Cursor::new(Vec::new());
+        {
+            let mut w = mcap::WriteOptions::new()
+                .compression(Some(mcap::Compression::Zstd))
+                .create(&mut out)
+                .unwrap();
+            let ch = w.add_channel(0, "/x", "json", &BTreeMap::new()).unwrap();
+            let header = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: 1,
+                log_time: 1,
+                publish_time: 1,
+            };
+            w.write_to_known_channel(&header, b"1").unwrap();
+            w.finish().unwrap();
+        }
+        let mut b = out.into_inner();
+        let Some(size) = size else { return b };
+        // Records after the 8-byte magic: opcode, u64 length, body. A
+        // chunk (0x06) body starts with two times, then the size.
+        let mut at = 8;
+        while at + 9 <= b.len() {
+            let len = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
+            if b[at] == 0x06 {
+                b[at + 9 + 16..at + 9 + 24].copy_from_slice(&size.to_le_bytes());
+                break;
+            }
+            at += 9 + len;
+        }
+        b
+    }
+
+    #[test]
+    fn chunks_declaring_absurd_sizes_are_refused_before_unpacking() {
+        assert_eq!(check_chunks(&bag_declaring(None)), Ok(()));
+        let e = check_chunks(&bag_declaring(Some(1 << 40))).unwrap_err();
+        assert!(e.contains("declares 1099511627776 unpacked bytes"), "{e}");
+    }
 }

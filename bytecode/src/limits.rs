@@ -9,6 +9,46 @@ use core::fmt;
 
 /// Entries in any one table: indices in instructions are 16-bit.
 pub const MAX_TABLE: usize = u16::MAX as usize;
+/// How deep records and lists may nest (a record of a list of records is
+/// 3). Values are walked recursively (copied, compared, formatted,
+/// dropped), so the depth bounds the stack those walks need: a sensor
+/// whose type nested 40,000 deep overflowed the stack at run time. ROS 2
+/// messages nest well under 10.
+pub const MAX_TYPE_DEPTH: usize = 32;
+
+/// How deep each entry of a type table nests, or the first entry that
+/// refers to one not before it (`None`): records and lists count 1 plus
+/// their deepest part, other types 0.
+pub fn type_depths(types: &[crate::TypeDef]) -> Result<Vec<usize>, usize> {
+    use crate::{Type, TypeDef};
+    let mut depth = Vec::with_capacity(types.len());
+    for (i, d) in types.iter().enumerate() {
+        let of = |t: &Type, depth: &[usize]| -> Result<usize, usize> {
+            match t.def() {
+                Some(j) if matches!(t, Type::Record(_) | Type::List(_)) => {
+                    depth.get(j as usize).copied().ok_or(i)
+                }
+                _ => Ok(0),
+            }
+        };
+        let deepest = match d {
+            TypeDef::Record { fields, .. } => {
+                let mut m = 0;
+                for (_, t) in fields {
+                    m = m.max(of(t, &depth)?);
+                }
+                m
+            }
+            TypeDef::List { elem, .. } => of(elem, &depth)?,
+            TypeDef::Enum { .. } => {
+                depth.push(0);
+                continue;
+            }
+        };
+        depth.push(deepest + 1);
+    }
+    Ok(depth)
+}
 /// Parameters of a function, behaviour or extern, and values of an event.
 pub const MAX_LIST: usize = 255;
 /// Instructions in one function.
@@ -55,6 +95,8 @@ pub enum Place {
     Global(usize),
     /// A sensor, by index.
     Sensor(usize),
+    /// A type, by index.
+    Type(usize),
 }
 
 /// The module's tables, as the limits name them.
@@ -127,6 +169,19 @@ pub fn check(m: &Module) -> Result<(), LimitError> {
     ];
     for (what, n, t) in tables {
         at_most(what, n, MAX_TABLE, Place::Table(t, MAX_TABLE))?;
+    }
+    if let Ok(depths) = type_depths(&m.types) {
+        if let Some(i) = depths.iter().position(|&d| d > MAX_TYPE_DEPTH) {
+            at_most(
+                format!(
+                    "levels of nesting in type {}",
+                    crate::type_name(&m.types, m.types[i].as_type(i as u16))
+                ),
+                depths[i],
+                MAX_TYPE_DEPTH,
+                Place::Type(i),
+            )?;
+        }
     }
     let name = |n: &str, at| {
         at_most(

@@ -229,6 +229,19 @@ fn format_limits(m: &rpl_bytecode::Module, analysis: &sema::Analysis) -> Result<
                         .get(i.min(s.fns.len().saturating_sub(1)))
                         .map(|f| f.span)
                 }),
+            // A type too deep: the first declared type at or past it (a
+            // list type has no declaration of its own).
+            Place::Type(i) => {
+                let table = s.types.borrow();
+                let depths = rpl_bytecode::limits::type_depths(&m.types).unwrap_or_default();
+                (i..m.types.len())
+                    .filter(|&j| {
+                        depths
+                            .get(j)
+                            .is_some_and(|&d| d > rpl_bytecode::limits::MAX_TYPE_DEPTH)
+                    })
+                    .find_map(|j| table.span_of(j))
+            }
             _ => None,
         };
         return Err(Diagnostic::error(

@@ -35,3 +35,27 @@ fn too_many_functions_is_e0014_at_a_function() {
         "at a function's name"
     );
 }
+
+/// Issue 32, item 2: records nesting past the limit are E0014 at the
+/// first type past it (40,000 deep passed check and overflowed the stack
+/// at run time); the verifier refuses such a module from bytecode too.
+#[test]
+fn types_nest_at_most_the_limit() {
+    let max = rpl_bytecode::limits::MAX_TYPE_DEPTH;
+    let mut src = String::from("type T0 = { x: int };\n");
+    for i in 1..=max {
+        src.push_str(&format!("type T{i} = {{ x: T{} }};\n", i - 1));
+    }
+    // T{max-1} nests `max` deep: allowed; T{max} is one past.
+    let errs = rpl_compiler::compile(&src, "deep.rpl").expect_err("refused");
+    let e = errs
+        .iter()
+        .find(|d| d.code.to_string() == "E0014")
+        .unwrap_or_else(|| panic!("{errs:?}"));
+    assert!(e.message.contains("levels of nesting"), "{}", e.message);
+    let at = &src[e.span.start as usize..e.span.end as usize];
+    assert_eq!(at, format!("T{max}"));
+    // One level less compiles.
+    let ok: String = src.lines().take(max).map(|l| format!("{l}\n")).collect();
+    assert!(rpl_compiler::compile(&ok, "ok.rpl").is_ok());
+}

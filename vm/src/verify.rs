@@ -587,6 +587,24 @@ fn check_type_table(m: &Module) -> Result<(), VerifyError> {
             return Err(err(Rule::Signature, None, None, format!("type {i}")));
         }
     }
+    // Nesting bounds the stack that walking a value takes.
+    let depths = rpl_bytecode::limits::type_depths(&m.types)
+        .map_err(|i| err(Rule::Signature, None, None, format!("type {i}")))?;
+    if let Some(i) = depths
+        .iter()
+        .position(|&d| d > rpl_bytecode::limits::MAX_TYPE_DEPTH)
+    {
+        return Err(err(
+            Rule::Signature,
+            None,
+            None,
+            format!(
+                "type {i} nests {} deep, over the limit of {}",
+                depths[i],
+                rpl_bytecode::limits::MAX_TYPE_DEPTH
+            ),
+        ));
+    }
     let mut all = Vec::new();
     for f in &m.funcs {
         all.extend(f.params.iter().copied());

@@ -26,6 +26,14 @@ pub struct TypeTable {
 }
 
 impl TypeTable {
+    /// Where the record or enum at entry `i` is declared.
+    pub fn span_of(&self, i: usize) -> Option<Span> {
+        self.named
+            .values()
+            .find(|(t, _)| t.def() == Some(i as u16))
+            .map(|(_, s)| *s)
+    }
+
     /// The record or enum named `name`.
     pub fn named(&self, name: &str) -> Option<Type> {
         self.named.get(name).map(|x| x.0)

@@ -211,13 +211,7 @@ fn devices_and_fifos_are_refused_not_read() {
         b"import \"/dev/zero\";\n@Tick every 1s;\n",
     );
     let t = std::time::Instant::now();
-    // Outside the main file's folder: refused as such by default …
     let o = rpl(&["check", main.to_str().unwrap()]);
-    let err = stderr(&o);
-    assert_ne!(o.status.code(), Some(0), "{err}");
-    assert!(err.contains("outside the main file's folder"), "{err}");
-    // … and where allowed, refused as a device, not read.
-    let o = rpl(&["check", "--allow-imports-anywhere", main.to_str().unwrap()]);
     let err = stderr(&o);
     assert_ne!(o.status.code(), Some(0), "{err}");
     assert!(
@@ -234,11 +228,7 @@ fn devices_and_fifos_are_refused_not_read() {
             "imports_fifo.rpl",
             format!("import \"{}\";\n", fifo.display()).as_bytes(),
         );
-        let o = rpl(&[
-            "check",
-            "--allow-imports-anywhere",
-            importer.to_str().unwrap(),
-        ]);
+        let o = rpl(&["check", importer.to_str().unwrap()]);
         assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
         let o = rpl(&[
             "run",

@@ -41,17 +41,6 @@ pub struct Sources {
     lines: u32,
 }
 
-/// Where imports may reach.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ImportRoot {
-    /// The main file's folder and the folders below it (the default: an
-    /// import cannot name `../../etc/passwd`, whose first line a
-    /// diagnostic would show).
-    MainFolder,
-    /// Any file the process can read.
-    Anywhere,
-}
-
 /// Why the main file could not be read.
 #[derive(Debug)]
 pub enum ReadError {
@@ -79,28 +68,14 @@ impl Sources {
         Ok(Sources::load_main(main, read(main)?))
     }
 
-    /// [`Sources::load`] for a main file already read (its `text`), with
-    /// imports kept inside the main file's folder tree.
+    /// [`Sources::load`] for a main file already read (its `text`).
     pub fn load_main(main: &Path, text: String) -> (Sources, Vec<Diagnostic>) {
-        Sources::load_main_in(main, text, ImportRoot::MainFolder)
-    }
-
-    /// [`Sources::load_main`], with the import root given.
-    pub fn load_main_in(main: &Path, text: String, root: ImportRoot) -> (Sources, Vec<Diagnostic>) {
         let mut s = Sources {
             resolved: true,
             ..Sources::default()
         };
         let mut diags = Vec::new();
-        let root = match root {
-            ImportRoot::MainFolder => Some(
-                canonical(main)
-                    .parent()
-                    .map_or_else(|| PathBuf::from("/"), Path::to_path_buf),
-            ),
-            ImportRoot::Anywhere => None,
-        };
-        s.walk(main, text, root.as_deref(), &mut diags);
+        s.walk(main, text, &mut diags);
         (s, diags)
     }
 
@@ -109,13 +84,7 @@ impl Sources {
     /// does not overflow the thread's (it did at 16,000 imports), and a set
     /// of the files seen; it stops reading once the files together pass
     /// the source limit, at the import that would pass it.
-    fn walk(
-        &mut self,
-        main: &Path,
-        text: String,
-        root: Option<&Path>,
-        diags: &mut Vec<Diagnostic>,
-    ) {
+    fn walk(&mut self, main: &Path, text: String, diags: &mut Vec<Diagnostic>) {
         struct Frame {
             name: String,
             dir: PathBuf,
@@ -153,22 +122,10 @@ impl Sources {
                 continue;
             };
             let p = top.dir.join(&path_text);
-            let key = canonical(&p);
+            if !seen.insert(canonical(&p)) {
+                continue;
+            }
             let name = p.display().to_string();
-            if let Some(r) = root.filter(|r| !key.starts_with(r)) {
-                top.failed.push((
-                    name,
-                    range,
-                    format!(
-                        "it is outside the main file's folder `{}` (imports stay in its tree; `--allow-imports-anywhere` lifts that)",
-                        r.display()
-                    ),
-                ));
-                continue;
-            }
-            if !seen.insert(key) {
-                continue;
-            }
             match read(&p) {
                 Ok(t) if total + t.len() > crate::parser::MAX_SOURCE_BYTES => {
                     top.failed.push((
@@ -381,30 +338,6 @@ mod tests {
             "{:?}",
             t.elapsed()
         );
-        let _ = std::fs::remove_dir_all(&d);
-    }
-
-    #[test]
-    fn imports_stay_inside_the_main_files_folder_unless_allowed() {
-        let d = std::env::temp_dir().join(format!("rpl-root-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(d.join("robot/lib")).unwrap();
-        std::fs::write(d.join("outside.rpl"), "const SECRET: int = 1;\n").unwrap();
-        std::fs::write(d.join("robot/lib/nav.rpl"), "const NAV: int = 2;\n").unwrap();
-        let main = d.join("robot/main.rpl");
-        let text = "import \"lib/nav.rpl\";\nimport \"../outside.rpl\";\n".to_owned();
-        std::fs::write(&main, &text).unwrap();
-        let (s, diags) = Sources::load_main(&main, text.clone());
-        assert_eq!(s.files().len(), 2, "nav.rpl and main.rpl");
-        assert_eq!(diags.len(), 1, "{diags:?}");
-        assert!(
-            diags[0].message.contains("outside the main file's folder"),
-            "{}",
-            diags[0].message
-        );
-        let (s, diags) = Sources::load_main_in(&main, text, ImportRoot::Anywhere);
-        assert!(diags.is_empty(), "{diags:?}");
-        assert_eq!(s.files().len(), 3);
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -35,8 +35,7 @@ pub fn compile_file_with(
             return Err(EXIT_ERRORS);
         }
     };
-    let (sources, load_diags) =
-        rpl_compiler::sources::Sources::load_main_in(file, source, super::import_root());
+    let (sources, load_diags) = rpl_compiler::sources::Sources::load_main(file, source);
     match rpl_compiler::compile_sources(&sources, load_diags) {
         Ok(c) => {
             if warnings {

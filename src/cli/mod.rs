@@ -91,22 +91,6 @@ pub fn is_an_input(output: &std::path::Path, inputs: &[&std::path::Path]) -> boo
 struct Cli {
     #[command(subcommand)]
     command: Command,
-    /// Let imports reach files outside the main file's folder tree (by
-    /// default they cannot; the language server never lets them).
-    #[arg(long, global = true)]
-    allow_imports_anywhere: bool,
-}
-
-/// `--allow-imports-anywhere`, for the loads of this process.
-static IMPORTS_ANYWHERE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-/// Where this process's imports may reach.
-pub fn import_root() -> rpl_compiler::sources::ImportRoot {
-    if IMPORTS_ANYWHERE.load(std::sync::atomic::Ordering::Relaxed) {
-        rpl_compiler::sources::ImportRoot::Anywhere
-    } else {
-        rpl_compiler::sources::ImportRoot::MainFolder
-    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -308,10 +292,6 @@ pub fn main() -> i32 {
             return code;
         }
     };
-    IMPORTS_ANYWHERE.store(
-        cli.allow_imports_anywhere,
-        std::sync::atomic::Ordering::Relaxed,
-    );
     match cli.command {
         Command::Check {
             files,

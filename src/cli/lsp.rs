@@ -139,6 +139,9 @@ pub fn run() -> i32 {
     };
     if let Err(e) = connection.initialize(caps) {
         eprintln!("error: the editor did not initialize the server: {e}");
+        // The writer may still hold the reader's last error frame.
+        drop(connection);
+        let _ = io.join();
         return EXIT_ERRORS;
     }
     let code = match serve(&connection) {

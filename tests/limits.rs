@@ -24,3 +24,42 @@ fn the_verifier_refuses_types_nested_too_deep() {
     let e = rpl_vm::verify(m).expect_err("refused");
     assert!(e.to_string().contains("nests"), "{e}");
 }
+
+/// Issue 32, item 2: `rpl disasm` of a module whose list types nest 5,000
+/// deep (35 KB; it took 73 s and printed 113 MB) is refused at once: the
+/// module is verified before it is listed, and the nesting limit holds.
+#[test]
+fn disasm_refuses_a_module_nested_too_deep() {
+    let mut m = rpl_compiler::compile("var x: int = 0;\n", "a.rpl")
+        .expect("compiles")
+        .module;
+    let base = m.types.len() as u16;
+    m.types.push(rpl_bytecode::TypeDef::List {
+        elem: rpl_bytecode::Type::Int,
+        cap: 2,
+    });
+    for i in 0..5_000u16 {
+        m.types.push(rpl_bytecode::TypeDef::List {
+            elem: rpl_bytecode::Type::List(base + i),
+            cap: 2,
+        });
+    }
+    let path = std::env::temp_dir().join(format!("rpl-deep-{}.rplc", std::process::id()));
+    std::fs::write(&path, rpl_bytecode::encode(&m)).unwrap();
+    let t = std::time::Instant::now();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("disasm")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_file(&path);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_ne!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("nests"), "{err}");
+    assert!(o.stdout.len() < 1024, "nothing listed");
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(10),
+        "{:?}",
+        t.elapsed()
+    );
+}

@@ -201,7 +201,8 @@ enum RplStatus rpl_vm_inject(struct RplVm *vm,
                              size_t nargs);
 
 // Stages the completion of async call `ticket`: with `*result` if it is
-// not null, else as a failure with message `failure`.
+// not null, else as a failure with message `failure`. A ticket this VM
+// never issued is `RPL_STATUS_BAD_ARGUMENT`, and nothing is staged.
 //
 // # Safety
 // `vm` is live; `result` is null or a value; `failure` is null or

@@ -740,7 +740,8 @@ pub unsafe extern "C" fn rpl_vm_inject(
 }
 
 /// Stages the completion of async call `ticket`: with `*result` if it is
-/// not null, else as a failure with message `failure`.
+/// not null, else as a failure with message `failure`. A ticket this VM
+/// never issued is `RPL_STATUS_BAD_ARGUMENT`, and nothing is staged.
 ///
 /// # Safety
 /// `vm` is live; `result` is null or a value; `failure` is null or
@@ -755,6 +756,14 @@ pub unsafe extern "C" fn rpl_vm_complete(
     // SAFETY: by the contract.
     unsafe {
         with_vm(vm, |v| {
+            // Refused here, not at the tick: there it would refuse every
+            // input staged with it.
+            if !v.vm.ticket_issued(ticket) {
+                return Err((
+                    RplStatus::BadArgument,
+                    format!("ticket {ticket} was never issued by this VM"),
+                ));
+            }
             let r = match result.as_ref() {
                 Some(val) => {
                     let ty = match val.ty {

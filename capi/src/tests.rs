@@ -164,6 +164,25 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
             RplStatus::Host,
             "@Go takes a value"
         );
+        // Issue 32, item 5: a ticket never issued is refused when it is
+        // staged, and the inputs staged before it still apply.
+        let level = RplValue {
+            ty: RplType::Float,
+            i: 0,
+            f: 0.1,
+            s: std::ptr::null(),
+        };
+        assert_eq!(rpl_vm_set_sensor(vm, 0, level), RplStatus::Ok);
+        assert_eq!(
+            rpl_vm_complete(vm, 999, std::ptr::null(), std::ptr::null()),
+            RplStatus::BadArgument
+        );
+        rpl_vm_last_error(vm, buf.as_mut_ptr(), buf.len());
+        assert_eq!(
+            CStr::from_ptr(buf.as_ptr()).to_str(),
+            Ok("ticket 999 was never issued by this VM")
+        );
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok, "nothing else was dropped");
         assert_eq!(rpl_vm_tick(std::ptr::null_mut()), RplStatus::BadArgument);
         assert_eq!(
             rpl_vm_sensor(vm, std::ptr::null(), &mut i),

@@ -416,6 +416,13 @@ impl Vm {
         &self.config
     }
 
+    /// Whether this VM ever issued async-call ticket `t`. A completion for
+    /// a ticket never issued is host misuse and refuses the whole tick; a
+    /// host API can check it when the completion is staged instead.
+    pub fn ticket_issued(&self, t: Ticket) -> bool {
+        self.pending.issued(t)
+    }
+
     /// The number of the next tick to run.
     pub fn tick_number(&self) -> u64 {
         self.tick

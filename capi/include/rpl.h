@@ -56,8 +56,9 @@ typedef struct RplVm RplVm;
 // durations (microseconds), `f` floats, `s` strings (NUL-terminated
 // UTF-8; a string RPL gives C lives until the call returns).
 typedef struct RplValue {
-  // Which field holds the value.
-  enum RplType ty;
+  // Which field holds the value: an `RplType` (held as an integer, since
+  // C may store any; one that names no type is refused).
+  int32_t ty;
   // Ints, bools and durations.
   int64_t i;
   // Floats.
@@ -110,7 +111,7 @@ enum RplStatus rpl_linker_func(struct RplLinker *l,
                                const char *name,
                                const enum RplType *params,
                                size_t nparams,
-                               enum RplType ret,
+                               int32_t ret,
                                RplExternFn f,
                                void *user);
 
@@ -124,7 +125,7 @@ enum RplStatus rpl_linker_async(struct RplLinker *l,
                                 const char *name,
                                 const enum RplType *params,
                                 size_t nparams,
-                                enum RplType ret);
+                                int32_t ret);
 
 // Compiles `source` (named `name` in messages), links it with `linker`
 // (taken, even on failure) and makes a VM ticking every `period_us`.

@@ -57,7 +57,25 @@ pub enum RplType {
     Duration = 5,
 }
 
+// `RplType`s are read from C as the `int` a C enum is (`signature`).
+const _: () = assert!(std::mem::size_of::<RplType>() == std::mem::size_of::<i32>());
+
 impl RplType {
+    /// The type a C integer names, if it names one: C can pass any `int`
+    /// where an `RplType` is declared (`(RplType)-7`), so values from C are
+    /// read as integers and checked, never taken as the Rust enum.
+    fn from_raw(n: i32) -> Option<RplType> {
+        Some(match n {
+            0 => RplType::Unit,
+            1 => RplType::Int,
+            2 => RplType::Float,
+            3 => RplType::Bool,
+            4 => RplType::String,
+            5 => RplType::Duration,
+            _ => return None,
+        })
+    }
+
     fn rpl(self) -> Type {
         match self {
             RplType::Unit => Type::Unit,
@@ -93,8 +111,9 @@ impl RplType {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct RplValue {
-    /// Which field holds the value.
-    pub ty: RplType,
+    /// Which field holds the value: an `RplType` (held as an integer, since
+    /// C may store any; one that names no type is refused).
+    pub ty: i32,
     /// Ints, bools and durations.
     pub i: i64,
     /// Floats.
@@ -177,10 +196,11 @@ unsafe fn text<'a>(p: *const c_char) -> Option<&'a str> {
 /// # Safety
 /// A string value's `s` is null or NUL-terminated.
 unsafe fn value_of(v: &RplValue, want: Type) -> Option<Value> {
-    if v.ty.rpl() != want {
+    let ty = RplType::from_raw(v.ty)?;
+    if ty.rpl() != want {
         return None;
     }
-    Some(match v.ty {
+    Some(match ty {
         RplType::Int | RplType::Duration => Value::Int(v.i),
         RplType::Bool => Value::Int(i64::from(v.i != 0)),
         RplType::Float => Value::Float(v.f),
@@ -242,9 +262,13 @@ unsafe fn signature(params: *const RplType, n: usize) -> Option<Vec<Type>> {
     if params.is_null() {
         return None;
     }
-    // SAFETY: `n` readable types, by the contract.
-    let ps = unsafe { std::slice::from_raw_parts(params, n) };
-    Some(ps.iter().map(|t| t.rpl()).collect())
+    // SAFETY: `n` readable types, by the contract, read as the integers
+    // they are in C (same size, asserted above): an out-of-range value is
+    // refused here instead of being taken as an `RplType`.
+    let ps = unsafe { std::slice::from_raw_parts(params.cast::<i32>(), n) };
+    ps.iter()
+        .map(|&t| RplType::from_raw(t).map(RplType::rpl))
+        .collect()
 }
 
 /// Provides sync extern `name` with signature `params -> ret` as callback
@@ -261,7 +285,7 @@ pub unsafe extern "C" fn rpl_linker_func(
     name: *const c_char,
     params: *const RplType,
     nparams: usize,
-    ret: RplType,
+    ret: i32,
     f: RplExternFn,
     user: *mut c_void,
 ) -> RplStatus {
@@ -276,8 +300,10 @@ pub unsafe extern "C" fn rpl_linker_func(
             return RplStatus::BadArgument;
         };
         let user = UserPtr(user);
+        let Some(ret_ty) = RplType::from_raw(ret).map(RplType::rpl) else {
+            return RplStatus::BadArgument;
+        };
         let types = ps.clone();
-        let ret_ty = ret.rpl();
         l.linker.func(name, &ps, ret_ty, move |args| {
             let user = &user;
             // Strings go to C as NUL-terminated copies that live until the
@@ -297,7 +323,7 @@ pub unsafe extern "C" fn rpl_linker_func(
                 .zip(&types)
                 .map(|(a, t)| {
                     let mut v = RplValue {
-                        ty: RplType::of(*t),
+                        ty: RplType::of(*t) as i32,
                         i: 0,
                         f: 0.0,
                         s: std::ptr::null(),
@@ -314,7 +340,7 @@ pub unsafe extern "C" fn rpl_linker_func(
                 })
                 .collect();
             let mut out = RplValue {
-                ty: RplType::of(ret_ty),
+                ty: RplType::of(ret_ty) as i32,
                 i: 0,
                 f: 0.0,
                 s: std::ptr::null(),
@@ -371,7 +397,7 @@ pub unsafe extern "C" fn rpl_linker_async(
     name: *const c_char,
     params: *const RplType,
     nparams: usize,
-    ret: RplType,
+    ret: i32,
 ) -> RplStatus {
     guard(|| {
         // SAFETY: by the contract.
@@ -380,6 +406,9 @@ pub unsafe extern "C" fn rpl_linker_async(
                 signature(params, nparams)
             })
         else {
+            return RplStatus::BadArgument;
+        };
+        let Some(ret) = RplType::from_raw(ret) else {
             return RplStatus::BadArgument;
         };
         l.linker.async_func(name, &ps, ret.rpl());
@@ -766,9 +795,11 @@ pub unsafe extern "C" fn rpl_vm_complete(
             }
             let r = match result.as_ref() {
                 Some(val) => {
-                    let ty = match val.ty {
-                        RplType::Unit => Type::Unit,
-                        t => t.rpl(),
+                    let Some(ty) = RplType::from_raw(val.ty).map(RplType::rpl) else {
+                        return Err((
+                            RplStatus::BadArgument,
+                            format!("{} names no RplType", val.ty),
+                        ));
                     };
                     Ok(value_of(val, ty).ok_or_else(|| {
                         (
@@ -907,7 +938,7 @@ pub unsafe extern "C" fn rpl_vm_async_arg(
         };
         let ty = v.vm.module().externs[call.ext as usize].params[j];
         let mut r = RplValue {
-            ty: RplType::of(ty),
+            ty: RplType::of(ty) as i32,
             i: 0,
             f: 0.0,
             s: std::ptr::null(),

@@ -21,7 +21,7 @@ unsafe extern "C" fn add_speed(
             return 1;
         }
         *user.cast::<f64>() += args[0].f;
-        (*result).ty = RplType::Bool;
+        (*result).ty = RplType::Bool as i32;
         (*result).i = 1;
     }
     0
@@ -49,14 +49,20 @@ fn vm_with(user: *mut f64) -> *mut RplVm {
                 c("drive").as_ptr(),
                 p.as_ptr(),
                 1,
-                RplType::Bool,
+                RplType::Bool as i32,
                 Some(add_speed),
                 user.cast()
             ),
             RplStatus::Ok
         );
         assert_eq!(
-            rpl_linker_async(l, c("dock").as_ptr(), std::ptr::null(), 0, RplType::Bool),
+            rpl_linker_async(
+                l,
+                c("dock").as_ptr(),
+                std::ptr::null(),
+                0,
+                RplType::Bool as i32
+            ),
             RplStatus::Ok
         );
         let s = rpl_vm_new_source(
@@ -82,7 +88,7 @@ fn a_c_host_links_ticks_and_completes() {
         let mut go = 0;
         assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
         let v = RplValue {
-            ty: RplType::Float,
+            ty: RplType::Float as i32,
             i: 0,
             f: 0.5,
             s: std::ptr::null(),
@@ -113,7 +119,7 @@ fn a_c_host_links_ticks_and_completes() {
         );
         assert_eq!((x, na), (dock, 0));
         let done = RplValue {
-            ty: RplType::Bool,
+            ty: RplType::Bool as i32,
             i: 1,
             f: 0.0,
             s: std::ptr::null(),
@@ -152,7 +158,7 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
             Ok("the program has no sensor `batery`")
         );
         let wrong = RplValue {
-            ty: RplType::Int,
+            ty: RplType::Int as i32,
             i: 3,
             f: 0.0,
             s: std::ptr::null(),
@@ -167,7 +173,7 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
         // Issue 32, item 5: a ticket never issued is refused when it is
         // staged, and the inputs staged before it still apply.
         let level = RplValue {
-            ty: RplType::Float,
+            ty: RplType::Float as i32,
             i: 0,
             f: 0.1,
             s: std::ptr::null(),
@@ -184,6 +190,32 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
         );
         assert_eq!(rpl_vm_tick(vm), RplStatus::Ok, "nothing else was dropped");
         assert_eq!(rpl_vm_tick(std::ptr::null_mut()), RplStatus::BadArgument);
+        // Issue 32, item 5: a type from C is an integer, checked: 99 in a
+        // value, -7 as a result type and 99 in a parameter list are
+        // refused (they were undefined behaviour: a Rust enum read from C).
+        let odd = RplValue {
+            ty: 99,
+            i: 0,
+            f: 0.5,
+            s: std::ptr::null(),
+        };
+        assert_ne!(rpl_vm_set_sensor(vm, 0, odd), RplStatus::Ok);
+        let l = rpl_linker_new();
+        let ok = [RplType::Int];
+        assert_eq!(
+            rpl_linker_async(l, c("x").as_ptr(), ok.as_ptr(), 1, -7),
+            RplStatus::BadArgument
+        );
+        let raw: [i32; 1] = [99];
+        assert_eq!(
+            rpl_linker_async(l, c("x").as_ptr(), raw.as_ptr().cast::<RplType>(), 1, 0),
+            RplStatus::BadArgument
+        );
+        assert_eq!(
+            rpl_linker_async(l, c("x").as_ptr(), ok.as_ptr(), 1, RplType::Bool as i32),
+            RplStatus::Ok
+        );
+        rpl_linker_free(l);
         assert_eq!(
             rpl_vm_sensor(vm, std::ptr::null(), &mut i),
             RplStatus::BadArgument
@@ -198,7 +230,7 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
         let mut go = 0;
         rpl_vm_event(vm, c("Go").as_ptr(), &mut go);
         let neg = RplValue {
-            ty: RplType::Float,
+            ty: RplType::Float as i32,
             i: 0,
             f: -1.0,
             s: std::ptr::null(),

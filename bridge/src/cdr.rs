@@ -844,6 +844,47 @@ mod tests {
         (m, types)
     }
 
+    /// The one-pass float arrays align their first element as every
+    /// element would be: a float64 sequence's count leaves the body at 4,
+    /// so 4 bytes of padding come before the elements, both ways.
+    #[test]
+    fn float_arrays_align_like_their_elements() {
+        let d = crate::iface::test_tree(&[(
+            "demo/msg/F.msg",
+            "float64[] xs\nuint8 a\nfloat32[2] ys\n",
+        )]);
+        let m = Store::new(vec![d]).message("demo/F").unwrap();
+        let types = [TypeDef::List {
+            elem: Type::Float,
+            cap: 4,
+        }];
+        let p = Plan::new(
+            &m,
+            &[
+                ("xs", Type::List(0)),
+                ("a", Type::Int),
+                ("ys", Type::List(0)),
+            ],
+            &types,
+        )
+        .unwrap();
+        let vals = [
+            Value::list(vec![Value::Float(1.0), Value::Float(2.0)], 4),
+            Value::Int(9),
+            Value::list(vec![Value::Float(0.5)], 4),
+        ];
+        let mut want = vec![0, 1, 0, 0, 2, 0, 0, 0, 0, 0, 0, 0];
+        want.extend(1.0f64.to_le_bytes());
+        want.extend(2.0f64.to_le_bytes());
+        want.extend([9, 0, 0, 0]); // uint8, then padding to the float32s
+        want.extend(0.5f32.to_le_bytes());
+        want.extend(0.0f32.to_le_bytes()); // the fixed array's zero fill
+        assert_eq!(encode(&p, &vals).unwrap(), want);
+        let mut back = vals.clone();
+        back[2] = Value::list(vec![Value::Float(0.5), Value::Float(0.0)], 4);
+        assert_eq!(decode(&p, &want).unwrap(), back);
+    }
+
     #[test]
     fn arrays_sequences_defaults_and_stamps_round_trip() {
         let (m, types) = arrays();

@@ -455,3 +455,94 @@ result_args = ["sequence"]
     bridge.close();
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A service the program serves, in-process: a query with rmw_zenoh's
+/// attachment becomes `@Arm(id, …)`, the reply extern's answer comes back
+/// with the request's sequence number and the client's gid, and a request
+/// the program does not answer in time gets an error reply.
+#[test]
+fn a_served_service_answers_with_the_clients_identity() {
+    let (plant, port) = plant();
+    let text = format!(
+        r#"
+[session]
+connect = ["tcp/127.0.0.1:{port}"]
+node = "srv"
+[services.Arm]
+service = "/arm"
+type = "std_srvs/srv/SetBool"
+args = ["data"]
+reply = "arm_reply"
+result = ["success", "message"]
+timeout_ms = 300
+"#
+    );
+    let src = r#"
+@Arm(id: int, on_: bool);
+extern fn arm_reply(id: int, ok: bool, message: string);
+$A(id: int, on_: bool) { if on_ { arm_reply(id, true, "ok"); } }
+#@Arm(id, on_) { join $A(id, on_); }
+"#;
+    let program = rpl::from_source(src, "srv.rpl").unwrap();
+    let module = program.module().clone();
+    let binding = Binding::parse(&text, "srv.bind.toml", &module).unwrap();
+    let (bridge, rt) = start(program, &binding, &module, 64);
+    let bridge = Arc::new(bridge);
+    let (b2, rx) = (bridge.clone(), rt.outputs().clone());
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s2 = stop.clone();
+    // The output reader, as the CLI's: it also expires served requests.
+    let reader = std::thread::spawn(move || {
+        while !s2.load(std::sync::atomic::Ordering::SeqCst) {
+            if let Ok(o) = rx.recv_timeout(Duration::from_millis(10)) {
+                b2.call(&o.async_calls);
+            }
+        }
+    });
+    let key =
+        rpl_bridge::keys::service_key(&binding.session, "/arm", binding.serves[0].srv.as_deref());
+    std::thread::sleep(Duration::from_millis(300));
+    let gid: [u8; 16] = std::array::from_fn(|i| i as u8 + 1);
+    let ask = |seq: i64, on: u8| {
+        let att = zenoh_ext::z_serialize(&(seq, 0i64, gid));
+        plant
+            .get(key.clone())
+            .payload(vec![0u8, 1, 0, 0, on])
+            .attachment(att)
+            .timeout(Duration::from_secs(5))
+            .wait()
+            .unwrap()
+            .recv()
+            .unwrap()
+    };
+    let r = ask(7, 1);
+    let sample = r.result().expect("an answer");
+    // SetBool's response: success, then the message "ok".
+    assert_eq!(
+        &sample.payload().to_bytes()[..],
+        [0, 1, 0, 0, 1, 0, 0, 0, 3, 0, 0, 0, b'o', b'k', 0]
+    );
+    let (seq, _t, g): (i64, i64, [u8; 16]) =
+        zenoh_ext::z_deserialize(sample.attachment().unwrap()).unwrap();
+    assert_eq!((seq, g), (7, gid), "the request's identity echoed");
+    let r = ask(8, 0);
+    let e = r.result().expect_err("no answer: an error reply");
+    assert!(
+        e.payload()
+            .try_to_string()
+            .unwrap()
+            .contains("was not answered within 300 ms"),
+        "{:?}",
+        e.payload().try_to_string()
+    );
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    reader.join().unwrap();
+    bridge.stop_receiving();
+    let _ = rt.shutdown();
+    let s = bridge.stats();
+    assert_eq!(
+        (s.requests, s.answered, s.requests_failed),
+        (2, 1, 1),
+        "{s:?}"
+    );
+}

@@ -528,16 +528,7 @@ fn a_run_driven_by_clock() {
         "the start is /clock's first reading: {}",
         logs[0]
     );
-    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("replay")
-        .arg(&record)
-        .output()
-        .unwrap();
-    let msg = String::from_utf8_lossy(&replay.stderr);
-    assert!(
-        replay.status.success() && msg.contains("replay identical"),
-        "{msg}"
-    );
+    assert_replays(&record);
 }
 
 /// RPL serves a ROS 2 service: a Python client made as rmw_zenoh makes
@@ -651,16 +642,7 @@ timeout_ms = 500
         t.contains(r#""dropped":"request""#),
         "the unanswered request is traced: {t}"
     );
-    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("replay")
-        .arg(&record)
-        .output()
-        .unwrap();
-    let msg = String::from_utf8_lossy(&replay.stderr);
-    assert!(
-        replay.status.success() && msg.contains("replay identical"),
-        "{msg}"
-    );
+    assert_replays(&record);
 }
 
 /// RPL drives a ROS 2 action: a Python Fibonacci server made as rcl_action
@@ -674,12 +656,7 @@ fn an_action_driven_with_feedback_and_a_cancel() {
     let Some(_) = python() else { return };
     let d = dir("action");
     jazzy_interfaces(&mut Command::new("python3"), &d);
-    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
-    std::fs::write(
-        d.join("share/example_interfaces/action/Fibonacci.action"),
-        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
-    )
-    .unwrap();
+    fibonacci_action(&d);
     let port = free_port();
     let mut server = Command::new("python3")
         .arg(root().join("tests/py/action_server.py"))
@@ -787,16 +764,7 @@ wait_ms = 5000
     }
     let fed = t.lines().filter(|l| l.contains(r#""event":"Fed""#)).count();
     assert!(fed >= 2, "feedback events: {fed}\n{t}");
-    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("replay")
-        .arg(&record)
-        .output()
-        .unwrap();
-    let msg = String::from_utf8_lossy(&replay.stderr);
-    assert!(
-        replay.status.success() && msg.contains("replay identical"),
-        "{msg}"
-    );
+    assert_replays(&record);
 }
 
 /// RPL serves a ROS 2 action to a Python client made as rcl_action's:
@@ -809,12 +777,7 @@ wait_ms = 5000
 fn an_action_served_by_rpl() {
     let Some(_) = python() else { return };
     let d = dir("action-server");
-    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
-    std::fs::write(
-        d.join("share/example_interfaces/action/Fibonacci.action"),
-        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
-    )
-    .unwrap();
+    fibonacci_action(&d);
     let port = free_port();
     std::fs::write(
         d.join("fibd.rpl"),
@@ -926,16 +889,7 @@ cancel = "FibCancel"
             "{goal} is traced:\n{t}"
         );
     }
-    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("replay")
-        .arg(&record)
-        .output()
-        .unwrap();
-    let msg = String::from_utf8_lossy(&replay.stderr);
-    assert!(
-        replay.status.success() && msg.contains("replay identical"),
-        "{msg}"
-    );
+    assert_replays(&record);
 }
 
 /// The paused-call rule on an action: suspending the calling behaviour
@@ -946,12 +900,7 @@ cancel = "FibCancel"
 fn a_suspended_action_is_cancelled_and_resent_on_resume() {
     let Some(_) = python() else { return };
     let d = dir("action-pause");
-    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
-    std::fs::write(
-        d.join("share/example_interfaces/action/Fibonacci.action"),
-        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
-    )
-    .unwrap();
+    fibonacci_action(&d);
     let port = free_port();
     let mut server = Command::new("python3")
         .arg(root().join("tests/py/action_server.py"))
@@ -1041,4 +990,29 @@ wait_ms = 5000
             "{goal} is traced:\n{t}"
         );
     }
+}
+
+/// `rpl replay` of a live record re-runs it offline, identical.
+fn assert_replays(record: &Path) {
+    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
+        .arg("replay")
+        .arg(record)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&replay.stderr);
+    assert!(
+        replay.status.success() && msg.contains("replay identical"),
+        "{msg}"
+    );
+}
+
+/// example_interfaces/action/Fibonacci under `d/share` (rosbags' store has
+/// no actions; this is its three-line definition).
+fn fibonacci_action(d: &Path) {
+    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
+    std::fs::write(
+        d.join("share/example_interfaces/action/Fibonacci.action"),
+        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
+    )
+    .unwrap();
 }

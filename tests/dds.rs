@@ -85,6 +85,11 @@ type Twist = { linear: V, angular: V };
 sensor battery: Battery;
 extern fn drive(cmd: Twist);
 extern async fn dock() -> bool;
+extern async fn fib(order: int) -> bool;
+var acted: bool = false;
+@Docked;
+@ShortDone;
+@Fed(seq: [int; 64]);
 @Arm(id: int, arm: bool);
 extern fn arm_reply(id: int, ok: bool, message: string);
 @Low [battery] (pct: float, cells: int) {
@@ -94,8 +99,16 @@ extern fn arm_reply(id: int, ok: bool, message: string);
 }
 $Report(pct: float, cells: int) {
     drive(Twist { linear: V { x: pct, y: float(cells), z: 0.0 }, angular: V { x: 0.0, y: 0.0, z: secs(battery.header.stamp) } });
-    if dock() { log("docked"); }
+    if dock() {
+        log("docked");
+        if !acted { acted = true; emit Docked; }
+    }
 }
+$Short { if fib(3) { log("fib 3 succeeded"); } emit ShortDone; }
+$Long { let ok = fib(40); log("fib 40 ended"); }
+#@Docked { join $Short; }
+#@ShortDone { join $Long; }
+#@Fed(seq) { quit $Long; }
 $Arming(id: int, arm: bool) { arm_reply(id, arm, format("armed by request {}", id)); }
 #@Low(pct, cells) { join $Report(pct, cells); }
 #@Arm(id, arm) { join $Arming(id, arm); }
@@ -116,6 +129,12 @@ type = "geometry_msgs/msg/Twist"
 service = "/dock"
 type = "std_srvs/srv/Trigger"
 timeout_ms = 10000
+[externs.fib]
+action = "/fibonacci"
+type = "example_interfaces/action/Fibonacci"
+args = ["order"]
+feedback = "Fed"
+feedback_args = ["sequence"]
 [services.Arm]
 service = "/arm"
 type = "std_srvs/srv/SetBool"
@@ -124,8 +143,10 @@ reply = "arm_reply"
 result = ["success", "message"]
 "#;
 
-/// BatteryState in and Twist out, a Trigger RPL calls and a SetBool it
-/// serves, all against Cyclone DDS; the record replays offline.
+/// BatteryState in and Twist out, a Trigger RPL calls, a SetBool it serves
+/// and a Fibonacci action it drives (one goal to success with feedback, one
+/// cancelled when its behaviour quits), all against Cyclone DDS; the record
+/// replays offline.
 #[test]
 fn cyclone_dds_topics_and_services_both_ways() {
     let py_ok = Command::new("python3")
@@ -149,6 +170,12 @@ fn cyclone_dds_topics_and_services_both_ways() {
         .status()
         .unwrap();
     assert!(st.success());
+    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
+    std::fs::write(
+        d.join("share/example_interfaces/action/Fibonacci.action"),
+        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
+    )
+    .unwrap();
     std::fs::write(d.join("robot.rpl"), PROGRAM).unwrap();
     std::fs::write(d.join("robot.bind.toml"), BINDING).unwrap();
     let mut peer = ns
@@ -170,7 +197,7 @@ fn cyclone_dds_topics_and_services_both_ways() {
         let _ = std::io::Read::read_to_string(&mut peer.0.stderr.take().unwrap(), &mut err);
         panic!("the Cyclone peer did not start: {first}\n{err}");
     }
-    let record = d.join("robot.rec.jsonl");
+    let (record, trace) = (d.join("robot.rec.jsonl"), d.join("robot.jsonl"));
     let rpl = ns
         .command(env!("CARGO_BIN_EXE_rpl"))
         .arg("run")
@@ -179,6 +206,8 @@ fn cyclone_dds_topics_and_services_both_ways() {
         .arg(d.join("robot.bind.toml"))
         .arg("--record")
         .arg(&record)
+        .arg("--trace")
+        .arg(&trace)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -213,6 +242,47 @@ fn cyclone_dds_topics_and_services_both_ways() {
             .unwrap()
             .starts_with("armed by request"),
         "{report}"
+    );
+    // The action: the short goal succeeded with feedback, the long one was
+    // cancelled on the server when its behaviour quit.
+    let goals = j["goals"].as_array().unwrap();
+    assert_eq!(goals.len(), 2, "{report}\n{out}\n{err}");
+    assert_eq!(
+        (goals[0]["order"].as_i64(), goals[0]["status"].as_i64()),
+        (Some(3), Some(4)),
+        "{report}"
+    );
+    assert_eq!(
+        (goals[1]["order"].as_i64(), goals[1]["status"].as_i64()),
+        (Some(40), Some(5)),
+        "{report}"
+    );
+    assert_eq!(
+        j["cancels"].as_array().unwrap(),
+        &[goals[1]["uuid"].clone()],
+        "{report}"
+    );
+    assert!(out.contains("fib 3 succeeded"), "{out}\n{err}");
+    assert!(!out.contains("fib 40 ended"), "{out}");
+    let t = std::fs::read_to_string(&trace).unwrap();
+    for goal in ["sent", "accepted", "succeeded", "cancel sent"] {
+        assert!(
+            t.contains(&format!(r#""goal":"{goal}""#)),
+            "{goal} is traced:\n{t}"
+        );
+    }
+    assert!(t.contains(r#""event":"Fed""#), "feedback raised @Fed:\n{t}");
+    // The peer's twist reader says its type hash is all zeros: warned of,
+    // once; its battery writer's real hash is not.
+    let warned: Vec<&str> = t
+        .lines()
+        .filter(|l| l.contains(r#""warning":"type""#))
+        .collect();
+    assert_eq!(warned.len(), 1, "{t}");
+    assert!(
+        warned[0].contains("rt/cmd_vel") && warned[0].contains("RIHS01_0000"),
+        "{}",
+        warned[0]
     );
     let _ = peer.0.stdin.take().map(|mut s| s.write_all(b""));
     let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))

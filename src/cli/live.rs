@@ -63,10 +63,11 @@ pub fn load_binding(path: &Path, module: &Module) -> Result<Binding, i32> {
     })
 }
 
-/// The JSONL line for something the bridge dropped.
+/// The JSONL line for something the bridge dropped, or warns of.
 fn problem_json(tick: u64, p: &Problem) -> String {
+    let key = if p.is_warning() { "warning" } else { "dropped" };
     serde_json::json!({
-        "tick": tick, "kind": "bridge", "dropped": p.what, "topic": p.topic, "reason": p.reason,
+        "tick": tick, "kind": "bridge", key: p.what, "topic": p.topic, "reason": p.reason,
     })
     .to_string()
 }
@@ -351,9 +352,14 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
                 let _ = writeln!(t, "{}", problem_json(o.tick, &p));
             }
             if !args.quiet {
+                let verb = if p.is_warning() {
+                    "warning:"
+                } else {
+                    "dropped"
+                };
                 let _ = writeln!(
                     out,
-                    "bridge: dropped {} on `{}`: {}",
+                    "bridge: {verb} {} on `{}`: {}",
                     p.what, p.topic, p.reason
                 );
             }

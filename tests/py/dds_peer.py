@@ -7,11 +7,18 @@ Topics are `rt/<name>` of type `pkg::msg::dds_::Name_`; services are
 and `_Response_`, each sample led by rmw_cyclonedds's request header
 (`uint64 guid`, `int64 seq`).
 
+Actions are rcl_action's three services and two topics under
+`<action>/_action/`, typed `pkg::action::dds_::Name_SendGoal_Request_` and so
+on.
+
 Usage: dds_peer.py
 Prints `ready`, then: serves std_srvs/Trigger on `/dock`; publishes
 sensor_msgs/BatteryState (percentage 0.1) on /battery_state until RPL's
 geometry_msgs/Twist on /cmd_vel says it saw it; calls RPL's `/arm`
-(std_srvs/SetBool, data true) until answered; prints one JSON line."""
+(std_srvs/SetBool, data true) until answered; serves the action
+example_interfaces/action/Fibonacci on `/fibonacci` (one feedback every
+100 ms, a goal of order n succeeds after n of them) until one goal succeeded
+and one was cancelled; prints one JSON line."""
 
 import json
 import sys
@@ -27,10 +34,23 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.core import Qos, Policy
 from cyclonedds.util import duration
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 from rosbags.typesys.base import Nodetype
 
 TS = get_typestore(Stores.ROS2_JAZZY)
+# Fibonacci's action parts as messages (rosbags' store has no actions).
+FIB = "example_interfaces/action/msg/Fibonacci"
+for _name, _text in {
+    f"{FIB}_SendGoal_Request": "unique_identifier_msgs/UUID goal_id\nint32 order",
+    f"{FIB}_SendGoal_Response": "bool accepted\nbuiltin_interfaces/Time stamp",
+    f"{FIB}_GetResult_Request": "unique_identifier_msgs/UUID goal_id",
+    f"{FIB}_GetResult_Response": "int8 status\nint32[] sequence",
+    f"{FIB}_FeedbackMessage": "unique_identifier_msgs/UUID goal_id\nint32[] sequence",
+    "action_msgs/msg/CancelGoal_Request": "action_msgs/GoalInfo goal_info",
+    "action_msgs/msg/CancelGoal_Response": "int8 return_code\naction_msgs/GoalInfo[] goals_canceling",
+}.items():
+    TS.register(get_types_from_msg(_text, _name))
+EXECUTING, SUCCEEDED, CANCELED = 2, 4, 5
 PRIM = {
     "bool": bool, "byte": t.uint8, "char": t.uint8, "int8": t.int8, "uint8": t.uint8,
     "int16": t.int16, "uint16": t.uint16, "int32": t.int32, "uint32": t.uint32,
@@ -93,8 +113,13 @@ def main():
     dp = DomainParticipant(0)
     Battery = struct("sensor_msgs/msg/BatteryState")
     Twist = struct("geometry_msgs/msg/Twist")
-    battery_w = DataWriter(dp, Topic(dp, "rt/battery_state", Battery, qos=qos), qos=qos)
-    twist_r = DataReader(dp, Topic(dp, "rt/cmd_vel", Twist, qos=qos), qos=qos)
+    # Each endpoint's type hash in USER_DATA, as Jazzy's rmw writes it:
+    # the battery writer's is the real one, the twist reader's is not (as
+    # if built from another definition), which RPL must warn of.
+    real = TS.hash_rihs01("sensor_msgs/msg/BatteryState")
+    wrong = "RIHS01_" + "0" * 64
+    battery_w = DataWriter(dp, Topic(dp, "rt/battery_state", Battery, qos=qos), qos=Qos(*qos, Policy.Userdata(f"typehash={real};".encode())))
+    twist_r = DataReader(dp, Topic(dp, "rt/cmd_vel", Twist, qos=qos), qos=Qos(*qos, Policy.Userdata(f"typehash={wrong};".encode())))
     # /dock: a Trigger that RPL calls (this side serves it).
     TrigReq, TrigResp = service("std_srvs/srv/Trigger", [("structure_needs_at_least_one_member", t.uint8)], [("success", bool), ("message", str)])
     dock_r = DataReader(dp, Topic(dp, "rq/dockRequest", TrigReq, qos=qos), qos=qos)
@@ -103,14 +128,15 @@ def main():
     SbReq, SbResp = service("std_srvs/srv/SetBool", [("data", bool)], [("success", bool), ("message", str)])
     arm_w = DataWriter(dp, Topic(dp, "rq/armRequest", SbReq, qos=qos), qos=qos)
     arm_r = DataReader(dp, Topic(dp, "rr/armReply", SbResp, qos=qos), qos=qos)
+    fib = FibonacciServer(dp)
     print("ready", flush=True)
 
     Header = struct("std_msgs/msg/Header")
     Time = struct("builtin_interfaces/msg/Time")
-    out = {"twists": [], "dock": [], "arm": None}
+    out = {"twists": [], "dock": [], "arm": None, "goals": fib.goals, "cancels": fib.cancels}
     my_guid, seq = 0x1122334455667788, 0
     deadline = time.time() + 40
-    while time.time() < deadline and not (out["twists"] and out["arm"] is not None and out["dock"]):
+    while time.time() < deadline and not (out["twists"] and out["arm"] is not None and out["dock"] and fib.done()):
         b = Battery(
             header=Header(stamp=Time(sec=12, nanosec=500_000_000), frame_id="base"),
             voltage=11.5, temperature=30.0, current=-1.0, charge=1.0, capacity=2.0,
@@ -131,8 +157,98 @@ def main():
             for r in arm_r.take(N=10):
                 if r.guid == my_guid:
                     out["arm"] = {"seq": r.seq, "success": r.success, "message": r.message}
+        fib.step()
         time.sleep(0.05)
     print(json.dumps(out), flush=True)
+
+
+class FibonacciServer:
+    """rcl_action's server side of example_interfaces/action/Fibonacci on
+    `/fibonacci`, over Cyclone DDS."""
+
+    def __init__(self, dp):
+        qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.Durability.Volatile, Policy.History.KeepLast(10))
+        latched = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
+        self.T = lambda ros, dds, header=False: struct(ros, dds, header)
+        A = "example_interfaces::action::dds_::Fibonacci"
+        pairs = {
+            "send_goal": (f"{FIB}_SendGoal", f"{A}_SendGoal"),
+            "get_result": (f"{FIB}_GetResult", f"{A}_GetResult"),
+            "cancel_goal": ("action_msgs/msg/CancelGoal", "action_msgs::srv::dds_::CancelGoal"),
+        }
+        self.req_r, self.resp_w, self.resp_t = {}, {}, {}
+        for leaf, (ros, dds) in pairs.items():
+            Req = struct(f"{ros}_Request", f"{dds}_Request_", header=True)
+            Resp = struct(f"{ros}_Response", f"{dds}_Response_", header=True)
+            name = f"fibonacci/_action/{leaf}"
+            self.req_r[leaf] = DataReader(dp, Topic(dp, f"rq/{name}Request", Req, qos=qos), qos=qos)
+            self.resp_w[leaf] = DataWriter(dp, Topic(dp, f"rr/{name}Reply", Resp, qos=qos), qos=qos)
+            self.resp_t[leaf] = Resp
+        self.Feedback = struct(f"{FIB}_FeedbackMessage", f"{A}_FeedbackMessage_")
+        self.feedback_w = DataWriter(dp, Topic(dp, "rt/fibonacci/_action/feedback", self.Feedback, qos=qos), qos=qos)
+        self.StatusArray = struct("action_msgs/msg/GoalStatusArray")
+        self.status_w = DataWriter(dp, Topic(dp, "rt/fibonacci/_action/status", self.StatusArray, qos=latched), qos=latched)
+        self.UUID = struct("unique_identifier_msgs/msg/UUID")
+        self.Time = struct("builtin_interfaces/msg/Time")
+        self.GoalInfo = struct("action_msgs/msg/GoalInfo")
+        self.GoalStatus = struct("action_msgs/msg/GoalStatus")
+        self.live = {}  # uuid bytes -> goal
+        self.goals = []  # as reported
+        self.cancels = []
+        self.results = []  # (guid, seq, uuid) waiting for the goal's end
+
+    def done(self):
+        ended = [g["status"] for g in self.goals]
+        return SUCCEEDED in ended and CANCELED in ended and not self.results
+
+    def info(self, u):
+        return self.GoalInfo(goal_id=self.UUID(uuid=list(u)), stamp=self.Time(sec=0, nanosec=0))
+
+    def publish_status(self):
+        self.status_w.write(self.StatusArray(status_list=[
+            self.GoalStatus(goal_info=self.info(u), status=g["status"]) for u, g in self.live.items()
+        ]))
+
+    def step(self):
+        changed = False
+        for r in self.req_r["send_goal"].take(N=10):
+            u = bytes(r.goal_id.uuid)
+            g = {"order": r.order, "uuid": list(u), "status": EXECUTING, "sequence": [0, 1]}
+            self.live[u] = g
+            self.goals.append(g)
+            self.resp_w["send_goal"].write(self.resp_t["send_goal"](guid=r.guid, seq=r.seq, accepted=True, stamp=self.Time(sec=0, nanosec=0)))
+            changed = True
+        for r in self.req_r["cancel_goal"].take(N=10):
+            u = bytes(r.goal_info.goal_id.uuid)
+            self.cancels.append(list(u))
+            g = self.live.get(u)
+            canceling = []
+            if g is not None and g["status"] == EXECUTING:
+                g["status"] = CANCELED
+                canceling = [self.info(u)]
+                changed = True
+            self.resp_w["cancel_goal"].write(self.resp_t["cancel_goal"](guid=r.guid, seq=r.seq, return_code=0, goals_canceling=canceling))
+        for r in self.req_r["get_result"].take(N=10):
+            self.results.append((r.guid, r.seq, bytes(r.goal_id.uuid)))
+        for u, g in self.live.items():
+            if g["status"] != EXECUTING:
+                continue
+            s = g["sequence"]
+            s.append(s[-1] + s[-2])
+            self.feedback_w.write(self.Feedback(goal_id=self.UUID(uuid=list(u)), sequence=list(s)))
+            if len(s) > g["order"]:
+                g["status"] = SUCCEEDED
+                changed = True
+        waiting = []
+        for guid, seq, u in self.results:
+            g = self.live.get(u)
+            if g is None or g["status"] == EXECUTING:
+                waiting.append((guid, seq, u))
+                continue
+            self.resp_w["get_result"].write(self.resp_t["get_result"](guid=guid, seq=seq, status=g["status"], sequence=list(g["sequence"])))
+        self.results = waiting
+        if changed:
+            self.publish_status()
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@
 use super::{Endpoint, Graph, Job, Shared, NO_SERVER_MARGIN, WAIT_RETRY};
 use crate::binding::{ActionBinding, Binding};
 use crate::codec::Codec;
-use crate::iface::{dds_name, Store};
+use crate::iface::{dds_name, MsgType, SrvType, Store};
 use crate::keys::{self, Entity};
 use crate::plan::Plan;
 use crate::qos::Qos;
@@ -38,6 +38,32 @@ const STATUS: [&str; 7] = [
 ];
 const SUCCEEDED: i64 = 4;
 
+/// rcl_action's status topic profile: reliable, transient local, depth 1.
+pub(super) const STATUS_QOS: Qos = Qos {
+    reliable: true,
+    transient_local: true,
+    depth: Some(1),
+};
+
+/// The types every action shares: `action_msgs/srv/CancelGoal` and
+/// `action_msgs/msg/GoalStatusArray` (built in).
+pub(super) fn fixed_types() -> Result<(Arc<SrvType>, Arc<MsgType>), String> {
+    let mut store = Store::new(Vec::new());
+    let cancel = store
+        .service("action_msgs/srv/CancelGoal")
+        .map_err(|e| e.to_string())?;
+    let status = store
+        .message("action_msgs/msg/GoalStatusArray")
+        .map_err(|e| e.to_string())?;
+    Ok((cancel, status))
+}
+
+/// The codec of a request the bridge writes itself: all zero but the goal
+/// id, which [`with_goal_id`] writes in place.
+pub(super) fn zero_codec(m: &Arc<MsgType>) -> Result<Codec, String> {
+    Plan::new(m, &[], &[]).map(|p| Codec::Cdr(Arc::new(p)))
+}
+
 /// One bound action: its endpoints on the wire.
 pub(super) struct Action {
     pub(super) binding: ActionBinding,
@@ -52,23 +78,52 @@ pub(super) struct Action {
     cancel_request: Codec,
 }
 
-/// A goal in flight: the call's ticket owns it.
-struct Goal {
-    action: usize,
-    args: Vec<Value>,
+/// A goal in flight: the call's ticket owns it. Both transports keep
+/// their goals so (`Goals`), and share what is made of their messages.
+pub(super) struct Goal {
+    pub(super) action: usize,
+    pub(super) args: Vec<Value>,
     /// This attempt's goal id (a resume sends the goal again, anew).
-    uuid: [u8; 16],
-    attempt: u32,
-    paused: bool,
+    pub(super) uuid: [u8; 16],
+    pub(super) attempt: u32,
+    pub(super) paused: bool,
     /// The last status the status topic gave, for tracing changes only.
-    status: i8,
-    wait_until: Instant,
+    pub(super) status: i8,
+    pub(super) wait_until: Instant,
+}
+
+impl Goal {
+    /// The first attempt of a call of action `action`.
+    pub(super) fn new(
+        action: usize,
+        args: Vec<Value>,
+        uuid: [u8; 16],
+        wait_until: Instant,
+    ) -> Goal {
+        Goal {
+            action,
+            args,
+            uuid,
+            attempt: 0,
+            paused: false,
+            status: -1,
+            wait_until,
+        }
+    }
+}
+
+/// The goals in flight, by the ticket of their call.
+pub(super) type Goals = Mutex<BTreeMap<Ticket, Goal>>;
+
+/// Locks `goals`, whatever a panicking holder left.
+pub(super) fn lock(goals: &Goals) -> std::sync::MutexGuard<'_, BTreeMap<Ticket, Goal>> {
+    goals.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// The bound actions and their goals in flight.
 pub(super) struct Actions {
     pub(super) list: Vec<Action>,
-    goals: Mutex<BTreeMap<Ticket, Goal>>,
+    goals: Goals,
     /// The session's id: goal ids are derived from it, the ticket and the
     /// attempt, so they are unique across sessions and runs.
     zid: String,
@@ -93,13 +148,13 @@ pub struct GoalNote {
 
 /// The goal id of a ticket's attempt: 16 bytes of XXH3-128 over the
 /// session id, the ticket and the attempt.
-fn goal_id(zid: &str, ticket: Ticket, attempt: u32) -> [u8; 16] {
+pub(super) fn goal_id(zid: &str, ticket: Ticket, attempt: u32) -> [u8; 16] {
     keys::gid(&format!("{zid}/goal/{ticket}/{attempt}"))
 }
 
 /// Writes `uuid` over the first 16 body bytes (the goal id leads every
 /// request of an action: `goal_id` or `goal_info.goal_id`).
-fn with_goal_id(mut payload: Vec<u8>, uuid: &[u8; 16]) -> Vec<u8> {
+pub(super) fn with_goal_id(mut payload: Vec<u8>, uuid: &[u8; 16]) -> Vec<u8> {
     if payload.len() >= 20 {
         payload[4..20].copy_from_slice(uuid);
     }
@@ -116,13 +171,7 @@ impl Actions {
     ) -> Result<Actions, super::BridgeError> {
         let s = &binding.session;
         let err = |e: String| super::BridgeError(format!("{}: {e}", binding.file));
-        let mut store = Store::new(Vec::new());
-        let cancel = store
-            .service("action_msgs/srv/CancelGoal")
-            .map_err(|e| err(e.to_string()))?;
-        let status = store
-            .message("action_msgs/msg/GoalStatusArray")
-            .map_err(|e| err(e.to_string()))?;
+        let (cancel, status) = fixed_types().map_err(err)?;
         let mut list = Vec::new();
         for ab in &binding.actions {
             let t = &ab.ty;
@@ -158,21 +207,7 @@ impl Actions {
                 Ok::<_, super::BridgeError>(keys::topic_key(s, &n, Some(m)))
             };
             let feedback_key = topic("feedback", &t.feedback_message, Qos::DEFAULT)?;
-            // rcl_action's status profile: reliable, transient local, depth 1.
-            let status_key = topic(
-                "status",
-                &status,
-                Qos {
-                    reliable: true,
-                    transient_local: true,
-                    depth: Some(1),
-                },
-            )?;
-            let plan = |m: &Arc<crate::iface::MsgType>| {
-                Plan::new(m, &[], &[])
-                    .map(|p| Codec::Cdr(Arc::new(p)))
-                    .map_err(err)
-            };
+            let status_key = topic("status", &status, STATUS_QOS)?;
             list.push(Action {
                 binding: ab.clone(),
                 send_goal,
@@ -180,8 +215,8 @@ impl Actions {
                 get_result,
                 feedback_key,
                 status_key,
-                get_result_request: plan(&t.get_result.request)?,
-                cancel_request: plan(&cancel.request)?,
+                get_result_request: zero_codec(&t.get_result.request).map_err(err)?,
+                cancel_request: zero_codec(&cancel.request).map_err(err)?,
             });
         }
         Ok(Actions {
@@ -193,7 +228,7 @@ impl Actions {
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<Ticket, Goal>> {
-        self.goals.lock().unwrap_or_else(|e| e.into_inner())
+        lock(&self.goals)
     }
 
     /// The index of the action bound to extern `ext`.
@@ -214,15 +249,12 @@ impl Actions {
         let wait = Duration::from_millis(self.list[i].binding.wait_ms);
         self.lock().insert(
             ticket,
-            Goal {
-                action: i,
+            Goal::new(
+                i,
                 args,
-                uuid: goal_id(&self.zid, ticket, 0),
-                attempt: 0,
-                paused: false,
-                status: -1,
-                wait_until: Instant::now() + wait,
-            },
+                goal_id(&self.zid, ticket, 0),
+                Instant::now() + wait,
+            ),
         );
         self.send_goal(session, sh, retry, ticket);
     }
@@ -415,71 +447,129 @@ impl Actions {
         }
     }
 
-    /// A feedback message on action `i`'s topic: its event, if the goal is
-    /// one of ours and its call is not paused. Other clients' goals share
-    /// the topic; their feedback is not ours and is skipped.
+    /// A feedback message on action `i`'s topic.
     pub(super) fn feedback(&self, sh: &Shared, i: usize, payload: &[u8]) {
         let a = &self.list[i];
-        let Some((event, codec)) = &a.binding.feedback else {
-            return;
-        };
-        let Some(uuid) = payload.get(4..20) else {
-            sh.counters.bad_messages.fetch_add(1, Relaxed);
-            return sh.problem(
-                "message",
-                &a.feedback_key,
-                "a feedback message shorter than its goal id".into(),
-            );
-        };
-        let ours = self
-            .lock()
-            .values()
-            .any(|g| g.action == i && !g.paused && g.uuid[..] == *uuid);
-        if !ours {
-            return;
-        }
-        sh.counters.received.fetch_add(1, Relaxed);
-        match codec.decode(payload) {
-            Ok(values) => sh.send(Input::Event(*event, values), &a.feedback_key),
-            Err(e) => {
-                sh.counters.bad_messages.fetch_add(1, Relaxed);
-                sh.problem("message", &a.feedback_key, e);
-            }
-        }
+        feedback(sh, &self.goals, i, &a.binding, &a.feedback_key, payload);
     }
 
-    /// A status array on action `i`'s topic: each of our goals whose status
-    /// changed is traced.
+    /// A status array on action `i`'s topic.
     pub(super) fn status(&self, sh: &Shared, i: usize, payload: &[u8]) {
-        let Some(list) = goal_statuses(payload) else {
-            sh.counters.bad_messages.fetch_add(1, Relaxed);
-            return sh.problem(
-                "message",
-                &self.list[i].status_key,
-                "a GoalStatusArray that does not decode".into(),
-            );
-        };
-        let mut changed = Vec::new();
-        {
-            let mut goals = self.lock();
-            for (uuid, status) in list {
-                for (t, g) in goals.iter_mut() {
-                    if g.action == i && g.uuid == uuid && g.status != status {
-                        g.status = status;
-                        changed.push((*t, status));
-                    }
-                }
-            }
-        }
-        for (t, status) in changed {
-            let name = STATUS.get(status as usize).copied().unwrap_or("unknown");
-            sh.note(&self.list[i].binding.action, t, name);
-        }
+        let a = &self.list[i];
+        status(sh, &self.goals, i, &a.binding, &a.status_key, payload);
     }
 
     /// The feedback and status keys of action `i`.
     pub(super) fn topics(&self, i: usize) -> (&str, &str) {
         (&self.list[i].feedback_key, &self.list[i].status_key)
+    }
+}
+
+/// A feedback message on the topic `key` of action `i` (`binding`): its
+/// event, if the goal is one of ours and its call is not paused. Other
+/// clients' goals share the topic; their feedback is not ours and is
+/// skipped.
+pub(super) fn feedback(
+    sh: &Shared,
+    goals: &Goals,
+    i: usize,
+    binding: &ActionBinding,
+    key: &str,
+    payload: &[u8],
+) {
+    let Some((event, codec)) = &binding.feedback else {
+        return;
+    };
+    let Some(uuid) = payload.get(4..20) else {
+        sh.counters.bad_messages.fetch_add(1, Relaxed);
+        return sh.problem(
+            "message",
+            key,
+            "a feedback message shorter than its goal id".into(),
+        );
+    };
+    let ours = lock(goals)
+        .values()
+        .any(|g| g.action == i && !g.paused && g.uuid[..] == *uuid);
+    if !ours {
+        return;
+    }
+    sh.counters.received.fetch_add(1, Relaxed);
+    match codec.decode(payload) {
+        Ok(values) => sh.send(Input::Event(*event, values), key),
+        Err(e) => {
+            sh.counters.bad_messages.fetch_add(1, Relaxed);
+            sh.problem("message", key, e);
+        }
+    }
+}
+
+/// A status array on the topic `key` of action `i`: each of our goals
+/// whose status changed is traced.
+pub(super) fn status(
+    sh: &Shared,
+    goals: &Goals,
+    i: usize,
+    binding: &ActionBinding,
+    key: &str,
+    payload: &[u8],
+) {
+    let Some(list) = goal_statuses(payload) else {
+        sh.counters.bad_messages.fetch_add(1, Relaxed);
+        return sh.problem(
+            "message",
+            key,
+            "a GoalStatusArray that does not decode".into(),
+        );
+    };
+    let mut changed = Vec::new();
+    {
+        let mut goals = lock(goals);
+        for (uuid, status) in list {
+            for (t, g) in goals.iter_mut() {
+                if g.action == i && g.uuid == uuid && g.status != status {
+                    g.status = status;
+                    changed.push((*t, status));
+                }
+            }
+        }
+    }
+    for (t, status) in changed {
+        let name = STATUS.get(status as usize).copied().unwrap_or("unknown");
+        sh.note(&binding.action, t, name);
+    }
+}
+
+/// What a `GetResult` response (`payload`, CDR) makes of the call of goal
+/// `g`: a named result, or for a bool extern whether it succeeded; a unit
+/// extern's goal that did not succeed fails the call, as a named result's
+/// does. The final status is traced, once (the status topic may have
+/// said it first).
+pub(super) fn outcome(
+    sh: &Shared,
+    a: &ActionBinding,
+    g: &Goal,
+    ticket: Ticket,
+    payload: &[u8],
+) -> Result<Value, String> {
+    let label = &a.action;
+    let values = a
+        .get_result
+        .decode(payload)
+        .map_err(|e| format!("the result of `{label}` does not decode: {e}"))?;
+    let status = match values.first() {
+        Some(Value::Int(s)) => *s,
+        _ => 0,
+    };
+    let name = STATUS.get(status as usize).copied().unwrap_or("unknown");
+    if i64::from(g.status) != status {
+        sh.note(label, ticket, name);
+    }
+    match (values.get(1), a.ret) {
+        (Some(v), _) if status == SUCCEEDED => Ok(v.clone()),
+        (None, Type::Bool) => Ok(Value::Int(i64::from(status == SUCCEEDED))),
+        (None, _) if status == SUCCEEDED => Ok(Value::Int(0)),
+        _ => Err(format!("the goal of `{label}` ended {name}")),
     }
 }
 
@@ -650,29 +740,13 @@ impl ResultReply {
                 "`{label}` gave no result: {}",
                 e.payload().try_to_string().unwrap_or_default()
             )),
-            Ok(sample) => match a.binding.get_result.decode(&sample.payload().to_bytes()) {
-                Err(e) => Err(format!("the result of `{label}` does not decode: {e}")),
-                Ok(values) => {
-                    let status = match values.first() {
-                        Some(Value::Int(s)) => *s,
-                        _ => 0,
-                    };
-                    let name = STATUS.get(status as usize).copied().unwrap_or("unknown");
-                    // Traced once: the status topic may have said it first.
-                    if i64::from(g.status) != status {
-                        self.shared.note(&label, self.ticket, name);
-                    }
-                    // A named result, or for a bool extern whether it
-                    // succeeded; a unit extern's goal that did not succeed
-                    // fails the call, as a named result's does.
-                    match (values.get(1), a.binding.ret) {
-                        (Some(v), _) if status == SUCCEEDED => Ok(v.clone()),
-                        (None, Type::Bool) => Ok(Value::Int(i64::from(status == SUCCEEDED))),
-                        (None, _) if status == SUCCEEDED => Ok(Value::Int(0)),
-                        _ => Err(format!("the goal of `{label}` ended {name}")),
-                    }
-                }
-            },
+            Ok(sample) => outcome(
+                &self.shared,
+                &a.binding,
+                &g,
+                self.ticket,
+                &sample.payload().to_bytes(),
+            ),
         };
         self.shared.complete(self.ticket, result, &label);
     }

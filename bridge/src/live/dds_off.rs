@@ -26,6 +26,9 @@ impl Dds {
     pub(super) fn forget(&self, _: &[Ticket]) {
         match *self {}
     }
+    pub(super) fn notify(&self, _: &Shared, _: &str, _: Ticket, _: u32) {
+        match *self {}
+    }
     pub(super) fn publish(&self, _: &Shared, _: usize, _: Vec<u8>) {
         match *self {}
     }

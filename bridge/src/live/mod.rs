@@ -112,15 +112,25 @@ pub struct BridgeStats {
     pub answers_unknown: u64,
 }
 
-/// A message, input or action the bridge dropped or failed, and why.
+/// A message, input or action the bridge dropped or failed, and why; or
+/// a warning about a peer (`type`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Problem {
-    /// What was lost: `message`, `input`, `publish`, `call`, `reply`.
+    /// What was lost: `message`, `input`, `publish`, `call`, `reply`, …;
+    /// or for a warning, what it is about.
     pub what: &'static str,
     /// The topic, service or extern it concerned.
     pub topic: String,
     /// Why.
     pub reason: String,
+}
+
+impl Problem {
+    /// Whether this warns of something rather than reports a loss: a
+    /// peer's endpoint whose type hash differs from ours (over DDS).
+    pub fn is_warning(&self) -> bool {
+        self.what == "type"
+    }
 }
 
 #[derive(Default)]
@@ -845,14 +855,9 @@ impl Bridge {
         let mut subs = Vec::new();
         for i in 0..self.actions.list.len() {
             let (feedback, status) = self.actions.topics(i);
-            let qos_status = Qos {
-                reliable: true,
-                transient_local: true,
-                depth: Some(1),
-            };
             for (key, qos, is_status) in [
                 (feedback.to_owned(), Qos::DEFAULT, false),
-                (status.to_owned(), qos_status, true),
+                (status.to_owned(), action::STATUS_QOS, true),
             ] {
                 let (actions, sh) = (self.actions.clone(), self.shared.clone());
                 let sub = advanced_subscriber(&self.session, key.clone(), qos)
@@ -1072,8 +1077,9 @@ impl Bridge {
                 Ok(Value::Int(0))
             });
         }
-        for cb in &binding.calls {
-            let def = &module.externs[cb.ext as usize];
+        let exts = binding.calls.iter().map(|c| c.ext);
+        for ext in exts.chain(binding.actions.iter().map(|a| a.ext)) {
+            let def = &module.externs[ext as usize];
             linker.async_func(&def.name, &def.params, def.ret);
         }
     }
@@ -1161,6 +1167,10 @@ impl Bridge {
                     out.get(&t).copied()
                 }
             };
+            if let (Some(d), Some(x)) = (&self.dds, ext) {
+                d.notify(&self.shared, action, t, x);
+                continue;
+            }
             if ext.is_some_and(|x| self.actions.of_extern(x).is_some()) {
                 self.actions
                     .notify(&self.session, &self.shared, &self.retry.tx, action, t);

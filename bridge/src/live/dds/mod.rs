@@ -11,9 +11,14 @@
 //! [`IDLE_POLL`] when all are idle) and hands them on as the zenoh
 //! callbacks do; writes happen on the publisher thread, never on the tick.
 //!
-//! Not over DDS yet: actions (either way), `/rosout`, `use_sim_time`,
-//! `wait_ms` and `control` topics: a binding that asks for them is
-//! refused when the bridge opens.
+//! Actions the program calls are rcl_action's three services and two
+//! topics over the same conventions (`action.rs`).
+//!
+//! Not over DDS yet: served actions, `/rosout`, `use_sim_time`, `wait_ms`
+//! and `control` topics: a binding that asks for them is refused when the
+//! bridge opens.
+
+mod action;
 
 use super::{BridgeError, Shared, MAX_IN_FLIGHT};
 use crate::binding::{Binding, CallBinding, ServeBinding};
@@ -38,6 +43,9 @@ use std::time::{Duration, Instant};
 /// How long the reader thread sleeps when no reader had a sample: the
 /// most it adds to a message's latency (BENCHMARKS.md, "ROS 2 over DDS").
 const IDLE_POLL: Duration = Duration::from_micros(200);
+
+/// How often discovery's new endpoints are checked for their type hash.
+const TYPE_CHECK_EVERY: Duration = Duration::from_millis(250);
 
 /// A payload as the codecs see it: the 4-byte encapsulation header, then
 /// the body. rustdds carries the representation separately; the adapter
@@ -140,29 +148,58 @@ pub(super) struct Dds {
     participant: DomainParticipant,
     /// The publishing externs' writers, by publish index.
     pub(super) writers: Vec<(String, Writer)>,
-    /// The service clients: request writer, and per call binding the
-    /// request header's client id.
+    /// The service clients, by extern.
     clients: BTreeMap<u32, Client>,
+    /// The actions the program calls, and their goals.
+    actions: action::DdsActions,
     /// The served services' reply writers.
     servers: Vec<(String, Writer)>,
     readers: Mutex<Vec<(String, Reader, Route)>>,
-    /// Calls in flight, by (client id, sequence).
+    /// Requests in flight, by (client id, sequence).
     waiting: Mutex<BTreeMap<(u64, i64), Waiting>>,
     /// Served requests waiting for the program, by id.
     served: Mutex<BTreeMap<u64, ServedRequest>>,
     next_served: AtomicU64,
+    /// Our topics' type hashes, to check the peers' against (`check_types`).
+    hashes: BTreeMap<String, (String, String)>,
+    /// The peers' endpoints checked already, by GUID.
+    checked: Mutex<std::collections::BTreeSet<rustdds::GUID>>,
     stop: Arc<AtomicBool>,
     thread: Mutex<Option<std::thread::JoinHandle<()>>>,
 }
 
-/// A call in flight: its ticket, deadline and extern.
-type Waiting = (Ticket, Instant, u32);
+/// A request in flight: the call's ticket, the deadline and what its
+/// reply is for.
+struct Waiting {
+    ticket: Ticket,
+    deadline: Instant,
+    then: Then,
+}
+
+/// What a reply answers.
+#[derive(Clone, Copy)]
+enum Then {
+    /// The call of the service bound to this extern.
+    Call(u32),
+    /// The goal of action `.0`'s attempt `.1`.
+    Goal(usize, u32),
+    /// The result of action `.0`'s attempt `.1`.
+    Result(usize, u32),
+    /// A cancel of action `.0`'s goal.
+    Cancel(usize),
+}
 /// A served request: the service, the client id and sequence to echo, and
 /// its deadline.
 type ServedRequest = (usize, u64, i64, Instant);
 
 struct Client {
     binding: CallBinding,
+    req: Requester,
+}
+
+/// One service's request side: the writer, the request header's client
+/// id (distinct per client), and the next sequence number.
+struct Requester {
     topic: String,
     writer: Writer,
     id: u64,
@@ -173,8 +210,12 @@ struct Client {
 enum Route {
     Sensor(u32, Codec),
     Event(u32, Codec),
-    /// Replies of the call bound to this extern.
-    Reply(u32),
+    /// Replies to the requester with this client id.
+    Reply(u64),
+    /// Action `.0`'s feedback.
+    Feedback(usize),
+    /// Action `.0`'s status array.
+    Status(usize),
     /// Requests to served service `.0`.
     Request(usize, ServeBinding),
 }
@@ -193,8 +234,8 @@ impl Dds {
                 binding.file
             )))
         };
-        if !binding.actions.is_empty() || !binding.action_servers.is_empty() {
-            return refuse("an action");
+        if !binding.action_servers.is_empty() {
+            return refuse("serving an action");
         }
         if s.rosout {
             return refuse("`rosout`");
@@ -208,6 +249,9 @@ impl Dds {
             .find(|c| c.control.is_some() || c.wait_ms > 0)
         {
             return refuse(&format!("`control` or `wait_ms` (service `{}`)", c.service));
+        }
+        if let Some(a) = binding.actions.iter().find(|a| a.wait_ms > 0) {
+            return refuse(&format!("`wait_ms` (action `{}`)", a.action));
         }
         let domain = u16::try_from(s.domain).unwrap_or(0);
         let err = |what: String| BridgeError(format!("{}: DDS: {what}", binding.file));
@@ -235,33 +279,42 @@ impl Dds {
             let topic = dds_topic("rt", &s.namespace, &pb.topic);
             writers.push((topic.clone(), writer(&topic, &dds_name(&m.name), pb.qos)?));
         }
-        // The client id of rmw_cyclonedds's request header: from the
-        // participant's GUID, so that it differs between participants.
+        // The client ids of rmw_cyclonedds's request header: from the
+        // participant's GUID, so that they differ between participants,
+        // and one per requester.
         let base = {
             let g = format!("{:?}", participant.guid());
-            keys::gid(&g)
+            let b = keys::gid(&g);
+            u64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]])
+        };
+        let mut n_requesters = 0u64;
+        let mut requester = |name: &str, srv: &str| -> Result<Requester, BridgeError> {
+            let topic = format!("{}Request", dds_topic("rq", &s.namespace, name));
+            let w = writer(&topic, &srv_part(srv, "Request"), Qos::DEFAULT)?;
+            n_requesters += 1;
+            Ok(Requester {
+                topic,
+                writer: w,
+                id: base ^ n_requesters,
+                seq: AtomicU64::new(1),
+            })
         };
         let mut clients = BTreeMap::new();
-        for (i, cb) in binding.calls.iter().enumerate() {
+        for cb in &binding.calls {
             let t = cb
                 .srv
                 .as_ref()
                 .ok_or_else(|| err("a service without a type".into()))?;
-            let topic = format!("{}Request", dds_topic("rq", &s.namespace, &cb.service));
-            let w = writer(&topic, &srv_part(&t.name, "Request"), Qos::DEFAULT)?;
-            let mut idb = [0u8; 8];
-            idb.copy_from_slice(&base[..8]);
+            let req = requester(&cb.service, &t.name)?;
             clients.insert(
                 cb.ext,
                 Client {
                     binding: cb.clone(),
-                    topic,
-                    writer: w,
-                    id: u64::from_le_bytes(idb) ^ i as u64,
-                    seq: AtomicU64::new(1),
+                    req,
                 },
             );
         }
+        let actions = action::DdsActions::open(binding, &base.to_string(), &mut requester)?;
         let mut servers = Vec::new();
         for sb in &binding.serves {
             let t = sb
@@ -278,11 +331,14 @@ impl Dds {
             participant,
             writers,
             clients,
+            actions,
             servers,
             readers: Mutex::new(Vec::new()),
             waiting: Mutex::new(BTreeMap::new()),
             served: Mutex::new(BTreeMap::new()),
             next_served: AtomicU64::new(1),
+            hashes: topic_hashes(binding),
+            checked: Mutex::new(std::collections::BTreeSet::new()),
             stop: Arc::new(AtomicBool::new(false)),
             thread: Mutex::new(None),
         })
@@ -332,14 +388,31 @@ impl Dds {
             let r = reader(&topic, &dds_name(&m.name), eb.qos)?;
             readers.push((topic, r, Route::Event(eb.event, eb.codec.clone())));
         }
-        for cb in &binding.calls {
-            let t = cb
+        let mut replies = |name: &str, srv: &str, id: u64| -> Result<(), BridgeError> {
+            let topic = format!("{}Reply", dds_topic("rr", &s.namespace, name));
+            let r = reader(&topic, &srv_part(srv, "Response"), Qos::DEFAULT)?;
+            readers.push((topic, r, Route::Reply(id)));
+            Ok(())
+        };
+        for c in self.clients.values() {
+            let t = c
+                .binding
                 .srv
                 .as_ref()
                 .ok_or_else(|| err("a service without a type".into()))?;
-            let topic = format!("{}Reply", dds_topic("rr", &s.namespace, &cb.service));
-            let r = reader(&topic, &srv_part(&t.name, "Response"), Qos::DEFAULT)?;
-            readers.push((topic, r, Route::Reply(cb.ext)));
+            replies(&c.binding.service, &t.name, c.req.id)?;
+        }
+        for (name, srv, id) in self.actions.replies() {
+            replies(&name, &srv, id)?;
+        }
+        for (i, (topic, ty, qos)) in self.actions.topics(&s.namespace).into_iter().enumerate() {
+            let r = reader(&topic, &ty, qos)?;
+            let route = if i % 2 == 0 {
+                Route::Feedback(i / 2)
+            } else {
+                Route::Status(i / 2)
+            };
+            readers.push((topic, r, route));
         }
         for (i, sb) in binding.serves.iter().enumerate() {
             let t = sb
@@ -355,11 +428,16 @@ impl Dds {
         let t = std::thread::Builder::new()
             .name("rpl-dds".into())
             .spawn(move || {
+                let mut checked_at = Instant::now();
                 while !stop.load(Relaxed) {
                     if !me.take_all(&sh) {
                         std::thread::sleep(IDLE_POLL);
                     }
                     me.expire(&sh);
+                    if checked_at.elapsed() >= TYPE_CHECK_EVERY {
+                        me.check_types(&sh);
+                        checked_at = Instant::now();
+                    }
                 }
             })
             .map_err(|e| err(e.to_string()))?;
@@ -412,33 +490,26 @@ impl Dds {
                     Err(e) => bad(e),
                 }
             }
-            Route::Reply(ext) => {
-                let Some((id, seq, body)) = split_header(&payload) else {
+            Route::Reply(id) => {
+                let Some((rid, seq, body)) = split_header(&payload) else {
                     return bad("a reply shorter than its request header".into());
                 };
-                let Some(client) = self.clients.get(ext) else {
-                    return;
-                };
-                if id != client.id {
+                if rid != *id {
                     return; // another client's reply: the topic is shared
                 }
                 let waiting = self
                     .waiting
                     .lock()
                     .unwrap_or_else(|e| e.into_inner())
-                    .remove(&(id, seq));
-                let Some((ticket, _, _)) = waiting else {
+                    .remove(&(rid, seq));
+                let Some(w) = waiting else {
                     sh.counters.late_replies.fetch_add(1, Relaxed);
                     return sh.problem("reply", topic, format!("request {seq} is not waiting"));
                 };
-                let result = client
-                    .binding
-                    .response
-                    .decode(&body)
-                    .map(|mut v| v.pop().unwrap_or(Value::Int(0)))
-                    .map_err(|e| format!("the reply of `{topic}` does not decode: {e}"));
-                sh.complete(ticket, result, topic);
+                self.replied(sh, topic, w, &body);
             }
+            Route::Feedback(i) => self.actions.feedback(sh, *i, topic, &payload),
+            Route::Status(i) => self.actions.status(sh, *i, topic, &payload),
             Route::Request(i, sb) => {
                 sh.counters.requests.fetch_add(1, Relaxed);
                 let Some((cid, seq, body)) = split_header(&payload) else {
@@ -492,25 +563,27 @@ impl Dds {
     /// theirs (DDS has no error reply: the client times out).
     fn expire(&self, sh: &Shared) {
         let now = Instant::now();
-        let late: Vec<(Ticket, u32)> = {
+        let late: Vec<Waiting> = {
             let mut w = self.waiting.lock().unwrap_or_else(|e| e.into_inner());
             let keys: Vec<(u64, i64)> = w
                 .iter()
-                .filter(|(_, v)| v.1 <= now)
+                .filter(|(_, v)| v.deadline <= now)
                 .map(|(k, _)| *k)
                 .collect();
-            keys.iter()
-                .filter_map(|k| w.remove(k))
-                .map(|(t, _, x)| (t, x))
-                .collect()
+            keys.iter().filter_map(|k| w.remove(k)).collect()
         };
-        for (t, ext) in late {
-            if let Some(c) = self.clients.get(&ext) {
-                let why = format!(
-                    "no reply from `{}` within {} ms",
-                    c.topic, c.binding.timeout_ms
-                );
-                sh.complete(t, Err(why), &c.topic);
+        for w in late {
+            match w.then {
+                Then::Call(ext) => {
+                    if let Some(c) = self.clients.get(&ext) {
+                        let why = format!(
+                            "no reply from `{}` within {} ms",
+                            c.req.topic, c.binding.timeout_ms
+                        );
+                        sh.complete(w.ticket, Err(why), &c.req.topic);
+                    }
+                }
+                then => self.actions.expired(sh, w.ticket, then),
             }
         }
         let mut w = self.served.lock().unwrap_or_else(|e| e.into_inner());
@@ -530,53 +603,100 @@ impl Dds {
         }
     }
 
-    /// Sends a call's request (from the output reader's thread).
+    /// Sends a call's request, or an action call's goal (from the output
+    /// reader's thread); false if `ext` is bound to neither.
     pub(super) fn call(&self, sh: &Shared, ext: u32, ticket: Ticket, args: &[Value]) -> bool {
+        if let Some(i) = self.actions.of_extern(ext) {
+            self.actions.start(self, sh, i, ticket, args.to_vec());
+            return true;
+        }
         let Some(c) = self.clients.get(&ext) else {
             return false;
         };
-        let payload = match c.binding.request.encode(args) {
-            Ok(p) => p,
-            Err(e) => {
-                sh.complete(
-                    ticket,
-                    Err(format!("the request to `{}` does not encode: {e}", c.topic)),
-                    &c.topic,
-                );
-                return true;
-            }
-        };
-        let seq = c.seq.fetch_add(1, Relaxed) as i64;
-        {
-            let mut w = self.waiting.lock().unwrap_or_else(|e| e.into_inner());
-            if w.len() >= MAX_IN_FLIGHT {
-                drop(w);
-                sh.complete(ticket, Err("too many calls in flight".into()), &c.topic);
-                return true;
-            }
-            let deadline = Instant::now() + Duration::from_millis(c.binding.timeout_ms);
-            w.insert((c.id, seq), (ticket, deadline, ext));
-        }
-        if let Err(e) = c.writer.write(Raw(with_header(&payload, c.id, seq)), None) {
-            self.waiting
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .remove(&(c.id, seq));
-            sh.complete(
-                ticket,
-                Err(format!("the request to `{}` was not sent: {e:?}", c.topic)),
-                &c.topic,
-            );
+        let topic = &c.req.topic;
+        let result = c
+            .binding
+            .request
+            .encode(args)
+            .map_err(|e| format!("the request to `{topic}` does not encode: {e}"))
+            .and_then(|p| self.request(&c.req, p, ticket, Then::Call(ext), c.binding.timeout_ms));
+        if let Err(e) = result {
+            sh.complete(ticket, Err(e), topic);
         }
         true
     }
 
-    /// Forgets the calls of `tickets` (cancelled: a late reply is dropped).
+    /// Sends `payload` as a request of `req`, whose reply answers `then`
+    /// of `ticket` unless `timeout_ms` passes first.
+    fn request(
+        &self,
+        req: &Requester,
+        payload: Vec<u8>,
+        ticket: Ticket,
+        then: Then,
+        timeout_ms: u64,
+    ) -> Result<(), String> {
+        let seq = req.seq.fetch_add(1, Relaxed) as i64;
+        {
+            let mut w = self.waiting.lock().unwrap_or_else(|e| e.into_inner());
+            if w.len() >= MAX_IN_FLIGHT {
+                return Err("too many calls in flight".into());
+            }
+            let deadline = Instant::now() + Duration::from_millis(timeout_ms);
+            w.insert(
+                (req.id, seq),
+                Waiting {
+                    ticket,
+                    deadline,
+                    then,
+                },
+            );
+        }
+        req.writer
+            .write(Raw(with_header(&payload, req.id, seq)), None)
+            .map_err(|e| {
+                self.waiting
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .remove(&(req.id, seq));
+                format!("the request to `{}` was not sent: {e:?}", req.topic)
+            })
+    }
+
+    /// A reply (`body`, without the request header) to what `w` waited for.
+    fn replied(&self, sh: &Shared, topic: &str, w: Waiting, body: &[u8]) {
+        match w.then {
+            Then::Call(ext) => {
+                let Some(client) = self.clients.get(&ext) else {
+                    return;
+                };
+                let result = client
+                    .binding
+                    .response
+                    .decode(body)
+                    .map(|mut v| v.pop().unwrap_or(Value::Int(0)))
+                    .map_err(|e| format!("the reply of `{topic}` does not decode: {e}"));
+                sh.complete(w.ticket, result, topic);
+            }
+            then => self.actions.replied(self, sh, w.ticket, then, body),
+        }
+    }
+
+    /// The VM cancelled, paused or resumed the call of `ticket` to extern
+    /// `ext`: for an action, its goal is cancelled, or sent again.
+    pub(super) fn notify(&self, sh: &Shared, what: &str, ticket: Ticket, ext: u32) {
+        if self.actions.of_extern(ext).is_some() {
+            self.actions.notify(self, sh, what, ticket);
+        }
+    }
+
+    /// Forgets the service calls of `tickets` (cancelled: a late reply is
+    /// dropped). An action's cancel is [`Dds::notify`]'s.
     pub(super) fn forget(&self, tickets: &[Ticket]) {
         self.waiting
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .retain(|_, v| !tickets.contains(&v.0));
+            .retain(|_, v| !(matches!(v.then, Then::Call(_)) && tickets.contains(&v.ticket)));
     }
 
     /// Publishes a sync extern's message on writer `i` (on the publisher
@@ -630,6 +750,56 @@ impl Dds {
         }
     }
 
+    /// Checks each endpoint discovery found on one of our topics since the
+    /// last check: Jazzy's rmw puts `typehash=RIHS01_…;` in its USER_DATA,
+    /// and a hash that differs from our type's means the two sides were
+    /// built from different definitions of the same type name (DDS itself
+    /// matches them by name only). Reported once per endpoint, as a
+    /// `type` problem; an endpoint without the hash (before Jazzy, or not
+    /// ROS) is not judged.
+    fn check_types(&self, sh: &Shared) {
+        let me = self.participant.guid().prefix;
+        let found = self
+            .participant
+            .discovered_writers()
+            .into_iter()
+            .map(|w| {
+                (
+                    w.writer_proxy.remote_writer_guid,
+                    w.publication_topic_data.topic_name,
+                    w.user_data,
+                    "publisher",
+                )
+            })
+            .chain(self.participant.discovered_readers().into_iter().map(|r| {
+                (
+                    r.reader_proxy.remote_reader_guid,
+                    r.subscription_topic_data.topic_name().clone(),
+                    r.user_data,
+                    "subscriber",
+                )
+            }));
+        let mut checked = self.checked.lock().unwrap_or_else(|e| e.into_inner());
+        for (guid, topic, user_data, kind) in found {
+            if guid.prefix == me || checked.contains(&guid) {
+                continue;
+            }
+            let Some((ty, ours)) = self.hashes.get(&topic) else {
+                continue;
+            };
+            checked.insert(guid);
+            if let Some(theirs) = user_data_hash(&user_data) {
+                if theirs != *ours {
+                    sh.problem(
+                        "type",
+                        &topic,
+                        format!("a peer's {kind} of `{ty}` has type hash {theirs}, this side's is {ours}: the two definitions differ"),
+                    );
+                }
+            }
+        }
+    }
+
     /// How many other participants discovery has found.
     pub(super) fn reached(&self) -> usize {
         self.participant
@@ -659,6 +829,36 @@ impl Dds {
             let _ = t.join();
         }
     }
+}
+
+/// Each topic of `binding` (`rt/…`) with its type's name and RIHS01 hash.
+fn topic_hashes(binding: &Binding) -> BTreeMap<String, (String, String)> {
+    let s = &binding.session;
+    let codecs = binding
+        .sensors
+        .iter()
+        .map(|x| (&x.topic, &x.codec))
+        .chain(binding.events.iter().map(|x| (&x.topic, &x.codec)))
+        .chain(binding.publishes.iter().map(|x| (&x.topic, &x.codec)));
+    codecs
+        .filter_map(|(topic, codec)| {
+            let m = codec.message()?;
+            Some((
+                dds_topic("rt", &s.namespace, topic),
+                (m.name.clone(), crate::rihs::message_hash(m).to_owned()),
+            ))
+        })
+        .collect()
+}
+
+/// The `typehash=` value of an endpoint's USER_DATA (`key=value;` pairs,
+/// as rmw_dds_common writes them), if it has one.
+fn user_data_hash(user_data: &[u8]) -> Option<String> {
+    let text = String::from_utf8_lossy(user_data);
+    let at = text.find("typehash=")? + "typehash=".len();
+    let rest = &text[at..];
+    let end = rest.find([';', '\0']).unwrap_or(rest.len());
+    Some(rest[..end].to_owned())
 }
 
 /// rmw_cyclonedds's request header before the message: the client's id
@@ -705,5 +905,19 @@ mod tests {
             srv_part("std_srvs/srv/Trigger", "Request"),
             "std_srvs::srv::dds_::Trigger_Request_"
         );
+    }
+
+    #[test]
+    fn the_type_hash_is_read_from_user_data_as_rmw_writes_it() {
+        // A CDR octet sequence: its length, then the text.
+        let mut ud = 27u32.to_le_bytes().to_vec();
+        ud.extend(b"typehash=RIHS01_ab12;x=y;\0\0");
+        assert_eq!(user_data_hash(&ud).as_deref(), Some("RIHS01_ab12"));
+        assert_eq!(
+            user_data_hash(b"typehash=RIHS01_cd"),
+            Some("RIHS01_cd".into())
+        );
+        assert_eq!(user_data_hash(b"other=1;"), None);
+        assert_eq!(user_data_hash(&[0xff, 0xfe]), None);
     }
 }

@@ -7,7 +7,7 @@
 //! fails the test; elsewhere it skips, saying why.
 #![cfg(feature = "dds")]
 
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
@@ -28,8 +28,8 @@ fn skip(why: &str) {
 struct Netns(String);
 
 impl Netns {
-    fn new() -> Option<Netns> {
-        let name = format!("rpl-dds-{}", std::process::id());
+    fn new(tag: &str) -> Option<Netns> {
+        let name = format!("rpl-dds-{tag}-{}", std::process::id());
         let ok = |args: &[&str]| {
             Command::new("ip")
                 .args(args)
@@ -149,27 +149,9 @@ result = ["success", "message"]
 /// replays offline.
 #[test]
 fn cyclone_dds_topics_and_services_both_ways() {
-    let py_ok = Command::new("python3")
-        .args(["-c", "import cyclonedds.domain, rosbags"])
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !py_ok {
-        return skip("python3 lacks cyclonedds or rosbags (pip install cyclonedds rosbags)");
-    }
-    let Some(ns) = Netns::new() else {
-        return skip("no network namespace could be made (`ip netns` needs root)");
+    let Some((ns, d)) = setup("topics") else {
+        return;
     };
-    let d = std::env::temp_dir().join(format!("rpl-dds-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    let st = Command::new("python3")
-        .arg(root().join("tests/py/interfaces.py"))
-        .arg(d.join("share"))
-        .stdout(Stdio::null())
-        .status()
-        .unwrap();
-    assert!(st.success());
     std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
     std::fs::write(
         d.join("share/example_interfaces/action/Fibonacci.action"),
@@ -178,49 +160,7 @@ fn cyclone_dds_topics_and_services_both_ways() {
     .unwrap();
     std::fs::write(d.join("robot.rpl"), PROGRAM).unwrap();
     std::fs::write(d.join("robot.bind.toml"), BINDING).unwrap();
-    let mut peer = ns
-        .command("python3")
-        .arg(root().join("tests/py/dds_peer.py"))
-        .env(
-            "CYCLONEDDS_URI",
-            r#"<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General></Domain></CycloneDDS>"#,
-        )
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
-    let first = lines.next().and_then(Result::ok).unwrap_or_default();
-    let mut peer = Reap(peer);
-    if first != "ready" {
-        let mut err = String::new();
-        let _ = std::io::Read::read_to_string(&mut peer.0.stderr.take().unwrap(), &mut err);
-        panic!("the Cyclone peer did not start: {first}\n{err}");
-    }
-    let (record, trace) = (d.join("robot.rec.jsonl"), d.join("robot.jsonl"));
-    let rpl = ns
-        .command(env!("CARGO_BIN_EXE_rpl"))
-        .arg("run")
-        .arg(d.join("robot.rpl"))
-        .args(["--for", "30s", "--live"])
-        .arg(d.join("robot.bind.toml"))
-        .arg("--record")
-        .arg(&record)
-        .arg("--trace")
-        .arg(&trace)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut rpl = Reap(rpl);
-    let report = lines.next().and_then(Result::ok).unwrap_or_default();
-    let _ = Command::new("sh")
-        .args(["-c", &format!("kill -INT {}", rpl.0.id())])
-        .status();
-    let _ = rpl.0.wait();
-    let (mut out, mut err) = (String::new(), String::new());
-    let _ = std::io::Read::read_to_string(&mut rpl.0.stdout.take().unwrap(), &mut out);
-    let _ = std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err);
+    let (report, out, err, t, record) = run_with(&ns, &d, "tests/py/dds_peer.py");
     let j: serde_json::Value =
         serde_json::from_str(&report).unwrap_or_else(|e| panic!("{e}: {report}\n{out}\n{err}"));
     // BatteryState in (percentage 0.1, 3 cells, stamped 12.5 s), Twist out.
@@ -264,7 +204,6 @@ fn cyclone_dds_topics_and_services_both_ways() {
     );
     assert!(out.contains("fib 3 succeeded"), "{out}\n{err}");
     assert!(!out.contains("fib 40 ended"), "{out}");
-    let t = std::fs::read_to_string(&trace).unwrap();
     for goal in ["sent", "accepted", "succeeded", "cancel sent"] {
         assert!(
             t.contains(&format!(r#""goal":"{goal}""#)),
@@ -284,10 +223,187 @@ fn cyclone_dds_topics_and_services_both_ways() {
         "{}",
         warned[0]
     );
-    let _ = peer.0.stdin.take().map(|mut s| s.write_all(b""));
+    assert_replays(&record);
+}
+
+const EXTRAS_PROGRAM: &str = r#"
+sensor go: bool;
+extern async fn late() -> bool;
+extern async fn slow() -> bool;
+extern async fn never() -> bool;
+@Go [go] { when go { fire(); } }
+$Late { if late() { log(format("late answered at {}", time_of_day(clock()))); } }
+$Slow { let ok = slow() within 300ms else false; log(format("slow answered {}", ok)); }
+$Never { let ok = never(); log("never answered"); }
+#@Go { join $Late; join $Slow; join $Never; }
+"#;
+
+const EXTRAS_BINDING: &str = r#"
+[session]
+protocol = "ros2-dds"
+node = "extras"
+interfaces = ["share"]
+use_sim_time = true
+rosout = true
+[sensors.go]
+topic = "/go"
+type = "std_msgs/msg/Bool"
+initial = true
+[externs.late]
+service = "/late"
+type = "std_srvs/srv/Trigger"
+wait_ms = 10000
+[externs.slow]
+service = "/slow"
+type = "std_srvs/srv/Trigger"
+control = "/notices"
+[externs.never]
+service = "/never"
+type = "std_srvs/srv/Trigger"
+wait_ms = 300
+"#;
+
+/// The rest of a graph over DDS, against Cyclone: ticks follow the
+/// simulator's `/clock`, `log` lines reach `/rosout`, a call that times out
+/// sends its cancel notice on its `control` topic, a call with `wait_ms`
+/// waits for a server that comes up late and is answered, and one whose
+/// server never comes fails as not available. The record replays.
+#[test]
+fn cyclone_dds_clock_rosout_control_and_wait() {
+    let Some((ns, d)) = setup("extras") else {
+        return;
+    };
+    std::fs::write(d.join("robot.rpl"), EXTRAS_PROGRAM).unwrap();
+    std::fs::write(d.join("robot.bind.toml"), EXTRAS_BINDING).unwrap();
+    let (report, out, err, t, record) = run_with(&ns, &d, "tests/py/dds_extras.py");
+    let j: serde_json::Value =
+        serde_json::from_str(&report).unwrap_or_else(|e| panic!("{e}: {report}\n{out}\n{err}"));
+    let rosout = j["rosout"].as_array().unwrap();
+    let late = rosout
+        .iter()
+        .find(|m| {
+            m["msg"]
+                .as_str()
+                .unwrap_or("")
+                .starts_with("late answered at 00:16:4")
+        })
+        .unwrap_or_else(|| {
+            panic!("the late answer on /rosout, at simulated time: {report}\n{out}\n{err}\n{t}")
+        });
+    assert_eq!(
+        (late["name"].as_str(), late["level"].as_i64()),
+        (Some("extras"), Some(20))
+    );
+    assert!(j["late"].as_i64().unwrap() >= 1, "{report}");
+    assert!(
+        j["notices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|n| n["action"] == "cancel" && n["service"] == "/slow"),
+        "{report}"
+    );
+    assert!(out.contains("slow answered false"), "{out}");
+    assert!(err.contains("/clock readings"), "{err}");
+    assert!(
+        t.contains("is not available: discovery found no reader"),
+        "the call without a server failed as not available:\n{t}"
+    );
+    assert!(!out.contains("never answered"), "{out}");
+    assert_replays(&record);
+}
+
+/// Skips (saying why) unless Python's cyclonedds and a network namespace
+/// are at hand; else the namespace and a fresh folder with the Jazzy
+/// interfaces in `share`.
+fn setup(name: &str) -> Option<(Netns, std::path::PathBuf)> {
+    let py_ok = Command::new("python3")
+        .args(["-c", "import cyclonedds.domain, rosbags"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !py_ok {
+        skip("python3 lacks cyclonedds or rosbags (pip install cyclonedds rosbags)");
+        return None;
+    }
+    let Some(ns) = Netns::new(name) else {
+        skip("no network namespace could be made (`ip netns` needs root)");
+        return None;
+    };
+    let d = std::env::temp_dir().join(format!("rpl-dds-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let st = Command::new("python3")
+        .arg(root().join("tests/py/interfaces.py"))
+        .arg(d.join("share"))
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    Some((ns, d))
+}
+
+/// Starts `peer` and then `rpl run robot.rpl --live robot.bind.toml` in
+/// `ns`, takes the peer's report line and stops the run: (report, RPL's
+/// stdout, its stderr, its JSONL trace, the record's path).
+fn run_with(
+    ns: &Netns,
+    d: &Path,
+    peer: &str,
+) -> (String, String, String, String, std::path::PathBuf) {
+    let mut child = ns
+        .command("python3")
+        .arg(root().join(peer))
+        .env("PYTHONPATH", root().join("tests/py"))
+        .env(
+            "CYCLONEDDS_URI",
+            r#"<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General></Domain></CycloneDDS>"#,
+        )
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let first = lines.next().and_then(Result::ok).unwrap_or_default();
+    let mut child = Reap(child);
+    if first != "ready" {
+        let mut err = String::new();
+        let _ = std::io::Read::read_to_string(&mut child.0.stderr.take().unwrap(), &mut err);
+        panic!("the Cyclone peer did not start: {first}\n{err}");
+    }
+    let (record, trace) = (d.join("robot.rec.jsonl"), d.join("robot.jsonl"));
+    let rpl = ns
+        .command(env!("CARGO_BIN_EXE_rpl"))
+        .arg("run")
+        .arg(d.join("robot.rpl"))
+        .args(["--for", "60s", "--live"])
+        .arg(d.join("robot.bind.toml"))
+        .arg("--record")
+        .arg(&record)
+        .arg("--trace")
+        .arg(&trace)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut rpl = Reap(rpl);
+    let report = lines.next().and_then(Result::ok).unwrap_or_default();
+    let _ = Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", rpl.0.id())])
+        .status();
+    let _ = rpl.0.wait();
+    let (mut out, mut err) = (String::new(), String::new());
+    let _ = std::io::Read::read_to_string(&mut rpl.0.stdout.take().unwrap(), &mut out);
+    let _ = std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err);
+    let t = std::fs::read_to_string(&trace).unwrap_or_default();
+    (report, out, err, t, record)
+}
+
+/// `rpl replay` of `record` says it replays identically.
+fn assert_replays(record: &Path) {
     let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
         .arg("replay")
-        .arg(&record)
+        .arg(record)
         .output()
         .unwrap();
     let msg = String::from_utf8_lossy(&replay.stderr);

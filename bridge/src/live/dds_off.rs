@@ -29,6 +29,18 @@ impl Dds {
     pub(super) fn notify(&self, _: &Shared, _: &str, _: Ticket, _: u32) {
         match *self {}
     }
+    pub(super) fn rosout(&self, _: &Shared, _: &[Value]) {
+        match *self {}
+    }
+    pub(super) fn follow_clock(
+        &self,
+        _: &str,
+        _: &Arc<Shared>,
+        _: super::Codec,
+        _: super::OnClock,
+    ) -> Result<(), BridgeError> {
+        match *self {}
+    }
     pub(super) fn publish(&self, _: &Shared, _: usize, _: Vec<u8>) {
         match *self {}
     }

@@ -497,6 +497,86 @@ fn advanced_subscriber(
     b
 }
 
+/// What takes each `/clock` reading (µs), saying whether it took it.
+type OnClock = Arc<dyn Fn(i64) -> bool + Send + Sync>;
+
+/// rclcpp's clock subscription: best effort, keep last 1.
+const CLOCK_QOS: Qos = Qos {
+    reliable: false,
+    transient_local: false,
+    depth: Some(1),
+};
+
+/// rcl's `/rosout` profile: reliable, transient local, depth 1000.
+const ROSOUT_QOS: Qos = Qos {
+    reliable: true,
+    transient_local: true,
+    depth: Some(1000),
+};
+
+/// The CDR codec of built-in message `name`, its fields as `fields`.
+fn ros_codec(name: &str, fields: &[(&str, Type)]) -> Result<Codec, BridgeError> {
+    let m = Store::new(Vec::new())
+        .message(name)
+        .map_err(|e| BridgeError(e.to_string()))?;
+    let plan = Plan::new(&m, fields, &[]).map_err(BridgeError)?;
+    Ok(Codec::Cdr(Arc::new(plan)))
+}
+
+/// `/rosout`'s `rcl_interfaces/msg/Log`: stamp, level, node name, text.
+fn rosout_codec() -> Result<Codec, BridgeError> {
+    ros_codec(
+        "rcl_interfaces/msg/Log",
+        &[
+            ("stamp", Type::Duration),
+            ("level", Type::Int),
+            ("name", Type::String),
+            ("msg", Type::String),
+        ],
+    )
+}
+
+/// The values of a `/rosout` line: INFO, stamped `stamp_us` after the
+/// Unix epoch.
+fn rosout_values(stamp_us: i64, node: &str, text: &str) -> [Value; 4] {
+    [
+        Value::Int(stamp_us),
+        Value::Int(20),
+        Value::from(node),
+        Value::from(text),
+    ]
+}
+
+/// One `/clock` message on `label`: handed to `on_clock`, or dropped,
+/// counted and traced (it does not decode, or goes backwards).
+fn clock_reading(
+    sh: &Shared,
+    label: &str,
+    codec: &Codec,
+    payload: &[u8],
+    on_clock: &(dyn Fn(i64) -> bool + Send + Sync),
+) {
+    match codec.decode(payload) {
+        Ok(v) => match v.first() {
+            Some(Value::Int(us)) if on_clock(*us) => {
+                sh.counters.clock_messages.fetch_add(1, Relaxed);
+            }
+            _ => {
+                sh.counters.bad_messages.fetch_add(1, Relaxed);
+                sh.problem(
+                    "message",
+                    label,
+                    "the clock went backwards (a simulator reset?): ticks never do, the reading is ignored".into(),
+                );
+            }
+        },
+        Err(e) => {
+            sh.counters.bad_messages.fetch_add(1, Relaxed);
+            sh.problem("message", label, e);
+        }
+    }
+}
+
 impl Bridge {
     /// Opens the session of `binding` (checked against `module`) and
     /// declares its publishers, service clients and liveliness tokens.
@@ -593,15 +673,8 @@ impl Bridge {
             )?);
         }
         // Notices are JSON text in a std_msgs/String (ROS 2) or bare.
-        let string_codec = |what: &str| -> Result<Codec, BridgeError> {
-            let m = Store::new(Vec::new())
-                .message(what)
-                .map_err(|e| BridgeError(e.to_string()))?;
-            let plan = Plan::new(&m, &[("data", Type::String)], &[]).map_err(BridgeError)?;
-            Ok(Codec::Cdr(Arc::new(plan)))
-        };
         let notice_codec = if ros {
-            string_codec("std_msgs/msg/String")?
+            ros_codec("std_msgs/msg/String", &[("data", Type::String)])?
         } else {
             Codec::Raw(vec![Type::String])
         };
@@ -677,33 +750,11 @@ impl Bridge {
         let actions = Arc::new(Actions::open(&session, binding, &mut graph)?);
         let action_servers = Arc::new(Servers::open(&session, binding, &mut graph)?);
         let rosout = if ros && s.rosout {
-            let m = Store::new(Vec::new())
-                .message("rcl_interfaces/msg/Log")
-                .map_err(|e| BridgeError(e.to_string()))?;
-            let plan = Plan::new(
-                &m,
-                &[
-                    ("stamp", Type::Duration),
-                    ("level", Type::Int),
-                    ("name", Type::String),
-                    ("msg", Type::String),
-                ],
-                &[],
-            )
-            .map_err(BridgeError)?;
+            let codec = rosout_codec()?;
+            let m = codec.message().cloned();
             Some((
-                // rcl's /rosout profile: reliable, transient local, depth 1000.
-                declare_pub(
-                    &mut graph,
-                    "/rosout",
-                    Some(&m),
-                    Qos {
-                        reliable: true,
-                        transient_local: true,
-                        depth: Some(1000),
-                    },
-                )?,
-                Codec::Cdr(Arc::new(plan)),
+                declare_pub(&mut graph, "/rosout", m.as_ref(), ROSOUT_QOS)?,
+                codec,
             ))
         } else {
             None
@@ -1224,47 +1275,45 @@ impl Bridge {
         if !s.use_sim_time {
             return Ok(());
         }
-        let m = Store::new(Vec::new())
-            .message("rosgraph_msgs/msg/Clock")
-            .map_err(|e| BridgeError(e.to_string()))?;
-        let plan = Plan::new(&m, &[("clock", Type::Duration)], &[]).map_err(BridgeError)?;
-        let codec = Codec::Cdr(Arc::new(plan));
-        let qos = Qos {
-            reliable: false,
-            transient_local: false,
-            depth: Some(1),
+        let codec = ros_codec("rosgraph_msgs/msg/Clock", &[("clock", Type::Duration)])?;
+        let on_clock: OnClock = Arc::new(on_clock);
+        if let Some(d) = &self.dds {
+            return d.follow_clock(&binding.file, &self.shared, codec, on_clock);
+        }
+        let Some(m) = codec.message().cloned() else {
+            return Ok(());
         };
         let key = keys::topic_key(s, "/clock", Some(&m));
         self.graph.declare(
             &self.session,
             binding,
             Entity::Subscription,
-            Some(("/clock", &dds_name(&m.name), rihs::message_hash(&m), qos)),
+            Some((
+                "/clock",
+                &dds_name(&m.name),
+                rihs::message_hash(&m),
+                CLOCK_QOS,
+            )),
         )?;
         let sh = self.shared.clone();
         let label = key.clone();
-        let sub = advanced_subscriber(&self.session, key.clone(), qos)
-            .callback(move |sample| match codec.decode(&sample.payload().to_bytes()) {
-                Ok(v) => match v.first() {
-                    Some(Value::Int(us)) if on_clock(*us) => {
-                        sh.counters.clock_messages.fetch_add(1, Relaxed);
-                    }
-                    _ => {
-                        sh.counters.bad_messages.fetch_add(1, Relaxed);
-                        sh.problem(
-                            "message",
-                            &label,
-                            "the clock went backwards (a simulator reset?): ticks never do, the reading is ignored".into(),
-                        );
-                    }
-                },
-                Err(e) => {
-                    sh.counters.bad_messages.fetch_add(1, Relaxed);
-                    sh.problem("message", &label, e);
-                }
+        let sub = advanced_subscriber(&self.session, key.clone(), CLOCK_QOS)
+            .callback(move |sample| {
+                clock_reading(
+                    &sh,
+                    &label,
+                    &codec,
+                    &sample.payload().to_bytes(),
+                    &*on_clock,
+                );
             })
             .wait()
-            .map_err(|e| BridgeError(format!("{}: cannot subscribe to `{key}`: {e}", binding.file)))?;
+            .map_err(|e| {
+                BridgeError(format!(
+                    "{}: cannot subscribe to `{key}`: {e}",
+                    binding.file
+                ))
+            })?;
         self.subscribers
             .lock()
             .unwrap_or_else(|e| e.into_inner())
@@ -1339,15 +1388,13 @@ impl Bridge {
     /// INFO), stamped `stamp_us` after the Unix epoch, if the binding asks
     /// for it. A line that cannot go is counted as a failed publish.
     pub fn rosout(&self, stamp_us: i64, node: &str, text: &str) {
+        if let Some(d) = &self.dds {
+            return d.rosout(&self.shared, &rosout_values(stamp_us, node, text));
+        }
         let Some((p, codec)) = &self.rosout else {
             return;
         };
-        let values = [
-            Value::Int(stamp_us),
-            Value::Int(20),
-            Value::from(node),
-            Value::from(text),
-        ];
+        let values = rosout_values(stamp_us, node, text);
         let sent = codec.encode(&values).and_then(|payload| {
             let mut put = p.publisher.put(payload);
             if let Some(a) = p.endpoint.next(self.ros) {

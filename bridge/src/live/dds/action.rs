@@ -122,6 +122,13 @@ impl DdsActions {
         out
     }
 
+    /// Action `i`'s `wait_ms`, and the request topic whose reader shows
+    /// its server is up.
+    pub(super) fn wait(&self, i: usize) -> (u64, String) {
+        let a = &self.list[i];
+        (a.binding.wait_ms, a.send_goal.topic.clone())
+    }
+
     /// The index of the action bound to extern `ext`.
     pub(super) fn of_extern(&self, ext: u32) -> Option<usize> {
         self.list.iter().position(|a| a.binding.ext == ext)

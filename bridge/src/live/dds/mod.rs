@@ -14,13 +14,14 @@
 //! Actions the program calls are rcl_action's three services and two
 //! topics over the same conventions (`action.rs`).
 //!
-//! Not over DDS yet: served actions, `/rosout`, `use_sim_time`, `wait_ms`
-//! and `control` topics: a binding that asks for them is refused when the
+//! `/rosout`, `/clock` (`use_sim_time`) and `control` topics are topics
+//! like the others; `wait_ms` waits for discovery to find the server's
+//! request reader. Not over DDS yet: served actions, refused when the
 //! bridge opens.
 
 mod action;
 
-use super::{BridgeError, Shared, MAX_IN_FLIGHT};
+use super::{BridgeError, OnClock, Shared, MAX_IN_FLIGHT};
 use crate::binding::{Binding, CallBinding, ServeBinding};
 use crate::codec::Codec;
 use crate::iface::dds_name;
@@ -44,8 +45,9 @@ use std::time::{Duration, Instant};
 /// most it adds to a message's latency (BENCHMARKS.md, "ROS 2 over DDS").
 const IDLE_POLL: Duration = Duration::from_micros(200);
 
-/// How often discovery's new endpoints are checked for their type hash.
-const TYPE_CHECK_EVERY: Duration = Duration::from_millis(250);
+/// How often discovery's new endpoints are checked for their type hash,
+/// and for the servers that calls with `wait_ms` wait for.
+const DISCOVERY_CHECK_EVERY: Duration = Duration::from_millis(20);
 
 /// A payload as the codecs see it: the 4-byte encapsulation header, then
 /// the body. rustdds carries the representation separately; the adapter
@@ -160,6 +162,18 @@ pub(super) struct Dds {
     /// Served requests waiting for the program, by id.
     served: Mutex<BTreeMap<u64, ServedRequest>>,
     next_served: AtomicU64,
+    /// `/rosout`'s writer, codec and topic, when the binding asks for it.
+    rosout: Option<(Writer, Codec, String)>,
+    /// The calls' control topics (`std_msgs/String` notices), and which
+    /// extern's call uses which.
+    notice: Codec,
+    controls: Vec<(String, Writer)>,
+    control_of: BTreeMap<u32, usize>,
+    subscriber: rustdds::Subscriber,
+    /// `/clock`'s thread, with `use_sim_time` (`follow_clock`).
+    clock: Mutex<Option<std::thread::JoinHandle<()>>>,
+    /// Calls with `wait_ms` whose server discovery has not found yet.
+    pending: Mutex<Vec<Pending>>,
     /// Our topics' type hashes, to check the peers' against (`check_types`).
     hashes: BTreeMap<String, (String, String)>,
     /// The peers' endpoints checked already, by GUID.
@@ -174,6 +188,16 @@ struct Waiting {
     ticket: Ticket,
     deadline: Instant,
     then: Then,
+}
+
+/// A call waiting for its server to appear (`wait_ms`).
+struct Pending {
+    ticket: Ticket,
+    ext: u32,
+    args: Vec<Value>,
+    /// The request topic whose reader must appear.
+    topic: String,
+    until: Instant,
 }
 
 /// What a reply answers.
@@ -237,22 +261,6 @@ impl Dds {
         if !binding.action_servers.is_empty() {
             return refuse("serving an action");
         }
-        if s.rosout {
-            return refuse("`rosout`");
-        }
-        if s.use_sim_time {
-            return refuse("`use_sim_time`");
-        }
-        if let Some(c) = binding
-            .calls
-            .iter()
-            .find(|c| c.control.is_some() || c.wait_ms > 0)
-        {
-            return refuse(&format!("`control` or `wait_ms` (service `{}`)", c.service));
-        }
-        if let Some(a) = binding.actions.iter().find(|a| a.wait_ms > 0) {
-            return refuse(&format!("`wait_ms` (action `{}`)", a.action));
-        }
         let domain = u16::try_from(s.domain).unwrap_or(0);
         let err = |what: String| BridgeError(format!("{}: DDS: {what}", binding.file));
         let participant = DomainParticipantBuilder::new(domain)
@@ -315,6 +323,44 @@ impl Dds {
             );
         }
         let actions = action::DdsActions::open(binding, &base.to_string(), &mut requester)?;
+        // rcl's /rosout, and the calls' control topics (std_msgs/String).
+        let rosout = match s.rosout {
+            false => None,
+            true => {
+                let codec = super::rosout_codec()?;
+                let ty = codec
+                    .message()
+                    .map(|m| dds_name(&m.name))
+                    .unwrap_or_default();
+                let topic = dds_topic("rt", "", "/rosout");
+                Some((writer(&topic, &ty, super::ROSOUT_QOS)?, codec, topic))
+            }
+        };
+        let notice = super::ros_codec(
+            "std_msgs/msg/String",
+            &[("data", rpl_bytecode::Type::String)],
+        )?;
+        let mut controls: Vec<(String, Writer)> = Vec::new();
+        let mut control_of = BTreeMap::new();
+        for cb in &binding.calls {
+            let Some(c) = &cb.control else { continue };
+            let topic = dds_topic("rt", &s.namespace, c);
+            let i = match controls.iter().position(|(t, _)| *t == topic) {
+                Some(i) => i,
+                None => {
+                    let ty = notice
+                        .message()
+                        .map(|m| dds_name(&m.name))
+                        .unwrap_or_default();
+                    controls.push((topic.clone(), writer(&topic, &ty, Qos::DEFAULT)?));
+                    controls.len() - 1
+                }
+            };
+            control_of.insert(cb.ext, i);
+        }
+        let subscriber = participant
+            .create_subscriber(&QosPolicies::qos_none())
+            .map_err(|e| err(format!("{e:?}")))?;
         let mut servers = Vec::new();
         for sb in &binding.serves {
             let t = sb
@@ -338,6 +384,13 @@ impl Dds {
             served: Mutex::new(BTreeMap::new()),
             next_served: AtomicU64::new(1),
             hashes: topic_hashes(binding),
+            rosout,
+            notice,
+            controls,
+            control_of,
+            subscriber,
+            clock: Mutex::new(None),
+            pending: Mutex::new(Vec::new()),
             checked: Mutex::new(std::collections::BTreeSet::new()),
             stop: Arc::new(AtomicBool::new(false)),
             thread: Mutex::new(None),
@@ -355,20 +408,7 @@ impl Dds {
     ) -> Result<(), BridgeError> {
         let s = &binding.session;
         let err = |what: String| BridgeError(format!("{}: DDS: {what}", binding.file));
-        let subscriber = self
-            .participant
-            .create_subscriber(&QosPolicies::qos_none())
-            .map_err(|e| err(format!("{e:?}")))?;
-        let reader = |topic: &str, ty: &str, q: Qos| -> Result<Reader, BridgeError> {
-            let qos = policies(q);
-            let t = self
-                .participant
-                .create_topic(topic.to_owned(), ty.to_owned(), &qos, TopicKind::NoKey)
-                .map_err(|e| err(format!("topic `{topic}`: {e:?}")))?;
-            subscriber
-                .create_datareader_no_key::<Raw, RawAdapter>(&t, Some(qos))
-                .map_err(|e| err(format!("reader `{topic}`: {e:?}")))
-        };
+        let reader = |topic: &str, ty: &str, q: Qos| self.reader(&binding.file, topic, ty, q);
         let mut readers = Vec::new();
         for sb in &binding.sensors {
             let m = sb
@@ -434,8 +474,9 @@ impl Dds {
                         std::thread::sleep(IDLE_POLL);
                     }
                     me.expire(&sh);
-                    if checked_at.elapsed() >= TYPE_CHECK_EVERY {
+                    if checked_at.elapsed() >= DISCOVERY_CHECK_EVERY {
                         me.check_types(&sh);
+                        me.send_pending(&sh);
                         checked_at = Instant::now();
                     }
                 }
@@ -606,12 +647,82 @@ impl Dds {
     /// Sends a call's request, or an action call's goal (from the output
     /// reader's thread); false if `ext` is bound to neither.
     pub(super) fn call(&self, sh: &Shared, ext: u32, ticket: Ticket, args: &[Value]) -> bool {
-        if let Some(i) = self.actions.of_extern(ext) {
-            self.actions.start(self, sh, i, ticket, args.to_vec());
+        let wait = match (self.actions.of_extern(ext), self.clients.get(&ext)) {
+            (Some(i), _) => self.actions.wait(i),
+            (None, Some(c)) => (c.binding.wait_ms, c.req.topic.clone()),
+            (None, None) => return false,
+        };
+        if wait.0 > 0 && !self.server_seen(&wait.1) {
+            self.pending
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .push(Pending {
+                    ticket,
+                    ext,
+                    args: args.to_vec(),
+                    topic: wait.1,
+                    until: Instant::now() + Duration::from_millis(wait.0),
+                });
             return true;
         }
+        self.call_now(sh, ext, ticket, args);
+        true
+    }
+
+    /// Whether discovery has found a reader of request topic `topic` (a
+    /// server) in another participant.
+    fn server_seen(&self, topic: &str) -> bool {
+        let me = self.participant.guid().prefix;
+        self.participant.discovered_readers().iter().any(|r| {
+            r.reader_proxy.remote_reader_guid.prefix != me
+                && r.subscription_topic_data.topic_name() == topic
+        })
+    }
+
+    /// Sends the waiting calls whose server appeared, and fails those
+    /// whose `wait_ms` passed: the server is not available.
+    fn send_pending(&self, sh: &Shared) {
+        let now = Instant::now();
+        let ready: Vec<(Pending, bool)> = {
+            let mut p = self.pending.lock().unwrap_or_else(|e| e.into_inner());
+            if p.is_empty() {
+                return;
+            }
+            let all = std::mem::take(&mut *p);
+            let mut out = Vec::new();
+            for w in all {
+                let seen = self.server_seen(&w.topic);
+                if seen || w.until <= now {
+                    out.push((w, seen));
+                } else {
+                    p.push(w);
+                }
+            }
+            out
+        };
+        for (w, seen) in ready {
+            if seen {
+                self.call_now(sh, w.ext, w.ticket, &w.args);
+            } else {
+                sh.complete(
+                    w.ticket,
+                    Err(format!(
+                        "the server of `{}` is not available: discovery found no reader of its requests within `wait_ms`",
+                        w.topic
+                    )),
+                    &w.topic,
+                );
+            }
+        }
+    }
+
+    /// Sends a call's request or an action's goal, now.
+    fn call_now(&self, sh: &Shared, ext: u32, ticket: Ticket, args: &[Value]) {
+        if let Some(i) = self.actions.of_extern(ext) {
+            return self.actions.start(self, sh, i, ticket, args.to_vec());
+        }
         let Some(c) = self.clients.get(&ext) else {
-            return false;
+            return;
         };
         let topic = &c.req.topic;
         let result = c
@@ -623,7 +734,6 @@ impl Dds {
         if let Err(e) = result {
             sh.complete(ticket, Err(e), topic);
         }
-        true
     }
 
     /// Sends `payload` as a request of `req`, whose reply answers `then`
@@ -684,10 +794,110 @@ impl Dds {
 
     /// The VM cancelled, paused or resumed the call of `ticket` to extern
     /// `ext`: for an action, its goal is cancelled, or sent again.
+    /// A call waiting for its server is forgotten on `cancel`; a call
+    /// with a `control` topic is told there.
     pub(super) fn notify(&self, sh: &Shared, what: &str, ticket: Ticket, ext: u32) {
-        if self.actions.of_extern(ext).is_some() {
-            self.actions.notify(self, sh, what, ticket);
+        if what == "cancel" {
+            self.pending
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .retain(|p| p.ticket != ticket);
         }
+        if self.actions.of_extern(ext).is_some() {
+            return self.actions.notify(self, sh, what, ticket);
+        }
+        let (Some(c), Some(&i)) = (self.clients.get(&ext), self.control_of.get(&ext)) else {
+            return;
+        };
+        let (topic, w) = &self.controls[i];
+        let text =
+            serde_json::json!({ "ticket": ticket, "action": what, "service": c.binding.service })
+                .to_string();
+        let sent = self
+            .notice
+            .encode(&[Value::from(text.as_str())])
+            .and_then(|p| w.write(Raw(p), None).map_err(|e| format!("{e:?}")));
+        match sent {
+            Ok(()) => {
+                sh.counters.notices.fetch_add(1, Relaxed);
+            }
+            Err(e) => sh.problem("notice", topic, e),
+        }
+    }
+
+    /// Publishes a `log` line on `/rosout` (on the tick thread, as the
+    /// zenoh side does).
+    pub(super) fn rosout(&self, sh: &Shared, values: &[Value]) {
+        let Some((w, codec, topic)) = &self.rosout else {
+            return;
+        };
+        let sent = codec
+            .encode(values)
+            .and_then(|p| w.write(Raw(p), None).map_err(|e| format!("{e:?}")));
+        match sent {
+            Ok(()) => {
+                sh.counters.published.fetch_add(1, Relaxed);
+            }
+            Err(e) => {
+                sh.counters.publish_failed.fetch_add(1, Relaxed);
+                sh.problem("publish", topic, e);
+            }
+        }
+    }
+
+    /// A reader of `topic` (binding file `file`, for errors).
+    fn reader(&self, file: &str, topic: &str, ty: &str, q: Qos) -> Result<Reader, BridgeError> {
+        let err = |what: String| BridgeError(format!("{file}: DDS: {what}"));
+        let qos = policies(q);
+        let t = self
+            .participant
+            .create_topic(topic.to_owned(), ty.to_owned(), &qos, TopicKind::NoKey)
+            .map_err(|e| err(format!("topic `{topic}`: {e:?}")))?;
+        self.subscriber
+            .create_datareader_no_key::<Raw, RawAdapter>(&t, Some(qos))
+            .map_err(|e| err(format!("reader `{topic}`: {e:?}")))
+    }
+
+    /// With `use_sim_time`: `/clock`'s readings go to `on_clock` from now
+    /// on (before [`Dds::start`]: the run waits for the first), taken by
+    /// a thread of their own.
+    ///
+    /// # Errors
+    /// rustdds refusing the reader, or no thread.
+    pub(super) fn follow_clock(
+        &self,
+        file: &str,
+        sh: &Arc<Shared>,
+        codec: Codec,
+        on_clock: OnClock,
+    ) -> Result<(), BridgeError> {
+        let ty = codec
+            .message()
+            .map(|m| dds_name(&m.name))
+            .unwrap_or_default();
+        let topic = dds_topic("rt", "", "/clock");
+        let mut r = self.reader(file, &topic, &ty, super::CLOCK_QOS)?;
+        let (sh, stop) = (sh.clone(), self.stop.clone());
+        let t = std::thread::Builder::new()
+            .name("rpl-dds-clock".into())
+            .spawn(move || {
+                while !stop.load(Relaxed) {
+                    match r.take_next_sample() {
+                        Ok(Some(sample)) => {
+                            let payload = sample.into_value().0;
+                            super::clock_reading(&sh, &topic, &codec, &payload, &*on_clock);
+                        }
+                        Ok(None) => std::thread::sleep(IDLE_POLL),
+                        Err(e) => {
+                            sh.counters.bad_messages.fetch_add(1, Relaxed);
+                            sh.problem("message", &topic, format!("{e:?}"));
+                        }
+                    }
+                }
+            })
+            .map_err(|e| BridgeError(format!("{file}: DDS: {e}")))?;
+        *self.clock.lock().unwrap_or_else(|e| e.into_inner()) = Some(t);
+        Ok(())
     }
 
     /// Forgets the service calls of `tickets` (cancelled: a late reply is
@@ -825,8 +1035,10 @@ impl Dds {
     /// Stops taking samples.
     pub(super) fn stop(&self) {
         self.stop.store(true, Relaxed);
-        if let Some(t) = self.thread.lock().unwrap_or_else(|e| e.into_inner()).take() {
-            let _ = t.join();
+        for t in [&self.thread, &self.clock] {
+            if let Some(t) = t.lock().unwrap_or_else(|e| e.into_inner()).take() {
+                let _ = t.join();
+            }
         }
     }
 }

@@ -152,12 +152,7 @@ fn cyclone_dds_topics_and_services_both_ways() {
     let Some((ns, d)) = setup("topics") else {
         return;
     };
-    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
-    std::fs::write(
-        d.join("share/example_interfaces/action/Fibonacci.action"),
-        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
-    )
-    .unwrap();
+    fibonacci_action(&d);
     std::fs::write(d.join("robot.rpl"), PROGRAM).unwrap();
     std::fs::write(d.join("robot.bind.toml"), BINDING).unwrap();
     let (report, out, err, t, record) = run_with(&ns, &d, "tests/py/dds_peer.py");
@@ -311,6 +306,102 @@ fn cyclone_dds_clock_rosout_control_and_wait() {
     );
     assert!(!out.contains("never answered"), "{out}");
     assert_replays(&record);
+}
+
+const SERVER_PROGRAM: &str = r#"
+@Fib(id: int, order: int);
+@FibCancel(id: int);
+extern fn fib_feedback(id: int, seq: [int; 64]);
+extern fn fib_result(id: int, ok: bool, seq: [int; 64]);
+var stop: bool = false;
+// One step each 50 ms, feedback after each; a cancel ends it early.
+$Compute(id: int, order: int) {
+    stop = false;
+    let seq: [int; 64] = [0, 1];
+    let k = 0;
+    while k < order && !stop {
+        wait 50ms;
+        seq.push(seq[seq.len() - 1] + seq[seq.len() - 2]);
+        fib_feedback(id, seq);
+        k += 1;
+    }
+    fib_result(id, !stop, seq);
+}
+#@Fib(id, order) { join $Compute(id, order); }
+#@FibCancel(id) { stop = true; }
+"#;
+
+const SERVER_BINDING: &str = r#"
+[session]
+protocol = "ros2-dds"
+node = "fibd"
+interfaces = ["share"]
+[actions.Fib]
+action = "/fibonacci"
+type = "example_interfaces/action/Fibonacci"
+args = ["order"]
+feedback = "fib_feedback"
+feedback_args = ["sequence"]
+result = "fib_result"
+result_args = ["sequence"]
+cancel = "FibCancel"
+"#;
+
+/// RPL serves a Fibonacci action to a Cyclone DDS client made as
+/// rcl_action's: goal 1 runs to success with every step's feedback, goal 2
+/// is cancelled by the client and ended canceled by the program; the
+/// status topic gives both their statuses, and the record replays.
+#[test]
+fn cyclone_dds_client_drives_an_action_rpl_serves() {
+    let Some((ns, d)) = setup("serve-action") else {
+        return;
+    };
+    fibonacci_action(&d);
+    std::fs::write(d.join("robot.rpl"), SERVER_PROGRAM).unwrap();
+    std::fs::write(d.join("robot.bind.toml"), SERVER_BINDING).unwrap();
+    let (report, out, err, t, record) = run_with(&ns, &d, "tests/py/dds_action_client.py");
+    let j: serde_json::Value =
+        serde_json::from_str(&report).unwrap_or_else(|e| panic!("{e}: {report}\n{out}\n{err}"));
+    let g = j["goals"].as_array().unwrap();
+    assert_eq!(g.len(), 2, "{report}");
+    assert_eq!(g[0]["accepted"], true, "{report}\n{err}");
+    assert_eq!(g[0]["status"], 4, "{report}\n{err}");
+    assert_eq!(
+        g[0]["sequence"],
+        serde_json::json!([0, 1, 1, 2, 3, 5, 8]),
+        "{report}"
+    );
+    assert_eq!(g[0]["feedback"].as_array().unwrap().len(), 5, "{report}");
+    assert_eq!(g[1]["cancel_code"], 0, "{report}");
+    assert_eq!(g[1]["status"], 5, "{report}\n{err}");
+    assert!(g[1]["sequence"].as_array().unwrap().len() < 32, "{report}");
+    let st = |i: usize| g[i]["statuses"].as_array().unwrap().clone();
+    assert_eq!(st(0).last(), Some(&serde_json::json!(4)), "{report}");
+    assert!(st(0).contains(&serde_json::json!(2)), "executing: {report}");
+    assert_eq!(st(1).last(), Some(&serde_json::json!(5)), "{report}");
+    for goal in [
+        "accepted",
+        "executing",
+        "canceling",
+        "succeeded",
+        "canceled",
+    ] {
+        assert!(
+            t.contains(&format!(r#""goal":"{goal}""#)),
+            "{goal} is traced:\n{t}"
+        );
+    }
+    assert_replays(&record);
+}
+
+/// `example_interfaces/action/Fibonacci`, which rosbags' store lacks.
+fn fibonacci_action(d: &Path) {
+    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
+    std::fs::write(
+        d.join("share/example_interfaces/action/Fibonacci.action"),
+        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
+    )
+    .unwrap();
 }
 
 /// Skips (saying why) unless Python's cyclonedds and a network namespace

@@ -6,11 +6,16 @@
 //! feedback and its result extern ends the goal, answering every waiting
 //! `get_result`. A client's cancel marks the goal canceling and raises the
 //! cancel event; the program's result then ends it canceled.
+//!
+//! The goal book here is the wire's business of neither transport: a
+//! [`ServerWire`] carries the replies and publications, rmw_zenoh's
+//! queryables and publishers ([`Servers::open`]) or DDS's writers
+//! (`dds/serve_action.rs`).
 
 use super::{attachment, attachment_of, Endpoint, Graph, Shared};
 use crate::binding::{ActionServerBinding, Binding};
 use crate::codec::Codec;
-use crate::iface::{dds_name, Store};
+use crate::iface::dds_name;
 use crate::keys::{self, Entity};
 use crate::plan::Plan;
 use crate::qos::Qos;
@@ -38,15 +43,84 @@ const SUCCEEDED: i8 = 4;
 const CANCELED: i8 = 5;
 const ABORTED: i8 = 6;
 
-/// One served action's endpoints.
+/// One served action: its binding, the labels of its three services (for
+/// problems) and the empty GetResult response.
 pub(super) struct Server {
     pub(super) binding: ActionServerBinding,
     pub(super) keys: [String; 3],
-    feedback: (zenoh_ext::AdvancedPublisher<'static>, Endpoint),
-    status: (zenoh_ext::AdvancedPublisher<'static>, Endpoint),
     /// GetResult's response with every field its default: status 0
     /// (unknown), an empty result.
     empty_result: Codec,
+}
+
+impl Server {
+    /// Server `binding`, its services labelled `keys`.
+    pub(super) fn new(binding: &ActionServerBinding, keys: [String; 3]) -> Result<Server, String> {
+        let empty = Plan::new(&binding.ty.get_result.response, &[], &[])?;
+        Ok(Server {
+            binding: binding.clone(),
+            keys,
+            empty_result: Codec::Cdr(Arc::new(empty)),
+        })
+    }
+}
+
+/// Who asked, to reply to them.
+pub(super) enum Asker {
+    /// A zenoh query, with its attachment's sequence number and gid.
+    Zenoh(zenoh::query::Query, i64, [u8; 16]),
+    /// rmw_cyclonedds's request header: the client's id and sequence.
+    #[cfg_attr(not(feature = "dds"), allow(dead_code))]
+    Dds(u64, i64),
+}
+
+/// The wire under the served actions.
+pub(super) trait ServerWire: Send + Sync {
+    /// Sends `payload` as the reply to `asker` on service `which` (0
+    /// send_goal, 1 cancel_goal, 2 get_result) of server `i`; whether it
+    /// went.
+    fn reply(&self, i: usize, which: usize, asker: &Asker, payload: Vec<u8>) -> bool;
+    /// Refuses `asker`'s request with `why`, where the wire has error
+    /// replies (zenoh); over DDS the client times out.
+    fn refuse(&self, asker: &Asker, why: &str);
+    /// Publishes on server `i`'s feedback topic, or with `status` its
+    /// status topic.
+    fn publish(&self, i: usize, status: bool, payload: Vec<u8>) -> Result<(), String>;
+}
+
+/// rmw_zenoh's wire: replies to queries, with the rmw attachment in ROS 2
+/// mode, and each server's feedback and status publishers.
+struct ZenohWire {
+    ros: bool,
+    publishers: Vec<[(zenoh_ext::AdvancedPublisher<'static>, Endpoint); 2]>,
+}
+
+impl ServerWire for ZenohWire {
+    fn reply(&self, _: usize, _: usize, asker: &Asker, payload: Vec<u8>) -> bool {
+        let Asker::Zenoh(q, seq, gid) = asker else {
+            return false;
+        };
+        let mut r = q.reply(q.key_expr().clone(), payload);
+        if self.ros {
+            r = r.attachment(attachment(*seq, gid));
+        }
+        r.wait().is_ok()
+    }
+
+    fn refuse(&self, asker: &Asker, why: &str) {
+        if let Asker::Zenoh(q, _, _) = asker {
+            let _ = q.reply_err(why.to_owned()).wait();
+        }
+    }
+
+    fn publish(&self, i: usize, status: bool, payload: Vec<u8>) -> Result<(), String> {
+        let (p, endpoint) = &self.publishers[i][usize::from(status)];
+        let mut put = p.put(payload);
+        if let Some(a) = endpoint.next(self.ros) {
+            put = put.attachment(a);
+        }
+        put.wait().map_err(|e| e.to_string())
+    }
 }
 
 struct Goal {
@@ -55,9 +129,8 @@ struct Goal {
     status: i8,
     /// The GetResult response, once the program ended the goal.
     result: Option<Vec<u8>>,
-    /// `get_result` queries waiting for it, with their attachments' seq
-    /// and gid.
-    waiting: Vec<(zenoh::query::Query, i64, [u8; 16])>,
+    /// `get_result` requests waiting for it.
+    waiting: Vec<Asker>,
 }
 
 /// The served actions and their goals.
@@ -65,7 +138,7 @@ pub(super) struct Servers {
     pub(super) list: Vec<Server>,
     goals: Mutex<BTreeMap<u64, Goal>>,
     next_id: AtomicU64,
-    ros: bool,
+    wire: Box<dyn ServerWire>,
 }
 
 impl Servers {
@@ -76,14 +149,9 @@ impl Servers {
     ) -> Result<Servers, super::BridgeError> {
         let s = &binding.session;
         let err = |e: String| super::BridgeError(format!("{}: {e}", binding.file));
-        let mut store = Store::new(Vec::new());
-        let cancel = store
-            .service("action_msgs/srv/CancelGoal")
-            .map_err(|e| err(e.to_string()))?;
-        let status = store
-            .message("action_msgs/msg/GoalStatusArray")
-            .map_err(|e| err(e.to_string()))?;
+        let (cancel, status) = super::action::fixed_types().map_err(err)?;
         let mut list = Vec::new();
+        let mut publishers = Vec::new();
         for ab in &binding.action_servers {
             let t = &ab.ty;
             let base = keys::qualify(&s.namespace, &ab.action);
@@ -122,31 +190,24 @@ impl Servers {
                     .map_err(|e| err(format!("cannot declare publisher `{key}`: {e}")))?;
                 Ok::<_, super::BridgeError>((p, Endpoint::new(gid)))
             };
-            let feedback = publisher("feedback", &t.feedback_message, Qos::DEFAULT)?;
-            let status = publisher(
-                "status",
-                &status,
-                Qos {
-                    reliable: true,
-                    transient_local: true,
-                    depth: Some(1),
-                },
-            )?;
-            let empty = Plan::new(&t.get_result.response, &[], &[]).map_err(err)?;
-            list.push(Server {
-                binding: ab.clone(),
-                keys,
-                feedback,
-                status,
-                empty_result: Codec::Cdr(Arc::new(empty)),
-            });
+            publishers.push([
+                publisher("feedback", &t.feedback_message, Qos::DEFAULT)?,
+                publisher("status", &status, super::action::STATUS_QOS)?,
+            ]);
+            list.push(Server::new(ab, keys).map_err(err)?);
         }
-        Ok(Servers {
+        let ros = s.protocol == crate::binding::Protocol::Ros2;
+        Ok(Servers::new(list, Box::new(ZenohWire { ros, publishers })))
+    }
+
+    /// The servers of `list` over `wire`.
+    pub(super) fn new(list: Vec<Server>, wire: Box<dyn ServerWire>) -> Servers {
+        Servers {
             list,
             goals: Mutex::new(BTreeMap::new()),
             next_id: AtomicU64::new(1),
-            ros: s.protocol == crate::binding::Protocol::Ros2,
-        })
+            wire,
+        }
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<u64, Goal>> {
@@ -164,6 +225,18 @@ impl Servers {
             .payload()
             .map(|p| p.to_bytes().to_vec())
             .unwrap_or_default();
+        self.request(sh, i, which, &payload, Asker::Zenoh(q, seq, gid));
+    }
+
+    /// A request (`payload`, CDR) on service `which` of server `i`.
+    pub(super) fn request(
+        &self,
+        sh: &Shared,
+        i: usize,
+        which: usize,
+        payload: &[u8],
+        asker: Asker,
+    ) {
         let Some(uuid) = payload
             .get(4..20)
             .and_then(|u| <[u8; 16]>::try_from(u).ok())
@@ -174,36 +247,19 @@ impl Servers {
                 &self.list[i].keys[which],
                 "shorter than a goal id".into(),
             );
-            let _ = q.reply_err("a request shorter than its goal id").wait();
+            self.wire
+                .refuse(&asker, "a request shorter than its goal id");
             return;
         };
         sh.counters.requests.fetch_add(1, Relaxed);
         match which {
-            0 => self.send_goal(sh, i, q, &payload, uuid, seq, gid),
-            1 => self.cancel_goal(sh, i, q, uuid, seq, gid),
-            _ => self.get_result(sh, i, q, uuid, seq, gid),
+            0 => self.send_goal(sh, i, &asker, payload, uuid),
+            1 => self.cancel_goal(sh, i, &asker, uuid),
+            _ => self.get_result(sh, i, asker, uuid),
         }
     }
 
-    fn reply(&self, q: &zenoh::query::Query, payload: Vec<u8>, seq: i64, gid: &[u8; 16]) -> bool {
-        let mut r = q.reply(q.key_expr().clone(), payload);
-        if self.ros {
-            r = r.attachment(attachment(seq, gid));
-        }
-        r.wait().is_ok()
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn send_goal(
-        &self,
-        sh: &Shared,
-        i: usize,
-        q: zenoh::query::Query,
-        payload: &[u8],
-        uuid: [u8; 16],
-        seq: i64,
-        gid: [u8; 16],
-    ) {
+    fn send_goal(&self, sh: &Shared, i: usize, asker: &Asker, payload: &[u8], uuid: [u8; 16]) {
         let s = &self.list[i];
         let label = &s.keys[0];
         // SendGoal's response: `bool accepted`, then a stamp (zero: the
@@ -218,7 +274,7 @@ impl Servers {
             Err(e) => {
                 sh.counters.requests_failed.fetch_add(1, Relaxed);
                 sh.problem("request", label, format!("the goal does not decode: {e}"));
-                self.reply(&q, response(false), seq, &gid);
+                self.wire.reply(i, 0, asker, response(false));
                 return;
             }
         };
@@ -249,7 +305,7 @@ impl Servers {
                 label,
                 format!("goal rejected: {MAX_ACTIVE} goals are active already, or its id is taken"),
             );
-            self.reply(&q, response(false), seq, &gid);
+            self.wire.reply(i, 0, asker, response(false));
             return;
         };
         let mut args = Vec::with_capacity(values.len() + 1);
@@ -263,24 +319,16 @@ impl Servers {
                 label,
                 format!("goal rejected: the program cannot take it: {why}"),
             );
-            self.reply(&q, response(false), seq, &gid);
+            self.wire.reply(i, 0, asker, response(false));
             return;
         }
-        self.reply(&q, response(true), seq, &gid);
+        self.wire.reply(i, 0, asker, response(true));
         sh.counters.answered.fetch_add(1, Relaxed);
         sh.note_served(&s.binding.action, id, "accepted");
         self.publish_status(sh, i);
     }
 
-    fn cancel_goal(
-        &self,
-        sh: &Shared,
-        i: usize,
-        q: zenoh::query::Query,
-        uuid: [u8; 16],
-        seq: i64,
-        gid: [u8; 16],
-    ) {
+    fn cancel_goal(&self, sh: &Shared, i: usize, asker: &Asker, uuid: [u8; 16]) {
         let s = &self.list[i];
         // An all-zero id cancels every goal (rcl_action's rule, without the
         // stamp's refinement: all of them).
@@ -315,7 +363,7 @@ impl Servers {
             p.extend(u);
             p.extend([0u8; 8]);
         }
-        self.reply(&q, p, seq, &gid);
+        self.wire.reply(i, 1, asker, p);
         sh.counters.answered.fetch_add(1, Relaxed);
         for (id, _) in &canceling {
             sh.note_served(&s.binding.action, *id, "canceling");
@@ -328,22 +376,14 @@ impl Servers {
         }
     }
 
-    fn get_result(
-        &self,
-        sh: &Shared,
-        i: usize,
-        q: zenoh::query::Query,
-        uuid: [u8; 16],
-        seq: i64,
-        gid: [u8; 16],
-    ) {
+    fn get_result(&self, sh: &Shared, i: usize, asker: Asker, uuid: [u8; 16]) {
         let mut goals = self.lock();
         let Some(g) = goals.values_mut().find(|g| g.server == i && g.uuid == uuid) else {
             drop(goals);
             // rcl_action answers an unknown goal with STATUS_UNKNOWN and an
             // empty result: status 0, then the Result's zeros.
             let empty = self.list[i].empty_result.encode(&[]).unwrap_or_default();
-            self.reply(&q, empty, seq, &gid);
+            self.wire.reply(i, 2, &asker, empty);
             sh.counters.answered.fetch_add(1, Relaxed);
             return;
         };
@@ -351,10 +391,10 @@ impl Servers {
             Some(r) => {
                 let r = r.clone();
                 drop(goals);
-                self.reply(&q, r, seq, &gid);
+                self.wire.reply(i, 2, &asker, r);
                 sh.counters.answered.fetch_add(1, Relaxed);
             }
-            None if g.waiting.len() < MAX_WAITERS => g.waiting.push((q, seq, gid)),
+            None if g.waiting.len() < MAX_WAITERS => g.waiting.push(asker),
             None => {
                 drop(goals);
                 sh.counters.requests_failed.fetch_add(1, Relaxed);
@@ -363,9 +403,8 @@ impl Servers {
                     &self.list[i].keys[2],
                     format!("{MAX_WAITERS} get_result requests wait for this goal already"),
                 );
-                let _ = q
-                    .reply_err("too many get_result requests for this goal")
-                    .wait();
+                self.wire
+                    .refuse(&asker, "too many get_result requests for this goal");
             }
         }
     }
@@ -405,17 +444,13 @@ impl Servers {
                 if p.len() >= 20 {
                     p[4..20].copy_from_slice(&uuid);
                 }
-                let mut put = s.feedback.0.put(p);
-                if let Some(a) = s.feedback.1.next(self.ros) {
-                    put = put.attachment(a);
-                }
-                match put.wait() {
+                match self.wire.publish(i, false, p) {
                     Ok(()) => {
                         sh.counters.published.fetch_add(1, Relaxed);
                     }
                     Err(e) => {
                         sh.counters.publish_failed.fetch_add(1, Relaxed);
-                        sh.problem("publish", &s.binding.action, e.to_string());
+                        sh.problem("publish", &s.binding.action, e);
                     }
                 }
             }
@@ -493,8 +528,8 @@ impl Servers {
             }
             (status, waiting)
         };
-        for (q, seq, gid) in waiting {
-            if self.reply(&q, payload.clone(), seq, &gid) {
+        for asker in waiting {
+            if self.wire.reply(i, 2, &asker, payload.clone()) {
                 sh.counters.answered.fetch_add(1, Relaxed);
             }
         }
@@ -527,13 +562,9 @@ impl Servers {
                 p.push(g.status as u8);
             }
         }
-        let mut put = s.status.0.put(p);
-        if let Some(a) = s.status.1.next(self.ros) {
-            put = put.attachment(a);
-        }
-        if let Err(e) = put.wait() {
+        if let Err(e) = self.wire.publish(i, true, p) {
             sh.counters.publish_failed.fetch_add(1, Relaxed);
-            sh.problem("publish", &s.binding.action, e.to_string());
+            sh.problem("publish", &s.binding.action, e);
         }
     }
 

@@ -29,6 +29,9 @@ impl Dds {
     pub(super) fn notify(&self, _: &Shared, _: &str, _: Ticket, _: u32) {
         match *self {}
     }
+    pub(super) fn action_servers(&self) -> Arc<super::Servers> {
+        match *self {}
+    }
     pub(super) fn rosout(&self, _: &Shared, _: &[Value]) {
         match *self {}
     }

@@ -748,7 +748,12 @@ impl Bridge {
             });
         }
         let actions = Arc::new(Actions::open(&session, binding, &mut graph)?);
-        let action_servers = Arc::new(Servers::open(&session, binding, &mut graph)?);
+        // Over DDS the served actions are the DDS side's (the zenoh side's
+        // binding has none).
+        let action_servers = match &dds {
+            Some(d) => d.action_servers(),
+            None => Arc::new(Servers::open(&session, binding, &mut graph)?),
+        };
         let rosout = if ros && s.rosout {
             let codec = rosout_codec()?;
             let m = codec.message().cloned();
@@ -886,7 +891,12 @@ impl Bridge {
                 .map_err(|e| zerr(&format!("cannot serve `{}`", sv.key), e))?;
             queryables.push(q);
         }
-        for (i, sv) in self.action_servers.list.iter().enumerate() {
+        let zenoh_servers = if self.dds.is_some() {
+            &[][..]
+        } else {
+            &self.action_servers.list[..]
+        };
+        for (i, sv) in zenoh_servers.iter().enumerate() {
             for (which, key) in sv.keys.iter().enumerate() {
                 let (servers, sh) = (self.action_servers.clone(), self.shared.clone());
                 let q = self

@@ -16,11 +16,13 @@
 //!
 //! `/rosout`, `/clock` (`use_sim_time`) and `control` topics are topics
 //! like the others; `wait_ms` waits for discovery to find the server's
-//! request reader. Not over DDS yet: served actions, refused when the
-//! bridge opens.
+//! request reader. Served actions are the zenoh bridge's goal book over
+//! DDS writers (`serve_action.rs`).
 
 mod action;
+mod serve_action;
 
+use super::action_server::{Asker, Servers};
 use super::{BridgeError, OnClock, Shared, MAX_IN_FLIGHT};
 use crate::binding::{Binding, CallBinding, ServeBinding};
 use crate::codec::Codec;
@@ -154,6 +156,10 @@ pub(super) struct Dds {
     clients: BTreeMap<u32, Client>,
     /// The actions the program calls, and their goals.
     actions: action::DdsActions,
+    /// The actions the program serves, and per server its three request
+    /// topics and types.
+    action_servers: Arc<Servers>,
+    server_requests: Vec<serve_action::Requests>,
     /// The served services' reply writers.
     servers: Vec<(String, Writer)>,
     readers: Mutex<Vec<(String, Reader, Route)>>,
@@ -242,27 +248,29 @@ enum Route {
     Status(usize),
     /// Requests to served service `.0`.
     Request(usize, ServeBinding),
+    /// Requests to service `.1` of served action `.0`.
+    ActionRequest(usize, usize),
 }
 
 impl Dds {
     /// The participant on the binding's domain, and its writers.
     ///
     /// # Errors
-    /// A binding that asks for what DDS cannot do here yet, or rustdds
-    /// refusing an entity.
+    /// A domain id DDS cannot use, or rustdds refusing an entity.
     pub(super) fn open(binding: &Binding) -> Result<Dds, BridgeError> {
         let s = &binding.session;
-        let refuse = |what: &str| {
-            Err(BridgeError(format!(
-                "{}: {what} is not available over DDS yet (protocol = \"ros2-dds\"); use protocol = \"ros2\" (rmw_zenoh)",
-                binding.file
-            )))
-        };
-        if !binding.action_servers.is_empty() {
-            return refuse("serving an action");
-        }
-        let domain = u16::try_from(s.domain).unwrap_or(0);
         let err = |what: String| BridgeError(format!("{}: DDS: {what}", binding.file));
+        // RTPS's port mapping (7400 + 250 × domain + …) fits a u16 port up
+        // to domain 232.
+        let domain = u16::try_from(s.domain)
+            .ok()
+            .filter(|d| *d <= 232)
+            .ok_or_else(|| {
+                err(format!(
+                    "domain {} is not a DDS domain id (0 to 232)",
+                    s.domain
+                ))
+            })?;
         let participant = DomainParticipantBuilder::new(domain)
             .build()
             .map_err(|e| err(format!("cannot join domain {domain}: {e:?}")))?;
@@ -358,6 +366,7 @@ impl Dds {
             };
             control_of.insert(cb.ext, i);
         }
+        let (action_servers, server_requests) = serve_action::open(binding, &writer)?;
         let subscriber = participant
             .create_subscriber(&QosPolicies::qos_none())
             .map_err(|e| err(format!("{e:?}")))?;
@@ -378,6 +387,8 @@ impl Dds {
             writers,
             clients,
             actions,
+            action_servers: Arc::new(action_servers),
+            server_requests,
             servers,
             readers: Mutex::new(Vec::new()),
             waiting: Mutex::new(BTreeMap::new()),
@@ -462,6 +473,12 @@ impl Dds {
             let topic = format!("{}Request", dds_topic("rq", &s.namespace, &sb.service));
             let r = reader(&topic, &srv_part(&t.name, "Request"), Qos::DEFAULT)?;
             readers.push((topic, r, Route::Request(i, sb.clone())));
+        }
+        for (i, services) in self.server_requests.iter().enumerate() {
+            for (which, (topic, ty)) in services.iter().enumerate() {
+                let r = reader(topic, ty, Qos::DEFAULT)?;
+                readers.push((topic.clone(), r, Route::ActionRequest(i, which)));
+            }
         }
         *self.readers.lock().unwrap_or_else(|e| e.into_inner()) = readers;
         let (me, sh, stop) = (self.clone(), shared.clone(), self.stop.clone());
@@ -550,6 +567,14 @@ impl Dds {
                 self.replied(sh, topic, w, &body);
             }
             Route::Feedback(i) => self.actions.feedback(sh, *i, topic, &payload),
+            Route::ActionRequest(i, which) => {
+                let Some((cid, seq, body)) = split_header(&payload) else {
+                    sh.counters.requests_failed.fetch_add(1, Relaxed);
+                    return sh.problem("request", topic, "shorter than its request header".into());
+                };
+                self.action_servers
+                    .request(sh, *i, *which, &body, Asker::Dds(cid, seq));
+            }
             Route::Status(i) => self.actions.status(sh, *i, topic, &payload),
             Route::Request(i, sb) => {
                 sh.counters.requests.fetch_add(1, Relaxed);
@@ -843,6 +868,11 @@ impl Dds {
                 sh.problem("publish", topic, e);
             }
         }
+    }
+
+    /// The actions the program serves over DDS.
+    pub(super) fn action_servers(&self) -> Arc<Servers> {
+        self.action_servers.clone()
     }
 
     /// A reader of `topic` (binding file `file`, for errors).

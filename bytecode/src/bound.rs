@@ -3,7 +3,8 @@
 //! A bounded function (a detector, hook, handler, or a plain function they
 //! call) has only forward jumps, never blocks, and calls only bounded
 //! functions with no cycle. Its bound is then the longest path through its
-//! code: one per instruction, plus the callee's bound at each `Call`. The
+//! code: one per instruction, plus the most work an instruction on an
+//! aggregate may charge (`work.rs`), plus the callee's bound at each `Call`. The
 //! compiler writes the bound into the module and the verifier recomputes
 //! it, so the bound a scheduler relies on is never taken on trust.
 #[allow(unused_imports)]
@@ -50,6 +51,7 @@ pub fn compute_all(m: &Module) -> Result<Vec<u32>, BoundError> {
     // 0 = not yet, 1 = in progress, 2 = done.
     let mut state = vec![0u8; n];
     let mut bounds = vec![0u32; n];
+    let weights = crate::work::Weights::of(&m.types);
     for root in 0..n {
         if !m.funcs[root].kind.is_bounded() || state[root] == 2 {
             continue;
@@ -87,7 +89,7 @@ pub fn compute_all(m: &Module) -> Result<Vec<u32>, BoundError> {
             if pushed {
                 continue;
             }
-            bounds[f as usize] = longest_path(m, f, &bounds)?;
+            bounds[f as usize] = longest_path(m, f, &bounds, &weights)?;
             state[f as usize] = 2;
             stack.pop();
         }
@@ -113,7 +115,12 @@ struct Region {
 /// most `iter`, the longest path from `h` to the back edge or an exit, the
 /// loop at most `k × iter` plus its dearest exit. (The verifier's kind check
 /// makes the counter a register only `LoopInit` writes.)
-fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
+fn longest_path(
+    m: &Module,
+    f: u32,
+    bounds: &[u32],
+    weights: &crate::work::Weights,
+) -> Result<u32, BoundError> {
     let code = &m.funcs[f as usize].code;
     let len = code.len();
     let bad = |pc: usize| BoundError::BadControl {
@@ -123,6 +130,7 @@ fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
     // `cost[pc]`: the longest path from `pc` to leaving the innermost loop
     // around it (or the function). `depth[pc]`: how many loops are around it.
     let mut cost = vec![0u64; len + 1];
+    let regs = crate::work::RegTypes::of(m, &m.funcs[f as usize]);
     let mut depth = vec![0u32; len + 1];
     let mut open: Vec<Region> = Vec::new();
     let mut succ: Vec<usize> = Vec::new();
@@ -134,12 +142,14 @@ fn longest_path(m: &Module, f: u32, bounds: &[u32]) -> Result<u32, BoundError> {
                 pc: pc as u32,
             });
         }
-        let own = 1 + match ins {
+        let own = match ins {
             Instr::Call { f: callee, .. } => {
                 bounds.get(callee.0 as usize).copied().unwrap_or(0) as u64
             }
             _ => 0,
-        };
+        }
+        .saturating_add(1)
+        .saturating_add(crate::work::extra(m, weights, &regs, ins));
         if let Instr::LoopBack { c, off } = ins {
             // A new innermost loop `head..=pc`.
             let head = pc as i64 + 1 + off.0 as i64;

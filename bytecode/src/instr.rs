@@ -8,7 +8,8 @@
 //!
 //! Every instruction is one 32-bit word: the opcode in the low 8 bits, then
 //! the operands packed upward in the order written, 24 bits at most. Every
-//! instruction costs one unit of fuel.
+//! instruction costs one unit of fuel, and one that compares, formats or
+//! copies an aggregate costs its work too ([`crate::work`]).
 //!
 //! Notation: `R[x]` a register of the current frame, `K[x]` the constant
 //! pool, `G[x]` a global, `S[x]` a latched sensor, `pc` the index of the
@@ -217,6 +218,8 @@ macro_rules! for_each_op {
             0x99 EqA { dst: Reg, a: Reg, b: Reg } [custom] any "R[dst] := R[a] == R[b] (records or lists of one type, item by item; floats as IEEE)";
             0x9A NeA { dst: Reg, a: Reg, b: Reg } [custom] any "R[dst] := R[a] != R[b] (records or lists of one type)";
             0x9B ToStr { dst: Reg, t: TypeIdx } [custom] any "R[dst] := R[dst] as text, read as type t (a record, list or enum), as the trace prints it; fault past the string memory limit";
+            0x9C PushG { g: GlobalIdx, src: Reg } [custom] any "append R[src] to the list G[g] in place (`g.push(x)` on a global); fault if it is full; a shared list is copied first";
+            0x9D PopG { dst: Reg, g: GlobalIdx } [custom] any "R[dst] := the last element of the list G[g], removed in place (`g.pop()` on a global); fault if it is empty";
         }
     };
 }

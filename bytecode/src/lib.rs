@@ -31,6 +31,7 @@ pub mod module;
 pub mod ops;
 mod types;
 pub mod value;
+pub mod work;
 
 pub use decode::{decode, decode_with, DecodeError, DecodeErrorKind, DecodeLimits};
 pub use encode::encode;

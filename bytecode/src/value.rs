@@ -94,6 +94,56 @@ impl PartialEq for Agg {
     }
 }
 
+impl Agg {
+    /// What a write to this aggregate costs in fuel before it can be done
+    /// (`crate::work`): its items, if another value shares them and they
+    /// must be copied first; nothing if it is this value's alone.
+    pub fn copy_cost(&self) -> u64 {
+        if Arc::strong_count(&self.0) > 1 {
+            self.0.items.len() as u64
+        } else {
+            0
+        }
+    }
+}
+
+/// Why a charged operation stopped short (`crate::work`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Short {
+    /// It needed more fuel than it was given.
+    Work,
+    /// The text would pass the bytes it was given.
+    Bytes,
+}
+
+/// `a == b`, item by item, charged one unit of `work` per pair of values
+/// visited (a pair sharing one allocation is one visit, and equal at
+/// once); `None`, with `work` spent, if it ran out first. Floats compare
+/// as IEEE (`NaN` is unequal to itself).
+pub fn eq_within(a: &Value, b: &Value, work: &mut u64) -> Option<bool> {
+    *work = work.checked_sub(1)?;
+    Some(match (a, b) {
+        (Value::Int(x), Value::Int(y)) => x == y,
+        (Value::Float(x), Value::Float(y)) => x == y,
+        (Value::Str(x), Value::Str(y)) => x.as_str() == y.as_str(),
+        (Value::Agg(x), Value::Agg(y)) => {
+            if Arc::ptr_eq(&x.0, &y.0) {
+                return Some(true);
+            }
+            if x.items().len() != y.items().len() {
+                return Some(false);
+            }
+            for (p, q) in x.items().iter().zip(y.items()) {
+                if !eq_within(p, q, work)? {
+                    return Some(false);
+                }
+            }
+            true
+        }
+        _ => false,
+    })
+}
+
 impl fmt::Debug for Agg {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_list().entries(self.items()).finish()
@@ -478,6 +528,40 @@ impl Value {
             ty,
             types,
             nested: false,
+            work: None,
+        }
+    }
+
+    /// The value as [`Value::display_in`] writes it, built within `max`
+    /// bytes and `work` fuel (one unit per value written, `crate::work`):
+    /// the limits stop the text while it is built, so that no text past
+    /// them is ever made. `work` is left with what was not spent.
+    pub fn text_within(
+        &self,
+        ty: crate::Type,
+        types: &[TypeDef],
+        max: usize,
+        work: &mut u64,
+    ) -> Result<String, Short> {
+        let cell = core::cell::Cell::new(*work);
+        let d = Display {
+            value: self,
+            ty,
+            types,
+            nested: false,
+            work: Some(&cell),
+        };
+        let mut out = Capped {
+            text: String::new(),
+            max,
+            over: false,
+        };
+        let done = fmt::write(&mut out, format_args!("{d}"));
+        *work = cell.get();
+        match done {
+            Ok(()) => Ok(out.text),
+            Err(_) if out.over => Err(Short::Bytes),
+            Err(_) => Err(Short::Work),
         }
     }
 }
@@ -499,22 +583,46 @@ impl Default for Value {
     }
 }
 
+/// Text that stops at `max` bytes: a write past them fails (`over`).
+struct Capped {
+    text: String,
+    max: usize,
+    over: bool,
+}
+
+impl fmt::Write for Capped {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        if self.text.len() + s.len() > self.max {
+            self.over = true;
+            return Err(fmt::Error);
+        }
+        self.text.push_str(s);
+        Ok(())
+    }
+}
+
 /// Formats a value by its static type: `true`, `1.5s`, `0.25`.
 pub struct Display<'a> {
     value: &'a Value,
     ty: crate::Type,
     types: &'a [TypeDef],
     nested: bool,
+    /// Fuel, one unit per value written, when the text is charged.
+    work: Option<&'a core::cell::Cell<u64>>,
 }
 
 impl<'a> fmt::Display for Display<'a> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         use crate::Type;
+        if let Some(w) = self.work {
+            w.set(w.get().checked_sub(1).ok_or(fmt::Error)?);
+        }
         let inner = |value: &'a Value, ty: Type| Display {
             value,
             ty,
             types: self.types,
             nested: true,
+            work: self.work,
         };
         let def = self.ty.def().and_then(|i| self.types.get(i as usize));
         match (self.value, self.ty) {

@@ -66,6 +66,13 @@ pub enum FaultKind {
     /// A register held a value of the wrong kind. Verified modules never
     /// get here; the check keeps the VM memory-safe regardless.
     TypeConfusion,
+    /// One instruction's work on an aggregate (a compare, a format, a
+    /// copy: `rpl_bytecode::work`) passes the most fuel its thread is ever
+    /// given at once: a behaviour's slice, or the tick's bounded budget.
+    WorkLimit {
+        /// That most.
+        most: u64,
+    },
 }
 
 impl FaultKind {
@@ -109,6 +116,10 @@ impl fmt::Display for FaultKind {
             }
             FaultKind::MissingReturn => f.write_str("function ended without returning a value"),
             FaultKind::TypeConfusion => f.write_str("register holds a value of the wrong kind"),
+            FaultKind::WorkLimit { most } => write!(
+                f,
+                "one instruction's work on a record or list passes the {most} instructions its thread may run at once"
+            ),
         }
     }
 }

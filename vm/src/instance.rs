@@ -167,8 +167,18 @@ impl Instance {
         &self.meter
     }
 
-    /// Runs `thread` for at most `fuel` instructions.
+    /// Runs `thread` for at most `fuel` instructions: all it is given, so
+    /// an instruction whose work passes `fuel` faults.
     pub fn run(&mut self, thread: &mut Thread, fuel: &mut u64) -> Outcome {
+        let most = *fuel;
+        self.run_given(thread, fuel, most)
+    }
+
+    /// Runs `thread` for at most `fuel` instructions, when it is given at
+    /// most `most` at once (a behaviour's slice, the bounded budget): an
+    /// instruction whose work fits `most` but not what is left yields
+    /// rather than faults, and runs first next time.
+    pub fn run_given(&mut self, thread: &mut Thread, fuel: &mut u64, most: u64) -> Outcome {
         let mut env = Env {
             program: &self.program,
             natives: &self.natives,
@@ -181,6 +191,7 @@ impl Instance {
             limits: &self.limits,
             meter: &self.meter,
             rng: &self.rng,
+            most,
         };
         run(&mut env, thread, fuel)
     }

@@ -13,7 +13,7 @@ use crate::verify::Verified;
 use crate::Limits;
 use rpl_bytecode::instr::{Instr, Reg};
 use rpl_bytecode::ops;
-use rpl_bytecode::value::StrMeter;
+use rpl_bytecode::value::{self, StrMeter};
 use rpl_bytecode::REGISTER_BYTES;
 use rpl_bytecode::{Type, TypeDef, Value};
 use rpl_stdlib::{NativeCx, NativeFn};
@@ -101,6 +101,25 @@ pub struct Env<'a> {
     pub limits: &'a Limits,
     pub meter: &'a StrMeter,
     pub rng: &'a core::cell::Cell<u64>,
+    /// The most fuel this thread is ever given at once (a behaviour's
+    /// slice, the tick's bounded budget): an instruction whose work on an
+    /// aggregate passes it can never run, and faults.
+    pub most: u64,
+}
+
+/// Why an out-of-line instruction did not complete.
+enum Cold {
+    /// It faulted.
+    Fault(FaultKind),
+    /// Its work needs more fuel than is left: it did nothing, and runs
+    /// again, first, when the thread next runs.
+    Yield,
+}
+
+impl From<FaultKind> for Cold {
+    fn from(k: FaultKind) -> Cold {
+        Cold::Fault(k)
+    }
 }
 
 /// Runs `thread` until it finishes, blocks, faults or has used `fuel`
@@ -603,11 +622,19 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::Pop { .. }
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
-                | Instr::ToStr { .. } => {
-                    if let Err(kind) = cold(env, &mut fr[..], ins) {
-                        fault!(kind);
+                | Instr::ToStr { .. }
+                | Instr::PushG { .. }
+                | Instr::PopG { .. } => match cold(env, &mut fr[..], ins, &mut left) {
+                    Ok(()) => {}
+                    Err(Cold::Fault(kind)) => fault!(kind),
+                    Err(Cold::Yield) => {
+                        // Not run: it starts the thread's next run.
+                        pc -= 1;
+                        left += 1;
+                        save!();
+                        return Outcome::OutOfFuel;
                     }
-                }
+                },
 
                 // ---- time
                 Instr::Wait { d } => {
@@ -702,9 +729,21 @@ fn call_extern(env: &mut Env, fr: &mut [Value], x: u16, base: usize) -> Result<(
     }
 }
 
+/// Spends `work` of the fuel `left` on an instruction's work on an
+/// aggregate (`rpl_bytecode::work`): a fault if it passes what the thread
+/// is ever given at once, a yield if only what is left now.
+fn spend(most: u64, left: &mut u64, work: u64) -> Result<(), Cold> {
+    let most = most.max(*left);
+    if work > most {
+        return Err(Cold::Fault(FaultKind::WorkLimit { most }));
+    }
+    *left = left.checked_sub(work).ok_or(Cold::Yield)?;
+    Ok(())
+}
+
 /// The instructions that are not worth a place in the hot loop.
 #[inline(never)]
-fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
+fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, left: &mut u64) -> Result<(), Cold> {
     let module = env.program.module();
     fn int(v: &Value) -> Result<i64, FaultKind> {
         match v {
@@ -728,18 +767,28 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
     let window = |fr: &[Value], b: rpl_bytecode::instr::Reg, n: usize| {
         fr[b.0 as usize..b.0 as usize + n].to_vec()
     };
-    // The items of the aggregate in `v`, to write (copied first if shared).
+    // The items of the aggregate in `v`, to write: copied first if shared,
+    // the copy charged one unit per item.
     let meter = env.meter;
-    fn items<'v>(v: &'v mut Value, meter: &StrMeter) -> Result<&'v mut Vec<Value>, FaultKind> {
+    let most = env.most;
+    fn items<'v>(
+        v: &'v mut Value,
+        meter: &StrMeter,
+        most: u64,
+        left: &mut u64,
+    ) -> Result<&'v mut Vec<Value>, Cold> {
         match v {
-            Value::Agg(a) => a.make_mut(meter).ok_or(FaultKind::MemoryLimit),
-            _ => Err(FaultKind::TypeConfusion),
+            Value::Agg(a) => {
+                spend(most, left, a.copy_cost())?;
+                a.make_mut(meter).ok_or(Cold::Fault(FaultKind::MemoryLimit))
+            }
+            _ => Err(Cold::Fault(FaultKind::TypeConfusion)),
         }
     }
     match ins {
         Instr::MakeRecord { dst, t } => {
             let Some(TypeDef::Record { fields, .. }) = module.types.get(t.0 as usize) else {
-                return Err(FaultKind::TypeConfusion);
+                return Err(FaultKind::TypeConfusion.into());
             };
             let n = fields.len();
             let v = env
@@ -750,7 +799,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
         }
         Instr::MakeList { dst, t } => {
             let Some(TypeDef::List { cap, .. }) = module.types.get(t.0 as usize) else {
-                return Err(FaultKind::TypeConfusion);
+                return Err(FaultKind::TypeConfusion.into());
             };
             let v = env
                 .meter
@@ -760,44 +809,50 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
         }
         Instr::SetField { a, i, src } => {
             let v = fr[reg(src)].clone();
-            let it = items(&mut fr[reg(a)], meter)?;
+            let it = items(&mut fr[reg(a)], meter, most, left)?;
             *it.get_mut(i.0 as usize).ok_or(FaultKind::TypeConfusion)? = v;
         }
         Instr::SetIndex { a, i, src } => {
             let k = int(&fr[reg(i)])?;
             let v = fr[reg(src)].clone();
-            let it = items(&mut fr[reg(a)], meter)?;
+            let it = items(&mut fr[reg(a)], meter, most, left)?;
             let len = it.len();
             match usize::try_from(k).ok().and_then(|k| it.get_mut(k)) {
                 Some(slot) => *slot = v,
-                None => return Err(FaultKind::IndexOutOfRange { index: k, len }),
+                None => return Err(FaultKind::IndexOutOfRange { index: k, len }.into()),
             }
         }
         Instr::Push { a, src } => {
             let cap = match &fr[reg(a)] {
                 Value::Agg(x) if x.items().len() < x.cap() as usize => x.cap(),
-                Value::Agg(x) => return Err(FaultKind::ListFull { cap: x.cap() }),
-                _ => return Err(FaultKind::TypeConfusion),
+                Value::Agg(x) => return Err(FaultKind::ListFull { cap: x.cap() }.into()),
+                _ => return Err(FaultKind::TypeConfusion.into()),
             };
             let v = fr[reg(src)].clone();
-            let it = items(&mut fr[reg(a)], meter)?;
+            let it = items(&mut fr[reg(a)], meter, most, left)?;
             debug_assert!(it.len() < cap as usize);
             it.push(v);
         }
         Instr::Pop { dst, a } => {
             if matches!(&fr[reg(a)], Value::Agg(x) if x.items().is_empty()) {
-                return Err(FaultKind::ListEmpty);
+                return Err(FaultKind::ListEmpty.into());
             }
-            let v = items(&mut fr[reg(a)], meter)?
+            let v = items(&mut fr[reg(a)], meter, most, left)?
                 .pop()
                 .ok_or(FaultKind::ListEmpty)?;
             fr[reg(dst)] = v;
         }
         Instr::EqA { dst, a, b } | Instr::NeA { dst, a, b } => {
-            let (Value::Agg(x), Value::Agg(y)) = (&fr[reg(a)], &fr[reg(b)]) else {
-                return Err(FaultKind::TypeConfusion);
-            };
-            let eq = x == y;
+            if !matches!((&fr[reg(a)], &fr[reg(b)]), (Value::Agg(_), Value::Agg(_))) {
+                return Err(FaultKind::TypeConfusion.into());
+            }
+            // Compared within the most the thread is ever given, then
+            // charged what it visited (`rpl_bytecode::work`).
+            let given = most.max(*left);
+            let mut w = given;
+            let eq = value::eq_within(&fr[reg(a)], &fr[reg(b)], &mut w)
+                .ok_or(FaultKind::WorkLimit { most: given })?;
+            spend(most, left, given - w)?;
             let v = if matches!(ins, Instr::EqA { .. }) {
                 eq
             } else {
@@ -807,11 +862,40 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
         }
         Instr::ToStr { dst, t } => {
             let Some(d) = module.types.get(t.0 as usize) else {
-                return Err(FaultKind::TypeConfusion);
+                return Err(FaultKind::TypeConfusion.into());
             };
             let ty = d.as_type(t.0);
-            let text = fr[reg(dst)].display_in(ty, &module.types).to_string();
+            // Built within the string room and the fuel, never past them.
+            let given = most.max(*left);
+            let mut w = given;
+            let text = fr[reg(dst)]
+                .text_within(ty, &module.types, env.meter.room(), &mut w)
+                .map_err(|short| match short {
+                    value::Short::Work => FaultKind::WorkLimit { most: given },
+                    value::Short::Bytes => FaultKind::StringLimit,
+                })?;
+            spend(most, left, given - w)?;
             fr[reg(dst)] = Value::Str(env.meter.make(text).ok_or(FaultKind::StringLimit)?);
+        }
+        Instr::PushG { g, src } => {
+            let v = fr[reg(src)].clone();
+            let slot = &mut env.globals[g.0 as usize];
+            match slot {
+                Value::Agg(x) if x.items().len() < x.cap() as usize => {}
+                Value::Agg(x) => return Err(FaultKind::ListFull { cap: x.cap() }.into()),
+                _ => return Err(FaultKind::TypeConfusion.into()),
+            }
+            items(slot, meter, most, left)?.push(v);
+        }
+        Instr::PopG { dst, g } => {
+            let slot = &mut env.globals[g.0 as usize];
+            if matches!(slot, Value::Agg(x) if x.items().is_empty()) {
+                return Err(FaultKind::ListEmpty.into());
+            }
+            let v = items(slot, meter, most, left)?
+                .pop()
+                .ok_or(FaultKind::ListEmpty)?;
+            fr[reg(dst)] = v;
         }
         Instr::MulDF { dst, a, b } => {
             let v = ops::mul_df(int(&fr[reg(a)])?, float(&fr[reg(b)])?).map_err(arith_fault)?;
@@ -875,7 +959,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
                     other => alloc::borrow::Cow::Owned(other.display(Type::Int).to_string()),
                 };
                 if line.len() + sep + piece.len() > room {
-                    return Err(FaultKind::LogLimit);
+                    return Err(FaultKind::LogLimit.into());
                 }
                 if sep == 1 {
                     line.push(' ');
@@ -887,7 +971,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr) -> Result<(), FaultKind> {
         }
         Instr::Emit { e, base: b } => {
             if env.effects.queued_in_tick >= env.limits.queued_events {
-                return Err(FaultKind::EventQueueFull);
+                return Err(FaultKind::EventQueueFull.into());
             }
             env.effects.queued_in_tick += 1;
             let n = module.events[e.0 as usize].outputs.len();

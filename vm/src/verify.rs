@@ -1116,6 +1116,24 @@ fn transfer(m: &Module, fi: u32, f: &Func, pc: usize, s: &mut Kinds) -> Result<(
             let t = elem(s, a.0)?;
             need(s, src.0, kind(t))?;
         }
+        PushG { g, src } | PopG { dst: src, g } => {
+            let gty = m.globals[g.0 as usize].ty;
+            let t = match gty.def().and_then(|i| m.types.get(i as usize)) {
+                Some(TypeDef::List { elem, .. }) if matches!(gty, Type::List(_)) => *elem,
+                _ => {
+                    return Err(at(format!(
+                        "{} works on global {}, which is not a list",
+                        ins.name(),
+                        g.0
+                    )))
+                }
+            };
+            if matches!(ins, PushG { .. }) {
+                need(s, src.0, kind(t))?;
+            } else {
+                s.set(src.0, kind(t));
+            }
+        }
         Len { dst, a } => {
             elem(s, a.0)?;
             s.set(dst.0, K::Int);

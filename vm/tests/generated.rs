@@ -93,16 +93,24 @@ enum Result_ {
 /// the case instead of hanging the test.
 const RUNAWAY: u64 = 1_000_000;
 
+/// Runs `main` in runs of `slice` fuel, each given at most `RUNAWAY` at
+/// once (as a behaviour is given its slice): an instruction whose work on
+/// a list does not fit what is left of a run yields and runs first in the
+/// next one, which, as a new tick's full slice would, gives it room; so the
+/// slicing changes nothing.
 fn run(program: &rpl_vm::Verified, args: &[Value], slice: u64) -> (Result_, u64) {
     let mut vm = Instance::new(program.clone(), Linker::new(), Limits::default()).expect("links");
     let f = program.module().func("main").expect("main");
     let mut t = Thread::new(program, f, args).expect("thread");
     let mut used = 0u64;
     let slice = slice.min(RUNAWAY);
+    let mut stalled = false;
     loop {
-        let mut fuel = slice;
-        let out = vm.run(&mut t, &mut fuel);
-        used += slice - fuel;
+        let given = if stalled { RUNAWAY - used } else { slice };
+        let mut fuel = given;
+        let out = vm.run_given(&mut t, &mut fuel, RUNAWAY);
+        used += given - fuel;
+        stalled = fuel == given;
         match out {
             Outcome::OutOfFuel if used < RUNAWAY => continue,
             Outcome::OutOfFuel => {

@@ -1283,7 +1283,11 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     if let Some(a) = args.first() {
                         self.expr_into(a, v);
                     }
-                    if let Some(p) = self.open_place(recv) {
+                    // A global list grows in place: read into a register,
+                    // the list would be shared and copied whole.
+                    if let Some(g) = global_of(recv) {
+                        self.emit(Instr::PushG { g, src: Reg(v) });
+                    } else if let Some(p) = self.open_place(recv) {
                         self.emit(Instr::Push {
                             a: Reg(p.leaf()),
                             src: Reg(v),
@@ -1295,7 +1299,9 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     // `pop`: into a fresh register, since `dst` may be the
                     // list itself.
                     let v = self.alloc(e.span);
-                    if let Some(p) = self.open_place(recv) {
+                    if let Some(g) = global_of(recv) {
+                        self.emit(Instr::PopG { dst: Reg(v), g });
+                    } else if let Some(p) = self.open_place(recv) {
                         self.emit(Instr::Pop {
                             dst: Reg(v),
                             a: Reg(p.leaf()),
@@ -1627,4 +1633,15 @@ fn small_int(b: &Expr, op: BinaryOp) -> Option<i8> {
         k
     };
     i8::try_from(k).ok()
+}
+
+/// The global that `e` names directly (`g`, not `g.f` or `g[i]`).
+fn global_of(e: &Expr) -> Option<GlobalIdx> {
+    match &e.kind {
+        ExprKind::Name(_, r) => match r.get() {
+            NameRef::Global(g) => Some(GlobalIdx(super::ix16(g))),
+            _ => None,
+        },
+        _ => None,
+    }
 }

@@ -284,7 +284,9 @@ impl Vm {
             .bounded_budget
             .saturating_sub(self.out.stats.bounded_instructions);
         let mut fuel = left;
-        let out = self.inst.run(&mut t, &mut fuel);
+        let out = self
+            .inst
+            .run_given(&mut t, &mut fuel, self.config.bounded_budget);
         self.scratch.thread = Some(t);
         self.out.stats.bounded_instructions += left - fuel;
         self.drain_host(behaviour);

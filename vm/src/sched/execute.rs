@@ -122,7 +122,9 @@ impl Vm {
         }
         let mut thread = core::mem::replace(&mut l.thread, Thread::empty());
         self.inst.effects.clear();
-        let out = self.inst.run(&mut thread, &mut fuel);
+        let out = self
+            .inst
+            .run_given(&mut thread, &mut fuel, self.config.slice);
         if !matches!(out, Outcome::OutOfFuel) {
             thread.trim(self.inst.program(), self.inst.meter());
         }

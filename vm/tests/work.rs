@@ -1,0 +1,200 @@
+//! Issue 32, item 1: every instruction is charged for its work, so a
+//! tick's work follows its instruction budget. The findings of the third
+//! hostile round, each as a program: a global list pushed and popped (it
+//! was copied whole each time: ten behaviours made a 10 ms tick take
+//! 2.7 s), two nested lists of distinct rows compared (9.3 s in one
+//! handler), and the text of a list whose rows share one allocation (it
+//! built 8 GB before the 1 MiB string limit was checked).
+
+use rpl_bytecode::Value;
+use rpl_vm::{verify, Config, Linker, State, TickInputs, Vm};
+
+fn vm(src: &str, config: Config) -> Vm {
+    let module = rpl_compiler::compile(src, "t.rpl").expect("compiles").module;
+    Vm::new(verify(module).expect("verifies"), Linker::new(), config).expect("links")
+}
+
+fn go(vm: &Vm) -> TickInputs {
+    let e = vm.module().event("Go").expect("@Go");
+    TickInputs {
+        events: vec![(e, vec![])],
+        ..TickInputs::default()
+    }
+}
+
+fn global(vm: &Vm, name: &str) -> i64 {
+    let g = vm
+        .module()
+        .globals
+        .iter()
+        .position(|g| g.name == name)
+        .expect("global");
+    match vm.global(g as u32) {
+        Some(Value::Int(n)) => *n,
+        other => panic!("{name}: {other:?}"),
+    }
+}
+
+/// Ten behaviours popping and pushing a full global `[int; 65535]`: each
+/// operation is done in place, so a tick of the default budget (100,000)
+/// runs thousands of them, not one or two as when each copied the list.
+#[test]
+fn global_push_and_pop_work_in_place() {
+    let mut src = String::from(
+        "var big: [int; 65535] = [];\nvar ops: int = 0;\n@Go;\n@Full;\n\
+         $Fill { let i = 0; while i < 65535 { big.push(i); i += 1; } emit Full; }\n",
+    );
+    for k in 0..10 {
+        src.push_str(&format!(
+            "$Churn{k} {{ loop {{ let x = big.pop(); big.push(x + 1); ops += 1; }} }}\n"
+        ));
+    }
+    src.push_str("#@Go { join $Fill; }\n#@Full {");
+    for k in 0..10 {
+        src.push_str(&format!(" join $Churn{k};"));
+    }
+    src.push_str(" }\n");
+    let config = Config {
+        tick_stats: true,
+        ..Config::default()
+    };
+    let mut vm = vm(&src, config.clone());
+    let mut inputs = go(&vm);
+    let mut ticks = 0;
+    while global(&vm, "ops") == 0 {
+        vm.tick(&inputs).expect("tick");
+        inputs = TickInputs::default();
+        ticks += 1;
+        assert!(ticks < 100, "the list never filled");
+    }
+    let before = global(&vm, "ops");
+    let used = vm.tick(&TickInputs::default()).expect("tick").stats.instructions;
+    let done = global(&vm, "ops") - before;
+    assert!(used <= config.budget);
+    assert!(
+        done > 5_000,
+        "{done} pop-and-push rounds in a tick of {used} instructions"
+    );
+}
+
+/// Comparing two `[[int; 200]; 200]` whose rows are distinct allocations
+/// visits 40,201 values: charged as such, more than a behaviour's slice of
+/// 10,000, so it faults at once (its behaviour alone) instead of running
+/// for seconds; with a slice that holds it, it runs, each compare charged
+/// its work.
+#[test]
+fn a_deep_compare_is_charged_per_value_it_visits() {
+    let src = "var a: [[int; 200]; 200] = [];\nvar b: [[int; 200]; 200] = [];\nvar same: int = 0;\n\
+        @Go;\n@Built;\n\
+        $Build { let i = 0; while i < 200 { let r: [int; 200] = []; let j = 0; while j < 200 { r.push(j); j += 1; } a.push(r); let s: [int; 200] = []; let k = 0; while k < 200 { s.push(k); k += 1; } b.push(s); i += 1; } emit Built; }\n\
+        $Compare { loop { if a == b { same += 1; } } }\n\
+        $Other { loop { wait 10ms; } }\n\
+        #@Go { join $Build; join $Other; }\n#@Built { join $Compare; }\n";
+    for (slice, faults) in [(10_000u64, true), (100_000, false)] {
+        let config = Config {
+            slice,
+            budget: 200_000,
+            ..Config::default()
+        };
+        let mut vm = vm(src, config.clone());
+        let m = vm.module().clone();
+        let compare = vm.module().behaviour("Compare").expect("$Compare");
+        let other = vm.module().behaviour("Other").expect("$Other");
+        let mut inputs = go(&vm);
+        let mut records = String::new();
+        for _ in 0..60 {
+            let r = vm.tick(&inputs).expect("tick");
+            inputs = TickInputs::default();
+            assert!(r.stats.instructions <= config.budget);
+            for rec in r.records.iter() {
+                records.push_str(&rec.to_json(&m));
+                records.push('\n');
+            }
+        }
+        if faults {
+            assert_eq!(vm.state(compare), State::Faulted, "{records}");
+            assert!(
+                records.contains("passes the 10000 instructions its thread may run at once"),
+                "{records}"
+            );
+            assert_eq!(global(&vm, "same"), 0);
+        } else {
+            assert_ne!(vm.state(compare), State::Faulted, "{records}");
+            let same = global(&vm, "same");
+            // Each compare costs 40,201 of the budget: a few a tick.
+            assert!(same > 0 && same < 60 * 5, "{same}");
+        }
+        assert_ne!(vm.state(other), State::Faulted, "a fault stops its own behaviour only");
+    }
+}
+
+/// The text of a list of 1,000 rows that share one row of 1,000 strings of
+/// 100 bytes would be 100 MB: it is built within the string room and the
+/// fuel, and stops there, never past them.
+#[test]
+fn the_text_of_shared_rows_stops_at_its_limits() {
+    let src = "var m: [[string; 1000]; 1000] = [];\nvar done: int = 0;\n\
+        @Go;\n@Built;\n\
+        $Build { let s = \"0123456789\"; let t = s + s + s + s + s + s + s + s + s + s; let r: [string; 1000] = []; let j = 0; while j < 1000 { r.push(t); j += 1; } let i = 0; while i < 1000 { m.push(r); i += 1; } emit Built; }\n\
+        $Show { let text = string(m); done = 1; }\n\
+        #@Go { join $Build; }\n#@Built { join $Show; }\n";
+    for (slice, why) in [
+        (10_000u64, "passes the 10000 instructions"),
+        (2_000_000, "string memory limit exceeded"),
+    ] {
+        let config = Config {
+            slice,
+            budget: slice.max(100_000),
+            ..Config::default()
+        };
+        let mut vm = vm(src, config);
+        let m = vm.module().clone();
+        let show = vm.module().behaviour("Show").expect("$Show");
+        let mut inputs = go(&vm);
+        let mut records = String::new();
+        for _ in 0..100 {
+            let r = vm.tick(&inputs).expect("tick");
+            inputs = TickInputs::default();
+            for rec in r.records.iter() {
+                records.push_str(&rec.to_json(&m));
+                records.push('\n');
+            }
+            if vm.state(show) == State::Faulted {
+                break;
+            }
+        }
+        assert_eq!(vm.state(show), State::Faulted, "{records}");
+        assert!(records.contains(why), "{why}:\n{records}");
+    }
+}
+
+/// The static bound of bounded code counts what its instructions may
+/// charge: a handler comparing two `[[int; 10]; 10]` is bounded by the
+/// 111 values a compare may visit, and one comparing two
+/// `[[int; 1000]; 1000]` passes the bounded budget (warning W0422), as
+/// it would at run time. The verifier recomputes the same bound.
+#[test]
+fn the_static_bound_counts_the_work() {
+    for (n, warned) in [(10, false), (1000, true)] {
+        let src = format!(
+            "var a: [[int; {n}]; {n}] = [];\nvar b: [[int; {n}]; {n}] = [];\nvar same: int = 0;\n@Go;\n\
+             #@Go {{ if a == b {{ same += 1; }} }}\n"
+        );
+        let out = rpl_compiler::compile(&src, "t.rpl").expect("compiles");
+        let f = out
+            .module
+            .funcs
+            .iter()
+            .find(|f| f.name.contains("@Go"))
+            .expect("the handler");
+        let deep = 1 + n * (1 + n);
+        assert!(
+            u64::from(f.bound) > deep && u64::from(f.bound) < deep + 40,
+            "bound {} for a compare of {deep} values",
+            f.bound
+        );
+        let w = out.warnings.iter().any(|d| d.code.as_str() == "W0422");
+        assert_eq!(w, warned, "{:?}", out.warnings);
+        verify(out.module).expect("the verifier computes the same bound");
+    }
+}

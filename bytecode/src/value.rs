@@ -80,7 +80,10 @@ impl Agg {
     /// The items to write, copied first (and charged to `meter`) if another
     /// value shares them; `None` if the copy would pass the memory limit.
     pub fn make_mut(&mut self, meter: &StrMeter) -> Option<&mut Vec<Value>> {
-        if Arc::get_mut(&mut self.0).is_none() {
+        // No `Weak` to an aggregate is ever made, so one owner is unique:
+        // the count is a load, where `get_mut` is two atomic writes, and
+        // this way `get_mut` runs once.
+        if Arc::strong_count(&self.0) > 1 {
             let copy = meter.make_agg(self.0.items.clone(), self.0.cap)?;
             *self = copy;
         }

@@ -4,7 +4,8 @@
 //!
 //! - comparing two aggregates (`EqA`, `NeA`) costs one unit per pair of
 //!   values visited (a pair that shares one allocation is one visit);
-//! - formatting one (`ToStr`) costs one unit per value written;
+//! - formatting one (`ToStr`) costs [`TEXT_UNITS`] units per value
+//!   written;
 //! - copying one before a write (`SetField`, `SetIndex`, `Push`, `Pop`,
 //!   `PushG`, `PopG` on a shared aggregate) costs one unit per item copied.
 //!
@@ -19,6 +20,11 @@ use crate::prelude::*;
 use crate::instr::{Instr, Reg};
 use crate::module::{Const, Func, Module};
 use crate::{Type, TypeDef};
+
+/// Fuel per value a text (`ToStr`) writes: formatting a number costs about
+/// eight instructions' time (BENCHMARKS.md, "Work on records and lists"),
+/// so that a tick of texts takes about as long as a tick of arithmetic.
+pub const TEXT_UNITS: u64 = 8;
 
 /// Per type-table entry: `deep`, the most values a compare or a format of
 /// it visits (itself, then its items', recursively; saturating), and
@@ -271,7 +277,9 @@ fn type_of(m: &Module, i: u16) -> Option<Type> {
 pub fn extra(m: &Module, w: &Weights, regs: &RegTypes, ins: Instr) -> u64 {
     match ins {
         Instr::EqA { a, .. } | Instr::NeA { a, .. } => regs.most(a, m, |t| w.deep(t), w.max_deep),
-        Instr::ToStr { t, .. } => type_of(m, t.0).map_or(0, |t| w.deep(t)),
+        Instr::ToStr { t, .. } => {
+            type_of(m, t.0).map_or(0, |t| w.deep(t).saturating_mul(TEXT_UNITS))
+        }
         Instr::SetField { a, .. }
         | Instr::SetIndex { a, .. }
         | Instr::Push { a, .. }

@@ -14,6 +14,7 @@ use crate::Limits;
 use rpl_bytecode::instr::{Instr, Reg};
 use rpl_bytecode::ops;
 use rpl_bytecode::value::{self, StrMeter};
+use rpl_bytecode::work::TEXT_UNITS;
 use rpl_bytecode::REGISTER_BYTES;
 use rpl_bytecode::{Type, TypeDef, Value};
 use rpl_stdlib::{NativeCx, NativeFn};
@@ -622,9 +623,7 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::Pop { .. }
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
-                | Instr::ToStr { .. }
-                | Instr::PushG { .. }
-                | Instr::PopG { .. } => match cold(env, &mut fr[..], ins, &mut left) {
+                | Instr::ToStr { .. } => match cold(env, &mut fr[..], ins, &mut left) {
                     Ok(()) => {}
                     Err(Cold::Fault(kind)) => fault!(kind),
                     Err(Cold::Yield) => {
@@ -635,6 +634,21 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                         return Outcome::OutOfFuel;
                     }
                 },
+
+                // `g.push(x)`, `g.pop()` on a global: out of line, but
+                // apart from `cold`, whose size makes each entry cost more.
+                Instr::PushG { .. } | Instr::PopG { .. } => {
+                    match global_list(env, &mut fr[..], ins, &mut left) {
+                        Ok(()) => {}
+                        Err(Cold::Fault(kind)) => fault!(kind),
+                        Err(Cold::Yield) => {
+                            pc -= 1;
+                            left += 1;
+                            save!();
+                            return Outcome::OutOfFuel;
+                        }
+                    }
+                }
 
                 // ---- time
                 Instr::Wait { d } => {
@@ -739,6 +753,37 @@ fn spend(most: u64, left: &mut u64, work: u64) -> Result<(), Cold> {
     }
     *left = left.checked_sub(work).ok_or(Cold::Yield)?;
     Ok(())
+}
+
+/// `PushG` and `PopG`: the global list changed in place, copied (and
+/// charged) first only if another value shares it.
+#[inline(never)]
+fn global_list(env: &mut Env, fr: &mut [Value], ins: Instr, left: &mut u64) -> Result<(), Cold> {
+    let (g, push) = match ins {
+        Instr::PushG { g, src } => (g, Some(src)),
+        Instr::PopG { g, .. } => (g, None),
+        _ => return Err(FaultKind::TypeConfusion.into()),
+    };
+    let Some(Value::Agg(x)) = env.globals.get_mut(g.0 as usize) else {
+        return Err(FaultKind::TypeConfusion.into());
+    };
+    let len = x.items().len();
+    match push {
+        Some(_) if len >= x.cap() as usize => Err(FaultKind::ListFull { cap: x.cap() }.into()),
+        None if len == 0 => Err(FaultKind::ListEmpty.into()),
+        _ => {
+            spend(env.most, left, x.copy_cost())?;
+            let items = x.make_mut(env.meter).ok_or(FaultKind::MemoryLimit)?;
+            match (ins, push) {
+                (_, Some(src)) => items.push(fr[src.0 as usize].clone()),
+                (Instr::PopG { dst, .. }, None) => {
+                    fr[dst.0 as usize] = items.pop().ok_or(FaultKind::ListEmpty)?;
+                }
+                _ => {}
+            }
+            Ok(())
+        }
+    }
 }
 
 /// The instructions that are not worth a place in the hot loop.
@@ -865,37 +910,19 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, left: &mut u64) -> Result<(
                 return Err(FaultKind::TypeConfusion.into());
             };
             let ty = d.as_type(t.0);
-            // Built within the string room and the fuel, never past them.
+            // Built within the string room and the fuel, never past them;
+            // each value written costs `TEXT_UNITS`.
             let given = most.max(*left);
-            let mut w = given;
+            let values = given / TEXT_UNITS;
+            let mut w = values;
             let text = fr[reg(dst)]
                 .text_within(ty, &module.types, env.meter.room(), &mut w)
                 .map_err(|short| match short {
                     value::Short::Work => FaultKind::WorkLimit { most: given },
                     value::Short::Bytes => FaultKind::StringLimit,
                 })?;
-            spend(most, left, given - w)?;
+            spend(most, left, (values - w) * TEXT_UNITS)?;
             fr[reg(dst)] = Value::Str(env.meter.make(text).ok_or(FaultKind::StringLimit)?);
-        }
-        Instr::PushG { g, src } => {
-            let v = fr[reg(src)].clone();
-            let slot = &mut env.globals[g.0 as usize];
-            match slot {
-                Value::Agg(x) if x.items().len() < x.cap() as usize => {}
-                Value::Agg(x) => return Err(FaultKind::ListFull { cap: x.cap() }.into()),
-                _ => return Err(FaultKind::TypeConfusion.into()),
-            }
-            items(slot, meter, most, left)?.push(v);
-        }
-        Instr::PopG { dst, g } => {
-            let slot = &mut env.globals[g.0 as usize];
-            if matches!(slot, Value::Agg(x) if x.items().is_empty()) {
-                return Err(FaultKind::ListEmpty.into());
-            }
-            let v = items(slot, meter, most, left)?
-                .pop()
-                .ok_or(FaultKind::ListEmpty)?;
-            fr[reg(dst)] = v;
         }
         Instr::MulDF { dst, a, b } => {
             let v = ops::mul_df(int(&fr[reg(a)])?, float(&fr[reg(b)])?).map_err(arith_fault)?;

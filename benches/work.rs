@@ -53,8 +53,12 @@ fn ready(program: &str) -> Vm {
         budget: 100_000,
         ..Config::default()
     };
-    let mut vm = Vm::new(rpl::verify(module).expect("verifies"), Linker::new(), config)
-        .expect("links");
+    let mut vm = Vm::new(
+        rpl::verify(module).expect("verifies"),
+        Linker::new(),
+        config,
+    )
+    .expect("links");
     let go = vm.module().event("Go").expect("@Go");
     let ready = vm
         .module()
@@ -77,7 +81,11 @@ fn ready(program: &str) -> Vm {
     for _ in 0..2 {
         vm.tick(&TickInputs::default()).expect("tick");
     }
-    let used = vm.tick(&TickInputs::default()).expect("tick").stats.instructions;
+    let used = vm
+        .tick(&TickInputs::default())
+        .expect("tick")
+        .stats
+        .instructions;
     assert!(
         used > 99_000,
         "{program}: a tick spent {used} of the 100,000 budget"

@@ -63,3 +63,38 @@ fn disasm_refuses_a_module_nested_too_deep() {
         t.elapsed()
     );
 }
+
+/// Issue 32, item 2: 25 record types each holding two of the last, folded
+/// as constants, expanded shared values to 2^25 (1.7 KB of source made
+/// `rpl check` abort at 6 GB). A constant is now folded within
+/// `MAX_CONST_VALUES` values: the first too large is an error at its
+/// declaration, and those after it that use it say nothing more.
+#[test]
+fn a_constant_that_would_fold_too_large_is_an_error() {
+    let mut src = String::from("type T0 = { a: int, b: int };\n");
+    for i in 1..25 {
+        src.push_str(&format!(
+            "type T{i} = {{ a: T{}, b: T{} }};\n",
+            i - 1,
+            i - 1
+        ));
+    }
+    src.push_str("const C0: T0 = T0 { a: 1, b: 2 };\n");
+    for i in 1..25 {
+        src.push_str(&format!(
+            "const C{i}: T{i} = T{i} {{ a: C{}, b: C{} }};\n",
+            i - 1,
+            i - 1
+        ));
+    }
+    src.push_str("var g: T24 = C24;\n");
+    let d = rpl_compiler::compile(&src, "fold.rpl").expect_err("refused");
+    assert_eq!(d.len(), 1, "{d:?}");
+    assert!(d[0].message.contains("too large"), "{}", d[0].message);
+    // C18 holds 2^19 * 2 - 1 + … values: the first past 2^20.
+    let line = src[..d[0].span.start as usize].lines().count();
+    assert!(
+        src.lines().nth(line - 1).unwrap().starts_with("const C18"),
+        "line {line}"
+    );
+}

@@ -10,7 +10,9 @@ use rpl_bytecode::Value;
 use rpl_vm::{verify, Config, Linker, State, TickInputs, Vm};
 
 fn vm(src: &str, config: Config) -> Vm {
-    let module = rpl_compiler::compile(src, "t.rpl").expect("compiles").module;
+    let module = rpl_compiler::compile(src, "t.rpl")
+        .expect("compiles")
+        .module;
     Vm::new(verify(module).expect("verifies"), Linker::new(), config).expect("links")
 }
 
@@ -68,7 +70,11 @@ fn global_push_and_pop_work_in_place() {
         assert!(ticks < 100, "the list never filled");
     }
     let before = global(&vm, "ops");
-    let used = vm.tick(&TickInputs::default()).expect("tick").stats.instructions;
+    let used = vm
+        .tick(&TickInputs::default())
+        .expect("tick")
+        .stats
+        .instructions;
     let done = global(&vm, "ops") - before;
     assert!(used <= config.budget);
     assert!(
@@ -124,7 +130,11 @@ fn a_deep_compare_is_charged_per_value_it_visits() {
             // Each compare costs 40,201 of the budget: a few a tick.
             assert!(same > 0 && same < 60 * 5, "{same}");
         }
-        assert_ne!(vm.state(other), State::Faulted, "a fault stops its own behaviour only");
+        assert_ne!(
+            vm.state(other),
+            State::Faulted,
+            "a fault stops its own behaviour only"
+        );
     }
 }
 

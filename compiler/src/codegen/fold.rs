@@ -12,12 +12,41 @@ pub fn fold(e: &Expr) -> Option<Const> {
     fold_in(e, &|_| None)
 }
 
+/// The most values one folded constant may hold (each record, list and
+/// scalar in it counts one). A constant is stored whole in the module, not
+/// shared as values are at run time, so 25 record types each holding two
+/// of the last would fold to 2^25 values from 1.7 KB of source.
+pub const MAX_CONST_VALUES: u64 = 1 << 20;
+
 /// [`fold`], where `global(g)` is the value of global `g` when it is a
 /// constant known here (in a global's initial value, the constants before
 /// it).
 pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const> {
-    let fold = |e: &Expr| fold_in(e, global);
+    fold_within(e, global, &|_| 0, &core::cell::Cell::new(u64::MAX))
+}
+
+/// The values `c` holds: itself, and its items', recursively.
+pub fn values_of(c: &Const) -> u64 {
+    match c {
+        Const::Agg(_, items) => items
+            .iter()
+            .fold(1u64, |n, x| n.saturating_add(values_of(x))),
+        _ => 1,
+    }
+}
+
+/// [`fold_in`] within `budget` values: each value made costs one, and a
+/// global's constant its `size(g)` before it is copied in. `None` with the
+/// budget spent when it would pass it.
+pub fn fold_within(
+    e: &Expr,
+    global: &dyn Fn(u32) -> Option<Const>,
+    size: &dyn Fn(u32) -> u64,
+    budget: &core::cell::Cell<u64>,
+) -> Option<Const> {
+    let fold = |e: &Expr| fold_within(e, global, size, budget);
     let ty = e.ty.get();
+    spend(budget, 1)?;
     Some(match &e.kind {
         ExprKind::Int(i) if ty == Type::Float => Const::Float(*i as f64),
         ExprKind::Int(i) => Const::Int(*i),
@@ -52,7 +81,13 @@ pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const>
         ExprKind::Binary(op, a, b) => binary(*op, a.ty.get(), b.ty.get(), fold(a)?, fold(b)?)?,
         ExprKind::Name(_, r) => match r.get() {
             NameRef::Builtin(c) => Const::Float(rpl_stdlib::CONSTANTS.get(c as usize)?.1),
-            NameRef::Global(g) => match (global(g)?, ty) {
+            NameRef::Global(g) => match (
+                {
+                    spend(budget, size(g))?;
+                    global(g)?
+                },
+                ty,
+            ) {
                 (Const::Int(i), Type::Float) => Const::Float(i as f64),
                 (c, _) => c,
             },
@@ -64,6 +99,21 @@ pub fn fold_in(e: &Expr, global: &dyn Fn(u32) -> Option<Const>) -> Option<Const>
         | ExprKind::Within { .. }
         | ExprKind::Error => return None,
     })
+}
+
+/// Takes `n` from `budget`; when it has not that many, empties it (so that
+/// the caller can tell a constant too large from one that faults).
+fn spend(budget: &core::cell::Cell<u64>, n: u64) -> Option<()> {
+    match budget.get().checked_sub(n) {
+        Some(left) => {
+            budget.set(left);
+            Some(())
+        }
+        None => {
+            budget.set(0);
+            None
+        }
+    }
 }
 
 /// `a op b` on constants: the instruction the operator table picks,

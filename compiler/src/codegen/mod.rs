@@ -220,30 +220,57 @@ fn generate_with(
     }
     let rules: Vec<RuleDef> = rules.into_iter().flatten().collect();
 
-    // Globals: constant initial values.
-    let mut globals = Vec::new();
+    // Globals: constant initial values, each within a size (a constant is
+    // stored whole: see `fold::MAX_CONST_VALUES`).
+    let mut globals: Vec<GlobalDef> = Vec::new();
+    let mut by_name: BTreeMap<String, (usize, u64)> = BTreeMap::new();
     for item in &program.items {
         let Item::Global(d) = item else { continue };
         let Some(i) = d.id.get() else {
             continue;
         };
         // Constants declared earlier, by global index.
-        let known = |g: u32| {
+        let earlier = |g: u32| {
             let info = syms.globals.get(g as usize)?;
             if !info.is_const {
                 return None;
             }
-            globals
-                .iter()
-                .find(|x: &&GlobalDef| x.name == info.name)
-                .map(|x| x.init.clone())
+            by_name.get(&info.name).copied()
         };
-        match crate::codegen::fold::fold_in(&d.init, &known) {
-            Some(init) => globals.push(GlobalDef {
-                name: d.name.name.clone(),
-                ty: analysis.global_types[i as usize],
-                init,
-            }),
+        // A constant before it that failed was reported already: this one
+        // then fails without a second error.
+        let failed_before = core::cell::Cell::new(false);
+        let known = |g: u32| {
+            let found = earlier(g).map(|(k, _)| globals[k].init.clone());
+            if found.is_none() && syms.globals.get(g as usize).is_some_and(|x| x.is_const) {
+                failed_before.set(true);
+            }
+            found
+        };
+        let size = |g: u32| earlier(g).map_or(0, |(_, n)| n);
+        let budget = core::cell::Cell::new(crate::codegen::fold::MAX_CONST_VALUES);
+        match crate::codegen::fold::fold_within(&d.init, &known, &size, &budget) {
+            Some(init) => {
+                let n = crate::codegen::fold::values_of(&init);
+                by_name.insert(d.name.name.clone(), (globals.len(), n));
+                globals.push(GlobalDef {
+                    name: d.name.name.clone(),
+                    ty: analysis.global_types[i as usize],
+                    init,
+                });
+            }
+            None if failed_before.get() => {}
+            None if budget.get() == 0 => g.errors.push(
+                Diagnostic::error(
+                    Code::ConstFault,
+                    d.init.span,
+                    format!(
+                        "this constant is too large: it holds more than {} values",
+                        crate::codegen::fold::MAX_CONST_VALUES
+                    ),
+                )
+                .with_help("a constant is stored whole, each copy of a record or list in it counted again; make it a `var` set by code, or smaller"),
+            ),
             None => g.errors.push(
                 Diagnostic::error(
                     Code::ConstFault,

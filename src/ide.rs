@@ -111,9 +111,30 @@ impl Analysis {
     /// Checks `text` and indexes its names. With the file's `path`, its
     /// imports are read too (relative to it), as `rpl check` reads them.
     pub fn new(text: &str, path: Option<&std::path::Path>) -> Analysis {
+        Analysis::new_in(text, path, None)
+    }
+
+    /// [`Analysis::new`], imports kept inside `root` (the editor's
+    /// workspace folder) when the file is in it, else inside the file's
+    /// own folder: an editor's server reads nothing outside them.
+    pub fn new_in(
+        text: &str,
+        path: Option<&std::path::Path>,
+        root: Option<&std::path::Path>,
+    ) -> Analysis {
         let (checked, joined, files, base) = match path {
             Some(p) => {
-                let (sources, load) = rpl_compiler::sources::Sources::load_main(p, text.to_owned());
+                let root = root
+                    .filter(|r| {
+                        let (r, f) = (std::fs::canonicalize(r), std::fs::canonicalize(p));
+                        matches!((r, f), (Ok(r), Ok(f)) if f.starts_with(&r))
+                    })
+                    .map(std::path::Path::to_path_buf)
+                    .unwrap_or_else(|| {
+                        p.parent().unwrap_or(std::path::Path::new("")).to_path_buf()
+                    });
+                let (sources, load) =
+                    rpl_compiler::sources::Sources::load_main_in(p, text.to_owned(), &root);
                 let checked = rpl_compiler::check_sources(&sources, load);
                 let all = sources.files();
                 let base = all.last().map_or(0, |f| f.start);

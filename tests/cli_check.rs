@@ -211,7 +211,12 @@ fn devices_and_fifos_are_refused_not_read() {
         b"import \"/dev/zero\";\n@Tick every 1s;\n",
     );
     let t = std::time::Instant::now();
+    // Outside the main file's folder, it is not even opened; with the
+    // whole file system as the import root, it is opened and refused.
     let o = rpl(&["check", main.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert!(err.contains("outside the import root"), "{err}");
+    let o = rpl(&["check", "--import-root", "/", main.to_str().unwrap()]);
     let err = stderr(&o);
     assert_ne!(o.status.code(), Some(0), "{err}");
     assert!(
@@ -228,7 +233,7 @@ fn devices_and_fifos_are_refused_not_read() {
             "imports_fifo.rpl",
             format!("import \"{}\";\n", fifo.display()).as_bytes(),
         );
-        let o = rpl(&["check", importer.to_str().unwrap()]);
+        let o = rpl(&["check", "--import-root", "/", importer.to_str().unwrap()]);
         assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
         let o = rpl(&[
             "run",
@@ -243,4 +248,63 @@ fn devices_and_fifos_are_refused_not_read() {
         t.elapsed() < std::time::Duration::from_secs(30),
         "nothing blocked or filled memory"
     );
+}
+
+/// Issue 32, item 3: an import names a path relative to its file, and it
+/// may not leave the import root: by default the main file's folder tree
+/// (`../../etc/passwd` showed that file's first line in a diagnostic). The
+/// file outside is not read; `--import-root` widens the root.
+#[test]
+fn imports_stay_inside_the_import_root() {
+    let d = std::env::temp_dir().join(format!("rpl-root-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(d.join("app/sub")).unwrap();
+    std::fs::create_dir_all(d.join("lib")).unwrap();
+    std::fs::write(d.join("lib/geo.rpl"), "fn two() -> int { return 2; }\n").unwrap();
+    std::fs::write(
+        d.join("app/sub/inner.rpl"),
+        "fn one() -> int { return 1; }\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("app/main.rpl"),
+        "import \"sub/inner.rpl\";\nimport \"../lib/geo.rpl\";\nimport \"../../../../../../../../etc/passwd\";\nvar x: int = 0;\n",
+    )
+    .unwrap();
+    let main = d.join("app/main.rpl");
+    let o = rpl(&["check", main.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_ne!(o.status.code(), Some(0), "{err}");
+    // Inside the tree: read. Outside: refused at its path, not read.
+    assert_eq!(err.matches("outside the import root").count(), 2, "{err}");
+    assert!(
+        err.contains("lib/geo.rpl") && err.contains("etc/passwd"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("root:x:0"),
+        "nothing of the file is shown: {err}"
+    );
+    // A wider root lets `../lib` in; /etc stays out.
+    let o = rpl(&[
+        "check",
+        "--import-root",
+        d.to_str().unwrap(),
+        main.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(err.matches("outside the import root").count(), 1, "{err}");
+    assert!(
+        err.contains("etc/passwd") && !err.contains("lib/geo.rpl`"),
+        "{err}"
+    );
+    // A root that is not a folder is a usage error.
+    let o = rpl(&[
+        "check",
+        "--import-root",
+        main.to_str().unwrap(),
+        main.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&d);
 }

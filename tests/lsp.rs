@@ -345,9 +345,11 @@ fn definitions_reach_into_imported_files() {
     let text = std::fs::read_to_string(&path).expect("read");
     let lib_text = std::fs::read_to_string(&lib).expect("read");
     let mut s = Server::start();
+    // The workspace is the corpus, which holds `lib/` beside `ok/`.
+    let root = std::fs::canonicalize("tests/programs").expect("root");
     s.request(
         "initialize",
-        json!({"processId": null, "rootUri": null, "capabilities": {}}),
+        json!({"processId": null, "rootUri": format!("file://{}", root.display()), "capabilities": {}}),
     );
     s.notify("initialized", json!({}));
     s.notify(
@@ -480,4 +482,36 @@ fn bad_frames_get_errors_and_huge_ones_do_not_abort() {
         status.code().is_some(),
         "ended with a code, not a signal: {status}"
     );
+}
+
+/// Issue 32, item 3: the server reads no import outside the workspace
+/// folder (or, for a file not in it, the file's own folder).
+#[test]
+fn the_server_reads_no_import_outside_its_root() {
+    let d = std::env::temp_dir().join(format!("rpl-lsp-root-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(d.join("ws")).unwrap();
+    std::fs::write(d.join("secret.rpl"), "fn secret() -> int { return 7; }\n").unwrap();
+    let path = d.join("ws/main.rpl");
+    let text = "import \"../secret.rpl\";\nvar x: int = 0;\n";
+    std::fs::write(&path, text).unwrap();
+    let mut s = Server::start();
+    s.request(
+        "initialize",
+        json!({"processId": null, "rootUri": format!("file://{}", d.join("ws").display()), "capabilities": {}}),
+    );
+    s.notify("initialized", json!({}));
+    s.notify(
+        "textDocument/didOpen",
+        json!({"textDocument": {"uri": format!("file://{}", path.display()), "languageId": "rpl", "version": 1, "text": text}}),
+    );
+    let diags = s.diagnostics();
+    assert!(
+        diags.iter().any(|x| x["message"]
+            .as_str()
+            .unwrap_or("")
+            .contains("outside the import root")),
+        "{diags:?}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
 }

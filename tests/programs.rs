@@ -47,7 +47,8 @@ fn expected(source: &str) -> Vec<(usize, String)> {
 /// returns a failure report. Diagnostics are keyed by file and line.
 fn run(path: &Path, must_fail: bool) -> Option<String> {
     let (sources, load_diags) =
-        rpl::compiler::sources::Sources::load(path).expect("readable corpus file");
+        rpl::compiler::sources::Sources::load_in(path, std::path::Path::new("tests/programs"))
+            .expect("readable corpus file");
     let checked = rpl::compiler::check_sources(&sources, load_diags);
     let place = |d: &rpl::Diagnostic| {
         let (i, r) = sources.local(d.span);

@@ -64,18 +64,37 @@ impl Sources {
     ///
     /// # Errors
     /// The main file cannot be read.
+    ///
+    /// Imports stay inside the import root, by default the main file's
+    /// folder and the folders under it ([`Sources::load_in`] names
+    /// another): an import that resolves outside it (`../../etc/passwd`)
+    /// is not read, and is an error at its path.
     pub fn load(main: &Path) -> Result<(Sources, Vec<Diagnostic>), ReadError> {
         Ok(Sources::load_main(main, read(main)?))
     }
 
+    /// [`Sources::load`], imports kept inside `root`'s folder tree.
+    ///
+    /// # Errors
+    /// The main file cannot be read.
+    pub fn load_in(main: &Path, root: &Path) -> Result<(Sources, Vec<Diagnostic>), ReadError> {
+        Ok(Sources::load_main_in(main, read(main)?, root))
+    }
+
     /// [`Sources::load`] for a main file already read (its `text`).
     pub fn load_main(main: &Path, text: String) -> (Sources, Vec<Diagnostic>) {
+        let root = main.parent().unwrap_or(Path::new("")).to_path_buf();
+        Sources::load_main_in(main, text, &root)
+    }
+
+    /// [`Sources::load_in`] for a main file already read (its `text`).
+    pub fn load_main_in(main: &Path, text: String, root: &Path) -> (Sources, Vec<Diagnostic>) {
         let mut s = Sources {
             resolved: true,
             ..Sources::default()
         };
         let mut diags = Vec::new();
-        s.walk(main, text, &mut diags);
+        s.walk(main, text, root, &mut diags);
         (s, diags)
     }
 
@@ -84,7 +103,13 @@ impl Sources {
     /// does not overflow the thread's (it did at 16,000 imports), and a set
     /// of the files seen; it stops reading once the files together pass
     /// the source limit, at the import that would pass it.
-    fn walk(&mut self, main: &Path, text: String, diags: &mut Vec<Diagnostic>) {
+    fn walk(&mut self, main: &Path, text: String, root: &Path, diags: &mut Vec<Diagnostic>) {
+        let root_dir = if root.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            root
+        };
+        let root_c = lexical(&absolute(root_dir));
         struct Frame {
             name: String,
             dir: PathBuf,
@@ -122,10 +147,24 @@ impl Sources {
                 continue;
             };
             let p = top.dir.join(&path_text);
+            let name = p.display().to_string();
+            // Where it really is (links followed), or for a file that is
+            // not there, its path with `..` taken away.
+            let real = std::fs::canonicalize(&p).unwrap_or_else(|_| lexical(&absolute(&p)));
+            if !real.starts_with(&root_c) {
+                top.failed.push((
+                    name,
+                    range,
+                    format!(
+                        "it is outside the import root `{}` (imports stay in the main file's folder tree; `--import-root DIR` allows a wider one)",
+                        root_dir.display()
+                    ),
+                ));
+                continue;
+            }
             if !seen.insert(canonical(&p)) {
                 continue;
             }
-            let name = p.display().to_string();
             match read(&p) {
                 Ok(t) if total + t.len() > crate::parser::MAX_SOURCE_BYTES => {
                     top.failed.push((
@@ -276,6 +315,51 @@ pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
 
 fn canonical(p: &Path) -> PathBuf {
     std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
+/// `p` made absolute against the current folder, links followed as far
+/// as the path exists.
+fn absolute(p: &Path) -> PathBuf {
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return c;
+    }
+    // The longest part that exists, canonical, then the rest as written.
+    let mut head = p.to_path_buf();
+    let mut tail = Vec::new();
+    while let Some(name) = head.file_name().map(|n| n.to_owned()) {
+        head.pop();
+        tail.push(name);
+        if let Ok(c) = std::fs::canonicalize(if head.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            &head
+        }) {
+            let mut out = c;
+            for t in tail.iter().rev() {
+                out.push(t);
+            }
+            return out;
+        }
+    }
+    std::env::current_dir()
+        .map(|d| d.join(p))
+        .unwrap_or_else(|_| p.to_path_buf())
+}
+
+/// `p` with `.` and `..` taken away as written (no links followed).
+fn lexical(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -43,8 +43,11 @@ fn code_generation_matches_the_saved_listings() {
     let mut stale = Vec::new();
     let mut n = 0;
     for (name, path) in programs() {
-        let (sources, diags) =
-            rpl_compiler::sources::Sources::load(&path).expect("the program reads");
+        let (sources, diags) = rpl_compiler::sources::Sources::load_in(
+            &path,
+            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")),
+        )
+        .expect("the program reads");
         let compiled = rpl_compiler::compile_sources(&sources, diags)
             .unwrap_or_else(|d| panic!("{name} does not compile: {d:?}"));
         let mut module = compiled.module;

@@ -35,7 +35,7 @@ pub fn compile_file_with(
             return Err(EXIT_ERRORS);
         }
     };
-    let (sources, load_diags) = rpl_compiler::sources::Sources::load_main(file, source);
+    let (sources, load_diags) = super::load_sources(file, source);
     match rpl_compiler::compile_sources(&sources, load_diags) {
         Ok(c) => {
             if warnings {

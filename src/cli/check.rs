@@ -52,7 +52,7 @@ pub fn run(
             }
         };
         files_checked += 1;
-        let (sources, load_diags) = Sources::load_main(path, source);
+        let (sources, load_diags) = super::load_sources(path, source);
         let checked = rpl_compiler::check_sources(&sources, load_diags);
         let diags = &checked.diagnostics;
         if levels {

@@ -27,11 +27,12 @@ struct Doc {
 }
 
 impl Doc {
-    fn new(uri: &Uri, text: String) -> Doc {
+    /// The document at `uri`, its imports kept inside `root`.
+    fn new(uri: &Uri, text: String, root: Option<&std::path::Path>) -> Doc {
         let path = path_of(uri.as_str());
         Doc {
             lines: Lines::new(&text),
-            analysis: Analysis::new(&text, path.as_deref()),
+            analysis: Analysis::new_in(&text, path.as_deref(), root),
         }
     }
 
@@ -137,14 +138,22 @@ pub fn run() -> i32 {
             return EXIT_ERRORS;
         }
     };
-    if let Err(e) = connection.initialize(caps) {
-        eprintln!("error: the editor did not initialize the server: {e}");
-        // The writer may still hold the reader's last error frame.
-        drop(connection);
-        let _ = io.join();
-        return EXIT_ERRORS;
-    }
-    let code = match serve(&connection) {
+    let params = match connection.initialize(caps) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: the editor did not initialize the server: {e}");
+            // The writer may still hold the reader's last error frame.
+            drop(connection);
+            let _ = io.join();
+            return EXIT_ERRORS;
+        }
+    };
+    // The import root: the workspace's first folder, else its root.
+    let root = params["workspaceFolders"][0]["uri"]
+        .as_str()
+        .or_else(|| params["rootUri"].as_str())
+        .and_then(path_of);
+    let code = match serve(&connection, root.as_deref()) {
         Ok(()) => EXIT_OK,
         Err(e) => {
             eprintln!("error: {e}");
@@ -159,7 +168,7 @@ pub fn run() -> i32 {
     code
 }
 
-fn serve(c: &Connection) -> Result<(), String> {
+fn serve(c: &Connection, root: Option<&std::path::Path>) -> Result<(), String> {
     let mut docs: BTreeMap<String, Doc> = BTreeMap::new();
     for msg in &c.receiver {
         match msg {
@@ -173,7 +182,7 @@ fn serve(c: &Connection) -> Result<(), String> {
                     .map_err(|e| e.to_string())?;
             }
             Message::Notification(n) => {
-                if let Some(uri) = notified(&mut docs, n) {
+                if let Some(uri) = notified(&mut docs, n, root) {
                     publish(c, &docs, &uri)?;
                 }
             }
@@ -184,7 +193,11 @@ fn serve(c: &Connection) -> Result<(), String> {
 }
 
 /// Applies an open, change or close; the document to publish for.
-fn notified(docs: &mut BTreeMap<String, Doc>, n: Notification) -> Option<String> {
+fn notified(
+    docs: &mut BTreeMap<String, Doc>,
+    n: Notification,
+    root: Option<&std::path::Path>,
+) -> Option<String> {
     use lsp_types::{
         DidChangeTextDocumentParams, DidCloseTextDocumentParams, DidOpenTextDocumentParams,
     };
@@ -194,7 +207,7 @@ fn notified(docs: &mut BTreeMap<String, Doc>, n: Notification) -> Option<String>
             let key = p.text_document.uri.as_str().to_owned();
             docs.insert(
                 key.clone(),
-                Doc::new(&p.text_document.uri, p.text_document.text),
+                Doc::new(&p.text_document.uri, p.text_document.text, root),
             );
             Some(key)
         }
@@ -203,7 +216,7 @@ fn notified(docs: &mut BTreeMap<String, Doc>, n: Notification) -> Option<String>
             // Full sync: the last change is the whole text.
             let text = p.content_changes.into_iter().last()?.text;
             let key = p.text_document.uri.as_str().to_owned();
-            let old = docs.insert(key.clone(), Doc::new(&p.text_document.uri, text));
+            let old = docs.insert(key.clone(), Doc::new(&p.text_document.uri, text, root));
             // Freeing the last analysis of a large file takes a few ms:
             // not on the keystroke's path.
             if let Some(old) = old {

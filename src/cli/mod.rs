@@ -91,6 +91,28 @@ pub fn is_an_input(output: &std::path::Path, inputs: &[&std::path::Path]) -> boo
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// The folder that imports may reach into (default: each main file's
+    /// own folder and those under it; spec/grammar.md, "Imports").
+    #[arg(long, global = true, value_name = "DIR")]
+    import_root: Option<PathBuf>,
+}
+
+/// `--import-root`, for every program this process loads.
+static IMPORT_ROOT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+
+/// The files of the program whose main file `file` holds `text`, its
+/// imports kept inside the import root.
+pub fn load_sources(
+    file: &std::path::Path,
+    text: String,
+) -> (
+    rpl_compiler::sources::Sources,
+    Vec<rpl_compiler::Diagnostic>,
+) {
+    match IMPORT_ROOT.get() {
+        Some(root) => rpl_compiler::sources::Sources::load_main_in(file, text, root),
+        None => rpl_compiler::sources::Sources::load_main(file, text),
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -292,6 +314,13 @@ pub fn main() -> i32 {
             return code;
         }
     };
+    if let Some(root) = cli.import_root {
+        if !root.is_dir() {
+            eprintln!("error: --import-root `{}` is not a folder", root.display());
+            return EXIT_USAGE;
+        }
+        let _ = IMPORT_ROOT.set(root);
+    }
     match cli.command {
         Command::Check {
             files,

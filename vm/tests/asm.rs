@@ -464,7 +464,10 @@ fn every_compiled_program_round_trips_through_its_listing() {
             .collect();
         paths.sort();
         for p in paths {
-            let Ok((src, diags)) = rpl_compiler::sources::Sources::load(&p) else {
+            let Ok((src, diags)) = rpl_compiler::sources::Sources::load_in(
+                &p,
+                std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")),
+            ) else {
                 continue;
             };
             let Ok(out) = rpl_compiler::compile_sources(&src, diags) else {

@@ -28,7 +28,11 @@ fn every_corpus_program_and_example_verifies() {
             if p.extension().is_none_or(|x| x != "rpl") {
                 continue;
             }
-            let (sources, load) = rpl_compiler::sources::Sources::load(&p).expect("read");
+            let (sources, load) = rpl_compiler::sources::Sources::load_in(
+                &p,
+                std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")),
+            )
+            .expect("read");
             let c = rpl_compiler::compile_sources(&sources, load)
                 .unwrap_or_else(|d| panic!("{}: {d:?}", p.display()));
             if let Err(e) = verify(c.module) {

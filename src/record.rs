@@ -420,9 +420,11 @@ impl Record {
         positive("period_us", config.period_us)?;
         positive("slice", num("slice")?)?;
         positive("budget", num("budget")?)?;
-        if !(0..86_400_000_000).contains(&config.start_us) {
-            return Err(bad(0, "`start_us` must be a time of day (0 to 24 h)"));
-        }
+        // The caps the CLI's flags have: a header asking for a budget of
+        // 10^18 made `rpl replay` run on forever.
+        config
+            .check()
+            .map_err(|why| bad(0, &format!("the header's configuration: {why}")))?;
         let live = h.get("live") == Some(&Json::Bool(true));
         // A live run's length is its end line's (checked there).
         let ticks = if live && h.get("ticks").is_none() {

@@ -664,6 +664,18 @@ fn lying_or_cut_records_are_refused_with_their_line() {
             "does not fit in virtual time",
         ),
         (r#""ticks":300"#, r#""ticks":3000000"#, "the end line 300"),
+        // Issue 32, item 8: a budget of 10^18 made the replay run on
+        // forever; the header's limits are capped as the flags are.
+        (
+            r#""budget":100000"#,
+            r#""budget":1000000000000000000"#,
+            "`budget` must be from 1 to 100000000",
+        ),
+        (
+            r#""string_bytes":1048576"#,
+            r#""string_bytes":1000000000000000"#,
+            "`string_bytes` must be from 1 to",
+        ),
     ] {
         assert!(header.contains(from), "{header}");
         let text = good.replacen(from, to, 1);

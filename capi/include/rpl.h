@@ -28,6 +28,9 @@ typedef enum RplStatus {
   RPL_STATUS_HOST = 6,
   // A Rust panic was caught (a bug in RPL: please report it).
   RPL_STATUS_PANIC = 7,
+  // The VM is running the callback that made this call: a callback may
+  // not call into its own VM (rpl.h, "Callbacks"). Nothing was done.
+  RPL_STATUS_BUSY = 8,
 } RplStatus;
 
 // The RPL types, for signatures and values.
@@ -71,6 +74,12 @@ typedef struct RplValue {
 // the result (of the declared type) to `*result`. Returns 0 on success;
 // any other value faults the calling behaviour with the message written
 // to `err` (at most `err_len` bytes, NUL-terminated).
+//
+// Callbacks: one runs inside `rpl_vm_tick` of the VM that calls it, so it
+// may not call into that VM. Every such call does nothing: the ones with
+// a status return `RPL_BUSY`, the counts 0, the getters NULL or 0, and
+// `rpl_vm_free` leaves the VM alone. It may call into other VMs, and
+// keep what it needs for after the tick (then read the VM as usual).
 typedef int32_t (*RplExternFn)(void *user,
                                const struct RplValue *args,
                                size_t nargs,
@@ -155,7 +164,8 @@ enum RplStatus rpl_vm_new_bytecode(const uint8_t *bytes,
                                    char *err,
                                    size_t err_len);
 
-// Frees a VM.
+// Frees a VM. From one of the VM's own callbacks it does nothing (the
+// VM is running): free it after the call that ran the callback returns.
 //
 // # Safety
 // `vm` is null or came from `rpl_vm_new_*` and was not freed.

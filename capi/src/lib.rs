@@ -14,6 +14,7 @@
 
 use rpl_bytecode::{Str, Type, Value};
 use rpl_vm::{Config, Linker, TickInputs, Vm};
+use std::cell::{Cell, UnsafeCell};
 use std::ffi::{c_char, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -37,6 +38,9 @@ pub enum RplStatus {
     Host = 6,
     /// A Rust panic was caught (a bug in RPL: please report it).
     Panic = 7,
+    /// The VM is running the callback that made this call: a callback may
+    /// not call into its own VM (rpl.h, "Callbacks"). Nothing was done.
+    Busy = 8,
 }
 
 /// The RPL types, for signatures and values.
@@ -126,6 +130,12 @@ pub struct RplValue {
 /// the result (of the declared type) to `*result`. Returns 0 on success;
 /// any other value faults the calling behaviour with the message written
 /// to `err` (at most `err_len` bytes, NUL-terminated).
+///
+/// Callbacks: one runs inside `rpl_vm_tick` of the VM that calls it, so it
+/// may not call into that VM. Every such call does nothing: the ones with
+/// a status return `RPL_BUSY`, the counts 0, the getters NULL or 0, and
+/// `rpl_vm_free` leaves the VM alone. It may call into other VMs, and
+/// keep what it needs for after the tick (then read the VM as usual).
 pub type RplExternFn = Option<
     unsafe extern "C" fn(
         user: *mut c_void,
@@ -144,6 +154,15 @@ pub struct RplLinker {
 
 /// A VM with its staged inputs and its last tick's outputs.
 pub struct RplVm {
+    /// Set while a call into this VM runs (a tick, and the callbacks it
+    /// makes): a callback that calls into its own VM is refused
+    /// (`RPL_BUSY`), never given a second `&mut` to it.
+    busy: Cell<bool>,
+    state: UnsafeCell<VmState>,
+}
+
+/// What a VM handle holds.
+struct VmState {
     vm: Vm,
     inputs: TickInputs,
     records: Vec<Vec<u8>>,
@@ -152,6 +171,23 @@ pub struct RplVm {
     paused: Vec<u64>,
     resumed: Vec<u64>,
     error: Vec<u8>,
+}
+
+/// The state of `vm` to read, or `None` if it is null or busy (a callback
+/// reading its own VM gets nothing, not a view of a VM being changed).
+///
+/// # Safety
+/// `vm` is null or live.
+unsafe fn state<'a>(vm: *const RplVm) -> Option<&'a VmState> {
+    // SAFETY: null or live, by the contract.
+    let h = unsafe { vm.as_ref() }?;
+    if h.busy.get() {
+        return None;
+    }
+    // SAFETY: not busy, so no `&mut` to the state is alive (`with_vm`
+    // makes the only one, and marks the handle busy while it lives); the
+    // handle is not `Sync`, so no other thread holds one either.
+    Some(unsafe { &*h.state.get() })
 }
 
 /// The user pointer of a C callback, moved to the VM's thread with it.
@@ -433,14 +469,17 @@ fn make_vm(
     match made {
         Ok(vm) => {
             let b = Box::new(RplVm {
-                vm,
-                inputs: TickInputs::default(),
-                records: Vec::new(),
-                calls: Vec::new(),
-                cancelled: Vec::new(),
-                paused: Vec::new(),
-                resumed: Vec::new(),
-                error: Vec::new(),
+                busy: Cell::new(false),
+                state: UnsafeCell::new(VmState {
+                    vm,
+                    inputs: TickInputs::default(),
+                    records: Vec::new(),
+                    calls: Vec::new(),
+                    cancelled: Vec::new(),
+                    paused: Vec::new(),
+                    resumed: Vec::new(),
+                    error: Vec::new(),
+                }),
             });
             // SAFETY: `out` was checked non-null by the callers.
             unsafe { *out = Box::into_raw(b) };
@@ -541,14 +580,16 @@ pub unsafe extern "C" fn rpl_vm_new_bytecode(
     })
 }
 
-/// Frees a VM.
+/// Frees a VM. From one of the VM's own callbacks it does nothing (the
+/// VM is running): free it after the call that ran the callback returns.
 ///
 /// # Safety
 /// `vm` is null or came from `rpl_vm_new_*` and was not freed.
 #[no_mangle]
 pub unsafe extern "C" fn rpl_vm_free(vm: *mut RplVm) {
-    if !vm.is_null() {
-        // SAFETY: a live box, by the contract.
+    // SAFETY: null or live, by the contract.
+    if unsafe { vm.as_ref() }.is_some_and(|h| !h.busy.get()) {
+        // SAFETY: a live box, by the contract, and not in use.
         drop(unsafe { Box::from_raw(vm) });
     }
 }
@@ -560,13 +601,28 @@ pub unsafe extern "C" fn rpl_vm_free(vm: *mut RplVm) {
 /// `vm` is null or live.
 unsafe fn with_vm(
     vm: *mut RplVm,
-    f: impl FnOnce(&mut RplVm) -> Result<(), (RplStatus, String)>,
+    f: impl FnOnce(&mut VmState) -> Result<(), (RplStatus, String)>,
 ) -> RplStatus {
+    /// Clears the busy mark however the call ends (a caught panic too).
+    struct Unmark<'a>(&'a Cell<bool>);
+    impl Drop for Unmark<'_> {
+        fn drop(&mut self) {
+            self.0.set(false);
+        }
+    }
     guard(|| {
         // SAFETY: null or live, by the contract.
-        let Some(v) = (unsafe { vm.as_mut() }) else {
+        let Some(h) = (unsafe { vm.as_ref() }) else {
             return RplStatus::BadArgument;
         };
+        if h.busy.replace(true) {
+            return RplStatus::Busy;
+        }
+        let _unmark = Unmark(&h.busy);
+        // SAFETY: the handle was not busy and is now marked so: this is the
+        // only `&mut` to its state (readers and other calls see `busy` and
+        // touch nothing) until `_unmark` drops.
+        let v = unsafe { &mut *h.state.get() };
         match f(v) {
             Ok(()) => {
                 v.error.clear();
@@ -592,7 +648,7 @@ pub unsafe extern "C" fn rpl_vm_last_error(
     len: usize,
 ) -> usize {
     // SAFETY: null or live, by the contract.
-    let Some(v) = (unsafe { vm.as_ref() }) else {
+    let Some(v) = (unsafe { state(vm) }) else {
         return 0;
     };
     let msg = String::from_utf8_lossy(&v.error);
@@ -856,7 +912,7 @@ pub unsafe extern "C" fn rpl_vm_tick(vm: *mut RplVm) -> RplStatus {
 #[no_mangle]
 pub unsafe extern "C" fn rpl_vm_record_count(vm: *const RplVm) -> usize {
     // SAFETY: null or live.
-    unsafe { vm.as_ref() }.map_or(0, |v| v.records.len())
+    unsafe { state(vm) }.map_or(0, |v| v.records.len())
 }
 
 /// Record `i` of the last tick as a JSON line (NUL-terminated), valid
@@ -867,7 +923,7 @@ pub unsafe extern "C" fn rpl_vm_record_count(vm: *const RplVm) -> usize {
 #[no_mangle]
 pub unsafe extern "C" fn rpl_vm_record(vm: *const RplVm, i: usize) -> *const c_char {
     // SAFETY: null or live.
-    unsafe { vm.as_ref() }
+    unsafe { state(vm) }
         .and_then(|v| v.records.get(i))
         .map_or(std::ptr::null(), |b| b.as_ptr().cast())
 }
@@ -879,7 +935,7 @@ pub unsafe extern "C" fn rpl_vm_record(vm: *const RplVm, i: usize) -> *const c_c
 #[no_mangle]
 pub unsafe extern "C" fn rpl_vm_async_count(vm: *const RplVm) -> usize {
     // SAFETY: null or live.
-    unsafe { vm.as_ref() }.map_or(0, |v| v.calls.len())
+    unsafe { state(vm) }.map_or(0, |v| v.calls.len())
 }
 
 /// Async call `i` of the last tick: its ticket, its extern's index and its
@@ -897,7 +953,7 @@ pub unsafe extern "C" fn rpl_vm_async_call(
 ) -> RplStatus {
     guard(|| {
         // SAFETY: null or live.
-        let Some(c) = (unsafe { vm.as_ref() }).and_then(|v| v.calls.get(i)) else {
+        let Some(c) = (unsafe { state(vm) }).and_then(|v| v.calls.get(i)) else {
             return RplStatus::BadArgument;
         };
         if ticket.is_null() || ext.is_null() || nargs.is_null() {
@@ -927,7 +983,7 @@ pub unsafe extern "C" fn rpl_vm_async_arg(
 ) -> RplStatus {
     guard(|| {
         // SAFETY: null or live.
-        let Some(v) = (unsafe { vm.as_ref() }) else {
+        let Some(v) = (unsafe { state(vm) }) else {
             return RplStatus::BadArgument;
         };
         let Some(call) = v.calls.get(i) else {
@@ -976,7 +1032,7 @@ unsafe fn nth_ticket(list: Option<&[u64]>, i: usize, ticket: *mut u64) -> RplSta
 #[no_mangle]
 pub unsafe extern "C" fn rpl_vm_cancelled_count(vm: *const RplVm) -> usize {
     // SAFETY: null or live.
-    unsafe { vm.as_ref() }.map_or(0, |v| v.cancelled.len())
+    unsafe { state(vm) }.map_or(0, |v| v.cancelled.len())
 }
 
 /// Ticket `i` of those the last tick cancelled, into `*ticket`.
@@ -990,7 +1046,7 @@ pub unsafe extern "C" fn rpl_vm_cancelled(
     ticket: *mut u64,
 ) -> RplStatus {
     // SAFETY: null or live, and writable, by the contract.
-    unsafe { nth_ticket(vm.as_ref().map(|v| &v.cancelled[..]), i, ticket) }
+    unsafe { nth_ticket(state(vm).map(|v| &v.cancelled[..]), i, ticket) }
 }
 
 /// Tickets the last tick paused (hold the action).
@@ -1000,7 +1056,7 @@ pub unsafe extern "C" fn rpl_vm_cancelled(
 #[no_mangle]
 pub unsafe extern "C" fn rpl_vm_paused_count(vm: *const RplVm) -> usize {
     // SAFETY: null or live.
-    unsafe { vm.as_ref() }.map_or(0, |v| v.paused.len())
+    unsafe { state(vm) }.map_or(0, |v| v.paused.len())
 }
 
 /// Ticket `i` of those the last tick paused, into `*ticket`.
@@ -1010,7 +1066,7 @@ pub unsafe extern "C" fn rpl_vm_paused_count(vm: *const RplVm) -> usize {
 #[no_mangle]
 pub unsafe extern "C" fn rpl_vm_paused(vm: *const RplVm, i: usize, ticket: *mut u64) -> RplStatus {
     // SAFETY: null or live, and writable, by the contract.
-    unsafe { nth_ticket(vm.as_ref().map(|v| &v.paused[..]), i, ticket) }
+    unsafe { nth_ticket(state(vm).map(|v| &v.paused[..]), i, ticket) }
 }
 
 /// Tickets the last tick resumed (carry on with the action).
@@ -1020,7 +1076,7 @@ pub unsafe extern "C" fn rpl_vm_paused(vm: *const RplVm, i: usize, ticket: *mut 
 #[no_mangle]
 pub unsafe extern "C" fn rpl_vm_resumed_count(vm: *const RplVm) -> usize {
     // SAFETY: null or live.
-    unsafe { vm.as_ref() }.map_or(0, |v| v.resumed.len())
+    unsafe { state(vm) }.map_or(0, |v| v.resumed.len())
 }
 
 /// Ticket `i` of those the last tick resumed, into `*ticket`.
@@ -1030,7 +1086,7 @@ pub unsafe extern "C" fn rpl_vm_resumed_count(vm: *const RplVm) -> usize {
 #[no_mangle]
 pub unsafe extern "C" fn rpl_vm_resumed(vm: *const RplVm, i: usize, ticket: *mut u64) -> RplStatus {
     // SAFETY: null or live, and writable, by the contract.
-    unsafe { nth_ticket(vm.as_ref().map(|v| &v.resumed[..]), i, ticket) }
+    unsafe { nth_ticket(state(vm).map(|v| &v.resumed[..]), i, ticket) }
 }
 
 #[cfg(test)]

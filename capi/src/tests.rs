@@ -285,3 +285,187 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
         assert_eq!(CStr::from_ptr(tiny.as_ptr()).to_bytes(), b"h\xc3\xa9");
     }
 }
+
+/// What a callback that calls into its own VM saw.
+#[derive(Default)]
+struct Reentry {
+    vm: *mut RplVm,
+    tick: Option<RplStatus>,
+    records: Option<usize>,
+    inject: Option<RplStatus>,
+    error_len: Option<usize>,
+}
+
+unsafe extern "C" fn reenter(
+    user: *mut c_void,
+    _args: *const RplValue,
+    _nargs: usize,
+    result: *mut RplValue,
+    _err: *mut c_char,
+    _err_len: usize,
+) -> i32 {
+    // SAFETY: `user` is the test's `Reentry`; the VM in it is the one
+    // running this callback, and every call below is refused as busy.
+    unsafe {
+        let r = &mut *user.cast::<Reentry>();
+        r.tick = Some(rpl_vm_tick(r.vm));
+        r.records = Some(rpl_vm_record_count(r.vm));
+        let v = RplValue {
+            ty: RplType::Float as i32,
+            i: 0,
+            f: 1.0,
+            s: std::ptr::null(),
+        };
+        r.inject = Some(rpl_vm_inject(r.vm, 1, &v, 1));
+        r.error_len = Some(rpl_vm_last_error(r.vm, std::ptr::null_mut(), 0));
+        // Freeing it from inside does nothing.
+        rpl_vm_free(r.vm);
+        (*result).ty = RplType::Bool as i32;
+        (*result).i = 1;
+    }
+    0
+}
+
+/// Issue 32, item 5: a callback that calls into the VM that is calling it
+/// would get a second live `&mut` to one VM (a behaviour was silently
+/// lost). Every such call is refused (`RPL_BUSY`, or nothing to read), the
+/// VM is unchanged by it, and it runs on normally after.
+#[test]
+fn a_callback_cannot_call_into_its_own_vm() {
+    // Reached only through this pointer, as a C host's user data would be.
+    let seen: *mut Reentry = Box::into_raw(Box::default());
+    let l = rpl_linker_new();
+    let p = [RplType::Float];
+    let mut vm = std::ptr::null_mut();
+    let mut err = [0 as c_char; 512];
+    // SAFETY: live linker and VM, NUL-terminated strings, our buffers;
+    // `seen` is a live box until the end, outliving the VM.
+    unsafe {
+        assert_eq!(
+            rpl_linker_func(
+                l,
+                c("drive").as_ptr(),
+                p.as_ptr(),
+                1,
+                RplType::Bool as i32,
+                Some(reenter),
+                seen.cast()
+            ),
+            RplStatus::Ok
+        );
+        assert_eq!(
+            rpl_linker_async(
+                l,
+                c("dock").as_ptr(),
+                std::ptr::null(),
+                0,
+                RplType::Bool as i32
+            ),
+            RplStatus::Ok
+        );
+        let s = rpl_vm_new_source(
+            c(SRC).as_ptr(),
+            c("t.rpl").as_ptr(),
+            l,
+            10_000,
+            &mut vm,
+            err.as_mut_ptr(),
+            err.len(),
+        );
+        assert_eq!(s, RplStatus::Ok);
+        (*seen).vm = vm;
+        let mut go = 0;
+        assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
+        let v = RplValue {
+            ty: RplType::Float as i32,
+            i: 0,
+            f: 0.5,
+            s: std::ptr::null(),
+        };
+        assert_eq!(rpl_vm_inject(vm, go, &v, 1), RplStatus::Ok);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        let r = &*seen;
+        assert_eq!(r.tick, Some(RplStatus::Busy));
+        assert_eq!(r.inject, Some(RplStatus::Busy));
+        assert_eq!(r.records, Some(0));
+        assert_eq!(r.error_len, Some(0));
+        // The VM went on: the behaviour called drive and now waits on dock.
+        assert_eq!(rpl_vm_async_count(vm), 1);
+        assert!(rpl_vm_record_count(vm) > 0);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok, "not left busy");
+        rpl_vm_free(vm);
+        drop(Box::from_raw(seen));
+    }
+}
+
+unsafe extern "C" fn report_bool(
+    user: *mut c_void,
+    args: *const RplValue,
+    nargs: usize,
+    _result: *mut RplValue,
+    _err: *mut c_char,
+    _err_len: usize,
+) -> i32 {
+    // SAFETY: one bool argument; `user` is the test's `i64`.
+    unsafe {
+        let args = std::slice::from_raw_parts(args, nargs);
+        *user.cast::<i64>() = args[0].i;
+    }
+    0
+}
+
+/// Issue 32, item 5: a C bool of 2 (any non-zero) enters RPL as `true`,
+/// which is 1, not as the integer 2.
+#[test]
+fn a_c_bool_is_normalised_to_true() {
+    let seen: *mut i64 = Box::into_raw(Box::new(-1));
+    let l = rpl_linker_new();
+    let p = [RplType::Bool];
+    let mut vm = std::ptr::null_mut();
+    let mut err = [0 as c_char; 512];
+    let src = "sensor armed: bool; extern fn report(b: bool); @Go; $R { report(armed); } #@Go { join $R; }";
+    // SAFETY: live linker and VM, NUL-terminated strings, our buffers;
+    // `seen` is a live box until the end.
+    unsafe {
+        assert_eq!(
+            rpl_linker_func(
+                l,
+                c("report").as_ptr(),
+                p.as_ptr(),
+                1,
+                RplType::Unit as i32,
+                Some(report_bool),
+                seen.cast()
+            ),
+            RplStatus::Ok
+        );
+        let s = rpl_vm_new_source(
+            c(src).as_ptr(),
+            c("b.rpl").as_ptr(),
+            l,
+            10_000,
+            &mut vm,
+            err.as_mut_ptr(),
+            err.len(),
+        );
+        assert_eq!(s, RplStatus::Ok, "{:?}", CStr::from_ptr(err.as_ptr()));
+        let (mut armed, mut go) = (0, 0);
+        assert_eq!(
+            rpl_vm_sensor(vm, c("armed").as_ptr(), &mut armed),
+            RplStatus::Ok
+        );
+        assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
+        let two = RplValue {
+            ty: RplType::Bool as i32,
+            i: 2,
+            f: 0.0,
+            s: std::ptr::null(),
+        };
+        assert_eq!(rpl_vm_set_sensor(vm, armed, two), RplStatus::Ok);
+        assert_eq!(rpl_vm_inject(vm, go, std::ptr::null(), 0), RplStatus::Ok);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        assert_eq!(*seen, 1, "true is 1");
+        rpl_vm_free(vm);
+        drop(Box::from_raw(seen));
+    }
+}

@@ -219,29 +219,29 @@ enum Command {
         color: Color,
         /// Most behaviours (green threads) the program may have (overrides
         /// the scenario's `[limits]`; default 4096).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.threads as u64))]
         threads: Option<u64>,
         /// Behaviour instructions per tick, all together (default 100000).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_FUEL))]
         budget: Option<u64>,
         /// Behaviour instructions per tick, each (default 10000).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_FUEL))]
         slice: Option<u64>,
         /// Bytes of live strings (default 1048576).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.string_bytes as u64))]
         string_bytes: Option<u64>,
         /// Events `emit` may queue in one tick (default 4096).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.queued_events as u64))]
         queued_events: Option<u64>,
         /// Detector, handler and hook instructions per tick, all together
         /// (default 1000000).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_FUEL))]
         bounded_budget: Option<u64>,
         /// Bytes `log(...)` may write in one tick (default 65536).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.log_bytes as u64))]
         log_bytes: Option<u64>,
         /// Bytes of strings and registers together (default 67108864).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.memory_bytes as u64))]
         memory_bytes: Option<u64>,
         /// The seed of `random()` (overrides the scenario's `[run] seed`;
         /// default 0). Records keep it.

@@ -36,7 +36,7 @@ pub mod verify;
 pub use fault::{Fault, FaultKind};
 pub use instance::{CallError, Instance};
 pub use interp::{Clock, Effects, Op};
-pub use limits::Limits;
+pub use limits::{Limits, MAX_FUEL, MAX_LIMITS};
 pub use link::{ExternFn, LinkError, Linker};
 pub use sched::trace::{Record, State};
 pub use sched::{

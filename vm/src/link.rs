@@ -54,6 +54,12 @@ pub enum LinkError {
         /// The linker's context type.
         has: &'static str,
     },
+    /// A field of the VM's configuration is out of range
+    /// (`Config::check`).
+    Config {
+        /// Which, and why.
+        why: String,
+    },
     /// The program needs more of something than the VM's limits allow.
     Limit {
         /// What there is too much of.
@@ -75,6 +81,7 @@ impl fmt::Display for LinkError {
                 f,
                 "host function `{name}` takes a `{needs}` context, but the linker's context is `{has}`"
             ),
+            LinkError::Config { why } => write!(f, "the VM's configuration is out of range: {why}"),
             LinkError::Limit { what, count, limit } => {
                 write!(
                     f,

@@ -95,6 +95,40 @@ impl Default for Config {
     }
 }
 
+impl Config {
+    /// Whether every field is in range: a period of at least 1 µs, a start
+    /// within the day, fuel from 1 to [`crate::limits::MAX_FUEL`], and the
+    /// limits ([`Limits::check`]).
+    ///
+    /// # Errors
+    /// The first field out of range, by name.
+    pub fn check(&self) -> Result<(), String> {
+        if self.period_us < 1 {
+            return Err(format!(
+                "`period_us` must be at least 1, not {}",
+                self.period_us
+            ));
+        }
+        if !(0..DAY_US).contains(&self.start_us) {
+            return Err(format!(
+                "`start_us` must be a time of day (0 to 24 h), not {}",
+                self.start_us
+            ));
+        }
+        let max = crate::limits::MAX_FUEL;
+        for (name, v) in [
+            ("slice", self.slice),
+            ("budget", self.budget),
+            ("bounded_budget", self.bounded_budget),
+        ] {
+            if !(1..=max).contains(&v) {
+                return Err(format!("`{name}` must be from 1 to {max}, not {v}"));
+            }
+        }
+        self.limits.check()
+    }
+}
+
 /// An async call in flight.
 pub type Ticket = u64;
 
@@ -346,6 +380,7 @@ impl Vm {
     /// # Errors
     /// An extern the linker lacks or has with another signature.
     pub fn new(program: Verified, linker: Linker, mut config: Config) -> Result<Vm, LinkError> {
+        config.check().map_err(|why| LinkError::Config { why })?;
         let threads = program.module().behaviours.len();
         if threads > config.limits.threads {
             return Err(LinkError::Limit {

@@ -94,6 +94,18 @@ MUTANTS = [
      "(Code::SubI, I(x), I(y)) => I(ops::sub_i(x, y).ok()?),",
      "(Code::SubI, I(x), I(y)) => I(ops::sub_i(y, x).ok()?),",
      vm_test("folding", "folded")),
+    # Issue 33: the mutants of the third audit that survived.
+    ("within deadline rounded down", EXECUTE,
+     "// Like `wait d`: at least the next tick.\n                    let ticks = if us <= 0 {\n                        1\n                    } else {\n                        (us as u64).div_ceil(self.config.period_us as u64).max(1)",
+     "// Like `wait d`: at least the next tick.\n                    let ticks = if us <= 0 {\n                        1\n                    } else {\n                        ((us as u64) / (self.config.period_us as u64)).max(1)",
+     vm_test("deadlines", "a_deadline_between_ticks_rounds_up")),
+    ("an ended behaviour's deadline left in the sleepers", LIFECYCLE,
+     "        if let Some(Deadline::At(d)) = l.deadline {\n            self.queues.unsleep(b, d);\n        }\n        self.queues.set_ready(b, None);",
+     "        self.queues.set_ready(b, None);",
+     vm_test("deadlines", "an_ended_behaviour_leaves_no_deadline_behind")),
+    ("a timed-out call completed as if in time", EXECUTE,
+     "l.thread.time_out_async(zero);", "l.thread.complete_async(zero);",
+     vm_test("deadlines", "a_timed_out_call_takes_its_else_value")),
 ]
 
 

@@ -129,3 +129,75 @@ fn the_deadline_stops_while_the_behaviour_is_suspended() {
     assert_eq!(at, 3, "cancelled 30 ms after the resume");
     assert_eq!(result(&vm), Value::Int(2));
 }
+
+/// A VM of `src`, `walk_to` and `count` async, 10 ms ticks, invariants on.
+fn vm_of(src: &str) -> Vm {
+    let program = rpl_vm::verify(rpl_compiler::compile(src, "d.rpl").expect("compiles").module)
+        .expect("verifies");
+    let mut l = Linker::new();
+    l.async_func("walk_to", &[rpl_bytecode::Type::Float], rpl_bytecode::Type::Bool);
+    l.async_func("count", &[], rpl_bytecode::Type::Int);
+    let mut vm = Vm::new(program, l, Config::default()).expect("links");
+    vm.set_invariant_checks(true);
+    vm
+}
+
+/// The tick, counted from the call's, at which the host is told to
+/// abandon `ticket` (at most `n` ticks on).
+fn cancelled_after(vm: &mut Vm, ticket: u64, n: u32) -> Option<u32> {
+    (1..=n).find(|_| {
+        vm.tick(&TickInputs::default())
+            .expect("tick")
+            .cancelled
+            .contains(&ticket)
+    })
+}
+
+/// Issue 33: a deadline that is not a whole number of ticks rounds up, as
+/// `wait` does: `within 55ms` at 10 ms ticks cancels six ticks on, not
+/// five.
+#[test]
+fn a_deadline_between_ticks_rounds_up() {
+    let mut vm = vm_of(&SRC.replace("within 50ms", "within 55ms"));
+    let go = emit(&mut vm, "Go");
+    let ticket = vm.tick(&go).expect("tick").async_calls[0].ticket;
+    assert_eq!(cancelled_after(&mut vm, ticket, 10), Some(6));
+}
+
+/// Issue 33: a call that times out takes the `else` value, not the result
+/// type's zero: `count() within 55ms else 99` gives 99.
+#[test]
+fn a_timed_out_call_takes_its_else_value() {
+    let mut vm = vm_of(
+        "extern async fn count() -> int; var result: int = 0; @Go;
+         $C { result = count() within 55ms else 99; }
+         #@Go { join $C; }",
+    );
+    let go = emit(&mut vm, "Go");
+    let ticket = vm.tick(&go).expect("tick").async_calls[0].ticket;
+    assert_eq!(cancelled_after(&mut vm, ticket, 10), Some(6));
+    vm.tick(&TickInputs::default()).expect("tick");
+    assert_eq!(result(&vm), Value::Int(99));
+}
+
+/// Issue 33: a behaviour that ends while a `within` deadline runs leaves no
+/// deadline behind: joined again, its new call runs its own full deadline,
+/// not the rest of the old one.
+#[test]
+fn an_ended_behaviour_leaves_no_deadline_behind() {
+    let mut vm = vm_of(
+        "extern async fn walk_to(x: float) -> bool; @Go; @Stop;
+         $Walk { let ok = walk_to(1.0) within 100ms else false; }
+         #@Go { join $Walk; } #@Stop { quit $Walk; }",
+    );
+    let go = emit(&mut vm, "Go");
+    vm.tick(&go).expect("tick"); // the first call, due to time out 10 on
+    vm.tick(&TickInputs::default()).expect("tick");
+    let stop = emit(&mut vm, "Stop");
+    vm.tick(&stop).expect("tick"); // quit 2 ticks in
+    let go = emit(&mut vm, "Go");
+    let r = vm.tick(&go).expect("tick"); // joined anew 3 ticks in
+    let ticket = r.async_calls[0].ticket;
+    // The old deadline would fire 7 ticks on; the new one is 10 on.
+    assert_eq!(cancelled_after(&mut vm, ticket, 15), Some(10));
+}

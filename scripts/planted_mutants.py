@@ -106,6 +106,20 @@ MUTANTS = [
     ("a timed-out call completed as if in time", EXECUTE,
      "l.thread.time_out_async(zero);", "l.thread.complete_async(zero);",
      vm_test("deadlines", "a_timed_out_call_takes_its_else_value")),
+    ("the detectors' sort dropped", DISPATCH,
+     "        run.sort_unstable();\n        run\n", "        run\n",
+     vm_test("detectors", "detectors_run_in_declaration_order")),
+    ("the once-per-tick mark dropped", DISPATCH,
+     "if self.detector_mark[e.ix()] != self.tick {", "if self.detector_mark[e.ix()] != self.tick || true {",
+     vm_test("detectors", "a_detector_runs_once_a_tick")),
+    ("LeF as the negation of >", "vm/src/interp.rs",
+     "Instr::LeF { dst, a, b } => cmp!(dst, float!(a) <= float!(b)),",
+     "Instr::LeF { dst, a, b } => cmp!(dst, !(float!(a) > float!(b))),", ASM),
+    ("Fire accepted for another detector's event", VERIFY,
+     "EventSource::Detector { func, .. } if *func == fi",
+     "EventSource::Detector { func, .. } if *func == *func", ASM),
+    ("aggregate types meeting at a join kept as the first", VERIFY,
+     "if self.agg_ty[r] != other.agg_ty[r] {", "if self.agg_ty[r] != other.agg_ty[r] && false {", ASM),
 ]
 
 

@@ -25,6 +25,8 @@ INSTR = "bytecode/src/instr.rs"
 OPERATORS = "compiler/src/sema/operators.rs"
 
 CONFORMANCE = ["cargo", "test", "-q", "--test", "conformance", "conformance"]
+CAPI = "capi/src/lib.rs"
+CAPI_TESTS = ["cargo", "test", "-q", "-p", "rpl-capi", "--lib"]
 
 
 def vm_test(target, name):
@@ -120,13 +122,45 @@ MUTANTS = [
      "EventSource::Detector { func, .. } if *func == *func", ASM),
     ("aggregate types meeting at a join kept as the first", VERIFY,
      "if self.agg_ty[r] != other.agg_ty[r] {", "if self.agg_ty[r] != other.agg_ty[r] && false {", ASM),
+    ("record literal fields in source order", "compiler/src/codegen/func.rs",
+     "self.expr_into(&f.value, base + f.index.get());",
+     "self.expr_into(&f.value, base + fields.iter().position(|g| std::ptr::eq(g, f)).unwrap_or(0) as u8);",
+     ["cargo", "test", "-q", "-p", "rpl-compiler", "--test", "codegen_smoke", "a_record_literal"]),
+    ("CDR big-endian u32 read as little-endian", "bridge/src/cdr.rs",
+     "    fn u32(&mut self) -> R<u32> {\n        let b = self.take::<4>()?;\n        Ok(if self.le {\n            u32::from_le_bytes(b)\n        } else {\n            u32::from_be_bytes(b)",
+     "    fn u32(&mut self) -> R<u32> {\n        let b = self.take::<4>()?;\n        Ok(if self.le {\n            u32::from_le_bytes(b)\n        } else {\n            u32::from_le_bytes(b)",
+     ["cargo", "test", "-q", "-p", "rpl-bridge", "--lib", "big_endian"]),
+    ("C: a verifier refusal returned as a decode failure", CAPI,
+     "Ok(m) => rpl_vm::verify(m).map_err(|e| (RplStatus::Verify, e.to_string())),",
+     "Ok(m) => rpl_vm::verify(m).map_err(|e| (RplStatus::Decode, e.to_string())),", CAPI_TESTS),
+    ("C: rpl_vm_last_error's length without its NUL", CAPI,
+     "    msg.len() + 1\n", "    msg.len()\n", CAPI_TESTS),
+    ("C: a bool not normalised", CAPI,
+     "RplType::Bool => Value::Int(i64::from(v.i != 0)),", "RplType::Bool => Value::Int(v.i),", CAPI_TESTS),
+    ("C: async arguments typed as the first parameter", CAPI,
+     "let ty = v.vm.module().externs[call.ext as usize].params[j];",
+     "let ty = v.vm.module().externs[call.ext as usize].params[0];", CAPI_TESTS),
+    ("C: too many event values accepted", CAPI,
+     "if given.len() != types.len() {", "if given.len() < types.len() {", CAPI_TESTS),
 ]
 
 
 def main():
     picks = [int(a) for a in sys.argv[1:]] or range(1, len(MUTANTS) + 1)
     survivors = []
+    # Each test must pass on the clean tree first, or its failure on a
+    # mutant says nothing.
+    clean = {}
     for n in picks:
+        test = MUTANTS[n - 1][4]
+        if tuple(test) not in clean:
+            clean[tuple(test)] = subprocess.run(test, capture_output=True, text=True).returncode == 0
+        if not clean[tuple(test)]:
+            print(f"{n:2} {MUTANTS[n - 1][0]}: its test fails on the clean tree")
+            survivors.append(n)
+    for n in picks:
+        if n in survivors:
+            continue
         what, path, old, new, test = MUTANTS[n - 1]
         with open(path) as f:
             text = f.read()

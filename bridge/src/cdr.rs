@@ -808,6 +808,16 @@ mod tests {
         let mut b = vec![0, 0, 0, 0];
         b.extend(42i64.to_be_bytes());
         assert_eq!(decode(&p, &b).unwrap(), [Value::Int(42)]);
+        // 32-bit fields and every string's length too (issue 33: a planted
+        // little-endian read there survived the suite).
+        let d = crate::iface::test_tree(&[("demo/msg/I.msg", "int32 v\nstring s\n")]);
+        let m = Store::new(vec![d]).message("demo/I").unwrap();
+        let p = Plan::new(&m, &[("v", Type::Int), ("s", Type::String)], &[]).unwrap();
+        let mut b = vec![0, 0, 0, 0];
+        b.extend((-7i32).to_be_bytes());
+        b.extend(3u32.to_be_bytes());
+        b.extend(b"hi\0");
+        assert_eq!(decode(&p, &b).unwrap(), [Value::Int(-7), Value::from("hi")]);
     }
 
     fn arrays() -> (Arc<MsgType>, Vec<TypeDef>) {

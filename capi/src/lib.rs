@@ -808,7 +808,12 @@ pub unsafe extern "C" fn rpl_vm_inject(
             if given.len() != types.len() {
                 return Err((
                     RplStatus::Host,
-                    format!("@{name} takes {} values", types.len()),
+                    format!(
+                        "@{name} takes {} value{}, not {}",
+                        types.len(),
+                        if types.len() == 1 { "" } else { "s" },
+                        given.len()
+                    ),
                 ));
             }
             let vals = given

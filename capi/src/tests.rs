@@ -469,3 +469,83 @@ fn a_c_bool_is_normalised_to_true() {
         drop(Box::from_raw(seen));
     }
 }
+
+/// Issue 33: four rules of the C API, each with its own test (planted
+/// mutants of each survived): a module that decodes but fails verification
+/// is `RPL_VERIFY`, not `RPL_DECODE`; `rpl_vm_last_error` returns the
+/// length with its NUL; an async call's arguments are typed by their own
+/// parameters; an event given too many values is refused, as too few is.
+#[test]
+fn statuses_lengths_argument_types_and_counts_are_exact() {
+    let src = "extern async fn go(n: int, x: float) -> bool; @E(v: int); $B { let ok = go(3, 2.5); } #@E(v) { join $B; }";
+    let module = rpl_compiler::compile(src, "a.rpl").expect("compiles").module;
+    // SAFETY: live linkers and VM, NUL-terminated strings, our buffers.
+    unsafe {
+        // Decodes, but a function's bound is not the one declared.
+        let mut bad = module.clone();
+        if let Some(f) = bad.funcs.iter_mut().find(|f| f.kind.is_bounded()) {
+            f.bound += 1;
+        }
+        let bytes = rpl_bytecode::encode(&bad);
+        let mut vm = std::ptr::null_mut();
+        let mut err = [0 as c_char; 512];
+        let s = rpl_vm_new_bytecode(
+            bytes.as_ptr(),
+            bytes.len(),
+            rpl_linker_new(),
+            10_000,
+            &mut vm,
+            err.as_mut_ptr(),
+            err.len(),
+        );
+        assert_eq!(s, RplStatus::Verify, "{:?}", CStr::from_ptr(err.as_ptr()));
+        let bytes = rpl_bytecode::encode(&module);
+        let l = rpl_linker_new();
+        let p = [RplType::Int, RplType::Float];
+        assert_eq!(
+            rpl_linker_async(l, c("go").as_ptr(), p.as_ptr(), 2, RplType::Bool as i32),
+            RplStatus::Ok
+        );
+        let s = rpl_vm_new_bytecode(
+            bytes.as_ptr(),
+            bytes.len(),
+            l,
+            10_000,
+            &mut vm,
+            err.as_mut_ptr(),
+            err.len(),
+        );
+        assert_eq!(s, RplStatus::Ok, "{:?}", CStr::from_ptr(err.as_ptr()));
+        let mut e = 0;
+        assert_eq!(rpl_vm_event(vm, c("E").as_ptr(), &mut e), RplStatus::Ok);
+        let one = RplValue {
+            ty: RplType::Int as i32,
+            i: 1,
+            f: 0.0,
+            s: std::ptr::null(),
+        };
+        // Too many values is refused, with a message whose length counts
+        // its NUL.
+        assert_ne!(rpl_vm_inject(vm, e, [one, one].as_ptr(), 2), RplStatus::Ok);
+        let n = rpl_vm_last_error(vm, std::ptr::null_mut(), 0);
+        let mut buf = vec![0 as c_char; n];
+        assert_eq!(rpl_vm_last_error(vm, buf.as_mut_ptr(), n), n);
+        let text = CStr::from_ptr(buf.as_ptr()).to_string_lossy().into_owned();
+        assert_eq!(text.len() + 1, n, "{text}");
+        assert_eq!(text, "@E takes 1 value, not 2", "the whole message");
+        assert_eq!(rpl_vm_inject(vm, e, [one].as_ptr(), 1), RplStatus::Ok);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        assert_eq!(rpl_vm_async_count(vm), 1);
+        let mut a = RplValue {
+            ty: 0,
+            i: 0,
+            f: 0.0,
+            s: std::ptr::null(),
+        };
+        assert_eq!(rpl_vm_async_arg(vm, 0, 0, &mut a), RplStatus::Ok);
+        assert_eq!((a.ty, a.i), (RplType::Int as i32, 3));
+        assert_eq!(rpl_vm_async_arg(vm, 0, 1, &mut a), RplStatus::Ok);
+        assert_eq!((a.ty, a.f), (RplType::Float as i32, 2.5));
+        rpl_vm_free(vm);
+    }
+}

@@ -53,3 +53,31 @@ fn the_listing_shows_the_type_table() {
         Ok(&m)
     );
 }
+
+/// Issue 33: a record literal places each field at its position in the
+/// type, whatever order the source writes them in: `P { y: a, x: b }`
+/// puts `b` (r1) in the first field's register and `a` (r0) in the second.
+/// (A planted bug placing them in source order set `x = a` silently, and
+/// only the differential generator noticed, by chance.)
+#[test]
+fn a_record_literal_places_fields_by_declaration() {
+    let src = "type P = { x: int, y: int };\nfn f(a: int, b: int) -> P { return P { y: a, x: b }; }\n";
+    let m = rpl_compiler::compile(src, "r.rpl").expect("compiles").module;
+    let code = &m.funcs.iter().find(|f| f.name == "f").expect("f").code;
+    use rpl_bytecode::instr::{Instr, Reg};
+    let make = code
+        .iter()
+        .position(|i| matches!(i, Instr::MakeRecord { .. }))
+        .expect("MakeRecord");
+    let Instr::MakeRecord { dst: Reg(base), .. } = code[make] else {
+        unreachable!()
+    };
+    let source_of = |r: u8| {
+        code[..make].iter().rev().find_map(|i| match i {
+            Instr::Move { dst, src } if dst.0 == r => Some(src.0),
+            _ => None,
+        })
+    };
+    assert_eq!(source_of(base), Some(1), "x is b");
+    assert_eq!(source_of(base + 1), Some(0), "y is a");
+}

@@ -142,6 +142,14 @@ MUTANTS = [
      "let ty = v.vm.module().externs[call.ext as usize].params[0];", CAPI_TESTS),
     ("C: too many event values accepted", CAPI,
      "if given.len() != types.len() {", "if given.len() < types.len() {", CAPI_TESTS),
+    ("an import resolved against the main file's folder", "compiler/src/sources.rs",
+     "            dir: path.parent().unwrap_or(Path::new(\"\")).to_path_buf(),",
+     "            dir: main.parent().unwrap_or(Path::new(\"\")).to_path_buf(),",
+     ["cargo", "test", "-q", "-p", "rpl-compiler", "--lib", "an_import_is_relative"]),
+    ("dispatch ignores rule level (the VM's own test)", DISPATCH,
+     "pairs.push((Reverse(self.index.level[r.ix()]), oi, r));",
+     "pairs.push((Reverse(0 * self.index.level[r.ix()]), oi, r));",
+     vm_test("dispatch_order", "a_higher_rule_runs_first")),
 ]
 
 

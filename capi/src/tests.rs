@@ -478,7 +478,9 @@ fn a_c_bool_is_normalised_to_true() {
 #[test]
 fn statuses_lengths_argument_types_and_counts_are_exact() {
     let src = "extern async fn go(n: int, x: float) -> bool; @E(v: int); $B { let ok = go(3, 2.5); } #@E(v) { join $B; }";
-    let module = rpl_compiler::compile(src, "a.rpl").expect("compiles").module;
+    let module = rpl_compiler::compile(src, "a.rpl")
+        .expect("compiles")
+        .module;
     // SAFETY: live linkers and VM, NUL-terminated strings, our buffers.
     unsafe {
         // Decodes, but a function's bound is not the one declared.

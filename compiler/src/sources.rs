@@ -383,6 +383,28 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
     }
 
+    /// Issue 33: an import is resolved against the folder of the file that
+    /// writes it, not the main file's (a planted bug resolving against the
+    /// importer's importer was caught only by the CLI's tests).
+    #[test]
+    fn an_import_is_relative_to_its_own_file() {
+        let d = std::env::temp_dir().join(format!("rpl-rel-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(d.join("sub")).unwrap();
+        std::fs::write(d.join("main.rpl"), "import \"sub/b.rpl\";\n").unwrap();
+        std::fs::write(d.join("sub/b.rpl"), "import \"c.rpl\";\n").unwrap();
+        std::fs::write(d.join("sub/c.rpl"), "const RIGHT: int = 1;\n").unwrap();
+        std::fs::write(d.join("c.rpl"), "const WRONG: int = 2;\n").unwrap();
+        let (s, diags) = Sources::load(&d.join("main.rpl")).unwrap();
+        assert!(diags.is_empty(), "{diags:?}");
+        assert!(
+            s.text().contains("RIGHT") && !s.text().contains("WRONG"),
+            "{}",
+            s.text()
+        );
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
     /// Issue 32: a chain of 16,000 imports overflowed the stack (the walk
     /// recursed), and 16,000 imports of one file took seconds (a Vec of
     /// seen files, the joined text's lines counted again per file).

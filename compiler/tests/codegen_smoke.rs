@@ -61,8 +61,11 @@ fn the_listing_shows_the_type_table() {
 /// only the differential generator noticed, by chance.)
 #[test]
 fn a_record_literal_places_fields_by_declaration() {
-    let src = "type P = { x: int, y: int };\nfn f(a: int, b: int) -> P { return P { y: a, x: b }; }\n";
-    let m = rpl_compiler::compile(src, "r.rpl").expect("compiles").module;
+    let src =
+        "type P = { x: int, y: int };\nfn f(a: int, b: int) -> P { return P { y: a, x: b }; }\n";
+    let m = rpl_compiler::compile(src, "r.rpl")
+        .expect("compiles")
+        .module;
     let code = &m.funcs.iter().find(|f| f.name == "f").expect("f").code;
     use rpl_bytecode::instr::{Instr, Reg};
     let make = code

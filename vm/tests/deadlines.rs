@@ -132,10 +132,18 @@ fn the_deadline_stops_while_the_behaviour_is_suspended() {
 
 /// A VM of `src`, `walk_to` and `count` async, 10 ms ticks, invariants on.
 fn vm_of(src: &str) -> Vm {
-    let program = rpl_vm::verify(rpl_compiler::compile(src, "d.rpl").expect("compiles").module)
-        .expect("verifies");
+    let program = rpl_vm::verify(
+        rpl_compiler::compile(src, "d.rpl")
+            .expect("compiles")
+            .module,
+    )
+    .expect("verifies");
     let mut l = Linker::new();
-    l.async_func("walk_to", &[rpl_bytecode::Type::Float], rpl_bytecode::Type::Bool);
+    l.async_func(
+        "walk_to",
+        &[rpl_bytecode::Type::Float],
+        rpl_bytecode::Type::Bool,
+    );
     l.async_func("count", &[], rpl_bytecode::Type::Int);
     let mut vm = Vm::new(program, l, Config::default()).expect("links");
     vm.set_invariant_checks(true);

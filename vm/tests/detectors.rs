@@ -11,10 +11,17 @@ const SRC: &str = "sensor a: int; sensor b: int;
 
 /// The log lines of a tick in which the host changed `b` and then `a`.
 fn logs_when_both_change() -> Vec<String> {
-    let module = rpl_compiler::compile(SRC, "d.rpl").expect("compiles").module;
-    let mut vm = Vm::new(verify(module).expect("verifies"), Linker::new(), Config::default())
-        .expect("links");
-    vm.tick(&TickInputs::default()).expect("tick 0 runs every detector");
+    let module = rpl_compiler::compile(SRC, "d.rpl")
+        .expect("compiles")
+        .module;
+    let mut vm = Vm::new(
+        verify(module).expect("verifies"),
+        Linker::new(),
+        Config::default(),
+    )
+    .expect("links");
+    vm.tick(&TickInputs::default())
+        .expect("tick 0 runs every detector");
     let m = vm.module().clone();
     let inputs = TickInputs {
         sensors: vec![(1, Value::Int(5)), (0, Value::Int(7))],

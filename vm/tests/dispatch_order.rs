@@ -1,0 +1,53 @@
+//! Issue 33: the dispatch order of `spec/semantics.md` §2.2 step 3 in the
+//! VM's own crate (a planted mutant of it was caught only by the
+//! conformance corpus): occurrences of one tick reach their rules by the
+//! rule's level first (high first), then the occurrence's order, then the
+//! rule's declaration order.
+
+use rpl_vm::{verify, Config, Linker, TickInputs, Vm};
+
+fn logs(src: &str, events: &[&str]) -> Vec<String> {
+    let module = rpl_compiler::compile(src, "o.rpl")
+        .expect("compiles")
+        .module;
+    let mut vm = Vm::new(
+        verify(module).expect("verifies"),
+        Linker::new(),
+        Config::default(),
+    )
+    .expect("links");
+    let m = vm.module().clone();
+    let mut inputs = TickInputs::default();
+    for e in events {
+        inputs.emit(vm.event(e).expect("event"), vec![]);
+    }
+    vm.tick(&inputs)
+        .expect("tick")
+        .records
+        .iter()
+        .map(|r| r.to_json(&m))
+        .filter(|j| j.contains("\"fn\":\"log\""))
+        .map(|j| {
+            ["a1", "a2", "a", "b"]
+                .into_iter()
+                .find(|k| j.contains(&format!("\"{k}\"")))
+                .unwrap_or("?")
+                .to_owned()
+        })
+        .collect()
+}
+
+#[test]
+fn a_higher_rule_runs_first_then_occurrence_then_declaration_order() {
+    let src = "@A; @B;
+        #@A { log(\"a1\"); }
+        #@A { log(\"a2\"); }
+        #(>(A)) @B { log(\"b\"); }";
+    // B's rule is above A's: it runs first though A occurred first; A's
+    // two rules then in declaration order.
+    assert_eq!(logs(src, &["A", "B"]), ["b", "a1", "a2"]);
+    // Rules of one level: by occurrence, then declaration.
+    let flat = "@A; @B; #@B { log(\"b\"); } #@A { log(\"a\"); }";
+    assert_eq!(logs(flat, &["A", "B"]), ["a", "b"]);
+    assert_eq!(logs(flat, &["B", "A"]), ["b", "a"]);
+}

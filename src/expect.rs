@@ -18,13 +18,41 @@ use std::sync::OnceLock;
 /// A trace record as JSON.
 pub type Record = Map<String, Json>;
 
-/// The trace schema, from `spec/semantics.md` §2.10.
+/// The trace schema: the kinds and their fields from `spec/semantics.md`
+/// §2.10, and the values of the enumerated fields from the VM's own
+/// enums, where it has them, so that what `rpl test` accepts is what the
+/// VM writes (a `timed out` ticket was refused).
 #[derive(Debug)]
 pub struct Schema {
     /// Fields of each kind (with `tick`, `t_ms` and `kind`).
     pub fields: BTreeMap<String, BTreeSet<String>>,
-    /// Allowed values of enumerated string fields.
-    pub values: BTreeMap<String, BTreeSet<String>>,
+    /// Allowed values of enumerated string fields, by (kind, field): one
+    /// field name means different things in different kinds (`action`
+    /// of a `rule`, a `ticket`, a `bridge` record).
+    pub values: BTreeMap<(String, String), BTreeSet<String>>,
+}
+
+/// The enumerated fields whose values the VM names: (kind, field, names).
+pub fn vm_values() -> Vec<(&'static str, &'static str, BTreeSet<String>)> {
+    use rpl_vm::sched::trace::{RuleAction, TicketAction};
+    vec![
+        (
+            "rule",
+            "action",
+            RuleAction::ALL
+                .iter()
+                .map(|a| a.name().to_owned())
+                .collect(),
+        ),
+        (
+            "ticket",
+            "action",
+            TicketAction::ALL
+                .iter()
+                .map(|a| a.name().to_owned())
+                .collect(),
+        ),
+    ]
 }
 
 /// Removes parenthesised text, nested or not.
@@ -62,14 +90,20 @@ impl Schema {
     /// The schema of `spec/semantics.md` as this build knows it.
     pub fn builtin() -> &'static Schema {
         static SCHEMA: OnceLock<Schema> = OnceLock::new();
-        SCHEMA.get_or_init(|| Schema::parse(include_str!("../spec/semantics.md")))
+        SCHEMA.get_or_init(|| {
+            let mut s = Schema::parse(include_str!("../spec/semantics.md"));
+            for (kind, field, names) in vm_values() {
+                s.values.insert((kind.into(), field.into()), names);
+            }
+            s
+        })
     }
 
     /// The schema in the §2.10 table of `text` (empty if there is none).
     pub fn parse(text: &str) -> Schema {
         let section = text.split("### 2.10 The trace").nth(1).unwrap_or("");
         let mut fields = BTreeMap::new();
-        let mut values: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+        let mut values: BTreeMap<(String, String), BTreeSet<String>> = BTreeMap::new();
         for row in section.lines().filter(|l| l.starts_with("| `")) {
             let cells: Vec<&str> = row.split('|').map(str::trim).collect();
             let (Some(kind), Some(desc)) = (
@@ -84,7 +118,8 @@ impl Schema {
                     set.insert(ident(f).to_owned());
                 }
             }
-            // `field` (`a`, `b`, …): the values of an enumerated field.
+            // `field` (`a`, `b`, …): the values of an enumerated field
+            // (lower-case words: `timed out`, not `resource NAME`).
             for (i, part) in desc.split('`').enumerate().skip(1).step_by(2) {
                 let rest = desc.split('`').skip(i + 1).collect::<Vec<_>>().join("`");
                 let rest = rest.trim_start();
@@ -92,11 +127,18 @@ impl Schema {
                     let inner: String = inner.chars().take_while(|&c| c != ')').collect();
                     let vals: BTreeSet<String> = ticked(&inner)
                         .into_iter()
-                        .filter(|v| !v.is_empty() && ident(v) == *v)
+                        .filter(|v| {
+                            !v.is_empty()
+                                && v.chars()
+                                    .all(|c| c.is_ascii_lowercase() || c == '_' || c == ' ')
+                        })
                         .map(String::from)
                         .collect();
                     if !vals.is_empty() {
-                        values.entry(part.to_owned()).or_default().extend(vals);
+                        values
+                            .entry((kind.to_owned(), part.to_owned()))
+                            .or_default()
+                            .extend(vals);
                     }
                 }
             }
@@ -108,9 +150,8 @@ impl Schema {
             .and_then(|s| s.split('.').next())
             .map(|s| ticked(s).iter().map(|s| s.to_string()).collect())
             .unwrap_or_default();
-        values.insert("from".into(), states.clone());
-        values.insert("to".into(), states);
-        values.insert("kind".into(), fields.keys().cloned().collect());
+        values.insert(("state".into(), "from".into()), states.clone());
+        values.insert(("state".into(), "to".into()), states);
         Schema { fields, values }
     }
 
@@ -128,7 +169,8 @@ impl Schema {
             if !fields.contains(k) {
                 return Err(format!("a `{kind}` record has no field `{k}`"));
             }
-            if let (Some(allowed), Some(s)) = (self.values.get(k), v.as_str()) {
+            let allowed = self.values.get(&(kind.to_owned(), k.clone()));
+            if let (Some(allowed), Some(s)) = (allowed, v.as_str()) {
                 if !allowed.contains(s) {
                     return Err(format!("`{k}` is never `{s}`"));
                 }

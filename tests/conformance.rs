@@ -40,7 +40,36 @@ fn the_schema_has_every_kind_of_record() {
     ] {
         assert!(s.fields.contains_key(kind), "{kind}: {:?}", s.fields.keys());
     }
-    assert!(s.values["to"].contains("running"));
+    assert!(s.values[&("state".to_owned(), "to".to_owned())].contains("running"));
+}
+
+/// Issue 33: `rpl test` refused a `ticket` record with `"action": "timed
+/// out"`, which the VM writes and §2.10 documents. The enumerated values
+/// `rpl test` checks come from the VM's own enums, and the spec's table
+/// names exactly those, so neither can drift from what the VM writes.
+#[test]
+fn the_schema_takes_its_values_from_the_vm_and_the_spec_agrees() {
+    let spec = Schema::parse(include_str!("../spec/semantics.md"));
+    for (kind, field, names) in rpl::expect::vm_values() {
+        let key = (kind.to_owned(), field.to_owned());
+        assert_eq!(
+            spec.values.get(&key),
+            Some(&names),
+            "§2.10's `{kind}` `{field}`"
+        );
+    }
+    let s = Schema::builtin();
+    let rec: serde_json::Map<String, serde_json::Value> = serde_json::from_str(
+        r#"{"tick": 6, "kind": "ticket", "behaviour": "W", "ticket": 1, "action": "timed out"}"#,
+    )
+    .unwrap();
+    assert_eq!(s.check(&rec), Ok(()));
+    // A rule's action is not a ticket's: one field name, two sets.
+    let rec: serde_json::Map<String, serde_json::Value> = serde_json::from_str(
+        r#"{"tick": 6, "kind": "rule", "rule": 0, "handler": 0, "event": "E", "action": "timed out"}"#,
+    )
+    .unwrap();
+    assert!(s.check(&rec).is_err());
 }
 
 /// Every program in `spec/conformance/` is run by an `.expect` file, and

@@ -104,6 +104,18 @@ pub enum RuleAction {
 }
 
 impl RuleAction {
+    /// Every action, in declaration order (`rpl test` checks records by
+    /// these names).
+    pub const ALL: [RuleAction; 7] = [
+        RuleAction::Activated,
+        RuleAction::Entered,
+        RuleAction::IgnoredLive,
+        RuleAction::GuardFailed,
+        RuleAction::Faulted,
+        RuleAction::Ended,
+        RuleAction::NotArmed,
+    ];
+
     /// The trace's name for it.
     pub fn name(self) -> &'static str {
         match self {
@@ -361,6 +373,14 @@ pub enum TicketAction {
 }
 
 impl TicketAction {
+    /// Every action, in declaration order.
+    pub const ALL: [TicketAction; 4] = [
+        TicketAction::Paused,
+        TicketAction::Resumed,
+        TicketAction::Cancelled,
+        TicketAction::TimedOut,
+    ];
+
     /// The trace's name for it.
     pub fn name(self) -> &'static str {
         match self {

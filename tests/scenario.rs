@@ -364,14 +364,15 @@ fn public_fields_that_panicked_are_errors_or_harmless() {
         .err()
         .expect("refused");
     assert!(e.to_string().contains("extern #5"), "{e}");
-    // A start at i64::MAX ticks without overflow.
+    // A start at i64::MAX is not a time of day: refused, naming the
+    // field (`Config::check`), where it once risked an overflow.
     let p = rpl::from_source("@T every 1s;\n$B { }\n#@T { join $B; }\n", "b.rpl").unwrap();
     let config = rpl::Config {
         start_us: i64::MAX,
         ..rpl::Config::default()
     };
-    let mut vm = rpl::Vm::new(p, rpl::Linker::new(), config).unwrap();
-    for _ in 0..3 {
-        vm.tick(&rpl::TickInputs::default()).unwrap();
-    }
+    let e = rpl::Vm::new(p, rpl::Linker::new(), config)
+        .err()
+        .expect("refused");
+    assert!(e.to_string().contains("`start_us`"), "{e}");
 }

@@ -270,11 +270,20 @@ impl Linker {
             rets,
             host_async,
             logs: Vec::new(),
-            calls: Vec::new(),
+            journal: Vec::new(),
             record_calls: false,
             catch: !self.uncaught,
         })
     }
+}
+
+/// A sync extern call or a log line, as the program made it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Journal {
+    /// `(extern, arguments)`.
+    Call(u32, Vec<Value>),
+    /// A `log(...)` line.
+    Log(String),
 }
 
 /// The host side of a linked module: extern implementations by index and
@@ -288,10 +297,11 @@ pub struct Linked {
     host_async: Vec<bool>,
     /// `log(...)` lines, oldest first, until the host takes them.
     pub logs: Vec<String>,
-    /// Sync extern calls made, `(extern, arguments)`, oldest first, until
-    /// the scheduler traces them.
-    pub calls: Vec<(u32, Vec<Value>)>,
-    /// Whether to record `calls` (the scheduler does, to trace them).
+    /// With `record_calls`: the sync extern calls made and the lines
+    /// logged, in the order the program made them, until the scheduler
+    /// traces them (then log lines go here, not to `logs`).
+    pub journal: Vec<Journal>,
+    /// Whether to keep the `journal` (the scheduler does, to trace it).
     pub record_calls: bool,
     /// Whether a host function's panic is caught as a fault (without
     /// `std` there is no unwinding to catch).
@@ -316,7 +326,7 @@ impl Linked {
 impl Host for Linked {
     fn call_extern(&mut self, ext: u32, args: &[Value]) -> Result<Value, String> {
         if self.record_calls {
-            self.calls.push((ext, args.to_vec()));
+            self.journal.push(Journal::Call(ext, args.to_vec()));
         }
         match self.externs.get_mut(ext as usize) {
             // A host function that panics faults its caller like one that
@@ -337,7 +347,11 @@ impl Host for Linked {
     }
 
     fn log(&mut self, text: String) {
-        self.logs.push(text);
+        if self.record_calls {
+            self.journal.push(Journal::Log(text));
+        } else {
+            self.logs.push(text);
+        }
     }
 }
 

@@ -51,3 +51,36 @@ fn a_higher_rule_runs_first_then_occurrence_then_declaration_order() {
     assert_eq!(logs(flat, &["A", "B"]), ["a", "b"]);
     assert_eq!(logs(flat, &["B", "A"]), ["b", "a"]);
 }
+
+/// Issue 33: a run's sync calls and log lines are traced in the order the
+/// program made them (logs came after every call of the run, which turned
+/// cause and effect around).
+#[test]
+fn calls_and_logs_are_traced_in_program_order() {
+    let src = "extern fn mark(n: int); @Go;
+        $B { log(\"first\"); mark(1); log(\"second\"); mark(2); }
+        #@Go { join $B; }";
+    let module = rpl_compiler::compile(src, "o.rpl")
+        .expect("compiles")
+        .module;
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    let mut vm = Vm::new(verify(module).expect("verifies"), l, Config::default()).expect("links");
+    let m = vm.module().clone();
+    let mut inputs = TickInputs::default();
+    inputs.emit(vm.event("Go").expect("Go"), vec![]);
+    let seen: Vec<String> = vm
+        .tick(&inputs)
+        .expect("tick")
+        .records
+        .iter()
+        .map(|r| r.to_json(&m))
+        .filter_map(|j| {
+            ["first", "second", "[1]", "[2]"]
+                .into_iter()
+                .find(|k| j.contains(k))
+                .map(String::from)
+        })
+        .collect();
+    assert_eq!(seen, ["first", "[1]", "second", "[2]"]);
+}

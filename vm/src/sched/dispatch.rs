@@ -406,29 +406,27 @@ impl Vm {
 
     /// Traces the extern calls and log lines of the code that just ran.
     pub(super) fn drain_host(&mut self, behaviour: Option<BehId>) {
-        if !self.inst.host.calls.is_empty() {
-            let calls: Vec<(u32, Vec<Value>)> = self.inst.host.calls.drain(..).collect();
-            for (ext, args) in calls {
-                let hook = self.in_hook;
-                self.record(Body::Call {
-                    behaviour: behaviour.map_or(u32::MAX, |b| b.0),
-                    ext,
-                    args,
-                    ticket: None,
-                    hook,
-                    handler: self.in_handler,
-                });
-            }
-        }
-        if !self.inst.host.logs.is_empty() {
-            let logs = core::mem::take(&mut self.inst.host.logs);
-            for text in logs {
-                self.record(Body::Log {
-                    behaviour: behaviour.map(|b| b.0),
-                    handler: self.in_handler,
-                    hook: self.in_hook,
-                    text,
-                });
+        // In program order: a log between two calls is traced between them.
+        if !self.inst.host.journal.is_empty() {
+            let journal = core::mem::take(&mut self.inst.host.journal);
+            for j in journal {
+                let body = match j {
+                    crate::link::Journal::Call(ext, args) => Body::Call {
+                        behaviour: behaviour.map_or(u32::MAX, |b| b.0),
+                        ext,
+                        args,
+                        ticket: None,
+                        hook: self.in_hook,
+                        handler: self.in_handler,
+                    },
+                    crate::link::Journal::Log(text) => Body::Log {
+                        behaviour: behaviour.map(|b| b.0),
+                        handler: self.in_handler,
+                        hook: self.in_hook,
+                        text,
+                    },
+                };
+                self.record(body);
             }
         }
         // What the run emitted, after its calls and logs (the effects keep

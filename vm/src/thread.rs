@@ -217,6 +217,12 @@ impl Thread {
         }
     }
 
+    /// Where the thread stands: the top frame's function and saved pc
+    /// (one past the instruction it last ran, or blocks on).
+    pub fn at(&self) -> Option<(u32, u32)> {
+        self.frames.last().map(|f| (f.func, f.pc))
+    }
+
     /// The depth of calls.
     pub fn depth(&self) -> usize {
         self.frames.len()

@@ -84,3 +84,67 @@ fn calls_and_logs_are_traced_in_program_order() {
         .collect();
     assert_eq!(seen, ["first", "[1]", "second", "[2]"]);
 }
+
+/// Issue 33: an async call the host fails faults its behaviour at once,
+/// and the `@Fault` it raises occurs in the next tick, as a sync call's
+/// failure does (§2.7); its message names the extern, the behaviour and
+/// the line, as a sync fault's does.
+#[test]
+fn an_async_failure_raises_fault_next_tick_with_its_place() {
+    let src = "extern async fn walk_to(x: float) -> bool; @Go;
+$B {
+    let ok = walk_to(1.0);
+}
+#@Go { join $B; }
+#@Fault(who, why) { log(why); }";
+    let module = rpl_compiler::compile(src, "o.rpl")
+        .expect("compiles")
+        .module;
+    let mut l = Linker::new();
+    l.async_func(
+        "walk_to",
+        &[rpl_bytecode::Type::Float],
+        rpl_bytecode::Type::Bool,
+    );
+    let mut vm = Vm::new(verify(module).expect("verifies"), l, Config::default()).expect("links");
+    let m = vm.module().clone();
+    let mut inputs = TickInputs::default();
+    inputs.emit(vm.event("Go").expect("Go"), vec![]);
+    let ticket = vm.tick(&inputs).expect("tick").async_calls[0].ticket;
+    let mut fail = TickInputs::default();
+    fail.complete(ticket, Err("blocked by a door".into()));
+    let now: Vec<String> = vm
+        .tick(&fail)
+        .expect("tick")
+        .records
+        .iter()
+        .map(|r| r.to_json(&m))
+        .collect();
+    assert!(
+        now.iter().any(|j| j.contains("\"kind\":\"fault\"")),
+        "{now:?}"
+    );
+    assert!(
+        !now.iter().any(|j| j.contains("\"event\":\"Fault\"")),
+        "not raised in the failure's own tick: {now:?}"
+    );
+    let next: Vec<String> = vm
+        .tick(&TickInputs::default())
+        .expect("tick")
+        .records
+        .iter()
+        .map(|r| r.to_json(&m))
+        .collect();
+    assert!(
+        next.iter().any(|j| j.contains("\"event\":\"Fault\"")),
+        "{next:?}"
+    );
+    let why = next
+        .iter()
+        .find(|j| j.contains("\"fn\":\"log\""))
+        .expect("the handler logged the message");
+    assert!(
+        why.contains("extern `walk_to` failed: blocked by a door in") && why.contains("at line 3"),
+        "{why}"
+    );
+}

@@ -446,7 +446,7 @@ impl Vm {
     /// An async call completed: delivered now, or kept until its behaviour
     /// continues; a failed one faults the behaviour.
     pub(super) fn complete(&mut self, ticket: Ticket, result: Result<Value, String>) {
-        let Some((b, _)) = self.pending.take(ticket) else {
+        let Some((b, ext)) = self.pending.take(ticket) else {
             return;
         };
         match result {
@@ -471,16 +471,41 @@ impl Vm {
                 }
             }
             Err(message) => {
-                let name = self.module().behaviours[b.ix()].name.clone();
+                let m = self.module();
+                let name = m.behaviours[b.ix()].name.clone();
+                let kind = crate::FaultKind::Extern {
+                    name: m.externs[ext as usize].name.clone(),
+                    message,
+                };
+                // Where the behaviour made the call, as a sync fault says.
+                let text = match self.behs[b.ix()].live().and_then(|l| l.thread.at()) {
+                    Some((func, pc)) => {
+                        let f = &m.funcs[func as usize];
+                        let at = pc.saturating_sub(1) as usize;
+                        let line = f.line_at(at);
+                        let (file, line) = match line.and_then(|l| m.file_line(l)) {
+                            Some((file, l)) => (Some(file.to_owned()), Some(l)),
+                            None => (None, line),
+                        };
+                        crate::Fault {
+                            kind,
+                            func,
+                            pc: at as u32,
+                            line,
+                            file,
+                            func_name: f.name.clone(),
+                        }
+                        .to_string()
+                    }
+                    None => kind.to_string(),
+                };
                 let owners = self.behs[b.ix()]
                     .live()
                     .map_or(Vec::new(), |l| l.owners.clone());
                 self.end(b, super::trace::State::Faulted, super::trace::Reason::Fault);
-                self.fault(
-                    name,
-                    format!("async extern failed: {message}"),
-                    Some(Origin::Acts(owners)),
-                );
+                self.scratch
+                    .late_faults
+                    .push((name, text, Origin::Acts(owners)));
             }
         }
     }

@@ -309,6 +309,10 @@ enum Origin {
 /// allocate nothing.
 #[derive(Default)]
 struct Scratch {
+    /// Faults of async calls the host failed, delivered with this tick's
+    /// completions: raised after the tick's occurrences are collected, so
+    /// that their `@Fault` is next tick's, as a sync failure's is (§2.7).
+    late_faults: Vec<(String, String, Origin)>,
     pairs: Vec<(core::cmp::Reverse<u32>, usize, RuleId)>,
     ready: Vec<ReadyKey>,
     ops: Vec<crate::interp::Op>,
@@ -849,6 +853,9 @@ impl Vm {
         let detectors = self.latch(inputs);
         self.complete_all(inputs);
         self.collect(inputs, &detectors);
+        for (who, message, origin) in core::mem::take(&mut self.scratch.late_faults) {
+            self.fault(who, message, Some(origin));
+        }
         self.scratch.detectors = detectors;
         self.dispatch();
 

@@ -308,3 +308,17 @@ fn imports_stay_inside_the_import_root() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Issue 33: the summary counts the files read, imports included (it said
+/// "1 file checked" after reading three).
+#[test]
+fn the_summary_counts_imported_files() {
+    let o = rpl(&[
+        "check",
+        "--import-root",
+        "tests/programs",
+        "tests/programs/ok/imports.rpl",
+    ]);
+    let err = stderr(&o);
+    assert!(err.contains("2 files checked: 0 errors"), "{err}");
+}

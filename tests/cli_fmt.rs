@@ -58,7 +58,7 @@ fn a_file_with_a_syntax_error_is_left_alone_with_an_error() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("syntax error") && err.contains("syntax-fmt.rpl"),
+        err.contains("the parser says error[E00") && err.contains("syntax-fmt.rpl"),
         "{err}"
     );
     assert_eq!(std::fs::read_to_string(&f).expect("read"), text);

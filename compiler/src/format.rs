@@ -117,8 +117,10 @@ pub(crate) fn lower(
             st,
             span,
             format!(
-                "the format string has {wanted} placeholders, the call gives {} values",
-                values.len()
+                "the format string has {wanted} placeholder{}, the call gives {} value{}",
+                if wanted == 1 { "" } else { "s" },
+                values.len(),
+                if values.len() == 1 { "" } else { "s" }
             ),
             "one `{}` or `{:.N}` per value",
         );

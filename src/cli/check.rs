@@ -32,6 +32,7 @@ pub fn run(
     let mut err = StandardStream::stderr(stderr_color(color));
     let (mut errors, mut warnings, mut unreadable) = (0usize, 0usize, false);
     let mut files_checked = 0usize;
+    let mut read_files = std::collections::BTreeSet::new();
     for path in files {
         let name = path.display().to_string();
         // The main file's size and encoding first, with their own messages.
@@ -53,6 +54,10 @@ pub fn run(
         };
         files_checked += 1;
         let (sources, load_diags) = super::load_sources(path, source);
+        // Each file read once, the imported ones too.
+        for f in sources.files() {
+            read_files.insert(f.name.clone());
+        }
         let checked = rpl_compiler::check_sources(&sources, load_diags);
         let diags = &checked.diagnostics;
         if levels {
@@ -77,9 +82,12 @@ pub fn run(
     // Files that could not be read were not checked: they are not counted,
     // and with none checked there is no summary.
     if files_checked > 0 {
+        // The files read, imports included: `3 files checked` for one main
+        // file and its two imports.
+        let n = read_files.len().max(files_checked);
         let summary = format!(
-            "{files_checked} file{} checked: {errors} error{}, {warnings} warning{}",
-            s(files_checked),
+            "{n} file{} checked: {errors} error{}, {warnings} warning{}",
+            s(n),
             s(errors),
             s(warnings)
         );

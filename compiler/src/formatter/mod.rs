@@ -20,15 +20,17 @@ mod shape;
 pub enum Refused {
     /// It does not lex (an unterminated string or comment, a stray byte).
     Lex,
-    /// It lexes but does not parse.
-    Syntax,
+    /// It lexes but the parser reports an error: its code and message
+    /// (a syntax error, or one the parser checks, as a format string's
+    /// placeholders, E0303).
+    Syntax(String),
 }
 
 impl std::fmt::Display for Refused {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
             Refused::Lex => "it does not lex",
-            Refused::Syntax => "it has a syntax error",
+            Refused::Syntax(first) => return write!(f, "the parser says {first}"),
         })
     }
 }
@@ -50,8 +52,8 @@ pub fn format(source: &str) -> Result<String, Refused> {
         return Err(Refused::Lex);
     }
     let (program, diags) = crate::parser::parse(source);
-    if diags.iter().any(crate::Diagnostic::is_error) {
-        return Err(Refused::Syntax);
+    if let Some(d) = diags.iter().find(|d| d.is_error()) {
+        return Err(Refused::Syntax(format!("error[{}]: {}", d.code, d.message)));
     }
     let shaped = shape::Plan::new(source, tokens, &program).apply();
     lines::layout(&shaped).ok_or(Refused::Lex)
@@ -111,6 +113,14 @@ mod tests {
     #[test]
     fn refuses_what_does_not_lex_or_parse() {
         assert_eq!(format("$A { \"unterminated }\n"), Err(Refused::Lex));
-        assert_eq!(format("$A { let = ; }\n"), Err(Refused::Syntax));
+        assert!(
+            matches!(format("$A { let = ; }\n"), Err(Refused::Syntax(m)) if m.starts_with("error[E00"))
+        );
+        // A format mismatch is the parser's too, and said as what it is.
+        let r = format("$A { log(format(\"{} {}\", 1)); }\n");
+        assert!(
+            matches!(&r, Err(Refused::Syntax(m)) if m.contains("E0303") && m.contains("placeholders")),
+            "{r:?}"
+        );
     }
 }

@@ -966,7 +966,16 @@ impl<'a> BodyChecker<'a> {
                 Diagnostic::error(
                     Code::RecordFields,
                     span,
-                    format!("`{}` needs {}", name.name, missing.join(", ")),
+                    format!(
+                        "`{}` needs the field{} {}",
+                        name.name,
+                        if missing.len() == 1 { "" } else { "s" },
+                        missing
+                            .iter()
+                            .map(|f| format!("`{f}`"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
                 )
                 .with_help("a record literal gives every field"),
             );

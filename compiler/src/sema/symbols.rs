@@ -650,7 +650,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     &mut s.globals,
                     |x| x.span,
                     &d.name,
-                    "variable",
+                    if d.is_const { "constant" } else { "variable" },
                     GlobalInfo {
                         name: d.name.name.clone(),
                         ty,

@@ -356,7 +356,9 @@ pub enum StmtKind {
     Continue,
     Return(Option<Expr>),
     Wait(Expr),
-    WaitUntil(Expr),
+    /// `wait until c`, and for `wait until c or d` the statement run after
+    /// each tick waited (the deadline's count of active time).
+    WaitUntil(Expr, Option<Box<Stmt>>),
     Emit {
         event: Ident,
         args: Vec<Expr>,
@@ -554,7 +556,11 @@ impl Stmt {
             StmtKind::Let { init: e, .. }
             | StmtKind::Expr(e)
             | StmtKind::Wait(e)
-            | StmtKind::WaitUntil(e) => f(E(e)),
+            | StmtKind::WaitUntil(e, None) => f(E(e)),
+            StmtKind::WaitUntil(e, Some(each)) => {
+                f(E(e));
+                each.for_each_part(f);
+            }
             StmtKind::Assign { target, value, .. } => {
                 f(E(target));
                 f(E(value));

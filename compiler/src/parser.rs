@@ -68,10 +68,12 @@ impl ParseState {
         self.node(ExprKind::Unary(op, Box::new(a)), d, l, r)
     }
 
-    /// `wait until c or d;`: a wait with a deadline `d` after it begins,
-    /// lowered to `{ let __deadline = now() + d; wait until c || now() >=
-    /// __deadline; }` (an `if true` block, folded away by codegen). After
-    /// it, `c` says which happened.
+    /// `wait until c or d;`: a wait with a deadline `d` of active time
+    /// after it begins (the deadline's clock stops while the behaviour is
+    /// held, as a `wait`'s and a `within`'s do), lowered to `{ let __left
+    /// = d; wait until c || __left <= 0s, after each tick __left -=
+    /// period(); }` (an `if true` block, folded away by codegen). After it,
+    /// `c` says which happened.
     pub fn wait_until_or(&mut self, c: Expr, d: Expr, l: usize, r: usize) -> crate::ast::StmtKind {
         use crate::ast::{Block, Stmt, StmtKind};
         let span = Span::new(l, r);
@@ -79,23 +81,35 @@ impl ParseState {
             name: n.to_owned(),
             span,
         };
-        let now = |st: &mut ParseState| st.call(ident("now"), Vec::new(), l, r);
-        let deadline = "__deadline";
+        let left = "__left";
+        let name = |st: &mut ParseState| {
+            let _ = st;
+            Expr::new(ExprKind::Name(ident(left), Default::default()), span)
+        };
         // Typed, and spanned at `d`: a deadline that is not a duration is
-        // one error, there.
-        let (dl, dr) = (d.span.start as usize, d.span.end as usize);
-        let start = now(self);
-        let init = self.binary(BinaryOp::Add, start, d, dl, dr);
+        // one error, there (the `let`'s annotation).
+        let init = d;
         let late = {
-            let n = now(self);
-            let limit = Expr::new(ExprKind::Name(ident(deadline), Default::default()), span);
-            self.binary(BinaryOp::Ge, n, limit, l, r)
+            let n = name(self);
+            let zero = Expr::new(ExprKind::Duration(0), span);
+            self.binary(BinaryOp::Le, n, zero, l, r)
         };
         let cond = self.binary(BinaryOp::Or, c, late, l, r);
+        let each = {
+            let period = self.call(ident("period"), Vec::new(), l, r);
+            Stmt {
+                kind: StmtKind::Assign {
+                    target: name(self),
+                    op: crate::ast::AssignOp::Sub,
+                    value: period,
+                },
+                span,
+            }
+        };
         let stmts = vec![
             Stmt {
                 kind: StmtKind::Let {
-                    name: ident(deadline),
+                    name: ident(left),
                     ty: Some(crate::ast::TypeExpr::Named(ident("duration"))),
                     init,
                     local: Default::default(),
@@ -103,7 +117,7 @@ impl ParseState {
                 span,
             },
             Stmt {
-                kind: StmtKind::WaitUntil(cond),
+                kind: StmtKind::WaitUntil(cond, Some(Box::new(each))),
                 span,
             },
         ];

@@ -21,6 +21,8 @@ pub struct NativeCx<'a> {
     pub now_us: i64,
     /// Virtual time of day, in microseconds since midnight.
     pub clock_us: i64,
+    /// The tick period, in microseconds.
+    pub period_us: i64,
     /// Where new strings are charged.
     pub meter: &'a StrMeter,
     /// The state of `random()`'s generator (SplitMix64), seeded from
@@ -324,6 +326,9 @@ pub fn substr(a: &[Value], cx: &NativeCx) -> R {
 pub fn now(_: &[Value], cx: &NativeCx) -> R {
     Ok(Value::Int(cx.now_us))
 }
+pub fn period(_: &[Value], cx: &NativeCx) -> R {
+    Ok(Value::Int(cx.period_us))
+}
 pub fn clock(_: &[Value], cx: &NativeCx) -> R {
     Ok(Value::Int(cx.clock_us))
 }
@@ -362,6 +367,7 @@ mod tests {
             tick: 7,
             now_us: 1_500_000,
             clock_us: 9 * 3_600_000_000,
+            period_us: 10_000,
             meter: &meter,
             rng: &rng,
         };
@@ -446,6 +452,7 @@ mod tests {
             tick: 0,
             now_us: 0,
             clock_us: 0,
+            period_us: 10_000,
             meter: &meter,
             rng: &rng,
         };

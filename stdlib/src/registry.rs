@@ -107,6 +107,7 @@ natives! {
     "now"() -> Duration, n::now, "Virtual time since tick 0.";
     "clock"() -> Duration, n::clock, "Virtual time of day since midnight (start time plus now()), modulo 24h.";
     "tick"() -> Int, n::tick, "The number of the current tick.";
+    "period"() -> Duration, n::period, "The tick period: the virtual time one tick takes.";
     "assert"(Bool, Str) -> Unit, n::assert, "Faults the running behaviour with the message when the condition is false.";
 }
 
@@ -205,6 +206,7 @@ mod tests {
             tick: 3,
             now_us: 30_000,
             clock_us: 30_000,
+            period_us: 10_000,
             meter: &meter,
             rng: &rng,
         };

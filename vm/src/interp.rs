@@ -86,6 +86,9 @@ pub struct Clock {
     pub now_us: i64,
     /// Microseconds since midnight.
     pub clock_us: i64,
+    /// The tick period, in microseconds (`period()`; 0 outside a VM's
+    /// ticks, for a bare `Instance`).
+    pub period_us: i64,
 }
 
 /// Everything outside the thread that instructions touch.
@@ -962,6 +965,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, left: &mut u64) -> Result<(
                 tick: env.clock.tick,
                 now_us: env.clock.now_us,
                 clock_us: env.clock.clock_us,
+                period_us: env.clock.period_us,
                 meter: env.meter,
                 rng: env.rng,
             };

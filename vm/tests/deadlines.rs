@@ -209,3 +209,48 @@ fn an_ended_behaviour_leaves_no_deadline_behind() {
     // The old deadline would fire 7 ticks on; the new one is 10 on.
     assert_eq!(cancelled_after(&mut vm, ticket, 15), Some(10));
 }
+
+/// Issue 33: `wait until c or d` and `call within d` follow one rule: their
+/// deadlines count only the time the behaviour is active. Held for 200 ms
+/// after 20 ms, both give up 80 ms after the resume, not at once.
+#[test]
+fn both_deadline_forms_count_only_active_time() {
+    let src = "extern async fn walk_to(x: float) -> bool; var never: bool = false;
+        var done_wait: int = 0; var done_call: int = 0;
+        @Go; @Hold; @Free;
+        $A { wait until never or 100ms; done_wait = tick(); }
+        $B { let ok = walk_to(1.0) within 100ms else false; done_call = tick(); }
+        #@Go { join $A; join $B; @Hold { suspend $A; suspend $B; } @Free { resume $A; resume $B; } }";
+    let mut vm = vm_of(src);
+    let go = emit(&mut vm, "Go");
+    vm.tick(&go).expect("tick"); // tick 0: both start
+    vm.tick(&TickInputs::default()).expect("tick"); // tick 1
+    let hold = emit(&mut vm, "Hold");
+    vm.tick(&hold).expect("tick"); // tick 2: held
+    for _ in 0..20 {
+        vm.tick(&TickInputs::default()).expect("tick");
+    }
+    let free = emit(&mut vm, "Free");
+    vm.tick(&free).expect("tick"); // tick 23: resumed
+    for _ in 0..20 {
+        vm.tick(&TickInputs::default()).expect("tick");
+    }
+    let at = |name: &str| {
+        let g = vm
+            .module()
+            .globals
+            .iter()
+            .position(|g| g.name == name)
+            .unwrap();
+        match vm.global(g as u32) {
+            Some(Value::Int(t)) => *t,
+            other => panic!("{other:?}"),
+        }
+    };
+    let (w, c) = (at("done_wait"), at("done_call"));
+    assert!(
+        w > 23 && c > 23,
+        "neither gave up during the hold: wait {w}, call {c}"
+    );
+    assert!((w - c).abs() <= 1, "one rule for both: wait {w}, call {c}");
+}

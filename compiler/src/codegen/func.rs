@@ -510,11 +510,14 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 let r = self.expr_reg(d);
                 self.emit(Instr::Wait { d: Reg(r) });
             }
-            StmtKind::WaitUntil(c) => {
-                // top: if c goto done; wait a tick; goto top; done:
+            StmtKind::WaitUntil(c, each) => {
+                // top: if c goto done; wait a tick; [each]; goto top; done:
                 let top = self.code.len();
                 let done = self.cond_jumps(c, true);
                 self.emit(Instr::WaitTick {});
+                if let Some(each) = each {
+                    self.stmt(each);
+                }
                 let back = self.emit_jump(|off| Instr::Jmp { off });
                 self.patch(back, top);
                 for j in done {

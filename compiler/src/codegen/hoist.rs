@@ -74,7 +74,7 @@ impl Walk<'_> {
 
     fn stmt(&mut self, s: &Stmt) {
         match &s.kind {
-            StmtKind::Wait(_) | StmtKind::WaitUntil(_) => self.waits = true,
+            StmtKind::Wait(_) | StmtKind::WaitUntil(..) => self.waits = true,
             StmtKind::Assign { op, value, .. } if *op != AssignOp::Set => self.operand(value),
             _ => {}
         }

@@ -256,7 +256,7 @@ impl<'s> Plan<'s> {
             }
             StmtKind::Expr(e)
             | StmtKind::Wait(e)
-            | StmtKind::WaitUntil(e)
+            | StmtKind::WaitUntil(e, _)
             | StmtKind::Return(Some(e)) => self.expr(e),
             StmtKind::If { arms, els } => {
                 // One arm on several lines puts every arm on lines.

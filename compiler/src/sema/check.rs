@@ -261,9 +261,12 @@ impl<'a> BodyChecker<'a> {
                 self.only_in_behaviour(s.span, "wait");
                 self.expect(d, Type::Duration);
             }
-            StmtKind::WaitUntil(c) => {
+            StmtKind::WaitUntil(c, each) => {
                 self.only_in_behaviour(s.span, "wait until");
                 self.cond(c);
+                if let Some(each) = each {
+                    self.stmt(each);
+                }
             }
             StmtKind::Emit { event, args, id } => {
                 if matches!(self.kind, BodyKind::Detector(_) | BodyKind::Function(_)) {

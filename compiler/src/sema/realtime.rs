@@ -133,7 +133,11 @@ impl<'a> Bounder<'a> {
             }
             StmtKind::Break | StmtKind::Continue | StmtKind::Handler(_) | StmtKind::Error => Ok(()),
             StmtKind::Return(e) => e.as_ref().map_or(Ok(()), |e| self.expr(e)),
-            StmtKind::Wait(e) | StmtKind::WaitUntil(e) => self.expr(e),
+            StmtKind::Wait(e) | StmtKind::WaitUntil(e, None) => self.expr(e),
+            StmtKind::WaitUntil(e, Some(each)) => {
+                self.expr(e)?;
+                self.stmt(each)
+            }
             StmtKind::Emit { args, .. } | StmtKind::Op { args, .. } | StmtKind::Fire(args) => {
                 self.exprs(args)
             }

@@ -847,6 +847,7 @@ impl Vm {
             // cannot overflow the sum.
             clock_us: (self.config.start_us.rem_euclid(DAY_US) + now.rem_euclid(DAY_US))
                 .rem_euclid(DAY_US),
+            period_us: self.config.period_us,
         };
 
         // 1. Latch sensors; 2. collect; 3. dispatch.

@@ -505,6 +505,11 @@ impl Record {
                         .map(|b| b.params.iter().map(|p| p.1).collect::<Vec<_>>())
                         .unwrap_or_default();
                     write_values(&mut o, args, &params, &m.types);
+                    // An adopted behaviour keeps the arguments it runs with:
+                    // these were not taken (`restart` runs it anew).
+                    if *adopted {
+                        o.push_str(",\"args_ignored\":true");
+                    }
                 }
             }
             Body::State {

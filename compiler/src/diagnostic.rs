@@ -119,6 +119,7 @@ codes! {
     PriorityCycle = "E0500", Error, "cycle in rule priorities";
     SelfRelation = "W0501", Warning, "rule names its own event in a relation";
     RelationWithoutRules = "W0502", Warning, "relation names an event no rule handles";
+    AdoptedArguments = "W0503", Warning, "a behaviour with arguments joined by several rules";
     // Declarations nothing uses (`unused.rs`).
     UnusedSensor = "W0600", Warning, "sensor never read";
     UnusedExtern = "W0601", Warning, "extern never called";

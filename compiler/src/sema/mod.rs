@@ -7,6 +7,7 @@
 //!    non-recursive; compute their static instruction bounds;
 //! 4. [`priority`]: the rule priority graph, its cycles and numeric levels.
 
+mod adoption;
 pub mod check;
 mod fires;
 pub mod operators;
@@ -216,6 +217,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
     }
 
     let bounds = realtime::check(program, &syms, &mut diags);
+    adoption::check(program, &syms, &mut diags);
     priority::assign_levels(program, &syms, &mut rules, &mut diags);
 
     let analysis = Analysis {

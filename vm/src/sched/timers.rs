@@ -109,7 +109,7 @@ impl Timers {
         }
         self.queue.remove(&(t, e));
         let step = self.step[e.ix()].max(1);
-        let count: i64 = 1;
+        let count = ((now_us - due).max(0) / step).saturating_add(1);
         let next = due.saturating_add(count.saturating_mul(step));
         let nt = tick_at(next, self.period_us).max(tick + 1);
         self.queue.insert((nt, e), next);

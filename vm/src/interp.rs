@@ -626,8 +626,10 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::Pop { .. }
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
-                | Instr::ToStr { .. } => match cold(env, &mut fr[..], ins, &mut left) {
-                    Ok(()) => {}
+                // The fuel goes in and out by value: a `&mut` to it would
+                // keep `left` in memory across the whole loop.
+                | Instr::ToStr { .. } => match cold(env, &mut fr[..], ins, left) {
+                    Ok(l) => left = l,
                     Err(Cold::Fault(kind)) => fault!(kind),
                     Err(Cold::Yield) => {
                         // Not run: it starts the thread's next run.
@@ -641,8 +643,8 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 // `g.push(x)`, `g.pop()` on a global: out of line, but
                 // apart from `cold`, whose size makes each entry cost more.
                 Instr::PushG { .. } | Instr::PopG { .. } => {
-                    match global_list(env, &mut fr[..], ins, &mut left) {
-                        Ok(()) => {}
+                    match global_list(env, &mut fr[..], ins, left) {
+                        Ok(l) => left = l,
                         Err(Cold::Fault(kind)) => fault!(kind),
                         Err(Cold::Yield) => {
                             pc -= 1;
@@ -761,7 +763,8 @@ fn spend(most: u64, left: &mut u64, work: u64) -> Result<(), Cold> {
 /// `PushG` and `PopG`: the global list changed in place, copied (and
 /// charged) first only if another value shares it.
 #[inline(never)]
-fn global_list(env: &mut Env, fr: &mut [Value], ins: Instr, left: &mut u64) -> Result<(), Cold> {
+fn global_list(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u64, Cold> {
+    let left = &mut fuel;
     let (g, push) = match ins {
         Instr::PushG { g, src } => (g, Some(src)),
         Instr::PopG { g, .. } => (g, None),
@@ -784,14 +787,15 @@ fn global_list(env: &mut Env, fr: &mut [Value], ins: Instr, left: &mut u64) -> R
                 }
                 _ => {}
             }
-            Ok(())
+            Ok(fuel)
         }
     }
 }
 
 /// The instructions that are not worth a place in the hot loop.
 #[inline(never)]
-fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, left: &mut u64) -> Result<(), Cold> {
+fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u64, Cold> {
+    let left = &mut fuel;
     let module = env.program.module();
     fn int(v: &Value) -> Result<i64, FaultKind> {
         match v {
@@ -1034,7 +1038,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, left: &mut u64) -> Result<(
         }
         _ => {}
     }
-    Ok(())
+    Ok(fuel)
 }
 
 /// Ends a thread with a fault. Out of line and cold, so that the hot loop

@@ -15,25 +15,7 @@ const SRC: &str = "
 ";
 
 fn vm() -> Vm {
-    let program = rpl_vm::verify(
-        rpl_compiler::compile(SRC, "d.rpl")
-            .expect("compiles")
-            .module,
-    )
-    .expect("verifies");
-    let mut l = Linker::new();
-    l.async_func(
-        "walk_to",
-        &[rpl_bytecode::Type::Float],
-        rpl_bytecode::Type::Bool,
-    );
-    let config = Config {
-        period_us: 10_000,
-        ..Config::default()
-    };
-    let mut vm = Vm::new(program, l, config).expect("links");
-    vm.set_invariant_checks(true);
-    vm
+    vm_of(SRC)
 }
 
 fn emit(vm: &mut Vm, name: &str) -> TickInputs {

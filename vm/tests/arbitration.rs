@@ -84,3 +84,52 @@ fn a_live_preemptor_holds_what_it_covers_and_nothing_else() {
     vm.tick(&none).expect("tick");
     assert!(read(&vm, 1) > work0, "it runs again");
 }
+
+/// A behaviour that a `>>` rule's end makes running at the end of a tick
+/// runs in that tick: the `preemption ended` record and its next
+/// instruction (here a call) share a tick, and it runs once in it.
+#[test]
+fn a_preemption_that_ends_lets_its_behaviour_run_in_the_same_tick() {
+    let src = "
+extern fn mark(n: int);
+sensor go: bool;
+@Start; @Alarm;
+var n: int = 0;
+$Work { wait until go; mark(2); loop { n += 1; wait until false; } }
+$Siren { wait 20ms; }
+#@Start { join $Work; }
+#(>>(Start)) @Alarm { join $Siren; }
+";
+    let mut vm = vm(src);
+    let module = vm.module().clone();
+    let (start, alarm) = (vm.event("Start").unwrap(), vm.event("Alarm").unwrap());
+    let go = vm.sensor::<bool>("go").expect("sensor");
+    let mut inputs = TickInputs::default();
+    inputs.emit(start, vec![]);
+    vm.tick(&inputs).expect("tick");
+    let mut inputs = TickInputs::default();
+    inputs.emit(alarm, vec![]);
+    vm.tick(&inputs).expect("tick");
+    // While it is preempted, what it waits for comes true.
+    let mut inputs = TickInputs::default();
+    inputs.set(go, true);
+    let mut seen = Vec::new();
+    for tick in 2..8 {
+        let r = vm.tick(&inputs).expect("tick");
+        let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&module)).collect();
+        vm.check_invariants().expect("invariants");
+        let ended = lines
+            .iter()
+            .position(|l| l.contains("\"preemption ended\""));
+        let call = lines.iter().position(|l| l.contains("\"kind\":\"call\""));
+        if let Some(e) = ended {
+            let c = call.unwrap_or_else(|| panic!("tick {tick}: no call after {lines:#?}"));
+            assert!(e < c, "traced running, then runs: {lines:#?}");
+            seen.push(tick);
+        } else {
+            assert_eq!(call, None, "tick {tick}: it runs only once resumed");
+        }
+    }
+    assert_eq!(seen.len(), 1, "resumed once");
+    assert_eq!(vm.global(0), Some(&rpl_bytecode::Value::Int(1)), "ran once");
+}

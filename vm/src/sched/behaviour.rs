@@ -90,6 +90,9 @@ pub struct Live {
     pub slice_streak: u64,
     /// Consecutive ticks on which the budget skipped it.
     pub skip_streak: u64,
+    /// The tick it last ran in (`u64::MAX`: not yet), so that one that
+    /// becomes running at the end of a tick runs in it, and only once.
+    pub ran_tick: u64,
 }
 
 impl Live {

@@ -53,15 +53,30 @@ impl Vm {
                 }
             }
         }
+        self.run_ready();
+    }
+
+    /// Runs the ready behaviours that have not run this tick, in order;
+    /// says whether it ran any. Phase 5 runs them all; the end of the tick
+    /// runs those that its arbitration made running (a preemption that
+    /// ended, a resource freed), so a behaviour traced `running` runs in
+    /// that tick.
+    pub(super) fn run_ready(&mut self) -> bool {
         if self.queues.is_empty_ready() {
-            return;
+            return false;
         }
+        let mut ran = false;
         let mut ready = core::mem::take(&mut self.scratch.ready);
         self.queues.ready_into(&mut ready);
         for &(_, _, b) in &ready {
-            if !self.queues.is_ready(b) {
+            if !self.queues.is_ready(b)
+                || self.behs[b.ix()]
+                    .live()
+                    .is_some_and(|l| l.ran_tick == self.tick)
+            {
                 continue;
             }
+            ran = true;
             let left = self.out.stats.budget_left;
             if left == 0 {
                 self.out.stats.skipped += 1;
@@ -72,6 +87,7 @@ impl Vm {
             self.settle();
         }
         self.scratch.ready = ready;
+        ran
     }
 
     /// `b`'s call `t` passed its deadline: the host is told to abandon it
@@ -116,6 +132,7 @@ impl Vm {
             return;
         };
         l.skip_streak = 0;
+        l.ran_tick = self.tick;
         let was_until = l.block == Block::Until;
         if was_until {
             l.block = Block::Ready;

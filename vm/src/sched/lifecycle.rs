@@ -122,6 +122,7 @@ impl Vm {
             deadline: None,
             slice_streak: 0,
             skip_streak: 0,
+            ran_tick: u64::MAX,
         });
         if let Some(a) = self.acts.current(act) {
             a.live += 1;

@@ -871,9 +871,16 @@ impl Vm {
         // End of tick. A preempting activation that just ended, or a
         // resource freed this tick, is settled now: at the end of a tick no
         // resource is held while a higher-level behaviour waits for it.
+        // What that makes running runs now, once: it may end and free
+        // more, so this goes on until nothing changes (each pass runs a
+        // behaviour that had not run this tick, so it ends).
         self.settle();
-        if self.dirty {
+        while self.dirty {
             self.arbitrate();
+            if !self.run_ready() {
+                break;
+            }
+            self.settle();
         }
         if self.config.tick_stats {
             let s = self.out.stats;

@@ -20,6 +20,9 @@ pub struct Ident {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Program {
     pub items: Vec<Item>,
+    /// Groups nested too deep to read (`E0012`), each read as an empty
+    /// stand-in: a diagnostic that touches one is not reported.
+    pub unread: Vec<crate::span::Span>,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -327,16 +327,20 @@ fn unescape(body: &str) -> Result<String, LexErrorKind> {
 
 /// The token stream the parser consumes, with lexical errors set aside.
 ///
-/// It also bounds bracket nesting: past `max_depth` open brackets it
-/// records where and ends the stream, so that no later pass recurses
-/// deeper than that.
+/// It also bounds bracket nesting: a bracket past `max_depth` open ones
+/// is not read. Its whole group, to the matching closer, becomes an empty
+/// stand-in (`(0)`, `[]`, `{}`) and its span is recorded, so that no later
+/// pass recurses deeper than that and the rest of the file is still read.
 pub struct Lexer<'src> {
     inner: logos::Lexer<'src, Token>,
     pub errors: Vec<LexError>,
     depth: usize,
     max_depth: usize,
-    /// The bracket that went past `max_depth`, if one did.
-    pub too_deep: Option<Span>,
+    /// Each group that went past `max_depth`: from its opener to its
+    /// closer (or the end of the text), in order.
+    pub too_deep: Vec<Span>,
+    /// The stand-in tokens still to give, last first.
+    queued: Vec<(usize, Token, usize)>,
     /// Added to every offset: where this text starts in a program of
     /// several files (`crate::sources`).
     base: usize,
@@ -353,7 +357,8 @@ impl<'src> Lexer<'src> {
             errors: Vec::new(),
             depth: 0,
             max_depth,
-            too_deep: None,
+            too_deep: Vec::new(),
+            queued: Vec::new(),
             base: 0,
         }
     }
@@ -371,8 +376,8 @@ impl Iterator for Lexer<'_> {
     type Item = Result<(usize, Token, usize), LexError>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        if self.too_deep.is_some() {
-            return None;
+        if let Some(t) = self.queued.pop() {
+            return Some(Ok(t));
         }
         loop {
             let tok = self.inner.next()?;
@@ -385,11 +390,10 @@ impl Iterator for Lexer<'_> {
                     }
                     match tok {
                         Token::LParen | Token::LBrace | Token::LBraceField | Token::LBracket => {
-                            self.depth += 1;
-                            if self.depth > self.max_depth {
-                                self.too_deep = Some(Span::new(range.start, range.end));
-                                return None;
+                            if self.depth >= self.max_depth {
+                                return Some(Ok(self.skip_group(tok, range)));
                             }
+                            self.depth += 1;
                         }
                         Token::RParen | Token::RBrace | Token::RBracket => {
                             self.depth = self.depth.saturating_sub(1)
@@ -420,6 +424,39 @@ impl Iterator for Lexer<'_> {
                 }
             }
         }
+    }
+}
+
+impl Lexer<'_> {
+    /// Skips the group `open` starts (at `range`), to its matching closer,
+    /// records it, and gives the stand-in's first token.
+    fn skip_group(&mut self, open: Token, range: core::ops::Range<usize>) -> (usize, Token, usize) {
+        let mut depth = 1usize;
+        let mut end = range.end;
+        while let Some(tok) = self.inner.next() {
+            end = self.inner.span().end + self.base;
+            match tok {
+                Ok(Token::LParen | Token::LBrace | Token::LBracket) => depth += 1,
+                Ok(Token::RParen | Token::RBrace | Token::RBracket) => {
+                    depth -= 1;
+                    if depth == 0 {
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        self.too_deep.push(Span::new(range.start, end));
+        let close = match open {
+            Token::LParen => Token::RParen,
+            Token::LBracket => Token::RBracket,
+            _ => Token::RBrace,
+        };
+        self.queued.push((end, close, end));
+        if open == Token::LParen {
+            self.queued.push((range.end, Token::Int(0), range.end));
+        }
+        (range.start, open, range.end)
     }
 }
 

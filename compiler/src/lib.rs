@@ -100,7 +100,8 @@ pub fn check_sources(sources: &sources::Sources, load_diags: Vec<Diagnostic>) ->
     diagnostics.extend(
         sema_diags
             .into_iter()
-            .filter(|d| !follows_syntax_error(d, source, &syntax, &broken)),
+            .filter(|d| !follows_syntax_error(d, source, &syntax, &broken))
+            .filter(|d| !parser::touches_unread(d.span, &program.unread)),
     );
     drop_cascades(&mut diagnostics, source);
     let mut module = None;

@@ -211,22 +211,25 @@ pub fn parse_parts(source: &str, parts: &[(usize, usize)]) -> (Program, Vec<Diag
     let mut state = ParseState::default();
     let tokens = lexers.iter_mut().flat_map(|l| l.by_ref());
     let result = grammar::ProgramParser::new().parse(&mut state, tokens);
-    if let Some(span) = lexers.iter().find_map(|l| l.too_deep) {
-        // The stream was cut short: report only why.
+    let unread: Vec<Span> = lexers
+        .iter()
+        .flat_map(|l| l.too_deep.iter().copied())
+        .collect();
+    for g in &unread {
         diags.push(
             Diagnostic::error(
                 Code::NestingTooDeep,
-                span,
+                Span::new(g.start as usize, g.start as usize + 1),
                 format!("nesting deeper than {MAX_NESTING} levels"),
             )
+            .with_note("what is inside this bracket was not read")
             .with_help("split the code into functions"),
         );
-        return (Program::default(), diags);
     }
     for e in lexers.iter().flat_map(|l| &l.errors) {
         diags.push(lex_error(e));
     }
-    let program = match result {
+    let mut program = match result {
         Ok(p) => p,
         Err(e) => {
             diags.push(syntax_error(e, source));
@@ -237,8 +240,18 @@ pub fn parse_parts(source: &str, parts: &[(usize, usize)]) -> (Program, Vec<Diag
         diags.push(syntax_error(error, source));
     }
     diags.extend(state.diags);
+    diags.retain(|d| d.code == Code::NestingTooDeep || !touches_unread(d.span, &unread));
     diags.sort_by_key(|d| d.span.start);
+    program.unread = unread;
     (program, diags)
+}
+
+/// Whether `span` overlaps one of the groups not read: what is said there
+/// would be about the stand-in.
+pub(crate) fn touches_unread(span: Span, unread: &[Span]) -> bool {
+    unread
+        .iter()
+        .any(|g| span.start < g.end && g.start < span.end.max(span.start + 1))
 }
 
 fn lex_error(e: &LexError) -> Diagnostic {
@@ -612,6 +625,40 @@ mod tests {
         assert_eq!(d[0].code, Code::NestingTooDeep);
         let src = format!("var x: int = {}1;", "-".repeat(100_000));
         assert_eq!(parse(&src).1[0].code, Code::NestingTooDeep);
+    }
+
+    #[test]
+    fn deep_nesting_hides_nothing_else() {
+        // Past the limit, one group is not read; the rest of the file is.
+        let deep = format!("{}1{}", "(".repeat(300), ")".repeat(300));
+        let src = format!(
+            "var x: int = {deep};\nvar y: int = 1 +;\nfn f() {{ let a = {}; }}\nvar z: = 2;",
+            "[".repeat(300) + &"]".repeat(300)
+        );
+        let (p, d) = parse(&src);
+        let codes: Vec<Code> = d.iter().map(|d| d.code).collect();
+        assert_eq!(
+            codes,
+            [
+                Code::NestingTooDeep,
+                Code::UnexpectedToken,
+                Code::NestingTooDeep,
+                Code::UnexpectedToken
+            ],
+            "{d:?}"
+        );
+        assert_eq!(
+            d[0].span.start,
+            13 + 256,
+            "at the first bracket past the limit"
+        );
+        assert_eq!(p.unread.len(), 2);
+        let read = p
+            .items
+            .iter()
+            .filter(|i| !matches!(i, crate::ast::Item::Error(_)))
+            .count();
+        assert_eq!(read, 2, "x and f are read (y and z have syntax errors)");
     }
 
     #[test]

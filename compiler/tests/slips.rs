@@ -128,3 +128,20 @@ fn a_literal_of_the_wrong_kind_gets_a_help_that_works() {
     );
     assert!(errors("var limit: int = 0;").is_empty());
 }
+
+/// A group nested too deep (E0012) is not read, and nothing is said about
+/// its stand-in; the rest of the file is checked as usual.
+#[test]
+fn nesting_too_deep_hides_no_other_error() {
+    let deep = format!("{}true{}", "(".repeat(300), ")".repeat(300));
+    let src =
+        format!("var flag: bool = {deep};\nvar n: int = nope;\nfn f() -> int {{ return 1.5; }}\n");
+    let codes: Vec<&str> = check(&src)
+        .diagnostics
+        .iter()
+        .filter(|d| d.is_error())
+        .map(|d| d.code.as_str())
+        .collect();
+    // The stand-in is an `int` where a `bool` is wanted: not reported.
+    assert_eq!(codes, ["E0012", "E0102", "E0200"], "{codes:?}");
+}

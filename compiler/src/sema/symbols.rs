@@ -333,7 +333,10 @@ pub fn resolve_type(t: &TypeExpr, syms: &Symbols, diags: &mut Vec<Diagnostic>) -
                             "write a number or a `const`: `[Pose; 16]`, `[Pose; MAX_STOPS]`",
                         ),
                     );
-                    return None;
+                    // Still a list of `elem`, so that its uses say nothing
+                    // more; the largest capacity, so that no literal or
+                    // `push` is found too long for a number never given.
+                    u16::MAX
                 }
             };
             Some(syms.types.borrow_mut().list(elem, n))

@@ -474,6 +474,34 @@ pub enum NameRef {
     Builtin(u32),
 }
 
+/// A list's methods: the one table sema reads names from and codegen
+/// reads the resolved method from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ListMethod {
+    /// `xs.len()`
+    Len,
+    /// `xs.push(v)`: changes the list.
+    Push,
+    /// `xs.pop()`: changes the list.
+    Pop,
+}
+
+impl ListMethod {
+    pub const ALL: [ListMethod; 3] = [ListMethod::Len, ListMethod::Push, ListMethod::Pop];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ListMethod::Len => "len",
+            ListMethod::Push => "push",
+            ListMethod::Pop => "pop",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<ListMethod> {
+        ListMethod::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
 /// What a call resolves to, filled in by name resolution.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum CallTarget {
@@ -529,7 +557,7 @@ impl Expr {
                 f(b);
             }
             ExprKind::Record(_, fields) => fields.iter().for_each(|x| f(&x.value)),
-            ExprKind::Method(recv, _, args) => {
+            ExprKind::Method(recv, _, args, _) => {
                 f(recv);
                 args.iter().for_each(f);
             }
@@ -643,8 +671,8 @@ pub enum ExprKind {
     Field(Box<Expr>, Ident, Cell<u8>),
     /// `e[i]`.
     Index(Box<Expr>, Box<Expr>),
-    /// `e.len()`, `e.push(v)`, `e.pop()`.
-    Method(Box<Expr>, Ident, Vec<Expr>),
+    /// `e.len()`, `e.push(v)`, `e.pop()`, with the method once checked.
+    Method(Box<Expr>, Ident, Vec<Expr>, Cell<Option<ListMethod>>),
     /// `call within d [else v]`: an async call with a deadline.
     Within {
         call: Box<Expr>,

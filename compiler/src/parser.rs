@@ -140,7 +140,12 @@ impl ParseState {
 
     pub fn method(&mut self, e: Expr, m: Ident, args: Vec<Expr>, l: usize, r: usize) -> Expr {
         let d = args.iter().map(|a| a.depth).max().unwrap_or(0).max(e.depth);
-        self.node(ExprKind::Method(Box::new(e), m, args), d, l, r)
+        self.node(
+            ExprKind::Method(Box::new(e), m, args, Default::default()),
+            d,
+            l,
+            r,
+        )
     }
 
     pub fn record(&mut self, name: Ident, fields: Vec<FieldInit>, l: usize, r: usize) -> Expr {

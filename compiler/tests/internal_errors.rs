@@ -48,3 +48,31 @@ fn an_unresolved_behaviour_is_an_internal_error_at_its_name() {
         "B"
     );
 }
+
+/// A list method is resolved by sema (`ListMethod`); codegen reads it and
+/// never matches the name, so one left unresolved is an internal error.
+#[test]
+fn an_unresolved_list_method_is_an_internal_error_at_its_name() {
+    use rpl_compiler::ast::ExprKind;
+    let src = "var xs: [int; 4] = []; $B { xs.push(1); }";
+    let c = check(src);
+    assert!(c.module.is_some());
+    for item in &c.program.items {
+        if let Item::Behaviour(b) = item {
+            for s in &b.body.stmts {
+                if let StmtKind::Expr(e) = &s.kind {
+                    if let ExprKind::Method(_, _, _, m) = &e.kind {
+                        m.set(None);
+                    }
+                }
+            }
+        }
+    }
+    let errs =
+        codegen::generate(&c.program, &c.analysis, src, "t.rpl").expect_err("an internal error");
+    assert_eq!(errs[0].code, Code::Internal);
+    assert_eq!(
+        &src[errs[0].span.start as usize..errs[0].span.end as usize],
+        "push"
+    );
+}

@@ -21,4 +21,7 @@ pub mod natives;
 mod registry;
 
 pub use natives::{NativeCx, NativeFault, NativeFn};
-pub use registry::{constant, lookup, overloads, NativeId, NativeSig, Params, CONSTANTS, NATIVES};
+pub use registry::{
+    constant, lookup, overloads, text_of, Inline, NativeId, NativeSig, Params, Role, CONSTANTS,
+    NATIVES,
+};

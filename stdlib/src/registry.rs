@@ -31,6 +31,30 @@ pub struct NativeSig {
     pub doc: &'static str,
     /// The implementation.
     pub func: NativeFn,
+    /// What the compiler may do besides calling it.
+    pub role: Role,
+}
+
+/// What a native is to the compiler besides a call: read from its row,
+/// so that no pass finds a native by its name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// Only a call.
+    Call,
+    /// An instruction computes it in place of the call.
+    Instr(Inline),
+    /// The text of a value of its one parameter's type: what `log` writes
+    /// for such a value.
+    Text,
+}
+
+/// The natives an instruction computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Inline {
+    /// `Sqrt`.
+    Sqrt,
+    /// `IntToFloat`.
+    IntToFloat,
 }
 
 impl core::fmt::Debug for NativeFn {
@@ -40,11 +64,12 @@ impl core::fmt::Debug for NativeFn {
 }
 
 macro_rules! natives {
-    ($( $name:literal ( $($p:expr),* $(,)? ) -> $ret:expr, $f:path, $doc:literal; )*) => {
+    ($( $name:literal ( $($p:expr),* $(,)? ) -> $ret:expr, $f:path, $doc:literal $(=> $role:expr)?; )*) => {
         /// Every native, in dispatch order.
         pub static NATIVES: &[NativeSig] = &[
-            $( NativeSig { name: $name, params: Params::Fixed(&[$($p),*]), ret: $ret, doc: $doc, func: NativeFn($f) }, )*
-            NativeSig { name: "log", params: Params::Variadic, ret: Unit, func: NativeFn(n::log),
+            $( NativeSig { name: $name, params: Params::Fixed(&[$($p),*]), ret: $ret, doc: $doc, func: NativeFn($f),
+                role: { #[allow(unused_variables)] let r = Role::Call; $( let r = $role; )? r } }, )*
+            NativeSig { name: "log", params: Params::Variadic, ret: Unit, func: NativeFn(n::log), role: Role::Call,
                 doc: "Writes its arguments, separated by spaces, to the trace as a `log` record." },
         ];
     };
@@ -63,7 +88,7 @@ natives! {
     "clamp"(Int, Int, Int) -> Int, n::clamp_i, "clamp(x, lo, hi): x limited to [lo, hi]; faults if lo > hi.";
     "clamp"(Float, Float, Float) -> Float, n::clamp_f, "clamp(x, lo, hi): x limited to [lo, hi]; faults if lo > hi.";
     "clamp"(Duration, Duration, Duration) -> Duration, n::clamp_i, "clamp(x, lo, hi) on durations.";
-    "sqrt"(Float) -> Float, n::sqrt, "Square root (libm).";
+    "sqrt"(Float) -> Float, n::sqrt, "Square root (libm)." => Role::Instr(Inline::Sqrt);
     "sin"(Float) -> Float, n::sin, "Sine of radians (libm).";
     "cos"(Float) -> Float, n::cos, "Cosine of radians (libm).";
     "tan"(Float) -> Float, n::tan, "Tangent of radians (libm).";
@@ -82,15 +107,15 @@ natives! {
     "int"(Float) -> Int, n::int_of_float, "Truncates toward zero; faults on NaN or out of range.";
     "int"(Str) -> Int, n::int_of_string, "Parses a decimal integer; faults if the text is not one.";
     "int"(Bool) -> Int, n::identity, "1 for true, 0 for false.";
-    "float"(Int) -> Float, n::float_of_int, "The nearest float.";
+    "float"(Int) -> Float, n::float_of_int, "The nearest float." => Role::Instr(Inline::IntToFloat);
     "float"(Str) -> Float, n::float_of_string, "Parses a decimal number; faults if the text is not one.";
-    "string"(Int) -> Str, n::string_of_int, "Decimal text.";
-    "string"(Float) -> Str, n::string_of_float, "Shortest text that reads back as the same float.";
-    "string"(Bool) -> Str, n::string_of_bool, "`true` or `false`.";
-    "string"(Str) -> Str, n::identity_str, "The text itself (what `format`'s `{}` writes for a string).";
+    "string"(Int) -> Str, n::string_of_int, "Decimal text." => Role::Text;
+    "string"(Float) -> Str, n::string_of_float, "Shortest text that reads back as the same float." => Role::Text;
+    "string"(Bool) -> Str, n::string_of_bool, "`true` or `false`." => Role::Text;
+    "string"(Str) -> Str, n::identity_str, "The text itself (what `format`'s `{}` writes for a string)." => Role::Text;
     "random"() -> Float, n::random, "A float in [0, 1) from the VM's generator, seeded by `Config::seed` (scenario `[run] seed`, `--seed`) and recorded, so a run replays.";
     "fixed"(Float, Int) -> Str, n::fixed, "fixed(x, n): x with n decimals (0 to 17), rounded to nearest on x's exact binary value, ties to even. What `format`'s `{:.N}` writes.";
-    "string"(Duration) -> Str, n::string_of_duration, "The canonical form, as source writes it: `1h10min`, `1s500ms`, `250ms`.";
+    "string"(Duration) -> Str, n::string_of_duration, "The canonical form, as source writes it: `1h10min`, `1s500ms`, `250ms`." => Role::Text;
     "time_of_day"(Duration) -> Str, n::time_of_day, "A clock reading as `HH:MM:SS` (`.mmm` when not whole seconds), e.g. `time_of_day(clock())`; whole days wrap.";
     "secs"(Duration) -> Float, n::secs, "The duration in seconds.";
     "millis"(Duration) -> Int, n::millis, "The duration in whole milliseconds, truncated.";
@@ -122,6 +147,14 @@ pub static CONSTANTS: &[(&str, f64, &str)] = &[(
 /// The index of the constant called `name` in [`CONSTANTS`].
 pub fn constant(name: &str) -> Option<u32> {
     CONSTANTS.iter().position(|c| c.0 == name).map(|i| i as u32)
+}
+
+/// The native that gives the text of a value of type `t` (`Role::Text`).
+pub fn text_of(t: Type) -> Option<NativeId> {
+    NATIVES
+        .iter()
+        .position(|s| s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p == [t]))
+        .map(|i| NativeId(i as u16))
 }
 
 /// Every overload of `name`, with its id.
@@ -156,6 +189,36 @@ mod tests {
         assert_eq!(t.ret, Float);
         assert!(lookup("abs", &[Bool]).is_none());
         assert!(lookup("nope", &[]).is_none());
+    }
+
+    #[test]
+    fn every_scalar_has_one_text_and_the_roles_fit_their_rows() {
+        for t in [Int, Float, Bool, Str, Duration] {
+            let id = text_of(t).unwrap_or_else(|| panic!("no text of {t:?}"));
+            let s = &NATIVES[id.0 as usize];
+            assert_eq!((s.name, s.ret), ("string", Str));
+            let texts = NATIVES
+                .iter()
+                .filter(|s| {
+                    s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p == [t])
+                })
+                .count();
+            assert_eq!(texts, 1, "{t:?}");
+        }
+        for s in NATIVES {
+            if let Role::Instr(i) = s.role {
+                let want: (&[Type], Type) = match i {
+                    Inline::Sqrt => (&[Float], Float),
+                    Inline::IntToFloat => (&[Int], Float),
+                };
+                assert_eq!(
+                    (s.params, s.ret),
+                    (Params::Fixed(want.0), want.1),
+                    "{}",
+                    s.name
+                );
+            }
+        }
     }
 
     #[test]

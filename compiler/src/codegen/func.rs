@@ -143,6 +143,18 @@ impl<'m, 'a> FnGen<'m, 'a> {
         }
     }
 
+    /// Something sema should have refused and did not: a compiler bug,
+    /// reported as such.
+    fn internal(&mut self, span: Span, what: String) {
+        if self.error.is_none() {
+            self.error = Some(Diagnostic::error(
+                Code::Internal,
+                span,
+                format!("internal error: {what} passed the checks; please report it"),
+            ));
+        }
+    }
+
     fn fail(&mut self, span: Span, msg: String) {
         if self.error.is_none() {
             self.error = Some(
@@ -1273,15 +1285,16 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     i: Reg(ri),
                 });
             }
-            ExprKind::Method(recv, m, args) => match m.name.as_str() {
-                "len" => {
+            ExprKind::Method(recv, m, args, method) => match method.get() {
+                None => self.unresolved(m),
+                Some(ListMethod::Len) => {
                     let r = self.expr_reg(recv);
                     self.emit(Instr::Len {
                         dst: Reg(dst),
                         a: Reg(r),
                     });
                 }
-                "push" => {
+                Some(ListMethod::Push) => {
                     let v = self.alloc(e.span);
                     if let Some(a) = args.first() {
                         self.expr_into(a, v);
@@ -1298,9 +1311,9 @@ impl<'m, 'a> FnGen<'m, 'a> {
                         self.close_place(p);
                     }
                 }
-                _ => {
-                    // `pop`: into a fresh register, since `dst` may be the
-                    // list itself.
+                Some(ListMethod::Pop) => {
+                    // Into a fresh register, since `dst` may be the list
+                    // itself.
                     let v = self.alloc(e.span);
                     if let Some(g) = global_of(recv) {
                         self.emit(Instr::PopG { dst: Reg(v), g });
@@ -1465,7 +1478,11 @@ impl<'m, 'a> FnGen<'m, 'a> {
                                 t: TypeIdx(td),
                             });
                         } else if t != Type::String {
-                            let (conv, _) = rpl_stdlib::lookup("string", &[t]).unwrap_or((id, sig));
+                            // Sema gives `log` only values with a text.
+                            let Some(conv) = rpl_stdlib::text_of(t) else {
+                                self.internal(a.span, format!("`log` of a `{t}`"));
+                                continue;
+                            };
                             let n = self.m.native(conv);
                             self.emit(Instr::CallNative {
                                 n: NativeIdx(n),
@@ -1477,11 +1494,15 @@ impl<'m, 'a> FnGen<'m, 'a> {
                         base: Reg(base),
                         count: Count(args.len() as u8),
                     });
-                } else if let Some(i) = native_instr(id, base) {
+                } else if let rpl_stdlib::Role::Instr(i) = sig.role {
                     // Natives with an instruction of their own: the same
                     // value (`rpl_bytecode::ops`) and the same one unit of
                     // fuel, without the call.
-                    self.emit(i);
+                    let (dst, a) = (Reg(base), Reg(base));
+                    self.emit(match i {
+                        rpl_stdlib::Inline::Sqrt => Instr::Sqrt { dst, a },
+                        rpl_stdlib::Inline::IntToFloat => Instr::IntToFloat { dst, a },
+                    });
                 } else {
                     let n = self.m.native(id);
                     self.emit(Instr::CallNative {
@@ -1610,22 +1631,6 @@ impl<'m, 'a> FnGen<'m, 'a> {
 }
 
 /// `b` as the immediate of `a + imm` (or `a - b` as `a + -b`), if it fits.
-/// The instruction that computes native `id` on `R[base]` into `R[base]`,
-/// for the natives that have one.
-fn native_instr(id: rpl_stdlib::NativeId, base: u8) -> Option<Instr> {
-    let is = |name: &str, params: &[Type]| {
-        rpl_stdlib::lookup(name, params).is_some_and(|(n, _)| n == id)
-    };
-    let (dst, a) = (Reg(base), Reg(base));
-    if is("sqrt", &[Type::Float]) {
-        Some(Instr::Sqrt { dst, a })
-    } else if is("float", &[Type::Int]) {
-        Some(Instr::IntToFloat { dst, a })
-    } else {
-        None
-    }
-}
-
 fn small_int(b: &Expr, op: BinaryOp) -> Option<i8> {
     let Some(Const::Int(k)) = fold(b) else {
         return None;

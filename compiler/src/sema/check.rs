@@ -892,7 +892,9 @@ impl<'a> BodyChecker<'a> {
                 self.expect(i, Type::Int);
                 self.elem_of(bt, e.span, "`[]`")?
             }
-            ExprKind::Method(recv, m, args) => self.method(e.span, recv, m, args)?,
+            ExprKind::Method(recv, m, args, resolved) => {
+                self.method(e.span, recv, m, args, resolved)?
+            }
             ExprKind::Within {
                 call,
                 deadline,
@@ -987,8 +989,16 @@ impl<'a> BodyChecker<'a> {
     }
 
     /// `xs.len()`, `xs.push(v)`, `xs.pop()`: `push` and `pop` change the
-    /// list, so it must be a place that may be written.
-    fn method(&mut self, span: Span, recv: &Expr, m: &Ident, args: &[Expr]) -> Option<Type> {
+    /// list, so it must be a place that may be written. The method found
+    /// is recorded for codegen.
+    fn method(
+        &mut self,
+        span: Span,
+        recv: &Expr,
+        m: &Ident,
+        args: &[Expr],
+        resolved: &core::cell::Cell<Option<ListMethod>>,
+    ) -> Option<Type> {
         let arity = |want: usize, c: &mut Self| {
             if args.len() != want {
                 c.err(Diagnostic::error(
@@ -1004,41 +1014,46 @@ impl<'a> BodyChecker<'a> {
                 ));
             }
         };
-        match m.name.as_str() {
-            "len" => {
+        let Some(method) = ListMethod::from_name(&m.name) else {
+            self.value(recv, None);
+            self.args_unchecked(args);
+            let mut d = Diagnostic::error(
+                Code::UnknownMethod,
+                m.span,
+                format!("no method `{}`", m.name),
+            );
+            d = match did_you_mean(&m.name, ListMethod::ALL.map(ListMethod::name)) {
+                Some(c) => d.with_help(format!("did you mean `{c}`?")),
+                None => d.with_help("a list has `len()`, `push(v)` and `pop()`"),
+            };
+            self.err(d);
+            return None;
+        };
+        resolved.set(Some(method));
+        match method {
+            ListMethod::Len => {
                 let t = self.value(recv, None)?;
                 arity(0, self);
                 self.args_unchecked(args);
                 self.elem_of(t, recv.span, "`len`")?;
                 Some(Type::Int)
             }
-            "push" | "pop" => {
+            ListMethod::Push => {
                 let t = self.place(recv)?;
-                let elem = self.elem_of(t, recv.span, &format!("`{}`", m.name))?;
-                if m.name == "push" {
-                    arity(1, self);
-                    if let Some(v) = args.first() {
-                        self.expect(v, elem);
-                    }
-                    self.args_unchecked(args.get(1..).unwrap_or(&[]));
-                    Some(Type::Unit)
-                } else {
-                    arity(0, self);
-                    self.args_unchecked(args);
-                    Some(elem)
+                let elem = self.elem_of(t, recv.span, "`push`")?;
+                arity(1, self);
+                if let Some(v) = args.first() {
+                    self.expect(v, elem);
                 }
+                self.args_unchecked(args.get(1..).unwrap_or(&[]));
+                Some(Type::Unit)
             }
-            other => {
-                self.value(recv, None);
+            ListMethod::Pop => {
+                let t = self.place(recv)?;
+                let elem = self.elem_of(t, recv.span, "`pop`")?;
+                arity(0, self);
                 self.args_unchecked(args);
-                let mut d =
-                    Diagnostic::error(Code::UnknownMethod, m.span, format!("no method `{other}`"));
-                d = match did_you_mean(other, ["len", "push", "pop"]) {
-                    Some(c) => d.with_help(format!("did you mean `{c}`?")),
-                    None => d.with_help("a list has `len()`, `push(v)` and `pop()`"),
-                };
-                self.err(d);
-                None
+                Some(elem)
             }
         }
     }

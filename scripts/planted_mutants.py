@@ -150,6 +150,26 @@ MUTANTS = [
      "pairs.push((Reverse(self.index.level[r.ix()]), oi, r));",
      "pairs.push((Reverse(0 * self.index.level[r.ix()]), oi, r));",
      vm_test("dispatch_order", "a_higher_rule_runs_first")),
+    # Issue 33, round three's own changes.
+    ("what the end of a tick makes running waits a tick", SCHED,
+     "            if !self.run_ready() {\n                break;",
+     "            if true {\n                break;",
+     vm_test("arbitration", "a_preemption_that_ends_lets_its_behaviour_run_in_the_same_tick")),
+    ("a behaviour runs twice in a tick", EXECUTE,
+     "                    .is_some_and(|l| l.ran_tick == self.tick)",
+     "                    .is_some_and(|l| l.ran_tick == self.tick && false)",
+     vm_test("arbitration", "a_behaviour_runs_at_most_once_a_tick")),
+    ("E0012's stand-in is checked", "compiler/src/lib.rs",
+     "            .filter(|d| !parser::touches_unread(d.span, &program.unread)),",
+     "            .filter(|d| true || !parser::touches_unread(d.span, &program.unread)),",
+     ["cargo", "test", "-q", "-p", "rpl-compiler", "--test", "slips", "nesting_too_deep"]),
+    ("a bad capacity makes the list unknown", "compiler/src/sema/symbols.rs",
+     "                    u16::MAX\n", "                    return None;\n",
+     ["cargo", "test", "-q", "--test", "programs"]),
+    ("log's text conversion ignores the type", "stdlib/src/registry.rs",
+     "s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p == [t])",
+     "s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p.len() == 1)",
+     ["cargo", "test", "-q", "-p", "rpl-stdlib", "--lib", "every_scalar_has_one_text"]),
 ]
 
 

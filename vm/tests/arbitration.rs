@@ -133,3 +133,47 @@ $Siren { wait 20ms; }
     assert_eq!(seen.len(), 1, "resumed once");
     assert_eq!(vm.global(0), Some(&rpl_bytecode::Value::Int(1)), "ran once");
 }
+
+/// The end of a tick runs only what has not run in it: a behaviour that
+/// spent its slice is still ready then, and waits for the next tick.
+#[test]
+fn a_behaviour_runs_at_most_once_a_tick() {
+    let src = "
+@Go; @Start; @Alarm;
+var spins: int = 0;
+var free: int = 0;
+$Free { loop { free += 1; } }
+$Spin { loop { spins += 1; } }
+$Siren { wait 20ms; }
+#@Go { join $Free; }
+#@Start { join $Spin; }
+#(>>(Start)) @Alarm { join $Siren; }
+";
+    let mut vm = vm(src);
+    let module = vm.module().clone();
+    let ev = |vm: &Vm, n: &str| vm.event(n).expect("event");
+    let (go, start, alarm) = (ev(&vm, "Go"), ev(&vm, "Start"), ev(&vm, "Alarm"));
+    let mut inputs = TickInputs::default();
+    inputs.emit(go, vec![]).emit(start, vec![]);
+    vm.tick(&inputs).expect("tick");
+    let mut inputs = TickInputs::default();
+    inputs.emit(alarm, vec![]);
+    let slice = Config::default().slice;
+    let mut ended = 0;
+    for tick in 1..8 {
+        let r = vm.tick(&inputs).expect("tick");
+        inputs = TickInputs::default();
+        let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&module)).collect();
+        let (run, used) = (r.stats.threads_run, r.stats.instructions);
+        if lines.iter().any(|l| l.contains("\"preemption ended\"")) {
+            ended += 1;
+            // Siren ends and Spin comes back at the end of the tick, and
+            // runs then; Free, which spent its slice earlier in the tick,
+            // is still ready but does not run again.
+            assert_eq!(run, 3, "tick {tick}: Siren, Free, Spin: {lines:#?}");
+            assert!(used <= 2 * slice + 100, "tick {tick}: {used} instructions");
+        }
+        vm.check_invariants().expect("invariants");
+    }
+    assert_eq!(ended, 1);
+}

@@ -167,8 +167,8 @@ MUTANTS = [
      "                    u16::MAX\n", "                    return None;\n",
      ["cargo", "test", "-q", "--test", "programs"]),
     ("log's text conversion ignores the type", "stdlib/src/registry.rs",
-     "s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p == [t])",
-     "s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p.len() == 1)",
+     ".position(|s| s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p == [t]))",
+     ".position(|s| s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p.len() == 1))",
      ["cargo", "test", "-q", "-p", "rpl-stdlib", "--lib", "every_scalar_has_one_text"]),
 ]
 

@@ -197,6 +197,7 @@ mod tests {
             let id = text_of(t).unwrap_or_else(|| panic!("no text of {t:?}"));
             let s = &NATIVES[id.0 as usize];
             assert_eq!((s.name, s.ret), ("string", Str));
+            assert!(matches!(s.params, Params::Fixed(p) if p == [t]), "{t:?}");
             let texts = NATIVES
                 .iter()
                 .filter(|s| {

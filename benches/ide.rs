@@ -21,7 +21,7 @@ fn bench_keystroke(c: &mut Criterion) {
     // drop is outside the keystroke here too.
     g.bench_function(BenchmarkId::new("keystroke", "generated_10k_lines"), |b| {
         b.iter_with_large_drop(|| {
-            let a = rpl::ide::Analysis::new(std::hint::black_box(&edited), None);
+            let a = rpl_ide::Analysis::new(std::hint::black_box(&edited), None);
             let n = a.hover(at).map(|h| h.1.len());
             (a, n)
         })
@@ -32,7 +32,7 @@ fn bench_keystroke(c: &mut Criterion) {
     });
     g.bench_function(BenchmarkId::new("keystroke", "case_study"), |b| {
         b.iter(|| {
-            let a = rpl::ide::Analysis::new(std::hint::black_box(case), None);
+            let a = rpl_ide::Analysis::new(std::hint::black_box(case), None);
             a.hover(hover_at).map(|h| h.1.len())
         })
     });

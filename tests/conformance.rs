@@ -1,5 +1,5 @@
 //! Conformance: `spec/conformance/NAME.expect` files, run through the
-//! user's command, `rpl test spec/conformance` (`src/expect.rs`, the
+//! user's command, `rpl test spec/conformance` (`harness/src/expect.rs`, the
 //! format in `spec/expect.md`). Each lists trace records the run of
 //! `NAME.rpl` on `NAME.toml` must produce; every line and every record
 //! the runs write is checked against the trace schema of
@@ -7,7 +7,7 @@
 
 mod common;
 use common::{rpl, tmp};
-use rpl::expect::{ticked, Expect, Schema};
+use rpl_harness::expect::{ticked, Expect, Schema};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -16,7 +16,7 @@ fn root() -> PathBuf {
 }
 
 fn expect_files() -> Vec<PathBuf> {
-    rpl::expect::find(&root().join("spec/conformance")).expect("spec/conformance")
+    rpl_harness::expect::find(&root().join("spec/conformance")).expect("spec/conformance")
 }
 
 #[test]
@@ -50,7 +50,7 @@ fn the_schema_has_every_kind_of_record() {
 #[test]
 fn the_schema_takes_its_values_from_the_vm_and_the_spec_agrees() {
     let spec = Schema::parse(include_str!("../spec/semantics.md"));
-    for (kind, field, names) in rpl::expect::vm_values() {
+    for (kind, field, names) in rpl_harness::expect::vm_values() {
         let key = (kind.to_owned(), field.to_owned());
         assert_eq!(
             spec.values.get(&key),

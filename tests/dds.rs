@@ -11,6 +11,6 @@ mod tests;
 #[test]
 fn built_without_the_dds_feature() {
     panic!(
-        "tests/features/dds.rs needs the `dds` feature: run `cargo test -p rpl --features live,dds --test dds` (or `cargo test --workspace`)"
+        "tests/features/dds.rs needs the `dds` feature: run `cargo test -p rpl-cli --features live,dds --test dds` (or `cargo test --workspace --all-features`)"
     );
 }

@@ -4,9 +4,9 @@
 //! scenario. (Each stepped idle tick is itself checked, in this debug
 //! build, to trace nothing: `Vm::tick`.)
 
-use rpl::record::Recorder;
-use rpl::runner::Runner;
-use rpl::scenario::Scenario;
+use rpl_harness::record::Recorder;
+use rpl_harness::runner::Runner;
+use rpl_harness::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
 fn runner(program: &Path, scenario: &Path) -> Runner {
@@ -123,6 +123,6 @@ fn a_jumped_run_with_marks_replays() {
     );
     let text = String::from_utf8(rec.finish(total).expect("memory")).expect("utf-8");
     assert_eq!(text.matches("\"kind\":\"mark\"").count(), 3, "{text}");
-    let record = rpl::record::Record::parse(&text).expect("parses");
+    let record = rpl_harness::record::Record::parse(&text).expect("parses");
     record.replay(verified).expect("replays");
 }

@@ -11,6 +11,6 @@ mod tests;
 #[test]
 fn built_without_the_live_feature() {
     panic!(
-        "tests/features/fleet.rs needs the `live` feature: run `cargo test -p rpl --features live --test fleet` (or `cargo test --workspace`)"
+        "tests/features/fleet.rs needs the `live` feature: run `cargo test -p rpl-cli --features live --test fleet` (or `cargo test --workspace --all-features`)"
     );
 }

@@ -412,18 +412,29 @@ fn a_host_that_keeps_sending_does_not_hold_the_tick_back() {
     let inputs = rt.inputs();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let flag = stop.clone();
+    let sent_so_far = std::sync::Arc::new(std::sync::atomic::AtomicI64::new(0));
+    let counter = sent_so_far.clone();
     let sender = std::thread::spawn(move || {
         let mut n = 0i64;
         while !flag.load(std::sync::atomic::Ordering::Relaxed) {
             if inputs.send(Input::Sensor(0, Value::Int(n))).is_ok() {
                 n += 1;
+                counter.store(n, std::sync::atomic::Ordering::Relaxed);
             }
         }
         n
     });
-    // 8 ticks of 0.5 ms take about 2 s here in a debug build, the time to
-    // check and apply the flood; draining until empty took 25 s.
-    wait_for_ticks_within(&rt, 8, Duration::from_secs(15));
+    // The flood has begun (on a loaded machine the sender may start late)…
+    let start = std::time::Instant::now();
+    while sent_so_far.load(std::sync::atomic::Ordering::Relaxed) == 0 {
+        assert!(start.elapsed() < Duration::from_secs(15), "nothing sent");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // …and 8 ticks of 0.5 ms go by under it: about 2 s here in a debug
+    // build, the time to check and apply the flood; draining until empty
+    // took 25 s.
+    let ticks = rt.stats().ticks;
+    wait_for_ticks_within(&rt, ticks + 8, Duration::from_secs(15));
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     let sent = sender.join().expect("sender");
     let done = rt.shutdown();

@@ -1,10 +1,10 @@
 //! Scenario files as `spec/scenario.md` documents them: each documented
 //! case, run through the library's `Runner` and checked tick by tick.
 
-use rpl::runner::Runner;
-use rpl::scenario::Scenario;
 use rpl::trace::Body;
 use rpl::{State, Value};
+use rpl_harness::runner::Runner;
+use rpl_harness::scenario::Scenario;
 
 const SRC: &str = r#"
 sensor level: float;
@@ -327,10 +327,10 @@ fn many_timed_changes_parse_in_linear_time() {
         ));
     }
     let t = std::time::Instant::now();
-    let sc = rpl::scenario::Scenario::parse(&text, "s.toml", &m).unwrap();
+    let sc = rpl_harness::scenario::Scenario::parse(&text, "s.toml", &m).unwrap();
     assert_eq!(sc.at.len(), 40_000);
     text.push_str("[[at]]\nt = \"nope\"\nset = { battery = 0.5 }\n");
-    let e = rpl::scenario::Scenario::parse(&text, "s.toml", &m).unwrap_err();
+    let e = rpl_harness::scenario::Scenario::parse(&text, "s.toml", &m).unwrap_err();
     assert_eq!(e.line, 120_002, "{e}");
     assert!(
         t.elapsed() < std::time::Duration::from_secs(20),

@@ -1,7 +1,7 @@
 //! The timeline renders, parses as SVG, and shows what the trace says:
 //! checked structurally (elements, classes, titles), not by pixels.
 
-use rpl::timeline::{render, Layout, Options};
+use rpl_harness::timeline::{render, Layout, Options};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -79,7 +79,7 @@ fn the_case_study_timeline_shows_states_marks_causes_and_the_battery() {
     assert_eq!(root.tag_name().name(), "svg");
     let width: f64 = root.attribute("width").unwrap().parse().unwrap();
     assert!(
-        width <= rpl::timeline::MAX_WIDTH,
+        width <= rpl_harness::timeline::MAX_WIDTH,
         "{width}: it must not scroll"
     );
     let texts = texts(&doc);

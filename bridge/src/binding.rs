@@ -9,40 +9,15 @@ use crate::iface::{ActionType, MsgType, SrvType, Store};
 use crate::plan::{only_leaf, Plan};
 use crate::qos::Qos;
 use rpl_bytecode::{Module, Type, TypeDef, Value};
-use std::fmt;
+use rpl_harness::toml_file::TomlText;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
-/// A problem in a binding file.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct BindError {
-    /// The file, as named on the command line.
-    pub file: String,
-    /// The 1-based line of the key.
-    pub line: usize,
-    /// The dotted key (`sensors.battery.type`).
-    pub key: String,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl fmt::Display for BindError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.key.is_empty() {
-            write!(f, "{}:{}: {}", self.file, self.line, self.message)
-        } else {
-            write!(
-                f,
-                "{}:{}: `{}`: {}",
-                self.file, self.line, self.key, self.message
-            )
-        }
-    }
-}
-
-impl std::error::Error for BindError {}
+/// A problem in a binding file: the file, line and key, as for scenarios
+/// (one type for every TOML file RPL reads).
+pub type BindError = rpl_harness::toml_file::FileError;
 
 /// How the session joins the network.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -269,19 +244,13 @@ pub const DEFAULT_TIMEOUT_MS: u64 = 30_000;
 type Table<'i> = DeTable<'i>;
 
 struct Ctx<'a> {
-    file: &'a str,
-    text: &'a str,
+    src: TomlText<'a>,
     store: &'a mut Store,
 }
 
 impl Ctx<'_> {
     fn err(&self, at: usize, key: &str, message: impl Into<String>) -> BindError {
-        BindError {
-            file: self.file.to_owned(),
-            line: self.text[..at.min(self.text.len())].matches('\n').count() + 1,
-            key: key.to_owned(),
-            message: message.into(),
-        }
+        self.src.err(at, key, message)
     }
 }
 
@@ -653,11 +622,11 @@ impl Binding {
         module: &Module,
         store: &mut Store,
     ) -> Result<Binding, BindError> {
-        let mut c = Ctx { file, text, store };
-        let root = DeTable::parse(text).map_err(|e| {
-            let at = e.span().map_or(0, |s| s.start);
-            c.err(at, "", format!("not TOML: {}", e.message()))
-        })?;
+        let mut c = Ctx {
+            src: TomlText::new(file, text),
+            store,
+        };
+        let root = DeTable::parse(text).map_err(|e| c.src.not_toml(&e))?;
         let mut top = Keys::new("", 0, root.get_ref());
         top.known(
             &c,

@@ -280,7 +280,7 @@ fn every_mistake_names_the_file_the_key_and_the_line() {
         PROGRAM,
     );
     assert_eq!(e.line, 14, "{e}");
-    assert!(e.message.starts_with("not TOML"), "{e}");
+    assert!(e.message.starts_with("not valid TOML"), "{e}");
     // A key the table must have.
     let e = err(
         &GOOD.replacen("topic = \"/bumper\"", "topc = \"/bumper\"", 1),

@@ -533,17 +533,7 @@ pub unsafe extern "C" fn rpl_vm_new_source(
         if out.is_null() {
             return RplStatus::BadArgument;
         }
-        let program = match rpl_compiler::compile(src, name) {
-            Ok(c) => rpl_vm::verify(c.module).map_err(|e| (RplStatus::Verify, e.to_string())),
-            Err(diags) => {
-                let text: Vec<String> = diags
-                    .iter()
-                    .filter(|d| d.is_error())
-                    .map(|d| d.render_plain(name, src))
-                    .collect();
-                Err((RplStatus::Compile, text.join("\n")))
-            }
-        };
+        let program = rpl::from_source(src, name).map_err(|e| refusal(e, src));
         make_vm(program, linker, period_us, out, err, err_len)
     })
 }
@@ -572,12 +562,34 @@ pub unsafe extern "C" fn rpl_vm_new_bytecode(
         };
         // SAFETY: `len` readable bytes, by the contract.
         let data = unsafe { std::slice::from_raw_parts(bytes, len) };
-        let program = match rpl_bytecode::decode(data) {
-            Ok(m) => rpl_vm::verify(m).map_err(|e| (RplStatus::Verify, e.to_string())),
-            Err(e) => Err((RplStatus::Decode, e.to_string())),
-        };
+        let program = rpl::from_bytecode(data).map_err(|e| refusal(e, ""));
         make_vm(program, linker, period_us, out, err, err_len)
     })
+}
+
+/// The status and message of a program the embedding crate refused
+/// (`source` is the text, for a compile error's rendered diagnostics).
+fn refusal(e: rpl::Error, source: &str) -> (RplStatus, String) {
+    match e {
+        rpl::Error::Compile {
+            source_name,
+            diagnostics,
+        } => {
+            let text: Vec<String> = diagnostics
+                .iter()
+                .filter(|d| d.is_error())
+                .map(|d| d.render_plain(&source_name, source))
+                .collect();
+            (RplStatus::Compile, text.join("\n"))
+        }
+        rpl::Error::Decode(e) => (RplStatus::Decode, e.to_string()),
+        rpl::Error::Verify(e) => (RplStatus::Verify, e.to_string()),
+        rpl::Error::Link(e) => (RplStatus::Link, e.to_string()),
+        rpl::Error::Host(e) => (RplStatus::Host, e.to_string()),
+        // `from_source` and `from_bytecode` refuse nothing else: another
+        // refusal here is a bug, said as one.
+        other => (RplStatus::Panic, format!("unexpected refusal: {other}")),
+    }
 }
 
 /// Frees a VM. From one of the VM's own callbacks it does nothing (the

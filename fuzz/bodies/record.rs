@@ -13,7 +13,7 @@ pub fn run(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    let Ok(rec) = rpl::record::Record::parse(text) else {
+    let Ok(rec) = rpl_harness::record::Record::parse(text) else {
         return;
     };
     // Bounded by construction: at most 2^20 ticks per line of the file.

@@ -19,25 +19,26 @@ pub fn run(data: &[u8]) {
     let module = rpl::compile(PROGRAM, "fuzz.rpl")
         .expect("the fixed program compiles")
         .module;
-    let Ok(scenario) = rpl::scenario::Scenario::parse(text, "fuzz.toml", &module) else {
+    let Ok(scenario) = rpl_harness::scenario::Scenario::parse(text, "fuzz.toml", &module) else {
         return;
     };
     let program = rpl::verify(module).expect("verifies");
     let Ok(mut runner) =
-        rpl::runner::Runner::new(program.clone(), scenario, rpl_vm::Config::default())
+        rpl_harness::runner::Runner::new(program.clone(), scenario, rpl_vm::Config::default())
     else {
         return;
     };
     let ticks = runner.ticks().min(300);
     runner.set_ticks(ticks);
-    let mut rec = rpl::record::Recorder::start(Vec::new(), "fuzz.rpl", &runner).expect("memory");
+    let mut rec =
+        rpl_harness::record::Recorder::start(Vec::new(), "fuzz.rpl", &runner).expect("memory");
     for _ in 0..ticks {
         runner.step();
         rec.tick(&runner).expect("memory");
     }
     let bytes = rec.finish(ticks).expect("memory");
     let text = String::from_utf8(bytes).expect("records are UTF-8");
-    let record = rpl::record::Record::parse(&text)
+    let record = rpl_harness::record::Record::parse(&text)
         .unwrap_or_else(|e| panic!("a record the runner wrote does not parse: {e}"));
     if let Err(e) = record.replay(program) {
         panic!("a run does not replay from its own record: {e}");

@@ -12,7 +12,7 @@ pub fn run(paths: &[PathBuf], check: bool) -> i32 {
             files.push(p.clone());
             continue;
         }
-        match rpl::expect::files_under(p, "rpl") {
+        match rpl_harness::expect::files_under(p, "rpl") {
             Ok(found) => files.extend(found),
             Err(e) => {
                 eprintln!("error: cannot read `{}`: {e}", p.display());

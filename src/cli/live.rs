@@ -188,7 +188,7 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
         );
         let name = args.file.display().to_string();
         let Ok(mut rec) =
-            rpl::record::Recorder::start_live(Vec::new(), &name, &args.config, &externs)
+            rpl_harness::record::Recorder::start_live(Vec::new(), &name, &args.config, &externs)
         else {
             return EXIT_USAGE;
         };
@@ -432,7 +432,11 @@ pub fn run(program: rpl_vm::Verified, mut args: LiveArgs) -> i32 {
         match w.join() {
             Ok(Ok(mut w)) => {
                 let lost = lost.load(Ordering::Relaxed);
-                let end = rpl::record::live_end_line(ticks, records.load(Ordering::Relaxed), lost);
+                let end = rpl_harness::record::live_end_line(
+                    ticks,
+                    records.load(Ordering::Relaxed),
+                    lost,
+                );
                 if writeln!(w, "{end}").and_then(|()| w.flush()).is_err() {
                     eprintln!("error: cannot write the record `{}`", p.display());
                     code = EXIT_USAGE;
@@ -544,10 +548,10 @@ pub fn bag_scenario(
     bag: &Path,
     bind: &Path,
     module: &Module,
-    scenario: &mut rpl::scenario::Scenario,
+    scenario: &mut rpl_harness::scenario::Scenario,
     start_given: bool,
 ) -> Result<u64, i32> {
-    use rpl::scenario::{Action, Length};
+    use rpl_harness::scenario::{Action, Length};
     const DAY_NS: u64 = 86_400_000_000_000;
     let binding = load_binding(bind, module)?;
     // A bag is read whole: bounded (4 GiB), and only a regular file.

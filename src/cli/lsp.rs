@@ -3,7 +3,7 @@
 //! The loop is `lsp-server`'s (rust-analyzer's, synchronous: the compiler
 //! checks a file in microseconds to milliseconds, so there is no runtime
 //! to schedule); the protocol's types are `lsp-types`. What the answers
-//! say is `rpl::ide`. Documents are synced whole: each change re-checks
+//! say is `rpl_ide`. Documents are synced whole: each change re-checks
 //! the text (a 10,000-line file in about 15–40 ms here, BENCHMARKS.md).
 
 use super::{EXIT_ERRORS, EXIT_OK};
@@ -15,7 +15,7 @@ use lsp_types::{
     OneOf, Position, PublishDiagnosticsParams, Range, ServerCapabilities, SymbolKind,
     TextDocumentSyncCapability, TextDocumentSyncKind, TextEdit, Uri, WorkspaceEdit,
 };
-use rpl::ide::{Analysis, Kind, Lines};
+use rpl_ide::{Analysis, Kind, Lines};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use std::str::FromStr;

@@ -188,87 +188,7 @@ enum Command {
         color: Color,
     },
     /// Run a program on a scenario and print what its behaviours do.
-    Run {
-        /// A `.rpl` source or a `.rplc` module.
-        file: PathBuf,
-        /// The scenario (default: FILE.toml beside the program, if there
-        /// is one; otherwise 10 ms ticks from 00:00 for one hour).
-        #[arg(long)]
-        scenario: Option<PathBuf>,
-        /// Run this many ticks (overrides the scenario).
-        #[arg(long, conflicts_with = "for_")]
-        ticks: Option<u64>,
-        /// Run this long in virtual time, e.g. `2h` or `90s` (overrides the
-        /// scenario).
-        #[arg(long = "for", id = "for_")]
-        for_: Option<String>,
-        /// Write the trace as JSON Lines here.
-        #[arg(long)]
-        trace: Option<PathBuf>,
-        /// Print no readable trace, only the summary.
-        #[arg(long)]
-        quiet: bool,
-        /// Add a `tick_stats` record per tick to the JSONL trace.
-        #[arg(long)]
-        tick_stats: bool,
-        /// Record every tick's inputs and the trace here, for `rpl replay`.
-        #[arg(long)]
-        record: Option<PathBuf>,
-        /// When to use colour.
-        #[arg(long, value_enum, default_value = "auto")]
-        color: Color,
-        /// Most behaviours (green threads) the program may have (overrides
-        /// the scenario's `[limits]`; default 4096).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.threads as u64))]
-        threads: Option<u64>,
-        /// Behaviour instructions per tick, all together (default 100000).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_FUEL))]
-        budget: Option<u64>,
-        /// Behaviour instructions per tick, each (default 10000).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_FUEL))]
-        slice: Option<u64>,
-        /// Bytes of live strings (default 1048576).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.string_bytes as u64))]
-        string_bytes: Option<u64>,
-        /// Events `emit` may queue in one tick (default 4096).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.queued_events as u64))]
-        queued_events: Option<u64>,
-        /// Detector, handler and hook instructions per tick, all together
-        /// (default 1000000).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_FUEL))]
-        bounded_budget: Option<u64>,
-        /// Bytes `log(...)` may write in one tick (default 65536).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.log_bytes as u64))]
-        log_bytes: Option<u64>,
-        /// Bytes of strings and registers together (default 67108864).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=rpl_vm::MAX_LIMITS.memory_bytes as u64))]
-        memory_bytes: Option<u64>,
-        /// The seed of `random()` (overrides the scenario's `[run] seed`;
-        /// default 0). Records keep it.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// The tick period, e.g. `10ms` or `1ms` (overrides the scenario).
-        #[arg(long)]
-        period: Option<String>,
-        /// The clock at tick 0, HH:MM or HH:MM:SS (overrides the scenario;
-        /// a live run without it starts at the UTC time of day).
-        #[arg(long)]
-        start: Option<String>,
-        /// Run live on the robot, bound by this binding file (ROS 2 or
-        /// zenoh; docs/ros2.md). Needs a build with `--features live`.
-        #[arg(long, conflicts_with_all = ["scenario_bag", "scenario"])]
-        live: Option<PathBuf>,
-        /// Drive the run from a recorded MCAP bag (with `--bind`).
-        #[arg(long = "bag", id = "scenario_bag", requires = "bind")]
-        bag: Option<PathBuf>,
-        /// The binding file that maps the bag's topics (with `--bag`).
-        #[arg(long, requires = "scenario_bag")]
-        bind: Option<PathBuf>,
-        /// Also write the trace as MCAP (JSON messages with schemas), to
-        /// open beside the robot's own logs.
-        #[arg(long)]
-        trace_mcap: Option<PathBuf>,
-    },
+    Run(run::Args),
     /// Re-run a record made with `rpl run --record` and check that the
     /// trace is identical.
     Replay {
@@ -349,59 +269,7 @@ pub fn main() -> i32 {
             plot,
             proportional,
         } => timeline(&trace, &output, start.as_deref(), plot, proportional),
-        Command::Run {
-            file,
-            scenario,
-            ticks,
-            for_,
-            trace,
-            quiet,
-            tick_stats,
-            record,
-            color,
-            threads,
-            budget,
-            slice,
-            string_bytes,
-            queued_events,
-            bounded_budget,
-            log_bytes,
-            memory_bytes,
-            seed,
-            period,
-            start,
-            live,
-            bag,
-            bind,
-            trace_mcap,
-        } => run::run(run::Args {
-            file,
-            scenario,
-            ticks,
-            for_,
-            trace,
-            quiet,
-            tick_stats,
-            record,
-            color,
-            limits: rpl::scenario::RunLimits {
-                threads: threads.map(|n| n as usize),
-                budget,
-                slice,
-                string_bytes: string_bytes.map(|n| n as usize),
-                queued_events: queued_events.map(|n| n as usize),
-                bounded_budget,
-                log_bytes: log_bytes.map(|n| n as usize),
-                memory_bytes: memory_bytes.map(|n| n as usize),
-            },
-            seed,
-            period,
-            start,
-            live,
-            bag,
-            bind,
-            trace_mcap,
-        }),
+        Command::Run(args) => run::run(args),
         Command::Replay { record, program } => run::replay(&record, program.as_deref()),
     }
 }
@@ -414,7 +282,7 @@ fn timeline(
     proportional: bool,
 ) -> i32 {
     let start_ms = match start {
-        Some(s) => match rpl::scenario::parse_time_of_day(s) {
+        Some(s) => match rpl_harness::scenario::parse_time_of_day(s) {
             Some(us) => Some(us as f64 / 1000.0),
             None => {
                 eprintln!("error: --start `{s}` is not a time of day (HH:MM or HH:MM:SS)");
@@ -437,16 +305,16 @@ fn timeline(
             return EXIT_USAGE;
         }
     };
-    let opts = rpl::timeline::Options {
+    let opts = rpl_harness::timeline::Options {
         start_ms,
         plot,
         layout: if proportional {
-            rpl::timeline::Layout::Proportional
+            rpl_harness::timeline::Layout::Proportional
         } else {
-            rpl::timeline::Layout::Folded
+            rpl_harness::timeline::Layout::Folded
         },
     };
-    let svg = match rpl::timeline::render(&text, &opts) {
+    let svg = match rpl_harness::timeline::render(&text, &opts) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: `{}` {e}", trace.display());

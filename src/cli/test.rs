@@ -5,7 +5,7 @@
 
 use super::run::{load_program_with, load_scenario};
 use super::{Color, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
-use rpl::expect::{self, Expect, Schema};
+use rpl_harness::expect::{self, Expect, Schema};
 use std::path::{Path, PathBuf};
 
 /// What one `.expect` file came to.

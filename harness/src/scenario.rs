@@ -2,38 +2,12 @@
 //! `rpl run` and the tests. Every error names the file, the key and the
 //! line, and is found before anything runs.
 
+use crate::toml_file::TomlText;
 use rpl_bytecode::{Module, Type, TypeDef, Value};
 use std::collections::BTreeMap;
-use std::fmt;
 
-/// A scenario error: where and what.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct ScenarioError {
-    /// The scenario file.
-    pub file: String,
-    /// The 1-based line of the key.
-    pub line: usize,
-    /// The key, as a path (`at[3].t`).
-    pub key: String,
-    /// What is wrong with it.
-    pub message: String,
-}
-
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.key.is_empty() {
-            write!(f, "{}:{}: {}", self.file, self.line, self.message)
-        } else {
-            write!(
-                f,
-                "{}:{}: `{}`: {}",
-                self.file, self.line, self.key, self.message
-            )
-        }
-    }
-}
-
-impl std::error::Error for ScenarioError {}
+/// A scenario error: where and what (the type binding files use too).
+pub type ScenarioError = crate::toml_file::FileError;
 
 /// How long a run lasts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -376,11 +350,9 @@ impl Scenario {
     pub fn parse(text: &str, file: &str, module: &Module) -> Result<Scenario, ScenarioError> {
         let spans = Spans::of(text);
         Parser {
-            text,
-            file,
+            src: TomlText::new(file, text),
             module,
             spans,
-            newlines: text.match_indices('\n').map(|(i, _)| i).collect(),
         }
         .parse()
     }
@@ -425,13 +397,9 @@ pub fn parse_time_of_day(s: &str) -> Option<i64> {
 }
 
 struct Parser<'a> {
-    text: &'a str,
-    file: &'a str,
+    src: TomlText<'a>,
     module: &'a Module,
     spans: Spans,
-    /// Where each newline is: an offset's line by binary search (counting
-    /// from the file's start for each of 40,000 `[[at]]` was quadratic).
-    newlines: Vec<usize>,
 }
 
 /// Where each key of the file starts, by its path (`run.period`,
@@ -495,32 +463,14 @@ impl Spans {
 type Table = toml::Table;
 
 impl Parser<'_> {
-    fn line(&self, offset: usize) -> usize {
-        let offset = offset.min(self.text.len());
-        self.newlines.partition_point(|&n| n < offset) + 1
-    }
-
     /// An error at `key` (a path: `at[3].set.battery`), on the line of
     /// that key in the file, or of the nearest enclosing key that has one.
     fn err(&self, key: &str, message: impl Into<String>) -> ScenarioError {
-        ScenarioError {
-            file: self.file.to_owned(),
-            line: self.line(self.spans.offset(key)),
-            key: key.to_owned(),
-            message: message.into(),
-        }
+        self.src.err(self.spans.offset(key), key, message)
     }
 
     fn parse(&self) -> Result<Scenario, ScenarioError> {
-        let table: Table = toml::from_str(self.text).map_err(|e: toml::de::Error| {
-            let at = e.span().map_or(0, |s| s.start);
-            ScenarioError {
-                file: self.file.to_owned(),
-                line: self.line(at),
-                key: String::new(),
-                message: format!("not valid TOML: {}", e.message().trim()),
-            }
-        })?;
+        let table: Table = toml::from_str(self.src.text).map_err(|e| self.src.not_toml(&e))?;
         let mut sc = Scenario::defaults();
         for (key, value) in &table {
             match key.as_str() {
@@ -728,7 +678,7 @@ impl Parser<'_> {
                     };
                     items.push(self.value(fv, *ft, &format!("{key}.{f}"))?);
                 }
-                Value::Agg(crate::Agg::unmetered(items, fields.len() as u16))
+                Value::Agg(rpl_bytecode::Agg::unmetered(items, fields.len() as u16))
             }
             // A list as an array of at most its capacity.
             (Type::List(_), toml::Value::Array(a)) => {
@@ -743,7 +693,7 @@ impl Parser<'_> {
                     .enumerate()
                     .map(|(i, x)| self.value(x, *elem, &format!("{key}[{i}]")))
                     .collect::<Result<Vec<_>, _>>()?;
-                Value::Agg(crate::Agg::unmetered(items, *cap))
+                Value::Agg(rpl_bytecode::Agg::unmetered(items, *cap))
             }
             _ => return Err(bad()),
         })
@@ -784,7 +734,7 @@ impl Parser<'_> {
                     }
                     sc.at.push((time, Action::Set(values)));
                     sc.at_origin
-                        .push((i, self.line(self.spans.offset(&format!("{key}.t")))));
+                        .push((i, self.src.line(self.spans.offset(&format!("{key}.t")))));
                 }
                 (None, Some(emit)) => {
                     let ek = format!("{key}.emit");
@@ -817,7 +767,7 @@ impl Parser<'_> {
                     }
                     sc.at.push((time, Action::Emit(e as u32, values)));
                     sc.at_origin
-                        .push((i, self.line(self.spans.offset(&format!("{key}.t")))));
+                        .push((i, self.src.line(self.spans.offset(&format!("{key}.t")))));
                 }
                 _ => return Err(self.err(&key, "needs either `set` or `emit`")),
             }

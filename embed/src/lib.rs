@@ -1,6 +1,6 @@
 //! RPL: a robot programming language based on reactive agents.
 //!
-//! This facade crate is the embedding API. In five minutes:
+//! This crate is the embedding API. In five minutes:
 //!
 //! 1. [`from_source`] compiles and verifies a program (or [`from_bytecode`]
 //!    loads a `.rplc` file): only a [`Verified`] program runs.
@@ -70,27 +70,15 @@
 #![forbid(unsafe_code)]
 
 #[cfg(doctest)]
-#[doc = include_str!("../README.md")]
+#[doc = include_str!("../../README.md")]
 struct ReadmeDoctests;
 
 #[cfg(doctest)]
-#[doc = include_str!("../docs/embedding.md")]
+#[doc = include_str!("../../docs/embedding.md")]
 struct EmbeddingDoctests;
 
 mod error;
-#[cfg(feature = "cli")]
-pub mod expect;
-#[cfg(feature = "cli")]
-pub mod ide;
-#[cfg(feature = "cli")]
-pub mod record;
-#[cfg(feature = "cli")]
-pub mod runner;
 pub mod runtime;
-#[cfg(feature = "cli")]
-pub mod scenario;
-#[cfg(feature = "cli")]
-pub mod timeline;
 
 pub use rpl_bytecode::{decode as load, encode, Agg, Module, Type, TypeDef, Value};
 pub use rpl_compiler::{

@@ -68,7 +68,7 @@ fn json_value(j: &Json) -> Option<Value> {
             return None;
         }
         let items = items.iter().map(json_value).collect::<Option<Vec<_>>>()?;
-        return Some(Value::Agg(crate::Agg::unmetered(items, cap)));
+        return Some(Value::Agg(rpl_bytecode::Agg::unmetered(items, cap)));
     }
     if let Some(i) = j.get("i").and_then(Json::as_i64) {
         return Some(Value::Int(i));

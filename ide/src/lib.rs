@@ -1,7 +1,7 @@
 //! What an editor asks of a program, answered from one check of its text:
 //! diagnostics, the outline, where a name is declared and used, what it
 //! is (hover), what may be typed (completion) and a rename. `rpl lsp`
-//! (`src/cli/lsp.rs`) speaks the protocol; this module knows RPL.
+//! (`src/cli/lsp.rs`) speaks the protocol; this crate knows RPL.
 //!
 //! Names are found by token: `@Name` is an event, `$Name` a behaviour,
 //! and a plain name a sensor, extern, resource, global, constant,

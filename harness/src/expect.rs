@@ -91,7 +91,7 @@ impl Schema {
     pub fn builtin() -> &'static Schema {
         static SCHEMA: OnceLock<Schema> = OnceLock::new();
         SCHEMA.get_or_init(|| {
-            let mut s = Schema::parse(include_str!("../spec/semantics.md"));
+            let mut s = Schema::parse(include_str!("../../spec/semantics.md"));
             for (kind, field, names) in vm_values() {
                 s.values.insert((kind.into(), field.into()), names);
             }

@@ -12,6 +12,8 @@
 //! records each local's uses (`sema::Analysis::locals`), so the editor
 //! sees exactly the scopes the compiler does.
 
+pub mod fmt;
+
 use rpl_compiler::lexer::Token;
 use rpl_compiler::{Checked, Diagnostic, Severity};
 use std::ops::Range;

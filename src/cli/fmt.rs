@@ -1,7 +1,8 @@
-//! `rpl fmt`: formats `.rpl` files in place (`rpl_compiler::formatter`),
+//! `rpl fmt`: formats `.rpl` files in place (the driver is `rpl_ide::fmt`),
 //! or with `--check` lists those that would change and fails.
 
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use rpl_ide::fmt::Outcome;
 use std::path::PathBuf;
 
 pub fn run(paths: &[PathBuf], check: bool) -> i32 {
@@ -20,34 +21,26 @@ pub fn run(paths: &[PathBuf], check: bool) -> i32 {
             }
         }
     }
+    let outcomes = match rpl_ide::fmt::format_files(&files, check, &|f| super::read_input(f)) {
+        Ok(o) => o,
+        Err(e) => {
+            let what = if e.writing { "write" } else { "read" };
+            eprintln!("error: cannot {what} `{}`: {}", e.path.display(), e.error);
+            return EXIT_USAGE;
+        }
+    };
     let (mut changed, mut refused) = (Vec::new(), 0usize);
-    for f in &files {
-        let text = match super::read_input(f) {
-            Ok(t) => t,
-            Err(e) => {
-                eprintln!("error: cannot read `{}`: {e}", f.display());
-                return EXIT_USAGE;
-            }
-        };
-        let formatted = match rpl_compiler::formatter::format(&text) {
-            Ok(t) => t,
-            Err(why) => {
+    for (f, outcome) in files.iter().zip(outcomes) {
+        match outcome {
+            Outcome::Same => {}
+            Outcome::Changed => changed.push(f),
+            Outcome::Refused(why) => {
                 eprintln!(
                     "error: `{}` is left as it is: {why} (`rpl check` says where)",
                     f.display()
                 );
                 refused += 1;
-                continue;
             }
-        };
-        if formatted != text {
-            if !check {
-                if let Err(e) = std::fs::write(f, &formatted) {
-                    eprintln!("error: cannot write `{}`: {e}", f.display());
-                    return EXIT_USAGE;
-                }
-            }
-            changed.push(f);
         }
     }
     if check {

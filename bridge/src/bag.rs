@@ -6,7 +6,8 @@
 //! `/rpl/state`, …), each with a JSON Schema, at the virtual time of their
 //! tick, to open beside the robot's own logs.
 
-use crate::binding::{Binding, Codec};
+use crate::binding::Binding;
+use crate::codec::Codec;
 use crate::keys;
 use rpl_vm::Input;
 use std::collections::BTreeMap;

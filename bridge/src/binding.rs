@@ -4,7 +4,7 @@
 //! the file, the key and its line. The format is `docs/ros2.md`'s
 //! "Binding file" section.
 
-pub use crate::codec::Codec;
+use crate::codec::Codec;
 use crate::iface::{ActionType, MsgType, SrvType, Store};
 use crate::plan::{only_leaf, Plan};
 use crate::qos::Qos;

@@ -1,7 +1,8 @@
 //! The binding file, checked against a program: what a good one resolves
 //! to, and that each mistake names the file, the key and its line.
 
-use rpl_bridge::binding::{Binding, Codec, Mode, Protocol};
+use rpl_bridge::binding::{Binding, Mode, Protocol};
+use rpl_bridge::codec::Codec;
 use rpl_bytecode::{Module, Value};
 
 /// A Twist in CDR: the header, then linear.x/y/z and angular.x/y/z.

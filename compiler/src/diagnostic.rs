@@ -209,7 +209,7 @@ impl Diagnostic {
     }
 
     /// The codespan diagnostic, with each span mapped to its file.
-    fn to_codespan_in<F: Copy>(
+    pub(crate) fn to_codespan_in<F: Copy>(
         &self,
         at: impl Fn(Span) -> (F, std::ops::Range<usize>),
     ) -> cs::Diagnostic<F> {
@@ -294,7 +294,7 @@ pub fn render_all(
 /// Byte offsets to line and column, with the line starts found once.
 /// The line that says how many diagnostics past [`MAX_SHOWN`] were left
 /// out.
-fn not_shown(diags: &[Diagnostic], out: &mut dyn WriteColor) -> std::io::Result<()> {
+pub(crate) fn not_shown(diags: &[Diagnostic], out: &mut dyn WriteColor) -> std::io::Result<()> {
     if let Some(rest) = diags.get(MAX_SHOWN..).filter(|r| !r.is_empty()) {
         let errors = rest.iter().filter(|d| d.is_error()).count();
         writeln!(
@@ -305,32 +305,6 @@ fn not_shown(diags: &[Diagnostic], out: &mut dyn WriteColor) -> std::io::Result<
         )?;
     }
     Ok(())
-}
-
-/// [`render_all`] for a program of several files: each diagnostic shows
-/// in the file its span is in.
-pub fn render_sources(
-    diags: &[Diagnostic],
-    sources: &crate::sources::Sources,
-    out: &mut dyn WriteColor,
-) -> std::io::Result<()> {
-    let mut files = codespan_reporting::files::SimpleFiles::new();
-    for (i, f) in sources.files().iter().enumerate() {
-        files.add(f.name.clone(), sources.file_text(i).to_owned());
-    }
-    let config = term::Config::default();
-    for d in diags.iter().take(MAX_SHOWN) {
-        let cs = d.to_codespan_in(|s| sources.local(s));
-        term::emit_to_write_style(out, &config, &files, &cs).map_err(std::io::Error::other)?;
-    }
-    not_shown(diags, out)
-}
-
-/// Where `span` is, as `file:line:col` text for one-line formats.
-pub fn place_in(sources: &crate::sources::Sources, span: Span) -> (String, usize, usize) {
-    let (i, r) = sources.local(span);
-    let (line, col) = LineIndex::new(sources.file_text(i)).line_col(r.start);
-    (sources.files()[i].name.clone(), line, col)
 }
 
 pub struct LineIndex<'a> {

@@ -9,11 +9,19 @@
 
 use crate::ast::{BinaryOp, Expr, ExprKind, Ident};
 use crate::diagnostic::{Code, Diagnostic};
-use crate::parser::ParseState;
 use crate::span::Span;
 
 /// The name the parser lowers.
 pub const NAME: &str = "format";
+
+/// What lowering needs of the parser: its node builders (which bound a
+/// tree's depth) and its diagnostics. The parser implements it, so this
+/// file does not depend on the parser.
+pub(crate) trait Build {
+    fn call(&mut self, callee: Ident, args: Vec<Expr>, l: usize, r: usize) -> Expr;
+    fn binary(&mut self, op: BinaryOp, a: Expr, b: Expr, l: usize, r: usize) -> Expr;
+    fn diagnose(&mut self, d: Diagnostic);
+}
 /// The most decimals `{:.N}` takes (what distinguishes every f64).
 pub const MAX_DECIMALS: u32 = 17;
 
@@ -74,22 +82,22 @@ fn pieces(text: &str) -> Result<Vec<Piece>, String> {
 /// The expression `format(args)` stands for, or an error expression with
 /// its diagnostic in `st`.
 pub(crate) fn lower(
-    st: &mut ParseState,
+    st: &mut impl Build,
     callee: Ident,
     args: Vec<Expr>,
     l: usize,
     r: usize,
 ) -> Expr {
     let span = Span::new(l, r);
-    let fail = |st: &mut ParseState, at: Span, msg: String, help: &str| {
-        st.diags
-            .push(Diagnostic::error(Code::FormatString, at, msg).with_help(help));
+    fn fail(st: &mut impl Build, span: Span, at: Span, msg: String, help: &str) -> Expr {
+        st.diagnose(Diagnostic::error(Code::FormatString, at, msg).with_help(help));
         Expr::new(ExprKind::Error, span)
-    };
+    }
     let mut args = args.into_iter();
     let Some(first) = args.next() else {
         return fail(
             st,
+            span,
             span,
             "`format` needs a format string".into(),
             "format(\"x = {}\", x)",
@@ -98,6 +106,7 @@ pub(crate) fn lower(
     let ExprKind::Str(text) = &first.kind else {
         return fail(
             st,
+            span,
             first.span,
             "the format string must be a string literal".into(),
             "write the text in the call: format(\"x = {}\", x)",
@@ -105,7 +114,7 @@ pub(crate) fn lower(
     };
     let pieces = match pieces(text) {
         Ok(p) => p,
-        Err(m) => return fail(st, first.span, m, "placeholders are `{}` and `{:.2}`"),
+        Err(m) => return fail(st, span, first.span, m, "placeholders are `{}` and `{:.2}`"),
     };
     let values: Vec<Expr> = args.collect();
     let wanted = pieces
@@ -115,6 +124,7 @@ pub(crate) fn lower(
     if wanted != values.len() {
         return fail(
             st,
+            span,
             span,
             format!(
                 "the format string has {wanted} placeholder{}, the call gives {} value{}",

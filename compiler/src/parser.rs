@@ -187,6 +187,20 @@ impl ParseState {
     }
 }
 
+impl crate::format::Build for ParseState {
+    fn call(&mut self, callee: Ident, args: Vec<Expr>, l: usize, r: usize) -> Expr {
+        ParseState::call(self, callee, args, l, r)
+    }
+
+    fn binary(&mut self, op: BinaryOp, a: Expr, b: Expr, l: usize, r: usize) -> Expr {
+        ParseState::binary(self, op, a, b, l, r)
+    }
+
+    fn diagnose(&mut self, d: Diagnostic) {
+        self.diags.push(d);
+    }
+}
+
 /// Parses `source`, recovering from syntax errors. The program holds what
 /// could be read; the diagnostics say what could not.
 pub fn parse(source: &str) -> (Program, Vec<Diagnostic>) {

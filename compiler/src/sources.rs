@@ -8,9 +8,10 @@
 //! constants a file imports are declared above it. A file imported twice,
 //! or in a cycle, is read once. Paths are relative to the importing file.
 
-use crate::diagnostic::{Code, Diagnostic};
+use crate::diagnostic::{Code, Diagnostic, LineIndex};
 use crate::lexer::{Lexer, Token};
 use crate::span::Span;
+use codespan_reporting::term::{self, termcolor::WriteColor};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -50,6 +51,28 @@ pub enum ReadError {
 }
 
 impl Sources {
+    /// Renders `diags` (as `diagnostic::render_all` does) with each one
+    /// shown in the file its span is in.
+    pub fn render(&self, diags: &[Diagnostic], out: &mut dyn WriteColor) -> std::io::Result<()> {
+        let mut files = codespan_reporting::files::SimpleFiles::new();
+        for (i, f) in self.files().iter().enumerate() {
+            files.add(f.name.clone(), self.file_text(i).to_owned());
+        }
+        let config = term::Config::default();
+        for d in diags.iter().take(crate::diagnostic::MAX_SHOWN) {
+            let cs = d.to_codespan_in(|s| self.local(s));
+            term::emit_to_write_style(out, &config, &files, &cs).map_err(std::io::Error::other)?;
+        }
+        crate::diagnostic::not_shown(diags, out)
+    }
+
+    /// Where `span` is, as (file, line, column) for one-line formats.
+    pub fn place(&self, span: Span) -> (String, usize, usize) {
+        let (i, r) = self.local(span);
+        let (line, col) = LineIndex::new(self.file_text(i)).line_col(r.start);
+        (self.files()[i].name.clone(), line, col)
+    }
+
     /// One text, named `name`, whose imports are not followed (an import
     /// in it is `E0113`).
     pub fn single(name: &str, text: &str) -> Sources {

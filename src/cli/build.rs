@@ -39,21 +39,13 @@ pub fn compile_file_with(
     match rpl_compiler::compile_sources(&sources, load_diags) {
         Ok(c) => {
             if warnings {
-                let _ = rpl_compiler::diagnostic::render_sources(
-                    &c.warnings,
-                    &sources,
-                    &mut err as &mut dyn WriteColor,
-                );
+                let _ = sources.render(&c.warnings, &mut err as &mut dyn WriteColor);
             }
             Ok(c.module)
         }
         Err(diags) => {
             let errors = diags.iter().filter(|d| d.is_error()).count();
-            let _ = rpl_compiler::diagnostic::render_sources(
-                &diags,
-                &sources,
-                &mut err as &mut dyn WriteColor,
-            );
+            let _ = sources.render(&diags, &mut err as &mut dyn WriteColor);
             let _ = writeln!(
                 err,
                 "error: `{name}` has {errors} error{}",

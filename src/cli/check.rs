@@ -2,7 +2,6 @@
 
 use super::{Color, Format, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use codespan_reporting::term::termcolor::{ColorChoice, StandardStream, WriteColor};
-use rpl_compiler::diagnostic::{place_in, render_sources};
 use rpl_compiler::sources::Sources;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -67,11 +66,11 @@ pub fn run(
         errors += e;
         warnings += diags.len() - e;
         let _ = match format {
-            Format::Human => render_sources(diags, &sources, &mut err as &mut dyn WriteColor),
+            Format::Human => sources.render(diags, &mut err as &mut dyn WriteColor),
             Format::Short => {
                 // One line each, every one of them: tools read this format.
                 diags.iter().try_for_each(|d| {
-                    let (file, line, col) = place_in(&sources, d.span);
+                    let (file, line, col) = sources.place(d.span);
                     let sev = if d.is_error() { "error" } else { "warning" };
                     writeln!(err, "{file}:{line}:{col}: {sev}[{}]: {}", d.code, d.message)
                 })
@@ -115,7 +114,7 @@ fn print_levels(checked: &rpl_compiler::Checked, sources: &Sources) {
             .events
             .get(rule.event as usize)
             .map_or("?", |e| e.name.as_str());
-        let (file, line, _) = place_in(sources, rule.span);
+        let (file, line, _) = sources.place(rule.span);
         let preempts: Vec<String> = rule
             .preempts
             .iter()

@@ -9,7 +9,7 @@
 //! tick's inputs exactly as the VM saw them even when the output queue
 //! merged ticks; `rpl replay` re-runs it offline.
 
-use super::run::{accounting, readable, Style};
+use super::readable::{accounting, readable, Style};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crossbeam_channel::{bounded, TrySendError};
 use rpl::runtime::{Input, Runtime, SimClock, TickOutput};

@@ -22,6 +22,7 @@ mod live;
 mod lsp;
 mod lsp_transport;
 mod mcap_trace;
+mod readable;
 mod run;
 mod test;
 

@@ -37,13 +37,14 @@ pub use fault::{Fault, FaultKind};
 pub use instance::{CallError, Instance};
 pub use interp::{Clock, Effects, Op};
 pub use limits::{Limits, MAX_FUEL, MAX_LIMITS};
-pub use link::{ExternFn, LinkError, Linker};
+pub use link::{LinkError, Linker};
 pub use sched::trace::{Record, State};
 pub use sched::{
     AsyncCall, Config, Counters, Input, Memory, TickInputs, TickReport, TickStats, Ticket, Vm,
     LONG_SLICE_STREAK,
 };
 pub use thread::{Outcome, Thread};
+pub use typed::ExternFn;
 pub use typed::{Behaviour, Event, HostResult, HostType, IntoHostFn, Sensor};
 pub use verify::{verify, Rule, Verified, VerifyError};
 

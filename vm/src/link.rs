@@ -5,17 +5,12 @@
 use crate::prelude::*;
 
 use crate::interp::Host;
-use crate::typed::IntoHostFn;
+use crate::typed::{ExternFn, IntoHostFn};
 use crate::verify::Verified;
 use alloc::collections::BTreeMap;
 use core::any::{Any, TypeId};
 use core::fmt;
 use rpl_bytecode::{Type, Value};
-
-/// A host function as the linker stores it: gets the host context and the
-/// arguments, returns the result or a message that faults the calling
-/// behaviour. [`Linker::func_wrap`] builds one from a typed closure.
-pub type ExternFn = Box<dyn FnMut(&mut dyn Any, &[Value]) -> Result<Value, String> + Send>;
 
 struct HostDef {
     params: Vec<Type>,

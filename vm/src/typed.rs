@@ -22,13 +22,18 @@
 //! assert_eq!(vm.context::<Cart>().unwrap().speed, 0.0);
 //! ```
 
-use crate::link::ExternFn;
 #[allow(unused_imports)]
 use crate::prelude::*;
 use core::any::Any;
 use core::fmt::Display;
 use core::marker::PhantomData;
 use rpl_bytecode::{Str, Type, Value};
+
+/// A host function as the linker stores it: gets the host context and the
+/// arguments, returns the result or a message that faults the calling
+/// behaviour. [`crate::Linker::func_wrap`] builds one from a typed closure
+/// ([`IntoHostFn::into_extern`]).
+pub type ExternFn = Box<dyn FnMut(&mut dyn Any, &[Value]) -> Result<Value, String> + Send>;
 
 /// A Rust type that stands for an RPL type in host functions and handles.
 pub trait HostType: Sized + 'static {

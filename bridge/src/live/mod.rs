@@ -10,7 +10,8 @@
 //! bridge drops is counted ([`BridgeStats`]) and reported with its reason
 //! ([`Bridge::take_problems`]).
 
-use crate::binding::{Binding, CallBinding, Codec, Mode, Protocol};
+use crate::binding::{Binding, CallBinding, Mode, Protocol};
+use crate::codec::Codec;
 use crate::iface::{dds_name, MsgType, Store};
 use crate::keys::{self, Entity};
 use crate::plan::Plan;

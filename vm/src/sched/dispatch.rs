@@ -143,7 +143,7 @@ impl Vm {
             match self.run_handler(r, 0, args) {
                 Some(true) => {
                     let (id, preempts) = self.acts.start(r);
-                    self.dirty |= preempts;
+                    self.arb.dirty |= preempts;
                     self.rule_record_at(at, r, 0, event, RuleAction::Activated);
                     self.take_emitted(Origin::Act(id));
                     self.apply_ops(id);
@@ -244,9 +244,9 @@ impl Vm {
         let n = m.funcs[func as usize].params.len();
         let who = move |m: &Module| format!("#{} @{}", r.0, m.events[event.ix()].name);
         let raise = event != FAULT;
-        self.in_handler = Some((r.0, h));
+        self.running.handler = Some((r.0, h));
         let out = self.run_bounded(func, &args[..n.min(args.len())], &who, None, raise);
-        self.in_handler = None;
+        self.running.handler = None;
         match out {
             Some(Some(Value::Int(1))) => Some(true),
             Some(_) => {
@@ -344,9 +344,9 @@ impl Vm {
             hook: kind,
         });
         let who = move |m: &Module| m.behaviours[b.ix()].name.clone();
-        self.in_hook = true;
+        self.running.hook = true;
         self.run_bounded(func, &args, &who, Some(b), true);
-        self.in_hook = false;
+        self.running.hook = false;
         self.take_emitted(Origin::Beh(b));
     }
 
@@ -416,13 +416,13 @@ impl Vm {
                         ext,
                         args,
                         ticket: None,
-                        hook: self.in_hook,
-                        handler: self.in_handler,
+                        hook: self.running.hook,
+                        handler: self.running.handler,
                     },
                     crate::link::Journal::Log(text) => Body::Log {
                         behaviour: behaviour.map(|b| b.0),
-                        handler: self.in_handler,
-                        hook: self.in_hook,
+                        handler: self.running.handler,
+                        hook: self.running.hook,
                         text,
                     },
                 };
@@ -437,8 +437,8 @@ impl Vm {
                 event,
                 args,
                 behaviour: behaviour.map(|b| b.0),
-                handler: self.in_handler,
-                hook: self.in_hook,
+                handler: self.running.handler,
+                hook: self.running.hook,
             });
         }
     }

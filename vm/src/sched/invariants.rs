@@ -32,31 +32,31 @@ pub fn check(vm: &Vm) -> Result<(), String> {
         );
         let Life::Live(l) = &beh.life else {
             ensure!(
-                !vm.live_behs.contains(&b),
+                !vm.arb.live.contains(&b),
                 "${name} is idle but in the live set"
             );
             ensure!(!vm.queues.is_ready(b), "${name} is idle but ready");
             ensure!(
-                !vm.live_preemptable.contains(&b),
+                !vm.arb.preemptable.contains(&b),
                 "${name} is idle but in the preemptable set"
             );
             ensure!(
-                !vm.holder.contains(&Some(b)),
+                !vm.arb.holder.contains(&Some(b)),
                 "${name} is idle but holds a resource"
             );
             continue;
         };
         live_count += 1;
         ensure!(
-            vm.live_behs.contains(&b),
+            vm.arb.live.contains(&b),
             "${name} is live but not in the live set"
         );
         // Arbitration skips the others: the set must be exact.
         let preemptable = l.owners.iter().any(|a| vm.index.preemptable[a.rule.ix()]);
         ensure!(
-            vm.live_preemptable.contains(&b) == preemptable,
+            vm.arb.preemptable.contains(&b) == preemptable,
             "${name}: in the preemptable set {}, owned by a rule a `>>` names {}",
-            vm.live_preemptable.contains(&b),
+            vm.arb.preemptable.contains(&b),
             preemptable
         );
         // Ready queue: exactly the runnable ones, under their key.
@@ -133,7 +133,7 @@ pub fn check(vm: &Vm) -> Result<(), String> {
         // Resources: an active behaviour holds all it uses; a held one none.
         let uses = &m.behaviours[i].uses;
         for &r in uses {
-            let holds = vm.holder[r as usize] == Some(b);
+            let holds = vm.arb.holder[r as usize] == Some(b);
             ensure!(
                 holds == l.active(),
                 "${name} is {} but {} resource {}",
@@ -146,11 +146,11 @@ pub fn check(vm: &Vm) -> Result<(), String> {
         // before it.
         if let Some(super::behaviour::Preempt::Resource { resource, holder }) = l.preempted {
             ensure!(
-                vm.holder[resource as usize] == Some(holder),
+                vm.arb.holder[resource as usize] == Some(holder),
                 "${name} waits for {} held by {:?}, but it is held by {:?}",
                 m.resources[resource as usize],
                 holder,
-                vm.holder[resource as usize]
+                vm.arb.holder[resource as usize]
             );
             let h = vm.behs[holder.ix()].live().map_or(0, |h| h.level);
             ensure!(
@@ -161,9 +161,9 @@ pub fn check(vm: &Vm) -> Result<(), String> {
         }
     }
     ensure!(
-        vm.live_behs.len() == live_count,
+        vm.arb.live.len() == live_count,
         "the live set has {} behaviours, {live_count} are live",
-        vm.live_behs.len()
+        vm.arb.live.len()
     );
     ensure!(
         vm.queues.sleepers_len()
@@ -181,7 +181,7 @@ pub fn check(vm: &Vm) -> Result<(), String> {
                 .sum::<usize>(),
         "the sleeper queue holds a behaviour that does not sleep"
     );
-    for (r, h) in vm.holder.iter().enumerate() {
+    for (r, h) in vm.arb.holder.iter().enumerate() {
         if let Some(b) = h {
             ensure!(
                 m.behaviours[b.ix()].uses.contains(&(r as u32)),
@@ -305,7 +305,7 @@ mod tests {
     #[test]
     fn a_resource_held_by_the_wrong_behaviour_is_seen() {
         let mut vm = vm();
-        vm.holder[0] = Some(BehId(1));
+        vm.arb.holder[0] = Some(BehId(1));
         broken(&vm, "$W is active but does not hold resource arm");
     }
 

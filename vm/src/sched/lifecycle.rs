@@ -78,13 +78,13 @@ impl Vm {
         l.owners.push(act);
         l.level = l.level.max(level);
         if self.index.preemptable[act.rule.ix()] {
-            self.live_preemptable.insert(b);
+            self.arb.preemptable.insert(b);
         }
         if let Some(a) = self.acts.current(act) {
             a.live += 1;
         }
         self.requeue(b);
-        self.dirty = true;
+        self.arb.dirty = true;
         self.op_record_with("join", b, r, true, true, args);
     }
 
@@ -127,18 +127,18 @@ impl Vm {
         if let Some(a) = self.acts.current(act) {
             a.live += 1;
         }
-        self.live_behs.insert(b);
+        self.arb.live.insert(b);
         if !self.inst.program().module().behaviours[b.ix()]
             .uses
             .is_empty()
         {
-            self.live_users.insert(b);
+            self.arb.users.insert(b);
         }
         if self.index.preemptable[act.rule.ix()] {
-            self.live_preemptable.insert(b);
+            self.arb.preemptable.insert(b);
         }
         self.requeue(b);
-        self.dirty = true;
+        self.arb.dirty = true;
         self.show(b, Reason::Join { rule: act.rule.0 });
     }
 
@@ -165,7 +165,7 @@ impl Vm {
         if applied {
             let blocker = self.blocker(b);
             self.set_hold(b, None, blocker, Reason::Resume { rule: r.0 });
-            self.dirty = true;
+            self.arb.dirty = true;
         }
     }
 
@@ -182,7 +182,7 @@ impl Vm {
             return Some(Preempt::Rule(rule));
         }
         m.behaviours[b.ix()].uses.iter().find_map(|&r| {
-            self.holder[r as usize]
+            self.arb.holder[r as usize]
                 .filter(|&h| h != b)
                 .map(|holder| Preempt::Resource {
                     resource: r,
@@ -310,9 +310,9 @@ impl Vm {
             self.behs[b.ix()].life = life;
             return;
         };
-        self.live_behs.remove(&b);
-        self.live_users.remove(&b);
-        self.live_preemptable.remove(&b);
+        self.arb.live.remove(&b);
+        self.arb.users.remove(&b);
+        self.arb.preemptable.remove(&b);
         let mut cancelled = None;
         match l.block {
             Block::Sleep(t) => self.queues.unsleep(b, t),
@@ -371,10 +371,10 @@ impl Vm {
     }
 
     fn release(&mut self, b: BehId) {
-        for h in self.holder.iter_mut() {
+        for h in self.arb.holder.iter_mut() {
             if *h == Some(b) {
                 *h = None;
-                self.dirty = true;
+                self.arb.dirty = true;
             }
         }
     }
@@ -400,7 +400,7 @@ impl Vm {
                     event,
                     action: RuleAction::Ended,
                 });
-                self.dirty |= preempts;
+                self.arb.dirty |= preempts;
             }
         }
         self.scratch.checks = checks;
@@ -410,7 +410,7 @@ impl Vm {
     /// not suspended behaviour (see `arbitrate.rs`), then applies each
     /// decision through [`Vm::set_hold`].
     pub(super) fn arbitrate(&mut self) {
-        self.dirty = false;
+        self.arb.dirty = false;
         let mut claims = core::mem::take(&mut self.scratch.claims);
         let mut decisions = core::mem::take(&mut self.scratch.decisions);
         claims.clear();
@@ -423,14 +423,14 @@ impl Vm {
         // last arbitration (its behaviours come back), at the behaviours
         // a rule can preempt: never at the others, however many are live.
         let preemption = !self.acts.live_preemptors().is_empty();
-        let all = preemption || self.preempting;
-        self.preempting = preemption;
-        let preemptable = all.then_some(&self.live_preemptable);
-        let looked_at = self.live_users.iter().chain(
+        let all = preemption || self.arb.preempting;
+        self.arb.preempting = preemption;
+        let preemptable = all.then_some(&self.arb.preemptable);
+        let looked_at = self.arb.users.iter().chain(
             preemptable
                 .into_iter()
                 .flatten()
-                .filter(|b| !self.live_users.contains(b)),
+                .filter(|b| !self.arb.users.contains(b)),
         );
         for &b in looked_at {
             let Some(l) = self.behs[b.ix()].live() else {
@@ -449,7 +449,7 @@ impl Vm {
                 holding: l.preempted.is_none()
                     && uses
                         .first()
-                        .is_some_and(|&r| self.holder[r as usize] == Some(b)),
+                        .is_some_and(|&r| self.arb.holder[r as usize] == Some(b)),
                 join_seq: l.join_seq,
             });
         }
@@ -461,7 +461,7 @@ impl Vm {
             &mut claims,
             self.acts.live_preemptors(),
             &view,
-            &mut self.holder,
+            &mut self.arb.holder,
             &mut decisions,
         );
         for &(b, preempted) in &decisions {

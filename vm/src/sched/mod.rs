@@ -26,6 +26,7 @@ use crate::prelude::*;
 mod activation;
 mod arbitrate;
 mod behaviour;
+mod contention;
 mod dispatch;
 mod events;
 mod execute;
@@ -45,8 +46,8 @@ use crate::interp::Clock;
 use crate::verify::Verified;
 use crate::{HostError, Instance, Limits, LinkError, Linker};
 use activation::Activations;
-use alloc::collections::BTreeSet;
 use behaviour::Beh;
+use contention::{Contention, Running};
 use events::Events;
 use ids::{ActId, BehId, EventId, RuleId};
 use index::Index;
@@ -337,17 +338,8 @@ pub struct Vm {
     tick: u64,
     index: Index,
     behs: Vec<Beh>,
-    /// Live behaviours, so that arbitration never scans the idle ones.
-    live_behs: BTreeSet<BehId>,
-    /// The live behaviours that use a resource: all arbitration looks at
-    /// while no `>>` rule is live (or was at the last arbitration).
-    live_users: BTreeSet<BehId>,
-    /// The live behaviours that a rule some `>>` names owns: with the
-    /// users, all arbitration looks at while a `>>` rule is live (no
-    /// other behaviour can be preempted, by a rule or for a resource).
-    live_preemptable: BTreeSet<BehId>,
-    /// A `>>` rule was live at the last arbitration.
-    preempting: bool,
+    /// Arbitration's own state.
+    arb: Contention,
     /// `next_due_tick()` as of the end of the last tick that ran its
     /// phases: only they change what is due (the host's calls between
     /// ticks do not), so an idle tick reads it instead of working it out.
@@ -359,17 +351,10 @@ pub struct Vm {
     queues: Queues,
     timers: Timers,
     pending: Pending,
-    /// Resource to the behaviour holding it.
-    holder: Vec<Option<BehId>>,
-    /// Something that arbitration decides on changed.
-    dirty: bool,
     events: Events,
     detector_mark: Vec<u64>,
-    /// A hook is running: its calls are traced as the hook's.
-    in_hook: bool,
-    /// A rule's handler is running (rule, handler): its calls and logs
-    /// are traced as the handler's.
-    in_handler: Option<(u32, u32)>,
+    /// The bounded code running outside a behaviour, if any.
+    running: Running,
     out: Output,
     counters: Counters,
     warnings: Vec<String>,
@@ -412,10 +397,7 @@ impl Vm {
         Ok(Vm {
             index: Index::new(&m),
             behs: (0..nb).map(|_| Beh::inactive()).collect(),
-            live_behs: BTreeSet::new(),
-            live_users: BTreeSet::new(),
-            live_preemptable: BTreeSet::new(),
-            preempting: false,
+            arb: Contention::new(m.resources.len()),
             due: 0,
             next_join: 1,
             acts: Activations::new(m.rules.iter().map(|r| !r.preempts.is_empty()).collect()),
@@ -423,12 +405,9 @@ impl Vm {
             queues: Queues::new(nb),
             timers,
             pending: Pending::new(),
-            holder: vec![None; m.resources.len()],
-            dirty: false,
             events: Events::default(),
             detector_mark: vec![u64::MAX; m.events.len()],
-            in_hook: false,
-            in_handler: None,
+            running: Running::default(),
             out: Output::default(),
             counters: Counters {
                 ignored: vec![0; nr],
@@ -478,7 +457,7 @@ impl Vm {
         let now = self.tick;
         if now == 0
             || self.config.tick_stats
-            || self.dirty
+            || self.arb.dirty
             || !self.check_end.is_empty()
             || !self.queues.is_empty_ready()
             || self.events.any_next()
@@ -575,7 +554,12 @@ impl Vm {
 
     /// The behaviour currently holding resource `r`.
     pub fn holder(&self, r: u32) -> Option<u32> {
-        self.holder.get(r as usize).copied().flatten().map(|b| b.0)
+        self.arb
+            .holder
+            .get(r as usize)
+            .copied()
+            .flatten()
+            .map(|b| b.0)
     }
 
     /// Whether rule `r` has a live activation.
@@ -861,7 +845,7 @@ impl Vm {
         self.dispatch();
 
         // 4. Arbitrate.
-        if self.dirty {
+        if self.arb.dirty {
             self.arbitrate();
         }
 
@@ -875,7 +859,7 @@ impl Vm {
         // more, so this goes on until nothing changes (each pass runs a
         // behaviour that had not run this tick, so it ends).
         self.settle();
-        while self.dirty {
+        while self.arb.dirty {
             self.arbitrate();
             if !self.run_ready() {
                 break;

@@ -223,6 +223,39 @@ impl EventDef {
     }
 }
 
+/// Which hook: the one name for it from the compiler's tree to the trace.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum HookKind {
+    /// `on suspend`.
+    Suspend,
+    /// `on resume`.
+    Resume,
+    /// `on quit`.
+    Quit,
+}
+
+impl HookKind {
+    /// The source's and the trace's name for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            HookKind::Suspend => "suspend",
+            HookKind::Resume => "resume",
+            HookKind::Quit => "quit",
+        }
+    }
+}
+
+impl Hooks {
+    /// The function of hook `kind`, if the behaviour has one.
+    pub fn get(&self, kind: HookKind) -> Option<u32> {
+        match kind {
+            HookKind::Suspend => self.on_suspend,
+            HookKind::Resume => self.on_resume,
+            HookKind::Quit => self.on_quit,
+        }
+    }
+}
+
 /// The hooks of a behaviour, by function index.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Hooks {

@@ -188,22 +188,7 @@ pub struct BehaviourDecl {
     pub id: Cell<Option<u32>>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum HookKind {
-    Suspend,
-    Resume,
-    Quit,
-}
-
-impl HookKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            HookKind::Suspend => "suspend",
-            HookKind::Resume => "resume",
-            HookKind::Quit => "quit",
-        }
-    }
-}
+pub use rpl_bytecode::module::HookKind;
 
 /// `on suspend { … }`
 #[derive(Clone, Debug, PartialEq)]

@@ -329,13 +329,9 @@ impl Vm {
 
     /// Runs a hook of behaviour `b`, if it has one.
     pub(super) fn run_hook(&mut self, b: BehId, kind: HookKind) {
-        let hooks = &self.module().behaviours[b.ix()].hooks;
-        let func = match kind {
-            HookKind::Suspend => hooks.on_suspend,
-            HookKind::Resume => hooks.on_resume,
-            HookKind::Quit => hooks.on_quit,
+        let Some(func) = self.module().behaviours[b.ix()].hooks.get(kind) else {
+            return;
         };
-        let Some(func) = func else { return };
         let args = self.behs[b.ix()]
             .live()
             .map_or(Vec::new(), |l| l.args.clone());

@@ -337,27 +337,8 @@ pub enum Body {
     },
 }
 
-/// Which hook ran.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum HookKind {
-    /// `on suspend`.
-    Suspend,
-    /// `on resume`.
-    Resume,
-    /// `on quit`.
-    Quit,
-}
-
-impl HookKind {
-    /// The trace's name for it.
-    pub fn name(self) -> &'static str {
-        match self {
-            HookKind::Suspend => "suspend",
-            HookKind::Resume => "resume",
-            HookKind::Quit => "quit",
-        }
-    }
-}
+/// Which hook ran (one type with the compiler's).
+pub use rpl_bytecode::module::HookKind;
 
 /// What became of an async call in flight.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

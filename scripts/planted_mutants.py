@@ -24,13 +24,13 @@ DECODE = "bytecode/src/decode.rs"
 INSTR = "bytecode/src/instr.rs"
 OPERATORS = "compiler/src/sema/operators.rs"
 
-CONFORMANCE = ["cargo", "test", "-q", "--test", "conformance", "conformance"]
+CONFORMANCE = ["cargo", "test", "-q", "--test", "cli", "conformance::conformance"]
 CAPI = "capi/src/lib.rs"
 CAPI_TESTS = ["cargo", "test", "-q", "-p", "rpl-capi", "--lib"]
 
 
-def vm_test(target, name):
-    return ["cargo", "test", "-q", "-p", "rpl-vm", "--test", target, name]
+def vm_test(module, name):
+    return ["cargo", "test", "-q", "-p", "rpl-vm", "--test", "vm", f"{module}::{name}"]
 
 
 # The listings of vm/tests/asm/*.rplasm: one case per instruction and rule.
@@ -125,7 +125,7 @@ MUTANTS = [
     ("record literal fields in source order", "compiler/src/codegen/func.rs",
      "self.expr_into(&f.value, base + f.index.get());",
      "self.expr_into(&f.value, base + fields.iter().position(|g| std::ptr::eq(g, f)).unwrap_or(0) as u8);",
-     ["cargo", "test", "-q", "-p", "rpl-compiler", "--test", "codegen_smoke", "a_record_literal"]),
+     ["cargo", "test", "-q", "-p", "rpl-compiler", "--test", "compiler", "codegen_smoke::a_record_literal"]),
     ("CDR big-endian u32 read as little-endian", "bridge/src/cdr.rs",
      "    fn u32(&mut self) -> R<u32> {\n        let b = self.take::<4>()?;\n        Ok(if self.le {\n            u32::from_le_bytes(b)\n        } else {\n            u32::from_be_bytes(b)",
      "    fn u32(&mut self) -> R<u32> {\n        let b = self.take::<4>()?;\n        Ok(if self.le {\n            u32::from_le_bytes(b)\n        } else {\n            u32::from_le_bytes(b)",
@@ -162,10 +162,10 @@ MUTANTS = [
     ("E0012's stand-in is checked", "compiler/src/lib.rs",
      "            .filter(|d| !parser::touches_unread(d.span, &program.unread)),",
      "            .filter(|d| true || !parser::touches_unread(d.span, &program.unread)),",
-     ["cargo", "test", "-q", "-p", "rpl-compiler", "--test", "slips", "nesting_too_deep"]),
+     ["cargo", "test", "-q", "-p", "rpl-compiler", "--test", "compiler", "slips::nesting_too_deep"]),
     ("a bad capacity makes the list unknown", "compiler/src/sema/symbols.rs",
      "                    u16::MAX\n", "                    return None;\n",
-     ["cargo", "test", "-q", "--test", "programs"]),
+     ["cargo", "test", "-q", "--test", "cli", "programs::"]),
     ("log's text conversion ignores the type", "stdlib/src/registry.rs",
      ".position(|s| s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p == [t]))",
      ".position(|s| s.role == Role::Text && matches!(s.params, Params::Fixed(p) if p.len() == 1))",

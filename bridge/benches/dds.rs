@@ -4,7 +4,7 @@
 //! once by RPL (a sensor that fires a publishing behaviour, 1 ms ticks),
 //! in the same run, timed by the same pinger. Runs inside a network
 //! namespace with only `lo` (it re-executes itself there: root), as
-//! tests/dds.rs does. `cargo bench -p rpl-bridge --features dds --bench dds [-- N]`.
+//! tests/features/dds.rs does. `cargo bench -p rpl-bridge --features dds --bench dds [-- N]`.
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;

@@ -1,5 +1,5 @@
 //! The `compile` fuzz target: the input goes to `bodies/compile.rs`, which
-//! `tests/fuzz_regressions.rs` also runs on `fuzz/regressions/compile/`.
+//! `tests/cli/fuzz_regressions.rs` also runs on `fuzz/regressions/compile/`.
 #![no_main]
 
 #[path = "../bodies/compile.rs"]

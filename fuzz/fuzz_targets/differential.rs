@@ -1,5 +1,5 @@
 //! The `differential` fuzz target: the input goes to `bodies/differential.rs`, which
-//! `tests/fuzz_regressions.rs` also runs on `fuzz/regressions/differential/`.
+//! `tests/cli/fuzz_regressions.rs` also runs on `fuzz/regressions/differential/`.
 #![no_main]
 
 #[path = "../bodies/differential.rs"]

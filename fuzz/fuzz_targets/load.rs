@@ -1,5 +1,5 @@
 //! The `load` fuzz target: the input goes to `bodies/load.rs`, which
-//! `tests/fuzz_regressions.rs` also runs on `fuzz/regressions/load/`.
+//! `tests/cli/fuzz_regressions.rs` also runs on `fuzz/regressions/load/`.
 #![no_main]
 
 #[path = "../bodies/load.rs"]

@@ -1,5 +1,5 @@
 //! The `record` fuzz target: the input goes to `bodies/record.rs`, which
-//! `tests/fuzz_regressions.rs` also runs on `fuzz/regressions/record/`.
+//! `tests/cli/fuzz_regressions.rs` also runs on `fuzz/regressions/record/`.
 #![no_main]
 
 #[path = "../bodies/record.rs"]

@@ -1,5 +1,5 @@
 //! The `run_generated` fuzz target: the input goes to `bodies/run_generated.rs`, which
-//! `tests/fuzz_regressions.rs` also runs on `fuzz/regressions/run_generated/`.
+//! `tests/cli/fuzz_regressions.rs` also runs on `fuzz/regressions/run_generated/`.
 #![no_main]
 
 #[path = "../bodies/run_generated.rs"]

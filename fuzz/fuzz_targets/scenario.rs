@@ -1,5 +1,5 @@
 //! The `scenario` fuzz target: the input goes to `bodies/scenario.rs`, which
-//! `tests/fuzz_regressions.rs` also runs on `fuzz/regressions/scenario/`.
+//! `tests/cli/fuzz_regressions.rs` also runs on `fuzz/regressions/scenario/`.
 #![no_main]
 
 #[path = "../bodies/scenario.rs"]

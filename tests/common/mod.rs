@@ -14,9 +14,17 @@ pub fn rpl(args: &[&str]) -> Output {
         .expect("run rpl")
 }
 
-/// A path in this test process's own temporary directory.
+/// A path in this test's own temporary directory. The tests of many files
+/// share one process (`tests/cli/main.rs`), so the folder is the process's
+/// and, inside it, the test's: libtest names each test's thread after it.
 pub fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rpl-test-{}", std::process::id()));
+    let test = std::thread::current()
+        .name()
+        .unwrap_or("main")
+        .replace("::", "-");
+    let d = std::env::temp_dir()
+        .join(format!("rpl-test-{}", std::process::id()))
+        .join(test);
     std::fs::create_dir_all(&d).expect("temp dir");
     d.join(name)
 }

@@ -148,6 +148,7 @@ result = ["success", "message"]
 /// replays offline.
 #[test]
 fn cyclone_dds_topics_and_services_both_ways() {
+    let _turn = crate::turn_write();
     let Some((ns, d)) = setup("topics") else {
         return;
     };
@@ -264,6 +265,7 @@ wait_ms = 300
 /// server never comes fails as not available. The record replays.
 #[test]
 fn cyclone_dds_clock_rosout_control_and_wait() {
+    let _turn = crate::turn_write();
     let Some((ns, d)) = setup("extras") else {
         return;
     };
@@ -352,6 +354,7 @@ cancel = "FibCancel"
 /// status topic gives both their statuses, and the record replays.
 #[test]
 fn cyclone_dds_client_drives_an_action_rpl_serves() {
+    let _turn = crate::turn_write();
     let Some((ns, d)) = setup("serve-action") else {
         return;
     };

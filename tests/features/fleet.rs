@@ -45,6 +45,7 @@ fn stop(child: Child) -> String {
 
 #[test]
 fn the_carer_calls_the_helper_across_robots() {
+    let _turn = crate::turn_read();
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()

@@ -141,6 +141,7 @@ fn wait_exit(mut child: Child, secs: u64) -> (std::process::ExitStatus, String, 
 
 #[test]
 fn a_live_run_drives_the_plant_and_replays_offline() {
+    let _turn = crate::turn_read();
     let port = free_port();
     let plant = plant(port);
     let d = dir("patrol");
@@ -344,6 +345,7 @@ fn a_live_run_drives_the_plant_and_replays_offline() {
 
 #[test]
 fn binding_errors_stop_the_run_before_anything_connects() {
+    let _turn = crate::turn_read();
     let d = dir("bad");
     let bind = d.join("bad.bind.toml");
     std::fs::write(
@@ -373,6 +375,7 @@ fn binding_errors_stop_the_run_before_anything_connects() {
 /// running silently with no messages.
 #[test]
 fn a_run_that_reaches_no_router_warns() {
+    let _turn = crate::turn_read();
     let d = dir("alone");
     let bind = d.join("alone.bind.toml");
     let port = free_port();

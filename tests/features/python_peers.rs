@@ -40,6 +40,7 @@ fn dir(name: &str) -> PathBuf {
 
 #[test]
 fn a_python_ros2_peer_talks_to_a_live_run() {
+    let _turn = crate::turn_read();
     let Some(mut py) = python() else { return };
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
@@ -117,6 +118,7 @@ fn a_python_ros2_peer_talks_to_a_live_run() {
 
 #[test]
 fn a_bag_written_by_python_drives_a_run_and_its_mcap_trace_reads_back() {
+    let _turn = crate::turn_read();
     let Some(mut py) = python() else { return };
     let d = dir("bag");
     let (bag, out) = (d.join("patrol.mcap"), d.join("trace.mcap"));
@@ -241,6 +243,7 @@ fn holds_char(m: &rpl_bridge::iface::MsgType) -> bool {
 /// `ServiceEventInfo.client_gid`). There the bridge follows ROS 2.
 #[test]
 fn every_jazzy_message_hashes_as_rosbags_computes() {
+    let _turn = crate::turn_read();
     let Some(mut py) = python() else { return };
     let d = dir("jazzy");
     let hashes = jazzy_interfaces(&mut py, &d);
@@ -285,6 +288,7 @@ fn every_jazzy_message_hashes_as_rosbags_computes() {
 /// a Twist built from a record, which rosbags decodes.
 #[test]
 fn battery_state_and_odometry_in_twist_out() {
+    let _turn = crate::turn_read();
     let Some(mut py) = python() else { return };
     let d = dir("robot");
     jazzy_interfaces(&mut py, &d);
@@ -376,6 +380,7 @@ fn free_port() -> u16 {
 /// latched reaches a subscriber that joins after it was sent.
 #[test]
 fn a_transient_local_late_join_both_ways() {
+    let _turn = crate::turn_read();
     let Some(_) = python() else { return };
     let d = dir("latched");
     let (peer_port, rpl_port) = (free_port(), free_port());
@@ -461,6 +466,7 @@ qos = {{ reliability = "reliable", durability = "transient_local", depth = 1 }}
 /// far less than 10 s, and its record replays offline identically.
 #[test]
 fn a_run_driven_by_clock() {
+    let _turn = crate::turn_read();
     let Some(_) = python() else { return };
     let d = dir("clock");
     let port = free_port();
@@ -538,6 +544,7 @@ fn a_run_driven_by_clock() {
 /// error reply. The run's record replays offline.
 #[test]
 fn a_service_served_by_rpl() {
+    let _turn = crate::turn_read();
     let Some(_) = python() else { return };
     let d = dir("serve");
     let port = free_port();
@@ -652,6 +659,7 @@ timeout_ms = 500
 /// service hashes ROS 2 publishes for Fibonacci, and the record replays.
 #[test]
 fn an_action_driven_with_feedback_and_a_cancel() {
+    let _turn = crate::turn_read();
     let Some(_) = python() else { return };
     let d = dir("action");
     jazzy_interfaces(&mut Command::new("python3"), &d);
@@ -774,6 +782,7 @@ wait_ms = 5000
 /// replays.
 #[test]
 fn an_action_served_by_rpl() {
+    let _turn = crate::turn_read();
     let Some(_) = python() else { return };
     let d = dir("action-server");
     fibonacci_action(&d);
@@ -897,6 +906,7 @@ cancel = "FibCancel"
 /// completes the call. The Python Fibonacci server sees two goals.
 #[test]
 fn a_suspended_action_is_cancelled_and_resent_on_resume() {
+    let _turn = crate::turn_read();
     let Some(_) = python() else { return };
     let d = dir("action-pause");
     fibonacci_action(&d);

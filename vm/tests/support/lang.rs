@@ -1,5 +1,5 @@
 //! The generated language shared by the differential proptest
-//! (`vm/tests/generated.rs`) and the `differential` fuzz target: its tree,
+//! (`vm/tests/vm/generated.rs`) and the `differential` fuzz target: its tree,
 //! its RPL source, and a reference evaluator written from
 //! `spec/semantics.md`, independent of the compiler and the VM.
 //!

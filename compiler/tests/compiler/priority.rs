@@ -2,7 +2,7 @@
 
 use rpl_compiler::{check, Code};
 
-const CASE_STUDY: &str = include_str!("../../tests/programs/ok/case_study.rpl");
+const CASE_STUDY: &str = include_str!("../../../tests/programs/ok/case_study.rpl");
 
 /// (event name, level) of every rule, in source order.
 fn levels(src: &str) -> Vec<(String, u32)> {

@@ -6,7 +6,7 @@ use proptest::prelude::*;
 use rpl_bytecode::Value;
 use rpl_vm::{verify, FaultKind, Instance, Limits, Linker, Outcome, Thread};
 
-#[path = "support/lang.rs"]
+#[path = "../support/lang.rs"]
 mod lang;
 use lang::*;
 

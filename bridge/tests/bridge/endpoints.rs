@@ -6,8 +6,8 @@
 //! does not answer in time; `wait_ms` waits for the server to appear; and
 //! only calls still in flight are cancelled at shutdown.
 
-mod common;
-#[path = "common/rmw_token.rs"]
+use crate::common;
+#[path = "../common/rmw_token.rs"]
 mod rmw_token;
 use common::{plant, start, until};
 use rpl_bridge::binding::Binding;

@@ -14,17 +14,17 @@ use rpl::{Config, Linker, TickInputs, Value, Vm};
 use rpl_bytecode::module::EventSource;
 use std::path::Path;
 
-#[path = "../fuzz/bodies/compile.rs"]
+#[path = "../../fuzz/bodies/compile.rs"]
 mod compile;
-#[path = "../fuzz/bodies/differential.rs"]
+#[path = "../../fuzz/bodies/differential.rs"]
 mod differential;
-#[path = "../fuzz/bodies/load.rs"]
+#[path = "../../fuzz/bodies/load.rs"]
 mod load;
-#[path = "../fuzz/bodies/record.rs"]
+#[path = "../../fuzz/bodies/record.rs"]
 mod record;
-#[path = "../fuzz/bodies/run_generated.rs"]
+#[path = "../../fuzz/bodies/run_generated.rs"]
 mod run_generated;
-#[path = "../fuzz/bodies/scenario.rs"]
+#[path = "../../fuzz/bodies/scenario.rs"]
 mod scenario;
 
 /// Runs every file of `fuzz/regressions/<target>/` through `body`; a panic

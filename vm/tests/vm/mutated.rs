@@ -15,14 +15,14 @@ use std::cell::RefCell;
 
 fn seeds() -> Vec<Module> {
     [
-        include_str!("../../examples/elder_assistant.rpl"),
-        include_str!("../../tests/programs/ok/control_flow.rpl"),
-        include_str!("../../tests/programs/ok/expressions.rpl"),
-        include_str!("../../spec/conformance/suspension.rpl"),
-        include_str!("../../spec/conformance/faults.rpl"),
+        include_str!("../../../examples/elder_assistant.rpl"),
+        include_str!("../../../tests/programs/ok/control_flow.rpl"),
+        include_str!("../../../tests/programs/ok/expressions.rpl"),
+        include_str!("../../../spec/conformance/suspension.rpl"),
+        include_str!("../../../spec/conformance/faults.rpl"),
         // Jump tables: a flipped bit of `n` or an entry makes a table
         // that ends early, runs past the code or holds another instruction.
-        include_str!("../../spec/conformance/switch.rpl"),
+        include_str!("../../../spec/conformance/switch.rpl"),
     ]
     .iter()
     .map(|src| {

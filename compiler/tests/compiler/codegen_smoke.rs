@@ -3,7 +3,7 @@
 
 #[test]
 fn case_study_compiles_small() {
-    let src = include_str!("../../examples/elder_assistant.rpl");
+    let src = include_str!("../../../examples/elder_assistant.rpl");
     let c = rpl_compiler::compile(src, "elder_assistant.rpl").expect("compiles");
     let m = &c.module;
     let bytes = rpl_bytecode::encode(m);

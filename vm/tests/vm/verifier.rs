@@ -9,7 +9,7 @@ use rpl_bytecode::module::*;
 use rpl_bytecode::{Type, TypeDef};
 use rpl_vm::{verify, Instance, Limits, Linker, Outcome, Rule, Thread};
 
-mod common;
+use crate::common;
 use common::{module, r};
 
 fn plain(code: Vec<Instr>) -> Module {
@@ -78,9 +78,9 @@ fn too_large() {
 fn valid_bytes() -> Vec<Vec<u8>> {
     let mut out = vec![rpl_bytecode::encode(&plain(ok_code()))];
     for src in [
-        include_str!("../../examples/elder_assistant.rpl"),
-        include_str!("../../tests/programs/ok/control_flow.rpl"),
-        include_str!("../../tests/programs/ok/expressions.rpl"),
+        include_str!("../../../examples/elder_assistant.rpl"),
+        include_str!("../../../tests/programs/ok/control_flow.rpl"),
+        include_str!("../../../tests/programs/ok/expressions.rpl"),
     ] {
         let m = rpl_compiler::compile(src, "x").expect("compiles").module;
         out.push(rpl_bytecode::encode(&m));

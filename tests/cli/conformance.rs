@@ -5,7 +5,7 @@
 //! the runs write is checked against the trace schema of
 //! `spec/semantics.md` §2.10.
 
-mod common;
+use crate::common;
 use common::{rpl, tmp};
 use rpl_harness::expect::{ticked, Expect, Schema};
 use std::collections::BTreeSet;
@@ -49,7 +49,7 @@ fn the_schema_has_every_kind_of_record() {
 /// names exactly those, so neither can drift from what the VM writes.
 #[test]
 fn the_schema_takes_its_values_from_the_vm_and_the_spec_agrees() {
-    let spec = Schema::parse(include_str!("../spec/semantics.md"));
+    let spec = Schema::parse(include_str!("../../spec/semantics.md"));
     for (kind, field, names) in rpl_harness::expect::vm_values() {
         let key = (kind.to_owned(), field.to_owned());
         assert_eq!(

@@ -2,7 +2,7 @@
 //! diagnostics and faults that name the file they are in, imports read once
 //! even in a cycle.
 
-mod common;
+use crate::common;
 use common::{rpl, tmp};
 
 fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {

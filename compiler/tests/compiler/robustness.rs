@@ -145,7 +145,7 @@ fn corpus() -> Vec<String> {
             out.push(std::fs::read_to_string(p).expect("corpus file"));
         }
     }
-    out.push(include_str!("../../examples/elder_assistant.rpl").to_owned());
+    out.push(include_str!("../../../examples/elder_assistant.rpl").to_owned());
     out
 }
 

@@ -3,7 +3,7 @@
 //! objects and arrays, printed by the readable trace, and replayed from a
 //! record bit for bit.
 
-mod common;
+use crate::common;
 use common::{program_files, rpl, tmp};
 
 const PROGRAM: &str = r#"

@@ -1,6 +1,6 @@
 //! `rpl build` and `rpl disasm` end to end.
 
-mod common;
+use crate::common;
 use common::{rpl, tmp};
 
 #[test]

@@ -23,7 +23,7 @@ $Slow { let ok = slow(2.5); }
 #@Stop { quit $Slow; }
 ";
 
-mod common;
+use crate::common;
 use common::{collect, plant, start, until};
 
 #[test]

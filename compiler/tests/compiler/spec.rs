@@ -2,8 +2,8 @@
 
 use rpl_compiler::{check, parser, Code};
 
-const GRAMMAR: &str = include_str!("../../spec/grammar.md");
-const DIAGNOSTICS: &str = include_str!("../../spec/diagnostics.md");
+const GRAMMAR: &str = include_str!("../../../spec/grammar.md");
+const DIAGNOSTICS: &str = include_str!("../../../spec/diagnostics.md");
 
 /// Fenced blocks whose info string starts with `lang`: (info, body, line).
 fn blocks<'a>(doc: &'a str, lang: &str) -> Vec<(&'a str, String, usize)> {

@@ -1,6 +1,6 @@
 //! `rpl run` end to end, and scenario errors.
 
-mod common;
+use crate::common;
 use common::{program_files, rpl, run_on, tmp};
 
 #[test]

@@ -1,7 +1,7 @@
 //! Tests as data: every `vm/tests/asm/*.rplasm` file is a list of cases,
 //! each a listing (assembled on top of `prelude.rplasm`) with the
 //! outcomes it must have written under it as `; verb: expected` lines.
-//! `RPL_BLESS=1 cargo test -p rpl-vm --test asm` rewrites the expected
+//! `RPL_BLESS=1 cargo test -p rpl-vm --test vm asm::` rewrites the expected
 //! side from what ran. The verbs:
 //!
 //! - `; verify: ok` or `; verify: Rule at fnF pc P`: what the verifier says

@@ -9,7 +9,7 @@ use rpl_bytecode::module::FuncKind;
 use rpl_bytecode::{Type, Value};
 use rpl_vm::{verify, Instance, Limits, Linker, Outcome, Thread};
 
-mod common;
+use crate::common;
 use common::{module, r};
 
 fn int(x: i64) -> Value {

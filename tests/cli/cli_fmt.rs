@@ -1,6 +1,6 @@
 //! `rpl fmt` end to end: in place, `--check`, and files that do not lex.
 
-mod common;
+use crate::common;
 use common::{rpl, tmp};
 
 #[test]

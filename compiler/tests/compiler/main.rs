@@ -1,0 +1,12 @@
+//! The compiler's integration tests, one binary: each module is what was
+//! its own file.
+mod codegen_smoke;
+mod disasm;
+mod format_limits;
+mod formatter;
+mod internal_errors;
+mod limits_e0014;
+mod priority;
+mod robustness;
+mod slips;
+mod spec;

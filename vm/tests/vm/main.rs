@@ -1,0 +1,23 @@
+//! The VM's integration tests, one binary (a binary per file cost a link
+//! each, and CI's disk): each module is what was its own file.
+#[path = "../common/mod.rs"]
+mod common;
+
+mod api_misuse;
+mod arbitration;
+mod asm;
+mod deadlines;
+mod detectors;
+mod dispatch_order;
+mod embedding;
+mod folding;
+mod generated;
+mod idle;
+mod instructions;
+mod loop_constants;
+mod mutated;
+mod programs;
+mod scheduling;
+mod verifier;
+mod windows;
+mod work;

@@ -13,7 +13,8 @@ extern crate alloc;
 #[cfg(any(feature = "std", test))]
 extern crate std;
 
-mod prelude;
+#[doc(hidden)]
+pub mod prelude;
 #[allow(unused_imports)]
 use crate::prelude::*;
 

@@ -1,8 +1,9 @@
-//! What `std`'s prelude would give: these crates are `no_std` + `alloc`.
+//! What `std`'s prelude would give: the `no_std` + `alloc` crates
+//! (bytecode, stdlib, vm) share this one, as `crate::prelude`.
 #![allow(unused_imports)]
 
-pub(crate) use alloc::borrow::ToOwned;
-pub(crate) use alloc::boxed::Box;
-pub(crate) use alloc::string::{String, ToString};
-pub(crate) use alloc::vec::Vec;
-pub(crate) use alloc::{format, vec};
+pub use alloc::borrow::ToOwned;
+pub use alloc::boxed::Box;
+pub use alloc::string::{String, ToString};
+pub use alloc::vec::Vec;
+pub use alloc::{format, vec};

@@ -19,7 +19,7 @@ extern crate alloc;
 #[cfg(any(feature = "std", test))]
 extern crate std;
 
-mod prelude;
+use rpl_bytecode::prelude;
 #[allow(unused_imports)]
 use crate::prelude::*;
 

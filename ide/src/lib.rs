@@ -11,6 +11,7 @@
 //! a loop variable) is that local, shadowing included: the checker
 //! records each local's uses (`sema::Analysis::locals`), so the editor
 //! sees exactly the scopes the compiler does.
+#![forbid(unsafe_code)]
 
 pub mod fmt;
 

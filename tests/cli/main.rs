@@ -10,6 +10,7 @@ mod cli_check;
 mod cli_fmt;
 mod cli_run;
 mod conformance;
+mod crate_graph;
 mod data;
 mod fast_forward;
 mod fuzz_regressions;

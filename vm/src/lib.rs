@@ -19,9 +19,9 @@ extern crate alloc;
 #[cfg(any(feature = "std", test))]
 extern crate std;
 
-use rpl_bytecode::prelude;
 #[allow(unused_imports)]
 use crate::prelude::*;
+use rpl_bytecode::prelude;
 
 mod fault;
 mod instance;

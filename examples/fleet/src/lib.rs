@@ -5,6 +5,7 @@
 //! carer answers, serves each robot's `walk` queryable (a walk takes
 //! 100 ms per metre) and keeps what the robots say. Everything is on the
 //! endpoint it listens on; multicast scouting is off.
+#![forbid(unsafe_code)]
 
 use serde_json::json;
 use std::sync::atomic::{AtomicBool, Ordering};

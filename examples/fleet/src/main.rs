@@ -1,6 +1,7 @@
 //! `fleet-plant [ENDPOINT]`: the fleet example's plant, printing what the
 //! robots say (docs/ros2.md walks through it). Default endpoint
 //! `tcp/127.0.0.1:7448`; stop it with Ctrl-C.
+#![forbid(unsafe_code)]
 
 fn main() {
     let listen = std::env::args()

@@ -122,7 +122,7 @@ MUTANTS = [
      "EventSource::Detector { func, .. } if *func == *func", ASM),
     ("aggregate types meeting at a join kept as the first", VERIFY,
      "if self.agg_ty[r] != other.agg_ty[r] {", "if self.agg_ty[r] != other.agg_ty[r] && false {", ASM),
-    ("record literal fields in source order", "compiler/src/codegen/func.rs",
+    ("record literal fields in source order", "compiler/src/codegen/func/expr.rs",
      "self.expr_into(&f.value, base + f.index.get());",
      "self.expr_into(&f.value, base + fields.iter().position(|g| std::ptr::eq(g, f)).unwrap_or(0) as u8);",
      ["cargo", "test", "-q", "-p", "rpl-compiler", "--test", "compiler", "codegen_smoke::a_record_literal"]),

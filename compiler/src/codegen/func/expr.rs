@@ -1,0 +1,503 @@
+//! Expressions into a destination register, operators by the operator
+//! table, and calls (functions, externs, natives, `within`).
+
+use super::super::fold::fold;
+use super::super::ConstKey;
+#[allow(unused_imports)]
+use super::*;
+use crate::diagnostic::{Code, Diagnostic};
+use crate::span::Span;
+use rpl_bytecode::module::Const;
+use rpl_bytecode::Type;
+
+impl<'m, 'a> FnGen<'m, 'a> {
+    /// The register holding `e`: a local's own register, or a new temporary.
+    pub(super) fn expr_reg(&mut self, e: &Expr) -> u8 {
+        if let ExprKind::Name(_, r) = &e.kind {
+            if let NameRef::Local(id) = r.get() {
+                if let Some(reg) = self.local_regs.get(id as usize).copied().flatten() {
+                    return reg;
+                }
+            }
+        }
+        if !self.hoisted.is_empty() {
+            if let Some(c) = fold(e) {
+                let k = ConstKey::of(&c);
+                if let Some(&(_, r)) = self.hoisted.iter().find(|h| h.0 == k) {
+                    return r;
+                }
+            }
+        }
+        let t = self.alloc(e.span);
+        self.expr_into(e, t);
+        t
+    }
+
+    pub(super) fn load_const(&mut self, c: Const, dst: u8) {
+        match c {
+            Const::Int(i) if i16::try_from(i).is_ok() => {
+                self.emit(Instr::LoadI {
+                    dst: Reg(dst),
+                    imm: Imm16(i as i16),
+                });
+            }
+            c => {
+                let k = self.m.konst(c);
+                self.emit(Instr::LoadK {
+                    dst: Reg(dst),
+                    k: ConstIdx(k),
+                });
+            }
+        }
+    }
+
+    /// Compiles `e` so that its value ends in `dst`.
+    pub fn expr_into(&mut self, e: &Expr, dst: u8) {
+        if let Some(c) = fold(e) {
+            self.load_const(c, dst);
+            return;
+        }
+        let mark = self.top;
+        match &e.kind {
+            ExprKind::Name(_, r) => match r.get() {
+                NameRef::Local(id) => {
+                    if let Some(src) = self.local_regs.get(id as usize).copied().flatten() {
+                        if src != dst {
+                            self.emit(Instr::Move {
+                                dst: Reg(dst),
+                                src: Reg(src),
+                            });
+                        }
+                    }
+                }
+                NameRef::Global(g) => {
+                    self.emit(Instr::GetGlobal {
+                        dst: Reg(dst),
+                        g: GlobalIdx(super::ix16(g)),
+                    });
+                }
+                NameRef::Sensor(s) => {
+                    self.emit(Instr::GetSensor {
+                        dst: Reg(dst),
+                        s: SensorIdx(super::ix16(s)),
+                    });
+                }
+                // Always folded above.
+                NameRef::Builtin(_) | NameRef::Unresolved => {}
+            },
+            ExprKind::Call(_, args, target) => self.call(e, args, target.get(), dst),
+            ExprKind::Unary(op, a) => {
+                let ra = self.expr_reg(a);
+                let i = match (op, a.ty.get()) {
+                    (UnaryOp::Not, _) => Instr::Not {
+                        dst: Reg(dst),
+                        a: Reg(ra),
+                    },
+                    (UnaryOp::Neg, Type::Float) => Instr::NegF {
+                        dst: Reg(dst),
+                        a: Reg(ra),
+                    },
+                    (UnaryOp::Neg, _) => Instr::NegI {
+                        dst: Reg(dst),
+                        a: Reg(ra),
+                    },
+                };
+                self.emit(i);
+            }
+            ExprKind::Binary(op @ (BinaryOp::And | BinaryOp::Or), a, b) => {
+                // Short-circuit. `dst` is written before `b` runs, so a local
+                // that `b` may read cannot be the destination.
+                let out = if self.is_local[dst as usize] {
+                    self.alloc(e.span)
+                } else {
+                    dst
+                };
+                self.expr_into(a, out);
+                let skip = if *op == BinaryOp::And {
+                    self.emit(Instr::JmpIfNot {
+                        cond: Reg(out),
+                        off: Jump(0),
+                    })
+                } else {
+                    self.emit(Instr::JmpIf {
+                        cond: Reg(out),
+                        off: Jump(0),
+                    })
+                };
+                self.expr_into(b, out);
+                self.patch_here(skip);
+                if out != dst {
+                    self.emit(Instr::Move {
+                        dst: Reg(dst),
+                        src: Reg(out),
+                    });
+                }
+            }
+            ExprKind::Binary(op @ (BinaryOp::Add | BinaryOp::Sub), a, b)
+                if matches!(a.ty.get(), Type::Int | Type::Duration)
+                    && small_int(b, *op).is_some() =>
+            {
+                let k = small_int(b, *op).unwrap_or(0);
+                let ra = self.expr_reg(a);
+                self.emit(Instr::AddImm {
+                    dst: Reg(dst),
+                    a: Reg(ra),
+                    imm: Imm8(k),
+                });
+            }
+            // `x == 3`, `x != 0`, `i % 16`: the constant as an immediate.
+            ExprKind::Binary(op @ (BinaryOp::Eq | BinaryOp::Ne | BinaryOp::Rem), a, b)
+                if matches!(
+                    a.ty.get(),
+                    Type::Int | Type::Duration | Type::Bool | Type::Enum(_)
+                ) && a.ty.get() == b.ty.get()
+                    && small_int(b, BinaryOp::Add).is_some() =>
+            {
+                let k = Imm8(small_int(b, BinaryOp::Add).unwrap_or(0));
+                let (dst, a) = (Reg(dst), Reg(self.expr_reg(a)));
+                self.emit(match op {
+                    BinaryOp::Eq => Instr::EqImm { dst, a, imm: k },
+                    BinaryOp::Ne => Instr::NeImm { dst, a, imm: k },
+                    _ => Instr::RemImm { dst, a, imm: k },
+                });
+            }
+            ExprKind::Binary(op, a, b) => {
+                let ra = self.expr_reg(a);
+                let rb = self.expr_reg(b);
+                self.binary_op(*op, a.ty.get(), b.ty.get(), dst, ra, rb);
+            }
+            ExprKind::Record(_, fields) => {
+                // Fields at the top, in declaration order, then one record.
+                let base = self.top as u8;
+                for _ in fields {
+                    self.alloc(e.span);
+                }
+                for f in fields {
+                    self.expr_into(&f.value, base + f.index.get());
+                }
+                if let Some(t) = e.ty.get().def() {
+                    self.emit(Instr::MakeRecord {
+                        dst: Reg(base),
+                        t: TypeIdx(t),
+                    });
+                }
+                if base != dst {
+                    self.emit(Instr::Move {
+                        dst: Reg(dst),
+                        src: Reg(base),
+                    });
+                }
+            }
+            ExprKind::List(items) => {
+                let l = self.alloc(e.span);
+                if let Some(t) = e.ty.get().def() {
+                    self.emit(Instr::MakeList {
+                        dst: Reg(l),
+                        t: TypeIdx(t),
+                    });
+                }
+                for it in items {
+                    let m = self.top;
+                    let r = self.expr_reg(it);
+                    self.emit(Instr::Push {
+                        a: Reg(l),
+                        src: Reg(r),
+                    });
+                    self.release_to(m);
+                }
+                self.emit(Instr::Move {
+                    dst: Reg(dst),
+                    src: Reg(l),
+                });
+            }
+            ExprKind::Field(base, _, i) => {
+                let rb = self.expr_reg(base);
+                self.emit(Instr::GetField {
+                    dst: Reg(dst),
+                    a: Reg(rb),
+                    i: Count(i.get()),
+                });
+            }
+            ExprKind::Index(base, ix) => {
+                let rb = self.expr_reg(base);
+                let ri = self.expr_reg(ix);
+                self.emit(Instr::Index {
+                    dst: Reg(dst),
+                    a: Reg(rb),
+                    i: Reg(ri),
+                });
+            }
+            ExprKind::Method(recv, m, args, method) => match method.get() {
+                None => self.unresolved(m),
+                Some(ListMethod::Len) => {
+                    let r = self.expr_reg(recv);
+                    self.emit(Instr::Len {
+                        dst: Reg(dst),
+                        a: Reg(r),
+                    });
+                }
+                Some(ListMethod::Push) => {
+                    let v = self.alloc(e.span);
+                    if let Some(a) = args.first() {
+                        self.expr_into(a, v);
+                    }
+                    // A global list grows in place: read into a register,
+                    // the list would be shared and copied whole.
+                    if let Some(g) = global_of(recv) {
+                        self.emit(Instr::PushG { g, src: Reg(v) });
+                    } else if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::Push {
+                            a: Reg(p.leaf()),
+                            src: Reg(v),
+                        });
+                        self.close_place(p);
+                    }
+                }
+                Some(ListMethod::Pop) => {
+                    // Into a fresh register, since `dst` may be the list
+                    // itself.
+                    let v = self.alloc(e.span);
+                    if let Some(g) = global_of(recv) {
+                        self.emit(Instr::PopG { dst: Reg(v), g });
+                    } else if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::Pop {
+                            dst: Reg(v),
+                            a: Reg(p.leaf()),
+                        });
+                        self.close_place(p);
+                    }
+                    self.emit(Instr::Move {
+                        dst: Reg(dst),
+                        src: Reg(v),
+                    });
+                }
+            },
+            ExprKind::Within {
+                call,
+                deadline,
+                fallback,
+            } => self.within(call, deadline, fallback.as_deref(), dst),
+            ExprKind::Int(_)
+            | ExprKind::Float(_)
+            | ExprKind::Bool(_)
+            | ExprKind::Str(_)
+            | ExprKind::Duration(_)
+            | ExprKind::TimeOfDay(_)
+            | ExprKind::Variant(..)
+            | ExprKind::Error => {}
+        }
+        self.release_to(mark);
+    }
+
+    /// `call within d [else v]`: the arguments, then the deadline in the
+    /// register after them (after the first, for a call of none), which
+    /// `CallAsyncWithin` turns into the flag "came in time".
+    pub(super) fn within(
+        &mut self,
+        call: &Expr,
+        deadline: &Expr,
+        fallback: Option<&Expr>,
+        dst: u8,
+    ) {
+        let ExprKind::Call(_, args, target) = &call.kind else {
+            return;
+        };
+        let CallTarget::Extern(x) = target.get() else {
+            return;
+        };
+        let base = self.top as u8;
+        for a in args {
+            let r = self.alloc(a.span);
+            self.expr_into(a, r);
+        }
+        if args.is_empty() {
+            self.alloc(call.span);
+        }
+        let flag = self.alloc(deadline.span);
+        self.expr_into(deadline, flag);
+        self.emit(Instr::CallAsyncWithin {
+            x: ExternIdx(super::ix16(x)),
+            base: Reg(base),
+        });
+        let out = match fallback {
+            None => flag,
+            Some(v) => {
+                let in_time = self.emit(Instr::JmpIf {
+                    cond: Reg(flag),
+                    off: Jump(0),
+                });
+                self.expr_into(v, base);
+                self.patch_here(in_time);
+                base
+            }
+        };
+        if out != dst {
+            self.emit(Instr::Move {
+                dst: Reg(dst),
+                src: Reg(out),
+            });
+        }
+    }
+
+    /// `dst := a op b` for operands of types `ta`, `tb`, as the operator
+    /// table gives it (`&&` and `||` are jumps, lowered by the caller).
+    pub(super) fn binary_op(&mut self, op: BinaryOp, ta: Type, tb: Type, dst: u8, a: u8, b: u8) {
+        let Some(row) = crate::sema::operators::binary(op, ta, tb) else {
+            if self.error.is_none() {
+                self.error = Some(Diagnostic::error(
+                    Code::Internal,
+                    Span::default(),
+                    format!(
+                        "internal error: `{}` on `{ta}` and `{tb}` passed the checks; please report it",
+                        op.symbol()
+                    ),
+                ));
+            }
+            return;
+        };
+        let (a, b) = if row.swap { (b, a) } else { (a, b) };
+        if let Some(i) = row.code.instr(dst, a, b) {
+            self.emit(i);
+        }
+    }
+
+    /// Puts `args` in consecutive fresh registers; returns the first.
+    pub(super) fn args(&mut self, args: &[Expr], span: Span) -> u8 {
+        let base = self.top as u8;
+        if args.is_empty() {
+            self.alloc(span);
+        }
+        // One at a time, so that each argument is the newest register while
+        // it is computed and a call there needs no move.
+        for a in args {
+            let r = self.alloc(a.span);
+            self.expr_into(a, r);
+        }
+        base
+    }
+
+    pub(super) fn call(&mut self, e: &Expr, args: &[Expr], target: CallTarget, dst: u8) {
+        // The result lands in the first argument register; when `dst` is
+        // the newest temporary it can be that register, saving a move.
+        let reuse = dst as usize + 1 == self.top && !self.is_local[dst as usize];
+        let base = if reuse {
+            if let Some((first, rest)) = args.split_first() {
+                self.expr_into(first, dst);
+                for a in rest {
+                    let r = self.alloc(a.span);
+                    self.expr_into(a, r);
+                }
+            }
+            dst
+        } else {
+            self.args(args, e.span)
+        };
+        match target {
+            CallTarget::Fn(f) => {
+                self.emit(Instr::Call {
+                    f: FuncIdx(super::ix16(f)),
+                    base: Reg(base),
+                });
+            }
+            CallTarget::Extern(x) => {
+                let info = &self.m.analysis.symbols.externs[x as usize];
+                let i = if info.is_async {
+                    Instr::CallAsync {
+                        x: ExternIdx(super::ix16(x)),
+                        base: Reg(base),
+                    }
+                } else {
+                    Instr::CallExtern {
+                        x: ExternIdx(super::ix16(x)),
+                        base: Reg(base),
+                    }
+                };
+                self.emit(i);
+            }
+            CallTarget::Native(id) => {
+                let sig = &rpl_stdlib::NATIVES[id.0 as usize];
+                if matches!(sig.params, rpl_stdlib::Params::Variadic) {
+                    // `log`: every value becomes text first.
+                    for (i, a) in args.iter().enumerate() {
+                        let t = a.ty.get();
+                        if let Some(td) = t.def() {
+                            self.emit(Instr::ToStr {
+                                dst: Reg(base + i as u8),
+                                t: TypeIdx(td),
+                            });
+                        } else if t != Type::String {
+                            // Sema gives `log` only values with a text.
+                            let Some(conv) = rpl_stdlib::text_of(t) else {
+                                self.internal(a.span, format!("`log` of a `{t}`"));
+                                continue;
+                            };
+                            let n = self.m.native(conv);
+                            self.emit(Instr::CallNative {
+                                n: NativeIdx(n),
+                                base: Reg(base + i as u8),
+                            });
+                        }
+                    }
+                    self.emit(Instr::Log {
+                        base: Reg(base),
+                        count: Count(args.len() as u8),
+                    });
+                } else if let rpl_stdlib::Role::Instr(i) = sig.role {
+                    // Natives with an instruction of their own: the same
+                    // value (`rpl_bytecode::ops`) and the same one unit of
+                    // fuel, without the call.
+                    let (dst, a) = (Reg(base), Reg(base));
+                    self.emit(match i {
+                        rpl_stdlib::Inline::Sqrt => Instr::Sqrt { dst, a },
+                        rpl_stdlib::Inline::IntToFloat => Instr::IntToFloat { dst, a },
+                    });
+                } else {
+                    let n = self.m.native(id);
+                    self.emit(Instr::CallNative {
+                        n: NativeIdx(n),
+                        base: Reg(base),
+                    });
+                }
+            }
+            CallTarget::ToText => {
+                if let Some(td) = args.first().and_then(|a| a.ty.get().def()) {
+                    self.emit(Instr::ToStr {
+                        dst: Reg(base),
+                        t: TypeIdx(td),
+                    });
+                }
+            }
+            CallTarget::Unresolved => {}
+        }
+        if base != dst {
+            self.emit(Instr::Move {
+                dst: Reg(dst),
+                src: Reg(base),
+            });
+        }
+    }
+}
+
+/// `b` as the immediate of `a + imm` (or `a - b` as `a + -b`), if it fits.
+pub(super) fn small_int(b: &Expr, op: BinaryOp) -> Option<i8> {
+    let Some(Const::Int(k)) = fold(b) else {
+        return None;
+    };
+    let k = if op == BinaryOp::Sub {
+        k.checked_neg()?
+    } else {
+        k
+    };
+    i8::try_from(k).ok()
+}
+
+/// The global that `e` names directly (`g`, not `g.f` or `g[i]`).
+pub(super) fn global_of(e: &Expr) -> Option<GlobalIdx> {
+    match &e.kind {
+        ExprKind::Name(_, r) => match r.get() {
+            NameRef::Global(g) => Some(GlobalIdx(super::ix16(g))),
+            _ => None,
+        },
+        _ => None,
+    }
+}

@@ -19,7 +19,6 @@ DISPATCH = "vm/src/sched/dispatch.rs"
 LIFECYCLE = "vm/src/sched/lifecycle.rs"
 EXECUTE = "vm/src/sched/execute.rs"
 TIMERS = "vm/src/sched/timers.rs"
-VERIFY = "vm/src/verify.rs"
 DECODE = "bytecode/src/decode.rs"
 INSTR = "bytecode/src/instr.rs"
 OPERATORS = "compiler/src/sema/operators.rs"
@@ -77,12 +76,12 @@ MUTANTS = [
     ("Emit allowed in detectors and plain functions", INSTR,
      "0x80 Emit { e: EventIdx, base: Reg } [custom] emitter",
      "0x80 Emit { e: EventIdx, base: Reg } [custom] any", ASM),
-    ("a jump to one past the end accepted", VERIFY,
+    ("a jump to one past the end accepted", "vm/src/verify/code.rs",
      "if target < 0 || target >= f.code.len() as i64 {",
      "if target < 0 || target > f.code.len() as i64 {", ASM),
-    ("Join argument window unchecked", VERIFY,
+    ("Join argument window unchecked", "vm/src/verify/code.rs",
      "window(base.0, m.behaviours[b.0 as usize].params.len())", "true", ASM),
-    ("hook parameters unchecked", VERIFY,
+    ("hook parameters unchecked", "vm/src/verify/tables.rs",
      "if f.kind != FuncKind::Hook || f.params != params {", "if f.kind != FuncKind::Hook {", ASM),
     ("trailing bytes accepted", DECODE,
      "if r.pos != payload.len() {", "if r.pos > payload.len() {",
@@ -117,10 +116,10 @@ MUTANTS = [
     ("LeF as the negation of >", "vm/src/interp.rs",
      "Instr::LeF { dst, a, b } => cmp!(dst, float!(a) <= float!(b)),",
      "Instr::LeF { dst, a, b } => cmp!(dst, !(float!(a) > float!(b))),", ASM),
-    ("Fire accepted for another detector's event", VERIFY,
+    ("Fire accepted for another detector's event", "vm/src/verify/code.rs",
      "EventSource::Detector { func, .. } if *func == fi",
      "EventSource::Detector { func, .. } if *func == *func", ASM),
-    ("aggregate types meeting at a join kept as the first", VERIFY,
+    ("aggregate types meeting at a join kept as the first", "vm/src/verify/kinds.rs",
      "if self.agg_ty[r] != other.agg_ty[r] {", "if self.agg_ty[r] != other.agg_ty[r] && false {", ASM),
     ("record literal fields in source order", "compiler/src/codegen/func/expr.rs",
      "self.expr_into(&f.value, base + f.index.get());",

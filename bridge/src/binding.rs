@@ -1215,6 +1215,37 @@ fn id_extern<'m>(
     }
 }
 
+/// The event `@NAME(id: int, …)` that a served goal or request (`what`)
+/// raises, and its value types (the id's first).
+fn id_event(
+    c: &Ctx,
+    k: &Keys,
+    name: &str,
+    module: &Module,
+    what: &str,
+) -> Result<(u32, Vec<Type>), BindError> {
+    let event = module.event(name).filter(|&e| e != 0).ok_or_else(|| {
+        c.err(
+            k.at,
+            &k.path,
+            format!("the program has no event `{name}` a {what} can raise"),
+        )
+    })?;
+    let outs: Vec<Type> = module.events[event as usize]
+        .outputs
+        .iter()
+        .map(|o| o.1)
+        .collect();
+    if outs.first() != Some(&Type::Int) {
+        return Err(c.err(
+            k.at,
+            &k.path,
+            format!("the event's first value is the {what}'s id: declare `@{name}(id: int, …)`"),
+        ));
+    }
+    Ok((event, outs))
+}
+
 /// `[actions.NAME]`: each accepted goal raises `@NAME(id: int, …)` with
 /// the Goal's fields (`args`); `feedback = "f"`, `extern fn f(id: int,
 /// …)`, publishes feedback (`feedback_args`); `result = "r"`, `extern fn
@@ -1227,25 +1258,8 @@ fn parse_action_server(
     module: &Module,
 ) -> Result<ActionServerBinding, BindError> {
     let at = k.at;
-    let event = module.event(name).filter(|&e| e != 0).ok_or_else(|| {
-        c.err(
-            at,
-            &k.path,
-            format!("the program has no event `{name}` a goal can raise"),
-        )
-    })?;
-    let outs: Vec<Type> = module.events[event as usize]
-        .outputs
-        .iter()
-        .map(|o| o.1)
-        .collect();
-    let Some((&Type::Int, want)) = outs.split_first() else {
-        return Err(c.err(
-            at,
-            &k.path,
-            format!("the event's first value is the goal's id: declare `@{name}(id: int, …)`"),
-        ));
-    };
+    let (event, outs) = id_event(c, k, name, module, "goal")?;
+    let want = &outs[1..];
     let (_, _, action) = k.need_str(c, "action")?;
     let (tkey, tat, tname) = k.need_str(c, "type")?;
     let ty = c
@@ -1376,25 +1390,8 @@ fn parse_serve(
     module: &Module,
 ) -> Result<ServeBinding, BindError> {
     let at = k.at;
-    let event = module.event(name).filter(|&e| e != 0).ok_or_else(|| {
-        c.err(
-            at,
-            &k.path,
-            format!("the program has no event `{name}` a request can raise"),
-        )
-    })?;
-    let outs: Vec<Type> = module.events[event as usize]
-        .outputs
-        .iter()
-        .map(|o| o.1)
-        .collect();
-    let Some((&Type::Int, want)) = outs.split_first() else {
-        return Err(c.err(
-            at,
-            &k.path,
-            format!("the event's first value is the request's id: declare `@{name}(id: int, …)`"),
-        ));
-    };
+    let (event, outs) = id_event(c, k, name, module, "request")?;
+    let want = &outs[1..];
     let (_, _, service) = k.need_str(c, "service")?;
     let (rkey, rat, reply_name) = k.need_str(c, "reply")?;
     let reply = module

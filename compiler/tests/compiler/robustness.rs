@@ -212,6 +212,40 @@ proptest! {
         spans_are_inside(&src.join(" "))?;
     }
 
+    /// Brackets past the nesting limit, of every kind and mismatched, with
+    /// tokens between and an end anywhere (unclosed included): the group
+    /// read as a stand-in never panics a pass, every span stays in the
+    /// text, and E0012 is always said.
+    #[test]
+    fn brackets_past_the_limit_never_panic(
+        opens in prop::collection::vec(0..4usize, 257..320),
+        closes in prop::collection::vec(0..3usize, 0..330),
+        between in prop::collection::vec(0..VOCAB.len(), 0..20),
+        tail in prop::collection::vec(0..VOCAB.len(), 0..20),
+    ) {
+        let mut src = String::from("var x: int = ");
+        for o in &opens {
+            src.push_str(["(", "[", "{", "f("][*o]);
+        }
+        for t in &between {
+            src.push_str(VOCAB[*t]);
+            src.push(' ');
+        }
+        for c in &closes {
+            src.push_str([")", "]", "}"][*c]);
+        }
+        src.push_str(";\n");
+        for t in &tail {
+            src.push_str(VOCAB[*t]);
+            src.push(' ');
+        }
+        spans_are_inside(&src)?;
+        prop_assert!(
+            check(&src).diagnostics.iter().any(|d| d.code == rpl_compiler::Code::NestingTooDeep),
+            "no E0012"
+        );
+    }
+
     #[test]
     fn mutated_valid_programs_never_panic(
         pick in any::<usize>(),

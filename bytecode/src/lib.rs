@@ -26,6 +26,7 @@ pub mod disasm;
 pub mod duration;
 pub mod encode;
 pub mod flow;
+pub mod ids;
 pub mod instr;
 pub mod limits;
 pub mod module;

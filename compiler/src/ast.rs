@@ -157,8 +157,8 @@ pub struct EventDecl {
     pub outputs: Vec<Param>,
     pub source: EventSource,
     pub span: Span,
-    /// As [`GlobalDecl::id`].
-    pub id: Cell<Option<u32>>,
+    /// As [`GlobalDecl::id`], as the one event id of the module.
+    pub id: Cell<Option<EventId>>,
 }
 
 /// What makes an event occur, besides `emit` and the host.
@@ -184,10 +184,11 @@ pub struct BehaviourDecl {
     pub body: Block,
     pub hooks: Vec<Hook>,
     pub span: Span,
-    /// As [`GlobalDecl::id`].
-    pub id: Cell<Option<u32>>,
+    /// As [`GlobalDecl::id`], as the one behaviour id of the module.
+    pub id: Cell<Option<BehId>>,
 }
 
+pub use rpl_bytecode::ids::{BehId, EventId, RuleId};
 pub use rpl_bytecode::module::HookKind;
 
 /// `on suspend { … }`
@@ -204,8 +205,8 @@ pub struct RuleDecl {
     pub relations: Vec<Relation>,
     pub handler: Handler,
     pub span: Span,
-    /// Its index in the analysis's rule table, once checked.
-    pub id: Cell<Option<u32>>,
+    /// Its row in the analysis's rule table, once checked.
+    pub id: Cell<Option<RuleId>>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -351,7 +352,7 @@ pub enum StmtKind {
         event: Ident,
         args: Vec<Expr>,
         /// The event, once resolved.
-        id: Cell<Option<u32>>,
+        id: Cell<Option<EventId>>,
     },
     Fire(Vec<Expr>),
     When {
@@ -363,7 +364,7 @@ pub enum StmtKind {
         behaviour: Ident,
         args: Vec<Expr>,
         /// The behaviour, once resolved.
-        id: Cell<Option<u32>>,
+        id: Cell<Option<BehId>>,
     },
     Handler(Handler),
     /// Text the parser skipped after a syntax error.

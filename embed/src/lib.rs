@@ -89,6 +89,7 @@ pub use rpl_vm::{
 };
 
 pub use error::{from_bytecode, from_source, Error};
+pub use rpl_bytecode::ids::{BehId, EventId, RuleId, SensorId};
 pub use rpl_vm::sched::trace;
 pub use rpl_vm::typed::{Behaviour, Event, HostResult, HostType, IntoHostFn, Sensor};
 pub use rpl_vm::{

@@ -27,6 +27,7 @@ use crate::prelude::*;
 use core::any::Any;
 use core::fmt::Display;
 use core::marker::PhantomData;
+use rpl_bytecode::ids::{BehId, EventId, SensorId};
 use rpl_bytecode::{Str, Type, Value};
 
 /// A host function as the linker stores it: gets the host context and the
@@ -246,21 +247,26 @@ impl_into_host_fn!(A1, A2, A3, A4, A5, A6);
 /// A sensor resolved by name, with the Rust type of its values
 /// ([`crate::Vm::sensor`]).
 pub struct Sensor<T> {
-    pub(crate) index: u32,
+    pub(crate) id: SensorId,
     _t: PhantomData<fn() -> T>,
 }
 
 impl<T> Sensor<T> {
-    pub(crate) fn new(index: u32) -> Sensor<T> {
+    pub(crate) fn new(id: SensorId) -> Sensor<T> {
         Sensor {
-            index,
+            id,
             _t: PhantomData,
         }
     }
 
-    /// Its index in the module's sensor table.
+    /// Its row in the module's sensor table.
+    pub fn id(&self) -> SensorId {
+        self.id
+    }
+
+    /// Its index in the module's sensor table (`id().0`).
     pub fn index(&self) -> u32 {
-        self.index
+        self.id.0
     }
 }
 
@@ -273,32 +279,42 @@ impl<T> Copy for Sensor<T> {}
 
 impl<T> core::fmt::Debug for Sensor<T> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "Sensor({})", self.index)
+        write!(f, "Sensor({})", self.id.0)
     }
 }
 
 /// An event resolved by name ([`crate::Vm::event`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Event {
-    pub(crate) index: u32,
+    pub(crate) id: EventId,
 }
 
 impl Event {
-    /// Its index in the module's event table.
+    /// Its row in the module's event table.
+    pub fn id(&self) -> EventId {
+        self.id
+    }
+
+    /// Its index in the module's event table (`id().0`).
     pub fn index(&self) -> u32 {
-        self.index
+        self.id.0
     }
 }
 
 /// A behaviour resolved by name ([`crate::Vm::behaviour`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Behaviour {
-    pub(crate) index: u32,
+    pub(crate) id: BehId,
 }
 
 impl Behaviour {
-    /// Its index in the module's behaviour table.
+    /// Its row in the module's behaviour table.
+    pub fn id(&self) -> BehId {
+        self.id
+    }
+
+    /// Its index in the module's behaviour table (`id().0`).
     pub fn index(&self) -> u32 {
-        self.index
+        self.id.0
     }
 }

@@ -132,13 +132,13 @@ fn generate_with(
             &[],
             Type::Unit,
         );
-        fg.fire_event = ix16(ev);
+        fg.fire_event = ix16(ev.0);
         fg.block(body);
         let (f, err, _) = fg.finish();
         let func = g.push_func(f, err);
-        events[ev as usize].source = EventSource::Detector {
+        events[ev.ix()].source = EventSource::Detector {
             func,
-            inputs: syms.events[ev as usize].inputs.clone(),
+            inputs: syms.events[ev.ix()].inputs.clone(),
         };
     }
 
@@ -149,7 +149,7 @@ fn generate_with(
         let Some(bi) = b.id.get() else {
             continue;
         };
-        let info = &syms.behaviours[bi as usize];
+        let info = &syms.behaviours[bi.ix()];
         let params: Vec<Type> = info.params.iter().map(|p| p.1).collect();
         let mut fg = FnGen::new(
             &mut g,
@@ -197,9 +197,9 @@ fn generate_with(
             g.internal(decl.span, "a rule without its index");
             continue;
         };
-        let info = &analysis.rules[ri as usize];
+        let info = &analysis.rules[ri.ix()];
         let mut funcs: Vec<Option<u32>> = vec![None; info.handlers.len()];
-        handler_funcs(&mut g, ri, &decl.handler, &mut funcs);
+        handler_funcs(&mut g, ri.0, &decl.handler, &mut funcs);
         let mut handlers = Vec::with_capacity(funcs.len());
         for (h, func) in info.handlers.iter().zip(funcs) {
             let Some(func) = func else {
@@ -212,7 +212,7 @@ fn generate_with(
                 func,
             });
         }
-        rules[ri as usize] = Some(RuleDef {
+        rules[ri.ix()] = Some(RuleDef {
             level: info.level,
             preempts: info.preempts.clone(),
             handlers,

@@ -70,7 +70,7 @@ fn stmt_joins(s: &Stmt, out: &mut Vec<(u32, Span)>) {
             ..
         } if !args.is_empty() => {
             if let Some(b) = id.get() {
-                out.push((b, s.span));
+                out.push((b.0, s.span));
             }
         }
         StmtKind::Handler(h) => handler_joins(&h.body, out),

@@ -118,7 +118,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                             &syms,
                             &global_types,
                             &mut diags,
-                            BodyKind::Detector(ev),
+                            BodyKind::Detector(ev.0),
                         );
                         c.block(body);
                         locals.append(&mut c.refs);
@@ -153,11 +153,11 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
             }
             Item::Behaviour(b) => {
                 // A duplicate's body is checked with the first's parameters.
-                let params: Vec<(String, Type)> = match b.id.get().or(syms.behaviour(&b.name.name))
-                {
-                    Some(i) => syms.behaviours[i as usize].params.clone(),
-                    None => Vec::new(),
-                };
+                let params: Vec<(String, Type)> =
+                    match b.id.get().map(|b| b.0).or(syms.behaviour(&b.name.name)) {
+                        Some(i) => syms.behaviours[i as usize].params.clone(),
+                        None => Vec::new(),
+                    };
                 // Where each parameter is named (a duplicate's own list).
                 let at = |i: usize| b.params.get(i).map_or(b.name.span, |p| p.name.span);
                 let mut c = BodyChecker::new(&syms, &global_types, &mut diags, BodyKind::Behaviour);
@@ -196,7 +196,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                     (&mut diags, &mut locals),
                 );
                 let event = handlers.first().map_or(u32::MAX, |h: &HandlerInfo| h.event);
-                r.id.set(Some(rules.len() as u32));
+                r.id.set(Some(RuleId(rules.len() as u32)));
                 rules.push(RuleInfo {
                     event,
                     level: 0,

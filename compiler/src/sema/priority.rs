@@ -47,7 +47,7 @@ pub fn assign_levels(
     let mut below: Vec<Vec<u32>> = vec![Vec::new(); n + 2 * ne];
     let mut used = vec![false; 2 * ne];
     for decl in &decls {
-        let Some(ri) = decl.id.get().map(|i| i as usize) else {
+        let Some(ri) = decl.id.get().map(RuleId::ix) else {
             continue;
         };
         let own = rules[ri].event;

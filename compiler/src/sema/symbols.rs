@@ -731,22 +731,25 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                         "a timer event carries no values",
                     ));
                 }
-                d.id.set(declare(
-                    &mut s.event_ix,
-                    &mut s.events,
-                    |x| x.span,
-                    &d.name,
-                    "event",
-                    EventInfo {
-                        name: d.name.name.clone(),
-                        inputs,
-                        outputs,
-                        kind,
-                        span: d.name.span,
-                        builtin: false,
-                    },
-                    diags,
-                ));
+                d.id.set(
+                    declare(
+                        &mut s.event_ix,
+                        &mut s.events,
+                        |x| x.span,
+                        &d.name,
+                        "event",
+                        EventInfo {
+                            name: d.name.name.clone(),
+                            inputs,
+                            outputs,
+                            kind,
+                            span: d.name.span,
+                            builtin: false,
+                        },
+                        diags,
+                    )
+                    .map(crate::ast::EventId),
+                );
             }
             Item::Behaviour(d) => {
                 let params = types_of(&d.params, &s, diags);
@@ -777,20 +780,23 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                         }
                     }
                 }
-                d.id.set(declare(
-                    &mut s.behaviour_ix,
-                    &mut s.behaviours,
-                    |x| x.span,
-                    &d.name,
-                    "behaviour",
-                    BehaviourInfo {
-                        name: d.name.name.clone(),
-                        params,
-                        uses,
-                        span: d.name.span,
-                    },
-                    diags,
-                ));
+                d.id.set(
+                    declare(
+                        &mut s.behaviour_ix,
+                        &mut s.behaviours,
+                        |x| x.span,
+                        &d.name,
+                        "behaviour",
+                        BehaviourInfo {
+                            name: d.name.name.clone(),
+                            params,
+                            uses,
+                            span: d.name.span,
+                        },
+                        diags,
+                    )
+                    .map(crate::ast::BehId),
+                );
             }
             Item::Sensor(_)
             | Item::Resource(_)

@@ -1,36 +1,9 @@
-//! Typed indices, so that a behaviour can never be passed where a rule is
-//! meant. Each is the index in its module table; records keep the raw
-//! index and get names only at the JSON edge.
+//! The scheduler's ids: the module's rows (`rpl_bytecode::ids`, the one
+//! definition the compiler and the host use too) and an activation.
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-macro_rules! id {
-    ($(#[$doc:meta])* $name:ident) => {
-        $(#[$doc])*
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-        pub struct $name(pub u32);
-
-        impl $name {
-            /// The index into the module table.
-            pub fn ix(self) -> usize {
-                self.0 as usize
-            }
-        }
-    };
-}
-
-id!(
-    /// A `$Behaviour`.
-    BehId
-);
-id!(
-    /// An event rule `#...`.
-    RuleId
-);
-id!(
-    /// An `@Event`.
-    EventId
-);
+pub use rpl_bytecode::ids::{BehId, EventId, RuleId};
 
 /// Event 0 of every module is the runtime's `@Fault`.
 pub const FAULT: EventId = EventId(rpl_bytecode::module::FAULT_EVENT);

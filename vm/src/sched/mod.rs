@@ -161,14 +161,14 @@ pub struct TickInputs {
 impl TickInputs {
     /// Sets sensor `s` to `v` this tick.
     pub fn set<T: crate::HostType>(&mut self, s: crate::Sensor<T>, v: T) -> &mut TickInputs {
-        self.sensors.push((s.index, v.into_value()));
+        self.sensors.push((s.id.0, v.into_value()));
         self
     }
 
     /// Injects event `e` with `args` this tick (checked against the
     /// event's values when the tick runs).
     pub fn emit(&mut self, e: crate::Event, args: Vec<Value>) -> &mut TickInputs {
-        self.events.push((e.index, args));
+        self.events.push((e.id.0, args));
         self
     }
 
@@ -628,15 +628,12 @@ impl Vm {
                 asked: T::TYPE,
             });
         }
-        Ok(crate::Sensor::new(i as u32))
+        Ok(crate::Sensor::new(rpl_bytecode::ids::SensorId(i as u32)))
     }
 
     /// The value of sensor `s` as the program sees it.
     pub fn read<T: crate::HostType>(&self, s: crate::Sensor<T>) -> Option<T> {
-        self.inst
-            .sensors
-            .get(s.index as usize)
-            .and_then(T::from_value)
+        self.inst.sensors.get(s.id.ix()).and_then(T::from_value)
     }
 
     /// Event `name` as a handle, resolved once.
@@ -646,7 +643,7 @@ impl Vm {
     pub fn event(&self, name: &str) -> Result<crate::Event, HostError> {
         self.module()
             .event(name)
-            .map(|index| crate::Event { index })
+            .map(|i| crate::Event { id: EventId(i) })
             .ok_or_else(|| HostError::UnknownName {
                 kind: "event",
                 name: name.to_owned(),
@@ -660,7 +657,7 @@ impl Vm {
     pub fn behaviour(&self, name: &str) -> Result<crate::Behaviour, HostError> {
         self.module()
             .behaviour(name)
-            .map(|index| crate::Behaviour { index })
+            .map(|i| crate::Behaviour { id: BehId(i) })
             .ok_or_else(|| HostError::UnknownName {
                 kind: "behaviour",
                 name: name.to_owned(),
@@ -669,7 +666,7 @@ impl Vm {
 
     /// The state of behaviour `b`.
     pub fn state_of(&self, b: crate::Behaviour) -> State {
-        self.state(b.index)
+        self.state(b.id.0)
     }
 
     /// The host context given to the linker, if it is a `C`.

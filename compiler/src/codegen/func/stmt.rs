@@ -234,7 +234,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 let Some(e) = id.get() else {
                     return self.unresolved(event);
                 };
-                let e = ix16(e);
+                let e = ix16(e.0);
                 let base = self.args(args, s.span);
                 self.emit(Instr::Emit {
                     e: EventIdx(e),
@@ -273,7 +273,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 let Some(b) = id.get() else {
                     return self.unresolved(behaviour);
                 };
-                let b = BehaviourIdx(ix16(b));
+                let b = BehaviourIdx(ix16(b.0));
                 match op {
                     BehaviourOp::Join => {
                         let base = self.args(args, s.span);

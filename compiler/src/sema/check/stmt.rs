@@ -133,7 +133,7 @@ impl<'a> BodyChecker<'a> {
                 }
                 match self.syms.expect_event(event, self.diags) {
                     Some(ev) => {
-                        id.set(Some(ev));
+                        id.set(Some(EventId(ev)));
                         if ev == rpl_bytecode::module::FAULT_EVENT {
                             self.err(
                                 Diagnostic::error(
@@ -199,7 +199,7 @@ impl<'a> BodyChecker<'a> {
                     self.args_unchecked(args);
                     return;
                 };
-                id.set(Some(b));
+                id.set(Some(BehId(b)));
                 let params = &self.syms.behaviours[b as usize].params;
                 if matches!(op, BehaviourOp::Join | BehaviourOp::Restart) {
                     if args.len() != params.len() {

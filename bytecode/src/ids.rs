@@ -1,0 +1,39 @@
+//! One id per row of a module's tables, from the compiler to the host: the
+//! compiler's tree, the VM's scheduler and the host's handles name a
+//! behaviour, a rule, an event or a sensor with these, so that one can
+//! never be passed where another is meant. Each is the row's index in its
+//! table; trace records keep the raw index and get names only at the JSON
+//! edge. (Instruction operands are narrower, `instr::EventIdx` and the
+//! like: the encoding's widths, made from these at code generation.)
+
+macro_rules! id {
+    ($(#[$doc:meta])* $name:ident) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub struct $name(pub u32);
+
+        impl $name {
+            /// The index into the module table.
+            pub fn ix(self) -> usize {
+                self.0 as usize
+            }
+        }
+    };
+}
+
+id!(
+    /// A `$Behaviour`: its row in `Module::behaviours`.
+    BehId
+);
+id!(
+    /// An event rule `#...`: its row in `Module::rules`.
+    RuleId
+);
+id!(
+    /// An `@Event`: its row in `Module::events`.
+    EventId
+);
+id!(
+    /// A `sensor`: its row in `Module::sensors`.
+    SensorId
+);

@@ -1,7 +1,8 @@
 //! One id per row of a module's tables, from the compiler to the host: the
 //! compiler's tree, the VM's scheduler and the host's handles name a
-//! behaviour, a rule, an event or a sensor with these, so that one can
-//! never be passed where another is meant. Each is the row's index in its
+//! behaviour, a rule, an event, a sensor, a function, a global or an
+//! extern with these, so that one can never be passed where another is
+//! meant. Each is the row's index in its
 //! table; trace records keep the raw index and get names only at the JSON
 //! edge. (Instruction operands are narrower, `instr::EventIdx` and the
 //! like: the encoding's widths, made from these at code generation.)
@@ -16,6 +17,15 @@ macro_rules! id {
             /// The index into the module table.
             pub fn ix(self) -> usize {
                 self.0 as usize
+            }
+        }
+
+        /// The 16-bit operand an instruction names the row with, where it
+        /// fits (the format's limits refuse a module where it does not).
+        impl TryFrom<$name> for u16 {
+            type Error = core::num::TryFromIntError;
+            fn try_from(id: $name) -> Result<u16, Self::Error> {
+                u16::try_from(id.0)
             }
         }
     };
@@ -36,4 +46,17 @@ id!(
 id!(
     /// A `sensor`: its row in `Module::sensors`.
     SensorId
+);
+id!(
+    /// A function (`fn`, a behaviour's body, a hook, a detector, a
+    /// handler): its row in `Module::funcs`.
+    FuncId
+);
+id!(
+    /// A `var` or `const`: its row in `Module::globals`.
+    GlobalId
+);
+id!(
+    /// An `extern fn`: its row in `Module::externs`.
+    ExternId
 );

@@ -132,9 +132,9 @@ pub struct GlobalDecl {
     pub init: Expr,
     pub span: Span,
     pub is_const: bool,
-    /// Its index in the symbol table, once declared (`None` for a
+    /// Its row in the symbol table, once declared (`None` for a
     /// duplicate).
-    pub id: Cell<Option<u32>>,
+    pub id: Cell<Option<GlobalId>>,
 }
 
 /// `fn name(params) [-> type] { body }`
@@ -146,7 +146,7 @@ pub struct FnDecl {
     pub body: Block,
     pub span: Span,
     /// As [`GlobalDecl::id`].
-    pub id: Cell<Option<u32>>,
+    pub id: Cell<Option<FuncId>>,
 }
 
 /// A SensorEvent: `@Name [inputs] (outputs) <source>`.
@@ -188,7 +188,7 @@ pub struct BehaviourDecl {
     pub id: Cell<Option<BehId>>,
 }
 
-pub use rpl_bytecode::ids::{BehId, EventId, RuleId};
+pub use rpl_bytecode::ids::{BehId, EventId, ExternId, FuncId, GlobalId, RuleId, SensorId};
 pub use rpl_bytecode::module::HookKind;
 
 /// `on suspend { … }`
@@ -452,10 +452,10 @@ pub enum NameRef {
     Unresolved,
     /// A `let`, parameter, loop variable or binding, numbered per body.
     Local(u32),
-    /// A `var`, by declaration index.
-    Global(u32),
-    /// A sensor channel, by index.
-    Sensor(u32),
+    /// A `var` or `const`.
+    Global(GlobalId),
+    /// A sensor channel.
+    Sensor(SensorId),
     /// A standard-library constant (`pi`), by index in `rpl_stdlib::CONSTANTS`.
     Builtin(u32),
 }
@@ -493,10 +493,10 @@ impl ListMethod {
 pub enum CallTarget {
     #[default]
     Unresolved,
-    /// A script `fn`, by index.
-    Fn(u32),
-    /// A host `extern fn`, by index.
-    Extern(u32),
+    /// A script `fn`.
+    Fn(FuncId),
+    /// A host `extern fn`.
+    Extern(ExternId),
     /// A standard-library native.
     Native(NativeId),
     /// `string(x)` of a record, list or enum: the `ToStr` instruction.

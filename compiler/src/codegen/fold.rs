@@ -83,8 +83,8 @@ pub fn fold_within(
             NameRef::Builtin(c) => Const::Float(rpl_stdlib::CONSTANTS.get(c as usize)?.1),
             NameRef::Global(g) => match (
                 {
-                    spend(budget, size(g))?;
-                    global(g)?
+                    spend(budget, size(g.0))?;
+                    global(g.0)?
                 },
                 ty,
             ) {

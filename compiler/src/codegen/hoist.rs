@@ -93,7 +93,7 @@ impl Walk<'_> {
             ExprKind::Within { .. } => self.waits = true,
             ExprKind::Call(_, _, t) => {
                 if let CallTarget::Extern(x) = t.get() {
-                    self.waits |= (self.is_async)(x);
+                    self.waits |= (self.is_async)(x.0);
                 }
             }
             _ => {}

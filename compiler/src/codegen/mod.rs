@@ -78,7 +78,7 @@ fn generate_with(
     for item in &program.items {
         if let Item::Fn(f) = item {
             if let Some(i) = f.id.get() {
-                fn_decls[i as usize] = Some(f);
+                fn_decls[i.ix()] = Some(f);
             }
         }
     }
@@ -255,7 +255,7 @@ fn generate_with(
                 by_name.insert(d.name.name.clone(), (globals.len(), n));
                 globals.push(GlobalDef {
                     name: d.name.name.clone(),
-                    ty: analysis.global_types[i as usize],
+                    ty: analysis.global_types[i.ix()],
                     init,
                 });
             }

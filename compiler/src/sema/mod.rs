@@ -86,7 +86,7 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
     let mut global_types: Vec<Type> = syms.globals.iter().map(|g| g.ty).collect();
     for item in &program.items {
         let Item::Global(g) = item else { continue };
-        let Some(i) = g.id.get() else {
+        let Some(i) = g.id.get().map(|g| g.0) else {
             continue; // a duplicate, already reported
         };
         let declared = global_types[i as usize];
@@ -240,7 +240,7 @@ fn check_fn(
     let Some(i) = f.id.get() else {
         return; // a duplicate, already reported
     };
-    let info = &syms.fns[i as usize];
+    let info = &syms.fns[i.ix()];
     let mut c = BodyChecker::new(syms, globals, diags, BodyKind::Function(info.ret));
     for (p, t) in f.params.iter().zip(&info.params) {
         c.param(&p.name.name, p.name.span, *t);

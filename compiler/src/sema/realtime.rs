@@ -155,7 +155,7 @@ impl<'a> Bounder<'a> {
     fn expr(&mut self, e: &Expr) -> Cost {
         if let ExprKind::Call(_, _, target) = &e.kind {
             if let CallTarget::Fn(f) = target.get() {
-                self.fn_bound(f).map_err(|u| u.called(f, e.span))?;
+                self.fn_bound(f.0).map_err(|u| u.called(f.0, e.span))?;
             }
         }
         // The first subexpression without a bound, in source order.
@@ -186,7 +186,7 @@ pub fn check(program: &Program, syms: &Symbols, diags: &mut Vec<Diagnostic>) -> 
     for item in &program.items {
         if let Item::Fn(f) = item {
             if let Some(i) = f.id.get() {
-                fns[i as usize] = Some(f);
+                fns[i.ix()] = Some(f);
             }
         }
     }

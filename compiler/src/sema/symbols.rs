@@ -648,41 +648,47 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     );
                     continue;
                 }
-                d.id.set(declare(
-                    &mut s.global_ix,
-                    &mut s.globals,
-                    |x| x.span,
-                    &d.name,
-                    if d.is_const { "constant" } else { "variable" },
-                    GlobalInfo {
-                        name: d.name.name.clone(),
-                        ty,
-                        span: d.name.span,
-                        is_const: d.is_const,
-                        ty_failed,
-                    },
-                    diags,
-                ));
+                d.id.set(
+                    declare(
+                        &mut s.global_ix,
+                        &mut s.globals,
+                        |x| x.span,
+                        &d.name,
+                        if d.is_const { "constant" } else { "variable" },
+                        GlobalInfo {
+                            name: d.name.name.clone(),
+                            ty,
+                            span: d.name.span,
+                            is_const: d.is_const,
+                            ty_failed,
+                        },
+                        diags,
+                    )
+                    .map(crate::ast::GlobalId),
+                );
             }
             Item::Fn(d) => {
                 let (params, ret) = signature(&d.params, d.ret.as_ref(), &s, diags);
                 if let Some(i) = s.extern_fn(&d.name.name) {
                     clash(&d.name, s.externs[i as usize].span, diags);
                 } else {
-                    d.id.set(declare(
-                        &mut s.fn_ix,
-                        &mut s.fns,
-                        |x| x.span,
-                        &d.name,
-                        "function",
-                        FnInfo {
-                            name: d.name.name.clone(),
-                            params,
-                            ret,
-                            span: d.name.span,
-                        },
-                        diags,
-                    ));
+                    d.id.set(
+                        declare(
+                            &mut s.fn_ix,
+                            &mut s.fns,
+                            |x| x.span,
+                            &d.name,
+                            "function",
+                            FnInfo {
+                                name: d.name.name.clone(),
+                                params,
+                                ret,
+                                span: d.name.span,
+                            },
+                            diags,
+                        )
+                        .map(crate::ast::FuncId),
+                    );
                 }
             }
             Item::Event(d) => {

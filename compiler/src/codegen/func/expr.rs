@@ -400,7 +400,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 });
             }
             CallTarget::Extern(x) => {
-                let info = &self.m.analysis.symbols.externs[x as usize];
+                let info = &self.m.analysis.symbols.externs[x.ix()];
                 let i = if info.is_async {
                     Instr::CallAsync {
                         x: ExternIdx(super::ix16(x)),

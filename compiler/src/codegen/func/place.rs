@@ -70,7 +70,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 }
             }
             NameRef::Global(g) => {
-                let gt = self.m.global_type(g);
+                let gt = self.m.global_type(g.0);
                 let g = GlobalIdx(super::ix16(g));
                 let t = self.alloc(span);
                 match bin {

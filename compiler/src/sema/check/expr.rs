@@ -400,7 +400,7 @@ impl<'a> BodyChecker<'a> {
         self.expect(deadline, Type::Duration);
         let is_async = match &call.kind {
             ExprKind::Call(_, _, t) => match t.get() {
-                CallTarget::Extern(x) => self.syms.externs[x as usize].is_async,
+                CallTarget::Extern(x) => self.syms.externs[x.ix()].is_async,
                 _ => false,
             },
             _ => false,
@@ -472,7 +472,7 @@ impl<'a> BodyChecker<'a> {
                 );
                 return None;
             }
-            return Some((NameRef::Global(g), self.globals[g as usize]));
+            return Some((NameRef::Global(GlobalId(g)), self.globals[g as usize]));
         }
         if let Some(s) = self.syms.sensor(&id.name) {
             if self.kind == BodyKind::GlobalInit {
@@ -483,7 +483,10 @@ impl<'a> BodyChecker<'a> {
                 ));
                 return None;
             }
-            return Some((NameRef::Sensor(s), self.syms.sensors[s as usize].ty));
+            return Some((
+                NameRef::Sensor(SensorId(s)),
+                self.syms.sensors[s as usize].ty,
+            ));
         }
         if let Some(c) = rpl_stdlib::constant(&id.name) {
             return Some((NameRef::Builtin(c), Type::Float));

@@ -359,7 +359,7 @@ impl<'a> BodyChecker<'a> {
                     .with_help("declare it with `var` to change it"),
                 );
             }
-            (NameRef::Global(g), Some(self.globals[g as usize]))
+            (NameRef::Global(GlobalId(g)), Some(self.globals[g as usize]))
         } else if let Some(sn) = self.syms.sensor(&target.name) {
             self.err(
                 Diagnostic::error(
@@ -372,7 +372,7 @@ impl<'a> BodyChecker<'a> {
                 )
                 .with_help("keep derived state in a `var`"),
             );
-            (NameRef::Sensor(sn), None)
+            (NameRef::Sensor(SensorId(sn)), None)
         } else if let Some(c) = rpl_stdlib::constant(&target.name) {
             self.err(Diagnostic::error(
                 Code::NotAssignable,

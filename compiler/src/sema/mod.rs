@@ -153,11 +153,11 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
             }
             Item::Behaviour(b) => {
                 // A duplicate's body is checked with the first's parameters.
-                let params: Vec<(String, Type)> =
-                    match b.id.get().map(|b| b.0).or(syms.behaviour(&b.name.name)) {
-                        Some(i) => syms.behaviours[i as usize].params.clone(),
-                        None => Vec::new(),
-                    };
+                let params: Vec<(String, Type)> = match b.id.get().or(syms.behaviour(&b.name.name))
+                {
+                    Some(i) => syms.behaviours[i.ix()].params.clone(),
+                    None => Vec::new(),
+                };
                 // Where each parameter is named (a duplicate's own list).
                 let at = |i: usize| b.params.get(i).map_or(b.name.span, |p| p.name.span);
                 let mut c = BodyChecker::new(&syms, &global_types, &mut diags, BodyKind::Behaviour);

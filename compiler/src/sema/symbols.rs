@@ -205,26 +205,26 @@ pub struct Symbols {
 }
 
 impl Symbols {
-    pub fn sensor(&self, name: &str) -> Option<u32> {
-        self.sensor_ix.get(name).copied()
+    pub fn sensor(&self, name: &str) -> Option<crate::ast::SensorId> {
+        self.sensor_ix.get(name).copied().map(crate::ast::SensorId)
     }
-    pub fn extern_fn(&self, name: &str) -> Option<u32> {
-        self.extern_ix.get(name).copied()
+    pub fn extern_fn(&self, name: &str) -> Option<crate::ast::ExternId> {
+        self.extern_ix.get(name).copied().map(crate::ast::ExternId)
     }
     pub fn resource(&self, name: &str) -> Option<u32> {
         self.resource_ix.get(name).copied()
     }
-    pub fn global(&self, name: &str) -> Option<u32> {
-        self.global_ix.get(name).copied()
+    pub fn global(&self, name: &str) -> Option<crate::ast::GlobalId> {
+        self.global_ix.get(name).copied().map(crate::ast::GlobalId)
     }
-    pub fn function(&self, name: &str) -> Option<u32> {
-        self.fn_ix.get(name).copied()
+    pub fn function(&self, name: &str) -> Option<crate::ast::FuncId> {
+        self.fn_ix.get(name).copied().map(crate::ast::FuncId)
     }
-    pub fn event(&self, name: &str) -> Option<u32> {
-        self.event_ix.get(name).copied()
+    pub fn event(&self, name: &str) -> Option<crate::ast::EventId> {
+        self.event_ix.get(name).copied().map(crate::ast::EventId)
     }
-    pub fn behaviour(&self, name: &str) -> Option<u32> {
-        self.behaviour_ix.get(name).copied()
+    pub fn behaviour(&self, name: &str) -> Option<crate::ast::BehId> {
+        self.behaviour_ix.get(name).copied().map(crate::ast::BehId)
     }
 
     /// Resolves an event reference, reporting an unknown one.
@@ -243,7 +243,7 @@ impl Symbols {
             }
             diags.push(d);
         }
-        found
+        found.map(|e| e.0)
     }
 
     /// Resolves a behaviour reference, reporting an unknown one.
@@ -264,7 +264,7 @@ impl Symbols {
             }
             diags.push(d);
         }
-        found
+        found.map(|b| b.0)
     }
 
     /// Names in the value namespace, for "did you mean".
@@ -587,7 +587,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                 match s.sensor(&p.name.name) {
                     None => declare_sensor(&mut s, &p.name, ty, diags),
                     Some(i) => {
-                        let prev = &s.sensors[i as usize];
+                        let prev = &s.sensors[i.ix()];
                         if prev.ty != ty {
                             diags.push(
                                 Diagnostic::error(
@@ -612,7 +612,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
             Item::Extern(d) => {
                 let (params, ret) = signature(&d.params, d.ret.as_ref(), &s, diags);
                 if let Some(i) = s.function(&d.name.name) {
-                    clash(&d.name, s.fns[i as usize].span, diags);
+                    clash(&d.name, s.fns[i.ix()].span, diags);
                 } else {
                     declare(
                         &mut s.extern_ix,
@@ -644,7 +644,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                             d.name.span,
                             format!("`{}` is already a sensor", d.name.name),
                         )
-                        .with_label(s.sensors[i as usize].span, "sensor declared here"),
+                        .with_label(s.sensors[i.ix()].span, "sensor declared here"),
                     );
                     continue;
                 }
@@ -670,7 +670,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
             Item::Fn(d) => {
                 let (params, ret) = signature(&d.params, d.ret.as_ref(), &s, diags);
                 if let Some(i) = s.extern_fn(&d.name.name) {
-                    clash(&d.name, s.externs[i as usize].span, diags);
+                    clash(&d.name, s.externs[i.ix()].span, diags);
                 } else {
                     d.id.set(
                         declare(
@@ -711,7 +711,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                                 )),
                             );
                         }
-                        found
+                        found.map(|s| s.0)
                     })
                     .collect();
                 let kind = match &d.source {

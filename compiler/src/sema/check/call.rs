@@ -32,14 +32,14 @@ impl<'a> BodyChecker<'a> {
         }
         let syms = self.syms;
         if let Some(f) = syms.function(&callee.name) {
-            target.set(CallTarget::Fn(FuncId(f)));
-            let info = &syms.fns[f as usize];
+            target.set(CallTarget::Fn(f));
+            let info = &syms.fns[f.ix()];
             self.fixed_args(span, &callee.name, &info.params, args);
             return Some(info.ret);
         }
         if let Some(x) = syms.extern_fn(&callee.name) {
-            target.set(CallTarget::Extern(ExternId(x)));
-            let info = &syms.externs[x as usize];
+            target.set(CallTarget::Extern(x));
+            let info = &syms.externs[x.ix()];
             if info.is_async && self.kind != BodyKind::Behaviour {
                 self.err(
                     Diagnostic::error(

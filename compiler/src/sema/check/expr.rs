@@ -448,10 +448,10 @@ impl<'a> BodyChecker<'a> {
         }
         if let Some(g) = self.syms.global(&id.name) {
             // A constant declared earlier is a constant.
-            let earlier_const = self.syms.globals[g as usize].is_const
-                && self.init_of.is_some_and(|current| g < current);
+            let earlier_const = self.syms.globals[g.ix()].is_const
+                && self.init_of.is_some_and(|current| g.0 < current);
             if self.kind == BodyKind::GlobalInit && !earlier_const {
-                if self.syms.globals[g as usize].is_const {
+                if self.syms.globals[g.ix()].is_const {
                     self.err(
                         Diagnostic::error(
                             Code::NotConstant,
@@ -472,7 +472,7 @@ impl<'a> BodyChecker<'a> {
                 );
                 return None;
             }
-            return Some((NameRef::Global(GlobalId(g)), self.globals[g as usize]));
+            return Some((NameRef::Global(g), self.globals[g.ix()]));
         }
         if let Some(s) = self.syms.sensor(&id.name) {
             if self.kind == BodyKind::GlobalInit {
@@ -483,10 +483,7 @@ impl<'a> BodyChecker<'a> {
                 ));
                 return None;
             }
-            return Some((
-                NameRef::Sensor(SensorId(s)),
-                self.syms.sensors[s as usize].ty,
-            ));
+            return Some((NameRef::Sensor(s), self.syms.sensors[s.ix()].ty));
         }
         if let Some(c) = rpl_stdlib::constant(&id.name) {
             return Some((NameRef::Builtin(c), Type::Float));

@@ -349,7 +349,7 @@ impl<'a> BodyChecker<'a> {
                 (NameRef::Local(l.id), Some(l.ty))
             }
         } else if let Some(g) = self.syms.global(&target.name) {
-            if self.syms.globals[g as usize].is_const {
+            if self.syms.globals[g.ix()].is_const {
                 self.err(
                     Diagnostic::error(
                         Code::NotAssignable,
@@ -359,7 +359,7 @@ impl<'a> BodyChecker<'a> {
                     .with_help("declare it with `var` to change it"),
                 );
             }
-            (NameRef::Global(GlobalId(g)), Some(self.globals[g as usize]))
+            (NameRef::Global(g), Some(self.globals[g.ix()]))
         } else if let Some(sn) = self.syms.sensor(&target.name) {
             self.err(
                 Diagnostic::error(
@@ -372,7 +372,7 @@ impl<'a> BodyChecker<'a> {
                 )
                 .with_help("keep derived state in a `var`"),
             );
-            (NameRef::Sensor(SensorId(sn)), None)
+            (NameRef::Sensor(sn), None)
         } else if let Some(c) = rpl_stdlib::constant(&target.name) {
             self.err(Diagnostic::error(
                 Code::NotAssignable,

@@ -60,3 +60,16 @@ id!(
     /// An `extern fn`: its row in `Module::externs`.
     ExternId
 );
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_id_is_its_row_and_narrows_to_an_operand_only_where_it_fits() {
+        assert_eq!(EventId(7).ix(), 7);
+        assert_eq!(u16::try_from(GlobalId(65_535)), Ok(65_535));
+        assert!(u16::try_from(FuncId(65_536)).is_err());
+        assert!(BehId(1) < BehId(2));
+    }
+}

@@ -10,13 +10,8 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-const PROGRAM: &str = "
-sensor x: int;
-extern fn act(v: int);
-@Changed [x] (v: int) { fire(x); }
-$Act(v: int) { act(v); }
-#@Changed(v) { join $Act(v); }
-";
+/// Publishes each new reading of `x` back through `act`.
+const PROGRAM: &str = include_str!("echo.rpl");
 
 fn py() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/py/dds_ping.py")

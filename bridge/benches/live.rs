@@ -16,13 +16,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
-const PROGRAM: &str = "
-sensor x: int;
-extern fn act(v: int);
-@Changed [x] (v: int) { fire(x); }
-$Act(v: int) { act(v); }
-#@Changed(v) { join $Act(v); }
-";
+/// Publishes each new reading of `x` back through `act`.
+const PROGRAM: &str = include_str!("echo.rpl");
 
 /// `std_msgs/msg/Int64`'s `data`, from the built-in definitions.
 fn int64() -> Plan {

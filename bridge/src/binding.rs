@@ -603,6 +603,21 @@ fn value_of(c: &Ctx, key: &str, v: &Spanned<DeValue>, ty: Type) -> Result<Value,
 }
 
 impl Binding {
+    /// The `[session]` of `file` and nothing bound yet.
+    pub fn bare(file: String, session: Session) -> Binding {
+        Binding {
+            file,
+            session,
+            sensors: Vec::new(),
+            events: Vec::new(),
+            publishes: Vec::new(),
+            calls: Vec::new(),
+            serves: Vec::new(),
+            actions: Vec::new(),
+            action_servers: Vec::new(),
+        }
+    }
+
     /// Parses `text` (the file `file`) and checks it against `module`.
     ///
     /// # Errors
@@ -641,17 +656,7 @@ impl Binding {
         let base = Path::new(file).parent().unwrap_or(Path::new(""));
         let own: Vec<PathBuf> = session.interfaces.iter().map(|f| base.join(f)).collect();
         c.store.prepend(own);
-        let mut b = Binding {
-            file: file.to_owned(),
-            session,
-            sensors: Vec::new(),
-            events: Vec::new(),
-            publishes: Vec::new(),
-            calls: Vec::new(),
-            serves: Vec::new(),
-            actions: Vec::new(),
-            action_servers: Vec::new(),
-        };
+        let mut b = Binding::bare(file.to_owned(), session);
         let p = b.session.protocol;
         if let Some((key, v)) = top.take("sensors") {
             for (name, entry) in table(&c, &key, v)? {

@@ -6,13 +6,11 @@
 //! and sets `RPL_REQUIRE_DDS=1`, so there a missing module or namespace
 //! fails the test; elsewhere it skips, saying why.
 
+use crate::fib;
+use crate::process::{assert_replays, root, write_live, Reap};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn skip(why: &str) {
     assert!(
@@ -68,79 +66,9 @@ impl Drop for Netns {
     }
 }
 
-struct Reap(std::process::Child);
-impl Drop for Reap {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+const PROGRAM: &str = include_str!("fixtures/dds_robot.rpl");
 
-const PROGRAM: &str = r#"
-type Header = { stamp: duration, frame_id: string };
-type Battery = { header: Header, percentage: float, cell_voltage: [float; 16] };
-type V = { x: float, y: float, z: float };
-type Twist = { linear: V, angular: V };
-sensor battery: Battery;
-extern fn drive(cmd: Twist);
-extern async fn dock() -> bool;
-extern async fn fib(order: int) -> bool;
-var acted: bool = false;
-@Docked;
-@ShortDone;
-@Fed(seq: [int; 64]);
-@Arm(id: int, arm: bool);
-extern fn arm_reply(id: int, ok: bool, message: string);
-@Low [battery] (pct: float, cells: int) {
-    when battery.header.frame_id != "" && battery.percentage < 0.2 {
-        fire(battery.percentage, battery.cell_voltage.len());
-    }
-}
-$Report(pct: float, cells: int) {
-    drive(Twist { linear: V { x: pct, y: float(cells), z: 0.0 }, angular: V { x: 0.0, y: 0.0, z: secs(battery.header.stamp) } });
-    if dock() {
-        log("docked");
-        if !acted { acted = true; emit Docked; }
-    }
-}
-$Short { if fib(3) { log("fib 3 succeeded"); } emit ShortDone; }
-$Long { let ok = fib(40); log("fib 40 ended"); }
-#@Docked { join $Short; }
-#@ShortDone { join $Long; }
-#@Fed(seq) { quit $Long; }
-$Arming(id: int, arm: bool) { arm_reply(id, arm, format("armed by request {}", id)); }
-#@Low(pct, cells) { join $Report(pct, cells); }
-#@Arm(id, arm) { join $Arming(id, arm); }
-"#;
-
-const BINDING: &str = r#"
-[session]
-protocol = "ros2-dds"
-node = "dds_robot"
-interfaces = ["share"]
-[sensors.battery]
-topic = "/battery_state"
-type = "sensor_msgs/msg/BatteryState"
-[externs.drive]
-topic = "/cmd_vel"
-type = "geometry_msgs/msg/Twist"
-[externs.dock]
-service = "/dock"
-type = "std_srvs/srv/Trigger"
-timeout_ms = 10000
-[externs.fib]
-action = "/fibonacci"
-type = "example_interfaces/action/Fibonacci"
-args = ["order"]
-feedback = "Fed"
-feedback_args = ["sequence"]
-[services.Arm]
-service = "/arm"
-type = "std_srvs/srv/SetBool"
-args = ["data"]
-reply = "arm_reply"
-result = ["success", "message"]
-"#;
+const BINDING: &str = include_str!("fixtures/dds_robot.bind.toml");
 
 /// BatteryState in and Twist out, a Trigger RPL calls, a SetBool it serves
 /// and a Fibonacci action it drives (one goal to success with feedback, one
@@ -152,9 +80,8 @@ fn cyclone_dds_topics_and_services_both_ways() {
     let Some((ns, d)) = setup("topics") else {
         return;
     };
-    fibonacci_action(&d);
-    std::fs::write(d.join("robot.rpl"), PROGRAM).unwrap();
-    std::fs::write(d.join("robot.bind.toml"), BINDING).unwrap();
+    fib::interface(&d);
+    write_live(&d, "robot", PROGRAM, BINDING);
     let (report, out, err, t, record) = run_with(&ns, &d, "tests/py/dds_peer.py");
     let j: serde_json::Value =
         serde_json::from_str(&report).unwrap_or_else(|e| panic!("{e}: {report}\n{out}\n{err}"));
@@ -180,31 +107,7 @@ fn cyclone_dds_topics_and_services_both_ways() {
     );
     // The action: the short goal succeeded with feedback, the long one was
     // cancelled on the server when its behaviour quit.
-    let goals = j["goals"].as_array().unwrap();
-    assert_eq!(goals.len(), 2, "{report}\n{out}\n{err}");
-    assert_eq!(
-        (goals[0]["order"].as_i64(), goals[0]["status"].as_i64()),
-        (Some(3), Some(4)),
-        "{report}"
-    );
-    assert_eq!(
-        (goals[1]["order"].as_i64(), goals[1]["status"].as_i64()),
-        (Some(40), Some(5)),
-        "{report}"
-    );
-    assert_eq!(
-        j["cancels"].as_array().unwrap(),
-        &[goals[1]["uuid"].clone()],
-        "{report}"
-    );
-    assert!(out.contains("fib 3 succeeded"), "{out}\n{err}");
-    assert!(!out.contains("fib 40 ended"), "{out}");
-    for goal in ["sent", "accepted", "succeeded", "cancel sent"] {
-        assert!(
-            t.contains(&format!(r#""goal":"{goal}""#)),
-            "{goal} is traced:\n{t}"
-        );
-    }
+    fib::assert_driven(&report, &format!("{out}\n{err}"), &t);
     assert!(t.contains(r#""event":"Fed""#), "feedback raised @Fed:\n{t}");
     // The peer's twist reader says its type hash is all zeros: warned of,
     // once; its battery writer's real hash is not.
@@ -221,42 +124,9 @@ fn cyclone_dds_topics_and_services_both_ways() {
     assert_replays(&record);
 }
 
-const EXTRAS_PROGRAM: &str = r#"
-sensor go: bool;
-extern async fn late() -> bool;
-extern async fn slow() -> bool;
-extern async fn never() -> bool;
-@Go [go] { when go { fire(); } }
-$Late { if late() { log(format("late answered at {}", time_of_day(clock()))); } }
-$Slow { let ok = slow() within 300ms else false; log(format("slow answered {}", ok)); }
-$Never { let ok = never(); log("never answered"); }
-#@Go { join $Late; join $Slow; join $Never; }
-"#;
+const EXTRAS_PROGRAM: &str = include_str!("fixtures/dds_extras.rpl");
 
-const EXTRAS_BINDING: &str = r#"
-[session]
-protocol = "ros2-dds"
-node = "extras"
-interfaces = ["share"]
-use_sim_time = true
-rosout = true
-[sensors.go]
-topic = "/go"
-type = "std_msgs/msg/Bool"
-initial = true
-[externs.late]
-service = "/late"
-type = "std_srvs/srv/Trigger"
-wait_ms = 10000
-[externs.slow]
-service = "/slow"
-type = "std_srvs/srv/Trigger"
-control = "/notices"
-[externs.never]
-service = "/never"
-type = "std_srvs/srv/Trigger"
-wait_ms = 300
-"#;
+const EXTRAS_BINDING: &str = include_str!("fixtures/dds_extras.bind.toml");
 
 /// The rest of a graph over DDS, against Cyclone: ticks follow the
 /// simulator's `/clock`, `log` lines reach `/rosout`, a call that times out
@@ -269,8 +139,7 @@ fn cyclone_dds_clock_rosout_control_and_wait() {
     let Some((ns, d)) = setup("extras") else {
         return;
     };
-    std::fs::write(d.join("robot.rpl"), EXTRAS_PROGRAM).unwrap();
-    std::fs::write(d.join("robot.bind.toml"), EXTRAS_BINDING).unwrap();
+    write_live(&d, "robot", EXTRAS_PROGRAM, EXTRAS_BINDING);
     let (report, out, err, t, record) = run_with(&ns, &d, "tests/py/dds_extras.py");
     let j: serde_json::Value =
         serde_json::from_str(&report).unwrap_or_else(|e| panic!("{e}: {report}\n{out}\n{err}"));
@@ -309,45 +178,6 @@ fn cyclone_dds_clock_rosout_control_and_wait() {
     assert_replays(&record);
 }
 
-const SERVER_PROGRAM: &str = r#"
-@Fib(id: int, order: int);
-@FibCancel(id: int);
-extern fn fib_feedback(id: int, seq: [int; 64]);
-extern fn fib_result(id: int, ok: bool, seq: [int; 64]);
-var stop: bool = false;
-// One step each 50 ms, feedback after each; a cancel ends it early.
-$Compute(id: int, order: int) {
-    stop = false;
-    let seq: [int; 64] = [0, 1];
-    let k = 0;
-    while k < order && !stop {
-        wait 50ms;
-        seq.push(seq[seq.len() - 1] + seq[seq.len() - 2]);
-        fib_feedback(id, seq);
-        k += 1;
-    }
-    fib_result(id, !stop, seq);
-}
-#@Fib(id, order) { join $Compute(id, order); }
-#@FibCancel(id) { stop = true; }
-"#;
-
-const SERVER_BINDING: &str = r#"
-[session]
-protocol = "ros2-dds"
-node = "fibd"
-interfaces = ["share"]
-[actions.Fib]
-action = "/fibonacci"
-type = "example_interfaces/action/Fibonacci"
-args = ["order"]
-feedback = "fib_feedback"
-feedback_args = ["sequence"]
-result = "fib_result"
-result_args = ["sequence"]
-cancel = "FibCancel"
-"#;
-
 /// RPL serves a Fibonacci action to a Cyclone DDS client made as
 /// rcl_action's: goal 1 runs to success with every step's feedback, goal 2
 /// is cancelled by the client and ended canceled by the program; the
@@ -358,52 +188,15 @@ fn cyclone_dds_client_drives_an_action_rpl_serves() {
     let Some((ns, d)) = setup("serve-action") else {
         return;
     };
-    fibonacci_action(&d);
-    std::fs::write(d.join("robot.rpl"), SERVER_PROGRAM).unwrap();
-    std::fs::write(d.join("robot.bind.toml"), SERVER_BINDING).unwrap();
-    let (report, out, err, t, record) = run_with(&ns, &d, "tests/py/dds_action_client.py");
-    let j: serde_json::Value =
-        serde_json::from_str(&report).unwrap_or_else(|e| panic!("{e}: {report}\n{out}\n{err}"));
-    let g = j["goals"].as_array().unwrap();
-    assert_eq!(g.len(), 2, "{report}");
-    assert_eq!(g[0]["accepted"], true, "{report}\n{err}");
-    assert_eq!(g[0]["status"], 4, "{report}\n{err}");
-    assert_eq!(
-        g[0]["sequence"],
-        serde_json::json!([0, 1, 1, 2, 3, 5, 8]),
-        "{report}"
+    fib::interface(&d);
+    let binding = format!(
+        "[session]\nprotocol = \"ros2-dds\"\n{}",
+        fib::SERVER_BINDING
     );
-    assert_eq!(g[0]["feedback"].as_array().unwrap().len(), 5, "{report}");
-    assert_eq!(g[1]["cancel_code"], 0, "{report}");
-    assert_eq!(g[1]["status"], 5, "{report}\n{err}");
-    assert!(g[1]["sequence"].as_array().unwrap().len() < 32, "{report}");
-    let st = |i: usize| g[i]["statuses"].as_array().unwrap().clone();
-    assert_eq!(st(0).last(), Some(&serde_json::json!(4)), "{report}");
-    assert!(st(0).contains(&serde_json::json!(2)), "executing: {report}");
-    assert_eq!(st(1).last(), Some(&serde_json::json!(5)), "{report}");
-    for goal in [
-        "accepted",
-        "executing",
-        "canceling",
-        "succeeded",
-        "canceled",
-    ] {
-        assert!(
-            t.contains(&format!(r#""goal":"{goal}""#)),
-            "{goal} is traced:\n{t}"
-        );
-    }
+    write_live(&d, "robot", fib::SERVER, &binding);
+    let (report, out, err, t, record) = run_with(&ns, &d, "tests/py/dds_action_client.py");
+    fib::assert_served(&report, &format!("{out}\n{err}"), &t);
     assert_replays(&record);
-}
-
-/// `example_interfaces/action/Fibonacci`, which rosbags' store lacks.
-fn fibonacci_action(d: &Path) {
-    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
-    std::fs::write(
-        d.join("share/example_interfaces/action/Fibonacci.action"),
-        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
-    )
-    .unwrap();
 }
 
 /// Skips (saying why) unless Python's cyclonedds and a network namespace
@@ -490,18 +283,4 @@ fn run_with(
     let _ = std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err);
     let t = std::fs::read_to_string(&trace).unwrap_or_default();
     (report, out, err, t, record)
-}
-
-/// `rpl replay` of `record` says it replays identically.
-fn assert_replays(record: &Path) {
-    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("replay")
-        .arg(record)
-        .output()
-        .unwrap();
-    let msg = String::from_utf8_lossy(&replay.stderr);
-    assert!(
-        replay.status.success() && msg.contains("replay identical"),
-        "{msg}"
-    );
 }

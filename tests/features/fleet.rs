@@ -3,13 +3,10 @@
 //! zenoh on loopback. The carer's battery is too low, so it calls the
 //! helper, who walks to the room; both records replay offline.
 
+use crate::process::{free_port, root};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn robot(name: &str, port: u16, dir: &Path) -> Child {
     let bind = dir.join(format!("{name}.bind.toml"));
@@ -46,14 +43,8 @@ fn stop(child: Child) -> String {
 #[test]
 fn the_carer_calls_the_helper_across_robots() {
     let _turn = crate::turn_read();
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let dir = std::env::temp_dir().join(format!("rpl-fleet-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let port = free_port();
+    let dir = crate::process::dir("fleet", "robots");
     let plant = rpl_fleet::Plant::start(&format!("tcp/127.0.0.1:{port}")).unwrap();
     // The helper first: a call for help published before its subscriber
     // is up would reach nobody (zenoh keeps no history by default).

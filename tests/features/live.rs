@@ -7,6 +7,7 @@
 
 use crate::common::exited;
 use crate::poll::until;
+use crate::process::{free_port, root, sigint};
 use rpl_bridge::cdr;
 use rpl_bridge::iface::{self, MsgType, Store};
 use rpl_bridge::plan::Plan;
@@ -19,31 +20,12 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn rpl() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rpl"))
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free loopback port")
-}
-
 fn plant(port: u16) -> zenoh::Session {
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
-    c.insert_json5("listen/endpoints", &format!("[\"tcp/127.0.0.1:{port}\"]"))
-        .unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    zenoh::open(c)
-        .wait()
-        .expect("the plant's session opens on loopback")
+    crate::loopback::listening(port)
 }
 
 fn key(topic: &str, m: &MsgType) -> String {
@@ -77,10 +59,7 @@ fn twist() -> Plan {
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rpl-live-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    crate::process::dir("live", name)
 }
 
 fn binding(port: u16) -> String {
@@ -90,15 +69,6 @@ fn binding(port: u16) -> String {
     .unwrap();
     text.replace("tcp/127.0.0.1:7447", &format!("tcp/127.0.0.1:{port}"))
         .replace("timeout_ms = 60000", "timeout_ms = 5000")
-}
-
-fn sigint(child: &Child) {
-    let ok = Command::new("sh")
-        .args(["-c", &format!("kill -INT {}", child.id())])
-        .status()
-        .expect("kill runs")
-        .success();
-    assert!(ok, "SIGINT delivered");
 }
 
 fn wait_exit(mut child: Child, secs: u64) -> (std::process::ExitStatus, String, String) {

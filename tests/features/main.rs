@@ -27,12 +27,19 @@ mod common;
 #[cfg(feature = "dds")]
 mod dds;
 #[cfg(feature = "live")]
+mod fib;
+#[cfg(feature = "live")]
 mod fleet;
 #[cfg(feature = "live")]
 mod live;
 #[cfg(feature = "live")]
+#[path = "../support/loopback.rs"]
+mod loopback;
+#[cfg(feature = "live")]
 #[path = "../support/poll.rs"]
 mod poll;
+#[cfg(feature = "live")]
+mod process;
 #[cfg(feature = "live")]
 mod python_peers;
 

@@ -4,14 +4,14 @@
 //! `RPL_REQUIRE_PY_PEERS=1`, so there a missing module fails the test;
 //! elsewhere the tests skip, saying why.
 
-use std::io::{BufRead, BufReader};
+use crate::fib;
+use crate::process::{
+    assert_goals_traced, assert_replays, free_port, interrupt, live_run, root, write_live, Peer,
+    Reap,
+};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// `python3`, if it has the peers' modules.
 fn python() -> Option<Command> {
@@ -32,28 +32,15 @@ fn python() -> Option<Command> {
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rpl-py-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    crate::process::dir("py", name)
 }
 
 #[test]
 fn a_python_ros2_peer_talks_to_a_live_run() {
     let _turn = crate::turn_read();
-    let Some(mut py) = python() else { return };
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .unwrap()
-        .port();
-    let mut peer = py
-        .arg(root().join("tests/py/ros2_peer.py"))
-        .arg(port.to_string())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
-    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let Some(_) = python() else { return };
+    let port = free_port();
+    let mut peer = Peer::start("ros2_peer.py", &[&port.to_string()]);
     let d = dir("peer");
     let bind = d.join("patrol.bind.toml");
     let text = std::fs::read_to_string(root().join("examples/ros2/patrol.bind.toml")).unwrap();
@@ -66,16 +53,8 @@ fn a_python_ros2_peer_talks_to_a_live_run() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let report = lines.next().expect("the peer reports").unwrap();
-    let _ = Command::new("sh")
-        .args(["-c", &format!("kill -INT {}", rpl.id())])
-        .status();
-    let t = Instant::now();
-    while rpl.try_wait().unwrap().is_none() {
-        assert!(t.elapsed() < Duration::from_secs(20), "rpl stops on SIGINT");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = peer.wait();
+    let report = peer.report();
+    interrupt(&mut rpl);
     let mut stdout = String::new();
     std::io::Read::read_to_string(&mut rpl.stdout.take().unwrap(), &mut stdout).unwrap();
     let j: serde_json::Value = serde_json::from_str(&report).unwrap();
@@ -292,19 +271,8 @@ fn battery_state_and_odometry_in_twist_out() {
     let Some(mut py) = python() else { return };
     let d = dir("robot");
     jazzy_interfaces(&mut py, &d);
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .unwrap()
-        .port();
-    let mut peer = Command::new("python3")
-        .arg(root().join("tests/py/robot_peer.py"))
-        .arg(port.to_string())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
-    assert_eq!(lines.next().unwrap().unwrap(), "ready");
-    let _peer = Reap(peer);
+    let port = free_port();
+    let mut peer = Peer::start("robot_peer.py", &[&port.to_string()]);
     let bind = d.join("battery.bind.toml");
     let text = std::fs::read_to_string(root().join("examples/ros2/battery.bind.toml")).unwrap();
     std::fs::write(&bind, text.replace("7447", &port.to_string())).unwrap();
@@ -323,8 +291,7 @@ fn battery_state_and_odometry_in_twist_out() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let pid = rpl.id();
-    let report = match lines.next() {
+    let report = match peer.lines.next() {
         Some(Ok(r)) => r,
         _ => {
             let _ = rpl.kill();
@@ -333,14 +300,7 @@ fn battery_state_and_odometry_in_twist_out() {
             panic!("the peer did not report; rpl said:\n{err}");
         }
     };
-    let _ = Command::new("sh")
-        .args(["-c", &format!("kill -INT {pid}")])
-        .status();
-    let t = Instant::now();
-    while rpl.try_wait().unwrap().is_none() {
-        assert!(t.elapsed() < Duration::from_secs(20), "rpl stops on SIGINT");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    interrupt(&mut rpl);
     let mut err = String::new();
     std::io::Read::read_to_string(&mut rpl.stderr.take().unwrap(), &mut err).unwrap();
     let j: serde_json::Value = serde_json::from_str(&report).unwrap();
@@ -357,23 +317,6 @@ fn battery_state_and_odometry_in_twist_out() {
     );
 }
 
-/// Kills a child process when the test ends, passed or not.
-struct Reap(std::process::Child);
-
-impl Drop for Reap {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .unwrap()
-        .port()
-}
-
 /// Transient local both ways, against zenoh-ext's advanced publisher and
 /// subscriber in Python (as rmw_zenoh builds them): a `/robot_description`
 /// published before RPL started reaches its sensor, and what RPL published
@@ -384,29 +327,17 @@ fn a_transient_local_late_join_both_ways() {
     let Some(_) = python() else { return };
     let d = dir("latched");
     let (peer_port, rpl_port) = (free_port(), free_port());
-    let mut publisher = Command::new("python3")
-        .arg(root().join("tests/py/latched_peer.py"))
-        .args(["publish", &peer_port.to_string()])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let mut lines = BufReader::new(publisher.stdout.take().unwrap()).lines();
-    assert_eq!(lines.next().unwrap().unwrap(), "ready");
-    let _publisher = Reap(publisher);
-    std::fs::write(
-        d.join("latched.rpl"),
+    let _publisher = Peer::start("latched_peer.py", &["publish", &peer_port.to_string()]);
+    write_live(
+        &d,
+        "latched",
         r#"sensor description: string;
 extern fn status(text: string);
 @Described [description] { when description != "" { fire(); } }
 $Tell { status("described: " + description); }
 #@Described { join $Tell; }
 "#,
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("latched.bind.toml"),
-        format!(
+        &format!(
             r#"[session]
 connect = ["tcp/127.0.0.1:{peer_port}"]
 listen = ["tcp/127.0.0.1:{rpl_port}"]
@@ -421,16 +352,9 @@ type = "std_msgs/msg/String"
 qos = {{ reliability = "reliable", durability = "transient_local", depth = 1 }}
 "#
         ),
-    )
-    .unwrap();
+    );
     let trace = d.join("latched.jsonl");
-    let rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("run")
-        .arg(d.join("latched.rpl"))
-        .args(["--quiet", "--for", "10s", "--live"])
-        .arg(d.join("latched.bind.toml"))
-        .arg("--trace")
-        .arg(&trace)
+    let rpl = live_run(&d, "latched", &["--quiet", "--for", "10s"], false)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -443,9 +367,7 @@ qos = {{ reliability = "reliable", durability = "transient_local", depth = 1 }}
         .output()
         .unwrap();
     let got = String::from_utf8_lossy(&late.stdout).trim().to_owned();
-    let status = rpl.0.wait().unwrap();
-    let mut err = String::new();
-    std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err).unwrap();
+    let (status, err) = rpl.finish();
     assert!(status.success(), "{err}");
     let t = std::fs::read_to_string(&trace).unwrap();
     assert!(
@@ -471,38 +393,19 @@ fn a_run_driven_by_clock() {
     let d = dir("clock");
     let port = free_port();
     // 1000.25 s of simulated time, then 10 ms steps: 15 simulated seconds.
-    let mut peer = Command::new("python3")
-        .arg(root().join("tests/py/clock_peer.py"))
-        .args([&port.to_string(), "1000.25", "10", "1500"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let mut go = peer.stdin.take().unwrap();
-    let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
-    assert_eq!(lines.next().unwrap().unwrap(), "ready");
-    let _peer = Reap(peer);
-    std::fs::write(
-        d.join("sim.rpl"),
+    let mut peer = Peer::start(
+        "clock_peer.py",
+        &[&port.to_string(), "1000.25", "10", "1500"],
+    );
+    write_live(
+        &d,
+        "sim",
         "@Tick every 1s;\n$Say { log(format(\"tick at {}\", time_of_day(clock()))); }\n#@Tick { join $Say; }\n",
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("sim.bind.toml"),
-        format!("[session]\nconnect = [\"tcp/127.0.0.1:{port}\"]\nnode = \"sim\"\nuse_sim_time = true\n"),
-    )
-    .unwrap();
+        &format!("[session]\nconnect = [\"tcp/127.0.0.1:{port}\"]\nnode = \"sim\"\nuse_sim_time = true\n"),
+    );
     let (trace, record) = (d.join("sim.jsonl"), d.join("sim.rec.jsonl"));
     let started = Instant::now();
-    let rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("run")
-        .arg(d.join("sim.rpl"))
-        .args(["--quiet", "--for", "10s", "--live"])
-        .arg(d.join("sim.bind.toml"))
-        .arg("--trace")
-        .arg(&trace)
-        .arg("--record")
-        .arg(&record)
+    let rpl = live_run(&d, "sim", &["--quiet", "--for", "10s"], true)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -510,11 +413,9 @@ fn a_run_driven_by_clock() {
     // The clock starts once RPL is waiting for it.
     std::thread::sleep(Duration::from_millis(1500));
     use std::io::Write;
-    writeln!(go).unwrap();
-    let status = rpl.0.wait().unwrap();
+    writeln!(peer.stdin).unwrap();
+    let (status, err) = rpl.finish();
     let wall = started.elapsed();
-    let mut err = String::new();
-    std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err).unwrap();
     assert!(status.success(), "{err}");
     assert!(err.contains("waiting up to 30 s for /clock"), "{err}");
     // 1000 ticks, and the last one that shutdown runs.
@@ -548,8 +449,9 @@ fn a_service_served_by_rpl() {
     let Some(_) = python() else { return };
     let d = dir("serve");
     let port = free_port();
-    std::fs::write(
-        d.join("arm.rpl"),
+    write_live(
+        &d,
+        "arm",
         r#"@Arm(id: int, arm: bool);
 extern fn arm_reply(id: int, ok: bool, message: string);
 // Arming answers after a while; a request to disarm is never answered.
@@ -559,11 +461,7 @@ $Arming(id: int, arm: bool) {
 }
 #@Arm(id, arm) { join $Arming(id, arm); }
 "#,
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("arm.bind.toml"),
-        format!(
+        &format!(
             r#"[session]
 listen = ["tcp/127.0.0.1:{port}"]
 node = "arm"
@@ -576,18 +474,9 @@ result = ["success", "message"]
 timeout_ms = 500
 "#
         ),
-    )
-    .unwrap();
+    );
     let (trace, record) = (d.join("arm.jsonl"), d.join("arm.rec.jsonl"));
-    let rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("run")
-        .arg(d.join("arm.rpl"))
-        .args(["--quiet", "--for", "6s", "--live"])
-        .arg(d.join("arm.bind.toml"))
-        .arg("--trace")
-        .arg(&trace)
-        .arg("--record")
-        .arg(&record)
+    let rpl = live_run(&d, "arm", &["--quiet", "--for", "6s"], true)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -603,9 +492,7 @@ timeout_ms = 500
         .output()
         .unwrap();
     let out = String::from_utf8_lossy(&client.stdout).into_owned();
-    let status = rpl.0.wait().unwrap();
-    let mut err = String::new();
-    std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err).unwrap();
+    let (status, err) = rpl.finish();
     assert!(status.success(), "{err}");
     let lines: Vec<serde_json::Value> = out
         .lines()
@@ -663,21 +550,12 @@ fn an_action_driven_with_feedback_and_a_cancel() {
     let Some(_) = python() else { return };
     let d = dir("action");
     jazzy_interfaces(&mut Command::new("python3"), &d);
-    fibonacci_action(&d);
+    fib::interface(&d);
     let port = free_port();
-    let mut server = Command::new("python3")
-        .arg(root().join("tests/py/action_server.py"))
-        .arg(port.to_string())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let stdin = server.stdin.take().unwrap();
-    let mut lines = BufReader::new(server.stdout.take().unwrap()).lines();
-    assert_eq!(lines.next().unwrap().unwrap(), "ready");
-    let _server = Reap(server);
-    std::fs::write(
-        d.join("fib.rpl"),
+    let mut server = Peer::start("action_server.py", &[&port.to_string()]);
+    write_live(
+        &d,
+        "fib",
         r#"sensor go: bool;
 extern async fn fib(order: int) -> bool;
 @Fed(seq: [int; 64]);
@@ -689,65 +567,19 @@ $Long { let ok = fib(40); log("fib 40 ended"); }
 #@ShortDone { join $Long; }
 #@Fed(seq) { quit $Long; }
 "#,
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("fib.bind.toml"),
-        format!(
-            r#"[session]
-connect = ["tcp/127.0.0.1:{port}"]
-node = "fib"
-interfaces = ["share"]
-[sensors.go]
-topic = "/go"
-type = "std_msgs/msg/Bool"
-initial = true
-[externs.fib]
-action = "/fibonacci"
-type = "example_interfaces/action/Fibonacci"
-args = ["order"]
-feedback = "Fed"
-feedback_args = ["sequence"]
-wait_ms = 5000
-"#
-        ),
-    )
-    .unwrap();
-    let (trace, record) = (d.join("fib.jsonl"), d.join("fib.rec.jsonl"));
-    let out = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("run")
-        .arg(d.join("fib.rpl"))
-        .args(["--for", "4s", "--live"])
-        .arg(d.join("fib.bind.toml"))
-        .arg("--trace")
-        .arg(&trace)
-        .arg("--record")
-        .arg(&record)
+        &fib::client_binding(port, "fib"),
+    );
+    let out = live_run(&d, "fib", &["--for", "4s"], true)
         .output()
         .unwrap();
-    drop(stdin);
-    let report = lines.next().unwrap().unwrap();
+    drop(server.stdin);
+    let report = server.lines.next().unwrap().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{err}");
     let j: serde_json::Value = serde_json::from_str(&report).unwrap();
-    let goals = j["goals"].as_array().unwrap();
-    assert_eq!(goals.len(), 2, "{report}\n{stdout}\n{err}");
-    assert_eq!(
-        (goals[0]["order"].as_i64(), goals[0]["status"].as_i64()),
-        (Some(3), Some(4)),
-        "{report}"
-    );
-    assert_eq!(
-        (goals[1]["order"].as_i64(), goals[1]["status"].as_i64()),
-        (Some(40), Some(5)),
-        "{report}"
-    );
-    assert_eq!(
-        j["cancels"].as_array().unwrap(),
-        &[goals[1]["uuid"].clone()],
-        "{report}"
-    );
+    let t = std::fs::read_to_string(d.join("fib.jsonl")).unwrap();
+    fib::assert_driven(&report, &format!("{stdout}\n{err}"), &t);
     // The hashes ROS 2 publishes for Fibonacci's SendGoal and GetResult.
     assert!(j["keys"]["send_goal"]
         .as_str()
@@ -757,21 +589,9 @@ wait_ms = 5000
         .as_str()
         .unwrap()
         .ends_with("/RIHS01_1b0de0d5d29dc955d92f546706568428632771db13ec84c15ec1c1a59f424a57"));
-    assert!(stdout.contains("fib 3 succeeded"), "{stdout}");
-    assert!(
-        !stdout.contains("fib 40 ended"),
-        "the long goal's behaviour quit: {stdout}"
-    );
-    let t = std::fs::read_to_string(&trace).unwrap();
-    for goal in ["sent", "accepted", "succeeded", "cancel sent"] {
-        assert!(
-            t.contains(&format!(r#""goal":"{goal}""#)),
-            "{goal} is traced:\n{t}"
-        );
-    }
     let fed = t.lines().filter(|l| l.contains(r#""event":"Fed""#)).count();
     assert!(fed >= 2, "feedback events: {fed}\n{t}");
-    assert_replays(&record);
+    assert_replays(&d.join("fib.rec.jsonl"));
 }
 
 /// RPL serves a ROS 2 action to a Python client made as rcl_action's:
@@ -785,63 +605,14 @@ fn an_action_served_by_rpl() {
     let _turn = crate::turn_read();
     let Some(_) = python() else { return };
     let d = dir("action-server");
-    fibonacci_action(&d);
+    fib::interface(&d);
     let port = free_port();
-    std::fs::write(
-        d.join("fibd.rpl"),
-        r#"@Fib(id: int, order: int);
-@FibCancel(id: int);
-extern fn fib_feedback(id: int, seq: [int; 64]);
-extern fn fib_result(id: int, ok: bool, seq: [int; 64]);
-var stop: bool = false;
-// One step each 50 ms, feedback after each; a cancel ends it early.
-$Compute(id: int, order: int) {
-    stop = false;
-    let seq: [int; 64] = [0, 1];
-    let k = 0;
-    while k < order && !stop {
-        wait 50ms;
-        seq.push(seq[seq.len() - 1] + seq[seq.len() - 2]);
-        fib_feedback(id, seq);
-        k += 1;
-    }
-    fib_result(id, !stop, seq);
-}
-#@Fib(id, order) { join $Compute(id, order); }
-#@FibCancel(id) { stop = true; }
-"#,
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("fibd.bind.toml"),
-        format!(
-            r#"[session]
-listen = ["tcp/127.0.0.1:{port}"]
-node = "fibd"
-interfaces = ["share"]
-[actions.Fib]
-action = "/fibonacci"
-type = "example_interfaces/action/Fibonacci"
-args = ["order"]
-feedback = "fib_feedback"
-feedback_args = ["sequence"]
-result = "fib_result"
-result_args = ["sequence"]
-cancel = "FibCancel"
-"#
-        ),
-    )
-    .unwrap();
-    let (trace, record) = (d.join("fibd.jsonl"), d.join("fibd.rec.jsonl"));
-    let rpl = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("run")
-        .arg(d.join("fibd.rpl"))
-        .args(["--quiet", "--for", "6s", "--live"])
-        .arg(d.join("fibd.bind.toml"))
-        .arg("--trace")
-        .arg(&trace)
-        .arg("--record")
-        .arg(&record)
+    let binding = format!(
+        "[session]\nlisten = [\"tcp/127.0.0.1:{port}\"]\n{}",
+        fib::SERVER_BINDING
+    );
+    write_live(&d, "fibd", fib::SERVER, &binding);
+    let rpl = live_run(&d, "fibd", &["--quiet", "--for", "6s"], true)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -852,52 +623,21 @@ cancel = "FibCancel"
         .output()
         .unwrap();
     let report = String::from_utf8_lossy(&client.stdout).into_owned();
-    let status = rpl.0.wait().unwrap();
-    let mut err = String::new();
-    std::io::Read::read_to_string(&mut rpl.0.stderr.take().unwrap(), &mut err).unwrap();
+    let (status, err) = rpl.finish();
     assert!(status.success(), "{err}");
-    let j: serde_json::Value = serde_json::from_str(report.trim()).unwrap_or_else(|e| {
-        panic!(
-            "{e}: {report}\n{}\n{err}",
-            String::from_utf8_lossy(&client.stderr)
-        )
-    });
-    let g = j["goals"].as_array().unwrap();
-    assert_eq!(g.len(), 2, "{report}");
-    // Goal 1: order 5, every step's feedback, succeeded with 7 numbers.
-    assert_eq!(g[0]["accepted"], true, "{report}");
-    assert_eq!(g[0]["status"], 4, "{report}\n{err}");
-    assert_eq!(
-        g[0]["sequence"],
-        serde_json::json!([0, 1, 1, 2, 3, 5, 8]),
-        "{report}"
+    let err = format!("{err}\n{}", String::from_utf8_lossy(&client.stderr));
+    let t = std::fs::read_to_string(d.join("fibd.jsonl")).unwrap();
+    fib::assert_served(&report, &err, &t);
+    // zenoh's status topic also showed goal 2 canceling.
+    let j: serde_json::Value = serde_json::from_str(report.trim()).unwrap();
+    assert!(
+        j["goals"][1]["statuses"]
+            .as_array()
+            .unwrap()
+            .contains(&serde_json::json!(3)),
+        "canceling: {report}"
     );
-    assert_eq!(g[0]["feedback"].as_array().unwrap().len(), 5, "{report}");
-    // Goal 2: canceled after two feedbacks, ended canceled by the program.
-    assert_eq!(g[1]["cancel_code"], 0, "{report}");
-    assert_eq!(g[1]["status"], 5, "{report}\n{err}");
-    assert!(g[1]["sequence"].as_array().unwrap().len() < 32, "{report}");
-    // The status topic, decoded by rosbags: accepted … succeeded, and
-    // … canceling, canceled.
-    let st = |i: usize| g[i]["statuses"].as_array().unwrap().clone();
-    assert_eq!(st(0).last(), Some(&serde_json::json!(4)), "{report}");
-    assert!(st(0).contains(&serde_json::json!(2)), "executing: {report}");
-    assert!(st(1).contains(&serde_json::json!(3)), "canceling: {report}");
-    assert_eq!(st(1).last(), Some(&serde_json::json!(5)), "{report}");
-    let t = std::fs::read_to_string(&trace).unwrap();
-    for goal in [
-        "accepted",
-        "executing",
-        "canceling",
-        "succeeded",
-        "canceled",
-    ] {
-        assert!(
-            t.contains(&format!(r#""goal":"{goal}""#)),
-            "{goal} is traced:\n{t}"
-        );
-    }
-    assert_replays(&record);
+    assert_replays(&d.join("fibd.rec.jsonl"));
 }
 
 /// The paused-call rule on an action: suspending the calling behaviour
@@ -909,21 +649,12 @@ fn a_suspended_action_is_cancelled_and_resent_on_resume() {
     let _turn = crate::turn_read();
     let Some(_) = python() else { return };
     let d = dir("action-pause");
-    fibonacci_action(&d);
+    fib::interface(&d);
     let port = free_port();
-    let mut server = Command::new("python3")
-        .arg(root().join("tests/py/action_server.py"))
-        .arg(port.to_string())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let stdin = server.stdin.take().unwrap();
-    let mut lines = BufReader::new(server.stdout.take().unwrap()).lines();
-    assert_eq!(lines.next().unwrap().unwrap(), "ready");
-    let _server = Reap(server);
-    std::fs::write(
-        d.join("pause.rpl"),
+    let mut server = Peer::start("action_server.py", &[&port.to_string()]);
+    write_live(
+        &d,
+        "pause",
         r#"sensor go: bool;
 extern async fn fib(order: int) -> bool;
 @Fed(seq: [int; 64]);
@@ -935,42 +666,13 @@ $Long { if fib(20) { log("fib 20 succeeded"); } }
 #@Fed(seq) { if paused == 0 && seq.len() >= 4 { paused = 1; suspend $Long; } }
 #@Later { if paused == 1 { paused = 2; resume $Long; } }
 "#,
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("pause.bind.toml"),
-        format!(
-            r#"[session]
-connect = ["tcp/127.0.0.1:{port}"]
-node = "pause"
-interfaces = ["share"]
-[sensors.go]
-topic = "/go"
-type = "std_msgs/msg/Bool"
-initial = true
-[externs.fib]
-action = "/fibonacci"
-type = "example_interfaces/action/Fibonacci"
-args = ["order"]
-feedback = "Fed"
-feedback_args = ["sequence"]
-wait_ms = 5000
-"#
-        ),
-    )
-    .unwrap();
-    let trace = d.join("pause.jsonl");
-    let out = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("run")
-        .arg(d.join("pause.rpl"))
-        .args(["--for", "8s", "--live"])
-        .arg(d.join("pause.bind.toml"))
-        .arg("--trace")
-        .arg(&trace)
+        &fib::client_binding(port, "pause"),
+    );
+    let out = live_run(&d, "pause", &["--for", "8s"], false)
         .output()
         .unwrap();
-    drop(stdin);
-    let report = lines.next().unwrap().unwrap();
+    drop(server.stdin);
+    let report = server.lines.next().unwrap().unwrap();
     let (stdout, err) = (
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr),
@@ -992,36 +694,6 @@ wait_ms = 5000
     );
     assert_ne!(goals[0]["uuid"], goals[1]["uuid"]);
     assert!(stdout.contains("fib 20 succeeded"), "{stdout}");
-    let t = std::fs::read_to_string(&trace).unwrap();
-    for goal in ["paused", "cancel sent", "resent", "succeeded"] {
-        assert!(
-            t.contains(&format!(r#""goal":"{goal}""#)),
-            "{goal} is traced:\n{t}"
-        );
-    }
-}
-
-/// `rpl replay` of a live record re-runs it offline, identical.
-fn assert_replays(record: &Path) {
-    let replay = Command::new(env!("CARGO_BIN_EXE_rpl"))
-        .arg("replay")
-        .arg(record)
-        .output()
-        .unwrap();
-    let msg = String::from_utf8_lossy(&replay.stderr);
-    assert!(
-        replay.status.success() && msg.contains("replay identical"),
-        "{msg}"
-    );
-}
-
-/// example_interfaces/action/Fibonacci under `d/share` (rosbags' store has
-/// no actions; this is its three-line definition).
-fn fibonacci_action(d: &Path) {
-    std::fs::create_dir_all(d.join("share/example_interfaces/action")).unwrap();
-    std::fs::write(
-        d.join("share/example_interfaces/action/Fibonacci.action"),
-        "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n",
-    )
-    .unwrap();
+    let t = std::fs::read_to_string(d.join("pause.jsonl")).unwrap();
+    assert_goals_traced(&t, &["paused", "cancel sent", "resent", "succeeded"]);
 }

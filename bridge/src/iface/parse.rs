@@ -165,6 +165,14 @@ fn err(line: u32, col: u32, message: impl Into<String>) -> SyntaxError {
     }
 }
 
+/// Refuses a second `what` (`field`, `constant`) named `name`, at `at`.
+fn defined_once(taken: bool, what: &str, name: &str, at: (u32, u32)) -> Result<(), SyntaxError> {
+    if taken {
+        return Err(err(at.0, at.1, format!("{what} `{name}` is defined twice")));
+    }
+    Ok(())
+}
+
 /// The line up to a `#` that is not inside quotes.
 fn strip_comment(line: &str) -> &str {
     let mut quote = None;
@@ -222,13 +230,12 @@ fn parse_line(body: &str, line: u32, def: &mut RawDef) -> Result<(), SyntaxError
         }
         let value = literal(value.trim(), &ty.base, Arity::One)
             .map_err(|m| err(line, value_col + 1, format!("constant `{name}`: {m}")))?;
-        if def.constants.iter().any(|c| c.name == name) {
-            return Err(err(
-                line,
-                name_col,
-                format!("constant `{name}` is defined twice"),
-            ));
-        }
+        defined_once(
+            def.constants.iter().any(|c| c.name == name),
+            "constant",
+            name,
+            (line, name_col),
+        )?;
         def.constants.push(RawConst {
             name: name.to_owned(),
             base: ty.base,
@@ -264,13 +271,12 @@ fn parse_line(body: &str, line: u32, def: &mut RawDef) -> Result<(), SyntaxError
                 .map_err(|m| err(line, value_col, format!("field `{name}`: {m}")))?,
         )
     };
-    if def.fields.iter().any(|f| f.name == name) {
-        return Err(err(
-            line,
-            name_col,
-            format!("field `{name}` is defined twice"),
-        ));
-    }
+    defined_once(
+        def.fields.iter().any(|f| f.name == name),
+        "field",
+        name,
+        (line, name_col),
+    )?;
     def.fields.push(RawField {
         name: name.to_owned(),
         ty,

@@ -120,6 +120,14 @@ pub(super) fn lock(goals: &Goals) -> std::sync::MutexGuard<'_, BTreeMap<Ticket, 
     goals.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// What sending `ticket`'s goal needs: its action's index, its goal id,
+/// its attempt and its arguments; `None` once the goal is gone.
+pub(super) fn to_send(goals: &Goals, ticket: Ticket) -> Option<(usize, [u8; 16], u32, Vec<Value>)> {
+    lock(goals)
+        .get(&ticket)
+        .map(|g| (g.action, g.uuid, g.attempt, g.args.clone()))
+}
+
 /// The bound actions and their goals in flight.
 pub(super) struct Actions {
     pub(super) list: Vec<Action>,
@@ -162,6 +170,24 @@ pub(super) fn with_goal_id(mut payload: Vec<u8>, uuid: &[u8; 16]) -> Vec<u8> {
 }
 
 impl Actions {
+    /// A query to one of an action's services (`(key, endpoint)`), with
+    /// `payload`, ending after `ms` milliseconds unanswered.
+    fn query<'a>(
+        &self,
+        session: &'a zenoh::Session,
+        to: &(String, Endpoint),
+        payload: Vec<u8>,
+        ms: u64,
+    ) -> zenoh::session::SessionGetBuilder<'a, 'static, zenoh::handlers::DefaultHandler> {
+        to.1.query(
+            session,
+            to.0.clone(),
+            payload,
+            Duration::from_millis(ms),
+            self.ros,
+        )
+    }
+
     /// Declares each action's five endpoints' tokens (ROS 2) and the plans
     /// of the requests the bridge writes itself.
     pub(super) fn open(
@@ -267,11 +293,7 @@ impl Actions {
         retry: &Sender<Job>,
         ticket: Ticket,
     ) {
-        let Some((i, uuid, attempt, args)) = self
-            .lock()
-            .get(&ticket)
-            .map(|g| (g.action, g.uuid, g.attempt, g.args.clone()))
-        else {
+        let Some((i, uuid, attempt, args)) = to_send(&self.goals, ticket) else {
             return;
         };
         let a = &self.list[i];
@@ -288,13 +310,12 @@ impl Actions {
             }
         };
         sh.note(&label, ticket, if attempt == 0 { "sent" } else { "resent" });
-        let mut get = session
-            .get(a.send_goal.0.clone())
-            .payload(payload)
-            .timeout(Duration::from_millis(super::DEFAULT_ACTION_REPLY_MS));
-        if let Some(att) = a.send_goal.1.next(self.ros) {
-            get = get.attachment(att);
-        }
+        let get = self.query(
+            session,
+            &a.send_goal,
+            payload,
+            super::DEFAULT_ACTION_REPLY_MS,
+        );
         let guard = GoalReply {
             actions: self.clone(),
             session: session.clone(),
@@ -330,13 +351,7 @@ impl Actions {
             Ok(p) => with_goal_id(p, &uuid),
             Err(e) => return self.fail(sh, ticket, &label, e),
         };
-        let mut get = session
-            .get(a.get_result.0.clone())
-            .payload(payload)
-            .timeout(Duration::from_millis(a.binding.timeout_ms));
-        if let Some(att) = a.get_result.1.next(self.ros) {
-            get = get.attachment(att);
-        }
+        let get = self.query(session, &a.get_result, payload, a.binding.timeout_ms);
         let guard = ResultReply {
             actions: self.clone(),
             shared: sh.clone(),
@@ -429,13 +444,12 @@ impl Actions {
             Ok(p) => with_goal_id(p, uuid),
             Err(e) => return sh.problem("cancel", &a.binding.action, e),
         };
-        let mut get = session
-            .get(a.cancel_goal.0.clone())
-            .payload(payload)
-            .timeout(Duration::from_millis(super::DEFAULT_ACTION_REPLY_MS));
-        if let Some(att) = a.cancel_goal.1.next(self.ros) {
-            get = get.attachment(att);
-        }
+        let get = self.query(
+            session,
+            &a.cancel_goal,
+            payload,
+            super::DEFAULT_ACTION_REPLY_MS,
+        );
         match get.callback(|_| {}).wait() {
             Ok(()) => {
                 sh.counters.notices.fetch_add(1, Relaxed);

@@ -269,14 +269,15 @@ impl Servers {
             p.extend([0u8; 8]);
             p
         };
+        // A goal refused: counted, traced with `why`, and answered so.
+        let reject = |why: String| {
+            sh.counters.requests_failed.fetch_add(1, Relaxed);
+            sh.problem("request", label, why);
+            self.wire.reply(i, 0, asker, response(false));
+        };
         let values = match s.binding.goal.decode(payload) {
             Ok(v) => v,
-            Err(e) => {
-                sh.counters.requests_failed.fetch_add(1, Relaxed);
-                sh.problem("request", label, format!("the goal does not decode: {e}"));
-                self.wire.reply(i, 0, asker, response(false));
-                return;
-            }
+            Err(e) => return reject(format!("the goal does not decode: {e}")),
         };
         let id = {
             let mut goals = self.lock();
@@ -299,28 +300,16 @@ impl Servers {
             }
         };
         let Some(id) = id else {
-            sh.counters.requests_failed.fetch_add(1, Relaxed);
-            sh.problem(
-                "request",
-                label,
-                format!("goal rejected: {MAX_ACTIVE} goals are active already, or its id is taken"),
-            );
-            self.wire.reply(i, 0, asker, response(false));
-            return;
+            return reject(format!(
+                "goal rejected: {MAX_ACTIVE} goals are active already, or its id is taken"
+            ));
         };
         let mut args = Vec::with_capacity(values.len() + 1);
         args.push(Value::Int(id as i64));
         args.extend(values);
         if let Err(why) = sh.try_send(Input::Event(s.binding.event, args)) {
             self.lock().remove(&id);
-            sh.counters.requests_failed.fetch_add(1, Relaxed);
-            sh.problem(
-                "request",
-                label,
-                format!("goal rejected: the program cannot take it: {why}"),
-            );
-            self.wire.reply(i, 0, asker, response(false));
-            return;
+            return reject(format!("goal rejected: the program cannot take it: {why}"));
         }
         self.wire.reply(i, 0, asker, response(true));
         sh.counters.answered.fetch_add(1, Relaxed);

@@ -289,6 +289,23 @@ impl Endpoint {
     fn next(&self, ros: bool) -> Option<ZBytes> {
         ros.then(|| attachment(self.seq.fetch_add(1, Relaxed) as i64, &self.gid))
     }
+
+    /// A query from this endpoint to `key`, carrying `payload` and, under
+    /// ROS 2, the next attachment; unanswered after `timeout` it ends.
+    fn query<'a>(
+        &self,
+        session: &'a zenoh::Session,
+        key: String,
+        payload: impl Into<ZBytes>,
+        timeout: Duration,
+        ros: bool,
+    ) -> zenoh::session::SessionGetBuilder<'a, 'static, zenoh::handlers::DefaultHandler> {
+        let get = session.get(key).payload(payload).timeout(timeout);
+        match self.next(ros) {
+            Some(a) => get.attachment(a),
+            None => get,
+        }
+    }
 }
 
 /// What the publisher thread sends.
@@ -597,22 +614,15 @@ impl Bridge {
         let binding = match &dds {
             None => binding,
             Some(_) => {
-                zenoh_side = Binding {
-                    session: crate::binding::Session {
+                zenoh_side = Binding::bare(
+                    binding.file.clone(),
+                    crate::binding::Session {
                         protocol: Protocol::Zenoh,
                         connect: Vec::new(),
                         dds: false,
                         ..binding.session.clone()
                     },
-                    sensors: Vec::new(),
-                    events: Vec::new(),
-                    publishes: Vec::new(),
-                    calls: Vec::new(),
-                    serves: Vec::new(),
-                    actions: Vec::new(),
-                    action_servers: Vec::new(),
-                    ..binding.clone()
-                };
+                );
                 &zenoh_side
             }
         };
@@ -1527,13 +1537,10 @@ type Later = Box<dyn FnOnce(&zenoh::Session) + Send>;
 fn send_query(session: &zenoh::Session, shared: &Arc<Shared>, ros: bool, q: Arc<Query>) {
     let key = q.call.key.clone();
     let timeout = Duration::from_millis(q.call.binding.timeout_ms);
-    let mut get = session
-        .get(key.clone())
-        .payload(q.payload.clone())
-        .timeout(timeout);
-    if let Some(a) = q.call.endpoint.next(ros) {
-        get = get.attachment(a);
-    }
+    let get = q
+        .call
+        .endpoint
+        .query(session, key.clone(), q.payload.clone(), timeout, ros);
     let ticket = q.ticket;
     let guard = Reply {
         query: q,

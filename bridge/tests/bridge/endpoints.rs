@@ -187,17 +187,20 @@ control = "/calls/control"
         .count();
     assert_eq!(control, 1, "{tokens:#?}");
 
+    // The first log line that contains `needle`, once there is one.
+    let first_log = |secs: u64, needle: &str| {
+        let find = || {
+            logs.lock()
+                .unwrap()
+                .iter()
+                .find(|l| l.1.contains(needle))
+                .cloned()
+        };
+        until(secs, needle, || find().is_some());
+        find().unwrap()
+    };
     // /gone has no server and no wait: it fails at once, as not available.
-    until(5, "/gone to fail", || {
-        logs.lock().unwrap().iter().any(|l| l.1.contains("gone"))
-    });
-    let gone = logs
-        .lock()
-        .unwrap()
-        .iter()
-        .find(|l| l.1.contains("gone"))
-        .cloned()
-        .unwrap();
+    let gone = first_log(5, "gone");
     assert!(
         gone.1.contains("is not available: no server answers it"),
         "{}",
@@ -208,16 +211,7 @@ control = "/calls/control"
         "long before its 20 s timeout"
     );
     // /stuck has a server that does not answer: no reply in time.
-    until(10, "/stuck to time out", || {
-        logs.lock().unwrap().iter().any(|l| l.1.contains("stuck"))
-    });
-    let stuck = logs
-        .lock()
-        .unwrap()
-        .iter()
-        .find(|l| l.1.contains("stuck"))
-        .cloned()
-        .unwrap();
+    let stuck = first_log(10, "stuck");
     assert!(
         stuck.1.contains("no reply from") && stuck.1.contains("within 600 ms"),
         "{}",

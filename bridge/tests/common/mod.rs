@@ -15,13 +15,7 @@ pub fn plant() -> (zenoh::Session, u16) {
         .local_addr()
         .unwrap()
         .port();
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
-    c.insert_json5("listen/endpoints", &format!("[\"tcp/127.0.0.1:{port}\"]"))
-        .unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    (zenoh::open(c).wait().unwrap(), port)
+    (loopback::listening(port), port)
 }
 
 /// Every JSON payload the plant receives on `key`.
@@ -77,6 +71,8 @@ pub fn start(
     (bridge, rt)
 }
 
+#[path = "../../../tests/support/loopback.rs"]
+mod loopback;
 #[path = "../../../tests/support/poll.rs"]
 mod poll;
 pub use poll::until;

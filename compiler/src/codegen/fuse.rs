@@ -195,33 +195,27 @@ mod tests {
 
     #[test]
     fn a_pair_that_is_a_jump_target_or_too_far_stays() {
-        let mut code = vec![
-            Instr::NeImm {
-                dst: Reg(2),
-                a: Reg(0),
-                imm: Imm8(0),
-            },
-            Instr::JmpIfNot {
-                cond: Reg(2),
-                off: Jump(300),
-            },
-        ];
+        // `r2 := r0 != 0; if !r2 jump off`: a pair fusion would take.
+        let pair = |off: i16| {
+            [
+                Instr::NeImm {
+                    dst: Reg(2),
+                    a: Reg(0),
+                    imm: Imm8(0),
+                },
+                Instr::JmpIfNot {
+                    cond: Reg(2),
+                    off: Jump(off),
+                },
+            ]
+        };
+        let mut code = pair(300).to_vec();
         let before = code.clone();
         fuse_branches(&mut code, &mut vec![(0, 1)], &[(1, 2)]);
         assert_eq!(code, before);
-        let mut code = vec![
-            Instr::Jmp { off: Jump(1) },
-            Instr::NeImm {
-                dst: Reg(2),
-                a: Reg(0),
-                imm: Imm8(0),
-            },
-            Instr::JmpIfNot {
-                cond: Reg(2),
-                off: Jump(0),
-            },
-            Instr::Jmp { off: Jump(-2) },
-        ];
+        let mut code = vec![Instr::Jmp { off: Jump(1) }];
+        code.extend(pair(0));
+        code.push(Instr::Jmp { off: Jump(-2) });
         let before = code.clone();
         fuse_branches(&mut code, &mut vec![(0, 1)], &[(2, 2)]);
         assert_eq!(code, before);

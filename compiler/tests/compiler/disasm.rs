@@ -12,13 +12,7 @@ fn programs() -> Vec<(String, PathBuf)> {
     let root = Path::new("..");
     let mut out = Vec::new();
     for dir in ["examples", "tests/programs/ok"] {
-        let mut paths: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
-            .expect("dir")
-            .map(|e| e.expect("entry").path())
-            .filter(|p| p.extension().is_some_and(|e| e == "rpl"))
-            .collect();
-        paths.sort();
-        for p in paths {
+        for p in crate::rpl_files::in_dir(&root.join(dir)) {
             let stem = p
                 .file_stem()
                 .unwrap_or_default()

@@ -14,23 +14,8 @@ fn tokens(s: &str) -> Vec<String> {
 }
 
 fn programs() -> Vec<(PathBuf, String)> {
-    fn walk(d: &Path, out: &mut Vec<PathBuf>) {
-        for e in std::fs::read_dir(d).expect("dir") {
-            let p = e.expect("entry").path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "rpl") {
-                out.push(p);
-            }
-        }
-    }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let mut files = Vec::new();
-    for d in ["examples", "spec", "tests/programs"] {
-        walk(&root.join(d), &mut files);
-    }
-    files.sort();
-    files
+    crate::rpl_files::under(&root, &["examples", "spec", "tests/programs"])
         .into_iter()
         .map(|p| {
             let t = std::fs::read_to_string(&p).expect("read");

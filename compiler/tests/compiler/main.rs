@@ -8,6 +8,8 @@ mod internal_errors;
 mod limits_e0014;
 mod priority;
 mod robustness;
+#[path = "../../../tests/support/rpl_files.rs"]
+mod rpl_files;
 mod slips;
 mod spec;
 mod waits;

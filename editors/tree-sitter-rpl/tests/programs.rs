@@ -11,26 +11,13 @@ use std::path::{Path, PathBuf};
 use tree_sitter::{Node, Parser};
 use tree_sitter_highlight::{HighlightConfiguration, HighlightEvent, Highlighter};
 
+#[path = "../../../tests/support/rpl_files.rs"]
+mod rpl_files;
+
 fn programs() -> Vec<(PathBuf, String)> {
-    fn walk(d: &Path, out: &mut Vec<PathBuf>) {
-        for e in std::fs::read_dir(d).expect("dir") {
-            let p = e.expect("entry").path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "rpl") {
-                out.push(p);
-            }
-        }
-    }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let mut files = Vec::new();
-    for d in ["examples", "spec", "tests/programs", "fuzz/regressions"] {
-        if root.join(d).is_dir() {
-            walk(&root.join(d), &mut files);
-        }
-    }
-    files.sort();
-    files
+    let dirs = ["examples", "spec", "tests/programs", "fuzz/regressions"];
+    rpl_files::under(&root, &dirs)
         .into_iter()
         .filter_map(|p| {
             let t = std::fs::read_to_string(&p).ok()?;

@@ -161,3 +161,13 @@ pub fn tick_lines(vm: &mut rpl_vm::Vm, inputs: &rpl_vm::TickInputs) -> Vec<Strin
     let r = vm.tick(inputs).expect("tick");
     r.records.iter().map(|x| x.to_json(&m)).collect()
 }
+
+/// Asserts that one of `lines` is a fault whose message contains `why`.
+pub fn assert_fault_line(lines: &[String], why: &str) {
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains(r#""kind":"fault""#) && l.contains(why)),
+        "no fault with {why:?} in {lines:#?}"
+    );
+}

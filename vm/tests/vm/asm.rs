@@ -458,13 +458,7 @@ fn every_compiled_program_round_trips_through_its_listing() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let mut n = 0;
     for sub in ["examples", "tests/programs/ok", "spec/conformance"] {
-        let mut paths: Vec<PathBuf> = std::fs::read_dir(root.join(sub))
-            .expect("dir")
-            .map(|e| e.expect("entry").path())
-            .filter(|p| p.extension().is_some_and(|e| e == "rpl"))
-            .collect();
-        paths.sort();
-        for p in paths {
+        for p in crate::rpl_files::in_dir(&root.join(sub)) {
             let Ok((src, diags)) = rpl_compiler::sources::Sources::load_in(
                 &p,
                 std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")),

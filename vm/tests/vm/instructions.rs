@@ -233,19 +233,13 @@ fn a_join_that_does_not_fit_is_a_fault_not_a_silent_drop() {
     let mut l = Linker::new();
     l.allow_missing = true;
     let mut vm = rpl_vm::Vm::new(v, l, rpl_vm::Config::default()).expect("links");
-    let module = vm.module().clone();
-    let r = vm
-        .tick(&rpl_vm::TickInputs {
+    let lines = crate::common::tick_lines(
+        &mut vm,
+        &rpl_vm::TickInputs {
             events: vec![(go, vec![])],
             ..rpl_vm::TickInputs::default()
-        })
-        .expect("tick");
-    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&module)).collect();
-    assert!(
-        lines
-            .iter()
-            .any(|l| l.contains(r#""kind":"fault""#) && l.contains("join refused")),
-        "{lines:#?}"
+        },
     );
+    crate::common::assert_fault_line(&lines, "join refused");
     assert_eq!(vm.state(0), rpl_vm::State::Inactive);
 }

@@ -2,6 +2,8 @@
 //! each, and CI's disk): each module is what was its own file.
 #[path = "../common/mod.rs"]
 mod common;
+#[path = "../../../tests/support/rpl_files.rs"]
+mod rpl_files;
 
 mod api_misuse;
 mod arbitration;

@@ -306,22 +306,14 @@ fn emitting_past_the_queue_limit_faults() {
     )
     .expect("links");
     let go = vm.module().event("Go").expect("Go");
-    let m = vm.module().clone();
-    let r = vm.tick(&host_event(go)).expect("tick");
-    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&m)).collect();
-    assert!(
-        lines
-            .iter()
-            .any(|l| l.contains(r#""kind":"fault""#) && l.contains("too many events")),
-        "{lines:?}"
-    );
+    let lines = crate::common::tick_lines(&mut vm, &host_event(go));
+    crate::common::assert_fault_line(&lines, "too many events");
     assert_eq!(vm.state(0), rpl_vm::State::Faulted);
     // The hundred events it did queue are dispatched next tick; the VM runs on.
-    let r = vm.tick(&TickInputs::default()).expect("tick");
-    let events = r
-        .records
+    let lines = crate::common::tick_lines(&mut vm, &TickInputs::default());
+    let events = lines
         .iter()
-        .filter(|x| x.to_json(&m).contains(r#""event":"E""#))
+        .filter(|l| l.contains(r#""event":"E""#))
         .count();
     assert_eq!(events, 100);
 }

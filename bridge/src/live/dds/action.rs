@@ -169,11 +169,7 @@ impl DdsActions {
 
     /// Sends the current attempt of `ticket`'s goal.
     fn send_goal(&self, d: &Dds, sh: &Shared, ticket: Ticket) {
-        let Some((i, uuid, attempt, args)) = self
-            .lock()
-            .get(&ticket)
-            .map(|g| (g.action, g.uuid, g.attempt, g.args.clone()))
-        else {
+        let Some((i, uuid, attempt, args)) = common::to_send(&self.goals, ticket) else {
             return;
         };
         let a = &self.list[i];

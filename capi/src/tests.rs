@@ -36,6 +36,33 @@ const SRC: &str = "sensor battery: float; @Go (v: float);
     $Run(v: float) { let ok = drive(v); let d = dock(); }
     #@Go(v) { join $Run(v); }";
 
+/// `rpl_vm_new_source` of `src` as `file` on linker `l` (consumed), with
+/// 10,000 fuel; fails the test, with the message, unless it is `Ok`.
+///
+/// # Safety
+/// `l` is a live linker of `rpl_linker_new`.
+unsafe fn new_source(src: &str, file: &str, l: *mut RplLinker) -> *mut RplVm {
+    let mut vm = std::ptr::null_mut();
+    let mut err = [0 as c_char; 512];
+    // SAFETY: the caller's linker; NUL-terminated strings and a buffer
+    // of its size, out pointers of ours.
+    let s = unsafe {
+        rpl_vm_new_source(
+            c(src).as_ptr(),
+            c(file).as_ptr(),
+            l,
+            10_000,
+            &mut vm,
+            err.as_mut_ptr(),
+            err.len(),
+        )
+    };
+    // SAFETY: `err` is NUL-terminated by the call (or zeroed).
+    let msg = unsafe { CStr::from_ptr(err.as_ptr()) };
+    assert_eq!(s, RplStatus::Ok, "{msg:?}");
+    vm
+}
+
 fn vm_with(user: *mut f64) -> *mut RplVm {
     vm_calling(Some(add_speed), user.cast())
 }
@@ -44,8 +71,6 @@ fn vm_with(user: *mut f64) -> *mut RplVm {
 fn vm_calling(drive: RplExternFn, user: *mut c_void) -> *mut RplVm {
     let l = rpl_linker_new();
     let p = [RplType::Float];
-    let mut vm = std::ptr::null_mut();
-    let mut err = [0 as c_char; 512];
     // SAFETY: live linker, NUL-terminated strings, buffers of their sizes.
     unsafe {
         assert_eq!(
@@ -70,18 +95,8 @@ fn vm_calling(drive: RplExternFn, user: *mut c_void) -> *mut RplVm {
             ),
             RplStatus::Ok
         );
-        let s = rpl_vm_new_source(
-            c(SRC).as_ptr(),
-            c("t.rpl").as_ptr(),
-            l,
-            10_000,
-            &mut vm,
-            err.as_mut_ptr(),
-            err.len(),
-        );
-        assert_eq!(s, RplStatus::Ok, "{:?}", CStr::from_ptr(err.as_ptr()));
+        new_source(SRC, "t.rpl", l)
     }
-    vm
 }
 
 #[test]
@@ -391,8 +406,6 @@ fn a_c_bool_is_normalised_to_true() {
     let seen: *mut i64 = Box::into_raw(Box::new(-1));
     let l = rpl_linker_new();
     let p = [RplType::Bool];
-    let mut vm = std::ptr::null_mut();
-    let mut err = [0 as c_char; 512];
     let src = "sensor armed: bool; extern fn report(b: bool); @Go; $R { report(armed); } #@Go { join $R; }";
     // SAFETY: live linker and VM, NUL-terminated strings, our buffers;
     // `seen` is a live box until the end.
@@ -409,16 +422,7 @@ fn a_c_bool_is_normalised_to_true() {
             ),
             RplStatus::Ok
         );
-        let s = rpl_vm_new_source(
-            c(src).as_ptr(),
-            c("b.rpl").as_ptr(),
-            l,
-            10_000,
-            &mut vm,
-            err.as_mut_ptr(),
-            err.len(),
-        );
-        assert_eq!(s, RplStatus::Ok, "{:?}", CStr::from_ptr(err.as_ptr()));
+        let vm = new_source(src, "b.rpl", l);
         let (mut armed, mut go) = (0, 0);
         assert_eq!(
             rpl_vm_sensor(vm, c("armed").as_ptr(), &mut armed),
@@ -532,24 +536,13 @@ fn a_c_host_hears_of_paused_resumed_and_cancelled_calls() {
         #@Go { join $Walk; @Hold { suspend $Walk; } @Free { resume $Walk; } }";
     let l = rpl_linker_new();
     let p = [RplType::Float];
-    let mut vm = std::ptr::null_mut();
-    let mut err = [0 as c_char; 512];
     // SAFETY: live linker and VM, NUL-terminated strings, buffers of their
     // sizes, out pointers of ours.
     unsafe {
         let ty = RplType::Bool as i32;
         let linked = rpl_linker_async(l, c("walk_to").as_ptr(), p.as_ptr(), 1, ty);
         assert_eq!(linked, RplStatus::Ok);
-        let s = rpl_vm_new_source(
-            c(WALK).as_ptr(),
-            c("walk.rpl").as_ptr(),
-            l,
-            10_000,
-            &mut vm,
-            err.as_mut_ptr(),
-            err.len(),
-        );
-        assert_eq!(s, RplStatus::Ok, "{:?}", CStr::from_ptr(err.as_ptr()));
+        let vm = new_source(WALK, "walk.rpl", l);
         let tick_on = |name: &str| {
             if !name.is_empty() {
                 let mut e = 0;

@@ -313,26 +313,13 @@ fn a_record_made_with_tick_stats_replays_identically() {
 /// as floats, bit for bit, however large.
 #[test]
 fn jsonl_numbers_have_one_format_and_floats_read_back_exactly() {
-    let dir = tmp("numbers");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let prog = dir.join("n.rpl");
-    std::fs::write(
-        &prog,
+    let trace = tmp("n.jsonl");
+    let o = run_on(
+        "numbers",
         "extern fn show(x: float); @T every 1ms; #@T { show(1e301); show(0.1 + 0.2); show(-2.5e-7); }",
-    )
-    .expect("write");
-    let sc = dir.join("n.toml");
-    std::fs::write(&sc, "[run]\nperiod = \"1.5ms\"\nticks = 4\n").expect("write");
-    let trace = dir.join("n.jsonl");
-    let o = rpl(&[
-        "run",
-        prog.to_str().expect("utf-8"),
-        "--scenario",
-        sc.to_str().expect("utf-8"),
-        "--quiet",
-        "--trace",
-        trace.to_str().expect("utf-8"),
-    ]);
+        "[run]\nperiod = \"1.5ms\"\nticks = 4\n",
+        &["--quiet", "--trace", trace.to_str().expect("utf-8")],
+    );
     succeeded(&o);
     let text = std::fs::read_to_string(&trace).expect("trace");
     assert!(text.contains("\"t_ms\":3.000,"), "{text}");
@@ -355,24 +342,12 @@ fn jsonl_numbers_have_one_format_and_floats_read_back_exactly() {
 /// that reads back to the same bits), never rounded.
 #[test]
 fn the_readable_trace_prints_floats_exactly() {
-    let dir = tmp("readable");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let prog = dir.join("v.rpl");
-    std::fs::write(&prog, "sensor v: float; @V [v] (x: float) { fire(v); }").expect("write");
-    let sc = dir.join("v.toml");
-    std::fs::write(
-        &sc,
+    let o = run_on(
+        "readable",
+        "sensor v: float; @V [v] (x: float) { fire(v); }",
         "[run]\nticks = 2\n[sensors]\nv = 0.22999999999999998\n",
-    )
-    .expect("write");
-    let o = rpl(&[
-        "run",
-        prog.to_str().expect("utf-8"),
-        "--scenario",
-        sc.to_str().expect("utf-8"),
-        "--color",
-        "never",
-    ]);
+        &["--color", "never"],
+    );
     let out = succeeded(&o);
     assert!(out.contains("@V(0.22999999999999998)"), "{out}");
 }

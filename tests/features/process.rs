@@ -159,3 +159,35 @@ pub fn interrupt(child: &mut Child) {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
 }
+
+/// Runs `c` to its end like `Command::output`, but kills it and fails the
+/// test if it has not ended within `secs` (a peer that never finds its
+/// far side must not hang the suite).
+pub fn output_within(c: &mut Command, secs: u64, what: &str) -> std::process::Output {
+    let mut child = Reap(
+        c.stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the command starts"),
+    );
+    let t = std::time::Instant::now();
+    while child.0.try_wait().expect("its status").is_none() {
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(secs),
+            "{what} did not end within {secs} s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let (mut out, mut err) = (Vec::new(), Vec::new());
+    if let Some(mut o) = child.0.stdout.take() {
+        std::io::Read::read_to_end(&mut o, &mut out).expect("its stdout reads");
+    }
+    if let Some(mut e) = child.0.stderr.take() {
+        std::io::Read::read_to_end(&mut e, &mut err).expect("its stderr reads");
+    }
+    std::process::Output {
+        status: child.0.wait().expect("its status"),
+        stdout: out,
+        stderr: err,
+    }
+}

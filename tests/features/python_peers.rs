@@ -6,8 +6,8 @@
 
 use crate::fib;
 use crate::process::{
-    assert_goals_traced, assert_replays, free_port, interrupt, live_run, root, write_live, Peer,
-    Reap,
+    assert_goals_traced, assert_replays, free_port, interrupt, live_run, output_within, root,
+    write_live, Peer, Reap,
 };
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -361,11 +361,13 @@ qos = {{ reliability = "reliable", durability = "transient_local", depth = 1 }}
     let mut rpl = Reap(rpl);
     // Well after RPL published its status, a late subscriber joins.
     std::thread::sleep(Duration::from_secs(4));
-    let late = Command::new("python3")
-        .arg(root().join("tests/py/latched_peer.py"))
-        .args(["subscribe", &rpl_port.to_string()])
-        .output()
-        .unwrap();
+    let late = output_within(
+        Command::new("python3")
+            .arg(root().join("tests/py/latched_peer.py"))
+            .args(["subscribe", &rpl_port.to_string()]),
+        120,
+        "the late subscriber",
+    );
     let got = String::from_utf8_lossy(&late.stdout).trim().to_owned();
     let (status, err) = rpl.finish();
     assert!(status.success(), "{err}");
@@ -481,16 +483,16 @@ timeout_ms = 500
         .spawn()
         .unwrap();
     let mut rpl = Reap(rpl);
-    let client = Command::new("python3")
+    let mut client = Command::new("python3");
+    client
         .arg(root().join("tests/py/service_client.py"))
         .args([&port.to_string(), "/arm", "std_srvs/srv/SetBool"])
         .args([
             r#"{"data": true}"#,
             r#"{"data": false}"#,
             r#"{"data": true}"#,
-        ])
-        .output()
-        .unwrap();
+        ]);
+    let client = output_within(&mut client, 120, "the service client");
     let out = String::from_utf8_lossy(&client.stdout).into_owned();
     let (status, err) = rpl.finish();
     assert!(status.success(), "{err}");
@@ -617,11 +619,13 @@ fn an_action_served_by_rpl() {
         .spawn()
         .unwrap();
     let mut rpl = Reap(rpl);
-    let client = Command::new("python3")
-        .arg(root().join("tests/py/action_client.py"))
-        .arg(port.to_string())
-        .output()
-        .unwrap();
+    let client = output_within(
+        Command::new("python3")
+            .arg(root().join("tests/py/action_client.py"))
+            .arg(port.to_string()),
+        120,
+        "the action client",
+    );
     let report = String::from_utf8_lossy(&client.stdout).into_owned();
     let (status, err) = rpl.finish();
     assert!(status.success(), "{err}");

@@ -172,3 +172,4 @@ impl Beh {
         (self.state(), self.live().and_then(Live::hold))
     }
 }
+

@@ -172,4 +172,3 @@ impl Beh {
         (self.state(), self.live().and_then(Live::hold))
     }
 }
-

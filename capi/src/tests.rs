@@ -36,6 +36,27 @@ const SRC: &str = "sensor battery: float; @Go (v: float);
     $Run(v: float) { let ok = drive(v); let d = dock(); }
     #@Go(v) { join $Run(v); }";
 
+/// Injects `@Go(speed)` into `vm` and runs one tick, both `Ok`.
+///
+/// # Safety
+/// `vm` is a live VM of [`SRC`]'s kind (an event `Go(float)`).
+unsafe fn go_and_tick(vm: *mut RplVm, speed: f64) {
+    let v = RplValue {
+        ty: RplType::Float as i32,
+        i: 0,
+        f: speed,
+        s: std::ptr::null(),
+    };
+    let mut go = 0;
+    // SAFETY: the caller's live VM, a NUL-terminated name, our out
+    // pointer and one value.
+    unsafe {
+        assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
+        assert_eq!(rpl_vm_inject(vm, go, &v, 1), RplStatus::Ok);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+    }
+}
+
 /// `rpl_vm_new_source` of `src` as `file` on linker `l` (consumed), with
 /// 10,000 fuel; fails the test, with the message, unless it is `Ok`.
 ///
@@ -105,16 +126,7 @@ fn a_c_host_links_ticks_and_completes() {
     let vm = vm_with(&mut speed);
     // SAFETY: `vm` is live until freed at the end; out pointers are ours.
     unsafe {
-        let mut go = 0;
-        assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
-        let v = RplValue {
-            ty: RplType::Float as i32,
-            i: 0,
-            f: 0.5,
-            s: std::ptr::null(),
-        };
-        assert_eq!(rpl_vm_inject(vm, go, &v, 1), RplStatus::Ok);
-        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        go_and_tick(vm, 0.5);
         assert_eq!(speed, 0.5, "the callback ran with its user pointer");
         let n = rpl_vm_record_count(vm);
         let lines: Vec<String> = (0..n)
@@ -247,16 +259,7 @@ fn misuse_is_a_status_with_a_message_never_a_crash() {
             "no tick yet"
         );
         // A failing callback faults its behaviour: the VM goes on.
-        let mut go = 0;
-        rpl_vm_event(vm, c("Go").as_ptr(), &mut go);
-        let neg = RplValue {
-            ty: RplType::Float as i32,
-            i: 0,
-            f: -1.0,
-            s: std::ptr::null(),
-        };
-        assert_eq!(rpl_vm_inject(vm, go, &neg, 1), RplStatus::Ok);
-        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        go_and_tick(vm, -1.0);
         let faulted = (0..rpl_vm_record_count(vm)).any(|i| {
             CStr::from_ptr(rpl_vm_record(vm, i))
                 .to_string_lossy()
@@ -359,16 +362,7 @@ fn a_callback_cannot_call_into_its_own_vm() {
     // live box until the end, outliving the VM.
     unsafe {
         (*seen).vm = vm;
-        let mut go = 0;
-        assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
-        let v = RplValue {
-            ty: RplType::Float as i32,
-            i: 0,
-            f: 0.5,
-            s: std::ptr::null(),
-        };
-        assert_eq!(rpl_vm_inject(vm, go, &v, 1), RplStatus::Ok);
-        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        go_and_tick(vm, 0.5);
         let r = &*seen;
         assert_eq!(r.tick, Some(RplStatus::Busy));
         assert_eq!(r.inject, Some(RplStatus::Busy));

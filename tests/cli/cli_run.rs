@@ -1,7 +1,7 @@
 //! `rpl run` end to end, and scenario errors.
 
 use crate::common;
-use common::{exited, program_files, rpl, run_on, succeeded, tmp};
+use common::{exited, program_files, rpl, run_on, run_traced, succeeded, tmp, written};
 
 #[test]
 fn the_case_study_runs_on_its_scenario() {
@@ -313,15 +313,13 @@ fn a_record_made_with_tick_stats_replays_identically() {
 /// as floats, bit for bit, however large.
 #[test]
 fn jsonl_numbers_have_one_format_and_floats_read_back_exactly() {
-    let trace = tmp("n.jsonl");
-    let o = run_on(
+    let (o, text) = run_traced(
         "numbers",
         "extern fn show(x: float); @T every 1ms; #@T { show(1e301); show(0.1 + 0.2); show(-2.5e-7); }",
         "[run]\nperiod = \"1.5ms\"\nticks = 4\n",
-        &["--quiet", "--trace", trace.to_str().expect("utf-8")],
+        &["--quiet"],
     );
     succeeded(&o);
-    let text = std::fs::read_to_string(&trace).expect("trace");
     assert!(text.contains("\"t_ms\":3.000,"), "{text}");
     assert!(text.contains("\"t_ms\":4.500,"), "{text}");
     assert!(!text.contains("\"t_ms\":3,"), "{text}");
@@ -357,16 +355,12 @@ fn the_readable_trace_prints_floats_exactly() {
 /// so the run replays.
 #[test]
 fn limits_come_from_the_scenario_and_the_flags() {
-    let dir = tmp("limits");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let prog = dir.join("l.rpl");
-    std::fs::write(
-        &prog,
+    let prog = written(
+        "l.rpl",
         "var n: int = 0; @Go; $A { loop { n += 1; } } $B { loop { n += 1; } } $C { loop { n += 1; } }\n\
          #@Go { join $A; join $B; join $C; }",
-    )
-    .expect("write");
-    let sc = dir.join("l.toml");
+    );
+    let sc = tmp("l.toml");
     let scenario = |limits: &str| {
         std::fs::write(
             &sc,
@@ -375,7 +369,7 @@ fn limits_come_from_the_scenario_and_the_flags() {
         .expect("write");
     };
     let run = |extra: &[&str]| {
-        let trace = dir.join("l.jsonl");
+        let trace = tmp("l.jsonl");
         let mut a = vec![
             "run",
             prog.to_str().expect("utf-8"),
@@ -440,7 +434,7 @@ fn limits_come_from_the_scenario_and_the_flags() {
     );
     // The record keeps the limits: it replays.
     scenario("[limits]\nbudget = 600\nslice = 300\nthreads = 3");
-    let rec = dir.join("l.rec");
+    let rec = tmp("l.rec");
     let (o, _) = run(&["--record", rec.to_str().expect("utf-8")]);
     succeeded(&o);
     let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
@@ -538,9 +532,7 @@ fn the_cli_protects_its_inputs_and_its_terminal() {
 /// bound the work by what the file holds.
 #[test]
 fn lying_or_cut_records_are_refused_with_their_line() {
-    let dir = tmp("lying-records");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let rec = dir.join("r.jsonl");
+    let rec = tmp("r.jsonl");
     let o = rpl(&[
         "run",
         "examples/priorities.rpl",
@@ -554,7 +546,7 @@ fn lying_or_cut_records_are_refused_with_their_line() {
     let good = std::fs::read_to_string(&rec).expect("record");
     assert!(good.trim_end().ends_with(r#""ticks":300}"#) || good.contains(r#""kind":"end""#));
     let replay = |text: &str| {
-        let p = dir.join("x.jsonl");
+        let p = tmp("x.jsonl");
         std::fs::write(&p, text).expect("write");
         let o = rpl(&["replay", p.to_str().expect("utf-8")]);
         (
@@ -619,14 +611,10 @@ fn lying_or_cut_records_are_refused_with_their_line() {
 /// naming the key, not a debug-build panic or a clock that freezes.
 #[test]
 fn a_run_longer_than_virtual_time_is_refused_at_its_key() {
-    let dir = tmp("huge-run");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let sc = dir.join("h.toml");
-    std::fs::write(
-        &sc,
+    let sc = written(
+        "h.toml",
         "[run]\nperiod = \"10ms\"\nticks = 9223372036854775807\n",
-    )
-    .expect("write");
+    );
     let o = rpl(&[
         "run",
         "examples/priorities.rpl",
@@ -716,10 +704,7 @@ fn random_is_seeded_recorded_and_replayed() {
 
 #[test]
 fn wait_until_or_gives_up_at_its_deadline() {
-    let dir = tmp("deadline");
-    let _ = std::fs::create_dir_all(&dir);
-    let scenario = dir.join("dock.toml");
-    std::fs::write(&scenario, "[run]\nfor = \"20s\"\n[[at]]\nt = \"1s\"\nemit = \"Go\"\n[[at]]\nt = \"6s\"\nset = { docked = true }\n").expect("write");
+    let scenario = written("dock.toml", "[run]\nfor = \"20s\"\n[[at]]\nt = \"1s\"\nemit = \"Go\"\n[[at]]\nt = \"6s\"\nset = { docked = true }\n");
     let o = rpl(&[
         "run",
         "tests/programs/ok/deadlines.rpl",
@@ -836,12 +821,11 @@ fn the_readable_trace_shows_days_microseconds_and_who_logged() {
 
 #[test]
 fn logs_name_their_handler_or_hook() {
-    let trace = tmp("hooklog.jsonl");
-    let o = run_on(
+    let (o, t) = run_traced(
         "hooklog",
         "@Go;\n@Stop;\n$W { loop { wait 10ms; } } on quit { log(\"bye\"); }\n#@Go { join $W; log(\"joined\"); }\n#@Stop { quit $W; }\n",
         "[run]\nticks = 5\n[[at]]\nt = \"0s\"\nemit = \"Go\"\n[[at]]\nt = \"20ms\"\nemit = \"Stop\"\n",
-        &["--trace", trace.to_str().unwrap()],
+        &[],
     );
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("00:00:00.000  #0 @Go log: joined"), "{out}");
@@ -849,7 +833,6 @@ fn logs_name_their_handler_or_hook() {
         out.contains("00:00:00.020  $W log: bye  (in a hook)"),
         "{out}"
     );
-    let t = std::fs::read_to_string(&trace).unwrap();
     assert!(
         t.contains(r#""kind":"call","rule":0,"handler":0,"fn":"log","args":["joined"]"#),
         "{t}"

@@ -70,3 +70,20 @@ pub fn run_on(name: &str, program: &str, scenario: &str, extra: &[&str]) -> Outp
     args.extend_from_slice(extra);
     rpl(&args)
 }
+
+/// [`run_on`] with `--trace NAME.jsonl` after `extra`: the run's output
+/// and its JSONL trace (empty if it wrote none).
+pub fn run_traced(name: &str, program: &str, scenario: &str, extra: &[&str]) -> (Output, String) {
+    let trace = tmp(&format!("{name}.jsonl"));
+    let mut args = extra.to_vec();
+    args.extend(["--trace", trace.to_str().expect("utf-8")]);
+    let o = run_on(name, program, scenario, &args);
+    (o, std::fs::read_to_string(&trace).unwrap_or_default())
+}
+
+/// Writes `text` to [`tmp`]`(name)`; returns the path.
+pub fn written(name: &str, text: &str) -> PathBuf {
+    let p = tmp(name);
+    std::fs::write(&p, text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    p
+}

@@ -173,24 +173,50 @@ fn defined_once(taken: bool, what: &str, name: &str, at: (u32, u32)) -> Result<(
     Ok(())
 }
 
+/// The characters of `text` that stand outside quoted strings (`"…"` or
+/// `'…'`, with `\` escapes), with their byte offsets; and, once the
+/// iterator is done, whether a string was left open.
+struct Unquoted<'a> {
+    chars: core::str::CharIndices<'a>,
+    quote: Option<char>,
+}
+
+impl<'a> Unquoted<'a> {
+    fn new(text: &'a str) -> Unquoted<'a> {
+        Unquoted {
+            chars: text.char_indices(),
+            quote: None,
+        }
+    }
+}
+
+impl Iterator for Unquoted<'_> {
+    type Item = (usize, char);
+    fn next(&mut self) -> Option<(usize, char)> {
+        let mut escaped = false;
+        for (i, c) in self.chars.by_ref() {
+            match (self.quote, c) {
+                (Some(_), '\\') if !escaped => {
+                    escaped = true;
+                    continue;
+                }
+                (Some(q), c) if c == q && !escaped => self.quote = None,
+                (Some(_), _) => {}
+                (None, '"' | '\'') => self.quote = Some(c),
+                (None, c) => return Some((i, c)),
+            }
+            escaped = false;
+        }
+        None
+    }
+}
+
 /// The line up to a `#` that is not inside quotes.
 fn strip_comment(line: &str) -> &str {
-    let mut quote = None;
-    let mut escaped = false;
-    for (i, c) in line.char_indices() {
-        match (quote, c) {
-            (Some(_), '\\') if !escaped => {
-                escaped = true;
-                continue;
-            }
-            (Some(q), c) if c == q && !escaped => quote = None,
-            (None, '"' | '\'') => quote = Some(c),
-            (None, '#') => return &line[..i],
-            _ => {}
-        }
-        escaped = false;
+    match Unquoted::new(line).find(|&(_, c)| c == '#') {
+        Some((i, _)) => &line[..i],
+        None => line,
     }
-    line
 }
 
 fn parse_line(body: &str, line: u32, def: &mut RawDef) -> Result<(), SyntaxError> {
@@ -419,24 +445,15 @@ fn split_items(inner: &str) -> Result<Vec<&str>, String> {
     if inner.trim().is_empty() {
         return Ok(out);
     }
-    let (mut quote, mut escaped, mut from) = (None, false, 0);
-    for (i, c) in inner.char_indices() {
-        match (quote, c) {
-            (Some(_), '\\') if !escaped => {
-                escaped = true;
-                continue;
-            }
-            (Some(q), c) if c == q && !escaped => quote = None,
-            (None, '"' | '\'') => quote = Some(c),
-            (None, ',') => {
-                out.push(inner[from..i].trim());
-                from = i + 1;
-            }
-            _ => {}
+    let mut from = 0;
+    let mut chars = Unquoted::new(inner);
+    for (i, c) in chars.by_ref() {
+        if c == ',' {
+            out.push(inner[from..i].trim());
+            from = i + 1;
         }
-        escaped = false;
     }
-    if quote.is_some() {
+    if chars.quote.is_some() {
         return Err("a string in the array is not closed".into());
     }
     out.push(inner[from..].trim());

@@ -12,11 +12,10 @@
 use super::{Endpoint, Graph, Job, Shared, NO_SERVER_MARGIN, WAIT_RETRY};
 use crate::binding::{ActionBinding, Binding};
 use crate::codec::Codec;
-use crate::iface::{dds_name, MsgType, SrvType, Store};
+use crate::iface::{MsgType, SrvType, Store};
 use crate::keys::{self, Entity};
 use crate::plan::Plan;
 use crate::qos::Qos;
-use crate::rihs;
 use crossbeam_channel::Sender;
 use rpl_bytecode::{Type, Value};
 use rpl_vm::{Input, Ticket};
@@ -206,17 +205,7 @@ impl Actions {
             let mut client = |leaf: &str, srv: &crate::iface::SrvType| {
                 let n = name(leaf);
                 let key = keys::service_key(s, &n, Some(srv));
-                let gid = graph.declare(
-                    session,
-                    binding,
-                    Entity::Client,
-                    Some((
-                        &n,
-                        &dds_name(&srv.name),
-                        rihs::service_hash(srv),
-                        Qos::DEFAULT,
-                    )),
-                )?;
+                let gid = graph.service(session, binding, Entity::Client, &n, srv)?;
                 Ok::<_, super::BridgeError>((key, Endpoint::new(gid)))
             };
             let send_goal = client("send_goal", &t.send_goal)?;
@@ -224,12 +213,7 @@ impl Actions {
             let get_result = client("get_result", &t.get_result)?;
             let mut topic = |leaf: &str, m: &crate::iface::MsgType, qos: Qos| {
                 let n = name(leaf);
-                graph.declare(
-                    session,
-                    binding,
-                    Entity::Subscription,
-                    Some((&n, &dds_name(&m.name), rihs::message_hash(m), qos)),
-                )?;
+                graph.topic(session, binding, Entity::Subscription, &n, m, qos)?;
                 Ok::<_, super::BridgeError>(keys::topic_key(s, &n, Some(m)))
             };
             let feedback_key = topic("feedback", &t.feedback_message, Qos::DEFAULT)?;

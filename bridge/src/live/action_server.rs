@@ -15,11 +15,9 @@
 use super::{attachment, attachment_of, Endpoint, Graph, Shared};
 use crate::binding::{ActionServerBinding, Binding};
 use crate::codec::Codec;
-use crate::iface::dds_name;
 use crate::keys::{self, Entity};
 use crate::plan::Plan;
 use crate::qos::Qos;
-use crate::rihs;
 use rpl_bytecode::Value;
 use rpl_vm::Input;
 use std::collections::BTreeMap;
@@ -158,17 +156,7 @@ impl Servers {
             let name = |leaf: &str| format!("{base}/_action/{leaf}");
             let mut server = |leaf: &str, srv: &crate::iface::SrvType| {
                 let n = name(leaf);
-                graph.declare(
-                    session,
-                    binding,
-                    Entity::Server,
-                    Some((
-                        &n,
-                        &dds_name(&srv.name),
-                        rihs::service_hash(srv),
-                        Qos::DEFAULT,
-                    )),
-                )?;
+                graph.service(session, binding, Entity::Server, &n, srv)?;
                 Ok::<_, super::BridgeError>(keys::service_key(s, &n, Some(srv)))
             };
             let keys = [
@@ -178,12 +166,7 @@ impl Servers {
             ];
             let mut publisher = |leaf: &str, m: &crate::iface::MsgType, qos: Qos| {
                 let n = name(leaf);
-                let gid = graph.declare(
-                    session,
-                    binding,
-                    Entity::Publisher,
-                    Some((&n, &dds_name(&m.name), rihs::message_hash(m), qos)),
-                )?;
+                let gid = graph.topic(session, binding, Entity::Publisher, &n, m, qos)?;
                 let key = keys::topic_key(s, &n, Some(m));
                 let p = super::advanced_publisher(session, key.clone(), qos)
                     .wait()

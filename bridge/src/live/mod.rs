@@ -396,6 +396,39 @@ impl Graph {
         self.tokens.push(t);
         Ok(keys::gid(&key))
     }
+
+    /// [`Graph::declare`] of a client or server of `srv` named `name`.
+    fn service(
+        &mut self,
+        session: &zenoh::Session,
+        binding: &Binding,
+        kind: Entity,
+        name: &str,
+        srv: &crate::iface::SrvType,
+    ) -> Result<[u8; 16], BridgeError> {
+        let (ty, hash) = (dds_name(&srv.name), rihs::service_hash(srv));
+        self.declare(
+            session,
+            binding,
+            kind,
+            Some((name, &ty, hash, Qos::DEFAULT)),
+        )
+    }
+
+    /// [`Graph::declare`] of a publisher or subscription of `m` on the
+    /// topic `name` with `qos`.
+    fn topic(
+        &mut self,
+        session: &zenoh::Session,
+        binding: &Binding,
+        kind: Entity,
+        name: &str,
+        m: &MsgType,
+        qos: Qos,
+    ) -> Result<[u8; 16], BridgeError> {
+        let (ty, hash) = (dds_name(&m.name), rihs::message_hash(m));
+        self.declare(session, binding, kind, Some((name, &ty, hash, qos)))
+    }
 }
 
 struct Call {
@@ -652,16 +685,13 @@ impl Bridge {
         let declare_pub = |graph: &mut Graph, topic: &str, m: Option<&Arc<MsgType>>, qos: Qos| {
             let key = keys::topic_key(s, topic, m.map(|m| &**m));
             let gid = match m {
-                Some(m) => graph.declare(
+                Some(m) => graph.topic(
                     &session,
                     binding,
                     Entity::Publisher,
-                    Some((
-                        &keys::qualify(&s.namespace, topic),
-                        &dds_name(&m.name),
-                        rihs::message_hash(m),
-                        qos,
-                    )),
+                    &keys::qualify(&s.namespace, topic),
+                    m,
+                    qos,
                 )?,
                 None => [0; 16],
             };
@@ -694,16 +724,12 @@ impl Bridge {
         for cb in &binding.calls {
             let key = keys::service_key(s, &cb.service, cb.srv.as_deref());
             let gid = match &cb.srv {
-                Some(t) => graph.declare(
+                Some(t) => graph.service(
                     &session,
                     binding,
                     Entity::Client,
-                    Some((
-                        &keys::qualify(&s.namespace, &cb.service),
-                        &dds_name(&t.name),
-                        rihs::service_hash(t),
-                        Qos::DEFAULT,
-                    )),
+                    &keys::qualify(&s.namespace, &cb.service),
+                    t,
                 )?,
                 None => [0; 16],
             };
@@ -741,16 +767,12 @@ impl Bridge {
         for sb in &binding.serves {
             let key = keys::service_key(s, &sb.service, sb.srv.as_deref());
             if let Some(t) = &sb.srv {
-                graph.declare(
+                graph.service(
                     &session,
                     binding,
                     Entity::Server,
-                    Some((
-                        &keys::qualify(&s.namespace, &sb.service),
-                        &dds_name(&t.name),
-                        rihs::service_hash(t),
-                        Qos::DEFAULT,
-                    )),
+                    &keys::qualify(&s.namespace, &sb.service),
+                    t,
                 )?;
             }
             services.push(Service {
@@ -1305,16 +1327,13 @@ impl Bridge {
             return Ok(());
         };
         let key = keys::topic_key(s, "/clock", Some(&m));
-        self.graph.declare(
+        self.graph.topic(
             &self.session,
             binding,
             Entity::Subscription,
-            Some((
-                "/clock",
-                &dds_name(&m.name),
-                rihs::message_hash(&m),
-                CLOCK_QOS,
-            )),
+            "/clock",
+            &m,
+            CLOCK_QOS,
         )?;
         let sh = self.shared.clone();
         let label = key.clone();

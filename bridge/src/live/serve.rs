@@ -79,8 +79,6 @@ impl Served {
                     sh,
                     &s.key,
                     query,
-                    seq,
-                    &gid,
                     format!("the request does not decode: {e}"),
                 );
             }
@@ -95,8 +93,6 @@ impl Served {
                     sh,
                     &s.key,
                     query,
-                    seq,
-                    &gid,
                     format!("{MAX_WAITING} requests are waiting for the program already"),
                 );
             }
@@ -120,8 +116,6 @@ impl Served {
                     sh,
                     &s.key,
                     w.query,
-                    w.seq,
-                    &w.gid,
                     format!("the program cannot take it: {why}"),
                 );
             }
@@ -171,8 +165,6 @@ impl Served {
                 sh,
                 &key,
                 w.query,
-                w.seq,
-                &w.gid,
                 format!("the program's answer does not encode: {e}"),
             ),
         }
@@ -198,7 +190,7 @@ impl Served {
                 "request {id} was not answered within {} ms",
                 s.binding.timeout_ms
             );
-            self.refuse(sh, &s.key, w.query, w.seq, &w.gid, why);
+            self.refuse(sh, &s.key, w.query, why);
         }
     }
 
@@ -207,29 +199,15 @@ impl Served {
         let all = std::mem::take(&mut *self.lock());
         for (_, w) in all {
             let key = self.services[w.service].key.clone();
-            self.refuse(
-                sh,
-                &key,
-                w.query,
-                w.seq,
-                &w.gid,
-                "the run stopped before answering".into(),
-            );
+            self.refuse(sh, &key, w.query, "the run stopped before answering".into());
         }
     }
 
-    fn refuse(
-        &self,
-        sh: &Shared,
-        key: &str,
-        query: zenoh::query::Query,
-        seq: i64,
-        gid: &[u8; 16],
-        why: String,
-    ) {
-        // zenoh's error replies carry no attachment: a ROS client sees no
-        // response and times out, and here it is counted and traced.
-        let _ = (seq, gid);
+    /// Answers `query` with an error (`why`), counted and traced. zenoh's
+    /// error replies carry no attachment, so the request's sequence number
+    /// and gid are not echoed: a ROS client sees no response and times
+    /// out.
+    fn refuse(&self, sh: &Shared, key: &str, query: zenoh::query::Query, why: String) {
         sh.counters.requests_failed.fetch_add(1, Relaxed);
         let _ = query.reply_err(why.clone()).wait();
         sh.problem("request", key, why);

@@ -34,47 +34,7 @@ fn module(src: &str) -> Module {
         .module
 }
 
-const GOOD: &str = r#"
-[session]
-mode = "client"
-connect = ["tcp/127.0.0.1:7447"]
-domain = 7
-namespace = "/r1"
-node = "robot"
-
-[sensors.battery]
-topic = "battery"
-type = "std_msgs/msg/Float64"
-initial = 0.5
-
-[sensors.bumper]
-topic = "/bumper"
-type = "std_msgs/Bool"
-
-[events.Go]
-topic = "/go"
-type = "geometry_msgs/msg/Twist"
-args = ["linear.x"]
-
-[externs.drive]
-topic = "/cmd_vel"
-type = "geometry_msgs/msg/Twist"
-args = ["linear.x", "angular.z"]
-
-[externs.say]
-topic = "/speech"
-type = "std_msgs/msg/String"
-
-[externs.dock]
-service = "/dock"
-type = "std_srvs/srv/Trigger"
-
-[externs.arm]
-service = "/arm"
-type = "std_srvs/srv/SetBool"
-args = ["data"]
-result = "message"
-"#;
+const GOOD: &str = include_str!("fixtures/good.bind.toml");
 
 #[test]
 fn a_good_binding_resolves_every_name() {
@@ -129,31 +89,7 @@ fn a_good_binding_resolves_every_name() {
 #[test]
 fn plain_zenoh_takes_raw_json_and_keys_as_written() {
     let program = PROGRAM.to_owned() + "extern async fn walk_to(x: float, y: float) -> bool;";
-    let text = r#"
-[session]
-protocol = "zenoh"
-listen = ["tcp/127.0.0.1:0"]
-[sensors.battery]
-topic = "robot/battery"
-[sensors.heard]
-topic = "robot/heard"
-[events.Help]
-topic = "robot/help"
-[externs.drive]
-topic = "robot/drive"
-[externs.say]
-topic = "robot/say"
-encoding = "json"
-type = "std_msgs/msg/String"
-[externs.dock]
-service = "robot/dock"
-[externs.arm]
-service = "robot/arm"
-[externs.walk_to]
-service = "robot/walk"
-timeout_ms = 250
-control = "robot/walk/control"
-"#;
+    let text = include_str!("fixtures/plain_zenoh.bind.toml");
     let b = Binding::parse(text, "robot.bind.toml", &module(&program)).expect("plain binding");
     assert!(matches!(b.sensors[0].codec, Codec::Raw(_)));
     assert_eq!(
@@ -343,24 +279,7 @@ fn records_map_onto_messages_by_field_name() {
         @Move (m: Motion);
         $Idle { wait 1s; }
         #@Move { join $Idle; }";
-    let text = r#"
-[sensors.pose]
-topic = "/pose"
-type = "geometry_msgs/msg/Pose2D"
-
-[sensors.spin]
-topic = "/cmd_vel"
-type = "geometry_msgs/msg/Twist"
-field = "angular"
-
-[events.Move]
-topic = "/move"
-type = "geometry_msgs/msg/Twist"
-
-[externs.drive]
-topic = "/cmd_vel"
-type = "geometry_msgs/msg/Twist"
-"#;
+    let text = include_str!("fixtures/records.bind.toml");
     let b = Binding::parse(text, "robot.bind.toml", &module(program)).expect("parses");
     // Pose2D is x, y, theta on the wire; the record's order is theta, x, y.
     let mut pose = vec![0, 1, 0, 0];

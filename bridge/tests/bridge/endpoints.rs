@@ -9,7 +9,7 @@
 use crate::common;
 #[path = "../common/rmw_token.rs"]
 mod rmw_token;
-use common::{plant, start, until};
+use common::{fixture, plant, start, until, Reader};
 use rpl_bridge::binding::Binding;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -59,37 +59,7 @@ fn attachments(plant: &zenoh::Session, key: &str) -> (Seen, zenoh::pubsub::Subsc
 #[test]
 fn ros_endpoints_have_their_own_gids_sequences_and_errors() {
     let (plant, port) = plant();
-    let text = format!(
-        r#"
-[session]
-connect = ["tcp/127.0.0.1:{port}"]
-node = "ends"
-rosout = true
-[sensors.go]
-topic = "/go"
-type = "std_msgs/msg/Int64"
-[externs.a]
-topic = "/a"
-type = "std_msgs/msg/Int64"
-[externs.b]
-topic = "/b"
-type = "std_msgs/msg/Int64"
-[externs.ask]
-service = "/ask"
-type = "std_srvs/srv/Trigger"
-wait_ms = 5000
-control = "/calls/control"
-[externs.gone]
-service = "/gone"
-type = "std_srvs/srv/Trigger"
-timeout_ms = 20000
-[externs.stuck]
-service = "/stuck"
-type = "std_srvs/srv/Trigger"
-timeout_ms = 600
-control = "/calls/control"
-"#
-    );
+    let text = fixture("ends.bind.toml").replace("PORT", &port.to_string());
     let program = rpl::from_source(PROGRAM, "ends.rpl").unwrap();
     let module = program.module().clone();
     let binding = Binding::parse(&text, "ends.bind.toml", &module).unwrap();
@@ -116,23 +86,17 @@ control = "/calls/control"
 
     let (bridge, rt) = start(program, &binding, &module, 1024);
     let bridge = Arc::new(bridge);
-    let (b2, rx) = (bridge.clone(), rt.outputs().clone());
+    let b2 = bridge.clone();
     let logs: Arc<Mutex<Vec<(Instant, String)>>> = Arc::default();
     let l2 = logs.clone();
-    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let s2 = stop.clone();
     let m2 = module.clone();
-    let reader = std::thread::spawn(move || {
-        while !s2.load(std::sync::atomic::Ordering::SeqCst) {
-            if let Ok(o) = rx.recv_timeout(Duration::from_millis(10)) {
-                b2.call(&o.async_calls);
-                b2.notify("cancel", &o.cancelled);
-                for r in &o.records {
-                    let j = r.to_json(&m2);
-                    if j.contains("\"fn\":\"log\"") || j.contains("\"kind\":\"fault\"") {
-                        l2.lock().unwrap().push((Instant::now(), j));
-                    }
-                }
+    let reader = Reader::spawn(&rt, move |o| {
+        b2.call(&o.async_calls);
+        b2.notify("cancel", &o.cancelled);
+        for r in &o.records {
+            let j = r.to_json(&m2);
+            if j.contains("\"fn\":\"log\"") || j.contains("\"kind\":\"fault\"") {
+                l2.lock().unwrap().push((Instant::now(), j));
             }
         }
     });
@@ -282,10 +246,7 @@ control = "/calls/control"
         notices.lock().unwrap().is_empty(),
         "finished calls are not cancelled"
     );
-    stop.store(true, std::sync::atomic::Ordering::SeqCst);
-    reader.join().unwrap();
-    bridge.stop_receiving();
-    let _ = rt.shutdown();
+    reader.stop(&bridge, rt);
     let stats = bridge.stats();
     assert_eq!(
         (stats.calls, stats.replies, stats.calls_failed),
@@ -328,53 +289,9 @@ extern fn done(id: int, ok: bool, seq: [int; 8]);
 @Arm(id: int, on_: bool);
 @Fib(id: int, order: int);
 "#;
-    let text = format!(
-        r#"
-[session]
-connect = ["tcp/127.0.0.1:{port}"]
-namespace = "/r1"
-node = "every"
-rosout = true
-use_sim_time = true
-interfaces = ["{dir}"]
-[sensors.level]
-topic = "level"
-type = "std_msgs/msg/Float64"
-qos = "sensor_data"
-[events.Go]
-topic = "/go"
-type = "std_msgs/msg/Float64"
-[externs.say]
-topic = "say"
-type = "std_msgs/msg/Float64"
-[externs.latch]
-topic = "latched"
-type = "std_msgs/msg/Float64"
-qos = {{ durability = "transient_local", depth = 1, history = "keep_all" }}
-[externs.ask]
-service = "ask"
-type = "std_srvs/srv/Trigger"
-control = "ask/control"
-[externs.fib]
-action = "fibonacci"
-type = "example_interfaces/action/Fibonacci"
-args = ["order"]
-[services.Arm]
-service = "arm"
-type = "std_srvs/srv/SetBool"
-reply = "arm_reply"
-result = ["success", "message"]
-[actions.Fib]
-action = "serve_fib"
-type = "example_interfaces/action/Fibonacci"
-args = ["order"]
-feedback = "fb"
-feedback_args = ["sequence"]
-result = "done"
-result_args = ["sequence"]
-"#,
-        dir = d.display()
-    );
+    let text = fixture("every.bind.toml")
+        .replace("DIR", &d.to_string_lossy())
+        .replace("PORT", &port.to_string());
     let program = rpl::from_source(src, "every.rpl").unwrap();
     let module = program.module().clone();
     let binding = Binding::parse(&text, "every.bind.toml", &module).unwrap();
@@ -464,20 +381,7 @@ result_args = ["sequence"]
 #[test]
 fn a_served_service_answers_with_the_clients_identity() {
     let (plant, port) = plant();
-    let text = format!(
-        r#"
-[session]
-connect = ["tcp/127.0.0.1:{port}"]
-node = "srv"
-[services.Arm]
-service = "/arm"
-type = "std_srvs/srv/SetBool"
-args = ["data"]
-reply = "arm_reply"
-result = ["success", "message"]
-timeout_ms = 300
-"#
-    );
+    let text = fixture("srv.bind.toml").replace("PORT", &port.to_string());
     let src = r#"
 @Arm(id: int, on_: bool);
 extern fn arm_reply(id: int, ok: bool, message: string);
@@ -489,16 +393,10 @@ $A(id: int, on_: bool) { if on_ { arm_reply(id, true, "ok"); } }
     let binding = Binding::parse(&text, "srv.bind.toml", &module).unwrap();
     let (bridge, rt) = start(program, &binding, &module, 64);
     let bridge = Arc::new(bridge);
-    let (b2, rx) = (bridge.clone(), rt.outputs().clone());
-    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let s2 = stop.clone();
+    let b2 = bridge.clone();
     // The output reader, as the CLI's: it also expires served requests.
-    let reader = std::thread::spawn(move || {
-        while !s2.load(std::sync::atomic::Ordering::SeqCst) {
-            if let Ok(o) = rx.recv_timeout(Duration::from_millis(10)) {
-                b2.call(&o.async_calls);
-            }
-        }
+    let reader = Reader::spawn(&rt, move |o| {
+        b2.call(&o.async_calls);
     });
     let key =
         rpl_bridge::keys::service_key(&binding.session, "/arm", binding.serves[0].srv.as_deref());
@@ -536,10 +434,7 @@ $A(id: int, on_: bool) { if on_ { arm_reply(id, true, "ok"); } }
         "{:?}",
         e.payload().try_to_string()
     );
-    stop.store(true, std::sync::atomic::Ordering::SeqCst);
-    reader.join().unwrap();
-    bridge.stop_receiving();
-    let _ = rt.shutdown();
+    reader.stop(&bridge, rt);
     let s = bridge.stats();
     assert_eq!(
         (s.requests, s.answered, s.requests_failed),
@@ -561,19 +456,9 @@ extern async fn fib(order: int) -> bool;
 $B { let ok = fib(10000000000); log("never"); }
 #@T { join $B; }
 "#;
-    let text = format!(
-        r#"
-[session]
-connect = ["tcp/127.0.0.1:{port}"]
-node = "goal"
-interfaces = ["{dir}"]
-[externs.fib]
-action = "fibonacci"
-type = "example_interfaces/action/Fibonacci"
-args = ["order"]
-"#,
-        dir = d.display()
-    );
+    let text = fixture("goal.bind.toml")
+        .replace("DIR", &d.to_string_lossy())
+        .replace("PORT", &port.to_string());
     let program = rpl::from_source(src, "goal.rpl").unwrap();
     let module = program.module().clone();
     let binding = Binding::parse(&text, "goal.bind.toml", &module).unwrap();
@@ -589,32 +474,23 @@ args = ["order"]
     };
     let (bridge, rt) = start(program, &binding, &module, 1024);
     let bridge = Arc::new(bridge);
-    let (b2, rx) = (bridge.clone(), rt.outputs().clone());
+    let b2 = bridge.clone();
     let faults: Arc<Mutex<Vec<String>>> = Arc::default();
     let f2 = faults.clone();
-    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let s2 = stop.clone();
     let m2 = module.clone();
-    let reader = std::thread::spawn(move || {
-        while !s2.load(std::sync::atomic::Ordering::SeqCst) {
-            if let Ok(o) = rx.recv_timeout(Duration::from_millis(10)) {
-                b2.call(&o.async_calls);
-                for r in &o.records {
-                    let j = r.to_json(&m2);
-                    if j.contains("\"kind\":\"fault\"") || j.contains("never") {
-                        f2.lock().unwrap().push(j);
-                    }
-                }
+    let reader = Reader::spawn(&rt, move |o| {
+        b2.call(&o.async_calls);
+        for r in &o.records {
+            let j = r.to_json(&m2);
+            if j.contains("\"kind\":\"fault\"") || j.contains("never") {
+                f2.lock().unwrap().push(j);
             }
         }
     });
     until(10, "the call's fault", || {
         !faults.lock().unwrap().is_empty()
     });
-    stop.store(true, std::sync::atomic::Ordering::SeqCst);
-    reader.join().unwrap();
-    bridge.stop_receiving();
-    let _ = rt.shutdown();
+    reader.stop(&bridge, rt);
     let faults = faults.lock().unwrap();
     assert!(
         faults[0].contains("the goal for `fibonacci` does not encode")

@@ -24,31 +24,13 @@ $Slow { let ok = slow(2.5); }
 ";
 
 use crate::common;
-use common::{collect, plant, start, until};
+use common::{collect, fixture, plant, start, until};
 
 #[test]
 fn a_flood_before_shutdown_loses_nothing_and_cancels_tell_the_far_side() {
     let (plant, port) = plant();
 
-    let binding_text = format!(
-        r#"
-[session]
-protocol = "zenoh"
-connect = ["tcp/127.0.0.1:{port}"]
-[sensors.level]
-topic = "t/level"
-[events.Ping]
-topic = "t/ping"
-[events.Stop]
-topic = "t/stop"
-[externs.act]
-topic = "t/act"
-[externs.slow]
-service = "t/slow"
-timeout_ms = 20000
-control = "t/slow/control"
-"#
-    );
+    let binding_text = fixture("flood.bind.toml").replace("PORT", &port.to_string());
     let program = rpl::from_source(PROGRAM, "t.rpl").unwrap();
     let module = program.module().clone();
     let binding = Binding::parse(&binding_text, "t.bind.toml", &module).unwrap();
@@ -158,19 +140,7 @@ control = "t/slow/control"
 #[test]
 fn records_ride_messages_both_ways() {
     let (plant, port) = plant();
-    let binding_text = format!(
-        r#"
-[session]
-protocol = "zenoh"
-connect = ["tcp/127.0.0.1:{port}"]
-[sensors.pose]
-topic = "t/pose"
-type = "geometry_msgs/msg/Pose2D"
-[externs.drive]
-topic = "t/cmd_vel"
-type = "geometry_msgs/msg/Twist"
-"#
-    );
+    let binding_text = fixture("records.zenoh.bind.toml").replace("PORT", &port.to_string());
     let src = "
         type Pose = { x: float, y: float, theta: float };
         type V = { x: float, z: float };

@@ -76,3 +76,46 @@ mod loopback;
 #[path = "../../../tests/support/poll.rs"]
 mod poll;
 pub use poll::until;
+
+/// The binding text `bridge/tests/bridge/fixtures/NAME`, in which a test
+/// replaces `PORT` (and `DIR`) with its own.
+pub fn fixture(name: &str) -> String {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/bridge/fixtures")
+        .join(name);
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The CLI's output loop, in a thread: `each` sees every tick's output
+/// until [`Reader::stop`].
+pub struct Reader {
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    thread: std::thread::JoinHandle<()>,
+}
+
+impl Reader {
+    pub fn spawn(
+        rt: &Runtime,
+        mut each: impl FnMut(&rpl::runtime::TickOutput) + Send + 'static,
+    ) -> Reader {
+        let rx = rt.outputs().clone();
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let s2 = Arc::clone(&stop);
+        let thread = std::thread::spawn(move || {
+            while !s2.load(std::sync::atomic::Ordering::SeqCst) {
+                if let Ok(o) = rx.recv_timeout(std::time::Duration::from_millis(10)) {
+                    each(&o);
+                }
+            }
+        });
+        Reader { stop, thread }
+    }
+
+    /// Ends the loop, then the bridge's receiving and the runtime.
+    pub fn stop(self, bridge: &Bridge, rt: Runtime) {
+        self.stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        self.thread.join().expect("the reader ends");
+        bridge.stop_receiving();
+        let _ = rt.shutdown();
+    }
+}

@@ -1,7 +1,9 @@
 //! `rpl run` end to end, and scenario errors.
 
 use crate::common;
-use common::{exited, program_files, rpl, run_on, run_traced, succeeded, tmp, written};
+use common::{
+    exited, program_files, recorded, replays, rpl, run_on, run_traced, succeeded, tmp, written,
+};
 
 #[test]
 fn the_case_study_runs_on_its_scenario() {
@@ -218,19 +220,11 @@ fn no_scenario_uses_the_defaults() {
 
 #[test]
 fn a_record_replays_identically_and_a_tampered_one_diverges() {
-    let rec = tmp("ea.rec");
-    let o = rpl(&[
-        "run",
-        "examples/elder_assistant.rpl",
-        "--quiet",
-        "--for",
-        "70min",
-        "--record",
-        rec.to_str().expect("utf-8"),
-    ]);
-    succeeded(&o);
-    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
-    let err = exited(&o, 0);
+    let (rec, _) = recorded(
+        "ea.rec",
+        &["examples/elder_assistant.rpl", "--quiet", "--for", "70min"],
+    );
+    let err = replays(&rec);
     assert!(err.contains("replay identical: 420000 ticks"), "{err}");
     // The trash the camera saw at 09:59:10 is gone from the recorded inputs.
     let text = std::fs::read_to_string(&rec).expect("read");
@@ -288,24 +282,15 @@ fn tick_stats_records_count_instructions_within_the_budget() {
 /// identically (it diverged at tick 0 when the header did not say so).
 #[test]
 fn a_record_made_with_tick_stats_replays_identically() {
-    let rec = tmp("stats.rec");
-    let o = rpl(&[
-        "run",
-        "examples/timers.rpl",
-        "--quiet",
-        "--tick-stats",
-        "--record",
-        rec.to_str().expect("utf-8"),
-    ]);
-    succeeded(&o);
-    let text = std::fs::read_to_string(&rec).expect("read");
+    let (rec, text) = recorded(
+        "stats.rec",
+        &["examples/timers.rpl", "--quiet", "--tick-stats"],
+    );
     assert!(
         text.contains("tick_stats"),
         "the record holds tick_stats records"
     );
-    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
-    let err = exited(&o, 0);
-    assert!(err.contains("replay identical"), "{err}");
+    replays(&rec);
 }
 
 /// `t_ms` has one format for a whole run: three decimals on every record
@@ -437,9 +422,7 @@ fn limits_come_from_the_scenario_and_the_flags() {
     let rec = tmp("l.rec");
     let (o, _) = run(&["--record", rec.to_str().expect("utf-8")]);
     succeeded(&o);
-    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
-    let err = exited(&o, 0);
-    assert!(err.contains("replay identical"), "{err}");
+    replays(&rec);
 }
 
 /// What the run lost or delayed is in the summary: a timer shorter than the
@@ -532,18 +515,10 @@ fn the_cli_protects_its_inputs_and_its_terminal() {
 /// bound the work by what the file holds.
 #[test]
 fn lying_or_cut_records_are_refused_with_their_line() {
-    let rec = tmp("r.jsonl");
-    let o = rpl(&[
-        "run",
-        "examples/priorities.rpl",
-        "--ticks",
-        "300",
-        "--quiet",
-        "--record",
-        rec.to_str().expect("utf-8"),
-    ]);
-    succeeded(&o);
-    let good = std::fs::read_to_string(&rec).expect("record");
+    let (_, good) = recorded(
+        "r.jsonl",
+        &["examples/priorities.rpl", "--ticks", "300", "--quiet"],
+    );
     assert!(good.trim_end().ends_with(r#""ticks":300}"#) || good.contains(r#""kind":"end""#));
     let replay = |text: &str| {
         let p = tmp("x.jsonl");
@@ -697,9 +672,7 @@ fn random_is_seeded_recorded_and_replayed() {
         .next()
         .unwrap()
         .contains("\"seed\":7"));
-    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
-    let err = exited(&o, 0);
-    assert!(err.contains("replay identical"), "{err}");
+    replays(&rec);
 }
 
 #[test]
@@ -770,8 +743,7 @@ fn scripted_failures_are_recorded_and_replay_identically() {
     let text = std::fs::read_to_string(&rec).expect("read");
     assert!(text.contains(r#"{"error":"no answer"}"#), "{text}");
     assert!(text.contains(r#"{"error":"stuck"}"#), "{text}");
-    let o = rpl(&["replay", rec.to_str().expect("utf-8")]);
-    let err = exited(&o, 0);
+    let err = replays(&rec);
     assert!(err.contains("replay identical: 200 ticks"), "{err}");
 }
 

@@ -71,22 +71,16 @@ fn disasm_refuses_a_module_nested_too_deep() {
 /// declaration, and those after it that use it say nothing more.
 #[test]
 fn a_constant_that_would_fold_too_large_is_an_error() {
+    // T0 … T24, each of two of the one before; then C0 … C24 of them.
     let mut src = String::from("type T0 = { a: int, b: int };\n");
-    for i in 1..25 {
-        src.push_str(&format!(
-            "type T{i} = {{ a: T{}, b: T{} }};\n",
-            i - 1,
-            i - 1
+    let mut consts = String::from("const C0: T0 = T0 { a: 1, b: 2 };\n");
+    for (i, h) in (1..25).map(|i| (i, i - 1)) {
+        src.push_str(&format!("type T{i} = {{ a: T{h}, b: T{h} }};\n"));
+        consts.push_str(&format!(
+            "const C{i}: T{i} = T{i} {{ a: C{h}, b: C{h} }};\n"
         ));
     }
-    src.push_str("const C0: T0 = T0 { a: 1, b: 2 };\n");
-    for i in 1..25 {
-        src.push_str(&format!(
-            "const C{i}: T{i} = T{i} {{ a: C{}, b: C{} }};\n",
-            i - 1,
-            i - 1
-        ));
-    }
+    src.push_str(&consts);
     src.push_str("var g: T24 = C24;\n");
     let d = rpl_compiler::compile(&src, "fold.rpl").expect_err("refused");
     assert_eq!(d.len(), 1, "{d:?}");

@@ -87,3 +87,23 @@ pub fn written(name: &str, text: &str) -> PathBuf {
     std::fs::write(&p, text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     p
 }
+
+/// `rpl run ARGS --record NAME`, which must succeed: the record's path
+/// and text.
+pub fn recorded(name: &str, args: &[&str]) -> (PathBuf, String) {
+    let rec = tmp(name);
+    let mut a = vec!["run"];
+    a.extend_from_slice(args);
+    a.extend(["--record", rec.to_str().expect("utf-8")]);
+    succeeded(&rpl(&a));
+    let text = std::fs::read_to_string(&rec).expect("the record");
+    (rec, text)
+}
+
+/// Asserts that `rpl replay RECORD` succeeds, saying `replay identical`;
+/// returns its stderr.
+pub fn replays(record: &std::path::Path) -> String {
+    let err = exited(&rpl(&["replay", record.to_str().expect("utf-8")]), 0);
+    assert!(err.contains("replay identical"), "{err}");
+    err
+}

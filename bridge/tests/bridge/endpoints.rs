@@ -56,6 +56,18 @@ fn attachments(plant: &zenoh::Session, key: &str) -> (Seen, zenoh::pubsub::Subsc
     (got, sub)
 }
 
+/// The ROS 2 graph's liveliness tokens that `plant` sees now.
+fn ros_tokens(plant: &zenoh::Session) -> Vec<String> {
+    plant
+        .liveliness()
+        .get("@ros2_lv/**")
+        .wait()
+        .unwrap()
+        .iter()
+        .filter_map(|r| r.result().ok().map(|s| s.key_expr().to_string()))
+        .collect()
+}
+
 #[test]
 fn ros_endpoints_have_their_own_gids_sequences_and_errors() {
     let (plant, port) = plant();
@@ -124,14 +136,7 @@ fn ros_endpoints_have_their_own_gids_sequences_and_errors() {
     assert!(a.iter().all(|x| x.1 == a[0].1) && b.iter().all(|x| x.1 == b[0].1));
     assert_ne!(a[0].1, b[0].1, "one gid per publisher");
     // ... the gid of its own liveliness token, as rmw_zenoh derives it.
-    let tokens: Vec<String> = plant
-        .liveliness()
-        .get("@ros2_lv/**")
-        .wait()
-        .unwrap()
-        .iter()
-        .filter_map(|r| r.result().ok().map(|s| s.key_expr().to_string()))
-        .collect();
+    let tokens = ros_tokens(&plant);
     for t in &tokens {
         rmw_token::parse(t).unwrap_or_else(|e| panic!("rmw_zenoh refuses {t}: {e}"));
     }
@@ -311,14 +316,7 @@ extern fn done(id: int, ok: bool, seq: [int; 8]);
     bridge.start(&binding, |_| Ok(())).unwrap();
     let mut tokens: Vec<String> = Vec::new();
     until(10, "every token", || {
-        tokens = plant
-            .liveliness()
-            .get("@ros2_lv/**")
-            .wait()
-            .unwrap()
-            .iter()
-            .filter_map(|r| r.result().ok().map(|s| s.key_expr().to_string()))
-            .collect();
+        tokens = ros_tokens(&plant);
         // node; MP say, latched, control, rosout, 2 served feedback/status;
         // MS level, go, clock, 2 client feedback/status; SC ask, 3 action
         // client services; SS arm, 3 action server services.

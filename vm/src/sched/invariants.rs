@@ -214,20 +214,17 @@ pub fn check(vm: &Vm) -> Result<(), String> {
     }
     for a in vm.acts.iter() {
         let r = a.id.rule;
-        ensure!(
-            a.live == owned[r.ix()],
-            "rule #{} counts {} live behaviours, it owns {}",
-            r.0,
-            a.live,
-            owned[r.ix()]
-        );
-        ensure!(
-            a.pending == pending[r.ix()],
-            "rule #{} counts {} held events, {} are queued",
-            r.0,
-            a.pending,
-            pending[r.ix()]
-        );
+        // What the activation counts against what is there.
+        for (what, counted, there) in [
+            ("live behaviours it owns", a.live, owned[r.ix()]),
+            ("held events queued", a.pending, pending[r.ix()]),
+        ] {
+            ensure!(
+                counted == there,
+                "rule #{} counts {counted} {what}, there are {there}",
+                r.0
+            );
+        }
         ensure!(!a.idle(), "rule #{} is live with nothing holding it", r.0);
         ensure!(
             vm.acts.preempts(r) == vm.acts.live_preemptors().contains(&r),

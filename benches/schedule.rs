@@ -42,7 +42,7 @@ fn dispatch_program(n: usize) -> String {
 /// The inputs that set sensor 0, the button, to `v`.
 fn button(v: i64) -> TickInputs {
     TickInputs {
-        sensors: vec![(0, Value::Int(v))],
+        sensors: vec![(rpl::SensorId(0), Value::Int(v))],
         ..TickInputs::default()
     }
 }
@@ -95,7 +95,7 @@ fn host_tick(c: &mut Criterion) {
     let mut vm = vm(src);
     let empty = TickInputs::default();
     vm.tick(&TickInputs {
-        sensors: vec![(0, Value::Float(1.0))],
+        sensors: vec![(rpl::SensorId(0), Value::Float(1.0))],
         ..TickInputs::default()
     })
     .expect("tick");
@@ -115,11 +115,11 @@ fn host_tick(c: &mut Criterion) {
     });
     let mut vm = vm_button();
     let up = TickInputs {
-        sensors: vec![(0, Value::Int(1))],
+        sensors: vec![(rpl::SensorId(0), Value::Int(1))],
         ..TickInputs::default()
     };
     let down = TickInputs {
-        sensors: vec![(0, Value::Int(0))],
+        sensors: vec![(rpl::SensorId(0), Value::Int(0))],
         ..TickInputs::default()
     };
     g.bench_function("sensor_change_joins_a_behaviour", |b| {

@@ -73,7 +73,7 @@ fn ready(program: &str) -> Vm {
     for _ in 0..200 {
         vm.tick(&inputs).expect("tick");
         inputs = TickInputs::default();
-        if vm.global(ready) == Some(&Value::Int(1)) {
+        if vm.global(rpl::GlobalId(ready)) == Some(&Value::Int(1)) {
             break;
         }
     }

@@ -70,8 +70,7 @@ fn main() -> Result<(), rpl::Error> {
     let trash = vm.sensor::<bool>("trash")?;
     let heard = vm.sensor::<String>("heard")?;
     let m = vm.module().clone();
-    let ext = |n: &str| m.externs.iter().position(|x| x.name == n).map(|i| i as u32);
-    let (walk_to, dock) = (ext("walk_to"), ext("dock"));
+    let (walk_to, dock) = (m.extern_fn("walk_to"), m.extern_fn("dock"));
 
     let mut inputs = TickInputs::default();
     let ticks_per_hour = 3_600_000 / PERIOD_MS as u64;

@@ -32,7 +32,7 @@ fn main() {
     .expect("links");
     let poll = std::env::args().any(|a| a == "poll");
     let rt = Runtime::builder(vm)
-        .initial(Input::Sensor(0, Value::Float(1.0)))
+        .initial(Input::Sensor(rpl::SensorId(0), Value::Float(1.0)))
         .spawn()
         .expect("starts");
     // Drain the outputs as a host would.

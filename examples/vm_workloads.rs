@@ -206,7 +206,7 @@ fn blocked_untils(k: usize, n: u64) {
     let src = crowd("sensor s: float;", k, "wait until s > 0.5;");
     let mut vm = started(&src, crowd_config(k));
     let same = rpl::TickInputs {
-        sensors: vec![(0, rpl::Value::Float(0.25))],
+        sensors: vec![(rpl::SensorId(0), rpl::Value::Float(0.25))],
         ..rpl::TickInputs::default()
     };
     let mut runs = 0;
@@ -222,7 +222,7 @@ fn blocked_untils(k: usize, n: u64) {
 fn presses(k: usize, preemptor: bool, n: u64) {
     let mut vm = started(&press_crowd(k, preemptor), rpl::Config::default());
     let sensor = |v: i64| rpl::TickInputs {
-        sensors: vec![(0, rpl::Value::Int(v))],
+        sensors: vec![(rpl::SensorId(0), rpl::Value::Int(v))],
         ..rpl::TickInputs::default()
     };
     let (up, down) = (sensor(1), sensor(0));

@@ -166,7 +166,7 @@ fn idle_ticks_allocate_nothing() {
         &mut v,
         |t| TickInputs {
             sensors: if t == 0 {
-                vec![(0, Value::Float(1.0))]
+                vec![(rpl::SensorId(0), Value::Float(1.0))]
             } else {
                 vec![]
             },

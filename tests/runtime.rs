@@ -69,9 +69,13 @@ fn an_input_from_another_thread_takes_effect_on_the_next_tick() {
         last = out.tick;
     }
     let inputs = rt.inputs();
-    std::thread::spawn(move || inputs.send(Input::Sensor(0, Value::Int(1))).expect("sent"))
-        .join()
-        .expect("sender");
+    std::thread::spawn(move || {
+        inputs
+            .send(Input::Sensor(rpl::SensorId(0), Value::Int(1)))
+            .expect("sent")
+    })
+    .join()
+    .expect("sender");
     let mut seen = None;
     for _ in 0..50 {
         let out = rt
@@ -104,7 +108,8 @@ fn an_input_from_another_thread_takes_effect_on_the_next_tick() {
     assert!(stats.overruns <= stats.ticks);
     let vm = rt.shutdown().vm;
     assert_eq!(
-        vm.expect("the VM comes back").sensor_value(0),
+        vm.expect("the VM comes back")
+            .sensor_value(rpl::SensorId(0)),
         Some(&Value::Int(1))
     );
 }
@@ -124,7 +129,9 @@ fn shutdown_loses_nothing_the_host_sent() {
     inputs
         .send(Input::Event(ping, vec![Value::from("not an int")]))
         .expect("room");
-    inputs.send(Input::Sensor(99, Value::Int(1))).expect("room");
+    inputs
+        .send(Input::Sensor(rpl::SensorId(99), Value::Int(1)))
+        .expect("room");
     let done = rt.shutdown();
     assert!(done.vm.is_some());
     let stats = done.stats;
@@ -224,7 +231,7 @@ fn initial_inputs_are_seen_by_tick_zero() {
     let lows = |initial: bool| {
         let mut b = Runtime::builder(vm_of(src, 1_000, lenient()));
         if initial {
-            b = b.initial(Input::Sensor(0, Value::Float(0.9)));
+            b = b.initial(Input::Sensor(rpl::SensorId(0), Value::Float(0.9)));
         }
         let rt = b.spawn().expect("starts");
         let first = rt
@@ -262,18 +269,21 @@ fn a_full_input_queue_refuses_and_hands_the_input_back() {
     let inputs = rt.inputs();
     for n in 0..4 {
         inputs
-            .send(Input::Sensor(0, Value::Int(n % 2)))
+            .send(Input::Sensor(rpl::SensorId(0), Value::Int(n % 2)))
             .expect("room");
     }
-    match inputs.send(Input::Sensor(0, Value::Int(7))) {
-        Err(SendError::Full(i)) => assert_eq!(i, Input::Sensor(0, Value::Int(7))),
+    match inputs.send(Input::Sensor(rpl::SensorId(0), Value::Int(7))) {
+        Err(SendError::Full(i)) => assert_eq!(i, Input::Sensor(rpl::SensorId(0), Value::Int(7))),
         r => panic!("{r:?}"),
     }
     assert_eq!(rt.stats().inputs_refused, 1);
     let done = rt.shutdown();
     // The four accepted ones were applied in the last tick.
-    assert_eq!(done.vm.expect("vm").sensor_value(0), Some(&Value::Int(1)));
-    match inputs.send(Input::Sensor(0, Value::Int(0))) {
+    assert_eq!(
+        done.vm.expect("vm").sensor_value(rpl::SensorId(0)),
+        Some(&Value::Int(1))
+    );
+    match inputs.send(Input::Sensor(rpl::SensorId(0), Value::Int(0))) {
         Err(SendError::Stopped(_)) => {}
         r => panic!("{r:?}"),
     }
@@ -290,7 +300,7 @@ fn every_input_accepted_during_shutdown_is_applied() {
     let sender = std::thread::spawn(move || {
         let (mut ok, mut refused) = (0u64, 0u64);
         loop {
-            match inputs.send(Input::Event(1, vec![Value::Int(1)])) {
+            match inputs.send(Input::Event(rpl::EventId(1), vec![Value::Int(1)])) {
                 Ok(()) => ok += 1,
                 Err(SendError::Full(_)) => {
                     refused += 1;
@@ -310,7 +320,11 @@ fn every_input_accepted_during_shutdown_is_applied() {
     // `got` counts the dispatches: one per accepted input, none lost. Each
     // occurrence while the rule runs is its own activation (handlers end
     // within their tick), so every one counts.
-    assert_eq!(v.global(0), Some(&Value::Int(ok as i64)), "{ok} accepted");
+    assert_eq!(
+        v.global(rpl::GlobalId(0)),
+        Some(&Value::Int(ok as i64)),
+        "{ok} accepted"
+    );
 }
 
 #[test]
@@ -345,7 +359,7 @@ fn unread_outputs_are_merged_not_lost_and_keep_their_actions() {
 #[test]
 fn a_monitor_queries_live_state_while_the_runtime_owns_the_vm() {
     let rt = Runtime::builder(vm(1_000))
-        .initial(Input::Sensor(0, Value::Int(1)))
+        .initial(Input::Sensor(rpl::SensorId(0), Value::Int(1)))
         .spawn()
         .expect("starts");
     let snap = rt.query(Duration::from_secs(5)).expect("answers");
@@ -417,7 +431,10 @@ fn a_host_that_keeps_sending_does_not_hold_the_tick_back() {
     let sender = std::thread::spawn(move || {
         let mut n = 0i64;
         while !flag.load(std::sync::atomic::Ordering::Relaxed) {
-            if inputs.send(Input::Sensor(0, Value::Int(n))).is_ok() {
+            if inputs
+                .send(Input::Sensor(rpl::SensorId(0), Value::Int(n)))
+                .is_ok()
+            {
                 n += 1;
                 counter.store(n, std::sync::atomic::Ordering::Relaxed);
             }
@@ -441,7 +458,7 @@ fn a_host_that_keeps_sending_does_not_hold_the_tick_back() {
     assert!(sent > 0);
     // The last value sent was applied by the last tick.
     assert_eq!(
-        done.vm.expect("vm").sensor_value(0),
+        done.vm.expect("vm").sensor_value(rpl::SensorId(0)),
         Some(&Value::Int(sent - 1))
     );
 }

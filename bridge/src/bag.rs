@@ -9,6 +9,7 @@
 use crate::binding::Binding;
 use crate::codec::Codec;
 use crate::keys;
+use rpl_bytecode::ids::{EventId, SensorId};
 use rpl_vm::Input;
 use std::collections::BTreeMap;
 
@@ -30,8 +31,8 @@ pub struct Bag {
 
 /// What one bag topic feeds.
 enum Target {
-    Sensor(u32, Codec),
-    Event(u32, Codec),
+    Sensor(SensorId, Codec),
+    Event(EventId, Codec),
 }
 
 /// A chunk may unpack to this many bytes at most, and a bag's chunks to

@@ -8,6 +8,8 @@ use crate::codec::Codec;
 use crate::iface::{ActionType, MsgType, SrvType, Store};
 use crate::plan::{only_leaf, Plan};
 use crate::qos::Qos;
+use rpl_bytecode::ids::{EventId, ExternId, SensorId};
+use rpl_bytecode::module::FAULT_EVENT;
 use rpl_bytecode::{Module, Type, TypeDef, Value};
 use rpl_harness::toml_file::TomlText;
 use std::path::{Path, PathBuf};
@@ -76,7 +78,7 @@ pub struct Session {
 #[derive(Clone, Debug)]
 pub struct SensorBinding {
     /// The sensor, by index.
-    pub sensor: u32,
+    pub sensor: SensorId,
     /// The topic (ROS 2) or key expression (zenoh).
     pub topic: String,
     /// The payload, whose plan reads the sensor's one value.
@@ -91,7 +93,7 @@ pub struct SensorBinding {
 #[derive(Clone, Debug)]
 pub struct EventBinding {
     /// The event, by index.
-    pub event: u32,
+    pub event: EventId,
     /// The topic.
     pub topic: String,
     /// The payload, whose plan reads the event's values in order.
@@ -104,7 +106,7 @@ pub struct EventBinding {
 #[derive(Clone, Debug)]
 pub struct PublishBinding {
     /// The extern, by index.
-    pub ext: u32,
+    pub ext: ExternId,
     /// The topic.
     pub topic: String,
     /// The payload, whose plan writes the parameters in order (the parts
@@ -118,7 +120,7 @@ pub struct PublishBinding {
 #[derive(Clone, Debug)]
 pub struct CallBinding {
     /// The extern, by index.
-    pub ext: u32,
+    pub ext: ExternId,
     /// The service (ROS 2) or key expression of the queryable (zenoh).
     pub service: String,
     /// The service type (`None`: raw JSON both ways).
@@ -166,7 +168,7 @@ pub struct Binding {
 #[derive(Clone, Debug)]
 pub struct ActionServerBinding {
     /// The event each accepted goal raises; its first value is the id.
-    pub event: u32,
+    pub event: EventId,
     /// The action's name.
     pub action: String,
     /// The action type.
@@ -176,13 +178,13 @@ pub struct ActionServerBinding {
     pub goal: Codec,
     /// The sync extern `(id: int, …)` that publishes feedback, and the
     /// `…_FeedbackMessage` its parameters after the id fill.
-    pub feedback: Option<(u32, Codec)>,
+    pub feedback: Option<(ExternId, Codec)>,
     /// The sync extern `(id: int, succeeded: bool, …)` that ends the goal,
     /// and the `…_GetResult` response: `status`, then its parameters after
     /// `succeeded` into `result.…`.
-    pub result: (u32, Codec),
+    pub result: (ExternId, Codec),
     /// The event `@C(id: int)` a client's cancel request raises, if bound.
-    pub cancel: Option<u32>,
+    pub cancel: Option<EventId>,
 }
 
 /// An async extern bound to a ROS 2 action (rcl_action over rmw_zenoh):
@@ -191,7 +193,7 @@ pub struct ActionServerBinding {
 #[derive(Clone, Debug)]
 pub struct ActionBinding {
     /// The extern, by index.
-    pub ext: u32,
+    pub ext: ExternId,
     /// The action's name (`/navigate_to_pose`).
     pub action: String,
     /// The action type.
@@ -204,7 +206,7 @@ pub struct ActionBinding {
     pub get_result: Codec,
     /// `…_FeedbackMessage`: the feedback event, by index, and its values
     /// from `feedback.…`.
-    pub feedback: Option<(u32, Codec)>,
+    pub feedback: Option<(EventId, Codec)>,
     /// A result not in by then (after the goal was accepted) fails the call.
     pub timeout_ms: u64,
     /// How long a call waits for the action server to appear.
@@ -223,7 +225,7 @@ pub const DEFAULT_ACTION_TIMEOUT_MS: u64 = 3_600_000;
 pub struct ServeBinding {
     /// The event each request raises, by index; its first value is the
     /// request's id.
-    pub event: u32,
+    pub event: EventId,
     /// The service (ROS 2) or key expression of the queryable (zenoh).
     pub service: String,
     /// The service type (`None`: raw JSON both ways).
@@ -231,7 +233,7 @@ pub struct ServeBinding {
     /// The request: the event's values after the id.
     pub request: Codec,
     /// The sync extern that answers, by index: `(id: int, …)`.
-    pub reply: u32,
+    pub reply: ExternId,
     /// The response: the reply extern's parameters after the id.
     pub response: Codec,
     /// A request not answered by then gets an error reply.
@@ -728,7 +730,7 @@ impl Binding {
                 };
                 k.done(&c)?;
                 b.sensors.push(SensorBinding {
-                    sensor: s as u32,
+                    sensor: SensorId(s as u32),
                     topic,
                     codec,
                     qos,
@@ -742,7 +744,7 @@ impl Binding {
                 let at = name.span().start;
                 let e = module
                     .event(name.get_ref())
-                    .filter(|&e| e != 0)
+                    .filter(|&e| e != EventId(FAULT_EVENT))
                     .ok_or_else(|| {
                         c.err(
                             at,
@@ -753,11 +755,7 @@ impl Binding {
                             ),
                         )
                     })?;
-                let want: Vec<Type> = module.events[e as usize]
-                    .outputs
-                    .iter()
-                    .map(|o| o.1)
-                    .collect();
+                let want: Vec<Type> = module.events[e.ix()].outputs.iter().map(|o| o.1).collect();
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
                 k.known(&c, &["topic", "type", "args", "encoding", "qos"])?;
                 let qos = qos_of(&c, &mut k)?;
@@ -828,7 +826,7 @@ impl Binding {
                     if p != Protocol::Ros2 {
                         return Err(c.err(at, &k.key("action"), "needs protocol = \"ros2\""));
                     }
-                    let a = parse_action(&mut c, &mut k, x as u32, module)?;
+                    let a = parse_action(&mut c, &mut k, ExternId(x as u32), module)?;
                     k.done(&c)?;
                     b.actions.push(a);
                 } else if def.is_async {
@@ -836,7 +834,7 @@ impl Binding {
                         &mut c,
                         &mut k,
                         p,
-                        x as u32,
+                        ExternId(x as u32),
                         &def.params,
                         def.ret,
                         &module.types,
@@ -853,7 +851,7 @@ impl Binding {
                     let codec = args_codec(&mut c, &mut k, &wire, &def.params, &module.types)?;
                     k.done(&c)?;
                     b.publishes.push(PublishBinding {
-                        ext: x as u32,
+                        ext: ExternId(x as u32),
                         topic,
                         codec,
                         qos,
@@ -892,7 +890,7 @@ impl Binding {
                         &reply_key,
                         format!(
                             "`{}` is bound already: a reply extern answers one service and is bound nowhere else",
-                            module.externs[ext as usize].name
+                            module.externs[ext.ix()].name
                         ),
                     ));
                 }
@@ -935,7 +933,7 @@ impl Binding {
                             &path,
                             format!(
                                 "`{}` is bound already: an action server's externs are bound nowhere else",
-                                module.externs[ext as usize].name
+                                module.externs[ext.ix()].name
                             ),
                         ));
                     }
@@ -946,13 +944,14 @@ impl Binding {
         }
         top.done(&c)?;
         for (x, def) in module.externs.iter().enumerate() {
-            let bound = b.publishes.iter().any(|p| p.ext == x as u32)
-                || b.calls.iter().any(|p| p.ext == x as u32)
-                || b.serves.iter().any(|p| p.reply == x as u32)
-                || b.actions.iter().any(|p| p.ext == x as u32)
-                || b.action_servers.iter().any(|a| {
-                    a.result.0 == x as u32 || a.feedback.as_ref().is_some_and(|f| f.0 == x as u32)
-                });
+            let x = ExternId(x as u32);
+            let bound = b.publishes.iter().any(|p| p.ext == x)
+                || b.calls.iter().any(|p| p.ext == x)
+                || b.serves.iter().any(|p| p.reply == x)
+                || b.actions.iter().any(|p| p.ext == x)
+                || b.action_servers
+                    .iter()
+                    .any(|a| a.result.0 == x || a.feedback.as_ref().is_some_and(|f| f.0 == x));
             if !bound {
                 return Err(c.err(
                     text.len(),
@@ -1047,11 +1046,11 @@ fn qos_of(c: &Ctx, k: &mut Keys) -> Result<Qos, BindError> {
 fn parse_action(
     c: &mut Ctx,
     k: &mut Keys,
-    ext: u32,
+    ext: ExternId,
     module: &Module,
 ) -> Result<ActionBinding, BindError> {
     let at = k.at;
-    let def = &module.externs[ext as usize];
+    let def = &module.externs[ext.ix()];
     let (_, _, action) = k.need_str(c, "action")?;
     let (tkey, tat, tname) = k.str(c, "type")?.ok_or_else(|| {
         c.err(
@@ -1135,18 +1134,17 @@ fn parse_action(
             None
         }
         Some((key, fat, name)) => {
-            let e = module.event(&name).filter(|&e| e != 0).ok_or_else(|| {
-                c.err(
-                    fat,
-                    &key,
-                    format!("the program has no event `{name}` feedback can raise"),
-                )
-            })?;
-            let want: Vec<Type> = module.events[e as usize]
-                .outputs
-                .iter()
-                .map(|o| o.1)
-                .collect();
+            let e = module
+                .event(&name)
+                .filter(|&e| e != EventId(FAULT_EVENT))
+                .ok_or_else(|| {
+                    c.err(
+                        fat,
+                        &key,
+                        format!("the program has no event `{name}` feedback can raise"),
+                    )
+                })?;
+            let want: Vec<Type> = module.events[e.ix()].outputs.iter().map(|o| o.1).collect();
             let (paths, key, kat) = paths_at(c, k, "feedback_args", &ty.feedback, &want)?;
             let fb_paths: Vec<String> = paths.iter().map(|p| under("feedback", p)).collect();
             let targets: Vec<(&str, Type)> = fb_paths
@@ -1198,7 +1196,7 @@ fn id_extern<'m>(
     key: &str,
     module: &'m Module,
     shape: &str,
-) -> Result<Option<(u32, &'m [Type])>, BindError> {
+) -> Result<Option<(ExternId, &'m [Type])>, BindError> {
     let Some((rkey, rat, name)) = k.str(c, key)? else {
         return Ok(None);
     };
@@ -1210,7 +1208,7 @@ fn id_extern<'m>(
     let def = &module.externs[x];
     match def.params.split_first() {
         Some((&Type::Int, rest)) if !def.is_async && def.ret == Type::Unit => {
-            Ok(Some((x as u32, rest)))
+            Ok(Some((ExternId(x as u32), rest)))
         }
         _ => Err(c.err(
             rat,
@@ -1228,15 +1226,18 @@ fn id_event(
     name: &str,
     module: &Module,
     what: &str,
-) -> Result<(u32, Vec<Type>), BindError> {
-    let event = module.event(name).filter(|&e| e != 0).ok_or_else(|| {
-        c.err(
-            k.at,
-            &k.path,
-            format!("the program has no event `{name}` a {what} can raise"),
-        )
-    })?;
-    let outs: Vec<Type> = module.events[event as usize]
+) -> Result<(EventId, Vec<Type>), BindError> {
+    let event = module
+        .event(name)
+        .filter(|&e| e != EventId(FAULT_EVENT))
+        .ok_or_else(|| {
+            c.err(
+                k.at,
+                &k.path,
+                format!("the program has no event `{name}` a {what} can raise"),
+            )
+        })?;
+    let outs: Vec<Type> = module.events[event.ix()]
         .outputs
         .iter()
         .map(|o| o.1)
@@ -1332,7 +1333,7 @@ fn parse_action_server(
         return Err(c.err(
             at,
             &k.key("result"),
-            format!("`{}` takes the goal's id, then whether it succeeded: `(id: int, succeeded: bool, …)`", module.externs[rx as usize].name),
+            format!("`{}` takes the goal's id, then whether it succeeded: `(id: int, succeeded: bool, …)`", module.externs[rx.ix()].name),
         ));
     };
     let result = (
@@ -1351,18 +1352,17 @@ fn parse_action_server(
     let cancel = match k.str(c, "cancel")? {
         None => None,
         Some((key, cat, n)) => {
-            let e = module.event(&n).filter(|&e| e != 0).ok_or_else(|| {
-                c.err(
-                    cat,
-                    &key,
-                    format!("the program has no event `{n}` a cancel can raise"),
-                )
-            })?;
-            let o: Vec<Type> = module.events[e as usize]
-                .outputs
-                .iter()
-                .map(|o| o.1)
-                .collect();
+            let e = module
+                .event(&n)
+                .filter(|&e| e != EventId(FAULT_EVENT))
+                .ok_or_else(|| {
+                    c.err(
+                        cat,
+                        &key,
+                        format!("the program has no event `{n}` a cancel can raise"),
+                    )
+                })?;
+            let o: Vec<Type> = module.events[e.ix()].outputs.iter().map(|o| o.1).collect();
             if o != [Type::Int] {
                 return Err(c.err(
                     cat,
@@ -1485,7 +1485,7 @@ fn parse_serve(
         service,
         srv,
         request,
-        reply: reply as u32,
+        reply: ExternId(reply as u32),
         response,
         timeout_ms,
     })
@@ -1495,7 +1495,7 @@ fn parse_call(
     c: &mut Ctx,
     k: &mut Keys,
     p: Protocol,
-    ext: u32,
+    ext: ExternId,
     params: &[Type],
     ret: Type,
     types: &[TypeDef],

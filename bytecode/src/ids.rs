@@ -18,6 +18,11 @@ macro_rules! id {
             pub fn ix(self) -> usize {
                 self.0 as usize
             }
+
+            /// Every row of a table of `len` rows, in order.
+            pub fn rows(len: usize) -> impl Iterator<Item = $name> {
+                (0..len as u32).map($name)
+            }
         }
 
         /// The 16-bit operand an instruction names the row with, where it
@@ -59,6 +64,10 @@ id!(
 id!(
     /// An `extern fn`: its row in `Module::externs`.
     ExternId
+);
+id!(
+    /// A resource a behaviour `uses`: its row in `Module::resources`.
+    ResourceId
 );
 
 #[cfg(test)]

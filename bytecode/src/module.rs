@@ -6,6 +6,7 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
+use crate::ids::{BehId, EventId, ExternId, FuncId, GlobalId, SensorId};
 use crate::instr::Instr;
 use crate::Type;
 
@@ -354,33 +355,44 @@ impl Module {
 
     /// The types of event `e`'s values, in order (none for an index out
     /// of range): how its arguments are written and shown.
-    pub fn event_types(&self, e: u32) -> Vec<Type> {
+    pub fn event_types(&self, e: EventId) -> Vec<Type> {
         self.events
-            .get(e as usize)
+            .get(e.ix())
             .map_or(Vec::new(), |d| d.outputs.iter().map(|o| o.1).collect())
     }
 
-    /// The index of the event named `name`.
-    pub fn event(&self, name: &str) -> Option<u32> {
-        self.events
-            .iter()
-            .position(|e| e.name == name)
-            .map(|i| i as u32)
+    /// The event named `name`.
+    pub fn event(&self, name: &str) -> Option<EventId> {
+        row(self.events.iter().map(|e| &e.name), name).map(EventId)
     }
 
-    /// The index of the behaviour named `name`.
-    pub fn behaviour(&self, name: &str) -> Option<u32> {
-        self.behaviours
-            .iter()
-            .position(|b| b.name == name)
-            .map(|i| i as u32)
+    /// The behaviour named `name`.
+    pub fn behaviour(&self, name: &str) -> Option<BehId> {
+        row(self.behaviours.iter().map(|b| &b.name), name).map(BehId)
     }
 
-    /// The index of the function named `name`.
-    pub fn func(&self, name: &str) -> Option<u32> {
-        self.funcs
-            .iter()
-            .position(|f| f.name == name)
-            .map(|i| i as u32)
+    /// The function named `name`.
+    pub fn func(&self, name: &str) -> Option<FuncId> {
+        row(self.funcs.iter().map(|f| &f.name), name).map(FuncId)
     }
+
+    /// The sensor named `name`.
+    pub fn sensor(&self, name: &str) -> Option<SensorId> {
+        row(self.sensors.iter().map(|s| &s.name), name).map(SensorId)
+    }
+
+    /// The global (`var` or `const`) named `name`.
+    pub fn global(&self, name: &str) -> Option<GlobalId> {
+        row(self.globals.iter().map(|g| &g.name), name).map(GlobalId)
+    }
+
+    /// The extern named `name`.
+    pub fn extern_fn(&self, name: &str) -> Option<ExternId> {
+        row(self.externs.iter().map(|x| &x.name), name).map(ExternId)
+    }
+}
+
+/// The row of the first of `names` that is `name`.
+fn row<'a>(mut names: impl Iterator<Item = &'a String>, name: &str) -> Option<u32> {
+    names.position(|n| n == name).map(|i| i as u32)
 }

@@ -669,17 +669,9 @@ pub unsafe extern "C" fn rpl_vm_last_error(
 fn index_of(vm: &Vm, kind: &str, name: &str) -> Option<u32> {
     let m = vm.module();
     match kind {
-        "sensor" => m
-            .sensors
-            .iter()
-            .position(|s| s.name == name)
-            .map(|i| i as u32),
-        "event" => m.event(name),
-        "extern" => m
-            .externs
-            .iter()
-            .position(|x| x.name == name)
-            .map(|i| i as u32),
+        "sensor" => m.sensor(name).map(|x| x.0),
+        "event" => m.event(name).map(|x| x.0),
+        "extern" => m.extern_fn(name).map(|x| x.0),
         _ => None,
     }
 }
@@ -775,7 +767,7 @@ pub unsafe extern "C" fn rpl_vm_set_sensor(
             // SAFETY: by the contract.
             let val = value_of(&value, ty)
                 .ok_or_else(|| (RplStatus::Host, format!("sensor `{name}` takes a {ty}")))?;
-            v.inputs.sensors.push((sensor, val));
+            v.inputs.sensors.push((rpl::SensorId(sensor), val));
             Ok(())
         })
     }
@@ -830,7 +822,7 @@ pub unsafe extern "C" fn rpl_vm_inject(
                 .map(|(a, t)| value_of(a, *t))
                 .collect::<Option<Vec<_>>>()
                 .ok_or_else(|| (RplStatus::Host, format!("the values do not match @{name}")))?;
-            v.inputs.events.push((event, vals));
+            v.inputs.events.push((rpl::EventId(event), vals));
             Ok(())
         })
     }
@@ -972,7 +964,7 @@ pub unsafe extern "C" fn rpl_vm_async_call(
         // SAFETY: checked non-null; writable by the contract.
         unsafe {
             *ticket = c.ticket;
-            *ext = c.ext;
+            *ext = c.ext.0;
             *nargs = c.args.len();
         }
         RplStatus::Ok
@@ -1002,7 +994,7 @@ pub unsafe extern "C" fn rpl_vm_async_arg(
         let (Some(a), false) = (call.args.get(j), out.is_null()) else {
             return RplStatus::BadArgument;
         };
-        let ty = v.vm.module().externs[call.ext as usize].params[j];
+        let ty = v.vm.module().externs[call.ext.ix()].params[j];
         let mut r = RplValue {
             ty: RplType::of(ty) as i32,
             i: 0,

@@ -58,9 +58,9 @@
 //! # let vm = rpl::Vm::new(program, rpl::Linker::new(), rpl::Config::default())?;
 //! let level = vm.sensor::<f64>("level")?;
 //! let rt = Runtime::builder(vm)
-//!     .initial(Input::Sensor(level.index(), rpl::Value::Float(1.0))) // seen by tick 0
+//!     .initial(Input::Sensor(level.id(), rpl::Value::Float(1.0))) // seen by tick 0
 //!     .spawn()?;
-//! rt.inputs().send(Input::Sensor(level.index(), rpl::Value::Float(0.5)))?;
+//! rt.inputs().send(Input::Sensor(level.id(), rpl::Value::Float(0.5)))?;
 //! let done = rt.shutdown();
 //! assert_eq!(done.vm.and_then(|vm| vm.read(level)), Some(0.5));
 //! assert!(done.stats.ticks >= 1);
@@ -89,7 +89,9 @@ pub use rpl_vm::{
 };
 
 pub use error::{from_bytecode, from_source, Error};
-pub use rpl_bytecode::ids::{BehId, EventId, RuleId, SensorId};
+pub use rpl_bytecode::ids::{
+    BehId, EventId, ExternId, FuncId, GlobalId, ResourceId, RuleId, SensorId,
+};
 pub use rpl_vm::sched::trace;
 pub use rpl_vm::typed::{Behaviour, Event, HostResult, HostType, IntoHostFn, Sensor};
 pub use rpl_vm::{

@@ -35,7 +35,7 @@ fn load(data: &[u8]) {
         if t % 3 == 0 {
             for &e in &events {
                 if vm.module().events[e as usize].outputs.is_empty() {
-                    inputs.events.push((e, vec![]));
+                    inputs.events.push((rpl::EventId(e), vec![]));
                 }
             }
         }

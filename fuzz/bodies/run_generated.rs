@@ -135,10 +135,10 @@ pub fn run(data: &[u8]) {
         let mut inputs = TickInputs::default();
         if let Ok(true) = bool::arbitrary(&mut u) {
             let e = u.int_in_range(1..=4u32).unwrap_or(1);
-            inputs.events.push((e, vec![Value::Int(0)]));
+            inputs.events.push((rpl::EventId(e), vec![Value::Int(0)]));
         }
         if let Ok(v) = u.int_in_range(0..=6i64) {
-            inputs.sensors.push((0, Value::Int(v)));
+            inputs.sensors.push((rpl::SensorId(0), Value::Int(v)));
         }
         let report = vm.tick(&inputs).expect("inputs fit the program");
         assert!(report.stats.instructions <= budget);

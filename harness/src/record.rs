@@ -11,6 +11,7 @@
 //! file), then feeds the same inputs to a fresh VM and checks that the
 //! trace is the same, record for record, reporting the first divergence.
 
+use rpl_bytecode::ids::{EventId, ExternId, SensorId};
 use rpl_bytecode::Value;
 use rpl_vm::{Config, LinkError, Linker, TickInputs, Verified, Vm};
 use serde_json::{json, Value as Json};
@@ -86,7 +87,7 @@ pub fn header(
     program: &str,
     config: &Config,
     ticks: Option<u64>,
-    scripted: &(Vec<u32>, Vec<u32>),
+    scripted: &(Vec<ExternId>, Vec<ExternId>),
 ) -> String {
     let mut h = json!({
         "kind": "rpl-record",
@@ -107,8 +108,8 @@ pub fn header(
             "call_depth": config.limits.call_depth,
         },
         "bounded_budget": config.bounded_budget,
-        "sync_externs": scripted.0,
-        "async_externs": scripted.1,
+        "sync_externs": scripted.0.iter().map(|x| x.0).collect::<Vec<_>>(),
+        "async_externs": scripted.1.iter().map(|x| x.0).collect::<Vec<_>>(),
     });
     match ticks {
         Some(t) => h["ticks"] = json!(t),
@@ -119,7 +120,7 @@ pub fn header(
 
 /// What a scripted sync extern (by index) gave a call: its result, or
 /// the message of its failure.
-pub type SyncResult = (u32, Result<Value, String>);
+pub type SyncResult = (ExternId, Result<Value, String>);
 
 /// The inputs line of one tick, or `None` if it had none.
 pub fn inputs_line(tick: u64, inputs: &TickInputs, sync: &[SyncResult]) -> Option<String> {
@@ -144,10 +145,10 @@ pub fn inputs_line(tick: u64, inputs: &TickInputs, sync: &[SyncResult]) -> Optio
         json!({
             "kind": "inputs",
             "tick": tick,
-            "sensors": inputs.sensors.iter().map(|(s, v)| json!([s, value_json(v)])).collect::<Vec<_>>(),
-            "events": inputs.events.iter().map(|(e, a)| json!([e, a.iter().map(value_json).collect::<Vec<_>>()])).collect::<Vec<_>>(),
+            "sensors": inputs.sensors.iter().map(|(s, v)| json!([s.0, value_json(v)])).collect::<Vec<_>>(),
+            "events": inputs.events.iter().map(|(e, a)| json!([e.0, a.iter().map(value_json).collect::<Vec<_>>()])).collect::<Vec<_>>(),
             "completions": completions,
-            "sync": sync.iter().map(|(x, r)| json!([x, result(r)])).collect::<Vec<_>>(),
+            "sync": sync.iter().map(|(x, r)| json!([x.0, result(r)])).collect::<Vec<_>>(),
         })
         .to_string(),
     )
@@ -192,7 +193,7 @@ impl<W: std::io::Write> Recorder<W> {
         mut w: W,
         program: &str,
         config: &Config,
-        externs: &(Vec<u32>, Vec<u32>),
+        externs: &(Vec<ExternId>, Vec<ExternId>),
     ) -> std::io::Result<Self> {
         writeln!(w, "{}", header(program, config, None, externs))?;
         Ok(Recorder { w, records: 0 })
@@ -278,8 +279,8 @@ pub struct Record {
     pub config: Config,
     /// The ticks the record holds.
     pub ticks: u64,
-    sync_externs: Vec<u32>,
-    async_externs: Vec<u32>,
+    sync_externs: Vec<ExternId>,
+    async_externs: Vec<ExternId>,
     inputs: BTreeMap<u64, (TickInputs, Vec<SyncResult>)>,
     outs: Vec<(u64, String)>,
 }
@@ -348,12 +349,16 @@ impl Record {
                 .and_then(Json::as_i64)
                 .ok_or_else(|| bad(0, &format!("header lacks `{k}`")))
         };
-        let ids = |k: &str| -> Result<Vec<u32>, ReplayError> {
+        let ids = |k: &str| -> Result<Vec<ExternId>, ReplayError> {
             h.get(k)
                 .and_then(Json::as_array)
                 .ok_or_else(|| bad(0, &format!("header lacks `{k}`")))?
                 .iter()
-                .map(|x| x.as_u64().map(|x| x as u32).ok_or_else(|| bad(0, k)))
+                .map(|x| {
+                    x.as_u64()
+                        .map(|x| ExternId(x as u32))
+                        .ok_or_else(|| bad(0, k))
+                })
                 .collect()
         };
         // Everything the trace depends on is in the header: the trace
@@ -487,9 +492,10 @@ impl Record {
                     let mut inputs = TickInputs::default();
                     for p in arr("sensors") {
                         let (s, v) = pair(&p).ok_or_else(|| bad(n, "bad sensor entry"))?;
-                        inputs
-                            .sensors
-                            .push((s as u32, json_value(&v).ok_or_else(|| bad(n, "bad value"))?));
+                        inputs.sensors.push((
+                            SensorId(s as u32),
+                            json_value(&v).ok_or_else(|| bad(n, "bad value"))?,
+                        ));
                     }
                     for p in arr("events") {
                         let (e, args) = pair(&p).ok_or_else(|| bad(n, "bad event entry"))?;
@@ -500,7 +506,7 @@ impl Record {
                             .map(json_value)
                             .collect::<Option<Vec<_>>>()
                             .ok_or_else(|| bad(n, "bad value"))?;
-                        inputs.events.push((e as u32, args));
+                        inputs.events.push((EventId(e as u32), args));
                     }
                     let result = |v: &Json| match v.get("error").and_then(Json::as_str) {
                         Some(e) => Ok(Err(e.to_owned())),
@@ -513,7 +519,7 @@ impl Record {
                     let mut sync = Vec::new();
                     for p in arr("sync") {
                         let (x, v) = pair(&p).ok_or_else(|| bad(n, "bad extern result"))?;
-                        sync.push((x as u32, result(&v)?));
+                        sync.push((ExternId(x as u32), result(&v)?));
                     }
                     rec.inputs.insert(tick, (inputs, sync));
                 }
@@ -593,15 +599,15 @@ impl Record {
         for &x in &self.async_externs {
             let d = module
                 .externs
-                .get(x as usize)
-                .ok_or_else(|| ReplayError::Link(format!("the program has no extern {x}")))?;
+                .get(x.ix())
+                .ok_or_else(|| ReplayError::Link(format!("the program has no extern {}", x.0)))?;
             linker.async_func(&d.name, &d.params, d.ret);
         }
         for &x in &self.sync_externs {
             let d = module
                 .externs
-                .get(x as usize)
-                .ok_or_else(|| ReplayError::Link(format!("the program has no extern {x}")))?;
+                .get(x.ix())
+                .ok_or_else(|| ReplayError::Link(format!("the program has no extern {}", x.0)))?;
             let q = queue.clone();
             let zero = Value::zero_in(d.ret, &module.types);
             linker.func(&d.name, &d.params, d.ret, move |_| {

@@ -3,6 +3,7 @@
 //! long async ones take.
 
 use crate::scenario::{Action, Scenario};
+use rpl_bytecode::ids::ExternId;
 use rpl_bytecode::Value;
 use rpl_vm::{Config, LinkError, Linker, TickInputs, TickReport, Verified, Vm};
 use std::collections::BTreeMap;
@@ -20,16 +21,16 @@ pub struct Runner {
     /// Their `takes` clock stops, as a `wait` does.
     paused: BTreeMap<u64, (u64, Outcome)>,
     /// Calls made so far to each scripted async extern.
-    async_calls: BTreeMap<u32, usize>,
+    async_calls: BTreeMap<ExternId, usize>,
     ticks: u64,
     /// Inputs the VM refused (never expected: see [`Runner::step`]).
     pub errors: Vec<String>,
     /// Results of scripted sync externs this tick, in call order.
-    sync_results: std::sync::Arc<std::sync::Mutex<Vec<(u32, Outcome)>>>,
+    sync_results: std::sync::Arc<std::sync::Mutex<Vec<(ExternId, Outcome)>>>,
     /// The inputs of the last tick, as given to the VM (for recording).
     pub last_inputs: TickInputs,
     /// Which externs the scenario scripts: (sync, async) indices.
-    pub scripted: (Vec<u32>, Vec<u32>),
+    pub scripted: (Vec<ExternId>, Vec<ExternId>),
 }
 
 /// What an extern call gave: its result, or the message it failed with.
@@ -55,9 +56,9 @@ impl Runner {
         for (&x, script) in &scenario.externs {
             // A scenario parsed for another program names externs this one
             // does not have (the fields are public).
-            let Some(def) = module.externs.get(x as usize) else {
+            let Some(def) = module.externs.get(x.ix()) else {
                 return Err(LinkError::Missing {
-                    name: format!("extern #{x}"),
+                    name: format!("extern #{}", x.0),
                     signature: "a scenario made for another program scripts it".into(),
                 });
             };
@@ -106,7 +107,7 @@ impl Runner {
 
     /// The results scripted sync externs returned in the last tick, in
     /// call order.
-    pub fn sync_results(&self) -> Vec<(u32, Outcome)> {
+    pub fn sync_results(&self) -> Vec<(ExternId, Outcome)> {
         self.sync_results
             .lock()
             .map(|l| l.clone())
@@ -255,7 +256,7 @@ impl Runner {
         for call in &calls {
             let script = &self.scenario.externs[&call.ext];
             let n = self.async_calls.entry(call.ext).or_insert(0);
-            let ret = self.vm.module().externs[call.ext as usize].ret;
+            let ret = self.vm.module().externs[call.ext.ix()].ret;
             let zero = Value::zero_in(ret, &self.vm.module().types);
             let answer = script.answer(*n, &call.args, zero);
             *n += 1;

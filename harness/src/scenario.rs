@@ -3,6 +3,7 @@
 //! line, and is found before anything runs.
 
 use crate::toml_file::TomlText;
+use rpl_bytecode::ids::{EventId, ExternId, SensorId};
 use rpl_bytecode::{Module, Type, TypeDef, Value};
 use std::collections::BTreeMap;
 
@@ -22,16 +23,16 @@ pub enum Length {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Action {
     /// Set sensors (by index) to values.
-    Set(Vec<(u32, Value)>),
+    Set(Vec<(SensorId, Value)>),
     /// Inject an event (by index) with its values.
-    Emit(u32, Vec<Value>),
+    Emit(EventId, Vec<Value>),
 }
 
 /// A linear change of a float sensor, sampled each tick.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ramp {
     /// The sensor, by index.
-    pub sensor: u32,
+    pub sensor: SensorId,
     /// The value at the start.
     pub from: f64,
     /// The value at the end.
@@ -231,7 +232,7 @@ pub struct Scenario {
     /// How long the run is.
     pub length: Length,
     /// Values at tick 0.
-    pub sensors: Vec<(u32, Value)>,
+    pub sensors: Vec<(SensorId, Value)>,
     /// Sorted by time, then file order.
     pub at: Vec<(i64, Action)>,
     /// For each of `at`, where the file gives it: its index among the
@@ -240,7 +241,7 @@ pub struct Scenario {
     /// Sensor ramps, in file order.
     pub ramps: Vec<Ramp>,
     /// By extern index.
-    pub externs: BTreeMap<u32, ExternScript>,
+    pub externs: BTreeMap<ExternId, ExternScript>,
     /// The `[limits]` section.
     pub limits: RunLimits,
     /// `[run] seed`: the seed of `random()` (default 0).
@@ -606,7 +607,7 @@ impl Parser<'_> {
         name: &str,
         v: &toml::Value,
         key: &str,
-    ) -> Result<(u32, Value), ScenarioError> {
+    ) -> Result<(SensorId, Value), ScenarioError> {
         let Some(s) = self.module.sensors.iter().position(|x| x.name == name) else {
             let names: Vec<&str> = self
                 .module
@@ -620,7 +621,7 @@ impl Parser<'_> {
             ));
         };
         let ty = self.module.sensors[s].ty;
-        Ok((s as u32, self.value(v, ty, key)?))
+        Ok((SensorId(s as u32), self.value(v, ty, key)?))
     }
 
     /// A TOML value as an RPL value of type `ty`.
@@ -765,7 +766,7 @@ impl Parser<'_> {
                     for (j, (a, o)) in args.iter().zip(outputs).enumerate() {
                         values.push(self.value(a, o.1, &format!("{key}.args[{j}]"))?);
                     }
-                    sc.at.push((time, Action::Emit(e as u32, values)));
+                    sc.at.push((time, Action::Emit(EventId(e as u32), values)));
                     sc.at_origin
                         .push((i, self.src.line(self.spans.offset(&format!("{key}.t")))));
                 }
@@ -830,7 +831,7 @@ impl Parser<'_> {
                 return Err(self.err(&format!("{key}.end"), "ends before it starts"));
             }
             sc.ramps.push(Ramp {
-                sensor: s as u32,
+                sensor: SensorId(s as u32),
                 from,
                 to,
                 start_us,
@@ -952,7 +953,7 @@ impl Parser<'_> {
                     ));
                 }
             }
-            sc.externs.insert(x as u32, script);
+            sc.externs.insert(ExternId(x as u32), script);
         }
         Ok(())
     }

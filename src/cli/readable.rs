@@ -136,7 +136,7 @@ pub fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<
             args: values,
             count,
         } => {
-            let args = show_values(values, &m.event_types(*event), m);
+            let args = show_values(values, &m.event_types(rpl::EventId(*event)), m);
             let args = if args.is_empty() {
                 String::new()
             } else {
@@ -280,7 +280,7 @@ pub fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<
             handler,
             hook,
         } => {
-            let args = show_values(args, &m.event_types(*event), m);
+            let args = show_values(args, &m.event_types(rpl::EventId(*event)), m);
             let args = if args.is_empty() {
                 String::new()
             } else {

@@ -297,10 +297,10 @@ impl SensorLines {
         m: &Module,
         tick: u64,
         now_us: i64,
-        given: &[(u32, rpl::Value)],
+        given: &[(rpl::SensorId, rpl::Value)],
     ) -> std::io::Result<()> {
         for (s, v) in given {
-            if let Some(st) = self.state.get_mut(*s as usize) {
+            if let Some(st) = self.state.get_mut(s.ix()) {
                 if st.0.as_ref() != Some(v) {
                     st.0 = Some(v.clone());
                     st.1 = true;
@@ -747,7 +747,9 @@ fn summary(
     let virtual_s = total as f64 * period_us as f64 / 1e6;
     let mut states: BTreeMap<&str, usize> = BTreeMap::new();
     for b in 0..module.behaviours.len() as u32 {
-        *states.entry(runner.vm.state(b).name()).or_insert(0) += 1;
+        *states
+            .entry(runner.vm.state(rpl::BehId(b)).name())
+            .or_insert(0) += 1;
     }
     let states: Vec<String> = states.iter().map(|(s, n)| format!("{n} {s}")).collect();
     let states = if states.is_empty() {

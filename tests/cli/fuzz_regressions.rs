@@ -121,14 +121,16 @@ fn every_regression_input_is_handled() {
             if tick % 7 == 0 {
                 for &e in &plain {
                     let n = m.events[e as usize].outputs.len();
-                    inputs.events.push((e, vec![Value::Int(0); n]));
+                    inputs
+                        .events
+                        .push((rpl::EventId(e), vec![Value::Int(0); n]));
                 }
             }
             for (s, def) in m.sensors.iter().enumerate() {
                 if def.ty == rpl::Type::Int {
                     inputs
                         .sensors
-                        .push((s as u32, Value::Int((tick % 3) as i64)));
+                        .push((rpl::SensorId(s as u32), Value::Int((tick % 3) as i64)));
                 }
             }
             let r = vm

@@ -43,7 +43,7 @@ fn levels(r: &mut Runner) -> Vec<f64> {
     (0..r.ticks())
         .map(|_| {
             r.step();
-            match r.vm.sensor_value(0) {
+            match r.vm.sensor_value(rpl::SensorId(0)) {
                 Some(Value::Float(x)) => *x,
                 other => panic!("{other:?}"),
             }
@@ -213,7 +213,7 @@ fn scripted_failures_fault_the_caller_and_nothing_else() {
         "{faults:#?}"
     );
     let walker = r.vm.behaviour("Walker").expect("declared");
-    assert_eq!(r.vm.state(walker.index()), State::Faulted);
+    assert_eq!(r.vm.state(walker.id()), State::Faulted);
 }
 
 #[test]
@@ -357,8 +357,8 @@ fn public_fields_that_panicked_are_errors_or_harmless() {
     zero.period_us = 0;
     let _ = zero.ticks(); // no division by zero
                           // As if made for a program with an extern #5, which this one lacks.
-    let script = sc.externs.remove(&0).unwrap();
-    sc.externs.insert(5, script);
+    let script = sc.externs.remove(&rpl::ExternId(0)).unwrap();
+    sc.externs.insert(rpl::ExternId(5), script);
     let p = rpl::from_source(SRC, "a.rpl").unwrap();
     let e = Runner::new(p, sc, rpl::Config::default())
         .err()

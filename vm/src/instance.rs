@@ -207,7 +207,7 @@ impl Instance {
             .module()
             .func(name)
             .ok_or(CallError::Host(HostError::NoSuchName(name.to_owned())))?;
-        let mut t = Thread::new(&self.program, f, args).map_err(CallError::Host)?;
+        let mut t = Thread::new(&self.program, f.0, args).map_err(CallError::Host)?;
         // A direct call is metered like one tick.
         self.effects.new_tick();
         let mut fuel = u64::MAX;

@@ -35,6 +35,9 @@ pub use instance::{CallError, Instance};
 pub use interp::{Clock, Effects, Op};
 pub use limits::{Limits, MAX_FUEL, MAX_LIMITS};
 pub use link::{LinkError, Linker};
+pub use rpl_bytecode::ids::{
+    BehId, EventId, ExternId, FuncId, GlobalId, ResourceId, RuleId, SensorId,
+};
 pub use sched::trace::{Record, State};
 pub use sched::{
     AsyncCall, Config, Counters, Input, Memory, TickInputs, TickReport, TickStats, Ticket, Trace,

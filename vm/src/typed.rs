@@ -269,11 +269,6 @@ impl<T> Sensor<T> {
     pub fn id(&self) -> SensorId {
         self.id
     }
-
-    /// Its index in the module's sensor table (`id().0`).
-    pub fn index(&self) -> u32 {
-        self.id.0
-    }
 }
 
 impl<T> Clone for Sensor<T> {
@@ -300,11 +295,6 @@ impl Event {
     pub fn id(&self) -> EventId {
         self.id
     }
-
-    /// Its index in the module's event table (`id().0`).
-    pub fn index(&self) -> u32 {
-        self.id.0
-    }
 }
 
 /// A behaviour resolved by name ([`crate::Vm::behaviour`]).
@@ -317,10 +307,5 @@ impl Behaviour {
     /// Its row in the module's behaviour table.
     pub fn id(&self) -> BehId {
         self.id
-    }
-
-    /// Its index in the module's behaviour table (`id().0`).
-    pub fn index(&self) -> u32 {
-        self.id.0
     }
 }

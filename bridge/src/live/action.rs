@@ -17,6 +17,7 @@ use crate::keys::{self, Entity};
 use crate::plan::Plan;
 use crate::qos::Qos;
 use crossbeam_channel::Sender;
+use rpl_bytecode::ids::ExternId;
 use rpl_bytecode::{Type, Value};
 use rpl_vm::{Input, Ticket};
 use std::collections::BTreeMap;
@@ -242,7 +243,7 @@ impl Actions {
     }
 
     /// The index of the action bound to extern `ext`.
-    pub(super) fn of_extern(&self, ext: u32) -> Option<usize> {
+    pub(super) fn of_extern(&self, ext: ExternId) -> Option<usize> {
         self.list.iter().position(|a| a.binding.ext == ext)
     }
 

@@ -4,6 +4,7 @@
 
 use super::{BridgeError, Shared};
 use crate::binding::Binding;
+use rpl_bytecode::ids::ExternId;
 use rpl_bytecode::Value;
 use rpl_vm::Ticket;
 use std::sync::Arc;
@@ -20,13 +21,13 @@ impl Dds {
     pub(super) fn start(self: &Arc<Self>, _: &Binding, _: &Arc<Shared>) -> Result<(), BridgeError> {
         match **self {}
     }
-    pub(super) fn call(&self, _: &Shared, _: u32, _: Ticket, _: &[Value]) -> bool {
+    pub(super) fn call(&self, _: &Shared, _: ExternId, _: Ticket, _: &[Value]) -> bool {
         match *self {}
     }
     pub(super) fn forget(&self, _: &[Ticket]) {
         match *self {}
     }
-    pub(super) fn notify(&self, _: &Shared, _: &str, _: Ticket, _: u32) {
+    pub(super) fn notify(&self, _: &Shared, _: &str, _: Ticket, _: ExternId) {
         match *self {}
     }
     pub(super) fn action_servers(&self) -> Arc<super::Servers> {

@@ -18,6 +18,7 @@ use crate::plan::Plan;
 use crate::qos::Qos;
 use crate::rihs;
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
+use rpl_bytecode::ids::ExternId;
 use rpl_bytecode::{Module, Type, Value};
 use rpl_vm::{AsyncCall, Input, Linker, Ticket};
 use std::collections::BTreeMap;
@@ -164,7 +165,7 @@ struct Shared {
     /// Where inputs go: set by [`Bridge::start`].
     inbound: std::sync::OnceLock<Inbound>,
     /// Calls sent and not yet completed: ticket → extern.
-    outstanding: Mutex<BTreeMap<Ticket, u32>>,
+    outstanding: Mutex<BTreeMap<Ticket, ExternId>>,
 }
 
 impl Shared {
@@ -331,7 +332,7 @@ pub struct Bridge {
     session: zenoh::Session,
     shared: Arc<Shared>,
     ros: bool,
-    calls: BTreeMap<u32, Arc<Call>>,
+    calls: BTreeMap<ExternId, Arc<Call>>,
     publish_tx: Option<Sender<Out>>,
     publish_rx: Option<Receiver<Out>>,
     /// The services the program serves, and their waiting requests.
@@ -751,7 +752,7 @@ impl Bridge {
                     }
                 }
             };
-            let def = &module.externs[cb.ext as usize];
+            let def = &module.externs[cb.ext.ix()];
             calls.insert(
                 cb.ext,
                 Arc::new(Call {
@@ -992,7 +993,7 @@ impl Bridge {
             &binding.publishes[..]
         };
         for (i, pb) in publishes.iter().enumerate() {
-            let def = &module.externs[pb.ext as usize];
+            let def = &module.externs[pb.ext.ix()];
             let codec = pb.codec.clone();
             let tx = tx.clone();
             let sh = self.shared.clone();
@@ -1018,17 +1019,17 @@ impl Bridge {
         }
         for c in self.calls.values() {
             linker.async_func(
-                &module.externs[c.binding.ext as usize].name,
-                &module.externs[c.binding.ext as usize].params,
+                &module.externs[c.binding.ext.ix()].name,
+                &module.externs[c.binding.ext.ix()].params,
                 c.ret,
             );
         }
         for a in &self.actions.list {
-            let def = &module.externs[a.binding.ext as usize];
+            let def = &module.externs[a.binding.ext.ix()];
             linker.async_func(&def.name, &def.params, def.ret);
         }
         for s in &self.served.services {
-            let def = &module.externs[s.binding.reply as usize];
+            let def = &module.externs[s.binding.reply.ix()];
             let codec = s.binding.response.clone();
             let (tx, sh, name) = (tx.clone(), self.shared.clone(), def.name.clone());
             linker.func(&def.name, &def.params, def.ret, move |args| {
@@ -1054,7 +1055,7 @@ impl Bridge {
                 Some((a.binding.result.0, a.binding.result.1.clone(), true)),
             ];
             for (ext, codec, is_result) in ends.into_iter().flatten() {
-                let def = &module.externs[ext as usize];
+                let def = &module.externs[ext.ix()];
                 let (tx, sh, name) = (tx.clone(), self.shared.clone(), def.name.clone());
                 let servers = self.action_servers.clone();
                 linker.func(&def.name, &def.params, def.ret, move |args| {
@@ -1131,7 +1132,7 @@ impl Bridge {
         linker: &mut Linker,
         tx: &Sender<Out>,
     ) {
-        let mut sends: Vec<(u32, Codec, bool, usize)> = binding
+        let mut sends: Vec<(ExternId, Codec, bool, usize)> = binding
             .publishes
             .iter()
             .enumerate()
@@ -1144,7 +1145,7 @@ impl Bridge {
                 .map(|sv| (sv.reply, sv.response.clone(), true, 0)),
         );
         for (ext, codec, is_reply, i) in sends {
-            let def = &module.externs[ext as usize];
+            let def = &module.externs[ext.ix()];
             let (tx, sh, name, d) = (tx.clone(), self.shared.clone(), def.name.clone(), d.clone());
             linker.func(&def.name, &def.params, def.ret, move |args| {
                 let (sh2, d2, name2) = (sh.clone(), d.clone(), name.clone());
@@ -1173,7 +1174,7 @@ impl Bridge {
         }
         let exts = binding.calls.iter().map(|c| c.ext);
         for ext in exts.chain(binding.actions.iter().map(|a| a.ext)) {
-            let def = &module.externs[ext as usize];
+            let def = &module.externs[ext.ix()];
             linker.async_func(&def.name, &def.params, def.ret);
         }
     }
@@ -1363,7 +1364,7 @@ impl Bridge {
 
     /// Takes a call in flight into the bounded call map, or fails it at
     /// once when [`MAX_IN_FLIGHT`] are out already.
-    fn admit(&self, ticket: Ticket, ext: u32, label: &str) -> bool {
+    fn admit(&self, ticket: Ticket, ext: ExternId, label: &str) -> bool {
         let room = {
             let mut out = self
                 .shared

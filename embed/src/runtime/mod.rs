@@ -32,6 +32,7 @@ pub use sim_clock::SimClock;
 pub use stats::RuntimeStats;
 
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
+use rpl_bytecode::ids::{BehId, GlobalId, ResourceId};
 use rpl_bytecode::Value;
 use rpl_vm::{AsyncCall, Record, State, TickInputs, Ticket, Vm};
 use stats::Shared;
@@ -202,16 +203,16 @@ impl Snapshot {
         let m = vm.module();
         Snapshot {
             tick: vm.tick_number().saturating_sub(1),
-            behaviours: (0..m.behaviours.len() as u32)
-                .map(|b| (m.behaviours[b as usize].name.clone(), vm.state(b)))
+            behaviours: BehId::rows(m.behaviours.len())
+                .map(|b| (m.behaviours[b.ix()].name.clone(), vm.state(b)))
                 .collect(),
-            globals: (0..m.globals.len() as u32)
-                .filter_map(|g| Some((m.globals[g as usize].name.clone(), vm.global(g)?.clone())))
+            globals: GlobalId::rows(m.globals.len())
+                .filter_map(|g| Some((m.globals[g.ix()].name.clone(), vm.global(g)?.clone())))
                 .collect(),
-            resources: (0..m.resources.len() as u32)
+            resources: ResourceId::rows(m.resources.len())
                 .map(|r| {
-                    let who = vm.holder(r).map(|b| m.behaviours[b as usize].name.clone());
-                    (m.resources[r as usize].clone(), who)
+                    let who = vm.holder(r).map(|b| m.behaviours[b.ix()].name.clone());
+                    (m.resources[r.ix()].clone(), who)
                 })
                 .collect(),
         }

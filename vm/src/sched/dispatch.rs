@@ -29,14 +29,14 @@ impl Vm {
         let mut run = core::mem::take(&mut self.scratch.detectors);
         run.clear();
         for (s, v) in &inputs.sensors {
-            let slot = &mut self.inst.sensors[*s as usize];
+            let slot = &mut self.inst.sensors[s.ix()];
             if !same_reading(slot, v) {
                 *slot = v.clone();
-                self.sensor_changed[*s as usize] = self.tick + 1;
-                if !self.sensor_waiters[*s as usize].is_empty() {
-                    self.wake_sensor_waiters(*s);
+                self.sensor_changed[s.ix()] = self.tick + 1;
+                if !self.sensor_waiters[s.ix()].is_empty() {
+                    self.wake_sensor_waiters(s.0);
                 }
-                for &e in &self.index.detectors_by_sensor[*s as usize] {
+                for &e in &self.index.detectors_by_sensor[s.ix()] {
                     if self.detector_mark[e.ix()] != self.tick {
                         self.detector_mark[e.ix()] = self.tick;
                         run.push(e);
@@ -97,7 +97,7 @@ impl Vm {
             self.events.end(last);
         }
         for (e, args) in &inputs.events {
-            self.occur(EventId(*e), args.clone(), Source::Host, 1, 0..0);
+            self.occur(*e, args.clone(), Source::Host, 1, 0..0);
         }
         let now = self.now_us();
         while let Some((e, count)) = self.timers.pop_due(self.tick, now) {

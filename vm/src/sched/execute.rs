@@ -225,9 +225,9 @@ impl Vm {
                 if self.inst.host.provides_async(ext) {
                     self.out.async_calls.push(AsyncCall {
                         ticket,
-                        ext,
+                        ext: rpl_bytecode::ids::ExternId(ext),
                         args,
-                        behaviour: b.0,
+                        behaviour: b,
                     });
                 } else {
                     let m = self.module();

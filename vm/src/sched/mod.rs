@@ -53,6 +53,7 @@ use ids::{ActId, BehId, EventId, RuleId};
 use index::Index;
 use pending::Pending;
 use queues::{Queues, ReadyKey};
+use rpl_bytecode::ids::{ExternId, GlobalId, ResourceId, SensorId};
 use rpl_bytecode::{Module, Type, Value};
 use timers::{Timers, DAY_US};
 use trace::{Body, Record, State};
@@ -203,10 +204,10 @@ pub type Ticket = u64;
 /// [`TickInputs`].
 #[derive(Clone, Debug, PartialEq)]
 pub enum Input {
-    /// A new value for sensor (by index), from the next tick on.
-    Sensor(u32, Value),
-    /// An occurrence of event (by index) with its values, injected in the next tick.
-    Event(u32, Vec<Value>),
+    /// A new value for a sensor, from the next tick on.
+    Sensor(SensorId, Value),
+    /// An occurrence of an event with its values, injected in the next tick.
+    Event(EventId, Vec<Value>),
     /// The completion of an async call: its result, or a failure message.
     Complete(Ticket, Result<Value, String>),
 }
@@ -214,11 +215,10 @@ pub enum Input {
 /// What the host gives the VM for one tick.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TickInputs {
-    /// New sensor values, by sensor index. Sensors not listed keep their
-    /// value.
-    pub sensors: Vec<(u32, Value)>,
-    /// Injected events, by event index, in arrival order.
-    pub events: Vec<(u32, Vec<Value>)>,
+    /// New sensor values. Sensors not listed keep their value.
+    pub sensors: Vec<(SensorId, Value)>,
+    /// Injected events, in arrival order.
+    pub events: Vec<(EventId, Vec<Value>)>,
     /// Completed async calls.
     pub completions: Vec<(Ticket, Result<Value, String>)>,
 }
@@ -226,14 +226,14 @@ pub struct TickInputs {
 impl TickInputs {
     /// Sets sensor `s` to `v` this tick.
     pub fn set<T: crate::HostType>(&mut self, s: crate::Sensor<T>, v: T) -> &mut TickInputs {
-        self.sensors.push((s.id.0, v.into_value()));
+        self.sensors.push((s.id, v.into_value()));
         self
     }
 
     /// Injects event `e` with `args` this tick (checked against the
     /// event's values when the tick runs).
     pub fn emit(&mut self, e: crate::Event, args: Vec<Value>) -> &mut TickInputs {
-        self.events.push((e.id.0, args));
+        self.events.push((e.id, args));
         self
     }
 
@@ -271,12 +271,12 @@ impl TickInputs {
 pub struct AsyncCall {
     /// What to complete it with (`TickInputs::complete`).
     pub ticket: Ticket,
-    /// The extern, by index.
-    pub ext: u32,
+    /// The extern.
+    pub ext: ExternId,
     /// Its arguments.
     pub args: Vec<Value>,
-    /// The behaviour that waits for it, by index.
-    pub behaviour: u32,
+    /// The behaviour that waits for it.
+    pub behaviour: BehId,
 }
 
 /// Counters of one tick.
@@ -592,57 +592,50 @@ impl Vm {
     }
 
     /// The state of behaviour `b`.
-    pub fn state(&self, b: u32) -> State {
-        self.behs
-            .get(b as usize)
-            .map_or(State::Inactive, Beh::state)
+    pub fn state(&self, b: BehId) -> State {
+        self.behs.get(b.ix()).map_or(State::Inactive, Beh::state)
     }
 
     /// The level behaviour `b` runs at: the highest of the rules whose
     /// activations own it.
-    pub fn level(&self, b: u32) -> u32 {
+    pub fn level(&self, b: BehId) -> u32 {
         self.behs
-            .get(b as usize)
+            .get(b.ix())
             .and_then(Beh::live)
             .map_or(0, |l| l.level)
     }
 
     /// The rule that first joined behaviour `b`, while it is live.
-    pub fn joined_by(&self, b: u32) -> Option<u32> {
+    pub fn joined_by(&self, b: BehId) -> Option<RuleId> {
         self.behs
-            .get(b as usize)
+            .get(b.ix())
             .and_then(Beh::live)
             .and_then(|l| l.owners.first())
-            .map(|a| a.rule.0)
+            .map(|a| a.rule)
     }
 
     /// The rules whose live activations own behaviour `b`, first joiner
     /// first.
-    pub fn owners(&self, b: u32) -> Vec<u32> {
+    pub fn owners(&self, b: BehId) -> Vec<RuleId> {
         self.behs
-            .get(b as usize)
+            .get(b.ix())
             .and_then(Beh::live)
-            .map_or(Vec::new(), |l| l.owners.iter().map(|a| a.rule.0).collect())
+            .map_or(Vec::new(), |l| l.owners.iter().map(|a| a.rule).collect())
     }
 
     /// The current value of global `g`.
-    pub fn global(&self, g: u32) -> Option<&Value> {
-        self.inst.globals.get(g as usize)
+    pub fn global(&self, g: GlobalId) -> Option<&Value> {
+        self.inst.globals.get(g.ix())
     }
 
     /// The behaviour currently holding resource `r`.
-    pub fn holder(&self, r: u32) -> Option<u32> {
-        self.arb
-            .holder
-            .get(r as usize)
-            .copied()
-            .flatten()
-            .map(|b| b.0)
+    pub fn holder(&self, r: ResourceId) -> Option<BehId> {
+        self.arb.holder.get(r.ix()).copied().flatten()
     }
 
     /// Whether rule `r` has a live activation.
-    pub fn rule_live(&self, r: u32) -> bool {
-        self.acts.get(RuleId(r)).is_some()
+    pub fn rule_live(&self, r: RuleId) -> bool {
+        self.acts.get(r).is_some()
     }
 
     /// Memory the program holds now: bytes of live strings, and registers
@@ -678,8 +671,8 @@ impl Vm {
     }
 
     /// The current value of sensor `s`.
-    pub fn sensor_value(&self, s: u32) -> Option<&Value> {
-        self.inst.sensors.get(s as usize)
+    pub fn sensor_value(&self, s: SensorId) -> Option<&Value> {
+        self.inst.sensors.get(s.ix())
     }
 
     /// Sensor `name` as a typed handle, resolved once.
@@ -721,7 +714,7 @@ impl Vm {
     pub fn event(&self, name: &str) -> Result<crate::Event, HostError> {
         self.module()
             .event(name)
-            .map(|i| crate::Event { id: EventId(i) })
+            .map(|id| crate::Event { id })
             .ok_or_else(|| HostError::UnknownName {
                 kind: "event",
                 name: name.to_owned(),
@@ -735,7 +728,7 @@ impl Vm {
     pub fn behaviour(&self, name: &str) -> Result<crate::Behaviour, HostError> {
         self.module()
             .behaviour(name)
-            .map(|i| crate::Behaviour { id: BehId(i) })
+            .map(|id| crate::Behaviour { id })
             .ok_or_else(|| HostError::UnknownName {
                 kind: "behaviour",
                 name: name.to_owned(),
@@ -744,7 +737,7 @@ impl Vm {
 
     /// The state of behaviour `b`.
     pub fn state_of(&self, b: crate::Behaviour) -> State {
-        self.state(b.id.0)
+        self.state(b.id)
     }
 
     /// The host context given to the linker, if it is a `C`.
@@ -801,8 +794,8 @@ impl Vm {
     pub fn check_inputs(&self, inputs: &TickInputs) -> Result<(), HostError> {
         let m = self.module();
         for (s, v) in &inputs.sensors {
-            let Some(def) = m.sensors.get(*s as usize) else {
-                return Err(HostError::NoSuchSensor(*s));
+            let Some(def) = m.sensors.get(s.ix()) else {
+                return Err(HostError::NoSuchSensor(s.0));
             };
             if !v.fits_in(def.ty, &m.types) {
                 return Err(HostError::SensorType {
@@ -812,8 +805,8 @@ impl Vm {
             }
         }
         for (e, args) in &inputs.events {
-            let Some(def) = m.events.get(*e as usize) else {
-                return Err(HostError::NoSuchEvent(*e));
+            let Some(def) = m.events.get(e.ix()) else {
+                return Err(HostError::NoSuchEvent(e.0));
             };
             if args.len() != def.outputs.len()
                 || !args
@@ -910,7 +903,7 @@ impl Vm {
             && inputs.sensors.iter().all(|(s, v)| {
                 self.inst
                     .sensors
-                    .get(*s as usize)
+                    .get(s.ix())
                     // A record or list goes the whole way, through the
                     // type check (an equal one may be of another type).
                     .is_some_and(|old| {

@@ -473,7 +473,12 @@ impl Record {
             } => {
                 field(&mut o, "event", ev(*event));
                 o.push_str(",\"args\":");
-                write_values(&mut o, args, &m.event_types(*event), &m.types);
+                write_values(
+                    &mut o,
+                    args,
+                    &m.event_types(rpl_bytecode::ids::EventId(*event)),
+                    &m.types,
+                );
                 field(&mut o, "source", source.name());
                 if *count != 1 {
                     let _ = write!(o, ",\"count\":{count}");
@@ -592,7 +597,12 @@ impl Record {
             } => {
                 field(&mut o, "event", ev(*event));
                 o.push_str(",\"args\":");
-                write_values(&mut o, args, &m.event_types(*event), &m.types);
+                write_values(
+                    &mut o,
+                    args,
+                    &m.event_types(rpl_bytecode::ids::EventId(*event)),
+                    &m.types,
+                );
                 write_who(&mut o, behaviour.map(beh), *handler);
                 if *hook {
                     o.push_str(",\"hook\":true");

@@ -100,8 +100,8 @@ proptest! {
         let (mut refused, mut ticks) = (0u32, 0u32);
         for op in ops {
             match op {
-                Op::Sensor(s, v) => inputs.sensors.push((s, v)),
-                Op::Event(e, a) => inputs.events.push((e, a)),
+                Op::Sensor(s, v) => inputs.sensors.push((rpl_vm::SensorId(s), v)),
+                Op::Event(e, a) => inputs.events.push((rpl_vm::EventId(e), a)),
                 Op::Complete(t, v) => inputs.completions.push((t, v.ok_or_else(|| "failed".to_owned()))),
                 Op::Tick => {
                     // Either the whole tick is refused, or it runs.
@@ -114,8 +114,8 @@ proptest! {
                     prop_assert_eq!(vm.check_invariants(), Ok(()));
                 }
                 Op::Query(i) => {
-                    let _ = (vm.state(i), vm.level(i), vm.joined_by(i), vm.owners(i), vm.global(i),
-                        vm.holder(i), vm.rule_live(i), vm.sensor_value(i));
+                    let _ = (vm.state(rpl_vm::BehId(i)), vm.level(rpl_vm::BehId(i)), vm.joined_by(rpl_vm::BehId(i)), vm.owners(rpl_vm::BehId(i)), vm.global(rpl_vm::GlobalId(i)),
+                        vm.holder(rpl_vm::ResourceId(i)), vm.rule_live(rpl_vm::RuleId(i)), vm.sensor_value(rpl_vm::SensorId(i)));
                 }
                 Op::Handle(n) => {
                     let _ = (vm.sensor::<i64>(&n), vm.sensor::<f64>(&n), vm.sensor::<bool>(&n),

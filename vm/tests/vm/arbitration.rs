@@ -52,7 +52,7 @@ fn a_live_preemptor_holds_what_it_covers_and_nothing_else() {
     inputs.emit(alarm, vec![]);
     vm.tick(&inputs).expect("tick");
     let none = TickInputs::default();
-    let read = |vm: &Vm, g: u32| match vm.global(g) {
+    let read = |vm: &Vm, g: u32| match vm.global(rpl_vm::GlobalId(g)) {
         Some(rpl_bytecode::Value::Int(n)) => *n,
         other => panic!("{other:?}"),
     };
@@ -131,7 +131,11 @@ $Siren { wait 20ms; }
         }
     }
     assert_eq!(seen.len(), 1, "resumed once");
-    assert_eq!(vm.global(0), Some(&rpl_bytecode::Value::Int(1)), "ran once");
+    assert_eq!(
+        vm.global(rpl_vm::GlobalId(0)),
+        Some(&rpl_bytecode::Value::Int(1)),
+        "ran once"
+    );
 }
 
 /// The end of a tick runs only what has not run in it: a behaviour that

@@ -26,7 +26,7 @@ fn emit(vm: &mut Vm, name: &str) -> TickInputs {
 }
 
 fn result(vm: &Vm) -> Value {
-    vm.global(0).cloned().expect("global")
+    vm.global(rpl_vm::GlobalId(0)).cloned().expect("global")
 }
 
 #[test]
@@ -224,7 +224,7 @@ fn both_deadline_forms_count_only_active_time() {
             .iter()
             .position(|g| g.name == name)
             .unwrap();
-        match vm.global(g as u32) {
+        match vm.global(rpl_vm::GlobalId(g as u32)) {
             Some(Value::Int(t)) => *t,
             other => panic!("{other:?}"),
         }

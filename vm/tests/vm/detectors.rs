@@ -16,7 +16,10 @@ fn logs_when_both_change() -> Vec<String> {
     vm.tick(&TickInputs::default())
         .expect("tick 0 runs every detector");
     let inputs = TickInputs {
-        sensors: vec![(1, Value::Int(5)), (0, Value::Int(7))],
+        sensors: vec![
+            (rpl_vm::SensorId(1), Value::Int(5)),
+            (rpl_vm::SensorId(0), Value::Int(7)),
+        ],
         ..TickInputs::default()
     };
     tick_lines(&mut vm, &inputs)

@@ -194,12 +194,12 @@ fn the_host_builds_and_reads_records_and_lists() {
         .position(|s| s.name == "at_")
         .unwrap() as u32;
     let p = Value::record(vec![Value::Float(3.0), Value::Float(4.0)]);
-    vm.tick(TickInputs::default().push(rpl_vm::Input::Sensor(at, p.clone())))
+    vm.tick(TickInputs::default().push(rpl_vm::Input::Sensor(rpl_vm::SensorId(at), p.clone())))
         .expect("tick");
     let g = |vm: &Vm, name: &str| {
         let m = vm.module();
         let i = m.globals.iter().position(|g| g.name == name).unwrap();
-        vm.global(i as u32).cloned()
+        vm.global(rpl_vm::GlobalId(i as u32)).cloned()
     };
     assert_eq!(g(&vm, "last"), Some(p));
     let route = g(&vm, "got").expect("a global");
@@ -208,7 +208,7 @@ fn the_host_builds_and_reads_records_and_lists() {
     // Three fields where the record has two: refused before the tick.
     let bad = Value::record(vec![Value::Float(1.0); 3]);
     assert!(matches!(
-        vm.tick(TickInputs::default().push(rpl_vm::Input::Sensor(at, bad))),
+        vm.tick(TickInputs::default().push(rpl_vm::Input::Sensor(rpl_vm::SensorId(at), bad))),
         Err(HostError::SensorType { .. })
     ));
 }

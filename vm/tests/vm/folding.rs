@@ -167,10 +167,7 @@ fn agree(ret: &str, a: &Opd, op: &str, b: &Opd) -> Got {
     );
     let mut vm = instance(&src);
     let m = vm.program().module();
-    let straight = m.funcs[m.func("folded").expect("folded") as usize]
-        .code
-        .len()
-        <= 2;
+    let straight = m.funcs[m.func("folded").expect("folded").ix()].code.len() <= 2;
     let at_compile = got(vm.call("folded", &[]));
     let at_run = got(vm.call("runtime", &[a.value.clone(), b.value.clone()]));
     assert_eq!(at_compile, at_run, "{src}");

@@ -101,7 +101,7 @@ const RUNAWAY: u64 = 1_000_000;
 fn run(program: &rpl_vm::Verified, args: &[Value], slice: u64) -> (Result_, u64) {
     let mut vm = Instance::new(program.clone(), Linker::new(), Limits::default()).expect("links");
     let f = program.module().func("main").expect("main");
-    let mut t = Thread::new(program, f, args).expect("thread");
+    let mut t = Thread::new(program, f.0, args).expect("thread");
     let mut used = 0u64;
     let slice = slice.min(RUNAWAY);
     let mut stalled = false;

@@ -44,7 +44,7 @@ fn a_behaviour_in_wait_until_on_a_global_is_due_on_every_tick() {
     assert_eq!(vm.next_due_tick(), u64::MAX, "nothing scheduled");
     assert_eq!(vm.advance_to(500), 500);
     let mut go = TickInputs::default();
-    go.events.push((1, vec![]));
+    go.events.push((rpl_vm::EventId(1), vec![]));
     vm.tick(&go).expect("join");
     for _ in 0..3 {
         assert_eq!(
@@ -66,12 +66,12 @@ fn a_behaviour_in_wait_until_on_a_sensor_waits_for_the_sensor() {
     let none = TickInputs::default();
     vm.tick(&none).expect("tick 0");
     let mut go = TickInputs::default();
-    go.events.push((1, vec![]));
+    go.events.push((rpl_vm::EventId(1), vec![]));
     vm.tick(&go).expect("join");
     assert_eq!(vm.next_due_tick(), u64::MAX, "parked on `s`");
     assert_eq!(vm.advance_to(500), 500);
     let set = |v: i64| TickInputs {
-        sensors: vec![(0, Value::Int(v))],
+        sensors: vec![(rpl_vm::SensorId(0), Value::Int(v))],
         ..TickInputs::default()
     };
     // A change that keeps the condition false: checked, still waiting;
@@ -106,7 +106,7 @@ fn an_event_emitted_for_the_next_tick_is_due_then() {
     let none = TickInputs::default();
     vm.tick(&none).expect("tick 0");
     let mut a = TickInputs::default();
-    a.events.push((1, vec![]));
+    a.events.push((rpl_vm::EventId(1), vec![]));
     vm.tick(&a).expect("tick 1");
     assert_eq!(vm.next_due_tick(), 2, "`@B` is collected on tick 2");
     let r = vm.tick(&none).expect("tick 2");
@@ -130,8 +130,10 @@ fn an_idle_tick_reports_what_running_its_phases_reports() {
     for t in 0..600u64 {
         let mut i = TickInputs::default();
         if t % 97 == 5 {
-            i.sensors
-                .push((0, rpl_bytecode::Value::Int((t % 4) as i64)));
+            i.sensors.push((
+                rpl_vm::SensorId(0),
+                rpl_bytecode::Value::Int((t % 4) as i64),
+            ));
         }
         if i.is_empty() && full.next_due_tick() > t {
             idle += 1;
@@ -165,11 +167,15 @@ fn unchanged_writes(checks: bool) {
     vm.set_invariant_checks(checks);
     vm.tick(&TickInputs::default()).expect("tick 0");
     let mut go = TickInputs::default();
-    go.events.push((2, vec![]));
+    go.events.push((rpl_vm::EventId(2), vec![]));
     vm.tick(&go).expect("join");
     let text = Value::from("idle");
     let write = |f: f64| TickInputs {
-        sensors: vec![(0, Value::Float(f)), (1, text.clone()), (2, Value::Int(1))],
+        sensors: vec![
+            (rpl_vm::SensorId(0), Value::Float(f)),
+            (rpl_vm::SensorId(1), text.clone()),
+            (rpl_vm::SensorId(2), Value::Int(1)),
+        ],
         ..TickInputs::default()
     };
     let r = vm.tick(&write(f64::NAN)).expect("first write");
@@ -187,12 +193,12 @@ fn unchanged_writes(checks: bool) {
     assert!(lines.iter().any(|l| l.contains("moved")), "{lines:?}");
     // A write of the wrong type is refused, equal or not.
     let bad = TickInputs {
-        sensors: vec![(1, Value::Int(1))],
+        sensors: vec![(rpl_vm::SensorId(1), Value::Int(1))],
         ..TickInputs::default()
     };
     assert!(vm.tick(&bad).is_err());
     let unknown = TickInputs {
-        sensors: vec![(9, Value::Int(1))],
+        sensors: vec![(rpl_vm::SensorId(9), Value::Int(1))],
         ..TickInputs::default()
     };
     assert!(vm.tick(&unknown).is_err());
@@ -217,7 +223,7 @@ fn a_parked_wait_until_sees_a_change_made_while_it_was_held() {
             i
         };
         let set = |v: i64| TickInputs {
-            sensors: vec![(0, Value::Int(v))],
+            sensors: vec![(rpl_vm::SensorId(0), Value::Int(v))],
             ..TickInputs::default()
         };
         let lines = |vm: &mut Vm, i: &TickInputs| -> Vec<String> {

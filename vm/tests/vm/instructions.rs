@@ -236,10 +236,10 @@ fn a_join_that_does_not_fit_is_a_fault_not_a_silent_drop() {
     let lines = crate::common::tick_lines(
         &mut vm,
         &rpl_vm::TickInputs {
-            events: vec![(go, vec![])],
+            events: vec![(rpl_vm::EventId(go), vec![])],
             ..rpl_vm::TickInputs::default()
         },
     );
     crate::common::assert_fault_line(&lines, "join refused");
-    assert_eq!(vm.state(0), rpl_vm::State::Inactive);
+    assert_eq!(vm.state(rpl_vm::BehId(0)), rpl_vm::State::Inactive);
 }

@@ -17,7 +17,7 @@ fn compile(src: &str) -> rpl_vm::Verified {
 fn call(p: &rpl_vm::Verified, name: &str, args: &[Value]) -> Value {
     let mut vm = Instance::new(p.clone(), Linker::new(), Limits::default()).expect("links");
     let f = p.module().func(name).expect("the function");
-    let mut t = Thread::new(p, f, args).expect("thread");
+    let mut t = Thread::new(p, f.0, args).expect("thread");
     let mut fuel = u64::MAX;
     match vm.run(&mut t, &mut fuel) {
         Outcome::Finished(Some(v)) => v,
@@ -28,7 +28,7 @@ fn call(p: &rpl_vm::Verified, name: &str, args: &[Value]) -> Value {
 /// The `LoadK`s of `name` inside its loop: between the first backward
 /// jump's target and that jump.
 fn loads_in_loop(p: &rpl_vm::Verified, name: &str) -> (usize, usize) {
-    let code = &p.module().funcs[p.module().func(name).expect("fn") as usize].code;
+    let code = &p.module().funcs[p.module().func(name).expect("fn").ix()].code;
     let (back, top) = code
         .iter()
         .enumerate()

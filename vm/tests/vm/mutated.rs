@@ -335,12 +335,14 @@ fn load_and_run(m: &Module, reach: &mut Reach) {
     let mut inputs = TickInputs::default();
     for (i, e) in m.events.iter().enumerate().skip(1) {
         inputs.events.push((
-            i as u32,
+            rpl_vm::EventId(i as u32),
             e.outputs.iter().map(|o| Value::zero(o.1)).collect(),
         ));
     }
     for (i, s) in m.sensors.iter().enumerate() {
-        inputs.sensors.push((i as u32, Value::zero(s.ty)));
+        inputs
+            .sensors
+            .push((rpl_vm::SensorId(i as u32), Value::zero(s.ty)));
     }
     let mut ok = 0;
     for t in 0..5 {

@@ -308,7 +308,7 @@ fn emitting_past_the_queue_limit_faults() {
     let go = vm.module().event("Go").expect("Go");
     let lines = crate::common::tick_lines(&mut vm, &host_event(go));
     crate::common::assert_fault_line(&lines, "too many events");
-    assert_eq!(vm.state(0), rpl_vm::State::Faulted);
+    assert_eq!(vm.state(rpl_vm::BehId(0)), rpl_vm::State::Faulted);
     // The hundred events it did queue are dispatched next tick; the VM runs on.
     let lines = crate::common::tick_lines(&mut vm, &TickInputs::default());
     let events = lines
@@ -413,8 +413,8 @@ fn unprovided_async_externs_complete_next_tick_and_cancel_alone() {
         !lines.iter().any(|l| l.contains(r#""args":[1]"#)),
         "{lines:#?}"
     );
-    assert_eq!(vm.state(0), State::Quit);
-    assert_eq!(vm.state(1), State::Finished);
+    assert_eq!(vm.state(rpl_vm::BehId(0)), State::Quit);
+    assert_eq!(vm.state(rpl_vm::BehId(1)), State::Finished);
 }
 
 /// A completion of the wrong type is refused before anything of the tick
@@ -449,7 +449,7 @@ fn a_completion_of_the_wrong_type_is_refused() {
         );
     }
     assert_eq!(
-        vm.state(0),
+        vm.state(rpl_vm::BehId(0)),
         State::Waiting,
         "nothing of a refused tick applied"
     );
@@ -458,8 +458,8 @@ fn a_completion_of_the_wrong_type_is_refused() {
         ..TickInputs::default()
     };
     vm.tick(&good).expect("the right type is accepted");
-    assert_eq!(vm.state(0), State::Finished);
-    assert_eq!(vm.global(0), Some(&Value::Int(1)));
+    assert_eq!(vm.state(rpl_vm::BehId(0)), State::Finished);
+    assert_eq!(vm.global(rpl_vm::GlobalId(0)), Some(&Value::Int(1)));
 }
 
 /// Runnable behaviours the tick budget does not reach are counted in
@@ -532,21 +532,28 @@ fn the_vm_reports_states_levels_holders_and_live_rules() {
     );
     assert_eq!(vm.state(lift), State::Inactive);
     assert_eq!(vm.joined_by(lift), None);
-    assert!(!vm.rule_live(0) && !vm.rule_live(1));
+    assert!(!vm.rule_live(rpl_vm::RuleId(0)) && !vm.rule_live(rpl_vm::RuleId(1)));
     vm.tick(&TickInputs {
         events: vec![(ev("Low"), vec![]), (ev("Go"), vec![])],
         ..TickInputs::default()
     })
     .expect("tick");
     // Go's rule (level 1) is above Low's: Lift holds the arm, Hold waits.
-    assert!(vm.rule_live(0) && vm.rule_live(1));
+    assert!(vm.rule_live(rpl_vm::RuleId(0)) && vm.rule_live(rpl_vm::RuleId(1)));
     assert_eq!((vm.level(lift), vm.level(hold)), (1, 0));
-    assert_eq!((vm.joined_by(lift), vm.joined_by(hold)), (Some(0), Some(1)));
-    assert_eq!(vm.holder(0), Some(lift));
+    assert_eq!(
+        (vm.joined_by(lift), vm.joined_by(hold)),
+        (Some(rpl_vm::RuleId(0)), Some(rpl_vm::RuleId(1)))
+    );
+    assert_eq!(vm.holder(rpl_vm::ResourceId(0)), Some(lift));
     assert_eq!(vm.state(lift), State::Waiting);
     assert_eq!(vm.state(hold), State::Preempted);
-    assert_eq!(vm.holder(1), None, "no such resource");
-    assert_eq!(vm.state(99), State::Inactive, "no such behaviour");
+    assert_eq!(vm.holder(rpl_vm::ResourceId(1)), None, "no such resource");
+    assert_eq!(
+        vm.state(rpl_vm::BehId(99)),
+        State::Inactive,
+        "no such behaviour"
+    );
     vm.tick(&TickInputs {
         events: vec![(ev("Stop"), vec![])],
         ..TickInputs::default()
@@ -555,8 +562,8 @@ fn the_vm_reports_states_levels_holders_and_live_rules() {
     // Lift quit: its rule ends, the arm goes to Hold.
     assert_eq!(vm.state(lift), State::Quit);
     assert_eq!(vm.joined_by(lift), None);
-    assert!(!vm.rule_live(0) && vm.rule_live(1));
-    assert_eq!(vm.holder(0), Some(hold));
+    assert!(!vm.rule_live(rpl_vm::RuleId(0)) && vm.rule_live(rpl_vm::RuleId(1)));
+    assert_eq!(vm.holder(rpl_vm::ResourceId(0)), Some(hold));
     assert_eq!(vm.tick_number(), 2);
 }
 
@@ -566,8 +573,8 @@ fn the_vm_reports_states_levels_holders_and_live_rules() {
 fn clearing_tick_inputs_empties_them() {
     use rpl_vm::TickInputs;
     let mut i = TickInputs {
-        sensors: vec![(0, Value::Int(1))],
-        events: vec![(1, vec![])],
+        sensors: vec![(rpl_vm::SensorId(0), Value::Int(1))],
+        events: vec![(rpl_vm::EventId(1), vec![])],
         completions: vec![(1, Ok(Value::Int(0)))],
     };
     i.clear();
@@ -575,7 +582,7 @@ fn clearing_tick_inputs_empties_them() {
 }
 
 /// Inputs that inject event `e`, with no values, and nothing else.
-fn host_event(e: u32) -> rpl_vm::TickInputs {
+fn host_event(e: rpl_vm::EventId) -> rpl_vm::TickInputs {
     rpl_vm::TickInputs {
         events: vec![(e, vec![])],
         ..rpl_vm::TickInputs::default()
@@ -634,7 +641,7 @@ fn event_amplification_is_capped_per_tick() {
         let occurrences = r
             .records
             .iter()
-            .filter(|x| matches!(&x.body, rpl_vm::sched::trace::Body::Event { event, .. } if *event == f))
+            .filter(|x| matches!(&x.body, rpl_vm::sched::trace::Body::Event { event, .. } if *event == f.0))
             .count();
         assert!(
             occurrences <= 64,
@@ -691,7 +698,7 @@ fn bounded_code_has_a_budget_per_tick() {
     let mut probe = sched_vm(&src, Config::default());
     let all = probe
         .tick(&TickInputs {
-            sensors: vec![(0, Value::Int(1))],
+            sensors: vec![(rpl_vm::SensorId(0), Value::Int(1))],
             ..TickInputs::default()
         })
         .expect("tick")
@@ -707,7 +714,7 @@ fn bounded_code_has_a_budget_per_tick() {
     let m = vm.module().clone();
     let r = vm
         .tick(&TickInputs {
-            sensors: vec![(0, Value::Int(1))],
+            sensors: vec![(rpl_vm::SensorId(0), Value::Int(1))],
             ..TickInputs::default()
         })
         .expect("tick");
@@ -783,7 +790,7 @@ fn log_output_is_metered_per_tick() {
             .any(|l| l.contains("log output limit for one tick exceeded")),
         "{lines:?}"
     );
-    assert_eq!(vm.state(0), rpl_vm::State::Faulted, "$Big");
+    assert_eq!(vm.state(rpl_vm::BehId(0)), rpl_vm::State::Faulted, "$Big");
     // $Small logs on, tick after tick.
     let r = vm.tick(&TickInputs::default()).expect("tick");
     assert!(r
@@ -889,7 +896,7 @@ fn one_memory_meter_covers_registers_and_strings() {
     let oks = lines.iter().filter(|l| l.contains("\"ok\"")).count();
     assert!(oks >= 199, "$Small ran on: {oks}");
     assert!(
-        (0..3).any(|b| vm.state(b) == rpl_vm::State::Faulted),
+        (0..3).any(|b| vm.state(rpl_vm::BehId(b)) == rpl_vm::State::Faulted),
         "a deep caller faulted"
     );
     // A faulted behaviour gives its registers back.
@@ -1032,7 +1039,7 @@ fn records_and_lists_are_charged_to_the_memory_meter() {
         i.emit(go, vec![]);
         vm.tick(&i).expect("tick");
         vm.tick(&rpl_vm::TickInputs::default()).expect("tick");
-        assert_eq!(vm.global(0), Some(&int(1000)));
+        assert_eq!(vm.global(rpl_vm::GlobalId(0)), Some(&int(1000)));
         vm.memory().charged_bytes
     };
     assert_eq!(

@@ -250,7 +250,9 @@ fn run(g: &Gen) -> Run {
         }
         for &(t, v) in &g.toggles {
             if t as u64 == tick {
-                inputs.sensors.push((0, Value::Int(v as i64)));
+                inputs
+                    .sensors
+                    .push((rpl_vm::SensorId(0), Value::Int(v as i64)));
                 if v {
                     set_flag_at = Some(tick);
                 }
@@ -341,13 +343,13 @@ fn run(g: &Gen) -> Run {
         // it, unless that behaviour also waits for a resource held at its
         // own level or above (all or nothing: then it takes none).
         for (ri, _) in m.resources.iter().enumerate() {
-            let Some(h) = vm.holder(ri as u32) else {
+            let Some(h) = vm.holder(rpl_vm::ResourceId(ri as u32)) else {
                 continue;
             };
             for (bi, bd) in m.behaviours.iter().enumerate() {
-                let b = bi as u32;
+                let b = rpl_vm::BehId(bi as u32);
                 let blocked_at_its_level = bd.uses.iter().any(|&u| {
-                    vm.holder(u)
+                    vm.holder(rpl_vm::ResourceId(u))
                         .is_some_and(|o| o != b && vm.level(o) >= vm.level(b))
                 });
                 if vm.state(b) == State::Preempted
@@ -357,19 +359,21 @@ fn run(g: &Gen) -> Run {
                     && !preempted_by_rule(&vm, &m, b)
                 {
                     out.violations.push(format!(
-                        "tick {tick}: $B{h} holds r{ri} while higher $B{b} waits for it"
+                        "tick {tick}: $B{} holds r{ri} while higher $B{} waits for it",
+                        h.0, b.0
                     ));
                 }
             }
         }
         // >>: while every rule owning a behaviour is preempted by a live
         // rule that does not own it, it does not run.
-        for b in 0..m.behaviours.len() as u32 {
+        for b in rpl_vm::BehId::rows(m.behaviours.len()) {
             if preempted_by_rule(&vm, &m, b)
                 && matches!(vm.state(b), State::Running | State::Waiting)
             {
                 out.violations.push(format!(
-                    "tick {tick}: $B{b} is {:?} while live >> rules preempt all its owners {:?}",
+                    "tick {tick}: $B{} is {:?} while live >> rules preempt all its owners {:?}",
+                    b.0,
                     vm.state(b),
                     vm.owners(b)
                 ));
@@ -518,12 +522,13 @@ fn args(r: &Json) -> &[Json] {
 
 /// Whether live `>>` rules freeze `b`: every rule owning it is preempted by
 /// a live rule that does not own it itself (semantics §2.6).
-fn preempted_by_rule(vm: &Vm, m: &rpl_bytecode::Module, b: u32) -> bool {
+fn preempted_by_rule(vm: &Vm, m: &rpl_bytecode::Module, b: rpl_vm::BehId) -> bool {
     let owners = vm.owners(b);
     !owners.is_empty()
         && owners.iter().all(|o| {
             m.rules.iter().enumerate().any(|(ri, r)| {
-                vm.rule_live(ri as u32) && !owners.contains(&(ri as u32)) && r.preempts.contains(o)
+                let ri = rpl_vm::RuleId(ri as u32);
+                vm.rule_live(ri) && !owners.contains(&ri) && r.preempts.contains(&o.0)
             })
         })
 }
@@ -606,8 +611,8 @@ fn a_runaway_behaviour_delays_nothing() {
             .collect::<Vec<_>>()
     );
     assert!(
-        matches!(vm.global(0), Some(Value::Int(n)) if *n >= 20_000),
+        matches!(vm.global(rpl_vm::GlobalId(0)), Some(Value::Int(n)) if *n >= 20_000),
         "the spinner kept running: {:?}",
-        vm.global(0)
+        vm.global(rpl_vm::GlobalId(0))
     );
 }

@@ -49,7 +49,7 @@ fn run(trace: Trace) -> (Vec<Vec<String>>, Value) {
         let r = vm.tick(&i).expect("tick");
         ticks.push(r.records.iter().map(|x| x.to_json(&module)).collect());
     }
-    (ticks, vm.global(0).cloned().expect("n"))
+    (ticks, vm.global(rpl_vm::GlobalId(0)).cloned().expect("n"))
 }
 
 #[test]

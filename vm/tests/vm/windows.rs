@@ -44,7 +44,7 @@ fn instance(limits: Limits) -> Instance {
 
 fn regs(inst: &Instance, name: &str) -> u16 {
     let m = inst.program().module();
-    m.funcs[m.func(name).expect("declared") as usize].regs
+    m.funcs[m.func(name).expect("declared").ix()].regs
 }
 
 #[test]
@@ -79,7 +79,7 @@ fn calls_across_widths_give_the_same_results() {
 fn stopping_after_any_instruction_changes_nothing() {
     let mut inst = instance(Limits::default());
     let f = inst.program().module().func("small").expect("declared");
-    let mut straight = Thread::new(inst.program(), f, &[Value::Int(3)]).expect("args");
+    let mut straight = Thread::new(inst.program(), f.0, &[Value::Int(3)]).expect("args");
     let mut fuel = u64::MAX;
     let Outcome::Finished(Some(want)) = inst.run(&mut straight, &mut fuel) else {
         panic!("runs to the end");
@@ -87,7 +87,7 @@ fn stopping_after_any_instruction_changes_nothing() {
     let used = u64::MAX - fuel;
     assert_eq!(want, Value::Int(expected(3)));
     for slice in [1, 2, 3, 7, 64] {
-        let mut t = Thread::new(inst.program(), f, &[Value::Int(3)]).expect("args");
+        let mut t = Thread::new(inst.program(), f.0, &[Value::Int(3)]).expect("args");
         let mut spent = 0;
         let got = loop {
             let mut fuel = slice;
@@ -112,7 +112,7 @@ fn only_the_registers_in_use_are_charged() {
     // A thread in `small`, which reaches `big`, runs with a window of 256:
     // stopped inside `big`, it holds the registers of both frames, not
     // the window.
-    let mut t = Thread::new(inst.program(), small, &[Value::Int(1)]).expect("args");
+    let mut t = Thread::new(inst.program(), small.0, &[Value::Int(1)]).expect("args");
     assert_eq!(t.registers(), usize::from(regs(&inst, "small")).max(1));
     let mut fuel = 40;
     assert_eq!(inst.run(&mut t, &mut fuel), Outcome::OutOfFuel);
@@ -120,7 +120,7 @@ fn only_the_registers_in_use_are_charged() {
     assert!(t.registers() < usize::from(regs(&inst, "small") + regs(&inst, "big")) + 16);
     assert!(t.registers() < 256, "{}", t.registers());
     // `big` alone: its own registers.
-    let t = Thread::new(inst.program(), big, &[Value::Int(1)]).expect("args");
+    let t = Thread::new(inst.program(), big.0, &[Value::Int(1)]).expect("args");
     assert_eq!(t.registers(), usize::from(regs(&inst, "big")));
 }
 

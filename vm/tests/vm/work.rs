@@ -31,7 +31,7 @@ fn global(vm: &Vm, name: &str) -> i64 {
         .iter()
         .position(|g| g.name == name)
         .expect("global");
-    match vm.global(g as u32) {
+    match vm.global(rpl_vm::GlobalId(g as u32)) {
         Some(Value::Int(n)) => *n,
         other => panic!("{name}: {other:?}"),
     }

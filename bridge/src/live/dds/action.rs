@@ -14,6 +14,7 @@ use crate::iface::dds_name;
 use crate::live::action::{self as common, goal_id, with_goal_id, Goal, Goals};
 use crate::live::{BridgeError, Shared, DEFAULT_ACTION_REPLY_MS};
 use crate::qos::Qos;
+use rpl_bytecode::ids::ExternId;
 use rpl_bytecode::Value;
 use rpl_vm::Ticket;
 use std::collections::BTreeMap;
@@ -130,7 +131,7 @@ impl DdsActions {
     }
 
     /// The index of the action bound to extern `ext`.
-    pub(super) fn of_extern(&self, ext: u32) -> Option<usize> {
+    pub(super) fn of_extern(&self, ext: ExternId) -> Option<usize> {
         self.list.iter().position(|a| a.binding.ext == ext)
     }
 

@@ -29,6 +29,7 @@ use crate::codec::Codec;
 use crate::iface::dds_name;
 use crate::keys;
 use crate::qos::Qos;
+use rpl_bytecode::ids::{EventId, ExternId, SensorId};
 use rpl_bytecode::Value;
 use rpl_vm::{Input, Ticket};
 use rustdds::bytes::Bytes;
@@ -153,7 +154,7 @@ pub(super) struct Dds {
     /// The publishing externs' writers, by publish index.
     pub(super) writers: Vec<(String, Writer)>,
     /// The service clients, by extern.
-    clients: BTreeMap<u32, Client>,
+    clients: BTreeMap<ExternId, Client>,
     /// The actions the program calls, and their goals.
     actions: action::DdsActions,
     /// The actions the program serves, and per server its three request
@@ -174,7 +175,7 @@ pub(super) struct Dds {
     /// extern's call uses which.
     notice: Codec,
     controls: Vec<(String, Writer)>,
-    control_of: BTreeMap<u32, usize>,
+    control_of: BTreeMap<ExternId, usize>,
     subscriber: rustdds::Subscriber,
     /// `/clock`'s thread, with `use_sim_time` (`follow_clock`).
     clock: Mutex<Option<std::thread::JoinHandle<()>>>,
@@ -199,7 +200,7 @@ struct Waiting {
 /// A call waiting for its server to appear (`wait_ms`).
 struct Pending {
     ticket: Ticket,
-    ext: u32,
+    ext: ExternId,
     args: Vec<Value>,
     /// The request topic whose reader must appear.
     topic: String,
@@ -210,7 +211,7 @@ struct Pending {
 #[derive(Clone, Copy)]
 enum Then {
     /// The call of the service bound to this extern.
-    Call(u32),
+    Call(ExternId),
     /// The goal of action `.0`'s attempt `.1`.
     Goal(usize, u32),
     /// The result of action `.0`'s attempt `.1`.
@@ -238,8 +239,8 @@ struct Requester {
 
 /// Where a reader's samples go.
 enum Route {
-    Sensor(u32, Codec),
-    Event(u32, Codec),
+    Sensor(SensorId, Codec),
+    Event(EventId, Codec),
     /// Replies to the requester with this client id.
     Reply(u64),
     /// Action `.0`'s feedback.
@@ -671,7 +672,7 @@ impl Dds {
 
     /// Sends a call's request, or an action call's goal (from the output
     /// reader's thread); false if `ext` is bound to neither.
-    pub(super) fn call(&self, sh: &Shared, ext: u32, ticket: Ticket, args: &[Value]) -> bool {
+    pub(super) fn call(&self, sh: &Shared, ext: ExternId, ticket: Ticket, args: &[Value]) -> bool {
         let wait = match (self.actions.of_extern(ext), self.clients.get(&ext)) {
             (Some(i), _) => self.actions.wait(i),
             (None, Some(c)) => (c.binding.wait_ms, c.req.topic.clone()),
@@ -742,7 +743,7 @@ impl Dds {
     }
 
     /// Sends a call's request or an action's goal, now.
-    fn call_now(&self, sh: &Shared, ext: u32, ticket: Ticket, args: &[Value]) {
+    fn call_now(&self, sh: &Shared, ext: ExternId, ticket: Ticket, args: &[Value]) {
         if let Some(i) = self.actions.of_extern(ext) {
             return self.actions.start(self, sh, i, ticket, args.to_vec());
         }
@@ -821,7 +822,7 @@ impl Dds {
     /// `ext`: for an action, its goal is cancelled, or sent again.
     /// A call waiting for its server is forgotten on `cancel`; a call
     /// with a `control` topic is told there.
-    pub(super) fn notify(&self, sh: &Shared, what: &str, ticket: Ticket, ext: u32) {
+    pub(super) fn notify(&self, sh: &Shared, what: &str, ticket: Ticket, ext: ExternId) {
         if what == "cancel" {
             self.pending
                 .lock()

@@ -471,14 +471,7 @@ impl Record {
                 source,
                 count,
             } => {
-                field(&mut o, "event", ev(*event));
-                o.push_str(",\"args\":");
-                write_values(
-                    &mut o,
-                    args,
-                    &m.event_types(rpl_bytecode::ids::EventId(*event)),
-                    &m.types,
-                );
+                event_and_args(&mut o, m, *event, args);
                 field(&mut o, "source", source.name());
                 if *count != 1 {
                     let _ = write!(o, ",\"count\":{count}");
@@ -595,14 +588,7 @@ impl Record {
                 handler,
                 hook,
             } => {
-                field(&mut o, "event", ev(*event));
-                o.push_str(",\"args\":");
-                write_values(
-                    &mut o,
-                    args,
-                    &m.event_types(rpl_bytecode::ids::EventId(*event)),
-                    &m.types,
-                );
+                event_and_args(&mut o, m, *event, args);
                 write_who(&mut o, behaviour.map(beh), *handler);
                 if *hook {
                     o.push_str(",\"hook\":true");
@@ -723,6 +709,18 @@ pub fn write_str(o: &mut String, s: &str) {
         }
     }
     o.push('"');
+}
+
+/// `"event":NAME,"args":[…]`, the values written as the event's types.
+fn event_and_args(o: &mut String, m: &Module, event: u32, args: &[Value]) {
+    let name = m
+        .events
+        .get(event as usize)
+        .map_or("?", |x| x.name.as_str());
+    field(o, "event", name);
+    o.push_str(",\"args\":");
+    let types = m.event_types(rpl_bytecode::ids::EventId(event));
+    write_values(o, args, &types, &m.types);
 }
 
 /// Values by their static types: ints and floats as numbers, bools as

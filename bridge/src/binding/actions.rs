@@ -100,16 +100,13 @@ pub(super) fn parse_action(
             None
         }
         Some((key, fat, name)) => {
-            let e = module
-                .event(&name)
-                .filter(|&e| e != EventId(FAULT_EVENT))
-                .ok_or_else(|| {
-                    c.err(
-                        fat,
-                        &key,
-                        format!("the program has no event `{name}` feedback can raise"),
-                    )
-                })?;
+            let e = raisable(module, &name).ok_or_else(|| {
+                c.err(
+                    fat,
+                    &key,
+                    format!("the program has no event `{name}` feedback can raise"),
+                )
+            })?;
             let want: Vec<Type> = module.events[e.ix()].outputs.iter().map(|o| o.1).collect();
             let (paths, key, kat) = paths_at(c, k, "feedback_args", &ty.feedback, &want)?;
             let fb_paths: Vec<String> = paths.iter().map(|p| under("feedback", p)).collect();
@@ -193,16 +190,13 @@ pub(super) fn id_event(
     module: &Module,
     what: &str,
 ) -> Result<(EventId, Vec<Type>), BindError> {
-    let event = module
-        .event(name)
-        .filter(|&e| e != EventId(FAULT_EVENT))
-        .ok_or_else(|| {
-            c.err(
-                k.at,
-                &k.path,
-                format!("the program has no event `{name}` a {what} can raise"),
-            )
-        })?;
+    let event = raisable(module, name).ok_or_else(|| {
+        c.err(
+            k.at,
+            &k.path,
+            format!("the program has no event `{name}` a {what} can raise"),
+        )
+    })?;
     let outs: Vec<Type> = module.events[event.ix()]
         .outputs
         .iter()
@@ -318,16 +312,13 @@ pub(super) fn parse_action_server(
     let cancel = match k.str(c, "cancel")? {
         None => None,
         Some((key, cat, n)) => {
-            let e = module
-                .event(&n)
-                .filter(|&e| e != EventId(FAULT_EVENT))
-                .ok_or_else(|| {
-                    c.err(
-                        cat,
-                        &key,
-                        format!("the program has no event `{n}` a cancel can raise"),
-                    )
-                })?;
+            let e = raisable(module, &n).ok_or_else(|| {
+                c.err(
+                    cat,
+                    &key,
+                    format!("the program has no event `{n}` a cancel can raise"),
+                )
+            })?;
             let o: Vec<Type> = module.events[e.ix()].outputs.iter().map(|o| o.1).collect();
             if o != [Type::Int] {
                 return Err(c.err(

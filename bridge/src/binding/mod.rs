@@ -255,6 +255,12 @@ pub struct ServeBinding {
 /// The default reply timeout of an async call.
 pub const DEFAULT_TIMEOUT_MS: u64 = 30_000;
 
+/// The event `name` if a message, a request or a goal may raise it:
+/// any of the program's but `@Fault`, which only the runtime raises.
+fn raisable(module: &Module, name: &str) -> Option<EventId> {
+    module.event(name).filter(|&e| e != EventId(FAULT_EVENT))
+}
+
 impl Binding {
     /// The `[session]` of `file` and nothing bound yet.
     pub fn bare(file: String, session: Session) -> Binding {
@@ -393,19 +399,16 @@ impl Binding {
             for (name, entry) in table(&c, &key, v)? {
                 let path = format!("{key}.{}", name.get_ref());
                 let at = name.span().start;
-                let e = module
-                    .event(name.get_ref())
-                    .filter(|&e| e != EventId(FAULT_EVENT))
-                    .ok_or_else(|| {
-                        c.err(
-                            at,
-                            &path,
-                            format!(
-                                "the program has no event `{}` a message can raise",
-                                name.get_ref()
-                            ),
-                        )
-                    })?;
+                let e = raisable(module, name.get_ref()).ok_or_else(|| {
+                    c.err(
+                        at,
+                        &path,
+                        format!(
+                            "the program has no event `{}` a message can raise",
+                            name.get_ref()
+                        ),
+                    )
+                })?;
                 let want: Vec<Type> = module.events[e.ix()].outputs.iter().map(|o| o.1).collect();
                 let mut k = Keys::new(&path, at, table(&c, &path, entry)?);
                 k.known(&c, &["topic", "type", "args", "encoding", "qos"])?;

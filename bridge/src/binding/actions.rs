@@ -25,12 +25,8 @@ pub(super) fn parse_action(
             "is missing (an action has an action type)",
         )
     })?;
-    let ty = c
-        .store
-        .action(&tname)
-        .map_err(|e| c.err(tat, &tkey, format!("action type `{tname}`: {e}")))?;
-    let types = &module.types;
-    let cdr = |p: Plan| Codec::Cdr(Arc::new(p));
+    let ty = action_type(c, (&tkey, tat, &tname))?;
+    let (types, cdr) = (&module.types, |p: Plan| Codec::Cdr(Arc::new(p)));
     // The goal: paths in the Goal, under `goal.` in the SendGoal request.
     let (paths, key, kat) = paths_at(c, k, "args", &ty.goal, &def.params)?;
     let under = |prefix: &str, p: &str| {
@@ -228,12 +224,8 @@ pub(super) fn parse_action_server(
     let want = &outs[1..];
     let (_, _, action) = k.need_str(c, "action")?;
     let (tkey, tat, tname) = k.need_str(c, "type")?;
-    let ty = c
-        .store
-        .action(&tname)
-        .map_err(|e| c.err(tat, &tkey, format!("action type `{tname}`: {e}")))?;
-    let types = &module.types;
-    let cdr = |p: Plan| Codec::Cdr(Arc::new(p));
+    let ty = action_type(c, (&tkey, tat, &tname))?;
+    let (types, cdr) = (&module.types, |p: Plan| Codec::Cdr(Arc::new(p)));
     let under = |prefix: &str, p: &str| {
         if p.is_empty() {
             prefix.to_owned()
@@ -339,4 +331,15 @@ pub(super) fn parse_action_server(
         result,
         cancel,
     })
+}
+
+/// The action type `name`, which the key `key` (at `at`) names, from the
+/// interface store.
+fn action_type(
+    c: &mut Ctx,
+    (key, at, name): (&str, usize, &str),
+) -> Result<Arc<ActionType>, BindError> {
+    c.store
+        .action(name)
+        .map_err(|e| c.err(at, key, format!("action type `{name}`: {e}")))
 }

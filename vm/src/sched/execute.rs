@@ -8,7 +8,7 @@ use super::behaviour::{Block, Deadline};
 use super::ids::BehId;
 use super::trace::{Body, BudgetWhat, Reason, State, TicketAction};
 use super::{AsyncCall, Origin, Vm};
-use crate::thread::{Outcome, Thread};
+use crate::thread::Outcome;
 use rpl_bytecode::Value;
 
 /// A streak is traced when it reaches one of these lengths: 1, 10, 100, …
@@ -141,16 +141,13 @@ impl Vm {
         if was_until {
             l.block = Block::Ready;
         }
-        let mut thread = core::mem::replace(&mut l.thread, Thread::empty());
+        // Run where it lives: the behaviour table and the instance are
+        // apart, so the thread is neither moved out nor back.
+        let thread = &mut l.thread;
         self.inst.effects.clear();
-        let out = self
-            .inst
-            .run_given(&mut thread, &mut fuel, self.config.slice);
+        let out = self.inst.run_given(thread, &mut fuel, self.config.slice);
         if !matches!(out, Outcome::OutOfFuel) {
             thread.trim(self.inst.program(), self.inst.meter());
-        }
-        if let Some(l) = self.behs[b.ix()].live_mut() {
-            l.thread = thread;
         }
         let used = fuel0 - fuel;
         let stats = &mut self.out.stats;

@@ -50,6 +50,11 @@ impl Queues {
         }
         *slot = key;
         if let Some(k) = key {
+            // Queued again under the key it had (a behaviour that waits
+            // a tick and wakes): its old entry, now true again, serves.
+            if self.ready.last() == Some(&k) {
+                return;
+            }
             self.ready.push(k);
             if self.ready.len() > 2 * self.ready_count + 64 {
                 let queued = &self.queued;
@@ -68,6 +73,16 @@ impl Queues {
 
     /// The ready queue in order, copied into `out`.
     pub fn ready_into(&mut self, out: &mut Vec<ReadyKey>) {
+        out.clear();
+        // One key (a lone behaviour woken): nothing to order.
+        if let [k] = self.ready[..] {
+            if self.queued[k.2.ix()] == Some(k) {
+                out.push(k);
+            } else {
+                self.ready.clear();
+            }
+            return;
+        }
         let queued = &self.queued;
         self.ready.retain(|k| queued[k.2.ix()] == Some(*k));
         // In order already (one behaviour, or woken in key order, perhaps
@@ -77,7 +92,6 @@ impl Queues {
             self.ready.sort_unstable();
         }
         self.ready.dedup();
-        out.clear();
         out.extend_from_slice(&self.ready);
     }
 

@@ -286,6 +286,12 @@ impl Sleepers {
     /// Works out `next` again, dropping the stale entries in front of the
     /// heap (the wheel holds none).
     fn settle(&mut self) {
+        // None asleep: whatever the heap still holds is stale.
+        if self.count == 0 {
+            self.far.clear();
+            self.next = u64::MAX;
+            return;
+        }
         if self.due[self.due_at..]
             .iter()
             .any(|b| self.until[b.ix()] == Some(self.due_tick))

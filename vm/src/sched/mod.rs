@@ -901,14 +901,15 @@ impl Vm {
         inputs.events.is_empty()
             && inputs.completions.is_empty()
             && inputs.sensors.iter().all(|(s, v)| {
-                self.inst
-                    .sensors
-                    .get(s.ix())
-                    // A record or list goes the whole way, through the
-                    // type check (an equal one may be of another type).
-                    .is_some_and(|old| {
-                        !matches!(v, Value::Agg(_)) && dispatch::same_reading(old, v)
-                    })
+                // Of the same kind and the same bits or text; a record or
+                // list goes the whole way, through the type check (an
+                // equal one may be of another type).
+                match (self.inst.sensors.get(s.ix()), v) {
+                    (Some(Value::Int(a)), Value::Int(b)) => a == b,
+                    (Some(Value::Float(a)), Value::Float(b)) => a.to_bits() == b.to_bits(),
+                    (Some(Value::Str(a)), Value::Str(b)) => a == b,
+                    _ => false,
+                }
             })
     }
 

@@ -163,7 +163,9 @@ fn unchanged_sensor_writes_leave_a_tick_idle() {
 fn unchanged_writes(checks: bool) {
     let mut vm = vm("sensor f: float; sensor t: string; sensor b: bool;
         @Moved [f] { when f > 1.0 { fire(); } } @Go;
-        $B { wait 24h; } #@Go { join $B; } #@Moved { log(\"moved\"); }");
+        @Below [f] { when 1.0 / f < 0.0 { fire(); } }
+        $B { wait 24h; } #@Go { join $B; } #@Moved { log(\"moved\"); }
+        #@Below { log(\"below\"); }");
     vm.set_invariant_checks(checks);
     vm.tick(&TickInputs::default()).expect("tick 0");
     let mut go = TickInputs::default();
@@ -191,6 +193,11 @@ fn unchanged_writes(checks: bool) {
     let r = vm.tick(&write(2.0)).expect("a change");
     let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&module)).collect();
     assert!(lines.iter().any(|l| l.contains("moved")), "{lines:?}");
+    // -0.0 after 0.0 is a change (the bits differ), though `==` holds.
+    vm.tick(&write(0.0)).expect("zero");
+    let r = vm.tick(&write(-0.0)).expect("the other zero");
+    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&module)).collect();
+    assert!(lines.iter().any(|l| l.contains("below")), "{lines:?}");
     // A write of the wrong type is refused, equal or not.
     let bad = TickInputs {
         sensors: vec![(rpl_vm::SensorId(1), Value::Int(1))],

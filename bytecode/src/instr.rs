@@ -223,6 +223,11 @@ macro_rules! for_each_op {
             0x9B ToStr { dst: Reg, t: TypeIdx } [custom] any "R[dst] := R[dst] as text, read as type t (a record, list or enum), as the trace prints it; fault past the string memory limit";
             0x9C PushG { g: GlobalIdx, src: Reg } [custom] any "append R[src] to the list G[g] in place (`g.push(x)` on a global); fault if it is full; a shared list is copied first";
             0x9D PopG { dst: Reg, g: GlobalIdx } [custom] any "R[dst] := the last element of the list G[g], removed in place (`g.pop()` on a global); fault if it is empty";
+            0x9E Insert { a: Reg, i: Reg, src: Reg } [custom] any "insert R[src] into the list R[a] at R[i], the elements from it on moved up one; fault if it is full or unless 0 <= R[i] <= len(R[a]); a shared list is copied first";
+            0x9F Remove { dst: Reg, a: Reg, i: Reg } [custom] any "R[dst] := R[a][R[i]], removed, the elements after it moved down one; fault unless 0 <= R[i] < len(R[a]); a shared list is copied first";
+            0xA0 SwapRemove { dst: Reg, a: Reg, i: Reg } [custom] any "R[dst] := R[a][R[i]], its place taken by the last element; fault unless 0 <= R[i] < len(R[a]); a shared list is copied first";
+            0xA1 Clear { a: Reg } [custom] any "R[a] := the list R[a] emptied (a shared list is left to its other owners)";
+            0xA2 Find { dst: Reg, a: Reg, src: Reg } [custom] any "R[dst] := the index of the first element of the list R[a] equal to R[src], or -1 (item by item; floats as IEEE)";
         }
     };
 }

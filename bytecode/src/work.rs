@@ -7,7 +7,12 @@
 //! - formatting one (`ToStr`) costs [`TEXT_UNITS`] units per value
 //!   written;
 //! - copying one before a write (`SetField`, `SetIndex`, `Push`, `Pop`,
-//!   `PushG`, `PopG` on a shared aggregate) costs one unit per item copied.
+//!   `PushG`, `PopG`, `Insert`, `Remove`, `SwapRemove` on a shared
+//!   aggregate) costs one unit per item copied;
+//! - moving a list's elements (`Insert`, `Remove`) costs one unit per
+//!   element moved, and emptying one (`Clear`) one per element dropped;
+//! - finding an element (`Find`) costs what comparing it with each
+//!   element up to the first equal one visits, as `EqA` counts.
 //!
 //! The static bound takes, for each instruction, the most its operand's
 //! type allows: the deep weight of a compare or a format, the shallow size
@@ -203,7 +208,10 @@ impl RegTypes {
                             _ => None,
                         })
                         .collect(),
-                    Instr::Index { dst, a, .. } | Instr::Pop { dst, a } => sets[a.0 as usize]
+                    Instr::Index { dst, a, .. }
+                    | Instr::Pop { dst, a }
+                    | Instr::Remove { dst, a, .. }
+                    | Instr::SwapRemove { dst, a, .. } => sets[a.0 as usize]
                         .iter()
                         .filter_map(|&t| match m.types.get(t as usize) {
                             Some(TypeDef::List { elem, .. }) => Some((dst, *elem)),
@@ -276,14 +284,22 @@ fn type_of(m: &Module, i: u16) -> Option<Type> {
 /// unit, by the types its operands may have (see the module doc).
 pub fn extra(m: &Module, w: &Weights, regs: &RegTypes, ins: Instr) -> u64 {
     match ins {
-        Instr::EqA { a, .. } | Instr::NeA { a, .. } => regs.most(a, m, |t| w.deep(t), w.max_deep),
+        Instr::EqA { a, .. } | Instr::NeA { a, .. } | Instr::Find { a, .. } => {
+            regs.most(a, m, |t| w.deep(t), w.max_deep)
+        }
         Instr::ToStr { t, .. } => {
             type_of(m, t.0).map_or(0, |t| w.deep(t).saturating_mul(TEXT_UNITS))
         }
         Instr::SetField { a, .. }
         | Instr::SetIndex { a, .. }
         | Instr::Push { a, .. }
-        | Instr::Pop { a, .. } => regs.most(a, m, |t| w.shallow(t), w.max_shallow),
+        | Instr::Pop { a, .. }
+        | Instr::SwapRemove { a, .. }
+        | Instr::Clear { a } => regs.most(a, m, |t| w.shallow(t), w.max_shallow),
+        // A copy and a move, each of at most the list's capacity.
+        Instr::Insert { a, .. } | Instr::Remove { a, .. } => regs
+            .most(a, m, |t| w.shallow(t), w.max_shallow)
+            .saturating_mul(2),
         Instr::PushG { g, .. } | Instr::PopG { g, .. } => {
             m.globals.get(g.0 as usize).map_or(0, |x| w.shallow(x.ty))
         }

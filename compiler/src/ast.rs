@@ -470,16 +470,59 @@ pub enum ListMethod {
     Push,
     /// `xs.pop()`: changes the list.
     Pop,
+    /// `xs.insert(i, v)`: changes the list.
+    Insert,
+    /// `xs.remove(i)`: changes the list.
+    Remove,
+    /// `xs.swap_remove(i)`: changes the list.
+    SwapRemove,
+    /// `xs.clear()`: changes the list.
+    Clear,
+    /// `xs.contains(v)`
+    Contains,
+    /// `xs.index_of(v)`: the first index, or -1.
+    IndexOf,
 }
 
 impl ListMethod {
-    pub const ALL: [ListMethod; 3] = [ListMethod::Len, ListMethod::Push, ListMethod::Pop];
+    pub const ALL: [ListMethod; 9] = [
+        ListMethod::Len,
+        ListMethod::Push,
+        ListMethod::Pop,
+        ListMethod::Insert,
+        ListMethod::Remove,
+        ListMethod::SwapRemove,
+        ListMethod::Clear,
+        ListMethod::Contains,
+        ListMethod::IndexOf,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             ListMethod::Len => "len",
             ListMethod::Push => "push",
             ListMethod::Pop => "pop",
+            ListMethod::Insert => "insert",
+            ListMethod::Remove => "remove",
+            ListMethod::SwapRemove => "swap_remove",
+            ListMethod::Clear => "clear",
+            ListMethod::Contains => "contains",
+            ListMethod::IndexOf => "index_of",
+        }
+    }
+
+    /// How it is written, for messages: `push(v)`.
+    pub fn usage(self) -> &'static str {
+        match self {
+            ListMethod::Len => "len()",
+            ListMethod::Push => "push(v)",
+            ListMethod::Pop => "pop()",
+            ListMethod::Insert => "insert(i, v)",
+            ListMethod::Remove => "remove(i)",
+            ListMethod::SwapRemove => "swap_remove(i)",
+            ListMethod::Clear => "clear()",
+            ListMethod::Contains => "contains(v)",
+            ListMethod::IndexOf => "index_of(v)",
         }
     }
 

@@ -63,6 +63,11 @@ pub enum FaultKind {
     },
     /// `pop` from an empty list.
     ListEmpty,
+    /// `insert` into a list at its capacity.
+    InsertFull {
+        /// The capacity.
+        cap: u16,
+    },
     /// A register held a value of the wrong kind. Verified modules never
     /// get here; the check keeps the VM memory-safe regardless.
     TypeConfusion,
@@ -98,6 +103,9 @@ impl fmt::Display for FaultKind {
             }
             FaultKind::ListFull { cap } => write!(f, "push onto a full list (capacity {cap})"),
             FaultKind::ListEmpty => f.write_str("pop from an empty list"),
+            FaultKind::InsertFull { cap } => {
+                write!(f, "insert into a full list (capacity {cap})")
+            }
             FaultKind::CallDepth => f.write_str("call depth limit exceeded"),
             FaultKind::StringLimit => f.write_str("string memory limit exceeded"),
             FaultKind::MemoryLimit => f.write_str("memory limit exceeded (registers and strings)"),

@@ -658,6 +658,11 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::SetIndex { .. }
                 | Instr::Push { .. }
                 | Instr::Pop { .. }
+                | Instr::Insert { .. }
+                | Instr::Remove { .. }
+                | Instr::SwapRemove { .. }
+                | Instr::Clear { .. }
+                | Instr::Find { .. }
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
                 // The fuel goes in and out by value: a `&mut` to it would
@@ -856,6 +861,24 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
             _ => Err(Cold::Fault(FaultKind::TypeConfusion)),
         }
     }
+    // The items of the list in `v`, to write, after charging the copy (if
+    // shared) and the `shifted` elements a write moves, in one spend, so
+    // that a yield leaves nothing done.
+    fn moved<'v>(
+        v: &'v mut Value,
+        meter: &StrMeter,
+        most: u64,
+        left: &mut u64,
+        shifted: usize,
+    ) -> Result<&'v mut Vec<Value>, Cold> {
+        match v {
+            Value::Agg(a) => {
+                spend(most, left, a.copy_cost() + shifted as u64)?;
+                a.make_mut(meter).ok_or(Cold::Fault(FaultKind::MemoryLimit))
+            }
+            _ => Err(Cold::Fault(FaultKind::TypeConfusion)),
+        }
+    }
     match ins {
         Instr::MakeRecord { dst, t } => {
             let Some(TypeDef::Record { fields, .. }) = module.types.get(t.0 as usize) else {
@@ -912,6 +935,73 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
                 .pop()
                 .ok_or(FaultKind::ListEmpty)?;
             fr[reg(dst)] = v;
+        }
+        Instr::Insert { a, i, src } => {
+            let k = int(&fr[reg(i)])?;
+            let Value::Agg(x) = &fr[reg(a)] else {
+                return Err(FaultKind::TypeConfusion.into());
+            };
+            let (len, cap) = (x.items().len(), x.cap());
+            if len >= cap as usize {
+                return Err(FaultKind::InsertFull { cap }.into());
+            }
+            let Some(at) = usize::try_from(k).ok().filter(|&at| at <= len) else {
+                return Err(FaultKind::IndexOutOfRange { index: k, len }.into());
+            };
+            let v = fr[reg(src)].clone();
+            moved(&mut fr[reg(a)], meter, most, left, len - at)?.insert(at, v);
+        }
+        Instr::Remove { dst, a, i } | Instr::SwapRemove { dst, a, i } => {
+            let k = int(&fr[reg(i)])?;
+            let Value::Agg(x) = &fr[reg(a)] else {
+                return Err(FaultKind::TypeConfusion.into());
+            };
+            let len = x.items().len();
+            let Some(at) = usize::try_from(k).ok().filter(|&at| at < len) else {
+                return Err(FaultKind::IndexOutOfRange { index: k, len }.into());
+            };
+            let swap = matches!(ins, Instr::SwapRemove { .. });
+            let shifted = if swap { 0 } else { len - 1 - at };
+            let it = moved(&mut fr[reg(a)], meter, most, left, shifted)?;
+            fr[reg(dst)] = if swap {
+                it.swap_remove(at)
+            } else {
+                it.remove(at)
+            };
+        }
+        Instr::Clear { a } => {
+            let Value::Agg(x) = &mut fr[reg(a)] else {
+                return Err(FaultKind::TypeConfusion.into());
+            };
+            if x.copy_cost() > 0 {
+                // Shared: the others keep the elements; this one is new.
+                *x = meter
+                    .make_agg(Vec::new(), x.cap())
+                    .ok_or(FaultKind::MemoryLimit)?;
+            } else {
+                spend(most, left, x.items().len() as u64)?;
+                x.make_mut(meter).ok_or(FaultKind::MemoryLimit)?.clear();
+            }
+        }
+        Instr::Find { dst, a, src } => {
+            let Value::Agg(x) = &fr[reg(a)] else {
+                return Err(FaultKind::TypeConfusion.into());
+            };
+            // Compared within the most the thread is ever given, then
+            // charged what it visited (`rpl_bytecode::work`).
+            let given = most.max(*left);
+            let mut w = given;
+            let mut found = -1;
+            for (n, item) in x.items().iter().enumerate() {
+                if value::eq_within(item, &fr[reg(src)], &mut w)
+                    .ok_or(FaultKind::WorkLimit { most: given })?
+                {
+                    found = n as i64;
+                    break;
+                }
+            }
+            spend(most, left, given - w)?;
+            fr[reg(dst)] = Value::Int(found);
         }
         Instr::EqA { dst, a, b } | Instr::NeA { dst, a, b } => {
             if !matches!((&fr[reg(a)], &fr[reg(b)]), (Value::Agg(_), Value::Agg(_))) {

@@ -389,6 +389,24 @@ pub(super) fn transfer(
             let t = elem(s, a.0)?;
             need(s, src.0, kind(t))?;
         }
+        Insert { a, i, src } => {
+            let t = elem(s, a.0)?;
+            need(s, i.0, K::Int)?;
+            need(s, src.0, kind(t))?;
+        }
+        Remove { dst, a, i } | SwapRemove { dst, a, i } => {
+            let t = elem(s, a.0)?;
+            need(s, i.0, K::Int)?;
+            s.set(dst.0, kind(t));
+        }
+        Clear { a } => {
+            elem(s, a.0)?;
+        }
+        Find { dst, a, src } => {
+            let t = elem(s, a.0)?;
+            need(s, src.0, kind(t))?;
+            s.set(dst.0, K::Int);
+        }
         PushG { g, src } | PopG { dst: src, g } => {
             let gty = m.globals[g.0 as usize].ty;
             let t = match gty.def().and_then(|i| m.types.get(i as usize)) {

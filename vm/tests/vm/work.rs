@@ -208,3 +208,61 @@ fn the_static_bound_counts_the_work() {
         verify(out.module).expect("the verifier computes the same bound");
     }
 }
+
+/// Issue 36, item 3: `insert` and `remove` are charged by the elements
+/// they move, `index_of` by the elements it compares, so the static bound
+/// of a handler counts them at the list's capacity; at run time an
+/// `insert` at the front of a long list costs its length, at the back
+/// nothing past its unit.
+#[test]
+fn list_methods_are_charged_by_the_elements_they_touch() {
+    let n = 5000;
+    let src = format!(
+        "var xs: [int; {n}] = [];\n@Go;\n\
+         #@Go {{ xs.insert(0, 1); let i = xs.index_of(7); xs.remove(0); }}\n"
+    );
+    let out = rpl_compiler::compile(&src, "t.rpl").expect("compiles");
+    let f = out
+        .module
+        .funcs
+        .iter()
+        .find(|f| f.name.contains("@Go"))
+        .expect("the handler");
+    // Insert: a copy and a move (2n); Find: up to n + 1 visits; Remove:
+    // another 2n; the copies of the global in and out besides.
+    assert!(
+        u64::from(f.bound) >= 5 * n,
+        "bound {} for two moves and a search of {n}",
+        f.bound
+    );
+    verify(out.module).expect("the verifier computes the same bound");
+
+    // At run time: a behaviour fills a list at the back, then inserts at
+    // the front, each tick measured by its instruction count.
+    let src = format!(
+        "@Go;\n$Fill {{ let xs: [int; {n}] = []; let k = 0;\n\
+         while k < {m} {{ xs.insert(xs.len(), k); k += 1; }}\n\
+         wait 10ms; xs.insert(0, 1); wait 10ms; let v = xs.remove(0); }}\n\
+         #@Go {{ join $Fill; }}\n",
+        m = n - 1
+    );
+    let mut vm = vm(
+        &src,
+        Config {
+            budget: 1_000_000,
+            slice: 1_000_000,
+            ..Config::default()
+        },
+    );
+    let at_back = vm.tick(&go(&vm)).expect("fill").stats.instructions;
+    let front = vm.tick(&TickInputs::default()).expect("insert at 0");
+    let front = front.stats.instructions;
+    let removed = vm.tick(&TickInputs::default()).expect("remove 0");
+    let removed = removed.stats.instructions;
+    // Filling at the back moves nothing: a few instructions a round.
+    assert!(at_back < 10 * n, "{at_back}");
+    // At the front every element moves: the list's length in work.
+    assert!(front >= n - 1 && front < n + 20, "insert at 0: {front}");
+    assert!(removed >= n - 1 && removed < n + 20, "remove 0: {removed}");
+    assert_eq!(vm.state(rpl_vm::BehId(0)), State::Finished);
+}

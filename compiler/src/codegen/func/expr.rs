@@ -271,6 +271,68 @@ impl<'m, 'a> FnGen<'m, 'a> {
                         src: Reg(v),
                     });
                 }
+                Some(ListMethod::Insert) => {
+                    let (i, v) = (self.alloc(e.span), self.alloc(e.span));
+                    if let [ie, ve, ..] = &args[..] {
+                        self.expr_into(ie, i);
+                        self.expr_into(ve, v);
+                    }
+                    if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::Insert {
+                            a: Reg(p.leaf()),
+                            i: Reg(i),
+                            src: Reg(v),
+                        });
+                        self.close_place(p);
+                    }
+                }
+                Some(m @ (ListMethod::Remove | ListMethod::SwapRemove)) => {
+                    // Into a fresh register, since `dst` may be the list
+                    // itself.
+                    let (i, v) = (self.alloc(e.span), self.alloc(e.span));
+                    if let Some(ie) = args.first() {
+                        self.expr_into(ie, i);
+                    }
+                    if let Some(p) = self.open_place(recv) {
+                        let (dst, a, i) = (Reg(v), Reg(p.leaf()), Reg(i));
+                        self.emit(if m == ListMethod::Remove {
+                            Instr::Remove { dst, a, i }
+                        } else {
+                            Instr::SwapRemove { dst, a, i }
+                        });
+                        self.close_place(p);
+                    }
+                    self.emit(Instr::Move {
+                        dst: Reg(dst),
+                        src: Reg(v),
+                    });
+                }
+                Some(ListMethod::Clear) => {
+                    if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::Clear { a: Reg(p.leaf()) });
+                        self.close_place(p);
+                    }
+                }
+                Some(m @ (ListMethod::Contains | ListMethod::IndexOf)) => {
+                    let r = self.expr_reg(recv);
+                    let v = self.alloc(e.span);
+                    if let Some(ve) = args.first() {
+                        self.expr_into(ve, v);
+                    }
+                    self.emit(Instr::Find {
+                        dst: Reg(dst),
+                        a: Reg(r),
+                        src: Reg(v),
+                    });
+                    if m == ListMethod::Contains {
+                        // Found at 0 or later: the index is not -1.
+                        self.emit(Instr::NeImm {
+                            dst: Reg(dst),
+                            a: Reg(dst),
+                            imm: rpl_bytecode::instr::Imm8(-1),
+                        });
+                    }
+                }
             },
             ExprKind::Within {
                 call,

@@ -353,7 +353,12 @@ impl<'a> BodyChecker<'a> {
             );
             d = match did_you_mean(&m.name, ListMethod::ALL.map(ListMethod::name)) {
                 Some(c) => d.with_help(format!("did you mean `{c}`?")),
-                None => d.with_help("a list has `len()`, `push(v)` and `pop()`"),
+                None => d.with_help(format!(
+                    "a list has {}",
+                    ListMethod::ALL
+                        .map(|m| format!("`{}`", m.usage()))
+                        .join(", ")
+                )),
             };
             self.err(d);
             return None;
@@ -383,6 +388,50 @@ impl<'a> BodyChecker<'a> {
                 arity(0, self);
                 self.args_unchecked(args);
                 Some(elem)
+            }
+            ListMethod::Insert => {
+                let t = self.place(recv)?;
+                let elem = self.elem_of(t, recv.span, "`insert`")?;
+                arity(2, self);
+                if let [i, v, ..] = args {
+                    self.expect(i, Type::Int);
+                    self.expect(v, elem);
+                }
+                self.args_unchecked(args.get(2..).unwrap_or(&[]));
+                Some(Type::Unit)
+            }
+            ListMethod::Remove | ListMethod::SwapRemove => {
+                let t = self.place(recv)?;
+                let what = format!("`{}`", method.name());
+                let elem = self.elem_of(t, recv.span, &what)?;
+                arity(1, self);
+                if let Some(i) = args.first() {
+                    self.expect(i, Type::Int);
+                }
+                self.args_unchecked(args.get(1..).unwrap_or(&[]));
+                Some(elem)
+            }
+            ListMethod::Clear => {
+                let t = self.place(recv)?;
+                self.elem_of(t, recv.span, "`clear`")?;
+                arity(0, self);
+                self.args_unchecked(args);
+                Some(Type::Unit)
+            }
+            ListMethod::Contains | ListMethod::IndexOf => {
+                let t = self.value(recv, None)?;
+                let what = format!("`{}`", method.name());
+                let elem = self.elem_of(t, recv.span, &what)?;
+                arity(1, self);
+                if let Some(v) = args.first() {
+                    self.expect(v, elem);
+                }
+                self.args_unchecked(args.get(1..).unwrap_or(&[]));
+                Some(if method == ListMethod::Contains {
+                    Type::Bool
+                } else {
+                    Type::Int
+                })
             }
         }
     }

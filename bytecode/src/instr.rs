@@ -228,6 +228,9 @@ macro_rules! for_each_op {
             0xA0 SwapRemove { dst: Reg, a: Reg, i: Reg } [custom] any "R[dst] := R[a][R[i]], its place taken by the last element; fault unless 0 <= R[i] < len(R[a]); a shared list is copied first";
             0xA1 Clear { a: Reg } [custom] any "R[a] := the list R[a] emptied (a shared list is left to its other owners)";
             0xA2 Find { dst: Reg, a: Reg, src: Reg } [custom] any "R[dst] := the index of the first element of the list R[a] equal to R[src], or -1 (item by item; floats as IEEE)";
+            0xA3 Min { dst: Reg, a: Reg } [custom] any "R[dst] := the first least element of the list R[a] (ints, strings bytewise, floats in IEEE total order); fault if it is empty";
+            0xA4 Max { dst: Reg, a: Reg } [custom] any "R[dst] := the first greatest element of the list R[a], in the order of `Min`; fault if it is empty";
+            0xA5 Sort { a: Reg } [custom] any "sort the list R[a] in the order of `Min`; a shared list is copied first";
         }
     };
 }

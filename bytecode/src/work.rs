@@ -12,7 +12,9 @@
 //! - moving a list's elements (`Insert`, `Remove`) costs one unit per
 //!   element moved, and emptying one (`Clear`) one per element dropped;
 //! - finding an element (`Find`) costs what comparing it with each
-//!   element up to the first equal one visits, as `EqA` counts.
+//!   element up to the first equal one visits, as `EqA` counts;
+//! - the least or greatest element (`Min`, `Max`) costs one unit per
+//!   element, and sorting (`Sort`) [`sort_units`] of its length.
 //!
 //! The static bound takes, for each instruction, the most its operand's
 //! type allows: the deep weight of a compare or a format, the shallow size
@@ -210,6 +212,8 @@ impl RegTypes {
                         .collect(),
                     Instr::Index { dst, a, .. }
                     | Instr::Pop { dst, a }
+                    | Instr::Min { dst, a }
+                    | Instr::Max { dst, a }
                     | Instr::Remove { dst, a, .. }
                     | Instr::SwapRemove { dst, a, .. } => sets[a.0 as usize]
                         .iter()
@@ -280,6 +284,13 @@ fn type_of(m: &Module, i: u16) -> Option<Type> {
     m.types.get(i as usize).map(|d| d.as_type(i))
 }
 
+/// What sorting `n` elements costs: `n` times the bits of `n` (about the
+/// comparisons a merge sort makes), fixed by the length alone so that the
+/// charge does not depend on the order or on the sort's implementation.
+pub fn sort_units(n: u64) -> u64 {
+    n.saturating_mul(u64::from(u64::BITS - n.leading_zeros()))
+}
+
 /// The most fuel instruction `ins` of a function may charge past its own
 /// unit, by the types its operands may have (see the module doc).
 pub fn extra(m: &Module, w: &Weights, regs: &RegTypes, ins: Instr) -> u64 {
@@ -296,6 +307,16 @@ pub fn extra(m: &Module, w: &Weights, regs: &RegTypes, ins: Instr) -> u64 {
         | Instr::Pop { a, .. }
         | Instr::SwapRemove { a, .. }
         | Instr::Clear { a } => regs.most(a, m, |t| w.shallow(t), w.max_shallow),
+        Instr::Min { a, .. } | Instr::Max { a, .. } => {
+            regs.most(a, m, |t| w.shallow(t), w.max_shallow)
+        }
+        // A copy, then the sort's comparisons.
+        Instr::Sort { a } => regs.most(
+            a,
+            m,
+            |t| w.shallow(t).saturating_add(sort_units(w.shallow(t))),
+            w.max_shallow.saturating_add(sort_units(w.max_shallow)),
+        ),
         // A copy and a move, each of at most the list's capacity.
         Instr::Insert { a, .. } | Instr::Remove { a, .. } => regs
             .most(a, m, |t| w.shallow(t), w.max_shallow)

@@ -482,10 +482,16 @@ pub enum ListMethod {
     Contains,
     /// `xs.index_of(v)`: the first index, or -1.
     IndexOf,
+    /// `xs.min()`
+    Min,
+    /// `xs.max()`
+    Max,
+    /// `xs.sort()`: changes the list.
+    Sort,
 }
 
 impl ListMethod {
-    pub const ALL: [ListMethod; 9] = [
+    pub const ALL: [ListMethod; 12] = [
         ListMethod::Len,
         ListMethod::Push,
         ListMethod::Pop,
@@ -495,6 +501,9 @@ impl ListMethod {
         ListMethod::Clear,
         ListMethod::Contains,
         ListMethod::IndexOf,
+        ListMethod::Min,
+        ListMethod::Max,
+        ListMethod::Sort,
     ];
 
     pub fn name(self) -> &'static str {
@@ -508,6 +517,9 @@ impl ListMethod {
             ListMethod::Clear => "clear",
             ListMethod::Contains => "contains",
             ListMethod::IndexOf => "index_of",
+            ListMethod::Min => "min",
+            ListMethod::Max => "max",
+            ListMethod::Sort => "sort",
         }
     }
 
@@ -523,6 +535,9 @@ impl ListMethod {
             ListMethod::Clear => "clear()",
             ListMethod::Contains => "contains(v)",
             ListMethod::IndexOf => "index_of(v)",
+            ListMethod::Min => "min()",
+            ListMethod::Max => "max()",
+            ListMethod::Sort => "sort()",
         }
     }
 

@@ -63,6 +63,8 @@ pub enum FaultKind {
     },
     /// `pop` from an empty list.
     ListEmpty,
+    /// `min` or `max` of an empty list.
+    MinMaxEmpty,
     /// `insert` into a list at its capacity.
     InsertFull {
         /// The capacity.
@@ -103,6 +105,7 @@ impl fmt::Display for FaultKind {
             }
             FaultKind::ListFull { cap } => write!(f, "push onto a full list (capacity {cap})"),
             FaultKind::ListEmpty => f.write_str("pop from an empty list"),
+            FaultKind::MinMaxEmpty => f.write_str("min or max of an empty list"),
             FaultKind::InsertFull { cap } => {
                 write!(f, "insert into a full list (capacity {cap})")
             }

@@ -663,6 +663,9 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::SwapRemove { .. }
                 | Instr::Clear { .. }
                 | Instr::Find { .. }
+                | Instr::Min { .. }
+                | Instr::Max { .. }
+                | Instr::Sort { .. }
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
                 // The fuel goes in and out by value: a `&mut` to it would
@@ -861,6 +864,34 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
             _ => Err(Cold::Fault(FaultKind::TypeConfusion)),
         }
     }
+    // The order of `Min`, `Max` and `Sort`: ints, strings bytewise, floats
+    // in IEEE total order (-0 before +0, NaN after +inf). Only ever given
+    // values of one kind (`ordered`).
+    fn order(a: &Value, b: &Value) -> core::cmp::Ordering {
+        match (a, b) {
+            (Value::Int(x), Value::Int(y)) => x.cmp(y),
+            (Value::Float(x), Value::Float(y)) => x.total_cmp(y),
+            (Value::Str(x), Value::Str(y)) => x.as_str().cmp(y.as_str()),
+            _ => core::cmp::Ordering::Equal,
+        }
+    }
+    // `items`, if they are all ints, all floats or all strings (a
+    // verified list of an ordered type always is).
+    fn ordered(items: &[Value]) -> Result<&[Value], Cold> {
+        let same = |v: &Value| {
+            matches!(
+                (&items[0], v),
+                (Value::Int(_), Value::Int(_))
+                    | (Value::Float(_), Value::Float(_))
+                    | (Value::Str(_), Value::Str(_))
+            )
+        };
+        if items.is_empty() || items.iter().all(same) {
+            Ok(items)
+        } else {
+            Err(Cold::Fault(FaultKind::TypeConfusion))
+        }
+    }
     // The items of the list in `v`, to write, after charging the copy (if
     // shared) and the `shifted` elements a write moves, in one spend, so
     // that a yield leaves nothing done.
@@ -1002,6 +1033,35 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
             }
             spend(most, left, given - w)?;
             fr[reg(dst)] = Value::Int(found);
+        }
+        Instr::Min { dst, a } | Instr::Max { dst, a } => {
+            let Value::Agg(x) = &fr[reg(a)] else {
+                return Err(FaultKind::TypeConfusion.into());
+            };
+            let items = ordered(x.items())?;
+            let Some(first) = items.first() else {
+                return Err(FaultKind::MinMaxEmpty.into());
+            };
+            spend(most, left, items.len() as u64)?;
+            // The first of the least (or greatest): a later one replaces
+            // it only when strictly beyond it.
+            let beyond = if matches!(ins, Instr::Min { .. }) {
+                core::cmp::Ordering::Less
+            } else {
+                core::cmp::Ordering::Greater
+            };
+            let best = items[1..]
+                .iter()
+                .fold(first, |b, v| if order(v, b) == beyond { v } else { b });
+            fr[reg(dst)] = best.clone();
+        }
+        Instr::Sort { a } => {
+            let Value::Agg(x) = &fr[reg(a)] else {
+                return Err(FaultKind::TypeConfusion.into());
+            };
+            let n = ordered(x.items())?.len() as u64;
+            let work = rpl_bytecode::work::sort_units(n);
+            moved(&mut fr[reg(a)], meter, most, left, work as usize)?.sort_by(order);
         }
         Instr::EqA { dst, a, b } | Instr::NeA { dst, a, b } => {
             if !matches!((&fr[reg(a)], &fr[reg(b)]), (Value::Agg(_), Value::Agg(_))) {

@@ -402,6 +402,22 @@ pub(super) fn transfer(
         Clear { a } => {
             elem(s, a.0)?;
         }
+        Min { dst, a } | Max { dst, a } => {
+            let t = elem(s, a.0)?;
+            if matches!(kind(t), K::Agg(_) | K::Bad) {
+                return Err(at(format!(
+                    "{} of a list of {t:?}, which has no order",
+                    ins.name()
+                )));
+            }
+            s.set(dst.0, kind(t));
+        }
+        Sort { a } => {
+            let t = elem(s, a.0)?;
+            if matches!(kind(t), K::Agg(_) | K::Bad) {
+                return Err(at(format!("Sort of a list of {t:?}, which has no order")));
+            }
+        }
         Find { dst, a, src } => {
             let t = elem(s, a.0)?;
             need(s, src.0, kind(t))?;

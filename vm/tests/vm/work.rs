@@ -266,3 +266,50 @@ fn list_methods_are_charged_by_the_elements_they_touch() {
     assert!(removed >= n - 1 && removed < n + 20, "remove 0: {removed}");
     assert_eq!(vm.state(rpl_vm::BehId(0)), State::Finished);
 }
+
+/// `sort` costs `n × bits(n)` of its length whatever the order (so the
+/// charge does not depend on the sort's implementation), and the static
+/// bound counts it at the list's capacity.
+#[test]
+fn a_sort_is_charged_by_its_length() {
+    let cap = 4096u64;
+    let src = format!("var xs: [int; {cap}] = [];\n@Go;\n#@Go {{ xs.sort(); }}\n");
+    let out = rpl_compiler::compile(&src, "t.rpl").expect("compiles");
+    let f = out
+        .module
+        .funcs
+        .iter()
+        .find(|f| f.name.contains("@Go"))
+        .expect("the handler");
+    let units = rpl_bytecode::work::sort_units(cap);
+    assert_eq!(units, cap * 13);
+    assert!(u64::from(f.bound) >= units, "bound {}", f.bound);
+    verify(out.module).expect("the verifier computes the same bound");
+
+    // At run time: the same cost for a sorted and a reversed list.
+    let cost = |descending: bool| {
+        let fill = if descending { "1000 - k" } else { "k" };
+        let src = format!(
+            "@Go;\n$S {{ let xs: [int; 1000] = []; let k = 0;\n\
+             while k < 1000 {{ xs.push({fill}); k += 1; }}\n\
+             wait 10ms; xs.sort(); wait 10ms; }}\n#@Go {{ join $S; }}\n"
+        );
+        let mut vm = vm(
+            &src,
+            Config {
+                budget: 1_000_000,
+                slice: 1_000_000,
+                ..Config::default()
+            },
+        );
+        vm.tick(&go(&vm)).expect("fill");
+        vm.tick(&TickInputs::default())
+            .expect("sort")
+            .stats
+            .instructions
+    };
+    let (up, down) = (cost(false), cost(true));
+    assert_eq!(up, down, "the order does not change the charge");
+    let units = rpl_bytecode::work::sort_units(1000);
+    assert!(up >= units && up < units + 10, "{up} for {units}");
+}

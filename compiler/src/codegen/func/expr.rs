@@ -313,6 +313,21 @@ impl<'m, 'a> FnGen<'m, 'a> {
                         self.close_place(p);
                     }
                 }
+                Some(m @ (ListMethod::Min | ListMethod::Max)) => {
+                    let r = self.expr_reg(recv);
+                    let (dst, a) = (Reg(dst), Reg(r));
+                    self.emit(if m == ListMethod::Min {
+                        Instr::Min { dst, a }
+                    } else {
+                        Instr::Max { dst, a }
+                    });
+                }
+                Some(ListMethod::Sort) => {
+                    if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::Sort { a: Reg(p.leaf()) });
+                        self.close_place(p);
+                    }
+                }
                 Some(m @ (ListMethod::Contains | ListMethod::IndexOf)) => {
                     let r = self.expr_reg(recv);
                     let v = self.alloc(e.span);

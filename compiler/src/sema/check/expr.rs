@@ -418,6 +418,30 @@ impl<'a> BodyChecker<'a> {
                 self.args_unchecked(args);
                 Some(Type::Unit)
             }
+            ListMethod::Min | ListMethod::Max | ListMethod::Sort => {
+                let sort = method == ListMethod::Sort;
+                let t = if sort {
+                    self.place(recv)?
+                } else {
+                    self.value(recv, None)?
+                };
+                let what = format!("`{}`", method.name());
+                let elem = self.elem_of(t, recv.span, &what)?;
+                arity(0, self);
+                self.args_unchecked(args);
+                if matches!(elem, Type::Record(_) | Type::List(_)) {
+                    let shown = self.syms.types.borrow().name(elem);
+                    self.err(Diagnostic::error(
+                        Code::TypeMismatch,
+                        recv.span,
+                        format!(
+                            "{what} needs a list of numbers, strings, durations, bools or enums; this one holds {shown}, which has no order"
+                        ),
+                    ));
+                    return None;
+                }
+                Some(if sort { Type::Unit } else { elem })
+            }
             ListMethod::Contains | ListMethod::IndexOf => {
                 let t = self.value(recv, None)?;
                 let what = format!("`{}`", method.name());

@@ -16,6 +16,28 @@ fn vm(src: &str, config: Config) -> Vm {
     Vm::new(verify(module).expect("verifies"), Linker::new(), config).expect("links")
 }
 
+/// `src` compiled, and the static bound of its `@Go` handler.
+fn handler_bound(src: &str) -> (rpl_compiler::Compiled, u64) {
+    let out = rpl_compiler::compile(src, "t.rpl").expect("compiles");
+    let f = out
+        .module
+        .funcs
+        .iter()
+        .find(|f| f.name.contains("@Go"))
+        .expect("the handler");
+    let bound = u64::from(f.bound);
+    (out, bound)
+}
+
+/// A tick and a slice big enough for a whole list's work in one tick.
+fn roomy() -> Config {
+    Config {
+        budget: 1_000_000,
+        slice: 1_000_000,
+        ..Config::default()
+    }
+}
+
 fn go(vm: &Vm) -> TickInputs {
     let e = vm.module().event("Go").expect("@Go");
     TickInputs {
@@ -190,18 +212,12 @@ fn the_static_bound_counts_the_work() {
             "var a: [[int; {n}]; {n}] = [];\nvar b: [[int; {n}]; {n}] = [];\nvar same: int = 0;\n@Go;\n\
              #@Go {{ if a == b {{ same += 1; }} }}\n"
         );
-        let out = rpl_compiler::compile(&src, "t.rpl").expect("compiles");
-        let f = out
-            .module
-            .funcs
-            .iter()
-            .find(|f| f.name.contains("@Go"))
-            .expect("the handler");
+        let (out, bound) = handler_bound(&src);
         let deep = 1 + n * (1 + n);
         assert!(
-            u64::from(f.bound) > deep && u64::from(f.bound) < deep + 40,
+            bound > deep && bound < deep + 40,
             "bound {} for a compare of {deep} values",
-            f.bound
+            bound
         );
         let w = out.warnings.iter().any(|d| d.code.as_str() == "W0422");
         assert_eq!(w, warned, "{:?}", out.warnings);
@@ -221,19 +237,13 @@ fn list_methods_are_charged_by_the_elements_they_touch() {
         "var xs: [int; {n}] = [];\n@Go;\n\
          #@Go {{ xs.insert(0, 1); let i = xs.index_of(7); xs.remove(0); }}\n"
     );
-    let out = rpl_compiler::compile(&src, "t.rpl").expect("compiles");
-    let f = out
-        .module
-        .funcs
-        .iter()
-        .find(|f| f.name.contains("@Go"))
-        .expect("the handler");
+    let (out, bound) = handler_bound(&src);
     // Insert: a copy and a move (2n); Find: up to n + 1 visits; Remove:
     // another 2n; the copies of the global in and out besides.
     assert!(
-        u64::from(f.bound) >= 5 * n,
+        bound >= 5 * n,
         "bound {} for two moves and a search of {n}",
-        f.bound
+        bound
     );
     verify(out.module).expect("the verifier computes the same bound");
 
@@ -246,14 +256,7 @@ fn list_methods_are_charged_by_the_elements_they_touch() {
          #@Go {{ join $Fill; }}\n",
         m = n - 1
     );
-    let mut vm = vm(
-        &src,
-        Config {
-            budget: 1_000_000,
-            slice: 1_000_000,
-            ..Config::default()
-        },
-    );
+    let mut vm = vm(&src, roomy());
     let at_back = vm.tick(&go(&vm)).expect("fill").stats.instructions;
     let front = vm.tick(&TickInputs::default()).expect("insert at 0");
     let front = front.stats.instructions;
@@ -274,16 +277,10 @@ fn list_methods_are_charged_by_the_elements_they_touch() {
 fn a_sort_is_charged_by_its_length() {
     let cap = 4096u64;
     let src = format!("var xs: [int; {cap}] = [];\n@Go;\n#@Go {{ xs.sort(); }}\n");
-    let out = rpl_compiler::compile(&src, "t.rpl").expect("compiles");
-    let f = out
-        .module
-        .funcs
-        .iter()
-        .find(|f| f.name.contains("@Go"))
-        .expect("the handler");
+    let (out, bound) = handler_bound(&src);
     let units = rpl_bytecode::work::sort_units(cap);
     assert_eq!(units, cap * 13);
-    assert!(u64::from(f.bound) >= units, "bound {}", f.bound);
+    assert!(bound >= units, "bound {bound}");
     verify(out.module).expect("the verifier computes the same bound");
 
     // At run time: the same cost for a sorted and a reversed list.
@@ -294,14 +291,7 @@ fn a_sort_is_charged_by_its_length() {
              while k < 1000 {{ xs.push({fill}); k += 1; }}\n\
              wait 10ms; xs.sort(); wait 10ms; }}\n#@Go {{ join $S; }}\n"
         );
-        let mut vm = vm(
-            &src,
-            Config {
-                budget: 1_000_000,
-                slice: 1_000_000,
-                ..Config::default()
-            },
-        );
+        let mut vm = vm(&src, roomy());
         vm.tick(&go(&vm)).expect("fill");
         vm.tick(&TickInputs::default())
             .expect("sort")

@@ -231,6 +231,8 @@ macro_rules! for_each_op {
             0xA3 Min { dst: Reg, a: Reg } [custom] any "R[dst] := the first least element of the list R[a] (ints, strings bytewise, floats in IEEE total order); fault if it is empty";
             0xA4 Max { dst: Reg, a: Reg } [custom] any "R[dst] := the first greatest element of the list R[a], in the order of `Min`; fault if it is empty";
             0xA5 Sort { a: Reg } [custom] any "sort the list R[a] in the order of `Min`; a shared list is copied first";
+            0xA6 SortBy { a: Reg, i: Count } [custom] any "sort the list of records R[a] by field i, in the order of `Min`, records with equal keys kept in their order (stable); a shared list is copied first";
+            0xA7 Slice { dst: Reg, a: Reg, i: Reg } [custom] any "R[dst] := a new list of the type of R[a] holding R[a][R[i]..R[i+1]]; fault unless 0 <= R[i] <= R[i+1] <= len(R[a]), or past the memory limit";
         }
     };
 }

@@ -14,7 +14,8 @@
 //! - finding an element (`Find`) costs what comparing it with each
 //!   element up to the first equal one visits, as `EqA` counts;
 //! - the least or greatest element (`Min`, `Max`) costs one unit per
-//!   element, and sorting (`Sort`) [`sort_units`] of its length.
+//!   element, and sorting (`Sort`, `SortBy`) [`sort_units`] of its length;
+//! - a slice (`Slice`) costs one unit per element it copies.
 //!
 //! The static bound takes, for each instruction, the most its operand's
 //! type allows: the deep weight of a compare or a format, the shallow size
@@ -222,6 +223,10 @@ impl RegTypes {
                             _ => None,
                         })
                         .collect(),
+                    Instr::Slice { dst, a, .. } => sets[a.0 as usize]
+                        .iter()
+                        .filter_map(|&t| type_of(m, t).map(|ty| (dst, ty)))
+                        .collect(),
                     Instr::PopG { dst, g } => {
                         match m.globals.get(g.0 as usize).and_then(|x| x.ty.def()) {
                             Some(t) => match m.types.get(t as usize) {
@@ -311,7 +316,8 @@ pub fn extra(m: &Module, w: &Weights, regs: &RegTypes, ins: Instr) -> u64 {
             regs.most(a, m, |t| w.shallow(t), w.max_shallow)
         }
         // A copy, then the sort's comparisons.
-        Instr::Sort { a } => regs.most(
+        Instr::Slice { a, .. } => regs.most(a, m, |t| w.shallow(t), w.max_shallow),
+        Instr::Sort { a } | Instr::SortBy { a, .. } => regs.most(
             a,
             m,
             |t| w.shallow(t).saturating_add(sort_units(w.shallow(t))),

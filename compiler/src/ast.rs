@@ -488,10 +488,15 @@ pub enum ListMethod {
     Max,
     /// `xs.sort()`: changes the list.
     Sort,
+    /// `xs.sort_by_key(f)`: by the records' field `f`, by position once
+    /// checked (0 until then); changes the list.
+    SortByKey(u8),
+    /// `xs.slice(i, j)`: a new list of `xs[i..j]`.
+    Slice,
 }
 
 impl ListMethod {
-    pub const ALL: [ListMethod; 12] = [
+    pub const ALL: [ListMethod; 14] = [
         ListMethod::Len,
         ListMethod::Push,
         ListMethod::Pop,
@@ -504,6 +509,8 @@ impl ListMethod {
         ListMethod::Min,
         ListMethod::Max,
         ListMethod::Sort,
+        ListMethod::SortByKey(0),
+        ListMethod::Slice,
     ];
 
     pub fn name(self) -> &'static str {
@@ -520,6 +527,8 @@ impl ListMethod {
             ListMethod::Min => "min",
             ListMethod::Max => "max",
             ListMethod::Sort => "sort",
+            ListMethod::SortByKey(_) => "sort_by_key",
+            ListMethod::Slice => "slice",
         }
     }
 
@@ -538,6 +547,8 @@ impl ListMethod {
             ListMethod::Min => "min()",
             ListMethod::Max => "max()",
             ListMethod::Sort => "sort()",
+            ListMethod::SortByKey(_) => "sort_by_key(field)",
+            ListMethod::Slice => "slice(i, j)",
         }
     }
 

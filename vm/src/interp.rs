@@ -666,6 +666,8 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::Min { .. }
                 | Instr::Max { .. }
                 | Instr::Sort { .. }
+                | Instr::SortBy { .. }
+                | Instr::Slice { .. }
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
                 // The fuel goes in and out by value: a `&mut` to it would
@@ -1062,6 +1064,57 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
             let n = ordered(x.items())?.len() as u64;
             let work = rpl_bytecode::work::sort_units(n);
             moved(&mut fr[reg(a)], meter, most, left, work as usize)?.sort_by(order);
+        }
+        Instr::SortBy { a, i } => {
+            let Value::Agg(x) = &fr[reg(a)] else {
+                return Err(FaultKind::TypeConfusion.into());
+            };
+            // Every element a record with field i, the keys of one kind.
+            fn key(v: &Value, i: usize) -> Option<&Value> {
+                match v {
+                    Value::Agg(r) => r.items().get(i),
+                    _ => None,
+                }
+            }
+            let f = i.0 as usize;
+            let keys = x
+                .items()
+                .iter()
+                .map(|v| key(v, f).cloned())
+                .collect::<Option<Vec<Value>>>()
+                .ok_or(FaultKind::TypeConfusion)?;
+            let n = ordered(&keys)?.len() as u64;
+            let work = rpl_bytecode::work::sort_units(n);
+            let it = moved(&mut fr[reg(a)], meter, most, left, work as usize)?;
+            // Stable: records with equal keys keep their order.
+            it.sort_by(|p, q| match (key(p, f), key(q, f)) {
+                (Some(p), Some(q)) => order(p, q),
+                _ => core::cmp::Ordering::Equal,
+            });
+        }
+        Instr::Slice { dst, a, i } => {
+            let (from, to) = (int(&fr[reg(i)])?, int(&fr[reg(i) + 1])?);
+            let Value::Agg(x) = &fr[reg(a)] else {
+                return Err(FaultKind::TypeConfusion.into());
+            };
+            let len = x.items().len();
+            let at = |k: i64| usize::try_from(k).ok().filter(|&k| k <= len);
+            let (Some(f), Some(t)) = (at(from), at(to)) else {
+                let index = if at(from).is_none() { from } else { to };
+                return Err(FaultKind::IndexOutOfRange { index, len }.into());
+            };
+            if f > t {
+                return Err(FaultKind::IndexOutOfRange {
+                    index: from,
+                    len: t,
+                }
+                .into());
+            }
+            spend(most, left, (t - f) as u64)?;
+            let part = meter
+                .make_agg(x.items()[f..t].to_vec(), x.cap())
+                .ok_or(FaultKind::MemoryLimit)?;
+            fr[reg(dst)] = Value::Agg(part);
         }
         Instr::EqA { dst, a, b } | Instr::NeA { dst, a, b } => {
             if !matches!((&fr[reg(a)], &fr[reg(b)]), (Value::Agg(_), Value::Agg(_))) {

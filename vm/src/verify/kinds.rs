@@ -412,6 +412,35 @@ pub(super) fn transfer(
             }
             s.set(dst.0, kind(t));
         }
+        SortBy { a, i } => {
+            let t = elem(s, a.0)?;
+            let key = match t.def().and_then(|d| m.types.get(d as usize)) {
+                Some(TypeDef::Record { fields, .. }) if matches!(t, Type::Record(_)) => {
+                    fields.get(i.0 as usize).map(|f| f.1)
+                }
+                _ => None,
+            };
+            if key.is_none_or(|k| matches!(kind(k), K::Agg(_) | K::Bad)) {
+                return Err(at(format!(
+                    "SortBy of a list of {t:?} by field {}, which has no order",
+                    i.0
+                )));
+            }
+        }
+        Slice { dst, a, i } => {
+            elem(s, a.0)?;
+            if i.0 as usize + 1 >= f.regs as usize {
+                return Err(err(
+                    Rule::FrameSize,
+                    Some(fi),
+                    Some(pc as u32),
+                    "Slice: its bounds run past the frame",
+                ));
+            }
+            need(s, i.0, K::Int)?;
+            need(s, i.0 + 1, K::Int)?;
+            s.set(dst.0, s.get(a.0));
+        }
         Sort { a } => {
             let t = elem(s, a.0)?;
             if matches!(kind(t), K::Agg(_) | K::Bad) {

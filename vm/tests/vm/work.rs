@@ -303,3 +303,30 @@ fn a_sort_is_charged_by_its_length() {
     let units = rpl_bytecode::work::sort_units(1000);
     assert!(up >= units && up < units + 10, "{up} for {units}");
 }
+
+/// `sort_by_key` is stable: of 64 records in three keys, those with equal
+/// keys keep the order they had (an unstable sort reorders some of them
+/// at this size).
+#[test]
+fn sort_by_key_keeps_equal_keys_in_their_order() {
+    let src = "type Job = { pos: int, key: int };\n@Go;\n\
+        $S { let jobs: [Job; 64] = []; let k = 0;\n\
+          while k < 64 { jobs.push(Job { pos: k, key: (k * 37) % 3 }); k += 1; }\n\
+          jobs.sort_by_key(key);\n\
+          let bad = 0; let i = 1;\n\
+          while i < 64 {\n\
+            let p = jobs[i - 1];\n\
+            let q = jobs[i];\n\
+            if p.key > q.key || (p.key == q.key && p.pos > q.pos) { bad += 1; }\n\
+            i += 1;\n\
+          }\n\
+          log(format(\"out of order: {}\", bad)); }\n\
+        #@Go { join $S; }\n";
+    let mut vm = vm(src, roomy());
+    let inputs = go(&vm);
+    let lines = crate::common::tick_lines(&mut vm, &inputs);
+    assert!(
+        lines.iter().any(|l| l.contains("out of order: 0")),
+        "{lines:#?}"
+    );
+}

@@ -328,6 +328,31 @@ impl<'m, 'a> FnGen<'m, 'a> {
                         self.close_place(p);
                     }
                 }
+                Some(ListMethod::SortByKey(i)) => {
+                    if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::SortBy {
+                            a: Reg(p.leaf()),
+                            i: rpl_bytecode::instr::Count(i),
+                        });
+                        self.close_place(p);
+                    }
+                }
+                Some(ListMethod::Slice) => {
+                    let r = self.expr_reg(recv);
+                    // The bounds in two registers in a row, as `Slice`
+                    // reads them (registers are a stack: two allocations
+                    // are neighbours).
+                    let (i, j) = (self.alloc(e.span), self.alloc(e.span));
+                    if let [ie, je, ..] = &args[..] {
+                        self.expr_into(ie, i);
+                        self.expr_into(je, j);
+                    }
+                    self.emit(Instr::Slice {
+                        dst: Reg(dst),
+                        a: Reg(r),
+                        i: Reg(i),
+                    });
+                }
                 Some(m @ (ListMethod::Contains | ListMethod::IndexOf)) => {
                     let r = self.expr_reg(recv);
                     let v = self.alloc(e.span);

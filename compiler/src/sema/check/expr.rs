@@ -442,6 +442,46 @@ impl<'a> BodyChecker<'a> {
                 }
                 Some(if sort { Type::Unit } else { elem })
             }
+            ListMethod::SortByKey(_) => {
+                let t = self.place(recv)?;
+                let elem = self.elem_of(t, recv.span, "`sort_by_key`")?;
+                arity(1, self);
+                let Some(ExprKind::Name(f, _)) = args.first().map(|a| &a.kind) else {
+                    self.args_unchecked(args);
+                    if !args.is_empty() {
+                        self.err(Diagnostic::error(
+                            Code::TypeMismatch,
+                            args[0].span,
+                            "`sort_by_key` takes the name of a field of the list's records: `xs.sort_by_key(x)`",
+                        ));
+                    }
+                    return None;
+                };
+                let index = core::cell::Cell::new(0);
+                let key = self.field_of(elem, f, &index)?;
+                if matches!(key, Type::Record(_) | Type::List(_)) {
+                    let shown = self.syms.types.borrow().name(key);
+                    self.err(Diagnostic::error(
+                        Code::TypeMismatch,
+                        f.span,
+                        format!("`{}` is a {shown}, which has no order: the key is a number, a string, a duration, a bool or an enum", f.name),
+                    ));
+                    return None;
+                }
+                resolved.set(Some(ListMethod::SortByKey(index.get())));
+                Some(Type::Unit)
+            }
+            ListMethod::Slice => {
+                let t = self.value(recv, None)?;
+                self.elem_of(t, recv.span, "`slice`")?;
+                arity(2, self);
+                if let [i, j, ..] = args {
+                    self.expect(i, Type::Int);
+                    self.expect(j, Type::Int);
+                }
+                self.args_unchecked(args.get(2..).unwrap_or(&[]));
+                Some(t)
+            }
             ListMethod::Contains | ListMethod::IndexOf => {
                 let t = self.value(recv, None)?;
                 let what = format!("`{}`", method.name());

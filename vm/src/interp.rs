@@ -112,7 +112,7 @@ pub struct Env<'a> {
 }
 
 /// Why an out-of-line instruction did not complete.
-enum Cold {
+pub(crate) enum Cold {
     /// It faulted.
     Fault(FaultKind),
     /// Its work needs more fuel than is left: it did nothing, and runs
@@ -658,6 +658,8 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::SetIndex { .. }
                 | Instr::Push { .. }
                 | Instr::Pop { .. }
+                // The other list methods go on from `cold` to
+                // `lists::method`, out of `cold`'s own body.
                 | Instr::Insert { .. }
                 | Instr::Remove { .. }
                 | Instr::SwapRemove { .. }
@@ -780,7 +782,7 @@ fn call_extern(env: &mut Env, fr: &mut [Value], x: u16, base: usize) -> Result<(
 /// Spends `work` of the fuel `left` on an instruction's work on an
 /// aggregate (`rpl_bytecode::work`): a fault if it passes what the thread
 /// is ever given at once, a yield if only what is left now.
-fn spend(most: u64, left: &mut u64, work: u64) -> Result<(), Cold> {
+pub(crate) fn spend(most: u64, left: &mut u64, work: u64) -> Result<(), Cold> {
     let most = most.max(*left);
     if work > most {
         return Err(Cold::Fault(FaultKind::WorkLimit { most }));
@@ -866,52 +868,6 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
             _ => Err(Cold::Fault(FaultKind::TypeConfusion)),
         }
     }
-    // The order of `Min`, `Max` and `Sort`: ints, strings bytewise, floats
-    // in IEEE total order (-0 before +0, NaN after +inf). Only ever given
-    // values of one kind (`ordered`).
-    fn order(a: &Value, b: &Value) -> core::cmp::Ordering {
-        match (a, b) {
-            (Value::Int(x), Value::Int(y)) => x.cmp(y),
-            (Value::Float(x), Value::Float(y)) => x.total_cmp(y),
-            (Value::Str(x), Value::Str(y)) => x.as_str().cmp(y.as_str()),
-            _ => core::cmp::Ordering::Equal,
-        }
-    }
-    // `items`, if they are all ints, all floats or all strings (a
-    // verified list of an ordered type always is).
-    fn ordered(items: &[Value]) -> Result<&[Value], Cold> {
-        let same = |v: &Value| {
-            matches!(
-                (&items[0], v),
-                (Value::Int(_), Value::Int(_))
-                    | (Value::Float(_), Value::Float(_))
-                    | (Value::Str(_), Value::Str(_))
-            )
-        };
-        if items.is_empty() || items.iter().all(same) {
-            Ok(items)
-        } else {
-            Err(Cold::Fault(FaultKind::TypeConfusion))
-        }
-    }
-    // The items of the list in `v`, to write, after charging the copy (if
-    // shared) and the `shifted` elements a write moves, in one spend, so
-    // that a yield leaves nothing done.
-    fn moved<'v>(
-        v: &'v mut Value,
-        meter: &StrMeter,
-        most: u64,
-        left: &mut u64,
-        shifted: usize,
-    ) -> Result<&'v mut Vec<Value>, Cold> {
-        match v {
-            Value::Agg(a) => {
-                spend(most, left, a.copy_cost() + shifted as u64)?;
-                a.make_mut(meter).ok_or(Cold::Fault(FaultKind::MemoryLimit))
-            }
-            _ => Err(Cold::Fault(FaultKind::TypeConfusion)),
-        }
-    }
     match ins {
         Instr::MakeRecord { dst, t } => {
             let Some(TypeDef::Record { fields, .. }) = module.types.get(t.0 as usize) else {
@@ -968,153 +924,6 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
                 .pop()
                 .ok_or(FaultKind::ListEmpty)?;
             fr[reg(dst)] = v;
-        }
-        Instr::Insert { a, i, src } => {
-            let k = int(&fr[reg(i)])?;
-            let Value::Agg(x) = &fr[reg(a)] else {
-                return Err(FaultKind::TypeConfusion.into());
-            };
-            let (len, cap) = (x.items().len(), x.cap());
-            if len >= cap as usize {
-                return Err(FaultKind::InsertFull { cap }.into());
-            }
-            let Some(at) = usize::try_from(k).ok().filter(|&at| at <= len) else {
-                return Err(FaultKind::IndexOutOfRange { index: k, len }.into());
-            };
-            let v = fr[reg(src)].clone();
-            moved(&mut fr[reg(a)], meter, most, left, len - at)?.insert(at, v);
-        }
-        Instr::Remove { dst, a, i } | Instr::SwapRemove { dst, a, i } => {
-            let k = int(&fr[reg(i)])?;
-            let Value::Agg(x) = &fr[reg(a)] else {
-                return Err(FaultKind::TypeConfusion.into());
-            };
-            let len = x.items().len();
-            let Some(at) = usize::try_from(k).ok().filter(|&at| at < len) else {
-                return Err(FaultKind::IndexOutOfRange { index: k, len }.into());
-            };
-            let swap = matches!(ins, Instr::SwapRemove { .. });
-            let shifted = if swap { 0 } else { len - 1 - at };
-            let it = moved(&mut fr[reg(a)], meter, most, left, shifted)?;
-            fr[reg(dst)] = if swap {
-                it.swap_remove(at)
-            } else {
-                it.remove(at)
-            };
-        }
-        Instr::Clear { a } => {
-            let Value::Agg(x) = &mut fr[reg(a)] else {
-                return Err(FaultKind::TypeConfusion.into());
-            };
-            if x.copy_cost() > 0 {
-                // Shared: the others keep the elements; this one is new.
-                *x = meter
-                    .make_agg(Vec::new(), x.cap())
-                    .ok_or(FaultKind::MemoryLimit)?;
-            } else {
-                spend(most, left, x.items().len() as u64)?;
-                x.make_mut(meter).ok_or(FaultKind::MemoryLimit)?.clear();
-            }
-        }
-        Instr::Find { dst, a, src } => {
-            let Value::Agg(x) = &fr[reg(a)] else {
-                return Err(FaultKind::TypeConfusion.into());
-            };
-            // Compared within the most the thread is ever given, then
-            // charged what it visited (`rpl_bytecode::work`).
-            let given = most.max(*left);
-            let mut w = given;
-            let mut found = -1;
-            for (n, item) in x.items().iter().enumerate() {
-                if value::eq_within(item, &fr[reg(src)], &mut w)
-                    .ok_or(FaultKind::WorkLimit { most: given })?
-                {
-                    found = n as i64;
-                    break;
-                }
-            }
-            spend(most, left, given - w)?;
-            fr[reg(dst)] = Value::Int(found);
-        }
-        Instr::Min { dst, a } | Instr::Max { dst, a } => {
-            let Value::Agg(x) = &fr[reg(a)] else {
-                return Err(FaultKind::TypeConfusion.into());
-            };
-            let items = ordered(x.items())?;
-            let Some(first) = items.first() else {
-                return Err(FaultKind::MinMaxEmpty.into());
-            };
-            spend(most, left, items.len() as u64)?;
-            // The first of the least (or greatest): a later one replaces
-            // it only when strictly beyond it.
-            let beyond = if matches!(ins, Instr::Min { .. }) {
-                core::cmp::Ordering::Less
-            } else {
-                core::cmp::Ordering::Greater
-            };
-            let best = items[1..]
-                .iter()
-                .fold(first, |b, v| if order(v, b) == beyond { v } else { b });
-            fr[reg(dst)] = best.clone();
-        }
-        Instr::Sort { a } => {
-            let Value::Agg(x) = &fr[reg(a)] else {
-                return Err(FaultKind::TypeConfusion.into());
-            };
-            let n = ordered(x.items())?.len() as u64;
-            let work = rpl_bytecode::work::sort_units(n);
-            moved(&mut fr[reg(a)], meter, most, left, work as usize)?.sort_by(order);
-        }
-        Instr::SortBy { a, i } => {
-            let Value::Agg(x) = &fr[reg(a)] else {
-                return Err(FaultKind::TypeConfusion.into());
-            };
-            // Every element a record with field i, the keys of one kind.
-            fn key(v: &Value, i: usize) -> Option<&Value> {
-                match v {
-                    Value::Agg(r) => r.items().get(i),
-                    _ => None,
-                }
-            }
-            let f = i.0 as usize;
-            let keys = x
-                .items()
-                .iter()
-                .map(|v| key(v, f).cloned())
-                .collect::<Option<Vec<Value>>>()
-                .ok_or(FaultKind::TypeConfusion)?;
-            let n = ordered(&keys)?.len() as u64;
-            let work = rpl_bytecode::work::sort_units(n);
-            let it = moved(&mut fr[reg(a)], meter, most, left, work as usize)?;
-            // Stable: records with equal keys keep their order.
-            it.sort_by(|p, q| match (key(p, f), key(q, f)) {
-                (Some(p), Some(q)) => order(p, q),
-                _ => core::cmp::Ordering::Equal,
-            });
-        }
-        Instr::Slice { dst, a, i } => {
-            let (from, to) = (int(&fr[reg(i)])?, int(&fr[reg(i) + 1])?);
-            let Value::Agg(x) = &fr[reg(a)] else {
-                return Err(FaultKind::TypeConfusion.into());
-            };
-            let len = x.items().len();
-            let at = |k: i64| usize::try_from(k).ok().filter(|&k| k <= len);
-            let (Some(f), Some(t)) = (at(from), at(to)) else {
-                let index = if at(from).is_none() { from } else { to };
-                return Err(FaultKind::IndexOutOfRange { index, len }.into());
-            };
-            if f > t {
-                return Err(FaultKind::IndexOutOfRange {
-                    index: from,
-                    len: t,
-                }
-                .into());
-            }
-            spend(most, left, (t - f) as u64)?;
-            let part = meter
-                .make_agg(x.items()[f..t].to_vec(), x.cap())
-                .ok_or(FaultKind::MemoryLimit)?;
-            fr[reg(dst)] = Value::Agg(part);
         }
         Instr::EqA { dst, a, b } | Instr::NeA { dst, a, b } => {
             if !matches!((&fr[reg(a)], &fr[reg(b)]), (Value::Agg(_), Value::Agg(_))) {
@@ -1258,6 +1067,16 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
                 .ops
                 .push(crate::Op::Restart(b.0 as u32, window(fr, ab, n)));
         }
+        Instr::Insert { .. }
+        | Instr::Remove { .. }
+        | Instr::SwapRemove { .. }
+        | Instr::Clear { .. }
+        | Instr::Find { .. }
+        | Instr::Min { .. }
+        | Instr::Max { .. }
+        | Instr::Sort { .. }
+        | Instr::SortBy { .. }
+        | Instr::Slice { .. } => return crate::lists::method(env, fr, ins, fuel),
         _ => {}
     }
     Ok(fuel)

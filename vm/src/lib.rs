@@ -25,6 +25,7 @@ mod instance;
 mod interp;
 mod limits;
 mod link;
+mod lists;
 pub mod sched;
 mod thread;
 pub mod typed;

@@ -164,8 +164,9 @@ fn unchanged_writes(checks: bool) {
     let mut vm = vm("sensor f: float; sensor t: string; sensor b: bool;
         @Moved [f] { when f > 1.0 { fire(); } } @Go;
         @Below [f] { when 1.0 / f < 0.0 { fire(); } }
+        @Off [b] { when !b { fire(); } }
         $B { wait 24h; } #@Go { join $B; } #@Moved { log(\"moved\"); }
-        #@Below { log(\"below\"); }");
+        #@Below { log(\"below\"); } #@Off { log(\"off\"); }");
     vm.set_invariant_checks(checks);
     vm.tick(&TickInputs::default()).expect("tick 0");
     let mut go = TickInputs::default();
@@ -198,6 +199,14 @@ fn unchanged_writes(checks: bool) {
     let r = vm.tick(&write(-0.0)).expect("the other zero");
     let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&module)).collect();
     assert!(lines.iter().any(|l| l.contains("below")), "{lines:?}");
+    // A changed int (the bool) is a change too.
+    let off = TickInputs {
+        sensors: vec![(rpl_vm::SensorId(2), Value::Int(0))],
+        ..TickInputs::default()
+    };
+    let r = vm.tick(&off).expect("the bool off");
+    let lines: Vec<String> = r.records.iter().map(|x| x.to_json(&module)).collect();
+    assert!(lines.iter().any(|l| l.contains("\"off\"")), "{lines:?}");
     // A write of the wrong type is refused, equal or not.
     let bad = TickInputs {
         sensors: vec![(rpl_vm::SensorId(1), Value::Int(1))],

@@ -330,3 +330,30 @@ fn sort_by_key_keeps_equal_keys_in_their_order() {
         "{lines:#?}"
     );
 }
+
+/// `slice`, `min`, `index_of` and `clear` on a list of 3,000 are each
+/// charged about its length at run time (one tick each, measured by the
+/// tick's instruction count).
+#[test]
+fn reading_and_emptying_a_list_is_charged_per_element() {
+    let n = 3000u64;
+    let src = format!(
+        "@Go;\n$S {{ let xs: [int; {n}] = []; let k = 0;\n\
+         while k < {n} {{ xs.push(k); k += 1; }}\n\
+         wait 10ms; let part = xs.slice(0, {n});\n\
+         wait 10ms; let lo = xs.min();\n\
+         wait 10ms; let where_ = xs.index_of(-1);\n\
+         wait 10ms; xs.clear();\n\
+         wait 10ms; }}\n#@Go {{ join $S; }}\n"
+    );
+    let mut vm = vm(&src, roomy());
+    vm.tick(&go(&vm)).expect("fill");
+    for what in ["slice", "min", "index_of", "clear"] {
+        let used = vm
+            .tick(&TickInputs::default())
+            .expect(what)
+            .stats
+            .instructions;
+        assert!(used >= n && used < n + 20, "{what}: {used} for {n}");
+    }
+}

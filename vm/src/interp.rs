@@ -111,6 +111,23 @@ pub struct Env<'a> {
     pub most: u64,
 }
 
+/// The instructions `crate::lists` runs, as one pattern (`run` sends them
+/// to `cold`, which hands them on).
+macro_rules! list_methods {
+    () => {
+        Instr::Insert { .. }
+            | Instr::Remove { .. }
+            | Instr::SwapRemove { .. }
+            | Instr::Clear { .. }
+            | Instr::Find { .. }
+            | Instr::Min { .. }
+            | Instr::Max { .. }
+            | Instr::Sort { .. }
+            | Instr::SortBy { .. }
+            | Instr::Slice { .. }
+    };
+}
+
 /// Why an out-of-line instruction did not complete.
 pub(crate) enum Cold {
     /// It faulted.
@@ -660,16 +677,7 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::Pop { .. }
                 // The other list methods go on from `cold` to
                 // `lists::method`, out of `cold`'s own body.
-                | Instr::Insert { .. }
-                | Instr::Remove { .. }
-                | Instr::SwapRemove { .. }
-                | Instr::Clear { .. }
-                | Instr::Find { .. }
-                | Instr::Min { .. }
-                | Instr::Max { .. }
-                | Instr::Sort { .. }
-                | Instr::SortBy { .. }
-                | Instr::Slice { .. }
+                | list_methods!()
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
                 // The fuel goes in and out by value: a `&mut` to it would
@@ -1067,16 +1075,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
                 .ops
                 .push(crate::Op::Restart(b.0 as u32, window(fr, ab, n)));
         }
-        Instr::Insert { .. }
-        | Instr::Remove { .. }
-        | Instr::SwapRemove { .. }
-        | Instr::Clear { .. }
-        | Instr::Find { .. }
-        | Instr::Min { .. }
-        | Instr::Max { .. }
-        | Instr::Sort { .. }
-        | Instr::SortBy { .. }
-        | Instr::Slice { .. } => return crate::lists::method(env, fr, ins, fuel),
+        list_methods!() => return crate::lists::method(env, fr, ins, fuel),
         _ => {}
     }
     Ok(fuel)

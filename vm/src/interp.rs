@@ -224,6 +224,8 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
     // The frame to run: a copy of the top one, made by the call or return
     // that put it there rather than read back from `frames`.
     let mut cur = top;
+    // The call depth limit, read once rather than through `env` per call.
+    let depth = env.limits.call_depth as usize;
     'frames: loop {
         let Frame {
             func: fi,
@@ -609,7 +611,7 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
 
                 // ---- calls
                 Instr::Call { f, base: b } => {
-                    if frames.len() >= env.limits.call_depth as usize {
+                    if frames.len() >= depth {
                         fault!(FaultKind::CallDepth);
                     }
                     save!();
@@ -707,18 +709,15 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
             })
         };
         // A call: the callee's frame starts at the call's base register.
-        let callee = &module.funcs[callee_index];
         let nb = base + call_base;
-        let need = nb + callee.regs as usize;
-        if *live < need {
-            if !charge.set(env.meter, need * REGISTER_BYTES) {
-                // The call's own instruction is the one that faults (the
-                // saved pc is the one after it).
-                return faulted(frames, FaultKind::MemoryLimit, fi, module, pc);
-            }
-            *live = need;
+        let need = nb + module.funcs[callee_index].regs as usize;
+        if (*live < need || regs.len() < nb + N)
+            && !grow::<N>(env.meter, regs, live, charge, need, nb)
+        {
+            // The call's own instruction is the one that faults (the saved
+            // pc is the one after it).
+            return faulted(frames, FaultKind::MemoryLimit, fi, module, pc);
         }
-        widen(regs, nb + N);
         cur = Frame {
             func: callee_index as u32,
             pc: 0,
@@ -726,6 +725,29 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
         };
         frames.push(cur);
     }
+}
+
+/// Brings a call's registers, up to `need`, under the meter and makes its
+/// window at `nb`: false if they would pass the memory limit. Out of the
+/// loop, whose machine registers it would otherwise crowd; a call to a
+/// depth the thread has reached before never comes here.
+#[inline(never)]
+fn grow<const N: usize>(
+    meter: &StrMeter,
+    regs: &mut Vec<Value>,
+    live: &mut usize,
+    charge: &mut value::Charge,
+    need: usize,
+    nb: usize,
+) -> bool {
+    if *live < need {
+        if !charge.set(meter, need * REGISTER_BYTES) {
+            return false;
+        }
+        *live = need;
+    }
+    widen(regs, nb + N);
+    true
 }
 
 /// Makes the registers at least `len` long, with ints.

@@ -355,15 +355,27 @@ impl Asm {
                         _ => return Err(format!("no hook `on {which}`")),
                     }
                 }
+                // `Name[n]`: an instanced behaviour.
+                let (name, instances) = match name.trim().split_once('[') {
+                    Some((n, k)) => {
+                        let k = k.strip_suffix(']').ok_or("expected `Name[n]`")?;
+                        let k: u16 = k
+                            .parse()
+                            .map_err(|_| format!("a bad instance bound `{k}`"))?;
+                        (n, k)
+                    }
+                    None => (name.trim(), 0),
+                };
                 put(
                     &mut self.behaviours,
                     i,
                     BehaviourDef {
-                        name: name.trim().to_string(),
+                        name: name.to_string(),
                         params,
                         uses,
                         body,
                         hooks,
+                        instances,
                     },
                 )?;
             }
@@ -378,13 +390,31 @@ impl Asm {
                     None => (rest, ""),
                 };
                 let level = level.parse().map_err(|_| "a bad level")?;
-                let preempts = match rest.strip_prefix("preempts [") {
-                    Some(r) => list(r.trim_end_matches(']'))
-                        .map(|x| x.parse::<u32>().map_err(|_| format!("a bad rule `{x}`")))
-                        .collect::<R<Vec<u32>>>()?,
-                    None if rest.is_empty() => Vec::new(),
-                    None => return Err(format!("unexpected `{rest}`")),
+                let (preempts, rest) = match rest.strip_prefix("preempts [") {
+                    Some(r) => {
+                        let (r, rest) = r.split_once(']').ok_or("expected `]`")?;
+                        let p = list(r)
+                            .map(|x| x.parse::<u32>().map_err(|_| format!("a bad rule `{x}`")))
+                            .collect::<R<Vec<u32>>>()?;
+                        (p, rest.trim())
+                    }
+                    None => (Vec::new(), rest),
                 };
+                // Then `parallel N`, and `queue N` or `latest`, in any order.
+                let (mut parallel, mut overflow) = (1u16, Overflow::Drop);
+                let mut words = rest.split_whitespace();
+                while let Some(w) = words.next() {
+                    let mut count = |what: &str| -> R<u16> {
+                        let n = words.next().unwrap_or("");
+                        n.parse().map_err(|_| format!("a bad {what} `{n}`"))
+                    };
+                    match w {
+                        "parallel" => parallel = count("parallel")?,
+                        "queue" => overflow = Overflow::Queue(count("queue")?),
+                        "latest" => overflow = Overflow::Latest,
+                        _ => return Err(format!("unexpected `{w}`")),
+                    }
+                }
                 put(
                     &mut self.rules,
                     i,
@@ -392,6 +422,8 @@ impl Asm {
                         level,
                         preempts,
                         handlers: Vec::new(),
+                        parallel,
+                        overflow,
                     },
                 )?;
                 return Ok(Some(i));

@@ -636,6 +636,7 @@ impl Reader<'_> {
                         on_resume: self.opt("hook")?,
                         on_quit: self.opt("hook")?,
                     },
+                    instances: self.index("instances", crate::limits::MAX_INSTANCES as u64)? as u16,
                 })
             })
             .collect::<R<_>>()?;
@@ -654,10 +655,25 @@ impl Reader<'_> {
                         })
                     })
                     .collect::<R<_>>()?;
+                let parallel = self.index("parallel", crate::limits::MAX_INSTANCES as u64)? as u16;
+                let overflow = match self.u8()? {
+                    0 => Overflow::Drop,
+                    1 => Overflow::Queue(self.index("queue", u16::MAX.into())? as u16),
+                    2 => Overflow::Latest,
+                    tag => {
+                        self.pos -= 1;
+                        return Err(self.error(DecodeErrorKind::BadTag {
+                            what: "overflow",
+                            tag,
+                        }));
+                    }
+                };
                 Ok(RuleDef {
                     level,
                     preempts,
                     handlers,
+                    parallel,
+                    overflow,
                 })
             })
             .collect::<R<_>>()?;

@@ -149,8 +149,13 @@ pub fn disassemble(m: &Module) -> String {
                 .iter()
                 .map(|(n, t)| format!("{n}: {}", tn(*t)))
                 .collect();
+            let bound = if b.instances > 0 {
+                format!("[{}]", b.instances)
+            } else {
+                String::new()
+            };
             format!(
-                "${i:<4} {}({}) uses [{}] body fn{}{hooks}",
+                "${i:<4} {}{bound}({}) uses [{}] body fn{}{hooks}",
                 b.name,
                 ps.join(", "),
                 uses.join(", "),
@@ -172,6 +177,16 @@ pub fn disassemble(m: &Module) -> String {
             let mut s = format!("#{i:<4} level {}", r.level);
             if !r.preempts.is_empty() {
                 let _ = write!(s, " preempts {:?}", r.preempts);
+            }
+            if r.parallel != 1 {
+                let _ = write!(s, " parallel {}", r.parallel);
+            }
+            match r.overflow {
+                crate::module::Overflow::Drop => {}
+                crate::module::Overflow::Queue(n) => {
+                    let _ = write!(s, " queue {n}");
+                }
+                crate::module::Overflow::Latest => s.push_str(" latest"),
             }
             for (j, h) in r.handlers.iter().enumerate() {
                 let depth = ancestors(r, j);

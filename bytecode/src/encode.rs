@@ -10,7 +10,7 @@ use crate::{Type, TypeDef};
 /// The first four bytes of every module file.
 pub const MAGIC: [u8; 4] = *b"RPLC";
 /// The format version this crate writes and reads.
-pub const VERSION: u16 = 2;
+pub const VERSION: u16 = 3;
 /// Header size in bytes: magic, version, flags, payload length, checksum.
 pub const HEADER_LEN: usize = 16;
 
@@ -279,6 +279,7 @@ impl Writer {
             self.opt(b.hooks.on_suspend);
             self.opt(b.hooks.on_resume);
             self.opt(b.hooks.on_quit);
+            self.uvar(b.instances as u64);
         }
         self.len(m.rules.len());
         for r in &m.rules {
@@ -289,6 +290,15 @@ impl Writer {
                 self.uvar(h.event as u64);
                 self.opt(h.parent);
                 self.uvar(h.func as u64);
+            }
+            self.uvar(r.parallel as u64);
+            match r.overflow {
+                Overflow::Drop => self.u8(0),
+                Overflow::Queue(n) => {
+                    self.u8(1);
+                    self.uvar(n as u64);
+                }
+                Overflow::Latest => self.u8(2),
             }
         }
         self.uvar(m.sites as u64);

@@ -208,6 +208,11 @@ macro_rules! for_each_op {
             0x85 Resume { b: BehaviourIdx } [=>] handler "resume behaviour b";
             0x86 Quit { b: BehaviourIdx } [=>] handler "quit behaviour b";
             0x87 Restart { b: BehaviourIdx, base: Reg } [custom] handler "quit behaviour b and join it anew with arguments R[base..]";
+            0x88 JoinAt { b: BehaviourIdx, base: Reg } [custom] handler "join instance R[base+n] (n its parameters) of instanced behaviour b with arguments R[base..base+n]; fault unless 0 <= R[base+n] < its instance bound";
+            0x89 SuspendAt { b: BehaviourIdx, k: Reg } [k: Int =>] handler "suspend instance R[k] of instanced behaviour b; fault unless 0 <= R[k] < its instance bound";
+            0x8A ResumeAt { b: BehaviourIdx, k: Reg } [k: Int =>] handler "resume instance R[k] of instanced behaviour b; fault unless 0 <= R[k] < its instance bound";
+            0x8B QuitAt { b: BehaviourIdx, k: Reg } [k: Int =>] handler "quit instance R[k] of instanced behaviour b; fault unless 0 <= R[k] < its instance bound";
+            0x8C RestartAt { b: BehaviourIdx, base: Reg } [custom] handler "quit instance R[base+n] (n its parameters) of instanced behaviour b and join it anew with arguments R[base..base+n]; fault unless 0 <= R[base+n] < its instance bound";
             // ---- records and lists: values, shared until written (copy on write)
             0x90 MakeRecord { dst: Reg, t: TypeIdx } [custom] any "R[dst] := a record of type t with the fields R[dst..dst+n], n its field count; fault past the memory limit";
             0x91 GetField { dst: Reg, a: Reg, i: Count } [custom] any "R[dst] := field i of the record R[a]";

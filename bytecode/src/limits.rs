@@ -49,6 +49,11 @@ pub fn type_depths(types: &[crate::TypeDef]) -> Result<Vec<usize>, usize> {
     }
     Ok(depth)
 }
+/// Instances of one behaviour (`$B[n]`) and live activations of one rule
+/// (`parallel(n)`): each instance is a thread the VM keeps a slot for, so
+/// the bound is a memory bound too. All slots together must also fit
+/// [`MAX_TABLE`] (their indices are 16-bit in records).
+pub const MAX_INSTANCES: usize = 1024;
 /// Parameters of a function, behaviour or extern, and values of an event.
 pub const MAX_LIST: usize = 255;
 /// Instructions in one function.

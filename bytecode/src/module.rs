@@ -281,6 +281,31 @@ pub struct BehaviourDef {
     pub body: u32,
     /// Its hooks.
     pub hooks: Hooks,
+    /// `$B[n]`: up to `n` instances live at once, each its own thread and
+    /// its own slot ([`Module::slot`]); 0 for a behaviour declared without
+    /// a bound, which is one behaviour, as in the paper (a join of a live
+    /// one adopts it).
+    pub instances: u16,
+}
+
+impl BehaviourDef {
+    /// How many runtime slots it has: its instance bound, or one.
+    pub fn slots(&self) -> u16 {
+        self.instances.max(1)
+    }
+}
+
+/// What happens to an occurrence of a rule's event that finds every
+/// activation it may have live (semantics §2.4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Overflow {
+    /// It is dropped (`ignored_live`), counted and traced: the default.
+    #[default]
+    Drop,
+    /// Up to `n` are held, in order, and offered when an activation ends.
+    Queue(u16),
+    /// One is held; a newer one replaces it (the older is dropped, traced).
+    Latest,
 }
 
 /// One handler of a rule: index 0 is the top handler, the others are
@@ -306,6 +331,12 @@ pub struct RuleDef {
     pub preempts: Vec<u32>,
     /// Its handlers in pre-order: the top handler first.
     pub handlers: Vec<HandlerDef>,
+    /// How many activations it may have live at once (`parallel(n)`); 1
+    /// unless declared. More than one only for a rule with no nested
+    /// handler.
+    pub parallel: u16,
+    /// What happens to an occurrence that finds `parallel` live.
+    pub overflow: Overflow,
 }
 
 /// A whole compiled program.
@@ -344,7 +375,77 @@ pub struct Module {
     pub sites: u32,
 }
 
+/// Behaviour slots: a VM keeps one behaviour per slot. Slot `b` is
+/// instance 0 of behaviour `b`, so a module without instance bounds has
+/// exactly its behaviours as slots; the other instances of instanced
+/// behaviours follow, behaviour by behaviour in declaration order.
 impl Module {
+    /// How many behaviour slots a VM of this module has.
+    pub fn behaviour_slots(&self) -> usize {
+        self.behaviours.len()
+            + self
+                .behaviours
+                .iter()
+                .map(|b| b.slots() as usize - 1)
+                .sum::<usize>()
+    }
+
+    /// The slot of instance `k` of behaviour `b`.
+    pub fn slot(&self, b: u32, k: u16) -> Option<u32> {
+        let def = self.behaviours.get(b as usize)?;
+        if k >= def.slots() {
+            return None;
+        }
+        if k == 0 {
+            return Some(b);
+        }
+        let before: usize = self.behaviours[..b as usize]
+            .iter()
+            .map(|d| d.slots() as usize - 1)
+            .sum();
+        Some((self.behaviours.len() + before + k as usize - 1) as u32)
+    }
+
+    /// The behaviour and instance of slot `slot`.
+    pub fn instance_of(&self, slot: u32) -> Option<(u32, u16)> {
+        let n = self.behaviours.len();
+        if (slot as usize) < n {
+            return Some((slot, 0));
+        }
+        let mut at = slot as usize - n;
+        for (b, d) in self.behaviours.iter().enumerate() {
+            let extra = d.slots() as usize - 1;
+            if at < extra {
+                return Some((b as u32, at as u16 + 1));
+            }
+            at -= extra;
+        }
+        None
+    }
+
+    /// The behaviour slot `slot` is an instance of.
+    pub fn slot_def(&self, slot: u32) -> Option<&BehaviourDef> {
+        self.instance_of(slot)
+            .and_then(|(b, _)| self.behaviours.get(b as usize))
+    }
+
+    /// Slot `slot`'s name as traces write it: `Go`, or `Go#3` for instance
+    /// 3 of an instanced behaviour (instance 0 too is `Go#0`).
+    pub fn slot_name(&self, slot: u32) -> alloc::borrow::Cow<'_, str> {
+        use alloc::borrow::Cow;
+        match self.instance_of(slot) {
+            Some((b, k)) => {
+                let d = &self.behaviours[b as usize];
+                if d.instances == 0 {
+                    Cow::Borrowed(d.name.as_str())
+                } else {
+                    Cow::Owned(format!("{}#{k}", d.name))
+                }
+            }
+            None => Cow::Borrowed("?"),
+        }
+    }
+
     /// The file and the line in it of line `line` of the joined source:
     /// `None` for a program of one file (whose lines are its own).
     pub fn file_line(&self, line: u32) -> Option<(&str, u32)> {
@@ -367,7 +468,16 @@ impl Module {
     }
 
     /// The behaviour named `name`.
+    /// `Go#3` names instance 3 of an instanced behaviour by its slot; `Go`
+    /// names the behaviour (and its instance 0).
     pub fn behaviour(&self, name: &str) -> Option<BehId> {
+        if let Some((n, k)) = name.split_once('#') {
+            let b = row(self.behaviours.iter().map(|b| &b.name), n)?;
+            if self.behaviours[b as usize].instances == 0 {
+                return None;
+            }
+            return self.slot(b, k.parse().ok()?).map(BehId);
+        }
         row(self.behaviours.iter().map(|b| &b.name), name).map(BehId)
     }
 

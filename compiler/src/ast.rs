@@ -179,6 +179,8 @@ pub enum EventSource {
 #[derive(Clone, Debug, PartialEq)]
 pub struct BehaviourDecl {
     pub name: Ident,
+    /// `$Go[8]`: its instance bound, as written, with its span.
+    pub instances: Option<(i64, Span)>,
     pub params: Vec<Param>,
     pub uses: Vec<Ident>,
     pub body: Block,
@@ -203,6 +205,9 @@ pub struct Hook {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RuleDecl {
     pub relations: Vec<Relation>,
+    /// `queue(64)`, `latest`, `drop`, `parallel(8)`: what happens to an
+    /// occurrence that finds the rule live, in the order written.
+    pub policies: Vec<Policy>,
     pub handler: Handler,
     pub span: Span,
     /// Its row in the analysis's rule table, once checked.
@@ -234,6 +239,22 @@ pub struct Relation {
     pub kind: RelationKind,
     pub events: Vec<Ident>,
     pub span: Span,
+}
+
+/// One occurrence policy in a rule's header: a name and, for `queue` and
+/// `parallel`, a count (semantics §2.4).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Policy {
+    pub name: Ident,
+    pub count: Option<(i64, Span)>,
+    pub span: Span,
+}
+
+/// What a rule's header parentheses hold: relations and policies, mixed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RuleAttr {
+    Relation(Relation),
+    Policy(Policy),
 }
 
 /// `@Event(bindings) [when guard] { body }`: a rule's top handler or a nested
@@ -362,6 +383,8 @@ pub enum StmtKind {
     Op {
         op: BehaviourOp,
         behaviour: Ident,
+        /// `$Go[k]`: the instance named, of an instanced behaviour.
+        instance: Option<Expr>,
         args: Vec<Expr>,
         /// The behaviour, once resolved.
         id: Cell<Option<BehId>>,
@@ -724,8 +747,9 @@ impl Stmt {
                     f(E(e));
                 }
             }
-            StmtKind::Emit { args, .. } | StmtKind::Fire(args) | StmtKind::Op { args, .. } => {
-                args.iter().for_each(|e| f(E(e)))
+            StmtKind::Emit { args, .. } | StmtKind::Fire(args) => args.iter().for_each(|e| f(E(e))),
+            StmtKind::Op { args, instance, .. } => {
+                args.iter().chain(instance).for_each(|e| f(E(e)))
             }
             StmtKind::Break | StmtKind::Continue | StmtKind::Handler(_) | StmtKind::Error => {}
         }

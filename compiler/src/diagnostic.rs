@@ -120,6 +120,11 @@ codes! {
     SelfRelation = "W0501", Warning, "rule names its own event in a relation";
     RelationWithoutRules = "W0502", Warning, "relation names an event no rule handles";
     AdoptedArguments = "W0503", Warning, "a behaviour with arguments joined by several rules";
+    // Occurrence policies and instances.
+    BadPolicy = "E0510", Error, "unknown or malformed occurrence policy";
+    ParallelNested = "E0511", Error, "a rule with `parallel(n)` has nested handlers";
+    BadInstances = "E0512", Error, "instance bound out of range";
+    InstanceMisuse = "E0513", Error, "an instance named where there is none, or none named where one must be";
     // Declarations nothing uses (`unused.rs`).
     UnusedSensor = "W0600", Warning, "sensor never read";
     UnusedExtern = "W0601", Warning, "extern never called";

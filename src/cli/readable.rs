@@ -3,7 +3,7 @@
 //! and the summary's accounting.
 
 use super::Color;
-use rpl::trace::{Body, Record, State};
+use rpl::trace::{Body, Record, RuleAction, State};
 use rpl_bytecode::Module;
 use std::io::IsTerminal;
 
@@ -65,7 +65,7 @@ pub fn clock(start_us: i64, t_us: i64) -> String {
 /// handler as `#R @Top/@Nested`.
 fn who(m: &Module, behaviour: Option<u32>, handler: Option<(u32, u32)>) -> Option<String> {
     match (behaviour, handler) {
-        (Some(b), _) => m.behaviours.get(b as usize).map(|x| format!("${}", x.name)),
+        (Some(b), _) => m.slot_def(b).map(|_| format!("${}", m.slot_name(b))),
         (None, Some((r, h))) => Some(format!("#{r} {}", handler_path(m, r, h))),
         (None, None) => None,
     }
@@ -119,11 +119,7 @@ fn show_values(values: &[rpl::Value], types: &[rpl::Type], m: &Module) -> String
 }
 
 pub fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<String> {
-    let beh = |b: u32| {
-        m.behaviours
-            .get(b as usize)
-            .map_or("?".to_owned(), |x| format!("${}", x.name))
-    };
+    let beh = |b: u32| format!("${}", m.slot_name(b));
     let ev = |e: u32| {
         m.events
             .get(e as usize)
@@ -155,12 +151,18 @@ pub fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<
             handler,
             event,
             action,
+            slot,
         } => {
-            let what = if *handler == 0 {
+            let mut what = if *handler == 0 {
                 format!("rule #{rule} {}", ev(*event))
             } else {
                 format!("rule #{rule} {}", handler_path(m, *rule, *handler))
             };
+            if m.rules.get(*rule as usize).is_some_and(|r| r.parallel > 1)
+                && matches!(action, RuleAction::Activated | RuleAction::Ended)
+            {
+                what.push_str(&format!(" (activation {slot})"));
+            }
             style.paint(
                 "35",
                 &format!("{what}: {}", action.name().replace('_', " ")),
@@ -171,20 +173,21 @@ pub fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<
             behaviour,
             applied,
             adopted,
+            full,
             args,
             ..
         } => {
-            let note = match (applied, adopted) {
-                (false, _) => " (no effect)",
-                (true, true) => " (adopted: it now belongs to both rules)",
-                (true, false) => "",
+            let note = match (applied, adopted, full) {
+                (_, _, true) => " (refused: every instance is live)",
+                (false, _, _) => " (no effect)",
+                (true, true, _) => " (adopted: it now belongs to both rules)",
+                (true, false, _) => "",
             };
             let args = if args.is_empty() {
                 String::new()
             } else {
                 let types: Vec<rpl::Type> = m
-                    .behaviours
-                    .get(*behaviour as usize)
+                    .slot_def(*behaviour)
                     .map_or(Vec::new(), |b| b.params.iter().map(|p| p.1).collect());
                 format!("({})", show_values(args, &types, m))
             };
@@ -349,7 +352,8 @@ pub fn accounting(m: &Module, c: &rpl_vm::Counters) -> Vec<String> {
             .map(|(i, &n)| format!("{} ({n} {unit})", name(i)))
             .collect()
     };
-    let beh = |b: usize| format!("${}", m.behaviours[b].name);
+    let beh = |b: usize| format!("${}", m.slot_name(b as u32));
+    let def = |b: usize| format!("${}", m.behaviours[b].name);
     let mut out = Vec::new();
     let ignored = list(&c.ignored, &rule, "ignored");
     if !ignored.is_empty() {
@@ -363,6 +367,20 @@ pub fn accounting(m: &Module, c: &rpl_vm::Counters) -> Vec<String> {
         out.push(format!(
             "periodic rules whose activation outlived their period: {}",
             overran.join(", ")
+        ));
+    }
+    let queued = list(&c.queued, &rule, "held");
+    if !queued.is_empty() {
+        out.push(format!(
+            "occurrences held while the rule was live: {}",
+            queued.join(", ")
+        ));
+    }
+    let refused = list(&c.refused, &def, "refused");
+    if !refused.is_empty() {
+        out.push(format!(
+            "joins refused with every instance live: {}",
+            refused.join(", ")
         ));
     }
     let skipped = list(&c.skipped, &beh, "ticks");

@@ -746,7 +746,7 @@ fn summary(
 ) {
     let virtual_s = total as f64 * period_us as f64 / 1e6;
     let mut states: BTreeMap<&str, usize> = BTreeMap::new();
-    for b in 0..module.behaviours.len() as u32 {
+    for b in 0..module.behaviour_slots() as u32 {
         *states
             .entry(runner.vm.state(rpl::BehId(b)).name())
             .or_insert(0) += 1;

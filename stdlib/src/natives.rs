@@ -23,6 +23,8 @@ pub struct NativeCx<'a> {
     pub clock_us: i64,
     /// The tick period, in microseconds.
     pub period_us: i64,
+    /// The instance of the behaviour whose thread runs (`instance()`).
+    pub instance: u16,
     /// Where new strings are charged.
     pub meter: &'a StrMeter,
     /// The state of `random()`'s generator (SplitMix64), seeded from
@@ -329,6 +331,9 @@ pub fn now(_: &[Value], cx: &NativeCx) -> R {
 pub fn period(_: &[Value], cx: &NativeCx) -> R {
     Ok(Value::Int(cx.period_us))
 }
+pub fn instance(_: &[Value], cx: &NativeCx) -> R {
+    Ok(Value::Int(cx.instance.into()))
+}
 pub fn clock(_: &[Value], cx: &NativeCx) -> R {
     Ok(Value::Int(cx.clock_us))
 }
@@ -368,6 +373,7 @@ mod tests {
             now_us: 1_500_000,
             clock_us: 9 * 3_600_000_000,
             period_us: 10_000,
+            instance: 0,
             meter: &meter,
             rng: &rng,
         };
@@ -453,6 +459,7 @@ mod tests {
             now_us: 0,
             clock_us: 0,
             period_us: 10_000,
+            instance: 0,
             meter: &meter,
             rng: &rng,
         };

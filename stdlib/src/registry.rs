@@ -133,6 +133,7 @@ natives! {
     "clock"() -> Duration, n::clock, "Virtual time of day since midnight (start time plus now()), modulo 24h.";
     "tick"() -> Int, n::tick, "The number of the current tick.";
     "period"() -> Duration, n::period, "The tick period: the virtual time one tick takes.";
+    "instance"() -> Int, n::instance, "The instance of the behaviour whose body or hook runs (`$Go[8]`: 0 to 7), also in the functions they call; 0 for a behaviour without an instance bound, and in handlers and detectors.";
     "assert"(Bool, Str) -> Unit, n::assert, "Faults the running behaviour with the message when the condition is false.";
 }
 
@@ -271,6 +272,7 @@ mod tests {
             now_us: 30_000,
             clock_us: 30_000,
             period_us: 10_000,
+            instance: 0,
             meter: &meter,
             rng: &rng,
         };

@@ -70,6 +70,13 @@ pub enum FaultKind {
         /// The capacity.
         cap: u16,
     },
+    /// An operation named an instance past its behaviour's bound.
+    NoInstance {
+        /// The instance named.
+        k: i64,
+        /// The bound.
+        bound: u16,
+    },
     /// A register held a value of the wrong kind. Verified modules never
     /// get here; the check keeps the VM memory-safe regardless.
     TypeConfusion,
@@ -108,6 +115,9 @@ impl fmt::Display for FaultKind {
             FaultKind::MinMaxEmpty => f.write_str("min or max of an empty list"),
             FaultKind::InsertFull { cap } => {
                 write!(f, "insert into a full list (capacity {cap})")
+            }
+            FaultKind::NoInstance { k, bound } => {
+                write!(f, "instance {k} out of range for a behaviour of {bound} instances")
             }
             FaultKind::CallDepth => f.write_str("call depth limit exceeded"),
             FaultKind::StringLimit => f.write_str("string memory limit exceeded"),

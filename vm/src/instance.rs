@@ -192,6 +192,7 @@ impl Instance {
             meter: &self.meter,
             rng: &self.rng,
             most,
+            instance: 0,
         };
         run(&mut env, thread, fuel)
     }

@@ -31,19 +31,41 @@ pub trait Host {
     fn log(&mut self, text: String);
 }
 
+/// What a behaviour operation names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Who {
+    /// `$B`, by behaviour index: the behaviour, or for an instanced one a
+    /// new instance (`join`) or every instance (`suspend`, `resume`,
+    /// `quit`).
+    Behaviour(u32),
+    /// `$B[k]`: one instance, by its slot (`Module::slot`).
+    Instance(u32),
+}
+
+/// As the VM's tests show it: `3` for behaviour 3, `slot 5` for the
+/// instance in slot 5.
+impl core::fmt::Display for Who {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Who::Behaviour(b) => write!(f, "{b}"),
+            Who::Instance(s) => write!(f, "slot {s}"),
+        }
+    }
+}
+
 /// A behaviour operation a rule asked for.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Op {
-    /// `join $B(args)`, by behaviour index.
-    Join(u32, Vec<Value>),
+    /// `join $B(args)`.
+    Join(Who, Vec<Value>),
     /// `suspend $B`.
-    Suspend(u32),
+    Suspend(Who),
     /// `resume $B`.
-    Resume(u32),
+    Resume(Who),
     /// `quit $B`.
-    Quit(u32),
+    Quit(Who),
     /// `restart $B(args)`: quit and join anew in one operation.
-    Restart(u32, Vec<Value>),
+    Restart(Who, Vec<Value>),
 }
 
 /// What a thread did that the scheduler acts on after it stops.
@@ -109,6 +131,9 @@ pub struct Env<'a> {
     /// slice, the tick's bounded budget): an instruction whose work on an
     /// aggregate passes it can never run, and faults.
     pub most: u64,
+    /// The instance of the behaviour whose body or hook runs (`instance()`;
+    /// the thread's, set by `run`).
+    pub instance: u16,
 }
 
 /// The instructions `crate::lists` runs, as one pattern (`run` sends them
@@ -181,6 +206,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
     let Some(entry) = thread.frames.first() else {
         return Outcome::Finished(None);
     };
+    env.instance = thread.instance;
     match window(env.program.reach_regs(entry.func)) {
         16 => frame::<16>(env, thread, fuel),
         64 => frame::<64>(env, thread, fuel),
@@ -671,6 +697,11 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::Resume { .. }
                 | Instr::Quit { .. }
                 | Instr::Restart { .. }
+                | Instr::JoinAt { .. }
+                | Instr::SuspendAt { .. }
+                | Instr::ResumeAt { .. }
+                | Instr::QuitAt { .. }
+                | Instr::RestartAt { .. }
                 | Instr::MakeRecord { .. }
                 | Instr::SetField { .. }
                 | Instr::MakeList { .. }
@@ -1031,6 +1062,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
                 now_us: env.clock.now_us,
                 clock_us: env.clock.clock_us,
                 period_us: env.clock.period_us,
+                instance: env.instance,
                 meter: env.meter,
                 rng: env.rng,
             };
@@ -1084,23 +1116,64 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
         }
         Instr::Join { b, base: ab } => {
             let n = module.behaviours[b.0 as usize].params.len();
+            let args = window(fr, ab, n);
             env.effects
                 .ops
-                .push(crate::Op::Join(b.0 as u32, window(fr, ab, n)));
+                .push(Op::Join(Who::Behaviour(b.0 as u32), args));
         }
-        Instr::Suspend { b } => env.effects.ops.push(crate::Op::Suspend(b.0 as u32)),
-        Instr::Resume { b } => env.effects.ops.push(crate::Op::Resume(b.0 as u32)),
-        Instr::Quit { b } => env.effects.ops.push(crate::Op::Quit(b.0 as u32)),
+        Instr::Suspend { b } => env
+            .effects
+            .ops
+            .push(Op::Suspend(Who::Behaviour(b.0 as u32))),
+        Instr::Resume { b } => env.effects.ops.push(Op::Resume(Who::Behaviour(b.0 as u32))),
+        Instr::Quit { b } => env.effects.ops.push(Op::Quit(Who::Behaviour(b.0 as u32))),
         Instr::Restart { b, base: ab } => {
             let n = module.behaviours[b.0 as usize].params.len();
+            let args = window(fr, ab, n);
             env.effects
                 .ops
-                .push(crate::Op::Restart(b.0 as u32, window(fr, ab, n)));
+                .push(Op::Restart(Who::Behaviour(b.0 as u32), args));
+        }
+        Instr::JoinAt { b, base: ab } | Instr::RestartAt { b, base: ab } => {
+            let n = module.behaviours[b.0 as usize].params.len();
+            let who = instance(module, b.0, &fr[reg(ab) + n])?;
+            let args = window(fr, ab, n);
+            env.effects.ops.push(match ins {
+                Instr::JoinAt { .. } => Op::Join(who, args),
+                _ => Op::Restart(who, args),
+            });
+        }
+        Instr::SuspendAt { b, k } => {
+            let who = instance(module, b.0, &fr[reg(k)])?;
+            env.effects.ops.push(Op::Suspend(who));
+        }
+        Instr::ResumeAt { b, k } => {
+            let who = instance(module, b.0, &fr[reg(k)])?;
+            env.effects.ops.push(Op::Resume(who));
+        }
+        Instr::QuitAt { b, k } => {
+            let who = instance(module, b.0, &fr[reg(k)])?;
+            env.effects.ops.push(Op::Quit(who));
         }
         list_methods!() => return crate::lists::method(env, fr, ins, fuel),
         _ => {}
     }
     Ok(fuel)
+}
+
+/// Instance `k` of behaviour `b` as an operation names it: a fault unless
+/// `0 <= k <` its instance bound.
+fn instance(module: &rpl_bytecode::Module, b: u16, k: &Value) -> Result<Who, FaultKind> {
+    let Value::Int(k) = *k else {
+        return Err(FaultKind::TypeConfusion);
+    };
+    let bound = module.behaviours[b as usize].instances;
+    u16::try_from(k)
+        .ok()
+        .and_then(|k| module.slot(u32::from(b), k))
+        .filter(|_| bound > 0)
+        .map(Who::Instance)
+        .ok_or(FaultKind::NoInstance { k, bound })
 }
 
 /// Ends a thread with a fault. Out of line and cold, so that the hot loop

@@ -37,6 +37,9 @@ pub struct Thread {
     /// The program it was made for (`Verified::id`): its frames index that
     /// program's functions, so it runs on no other.
     pub(crate) program: usize,
+    /// The instance of the behaviour it runs the body or a hook of
+    /// (`instance()`); 0 otherwise.
+    pub(crate) instance: u16,
 }
 
 /// Why [`crate::run`] returned.
@@ -81,6 +84,7 @@ impl Thread {
             async_flag: None,
             charge: Charge::default(),
             program: 0,
+            instance: 0,
         }
     }
 
@@ -144,7 +148,14 @@ impl Thread {
         self.async_dst = None;
         self.async_flag = None;
         self.program = program.id();
+        self.instance = 0;
         Ok(())
+    }
+
+    /// Makes it the thread of instance `k` of its behaviour (after
+    /// [`Thread::reset`], which makes it 0).
+    pub(crate) fn set_instance(&mut self, k: u16) {
+        self.instance = k;
     }
 
     /// Drops the registers above the current frame, which a deep call left

@@ -185,6 +185,7 @@ fn generate_with(
             uses: info.uses.clone(),
             body,
             hooks,
+            instances: info.instances,
         });
     }
 
@@ -216,6 +217,8 @@ fn generate_with(
             level: info.level,
             preempts: info.preempts.clone(),
             handlers,
+            parallel: info.parallel,
+            overflow: info.overflow,
         });
     }
     let rules: Vec<RuleDef> = rules.into_iter().flatten().collect();

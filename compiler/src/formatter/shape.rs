@@ -293,8 +293,13 @@ impl<'s> Plan<'s> {
                 self.expr(scrutinee);
                 self.match_arms(s.span, arms);
             }
-            StmtKind::Emit { args, .. } | StmtKind::Op { args, .. } | StmtKind::Fire(args) => {
+            StmtKind::Emit { args, .. } | StmtKind::Fire(args) => {
                 for a in args {
+                    self.expr(a);
+                }
+            }
+            StmtKind::Op { args, instance, .. } => {
+                for a in args.iter().chain(instance) {
                     self.expr(a);
                 }
             }

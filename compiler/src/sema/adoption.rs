@@ -32,7 +32,8 @@ pub fn check(program: &Program, syms: &Symbols, diags: &mut Vec<Diagnostic>) {
         let Some(info) = syms.behaviours.get(b as usize) else {
             continue;
         };
-        if info.params.is_empty() || list.len() < 2 {
+        // An instanced behaviour's join starts an instance of its own.
+        if info.params.is_empty() || list.len() < 2 || info.instances > 0 {
             continue;
         }
         let rules: Vec<String> = list.iter().map(|(r, _)| format!("#{r}")).collect();

@@ -11,6 +11,7 @@ mod adoption;
 pub mod check;
 mod fires;
 pub mod operators;
+pub mod policy;
 pub mod priority;
 pub mod realtime;
 pub mod symbols;
@@ -47,6 +48,10 @@ pub struct RuleInfo {
     pub preempts: Vec<u32>,
     /// Its handlers in pre-order, the top handler first.
     pub handlers: Vec<HandlerInfo>,
+    /// How many activations it may have live (`parallel(n)`).
+    pub parallel: u16,
+    /// What happens to an occurrence that finds them all live.
+    pub overflow: rpl_bytecode::module::Overflow,
     /// Where it is in the source.
     pub span: Span,
 }
@@ -196,12 +201,15 @@ pub fn analyse(program: &Program) -> (Analysis, Vec<Diagnostic>) {
                     (&mut diags, &mut locals),
                 );
                 let event = handlers.first().map_or(u32::MAX, |h: &HandlerInfo| h.event);
+                let (parallel, overflow) = policy::of_rule(r, handlers.len() > 1, &mut diags);
                 r.id.set(Some(RuleId(rules.len() as u32)));
                 rules.push(RuleInfo {
                     event,
                     level: 0,
                     preempts: Vec::new(),
                     handlers,
+                    parallel,
+                    overflow,
                     span: r.span,
                 });
             }

@@ -138,8 +138,10 @@ impl<'a> Bounder<'a> {
                 self.expr(e)?;
                 self.stmt(each)
             }
-            StmtKind::Emit { args, .. } | StmtKind::Op { args, .. } | StmtKind::Fire(args) => {
-                self.exprs(args)
+            StmtKind::Emit { args, .. } | StmtKind::Fire(args) => self.exprs(args),
+            StmtKind::Op { args, instance, .. } => {
+                self.exprs(args)?;
+                instance.as_ref().map_or(Ok(()), |k| self.expr(k))
             }
             StmtKind::When { cond, body } => {
                 self.expr(cond)?;

@@ -173,6 +173,8 @@ pub struct EventInfo {
 #[derive(Clone, Debug, PartialEq)]
 pub struct BehaviourInfo {
     pub name: String,
+    /// Its instance bound (`$Go[8]`); 0 for none.
+    pub instances: u16,
     pub params: Vec<(String, Type)>,
     /// Resources, by index, in the order written.
     pub uses: Vec<u32>,
@@ -795,6 +797,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                         "behaviour",
                         BehaviourInfo {
                             name: d.name.name.clone(),
+                            instances: super::policy::instances(d.instances, diags),
                             params,
                             uses,
                             span: d.name.span,

@@ -203,15 +203,15 @@ impl Snapshot {
         let m = vm.module();
         Snapshot {
             tick: vm.tick_number().saturating_sub(1),
-            behaviours: BehId::rows(m.behaviours.len())
-                .map(|b| (m.behaviours[b.ix()].name.clone(), vm.state(b)))
+            behaviours: BehId::rows(m.behaviour_slots())
+                .map(|b| (m.slot_name(b.0).into_owned(), vm.state(b)))
                 .collect(),
             globals: GlobalId::rows(m.globals.len())
                 .filter_map(|g| Some((m.globals[g.ix()].name.clone(), vm.global(g)?.clone())))
                 .collect(),
             resources: ResourceId::rows(m.resources.len())
                 .map(|r| {
-                    let who = vm.holder(r).map(|b| m.behaviours[b.ix()].name.clone());
+                    let who = vm.holder(r).map(|b| m.slot_name(b.0).into_owned());
                     (m.resources[r.ix()].clone(), who)
                 })
                 .collect(),

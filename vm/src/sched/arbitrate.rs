@@ -120,6 +120,7 @@ mod tests {
         ActId {
             rule: RuleId(r),
             serial: u64::from(r) + 1,
+            slot: 0,
         }
     }
 

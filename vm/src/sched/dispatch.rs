@@ -4,12 +4,13 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
+use super::held::Holding;
 use super::ids::{ActId, BehId, EventId, RuleId, FAULT};
 use super::trace::{Body, HookKind, RuleAction, Source};
 use super::{Origin, TickInputs, Ticket, Vm};
 use crate::thread::{Outcome, Thread};
 use core::cmp::Reverse;
-use rpl_bytecode::module::EventSource;
+use rpl_bytecode::module::{EventSource, Overflow};
 use rpl_bytecode::{Module, Str, Value};
 
 /// Whether a sensor write of `new` over `old` changes nothing: a float by
@@ -125,8 +126,12 @@ impl Vm {
         self.events.collect(event, args, source, holds);
     }
 
-    /// Phase 3: every (rule, occurrence) pair, by level, occurrence, rule.
+    /// Phase 3: the occurrences held for rules that have room again, then
+    /// every (rule, occurrence) pair, by level, occurrence, rule.
     pub(super) fn dispatch(&mut self) {
+        if !self.held.waiting().is_empty() {
+            self.release_all_held();
+        }
         if self.events.now.is_empty() {
             return;
         }
@@ -159,36 +164,79 @@ impl Vm {
         self.scratch.pairs = pairs;
     }
 
+    /// Offers the held occurrences of every rule with room, by level (high
+    /// first), then rule.
+    fn release_all_held(&mut self) {
+        let mut rules: Vec<(Reverse<u32>, RuleId)> = self
+            .held
+            .waiting()
+            .iter()
+            .filter(|&&r| self.acts.room(r))
+            .map(|&r| (Reverse(self.index.level[r.ix()]), r))
+            .collect();
+        rules.sort_unstable();
+        for (_, r) in rules {
+            self.release_held(r);
+        }
+    }
+
+    /// Offers rule `r`'s held occurrences, oldest first, while it has room:
+    /// each as if it occurred now (`released`, then `activated` or
+    /// `guard_failed`).
+    fn release_held(&mut self, r: RuleId) {
+        let event = EventId(self.module().rules[r.ix()].handlers[0].event);
+        while self.acts.room(r) {
+            let Some((args, _)) = self.held.take(r) else {
+                break;
+            };
+            self.rule_record(r, 0, event, RuleAction::Released, 0);
+            self.activate(r, event, &args);
+            self.settle();
+        }
+    }
+
+    /// Runs rule `r`'s top handler on an occurrence; it starts an
+    /// activation if its guard passes.
+    fn activate(&mut self, r: RuleId, event: EventId, args: &[Value]) {
+        let at = self.out.records.len();
+        match self.run_handler(r, 0, args) {
+            Some(true) => {
+                let (id, preempts) = self.acts.start(r);
+                self.arb.dirty |= preempts;
+                self.rule_record_at(at, r, 0, event, RuleAction::Activated, id.slot);
+                self.take_emitted(Origin::Act(id));
+                self.apply_ops(id);
+                self.check_end.push(r);
+            }
+            _ => self.take_emitted(Origin::Nobody),
+        }
+    }
+
     /// Offers an occurrence of `event` to rule `r`.
     fn offer(&mut self, r: RuleId, event: EventId, source: Source, args: &[Value]) {
         let top_event = EventId(self.module().rules[r.ix()].handlers[0].event);
-        let Some(act) = self.acts.get(r).map(|a| a.id) else {
-            if event != top_event {
-                self.rule_record(r, self.first_handler(r, event), event, RuleAction::NotArmed);
-                return;
-            }
-            let at = self.out.records.len();
-            match self.run_handler(r, 0, args) {
-                Some(true) => {
-                    let (id, preempts) = self.acts.start(r);
-                    self.arb.dirty |= preempts;
-                    self.rule_record_at(at, r, 0, event, RuleAction::Activated);
-                    self.take_emitted(Origin::Act(id));
-                    self.apply_ops(id);
-                    self.check_end.push(r);
-                }
-                _ => self.take_emitted(Origin::Nobody),
-            }
-            return;
-        };
         if event == top_event {
-            self.rule_record(r, 0, event, RuleAction::IgnoredLive);
-            self.counters.ignored[r.ix()] += 1;
-            if source == Source::Timer {
-                self.counters.overran[r.ix()] += 1;
+            // Held occurrences came first: they go first.
+            if self.held.has(r) {
+                self.release_held(r);
+            }
+            if self.acts.room(r) {
+                self.activate(r, event, args);
+            } else {
+                self.overflow(r, event, source, args);
             }
             return;
         }
+        let Some(act) = self.acts.get(r).map(|a| a.id) else {
+            self.rule_record(
+                r,
+                self.first_handler(r, event),
+                event,
+                RuleAction::NotArmed,
+                0,
+            );
+            return;
+        };
         // The deepest armed handler for the event wins: children of the
         // entered handlers, from the bottom of the path up.
         let depths = self.acts.get(r).map_or(0, |a| a.path.len());
@@ -210,7 +258,7 @@ impl Vm {
                         path.truncate(depth + 1);
                         path.push(h);
                     }
-                    self.rule_record_at(at, r, h, event, RuleAction::Entered);
+                    self.rule_record_at(at, r, h, event, RuleAction::Entered, 0);
                     self.take_emitted(Origin::Act(act));
                     self.apply_ops(act);
                     self.check_end.push(r);
@@ -225,7 +273,42 @@ impl Vm {
             }
         }
         if !armed {
-            self.rule_record(r, self.first_handler(r, event), event, RuleAction::NotArmed);
+            self.rule_record(
+                r,
+                self.first_handler(r, event),
+                event,
+                RuleAction::NotArmed,
+                0,
+            );
+        }
+    }
+
+    /// An occurrence of rule `r`'s own event with every activation it may
+    /// have live: dropped, or held, as the rule's policy says; whatever is
+    /// dropped is counted and traced.
+    fn overflow(&mut self, r: RuleId, event: EventId, source: Source, args: &[Value]) {
+        let policy = self.module().rules[r.ix()].overflow;
+        let dropped = |vm: &mut Vm, source: Source, action: RuleAction| {
+            vm.rule_record(r, 0, event, action, 0);
+            vm.counters.ignored[r.ix()] += 1;
+            if source == Source::Timer {
+                vm.counters.overran[r.ix()] += 1;
+            }
+        };
+        if policy == Overflow::Drop {
+            return dropped(self, source, RuleAction::IgnoredLive);
+        }
+        match self.held.hold(r, (args.to_vec(), source), policy) {
+            Holding::Full => dropped(self, source, RuleAction::QueueFull),
+            Holding::Queued => {
+                self.rule_record(r, 0, event, RuleAction::Queued, 0);
+                self.counters.queued[r.ix()] += 1;
+            }
+            Holding::Replaced((_, old)) => {
+                dropped(self, old, RuleAction::Superseded);
+                self.rule_record(r, 0, event, RuleAction::Queued, 0);
+                self.counters.queued[r.ix()] += 1;
+            }
         }
     }
 
@@ -246,20 +329,29 @@ impl Vm {
         handler: u32,
         event: EventId,
         action: RuleAction,
+        slot: u16,
     ) {
-        self.rule_record(r, handler, event, action);
+        self.rule_record(r, handler, event, action, slot);
         if let Some(rec) = self.out.records.pop() {
             let at = at.min(self.out.records.len());
             self.out.records.insert(at, rec);
         }
     }
 
-    fn rule_record(&mut self, r: RuleId, handler: u32, event: EventId, action: RuleAction) {
+    fn rule_record(
+        &mut self,
+        r: RuleId,
+        handler: u32,
+        event: EventId,
+        action: RuleAction,
+        slot: u16,
+    ) {
         self.record(Body::Rule {
             rule: r.0,
             handler,
             event: event.0,
             action,
+            slot,
         });
     }
 
@@ -279,12 +371,12 @@ impl Vm {
             Some(Some(Value::Int(1))) => Some(true),
             Some(_) => {
                 self.inst.effects.ops.clear();
-                self.rule_record(r, h, event, RuleAction::GuardFailed);
+                self.rule_record(r, h, event, RuleAction::GuardFailed, 0);
                 Some(false)
             }
             None => {
                 self.inst.effects.ops.clear();
-                self.rule_record(r, h, event, RuleAction::Faulted);
+                self.rule_record(r, h, event, RuleAction::Faulted, 0);
                 None
             }
         }
@@ -305,6 +397,10 @@ impl Vm {
         if t.reset(self.inst.program(), func, args).is_err() {
             self.scratch.thread = Some(t);
             return None;
+        }
+        // A hook knows its instance.
+        if let Some(b) = behaviour {
+            t.set_instance(self.index.slot[b.ix()].1);
         }
         self.inst.effects.clear();
         let left = self
@@ -357,7 +453,7 @@ impl Vm {
 
     /// Runs a hook of behaviour `b`, if it has one.
     pub(super) fn run_hook(&mut self, b: BehId, kind: HookKind) {
-        let Some(func) = self.module().behaviours[b.ix()].hooks.get(kind) else {
+        let Some(func) = self.def(b).hooks.get(kind) else {
             return;
         };
         let args = self.behs[b.ix()]
@@ -367,7 +463,7 @@ impl Vm {
             behaviour: b.0,
             hook: kind,
         });
-        let who = move |m: &Module| m.behaviours[b.ix()].name.clone();
+        let who = move |m: &Module| m.slot_name(b.0).into_owned();
         self.running.hook = true;
         self.run_bounded(func, &args, &who, Some(b), true);
         self.running.hook = false;
@@ -496,7 +592,7 @@ impl Vm {
             }
             Err(message) => {
                 let m = self.module();
-                let name = m.behaviours[b.ix()].name.clone();
+                let name = m.slot_name(b.0).into_owned();
                 let kind = crate::FaultKind::Extern {
                     name: m.externs[ext as usize].name.clone(),
                     message,

@@ -235,7 +235,7 @@ impl Vm {
             }
             Outcome::OutOfFuel => {}
             Outcome::Faulted(f) => {
-                let name = self.module().behaviours[b.ix()].name.clone();
+                let name = self.module().slot_name(b.0).into_owned();
                 let owners = self.behs[b.ix()]
                     .live()
                     .map_or(Vec::new(), |l| l.owners.clone());

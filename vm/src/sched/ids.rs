@@ -17,4 +17,7 @@ pub struct ActId {
     pub rule: RuleId,
     /// Which activation of that rule, counting from 0.
     pub serial: u64,
+    /// Its place among the rule's live activations (`parallel(n)`: 0 to
+    /// n - 1; always 0 for a rule of one).
+    pub slot: u16,
 }

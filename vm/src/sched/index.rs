@@ -3,7 +3,7 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::ids::{EventId, RuleId};
+use super::ids::{BehId, EventId, RuleId};
 use rpl_bytecode::module::EventSource;
 use rpl_bytecode::Module;
 
@@ -23,6 +23,10 @@ pub struct Index {
     /// Whether some rule's `>>` names rule r: only the behaviours such a
     /// rule owns can be preempted by a rule.
     pub preemptable: Vec<bool>,
+    /// Each behaviour slot's behaviour and instance (`Module::instance_of`).
+    pub slot: Vec<(u32, u16)>,
+    /// Each behaviour's slots, instance 0 first.
+    pub slots: Vec<Vec<BehId>>,
 }
 
 impl Index {
@@ -67,7 +71,19 @@ impl Index {
                 }
             }
         }
+        let slot: Vec<(u32, u16)> = (0..m.behaviour_slots() as u32)
+            .map(|s| m.instance_of(s).unwrap_or((0, 0)))
+            .collect();
+        let mut slots = vec![Vec::new(); m.behaviours.len()];
+        for (s, &(b, _)) in slot.iter().enumerate() {
+            slots[b as usize].push(BehId(s as u32));
+        }
+        for v in &mut slots {
+            v.sort_by_key(|s| slot[s.ix()].1);
+        }
         Index {
+            slot,
+            slots,
             preemptable,
             rules_by_event,
             nested_events,

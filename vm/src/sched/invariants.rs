@@ -5,7 +5,7 @@
 use crate::prelude::*;
 
 use super::behaviour::{Block, Life};
-use super::ids::BehId;
+use super::ids::{ActId, BehId};
 use super::Vm;
 use core::cmp::Reverse;
 
@@ -20,10 +20,10 @@ macro_rules! ensure {
 pub fn check(vm: &Vm) -> Result<(), String> {
     let m = vm.module();
     let mut live_count = 0;
-    let mut owned = vec![0u32; m.rules.len()];
+    let mut owned: alloc::collections::BTreeMap<ActId, u32> = Default::default();
     for (i, beh) in vm.behs.iter().enumerate() {
         let b = BehId(i as u32);
-        let name = &m.behaviours[i].name;
+        let name = m.slot_name(i as u32);
         ensure!(
             vm.config.trace == crate::Trace::Essential || beh.shown == beh.seen(),
             "${name}: the trace last showed {:?}, it is {:?}",
@@ -124,13 +124,12 @@ pub fn check(vm: &Vm) -> Result<(), String> {
         ensure!(!l.owners.is_empty(), "${name} is live with no owner");
         let mut level = 0;
         for a in &l.owners {
-            let cur = vm.acts.get(a.rule).map(|x| x.id);
             ensure!(
-                cur == Some(*a),
+                vm.acts.find(*a).is_some(),
                 "${name} is owned by an activation of rule #{} that has ended",
                 a.rule.0
             );
-            owned[a.rule.ix()] += 1;
+            *owned.entry(*a).or_default() += 1;
             level = level.max(vm.index.level[a.rule.ix()]);
         }
         ensure!(
@@ -139,7 +138,7 @@ pub fn check(vm: &Vm) -> Result<(), String> {
             l.level
         );
         // Resources: an active behaviour holds all it uses; a held one none.
-        let uses = &m.behaviours[i].uses;
+        let uses = &vm.def(b).uses;
         for &r in uses {
             let holds = vm.arb.holder[r as usize] == Some(b);
             ensure!(
@@ -192,32 +191,40 @@ pub fn check(vm: &Vm) -> Result<(), String> {
     for (r, h) in vm.arb.holder.iter().enumerate() {
         if let Some(b) = h {
             ensure!(
-                m.behaviours[b.ix()].uses.contains(&(r as u32)),
+                vm.def(*b).uses.contains(&(r as u32)),
                 "${} holds {}, which it does not use",
-                m.behaviours[b.ix()].name,
+                m.slot_name(b.0),
                 m.resources[r]
             );
         }
     }
     // Activations: counted exactly, and none survives with nothing
     // holding it.
-    let mut pending = vec![0u32; m.rules.len()];
+    let mut pending: alloc::collections::BTreeMap<ActId, u32> = Default::default();
     for (_, holds) in vm.events.queued() {
         for a in holds {
             ensure!(
-                vm.acts.get(a.rule).map(|x| x.id) == Some(*a),
+                vm.acts.find(*a).is_some(),
                 "an emitted event holds an ended activation of rule #{}",
                 a.rule.0
             );
-            pending[a.rule.ix()] += 1;
+            *pending.entry(*a).or_default() += 1;
         }
     }
     for a in vm.acts.iter() {
         let r = a.id.rule;
         // What the activation counts against what is there.
         for (what, counted, there) in [
-            ("live behaviours it owns", a.live, owned[r.ix()]),
-            ("held events queued", a.pending, pending[r.ix()]),
+            (
+                "live behaviours it owns",
+                a.live,
+                owned.get(&a.id).copied().unwrap_or(0),
+            ),
+            (
+                "held events queued",
+                a.pending,
+                pending.get(&a.id).copied().unwrap_or(0),
+            ),
         ] {
             ensure!(
                 counted == there,
@@ -232,9 +239,23 @@ pub fn check(vm: &Vm) -> Result<(), String> {
             r.0
         );
     }
+    // Held occurrences: within each rule's queue.
+    for &r in vm.held.waiting() {
+        let most = match m.rules[r.ix()].overflow {
+            rpl_bytecode::module::Overflow::Queue(n) => n as usize,
+            rpl_bytecode::module::Overflow::Latest => 1,
+            rpl_bytecode::module::Overflow::Drop => 0,
+        };
+        ensure!(
+            vm.held.len(r) <= most,
+            "rule #{} holds {} occurrences, past its policy's {most}",
+            r.0,
+            vm.held.len(r)
+        );
+    }
     for &p in vm.acts.live_preemptors() {
         ensure!(
-            vm.acts.get(p).is_some(),
+            vm.acts.is_live(p),
             "rule #{} is a live preemptor without an activation",
             p.0
         );
@@ -246,7 +267,7 @@ pub fn check(vm: &Vm) -> Result<(), String> {
         ensure!(
             ok,
             "ticket {t} is in flight for ${}, which does not wait on it",
-            m.behaviours[b.ix()].name
+            m.slot_name(b.0)
         );
     }
     Ok(())

@@ -14,7 +14,7 @@ use super::behaviour::{Block, Deadline, Hold, Life, Live, Preempt};
 use super::ids::{ActId, BehId, RuleId};
 use super::trace::{Body, HookKind, Reason, RuleAction, State, TicketAction};
 use super::{Trace, Vm};
-use crate::interp::Op;
+use crate::interp::{Op, Who};
 use crate::thread::Thread;
 use core::cmp::Reverse;
 use rpl_bytecode::Value;
@@ -25,15 +25,78 @@ impl Vm {
         let mut ops = core::mem::take(&mut self.scratch.ops);
         core::mem::swap(&mut ops, &mut self.inst.effects.ops);
         for op in ops.drain(..) {
+            let r = act.rule;
             match op {
-                Op::Join(b, args) => self.join(act, BehId(b), args),
-                Op::Suspend(b) => self.suspend(act.rule, BehId(b)),
-                Op::Resume(b) => self.resume(act.rule, BehId(b)),
-                Op::Quit(b) => self.quit(act.rule, BehId(b)),
-                Op::Restart(b, args) => self.restart(act, BehId(b), args),
+                Op::Join(Who::Behaviour(b), args) if self.instanced(b) => {
+                    self.join_new(act, b, args)
+                }
+                Op::Join(w, args) => self.join(act, self.one(w), args),
+                Op::Restart(w, args) => self.restart(act, self.one(w), args),
+                Op::Suspend(w) => self.each(w, |vm, b| vm.suspend(r, b)),
+                Op::Resume(w) => self.each(w, |vm, b| vm.resume(r, b)),
+                Op::Quit(w) => self.each(w, |vm, b| vm.quit(r, b)),
             }
         }
         self.scratch.ops = ops;
+    }
+
+    fn instanced(&self, b: u32) -> bool {
+        self.module().behaviours[b as usize].instances > 0
+    }
+
+    /// The slot an operation on one behaviour or instance names (the
+    /// verifier keeps a plain `restart` off instanced behaviours).
+    fn one(&self, w: Who) -> BehId {
+        match w {
+            Who::Behaviour(b) | Who::Instance(b) => BehId(b),
+        }
+    }
+
+    /// Applies `f` to what `w` names: one instance, or every live instance
+    /// of an instanced behaviour in instance order (instance 0 if none is
+    /// live, so that the operation is traced, as not applied).
+    fn each(&mut self, w: Who, mut f: impl FnMut(&mut Vm, BehId)) {
+        match w {
+            Who::Behaviour(b) if self.instanced(b) => {
+                let mut any = false;
+                for k in 0..self.index.slots[b as usize].len() {
+                    let s = self.index.slots[b as usize][k];
+                    if self.behs[s.ix()].live().is_some() {
+                        any = true;
+                        f(self, s);
+                    }
+                }
+                if !any {
+                    f(self, self.index.slots[b as usize][0]);
+                }
+            }
+            w => f(self, self.one(w)),
+        }
+    }
+
+    /// `join $B(args)` of an instanced behaviour: a new instance, in the
+    /// lowest slot that is not live, owned by `act`. With every instance
+    /// live the join is refused, counted and traced (`full`).
+    fn join_new(&mut self, act: ActId, b: u32, args: Vec<Value>) {
+        let free = self.index.slots[b as usize]
+            .iter()
+            .copied()
+            .find(|s| self.behs[s.ix()].live().is_none());
+        match free {
+            Some(s) => self.join(act, s, args),
+            None => {
+                self.counters.refused[b as usize] += 1;
+                self.record(Body::Op {
+                    op: "join",
+                    behaviour: b,
+                    rule: act.rule.0,
+                    applied: false,
+                    adopted: false,
+                    full: true,
+                    args,
+                });
+            }
+        }
     }
 
     fn op_record(&mut self, op: &'static str, b: BehId, r: RuleId, applied: bool, adopted: bool) {
@@ -56,6 +119,7 @@ impl Vm {
             rule: r.0,
             applied,
             adopted,
+            full: false,
             args,
         });
     }
@@ -90,14 +154,16 @@ impl Vm {
 
     /// A new life of `b`, owned by `act`.
     fn start(&mut self, act: ActId, b: BehId, args: Vec<Value>) {
-        let body = self.module().behaviours[b.ix()].body;
+        let body = self.def(b).body;
         let mut thread = self.scratch.threads.pop().unwrap_or_else(Thread::empty);
-        if let Err(e) = thread.reset(self.inst.program(), body, &args) {
+        let reset = thread.reset(self.inst.program(), body, &args);
+        thread.set_instance(self.index.slot[b.ix()].1);
+        if let Err(e) = reset {
             // The verifier checks the argument window's types, so verified
             // code cannot get here; if it ever did, it is a fault, not a
             // silent drop.
             self.scratch.threads.push(thread);
-            let name = self.module().behaviours[b.ix()].name.clone();
+            let name = self.module().slot_name(b.0).into_owned();
             self.fault(
                 name,
                 format!("join refused: {e}"),
@@ -134,10 +200,7 @@ impl Vm {
             a.live += 1;
         }
         self.arb.live.insert(b);
-        if !self.inst.program().module().behaviours[b.ix()]
-            .uses
-            .is_empty()
-        {
+        if !self.def(b).uses.is_empty() {
             self.arb.users.insert(b);
         }
         if self.index.preemptable[act.rule.ix()] {
@@ -183,11 +246,12 @@ impl Vm {
         let view = View {
             m,
             behs: &self.behs,
+            slot: &self.index.slot,
         };
         if let Some(rule) = arbitrate::preempted_by(&l.owners, self.acts.live_preemptors(), &view) {
             return Some(Preempt::Rule(rule));
         }
-        m.behaviours[b.ix()].uses.iter().find_map(|&r| {
+        self.def(b).uses.iter().find_map(|&r| {
             self.arb.holder[r as usize]
                 .filter(|&h| h != b)
                 .map(|holder| Preempt::Resource {
@@ -403,18 +467,22 @@ impl Vm {
     fn settle_now(&mut self) {
         let mut checks = core::mem::take(&mut self.scratch.checks);
         core::mem::swap(&mut checks, &mut self.check_end);
+        let mut ended = core::mem::take(&mut self.scratch.ended);
         for r in checks.drain(..) {
-            if let Some(preempts) = self.acts.end_if_idle(r) {
-                let event = self.module().rules[r.ix()].handlers[0].event;
+            self.acts.end_idle(r, |slot| ended.push(slot));
+            let event = self.module().rules[r.ix()].handlers[0].event;
+            for slot in ended.drain(..) {
                 self.record(Body::Rule {
                     rule: r.0,
                     handler: 0,
                     event,
                     action: RuleAction::Ended,
+                    slot,
                 });
-                self.arb.dirty |= preempts;
+                self.arb.dirty |= self.acts.preempts(r);
             }
         }
+        self.scratch.ended = ended;
         self.scratch.checks = checks;
     }
 
@@ -451,7 +519,7 @@ impl Vm {
             if l.suspended.is_some() {
                 continue;
             }
-            let uses = &m.behaviours[b.ix()].uses;
+            let uses = &m.behaviours[self.index.slot[b.ix()].0 as usize].uses;
             if !preemption && uses.is_empty() && l.preempted.is_none() {
                 continue;
             }
@@ -468,6 +536,7 @@ impl Vm {
         let view = View {
             m,
             behs: &self.behs,
+            slot: &self.index.slot,
         };
         arbitrate::arbitrate(
             &mut claims,
@@ -498,11 +567,13 @@ impl Vm {
 struct View<'a> {
     m: &'a rpl_bytecode::Module,
     behs: &'a [super::behaviour::Beh],
+    /// Each slot's behaviour and instance.
+    slot: &'a [(u32, u16)],
 }
 
 impl arbitrate::Facts for View<'_> {
     fn uses(&self, b: BehId) -> &[u32] {
-        &self.m.behaviours[b.ix()].uses
+        &self.m.behaviours[self.slot[b.ix()].0 as usize].uses
     }
 
     fn owners(&self, b: BehId) -> &[ActId] {

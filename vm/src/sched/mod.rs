@@ -30,6 +30,7 @@ mod contention;
 mod dispatch;
 mod events;
 mod execute;
+mod held;
 pub mod ids;
 mod index;
 mod invariants;
@@ -331,6 +332,12 @@ pub struct Counters {
     /// The longest run of consecutive ticks on which each behaviour spent
     /// its whole slice.
     pub longest_slice_streak: Vec<u64>,
+    /// Joins of each instanced behaviour refused because every instance
+    /// was live, by behaviour (not slot).
+    pub refused: Vec<u64>,
+    /// Occurrences of each rule's own event held for later (`queue(n)`,
+    /// `latest`) because every activation it may have was live.
+    pub queued: Vec<u64>,
 }
 
 /// What [`Vm::memory`] reports.
@@ -381,6 +388,8 @@ struct Scratch {
     /// completions: raised after the tick's occurrences are collected, so
     /// that their `@Fault` is next tick's, as a sync failure's is (§2.7).
     late_faults: Vec<(String, String, Origin)>,
+    /// Slots of the activations a settle ended.
+    ended: Vec<u16>,
     pairs: Vec<(core::cmp::Reverse<u32>, usize, RuleId)>,
     ready: Vec<ReadyKey>,
     ops: Vec<crate::interp::Op>,
@@ -413,6 +422,8 @@ pub struct Vm {
     due: u64,
     next_join: u64,
     acts: Activations,
+    /// Occurrences held for rules that had no room (`queue(n)`, `latest`).
+    held: held::Held,
     /// Rules whose activation may have nothing left holding it.
     check_end: Vec<RuleId>,
     queues: Queues,
@@ -442,10 +453,12 @@ impl Vm {
     /// An extern the linker lacks or has with another signature.
     pub fn new(program: Verified, linker: Linker, mut config: Config) -> Result<Vm, LinkError> {
         config.check().map_err(|why| LinkError::Config { why })?;
-        let threads = program.module().behaviours.len();
+        // One thread per behaviour slot: an instanced behaviour has its
+        // bound of them.
+        let threads = program.module().behaviour_slots();
         if threads > config.limits.threads {
             return Err(LinkError::Limit {
-                what: "behaviours (green threads)",
+                what: "behaviour instances (green threads)",
                 count: threads,
                 limit: config.limits.threads,
             });
@@ -465,7 +478,7 @@ impl Vm {
                 ));
             }
         }
-        let nb = m.behaviours.len();
+        let nb = m.behaviour_slots();
         let nr = m.rules.len();
         Ok(Vm {
             index: Index::new(&m),
@@ -473,7 +486,8 @@ impl Vm {
             arb: Contention::new(m.resources.len()),
             due: 0,
             next_join: 1,
-            acts: Activations::new(m.rules.iter().map(|r| !r.preempts.is_empty()).collect()),
+            acts: Activations::new(&m.rules),
+            held: held::Held::new(nr),
             check_end: Vec::new(),
             queues: Queues::new(nb),
             timers,
@@ -489,6 +503,8 @@ impl Vm {
                 overran: vec![0; nr],
                 skipped: vec![0; nb],
                 longest_slice_streak: vec![0; nb],
+                refused: vec![0; m.behaviours.len()],
+                queued: vec![0; nr],
             },
             warnings,
             scratch: Scratch::default(),
@@ -502,6 +518,11 @@ impl Vm {
     /// The program's module.
     pub fn module(&self) -> &Module {
         self.inst.program().module()
+    }
+
+    /// The behaviour slot `b` is an instance of.
+    pub(crate) fn def(&self, b: BehId) -> &rpl_bytecode::module::BehaviourDef {
+        &self.module().behaviours[self.index.slot[b.ix()].0 as usize]
     }
 
     /// The configuration it was built with.
@@ -537,6 +558,7 @@ impl Vm {
             || !self.queues.is_empty_ready()
             || self.events.any_next()
             || self.pending.has_auto()
+            || self.held.waiting().iter().any(|&r| self.acts.room(r))
         {
             return now;
         }
@@ -635,7 +657,7 @@ impl Vm {
 
     /// Whether rule `r` has a live activation.
     pub fn rule_live(&self, r: RuleId) -> bool {
-        self.acts.get(r).is_some()
+        self.acts.is_live(r)
     }
 
     /// Memory the program holds now: bytes of live strings, and registers

@@ -101,12 +101,23 @@ pub enum RuleAction {
     /// The rule handles the event only in a nested handler, and none of
     /// those is armed (no live activation, or not on its current path).
     NotArmed,
+    /// The rule's own event occurred with every activation it may have
+    /// live, and was held for later (`queue(n)`, `latest`).
+    Queued,
+    /// As `Queued`, but the queue was full: the occurrence is dropped.
+    QueueFull,
+    /// A held occurrence was replaced by a newer one (`latest`) and is
+    /// dropped.
+    Superseded,
+    /// A held occurrence is offered to the rule now that it has room; an
+    /// `activated` or `guard_failed` record follows.
+    Released,
 }
 
 impl RuleAction {
     /// Every action, in declaration order (`rpl test` checks records by
     /// these names).
-    pub const ALL: [RuleAction; 7] = [
+    pub const ALL: [RuleAction; 11] = [
         RuleAction::Activated,
         RuleAction::Entered,
         RuleAction::IgnoredLive,
@@ -114,6 +125,10 @@ impl RuleAction {
         RuleAction::Faulted,
         RuleAction::Ended,
         RuleAction::NotArmed,
+        RuleAction::Queued,
+        RuleAction::QueueFull,
+        RuleAction::Superseded,
+        RuleAction::Released,
     ];
 
     /// The trace's name for it.
@@ -126,6 +141,10 @@ impl RuleAction {
             RuleAction::Faulted => "faulted",
             RuleAction::Ended => "ended",
             RuleAction::NotArmed => "not_armed",
+            RuleAction::Queued => "queued",
+            RuleAction::QueueFull => "queue_full",
+            RuleAction::Superseded => "superseded",
+            RuleAction::Released => "released",
         }
     }
 }
@@ -213,6 +232,9 @@ pub enum Body {
         event: u32,
         /// What it did.
         action: RuleAction,
+        /// The activation's slot, for a rule of several (`parallel(n)`):
+        /// the trace names it as `activation` only for such a rule.
+        slot: u16,
     },
     /// A behaviour operation a handler asked for.
     Op {
@@ -227,6 +249,9 @@ pub enum Body {
         /// A join of a behaviour live for another activation: it now
         /// belongs to both.
         adopted: bool,
+        /// A join of an instanced behaviour refused because every instance
+        /// was live (counted in `Counters::refused`).
+        full: bool,
         /// The arguments of a `join` or `restart` (empty for the others).
         args: Vec<Value>,
     },
@@ -349,10 +374,15 @@ impl Body {
             | Body::TickStats { .. } => true,
             Body::Rule { action, .. } => matches!(
                 action,
-                RuleAction::IgnoredLive | RuleAction::NotArmed | RuleAction::Faulted
+                RuleAction::IgnoredLive
+                    | RuleAction::NotArmed
+                    | RuleAction::Faulted
+                    | RuleAction::QueueFull
+                    | RuleAction::Superseded
             ),
+            // A join refused at the instance bound is a loss.
+            Body::Op { full, .. } => *full,
             Body::Event { .. }
-            | Body::Op { .. }
             | Body::State { .. }
             | Body::Call { .. }
             | Body::Emit { .. }
@@ -458,11 +488,8 @@ impl Record {
         o.push_str(",\"t_ms\":");
         write_ms(&mut o, self.t_us, self.ms_decimals);
         let _ = write!(o, ",\"kind\":\"{}\"", self.kind());
-        let beh = |b: u32| {
-            m.behaviours
-                .get(b as usize)
-                .map_or("?", |x| x.name.as_str())
-        };
+        // A slot's name: `Go`, or `Go#3` for an instance.
+        let beh = |b: u32| m.slot_name(b);
         let ev = |e: u32| m.events.get(e as usize).map_or("?", |x| x.name.as_str());
         match &self.body {
             Body::Event {
@@ -482,10 +509,16 @@ impl Record {
                 handler,
                 event,
                 action,
+                slot,
             } => {
                 let _ = write!(o, ",\"rule\":{rule},\"handler\":{handler}");
                 field(&mut o, "event", ev(*event));
                 field(&mut o, "action", action.name());
+                if m.rules.get(*rule as usize).is_some_and(|r| r.parallel > 1)
+                    && matches!(action, RuleAction::Activated | RuleAction::Ended)
+                {
+                    let _ = write!(o, ",\"activation\":{slot}");
+                }
             }
             Body::Op {
                 op,
@@ -493,19 +526,27 @@ impl Record {
                 rule,
                 applied,
                 adopted,
+                full,
                 args,
             } => {
                 field(&mut o, "op", op);
-                field(&mut o, "behaviour", beh(*behaviour));
+                // A refused join names the behaviour, not an instance.
+                let who = match m.behaviours.get(*behaviour as usize) {
+                    Some(d) if *full => alloc::borrow::Cow::Borrowed(d.name.as_str()),
+                    _ => beh(*behaviour),
+                };
+                field(&mut o, "behaviour", &who);
                 let _ = write!(o, ",\"rule\":{rule},\"applied\":{applied}");
                 if *adopted {
                     o.push_str(",\"adopted\":true");
                 }
+                if *full {
+                    o.push_str(",\"full\":true");
+                }
                 if !args.is_empty() {
                     o.push_str(",\"args\":");
                     let params = m
-                        .behaviours
-                        .get(*behaviour as usize)
+                        .slot_def(*behaviour)
                         .map(|b| b.params.iter().map(|p| p.1).collect::<Vec<_>>())
                         .unwrap_or_default();
                     write_values(&mut o, args, &params, &m.types);
@@ -522,12 +563,12 @@ impl Record {
                 to,
                 reason,
             } => {
-                field(&mut o, "behaviour", beh(*behaviour));
+                field(&mut o, "behaviour", &beh(*behaviour));
                 field(&mut o, "from", from.name());
                 field(&mut o, "to", to.name());
                 field(&mut o, "reason", &reason_text(m, reason));
                 if let Reason::Resource { holder, .. } = reason {
-                    field(&mut o, "held_by", beh(*holder));
+                    field(&mut o, "held_by", &beh(*holder));
                 }
             }
             Body::Call {
@@ -539,7 +580,7 @@ impl Record {
                 handler,
             } => {
                 let b = (*behaviour != u32::MAX).then_some(*behaviour);
-                write_who(&mut o, b.map(beh), *handler);
+                write_who(&mut o, b.map(beh).as_deref(), *handler);
                 let x = m.externs.get(*ext as usize);
                 field(&mut o, "fn", x.map_or("?", |x| x.name.as_str()));
                 o.push_str(",\"args\":");
@@ -557,7 +598,7 @@ impl Record {
                 hook,
                 text,
             } => {
-                write_who(&mut o, behaviour.map(beh), *handler);
+                write_who(&mut o, behaviour.map(beh).as_deref(), *handler);
                 field(&mut o, "fn", "log");
                 o.push_str(",\"args\":[");
                 write_str(&mut o, text);
@@ -578,7 +619,7 @@ impl Record {
                 }
             }
             Body::Hook { behaviour, hook } => {
-                field(&mut o, "behaviour", beh(*behaviour));
+                field(&mut o, "behaviour", &beh(*behaviour));
                 field(&mut o, "hook", hook.name());
             }
             Body::Emit {
@@ -589,7 +630,7 @@ impl Record {
                 hook,
             } => {
                 event_and_args(&mut o, m, *event, args);
-                write_who(&mut o, behaviour.map(beh), *handler);
+                write_who(&mut o, behaviour.map(beh).as_deref(), *handler);
                 if *hook {
                     o.push_str(",\"hook\":true");
                 }
@@ -599,7 +640,7 @@ impl Record {
                 ticket,
                 action,
             } => {
-                field(&mut o, "behaviour", beh(*behaviour));
+                field(&mut o, "behaviour", &beh(*behaviour));
                 let _ = write!(o, ",\"ticket\":{ticket}");
                 field(&mut o, "action", action.name());
             }
@@ -608,7 +649,7 @@ impl Record {
                 what,
                 ticks,
             } => {
-                field(&mut o, "behaviour", beh(*behaviour));
+                field(&mut o, "behaviour", &beh(*behaviour));
                 field(&mut o, "what", what.name());
                 let _ = write!(o, ",\"ticks\":{ticks}");
             }

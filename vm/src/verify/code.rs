@@ -94,6 +94,10 @@ pub(super) fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyErr
             Instr::Join { b, base } | Instr::Restart { b, base } => {
                 window(base.0, m.behaviours[b.0 as usize].params.len())
             }
+            // The instance after the arguments.
+            Instr::JoinAt { b, base } | Instr::RestartAt { b, base } => {
+                window(base.0, m.behaviours[b.0 as usize].params.len() + 1)
+            }
             _ => true,
         };
         if !fits {
@@ -127,6 +131,35 @@ pub(super) fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyErr
                 Rule::Placement,
                 format!("{} in a {:?} function", ins.name(), f.kind),
             ));
+        }
+        // An instance is named only of an instanced behaviour, and a
+        // restart of one names its instance.
+        let instanced = match *ins {
+            Instr::JoinAt { b, .. }
+            | Instr::SuspendAt { b, .. }
+            | Instr::ResumeAt { b, .. }
+            | Instr::QuitAt { b, .. }
+            | Instr::RestartAt { b, .. } => Some((b, true)),
+            Instr::Restart { b, .. } => Some((b, false)),
+            _ => None,
+        };
+        if let Some((b, wants)) = instanced {
+            let def = &m.behaviours[b.0 as usize];
+            if (def.instances > 0) != wants {
+                return Err(at(
+                    Rule::Placement,
+                    format!(
+                        "{} of ${}, which has {}",
+                        ins.name(),
+                        def.name,
+                        if wants {
+                            "no instance bound"
+                        } else {
+                            "an instance bound (name the instance)"
+                        }
+                    ),
+                ));
+            }
         }
     }
     check_types(m, fi, f)

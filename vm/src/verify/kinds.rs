@@ -562,6 +562,15 @@ pub(super) fn transfer(
                 .collect();
             need_window(s, base.0, &types)?;
         }
+        JoinAt { b, base } | RestartAt { b, base } => {
+            let types: Vec<Type> = m.behaviours[b.0 as usize]
+                .params
+                .iter()
+                .map(|p| p.1)
+                .chain([Type::Int])
+                .collect();
+            need_window(s, base.0, &types)?;
+        }
         // A fixed signature returned above; an instruction without one
         // and without a rule here would be a table the verifier does not
         // know: refuse it rather than let it pass unchecked.
@@ -633,6 +642,7 @@ mod tests {
                 uses: vec![],
                 body: 0,
                 hooks: Hooks::default(),
+                instances: 2,
             }],
             ..Module::default()
         };

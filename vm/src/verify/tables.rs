@@ -168,6 +168,14 @@ pub(super) fn check_tables(m: &Module) -> Result<(), VerifyError> {
                 ));
             }
         }
+        if b.instances as usize > rpl_bytecode::limits::MAX_INSTANCES {
+            return Err(err(
+                Rule::Index,
+                None,
+                None,
+                format!("`${}` has {} instances", b.name, b.instances),
+            ));
+        }
         let mut seen = Vec::new();
         for &r in &b.uses {
             if r as usize >= m.resources.len() || seen.contains(&r) {
@@ -181,7 +189,37 @@ pub(super) fn check_tables(m: &Module) -> Result<(), VerifyError> {
             seen.push(r);
         }
     }
+    // Slot indices are 16-bit in records, as table indices are.
+    if m.behaviour_slots() > rpl_bytecode::limits::MAX_TABLE {
+        return Err(err(
+            Rule::Index,
+            None,
+            None,
+            format!("{} behaviour instances in all", m.behaviour_slots()),
+        ));
+    }
     for (ri, r) in m.rules.iter().enumerate() {
+        // A rule may have up to `parallel` activations, and more than one
+        // only with no nested handler: an occurrence for a nested handler
+        // would not know which activation it is for. A queue holds one or
+        // more.
+        let policy = r.parallel >= 1
+            && r.parallel as usize <= rpl_bytecode::limits::MAX_INSTANCES
+            && (r.parallel == 1 || r.handlers.len() == 1)
+            && r.overflow != rpl_bytecode::module::Overflow::Queue(0);
+        if !policy {
+            return Err(err(
+                Rule::HandlerTree,
+                None,
+                None,
+                format!(
+                    "rule {ri}: parallel {} with {} handlers, overflow {:?}",
+                    r.parallel,
+                    r.handlers.len(),
+                    r.overflow
+                ),
+            ));
+        }
         if r.handlers.is_empty() || r.handlers[0].parent.is_some() {
             return Err(err(
                 Rule::HandlerTree,

@@ -133,6 +133,7 @@ pub fn module(kind: FuncKind, params: &[Type], ret: Type, code: Vec<Instr>) -> M
             uses: vec![],
             body: 2,
             hooks: Hooks::default(),
+            instances: 0,
         }],
         rules: vec![],
         sites: 1,

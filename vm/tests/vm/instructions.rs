@@ -228,6 +228,8 @@ fn a_join_that_does_not_fit_is_a_fault_not_a_silent_drop() {
             parent: None,
             func: 0,
         }],
+        parallel: 1,
+        overflow: Default::default(),
     });
     let v = verify(m).unwrap_or_else(|e| panic!("verify: {e}"));
     let mut l = Linker::new();

@@ -53,6 +53,8 @@ fn with_rule(handlers: Vec<HandlerDef>) -> Module {
         level: 0,
         preempts: vec![],
         handlers,
+        parallel: 1,
+        overflow: Default::default(),
     });
     m
 }
@@ -145,10 +147,18 @@ fn load_and_run(bytes: &[u8], reach: &mut Reach) {
 
 /// A valid header (magic, version, flags, length and checksum) on `payload`.
 fn with_header(payload: &[u8]) -> Vec<u8> {
-    let mut b = b"RPLC\x02\x00\x00\x00".to_vec();
+    let mut b = magic_bytes();
     b.extend_from_slice(&(payload.len() as u32).to_le_bytes());
     b.extend_from_slice(&rpl_bytecode_crc(payload).to_le_bytes());
     b.extend_from_slice(payload);
+    b
+}
+
+/// The magic and this build's format version, with the flags word.
+fn magic_bytes() -> Vec<u8> {
+    let mut b = b"RPLC".to_vec();
+    b.extend_from_slice(&rpl_bytecode::encode::VERSION.to_le_bytes());
+    b.extend_from_slice(&[0, 0]);
     b
 }
 
@@ -173,7 +183,7 @@ fn random_bytes_never_panic() {
     runner(2000)
         .run(&prop::collection::vec(any::<u8>(), 0..600), |bytes| {
             load_and_run(&bytes, &mut bare.borrow_mut());
-            let mut with_magic = b"RPLC\x02\x00\x00\x00".to_vec();
+            let mut with_magic = magic_bytes();
             with_magic.extend_from_slice(&bytes);
             load_and_run(&with_magic, &mut magic.borrow_mut());
             load_and_run(&with_header(&bytes), &mut headed.borrow_mut());

@@ -272,6 +272,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             StmtKind::Op {
                 op,
                 behaviour,
+                instance,
                 args,
                 id,
             } => {
@@ -279,23 +280,43 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     return self.unresolved(behaviour);
                 };
                 let b = BehaviourIdx(ix16(b.0));
-                match op {
-                    BehaviourOp::Join => {
+                match (op, instance) {
+                    (BehaviourOp::Join, None) => {
                         let base = self.args(args, s.span);
                         self.emit(Instr::Join { b, base: Reg(base) });
                     }
-                    BehaviourOp::Suspend => {
-                        self.emit(Instr::Suspend { b });
-                    }
-                    BehaviourOp::Resume => {
-                        self.emit(Instr::Resume { b });
-                    }
-                    BehaviourOp::Quit => {
-                        self.emit(Instr::Quit { b });
-                    }
-                    BehaviourOp::Restart => {
+                    (BehaviourOp::Restart, None) => {
                         let base = self.args(args, s.span);
                         self.emit(Instr::Restart { b, base: Reg(base) });
+                    }
+                    (BehaviourOp::Suspend, None) => {
+                        self.emit(Instr::Suspend { b });
+                    }
+                    (BehaviourOp::Resume, None) => {
+                        self.emit(Instr::Resume { b });
+                    }
+                    (BehaviourOp::Quit, None) => {
+                        self.emit(Instr::Quit { b });
+                    }
+                    // The instance after the arguments.
+                    (BehaviourOp::Join | BehaviourOp::Restart, Some(k)) => {
+                        let mut all = args.clone();
+                        all.push(k.clone());
+                        let base = Reg(self.args(&all, s.span));
+                        self.emit(match op {
+                            BehaviourOp::Join => Instr::JoinAt { b, base },
+                            _ => Instr::RestartAt { b, base },
+                        });
+                    }
+                    (BehaviourOp::Suspend | BehaviourOp::Resume | BehaviourOp::Quit, Some(k)) => {
+                        let r = self.alloc(k.span);
+                        self.expr_into(k, r);
+                        let k = Reg(r);
+                        self.emit(match op {
+                            BehaviourOp::Suspend => Instr::SuspendAt { b, k },
+                            BehaviourOp::Resume => Instr::ResumeAt { b, k },
+                            _ => Instr::QuitAt { b, k },
+                        });
                     }
                 }
             }

@@ -182,6 +182,7 @@ impl<'a> BodyChecker<'a> {
             StmtKind::Op {
                 op,
                 behaviour,
+                instance,
                 args,
                 id,
             } => {
@@ -200,6 +201,40 @@ impl<'a> BodyChecker<'a> {
                     return;
                 };
                 id.set(Some(BehId(b)));
+                let bound = self.syms.behaviours[b as usize].instances;
+                match (instance, bound) {
+                    (Some(k), 0) => {
+                        self.err(
+                            Diagnostic::error(
+                                Code::InstanceMisuse,
+                                k.span,
+                                format!("`${}` has no instances to name", behaviour.name),
+                            )
+                            .with_help(format!(
+                                "declare it with an instance bound, `${}[n]`, to run several",
+                                behaviour.name
+                            )),
+                        );
+                        self.expect(k, Type::Int);
+                    }
+                    (Some(k), _) => {
+                        self.expect(k, Type::Int);
+                    }
+                    (None, n) if n > 0 && *op == BehaviourOp::Restart => {
+                        self.err(
+                            Diagnostic::error(
+                                Code::InstanceMisuse,
+                                s.span,
+                                format!("`restart` of `${}` must name its instance", behaviour.name),
+                            )
+                            .with_help(format!(
+                                "`restart ${}[k](…)` restarts instance k; `quit ${}` then `join ${}(…)` replace them all",
+                                behaviour.name, behaviour.name, behaviour.name
+                            )),
+                        );
+                    }
+                    (None, _) => {}
+                }
                 let params = &self.syms.behaviours[b as usize].params;
                 if matches!(op, BehaviourOp::Join | BehaviourOp::Restart) {
                     if args.len() != params.len() {

@@ -458,7 +458,7 @@ impl Vm {
         let threads = program.module().behaviour_slots();
         if threads > config.limits.threads {
             return Err(LinkError::Limit {
-                what: "behaviour instances (green threads)",
+                what: "behaviours (green threads)",
                 count: threads,
                 limit: config.limits.threads,
             });

@@ -15,6 +15,7 @@ mod embedding;
 mod folding;
 mod generated;
 mod idle;
+mod instances;
 mod instructions;
 mod loop_constants;
 mod mutated;

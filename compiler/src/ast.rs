@@ -349,9 +349,12 @@ pub enum StmtKind {
         /// The loop variable's local number, once checked.
         local: Cell<u32>,
     },
-    /// `for x in xs`: `x` takes each element of a snapshot of `xs`.
+    /// `for x in xs`: `x` takes each element of a snapshot of `xs`;
+    /// `for (i, x) in xs` gives its index too.
     ForEach {
         var: Ident,
+        /// `i` of `for (i, x) in xs`, with its local number once checked.
+        index: Option<(Ident, Cell<u32>)>,
         list: Expr,
         body: Block,
         /// The loop variable's local number, once checked.

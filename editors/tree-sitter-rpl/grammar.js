@@ -98,6 +98,7 @@ module.exports = grammar({
     behaviour_declaration: ($) =>
       seq(
         $.behaviour_name,
+        optional(seq('[', field('instances', $.integer), ']')),
         optional($.parameters),
         optional(seq('uses', commaSep($.identifier))),
         $.block,
@@ -106,7 +107,12 @@ module.exports = grammar({
 
     hook: ($) => seq('on', choice('suspend', 'resume', 'quit'), $.block),
 
-    rule: ($) => seq('#', optional(seq('(', repeat($.relation), ')')), $.handler),
+    rule: ($) =>
+      seq('#', optional(seq('(', repeat(choice($.relation, $.policy)), ')')), $.handler),
+
+    // `queue(64)`, `latest`, `parallel(8)`: a name the compiler checks.
+    policy: ($) =>
+      seq(field('name', $.identifier), optional(seq('(', $.integer, ')')), optional(',')),
 
     relation: ($) =>
       seq(choice('<', '>', '>>'), '(', commaSep($._event_ref), ')', optional(',')),
@@ -177,7 +183,10 @@ module.exports = grammar({
     for_statement: ($) =>
       seq(
         'for',
-        field('variable', $.identifier),
+        choice(
+          field('variable', $.identifier),
+          seq('(', field('index', $.identifier), ',', field('variable', $.identifier), ')'),
+        ),
         'in',
         choice(seq($._expression, '..', $._expression), $._expression),
         $.block,
@@ -209,6 +218,7 @@ module.exports = grammar({
       seq(
         choice('join', 'suspend', 'resume', 'quit', 'restart'),
         $.behaviour_name,
+        optional(seq('[', field('instance', $._expression), ']')),
         optional($.arguments),
         ';',
       ),

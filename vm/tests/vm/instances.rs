@@ -59,13 +59,13 @@ proptest! {
                 events.push((stop, vec![]));
             }
             let lines = tick_lines(&mut vm, &TickInputs { events, ..TickInputs::default() });
-            vm.check_invariants().map_err(|e| TestCaseError::fail(e))?;
+            vm.check_invariants().map_err(TestCaseError::fail)?;
             all.extend(lines);
         }
         // Drain: no more input until nothing is held or live.
         for _ in 0..200 {
             all.extend(tick_lines(&mut vm, &TickInputs::default()));
-            vm.check_invariants().map_err(|e| TestCaseError::fail(e))?;
+            vm.check_invariants().map_err(TestCaseError::fail)?;
         }
         let job_rule = |action: &str| count(&all, &format!(r#""event":"Job","action":"{action}""#));
         let (activated, queued, full, released, guard) = (

@@ -147,8 +147,15 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 }
             }
             StmtKind::ForEach {
-                list, body, local, ..
-            } => self.for_each(list, body, local.get(), s.span),
+                list,
+                body,
+                local,
+                index,
+                ..
+            } => {
+                let index = index.as_ref().map(|(_, at)| at.get());
+                self.for_each(list, body, local.get(), index, s.span)
+            }
             StmtKind::Match { scrutinee, arms } => self.match_stmt(scrutinee, arms),
             StmtKind::For {
                 start,
@@ -347,7 +354,16 @@ impl<'m, 'a> FnGen<'m, 'a> {
 
     /// `for x in xs`: over a snapshot of the list (a value), by index. In
     /// bounded code the loop runs at most the list type's capacity.
-    pub(super) fn for_each(&mut self, list: &Expr, body: &Block, local: u32, span: Span) {
+    /// `index`: the local of `i` in `for (i, x) in xs`, bound to the loop's
+    /// own counter (the checker keeps it from being assigned).
+    pub(super) fn for_each(
+        &mut self,
+        list: &Expr,
+        body: &Block,
+        local: u32,
+        index: Option<u32>,
+        span: Span,
+    ) {
         let table = self.m.analysis.symbols.types.borrow();
         let Some((elem, cap)) = table.elem(list.ty.get()) else {
             return;
@@ -365,6 +381,9 @@ impl<'m, 'a> FnGen<'m, 'a> {
             dst: Reg(i),
             imm: Imm16(0),
         });
+        if let Some(at) = index {
+            self.bind_local(at, i, Type::Int);
+        }
         let x = self.alloc(span);
         self.bind_local(local, x, elem);
         // if !(i < n) skip the loop

@@ -64,6 +64,7 @@ impl<'a> BodyChecker<'a> {
             }
             StmtKind::ForEach {
                 var,
+                index,
                 list,
                 body,
                 local,
@@ -89,6 +90,9 @@ impl<'a> BodyChecker<'a> {
                     None => None,
                 };
                 self.scopes.push(Vec::new());
+                if let Some((i, at)) = index {
+                    at.set(self.declare(&i.name, i.span, Type::Int, false));
+                }
                 local.set(self.declare(&var.name, var.span, elem.unwrap_or(Type::Int), false));
                 self.loop_body(body);
                 self.scopes.pop();

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 #[path = "workloads/mod.rs"]
 mod workloads;
-use workloads::{crowd, crowd_config, press_crowd, started};
+use workloads::{crowd, crowd_config, dispatcher, jobs, press_crowd, started};
 
 fn vm(src: &str) -> Vm {
     let module = rpl::compile(src, "bench.rpl")
@@ -20,7 +20,10 @@ fn vm(src: &str) -> Vm {
     l.allow_missing = true;
     // The scaling benches go past the default thread limit on purpose.
     let mut config = Config::default();
-    config.limits.threads = config.limits.threads.max(program.module().behaviours.len());
+    config.limits.threads = config
+        .limits
+        .threads
+        .max(program.module().behaviour_slots());
     Vm::new(program, l, config).expect("links")
 }
 
@@ -170,5 +173,38 @@ fn dispatch_live(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, dispatch, idle, host_tick, waking, dispatch_live);
+/// The fleet dispatcher of issue 36: 8 robot instances, a queue of 64,
+/// and a burst of 64 jobs every 64 ticks, each job 8 ticks of a robot:
+/// one iteration is a burst's 64 ticks, so the time per element is the
+/// whole cost of one job (dispatch, queueing, release, its robot's life,
+/// the activation's end) with its share of the ticks.
+fn dispatcher_burst(c: &mut Criterion) {
+    let mut g = c.benchmark_group("dispatcher");
+    let mut vm = started(&dispatcher(8), crowd_config(8));
+    let empty = TickInputs::default();
+    let mut first = 0;
+    g.throughput(criterion::Throughput::Elements(64));
+    g.bench_function("8_instances_64_queue_per_burst", |b| {
+        b.iter(|| {
+            let burst = jobs(&vm, first, 64);
+            first += 64;
+            let mut n = vm.tick(&burst).expect("tick").records.len();
+            for _ in 1..64 {
+                n += vm.tick(&empty).expect("tick").records.len();
+            }
+            black_box(n)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    dispatch,
+    idle,
+    host_tick,
+    waking,
+    dispatch_live,
+    dispatcher_burst
+);
 criterion_main!(benches);

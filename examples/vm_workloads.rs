@@ -16,7 +16,7 @@ use workloads::*;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage =
-        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|thread_switch|waypoints|format|format2|machine|machine_enum|nearest|log3|pid|trig|strings|small_calls) N | luac calls N | rpl idle N | rpl wakeK N | rpl quietwakeK N | rpl untilK N | rpl sensors4 N | rpl holdK N | rpl pressK N | rpl preemptK N";
+        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|thread_switch|waypoints|format|format2|machine|machine_enum|nearest|log3|pid|trig|strings|small_calls) N | luac calls N | rpl idle N | rpl wakeK N | rpl quietwakeK N | rpl untilK N | rpl sensors4 N | rpl holdK N | rpl pressK N | rpl preemptK N | rpl dispatchK N";
     let (Some(who), Some(what), Some(n)) = (
         args.get(1),
         args.get(2),
@@ -52,6 +52,13 @@ fn main() {
             vm.tick(&rpl::TickInputs::default()).expect("tick");
         }
         println!("{}", vm.module().behaviours.len());
+        return;
+    }
+    if let Some(k) = what
+        .strip_prefix("dispatch")
+        .and_then(|k| k.parse::<usize>().ok())
+    {
+        dispatched(k, n as u64);
         return;
     }
     if what == "sensors4" {
@@ -166,6 +173,35 @@ fn waking_ticks(k: usize, trace: rpl::Trace, n: u64) {
         runs += vm.tick(&empty).expect("tick").stats.threads_run;
     }
     println!("{runs}");
+}
+
+/// `n` bursts of 64 jobs through the dispatcher of `k` robots (8: the
+/// issue's 8 instances and 64-job queue), one burst every 64 ticks: at 8
+/// robots and 8 ticks a job, each burst is done as the next arrives. For
+/// the Ir of one job: dispatch, queueing, release, the robot's wake and
+/// end, and the activation's end.
+fn dispatched(k: usize, n: u64) {
+    let mut vm = started(&workloads::dispatcher(k), crowd_config(k));
+    let empty = rpl::TickInputs::default();
+    let mut records = 0;
+    for burst in 0..n {
+        let inputs = workloads::jobs(&vm, (burst * 64) as i64, 64);
+        records += vm.tick(&inputs).expect("tick").records.len();
+        for _ in 1..64 {
+            records += vm.tick(&empty).expect("tick").records.len();
+        }
+    }
+    let done = vm
+        .module()
+        .global("done")
+        .and_then(|g| vm.global(g).cloned());
+    let Some(rpl::Value::Int(done)) = done else {
+        unreachable!("`done` is an int global")
+    };
+    // Every burst but the last is done, and none was dropped.
+    assert!(done as u64 >= n.saturating_sub(1) * 64, "{done} jobs done");
+    assert_eq!(vm.counters().ignored[0], 0, "a job was dropped");
+    println!("{records} {done}");
 }
 
 /// `n` ticks in which the host writes four sensors (int, float, bool,

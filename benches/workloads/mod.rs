@@ -433,7 +433,7 @@ pub fn started(src: &str, mut config: Config) -> Vm {
     let program = rpl::verify(module).expect("verifies");
     let mut l = Linker::new();
     l.allow_missing = true;
-    let n = program.module().behaviours.len();
+    let n = program.module().behaviour_slots();
     config.limits.threads = config.limits.threads.max(n);
     let mut vm = Vm::new(program, l, config).expect("links");
     let go = vm.module().event("Go").expect("Go");
@@ -447,6 +447,28 @@ pub fn started(src: &str, mut config: Config) -> Vm {
 
 /// The config of `k` behaviours that each run every tick: a budget they
 /// all fit in.
+/// The fleet dispatcher of issue 36: `k` robot instances, one activation
+/// of the order rule per robot and a queue of 64; each job takes 70 ms
+/// (7 ticks at 10 ms) and its robot is free again in the tick after.
+pub fn dispatcher(k: usize) -> String {
+    format!(
+        "@Go;\n@Job(id: int);\nvar done: int = 0;\n\
+         $Robot[{k}](id: int) {{ wait 70ms; done += 1; }}\n\
+         #(parallel({k}) queue(64)) @Job(id) {{ join $Robot(id); }}\n"
+    )
+}
+
+/// One burst of `n` jobs, numbered from `first`.
+pub fn jobs(vm: &Vm, first: i64, n: usize) -> TickInputs {
+    let job = vm.module().event("Job").expect("Job");
+    TickInputs {
+        events: (0..n as i64)
+            .map(|i| (job, vec![Value::Int(first + i)]))
+            .collect(),
+        ..TickInputs::default()
+    }
+}
+
 pub fn crowd_config(k: usize) -> Config {
     Config {
         budget: 10 * k as u64 + 1_000,

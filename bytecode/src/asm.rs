@@ -666,7 +666,7 @@ impl Asm {
             let t = d.as_type(i as u16);
             let shown = match d {
                 TypeDef::Record { name, .. } | TypeDef::Enum { name, .. } => name.clone(),
-                TypeDef::List { .. } => self.type_name(t),
+                TypeDef::List { .. } | TypeDef::Map { .. } => self.type_name(t),
             };
             if shown == name {
                 return Ok(t);
@@ -706,6 +706,12 @@ impl Asm {
                 name: name.trim().to_string(),
                 variants: list(vs).map(String::from).collect(),
             })
+        } else if let Some(r) = rest.strip_prefix("map t") {
+            let (pair, cap) = r.split_once(';').ok_or("expected `map tN; CAP`")?;
+            Ok(TypeDef::Map {
+                pair: pair.trim().parse().map_err(|_| "a bad pair type")?,
+                cap: cap.trim().parse().map_err(|_| "a bad capacity")?,
+            })
         } else if let Some(r) = rest.strip_prefix('[') {
             let (elem, cap) = r
                 .strip_suffix(']')
@@ -717,7 +723,7 @@ impl Asm {
             })
         } else {
             Err(format!(
-                "expected `type`, `enum` or `[T; N]`, found `{rest}`"
+                "expected `type`, `enum`, `map tN; N` or `[T; N]`, found `{rest}`"
             ))
         }
     }

@@ -356,6 +356,7 @@ impl Reader<'_> {
             6 => Type::Record(self.type_index()?),
             7 => Type::List(self.type_index()?),
             8 => Type::Enum(self.type_index()?),
+            9 => Type::Map(self.type_index()?),
             tag => {
                 self.pos -= 1;
                 return Err(self.error(DecodeErrorKind::BadTag { what: "type", tag }));
@@ -384,6 +385,11 @@ impl Reader<'_> {
                 let n = self.count("variants", MAX_TABLE, 1)?;
                 let variants = (0..n).map(|_| self.str()).collect::<R<_>>()?;
                 TypeDef::Enum { name, variants }
+            }
+            3 => {
+                let pair = self.type_index()?;
+                let cap = self.index("map capacity", u16::MAX.into())? as u16;
+                TypeDef::Map { pair, cap }
             }
             tag => {
                 self.pos -= 1;
@@ -946,7 +952,7 @@ mod tests {
                 }
             )
         );
-        let mut r = reader(&[5, 9]);
+        let mut r = reader(&[5, 10]);
         assert_eq!(r.ty(), Ok(Type::Duration));
         assert_eq!(
             kind_at(r.ty()),
@@ -954,7 +960,7 @@ mod tests {
                 101,
                 BadTag {
                     what: "type",
-                    tag: 9
+                    tag: 10
                 }
             )
         );

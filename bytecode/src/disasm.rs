@@ -36,6 +36,7 @@ pub fn disassemble(m: &Module) -> String {
                 format!("t{i:<4} type {name} = {{ {} }}", fs.join(", "))
             }
             crate::TypeDef::List { elem, cap } => format!("t{i:<4} [{}; {cap}]", tn(*elem)),
+            crate::TypeDef::Map { pair, cap } => format!("t{i:<4} map t{pair}; {cap}"),
             crate::TypeDef::Enum { name, variants } => {
                 format!("t{i:<4} enum {name} {{ {} }}", variants.join(", "))
             }

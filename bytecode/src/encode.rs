@@ -46,6 +46,7 @@ pub(crate) fn type_tag(t: Type) -> u8 {
         Type::Record(_) => 6,
         Type::List(_) => 7,
         Type::Enum(_) => 8,
+        Type::Map(_) => 9,
     }
 }
 
@@ -125,6 +126,11 @@ impl Writer {
                 for v in variants {
                     self.str(v);
                 }
+            }
+            TypeDef::Map { pair, cap } => {
+                self.u8(3);
+                self.uvar((*pair).into());
+                self.uvar((*cap).into());
             }
         }
     }

@@ -238,6 +238,12 @@ macro_rules! for_each_op {
             0xA5 Sort { a: Reg } [custom] any "sort the list R[a] in the order of `Min`; a shared list is copied first";
             0xA6 SortBy { a: Reg, i: Count } [custom] any "sort the list of records R[a] by field i, in the order of `Min`, records with equal keys kept in their order (stable); a shared list is copied first";
             0xA7 Slice { dst: Reg, a: Reg, i: Reg } [custom] any "R[dst] := a new list of the type of R[a] holding R[a][R[i]..R[i+1]]; fault unless 0 <= R[i] <= R[i+1] <= len(R[a]), or past the memory limit";
+            // ---- bounded maps: pairs in key order (ints, strings bytewise, enums)
+            0xA8 MapGet { dst: Reg, a: Reg, k: Reg } [custom] any "R[dst] := the value at key R[k] of the map R[a]; fault if there is none";
+            0xA9 MapGetOr { dst: Reg, a: Reg, k: Reg } [custom] any "R[dst] := the value at key R[k] of the map R[a] if there is one, else R[dst] is left as it is (the default)";
+            0xAA MapInsert { a: Reg, k: Reg, v: Reg } [custom] any "the map R[a] at key R[k] := R[v], a pair added in key order if the key is new; fault if it is new and the map is full, or past the memory limit; a shared map is copied first";
+            0xAB MapRemove { dst: Reg, a: Reg, k: Reg } [custom] any "R[dst] := whether the map R[a] had key R[k], whose pair is removed; a shared map is copied first";
+            0xAC MapHas { dst: Reg, a: Reg, k: Reg } [custom] any "R[dst] := whether the map R[a] has key R[k]";
         }
     };
 }

@@ -35,5 +35,5 @@ pub use decode::{decode, decode_with, DecodeError, DecodeErrorKind, DecodeLimits
 pub use encode::encode;
 pub use instr::Instr;
 pub use module::Module;
-pub use types::{type_name, Type, TypeDef, MAX_FIELDS};
+pub use types::{map_types, type_name, Type, TypeDef, MAX_FIELDS};
 pub use value::{Agg, Charge, Str, StrMeter, Value, REGISTER_BYTES};

@@ -25,9 +25,7 @@ pub fn type_depths(types: &[crate::TypeDef]) -> Result<Vec<usize>, usize> {
     for (i, d) in types.iter().enumerate() {
         let of = |t: &Type, depth: &[usize]| -> Result<usize, usize> {
             match t.def() {
-                Some(j) if matches!(t, Type::Record(_) | Type::List(_)) => {
-                    depth.get(j as usize).copied().ok_or(i)
-                }
+                Some(j) if t.is_aggregate() => depth.get(j as usize).copied().ok_or(i),
                 _ => Ok(0),
             }
         };
@@ -40,6 +38,7 @@ pub fn type_depths(types: &[crate::TypeDef]) -> Result<Vec<usize>, usize> {
                 m
             }
             TypeDef::List { elem, .. } => of(elem, &depth)?,
+            TypeDef::Map { pair, .. } => of(&Type::Record(*pair), &depth)?,
             TypeDef::Enum { .. } => {
                 depth.push(0);
                 continue;

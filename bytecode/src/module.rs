@@ -33,8 +33,8 @@ impl Const {
             Const::Float(x) => Value::Float(*x),
             Const::Str(s) => Value::Str(Str::unmetered(s.as_str())),
             Const::Agg(t, items) => {
-                let cap = match types.get(*t as usize) {
-                    Some(TypeDef::List { cap, .. }) => *cap,
+                let cap = match types.get(*t as usize).and_then(TypeDef::items) {
+                    Some((_, cap)) => cap,
                     _ => items.len() as u16,
                 };
                 Value::Agg(Agg::unmetered(

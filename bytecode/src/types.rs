@@ -31,6 +31,9 @@ pub enum Type {
     /// An enum (`enum Mode { Idle, … }`), by index in the type table
     /// ([`TypeDef::Enum`]). At run time a variant is its index, an int.
     Enum(u16),
+    /// A bounded map (`{string: int; 8}`), by index in the type table
+    /// ([`TypeDef::Map`]).
+    Map(u16),
 }
 
 /// A composite type: an entry of the module's type table. An entry refers
@@ -59,6 +62,17 @@ pub enum TypeDef {
         /// The variants (at least one, at most 65535).
         variants: Vec<String>,
     },
+    /// At most `cap` entries, each a `pair` record `{ key: K, value: V }`
+    /// (an earlier entry of the table), kept in key order: ints by value,
+    /// strings bytewise, enums by variant. A map's value holds its pairs
+    /// as a list's holds its elements, so reading one by position, and
+    /// walking them, is a list's reading.
+    Map {
+        /// The record type of its entries, by table index.
+        pair: u16,
+        /// The most entries, fixed at compile time (1..=65535).
+        cap: u16,
+    },
 }
 
 impl TypeDef {
@@ -68,7 +82,28 @@ impl TypeDef {
             TypeDef::Record { .. } => Type::Record(i),
             TypeDef::List { .. } => Type::List(i),
             TypeDef::Enum { .. } => Type::Enum(i),
+            TypeDef::Map { .. } => Type::Map(i),
         }
+    }
+
+    /// What a list or a map holds by position, and how many at most: a
+    /// list's elements, a map's pairs.
+    pub fn items(&self) -> Option<(Type, u16)> {
+        match self {
+            TypeDef::List { elem, cap } => Some((*elem, *cap)),
+            TypeDef::Map { pair, cap } => Some((Type::Record(*pair), *cap)),
+            _ => None,
+        }
+    }
+}
+
+/// A map's key and value types, from its pair record.
+pub fn map_types(types: &[TypeDef], pair: u16) -> Option<(Type, Type)> {
+    match types.get(pair as usize) {
+        Some(TypeDef::Record { fields, .. }) if fields.len() == 2 => {
+            Some((fields[0].1, fields[1].1))
+        }
+        _ => None,
     }
 }
 
@@ -85,6 +120,17 @@ pub fn type_name(types: &[TypeDef], t: Type) -> String {
         },
         Type::List(i) => match types.get(i as usize) {
             Some(TypeDef::List { elem, cap }) => format!("[{}; {cap}]", type_name(types, *elem)),
+            _ => format!("<type {i}>"),
+        },
+        Type::Map(i) => match types.get(i as usize) {
+            Some(TypeDef::Map { pair, cap }) => match map_types(types, *pair) {
+                Some((k, v)) => format!(
+                    "{{{}: {}; {cap}}}",
+                    type_name(types, k),
+                    type_name(types, v)
+                ),
+                None => format!("<type {i}>"),
+            },
             _ => format!("<type {i}>"),
         },
         _ => t.name().to_string(),
@@ -119,20 +165,27 @@ impl Type {
             Type::Record(_) => "record",
             Type::List(_) => "list",
             Type::Enum(_) => "enum",
+            Type::Map(_) => "map",
         }
     }
 
     /// The type-table entry it refers to, for composite types.
     pub fn def(self) -> Option<u16> {
         match self {
-            Type::Record(i) | Type::List(i) | Type::Enum(i) => Some(i),
+            Type::Record(i) | Type::List(i) | Type::Enum(i) | Type::Map(i) => Some(i),
             _ => None,
         }
     }
 
-    /// Whether its values are aggregates (`Value::Agg`): records and lists.
+    /// Whether its values are aggregates (`Value::Agg`): records, lists
+    /// and maps.
     pub fn is_aggregate(self) -> bool {
-        matches!(self, Type::Record(_) | Type::List(_))
+        matches!(self, Type::Record(_) | Type::List(_) | Type::Map(_))
+    }
+
+    /// Whether it may key a map: ints, strings and enums.
+    pub fn is_key(self) -> bool {
+        matches!(self, Type::Int | Type::String | Type::Enum(_))
     }
 
     /// Whether `<`, `<=`, `>`, `>=` are defined on this type.

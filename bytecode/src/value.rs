@@ -459,10 +459,12 @@ impl Value {
                 )),
                 _ => Value::Int(0),
             },
-            crate::Type::List(i) => match types.get(i as usize) {
-                Some(TypeDef::List { cap, .. }) => Value::Agg(Agg::unmetered(Vec::new(), *cap)),
-                _ => Value::Int(0),
-            },
+            crate::Type::List(i) | crate::Type::Map(i) => {
+                match types.get(i as usize).and_then(TypeDef::items) {
+                    Some((_, cap)) => Value::Agg(Agg::unmetered(Vec::new(), cap)),
+                    _ => Value::Int(0),
+                }
+            }
             _ => Value::Int(0),
         }
     }
@@ -512,6 +514,27 @@ impl Value {
                     a.cap() == *cap
                         && a.items().len() <= *cap as usize
                         && a.items().iter().all(|v| v.fits_in(*elem, types))
+                }
+                // Pairs that fit, in strictly increasing key order.
+                (Type::Map(_), Some(TypeDef::Map { pair, cap })) => {
+                    let key = |v: &Value| match v {
+                        Value::Agg(p) => p.items().first().cloned(),
+                        _ => None,
+                    };
+                    a.cap() == *cap
+                        && a.items().len() <= *cap as usize
+                        && a.items()
+                            .iter()
+                            .all(|v| v.fits_in(Type::Record(*pair), types))
+                        && a.items()
+                            .windows(2)
+                            .all(|w| match (key(&w[0]), key(&w[1])) {
+                                (Some(Value::Int(x)), Some(Value::Int(y))) => x < y,
+                                (Some(Value::Str(x)), Some(Value::Str(y))) => {
+                                    x.as_str() < y.as_str()
+                                }
+                                _ => false,
+                            })
                 }
                 _ => false,
             },
@@ -664,6 +687,27 @@ impl<'a> fmt::Display for Display<'a> {
                     write!(f, "{}", inner(v, elem))?;
                 }
                 f.write_str("]")
+            }
+            // `{1: "a", 2: "b"}`, in key order.
+            (Value::Agg(a), Type::Map(_)) => {
+                let Some((kt, vt)) = (match def {
+                    Some(TypeDef::Map { pair, .. }) => crate::map_types(self.types, *pair),
+                    _ => None,
+                }) else {
+                    return write!(f, "{a:?}");
+                };
+                f.write_str("{")?;
+                for (n, p) in a.items().iter().enumerate() {
+                    if n > 0 {
+                        f.write_str(", ")?;
+                    }
+                    if let Value::Agg(p) = p {
+                        if let [k, v] = p.items() {
+                            write!(f, "{}: {}", inner(k, kt), inner(v, vt))?;
+                        }
+                    }
+                }
+                f.write_str("}")
             }
             (Value::Agg(a), _) => write!(f, "{a:?}"),
             (Value::Str(s), Type::String) if self.nested => write!(f, "{:?}", s.as_str()),

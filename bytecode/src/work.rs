@@ -56,7 +56,7 @@ impl Weights {
             .iter()
             .map(|d| match d {
                 TypeDef::Record { fields, .. } => fields.len() as u64,
-                TypeDef::List { cap, .. } => u64::from(*cap),
+                TypeDef::List { cap, .. } | TypeDef::Map { cap, .. } => u64::from(*cap),
                 TypeDef::Enum { .. } => 0,
             })
             .collect();
@@ -76,7 +76,7 @@ impl Weights {
                     .collect();
                 if missing.is_empty() || depth > crate::limits::MAX_TYPE_DEPTH + 1 {
                     let w = |ty: &Type| match ty.def().map(usize::from) {
-                        Some(k) if matches!(ty, Type::Record(_) | Type::List(_)) => {
+                        Some(k) if ty.is_aggregate() => {
                             deep.get(k).copied().flatten().unwrap_or(u64::MAX)
                         }
                         _ => 1,
@@ -88,6 +88,9 @@ impl Weights {
                         TypeDef::List { elem, cap } => {
                             1u64.saturating_add(u64::from(*cap).saturating_mul(w(elem)))
                         }
+                        TypeDef::Map { pair, cap } => 1u64.saturating_add(
+                            u64::from(*cap).saturating_mul(w(&Type::Record(*pair))),
+                        ),
                         TypeDef::Enum { .. } => 1,
                     };
                     deep[t] = Some(v);
@@ -112,7 +115,7 @@ impl Weights {
     /// The deep weight of a value of type `t` (1 for a scalar).
     pub fn deep(&self, t: Type) -> u64 {
         match t {
-            Type::Record(i) | Type::List(i) => {
+            Type::Record(i) | Type::List(i) | Type::Map(i) => {
                 self.deep.get(i as usize).copied().unwrap_or(u64::MAX)
             }
             _ => 1,
@@ -123,7 +126,7 @@ impl Weights {
     /// scalar).
     pub fn shallow(&self, t: Type) -> u64 {
         match t {
-            Type::Record(i) | Type::List(i) => {
+            Type::Record(i) | Type::List(i) | Type::Map(i) => {
                 self.shallow.get(i as usize).copied().unwrap_or(u64::MAX)
             }
             _ => 0,
@@ -136,6 +139,7 @@ fn children(d: &TypeDef) -> Vec<Type> {
     match d {
         TypeDef::Record { fields, .. } => fields.iter().map(|(_, t)| *t).collect(),
         TypeDef::List { elem, .. } => vec![*elem],
+        TypeDef::Map { pair, .. } => vec![Type::Record(*pair)],
         TypeDef::Enum { .. } => Vec::new(),
     }
 }
@@ -157,7 +161,7 @@ impl RegTypes {
         let mut sets: Vec<Vec<u16>> = vec![Vec::new(); 256];
         let add = |sets: &mut Vec<Vec<u16>>, r: Reg, t: Type| -> bool {
             let Some(i) = t.def() else { return false };
-            if !matches!(t, Type::Record(_) | Type::List(_)) {
+            if !t.is_aggregate() {
                 return false;
             }
             let s = &mut sets[r.0 as usize];
@@ -218,8 +222,19 @@ impl RegTypes {
                     | Instr::Remove { dst, a, .. }
                     | Instr::SwapRemove { dst, a, .. } => sets[a.0 as usize]
                         .iter()
+                        .filter_map(|&t| {
+                            let (elem, _) = m.types.get(t as usize)?.items()?;
+                            Some((dst, elem))
+                        })
+                        .collect(),
+                    // A map's value, by its pair record's second field.
+                    Instr::MapGet { dst, a, .. } | Instr::MapGetOr { dst, a, .. } => sets
+                        [a.0 as usize]
+                        .iter()
                         .filter_map(|&t| match m.types.get(t as usize) {
-                            Some(TypeDef::List { elem, .. }) => Some((dst, *elem)),
+                            Some(TypeDef::Map { pair, .. }) => {
+                                crate::map_types(&m.types, *pair).map(|(_, v)| (dst, v))
+                            }
                             _ => None,
                         })
                         .collect(),
@@ -296,6 +311,12 @@ pub fn sort_units(n: u64) -> u64 {
     n.saturating_mul(u64::from(u64::BITS - n.leading_zeros()))
 }
 
+/// What finding a key among `n` pairs costs: the steps of a binary
+/// search, the bits of `n`.
+pub fn search_units(n: u64) -> u64 {
+    u64::from(u64::BITS - n.leading_zeros())
+}
+
 /// The most fuel instruction `ins` of a function may charge past its own
 /// unit, by the types its operands may have (see the module doc).
 pub fn extra(m: &Module, w: &Weights, regs: &RegTypes, ins: Instr) -> u64 {
@@ -330,6 +351,20 @@ pub fn extra(m: &Module, w: &Weights, regs: &RegTypes, ins: Instr) -> u64 {
         Instr::PushG { g, .. } | Instr::PopG { g, .. } => {
             m.globals.get(g.0 as usize).map_or(0, |x| w.shallow(x.ty))
         }
+        // A map's search, over at most its capacity.
+        Instr::MapGet { a, .. } | Instr::MapGetOr { a, .. } | Instr::MapHas { a, .. } => regs.most(
+            a,
+            m,
+            |t| search_units(w.shallow(t)),
+            search_units(w.max_shallow),
+        ),
+        // The search, a copy if shared, and the pairs moved.
+        Instr::MapInsert { a, .. } | Instr::MapRemove { a, .. } => regs.most(
+            a,
+            m,
+            |t| search_units(w.shallow(t)).saturating_add(w.shallow(t).saturating_mul(2)),
+            search_units(w.max_shallow).saturating_add(w.max_shallow.saturating_mul(2)),
+        ),
         _ => 0,
     }
 }

@@ -104,7 +104,7 @@ impl RplType {
             // Not reached: a C host declares scalar signatures only, so an
             // extern, event or sensor of a record or list type never links
             // (`docs/embedding.md`, "C").
-            Type::Record(_) | Type::List(_) => RplType::Unit,
+            Type::Record(_) | Type::List(_) | Type::Map(_) => RplType::Unit,
         }
     }
 }

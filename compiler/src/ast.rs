@@ -54,13 +54,20 @@ pub enum TypeExpr {
         cap: Box<Expr>,
         span: Span,
     },
+    /// `{K: V; N}`: a bounded map.
+    Map {
+        key: Box<TypeExpr>,
+        value: Box<TypeExpr>,
+        cap: Box<Expr>,
+        span: Span,
+    },
 }
 
 impl TypeExpr {
     pub fn span(&self) -> Span {
         match self {
             TypeExpr::Named(id) => id.span,
-            TypeExpr::List { span, .. } => *span,
+            TypeExpr::List { span, .. } | TypeExpr::Map { span, .. } => *span,
         }
     }
 }
@@ -486,8 +493,9 @@ pub enum NameRef {
     Builtin(u32),
 }
 
-/// A list's methods: the one table sema reads names from and codegen
-/// reads the resolved method from.
+/// A list's and a map's methods: the one table sema reads names from and
+/// codegen reads the resolved method from. `insert` and `remove` of a map
+/// resolve to `MapInsert` and `MapRemove` by the receiver's type.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ListMethod {
     /// `xs.len()`
@@ -519,10 +527,21 @@ pub enum ListMethod {
     SortByKey(u8),
     /// `xs.slice(i, j)`: a new list of `xs[i..j]`.
     Slice,
+    /// `m.get(k)`: a map's value at `k`; faults if there is none.
+    Get,
+    /// `m.get_or(k, d)`: a map's value at `k`, or `d`.
+    GetOr,
+    /// `m.contains_key(k)`
+    ContainsKey,
+    /// `m.insert(k, v)` on a map (resolved from `insert` by the
+    /// receiver's type): changes the map.
+    MapInsert,
+    /// `m.remove(k)` on a map: whether it had `k`; changes the map.
+    MapRemove,
 }
 
 impl ListMethod {
-    pub const ALL: [ListMethod; 14] = [
+    pub const ALL: [ListMethod; 17] = [
         ListMethod::Len,
         ListMethod::Push,
         ListMethod::Pop,
@@ -537,6 +556,9 @@ impl ListMethod {
         ListMethod::Sort,
         ListMethod::SortByKey(0),
         ListMethod::Slice,
+        ListMethod::Get,
+        ListMethod::GetOr,
+        ListMethod::ContainsKey,
     ];
 
     pub fn name(self) -> &'static str {
@@ -555,6 +577,11 @@ impl ListMethod {
             ListMethod::Sort => "sort",
             ListMethod::SortByKey(_) => "sort_by_key",
             ListMethod::Slice => "slice",
+            ListMethod::Get => "get",
+            ListMethod::GetOr => "get_or",
+            ListMethod::ContainsKey => "contains_key",
+            ListMethod::MapInsert => "insert",
+            ListMethod::MapRemove => "remove",
         }
     }
 
@@ -575,6 +602,11 @@ impl ListMethod {
             ListMethod::Sort => "sort()",
             ListMethod::SortByKey(_) => "sort_by_key(field)",
             ListMethod::Slice => "slice(i, j)",
+            ListMethod::Get => "get(k)",
+            ListMethod::GetOr => "get_or(k, default)",
+            ListMethod::ContainsKey => "contains_key(k)",
+            ListMethod::MapInsert => "insert(k, v)",
+            ListMethod::MapRemove => "remove(k)",
         }
     }
 
@@ -667,6 +699,7 @@ impl Expr {
             | ExprKind::TimeOfDay(_)
             | ExprKind::Name(..)
             | ExprKind::Variant(..)
+            | ExprKind::EmptyMap
             | ExprKind::Error => {}
             ExprKind::Call(_, args, _) | ExprKind::List(args) => args.iter().for_each(f),
             ExprKind::Unary(_, a) | ExprKind::Field(a, ..) => f(a),
@@ -786,6 +819,8 @@ pub enum ExprKind {
     Variant(Ident, Ident, Cell<u16>),
     /// `[a, b, c]`: its type (and capacity) comes from where it goes.
     List(Vec<Expr>),
+    /// `{}`: an empty map, its type from where it goes.
+    EmptyMap,
     /// `e.name`, with the field's position once checked.
     Field(Box<Expr>, Ident, Cell<u8>),
     /// `e[i]`.

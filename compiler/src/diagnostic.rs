@@ -93,6 +93,8 @@ codes! {
     ListLiteral = "E0208", Error, "list literal without a list type, or past its capacity";
     NonExhaustive = "E0209", Error, "`match` does not cover every variant";
     RecordFields = "E0210", Error, "record literal with a missing or repeated field";
+    BadMapKey = "E0211", Error, "a map key that is not an int, a string or an enum";
+    MapCrossing = "E0212", Error, "a map where a value crosses to the host";
     // Arity.
     CallArity = "E0300", Error, "wrong number of arguments to a function";
     EventArity = "E0301", Error, "wrong number of event values";

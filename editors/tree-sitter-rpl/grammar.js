@@ -135,8 +135,9 @@ module.exports = grammar({
     input_parameter: ($) => seq(field('name', $.identifier), optional(seq(':', $._type))),
     return_type: ($) => seq('->', $._type),
 
-    _type: ($) => choice(alias($.identifier, $.type_name), $.list_type),
+    _type: ($) => choice(alias($.identifier, $.type_name), $.list_type, $.map_type),
     list_type: ($) => seq('[', $._type, ';', $._expression, ']'),
+    map_type: ($) => seq('{', $._type, ':', $._type, ';', $._expression, '}'),
 
     block: ($) => seq('{', repeat($._statement), '}'),
 
@@ -277,6 +278,7 @@ module.exports = grammar({
         $.record,
         $.variant,
         $.list,
+        $.empty_map,
         $.parenthesized,
       ),
 
@@ -285,6 +287,7 @@ module.exports = grammar({
     field_init: ($) => seq(field('name', $.identifier), ':', $._expression),
     variant: ($) => seq(field('enum', $.identifier), '::', field('variant', $.identifier)),
     list: ($) => seq('[', commaSep($._expression), ']'),
+    empty_map: (_) => seq('{', '}'),
     parenthesized: ($) => seq('(', $._expression, ')'),
 
     boolean: (_) => choice('true', 'false'),

@@ -262,7 +262,7 @@ mod tests {
                 ],
                 Str => vec![text_value(""), text_value("12"), text_value("Ab c")],
                 // No native takes or gives a composite type.
-                Unit | Type::Record(_) | Type::List(_) | Type::Enum(_) => vec![],
+                Unit | Type::Record(_) | Type::List(_) | Type::Enum(_) | Type::Map(_) => vec![],
             }
         };
         let meter = StrMeter::new(1 << 16);

@@ -70,6 +70,16 @@ pub enum FaultKind {
         /// The capacity.
         cap: u16,
     },
+    /// `m.get(k)` of a key the map does not have.
+    NoKey {
+        /// The key, as the message shows it.
+        key: String,
+    },
+    /// `m.insert(k, v)` of a new key into a full map.
+    MapFull {
+        /// The capacity.
+        cap: u16,
+    },
     /// An operation named an instance past its behaviour's bound.
     NoInstance {
         /// The instance named.
@@ -116,6 +126,8 @@ impl fmt::Display for FaultKind {
             FaultKind::InsertFull { cap } => {
                 write!(f, "insert into a full list (capacity {cap})")
             }
+            FaultKind::NoKey { key } => write!(f, "key {key} not in the map"),
+            FaultKind::MapFull { cap } => write!(f, "insert into a full map (capacity {cap})"),
             FaultKind::NoInstance { k, bound } => {
                 write!(f, "instance {k} out of range for a behaviour of {bound} instances")
             }

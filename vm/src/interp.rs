@@ -153,6 +153,17 @@ macro_rules! list_methods {
     };
 }
 
+/// The instructions `crate::maps` runs, as one pattern.
+macro_rules! map_methods {
+    () => {
+        Instr::MapGet { .. }
+            | Instr::MapGetOr { .. }
+            | Instr::MapInsert { .. }
+            | Instr::MapRemove { .. }
+            | Instr::MapHas { .. }
+    };
+}
+
 /// Why an out-of-line instruction did not complete.
 pub(crate) enum Cold {
     /// It faulted.
@@ -711,6 +722,7 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 // The other list methods go on from `cold` to
                 // `lists::method`, out of `cold`'s own body.
                 | list_methods!()
+                | map_methods!()
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
                 // The fuel goes in and out by value: a `&mut` to it would
@@ -942,12 +954,13 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
             fr[reg(dst)] = Value::Agg(v);
         }
         Instr::MakeList { dst, t } => {
-            let Some(TypeDef::List { cap, .. }) = module.types.get(t.0 as usize) else {
+            // An empty list, or an empty map.
+            let Some((_, cap)) = module.types.get(t.0 as usize).and_then(TypeDef::items) else {
                 return Err(FaultKind::TypeConfusion.into());
             };
             let v = env
                 .meter
-                .make_agg(Vec::new(), *cap)
+                .make_agg(Vec::new(), cap)
                 .ok_or(FaultKind::MemoryLimit)?;
             fr[reg(dst)] = Value::Agg(v);
         }
@@ -1156,6 +1169,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
             env.effects.ops.push(Op::Quit(who));
         }
         list_methods!() => return crate::lists::method(env, fr, ins, fuel),
+        map_methods!() => return crate::maps::method(env, fr, ins, fuel),
         _ => {}
     }
     Ok(fuel)

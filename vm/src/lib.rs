@@ -26,6 +26,7 @@ mod interp;
 mod limits;
 mod link;
 mod lists;
+mod maps;
 pub mod sched;
 mod thread;
 pub mod typed;

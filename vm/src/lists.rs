@@ -184,7 +184,7 @@ pub(crate) fn method(
 // The order of `Min`, `Max` and `Sort`: ints, strings bytewise, floats
 // in IEEE total order (-0 before +0, NaN after +inf). Only ever given
 // values of one kind (`ordered`).
-fn order(a: &Value, b: &Value) -> core::cmp::Ordering {
+pub(crate) fn order(a: &Value, b: &Value) -> core::cmp::Ordering {
     match (a, b) {
         (Value::Int(x), Value::Int(y)) => x.cmp(y),
         (Value::Float(x), Value::Float(y)) => x.total_cmp(y),
@@ -212,7 +212,7 @@ fn ordered(items: &[Value]) -> Result<&[Value], Cold> {
 // The items of the list in `v`, to write, after charging the copy (if
 // shared) and the `shifted` elements a write moves, in one spend, so
 // that a yield leaves nothing done.
-fn moved<'v>(
+pub(crate) fn moved<'v>(
     v: &'v mut Value,
     meter: &StrMeter,
     most: u64,

@@ -70,6 +70,7 @@ pub fn fold_within(
         ExprKind::List(items) => {
             Const::Agg(ty.def()?, items.iter().map(fold).collect::<Option<_>>()?)
         }
+        ExprKind::EmptyMap => Const::Agg(ty.def()?, Vec::new()),
         ExprKind::Field(base, _, i) => match fold(base)? {
             Const::Agg(_, items) => items.get(i.get() as usize)?.clone(),
             _ => return None,

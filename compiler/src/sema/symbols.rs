@@ -23,6 +23,7 @@ pub struct TypeTable {
     pub defs: Vec<TypeDef>,
     named: BTreeMap<String, (Type, Span)>,
     lists: BTreeMap<(Type, u16), u16>,
+    maps: BTreeMap<(Type, Type, u16), u16>,
 }
 
 impl TypeTable {
@@ -48,6 +49,34 @@ impl TypeTable {
         self.defs.push(TypeDef::List { elem, cap });
         self.lists.insert((elem, cap), i);
         Type::List(i)
+    }
+
+    /// The map type `{key: value; cap}`, made on first use with its pair
+    /// record `{ key, value }`.
+    pub fn map(&mut self, key: Type, value: Type, cap: u16) -> Type {
+        if let Some(&i) = self.maps.get(&(key, value, cap)) {
+            return Type::Map(i);
+        }
+        let pair = self.defs.len() as u16;
+        let name = format!("{{{}: {}}}", self.name(key), self.name(value));
+        self.defs.push(TypeDef::Record {
+            name,
+            fields: vec![("key".into(), key), ("value".into(), value)],
+        });
+        let i = self.defs.len() as u16;
+        self.defs.push(TypeDef::Map { pair, cap });
+        self.maps.insert((key, value, cap), i);
+        Type::Map(i)
+    }
+
+    /// A map's key and value types and capacity.
+    pub fn map_of(&self, t: Type) -> Option<(Type, Type, u16)> {
+        match (t, t.def().and_then(|i| self.defs.get(i as usize))) {
+            (Type::Map(_), Some(TypeDef::Map { pair, cap })) => {
+                rpl_bytecode::map_types(&self.defs, *pair).map(|(k, v)| (k, v, *cap))
+            }
+            _ => None,
+        }
     }
 
     /// How `t` is written.
@@ -343,6 +372,44 @@ pub fn resolve_type(t: &TypeExpr, syms: &Symbols, diags: &mut Vec<Diagnostic>) -
             };
             Some(syms.types.borrow_mut().list(elem, n))
         }
+        TypeExpr::Map {
+            key, value, cap, ..
+        } => {
+            let (k, v) = (
+                resolve_type(key, syms, diags),
+                resolve_type(value, syms, diags),
+            );
+            let (k, v) = (k?, v?);
+            if !k.is_key() {
+                diags.push(
+                    Diagnostic::error(
+                        Code::BadMapKey,
+                        key.span(),
+                        format!(
+                            "a map's key must be an int, a string or an enum, not `{}`",
+                            syms.types.borrow().name(k)
+                        ),
+                    )
+                    .with_help("key by an id, a name or an enum; floats do not compare exactly"),
+                );
+                return None;
+            }
+            let n = match const_int(cap, syms, 0) {
+                Some(n) if (1..=u16::MAX as i64).contains(&n) => n as u16,
+                found => {
+                    let what = match found {
+                        Some(n) => format!("a map's capacity must be 1 to 65535, not {n}"),
+                        None => "a map's capacity must be a constant integer".to_owned(),
+                    };
+                    diags.push(
+                        Diagnostic::error(Code::BadCapacity, cap.span, what)
+                            .with_help("write a number or a `const`: `{string: int; 16}`"),
+                    );
+                    u16::MAX
+                }
+            };
+            Some(syms.types.borrow_mut().map(k, v, n))
+        }
     }
 }
 
@@ -393,6 +460,35 @@ fn signature(
         .and_then(|t| resolve_type(t, syms, diags))
         .unwrap_or(Type::Unit);
     (params, ret)
+}
+
+/// E0212 if one of `types` is a map or holds one: the host, scenarios,
+/// records and the bridge do not carry maps yet (spec/semantics.md §1).
+fn no_map(syms: &Symbols, types: &[Type], span: Span, what: &str, diags: &mut Vec<Diagnostic>) {
+    fn holds(defs: &[TypeDef], t: Type, depth: usize) -> bool {
+        if depth > rpl_bytecode::limits::MAX_TYPE_DEPTH {
+            return false;
+        }
+        match (t, t.def().and_then(|i| defs.get(i as usize))) {
+            (Type::Map(_), _) => true,
+            (_, Some(TypeDef::Record { fields, .. })) => {
+                fields.iter().any(|(_, f)| holds(defs, *f, depth + 1))
+            }
+            (_, Some(TypeDef::List { elem, .. })) => holds(defs, *elem, depth + 1),
+            _ => false,
+        }
+    }
+    let table = syms.types.borrow();
+    if types.iter().any(|&t| holds(&table.defs, t, 0)) {
+        diags.push(
+            Diagnostic::error(
+                Code::MapCrossing,
+                span,
+                format!("{what} cannot hold a map: maps stay inside the program for now"),
+            )
+            .with_help("pass a list of records instead, `[Entry; N]`, and build the map from it"),
+        );
+    }
 }
 
 fn types_of(params: &[Param], syms: &Symbols, diags: &mut Vec<Diagnostic>) -> Vec<(String, Type)> {
@@ -558,6 +654,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                     let Some(ty) = p.ty.as_ref().and_then(|t| resolve_type(t, &s, diags)) else {
                         continue;
                     };
+                    no_map(&s, &[ty], p.name.span, "a sensor", diags);
                     declare_sensor(&mut s, &p.name, ty, diags);
                 }
             }
@@ -586,6 +683,7 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
                 let Some(ty) = resolve_type(t, &s, diags) else {
                     continue;
                 };
+                no_map(&s, &[ty], p.name.span, "a sensor", diags);
                 match s.sensor(&p.name.name) {
                     None => declare_sensor(&mut s, &p.name, ty, diags),
                     Some(i) => {
@@ -613,6 +711,14 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
         match item {
             Item::Extern(d) => {
                 let (params, ret) = signature(&d.params, d.ret.as_ref(), &s, diags);
+                let all: Vec<Type> = params.iter().copied().chain([ret]).collect();
+                no_map(
+                    &s,
+                    &all,
+                    d.name.span,
+                    "an extern's parameters and result",
+                    diags,
+                );
                 if let Some(i) = s.function(&d.name.name) {
                     clash(&d.name, s.fns[i.ix()].span, diags);
                 } else {
@@ -695,6 +801,8 @@ pub fn collect(program: &Program, diags: &mut Vec<Diagnostic>) -> Symbols {
             }
             Item::Event(d) => {
                 let outputs = types_of(&d.outputs, &s, diags);
+                let all: Vec<Type> = outputs.iter().map(|o| o.1).collect();
+                no_map(&s, &all, d.name.span, "an event's values", diags);
                 let inputs = d
                     .inputs
                     .iter()

@@ -805,11 +805,10 @@ pub fn write_value(o: &mut String, v: &Value, ty: Type, defs: &[TypeDef]) {
             }
             o.push('}');
         }
+        // A list, or a map as its pairs in key order (JSON objects key by
+        // strings only): `[{"key":1,"value":"a"}]`.
         (Value::Agg(a), _) => {
-            let elem = match def {
-                Some(TypeDef::List { elem, .. }) => *elem,
-                _ => Type::Int,
-            };
+            let elem = def.and_then(TypeDef::items).map_or(Type::Int, |(e, _)| e);
             o.push('[');
             for (k, v) in a.items().iter().enumerate() {
                 if k > 0 {

@@ -39,7 +39,7 @@ pub(super) fn kind(t: Type) -> K {
         Type::Int | Type::Bool | Type::Duration | Type::Enum(_) => K::Int,
         Type::Float => K::Float,
         Type::String => K::Str,
-        Type::Record(i) | Type::List(i) => K::Agg(i),
+        Type::Record(i) | Type::List(i) | Type::Map(i) => K::Agg(i),
         Type::Unit => K::Bad,
     }
 }
@@ -304,6 +304,34 @@ pub(super) fn transfer(
             ))),
         }
     };
+    // What reading by position sees: a list's elements, or a map's pairs
+    // (`Index`, `Len`, `Clear`; nothing that writes by position).
+    let items = |s: &Kinds, r: u8| -> Result<Type, VerifyError> {
+        match s.get(r) {
+            K::Agg(t) => match m.types.get(t as usize).and_then(TypeDef::items) {
+                Some((e, _)) => Ok(e),
+                None => Err(at(format!("{} reads r{r}, a t{t}, as a list", ins.name()))),
+            },
+            k => Err(at(format!(
+                "{} reads r{r} as a list but it holds {k:?}",
+                ins.name()
+            ))),
+        }
+    };
+    // A map's key and value types.
+    let pairs = |s: &Kinds, r: u8| -> Result<(Type, Type), VerifyError> {
+        match s.get(r) {
+            K::Agg(t) => match m.types.get(t as usize) {
+                Some(TypeDef::Map { pair, .. }) => rpl_bytecode::map_types(&m.types, *pair)
+                    .ok_or_else(|| at(format!("{} reads r{r}, a t{t} without pairs", ins.name()))),
+                _ => Err(at(format!("{} reads r{r}, a t{t}, as a map", ins.name()))),
+            },
+            k => Err(at(format!(
+                "{} reads r{r} as a map but it holds {k:?}",
+                ins.name()
+            ))),
+        }
+    };
     // Most instructions read and write fixed kinds, as the table says.
     if let Some(sig) = ins.signature() {
         for &(r, k) in &sig.reads[..sig.n as usize] {
@@ -358,8 +386,11 @@ pub(super) fn transfer(
             s.set(dst.0, K::Agg(t.0));
         }
         MakeList { dst, t } => {
-            if !matches!(m.types.get(t.0 as usize), Some(TypeDef::List { .. })) {
-                return Err(at(format!("MakeList of t{}, not a list", t.0)));
+            if !matches!(
+                m.types.get(t.0 as usize),
+                Some(TypeDef::List { .. } | TypeDef::Map { .. })
+            ) {
+                return Err(at(format!("MakeList of t{}, not a list or a map", t.0)));
             }
             s.set(dst.0, K::Agg(t.0));
         }
@@ -372,7 +403,7 @@ pub(super) fn transfer(
             need(s, src.0, kind(t))?;
         }
         Index { dst, a, i } => {
-            let t = elem(s, a.0)?;
+            let t = items(s, a.0)?;
             need(s, i.0, K::Int)?;
             s.set(dst.0, kind(t));
         }
@@ -400,7 +431,26 @@ pub(super) fn transfer(
             s.set(dst.0, kind(t));
         }
         Clear { a } => {
-            elem(s, a.0)?;
+            items(s, a.0)?;
+        }
+        MapGet { dst, a, k } | MapGetOr { dst, a, k } => {
+            let (kt, vt) = pairs(s, a.0)?;
+            need(s, k.0, kind(kt))?;
+            // `get_or`'s default is in `dst` already.
+            if matches!(ins, MapGetOr { .. }) {
+                need(s, dst.0, kind(vt))?;
+            }
+            s.set(dst.0, kind(vt));
+        }
+        MapHas { dst, a, k } | MapRemove { dst, a, k } => {
+            let (kt, _) = pairs(s, a.0)?;
+            need(s, k.0, kind(kt))?;
+            s.set(dst.0, K::Int);
+        }
+        MapInsert { a, k, v } => {
+            let (kt, vt) = pairs(s, a.0)?;
+            need(s, k.0, kind(kt))?;
+            need(s, v.0, kind(vt))?;
         }
         Min { dst, a } | Max { dst, a } => {
             let t = elem(s, a.0)?;
@@ -471,7 +521,7 @@ pub(super) fn transfer(
             }
         }
         Len { dst, a } => {
-            elem(s, a.0)?;
+            items(s, a.0)?;
             s.set(dst.0, K::Int);
         }
         EqA { dst, a, b } | NeA { dst, a, b } => {

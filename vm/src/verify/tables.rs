@@ -285,6 +285,7 @@ pub(super) fn type_ok(types: &[TypeDef], t: Type) -> bool {
             | (Type::Record(_), Some(Some(TypeDef::Record { .. })))
             | (Type::List(_), Some(Some(TypeDef::List { .. })))
             | (Type::Enum(_), Some(Some(TypeDef::Enum { .. })))
+            | (Type::Map(_), Some(Some(TypeDef::Map { .. })))
     )
 }
 
@@ -304,6 +305,12 @@ pub(super) fn check_type_table(m: &Module) -> Result<(), VerifyError> {
             TypeDef::List { elem, cap } => *cap >= 1 && ok_ty(elem),
             TypeDef::Enum { variants, .. } => {
                 !variants.is_empty() && variants.len() <= u16::MAX as usize
+            }
+            // An earlier `{ key, value }` record whose key can be ordered.
+            TypeDef::Map { pair, cap } => {
+                *cap >= 1
+                    && (*pair as usize) < i
+                    && rpl_bytecode::map_types(earlier, *pair).is_some_and(|(k, _)| k.is_key())
             }
         };
         if !ok {

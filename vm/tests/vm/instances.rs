@@ -84,6 +84,7 @@ proptest! {
         let joined = count(&all, r#""op":"join","behaviour":"Go#"#);
         let refused = count(&all, r#""full":true"#);
         prop_assert_eq!(joined + refused, activated, "each activation joins or is refused");
+        prop_assert_eq!(count(&all, r#""adopted":true"#), 0, "a new instance is never an adoption");
         prop_assert_eq!(c.refused[0] as usize, refused);
     }
 }

@@ -357,3 +357,51 @@ fn reading_and_emptying_a_list_is_charged_per_element() {
         assert!(used >= n && used < n + 20, "{what}: {used} for {n}");
     }
 }
+
+/// The bounded map: a lookup is charged the steps of its binary search,
+/// an insert at the front of a full map the pairs it moves; the static
+/// bound of a handler counts both at the map's capacity.
+#[test]
+fn map_methods_are_charged_by_the_pairs_they_touch() {
+    let n = 4000;
+    let src = format!(
+        "var m: {{int: int; {n}}} = {{}};\nvar found: int = 0;\n@Go;\n\
+         #@Go {{ m.insert(-1, 1); if m.contains_key(7) {{ found += 1; }} let gone = m.remove(-1); }}\n"
+    );
+    let (out, bound) = handler_bound(&src);
+    // Insert and remove: a copy and a move each (2n), besides the search.
+    assert!(bound >= 4 * n, "bound {} for two moves of {n}", bound);
+    verify(out.module).expect("the verifier computes the same bound");
+
+    // At run time: fill with keys 0..n-1 (each at the back), then one
+    // insert of a key before all of them, then a lookup.
+    let src = format!(
+        "@Go;\n$Fill {{ let m: {{int: int; {n}}} = {{}}; let k = 0;\n\
+         while k < {m} {{ m.insert(k, k); k += 1; }}\n\
+         wait 10ms; m.insert(-1, 0); wait 10ms; let v = m.get({m} - 1); }}\n\
+         #@Go {{ join $Fill; }}\n",
+        m = n - 1
+    );
+    let mut vm = vm(&src, roomy());
+    let fill = vm.tick(&go(&vm)).expect("fill").stats.instructions;
+    let front = vm
+        .tick(&TickInputs::default())
+        .expect("insert at the front");
+    let front = front.stats.instructions;
+    let get = vm
+        .tick(&TickInputs::default())
+        .expect("get")
+        .stats
+        .instructions;
+    // Each insert at the back moves nothing: its search and a few
+    // instructions a round.
+    assert!(fill < 25 * n, "{fill}");
+    // At the front every pair moves.
+    assert!(
+        front >= n - 1 && front < n + 40,
+        "insert at the front: {front}"
+    );
+    // A lookup is the bits of the length, not the length.
+    assert!(get < 40, "get: {get}");
+    assert_eq!(vm.state(rpl_vm::BehId(0)), State::Finished);
+}

@@ -210,6 +210,14 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     src: Reg(l),
                 });
             }
+            ExprKind::EmptyMap => {
+                if let Some(t) = e.ty.get().def() {
+                    self.emit(Instr::MakeList {
+                        dst: Reg(dst),
+                        t: TypeIdx(t),
+                    });
+                }
+            }
             ExprKind::Field(base, _, i) => {
                 let rb = self.expr_reg(base);
                 self.emit(Instr::GetField {
@@ -372,6 +380,71 @@ impl<'m, 'a> FnGen<'m, 'a> {
                             imm: rpl_bytecode::instr::Imm8(-1),
                         });
                     }
+                }
+                Some(m @ (ListMethod::Get | ListMethod::ContainsKey)) => {
+                    let r = self.expr_reg(recv);
+                    let k = self.alloc(e.span);
+                    if let Some(ke) = args.first() {
+                        self.expr_into(ke, k);
+                    }
+                    let (dst, a, k) = (Reg(dst), Reg(r), Reg(k));
+                    self.emit(if m == ListMethod::Get {
+                        Instr::MapGet { dst, a, k }
+                    } else {
+                        Instr::MapHas { dst, a, k }
+                    });
+                }
+                Some(ListMethod::GetOr) => {
+                    // The default in a fresh register, which the value
+                    // replaces if the key is there: `dst` may be the map.
+                    let r = self.expr_reg(recv);
+                    let (k, v) = (self.alloc(e.span), self.alloc(e.span));
+                    if let [ke, de, ..] = &args[..] {
+                        self.expr_into(ke, k);
+                        self.expr_into(de, v);
+                    }
+                    self.emit(Instr::MapGetOr {
+                        dst: Reg(v),
+                        a: Reg(r),
+                        k: Reg(k),
+                    });
+                    self.emit(Instr::Move {
+                        dst: Reg(dst),
+                        src: Reg(v),
+                    });
+                }
+                Some(ListMethod::MapInsert) => {
+                    let (k, v) = (self.alloc(e.span), self.alloc(e.span));
+                    if let [ke, ve, ..] = &args[..] {
+                        self.expr_into(ke, k);
+                        self.expr_into(ve, v);
+                    }
+                    if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::MapInsert {
+                            a: Reg(p.leaf()),
+                            k: Reg(k),
+                            v: Reg(v),
+                        });
+                        self.close_place(p);
+                    }
+                }
+                Some(ListMethod::MapRemove) => {
+                    let (k, v) = (self.alloc(e.span), self.alloc(e.span));
+                    if let Some(ke) = args.first() {
+                        self.expr_into(ke, k);
+                    }
+                    if let Some(p) = self.open_place(recv) {
+                        self.emit(Instr::MapRemove {
+                            dst: Reg(v),
+                            a: Reg(p.leaf()),
+                            k: Reg(k),
+                        });
+                        self.close_place(p);
+                    }
+                    self.emit(Instr::Move {
+                        dst: Reg(dst),
+                        src: Reg(v),
+                    });
                 }
             },
             ExprKind::Within {

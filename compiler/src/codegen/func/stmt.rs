@@ -365,7 +365,14 @@ impl<'m, 'a> FnGen<'m, 'a> {
         span: Span,
     ) {
         let table = self.m.analysis.symbols.types.borrow();
-        let Some((elem, cap)) = table.elem(list.ty.get()) else {
+        let t = list.ty.get();
+        // A map's pairs are walked as a list's elements are, in key order.
+        let map = table.map_of(t);
+        let Some((elem, cap)) = t
+            .def()
+            .and_then(|d| table.defs.get(d as usize))
+            .and_then(rpl_bytecode::TypeDef::items)
+        else {
             return;
         };
         drop(table);
@@ -381,11 +388,22 @@ impl<'m, 'a> FnGen<'m, 'a> {
             dst: Reg(i),
             imm: Imm16(0),
         });
-        if let Some(at) = index {
-            self.bind_local(at, i, Type::Int);
-        }
         let x = self.alloc(span);
-        self.bind_local(local, x, elem);
+        // For a map, the key has a register of its own, and `x` takes the
+        // pair, then its value.
+        let key = match (index, map) {
+            (Some(at), None) => {
+                self.bind_local(at, i, Type::Int);
+                None
+            }
+            (Some(at), Some((kt, _, _))) => {
+                let k = self.alloc(span);
+                self.bind_local(at, k, kt);
+                Some(k)
+            }
+            (None, _) => None,
+        };
+        self.bind_local(local, x, map.map_or(elem, |(_, vt, _)| vt));
         // if !(i < n) skip the loop
         let t = self.alloc(span);
         self.emit(Instr::LtI {
@@ -410,6 +428,18 @@ impl<'m, 'a> FnGen<'m, 'a> {
             a: Reg(xs),
             i: Reg(i),
         });
+        if let Some(k) = key {
+            self.emit(Instr::GetField {
+                dst: Reg(k),
+                a: Reg(x),
+                i: Count(0),
+            });
+            self.emit(Instr::GetField {
+                dst: Reg(x),
+                a: Reg(x),
+                i: Count(1),
+            });
+        }
         self.loop_body(body);
         let step = self.code.len();
         self.set_line(span);

@@ -71,6 +71,23 @@ impl<'a> BodyChecker<'a> {
         }
     }
 
+    /// A map's key and value types, or an error that `what` needs a map.
+    pub(super) fn map_types(&mut self, t: Type, span: Span, what: &str) -> Option<(Type, Type)> {
+        let found = self.syms.types.borrow().map_of(t);
+        match found {
+            Some((k, v, _)) => Some((k, v)),
+            None => {
+                let shown = self.tn(t);
+                self.err(Diagnostic::error(
+                    Code::BadOperands,
+                    span,
+                    format!("{what} works on a map, not on `{shown}`"),
+                ));
+                None
+            }
+        }
+    }
+
     pub(super) fn args_unchecked(&mut self, args: &[Expr]) {
         for a in args {
             self.value(a, None);
@@ -207,6 +224,22 @@ impl<'a> BodyChecker<'a> {
                 }
                 t
             }
+            ExprKind::EmptyMap => match hint
+                .filter(|h| self.syms.types.borrow().map_of(*h).is_some())
+            {
+                Some(t) => t,
+                None => {
+                    self.err(
+                        Diagnostic::error(
+                            Code::ListLiteral,
+                            e.span,
+                            "an empty map `{}` needs its map type from where it goes",
+                        )
+                        .with_help("give the variable a type: `let seen: {string: int; 16} = {};`"),
+                    );
+                    return None;
+                }
+            },
             ExprKind::Field(base, f, index) => {
                 let bt = self.value(base, None)?;
                 self.field_of(bt, f, index)?
@@ -369,9 +402,31 @@ impl<'a> BodyChecker<'a> {
                 let t = self.value(recv, None)?;
                 arity(0, self);
                 self.args_unchecked(args);
-                self.elem_of(t, recv.span, "`len`")?;
+                if self.syms.types.borrow().map_of(t).is_none() {
+                    self.elem_of(t, recv.span, "`len`")?;
+                }
                 Some(Type::Int)
             }
+            ListMethod::Get | ListMethod::GetOr | ListMethod::ContainsKey => {
+                let t = self.value(recv, None)?;
+                let what = format!("`{}`", method.name());
+                let (k, v) = self.map_types(t, recv.span, &what)?;
+                let n = if method == ListMethod::GetOr { 2 } else { 1 };
+                arity(n, self);
+                if let Some(key) = args.first() {
+                    self.expect(key, k);
+                }
+                if let (ListMethod::GetOr, Some(d)) = (method, args.get(1)) {
+                    self.expect(d, v);
+                }
+                self.args_unchecked(args.get(n..).unwrap_or(&[]));
+                Some(if method == ListMethod::ContainsKey {
+                    Type::Bool
+                } else {
+                    v
+                })
+            }
+            ListMethod::MapInsert | ListMethod::MapRemove => None,
             ListMethod::Push => {
                 let t = self.place(recv)?;
                 let elem = self.elem_of(t, recv.span, "`push`")?;
@@ -391,6 +446,16 @@ impl<'a> BodyChecker<'a> {
             }
             ListMethod::Insert => {
                 let t = self.place(recv)?;
+                if let Some((k, v, _)) = self.syms.types.borrow().map_of(t) {
+                    resolved.set(Some(ListMethod::MapInsert));
+                    arity(2, self);
+                    if let [key, val, ..] = args {
+                        self.expect(key, k);
+                        self.expect(val, v);
+                    }
+                    self.args_unchecked(args.get(2..).unwrap_or(&[]));
+                    return Some(Type::Unit);
+                }
                 let elem = self.elem_of(t, recv.span, "`insert`")?;
                 arity(2, self);
                 if let [i, v, ..] = args {
@@ -402,6 +467,16 @@ impl<'a> BodyChecker<'a> {
             }
             ListMethod::Remove | ListMethod::SwapRemove => {
                 let t = self.place(recv)?;
+                let map = self.syms.types.borrow().map_of(t);
+                if let (Some((k, _, _)), ListMethod::Remove) = (map, method) {
+                    resolved.set(Some(ListMethod::MapRemove));
+                    arity(1, self);
+                    if let Some(key) = args.first() {
+                        self.expect(key, k);
+                    }
+                    self.args_unchecked(args.get(1..).unwrap_or(&[]));
+                    return Some(Type::Bool);
+                }
                 let what = format!("`{}`", method.name());
                 let elem = self.elem_of(t, recv.span, &what)?;
                 arity(1, self);
@@ -413,7 +488,9 @@ impl<'a> BodyChecker<'a> {
             }
             ListMethod::Clear => {
                 let t = self.place(recv)?;
-                self.elem_of(t, recv.span, "`clear`")?;
+                if self.syms.types.borrow().map_of(t).is_none() {
+                    self.elem_of(t, recv.span, "`clear`")?;
+                }
                 arity(0, self);
                 self.args_unchecked(args);
                 Some(Type::Unit)

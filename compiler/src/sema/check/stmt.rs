@@ -69,7 +69,28 @@ impl<'a> BodyChecker<'a> {
                 body,
                 local,
             } => {
-                let elem = match self.value(list, None) {
+                // A map: `for (k, v) in m`, in key order.
+                let t = self.value(list, None);
+                let map = t.and_then(|t| self.syms.types.borrow().map_of(t));
+                if let Some((kt, vt, _)) = map {
+                    self.scopes.push(Vec::new());
+                    match index {
+                        Some((i, at)) => at.set(self.declare(&i.name, i.span, kt, false)),
+                        None => self.err(
+                            Diagnostic::error(
+                                Code::TypeMismatch,
+                                var.span,
+                                "a map is walked by its pairs: `for (k, v) in m`",
+                            )
+                            .with_help("name the key and the value"),
+                        ),
+                    }
+                    local.set(self.declare(&var.name, var.span, vt, false));
+                    self.loop_body(body);
+                    self.scopes.pop();
+                    return;
+                }
+                let elem = match t {
                     Some(t) => match self.syms.types.borrow().elem(t) {
                         Some((e, _)) => Some(e),
                         None => {

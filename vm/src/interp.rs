@@ -240,7 +240,7 @@ fn window(regs: u16) -> usize {
 /// at most `N` registers and the verifier has proved each index below that
 /// count, so the mask never changes one. The window past the registers in
 /// use is slack: ints, never charged, at most `N - 1` of them.
-#[inline(always)]
+#[inline(never)]
 fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
     let module = env.program.module();
     let Thread {
@@ -721,13 +721,18 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
                 | Instr::Pop { .. }
                 // The other list methods go on from `cold` to
                 // `lists::method`, out of `cold`'s own body.
-                | list_methods!()
-                | map_methods!()
                 | Instr::EqA { .. }
                 | Instr::NeA { .. }
                 // The fuel goes in and out by value: a `&mut` to it would
                 // keep `left` in memory across the whole loop.
                 | Instr::ToStr { .. } => out_of_line!(cold(env, &mut fr[..], ins, left)),
+
+                // The list and map methods past `len`, `push` and `pop`:
+                // out of line in a function of their own, so that adding
+                // one does not change this loop's code.
+                list_methods!() | map_methods!() => {
+                    out_of_line!(collections(env, &mut fr[..], ins, left))
+                }
 
                 // `g.push(x)`, `g.pop()` on a global: out of line, but
                 // apart from `cold`, whose size makes each entry cost more.
@@ -1168,11 +1173,19 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
             let who = instance(module, b.0, &fr[reg(k)])?;
             env.effects.ops.push(Op::Quit(who));
         }
-        list_methods!() => return crate::lists::method(env, fr, ins, fuel),
-        map_methods!() => return crate::maps::method(env, fr, ins, fuel),
         _ => {}
     }
     Ok(fuel)
+}
+
+/// The list and map methods, handed on by kind.
+#[inline(never)]
+#[cold]
+fn collections(env: &mut Env, fr: &mut [Value], ins: Instr, fuel: u64) -> Result<u64, Cold> {
+    match ins {
+        list_methods!() => crate::lists::method(env, fr, ins, fuel),
+        _ => crate::maps::method(env, fr, ins, fuel),
+    }
 }
 
 /// Instance `k` of behaviour `b` as an operation names it: a fault unless

@@ -187,12 +187,18 @@ impl Instance {
             sites: &mut self.sites,
             host: &mut self.host,
             effects: &mut self.effects,
-            clock: self.clock,
             limits: &self.limits,
             meter: &self.meter,
-            rng: &self.rng,
             most,
-            instance: 0,
+            cx: rpl_stdlib::NativeCx {
+                tick: self.clock.tick,
+                now_us: self.clock.now_us,
+                clock_us: self.clock.clock_us,
+                period_us: self.clock.period_us,
+                instance: 0,
+                meter: &self.meter,
+                rng: &self.rng,
+            },
         };
         run(&mut env, thread, fuel)
     }

@@ -123,17 +123,16 @@ pub struct Env<'a> {
     pub sites: &'a mut [bool],
     pub host: &'a mut dyn Host,
     pub effects: &'a mut Effects,
-    pub clock: Clock,
     pub limits: &'a Limits,
     pub meter: &'a StrMeter,
-    pub rng: &'a core::cell::Cell<u64>,
     /// The most fuel this thread is ever given at once (a behaviour's
     /// slice, the tick's bounded budget): an instruction whose work on an
     /// aggregate passes it can never run, and faults.
     pub most: u64,
-    /// The instance of the behaviour whose body or hook runs (`instance()`;
-    /// the thread's, set by `run`).
-    pub instance: u16,
+    /// What natives see (the clock, the generator, the running instance),
+    /// made once per run rather than per call; `run` sets the instance
+    /// from the thread.
+    pub cx: NativeCx<'a>,
 }
 
 /// The instructions `crate::lists` runs, as one pattern (`run` sends them
@@ -217,7 +216,7 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
     let Some(entry) = thread.frames.first() else {
         return Outcome::Finished(None);
     };
-    env.instance = thread.instance;
+    env.cx.instance = thread.instance;
     match window(env.program.reach_regs(entry.func)) {
         16 => frame::<16>(env, thread, fuel),
         64 => frame::<64>(env, thread, fuel),
@@ -1075,16 +1074,7 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
         Instr::CallNative { n, base: b } => {
             let imp = &module.natives[n.0 as usize];
             let s = reg(b);
-            let cx = NativeCx {
-                tick: env.clock.tick,
-                now_us: env.clock.now_us,
-                clock_us: env.clock.clock_us,
-                period_us: env.clock.period_us,
-                instance: env.instance,
-                meter: env.meter,
-                rng: env.rng,
-            };
-            let v = (env.natives[n.0 as usize].0)(&fr[s..s + imp.params.len()], &cx)
+            let v = (env.natives[n.0 as usize].0)(&fr[s..s + imp.params.len()], &env.cx)
                 .map_err(FaultKind::from_native)?;
             if imp.ret != Type::Unit {
                 fr[s] = v;

@@ -1171,11 +1171,13 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
 /// The list and map methods, handed on by kind.
 #[inline(never)]
 #[cold]
-fn collections(env: &mut Env, fr: &mut [Value], ins: Instr, fuel: u64) -> Result<u64, Cold> {
+fn collections(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u64, Cold> {
+    let (meter, most, left) = (env.meter, env.most, &mut fuel);
     match ins {
-        list_methods!() => crate::lists::method(env, fr, ins, fuel),
-        _ => crate::maps::method(env, fr, ins, fuel),
+        list_methods!() => crate::lists::method(meter, most, fr, ins, left)?,
+        _ => crate::maps::method(meter, most, fr, ins, left)?,
     }
+    Ok(fuel)
 }
 
 /// Instance `k` of behaviour `b` as an operation names it: a fault unless

@@ -7,22 +7,21 @@
 use crate::prelude::*;
 
 use crate::fault::FaultKind;
-use crate::interp::{spend, Cold, Env};
+use crate::interp::{spend, Cold};
 use rpl_bytecode::instr::Instr;
 use rpl_bytecode::value::{self, StrMeter};
 use rpl_bytecode::Value;
 
-/// Runs list method `ins` on the frame `fr` with `fuel` left.
-#[inline(never)]
-#[cold]
+/// Runs list method `ins` on the frame `fr`, spending from `left` (its
+/// thread is given at most `most` at once; new objects are charged to
+/// `meter`).
 pub(crate) fn method(
-    env: &mut Env,
+    meter: &StrMeter,
+    most: u64,
     fr: &mut [Value],
     ins: Instr,
-    mut fuel: u64,
-) -> Result<u64, Cold> {
-    let left = &mut fuel;
-    let (meter, most) = (env.meter, env.most);
+    left: &mut u64,
+) -> Result<(), Cold> {
     let reg = |r: rpl_bytecode::instr::Reg| r.0 as usize;
     let int = |v: &Value| match v {
         Value::Int(x) => Ok(*x),
@@ -178,7 +177,7 @@ pub(crate) fn method(
         }
         _ => return Err(FaultKind::TypeConfusion.into()),
     }
-    Ok(fuel)
+    Ok(())
 }
 
 // The order of `Min`, `Max` and `Sort`: ints, strings bytewise, floats

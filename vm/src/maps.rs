@@ -8,24 +8,23 @@
 use crate::prelude::*;
 
 use crate::fault::FaultKind;
-use crate::interp::{spend, Cold, Env};
+use crate::interp::{spend, Cold};
 use crate::lists::{moved, order};
 use rpl_bytecode::instr::Instr;
-use rpl_bytecode::value::Agg;
+use rpl_bytecode::value::{Agg, StrMeter};
 use rpl_bytecode::work::search_units;
 use rpl_bytecode::Value;
 
-/// Runs map instruction `ins` on the frame `fr` with `fuel` left.
-#[inline(never)]
-#[cold]
+/// Runs map instruction `ins` on the frame `fr`, spending from `left` (its
+/// thread is given at most `most` at once; new objects are charged to
+/// `meter`).
 pub(crate) fn method(
-    env: &mut Env,
+    meter: &StrMeter,
+    most: u64,
     fr: &mut [Value],
     ins: Instr,
-    mut fuel: u64,
-) -> Result<u64, Cold> {
-    let left = &mut fuel;
-    let (meter, most) = (env.meter, env.most);
+    left: &mut u64,
+) -> Result<(), Cold> {
     let reg = |r: rpl_bytecode::instr::Reg| r.0 as usize;
     match ins {
         Instr::MapGet { dst, a, k }
@@ -86,7 +85,7 @@ pub(crate) fn method(
         }
         _ => return Err(FaultKind::TypeConfusion.into()),
     }
-    Ok(fuel)
+    Ok(())
 }
 
 fn map(v: &Value) -> Result<&Agg, Cold> {

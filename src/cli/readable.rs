@@ -152,9 +152,16 @@ pub fn readable(r: &Record, m: &Module, style: &Style, start_us: i64) -> Option<
             event,
             action,
             slot,
+            args,
         } => {
+            let shown = if action.is_held() {
+                let types = m.event_types(rpl::EventId(*event));
+                format!("{}({})", ev(*event), show_values(args, &types, m))
+            } else {
+                ev(*event)
+            };
             let mut what = if *handler == 0 {
-                format!("rule #{rule} {}", ev(*event))
+                format!("rule #{rule} {shown}")
             } else {
                 format!("rule #{rule} {}", handler_path(m, *rule, *handler))
             };

@@ -189,7 +189,7 @@ impl Vm {
             let Some((args, _)) = self.held.take(r) else {
                 break;
             };
-            self.rule_record(r, 0, event, RuleAction::Released, 0);
+            self.held_record(r, event, RuleAction::Released, &args);
             self.activate(r, event, &args);
             self.settle();
         }
@@ -288,28 +288,44 @@ impl Vm {
     /// dropped is counted and traced.
     fn overflow(&mut self, r: RuleId, event: EventId, source: Source, args: &[Value]) {
         let policy = self.module().rules[r.ix()].overflow;
-        let dropped = |vm: &mut Vm, source: Source, action: RuleAction| {
-            vm.rule_record(r, 0, event, action, 0);
+        let dropped = |vm: &mut Vm, source: Source| {
             vm.counters.ignored[r.ix()] += 1;
             if source == Source::Timer {
                 vm.counters.overran[r.ix()] += 1;
             }
         };
         if policy == Overflow::Drop {
-            return dropped(self, source, RuleAction::IgnoredLive);
+            self.rule_record(r, 0, event, RuleAction::IgnoredLive, 0);
+            return dropped(self, source);
         }
         match self.held.hold(r, (args.to_vec(), source), policy) {
-            Holding::Full => dropped(self, source, RuleAction::QueueFull),
+            Holding::Full => {
+                self.held_record(r, event, RuleAction::QueueFull, args);
+                dropped(self, source);
+            }
             Holding::Queued => {
-                self.rule_record(r, 0, event, RuleAction::Queued, 0);
+                self.held_record(r, event, RuleAction::Queued, args);
                 self.counters.queued[r.ix()] += 1;
             }
-            Holding::Replaced((_, old)) => {
-                dropped(self, old, RuleAction::Superseded);
-                self.rule_record(r, 0, event, RuleAction::Queued, 0);
+            Holding::Replaced((old, from)) => {
+                self.held_record(r, event, RuleAction::Superseded, &old);
+                dropped(self, from);
+                self.held_record(r, event, RuleAction::Queued, args);
                 self.counters.queued[r.ix()] += 1;
             }
         }
+    }
+
+    /// A `rule` record about a held occurrence, with its values.
+    fn held_record(&mut self, r: RuleId, event: EventId, action: RuleAction, args: &[Value]) {
+        self.record(Body::Rule {
+            rule: r.0,
+            handler: 0,
+            event: event.0,
+            action,
+            slot: 0,
+            args: args.to_vec(),
+        });
     }
 
     fn first_handler(&self, r: RuleId, event: EventId) -> u32 {
@@ -352,6 +368,7 @@ impl Vm {
             event: event.0,
             action,
             slot,
+            args: Vec::new(),
         });
     }
 

@@ -478,6 +478,7 @@ impl Vm {
                     event,
                     action: RuleAction::Ended,
                     slot,
+                    args: Vec::new(),
                 });
                 self.arb.dirty |= self.acts.preempts(r);
             }

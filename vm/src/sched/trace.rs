@@ -131,6 +131,18 @@ impl RuleAction {
         RuleAction::Released,
     ];
 
+    /// Whether it is about a held occurrence, whose record gives the
+    /// occurrence's values.
+    pub fn is_held(self) -> bool {
+        matches!(
+            self,
+            RuleAction::Queued
+                | RuleAction::QueueFull
+                | RuleAction::Superseded
+                | RuleAction::Released
+        )
+    }
+
     /// The trace's name for it.
     pub fn name(self) -> &'static str {
         match self {
@@ -235,6 +247,10 @@ pub enum Body {
         /// The activation's slot, for a rule of several (`parallel(n)`):
         /// the trace names it as `activation` only for such a rule.
         slot: u16,
+        /// The occurrence's values, on the records of a held one
+        /// (`queued`, `queue_full`, `superseded`, `released`), so that
+        /// each says which occurrence it is about; empty on the others.
+        args: Vec<Value>,
     },
     /// A behaviour operation a handler asked for.
     Op {
@@ -510,9 +526,14 @@ impl Record {
                 event,
                 action,
                 slot,
+                args,
             } => {
                 let _ = write!(o, ",\"rule\":{rule},\"handler\":{handler}");
-                field(&mut o, "event", ev(*event));
+                if action.is_held() {
+                    event_and_args(&mut o, m, *event, args);
+                } else {
+                    field(&mut o, "event", ev(*event));
+                }
                 field(&mut o, "action", action.name());
                 if m.rules.get(*rule as usize).is_some_and(|r| r.parallel > 1)
                     && matches!(action, RuleAction::Activated | RuleAction::Ended)

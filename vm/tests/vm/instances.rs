@@ -8,13 +8,13 @@ use proptest::prelude::*;
 use rpl_bytecode::Value;
 use rpl_vm::{Config, EventId, TickInputs};
 
-/// A dispatcher: up to 3 robots, 4 activations, and a queue of 5.
+/// A dispatcher: 3 robots, one activation each, and a queue of 5.
 const FLEET: &str = "
 @Job(id: int);
 @Recall(k: int);
 @Stop;
 $Go[3](id: int) { wait 30ms; }
-#(parallel(4) queue(5)) @Job(id) { join $Go(id); }
+#(parallel(3) queue(5)) @Job(id) { join $Go(id); }
 #@Recall(k) { quit $Go[k]; }
 #@Stop { quit $Go; }
 ";
@@ -48,8 +48,10 @@ proptest! {
         let mut all = Vec::new();
         let mut sent = 0usize;
         for (i, &(jobs, k, halt)) in ticks.iter().enumerate() {
+            // A burst of 8 first: 3 run, 5 wait.
+            let jobs = if i == 0 { 8 } else { jobs };
             let mut events: Vec<(EventId, Vec<Value>)> = (0..jobs)
-                .map(|j| (job, vec![Value::Int((i * 4 + j as usize) as i64)]))
+                .map(|j| (job, vec![Value::Int((i * 8 + j as usize) as i64)]))
                 .collect();
             sent += jobs as usize;
             if i % 3 == 0 {
@@ -67,7 +69,12 @@ proptest! {
             all.extend(tick_lines(&mut vm, &TickInputs::default()));
             vm.check_invariants().map_err(TestCaseError::fail)?;
         }
-        let job_rule = |action: &str| count(&all, &format!(r#""event":"Job","action":"{action}""#));
+        let action = |a: &str| format!(r#""action":"{a}""#);
+        let job_rule = |a: &str| {
+            all.iter()
+                .filter(|l| l.contains(r#""event":"Job""#) && l.contains(&action(a)))
+                .count()
+        };
         let (activated, queued, full, released, guard) = (
             job_rule("activated"),
             job_rule("queued"),
@@ -84,6 +91,10 @@ proptest! {
         let joined = count(&all, r#""op":"join","behaviour":"Go#"#);
         let refused = count(&all, r#""full":true"#);
         prop_assert_eq!(joined + refused, activated, "each activation joins or is refused");
+        // One activation per robot: a join is never refused, and what does
+        // not fit waits in the queue.
+        prop_assert_eq!(refused, 0);
+        prop_assert!(queued >= 5, "the first burst's 5 waited: {queued}");
         prop_assert_eq!(count(&all, r#""adopted":true"#), 0, "a new instance is never an adoption");
         prop_assert_eq!(c.refused[0] as usize, refused);
     }

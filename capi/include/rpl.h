@@ -49,6 +49,27 @@ typedef enum RplType {
   RPL_TYPE_DURATION = 5,
 } RplType;
 
+// What a behaviour (or one instance of one, `Go#3`) is doing, as
+// `rpl_vm_behaviour_state` reads it: the trace's states.
+typedef enum RplState {
+  // Never joined.
+  RPL_STATE_INACTIVE = 0,
+  // Runnable: it runs when its turn comes.
+  RPL_STATE_RUNNING = 1,
+  // Blocked on `wait`, `wait until` or an async call.
+  RPL_STATE_WAITING = 2,
+  // Held by `suspend` until a `resume`.
+  RPL_STATE_SUSPENDED = 3,
+  // Held by a `>>` rule or a resource another behaviour holds.
+  RPL_STATE_PREEMPTED = 4,
+  // Its body ended.
+  RPL_STATE_FINISHED = 5,
+  // Ended by `quit`.
+  RPL_STATE_QUIT = 6,
+  // Ended by a fault.
+  RPL_STATE_FAULTED = 7,
+} RplState;
+
 // The externs a C host provides.
 typedef struct RplLinker RplLinker;
 
@@ -177,6 +198,29 @@ void rpl_vm_free(struct RplVm *vm);
 // # Safety
 // `vm` is live; `buf` is null or `len` bytes.
 size_t rpl_vm_last_error(const struct RplVm *vm, char *buf, size_t len);
+
+// What `status` means, as a static NUL-terminated string (`"ok"`,
+// `"bad argument"`, …), or `"unknown status"` for a number that names
+// none. The string lives as long as the program; do not free it.
+const char *rpl_status_str(int32_t status);
+
+// Writes the state of behaviour `name` to `*state` (an `RplState`); an
+// instance of an instanced behaviour is named `Go#3`, and `Go` is its
+// instance 0.
+//
+// # Safety
+// `vm` is live, `name` NUL-terminated, `state` writable.
+enum RplStatus rpl_vm_behaviour_state(struct RplVm *vm, const char *name, int32_t *state);
+
+// Reads global `name` into `*out`: an int, bool or duration in `i`, a
+// float in `f`, a string in `s`, with `ty` its type. A string's `s`
+// points into the VM and stays valid until the next call into it: copy
+// it. A record, list, enum or map is refused (`RPL_HOST`): they do not
+// cross this API yet.
+//
+// # Safety
+// `vm` is live, `name` NUL-terminated, `out` writable.
+enum RplStatus rpl_vm_global(struct RplVm *vm, const char *name, struct RplValue *out);
 
 // The index of sensor `name`, for `rpl_vm_set_sensor`.
 //

@@ -43,6 +43,29 @@ pub enum RplStatus {
     Busy = 8,
 }
 
+/// What a behaviour (or one instance of one, `Go#3`) is doing, as
+/// `rpl_vm_behaviour_state` reads it: the trace's states.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RplState {
+    /// Never joined.
+    Inactive = 0,
+    /// Runnable: it runs when its turn comes.
+    Running = 1,
+    /// Blocked on `wait`, `wait until` or an async call.
+    Waiting = 2,
+    /// Held by `suspend` until a `resume`.
+    Suspended = 3,
+    /// Held by a `>>` rule or a resource another behaviour holds.
+    Preempted = 4,
+    /// Its body ended.
+    Finished = 5,
+    /// Ended by `quit`.
+    Quit = 6,
+    /// Ended by a fault.
+    Faulted = 7,
+}
+
 /// The RPL types, for signatures and values.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -169,6 +192,9 @@ struct VmState {
     calls: Vec<rpl_vm::AsyncCall>,
     /// The last tick's tickets, indexed by [`RplTickets`].
     tickets: [Vec<u64>; 3],
+    /// The text of the last string `rpl_vm_global` read, which its value
+    /// points into until the next call into the VM.
+    read: std::ffi::CString,
     error: Vec<u8>,
 }
 
@@ -475,6 +501,7 @@ fn make_vm(
                     records: Vec::new(),
                     calls: Vec::new(),
                     tickets: Default::default(),
+                    read: std::ffi::CString::default(),
                     error: Vec::new(),
                 }),
             });
@@ -702,6 +729,139 @@ unsafe fn lookup(
             })?;
             // SAFETY: checked non-null; writable by the contract.
             *index = i;
+            Ok(())
+        })
+    }
+}
+
+/// What `status` means, as a static NUL-terminated string (`"ok"`,
+/// `"bad argument"`, …), or `"unknown status"` for a number that names
+/// none. The string lives as long as the program; do not free it.
+#[no_mangle]
+pub extern "C" fn rpl_status_str(status: i32) -> *const c_char {
+    let text: &'static [u8] = match status {
+        0 => b"ok\0",
+        1 => b"bad argument\0",
+        2 => b"compile error\0",
+        3 => b"bytecode does not decode\0",
+        4 => b"verifier refused the module\0",
+        5 => b"link error\0",
+        6 => b"host error\0",
+        7 => b"panic (a bug in RPL)\0",
+        8 => b"busy: a callback called into its own VM\0",
+        _ => b"unknown status\0",
+    };
+    text.as_ptr().cast()
+}
+
+/// Writes the state of behaviour `name` to `*state` (an `RplState`); an
+/// instance of an instanced behaviour is named `Go#3`, and `Go` is its
+/// instance 0.
+///
+/// # Safety
+/// `vm` is live, `name` NUL-terminated, `state` writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_behaviour_state(
+    vm: *mut RplVm,
+    name: *const c_char,
+    state: *mut i32,
+) -> RplStatus {
+    // SAFETY: null or NUL-terminated, by the contract.
+    let name = unsafe { text(name) };
+    // SAFETY: null or live, by the contract.
+    unsafe {
+        with_vm(vm, |v| {
+            let (Some(name), false) = (name, state.is_null()) else {
+                return Err((RplStatus::BadArgument, "a null pointer or bad UTF-8".into()));
+            };
+            let b = v.vm.module().behaviour(name).ok_or_else(|| {
+                (
+                    RplStatus::Host,
+                    format!("the program has no behaviour `{name}`"),
+                )
+            })?;
+            use rpl_vm::State as S;
+            let s = match v.vm.state(b) {
+                S::Inactive => RplState::Inactive,
+                S::Running => RplState::Running,
+                S::Waiting => RplState::Waiting,
+                S::Suspended => RplState::Suspended,
+                S::Preempted => RplState::Preempted,
+                S::Finished => RplState::Finished,
+                S::Quit => RplState::Quit,
+                S::Faulted => RplState::Faulted,
+            };
+            // SAFETY: checked non-null; writable by the contract.
+            *state = s as i32;
+            Ok(())
+        })
+    }
+}
+
+/// Reads global `name` into `*out`: an int, bool or duration in `i`, a
+/// float in `f`, a string in `s`, with `ty` its type. A string's `s`
+/// points into the VM and stays valid until the next call into it: copy
+/// it. A record, list, enum or map is refused (`RPL_HOST`): they do not
+/// cross this API yet.
+///
+/// # Safety
+/// `vm` is live, `name` NUL-terminated, `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_global(
+    vm: *mut RplVm,
+    name: *const c_char,
+    out: *mut RplValue,
+) -> RplStatus {
+    // SAFETY: null or NUL-terminated, by the contract.
+    let name = unsafe { text(name) };
+    // SAFETY: null or live, by the contract.
+    unsafe {
+        with_vm(vm, |v| {
+            let (Some(name), false) = (name, out.is_null()) else {
+                return Err((RplStatus::BadArgument, "a null pointer or bad UTF-8".into()));
+            };
+            let m = v.vm.module();
+            let g = m.global(name).ok_or_else(|| {
+                (
+                    RplStatus::Host,
+                    format!("the program has no global `{name}`"),
+                )
+            })?;
+            let ty = m.globals[g.ix()].ty;
+            let value = v.vm.global(g).cloned();
+            let mut r = RplValue {
+                ty: RplType::Unit as i32,
+                i: 0,
+                f: 0.0,
+                s: std::ptr::null(),
+            };
+            match (ty, value) {
+                (Type::Int | Type::Bool | Type::Duration, Some(Value::Int(i))) => {
+                    r.ty = RplType::of(ty) as i32;
+                    r.i = i;
+                }
+                (Type::Float, Some(Value::Float(f))) => {
+                    r.ty = RplType::Float as i32;
+                    r.f = f;
+                }
+                (Type::String, Some(Value::Str(s))) => {
+                    // A string with a NUL in it cannot be a C string.
+                    v.read = std::ffi::CString::new(s.as_str()).map_err(|_| {
+                        (RplStatus::Host, format!("global `{name}` holds a NUL byte"))
+                    })?;
+                    r.ty = RplType::String as i32;
+                    r.s = v.read.as_ptr();
+                }
+                (ty, _) => {
+                    let shown = rpl_bytecode::type_name(&m.types, ty);
+                    return Err((
+                        RplStatus::Host,
+                        format!("global `{name}` is a `{shown}`: records, lists, enums and maps do not cross the C API yet"),
+                    ));
+                }
+            }
+            // SAFETY: checked non-null; writable by the contract.
+            *out = r;
             Ok(())
         })
     }

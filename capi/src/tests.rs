@@ -587,3 +587,91 @@ fn a_c_host_hears_of_paused_resumed_and_cancelled_calls() {
         rpl_vm_free(vm);
     }
 }
+
+/// A C host reads the program back without JSON: a global of each scalar
+/// type, a behaviour's (and an instance's) state; what does not cross
+/// yet, a misspelt name and null pointers are statuses with a message,
+/// and every status has its text.
+#[test]
+fn a_host_reads_globals_and_states_back() {
+    const READ: &str = "@Go; var n: int = 0; var x: float = 0.5; var lit: bool = false;
+        var name: string = \"idle\"; var span: duration = 2s; var xs: [int; 2] = [];
+        $Count { n += 1; lit = true; name = \"busy\"; wait 1s; }
+        $Pool[2] { wait 1s; }
+        #@Go { join $Count; join $Pool; }";
+    let l = rpl_linker_new();
+    // SAFETY: a live linker, then the VM it made; NUL-terminated names and
+    // out pointers of ours; the string read is copied before the next call.
+    unsafe {
+        let vm = new_source(READ, "read.rpl", l);
+        let mut go = 0;
+        assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
+        assert_eq!(rpl_vm_inject(vm, go, std::ptr::null(), 0), RplStatus::Ok);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        let mut v = RplValue {
+            ty: -1,
+            i: 0,
+            f: 0.0,
+            s: std::ptr::null(),
+        };
+        assert_eq!(rpl_vm_global(vm, c("n").as_ptr(), &mut v), RplStatus::Ok);
+        assert_eq!((v.ty, v.i), (RplType::Int as i32, 1));
+        assert_eq!(rpl_vm_global(vm, c("x").as_ptr(), &mut v), RplStatus::Ok);
+        assert_eq!((v.ty, v.f), (RplType::Float as i32, 0.5));
+        assert_eq!(rpl_vm_global(vm, c("lit").as_ptr(), &mut v), RplStatus::Ok);
+        assert_eq!((v.ty, v.i), (RplType::Bool as i32, 1));
+        assert_eq!(rpl_vm_global(vm, c("span").as_ptr(), &mut v), RplStatus::Ok);
+        assert_eq!((v.ty, v.i), (RplType::Duration as i32, 2_000_000));
+        assert_eq!(rpl_vm_global(vm, c("name").as_ptr(), &mut v), RplStatus::Ok);
+        assert_eq!(v.ty, RplType::String as i32);
+        assert_eq!(CStr::from_ptr(v.s).to_str(), Ok("busy"));
+        // A list does not cross yet; nor does a name the program lacks.
+        let mut err = [0 as c_char; 160];
+        assert_eq!(rpl_vm_global(vm, c("xs").as_ptr(), &mut v), RplStatus::Host);
+        rpl_vm_last_error(vm, err.as_mut_ptr(), err.len());
+        let msg = CStr::from_ptr(err.as_ptr()).to_string_lossy().into_owned();
+        assert!(msg.contains("`[int; 2]`"), "{msg}");
+        assert_eq!(rpl_vm_global(vm, c("m").as_ptr(), &mut v), RplStatus::Host);
+        assert_eq!(
+            rpl_vm_global(vm, std::ptr::null(), &mut v),
+            RplStatus::BadArgument
+        );
+        assert_eq!(
+            rpl_vm_global(vm, c("n").as_ptr(), std::ptr::null_mut()),
+            RplStatus::BadArgument
+        );
+        let mut st = -1;
+        assert_eq!(
+            rpl_vm_behaviour_state(vm, c("Count").as_ptr(), &mut st),
+            RplStatus::Ok
+        );
+        assert_eq!(st, RplState::Waiting as i32);
+        assert_eq!(
+            rpl_vm_behaviour_state(vm, c("Pool#1").as_ptr(), &mut st),
+            RplStatus::Ok
+        );
+        assert_eq!(
+            st,
+            RplState::Inactive as i32,
+            "one join starts one instance, the lowest"
+        );
+        assert_eq!(
+            rpl_vm_behaviour_state(vm, c("Pool#2").as_ptr(), &mut st),
+            RplStatus::Host
+        );
+        assert_eq!(
+            rpl_vm_behaviour_state(vm, c("Count").as_ptr(), std::ptr::null_mut()),
+            RplStatus::BadArgument
+        );
+        for (s, text) in [
+            (0, "ok"),
+            (6, "host error"),
+            (8, "busy: a callback called into its own VM"),
+            (99, "unknown status"),
+            (-1, "unknown status"),
+        ] {
+            assert_eq!(CStr::from_ptr(rpl_status_str(s)).to_str(), Ok(text));
+        }
+        rpl_vm_free(vm);
+    }
+}

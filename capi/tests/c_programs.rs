@@ -74,7 +74,10 @@ fn the_c_controller_cruises_docks_charges_and_cruises_again() {
         "{out}"
     );
     assert!(
-        out.ends_with("speed 0.8 after 34 drive calls, 1 stop; docked: yes; charged: yes\n"),
+        out.ends_with(
+            "speed 0.8 after 34 drive calls, 1 stop; docked: yes; charged: yes\n\
+             cruise waiting, charge finished; $Fly: host error\n"
+        ),
         "{out}"
     );
 }

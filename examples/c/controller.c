@@ -97,6 +97,15 @@ int main(void) {
     }
     printf("speed %.1f after %d drive calls, %d stop; docked: %s; charged: %s\n", cart.speed,
            cart.drive_calls, cart.stops, docked ? "yes" : "no", charged ? "yes" : "no");
+    /* The program's state, read back without JSON. */
+    static const char *STATES[] = {"inactive", "running",  "waiting", "suspended",
+                                   "preempted", "finished", "quit",    "faulted"};
+    int32_t cruise = -1, charge = -1;
+    rpl_vm_behaviour_state(vm, "Cruise", &cruise);
+    rpl_vm_behaviour_state(vm, "Charge", &charge);
+    RplStatus missing = rpl_vm_behaviour_state(vm, "Fly", &charge);
+    printf("cruise %s, charge %s; $Fly: %s\n", STATES[cruise & 7], STATES[charge & 7],
+           rpl_status_str(missing));
     rpl_vm_free(vm);
     return cart.speed == 0.8 && cart.stops == 1 && docked && charged ? 0 : 2;
 }

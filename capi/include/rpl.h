@@ -222,6 +222,30 @@ enum RplStatus rpl_vm_behaviour_state(struct RplVm *vm, const char *name, int32_
 // `vm` is live, `name` NUL-terminated, `out` writable.
 enum RplStatus rpl_vm_global(struct RplVm *vm, const char *name, struct RplValue *out);
 
+// Reads sensor `sensor`'s value as the program sees it now (the last
+// tick's, or its type's zero before the first), as `rpl_vm_global` reads
+// a global.
+//
+// # Safety
+// `vm` is live, `out` writable.
+enum RplStatus rpl_vm_sensor_value(struct RplVm *vm, uint32_t sensor, struct RplValue *out);
+
+// Writes the first tick with work of the VM's own (a timer, a wake) to
+// `*tick`: a host may sleep until then, or jump with `rpl_vm_advance_to`.
+//
+// # Safety
+// `vm` is live, `tick` writable.
+enum RplStatus rpl_vm_next_due_tick(struct RplVm *vm, uint64_t *tick);
+
+// Jumps over idle ticks towards `tick`, never past the next due one
+// (the same trace as ticking each, in constant time); writes the tick
+// reached, the next to run, to `*reached`. Refused (`RPL_STATUS_HOST`)
+// while inputs are staged: they are for the next tick, so tick first.
+//
+// # Safety
+// `vm` is live, `reached` writable.
+enum RplStatus rpl_vm_advance_to(struct RplVm *vm, uint64_t tick, uint64_t *reached);
+
 // The index of sensor `name`, for `rpl_vm_set_sensor`.
 //
 // # Safety

@@ -829,39 +829,135 @@ pub unsafe extern "C" fn rpl_vm_global(
             })?;
             let ty = m.globals[g.ix()].ty;
             let value = v.vm.global(g).cloned();
-            let mut r = RplValue {
-                ty: RplType::Unit as i32,
-                i: 0,
-                f: 0.0,
-                s: std::ptr::null(),
-            };
-            match (ty, value) {
-                (Type::Int | Type::Bool | Type::Duration, Some(Value::Int(i))) => {
-                    r.ty = RplType::of(ty) as i32;
-                    r.i = i;
-                }
-                (Type::Float, Some(Value::Float(f))) => {
-                    r.ty = RplType::Float as i32;
-                    r.f = f;
-                }
-                (Type::String, Some(Value::Str(s))) => {
-                    // A string with a NUL in it cannot be a C string.
-                    v.read = std::ffi::CString::new(s.as_str()).map_err(|_| {
-                        (RplStatus::Host, format!("global `{name}` holds a NUL byte"))
-                    })?;
-                    r.ty = RplType::String as i32;
-                    r.s = v.read.as_ptr();
-                }
-                (ty, _) => {
-                    let shown = rpl_bytecode::type_name(&m.types, ty);
-                    return Err((
-                        RplStatus::Host,
-                        format!("global `{name}` is a `{shown}`: records, lists, enums and maps do not cross the C API yet"),
-                    ));
-                }
-            }
+            let r = c_value(m, ty, value, &mut v.read, &format!("global `{name}`"))?;
             // SAFETY: checked non-null; writable by the contract.
             *out = r;
+            Ok(())
+        })
+    }
+}
+
+/// A value of type `ty` as C reads it: a string's text goes to `read`,
+/// which the value points into; what does not cross the C API is the
+/// host error that names `what` and its type.
+fn c_value(
+    m: &rpl_bytecode::Module,
+    ty: Type,
+    value: Option<Value>,
+    read: &mut std::ffi::CString,
+    what: &str,
+) -> Result<RplValue, (RplStatus, String)> {
+    let mut r = RplValue {
+        ty: RplType::Unit as i32,
+        i: 0,
+        f: 0.0,
+        s: std::ptr::null(),
+    };
+    match (ty, value) {
+        (Type::Int | Type::Bool | Type::Duration, Some(Value::Int(i))) => {
+            r.ty = RplType::of(ty) as i32;
+            r.i = i;
+        }
+        (Type::Float, Some(Value::Float(f))) => {
+            r.ty = RplType::Float as i32;
+            r.f = f;
+        }
+        (Type::String, Some(Value::Str(s))) => {
+            // A string with a NUL in it cannot be a C string.
+            *read = std::ffi::CString::new(s.as_str())
+                .map_err(|_| (RplStatus::Host, format!("{what} holds a NUL byte")))?;
+            r.ty = RplType::String as i32;
+            r.s = read.as_ptr();
+        }
+        (ty, _) => {
+            let shown = rpl_bytecode::type_name(&m.types, ty);
+            return Err((
+                RplStatus::Host,
+                format!("{what} is a `{shown}`: records, lists, enums and maps do not cross the C API yet"),
+            ));
+        }
+    }
+    Ok(r)
+}
+
+/// Reads sensor `sensor`'s value as the program sees it now (the last
+/// tick's, or its type's zero before the first), as `rpl_vm_global` reads
+/// a global.
+///
+/// # Safety
+/// `vm` is live, `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_sensor_value(
+    vm: *mut RplVm,
+    sensor: u32,
+    out: *mut RplValue,
+) -> RplStatus {
+    // SAFETY: null or live, by the contract.
+    unsafe {
+        with_vm(vm, |v| {
+            if out.is_null() {
+                return Err((RplStatus::BadArgument, "a null pointer".into()));
+            }
+            let m = v.vm.module();
+            let def = row(&m.sensors, sensor, "sensor")?;
+            let what = format!("sensor `{}`", def.name);
+            let value = v.vm.sensor_value(rpl::SensorId(sensor)).cloned();
+            let r = c_value(m, def.ty, value, &mut v.read, &what)?;
+            // SAFETY: checked non-null; writable by the contract.
+            *out = r;
+            Ok(())
+        })
+    }
+}
+
+/// Writes the first tick with work of the VM's own (a timer, a wake) to
+/// `*tick`: a host may sleep until then, or jump with `rpl_vm_advance_to`.
+///
+/// # Safety
+/// `vm` is live, `tick` writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_next_due_tick(vm: *mut RplVm, tick: *mut u64) -> RplStatus {
+    // SAFETY: null or live, by the contract.
+    unsafe {
+        with_vm(vm, |v| {
+            if tick.is_null() {
+                return Err((RplStatus::BadArgument, "a null pointer".into()));
+            }
+            // SAFETY: checked non-null; writable by the contract.
+            *tick = v.vm.next_due_tick();
+            Ok(())
+        })
+    }
+}
+
+/// Jumps over idle ticks towards `tick`, never past the next due one
+/// (the same trace as ticking each, in constant time); writes the tick
+/// reached, the next to run, to `*reached`. Refused (`RPL_STATUS_HOST`)
+/// while inputs are staged: they are for the next tick, so tick first.
+///
+/// # Safety
+/// `vm` is live, `reached` writable.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_advance_to(
+    vm: *mut RplVm,
+    tick: u64,
+    reached: *mut u64,
+) -> RplStatus {
+    // SAFETY: null or live, by the contract.
+    unsafe {
+        with_vm(vm, |v| {
+            if reached.is_null() {
+                return Err((RplStatus::BadArgument, "a null pointer".into()));
+            }
+            let i = &v.inputs;
+            if !(i.sensors.is_empty() && i.events.is_empty() && i.completions.is_empty()) {
+                return Err((
+                    RplStatus::Host,
+                    "inputs are staged for the next tick: tick first, then advance".into(),
+                ));
+            }
+            // SAFETY: checked non-null; writable by the contract.
+            *reached = v.vm.advance_to(tick);
             Ok(())
         })
     }

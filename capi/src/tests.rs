@@ -675,3 +675,76 @@ fn a_host_reads_globals_and_states_back() {
         rpl_vm_free(vm);
     }
 }
+
+/// A C host reads a sensor back, learns when the VM next has work, and
+/// jumps there; staged inputs must go to a tick first.
+#[test]
+fn a_host_reads_sensors_and_jumps_over_idle_ticks() {
+    const IDLE: &str = "sensor battery: float; sensor mode: string; @Go;
+        $Nap { wait 1s; } #@Go { join $Nap; }";
+    let l = rpl_linker_new();
+    // SAFETY: a live linker, then the VM it made; NUL-terminated names and
+    // out pointers of ours.
+    unsafe {
+        let vm = new_source(IDLE, "idle.rpl", l);
+        let (mut battery, mut mode, mut go) = (0, 0, 0);
+        assert_eq!(
+            rpl_vm_sensor(vm, c("battery").as_ptr(), &mut battery),
+            RplStatus::Ok
+        );
+        assert_eq!(
+            rpl_vm_sensor(vm, c("mode").as_ptr(), &mut mode),
+            RplStatus::Ok
+        );
+        assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
+        let mut v = RplValue {
+            ty: -1,
+            i: 0,
+            f: 0.0,
+            s: std::ptr::null(),
+        };
+        // Before the first tick: the type's zero.
+        assert_eq!(rpl_vm_sensor_value(vm, battery, &mut v), RplStatus::Ok);
+        assert_eq!((v.ty, v.f), (RplType::Float as i32, 0.0));
+        let b = RplValue {
+            ty: RplType::Float as i32,
+            i: 0,
+            f: 0.75,
+            s: std::ptr::null(),
+        };
+        let text = c("dock");
+        let m = RplValue {
+            ty: RplType::String as i32,
+            i: 0,
+            f: 0.0,
+            s: text.as_ptr(),
+        };
+        assert_eq!(rpl_vm_set_sensor(vm, battery, b), RplStatus::Ok);
+        assert_eq!(rpl_vm_set_sensor(vm, mode, m), RplStatus::Ok);
+        assert_eq!(rpl_vm_inject(vm, go, std::ptr::null(), 0), RplStatus::Ok);
+        // Staged inputs are for the next tick: no jump over them.
+        let mut reached = 0;
+        assert_eq!(rpl_vm_advance_to(vm, 50, &mut reached), RplStatus::Host);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        assert_eq!(rpl_vm_sensor_value(vm, battery, &mut v), RplStatus::Ok);
+        assert_eq!(v.f, 0.75);
+        assert_eq!(rpl_vm_sensor_value(vm, mode, &mut v), RplStatus::Ok);
+        assert_eq!(CStr::from_ptr(v.s).to_str(), Ok("dock"));
+        assert_eq!(rpl_vm_sensor_value(vm, 9, &mut v), RplStatus::Host);
+        assert_eq!(
+            rpl_vm_sensor_value(vm, battery, std::ptr::null_mut()),
+            RplStatus::BadArgument
+        );
+        // `$Nap` wakes 1 s on, at tick 100 of 10 ms: the host may jump.
+        let mut due = 0;
+        assert_eq!(rpl_vm_next_due_tick(vm, &mut due), RplStatus::Ok);
+        assert_eq!(due, 100);
+        assert_eq!(rpl_vm_advance_to(vm, 1_000, &mut reached), RplStatus::Ok);
+        assert_eq!(reached, 100, "never past the wake");
+        assert_eq!(
+            rpl_vm_next_due_tick(vm, std::ptr::null_mut()),
+            RplStatus::BadArgument
+        );
+        rpl_vm_free(vm);
+    }
+}

@@ -748,6 +748,47 @@ mod tests {
         assert_eq!(decode(&encode(&m)), Ok(m));
     }
 
+    /// Issue 36's table fields: a map type with its pair record, an
+    /// instanced behaviour, and a rule's policies, each kind of overflow.
+    fn with_instances_and_maps(overflow: Overflow) -> Module {
+        let mut m = sample();
+        m.types = vec![
+            crate::TypeDef::Record {
+                name: "{string: int}".into(),
+                fields: vec![("key".into(), Type::String), ("value".into(), Type::Int)],
+            },
+            crate::TypeDef::Map { pair: 0, cap: 7 },
+        ];
+        m.behaviours = vec![BehaviourDef {
+            name: "Go".into(),
+            params: vec![("m".into(), Type::Map(1))],
+            uses: vec![],
+            body: 0,
+            hooks: Hooks::default(),
+            instances: 5,
+        }];
+        m.rules = vec![RuleDef {
+            level: 2,
+            preempts: vec![],
+            handlers: vec![HandlerDef {
+                event: 0,
+                parent: None,
+                func: 0,
+            }],
+            parallel: 3,
+            overflow,
+        }];
+        m
+    }
+
+    #[test]
+    fn instances_policies_and_maps_round_trip() {
+        for o in [Overflow::Drop, Overflow::Queue(64), Overflow::Latest] {
+            let m = with_instances_and_maps(o);
+            assert_eq!(decode(&encode(&m)), Ok(m));
+        }
+    }
+
     #[test]
     fn every_truncation_is_an_error_with_an_offset() {
         let bytes = encode(&sample());

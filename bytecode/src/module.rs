@@ -506,3 +506,51 @@ impl Module {
 fn row<'a>(mut names: impl Iterator<Item = &'a String>, name: &str) -> Option<u32> {
     names.position(|n| n == name).map(|i| i as u32)
 }
+
+#[cfg(test)]
+mod slot_tests {
+    use super::*;
+
+    fn behaviour(name: &str, instances: u16) -> BehaviourDef {
+        BehaviourDef {
+            name: name.into(),
+            params: vec![],
+            uses: vec![],
+            body: 0,
+            hooks: Hooks::default(),
+            instances,
+        }
+    }
+
+    /// Instance 0 keeps its behaviour's index; the other instances follow
+    /// all the behaviours, behaviour by behaviour; every slot maps back.
+    #[test]
+    fn slots_are_laid_out_and_named_one_way() {
+        let m = Module {
+            behaviours: vec![behaviour("A", 0), behaviour("Go", 3), behaviour("B", 2)],
+            ..Module::default()
+        };
+        assert_eq!(m.behaviour_slots(), 3 + 2 + 1);
+        assert_eq!(m.slot(0, 0), Some(0));
+        assert_eq!(m.slot(0, 1), None, "A has one slot");
+        assert_eq!(
+            (m.slot(1, 0), m.slot(1, 1), m.slot(1, 2)),
+            (Some(1), Some(3), Some(4))
+        );
+        assert_eq!(m.slot(1, 3), None);
+        assert_eq!((m.slot(2, 0), m.slot(2, 1)), (Some(2), Some(5)));
+        for s in 0..m.behaviour_slots() as u32 {
+            let (b, k) = m.instance_of(s).expect("a slot");
+            assert_eq!(m.slot(b, k), Some(s));
+        }
+        assert_eq!(m.instance_of(6), None);
+        assert_eq!(m.slot_name(0), "A");
+        assert_eq!(m.slot_name(1), "Go#0");
+        assert_eq!(m.slot_name(4), "Go#2");
+        assert_eq!(m.slot_name(5), "B#1");
+        assert_eq!(m.behaviour("Go#2").map(|b| b.0), Some(4));
+        assert_eq!(m.behaviour("Go"), Some(BehId(1)));
+        assert_eq!(m.behaviour("A#0"), None);
+        assert_eq!(m.behaviour("Go#x"), None);
+    }
+}

@@ -373,7 +373,7 @@ mod tests {
             now_us: 1_500_000,
             clock_us: 9 * 3_600_000_000,
             period_us: 10_000,
-            instance: 0,
+            instance: 3,
             meter: &meter,
             rng: &rng,
         };
@@ -383,6 +383,12 @@ mod tests {
 
     fn fl(x: f64) -> Value {
         Value::Float(x)
+    }
+
+    #[test]
+    fn instance_is_the_running_instance_and_period_the_tick() {
+        assert_eq!(call("instance", &[], &[]), Ok(Value::Int(3)));
+        assert_eq!(call("period", &[], &[]), Ok(Value::Int(10_000)));
     }
 
     #[test]

@@ -42,8 +42,8 @@ pub enum Who {
     Instance(u32),
 }
 
-/// As the VM's tests show it: `3` for behaviour 3, `slot 5` for the
-/// instance in slot 5.
+/// For test listings: `3` for behaviour 3, `slot 5` for the instance in
+/// slot 5.
 impl core::fmt::Display for Who {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {

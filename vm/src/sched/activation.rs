@@ -72,8 +72,12 @@ impl Activations {
 
     /// The activation of a rule of one (its nested handlers look here).
     pub fn get(&self, r: RuleId) -> Option<&Activation> {
-        let at = *self.first.get(r.ix())? as usize;
-        self.acts.get(at).and_then(Option::as_ref)
+        self.acts.get(self.at(r, 0)?).and_then(Option::as_ref)
+    }
+
+    /// Where slot `slot` of rule `r` is in `acts`.
+    fn at(&self, r: RuleId, slot: u16) -> Option<usize> {
+        Some(*self.first.get(r.ix())? as usize + slot as usize)
     }
 
     /// Whether rule `r` has a live activation.
@@ -88,7 +92,7 @@ impl Activations {
 
     /// The activation `id`, if it is still live.
     pub fn current(&mut self, id: ActId) -> Option<&mut Activation> {
-        let at = *self.first.get(id.rule.ix())? as usize + id.slot as usize;
+        let at = self.at(id.rule, id.slot)?;
         self.acts
             .get_mut(at)
             .and_then(Option::as_mut)
@@ -97,7 +101,7 @@ impl Activations {
 
     /// The activation `id`, if it is still live, to read.
     pub fn find(&self, id: ActId) -> Option<&Activation> {
-        let at = *self.first.get(id.rule.ix())? as usize + id.slot as usize;
+        let at = self.at(id.rule, id.slot)?;
         self.acts
             .get(at)
             .and_then(Option::as_ref)
@@ -106,7 +110,7 @@ impl Activations {
 
     /// The path of a rule of one.
     pub fn path(&mut self, r: RuleId) -> Option<&mut Vec<u32>> {
-        let at = *self.first.get(r.ix())? as usize;
+        let at = self.at(r, 0)?;
         self.acts
             .get_mut(at)
             .and_then(Option::as_mut)

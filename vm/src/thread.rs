@@ -192,6 +192,16 @@ impl Thread {
         self.charge.set(meter, self.live * REGISTER_BYTES);
     }
 
+    /// Gives back the window's slack and spare capacity, for a thread
+    /// that will not run for a while (a long `wait`): a waiting behaviour
+    /// then holds only the registers it uses. The next run widens the
+    /// window again (`interp::frame`), one allocation per long wait.
+    pub(crate) fn park(&mut self) {
+        self.regs.truncate(self.live);
+        self.regs.shrink_to_fit();
+        self.frames.shrink_to_fit();
+    }
+
     /// Registers the thread holds.
     pub fn registers(&self) -> usize {
         self.live

@@ -11,6 +11,11 @@ use super::{AsyncCall, Origin, Vm};
 use crate::thread::Outcome;
 use rpl_bytecode::Value;
 
+/// A `wait` of at least this many ticks parks the thread (`Thread::park`):
+/// its window's slack goes back while it sleeps. Shorter waits keep it, so
+/// a behaviour that wakes every few ticks allocates nothing.
+const PARK_TICKS: u64 = 64;
+
 /// A streak is traced when it reaches one of these lengths: 1, 10, 100, …
 fn milestone(n: u64, first: u64) -> bool {
     let mut m = first;
@@ -171,6 +176,11 @@ impl Vm {
                     (us as u64).div_ceil(self.config.period_us as u64).max(1)
                 };
                 let t = self.tick + ticks;
+                if ticks >= PARK_TICKS {
+                    if let Some(l) = self.behs[b.ix()].live_mut() {
+                        l.thread.park();
+                    }
+                }
                 self.set_block(b, Block::Sleep(t));
                 self.queues.sleep(b, t);
                 self.show(b, Reason::Wait);
@@ -287,5 +297,44 @@ mod tests {
         let hits: Vec<u64> = (1..=1000).filter(|&n| super::milestone(n, 10)).collect();
         assert_eq!(hits, vec![10, 100, 1000]);
         assert!(!super::milestone(u64::MAX, 1));
+    }
+
+    /// A long `wait` gives back the window's slack; a short one keeps it,
+    /// so that waking every few ticks allocates nothing.
+    #[test]
+    fn a_long_wait_parks_the_thread_and_a_short_one_keeps_its_window() {
+        let src = "$Nap { loop { wait 10s; } } $Busy { loop { wait 20ms; } } \
+                   @Go; #@Go { join $Nap; join $Busy; }";
+        let module = rpl_compiler::compile(src, "park.rpl")
+            .expect("compiles")
+            .module;
+        let mut l = crate::Linker::new();
+        l.allow_missing = true;
+        let mut vm = super::Vm::new(
+            crate::verify(module).expect("verifies"),
+            l,
+            Default::default(),
+        )
+        .expect("links");
+        let mut go = crate::TickInputs::default();
+        go.emit(vm.event("Go").expect("Go"), vec![]);
+        vm.tick(&go).expect("join");
+        let thread = |vm: &super::Vm, name: &str| {
+            let b = vm.behaviour(name).expect("declared").id;
+            let l = vm.behs[b.ix()].live().expect("live");
+            (l.thread.regs.len(), l.thread.regs.capacity(), l.thread.live)
+        };
+        let (len, cap, live) = thread(&vm, "Nap");
+        assert!(
+            live >= 1 && len == live && cap == live,
+            "{len} {cap} {live}"
+        );
+        let (len, _, live) = thread(&vm, "Busy");
+        assert!(len > live, "the window stays: {len} {live}");
+        let before = thread(&vm, "Busy").1;
+        for _ in 0..10 {
+            vm.tick(&crate::TickInputs::default()).expect("tick");
+        }
+        assert_eq!(thread(&vm, "Busy").1, before, "no reallocation");
     }
 }

@@ -255,6 +255,11 @@ impl<W: std::io::Write> Recorder<W> {
         self.records
     }
 
+    /// The writer, to read what was written so far.
+    pub fn get_ref(&self) -> &W {
+        &self.w
+    }
+
     /// The writer, for a caller that moves what was written elsewhere.
     pub fn writer(&mut self) -> &mut W {
         &mut self.w

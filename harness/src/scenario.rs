@@ -163,7 +163,7 @@ impl RunLimits {
     ];
 
     /// Sets `key` (one of [`RunLimits::KEYS`]) to `n`.
-    fn set(&mut self, key: &str, n: u64) -> bool {
+    pub fn set(&mut self, key: &str, n: u64) -> bool {
         match key {
             "threads" => self.threads = Some(n as usize),
             "budget" => self.budget = Some(n),

@@ -182,12 +182,23 @@ pub fn compile(py: Python<'_>, source: &str, name: &str) -> PyResult<Program> {
 }
 
 /// Compiles and verifies the file at `path` with every file it imports.
+/// Imports stay inside `import_root` (by default the file's folder), as
+/// `rpl check --import-root` has it.
 ///
 /// Raises `OSError` when the file cannot be read, `CompileError` otherwise.
 #[pyfunction]
-pub fn compile_file(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Program> {
+#[pyo3(signature = (path, *, import_root = None))]
+pub fn compile_file(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    import_root: Option<std::path::PathBuf>,
+) -> PyResult<Program> {
     let name = path.display().to_string();
-    let (sources, load) = Sources::load(&path).map_err(|e| match e {
+    let loaded = match &import_root {
+        Some(root) => Sources::load_in(&path, root),
+        None => Sources::load(&path),
+    };
+    let (sources, load) = loaded.map_err(|e| match e {
         ReadError::Io(e) => PyOSError::new_err(format!("{name}: {e}")),
         ReadError::NotUtf8(at) => PyValueError::new_err(format!("{name}: not UTF-8 at byte {at}")),
     })?;

@@ -19,5 +19,6 @@ mod limits;
 mod lsp;
 mod modules;
 mod programs;
+mod python;
 mod scenario;
 mod timeline;

@@ -261,7 +261,9 @@ impl Vm {
             served.0.push(x);
             let (params, ret, name) = (d.params.clone(), d.ret, d.name.clone());
             let types = types.clone();
-            let log = sync_log.clone();
+            // Only a recording VM keeps what the calls returned.
+            let log = record.then(|| sync_log.clone());
+            let what = format!("the result of {name}");
             linker.func(&d.name, &d.params, d.ret, move |args| {
                 let r = Python::attach(|py| {
                     let py_args = args
@@ -277,10 +279,9 @@ impl Vm {
                     if ret == Type::Unit {
                         return Ok(Value::Int(0));
                     }
-                    from_py(&out, ret, &types, &format!("the result of {name}"))
-                        .map_err(|e| e.to_string())
+                    from_py(&out, ret, &types, &what).map_err(|e| e.to_string())
                 });
-                if let Ok(mut l) = log.lock() {
+                if let Some(Ok(mut l)) = log.as_ref().map(|l| l.lock()) {
                     l.push((x, r.clone()));
                 }
                 r

@@ -1,3 +1,44 @@
+/* RPL's C API.
+
+   Ownership and lifetimes: who owns each pointer, and for how long.
+
+   - Handles. `rpl_linker_new`, `rpl_config_new`, `rpl_check` and the
+     `rpl_vm_new_*` constructors return objects the caller owns and frees
+     with `rpl_linker_free`, `rpl_config_free`, `rpl_diagnostics_free` and
+     `rpl_vm_free`. A constructor TAKES its linker, even when it fails: do
+     not free or reuse it after the call. It only READS its configuration:
+     free that whenever convenient.
+   - Strings given to RPL (sources, names, values, messages) are copied
+     before the call returns; the caller may free or reuse them at once.
+     That holds for `rpl_vm_new_source`'s source too.
+   - Strings RPL gives out belong to RPL. Each is NUL-terminated UTF-8:
+     - `rpl_status_str`: static, for the life of the program;
+     - a callback's string arguments: until the callback returns;
+     - `rpl_vm_global` and `rpl_vm_sensor_value`: until the next call into
+       the same VM;
+     - `rpl_vm_record` and a string from `rpl_vm_async_arg`: until the next
+       `rpl_vm_tick` or `rpl_vm_free` of that VM;
+     - an `RplDiagnostic`'s strings: until `rpl_diagnostics_free`.
+     Copy what you keep for longer.
+   - A sync callback's result: RPL sets `result->ty` to the extern's
+     declared return type before the call; leave it so (a result of
+     another type faults the calling behaviour). A string result's `s` must
+     stay valid until the callback returns (RPL copies it then): a string
+     literal or a buffer of the callback's own. `err` is a buffer of
+     `err_len` (256) bytes that RPL owns, for a NUL-terminated message when
+     the callback returns non-zero.
+   - Error text: calls on a VM keep their message for `rpl_vm_last_error`;
+     calls without one (constructors, `rpl_config_*`, `rpl_check`) keep it
+     for `rpl_last_error`, per thread. Both return the bytes the whole
+     message needs with its NUL, so a call with length 0 asks the size.
+
+   Threads: an `RplVm` may move between threads (made on one, ticked on
+   another), but calls into one VM must not overlap: lock around them if
+   several threads use it. A sync callback runs on the thread that called
+   `rpl_vm_tick`; its `user` pointer is handed back there and never read by
+   RPL. Different VMs are independent. */
+
+
 #ifndef RPL_H
 #define RPL_H
 
@@ -70,6 +111,15 @@ typedef enum RplState {
   RPL_STATE_FAULTED = 7,
 } RplState;
 
+// A VM's configuration: `rpl_config_new` gives the defaults (10 ms a
+// tick, starting at 00:00, seed 0, the default limits).
+typedef struct RplConfig RplConfig;
+
+// The diagnostics of one source: made by `rpl_check`, read with
+// `rpl_diagnostics_count`, `rpl_diagnostics_get` and
+// `rpl_diagnostics_render`, freed with `rpl_diagnostics_free`.
+typedef struct RplDiagnostics RplDiagnostics;
+
 // The externs a C host provides.
 typedef struct RplLinker RplLinker;
 
@@ -107,6 +157,26 @@ typedef int32_t (*RplExternFn)(void *user,
                                struct RplValue *result,
                                char *err,
                                size_t err_len);
+
+// One diagnostic, as `rpl_diagnostics_get` gives it. Every string is
+// NUL-terminated UTF-8 owned by the `RplDiagnostics` it came from, valid
+// until `rpl_diagnostics_free`.
+typedef struct RplDiagnostic {
+  // Its stable code, `"E0200"` (`spec/diagnostics.md`).
+  const char *code;
+  // 1 for an error (the program does not compile), 0 for a warning.
+  int32_t is_error;
+  // The file it is in, as named to `rpl_check`.
+  const char *file;
+  // 1-based line.
+  uint32_t line;
+  // 1-based column, in characters.
+  uint32_t column;
+  // What is wrong, in one sentence.
+  const char *message;
+  // How to fix it, or null.
+  const char *help;
+} RplDiagnostic;
 
 #ifdef __cplusplus
 extern "C" {
@@ -184,6 +254,34 @@ enum RplStatus rpl_vm_new_bytecode(const uint8_t *bytes,
                                    struct RplVm **out,
                                    char *err,
                                    size_t err_len);
+
+// `rpl_vm_new_source` with a configuration (`rpl_config_new`): the
+// period, the start time of day, the seed and the limits. `config` is
+// read, not taken; free it when convenient. On failure the message is
+// in `err` (truncated to `err_len`) and, whole, in `rpl_last_error`.
+//
+// # Safety
+// As `rpl_vm_new_source`; `config` is a live configuration.
+enum RplStatus rpl_vm_new_source_config(const char *source,
+                                        const char *name,
+                                        struct RplLinker *linker,
+                                        const struct RplConfig *config,
+                                        struct RplVm **out,
+                                        char *err,
+                                        size_t err_len);
+
+// `rpl_vm_new_bytecode` with a configuration, as
+// `rpl_vm_new_source_config`.
+//
+// # Safety
+// As `rpl_vm_new_bytecode`; `config` is a live configuration.
+enum RplStatus rpl_vm_new_bytecode_config(const uint8_t *bytes,
+                                          size_t len,
+                                          struct RplLinker *linker,
+                                          const struct RplConfig *config,
+                                          struct RplVm **out,
+                                          char *err,
+                                          size_t err_len);
 
 // Frees a VM. From one of the VM's own callbacks it does nothing (the
 // VM is running): free it after the call that ran the callback returns.
@@ -328,8 +426,10 @@ enum RplStatus rpl_vm_async_call(const struct RplVm *vm,
                                  uint32_t *ext,
                                  size_t *nargs);
 
-// Argument `j` of async call `i` of the last tick (numbers only; a string
-// argument comes back with `s` null).
+// Argument `j` of async call `i` of the last tick. A string argument's
+// `s` is NUL-terminated UTF-8 owned by the VM, valid until the next
+// `rpl_vm_tick` or `rpl_vm_free` (copy it to keep it). A record or list
+// argument is refused: such an extern does not link from C.
 //
 // # Safety
 // `vm` is live; `out` is writable.
@@ -349,6 +449,97 @@ size_t rpl_vm_ticket_count(const struct RplVm *vm, int32_t which);
 // # Safety
 // `vm` is null or live; `ticket` is null or writable.
 enum RplStatus rpl_vm_ticket(const struct RplVm *vm, int32_t which, size_t i, uint64_t *ticket);
+
+// Copies the message of this thread's last failed call that has no VM
+// (a constructor, a config setter, `rpl_check`) into `buf`, truncated
+// and NUL-terminated, and returns the bytes it needs with its NUL, so
+// that a call with `len` 0 asks the size: `snprintf`'s convention.
+// A VM's own failures are in `rpl_vm_last_error`.
+//
+// # Safety
+// `buf` is null or `len` writable bytes.
+size_t rpl_last_error(char *buf, size_t len);
+
+// A configuration with the defaults. Free it with `rpl_config_free`; the
+// `rpl_vm_new_*_config` constructors read it and do not take it.
+struct RplConfig *rpl_config_new(void);
+
+// Frees a configuration.
+//
+// # Safety
+// `c` is null or came from `rpl_config_new` and was not freed.
+void rpl_config_free(struct RplConfig *c);
+
+// The tick period, in microseconds (at least 1).
+//
+// # Safety
+// `c` is null or live.
+enum RplStatus rpl_config_set_period_us(struct RplConfig *c, int64_t period_us);
+
+// The clock at tick 0, in microseconds since midnight (below 24 h).
+//
+// # Safety
+// `c` is null or live.
+enum RplStatus rpl_config_set_start_us(struct RplConfig *c, int64_t start_us);
+
+// The seed of `random()`.
+//
+// # Safety
+// `c` is null or live.
+enum RplStatus rpl_config_set_seed(struct RplConfig *c, uint64_t seed);
+
+// Sets the limit named `key` (NUL-terminated) to `n`. The names are a
+// scenario's `[limits]` keys: `threads`, `budget`, `slice`,
+// `string_bytes`, `queued_events`, `bounded_budget`, `log_bytes`,
+// `memory_bytes`. An unknown name or a value out of range is
+// `RPL_BAD_ARGUMENT`, with the message in `rpl_last_error`.
+//
+// # Safety
+// `c` is null or live; `key` is null or NUL-terminated.
+enum RplStatus rpl_config_set_limit(struct RplConfig *c, const char *key, uint64_t n);
+
+// Checks `source` (named `name` in messages) and gives its diagnostics,
+// errors and warnings, in source order; null only for a null or
+// non-UTF-8 argument (the message in `rpl_last_error`). A source that
+// compiles has no errors (`rpl_diagnostics_errors` is 0).
+//
+// # Safety
+// `source` and `name` are null or NUL-terminated.
+struct RplDiagnostics *rpl_check(const char *source, const char *name);
+
+// How many diagnostics there are (0 for null).
+//
+// # Safety
+// `d` is null or live.
+size_t rpl_diagnostics_count(const struct RplDiagnostics *d);
+
+// How many of them are errors (0 for null).
+//
+// # Safety
+// `d` is null or live.
+size_t rpl_diagnostics_errors(const struct RplDiagnostics *d);
+
+// Diagnostic `i`, into `*out`; its strings belong to `d`.
+//
+// # Safety
+// `d` is null or live; `out` is null or writable.
+enum RplStatus rpl_diagnostics_get(const struct RplDiagnostics *d,
+                                   size_t i,
+                                   struct RplDiagnostic *out);
+
+// Every diagnostic rendered as `rpl check` prints it (the source line,
+// a caret, help and notes), into `buf`, truncated and NUL-terminated;
+// returns the bytes the whole text needs with its NUL (`len` 0 asks).
+//
+// # Safety
+// `d` is null or live; `buf` is null or `len` writable bytes.
+size_t rpl_diagnostics_render(const struct RplDiagnostics *d, char *buf, size_t len);
+
+// Frees diagnostics (and every string `rpl_diagnostics_get` handed out).
+//
+// # Safety
+// `d` is null or came from `rpl_check` and was not freed.
+void rpl_diagnostics_free(struct RplDiagnostics *d);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -12,6 +12,17 @@
 //! reported as `RPL_PANIC`.
 #![warn(missing_docs)]
 
+mod config;
+mod diagnostics;
+pub use config::{
+    rpl_config_free, rpl_config_new, rpl_config_set_limit, rpl_config_set_period_us,
+    rpl_config_set_seed, rpl_config_set_start_us, rpl_last_error, RplConfig,
+};
+pub use diagnostics::{
+    rpl_check, rpl_diagnostics_count, rpl_diagnostics_errors, rpl_diagnostics_free,
+    rpl_diagnostics_get, rpl_diagnostics_render, RplDiagnostic, RplDiagnostics,
+};
+
 use rpl_bytecode::{Str, Type, Value};
 use rpl_vm::{Config, Linker, TickInputs, Vm};
 use std::cell::{Cell, UnsafeCell};
@@ -190,6 +201,10 @@ struct VmState {
     inputs: TickInputs,
     records: Vec<Vec<u8>>,
     calls: Vec<rpl_vm::AsyncCall>,
+    /// The string arguments of `calls`, NUL-terminated, by call and
+    /// argument (`None` for the others): `rpl_vm_async_arg` points into
+    /// them until the next tick.
+    call_strings: Vec<Vec<Option<std::ffi::CString>>>,
     /// The last tick's tickets, indexed by [`RplTickets`].
     tickets: [Vec<u64>; 3],
     /// The text of the last string `rpl_vm_global` read, which its value
@@ -480,15 +495,11 @@ pub unsafe extern "C" fn rpl_linker_async(
 fn make_vm(
     program: Result<rpl_vm::Verified, (RplStatus, String)>,
     linker: Linker,
-    period_us: i64,
+    config: Config,
     out: *mut *mut RplVm,
     err: *mut c_char,
     err_len: usize,
 ) -> RplStatus {
-    let config = Config {
-        period_us,
-        ..Config::default()
-    };
     let made = program
         .and_then(|p| Vm::new(p, linker, config).map_err(|e| (RplStatus::Link, e.to_string())));
     match made {
@@ -500,6 +511,7 @@ fn make_vm(
                     inputs: TickInputs::default(),
                     records: Vec::new(),
                     calls: Vec::new(),
+                    call_strings: Vec::new(),
                     tickets: Default::default(),
                     read: std::ffi::CString::default(),
                     error: Vec::new(),
@@ -511,8 +523,17 @@ fn make_vm(
         }
         Err((status, msg)) => {
             write_c(&msg, err, err_len);
+            config::set_last(&msg);
             status
         }
+    }
+}
+
+/// The configuration of the constructors that take only a period.
+fn with_period(period_us: i64) -> Config {
+    Config {
+        period_us,
+        ..Config::default()
     }
 }
 
@@ -558,7 +579,7 @@ pub unsafe extern "C" fn rpl_vm_new_source(
             return RplStatus::BadArgument;
         }
         let program = rpl::from_source(src, name).map_err(|e| refusal(e, src));
-        make_vm(program, linker, period_us, out, err, err_len)
+        make_vm(program, linker, with_period(period_us), out, err, err_len)
     })
 }
 
@@ -587,7 +608,94 @@ pub unsafe extern "C" fn rpl_vm_new_bytecode(
         // SAFETY: `len` readable bytes, by the contract.
         let data = unsafe { std::slice::from_raw_parts(bytes, len) };
         let program = rpl::from_bytecode(data).map_err(|e| refusal(e, ""));
-        make_vm(program, linker, period_us, out, err, err_len)
+        make_vm(program, linker, with_period(period_us), out, err, err_len)
+    })
+}
+
+/// `config`'s settings, or the message for a null one.
+///
+/// # Safety
+/// `config` is null or live.
+unsafe fn config_of(config: *const RplConfig) -> Result<Config, (RplStatus, String)> {
+    // SAFETY: null or live, by the contract.
+    unsafe { config.as_ref() }
+        .map(|c| c.config.clone())
+        .ok_or((RplStatus::BadArgument, "a null configuration".into()))
+}
+
+/// `rpl_vm_new_source` with a configuration (`rpl_config_new`): the
+/// period, the start time of day, the seed and the limits. `config` is
+/// read, not taken; free it when convenient. On failure the message is
+/// in `err` (truncated to `err_len`) and, whole, in `rpl_last_error`.
+///
+/// # Safety
+/// As `rpl_vm_new_source`; `config` is a live configuration.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_new_source_config(
+    source: *const c_char,
+    name: *const c_char,
+    linker: *mut RplLinker,
+    config: *const RplConfig,
+    out: *mut *mut RplVm,
+    err: *mut c_char,
+    err_len: usize,
+) -> RplStatus {
+    guard(|| {
+        // SAFETY: by the contract.
+        let linker = unsafe { take_linker(linker) };
+        let (Some(src), Some(name), Some(linker), false) = (
+            unsafe { text(source) },
+            unsafe { text(name) },
+            linker,
+            out.is_null(),
+        ) else {
+            let m = "a null pointer or a string that is not UTF-8";
+            write_c(m, err, err_len);
+            config::set_last(m);
+            return RplStatus::BadArgument;
+        };
+        // SAFETY: by the contract.
+        let program = unsafe { config_of(config) }
+            .and_then(|c| Ok((c, rpl::from_source(src, name).map_err(|e| refusal(e, src))?)));
+        match program {
+            Ok((c, p)) => make_vm(Ok(p), linker, c, out, err, err_len),
+            Err(e) => make_vm(Err(e), linker, Config::default(), out, err, err_len),
+        }
+    })
+}
+
+/// `rpl_vm_new_bytecode` with a configuration, as
+/// `rpl_vm_new_source_config`.
+///
+/// # Safety
+/// As `rpl_vm_new_bytecode`; `config` is a live configuration.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_new_bytecode_config(
+    bytes: *const u8,
+    len: usize,
+    linker: *mut RplLinker,
+    config: *const RplConfig,
+    out: *mut *mut RplVm,
+    err: *mut c_char,
+    err_len: usize,
+) -> RplStatus {
+    guard(|| {
+        // SAFETY: by the contract.
+        let linker = unsafe { take_linker(linker) };
+        let (Some(linker), false, false) = (linker, bytes.is_null(), out.is_null()) else {
+            write_c("a null pointer", err, err_len);
+            config::set_last("a null pointer");
+            return RplStatus::BadArgument;
+        };
+        // SAFETY: `len` readable bytes, by the contract.
+        let data = unsafe { std::slice::from_raw_parts(bytes, len) };
+        // SAFETY: by the contract.
+        let program = unsafe { config_of(config) }
+            .and_then(|c| Ok((c, rpl::from_bytecode(data).map_err(|e| refusal(e, ""))?)));
+        match program {
+            Ok((c, p)) => make_vm(Ok(p), linker, c, out, err, err_len),
+            Err(e) => make_vm(Err(e), linker, Config::default(), out, err, err_len),
+        }
     })
 }
 
@@ -1157,6 +1265,22 @@ pub unsafe extern "C" fn rpl_vm_tick(vm: *mut RplVm) -> RplStatus {
                 })
                 .collect();
             v.calls = r.async_calls.to_vec();
+            v.call_strings = v
+                .calls
+                .iter()
+                .map(|c| {
+                    c.args
+                        .iter()
+                        .map(|a| match a {
+                            Value::Str(s) => Some(
+                                std::ffi::CString::new(s.as_str().replace('\0', ""))
+                                    .unwrap_or_default(),
+                            ),
+                            _ => None,
+                        })
+                        .collect()
+                })
+                .collect();
             v.tickets = [r.cancelled.to_vec(), r.paused.to_vec(), r.resumed.to_vec()];
             Ok(())
         })
@@ -1227,8 +1351,10 @@ pub unsafe extern "C" fn rpl_vm_async_call(
     })
 }
 
-/// Argument `j` of async call `i` of the last tick (numbers only; a string
-/// argument comes back with `s` null).
+/// Argument `j` of async call `i` of the last tick. A string argument's
+/// `s` is NUL-terminated UTF-8 owned by the VM, valid until the next
+/// `rpl_vm_tick` or `rpl_vm_free` (copy it to keep it). A record or list
+/// argument is refused: such an extern does not link from C.
 ///
 /// # Safety
 /// `vm` is live; `out` is writable.
@@ -1260,7 +1386,15 @@ pub unsafe extern "C" fn rpl_vm_async_arg(
         match a {
             Value::Int(x) => r.i = *x,
             Value::Float(x) => r.f = *x,
-            Value::Str(_) | Value::Agg(_) => {}
+            Value::Str(_) => {
+                r.s = v
+                    .call_strings
+                    .get(i)
+                    .and_then(|c| c.get(j))
+                    .and_then(Option::as_ref)
+                    .map_or(std::ptr::null(), |c| c.as_ptr())
+            }
+            Value::Agg(_) => return RplStatus::BadArgument,
         }
         // SAFETY: checked non-null; writable by the contract.
         unsafe { *out = r };

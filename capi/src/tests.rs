@@ -748,3 +748,238 @@ fn a_host_reads_sensors_and_jumps_over_idle_ticks() {
         rpl_vm_free(vm);
     }
 }
+
+/// This thread's `rpl_last_error`, whole (the size asked first).
+fn last_error() -> String {
+    // SAFETY: a null buffer of length 0 asks the size; then a buffer of
+    // that size.
+    unsafe {
+        let n = rpl_last_error(std::ptr::null_mut(), 0);
+        let mut buf = vec![0 as c_char; n];
+        assert_eq!(rpl_last_error(buf.as_mut_ptr(), buf.len()), n);
+        CStr::from_ptr(buf.as_ptr()).to_string_lossy().into_owned()
+    }
+}
+
+#[test]
+fn a_configuration_sets_the_start_the_seed_and_the_limits_and_checks_each() {
+    const CLOCK: &str = "@T every 1s; var seen: string = \"\"; var r: float = 0.0;
+        #@T { seen = time_of_day(clock()); r = random(); }";
+    // SAFETY: configurations and VMs of ours, NUL-terminated names, out
+    // pointers of ours; each freed once.
+    unsafe {
+        let cfg = rpl_config_new();
+        assert_eq!(rpl_config_set_period_us(cfg, 0), RplStatus::BadArgument);
+        assert!(last_error().contains("period_us"), "{}", last_error());
+        assert_eq!(
+            rpl_config_set_start_us(cfg, 25 * 3_600_000_000),
+            RplStatus::BadArgument
+        );
+        assert!(last_error().contains("start_us"), "{}", last_error());
+        assert_eq!(
+            rpl_config_set_limit(cfg, c("stack").as_ptr(), 3),
+            RplStatus::BadArgument
+        );
+        assert!(
+            last_error().contains("no limit is named `stack`"),
+            "{}",
+            last_error()
+        );
+        assert_eq!(
+            rpl_config_set_limit(cfg, c("slice").as_ptr(), 0),
+            RplStatus::BadArgument
+        );
+        assert_eq!(
+            rpl_config_set_limit(cfg, std::ptr::null(), 3),
+            RplStatus::BadArgument
+        );
+        assert_eq!(
+            rpl_config_set_period_us(std::ptr::null_mut(), 10),
+            RplStatus::BadArgument
+        );
+        // A refused setting left the configuration as it was.
+        assert_eq!(rpl_config_set_period_us(cfg, 100_000), RplStatus::Ok);
+        assert_eq!(
+            rpl_config_set_start_us(cfg, (8 * 60 + 30) * 60_000_000),
+            RplStatus::Ok
+        );
+        assert_eq!(rpl_config_set_seed(cfg, 7), RplStatus::Ok);
+        let read = |seed: u64| {
+            assert_eq!(rpl_config_set_seed(cfg, seed), RplStatus::Ok);
+            let mut vm = std::ptr::null_mut();
+            let s = rpl_vm_new_source_config(
+                c(CLOCK).as_ptr(),
+                c("clock.rpl").as_ptr(),
+                rpl_linker_new(),
+                cfg,
+                &mut vm,
+                std::ptr::null_mut(),
+                0,
+            );
+            assert_eq!(s, RplStatus::Ok, "{}", last_error());
+            for _ in 0..11 {
+                assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+            }
+            let mut v = RplValue {
+                ty: -1,
+                i: 0,
+                f: 0.0,
+                s: std::ptr::null(),
+            };
+            assert_eq!(rpl_vm_global(vm, c("seen").as_ptr(), &mut v), RplStatus::Ok);
+            let seen = CStr::from_ptr(v.s).to_string_lossy().into_owned();
+            assert_eq!(rpl_vm_global(vm, c("r").as_ptr(), &mut v), RplStatus::Ok);
+            let r = v.f;
+            rpl_vm_free(vm);
+            (seen, r)
+        };
+        let (seen, r7) = read(7);
+        assert_eq!(seen, "08:30:01", "ten ticks of 100 ms past the start");
+        let (_, again) = read(7);
+        let (_, r8) = read(8);
+        assert_eq!(
+            r7.to_bits(),
+            again.to_bits(),
+            "the same seed draws the same"
+        );
+        assert_ne!(r7.to_bits(), r8.to_bits(), "another seed draws otherwise");
+        // A limit the program passes refuses the VM, whole message kept.
+        assert_eq!(
+            rpl_config_set_limit(cfg, c("threads").as_ptr(), 1),
+            RplStatus::Ok
+        );
+        let mut vm = std::ptr::null_mut();
+        let mut small = [0 as c_char; 8];
+        let s = rpl_vm_new_source_config(
+            c("$A { wait 1s; } $B { wait 1s; }").as_ptr(),
+            c("two.rpl").as_ptr(),
+            rpl_linker_new(),
+            cfg,
+            &mut vm,
+            small.as_mut_ptr(),
+            small.len(),
+        );
+        assert_eq!(s, RplStatus::Link);
+        assert!(vm.is_null());
+        assert_eq!(
+            CStr::from_ptr(small.as_ptr()).to_bytes().len(),
+            7,
+            "truncated"
+        );
+        assert!(last_error().contains("thread"), "{}", last_error());
+        assert_eq!(
+            rpl_vm_new_source_config(
+                c("$A { }").as_ptr(),
+                c("a.rpl").as_ptr(),
+                rpl_linker_new(),
+                std::ptr::null(),
+                &mut vm,
+                std::ptr::null_mut(),
+                0,
+            ),
+            RplStatus::BadArgument
+        );
+        assert!(last_error().contains("null configuration"));
+        rpl_config_free(cfg);
+        rpl_config_free(std::ptr::null_mut());
+    }
+}
+
+#[test]
+fn compile_errors_come_as_values_with_their_places() {
+    let src = "sensor s: float;\nvar x: int = \"five\";\nvar unused: int = 0;\n";
+    // SAFETY: diagnostics of ours, read while live and freed once; out
+    // pointers of ours.
+    unsafe {
+        let d = rpl_check(c(src).as_ptr(), c("bad.rpl").as_ptr());
+        assert!(!d.is_null());
+        assert!(rpl_diagnostics_count(d) >= 1);
+        assert_eq!(rpl_diagnostics_errors(d), 1);
+        let mut x = RplDiagnostic {
+            code: std::ptr::null(),
+            is_error: -1,
+            file: std::ptr::null(),
+            line: 0,
+            column: 0,
+            message: std::ptr::null(),
+            help: std::ptr::null(),
+        };
+        assert_eq!(rpl_diagnostics_get(d, 0, &mut x), RplStatus::Ok);
+        let s = |p: *const c_char| CStr::from_ptr(p).to_string_lossy().into_owned();
+        assert_eq!(x.is_error, 1);
+        assert!(s(x.code).starts_with('E'), "{}", s(x.code));
+        assert_eq!((s(x.file).as_str(), x.line, x.column), ("bad.rpl", 2, 14));
+        assert!(s(x.message).contains("string"), "{}", s(x.message));
+        let n = rpl_diagnostics_count(d);
+        assert_eq!(rpl_diagnostics_get(d, n, &mut x), RplStatus::BadArgument);
+        assert_eq!(
+            rpl_diagnostics_get(d, 0, std::ptr::null_mut()),
+            RplStatus::BadArgument
+        );
+        // The rendered text, its size asked first.
+        let need = rpl_diagnostics_render(d, std::ptr::null_mut(), 0);
+        let mut buf = vec![0 as c_char; need];
+        assert_eq!(rpl_diagnostics_render(d, buf.as_mut_ptr(), buf.len()), need);
+        let text = s(buf.as_ptr());
+        assert_eq!(text.len() + 1, need);
+        assert!(text.contains("bad.rpl:2:14"), "{text}");
+        rpl_diagnostics_free(d);
+        // A program that compiles has no errors, maybe warnings.
+        let ok = rpl_check(
+            c("var n: int = 1; @T every 1s; #@T { n += 1; }").as_ptr(),
+            c("ok.rpl").as_ptr(),
+        );
+        assert_eq!(rpl_diagnostics_errors(ok), 0);
+        rpl_diagnostics_free(ok);
+        assert!(rpl_check(std::ptr::null(), c("x.rpl").as_ptr()).is_null());
+        assert!(last_error().contains("null pointer"));
+        assert_eq!(rpl_diagnostics_count(std::ptr::null()), 0);
+        assert_eq!(
+            rpl_diagnostics_render(std::ptr::null(), std::ptr::null_mut(), 0),
+            0
+        );
+        rpl_diagnostics_free(std::ptr::null_mut());
+    }
+}
+
+#[test]
+fn an_async_string_argument_reaches_the_host() {
+    const SAY: &str = "extern async fn say(text: string, times: int) -> bool; @Go;
+        $Talk { let ok = say(\"hello, dock\", 2); } #@Go { join $Talk; }";
+    let l = rpl_linker_new();
+    let params = [RplType::String, RplType::Int];
+    // SAFETY: a live linker and the VM it made; out pointers of ours; the
+    // string is read before the next tick.
+    unsafe {
+        assert_eq!(
+            rpl_linker_async(
+                l,
+                c("say").as_ptr(),
+                params.as_ptr(),
+                2,
+                RplType::Bool as i32
+            ),
+            RplStatus::Ok
+        );
+        let vm = new_source(SAY, "say.rpl", l);
+        let mut go = 0;
+        assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
+        assert_eq!(rpl_vm_inject(vm, go, std::ptr::null(), 0), RplStatus::Ok);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        assert_eq!(rpl_vm_async_count(vm), 1);
+        let mut v = RplValue {
+            ty: -1,
+            i: 0,
+            f: 0.0,
+            s: std::ptr::null(),
+        };
+        assert_eq!(rpl_vm_async_arg(vm, 0, 0, &mut v), RplStatus::Ok);
+        assert_eq!(v.ty, RplType::String as i32);
+        assert!(!v.s.is_null());
+        assert_eq!(CStr::from_ptr(v.s).to_str(), Ok("hello, dock"));
+        assert_eq!(rpl_vm_async_arg(vm, 0, 1, &mut v), RplStatus::Ok);
+        assert_eq!((v.ty, v.i), (RplType::Int as i32, 2));
+        assert_eq!(rpl_vm_async_arg(vm, 0, 2, &mut v), RplStatus::BadArgument);
+        rpl_vm_free(vm);
+    }
+}

@@ -68,6 +68,11 @@ fn build_and_run(compiler: &str, source: &str, out: &str) -> (i32, String, Strin
 fn the_c_controller_cruises_docks_charges_and_cruises_again() {
     let (code, out, err) = build_and_run("cc", "examples/c/controller.c", "rpl_c_controller");
     assert_eq!(code, 0, "stdout:\n{out}\nstderr:\n{err}");
+    assert!(out.starts_with("typo.rpl:2:"), "{out}");
+    assert!(
+        out.lines().next().is_some_and(|l| l.contains(" error E")),
+        "{out}"
+    );
     assert!(out.contains(r#""event":"Low""#), "{out}");
     assert!(
         out.contains(r#""to":"preempted","reason":"preempted by Low""#),

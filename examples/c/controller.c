@@ -52,9 +52,26 @@ int main(void) {
     rpl_linker_func(l, "drive", float_param, 1, RPL_TYPE_BOOL, drive, &cart);
     rpl_linker_async(l, "dock", NULL, 0, RPL_TYPE_BOOL);
 
+    /* A typo found before the VM is made: the diagnostics as values. */
+    RplDiagnostics *diags = rpl_check("sensor battery: float;\nvar low: bool = battery < ;\n", "typo.rpl");
+    for (size_t i = 0; i < rpl_diagnostics_count(diags); i++) {
+        RplDiagnostic d;
+        rpl_diagnostics_get(diags, i, &d);
+        printf("%s:%u:%u: %s %s\n", d.file, d.line, d.column, d.is_error ? "error" : "warning", d.code);
+    }
+    rpl_diagnostics_free(diags);
+
+    /* 10 ms a tick from 08:00, a fixed seed, and room for 8 behaviours. */
+    RplConfig *config = rpl_config_new();
+    rpl_config_set_period_us(config, 10000);
+    rpl_config_set_start_us(config, 8LL * 3600 * 1000000);
+    rpl_config_set_seed(config, 42);
+    rpl_config_set_limit(config, "threads", 8);
     RplVm *vm = NULL;
-    if (rpl_vm_new_source(PROGRAM, "cart.rpl", l, 10000, &vm, err, sizeof err) != RPL_STATUS_OK) {
-        fprintf(stderr, "cannot load: %s\n", err);
+    RplStatus made = rpl_vm_new_source_config(PROGRAM, "cart.rpl", l, config, &vm, err, sizeof err);
+    rpl_config_free(config);
+    if (made != RPL_STATUS_OK) {
+        fprintf(stderr, "cannot load (%s): %s\n", rpl_status_str(made), err);
         return 1;
     }
     uint32_t battery, start;

@@ -150,17 +150,24 @@ pub struct RunLimits {
 }
 
 impl RunLimits {
-    /// The keys of `[limits]`, in the order the docs list them.
-    pub const KEYS: [&'static str; 8] = [
-        "threads",
-        "budget",
-        "slice",
-        "string_bytes",
-        "queued_events",
-        "bounded_budget",
-        "log_bytes",
-        "memory_bytes",
-    ];
+    /// The keys of `[limits]`, in the order the docs list them (the VM's
+    /// own names, [`rpl_vm::Config::LIMIT_KEYS`]).
+    pub const KEYS: [&'static str; 8] = rpl_vm::Config::LIMIT_KEYS;
+
+    /// Each key with the value given, if one was.
+    fn given(&self) -> [(&'static str, Option<u64>); 8] {
+        let z = |n: Option<usize>| n.map(|n| n as u64);
+        [
+            ("threads", z(self.threads)),
+            ("budget", self.budget),
+            ("slice", self.slice),
+            ("string_bytes", z(self.string_bytes)),
+            ("queued_events", z(self.queued_events)),
+            ("bounded_budget", self.bounded_budget),
+            ("log_bytes", z(self.log_bytes)),
+            ("memory_bytes", z(self.memory_bytes)),
+        ]
+    }
 
     /// Sets `key` (one of [`RunLimits::KEYS`]) to `n`.
     pub fn set(&mut self, key: &str, n: u64) -> bool {
@@ -180,29 +187,10 @@ impl RunLimits {
 
     /// Writes the limits given into `config`.
     pub fn apply(&self, config: &mut rpl_vm::Config) {
-        if let Some(n) = self.threads {
-            config.limits.threads = n;
-        }
-        if let Some(n) = self.budget {
-            config.budget = n;
-        }
-        if let Some(n) = self.slice {
-            config.slice = n;
-        }
-        if let Some(n) = self.string_bytes {
-            config.limits.string_bytes = n;
-        }
-        if let Some(n) = self.queued_events {
-            config.limits.queued_events = n;
-        }
-        if let Some(n) = self.bounded_budget {
-            config.bounded_budget = n;
-        }
-        if let Some(n) = self.log_bytes {
-            config.limits.log_bytes = n;
-        }
-        if let Some(n) = self.memory_bytes {
-            config.limits.memory_bytes = n;
+        for (key, n) in self.given() {
+            if let Some(n) = n {
+                config.set_limit(key, n);
+            }
         }
     }
 

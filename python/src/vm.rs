@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
 use rpl::{ExternId, Type, TypeDef, Value};
 use rpl_harness::record::Recorder;
-use rpl_harness::scenario::{parse_duration, parse_time_of_day, RunLimits};
+use rpl_harness::scenario::{parse_duration, parse_time_of_day};
 use std::sync::{Arc, Mutex};
 
 pyo3::create_exception!(
@@ -211,20 +211,18 @@ impl Vm {
             }
         };
         if let Some(l) = limits {
-            let mut run = RunLimits::default();
             for (k, v) in l.iter() {
                 let k: String = k.extract()?;
                 let n: u64 = v.extract().map_err(|_| {
                     PyTypeError::new_err(format!("limits[{k:?}]: a non-negative int"))
                 })?;
-                if !run.set(&k, n) {
+                if !config.set_limit(&k, n) {
                     return Err(PyValueError::new_err(format!(
                         "limits: unknown key {k:?} (it takes {})",
-                        RunLimits::KEYS.join(", ")
+                        rpl::Config::LIMIT_KEYS.join(", ")
                     )));
                 }
             }
-            run.apply(&mut config);
         }
         let sync_log: SyncLog = Arc::default();
         let mut linker = rpl::Linker::new();

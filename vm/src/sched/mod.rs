@@ -164,6 +164,38 @@ impl Default for Config {
 }
 
 impl Config {
+    /// The names of the limits [`Config::set_limit`] sets: a scenario's
+    /// `[limits]` keys, `rpl run`'s flags, the C and Python APIs' names.
+    pub const LIMIT_KEYS: [&'static str; 8] = [
+        "threads",
+        "budget",
+        "slice",
+        "string_bytes",
+        "queued_events",
+        "bounded_budget",
+        "log_bytes",
+        "memory_bytes",
+    ];
+
+    /// Sets the limit named `key` (one of [`Config::LIMIT_KEYS`]) to `n`;
+    /// false, and nothing set, for a key that names none. A value out of
+    /// range is [`Config::check`]'s to refuse.
+    pub fn set_limit(&mut self, key: &str, n: u64) -> bool {
+        let size = usize::try_from(n).unwrap_or(usize::MAX);
+        match key {
+            "threads" => self.limits.threads = size,
+            "budget" => self.budget = n,
+            "slice" => self.slice = n,
+            "string_bytes" => self.limits.string_bytes = size,
+            "queued_events" => self.limits.queued_events = size,
+            "bounded_budget" => self.bounded_budget = n,
+            "log_bytes" => self.limits.log_bytes = size,
+            "memory_bytes" => self.limits.memory_bytes = size,
+            _ => return false,
+        }
+        true
+    }
+
     /// Whether every field is in range: a period of at least 1 µs, a start
     /// within the day, fuel from 1 to [`crate::limits::MAX_FUEL`], and the
     /// limits ([`Limits::check`]).

@@ -455,7 +455,17 @@ pub unsafe extern "C" fn rpl_linker_func(
             // SAFETY: a string result is NUL-terminated or null (the
             // callback's contract, in rpl.h).
             unsafe { value_of(&out, ret_ty) }
-                .ok_or_else(|| format!("the callback returned a {:?}, not a {ret_ty}", out.ty))
+                .ok_or_else(|| match RplType::from_raw(out.ty) {
+                    // RPL's names for both (`float`, `bool`), never Rust's.
+                    Some(t) if t.rpl() != ret_ty => {
+                        format!("the callback returned a {}, not a {ret_ty}", t.rpl())
+                    }
+                    Some(_) => format!("the callback returned a {ret_ty} that is not valid UTF-8 or is null"),
+                    None => format!(
+                        "the callback set result->ty to {}, which names no RplType (a {ret_ty} was due)",
+                        out.ty
+                    ),
+                })
         });
         RplStatus::Ok
     })

@@ -983,3 +983,52 @@ fn an_async_string_argument_reaches_the_host() {
         rpl_vm_free(vm);
     }
 }
+
+unsafe extern "C" fn wrong_result(
+    user: *mut c_void,
+    _args: *const RplValue,
+    _nargs: usize,
+    result: *mut RplValue,
+    _err: *mut c_char,
+    _err_len: usize,
+) -> i32 {
+    // SAFETY: the VM passes a result slot; `user` is the `i32` this test
+    // registered, the type to claim.
+    unsafe {
+        (*result).ty = *user.cast::<i32>();
+        (*result).f = 1.0;
+    }
+    0
+}
+
+#[test]
+fn a_callback_result_of_the_wrong_type_is_named_in_rpl_terms() {
+    for (claimed, want) in [
+        (
+            RplType::Float as i32,
+            "the callback returned a float, not a bool",
+        ),
+        (
+            77,
+            "set result->ty to 77, which names no RplType (a bool was due)",
+        ),
+    ] {
+        let mut user = claimed;
+        let vm = vm_calling(Some(wrong_result), (&raw mut user).cast());
+        // SAFETY: a live VM of SRC; the records are read before the next
+        // tick.
+        unsafe {
+            go_and_tick(vm, 1.0);
+            let lines: Vec<String> = (0..rpl_vm_record_count(vm))
+                .map(|i| {
+                    CStr::from_ptr(rpl_vm_record(vm, i))
+                        .to_string_lossy()
+                        .into_owned()
+                })
+                .collect();
+            let fault = lines.iter().find(|l| l.contains(r#""kind":"fault""#));
+            assert!(fault.is_some_and(|f| f.contains(want)), "{lines:?}");
+            rpl_vm_free(vm);
+        }
+    }
+}

@@ -633,6 +633,27 @@ unsafe fn config_of(config: *const RplConfig) -> Result<Config, (RplStatus, Stri
         .ok_or((RplStatus::BadArgument, "a null configuration".into()))
 }
 
+/// [`make_vm`] with `config`'s settings, the program made only once the
+/// configuration is known to be there.
+///
+/// # Safety
+/// `config` is null or live; `out` is writable; `err` is null or
+/// `err_len` bytes.
+unsafe fn make_configured(
+    config: *const RplConfig,
+    program: impl FnOnce() -> Result<rpl_vm::Verified, (RplStatus, String)>,
+    linker: Linker,
+    out: *mut *mut RplVm,
+    err: *mut c_char,
+    err_len: usize,
+) -> RplStatus {
+    // SAFETY: by the contract.
+    match unsafe { config_of(config) }.and_then(|c| Ok((c, program()?))) {
+        Ok((c, p)) => make_vm(Ok(p), linker, c, out, err, err_len),
+        Err(e) => make_vm(Err(e), linker, Config::default(), out, err, err_len),
+    }
+}
+
 /// `rpl_vm_new_source` with a configuration (`rpl_config_new`): the
 /// period, the start time of day, the seed and the limits. `config` is
 /// read, not taken; free it when convenient. On failure the message is
@@ -664,13 +685,9 @@ pub unsafe extern "C" fn rpl_vm_new_source_config(
             config::set_last(m);
             return RplStatus::BadArgument;
         };
+        let program = || rpl::from_source(src, name).map_err(|e| refusal(e, src));
         // SAFETY: by the contract.
-        let program = unsafe { config_of(config) }
-            .and_then(|c| Ok((c, rpl::from_source(src, name).map_err(|e| refusal(e, src))?)));
-        match program {
-            Ok((c, p)) => make_vm(Ok(p), linker, c, out, err, err_len),
-            Err(e) => make_vm(Err(e), linker, Config::default(), out, err, err_len),
-        }
+        unsafe { make_configured(config, program, linker, out, err, err_len) }
     })
 }
 
@@ -699,13 +716,9 @@ pub unsafe extern "C" fn rpl_vm_new_bytecode_config(
         };
         // SAFETY: `len` readable bytes, by the contract.
         let data = unsafe { std::slice::from_raw_parts(bytes, len) };
+        let program = || rpl::from_bytecode(data).map_err(|e| refusal(e, ""));
         // SAFETY: by the contract.
-        let program = unsafe { config_of(config) }
-            .and_then(|c| Ok((c, rpl::from_bytecode(data).map_err(|e| refusal(e, ""))?)));
-        match program {
-            Ok((c, p)) => make_vm(Ok(p), linker, c, out, err, err_len),
-            Err(e) => make_vm(Err(e), linker, Config::default(), out, err, err_len),
-        }
+        unsafe { make_configured(config, program, linker, out, err, err_len) }
     })
 }
 

@@ -212,3 +212,38 @@ fn the_host_builds_and_reads_records_and_lists() {
         Err(HostError::SensorType { .. })
     ));
 }
+
+/// Each limit name sets its own field, and only it; an unknown name sets
+/// nothing.
+#[test]
+fn each_limit_name_sets_its_own_field() {
+    use rpl_vm::Config;
+    let fields = |c: &Config| {
+        [
+            c.limits.threads as u64,
+            c.budget,
+            c.slice,
+            c.limits.string_bytes as u64,
+            c.limits.queued_events as u64,
+            c.bounded_budget,
+            c.limits.log_bytes as u64,
+            c.limits.memory_bytes as u64,
+        ]
+    };
+    for (i, key) in Config::LIMIT_KEYS.iter().enumerate() {
+        let mut c = Config::default();
+        let before = fields(&c);
+        assert!(c.set_limit(key, 4242), "{key}");
+        let after = fields(&c);
+        for (j, (b, a)) in before.iter().zip(after).enumerate() {
+            if i == j {
+                assert_eq!(a, 4242, "{key} sets field {j}");
+            } else {
+                assert_eq!(*b, a, "{key} leaves field {j} alone");
+            }
+        }
+    }
+    let mut c = Config::default();
+    assert!(!c.set_limit("stack", 1));
+    assert_eq!(c, Config::default());
+}

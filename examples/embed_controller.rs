@@ -54,9 +54,12 @@ fn main() -> Result<(), rpl::Error> {
                 rb.stopped.push(ticket);
             }
         })
-        .func_wrap("dispense_pill", || ())
-        .async_func("walk_to", &[Type::Float, Type::Float], Type::Bool);
-    for name in ["pick_up", "sidestep", "dock", "call_family"] {
+        .func_wrap("dispense_pill", || ());
+    // Async externs give typed handles: their calls are told apart, and
+    // their arguments read, with no lookup by name or position.
+    let walk_to = linker.async_wrap::<(f64, f64), bool>("walk_to");
+    let dock = linker.async_wrap::<(), bool>("dock");
+    for name in ["pick_up", "sidestep", "call_family"] {
         linker.async_func(name, &[], Type::Bool);
     }
     let config = Config {
@@ -70,7 +73,6 @@ fn main() -> Result<(), rpl::Error> {
     let trash = vm.sensor::<bool>("trash")?;
     let heard = vm.sensor::<String>("heard")?;
     let m = vm.module().clone();
-    let (walk_to, dock) = (m.extern_fn("walk_to"), m.extern_fn("dock"));
 
     let mut inputs = TickInputs::default();
     let ticks_per_hour = 3_600_000 / PERIOD_MS as u64;
@@ -109,12 +111,12 @@ fn main() -> Result<(), rpl::Error> {
         let (calls, cancelled) = (report.async_calls.to_vec(), report.cancelled.to_vec());
         let rb = vm.context_mut::<Robot>().expect("the robot");
         for call in calls {
-            match (Some(call.ext), call.args.as_slice()) {
-                (x, [Value::Float(tx), Value::Float(ty)]) if x == walk_to => {
-                    rb.walking = Some((*tx, *ty, call.ticket))
-                }
-                (x, _) if x == dock => rb.walking = Some((0.0, 0.0, call.ticket)),
-                _ => rb.busy.push((200, call.ticket)), // two seconds
+            if let Some((tx, ty)) = walk_to.args(&call) {
+                rb.walking = Some((tx, ty, call.ticket));
+            } else if dock.args(&call).is_some() {
+                rb.walking = Some((0.0, 0.0, call.ticket));
+            } else {
+                rb.busy.push((200, call.ticket)); // two seconds
             }
         }
         // 4. Advance the simulated world by one tick and complete actions.
@@ -126,7 +128,7 @@ fn main() -> Result<(), rpl::Error> {
                 rb.x = tx;
                 rb.y = ty;
                 rb.walking = None;
-                inputs.completions.push((ticket, Ok(Value::Int(1))));
+                walk_to.complete(&mut inputs, ticket, true);
             } else {
                 rb.x += dx / d * SPEED * dt;
                 rb.y += dy / d * SPEED * dt;
@@ -137,7 +139,7 @@ fn main() -> Result<(), rpl::Error> {
         }
         // A walk stopped by `stop_motors` returns false: it did not arrive.
         for t in std::mem::take(&mut rb.stopped) {
-            inputs.completions.push((t, Ok(Value::Int(0))));
+            walk_to.complete(&mut inputs, t, false);
         }
         let mut done = Vec::new();
         rb.busy.retain_mut(|(left, ticket)| {

@@ -93,7 +93,9 @@ pub use rpl_bytecode::ids::{
     BehId, EventId, ExternId, FuncId, GlobalId, ResourceId, RuleId, SensorId,
 };
 pub use rpl_vm::sched::trace;
-pub use rpl_vm::typed::{Behaviour, Event, HostResult, HostType, IntoHostFn, Sensor};
+pub use rpl_vm::typed::{
+    AsyncExtern, Behaviour, Event, Global, HostArgs, HostResult, HostType, IntoHostFn, Sensor,
+};
 pub use rpl_vm::{
     AsyncCall, Config, Counters, HostError, Memory, Record, State, TickInputs, TickReport,
     TickStats, Ticket, Trace, Vm,

@@ -47,7 +47,9 @@ pub use sched::{
 };
 pub use thread::{Outcome, Thread};
 pub use typed::ExternFn;
-pub use typed::{Behaviour, Event, HostResult, HostType, IntoHostFn, Sensor};
+pub use typed::{
+    AsyncExtern, Behaviour, Event, Global, HostArgs, HostResult, HostType, IntoHostFn, Sensor,
+};
 pub use verify::{verify, Rule, Verified, VerifyError};
 
 /// A misuse of the host API: reported to the host, never a panic.
@@ -99,9 +101,12 @@ pub enum HostError {
         /// The name asked for.
         name: String,
     },
-    /// A handle asked for a sensor with another Rust type than its own.
+    /// A handle asked for a sensor or a global with another Rust type
+    /// than its own.
     HandleType {
-        /// The sensor.
+        /// `"sensor"` or `"global"`.
+        kind: &'static str,
+        /// Its name.
         name: String,
         /// Its RPL type.
         declared: rpl_bytecode::Type,
@@ -132,10 +137,11 @@ impl core::fmt::Display for HostError {
                 write!(f, "the program has no {kind} `{name}`")
             }
             HostError::HandleType {
+                kind,
                 name,
                 declared,
                 asked,
-            } => write!(f, "sensor `{name}` is a {declared}, not a {asked}"),
+            } => write!(f, "{kind} `{name}` is a {declared}, not a {asked}"),
             HostError::TimeOverflow { tick } => write!(
                 f,
                 "tick {tick}: virtual time no longer fits in 64-bit microseconds"

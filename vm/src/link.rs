@@ -5,7 +5,7 @@
 use crate::prelude::*;
 
 use crate::interp::Host;
-use crate::typed::{ExternFn, IntoHostFn};
+use crate::typed::{ExternFn, HostResult, IntoHostFn};
 use crate::verify::Verified;
 use alloc::collections::BTreeMap;
 use core::any::{Any, TypeId};
@@ -19,6 +19,9 @@ struct HostDef {
     func: Option<ExternFn>,
     /// The context type the function needs, if any.
     context: Option<(TypeId, &'static str)>,
+    /// The typed handle to tell its extern index when linked
+    /// ([`Linker::async_wrap`]).
+    handle: Option<crate::typed::Slot>,
 }
 
 /// Why linking failed.
@@ -163,6 +166,7 @@ impl Linker {
                 is_async: false,
                 func: Some(f.into_extern()),
                 context,
+                handle: None,
             },
         );
         self
@@ -185,6 +189,7 @@ impl Linker {
                 is_async: false,
                 func: Some(Box::new(move |_: &mut dyn Any, args: &[Value]| f(args))),
                 context: None,
+                handle: None,
             },
         );
         self
@@ -201,9 +206,35 @@ impl Linker {
                 is_async: true,
                 func: None,
                 context: None,
+                handle: None,
             },
         );
         self
+    }
+
+    /// Declares async extern `name` with the RPL signature of its Rust
+    /// types, `A` a tuple of arguments and `R` the result (as
+    /// [`Linker::func_wrap`]'s), and gives the handle that tells its calls
+    /// apart and reads their arguments as `A`
+    /// ([`crate::typed::AsyncExtern::args`]): no lookup by name or position.
+    /// The signature is checked when the VM links, as a sync one's is.
+    pub fn async_wrap<A: crate::typed::HostArgs, R: HostResult>(
+        &mut self,
+        name: &str,
+    ) -> crate::typed::AsyncExtern<A, R> {
+        let h = crate::typed::AsyncExtern::new(name);
+        self.defs.insert(
+            name.to_owned(),
+            HostDef {
+                params: A::types(),
+                ret: R::TYPE,
+                is_async: true,
+                func: None,
+                context: None,
+                handle: Some(h.slot()),
+            },
+        );
+        h
     }
 
     /// Resolves every import of `program`.
@@ -227,7 +258,7 @@ impl Linker {
         }
         let mut externs = Vec::with_capacity(m.externs.len());
         let mut host_async = Vec::with_capacity(m.externs.len());
-        for x in &m.externs {
+        for (i, x) in m.externs.iter().enumerate() {
             let want = signature(&x.params, x.ret, x.is_async);
             match self.defs.remove(&x.name) {
                 Some(d) => {
@@ -238,6 +269,9 @@ impl Linker {
                             module: want,
                             host: have,
                         });
+                    }
+                    if let Some(h) = &d.handle {
+                        h.set(i as u32);
                     }
                     externs.push(d.func);
                     host_async.push(d.is_async);

@@ -309,3 +309,167 @@ impl Behaviour {
         self.id
     }
 }
+
+/// The arguments of an extern as a tuple of [`HostType`]s: `()`, `(f64,)`,
+/// `(f64, f64)`, … up to five.
+pub trait HostArgs: Sized + 'static {
+    /// The RPL parameter types.
+    fn types() -> Vec<Type>;
+    /// The tuple of `values`; `None` if their number or a kind differs.
+    fn from_values(values: &[Value]) -> Option<Self>;
+}
+
+macro_rules! impl_host_args {
+    ($($a:ident),*) => {
+        impl<$($a: HostType,)*> HostArgs for ($($a,)*) {
+            fn types() -> Vec<Type> {
+                vec![$($a::TYPE),*]
+            }
+            #[allow(non_snake_case, unused_variables)]
+            fn from_values(values: &[Value]) -> Option<Self> {
+                match values {
+                    [$($a),*] => Some(($($a::from_value($a)?,)*)),
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
+impl_host_args!();
+impl_host_args!(A1);
+impl_host_args!(A1, A2);
+impl_host_args!(A1, A2, A3);
+impl_host_args!(A1, A2, A3, A4);
+impl_host_args!(A1, A2, A3, A4, A5);
+
+/// Where a typed handle learns its extern's index, when the VM links.
+#[derive(Clone, Debug)]
+pub(crate) struct Slot(alloc::sync::Arc<core::sync::atomic::AtomicU32>);
+
+impl Slot {
+    /// Nothing linked yet.
+    const UNSET: u32 = u32::MAX;
+
+    pub(crate) fn set(&self, i: u32) {
+        self.0.store(i, core::sync::atomic::Ordering::Relaxed);
+    }
+
+    fn get(&self) -> Option<u32> {
+        let i = self.0.load(core::sync::atomic::Ordering::Relaxed);
+        (i != Slot::UNSET).then_some(i)
+    }
+}
+
+/// An async extern declared with [`crate::Linker::async_wrap`]: its calls
+/// are told apart by the handle, not by a name or a position, and read
+/// with their Rust types.
+///
+/// ```
+/// use rpl_vm::{Config, Linker, TickInputs, Vm};
+///
+/// let src = "extern async fn walk_to(x: float, y: float) -> bool; @Go;
+///     $Walk { let ok = walk_to(2.0, 3.5); } #@Go { join $Walk; }";
+/// let program = rpl_vm::verify(rpl_compiler::compile(src, "w.rpl").unwrap().module).unwrap();
+/// let mut linker = Linker::new();
+/// let walk_to = linker.async_wrap::<(f64, f64), bool>("walk_to");
+/// let mut vm = Vm::new(program, linker, Config::default()).unwrap();
+/// let go = vm.event("Go").unwrap();
+/// let report = vm.tick(TickInputs::default().emit(go, vec![])).unwrap();
+/// let call = &report.async_calls[0];
+/// assert_eq!(walk_to.args(call), Some((2.0, 3.5)));
+/// let ticket = call.ticket;
+/// let mut done = TickInputs::default();
+/// walk_to.complete(&mut done, ticket, true);
+/// vm.tick(&done).unwrap();
+/// ```
+pub struct AsyncExtern<A, R> {
+    slot: Slot,
+    name: String,
+    _t: PhantomData<fn(A) -> R>,
+}
+
+impl<A: HostArgs, R: HostResult> AsyncExtern<A, R> {
+    pub(crate) fn new(name: &str) -> AsyncExtern<A, R> {
+        AsyncExtern {
+            slot: Slot(alloc::sync::Arc::new(core::sync::atomic::AtomicU32::new(
+                Slot::UNSET,
+            ))),
+            name: name.to_owned(),
+            _t: PhantomData,
+        }
+    }
+
+    pub(crate) fn slot(&self) -> Slot {
+        self.slot.clone()
+    }
+
+    /// The extern's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Its row in the module's extern table, once a VM has linked it.
+    pub fn id(&self) -> Option<rpl_bytecode::ids::ExternId> {
+        self.slot.get().map(rpl_bytecode::ids::ExternId)
+    }
+
+    /// The arguments of `call` if it is a call of this extern.
+    pub fn args(&self, call: &crate::AsyncCall) -> Option<A> {
+        if self.slot.get() != Some(call.ext.0) {
+            return None;
+        }
+        A::from_values(&call.args)
+    }
+
+    /// Completes call `ticket` with `result` in `inputs` (an `Err` fails
+    /// it: the waiting behaviour faults with the message).
+    pub fn complete<'i>(
+        &self,
+        inputs: &'i mut crate::TickInputs,
+        ticket: crate::Ticket,
+        result: R,
+    ) -> &'i mut crate::TickInputs {
+        inputs.complete(ticket, result.into_result())
+    }
+}
+
+impl<A, R> core::fmt::Debug for AsyncExtern<A, R> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "AsyncExtern({:?})", self.name)
+    }
+}
+
+/// A global resolved by name ([`crate::Vm::global_handle`]), of a checked
+/// Rust type: `vm.get(global)` reads it.
+pub struct Global<T> {
+    pub(crate) id: rpl_bytecode::ids::GlobalId,
+    _t: PhantomData<fn() -> T>,
+}
+
+impl<T> Global<T> {
+    pub(crate) fn new(id: rpl_bytecode::ids::GlobalId) -> Global<T> {
+        Global {
+            id,
+            _t: PhantomData,
+        }
+    }
+
+    /// Its row in the module's global table.
+    pub fn id(&self) -> rpl_bytecode::ids::GlobalId {
+        self.id
+    }
+}
+
+impl<T> Clone for Global<T> {
+    fn clone(&self) -> Global<T> {
+        *self
+    }
+}
+impl<T> Copy for Global<T> {}
+
+impl<T> core::fmt::Debug for Global<T> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "Global({})", self.id.0)
+    }
+}

@@ -748,6 +748,7 @@ impl Vm {
         // must be the sensor's own.
         if def.ty != T::TYPE {
             return Err(HostError::HandleType {
+                kind: "sensor",
                 name: name.to_owned(),
                 declared: def.ty,
                 asked: T::TYPE,
@@ -759,6 +760,50 @@ impl Vm {
     /// The value of sensor `s` as the program sees it.
     pub fn read<T: crate::HostType>(&self, s: crate::Sensor<T>) -> Option<T> {
         self.inst.sensors.get(s.id.ix()).and_then(T::from_value)
+    }
+
+    /// Global `name` as a typed handle, resolved once (`Vm::get` reads
+    /// it).
+    ///
+    /// # Errors
+    /// No such global, or `T` is not its type.
+    pub fn global_handle<T: crate::HostType>(
+        &self,
+        name: &str,
+    ) -> Result<crate::typed::Global<T>, HostError> {
+        let m = self.module();
+        let id = m.global(name).ok_or_else(|| HostError::UnknownName {
+            kind: "global",
+            name: name.to_owned(),
+        })?;
+        let ty = m.globals[id.ix()].ty;
+        if ty != T::TYPE {
+            return Err(HostError::HandleType {
+                kind: "global",
+                name: name.to_owned(),
+                declared: ty,
+                asked: T::TYPE,
+            });
+        }
+        Ok(crate::typed::Global::new(id))
+    }
+
+    /// The value of global `g` now.
+    pub fn get<T: crate::HostType>(&self, g: crate::typed::Global<T>) -> Option<T> {
+        self.global(g.id).and_then(T::from_value)
+    }
+
+    /// The value of global `name` now, by name: [`Vm::global_handle`]
+    /// and [`Vm::get`] in one call, for a read that is not repeated.
+    ///
+    /// # Errors
+    /// As [`Vm::global_handle`].
+    pub fn global_value<T: crate::HostType>(&self, name: &str) -> Result<T, HostError> {
+        let g = self.global_handle::<T>(name)?;
+        self.get(g).ok_or(HostError::UnknownName {
+            kind: "global",
+            name: name.to_owned(),
+        })
     }
 
     /// Event `name` as a handle, resolved once.

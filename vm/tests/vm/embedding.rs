@@ -75,6 +75,7 @@ fn sensor_handles_are_typed_and_checked_once() {
     assert_eq!(
         vm.sensor::<i64>("battery").err(),
         Some(HostError::HandleType {
+            kind: "sensor",
             name: "battery".into(),
             declared: rpl_bytecode::Type::Float,
             asked: rpl_bytecode::Type::Int,
@@ -246,4 +247,97 @@ fn each_limit_name_sets_its_own_field() {
     let mut c = Config::default();
     assert!(!c.set_limit("stack", 1));
     assert_eq!(c, Config::default());
+}
+
+/// A typed async extern: its handle tells its calls apart from other
+/// externs' and reads their arguments; its signature is checked at link.
+#[test]
+fn an_async_handle_matches_its_calls_and_its_signature_is_checked() {
+    use rpl_vm::{verify, Config, LinkError, Linker, TickInputs, Vm};
+    let src = "extern async fn walk_to(x: float, y: float) -> bool;
+        extern async fn say(text: string) -> bool; @Go;
+        var arrived: int = 0; var said: bool = false;
+        $Walk { if walk_to(1.5, -2.0) { arrived += 1; } }
+        $Talk { said = say(\"hi\"); }
+        #@Go { join $Walk; join $Talk; }";
+    let program = || {
+        verify(
+            rpl_compiler::compile(src, "w.rpl")
+                .expect("compiles")
+                .module,
+        )
+        .expect("verifies")
+    };
+    let mut l = Linker::new();
+    let walk_to = l.async_wrap::<(f64, f64), bool>("walk_to");
+    let say = l.async_wrap::<(String,), bool>("say");
+    assert_eq!(walk_to.id(), None, "not linked yet");
+    let mut vm = Vm::new(program(), l, Config::default()).expect("links");
+    assert_eq!(walk_to.id().map(|x| x.0), Some(0));
+    assert_eq!(walk_to.name(), "walk_to");
+    let go = vm.event("Go").expect("Go");
+    let calls = vm
+        .tick(TickInputs::default().emit(go, vec![]))
+        .expect("tick")
+        .async_calls
+        .to_vec();
+    assert_eq!(calls.len(), 2);
+    let (w, s) = if walk_to.args(&calls[0]).is_some() {
+        (&calls[0], &calls[1])
+    } else {
+        (&calls[1], &calls[0])
+    };
+    assert_eq!(walk_to.args(w), Some((1.5, -2.0)));
+    assert_eq!(walk_to.args(s), None, "another extern's call");
+    assert_eq!(say.args(s), Some(("hi".to_owned(),)));
+    let mut done = TickInputs::default();
+    walk_to.complete(&mut done, w.ticket, true);
+    say.complete(&mut done, s.ticket, false);
+    vm.tick(&done).expect("completions");
+    assert_eq!(vm.global_value::<i64>("arrived"), Ok(1));
+    assert_eq!(vm.global_value::<bool>("said"), Ok(false));
+    // A Rust signature that is not the program's is a link error.
+    let mut l = Linker::new();
+    let _ = l.async_wrap::<(i64, f64), bool>("walk_to");
+    l.allow_missing = true;
+    match Vm::new(program(), l, Config::default()) {
+        Err(LinkError::Signature { name, .. }) => assert_eq!(name, "walk_to"),
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("an (int, float) walk_to linked against (float, float)"),
+    }
+}
+
+/// Globals by name or by typed handle; a wrong Rust type is refused in
+/// RPL's names.
+#[test]
+fn globals_are_read_by_name_or_typed_handle() {
+    use rpl_vm::{verify, Config, HostError, Linker, TickInputs, Vm};
+    let src = "var laps: int = 0; var ratio: float = 0.5; var mode: string = \"idle\";
+        @T every 10ms; #@T { laps += 1; mode = \"busy\"; }";
+    let module = rpl_compiler::compile(src, "g.rpl")
+        .expect("compiles")
+        .module;
+    let mut vm = Vm::new(
+        verify(module).expect("verifies"),
+        Linker::new(),
+        Config::default(),
+    )
+    .expect("links");
+    let laps = vm.global_handle::<i64>("laps").expect("laps");
+    assert_eq!(vm.get(laps), Some(0));
+    for _ in 0..3 {
+        vm.tick(&TickInputs::default()).expect("tick");
+    }
+    let after3 = vm.get(laps).expect("an int");
+    assert!(after3 >= 2, "{after3}");
+    vm.tick(&TickInputs::default()).expect("tick");
+    assert_eq!(vm.get(laps), Some(after3 + 1), "one lap a tick");
+    assert_eq!(vm.global_value::<f64>("ratio"), Ok(0.5));
+    assert_eq!(vm.global_value::<String>("mode"), Ok("busy".to_owned()));
+    let e = vm.global_handle::<f64>("laps").expect_err("an int");
+    assert_eq!(e.to_string(), "global `laps` is a int, not a float");
+    assert!(matches!(
+        vm.global_value::<i64>("lap"),
+        Err(HostError::UnknownName { kind: "global", .. })
+    ));
 }

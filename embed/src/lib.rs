@@ -96,6 +96,7 @@ pub use rpl_vm::sched::trace;
 pub use rpl_vm::typed::{
     AsyncExtern, Behaviour, Event, Global, HostArgs, HostResult, HostType, IntoHostFn, Sensor,
 };
+pub use rpl_vm::{record, RecordShape, Shape};
 pub use rpl_vm::{
     AsyncCall, Config, Counters, HostError, Memory, Record, State, TickInputs, TickReport,
     TickStats, Ticket, Trace, Vm,

@@ -28,10 +28,13 @@ mod link;
 mod lists;
 mod maps;
 pub mod sched;
+pub mod shape;
 mod thread;
 pub mod typed;
 pub mod verify;
 
+#[doc(hidden)]
+pub use alloc::vec as __vec;
 pub use fault::{Fault, FaultKind};
 pub use instance::{CallError, Instance};
 pub use interp::{Clock, Effects, Op};
@@ -40,11 +43,14 @@ pub use link::{LinkError, Linker};
 pub use rpl_bytecode::ids::{
     BehId, EventId, ExternId, FuncId, GlobalId, ResourceId, RuleId, SensorId,
 };
+#[doc(hidden)]
+pub use rpl_bytecode::Value as __Value;
 pub use sched::trace::{Record, State};
 pub use sched::{
     AsyncCall, Config, Counters, Input, Memory, TickInputs, TickReport, TickStats, Ticket, Trace,
     Vm, LONG_SLICE_STREAK,
 };
+pub use shape::{RecordShape, Shape};
 pub use thread::{Outcome, Thread};
 pub use typed::ExternFn;
 pub use typed::{
@@ -108,10 +114,10 @@ pub enum HostError {
         kind: &'static str,
         /// Its name.
         name: String,
-        /// Its RPL type.
-        declared: rpl_bytecode::Type,
-        /// The RPL type of the Rust type asked for.
-        asked: rpl_bytecode::Type,
+        /// Its RPL type, as RPL writes it.
+        declared: String,
+        /// Why the Rust type asked for does not stand for it.
+        asked: String,
     },
 }
 
@@ -141,7 +147,7 @@ impl core::fmt::Display for HostError {
                 name,
                 declared,
                 asked,
-            } => write!(f, "{kind} `{name}` is a {declared}, not a {asked}"),
+            } => write!(f, "{kind} `{name}` is a {declared}: {asked}"),
             HostError::TimeOverflow { tick } => write!(
                 f,
                 "tick {tick}: virtual time no longer fits in 64-bit microseconds"

@@ -5,16 +5,17 @@
 use crate::prelude::*;
 
 use crate::interp::Host;
+use crate::shape::Shape;
 use crate::typed::{ExternFn, HostResult, IntoHostFn};
 use crate::verify::Verified;
 use alloc::collections::BTreeMap;
 use core::any::{Any, TypeId};
 use core::fmt;
-use rpl_bytecode::{Type, Value};
+use rpl_bytecode::{type_name, Type, Value};
 
 struct HostDef {
-    params: Vec<Type>,
-    ret: Type,
+    params: Vec<Shape>,
+    ret: Shape,
     is_async: bool,
     func: Option<ExternFn>,
     /// The context type the function needs, if any.
@@ -98,13 +99,45 @@ impl fmt::Display for LinkError {
 
 impl core::error::Error for LinkError {}
 
-fn signature(params: &[Type], ret: Type, is_async: bool) -> String {
-    let ps: Vec<&str> = params.iter().map(|t| t.name()).collect();
+/// A signature as RPL writes it: `async fn(float, Pose) -> bool`.
+fn signature(params: &[String], ret: &str, is_async: bool) -> String {
     format!(
         "{}fn({}) -> {ret}",
         if is_async { "async " } else { "" },
-        ps.join(", ")
+        params.join(", ")
     )
+}
+
+/// The program's signature of extern `x`, in its type names.
+fn declared(x: &rpl_bytecode::module::ExternDef, types: &[rpl_bytecode::TypeDef]) -> String {
+    let ps: Vec<String> = x.params.iter().map(|t| type_name(types, *t)).collect();
+    signature(&ps, &type_name(types, x.ret), x.is_async)
+}
+
+/// The host's signature of `d`.
+fn provided(d: &HostDef) -> String {
+    let ps: Vec<String> = d.params.iter().map(|s| s.to_string()).collect();
+    signature(&ps, &d.ret.to_string(), d.is_async)
+}
+
+/// Why `d` does not implement `x`, if it does not.
+fn mismatch(
+    d: &HostDef,
+    x: &rpl_bytecode::module::ExternDef,
+    types: &[rpl_bytecode::TypeDef],
+) -> Option<String> {
+    if d.is_async != x.is_async || d.params.len() != x.params.len() {
+        return Some(String::new());
+    }
+    for (k, (s, t)) in d.params.iter().zip(&x.params).enumerate() {
+        if let Err(e) = s.matches(*t, types) {
+            return Some(format!(" (argument {}: {e})", k + 1));
+        }
+    }
+    d.ret
+        .matches(x.ret, types)
+        .err()
+        .map(|e| format!(" (the result: {e})"))
 }
 
 /// Collects the host's externs and its context, then links them to a
@@ -150,7 +183,7 @@ impl Linker {
     /// `f64`, `bool`, `String` or `Duration`; the result one of those,
     /// `()`, or a `Result` whose error faults the caller.
     pub fn func_wrap<M>(&mut self, name: &str, f: impl IntoHostFn<M>) -> &mut Linker {
-        fn params_of<M, F: IntoHostFn<M>>(_: &F) -> (Vec<Type>, Type) {
+        fn params_of<M, F: IntoHostFn<M>>(_: &F) -> (Vec<Shape>, Shape) {
             (F::params(), F::ret())
         }
         fn context_of<M, F: IntoHostFn<M>>(_: &F) -> Option<(TypeId, &'static str)> {
@@ -184,8 +217,8 @@ impl Linker {
         self.defs.insert(
             name.to_owned(),
             HostDef {
-                params: params.to_vec(),
-                ret,
+                params: params.iter().map(|t| Shape::Is(*t)).collect(),
+                ret: Shape::Is(ret),
                 is_async: false,
                 func: Some(Box::new(move |_: &mut dyn Any, args: &[Value]| f(args))),
                 context: None,
@@ -201,8 +234,8 @@ impl Linker {
         self.defs.insert(
             name.to_owned(),
             HostDef {
-                params: params.to_vec(),
-                ret,
+                params: params.iter().map(|t| Shape::Is(*t)).collect(),
+                ret: Shape::Is(ret),
                 is_async: true,
                 func: None,
                 context: None,
@@ -226,8 +259,8 @@ impl Linker {
         self.defs.insert(
             name.to_owned(),
             HostDef {
-                params: A::types(),
-                ret: R::TYPE,
+                params: A::shapes(),
+                ret: R::shape(),
                 is_async: true,
                 func: None,
                 context: None,
@@ -259,15 +292,18 @@ impl Linker {
         let mut externs = Vec::with_capacity(m.externs.len());
         let mut host_async = Vec::with_capacity(m.externs.len());
         for (i, x) in m.externs.iter().enumerate() {
-            let want = signature(&x.params, x.ret, x.is_async);
             match self.defs.remove(&x.name) {
                 Some(d) => {
-                    let have = signature(&d.params, d.ret, d.is_async);
-                    if have != want {
+                    if let Some(why) = mismatch(&d, x, &m.types) {
+                        let (module, mut host) = (declared(x, &m.types), provided(&d));
+                        // Same names, other fields: say which.
+                        if module == host {
+                            host += &why;
+                        }
                         return Err(LinkError::Signature {
                             name: x.name.clone(),
-                            module: want,
-                            host: have,
+                            module,
+                            host,
                         });
                     }
                     if let Some(h) = &d.handle {
@@ -283,7 +319,7 @@ impl Linker {
                 None => {
                     return Err(LinkError::Missing {
                         name: x.name.clone(),
-                        signature: want,
+                        signature: declared(x, &m.types),
                     })
                 }
             }

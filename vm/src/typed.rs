@@ -24,6 +24,7 @@
 
 #[allow(unused_imports)]
 use crate::prelude::*;
+use crate::shape::Shape;
 use core::any::Any;
 use core::fmt::Display;
 use core::marker::PhantomData;
@@ -36,12 +37,15 @@ use rpl_bytecode::{Str, Type, Value};
 /// ([`IntoHostFn::into_extern`]).
 pub type ExternFn = Box<dyn FnMut(&mut dyn Any, &[Value]) -> Result<Value, String> + Send>;
 
-/// A Rust type that stands for an RPL type in host functions and handles.
+/// A Rust type that stands for an RPL type in host functions and handles:
+/// the scalars (`i64`, `f64`, `bool`, `String`, [`Str`], `Duration`) and
+/// records ([`crate::record!`]).
 pub trait HostType: Sized + 'static {
-    /// The RPL type.
-    const TYPE: Type;
-    /// The Rust value of an RPL value of [`HostType::TYPE`]; `None` for a
-    /// value of another kind or out of the Rust type's range.
+    /// The RPL type it stands for, matched against the module's when the
+    /// VM links or a handle resolves.
+    fn shape() -> Shape;
+    /// The Rust value of an RPL value of its type; `None` for a value of
+    /// another kind or out of the Rust type's range.
     fn from_value(v: &Value) -> Option<Self>;
     /// The RPL value.
     fn into_value(self) -> Value;
@@ -51,7 +55,9 @@ pub trait HostType: Sized + 'static {
 macro_rules! host_type_as_is {
     ($($rust:ty => $kind:ident),*) => {$(
         impl HostType for $rust {
-            const TYPE: Type = Type::$kind;
+            fn shape() -> Shape {
+                Shape::Is(Type::$kind)
+            }
             fn from_value(v: &Value) -> Option<$rust> {
                 match v {
                     Value::$kind(x) => Some(*x),
@@ -67,7 +73,9 @@ macro_rules! host_type_as_is {
 host_type_as_is!(i64 => Int, f64 => Float);
 
 impl HostType for bool {
-    const TYPE: Type = Type::Bool;
+    fn shape() -> Shape {
+        Shape::Is(Type::Bool)
+    }
     fn from_value(v: &Value) -> Option<bool> {
         match v {
             Value::Int(0) => Some(false),
@@ -81,7 +89,9 @@ impl HostType for bool {
 }
 
 impl HostType for String {
-    const TYPE: Type = Type::String;
+    fn shape() -> Shape {
+        Shape::Is(Type::String)
+    }
     fn from_value(v: &Value) -> Option<String> {
         Str::from_value(v).map(|s| s.as_str().to_owned())
     }
@@ -94,7 +104,9 @@ impl HostType for String {
 /// copies no text and allocates nothing (a `String` becomes a new
 /// `Str` on every write).
 impl HostType for Str {
-    const TYPE: Type = Type::String;
+    fn shape() -> Shape {
+        Shape::Is(Type::String)
+    }
     fn from_value(v: &Value) -> Option<Str> {
         match v {
             Value::Str(s) => Some(s.clone()),
@@ -109,7 +121,9 @@ impl HostType for Str {
 /// A duration: RPL's are signed microseconds, so a negative one does not
 /// convert.
 impl HostType for core::time::Duration {
-    const TYPE: Type = Type::Duration;
+    fn shape() -> Shape {
+        Shape::Is(Type::Duration)
+    }
     fn from_value(v: &Value) -> Option<core::time::Duration> {
         match v {
             Value::Int(us) => u64::try_from(*us)
@@ -127,27 +141,33 @@ impl HostType for core::time::Duration {
 /// of either whose error is shown in the fault of the calling behaviour.
 pub trait HostResult {
     /// The RPL return type.
-    const TYPE: Type;
+    fn shape() -> Shape;
     /// The RPL value, or the message to fault with.
     fn into_result(self) -> Result<Value, String>;
 }
 
 impl HostResult for () {
-    const TYPE: Type = Type::Unit;
+    fn shape() -> Shape {
+        Shape::Is(Type::Unit)
+    }
     fn into_result(self) -> Result<Value, String> {
         Ok(Value::Int(0))
     }
 }
 
 impl<T: HostType> HostResult for T {
-    const TYPE: Type = T::TYPE;
+    fn shape() -> Shape {
+        T::shape()
+    }
     fn into_result(self) -> Result<Value, String> {
         Ok(self.into_value())
     }
 }
 
 impl<T: HostResult, E: Display> HostResult for Result<T, E> {
-    const TYPE: Type = T::TYPE;
+    fn shape() -> Shape {
+        T::shape()
+    }
     fn into_result(self) -> Result<Value, String> {
         self.map_err(|e| e.to_string())?.into_result()
     }
@@ -164,9 +184,9 @@ pub struct WithContext<C>(PhantomData<fn(C)>);
 /// [`Linker`]: crate::Linker
 pub trait IntoHostFn<M>: Send + 'static {
     /// The RPL parameter types.
-    fn params() -> Vec<Type>;
+    fn params() -> Vec<Shape>;
     /// The RPL return type.
-    fn ret() -> Type;
+    fn ret() -> Shape;
     /// The context type it needs, if any.
     fn context() -> Option<(core::any::TypeId, &'static str)>;
     /// The function the linker stores.
@@ -186,11 +206,11 @@ macro_rules! impl_into_host_fn {
             R: HostResult,
             $($a: HostType,)*
         {
-            fn params() -> Vec<Type> {
-                vec![$($a::TYPE),*]
+            fn params() -> Vec<Shape> {
+                vec![$($a::shape()),*]
             }
-            fn ret() -> Type {
-                R::TYPE
+            fn ret() -> Shape {
+                R::shape()
             }
             fn context() -> Option<(core::any::TypeId, &'static str)> {
                 None
@@ -215,11 +235,11 @@ macro_rules! impl_into_host_fn {
             R: HostResult,
             $($a: HostType,)*
         {
-            fn params() -> Vec<Type> {
-                vec![$($a::TYPE),*]
+            fn params() -> Vec<Shape> {
+                vec![$($a::shape()),*]
             }
-            fn ret() -> Type {
-                R::TYPE
+            fn ret() -> Shape {
+                R::shape()
             }
             fn context() -> Option<(core::any::TypeId, &'static str)> {
                 Some((core::any::TypeId::of::<C>(), core::any::type_name::<C>()))
@@ -314,7 +334,7 @@ impl Behaviour {
 /// `(f64, f64)`, … up to five.
 pub trait HostArgs: Sized + 'static {
     /// The RPL parameter types.
-    fn types() -> Vec<Type>;
+    fn shapes() -> Vec<Shape>;
     /// The tuple of `values`; `None` if their number or a kind differs.
     fn from_values(values: &[Value]) -> Option<Self>;
 }
@@ -322,8 +342,8 @@ pub trait HostArgs: Sized + 'static {
 macro_rules! impl_host_args {
     ($($a:ident),*) => {
         impl<$($a: HostType,)*> HostArgs for ($($a,)*) {
-            fn types() -> Vec<Type> {
-                vec![$($a::TYPE),*]
+            fn shapes() -> Vec<Shape> {
+                vec![$($a::shape()),*]
             }
             #[allow(non_snake_case, unused_variables)]
             fn from_values(values: &[Value]) -> Option<Self> {

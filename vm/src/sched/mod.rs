@@ -746,12 +746,12 @@ impl Vm {
             })?;
         // A bool sensor's values are ints 0 and 1, and so on: the Rust type
         // must be the sensor's own.
-        if def.ty != T::TYPE {
+        if let Err(why) = T::shape().matches(def.ty, &m.types) {
             return Err(HostError::HandleType {
                 kind: "sensor",
                 name: name.to_owned(),
-                declared: def.ty,
-                asked: T::TYPE,
+                declared: rpl_bytecode::type_name(&m.types, def.ty),
+                asked: why,
             });
         }
         Ok(crate::Sensor::new(rpl_bytecode::ids::SensorId(i as u32)))
@@ -777,12 +777,12 @@ impl Vm {
             name: name.to_owned(),
         })?;
         let ty = m.globals[id.ix()].ty;
-        if ty != T::TYPE {
+        if let Err(why) = T::shape().matches(ty, &m.types) {
             return Err(HostError::HandleType {
                 kind: "global",
                 name: name.to_owned(),
-                declared: ty,
-                asked: T::TYPE,
+                declared: rpl_bytecode::type_name(&m.types, ty),
+                asked: why,
             });
         }
         Ok(crate::typed::Global::new(id))

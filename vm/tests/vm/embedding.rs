@@ -77,8 +77,8 @@ fn sensor_handles_are_typed_and_checked_once() {
         Some(HostError::HandleType {
             kind: "sensor",
             name: "battery".into(),
-            declared: rpl_bytecode::Type::Float,
-            asked: rpl_bytecode::Type::Int,
+            declared: "float".into(),
+            asked: "a float, not a int".into(),
         })
     );
     let e = vm.sensor::<f64>("batery").expect_err("unknown");
@@ -335,9 +335,119 @@ fn globals_are_read_by_name_or_typed_handle() {
     assert_eq!(vm.global_value::<f64>("ratio"), Ok(0.5));
     assert_eq!(vm.global_value::<String>("mode"), Ok("busy".to_owned()));
     let e = vm.global_handle::<f64>("laps").expect_err("an int");
-    assert_eq!(e.to_string(), "global `laps` is a int, not a float");
+    assert_eq!(e.to_string(), "global `laps` is a int: a int, not a float");
     assert!(matches!(
         vm.global_value::<i64>("lap"),
         Err(HostError::UnknownName { kind: "global", .. })
     ));
+}
+
+rpl_vm::record! {
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    struct Point { x: f64, y: f64 }
+}
+rpl_vm::record! {
+    #[derive(Clone, Debug, PartialEq)]
+    struct Goal { name: String, pos: Point, urgent: bool }
+}
+rpl_vm::record! {
+    #[derive(Debug)]
+    struct Swapped { y: f64, x: f64 }
+}
+rpl_vm::record! {
+    #[derive(Debug)]
+    struct Flat { x: i64, y: i64 }
+}
+
+const RECORDS: &str = "type Point = { x: float, y: float };
+    type Goal = { name: string, pos: Point, urgent: bool };
+    sensor goal: Goal;
+    extern fn nearest(p: Point) -> Point;
+    extern async fn go(g: Goal) -> bool;
+    var seen: Point = Point { x: 0.0, y: 0.0 };
+    var reached: int = 0;
+    @Go;
+    $Walk { seen = nearest(goal.pos); if go(goal) { reached += 1; } }
+    #@Go { join $Walk; }";
+
+/// Rust structs stand for RPL records by name and field: as sensors,
+/// sync extern arguments and results, async arguments, and globals, with
+/// records inside records; a struct that differs does not link, and says
+/// where.
+#[test]
+fn records_cross_as_rust_structs_matched_by_field_name() {
+    let mut l = Linker::new();
+    l.func_wrap("nearest", |p: Point| Point {
+        x: p.x.round(),
+        y: p.y.round(),
+    });
+    let go = l.async_wrap::<(Goal,), bool>("go");
+    let mut vm = Vm::new(program(RECORDS), l, Config::default()).expect("links");
+    let goal = vm.sensor::<Goal>("goal").expect("a Goal");
+    let want = Goal {
+        name: "dock".into(),
+        pos: Point { x: 1.4, y: 2.6 },
+        urgent: true,
+    };
+    let start = vm.event("Go").expect("Go");
+    let mut inputs = TickInputs::default();
+    inputs.set(goal, want.clone()).emit(start, vec![]);
+    let calls = vm.tick(&inputs).expect("tick").async_calls.to_vec();
+    assert_eq!(vm.read(goal), Some(want.clone()));
+    let seen = vm.global_handle::<Point>("seen").expect("a Point");
+    assert_eq!(vm.get(seen), Some(Point { x: 1.0, y: 3.0 }));
+    assert_eq!(go.args(&calls[0]), Some((want,)));
+    let mut done = TickInputs::default();
+    go.complete(&mut done, calls[0].ticket, true);
+    vm.tick(&done).expect("tick");
+    assert_eq!(vm.global_value::<i64>("reached"), Ok(1));
+
+    // Another field order, other field types, another record: refused,
+    // each in RPL's terms.
+    let e = vm.sensor::<Swapped>("goal").expect_err("not a Goal");
+    assert!(
+        e.to_string()
+            .contains("the record is `Goal`, not `Swapped`"),
+        "{e}"
+    );
+    let e = vm.global_handle::<Point>("reached").expect_err("an int");
+    assert!(e.to_string().contains("a int, not a record"), "{e}");
+    let link = |f: fn(&mut Linker)| {
+        let mut l = Linker::new();
+        l.allow_missing = true;
+        f(&mut l);
+        match Vm::new(program(RECORDS), l, Config::default()) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("linked"),
+        }
+    };
+    let e = link(|l| {
+        l.func_wrap("nearest", |p: Flat| p);
+    });
+    assert!(
+        e.contains("fn(Point) -> Point") && e.contains("fn(Flat) -> Flat"),
+        "{e}"
+    );
+    rpl_vm::record! { struct Point2 { y: f64, x: f64 } }
+    let _ = Point2 { y: 0.0, x: 0.0 };
+    let e = program_with_point(|l| {
+        l.func_wrap("nearest", |p: Point2| p);
+    });
+    assert!(
+        e.contains("field 1 of `Point2` is `x` in RPL and `y` in Rust"),
+        "{e}"
+    );
+}
+
+/// Links `RECORDS` with its `Point` renamed to `Point2`, so that a struct
+/// named `Point2` with other fields reaches the field check.
+fn program_with_point(f: fn(&mut Linker)) -> String {
+    let src = RECORDS.replace("Point", "Point2");
+    let mut l = Linker::new();
+    l.allow_missing = true;
+    f(&mut l);
+    match Vm::new(program(&src), l, Config::default()) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("linked"),
+    }
 }

@@ -4,6 +4,7 @@
 
 use crate::config::set_last;
 use crate::{guard, text, write_c, RplStatus};
+#[cfg(feature = "compiler")]
 use rpl::compiler::sources::Sources;
 use std::ffi::{c_char, CString};
 
@@ -49,13 +50,15 @@ pub struct RplDiagnostics {
     rendered: String,
 }
 
+#[cfg(feature = "compiler")]
 fn c(s: &str) -> CString {
     CString::new(s.replace('\0', "")).unwrap_or_default()
 }
 
 /// Checks `source` (named `name` in messages) and gives its diagnostics,
 /// errors and warnings, in source order; null only for a null or
-/// non-UTF-8 argument (the message in `rpl_last_error`). A source that
+/// non-UTF-8 argument, or in a library built without the compiler (the
+/// message in `rpl_last_error`). A source that
 /// compiles has no errors (`rpl_diagnostics_errors` is 0).
 ///
 /// # Safety
@@ -72,38 +75,55 @@ pub unsafe extern "C" fn rpl_check(
             set_last("a null pointer or a string that is not UTF-8");
             return RplStatus::BadArgument;
         };
-        let sources = Sources::single(name, src);
-        let checked = rpl::compiler::check_sources(&sources, Vec::new());
-        let mut rendered = Vec::new();
-        let _ = sources.render(
-            &checked.diagnostics,
-            &mut codespan_reporting::term::termcolor::NoColor::new(&mut rendered),
-        );
-        let items: Vec<Owned> = checked
-            .diagnostics
-            .iter()
-            .map(|d| {
-                let (file, line, column) = sources.place(d.span);
-                Owned {
-                    code: c(d.code.as_str()),
-                    is_error: d.is_error(),
-                    file: c(&file),
-                    line: u32::try_from(line).unwrap_or(u32::MAX),
-                    column: u32::try_from(column).unwrap_or(u32::MAX),
-                    message: c(&d.message),
-                    help: d.help.as_deref().map(c),
-                }
-            })
-            .collect();
+        let Some((items, rendered)) = check(src, name) else {
+            return RplStatus::Compile;
+        };
         let errors = items.iter().filter(|d| d.is_error).count();
         out = Box::into_raw(Box::new(RplDiagnostics {
             items,
             errors,
-            rendered: String::from_utf8_lossy(&rendered).into_owned(),
+            rendered,
         }));
         RplStatus::Ok
     });
     out
+}
+
+/// The diagnostics of `src` and their rendered text.
+#[cfg(feature = "compiler")]
+fn check(src: &str, name: &str) -> Option<(Vec<Owned>, String)> {
+    let sources = Sources::single(name, src);
+    let checked = rpl::compiler::check_sources(&sources, Vec::new());
+    let mut rendered = Vec::new();
+    let _ = sources.render(
+        &checked.diagnostics,
+        &mut codespan_reporting::term::termcolor::NoColor::new(&mut rendered),
+    );
+    let items = checked
+        .diagnostics
+        .iter()
+        .map(|d| {
+            let (file, line, column) = sources.place(d.span);
+            Owned {
+                code: c(d.code.as_str()),
+                is_error: d.is_error(),
+                file: c(&file),
+                line: u32::try_from(line).unwrap_or(u32::MAX),
+                column: u32::try_from(column).unwrap_or(u32::MAX),
+                message: c(&d.message),
+                help: d.help.as_deref().map(c),
+            }
+        })
+        .collect();
+    Some((items, String::from_utf8_lossy(&rendered).into_owned()))
+}
+
+/// A bytecode-only build has no compiler to check with: `rpl_check`
+/// gives null, saying so in `rpl_last_error`.
+#[cfg(not(feature = "compiler"))]
+fn check(_: &str, _: &str) -> Option<(Vec<Owned>, String)> {
+    set_last(crate::NO_COMPILER);
+    None
 }
 
 /// How many diagnostics there are (0 for null).

@@ -588,7 +588,7 @@ pub unsafe extern "C" fn rpl_vm_new_source(
         if out.is_null() {
             return RplStatus::BadArgument;
         }
-        let program = rpl::from_source(src, name).map_err(|e| refusal(e, src));
+        let program = from_source(src, name);
         make_vm(program, linker, with_period(period_us), out, err, err_len)
     })
 }
@@ -685,7 +685,7 @@ pub unsafe extern "C" fn rpl_vm_new_source_config(
             config::set_last(m);
             return RplStatus::BadArgument;
         };
-        let program = || rpl::from_source(src, name).map_err(|e| refusal(e, src));
+        let program = || from_source(src, name);
         // SAFETY: by the contract.
         unsafe { make_configured(config, program, linker, out, err, err_len) }
     })
@@ -722,10 +722,28 @@ pub unsafe extern "C" fn rpl_vm_new_bytecode_config(
     })
 }
 
+/// `source`, compiled and verified.
+#[cfg(feature = "compiler")]
+fn from_source(source: &str, name: &str) -> Result<rpl_vm::Verified, (RplStatus, String)> {
+    rpl::from_source(source, name).map_err(|e| refusal(e, source))
+}
+
+/// What a library built without the compiler says to a source.
+#[cfg(not(feature = "compiler"))]
+fn from_source(_: &str, _: &str) -> Result<rpl_vm::Verified, (RplStatus, String)> {
+    Err((RplStatus::Compile, NO_COMPILER.into()))
+}
+
+/// The refusal of the source calls in a bytecode-only build.
+#[cfg(not(feature = "compiler"))]
+const NO_COMPILER: &str = "this library was built without the compiler (bytecode only): load a .rplc made by `rpl build` with rpl_vm_new_bytecode";
+
 /// The status and message of a program the embedding crate refused
 /// (`source` is the text, for a compile error's rendered diagnostics).
+#[cfg_attr(not(feature = "compiler"), allow(unused_variables))]
 fn refusal(e: rpl::Error, source: &str) -> (RplStatus, String) {
     match e {
+        #[cfg(feature = "compiler")]
         rpl::Error::Compile {
             source_name,
             diagnostics,

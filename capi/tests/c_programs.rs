@@ -10,29 +10,32 @@ use std::process::Command;
 /// target directory of its own (the test run holds the main one's lock).
 fn static_lib() -> PathBuf {
     static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BUILT.get_or_init(|| build_lib("c-abi", &[])).clone()
+}
+
+/// The bytecode-only `librpl_c.a` (no compiler inside).
+fn bytecode_lib() -> PathBuf {
+    static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     BUILT
-        .get_or_init(|| {
-            let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-            let dir = root.join("target").join("c-abi");
-            let status = Command::new(env!("CARGO"))
-                .args([
-                    "build",
-                    "--quiet",
-                    "-p",
-                    "rpl-capi",
-                    "--lib",
-                    "--target-dir",
-                ])
-                .arg(&dir)
-                .current_dir(&root)
-                .status()
-                .expect("cargo runs");
-            assert!(status.success(), "building librpl_c.a failed");
-            let lib = dir.join("debug").join("librpl_c.a");
-            assert!(lib.exists(), "{} not built", lib.display());
-            lib
-        })
+        .get_or_init(|| build_lib("c-abi-bytecode", &["--no-default-features"]))
         .clone()
+}
+
+fn build_lib(target: &str, flags: &[&str]) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = root.join("target").join(target);
+    let status = Command::new(env!("CARGO"))
+        .args(["build", "--quiet", "-p", "rpl-capi", "--lib"])
+        .args(flags)
+        .arg("--target-dir")
+        .arg(&dir)
+        .current_dir(&root)
+        .status()
+        .expect("cargo runs");
+    assert!(status.success(), "building librpl_c.a ({target}) failed");
+    let lib = dir.join("debug").join("librpl_c.a");
+    assert!(lib.exists(), "{} not built", lib.display());
+    lib
 }
 
 /// Where the test programs go.
@@ -42,21 +45,30 @@ fn out_dir() -> PathBuf {
 }
 
 fn build_and_run(compiler: &str, source: &str, out: &str) -> (i32, String, String) {
+    build_and_run_with(&static_lib(), compiler, source, out, &[])
+}
+
+fn build_and_run_with(
+    lib: &Path,
+    compiler: &str,
+    source: &str,
+    out: &str,
+    args: &[&Path],
+) -> (i32, String, String) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let lib = static_lib();
     let exe = out_dir().join(out);
     let status = Command::new(compiler)
         .args(["-Wall", "-Wextra", "-Werror"])
         .arg(root.join(source))
         .arg("-I")
         .arg(root.join("capi/include"))
-        .arg(&lib)
+        .arg(lib)
         .args(["-lpthread", "-ldl", "-lm", "-o"])
         .arg(&exe)
         .status()
         .unwrap_or_else(|e| panic!("cannot run `{compiler}`: {e}"));
     assert!(status.success(), "{compiler} failed on {source}");
-    let run = Command::new(&exe).output().expect("runs");
+    let run = Command::new(&exe).args(args).output().expect("runs");
     (
         run.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&run.stdout).into_owned(),
@@ -91,4 +103,28 @@ fn the_c_controller_cruises_docks_charges_and_cruises_again() {
 fn the_header_compiles_as_cpp_and_the_calls_run() {
     let (code, out, err) = build_and_run("c++", "examples/c/smoke.cpp", "rpl_cpp_smoke");
     assert_eq!((code, out.as_str()), (0, "ok\n"), "{err}");
+}
+
+#[test]
+fn the_bytecode_only_library_loads_bytecode_and_refuses_source() {
+    let src = "var ticks: int = 0; @T every 100ms; #@T { ticks += 1; }";
+    let module = rpl_compiler::compile(src, "count.rpl")
+        .expect("compiles")
+        .module;
+    let file = out_dir().join("count.rplc");
+    std::fs::write(&file, rpl_bytecode::encode(&module)).expect("written");
+    let (code, out, err) = build_and_run_with(
+        &bytecode_lib(),
+        "cc",
+        "examples/c/bytecode_only.c",
+        "rpl_c_bytecode_only",
+        &[&file],
+    );
+    assert_eq!(code, 0, "stdout:\n{out}\nstderr:\n{err}");
+    assert!(
+        out.starts_with("source: compile error (this library was built without the compiler"),
+        "{out}"
+    );
+    // `every 100ms` fires at 100 ms, 200 ms, …, 1.9 s of the 200 ticks.
+    assert!(out.contains("ticks = 19 (ok)"), "{out}");
 }

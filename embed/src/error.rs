@@ -7,6 +7,7 @@ use std::fmt;
 #[derive(Debug)]
 pub enum Error {
     /// The source has errors (every diagnostic, warnings included).
+    #[cfg(feature = "compiler")]
     Compile {
         /// The name the source was given.
         source_name: String,
@@ -32,6 +33,7 @@ pub enum Error {
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            #[cfg(feature = "compiler")]
             Error::Compile {
                 source_name,
                 diagnostics,
@@ -60,6 +62,7 @@ impl fmt::Display for Error {
 impl std::error::Error for Error {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
+            #[cfg(feature = "compiler")]
             Error::Compile { .. } => None,
             Error::Decode(e) => Some(e),
             Error::Verify(e) => Some(e),
@@ -98,6 +101,7 @@ from! {
 /// # Errors
 /// The source's diagnostics, or (never for the compiler's own output) the
 /// verifier's refusal.
+#[cfg(feature = "compiler")]
 pub fn from_source(source: &str, source_name: &str) -> Result<rpl_vm::Verified, Error> {
     let compiled =
         rpl_compiler::compile(source, source_name).map_err(|diagnostics| Error::Compile {

@@ -69,11 +69,11 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
-#[cfg(doctest)]
+#[cfg(all(doctest, feature = "compiler"))]
 #[doc = include_str!("../../README.md")]
 struct ReadmeDoctests;
 
-#[cfg(doctest)]
+#[cfg(all(doctest, feature = "compiler"))]
 #[doc = include_str!("../../docs/embedding.md")]
 struct EmbeddingDoctests;
 
@@ -81,6 +81,7 @@ mod error;
 pub mod runtime;
 
 pub use rpl_bytecode::{decode as load, encode, Agg, Module, Str, Type, TypeDef, Value};
+#[cfg(feature = "compiler")]
 pub use rpl_compiler::{
     check, compile, Analysis, Checked, Code, Compiled, Diagnostic, Severity, Span,
 };
@@ -88,7 +89,9 @@ pub use rpl_vm::{
     verify, CallError, Fault, FaultKind, Instance, Limits, LinkError, Linker, Verified, VerifyError,
 };
 
-pub use error::{from_bytecode, from_source, Error};
+#[cfg(feature = "compiler")]
+pub use error::from_source;
+pub use error::{from_bytecode, Error};
 pub use rpl_bytecode::ids::{
     BehId, EventId, ExternId, FuncId, GlobalId, ResourceId, RuleId, SensorId,
 };
@@ -103,4 +106,5 @@ pub use rpl_vm::{
 };
 
 /// The compiler crate, for tools that need the tree or the lexer.
+#[cfg(feature = "compiler")]
 pub use rpl_compiler as compiler;

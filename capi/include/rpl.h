@@ -500,7 +500,8 @@ enum RplStatus rpl_config_set_limit(struct RplConfig *c, const char *key, uint64
 
 // Checks `source` (named `name` in messages) and gives its diagnostics,
 // errors and warnings, in source order; null only for a null or
-// non-UTF-8 argument (the message in `rpl_last_error`). A source that
+// non-UTF-8 argument, or in a library built without the compiler (the
+// message in `rpl_last_error`). A source that
 // compiles has no errors (`rpl_diagnostics_errors` is 0).
 //
 // # Safety

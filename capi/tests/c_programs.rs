@@ -128,3 +128,19 @@ fn the_bytecode_only_library_loads_bytecode_and_refuses_source() {
     // `every 100ms` fires at 100 ms, 200 ms, …, 1.9 s of the 200 ticks.
     assert!(out.contains("ticks = 19 (ok)"), "{out}");
 }
+
+#[test]
+fn the_five_minute_c_program_of_the_docs_runs_as_written() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let doc = std::fs::read_to_string(root.join("docs/embedding-c.md")).expect("the page");
+    let code = doc
+        .split("```c\n")
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .expect("a C block");
+    let file = out_dir().join("five_minutes.c");
+    std::fs::write(&file, code).expect("written");
+    let (status, out, err) = build_and_run("cc", file.to_str().expect("a path"), "rpl_c_five");
+    assert_eq!(status, 0, "stdout:\n{out}\nstderr:\n{err}");
+    assert_eq!(out, "beeps 2 (host saw 2), $Warn waiting\n");
+}

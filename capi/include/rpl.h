@@ -88,6 +88,11 @@ typedef enum RplType {
   RPL_TYPE_STRING = 4,
   // Signed microseconds, in `i`.
   RPL_TYPE_DURATION = 5,
+  // An enum's variant: its number in `i` and, from RPL, its name in `s`;
+  // into RPL, by name if `s` is set (`"Busy"` or `"Mode::Busy"`), else
+  // by number. Sensors, events and globals only: an extern of an enum
+  // type does not link from C.
+  RPL_TYPE_ENUM = 6,
 } RplType;
 
 // What a behaviour (or one instance of one, `Go#3`) is doing, as
@@ -541,6 +546,47 @@ size_t rpl_diagnostics_render(const struct RplDiagnostics *d, char *buf, size_t 
 // # Safety
 // `d` is null or came from `rpl_check` and was not freed.
 void rpl_diagnostics_free(struct RplDiagnostics *d);
+
+// Reads the scalar at `path`: a global or sensor by name, then fields
+// and items (`pose.x`, `route[2].name`, `mode`), as `rpl_vm_global` does
+// (a string or enum name's `s` points into the VM until the next call).
+// A path that ends at a record or list is `RPL_STATUS_HOST`: read its
+// leaves, and a list's length with `rpl_vm_len`.
+//
+// # Safety
+// `vm` is live; `path` is null or NUL-terminated; `out` is null or
+// writable.
+enum RplStatus rpl_vm_read(struct RplVm *vm, const char *path, struct RplValue *out);
+
+// Writes the length of the list at `path` (or a record's field count)
+// to `*len`.
+//
+// # Safety
+// As `rpl_vm_read`; `len` is null or writable.
+enum RplStatus rpl_vm_len(struct RplVm *vm, const char *path, size_t *len);
+
+// Sets one leaf of record or list sensor `sensor` for the next tick:
+// `path` below the sensor (`pos.x`, `[2].name`; an index one past a
+// list's end appends), `value` of the leaf's type. The rest of the
+// sensor keeps what was staged this tick, or else its value now, so a
+// host builds a record sensor leaf by leaf. An empty path sets a scalar
+// sensor, as `rpl_vm_set_sensor` does.
+//
+// # Safety
+// `vm` is live; `path` is null or NUL-terminated; a string or enum
+// value's `s` is null or NUL-terminated.
+enum RplStatus rpl_vm_set_sensor_at(struct RplVm *vm,
+                                    uint32_t sensor,
+                                    const char *path,
+                                    struct RplValue value);
+
+// Cuts or grows (with zero values) the list at `path` below sensor
+// `sensor` to `n` items for the next tick, as `rpl_vm_set_sensor_at`
+// stages its leaves.
+//
+// # Safety
+// As `rpl_vm_set_sensor_at`.
+enum RplStatus rpl_vm_set_sensor_len(struct RplVm *vm, uint32_t sensor, const char *path, size_t n);
 
 #ifdef __cplusplus
 }  // extern "C"

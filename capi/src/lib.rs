@@ -14,6 +14,7 @@
 
 mod config;
 mod diagnostics;
+mod paths;
 pub use config::{
     rpl_config_free, rpl_config_new, rpl_config_set_limit, rpl_config_set_period_us,
     rpl_config_set_seed, rpl_config_set_start_us, rpl_last_error, RplConfig,
@@ -22,6 +23,7 @@ pub use diagnostics::{
     rpl_check, rpl_diagnostics_count, rpl_diagnostics_errors, rpl_diagnostics_free,
     rpl_diagnostics_get, rpl_diagnostics_render, RplDiagnostic, RplDiagnostics,
 };
+pub use paths::{rpl_vm_len, rpl_vm_read, rpl_vm_set_sensor_at, rpl_vm_set_sensor_len};
 
 use rpl_bytecode::{Str, Type, Value};
 use rpl_vm::{Config, Linker, TickInputs, Vm};
@@ -93,6 +95,11 @@ pub enum RplType {
     String = 4,
     /// Signed microseconds, in `i`.
     Duration = 5,
+    /// An enum's variant: its number in `i` and, from RPL, its name in `s`;
+    /// into RPL, by name if `s` is set (`"Busy"` or `"Mode::Busy"`), else
+    /// by number. Sensors, events and globals only: an extern of an enum
+    /// type does not link from C.
+    Enum = 6,
 }
 
 // `RplType`s are read from C as the `int` a C enum is (`signature`).
@@ -110,19 +117,23 @@ impl RplType {
             3 => RplType::Bool,
             4 => RplType::String,
             5 => RplType::Duration,
+            6 => RplType::Enum,
             _ => return None,
         })
     }
 
-    fn rpl(self) -> Type {
-        match self {
+    /// The scalar type it names; `None` for `Enum`, which names no one
+    /// enum (so no extern signature can use it).
+    fn rpl(self) -> Option<Type> {
+        Some(match self {
             RplType::Unit => Type::Unit,
             RplType::Int => Type::Int,
             RplType::Float => Type::Float,
             RplType::Bool => Type::Bool,
             RplType::String => Type::String,
             RplType::Duration => Type::Duration,
-        }
+            RplType::Enum => return None,
+        })
     }
 
     fn of(t: Type) -> RplType {
@@ -133,8 +144,7 @@ impl RplType {
             Type::Bool => RplType::Bool,
             Type::String => RplType::String,
             Type::Duration => RplType::Duration,
-            // An enum is its variant's number.
-            Type::Enum(_) => RplType::Int,
+            Type::Enum(_) => RplType::Enum,
             // Not reached: a C host declares scalar signatures only, so an
             // extern, event or sensor of a record or list type never links
             // (`docs/embedding.md`, "C").
@@ -267,13 +277,31 @@ unsafe fn text<'a>(p: *const c_char) -> Option<&'a str> {
     unsafe { CStr::from_ptr(p) }.to_str().ok()
 }
 
-/// A C value as an RPL value of type `want`.
+/// A C value as an RPL value of type `want`, composite types looked up in
+/// `types` (an enum's variants).
 ///
 /// # Safety
-/// A string value's `s` is null or NUL-terminated.
-unsafe fn value_of(v: &RplValue, want: Type) -> Option<Value> {
+/// A string or enum value's `s` is null or NUL-terminated.
+unsafe fn value_of(v: &RplValue, want: Type, types: &[rpl_bytecode::TypeDef]) -> Option<Value> {
     let ty = RplType::from_raw(v.ty)?;
-    if ty.rpl() != want {
+    if let (RplType::Enum, Type::Enum(k)) = (ty, want) {
+        let Some(rpl_bytecode::TypeDef::Enum { name, variants }) = types.get(k as usize) else {
+            return None;
+        };
+        // SAFETY: by this function's contract.
+        let i = match unsafe { text(v.s) } {
+            Some(s) => {
+                let s = s
+                    .strip_prefix(name.as_str())
+                    .and_then(|r| r.strip_prefix("::"))
+                    .unwrap_or(s);
+                variants.iter().position(|x| x == s)?
+            }
+            None => usize::try_from(v.i).ok().filter(|&i| i < variants.len())?,
+        };
+        return Some(Value::Int(i as i64));
+    }
+    if ty.rpl() != Some(want) {
         return None;
     }
     Some(match ty {
@@ -282,7 +310,7 @@ unsafe fn value_of(v: &RplValue, want: Type) -> Option<Value> {
         RplType::Float => Value::Float(v.f),
         // SAFETY: by this function's contract.
         RplType::String => Value::Str(Str::unmetered(unsafe { text(v.s) }?)),
-        RplType::Unit => Value::Int(0),
+        RplType::Unit | RplType::Enum => Value::Int(0),
     })
 }
 
@@ -343,7 +371,7 @@ unsafe fn signature(params: *const RplType, n: usize) -> Option<Vec<Type>> {
     // refused here instead of being taken as an `RplType`.
     let ps = unsafe { std::slice::from_raw_parts(params.cast::<i32>(), n) };
     ps.iter()
-        .map(|&t| RplType::from_raw(t).map(RplType::rpl))
+        .map(|&t| RplType::from_raw(t).and_then(RplType::rpl))
         .collect()
 }
 
@@ -376,7 +404,7 @@ pub unsafe extern "C" fn rpl_linker_func(
             return RplStatus::BadArgument;
         };
         let user = UserPtr(user);
-        let Some(ret_ty) = RplType::from_raw(ret).map(RplType::rpl) else {
+        let Some(ret_ty) = RplType::from_raw(ret).and_then(RplType::rpl) else {
             return RplStatus::BadArgument;
         };
         let types = ps.clone();
@@ -454,12 +482,13 @@ pub unsafe extern "C" fn rpl_linker_func(
             }
             // SAFETY: a string result is NUL-terminated or null (the
             // callback's contract, in rpl.h).
-            unsafe { value_of(&out, ret_ty) }
+            unsafe { value_of(&out, ret_ty, &[]) }
                 .ok_or_else(|| match RplType::from_raw(out.ty) {
                     // RPL's names for both (`float`, `bool`), never Rust's.
-                    Some(t) if t.rpl() != ret_ty => {
-                        format!("the callback returned a {}, not a {ret_ty}", t.rpl())
-                    }
+                    Some(t) if t.rpl() != Some(ret_ty) => match t.rpl() {
+                        Some(r) => format!("the callback returned a {r}, not a {ret_ty}"),
+                        None => format!("the callback returned an enum, not a {ret_ty}"),
+                    },
                     Some(_) => format!("the callback returned a {ret_ty} that is not valid UTF-8 or is null"),
                     None => format!(
                         "the callback set result->ty to {}, which names no RplType (a {ret_ty} was due)",
@@ -494,10 +523,10 @@ pub unsafe extern "C" fn rpl_linker_async(
         else {
             return RplStatus::BadArgument;
         };
-        let Some(ret) = RplType::from_raw(ret) else {
+        let Some(ret) = RplType::from_raw(ret).and_then(RplType::rpl) else {
             return RplStatus::BadArgument;
         };
-        l.linker.async_func(name, &ps, ret.rpl());
+        l.linker.async_func(name, &ps, ret);
         RplStatus::Ok
     })
 }
@@ -1018,11 +1047,25 @@ fn c_value(
             r.ty = RplType::String as i32;
             r.s = read.as_ptr();
         }
+        (Type::Enum(k), Some(Value::Int(i))) => {
+            let name = match m.types.get(k as usize) {
+                Some(rpl_bytecode::TypeDef::Enum { variants, .. }) => usize::try_from(i)
+                    .ok()
+                    .and_then(|i| variants.get(i))
+                    .cloned()
+                    .unwrap_or_default(),
+                _ => String::new(),
+            };
+            *read = std::ffi::CString::new(name).unwrap_or_default();
+            r.ty = RplType::Enum as i32;
+            r.i = i;
+            r.s = read.as_ptr();
+        }
         (ty, _) => {
             let shown = rpl_bytecode::type_name(&m.types, ty);
             return Err((
                 RplStatus::Host,
-                format!("{what} is a `{shown}`: records, lists, enums and maps do not cross the C API yet"),
+                format!("{what} is a `{shown}`: read its fields and items by path (`pose.x`, `route[0]`) with rpl_vm_read, and a list's length with rpl_vm_len"),
             ));
         }
     }
@@ -1170,8 +1213,10 @@ pub unsafe extern "C" fn rpl_vm_set_sensor(
             let def = row(&v.vm.module().sensors, sensor, "sensor")?;
             let (ty, name) = (def.ty, def.name.clone());
             // SAFETY: by the contract.
-            let val = value_of(&value, ty)
-                .ok_or_else(|| (RplStatus::Host, format!("sensor `{name}` takes a {ty}")))?;
+            let val = value_of(&value, ty, &v.vm.module().types).ok_or_else(|| {
+                let shown = rpl_bytecode::type_name(&v.vm.module().types, ty);
+                (RplStatus::Host, format!("sensor `{name}` takes a {shown}"))
+            })?;
             v.inputs.sensors.push((rpl::SensorId(sensor), val));
             Ok(())
         })
@@ -1224,7 +1269,7 @@ pub unsafe extern "C" fn rpl_vm_inject(
                 .iter()
                 .zip(&types)
                 // SAFETY: by the contract.
-                .map(|(a, t)| value_of(a, *t))
+                .map(|(a, t)| value_of(a, *t, &v.vm.module().types))
                 .collect::<Option<Vec<_>>>()
                 .ok_or_else(|| (RplStatus::Host, format!("the values do not match @{name}")))?;
             v.inputs.events.push((rpl::EventId(event), vals));
@@ -1260,13 +1305,13 @@ pub unsafe extern "C" fn rpl_vm_complete(
             }
             let r = match result.as_ref() {
                 Some(val) => {
-                    let Some(ty) = RplType::from_raw(val.ty).map(RplType::rpl) else {
+                    let Some(ty) = RplType::from_raw(val.ty).and_then(RplType::rpl) else {
                         return Err((
                             RplStatus::BadArgument,
-                            format!("{} names no RplType", val.ty),
+                            format!("{} names no scalar RplType", val.ty),
                         ));
                     };
-                    Ok(value_of(val, ty).ok_or_else(|| {
+                    Ok(value_of(val, ty, &[]).ok_or_else(|| {
                         (
                             RplStatus::BadArgument,
                             "a string that is not UTF-8".to_owned(),

@@ -1032,3 +1032,149 @@ fn a_callback_result_of_the_wrong_type_is_named_in_rpl_terms() {
         }
     }
 }
+
+#[test]
+fn records_lists_and_enums_cross_by_path() {
+    const ROUTE: &str = "type Point = { x: float, y: float };
+        type Stop = { name: string, pos: Point };
+        enum Mode { Idle, Busy }
+        sensor route: [Stop; 4];
+        sensor mode: Mode;
+        var stops: int = 0;
+        var last: Stop = Stop { name: \"none\", pos: Point { x: 0.0, y: 0.0 } };
+        var m: Mode = Mode::Idle;
+        @T every 10ms;
+        #@T { stops = route.len(); if route.len() > 0 { last = route[route.len() - 1]; } m = mode; }";
+    let value = |ty: RplType, i: i64, f: f64, s: *const c_char| RplValue {
+        ty: ty as i32,
+        i,
+        f,
+        s,
+    };
+    let (name, busy, bogus) = (c("dock"), c("Busy"), c("Asleep"));
+    let (hall, mode_busy) = (c("hall"), c("Mode::Busy"));
+    // SAFETY: a VM of ours; NUL-terminated paths; strings read before the
+    // next call into the VM.
+    unsafe {
+        let vm = new_source(ROUTE, "route.rpl", rpl_linker_new());
+        let (mut route, mut mode) = (0, 0);
+        assert_eq!(
+            rpl_vm_sensor(vm, c("route").as_ptr(), &mut route),
+            RplStatus::Ok
+        );
+        assert_eq!(
+            rpl_vm_sensor(vm, c("mode").as_ptr(), &mut mode),
+            RplStatus::Ok
+        );
+        let set = |path: &str, v: RplValue| rpl_vm_set_sensor_at(vm, route, c(path).as_ptr(), v);
+        assert_eq!(
+            rpl_vm_set_sensor_len(vm, route, c("").as_ptr(), 2),
+            RplStatus::Ok
+        );
+        assert_eq!(
+            set("[0].name", value(RplType::String, 0, 0.0, name.as_ptr())),
+            RplStatus::Ok
+        );
+        assert_eq!(
+            set("[0].pos.x", value(RplType::Float, 0, 1.5, std::ptr::null())),
+            RplStatus::Ok
+        );
+        assert_eq!(
+            set("[1].pos.y", value(RplType::Float, 0, 2.5, std::ptr::null())),
+            RplStatus::Ok
+        );
+        // One past the end appends; further is refused.
+        assert_eq!(
+            set("[2].name", value(RplType::String, 0, 0.0, hall.as_ptr())),
+            RplStatus::Ok
+        );
+        assert_eq!(
+            set("[4].name", value(RplType::String, 0, 0.0, hall.as_ptr())),
+            RplStatus::Host
+        );
+        assert_eq!(
+            set("[0].pos.x", value(RplType::Int, 3, 0.0, std::ptr::null())),
+            RplStatus::Host
+        );
+        let mut err = [0 as c_char; 200];
+        rpl_vm_last_error(vm, err.as_mut_ptr(), err.len());
+        assert!(CStr::from_ptr(err.as_ptr())
+            .to_string_lossy()
+            .contains("takes a `float`"));
+        assert_eq!(
+            set("[0].speed", value(RplType::Float, 0, 1.0, std::ptr::null())),
+            RplStatus::Host
+        );
+        assert_eq!(
+            set("pos", value(RplType::Float, 0, 1.0, std::ptr::null())),
+            RplStatus::BadArgument
+        );
+        // An enum by name, by `Mode::` name, or by number.
+        let e =
+            |s: *const c_char, i: i64| rpl_vm_set_sensor(vm, mode, value(RplType::Enum, i, 0.0, s));
+        assert_eq!(e(bogus.as_ptr(), 0), RplStatus::Host);
+        assert_eq!(e(std::ptr::null(), 2), RplStatus::Host);
+        assert_eq!(e(mode_busy.as_ptr(), 0), RplStatus::Ok);
+        assert_eq!(e(busy.as_ptr(), 0), RplStatus::Ok);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+
+        let mut v = value(RplType::Unit, 0, 0.0, std::ptr::null());
+        let read = |path: &str, v: &mut RplValue| rpl_vm_read(vm, c(path).as_ptr(), v);
+        assert_eq!(read("stops", &mut v), RplStatus::Ok);
+        assert_eq!(v.i, 3);
+        assert_eq!(read("last.name", &mut v), RplStatus::Ok);
+        assert_eq!(CStr::from_ptr(v.s).to_str(), Ok("hall"));
+        assert_eq!(read("route[0].pos.x", &mut v), RplStatus::Ok);
+        assert_eq!((v.ty, v.f), (RplType::Float as i32, 1.5));
+        assert_eq!(read("route[1].pos.y", &mut v), RplStatus::Ok);
+        assert_eq!(v.f, 2.5);
+        assert_eq!(read("route[0].name", &mut v), RplStatus::Ok);
+        assert_eq!(CStr::from_ptr(v.s).to_str(), Ok("dock"));
+        assert_eq!(read("m", &mut v), RplStatus::Ok);
+        assert_eq!((v.ty, v.i), (RplType::Enum as i32, 1));
+        assert_eq!(CStr::from_ptr(v.s).to_str(), Ok("Busy"));
+        assert_eq!(rpl_vm_global(vm, c("m").as_ptr(), &mut v), RplStatus::Ok);
+        assert_eq!(v.ty, RplType::Enum as i32);
+        let mut n = 0usize;
+        assert_eq!(rpl_vm_len(vm, c("route").as_ptr(), &mut n), RplStatus::Ok);
+        assert_eq!(n, 3);
+        assert_eq!(rpl_vm_len(vm, c("stops").as_ptr(), &mut n), RplStatus::Host);
+        // Paths that do not fit, each a status with a message.
+        assert_eq!(read("route", &mut v), RplStatus::Host);
+        assert_eq!(read("route[3].name", &mut v), RplStatus::Host);
+        assert_eq!(read("route[9]", &mut v), RplStatus::Host);
+        assert_eq!(read("last.where", &mut v), RplStatus::Host);
+        rpl_vm_last_error(vm, err.as_mut_ptr(), err.len());
+        assert!(
+            CStr::from_ptr(err.as_ptr())
+                .to_string_lossy()
+                .contains("`Stop` has no field `where` (it has name, pos)"),
+            "{:?}",
+            CStr::from_ptr(err.as_ptr())
+        );
+        assert_eq!(read("nope.x", &mut v), RplStatus::Host);
+        assert_eq!(read("route[", &mut v), RplStatus::BadArgument);
+        assert_eq!(
+            rpl_vm_read(vm, std::ptr::null(), &mut v),
+            RplStatus::BadArgument
+        );
+        assert_eq!(
+            rpl_vm_read(vm, c("m").as_ptr(), std::ptr::null_mut()),
+            RplStatus::BadArgument
+        );
+        // Shrinking a list.
+        assert_eq!(
+            rpl_vm_set_sensor_len(vm, route, c("").as_ptr(), 1),
+            RplStatus::Ok
+        );
+        assert_eq!(
+            rpl_vm_set_sensor_len(vm, route, c("").as_ptr(), 5),
+            RplStatus::Host
+        );
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        assert_eq!(read("stops", &mut v), RplStatus::Ok);
+        assert_eq!(v.i, 1);
+        rpl_vm_free(vm);
+    }
+}

@@ -16,7 +16,7 @@ use workloads::*;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage =
-        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|thread_switch|waypoints|format|format2|machine|machine_enum|nearest|log3|pid|trig|strings|small_calls) N | luac calls N | rpl idle N | rpl wakeK N | rpl quietwakeK N | rpl untilK N | rpl sensors4 N | rpl holdK N | rpl pressK N | rpl preemptK N | rpl dispatchK N";
+        "usage: vm_workloads (rpl|lua|rhai) (fib|loop|calls|switch|thread_switch|waypoints|format|format2|machine|machine_enum|nearest|log3|pid|trig|strings|small_calls) N | luac calls N | rpl idle N | rpl wakeK N | rpl quietwakeK N | rpl untilK N | rpl sensors4 N | rpl sensors4direct N | rpl holdK N | rpl pressK N | rpl preemptK N | rpl dispatchK N";
     let (Some(who), Some(what), Some(n)) = (
         args.get(1),
         args.get(2),
@@ -63,6 +63,10 @@ fn main() {
     }
     if what == "sensors4" {
         unchanged_sensors(n as u64);
+        return;
+    }
+    if what == "sensors4direct" {
+        unchanged_sensors_written(n as u64);
         return;
     }
     if let Some(k) = what
@@ -231,6 +235,33 @@ fn unchanged_sensors(n: u64) {
             .set(c, true)
             .set(d, text.clone());
         idle += u64::from(vm.tick(&inputs).expect("tick").stats.threads_run == 0);
+    }
+    println!("{idle}");
+}
+
+/// `n` ticks of the same four sensors written straight into the VM
+/// (`Vm::write`) with the values they hold: the host keeps no inputs.
+fn unchanged_sensors_written(n: u64) {
+    let src = "sensor a: int; sensor b: float; sensor c: bool; sensor d: string;
+        @Go; $B { wait 24h; } #@Go { join $B; }";
+    let mut vm = started(src, rpl::Config::default());
+    let (a, b) = (
+        vm.sensor::<i64>("a").unwrap(),
+        vm.sensor::<f64>("b").unwrap(),
+    );
+    let (c, d) = (
+        vm.sensor::<bool>("c").unwrap(),
+        vm.sensor::<rpl::Str>("d").unwrap(),
+    );
+    let text = rpl::Str::unmetered("idle");
+    let none = rpl::TickInputs::default();
+    let mut idle = 0;
+    for _ in 0..n {
+        vm.write(a, 3);
+        vm.write(b, 0.5);
+        vm.write(c, true);
+        vm.write(d, text.clone());
+        idle += u64::from(vm.tick(&none).expect("tick").stats.threads_run == 0);
     }
     println!("{idle}");
 }

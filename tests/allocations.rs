@@ -211,3 +211,41 @@ fn ten_thousand_waking_behaviours_allocate_nothing() {
         allocs.allocations, allocs.threads_run
     );
 }
+
+/// A host that writes four unchanged sensors straight into the VM each
+/// tick (`Vm::write`, a kept `rpl::Str` for the string) allocates nothing,
+/// and its ticks stay idle (issue 35's "four unchanged sensors").
+#[test]
+fn unchanged_sensor_writes_into_the_vm_allocate_nothing() {
+    let mut v = vm(
+        "sensor a: int; sensor b: float; sensor c: bool; sensor d: string;
+        @Go; $B { wait 24h; } #@Go { join $B; }",
+    );
+    let (a, b) = (v.sensor::<i64>("a").unwrap(), v.sensor::<f64>("b").unwrap());
+    let (c, d) = (
+        v.sensor::<bool>("c").unwrap(),
+        v.sensor::<rpl::Str>("d").unwrap(),
+    );
+    let text = rpl::Str::unmetered("idle");
+    let none = TickInputs::default();
+    for _ in 0..200 {
+        v.write(a, 3);
+        v.write(b, 0.5);
+        v.write(c, true);
+        v.write(d, text.clone());
+        v.tick(&none).expect("tick");
+    }
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let mut runs = 0;
+    COUNTING.with(|x| x.set(true));
+    for _ in 0..1000 {
+        v.write(a, 3);
+        v.write(b, 0.5);
+        v.write(c, true);
+        v.write(d, text.clone());
+        runs += v.tick(&none).map_or(1, |r| r.stats.threads_run);
+    }
+    COUNTING.with(|x| x.set(false));
+    assert_eq!(ALLOCATIONS.load(Ordering::Relaxed) - before, 0);
+    assert_eq!(runs, 0, "every tick idle");
+}

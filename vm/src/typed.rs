@@ -49,6 +49,13 @@ pub trait HostType: Sized + 'static {
     fn from_value(v: &Value) -> Option<Self>;
     /// The RPL value.
     fn into_value(self) -> Value;
+    /// Whether `held` is this value already, so that writing it changes
+    /// nothing ([`crate::Vm::write`]); `false` when it cannot tell at
+    /// once (a record), and the write goes the long way.
+    fn is_held(&self, held: &Value) -> bool {
+        let _ = held;
+        false
+    }
 }
 
 /// The Rust types that are one RPL value kind as they are.
@@ -67,10 +74,31 @@ macro_rules! host_type_as_is {
             fn into_value(self) -> Value {
                 Value::$kind(self)
             }
+            #[inline]
+            fn is_held(&self, held: &Value) -> bool {
+                // Floats by their bits, as a tick's check compares them.
+                matches!(held, Value::$kind(x) if Bits::bits(x) == Bits::bits(self))
+            }
         }
     )*};
 }
 host_type_as_is!(i64 => Int, f64 => Float);
+
+/// A number's bits, for a compare that tells `-0.0` from `0.0` and a NaN
+/// from itself the same way every time.
+trait Bits {
+    fn bits(&self) -> u64;
+}
+impl Bits for i64 {
+    fn bits(&self) -> u64 {
+        *self as u64
+    }
+}
+impl Bits for f64 {
+    fn bits(&self) -> u64 {
+        self.to_bits()
+    }
+}
 
 impl HostType for bool {
     fn shape() -> Shape {
@@ -86,6 +114,10 @@ impl HostType for bool {
     fn into_value(self) -> Value {
         Value::Int(i64::from(self))
     }
+    #[inline]
+    fn is_held(&self, held: &Value) -> bool {
+        matches!(held, Value::Int(x) if *x == i64::from(*self))
+    }
 }
 
 impl HostType for String {
@@ -97,6 +129,10 @@ impl HostType for String {
     }
     fn into_value(self) -> Value {
         Str::unmetered(self).into_value()
+    }
+    #[inline]
+    fn is_held(&self, held: &Value) -> bool {
+        matches!(held, Value::Str(x) if x.as_str() == self.as_str())
     }
 }
 
@@ -115,6 +151,10 @@ impl HostType for Str {
     }
     fn into_value(self) -> Value {
         Value::Str(self)
+    }
+    #[inline]
+    fn is_held(&self, held: &Value) -> bool {
+        matches!(held, Value::Str(x) if x == self)
     }
 }
 

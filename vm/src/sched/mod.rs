@@ -40,6 +40,7 @@ mod queues;
 mod sleepers;
 mod timers;
 pub mod trace;
+mod writes;
 
 pub use execute::LONG_SLICE_STREAK;
 
@@ -474,6 +475,9 @@ pub struct Vm {
     counters: Counters,
     warnings: Vec<String>,
     scratch: Scratch,
+    /// Sensor writes made with `Vm::write` since the last tick, applied
+    /// by the next one before its own inputs.
+    staged: TickInputs,
     /// Check the invariants after every tick (debug builds, so every test).
     checking: bool,
 }
@@ -540,6 +544,7 @@ impl Vm {
             },
             warnings,
             scratch: Scratch::default(),
+            staged: TickInputs::default(),
             checking: cfg!(debug_assertions),
             tick: 0,
             config,
@@ -582,6 +587,16 @@ impl Vm {
     /// so [`Vm::advance_to`] may jump over it. `tick_number()` when
     /// something is due now (always, with `Config::tick_stats`).
     pub fn next_due_tick(&self) -> u64 {
+        // A staged write (`Vm::write`) is an input for the next tick.
+        if !self.staged.sensors.is_empty() {
+            return self.tick;
+        }
+        self.due_tick()
+    }
+
+    /// [`Vm::next_due_tick`] of the VM's own work alone: what the end of a
+    /// tick caches (no write is staged then).
+    fn due_tick(&self) -> u64 {
         let now = self.tick;
         if now == 0
             || self.config.tick_stats
@@ -954,6 +969,7 @@ impl Vm {
     pub fn tick(&mut self, inputs: &TickInputs) -> Result<TickReport<'_>, HostError> {
         // The common idle tick, one of a run of them: no inputs, nothing
         // due, and the last report already the idle one.
+        // (A staged write clears `out.idle`: `Vm::write`.)
         if self.out.idle
             && self.due > self.tick
             && inputs.is_empty()
@@ -973,6 +989,9 @@ impl Vm {
     /// Any tick but one of a run of idle ticks, which [`Vm::tick`] takes.
     #[inline(never)]
     fn tick_other(&mut self, inputs: &TickInputs) -> Result<(), HostError> {
+        if !self.staged.sensors.is_empty() {
+            return self.tick_staged(inputs);
+        }
         // An idle tick does nothing: the same report, without the phases.
         // Debug builds (every test) run the phases anyway and check below
         // that the tick was idle indeed.
@@ -1000,15 +1019,10 @@ impl Vm {
         inputs.events.is_empty()
             && inputs.completions.is_empty()
             && inputs.sensors.iter().all(|(s, v)| {
-                // Of the same kind and the same bits or text; a record or
-                // list goes the whole way, through the type check (an
-                // equal one may be of another type).
-                match (self.inst.sensors.get(s.ix()), v) {
-                    (Some(Value::Int(a)), Value::Int(b)) => a == b,
-                    (Some(Value::Float(a)), Value::Float(b)) => a.to_bits() == b.to_bits(),
-                    (Some(Value::Str(a)), Value::Str(b)) => a == b,
-                    _ => false,
-                }
+                self.inst
+                    .sensors
+                    .get(s.ix())
+                    .is_some_and(|held| writes::same(held, v))
             })
     }
 
@@ -1104,7 +1118,7 @@ impl Vm {
             );
         }
         self.tick += 1;
-        self.due = self.next_due_tick();
+        self.due = self.due_tick();
         // A tick that traced nothing changed no state the checker sees
         // (a change of state, hold, activation or resource is traced), so
         // only those ticks are checked, and one in 4096 besides.

@@ -267,3 +267,59 @@ fn a_parked_wait_until_sees_a_change_made_while_it_was_held() {
         );
     }
 }
+
+/// Writes straight into the VM (`Vm::write`): an unchanged one is
+/// nothing, a changed one is an input of the next tick (which is then
+/// due), the tick's own inputs win over it, and a refused tick keeps it.
+#[test]
+fn sensor_writes_into_the_vm_are_the_next_ticks_inputs() {
+    let mut vm = vm(
+        "sensor level: float; sensor label: string; var seen: float = 0.0;
+        @Low [level] { when level < 0.2 { fire(); } }
+        #@Low { seen = level; }",
+    );
+    let level = vm.sensor::<f64>("level").expect("level");
+    let label = vm.sensor::<rpl_bytecode::Str>("label").expect("label");
+    let none = TickInputs::default();
+    vm.tick(&none).expect("tick 0");
+    vm.tick(&none).expect("tick 1");
+    // Unchanged: nothing staged, the tick idle.
+    vm.write(level, 0.0_f64.max(0.0));
+    vm.write(label, rpl_bytecode::Str::unmetered(""));
+    assert!(vm.staged().sensors.is_empty());
+    assert!(vm.tick(&none).expect("tick 2").records.is_empty());
+    // Changed: staged, due now, not jumped over.
+    vm.write(level, 0.9);
+    assert_eq!(vm.staged().sensors.len(), 1);
+    assert_eq!(vm.next_due_tick(), vm.tick_number());
+    assert_eq!(
+        vm.advance_to(1_000),
+        vm.tick_number(),
+        "a staged write is not skipped"
+    );
+    vm.tick(&none).expect("tick 3");
+    assert_eq!(vm.read(level), Some(0.9));
+    assert!(vm.staged().sensors.is_empty());
+    // A later write replaces an earlier one; a write back to the value
+    // held changes nothing.
+    vm.write(level, 0.1);
+    vm.write(level, 0.9);
+    assert!(vm.tick(&none).expect("tick 4").records.is_empty());
+    // The tick's own inputs win over a staged write of the same sensor.
+    vm.write(level, 0.5);
+    let mut inputs = TickInputs::default();
+    inputs.set(level, 0.1);
+    let r = vm.tick(&inputs).expect("tick 5");
+    assert!(!r.records.is_empty(), "the detector fired on 0.1");
+    assert_eq!(vm.read(level), Some(0.1));
+    assert_eq!(vm.global_value::<f64>("seen"), Ok(0.1));
+    // A refused tick keeps the writes staged, and applies nothing.
+    vm.write(level, 0.7);
+    let mut bad = TickInputs::default();
+    bad.sensors.push((rpl_vm::SensorId(9), Value::Int(0)));
+    assert!(vm.tick(&bad).is_err());
+    assert_eq!(vm.read(level), Some(0.1));
+    assert_eq!(vm.staged().sensors.len(), 1);
+    vm.tick(&none).expect("tick 6");
+    assert_eq!(vm.read(level), Some(0.7));
+}

@@ -114,6 +114,13 @@ def test_sensors_take_python_values_by_their_rpl_types():
     vm.tick()
     assert vm.sensor("goal") == {"x": 3.0, "y": 4.0}
     assert vm.sensor("mode") == "Busy"
+    # Every scalar reads back as the Python type it came in as.
+    assert vm.sensor("armed") is True and vm.sensor("speed") == 0.5
+    assert vm.sensor("count") == 3 and type(vm.sensor("count")) is int
+    assert vm.sensor("label") == "dock" and vm.sensor("timeout") == 2_000_005
+    vm.set("armed", False)
+    vm.tick()
+    assert vm.sensor("armed") is False
     assert vm.global_("total") == 7
     assert vm.global_("last") == {"x": -1.5, "y": 2.0}
     assert vm.global_("out") == "hello dock"

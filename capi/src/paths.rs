@@ -351,6 +351,10 @@ pub unsafe extern "C" fn rpl_vm_set_sensor_len(
     }
 }
 
+/// What a setter works on: the sensor's staged slot, the path's steps,
+/// the sensor's type and its next value.
+type Prepared<'p> = (usize, Vec<Step<'p>>, Type, Value);
+
 /// A sensor's staged slot, the path's steps, the sensor's type and its
 /// next value, for the setters.
 ///
@@ -360,7 +364,7 @@ unsafe fn prepare<'p>(
     v: &VmState,
     sensor: u32,
     path: *const c_char,
-) -> Result<(usize, Vec<Step<'p>>, Type, Value), (RplStatus, String)> {
+) -> Result<Prepared<'p>, (RplStatus, String)> {
     // SAFETY: by the contract.
     let path = unsafe { text(path) }
         .ok_or((RplStatus::BadArgument, "a null pointer or bad UTF-8".into()))?;

@@ -588,6 +588,24 @@ enum RplStatus rpl_vm_set_sensor_at(struct RplVm *vm,
 // As `rpl_vm_set_sensor_at`.
 enum RplStatus rpl_vm_set_sensor_len(struct RplVm *vm, uint32_t sensor, const char *path, size_t n);
 
+// Stages event `event` for the next tick with its values given by path:
+// `paths[i]` names a value of the event by its name and, below it, a
+// field or item (`"goal.pos.x"`, `"stops[0].name"`, `"n"`), and
+// `values[i]` is that leaf. A value not named is its type's zero (an
+// empty list, a record of zero fields); an index one past a list's end
+// appends. So an event with record or list values is injected leaf by
+// leaf, as `rpl_vm_set_sensor_at` writes a sensor.
+//
+// # Safety
+// `vm` is live; `paths` and `values` point to `n` items each (or `n` is
+// 0); each path is null or NUL-terminated; a string or enum value's `s`
+// is null or NUL-terminated.
+enum RplStatus rpl_vm_inject_at(struct RplVm *vm,
+                                uint32_t event,
+                                const char *const *paths,
+                                const struct RplValue *values,
+                                size_t n);
+
 #ifdef __cplusplus
 }  // extern "C"
 #endif  // __cplusplus

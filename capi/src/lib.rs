@@ -23,7 +23,9 @@ pub use diagnostics::{
     rpl_check, rpl_diagnostics_count, rpl_diagnostics_errors, rpl_diagnostics_free,
     rpl_diagnostics_get, rpl_diagnostics_render, RplDiagnostic, RplDiagnostics,
 };
-pub use paths::{rpl_vm_len, rpl_vm_read, rpl_vm_set_sensor_at, rpl_vm_set_sensor_len};
+pub use paths::{
+    rpl_vm_inject_at, rpl_vm_len, rpl_vm_read, rpl_vm_set_sensor_at, rpl_vm_set_sensor_len,
+};
 
 use rpl_bytecode::{Str, Type, Value};
 use rpl_vm::{Config, Linker, TickInputs, Vm};

@@ -351,6 +351,91 @@ pub unsafe extern "C" fn rpl_vm_set_sensor_len(
     }
 }
 
+/// Stages event `event` for the next tick with its values given by path:
+/// `paths[i]` names a value of the event by its name and, below it, a
+/// field or item (`"goal.pos.x"`, `"stops[0].name"`, `"n"`), and
+/// `values[i]` is that leaf. A value not named is its type's zero (an
+/// empty list, a record of zero fields); an index one past a list's end
+/// appends. So an event with record or list values is injected leaf by
+/// leaf, as `rpl_vm_set_sensor_at` writes a sensor.
+///
+/// # Safety
+/// `vm` is live; `paths` and `values` point to `n` items each (or `n` is
+/// 0); each path is null or NUL-terminated; a string or enum value's `s`
+/// is null or NUL-terminated.
+#[no_mangle]
+pub unsafe extern "C" fn rpl_vm_inject_at(
+    vm: *mut RplVm,
+    event: u32,
+    paths: *const *const c_char,
+    values: *const RplValue,
+    n: usize,
+) -> RplStatus {
+    // SAFETY: null or live, by the contract.
+    unsafe {
+        with_vm(vm, |v| {
+            if n > 0 && (paths.is_null() || values.is_null()) {
+                return Err((RplStatus::BadArgument, "null paths or values".into()));
+            }
+            let m = v.vm.module();
+            let def = m
+                .events
+                .get(event as usize)
+                .ok_or_else(|| (RplStatus::Host, format!("no event {event}")))?;
+            let types = &m.types;
+            let mut vals: Vec<Value> = def
+                .outputs
+                .iter()
+                .map(|(_, t)| Value::zero_in(*t, types))
+                .collect();
+            let (ps, vs) = if n == 0 {
+                (&[][..], &[][..])
+            } else {
+                // SAFETY: `n` items each, by the contract.
+                (
+                    std::slice::from_raw_parts(paths, n),
+                    std::slice::from_raw_parts(values, n),
+                )
+            };
+            for (p, val) in ps.iter().zip(vs) {
+                let path =
+                    text(*p).ok_or((RplStatus::BadArgument, "a null or non-UTF-8 path".into()))?;
+                let (root, steps) = parse(path).map_err(|e| (RplStatus::BadArgument, e))?;
+                let k = def
+                    .outputs
+                    .iter()
+                    .position(|(name, _)| name == root)
+                    .ok_or_else(|| {
+                        let names: Vec<&str> =
+                            def.outputs.iter().map(|(x, _)| x.as_str()).collect();
+                        (
+                            RplStatus::Host,
+                            format!(
+                                "@{} has no value `{root}` (it has {})",
+                                def.name,
+                                names.join(", ")
+                            ),
+                        )
+                    })?;
+                let ty = def.outputs[k].1;
+                let leaf_ty = leaf_type(types, ty, &steps)
+                    .map_err(|e| (RplStatus::Host, format!("`{path}`: {e}")))?;
+                // SAFETY: by the contract.
+                let leaf = value_of(val, leaf_ty, types).ok_or_else(|| {
+                    (
+                        RplStatus::Host,
+                        format!("`{path}` takes a `{}`", type_name(types, leaf_ty)),
+                    )
+                })?;
+                vals[k] = set(types, ty, &vals[k], &steps, leaf)
+                    .map_err(|e| (RplStatus::Host, format!("`{path}`: {e}")))?;
+            }
+            v.inputs.events.push((rpl::EventId(event), vals));
+            Ok(())
+        })
+    }
+}
+
 /// What a setter works on: the sensor's staged slot, the path's steps,
 /// the sensor's type and its next value.
 type Prepared<'p> = (usize, Vec<Step<'p>>, Type, Value);

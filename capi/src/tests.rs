@@ -1178,3 +1178,110 @@ fn records_lists_and_enums_cross_by_path() {
         rpl_vm_free(vm);
     }
 }
+
+#[test]
+fn an_event_with_record_and_list_values_is_injected_by_path() {
+    const GO: &str = "type Point = { x: float, y: float };
+        @Go (name: string, route: [Point; 3], n: int);
+        var got: string = \"\"; var last_y: float = 0.0; var count: int = 0; var k: int = 0;
+        #@Go(name, route, n) { got = name; count = route.len(); last_y = route[route.len() - 1].y; k = n; }";
+    let (dock, paths) = (
+        c("dock"),
+        [c("name"), c("route[0].x"), c("route[1].y"), c("n")],
+    );
+    let ptrs: Vec<*const c_char> = paths.iter().map(|p| p.as_ptr()).collect();
+    let vals = [
+        RplValue {
+            ty: RplType::String as i32,
+            i: 0,
+            f: 0.0,
+            s: dock.as_ptr(),
+        },
+        RplValue {
+            ty: RplType::Float as i32,
+            i: 0,
+            f: 1.0,
+            s: std::ptr::null(),
+        },
+        RplValue {
+            ty: RplType::Float as i32,
+            i: 0,
+            f: 2.5,
+            s: std::ptr::null(),
+        },
+        RplValue {
+            ty: RplType::Int as i32,
+            i: 7,
+            f: 0.0,
+            s: std::ptr::null(),
+        },
+    ];
+    // SAFETY: a VM of ours; `n` paths and values of ours; strings read
+    // before the next call.
+    unsafe {
+        let vm = new_source(GO, "go.rpl", rpl_linker_new());
+        let mut go = 0;
+        assert_eq!(rpl_vm_event(vm, c("Go").as_ptr(), &mut go), RplStatus::Ok);
+        assert_eq!(
+            rpl_vm_inject_at(vm, go, ptrs.as_ptr(), vals.as_ptr(), 4),
+            RplStatus::Ok
+        );
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        let mut v = RplValue {
+            ty: -1,
+            i: 0,
+            f: 0.0,
+            s: std::ptr::null(),
+        };
+        assert_eq!(rpl_vm_global(vm, c("got").as_ptr(), &mut v), RplStatus::Ok);
+        assert_eq!(CStr::from_ptr(v.s).to_str(), Ok("dock"));
+        assert_eq!(
+            rpl_vm_global(vm, c("count").as_ptr(), &mut v),
+            RplStatus::Ok
+        );
+        assert_eq!(v.i, 2);
+        assert_eq!(
+            rpl_vm_global(vm, c("last_y").as_ptr(), &mut v),
+            RplStatus::Ok
+        );
+        assert_eq!(v.f, 2.5);
+        assert_eq!(rpl_vm_global(vm, c("k").as_ptr(), &mut v), RplStatus::Ok);
+        assert_eq!(v.i, 7);
+        // No values at all: every one its zero (an empty route, which the
+        // handler's index faults on; the tick goes on).
+        assert_eq!(
+            rpl_vm_inject_at(vm, go, std::ptr::null(), std::ptr::null(), 0),
+            RplStatus::Ok
+        );
+        assert_eq!(rpl_vm_tick(vm), RplStatus::Ok);
+        // Misuse: an unknown value, a leaf of the wrong type, null arrays.
+        let bad = [c("speed")];
+        let bp: Vec<*const c_char> = bad.iter().map(|p| p.as_ptr()).collect();
+        assert_eq!(
+            rpl_vm_inject_at(vm, go, bp.as_ptr(), vals.as_ptr(), 1),
+            RplStatus::Host
+        );
+        let mut err = [0 as c_char; 200];
+        rpl_vm_last_error(vm, err.as_mut_ptr(), err.len());
+        assert!(
+            CStr::from_ptr(err.as_ptr())
+                .to_string_lossy()
+                .contains("@Go has no value `speed` (it has name, route, n)"),
+            "{:?}",
+            CStr::from_ptr(err.as_ptr())
+        );
+        assert_eq!(
+            rpl_vm_inject_at(vm, go, ptrs[1..].as_ptr(), vals.as_ptr(), 1),
+            RplStatus::Host
+        );
+        assert_eq!(
+            rpl_vm_inject_at(vm, go, std::ptr::null(), vals.as_ptr(), 1),
+            RplStatus::BadArgument
+        );
+        assert_eq!(
+            rpl_vm_inject_at(vm, 99, ptrs.as_ptr(), vals.as_ptr(), 1),
+            RplStatus::Host
+        );
+        rpl_vm_free(vm);
+    }
+}

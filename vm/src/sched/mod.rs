@@ -906,6 +906,10 @@ impl Vm {
     /// # Errors
     /// The first input that does not fit the program.
     pub fn check_inputs(&self, inputs: &TickInputs) -> Result<(), HostError> {
+        // A tick of a VM's own work (a wake, a timer) has no inputs.
+        if inputs.is_empty() {
+            return Ok(());
+        }
         let m = self.module();
         for (s, v) in &inputs.sensors {
             let Some(def) = m.sensors.get(s.ix()) else {

@@ -208,22 +208,34 @@ fn dispatched(k: usize, n: u64) {
     println!("{records} {done}");
 }
 
+/// Four sensors (int, float, bool, string) and a behaviour waiting a day,
+/// started: the VM and the sensors' handles.
+type Four = (
+    rpl::Sensor<i64>,
+    rpl::Sensor<f64>,
+    rpl::Sensor<bool>,
+    rpl::Sensor<rpl::Str>,
+);
+
+fn four_sensors() -> (rpl::Vm, Four) {
+    let src = "sensor a: int; sensor b: float; sensor c: bool; sensor d: string;
+        @Go; $B { wait 24h; } #@Go { join $B; }";
+    let vm = started(src, rpl::Config::default());
+    let four = (
+        vm.sensor::<i64>("a").unwrap(),
+        vm.sensor::<f64>("b").unwrap(),
+        vm.sensor::<bool>("c").unwrap(),
+        vm.sensor::<rpl::Str>("d").unwrap(),
+    );
+    (vm, four)
+}
+
 /// `n` ticks in which the host writes four sensors (int, float, bool,
 /// string) with the values they already have, through the typed handles,
 /// into one `TickInputs` it keeps (the review's "four unchanged sensors");
 /// the string is an `rpl::Str` made once, so writing it allocates nothing.
 fn unchanged_sensors(n: u64) {
-    let src = "sensor a: int; sensor b: float; sensor c: bool; sensor d: string;
-        @Go; $B { wait 24h; } #@Go { join $B; }";
-    let mut vm = started(src, rpl::Config::default());
-    let (a, b) = (
-        vm.sensor::<i64>("a").unwrap(),
-        vm.sensor::<f64>("b").unwrap(),
-    );
-    let (c, d) = (
-        vm.sensor::<bool>("c").unwrap(),
-        vm.sensor::<rpl::Str>("d").unwrap(),
-    );
+    let (mut vm, (a, b, c, d)) = four_sensors();
     let text = rpl::Str::unmetered("idle");
     let mut inputs = rpl::TickInputs::default();
     let mut idle = 0;
@@ -242,17 +254,7 @@ fn unchanged_sensors(n: u64) {
 /// `n` ticks of the same four sensors written straight into the VM
 /// (`Vm::write`) with the values they hold: the host keeps no inputs.
 fn unchanged_sensors_written(n: u64) {
-    let src = "sensor a: int; sensor b: float; sensor c: bool; sensor d: string;
-        @Go; $B { wait 24h; } #@Go { join $B; }";
-    let mut vm = started(src, rpl::Config::default());
-    let (a, b) = (
-        vm.sensor::<i64>("a").unwrap(),
-        vm.sensor::<f64>("b").unwrap(),
-    );
-    let (c, d) = (
-        vm.sensor::<bool>("c").unwrap(),
-        vm.sensor::<rpl::Str>("d").unwrap(),
-    );
+    let (mut vm, (a, b, c, d)) = four_sensors();
     let text = rpl::Str::unmetered("idle");
     let none = rpl::TickInputs::default();
     let mut idle = 0;

@@ -596,6 +596,7 @@ impl Vm {
 
     /// [`Vm::next_due_tick`] of the VM's own work alone: what the end of a
     /// tick caches (no write is staged then).
+    #[inline]
     fn due_tick(&self) -> u64 {
         let now = self.tick;
         if now == 0

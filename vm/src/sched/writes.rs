@@ -73,26 +73,35 @@ impl Vm {
         &self.staged
     }
 
-    /// A tick with staged writes: they and `inputs` as one set of inputs,
-    /// in a buffer kept from tick to tick. A refused tick keeps the writes
+    /// A tick with staged writes: they and `inputs` as one set of inputs
+    /// (the writes' own buffer when there are no inputs, so nothing is
+    /// allocated; a copy when there are). A refused tick keeps the writes
     /// staged.
     #[cold]
     #[inline(never)]
     pub(super) fn tick_staged(&mut self, inputs: &TickInputs) -> Result<(), HostError> {
-        let mut all = core::mem::take(&mut self.staged);
-        let mine = all.sensors.len();
+        if inputs.is_empty() {
+            // The usual case: the writes are the tick's only inputs.
+            let all = core::mem::take(&mut self.staged);
+            let r = self.tick_other(&all);
+            self.staged = all;
+            if r.is_ok() {
+                self.staged.clear();
+            }
+            return r;
+        }
+        // Writes and inputs both (rare): one set of inputs, the writes
+        // first. The writes are out of `staged` while the tick runs.
+        let staged = core::mem::take(&mut self.staged);
+        let mut all = staged.clone();
         all.sensors.extend(inputs.sensors.iter().cloned());
         all.events.extend(inputs.events.iter().cloned());
         all.completions.extend(inputs.completions.iter().cloned());
         let r = self.tick_other(&all);
+        self.staged = staged;
         if r.is_ok() {
-            all.clear();
-        } else {
-            all.sensors.truncate(mine);
-            all.events.clear();
-            all.completions.clear();
+            self.staged.clear();
         }
-        self.staged = all;
         r
     }
 }

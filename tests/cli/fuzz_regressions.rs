@@ -14,6 +14,8 @@ use rpl::{Config, Linker, TickInputs, Value, Vm};
 use rpl_bytecode::module::EventSource;
 use std::path::Path;
 
+#[path = "../../fuzz/bodies/c_paths.rs"]
+mod c_paths;
 #[path = "../../fuzz/bodies/compile.rs"]
 mod compile;
 #[path = "../../fuzz/bodies/differential.rs"]
@@ -52,6 +54,11 @@ fn replay(target: &str, body: fn(&[u8])) {
             panic!("{name}: the {target} target panics: {msg}");
         }
     }
+}
+
+#[test]
+fn the_c_paths_regressions_pass() {
+    replay("c_paths", c_paths::run);
 }
 
 #[test]

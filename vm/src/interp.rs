@@ -91,11 +91,20 @@ impl Effects {
         self.logged_in_tick = 0;
     }
 
-    /// Forgets what the last run did (the tick's meters stay).
+    /// Forgets what the last run did (the tick's meters stay). Most runs
+    /// did none of it (a wake that waits again), so each part is emptied
+    /// only if it holds something.
+    #[inline]
     pub fn clear(&mut self) {
-        self.emitted.clear();
-        self.fired = None;
-        self.ops.clear();
+        if !self.emitted.is_empty() {
+            self.emitted.clear();
+        }
+        if self.fired.is_some() {
+            self.fired = None;
+        }
+        if !self.ops.is_empty() {
+            self.ops.clear();
+        }
     }
 }
 

@@ -170,6 +170,9 @@ impl Vm {
         match out {
             Outcome::Finished(_) => self.end(b, State::Finished, Reason::Finished),
             Outcome::Wait(us) => {
+                // Nothing in it to drop: no call to the outcome's drop
+                // glue on the commonest way a behaviour stops.
+                core::mem::forget(out);
                 let ticks = if us <= 0 {
                     1
                 } else {
@@ -186,6 +189,7 @@ impl Vm {
                 self.show(b, Reason::Wait);
             }
             Outcome::WaitTick => {
+                core::mem::forget(out);
                 self.set_block(b, Block::Until);
                 self.show(b, Reason::WaitUntil);
             }

@@ -1035,7 +1035,11 @@ impl Vm {
     /// (debug builds check that it was).
     #[inline(never)]
     fn tick_phases(&mut self, inputs: &TickInputs, idle: bool) -> Result<(), HostError> {
-        self.check_inputs(inputs)?;
+        // A tick of the VM's own work (a wake, a timer) has no inputs: no
+        // call into the check, whose frame alone costs more than the test.
+        if !inputs.is_empty() {
+            self.check_inputs(inputs)?;
+        }
         if (self.tick as i64)
             .checked_mul(self.config.period_us)
             .is_none()
@@ -1068,8 +1072,10 @@ impl Vm {
         let detectors = self.latch(inputs);
         self.complete_all(inputs);
         self.collect(inputs, &detectors);
-        for (who, message, origin) in core::mem::take(&mut self.scratch.late_faults) {
-            self.fault(who, message, Some(origin));
+        if !self.scratch.late_faults.is_empty() {
+            for (who, message, origin) in core::mem::take(&mut self.scratch.late_faults) {
+                self.fault(who, message, Some(origin));
+            }
         }
         self.scratch.detectors = detectors;
         self.dispatch();

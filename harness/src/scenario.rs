@@ -1049,3 +1049,26 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod limit_tests {
+    use super::RunLimits;
+    use rpl_vm::Config;
+
+    /// Each `[limits]` key, set and applied, changes the configuration
+    /// exactly as the VM's own table does for that name.
+    #[test]
+    fn each_limit_key_applies_as_the_vms_table_says() {
+        for key in RunLimits::KEYS {
+            let mut limits = RunLimits::default();
+            assert!(limits.set(key, 4242), "{key}");
+            let mut applied = Config::default();
+            limits.apply(&mut applied);
+            let mut want = Config::default();
+            assert!(want.set_limit(key, 4242));
+            assert_eq!(applied, want, "{key}");
+            assert_ne!(applied, Config::default(), "{key} changed nothing");
+        }
+        assert!(!RunLimits::default().set("stack", 1));
+    }
+}

@@ -146,6 +146,8 @@ pub fn assemble(text: &str) -> Result<Module, AsmError> {
             section = Section::None;
             rule = None;
             a.func_header(rest).map(|i| func = Some(i))
+        } else if let (Some(i), Some(rest)) = (func, body.strip_prefix("local ")) {
+            a.local(i, rest)
         } else if let Some(i) = func {
             a.code_line(i, body)
         } else if section == Section::Rules && body.starts_with('[') {
@@ -513,6 +515,7 @@ impl Asm {
             bound,
             code: Vec::new(),
             lines: Vec::new(),
+            locals: Vec::new(),
         };
         put(
             &mut self.funcs,
@@ -524,6 +527,35 @@ impl Asm {
             },
         )?;
         Ok(i)
+    }
+
+    /// `local rN `name` type FROM..TO`: a local's debug information.
+    fn local(&mut self, fi: usize, body: &str) -> R<()> {
+        let err = || format!("expected `local rN `name` type FROM..TO`, found `local {body}`");
+        let (reg, rest) = body.split_once(' ').ok_or_else(err)?;
+        let reg: u16 = reg
+            .strip_prefix('r')
+            .and_then(|r| r.parse().ok())
+            .filter(|&r| r < 256)
+            .ok_or_else(err)?;
+        let rest = rest.trim_start().strip_prefix('`').ok_or_else(err)?;
+        let (name, rest) = rest.split_once('`').ok_or_else(err)?;
+        let (ty, range) = rest.trim().rsplit_once(' ').ok_or_else(err)?;
+        let (from, to) = range.split_once("..").ok_or_else(err)?;
+        let (from, to) = (
+            from.parse().map_err(|_| err())?,
+            to.parse().map_err(|_| err())?,
+        );
+        let ty = self.ty(ty.trim())?;
+        let rows = self.funcs[fi].as_mut().ok_or("no function")?;
+        rows.func.locals.push(Local {
+            name: name.to_string(),
+            reg,
+            ty,
+            from,
+            to,
+        });
+        Ok(())
     }
 
     /// `PPPP  [Lnn] Mnemonic operands`.

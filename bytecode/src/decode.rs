@@ -179,7 +179,7 @@ pub fn decode_with(bytes: &[u8], limits: &DecodeLimits) -> Result<Module, Decode
         return err(4, DecodeErrorKind::UnsupportedVersion(version));
     }
     let flags = u16_at(6);
-    if flags != 0 {
+    if flags & !crate::encode::FLAG_DEBUG != 0 {
         return err(6, DecodeErrorKind::UnknownFlags(flags));
     }
     let len = u32_at(8) as usize;
@@ -209,7 +209,10 @@ pub fn decode_with(bytes: &[u8], limits: &DecodeLimits) -> Result<Module, Decode
         base: HEADER_LEN,
         limits,
     };
-    let m = r.module()?;
+    let mut m = r.module()?;
+    if flags & crate::encode::FLAG_DEBUG != 0 {
+        r.debug(&mut m)?;
+    }
     if r.pos != payload.len() {
         return Err(r.error(DecodeErrorKind::TrailingBytes {
             count: payload.len() - r.pos,
@@ -531,7 +534,32 @@ impl Reader<'_> {
             bound,
             code,
             lines,
+            locals: Vec::new(),
         })
+    }
+
+    /// Section 14: each function's locals, in function order.
+    fn debug(&mut self, m: &mut Module) -> R<()> {
+        for f in &mut m.funcs {
+            let n = self.count("locals", self.limits.table, 5)?;
+            let mut locals = Vec::with_capacity(n);
+            for _ in 0..n {
+                let name = self.str()?;
+                let reg = self.index("register", 255)? as u16;
+                let ty = self.ty()?;
+                let from = self.index("pc", MAX_CODE as u64)?;
+                let len = self.index("pc count", MAX_CODE as u64)?;
+                locals.push(Local {
+                    name,
+                    reg,
+                    ty,
+                    from,
+                    to: from.saturating_add(len),
+                });
+            }
+            f.locals = locals;
+        }
+        Ok(())
     }
 
     fn module(&mut self) -> R<Module> {
@@ -735,11 +763,44 @@ mod tests {
                     Instr::Ret { src: Reg(0) },
                 ],
                 lines: vec![(0, 3), (2, 4)],
+                locals: vec![Local {
+                    name: "n".into(),
+                    reg: 0,
+                    ty: Type::Int,
+                    from: 0,
+                    to: 3,
+                }],
             }],
             events: vec![EventDef::fault()],
             sites: 2,
             ..Module::default()
         }
+    }
+
+    #[test]
+    fn the_debug_section_is_flagged_and_strip_leaves_it_out() {
+        let m = sample();
+        let bytes = encode(&m);
+        assert_eq!(bytes[6], crate::encode::FLAG_DEBUG as u8);
+        assert_eq!(decode(&bytes).unwrap().funcs[0].locals, m.funcs[0].locals);
+        let mut stripped = m.clone();
+        stripped.strip();
+        let small = encode(&stripped);
+        assert_eq!(small[6], 0, "no flag without locals");
+        assert!(small.len() < bytes.len());
+        let back = decode(&small).unwrap();
+        assert!(back.funcs[0].locals.is_empty() && back.funcs[0].lines.is_empty());
+        // A flag that promises a section the payload lacks is refused.
+        let mut lying = small.clone();
+        lying[6] = crate::encode::FLAG_DEBUG as u8;
+        assert!(decode(&lying).is_err());
+        // An unknown flag still is.
+        let mut unknown = small;
+        unknown[6] = 2;
+        assert!(matches!(
+            decode(&unknown).unwrap_err().kind,
+            DecodeErrorKind::UnknownFlags(2)
+        ));
     }
 
     #[test]

@@ -221,6 +221,17 @@ pub fn disassemble(m: &Module) -> String {
             tn(f.ret),
             f.regs
         );
+        for l in &f.locals {
+            let _ = writeln!(
+                o,
+                "  local r{} `{}` {} {:04}..{:04}",
+                l.reg,
+                l.name,
+                tn(l.ty),
+                l.from,
+                l.to
+            );
+        }
         let mut last_line = None;
         for (pc, ins) in f.code.iter().enumerate() {
             let line = f.line_at(pc);

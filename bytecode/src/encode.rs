@@ -13,22 +13,33 @@ pub const MAGIC: [u8; 4] = *b"RPLC";
 pub const VERSION: u16 = 3;
 /// Header size in bytes: magic, version, flags, payload length, checksum.
 pub const HEADER_LEN: usize = 16;
+/// Header flag: the payload ends with the debug section (locals).
+pub const FLAG_DEBUG: u16 = 1;
 
 /// The bytes of `module`.
 pub fn encode(module: &Module) -> Vec<u8> {
     let mut w = Writer::default();
     w.payload(module);
-    frame(&w.out)
+    let debug = module.funcs.iter().any(|f| !f.locals.is_empty());
+    if debug {
+        w.debug(module);
+    }
+    frame_with(&w.out, if debug { FLAG_DEBUG } else { 0 })
 }
 
 /// `payload` behind a valid header (magic, version, length, checksum):
 /// what [`encode`] writes around the tables, and what a fuzzer puts
 /// around mutated tables so that they reach the decoder's sections.
 pub fn frame(payload: &[u8]) -> Vec<u8> {
+    frame_with(payload, 0)
+}
+
+/// [`frame`] with header flags.
+pub fn frame_with(payload: &[u8], flags: u16) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
-    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&flags.to_le_bytes());
     out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
     out.extend_from_slice(&crc32(payload).to_le_bytes());
     out.extend_from_slice(payload);
@@ -308,5 +319,19 @@ impl Writer {
             }
         }
         self.uvar(m.sites as u64);
+    }
+
+    /// Section 14, behind [`FLAG_DEBUG`]: each function's locals.
+    fn debug(&mut self, m: &Module) {
+        for f in &m.funcs {
+            self.len(f.locals.len());
+            for l in &f.locals {
+                self.str(&l.name);
+                self.uvar(l.reg as u64);
+                self.ty(l.ty);
+                self.uvar(l.from as u64);
+                self.uvar(l.to.saturating_sub(l.from) as u64);
+            }
+        }
     }
 }

@@ -98,8 +98,28 @@ pub struct Func {
     /// The instructions.
     pub code: Vec<Instr>,
     /// `(first pc, source line)` pairs in pc order: the line of every
-    /// instruction, for faults and the disassembler.
+    /// instruction, for faults, the disassembler and the debugger. Debug
+    /// information: empty in a stripped module.
     pub lines: Vec<(u32, u32)>,
+    /// The named locals and parameters and where each is in scope, for the
+    /// debugger. Debug information: empty in a stripped module.
+    pub locals: Vec<Local>,
+}
+
+/// A local variable or parameter as the debugger names it: the register
+/// that holds it while the instructions `from..to` run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Local {
+    /// Its name in the source.
+    pub name: String,
+    /// The register that holds it.
+    pub reg: u16,
+    /// Its type, for showing its value.
+    pub ty: Type,
+    /// The first instruction it is in scope at.
+    pub from: u32,
+    /// One past the last.
+    pub to: u32,
 }
 
 impl Func {
@@ -109,6 +129,18 @@ impl Func {
             .lines
             .partition_point(|&(start, _)| start as usize <= pc);
         i.checked_sub(1).map(|i| self.lines[i].1)
+    }
+
+    /// The locals in scope at `pc`, in the order they were declared.
+    pub fn locals_at(&self, pc: usize) -> impl Iterator<Item = &Local> {
+        self.locals
+            .iter()
+            .filter(move |l| (l.from as usize..l.to as usize).contains(&pc))
+    }
+
+    /// Whether it carries debug information (line tables or locals).
+    pub fn has_debug_info(&self) -> bool {
+        !self.lines.is_empty() || !self.locals.is_empty()
     }
 }
 
@@ -380,6 +412,15 @@ pub struct Module {
 /// exactly its behaviours as slots; the other instances of instanced
 /// behaviours follow, behaviour by behaviour in declaration order.
 impl Module {
+    /// Leaves out the debug information (`rpl build --strip`): every line
+    /// table and every local. Faults then name no line.
+    pub fn strip(&mut self) {
+        for f in &mut self.funcs {
+            f.lines = Vec::new();
+            f.locals = Vec::new();
+        }
+    }
+
     /// How many behaviour slots a VM of this module has.
     pub fn behaviour_slots(&self) -> usize {
         self.behaviours.len()

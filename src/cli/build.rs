@@ -83,8 +83,8 @@ fn is_module(file: &Path) -> bool {
     file.extension().is_some_and(|x| x == "rplc")
 }
 
-pub fn build(file: &Path, output: Option<PathBuf>, color: Color) -> i32 {
-    let module = match compile_file(file, color) {
+pub fn build(file: &Path, output: Option<PathBuf>, strip: bool, color: Color) -> i32 {
+    let mut module = match compile_file(file, color) {
         Ok(m) => m,
         Err(code) => return code,
     };
@@ -95,6 +95,9 @@ pub fn build(file: &Path, output: Option<PathBuf>, color: Color) -> i32 {
             out.display()
         );
         return EXIT_USAGE;
+    }
+    if strip {
+        module.strip();
     }
     let bytes = rpl_bytecode::encode(&module);
     match std::fs::write(&out, &bytes) {

@@ -184,6 +184,11 @@ enum Command {
         /// Where to write the module (default: the source with `.rplc`).
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Leave out the debug information (line tables and locals): a
+        /// smaller module, whose faults name no line and which `rpl debug`
+        /// cannot step by line.
+        #[arg(long)]
+        strip: bool,
         /// When to use colour in diagnostics.
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
@@ -253,8 +258,9 @@ pub fn main() -> i32 {
         Command::Build {
             file,
             output,
+            strip,
             color,
-        } => build::build(&file, output, color),
+        } => build::build(&file, output, strip, color),
         Command::Disasm { file } => build::disasm(&file),
         Command::Lsp => lsp::run(),
         Command::Fmt { paths, check } => fmt::run(&paths, check),

@@ -91,3 +91,47 @@ fn corrupt_modules_are_rejected_with_offset_and_rule() {
         assert!(!e.contains("panicked"));
     }
 }
+
+#[test]
+fn strip_leaves_out_the_debug_information_and_runs_the_same() {
+    let full = tmp("strip_full.rplc");
+    let bare = tmp("strip_bare.rplc");
+    let (f, b) = (full.to_str().expect("utf-8"), bare.to_str().expect("utf-8"));
+    succeeded(&rpl(&["build", "examples/elder_assistant.rpl", "-o", f]));
+    succeeded(&rpl(&[
+        "build",
+        "examples/elder_assistant.rpl",
+        "--strip",
+        "-o",
+        b,
+    ]));
+    let (fb, bb) = (std::fs::read(&full).unwrap(), std::fs::read(&bare).unwrap());
+    assert_eq!(fb[6], 1, "the full module flags its debug section");
+    assert_eq!(bb[6], 0, "the stripped one has none");
+    assert!(bb.len() < fb.len(), "{} against {}", bb.len(), fb.len());
+    let listing = |m: &str| String::from_utf8_lossy(&rpl(&["disasm", m]).stdout).into_owned();
+    let (lf, lb) = (listing(f), listing(b));
+    assert!(lf.contains("local r0 `lap` int"), "{lf}");
+    assert!(lf.contains("  L94 "), "line marks: {lf}");
+    assert!(!lb.contains("local r") && !lb.contains("  L94 "), "{lb}");
+    // The same run, record for record: debug information does not run.
+    let run = |m: &str| {
+        let trace = tmp(&format!("{}.jsonl", m.rsplit('/').next().unwrap_or(m)));
+        let t = trace.to_str().expect("utf-8");
+        succeeded(&rpl(&[
+            "run",
+            m,
+            "--scenario",
+            "examples/elder_assistant.toml",
+            "--quiet",
+            "--trace",
+            t,
+        ]));
+        let text = std::fs::read_to_string(&trace).expect("trace written");
+        // The header names the module file; the records follow it.
+        text.lines().skip(1).map(str::to_owned).collect::<Vec<_>>()
+    };
+    let (tf, tb) = (run(f), run(b));
+    assert!(tf.len() > 100, "{} records", tf.len());
+    assert!(tf == tb, "the stripped module's trace differs");
+}

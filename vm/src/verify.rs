@@ -14,6 +14,7 @@ use rpl_bytecode::module::*;
 use rpl_bytecode::Value;
 
 mod code;
+mod debug;
 mod kinds;
 mod tables;
 use code::*;
@@ -57,6 +58,8 @@ pub enum Rule {
     UnknownNative,
     /// The module is larger than the verifier accepts.
     TooLarge,
+    /// A line table or a local's debug information is malformed.
+    DebugInfo,
 }
 
 impl Rule {
@@ -81,6 +84,7 @@ impl Rule {
             Rule::DuplicateName => "two table entries share a name",
             Rule::UnknownNative => "native not in this standard library",
             Rule::TooLarge => "module too large to verify",
+            Rule::DebugInfo => "malformed debug information (line table or locals)",
         }
     }
 }
@@ -202,6 +206,7 @@ fn verify_inner(module: Module, steps: &mut u64) -> Result<Verified, VerifyError
     let natives = resolve_natives(m)?;
     for (i, f) in m.funcs.iter().enumerate() {
         *steps += check_func(m, i as u32, f)?;
+        debug::check_debug(m, i as u32, f)?;
     }
     let bounds = compute_all(m).map_err(|e| match e {
         BoundError::BackwardJump { func, pc }

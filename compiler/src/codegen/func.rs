@@ -13,7 +13,7 @@ use crate::ast::*;
 use crate::diagnostic::{Code, Diagnostic};
 use crate::span::Span;
 use rpl_bytecode::instr::*;
-use rpl_bytecode::module::{Func, FuncKind};
+use rpl_bytecode::module::{Func, FuncKind, Local};
 use rpl_bytecode::Type;
 
 mod cond;
@@ -69,6 +69,10 @@ pub(super) struct FnGen<'m, 'a> {
     line: u32,
     /// Register of each local, by sema's local number.
     local_regs: Vec<Option<u8>>,
+    /// The debug information of the locals whose scope has ended, and of
+    /// those still open (their `to` set when it ends).
+    locals: Vec<Local>,
+    open: Vec<usize>,
     /// Which registers hold locals (not temporaries).
     is_local: [bool; MAX_REGS],
     /// The static type of each local's register.
@@ -111,6 +115,8 @@ impl<'m, 'a> FnGen<'m, 'a> {
             lines: Vec::new(),
             line: 0,
             local_regs: Vec::new(),
+            locals: Vec::new(),
+            open: Vec::new(),
             is_local: [false; MAX_REGS],
             reg_ty: [Type::Unit; MAX_REGS],
             top: 0,
@@ -123,7 +129,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             hoisted: Vec::new(),
         };
         for (i, t) in params.iter().enumerate() {
-            g.bind_local(i as u32, i as u8, *t);
+            g.bind_local(i as u32, i as u8, *t, "");
             g.top = i + 1;
         }
         g.max_top = g.top;
@@ -166,7 +172,25 @@ impl<'m, 'a> FnGen<'m, 'a> {
         }
     }
 
-    fn bind_local(&mut self, id: u32, reg: u8, ty: Type) {
+    /// Names the parameters for the debugger (they were bound unnamed):
+    /// in scope for the whole body.
+    pub fn name_params<'n>(&mut self, names: impl IntoIterator<Item = &'n str>) {
+        for (l, name) in self.locals.iter_mut().zip(names) {
+            l.name = name.to_owned();
+        }
+    }
+
+    /// `name` (empty for a parameter, named by [`FnGen::name_params`]) is
+    /// local `id` in register `reg` from the next instruction on.
+    fn bind_local(&mut self, id: u32, reg: u8, ty: Type, name: &str) {
+        self.open.push(self.locals.len());
+        self.locals.push(Local {
+            name: name.to_owned(),
+            reg: reg as u16,
+            ty,
+            from: self.code.len() as u32,
+            to: u32::MAX,
+        });
         self.reg_ty[reg as usize] = ty;
         let i = id as usize;
         if self.local_regs.len() <= i {
@@ -195,6 +219,16 @@ impl<'m, 'a> FnGen<'m, 'a> {
         for r in top..self.top.min(MAX_REGS) {
             self.is_local[r] = false;
         }
+        let end = self.code.len() as u32;
+        let locals = &mut self.locals;
+        self.open.retain(|&i| {
+            let l = &mut locals[i];
+            let open = (l.reg as usize) < top;
+            if !open {
+                l.to = end;
+            }
+            open
+        });
         self.top = top;
     }
 
@@ -255,8 +289,20 @@ impl<'m, 'a> FnGen<'m, 'a> {
         if jumps_to_end || self.code.last().is_none_or(|i| !i.is_terminator()) {
             self.ret_default();
         }
-        super::fuse::fuse_branches(&mut self.code, &mut self.lines, &self.fusable);
-        super::step::thread_steps(&mut self.code, &mut self.lines);
+        let end = self.code.len() as u32;
+        for &i in &self.open {
+            self.locals[i].to = end;
+        }
+        // Unnamed parameters (none a program writes) and empty scopes are
+        // nothing to show.
+        self.locals.retain(|l| !l.name.is_empty() && l.from < l.to);
+        super::fuse::fuse_branches(
+            &mut self.code,
+            &mut self.lines,
+            &mut self.locals,
+            &self.fusable,
+        );
+        super::step::thread_steps(&mut self.code, &mut self.lines, &mut self.locals);
         let f = Func {
             name: self.name,
             kind: self.kind,
@@ -266,6 +312,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             bound: 0,
             code: self.code,
             lines: self.lines,
+            locals: self.locals,
         };
         (f, self.error, self.fire_event)
     }

@@ -17,6 +17,7 @@
 
 use super::relayout::{relayout, Edit};
 use rpl_bytecode::instr::{Imm8, Instr, Reg, ShortJump};
+use rpl_bytecode::module::Local;
 use std::collections::BTreeSet;
 
 /// Fuses the marked jumps of `code` (`marked`: the pc of each
@@ -25,6 +26,7 @@ use std::collections::BTreeSet;
 pub(super) fn fuse_branches(
     code: &mut Vec<Instr>,
     lines: &mut Vec<(u32, u32)>,
+    locals: &mut [Local],
     marked: &[(usize, usize)],
 ) {
     if marked.is_empty() {
@@ -58,7 +60,7 @@ pub(super) fn fuse_branches(
         any = true;
     }
     if any {
-        let fitted = relayout(code, lines, &edits);
+        let fitted = relayout(code, lines, locals, &edits);
         debug_assert!(fitted, "a shorter jump fits");
     }
 }
@@ -173,7 +175,17 @@ mod tests {
             Instr::RetNone {},
         ];
         let mut lines = vec![(0, 1), (2, 2), (4, 3)];
-        fuse_branches(&mut code, &mut lines, &[(1, 2)]);
+        // `x` from the load to the end, `y` over the pair that fuses.
+        let local = |name: &str, from, to| Local {
+            name: name.into(),
+            reg: 1,
+            ty: rpl_bytecode::Type::Int,
+            from,
+            to,
+        };
+        let mut locals = [local("x", 2, 5), local("y", 0, 2)];
+        fuse_branches(&mut code, &mut lines, &mut locals, &[(1, 2)]);
+        assert_eq!(locals, [local("x", 1, 4), local("y", 0, 1)]);
         assert_eq!(
             code,
             [
@@ -211,13 +223,13 @@ mod tests {
         };
         let mut code = pair(300).to_vec();
         let before = code.clone();
-        fuse_branches(&mut code, &mut vec![(0, 1)], &[(1, 2)]);
+        fuse_branches(&mut code, &mut vec![(0, 1)], &mut [], &[(1, 2)]);
         assert_eq!(code, before);
         let mut code = vec![Instr::Jmp { off: Jump(1) }];
         code.extend(pair(0));
         code.push(Instr::Jmp { off: Jump(-2) });
         let before = code.clone();
-        fuse_branches(&mut code, &mut vec![(0, 1)], &[(2, 2)]);
+        fuse_branches(&mut code, &mut vec![(0, 1)], &mut [], &[(2, 2)]);
         assert_eq!(code, before);
     }
 
@@ -262,7 +274,7 @@ mod tests {
             Instr::RetNone {},
             Instr::RetNone {},
         ];
-        fuse_branches(&mut code, &mut vec![(0, 1)], &[(2, temps)]);
+        fuse_branches(&mut code, &mut vec![(0, 1)], &mut [], &[(2, temps)]);
         code
     }
 
@@ -321,7 +333,7 @@ mod tests {
                 Instr::RetNone {},
                 Instr::RetNone {},
             ];
-            fuse_branches(&mut code, &mut vec![(0, 1)], &[(1, 4)]);
+            fuse_branches(&mut code, &mut vec![(0, 1)], &mut [], &[(1, 4)]);
             code[0]
         };
         let off = ShortJump(1);

@@ -93,6 +93,7 @@ fn generate_with(
         );
         fg.bounded = fg.m.fn_is_bounded(i as u32);
         if let Some(d) = decl {
+            fg.name_params(d.params.iter().map(|p| p.name.name.as_str()));
             fg.block(&d.body);
         }
         let (f, err, _) = fg.finish();
@@ -158,6 +159,7 @@ fn generate_with(
             &params,
             Type::Unit,
         );
+        fg.name_params(info.params.iter().map(|p| p.0.as_str()));
         fg.block(&b.body);
         let (f, err, _) = fg.finish();
         let body = g.push_func(f, err);
@@ -170,6 +172,7 @@ fn generate_with(
                 &params,
                 Type::Unit,
             );
+            fg.name_params(info.params.iter().map(|p| p.0.as_str()));
             fg.block(&h.body);
             let (f, err, _) = fg.finish();
             let fi = g.push_func(f, err);
@@ -360,6 +363,7 @@ fn handler_funcs(g: &mut ModuleGen, rule: u32, h: &Handler, out: &mut [Option<u3
         .unwrap_or_default();
     let name = format!("#{rule}.{slot}@{}", h.event.name);
     let mut fg = FnGen::new(g, name, FuncKind::Handler, &params, Type::Bool);
+    fg.name_params(h.bindings.iter().map(|b| b.name.as_str()));
     fg.handler(h);
     let (f, err, _) = fg.finish();
     out[slot as usize] = Some(g.push_func(f, err));

@@ -4,6 +4,7 @@
 //! change a body once its offsets are known (`fuse.rs`, `step.rs`).
 
 use rpl_bytecode::instr::Instr;
+use rpl_bytecode::module::Local;
 
 /// What becomes of one instruction.
 pub(super) enum Edit {
@@ -15,9 +16,16 @@ pub(super) enum Edit {
     With(Vec<(Instr, Option<usize>)>, usize),
 }
 
-/// Applies `edits` (one per instruction) to `code` and `lines`. Returns
-/// `false`, changing nothing, when a jump would not fit its offset.
-pub(super) fn relayout(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>, edits: &[Edit]) -> bool {
+/// Applies `edits` (one per instruction) to `code`, `lines` and the
+/// locals' scopes (each from where its first instruction went to where
+/// the one after its last went). Returns `false`, changing nothing, when
+/// a jump would not fit its offset.
+pub(super) fn relayout(
+    code: &mut Vec<Instr>,
+    lines: &mut Vec<(u32, u32)>,
+    locals: &mut [Local],
+    edits: &[Edit],
+) -> bool {
     let target = |pc: usize, off: i32| (pc as i64 + 1 + off as i64) as usize;
     // New pc of each old one, and one past the end.
     let mut new_pc = Vec::with_capacity(code.len() + 1);
@@ -68,6 +76,10 @@ pub(super) fn relayout(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>, edits
         }
     }
     *code = out;
+    for l in locals.iter_mut() {
+        let at = |pc: u32| new_pc.get(pc as usize).map_or(n, |&p| p) as u32;
+        (l.from, l.to) = (at(l.from), at(l.to));
+    }
     let mut packed: Vec<(u32, u32)> = Vec::new();
     for (pc, &line) in line_of.iter().enumerate() {
         if packed.last().is_none_or(|&(_, l)| l != line) {

@@ -13,11 +13,16 @@
 use super::relayout::{relayout, Edit};
 use rpl_bytecode::flow;
 use rpl_bytecode::instr::{Instr, Jump};
+use rpl_bytecode::module::Local;
 
 /// Sends each jump to a `Jmp` where that one goes (as far as its offset
 /// reaches), then puts a copy of the step in place of each jump to a
 /// `ForLoop` in `code`, and moves every jump and line entry to match.
-pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
+pub(super) fn thread_steps(
+    code: &mut Vec<Instr>,
+    lines: &mut Vec<(u32, u32)>,
+    locals: &mut [Local],
+) {
     let target = |pc: usize, off: i32| (pc as i64 + 1 + off as i64) as usize;
     shorten_chains(code);
     // What becomes of each instruction; from the end, so that a jump over
@@ -68,7 +73,7 @@ pub(super) fn thread_steps(code: &mut Vec<Instr>, lines: &mut Vec<(u32, u32)>) {
         })
         .collect();
     // A body where a jump would no longer fit stays as it was.
-    relayout(code, lines, &edits);
+    relayout(code, lines, locals, &edits);
 }
 
 /// A jump whose target is `Jmp` goes straight to where the chain ends
@@ -144,7 +149,7 @@ mod tests {
             Instr::RetNone {},
         ];
         let mut lines = vec![(0, 10), (3, 11), (4, 12)];
-        thread_steps(&mut code, &mut lines);
+        thread_steps(&mut code, &mut lines, &mut []);
         assert_eq!(
             code,
             [
@@ -176,13 +181,13 @@ mod tests {
         code.push(Instr::RetNone {});
         let before = code.clone();
         let mut lines = vec![(0, 1)];
-        thread_steps(&mut code, &mut lines);
+        thread_steps(&mut code, &mut lines, &mut []);
         assert_eq!(code, before);
         assert_eq!(lines, [(0, 1)]);
         // One instruction less and it fits.
         code.remove(0);
         code[126] = step(-127);
-        thread_steps(&mut code, &mut lines);
+        thread_steps(&mut code, &mut lines, &mut []);
         assert_eq!(code.len(), 129);
         assert_eq!(code[124], step(-125));
     }
@@ -229,7 +234,7 @@ mod tests {
             Instr::RetNone {},
         ];
         let mut lines = vec![(0, 1), (1, 2), (2, 3)];
-        thread_steps(&mut code, &mut lines);
+        thread_steps(&mut code, &mut lines, &mut []);
         assert_eq!(
             code,
             [

@@ -652,6 +652,7 @@ mod tests {
             bound: 0,
             code: vec![],
             lines: vec![],
+            locals: vec![],
         };
         let m = Module {
             types: vec![rpl_bytecode::TypeDef::Record {

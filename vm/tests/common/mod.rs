@@ -24,6 +24,7 @@ pub fn module(kind: FuncKind, params: &[Type], ret: Type, code: Vec<Instr>) -> M
         bound: 0,
         code,
         lines: vec![(0, 1)],
+        locals: vec![],
     };
     let mut m = Module {
         source_name: "hand.rpl".into(),

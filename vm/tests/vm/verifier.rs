@@ -338,6 +338,7 @@ fn errors_name_their_rule_and_place() {
         Rule::DuplicateName,
         Rule::UnknownNative,
         Rule::TooLarge,
+        Rule::DebugInfo,
     ];
     let texts: std::collections::BTreeSet<&str> = rules.iter().map(|r| r.describe()).collect();
     assert_eq!(texts.len(), rules.len(), "each rule has its own text");

@@ -49,10 +49,12 @@ impl<'m, 'a> FnGen<'m, 'a> {
         self.set_line(s.span);
         let mark = self.top;
         match &s.kind {
-            StmtKind::Let { init, local, .. } => {
+            StmtKind::Let {
+                init, local, name, ..
+            } => {
                 let r = self.alloc(s.span);
                 self.expr_into(init, r);
-                self.bind_local(local.get(), r, init.ty.get());
+                self.bind_local(local.get(), r, init.ty.get(), &name.name);
                 // The local's register stays allocated until its block ends.
                 return;
             }
@@ -114,11 +116,11 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 self.close_loop(top);
             }
             StmtKind::For {
+                var,
                 start,
                 end,
                 body,
                 local,
-                ..
             } if self.bounded => {
                 // A constant range (sema checked it): the trip count is
                 // static, and the loop is the kind bounded code may run.
@@ -126,7 +128,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 let trips = crate::sema::realtime::static_trips(syms, start, end).unwrap_or(0);
                 let i = self.alloc(s.span);
                 self.expr_into(start, i);
-                self.bind_local(local.get(), i, Type::Int);
+                self.bind_local(local.get(), i, Type::Int, &var.name);
                 if trips > 0 {
                     let c = self.alloc(s.span);
                     self.emit(Instr::LoopInit {
@@ -147,28 +149,28 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 }
             }
             StmtKind::ForEach {
+                var,
                 list,
                 body,
                 local,
                 index,
-                ..
             } => {
-                let index = index.as_ref().map(|(_, at)| at.get());
-                self.for_each(list, body, local.get(), index, s.span)
+                let index = index.as_ref().map(|(n, at)| (at.get(), n.name.as_str()));
+                self.for_each(list, body, (local.get(), &var.name), index, s.span)
             }
             StmtKind::Match { scrutinee, arms } => self.match_stmt(scrutinee, arms),
             StmtKind::For {
+                var,
                 start,
                 end,
                 body,
                 local,
-                ..
             } => {
                 let i = self.alloc(s.span);
                 self.expr_into(start, i);
                 let n = self.alloc(s.span);
                 self.expr_into(end, n);
-                self.bind_local(local.get(), i, Type::Int);
+                self.bind_local(local.get(), i, Type::Int, &var.name);
                 self.is_local[n as usize] = true;
                 let enter = self.emit_jump(|off| Instr::Jmp { off });
                 let top = self.code.len();
@@ -360,8 +362,8 @@ impl<'m, 'a> FnGen<'m, 'a> {
         &mut self,
         list: &Expr,
         body: &Block,
-        local: u32,
-        index: Option<u32>,
+        (local, var): (u32, &str),
+        index: Option<(u32, &str)>,
         span: Span,
     ) {
         let table = self.m.analysis.symbols.types.borrow();
@@ -392,18 +394,18 @@ impl<'m, 'a> FnGen<'m, 'a> {
         // For a map, the key has a register of its own, and `x` takes the
         // pair, then its value.
         let key = match (index, map) {
-            (Some(at), None) => {
-                self.bind_local(at, i, Type::Int);
+            (Some((at, name)), None) => {
+                self.bind_local(at, i, Type::Int, name);
                 None
             }
-            (Some(at), Some((kt, _, _))) => {
+            (Some((at, name)), Some((kt, _, _))) => {
                 let k = self.alloc(span);
-                self.bind_local(at, k, kt);
+                self.bind_local(at, k, kt, name);
                 Some(k)
             }
             (None, _) => None,
         };
-        self.bind_local(local, x, map.map_or(elem, |(_, vt, _)| vt));
+        self.bind_local(local, x, map.map_or(elem, |(_, vt, _)| vt), var);
         // if !(i < n) skip the loop
         let t = self.alloc(span);
         self.emit(Instr::LtI {

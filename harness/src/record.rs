@@ -276,7 +276,36 @@ impl<W: std::io::Write> Recorder<W> {
     }
 }
 
+/// Runs `runner` to the end of its scenario and gives the run's record
+/// (what `rpl run --record` writes): how `rpl debug` records a program's
+/// run on a scenario before stepping it.
+///
+/// # Errors
+/// The scenario's errors (`runner.errors`), as text.
+pub fn record_run(runner: &mut crate::runner::Runner, program: &str) -> Result<String, String> {
+    let io = |e: std::io::Error| e.to_string();
+    let mut rec = Recorder::start(Vec::new(), program, runner).map_err(io)?;
+    let total = runner.ticks();
+    loop {
+        // Idle ticks are jumped over, as `rpl run` does: the same record.
+        let from = runner.vm.tick_number();
+        let at = runner.advance_to(total);
+        rec.idle(from, at).map_err(io)?;
+        if at >= total {
+            break;
+        }
+        runner.step();
+        rec.tick(runner).map_err(io)?;
+    }
+    if let Some(e) = runner.errors.first() {
+        return Err(e.to_string());
+    }
+    let bytes = rec.finish(total).map_err(io)?;
+    String::from_utf8(bytes).map_err(|e| e.to_string())
+}
+
 /// A record read back.
+#[derive(Clone)]
 pub struct Record {
     /// The program file the run was made with, as named on the command line.
     pub program: String,
@@ -597,18 +626,59 @@ impl Record {
     /// # Errors
     /// The first divergence, or a program that does not link as it did.
     pub fn replay(&self, program: Verified) -> Result<(u64, usize), ReplayError> {
+        let mut r = Replayer::new(self, program)?;
+        for _ in 0..self.ticks {
+            r.step(self)?;
+        }
+        r.finish(self)?;
+        Ok((self.ticks, r.checked))
+    }
+
+    /// The trace records of tick `tick`, as the record holds them: JSON
+    /// lines, in order.
+    pub fn outs_of(&self, tick: u64) -> impl Iterator<Item = &str> {
+        let first = self.outs.partition_point(|(t, _)| *t < tick);
+        self.outs[first..]
+            .iter()
+            .take_while(move |(t, _)| *t == tick)
+            .map(|(_, line)| line.as_str())
+    }
+
+    /// The first tick at or after `tick` whose inputs the record holds.
+    pub fn next_input_tick(&self, tick: u64) -> Option<u64> {
+        self.inputs.range(tick..).next().map(|(&t, _)| t)
+    }
+}
+
+/// A record being replayed tick by tick on a fresh VM, each tick's trace
+/// checked against the record's: what `rpl replay` and `rpl debug` run.
+pub struct Replayer {
+    /// The VM the record's inputs go to.
+    pub vm: Vm,
+    queue: Arc<Mutex<VecDeque<SyncResult>>>,
+    /// The trace records checked so far.
+    checked: usize,
+}
+
+impl Replayer {
+    /// A VM for `program`, linked as the record's run was: its sync
+    /// externs answer what the record says they returned.
+    ///
+    /// # Errors
+    /// A program that does not link as the record's did.
+    pub fn new(rec: &Record, program: Verified) -> Result<Replayer, ReplayError> {
         let module = program.module().clone();
         let queue: Arc<Mutex<VecDeque<SyncResult>>> = Arc::new(Mutex::new(VecDeque::new()));
         let mut linker = Linker::new();
         linker.allow_missing = true;
-        for &x in &self.async_externs {
+        for &x in &rec.async_externs {
             let d = module
                 .externs
                 .get(x.ix())
                 .ok_or_else(|| ReplayError::Link(format!("the program has no extern {}", x.0)))?;
             linker.async_func(&d.name, &d.params, d.ret);
         }
-        for &x in &self.sync_externs {
+        for &x in &rec.sync_externs {
             let d = module
                 .externs
                 .get(x.ix())
@@ -623,48 +693,85 @@ impl Record {
                 }
             });
         }
-        let mut vm = Vm::new(program, linker, self.config.clone())
+        let vm = Vm::new(program, linker, rec.config.clone())
             .map_err(|e: LinkError| ReplayError::Link(e.to_string()))?;
+        Ok(Replayer {
+            vm,
+            queue,
+            checked: 0,
+        })
+    }
+
+    /// Jumps to `tick`, or to the first tick before it where the record
+    /// or the VM has something to do (a run of idle ticks is the same
+    /// jumped over as run); returns the tick reached, the next to run.
+    pub fn advance_to(&mut self, rec: &Record, tick: u64) -> u64 {
+        let now = self.vm.tick_number();
+        let to = tick.min(rec.next_input_tick(now).unwrap_or(u64::MAX));
+        let reached = self.vm.advance_to(to);
+        // The records of the ticks jumped over are none.
+        self.checked = rec.outs.partition_point(|(t, _)| *t < reached);
+        reached
+    }
+
+    /// Runs the next tick on the record's inputs for it and checks its
+    /// trace against the record's.
+    ///
+    /// # Errors
+    /// The tick's first trace record that differs from the record's.
+    pub fn step(&mut self, rec: &Record) -> Result<rpl_vm::TickReport<'_>, ReplayError> {
+        let tick = self.vm.tick_number();
         let empty = (TickInputs::default(), Vec::new());
-        let mut index = 0usize;
-        for tick in 0..self.ticks {
-            let (inputs, sync) = self.inputs.get(&tick).unwrap_or(&empty);
-            if let Ok(mut q) = queue.lock() {
-                q.clear();
-                q.extend(sync.iter().cloned());
-            }
-            let report = vm.tick(inputs).map_err(|e| ReplayError::Diverged {
+        let (inputs, sync) = rec.inputs.get(&tick).unwrap_or(&empty);
+        if let Ok(mut q) = self.queue.lock() {
+            q.clear();
+            q.extend(sync.iter().cloned());
+        }
+        let index = self.checked;
+        if let Err(e) = self.vm.tick(inputs) {
+            return Err(ReplayError::Diverged {
                 tick,
                 index,
                 recorded: None,
                 replayed: Some(format!("the VM refused the recorded inputs: {e}")),
-            })?;
-            for r in report.records {
-                let line = r.to_json(&module);
-                match self.outs.get(index) {
-                    Some((t, rec)) if *t == tick && *rec == line => {}
-                    other => {
-                        return Err(ReplayError::Diverged {
-                            tick,
-                            index,
-                            recorded: other.map(|o| o.1.clone()),
-                            replayed: Some(line),
-                        });
-                    }
-                }
-                index += 1;
-            }
-        }
-        if index != self.outs.len() {
-            let (tick, rec) = &self.outs[index];
-            return Err(ReplayError::Diverged {
-                tick: *tick,
-                index,
-                recorded: Some(rec.clone()),
-                replayed: None,
             });
         }
-        Ok((self.ticks, index))
+        let module = self.vm.module();
+        let mut index = self.checked;
+        for r in self.vm.last_report().records {
+            let line = r.to_json(module);
+            match rec.outs.get(index) {
+                Some((t, recorded)) if *t == tick && *recorded == line => {}
+                other => {
+                    return Err(ReplayError::Diverged {
+                        tick,
+                        index,
+                        recorded: other.map(|o| o.1.clone()),
+                        replayed: Some(line),
+                    });
+                }
+            }
+            index += 1;
+        }
+        self.checked = index;
+        Ok(self.vm.last_report())
+    }
+
+    /// Checks that the record holds no trace record the replay did not
+    /// make.
+    ///
+    /// # Errors
+    /// The first record the replay did not make.
+    pub fn finish(&self, rec: &Record) -> Result<(), ReplayError> {
+        match rec.outs.get(self.checked) {
+            Some((tick, line)) => Err(ReplayError::Diverged {
+                tick: *tick,
+                index: self.checked,
+                recorded: Some(line.clone()),
+                replayed: None,
+            }),
+            None => Ok(()),
+        }
     }
 }
 

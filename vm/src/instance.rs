@@ -26,6 +26,8 @@ pub struct Instance {
     meter: StrMeter,
     /// `random()`'s state.
     rng: core::cell::Cell<u64>,
+    /// A debugger's probe, if one is set (`crate::probe`).
+    pub(crate) probe: Option<Box<dyn crate::probe::Probe>>,
 }
 
 /// Why a direct call did not return a value.
@@ -88,6 +90,7 @@ impl Instance {
             limits,
             meter,
             rng: core::cell::Cell::new(0),
+            probe: None,
         })
     }
 
@@ -190,6 +193,7 @@ impl Instance {
             limits: &self.limits,
             meter: &self.meter,
             most,
+            probe: self.probe.as_deref_mut(),
             cx: rpl_stdlib::NativeCx {
                 tick: self.clock.tick,
                 now_us: self.clock.now_us,
@@ -215,10 +219,14 @@ impl Instance {
             .func(name)
             .ok_or(CallError::Host(HostError::NoSuchName(name.to_owned())))?;
         let mut t = Thread::new(&self.program, f.0, args).map_err(CallError::Host)?;
-        // A direct call is metered like one tick.
+        // A direct call is metered like one tick, and not probed (a pause
+        // needs the scheduler).
         self.effects.new_tick();
         let mut fuel = u64::MAX;
-        match self.run(&mut t, &mut fuel) {
+        let probe = self.probe.take();
+        let out = self.run(&mut t, &mut fuel);
+        self.probe = probe;
+        match out {
             Outcome::Finished(v) => Ok(v),
             Outcome::Faulted(f) => Err(CallError::Fault(f)),
             _ => Err(CallError::Blocked),

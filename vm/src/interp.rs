@@ -138,6 +138,8 @@ pub struct Env<'a> {
     /// slice, the tick's bounded budget): an instruction whose work on an
     /// aggregate passes it can never run, and faults.
     pub most: u64,
+    /// A debugger's probe: asked before every instruction (`crate::probe`).
+    pub probe: Option<&'a mut (dyn crate::probe::Probe + 'static)>,
     /// What natives see (the clock, the generator, the running instance),
     /// made once per run rather than per call; `run` sets the instance
     /// from the thread.
@@ -226,10 +228,18 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
         return Outcome::Finished(None);
     };
     env.cx.instance = thread.instance;
-    match window(env.program.reach_regs(entry.func)) {
-        16 => frame::<16>(env, thread, fuel),
-        64 => frame::<64>(env, thread, fuel),
-        _ => frame::<256>(env, thread, fuel),
+    // A probed run has a loop of its own, so that an unprobed one pays
+    // nothing for probes.
+    match (
+        window(env.program.reach_regs(entry.func)),
+        env.probe.is_some(),
+    ) {
+        (16, false) => frame::<16, false>(env, thread, fuel),
+        (64, false) => frame::<64, false>(env, thread, fuel),
+        (_, false) => frame::<256, false>(env, thread, fuel),
+        (16, true) => frame::<16, true>(env, thread, fuel),
+        (64, true) => frame::<64, true>(env, thread, fuel),
+        (_, true) => frame::<256, true>(env, thread, fuel),
     }
 }
 
@@ -248,8 +258,15 @@ fn window(regs: u16) -> usize {
 /// at most `N` registers and the verifier has proved each index below that
 /// count, so the mask never changes one. The window past the registers in
 /// use is slack: ints, never charged, at most `N - 1` of them.
+///
+/// `PROBE`: ask `env.probe` before each instruction (and run loop heads
+/// through the main dispatch, so that none is missed).
 #[inline(never)]
-fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
+fn frame<const N: usize, const PROBE: bool>(
+    env: &mut Env,
+    thread: &mut Thread,
+    fuel: &mut u64,
+) -> Outcome {
     let module = env.program.module();
     let Thread {
         regs,
@@ -258,6 +275,7 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
         async_flag,
         live,
         charge,
+        stepped,
         ..
     } = thread;
     // The top frame's window: slack of ints past the registers in use,
@@ -413,7 +431,7 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
         // cannot leave the frame are handled; anything else goes round.
         macro_rules! loop_head {
             () => {
-                if left > 0 {
+                if !PROBE && left > 0 {
                     let head = code[pc];
                     // Past the head while it runs, so that a fault in it
                     // names the head, and charged for it first, as the
@@ -441,6 +459,17 @@ fn frame<const N: usize>(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> 
             if left == 0 {
                 save!();
                 return Outcome::OutOfFuel;
+            }
+            // The probe is asked once per instruction: not again when the
+            // run resumes at the instruction it paused before.
+            if PROBE && !core::mem::take(stepped) {
+                if let Some(p) = env.probe.as_deref_mut() {
+                    if p.step(fi, pc as u32, frames.len()) {
+                        *stepped = true;
+                        save!();
+                        return Outcome::Paused;
+                    }
+                }
             }
             left -= 1;
             let ins = code[pc];

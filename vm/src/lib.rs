@@ -27,6 +27,7 @@ mod limits;
 mod link;
 mod lists;
 mod maps;
+pub mod probe;
 pub mod sched;
 pub mod shape;
 mod thread;

@@ -40,6 +40,9 @@ pub struct Thread {
     /// The instance of the behaviour it runs the body or a hook of
     /// (`instance()`); 0 otherwise.
     pub(crate) instance: u16,
+    /// A probe paused the thread before its next instruction, and has
+    /// been asked about it.
+    pub(crate) stepped: bool,
 }
 
 /// Why [`crate::run`] returned.
@@ -69,6 +72,10 @@ pub enum Outcome {
     },
     /// The fuel ran out; the thread continues where it stopped.
     OutOfFuel,
+    /// A probe asked to pause before the next instruction
+    /// (`crate::probe`): the thread continues where it stopped, and the
+    /// probe is not asked about that instruction again.
+    Paused,
     /// The thread faulted and cannot continue.
     Faulted(crate::Fault),
 }
@@ -85,6 +92,7 @@ impl Thread {
             charge: Charge::default(),
             program: 0,
             instance: 0,
+            stepped: false,
         }
     }
 
@@ -149,6 +157,7 @@ impl Thread {
         self.async_flag = None;
         self.program = program.id();
         self.instance = 0;
+        self.stepped = false;
         Ok(())
     }
 

@@ -8,6 +8,7 @@ use super::held::Holding;
 use super::ids::{ActId, BehId, EventId, RuleId, FAULT};
 use super::trace::{Body, HookKind, RuleAction, Source};
 use super::{Origin, TickInputs, Ticket, Vm};
+use crate::probe::Runner;
 use crate::thread::{Outcome, Thread};
 use core::cmp::Reverse;
 use rpl_bytecode::module::{EventSource, Overflow};
@@ -425,9 +426,19 @@ impl Vm {
             .bounded_budget
             .saturating_sub(self.out.stats.bounded_instructions);
         let mut fuel = left;
-        let out = self
+        if let Some(p) = self.inst.probe.as_deref_mut() {
+            p.enter(Runner::Bounded);
+        }
+        let mut out = self
             .inst
             .run_given(&mut t, &mut fuel, self.config.bounded_budget);
+        // A probe's pause: it sees the VM, and the run goes on.
+        while matches!(out, Outcome::Paused) {
+            self.pause(Runner::Bounded, Some(&t));
+            out = self
+                .inst
+                .run_given(&mut t, &mut fuel, self.config.bounded_budget);
+        }
         self.scratch.thread = Some(t);
         self.out.stats.bounded_instructions += left - fuel;
         self.drain_host(behaviour);

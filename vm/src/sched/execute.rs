@@ -8,6 +8,7 @@ use super::behaviour::{Block, Deadline};
 use super::ids::BehId;
 use super::trace::{Body, BudgetWhat, Reason, State, TicketAction};
 use super::{AsyncCall, Origin, Vm};
+use crate::probe::Runner;
 use crate::thread::Outcome;
 use rpl_bytecode::Value;
 
@@ -150,10 +151,18 @@ impl Vm {
         // apart, so the thread is neither moved out nor back.
         let thread = &mut l.thread;
         self.inst.effects.clear();
-        let out = self.inst.run_given(thread, &mut fuel, self.config.slice);
-        if !matches!(out, Outcome::OutOfFuel) {
-            thread.trim(self.inst.program(), self.inst.meter());
+        if let Some(p) = self.inst.probe.as_deref_mut() {
+            p.enter(Runner::Behaviour(b.0));
         }
+        let out = self.inst.run_given(thread, &mut fuel, self.config.slice);
+        let out = if matches!(out, Outcome::Paused) {
+            self.run_paused(b, &mut fuel)
+        } else {
+            if !matches!(out, Outcome::OutOfFuel) {
+                thread.trim(self.inst.program(), self.inst.meter());
+            }
+            out
+        };
         let used = fuel0 - fuel;
         let stats = &mut self.out.stats;
         stats.instructions += used;
@@ -247,7 +256,8 @@ impl Vm {
                 }
                 self.show(b, Reason::Async);
             }
-            Outcome::OutOfFuel => {}
+            // `run_paused` runs on until the thread stops otherwise.
+            Outcome::OutOfFuel | Outcome::Paused => {}
             Outcome::Faulted(f) => {
                 let name = self.module().slot_name(b.0).into_owned();
                 let owners = self.behs[b.ix()]
@@ -255,6 +265,25 @@ impl Vm {
                     .map_or(Vec::new(), |l| l.owners.clone());
                 self.end(b, State::Faulted, Reason::Fault);
                 self.fault(name, f.to_string(), Some(Origin::Acts(owners)));
+            }
+        }
+    }
+
+    /// Behaviour `b`'s run after a probe paused it: the probe sees the VM
+    /// at each pause, and the run goes on with the fuel it had left.
+    #[cold]
+    fn run_paused(&mut self, b: BehId, fuel: &mut u64) -> Outcome {
+        loop {
+            self.pause(Runner::Behaviour(b.0), None);
+            let Some(l) = self.behs[b.ix()].live_mut() else {
+                return Outcome::Finished(None);
+            };
+            let out = self.inst.run_given(&mut l.thread, fuel, self.config.slice);
+            if !matches!(out, Outcome::Paused) {
+                if !matches!(out, Outcome::OutOfFuel) {
+                    l.thread.trim(self.inst.program(), self.inst.meter());
+                }
+                return out;
             }
         }
     }

@@ -693,6 +693,44 @@ impl Vm {
             .map_or(Vec::new(), |l| l.owners.iter().map(|a| a.rule).collect())
     }
 
+    /// Behaviour `b`'s thread, while it is live: its frames and
+    /// registers, for a debugger.
+    pub fn thread(&self, b: BehId) -> Option<&crate::Thread> {
+        self.behs.get(b.ix()).and_then(Beh::live).map(|l| &l.thread)
+    }
+
+    /// Sets the probe a debugger watches the run with (`crate::probe`),
+    /// or takes it away with `None`; returns the one there was. A probed
+    /// run does what an unprobed one does.
+    pub fn set_probe(
+        &mut self,
+        probe: Option<Box<dyn crate::probe::Probe>>,
+    ) -> Option<Box<dyn crate::probe::Probe>> {
+        core::mem::replace(&mut self.inst.probe, probe)
+    }
+
+    /// Hands the probe the VM paused in `who`'s run (`running`: its
+    /// thread when it is not a behaviour's).
+    #[cold]
+    pub(super) fn pause(&mut self, who: crate::probe::Runner, running: Option<&crate::Thread>) {
+        let Some(mut p) = self.inst.probe.take() else {
+            return;
+        };
+        let thread = match (who, running) {
+            (_, Some(t)) => Some(t),
+            (crate::probe::Runner::Behaviour(b), None) => self.thread(BehId(b)),
+            (crate::probe::Runner::Bounded, None) => None,
+        };
+        if let Some(thread) = thread {
+            p.paused(&crate::probe::Pause {
+                who,
+                thread,
+                vm: self,
+            });
+        }
+        self.inst.probe = Some(p);
+    }
+
     /// The current value of global `g`.
     pub fn global(&self, g: GlobalId) -> Option<&Value> {
         self.inst.globals.get(g.ix())

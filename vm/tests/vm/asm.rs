@@ -71,6 +71,7 @@ fn outcome(o: &Outcome) -> String {
             s
         }
         Outcome::OutOfFuel => "out of fuel".into(),
+        Outcome::Paused => "paused".into(),
         Outcome::Faulted(f) => format!("fault {} at fn{} pc {}", f.kind, f.func, f.pc),
     }
 }

@@ -19,6 +19,7 @@ mod instances;
 mod instructions;
 mod loop_constants;
 mod mutated;
+mod probe;
 mod programs;
 mod scheduling;
 mod trace_sink;

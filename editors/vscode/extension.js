@@ -1,5 +1,6 @@
-// The VS Code extension: RPL's grammar (package.json contributes it) and
-// `rpl lsp` as the language server, started over stdio.
+// The VS Code extension: RPL's grammar (package.json contributes it),
+// `rpl lsp` as the language server and `rpl debug` as the debug adapter,
+// both started over stdio.
 const vscode = require("vscode");
 const { LanguageClient } = require("vscode-languageclient/node");
 
@@ -15,7 +16,22 @@ function activate(context) {
     { documentSelector: [{ scheme: "file", language: "rpl" }] }
   );
   context.subscriptions.push({ dispose: () => client && client.stop() });
+  // The debugger: `rpl debug` speaks the Debug Adapter Protocol on stdio.
+  const rpl = () => vscode.workspace.getConfiguration("rpl").get("debug.path", "rpl");
+  context.subscriptions.push(
+    vscode.debug.registerDebugAdapterDescriptorFactory("rpl", {
+      createDebugAdapterDescriptor: () => new vscode.DebugAdapterExecutable(rpl(), ["debug"]),
+    }),
+    // A tick forwards or back: `rplStepTick`, a request of rpl's own.
+    vscode.commands.registerCommand("rpl.stepTick", () => stepTick(false)),
+    vscode.commands.registerCommand("rpl.stepTickBack", () => stepTick(true))
+  );
   return client.start();
+}
+
+function stepTick(reverse) {
+  const s = vscode.debug.activeDebugSession;
+  return s && s.type === "rpl" ? s.customRequest("rplStepTick", { reverse }) : undefined;
 }
 
 function deactivate() {

@@ -4,13 +4,10 @@
 //! server), and a frame that is not a JSON-RPC message (bad JSON, no
 //! length) is answered with a JSON-RPC error and the server keeps serving.
 
+use super::framing::{read_body, Body};
 use crossbeam_channel::Receiver;
 use lsp_server::Message;
-use std::io::{BufRead, Read, Write};
-
-/// The largest frame taken: the front end's source limit, and some room
-/// for the JSON around a document's text.
-pub const MAX_FRAME: usize = (64 << 20) + (1 << 20);
+use std::io::{BufRead, Write};
 
 /// What the writer sends: a message, or an error frame the reader answers
 /// on its own (a parse error has no request id to put in a `Response`).
@@ -52,51 +49,17 @@ enum Frame {
 }
 
 fn frame(r: &mut impl BufRead) -> Frame {
-    let mut len: Option<usize> = None;
-    let mut any = false;
-    loop {
-        let mut line = String::new();
-        // A header line is short; one without an end is cut at 1 KiB.
-        match r.by_ref().take(1024).read_line(&mut line) {
-            Ok(0) => return Frame::End(None),
-            Ok(_) => {}
-            Err(e) => return Frame::End(Some(error(-32700, &format!("cannot read: {e}")))),
-        }
-        let l = line.trim_end_matches(['\r', '\n']);
-        if l.is_empty() {
-            if any {
-                break;
-            }
-            continue;
-        }
-        any = true;
-        if let Some(v) = l
-            .split_once(':')
-            .filter(|(k, _)| k.eq_ignore_ascii_case("content-length"))
-            .map(|(_, v)| v.trim())
-        {
-            match v.parse::<u64>() {
-                Ok(n) if n as usize <= MAX_FRAME && n <= MAX_FRAME as u64 => len = Some(n as usize),
-                Ok(n) => {
-                    return Frame::End(Some(error(
-                        -32600,
-                        &format!("a frame of {n} bytes, over the limit of {MAX_FRAME}: the stream cannot be followed past it"),
-                    )))
-                }
-                Err(_) => len = None,
-            }
-        }
-    }
-    let Some(n) = len else {
-        return Frame::Bad(error(-32600, "a frame without a valid Content-Length"));
-    };
-    let mut body = vec![0u8; n];
-    if let Err(e) = r.read_exact(&mut body) {
-        return Frame::End(Some(error(-32700, &format!("a frame cut short: {e}"))));
-    }
-    match serde_json::from_slice::<Message>(&body) {
-        Ok(m) => Frame::Message(m),
-        Err(e) => Frame::Bad(error(-32700, &format!("not a JSON-RPC message: {e}"))),
+    match read_body(r) {
+        Body::End(None) => Frame::End(None),
+        // Over the limit is a request the server cannot take; a read error
+        // or a body cut short is the stream's.
+        Body::End(Some(m)) if m.starts_with("a frame of") => Frame::End(Some(error(-32600, &m))),
+        Body::End(Some(m)) => Frame::End(Some(error(-32700, &m))),
+        Body::Bad(m) => Frame::Bad(error(-32600, &m)),
+        Body::Bytes(body) => match serde_json::from_slice::<Message>(&body) {
+            Ok(m) => Frame::Message(m),
+            Err(e) => Frame::Bad(error(-32700, &format!("not a JSON-RPC message: {e}"))),
+        },
     }
 }
 

@@ -16,7 +16,9 @@ macro_rules! eprintln {
 
 mod build;
 mod check;
+mod debug;
 mod fmt;
+mod framing;
 #[cfg(feature = "live")]
 mod live;
 mod lsp;
@@ -195,6 +197,19 @@ enum Command {
     },
     /// Run a program on a scenario and print what its behaviours do.
     Run(run::Args),
+    /// Debug a run over the Debug Adapter Protocol on stdio: step it
+    /// forwards and backwards (docs/debugging.md).
+    Debug {
+        /// A record (`.rplrec`), or a program to run on its scenario first
+        /// (or name them in the client's `launch` request).
+        file: Option<PathBuf>,
+        /// The scenario for a program (default: FILE.toml beside it).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Start at the start of this tick (a timeline names its ticks).
+        #[arg(long)]
+        at: Option<u64>,
+    },
     /// Re-run a record made with `rpl run --record` and check that the
     /// trace is identical.
     Replay {
@@ -278,6 +293,7 @@ pub fn main() -> i32 {
         } => timeline(&trace, &output, start.as_deref(), plot, proportional),
         Command::Run(args) => run::run(args),
         Command::Replay { record, program } => run::replay(&record, program.as_deref()),
+        Command::Debug { file, scenario, at } => debug::run(debug::Args { file, scenario, at }),
     }
 }
 

@@ -12,6 +12,7 @@ mod cli_run;
 mod conformance;
 mod crate_graph;
 mod data;
+mod debug;
 mod fast_forward;
 mod fuzz_regressions;
 mod highlight;

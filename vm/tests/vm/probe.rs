@@ -17,12 +17,14 @@ $Report { let seen = total; wait 10ms; }
 #@Big { join $Report; }
 ";
 
+type Paused = (Runner, Vec<(String, u32)>, Option<u32>);
+
 #[derive(Default)]
 struct Seen {
     steps: u64,
     entered: Vec<Runner>,
-    /// At each pause: who, and each frame's (function name, pc).
-    pauses: Vec<(Runner, Vec<(String, u32)>, Option<u32>)>,
+    /// At each pause: who, each frame's (function name, pc), the global.
+    pauses: Vec<Paused>,
 }
 
 /// Pauses before every `every`-th instruction.
@@ -90,8 +92,8 @@ fn a_probed_run_is_the_unprobed_run_and_each_instruction_is_asked_once() {
         assert_eq!(m, n, "the same instructions, pausing every {every}");
         let s = seen.lock().unwrap();
         assert_eq!(s.steps, n, "each instruction asked once, every {every}");
-        if every > 0 {
-            assert_eq!(s.pauses.len() as u64, n / every);
+        if let Some(pauses) = n.checked_div(every) {
+            assert_eq!(s.pauses.len() as u64, pauses);
         }
         assert!(
             s.entered.contains(&Runner::Bounded),

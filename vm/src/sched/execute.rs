@@ -154,15 +154,12 @@ impl Vm {
         if let Some(p) = self.inst.probe.as_deref_mut() {
             p.enter(Runner::Behaviour(b.0));
         }
-        let out = self.inst.run_given(thread, &mut fuel, self.config.slice);
-        let out = if matches!(out, Outcome::Paused) {
-            self.run_paused(b, &mut fuel)
-        } else {
-            if !matches!(out, Outcome::OutOfFuel) {
-                thread.trim(self.inst.program(), self.inst.meter());
-            }
-            out
-        };
+        let mut out = self.inst.run_given(thread, &mut fuel, self.config.slice);
+        if matches!(out, Outcome::Paused) {
+            out = self.run_paused(b, &mut fuel);
+        } else if !matches!(out, Outcome::OutOfFuel) {
+            thread.trim(self.inst.program(), self.inst.meter());
+        }
         let used = fuel0 - fuel;
         let stats = &mut self.out.stats;
         stats.instructions += used;

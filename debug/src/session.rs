@@ -9,7 +9,12 @@ use rpl_bytecode::Module;
 use rpl_harness::record::{Record, Replayer};
 use rpl_vm::probe::Runner;
 use rpl_vm::Verified;
+use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
+
+/// A checkpoint is taken every this many re-run ticks that ran code, so
+/// that a move re-runs at most this many ticks to reach a position.
+pub const CHECKPOINT_EVERY: u64 = 64;
 
 /// A move, forwards or back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -66,6 +71,13 @@ pub struct Session {
     pub breakpoints: Breakpoints,
     /// Re-run ticks, for the cost of a move (`ticks_run`).
     ticks_run: u64,
+    /// Replays at the starts of ticks, kept (`Replayer::fork`): the runs
+    /// start from the latest before where they go.
+    checkpoints: BTreeMap<u64, Replayer>,
+    /// Ticks the kept replay has run since the last checkpoint.
+    since: u64,
+    /// A checkpoint every this many re-run ticks that ran code.
+    every: u64,
 }
 
 fn replay_error(e: impl std::fmt::Display) -> DebugError {
@@ -88,6 +100,9 @@ impl Session {
             at: None,
             breakpoints: Breakpoints::default(),
             ticks_run: 0,
+            checkpoints: BTreeMap::new(),
+            since: 0,
+            every: CHECKPOINT_EVERY,
         })
     }
 
@@ -119,6 +134,37 @@ impl Session {
     /// The ticks re-run so far: what the moves cost.
     pub fn ticks_run(&self) -> u64 {
         self.ticks_run
+    }
+
+    /// The checkpoints taken, and the bytes their values hold (what the
+    /// VMs' meters count: strings, aggregates and registers).
+    pub fn checkpoints(&self) -> (usize, usize) {
+        let bytes = self
+            .checkpoints
+            .values()
+            .map(|r| r.vm.memory().charged_bytes)
+            .sum();
+        (self.checkpoints.len(), bytes)
+    }
+
+    /// Takes a checkpoint every `k` re-run ticks that ran code (at least
+    /// 1) instead of every [`CHECKPOINT_EVERY`]: the memory and time a
+    /// move costs, traded.
+    pub fn set_checkpoint_every(&mut self, k: u64) {
+        self.every = k.max(1);
+    }
+
+    /// Takes a checkpoint of the kept replay if one is due.
+    fn checkpoint_if_due(&mut self) -> Result<(), DebugError> {
+        if self.since < self.every {
+            return Ok(());
+        }
+        let (r, rec) = self.kept()?;
+        let t = r.vm.tick_number();
+        let cp = r.fork(rec).map_err(replay_error)?;
+        self.checkpoints.insert(t, cp);
+        self.since = 0;
+        Ok(())
     }
 
     /// A replay at the start of `tick` (or of the record's end, if it is
@@ -161,11 +207,13 @@ impl Session {
         watch.conditions = self.breakpoints.conditions();
         let shared = Arc::new(Mutex::new(watch));
         self.replay_at(tick)?;
+        self.checkpoint_if_due()?;
         let (r, rec) = self.kept()?;
         r.vm.set_probe(Some(Box::new(Watcher(shared.clone()))));
         let ran = r.step(rec).map(|_| ());
         r.vm.set_probe(None);
         self.ticks_run += 1;
+        self.since += 1;
         ran.map_err(replay_error)?;
         let w = Arc::try_unwrap(shared)
             .map_err(|_| DebugError::Replay("the watch is still shared".into()))?
@@ -319,47 +367,56 @@ impl Session {
         let m = self.program.module().clone();
         let here = self.at;
         let bps = self.breakpoints.clone();
-        let mut best: Option<(Pos, Option<String>)> = None;
-        self.replay = None;
-        self.replay_at(0)?;
-        let mut tick = self.kept()?.0.vm.tick_number();
-        while tick <= to.tick && tick < self.rec.ticks {
-            let events = events_of(&self.rec, tick);
-            if Pos::start(tick) < to {
-                if let (Move::Continue, Some(b)) = (mv, bps.at_tick(tick, &events, &m)) {
-                    best = Some((Pos::start(tick), Some(b)));
+        // Windows back from the position, each from a checkpoint: the
+        // last stop in the nearest window that has one.
+        let mut hi = to;
+        loop {
+            let from = self
+                .checkpoints
+                .range(..=hi.tick)
+                .map(|(&t, _)| t)
+                .rfind(|&t| Pos::start(t) < hi)
+                .unwrap_or(0);
+            let mut best: Option<(Pos, Option<String>)> = None;
+            self.replay_at(from)?;
+            let mut tick = self.kept()?.0.vm.tick_number();
+            while tick <= hi.tick && tick < self.rec.ticks {
+                let events = events_of(&self.rec, tick);
+                if Pos::start(tick) < hi {
+                    if let (Move::Continue, Some(b)) = (mv, bps.at_tick(tick, &events, &m)) {
+                        best = Some((Pos::start(tick), Some(b)));
+                    }
                 }
-            }
-            let w = self.watch_tick(tick, Watch::new(self.program.clone(), tick))?;
-            for x in w.seen.iter().filter(|x| x.stop.pos < to) {
-                let hit = match mv {
-                    Move::Continue => bps.hit(x, &m).map(Some),
-                    _ => steps_back_to(mv, here.as_ref(), x, &m).then_some(None),
-                };
-                if let Some(why) = hit {
-                    best = Some((x.stop.pos, why));
+                let w = self.watch_tick(tick, Watch::new(self.program.clone(), tick))?;
+                for x in w.seen.iter().filter(|x| x.stop.pos < hi) {
+                    let hit = match mv {
+                        Move::Continue => bps.hit(x, &m).map(Some),
+                        _ => steps_back_to(mv, here.as_ref(), x, &m).then_some(None),
+                    };
+                    if let Some(why) = hit {
+                        best = Some((x.stop.pos, why));
+                    }
                 }
+                if tick >= hi.tick {
+                    break;
+                }
+                let cap = bps.next_tick_after(tick).unwrap_or(hi.tick).min(hi.tick);
+                self.replay_at(tick + 1)?;
+                let (r, rec) = self.kept()?;
+                tick = r.advance_to(rec, cap.max(tick + 1));
             }
-            if tick >= to.tick {
-                break;
-            }
-            let cap = bps.next_tick_after(tick).unwrap_or(to.tick).min(to.tick);
-            self.replay_at(tick + 1)?;
-            let (r, rec) = self.kept()?;
-            tick = r.advance_to(rec, cap.max(tick + 1));
-        }
-        match best {
-            Some((pos, why)) => {
+            if let Some((pos, why)) = best {
                 self.goto(pos)?;
-                Ok(self.stopped(match why {
+                return Ok(self.stopped(match why {
                     Some(b) => Why::Breakpoint(b),
                     None => Why::Step,
-                }))
+                }));
             }
-            None => {
+            if from == 0 {
                 self.goto(Pos::start(0))?;
-                Ok(self.stopped(Why::Start))
+                return Ok(self.stopped(Why::Start));
             }
+            hi = Pos::start(from);
         }
     }
 

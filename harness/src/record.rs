@@ -667,7 +667,40 @@ impl Replayer {
     /// # Errors
     /// A program that does not link as the record's did.
     pub fn new(rec: &Record, program: Verified) -> Result<Replayer, ReplayError> {
-        let module = program.module().clone();
+        let (linker, queue) = Replayer::linker(rec, program.module())?;
+        let vm = Vm::new(program, linker, rec.config.clone())
+            .map_err(|e: LinkError| ReplayError::Link(e.to_string()))?;
+        Ok(Replayer {
+            vm,
+            queue,
+            checked: 0,
+        })
+    }
+
+    /// A copy of this replay that goes on exactly as it would
+    /// (`Vm::fork`): a debugger's checkpoint.
+    ///
+    /// # Errors
+    /// A program that does not link as the record's did.
+    pub fn fork(&self, rec: &Record) -> Result<Replayer, ReplayError> {
+        let (linker, queue) = Replayer::linker(rec, self.vm.module())?;
+        let vm = self
+            .vm
+            .fork(linker)
+            .map_err(|e: LinkError| ReplayError::Link(e.to_string()))?;
+        Ok(Replayer {
+            vm,
+            queue,
+            checked: self.checked,
+        })
+    }
+
+    /// A linker whose externs are the record's: async ones left to the
+    /// replay, sync ones answering from the queue of what they returned.
+    fn linker(
+        rec: &Record,
+        module: &rpl_bytecode::Module,
+    ) -> Result<(Linker, Arc<Mutex<VecDeque<SyncResult>>>), ReplayError> {
         let queue: Arc<Mutex<VecDeque<SyncResult>>> = Arc::new(Mutex::new(VecDeque::new()));
         let mut linker = Linker::new();
         linker.allow_missing = true;
@@ -693,13 +726,7 @@ impl Replayer {
                 }
             });
         }
-        let vm = Vm::new(program, linker, rec.config.clone())
-            .map_err(|e: LinkError| ReplayError::Link(e.to_string()))?;
-        Ok(Replayer {
-            vm,
-            queue,
-            checked: 0,
-        })
+        Ok((linker, queue))
     }
 
     /// Jumps to `tick`, or to the first tick before it where the record

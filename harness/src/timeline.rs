@@ -156,6 +156,19 @@ struct Trace {
     end: f64,
     header_start_ms: Option<f64>,
     program: Option<String>,
+    /// The tick period, from the header: titles name ticks with it, for
+    /// `rpl debug --at TICK`.
+    period_us: Option<f64>,
+}
+
+impl Trace {
+    /// ` · tick N` for time `t_ms`, when the period is known.
+    fn tick(&self, t_ms: f64) -> String {
+        match self.period_us {
+            Some(p) if p > 0.0 => format!(" · tick {}", (t_ms * 1000.0 / p).round() as u64),
+            _ => String::new(),
+        }
+    }
 }
 
 fn read(jsonl: &str) -> Result<Trace, TimelineError> {
@@ -177,6 +190,7 @@ fn read(jsonl: &str) -> Result<Trace, TimelineError> {
         if kind == "header" {
             tr.header_start_ms = r.get("start_us").and_then(Json::as_f64).map(|u| u / 1000.0);
             tr.program = r.get("program").and_then(Json::as_str).map(str::to_owned);
+            tr.period_us = r.get("period_us").and_then(Json::as_f64);
             continue;
         }
         let t = r
@@ -574,13 +588,14 @@ pub fn render(jsonl: &str, opts: &Options) -> Result<String, TimelineError> {
         let ly = events_top + 10.0 + (i % 5) as f64 * 9.5;
         let _ = writeln!(
             o,
-            r##"<g class="event"><line x1="{xe:.1}" y1="{ly}" x2="{xe:.1}" y2="{:.1}" stroke="#3366cc" stroke-width="1" stroke-dasharray="2,2"/><text x="{:.1}" y="{ly}" fill="#3366cc" font-size="9">@{}</text><title>@{} ({}) at {}</title></g>"##,
+            r##"<g class="event"><line x1="{xe:.1}" y1="{ly}" x2="{xe:.1}" y2="{:.1}" stroke="#3366cc" stroke-width="1" stroke-dasharray="2,2"/><text x="{:.1}" y="{ly}" fill="#3366cc" font-size="9">@{}</text><title>@{} ({}) at {}{}</title></g>"##,
             top + lanes_h,
             xe + 2.0,
             esc(e),
             esc(e),
             esc(src),
-            exact(*t)
+            exact(*t),
+            tr.tick(*t)
         );
     }
     // Lanes: labels on both sides, intervals, marks.
@@ -613,7 +628,7 @@ pub fn render(jsonl: &str, opts: &Options) -> Result<String, TimelineError> {
                 };
                 let _ = writeln!(
                     o,
-                    r##"<rect class="state {}" x="{xa:.1}" y="{:.1}" width="{wd:.1}" height="{:.1}" fill="{}"><title>${} {} {}–{}{}</title></rect>"##,
+                    r##"<rect class="state {}" x="{xa:.1}" y="{:.1}" width="{wd:.1}" height="{:.1}" fill="{}"><title>${} {} {}–{}{}{}</title></rect>"##,
                     iv.state,
                     y + 4.0,
                     lane_h - 8.0,
@@ -622,7 +637,8 @@ pub fn render(jsonl: &str, opts: &Options) -> Result<String, TimelineError> {
                     iv.state,
                     exact(iv.from_ms),
                     exact(iv.to_ms),
-                    esc(&why)
+                    esc(&why),
+                    tr.tick(iv.from_ms)
                 );
                 // Why a behaviour is held, written on the bar when it fits.
                 let cause = iv
@@ -649,12 +665,13 @@ pub fn render(jsonl: &str, opts: &Options) -> Result<String, TimelineError> {
             let (g, c) = mark(m.kind);
             let _ = writeln!(
                 o,
-                r#"<text class="mark {}" x="{:.1}" y="{:.1}" text-anchor="middle" fill="{c}" font-size="11">{g}<title>{} at {}</title></text>"#,
+                r#"<text class="mark {}" x="{:.1}" y="{:.1}" text-anchor="middle" fill="{c}" font-size="11">{g}<title>{} at {}{}</title></text>"#,
                 m.kind.replace(' ', "-"),
                 left + x,
                 y + 16.0,
                 esc(&m.title),
-                exact(m.t)
+                exact(m.t),
+                tr.tick(m.t)
             );
         }
         o.push_str("</g>\n");

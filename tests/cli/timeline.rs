@@ -144,6 +144,24 @@ fn the_case_study_timeline_shows_states_marks_causes_and_the_battery() {
     assert!(titles
         .iter()
         .any(|t| t.contains("preempted 11:59:10.010") && t.contains("held by $BatteryCharging")));
+    // Each names its tick, for `rpl debug --at TICK`: the trace's.
+    let low: serde_json::Value = case_study_trace()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find(|r| r["kind"] == "event" && r["event"] == "BatteryLow")
+        .expect("@BatteryLow in the trace");
+    let tick = low["tick"].as_u64().expect("a tick");
+    assert!(
+        titles
+            .iter()
+            .any(|t| t.starts_with("@BatteryLow (detector)")
+                && t.ends_with(&format!(" · tick {tick}"))),
+        "{:?}",
+        titles
+            .iter()
+            .filter(|t| t.contains("BatteryLow"))
+            .collect::<Vec<_>>()
+    );
     // A real axis: round ticks in clock time, every window's start, and
     // the quiet hours folded.
     assert!(texts.iter().any(|t| t == "12:00"), "a tick at 12:00");

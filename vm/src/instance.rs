@@ -150,6 +150,26 @@ impl Instance {
         &self.effects
     }
 
+    /// A copy for a fork of its VM (`Vm::fork`), linked with `linker`:
+    /// its values are still the original's, for the fork to copy, and its
+    /// meter a fork of the original's.
+    pub(crate) fn fork(&self, linker: Linker) -> Result<Instance, LinkError> {
+        Ok(Instance {
+            program: self.program.clone(),
+            natives: self.natives.clone(),
+            host: linker.link(&self.program)?,
+            globals: self.globals.clone(),
+            sensors: self.sensors.clone(),
+            sites: self.sites.clone(),
+            effects: self.effects.clone(),
+            clock: self.clock,
+            limits: self.limits.clone(),
+            meter: self.meter.fork(),
+            rng: self.rng.clone(),
+            probe: None,
+        })
+    }
+
     /// Forgets the effects of the last runs.
     pub fn clear_effects(&mut self) {
         self.effects.clear();

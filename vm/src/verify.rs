@@ -147,6 +147,11 @@ impl Verified {
         &self.inner.consts[k as usize]
     }
 
+    /// Every constant, as values.
+    pub(crate) fn constants(&self) -> &[Value] {
+        &self.inner.consts
+    }
+
     /// An identity of this program, the same for every clone of it, for
     /// checking that a thread runs on the program it was made for.
     pub(crate) fn id(&self) -> usize {

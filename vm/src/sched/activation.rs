@@ -13,6 +13,7 @@ use crate::prelude::*;
 use super::ids::{ActId, RuleId};
 use rpl_bytecode::module::RuleDef;
 
+#[derive(Clone)]
 pub struct Activation {
     pub id: ActId,
     /// Entered handlers, from the top handler (index 0) down.
@@ -29,6 +30,7 @@ impl Activation {
     }
 }
 
+#[derive(Clone)]
 pub struct Activations {
     /// Every rule's activation slots, rule after rule: rule r's are
     /// `first[r]..first[r + 1]`.

@@ -72,6 +72,7 @@ impl Hold {
 }
 
 /// A joined behaviour that has not ended.
+#[derive(Clone)]
 pub struct Live {
     pub thread: Thread,
     /// The activations that joined it, the first joiner first. A join by
@@ -122,12 +123,14 @@ impl Live {
 // One `Life` per declared behaviour, allocated once with the VM: a boxed
 // `Live` would make every join allocate, so the size difference stays.
 #[allow(clippy::large_enum_variant)]
+#[derive(Clone)]
 pub enum Life {
     /// Never joined (`Inactive`) or ended (`Finished`, `Quit`, `Faulted`).
     Idle(State),
     Live(Live),
 }
 
+#[derive(Clone)]
 pub struct Beh {
     pub life: Life,
     /// The state and hold last traced, so that a record is written exactly

@@ -8,6 +8,7 @@ use crate::prelude::*;
 use super::ids::BehId;
 use alloc::collections::BTreeSet;
 
+#[derive(Clone)]
 pub struct Contention {
     /// Live behaviours, so that arbitration never scans the idle ones.
     pub live: BTreeSet<BehId>,

@@ -9,6 +9,7 @@ use super::trace::Source;
 use core::ops::Range;
 use rpl_bytecode::Value;
 
+#[derive(Clone)]
 pub struct Emitted {
     pub event: EventId,
     pub args: Vec<Value>,
@@ -16,6 +17,7 @@ pub struct Emitted {
     pub holds: Range<u32>,
 }
 
+#[derive(Clone)]
 pub struct Occ {
     pub event: EventId,
     pub args: Vec<Value>,
@@ -23,7 +25,7 @@ pub struct Occ {
     holds: Range<u32>,
 }
 
-#[derive(Default)]
+#[derive(Clone, Default)]
 pub struct Events {
     next: Vec<Emitted>,
     next_holds: Vec<ActId>,
@@ -34,6 +36,16 @@ pub struct Events {
 }
 
 impl Events {
+    /// Hands every occurrence's values to `f` (a fork's copying).
+    pub fn fork_values(&mut self, f: &mut dyn FnMut(&mut [Value])) {
+        for e in self.next.iter_mut().chain(&mut self.spare) {
+            f(&mut e.args);
+        }
+        for o in &mut self.now {
+            f(&mut o.args);
+        }
+    }
+
     /// Queues an occurrence for the next tick, holding `holds` open.
     pub fn emit(
         &mut self,

@@ -23,7 +23,7 @@ pub enum Holding {
     Replaced(Kept),
 }
 
-#[derive(Default)]
+#[derive(Clone, Default)]
 pub struct Held {
     /// Per rule, oldest first.
     queues: Vec<VecDeque<Kept>>,
@@ -32,6 +32,15 @@ pub struct Held {
 }
 
 impl Held {
+    /// Hands every held occurrence's values to `f` (a fork's copying).
+    pub fn fork_values(&mut self, f: &mut dyn FnMut(&mut [Value])) {
+        for q in &mut self.queues {
+            for (args, _) in q.iter_mut() {
+                f(args);
+            }
+        }
+    }
+
     pub fn new(rules: usize) -> Held {
         Held {
             queues: (0..rules).map(|_| VecDeque::new()).collect(),

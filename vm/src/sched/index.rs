@@ -7,6 +7,7 @@ use super::ids::{BehId, EventId, RuleId};
 use rpl_bytecode::module::EventSource;
 use rpl_bytecode::Module;
 
+#[derive(Clone)]
 pub struct Index {
     /// Rules with a handler on each event, in source order.
     pub rules_by_event: Vec<Vec<RuleId>>,

@@ -30,6 +30,7 @@ mod contention;
 mod dispatch;
 mod events;
 mod execute;
+mod fork;
 mod held;
 pub mod ids;
 mod index;
@@ -97,7 +98,7 @@ const SLACK_TICKS: u32 = 1_000;
 
 /// How long the records buffer has been oversized, and the most it held
 /// meanwhile.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Slack {
     ticks: u32,
     high: usize,
@@ -388,7 +389,7 @@ pub struct Memory {
 }
 
 /// What a tick writes for the host: records and the calls to act on.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Output {
     records: Vec<Record>,
     async_calls: Vec<AsyncCall>,
@@ -405,6 +406,7 @@ struct Output {
 
 /// Who an emitted event comes from, to know which activations it holds
 /// open until it is dispatched.
+#[derive(Clone)]
 enum Origin {
     Nobody,
     Act(ActId),
@@ -415,7 +417,7 @@ enum Origin {
 
 /// Buffers swapped in and out each tick, so that steady-state ticks
 /// allocate nothing.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Scratch {
     /// Faults of async calls the host failed, delivered with this tick's
     /// completions: raised after the tick's occurrences are collected, so

@@ -8,7 +8,7 @@ use super::Ticket;
 use alloc::collections::BTreeMap;
 use rpl_bytecode::Value;
 
-#[derive(Default)]
+#[derive(Clone, Default)]
 pub struct Pending {
     calls: BTreeMap<Ticket, (BehId, u32)>,
     /// Completions due next tick, for externs the host does not provide.
@@ -17,6 +17,14 @@ pub struct Pending {
 }
 
 impl Pending {
+    /// Hands every completion the VM gives itself to `f` (a fork's
+    /// copying).
+    pub fn fork_values(&mut self, f: &mut dyn FnMut(&mut Value)) {
+        for (_, v) in &mut self.auto {
+            f(v);
+        }
+    }
+
     pub fn new() -> Pending {
         Pending {
             next: 1,

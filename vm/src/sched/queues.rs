@@ -18,6 +18,7 @@ use core::cmp::Reverse;
 /// The ready queue's order: level (high first), then join order.
 pub type ReadyKey = (Reverse<u32>, u64, BehId);
 
+#[derive(Clone)]
 pub struct Queues {
     /// Keys pushed since the last compaction, possibly stale or repeated.
     ready: Vec<ReadyKey>,

@@ -27,6 +27,7 @@ const SLOTS: usize = 256;
 /// No behaviour: the end of a list.
 const END: u32 = u32::MAX;
 
+#[derive(Clone)]
 pub struct Sleepers {
     /// Slot `t % SLOTS`: the first and last behaviour of the list due at
     /// tick `t`, for `t` from `cur` to `cur + SLOTS - 1`.

@@ -15,6 +15,7 @@ use rpl_bytecode::{Module, Type, Value};
 /// Microseconds in a day.
 pub const DAY_US: i64 = 86_400_000_000;
 
+#[derive(Clone)]
 pub struct Timers {
     /// (due tick, event) to the virtual time it is due at.
     queue: BTreeMap<(u64, EventId), i64>,

@@ -13,6 +13,7 @@ mod detectors;
 mod dispatch_order;
 mod embedding;
 mod folding;
+mod fork;
 mod generated;
 mod idle;
 mod instances;

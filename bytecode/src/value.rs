@@ -744,6 +744,137 @@ pub fn fmt_duration(us: i64, f: &mut fmt::Formatter<'_>) -> fmt::Result {
     crate::duration::write(us, f)
 }
 
+impl StrMeter {
+    /// A meter for a fork of the VM this one meters: its own counts,
+    /// starting where this one's are, with the same limits. [`Forker`]
+    /// moves the fork's values onto it.
+    pub fn fork(&self) -> StrMeter {
+        let counts = Counts {
+            strings: AtomicUsize::new(self.used()),
+            total: AtomicUsize::new(self.total()),
+        };
+        StrMeter {
+            counts: Arc::new(counts),
+            limit: self.limit,
+            memory_limit: self.memory_limit,
+        }
+    }
+}
+
+impl Charge {
+    /// This charge, as held on a fork's meter `to` (made by
+    /// [`StrMeter::fork`] of `from`, which already counts it): nothing if
+    /// it is not on `from`.
+    pub fn fork(&self, from: &StrMeter, to: &StrMeter) -> Charge {
+        match &self.counts {
+            Some(c) if Arc::ptr_eq(c, &from.counts) => Charge {
+                counts: Some(to.counts.clone()),
+                bytes: self.bytes,
+            },
+            _ => Charge::default(),
+        }
+    }
+}
+
+/// Copies a VM's values for a fork of it (a debugger's checkpoint). Each
+/// string and aggregate becomes an object of the fork's own, charged to
+/// the fork's meter as the original is to its, and values that shared an
+/// object share its copy: the fork's reference counts, which decide
+/// whether a write copies first and what that costs, are the original's,
+/// so the fork runs on exactly as the original does. Objects given to
+/// [`Forker::keep`] (the program's constants) stay shared.
+pub struct Forker {
+    from: StrMeter,
+    to: StrMeter,
+    /// Copies made, by the address of the object copied (a lookup, never
+    /// walked: no order of addresses can show).
+    aggs: alloc::collections::BTreeMap<usize, Agg>,
+    strs: alloc::collections::BTreeMap<usize, Str>,
+}
+
+impl Forker {
+    /// A forker from the values metered by `from` to `to` (its
+    /// [`StrMeter::fork`]).
+    pub fn new(from: &StrMeter, to: &StrMeter) -> Forker {
+        Forker {
+            from: from.clone(),
+            to: to.clone(),
+            aggs: Default::default(),
+            strs: Default::default(),
+        }
+    }
+
+    /// `v` and what it holds stay shared between the original and the
+    /// fork.
+    pub fn keep(&mut self, v: &Value) {
+        match v {
+            Value::Str(s) => {
+                self.strs.insert(Arc::as_ptr(&s.0) as usize, s.clone());
+            }
+            Value::Agg(a) => {
+                self.aggs.insert(Arc::as_ptr(&a.0) as usize, a.clone());
+                for x in a.items() {
+                    self.keep(x);
+                }
+            }
+            Value::Int(_) | Value::Float(_) => {}
+        }
+    }
+
+    fn meter(&self, m: &Option<Arc<Counts>>) -> Option<Arc<Counts>> {
+        match m {
+            Some(c) if Arc::ptr_eq(c, &self.from.counts) => Some(self.to.counts.clone()),
+            other => other.clone(),
+        }
+    }
+
+    /// Replaces `v` with its copy for the fork.
+    pub fn value(&mut self, v: &mut Value) {
+        match v {
+            Value::Str(s) => {
+                let key = Arc::as_ptr(&s.0) as usize;
+                if let Some(c) = self.strs.get(&key) {
+                    *s = c.clone();
+                    return;
+                }
+                let copy = Str(Arc::new(StrObj {
+                    text: s.0.text.clone(),
+                    meter: self.meter(&s.0.meter),
+                }));
+                self.strs.insert(key, copy.clone());
+                *s = copy;
+            }
+            Value::Agg(a) => {
+                let key = Arc::as_ptr(&a.0) as usize;
+                if let Some(c) = self.aggs.get(&key) {
+                    *a = c.clone();
+                    return;
+                }
+                let mut items = Vec::with_capacity((a.0.cap as usize).max(a.0.items.len()));
+                items.extend(a.0.items.iter().cloned());
+                for x in &mut items {
+                    self.value(x);
+                }
+                let copy = Agg(Arc::new(AggObj {
+                    items,
+                    cap: a.0.cap,
+                    meter: self.meter(&a.0.meter),
+                }));
+                self.aggs.insert(key, copy.clone());
+                *a = copy;
+            }
+            Value::Int(_) | Value::Float(_) => {}
+        }
+    }
+
+    /// [`Forker::value`] on each of `vs`.
+    pub fn values(&mut self, vs: &mut [Value]) {
+        for v in vs {
+            self.value(v);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -896,136 +1027,5 @@ mod tests {
             assert!(Value::zero(t).fits(t));
         }
         assert!(!Value::Int(2).fits(Type::Bool));
-    }
-}
-
-impl StrMeter {
-    /// A meter for a fork of the VM this one meters: its own counts,
-    /// starting where this one's are, with the same limits. [`Forker`]
-    /// moves the fork's values onto it.
-    pub fn fork(&self) -> StrMeter {
-        let counts = Counts {
-            strings: AtomicUsize::new(self.used()),
-            total: AtomicUsize::new(self.total()),
-        };
-        StrMeter {
-            counts: Arc::new(counts),
-            limit: self.limit,
-            memory_limit: self.memory_limit,
-        }
-    }
-}
-
-impl Charge {
-    /// This charge, as held on a fork's meter `to` (made by
-    /// [`StrMeter::fork`] of `from`, which already counts it): nothing if
-    /// it is not on `from`.
-    pub fn fork(&self, from: &StrMeter, to: &StrMeter) -> Charge {
-        match &self.counts {
-            Some(c) if Arc::ptr_eq(c, &from.counts) => Charge {
-                counts: Some(to.counts.clone()),
-                bytes: self.bytes,
-            },
-            _ => Charge::default(),
-        }
-    }
-}
-
-/// Copies a VM's values for a fork of it (a debugger's checkpoint). Each
-/// string and aggregate becomes an object of the fork's own, charged to
-/// the fork's meter as the original is to its, and values that shared an
-/// object share its copy: the fork's reference counts, which decide
-/// whether a write copies first and what that costs, are the original's,
-/// so the fork runs on exactly as the original does. Objects given to
-/// [`Forker::keep`] (the program's constants) stay shared.
-pub struct Forker {
-    from: StrMeter,
-    to: StrMeter,
-    /// Copies made, by the address of the object copied (a lookup, never
-    /// walked: no order of addresses can show).
-    aggs: alloc::collections::BTreeMap<usize, Agg>,
-    strs: alloc::collections::BTreeMap<usize, Str>,
-}
-
-impl Forker {
-    /// A forker from the values metered by `from` to `to` (its
-    /// [`StrMeter::fork`]).
-    pub fn new(from: &StrMeter, to: &StrMeter) -> Forker {
-        Forker {
-            from: from.clone(),
-            to: to.clone(),
-            aggs: Default::default(),
-            strs: Default::default(),
-        }
-    }
-
-    /// `v` and what it holds stay shared between the original and the
-    /// fork.
-    pub fn keep(&mut self, v: &Value) {
-        match v {
-            Value::Str(s) => {
-                self.strs.insert(Arc::as_ptr(&s.0) as usize, s.clone());
-            }
-            Value::Agg(a) => {
-                self.aggs.insert(Arc::as_ptr(&a.0) as usize, a.clone());
-                for x in a.items() {
-                    self.keep(x);
-                }
-            }
-            Value::Int(_) | Value::Float(_) => {}
-        }
-    }
-
-    fn meter(&self, m: &Option<Arc<Counts>>) -> Option<Arc<Counts>> {
-        match m {
-            Some(c) if Arc::ptr_eq(c, &self.from.counts) => Some(self.to.counts.clone()),
-            other => other.clone(),
-        }
-    }
-
-    /// Replaces `v` with its copy for the fork.
-    pub fn value(&mut self, v: &mut Value) {
-        match v {
-            Value::Str(s) => {
-                let key = Arc::as_ptr(&s.0) as usize;
-                if let Some(c) = self.strs.get(&key) {
-                    *s = c.clone();
-                    return;
-                }
-                let copy = Str(Arc::new(StrObj {
-                    text: s.0.text.clone(),
-                    meter: self.meter(&s.0.meter),
-                }));
-                self.strs.insert(key, copy.clone());
-                *s = copy;
-            }
-            Value::Agg(a) => {
-                let key = Arc::as_ptr(&a.0) as usize;
-                if let Some(c) = self.aggs.get(&key) {
-                    *a = c.clone();
-                    return;
-                }
-                let mut items = Vec::with_capacity((a.0.cap as usize).max(a.0.items.len()));
-                items.extend(a.0.items.iter().cloned());
-                for x in &mut items {
-                    self.value(x);
-                }
-                let copy = Agg(Arc::new(AggObj {
-                    items,
-                    cap: a.0.cap,
-                    meter: self.meter(&a.0.meter),
-                }));
-                self.aggs.insert(key, copy.clone());
-                *a = copy;
-            }
-            Value::Int(_) | Value::Float(_) => {}
-        }
-    }
-
-    /// [`Forker::value`] on each of `vs`.
-    pub fn values(&mut self, vs: &mut [Value]) {
-        for v in vs {
-            self.value(v);
-        }
     }
 }

@@ -103,7 +103,7 @@ impl Vm {
             detector_mark: self.detector_mark.clone(),
             sensor_waiters: self.sensor_waiters.clone(),
             sensor_changed: self.sensor_changed.clone(),
-            running: self.running.clone(),
+            running: self.running,
             out: self.out.clone(),
             counters: self.counters.clone(),
             warnings: self.warnings.clone(),

@@ -650,12 +650,15 @@ impl Record {
     }
 }
 
+/// What the sync externs of a replay answer, in order, for the tick.
+type SyncQueue = Arc<Mutex<VecDeque<SyncResult>>>;
+
 /// A record being replayed tick by tick on a fresh VM, each tick's trace
 /// checked against the record's: what `rpl replay` and `rpl debug` run.
 pub struct Replayer {
     /// The VM the record's inputs go to.
     pub vm: Vm,
-    queue: Arc<Mutex<VecDeque<SyncResult>>>,
+    queue: SyncQueue,
     /// The trace records checked so far.
     checked: usize,
 }
@@ -700,8 +703,8 @@ impl Replayer {
     fn linker(
         rec: &Record,
         module: &rpl_bytecode::Module,
-    ) -> Result<(Linker, Arc<Mutex<VecDeque<SyncResult>>>), ReplayError> {
-        let queue: Arc<Mutex<VecDeque<SyncResult>>> = Arc::new(Mutex::new(VecDeque::new()));
+    ) -> Result<(Linker, SyncQueue), ReplayError> {
+        let queue: SyncQueue = Arc::new(Mutex::new(VecDeque::new()));
         let mut linker = Linker::new();
         linker.allow_missing = true;
         for &x in &rec.async_externs {

@@ -148,8 +148,8 @@ impl Session {
     }
 
     /// Takes a checkpoint every `k` re-run ticks that ran code (at least
-    /// 1) instead of every [`CHECKPOINT_EVERY`]: the memory and time a
-    /// move costs, traded.
+    /// one) instead of every [`CHECKPOINT_EVERY`]: memory traded for the
+    /// time a move costs.
     pub fn set_checkpoint_every(&mut self, k: u64) {
         self.every = k.max(1);
     }

@@ -202,6 +202,18 @@ impl Instance {
     /// instruction whose work fits `most` but not what is left yields
     /// rather than faults, and runs first next time.
     pub fn run_given(&mut self, thread: &mut Thread, fuel: &mut u64, most: u64) -> Outcome {
+        self.run_for(thread, fuel, most, None)
+    }
+
+    /// [`Instance::run_given`] for `who`: a probe is told who runs
+    /// (`None`: a run resumed after a pause).
+    pub(crate) fn run_for(
+        &mut self,
+        thread: &mut Thread,
+        fuel: &mut u64,
+        most: u64,
+        who: Option<crate::probe::Runner>,
+    ) -> Outcome {
         let mut env = Env {
             program: &self.program,
             natives: &self.natives,
@@ -214,6 +226,7 @@ impl Instance {
             meter: &self.meter,
             most,
             probe: self.probe.as_deref_mut(),
+            enter: who,
             cx: rpl_stdlib::NativeCx {
                 tick: self.clock.tick,
                 now_us: self.clock.now_us,

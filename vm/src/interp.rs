@@ -140,6 +140,9 @@ pub struct Env<'a> {
     pub most: u64,
     /// A debugger's probe: asked before every instruction (`crate::probe`).
     pub probe: Option<&'a mut (dyn crate::probe::Probe + 'static)>,
+    /// Who this run is for, to tell the probe when it starts (`None`: a
+    /// run resumed after a pause, or not the scheduler's).
+    pub enter: Option<crate::probe::Runner>,
     /// What natives see (the clock, the generator, the running instance),
     /// made once per run rather than per call; `run` sets the instance
     /// from the thread.
@@ -230,10 +233,16 @@ pub fn run(env: &mut Env, thread: &mut Thread, fuel: &mut u64) -> Outcome {
     env.cx.instance = thread.instance;
     // A probed run has a loop of its own, so that an unprobed one pays
     // nothing for probes.
-    match (
-        window(env.program.reach_regs(entry.func)),
-        env.probe.is_some(),
-    ) {
+    let probed = match env.probe.as_deref_mut() {
+        Some(p) => {
+            if let Some(who) = env.enter {
+                p.enter(who);
+            }
+            true
+        }
+        None => false,
+    };
+    match (window(env.program.reach_regs(entry.func)), probed) {
         (16, false) => frame::<16, false>(env, thread, fuel),
         (64, false) => frame::<64, false>(env, thread, fuel),
         (_, false) => frame::<256, false>(env, thread, fuel),

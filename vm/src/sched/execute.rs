@@ -151,10 +151,8 @@ impl Vm {
         // apart, so the thread is neither moved out nor back.
         let thread = &mut l.thread;
         self.inst.effects.clear();
-        if let Some(p) = self.inst.probe.as_deref_mut() {
-            p.enter(Runner::Behaviour(b.0));
-        }
-        let mut out = self.inst.run_given(thread, &mut fuel, self.config.slice);
+        let who = Some(Runner::Behaviour(b.0));
+        let mut out = self.inst.run_for(thread, &mut fuel, self.config.slice, who);
         if matches!(out, Outcome::Paused) {
             out = self.run_paused(b, &mut fuel);
         } else if !matches!(out, Outcome::OutOfFuel) {

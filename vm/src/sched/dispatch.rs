@@ -426,9 +426,12 @@ impl Vm {
             .bounded_budget
             .saturating_sub(self.out.stats.bounded_instructions);
         let mut fuel = left;
-        let mut out =
-            self.inst
-                .run_for(&mut t, &mut fuel, self.config.bounded_budget, Some(Runner::Bounded));
+        let mut out = self.inst.run_for(
+            &mut t,
+            &mut fuel,
+            self.config.bounded_budget,
+            Some(Runner::Bounded),
+        );
         // A probe's pause: it sees the VM, and the run goes on.
         while matches!(out, Outcome::Paused) {
             self.pause(Runner::Bounded, Some(&t));

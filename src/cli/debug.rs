@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 /// What `rpl debug` is started with; a `launch` request may name others.
 #[derive(Clone, Debug, Default)]
 pub struct Args {
-    /// A program (`.rpl`, `.rplc`) or a record (`.rplrec`).
+    /// A program (`.rpl`, `.rplc`) or a record (any other file).
     pub file: Option<PathBuf>,
     /// The scenario for a program (default: FILE.toml beside it).
     pub scenario: Option<PathBuf>,
@@ -45,7 +45,10 @@ fn canonical(p: &Path) -> PathBuf {
 
 /// Loads `file` (a record, or a program run on `scenario`) into a session.
 fn load(file: &Path, scenario: Option<&Path>) -> Result<Loaded, String> {
-    let (program_path, rec) = if file.extension().is_some_and(|x| x == "rplrec") {
+    // A program is a source or a module; anything else is a record
+    // (`.rplrec`, or the `.jsonl` a live run writes).
+    let program = file.extension().is_some_and(|x| x == "rpl" || x == "rplc");
+    let (program_path, rec) = if !program {
         let text = super::read_input(file)
             .map_err(|e| format!("cannot read `{}`: {e}", file.display()))?;
         let rec = Record::parse(&text).map_err(|e| format!("`{}` {e}", file.display()))?;

@@ -200,8 +200,9 @@ enum Command {
     /// Debug a run over the Debug Adapter Protocol on stdio: step it
     /// forwards and backwards (docs/debugging.md).
     Debug {
-        /// A record (`.rplrec`), or a program to run on its scenario first
-        /// (or name them in the client's `launch` request).
+        /// A program (`.rpl`, `.rplc`) to run on its scenario first, or a
+        /// record (any other file: `rpl run --record`'s); or name them in
+        /// the client's `launch` request.
         file: Option<PathBuf>,
         /// The scenario for a program (default: FILE.toml beside it).
         #[arg(long)]

@@ -185,7 +185,7 @@ def test_misuse_is_answered_not_fatal():
 
 def test_a_record_file_debugs_as_its_program():
     with tempfile.TemporaryDirectory() as t:
-        rec = pathlib.Path(t) / "run.rplrec"
+        rec = pathlib.Path(t) / "run.jsonl"
         subprocess.run(
             [RPL, "run", "tests/debug/patrol.rpl", "--quiet", "--record", str(rec)],
             cwd=ROOT, check=True, capture_output=True,

@@ -182,10 +182,12 @@ impl Server {
         let l = self.loaded.as_ref()?;
         let m = l.session.module();
         let i = l.files.iter().position(|f| f.1 == path)?;
+        // Lines count from 1: a line 0 is no line.
+        let line = line.checked_sub(1)?;
         if m.files.is_empty() {
-            return Some(line);
+            return Some(line + 1);
         }
-        Some(m.files[i].1 + line - 1)
+        m.files.get(i)?.1.checked_add(line)
     }
 
     /// Whether some instruction has joined line `joined`.

@@ -123,8 +123,9 @@ def test_breakpoints_in_an_imported_file_and_reverse_continue_across_a_preemptio
     after = min(t for t in woke if t > preempted["tick"])
     d = session(program)
     lib = ROOT / "tests/debug/lib/steps.rpl"
-    r = d.ok("setBreakpoints", source={"path": str(lib)}, breakpoints=[{"line": 3}, {"line": 1}])
-    assert [b["verified"] for b in r["breakpoints"]] == [True, False]
+    r = d.ok("setBreakpoints", source={"path": str(lib)},
+             breakpoints=[{"line": 3}, {"line": 1}, {"line": 0}, {"line": 10**9}])
+    assert [b["verified"] for b in r["breakpoints"]] == [True, False, False, False]
     start(d, names=["$Siren"])
     stop = move(d, "continue")
     # The first hit: the first step, in the imported file, called from $Patrol.
@@ -173,6 +174,11 @@ def test_misuse_is_answered_not_fatal():
     assert not r["success"]
     r = d.request("launch")
     assert not r["success"] and "program" in r["message"]
+    r = d.request("setBreakpoints", source={"path": "nowhere.rpl"}, breakpoints=[{"line": 0}, {"line": -5}, {}])
+    assert r["success"] and not any(b["verified"] for b in r["body"]["breakpoints"])
+    for bad in ["stackTrace", "scopes", "variables", "evaluate", "next", "stepBack", "rplStepTick"]:
+        r = d.request(bad, threadId=-1, frameId=-7, variablesReference=10**12, expression="")
+        assert r["type"] == "response", bad
     r = d.request("frobnicate")
     assert not r["success"] and "frobnicate" in r["message"]
     assert d.ok("threads")["threads"][0]["name"] == "rules"

@@ -261,6 +261,64 @@ impl Session {
         Ok(())
     }
 
+    /// Moves forward in thread `who` (`None`: the thread of the stop the
+    /// session is at).
+    ///
+    /// # Errors
+    /// A record that does not replay, or a condition that does not read.
+    pub fn forward_in(&mut self, mv: Move, who: Option<Runner>) -> Result<Stopped, DebugError> {
+        let saved = self.at;
+        self.at = self.here_in(who);
+        let r = self.forward(mv);
+        if r.is_err() {
+            self.at = saved;
+        }
+        r
+    }
+
+    /// [`Session::forward_in`], backwards.
+    ///
+    /// # Errors
+    /// A record that does not replay, or a condition that does not read.
+    pub fn back_in(&mut self, mv: Move, who: Option<Runner>) -> Result<Stopped, DebugError> {
+        let saved = self.at;
+        self.at = self.here_in(who);
+        let r = self.back(mv);
+        if r.is_err() {
+            self.at = saved;
+        }
+        r
+    }
+
+    /// The stop a move in `who` starts from: the session's own if it is
+    /// `who`'s, else `who` where it is now (its top frame, in no run of
+    /// this tick), or a tick's start if `who` has no frames.
+    fn here_in(&self, who: Option<Runner>) -> Option<Seen> {
+        let Some(who) = who else {
+            return self.at;
+        };
+        if self.at.is_some_and(|s| s.stop.who == who) {
+            return self.at;
+        }
+        let t = self.snap.thread(who)?;
+        let f = t.frames.first()?;
+        Some(Seen {
+            stop: crate::position::Stop {
+                pos: self.pos(),
+                who,
+                run: u32::MAX,
+                func: f.func,
+                pc: f.pc,
+                depth: t.frames.len(),
+                line: f.joined,
+                first: false,
+            },
+            line_stop: true,
+            mark: None,
+            held: None,
+        })
+    }
+
     /// Moves forward.
     ///
     /// # Errors

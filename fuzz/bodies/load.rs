@@ -57,7 +57,9 @@ fn load(data: &[u8]) {
         assert!(report.stats.instructions <= 2_000);
         let want: Vec<String> = report.records.iter().map(|r| r.to_json(&m)).collect();
         if let Some(f) = forked.as_mut() {
-            let got = f.tick(&inputs).expect("a fork takes what its original took");
+            let got = f
+                .tick(&inputs)
+                .expect("a fork takes what its original took");
             let got: Vec<String> = got.records.iter().map(|r| r.to_json(&m)).collect();
             assert_eq!(got, want, "a fork diverged at tick {t}");
         }

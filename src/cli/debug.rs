@@ -5,7 +5,7 @@
 //!
 //! Threads are the green threads: id 1 is the bounded code (rules,
 //! detectors, hooks), id 2 + k behaviour slot k. A move steps the thread
-//! the last stop was in. `docs/debugging.md` is the user's guide.
+//! it names, from where that thread is. `docs/debugging.md` is the user's guide.
 
 use super::framing::{read_body, Body};
 use super::{Color, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
@@ -452,10 +452,16 @@ impl Server {
         let Some(l) = self.loaded.as_mut() else {
             return self.fail(req, "no program is loaded");
         };
+        // The thread asked for: 1 is the bounded code, 2 + k slot k.
+        let who = req["arguments"]["threadId"].as_i64().and_then(|t| match t {
+            1 => Some(Who::Bounded),
+            t if t >= 2 => u32::try_from(t - 2).ok().map(Who::Behaviour),
+            _ => None,
+        });
         let r = if back {
-            l.session.back(mv)
+            l.session.back_in(mv, who)
         } else {
-            l.session.forward(mv)
+            l.session.forward_in(mv, who)
         };
         match r {
             Ok(s) => {

@@ -35,5 +35,5 @@ fn a_dap_client_debugs_the_case_study_and_the_patrol() {
         "pytest failed:\n{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(text.contains("4 passed"), "not every DAP test ran:\n{text}");
+    assert!(text.contains("5 passed"), "not every DAP test ran:\n{text}");
 }

@@ -167,6 +167,29 @@ def test_breakpoints_in_an_imported_file_and_reverse_continue_across_a_preemptio
     assert d.close() == 0
 
 
+def test_a_move_steps_the_thread_it_names():
+    program = "tests/debug/patrol.rpl"
+    records = trace(program)
+    preempted = next(r for r in records if r["kind"] == "state" and r.get("to") == "preempted")
+    woke = [r["tick"] for r in records if r["kind"] == "state" and r["behaviour"] == "Patrol"
+            and r.get("reason") == "woke"]
+    d = session(program)
+    start(d, names=["$Siren"])
+    stop = move(d, "continue")
+    assert stop["rplTick"] == preempted["tick"] and stop["threadId"] == 1
+    threads = {t["name"].split(" ")[0]: t["id"] for t in d.ok("threads")["threads"]}
+    patrol = threads["$Patrol"]
+    # Stopped in the rule that joins $Siren: `next` in $Patrol's thread
+    # goes to its next line, after the preemption.
+    stop = move(d, "next", patrol)
+    assert stop["threadId"] == patrol
+    assert stop["rplTick"] == min(t for t in woke if t > preempted["tick"])
+    stop = move(d, "stepBack", patrol)
+    assert stop["threadId"] == patrol
+    assert stop["rplTick"] == max(t for t in woke if t < preempted["tick"])
+    assert d.close() == 0
+
+
 def test_misuse_is_answered_not_fatal():
     d = Dap([RPL, "debug"], cwd=ROOT)
     d.ok("initialize", adapterID="rpl")

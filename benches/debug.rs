@@ -10,7 +10,46 @@ use rpl_debug::{Breakpoint, Move, Pos, Session};
 use rpl_harness::record::{record_run, Record};
 use rpl_harness::runner::Runner;
 use rpl_harness::scenario::Scenario;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
+
+/// Live heap bytes, for what the checkpoints hold.
+struct Counting;
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: every call is passed to the system allocator unchanged; the
+// counter is only added to and taken from.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        LIVE.fetch_add(l.size(), Ordering::Relaxed);
+        // SAFETY: the caller's layout, as `GlobalAlloc::alloc` requires.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        LIVE.fetch_sub(l.size(), Ordering::Relaxed);
+        // SAFETY: `p` came from `alloc` with this layout.
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+/// The live heap a session holds after running to `@BatteryLow`, with a
+/// checkpoint every `every` re-run ticks: (bytes, checkpoints).
+fn held(program: &rpl::Verified, rec: &Record, every: u64) -> (usize, usize) {
+    let before = LIVE.load(Ordering::Relaxed);
+    let mut s = Session::new(program.clone(), rec.clone()).expect("a session");
+    s.set_checkpoint_every(every);
+    let m = s.module().clone();
+    s.breakpoints
+        .list
+        .push(Breakpoint::parse(&m, &rec.config, "@BatteryLow").expect("a breakpoint"));
+    s.forward(Move::Continue).expect("runs to @BatteryLow");
+    let bytes = LIVE.load(Ordering::Relaxed).saturating_sub(before);
+    (bytes, s.checkpoints().0)
+}
 
 fn day() -> (rpl::Verified, Record) {
     let src = std::fs::read_to_string("examples/elder_assistant.rpl").expect("the case study");
@@ -27,6 +66,14 @@ fn day() -> (rpl::Verified, Record) {
 
 fn debug(c: &mut Criterion) {
     let (program, rec) = day();
+    let (plain, _) = held(&program, &rec, u64::MAX);
+    let (kept, n) = held(&program, &rec, rpl_debug::session::CHECKPOINT_EVERY);
+    eprintln!(
+        "a session at @BatteryLow holds {plain} bytes without checkpoints, {kept} with {n} \
+         (every {} re-run ticks that ran code): {} bytes a checkpoint",
+        rpl_debug::session::CHECKPOINT_EVERY,
+        kept.saturating_sub(plain) / n.max(1)
+    );
     let mut s = Session::new(program.clone(), rec.clone()).expect("a session");
     let m = s.module().clone();
     s.breakpoints

@@ -16,6 +16,10 @@ use std::sync::{Arc, Mutex};
 /// that a move re-runs at most this many ticks to reach a position.
 pub const CHECKPOINT_EVERY: u64 = 64;
 
+/// The most checkpoints a session keeps: past it, every other one goes
+/// and the spacing doubles, so memory stays bounded on any run.
+pub const MAX_CHECKPOINTS: usize = 1024;
+
 /// A move, forwards or back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Move {
@@ -78,6 +82,8 @@ pub struct Session {
     since: u64,
     /// A checkpoint every this many re-run ticks that ran code.
     every: u64,
+    /// The most checkpoints kept.
+    max: usize,
 }
 
 fn replay_error(e: impl std::fmt::Display) -> DebugError {
@@ -103,6 +109,7 @@ impl Session {
             checkpoints: BTreeMap::new(),
             since: 0,
             every: CHECKPOINT_EVERY,
+            max: MAX_CHECKPOINTS,
         })
     }
 
@@ -154,6 +161,12 @@ impl Session {
         self.every = k.max(1);
     }
 
+    /// Keeps at most `n` checkpoints (at least 2) instead of
+    /// [`MAX_CHECKPOINTS`].
+    pub fn set_max_checkpoints(&mut self, n: usize) {
+        self.max = n.max(2);
+    }
+
     /// Takes a checkpoint of the kept replay if one is due.
     fn checkpoint_if_due(&mut self) -> Result<(), DebugError> {
         if self.since < self.every {
@@ -164,6 +177,16 @@ impl Session {
         let cp = r.fork(rec).map_err(replay_error)?;
         self.checkpoints.insert(t, cp);
         self.since = 0;
+        // Bounded memory: when full, every other checkpoint goes, and the
+        // spacing doubles.
+        if self.checkpoints.len() > self.max {
+            let mut i = 0;
+            self.checkpoints.retain(|_, _| {
+                i += 1;
+                i % 2 == 0
+            });
+            self.every = self.every.saturating_mul(2);
+        }
         Ok(())
     }
 

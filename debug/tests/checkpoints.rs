@@ -49,15 +49,19 @@ fn forwards_and_back_meet_the_same_states_from_checkpoints() {
         there.last().unwrap().0.tick > 300 / 10,
         "the walk crossed ticks"
     );
-    for every in [1, 3] {
+    for (every, max) in [(1, 1024), (3, 1024), (1, 4)] {
         let mut s = session(every);
+        s.set_max_checkpoints(max);
         s.forward(Move::StepIn).expect("steps");
         s.forward(Move::StepIn).expect("steps");
         assert_eq!(s.pos(), at);
         let fwd = walk(&mut s, 40);
         assert_eq!(fwd, there, "forwards, a checkpoint every {every}");
         let (n, bytes) = s.checkpoints();
-        assert!(n >= 3, "{n} checkpoints every {every}");
+        assert!(
+            n >= 3 && n <= max,
+            "{n} checkpoints every {every}, at most {max}"
+        );
         assert!(bytes > 0);
         // And back, one step at a time, from checkpoints.
         for want in there.iter().rev().skip(1) {

@@ -806,3 +806,121 @@ impl Replayer {
 }
 
 impl std::error::Error for ReplayError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runner::Runner;
+    use crate::scenario::Scenario;
+
+    const SRC: &str = "
+sensor level: float;
+var seen: int = 0;
+@Low [level] { when level < 0.5 { fire(); } }
+$Count { loop { seen = seen + 1; wait 30ms; } }
+#@Low { join $Count; }
+";
+    const SCENARIO: &str = "
+[run]
+period = \"10ms\"
+for = \"1s\"
+[sensors]
+level = 1.0
+[[at]]
+t = \"200ms\"
+set = { level = 0.2 }
+";
+
+    fn recorded() -> (Verified, Record, String) {
+        let m = rpl_compiler::compile(SRC, "t.rpl")
+            .expect("compiles")
+            .module;
+        let p = rpl_vm::verify(m).expect("verifies");
+        let sc = Scenario::parse(SCENARIO, "t.toml", p.module()).expect("scenario");
+        let mut runner = Runner::new(p.clone(), sc, Config::default()).expect("links");
+        let text = record_run(&mut runner, "t.rpl").expect("runs");
+        (p, Record::parse(&text).expect("reads"), text)
+    }
+
+    #[test]
+    fn a_recorded_run_replays_and_its_lines_are_found_by_tick() {
+        let (p, rec, text) = recorded();
+        assert_eq!(rec.ticks, 100);
+        assert_eq!(rec.replay(p).expect("replays").0, 100);
+        // `outs_of` gives each tick's trace lines as the file has them.
+        let lines: Vec<(u64, String)> = text
+            .lines()
+            .filter_map(|l| {
+                let j: Json = serde_json::from_str(l).ok()?;
+                (j["kind"] == "out")
+                    .then(|| (j["tick"].as_u64().unwrap_or(0), j["record"].to_string()))
+            })
+            .collect();
+        assert!(lines.len() > 10, "{text}");
+        for t in [0, 20, 21, 23, 50, 99, 100] {
+            let want: Vec<&str> = lines
+                .iter()
+                .filter(|l| l.0 == t)
+                .map(|l| l.1.as_str())
+                .collect();
+            let got: Vec<&str> = rec.outs_of(t).collect();
+            assert_eq!(got.len(), want.len(), "tick {t}");
+        }
+        assert!(
+            rec.outs_of(20).any(|l| l.contains("\"Low\"")),
+            "the detector fires at 200 ms"
+        );
+        assert_eq!(rec.next_input_tick(1), Some(20), "the timed change");
+        assert_eq!(rec.next_input_tick(21), None);
+    }
+
+    #[test]
+    fn a_replayer_jumps_idle_ticks_and_its_fork_goes_on_the_same() {
+        let (p, rec, _) = recorded();
+        let mut r = Replayer::new(&rec, p).expect("links");
+        let mut lines = Vec::new();
+        let mut fork: Option<Replayer> = None;
+        loop {
+            let at = r.advance_to(&rec, rec.ticks);
+            if at >= rec.ticks {
+                break;
+            }
+            if at == 23 {
+                fork = Some(r.fork(&rec).expect("forks"));
+            }
+            let m = r.vm.module().clone();
+            let report = r.step(&rec).expect("the same trace");
+            lines.extend(report.records.iter().map(|x| (x.tick, x.to_json(&m))));
+        }
+        r.finish(&rec).expect("every recorded line made");
+        assert!(
+            lines.iter().all(|(t, _)| *t == 0 || *t >= 20),
+            "idle ticks jumped"
+        );
+        let mut f = fork.expect("a fork at tick 23");
+        loop {
+            let at = f.advance_to(&rec, rec.ticks);
+            if at >= rec.ticks {
+                break;
+            }
+            f.step(&rec).expect("the fork replays the record too");
+        }
+        f.finish(&rec).expect("and makes every line after the fork");
+        // The record replayed on another program diverges, saying where.
+        let m = rpl_compiler::compile(&SRC.replace("30ms", "40ms"), "t.rpl")
+            .expect("compiles")
+            .module;
+        let mut r = Replayer::new(&rec, rpl_vm::verify(m).expect("verifies")).expect("links");
+        let mut err = None;
+        for _ in 0..rec.ticks {
+            if let Err(e) = r.step(&rec) {
+                err = Some(e);
+                break;
+            }
+        }
+        match err {
+            Some(ReplayError::Diverged { tick, .. }) => assert!(tick > 20, "at {tick}"),
+            other => panic!("{other:?}"),
+        }
+    }
+}

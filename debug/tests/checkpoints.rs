@@ -74,3 +74,42 @@ fn forwards_and_back_meet_the_same_states_from_checkpoints() {
         }
     }
 }
+
+/// Over and out, both ways, against the stops a walk into every line
+/// meets: `$Patrol` calls `advance` (two lines) from its loop's first line.
+#[test]
+fn over_and_out_skip_the_call_both_ways() {
+    let mut s = session(3);
+    s.forward(Move::StepIn).expect("steps");
+    s.forward(Move::StepIn).expect("steps");
+    let walk = walk(&mut s, 12);
+    let depth = |p: &Snapshot| p.threads[0].frames.len();
+    let line = |p: &Snapshot| {
+        (
+            p.threads[0].frames[0].name.clone(),
+            p.threads[0].frames[0].line,
+        )
+    };
+    // The first call: its caller's line, the callee's two, the caller's
+    // line again after the return.
+    let call = walk.iter().position(|w| depth(&w.1) == 2).expect("a call");
+    let (caller, inner, ret) = (&walk[call - 1], &walk[call + 1], &walk[call + 2]);
+    assert_eq!(depth(&caller.1), 1);
+    assert_eq!(line(&inner.1).0, "advance");
+    assert_eq!(depth(&ret.1), 1);
+    let at = |s: &mut Session, p: Pos| s.goto(p).expect("goto");
+    // Forwards: over the call from the caller, out of the callee.
+    at(&mut s, caller.0);
+    s.forward(Move::StepOver).expect("over");
+    assert_eq!(s.pos(), ret.0, "over the call");
+    at(&mut s, inner.0);
+    s.forward(Move::StepOut).expect("out");
+    assert_eq!(s.pos(), ret.0, "out of the callee");
+    // Backwards: over the call from after it, out of the callee.
+    at(&mut s, ret.0);
+    s.back(Move::StepOver).expect("back over");
+    assert_eq!(s.pos(), caller.0, "back over the call");
+    at(&mut s, inner.0);
+    s.back(Move::StepOut).expect("back out");
+    assert_eq!(s.pos(), caller.0, "back out to the caller");
+}

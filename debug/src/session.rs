@@ -290,13 +290,7 @@ impl Session {
     /// # Errors
     /// A record that does not replay, or a condition that does not read.
     pub fn forward_in(&mut self, mv: Move, who: Option<Runner>) -> Result<Stopped, DebugError> {
-        let saved = self.at;
-        self.at = self.here_in(who);
-        let r = self.forward(mv);
-        if r.is_err() {
-            self.at = saved;
-        }
-        r
+        self.moving_in(who, |s| s.forward(mv))
     }
 
     /// [`Session::forward_in`], backwards.
@@ -304,9 +298,18 @@ impl Session {
     /// # Errors
     /// A record that does not replay, or a condition that does not read.
     pub fn back_in(&mut self, mv: Move, who: Option<Runner>) -> Result<Stopped, DebugError> {
+        self.moving_in(who, |s| s.back(mv))
+    }
+
+    /// `go` from `who`'s stop; a move that fails leaves the stop as it was.
+    fn moving_in(
+        &mut self,
+        who: Option<Runner>,
+        go: impl FnOnce(&mut Session) -> Result<Stopped, DebugError>,
+    ) -> Result<Stopped, DebugError> {
         let saved = self.at;
         self.at = self.here_in(who);
-        let r = self.back(mv);
+        let r = go(self);
         if r.is_err() {
             self.at = saved;
         }

@@ -107,3 +107,47 @@ pub fn replays(record: &std::path::Path) -> String {
     assert!(err.contains("replay identical"), "{err}");
     err
 }
+
+/// Runs pytest on `dir` (from the repository's root) with this build's
+/// `rpl` as `RPL_BIN`, after checking that python3 can import `modules`:
+/// `.ci/run` sets `RPL_REQUIRE_PYTHON=1`, so there a missing module fails;
+/// elsewhere the test skips, saying why. Returns how many tests passed
+/// (`None`: skipped); a failure panics with pytest's output.
+#[allow(dead_code)]
+pub fn pytest(dir: &str, modules: &str, check: &str) -> Option<usize> {
+    use std::process::{Command, Stdio};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let have = Command::new("python3")
+        .args(["-c", &format!("import {modules}; {check}")])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have {
+        assert!(
+            std::env::var_os("RPL_REQUIRE_PYTHON").is_none(),
+            "RPL_REQUIRE_PYTHON is set but python3 cannot import {modules}"
+        );
+        eprintln!("skipped: python3 cannot import {modules}");
+        return None;
+    }
+    let out = Command::new("python3")
+        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", dir])
+        .env("RPL_BIN", env!("CARGO_BIN_EXE_rpl"))
+        .current_dir(root)
+        .output()
+        .expect("python3 runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "pytest failed:\n{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A run that collected nothing would pass too: the count is the
+    // caller's to check.
+    Some(
+        text.lines()
+            .filter_map(|l| l.split(" passed").next()?.rsplit(' ').next()?.parse().ok())
+            .next()
+            .unwrap_or(0),
+    )
+}

@@ -26,6 +26,16 @@ def trace(program, scenario=None):
         return [json.loads(l) for l in out.read_text().splitlines()]
 
 
+def patrol_preemption():
+    """The patrol's trace: the tick $Patrol is preempted, and the ticks it
+    last woke before and first woke after."""
+    records = trace("tests/debug/patrol.rpl")
+    preempted = next(r["tick"] for r in records if r["kind"] == "state" and r.get("to") == "preempted")
+    woke = [r["tick"] for r in records if r["kind"] == "state" and r["behaviour"] == "Patrol"
+            and r.get("reason") == "woke"]
+    return preempted, max(t for t in woke if t < preempted), min(t for t in woke if t > preempted)
+
+
 def session(program, **launch):
     d = Dap([RPL, "debug"], cwd=ROOT)
     caps = d.ok("initialize", clientID="tests", adapterID="rpl", linesStartAt1=True)
@@ -115,12 +125,7 @@ def test_case_study_break_step_into_read_and_step_back():
 
 def test_breakpoints_in_an_imported_file_and_reverse_continue_across_a_preemption():
     program = "tests/debug/patrol.rpl"
-    records = trace(program)
-    preempted = next(r for r in records if r["kind"] == "state" and r.get("to") == "preempted")
-    woke = [r["tick"] for r in records if r["kind"] == "state" and r["behaviour"] == "Patrol"
-            and r.get("reason") == "woke"]
-    before = max(t for t in woke if t < preempted["tick"])
-    after = min(t for t in woke if t > preempted["tick"])
+    preempted, before, after = patrol_preemption()
     d = session(program)
     lib = ROOT / "tests/debug/lib/steps.rpl"
     r = d.ok("setBreakpoints", source={"path": str(lib)},
@@ -137,7 +142,7 @@ def test_breakpoints_in_an_imported_file_and_reverse_continue_across_a_preemptio
         stop = move(d, "continue")
         if "$Siren" in stop["description"]:
             break
-    assert stop["rplTick"] == preempted["tick"]
+    assert stop["rplTick"] == preempted
     # Back across the preemption: the patrol's last step before it.
     stop = move(d, "reverseContinue")
     assert stop["reason"] == "breakpoint" and stop["rplTick"] == before
@@ -169,24 +174,19 @@ def test_breakpoints_in_an_imported_file_and_reverse_continue_across_a_preemptio
 
 def test_a_move_steps_the_thread_it_names():
     program = "tests/debug/patrol.rpl"
-    records = trace(program)
-    preempted = next(r for r in records if r["kind"] == "state" and r.get("to") == "preempted")
-    woke = [r["tick"] for r in records if r["kind"] == "state" and r["behaviour"] == "Patrol"
-            and r.get("reason") == "woke"]
+    preempted, before, after = patrol_preemption()
     d = session(program)
     start(d, names=["$Siren"])
     stop = move(d, "continue")
-    assert stop["rplTick"] == preempted["tick"] and stop["threadId"] == 1
+    assert stop["rplTick"] == preempted and stop["threadId"] == 1
     threads = {t["name"].split(" ")[0]: t["id"] for t in d.ok("threads")["threads"]}
     patrol = threads["$Patrol"]
     # Stopped in the rule that joins $Siren: `next` in $Patrol's thread
     # goes to its next line, after the preemption.
     stop = move(d, "next", patrol)
-    assert stop["threadId"] == patrol
-    assert stop["rplTick"] == min(t for t in woke if t > preempted["tick"])
+    assert stop["threadId"] == patrol and stop["rplTick"] == after
     stop = move(d, "stepBack", patrol)
-    assert stop["threadId"] == patrol
-    assert stop["rplTick"] == max(t for t in woke if t < preempted["tick"])
+    assert stop["threadId"] == patrol and stop["rplTick"] == before
     assert d.close() == 0
 
 

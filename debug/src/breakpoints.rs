@@ -20,8 +20,10 @@ pub enum Breakpoint {
     /// `@E`: where the event is made to occur: `fire` in its detector,
     /// `emit`, or the start of a tick whose inputs or timers bring it.
     Event(u32),
-    /// `$B`: where the behaviour's state changes: a run of it starts, or
-    /// an instruction joins, suspends, resumes, quits or restarts it.
+    /// `$B`: where the behaviour's state changes: a run of it starts, an
+    /// instruction joins, suspends, resumes, quits or restarts it, or (at
+    /// the start of the next tick) the scheduler changed it with no
+    /// instruction naming it.
     Behaviour(u32),
     /// `#N`: where rule `N` is offered an occurrence (its top handler's
     /// guard runs; a guard that passes activates it).
@@ -174,6 +176,40 @@ impl Breakpoints {
                     .then(|| describe(b, m))
             }
             _ => None,
+        })
+    }
+
+    /// Whether tick `t`'s trace records (`records`, JSON lines) hold a
+    /// state change of a behaviour a breakpoint names that no stop in the
+    /// tick showed (no instruction named it and no run of it started: it
+    /// was preempted, held by a resource, waited, finished, faulted): the
+    /// start of the next tick is where it shows.
+    pub fn after_tick(&self, records: &[String], m: &Module) -> Option<String> {
+        // Reasons an instruction or a run's start is the stop of.
+        const SHOWN: [&str; 7] = [
+            "join",
+            "suspend",
+            "resume",
+            "quit",
+            "restart",
+            "woke",
+            "async call completed",
+        ];
+        self.list.iter().find_map(|b| {
+            let Breakpoint::Behaviour(bi) = b else {
+                return None;
+            };
+            let name = &m.behaviours.get(*bi as usize)?.name;
+            records.iter().find_map(|r| {
+                let j: serde_json::Value = serde_json::from_str(r).ok()?;
+                let who = j["behaviour"].as_str()?;
+                let base = who.split('#').next().unwrap_or(who);
+                let reason = j["reason"].as_str().unwrap_or("");
+                (j["kind"] == "state"
+                    && base == name
+                    && !SHOWN.iter().any(|s| reason.starts_with(s)))
+                .then(|| format!("${who} {} ({reason})", j["to"].as_str().unwrap_or("?")))
+            })
         })
     }
 

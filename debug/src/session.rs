@@ -412,6 +412,14 @@ impl Session {
                     Why::Step
                 }));
             }
+            // A state change no stop of the tick showed: at the next
+            // tick's start.
+            if mv == Move::Continue && tick + 1 <= end {
+                if let Some(b) = bps.after_tick(&records_of(&self.rec, tick), &m) {
+                    self.goto(Pos::start(tick + 1))?;
+                    return Ok(self.stopped(Why::Breakpoint(b)));
+                }
+            }
             // The next tick with work, or a tick breakpoint before it.
             let cap = match mv {
                 Move::Continue => bps.next_tick_after(tick).unwrap_or(end).min(end),
@@ -481,6 +489,11 @@ impl Session {
                         best = Some((x.stop.pos, why));
                     }
                 }
+                if mv == Move::Continue && Pos::start(tick + 1) < hi {
+                    if let Some(b) = bps.after_tick(&records_of(&self.rec, tick), &m) {
+                        best = Some((Pos::start(tick + 1), Some(b)));
+                    }
+                }
                 if tick >= hi.tick {
                     break;
                 }
@@ -511,6 +524,11 @@ impl Session {
             who: self.snap.running,
         }
     }
+}
+
+/// The trace records of tick `tick`, from the record.
+fn records_of(rec: &Record, tick: u64) -> Vec<String> {
+    rec.outs_of(tick).map(str::to_owned).collect()
 }
 
 /// The event records of tick `tick`, from the record.

@@ -7,6 +7,6 @@
 #[test]
 fn a_dap_client_debugs_the_case_study_and_the_patrol() {
     if let Some(passed) = crate::common::pytest("tests/dap", "pytest", "") {
-        assert_eq!(passed, 5, "not every DAP test ran");
+        assert_eq!(passed, 6, "not every DAP test ran");
     }
 }

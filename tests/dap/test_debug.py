@@ -190,6 +190,32 @@ def test_a_move_steps_the_thread_it_names():
     assert d.close() == 0
 
 
+def test_a_behaviour_breakpoint_stops_where_the_scheduler_changes_its_state():
+    preempted, before, after = patrol_preemption()
+    d = session("tests/debug/patrol.rpl")
+    start(d, names=["$Patrol"])
+    seen = []
+    while True:
+        stop = move(d, "continue")
+        seen.append((stop["rplTick"], stop["description"]))
+        if "preempted" in stop["description"] or "end of the run" in stop["description"]:
+            break
+    # Preempted with no instruction naming $Patrol: the next tick's start.
+    assert stop["rplTick"] == preempted + 1 and stop["rplStep"] is None, seen
+    assert "$Patrol preempted (preempted by Alarm)" in stop["description"]
+    threads = {t["name"] for t in d.ok("threads")["threads"]}
+    assert "$Patrol (preempted)" in threads
+    # On: the preemption ends (the tick the trace says), again with no
+    # instruction naming $Patrol; and back to where it began.
+    ended = next(r["tick"] for r in trace("tests/debug/patrol.rpl")
+                 if r["kind"] == "state" and r.get("reason") == "preemption ended")
+    stop = move(d, "continue")
+    assert stop["rplTick"] == ended + 1 and "preemption ended" in stop["description"], stop
+    stop = move(d, "reverseContinue")
+    assert stop["rplTick"] == preempted + 1 and "preempted by Alarm" in stop["description"], stop
+    assert d.close() == 0
+
+
 def test_misuse_is_answered_not_fatal():
     d = Dap([RPL, "debug"], cwd=ROOT)
     d.ok("initialize", adapterID="rpl")

@@ -414,7 +414,7 @@ impl Session {
             }
             // A state change no stop of the tick showed: at the next
             // tick's start.
-            if mv == Move::Continue && tick + 1 <= end {
+            if mv == Move::Continue && tick < end {
                 if let Some(b) = bps.after_tick(&records_of(&self.rec, tick), &m) {
                     self.goto(Pos::start(tick + 1))?;
                     return Ok(self.stopped(Why::Breakpoint(b)));

@@ -485,7 +485,7 @@ mod tests {
             show("mode == Mode::Busy and not (n < 3)").as_deref(),
             Ok("true")
         );
-        assert_eq!(show("\"a\" + \"b\"").as_deref(), Ok("ab"));
+        assert_eq!(show("\"a\" + \"b\"").as_deref(), Ok("\"ab\""));
         assert!(show("ps[1]").unwrap_err().contains("no element [1]"));
         assert!(show("ps[0].z").unwrap_err().contains("no field `z`"));
         assert!(show("nope")

@@ -18,9 +18,13 @@ pub struct Var {
 }
 
 impl Var {
-    /// The value as RPL writes it.
+    /// The value as RPL writes it (a string in quotes, so that the empty
+    /// one shows).
     pub fn show(&self, m: &Module) -> String {
-        self.value.display_in(self.ty, &m.types).to_string()
+        match &self.value {
+            Value::Str(t) if self.ty == Type::String => format!("{:?}", t.as_str()),
+            v => v.display_in(self.ty, &m.types).to_string(),
+        }
     }
 
     /// A record's fields, a list's elements or a map's entries by key;

@@ -155,6 +155,7 @@ macro_rules! for_each_op {
             0x2B MulAddF { dst: Reg, a: Reg, b: Reg } [dst: Float, a: Float, b: Float => dst: Float] any "R[dst] := R[dst] + R[a] * R[b], the product rounded first: `x += a * b` as MulF then AddF, in one (never a fused multiply-add)";
             // ---- strings
             0x30 Concat { dst: Reg, a: Reg, b: Reg } [a: Str, b: Str => dst: Str] any "R[dst] := R[a] ++ R[b]; fault past the string memory limit";
+            0x31 ConcatN { dst: Reg, base: Reg, count: Count } [custom] any "R[dst] := R[base] ++ R[base+1] ++ … ++ R[base+count-1] (strings; the empty string if count is 0), made once (a chain of `+`, and `format`); fault past the string memory limit";
             // ---- comparisons: the result is 0 or 1
             0x40 EqI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] == R[b] (ints)";
             0x41 NeI { dst: Reg, a: Reg, b: Reg } [a: Int, b: Int => dst: Int] any "R[dst] := R[a] != R[b] (ints)";

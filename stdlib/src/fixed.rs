@@ -2,11 +2,14 @@
 //! (exact, round-half-even on the exact binary value, the same on every
 //! platform).
 //!
-//! Where `x · 10ⁿ` is a whole number the text is that number's digits with
-//! a point put in: no rounding happens, and that is the case where Rust's
-//! general algorithm is slowest (its fast path cannot prove that the
-//! digits it cut are zero and falls back to big-number arithmetic). Found
-//! on the bits with integer maths only; anything else goes to Rust.
+//! `x = m · 2^e` exactly, so `x · 10ⁿ = m · 5ⁿ · 2^(e + n)`: an integer
+//! `m · 5ⁿ` (under 2^93) shifted. Shifting right leaves a remainder that
+//! says exactly how to round, so the digits come from integer maths alone,
+//! with one allocation for the text. Rust's general algorithm (`format!`,
+//! used only when the shifted value would pass 127 bits, |x| above about
+//! 10^26) tries a fast path and falls back to big numbers whenever it
+//! cannot prove its rounding, which is often for `{:.3}` of everyday
+//! values (BENCHMARKS.md, the `format2` and `log3` rows).
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -15,8 +18,9 @@ pub fn fixed(x: f64, n: u32) -> String {
     exact(x, n).unwrap_or_else(|| format!("{x:.0$}", n as usize))
 }
 
-/// The text of `x` with `n` decimals when `x · 10ⁿ` is a whole number
-/// that fits 127 bits; otherwise `None`.
+/// The text of `x` with `n` decimals, rounded to nearest with ties to
+/// even on the exact value, when `x · 10ⁿ` rounded fits 127 bits;
+/// otherwise `None` (and infinities and NaN).
 fn exact(x: f64, n: u32) -> Option<String> {
     if !x.is_finite() || n > 17 {
         return None;
@@ -31,7 +35,7 @@ fn exact(x: f64, n: u32) -> Option<String> {
     } else {
         (fraction | (1 << 52), biased - 1075)
     };
-    // x · 10ⁿ = m · 5ⁿ · 2^(e + n); m < 2^53 and 5^17 < 2^40.
+    // m < 2^53 and 5^17 < 2^40: the product fits 93 bits.
     let scaled = u128::from(m) * 5u128.pow(n);
     let shift = e + n as i32;
     let whole = if shift >= 0 {
@@ -41,34 +45,63 @@ fn exact(x: f64, n: u32) -> Option<String> {
         }
         scaled << shift
     } else {
+        // Round to nearest, ties to even, on the bits shifted out.
         let drop = shift.unsigned_abs();
-        if m != 0 && (drop >= 128 || scaled.trailing_zeros() < drop) {
-            return None;
+        if drop >= 128 {
+            // Under 2^93 / 2^128: less than half of the last decimal.
+            0
+        } else {
+            let q = scaled >> drop;
+            let rem = scaled - (q << drop);
+            let half = 1u128 << (drop - 1);
+            if rem > half || (rem == half && q & 1 == 1) {
+                q + 1
+            } else {
+                q
+            }
         }
-        scaled.checked_shr(drop).unwrap_or(0)
     };
-    let digits = whole.to_string();
-    let n = n as usize;
-    let mut out = String::with_capacity(digits.len() + n + 3);
+    Some(text(negative, whole, n as usize))
+}
+
+/// `-`, the digits of `whole` with a point put `n` from the end, and
+/// zeros in front so that there is one before the point.
+fn text(negative: bool, whole: u128, n: usize) -> String {
+    // u128::MAX has 39 digits.
+    let mut buf = [0u8; 40];
+    let mut at = buf.len();
+    let mut v = whole;
+    // Past u64, the u128 division (a library call) per digit; below it,
+    // the machine's own.
+    while v > u128::from(u64::MAX) {
+        at -= 1;
+        buf[at] = b'0' + (v % 10) as u8;
+        v /= 10;
+    }
+    let mut w = v as u64;
+    loop {
+        at -= 1;
+        buf[at] = b'0' + (w % 10) as u8;
+        w /= 10;
+        if w == 0 {
+            break;
+        }
+    }
+    let digits = &buf[at..];
+    let zeros = (n + 1).saturating_sub(digits.len());
+    let mut out = String::with_capacity(usize::from(negative) + zeros + digits.len() + 1);
     if negative {
         out.push('-');
     }
-    if digits.len() <= n {
-        out.push('0');
-        if n > 0 {
+    let padded = core::iter::repeat_n(b'0', zeros).chain(digits.iter().copied());
+    let int_len = zeros + digits.len() - n;
+    for (i, d) in padded.enumerate() {
+        if i == int_len {
             out.push('.');
-            out.extend(core::iter::repeat_n('0', n - digits.len()));
-            out.push_str(&digits);
         }
-    } else {
-        let (int, frac) = digits.split_at(digits.len() - n);
-        out.push_str(int);
-        if n > 0 {
-            out.push('.');
-            out.push_str(frac);
-        }
+        out.push(char::from(d));
     }
-    Some(out)
+    out
 }
 
 #[cfg(test)]
@@ -111,19 +144,60 @@ mod tests {
         assert_eq!(exact(12.25, 2).as_deref(), Some("12.25"));
         assert_eq!(exact(-0.0, 2).as_deref(), Some("-0.00"));
         assert_eq!(exact(0.0625, 4).as_deref(), Some("0.0625"));
-        assert_eq!(exact(0.0625, 2), None);
+        assert_eq!(exact(0.0625, 2).as_deref(), Some("0.06"));
         assert_eq!(exact(3.0, 0).as_deref(), Some("3"));
     }
 
     #[test]
-    fn values_that_need_rounding_go_to_rust() {
-        assert_eq!(exact(0.1, 2), None);
-        assert_eq!(exact(0.125, 2), None);
-        assert_eq!(exact(f64::MIN_POSITIVE, 5), None);
+    fn values_that_need_rounding_are_rounded_to_nearest_ties_to_even() {
+        // 0.125 is exact: a tie, to the even 0.12; 0.375 to 0.38.
+        assert_eq!(exact(0.125, 2).as_deref(), Some("0.12"));
+        assert_eq!(exact(0.375, 2).as_deref(), Some("0.38"));
+        assert_eq!(exact(2.5, 0).as_deref(), Some("2"));
+        assert_eq!(exact(3.5, 0).as_deref(), Some("4"));
+        // 0.1 is a little above 1/10, 0.3 a little below 3/10.
+        assert_eq!(exact(0.1, 20), None);
+        assert_eq!(exact(0.1, 17).as_deref(), Some("0.10000000000000001"));
+        assert_eq!(exact(0.3, 17).as_deref(), Some("0.29999999999999999"));
+        assert_eq!(exact(1.005, 2).as_deref(), Some("1.00"));
+        // Far below the last decimal: zero, with the sign kept.
+        assert_eq!(exact(f64::MIN_POSITIVE, 5).as_deref(), Some("0.00000"));
+        assert_eq!(exact(-1e-300, 3).as_deref(), Some("-0.000"));
         assert_eq!(exact(f64::NAN, 2), None);
         assert_eq!(exact(f64::INFINITY, 2), None);
-        assert_eq!(fixed(0.125, 2), "0.12");
+        assert_eq!(exact(1e300, 2), None);
+        assert_eq!(fixed(1e300, 2), rust(1e300, 2));
         assert_eq!(fixed(f64::NEG_INFINITY, 1), "-inf");
+    }
+
+    #[test]
+    fn everyday_values_and_ties_read_as_rust_writes_them() {
+        // What robot code formats: readings and their multiples, and
+        // values a hair either side of a decimal tie.
+        for i in -3_000i64..3_000 {
+            let x = i as f64 * 0.001;
+            for n in [0, 1, 2, 3, 4, 6, 9, 17] {
+                assert_eq!(
+                    exact(x, n).as_deref(),
+                    Some(rust(x, n).as_str()),
+                    "{x:?} {n}"
+                );
+                assert_eq!(
+                    exact(x * 2.0 + 0.5, n).as_deref(),
+                    Some(rust(x * 2.0 + 0.5, n).as_str())
+                );
+            }
+            let tie = (i as f64 + 0.5) / 8.0;
+            for y in [
+                tie,
+                f64::from_bits(tie.to_bits() + 1),
+                f64::from_bits(tie.to_bits() - 1),
+            ] {
+                for n in 0..=17 {
+                    assert_eq!(fixed(y, n), rust(y, n), "{y:?} {n}");
+                }
+            }
+        }
     }
 
     #[test]
@@ -151,6 +225,7 @@ mod tests {
             assert_eq!(fixed(x, n), rust(x, n), "{x:?} with {n}");
             fast += exact(x, n).is_some() as u32;
         }
-        assert!(fast > 9_000, "{fast} on the fast path");
+        // Every quarter, and the random bit patterns of moderate size.
+        assert!(fast > 14_000, "{fast} on the fast path");
     }
 }

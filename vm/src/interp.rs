@@ -740,6 +740,7 @@ fn frame<const N: usize, const PROBE: bool>(
                 | Instr::DivDF { .. }
                 | Instr::DivDD { .. }
                 | Instr::Concat { .. }
+                | Instr::ConcatN { .. }
                 | Instr::EqS { .. }
                 | Instr::NeS { .. }
                 | Instr::LtS { .. }
@@ -1103,6 +1104,25 @@ fn cold(env: &mut Env, fr: &mut [Value], ins: Instr, mut fuel: u64) -> Result<u6
             let mut s = String::with_capacity(x.len() + y.len());
             s.push_str(x);
             s.push_str(y);
+            fr[reg(dst)] = Value::Str(env.meter.make(s).ok_or(FaultKind::StringLimit)?);
+        }
+        Instr::ConcatN { dst, base, count } => {
+            // In the frame: the verifier's window rule.
+            let parts = fr
+                .get(reg(base)..reg(base) + count.0 as usize)
+                .ok_or(FaultKind::TypeConfusion)?;
+            let mut len = 0usize;
+            for p in parts {
+                len += text(p)?.len();
+            }
+            // Refused before anything is built, as `Concat` is by `make`.
+            if len > env.meter.room() {
+                return Err(FaultKind::StringLimit.into());
+            }
+            let mut s = String::with_capacity(len);
+            for p in parts {
+                s.push_str(text(p)?);
+            }
             fr[reg(dst)] = Value::Str(env.meter.make(s).ok_or(FaultKind::StringLimit)?);
         }
         Instr::EqS { dst, a, b }

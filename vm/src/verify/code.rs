@@ -87,7 +87,9 @@ pub(super) fn check_func(m: &Module, fi: u32, f: &Func) -> Result<u64, VerifyErr
             Instr::CallAsyncWithin { x, base } => {
                 window(base.0, m.externs[x.0 as usize].params.len().max(1) + 1)
             }
-            Instr::Log { base, count } => window(base.0, count.0 as usize),
+            Instr::Log { base, count } | Instr::ConcatN { base, count, .. } => {
+                window(base.0, count.0 as usize)
+            }
             Instr::Emit { e, base } | Instr::Fire { e, base } => {
                 window(base.0, m.events[e.0 as usize].outputs.len())
             }

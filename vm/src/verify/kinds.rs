@@ -600,6 +600,12 @@ pub(super) fn transfer(
                 need(s, base.0 + i, K::Str)?;
             }
         }
+        ConcatN { dst, base, count } => {
+            for i in 0..count.0 {
+                need(s, base.0 + i, K::Str)?;
+            }
+            s.set(dst.0, K::Str);
+        }
         Emit { e, base } | Fire { e, base } => {
             let types: Vec<Type> = m.events[e.0 as usize].outputs.iter().map(|o| o.1).collect();
             need_window(s, base.0, &types)?;

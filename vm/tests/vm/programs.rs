@@ -236,6 +236,37 @@ fn string_memory_is_limited() {
 }
 
 #[test]
+fn a_chain_of_concatenations_is_made_once_and_limited() {
+    // `s + "-" + s + "."`: one `ConcatN`, not three `Concat`s.
+    let src = r#"fn grow(n: int) -> int { let s = "xxxxxxxxxx"; for i in 0..n { s = s + "-" + s + "."; } return len(s); }
+fn parts(a: string, b: int) -> string { return "<" + a + (string(b) + ">") + a; }"#;
+    let c = rpl_compiler::compile(src, "t").expect("compiles");
+    let listing = rpl_bytecode::disasm::disassemble(&c.module);
+    assert_eq!(listing.matches("ConcatN").count(), 2, "{listing}");
+    assert!(!listing.contains("Concat "), "{listing}");
+    let mut vm = Instance::new(
+        verify(c.module).expect("verifies"),
+        Linker::new(),
+        Limits {
+            string_bytes: 10_000,
+            ..Limits::default()
+        },
+    )
+    .expect("links");
+    // 10, 22, 46, 94, 190.
+    assert_eq!(vm.call("grow", &[int(4)]), Ok(Some(int(190))));
+    assert_eq!(
+        vm.call("parts", &[Value::from("ab"), int(7)]),
+        Ok(Some(Value::from("<ab7>ab")))
+    );
+    match vm.call("grow", &[int(30)]) {
+        Err(CallError::Fault(f)) => assert_eq!(f.kind, FaultKind::StringLimit),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(vm.string_bytes(), 0, "every string was freed");
+}
+
+#[test]
 fn externs_link_by_name_and_signature() {
     let src = "extern fn double(x: int) -> int; fn f(a: int) -> int { return double(a) + 1; }";
     let c = rpl_compiler::compile(src, "t").expect("compiles");

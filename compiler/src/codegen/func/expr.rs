@@ -161,6 +161,13 @@ impl<'m, 'a> FnGen<'m, 'a> {
                     _ => Instr::RemImm { dst, a, imm: k },
                 });
             }
+            // `a + b + c …` on strings: the pieces in a row, then one
+            // string made of them all, not one for each `+`.
+            ExprKind::Binary(BinaryOp::Add, a, _)
+                if a.ty.get() == Type::String && concat_pieces(e).len() > 2 =>
+            {
+                self.concat(e, dst);
+            }
             ExprKind::Binary(op, a, b) => {
                 let ra = self.expr_reg(a);
                 let rb = self.expr_reg(b);
@@ -536,6 +543,36 @@ impl<'m, 'a> FnGen<'m, 'a> {
         }
     }
 
+    /// `dst := ` the string chain `e` (`ConcatN`), [`CONCAT_MOST`] pieces
+    /// at a time: each later group starts with the text so far.
+    fn concat(&mut self, e: &Expr, dst: u8) {
+        let pieces = concat_pieces(e);
+        let base = self.top as u8;
+        let mut rest = &pieces[..];
+        let mut first = true;
+        while !rest.is_empty() {
+            let room = CONCAT_MOST - usize::from(!first);
+            let (group, after) = rest.split_at(room.min(rest.len()));
+            let start = if first { base } else { base + 1 };
+            for (i, p) in group.iter().enumerate() {
+                let r = start + i as u8;
+                if r as usize >= self.top {
+                    self.alloc(p.span);
+                }
+                self.expr_into(p, r);
+            }
+            let count = (start - base) as usize + group.len();
+            let out = if after.is_empty() { dst } else { base };
+            self.emit(Instr::ConcatN {
+                dst: Reg(out),
+                base: Reg(base),
+                count: Count(count as u8),
+            });
+            rest = after;
+            first = false;
+        }
+    }
+
     /// Puts `args` in consecutive fresh registers; returns the first.
     pub(super) fn args(&mut self, args: &[Expr], span: Span) -> u8 {
         let base = self.top as u8;
@@ -675,4 +712,27 @@ pub(super) fn global_of(e: &Expr) -> Option<GlobalIdx> {
         },
         _ => None,
     }
+}
+
+/// The most pieces one `ConcatN` takes: a longer chain is made in groups,
+/// so that it needs this many registers however long it is.
+const CONCAT_MOST: usize = 16;
+
+/// The pieces of a chain of `+` on strings, in order (`+` on strings is
+/// associative, so `a + (b + c)` is a chain too); a lone value is one.
+fn concat_pieces(e: &Expr) -> Vec<&Expr> {
+    fn walk<'e>(e: &'e Expr, out: &mut Vec<&'e Expr>) {
+        match &e.kind {
+            ExprKind::Binary(BinaryOp::Add, a, b)
+                if a.ty.get() == Type::String && fold(e).is_none() =>
+            {
+                walk(a, out);
+                walk(b, out);
+            }
+            _ => out.push(e),
+        }
+    }
+    let mut out = Vec::new();
+    walk(e, &mut out);
+    out
 }

@@ -20,17 +20,21 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 }
             }
         }
-        if !self.hoisted.is_empty() {
-            if let Some(c) = fold(e) {
-                let k = ConstKey::of(&c);
-                if let Some(&(_, r)) = self.hoisted.iter().find(|h| h.0 == k) {
-                    return r;
-                }
-            }
+        if let Some(r) = self.hoisted_reg(e) {
+            return r;
         }
         let t = self.alloc(e.span);
         self.expr_into(e, t);
         t
+    }
+
+    /// The register a loop loaded constant `e` into before it, if it did.
+    fn hoisted_reg(&self, e: &Expr) -> Option<u8> {
+        if self.hoisted.is_empty() {
+            return None;
+        }
+        let k = ConstKey::of(&fold(e)?);
+        self.hoisted.iter().find(|h| h.0 == k).map(|h| h.1)
     }
 
     pub(super) fn load_const(&mut self, c: Const, dst: u8) {
@@ -559,7 +563,17 @@ impl<'m, 'a> FnGen<'m, 'a> {
                 if r as usize >= self.top {
                     self.alloc(p.span);
                 }
-                self.expr_into(p, r);
+                // A constant the loop loaded before it (`hoist.rs`) is
+                // copied from its register, not loaded again.
+                match self.hoisted_reg(p) {
+                    Some(h) => {
+                        self.emit(Instr::Move {
+                            dst: Reg(r),
+                            src: Reg(h),
+                        });
+                    }
+                    None => self.expr_into(p, r),
+                }
             }
             let count = (start - base) as usize + group.len();
             let out = if after.is_empty() { dst } else { base };

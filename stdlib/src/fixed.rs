@@ -5,11 +5,12 @@
 //! `x = m · 2^e` exactly, so `x · 10ⁿ = m · 5ⁿ · 2^(e + n)`: an integer
 //! `m · 5ⁿ` (under 2^93) shifted. Shifting right leaves a remainder that
 //! says exactly how to round, so the digits come from integer maths alone,
-//! with one allocation for the text. Rust's general algorithm (`format!`,
-//! used only when the shifted value would pass 127 bits, |x| above about
-//! 10^26) tries a fast path and falls back to big numbers whenever it
-//! cannot prove its rounding, which is often for `{:.3}` of everyday
-//! values (BENCHMARKS.md, the `format2` and `log3` rows).
+//! with one allocation for the text. Rust's general algorithm
+//! (`format!`) is used only where the shifted value could pass 127 bits:
+//! |x| of 2^(86−n) or more, at least 5·10^20. It tries a fast path and
+//! falls back to big numbers whenever it cannot prove its rounding, which
+//! is often for `{:.3}` of everyday values (BENCHMARKS.md, the `format2`
+//! and `log3` rows).
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -166,6 +167,13 @@ mod tests {
         assert_eq!(exact(f64::NAN, 2), None);
         assert_eq!(exact(f64::INFINITY, 2), None);
         assert_eq!(exact(1e300, 2), None);
+        // The edge: below 2^(86 - n) on the fast path, from it on not.
+        for n in [0, 3, 17] {
+            let edge = f64::powi(2.0, 86 - n as i32);
+            assert_eq!(exact(edge / 2.0, n).as_deref(), Some(rust(edge / 2.0, n).as_str()));
+            assert_eq!(exact(edge, n), None);
+            assert_eq!(fixed(edge, n), rust(edge, n));
+        }
         assert_eq!(fixed(1e300, 2), rust(1e300, 2));
         assert_eq!(fixed(f64::NEG_INFINITY, 1), "-inf");
     }

@@ -170,7 +170,10 @@ mod tests {
         // The edge: below 2^(86 - n) on the fast path, from it on not.
         for n in [0, 3, 17] {
             let edge = f64::powi(2.0, 86 - n as i32);
-            assert_eq!(exact(edge / 2.0, n).as_deref(), Some(rust(edge / 2.0, n).as_str()));
+            assert_eq!(
+                exact(edge / 2.0, n).as_deref(),
+                Some(rust(edge / 2.0, n).as_str())
+            );
             assert_eq!(exact(edge, n), None);
             assert_eq!(fixed(edge, n), rust(edge, n));
         }

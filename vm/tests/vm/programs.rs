@@ -267,6 +267,46 @@ fn parts(a: string, b: int) -> string { return "<" + a + (string(b) + ">") + a; 
 }
 
 #[test]
+fn a_long_chain_is_made_in_groups_of_sixteen_pieces() {
+    // 40 pieces: 16, then the text so far and 15 more, then it and 9.
+    let pieces: Vec<String> = (0..40)
+        .map(|i| {
+            if i % 2 == 0 {
+                format!("string({i} + n)")
+            } else {
+                format!("\"{}\"", char::from(b'a' + (i % 26) as u8))
+            }
+        })
+        .collect();
+    let src = format!(
+        "fn f(n: int) -> string {{ return {}; }}",
+        pieces.join(" + ")
+    );
+    let c = rpl_compiler::compile(&src, "t").expect("compiles");
+    let listing = rpl_bytecode::disasm::disassemble(&c.module);
+    assert_eq!(listing.matches("ConcatN").count(), 3, "{listing}");
+    let want: String = (0..40)
+        .map(|i| {
+            if i % 2 == 0 {
+                (i + 100).to_string()
+            } else {
+                char::from(b'a' + (i % 26) as u8).to_string()
+            }
+        })
+        .collect();
+    let mut vm = Instance::new(
+        verify(c.module).expect("verifies"),
+        Linker::new(),
+        Limits::default(),
+    )
+    .expect("links");
+    assert_eq!(
+        vm.call("f", &[int(100)]),
+        Ok(Some(Value::from(want.as_str())))
+    );
+}
+
+#[test]
 fn externs_link_by_name_and_signature() {
     let src = "extern fn double(x: int) -> int; fn f(a: int) -> int { return double(a) + 1; }";
     let c = rpl_compiler::compile(src, "t").expect("compiles");

@@ -210,19 +210,20 @@ fn a_fault_names_its_line() {
     }
 }
 
+/// An instance of `module` whose strings may take `bytes` at most.
+fn with_strings_of(module: rpl_bytecode::module::Module, bytes: usize) -> Instance {
+    let limits = Limits {
+        string_bytes: bytes,
+        ..Limits::default()
+    };
+    Instance::new(verify(module).expect("verifies"), Linker::new(), limits).expect("links")
+}
+
 #[test]
 fn string_memory_is_limited() {
     let src = r#"fn grow(n: int) -> int { let s = "xxxxxxxxxx"; for i in 0..n { s = s + s; } return len(s); }"#;
     let c = rpl_compiler::compile(src, "t").expect("compiles");
-    let mut vm = Instance::new(
-        verify(c.module).expect("verifies"),
-        Linker::new(),
-        Limits {
-            string_bytes: 10_000,
-            ..Limits::default()
-        },
-    )
-    .expect("links");
+    let mut vm = with_strings_of(c.module, 10_000);
     assert_eq!(vm.call("grow", &[int(5)]), Ok(Some(int(320))));
     match vm.call("grow", &[int(30)]) {
         Err(CallError::Fault(f)) => assert_eq!(f.kind, FaultKind::StringLimit),
@@ -244,15 +245,7 @@ fn parts(a: string, b: int) -> string { return "<" + a + (string(b) + ">") + a; 
     let listing = rpl_bytecode::disasm::disassemble(&c.module);
     assert_eq!(listing.matches("ConcatN").count(), 2, "{listing}");
     assert!(!listing.contains("Concat "), "{listing}");
-    let mut vm = Instance::new(
-        verify(c.module).expect("verifies"),
-        Linker::new(),
-        Limits {
-            string_bytes: 10_000,
-            ..Limits::default()
-        },
-    )
-    .expect("links");
+    let mut vm = with_strings_of(c.module, 10_000);
     // 10, 22, 46, 94, 190.
     assert_eq!(vm.call("grow", &[int(4)]), Ok(Some(int(190))));
     assert_eq!(

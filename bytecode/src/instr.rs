@@ -245,6 +245,8 @@ macro_rules! for_each_op {
             0xAA MapInsert { a: Reg, k: Reg, v: Reg } [custom] any "the map R[a] at key R[k] := R[v], a pair added in key order if the key is new; fault if it is new and the map is full, or past the memory limit; a shared map is copied first";
             0xAB MapRemove { dst: Reg, a: Reg, k: Reg } [custom] any "R[dst] := whether the map R[a] had key R[k], whose pair is removed; a shared map is copied first";
             0xAC MapHas { dst: Reg, a: Reg, k: Reg } [custom] any "R[dst] := whether the map R[a] has key R[k]";
+            // ---- a record element read by its fields
+            0xAD Unpack { dst: Reg, a: Reg, i: Reg } [custom] any "R[dst+k] := field k of the record R[a][R[i]], for each of its n fields (`let p = xs[i]` where p is read only by its fields: no record is shared or made); fault unless 0 <= R[i] < len(R[a])";
         }
     };
 }

@@ -215,6 +215,22 @@ impl RegTypes {
                             _ => None,
                         })
                         .collect(),
+                    // Each field of the element, in its register.
+                    Instr::Unpack { dst, a, .. } => sets[a.0 as usize]
+                        .iter()
+                        .filter_map(|&t| {
+                            let (elem, _) = m.types.get(t as usize)?.items()?;
+                            match m.types.get(elem.def()? as usize)? {
+                                TypeDef::Record { fields, .. } => Some(fields),
+                                _ => None,
+                            }
+                        })
+                        .flat_map(|fields| {
+                            fields.iter().enumerate().filter_map(move |(k, x)| {
+                                Some((Reg(dst.0.checked_add(k as u8)?), x.1))
+                            })
+                        })
+                        .collect(),
                     Instr::Index { dst, a, .. }
                     | Instr::Pop { dst, a }
                     | Instr::Min { dst, a }

@@ -411,6 +411,19 @@ impl Parser<'_> {
                 self.err(format!("no enum `{n}`"))
             }
             Tok::Name(n) => {
+                // `p.x` of a record local held as its fields (an
+                // unpacked `let`: its locals are named `p.x`, `p.y`).
+                if let (Some(Tok::Punct(".")), Some((_, Tok::Name(f)))) =
+                    (self.peek(), self.toks.get(self.at + 1))
+                {
+                    let dotted = format!("{n}.{f}");
+                    for scope in self.names {
+                        if let Some(v) = scope.iter().find(|v| v.name == dotted) {
+                            self.at += 2;
+                            return Ok(v.clone());
+                        }
+                    }
+                }
                 for scope in self.names {
                     if let Some(v) = scope.iter().find(|v| v.name == n) {
                         return Ok(v.clone());
@@ -471,14 +484,24 @@ mod tests {
                 value: g.init.value(&m.types),
             })
             .collect();
-        let locals = vec![Var {
-            name: "n".into(),
-            ty: Type::Int,
-            value: Value::Int(7),
-        }];
+        let locals = vec![
+            Var {
+                name: "n".into(),
+                ty: Type::Int,
+                value: Value::Int(7),
+            },
+            // An unpacked record local's field.
+            Var {
+                name: "p.x".into(),
+                ty: Type::Float,
+                value: Value::Float(1.5),
+            },
+        ];
         let names: [&[Var]; 2] = [&locals, &g];
         let show = |e: &str| eval(e, &names, &m).map(|v| v.show(&m));
         assert_eq!(show("n * 2 + 1").as_deref(), Ok("15"));
+        assert_eq!(show("p.x * 2.0").as_deref(), Ok("3.0"));
+        assert!(show("p.y").is_err());
         assert_eq!(show("ps[0].y").as_deref(), Ok("2.0"));
         assert_eq!(show("ps[0].x + n").as_deref(), Ok("8.0"));
         assert_eq!(

@@ -627,7 +627,13 @@ impl Record {
     /// The first divergence, or a program that does not link as it did.
     pub fn replay(&self, program: Verified) -> Result<(u64, usize), ReplayError> {
         let mut r = Replayer::new(self, program)?;
-        for _ in 0..self.ticks {
+        loop {
+            // Idle ticks are jumped over, as the run did, but never one
+            // with a recorded line: that tick runs and is checked.
+            let next_line = self.outs.get(r.checked).map_or(u64::MAX, |o| o.0);
+            if r.advance_to(self, self.ticks.min(next_line)) >= self.ticks {
+                break;
+            }
             r.step(self)?;
         }
         r.finish(self)?;

@@ -591,6 +591,33 @@ fn frame<const N: usize, const PROBE: bool>(
                         Err(len) => fault!(FaultKind::IndexOutOfRange { index: k, len }),
                     }
                 }
+                Instr::Unpack { dst, a, i } => {
+                    let k = int!(i);
+                    let (d, l) = (dst.0 as usize & (N - 1), a.0 as usize & (N - 1));
+                    // The element's field count, then the list apart from
+                    // the registers the fields go to (the verifier keeps
+                    // them apart): the list and the record are only read,
+                    // and no reference count moves.
+                    let n = match unpacked(&fr[l], k) {
+                        Ok(fields) => fields.len(),
+                        Err(kind) => fault!(kind),
+                    };
+                    let (list, out) = if l < d {
+                        let (lo, hi) = fr.split_at_mut(d);
+                        (&lo[l], hi.get_mut(..n))
+                    } else {
+                        let (lo, hi) = fr.split_at_mut(l);
+                        (&hi[0], lo.get_mut(d..d + n))
+                    };
+                    match (unpacked(list, k), out) {
+                        (Ok(fields), Some(out)) => {
+                            for (o, v) in out.iter_mut().zip(fields) {
+                                v.copy_to(o);
+                            }
+                        }
+                        _ => fault!(FaultKind::TypeConfusion),
+                    }
+                }
                 Instr::Len { dst, a } => {
                     let n = match &r!(a) {
                         Value::Agg(x) => x.items().len() as i64,
@@ -859,6 +886,22 @@ fn arith_fault(e: ops::ArithFault) -> FaultKind {
     match e {
         ops::ArithFault::Overflow => FaultKind::Overflow,
         ops::ArithFault::DivisionByZero => FaultKind::DivisionByZero,
+    }
+}
+
+/// The fields of the record at `k` in the list `list` (`Unpack`).
+#[inline(always)]
+fn unpacked(list: &Value, k: i64) -> Result<&[Value], FaultKind> {
+    let Value::Agg(list) = list else {
+        return Err(FaultKind::TypeConfusion);
+    };
+    match usize::try_from(k).ok().and_then(|i| list.items().get(i)) {
+        Some(Value::Agg(rec)) => Ok(rec.items()),
+        Some(_) => Err(FaultKind::TypeConfusion),
+        None => Err(FaultKind::IndexOutOfRange {
+            index: k,
+            len: list.items().len(),
+        }),
     }
 }
 

@@ -95,6 +95,9 @@ pub(super) struct FnGen<'m, 'a> {
     /// The constants the outermost loop being compiled keeps in registers
     /// (`hoist.rs`), and their registers.
     hoisted: Vec<(ConstKey, u8)>,
+    /// The record locals held as their fields (`unpack.rs`): the local's
+    /// number and the register of its first field.
+    unpacked: Vec<(u32, u8)>,
 }
 
 impl<'m, 'a> FnGen<'m, 'a> {
@@ -127,6 +130,7 @@ impl<'m, 'a> FnGen<'m, 'a> {
             error: None,
             fusable: Vec::new(),
             hoisted: Vec::new(),
+            unpacked: Vec::new(),
         };
         for (i, t) in params.iter().enumerate() {
             g.bind_local(i as u32, i as u8, *t, "");
@@ -360,9 +364,107 @@ impl<'m, 'a> FnGen<'m, 'a> {
 
     pub fn block(&mut self, b: &Block) {
         let mark = self.top;
-        for s in &b.stmts {
-            self.stmt(s);
+        for (n, s) in b.stmts.iter().enumerate() {
+            if !self.let_unpacked(s, &b.stmts[n + 1..]) {
+                self.stmt(s);
+            }
         }
         self.release_to(mark);
+    }
+
+    /// `let p = xs[i];` as one `Unpack` of the element's fields, if `rest`
+    /// (the local's scope) reads `p` only by its fields (`unpack.rs`);
+    /// whether it was.
+    fn let_unpacked(&mut self, s: &Stmt, rest: &[Stmt]) -> bool {
+        let StmtKind::Let {
+            init, local, name, ..
+        } = &s.kind
+        else {
+            return false;
+        };
+        let ExprKind::Index(list, ix) = &init.kind else {
+            return false;
+        };
+        if !matches!(list.ty.get(), Type::List(_)) {
+            return false;
+        }
+        let Some(fields) = self.unpack_fields(init.ty.get(), rest, local.get()) else {
+            return false;
+        };
+        self.set_line(s.span);
+        // The fields' registers first, then the list and the index in
+        // temporaries above them, given back after.
+        let base = self.top as u8;
+        for _ in &fields {
+            self.alloc(s.span);
+        }
+        let temps = self.top;
+        let a = self.expr_reg(list);
+        let i = self.expr_reg(ix);
+        self.emit(Instr::Unpack {
+            dst: Reg(base),
+            a: Reg(a),
+            i: Reg(i),
+        });
+        self.release_to(temps);
+        self.bind_unpacked(local.get(), &name.name, base, &fields);
+        true
+    }
+
+    /// The fields of record type `ty`, if a local `id` of it whose scope
+    /// is `scope` can be held as them (`unpack.rs`).
+    pub(super) fn unpack_fields(
+        &self,
+        ty: Type,
+        scope: &[Stmt],
+        id: u32,
+    ) -> Option<Vec<(String, Type)>> {
+        let Type::Record(r) = ty else { return None };
+        let fields = match self.m.analysis.symbols.types.borrow().defs.get(r as usize) {
+            Some(rpl_bytecode::TypeDef::Record { fields, .. }) => fields.clone(),
+            _ => return None,
+        };
+        (!fields.is_empty()
+            && fields.len() <= super::unpack::UNPACK_MOST
+            && super::unpack::fields_only(scope, id))
+        .then_some(fields)
+    }
+
+    /// Binds local `id` (`name`) as its `fields` in the registers from
+    /// `base`: each a debug local of its own, `name.field`.
+    pub(super) fn bind_unpacked(
+        &mut self,
+        id: u32,
+        name: &str,
+        base: u8,
+        fields: &[(String, Type)],
+    ) {
+        for (k, (field, ty)) in fields.iter().enumerate() {
+            let reg = base + k as u8;
+            self.open.push(self.locals.len());
+            self.locals.push(Local {
+                name: format!("{name}.{field}"),
+                reg: reg as u16,
+                ty: *ty,
+                from: self.code.len() as u32,
+                to: u32::MAX,
+            });
+            self.reg_ty[reg as usize] = *ty;
+            self.is_local[reg as usize] = true;
+        }
+        self.unpacked.push((id, base));
+    }
+
+    /// The register of field `i` of local `id`, if it is held as its
+    /// fields.
+    fn unpacked_field(&self, e: &Expr, i: u8) -> Option<u8> {
+        let ExprKind::Name(_, r) = &e.kind else {
+            return None;
+        };
+        let NameRef::Local(id) = r.get() else {
+            return None;
+        };
+        let &(_, base) = self.unpacked.iter().rev().find(|u| u.0 == id)?;
+        Some(base + i)
     }
 }

@@ -13,6 +13,7 @@ mod hoist;
 mod relayout;
 mod step;
 mod switch;
+mod unpack;
 
 use crate::ast::{self, FnDecl, Handler, HookKind, Item, Program, StmtKind};
 use crate::diagnostic::{Code, Diagnostic};

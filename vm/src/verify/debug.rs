@@ -33,12 +33,14 @@ pub(super) fn check_debug(m: &Module, fi: u32, f: &Func) -> Result<(), VerifyErr
         }
     }
     for l in &f.locals {
-        let name_ok = l
-            .name
-            .chars()
-            .next()
-            .is_some_and(|c| c.is_alphabetic() || c == '_')
-            && l.name.chars().all(|c| c.is_alphanumeric() || c == '_');
+        // A name, or a record local's field held on its own (`p.x`: an
+        // unpacked local, spec/bytecode.md).
+        let name_ok = l.name.split('.').all(|part| {
+            part.chars()
+                .next()
+                .is_some_and(|c| c.is_alphabetic() || c == '_')
+                && part.chars().all(|c| c.is_alphanumeric() || c == '_')
+        });
         if !name_ok {
             return Err(at(None, format!("local `{}` is not a name", l.name)));
         }

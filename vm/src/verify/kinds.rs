@@ -407,6 +407,35 @@ pub(super) fn transfer(
             need(s, i.0, K::Int)?;
             s.set(dst.0, kind(t));
         }
+        Unpack { dst, a, i } => {
+            let t = elem(s, a.0)?;
+            need(s, i.0, K::Int)?;
+            let Some(TypeDef::Record { fields, .. }) =
+                t.def().and_then(|d| m.types.get(d as usize))
+            else {
+                return Err(at(format!(
+                    "Unpack of r{}, a list of {t}, not of records",
+                    a.0
+                )));
+            };
+            let n = fields.len();
+            // The fields fit the frame, and the list is not among them (it
+            // is read while they are written).
+            if dst.0 as usize + n > f.regs as usize {
+                return Err(err(
+                    Rule::FrameSize,
+                    Some(fi),
+                    Some(pc as u32),
+                    "Unpack: fields run past the frame",
+                ));
+            }
+            if (dst.0 as usize..dst.0 as usize + n).contains(&(a.0 as usize)) {
+                return Err(at(format!("Unpack writes its list r{} with a field", a.0)));
+            }
+            for (k, x) in fields.iter().enumerate() {
+                s.set(dst.0 + k as u8, kind(x.1));
+            }
+        }
         Pop { dst, a } => {
             let t = elem(s, a.0)?;
             s.set(dst.0, kind(t));

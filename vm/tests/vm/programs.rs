@@ -300,6 +300,90 @@ fn a_long_chain_is_made_in_groups_of_sixteen_pieces() {
 }
 
 #[test]
+fn a_record_read_only_by_its_fields_is_unpacked_and_keeps_its_value() {
+    let src = r#"type Pose = { x: float, y: float, tag: string }
+fn near(given: [Pose; 4], px: float) -> float {
+    let best = 1000.0;
+    let xs = given;
+    for i in 0..xs.len() {
+        let p = xs[i];
+        xs[i].x = 99.0;
+        let d = p.x - px;
+        if d * d < best { best = d * d; }
+    }
+    return best;
+}
+fn whole(xs: [Pose; 4]) -> float { let p = xs[0]; let q = p; return q.x; }
+fn written(xs: [Pose; 4]) -> float { let p = xs[0]; p.x = 2.0; return p.x; }
+fn pushed(xs: [Pose; 4]) -> int { let p = xs[1]; return len(p.tag) + int(p.y); }
+fn past(xs: [Pose; 4]) -> float { let p = xs[7]; return p.x; }
+fn each(xs: [Pose; 4]) -> float { let s = 0.0; for p in xs { s += p.x * p.y; } return s; }"#;
+    let c = rpl_compiler::compile(src, "t").expect("compiles");
+    let listing = rpl_bytecode::disasm::disassemble(&c.module);
+    let body = |name: &str| -> String {
+        let at = listing.find(&format!("`{name}`")).expect("the function");
+        listing[at..].split("\n\n").next().unwrap_or("").to_owned()
+    };
+    // Only by its fields: one Unpack, its fields named as locals.
+    assert!(body("near").contains("Unpack"), "{}", body("near"));
+    assert!(body("near").contains("`p.x` float"), "{}", body("near"));
+    assert!(body("pushed").contains("Unpack"), "{}", body("pushed"));
+    // A loop variable too: `for p in xs`.
+    assert!(body("each").contains("Unpack"), "{}", body("each"));
+    assert!(!body("each").contains("Index"), "{}", body("each"));
+    // Read whole, or written: the record is copied out as before.
+    for f in ["whole", "written"] {
+        assert!(!body(f).contains("Unpack"), "{}", body(f));
+        assert!(body(f).contains("Index"), "{}", body(f));
+    }
+    let pose = |x: f64, y: f64, tag: &str| {
+        Value::Agg(rpl_bytecode::Agg::unmetered(
+            vec![Value::Float(x), Value::Float(y), Value::from(tag)],
+            3,
+        ))
+    };
+    let xs = Value::Agg(rpl_bytecode::Agg::unmetered(
+        vec![pose(1.0, 2.0, "a"), pose(4.0, 5.0, "bcd")],
+        4,
+    ));
+    let mut vm = Instance::new(
+        verify(c.module).expect("verifies"),
+        Linker::new(),
+        Limits::default(),
+    )
+    .expect("links");
+    // `p` is the element as it was at the `let`: writing the list after
+    // does not change it.
+    assert_eq!(
+        vm.call("near", &[xs.clone(), Value::Float(3.0)]),
+        Ok(Some(Value::Float(1.0)))
+    );
+    assert_eq!(
+        vm.call("whole", std::slice::from_ref(&xs)),
+        Ok(Some(Value::Float(1.0)))
+    );
+    assert_eq!(
+        vm.call("written", std::slice::from_ref(&xs)),
+        Ok(Some(Value::Float(2.0)))
+    );
+    assert_eq!(
+        vm.call("pushed", std::slice::from_ref(&xs)),
+        Ok(Some(int(8)))
+    );
+    assert_eq!(
+        vm.call("each", std::slice::from_ref(&xs)),
+        Ok(Some(Value::Float(22.0)))
+    );
+    match vm.call("past", &[xs]) {
+        Err(CallError::Fault(f)) => {
+            assert_eq!(f.kind, FaultKind::IndexOutOfRange { index: 7, len: 2 });
+            assert_eq!(f.line, Some(16));
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
 fn externs_link_by_name_and_signature() {
     let src = "extern fn double(x: int) -> int; fn f(a: int) -> int { return double(a) + 1; }";
     let c = rpl_compiler::compile(src, "t").expect("compiles");

@@ -23,6 +23,11 @@ impl<'m, 'a> FnGen<'m, 'a> {
         if let Some(r) = self.hoisted_reg(e) {
             return r;
         }
+        if let ExprKind::Field(base, _, i) = &e.kind {
+            if let Some(r) = self.unpacked_field(base, i.get()) {
+                return r;
+            }
+        }
         let t = self.alloc(e.span);
         self.expr_into(e, t);
         t
@@ -227,6 +232,16 @@ impl<'m, 'a> FnGen<'m, 'a> {
                         dst: Reg(dst),
                         t: TypeIdx(t),
                     });
+                }
+            }
+            ExprKind::Field(base, _, i) if self.unpacked_field(base, i.get()).is_some() => {
+                if let Some(src) = self.unpacked_field(base, i.get()) {
+                    if src != dst {
+                        self.emit(Instr::Move {
+                            dst: Reg(dst),
+                            src: Reg(src),
+                        });
+                    }
                 }
             }
             ExprKind::Field(base, _, i) => {

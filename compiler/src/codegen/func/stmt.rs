@@ -390,7 +390,15 @@ impl<'m, 'a> FnGen<'m, 'a> {
             dst: Reg(i),
             imm: Imm16(0),
         });
+        // An element read only by its fields is held as them (`unpack.rs`).
+        let fields = match map {
+            None => self.unpack_fields(elem, &body.stmts, local),
+            Some(_) => None,
+        };
         let x = self.alloc(span);
+        for _ in fields.iter().flatten().skip(1) {
+            self.alloc(span);
+        }
         // For a map, the key has a register of its own, and `x` takes the
         // pair, then its value.
         let key = match (index, map) {
@@ -405,7 +413,10 @@ impl<'m, 'a> FnGen<'m, 'a> {
             }
             (None, _) => None,
         };
-        self.bind_local(local, x, map.map_or(elem, |(_, vt, _)| vt), var);
+        match &fields {
+            Some(f) => self.bind_unpacked(local, var, x, f),
+            None => self.bind_local(local, x, map.map_or(elem, |(_, vt, _)| vt), var),
+        }
         // if !(i < n) skip the loop
         let t = self.alloc(span);
         self.emit(Instr::LtI {
@@ -425,10 +436,17 @@ impl<'m, 'a> FnGen<'m, 'a> {
             });
         }
         let top = self.code.len();
-        self.emit(Instr::Index {
-            dst: Reg(x),
-            a: Reg(xs),
-            i: Reg(i),
+        self.emit(match fields {
+            Some(_) => Instr::Unpack {
+                dst: Reg(x),
+                a: Reg(xs),
+                i: Reg(i),
+            },
+            None => Instr::Index {
+                dst: Reg(x),
+                a: Reg(xs),
+                i: Reg(i),
+            },
         });
         if let Some(k) = key {
             self.emit(Instr::GetField {

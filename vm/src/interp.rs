@@ -591,33 +591,6 @@ fn frame<const N: usize, const PROBE: bool>(
                         Err(len) => fault!(FaultKind::IndexOutOfRange { index: k, len }),
                     }
                 }
-                Instr::Unpack { dst, a, i } => {
-                    let k = int!(i);
-                    let (d, l) = (dst.0 as usize & (N - 1), a.0 as usize & (N - 1));
-                    // The element's field count, then the list apart from
-                    // the registers the fields go to (the verifier keeps
-                    // them apart): the list and the record are only read,
-                    // and no reference count moves.
-                    let n = match unpacked(&fr[l], k) {
-                        Ok(fields) => fields.len(),
-                        Err(kind) => fault!(kind),
-                    };
-                    let (list, out) = if l < d {
-                        let (lo, hi) = fr.split_at_mut(d);
-                        (&lo[l], hi.get_mut(..n))
-                    } else {
-                        let (lo, hi) = fr.split_at_mut(l);
-                        (&hi[0], lo.get_mut(d..d + n))
-                    };
-                    match (unpacked(list, k), out) {
-                        (Ok(fields), Some(out)) => {
-                            for (o, v) in out.iter_mut().zip(fields) {
-                                v.copy_to(o);
-                            }
-                        }
-                        _ => fault!(FaultKind::TypeConfusion),
-                    }
-                }
                 Instr::Len { dst, a } => {
                     let n = match &r!(a) {
                         Value::Agg(x) => x.items().len() as i64,
@@ -801,6 +774,14 @@ fn frame<const N: usize, const PROBE: bool>(
                 // keep `left` in memory across the whole loop.
                 | Instr::ToStr { .. } => out_of_line!(cold(env, &mut fr[..], ins, left)),
 
+                // Out of line: an arm this size in the loop costs every
+                // other instruction (fib 7.7 %, BENCHMARKS.md).
+                Instr::Unpack { dst, a, i } => {
+                    if let Err(kind) = unpack(&mut fr[..], dst, a, i) {
+                        fault!(kind)
+                    }
+                }
+
                 // The list and map methods past `len`, `push` and `pop`:
                 // out of line in a function of their own, so that adding
                 // one does not change this loop's code.
@@ -887,6 +868,36 @@ fn arith_fault(e: ops::ArithFault) -> FaultKind {
         ops::ArithFault::Overflow => FaultKind::Overflow,
         ops::ArithFault::DivisionByZero => FaultKind::DivisionByZero,
     }
+}
+
+/// `Unpack`: each field of the record `R[a][R[i]]` into `R[dst..]`. The
+/// list and the record are only read, and no reference count moves; the
+/// verifier keeps the list out of the fields' registers.
+#[inline(never)]
+fn unpack(fr: &mut [Value], dst: Reg, a: Reg, i: Reg) -> Result<(), FaultKind> {
+    let (d, l) = (dst.0 as usize, a.0 as usize);
+    let k = match fr.get(i.0 as usize) {
+        Some(Value::Int(k)) => *k,
+        _ => return Err(FaultKind::TypeConfusion),
+    };
+    // The element's field count, then the list apart from the registers
+    // the fields go to.
+    let n = unpacked(fr.get(l).ok_or(FaultKind::TypeConfusion)?, k)?.len();
+    if d + n > fr.len() {
+        return Err(FaultKind::TypeConfusion);
+    }
+    let (list, out) = if l < d {
+        let (lo, hi) = fr.split_at_mut(d);
+        (&lo[l], hi.get_mut(..n))
+    } else {
+        let (lo, hi) = fr.split_at_mut(l);
+        (&hi[0], lo.get_mut(d..d + n))
+    };
+    let (fields, out) = (unpacked(list, k)?, out.ok_or(FaultKind::TypeConfusion)?);
+    for (o, v) in out.iter_mut().zip(fields) {
+        v.copy_to(o);
+    }
+    Ok(())
 }
 
 /// The fields of the record at `k` in the list `list` (`Unpack`).

@@ -287,12 +287,7 @@ fn a_long_chain_is_made_in_groups_of_sixteen_pieces() {
             }
         })
         .collect();
-    let mut vm = Instance::new(
-        verify(c.module).expect("verifies"),
-        Linker::new(),
-        Limits::default(),
-    )
-    .expect("links");
+    let mut vm = with_strings_of(c.module, Limits::default().string_bytes);
     assert_eq!(
         vm.call("f", &[int(100)]),
         Ok(Some(Value::from(want.as_str())))
@@ -346,12 +341,7 @@ fn each(xs: [Pose; 4]) -> float { let s = 0.0; for p in xs { s += p.x * p.y; } r
         vec![pose(1.0, 2.0, "a"), pose(4.0, 5.0, "bcd")],
         4,
     ));
-    let mut vm = Instance::new(
-        verify(c.module).expect("verifies"),
-        Linker::new(),
-        Limits::default(),
-    )
-    .expect("links");
+    let mut vm = with_strings_of(c.module, Limits::default().string_bytes);
     // `p` is the element as it was at the `let`: writing the list after
     // does not change it.
     assert_eq!(
